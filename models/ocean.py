@@ -1,0 +1,611 @@
+"""Ocean current fields behind one interface.
+
+Every field answers ``velocity(points, t)`` for many points and times at once
+(numpy, vectorised) and ``casadi_velocity(x, y, z, t)`` with casadi symbols for
+the NLP planner. Points are ``(..., 3)`` arrays of local metres (x east, y north,
+z depth positive down); ``t`` is seconds since the mission start, a scalar or an
+array broadcastable to ``points.shape[:-1]``. Velocities are ``(..., 3)`` in m/s
+(u east, v north, w down).
+
+Fields
+------
+- :class:`UniformCurrent`: the same vector everywhere.
+- :class:`ShearCurrent`: Zermelo's linear shear ``u = a * y``.
+- :class:`LambVortexField`: Lamb-Oseen vortices of the paper's eq. 6 with the
+  layered depth structure and the eq. 7 random-walk evolution in time.
+- :class:`GriddedCurrent`: ``(time, depth, y, x)`` arrays, multilinear
+  interpolation (what the NetCDF reader feeds).
+- :class:`SumField`: the sum of fields (e.g. a tide plus eddies).
+
+A ``NaN`` velocity means "unknown here" (a fill value in gridded data): the
+travel-time law treats such a piece as infeasible, never as still water.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+__all__ = [
+    "CurrentField",
+    "UniformCurrent",
+    "ShearCurrent",
+    "LambVortexField",
+    "GriddedCurrent",
+    "SumField",
+    "LAMB_PEAK_FACTOR",
+]
+
+#: Peak speed of one Lamb-Oseen vortex is ``LAMB_PEAK_FACTOR * |G| / (2 pi l)``
+#: (reached at r = 1.1209 l).
+LAMB_PEAK_FACTOR = 0.6381726863389515
+
+
+class CurrentField:
+    """Interface of a current field. Subclasses implement :meth:`velocity`."""
+
+    #: True when the field does not change in time (travel time can be
+    #: integrated in one vectorised pass).
+    steady: bool = True
+
+    def velocity(self, points, t=0.0) -> np.ndarray:  # pragma: no cover - interface
+        """Current (u, v, w) in m/s at ``points`` (..., 3) m and times ``t`` s."""
+        raise NotImplementedError
+
+    def casadi_velocity(self, x, y, z, t, t_window=None):  # pragma: no cover
+        """The same field as casadi expressions: returns a 3x1 ``vertcat(u, v, w)``.
+
+        ``t_window=(t0, t1)`` bounds the times the expression must be right for
+        (time-varying fields only blend the snapshots inside it).
+        """
+        raise NotImplementedError
+
+    def describe(self) -> dict:
+        """A small JSON-able description for records."""
+        return {"kind": type(self).__name__}
+
+    def max_speed(self, x_range, y_range, z_range=(0.0, 0.0), t_range=(0.0, 0.0), n=60) -> float:
+        """Largest horizontal speed (m/s) on an n x n grid over the box and a few times."""
+        xs = np.linspace(*x_range, n)
+        ys = np.linspace(*y_range, n)
+        X, Y = np.meshgrid(xs, ys)
+        best = 0.0
+        for z in np.unique(np.asarray(z_range, float)):
+            for t in np.unique(np.linspace(*t_range, 3)):
+                pts = np.stack([X, Y, np.full_like(X, z)], axis=-1)
+                c = self.velocity(pts, t)
+                best = max(best, float(np.nanmax(np.hypot(c[..., 0], c[..., 1]))))
+        return best
+
+
+def _as_points(points) -> np.ndarray:
+    p = np.asarray(points, dtype=float)
+    if p.shape[-1] == 2:
+        p = np.concatenate([p, np.zeros(p.shape[:-1] + (1,))], axis=-1)
+    if p.shape[-1] != 3:
+        raise ValueError(f"points must have a last axis of 2 or 3, got shape {p.shape}")
+    return p
+
+
+@dataclass(frozen=True)
+class UniformCurrent(CurrentField):
+    """The same current everywhere and always: (u, v, w) in m/s."""
+
+    u: float = 0.0
+    v: float = 0.0
+    w: float = 0.0
+    steady = True
+
+    def velocity(self, points, t=0.0):
+        p = _as_points(points)
+        out = np.empty(p.shape)
+        out[...] = (self.u, self.v, self.w)
+        return out
+
+    def casadi_velocity(self, x, y, z, t, t_window=None):
+        import casadi as ca
+
+        zero = 0 * x
+        return ca.vertcat(zero + self.u, zero + self.v, zero + self.w)
+
+    def describe(self):
+        return {"kind": "uniform", "u": self.u, "v": self.v, "w": self.w}
+
+
+@dataclass(frozen=True)
+class ShearCurrent(CurrentField):
+    """Zermelo's linear shear flow: ``u = a * y``, ``v = w = 0`` (a in 1/s)."""
+
+    a: float = 5e-4
+    steady = True
+
+    def velocity(self, points, t=0.0):
+        p = _as_points(points)
+        out = np.zeros(p.shape)
+        out[..., 0] = self.a * p[..., 1]
+        return out
+
+    def casadi_velocity(self, x, y, z, t, t_window=None):
+        import casadi as ca
+
+        zero = 0 * x
+        return ca.vertcat(self.a * y, zero, zero)
+
+    def describe(self):
+        return {"kind": "shear", "a": self.a}
+
+
+@dataclass(frozen=True)
+class SumField(CurrentField):
+    """The sum of several fields."""
+
+    fields: tuple = ()
+
+    @property
+    def steady(self):  # type: ignore[override]
+        return all(f.steady for f in self.fields)
+
+    def velocity(self, points, t=0.0):
+        p = _as_points(points)
+        out = np.zeros(p.shape)
+        for f in self.fields:
+            out = out + f.velocity(p, t)
+        return out
+
+    def casadi_velocity(self, x, y, z, t, t_window=None):
+        total = 0
+        for f in self.fields:
+            total = total + f.casadi_velocity(x, y, z, t, t_window)
+        return total
+
+    def describe(self):
+        return {"kind": "sum", "fields": [f.describe() for f in self.fields]}
+
+
+# --------------------------------------------------------------------------- Lamb-Oseen
+
+
+def lamb_oseen_velocity(x, y, cx, cy, strength, radius, gamma=0.0):
+    """Velocity of Lamb-Oseen vortices (the paper's eq. 6), summed over vortices.
+
+    ``x, y`` (m) are point coordinates of shape (P,); the vortex parameters
+    ``cx, cy`` (centre, m), ``strength`` G (circulation, m^2/s, positive
+    counter-clockwise) and ``radius`` l (core radius, m) have shape (n,)
+    (shared by all points) or (n, P) (per point). With r the distance to the
+    centre, the azimuthal speed is ``G / (2 pi r) (1 - exp(-r^2 / l^2))``;
+    ``w = gamma * G / (2 pi l) * exp(-r^2 / (2 l^2))`` is the paper's Gaussian
+    vertical profile with covariance l^2 I (its ``lambda_w = l I`` is not
+    dimensionally consistent; this keeps w in m/s and the Gaussian width l).
+    Returns u, v, w, each (P,). Loops over the few vortices, vectorised over
+    the many points (faster than reducing a short last axis).
+    """
+    u = np.zeros(np.shape(x))
+    v = np.zeros(np.shape(x))
+    w = np.zeros(np.shape(x))
+    n = np.shape(strength)[0]
+    two_pi = 2.0 * math.pi
+    for i in range(n):
+        dx = x - cx[i]
+        dy = y - cy[i]
+        r2 = dx * dx + dy * dy
+        q = r2 / (radius[i] * radius[i])
+        # (1 - exp(-r^2/l^2)) / r^2, zero (not 0/0) at the centre where u = v = 0
+        k = (strength[i] / two_pi) * (-np.expm1(-q)) / np.maximum(r2, 1e-300)
+        u -= k * dy
+        v += k * dx
+        if gamma:
+            w += (gamma / two_pi) * strength[i] / radius[i] * np.exp(-0.5 * q)
+    return u, v, w
+
+
+def _lamb_casadi(x, y, cx, cy, strength, radius, gamma):
+    import casadi as ca
+
+    u = 0
+    v = 0
+    w = 0
+    for i in range(len(cx)):
+        dx = x - cx[i]
+        dy = y - cy[i]
+        l2 = radius[i] ** 2
+        r2 = dx * dx + dy * dy + 1e-6
+        k = strength[i] / (2.0 * math.pi) * (1.0 - ca.exp(-r2 / l2)) / r2
+        u = u - k * dy
+        v = v + k * dx
+        if gamma:
+            w = w + gamma * strength[i] / (2.0 * math.pi * radius[i]) * ca.exp(-0.5 * r2 / l2)
+    zero = 0 * x
+    return ca.vertcat(u + zero, v + zero, w + zero)
+
+
+def _interp_rows(table: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """Linear interpolation of the rows of ``table`` (R, K) at fractional
+    column positions ``pos`` (P,), clamped: returns (R, P). Grouped by the
+    few distinct columns (much faster than gathering per point)."""
+    R, K = table.shape
+    if K == 1:
+        return np.repeat(table, pos.size, axis=1)
+    s = np.clip(pos, 0.0, K - 1.0)
+    i = np.minimum(np.floor(s).astype(int), K - 2)
+    f = s - i
+    out = np.empty((R, pos.size))
+    slope = np.diff(table, axis=1)
+    for k in np.unique(i):
+        m = np.nonzero(i == k)[0]
+        out[:, m] = table[:, k, None] + slope[:, k, None] * f[m]
+    return out
+
+
+@dataclass(frozen=True)
+class LambVortexField(CurrentField):
+    """Lamb-Oseen vortices (eq. 6), layered in depth, evolving in time (eq. 7).
+
+    Parameters
+    ----------
+    centres : (n, 2) array, m — vortex centres (x, y) at t = 0 in the top layer.
+    strengths : (n,) array, m^2/s — circulations G (positive: counter-clockwise).
+    radii : (n,) array, m — core radii l.
+    gamma : float — scale of the vertical component w (0: horizontal flow).
+    depth_range : (z0, z1), m — the layers span this depth band.
+    n_layers : int — number of 2-D layers; velocities blend linearly between them.
+    depth_variation : float — how much the circulation pattern changes from one
+        layer to the next: per layer the centres move by N(0, (dv * l)^2) per
+        axis, radius and strength change by a factor 1 + N(0, (dv / 2)^2).
+        0 gives the same 2-D field at every depth.
+    evolve : bool — whether the field changes in time.
+    update_rate : float, 1/h — the paper's current update rate U_R: the field
+        takes a new random-walk step (eq. 7) every ``3600 / update_rate`` s and
+        blends linearly between consecutive steps.
+    centre_step_m, radius_step_m : float, m — standard deviations of the eq. 7
+        random-walk steps of the centres (per axis) and the radii.
+    strength_step : float — standard deviation of a strength step as a fraction
+        of the vortex's initial |G|.
+    seed : int — seeds the layer structure and the time evolution.
+
+    With ``gamma = 0``, ``evolve = False`` and ``depth_variation = 0`` this is
+    the same 2-D field at every depth and time (``steady`` is then True).
+    """
+
+    centres: np.ndarray
+    strengths: np.ndarray
+    radii: np.ndarray
+    gamma: float = 0.0
+    depth_range: tuple = (0.0, 100.0)
+    n_layers: int = 5
+    depth_variation: float = 0.0
+    evolve: bool = False
+    update_rate: float = 3.0
+    centre_step_m: float = 100.0
+    radius_step_m: float = 20.0
+    strength_step: float = 0.05
+    seed: int = 0
+    _snapshots: list = field(default_factory=list, repr=False, compare=False)
+    _snapshots_table: list = field(default_factory=list, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "centres", np.atleast_2d(np.asarray(self.centres, float)).reshape(-1, 2))
+        object.__setattr__(self, "strengths", np.asarray(self.strengths, float).reshape(-1))
+        object.__setattr__(self, "radii", np.asarray(self.radii, float).reshape(-1))
+        n = len(self.centres)
+        if len(self.strengths) != n or len(self.radii) != n:
+            raise ValueError("centres, strengths and radii must describe the same number of vortices")
+        if np.any(self.radii <= 0):
+            raise ValueError("vortex radii must be positive")
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def steady(self):  # type: ignore[override]
+        return not self.evolve
+
+    @property
+    def layered(self) -> bool:
+        return self.depth_variation > 0 and self.n_layers > 1
+
+    @property
+    def update_period_s(self) -> float:
+        """Seconds between two random-walk steps of the field."""
+        return 3600.0 / self.update_rate if self.update_rate > 0 else math.inf
+
+    @cached_property
+    def layer_depths(self) -> np.ndarray:
+        if not self.layered:
+            return np.array([float(self.depth_range[0])])
+        return np.linspace(self.depth_range[0], self.depth_range[1], self.n_layers)
+
+    @cached_property
+    def _layer_offsets(self):
+        """Per-layer (centre offset (L, n, 2), radius factor (L, n), strength factor (L, n))."""
+        n = len(self.radii)
+        L = len(self.layer_depths)
+        rng = np.random.default_rng(np.random.SeedSequence([self.seed, 1]))
+        dc = np.zeros((L, n, 2))
+        fr = np.ones((L, n))
+        fs = np.ones((L, n))
+        dv = self.depth_variation
+        for j in range(1, L):
+            dc[j] = dc[j - 1] + rng.normal(0.0, dv, (n, 2)) * self.radii[:, None]
+            fr[j] = fr[j - 1] * np.clip(1.0 + rng.normal(0.0, dv / 2, n), 0.5, 1.5)
+            fs[j] = fs[j - 1] * np.clip(1.0 + rng.normal(0.0, dv / 2, n), 0.5, 1.5)
+        return dc, fr, fs
+
+    def _snapshot(self, k: int):
+        """Base (top-layer) parameters after k random-walk steps: (centres, strengths, radii)."""
+        snaps = self._snapshots
+        if not snaps:
+            rng = np.random.default_rng(np.random.SeedSequence([self.seed, 2]))
+            snaps.append((rng, (self.centres, self.strengths, self.radii)))
+        while len(snaps) <= k:
+            rng, (c, s, r) = snaps[-1]
+            n = len(r)
+            c = c + rng.normal(0.0, self.centre_step_m, (n, 2))
+            r = np.maximum(r + rng.normal(0.0, self.radius_step_m, n), 0.25 * self.radii)
+            s = s + rng.normal(0.0, self.strength_step, n) * np.abs(self.strengths)
+            snaps.append((rng, (c, s, r)))
+        return snaps[k][1]
+
+    def _time_table(self, kmax: int) -> np.ndarray:
+        """(4, n, kmax + 1) rows cx, cy, strength, radius of the random-walk steps 0..kmax."""
+        tab = self._snapshots_table
+        if tab and tab[0].shape[2] > kmax:
+            return tab[0]
+        snaps = [self._snapshot(k) for k in range(max(kmax + 1, 2 * (tab[0].shape[2] if tab else 1)))]
+        T = np.stack([np.stack([c[:, 0], c[:, 1], g, r]) for c, g, r in snaps], axis=-1)
+        tab[:] = [T]
+        return T
+
+    @cached_property
+    def _layer_table(self) -> np.ndarray:
+        """(4, n, L) rows: centre offsets dx, dy (m), radius and strength factors."""
+        dc, fr, fs = self._layer_offsets
+        return np.stack([dc[..., 0], dc[..., 1], fr, fs]).transpose(0, 2, 1)
+
+    def parameters(self, t, z) -> np.ndarray:
+        """Vortex parameters where and when they apply, interpolated linearly
+        in time between the random-walk steps and in depth between layers.
+
+        t, z : arrays (P,) of times (s) and depths (m).
+        Returns a (4, n, P) array: rows cx, cy (m), strength (m^2/s), radius (m).
+        """
+        t = np.asarray(t, float)
+        z = np.asarray(z, float)
+        P = max(t.size, z.size)
+        n = len(self.radii)
+        if self.evolve:
+            s = np.maximum(t, 0.0) / self.update_period_s
+            kmax = int(np.floor(s.max())) + 1 if s.size else 1
+            T = self._time_table(kmax)
+            prm = _interp_rows(T.reshape(4 * n, -1), s).reshape(4, n, P)
+        else:
+            base = np.stack([self.centres[:, 0], self.centres[:, 1], self.strengths, self.radii])
+            prm = np.repeat(base[:, :, None], P, axis=2)
+        if self.layered:
+            zd = self.layer_depths
+            Lt = self._layer_table
+            off = _interp_rows(Lt.reshape(4 * n, -1), (z - zd[0]) / (zd[1] - zd[0])).reshape(4, n, P)
+            prm[0] += off[0]
+            prm[1] += off[1]
+            prm[3] *= off[2]
+            prm[2] *= off[3]
+        return prm
+
+    # ------------------------------------------------------------------ evaluation
+    def velocity(self, points, t=0.0):
+        p = _as_points(points)
+        shape = p.shape[:-1]
+        x = p[..., 0].reshape(-1)
+        y = p[..., 1].reshape(-1)
+        if self.steady and not self.layered:
+            c = self.centres
+            u, v, w = lamb_oseen_velocity(x, y, c[:, 0], c[:, 1], self.strengths, self.radii, self.gamma)
+        else:
+            tt = np.broadcast_to(np.asarray(t, float), shape).reshape(-1)
+            cx, cy, g, r = self.parameters(tt, p[..., 2].reshape(-1))
+            u, v, w = lamb_oseen_velocity(x, y, cx, cy, g, r, self.gamma)
+        return np.stack([u, v, w], axis=-1).reshape(shape + (3,))
+
+    def casadi_velocity(self, x, y, z, t, t_window=None):
+        """Symbolic field with the same parameter interpolation as
+        :meth:`velocity` (hat functions in time and depth); only the
+        random-walk steps inside ``t_window`` (s; default: the first update
+        period) are included."""
+        import casadi as ca
+
+        def hat(s, centre):
+            return ca.fmax(0, 1 - ca.fabs(s - centre))
+
+        n = len(self.radii)
+        if self.evolve:
+            t0, t1 = t_window if t_window is not None else (0.0, self.update_period_s)
+            k_lo = int(math.floor(max(t0, 0.0) / self.update_period_s))
+            k_hi = int(math.floor(max(t1, 0.0) / self.update_period_s)) + 1
+            s = ca.fmin(ca.fmax(ca.fmax(t, 0) / self.update_period_s, k_lo), k_hi)
+            cx = [0] * n
+            cy = [0] * n
+            g = [0] * n
+            r = [0] * n
+            for k in range(k_lo, k_hi + 1):
+                Ck, Gk, Rk = self._snapshot(k)
+                wk = hat(s, k)
+                for i in range(n):
+                    cx[i] += wk * Ck[i, 0]
+                    cy[i] += wk * Ck[i, 1]
+                    g[i] += wk * Gk[i]
+                    r[i] += wk * Rk[i]
+        else:
+            cx = list(self.centres[:, 0])
+            cy = list(self.centres[:, 1])
+            g = list(self.strengths)
+            r = list(self.radii)
+        if self.layered:
+            zd = self.layer_depths
+            sz = ca.fmin(ca.fmax((z - zd[0]) / (zd[1] - zd[0]), 0), len(zd) - 1)
+            dc, fr, fs = self._layer_offsets
+            for i in range(n):
+                ox = oy = ofr = ofs = 0
+                for j in range(len(zd)):
+                    wj = hat(sz, j)
+                    ox += wj * dc[j, i, 0]
+                    oy += wj * dc[j, i, 1]
+                    ofr += wj * fr[j, i]
+                    ofs += wj * fs[j, i]
+                cx[i] = cx[i] + ox
+                cy[i] = cy[i] + oy
+                r[i] = r[i] * ofr
+                g[i] = g[i] * ofs
+        return _lamb_casadi(x, y, cx, cy, g, r, self.gamma)
+
+    def describe(self):
+        return {
+            "kind": "lamb",
+            "vortices": [
+                {"x": float(c[0]), "y": float(c[1]), "strength": float(g), "radius": float(r)}
+                for c, g, r in zip(self.centres, self.strengths, self.radii)
+            ],
+            "gamma": self.gamma,
+            "depth_variation": self.depth_variation,
+            "evolve": self.evolve,
+            "update_rate": self.update_rate,
+            "seed": self.seed,
+        }
+
+    # ------------------------------------------------------------------ random draws
+    @classmethod
+    def random(
+        cls,
+        rng: np.random.Generator,
+        x_range,
+        y_range,
+        n_vortices=(3, 6),
+        radius_range=(200.0, 800.0),
+        max_speed=1.5,
+        **kwargs,
+    ) -> "LambVortexField":
+        """Draw 3 to 6 vortices uniformly over the box; each vortex's peak speed is
+        drawn in [0.3, 1] x ``max_speed`` (m/s) and the whole field is scaled
+        down so that its largest horizontal speed on the box stays below
+        ``max_speed`` (keep it clearly below the vehicle's speed)."""
+        lo, hi = n_vortices if np.ndim(n_vortices) else (n_vortices, n_vortices)
+        n = int(rng.integers(lo, hi + 1))
+        centres = np.column_stack([rng.uniform(*x_range, n), rng.uniform(*y_range, n)])
+        radii = rng.uniform(*radius_range, n)
+        peaks = rng.uniform(0.3, 1.0, n) * max_speed
+        signs = rng.choice([-1.0, 1.0], n)
+        strengths = signs * peaks * 2 * math.pi * radii / LAMB_PEAK_FACTOR
+        field_ = cls(centres, strengths, radii, **kwargs)
+        top = field_.max_speed(x_range, y_range, n=80)
+        if top > max_speed:
+            field_ = cls(centres, strengths * (max_speed / top), radii, **kwargs)
+        return field_
+
+
+# --------------------------------------------------------------------------- gridded
+
+
+@dataclass(frozen=True)
+class GriddedCurrent(CurrentField):
+    """Currents on a regular (time, depth, y, x) grid, multilinear interpolation.
+
+    ``t`` (s since mission start), ``z`` (m, positive down), ``y``, ``x`` (m,
+    local frame) are increasing 1-D coordinate arrays (length 1 allowed: the
+    field is then constant along that axis); ``u``, ``v`` and optionally ``w``
+    are (nt, nz, ny, nx) arrays in m/s. NaN marks unknown water or land.
+    Outside the grid the nearest edge value holds.
+    """
+
+    t: np.ndarray
+    z: np.ndarray
+    y: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    w: np.ndarray | None = None
+    source: str = ""
+
+    def __post_init__(self):
+        for name in ("t", "z", "y", "x"):
+            a = np.atleast_1d(np.asarray(getattr(self, name), float))
+            if a.ndim != 1 or (a.size > 1 and np.any(np.diff(a) <= 0)):
+                raise ValueError(f"gridded current: coordinate {name} must be 1-D and increasing")
+            object.__setattr__(self, name, a)
+        shape = (self.t.size, self.z.size, self.y.size, self.x.size)
+        for name in ("u", "v", "w"):
+            a = getattr(self, name)
+            if a is None:
+                a = np.zeros(shape)
+            a = np.asarray(a, float)
+            if a.shape != shape:
+                raise ValueError(f"gridded current: {name} has shape {a.shape}, expected {shape}")
+            object.__setattr__(self, name, a)
+
+    @property
+    def steady(self):  # type: ignore[override]
+        return self.t.size == 1
+
+    @cached_property
+    def _stack(self) -> np.ndarray:
+        return np.stack([self.u, self.v, self.w], axis=-1)  # (nt, nz, ny, nx, 3)
+
+    @staticmethod
+    def _locate(grid, q):
+        """Lower index and fraction of q in grid (clamped), for linear interpolation."""
+        if grid.size == 1:
+            return np.zeros(q.shape, int), np.zeros(q.shape)
+        q = np.clip(q, grid[0], grid[-1])
+        i = np.clip(np.searchsorted(grid, q, side="right") - 1, 0, grid.size - 2)
+        f = (q - grid[i]) / (grid[i + 1] - grid[i])
+        return i, f
+
+    def velocity(self, points, t=0.0):
+        p = _as_points(points)
+        shape = p.shape[:-1]
+        flat = p.reshape(-1, 3)
+        tt = np.broadcast_to(np.asarray(t, float), shape).reshape(-1)
+        idx = [
+            self._locate(self.t, tt),
+            self._locate(self.z, flat[:, 2]),
+            self._locate(self.y, flat[:, 1]),
+            self._locate(self.x, flat[:, 0]),
+        ]
+        sizes = (self.t.size, self.z.size, self.y.size, self.x.size)
+        data = self._stack
+        out = np.zeros((flat.shape[0], 3))
+        # sum over the 2^4 corners; axes of size 1 contribute a single corner
+        corners = [[(i, 1.0 - f), (np.minimum(i + 1, n - 1), f)] if n > 1 else [(i, np.ones_like(f))]
+                   for (i, f), n in zip(idx, sizes)]
+        for it, wt in corners[0]:
+            for iz, wz in corners[1]:
+                for iy, wy in corners[2]:
+                    for ix, wx in corners[3]:
+                        wgt = wt * wz * wy * wx
+                        out += wgt[:, None] * data[it, iz, iy, ix]
+        return out.reshape(shape + (3,))
+
+    def casadi_velocity(self, x, y, z, t, t_window=None):
+        """casadi linear interpolants over the same grid (NaN replaced by 0:
+        the NLP must keep away from unknown cells through the terrain)."""
+        import casadi as ca
+
+        axes = [(self.x, x), (self.y, y), (self.z, z), (self.t, t)]
+        keep = [(g, s) for g, s in axes if g.size > 1]
+        comps = []
+        for k, arr in enumerate((self.u, self.v, self.w)):
+            data = np.nan_to_num(arr)  # (nt, nz, ny, nx)
+            # casadi wants the first grid axis fastest: order x, y, z, t
+            data_xyzt = np.transpose(data, (3, 2, 1, 0))
+            squeeze = tuple(i for i, (g, _) in enumerate(axes) if g.size == 1)
+            d = data_xyzt.squeeze(axis=squeeze) if squeeze else data_xyzt
+            if not keep:
+                comps.append(0 * x + float(d))
+                continue
+            f = ca.interpolant(f"c{k}", "linear", [g for g, _ in keep], d.ravel(order="F"))
+            comps.append(f(ca.vertcat(*[s for _, s in keep])))
+        return ca.vertcat(*comps)
+
+    def describe(self):
+        return {
+            "kind": "gridded",
+            "source": self.source,
+            "shape": [int(self.t.size), int(self.z.size), int(self.y.size), int(self.x.size)],
+        }

@@ -1,0 +1,122 @@
+"""Clamped B-spline paths (the paper's eq. 10-12) and polyline path geometry.
+
+A path is given by control points ``(..., n, 3)`` (m). The clamped uniform
+B-spline of degree ``min(3, n - 1)`` passes through the first and last control
+points, so start and goal are the first and last rows. Sampling is a matrix
+product with a cached basis, so whole populations of paths are sampled at once:
+``samples = B @ ctrl``.
+
+Geometry of any polyline (samples of a spline, a lattice path, an OMPL path):
+yaw (math angle of the horizontal track, rad), pitch (rad, positive climbing,
+i.e. depth decreasing), horizontal curvature (1/m) and the yaw rate at the
+ground speed (rad/s).
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+__all__ = [
+    "clamped_knots",
+    "basis_matrix",
+    "sample_spline",
+    "spline_derivatives",
+    "polyline_length",
+    "piece_yaw_pitch",
+    "yaw_rate",
+    "spline_curvature",
+    "straight_control_points",
+]
+
+
+def clamped_knots(n_ctrl: int, degree: int) -> np.ndarray:
+    """Uniform clamped knot vector on [0, 1] for n_ctrl control points."""
+    if n_ctrl < 2:
+        raise ValueError("a B-spline path needs at least 2 control points")
+    degree = min(degree, n_ctrl - 1)
+    inner = np.linspace(0.0, 1.0, n_ctrl - degree + 1)
+    return np.concatenate([np.zeros(degree), inner, np.ones(degree)])
+
+
+@lru_cache(maxsize=64)
+def _basis(n_ctrl: int, n_samples: int, degree: int, nu: int) -> np.ndarray:
+    k = min(degree, n_ctrl - 1)
+    knots = clamped_knots(n_ctrl, k)
+    u = np.linspace(0.0, 1.0, n_samples)
+    if nu == 0:
+        B = BSpline.design_matrix(u, knots, k).toarray()
+    else:
+        # derivative of the basis: differentiate each basis spline
+        B = np.empty((n_samples, n_ctrl))
+        eye = np.eye(n_ctrl)
+        for i in range(n_ctrl):
+            B[:, i] = BSpline(knots, eye[i], k).derivative(nu)(u) if nu <= k else 0.0
+    B.setflags(write=False)
+    return B
+
+
+def basis_matrix(n_ctrl: int, n_samples: int, degree: int = 3, derivative: int = 0) -> np.ndarray:
+    """(n_samples, n_ctrl) matrix mapping control points to samples (or their
+    ``derivative``-th derivative with respect to the parameter u in [0, 1])."""
+    return _basis(int(n_ctrl), int(n_samples), int(degree), int(derivative))
+
+
+def sample_spline(ctrl: np.ndarray, n_samples: int = 200, degree: int = 3) -> np.ndarray:
+    """Points (..., n_samples, 3) of the clamped B-spline of ``ctrl`` (..., n, 3)."""
+    ctrl = np.asarray(ctrl, float)
+    B = basis_matrix(ctrl.shape[-2], n_samples, degree)
+    return np.matmul(B, ctrl)
+
+
+def spline_derivatives(ctrl: np.ndarray, n_samples: int = 200, degree: int = 3):
+    """First and second derivatives dP/du, d2P/du2, each (..., n_samples, 3)."""
+    ctrl = np.asarray(ctrl, float)
+    n = ctrl.shape[-2]
+    d1 = np.matmul(basis_matrix(n, n_samples, degree, 1), ctrl)
+    d2 = np.matmul(basis_matrix(n, n_samples, degree, 2), ctrl)
+    return d1, d2
+
+
+def spline_curvature(ctrl: np.ndarray, n_samples: int = 200, degree: int = 3) -> np.ndarray:
+    """Signed horizontal curvature (1/m) of the spline at its samples."""
+    d1, d2 = spline_derivatives(ctrl, n_samples, degree)
+    num = d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]
+    den = np.power(np.maximum(d1[..., 0] ** 2 + d1[..., 1] ** 2, 1e-12), 1.5)
+    return num / den
+
+
+def straight_control_points(start, goal, n_ctrl: int) -> np.ndarray:
+    """n_ctrl control points evenly spaced on the segment start -> goal."""
+    s = np.linspace(0.0, 1.0, n_ctrl)[:, None]
+    return (1 - s) * np.asarray(start, float) + s * np.asarray(goal, float)
+
+
+def polyline_length(points: np.ndarray) -> np.ndarray:
+    """Length (m) of polylines (..., n, 3)."""
+    d = np.diff(points, axis=-2)
+    return np.sqrt(np.einsum("...i,...i->...", d, d)).sum(axis=-1)
+
+
+def piece_yaw_pitch(points: np.ndarray):
+    """Yaw (math angle from +x, rad) and pitch (rad, positive when depth
+    decreases) of each piece of polylines (..., n, 3): two (..., n-1) arrays."""
+    d = np.diff(points, axis=-2)
+    horiz = np.hypot(d[..., 0], d[..., 1])
+    yaw = np.arctan2(d[..., 1], d[..., 0])
+    pitch = np.arctan2(-d[..., 2], horiz)
+    return yaw, pitch
+
+
+def yaw_rate(points: np.ndarray, piece_time_s: np.ndarray) -> np.ndarray:
+    """Yaw rate (rad/s) at the interior samples of polylines (..., n, 3).
+
+    The track turns by the wrapped yaw change between consecutive pieces,
+    over the time between their midpoints (from the travel-time law, so the
+    rate is taken at the ground speed). Returns (..., n-2).
+    """
+    yaw, _ = piece_yaw_pitch(points)
+    dpsi = np.angle(np.exp(1j * np.diff(yaw, axis=-1)))
+    dt = 0.5 * (piece_time_s[..., 1:] + piece_time_s[..., :-1])
+    return dpsi / np.maximum(dt, 1e-9)

@@ -1,0 +1,213 @@
+"""The vehicle: limits, kinematics (eq. 9) and the travel-time law in a current.
+
+The travel-time law (DESIGN.md) shared by every planner, reference and the
+simulator: the vehicle keeps a constant water-referenced speed V and crabs so
+that its ground track follows the path. For a piece of length ds with unit
+tangent s in a current c::
+
+    c_par  = c . s
+    c_perp = |c - c_par s|
+    g      = c_par + sqrt(V^2 - c_perp^2)        (ground speed along the path)
+
+feasible only where ``c_perp < V`` and ``g > 0``; time = sum ds / g. An
+infeasible piece is reported as a violation and timed at a crawl
+(``ds / (MIN_GROUND_SPEED_FRACTION * V)``), never as a negative or NaN time.
+In a time-varying field the current is taken at the time the vehicle reaches
+the piece.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "VehicleLimits",
+    "TravelTime",
+    "ground_speed",
+    "travel_time",
+    "straight_uniform_time",
+    "body_velocity",
+    "MIN_GROUND_SPEED_FRACTION",
+]
+
+#: An infeasible piece is timed as if crossed at this fraction of V.
+MIN_GROUND_SPEED_FRACTION = 0.05
+
+
+@dataclass(frozen=True)
+class VehicleLimits:
+    """What the vehicle can do.
+
+    speed : water-referenced cruise speed V, m/s (the paper: 2.5).
+    max_yaw_rate : rad/s (10 deg/s).
+    max_pitch : rad (20 deg), climb or dive angle of the track.
+    depth_range : (min, max) operating depth band, m (positive down).
+    """
+
+    speed: float = 2.5
+    max_yaw_rate: float = math.radians(10.0)
+    max_pitch: float = math.radians(20.0)
+    depth_range: tuple = (0.0, 100.0)
+
+    def __post_init__(self):
+        if not (self.speed > 0 and math.isfinite(self.speed)):
+            raise ValueError("vehicle speed must be a positive number (m/s)")
+        if not self.max_yaw_rate > 0 or not self.max_pitch > 0:
+            raise ValueError("vehicle yaw-rate and pitch limits must be positive")
+        if self.depth_range[0] > self.depth_range[1]:
+            raise ValueError("vehicle depth band must have min <= max")
+
+    def describe(self) -> dict:
+        return {
+            "speed": self.speed,
+            "max_yaw_rate_deg_s": math.degrees(self.max_yaw_rate),
+            "max_pitch_deg": math.degrees(self.max_pitch),
+            "depth_range": list(self.depth_range),
+        }
+
+
+def ground_speed(tangent: np.ndarray, current: np.ndarray, speed: float):
+    """Ground speed along unit tangents in a current, and where it is feasible.
+
+    tangent, current : (..., 3) arrays (unit, and m/s). speed : V in m/s.
+    Returns ``(g, feasible, excess)``: g (m/s, the formula's value, may be
+    <= 0 where infeasible), a bool mask, and a non-negative dimensionless
+    infeasibility measure (``max(0, c_perp - V) / V + max(0, g_min - g) / V``,
+    NaN current counts as 1).
+    """
+    c_par = np.einsum("...i,...i->...", current, tangent)
+    perp = current - c_par[..., None] * tangent
+    c_perp2 = np.einsum("...i,...i->...", perp, perp)
+    V2 = speed * speed
+    g = c_par + np.sqrt(np.maximum(V2 - c_perp2, 0.0))
+    g_min = MIN_GROUND_SPEED_FRACTION * speed
+    unknown = ~np.isfinite(g)
+    feasible = (c_perp2 < V2) & (g > g_min) & ~unknown
+    excess = (
+        np.maximum(np.sqrt(np.maximum(c_perp2, 0.0)) - speed, 0.0) / speed
+        + np.maximum(g_min - g, 0.0) / speed
+    )
+    excess = np.where(unknown, 1.0, np.nan_to_num(excess))
+    g = np.where(unknown, 0.0, g)
+    return g, feasible, excess
+
+
+@dataclass
+class TravelTime:
+    """The travel-time law applied to polylines.
+
+    Arrays have the batch shape B of the input (one entry per path) plus, for
+    per-piece values, one axis of n - 1 pieces and for per-sample values one
+    axis of n samples.
+
+    time_s : (B) total travel time, s.
+    arrival_s : (B, n) time at each sample, s (absolute: includes t0).
+    piece_time_s : (B, n-1) s.
+    ground_speed : (B, n-1) m/s (clipped to the crawl speed where infeasible).
+    piece_length_m : (B, n-1) m.
+    infeasible_m : (B) metres of path where the current cannot be beaten,
+        weighted by how badly (the excess of :func:`ground_speed`).
+    feasible : (B) bool, no infeasible piece.
+    """
+
+    time_s: np.ndarray
+    arrival_s: np.ndarray
+    piece_time_s: np.ndarray
+    ground_speed: np.ndarray
+    piece_length_m: np.ndarray
+    infeasible_m: np.ndarray
+    feasible: np.ndarray
+
+
+def travel_time(
+    points: np.ndarray,
+    field,
+    speed: float,
+    t0=0.0,
+    max_passes: int = 6,
+    tol_s: float = 1e-2,
+) -> TravelTime:
+    """Travel time along polylines ``points`` (..., n, 3) m in a current field.
+
+    The current of each piece is taken at its midpoint, at the time the
+    vehicle is there. In a steady field that is one vectorised pass; in a
+    time-varying field the arrival times are found by fixed-point passes
+    (each fully vectorised over all paths and pieces) until they move by less
+    than ``tol_s``, starting from the still-water times.
+    ``t0`` (s) is the time at the first sample (scalar or per path).
+    """
+    p = np.asarray(points, dtype=float)
+    if p.ndim < 2 or p.shape[-1] != 3 or p.shape[-2] < 2:
+        raise ValueError(f"points must be (..., n>=2, 3), got {p.shape}")
+    d = np.diff(p, axis=-2)
+    ds = np.sqrt(np.einsum("...i,...i->...", d, d))
+    safe = np.where(ds > 0, ds, 1.0)
+    tangent = d / safe[..., None]
+    mid = 0.5 * (p[..., 1:, :] + p[..., :-1, :])
+    t0 = np.asarray(t0, dtype=float)
+    t0b = np.broadcast_to(t0, p.shape[:-2])
+
+    g_floor = MIN_GROUND_SPEED_FRACTION * speed
+
+    def pieces(t_mid):
+        c = field.velocity(mid, t_mid)
+        g, ok, excess = ground_speed(tangent, c, speed)
+        ok = ok | (ds == 0)
+        g_eff = np.where(ok, np.maximum(g, g_floor), g_floor)
+        return ds / g_eff, g_eff, ok, excess
+
+    # first guess: still water
+    dt = ds / speed
+    passes = 1 if field.steady else max_passes
+    for _ in range(passes):
+        start = t0b[..., None] + np.concatenate(
+            [np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)[..., :-1]], axis=-1
+        )
+        new_dt, g_eff, ok, excess = pieces(start + 0.5 * dt)
+        moved = np.max(np.abs(new_dt - dt)) if new_dt.size else 0.0
+        dt = new_dt
+        if field.steady or moved < tol_s:
+            break
+    arrival = t0b[..., None] + np.concatenate(
+        [np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)], axis=-1
+    )
+    infeasible_m = np.where(ok, 0.0, ds * np.maximum(excess, 1e-3)).sum(axis=-1)
+    return TravelTime(
+        time_s=arrival[..., -1] - t0b,
+        arrival_s=arrival,
+        piece_time_s=dt,
+        ground_speed=g_eff,
+        piece_length_m=ds,
+        infeasible_m=infeasible_m,
+        feasible=ok.all(axis=-1),
+    )
+
+
+def straight_uniform_time(displacement, current, speed: float) -> float:
+    """Closed-form time (s) of a straight leg in a uniform current.
+
+    ``t = (-d.w + sqrt((d.w)^2 + lam |d|^2)) / lam`` with ``lam = V^2 - |w|^2``
+    (requires |w| < V); inf when the leg cannot be flown.
+    """
+    d = np.asarray(displacement, float)
+    w = np.asarray(current, float)
+    lam = speed * speed - float(w @ w)
+    dw = float(d @ w)
+    dd = float(d @ d)
+    if lam <= 0:
+        return math.inf
+    return (-dw + math.sqrt(dw * dw + lam * dd)) / lam
+
+
+def body_velocity(yaw, pitch, surge, sway=0.0, heave=0.0):
+    """Kinematics of the paper's eq. 9: earth-frame velocity (X', Y', Z') of
+    body velocities (surge u, sway v, heave w in m/s) at yaw psi and pitch
+    theta (rad), with zero roll. Vectorised; returns (..., 3)."""
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    xd = cy * cp * surge - sy * sway + cy * sp * heave
+    yd = sy * cp * surge + cy * sway + sy * sp * heave
+    zd = -sp * surge + cp * heave
+    return np.stack(np.broadcast_arrays(xd, yd, zd), axis=-1)

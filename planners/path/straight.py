@@ -1,0 +1,29 @@
+"""The baseline: fly the straight segment from start to goal."""
+from __future__ import annotations
+
+from models.spline import straight_control_points
+from planners.base import PathPlannerBase
+from planners.path.evaluation import path_result
+
+__all__ = ["StraightPlanner"]
+
+
+class StraightPlanner(PathPlannerBase):
+    """The straight line start -> goal, judged by the shared travel-time law.
+
+    Parameters
+    ----------
+    n_samples : int or None
+        Samples along the line (default: the problem's ``n_samples``).
+    """
+
+    name = "straight"
+    summary = "straight segment start -> goal (baseline)"
+
+    def __init__(self, n_samples: int | None = None):
+        self.n_samples = n_samples
+
+    def _plan(self, problem, deadline, rng, seed, warm_start):
+        m = self.n_samples or problem.n_samples
+        samples = straight_control_points(problem.start, problem.goal, m)
+        return path_result(problem, samples, control_points=samples[[0, -1]], evaluations=1)

@@ -1,0 +1,259 @@
+"""The planner registry: register, make and list planners by name.
+
+A *spec* names a planner and its parameters: ``NAME[:key=value,...]``, e.g.
+``aco:ants=40,iterations=200``. A *chain* ``A>B`` runs A, then B warm-started
+from A's result (``firefly>casadi`` is the refinement chain); the time budget
+is shared between the stages.
+
+Built-in planners are registered by import path, so that ``make`` imports only
+the module it needs (OMPL, casadi and cvxpy are heavy). Third-party planners
+join through the ``synchron.planners`` entry-point group: each entry point
+names a Planner subclass (with ``name`` and ``kind`` class attributes).
+"""
+from __future__ import annotations
+
+import importlib
+import math
+from dataclasses import dataclass
+from importlib.metadata import entry_points
+
+from planners.base import Deadline, PathResult, Planner, RouteResult, Status
+
+__all__ = ["register", "make", "available", "describe", "Chain", "SpecError", "parse_spec"]
+
+KINDS = ("route", "path")
+
+# name -> (kind, "module:Class")
+_BUILTIN = {
+    ("route", "aco"): "planners.route.aco:ACOPlanner",
+    ("route", "milp"): "planners.route.milp:MILPPlanner",
+    ("route", "greedy"): "planners.route.greedy:GreedyPlanner",
+    ("path", "straight"): "planners.path.straight:StraightPlanner",
+    ("path", "firefly"): "planners.path.firefly:FireflyPlanner",
+    ("path", "casadi"): "planners.path.casadi_nlp:CasadiPlanner",
+    ("path", "ompl"): "planners.path.ompl_sampling:OMPLPlanner",
+    ("path", "reference"): "planners.path.reference:ReferencePlanner",
+}
+
+_REGISTRY: dict[tuple[str, str], object] = {}
+_ENTRY_POINTS_LOADED = False
+
+
+class SpecError(ValueError):
+    """A spec that names an unknown planner or parameter, or a bad value."""
+
+
+def register(cls=None, *, name: str | None = None, kind: str | None = None):
+    """Register a Planner subclass (usable as a class decorator)."""
+
+    def _do(c):
+        k = kind or getattr(c, "kind", "")
+        nm = name or getattr(c, "name", "")
+        if k not in KINDS or not nm:
+            raise ValueError(f"planner {c!r} needs a kind in {KINDS} and a name")
+        _REGISTRY[(k, nm)] = c
+        return c
+
+    return _do(cls) if cls is not None else _do
+
+
+def _load_entry_points():
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    for ep in entry_points(group="synchron.planners"):
+        try:
+            register(ep.load())
+        except Exception as exc:  # a broken plug-in must not break the tool
+            _REGISTRY[("broken", ep.name)] = f"{type(exc).__name__}: {exc}"
+
+
+def _resolve(kind: str, name: str):
+    _load_entry_points()
+    key = (kind, name)
+    if key in _REGISTRY:
+        return _REGISTRY[key]
+    if key in _BUILTIN:
+        mod, cls = _BUILTIN[key].split(":")
+        c = getattr(importlib.import_module(mod), cls)
+        _REGISTRY[key] = c
+        return c
+    raise SpecError(f"unknown {kind} planner '{name}'; known: {', '.join(available(kind))}")
+
+
+def available(kind: str) -> list[str]:
+    """Names of the planners of a kind."""
+    _load_entry_points()
+    names = {n for (k, n) in _BUILTIN if k == kind} | {n for (k, n) in _REGISTRY if k == kind}
+    return sorted(names)
+
+
+def _parse_value(text: str, default):
+    t = text.strip()
+    if isinstance(default, bool):
+        if t.lower() in ("1", "true", "yes", "on"):
+            return True
+        if t.lower() in ("0", "false", "no", "off"):
+            return False
+        raise ValueError("expected true or false")
+    if isinstance(default, int):
+        return int(t)
+    if isinstance(default, float):
+        return float(t)
+    if isinstance(default, str):
+        return t
+    for conv in (int, float):
+        try:
+            return conv(t)
+        except ValueError:
+            pass
+    if t.lower() in ("true", "false"):
+        return t.lower() == "true"
+    if t.lower() == "none":
+        return None
+    return t
+
+
+def parse_spec(spec: str) -> list[tuple[str, dict[str, str]]]:
+    """``"a:k=v,k2=v2>b"`` -> ``[("a", {"k": "v", "k2": "v2"}), ("b", {})]``."""
+    stages = []
+    for part in spec.split(">"):
+        part = part.strip()
+        if not part:
+            raise SpecError(f"empty stage in planner spec '{spec}'")
+        name, _, rest = part.partition(":")
+        params = {}
+        if rest.strip():
+            for kv in rest.split(","):
+                k, eq, v = kv.partition("=")
+                if not eq or not k.strip():
+                    raise SpecError(f"planner spec '{part}': parameters are key=value, got '{kv}'")
+                params[k.strip()] = v
+        stages.append((name.strip(), params))
+    return stages
+
+
+def make(kind: str, spec: str):
+    """Build a planner (or a chain) from a spec string."""
+    if kind not in KINDS:
+        raise SpecError(f"unknown planner kind '{kind}'; known: {', '.join(KINDS)}")
+    built = []
+    for name, params in parse_spec(spec):
+        cls = _resolve(kind, name)
+        defaults = cls.param_defaults()
+        kwargs = {}
+        for k, v in params.items():
+            if k not in defaults:
+                known = ", ".join(f"{p}={d!r}" for p, d in defaults.items()) or "none"
+                raise SpecError(f"{kind} planner '{name}' has no parameter '{k}'; known: {known}")
+            try:
+                kwargs[k] = _parse_value(v, defaults[k])
+            except ValueError as exc:
+                raise SpecError(f"{kind} planner '{name}': bad value '{v}' for {k} ({exc})") from None
+        try:
+            built.append(cls(**kwargs))
+        except (TypeError, ValueError) as exc:
+            raise SpecError(f"{kind} planner '{name}': {exc}") from None
+    return built[0] if len(built) == 1 else Chain(built)
+
+
+def describe(kind: str | None = None) -> list[dict]:
+    """Every registered planner with its kind, parameters and defaults."""
+    rows = []
+    for k in (kind,) if kind else KINDS:
+        for n in available(k):
+            try:
+                cls = _resolve(k, n)
+                rows.append({"kind": k, "name": n, "summary": cls.summary, "notes": cls.notes,
+                             "params": cls.param_defaults()})
+            except Exception as exc:  # missing optional dependency etc.
+                rows.append({"kind": k, "name": n, "summary": "unavailable", "notes": str(exc), "params": {}})
+    return rows
+
+
+@dataclass
+class _Stage:
+    planner: Planner
+    share: float
+
+
+class Chain:
+    """Planners in sequence, each warm-started from the previous result.
+
+    The time budget is split by the stages' ``budget_share`` class attribute
+    (default 1); time a stage leaves unused passes on. The chain returns the
+    best result of its stages (valid before invalid, then lowest cost for
+    paths / highest score for routes); ``info["stages"]`` lists each stage.
+    """
+
+    def __init__(self, planners):
+        self.planners = list(planners)
+        kinds = {p.kind for p in self.planners}
+        if len(kinds) != 1:
+            raise SpecError("a chain mixes route and path planners")
+        self.kind = kinds.pop()
+        self.name = ">".join(p.name for p in self.planners)
+
+    @property
+    def spec(self) -> str:
+        return ">".join(p.spec for p in self.planners)
+
+    def get_params(self):
+        return {"stages": [p.spec for p in self.planners]}
+
+    def __repr__(self):
+        return f"Chain({self.planners!r})"
+
+    @staticmethod
+    def _better(a, b) -> bool:
+        """Is result a better than result b?"""
+        if isinstance(a, PathResult):
+            ka = (not a.valid, a.cost if math.isfinite(a.cost) else math.inf)
+            kb = (not b.valid, b.cost if math.isfinite(b.cost) else math.inf)
+        else:
+            ka = (not a.feasible, -a.score)
+            kb = (not b.feasible, -b.score)
+        return ka < kb
+
+    def plan(self, problem, *, time_budget_s: float, seed: int = 0, warm_start=None):
+        deadline = Deadline(time_budget_s)
+        shares = [float(getattr(p, "budget_share", 1.0)) for p in self.planners]
+        best = None
+        prev = warm_start
+        stages = []
+        cpu = 0.0
+        evals = 0
+        history = []
+        for i, p in enumerate(self.planners):
+            remaining = deadline.remaining()
+            if remaining <= 0:
+                break
+            budget = remaining * shares[i] / sum(shares[i:])
+            res = p.plan(problem, time_budget_s=max(budget, 1e-3), seed=seed, warm_start=prev)
+            stages.append({"planner": res.planner, "status": str(res.status), "cpu_s": res.cpu_s,
+                           "message": res.message,
+                           **({"cost": res.cost, "valid": res.valid} if isinstance(res, PathResult)
+                              else {"score": res.score, "feasible": res.feasible})})
+            cpu += res.cpu_s
+            evals += res.evaluations
+            history.extend(res.history)
+            if res.status not in (Status.ERROR, Status.INVALID_INPUT) and (best is None or self._better(res, best)):
+                best = res
+            if res.status == Status.INVALID_INPUT:
+                best = res
+                break
+            if (isinstance(res, PathResult) and res.samples is not None) or (
+                    isinstance(res, RouteResult) and res.sequence):
+                prev = res
+        if best is None:
+            best = res if stages else (PathResult if self.kind == "path" else RouteResult)(
+                status=Status.TIMEOUT, message="no time left for any stage")
+        best.info = dict(best.info)
+        best.info["stages"] = stages
+        best.cpu_s = cpu
+        best.wall_s = deadline.elapsed()
+        best.evaluations = evals
+        best.history = history
+        best.planner = self.spec
+        return best
