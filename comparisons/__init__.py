@@ -1,0 +1,1 @@
+"""Planner comparison suites, runner, statistics, plots and result store."""

@@ -1,0 +1,86 @@
+"""Seeded benchmark cases shared by the comparison suites and the planner tests.
+
+Every generator is a pure function of its seed, so a case is rebuilt
+identically on any machine or worker.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from models.network import OperationNetwork
+from models.obstacles import Obstacles
+from models.ocean import LambVortexField, ShearCurrent, UniformCurrent
+from models.vehicle import VehicleLimits
+from planners.base import PathProblem, RouteProblem
+
+__all__ = [
+    "ZERMELO_OPTIMUM_S",
+    "zermelo_problem",
+    "uniform_problem",
+    "vortex_problem",
+    "mission_route_problem",
+]
+
+#: Zermelo's shear u = a y, V = 2.5 m/s, a = 5e-4 1/s, (0,0) -> (3000,0): minimum time, s.
+ZERMELO_OPTIMUM_S = 1182.9748
+
+LOCAL_AREA_M = 3500.0  # the paper's LOP-P area: 500 x 500 pixels of 7 m
+
+
+def zermelo_problem(a: float = 5e-4, distance_m: float = 3000.0, speed: float = 2.5) -> PathProblem:
+    """Zermelo's linear shear flow u = a*y in open water, (0, 0) -> (distance, 0)."""
+    return PathProblem(
+        start=[0.0, 0.0, 10.0], goal=[distance_m, 0.0, 10.0],
+        current=ShearCurrent(a), vehicle=VehicleLimits(speed=speed),
+        bounds=((-500.0, distance_m + 500.0), (-1500.0, 1500.0), (0.0, 100.0)),
+        name=f"zermelo-a{a:g}",
+    )
+
+
+def uniform_problem(u=0.8, v=-0.5, goal=(3000.0, 1000.0), speed: float = 2.5) -> PathProblem:
+    """A straight leg in a uniform current (the straight line is time-optimal)."""
+    g = np.array([goal[0], goal[1], 10.0])
+    return PathProblem(
+        start=[0.0, 0.0, 10.0], goal=g, current=UniformCurrent(u, v), vehicle=VehicleLimits(speed=speed),
+        bounds=((-1000.0, g[0] + 1000.0), (-1500.0, g[1] + 1500.0), (0.0, 100.0)),
+        name=f"uniform-{u:g},{v:g}",
+    )
+
+
+def vortex_problem(seed: int, max_speed: float = 2.0, n_obstacles=(2, 5), terrain=None,
+                   evolve: bool = False) -> PathProblem:
+    """A Lamb-vortex leg over the paper's 3.5 km x 3.5 km local area.
+
+    3 to 6 vortices (peak speeds up to ``max_speed`` m/s, radii 200-800 m),
+    static uncertain obstacles around the straight segment (eq. 4), start on
+    the west side and goal on the east side at 10 m depth.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 101]))
+    A = LOCAL_AREA_M
+    field = LambVortexField.random(rng, (0.0, A), (0.0, A), n_vortices=(3, 6), max_speed=max_speed,
+                                   evolve=evolve, seed=seed)
+    start = np.array([rng.uniform(200, 500), rng.uniform(500, A - 500), 10.0])
+    goal = np.array([rng.uniform(A - 500, A - 200), rng.uniform(500, A - 500), 10.0])
+    k = int(rng.integers(n_obstacles[0], n_obstacles[1] + 1))
+    obstacles = Obstacles.random_along(start, goal, k, rng, radius_range=(60.0, 150.0), sigma_fraction=0.1,
+                                       spread=0.15)
+    obstacles = Obstacles(obstacles.centres * [1, 1, 0] + [0, 0, 10.0], obstacles.radius, obstacles.sigma,
+                          obstacles.moving)
+    return PathProblem(
+        start=start, goal=goal, current=field, vehicle=VehicleLimits(), terrain=terrain,
+        obstacles=obstacles, bounds=((0.0, A), (0.0, A), (0.0, 100.0)), name=f"vortex-{seed}",
+    )
+
+
+def mission_route_problem(seed: int, n_waypoints: int = 50, n_tasks: int = 30, budget_s: float = 10800.0,
+                          speed: float = 2.5) -> RouteProblem:
+    """A paper-sized mission network (eq. 1): N waypoints in 10 km x 10 km x 100 m,
+    tasks on edges (weights 2-10, other edges weigh 1), still-water times
+    d / V, start node 1, end node N."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 202]))
+    net = OperationNetwork.random(rng, n_waypoints=n_waypoints, n_tasks=n_tasks)
+    return RouteProblem(
+        travel_time=net.straight_times(speed), time_budget_s=budget_s, start=0, end=n_waypoints - 1,
+        edge_weight=net.weights, positions=net.positions, name=f"mission-{n_waypoints}-{seed}",
+    )
+
