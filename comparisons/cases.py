@@ -52,7 +52,8 @@ def vortex_problem(seed: int, max_speed: float = 2.0, n_obstacles=(2, 5), terrai
     """A Lamb-vortex leg over the paper's 3.5 km x 3.5 km local area.
 
     3 to 6 vortices (peak speeds up to ``max_speed`` m/s, radii 200-800 m),
-    static uncertain obstacles around the straight segment (eq. 4), start on
+    static uncertain obstacles around the straight segment (eq. 4; one of
+    them on it, so the straight line always collides), start on
     the west side and goal on the east side at 10 m depth.
     """
     rng = np.random.default_rng(np.random.SeedSequence([seed, 101]))
@@ -64,8 +65,10 @@ def vortex_problem(seed: int, max_speed: float = 2.0, n_obstacles=(2, 5), terrai
     k = int(rng.integers(n_obstacles[0], n_obstacles[1] + 1))
     obstacles = Obstacles.random_along(start, goal, k, rng, radius_range=(60.0, 150.0), sigma_fraction=0.1,
                                        spread=0.15)
-    obstacles = Obstacles(obstacles.centres * [1, 1, 0] + [0, 0, 10.0], obstacles.radius, obstacles.sigma,
-                          obstacles.moving)
+    centres = obstacles.centres * [1, 1, 0] + [0, 0, 10.0]
+    if len(centres):  # one obstacle sits on the straight line: the straight path is never valid
+        centres[0] = start + rng.uniform(0.3, 0.7) * (goal - start)
+    obstacles = Obstacles(centres, obstacles.radius, obstacles.sigma, obstacles.moving)
     return PathProblem(
         start=start, goal=goal, current=field, vehicle=VehicleLimits(), terrain=terrain,
         obstacles=obstacles, bounds=((0.0, A), (0.0, A), (0.0, 100.0)), name=f"vortex-{seed}",
