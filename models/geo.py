@@ -36,6 +36,8 @@ class LocalFrame:
 
     def __post_init__(self) -> None:
         lat, lon = float(self.origin_lat), float(self.origin_lon)
+        object.__setattr__(self, "origin_lat", lat)  # plain floats (numpy scalars repr badly)
+        object.__setattr__(self, "origin_lon", lon)
         if not (math.isfinite(lat) and -90.0 < lat < 90.0):
             raise ValueError(f"origin_lat must be in (-90, 90) degrees, got {self.origin_lat!r}")
         if not (math.isfinite(lon) and -180.0 <= lon <= 360.0):
