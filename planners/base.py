@@ -50,6 +50,7 @@ __all__ = [
     "PathPlanner",
     "RoutePlannerBase",
     "PathPlannerBase",
+    "to_jsonable",
 ]
 
 
@@ -91,19 +92,22 @@ class Deadline:
         return self.elapsed() >= self.seconds
 
 
-def _jsonable(v):
+def to_jsonable(v):
+    """numpy scalars/arrays, enums, tuples, paths and non-finite floats -> JSON-able values."""
     if isinstance(v, Enum):
         return v.value
     if isinstance(v, np.ndarray):
-        return v.tolist()
+        return to_jsonable(v.tolist())
     if isinstance(v, (np.floating, np.integer, np.bool_)):
-        return v.item()
+        return to_jsonable(v.item())
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
     if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
+        return {str(k): to_jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, set, frozenset)):
+        return [to_jsonable(x) for x in v]
+    if hasattr(v, "__fspath__"):
+        return str(v)
     return v
 
 
@@ -297,7 +301,7 @@ class RouteResult:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["gap"] = self.gap
-        return _jsonable(d)
+        return to_jsonable(d)
 
 
 # =========================================================================== path
@@ -426,7 +430,7 @@ class PathResult:
             d.pop("samples")
             d.pop("sample_times")
         d["valid"] = self.valid
-        return _jsonable(d)
+        return to_jsonable(d)
 
 
 # =========================================================================== planners

@@ -1,0 +1,514 @@
+"""The scenario file (TOML): load, validate, build the world and the mission.
+
+Every key has a sane default, so an empty file is a valid scenario; the
+embedded default (``models/data/default_scenario.toml``) is the paper's
+setting: Gulf St Vincent coastline, 50 waypoints, 10 800 s, 3 to 6 evolving
+Lamb vortices, static and moving obstacles.
+
+Unknown keys, wrong types and out-of-range values raise :class:`ScenarioError`
+naming the key (``current.u``); so do a start or goal on land.
+
+Tables and keys (units in brackets; angles in degrees carry a ``_deg`` suffix):
+
+- top level: ``seed``
+- ``[area]``: ``x``, ``y`` [m] ranges (local frame, x east, y north, from the
+  origin), ``depth`` [m] range (positive down; also the vehicle's band unless
+  ``vehicle.depth`` is given), ``origin_lat``, ``origin_lon`` [deg]
+- ``[vehicle]``: ``speed`` [m/s], ``max_yaw_rate_deg_s``, ``max_pitch_deg``,
+  ``depth`` [m] range
+- ``[current]`` (the truth) and optional ``[forecast]`` (what planners
+  believe; without it they see the truth with observation noise):
+  ``kind`` = ``none`` | ``uniform`` (``u``, ``v``, ``w`` [m/s]) | ``shear``
+  (``a`` [1/s]: u = a y) | ``lamb`` (``vortices`` = [{x, y, strength [m^2/s],
+  radius [m]}] or a random draw: ``n_vortices`` = [min, max],
+  ``radius_range`` [m], ``max_speed`` [m/s]; and ``gamma``, ``update_rate``
+  [1/h], ``evolve``, ``depth_variation``, ``n_layers``, ``centre_step_m``,
+  ``radius_step_m``, ``strength_step``, ``seed``) | ``netcdf`` (``path``,
+  ``u_var``, ``v_var``, ``w_var``)
+- ``[[obstacles]]``: ``x``, ``y``, ``z``, ``radius``, ``sigma`` [m], ``moving``
+- ``[random_obstacles]``: ``count``, ``moving_fraction``, ``radius_range``
+  [m], ``sigma_fraction`` — scattered over the area, away from waypoints
+- ``[coast]``: ``source`` = ``none`` | ``gulf-st-vincent`` | ``image:PATH``;
+  ``resolution_m``
+- ``[network]``: ``waypoints``, ``tasks``, ``weight_range``, ``clearance_m``
+- ``[mission]``: ``start``, ``end`` (1-based waypoint numbers),
+  ``time_budget_s``, ``observation_noise`` (relative current noise),
+  ``sonar_sigma_m`` (obstacle position noise), ``overrun_tolerance_s``
+- ``[planners]``: ``route``, ``path`` (registry specs), ``route_budget_s``,
+  ``path_budget_s`` (per call) and ``replan_every_s``
+- ``[leg]``: ``start``, ``goal`` [m, (x, y, z)], ``start_time`` [s] — what
+  ``synchron path`` plans
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Scenario", "ScenarioError", "load_scenario", "default_scenario", "DEFAULT_SCENARIO_NAME"]
+
+DEFAULT_SCENARIO_NAME = "default_scenario.toml"
+
+
+class ScenarioError(ValueError):
+    """A malformed scenario; ``key`` is the dotted name of the offending key."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(f"{key}: {message}" if key else message)
+        self.key = key
+        self.detail = message
+
+
+# --------------------------------------------------------------------------- schema
+
+@dataclass(frozen=True)
+class _Key:
+    kind: str  # "int" "float" "bool" "str" "range" "vec3" "list"
+    default: Any = None
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple | None = None
+
+
+def _num(default, lo=None, hi=None):
+    return _Key("float", default, lo, hi)
+
+
+def _int(default, lo=None, hi=None):
+    return _Key("int", default, lo, hi)
+
+
+def _rng(default, lo=None, hi=None):
+    return _Key("range", default, lo, hi)
+
+
+_CURRENT_COMMON = {"kind": _Key("str", "none", choices=("none", "uniform", "shear", "lamb", "netcdf"))}
+_CURRENT_KINDS = {
+    "none": {},
+    "uniform": {"u": _num(0.0, -20, 20), "v": _num(0.0, -20, 20), "w": _num(0.0, -20, 20)},
+    "shear": {"a": _num(5e-4, -1, 1)},
+    "lamb": {
+        "vortices": _Key("list", None),
+        "n_vortices": _rng([3, 6], 1, 100),
+        "radius_range": _rng([300.0, 1500.0], 1.0, 1e6),
+        "max_speed": _num(1.2, 0.0, 20.0),
+        "gamma": _num(0.0, 0.0, 10.0),
+        "update_rate": _num(3.0, 0.0, 3600.0),
+        "evolve": _Key("bool", False),
+        "depth_variation": _num(0.0, 0.0, 5.0),
+        "n_layers": _int(5, 1, 100),
+        "centre_step_m": _num(100.0, 0.0, 1e5),
+        "radius_step_m": _num(20.0, 0.0, 1e5),
+        "strength_step": _num(0.05, 0.0, 10.0),
+        "seed": _int(-1, -1, None),
+    },
+    "netcdf": {"path": _Key("str", ""), "u_var": _Key("str", ""), "v_var": _Key("str", ""),
+               "w_var": _Key("str", "")},
+}
+
+_SCHEMA = {
+    "area": {"x": _rng([0.0, 10000.0]), "y": _rng([0.0, 10000.0]), "depth": _rng([0.0, 100.0], 0.0, 11000.0),
+             "origin_lat": _num(-34.95, -90.0, 90.0), "origin_lon": _num(138.25, -180.0, 360.0)},
+    "vehicle": {"speed": _num(2.5, 1e-3, 50.0), "max_yaw_rate_deg_s": _num(10.0, 1e-3, 360.0),
+                "max_pitch_deg": _num(20.0, 1e-3, 90.0), "depth": _rng(None, 0.0, 11000.0)},
+    "random_obstacles": {"count": _int(0, 0, 10000), "moving_fraction": _num(0.0, 0.0, 1.0),
+                         "radius_range": _rng([40.0, 150.0], 0.1, 1e5), "sigma_fraction": _num(0.1, 0.0, 10.0),
+                         "keep_clear_m": _num(200.0, 0.0, 1e5)},
+    "coast": {"source": _Key("str", "none"), "resolution_m": _num(20.0, 1.0, 1000.0)},
+    "network": {"waypoints": _int(50, 2, 2000), "tasks": _int(30, 0, None), "weight_range": _rng([2, 10], 0, None),
+                "clearance_m": _num(100.0, 0.0, 1e5)},
+    "mission": {"start": _int(1, 1, None), "end": _int(-1, -1, None), "time_budget_s": _num(10800.0, 0.0, 1e8),
+                "observation_noise": _num(0.1, 0.0, 10.0), "sonar_sigma_m": _num(5.0, 0.0, 1e4),
+                "overrun_tolerance_s": _num(0.0, 0.0, 1e6)},
+    "planners": {"route": _Key("str", "aco"), "path": _Key("str", "firefly"),
+                 "route_budget_s": _num(5.0, 1e-3, 1e5), "path_budget_s": _num(3.0, 1e-3, 1e5),
+                 "replan_every_s": _num(0.0, 0.0, 1e6)},
+    "leg": {"start": _Key("vec3", [0.0, 0.0, 10.0]), "goal": _Key("vec3", [3000.0, 0.0, 10.0]),
+            "start_time": _num(0.0, 0.0, 1e9)},
+}
+_OBSTACLE_KEYS = {"x": _num(None), "y": _num(None), "z": _num(10.0, 0.0, 11000.0), "radius": _num(None, 0.0, 1e6),
+                  "sigma": _num(0.0, 0.0, 1e6), "moving": _Key("bool", False)}
+_TOP = {"seed": _int(7, 0, None)}
+
+
+def _check(key: str, spec: _Key, v):
+    """Validate one value against its spec; returns the normalised value."""
+    def bad(msg):
+        raise ScenarioError(key, msg)
+
+    def number(x, what="a number"):
+        if isinstance(x, bool) or not isinstance(x, (int, float)):
+            bad(f"must be {what}, got {x!r}")
+        x = float(x)
+        if not math.isfinite(x):
+            bad("must be finite (got NaN or infinity)")
+        return x
+
+    def in_range(x):
+        if spec.lo is not None and x < spec.lo:
+            bad(f"must be >= {spec.lo:g}, got {x:g}")
+        if spec.hi is not None and x > spec.hi:
+            bad(f"must be <= {spec.hi:g}, got {x:g}")
+        return x
+
+    k = spec.kind
+    if k == "float":
+        return in_range(number(v))
+    if k == "int":
+        if isinstance(v, bool) or not isinstance(v, int):
+            bad(f"must be an integer, got {v!r}")
+        return int(in_range(v))
+    if k == "bool":
+        if not isinstance(v, bool):
+            bad(f"must be true or false, got {v!r}")
+        return v
+    if k == "str":
+        if not isinstance(v, str):
+            bad(f"must be a string, got {v!r}")
+        if spec.choices and v not in spec.choices:
+            bad(f"must be one of {', '.join(spec.choices)}; got '{v}'")
+        return v
+    if k == "range":
+        if not isinstance(v, list) or len(v) != 2:
+            bad(f"must be a [min, max] pair, got {v!r}")
+        a, b = (in_range(number(x)) for x in v)
+        if a > b:
+            bad(f"min must not exceed max, got [{a:g}, {b:g}]")
+        return [a, b]
+    if k == "vec3":
+        if not isinstance(v, list) or len(v) != 3:
+            bad(f"must be [x, y, z] in m, got {v!r}")
+        return [number(x) for x in v]
+    if k == "list":
+        if not isinstance(v, list):
+            bad(f"must be a list, got {v!r}")
+        return v
+    raise AssertionError(k)
+
+
+def _table(name: str, raw, schema: dict) -> dict:
+    if not isinstance(raw, dict):
+        raise ScenarioError(name, "must be a table")
+    unknown = sorted(set(raw) - set(schema))
+    if unknown:
+        raise ScenarioError(f"{name}.{unknown[0]}" if name else unknown[0],
+                            f"unknown key; known keys: {', '.join(schema)}")
+    out = {}
+    for key, spec in schema.items():
+        dotted = f"{name}.{key}" if name else key
+        if key in raw:
+            out[key] = _check(dotted, spec, raw[key])
+        else:
+            out[key] = spec.default
+    return out
+
+
+def _current_table(name: str, raw) -> dict:
+    if not isinstance(raw, dict):
+        raise ScenarioError(name, "must be a table")
+    kind = _check(f"{name}.kind", _CURRENT_COMMON["kind"], raw.get("kind", "none"))
+    return _table(name, raw, {**_CURRENT_COMMON, **_CURRENT_KINDS[kind]})
+
+
+def _validate(raw: dict) -> dict:
+    known = set(_SCHEMA) | set(_TOP) | {"current", "forecast", "obstacles"}
+    unknown = sorted(set(raw) - known)
+    if unknown:
+        raise ScenarioError(unknown[0], f"unknown key or table; known: {', '.join(sorted(known))}")
+    cfg = _table("", {k: raw[k] for k in _TOP if k in raw}, _TOP)
+    for name, schema in _SCHEMA.items():
+        cfg[name] = _table(name, raw.get(name, {}), schema)
+    cfg["current"] = _current_table("current", raw.get("current", {}))
+    cfg["forecast"] = _current_table("forecast", raw["forecast"]) if "forecast" in raw else None
+    obs = raw.get("obstacles", [])
+    if not isinstance(obs, list):
+        raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
+    cfg["obstacles"] = [_table(f"obstacles[{i}]", o, _OBSTACLE_KEYS) for i, o in enumerate(obs)]
+
+    # cross-field checks
+    n = cfg["network"]["waypoints"]
+    n_edges = n * (n - 1) // 2
+    if cfg["network"]["tasks"] > n_edges:
+        raise ScenarioError("network.tasks", f"must be at most the number of edges, {n_edges}")
+    m = cfg["mission"]
+    if m["end"] == -1:
+        m["end"] = n
+    for key in ("start", "end"):
+        if not 1 <= m[key] <= n:
+            raise ScenarioError(f"mission.{key}", f"must be a waypoint number in 1..{n}, got {m[key]}")
+    src = cfg["coast"]["source"]
+    if src not in ("none", "gulf-st-vincent") and not src.startswith("image:"):
+        raise ScenarioError("coast.source", f"must be none, gulf-st-vincent or image:PATH; got '{src}'")
+    if cfg["vehicle"]["depth"] is None:
+        cfg["vehicle"]["depth"] = list(cfg["area"]["depth"])
+    for name in ("current", "forecast"):
+        c = cfg[name]
+        if c is None or c["kind"] != "lamb":
+            continue
+        if c["vortices"] is not None:
+            c["vortices"] = [_table(f"{name}.vortices[{i}]", v, {
+                "x": _num(None), "y": _num(None), "strength": _num(None, -1e9, 1e9), "radius": _num(None, 1e-3, 1e7)})
+                for i, v in enumerate(c["vortices"])]
+            for i, v in enumerate(c["vortices"]):
+                for k in ("x", "y", "strength", "radius"):
+                    if v[k] is None:
+                        raise ScenarioError(f"{name}.vortices[{i}].{k}", "is required")
+    for i, o in enumerate(cfg["obstacles"]):
+        for k in ("x", "y", "radius"):
+            if o[k] is None:
+                raise ScenarioError(f"obstacles[{i}].{k}", "is required")
+    return cfg
+
+
+# --------------------------------------------------------------------------- scenario
+
+
+@dataclass
+class Scenario:
+    """A validated scenario; ``build_*`` methods make the world's objects.
+
+    ``config`` holds every key with defaults filled in; ``source`` names the
+    file (or ``<default>``). Building is deterministic in ``seed``.
+    """
+
+    config: dict
+    source: str = "<default>"
+    base_dir: Path = field(default_factory=Path.cwd)
+    _cache: dict = field(default_factory=dict, repr=False)
+
+    # -------------------------------------------------------------- basics
+    @property
+    def seed(self) -> int:
+        return self.config["seed"]
+
+    def with_seed(self, seed: int) -> "Scenario":
+        cfg = {**self.config, "seed": int(seed)}
+        return Scenario(cfg, self.source, self.base_dir)
+
+    def _rng(self, stream: int) -> np.random.Generator:
+        return np.random.default_rng(np.random.SeedSequence([self.seed, stream]))
+
+    @property
+    def x_range(self):
+        return tuple(self.config["area"]["x"])
+
+    @property
+    def y_range(self):
+        return tuple(self.config["area"]["y"])
+
+    @property
+    def depth_range(self):
+        return tuple(self.config["area"]["depth"])
+
+    @property
+    def bounds(self):
+        return (self.x_range, self.y_range, tuple(self.config["vehicle"]["depth"]))
+
+    def frame(self):
+        from models.geo import LocalFrame
+
+        a = self.config["area"]
+        return LocalFrame(a["origin_lat"], a["origin_lon"])
+
+    def vehicle(self):
+        from models.vehicle import VehicleLimits
+
+        v = self.config["vehicle"]
+        return VehicleLimits(speed=v["speed"], max_yaw_rate=math.radians(v["max_yaw_rate_deg_s"]),
+                             max_pitch=math.radians(v["max_pitch_deg"]), depth_range=tuple(v["depth"]))
+
+    # -------------------------------------------------------------- world
+    def _build_field(self, c: dict, name: str, stream: int):
+        from models import ocean
+
+        kind = c["kind"]
+        if kind == "none":
+            return ocean.UniformCurrent(0.0, 0.0, 0.0)
+        if kind == "uniform":
+            return ocean.UniformCurrent(c["u"], c["v"], c["w"])
+        if kind == "shear":
+            return ocean.ShearCurrent(c["a"])
+        if kind == "lamb":
+            seed = self.seed if c["seed"] < 0 else c["seed"]
+            kw = dict(gamma=c["gamma"], depth_range=self.depth_range, n_layers=c["n_layers"],
+                      depth_variation=c["depth_variation"], evolve=c["evolve"], update_rate=c["update_rate"],
+                      centre_step_m=c["centre_step_m"], radius_step_m=c["radius_step_m"],
+                      strength_step=c["strength_step"], seed=seed + stream)
+            if c["vortices"]:
+                vs = c["vortices"]
+                return ocean.LambVortexField(
+                    np.array([[v["x"], v["y"]] for v in vs]), np.array([v["strength"] for v in vs]),
+                    np.array([v["radius"] for v in vs]), **kw)
+            rng = np.random.default_rng(np.random.SeedSequence([seed, stream, 11]))
+            lo, hi = (int(v) for v in c["n_vortices"])
+            return ocean.LambVortexField.random(rng, self.x_range, self.y_range, n_vortices=(lo, hi),
+                                                radius_range=tuple(c["radius_range"]), max_speed=c["max_speed"],
+                                                **kw)
+        if kind == "netcdf":
+            try:
+                from models import netcdf  # issue 7
+            except ImportError as exc:  # pragma: no cover - until the reader lands
+                raise ScenarioError(f"{name}.kind", f"netcdf currents are not available: {exc}") from None
+            path = Path(c["path"])
+            if not path.is_absolute():
+                path = self.base_dir / path
+            return netcdf.load_current(path, frame=self.frame(), x_range=self.x_range, y_range=self.y_range,
+                                       u_var=c["u_var"] or None, v_var=c["v_var"] or None,
+                                       w_var=c["w_var"] or None, key=f"{name}.path")
+        raise AssertionError(kind)
+
+    def current(self):
+        """The true current field."""
+        if "current" not in self._cache:
+            self._cache["current"] = self._build_field(self.config["current"], "current", 0)
+        return self._cache["current"]
+
+    def forecast(self):
+        """The current the planners believe: the ``[forecast]`` table, or None
+        (then the mission gives planners the truth plus observation noise)."""
+        if self.config["forecast"] is None:
+            return None
+        if "forecast" not in self._cache:
+            self._cache["forecast"] = self._build_field(self.config["forecast"], "forecast", 1)
+        return self._cache["forecast"]
+
+    def terrain(self):
+        """The land map (open water for ``coast.source = none``)."""
+        if "terrain" in self._cache:
+            return self._cache["terrain"]
+        from models.terrain import Terrain
+
+        c = self.config["coast"]
+        src = c["source"]
+        if src == "none":
+            t = Terrain.open_water(self.x_range, self.y_range)
+        elif src == "gulf-st-vincent":
+            t = Terrain.gulf_st_vincent(self.frame(), self.x_range, self.y_range, resolution_m=c["resolution_m"])
+        else:
+            path = Path(src[len("image:"):])
+            if not path.is_absolute():
+                path = self.base_dir / path
+            if not path.exists():
+                raise ScenarioError("coast.source", f"image file not found: {path}")
+            t = Terrain.from_image(path, self.x_range, self.y_range)
+        self._cache["terrain"] = t
+        return t
+
+    def network(self):
+        """The operation network (waypoints never on land)."""
+        if "network" in self._cache:
+            return self._cache["network"]
+        from models.network import OperationNetwork
+
+        n = self.config["network"]
+        m = self.config["mission"]
+        try:
+            net = OperationNetwork.random(
+                self._rng(20), n_waypoints=n["waypoints"], n_tasks=n["tasks"],
+                weight_range=tuple(int(w) for w in n["weight_range"]), x_range=self.x_range,
+                y_range=self.y_range, depth_range=tuple(self.config["vehicle"]["depth"]),
+                terrain=self.terrain(), clearance_m=n["clearance_m"], start=m["start"] - 1, end=m["end"] - 1)
+        except ValueError as exc:
+            raise ScenarioError("network", str(exc)) from None
+        self._cache["network"] = net
+        return net
+
+    def obstacles(self):
+        """The obstacle belief (nominal radii, sigma; moving ones drift in the
+        forecast, or the truth when there is no forecast)."""
+        if "obstacles" in self._cache:
+            return self._cache["obstacles"]
+        from models.obstacles import Obstacles
+
+        listed = self.config["obstacles"]
+        centres = [[o["x"], o["y"], o["z"]] for o in listed]
+        radius = [o["radius"] for o in listed]
+        sigma = [o["sigma"] for o in listed]
+        moving = [o["moving"] for o in listed]
+        r = self.config["random_obstacles"]
+        if r["count"]:
+            rng = self._rng(30)
+            net = self.network()
+            terrain = self.terrain()
+            placed = 0
+            for _ in range(200 * r["count"]):
+                if placed >= r["count"]:
+                    break
+                rad = rng.uniform(*r["radius_range"])
+                c = np.array([rng.uniform(*self.x_range), rng.uniform(*self.y_range),
+                              rng.uniform(*self.config["vehicle"]["depth"])])
+                gap = np.linalg.norm(net.positions - c, axis=1).min()
+                if gap < rad + r["keep_clear_m"]:
+                    continue
+                if terrain.has_land and terrain.signed_distance(c[None, :2])[0] < rad:
+                    continue
+                centres.append(list(c))
+                radius.append(rad)
+                sigma.append(r["sigma_fraction"] * rad)
+                moving.append(bool(rng.uniform() < r["moving_fraction"]))
+                placed += 1
+        drift = self.forecast() or self.current()
+        obs = Obstacles(np.array(centres, float).reshape(-1, 3), np.array(radius, float),
+                        np.array(sigma, float), np.array(moving, bool), drift=drift if any(moving) else None,
+                        seed=self.seed)
+        self._cache["obstacles"] = obs
+        return obs
+
+    # -------------------------------------------------------------- checks and problems
+    def check_point(self, key: str, p) -> None:
+        """Raise ScenarioError(key) when point p is on land or outside the area."""
+        x, y = p[0], p[1]
+        (x0, x1), (y0, y1) = self.x_range, self.y_range
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            raise ScenarioError(key, f"({x:g}, {y:g}) m lies outside the area x={[x0, x1]}, y={[y0, y1]}")
+        z0, z1 = self.config["vehicle"]["depth"]
+        if len(p) > 2 and not (z0 <= p[2] <= z1):
+            raise ScenarioError(key, f"depth {p[2]:g} m lies outside the depth band [{z0:g}, {z1:g}]")
+        if self.terrain().has_land and bool(self.terrain().is_land(np.asarray(p, float)[None, :2])[0]):
+            raise ScenarioError(key, f"({x:g}, {y:g}) m is on land")
+
+    def leg_problem(self):
+        """The PathProblem of ``[leg]`` (what ``synchron path`` plans), in the
+        forecast current if there is one, else the truth."""
+        from planners.base import PathProblem
+
+        leg = self.config["leg"]
+        self.check_point("leg.start", leg["start"])
+        self.check_point("leg.goal", leg["goal"])
+        return PathProblem(start=leg["start"], goal=leg["goal"], current=self.forecast() or self.current(),
+                           vehicle=self.vehicle(), terrain=self.terrain(), obstacles=self.obstacles(),
+                           start_time_s=leg["start_time"], bounds=self.bounds, name=f"{self.source}:leg")
+
+
+def _parse(text: str, source: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError("", f"{source} is not valid TOML: {exc}") from None
+
+
+def load_scenario(path=None, text: str | None = None) -> Scenario:
+    """Load and validate a scenario file (or TOML text); no argument gives the default."""
+    if path is None and text is None:
+        return default_scenario()
+    if text is None:
+        p = Path(path)
+        if not p.exists():
+            raise ScenarioError("", f"scenario file not found: {p}")
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError("", f"cannot read scenario file {p}: {exc}") from None
+        return Scenario(_validate(_parse(text, str(p))), source=str(p), base_dir=p.resolve().parent)
+    return Scenario(_validate(_parse(text, "<text>")), source="<text>")
+
+
+def default_scenario() -> Scenario:
+    """The embedded default: the paper's section 4.3 setting in Gulf St Vincent."""
+    text = resources.files("models").joinpath("data", DEFAULT_SCENARIO_NAME).read_text(encoding="utf-8")
+    return Scenario(_validate(_parse(text, "<default>")), source="<default>")
