@@ -1,0 +1,79 @@
+"""The command line: exit codes, one-line errors without tracebacks, JSON output."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mission.cli import main
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def uniform_leg(tmp_path):
+    p = tmp_path / "leg.toml"
+    p.write_text('[current]\nkind = "uniform"\nu = 0.8\nv = -0.5\n[leg]\nstart = [0, 0, 10]\n'
+                 'goal = [3000, 1000, 10]\n')
+    return p
+
+
+def test_path_straight_json(capsys, uniform_leg):
+    code, out, err = run(capsys, "path", str(uniform_leg), "--planner", "straight", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["status"] == "exact"
+    assert d["travel_time_s"] == pytest.approx(1056.6659027873645, rel=1e-9)
+    assert d["length_m"] == pytest.approx(3162.2776601683795)
+    assert d["violation"] == 0.0 and d["cpu_s"] >= 0
+
+
+@pytest.mark.parametrize("text,key", [
+    ('[current]\nkind = "uniform"\nu = "x"\n', "current.u"),
+    ('[vehicle]\nspeed = nan\n', "vehicle.speed"),
+    ('[leg]\nstart = [99999, 0, 10]\n', "leg.start"),
+    ('[bogus]\n', "bogus"),
+])
+def test_bad_scenarios_exit_2_with_one_line(capsys, tmp_path, text, key):
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    code, out, err = run(capsys, "path", str(p), "--planner", "straight")
+    assert code == 2
+    assert key in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_unknown_planner_lists_known_ones(capsys, uniform_leg):
+    code, out, err = run(capsys, "path", str(uniform_leg), "--planner", "teleport")
+    assert code == 2 and "teleport" in err and "straight" in err
+    code, out, err = run(capsys, "path", str(uniform_leg), "--planner", "straight:warp=9")
+    assert code == 2 and "warp" in err and "n_samples" in err
+
+
+def test_infeasible_leg_exits_1(capsys, tmp_path):
+    p = tmp_path / "strong.toml"
+    p.write_text('[current]\nkind = "uniform"\nv = 3.0\n[leg]\nstart = [0, 0, 10]\ngoal = [3000, 0, 10]\n')
+    code, out, err = run(capsys, "path", str(p), "--planner", "straight", "--json")
+    assert code == 1
+    d = json.loads(out)
+    assert d["status"] == "approximate" and d["violations"]["current"] > 0
+
+
+def test_planners_lists_the_registry(capsys):
+    code, out, err = run(capsys, "planners", "--json")
+    assert code == 0
+    rows = json.loads(out)
+    names = {(r["kind"], r["name"]) for r in rows}
+    assert ("path", "straight") in names and ("route", "aco") in names
+    straight = next(r for r in rows if r["name"] == "straight")
+    assert straight["params"] == {"n_samples": None}
+
+
+def test_console_script_exit_code(uniform_leg, tmp_path):
+    bad = tmp_path / "b.toml"
+    bad.write_text("[vehicle]\nspeed = -2\n")
+    r = subprocess.run([sys.executable, "-m", "mission.cli", "path", str(bad)], capture_output=True, text=True)
+    assert r.returncode == 2 and "vehicle.speed" in r.stderr and "Traceback" not in r.stderr

@@ -1,0 +1,93 @@
+"""Scenario files: the default, building the world, and every malformed case."""
+import numpy as np
+import pytest
+
+from models.ocean import LambVortexField, ShearCurrent, UniformCurrent
+from models.scenario import ScenarioError, default_scenario, load_scenario
+
+
+def test_default_scenario_builds_the_papers_setting():
+    s = default_scenario()
+    assert s.config["network"]["waypoints"] == 50
+    assert s.config["mission"]["time_budget_s"] == 10800
+    t = s.terrain()
+    assert t.has_land and 0.05 < t.land_fraction < 0.4
+    f = s.current()
+    assert isinstance(f, LambVortexField) and 3 <= len(f.radii) <= 6 and f.evolve
+    assert f.max_speed(s.x_range, s.y_range) < s.vehicle().speed
+    net = s.network()
+    assert net.n == 50 and not t.is_land(net.positions[:, :2]).any()
+    obs = s.obstacles()
+    assert len(obs) == 25 and obs.any_moving and not obs.moving.all()
+    p = s.leg_problem()
+    p.validate()
+
+
+def test_scenario_building_is_seeded():
+    a, b = default_scenario(), default_scenario()
+    assert np.array_equal(a.network().positions, b.network().positions)
+    c = a.with_seed(8)
+    assert not np.array_equal(a.network().positions, c.network().positions)
+
+
+def test_fields_from_keys():
+    s = load_scenario(text='[current]\nkind = "uniform"\nu = 0.8\nv = -0.5\n')
+    assert s.current() == UniformCurrent(0.8, -0.5, 0.0)
+    s = load_scenario(text='[current]\nkind = "shear"\na = 5e-4\n')
+    assert s.current() == ShearCurrent(5e-4)
+    s = load_scenario(text='[current]\nkind = "lamb"\nvortices = [{x = 2000, y = 1500, strength = 15000, radius = 300}]\n')
+    f = s.current()
+    assert f.steady and np.allclose(f.centres, [[2000, 1500]])
+    s = load_scenario(text='[forecast]\nkind = "uniform"\nu = 0.1\n')
+    assert s.forecast() == UniformCurrent(0.1, 0.0, 0.0) and s.current() == UniformCurrent(0, 0, 0)
+    assert load_scenario(text="").forecast() is None
+
+
+def land_point():
+    t = default_scenario().terrain()
+    iy, ix = np.argwhere(t.forbidden_grid)[len(np.argwhere(t.forbidden_grid)) // 2]
+    return float(t.x_grid[ix]), float(t.y_grid[iy])
+
+
+BAD = [
+    ('[currnt]\nkind = "uniform"\n', "currnt"),
+    ('[current]\nkind = "uniform"\nspeed = 1\n', "current.speed"),
+    ('[current]\nkind = "whirlpool"\n', "current.kind"),
+    ('[vehicle]\nspeed = "fast"\n', "vehicle.speed"),
+    ('[vehicle]\nspeed = -1\n', "vehicle.speed"),
+    ('[vehicle]\nspeed = nan\n', "vehicle.speed"),
+    ('[mission]\nstart = 0\n', "mission.start"),
+    ('[mission]\nend = 99\n', "mission.end"),
+    ('[mission]\ntime_budget_s = "long"\n', "mission.time_budget_s"),
+    ('[network]\nwaypoints = 5\ntasks = 11\n', "network.tasks"),
+    ('[area]\nx = [10, 0]\n', "area.x"),
+    ('[coast]\nsource = "atlantis"\n', "coast.source"),
+    ('[[obstacles]]\nx = 1\ny = 2\n', "obstacles[0].radius"),
+    ('[current]\nkind = "lamb"\nvortices = [{x = 1, y = 2, strength = 3}]\n', "current.vortices[0].radius"),
+    ('[leg]\nstart = [0, 0]\n', "leg.start"),
+    ('seed = -3\n', "seed"),
+    ('this is = not toml [\n', "not valid TOML"),
+]
+
+
+@pytest.mark.parametrize("text,key", BAD)
+def test_malformed_scenarios_name_the_key(text, key):
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(text=text)
+    assert key in str(e.value)
+
+
+def test_leg_on_land_or_outside_is_an_error():
+    x, y = land_point()
+    s = load_scenario(text=f'[coast]\nsource = "gulf-st-vincent"\n[area]\norigin_lat = -35.10\n'
+                           f'origin_lon = 138.42\n[leg]\nstart = [{x}, {y}, 10]\n')
+    with pytest.raises(ScenarioError, match="leg.start.*on land"):
+        s.leg_problem()
+    s = load_scenario(text='[leg]\ngoal = [20000, 0, 10]\n')
+    with pytest.raises(ScenarioError, match="leg.goal.*outside"):
+        s.leg_problem()
+
+
+def test_missing_file():
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario("/nonexistent/scenario.toml")

@@ -1,0 +1,107 @@
+"""The travel-time law against cases with known answers."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from models.ocean import GriddedCurrent, ShearCurrent, UniformCurrent
+from models.spline import straight_control_points
+from models.vehicle import (MIN_GROUND_SPEED_FRACTION, body_velocity, ground_speed, straight_uniform_time,
+                            travel_time)
+
+V = 2.5
+
+
+def line(a, b, n=200):
+    return straight_control_points(a, b, n)
+
+
+def test_uniform_closed_form_example():
+    t = travel_time(line([0, 0, 0], [3000, 1000, 0]), UniformCurrent(0.8, -0.5), V).time_s
+    assert t == pytest.approx(1056.6659027873645, rel=1e-9)
+    assert straight_uniform_time([3000, 1000, 0], [0.8, -0.5, 0], V) == pytest.approx(1056.6659, abs=1e-4)
+
+
+@settings(max_examples=60, deadline=None)
+@given(u=st.floats(-1.7, 1.7), v=st.floats(-1.7, 1.7), dx=st.floats(-5000, 5000), dy=st.floats(-5000, 5000))
+def test_uniform_matches_closed_form(u, v, dx, dy):
+    if math.hypot(dx, dy) < 1.0:
+        return
+    tt = travel_time(line([0, 0, 5], [dx, dy, 5], 50), UniformCurrent(u, v), V)
+    assert tt.feasible.all()
+    assert tt.time_s == pytest.approx(straight_uniform_time([dx, dy, 0], [u, v, 0], V), rel=1e-9)
+
+
+def test_cross_current_stronger_than_v_is_a_violation_not_nan():
+    tt = travel_time(line([0, 0, 0], [3000, 0, 0]), UniformCurrent(0.0, 3.0), V)
+    assert not tt.feasible
+    assert np.isfinite(tt.time_s) and tt.time_s > 0
+    assert tt.infeasible_m > 0
+    assert tt.time_s == pytest.approx(3000 / (MIN_GROUND_SPEED_FRACTION * V))
+    # a head current equal to V: g = 0, also infeasible
+    assert not travel_time(line([0, 0, 0], [3000, 0, 0]), UniformCurrent(-V, 0.0), V).feasible
+    # unknown current (NaN, e.g. a fill value) is infeasible too
+    g, ok, excess = ground_speed(np.array([[1.0, 0, 0]]), np.array([[np.nan, 0, 0]]), V)
+    assert not ok[0] and excess[0] > 0 and np.isfinite(g[0])
+
+
+def test_straight_line_in_shear_at_zero_current():
+    tt = travel_time(line([0, 0, 10], [3000, 0, 10]), ShearCurrent(5e-4), V)
+    assert tt.time_s == pytest.approx(1200.0, rel=1e-12)
+
+
+def zermelo_optimal_track(a=5e-4, L=3000.0, n=4001):
+    """Zermelo's analytic optimum in u = a y: tan(theta) decreases at rate a."""
+    def end_x(th0):
+        T = 2 * math.tan(th0) / a
+        sol = solve_ivp(lambda t, s: [V * math.cos(math.atan(math.tan(th0) - a * t)) + a * s[1],
+                                      V * math.sin(math.atan(math.tan(th0) - a * t))],
+                        (0, T), [0.0, 0.0], rtol=1e-11, atol=1e-9, dense_output=True)
+        return sol, T
+
+    th0 = brentq(lambda th: end_x(th)[0].y[0, -1] - L, 0.05, 0.6, xtol=1e-14)
+    sol, T = end_x(th0)
+    ts = np.linspace(0, T, n)
+    xy = sol.sol(ts).T
+    return np.column_stack([xy, np.full(n, 10.0)]), T
+
+
+def test_zermelo_analytic_optimum_through_the_law():
+    track, T = zermelo_optimal_track()
+    assert T == pytest.approx(1182.9748, abs=1e-3)
+    tt = travel_time(track, ShearCurrent(5e-4), V)
+    assert tt.time_s == pytest.approx(T, rel=1e-5)
+
+
+def test_time_varying_current_uses_arrival_times():
+    # u = k t along x: x(t) = V t + k t^2 / 2
+    k = 2e-4
+    t_axis = np.array([0.0, 20000.0])
+    shape = (2, 1, 2, 2)
+    u = np.broadcast_to((k * t_axis)[:, None, None, None], shape)
+    g = GriddedCurrent(t_axis, [0.0], [-10.0, 10.0], [-10.0, 5000.0], u, np.zeros(shape))
+    L = 4000.0
+    exact = (-V + math.sqrt(V * V + 2 * k * L)) / k
+    tt = travel_time(line([0, 0, 0], [L, 0, 0], 400), g, V)
+    assert tt.time_s == pytest.approx(exact, abs=0.05)
+    # starting later, the current is stronger
+    later = travel_time(line([0, 0, 0], [L, 0, 0], 400), g, V, t0=1000.0).time_s
+    assert later < tt.time_s
+
+
+def test_batches_of_paths():
+    pts = np.stack([line([0, 0, 0], [3000, 1000, 0]), line([0, 0, 0], [1000, 3000, 0])])
+    tt = travel_time(pts, UniformCurrent(0.8, -0.5), V)
+    assert tt.time_s.shape == (2,) and tt.arrival_s.shape == (2, 200)
+    assert tt.time_s[1] == pytest.approx(straight_uniform_time([1000, 3000, 0], [0.8, -0.5, 0], V))
+
+
+def test_body_velocity_eq9():
+    assert np.allclose(body_velocity(math.pi / 2, 0.0, 1.0), [0, 1, 0], atol=1e-12)
+    # pitch up (positive theta) decreases depth (z down)
+    assert body_velocity(0.0, math.radians(30), 2.0)[2] == pytest.approx(-1.0)
+    assert np.allclose(body_velocity(0.0, 0.0, 0.0, sway=1.0), [0, 1, 0])
