@@ -87,8 +87,9 @@ class OperationNetwork:
         start: int = 0,
         end: int = -1,
     ) -> "OperationNetwork":
-        """Draw a network (eq. 1). Waypoints on land, or closer than
-        ``clearance_m`` to it, are drawn again."""
+        """Draw a network (eq. 1). Waypoints on land, closer than
+        ``clearance_m`` to it, or in water cut off from the main body of
+        water (a lagoon) are drawn again."""
         if n_waypoints < 2:
             raise ValueError("a network needs at least 2 waypoints")
         n_edges = n_waypoints * (n_waypoints - 1) // 2
@@ -105,7 +106,7 @@ class OperationNetwork:
                 rng.uniform(*depth_range, 4 * need),
             ])
             if terrain is not None and terrain.has_land:
-                cand = cand[terrain.signed_distance(cand[:, :2]) > clearance_m]
+                cand = cand[terrain.in_main_water(cand[:, :2], clearance_m)]
             pts = np.vstack([pts, cand[:need]])
         if len(pts) < n_waypoints:
             raise ValueError("could not place the waypoints in water: the area is (almost) all land")

@@ -583,6 +583,26 @@ class Terrain:
             sd = np.minimum(sd, self._box_distance(x, y))
         return sd
 
+    def in_main_water(self, xy, clearance_m: float = 0.0) -> np.ndarray:
+        """Whether points lie in the largest connected body of water whose
+        cells are more than ``clearance_m`` (m) from land: bool of shape
+        ``xy.shape[:-1]``. Waypoints drawn there can all reach each other."""
+        x, y = _split_xy(xy)
+        if not self.has_land:
+            return ~self.is_land(xy)
+        key = ("main_water", float(clearance_m))
+        if key not in self._cache:
+            free = self._sd_full > clearance_m
+            labels, n = ndimage.label(free)
+            if n == 0:
+                main = np.zeros_like(free)
+            else:
+                sizes = ndimage.sum(free, labels, range(1, n + 1))
+                main = labels == (1 + int(np.argmax(sizes)))
+            self._cache[key] = main
+        inside = self.raster.cell_lookup(self._cache[key], x, y, outside=False)
+        return inside & (self.signed_distance(xy) > clearance_m)
+
     def segment_hits_land(self, a, b, step_m: float | None = None) -> np.ndarray:
         """Whether the straight segments ``a -> b`` touch a forbidden cell.
 

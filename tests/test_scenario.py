@@ -79,8 +79,9 @@ def test_malformed_scenarios_name_the_key(text, key):
 
 def test_leg_on_land_or_outside_is_an_error():
     x, y = land_point()
-    s = load_scenario(text=f'[coast]\nsource = "gulf-st-vincent"\n[area]\norigin_lat = -35.10\n'
-                           f'origin_lon = 138.42\n[leg]\nstart = [{x}, {y}, 10]\n')
+    a = default_scenario().config["area"]
+    s = load_scenario(text=f'[coast]\nsource = "gulf-st-vincent"\n[area]\norigin_lat = {a["origin_lat"]}\n'
+                           f'origin_lon = {a["origin_lon"]}\n[leg]\nstart = [{x}, {y}, 10]\n')
     with pytest.raises(ScenarioError, match="leg.start.*on land"):
         s.leg_problem()
     s = load_scenario(text='[leg]\ngoal = [20000, 0, 10]\n')

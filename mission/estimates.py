@@ -1,0 +1,201 @@
+"""Edge travel-time estimates for TOM-P (the expected times T_eps).
+
+An estimate must be honest: a straight edge that crosses land cannot be
+estimated as straight, and the current the planners believe (the forecast)
+speeds up or slows down each direction of an edge differently.
+
+Estimators (named in the mission record):
+
+- ``straight-still``: the paper's eq. 1, t_ij = d_ij / V (no current, no land).
+- ``straight-forecast``: the straight segment in the forecast current, by the
+  shared travel-time law (directions differ).
+- ``water-forecast`` (default): like ``straight-forecast``, but an edge whose
+  segment comes closer to land than ``clearance_m`` follows the shortest water
+  route instead (Dijkstra on a coarse grid of water cells, then shortened by
+  line-of-sight), timed in the forecast current. Edges with no water route
+  get an infinite time.
+
+The water routes are returned too: LOP-P starts its search around the coast
+from them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from models.vehicle import travel_time
+
+__all__ = ["EdgeEstimates", "estimate_edges", "ESTIMATORS"]
+
+ESTIMATORS = ("straight-still", "straight-forecast", "water-forecast")
+
+
+@dataclass
+class EdgeEstimates:
+    """times (N, N) s (inf: no route; diagonal 0); routes {(i, j): (k, 3) polyline}
+    for edges that detour around land (both directions); estimator name."""
+
+    times: np.ndarray
+    estimator: str
+    routes: dict = field(default_factory=dict)
+    lengths: np.ndarray | None = None
+
+    def route(self, i: int, j: int, positions) -> np.ndarray:
+        """The polyline the estimate assumed for edge i -> j (m)."""
+        if (i, j) in self.routes:
+            return self.routes[(i, j)]
+        return np.array([positions[i], positions[j]], float)
+
+
+def _densify(poly: np.ndarray, step_m: float) -> np.ndarray:
+    """Resample a polyline (k, 3) with pieces of at most step_m (keeps its vertices)."""
+    out = [poly[:1]]
+    for a, b in zip(poly[:-1], poly[1:]):
+        n = max(int(np.ceil(np.linalg.norm(b - a) / step_m)), 1)
+        s = np.linspace(0, 1, n + 1)[1:, None]
+        out.append(a + s * (b - a))
+    return np.vstack(out)
+
+
+def _resample(poly: np.ndarray, n: int) -> np.ndarray:
+    """n points evenly spaced along a polyline (k, 3)."""
+    d = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))]
+    s = np.linspace(0.0, d[-1], n)
+    return np.column_stack([np.interp(s, d, poly[:, k]) for k in range(3)])
+
+
+class _WaterGrid:
+    """8-connected grid of water cells (signed distance > clearance) for routing."""
+
+    def __init__(self, terrain, x_range, y_range, cell_m: float, clearance_m: float):
+        self.terrain = terrain
+        self.clearance = clearance_m
+        self.xs = np.arange(x_range[0] + cell_m / 2, x_range[1], cell_m)
+        self.ys = np.arange(y_range[0] + cell_m / 2, y_range[1], cell_m)
+        X, Y = np.meshgrid(self.xs, self.ys)
+        self.free = terrain.signed_distance(np.stack([X, Y], -1)) > clearance_m
+        ny, nx = self.free.shape
+        idx = np.arange(nx * ny).reshape(ny, nx)
+        rows, cols, w = [], [], []
+        for dj, di in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            a = idx[max(0, -dj):ny - max(0, dj), max(0, -di):nx - max(0, di)]
+            b = idx[max(0, dj):max(0, dj) + a.shape[0], max(0, di):max(0, di) + a.shape[1]]
+            ok = self.free.ravel()[a.ravel()] & self.free.ravel()[b.ravel()]
+            rows.append(a.ravel()[ok])
+            cols.append(b.ravel()[ok])
+            w.append(np.full(ok.sum(), cell_m * np.hypot(dj, di)))
+        r, c, ww = np.concatenate(rows), np.concatenate(cols), np.concatenate(w)
+        self.graph = coo_matrix((np.r_[ww, ww], (np.r_[r, c], np.r_[c, r])), shape=(nx * ny,) * 2).tocsr()
+        self.nx = nx
+
+    def cell_of(self, p) -> int:
+        """The free cell nearest to point p (m)."""
+        fy, fx = np.nonzero(self.free)
+        d = (self.xs[fx] - p[0]) ** 2 + (self.ys[fy] - p[1]) ** 2
+        k = int(np.argmin(d))
+        return int(fy[k] * self.nx + fx[k])
+
+    def xy(self, cell: int) -> np.ndarray:
+        return np.array([self.xs[cell % self.nx], self.ys[cell // self.nx]])
+
+    def clear(self, a, b) -> bool:
+        pts = _densify(np.array([[*a[:2], 0.0], [*b[:2], 0.0]]), 10.0)[:, :2]
+        return bool((self.terrain.signed_distance(pts) > self.clearance).all())
+
+    def shortcut(self, pts: np.ndarray) -> np.ndarray:
+        """Greedy line-of-sight shortening of a polyline (k, 3)."""
+        out = [pts[0]]
+        i = 0
+        while i < len(pts) - 1:
+            j = len(pts) - 1
+            while j > i + 1 and not self.clear(pts[i], pts[j]):
+                j -= 1
+            out.append(pts[j])
+            i = j
+        return np.array(out)
+
+
+def estimate_edges(positions, speed: float, current=None, terrain=None, estimator: str = "water-forecast",
+                   t0: float = 0.0, clearance_m: float = 30.0, cell_m: float = 100.0,
+                   x_range=None, y_range=None, samples: int = 40, pairs=None) -> EdgeEstimates:
+    """Estimated times of every directed edge between waypoints ``positions`` (N, 3) m.
+
+    speed : V, m/s; current : the forecast CurrentField (None = still water);
+    terrain : Terrain or None; t0 : mission time of the estimate, s (the field
+    is evaluated as the law prescribes from there); clearance_m : an edge whose
+    straight segment comes closer to land than this detours; cell_m : routing
+    grid size, m; ``pairs``: restrict to these (i, j) (others inf).
+    """
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"unknown edge estimator '{estimator}'; known: {', '.join(ESTIMATORS)}")
+    P = np.asarray(positions, float)
+    n = len(P)
+    D = np.linalg.norm(P[:, None] - P[None], axis=-1)
+    if estimator == "straight-still":
+        return EdgeEstimates(D / speed, estimator, lengths=D)
+
+    if pairs is None:
+        ii, jj = np.nonzero(~np.eye(n, dtype=bool))
+    else:
+        ii, jj = (np.asarray(v, int) for v in zip(*pairs)) if len(pairs) else (np.zeros(0, int),) * 2
+    s = np.linspace(0.0, 1.0, samples)[None, :, None]
+    segs = P[ii][:, None] + s * (P[jj] - P[ii])[:, None]  # (E, samples, 3)
+    routes: dict = {}
+    lengths = D.copy()
+    if estimator == "water-forecast" and terrain is not None and getattr(terrain, "has_land", False):
+        sd = terrain.signed_distance(segs[..., :2])
+        blocked = (sd <= clearance_m).any(axis=1)
+        if blocked.any():
+            xr = x_range or (P[:, 0].min() - 1000, P[:, 0].max() + 1000)
+            yr = y_range or (P[:, 1].min() - 1000, P[:, 1].max() + 1000)
+            grid = _WaterGrid(terrain, xr, yr, cell_m, clearance_m)
+            bi, bj = ii[blocked], jj[blocked]
+            srcs = np.unique(np.minimum(bi, bj))
+            cells = {k: grid.cell_of(P[k]) for k in np.unique(np.r_[bi, bj])}
+            dist, pred = dijkstra(grid.graph, directed=False, indices=[cells[k] for k in srcs],
+                                  return_predecessors=True)
+            row = {k: r for r, k in enumerate(srcs)}
+            done = {}
+            for a, b in zip(bi, bj):
+                lo, hi = int(min(a, b)), int(max(a, b))
+                if (lo, hi) in done:
+                    continue
+                r = row[lo]
+                c = cells[hi]
+                if not np.isfinite(dist[r, c]):
+                    done[(lo, hi)] = None
+                    continue
+                chain = [c]
+                while chain[-1] != cells[lo]:
+                    chain.append(pred[r, chain[-1]])
+                xy = np.array([grid.xy(k) for k in chain[::-1]])
+                z = np.linspace(P[lo, 2], P[hi, 2], len(xy) + 2)[1:-1, None]
+                poly = np.vstack([P[lo], np.column_stack([xy, z]), P[hi]])
+                done[(lo, hi)] = grid.shortcut(poly)
+            for (lo, hi), poly in done.items():
+                if poly is None:
+                    lengths[lo, hi] = lengths[hi, lo] = np.inf
+                    continue
+                routes[(lo, hi)] = poly
+                routes[(hi, lo)] = poly[::-1].copy()
+                lengths[lo, hi] = lengths[hi, lo] = float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum())
+            # time the detours along their routes
+            for e in np.nonzero(blocked)[0]:
+                poly = routes.get((int(ii[e]), int(jj[e])))
+                if poly is not None:
+                    segs[e] = _resample(poly, samples)
+
+    T = np.full((n, n), np.inf)
+    np.fill_diagonal(T, 0.0)
+    if current is None:
+        L = np.linalg.norm(np.diff(segs, axis=1), axis=-1).sum(-1)
+        t = L / speed
+    else:
+        tt = travel_time(segs, current, speed, t0=t0)
+        t = np.where(tt.feasible, tt.time_s, np.inf)
+    T[ii, jj] = t
+    T[~np.isfinite(lengths)] = np.inf
+    return EdgeEstimates(T, estimator, routes, lengths)
