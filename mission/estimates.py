@@ -26,6 +26,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from models.spline import resample_polyline
 from models.vehicle import travel_time
 
 __all__ = ["EdgeEstimates", "estimate_edges", "ESTIMATORS"]
@@ -58,13 +59,6 @@ def _densify(poly: np.ndarray, step_m: float) -> np.ndarray:
         s = np.linspace(0, 1, n + 1)[1:, None]
         out.append(a + s * (b - a))
     return np.vstack(out)
-
-
-def _resample(poly: np.ndarray, n: int) -> np.ndarray:
-    """n points evenly spaced along a polyline (k, 3)."""
-    d = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(poly, axis=0), axis=1))]
-    s = np.linspace(0.0, d[-1], n)
-    return np.column_stack([np.interp(s, d, poly[:, k]) for k in range(3)])
 
 
 class _WaterGrid:
@@ -186,7 +180,7 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
             for e in np.nonzero(blocked)[0]:
                 poly = routes.get((int(ii[e]), int(jj[e])))
                 if poly is not None:
-                    segs[e] = _resample(poly, samples)
+                    segs[e] = resample_polyline(poly, samples)
 
     T = np.full((n, n), np.inf)
     np.fill_diagonal(T, 0.0)

@@ -16,6 +16,8 @@ Fields
 - :class:`GriddedCurrent`: ``(time, depth, y, x)`` arrays, multilinear
   interpolation (what the NetCDF reader feeds).
 - :class:`SumField`: the sum of fields (e.g. a tide plus eddies).
+- :class:`FrozenField`: another field measured at one time, with an error
+  (what a vehicle believes after a current update).
 
 A ``NaN`` velocity means "unknown here" (a fill value in gridded data): the
 travel-time law treats such a piece as infeasible, never as still water.
@@ -35,6 +37,7 @@ __all__ = [
     "LambVortexField",
     "GriddedCurrent",
     "SumField",
+    "FrozenField",
     "LAMB_PEAK_FACTOR",
 ]
 
@@ -609,3 +612,35 @@ class GriddedCurrent(CurrentField):
             "source": self.source,
             "shape": [int(self.t.size), int(self.z.size), int(self.y.size), int(self.x.size)],
         }
+
+
+@dataclass(frozen=True)
+class FrozenField(CurrentField):
+    """A snapshot of another field at time ``t_freeze`` (s), optionally
+    observed with an error: ``scale * base(p, t_freeze) + bias``.
+
+    This is what a vehicle believes after a current update: the map measured
+    at that moment (with the sensor's error), held constant until the next
+    update, since it cannot know how the field will evolve.
+    scale : dimensionless gain error (1 = exact); bias : (u, v, w) m/s offset.
+    """
+
+    base: CurrentField
+    t_freeze: float = 0.0
+    scale: float = 1.0
+    bias: tuple = (0.0, 0.0, 0.0)
+    steady = True
+
+    def velocity(self, points, t=0.0):
+        p = _as_points(points)
+        return self.scale * self.base.velocity(p, self.t_freeze) + np.asarray(self.bias, float)
+
+    def casadi_velocity(self, x, y, z, t, t_window=None):
+        import casadi as ca
+
+        c = self.base.casadi_velocity(x, y, z, self.t_freeze, (self.t_freeze, self.t_freeze))
+        return self.scale * c + ca.DM(list(self.bias))
+
+    def describe(self):
+        return {"kind": "frozen", "t_freeze": self.t_freeze, "scale": self.scale, "bias": list(self.bias),
+                "base": self.base.describe()}

@@ -28,6 +28,7 @@ __all__ = [
     "yaw_rate",
     "spline_curvature",
     "straight_control_points",
+    "resample_polyline",
 ]
 
 
@@ -120,3 +121,11 @@ def yaw_rate(points: np.ndarray, piece_time_s: np.ndarray) -> np.ndarray:
     dpsi = np.angle(np.exp(1j * np.diff(yaw, axis=-1)))
     dt = 0.5 * (piece_time_s[..., 1:] + piece_time_s[..., :-1])
     return dpsi / np.maximum(dt, 1e-9)
+
+
+def resample_polyline(points: np.ndarray, n: int) -> np.ndarray:
+    """n points evenly spaced by arc length along a polyline (k, 3) (m)."""
+    P = np.asarray(points, float)
+    d = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
+    s = np.linspace(0.0, d[-1], n)
+    return np.column_stack([np.interp(s, d, P[:, k]) for k in range(P.shape[1])])

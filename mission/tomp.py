@@ -1,0 +1,124 @@
+"""TOM-P (Task Organize Mission Plan): a route planner behind the mission.
+
+From the network, the current waypoint, the remaining time and the edges
+already travelled, TOM-P builds a :class:`planners.base.RouteProblem` with
+honest edge-time estimates (:mod:`mission.estimates`: around land, in the
+forecast current), asks the route planner chosen by name, and returns a
+:class:`RoutePlan`: the waypoint sequence with the expected time T_eps of
+each leg, as recorded in the paper's Table 2.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mission.estimates import EdgeEstimates, estimate_edges
+from planners.base import RouteProblem, RouteResult
+from planners.registry import make
+
+__all__ = ["TOMP", "RoutePlan", "mission_cost", "route_problem_from_scenario"]
+
+
+def mission_cost(t_m_s: float, t_total_s: float, edge_weights) -> float:
+    """The paper's eq. 17 with both terms normalised (dimensionless):
+    the fraction of the available time left unused, |T_M - T_total| / T_total,
+    plus the mean inverse weight of the route's edges (low for routes made of
+    heavy tasks)."""
+    w = np.asarray(edge_weights, float)
+    inv = float(np.mean(1.0 / np.maximum(w, 1e-9))) if w.size else 1.0
+    return abs(t_m_s - t_total_s) / max(t_total_s, 1e-9) + inv
+
+
+@dataclass
+class RoutePlan:
+    """One TOM-P plan (a Table 2 header row). Node indices are 0-based."""
+
+    sequence: list
+    t_eps_s: list
+    n_tasks: int
+    weight: float
+    valid: bool
+    mission_cost: float
+    cpu_s: float
+    t_m_s: float
+    t_total_s: float
+    estimator: str
+    status: str
+    message: str
+    planner: str
+    routes: dict = field(default_factory=dict, repr=False)
+    result: RouteResult | None = field(default=None, repr=False)
+
+    def leg_route(self, k: int, positions) -> np.ndarray:
+        """The polyline the estimate assumed for leg k (m)."""
+        i, j = self.sequence[k], self.sequence[k + 1]
+        return self.routes.get((i, j), np.array([positions[i], positions[j]], float))
+
+    def to_record(self) -> dict:
+        return {
+            "sequence": [int(i) + 1 for i in self.sequence],
+            "t_eps_s": [float(t) for t in self.t_eps_s],
+            "n_tasks": self.n_tasks, "weight": self.weight, "valid": self.valid,
+            "mission_cost": self.mission_cost, "cpu_s": self.cpu_s, "t_m_s": self.t_m_s,
+            "t_total_s": self.t_total_s, "estimator": self.estimator, "status": self.status,
+            "message": self.message, "planner": self.planner,
+        }
+
+
+class TOMP:
+    """The mission planner module.
+
+    planner : route planner spec (``aco``, ``milp``, ``greedy``, chains...).
+    time_budget_s : per call, s. estimator : edge-time estimator name.
+    reserve_fraction : share of the remaining time kept in reserve (the route
+        is planned for ``(1 - reserve_fraction) * remaining``), so forecast
+        errors on the last legs do not run the battery flat.
+    """
+
+    def __init__(self, planner: str = "aco", time_budget_s: float = 5.0, estimator: str = "water-forecast",
+                 reserve_fraction: float = 0.03, clearance_m: float = 30.0):
+        self.spec = planner
+        self.planner = make("route", planner)
+        self.time_budget_s = time_budget_s
+        self.estimator = estimator
+        self.reserve_fraction = reserve_fraction
+        self.clearance_m = clearance_m
+
+    def estimates(self, network, vehicle, current, terrain, now: float, bounds=None) -> EdgeEstimates:
+        kw = {} if bounds is None else {"x_range": bounds[0], "y_range": bounds[1]}
+        return estimate_edges(network.positions, vehicle.speed, current, terrain, self.estimator, t0=now,
+                              clearance_m=self.clearance_m, **kw)
+
+    def route_problem(self, network, node: int, remaining_s: float, used_edges, est: EdgeEstimates,
+                      name: str = "") -> RouteProblem:
+        return RouteProblem(
+            travel_time=est.times, time_budget_s=max(remaining_s * (1.0 - self.reserve_fraction), 0.0),
+            start=int(node), end=int(network.end), edge_weight=network.weights, used_edges=frozenset(used_edges),
+            positions=network.positions, name=name)
+
+    def plan(self, network, node: int, remaining_s: float, used_edges, est: EdgeEstimates, seed: int,
+             warm_start: RouteResult | None = None) -> RoutePlan:
+        problem = self.route_problem(network, node, remaining_s, used_edges, est)
+        res = self.planner.plan(problem, time_budget_s=self.time_budget_s, seed=seed, warm_start=warm_start)
+        seq = [int(i) for i in res.sequence] if res.feasible else []
+        t_eps = [float(problem.travel_time[a, b]) for a, b in zip(seq[:-1], seq[1:])]
+        w = [float(network.weights[a, b]) for a, b in zip(seq[:-1], seq[1:])]
+        n_tasks = int(sum(bool(network.task[a, b]) for a, b in zip(seq[:-1], seq[1:])))
+        t_m = float(sum(t_eps))
+        return RoutePlan(
+            sequence=seq, t_eps_s=t_eps, n_tasks=n_tasks, weight=float(sum(w)), valid=bool(res.feasible and seq),
+            mission_cost=mission_cost(t_m, remaining_s, w) if seq else float("inf"), cpu_s=res.cpu_s,
+            t_m_s=t_m, t_total_s=float(remaining_s), estimator=est.estimator, status=res.status.value,
+            message=res.message, planner=res.planner,
+            routes={k: v for k, v in est.routes.items() if k in set(zip(seq[:-1], seq[1:]))}, result=res)
+
+
+def route_problem_from_scenario(scenario) -> RouteProblem:
+    """The mission's first RouteProblem for a scenario (``synchron route FILE.toml``)."""
+    net = scenario.network()
+    tomp = TOMP(scenario.config["planners"]["route"], reserve_fraction=0.0)
+    est = tomp.estimates(net, scenario.vehicle(), scenario.forecast() or scenario.current(), scenario.terrain(),
+                         0.0, scenario.bounds)
+    return tomp.route_problem(net, net.start, scenario.config["mission"]["time_budget_s"], (), est,
+                              name=f"{scenario.source}:network")
