@@ -99,8 +99,10 @@ class _WaterGrid:
         pts = _densify(np.array([[*a[:2], 0.0], [*b[:2], 0.0]]), 10.0)[:, :2]
         return bool((self.terrain.signed_distance(pts) > self.clearance).all())
 
-    def shortcut(self, pts: np.ndarray) -> np.ndarray:
-        """Greedy line-of-sight shortening of a polyline (k, 3)."""
+    def shortcut(self, pts: np.ndarray, passes: int = 12) -> np.ndarray:
+        """Shorten a polyline (k, 3) staying clear of land: greedy
+        line-of-sight, then pull each interior vertex towards the segment
+        joining its neighbours as far as it stays clear (string pulling)."""
         out = [pts[0]]
         i = 0
         while i < len(pts) - 1:
@@ -109,7 +111,25 @@ class _WaterGrid:
                 j -= 1
             out.append(pts[j])
             i = j
-        return np.array(out)
+        P = np.array(out)
+        for _ in range(passes):
+            moved = False
+            for k in range(1, len(P) - 1):
+                a, v, b = P[k - 1], P[k], P[k + 1]
+                ab = b - a
+                t = np.clip(np.dot(v - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
+                target = a + t * ab
+                for lam in (1.0, 0.5, 0.25, 0.125, 0.0625):
+                    cand = v + lam * (target - v)
+                    if np.linalg.norm(cand - v) < 1.0:
+                        break
+                    if self.clear(a, cand) and self.clear(cand, b):
+                        P[k] = cand
+                        moved = True
+                        break
+            if not moved:
+                break
+        return P
 
 
 def estimate_edges(positions, speed: float, current=None, terrain=None, estimator: str = "water-forecast",

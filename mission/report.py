@@ -72,7 +72,8 @@ def current_map(ax, field, x_range, y_range, t: float = 0.0, z: float = 10.0, n_
     ya = np.linspace(*y_range, n_arrows)
     XA, YA = np.meshgrid(xa, ya)
     ca = field.velocity(np.stack([XA, YA, np.full_like(XA, z)], -1), t)
-    ax.quiver(XA, YA, ca[..., 0], ca[..., 1], color="white", alpha=0.7, width=0.002)
+    if np.nanmax(np.abs(ca[..., :2])) > 0:
+        ax.quiver(XA, YA, ca[..., 0], ca[..., 1], color="white", alpha=0.7, width=0.002)
     return im
 
 

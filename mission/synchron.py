@@ -227,8 +227,8 @@ class _Mission:
         r.collisions += leg.collisions
         r.remaining_time_s = self.remaining
         if battery_out:
-            r.aborted_reason = (f"battery exhausted {np.linalg.norm(goal - self.pos):.0f} m before waypoint "
-                                f"{goal_node + 1}")
+            why = f"battery exhausted {np.linalg.norm(goal - self.pos):.0f} m before waypoint {goal_node + 1}"
+            r.aborted_reason = f"{r.aborted_reason}; {why}" if r.aborted_reason else why
         else:
             i, j = sorted((self.node, goal_node))
             if (i, j) not in self.used:
@@ -297,7 +297,7 @@ class _Mission:
             if self.bar is not None:
                 self.bar.close()
         r = self.rec
-        r.arrived = self.node == end and not (r.aborted_reason or "").startswith("battery")
+        r.arrived = self.node == end
         r.remaining_time_s = self.remaining
         if r.arrived and r.remaining_time_s < 0 and not r.aborted_reason:
             r.aborted_reason = f"arrived {-r.remaining_time_s:.0f} s after the time budget"

@@ -1,0 +1,141 @@
+"""The Synchron architecture end to end in the simulated ocean (small, fast scenarios)."""
+import json
+
+import numpy as np
+import pytest
+from shapely.geometry import box
+
+from mission.cli import main
+from mission.estimates import estimate_edges
+from mission.lopp import remainder
+from mission.synchron import run_mission
+from models.ocean import UniformCurrent
+from models.scenario import load_scenario
+from models.terrain import Terrain
+
+SMALL = """
+seed = {seed}
+[area]
+x = [0, 4000]
+y = [0, 4000]
+depth = [0, 50]
+[network]
+waypoints = 10
+tasks = 6
+[mission]
+time_budget_s = {budget}
+observation_noise = 0.05
+[planners]
+route = "{route}"
+path = "{path}"
+route_budget_s = 1.0
+path_budget_s = 0.5
+"""
+
+
+def small(seed=1, budget=4000, route="greedy", path="straight", extra=""):
+    return load_scenario(text=SMALL.format(seed=seed, budget=budget, route=route, path=path) + extra)
+
+
+def travelled_edges(rec, upto_leg):
+    return {tuple(sorted(leg["edge"])) for leg in rec["legs"][:upto_leg]}
+
+
+def test_remainder_starts_at_the_vehicle():
+    s = np.column_stack([np.linspace(0, 1000, 11), np.zeros(11), np.full(11, 5.0)])
+    r = remainder(s, [430.0, 5.0, 5.0])
+    assert np.allclose(r[0], [430, 5, 5]) and r[1, 0] == 500.0 and np.allclose(r[-1], s[-1])
+
+
+def test_edge_estimates_detour_around_land_and_follow_the_current():
+    island = Terrain.from_polygons([box(1500, -500, 2500, 500)], (-1000, 5000), (-3000, 3000), resolution_m=25)
+    P = np.array([[0.0, 0, 10], [4000, 0, 10], [0, 2000, 10]])
+    still = estimate_edges(P, 2.5, None, island, "water-forecast", x_range=(-1000, 5000), y_range=(-3000, 3000))
+    assert (0, 1) in still.routes and (1, 0) in still.routes
+    exact = 2 * np.hypot(1500 - 30, 500 + 30) + 1000 + 60  # round the corners at the clearance
+    assert exact - 1 < still.lengths[0, 1] < 1.03 * exact
+    assert still.times[0, 1] == pytest.approx(still.lengths[0, 1] / 2.5, rel=1e-3)
+    assert (0, 2) not in still.routes and still.times[0, 2] == pytest.approx(2000 / 2.5)
+    flow = estimate_edges(P, 2.5, UniformCurrent(0.5, 0.0), island, "water-forecast",
+                          x_range=(-1000, 5000), y_range=(-3000, 3000))
+    assert flow.times[0, 1] < still.times[0, 1] < flow.times[1, 0]
+    naive = estimate_edges(P, 2.5, None, island, "straight-still")
+    assert naive.times[0, 1] == pytest.approx(4000 / 2.5)
+
+
+def test_mission_arrives_and_records_table2():
+    rec = run_mission(small()).to_dict()
+    assert rec["arrived"] and rec["aborted_reason"] is None
+    assert rec["remaining_time_s"] >= 0
+    assert rec["flown_sequence"][0] == 1 and rec["flown_sequence"][-1] == 10
+    plan = rec["route_plans"][0]
+    for key in ("sequence", "n_tasks", "weight", "valid", "mission_cost", "cpu_s", "t_m_s", "t_total_s"):
+        assert key in plan
+    assert plan["t_m_s"] <= plan["t_total_s"]
+    for leg in rec["legs"]:
+        for key in ("edge", "violation", "path_cost", "cpu_s", "t_path_s", "t_eps_s", "remaining_s", "replan"):
+            assert key in leg
+    # remaining time bookkeeping: budget minus the flown times
+    assert rec["legs"][-1]["remaining_s"] == pytest.approx(4000 - sum(leg["t_path_s"] for leg in rec["legs"]))
+
+
+def test_overrun_triggers_a_replan_without_the_travelled_edges():
+    # the truth has a strong current from the east that the forecast (still water) does not know
+    extra = '[current]\nkind = "uniform"\nu = -1.2\n[forecast]\nkind = "none"\n'
+    rec = run_mission(small(seed=3, budget=6000, extra=extra)).to_dict()
+    replans = [k for k, leg in enumerate(rec["legs"]) if leg["replan"]]
+    assert replans, "an eastward leg against the unforecast current must overrun"
+    k = replans[0]
+    leg = rec["legs"][k]
+    assert leg["t_path_s"] > leg["t_eps_s"]
+    new = rec["route_plans"][leg["plan"] + 1]
+    assert new["sequence"][0] == leg["edge"][1]  # re-planned from this waypoint
+    new_edges = {tuple(sorted(e)) for e in zip(new["sequence"][:-1], new["sequence"][1:])}
+    assert not (new_edges & travelled_edges(rec, k + 1))
+    assert new["t_total_s"] == pytest.approx(leg["remaining_s"])
+
+
+def test_too_small_a_budget_aborts_cleanly(tmp_path, capsys):
+    p = tmp_path / "tiny.toml"
+    p.write_text(SMALL.format(seed=1, budget=60, route="greedy", path="straight"))
+    code = main(["run", str(p), "--out", str(tmp_path / "out"), "--json", "--no-plots"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 1
+    assert not out["success"] and out["aborted_reason"] and "no route" in out["aborted_reason"]
+    assert out["route_plans"][0]["valid"] is False
+    assert (tmp_path / "out" / "record.json").exists()
+
+
+def test_unforeseen_current_never_runs_silently_past_the_budget():
+    # a cross current of almost V that the planners do not know slows every leg several times over
+    extra = '[current]\nkind = "uniform"\nv = 2.45\n[forecast]\nkind = "none"\n'
+    rec = run_mission(small(seed=2, budget=2500, extra=extra)).to_dict()
+    assert not rec["success"]
+    assert rec["aborted_reason"]
+    assert rec["remaining_time_s"] >= -1e-6
+    assert all(leg["remaining_s"] >= -1e-6 for leg in rec["legs"])
+
+
+def test_mission_is_deterministic_for_a_seed():
+    a = run_mission(small(seed=4)).to_dict()
+    b = run_mission(small(seed=4)).to_dict()
+    assert a["flown_sequence"] == b["flown_sequence"]
+    assert a["remaining_time_s"] == pytest.approx(b["remaining_time_s"])
+
+
+def test_run_writes_record_and_plots(tmp_path, capsys):
+    p = tmp_path / "s.toml"
+    p.write_text(SMALL.format(seed=1, budget=4000, route="greedy", path="straight"))
+    code = main(["run", str(p), "--out", str(tmp_path / "o"), "--quiet"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "M_SEQ-1" in out and "T_eps" in out
+    for f in ("record.json", "mission.png", "time_management.png"):
+        assert (tmp_path / "o" / f).stat().st_size > 1000
+    rec = json.loads((tmp_path / "o" / "record.json").read_text())
+    assert rec["arrived"] is True
+
+
+def test_unknown_planner_in_run_is_bad_input(tmp_path, capsys):
+    code = main(["run", "--route", "telepathy", "--out", str(tmp_path)])
+    assert code == 2 and "telepathy" in capsys.readouterr().err
