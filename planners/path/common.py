@@ -1,0 +1,323 @@
+"""Small helpers shared by the B-spline path planners (firefly, casadi).
+
+Nothing here judges a path: travel time and violations come from
+:func:`planners.path.evaluation.evaluate_paths` only. These helpers build
+candidate control points, keep them in the search box, re-sample and re-fit
+old paths for warm starts, spot instances that are evidently infeasible and
+summarise the vehicle's kinematics along a population of paths (the paper's
+Fig. 11).
+
+Units: metres, seconds, radians (statistics are reported in degrees and m/s,
+the key names say so).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+from models.spline import basis_matrix, clamped_knots, piece_yaw_pitch, yaw_rate
+from planners.base import PathProblem, PathResult, Status
+from planners.path.evaluation import path_result
+
+__all__ = [
+    "search_box",
+    "greville",
+    "design_matrix",
+    "lateral_axis",
+    "bowed_control_points",
+    "path_family",
+    "sample_population",
+    "arc_length_resample",
+    "remainder_path",
+    "fit_control_points",
+    "warm_start_candidate",
+    "evident_infeasibility",
+    "result_key",
+    "kinematics_stats",
+    "STAT_QUANTILES",
+]
+
+#: Quantiles (percent) recorded per iteration for box plots.
+STAT_QUANTILES = (0, 5, 25, 50, 75, 95, 100)
+
+
+# --------------------------------------------------------------------------- geometry
+
+
+def search_box(problem: PathProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners (3,) of the search box, m: the problem's bounds
+    intersected with the vehicle's depth band (depth: the band wins if they
+    do not overlap)."""
+    (x0, x1), (y0, y1), (z0, z1) = problem.bounds
+    d0, d1 = problem.vehicle.depth_range
+    zl, zh = max(z0, d0), min(z1, d1)
+    if zl > zh:
+        zl, zh = d0, d1
+    return np.array([x0, y0, zl], float), np.array([x1, y1, zh], float)
+
+
+def greville(n_ctrl: int, degree: int = 3) -> np.ndarray:
+    """Greville abscissae (n_ctrl,) in [0, 1] of the clamped uniform B-spline:
+    a control point placed on a curve at its Greville parameter makes the
+    spline follow that curve closely."""
+    k = min(degree, n_ctrl - 1)
+    t = clamped_knots(n_ctrl, k)
+    return np.array([t[i + 1:i + k + 1].mean() for i in range(n_ctrl)])
+
+
+def design_matrix(u: np.ndarray, n_ctrl: int, degree: int = 3) -> np.ndarray:
+    """(len(u), n_ctrl) basis of the clamped uniform B-spline at parameters u in [0, 1]."""
+    k = min(degree, n_ctrl - 1)
+    u = np.clip(np.asarray(u, float), 0.0, 1.0)
+    return BSpline.design_matrix(u, clamped_knots(n_ctrl, k), k).toarray()
+
+
+def lateral_axis(problem: PathProblem) -> tuple[np.ndarray, float]:
+    """Unit horizontal normal (3,) to the start -> goal line (to its left) and
+    the horizontal distance start -> goal, m."""
+    d = problem.goal - problem.start
+    L = float(np.hypot(d[0], d[1]))
+    if L < 1e-9:
+        return np.array([0.0, 1.0, 0.0]), 0.0
+    return np.array([-d[1] / L, d[0] / L, 0.0]), L
+
+
+def bowed_control_points(problem: PathProblem, n_ctrl: int, offsets_m: np.ndarray,
+                         shape: str = "bow", centre: float = 0.5) -> np.ndarray:
+    """Control points (M, n_ctrl, 3) of paths that leave the straight line
+    sideways by ``offsets_m`` (M,) metres (positive: to the left).
+
+    shape ``"bow"``: one arc, peak offset at the parameter ``centre``
+    (a skewed sine); ``"s"``: an S-curve (one period of a sine). Control
+    points sit on the curve at their Greville abscissae.
+    """
+    s = greville(n_ctrl)
+    if shape == "bow":
+        c = min(max(centre, 0.05), 0.95)
+        # skewed bump: 0 at both ends, 1 at s = c
+        w = np.where(s <= c, np.sin(0.5 * np.pi * s / c), np.sin(0.5 * np.pi * (1 - s) / (1 - c)))
+    elif shape == "s":
+        w = np.sin(2 * np.pi * s)
+    else:
+        raise ValueError(f"unknown shape {shape!r}")
+    normal, _ = lateral_axis(problem)
+    base = problem.start + s[:, None] * (problem.goal - problem.start)
+    offsets_m = np.asarray(offsets_m, float).reshape(-1)
+    return base[None] + offsets_m[:, None, None] * w[None, :, None] * normal
+
+
+def path_family(problem: PathProblem, n_ctrl: int, n_paths: int, rng: np.random.Generator,
+                uniform_fraction: float = 0.25) -> np.ndarray:
+    """A diverse set of initial control points (n_paths, n_ctrl, 3), clipped
+    to the search box: the straight line, bows to the left and right at
+    offsets up to the box's reach with their peak at various places, S-curves,
+    and (``uniform_fraction``) control points drawn uniformly in the box as in
+    the paper's eq. 10, ordered along the start -> goal axis."""
+    lo, hi = search_box(problem)
+    normal, L = lateral_axis(problem)
+    # how far the box lets a path bow to either side (m)
+    reach = _reach(problem, normal, lo, hi)
+    n_uni = int(round(uniform_fraction * n_paths))
+    n_shape = max(n_paths - n_uni, 1)
+    out = [bowed_control_points(problem, n_ctrl, [0.0])]
+    n_s = n_shape // 5
+    n_bow = n_shape - 1 - n_s
+    if n_bow > 0:
+        side = np.where(np.arange(n_bow) % 2 == 0, 1.0, -1.0)
+        mag = rng.uniform(0.03, 1.0, n_bow) ** 1.5  # more small bows than large ones
+        offs = side * mag * np.where(side > 0, reach[0], reach[1])
+        centres = rng.uniform(0.2, 0.8, n_bow)
+        out += [bowed_control_points(problem, n_ctrl, [o], "bow", c) for o, c in zip(offs, centres)]
+    if n_s > 0:
+        offs = rng.uniform(-1.0, 1.0, n_s) * 0.5 * min(reach)
+        out.append(bowed_control_points(problem, n_ctrl, offs, "s"))
+    if n_uni > 0:
+        out.append(_uniform_control_points(problem, n_ctrl, n_uni, rng, lo, hi))
+    C = np.concatenate(out, axis=0)[:n_paths]
+    return np.clip(C, lo, hi)
+
+
+def _reach(problem, normal, lo, hi) -> tuple[float, float]:
+    """Largest lateral offsets (m) to the left and right of the mid-point that stay in the box."""
+    mid = 0.5 * (problem.start + problem.goal)
+    out = []
+    for sgn in (1.0, -1.0):
+        n = sgn * normal[:2]
+        lim = math.inf
+        for k in range(2):
+            if n[k] > 1e-12:
+                lim = min(lim, (hi[k] - mid[k]) / n[k])
+            elif n[k] < -1e-12:
+                lim = min(lim, (lo[k] - mid[k]) / n[k])
+        out.append(max(min(lim, 2.0 * problem.distance_m), 0.0))
+    return out[0], out[1]
+
+
+def _uniform_control_points(problem, n_ctrl, n, rng, lo, hi) -> np.ndarray:
+    """eq. 10: interior control points uniform in the box, sorted along the leg's axis."""
+    inner = lo + rng.random((n, n_ctrl - 2, 3)) * (hi - lo)
+    axis = problem.goal - problem.start
+    order = np.argsort(inner @ axis, axis=1)
+    inner = np.take_along_axis(inner, order[..., None], axis=1)
+    ends = np.broadcast_to
+    return np.concatenate([ends(problem.start, (n, 1, 3)), inner, ends(problem.goal, (n, 1, 3))], axis=1)
+
+
+def sample_population(ctrl_by_count: dict, n_samples: int) -> dict:
+    """Samples (M, n_samples, 3) of control-point groups {n_ctrl: (M, n_ctrl, 3)}."""
+    return {n: np.matmul(basis_matrix(n, n_samples), C) for n, C in ctrl_by_count.items()}
+
+
+# --------------------------------------------------------------------------- warm starts
+
+
+def arc_length_resample(points: np.ndarray, n: int) -> np.ndarray:
+    """n points (n, 3) evenly spaced by arc length along the polyline ``points`` (m, 3)."""
+    P = np.asarray(points, float)
+    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    if s[-1] <= 0:
+        return np.repeat(P[:1], n, axis=0)
+    keep = np.concatenate([[True], seg > 0])
+    s, P = s[keep], P[keep]
+    q = np.linspace(0.0, s[-1], n)
+    return np.stack([np.interp(q, s, P[:, k]) for k in range(3)], axis=1)
+
+
+def remainder_path(problem: PathProblem, samples: np.ndarray, n: int | None = None) -> np.ndarray | None:
+    """The rest of an old path from the vehicle's position (``problem.start``).
+
+    The old polyline is cut at the point nearest to the start (projected onto
+    its pieces); the start is joined to that point, and the new goal is
+    appended if the old path ended elsewhere. Returns ``n`` points (default
+    the problem's ``n_samples``) evenly spaced by arc length, or None when the
+    old path is unusable.
+    """
+    S = np.asarray(samples, float) if samples is not None else None
+    if S is None or S.ndim != 2 or S.shape[1] != 3 or len(S) < 2 or not np.isfinite(S).all():
+        return None
+    a, b = S[:-1], S[1:]
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", problem.start - a, d) / np.maximum(dd, 1e-12), 0.0, 1.0)
+    foot = a + t[:, None] * d
+    k = int(np.argmin(np.linalg.norm(foot - problem.start, axis=1)))
+    pts = [problem.start[None], foot[k][None], S[k + 1:]]
+    if np.linalg.norm(S[-1] - problem.goal) > 1e-6:
+        pts.append(problem.goal[None])
+    P = np.concatenate(pts, axis=0)
+    P[-1] = problem.goal
+    return arc_length_resample(P, n or problem.n_samples)
+
+
+def fit_control_points(samples: np.ndarray, n_ctrl: int, start=None, goal=None) -> np.ndarray:
+    """Least-squares control points (n_ctrl, 3) of a clamped cubic B-spline
+    through ``samples`` (m, 3), parameterised by normalised arc length, with
+    the first and last control points fixed at ``start`` / ``goal`` (default:
+    the first and last sample)."""
+    S = np.asarray(samples, float)
+    start = S[0] if start is None else np.asarray(start, float)
+    goal = S[-1] if goal is None else np.asarray(goal, float)
+    seg = np.linalg.norm(np.diff(S, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    u = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(S))
+    B = design_matrix(u, n_ctrl)
+    rhs = S - np.outer(B[:, 0], start) - np.outer(B[:, -1], goal)
+    inner, *_ = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)
+    return np.concatenate([start[None], inner, goal[None]], axis=0)
+
+
+def warm_start_candidate(problem: PathProblem, warm_start: PathResult | None) -> PathResult | None:
+    """The warm start's remainder (from the vehicle's position to the goal),
+    re-evaluated on the new problem by the shared evaluation; None without a
+    usable warm start. ``info["source"] = "warm_start"``."""
+    if warm_start is None:
+        return None
+    P = remainder_path(problem, getattr(warm_start, "samples", None))
+    if P is None:
+        return None
+    return path_result(problem, P, info={"source": "warm_start"})
+
+
+def result_key(valid: bool, cost: float) -> tuple:
+    """Sort key of a result: valid before invalid, then lower cost."""
+    return (not valid, cost if math.isfinite(cost) else math.inf)
+
+
+# --------------------------------------------------------------------------- hard instances
+
+
+def evident_infeasibility(problem: PathProblem) -> str | None:
+    """Why no valid path can exist, when that is evident, else None: the start
+    or the goal lies inside an obstacle's inflated sphere (radius + k_sigma *
+    sigma + clearance_m, at the start time), or closer to land than
+    ``clearance_m``."""
+    obs = problem.obstacles
+    for name, p in (("start", problem.start), ("goal", problem.goal)):
+        if obs is not None and len(obs):
+            clr = obs.clearance(p[None], np.array([problem.start_time_s]), problem.k_sigma)[0]
+            if (clr < problem.clearance_m).any():
+                j = int(np.argmin(clr))
+                return f"the {name} lies within obstacle {j}'s clearance ({clr[j]:.1f} m < {problem.clearance_m:g} m)"
+        ter = problem.terrain
+        if ter is not None and getattr(ter, "has_land", True):
+            sd = float(np.asarray(ter.signed_distance(p[None, :2])).reshape(-1)[0])
+            if sd < problem.clearance_m:
+                return f"the {name} is {sd:.1f} m from land (< clearance {problem.clearance_m:g} m)"
+    return None
+
+
+def infeasible_result(problem: PathProblem, reason: str, best: PathResult | None) -> PathResult:
+    """An ``infeasible`` result carrying the best-effort path (if any)."""
+    if best is None:
+        return PathResult(status=Status.INFEASIBLE, message=reason)
+    best.status = Status.INFEASIBLE
+    best.message = f"{reason}; best-effort path attached ({best.message})"
+    return best
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+def kinematics_stats(problem: PathProblem, samples: np.ndarray, arrival_s: np.ndarray,
+                     n_pieces: int = 24) -> dict:
+    """Population statistics of the vehicle's motion along paths (B, m, 3),
+    for the paper's Fig. 11 box plots.
+
+    On ``n_pieces`` pieces per path (the samples thinned evenly), with the
+    current taken at each piece's midpoint at the arrival time: yaw (deg,
+    math angle of the track), pitch (deg), yaw rate (deg/s), and the water
+    velocity the vehicle needs to hold the track, split into surge (along the
+    track, ``sqrt(V^2 - c_perp^2)``, m/s) and sway (across it, the crab that
+    cancels the cross current: ``-c_perp`` signed to the track's left, m/s).
+    Returns ``{name: [quantiles at STAT_QUANTILES..., mean]}``.
+    """
+    B, m, _ = samples.shape
+    idx = np.unique(np.linspace(0, m - 1, min(n_pieces + 1, m)).round().astype(int))
+    P = samples[:, idx]
+    T = arrival_s[:, idx]
+    d = np.diff(P, axis=1)
+    ds = np.maximum(np.linalg.norm(d, axis=-1), 1e-9)
+    tan = d / ds[..., None]
+    mid = 0.5 * (P[:, 1:] + P[:, :-1])
+    c = problem.current.velocity(mid, 0.5 * (T[:, 1:] + T[:, :-1]))
+    c_par = np.einsum("...i,...i->...", c, tan)
+    perp = c - c_par[..., None] * tan
+    left = np.stack([-tan[..., 1], tan[..., 0], np.zeros_like(ds)], axis=-1)
+    left /= np.maximum(np.linalg.norm(left, axis=-1, keepdims=True), 1e-9)
+    sway = -np.einsum("...i,...i->...", perp, left)
+    V = problem.vehicle.speed
+    surge = np.sqrt(np.maximum(V * V - np.einsum("...i,...i->...", perp, perp), 0.0))
+    yaw, pitch = piece_yaw_pitch(P)
+    yr = yaw_rate(P, np.diff(T, axis=1)) if P.shape[1] >= 3 else np.zeros((B, 0))
+    out = {}
+    for name, v in (("yaw_deg", np.degrees(yaw)), ("pitch_deg", np.degrees(pitch)),
+                    ("yaw_rate_deg_s", np.degrees(yr)), ("sway_m_s", sway), ("surge_m_s", surge)):
+        v = v[np.isfinite(v)]
+        if v.size == 0:
+            out[name] = [math.nan] * (len(STAT_QUANTILES) + 1)
+        else:
+            out[name] = [float(q) for q in np.percentile(v, STAT_QUANTILES)] + [float(v.mean())]
+    return out

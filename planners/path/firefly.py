@@ -1,0 +1,310 @@
+"""The paper's path planner: the firefly algorithm over B-spline control points
+(section 3.2, eq. 21-23, Fig. 6), with on-line re-planning from a warm start
+(Fig. 3).
+
+A firefly is one candidate path: a clamped cubic B-spline from the start to
+the goal whose interior control points are the decision variables (start and
+goal are fixed). Each firefly has its own number of control points, 5 to 8
+(the paper's "set to alter between 5 to 8 points"). Its brightness is minus
+the eq. 15 cost: travel time by the shared travel-time law plus the weighted
+violations (kinodynamic limits, coast, obstacles with their uncertainty),
+all from the one shared :func:`planners.path.evaluation.evaluate_paths`,
+called once per iteration for the whole population.
+
+Coordinates are normalised by the search box (``u = (x - lo) / (hi - lo)``,
+each axis in [0, 1]); the distance ``L_ij`` of eq. 21 and the light
+absorption ``exp(-epsilon L^2)`` of eq. 22 act on these normalised
+coordinates, so ``epsilon = 1`` means the same on any box. Fireflies with
+different control-point counts meet in the attracted firefly's space: firefly
+j is re-fitted onto firefly i's basis by a fixed least-squares map before
+``L_ij`` and the move are computed.
+
+One iteration (all pairwise attractions as array operations):
+
+    beta_ij = beta0 exp(-epsilon L_ij^2) [cost_j < cost_i]
+    x_i <- x_i + sum_j beta_ij (x_j - x_i) / max(1, #brighter than i) + alpha_t (rand - 1/2)
+    alpha_t = alpha0 kappa^t
+
+i.e. eq. 22/23 with the moves towards every brighter firefly averaged
+instead of applied one after the other (the sequential loop of Fig. 6 is not
+vectorisable; summing them un-averaged would overshoot by up to 79 x beta0).
+The brightest firefly has no brighter one; it takes the random step only if
+that makes it brighter (a small elitist tweak, so the swarm's attractor
+never gets worse). The best path ever seen is returned.
+
+Warm start (on-line re-planning, Fig. 3): the old path's remainder from the
+vehicle's position (``problem.start``) is re-fitted onto every control-point
+count and seeds a share of the population; the result is never worse than
+that remainder re-evaluated on the new problem (if the search does not beat
+it, the remainder itself is returned and the message says so).
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from models.spline import basis_matrix
+from planners.base import PathPlannerBase, PathProblem, Status
+from planners.path.common import (
+    evident_infeasibility,
+    fit_control_points,
+    infeasible_result,
+    kinematics_stats,
+    path_family,
+    remainder_path,
+    result_key,
+    search_box,
+    warm_start_candidate,
+)
+from planners.path.evaluation import evaluate_paths, path_result
+
+__all__ = ["FireflyPlanner"]
+
+
+@lru_cache(maxsize=64)
+def _refit_matrix(n_to: int, n_from: int, n_fit: int = 64) -> np.ndarray:
+    """(n_to, n_from) linear map of control points: the n_to-point spline that
+    best fits (least squares on n_fit common parameter values) the n_from-point
+    spline, with the same first and last control points."""
+    if n_to == n_from:
+        return np.eye(n_to)
+    Bt = basis_matrix(n_to, n_fit)
+    Bf = basis_matrix(n_from, n_fit)
+    ends = np.zeros((n_fit, n_from))
+    ends[:, 0] = Bt[:, 0]
+    ends[:, -1] = Bt[:, -1]
+    Q = np.zeros((n_to, n_from))
+    Q[0, 0] = 1.0
+    Q[-1, -1] = 1.0
+    Q[1:-1] = np.linalg.pinv(Bt[:, 1:-1]) @ (Bf - ends)
+    return Q
+
+
+class _Population:
+    """Fireflies grouped by control-point count, in normalised coordinates.
+
+    ``groups[n]`` is an (M_n, n, 3) array of full control points (end rows
+    fixed) in box units; ``index[n]`` their positions in the global order.
+    """
+
+    def __init__(self, groups: dict, index: dict):
+        self.groups = groups
+        self.index = index
+        self.size = sum(len(v) for v in index.values())
+
+    def in_space(self, n: int) -> np.ndarray:
+        """Every firefly re-fitted onto the n-point basis, global order: (P, n, 3)."""
+        out = np.empty((self.size, n, 3))
+        for m, X in self.groups.items():
+            out[self.index[m]] = np.matmul(_refit_matrix(n, m), X)
+        return out
+
+
+class FireflyPlanner(PathPlannerBase):
+    """Firefly algorithm over B-spline control points (the paper's LOP-P).
+
+    Parameters (the paper's section 4.1 values as defaults)
+    ----------
+    fireflies : population size (80).
+    iterations : number of iterations (100).
+    beta0 : attraction at distance 0 (2).
+    epsilon : light absorption, applied to distances in box-normalised units (1).
+    kappa : damping of the random step per iteration (0.96, the paper: 0.95-0.97).
+    alpha : initial random step alpha_0, in box units (0.4).
+    min_ctrl, max_ctrl : control points per path, start and goal included;
+        each firefly draws its count in this range (5..8).
+    warm_fraction : share of the population seeded from a warm start (0.25).
+    uniform_fraction : share initialised as in eq. 10 (uniform in the box);
+        the rest are straight/bowed/S-shaped paths at diverse offsets (0.2).
+    penalty_s_per_m : eq. 15 weight of the violations, s per metre (1000).
+    n_eval_samples : samples per path during the search (0: the problem's
+        ``n_samples``); the returned path is always judged at the problem's.
+    record_stats : record per-iteration kinematics statistics (Fig. 11).
+    """
+
+    name = "firefly"
+    summary = "firefly algorithm over B-spline control points (the paper's LOP-P)"
+    notes = ("moves towards all brighter fireflies are averaged (vectorised); "
+             "epsilon acts on box-normalised distances; stochastic, deterministic per seed")
+    #: share of a chain's budget (firefly>casadi: 60 % here, the rest to the refinement)
+    budget_share = 0.6
+
+    def __init__(self, fireflies: int = 80, iterations: int = 100, beta0: float = 2.0,
+                 epsilon: float = 1.0, kappa: float = 0.96, alpha: float = 0.4,
+                 min_ctrl: int = 5, max_ctrl: int = 8, warm_fraction: float = 0.25,
+                 uniform_fraction: float = 0.2, penalty_s_per_m: float = 1000.0,
+                 n_eval_samples: int = 0, record_stats: bool = True):
+        self.fireflies = fireflies
+        self.iterations = iterations
+        self.beta0 = beta0
+        self.epsilon = epsilon
+        self.kappa = kappa
+        self.alpha = alpha
+        self.min_ctrl = min_ctrl
+        self.max_ctrl = max_ctrl
+        self.warm_fraction = warm_fraction
+        self.uniform_fraction = uniform_fraction
+        self.penalty_s_per_m = penalty_s_per_m
+        self.n_eval_samples = n_eval_samples
+        self.record_stats = record_stats
+
+    # ------------------------------------------------------------------ setup
+    def _check_params(self):
+        if self.fireflies < 2 or self.iterations < 0:
+            raise ValueError("firefly: need at least 2 fireflies and iterations >= 0")
+        if not (3 <= self.min_ctrl <= self.max_ctrl):
+            raise ValueError("firefly: need 3 <= min_ctrl <= max_ctrl")
+        if not (0 < self.kappa <= 1):
+            raise ValueError("firefly: kappa must be in (0, 1]")
+
+    def _initial(self, problem: PathProblem, rng, warm_samples) -> dict:
+        """Initial control points (m) per count: {n: (M_n, n, 3)}."""
+        P = self.fireflies
+        counts = rng.integers(self.min_ctrl, self.max_ctrl + 1, P)
+        n_warm = int(round(self.warm_fraction * P)) if warm_samples is not None else 0
+        lo, hi = search_box(problem)
+        groups = {}
+        for n in range(self.min_ctrl, self.max_ctrl + 1):
+            k = int((counts == n).sum())
+            if k == 0:
+                continue
+            k_warm = int(round(n_warm * k / P))
+            parts = []
+            if k_warm:
+                fit = fit_control_points(warm_samples, n, problem.start, problem.goal)
+                scale = np.geomspace(1e-3, 0.05, k_warm)[:, None, None] * (hi - lo)
+                noise = rng.normal(0.0, 1.0, (k_warm, n, 3)) * scale
+                noise[0] = 0.0
+                noise[:, [0, -1]] = 0.0
+                parts.append(np.clip(fit[None] + noise, lo, hi))
+            parts.append(path_family(problem, n, k - k_warm, rng, self.uniform_fraction))
+            groups[n] = np.concatenate(parts, axis=0)
+        return groups
+
+    # ------------------------------------------------------------------ one step
+    def _evaluate(self, problem, groups_m: dict, order: list, m: int):
+        """Evaluate all fireflies (one evaluate_paths call): cost (P,), samples, evaluation."""
+        S = np.concatenate([np.matmul(basis_matrix(n, m), groups_m[n]) for n in order], axis=0)
+        ev = evaluate_paths(problem, S, self.penalty_s_per_m)
+        cost = np.where(np.isfinite(ev.cost), ev.cost, np.inf)
+        return cost, S, ev
+
+    def _move(self, pop: _Population, cost: np.ndarray, alpha_t: float, rng) -> dict:
+        """The eq. 22/23 moves of every firefly (box units); returns new groups."""
+        brighter = cost[None, :] < cost[:, None]  # [i, j]: j is brighter than i
+        new = {}
+        for n, X in pop.groups.items():
+            idx = pop.index[n]
+            R = pop.in_space(n)[:, 1:-1].reshape(pop.size, -1)  # (P, d)
+            Xi = X[:, 1:-1].reshape(len(idx), -1)  # (M, d)
+            D2 = (Xi * Xi).sum(1)[:, None] + (R * R).sum(1)[None, :] - 2.0 * Xi @ R.T
+            A = self.beta0 * np.exp(-self.epsilon * np.maximum(D2, 0.0)) * brighter[idx]
+            nb = np.maximum(brighter[idx].sum(1), 1)[:, None]
+            step = (A @ R - A.sum(1)[:, None] * Xi) / nb
+            step += alpha_t * (rng.random(Xi.shape) - 0.5)
+            Y = X.copy()
+            Y[:, 1:-1] = np.clip(Xi + step, 0.0, 1.0).reshape(len(idx), n - 2, 3)
+            new[n] = Y
+        return new
+
+    # ------------------------------------------------------------------ the search
+    def _plan(self, problem, deadline, rng, seed, warm_start):
+        self._check_params()
+        lo, hi = search_box(problem)
+        span = np.where(hi - lo > 0, hi - lo, 1.0)
+        m = self.n_eval_samples or problem.n_samples
+        warm = warm_start_candidate(problem, warm_start)
+        warm_samples = remainder_path(problem, warm_start.samples) if warm is not None else None
+
+        groups_m = self._initial(problem, rng, warm_samples)
+        order = sorted(groups_m)
+        starts = np.cumsum([0] + [len(groups_m[n]) for n in order])
+        index = {n: np.arange(starts[i], starts[i + 1]) for i, n in enumerate(order)}
+        pop = _Population({n: (groups_m[n] - lo) / span for n in order}, index)
+
+        def to_m(groups):
+            return {n: lo + X * span for n, X in groups.items()}
+
+        cost, S, ev = self._evaluate(problem, groups_m, order, m)
+        evaluations = pop.size
+        best = self._best_of(cost, ev, S, pop, None)
+        history = [best["cost"]]
+        stats = {}
+        self._record(stats, problem, S, ev)
+        done = 0
+        t_iter = 0.0
+        for t in range(self.iterations):
+            if deadline.remaining() < 1.5 * t_iter:
+                break
+            t0 = deadline.elapsed()
+            alpha_t = self.alpha * self.kappa ** t
+            champion = int(np.argmin(cost))
+            new = self._move(pop, cost, alpha_t, rng)
+            trial = _Population(new, index)
+            c_new, S_new, ev_new = self._evaluate(problem, to_m(new), order, m)
+            evaluations += pop.size
+            # elitism: the champion keeps its place unless its random step improved it
+            if c_new[champion] > cost[champion]:
+                n_c = next(n for n in order if champion in index[n])
+                k_c = int(np.nonzero(index[n_c] == champion)[0][0])
+                trial.groups[n_c][k_c] = pop.groups[n_c][k_c]
+                c_new[champion] = cost[champion]
+            pop, cost = trial, c_new
+            best = self._best_of(cost, ev_new, S_new, pop, best)
+            history.append(best["cost"])
+            self._record(stats, problem, S_new, ev_new)
+            done += 1
+            t_iter = deadline.elapsed() - t0
+
+        # the answer, judged at the problem's own sampling
+        ctrl = lo + best["ctrl"] * span
+        samples = np.matmul(basis_matrix(len(ctrl), problem.n_samples), ctrl)
+        info = {
+            "iterations_done": done,
+            "control_points": int(len(ctrl)),
+            "counts": {int(n): int(len(index[n])) for n in order},
+            "distance_units": "search-box normalised (epsilon applies to these)",
+            "population_stats": stats,
+            "source": "search",
+        }
+        res = path_result(problem, samples, control_points=ctrl, evaluations=evaluations,
+                          history=history, info=info, penalty_s_per_m=self.penalty_s_per_m)
+        if warm is not None:
+            res.info["warm_start_cost"] = warm.cost
+            if result_key(warm.valid, warm.cost) <= result_key(res.valid, res.cost):
+                keep = res
+                res = warm
+                res.control_points = None
+                res.evaluations, res.history = evaluations, history
+                res.info = {**keep.info, "source": "warm_start", "search_cost": keep.cost,
+                            "warm_start_cost": warm.cost}
+                res.message = (f"kept the warm start's remainder (cost {warm.cost:.2f} s): the search's "
+                               f"best ({keep.cost:.2f} s) was not better")
+        if done < self.iterations:
+            res.status = Status.TIMEOUT
+            res.message = f"time budget ended the search after {done} of {self.iterations} iterations; " + res.message
+        if not res.valid:
+            reason = evident_infeasibility(problem)
+            if reason:
+                return infeasible_result(problem, reason, res)
+        return res
+
+    def _best_of(self, cost, ev, S, pop: _Population, best):
+        """Update the best firefly ever seen (valid first, then lower cost)."""
+        valid = ev.violation <= 1e-9
+        key = np.where(valid, 0.0, 1.0) * 1e18 + np.nan_to_num(cost, nan=np.inf, posinf=1e300)
+        i = int(np.argmin(key))
+        if best is not None and result_key(best["valid"], best["cost"]) <= result_key(bool(valid[i]), float(cost[i])):
+            return best
+        n = next(k for k, ix in pop.index.items() if i in ix)
+        k = int(np.nonzero(pop.index[n] == i)[0][0])
+        return {"cost": float(cost[i]), "valid": bool(valid[i]), "ctrl": pop.groups[n][k].copy()}
+
+    def _record(self, stats: dict, problem, S, ev):
+        if not self.record_stats:
+            return
+        row = kinematics_stats(problem, S, ev.arrival_s)
+        for k, v in row.items():
+            stats.setdefault(k, []).append(v)
