@@ -1,0 +1,266 @@
+"""``synchron compare SUITE``: run a comparison suite and write its report folder.
+
+    synchron compare SUITE [--planners A,B,...] [--runs N] [--seed N]
+                           [--executor local|local:N|serial|dask://HOST:PORT] [--out DIR] [--quick]
+                           [--budget S] [--data DIR] [--ompl-log] [--no-progress] [--no-figures]
+                           [--report-only]
+    synchron compare list
+
+``mission.cli`` defines the first line's options and calls
+:func:`compare_command`; the others are read with defaults when absent
+(:func:`add_arguments` adds them all; ``python -m comparisons.cli`` has them).
+
+Exit codes: 0 the sweep is complete (planner failures are results, not
+errors); 1 runs were lost (a worker kept dying): rerun to resume; 2 bad
+input (unknown suite or planner, missing data, store in use); 130
+interrupted: the report of what finished is written, rerun the same command
+to resume.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+from pathlib import Path
+
+__all__ = ["compare_command", "add_arguments", "split_planner_list", "main"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Every option of ``synchron compare`` (for mission.cli's sub-parser)."""
+    p.add_argument("suite", help="suite name, or 'list'")
+    p.add_argument("--planners", help="planner specs, separated by ',' or ';' (default: the suite's); "
+                                      "a spec's own key=value parameters may follow it: aco:ants=40,iterations=50,greedy")
+    p.add_argument("--runs", type=int, help="seeded runs per (case, planner) (default: the suite's)")
+    p.add_argument("--seed", type=int, default=0, help="root seed of the sweep (default 0)")
+    p.add_argument("--executor", default="local", help="local (2 processes), local:N, serial, or dask://HOST:PORT")
+    p.add_argument("--out", help="report folder (default: results/SUITE, results/SUITE-quick with --quick)")
+    p.add_argument("--quick", action="store_true", help="a small version of the suite (few cases, short budgets)")
+    p.add_argument("--budget", type=float, help="planner time budget per run, s (default: the suite's)")
+    p.add_argument("--data", help="data folder of file-based suites (default: $SYNCHRON_DATA, then "
+                                  "../shared/data/orienteering next to the repository)")
+    p.add_argument("--ompl-log", action="store_true", help="also write OMPL benchmark logs (path suites)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-figures", action="store_true", help="tables only")
+    p.add_argument("--report-only", action="store_true", help="regenerate the report from the store, run nothing")
+    return p
+
+
+def split_planner_list(text: str) -> list[str]:
+    """``"aco:ants=40,iterations=5,greedy;milp"`` -> ``["aco:ants=40,iterations=5", "greedy", "milp"]``.
+
+    ``;`` always separates specs; a ``,`` segment that is a bare ``key=value``
+    (no ``:`` of its own) continues the previous spec's parameters."""
+    specs = []
+    for chunk in text.split(";"):
+        for seg in chunk.split(","):
+            seg = seg.strip()
+            if not seg:
+                continue
+            head = seg.split(">")[0]
+            if specs and "=" in head and ":" not in head and specs[-1] is not None:
+                specs[-1] = specs[-1] + "," + seg
+            else:
+                specs.append(seg)
+        specs.append(None)  # a ';' closes the spec
+    return [s for s in specs if s]
+
+
+def _opt(args, name, default=None):
+    return getattr(args, name, default)
+
+
+def _command_line(args, suite_name: str, out: Path) -> str:
+    parts = ["synchron", "compare", suite_name]
+    if _opt(args, "quick"):
+        parts.append("--quick")
+    for flag, name in (("--planners", "planners"), ("--runs", "runs"), ("--budget", "budget"), ("--data", "data")):
+        v = _opt(args, name)
+        if v is not None:
+            parts += [flag, str(v)]
+    parts += ["--seed", str(_opt(args, "seed", 0) or 0)]
+    if _opt(args, "executor", "local") != "local":
+        parts += ["--executor", str(_opt(args, "executor"))]
+    parts += ["--out", str(out)]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def _print_suites(file=sys.stdout) -> None:
+    from comparisons.suites import get_suite, suite_names
+
+    for n in suite_names():
+        try:
+            d = get_suite(n).description
+        except Exception as exc:
+            d = f"(unavailable: {exc})"
+        print(f"  {n:<20} {d.split('. ')[0]}", file=file)
+
+
+def _resolve_planners(suite, given: str | None) -> tuple[list[str], list[str]]:
+    """(planners to run, notes). Given specs must all build (else SpecError);
+    the suite's defaults that cannot be built here are skipped with a note."""
+    notes = []
+    if given:
+        specs = split_planner_list(given)
+        if not specs:
+            from mission.cli import InputError
+
+            raise InputError("--planners: no planner spec given")
+        for s in specs:
+            suite_check(suite, s)
+        return list(dict.fromkeys(specs)), notes
+    out = []
+    for s in suite.planner_defaults():
+        try:
+            suite_check(suite, s)
+            out.append(s)
+        except Exception as exc:  # an optional planner not installed / not written yet
+            notes.append(f"skipped the default planner '{s}': {exc}")
+    return out, notes
+
+
+def suite_check(suite, spec: str) -> None:
+    """Raise if ``spec`` cannot be built for the suite (``Suite.check_planner`` if defined)."""
+    check = getattr(suite, "check_planner", None)
+    if check is not None:
+        check(spec)
+        return
+    from planners.registry import make
+
+    make(suite.kind, spec)
+
+
+def compare_command(args) -> int:
+    """Run (or resume) a suite and write its report; returns the exit code."""
+    from comparisons.executors import ExecutorError, parse_executor
+    from comparisons.report import assemble, fmt, write_report
+    from comparisons.runner import plan_jobs, sweep
+    from comparisons.store import Store, StoreLocked
+    from comparisons.suites import SuiteInputError, SuiteOptions, get_suite, suite_names
+    from mission.cli import InputError
+
+    name = args.suite
+    if name == "list":
+        print("comparison suites:")
+        _print_suites()
+        return 0
+    try:
+        cls = get_suite(name)
+    except KeyError:
+        raise InputError(f"unknown suite '{name}'; known suites: {', '.join(suite_names())}") from None
+    quick = bool(_opt(args, "quick"))
+    suite = cls(SuiteOptions(quick=quick, data=_opt(args, "data")))
+    try:
+        cases = suite.cases()
+    except SuiteInputError as exc:
+        raise InputError(f"{name}: {exc}") from None
+    if not cases:
+        raise InputError(f"{name}: the suite has no cases")
+    planners, notes = _resolve_planners(suite, _opt(args, "planners"))
+    if not planners:
+        raise InputError(f"{name}: none of the suite's planners is available here ({'; '.join(notes)})")
+    runs = _opt(args, "runs") or suite.run_count()
+    if runs < 1:
+        raise InputError(f"--runs must be at least 1, got {runs}")
+    budget = _opt(args, "budget") or suite.run_budget_s()
+    if not budget > 0:
+        raise InputError(f"--budget must be a positive number of seconds, got {budget}")
+    seed = int(_opt(args, "seed", 0) or 0)
+    try:
+        executor = parse_executor(_opt(args, "executor", "local") or "local")
+    except ExecutorError as exc:
+        raise InputError(str(exc)) from None
+    out = Path(_opt(args, "out") or os.path.join("results", suite.name + ("-quick" if quick else "")))
+    jobs = plan_jobs(suite, cases, planners, runs, seed, budget)
+    try:
+        store = Store(out / "store.jsonl")
+    except StoreLocked as exc:
+        raise InputError(str(exc)) from None
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    rep = store.repaired
+    if rep["truncated_bytes"] or rep["bad_lines"] or rep["duplicates"]:
+        print(f"note: repaired the store: cut a half-written last line ({rep['truncated_bytes']} bytes), "
+              f"dropped {rep['bad_lines']} bad and {rep['duplicates']} duplicate lines", file=sys.stderr)
+    meta = {"command": _command_line(args, name, out), "seed": seed, "runs": runs, "budget_s": budget,
+            "executor": str(executor), "quick": quick, "planners": planners}
+    code = 0
+    try:
+        todo = sum(1 for j in jobs if j.key not in store)
+        n_ref = sum(1 for j in jobs if j.is_reference)
+        print(f"{name}: {len(cases)} cases x {len(planners)} planners x {runs} runs"
+              + (f" + {n_ref} references" if n_ref else "")
+              + f" = {len(jobs)} jobs; {len(jobs) - todo} already stored, {todo} to run on {executor}; "
+                f"budget {fmt(budget)} s per run -> {out}", file=sys.stderr)
+        if not _opt(args, "report_only") and todo:
+            try:
+                res = sweep(jobs, store, executor, progress=not _opt(args, "no_progress"), desc=name)
+            except ExecutorError as exc:
+                raise InputError(str(exc)) from None
+            meta["elapsed_s"] = res.elapsed_s
+            if res.interrupted:
+                print(f"interrupted: {res.skipped + res.done} of {res.total} jobs stored; "
+                      "rerun the same command to resume", file=sys.stderr)
+                code = 130
+            elif res.lost:
+                print(f"{res.lost} jobs were lost (worker processes kept dying); rerun the same command to resume",
+                      file=sys.stderr)
+                code = 1
+            for what, msg in res.errors[:5]:
+                print(f"error row: {what}: {msg}", file=sys.stderr)
+            if len(res.errors) > 5:
+                print(f"... and {len(res.errors) - 5} more error rows (see results.csv)", file=sys.stderr)
+        report = assemble(suite, jobs, store.rows, meta)
+    finally:
+        store.close()
+    written = write_report(report, out, ompl_log=bool(_opt(args, "ompl_log")),
+                           figures=not _opt(args, "no_figures"))
+    _print_summary(report, written)
+    return code
+
+
+def _print_summary(report, written) -> None:
+    from comparisons.report import fmt
+
+    s = report.suite
+    print(f"{s.name}: {len(report.rows)} of {report.expected} runs"
+          + (f"; ratio = {s.ratio_label}" if s.has_reference else ""))
+    head = f"  {'planner':<34} {'success':>9} " + (f"{'ratio':>9} {'95% CI':>21} " if s.has_reference else "") \
+        + f"{s.quality + ' med':>18} {'CPU s med':>10}"
+    print(head)
+    for r in written["summary"]:
+        succ = f"{r['successes']}/{r['runs']}"
+        line = f"  {r['planner'][:34]:<34} {succ:>9} "
+        if s.has_reference:
+            lo, hi = r["ratio_ci"]
+            line += f"{fmt(r['ratio']['median']):>9} {'[' + fmt(lo) + ', ' + fmt(hi) + ']':>21} "
+        q = r["metrics"].get(s.quality, {})
+        line += f"{fmt(q.get('median')):>18} {fmt(r['cpu_s']['median']):>10}"
+        print(line)
+    for n in written["notes"]:
+        print(f"  note: {n}")
+    files = [Path(f) for f in written["files"]] + [Path(f) for f in written["figures"]]
+    if files:
+        print(f"report: {files[0].parent}/ ({', '.join(sorted({f.name for f in files if f.parent == files[0].parent}))})")
+
+
+def main(argv=None) -> int:
+    """``python -m comparisons.cli SUITE ...`` (the same as ``synchron compare``, with every option)."""
+    import mission.cli as mc
+
+    args = add_arguments(argparse.ArgumentParser(prog="python -m comparisons.cli")).parse_args(argv)
+    try:
+        return compare_command(args)
+    except KeyboardInterrupt:
+        print("synchron: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if isinstance(exc, mc._bad_input_types()):
+            print(f"synchron: error: {exc}", file=sys.stderr)
+            return mc.EXIT_BAD_INPUT
+        raise
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

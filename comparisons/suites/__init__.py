@@ -1,0 +1,269 @@
+"""Comparison suites: what is compared, on which cases, against which reference.
+
+A suite is one small module that subclasses :class:`Suite` and registers
+itself by name (:func:`register_suite`; built-in suites are listed in
+``_BUILTIN`` so that only the suite that runs is imported). The runner
+(:mod:`comparisons.runner`) does everything else: seeds, executors, the
+store, resume, progress, the report.
+
+The interface (class attributes declare, methods compute)::
+
+    class MySuite(Suite):
+        name = "my-suite"
+        kind = "path"                      # planner kind the specs are built with
+        description = "one line for the report"
+        default_planners = ("straight", "firefly")
+        quick_planners = ("straight",)     # optional: the --quick version's planners
+        runs, budget_s = 5, 5.0             # seeded runs per (case, planner); per-run budget, s
+        quick_runs, quick_budget_s = 2, 0.5
+        quality = "travel_time_s"          # the metric compared with the reference
+        higher_is_better = False
+        metrics = ("travel_time_s", "length_m", "violation")   # summarised per planner
+        reference_label = "closed form"    # "" when the suite has no reference
+        size_axis = None                   # e.g. "nodes": Case.size is then a scaling axis
+
+        def cases(self) -> list[Case]: ...              # uses self.options (quick, data, ...)
+        def run(self, case, planner, *, seed, budget_s) -> dict: ...   # one run: a flat dict of metrics
+        def reference(self, case, *, seed, budget_s) -> dict | None: ... # {"value": ..., ...}
+        def figures(self, report, out_dir) -> list[Path]: ...          # suite-specific PNGs
+
+- ``run`` returns a *flat* dict of metrics (numbers, bools, short strings).
+  It should set ``status`` (a :class:`planners.base.Status` value),
+  ``success`` (bool: counted in the success rate), ``cpu_s`` and ``wall_s``
+  (the runner fills the last two from its own clock if missing). Non-flat
+  data for figures (convergence series, path samples) go under the single
+  key ``"extra"`` (a JSON-able dict); they are kept in the store, not in
+  ``results.csv``. A suite whose run calls a whole mission simply returns
+  many metrics; ``planner`` is an opaque spec string the suite interprets.
+- ``reference`` runs once per case (in a worker, like a run) and is cached in
+  the store, so an expensive reference (an exact MILP, a fine lattice) is
+  never recomputed on resume. It returns ``{"value": float | None, ...}``
+  (more keys are kept and shown); ``value`` is what ``quality`` is divided by.
+- :meth:`Suite.derive` joins a run with its case's reference at report time
+  (default: ``ratio = quality / value``); override it to add e.g. a gap.
+- Exceptions inside ``run`` / ``reference`` become error rows; they never
+  stop a sweep.
+
+Everything a worker needs travels with the job (the suite instance is
+pickled), so a suite must be importable in the worker processes.
+"""
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+__all__ = [
+    "Case",
+    "SuiteOptions",
+    "Suite",
+    "SuiteInputError",
+    "register_suite",
+    "get_suite",
+    "suite_names",
+    "cached_problem",
+]
+
+
+class SuiteInputError(ValueError):
+    """Bad input for a suite (missing data folder, bad option): the CLI exits 2."""
+
+
+@dataclass(frozen=True)
+class Case:
+    """One problem instance of a suite.
+
+    name : stable identifier (part of the store key and of the run seeds).
+    params : JSON-able values that rebuild the problem in any worker.
+    size : value on the suite's size axis (e.g. number of nodes), or None.
+    index : position in the suite's case list (figures draw the first few).
+    """
+
+    name: str
+    params: dict = field(default_factory=dict, hash=False, compare=False)
+    size: float | None = None
+    index: int = 0
+
+
+@dataclass(frozen=True)
+class SuiteOptions:
+    """What the command line passes to a suite.
+
+    quick : the small version (few cases, short budgets) for smoke tests.
+    data : a data folder given with ``--data`` (suites that read files).
+    extra : further ``key=value`` options (strings), suite-specific.
+    """
+
+    quick: bool = False
+    data: str | None = None
+    extra: dict = field(default_factory=dict, hash=False)
+
+
+class Suite:
+    """Base class of a comparison suite (see the module docstring)."""
+
+    name: ClassVar[str] = ""
+    kind: ClassVar[str] = "route"
+    description: ClassVar[str] = ""
+    default_planners: ClassVar[tuple] = ()
+    #: planners of the ``--quick`` version (default: ``default_planners``)
+    quick_planners: ClassVar[tuple] = ()
+    runs: ClassVar[int] = 5
+    budget_s: ClassVar[float] = 10.0
+    quick_runs: ClassVar[int] = 2
+    quick_budget_s: ClassVar[float] = 1.0
+    #: budget of the reference computation (per case), s
+    reference_budget_s: ClassVar[float] = 60.0
+    quick_reference_budget_s: ClassVar[float] = 10.0
+    quality: ClassVar[str] = ""
+    higher_is_better: ClassVar[bool] = True
+    metrics: ClassVar[tuple] = ()
+    #: what the ratio means, for table headers ("score / optimum")
+    ratio_label: ClassVar[str] = "ratio"
+    reference_label: ClassVar[str] = ""
+    size_axis: ClassVar[str | None] = None
+
+    def __init__(self, options: SuiteOptions | None = None):
+        self.options = options or SuiteOptions()
+
+    # ------------------------------------------------------------------ declared by subclasses
+    def cases(self) -> list[Case]:
+        raise NotImplementedError
+
+    def run(self, case: Case, planner: str, *, seed: int, budget_s: float) -> dict:
+        raise NotImplementedError
+
+    def reference(self, case: Case, *, seed: int, budget_s: float) -> dict | None:
+        """The case's reference (``{"value": ...}``), or None without one."""
+        return None
+
+    def figures(self, report, out_dir: Path) -> list[Path]:
+        """Suite-specific PNGs (the generic ones are drawn by the report)."""
+        return []
+
+    # ------------------------------------------------------------------ defaults
+    @property
+    def has_reference(self) -> bool:
+        return bool(self.reference_label)
+
+    def planner_defaults(self) -> tuple:
+        return (self.quick_planners or self.default_planners) if self.options.quick else self.default_planners
+
+    def run_count(self) -> int:
+        return self.quick_runs if self.options.quick else self.runs
+
+    def run_budget_s(self) -> float:
+        return self.quick_budget_s if self.options.quick else self.budget_s
+
+    def reference_budget(self) -> float:
+        return self.quick_reference_budget_s if self.options.quick else self.reference_budget_s
+
+    def derive(self, metrics: dict, reference: dict | None) -> dict:
+        """Metrics that need the reference: by default ``ratio = quality / value``
+        (None when either is missing or not finite)."""
+        return {"reference": _ref_value(reference), "ratio": ratio(metrics.get(self.quality), _ref_value(reference))}
+
+    def describe(self) -> dict:
+        return {"name": self.name, "kind": self.kind, "description": self.description,
+                "quality": self.quality, "higher_is_better": self.higher_is_better,
+                "reference": self.reference_label or None, "ratio": self.ratio_label,
+                "metrics": list(self.metrics), "size_axis": self.size_axis,
+                "default_planners": list(self.default_planners)}
+
+    def __repr__(self):
+        return f"{type(self).__name__}({self.options!r})"
+
+
+def _ref_value(reference: dict | None):
+    if not reference:
+        return None
+    v = reference.get("value")
+    return v if _finite(v) else None
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def ratio(value, reference) -> float | None:
+    """value / reference, or None when either is missing, not finite, or reference is 0."""
+    if not (_finite(value) and _finite(reference)) or reference == 0:
+        return None
+    return float(value) / float(reference)
+
+
+# =========================================================================== registry
+
+_BUILTIN = {
+    "route-orienteering": "comparisons.suites.route_orienteering:RouteOrienteering",
+    "route-oplib": "comparisons.suites.route_orienteering:RouteOPLib",
+    "route-missions": "comparisons.suites.route_missions:RouteMissions",
+    "route-scaling": "comparisons.suites.route_scaling:RouteScaling",
+    "path-zermelo": "comparisons.suites.path_zermelo:PathZermelo",
+    "path-vortex": "comparisons.suites.path_vortex:PathVortex",
+    "path-vortex-coast": "comparisons.suites.path_vortex:PathVortexCoast",
+    "mission-montecarlo": "comparisons.suites.mission_montecarlo:MissionMonteCarlo",
+    "paper-table2": "comparisons.suites.paper_table2:PaperTable2",
+}
+
+_REGISTRY: dict[str, type] = {}
+
+
+def register_suite(cls=None, *, name: str | None = None):
+    """Register a Suite subclass under its ``name`` (usable as a decorator)."""
+
+    def _do(c):
+        nm = name or c.name
+        if not nm:
+            raise ValueError(f"suite {c!r} needs a name")
+        _REGISTRY[nm] = c
+        return c
+
+    return _do(cls) if cls is not None else _do
+
+
+def _importable(target: str) -> bool:
+    mod = target.split(":")[0]
+    try:
+        return importlib.util.find_spec(mod) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def suite_names() -> list[str]:
+    """Names of the suites that can be run (registered, or built in and present)."""
+    names = set(_REGISTRY) | {n for n, t in _BUILTIN.items() if _importable(t)}
+    return sorted(names)
+
+
+def get_suite(name: str) -> type:
+    """The Suite class of ``name``; KeyError (with the known names) if unknown."""
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    if name in _BUILTIN and _importable(_BUILTIN[name]):
+        mod, cls = _BUILTIN[name].split(":")
+        c = getattr(importlib.import_module(mod), cls)
+        _REGISTRY[name] = c
+        return c
+    raise KeyError(f"unknown suite '{name}'; known suites: {', '.join(suite_names())}")
+
+
+# =========================================================================== per-process problem cache
+
+_PROBLEMS: dict[tuple, Any] = {}
+_PROBLEMS_MAX = 16
+
+
+def cached_problem(key: tuple, build):
+    """``build()`` once per worker process and key (cases are rebuilt by pure
+    functions of their parameters, so caching never changes a result)."""
+    if key in _PROBLEMS:
+        return _PROBLEMS[key]
+    if len(_PROBLEMS) >= _PROBLEMS_MAX:
+        _PROBLEMS.pop(next(iter(_PROBLEMS)))
+    value = build()
+    _PROBLEMS[key] = value
+    return value

@@ -1,0 +1,161 @@
+"""``route-orienteering`` and ``route-oplib``: the orienteering benchmark sets
+with known values.
+
+- ``route-orienteering``: the classic sets in ``classic/`` (Tsiligirides sets
+  1 and 2, Chao's 64-node diamond set; 43 instances); the reference is the
+  proven optimum of ``classic_known_values.csv``.
+- ``route-oplib``: OPLib (Kobeaga, Merino & Lozano; 69 instances up to 400
+  nodes); the reference is the score of the published EA4OP solution
+  (``oplib_known_values.csv``), a strong best-known value.
+
+Metrics: the score (collected prizes), ``ratio = score / reference`` and
+``gap = (reference - score) / reference`` (0 is optimal), the route's use of
+the distance budget, CPU time. Distances follow the files' own rules
+(:mod:`planners.route.instances`), so the scores are comparable with the
+published ones.
+
+Data folder: ``--data DIR``, else ``$SYNCHRON_DATA``, else
+``../shared/data/orienteering`` next to the repository, else the planners'
+own default (:data:`planners.route.instances.DATA_ROOT`). A folder that
+holds an ``orienteering/`` subfolder is accepted too.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from comparisons.suites import Case, Suite, SuiteInputError, cached_problem, ratio, register_suite
+from comparisons.suites.common import route_metrics
+
+__all__ = ["RouteOrienteering", "RouteOPLib", "find_data_root"]
+
+_REPO = Path(__file__).resolve().parents[2]
+
+
+def _candidates(given: str | None) -> list[Path]:
+    c = []
+    if given:
+        c.append(Path(given).expanduser())
+    env = os.environ.get("SYNCHRON_DATA")
+    if env:
+        c.append(Path(env).expanduser())
+    c.append(_REPO.parent / "shared" / "data" / "orienteering")
+    try:
+        from planners.route.instances import DATA_ROOT
+
+        c.append(Path(DATA_ROOT))
+    except ImportError:
+        pass
+    return c
+
+
+def find_data_root(given: str | None, subdir: str) -> Path:
+    """The orienteering data folder that holds ``subdir`` (``classic`` or ``oplib``).
+
+    ``given`` (``--data``) must work if set; otherwise the first of
+    ``$SYNCHRON_DATA``, ``../shared/data/orienteering`` and the planners'
+    default that does. Raises SuiteInputError naming what was tried."""
+    tried = []
+    for root in (_candidates(given)[:1] if given else _candidates(None)):
+        for d in (root, root / "orienteering"):
+            tried.append(str(d))
+            if (d / subdir).is_dir():
+                return d.resolve()
+    how = "--data" if given else "--data DIR or set SYNCHRON_DATA"
+    raise SuiteInputError(f"orienteering data ('{subdir}/') not found in {', '.join(dict.fromkeys(tried))}; "
+                          f"use {how} (the folder with classic/ and oplib/)")
+
+
+@register_suite
+class RouteOrienteering(Suite):
+    name = "route-orienteering"
+    kind = "route"
+    description = ("The classic orienteering benchmark sets (Tsiligirides 1984 sets 1-2, Chao et al. 1996 "
+                   "diamond set): score / the proven optimum, gap, CPU time.")
+    default_planners = ("aco", "aco:variant=paper", "greedy", "milp")
+    quick_planners = ("aco", "greedy")
+    runs = 3
+    budget_s = 5.0
+    quick_runs = 2
+    quick_budget_s = 1.0
+    quality = "score"
+    higher_is_better = True
+    metrics = ("gap", "score", "budget_used")
+    ratio_label = "score / known optimum"
+    reference_label = "known optimum"
+    reference_budget_s = 5.0
+    quick_reference_budget_s = 5.0
+    subdir = "classic"
+    #: the --quick cases: names (file stems) of a few instances
+    quick_names = ("tsiligirides_problem_1_budget_40", "tsiligirides_problem_2_budget_30",
+                   "set_64_1_45")
+    size_axis = None
+
+    def _files(self, root: Path) -> list[Path]:
+        from planners.route.instances import classic_instances
+
+        return classic_instances(root)
+
+    def cases(self) -> list[Case]:
+        from planners.route.instances import load_instance
+
+        root = find_data_root(self.options.data, self.subdir)
+        files = self._files(root)
+        if not files:
+            raise SuiteInputError(f"no instance files under {root / self.subdir}")
+        if self.options.quick:
+            chosen = [f for f in files if f.stem in self.quick_names]
+            files = chosen or files[:3]
+        out = []
+        for i, f in enumerate(files):
+            n = load_instance(f).n
+            out.append(Case(f.stem, {"file": str(f), "set": f.parent.name}, float(n), i))
+        return out
+
+    def problem(self, case: Case):
+        from planners.route.instances import load_instance
+
+        return cached_problem((self.name, case.params["file"]), lambda: load_instance(case.params["file"]))
+
+    def reference(self, case: Case, *, seed: int, budget_s: float) -> dict:
+        from planners.route.instances import known_value
+
+        kv = known_value(case.params["file"])
+        if kv is None:
+            return {"value": None, "status": "error", "message": "no known value for this instance"}
+        return {"value": kv.value, "optimum": kv.optimum, "status": "exact", "value_type": kv.kind,
+                "nodes": self.problem(case).n}
+
+    def run(self, case: Case, planner: str, *, seed: int, budget_s: float) -> dict:
+        from planners.registry import make
+
+        prob = self.problem(case)
+        res = make(self.kind, planner).plan(prob, time_budget_s=budget_s, seed=seed)
+        m = route_metrics(res, prob)
+        m["set"] = case.params["set"]
+        return m
+
+    def derive(self, metrics: dict, reference: dict | None) -> dict:
+        ref = (reference or {}).get("value")
+        r = ratio(metrics.get(self.quality), ref)
+        return {"reference": ref, "ratio": r, "gap": None if r is None else 1.0 - r}
+
+
+@register_suite
+class RouteOPLib(RouteOrienteering):
+    name = "route-oplib"
+    description = ("OPLib (Kobeaga, Merino & Lozano), TSPLIB-derived instances up to 400 nodes, closed tours: "
+                   "score / the EA4OP best-known score, gap, CPU time.")
+    default_planners = ("aco", "aco:variant=paper", "greedy")
+    ratio_label = "score / EA4OP score"
+    reference_label = "EA4OP best-known score"
+    subdir = "oplib"
+    budget_s = 10.0
+    quick_budget_s = 1.0
+    quick_names = ("berlin52-gen1-50", "eil76-gen2-50", "brazil58-gen3-50")
+    size_axis = "nodes"
+
+    def _files(self, root: Path) -> list[Path]:
+        from planners.route.instances import oplib_instances
+
+        return oplib_instances(root)
