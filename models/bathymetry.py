@@ -210,11 +210,11 @@ class Bathymetry:
         geographic = crs.is_geographic
 
         # the area plus margin in the file's coordinates -> a pixel window
-        from models.netcdf import _perimeter, local_grid, regrid_regular
+        from models.netcdf import box_perimeter, local_grid, regrid_regular
 
         x_range = (float(min(x_range)), float(max(x_range)))
         y_range = (float(min(y_range)), float(max(y_range)))
-        px, py = _perimeter((x_range[0] - margin_m, x_range[1] + margin_m),
+        px, py = box_perimeter((x_range[0] - margin_m, x_range[1] + margin_m),
                             (y_range[0] - margin_m, y_range[1] + margin_m))
         bx, by = to_file(px, py)
         if geographic:

@@ -21,8 +21,8 @@ onto a regular local grid (the transverse Mercator grid is not aligned with
 lon/lat): bilinear in lon/lat for rectilinear files, linear on a Delaunay
 triangulation of the nodes for curvilinear (2-D lat/lon) files.
 
-The helpers :func:`local_grid`, :func:`regrid_regular` and
-:func:`load_field_2d` are shared with :mod:`models.bathymetry`.
+The helpers :func:`local_grid`, :func:`regrid_regular`, :func:`box_perimeter`
+and :func:`load_field_2d` are shared with :mod:`models.bathymetry`.
 
 Bad input raises :class:`models.scenario.ScenarioError` naming the scenario
 key given as ``key``.
@@ -46,6 +46,7 @@ __all__ = [
     "load_field_2d",
     "local_grid",
     "regrid_regular",
+    "box_perimeter",
     "STANDARD_NAMES",
     "ALIASES",
 ]
@@ -190,58 +191,85 @@ def load_current(path, *, frame, x_range, y_range, u_var=None, v_var=None, w_var
     x_range, y_range = _box(x_range, y_range)
     with _open(path, key) as ds:
         names = _find_velocity(ds, u_var, v_var, w_var, key)
+        target = None  # one local grid for all components, planned from u's file grid
         comps = {}
-        target = None
         for comp in ("u", "v", "w"):
-            name = names[comp]
-            if name is None:
+            if names[comp] is None:
                 continue
-            da = ds[name]
-            grid = _Horizontal.of(ds, da, key)
-            tdim, t_sec, ref, cal = _time_axis(ds, da, key)
-            zdim, z = _depth_axis(ds, da, grid, key)
-            other = [d for d in da.dims if d not in grid.dims and d not in (tdim, zdim)]
-            for d in other:
-                if da.sizes[d] != 1:
-                    raise ScenarioError(key, f"variable '{name}' has a dimension '{d}' of size {da.sizes[d]} "
-                                             "that is neither time, depth, latitude nor longitude")
-            da = da.isel({d: 0 for d in other})
-            t_order = _time_order(t_sec, key, name)
-            z_order = _depth_selection(z, depth_range)
-            sel = _cutout(grid, frame, x_range, y_range, margin_m, path, key)
-            if target is None:  # one local grid for all components, from u's file grid
-                n_layers = (1 if t_order is None else len(t_order)) * (1 if z_order is None else len(z_order))
-                target = _target(grid, frame, x_range, y_range, resolution_m, n_layers, path, key)
-                time_ref = (ref, cal)
-            x, y, qlat, qlon = target
-            if tdim is not None:
-                sel[tdim] = t_order
-            if zdim is not None:
-                sel[zdim] = z_order
-            order = [d for d in (tdim, zdim) if d is not None] + list(grid.dims)
-            data = _masked_values(da.isel(sel).transpose(*order))
-            if tdim is None:
-                data = data[None]
-            if zdim is None:
-                data = data[:, None]
-            data = data * _speed_factor(da, key, name)
-            if comp == "w":
-                data = data * _w_sign(da)
-            values = grid.regrid(data, sel, qlat, qlon)  # (nt, nz, ny, nx)
-            t_here = None if tdim is None else t_sec[t_order]
-            z_here = np.array([0.0]) if zdim is None else z[z_order]
-            comps[comp] = (values, t_here, z_here)
-        _, t_file, z = comps["u"]
-        x, y = target[0], target[1]
-        comps = {c: _align(c, vals, t_here, z_here, t_file, z, key) for c, (vals, t_here, z_here) in comps.items()}
-        ref, cal = time_ref
-    t = _relative_times(t_file, ref, cal, t0, key)
+            layer = _Layers.of(ds, names[comp], depth_range, key)
+            if target is None:
+                target = _target(layer.grid, frame, x_range, y_range, resolution_m, layer.n_layers, path, key)
+                time_ref = (layer.ref, layer.calendar)
+            sel = _cutout(layer.grid, frame, x_range, y_range, margin_m, path, key)
+            comps[comp] = (layer.regrid(sel, target[2], target[3], comp, key), layer.t, layer.z)
+    x, y = target[0], target[1]
+    _, t_file, z = comps["u"]
+    comps = {c: _align(c, vals, t_c, z_c, t_file, z, key) for c, (vals, t_c, z_c) in comps.items()}
+    t = _relative_times(t_file, *time_ref, t0, key)
     u, v = comps["u"], comps["v"]
     if np.all(np.isnan(u)) or np.all(np.isnan(v)):
         raise ScenarioError(key, f"{path.name}: every current value over the operating area is a fill value "
                                  "(land or unknown)")
     return GriddedCurrent(t=t, z=z, y=y, x=x, u=u, v=v, w=comps.get("w"),
                           source=f"{path.name}:{names['u']},{names['v']}" + (f",{names['w']}" if names["w"] else ""))
+
+
+@dataclass
+class _Layers:
+    """One velocity variable: its horizontal grid and its (sorted) time and
+    depth axes. ``t`` is seconds since the file's reference date (None without
+    a time axis); ``z`` is depth in m, positive down ([0] without a depth axis)."""
+
+    da: object
+    grid: "_Horizontal"
+    tdim: str | None
+    t_order: np.ndarray | None
+    t: np.ndarray | None
+    ref: str | None
+    calendar: str | None
+    zdim: str | None
+    z_order: np.ndarray | None
+    z: np.ndarray
+
+    @classmethod
+    def of(cls, ds, name, depth_range, key) -> "_Layers":
+        da = ds[name]
+        grid = _Horizontal.of(ds, da, key)
+        tdim, t_sec, ref, cal = _time_axis(ds, da, key)
+        zdim, z = _depth_axis(ds, da, grid, key)
+        other = [d for d in da.dims if d not in grid.dims and d not in (tdim, zdim)]
+        for d in other:
+            if da.sizes[d] != 1:
+                raise ScenarioError(key, f"variable '{name}' has a dimension '{d}' of size {da.sizes[d]} "
+                                         "that is neither time, depth, latitude nor longitude")
+        da = da.isel({d: 0 for d in other})
+        t_order = _time_order(t_sec, key, name)
+        z_order = _depth_selection(z, depth_range)
+        return cls(da, grid, tdim, t_order, None if tdim is None else t_sec[t_order], ref, cal,
+                   zdim, z_order, np.array([0.0]) if zdim is None else z[z_order])
+
+    @property
+    def n_layers(self) -> int:
+        return (1 if self.t is None else self.t.size) * self.z.size
+
+    def regrid(self, sel, qlat, qlon, comp, key) -> np.ndarray:
+        """Read the window ``sel`` (fills -> NaN, m/s, w positive down) and
+        interpolate it at the target nodes: (nt, nz, ny, nx)."""
+        sel = dict(sel)
+        if self.tdim is not None:
+            sel[self.tdim] = self.t_order
+        if self.zdim is not None:
+            sel[self.zdim] = self.z_order
+        order = [d for d in (self.tdim, self.zdim) if d is not None] + list(self.grid.dims)
+        data = _masked_values(self.da.isel(sel).transpose(*order))
+        if self.tdim is None:
+            data = data[None]
+        if self.zdim is None:
+            data = data[:, None]
+        data = data * _speed_factor(self.da, key, self.da.name)
+        if comp == "w":
+            data = data * _w_sign(self.da)
+        return self.grid.regrid(data, sel, qlat, qlon)
 
 
 # --------------------------------------------------------------------------- opening
@@ -662,7 +690,8 @@ def _axis_window(values, lo, hi) -> np.ndarray:
     return order[i0:i1 + 1]
 
 
-def _perimeter(x_range, y_range, n=16):
+def box_perimeter(x_range, y_range, n=16):
+    """(x, y) of ``n`` points per side along the edges of a box (m)."""
     xs = np.linspace(*x_range, n)
     ys = np.linspace(*y_range, n)
     px = np.concatenate([xs, xs, np.full(n, x_range[0]), np.full(n, x_range[1])])
@@ -672,7 +701,7 @@ def _perimeter(x_range, y_range, n=16):
 
 def _area_text(frame, x_range, y_range):
     centre = frame.origin_lon
-    alat, alon = frame.to_geo(*_perimeter(x_range, y_range))
+    alat, alon = frame.to_geo(*box_perimeter(x_range, y_range))
     alon = _wrap(alon, centre)
     return f"lat {alat.min():.4f}..{alat.max():.4f}, lon {alon.min():.4f}..{alon.max():.4f}"
 
@@ -686,7 +715,7 @@ def _cutout(grid: _Horizontal, frame, x_range, y_range, margin_m, path, key) -> 
     """isel indexers of the file's nodes over the operating box plus
     ``margin_m``; raises when the box is outside the file's coverage."""
     centre = frame.origin_lon
-    px, py = _perimeter((x_range[0] - margin_m, x_range[1] + margin_m),
+    px, py = box_perimeter((x_range[0] - margin_m, x_range[1] + margin_m),
                         (y_range[0] - margin_m, y_range[1] + margin_m))
     plat, plon = frame.to_geo(px, py)
     plon = _wrap(plon, centre)
