@@ -258,6 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("record", help="record JSON written by synchron run")
     p.add_argument("--format", required=True, help="moos, qgc, geojson or kml")
     p.add_argument("--out", help="output file (default: next to the record)")
+    p.add_argument("--dense", action="store_true", help="follow the flown path samples, not only the waypoints")
     p.set_defaults(func=cmd_export)
     return ap
 

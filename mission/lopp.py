@@ -24,11 +24,12 @@ __all__ = ["LOPP", "Belief", "remainder"]
 @dataclass
 class Belief:
     """What the vehicle believes at one moment: the current field, the
-    obstacles (with their uncertainty) and the map."""
+    obstacles (with their uncertainty), the map and the sea floor."""
 
     current: object
     obstacles: object
     terrain: object
+    bathymetry: object = None
 
 
 def remainder(samples: np.ndarray, position) -> np.ndarray:
@@ -79,7 +80,8 @@ class LOPP:
         bx = (max(ax0, pts[:, 0].min() - m), min(ax1, pts[:, 0].max() + m))
         by = (max(ay0, pts[:, 1].min() - m), min(ay1, pts[:, 1].max() + m))
         return PathProblem(start=start, goal=goal, current=belief.current, vehicle=vehicle, terrain=belief.terrain,
-                           obstacles=belief.obstacles, start_time_s=float(now), bounds=(bx, by, tuple(zr)),
+                           obstacles=belief.obstacles, bathymetry=belief.bathymetry,
+                           start_time_s=float(now), bounds=(bx, by, tuple(zr)),
                            k_sigma=self.k_sigma, clearance_m=self.clearance_m, n_samples=self.n_samples)
 
     def plan(self, problem: PathProblem, seed: int, route=None) -> PathResult:

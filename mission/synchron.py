@@ -160,7 +160,7 @@ class _Mission:
 
     def _observe(self) -> Belief:
         return Belief(self.world.current_belief(self.now), self.world.observe_obstacles(self.now, self.pos),
-                      self.world.terrain)
+                      self.world.terrain, self.world.bathymetry)
 
     @property
     def remaining(self) -> float:

@@ -68,6 +68,7 @@ class World:
         self.scenario = scenario
         self.vehicle = scenario.vehicle()
         self.terrain = scenario.terrain()
+        self.bathymetry = scenario.bathymetry()
         self.truth_current = scenario.current()
         self.forecast = scenario.forecast()
         self.noise = m["observation_noise"]
@@ -121,8 +122,9 @@ class World:
             return {"violation": 0.0, "land_hits": 0, "obstacle_hits": 0}
         truth_problem = PathProblem(
             start=flight.samples[0], goal=flight.samples[-1], current=self.truth_current, vehicle=self.vehicle,
-            terrain=self.terrain, obstacles=self.truth_obstacles, start_time_s=float(flight.arrival_s[0]),
-            bounds=self.bounds, k_sigma=0.0, clearance_m=0.0)
+            terrain=self.terrain, obstacles=self.truth_obstacles, bathymetry=self.bathymetry,
+            bathymetry_clearance_m=0.0, start_time_s=float(flight.arrival_s[0]), bounds=self.bounds,
+            k_sigma=0.0, clearance_m=0.0)
         ev = evaluate_paths(truth_problem, flight.samples[None])
         land_hits = 0
         if self.terrain is not None and self.terrain.has_land:

@@ -24,14 +24,22 @@ Tables and keys (units in brackets; angles in degrees carry a ``_deg`` suffix):
   ``radius_range`` [m], ``max_speed`` [m/s]; and ``gamma``, ``update_rate``
   [1/h], ``evolve``, ``depth_variation``, ``n_layers``, ``centre_step_m``,
   ``radius_step_m``, ``strength_step``, ``seed``) | ``netcdf`` (``path``,
-  ``u_var``, ``v_var``, ``w_var``)
+  ``u_var``, ``v_var``, ``w_var``, ``start_time`` (ISO 8601: the file's time
+  that is mission time 0; default its first time), ``margin_m``, ``resolution_m``)
 - ``[[obstacles]]``: ``x``, ``y``, ``z``, ``radius``, ``sigma`` [m], ``moving``
 - ``[random_obstacles]``: ``count``, ``moving_fraction``, ``radius_range``
   [m], ``sigma_fraction`` — scattered over the area, away from waypoints
 - ``[coast]``: ``source`` = ``none`` | ``gulf-st-vincent`` | ``image:PATH``;
   ``resolution_m``
-- ``[network]``: ``waypoints``, ``tasks``, ``weight_range``, ``clearance_m``
-- ``[mission]``: ``start``, ``end`` (1-based waypoint numbers),
+- ``[bathymetry]``: ``source`` = ``none`` | ``netcdf`` (``path``, ``var``) |
+  ``geotiff`` (``path``, ``band``, ``positive``) | ``synthetic`` (``kind``,
+  ``shallow_m``, ``deep_m``); ``resolution_m``, ``clearance_m`` (kept above
+  the sea floor)
+- ``[network]``: ``waypoints``, ``tasks``, ``weight_range``, ``clearance_m``;
+  or a survey: ``waypoints_file`` (CSV or GeoJSON in lat/lon) and
+  ``tasks_file``
+- ``[mission]``: ``start``, ``end`` (1-based waypoint numbers, or names
+  from a survey file),
   ``time_budget_s``, ``observation_noise`` (relative current noise),
   ``sonar_sigma_m`` (obstacle position noise), ``overrun_tolerance_s``
 - ``[planners]``: ``route``, ``path`` (registry specs), ``route_budget_s``,
@@ -108,7 +116,8 @@ _CURRENT_KINDS = {
         "seed": _int(-1, -1, None),
     },
     "netcdf": {"path": _Key("str", ""), "u_var": _Key("str", ""), "v_var": _Key("str", ""),
-               "w_var": _Key("str", "")},
+               "w_var": _Key("str", ""), "start_time": _Key("str", ""), "margin_m": _num(2000.0, 0.0, 1e6),
+               "resolution_m": _num(0.0, 0.0, 1e5)},
 }
 
 _SCHEMA = {
@@ -120,9 +129,16 @@ _SCHEMA = {
                          "radius_range": _rng([40.0, 150.0], 0.1, 1e5), "sigma_fraction": _num(0.1, 0.0, 10.0),
                          "keep_clear_m": _num(200.0, 0.0, 1e5)},
     "coast": {"source": _Key("str", "none"), "resolution_m": _num(20.0, 1.0, 1000.0)},
+    "bathymetry": {"source": _Key("str", "none", choices=("none", "netcdf", "geotiff", "synthetic")),
+                   "path": _Key("str", ""), "var": _Key("str", ""), "band": _int(0, 0, 1000),
+                   "positive": _Key("str", "up", choices=("up", "down")),
+                   "kind": _Key("str", "slope", choices=("slope", "seamount", "flat")),
+                   "shallow_m": _num(20.0, -1e4, 1.1e4), "deep_m": _num(200.0, -1e4, 1.1e4),
+                   "resolution_m": _num(0.0, 0.0, 1e5), "clearance_m": _num(10.0, 0.0, 1e4)},
     "network": {"waypoints": _int(50, 2, 2000), "tasks": _int(30, 0, None), "weight_range": _rng([2, 10], 0, None),
-                "clearance_m": _num(100.0, 0.0, 1e5)},
-    "mission": {"start": _int(1, 1, None), "end": _int(-1, -1, None), "time_budget_s": _num(10800.0, 0.0, 1e8),
+                "clearance_m": _num(100.0, 0.0, 1e5), "waypoints_file": _Key("str", ""),
+                "tasks_file": _Key("str", "")},
+    "mission": {"start": _Key("ref", 1), "end": _Key("ref", -1), "time_budget_s": _num(10800.0, 0.0, 1e8),
                 "observation_noise": _num(0.1, 0.0, 10.0), "sonar_sigma_m": _num(5.0, 0.0, 1e4),
                 "overrun_tolerance_s": _num(0.0, 0.0, 1e6)},
     "planners": {"route": _Key("str", "aco"), "path": _Key("str", "firefly"),
@@ -184,6 +200,10 @@ def _check(key: str, spec: _Key, v):
         if not isinstance(v, list) or len(v) != 3:
             bad(f"must be [x, y, z] in m, got {v!r}")
         return [number(x) for x in v]
+    if k == "ref":  # a waypoint number (1-based) or, with a survey file, a waypoint name
+        if isinstance(v, bool) or not isinstance(v, (int, str)):
+            bad(f"must be a waypoint number or name, got {v!r}")
+        return v
     if k == "list":
         if not isinstance(v, list):
             bad(f"must be a list, got {v!r}")
@@ -236,11 +256,27 @@ def _validate(raw: dict) -> dict:
     if cfg["network"]["tasks"] > n_edges:
         raise ScenarioError("network.tasks", f"must be at most the number of edges, {n_edges}")
     m = cfg["mission"]
-    if m["end"] == -1:
-        m["end"] = n
-    for key in ("start", "end"):
-        if not 1 <= m[key] <= n:
-            raise ScenarioError(f"mission.{key}", f"must be a waypoint number in 1..{n}, got {m[key]}")
+    if not cfg["network"]["waypoints_file"]:  # a survey file checks its own references when it is read
+        if m["end"] == -1:
+            m["end"] = n
+        for key in ("start", "end"):
+            if not isinstance(m[key], int) or not 1 <= m[key] <= n:
+                raise ScenarioError(f"mission.{key}", f"must be a waypoint number in 1..{n}, got {m[key]!r}")
+    for name in ("current", "forecast"):
+        c = cfg[name]
+        if c is not None and c["kind"] == "netcdf":
+            if not c["path"]:
+                raise ScenarioError(f"{name}.path", "a netcdf current needs the file's path")
+            if c["start_time"]:
+                try:
+                    np.datetime64(c["start_time"])
+                except ValueError:
+                    raise ScenarioError(f"{name}.start_time",
+                                        f"must be an ISO 8601 time such as 2026-03-01T00:00, got '{c['start_time']}'"
+                                        ) from None
+    b = cfg["bathymetry"]
+    if b["source"] in ("netcdf", "geotiff") and not b["path"]:
+        raise ScenarioError("bathymetry.path", f"a {b['source']} bathymetry needs the file's path")
     src = cfg["coast"]["source"]
     if src not in ("none", "gulf-st-vincent") and not src.startswith("image:"):
         raise ScenarioError("coast.source", f"must be none, gulf-st-vincent or image:PATH; got '{src}'")
@@ -315,6 +351,35 @@ class Scenario:
         a = self.config["area"]
         return LocalFrame(a["origin_lat"], a["origin_lon"])
 
+    def _path(self, text: str) -> Path:
+        """A file path from the scenario, relative to the scenario file's folder."""
+        p = Path(text)
+        return p if p.is_absolute() else self.base_dir / p
+
+    def bathymetry(self):
+        """The sea floor (``models.bathymetry.Bathymetry``) or None."""
+        if "bathymetry" in self._cache:
+            return self._cache["bathymetry"]
+        from models.bathymetry import Bathymetry
+
+        b = self.config["bathymetry"]
+        res = b["resolution_m"] or None
+        src = b["source"]
+        if src == "none":
+            bathy = None
+        elif src == "synthetic":
+            bathy = Bathymetry.synthetic(self.x_range, self.y_range, b["kind"], shallow_m=b["shallow_m"],
+                                         deep_m=b["deep_m"], **({"resolution_m": res} if res else {}))
+        elif src == "netcdf":
+            bathy = Bathymetry.from_netcdf(self._path(b["path"]), self.frame(), self.x_range, self.y_range,
+                                           var=b["var"] or None, resolution_m=res, key="bathymetry.path")
+        else:
+            bathy = Bathymetry.from_geotiff(self._path(b["path"]), self.frame(), self.x_range, self.y_range,
+                                            band=b["band"], positive=b["positive"], resolution_m=res,
+                                            key="bathymetry.path")
+        self._cache["bathymetry"] = bathy
+        return bathy
+
     def vehicle(self):
         from models.vehicle import VehicleLimits
 
@@ -350,16 +415,14 @@ class Scenario:
                                                 radius_range=tuple(c["radius_range"]), max_speed=c["max_speed"],
                                                 **kw)
         if kind == "netcdf":
-            try:
-                from models import netcdf  # issue 7
-            except ImportError as exc:  # pragma: no cover - until the reader lands
-                raise ScenarioError(f"{name}.kind", f"netcdf currents are not available: {exc}") from None
-            path = Path(c["path"])
-            if not path.is_absolute():
-                path = self.base_dir / path
+            from models import netcdf
+
+            path = self._path(c["path"])
             return netcdf.load_current(path, frame=self.frame(), x_range=self.x_range, y_range=self.y_range,
                                        u_var=c["u_var"] or None, v_var=c["v_var"] or None,
-                                       w_var=c["w_var"] or None, key=f"{name}.path")
+                                       w_var=c["w_var"] or None, t0=c["start_time"] or None,
+                                       margin_m=c["margin_m"], resolution_m=c["resolution_m"] or None,
+                                       depth_range=self.depth_range, key=f"{name}.path")
         raise AssertionError(kind)
 
     def current(self):
@@ -390,9 +453,7 @@ class Scenario:
         elif src == "gulf-st-vincent":
             t = Terrain.gulf_st_vincent(self.frame(), self.x_range, self.y_range, resolution_m=c["resolution_m"])
         else:
-            path = Path(src[len("image:"):])
-            if not path.is_absolute():
-                path = self.base_dir / path
+            path = self._path(src[len("image:"):])
             if not path.exists():
                 raise ScenarioError("coast.source", f"image file not found: {path}")
             t = Terrain.from_image(path, self.x_range, self.y_range)
@@ -407,6 +468,17 @@ class Scenario:
 
         n = self.config["network"]
         m = self.config["mission"]
+        if n["waypoints_file"]:
+            from models.survey import load_network
+
+            net = load_network(self._path(n["waypoints_file"]), self.frame(),
+                               tasks_path=self._path(n["tasks_file"]) if n["tasks_file"] else None,
+                               start=m["start"], end=None if m["end"] == -1 else m["end"],
+                               key="network.waypoints_file", tasks_key="network.tasks_file", mission_key="mission")
+            for k, p in enumerate(net.positions):
+                self.check_point(f"network.waypoints_file (waypoint {k + 1})", p)
+            self._cache["network"] = net
+            return net
         try:
             net = OperationNetwork.random(
                 self._rng(20), n_waypoints=n["waypoints"], n_tasks=n["tasks"],
@@ -482,7 +554,8 @@ class Scenario:
         self.check_point("leg.goal", leg["goal"])
         return PathProblem(start=leg["start"], goal=leg["goal"], current=self.forecast() or self.current(),
                            vehicle=self.vehicle(), terrain=self.terrain(), obstacles=self.obstacles(),
-                           start_time_s=leg["start_time"], bounds=self.bounds, name=f"{self.source}:leg")
+                           bathymetry=self.bathymetry(), start_time_s=leg["start_time"], bounds=self.bounds,
+                           name=f"{self.source}:leg")
 
 
 def _parse(text: str, source: str) -> dict:

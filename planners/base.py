@@ -317,6 +317,8 @@ class PathProblem:
     vehicle : VehicleLimits.
     terrain : models.terrain.Terrain or None (open water).
     obstacles : models.obstacles.Obstacles or None (their belief, with sigma).
+    bathymetry : models.bathymetry.Bathymetry or None: the vehicle keeps
+        ``bathymetry_clearance_m`` above the sea floor.
     bounds : ((x0, x1), (y0, y1), (z0, z1)) search box, m; default: the box
         around start and goal grown by half their distance (depth: the
         vehicle's band).
@@ -331,6 +333,8 @@ class PathProblem:
     vehicle: Any = None
     terrain: Any = None
     obstacles: Any = None
+    bathymetry: Any = None
+    bathymetry_clearance_m: float = 10.0
     start_time_s: float = 0.0
     bounds: tuple | None = None
     k_sigma: float = 3.0

@@ -92,3 +92,34 @@ def test_leg_on_land_or_outside_is_an_error():
 def test_missing_file():
     with pytest.raises(ScenarioError, match="not found"):
         load_scenario("/nonexistent/scenario.toml")
+
+
+def test_bathymetry_limits_the_depth_of_a_leg():
+    from planners.path.evaluation import evaluate_paths
+    from models.spline import straight_control_points
+
+    s = load_scenario(text='[bathymetry]\nsource = "synthetic"\nkind = "slope"\nshallow_m = 20\ndeep_m = 200\n'
+                           'clearance_m = 5\n[leg]\nstart = [0, 5000, 30]\ngoal = [3000, 5000, 30]\n')
+    p = s.leg_problem()
+    assert p.bathymetry is not None
+    shallow = evaluate_paths(p, straight_control_points(p.start, p.goal, 100)[None])
+    assert shallow.violations["depth"][0] > 0  # 30 m is below the floor near x = 0 (20 m deep)
+    deep_ok = straight_control_points([5000, 5000, 30], [8000, 5000, 30], 100)
+    assert evaluate_paths(p, deep_ok[None]).violations["depth"][0] == 0
+
+
+def test_survey_waypoints_file(tmp_path):
+    csv = tmp_path / "wp.csv"
+    csv.write_text("name,lat,lon,depth\nA,-35.10,137.72,10\nB,-35.09,137.73,20\nC,-35.08,137.74,15\n")
+    s = load_scenario(text=f'[network]\nwaypoints_file = "{csv}"\n[mission]\nstart = "A"\nend = "C"\n'
+                           '[area]\norigin_lat = -35.15\norigin_lon = 137.70\n')
+    net = s.network()
+    assert net.n == 3 and net.start == 0 and net.end == 2
+    assert 1500 < net.positions[0, 0] < 2000 and 5000 < net.positions[0, 1] < 6000
+
+
+def test_netcdf_current_needs_a_path_and_a_valid_start_time():
+    with pytest.raises(ScenarioError, match="current.path"):
+        load_scenario(text='[current]\nkind = "netcdf"\n')
+    with pytest.raises(ScenarioError, match="current.start_time"):
+        load_scenario(text='[current]\nkind = "netcdf"\npath = "x.nc"\nstart_time = "yesterday"\n')

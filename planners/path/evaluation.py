@@ -12,7 +12,8 @@ terms of the paper's eq. 15, each the path integral of a normalised excess
   divided by 10 m;
 - ``yaw_rate``: (|yaw rate at the ground speed| - limit) / limit;
 - ``pitch``: (|pitch| - limit) / limit;
-- ``depth``: distance outside the vehicle's depth band / 10 m;
+- ``depth``: distance outside the vehicle's depth band, or below the sea
+  floor less ``bathymetry_clearance_m`` where a bathymetry is given, / 10 m;
 - ``bounds``: distance outside the horizontal search box / 10 m;
 - ``current``: pieces where the current cannot be beaten (see ``ground_speed``).
 
@@ -99,7 +100,11 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
 
     z = P[..., 2]
     z0, z1 = veh.depth_range
-    depth_v = ((np.maximum(z0 - z, 0.0) + np.maximum(z - z1, 0.0)) * w).sum(-1) / _LENGTH_SCALE_M
+    deepest = z1
+    if problem.bathymetry is not None:
+        floor = problem.bathymetry.max_depth_at(P[..., :2], problem.bathymetry_clearance_m)
+        deepest = np.minimum(z1, np.where(np.isnan(floor), z1, floor))
+    depth_v = ((np.maximum(z0 - z, 0.0) + np.maximum(z - deepest, 0.0)) * w).sum(-1) / _LENGTH_SCALE_M
     (x0, x1), (y0, y1), _ = problem.bounds
     out = (np.maximum(x0 - P[..., 0], 0) + np.maximum(P[..., 0] - x1, 0)
            + np.maximum(y0 - P[..., 1], 0) + np.maximum(P[..., 1] - y1, 0))
