@@ -211,7 +211,7 @@ def compare_command(args) -> int:
                 print(f"error row: {what}: {msg}", file=sys.stderr)
             if len(res.errors) > 5:
                 print(f"... and {len(res.errors) - 5} more error rows (see results.csv)", file=sys.stderr)
-        report = assemble(suite, jobs, store.rows, meta)
+        report = assemble(suite, jobs, store.reload(), meta)
     finally:
         store.close()
     written = write_report(report, out, ompl_log=bool(_opt(args, "ompl_log")),

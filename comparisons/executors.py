@@ -76,6 +76,15 @@ def single_thread_env() -> None:
         os.environ[v] = "1"
 
 
+def _worker_init() -> None:
+    """Process-pool worker start: one BLAS thread; Ctrl-C is the parent's to
+    handle (it stops the workers), so a worker ignores SIGINT."""
+    import signal
+
+    single_thread_env()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class SerialExecutor(Executor):
     """Runs each call at ``submit`` in the calling thread; returns a done Future."""
 
@@ -127,7 +136,7 @@ def open_executor(spec: ExecutorSpec | str, workers: int | None = None):
         import multiprocessing as mp
 
         ex = ProcessPoolExecutor(max_workers=spec.workers, mp_context=mp.get_context("spawn"),
-                                 initializer=single_thread_env)
+                                 initializer=_worker_init)
         try:
             yield ex
         finally:

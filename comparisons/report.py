@@ -437,12 +437,13 @@ def ompl_log_text(report: Report, case: Case) -> str:
     rows = [r for r in report.rows if r["case"] == case.name]
     ref = report.references.get(case.name) or {}
     planners = [p for p in report.planners if any(r["planner"] == p for r in rows)]
-    props = [("suite TEXT", s.name), ("case TEXT", case.name), ("reference REAL", _ompl_value(ref.get("value"))),
-             ("reference_label TEXT", s.reference_label or "none")]
+    props = [("suite_name TEXT", s.name), ("case_name TEXT", case.name),
+             ("reference_value REAL", _ompl_value(ref.get("value"))),
+             ("reference_label TEXT", s.reference_label or "none")]  # names: SQLite columns (no keywords)
     total = sum(float(r.get("wall_s") or 0.0) for r in rows)
     n_runs = max((sum(1 for r in rows if r["planner"] == p) for p in planners), default=0)
     out = [f"OMPL version {report.meta.get('ompl_version', '2.0.1')}",
-           f"Experiment {s.name}/{case.name}".replace(" ", "_"),
+           "Experiment " + f"{s.name}/{case.name}".replace(" ", "_"),
            f"{len(props)} experiment properties"]
     out += [f"{k} = {v}" for k, v in props]
     out += [f"Running on {report.meta.get('host', socket.gethostname())}",

@@ -165,6 +165,13 @@ class Store:
         self._by_key[key] = json.loads(line)
         return True
 
+    def reload(self) -> list[dict]:
+        """Re-read the rows from the file (the authority: an interrupt between
+        a write and the in-memory update cannot make the two disagree)."""
+        rows, _, _ = _parse_lines(self.path.read_bytes() if self.path.exists() else b"")
+        self._by_key = {row_key(r): r for r in rows}
+        return self.rows
+
     def close(self) -> None:
         if getattr(self, "_fd", None) is not None:
             os.close(self._fd)

@@ -1,0 +1,403 @@
+"""Tests of the comparisons framework (``synchron compare``).
+
+A tiny suite (two uniform-current legs with a closed-form reference) and a
+tiny seeded test planner are defined here, at module level, so that worker
+processes (process pool, Dask) import them by reference like any suite.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from comparisons import stats
+from comparisons.cases import uniform_problem
+from comparisons.report import Report, assemble, ompl_log_text, summary_rows, write_report
+from comparisons.runner import execute, overrun, plan_jobs, run_seed, sweep
+from comparisons.store import REFERENCE, Store, row_key
+from comparisons.suites import Case, Suite, SuiteOptions, cached_problem, register_suite
+from comparisons.suites.common import path_metrics
+from planners.base import PathPlannerBase
+from planners.path.evaluation import path_result
+from planners.registry import register
+
+TESTS = Path(__file__).resolve().parent
+REPO = TESTS.parent
+#: fields that legitimately differ between two executions of the same run
+VOLATILE = {"cpu_s", "wall_s", "runner_wall_s", "host", "pid", "finished_at", "overrun", "message", "extra"}
+
+
+# =========================================================================== the tiny planner and suite
+
+
+@register
+class TinyPlanner(PathPlannerBase):
+    """A seeded bent line start -> goal (its travel time depends on the seed)."""
+
+    name = "tiny-test"
+    summary = "test planner: a seeded bent line"
+
+    def __init__(self, bend_m: float = 80.0, sleep_s: float = 0.0, fail: bool = False):
+        self.bend_m = bend_m
+        self.sleep_s = sleep_s
+        self.fail = fail
+
+    def _plan(self, problem, deadline, rng, seed, warm_start):
+        if self.fail:
+            raise RuntimeError("tiny-test was asked to fail")
+        if self.sleep_s:
+            time.sleep(self.sleep_s)
+        s = np.linspace(0.0, 1.0, problem.n_samples)
+        d = problem.goal - problem.start
+        normal = np.array([-d[1], d[0], 0.0]) / np.linalg.norm(d[:2])
+        bend = rng.normal(0.0, self.bend_m)
+        P = problem.start + s[:, None] * d + (bend * np.sin(np.pi * s))[:, None] * normal
+        res = path_result(problem, P, evaluations=1)
+        res.history = [res.cost * (1.0 + 0.2 / (i + 1)) for i in range(12)]
+        return res
+
+
+@register_suite
+class TinySuite(Suite):
+    name = "tiny-test"
+    kind = "path"
+    description = "Two uniform-current legs; reference: the closed form."
+    default_planners = ("straight", "tiny-test")
+    runs = 2
+    budget_s = 2.0
+    quick_runs = 1
+    quick_budget_s = 1.0
+    quality = "travel_time_s"
+    higher_is_better = False
+    metrics = ("travel_time_s", "length_m")
+    ratio_label = "travel time / closed form"
+    reference_label = "closed form"
+
+    CASES = (("cross", 0.8, -0.5, 3000.0, 1000.0), ("tail", 0.3, 0.2, 2000.0, -500.0))
+
+    def cases(self):
+        return [Case(n, {"u": u, "v": v, "gx": gx, "gy": gy}, None, i) for i, (n, u, v, gx, gy) in enumerate(self.CASES)]
+
+    def problem(self, case):
+        p = case.params
+        return cached_problem((self.name, case.name), lambda: uniform_problem(p["u"], p["v"], goal=(p["gx"], p["gy"])))
+
+    def reference(self, case, *, seed, budget_s):
+        from models.vehicle import straight_uniform_time
+
+        prob = self.problem(case)
+        p = case.params
+        return {"value": straight_uniform_time(prob.goal - prob.start, np.array([p["u"], p["v"], 0.0]),
+                                               prob.vehicle.speed), "status": "exact"}
+
+    def run(self, case, planner, *, seed, budget_s):
+        from planners.registry import make
+
+        prob = self.problem(case)
+        return path_metrics(make("path", planner).plan(prob, time_budget_s=budget_s, seed=seed), prob)
+
+
+def _compare(*argv) -> int:
+    from mission.cli import main
+
+    return main(["compare", *map(str, argv)])
+
+
+def _rows(out: Path) -> list[dict]:
+    return [json.loads(ln) for ln in (out / "results.jsonl").read_text().splitlines() if ln.strip()]
+
+
+def _stable(rows) -> dict:
+    """key -> the row's non-volatile fields (what must not depend on the executor or on interruptions)."""
+    out = {}
+    for r in rows:
+        k = row_key(r)
+        assert k not in out, f"duplicate row {k}"
+        out[k] = {f: v for f, v in r.items() if f not in VOLATILE}
+    return out
+
+
+# =========================================================================== end to end
+
+
+def test_tiny_suite_end_to_end(tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert _compare("tiny-test", "--executor", "serial", "--out", out, "--runs", 3, "--seed", 5) == 0
+    rows = _rows(out)
+    assert len(rows) == 2 * 2 * 3  # cases x planners x runs
+    csv_lines = (out / "results.csv").read_text().splitlines()
+    assert len(csv_lines) == 1 + len(rows)
+    header = csv_lines[0].split(",")
+    for col in ("suite", "case", "planner", "seed", "status", "cpu_s", "wall_s", "travel_time_s", "ratio",
+                "reference", "overrun"):
+        assert col in header
+    for r in rows:
+        assert r["status"] in ("exact", "approximate") and r["success"] is True
+        if r["planner"] == "straight":  # the straight leg is optimal in a uniform current
+            assert r["ratio"] == pytest.approx(1.0, abs=1e-9)
+        else:
+            assert r["ratio"] >= 1.0 - 1e-9
+    md = (out / "summary.md").read_text()
+    assert "| planner | runs | success | ratio median [95% CI]" in md
+    assert "`straight`" in md and "`tiny-test`" in md and "100% (6/6)" in md
+    for png in ("boxplots.png", "convergence.png"):
+        assert (out / png).stat().st_size > 1000
+    assert "tiny-test" in capsys.readouterr().out
+    # a second call runs nothing and rewrites the same report
+    assert _compare("tiny-test", "--executor", "serial", "--out", out, "--runs", 3, "--seed", 5) == 0
+    assert "0 to run" in capsys.readouterr().err
+    assert _stable(_rows(out)) == _stable(rows)
+
+
+def test_path_zermelo_quick_straight(tmp_path):
+    """The real suite, cheaply: the straight line against the analytic optima."""
+    out = tmp_path / "pz"
+    assert _compare("path-zermelo", "--quick", "--planners", "straight", "--executor", "serial", "--out", out) == 0
+    rows = {r["case"]: r for r in _rows(out) if r["run"] == 0}
+    assert rows["uniform-cross"]["rel_error"] == pytest.approx(0.0, abs=1e-9)
+    # the straight line in Zermelo's shear takes 3000 / 2.5 = 1200 s against 1182.97 s
+    assert rows["zermelo-a0.0005"]["ratio"] == pytest.approx(1200.0 / 1182.9748, rel=1e-5)
+
+
+def test_unknown_suite_exits_2_with_the_list(capsys):
+    assert _compare("no-such-suite") == 2
+    err = capsys.readouterr().err
+    assert "unknown suite 'no-such-suite'" in err and "path-zermelo" in err and "route-scaling" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_unknown_planner_exits_2(tmp_path, capsys):
+    assert _compare("tiny-test", "--planners", "nope", "--out", tmp_path / "x", "--executor", "serial") == 2
+    assert "unknown path planner 'nope'" in capsys.readouterr().err
+
+
+# =========================================================================== seeds, executors, failures
+
+
+def test_seeds_depend_only_on_case_planner_run():
+    suite = TinySuite()
+    cases = suite.cases()
+    a = {j.key[1:4]: j.seed for j in plan_jobs(suite, cases, ["straight", "tiny-test"], 3, 7, 1.0)}
+    b = {j.key[1:4]: j.seed for j in plan_jobs(suite, cases[::-1], ["tiny-test"], 3, 7, 1.0)}
+    assert all(a[k] == s for k, s in b.items())
+    assert a[("cross", "tiny-test", 0)] == run_seed(7, "cross", "tiny-test", 0)
+    assert len(set(a.values())) == len(a)  # distinct streams
+    assert run_seed(8, "cross", "tiny-test", 0) != run_seed(7, "cross", "tiny-test", 0)
+
+
+def test_serial_process_pool_and_dask_give_identical_results(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    common = ["tiny-test", "--runs", 2, "--seed", 3]
+    assert _compare(*common, "--executor", "serial", "--out", tmp_path / "serial") == 0
+    assert _compare(*common, "--executor", "local:2", "--out", tmp_path / "pool") == 0
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as cluster:
+        addr = cluster.scheduler_address.replace("tcp://", "dask://")
+        assert _compare(*common, "--executor", addr, "--out", tmp_path / "dask") == 0
+    serial = _stable(_rows(tmp_path / "serial"))
+    assert len(serial) == 2 * 2 * 2
+    assert _stable(_rows(tmp_path / "pool")) == serial
+    assert _stable(_rows(tmp_path / "dask")) == serial
+    pids = {r["pid"] for r in _rows(tmp_path / "pool")}
+    assert os.getpid() not in pids  # really ran in worker processes
+
+
+def test_failing_and_overrunning_runs_are_rows(tmp_path):
+    suite = TinySuite()
+    jobs = plan_jobs(suite, suite.cases(), ["tiny-test:fail=true", "tiny-test:sleep_s=0.8"], 1, 0, 0.1)
+    with Store(tmp_path / "s.jsonl") as store:
+        res = sweep(jobs, store, "serial", progress=False)
+        assert res.complete and res.done == len(jobs)
+        by = {(r["case"], r["planner"]): r for r in store.rows if r["planner"] != REFERENCE}
+    failed = by[("cross", "tiny-test:fail=true")]
+    assert failed["status"] == "error" and failed["success"] is False
+    assert "asked to fail" in failed["message"]
+    slow = by[("cross", "tiny-test:sleep_s=0.8")]
+    assert slow["overrun"] is True  # 0.8 s > 0.1 * 1.1 + 0.5 s
+    assert overrun(0.6, 0.1) is False and overrun(0.62, 0.1) is True
+    # a suite that raises is an error row too
+    bad = execute(type(jobs[0])(suite, Case("nowhere", {}), "straight", 0, 1, 1.0))
+    assert bad["status"] == "error" and "KeyError" in bad["message"]
+
+
+# =========================================================================== the store and resume
+
+
+def test_store_drops_a_half_written_line_and_supersedes_errors(tmp_path):
+    p = tmp_path / "store.jsonl"
+    rows = [{"suite": "s", "case": "c", "planner": "p", "run": i, "seed": 1, "status": "exact", "x": i}
+            for i in range(3)]
+    with Store(p) as st:
+        for r in rows:
+            assert st.append(r)
+        assert not st.append(rows[0])  # a final key is never written twice
+        assert st.append({**rows[0], "run": 9, "status": "error"})
+    with open(p, "ab") as fh:
+        fh.write(b'{"suite": "s", "case": "c", "planner": "p", "run": 5, "se')  # killed mid-write
+    with Store(p) as st:
+        assert st.repaired["truncated_bytes"] > 0
+        assert len(st) == 4 and ("s", "c", "p", 2, 1) in st
+        assert ("s", "c", "p", 9, 1) not in st  # an error row is not final ...
+        assert st.append({**rows[0], "run": 9, "status": "exact"})  # ... and is superseded
+    with Store(p) as st:
+        assert st.repaired["duplicates"] == 1 and len(st) == 4
+        assert st.get(("s", "c", "p", 9, 1))["status"] == "exact"
+    assert p.read_bytes().endswith(b"\n")
+
+
+def test_store_is_locked_while_a_sweep_writes(tmp_path):
+    from comparisons.store import StoreLocked
+
+    with Store(tmp_path / "s.jsonl"):
+        with pytest.raises(StoreLocked):
+            Store(tmp_path / "s.jsonl")
+
+
+def _cli_subprocess(argv, **kw):
+    code = ("import sys; sys.path[:0] = [%r, %r]; import test_comparisons; "
+            "from comparisons.cli import main; sys.exit(main(%r))" % (str(TESTS), str(REPO), list(map(str, argv))))
+    return subprocess.Popen([sys.executable, "-c", code], cwd=REPO, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, **kw)
+
+
+def test_resume_after_kill_9_and_a_torn_line(tmp_path):
+    out = tmp_path / "killed"
+    argv = ["tiny-test", "--planners", "straight,tiny-test:sleep_s=0.25", "--runs", 5, "--seed", 11]
+    proc = _cli_subprocess(argv + ["--executor", "local:2", "--out", out, "--no-progress", "--no-figures"])
+    store = out / "store.jsonl"
+    t0 = time.time()
+    while time.time() - t0 < 60:
+        if store.exists() and store.read_bytes().count(b"\n") >= 8:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, mid-run
+    proc.wait()
+    n_before = store.read_bytes().count(b"\n")
+    assert 8 <= n_before < 2 + 2 * 2 * 5  # interrupted part-way
+    with open(store, "ab") as fh:
+        fh.write(b'{"suite": "tiny-test", "case": "cross", "planner": "straight", "ru')  # a torn last line
+    # resume (another executor: results must not depend on it)
+    assert _compare(*argv, "--executor", "serial", "--out", out) == 0
+    resumed = _stable(_rows(out))
+    assert _compare(*argv, "--executor", "serial", "--out", tmp_path / "full") == 0
+    full = _stable(_rows(tmp_path / "full"))
+    assert len(resumed) == len(full) == 2 * 2 * 5
+    assert resumed == full
+    lines = [json.loads(ln) for ln in store.read_text().splitlines()]
+    assert len(lines) == len({row_key(r) for r in lines}) == 2 + 2 * 2 * 5  # no duplicates, references included
+
+
+def test_ctrl_c_keeps_finished_rows(tmp_path):
+    out = tmp_path / "int"
+    argv = ["tiny-test", "--planners", "tiny-test:sleep_s=0.3", "--runs", 6, "--executor", "serial", "--out", out]
+    proc = _cli_subprocess(argv + ["--no-progress", "--no-figures"])
+    store = out / "store.jsonl"
+    t0 = time.time()
+    while time.time() - t0 < 60 and not (store.exists() and store.read_bytes().count(b"\n") >= 4):
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err.decode()
+    assert b"rerun the same command to resume" in err
+    partial = _rows(out)
+    assert 2 <= len(partial) < 12
+    assert _compare(*argv) == 0
+    assert len(_rows(out)) == 12
+
+
+# =========================================================================== statistics and the summary
+
+
+def test_statistics_on_known_data():
+    assert stats.median([5, 1, 3, None, float("nan"), 2, 4]) == 3.0
+    assert stats.quartiles([1, 2, 3, 4, 5]) == (2.0, 4.0)
+    assert stats.iqr(range(1, 10)) == 4.0  # 7 - 3
+    assert math.isnan(stats.median([None, math.inf]))
+    assert stats.bootstrap_ci([2.5] * 7) == (2.5, 2.5)
+    assert stats.bootstrap_ci([4.0]) == (4.0, 4.0)
+    x = np.random.default_rng(1).normal(10.0, 1.0, 400)
+    lo, hi = stats.bootstrap_ci(x)
+    assert lo < np.median(x) < hi and hi - lo < 0.4  # ~ 2 x 1.96 x 1.2533 / sqrt(400) = 0.25
+    assert stats.bootstrap_ci(x) == (lo, hi)  # seeded
+    lo90, hi90 = stats.bootstrap_ci(x, confidence=0.9)
+    assert lo <= lo90 and hi90 <= hi
+    assert stats.success_rate([True, True, False, None]) == (0.5, 2, 4)
+    w_lo, w_hi = stats.wilson_interval(0, 10)
+    assert w_lo == 0.0 and 0.25 < w_hi < 0.35  # 0.2775
+    s = stats.summarize([1, 2, 3, 4, None])
+    assert (s.n, s.median, s.q25, s.q75, s.mean, s.min, s.max) == (4, 2.5, 1.75, 3.25, 2.5, 1, 4)
+
+
+def test_summary_rows_on_known_runs():
+    suite = TinySuite()
+    case = Case("c", {})
+    ratios = [1.0, 1.1, 1.2, 1.3, 1.4]
+    rows = [{"suite": "tiny-test", "case": "c", "planner": "a", "run": i, "seed": i, "status": "exact",
+             "success": True, "ratio": r, "travel_time_s": 100 * r, "cpu_s": 0.5, "overrun": i == 0}
+            for i, r in enumerate(ratios)]
+    rows.append({"suite": "tiny-test", "case": "c", "planner": "a", "run": 5, "seed": 5, "status": "error",
+                 "success": False, "ratio": None, "travel_time_s": None, "cpu_s": 1.5, "overrun": False})
+    rep = Report(suite, [case], ["a"], rows, {}, 6)
+    (s,) = summary_rows(rep)
+    assert s["runs"] == 6 and s["successes"] == 5 and s["success_rate"] == pytest.approx(5 / 6)
+    assert s["ratio"]["median"] == pytest.approx(1.2) and s["ratio"]["iqr"] == pytest.approx(0.2)
+    lo, hi = s["ratio_ci"]
+    assert 1.0 <= lo <= 1.2 <= hi <= 1.4
+    assert s["metrics"]["travel_time_s"]["median"] == pytest.approx(120.0)
+    assert s["cpu_s"]["median"] == 0.5 and s["cpu_s"]["n"] == 6  # CPU over all runs
+    assert s["overruns"] == 1 and s["errors"] == 1
+
+
+def test_ompl_log_is_read_by_the_shipped_reader(tmp_path):
+    bench = pytest.importorskip("ompl._benchmark_statistics")
+    suite = TinySuite()
+    cases = suite.cases()
+    jobs = plan_jobs(suite, cases, ["straight", "tiny-test"], 3, 0, 1.0)
+    with Store(tmp_path / "store.jsonl") as store:
+        sweep(jobs, store, "serial", progress=False)
+        rep = assemble(suite, jobs, store.rows, {"seed": 0, "budget_s": 1.0})
+    written = write_report(rep, tmp_path / "rep", ompl_log=True, figures=False)
+    logs = sorted(str(p) for p in written["files"] if str(p).endswith(".log"))
+    assert len(logs) == 2
+    assert "suite_name TEXT = tiny-test" in ompl_log_text(rep, cases[0])
+    db = tmp_path / "bench.db"
+    bench.readBenchmarkLog(str(db), logs, False)
+    bench.computeViews(str(db), False)
+    con = sqlite3.connect(db)
+    assert con.execute("SELECT COUNT(*) FROM experiments").fetchone()[0] == 2
+    assert con.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 2 * 2 * 3
+    names = {n for (n,) in con.execute("SELECT name FROM plannerConfigs")}
+    assert names == {"straight", "tiny-test"}
+    solved, cost = con.execute("SELECT AVG(solved), MIN(best_cost) FROM runs").fetchone()
+    assert solved == 1.0 and cost > 0
+    assert con.execute("SELECT suite_name FROM experiments").fetchone()[0] == "tiny-test"
+    con.close()
+
+
+def test_planner_list_splitting():
+    from comparisons.cli import split_planner_list
+
+    assert split_planner_list("aco:ants=40,iterations=5,greedy") == ["aco:ants=40,iterations=5", "greedy"]
+    assert split_planner_list("firefly:iterations=5,fireflies=10>casadi,straight") == [
+        "firefly:iterations=5,fireflies=10>casadi", "straight"]
+    assert split_planner_list("a;b:x=1;c") == ["a", "b:x=1", "c"]
+
+
+def test_missing_orienteering_data_is_a_clear_input_error(tmp_path):
+    from comparisons.cli import compare_command
+    from mission.cli import InputError
+
+    class A:
+        suite, quick, data, out = "route-orienteering", True, str(tmp_path / "nowhere"), str(tmp_path / "o2")
+
+    with pytest.raises(InputError, match="orienteering data .* not found"):
+        compare_command(A())
