@@ -94,7 +94,7 @@ def _print_suites(file=sys.stdout) -> None:
             d = get_suite(n).description
         except Exception as exc:
             d = f"(unavailable: {exc})"
-        print(f"  {n:<20} {d.split('. ')[0]}", file=file)
+        print(f"  {n:<20} {d if len(d) <= 110 else d[:107] + '...'}", file=file)
 
 
 def _resolve_planners(suite, given: str | None) -> tuple[list[str], list[str]]:
@@ -121,19 +121,13 @@ def _resolve_planners(suite, given: str | None) -> tuple[list[str], list[str]]:
 
 
 def suite_check(suite, spec: str) -> None:
-    """Raise if ``spec`` cannot be built for the suite (``Suite.check_planner`` if defined)."""
-    check = getattr(suite, "check_planner", None)
-    if check is not None:
-        check(spec)
-        return
-    from planners.registry import make
-
-    make(suite.kind, spec)
+    """Raise if ``spec`` cannot run in the suite (:meth:`Suite.check_planner`)."""
+    suite.check_planner(spec)
 
 
 def compare_command(args) -> int:
     """Run (or resume) a suite and write its report; returns the exit code."""
-    from comparisons.executors import ExecutorError, parse_executor
+    from comparisons.executors import ExecutorError, check_executor, parse_executor
     from comparisons.report import assemble, fmt, write_report
     from comparisons.runner import plan_jobs, sweep
     from comparisons.store import Store, StoreLocked
@@ -195,6 +189,7 @@ def compare_command(args) -> int:
                 f"budget {fmt(budget)} s per run -> {out}", file=sys.stderr)
         if not _opt(args, "report_only") and todo:
             try:
+                check_executor(executor)
                 res = sweep(jobs, store, executor, progress=not _opt(args, "no_progress"), desc=name)
             except ExecutorError as exc:
                 raise InputError(str(exc)) from None

@@ -18,7 +18,7 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-__all__ = ["ExecutorSpec", "parse_executor", "open_executor", "SerialExecutor", "ExecutorError",
+__all__ = ["ExecutorSpec", "parse_executor", "open_executor", "check_executor", "SerialExecutor", "ExecutorError",
            "single_thread_env", "DEFAULT_WORKERS"]
 
 DEFAULT_WORKERS = 2
@@ -118,6 +118,13 @@ def _dask_executor(address: str):
     except (OSError, TimeoutError) as exc:
         raise ExecutorError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
     return client, client.get_executor(pure=False)
+
+
+def check_executor(spec: ExecutorSpec) -> None:
+    """Fail early (ExecutorError) if a Dask scheduler cannot be reached."""
+    if spec.kind == "dask":
+        client, ex = _dask_executor(spec.address)
+        client.close()
 
 
 @contextmanager

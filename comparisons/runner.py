@@ -18,8 +18,8 @@ limit (``3 * budget + 30`` s, enforced with ``SIGALRM`` where the run is in a
 process's main thread) becomes a ``timeout`` row; ``overrun`` flags runs
 whose wall time exceeds ``budget * 1.1 + 0.5`` s. A process-pool worker that
 dies (segfault, OOM killer) breaks the pool: the pool is restarted and the
-runs that were in flight are retried; a run in flight at two breaks is
-recorded as an ``error`` row.
+runs that were in flight are re-run one at a time; one that breaks the pool
+on its own is recorded as an ``error`` row (see :func:`sweep`).
 """
 from __future__ import annotations
 

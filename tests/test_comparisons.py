@@ -31,6 +31,7 @@ from planners.path.evaluation import path_result
 from planners.registry import register
 
 TESTS = Path(__file__).resolve().parent
+_PARENT_PID = int(os.environ.setdefault("TINY_TEST_PARENT_PID", str(os.getpid())))
 REPO = TESTS.parent
 #: fields that legitimately differ between two executions of the same run
 VOLATILE = {"cpu_s", "wall_s", "runner_wall_s", "host", "pid", "finished_at", "overrun", "message", "extra"}
@@ -46,12 +47,15 @@ class TinyPlanner(PathPlannerBase):
     name = "tiny-test"
     summary = "test planner: a seeded bent line"
 
-    def __init__(self, bend_m: float = 80.0, sleep_s: float = 0.0, fail: bool = False):
+    def __init__(self, bend_m: float = 80.0, sleep_s: float = 0.0, fail: bool = False, crash: bool = False):
         self.bend_m = bend_m
         self.sleep_s = sleep_s
         self.fail = fail
+        self.crash = crash
 
     def _plan(self, problem, deadline, rng, seed, warm_start):
+        if self.crash and os.getpid() != _PARENT_PID:  # a segfault, but only inside a worker process
+            os._exit(3)
         if self.fail:
             raise RuntimeError("tiny-test was asked to fail")
         if self.sleep_s:
@@ -227,6 +231,19 @@ def test_failing_and_overrunning_runs_are_rows(tmp_path):
     # a suite that raises is an error row too
     bad = execute(type(jobs[0])(suite, Case("nowhere", {}), "straight", 0, 1, 1.0))
     assert bad["status"] == "error" and "KeyError" in bad["message"]
+
+
+def test_a_planner_that_kills_its_worker_is_an_error_row(tmp_path):
+    suite = TinySuite()
+    jobs = plan_jobs(suite, suite.cases(), ["straight", "tiny-test:crash=true", "tiny-test"], 1, 0, 1.0)
+    with Store(tmp_path / "s.jsonl") as store:
+        res = sweep(jobs, store, "local:2", progress=False)
+        rows = {(r["case"], r["planner"]): r for r in store.rows}
+    assert res.complete and res.restarts >= 1 and len(rows) == len(jobs)
+    for case in ("cross", "tail"):
+        assert rows[(case, "tiny-test:crash=true")]["status"] == "error"
+        assert "worker process died" in rows[(case, "tiny-test:crash=true")]["message"]
+        assert rows[(case, "straight")]["status"] == "exact" and rows[(case, "tiny-test")]["success"]
 
 
 # =========================================================================== the store and resume

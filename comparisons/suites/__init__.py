@@ -26,6 +26,7 @@ The interface (class attributes declare, methods compute)::
         def run(self, case, planner, *, seed, budget_s) -> dict: ...   # one run: a flat dict of metrics
         def reference(self, case, *, seed, budget_s) -> dict | None: ... # {"value": ..., ...}
         def figures(self, report, out_dir) -> list[Path]: ...          # suite-specific PNGs
+        def check_planner(self, spec) -> None: ...                      # default: registry.make(kind, spec)
 
 - ``run`` returns a *flat* dict of metrics (numbers, bools, short strings).
   It should set ``status`` (a :class:`planners.base.Status` value),
@@ -143,6 +144,15 @@ class Suite:
     def figures(self, report, out_dir: Path) -> list[Path]:
         """Suite-specific PNGs (the generic ones are drawn by the report)."""
         return []
+
+    def check_planner(self, spec: str) -> None:
+        """Raise (SpecError, ImportError...) if ``spec`` cannot run here; called
+        once per spec before the sweep. Default: build it with the registry.
+        A suite whose specs are not registry specs (a mission suite's
+        ``route+path`` pair, say) overrides this."""
+        from planners.registry import make
+
+        make(self.kind, spec)
 
     # ------------------------------------------------------------------ defaults
     @property
