@@ -1,0 +1,362 @@
+"""``aco``: ant colony optimisation for TOM-P (the paper's section 3.1, eq. 19-20).
+
+Each iteration, all ants build their routes together (numpy, one step of every
+ant at a time). An ant at node i moves to an unvisited node j with probability
+(eq. 19)
+
+    p_ij = tau_ij^alpha * eta_ij^beta / sum_l tau_il^alpha * eta_il^beta,
+
+over the *feasible* neighbours only: j must be adjacent (an allowed edge) and
+the end must stay reachable in time (t + T_ij + D_j <= budget, D_j the fastest
+time from j to the end). The ant stops when no neighbour is feasible and goes
+to the end. eta_ij = (prize_j + w_ij) / T_ij (gain per second). alpha and
+beta decay by ``decay`` per iteration (the paper: alpha_t = 0.99 alpha_{t-1}).
+
+Two variants:
+
+- ``variant="paper"``: the paper's ACO. 100 iterations, 70 ants, tau0 = 1.5,
+  alpha = 1.5, beta = 0.9 (decaying by 0.99); the first population is built
+  from random priority vectors over the adjacency (uniformly random feasible
+  walks), later ones from eq. 19 over every feasible neighbour; the fitness
+  is the mission cost of eq. 17 (:func:`common.mission_cost`, lower is
+  better); eq. 20: every edge evaporates, tau <- (1 - rho) tau, and the
+  iteration's best ant deposits Q / Omega on its edges (Omega its mission
+  cost). No local search. (The paper's "evaporation rate 1.8" is not a
+  fraction in (0, 1] as eq. 20 needs; ``rho`` is the fraction used.)
+- ``variant="mmas"`` (default): the same colony with what makes ACO strong on
+  orienteering problems: candidate lists (the ``candidates`` best neighbours
+  by eta, falling back to every feasible neighbour), MAX-MIN pheromone bounds
+  (tau in [tau_min, tau0], tau_min from ``p_best`` as in Stuetzle & Hoos),
+  local search on the best ``ls_ants`` ants of every iteration (2-opt,
+  or-opt, insertion, drop/replace: :mod:`planners.route.common`), an
+  iterated-local-search kick of the best route when an iteration does not
+  improve it, and deposits of both the iteration-best and the best-so-far
+  route; the fitness is the collected score (ties: the shorter route).
+
+Units: times and the budget are the problem's (s); ``time_budget_s`` of
+``plan`` is wall-clock seconds. ``history`` holds the best score after each
+iteration; ``info["mission_cost"]`` the eq.-17 cost of the best route so far
+after each iteration (the paper's Fig. 12 curve), ``info["iteration_best"]``
+and ``info["iteration_mean"]`` the ants' scores per iteration.
+``evaluations`` counts constructed ants (local-search moves not counted).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planners.base import RouteProblem, RoutePlannerBase, RouteResult, Status
+from planners.route import common
+from planners.route.common import EPS, RouteData
+
+VARIANTS = ("mmas", "paper")
+
+
+def heuristic_matrix(data: RouteData) -> np.ndarray:
+    """eta_ij = (prize_j + w_ij + g0) / (T_ij + t0): gain per second of the edge i -> j
+    (g0, t0 small positive offsets so that zero-prize nodes and zero-time edges are finite)."""
+    gain = data.P[None, :] + data.W
+    pos = gain[gain > 0]
+    g0 = 1e-3 * (pos.mean() if pos.size else 1.0)
+    fin = np.isfinite(data.T) & (data.T > 0)
+    t0 = 1e-6 * (data.T[fin].mean() if fin.any() else 1.0)
+    eta = np.where(np.isfinite(data.T), np.maximum(gain, 0.0) + g0, 0.0) / (np.where(np.isfinite(data.T), data.T, 1.0) + t0)
+    np.fill_diagonal(eta, 0.0)
+    return eta
+
+
+def candidate_mask(eta: np.ndarray, k: int) -> np.ndarray:
+    """(n, n) bool: the k most attractive neighbours of each node (all if k <= 0 or k >= n - 1)."""
+    n = eta.shape[0]
+    if k <= 0 or k >= n - 1:
+        return eta > 0
+    idx = np.argpartition(-eta, k - 1, axis=1)[:, :k]
+    C = np.zeros((n, n), bool)
+    C[np.arange(n)[:, None], idx] = True
+    return C & (eta > 0)
+
+
+def construct_ants(data: RouteData, attract: np.ndarray, n_ants: int, rng: np.random.Generator,
+                   cand: np.ndarray | None = None, deadline=None):
+    """Build ``n_ants`` feasible routes at once.
+
+    attract : (n, n) tau^alpha eta^beta (any non-negative weights).
+    cand : optional (n, n) candidate mask; an ant chooses inside it when it can.
+    Returns (routes (A, n + 2) int, lengths (A,), times (A,), ok (A,) bool).
+    """
+    n, s, e = data.n, data.start, data.end
+    A = n_ants
+    L = n + 2
+    routes = np.full((A, L), e, dtype=int)
+    routes[:, 0] = s
+    lengths = np.ones(A, dtype=int)
+    cur = np.full(A, s)
+    t = np.zeros(A)
+    avail = np.ones((A, n), bool)
+    avail[:, s] = False
+    avail[:, e] = False  # the end only closes the route
+    limit = data.budget + data.tol
+    T = data.T
+    # look-ahead: the direct edge to the end when it exists (the ant can always close directly),
+    # else the fastest time to the end (closed by a shortest path at the end, if still possible)
+    D = np.where(np.isfinite(T[:, e]), T[:, e], data.D)
+    att_c = attract * cand if cand is not None else attract
+    alive = np.ones(A, bool)
+    for _ in range(n):
+        if deadline is not None and deadline.expired():
+            break
+        feas = avail & (T[cur] + D[None, :] <= (limit - t)[:, None])
+        w = att_c[cur] * feas
+        tot = w.sum(1)
+        if cand is not None:
+            fb = np.flatnonzero((tot <= 0) & alive)
+            if fb.size:  # nothing feasible in the candidate list: every feasible neighbour
+                w[fb] = attract[cur[fb]] * feas[fb]
+                tot[fb] = w[fb].sum(1)
+        alive &= tot > 0
+        if not alive.any():
+            break
+        ig = np.flatnonzero(alive)
+        u = rng.random(ig.size) * tot[ig]
+        j = np.argmax(np.cumsum(w[ig], axis=1) > u[:, None], axis=1)
+        t[ig] += T[cur[ig], j]
+        cur[ig] = j
+        avail[ig, j] = False
+        routes[ig, lengths[ig]] = j
+        lengths[ig] += 1
+    # close every route at the end
+    ok = np.ones(A, bool)
+    direct = np.isfinite(T[cur, e]) & (t + T[cur, e] <= limit)  # a tour's ant that never left: [s, s]
+    t[direct] += T[cur[direct], e]
+    routes[direct, lengths[direct]] = e
+    lengths[direct] += 1
+    for a in np.flatnonzero(~direct):
+        # the look-ahead ignores visited nodes: close through unvisited ones, else
+        # drop the last nodes until the route can be closed
+        part = [int(v) for v in routes[a, :lengths[a]]]
+        full = None
+        while part and full is None:
+            full = common.complete_route(data, part, common.seq_time(data, part))
+            if full is None:
+                part.pop()
+        if full is None or len(full) > L:
+            ok[a] = False
+            continue
+        routes[a, :len(full)] = full
+        lengths[a] = len(full)
+        t[a] = common.seq_time(data, full)
+    return routes, lengths, t, ok
+
+
+def mmas_tau_min(tau_max: float, n: int, p_best: float) -> float:
+    """MAX-MIN lower pheromone bound (Stuetzle & Hoos 2000) for n decision points."""
+    if not (0.0 < p_best < 1.0) or n < 3:
+        return tau_max * 1e-3
+    pn = p_best ** (1.0 / n)
+    return tau_max * (1.0 - pn) / ((n / 2.0 - 1.0) * pn)
+
+
+def deposit(tau: np.ndarray, route, amount: float, symmetric: bool) -> None:
+    r = np.asarray(route, int)
+    a, b = r[:-1], r[1:]
+    tau[a, b] += amount
+    if symmetric:
+        tau[b, a] += amount
+
+
+class ACOPlanner(RoutePlannerBase):
+    """Ant colony optimisation (the paper's TOM-P method; see the module docstring).
+
+    variant : "mmas" (default: candidate lists, MAX-MIN bounds, local search)
+        or "paper" (eq. 19-20 with the eq.-17 mission cost, no local search).
+    iterations, ants : colony size (the paper: 100 iterations, 70 ants).
+    tau0 : initial pheromone (the paper: 1.5); the upper bound in "mmas".
+    alpha, beta : pheromone and heuristic exponents (1.5, 0.9), multiplied by
+        ``decay`` (0.99) after every iteration.
+    rho : evaporation fraction per iteration (eq. 20's r, in (0, 1]).
+    q : deposit Q of eq. 20 ("paper"); the best ant adds Q / Omega.
+    candidates : candidate-list size per node ("mmas"; 0: every neighbour).
+    p_best : MAX-MIN parameter setting tau_min ("mmas").
+    ls_ants : ants improved by local search per iteration ("mmas"; 0: none).
+    kicks : iterated-local-search kicks of the best route in an iteration
+        that did not improve it ("mmas").
+    kick_strength : fraction of the route's nodes a kick drops.
+    or_opt : add or-opt segment moves to the local search (slower, rarely better).
+    """
+
+    name = "aco"
+    summary = "ant colony optimisation (paper eq. 19-20); default MAX-MIN + local search"
+    notes = ("variant=paper is the paper's method (eq.-17 fitness, no local search) and is much weaker on "
+             "orienteering benchmarks; results are deterministic for a seed unless the time budget cuts the run")
+
+    def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
+                 alpha: float = 1.5, beta: float = 0.9, decay: float = 0.99, rho: float = 0.1, q: float = 1.0,
+                 candidates: int = 20, p_best: float = 0.05, ls_ants: int = 3, kicks: int = 2,
+                 kick_strength: float = 0.2, or_opt: bool = False):
+        self.variant = variant
+        self.iterations = iterations
+        self.ants = ants
+        self.tau0 = tau0
+        self.alpha = alpha
+        self.beta = beta
+        self.decay = decay
+        self.rho = rho
+        self.q = q
+        self.candidates = candidates
+        self.p_best = p_best
+        self.ls_ants = ls_ants
+        self.kicks = kicks
+        self.kick_strength = kick_strength
+        self.or_opt = or_opt
+
+    # ------------------------------------------------------------------ helpers
+    def _check_params(self):
+        if self.variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
+        if self.iterations < 1 or self.ants < 1:
+            raise ValueError("iterations and ants must be at least 1")
+        if not (0.0 < self.rho <= 1.0):
+            raise ValueError("rho must be in (0, 1]")
+        if self.tau0 <= 0:
+            raise ValueError("tau0 must be positive")
+
+    def _plan(self, problem: RouteProblem, deadline, rng, seed, warm_start) -> RouteResult:
+        try:
+            self._check_params()
+        except ValueError as exc:
+            return RouteResult(status=Status.INVALID_INPUT, message=f"aco parameters: {exc}")
+        data = common.compile_problem(problem)
+        why = common.unreachable_message(data)
+        if why is not None:
+            return RouteResult(status=Status.INFEASIBLE, message=why)
+        paper = self.variant == "paper"
+        n = data.n
+        eta = heuristic_matrix(data)
+        cand = None if paper else candidate_mask(eta, self.candidates)
+        tau_max = float(self.tau0)
+        tau_min = 1e-12 if paper else mmas_tau_min(tau_max, n, self.p_best)
+        tau = np.full((n, n), tau_max)
+
+        def key_of(score, time_s):  # larger is better
+            if paper:
+                return -common.mission_cost(data, None, time_s=time_s, score=score)
+            return (score, -time_s)
+
+        # incumbent: the smallest feasible route, or the warm start
+        best = common.initial_route(data)
+        warm = common.warm_sequence(problem, data, warm_start)
+        if warm is not None:
+            best = warm
+            deposit(tau, warm, self.q if paper else 0.0, data.symmetric)
+            if not paper:
+                tau *= 0.5
+                deposit(tau, warm, tau_max * 0.5, data.symmetric)
+        if not paper and self.ls_ants > 0:
+            best = common.local_search(data, best, deadline, use_or_opt=self.or_opt)
+        best_t, best_s = common.seq_time(data, best), common.seq_score(data, best)
+        best_key = key_of(best_s, best_t)
+
+        memo: dict[tuple, list[int]] = {}
+
+        def improve(r):
+            """Local search, memoised: converged colonies rebuild the same routes."""
+            k = tuple(r)
+            out = memo.get(k)
+            if out is None:
+                out = common.local_search(data, r, deadline, use_or_opt=self.or_opt)
+                if not deadline.expired():
+                    memo[k] = out
+            return out
+
+        history, mcost, it_best, it_mean = [], [], [], []
+        alpha, beta = float(self.alpha), float(self.beta)
+        evaluations = 0
+        completed = 0
+        for it in range(self.iterations):
+            if deadline.expired():
+                break
+            if paper and it == 0 and warm is None:
+                attract = np.isfinite(data.T).astype(float)  # random priority vectors over the adjacency
+            else:
+                attract = tau ** alpha * eta ** beta
+            routes, lengths, times, ok = construct_ants(data, attract, self.ants, rng, cand, deadline)
+            evaluations += self.ants
+            times_b, scores = common.batch_time_score(data, routes, lengths)
+            scores = np.where(ok, scores, -math.inf)
+            if paper:
+                fit = np.where(ok, -common.mission_cost_batch(data, times_b, scores), -math.inf)
+            else:
+                fit = np.where(ok, scores - 1e-9 * times_b / max(data.budget, 1e-12), -math.inf)
+            order = np.argsort(-fit, kind="stable")
+            if not np.isfinite(fit[order[0]]):
+                it_best.append(float("nan"))
+                it_mean.append(float("nan"))
+                history.append(best_s)
+                mcost.append(common.mission_cost(data, best, time_s=best_t, score=best_s))
+                completed += 1
+                continue
+            it_best.append(float(scores[order[0]]))
+            it_mean.append(float(scores[ok].mean()))
+            # local search on the best distinct ants
+            improved_routes = []
+            seen = set()
+            n_ls = 1 if paper else max(1, self.ls_ants)
+            for a in order:
+                if len(improved_routes) >= n_ls or not ok[a]:
+                    break
+                r = [int(v) for v in routes[a, :lengths[a]]]
+                k = tuple(r)
+                if k in seen:
+                    continue
+                seen.add(k)
+                if not paper and self.ls_ants > 0:
+                    r = improve(r)
+                improved_routes.append(r)
+            it_route = None
+            it_key = None
+            for r in improved_routes:
+                rt, rs = common.seq_time(data, r), common.seq_score(data, r)
+                kr = key_of(rs, rt)
+                if it_key is None or kr > it_key:
+                    it_key, it_route = kr, r
+            improved = it_key > best_key
+            if improved:
+                best, best_key = it_route, it_key
+                best_t, best_s = common.seq_time(data, best), common.seq_score(data, best)
+            elif not paper:
+                # iterated local search: kick the best route, re-optimise
+                for _ in range(self.kicks):
+                    if deadline.expired():
+                        break
+                    r = common.perturb(data, best, rng, self.kick_strength)
+                    r = common.local_search(data, r, deadline, use_or_opt=self.or_opt)
+                    rt, rs = common.seq_time(data, r), common.seq_score(data, r)
+                    kr = key_of(rs, rt)
+                    if kr > best_key:
+                        best, best_key, best_t, best_s = r, kr, rt, rs
+                        break
+            # pheromone update (eq. 20)
+            tau *= (1.0 - self.rho)
+            if paper:
+                omega = max(-it_key, 1e-12)
+                deposit(tau, it_route, self.q / omega, data.symmetric)
+                np.maximum(tau, tau_min, out=tau)
+            else:
+                deposit(tau, it_route, 0.5 * self.rho * tau_max, data.symmetric)
+                deposit(tau, best, 0.5 * self.rho * tau_max, data.symmetric)
+                np.clip(tau, tau_min, tau_max, out=tau)
+            alpha *= self.decay
+            beta *= self.decay
+            history.append(best_s)
+            mcost.append(common.mission_cost(data, best, time_s=best_t, score=best_s))
+            completed += 1
+        timed_out = completed < self.iterations
+        status = Status.TIMEOUT if timed_out else Status.EXACT
+        msg = (f"time budget ended the search after {completed} of {self.iterations} iterations"
+               if timed_out else f"{completed} iterations")
+        res = common.make_result(problem, data, best, status, msg, evaluations=evaluations, history=history)
+        res.info = {"variant": self.variant, "iterations_done": completed, "mission_cost": mcost,
+                    "iteration_best": it_best, "iteration_mean": it_mean,
+                    "evaluations_unit": "constructed ants", "warm_start_used": warm is not None}
+        return res

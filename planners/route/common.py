@@ -1,0 +1,723 @@
+"""Shared route evaluation, feasibility and local search for the route planners.
+
+Every route planner (``aco``, ``milp``, ``greedy``) works on a
+:class:`RouteData`, the problem compiled into plain arrays:
+
+- ``T`` (n, n): effective travel times, s; ``inf`` where an edge does not exist,
+  is already used (``used_edges``) or is a self loop. For a closed tour the
+  self loop of the start is 0: internally a closed tour is ``[s, ..., s]`` and
+  the empty tour is ``[s, s]`` (exported as ``[s]``).
+- ``W`` (n, n): weight collected on each directed traversal (0 where no edge).
+- ``P`` (n,): node prizes, collected once per distinct node.
+
+Scores and times computed here agree with :meth:`RouteProblem.route_score`,
+:meth:`RouteProblem.route_time` and :meth:`RouteProblem.check_route` on valid
+routes (the tests check that); every result is passed through
+``check_route`` before it is returned (:func:`make_result`).
+
+The local-search moves are vectorised with numpy and all keep the route
+feasible (time within the budget); each returns the improved route:
+
+- :func:`two_opt`: reverse a segment (asymmetric times handled exactly);
+- :func:`or_opt`: move a segment of 1-3 nodes elsewhere (reversed too when
+  times are symmetric);
+- :func:`insert_nodes`: best-ratio insertion of unvisited nodes
+  (gain / added time) while the budget allows;
+- :func:`replace_nodes`: drop one visited node and insert one unvisited node
+  (in place or elsewhere) when that raises the score;
+- :func:`local_search`: the moves above until none improves (or the deadline);
+- :func:`perturb`: drop a random segment / random nodes (iterated local search).
+
+Moves accept a change when it raises the score, or keeps the score and
+shortens the route (lexicographic (score, -time)).
+"""
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+from functools import lru_cache, wraps
+
+import numpy as np
+
+from planners.base import RouteProblem, RouteResult, Status
+
+
+
+def _quiet(fn):
+    """Silence inf - inf warnings (missing edges give inf; such moves are masked afterwards)."""
+    @wraps(fn)
+    def wrapper(*args, **kwargs):
+        with np.errstate(invalid="ignore", over="ignore"):
+            return fn(*args, **kwargs)
+    return wrapper
+
+__all__ = [
+    "RouteData", "compile_problem", "seq_time", "seq_score", "batch_time_score", "to_external", "to_internal",
+    "is_feasible", "unreachable_message", "initial_route", "shortest_path", "complete_route",
+    "two_opt", "or_opt", "insert_nodes", "replace_nodes", "local_search", "perturb", "add_drop",
+    "drop_until_feasible", "mission_cost",
+    "warm_sequence", "make_result", "EPS",
+]
+
+EPS = 1e-9  # score / time comparisons
+
+
+# =========================================================================== compiled problem
+
+
+@dataclass
+class RouteData:
+    """A RouteProblem compiled to arrays (see the module docstring).
+
+    T : (n, n) effective times, s (inf: not allowed); W : (n, n) weights;
+    P : (n,) prizes; D : (n,) shortest time from each node to the end, s
+    (inf: cannot reach it); budget : s; tol : feasibility tolerance, s.
+    """
+
+    n: int
+    start: int
+    end: int
+    closed: bool
+    budget: float
+    T: np.ndarray
+    W: np.ndarray
+    P: np.ndarray
+    D: np.ndarray
+    symmetric: bool
+    has_weights: bool
+    tol: float
+
+    @property
+    def free(self) -> np.ndarray:
+        """Nodes that may be inserted (every node except start and end)."""
+        m = np.ones(self.n, bool)
+        m[self.start] = m[self.end] = False
+        return m
+
+
+def _dijkstra(T: np.ndarray, source: int, reverse: bool = False, forbidden=None) -> tuple[np.ndarray, np.ndarray]:
+    """Shortest times from ``source`` (to it if ``reverse``) over finite entries
+    of T, never through ``forbidden`` nodes; returns (dist, predecessor)."""
+    n = T.shape[0]
+    M = T.T if reverse else T
+    dist = np.full(n, math.inf)
+    pred = np.full(n, -1)
+    blocked = np.zeros(n, bool) if forbidden is None else np.asarray(forbidden, bool).copy()
+    dist[source] = 0.0
+    done = np.zeros(n, bool)
+    heap = [(0.0, source)]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        if blocked[u] and u != source:
+            continue
+        row = M[u]
+        nd = d + row
+        better = (nd < dist) & ~done & np.isfinite(row)
+        better[u] = False
+        for v in np.flatnonzero(better):
+            dist[v] = nd[v]
+            pred[v] = u
+            heapq.heappush(heap, (float(nd[v]), int(v)))
+    return dist, pred
+
+
+def compile_problem(problem: RouteProblem) -> RouteData:
+    """Compile a (validated) problem into a :class:`RouteData`."""
+    n = problem.n
+    A = problem.allowed
+    T = np.where(A, problem.travel_time, math.inf)
+    W = np.where(A, problem.edge_weight, 0.0)
+    closed = problem.closed
+    s, e = problem.start, problem.end
+    if closed:
+        T[s, s] = 0.0  # the empty tour [s, s] internally
+        W[s, s] = 0.0
+    finite = np.isfinite(T)
+    symmetric = bool(np.array_equal(finite, finite.T) and np.allclose(np.where(finite, T, 0), np.where(finite, T, 0).T))
+    D, _ = _dijkstra(np.where(np.eye(n, dtype=bool), math.inf, T), e, reverse=True)
+    D[e] = 0.0
+    budget = float(problem.time_budget_s)
+    return RouteData(n=n, start=s, end=e, closed=closed, budget=budget, T=T, W=W,
+                     P=problem.node_prize.astype(float), D=D, symmetric=symmetric,
+                     has_weights=bool(np.any(W != 0)), tol=1e-9 * max(1.0, abs(budget)))
+
+
+# =========================================================================== evaluation
+
+
+def seq_time(data: RouteData, seq) -> float:
+    """Time of an internal sequence, s (inf if it uses a forbidden edge)."""
+    r = np.asarray(seq, int)
+    if len(r) < 2:
+        return 0.0
+    return float(data.T[r[:-1], r[1:]].sum())
+
+
+def seq_score(data: RouteData, seq) -> float:
+    """Score of an internal sequence: weights of its edges + prizes of its distinct nodes."""
+    r = np.asarray(seq, int)
+    if len(r) == 0:
+        return 0.0
+    s = float(data.P[np.unique(r)].sum())
+    if len(r) >= 2:
+        s += float(data.W[r[:-1], r[1:]].sum())
+    return s
+
+
+def batch_time_score(data: RouteData, routes: np.ndarray, lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Times and scores of many elementary internal routes at once.
+
+    routes : (A, L) node indices, padded with anything after ``lengths``;
+    lengths : (A,) number of nodes of each route (>= 2)."""
+    A, L = routes.shape
+    pos = np.arange(L)
+    valid_node = pos[None, :] < lengths[:, None]
+    valid_edge = pos[None, :-1] < (lengths[:, None] - 1)
+    r = np.where(valid_node, routes, 0)
+    a, b = r[:, :-1], r[:, 1:]
+    t = np.where(valid_edge, data.T[a, b], 0.0).sum(1)
+    w = np.where(valid_edge, data.W[a, b], 0.0).sum(1)
+    p = np.where(valid_node, data.P[r], 0.0).sum(1)
+    if data.closed:  # the start appears twice
+        p -= data.P[data.start]
+    return t, w + p
+
+
+def to_external(data: RouteData, seq) -> list[int]:
+    """Internal sequence -> RouteProblem sequence ([s, s] -> [s])."""
+    seq = [int(v) for v in seq]
+    if data.closed and len(seq) == 2 and seq[0] == seq[1] == data.start:
+        return [data.start]
+    return seq
+
+
+def to_internal(data: RouteData, seq) -> list[int]:
+    """RouteProblem sequence -> internal ([s] -> [s, s] for a closed tour)."""
+    seq = [int(v) for v in seq]
+    if data.closed and seq == [data.start]:
+        return [data.start, data.start]
+    return seq
+
+
+def is_feasible(data: RouteData, seq) -> bool:
+    """Elementary, starts/ends right, allowed edges, within the budget."""
+    seq = list(seq)
+    if len(seq) < 2 or seq[0] != data.start or seq[-1] != data.end:
+        return False
+    inner = seq[:-1] if data.closed else seq
+    if len(set(inner)) != len(inner):
+        return False
+    return seq_time(data, seq) <= data.budget + data.tol
+
+
+def shortest_path(data: RouteData, a: int, b: int, forbidden=None) -> tuple[list[int] | None, float]:
+    """Fastest path a -> b avoiding ``forbidden`` nodes (bool mask), and its time."""
+    T = data.T.copy()
+    np.fill_diagonal(T, math.inf)
+    dist, pred = _dijkstra(T, a, forbidden=forbidden)
+    if not math.isfinite(dist[b]):
+        return None, math.inf
+    path = [b]
+    while path[-1] != a:
+        path.append(int(pred[path[-1]]))
+    return path[::-1], float(dist[b])
+
+
+def unreachable_message(data: RouteData) -> str | None:
+    """Why no route exists (open paths only: the end is not reachable within the budget), or None."""
+    if data.closed:
+        return None  # the empty tour [start] is always valid
+    d = data.D[data.start]
+    if not math.isfinite(d):
+        return "the end cannot be reached from the start over the allowed edges"
+    if d > data.budget + data.tol:
+        return f"the end cannot be reached within the budget: the fastest path takes {d:.6g} s > {data.budget:.6g} s"
+    return None
+
+
+def initial_route(data: RouteData) -> list[int] | None:
+    """The smallest feasible route: [s, s] for a tour, the fastest path s -> e otherwise (None if too slow)."""
+    if data.closed:
+        return [data.start, data.start]
+    path, t = shortest_path(data, data.start, data.end)
+    if path is None or t > data.budget + data.tol:
+        return None
+    return path
+
+
+def complete_route(data: RouteData, partial: list[int], time_s: float) -> list[int] | None:
+    """Close a partial route (start ... u) to the end through unvisited nodes, or None."""
+    u = partial[-1]
+    e = data.end
+    if u != e and math.isfinite(data.T[u, e]) and time_s + data.T[u, e] <= data.budget + data.tol:
+        return partial + [e]
+    forbidden = np.zeros(data.n, bool)
+    forbidden[partial] = True
+    forbidden[e] = False
+    if data.closed:
+        forbidden[data.start] = False
+    path, t = shortest_path(data, u, e, forbidden=forbidden)
+    if path is None or time_s + t > data.budget + data.tol:
+        return None
+    return partial + path[1:]
+
+
+# =========================================================================== local search moves
+
+
+def _better(ds: float, dt: float) -> bool:
+    return ds > EPS or (ds >= -EPS and dt < -EPS)
+
+
+def _edge_arrays(data: RouteData, r: np.ndarray):
+    a, b = r[:-1], r[1:]
+    return data.T[a, b], data.W[a, b]
+
+
+@lru_cache(maxsize=512)
+def _two_opt_index(L: int):
+    """(i, j) of every segment reversal r[i+1..j] on a route of L nodes."""
+    i = np.arange(L - 1)[:, None]
+    j = np.arange(L - 1)[None, :]
+    return np.nonzero((j >= i + 2) & (j <= L - 2))
+
+
+@_quiet
+def two_opt(data: RouteData, route, deadline=None, max_passes: int = 1000, limit: float | None = None) -> list[int]:
+    """Segment reversals (best improvement, several disjoint ones per pass).
+    ``limit``: the time the route must stay within (default: the budget; inf
+    shortens an over-budget route)."""
+    limit = data.budget + data.tol if limit is None else limit
+    r = np.asarray(route, int)
+    L = len(r)
+    if L < 4:
+        return list(r)
+    T, W = data.T, data.W
+    for _ in range(max_passes):
+        if deadline is not None and deadline.expired():
+            break
+        L = len(r)
+        tf, wf = _edge_arrays(data, r)
+        time_now = float(tf.sum())
+        ii, jj = _two_opt_index(L)
+        if ii.size == 0:
+            break
+        a, b, c, d = r[ii], r[ii + 1], r[jj], r[jj + 1]
+        dt = T[a, c] + T[b, d] - tf[ii] - tf[jj]
+        ds = W[a, c] + W[b, d] - wf[ii] - wf[jj]
+        if not data.symmetric:
+            tb = T[r[1:], r[:-1]]
+            inf_b = np.concatenate([[0], np.cumsum(~np.isfinite(tb))])
+            Fb = np.concatenate([[0.0], np.cumsum(np.where(np.isfinite(tb), tb, 0.0))])
+            Ff = np.concatenate([[0.0], np.cumsum(tf)])
+            internal = (Fb[jj] - Fb[ii + 1]) - (Ff[jj] - Ff[ii + 1])
+            dt = dt + np.where(inf_b[jj] - inf_b[ii + 1] > 0, math.inf, internal)
+        if data.has_weights:
+            wb = W[r[1:], r[:-1]]
+            Wb = np.concatenate([[0.0], np.cumsum(wb)])
+            Wf = np.concatenate([[0.0], np.cumsum(wf)])
+            ds = ds + (Wb[jj] - Wb[ii + 1]) - (Wf[jj] - Wf[ii + 1])
+        dt = np.where(np.isnan(dt), math.inf, dt)
+        feas = (time_now + dt <= limit) | (dt <= 0)
+        # moves that lose nothing and cost no time can be applied together (disjoint segments)
+        free = feas & (ds >= -EPS) & (dt <= EPS) & ((ds > EPS) | (dt < -EPS))
+        gain = feas & (ds > EPS) & ~free
+        if free.any():
+            order = np.flatnonzero(free)[np.lexsort((dt[free], -ds[free]))]
+            taken = []
+            # greedy by quality, keeping non-overlapping intervals [i, j+1]
+            used = np.zeros(L, bool)
+            for k in order:
+                lo, hi = ii[k], jj[k] + 1
+                if not used[lo:hi + 1].any():
+                    used[lo:hi + 1] = True
+                    taken.append(k)
+            for k in sorted(taken, key=lambda q: ii[q]):
+                r[ii[k] + 1: jj[k] + 1] = r[ii[k] + 1: jj[k] + 1][::-1]
+            continue
+        if gain.any():
+            k = np.flatnonzero(gain)[np.lexsort((dt[gain], -ds[gain]))[0]]
+            r[ii[k] + 1: jj[k] + 1] = r[ii[k] + 1: jj[k] + 1][::-1]
+            continue
+        break
+    return [int(v) for v in r]
+
+
+@lru_cache(maxsize=512)
+def _oropt_index(L: int, seg_max: int, with_reverse: bool):
+    """Flat index arrays of every or-opt move on a route of L nodes: segment
+    start p, length k, target edge q (not touching the segment), reversed flag."""
+    P, K, Q, R = [], [], [], []
+    q = np.arange(L - 1)
+    for k in range(1, seg_max + 1):
+        p = np.arange(1, L - k)
+        if p.size == 0:
+            break
+        pp, qq = np.meshgrid(p, q, indexing="ij")
+        keep = (qq <= pp - 2) | (qq >= pp + k)
+        for rev in ((False, True) if (with_reverse and k > 1) else (False,)):
+            P.append(pp[keep]); Q.append(qq[keep])
+            K.append(np.full(int(keep.sum()), k)); R.append(np.full(int(keep.sum()), rev))
+    if not P:
+        return (np.zeros(0, int),) * 3 + (np.zeros(0, bool),)
+    return np.concatenate(P), np.concatenate(K), np.concatenate(Q), np.concatenate(R)
+
+
+@_quiet
+def or_opt(data: RouteData, route, deadline=None, max_moves: int = 1000, seg_max: int = 3,
+           limit: float | None = None) -> list[int]:
+    """Move a segment of 1..seg_max consecutive nodes to another edge, reversed
+    too when times are symmetric (best improvement, one move per pass)."""
+    limit = data.budget + data.tol if limit is None else limit
+    r = [int(v) for v in route]
+    T, W = data.T, data.W
+    for _ in range(max_moves):
+        if deadline is not None and deadline.expired():
+            break
+        L = len(r)
+        if L < 4:
+            break
+        ra = np.asarray(r)
+        tf, wf = _edge_arrays(data, ra)
+        time_now = float(tf.sum())
+        p, k, q, rev = _oropt_index(L, seg_max, data.symmetric)
+        if p.size == 0:
+            break
+        first, last = ra[p], ra[p + k - 1]
+        x = np.where(rev, last, first)
+        y = np.where(rev, first, last)
+        prev, nxt, u, v = ra[p - 1], ra[p + k], ra[q], ra[q + 1]
+        dt = (T[prev, nxt] - tf[p - 1] - tf[p + k - 1]) + (T[u, x] + T[y, v] - tf[q])
+        dt = np.where(np.isnan(dt), math.inf, dt)
+        feas = (time_now + dt <= limit) | (dt <= 0)
+        if data.has_weights:
+            ds = (W[prev, nxt] - wf[p - 1] - wf[p + k - 1]) + (W[u, x] + W[y, v] - wf[q])
+            good = feas & ((ds > EPS) | ((ds >= -EPS) & (dt < -EPS)))
+            key = np.where(good, ds * 1e6 - dt, -math.inf)
+        else:
+            good = feas & (dt < -EPS)
+            key = np.where(good, -dt, -math.inf)
+        if not good.any():
+            break
+        m = int(np.argmax(key))
+        p0, k0, q0, rv = int(p[m]), int(k[m]), int(q[m]), bool(rev[m])
+        seg = r[p0:p0 + k0]
+        if rv:
+            seg = seg[::-1]
+        rest = r[:p0] + r[p0 + k0:]
+        qq = q0 if q0 < p0 else q0 - k0  # edge r[q0] -> r[q0+1] in `rest`
+        r = rest[:qq + 1] + seg + rest[qq + 1:]
+    return r
+
+
+def _unvisited(data: RouteData, r: np.ndarray) -> np.ndarray:
+    m = data.free.copy()
+    m[r] = False
+    return np.flatnonzero(m)
+
+
+@_quiet
+def _insertion_rows(data: RouteData, ra: np.ndarray, U: np.ndarray, slack: float):
+    """Best feasible insertion edge of each node in U (by gain / added time):
+    returns (key, q, dt, ds) per row; key = -inf where nothing fits or gains."""
+    T, W, P = data.T, data.W, data.P
+    a, b = ra[:-1], ra[1:]
+    dt = T[a[None, :], U[:, None]] + T[U[:, None], b[None, :]] - T[a, b][None, :]
+    ds = P[U][:, None]
+    if data.has_weights:
+        ds = ds + W[a[None, :], U[:, None]] + W[U[:, None], b[None, :]] - W[a, b][None, :]
+    else:
+        ds = np.broadcast_to(ds, dt.shape)
+    key = _ratio(data, dt, ds, slack)
+    q = np.argmax(key, axis=1)
+    rows = np.arange(U.size)
+    return key[rows, q], q, dt[rows, q], ds[rows, q]
+
+
+def _ratio(data: RouteData, dt, ds, slack):
+    ok = np.isfinite(dt) & (dt <= slack) & (ds > EPS)
+    return np.where(ok, ds / np.maximum(dt, 1e-12 * max(1.0, data.budget)), -math.inf)
+
+
+@_quiet
+def insert_nodes(data: RouteData, route, deadline=None, candidates: np.ndarray | None = None) -> list[int]:
+    """Insert unvisited nodes one at a time, best gain / added-time ratio first,
+    while the budget allows and the gain is positive.
+
+    Each node keeps its best edge; after an insertion only the two new edges,
+    the nodes whose best edge was split and those whose best no longer fits
+    are re-evaluated (O(|U|) per insertion instead of O(|U| L))."""
+    r = [int(v) for v in route]
+    T, W, P = data.T, data.W, data.P
+    U = _unvisited(data, np.asarray(r)) if candidates is None else np.asarray(candidates, int)
+    if U.size == 0 or len(r) < 2:
+        return r
+    slack = data.budget + data.tol - seq_time(data, r)
+    key, bq, bdt, bds = _insertion_rows(data, np.asarray(r), U, slack)
+    alive = np.ones(U.size, bool)
+    while True:
+        if deadline is not None and deadline.expired():
+            break
+        k = np.where(alive, key, -math.inf)
+        m = int(np.argmax(k))
+        if not np.isfinite(k[m]):
+            break
+        u, q = int(U[m]), int(bq[m])
+        a, b = r[q], r[q + 1]
+        r.insert(q + 1, u)
+        slack -= float(bdt[m])
+        alive[m] = False
+        # bookkeeping: edge q became edges q (a -> u) and q + 1 (u -> b)
+        stale = alive & np.isfinite(key) & ((bq == q) | (bdt > slack))  # rows at -inf can only gain via new edges
+        bq = np.where(bq > q, bq + 1, bq)
+        for qq, (x, y) in ((q, (a, u)), (q + 1, (u, b))):
+            dtn = T[x, U] + T[U, y] - T[x, y]
+            dsn = P[U] + ((W[x, U] + W[U, y] - W[x, y]) if data.has_weights else 0.0)
+            kn = _ratio(data, dtn, dsn, slack)
+            better = alive & ~stale & (kn > key)
+            key = np.where(better, kn, key)
+            bq = np.where(better, qq, bq)
+            bdt = np.where(better, dtn, bdt)
+            bds = np.where(better, dsn, bds)
+        idx = np.flatnonzero(stale)
+        if idx.size:
+            k2, q2, dt2, ds2 = _insertion_rows(data, np.asarray(r), U[idx], slack)
+            key[idx], bq[idx], bdt[idx], bds[idx] = k2, q2, dt2, ds2
+    return r
+
+
+@_quiet
+def replace_nodes(data: RouteData, route, deadline=None, max_moves: int = 1000) -> list[int]:
+    """Drop one visited node and insert one unvisited node (in its place or at
+    the best other edge) whenever that raises the score within the budget."""
+    r = [int(v) for v in route]
+    T, W, P = data.T, data.W, data.P
+    for _ in range(max_moves):
+        if deadline is not None and deadline.expired():
+            break
+        ra = np.asarray(r)
+        L = len(ra)
+        U = _unvisited(data, ra)
+        if U.size == 0 or L < 3:
+            break
+        tf, wf = _edge_arrays(data, ra)
+        time_now = float(tf.sum())
+        slack = data.budget + data.tol - time_now
+        a, b = ra[:-1], ra[1:]
+        ins_t = T[a[None, :], U[:, None]] + T[U[:, None], b[None, :]] - tf[None, :]  # (|U|, L-1)
+        ins_s = P[U][:, None] + W[a[None, :], U[:, None]] + W[U[:, None], b[None, :]] - wf[None, :]
+        p = np.arange(1, L - 1)  # removable positions
+        x = ra[p]
+        rem_t = T[ra[p - 1], ra[p + 1]] - tf[p - 1] - tf[p]
+        rem_s = W[ra[p - 1], ra[p + 1]] - wf[p - 1] - wf[p] - P[x]
+        # (1) swap in place
+        sw_t = T[ra[p - 1][:, None], U[None, :]] + T[U[None, :], ra[p + 1][:, None]] - (tf[p - 1] + tf[p])[:, None]
+        sw_s = (P[U][None, :] - P[x][:, None] + W[ra[p - 1][:, None], U[None, :]] + W[U[None, :], ra[p + 1][:, None]]
+                - (wf[p - 1] + wf[p])[:, None])
+        # (2) drop p, insert u at its fastest edge not touching p (edges p-1, p)
+        kbest = min(3, L - 1)
+        order = np.argsort(np.where(np.isfinite(ins_t), ins_t, math.inf), axis=1)[:, :kbest]  # (|U|, k)
+        q_sel = np.full((len(p), U.size), -1)
+        for c in range(kbest - 1, -1, -1):
+            qc = order[:, c][None, :]
+            okc = (qc != (p - 1)[:, None]) & (qc != p[:, None])
+            q_sel = np.where(okc, qc, q_sel)
+        valid2 = q_sel >= 0
+        qs = np.where(valid2, q_sel, 0)
+        uu = np.broadcast_to(np.arange(U.size)[None, :], qs.shape)
+        mv_t = np.where(valid2, rem_t[:, None] + ins_t[uu, qs], math.inf)
+        mv_s = rem_s[:, None] + ins_s[uu, qs]
+        best = None
+        for kind, dt, ds in (("swap", sw_t, sw_s), ("move", mv_t, mv_s)):
+            # a gain, or the same score in less time (frees time for insertions)
+            feas = np.isfinite(dt) & (dt <= slack) & ((ds > EPS) | ((ds >= -EPS) & (dt < -EPS)))
+            if feas.any():
+                key = np.where(feas, ds - 1e-12 * dt, -math.inf)
+                m = int(np.argmax(key))
+                pi, ui = np.unravel_index(m, key.shape)
+                cand = (float(ds[pi, ui]), -float(dt[pi, ui]), kind, int(p[pi]), int(U[ui]),
+                        int(qs[pi, ui]) if kind == "move" else -1)
+                if best is None or cand[:2] > best[:2]:
+                    best = cand
+        if best is None:
+            break
+        _, _, kind, p0, u, q0 = best
+        if kind == "swap":
+            r[p0] = u
+        else:
+            new = r[:q0 + 1] + [u] + r[q0 + 1:]
+            del new[p0 + 1 if q0 < p0 else p0]
+            r = new
+    return r
+
+
+@_quiet
+def drop_until_feasible(data: RouteData, route) -> list[int]:
+    """Remove interior nodes, the smallest (lost gain) / (saved time) first,
+    until the route fits the budget."""
+    r = [int(v) for v in route]
+    T, W, P = data.T, data.W, data.P
+    while len(r) > 2 and seq_time(data, r) > data.budget + data.tol:
+        ra = np.asarray(r)
+        p = np.arange(1, len(r) - 1)
+        a, x, b = ra[p - 1], ra[p], ra[p + 1]
+        saved = T[a, x] + T[x, b] - T[a, b]
+        lost = P[x] + W[a, x] + W[x, b] - W[a, b]
+        ok = np.isfinite(T[a, b])
+        if not ok.any():
+            break
+        key = np.where(ok, lost / np.maximum(saved, 1e-12 * max(1.0, data.budget)), math.inf)
+        key = np.where(ok & (saved <= 0), math.inf, key)
+        del r[int(p[np.argmin(key)])]
+    return r
+
+
+@_quiet
+def add_drop(data: RouteData, route, rng: np.random.Generator, n_add: int, deadline=None) -> list[int]:
+    """Insert ``n_add`` unvisited nodes ignoring the budget (cheapest position,
+    chosen at random among the nodes nearest to the route), shorten the
+    over-budget route with 2-opt, then drop nodes until it fits again."""
+    r = [int(v) for v in route]
+    T = data.T
+    for _ in range(n_add):
+        ra = np.asarray(r)
+        U = _unvisited(data, ra)
+        if U.size == 0:
+            break
+        a, b = ra[:-1], ra[1:]
+        dt = T[a[None, :], U[:, None]] + T[U[:, None], b[None, :]] - T[a, b][None, :]
+        best_q = np.argmin(dt, axis=1)
+        best_dt = dt[np.arange(U.size), best_q]
+        fin = np.flatnonzero(np.isfinite(best_dt))
+        if fin.size == 0:
+            break
+        gain = data.P[U[fin]] + 1e-9
+        near = fin[np.argsort(best_dt[fin] / gain)[:max(3, n_add)]]
+        k = int(rng.choice(near))
+        r.insert(int(best_q[k]) + 1, int(U[k]))
+    r = two_opt(data, r, deadline, limit=math.inf)
+    return drop_until_feasible(data, r)
+
+
+def local_search(data: RouteData, route, deadline=None, max_rounds: int = 50, use_or_opt: bool = True) -> list[int]:
+    """2-opt, or-opt, insertion and replacement until no move improves
+    (score, -time), or the deadline. The result is feasible if ``route`` is."""
+    r = [int(v) for v in route]
+    best_key = (seq_score(data, r), -seq_time(data, r))
+    for _ in range(max_rounds):
+        if deadline is not None and deadline.expired():
+            break
+        r = two_opt(data, r, deadline)
+        if use_or_opt:
+            r = or_opt(data, r, deadline)
+        r = insert_nodes(data, r, deadline)
+        r = replace_nodes(data, r, deadline)
+        key = (seq_score(data, r), -seq_time(data, r))
+        if not (key[0] > best_key[0] + EPS or (key[0] >= best_key[0] - EPS and key[1] > best_key[1] + EPS)):
+            break
+        best_key = key
+    return r
+
+
+def perturb(data: RouteData, route, rng: np.random.Generator, strength: float = 0.2,
+            add_share: float = 0.5) -> list[int]:
+    """A kick for iterated local search, about ``strength`` of the route's nodes:
+    with probability ``add_share`` :func:`add_drop` (add nodes beyond the budget,
+    shorten, drop the worst), else drop a random contiguous segment or random
+    interior nodes."""
+    r = [int(v) for v in route]
+    interior = len(r) - 2
+    if rng.random() < add_share:
+        out = add_drop(data, r, rng, max(1, int(round(strength * max(interior, 1) * rng.uniform(0.5, 1.5)))))
+        return out if is_feasible(data, out) else r
+    if interior <= 0:
+        return r
+    k = max(1, int(round(strength * interior * rng.uniform(0.5, 1.5))))
+    k = min(k, interior)
+    if rng.random() < 0.5:
+        p0 = int(rng.integers(1, interior - k + 2))
+        keep = r[:p0] + r[p0 + k:]
+    else:
+        drop = set((rng.choice(interior, size=k, replace=False) + 1).tolist())
+        keep = [v for i, v in enumerate(r) if i not in drop]
+    # dropping nodes can only shorten a route when times obey the triangle inequality;
+    # otherwise keep it only if still feasible
+    if seq_time(data, keep) > data.budget + data.tol:
+        return r
+    return keep
+
+
+# =========================================================================== mission cost (eq. 17)
+
+
+def mission_cost(data: RouteData, seq, time_s: float | None = None, score: float | None = None) -> float:
+    """The paper's mission cost (eq. 17), made dimensionless:
+
+    M = |T_M - T_total| / T_total + 1 / W_M  (+ 10 x the relative overrun if T_M > T_total)
+
+    T_M: the route's time, T_total: the budget, W_M: the collected weight.
+    Eq. 17 prints the weight term as sum(l_ij / w_ij) over the selected edges;
+    taken literally that term grows with every edge the route adds and is
+    smallest for the single edge start -> end, which contradicts the paper's
+    own plans (8 tasks in Table 2); we therefore read it as the reciprocal of
+    the collected weight, so that a lower cost means more weight and a mission
+    time closer to the available time (eq. 3). Lower is better.
+    """
+    t = seq_time(data, seq) if time_s is None else time_s
+    w = seq_score(data, seq) if score is None else score
+    B = max(data.budget, 1e-12)
+    c = abs(t - B) / B + 1.0 / max(w, 1e-9)
+    if t > B + data.tol:
+        c += 10.0 * (t - B) / B
+    return float(c)
+
+
+def mission_cost_batch(data: RouteData, times: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    """Vectorised :func:`mission_cost` for arrays of times and scores."""
+    B = max(data.budget, 1e-12)
+    c = np.abs(times - B) / B + 1.0 / np.maximum(scores, 1e-9)
+    return c + np.where(times > B + data.tol, 10.0 * (times - B) / B, 0.0)
+
+
+__all__.append("mission_cost_batch")
+
+
+# =========================================================================== warm start / result
+
+
+def warm_sequence(problem: RouteProblem, data: RouteData, warm_start) -> list[int] | None:
+    """An internal route from a previous result, if it (or its suffix from the
+    current start, after a re-plan) is valid for this problem."""
+    if warm_start is None:
+        return None
+    seq = [int(v) for v in (getattr(warm_start, "sequence", None) or [])]
+    if not seq:
+        return None
+    cands = [seq]
+    if problem.start in seq:
+        cands.append(seq[seq.index(problem.start):])
+    for c in cands:
+        if all(0 <= v < problem.n for v in c) and problem.check_route(c) is None:
+            return to_internal(data, c)
+    return None
+
+
+def make_result(problem: RouteProblem, data: RouteData, seq, status: Status, message: str = "", **kw) -> RouteResult:
+    """A RouteResult for an internal sequence, checked with ``problem.check_route``.
+
+    A sequence that fails the check is reported (status approximate,
+    feasible False) rather than hidden."""
+    if seq is None:
+        return RouteResult(status=status, message=message, **kw)
+    ext = to_external(data, seq)
+    why = problem.check_route(ext)
+    res = RouteResult(status=status, message=message, sequence=ext, score=problem.route_score(ext),
+                      time_s=problem.route_time(ext), feasible=why is None, **kw)
+    if why is not None:
+        res.status = Status.APPROXIMATE
+        res.message = (message + "; " if message else "") + f"route check failed: {why}"
+    return res

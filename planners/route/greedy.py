@@ -1,0 +1,42 @@
+"""``greedy``: the best-ratio insertion baseline (deterministic).
+
+Start from the smallest feasible route (the fastest path start -> end, or the
+empty tour), then repeatedly insert the unvisited node with the best ratio
+collected gain / added time at its best edge, while the time budget allows.
+Optionally polish with the shared local search (``local_search=True``).
+"""
+from __future__ import annotations
+
+from planners.base import RouteProblem, RoutePlannerBase, RouteResult, Status
+from planners.route import common
+
+
+class GreedyPlanner(RoutePlannerBase):
+    """Best-ratio insertion.
+
+    local_search : polish the greedy route with 2-opt / or-opt / insertion /
+        replacement (shared with ``aco``); off by default, so that ``greedy``
+        is the plain constructive baseline.
+    """
+
+    name = "greedy"
+    summary = "best-ratio insertion (gain / added time), a deterministic baseline"
+    notes = "no search: quality well below aco/milp on hard instances"
+
+    def __init__(self, local_search: bool = False):
+        self.local_search = local_search
+
+    def _plan(self, problem: RouteProblem, deadline, rng, seed, warm_start) -> RouteResult:
+        data = common.compile_problem(problem)
+        why = common.unreachable_message(data)
+        if why is not None:
+            return RouteResult(status=Status.INFEASIBLE, message=why)
+        route = common.initial_route(data)
+        route = common.insert_nodes(data, route, deadline)
+        if self.local_search:
+            route = common.local_search(data, route, deadline)
+        status = Status.TIMEOUT if deadline.expired() else Status.EXACT
+        msg = "time budget ended the insertion" if status == Status.TIMEOUT else ""
+        res = common.make_result(problem, data, route, status, msg, evaluations=1)
+        res.history = [res.score]
+        return res

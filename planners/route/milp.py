@@ -1,0 +1,431 @@
+"""``milp``: the exact route planner, an arc formulation solved with HiGHS through cvxpy.
+
+Variables: x_a in {0, 1} for every directed arc a = (i, j) a route may use
+(allowed, not in ``used_edges``, and not provably too long:
+ S_i + T_ij + D_j > budget, with S / D the fastest times from the start / to
+the end, removes it), y_i in {0, 1} for every node (visited).
+
+    max   sum_a w_a x_a + sum_i p_i y_i
+    s.t.  open path:  out(s) = 1, in(e) = 1, y_s = y_e = 1 (no arc into s, none out of e)
+          closed tour: out(s) = in(s) <= 1, y_s = 1, y_i <= out(s)
+          in(i) = out(i) = y_i                      (every other node)
+          sum_a T_a x_a <= budget
+          sum_{a into S} x_a >= y_k,  k in S, S not containing s     (subtour elimination)
+
+Subtour elimination (``subtours="lazy"``, default): the connectivity cuts are
+separated exactly on the LP relaxation (max-flow / min-cut from the start to
+every fractional node, networkx) for up to ``lp_rounds`` rounds, then the MIP
+is solved and every subtour of its solution is cut off, and the MIP is solved
+again, until the solution has none. Every model solved along the way is a
+relaxation of the true problem, so its optimum - or HiGHS's proven dual bound
+``mip_dual_bound`` when the time limit stops it - is a valid upper bound on
+the optimal score. ``subtours="mtz"`` uses the compact Miller-Tucker-Zemlin
+constraints instead (one solve, weaker LP bound).
+
+The result: status ``exact`` with the optimum (within ``mip_rel_gap``; 0 by
+default: proven optimal, for integer data a gap below 1 proves it); status
+``timeout`` with the best route found (the start's path in the last MIP
+solution, completed by insertion, or the shared greedy + local search
+start), ``bound`` and the gap; ``infeasible`` when the end cannot be
+reached in time. cvxpy's HIGHS interface gives ``problem.value`` (the
+incumbent), ``solver_stats.extra_stats`` (HiGHS's ``HighsInfo``: ``mip_dual_bound``,
+``mip_gap``, ``primal_solution_status``) and status ``user_limit`` on the
+time limit; the options ``time_limit``, ``mip_rel_gap``, ``mip_abs_gap`` are
+passed to HiGHS as they are.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+
+from planners.base import Deadline, RouteProblem, RoutePlannerBase, RouteResult, Status
+from planners.route import common
+from planners.route.common import RouteData
+
+
+# =========================================================================== the model
+
+
+class ArcModel:
+    """Index sets and constraint matrices of the arc formulation (z = [x, y])."""
+
+    def __init__(self, data: RouteData):
+        self.data = data
+        n, s, e = data.n, data.start, data.end
+        T = data.T.copy()
+        np.fill_diagonal(T, math.inf)
+        S, _ = common._dijkstra(T, s)
+        D = data.D
+        ok = np.isfinite(T)
+        if not data.closed:
+            ok[:, s] = False
+            ok[e, :] = False
+        with np.errstate(invalid="ignore"):
+            ok &= (S[:, None] + T + D[None, :]) <= data.budget + data.tol
+        if data.closed:  # arcs back into the start: S_i + T_is <= budget
+            ok[:, s] = np.isfinite(T[:, s]) & (S + T[:, s] <= data.budget + data.tol)
+        self.tail, self.head = np.nonzero(ok)
+        self.m = self.tail.size
+        self.n = n
+        self.node_ok = (S + D <= data.budget + data.tol)
+        self.node_ok[s] = self.node_ok[e] = True
+        m = self.m
+        self.N = m + n
+        self.cost = np.concatenate([data.W[self.tail, self.head], data.P])
+        self.time = data.T[self.tail, self.head]
+        ar = np.arange(m)
+        # in/out incidence (n x m)
+        self.IN = sp.csr_matrix((np.ones(m), (self.head, ar)), shape=(n, m))
+        self.OUT = sp.csr_matrix((np.ones(m), (self.tail, ar)), shape=(n, m))
+        self.cuts: list[tuple[frozenset, int]] = []
+        self._cut_keys: set = set()
+
+    # ------------------------------------------------------------------ rows
+    def base_rows(self):
+        """(A_eq, b_eq, A_ub, b_ub) without subtour cuts."""
+        d = self.data
+        n, m, s, e = self.n, self.m, d.start, d.end
+        I = sp.identity(n, format="csr")
+        eq_rows, eq_b, ub_rows, ub_b = [], [], [], []
+        others = np.array([v for v in range(n) if v != s and v != e], int)
+        # in(v) - y_v = 0, out(v) - y_v = 0 for the other nodes
+        if others.size:
+            eq_rows.append(sp.hstack([self.IN[others], -I[others]]))
+            eq_rows.append(sp.hstack([self.OUT[others], -I[others]]))
+            eq_b += [np.zeros(others.size)] * 2
+        ys = sp.csr_matrix(([1.0], ([0], [m + s])), shape=(1, m + n))
+        eq_rows.append(ys)
+        eq_b.append(np.ones(1))
+        if d.closed:
+            eq_rows.append(sp.hstack([self.OUT[[s]] - self.IN[[s]], sp.csr_matrix((1, n))]))
+            eq_b.append(np.zeros(1))
+            ub_rows.append(sp.hstack([self.OUT[[s]], sp.csr_matrix((1, n))]))
+            ub_b.append(np.ones(1))
+            if others.size:  # y_v <= out(s)
+                ub_rows.append(sp.hstack([-sp.csr_matrix(np.ones((others.size, 1))) @ self.OUT[[s]], I[others]]))
+                ub_b.append(np.zeros(others.size))
+        else:
+            eq_rows.append(sp.hstack([self.OUT[[s]], sp.csr_matrix((1, n))]))
+            eq_rows.append(sp.hstack([self.IN[[e]], sp.csr_matrix((1, n))]))
+            ye = sp.csr_matrix(([1.0], ([0], [m + e])), shape=(1, m + n))
+            eq_rows.append(ye)
+            eq_b += [np.ones(1)] * 3
+        ub_rows.append(sp.csr_matrix(np.concatenate([self.time, np.zeros(n)])[None, :]))
+        ub_b.append(np.array([d.budget]))
+        A_eq = sp.vstack(eq_rows).tocsr()
+        A_ub = sp.vstack(ub_rows).tocsr()
+        return A_eq, np.concatenate(eq_b), A_ub, np.concatenate(ub_b)
+
+    def add_cut(self, S, k: int) -> bool:
+        """sum_{a into S} x_a >= y_k; returns False if already present."""
+        key = (frozenset(int(v) for v in S), int(k))
+        if key in self._cut_keys:
+            return False
+        self._cut_keys.add(key)
+        self.cuts.append(key)
+        return True
+
+    def cut_rows(self):
+        """Cut rows as  -sum_{a into S} x_a + y_k <= 0."""
+        if not self.cuts:
+            return None
+        rows, cols, vals = [], [], []
+        inside = np.zeros(self.n, bool)
+        for r, (S, k) in enumerate(self.cuts):
+            inside[:] = False
+            inside[list(S)] = True
+            arcs = np.flatnonzero(inside[self.head] & ~inside[self.tail])
+            rows += [r] * (arcs.size + 1)
+            cols += arcs.tolist() + [self.m + k]
+            vals += [-1.0] * arcs.size + [1.0]
+        return sp.csr_matrix((vals, (rows, cols)), shape=(len(self.cuts), self.N))
+
+    def mtz_rows(self):
+        """MTZ: u_j >= u_i + 1 - n (1 - x_ij) for arcs with j != s (u appended after z)."""
+        n, m, s = self.n, self.m, self.data.start
+        arcs = np.flatnonzero(self.head != s)
+        k = arcs.size
+        r = np.arange(k)
+        # u_i - u_j + n x_ij <= n - 1
+        X = sp.csr_matrix((np.full(k, float(n)), (r, arcs)), shape=(k, self.N))
+        U = sp.csr_matrix((np.concatenate([np.ones(k), -np.ones(k)]),
+                           (np.concatenate([r, r]), np.concatenate([self.tail[arcs], self.head[arcs]]))),
+                          shape=(k, n))
+        return sp.hstack([X, U]).tocsr(), np.full(k, n - 1.0)
+
+    # ------------------------------------------------------------------ solutions
+    def arcs_of(self, z, thr: float = 0.5):
+        return [(int(self.tail[a]), int(self.head[a])) for a in np.flatnonzero(z[:self.m] > thr)]
+
+    def start_path(self, z) -> list[int]:
+        """The start's path in an integer solution (stops at the end or when it closes)."""
+        d = self.data
+        succ = dict(self.arcs_of(z))
+        r = [d.start]
+        seen = {d.start}
+        while r[-1] in succ:
+            v = succ[r[-1]]
+            r.append(v)
+            if v == d.end or v in seen:
+                break
+            seen.add(v)
+        if d.closed and len(r) == 1:
+            r = [d.start, d.start]
+        return r
+
+    def subtours(self, z) -> list[list[int]]:
+        """Cycles of an integer solution that avoid the start."""
+        succ = dict(self.arcs_of(z))
+        on_path = set(self.start_path(z))
+        out, seen = [], set(on_path)
+        for v in list(succ):
+            if v in seen:
+                continue
+            cyc = [v]
+            seen.add(v)
+            w = succ.get(v)
+            while w is not None and w not in seen:
+                cyc.append(w)
+                seen.add(w)
+                w = succ.get(w)
+            out.append(cyc)
+        return out
+
+    def separate(self, z, eps: float = 1e-6, max_cuts: int = 200) -> int:
+        """Add violated connectivity cuts of a fractional solution (min cut start -> k)."""
+        import networkx as nx
+
+        d = self.data
+        x = z[:self.m]
+        y = z[self.m:]
+        sup = np.flatnonzero(x > eps)
+        G = nx.DiGraph()
+        G.add_nodes_from(range(self.n))
+        for a in sup:
+            G.add_edge(int(self.tail[a]), int(self.head[a]), capacity=float(x[a]))
+        added = 0
+        done = set()
+        for k in np.argsort(-y):
+            k = int(k)
+            if y[k] <= eps or k == d.start or k in done:
+                continue
+            val, (reach, rest) = nx.minimum_cut(G, d.start, k)
+            if val < y[k] - eps:
+                S = frozenset(rest)
+                inflow = val
+                for j in S:
+                    if y[j] > inflow + eps and j != d.start:
+                        added += self.add_cut(S, j)
+                        done.add(j)
+                if added >= max_cuts:
+                    break
+        return added
+
+
+# =========================================================================== the planner
+
+
+def _solve(model: ArcModel, A_eq, b_eq, A_ub, b_ub, integer: bool, time_limit: float, opts: dict,
+           extra_cols: int = 0, extra_ub: float = 0.0):
+    """One cvxpy / HiGHS solve. Returns (status, z or None, objective (score), dual bound (score) or None)."""
+    import cvxpy as cp
+
+    N = model.N
+    lb = np.zeros(N + extra_cols)
+    ub = np.ones(N + extra_cols)
+    ub[model.m:N] = model.node_ok.astype(float)
+    if extra_cols:
+        ub[N:] = extra_ub
+    ints = list(range(N)) if integer else []
+    z = cp.Variable(N + extra_cols, bounds=[lb, ub], integer=bool(ints)) if not extra_cols else None
+    if extra_cols:  # x, y integer; MTZ potentials continuous
+        zi = cp.Variable(N, bounds=[lb[:N], ub[:N]], integer=integer)
+        zu = cp.Variable(extra_cols, bounds=[lb[N:], ub[N:]])
+        zz = cp.hstack([zi, zu])
+    else:
+        zz = z
+    c = np.concatenate([model.cost, np.zeros(extra_cols)])
+    cons = [A_eq @ zz == b_eq, A_ub @ zz <= b_ub]
+    prob = cp.Problem(cp.Minimize(-(c @ zz)), cons)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            prob.solve(solver="HIGHS", time_limit=max(time_limit, 0.01), **opts)
+        except cp.error.SolverError as exc:
+            return "error:" + str(exc), None, None, None
+    info = prob.solver_stats.extra_stats if prob.solver_stats is not None else None
+    zval = (zi.value if extra_cols else z.value)
+    has_sol = zval is not None and (not integer or info is None or info.primal_solution_status == 2)
+    obj = -float(prob.value) if has_sol and prob.value is not None and np.isfinite(prob.value) else None
+    bound = None
+    if prob.status == "optimal" and obj is not None:
+        bound = obj if not integer else -float(info.mip_dual_bound)
+    elif integer and info is not None and np.isfinite(info.mip_dual_bound):
+        bound = -float(info.mip_dual_bound)
+    return prob.status, (np.asarray(zval, float) if has_sol else None), obj, bound
+
+
+class MILPPlanner(RoutePlannerBase):
+    """Exact arc-formulation MILP (cvxpy + HiGHS); see the module docstring.
+
+    subtours : "lazy" (connectivity cuts: LP separation, then cuts on MIP
+        subtours, re-solved) or "mtz" (compact MTZ constraints, one solve).
+    mip_rel_gap : relative gap at which HiGHS stops (0: prove optimality).
+    lp_rounds : maximum LP cutting-plane rounds before the MIP ("lazy").
+    threads : HiGHS threads (0: HiGHS's default).
+    verbose : print HiGHS's log.
+    """
+
+    name = "milp"
+    summary = "exact arc-formulation MILP with subtour cuts (cvxpy + HiGHS): optimum, or incumbent + bound"
+    notes = "exponential in the worst case: beyond ~60-100 nodes expect status timeout with a bound"
+
+    def __init__(self, subtours: str = "lazy", mip_rel_gap: float = 0.0, lp_rounds: int = 30, threads: int = 0,
+                 verbose: bool = False):
+        self.subtours = subtours
+        self.mip_rel_gap = mip_rel_gap
+        self.lp_rounds = lp_rounds
+        self.threads = threads
+        self.verbose = verbose
+
+    def _options(self, data: RouteData) -> dict:
+        opts = {"mip_rel_gap": float(self.mip_rel_gap), "verbose": bool(self.verbose)}
+        integral = all(np.allclose(v, np.round(v)) for v in (data.P, data.W))
+        opts["mip_abs_gap"] = 1.0 - 1e-6 if integral else 1e-6
+        if self.threads > 0:
+            opts["threads"] = int(self.threads)
+        return opts
+
+    def _plan(self, problem: RouteProblem, deadline, rng, seed, warm_start) -> RouteResult:
+        if self.subtours not in ("lazy", "mtz"):
+            return RouteResult(status=Status.INVALID_INPUT, message="milp: subtours must be 'lazy' or 'mtz'")
+        data = common.compile_problem(problem)
+        why = common.unreachable_message(data)
+        if why is not None:
+            return RouteResult(status=Status.INFEASIBLE, message=why, bound=0.0)
+        integral = all(np.allclose(v, np.round(v)) for v in (data.P, data.W))
+        opts = self._options(data)
+        margin = lambda: deadline.remaining() - 0.05 - 0.02 * deadline.seconds  # noqa: E731
+
+        # an incumbent to fall back on: warm start, or greedy insertion + local search (10 % of the budget)
+        sub = Deadline(max(0.0, min(deadline.remaining(), 0.1 * deadline.seconds)))
+        inc = common.warm_sequence(problem, data, warm_start)
+        if inc is None:
+            inc = common.initial_route(data)
+            inc = common.insert_nodes(data, inc, sub)
+        inc = common.local_search(data, inc, sub)
+        inc_s = common.seq_score(data, inc)
+
+        def offer(route):
+            nonlocal inc, inc_s
+            if route is None or not common.is_feasible(data, route):
+                return
+            route = common.insert_nodes(data, route)
+            s = common.seq_score(data, route)
+            if s > inc_s + common.EPS:
+                inc, inc_s = route, s
+
+        model = ArcModel(data)
+        A_eq, b_eq, A_ub0, b_ub0 = model.base_rows()
+        # a trivial valid bound: every prize, and the best outgoing weight of every node
+        bound = float(np.maximum(data.P, 0).sum() + np.maximum(np.where(np.isfinite(data.T), data.W, 0), 0).max(1).sum())
+
+        def fits() -> bool:
+            """Is there time for one more solve? (cvxpy's compilation cannot be interrupted:
+            about 3 us per arc and cut, doubled for safety)."""
+            return margin() > 6e-6 * (model.m + len(model.cuts) * 8) + 0.02
+        rounds = {"lp": 0, "mip": 0, "cuts": 0}
+
+        def rows_with_cuts():
+            C = model.cut_rows()
+            if C is None:
+                return A_ub0, b_ub0
+            return sp.vstack([A_ub0, C]).tocsr(), np.concatenate([b_ub0, np.zeros(C.shape[0])])
+
+        def finish(status, seq, msg):
+            b = bound
+            if integral and math.isfinite(b):
+                b = math.floor(b + 1e-6)
+            res = common.make_result(problem, data, seq, status, msg, bound=(b if math.isfinite(b) else None),
+                                     evaluations=rounds["mip"] + rounds["lp"])
+            res.history = [res.score]
+            res.info = {"rounds": dict(rounds), "arcs": model.m, "subtours": self.subtours,
+                        "evaluations_unit": "LP and MIP solves"}
+            if res.bound is not None and res.status == Status.TIMEOUT:
+                res.message += f"; gap {100 * (res.gap or 0):.2f} %"
+            return res
+
+        if self.subtours == "mtz":
+            if not fits():
+                return finish(Status.TIMEOUT, inc, "no time left for the MTZ model")
+            M, bm = model.mtz_rows()
+            A_eq2 = sp.hstack([A_eq, sp.csr_matrix((A_eq.shape[0], model.n))]).tocsr()
+            A_ub2 = sp.vstack([sp.hstack([A_ub0, sp.csr_matrix((A_ub0.shape[0], model.n))]), M]).tocsr()
+            st, z, obj, b = _solve(model, A_eq2, b_eq, A_ub2, np.concatenate([b_ub0, bm]), True, margin(), opts,
+                                   extra_cols=model.n, extra_ub=float(model.n))
+            rounds["mip"] += 1
+            if b is not None:
+                bound = min(bound, b)
+            if st == "infeasible":
+                return finish(Status.INFEASIBLE, None, "the MILP is infeasible")
+            if z is not None:
+                offer(model.start_path(z))
+            if st == "optimal" and z is not None:
+                seq = model.start_path(z)
+                bound = min(bound, obj)
+                return finish(Status.EXACT, seq, "optimal (MTZ)")
+            return finish(Status.TIMEOUT, inc, f"HiGHS stopped: {st}")
+
+        # ---- LP cutting planes
+        for _ in range(self.lp_rounds):
+            if not fits():
+                break
+            A_ub, b_ub = rows_with_cuts()
+            st, z, obj, b = _solve(model, A_eq, b_eq, A_ub, b_ub, False, margin(), opts)
+            rounds["lp"] += 1
+            if st == "infeasible":
+                return finish(Status.INFEASIBLE, None, "the LP relaxation is infeasible")
+            if st != "optimal" or z is None:
+                break
+            bound = min(bound, obj)
+            added = model.separate(z)
+            rounds["cuts"] += added
+            if added == 0 or bound <= inc_s + (1.0 - 1e-6 if integral else 1e-9):
+                break
+        if bound <= inc_s + (1.0 - 1e-6 if integral else 1e-9):
+            return finish(Status.EXACT, inc, "optimal (the incumbent meets the LP bound)")
+
+        # ---- MIP with lazily added subtour cuts
+        while True:
+            if not fits():
+                return finish(Status.TIMEOUT, inc, "time budget ended the search")
+            A_ub, b_ub = rows_with_cuts()
+            st, z, obj, b = _solve(model, A_eq, b_eq, A_ub, b_ub, True, margin(), opts)
+            rounds["mip"] += 1
+            if b is not None:
+                bound = min(bound, b)
+            if st == "infeasible":
+                return finish(Status.INFEASIBLE, None, "the MILP is infeasible")
+            if z is None:
+                return finish(Status.TIMEOUT, inc, f"HiGHS stopped without a solution ({st})")
+            cyc = model.subtours(z)
+            offer(model.start_path(z))
+            if not cyc and st == "optimal":
+                seq = model.start_path(z)
+                if common.seq_score(data, seq) + common.EPS < inc_s:  # cannot happen: the MIP is exact
+                    seq = inc
+                return finish(Status.EXACT, seq, f"optimal after {rounds['mip']} MIP solves")
+            if st != "optimal":
+                if cyc:
+                    for S in cyc:
+                        for k in S:
+                            rounds["cuts"] += model.add_cut(S, k)
+                return finish(Status.TIMEOUT, inc, f"time budget ended the search ({st})")
+            for S in cyc:
+                for k in S:
+                    rounds["cuts"] += model.add_cut(S, k)
+            if bound <= inc_s + (1.0 - 1e-6 if integral else 1e-9):
+                return finish(Status.EXACT, inc, "optimal (the incumbent meets the bound)")

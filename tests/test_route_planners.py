@@ -1,0 +1,300 @@
+"""Route planners: milp (exact) against brute force, aco / greedy validity,
+determinism, time budgets, known optima, statuses, and the shared evaluation."""
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from planners import make
+from planners.base import RouteProblem, RouteResult, Status
+from planners.route import common
+from planners.route.instances import DATA_ROOT, known_value, load_instance
+
+HAVE_DATA = DATA_ROOT.is_dir()
+needs_data = pytest.mark.skipif(not HAVE_DATA, reason="benchmark data not available")
+
+
+# ----------------------------------------------------------------------- helpers
+
+
+def random_problem(seed: int, n: int, closed: bool) -> RouteProblem:
+    """A small messy instance: asymmetric times, missing edges, two used edges,
+    node prizes and edge weights."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0, 100, (n, 2))
+    T = np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1)) * rng.uniform(1.0, 1.3, (n, n))
+    T[rng.random((n, n)) < 0.1] = np.inf
+    W = np.where(rng.random((n, n)) < 0.3, rng.integers(1, 5, (n, n)), 0).astype(float)
+    W = np.maximum(W, W.T)
+    P = rng.integers(0, 10, n).astype(float)
+    used = {tuple(int(v) for v in rng.choice(n, 2, replace=False)) for _ in range(2)}
+    return RouteProblem(travel_time=T, time_budget_s=float(rng.uniform(0.8, 2.5) * 100), start=0,
+                        end=0 if closed else n - 1, edge_weight=W, node_prize=P, used_edges=used,
+                        name=f"random-{seed}")
+
+
+def brute_force(p: RouteProblem) -> tuple[float, list | None]:
+    """Best score over every elementary route (None if no route is valid)."""
+    best, arg = -math.inf, None
+    others = [v for v in range(p.n) if v not in (p.start, p.end)]
+    for k in range(len(others) + 1):
+        for sub in itertools.permutations(others, k):
+            seq = [p.start] if (p.closed and k == 0) else [p.start, *sub, p.end]
+            if p.check_route(seq) is None:
+                s = p.route_score(seq)
+                if s > best + 1e-9:
+                    best, arg = s, seq
+    return best, arg
+
+
+def uses_used_edge(p: RouteProblem, seq) -> bool:
+    return any(tuple(sorted((a, b))) in p.used_edges for a, b in zip(seq[:-1], seq[1:]))
+
+
+CASES = [(seed, 6 + seed % 3, seed % 2 == 0) for seed in range(12)]
+
+
+# ----------------------------------------------------------------------- milp
+
+
+@pytest.mark.parametrize("seed,n,closed", CASES)
+def test_milp_matches_brute_force(seed, n, closed):
+    p = random_problem(seed, n, closed)
+    best, _ = brute_force(p)
+    r = make("route", "milp").plan(p, time_budget_s=30, seed=0)
+    if best == -math.inf:
+        assert r.status == Status.INFEASIBLE
+        return
+    assert r.status == Status.EXACT, r.message
+    assert r.feasible and p.check_route(r.sequence) is None
+    assert r.score == pytest.approx(best)
+    assert r.bound == pytest.approx(best) and r.gap == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("seed,n,closed", CASES[:4])
+def test_milp_mtz_matches_brute_force(seed, n, closed):
+    p = random_problem(seed, n, closed)
+    best, _ = brute_force(p)
+    r = make("route", "milp:subtours=mtz").plan(p, time_budget_s=30, seed=0)
+    assert r.status == Status.EXACT and r.score == pytest.approx(best)
+
+
+def test_milp_unreachable_end_is_infeasible():
+    T = np.full((4, 4), 10.0)
+    p = RouteProblem(travel_time=T, time_budget_s=5.0, start=0, end=3)
+    r = make("route", "milp").plan(p, time_budget_s=10, seed=0)
+    assert r.status == Status.INFEASIBLE and not r.sequence and "reached" in r.message
+    # reachable only through an edge already travelled
+    p2 = RouteProblem(travel_time=np.array([[0, 1, np.inf], [1, 0, 1], [np.inf, 1, 0]]), time_budget_s=10,
+                      start=0, end=2, used_edges={(0, 1)})
+    assert make("route", "milp").plan(p2, time_budget_s=10, seed=0).status == Status.INFEASIBLE
+
+
+@needs_data
+def test_milp_timeout_reports_incumbent_and_valid_bound():
+    path = DATA_ROOT / "classic/chao/set_64_1/set_64_1_50.txt"
+    p = load_instance(path)
+    r = make("route", "milp").plan(p, time_budget_s=1.5, seed=0)
+    assert r.status in (Status.TIMEOUT, Status.EXACT)
+    assert r.feasible and r.wall_s < 3.0
+    assert r.bound is not None and r.bound >= known_value(path).value - 1e-9 >= r.score - 1e-9
+    if r.status == Status.TIMEOUT:
+        assert r.gap == pytest.approx((r.bound - r.score) / r.bound)
+
+
+@needs_data
+def test_milp_proves_a_tsiligirides_optimum():
+    path = DATA_ROOT / "classic/tsiligirides/set1/tsiligirides_problem_1_budget_40.txt"
+    r = make("route", "milp").plan(load_instance(path), time_budget_s=60, seed=0)
+    assert r.status == Status.EXACT and r.score == known_value(path).optimum == r.bound
+
+
+# ----------------------------------------------------------------------- aco, greedy
+
+
+@pytest.mark.parametrize("spec", ["aco", "aco:variant=paper", "greedy", "greedy:local_search=true"])
+def test_heuristics_return_valid_routes(spec):
+    for seed, n, closed in CASES:
+        p = random_problem(seed, n, closed)
+        r = make("route", spec).plan(p, time_budget_s=10, seed=seed)
+        if common.unreachable_message(common.compile_problem(p)):
+            assert r.status == Status.INFEASIBLE and not r.sequence
+            continue
+        assert r.status == Status.EXACT, (spec, seed, r.message)
+        assert r.feasible and p.check_route(r.sequence) is None, (spec, seed)
+        assert not uses_used_edge(p, r.sequence)
+        assert r.score == pytest.approx(p.route_score(r.sequence))
+        assert r.time_s == pytest.approx(p.route_time(r.sequence))
+
+
+def test_aco_finds_the_brute_force_optimum_on_small_instances():
+    misses = []
+    for seed, n, closed in CASES:
+        p = random_problem(seed, n, closed)
+        best, _ = brute_force(p)
+        r = make("route", "aco").plan(p, time_budget_s=10, seed=1)
+        if best > -math.inf and r.score < best - 1e-9:
+            misses.append(seed)
+    assert not misses
+
+
+@pytest.mark.parametrize("spec", ["aco", "aco:variant=paper,iterations=20", "greedy"])
+def test_deterministic_for_a_seed(spec):
+    p = random_problem(3, 8, False)
+    if HAVE_DATA:
+        p = load_instance(DATA_ROOT / "classic/tsiligirides/set2/tsiligirides_problem_2_budget_30.txt")
+    a = make("route", spec).plan(p, time_budget_s=30, seed=7)
+    b = make("route", spec).plan(p, time_budget_s=30, seed=7)
+    assert a.status == b.status == Status.EXACT
+    assert a.sequence == b.sequence and a.history == b.history
+
+
+@needs_data
+@pytest.mark.parametrize("spec", ["aco", "aco:variant=paper", "greedy:local_search=true", "milp"])
+def test_time_budget_is_respected(spec):
+    p = load_instance(DATA_ROOT / "oplib/instances/gen2/rd400-gen2-50.oplib")
+    r = make("route", spec).plan(p, time_budget_s=0.5, seed=0)
+    assert r.wall_s < 0.75, (spec, r.wall_s)
+    assert r.status in (Status.TIMEOUT, Status.EXACT) and r.feasible
+    assert p.check_route(r.sequence) is None
+
+
+@needs_data
+@pytest.mark.parametrize("rel", [
+    "tsiligirides/set1/tsiligirides_problem_1_budget_40.txt",
+    "tsiligirides/set1/tsiligirides_problem_1_budget_75.txt",
+    "tsiligirides/set2/tsiligirides_problem_2_budget_30.txt",
+    "chao/set_64_1/set_64_1_35.txt",
+    "chao/set_64_1/set_64_1_55.txt",
+])
+def test_aco_reaches_known_optimum(rel):
+    path = DATA_ROOT / "classic" / rel
+    r = make("route", "aco").plan(load_instance(path), time_budget_s=20, seed=1)
+    assert r.feasible and r.score >= known_value(path).value - 1e-9
+
+
+def test_unreachable_end_is_a_clear_status_for_heuristics():
+    p = RouteProblem(travel_time=np.full((5, 5), 10.0), time_budget_s=5.0, start=0, end=4)
+    for spec in ("aco", "aco:variant=paper", "greedy"):
+        r = make("route", spec).plan(p, time_budget_s=5, seed=0)
+        assert r.status == Status.INFEASIBLE and not r.sequence and not r.feasible
+        assert "budget" in r.message
+
+
+@pytest.mark.parametrize("spec", ["aco", "milp", "greedy"])
+def test_malformed_problem_is_invalid_input(spec):
+    bad = [
+        RouteProblem(travel_time=np.full((3, 4), 1.0), time_budget_s=5.0),
+        RouteProblem(travel_time=np.array([[0, np.nan], [1, 0]]), time_budget_s=5.0),
+        RouteProblem(travel_time=np.ones((3, 3)), time_budget_s=5.0, start=7, end=0),
+        RouteProblem(travel_time=np.ones((3, 3)), time_budget_s=-1.0),
+    ]
+    for p in bad:
+        r = make("route", spec).plan(p, time_budget_s=5, seed=0)
+        assert r.status == Status.INVALID_INPUT and r.message
+    r = make("route", spec).plan(random_problem(0, 6, True), time_budget_s=-1, seed=0)
+    assert r.status == Status.INVALID_INPUT and "time_budget_s" in r.message
+
+
+def test_bad_aco_parameter_is_invalid_input():
+    r = make("route", "aco:variant=nonsense").plan(random_problem(0, 6, True), time_budget_s=5, seed=0)
+    assert r.status == Status.INVALID_INPUT and "variant" in r.message
+
+
+# ----------------------------------------------------------------------- aco details
+
+
+def test_aco_records_history_and_mission_cost():
+    p = random_problem(5, 8, False)
+    for spec in ("aco:iterations=15", "aco:variant=paper,iterations=15"):
+        r = make("route", spec).plan(p, time_budget_s=10, seed=0)
+        assert len(r.history) == 15 == len(r.info["mission_cost"]) == r.info["iterations_done"]
+        assert all(b >= a - 1e-9 for a, b in zip(r.history, r.history[1:])) or "paper" in spec
+        assert r.evaluations == 15 * 70
+    paper = make("route", "aco:variant=paper,iterations=15").plan(p, time_budget_s=10, seed=0)
+    mc = paper.info["mission_cost"]
+    assert all(b <= a + 1e-12 for a, b in zip(mc, mc[1:]))  # eq. 17 is the paper variant's fitness
+
+
+def test_warm_start_is_used_when_valid_and_ignored_otherwise():
+    p = random_problem(11, 8, False)
+    first = make("route", "greedy").plan(p, time_budget_s=5, seed=0)
+    r = make("route", "aco:iterations=3").plan(p, time_budget_s=5, seed=0, warm_start=first)
+    assert r.info["warm_start_used"] and r.score >= first.score - 1e-9
+    junk = RouteResult(status=Status.EXACT, sequence=[0, 3, 3, 7])
+    r = make("route", "aco:iterations=3").plan(p, time_budget_s=5, seed=0, warm_start=junk)
+    assert r.feasible and not r.info["warm_start_used"]
+    # a re-plan from a later waypoint: the old route's suffix is the warm start
+    seq = first.sequence
+    if len(seq) >= 3:
+        used = {tuple(sorted(e)) for e in zip(seq[:2], seq[1:3])} & {tuple(sorted((seq[0], seq[1])))}
+        p2 = RouteProblem(travel_time=p.travel_time, time_budget_s=p.time_budget_s, start=seq[1], end=p.end,
+                          edge_weight=p.edge_weight, node_prize=p.node_prize, used_edges=p.used_edges | used)
+        r2 = make("route", "aco:iterations=3").plan(p2, time_budget_s=5, seed=0, warm_start=first)
+        assert r2.feasible and r2.sequence[0] == seq[1]
+
+
+def test_aco_on_a_paper_mission():
+    from comparisons.cases import mission_route_problem
+
+    p = mission_route_problem(0)
+    r = make("route", "aco:iterations=10").plan(p, time_budget_s=20, seed=0)
+    assert r.feasible and r.score > 10 and r.time_s <= 10800 + 1e-6
+
+
+# ----------------------------------------------------------------------- shared evaluation
+
+
+def test_shared_evaluation_agrees_with_the_problem():
+    rng = np.random.default_rng(0)
+    for seed, n, closed in CASES:
+        p = random_problem(seed, n, closed)
+        d = common.compile_problem(p)
+        routes, seqs = [], []
+        for _ in range(20):
+            k = int(rng.integers(0, n - 1))
+            inner = [int(v) for v in rng.permutation([v for v in range(n) if v not in (p.start, p.end)])[:k]]
+            seq = [p.start, *inner, p.end]
+            seqs.append(seq)
+        L = max(len(s) for s in seqs)
+        routes = np.array([s + [p.end] * (L - len(s)) for s in seqs])
+        lengths = np.array([len(s) for s in seqs])
+        t, sc = common.batch_time_score(d, routes, lengths)
+        for i, seq in enumerate(seqs):
+            ext = common.to_external(d, seq)
+            assert common.seq_score(d, seq) == pytest.approx(sc[i])
+            valid = p.check_route(ext) is None
+            assert common.is_feasible(d, seq) == valid
+            if valid:  # (invalid routes may use forbidden edges, which the compiled data zero)
+                assert common.seq_score(d, seq) == pytest.approx(p.route_score(ext))
+                assert common.seq_time(d, seq) == pytest.approx(p.route_time(ext)) == pytest.approx(t[i])
+
+
+
+def test_local_search_keeps_routes_feasible_and_never_worse():
+    rng = np.random.default_rng(1)
+    for seed, n, closed in CASES:
+        p = random_problem(seed, n, closed)
+        d = common.compile_problem(p)
+        r = common.initial_route(d)
+        if r is None:
+            continue
+        r = common.insert_nodes(d, r)
+        for _ in range(5):
+            s0 = common.seq_score(d, r)
+            r = common.local_search(d, common.perturb(d, r, rng), None)
+            assert common.is_feasible(d, r)
+            r2 = common.local_search(d, r)
+            assert common.seq_score(d, r2) >= common.seq_score(d, r) - 1e-9
+            del s0
+
+
+def test_closed_tour_empty_route_is_exported_as_the_start():
+    T = np.full((3, 3), 100.0)
+    p = RouteProblem(travel_time=T, time_budget_s=50.0, start=1, end=1, node_prize=[5, 7, 9])
+    for spec in ("aco", "greedy", "milp"):
+        r = make("route", spec).plan(p, time_budget_s=10, seed=0)
+        assert r.status == Status.EXACT and r.sequence == [1] and r.score == 7 and r.feasible
