@@ -1,0 +1,684 @@
+"""Lattice machinery for the time-optimal reference, and polyline helpers.
+
+A *lattice* is a regular grid of nodes over the search box at one depth, with
+a stencil of moves: every offset ``(i, j)`` with ``max(|i|, |j|) <= radius``
+and ``gcd(i, j) = 1`` (radius 4 gives 48 neighbours, 5 gives 80). The cost of
+an edge is the exact crab time of the travel-time law
+(:func:`models.vehicle.ground_speed`) by the midpoint rule on a few
+sub-pieces; edges that touch land or an obstacle's inflated disc, or cross a
+current the vehicle cannot beat, are removed. Start and goal join the lattice
+by straight edges to every node within ``radius * h`` (and the straight
+start -> goal edge is always tried).
+
+Shortest paths:
+
+- steady field, static obstacles: all edge times at once (numpy over every
+  node per stencil offset; the two directions of an edge share the currents),
+  then ``scipy.sparse.csgraph.dijkstra``;
+- evolving field or moving obstacles: time-dependent Dijkstra (arrival
+  times, FIFO) as a label-setting sweep in time buckets of width ``delta``
+  below the cheapest possible edge (``h / (V + c_max)``): every label below
+  ``t_min + delta`` is final, so a whole bucket is settled and its out-edges
+  are timed in one vectorised call at their departure times.
+
+Also here, because both the reference and the OMPL planner need them:
+:class:`FreeSpace` (land and obstacles as seen at the planning depth, with a
+safety margin), :func:`fillet_polyline` (round the corners with arcs the
+vehicle can turn at its yaw-rate limit) and :func:`to_3d` (depth along the
+path).
+
+Units: metres, seconds, m/s, radians.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from models.vehicle import ground_speed
+
+__all__ = [
+    "stencil",
+    "angular_bound",
+    "Grid",
+    "FreeSpace",
+    "edge_times",
+    "LatticePath",
+    "lattice_shortest_path",
+    "current_speed_bound",
+    "fillet_polyline",
+    "min_turn_radius",
+    "to_3d",
+    "polyline_length",
+]
+
+
+# --------------------------------------------------------------------------- stencil
+
+
+def stencil(radius: int) -> np.ndarray:
+    """Moves ``(i, j)`` with ``max(|i|, |j|) <= radius`` and ``gcd(i, j) = 1``,
+    sorted by angle: an (M, 2) int array (radius 1: 8, 2: 16, 3: 32, 4: 48, 5: 80)."""
+    r = int(radius)
+    if r < 1:
+        raise ValueError("stencil radius must be at least 1")
+    moves = [(i, j) for i in range(-r, r + 1) for j in range(-r, r + 1)
+             if (i or j) and math.gcd(i, j) == 1]
+    moves.sort(key=lambda m: math.atan2(m[1], m[0]))
+    return np.array(moves, dtype=int)
+
+
+def angular_bound(offsets: np.ndarray) -> float:
+    """Worst relative excess length of a lattice path over a straight segment
+    in still water: ``1 / cos(gap / 2) - 1`` with ``gap`` the largest angle
+    between neighbouring stencil directions (radius 4: 14.04 deg, 0.75 %;
+    radius 5: 11.3 deg, 0.49 %). A lattice path is an upper bound on the
+    optimum; the optimum is at least about lattice / (1 + bound)."""
+    a = np.sort(np.arctan2(offsets[:, 1], offsets[:, 0]))
+    gaps = np.diff(np.concatenate([a, a[:1] + 2 * math.pi]))
+    return float(1.0 / math.cos(gaps.max() / 2) - 1.0)
+
+
+# --------------------------------------------------------------------------- grid
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Nodes ``(x0 + i h, y0 + j h)`` for ``0 <= i < nx``, ``0 <= j < ny`` at depth z;
+    node id ``j * nx + i``."""
+
+    x0: float
+    y0: float
+    h: float
+    nx: int
+    ny: int
+    z: float
+
+    @classmethod
+    def over(cls, bounds, h: float, z: float) -> "Grid":
+        """The grid of spacing ``h`` (m) centred in the box ((x0, x1), (y0, y1), ...)."""
+        (x0, x1), (y0, y1) = bounds[0], bounds[1]
+        nx = int(math.floor((x1 - x0) / h + 1e-9)) + 1
+        ny = int(math.floor((y1 - y0) / h + 1e-9)) + 1
+        ox = x0 + 0.5 * ((x1 - x0) - (nx - 1) * h)
+        oy = y0 + 0.5 * ((y1 - y0) - (ny - 1) * h)
+        return cls(ox, oy, float(h), nx, ny, float(z))
+
+    @property
+    def n(self) -> int:
+        return self.nx * self.ny
+
+    def xy(self, ids=None) -> np.ndarray:
+        """(len(ids), 2) node coordinates, m (all nodes by default)."""
+        ids = np.arange(self.n) if ids is None else np.asarray(ids)
+        return np.stack([self.x0 + (ids % self.nx) * self.h, self.y0 + (ids // self.nx) * self.h], axis=-1)
+
+    def offset_pairs(self, di: int, dj: int):
+        """(sources, targets) of every move (di, dj) that stays on the grid."""
+        i0, i1 = max(0, -di), self.nx - max(0, di)
+        j0, j1 = max(0, -dj), self.ny - max(0, dj)
+        if i1 <= i0 or j1 <= j0:
+            e = np.zeros(0, dtype=np.int64)
+            return e, e
+        J, I = np.mgrid[j0:j1, i0:i1]
+        src = (J * self.nx + I).ravel().astype(np.int64)
+        return src, src + dj * self.nx + di
+
+    def near(self, p, radius_m: float) -> np.ndarray:
+        """Ids of the nodes within ``radius_m`` of the point p (x, y)."""
+        i0 = max(0, int(math.floor((p[0] - radius_m - self.x0) / self.h)))
+        i1 = min(self.nx - 1, int(math.ceil((p[0] + radius_m - self.x0) / self.h)))
+        j0 = max(0, int(math.floor((p[1] - radius_m - self.y0) / self.h)))
+        j1 = min(self.ny - 1, int(math.ceil((p[1] + radius_m - self.y0) / self.h)))
+        if i1 < i0 or j1 < j0:
+            return np.zeros(0, dtype=np.int64)
+        J, I = np.mgrid[j0:j1 + 1, i0:i1 + 1]
+        ids = (J * self.nx + I).ravel().astype(np.int64)
+        d = np.hypot(*(self.xy(ids) - np.asarray(p[:2], float)).T)
+        return ids[d <= radius_m]
+
+
+# --------------------------------------------------------------------------- free space
+
+
+@dataclass
+class FreeSpace:
+    """Land and obstacles as the planners see them at one depth band.
+
+    A point is free when its land signed distance is at least ``clearance_m +
+    margin_m`` and it is at least ``clearance_m + margin_m`` outside every
+    obstacle's inflated sphere (radius + k_sigma sigma), measured
+    horizontally on the sphere's widest slice inside the depth band
+    ``[z_lo, z_hi]`` (exact for a path at one depth, conservative otherwise).
+    Moving obstacles are checked where they are at the given times.
+    """
+
+    problem: object
+    margin_m: float = 2.0
+    z_lo: float = 0.0
+    z_hi: float = 0.0
+    land_step_m: float = 5.0
+    _discs: np.ndarray = field(default=None, repr=False)
+
+    def __post_init__(self):
+        p = self.problem
+        self.required_m = float(p.clearance_m + self.margin_m)
+        obs = p.obstacles
+        self.obstacles = obs if (obs is not None and len(obs)) else None
+        self.moving = bool(self.obstacles is not None and self.obstacles.any_moving)
+        t = p.terrain
+        self.terrain = t if (t is not None and getattr(t, "has_land", True)) else None
+        if self.terrain is not None:
+            cs = getattr(self.terrain, "cell_size", None)
+            if cs is not None:
+                self.land_step_m = min(self.land_step_m, 0.5 * min(cs))
+        if self.obstacles is not None:
+            self._discs = self.discs_at(p.start_time_s)
+        else:
+            self._discs = np.zeros((0, 3))
+
+    # ---------------------------------------------------------------- obstacles
+    def discs_at(self, t: float) -> np.ndarray:
+        """(K, 3): centre x, y and the horizontal radius (m) a path must stay out of,
+        with the obstacles where they are at time t (s)."""
+        if self.obstacles is None:
+            return np.zeros((0, 3))
+        st = self.obstacles.at(np.asarray(float(t)))
+        c = np.asarray(st.centres, float).reshape(-1, 3)
+        r = np.asarray(st.inflated_radius(self.problem.k_sigma), float).reshape(-1) + self.required_m
+        dz = np.maximum(np.maximum(self.z_lo - c[:, 2], c[:, 2] - self.z_hi), 0.0)
+        slice_r = np.sqrt(np.maximum(r * r - dz * dz, 0.0))
+        keep = slice_r > 0
+        return np.column_stack([c[keep, 0], c[keep, 1], slice_r[keep]])
+
+    @property
+    def discs(self) -> np.ndarray:
+        """The static discs (obstacles at the problem's start time)."""
+        return self._discs
+
+    @staticmethod
+    def _segment_disc_clear(a, b, discs) -> np.ndarray:
+        """Whether segments a -> b (E, 2) miss every disc (K, 3): bool (E,)."""
+        ok = np.ones(a.shape[0], dtype=bool)
+        d = b - a
+        dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-18)
+        for cx, cy, r in discs:
+            wx = cx - a[:, 0]
+            wy = cy - a[:, 1]
+            s = np.clip((wx * d[:, 0] + wy * d[:, 1]) / dd, 0.0, 1.0)
+            ex = wx - s * d[:, 0]
+            ey = wy - s * d[:, 1]
+            ok &= ex * ex + ey * ey >= r * r
+        return ok
+
+    # ---------------------------------------------------------------- land
+    def land_sd(self, xy) -> np.ndarray:
+        """Land signed distance (m) at points (..., 2); +inf without land."""
+        xy = np.asarray(xy, float)
+        if self.terrain is None:
+            return np.full(xy.shape[:-1], np.inf)
+        return np.asarray(self.terrain.signed_distance(xy), float)
+
+    def _segment_land_clear(self, a, b, sd_a=None, sd_b=None) -> np.ndarray:
+        """Whether segments a -> b (E, 2) keep ``required_m`` from land, sampled
+        every ``land_step_m``; segments whose ends are far enough from land
+        (signed distance is 1-Lipschitz) are accepted without sampling."""
+        E = a.shape[0]
+        if self.terrain is None or E == 0:
+            return np.ones(E, dtype=bool)
+        sd_a = self.land_sd(a) if sd_a is None else sd_a
+        sd_b = self.land_sd(b) if sd_b is None else sd_b
+        L = np.hypot(*(b - a).T)
+        ok = np.minimum(sd_a, sd_b) >= self.required_m
+        sure = ok & (np.minimum(sd_a, sd_b) - 0.5 * L - 1.5 * self.land_step_m >= self.required_m)
+        todo = np.nonzero(ok & ~sure)[0]
+        if todo.size:
+            n = int(np.ceil(L[todo].max() / self.land_step_m)) + 1
+            f = np.linspace(0.0, 1.0, n)
+            pts = a[todo, None, :] + f[None, :, None] * (b[todo] - a[todo])[:, None, :]
+            ok[todo] = (self.land_sd(pts) >= self.required_m).all(axis=-1)
+        return ok
+
+    # ---------------------------------------------------------------- public
+    def points_free(self, xy, t=None) -> np.ndarray:
+        """Whether points (E, 2) are free (obstacles at time t, default start)."""
+        xy = np.asarray(xy, float).reshape(-1, 2)
+        ok = self.land_sd(xy) >= self.required_m
+        discs = self._discs if (t is None or not self.moving) else self.discs_at(t)
+        for cx, cy, r in discs:
+            ok &= (xy[:, 0] - cx) ** 2 + (xy[:, 1] - cy) ** 2 >= r * r
+        return ok
+
+    def segments_free(self, a, b, sd_a=None, sd_b=None) -> np.ndarray:
+        """Whether the straight segments a -> b (E, 2) are free of land and of
+        the discs (exact point-segment distance; moving obstacles where they
+        are at the start time)."""
+        a = np.asarray(a, float).reshape(-1, 2)
+        b = np.asarray(b, float).reshape(-1, 2)
+        ok = self._segment_land_clear(a, b, sd_a, sd_b)
+        if len(self._discs):
+            idx = np.nonzero(ok)[0]
+            ok[idx] = self._segment_disc_clear(a[idx], b[idx], self._discs)
+        return ok
+
+    def segments_free_moving(self, a, b, t_a, t_b, step_m: float = 5.0) -> np.ndarray:
+        """Moving obstacles only: whether segments a -> b (E, 2), flown from
+        time t_a to t_b (E,), keep clear of them where they are when the
+        vehicle passes (sampled every ``step_m`` m)."""
+        a = np.asarray(a, float).reshape(-1, 2)
+        b = np.asarray(b, float).reshape(-1, 2)
+        if not self.moving or a.shape[0] == 0:
+            return np.ones(a.shape[0], dtype=bool)
+        L = np.hypot(*(b - a).T)
+        n = int(np.ceil(L.max() / step_m)) + 1
+        f = np.linspace(0.0, 1.0, n)
+        pts = a[:, None, :] + f[None, :, None] * (b - a)[:, None, :]
+        zz = np.full(pts.shape[:-1] + (1,), 0.5 * (self.z_lo + self.z_hi))
+        tt = np.asarray(t_a)[:, None] + f[None, :] * (np.asarray(t_b) - np.asarray(t_a))[:, None]
+        clr = self.obstacles.clearance(np.concatenate([pts, zz], -1), tt, self.problem.k_sigma)
+        return (clr >= self.required_m).all(axis=(-1, -2))
+
+
+# --------------------------------------------------------------------------- edge times
+
+
+def edge_times(field_, speed: float, a: np.ndarray, b: np.ndarray, z: float, t_dep, n_sub: int,
+               both: bool = False, frozen: bool = False):
+    """Crab time (s) of straight edges a -> b (E, 2) at depth z (m), departing at
+    ``t_dep`` (s, scalar or (E,)), by the travel-time law on ``n_sub`` equal
+    sub-pieces (current at each sub-piece's midpoint, at the time the vehicle
+    is there: one pass for a steady field, two for an evolving one).
+
+    ``frozen=True`` takes the current at the departure time along the whole
+    edge (one pass, also for an evolving field). Returns (E,) times with
+    ``inf`` where the current cannot be beaten; with ``both=True`` (steady or
+    frozen only) also the times of the reverse edges b -> a, which use the
+    same currents: ``(forward, backward)``.
+    """
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    E = a.shape[0]
+    if E == 0:
+        e = np.zeros(0)
+        return (e, e) if both else e
+    d = b - a
+    L = np.hypot(d[:, 0], d[:, 1])
+    safe = np.where(L > 0, L, 1.0)
+    tan = np.zeros((E, 1, 3))
+    tan[:, 0, 0] = d[:, 0] / safe
+    tan[:, 0, 1] = d[:, 1] / safe
+    frac = (np.arange(n_sub) + 0.5) / n_sub
+    mid = np.empty((E, n_sub, 3))
+    mid[..., 0] = a[:, None, 0] + frac[None, :] * d[:, None, 0]
+    mid[..., 1] = a[:, None, 1] + frac[None, :] * d[:, None, 1]
+    mid[..., 2] = z
+    ds = (L / n_sub)[:, None]
+    t_dep = np.broadcast_to(np.asarray(t_dep, float), (E,))
+
+    def timed(c, sign):
+        g, ok, _ = ground_speed(np.broadcast_to(sign * tan, c.shape), c, speed)
+        ok = ok | (ds == 0)
+        dt = np.where(ok, ds / np.where(ok & (g > 0), g, 1.0), np.inf)
+        return dt
+
+    steady = bool(getattr(field_, "steady", True)) or frozen
+    if steady:
+        c = field_.velocity(mid, t_dep[:, None] if not np.all(t_dep == t_dep[0]) else float(t_dep[0]))
+        fwd = timed(c, 1.0).sum(axis=1)
+        if both:
+            return fwd, timed(c, -1.0).sum(axis=1)
+        return fwd
+    if both:
+        raise ValueError("both=True needs a steady field (or frozen=True)")
+    # evolving field: first pass at still-water times, second at the times of the first
+    t_mid = t_dep[:, None] + (frac[None, :] * L[:, None]) / speed
+    dt = None
+    for _ in range(2):
+        c = field_.velocity(mid, t_mid)
+        dt = timed(c, 1.0)
+        fin = np.where(np.isfinite(dt), dt, ds / speed)
+        t_mid = t_dep[:, None] + np.cumsum(fin, axis=1) - 0.5 * fin
+    return dt.sum(axis=1)
+
+
+def current_speed_bound(field_, grid: Grid, t_range=(0.0, 0.0), n_times: int = 5) -> float:
+    """Largest horizontal current speed (m/s) at the lattice nodes and the
+    midpoints between them over a few times in t_range, plus 10 % (for the
+    lower bound ``h / (V + c_max)`` of an edge's time)."""
+    xs = grid.x0 + 0.5 * grid.h * np.arange(2 * grid.nx - 1)
+    ys = grid.y0 + 0.5 * grid.h * np.arange(2 * grid.ny - 1)
+    X, Y = np.meshgrid(xs, ys)
+    pts = np.stack([X, Y, np.full_like(X, grid.z)], -1).reshape(-1, 3)
+    ts = np.unique(np.linspace(t_range[0], t_range[1], n_times)) if getattr(field_, "steady", True) is False \
+        else np.array([t_range[0]])
+    best = 0.0
+    for t in ts:
+        c = field_.velocity(pts, float(t))
+        best = max(best, float(np.nanmax(np.hypot(c[:, 0], c[:, 1]))))
+    return 1.1 * best
+
+
+# --------------------------------------------------------------------------- shortest path
+
+
+@dataclass
+class LatticePath:
+    """A lattice solution: ``points`` (n, 2) m from start to goal, the
+    lattice's own time estimate ``time_s`` (s), and the search's size."""
+
+    points: np.ndarray
+    time_s: float
+    n_nodes: int
+    n_edges: int
+    mode: str
+    h: float
+    radius: int
+    angular_bound: float
+    seconds: float = 0.0
+    info: dict = field(default_factory=dict)
+
+
+def _n_sub(length_m: float, sub_m: float) -> int:
+    return max(1, int(math.ceil(length_m / sub_m - 1e-9)))
+
+
+def _connector_edges(grid: Grid, free: FreeSpace, p, radius_m, outgoing: bool):
+    """Straight edges between point p and the free lattice nodes within radius_m:
+    (node ids, node xy) of those whose segment is free."""
+    ids = grid.near(p, radius_m)
+    xy = grid.xy(ids)
+    P = np.broadcast_to(np.asarray(p[:2], float), xy.shape)
+    ok = free.segments_free(P, xy) if outgoing else free.segments_free(xy, P)
+    return ids[ok], xy[ok]
+
+
+def lattice_shortest_path(problem, h: float = 25.0, radius: int = 4, sub_m: float = 25.0,
+                          margin_m: float = 2.0, deadline=None, time_dependent: bool | None = None) -> LatticePath | None:
+    """Time-optimal path on the lattice of spacing ``h`` (m) with the stencil of
+    ``radius``, at the start's depth, from ``problem.start`` to ``problem.goal``.
+
+    ``time_dependent`` (default: when the field evolves or obstacles move)
+    selects the time-dependent Dijkstra; False plans in the field frozen at
+    the start time (with static obstacles where they are then). Returns None when the goal cannot be
+    reached on the lattice. Raises TimeoutError when ``deadline`` (a
+    :class:`planners.base.Deadline`) expires during a time-dependent search.
+    """
+    import time as _time
+
+    t_start = _time.perf_counter()
+    V = float(problem.vehicle.speed)
+    fld = problem.current
+    z = float(problem.start[2])
+    zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
+    free = FreeSpace(problem, margin_m=margin_m, z_lo=zs[0], z_hi=zs[1])
+    grid = Grid.over(problem.bounds, h, z)
+    offs = stencil(radius)
+    S = np.asarray(problem.start[:2], float)
+    G = np.asarray(problem.goal[:2], float)
+    t0 = float(problem.start_time_s)
+    if time_dependent is None:
+        time_dependent = (not getattr(fld, "steady", True)) or free.moving
+    N = grid.n
+    s_id, g_id = N, N + 1
+    node_xy = grid.xy()
+    node_sd = free.land_sd(node_xy)
+    r_conn = radius * h * 1.0001
+
+    start_ids, start_xy = _connector_edges(grid, free, S, r_conn, outgoing=True)
+    goal_ids, goal_xy = _connector_edges(grid, free, G, r_conn, outgoing=False)
+    direct_ok = bool(free.segments_free(S[None], G[None])[0])
+    if not free.points_free(S[None])[0] or not free.points_free(G[None])[0]:
+        # start or goal itself inside the margin: still connect them (the
+        # margin is ours, the problem's clearance is judged by the evaluation)
+        free_nomargin = FreeSpace(problem, margin_m=0.0, z_lo=zs[0], z_hi=zs[1])
+        start_ids, start_xy = _connector_edges(grid, free_nomargin, S, r_conn, outgoing=True)
+        goal_ids, goal_xy = _connector_edges(grid, free_nomargin, G, r_conn, outgoing=False)
+    L_direct = float(np.hypot(*(G - S)))
+
+    info = {"grid": [grid.nx, grid.ny], "h_m": h, "stencil": int(len(offs))}
+    if not time_dependent:
+        rows, cols, data = [], [], []
+        seen = set()
+        for di, dj in offs:
+            if (-di, -dj) in seen:
+                continue
+            seen.add((int(di), int(dj)))
+            src, tgt = grid.offset_pairs(int(di), int(dj))
+            if src.size == 0:
+                continue
+            ok = free.segments_free(node_xy[src], node_xy[tgt], node_sd[src], node_sd[tgt])
+            src, tgt = src[ok], tgt[ok]
+            n = _n_sub(h * math.hypot(di, dj), sub_m)
+            fwd, bwd = edge_times(fld, V, node_xy[src], node_xy[tgt], z, t0, n, both=True, frozen=True)
+            for a_, b_, w in ((src, tgt, fwd), (tgt, src, bwd)):
+                m = np.isfinite(w)
+                rows.append(a_[m])
+                cols.append(b_[m])
+                data.append(w[m])
+        # connectors
+        ws = edge_times(fld, V, np.broadcast_to(S, start_xy.shape), start_xy, z, t0,
+                        _n_sub(r_conn, sub_m), frozen=True)
+        wg = edge_times(fld, V, goal_xy, np.broadcast_to(G, goal_xy.shape), z, t0, _n_sub(r_conn, sub_m),
+                        frozen=True)
+        m = np.isfinite(ws)
+        rows.append(np.full(int(m.sum()), s_id))
+        cols.append(start_ids[m])
+        data.append(ws[m])
+        m = np.isfinite(wg)
+        rows.append(goal_ids[m])
+        cols.append(np.full(int(m.sum()), g_id))
+        data.append(wg[m])
+        if direct_ok:
+            wd = edge_times(fld, V, S[None], G[None], z, t0, _n_sub(L_direct, sub_m), frozen=True)
+            if np.isfinite(wd[0]):
+                rows.append(np.array([s_id]))
+                cols.append(np.array([g_id]))
+                data.append(wd)
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        r = np.concatenate(rows)
+        c = np.concatenate(cols)
+        w = np.maximum(np.concatenate(data), 1e-12)
+        A = csr_matrix((w, (r, c)), shape=(N + 2, N + 2))
+        dist, pred = dijkstra(A, directed=True, indices=s_id, return_predecessors=True)
+        T_goal = float(dist[g_id])
+        n_edges = int(len(w))
+        info["dijkstra"] = "scipy.sparse.csgraph (steady)"
+        pred_of = lambda v: int(pred[v])  # noqa: E731
+    else:
+        T_goal, pred_arr, n_edges = _td_dijkstra(problem, grid, free, offs, fld, V, z, t0, S, G, node_xy,
+                                                 node_sd, start_ids, start_xy, goal_ids, goal_xy,
+                                                 direct_ok, L_direct, sub_m, r_conn, deadline, info)
+        T_goal -= t0
+        pred_of = lambda v: int(pred_arr[v])  # noqa: E731
+        info["dijkstra"] = "time-dependent label-setting (FIFO)"
+    if not math.isfinite(T_goal):
+        return None
+    seq = [g_id]
+    while seq[-1] != s_id:
+        p = pred_of(seq[-1])
+        if p < 0:
+            return None
+        seq.append(p)
+    seq.reverse()
+    pts = [S] + [node_xy[v] for v in seq[1:-1]] + [G]
+    return LatticePath(points=np.array(pts), time_s=T_goal, n_nodes=N + 2, n_edges=n_edges,
+                       mode="time-dependent" if time_dependent else "steady", h=h, radius=radius,
+                       angular_bound=angular_bound(offs), seconds=_time.perf_counter() - t_start, info=info)
+
+
+def _td_dijkstra(problem, grid, free, offs, fld, V, z, t0, S, G, node_xy, node_sd, start_ids, start_xy,
+                 goal_ids, goal_xy, direct_ok, L_direct, sub_m, r_conn, deadline, info):
+    """Time-dependent Dijkstra in time buckets (see the module docstring).
+    Returns (arrival time at the goal (absolute s), predecessors, edges timed)."""
+    N = grid.n
+    s_id, g_id = N, N + 1
+    M = len(offs)
+    # static blocking per (node, move): land and static obstacles
+    static_ok = np.zeros((N, M), dtype=bool)
+    for k, (di, dj) in enumerate(offs):
+        src, tgt = grid.offset_pairs(int(di), int(dj))
+        if src.size:
+            static_ok[src, k] = free.segments_free(node_xy[src], node_xy[tgt], node_sd[src], node_sd[tgt]) \
+                if not free.moving else free._segment_land_clear(node_xy[src], node_xy[tgt], node_sd[src],
+                                                                 node_sd[tgt])
+    move_id = offs[:, 1] * grid.nx + offs[:, 0]
+    lengths = grid.h * np.hypot(offs[:, 0], offs[:, 1])
+    n_sub = _n_sub(float(lengths.max()), sub_m)
+
+    horizon = t0 + 4.0 * max(L_direct, grid.h) / V + 600.0
+    c_max = current_speed_bound(fld, grid, (t0, horizon))
+    delta = 0.999 * grid.h / (V + c_max)
+    info["bucket_s"] = delta
+
+    T = np.full(N + 2, np.inf)
+    pred = np.full(N + 2, -1, dtype=np.int64)
+    settled = np.zeros(N + 2, dtype=bool)
+    T[s_id] = t0
+    goal_src = np.full(N, -1, dtype=np.int64)
+    goal_src[goal_ids] = np.arange(len(goal_ids))
+    n_timed = 0
+
+    def relax(src_nodes, a, b, tgt, t_dep):
+        nonlocal n_timed
+        if len(tgt) == 0:
+            return
+        if free.moving:
+            pass
+        w = edge_times(fld, V, a, b, z, t_dep, n_sub)
+        cand = t_dep + w
+        if free.moving:
+            ok = free.segments_free_moving(a, b, t_dep, np.where(np.isfinite(cand), cand, t_dep))
+            cand = np.where(ok, cand, np.inf)
+        n_timed += len(tgt)
+        m = np.isfinite(cand) & ~settled[tgt]
+        if not m.any():
+            return
+        tgt, cand, src_nodes = tgt[m], cand[m], src_nodes[m]
+        order = np.lexsort((cand, tgt))
+        tgt, cand, src_nodes = tgt[order], cand[order], src_nodes[order]
+        first = np.ones(len(tgt), dtype=bool)
+        first[1:] = tgt[1:] != tgt[:-1]
+        tgt, cand, src_nodes = tgt[first], cand[first], src_nodes[first]
+        better = cand < T[tgt]
+        T[tgt[better]] = cand[better]
+        pred[tgt[better]] = src_nodes[better]
+
+    # the start: connectors and the direct edge
+    settled[s_id] = True
+    relax(np.full(len(start_ids), s_id), np.broadcast_to(S, start_xy.shape), start_xy, start_ids,
+          np.full(len(start_ids), t0))
+    if direct_ok:
+        relax(np.array([s_id]), S[None], G[None], np.array([g_id]), np.array([t0]))
+    lattice_T = T[:N]
+    lattice_settled = settled[:N]
+    while True:
+        if deadline is not None and deadline.expired():
+            raise TimeoutError("time budget ended during the time-dependent lattice search")
+        open_T = np.where(lattice_settled, np.inf, lattice_T)
+        t_min = float(open_T.min())
+        if not math.isfinite(t_min) or t_min >= T[g_id]:
+            break
+        F = np.nonzero(open_T < t_min + delta)[0]
+        settled[F] = True
+        # lattice moves of the bucket
+        ok = static_ok[F]
+        fi, ki = np.nonzero(ok)
+        src = F[fi]
+        tgt = src + move_id[ki]
+        relax(src, node_xy[src], node_xy[tgt], tgt, T[src])
+        # edges into the goal
+        gk = goal_src[F]
+        m = gk >= 0
+        if m.any():
+            src = F[m]
+            a = node_xy[src]
+            relax(src, a, np.broadcast_to(G, a.shape), np.full(len(src), g_id), T[src])
+    return float(T[g_id]), pred, n_timed
+
+
+# --------------------------------------------------------------------------- polylines
+
+
+def polyline_length(points) -> float:
+    p = np.asarray(points, float)
+    return float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=-1)))
+
+
+def min_turn_radius(speed: float, max_current: float, max_yaw_rate: float, factor: float = 1.1) -> float:
+    """Smallest turn radius (m) a track may have so that the yaw rate at the
+    fastest possible ground speed ``V + |c|max`` stays below the limit (rad/s),
+    with a safety factor."""
+    return factor * (speed + max_current) / max_yaw_rate
+
+
+def fillet_polyline(points, radius_m: float, step_m: float = 5.0, arc_step_rad: float = math.radians(3.0)):
+    """Round the corners of a polyline (n, 2) with circular arcs of radius
+    ``radius_m`` (m, shrunk where a segment is too short for it) and sample
+    it densely: straight parts every ``step_m`` m, arcs every ``arc_step_rad``.
+    Start and goal stay exact. Returns (m, 2)."""
+    P = np.asarray(points, float)
+    keep = np.ones(len(P), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(P, axis=0), axis=-1) > 1e-9
+    P = P[keep]
+    if len(P) < 3:
+        return _densify(P, step_m)
+    seg = np.diff(P, axis=0)
+    seglen = np.linalg.norm(seg, axis=-1)
+    u = seg / seglen[:, None]
+    out = [P[0]]
+    for i in range(1, len(P) - 1):
+        u0, u1 = u[i - 1], u[i]
+        cosang = float(np.clip(u0 @ u1, -1.0, 1.0))
+        theta = math.acos(cosang)  # turn angle
+        if theta < 1e-6:
+            out.append(P[i])
+            continue
+        d = radius_m * math.tan(theta / 2)
+        dmax = 0.5 * min(seglen[i - 1], seglen[i])
+        if theta > math.radians(179.0):
+            out.append(P[i])
+            continue
+        d = min(d, dmax)
+        R = d / math.tan(theta / 2)
+        a = P[i] - d * u0
+        b = P[i] + d * u1
+        cross = u0[0] * u1[1] - u0[1] * u1[0]
+        nrm = np.array([-u0[1], u0[0]]) * (1.0 if cross > 0 else -1.0)
+        centre = a + R * nrm
+        phi0 = math.atan2(a[1] - centre[1], a[0] - centre[0])
+        k = max(2, int(math.ceil(theta / arc_step_rad)) + 1)
+        sgn = 1.0 if cross > 0 else -1.0
+        ang = phi0 + sgn * np.linspace(0.0, theta, k)
+        arc = centre + R * np.column_stack([np.cos(ang), np.sin(ang)])
+        arc[0], arc[-1] = a, b
+        out.extend(arc)
+    out.append(P[-1])
+    return _densify(np.array(out), step_m)
+
+
+def _densify(P, step_m: float):
+    """Insert points so that no piece is longer than step_m (m)."""
+    P = np.asarray(P, float)
+    if len(P) < 2:
+        return P
+    out = [P[:1]]
+    for a, b in zip(P[:-1], P[1:]):
+        L = float(np.linalg.norm(b - a))
+        if L <= 1e-12:
+            continue
+        n = max(1, int(math.ceil(L / step_m)))
+        f = (np.arange(1, n + 1) / n)[:, None]
+        out.append(a + f * (b - a))
+    return np.concatenate(out)
+
+
+def to_3d(xy, z_start: float, z_goal: float) -> np.ndarray:
+    """Lift a 2-D track (m, 2) to (m, 3): depth linear in arc length from
+    z_start to z_goal (m)."""
+    xy = np.asarray(xy, float)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=-1))])
+    f = s / s[-1] if s[-1] > 0 else np.zeros_like(s)
+    return np.column_stack([xy, z_start + f * (z_goal - z_start)])

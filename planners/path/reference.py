@@ -1,0 +1,552 @@
+"""The near-exact time-optimal path in a current: lattice Dijkstra, then polish.
+
+1. **Lattice** (:mod:`planners.path.lattice`): Dijkstra on a dense grid over
+   the search box at the start's depth (spacing ``h_m``, stencil of radius
+   ``radius``: 48 moves for 4), each edge timed exactly by the travel-time law
+   on sub-pieces; edges through land, obstacles (+ ``margin_m``) or a current
+   the vehicle cannot beat are removed. Time-dependent Dijkstra (FIFO arrival
+   times) for evolving fields and moving obstacles. This finds the globally
+   best corridor (homotopy class) up to the lattice's resolution.
+2. **Polish**: the lattice path, resampled to vertices every
+   ``polish_spacing_m``, is a polyline whose interior vertices are moved by
+   SLSQP to minimise its travel time (the shared law, time-aware, by
+   :func:`models.vehicle.travel_time`) subject to clearance constraints at
+   every sub-sample (obstacle discs exactly, land by its signed distance),
+   inside a trust box around the lattice path. This removes the lattice's
+   angular and spatial discretisation error.
+3. **Check** (``check=True``): steps 1-2 again on a second, different
+   lattice (spacing ``check_h_m``, stencil ``check_radius``) and polish
+   spacing (``check_spacing_m``); the better path is kept.
+
+The discretisation bound ``info["bound_rel"]`` (also in the message) is, for
+a polished path, the larger of the relative difference of the two
+independent solutions and the change between the polish's last two vertex
+spacings; for a pure lattice path, the larger of the stencil's a-priori
+angular bound (``1/cos(gap/2) - 1``, 0.75 % for 48 moves) and the difference
+of the two lattices. These are estimates from two resolutions, not proofs.
+4. **Refine** (``refine=True``): the casadi planner through the registry,
+   warm-started from the path; kept only if it is valid and faster.
+
+Corners are rounded with arcs the vehicle can turn at its yaw-rate limit at
+the fastest ground speed, the track is sampled every ``step_m`` and judged by
+:func:`planners.path.evaluation.path_result` (the one shared evaluation).
+Units: metres, seconds.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from models.vehicle import travel_time
+from planners.base import PathPlannerBase, PathResult, Status
+from planners.path.evaluation import evaluate_paths, path_result
+from planners.path.lattice import (
+    FreeSpace,
+    Grid,
+    current_speed_bound,
+    fillet_polyline,
+    lattice_shortest_path,
+    min_turn_radius,
+    polyline_length,
+    to_3d,
+)
+
+__all__ = ["ReferencePlanner", "polish_polyline", "polish_multilevel", "resample_polyline"]
+
+
+# --------------------------------------------------------------------------- polish
+
+
+def resample_polyline(xy, spacing_m: float) -> np.ndarray:
+    """Points every ~``spacing_m`` (m) along a polyline (n, 2) by arc length, ends kept."""
+    xy = np.asarray(xy, float)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=-1))])
+    K = max(2, int(math.ceil(s[-1] / spacing_m)) + 1)
+    t = np.linspace(0.0, s[-1], K)
+    return np.column_stack([np.interp(t, s, xy[:, 0]), np.interp(t, s, xy[:, 1])])
+
+
+def _interp_matrix(K: int, n_sub: int) -> np.ndarray:
+    """(1 + (K-1) n_sub, K): samples of a K-vertex polyline, n_sub pieces per segment."""
+    m = 1 + (K - 1) * n_sub
+    B = np.zeros((m, K))
+    for seg in range(K - 1):
+        for k in range(n_sub):
+            f = k / n_sub
+            B[seg * n_sub + k, seg] = 1.0 - f
+            B[seg * n_sub + k, seg + 1] = f
+    B[-1, -1] = 1.0
+    return B
+
+
+def _normals(xy: np.ndarray) -> np.ndarray:
+    """Unit normals (K-2, 2) at the interior vertices: perpendicular to the chord
+    of the two neighbours."""
+    d = xy[2:] - xy[:-2]
+    d /= np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
+    return np.column_stack([-d[:, 1], d[:, 0]])
+
+
+def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: float = 100.0,
+                    max_iter: int = 150, deadline=None, fd_step_m: float = 1e-2, ftol_s: float = 1e-6):
+    """Move the interior vertices of the polyline ``xy0`` (K, 2) (m) sideways
+    (along the normal of the initial polyline, at most ``trust_m``) to
+    minimise its travel time in ``problem.current`` subject to the clearance
+    of ``free`` at every sample (each segment split into ``n_sub`` pieces).
+
+    Sideways moves only: sliding a vertex along the path does not change the
+    time (a flat direction that slows the optimiser down), and one variable
+    per vertex makes SLSQP's dense QPs 8x cheaper. SLSQP with forward
+    differences for the time gradient (per segment in a steady field, whole
+    perturbed polylines in an evolving one) and exact constraint Jacobians;
+    variables scaled by the curvature of the time for a sideways move.
+
+    Returns ``(xy, time_s, info)``; ``xy`` is the best constraint-satisfying
+    iterate found (``xy0`` itself if none is better; time inf if even
+    ``xy0`` violates and nothing feasible was found).
+    """
+    from scipy.optimize import minimize
+
+    xy0 = np.asarray(xy0, float)
+    K = len(xy0)
+    V = problem.vehicle.speed
+    fld = problem.current
+    t0 = problem.start_time_s
+    if K < 3:
+        tt = travel_time(to_3d(xy0, problem.start[2], problem.goal[2])[None], fld, V, t0=t0)
+        return xy0, float(tt.time_s[0]), {"iterations": 0, "evaluations": 1, "vertices": K}
+    B = _interp_matrix(K, n_sub)
+    m = B.shape[0]
+    zs = problem.start[2] + np.linspace(0.0, 1.0, m) * (problem.goal[2] - problem.start[2])
+    nv = K - 2
+    N = _normals(xy0)  # (nv, 2)
+    steady = bool(getattr(fld, "steady", True))
+
+    def full(w):
+        P = xy0.copy()
+        P[1:-1] += np.asarray(w, float)[:, None] * N
+        return P
+
+    def samples3(Pxy):  # (..., K, 2) -> (..., m, 3)
+        Q = np.matmul(B, Pxy)
+        zz = np.broadcast_to(zs, Q.shape[:-1])[..., None]
+        return np.concatenate([Q, zz], axis=-1)
+
+    def penalised(tt):
+        return tt.time_s + np.where(tt.feasible, 0.0, 1e3 * tt.infeasible_m)
+
+    n_eval = [0]
+    fr = np.arange(n_sub + 1) / n_sub
+    zpiece = np.stack([zs[i * n_sub:(i + 1) * n_sub + 1] for i in range(K - 1)])  # (K-1, n_sub+1)
+
+    def seg_times(A, Bp):
+        """Times (s) of segments A -> Bp (..., K-1, 2) on n_sub pieces (steady field)."""
+        Q = A[..., None, :] + fr[:, None] * (Bp - A)[..., None, :]
+        zz = np.broadcast_to(zpiece, Q.shape[:-1])[..., None]
+        return penalised(travel_time(np.concatenate([Q, zz], -1), fld, V, t0=t0))
+
+    def f_and_grad_local(w):
+        """Steady field: a vertex only changes the times of its two segments."""
+        P = full(w)
+        A, Bp = P[:-1], P[1:]
+        nA = np.zeros_like(A)
+        nA[1:] = N  # segment k starts at vertex k (interior from k = 1)
+        nB = np.zeros_like(Bp)
+        nB[:-1] = N  # segment k ends at vertex k + 1
+        T = seg_times(np.stack([A, A + fd_step_m * nA, A]), np.stack([Bp, Bp, Bp + fd_step_m * nB]))
+        n_eval[0] += 1
+        g = (T[1, 1:] - T[0, 1:]) / fd_step_m + (T[2, :-1] - T[0, :-1]) / fd_step_m
+        return float(T[0].sum()), g
+
+    def f_and_grad_batch(w):
+        """Evolving field: a vertex moves every later arrival time, so the
+        gradient takes whole perturbed polylines (one batched call)."""
+        P = full(w)
+        batch = np.repeat(P[None], nv + 1, axis=0)
+        idx = np.arange(nv)
+        batch[1 + idx, 1 + idx] += fd_step_m * N
+        T = penalised(travel_time(samples3(batch), fld, V, t0=t0))
+        n_eval[0] += nv + 1
+        return float(T[0]), (T[1:] - T[0]) / fd_step_m
+
+    f_and_grad = f_and_grad_local if steady else f_and_grad_batch
+    cache = {}
+
+    def fun(w):
+        key = np.asarray(w, float).tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = f_and_grad(w)
+        return cache[key][0]
+
+    def jac(w):
+        fun(w)
+        return cache[np.asarray(w, float).tobytes()][1]
+
+    # constraints: obstacle discs near the initial path, and land
+    Q0 = B @ xy0
+    pairs = []  # (sample indices, centre x, centre y, radius) - arrays or scalars
+    reach = trust_m + 2.0 * polyline_length(xy0) / (K - 1) + 50.0
+    if free.moving:  # discs where the obstacles are when the vehicle passes (initial arrival times)
+        arr = travel_time(samples3(xy0), fld, V, t0=t0).arrival_s
+        st = free.obstacles.at(arr)
+        C = np.asarray(st.centres)  # (m, Kobs, 3)
+        R = np.asarray(st.inflated_radius(problem.k_sigma)) + free.required_m
+        for k in range(C.shape[1]):
+            near = np.nonzero(np.hypot(Q0[:, 0] - C[:, k, 0], Q0[:, 1] - C[:, k, 1]) < R[:, k] + reach)[0]
+            if near.size:
+                pairs.append((near, C[near, k, 0], C[near, k, 1], R[near, k]))
+    else:
+        for cx, cy, r in free.discs:
+            near = np.nonzero(np.hypot(Q0[:, 0] - cx, Q0[:, 1] - cy) < r + reach)[0]
+            if near.size:
+                pairs.append((near, cx, cy, r))
+    land_idx = np.zeros(0, dtype=int)
+    if free.terrain is not None:
+        land_idx = np.nonzero(free.land_sd(Q0) < free.required_m + reach)[0]
+    Bn = B[:, 1:-1]  # d sample / d interior vertex
+    eps = 1.0
+
+    def cons(w):
+        Q = B @ full(w)
+        out = [np.hypot(Q[near, 0] - cx, Q[near, 1] - cy) - r for near, cx, cy, r in pairs]
+        if land_idx.size:
+            out.append(free.land_sd(Q[land_idx]) - free.required_m)
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def cons_jac(w):
+        Q = B @ full(w)
+        rows = []
+        for near, cx, cy, r in pairs:
+            dx = Q[near, 0] - cx
+            dy = Q[near, 1] - cy
+            d = np.maximum(np.hypot(dx, dy), 1e-9)
+            # d c / d w_k = grad_p c . (B[j, k] n_k)
+            rows.append(Bn[near] * ((dx / d)[:, None] * N[None, :, 0] + (dy / d)[:, None] * N[None, :, 1]))
+        if land_idx.size:
+            q = Q[land_idx]
+            gx = (free.land_sd(q + [eps, 0]) - free.land_sd(q - [eps, 0])) / (2 * eps)
+            gy = (free.land_sd(q + [0, eps]) - free.land_sd(q - [0, eps])) / (2 * eps)
+            rows.append(Bn[land_idx] * (gx[:, None] * N[None, :, 0] + gy[:, None] * N[None, :, 1]))
+        return np.concatenate(rows) if rows else np.zeros((0, nv))
+
+    def feasible(w):
+        c = cons(w)
+        return c.size == 0 or float(c.min()) >= -1e-6
+
+    w0 = np.zeros(nv)
+    best = {"w": None, "t": math.inf}
+    T0 = fun(w0)
+    if feasible(w0):
+        best.update(w=w0.copy(), t=T0)
+    hist = []
+
+    # SLSQP starts from an identity Hessian: scale the variables so that the
+    # curvature of the time for a vertex's sideways move, about
+    # 2 / (V * spacing) s/m^2, becomes 1.
+    sigma = math.sqrt(2.0 / (V * max(polyline_length(xy0) / (K - 1), 1e-6)))
+
+    def callback(uk, *args):
+        w = np.asarray(uk, float) / sigma
+        t = fun(w)
+        hist.append(t)
+        if t < best["t"] and feasible(w):
+            best.update(w=w.copy(), t=t)
+        if deadline is not None and deadline.remaining() < 0.5:
+            raise StopIteration
+
+    # the search box: per vertex an interval of sideways moves (the box is
+    # convex, so vertices inside it keep every sample inside it)
+    lo = np.full(nv, -trust_m)
+    hi = np.full(nv, trust_m)
+    for d, (b0, b1) in enumerate(problem.bounds[:2]):
+        nd = N[:, d]
+        p0 = xy0[1:-1, d]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a = (b0 - p0) / nd
+            b = (b1 - p0) / nd
+        pos = nd > 1e-12
+        neg = nd < -1e-12
+        lo = np.where(pos, np.maximum(lo, a), np.where(neg, np.maximum(lo, b), lo))
+        hi = np.where(pos, np.minimum(hi, b), np.where(neg, np.minimum(hi, a), hi))
+    lo = np.minimum(lo, 0.0)  # a vertex already outside stays where it is at worst
+    hi = np.maximum(hi, 0.0)
+    has_cons = bool(pairs) or land_idx.size > 0
+    constraints = [{"type": "ineq", "fun": lambda u: cons(u / sigma),
+                    "jac": lambda u: cons_jac(u / sigma) / sigma}] if has_cons else []
+    res = None
+    try:
+        res = minimize(lambda u: fun(u / sigma), w0, jac=lambda u: jac(u / sigma) / sigma, method="SLSQP",
+                       bounds=list(zip(lo * sigma, hi * sigma)), constraints=constraints,
+                       callback=callback, options={"maxiter": max_iter, "ftol": ftol_s})
+        wr = np.asarray(res.x, float) / sigma
+        tr = fun(wr)
+        if tr < best["t"] and feasible(wr):
+            best.update(w=wr, t=tr)
+    except StopIteration:
+        pass
+    info = {"iterations": int(getattr(res, "nit", 0)) if res is not None else -1,
+            "slsqp": str(res.message) if res is not None else "stopped by the time budget",
+            "evaluations": n_eval[0], "vertices": K, "history": hist, "constraints": int(cons(w0).size)}
+    if best["w"] is None:
+        return xy0, math.inf, info
+    info["hit_trust_box"] = bool(np.any(np.abs(best["w"]) >= trust_m - 1e-3))  # the box edge does not count
+    return full(best["w"]), float(best["t"]), info
+
+
+def polish_multilevel(problem, xy, free: FreeSpace, spacing_m: float, levels: int = 3, sample_m: float = 10.0,
+                      deadline=None, ftol_s: float = 1e-6, coarse_ftol_s: float = 1e-4):
+    """Coarse-to-fine polish: vertex spacings ``spacing_m * 2**k`` for k =
+    levels-1 .. 0 (a coarse polyline fixes the large-scale shape quickly,
+    the fine levels converge from there); at each level the pieces between
+    constraint samples are at most ``sample_m`` m; a level whose result
+    touches its trust box is repeated (at most twice). SLSQP stops when the
+    time changes by less than ``ftol_s`` (s) at the finest level,
+    ``coarse_ftol_s`` at the others. Returns (xy, info)."""
+    info = {"levels": []}
+    L = polyline_length(xy)
+    cur = np.asarray(xy, float)
+    for k in range(levels - 1, -1, -1):
+        sp = spacing_m * 2 ** k
+        if sp > L / 3 and k > 0:
+            continue
+        if deadline is not None and deadline.remaining() < 1.0:
+            info["stopped"] = "time budget"
+            break
+        n_sub = max(2, int(math.ceil(sp / sample_m)))
+        for rep in range(3):
+            xy0 = resample_polyline(cur, sp)
+            new, T, pi = polish_polyline(problem, xy0, free, n_sub=n_sub, deadline=deadline, trust_m=max(100.0, sp),
+                                         ftol_s=ftol_s if k == 0 else coarse_ftol_s)
+            pi = {kk: v for kk, v in pi.items() if kk != "history"}
+            info["levels"].append(dict(pi, spacing_m=sp, time_s=T))
+            if math.isfinite(T):
+                cur = new
+            if not pi.get("hit_trust_box") or not math.isfinite(T):
+                break
+    info["evaluations"] = sum(lv.get("evaluations", 0) for lv in info["levels"])
+    # change between the last two spacings: the polyline's own discretisation estimate
+    finals = {}
+    for lv in info["levels"]:
+        if math.isfinite(lv["time_s"]):
+            finals[lv["spacing_m"]] = lv["time_s"]
+    sps = sorted(finals)
+    if len(sps) >= 2:
+        info["level_diff_rel"] = abs(finals[sps[0]] - finals[sps[1]]) / finals[sps[0]]
+    return cur, info
+
+
+# --------------------------------------------------------------------------- planner
+
+
+class ReferencePlanner(PathPlannerBase):
+    """Near-exact time-optimal path: lattice Dijkstra + SLSQP polish (+ a
+    second lattice as a check, + optional casadi refinement).
+
+    Parameters
+    ----------
+    h_m : float
+        Lattice spacing, m.
+    radius : int
+        Stencil radius: moves (i, j) with max(|i|, |j|) <= radius, gcd 1
+        (3: 32, 4: 48, 5: 80 neighbours).
+    sub_m : float
+        Longest sub-piece of a lattice edge for its time quadrature, m.
+    margin_m : float
+        Clearance kept beyond the problem's ``clearance_m`` (m), so that
+        rounding the corners and sampling never touch land or an obstacle.
+    polish : bool
+        Polish the lattice path with SLSQP (False: the pure lattice path).
+    polish_spacing_m : float
+        Vertex spacing of the polished polyline, m.
+    check : bool
+        Solve again on a second lattice (``check_h_m``, ``check_radius``) and
+        report the difference as the discretisation bound.
+    check_h_m : float
+        Spacing of the check lattice, m.
+    check_radius : int
+        Stencil radius of the check lattice.
+    check_spacing_m : float
+        Vertex spacing of the check run's polish, m.
+    refine : bool
+        Try the casadi planner (through the registry) warm-started from the
+        result; keep its path only if valid and faster. Off by default: it is
+        a local method and does not beat the polished path (see ``notes``).
+    refine_spec : str
+        Registry spec of the refining planner.
+    time_dependent : str
+        "auto" (evolving field or moving obstacles), "yes" or "no": which
+        Dijkstra the lattice uses.
+    step_m : float
+        Sample spacing of the returned path, m.
+    """
+
+    name = "reference"
+    summary = "near-exact time-optimal path: lattice Dijkstra (time-dependent if needed) + SLSQP polish"
+    notes = ("2-D at the start's depth (depth linear along the track; a depth-layered field is only seen at "
+             "that depth by the lattice); the lattice picks the corridor, the polish is local to it; "
+             "info['bound_rel'] is an estimate from two resolutions, not a proof; moving obstacles: the "
+             "polish keeps clear of them where they are at the lattice path's arrival times; "
+             "refine=true (casadi) is off by default")
+
+    def __init__(self, h_m: float = 25.0, radius: int = 4, sub_m: float = 25.0, margin_m: float = 2.0,
+                 polish: bool = True, polish_spacing_m: float = 20.0, check: bool = True,
+                 check_h_m: float = 35.0, check_radius: int = 5, check_spacing_m: float = 30.0,
+                 refine: bool = False,
+                 refine_spec: str = "casadi", time_dependent: str = "auto", step_m: float = 5.0):
+        self.h_m = h_m
+        self.radius = radius
+        self.sub_m = sub_m
+        self.margin_m = margin_m
+        self.polish = polish
+        self.polish_spacing_m = polish_spacing_m
+        self.check = check
+        self.check_h_m = check_h_m
+        self.check_radius = check_radius
+        self.check_spacing_m = check_spacing_m
+        self.refine = refine
+        self.refine_spec = refine_spec
+        self.time_dependent = time_dependent
+        self.step_m = step_m
+        if time_dependent not in ("auto", "yes", "no"):
+            raise ValueError("time_dependent must be auto, yes or no")
+        if not (h_m > 0 and sub_m > 0 and polish_spacing_m > 0 and step_m > 0 and check_h_m > 0
+                and check_spacing_m > 0):
+            raise ValueError("h_m, sub_m, polish_spacing_m, check_h_m, check_spacing_m and step_m must be positive")
+        if radius < 1 or check_radius < 1:
+            raise ValueError("stencil radii must be at least 1")
+
+    # ------------------------------------------------------------------ helpers
+    def _track(self, problem, xy, radius_m):
+        """Dense 3-D samples of a 2-D polyline with rounded corners."""
+        return to_3d(fillet_polyline(xy, radius_m, step_m=self.step_m), problem.start[2], problem.goal[2])
+
+    def _judge(self, problem, xy, radius_m):
+        S = self._track(problem, xy, radius_m)
+        ev = evaluate_paths(problem, S[None])
+        return S, float(ev.time_s[0]), float(ev.violation[0])
+
+    def _solve_one(self, problem, h, radius, spacing, free, turn_r, deadline, td):
+        """Lattice + polish on one lattice: dict with the candidates."""
+        out = {"h_m": h, "radius": radius, "polish_spacing_m": spacing}
+        lp = lattice_shortest_path(problem, h=h, radius=radius, sub_m=self.sub_m, margin_m=self.margin_m,
+                                   deadline=deadline, time_dependent=td)
+        if lp is None:
+            return None
+        S, T, viol = self._judge(problem, lp.points, turn_r)
+        out.update(lattice=lp, lattice_samples=S, lattice_time_s=T, lattice_violation=viol,
+                   lattice_seconds=lp.seconds, angular_bound=lp.angular_bound, nodes=lp.n_nodes,
+                   edges=lp.n_edges)
+        out["best"] = (S, T, viol, "lattice")
+        if self.polish and deadline.remaining() > 1.0:
+            t1 = time.perf_counter()
+            xy, pinfo = polish_multilevel(problem, lp.points, free, spacing, deadline=deadline)
+            Sp, Tq, vp = self._judge(problem, xy, turn_r)
+            out.update(polish_seconds=time.perf_counter() - t1, polish=pinfo,
+                       polished_time_s=Tq, polished_violation=vp)
+            if vp <= PathResult.VALID_TOL and (Tq < T or viol > PathResult.VALID_TOL):
+                out["best"] = (Sp, Tq, vp, "polished")
+        return out
+
+    # ------------------------------------------------------------------ plan
+    def _plan(self, problem, deadline, rng, seed, warm_start):
+        V = problem.vehicle.speed
+        zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
+        free = FreeSpace(problem, margin_m=self.margin_m, z_lo=zs[0], z_hi=zs[1])
+        bare = FreeSpace(problem, margin_m=0.0, z_lo=zs[0], z_hi=zs[1])
+        for nm in ("start", "goal"):
+            p = getattr(problem, nm)
+            if not bare.points_free(p[None, :2])[0]:
+                S = to_3d(np.array([problem.start[:2], problem.goal[:2]]), problem.start[2], problem.goal[2])
+                return path_result(problem, S, status=Status.INFEASIBLE,
+                                   message=f"the {nm} lies inside the clearance of land or an obstacle")
+        td = {"auto": None, "yes": True, "no": False}[self.time_dependent]
+        grid = Grid.over(problem.bounds, self.h_m, float(problem.start[2]))
+        c_max = current_speed_bound(problem.current, grid, (problem.start_time_s,
+                                                            problem.start_time_s + 4 * problem.distance_m / V))
+        turn_r = min_turn_radius(V, c_max, problem.vehicle.max_yaw_rate)
+        info = {"turn_radius_m": turn_r, "c_max_mps": c_max}
+        try:
+            main = self._solve_one(problem, self.h_m, self.radius, self.polish_spacing_m, free, turn_r, deadline,
+                                   td)
+        except TimeoutError as exc:
+            S = to_3d(np.array([problem.start[:2], problem.goal[:2]]), problem.start[2], problem.goal[2])
+            return path_result(problem, S, status=Status.TIMEOUT, message=f"{exc}; straight line attached")
+        if main is None:
+            S = to_3d(np.array([problem.start[:2], problem.goal[:2]]), problem.start[2], problem.goal[2])
+            return path_result(problem, S, status=Status.INFEASIBLE,
+                               message="no lattice path reaches the goal (enclosed by land/obstacles, or a "
+                                       "current the vehicle cannot beat); straight line attached")
+        runs = [main]
+        timed_out = False
+        if self.check and deadline.remaining() > 2.0:
+            try:
+                chk = self._solve_one(problem, self.check_h_m, self.check_radius, self.check_spacing_m, free,
+                                      turn_r, deadline, td)
+                if chk is not None:
+                    runs.append(chk)
+            except TimeoutError:
+                timed_out = True
+        elif self.check:
+            timed_out = True
+        # pick the best valid candidate of all runs
+        cands = [r["best"] for r in runs]
+        cands.sort(key=lambda c: (c[2] > PathResult.VALID_TOL, c[1] + 1e3 * c[2]))
+        S, T, viol, how = cands[0]
+        stage = how
+        info.update({f"run{i}": {k: v for k, v in r.items() if k not in ("lattice", "lattice_samples", "best")}
+                     for i, r in enumerate(runs)})
+        info["lattice_time_s"] = main["lattice_time_s"]
+        info["angular_bound_rel"] = main["angular_bound"]
+        if len(runs) == 2:
+            a, b = main["best"][1], runs[1]["best"][1]
+            info["resolution_diff_rel"] = abs(a - b) / min(a, b)
+            info["lattice_diff_rel"] = abs(main["lattice_time_s"] - runs[1]["lattice_time_s"]) / \
+                min(main["lattice_time_s"], runs[1]["lattice_time_s"])
+        polished = "polished_time_s" in main and main.get("polished_violation", 1.0) <= PathResult.VALID_TOL
+        if polished:
+            # the polish ran: its two finest spacings and the second solution bound the answer;
+            # if the lattice path won, the polish could not improve on it (a local optimum)
+            info["level_diff_rel"] = main.get("polish", {}).get("level_diff_rel", 0.0)
+            bound = max(info.get("resolution_diff_rel", 0.0), info["level_diff_rel"])
+            if stage == "lattice":
+                bound = max(bound, abs(main["polished_time_s"] - T) / T)
+        else:
+            bound = max(main["angular_bound"], info.get("lattice_diff_rel", 0.0))
+        info["bound_rel"] = bound
+        # optional refinement through the registry
+        if self.refine and deadline.remaining() > 1.0:
+            info["refine"] = self._refine(problem, S, T, viol, deadline)
+            if info["refine"].get("kept"):
+                S, T, viol, stage = info["refine"].pop("samples"), info["refine"]["time_s"], 0.0, "refined"
+        info["stage"] = stage
+        status = None
+        if timed_out and viol <= PathResult.VALID_TOL:
+            status = Status.TIMEOUT
+        lat = main["lattice"]
+        msg = (f"{stage} path {T:.2f} s; lattice {lat.info['stencil']}-neighbour h={lat.h:g} m ({lat.mode}) "
+               f"{main['lattice_time_s']:.2f} s; discretisation bound {100 * bound:.3g} %"
+               + ("" if viol <= PathResult.VALID_TOL else "; the path violates a constraint")
+               + ("; check lattice skipped (time budget)" if timed_out else ""))
+        return path_result(problem, S, status=status, message=msg, info=info,
+                           evaluations=sum(r.get("polish", {}).get("evaluations", 0) for r in runs))
+
+    def _refine(self, problem, S, T, viol, deadline) -> dict:
+        """Run the refining planner warm-started from samples S; robust to its failure."""
+        try:
+            from planners.registry import make
+
+            warm = path_result(problem, S)
+            p = make("path", self.refine_spec)
+            res = p.plan(problem, time_budget_s=max(deadline.remaining() - 0.5, 0.5), seed=0, warm_start=warm)
+            out = {"spec": self.refine_spec, "status": str(res.status), "time_s": res.travel_time_s,
+                   "valid": res.valid, "message": res.message}
+            if res.valid and res.travel_time_s < T - 1e-6 and res.samples is not None:
+                out.update(kept=True, samples=np.asarray(res.samples))
+            else:
+                out["kept"] = False
+            return out
+        except Exception as exc:  # the refining planner is optional
+            return {"spec": self.refine_spec, "kept": False, "error": f"{type(exc).__name__}: {exc}"}

@@ -1,0 +1,269 @@
+"""The near-exact reference path planner (lattice Dijkstra + polish) and its lattice machinery.
+
+Known answers: Zermelo's shear flow (analytic minimum time) and a uniform
+current (closed form, straight line optimal). Safety is checked against the
+obstacle spheres and land polygons independently of the shared evaluation.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import box
+
+from comparisons.cases import ZERMELO_OPTIMUM_S, uniform_problem, vortex_problem, zermelo_problem
+from models.obstacles import Obstacles
+from models.ocean import UniformCurrent
+from models.terrain import Terrain
+from models.vehicle import VehicleLimits, straight_uniform_time
+from planners.base import PathProblem, Status
+from planners.path.evaluation import evaluate_paths
+from planners.path.lattice import (
+    FreeSpace,
+    angular_bound,
+    edge_times,
+    fillet_polyline,
+    lattice_shortest_path,
+    stencil,
+    to_3d,
+)
+from planners.path.reference import ReferencePlanner
+from planners.registry import make
+
+FAST = "reference:check=false"
+
+
+# --------------------------------------------------------------------------- independent checks
+
+
+def densify(samples: np.ndarray, step_m: float = 1.0) -> np.ndarray:
+    out = [samples[:1]]
+    for a, b in zip(samples[:-1], samples[1:]):
+        n = max(1, int(math.ceil(np.linalg.norm(b - a) / step_m)))
+        out.append(a + (np.arange(1, n + 1) / n)[:, None] * (b - a))
+    return np.concatenate(out)
+
+
+def obstacle_clearance(samples: np.ndarray, obstacles: Obstacles, k_sigma: float) -> float:
+    """Smallest distance (m) of the densified track outside any inflated sphere."""
+    P = densify(samples)
+    d = np.linalg.norm(P[:, None, :] - obstacles.centres[None], axis=-1) - (obstacles.radius + k_sigma * obstacles.sigma)
+    return float(d.min())
+
+
+def land_clearance(samples: np.ndarray, land) -> float:
+    """Smallest distance (m) of the densified track from the land polygons (negative: on land)."""
+    P = densify(samples)[:, :2]
+    pts = shapely.points(P)
+    d = shapely.distance(land, pts)
+    inside = shapely.contains(land, pts)
+    return float(np.where(inside, -1.0, d).min())
+
+
+def coast_problem(current=UniformCurrent(0.3, 0.2)) -> tuple[PathProblem, object]:
+    """A peninsula from the south between start and goal: the path must round its tip."""
+    land = shapely.union_all([box(1300, -1500, 1700, 300), box(2300, 500, 2600, 1500)])
+    terrain = Terrain.from_polygons(land, (-500.0, 3500.0), (-1500.0, 1500.0), resolution_m=10.0, margin_m=200.0)
+    prob = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=current,
+                       vehicle=VehicleLimits(), terrain=terrain,
+                       bounds=((-500.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)), name="coast")
+    return prob, land
+
+
+# --------------------------------------------------------------------------- lattice pieces
+
+
+def test_stencil_sizes_and_angular_bound():
+    assert len(stencil(3)) == 32 and len(stencil(4)) == 48 and len(stencil(5)) == 80
+    s = stencil(4)
+    assert all(math.gcd(int(i), int(j)) == 1 for i, j in s)
+    # largest gap of radius 4: between (1, 0) and (4, 1), atan(1/4)
+    assert angular_bound(s) == pytest.approx(1 / math.cos(math.atan(0.25) / 2) - 1, rel=1e-12)
+    assert angular_bound(stencil(5)) < angular_bound(s)
+
+
+def test_edge_times_match_closed_form_in_uniform_current():
+    fld = UniformCurrent(0.8, -0.5)
+    a = np.array([[0.0, 0.0], [10.0, 5.0], [0.0, 0.0]])
+    b = np.array([[100.0, 0.0], [-40.0, 80.0], [0.0, -60.0]])
+    fwd, bwd = edge_times(fld, 2.5, a, b, 10.0, 0.0, 3, both=True)
+    for k in range(3):
+        assert fwd[k] == pytest.approx(straight_uniform_time(np.r_[b[k] - a[k], 0], [0.8, -0.5, 0], 2.5), rel=1e-12)
+        assert bwd[k] == pytest.approx(straight_uniform_time(np.r_[a[k] - b[k], 0], [0.8, -0.5, 0], 2.5), rel=1e-12)
+    # a current stronger than V across the edge: infeasible, inf
+    assert np.isinf(edge_times(UniformCurrent(0.0, 3.0), 2.5, a[:1], b[:1], 10.0, 0.0, 2))[0]
+
+
+def test_time_dependent_dijkstra_equals_csgraph_on_a_steady_field():
+    prob = vortex_problem(3)
+    a = lattice_shortest_path(prob, h=50.0, radius=4, time_dependent=False)
+    b = lattice_shortest_path(prob, h=50.0, radius=4, time_dependent=True)
+    assert a.mode == "steady" and b.mode == "time-dependent"
+    # same lattice, same law; only the sub-piece counts of short edges differ
+    assert b.time_s == pytest.approx(a.time_s, rel=2e-4)
+
+
+def test_fillet_keeps_ends_and_turns_within_the_radius():
+    P = np.array([[0.0, 0.0], [100.0, 0.0], [100.0, 100.0], [200.0, 100.0]])
+    F = fillet_polyline(P, 20.0, step_m=2.0)
+    assert np.allclose(F[0], P[0]) and np.allclose(F[-1], P[-1])
+    d = np.diff(F, axis=0)
+    yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    ds = np.linalg.norm(d, axis=1)
+    curv = np.abs(np.diff(yaw)) / (0.5 * (ds[1:] + ds[:-1]))
+    assert curv.max() <= 1 / 20.0 * 1.05
+
+
+# --------------------------------------------------------------------------- known answers
+
+
+def test_zermelo_reference_within_half_percent():
+    res = make("path", "reference").plan(zermelo_problem(), time_budget_s=30, seed=0)
+    assert res.status == Status.EXACT and res.valid
+    assert abs(res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S < 0.005
+    assert res.travel_time_s < 1200.0 - 15.0  # clearly below the straight line
+    # the polished reference is in fact much closer than the spec asks
+    assert abs(res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S < 2e-4
+    assert 0 <= res.info["bound_rel"] < 1e-3
+    assert "discretisation bound" in res.message
+
+
+def test_zermelo_pure_lattice_and_its_bound():
+    res = make("path", "reference:polish=false,check=false").plan(zermelo_problem(), time_budget_s=30, seed=0)
+    assert res.valid and res.info["stage"] == "lattice"
+    err = (res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S
+    assert 0 < err < 0.005
+    # the reported bound (stencil's angular bound) covers the lattice's real error
+    assert res.info["bound_rel"] >= err
+
+
+def test_uniform_current_reference_is_the_closed_form():
+    prob = uniform_problem()
+    exact = straight_uniform_time(prob.goal - prob.start, [0.8, -0.5, 0.0], 2.5)
+    res = make("path", FAST).plan(prob, time_budget_s=30, seed=0)
+    assert res.valid
+    assert abs(res.travel_time_s - exact) / exact < 0.005
+    assert res.travel_time_s == pytest.approx(exact, rel=1e-6)  # the direct edge wins
+
+
+# --------------------------------------------------------------------------- obstacles, coast
+
+
+@pytest.fixture(scope="module")
+def vortex_result():
+    prob = vortex_problem(4)
+    return prob, make("path", "reference").plan(prob, time_budget_s=60, seed=0)
+
+
+def test_vortex_obstacles_zero_collisions(vortex_result):
+    prob, res = vortex_result
+    assert res.status == Status.EXACT and res.valid and res.violation == 0.0
+    assert obstacle_clearance(res.samples, prob.obstacles, prob.k_sigma) >= prob.clearance_m - 1e-6
+    # better than the lattice it started from, and than the straight line would be
+    assert res.travel_time_s <= res.info["lattice_time_s"] + 1e-6
+    straight = evaluate_paths(prob, np.linspace(prob.start, prob.goal, 400)[None])
+    assert straight.violations["collision"][0] > 0  # the straight line collides: one obstacle sits on it
+    assert "run1" in res.info and res.info["bound_rel"] < 1e-3
+
+
+def test_vortex_within_default_time(vortex_result):
+    _, res = vortex_result
+    assert res.wall_s < 40.0  # ~5-15 s on an idle machine
+
+
+def test_coast_zero_collisions():
+    prob, land = coast_problem()
+    res = make("path", FAST).plan(prob, time_budget_s=60, seed=0)
+    assert res.valid, res.message
+    assert land_clearance(res.samples, land) >= prob.clearance_m - 10.0  # raster: about one 10 m cell
+    assert land_clearance(res.samples, land) > 0
+    assert np.max(res.samples[:, 1]) > 300.0  # went round the tip
+
+
+def test_deterministic():
+    prob = vortex_problem(7)
+    a = make("path", FAST).plan(prob, time_budget_s=60, seed=0)
+    b = make("path", FAST).plan(prob, time_budget_s=60, seed=5)
+    assert np.array_equal(a.samples, b.samples) and a.travel_time_s == b.travel_time_s
+
+
+def test_time_budget_is_respected():
+    res = make("path", "reference").plan(vortex_problem(2), time_budget_s=2.0, seed=0)
+    assert res.wall_s < 2.0 + 1.5
+    assert res.status in (Status.EXACT, Status.TIMEOUT, Status.APPROXIMATE)
+    assert res.samples is not None
+
+
+# --------------------------------------------------------------------------- evolving field
+
+
+def test_time_dependent_reference_in_an_evolving_field():
+    prob = vortex_problem(5, evolve=True)
+    assert not prob.current.steady
+    res = make("path", "reference:check=false,h_m=35").plan(prob, time_budget_s=60, seed=0)
+    assert res.valid and res.info["run0"]["lattice_seconds"] >= 0
+    lat = lattice_shortest_path(prob, h=35.0, radius=4)
+    assert lat.mode == "time-dependent"
+    # the time-dependent lattice is no worse than the path planned in the field frozen at t0
+    frozen = lattice_shortest_path(prob, h=35.0, radius=4, time_dependent=False)
+    t_td = evaluate_paths(prob, to_3d(fillet_polyline(lat.points, 1e-3, 5.0), 10, 10)[None]).time_s[0]
+    t_fr = evaluate_paths(prob, to_3d(fillet_polyline(frozen.points, 1e-3, 5.0), 10, 10)[None]).time_s[0]
+    assert t_td <= t_fr * (1 + 2e-4)
+    assert res.travel_time_s <= t_td + 1e-6
+
+
+# --------------------------------------------------------------------------- hard instances
+
+
+def _ring(goal, n=16, ring_r=200.0, r=60.0):
+    ang = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    c = np.column_stack([goal[0] + ring_r * np.cos(ang), goal[1] + ring_r * np.sin(ang), np.full(n, goal[2])])
+    return Obstacles(c, np.full(n, r), np.full(n, 2.0), np.zeros(n, bool))
+
+
+def test_goal_enclosed_by_obstacles_is_infeasible_not_an_exception():
+    base = zermelo_problem()
+    prob = PathProblem(start=base.start, goal=base.goal, current=base.current, obstacles=_ring(base.goal),
+                       bounds=base.bounds)
+    res = make("path", FAST).plan(prob, time_budget_s=20, seed=0)
+    assert res.status == Status.INFEASIBLE
+    assert "no lattice path" in res.message
+
+
+def test_current_stronger_than_the_vehicle_is_infeasible_not_an_exception():
+    prob = PathProblem(start=[0, 0, 10], goal=[3000, 0, 10], current=UniformCurrent(-3.0, 0.0),
+                       bounds=((-500, 3500), (-1000, 1000), (0, 100)))
+    res = make("path", FAST).plan(prob, time_budget_s=20, seed=0)
+    assert res.status == Status.INFEASIBLE
+
+
+def test_start_inside_an_obstacle_is_reported():
+    base = zermelo_problem()
+    obs = Obstacles([[0.0, 0.0, 10.0]], [50.0], [1.0], [False])
+    prob = PathProblem(start=base.start, goal=base.goal, current=base.current, obstacles=obs, bounds=base.bounds)
+    res = make("path", FAST).plan(prob, time_budget_s=20, seed=0)
+    assert res.status == Status.INFEASIBLE and "start" in res.message
+
+
+def test_refinement_failure_is_harmless():
+    res = make("path", "reference:check=false,refine=true,refine_spec=nosuchplanner").plan(
+        zermelo_problem(), time_budget_s=30, seed=0)
+    assert res.valid and res.info["refine"]["kept"] is False and "error" in res.info["refine"]
+
+
+def test_bad_parameters_fail_clearly():
+    with pytest.raises(ValueError):
+        ReferencePlanner(time_dependent="maybe")
+    with pytest.raises(Exception, match="no parameter"):
+        make("path", "reference:nosuch=1")
+
+
+def test_free_space_margin():
+    prob = vortex_problem(0)
+    free = FreeSpace(prob, margin_m=2.0, z_lo=10, z_hi=10)
+    c = prob.obstacles.centres[0]
+    r = prob.obstacles.radius[0] + prob.k_sigma * prob.obstacles.sigma[0] + prob.clearance_m
+    assert not free.points_free(np.array([[c[0] + r + 1.0, c[1]]]))[0]
+    assert free.points_free(np.array([[c[0] + r + 2.5, c[1]]]))[0]
