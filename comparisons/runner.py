@@ -307,13 +307,21 @@ def sweep(jobs: list[Job], store: Store, executor: ExecutorSpec | str = "serial"
                 cap = _capacity(ex, spec)
                 in_flight: dict = {}
 
+                broken_on_submit = []
+
                 def fill():
-                    while queue and len(in_flight) < cap:
+                    while queue and len(in_flight) < cap and not broken_on_submit:
                         nxt = queue[-1]
                         alone = nxt.key in suspects
                         if in_flight and (alone or any(j.key in suspects for j in in_flight.values())):
                             return
-                        in_flight[ex.submit(execute, queue.pop())] = nxt
+                        try:
+                            fut = ex.submit(execute, nxt)
+                        except BrokenProcessPool:  # the pool broke before we saw a failed future
+                            broken_on_submit.append(True)
+                            return
+                        queue.pop()
+                        in_flight[fut] = nxt
                         if alone:
                             return
 
@@ -335,6 +343,11 @@ def sweep(jobs: list[Job], store: Store, executor: ExecutorSpec | str = "serial"
                         in_flight.clear()
                         break
                     fill()
+            if broken_on_submit and not casualties:  # nothing was lost, just restart the pool
+                res.restarts += 1
+                if res.restarts > max_restarts:
+                    break
+                continue
             if casualties:
                 res.restarts += 1
                 if len(casualties) == 1 and casualties[0].key in suspects:

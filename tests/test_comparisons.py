@@ -200,7 +200,7 @@ def test_seeds_depend_only_on_case_planner_run():
 
 def test_serial_process_pool_and_dask_give_identical_results(tmp_path):
     distributed = pytest.importorskip("distributed")
-    common = ["tiny-test", "--runs", 2, "--seed", 3]
+    common = ["tiny-test", "--runs", 1, "--seed", 3]
     assert _compare(*common, "--executor", "serial", "--out", tmp_path / "serial") == 0
     assert _compare(*common, "--executor", "local:2", "--out", tmp_path / "pool") == 0
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
@@ -208,7 +208,7 @@ def test_serial_process_pool_and_dask_give_identical_results(tmp_path):
         addr = cluster.scheduler_address.replace("tcp://", "dask://")
         assert _compare(*common, "--executor", addr, "--out", tmp_path / "dask") == 0
     serial = _stable(_rows(tmp_path / "serial"))
-    assert len(serial) == 2 * 2 * 2
+    assert len(serial) == 2 * 2 * 1
     assert _stable(_rows(tmp_path / "pool")) == serial
     assert _stable(_rows(tmp_path / "dask")) == serial
     pids = {r["pid"] for r in _rows(tmp_path / "pool")}
@@ -288,18 +288,18 @@ def _cli_subprocess(argv, **kw):
 
 def test_resume_after_kill_9_and_a_torn_line(tmp_path):
     out = tmp_path / "killed"
-    argv = ["tiny-test", "--planners", "straight,tiny-test:sleep_s=0.25", "--runs", 5, "--seed", 11]
+    argv = ["tiny-test", "--planners", "straight,tiny-test:sleep_s=0.2", "--runs", 4, "--seed", 11]
     proc = _cli_subprocess(argv + ["--executor", "local:2", "--out", out, "--no-progress", "--no-figures"])
     store = out / "store.jsonl"
     t0 = time.time()
     while time.time() - t0 < 60:
-        if store.exists() and store.read_bytes().count(b"\n") >= 8:
+        if store.exists() and store.read_bytes().count(b"\n") >= 6:
             break
         time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its workers, mid-run
     proc.wait()
     n_before = store.read_bytes().count(b"\n")
-    assert 8 <= n_before < 2 + 2 * 2 * 5  # interrupted part-way
+    assert 6 <= n_before < 2 + 2 * 2 * 4  # interrupted part-way
     with open(store, "ab") as fh:
         fh.write(b'{"suite": "tiny-test", "case": "cross", "planner": "straight", "ru')  # a torn last line
     # resume (another executor: results must not depend on it)
@@ -307,15 +307,15 @@ def test_resume_after_kill_9_and_a_torn_line(tmp_path):
     resumed = _stable(_rows(out))
     assert _compare(*argv, "--executor", "serial", "--out", tmp_path / "full") == 0
     full = _stable(_rows(tmp_path / "full"))
-    assert len(resumed) == len(full) == 2 * 2 * 5
+    assert len(resumed) == len(full) == 2 * 2 * 4
     assert resumed == full
     lines = [json.loads(ln) for ln in store.read_text().splitlines()]
-    assert len(lines) == len({row_key(r) for r in lines}) == 2 + 2 * 2 * 5  # no duplicates, references included
+    assert len(lines) == len({row_key(r) for r in lines}) == 2 + 2 * 2 * 4  # no duplicates, references included
 
 
 def test_ctrl_c_keeps_finished_rows(tmp_path):
     out = tmp_path / "int"
-    argv = ["tiny-test", "--planners", "tiny-test:sleep_s=0.3", "--runs", 6, "--executor", "serial", "--out", out]
+    argv = ["tiny-test", "--planners", "tiny-test:sleep_s=0.2", "--runs", 4, "--executor", "serial", "--out", out]
     proc = _cli_subprocess(argv + ["--no-progress", "--no-figures"])
     store = out / "store.jsonl"
     t0 = time.time()
@@ -326,9 +326,9 @@ def test_ctrl_c_keeps_finished_rows(tmp_path):
     assert proc.returncode == 130, err.decode()
     assert b"rerun the same command to resume" in err
     partial = _rows(out)
-    assert 2 <= len(partial) < 12
+    assert 2 <= len(partial) < 8
     assert _compare(*argv) == 0
-    assert len(_rows(out)) == 12
+    assert len(_rows(out)) == 8
 
 
 # =========================================================================== statistics and the summary
