@@ -48,6 +48,7 @@ __all__ = [
     "lattice_shortest_path",
     "current_speed_bound",
     "fillet_polyline",
+    "relax_tight_corners",
     "min_turn_radius",
     "to_3d",
     "polyline_length",
@@ -657,6 +658,36 @@ def fillet_polyline(points, radius_m: float, step_m: float = 5.0, arc_step_rad: 
         out.extend(arc)
     out.append(P[-1])
     return _densify(np.array(out), step_m)
+
+
+def relax_tight_corners(points, radius_m: float, segments_ok, max_rounds: int = 50) -> np.ndarray:
+    """Drop polyline vertices (n, 2) whose corner cannot be rounded with
+    ``radius_m`` (m) inside half of each adjacent segment (a short segment
+    next to a sharp turn, typically at the start or goal), where the straight
+    segment that replaces the corner is free (``segments_ok(a, b)`` on (E, 2)
+    arrays -> bool (E,)). Returns the new polyline."""
+    P = np.asarray(points, float)
+    for _ in range(max_rounds):
+        if len(P) < 3:
+            break
+        seg = np.diff(P, axis=0)
+        L = np.linalg.norm(seg, axis=-1)
+        u = seg / np.maximum(L, 1e-12)[:, None]
+        cosang = np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0)
+        need = radius_m * np.tan(0.5 * np.arccos(cosang))
+        tight = np.nonzero(need > 0.5 * np.minimum(L[:-1], L[1:]) + 1e-9)[0] + 1
+        if tight.size == 0:
+            break
+        ok = segments_ok(P[tight - 1], P[tight + 1])
+        cand = tight[ok]
+        if cand.size == 0:
+            break
+        drop = [int(cand[0])]  # never two neighbours at once
+        for i in cand[1:]:
+            if i > drop[-1] + 1:
+                drop.append(int(i))
+        P = np.delete(P, drop, axis=0)
+    return P
 
 
 def _densify(P, step_m: float):
