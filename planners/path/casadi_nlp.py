@@ -94,11 +94,65 @@ def ipopt_status(return_status: str, valid: bool) -> Status:
     return Status.EXACT if valid else Status.APPROXIMATE
 
 
-def _piece(field, speed: float, a, b, t, t_window):
-    """One path piece a -> b (3x1 casadi, m) by the crabbing law, the current
-    taken at the midpoint at time t (s): ``(dt (s), (c_perp / V)^2, g / V)``."""
+#: Running estimate of the NLP's set-up wall time per sample, s (builds and the
+#: first call's set-up grow with n_nlp); decides whether a budget is too short.
+_BUILD_S_PER_SAMPLE = [0.005]
+
+
+def _deadline_callback_class():
     import casadi as ca
 
+    class DeadlineCallback(ca.Callback):
+        """IPOPT iteration callback: asks IPOPT to stop (User_Requested_Stop)
+        when less than ``reserve_s`` of the planner's deadline is left."""
+
+        def __init__(self, nx: int, ng: int, deadline, reserve_s: float = 0.05):
+            ca.Callback.__init__(self)
+            self.nx, self.ng, self.deadline, self.reserve_s = nx, ng, deadline, reserve_s
+            self.fired = False
+            self.construct("deadline", {})
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "ret"
+
+        def get_sparsity_in(self, i):
+            name = ca.nlpsol_out(i)
+            if name == "f":
+                return ca.Sparsity.scalar()
+            if name in ("x", "lam_x"):
+                return ca.Sparsity.dense(self.nx)
+            if name in ("g", "lam_g"):
+                return ca.Sparsity.dense(self.ng)
+            return ca.Sparsity(0, 0)
+
+        def eval(self, arg):
+            self.fired = self.deadline.remaining() < self.reserve_s
+            return [1 if self.fired else 0]
+
+    return DeadlineCallback
+
+
+def _DeadlineCallback(nx, ng, deadline):  # noqa: N802 (a factory: casadi is imported lazily)
+    return _deadline_callback_class()(nx, ng, deadline)
+
+
+def _piece_function(field, speed: float, t_window):
+    """casadi Function ``(a (3), b (3), t) -> (dt (s), (c_perp / V)^2, g / V)`` of one path
+    piece a -> b (m) by the crabbing law, the current taken at the midpoint at time t (s)."""
+    import casadi as ca
+
+    a = ca.SX.sym("a", 3)
+    b = ca.SX.sym("b", 3)
+    t = ca.SX.sym("t")
     d = b - a
     m = 0.5 * (a + b)
     c = field.casadi_velocity(m[0], m[1], m[2], t, t_window)
@@ -108,7 +162,8 @@ def _piece(field, speed: float, a, b, t, t_window):
     cc = ca.dot(c, c)
     arg = ca.fmax((V2 - cc) * dd + cd * cd, 1e-9 * V2 * dd)
     den = cd + ca.sqrt(arg)  # = g |d|
-    return dd / ca.fmax(den, 1e-9), (cc * dd - cd * cd) / (V2 * dd), den / (speed * ca.sqrt(dd))
+    outs = [dd / ca.fmax(den, 1e-9), (cc * dd - cd * cd) / (V2 * dd), den / (speed * ca.sqrt(dd))]
+    return ca.Function("piece", [a, b, t], outs, ["a", "b", "t"], ["dt", "crab", "g"])
 
 
 class CasadiPlanner(PathPlannerBase):
@@ -175,7 +230,7 @@ class CasadiPlanner(PathPlannerBase):
         return C[int(np.argmin(np.where(np.isfinite(ev.cost), ev.cost, np.inf)))]
 
     # ------------------------------------------------------------------ the NLP
-    def _build(self, problem: PathProblem, C0: np.ndarray, budget_s: float):
+    def _build(self, problem: PathProblem, C0: np.ndarray, budget_s: float, deadline=None):
         """The casadi NLP solver and its data: (solver, args, unpack).
 
         Lifted formulation: besides the control points w, the NLP's samples p
@@ -224,22 +279,15 @@ class CasadiPlanner(PathPlannerBase):
 
         # the travel-time law per piece (current at the midpoint, at its time)
         if steady:
-            t_mid = [t0] * (N - 1)
+            t_mid = ca.DM.ones(1, N - 1) * t0
             tau = None
         else:
             tau = ca.SX.sym("tau", N - 1)  # arrival time / T0 at samples 1..N-1
             x_vars.append(tau)
             tt = ca.vertcat(ca.DM([t0 / T0]), tau) * T0
-            t_mid = [0.5 * (tt[k] + tt[k + 1]) for k in range(N - 1)]
-        window = (t0, t0 + 3.0 * T0)
-        dt, crab, gfrac = [], [], []
-        for k in range(N - 1):
-            a_, b_ = P[k, :].T, P[k + 1, :].T
-            out = _piece(problem.current, V, a_, b_, t_mid[k], window)
-            dt.append(out[0])
-            crab.append(out[1])
-            gfrac.append(out[2])
-        dt = ca.vertcat(*dt)
+            t_mid = (0.5 * (tt[1:] + tt[:-1])).T
+        piece = _piece_function(problem.current, V, (t0, t0 + 3.0 * T0)).map(N - 1)
+        dt, crab, gfrac = (o.T for o in piece(P[:-1, :].T, P[1:, :].T, t_mid))  # (N-1, 1) each
         if steady:
             obj = ca.sum1(dt) / T0
         else:
@@ -248,8 +296,8 @@ class CasadiPlanner(PathPlannerBase):
         # crabbing possible, ground speed well above the crawl floor; both hold everywhere (and
         # are left out) when the fastest current on the box is below min(crab_margin, 0.9) V
         if c_max >= min(self.crab_margin, 0.9) * V:
-            add(ca.vertcat(*crab) - self.crab_margin ** 2, -math.inf, 0.0)
-            add(ca.vertcat(*gfrac) - 0.1, 0.0, math.inf)
+            add(crab - self.crab_margin ** 2, -math.inf, 0.0)
+            add(gfrac - 0.1, 0.0, math.inf)
 
         d = P[1:, :] - P[:-1, :]
         dh2 = d[:, 0] ** 2 + d[:, 1] ** 2
@@ -291,7 +339,7 @@ class CasadiPlanner(PathPlannerBase):
         if ter is not None and getattr(ter, "has_land", True):
             sd = ter.casadi_signed_distance()
             keep = [k for k in range(Q.shape[0]) if k not in (0, N - 1)]
-            dist = ca.vertcat(*[sd(Q[k, 0], Q[k, 1]) for k in keep])
+            dist = sd.map(len(keep))(Q[keep, 0].T, Q[keep, 1].T).T
             add((dist - (problem.clearance_m + self.safety_m + 0.1 * s_max)) / Lh, 0.0, math.inf)
 
         nlp = {"x": ca.vertcat(*x_vars), "f": obj, "g": ca.vertcat(*g)}
@@ -312,7 +360,12 @@ class CasadiPlanner(PathPlannerBase):
                 "mu_init": float(self.mu_init),
             },
         }
+        stop = None
+        if deadline is not None:  # IPOPT's own limits count from the solve; this counts the build too
+            stop = _DeadlineCallback(nlp["x"].numel(), nlp["g"].numel(), deadline)
+            opts["iteration_callback"] = stop
         solver = ca.nlpsol("path_nlp", "ipopt", nlp, opts)
+        solver._stop_callback = stop  # keep the callback alive as long as the solver
 
         fixed = (hi - lo) <= 0
         w0 = np.clip((C0[1:-1] - lo) / span, 0.0, 1.0)
@@ -339,6 +392,15 @@ class CasadiPlanner(PathPlannerBase):
         return solver, args, unpack
 
     # ------------------------------------------------------------------ plan
+    @staticmethod
+    def _no_time(fallback: PathResult, from_warm: bool) -> PathResult:
+        """Too little budget left to build the NLP: the starting path, as a timeout."""
+        fallback.status = Status.TIMEOUT
+        fallback.message = (f"no time to build and solve the NLP; returned the "
+                            f"{'warm start' if from_warm else 'initial guess'}'s path ({fallback.message})")
+        fallback.info = {**fallback.info, "source": "warm_start" if from_warm else "initial_guess"}
+        return fallback
+
     def _plan(self, problem, deadline, rng, seed, warm_start):
         if self.n_ctrl < 4 or self.n_nlp < 4:
             raise ValueError("casadi: need n_ctrl >= 4 and n_nlp >= 4")
@@ -346,11 +408,18 @@ class CasadiPlanner(PathPlannerBase):
         C0 = self._initial_guess(problem, warm, rng)
         guess = path_result(problem, np.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C0),
                             control_points=C0, penalty_s_per_m=self.penalty_s_per_m)
-        solver, args, unpack = self._build(problem, C0, 0.9 * deadline.remaining())
+        fallback = warm if warm is not None else guess
+        if deadline.remaining() < 1.5 * _BUILD_S_PER_SAMPLE[0] * self.n_nlp + 0.05:
+            return self._no_time(fallback, warm is not None)
         budget = max(0.9 * deadline.remaining(), 1e-2)
+        t_build = deadline.elapsed()
+        solver, args, unpack = self._build(problem, C0, budget, deadline)
+        _BUILD_S_PER_SAMPLE[0] = 0.5 * _BUILD_S_PER_SAMPLE[0] + 0.5 * (deadline.elapsed() - t_build) / self.n_nlp
         sol = solver(**args)
         stats = solver.stats()
         ipopt = str(stats.get("return_status", "unknown"))
+        if ipopt == "User_Requested_Stop" and solver._stop_callback is not None and solver._stop_callback.fired:
+            ipopt = "Maximum_WallTime_Exceeded"  # our deadline callback stopped it
         C = unpack(sol["x"])
         samples = np.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C)
         info = {"ipopt_status": ipopt, "ipopt_iterations": int(stats.get("iter_count", -1)),
@@ -365,7 +434,6 @@ class CasadiPlanner(PathPlannerBase):
         res.history = [guess.cost, res.cost]
 
         # the shared law is the judge: never return something worse than what we started from
-        fallback = warm if warm is not None else guess
         if result_key(fallback.valid, fallback.cost) < result_key(res.valid, res.cost):
             name = "warm start's" if warm is not None else "initial guess's"
             kept = fallback

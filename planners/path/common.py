@@ -27,6 +27,7 @@ __all__ = [
     "design_matrix",
     "lateral_axis",
     "bowed_control_points",
+    "via_point_control_points",
     "path_family",
     "sample_population",
     "arc_length_resample",
@@ -108,31 +109,75 @@ def bowed_control_points(problem: PathProblem, n_ctrl: int, offsets_m: np.ndarra
     return base[None] + offsets_m[:, None, None] * w[None, :, None] * normal
 
 
+def via_point_control_points(problem: PathProblem, n_ctrl: int, vias: np.ndarray) -> np.ndarray:
+    """Control points (M, n_ctrl, 3) of paths start -> via(s) -> goal: the
+    polyline through ``vias`` (M, k, 3) m, with control points placed on it
+    at their Greville abscissae by arc length (the spline rounds its corners)."""
+    vias = np.asarray(vias, float)
+    M = len(vias)
+    poly = np.concatenate([np.broadcast_to(problem.start, (M, 1, 3)), vias,
+                           np.broadcast_to(problem.goal, (M, 1, 3))], axis=1)  # (M, k+2, 3)
+    seg = np.linalg.norm(np.diff(poly, axis=1), axis=-1)
+    s = np.concatenate([np.zeros((M, 1)), np.cumsum(seg, axis=1)], axis=1)
+    s /= np.maximum(s[:, -1:], 1e-9)
+    g = greville(n_ctrl)
+    out = np.empty((M, n_ctrl, 3))
+    for i in range(M):
+        for k in range(3):
+            out[i, :, k] = np.interp(g, s[i], poly[i, :, k])
+    return out
+
+
 def path_family(problem: PathProblem, n_ctrl: int, n_paths: int, rng: np.random.Generator,
-                uniform_fraction: float = 0.25) -> np.ndarray:
+                uniform_fraction: float = 0.1, via_fraction: float = 0.35) -> np.ndarray:
     """A diverse set of initial control points (n_paths, n_ctrl, 3), clipped
-    to the search box: the straight line, bows to the left and right at
-    offsets up to the box's reach with their peak at various places, S-curves,
-    and (``uniform_fraction``) control points drawn uniformly in the box as in
-    the paper's eq. 10, ordered along the start -> goal axis."""
+    to the search box, so that every part of the box is visited by some path
+    (the fields have several local optima):
+
+    - the straight line;
+    - bows to the left and right at offsets up to (and, clipped, beyond) the
+      box's reach, with their peak at various places along the leg;
+    - S-curves;
+    - (``via_fraction``) paths through one or two via points drawn uniformly
+      in the box or, half of them, near its edges (routes along the rim);
+    - (``uniform_fraction``) control points drawn uniformly in the box as in
+      the paper's eq. 10, ordered along the start -> goal axis.
+    """
     lo, hi = search_box(problem)
     normal, L = lateral_axis(problem)
-    # how far the box lets a path bow to either side (m)
-    reach = _reach(problem, normal, lo, hi)
+    reach = _reach(problem, normal, lo, hi)  # how far the box lets a path bow to either side (m)
     n_uni = int(round(uniform_fraction * n_paths))
-    n_shape = max(n_paths - n_uni, 1)
+    n_via = int(round(via_fraction * n_paths))
+    n_shape = max(n_paths - n_uni - n_via, 1)
     out = [bowed_control_points(problem, n_ctrl, [0.0])]
-    n_s = n_shape // 5
+    n_s = n_shape // 6
     n_bow = n_shape - 1 - n_s
     if n_bow > 0:
         side = np.where(np.arange(n_bow) % 2 == 0, 1.0, -1.0)
-        mag = rng.uniform(0.03, 1.0, n_bow) ** 1.5  # more small bows than large ones
+        mag = 1.3 * rng.uniform(0.03, 1.0, n_bow) ** 1.5  # more small bows than large ones
         offs = side * mag * np.where(side > 0, reach[0], reach[1])
         centres = rng.uniform(0.2, 0.8, n_bow)
         out += [bowed_control_points(problem, n_ctrl, [o], "bow", c) for o, c in zip(offs, centres)]
     if n_s > 0:
         offs = rng.uniform(-1.0, 1.0, n_s) * 0.5 * min(reach)
         out.append(bowed_control_points(problem, n_ctrl, offs, "s"))
+    if n_via > 0:
+        k = np.where(np.arange(n_via) % 3 == 2, 2, 1)  # a third through two via points
+        vias = lo + rng.random((n_via, 2, 3)) * (hi - lo)
+        # half of them near the box's edges (routes along the rim of the box)
+        rim = rng.random((n_via, 2)) < 0.5
+        edge = rng.integers(0, 4, (n_via, 2))
+        depth = rng.uniform(0.0, 0.06, (n_via, 2))
+        for e, (ax, frac) in enumerate(((0, depth), (0, 1.0 - depth), (1, depth), (1, 1.0 - depth))):
+            sel = rim & (edge == e)
+            vias[..., ax][sel] = lo[ax] + frac[sel] * (hi[ax] - lo[ax])
+        vias[:, :, 2] = problem.start[2] + rng.random((n_via, 2)) * (problem.goal[2] - problem.start[2])
+        axis = problem.goal - problem.start
+        two = vias[k == 2]
+        order = np.argsort(two @ axis, axis=1)
+        vias[k == 2] = np.take_along_axis(two, order[..., None], axis=1)
+        out.append(via_point_control_points(problem, n_ctrl, vias[k == 1, :1]))
+        out.append(via_point_control_points(problem, n_ctrl, vias[k == 2]))
     if n_uni > 0:
         out.append(_uniform_control_points(problem, n_ctrl, n_uni, rng, lo, hi))
     C = np.concatenate(out, axis=0)[:n_paths]
@@ -212,21 +257,41 @@ def remainder_path(problem: PathProblem, samples: np.ndarray, n: int | None = No
     return arc_length_resample(P, n or problem.n_samples)
 
 
-def fit_control_points(samples: np.ndarray, n_ctrl: int, start=None, goal=None) -> np.ndarray:
+def fit_control_points(samples: np.ndarray, n_ctrl: int, start=None, goal=None,
+                       corrections: int = 1) -> np.ndarray:
     """Least-squares control points (n_ctrl, 3) of a clamped cubic B-spline
-    through ``samples`` (m, 3), parameterised by normalised arc length, with
-    the first and last control points fixed at ``start`` / ``goal`` (default:
-    the first and last sample)."""
+    through ``samples`` (m, 3), with the first and last control points fixed
+    at ``start`` / ``goal`` (default: the first and last sample).
+
+    The samples are first parameterised by normalised arc length; then
+    ``corrections`` rounds of parameter correction move each sample's
+    parameter to the nearest point of the fitted curve and fit again.
+    """
     S = np.asarray(samples, float)
     start = S[0] if start is None else np.asarray(start, float)
     goal = S[-1] if goal is None else np.asarray(goal, float)
     seg = np.linalg.norm(np.diff(S, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)])
     u = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(S))
-    B = design_matrix(u, n_ctrl)
-    rhs = S - np.outer(B[:, 0], start) - np.outer(B[:, -1], goal)
-    inner, *_ = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)
-    return np.concatenate([start[None], inner, goal[None]], axis=0)
+    fine = np.linspace(0.0, 1.0, 8 * len(S))
+    Bf = design_matrix(fine, n_ctrl)
+    for it in range(corrections + 1):
+        B = design_matrix(u, n_ctrl)
+        rhs = S - np.outer(B[:, 0], start) - np.outer(B[:, -1], goal)
+        inner, *_ = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)
+        C = np.concatenate([start[None], inner, goal[None]], axis=0)
+        if it == corrections:
+            break
+        curve = Bf @ C
+        # nearest curve point per sample, searched in a window around the current parameter
+        k = np.searchsorted(fine, u)
+        w = len(fine) // 10
+        cand = np.clip(k[:, None] + np.arange(-w, w + 1)[None, :], 0, len(fine) - 1)
+        dist = np.linalg.norm(curve[cand] - S[:, None, :], axis=-1)
+        u = fine[cand[np.arange(len(S)), np.argmin(dist, axis=1)]]
+        u[0], u[-1] = 0.0, 1.0
+        u = np.maximum.accumulate(u)
+    return C
 
 
 def warm_start_candidate(problem: PathProblem, warm_start: PathResult | None) -> PathResult | None:

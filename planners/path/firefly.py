@@ -116,11 +116,17 @@ class FireflyPlanner(PathPlannerBase):
     min_ctrl, max_ctrl : control points per path, start and goal included;
         each firefly draws its count in this range (5..8).
     warm_fraction : share of the population seeded from a warm start (0.25).
-    uniform_fraction : share initialised as in eq. 10 (uniform in the box);
-        the rest are straight/bowed/S-shaped paths at diverse offsets (0.2).
+    uniform_fraction : share initialised as in eq. 10 (uniform in the box) (0.1).
+    via_fraction : share initialised through one or two random via points in
+        the box (0.35); the rest are the straight line and bowed / S-shaped
+        paths at diverse offsets (see ``common.path_family``).
+    init_pool : the initial population is chosen from this many times as many
+        candidate paths, judged at once: half the best, half at random (16).
     penalty_s_per_m : eq. 15 weight of the violations, s per metre (1000).
     n_eval_samples : samples per path during the search (0: the problem's
         ``n_samples``); the returned path is always judged at the problem's.
+    neighbours : if > 0, only the nearest ``neighbours`` brighter fireflies
+        attract (niching); 0: all brighter fireflies (the paper).
     record_stats : record per-iteration kinematics statistics (Fig. 11).
     """
 
@@ -134,8 +140,9 @@ class FireflyPlanner(PathPlannerBase):
     def __init__(self, fireflies: int = 80, iterations: int = 100, beta0: float = 2.0,
                  epsilon: float = 1.0, kappa: float = 0.96, alpha: float = 0.4,
                  min_ctrl: int = 5, max_ctrl: int = 8, warm_fraction: float = 0.25,
-                 uniform_fraction: float = 0.2, penalty_s_per_m: float = 1000.0,
-                 n_eval_samples: int = 0, record_stats: bool = True):
+                 uniform_fraction: float = 0.1, via_fraction: float = 0.35, penalty_s_per_m: float = 1000.0,
+                 init_pool: int = 16, n_eval_samples: int = 0, neighbours: int = 0,
+                 record_stats: bool = True):
         self.fireflies = fireflies
         self.iterations = iterations
         self.beta0 = beta0
@@ -146,8 +153,11 @@ class FireflyPlanner(PathPlannerBase):
         self.max_ctrl = max_ctrl
         self.warm_fraction = warm_fraction
         self.uniform_fraction = uniform_fraction
+        self.via_fraction = via_fraction
         self.penalty_s_per_m = penalty_s_per_m
         self.n_eval_samples = n_eval_samples
+        self.init_pool = init_pool
+        self.neighbours = neighbours
         self.record_stats = record_stats
 
     # ------------------------------------------------------------------ setup
@@ -159,29 +169,45 @@ class FireflyPlanner(PathPlannerBase):
         if not (0 < self.kappa <= 1):
             raise ValueError("firefly: kappa must be in (0, 1]")
 
-    def _initial(self, problem: PathProblem, rng, warm_samples) -> dict:
-        """Initial control points (m) per count: {n: (M_n, n, 3)}."""
+    def _initial(self, problem: PathProblem, rng, warm_samples, m: int) -> tuple[dict, int]:
+        """Initial control points (m) per count: ({n: (M_n, n, 3)}, paths evaluated).
+
+        Per count, ``init_pool`` times as many family paths as needed are
+        drawn and judged at once; the better half of the places goes to the
+        best of them, the other half to random others (diversity)."""
         P = self.fireflies
         counts = rng.integers(self.min_ctrl, self.max_ctrl + 1, P)
         n_warm = int(round(self.warm_fraction * P)) if warm_samples is not None else 0
         lo, hi = search_box(problem)
-        groups = {}
+        need, pools = {}, {}
         for n in range(self.min_ctrl, self.max_ctrl + 1):
             k = int((counts == n).sum())
-            if k == 0:
-                continue
-            k_warm = int(round(n_warm * k / P))
-            parts = []
+            if k:
+                k_warm = int(round(n_warm * k / P))
+                need[n] = (k_warm, k - k_warm)
+                pools[n] = path_family(problem, n, max(k - k_warm, 1) * max(self.init_pool, 1), rng,
+                                       self.uniform_fraction, self.via_fraction)
+        S = np.concatenate([np.matmul(basis_matrix(n, m), C) for n, C in pools.items()], axis=0)
+        cost = evaluate_paths(problem, S, self.penalty_s_per_m).cost
+        cost = np.where(np.isfinite(cost), cost, np.inf)
+        groups, at = {}, 0
+        for n, C in pools.items():
+            c = cost[at:at + len(C)]
+            at += len(C)
+            k_warm, k_fam = need[n]
+            order = np.argsort(c, kind="stable")
+            n_best = (k_fam + 1) // 2
+            rest = rng.permutation(order[n_best:])[: k_fam - n_best]
+            parts = [C[np.concatenate([order[:n_best], rest])]]
             if k_warm:
                 fit = fit_control_points(warm_samples, n, problem.start, problem.goal)
                 scale = np.geomspace(1e-3, 0.05, k_warm)[:, None, None] * (hi - lo)
                 noise = rng.normal(0.0, 1.0, (k_warm, n, 3)) * scale
                 noise[0] = 0.0
                 noise[:, [0, -1]] = 0.0
-                parts.append(np.clip(fit[None] + noise, lo, hi))
-            parts.append(path_family(problem, n, k - k_warm, rng, self.uniform_fraction))
-            groups[n] = np.concatenate(parts, axis=0)
-        return groups
+                parts.insert(0, np.clip(fit[None] + noise, lo, hi))
+            groups[n] = np.concatenate(parts, axis=0)[: k_warm + k_fam]
+        return groups, len(S)
 
     # ------------------------------------------------------------------ one step
     def _evaluate(self, problem, groups_m: dict, order: list, m: int):
@@ -199,9 +225,15 @@ class FireflyPlanner(PathPlannerBase):
             idx = pop.index[n]
             R = pop.in_space(n)[:, 1:-1].reshape(pop.size, -1)  # (P, d)
             Xi = X[:, 1:-1].reshape(len(idx), -1)  # (M, d)
-            D2 = (Xi * Xi).sum(1)[:, None] + (R * R).sum(1)[None, :] - 2.0 * Xi @ R.T
-            A = self.beta0 * np.exp(-self.epsilon * np.maximum(D2, 0.0)) * brighter[idx]
-            nb = np.maximum(brighter[idx].sum(1), 1)[:, None]
+            D2 = np.maximum((Xi * Xi).sum(1)[:, None] + (R * R).sum(1)[None, :] - 2.0 * Xi @ R.T, 0.0)
+            mask = brighter[idx]
+            if 0 < self.neighbours < pop.size:
+                # only the `neighbours` nearest brighter fireflies attract (niches stay apart)
+                far = np.where(mask, D2, np.inf)
+                kth = np.partition(far, self.neighbours - 1, axis=1)[:, self.neighbours - 1:self.neighbours]
+                mask = mask & (far <= kth)
+            A = self.beta0 * np.exp(-self.epsilon * D2) * mask
+            nb = np.maximum(mask.sum(1), 1)[:, None]
             step = (A @ R - A.sum(1)[:, None] * Xi) / nb
             step += alpha_t * (rng.random(Xi.shape) - 0.5)
             Y = X.copy()
@@ -218,7 +250,7 @@ class FireflyPlanner(PathPlannerBase):
         warm = warm_start_candidate(problem, warm_start)
         warm_samples = remainder_path(problem, warm_start.samples) if warm is not None else None
 
-        groups_m = self._initial(problem, rng, warm_samples)
+        groups_m, n_init = self._initial(problem, rng, warm_samples, m)
         order = sorted(groups_m)
         starts = np.cumsum([0] + [len(groups_m[n]) for n in order])
         index = {n: np.arange(starts[i], starts[i + 1]) for i, n in enumerate(order)}
@@ -228,7 +260,7 @@ class FireflyPlanner(PathPlannerBase):
             return {n: lo + X * span for n, X in groups.items()}
 
         cost, S, ev = self._evaluate(problem, groups_m, order, m)
-        evaluations = pop.size
+        evaluations = n_init + pop.size
         best = self._best_of(cost, ev, S, pop, None)
         history = [best["cost"]]
         stats = {}
