@@ -161,6 +161,8 @@ def compare_command(args) -> int:
     if not budget > 0:
         raise InputError(f"--budget must be a positive number of seconds, got {budget}")
     seed = int(_opt(args, "seed", 0) or 0)
+    if seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {seed}")
     try:
         executor = parse_executor(_opt(args, "executor", "local") or "local")
     except ExecutorError as exc:
@@ -216,7 +218,7 @@ def compare_command(args) -> int:
 
 
 def _print_summary(report, written) -> None:
-    from comparisons.report import fmt
+    from comparisons.report import fmt, fmt_ratio
 
     s = report.suite
     print(f"{s.name}: {len(report.rows)} of {report.expected} runs"
@@ -229,7 +231,7 @@ def _print_summary(report, written) -> None:
         line = f"  {r['planner'][:34]:<34} {succ:>9} "
         if s.has_reference:
             lo, hi = r["ratio_ci"]
-            line += f"{fmt(r['ratio']['median']):>9} {'[' + fmt(lo) + ', ' + fmt(hi) + ']':>21} "
+            line += f"{fmt_ratio(r['ratio']['median']):>9} {'[' + fmt_ratio(lo) + ', ' + fmt_ratio(hi) + ']':>21} "
         q = r["metrics"].get(s.quality, {})
         line += f"{fmt(q.get('median')):>18} {fmt(r['cpu_s']['median']):>10}"
         print(line)

@@ -78,11 +78,19 @@ def single_thread_env() -> None:
 
 def _worker_init() -> None:
     """Process-pool worker start: one BLAS thread; Ctrl-C is the parent's to
-    handle (it stops the workers), so a worker ignores SIGINT."""
+    handle (it stops the workers), so a worker ignores SIGINT; solver banners
+    on the workers' stdout (HiGHS, IPOPT) would garble the progress bar, so
+    stdout goes to /dev/null (stderr is kept)."""
     import signal
 
     single_thread_env()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 1)
+        os.close(devnull)
+    except OSError:
+        pass
 
 
 class SerialExecutor(Executor):

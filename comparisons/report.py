@@ -36,7 +36,8 @@ from comparisons.suites import Case, Suite
 from mission.io import atomic_write_json, atomic_write_text
 from planners.base import to_jsonable
 
-__all__ = ["Report", "assemble", "summary_rows", "render_markdown", "write_report", "write_results",
+__all__ = ["Report", "assemble", "summary_rows", "render_markdown", "write_report", "write_results", "fmt",
+           "fmt_ratio",
            "ompl_log_text", "write_ompl_logs", "LEADING_COLUMNS"]
 
 LEADING_COLUMNS = ("suite", "case", "planner", "run", "seed", "status", "success", "overrun", "cpu_s", "wall_s",
@@ -191,7 +192,6 @@ def summary_rows(report: Report, confidence: float = 0.95, n_boot: int = 2000) -
     summaries (over successful runs), CPU time (over all runs), overruns, errors."""
     s = report.suite
     out = []
-    per_case = max(1, len(report.cases))
     for p in report.planners:
         rows = report.for_planner(p)
         rate, k, n = stats.success_rate(r.get("success") for r in rows)
@@ -205,7 +205,6 @@ def summary_rows(report: Report, confidence: float = 0.95, n_boot: int = 2000) -
         out.append({
             "planner": p,
             "runs": n,
-            "planned": report.expected // max(1, len(report.planners)) if report.planners else 0,
             "successes": k,
             "success_rate": rate,
             "success_ci": stats.wilson_interval(k, n),
@@ -216,7 +215,7 @@ def summary_rows(report: Report, confidence: float = 0.95, n_boot: int = 2000) -
             "overruns": sum(1 for r in rows if r.get("overrun")),
             "errors": sum(1 for r in rows if r.get("status") == "error"),
             "statuses": _count(r.get("status") for r in rows),
-            "cases": per_case,
+            "cases": len({r["case"] for r in rows}),
         })
     return out
 
@@ -244,6 +243,13 @@ def fmt(v, digits: int = 4) -> str:
             return f"{v:.{digits}g}" if a < 10 ** digits else f"{v:.0f}"
         return f"{v:.{max(1, digits - 1)}e}"
     return str(v)
+
+
+def fmt_ratio(v) -> str:
+    """A ratio (dimensionless, near 1): four decimals."""
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.4f}"
 
 
 def _med_iqr(d: dict) -> str:
@@ -292,7 +298,7 @@ def render_markdown(report: Report, summary: list[dict], figures: list[Path], no
                  f"{fmt(100 * r['success_rate'], 3)}% ({r['successes']}/{r['runs']})" if r["runs"] else "-"]
         if has_ref:
             rc = r["ratio"]
-            cells.append(f"{fmt(rc['median'])} [{fmt(r['ratio_ci'][0])}, {fmt(r['ratio_ci'][1])}]"
+            cells.append(f"{fmt_ratio(rc['median'])} [{fmt_ratio(r['ratio_ci'][0])}, {fmt_ratio(r['ratio_ci'][1])}]"
                          if rc["n"] else "-")
         cells += [_med_iqr(r["metrics"].get(k)) for k in metric_names]
         cells += [_med_iqr(r["cpu_s"]), str(r["overruns"]), str(r["errors"])]
@@ -311,7 +317,8 @@ def render_markdown(report: Report, summary: list[dict], figures: list[Path], no
             for p in report.planners:
                 rs = [r for r in report.rows if r["case"] == c.name and r["planner"] == p]
                 ok = [r for r in rs if r.get("success")]
-                cells.append(f"{fmt(stats.median(r.get(col) for r in ok))} ({len(ok)}/{len(rs)})" if rs else "-")
+                med = stats.median(r.get(col) for r in ok)
+                cells.append(f"{fmt_ratio(med) if has_ref else fmt(med)} ({len(ok)}/{len(rs)})" if rs else "-")
             body.append(cells)
         lines += [_table(header, body), ""]
 
