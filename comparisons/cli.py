@@ -2,8 +2,8 @@
 
     synchron compare SUITE [--planners A,B,...] [--runs N] [--seed N]
                            [--executor local|local:N|serial|dask://HOST:PORT] [--out DIR] [--quick]
-                           [--budget S] [--data DIR] [--ompl-log] [--no-progress] [--no-figures]
-                           [--report-only]
+                           [--budget S] [--data DIR] [--option KEY=VALUE ...] [--ompl-log]
+                           [--no-progress] [--no-figures] [--report-only]
     synchron compare list
 
 ``mission.cli`` defines the first line's options and calls
@@ -40,6 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
     p.add_argument("--budget", type=float, help="planner time budget per run, s (default: the suite's)")
     p.add_argument("--data", help="data folder of file-based suites (default: $SYNCHRON_DATA, then "
                                   "../shared/data/orienteering next to the repository)")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="a suite-specific option (repeatable), e.g. --option missions=200")
     p.add_argument("--ompl-log", action="store_true", help="also write OMPL benchmark logs (path suites)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-figures", action="store_true", help="tables only")
@@ -71,6 +73,19 @@ def _opt(args, name, default=None):
     return getattr(args, name, default)
 
 
+def parse_options(items) -> dict:
+    """``["missions=200", "waypoints=20-50"]`` -> ``{"missions": "200", "waypoints": "20-50"}``."""
+    from mission.cli import InputError
+
+    out = {}
+    for it in items or []:
+        k, eq, v = str(it).partition("=")
+        if not eq or not k.strip():
+            raise InputError(f"--option expects KEY=VALUE, got '{it}'")
+        out[k.strip()] = v.strip()
+    return out
+
+
 def _command_line(args, suite_name: str, out: Path) -> str:
     parts = ["synchron", "compare", suite_name]
     if _opt(args, "quick"):
@@ -79,6 +94,8 @@ def _command_line(args, suite_name: str, out: Path) -> str:
         v = _opt(args, name)
         if v is not None:
             parts += [flag, str(v)]
+    for o in _opt(args, "option") or []:
+        parts += ["--option", str(o)]
     parts += ["--seed", str(_opt(args, "seed", 0) or 0)]
     if _opt(args, "executor", "local") != "local":
         parts += ["--executor", str(_opt(args, "executor"))]
@@ -144,7 +161,7 @@ def compare_command(args) -> int:
     except KeyError:
         raise InputError(f"unknown suite '{name}'; known suites: {', '.join(suite_names())}") from None
     quick = bool(_opt(args, "quick"))
-    suite = cls(SuiteOptions(quick=quick, data=_opt(args, "data")))
+    suite = cls(SuiteOptions(quick=quick, data=_opt(args, "data"), extra=parse_options(_opt(args, "option"))))
     try:
         cases = suite.cases()
     except SuiteInputError as exc:
