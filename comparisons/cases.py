@@ -5,6 +5,8 @@ identically on any machine or worker.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from models.network import OperationNetwork
@@ -15,6 +17,8 @@ from planners.base import PathProblem, RouteProblem
 
 __all__ = [
     "ZERMELO_OPTIMUM_S",
+    "zermelo_min_time",
+    "coast_terrain",
     "zermelo_problem",
     "uniform_problem",
     "vortex_problem",
@@ -25,6 +29,26 @@ __all__ = [
 ZERMELO_OPTIMUM_S = 1182.9748
 
 LOCAL_AREA_M = 3500.0  # the paper's LOP-P area: 500 x 500 pixels of 7 m
+
+
+def zermelo_min_time(a: float, distance_m: float = 3000.0, speed: float = 2.5) -> float:
+    """Minimum time (s) from (0, 0) to (L, 0) in u = a y at water speed V.
+
+    Zermelo's steering law tan(theta) = p0 - a t with, by symmetry,
+    T = 2 p0 / a; integrating x' = V cos(theta) + a y over the arc gives
+    ``a L / V = asinh(p0) + p0 sqrt(1 + p0^2)``, solved for p0.
+    """
+    from scipy.optimize import brentq
+
+    if a == 0:
+        return distance_m / speed
+    target = abs(a) * distance_m / speed
+
+    def f(p):
+        return math.asinh(p) + p * math.sqrt(1.0 + p * p) - target
+
+    p0 = brentq(f, 0.0, max(1.0, target), xtol=1e-15, rtol=1e-15)
+    return 2.0 * p0 / abs(a)
 
 
 def zermelo_problem(a: float = 5e-4, distance_m: float = 3000.0, speed: float = 2.5) -> PathProblem:
@@ -73,6 +97,20 @@ def vortex_problem(seed: int, max_speed: float = 2.0, n_obstacles=(2, 5), terrai
         start=start, goal=goal, current=field, vehicle=VehicleLimits(), terrain=terrain,
         obstacles=obstacles, bounds=((0.0, A), (0.0, A), (0.0, 100.0)), name=f"vortex-{seed}",
     )
+
+
+def coast_terrain():
+    """A synthetic coast over the local area: a southern shore and a headland
+    reaching down from the north between x = 1.5 and 2.3 km (starts and goals
+    of :func:`vortex_problem` stay in water)."""
+    import shapely
+
+    from models.terrain import Terrain
+
+    A = LOCAL_AREA_M
+    south = shapely.Polygon([(-500, -500), (A + 500, -500), (A + 500, 250), (2600, 380), (1500, 180), (-500, 300)])
+    headland = shapely.Polygon([(1450, A + 500), (1650, 2500), (1900, 2250), (2150, 2550), (2350, A + 500)])
+    return Terrain.from_polygons([south, headland], (0.0, A), (0.0, A), resolution_m=10.0, margin_m=500.0)
 
 
 def mission_route_problem(seed: int, n_waypoints: int = 50, n_tasks: int = 30, budget_s: float = 10800.0,

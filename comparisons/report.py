@@ -31,7 +31,7 @@ from pathlib import Path
 
 from comparisons import stats
 from comparisons.runner import RESERVED, Job
-from comparisons.store import REFERENCE, row_key
+from comparisons.store import row_key
 from comparisons.suites import Case, Suite
 from mission.io import atomic_write_json, atomic_write_text
 from planners.base import to_jsonable
@@ -284,12 +284,12 @@ def render_markdown(report: Report, summary: list[dict], figures: list[Path], no
     lines.append("- metric columns: median (interquartile range) over successful runs; CPU over all runs; "
                  "ratio CI: 95 % percentile bootstrap of the median (2000 resamples, seed 0); "
                  "success: valid answer (Wilson 95 % interval)")
-    lines.append(f"- overrun: wall time > budget x 1.1 + 0.5 s")
+    lines.append("- overrun: wall time > budget x 1.1 + 0.5 s")
     lines.append("")
     metric_names = [x for x in dict.fromkeys([s.quality, *s.metrics]) if x]
     header = ["planner", "runs", "success"]
     if has_ref:
-        header.append(f"ratio median [95% CI]")
+        header.append("ratio median [95% CI]")
     header += metric_names + ["CPU s", "overruns", "errors"]
     body = []
     for r in summary:

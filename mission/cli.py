@@ -245,13 +245,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_planners)
 
     p = sub.add_parser("compare", help="run a comparison suite and write a report folder")
-    p.add_argument("suite")
-    p.add_argument("--planners", help="comma-separated planner specs (default: the suite's)")
-    p.add_argument("--runs", type=int, help="seeded runs per case (default: the suite's)")
-    p.add_argument("--seed", type=_seed, default=0)
-    p.add_argument("--executor", default="local", help="local, serial, or dask://HOST:PORT")
-    p.add_argument("--out", help="report folder (default: results/SUITE)")
-    p.add_argument("--quick", action="store_true", help="a small version of the suite")
+    from comparisons.cli import add_arguments
+
+    add_arguments(p)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("export", help="export a mission record for a vehicle")

@@ -24,7 +24,7 @@ from comparisons.cases import uniform_problem
 from comparisons.report import Report, assemble, ompl_log_text, summary_rows, write_report
 from comparisons.runner import execute, overrun, plan_jobs, run_seed, sweep
 from comparisons.store import REFERENCE, Store, row_key
-from comparisons.suites import Case, Suite, SuiteOptions, cached_problem, register_suite
+from comparisons.suites import Case, Suite, cached_problem, register_suite
 from comparisons.suites.common import path_metrics
 from planners.base import PathPlannerBase
 from planners.path.evaluation import path_result

@@ -66,7 +66,7 @@ class MissionMonteCarlo(Suite):
         ex = self.options.extra
         n = int(ex.get("missions", self.quick_missions if self.options.quick else self.n_missions))
         lo, _, hi = str(ex.get("waypoints", "8-12" if self.options.quick else "20-50")).partition("-")
-        budget = float(ex.get("budget", 3000.0 if self.options.quick else 10800.0))
+        budget = float(ex.get("budget", 6000.0 if self.options.quick else 10800.0))
         rng = np.random.default_rng(np.random.SeedSequence([2016, 14]))
         sizes = rng.integers(int(lo), int(hi or lo) + 1, size=n)
         return [Case(f"mc-{k}", {"seed": k, "waypoints": int(w), "budget": budget}, float(w), k)

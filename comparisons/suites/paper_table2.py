@@ -45,7 +45,7 @@ class PaperTable2(Suite):
     def cases(self) -> list[Case]:
         n = self.quick_missions if self.options.quick else self.n_missions
         w = 10 if self.options.quick else 50
-        budget = 3000.0 if self.options.quick else 10800.0
+        budget = 6000.0 if self.options.quick else 10800.0
         return [Case(f"experiment-{k + 1}", {"seed": k + 1, "waypoints": w, "budget": budget}, None, k)
                 for k in range(n)]
 

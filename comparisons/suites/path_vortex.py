@@ -18,28 +18,14 @@ from __future__ import annotations
 
 import math
 
-from comparisons.cases import LOCAL_AREA_M, vortex_problem
+from comparisons.cases import coast_terrain, vortex_problem
 from comparisons.suites import Case, Suite, cached_problem, register_suite
 from comparisons.suites.common import path_extra, path_metrics, thin
 
-__all__ = ["PathVortex", "PathVortexCoast", "coast_terrain", "MAP_CASES"]
+__all__ = ["PathVortex", "PathVortexCoast", "MAP_CASES"]
 
 #: cases whose paths are kept for the map figures
 MAP_CASES = 3
-
-
-def coast_terrain():
-    """A synthetic coast over the local area: a southern shore and a headland
-    reaching down from the north between x = 1.5 and 2.3 km (starts and goals
-    of :func:`vortex_problem` stay in water)."""
-    import shapely
-
-    from models.terrain import Terrain
-
-    A = LOCAL_AREA_M
-    south = shapely.Polygon([(-500, -500), (A + 500, -500), (A + 500, 250), (2600, 380), (1500, 180), (-500, 300)])
-    headland = shapely.Polygon([(1450, A + 500), (1650, 2500), (1900, 2250), (2150, 2550), (2350, A + 500)])
-    return Terrain.from_polygons([south, headland], (0.0, A), (0.0, A), resolution_m=10.0, margin_m=500.0)
 
 
 @register_suite

@@ -10,15 +10,14 @@ planner's discretisation).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
-from comparisons.cases import ZERMELO_OPTIMUM_S, uniform_problem, zermelo_problem
+from comparisons.cases import ZERMELO_OPTIMUM_S, uniform_problem, zermelo_min_time, zermelo_problem
 from comparisons.suites import Case, Suite, cached_problem, ratio, register_suite
 from comparisons.suites.common import path_metrics
 
-__all__ = ["PathZermelo", "zermelo_min_time"]
+__all__ = ["PathZermelo"]
 
 _UNIFORM = (  # (name, u, v, goal x, goal y) in m/s and m
     ("uniform-cross", 0.8, -0.5, 3000.0, 1000.0),
@@ -26,26 +25,6 @@ _UNIFORM = (  # (name, u, v, goal x, goal y) in m/s and m
     ("uniform-still", 0.0, 0.0, 3000.0, 0.0),
 )
 _SHEAR = (5e-4, 2e-4, 8e-4)  # a, 1/s
-
-
-def zermelo_min_time(a: float, distance_m: float = 3000.0, speed: float = 2.5) -> float:
-    """Minimum time (s) from (0, 0) to (L, 0) in u = a y at water speed V.
-
-    Zermelo's steering law tan(theta) = p0 - a t with, by symmetry,
-    T = 2 p0 / a; integrating x' = V cos(theta) + a y over the arc gives
-    ``a L / V = asinh(p0) + p0 sqrt(1 + p0^2)``, solved for p0.
-    """
-    from scipy.optimize import brentq
-
-    if a == 0:
-        return distance_m / speed
-    target = abs(a) * distance_m / speed
-
-    def f(p):
-        return math.asinh(p) + p * math.sqrt(1.0 + p * p) - target
-
-    p0 = brentq(f, 0.0, max(1.0, target), xtol=1e-15, rtol=1e-15)
-    return 2.0 * p0 / abs(a)
 
 
 def _problem(case: Case):
