@@ -28,7 +28,8 @@ from comparisons.cases import vortex_problem
 from planners.base import PathResult
 from planners.registry import SpecError, make
 
-__all__ = ["run_spec", "reference_times", "summarise", "markdown_table", "plot_paths", "main"]
+__all__ = ["run_spec", "reference_times", "summarise", "markdown_table", "plot_paths", "plot_population_stats",
+           "main"]
 
 ROW_FIELDS = ["seed", "planner", "status", "valid", "travel_time_s", "length_m", "violation", "cost",
               "cpu_s", "wall_s", "ratio", "reference_s", "reference_source", "message"]
@@ -117,11 +118,12 @@ def markdown_table(summary: dict, refs: dict) -> str:
     lines = [
         f"Reference time per seed: {', '.join(sources)}.",
         "",
-        "| planner | valid | median t/t_ref | mean | worst | median CPU s | max CPU s | per-stage median CPU s |",
+        "| planner | valid | median t/t_ref | mean | worst | median CPU s | max CPU s | per stage: median / max CPU s |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for spec, s in summary.items():
-        stages = ", ".join(f"{k}: {v:.2f}" for k, v in s["stage_median_cpu_s"].items()) or "-"
+        stages = ", ".join(f"{k}: {v:.2f} / {s['stage_max_cpu_s'][k]:.2f}"
+                           for k, v in s["stage_median_cpu_s"].items()) or "-"
         lines.append(f"| `{spec}` | {s['valid']}/{s['n']} | {s['median_ratio']:.4f} | {s['mean_ratio']:.4f} | "
                      f"{s['worst_ratio']:.4f} | {s['median_cpu_s']:.2f} | {s['max_cpu_s']:.2f} | {stages} |")
     return "\n".join(lines) + "\n"
@@ -180,6 +182,38 @@ def plot_paths(problem, results: dict, path, title: str = "", grid: int = 120, a
     plt.close(fig)
 
 
+def plot_population_stats(result: PathResult, problem, path, every: int = 5):
+    """PNG of the firefly population's kinematics per iteration (the paper's
+    Fig. 11): boxes of yaw, pitch, sway and surge (5-95 % whiskers) from
+    ``result.info["population_stats"]``, with the limits as red dashed lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    stats = result.info.get("population_stats") or {}
+    panels = [("yaw_deg", "yaw (deg)", None), ("pitch_deg", "pitch (deg)", math.degrees(problem.vehicle.max_pitch)),
+              ("sway_m_s", "sway (m/s)", problem.vehicle.speed), ("surge_m_s", "surge (m/s)", problem.vehicle.speed)]
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    for ax, (key, label, limit) in zip(axes, panels):
+        rows = stats.get(key, [])
+        its = list(range(0, len(rows), every))
+        boxes = [{"med": rows[i][3], "q1": rows[i][2], "q3": rows[i][4], "whislo": rows[i][1],
+                  "whishi": rows[i][5], "mean": rows[i][7], "label": str(i)} for i in its]
+        if boxes:
+            ax.bxp(boxes, positions=its, widths=0.6 * every, showfliers=False, showmeans=True,
+                   boxprops={"color": "tab:blue"}, meanprops={"marker": "x", "markeredgecolor": "tab:red"})
+        if limit is not None:
+            for sgn in ((-1, 1) if key != "surge_m_s" else (1,)):
+                ax.axhline(sgn * limit, color="red", ls="--", lw=1)
+        ax.set_ylabel(label)
+    axes[-1].set_xlabel("iteration")
+    axes[0].set_title(f"{problem.name}: population kinematics per iteration (Fig. 11)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--planners", default="firefly,firefly>casadi",
@@ -213,6 +247,10 @@ def main(argv=None) -> int:
         res = {r["planner"]: r["result"] for r in rows if r["seed"] == seed}
         plot_paths(_problem(seed), res, out / f"vortex-{seed:02d}.png",
                    title=f"vortex-{seed}: reference {refs[seed][0]:.1f} s ({refs[seed][1]})")
+    for r in rows:  # the first firefly run's population statistics (Fig. 11)
+        if r["result"].info.get("population_stats"):
+            plot_population_stats(r["result"], _problem(r["seed"]), out / f"fig11-{r['planner']}-{r['seed']:02d}.png")
+            break
     print(table)
     print(f"wrote {out / 'summary.md'}, {out / 'runs.csv'} and {min(a.plots, len(seeds))} plots to {out}{os.sep}")
     return 0

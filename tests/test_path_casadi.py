@@ -10,7 +10,7 @@ from comparisons.cases import ZERMELO_OPTIMUM_S, uniform_problem, vortex_problem
 from models.obstacles import Obstacles
 from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits, straight_uniform_time
-from planners.base import PathProblem, PathResult, Status
+from planners.base import PathProblem, Status
 from planners.path.casadi_nlp import CasadiPlanner, ipopt_status
 from planners.path.common import warm_start_candidate
 from planners.path.firefly import FireflyPlanner
@@ -121,11 +121,9 @@ def test_iteration_limit_is_a_timeout_and_keeps_the_warm_start(obstacle_warm):
     r = CasadiPlanner(max_iter=1).plan(p, time_budget_s=20, seed=0, warm_start=ff)
     assert r.info["ipopt_status"] == "Maximum_Iterations_Exceeded"
     warm = warm_start_candidate(p, ff)
-    assert r.valid and r.cost <= warm.cost + 1e-9
+    assert r.valid and r.cost <= warm.cost + 1e-9 and r.status == Status.TIMEOUT
     if r.info["source"] == "warm_start":
-        assert "warm start" in r.message and r.status == Status.EXACT
-    else:
-        assert r.status == Status.TIMEOUT
+        assert "warm start" in r.message
 
 
 def test_ipopt_status_mapping():

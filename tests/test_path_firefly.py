@@ -194,6 +194,15 @@ def test_zermelo_within_half_a_percent(zermelo_result):
     assert r.info["iterations_done"] == 100
 
 
+def test_the_swarm_converges_from_the_papers_random_initialisation():
+    """Without the diverse initial pool (eq. 10 uniform control points and the
+    straight line only) the firefly moves themselves must close the gap."""
+    ff = FireflyPlanner(init_pool=1, uniform_fraction=1.0, via_fraction=0.0)
+    r = ff.plan(zermelo_problem(), time_budget_s=20, seed=0)
+    assert r.history[0] / ZERMELO_OPTIMUM_S - 1 > 5e-3  # nothing good to start from
+    assert abs(r.travel_time_s / ZERMELO_OPTIMUM_S - 1) < 1e-3
+
+
 def test_uniform_current_within_half_a_percent():
     p = uniform_problem()
     ref = straight_uniform_time(p.goal - p.start, [0.8, -0.5, 0.0], 2.5)

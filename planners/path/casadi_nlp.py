@@ -441,7 +441,8 @@ class CasadiPlanner(PathPlannerBase):
                          "nlp_cost": res.cost, "nlp_valid": res.valid}
             kept.evaluations = res.evaluations
             kept.history = res.history
-            kept.status = Status.EXACT if kept.valid else ipopt_status(ipopt, False)
+            # a budget that stopped IPOPT stays a timeout; otherwise the kept path's validity decides
+            kept.status = ipopt_status(ipopt, kept.valid) if ipopt in _BUDGET or not kept.valid else Status.EXACT
             kept.message = (f"IPOPT: {ipopt}; its answer (cost {res.cost:.2f} s, "
                             f"{'valid' if res.valid else 'invalid'}) was not better: returned the {name} path "
                             f"(cost {kept.cost:.2f} s)")

@@ -40,7 +40,6 @@ it, the remainder itself is returned and the message says so).
 """
 from __future__ import annotations
 
-import math
 from functools import lru_cache
 
 import numpy as np
