@@ -181,7 +181,11 @@ class ACOPlanner(RoutePlannerBase):
     ls_ants : ants improved by local search per iteration ("mmas"; 0: none).
     kicks : iterated-local-search kicks of the best route in an iteration
         that did not improve it ("mmas").
-    kick_strength : fraction of the route's nodes a kick drops.
+    kick_strength : fraction of the route's nodes a kick drops (or adds).
+    accept_worse : the kicks' walk continues from a route up to this fraction of
+        the best score worse than its current one ("mmas").
+    restart_after : reset the pheromone to tau0 after this many iterations
+        without improvement ("mmas"; 0: never).
     or_opt : add or-opt segment moves to the local search (slower, rarely better).
     """
 
@@ -193,7 +197,8 @@ class ACOPlanner(RoutePlannerBase):
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float = 0.9, decay: float = 0.99, rho: float = 0.1, q: float = 1.0,
                  candidates: int = 20, p_best: float = 0.05, ls_ants: int = 3, kicks: int = 2,
-                 kick_strength: float = 0.2, or_opt: bool = False):
+                 kick_strength: float = 0.2, accept_worse: float = 0.02, restart_after: int = 25,
+                 or_opt: bool = False):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -208,6 +213,8 @@ class ACOPlanner(RoutePlannerBase):
         self.ls_ants = ls_ants
         self.kicks = kicks
         self.kick_strength = kick_strength
+        self.accept_worse = accept_worse
+        self.restart_after = restart_after
         self.or_opt = or_opt
 
     # ------------------------------------------------------------------ helpers
@@ -269,6 +276,8 @@ class ACOPlanner(RoutePlannerBase):
                     memo[k] = out
             return out
 
+        walk, walk_s = best, best_s  # the iterated-local-search walk
+        stall, restarts = 0, 0
         history, mcost, it_best, it_mean = [], [], [], []
         alpha, beta = float(self.alpha), float(self.beta)
         evaluations = 0
@@ -325,17 +334,32 @@ class ACOPlanner(RoutePlannerBase):
                 best, best_key = it_route, it_key
                 best_t, best_s = common.seq_time(data, best), common.seq_score(data, best)
             elif not paper:
-                # iterated local search: kick the best route, re-optimise
+                # iterated local search: kick the walk's current route, re-optimise; the walk
+                # moves on to equal or slightly worse routes (``accept_worse``) to leave a basin
                 for _ in range(self.kicks):
                     if deadline.expired():
                         break
-                    r = common.perturb(data, best, rng, self.kick_strength)
+                    r = common.perturb(data, walk, rng, self.kick_strength)
                     r = common.local_search(data, r, deadline, use_or_opt=self.or_opt)
                     rt, rs = common.seq_time(data, r), common.seq_score(data, r)
                     kr = key_of(rs, rt)
                     if kr > best_key:
                         best, best_key, best_t, best_s = r, kr, rt, rs
+                        walk, walk_s = r, rs
+                        improved = True
                         break
+                    if rs >= walk_s - self.accept_worse * abs(best_s) - EPS and tuple(r) != tuple(walk):
+                        walk, walk_s = r, rs
+            if improved:
+                walk, walk_s = best, best_s
+                stall = 0
+            else:
+                stall += 1
+                if not paper and self.restart_after > 0 and stall >= self.restart_after:
+                    tau.fill(tau_max)  # MAX-MIN restart: forget the converged trail, keep the best route
+                    walk, walk_s = best, best_s
+                    stall = 0
+                    restarts += 1
             # pheromone update (eq. 20)
             tau *= (1.0 - self.rho)
             if paper:
@@ -358,5 +382,6 @@ class ACOPlanner(RoutePlannerBase):
         res = common.make_result(problem, data, best, status, msg, evaluations=evaluations, history=history)
         res.info = {"variant": self.variant, "iterations_done": completed, "mission_cost": mcost,
                     "iteration_best": it_best, "iteration_mean": it_mean,
-                    "evaluations_unit": "constructed ants", "warm_start_used": warm is not None}
+                    "evaluations_unit": "constructed ants", "warm_start_used": warm is not None,
+                    "restarts": restarts}
         return res

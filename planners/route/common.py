@@ -55,7 +55,7 @@ def _quiet(fn):
 __all__ = [
     "RouteData", "compile_problem", "seq_time", "seq_score", "batch_time_score", "to_external", "to_internal",
     "is_feasible", "unreachable_message", "initial_route", "shortest_path", "complete_route",
-    "two_opt", "or_opt", "insert_nodes", "replace_nodes", "local_search", "perturb", "add_drop",
+    "two_opt", "or_opt", "insert_nodes", "insert_pairs", "replace_nodes", "local_search", "perturb", "add_drop",
     "drop_until_feasible", "mission_cost",
     "warm_sequence", "make_result", "EPS",
 ]
@@ -87,6 +87,8 @@ class RouteData:
     symmetric: bool
     has_weights: bool
     tol: float
+    heavy: np.ndarray | None = None  # (k, 2) directed edges whose weight exceeds the common one (tasks)
+    near: np.ndarray | None = None  # (n, K) each node's K fastest successors (candidate lists)
 
     @property
     def free(self) -> np.ndarray:
@@ -143,7 +145,37 @@ def compile_problem(problem: RouteProblem) -> RouteData:
     budget = float(problem.time_budget_s)
     return RouteData(n=n, start=s, end=e, closed=closed, budget=budget, T=T, W=W,
                      P=problem.node_prize.astype(float), D=D, symmetric=symmetric,
-                     has_weights=bool(np.any(W != 0)), tol=1e-9 * max(1.0, abs(budget)))
+                     has_weights=bool(np.any(W != 0)), tol=1e-9 * max(1.0, abs(budget)),
+                     heavy=heavy_edges(W, T, s, e), near=nearest(T, NEAR_K))
+
+
+NEAR_K = 16  # candidate-list length of the exchange moves
+
+
+def nearest(T: np.ndarray, k: int) -> np.ndarray:
+    """(n, k) the k fastest successors of every node (ties and missing edges last; repeats when n - 1 < k)."""
+    n = T.shape[0]
+    M = T.copy()
+    np.fill_diagonal(M, math.inf)
+    k = max(1, min(k, n - 1)) if n > 1 else 1
+    idx = np.argpartition(M, k - 1, axis=1)[:, :k] if k < n else np.argsort(M, axis=1)[:, :k]
+    order = np.argsort(np.take_along_axis(M, idx, 1), axis=1)
+    return np.take_along_axis(idx, order, 1)
+
+
+def heavy_edges(W: np.ndarray, T: np.ndarray, s: int, e: int, cap: int = 400) -> np.ndarray:
+    """Directed edges (u, v) between free nodes whose weight exceeds the smallest
+    positive weight (the paper's tasks: other edges weigh 1), heaviest first, at most ``cap``."""
+    pos = W[(W > 0) & np.isfinite(T)]
+    if pos.size == 0:
+        return np.zeros((0, 2), int)
+    base = pos.min()
+    M = (W > base + EPS) & np.isfinite(T)
+    M[[s, e], :] = False
+    M[:, [s, e]] = False
+    u, v = np.nonzero(M)
+    order = np.argsort(-W[u, v], kind="stable")[:cap]
+    return np.column_stack([u[order], v[order]])
 
 
 # =========================================================================== evaluation
@@ -491,11 +523,51 @@ def insert_nodes(data: RouteData, route, deadline=None, candidates: np.ndarray |
 
 
 @_quiet
-def replace_nodes(data: RouteData, route, deadline=None, max_moves: int = 1000) -> list[int]:
-    """Drop one visited node and insert one unvisited node (in its place or at
-    the best other edge) whenever that raises the score within the budget."""
+@_quiet
+def insert_pairs(data: RouteData, route, deadline=None, max_moves: int = 1000) -> list[int]:
+    """Insert a heavy edge (u, v) - both ends unvisited - into a route edge
+    (a, b) as a -> u -> v -> b, best gain / added-time ratio first, while the
+    budget allows: the move that collects a task lying on an edge."""
+    r = [int(v) for v in route]
+    H = data.heavy
+    if H is None or len(H) == 0:
+        return r
+    T, W, P = data.T, data.W, data.P
+    for _ in range(max_moves):
+        if deadline is not None and deadline.expired():
+            break
+        ra = np.asarray(r)
+        inr = np.zeros(data.n, bool)
+        inr[ra] = True
+        h = H[~inr[H[:, 0]] & ~inr[H[:, 1]]]
+        if len(h) == 0:
+            break
+        u, v = h[:, 0][:, None], h[:, 1][:, None]
+        a, b = ra[:-1][None, :], ra[1:][None, :]
+        dt = T[a, u] + T[u, v] + T[v, b] - T[a, b]
+        ds = W[a, u] + W[u, v] + W[v, b] - W[a, b] + P[u] + P[v]
+        slack = data.budget + data.tol - seq_time(data, ra)
+        key = _ratio(data, dt, ds, slack)
+        m = int(np.argmax(key))
+        if not np.isfinite(key.flat[m]):
+            break
+        k, q = np.unravel_index(m, key.shape)
+        r[q + 1:q + 1] = [int(h[k, 0]), int(h[k, 1])]
+    return r
+
+
+def replace_nodes(data: RouteData, route, deadline=None, max_moves: int = 1000, seg_max: int = 2) -> list[int]:
+    """Exchange moves, whenever they raise the score (or keep it and save time)
+    within the budget:
+
+    - drop a segment of 1..``seg_max`` consecutive nodes and put one unvisited
+      node in the gap (1-1 swap, 2-1 exchange, ...);
+    - drop a segment and put a heavy edge (a task: both ends unvisited) in the gap;
+    - drop one node and insert one unvisited node at its best other edge.
+    """
     r = [int(v) for v in route]
     T, W, P = data.T, data.W, data.P
+    H = data.heavy if data.heavy is not None else np.zeros((0, 2), int)
     for _ in range(max_moves):
         if deadline is not None and deadline.expired():
             break
@@ -505,51 +577,81 @@ def replace_nodes(data: RouteData, route, deadline=None, max_moves: int = 1000) 
         if U.size == 0 or L < 3:
             break
         tf, wf = _edge_arrays(data, ra)
-        time_now = float(tf.sum())
-        slack = data.budget + data.tol - time_now
+        F = np.concatenate([[0.0], np.cumsum(tf)])
+        Fw = np.concatenate([[0.0], np.cumsum(wf)])
+        Pr = np.concatenate([[0.0], np.cumsum(P[ra])])
+        slack = data.budget + data.tol - float(F[-1])
+        moves = []  # (dt, ds, kind, p, k, payload)
+        inr = np.zeros(data.n, bool)
+        inr[ra] = True
+        h = H[~inr[H[:, 0]] & ~inr[H[:, 1]]] if len(H) else H
+        free = data.free & ~inr
+        near = data.near
+        for k in range(1, seg_max + 1):
+            p = np.arange(1, L - k)  # segment r[p : p + k]
+            if p.size == 0:
+                break
+            a, b = ra[p - 1], ra[p + k]
+            seg_t = F[p + k] - F[p - 1]
+            seg_s = Fw[p + k] - Fw[p - 1] + Pr[p + k] - Pr[p]
+            # one node in the gap: candidates among the nearest nodes of both ends
+            cu = np.concatenate([near[a], near[b]], axis=1)  # (|p|, 2K)
+            dt = np.where(free[cu], T[a[:, None], cu] + T[cu, b[:, None]] - seg_t[:, None], math.inf)
+            ds = P[cu] + W[a[:, None], cu] + W[cu, b[:, None]] - seg_s[:, None]
+            moves.append((dt, ds, "gap", p, k, cu))
+            if len(h):  # a heavy edge in the gap
+                u, v = h[:, 0][None, :], h[:, 1][None, :]
+                dt2 = T[a[:, None], u] + T[u, v] + T[v, b[:, None]] - seg_t[:, None]
+                ds2 = W[a[:, None], u] + W[u, v] + W[v, b[:, None]] + P[u] + P[v] - seg_s[:, None]
+                moves.append((dt2, ds2, "pair", p, k, h))
+        # drop p, insert u at one of its three fastest edges not touching p (edges p-1, p);
+        # u among the M unvisited nodes cheapest to insert
+        p = np.arange(1, L - 1)
         a, b = ra[:-1], ra[1:]
         ins_t = T[a[None, :], U[:, None]] + T[U[:, None], b[None, :]] - tf[None, :]  # (|U|, L-1)
-        ins_s = P[U][:, None] + W[a[None, :], U[:, None]] + W[U[:, None], b[None, :]] - wf[None, :]
-        p = np.arange(1, L - 1)  # removable positions
-        x = ra[p]
-        rem_t = T[ra[p - 1], ra[p + 1]] - tf[p - 1] - tf[p]
-        rem_s = W[ra[p - 1], ra[p + 1]] - wf[p - 1] - wf[p] - P[x]
-        # (1) swap in place
-        sw_t = T[ra[p - 1][:, None], U[None, :]] + T[U[None, :], ra[p + 1][:, None]] - (tf[p - 1] + tf[p])[:, None]
-        sw_s = (P[U][None, :] - P[x][:, None] + W[ra[p - 1][:, None], U[None, :]] + W[U[None, :], ra[p + 1][:, None]]
-                - (wf[p - 1] + wf[p])[:, None])
-        # (2) drop p, insert u at its fastest edge not touching p (edges p-1, p)
+        ins_t = np.where(np.isnan(ins_t), math.inf, ins_t)
+        M = min(U.size, 32)
+        top = np.argpartition(ins_t.min(1), M - 1)[:M] if M < U.size else np.arange(U.size)
+        Uc, it = U[top], ins_t[top]
         kbest = min(3, L - 1)
-        order = np.argsort(np.where(np.isfinite(ins_t), ins_t, math.inf), axis=1)[:, :kbest]  # (|U|, k)
-        q_sel = np.full((len(p), U.size), -1)
+        order = np.argpartition(it, kbest - 1, axis=1)[:, :kbest] if kbest < it.shape[1] else \
+            np.argsort(it, axis=1)[:, :kbest]
+        order = np.take_along_axis(order, np.argsort(np.take_along_axis(it, order, 1), axis=1), 1)
+        ins_s = P[Uc][:, None] + W[a[None, :], Uc[:, None]] + W[Uc[:, None], b[None, :]] - wf[None, :]
+        rem_t = T[ra[p - 1], ra[p + 1]] - tf[p - 1] - tf[p]
+        rem_s = W[ra[p - 1], ra[p + 1]] - wf[p - 1] - wf[p] - P[ra[p]]
+        q_sel = np.full((len(p), Uc.size), -1)
         for c in range(kbest - 1, -1, -1):
             qc = order[:, c][None, :]
-            okc = (qc != (p - 1)[:, None]) & (qc != p[:, None])
-            q_sel = np.where(okc, qc, q_sel)
-        valid2 = q_sel >= 0
-        qs = np.where(valid2, q_sel, 0)
-        uu = np.broadcast_to(np.arange(U.size)[None, :], qs.shape)
-        mv_t = np.where(valid2, rem_t[:, None] + ins_t[uu, qs], math.inf)
-        mv_s = rem_s[:, None] + ins_s[uu, qs]
+            q_sel = np.where((qc != (p - 1)[:, None]) & (qc != p[:, None]), qc, q_sel)
+        valid = q_sel >= 0
+        qs = np.where(valid, q_sel, 0)
+        uu = np.broadcast_to(np.arange(Uc.size)[None, :], qs.shape)
+        moves.append((np.where(valid, rem_t[:, None] + it[uu, qs], math.inf), rem_s[:, None] + ins_s[uu, qs],
+                      "move", p, 1, (Uc, qs)))
         best = None
-        for kind, dt, ds in (("swap", sw_t, sw_s), ("move", mv_t, mv_s)):
+        for dt, ds, kind, pp, k, payload in moves:
             # a gain, or the same score in less time (frees time for insertions)
             feas = np.isfinite(dt) & (dt <= slack) & ((ds > EPS) | ((ds >= -EPS) & (dt < -EPS)))
-            if feas.any():
-                key = np.where(feas, ds - 1e-12 * dt, -math.inf)
-                m = int(np.argmax(key))
-                pi, ui = np.unravel_index(m, key.shape)
-                cand = (float(ds[pi, ui]), -float(dt[pi, ui]), kind, int(p[pi]), int(U[ui]),
-                        int(qs[pi, ui]) if kind == "move" else -1)
-                if best is None or cand[:2] > best[:2]:
-                    best = cand
+            if not feas.any():
+                continue
+            key = np.where(feas, ds - 1e-12 * dt, -math.inf)
+            m = int(np.argmax(key))
+            pi, ui = np.unravel_index(m, key.shape)
+            cand = (float(ds[pi, ui]), -float(dt[pi, ui]), kind, int(pp[pi]), k, payload, int(ui), int(pi))
+            if best is None or cand[:2] > best[:2]:
+                best = cand
         if best is None:
             break
-        _, _, kind, p0, u, q0 = best
-        if kind == "swap":
-            r[p0] = u
+        _, _, kind, p0, k, payload, ui, pi = best
+        if kind == "gap":
+            r[p0:p0 + k] = [int(payload[pi, ui])]
+        elif kind == "pair":
+            r[p0:p0 + k] = [int(payload[ui, 0]), int(payload[ui, 1])]
         else:
-            new = r[:q0 + 1] + [u] + r[q0 + 1:]
+            Uu, qs = payload
+            q0 = int(qs[pi, ui])
+            new = r[:q0 + 1] + [int(Uu[ui])] + r[q0 + 1:]
             del new[p0 + 1 if q0 < p0 else p0]
             r = new
     return r
@@ -578,27 +680,44 @@ def drop_until_feasible(data: RouteData, route) -> list[int]:
 
 @_quiet
 def add_drop(data: RouteData, route, rng: np.random.Generator, n_add: int, deadline=None) -> list[int]:
-    """Insert ``n_add`` unvisited nodes ignoring the budget (cheapest position,
-    chosen at random among the nodes nearest to the route), shorten the
-    over-budget route with 2-opt, then drop nodes until it fits again."""
+    """Insert about ``n_add`` unvisited nodes ignoring the budget - drawn among
+    the best gain / added-time ratios, each at its best edge, and (with edge
+    weights) heavy edges with both ends - then shorten the over-budget route
+    with 2-opt and drop nodes until it fits again."""
     r = [int(v) for v in route]
-    T = data.T
-    for _ in range(n_add):
-        ra = np.asarray(r)
-        U = _unvisited(data, ra)
-        if U.size == 0:
-            break
-        a, b = ra[:-1], ra[1:]
+    T, W, P = data.T, data.W, data.P
+    ra = np.asarray(r)
+    a, b = ra[:-1], ra[1:]
+    inserts = []  # (edge q, [nodes])
+    taken = np.zeros(data.n, bool)
+    taken[ra] = True
+    H = data.heavy
+    n_pairs = int(rng.binomial(n_add, 0.5)) if H is not None and len(H) else 0
+    if n_pairs:
+        h = H[~taken[H[:, 0]] & ~taken[H[:, 1]]]
+        for k in rng.permutation(len(h))[:n_pairs]:
+            u, v = int(h[k, 0]), int(h[k, 1])
+            if taken[u] or taken[v]:
+                continue
+            q = int(np.argmin(T[a, u] + T[u, v] + T[v, b] - T[a, b]))
+            inserts.append((q, [u, v]))
+            taken[u] = taken[v] = True
+    U = np.flatnonzero(data.free & ~taken)
+    n_single = n_add - n_pairs
+    if U.size and n_single > 0:
         dt = T[a[None, :], U[:, None]] + T[U[:, None], b[None, :]] - T[a, b][None, :]
-        best_q = np.argmin(dt, axis=1)
-        best_dt = dt[np.arange(U.size), best_q]
-        fin = np.flatnonzero(np.isfinite(best_dt))
-        if fin.size == 0:
-            break
-        gain = data.P[U[fin]] + 1e-9
-        near = fin[np.argsort(best_dt[fin] / gain)[:max(3, n_add)]]
-        k = int(rng.choice(near))
-        r.insert(int(best_q[k]) + 1, int(U[k]))
+        ds = P[U][:, None] + W[a[None, :], U[:, None]] + W[U[:, None], b[None, :]] - W[a, b][None, :]
+        ratio = np.where(np.isfinite(dt), (ds + 1e-9) / np.maximum(dt, 1e-12 * max(1.0, data.budget)), -math.inf)
+        best_q = np.argmax(ratio, axis=1)
+        best_r = ratio[np.arange(U.size), best_q]
+        fin = np.flatnonzero(np.isfinite(best_r))
+        pool = fin[np.argsort(-best_r[fin])[:max(3, 2 * n_single)]]
+        for k in rng.permutation(pool)[:n_single]:
+            inserts.append((int(best_q[k]), [int(U[k])]))
+    for q, nodes in sorted(inserts, key=lambda x: -x[0]):  # right to left: earlier positions stay valid
+        r[q + 1:q + 1] = nodes
+    if not inserts:
+        return r
     r = two_opt(data, r, deadline, limit=math.inf)
     return drop_until_feasible(data, r)
 
@@ -615,6 +734,8 @@ def local_search(data: RouteData, route, deadline=None, max_rounds: int = 50, us
         if use_or_opt:
             r = or_opt(data, r, deadline)
         r = insert_nodes(data, r, deadline)
+        if data.heavy is not None and len(data.heavy):
+            r = insert_pairs(data, r, deadline)
         r = replace_nodes(data, r, deadline)
         key = (seq_score(data, r), -seq_time(data, r))
         if not (key[0] > best_key[0] + EPS or (key[0] >= best_key[0] - EPS and key[1] > best_key[1] + EPS)):
