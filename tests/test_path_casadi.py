@@ -111,8 +111,9 @@ def test_deterministic_per_seed(obstacle_warm):
 
 def test_stops_within_its_time_budget():
     p = vortex_problem(2)
-    r = CasadiPlanner(tol=1e-14, max_iter=100000).plan(p, time_budget_s=0.5, seed=0)
-    assert r.wall_s < 0.5 + 0.25
+    for budget in (0.3, 1.2):  # too short to build the NLP; long enough to start IPOPT
+        r = CasadiPlanner(tol=1e-14, max_iter=100000).plan(p, time_budget_s=budget, seed=0)
+        assert r.wall_s < budget + 0.3
     assert r.status in (Status.TIMEOUT, Status.EXACT) and r.samples is not None
 
 

@@ -104,12 +104,14 @@ def _deadline_callback_class():
 
     class DeadlineCallback(ca.Callback):
         """IPOPT iteration callback: asks IPOPT to stop (User_Requested_Stop)
-        when less than ``reserve_s`` of the planner's deadline is left."""
+        when the planner's deadline is less than ``reserve_s`` plus two
+        iterations (as long as the last one took) away."""
 
         def __init__(self, nx: int, ng: int, deadline, reserve_s: float = 0.05):
             ca.Callback.__init__(self)
             self.nx, self.ng, self.deadline, self.reserve_s = nx, ng, deadline, reserve_s
             self.fired = False
+            self.last = None
             self.construct("deadline", {})
 
         def get_n_in(self):
@@ -135,7 +137,10 @@ def _deadline_callback_class():
             return ca.Sparsity(0, 0)
 
         def eval(self, arg):
-            self.fired = self.deadline.remaining() < self.reserve_s
+            now = self.deadline.elapsed()
+            step = 0.0 if self.last is None else now - self.last
+            self.last = now
+            self.fired = self.deadline.remaining() < self.reserve_s + 2.0 * step
             return [1 if self.fired else 0]
 
     return DeadlineCallback

@@ -32,6 +32,14 @@ The brightest firefly has no brighter one; it takes the random step only if
 that makes it brighter (a small elitist tweak, so the swarm's attractor
 never gets worse). The best path ever seen is returned.
 
+Initialisation: the fields have several local optima (vortices, obstacles,
+the box's rim), so bending the straight line is not enough. Each count's
+fireflies are chosen from ``init_pool`` times as many candidates, judged in
+one call: the straight line, bows left and right at offsets up to the box's
+reach with their peak anywhere along the leg, S-curves, paths through one or
+two via points in the box or near its edges, and eq. 10's uniform control
+points; half of the places go to the best candidates, half to random ones.
+
 Warm start (on-line re-planning, Fig. 3): the old path's remainder from the
 vehicle's position (``problem.start``) is re-fitted onto every control-point
 count and seeds a share of the population; the result is never worse than
