@@ -32,7 +32,7 @@ from planners.path.lattice import (
 from planners.path.reference import ReferencePlanner
 from planners.registry import make
 
-FAST = "reference:check=false"
+FAST = "reference:check=false,refine=false"
 
 
 # --------------------------------------------------------------------------- independent checks
@@ -120,7 +120,7 @@ def test_fillet_keeps_ends_and_turns_within_the_radius():
 
 
 def test_zermelo_reference_within_half_percent():
-    res = make("path", "reference").plan(zermelo_problem(), time_budget_s=30, seed=0)
+    res = make("path", "reference:refine=false").plan(zermelo_problem(), time_budget_s=30, seed=0)
     assert res.status == Status.EXACT and res.valid
     assert abs(res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S < 0.005
     assert res.travel_time_s < 1200.0 - 15.0  # clearly below the straight line
@@ -131,7 +131,8 @@ def test_zermelo_reference_within_half_percent():
 
 
 def test_zermelo_pure_lattice_and_its_bound():
-    res = make("path", "reference:polish=false,check=false").plan(zermelo_problem(), time_budget_s=30, seed=0)
+    res = make("path", "reference:polish=false,check=false,refine=false").plan(zermelo_problem(), time_budget_s=30,
+                                                                             seed=0)
     assert res.valid and res.info["stage"] == "lattice"
     err = (res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S
     assert 0 < err < 0.005
@@ -165,7 +166,11 @@ def test_vortex_obstacles_zero_collisions(vortex_result):
     assert res.travel_time_s <= res.info["lattice_time_s"] + 1e-6
     straight = evaluate_paths(prob, np.linspace(prob.start, prob.goal, 400)[None])
     assert straight.violations["collision"][0] > 0  # the straight line collides: one obstacle sits on it
-    assert "run1" in res.info and res.info["bound_rel"] < 1e-3
+    assert "run1" in res.info and res.info["bound_rel"] < 3e-3
+    # seed 4: the 3-D casadi refinement dives under the edge of a sphere and gains ~0.1 %
+    if res.info.get("refine", {}).get("kept"):
+        assert res.info["stage"] == "refined" and 0 < res.info["refine_gain_rel"] <= res.info["bound_rel"]
+        assert res.samples[:, 2].max() > prob.start[2] + 1.0
 
 
 def test_vortex_within_default_time(vortex_result):
@@ -190,7 +195,7 @@ def test_deterministic():
 
 
 def test_time_budget_is_respected():
-    res = make("path", "reference").plan(vortex_problem(2), time_budget_s=2.0, seed=0)
+    res = make("path", "reference").plan(vortex_problem(2), time_budget_s=2.0, seed=0)  # with refine and check
     assert res.wall_s < 2.0 + 1.5
     assert res.status in (Status.EXACT, Status.TIMEOUT, Status.APPROXIMATE)
     assert res.samples is not None
@@ -202,7 +207,7 @@ def test_time_budget_is_respected():
 def test_time_dependent_reference_in_an_evolving_field():
     prob = vortex_problem(5, evolve=True)
     assert not prob.current.steady
-    res = make("path", "reference:check=false,h_m=35").plan(prob, time_budget_s=60, seed=0)
+    res = make("path", "reference:check=false,refine=false,h_m=35").plan(prob, time_budget_s=60, seed=0)
     assert res.valid and res.info["run0"]["lattice_seconds"] >= 0
     lat = lattice_shortest_path(prob, h=35.0, radius=4)
     assert lat.mode == "time-dependent"
@@ -212,6 +217,22 @@ def test_time_dependent_reference_in_an_evolving_field():
     t_fr = evaluate_paths(prob, to_3d(fillet_polyline(frozen.points, 1e-3, 5.0), 10, 10)[None]).time_s[0]
     assert t_td <= t_fr * (1 + 2e-4)
     assert res.travel_time_s <= t_td + 1e-6
+
+
+def test_moving_obstacle_is_avoided_where_it_is_when_the_vehicle_passes():
+    drift = UniformCurrent(0.0, 0.6)
+    # starts 420 m south of the straight line at x = 1500 and drifts north across it
+    obs = Obstacles([[1500.0, -420.0, 10.0]], [80.0], [4.0], [True], drift=drift, uncertainty_rate=0.02)
+    prob = PathProblem(start=[0, 0, 10], goal=[3000, 0, 10], current=UniformCurrent(0.3, 0.0), obstacles=obs,
+                       bounds=((-500, 3500), (-1500, 1500), (0, 100)))
+    straight = evaluate_paths(prob, np.linspace(prob.start, prob.goal, 600)[None])
+    assert straight.violations["collision"][0] > 0  # the obstacle crosses the line as the vehicle passes
+    res = make("path", FAST).plan(prob, time_budget_s=60, seed=0)
+    assert res.valid, res.message
+    assert res.info["run0"]["lattice_seconds"] >= 0 and "time-dependent" in res.message
+    st = obs.at(res.sample_times)
+    d = np.linalg.norm(res.samples - st.centres[:, 0, :], axis=-1) - st.inflated_radius(prob.k_sigma)[:, 0]
+    assert d.min() >= prob.clearance_m - 1.0  # samples every 5 m; the obstacle moves < 2 m between them
 
 
 # --------------------------------------------------------------------------- hard instances

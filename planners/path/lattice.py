@@ -546,8 +546,6 @@ def _td_dijkstra(problem, grid, free, offs, fld, V, z, t0, S, G, node_xy, node_s
         nonlocal n_timed
         if len(tgt) == 0:
             return
-        if free.moving:
-            pass
         w = edge_times(fld, V, a, b, z, t_dep, n_sub)
         cand = t_dep + w
         if free.moving:

@@ -161,6 +161,19 @@ def _scalar_ground_speed(tx, ty, cu, cv, V, g_min):
     return g if g > g_min else None
 
 
+def _memoised(cost_fn):
+    """cost_fn(x1, y1, x2, y2) with a dictionary of the motions already costed."""
+    memo = {}
+
+    def cost(x1, y1, x2, y2):
+        key = (x1, y1, x2, y2)
+        v = memo.get(key)
+        if v is None:
+            v = memo[key] = cost_fn(x1, y1, x2, y2)
+        return v
+    return cost
+
+
 def _shortcut(ps, path, t_end: float, max_states: int) -> int:
     """OMPL's cost-aware shortcutting (``partialShortcutPath`` with the
     objective) until ``t_end`` (perf_counter s), subdividing the path while it
@@ -193,7 +206,9 @@ class OMPLPlanner(PathPlannerBase):
         may then vary with machine load). > 0: stop after this many planner
         iterations (RRT* family, BIT*), which is deterministic for a seed; the
         time budget still caps the run. For FMT/BFMT it sets the number of
-        samples.
+        samples of one run; with 0 they restart with ``fmt_samples``, twice,
+        four times as many samples ... while the budget allows and keep the
+        best path.
     cost : str
         "grid" (default): the current tabulated once on a ``grid_m`` grid at
         the start time (by the field's vectorised ``velocity``), the law of
@@ -229,6 +244,14 @@ class OMPLPlanner(PathPlannerBase):
         instead of a radius capped at ``range_m``. False by default: with
         k-nearest a sparse tree rewires over kilometre-long motions whose
         cost (a quadrature) dominates the budget.
+    fmt_heuristics : bool
+        FMT*/BFMT*: expand towards the goal with the cost heuristic.
+    fmt_samples : int
+        FMT*/BFMT*: samples of the first run (``iterations=0``).
+    fmt_radius : float
+        FMT*/BFMT*: radius multiplier of the connection radius (OMPL's
+        default 1.1 connects kilometre-long motions and FMT asks for some
+        150 motion costs per sample; 0.5 is about 3x faster). 0: OMPL's.
     """
 
     name = "ompl"
@@ -242,7 +265,8 @@ class OMPLPlanner(PathPlannerBase):
     def __init__(self, planner: str = "RRTstar", iterations: int = 0, cost: str = "grid", grid_m: float = 10.0,
                  quad_m: float = 50.0, range_m: float = 300.0, resolution_m: float = 5.0, margin_m: float = 3.0,
                  simplify: bool = True, simplify_share: float = 0.2, simplify_states: int = 50,
-                 k_nearest: bool = False):
+                 k_nearest: bool = False, fmt_heuristics: bool = True, fmt_samples: int = 500,
+                 fmt_radius: float = 0.5):
         check_planner_name(planner)
         if cost not in ("law", "grid"):
             raise ValueError("cost must be 'law' or 'grid'")
@@ -264,6 +288,9 @@ class OMPLPlanner(PathPlannerBase):
         self.simplify_share = simplify_share
         self.k_nearest = k_nearest
         self.simplify_states = simplify_states
+        self.fmt_heuristics = fmt_heuristics
+        self.fmt_samples = fmt_samples
+        self.fmt_radius = fmt_radius
 
     # ------------------------------------------------------------------ pieces
     def _objective_class(self):
@@ -379,7 +406,9 @@ class OMPLPlanner(PathPlannerBase):
             if self.iterations > 0:
                 pl.setNumSamples(int(self.iterations))
             if hasattr(pl, "setHeuristics"):
-                pl.setHeuristics(True)
+                pl.setHeuristics(self.fmt_heuristics)
+            if self.fmt_radius > 0 and hasattr(pl, "setRadiusMultiplier"):
+                pl.setRadiusMultiplier(float(self.fmt_radius))
         return pl
 
     # ------------------------------------------------------------------ plan
@@ -438,6 +467,10 @@ class OMPLPlanner(PathPlannerBase):
         goal[0], goal[1] = gx, gy
         ss.setStartAndGoalStates(start, goal)
         Obj = self._objective_class()
+        if self.planner in ("FMT", "BFMT"):
+            # FMT*/BFMT* ask for the same motion's cost many times (some 150
+            # calls per sample): memoise them
+            cost_fn = _memoised(cost_fn)
         obj = Obj(si, cost_fn, v_max)
         ss.setOptimizationObjective(obj)
         pl = self._make_planner(si)
@@ -449,25 +482,52 @@ class OMPLPlanner(PathPlannerBase):
         reserve = 0.3 + (self.simplify_share * remaining if self.simplify else 0.0)
         solve_s = max(remaining - reserve, 0.05)
         t_solve = time.perf_counter()
+        restarts = []
+        best_path = None
         if self.iterations > 0 and hasattr(pl, "numIterations"):
             n_it = int(self.iterations)
             t_end = time.perf_counter() + solve_s
             ptc = ob.PlannerTerminationCondition(
                 lambda: pl.numIterations() >= n_it or time.perf_counter() >= t_end)
             status = ss.solve(ptc)
+        elif self.planner in ("FMT", "BFMT") and self.iterations == 0:
+            # FMT*/BFMT* stop after their sample batch: restart with twice the
+            # samples while the budget allows, keep the cheapest exact path
+            t_end = t_solve + solve_s
+            n = int(self.fmt_samples)
+            while True:
+                if n != pl.getNumSamples():
+                    pl.setNumSamples(n)
+                t1 = time.perf_counter()
+                status = ss.solve(max(t_end - t1, 0.01))
+                dt = time.perf_counter() - t1
+                restarts.append((n, round(dt, 3)))
+                if ss.haveExactSolutionPath():
+                    cand = og.PathGeometric(ss.getSolutionPath())
+                    if best_path is None or cand.cost(obj).value() < best_path.cost(obj).value():
+                        best_path = cand
+                if time.perf_counter() + 2.5 * dt > t_end:
+                    break
+                n *= 2
+                ss.clear()
         else:
             status = ss.solve(float(solve_s))
         solve_wall = time.perf_counter() - t_solve
         info = {"planner": self.planner, "cost_model": self.cost, "setup_s": setup_s, "solve_s": solve_wall,
                 "ompl_status": str(status), "motion_costs": obj.calls, "turn_radius_m": turn_r,
                 "state_space": "RealVectorStateSpace(2) at the start depth"}
+        if restarts:
+            info["fmt_runs"] = restarts
         if hasattr(pl, "numIterations"):
             info["iterations"] = int(pl.numIterations())
-        exact = bool(ss.haveExactSolutionPath())
-        have = bool(ss.haveSolutionPath())
+        if best_path is not None:
+            exact = have = True
+        else:
+            exact = bool(ss.haveExactSolutionPath())
+            have = bool(ss.haveSolutionPath())
         result = None
         if have:
-            path = ss.getSolutionPath()
+            path = best_path if best_path is not None else ss.getSolutionPath()
             xy = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
             info["ompl_cost_s"] = float(path.cost(obj).value())
             if not exact:
@@ -503,7 +563,7 @@ class OMPLPlanner(PathPlannerBase):
         # release every OMPL object now, so that nothing is left for the
         # interpreter's shutdown (nanobind reports objects alive at exit)
         ss.clear()
-        del ss, pl, obj, si, space, start, goal
+        del ss, pl, obj, si, space, start, goal, best_path
         if result is not None:
             return result
         return path_result(problem, straight, status=Status.TIMEOUT if deadline.expired() else Status.INFEASIBLE,

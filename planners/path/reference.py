@@ -17,15 +17,22 @@
 3. **Check** (``check=True``): steps 1-2 again on a second, different
    lattice (spacing ``check_h_m``, stencil ``check_radius``) and polish
    spacing (``check_spacing_m``); the better path is kept.
+4. **Refine** (``refine=True``, the default): the casadi planner through the
+   registry, warm-started from the path; kept only if it is valid and
+   faster. Steps 1-3 are 2-D at the start's depth; casadi is 3-D and may
+   dive away from a spherical obstacle's centre depth, where its cross
+   section is narrower (measured: 0.02-0.15 % faster on 6 of 20 vortex
+   legs, the others unchanged). If casadi is missing or fails, the 2-D
+   answer stands (``info["refine"]`` says why).
 
 The discretisation bound ``info["bound_rel"]`` (also in the message) is, for
 a polished path, the larger of the relative difference of the two
 independent solutions and the change between the polish's last two vertex
 spacings; for a pure lattice path, the larger of the stencil's a-priori
 angular bound (``1/cos(gap/2) - 1``, 0.75 % for 48 moves) and the difference
-of the two lattices. These are estimates from two resolutions, not proofs.
-4. **Refine** (``refine=True``): the casadi planner through the registry,
-   warm-started from the path; kept only if it is valid and faster.
+of the two lattices; after a kept refinement, at least the refinement's gain
+(``info["refine_gain_rel"]``). These are estimates from two resolutions (or
+two stages), not proofs.
 
 Corners are rounded with arcs the vehicle can turn at its yaw-rate limit at
 the fastest ground speed, the track is sampled every ``step_m`` and judged by
@@ -372,8 +379,8 @@ class ReferencePlanner(PathPlannerBase):
         Vertex spacing of the check run's polish, m.
     refine : bool
         Try the casadi planner (through the registry) warm-started from the
-        result; keep its path only if valid and faster. Off by default: it is
-        a local method and does not beat the polished path (see ``notes``).
+        result; keep its path only if valid and faster (it adds the depth
+        dimension; see the module docstring).
     refine_spec : str
         Registry spec of the refining planner.
     time_dependent : str
@@ -389,12 +396,12 @@ class ReferencePlanner(PathPlannerBase):
              "that depth by the lattice); the lattice picks the corridor, the polish is local to it; "
              "info['bound_rel'] is an estimate from two resolutions, not a proof; moving obstacles: the "
              "polish keeps clear of them where they are at the lattice path's arrival times; "
-             "refine=true (casadi) is off by default")
+             "only the casadi refinement (refine=true, default) uses depth to pass spherical obstacles")
 
     def __init__(self, h_m: float = 25.0, radius: int = 4, sub_m: float = 25.0, margin_m: float = 2.0,
                  polish: bool = True, polish_spacing_m: float = 20.0, check: bool = True,
                  check_h_m: float = 35.0, check_radius: int = 5, check_spacing_m: float = 30.0,
-                 refine: bool = False,
+                 refine: bool = True,
                  refine_spec: str = "casadi", time_dependent: str = "auto", step_m: float = 5.0):
         self.h_m = h_m
         self.radius = radius
@@ -509,38 +516,49 @@ class ReferencePlanner(PathPlannerBase):
         if polished:
             # the polish ran: its two finest spacings and the second solution bound the answer;
             # if the lattice path won, the polish could not improve on it (a local optimum)
-            info["level_diff_rel"] = main.get("polish", {}).get("level_diff_rel", 0.0)
-            bound = max(info.get("resolution_diff_rel", 0.0), info["level_diff_rel"])
+            info["level_diff_rel"] = main.get("polish", {}).get("level_diff_rel", math.nan)
+            evidence = [info.get("resolution_diff_rel", math.nan), info["level_diff_rel"]]
             if stage == "lattice":
-                bound = max(bound, abs(main["polished_time_s"] - T) / T)
+                evidence.append(abs(main["polished_time_s"] - T) / T)
         else:
-            bound = max(main["angular_bound"], info.get("lattice_diff_rel", 0.0))
+            evidence = [main["angular_bound"], info.get("lattice_diff_rel", math.nan)]
+        evidence = [e for e in evidence if math.isfinite(e)]
+        bound = max(evidence) if evidence else math.nan  # nan: the budget left no second resolution
         info["bound_rel"] = bound
         # optional refinement through the registry
+        gain = 0.0
         if self.refine and deadline.remaining() > 1.0:
-            info["refine"] = self._refine(problem, S, T, viol, deadline)
+            info["refine"] = self._refine(problem, S, T, viol, deadline, seed)
             if info["refine"].get("kept"):
-                S, T, viol, stage = info["refine"].pop("samples"), info["refine"]["time_s"], 0.0, "refined"
+                T_ref = info["refine"]["time_s"]
+                gain = (T - T_ref) / T
+                S, T, viol, stage = info["refine"].pop("samples"), T_ref, 0.0, "refined"
+                info["refine_gain_rel"] = gain
+                bound = gain if not math.isfinite(bound) else max(bound, gain)
+                info["bound_rel"] = bound
         info["stage"] = stage
         status = None
         if timed_out and viol <= PathResult.VALID_TOL:
             status = Status.TIMEOUT
         lat = main["lattice"]
         msg = (f"{stage} path {T:.2f} s; lattice {lat.info['stencil']}-neighbour h={lat.h:g} m ({lat.mode}) "
-               f"{main['lattice_time_s']:.2f} s; discretisation bound {100 * bound:.3g} %"
+               f"{main['lattice_time_s']:.2f} s; "
+               + (f"{self.refine_spec} refinement -{100 * gain:.3g} %; " if stage == "refined" else "")
+               + (f"discretisation bound {100 * bound:.3g} %" if math.isfinite(bound)
+                  else "discretisation bound unknown (no second resolution within the budget)")
                + ("" if viol <= PathResult.VALID_TOL else "; the path violates a constraint")
                + ("; check lattice skipped (time budget)" if timed_out else ""))
         return path_result(problem, S, status=status, message=msg, info=info,
                            evaluations=sum(r.get("polish", {}).get("evaluations", 0) for r in runs))
 
-    def _refine(self, problem, S, T, viol, deadline) -> dict:
+    def _refine(self, problem, S, T, viol, deadline, seed) -> dict:
         """Run the refining planner warm-started from samples S; robust to its failure."""
         try:
             from planners.registry import make
 
             warm = path_result(problem, S)
             p = make("path", self.refine_spec)
-            res = p.plan(problem, time_budget_s=max(deadline.remaining() - 0.5, 0.5), seed=0, warm_start=warm)
+            res = p.plan(problem, time_budget_s=max(deadline.remaining() - 0.5, 0.5), seed=seed, warm_start=warm)
             out = {"spec": self.refine_spec, "status": str(res.status), "time_s": res.travel_time_s,
                    "valid": res.valid, "message": res.message}
             if res.valid and res.travel_time_s < T - 1e-6 and res.samples is not None:
