@@ -219,6 +219,29 @@ class Obstacles:
         d = np.linalg.norm(p[..., None, :] - self.centres, axis=-1)
         return d - (self.radius + k_sigma * self.sigma)
 
+    def segment_clearance(self, a, b, t, k_sigma: float = 3.0) -> np.ndarray:
+        """Signed clearance (m) of straight pieces a -> b (..., 3) from every
+        inflated sphere, using the closest point of each piece (so nothing
+        slips between samples); moving obstacles are taken at times t (...),
+        e.g. the pieces' mid times. Returns (..., K), negative when a piece
+        cuts a sphere."""
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
+        K = len(self)
+        if K == 0:
+            return np.zeros(a.shape[:-1] + (0,))
+        if self.any_moving:
+            st = self.at(np.broadcast_to(np.asarray(t, float), a.shape[:-1]))
+            centres, rad = st.centres, st.inflated_radius(k_sigma)
+        else:
+            centres, rad = self.centres, self.radius + k_sigma * self.sigma
+        ab = (b - a)[..., None, :]
+        ac = centres - a[..., None, :]
+        L2 = np.maximum((ab * ab).sum(-1), 1e-12)
+        u = np.clip((ac * ab).sum(-1) / L2, 0.0, 1.0)
+        closest = a[..., None, :] + u[..., None] * ab
+        return np.linalg.norm(centres - closest, axis=-1) - rad
+
     def describe(self) -> list:
         return [
             {"x": float(c[0]), "y": float(c[1]), "z": float(c[2]), "radius": float(r),

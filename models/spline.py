@@ -119,6 +119,10 @@ def yaw_rate(points: np.ndarray, piece_time_s: np.ndarray) -> np.ndarray:
     """
     yaw, _ = piece_yaw_pitch(points)
     dpsi = np.angle(np.exp(1j * np.diff(yaw, axis=-1)))
+    # a piece without horizontal length (vertical, or a repeated point) has no yaw: no turn there
+    d = np.diff(points, axis=-2)
+    flat = np.hypot(d[..., 0], d[..., 1]) < 1e-6
+    dpsi = np.where(flat[..., 1:] | flat[..., :-1], 0.0, dpsi)
     dt = 0.5 * (piece_time_s[..., 1:] + piece_time_s[..., :-1])
     return dpsi / np.maximum(dt, 1e-9)
 

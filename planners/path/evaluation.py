@@ -7,9 +7,10 @@ terms of the paper's eq. 15, each the path integral of a normalised excess
 (units: metres of path weighted by how badly they violate):
 
 - ``collision``: penetration into land (signed distance below
-  ``clearance_m``) or into an obstacle's inflated sphere
-  (radius + k_sigma * sigma + clearance_m at the time the vehicle is there),
-  divided by 10 m;
+  ``clearance_m`` at the samples) plus penetration of each piece into an
+  obstacle's inflated sphere (radius + k_sigma * sigma + clearance_m, at the
+  time the vehicle is there; the closest point of the piece counts, so
+  nothing slips between samples), divided by 10 m;
 - ``yaw_rate``: (|yaw rate at the ground speed| - limit) / limit;
 - ``pitch``: (|pitch| - limit) / limit;
 - ``depth``: distance outside the vehicle's depth band, or below the sea
@@ -81,11 +82,14 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
     if terrain is not None and getattr(terrain, "has_land", True):
         sd = terrain.signed_distance(P[..., :2])
         pen = np.maximum(pen, problem.clearance_m - sd)
+    collision = (np.maximum(pen, 0.0) * w).sum(-1) / _LENGTH_SCALE_M
     obs = problem.obstacles
     if obs is not None and len(obs):
-        clr = obs.clearance(P, tt.arrival_s, problem.k_sigma)  # (..., m, K)
-        pen = np.maximum(pen, (problem.clearance_m - clr).max(axis=-1))
-    collision = (np.maximum(pen, 0.0) * w).sum(-1) / _LENGTH_SCALE_M
+        # closest point of each piece, so that no obstacle slips between two samples
+        t_mid = 0.5 * (tt.arrival_s[..., 1:] + tt.arrival_s[..., :-1])
+        clr = obs.segment_clearance(P[..., :-1, :], P[..., 1:, :], t_mid, problem.k_sigma)  # (..., m-1, K)
+        pen_obs = np.maximum(problem.clearance_m - clr.min(axis=-1), 0.0)
+        collision = collision + (pen_obs * tt.piece_length_m).sum(-1) / _LENGTH_SCALE_M
 
     # kinematics along the track
     _, pitch = piece_yaw_pitch(P)
