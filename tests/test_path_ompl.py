@@ -63,6 +63,14 @@ def test_uniform_current_within_half_percent():
     assert abs(res.travel_time_s - exact) / exact < 0.005
 
 
+def test_uniform_current_with_the_numpy_law_cost_model():
+    prob = uniform_problem()
+    exact = straight_uniform_time(prob.goal - prob.start, [0.8, -0.5, 0.0], 2.5)
+    res = make("path", "ompl:cost=law").plan(prob, time_budget_s=1.5, seed=1)
+    assert res.valid and res.info["cost_model"] == "law"
+    assert abs(res.travel_time_s - exact) / exact < 0.005
+
+
 @pytest.mark.parametrize("planner", ["RRTstar", "BITstar"])
 def test_vortex_obstacles_zero_collisions(planner):
     prob = vortex_problem(4)
@@ -82,10 +90,10 @@ def test_coast_zero_collisions():
 
 def test_deterministic_for_a_seed_with_iteration_termination():
     prob = vortex_problem(6)
-    spec = "ompl:iterations=1500,simplify=false"
+    spec = "ompl:iterations=1500,simplify_rounds=30"
     a = make("path", spec).plan(prob, time_budget_s=20, seed=11)
     b = make("path", spec).plan(prob, time_budget_s=20, seed=11)
-    assert a.info["iterations"] == 1500 == b.info["iterations"]
+    assert a.info["iterations"] == 1500 == b.info["iterations"] and a.info["simplify_rounds"] == 30
     assert np.array_equal(a.samples, b.samples)
     c = make("path", spec).plan(prob, time_budget_s=20, seed=12)
     assert not np.array_equal(a.samples, c.samples)

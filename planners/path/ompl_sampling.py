@@ -174,14 +174,15 @@ def _memoised(cost_fn):
     return cost
 
 
-def _shortcut(ps, path, t_end: float, max_states: int) -> int:
+def _shortcut(ps, path, t_end: float, max_states: int, max_rounds: int = 0) -> int:
     """OMPL's cost-aware shortcutting (``partialShortcutPath`` with the
-    objective) until ``t_end`` (perf_counter s), subdividing the path while it
-    has fewer than ``max_states`` states so that shortcuts can bend it.
-    (``simplify``/``reduceVertices``/``smoothBSpline`` ignore the cost and make
-    paths in a current slower.) Returns the number of rounds."""
+    objective) until ``t_end`` (perf_counter s) or ``max_rounds`` rounds (if
+    > 0), subdividing the path while it has fewer than ``max_states`` states
+    so that shortcuts can bend it. (``simplify``/``reduceVertices``/
+    ``smoothBSpline`` ignore the cost and make paths in a current slower.)
+    Returns the number of rounds."""
     rounds = 0
-    while time.perf_counter() < t_end:
+    while time.perf_counter() < t_end and (max_rounds <= 0 or rounds < max_rounds):
         ps.partialShortcutPath(path)
         if path.getStateCount() < max_states:
             path.subdivide()
@@ -202,10 +203,12 @@ class OMPLPlanner(PathPlannerBase):
         OMPL planner: one of RRTstar, InformedRRTstar, SORRTstar, BITstar,
         FMT, BFMT (PRMstar, AORRTC and SST are refused, see ``notes``).
     iterations : int
-        0: run until the time budget (OMPL's timed termination; the result
-        may then vary with machine load). > 0: stop after this many planner
-        iterations (RRT* family, BIT*), which is deterministic for a seed; the
-        time budget still caps the run. For FMT/BFMT it sets the number of
+        0: run until the time budget (OMPL's timed termination: repeated runs
+        with one seed differ slightly, e.g. 1837.57 / 1837.77 / 1837.65 s,
+        because the tree grows as far as the machine's speed allows). > 0:
+        stop after this many planner iterations (RRT* family, BIT*) and
+        shortcut a fixed number of rounds: the same path for a seed; the time
+        budget still caps the run. For FMT/BFMT it sets the number of
         samples of one run; with 0 they restart with ``fmt_samples``, twice,
         four times as many samples ... while the budget allows and keep the
         best path.
@@ -239,6 +242,10 @@ class OMPLPlanner(PathPlannerBase):
         Fraction of the budget reserved for the simplifier.
     simplify_states : int
         Subdivide the path while it has fewer states than this.
+    simplify_rounds : int
+        Shortcut rounds; 0: as many as ``simplify_share`` of the budget allows
+        (time-based), or 100 when ``iterations > 0`` (so that the whole run
+        is deterministic for a seed).
     k_nearest : bool
         RRT*-family/BIT*/FMT neighbourhoods by k-nearest (OMPL's default)
         instead of a radius capped at ``range_m``. False by default: with
@@ -258,15 +265,17 @@ class OMPLPlanner(PathPlannerBase):
     summary = "OMPL 2.x optimising sampling planners (RRT*, InformedRRT*, SORRT*, BIT*, FMT*, BFMT*)"
     notes = ("2-D at the start's depth; the objective takes an evolving current (and moving obstacles) at the "
              "start time, only the final evaluation is time-aware; time-based termination (iterations=0) "
-             "can vary with machine load, iterations>0 is deterministic for a seed; refused: PRMstar/PRM "
-             "(deadlock in solve() with a Python objective), AORRTC (invalid goal / zero-length path), "
-             "SST (no constructor in this wheel)")
+             "gives slightly different paths run to run, iterations>0 is deterministic for a seed; FMT/BFMT "
+             "are one-shot (restarted with more samples) and far from optimal here (median 1.05-1.08 x "
+             "reference on the vortex legs); warm_start is ignored; refused: PRMstar/PRM (deadlock in "
+             "solve() with a Python objective), AORRTC (invalid goal / zero-length path), SST (no "
+             "constructor in this wheel)")
 
     def __init__(self, planner: str = "RRTstar", iterations: int = 0, cost: str = "grid", grid_m: float = 10.0,
                  quad_m: float = 50.0, range_m: float = 300.0, resolution_m: float = 5.0, margin_m: float = 3.0,
                  simplify: bool = True, simplify_share: float = 0.2, simplify_states: int = 50,
                  k_nearest: bool = False, fmt_heuristics: bool = True, fmt_samples: int = 500,
-                 fmt_radius: float = 0.5):
+                 fmt_radius: float = 0.5, simplify_rounds: int = 0):
         check_planner_name(planner)
         if cost not in ("law", "grid"):
             raise ValueError("cost must be 'law' or 'grid'")
@@ -291,6 +300,7 @@ class OMPLPlanner(PathPlannerBase):
         self.fmt_heuristics = fmt_heuristics
         self.fmt_samples = fmt_samples
         self.fmt_radius = fmt_radius
+        self.simplify_rounds = simplify_rounds
 
     # ------------------------------------------------------------------ pieces
     def _objective_class(self):
@@ -541,7 +551,9 @@ class OMPLPlanner(PathPlannerBase):
                 ps = og.PathSimplifier(si, ss.getGoal(), obj)
                 p2 = og.PathGeometric(path)
                 t_simp = time.perf_counter()
-                rounds = _shortcut(ps, p2, t_simp + max(deadline.remaining() - 0.2, 0.02), self.simplify_states)
+                n_rounds = self.simplify_rounds or (100 if self.iterations > 0 else 0)
+                rounds = _shortcut(ps, p2, t_simp + max(deadline.remaining() - 0.2, 0.02), self.simplify_states,
+                                   n_rounds)
                 info["simplify_s"] = time.perf_counter() - t_simp
                 info["simplify_rounds"] = rounds
                 xy2 = np.array([[p2.getState(i)[0], p2.getState(i)[1]] for i in range(p2.getStateCount())])

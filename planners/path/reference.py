@@ -391,7 +391,8 @@ class ReferencePlanner(PathPlannerBase):
     """
 
     name = "reference"
-    summary = "near-exact time-optimal path: lattice Dijkstra (time-dependent if needed) + SLSQP polish"
+    summary = ("near-exact time-optimal path: lattice Dijkstra (time-dependent if needed) + SLSQP polish "
+               "+ casadi 3-D refinement")
     notes = ("2-D at the start's depth (depth linear along the track; a depth-layered field is only seen at "
              "that depth by the lattice); the lattice picks the corridor, the polish is local to it; "
              "info['bound_rel'] is an estimate from two resolutions, not a proof; moving obstacles: the "
