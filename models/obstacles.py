@@ -185,24 +185,28 @@ class Obstacles:
         tr.update(t=times, c=C, s=S)
         return times, C, S
 
-    def at(self, t) -> ObstacleState:
-        """Obstacles at time(s) t (s): arrays with t's shape prepended to (K, ...)."""
+    def at(self, t, index=None) -> ObstacleState:
+        """Obstacles at time(s) t (s): arrays with t's shape prepended to (K, ...);
+        ``index`` selects some obstacles (K is then their number)."""
         t = np.asarray(t, float)
-        K = len(self)
-        if not self.any_moving or K == 0:
+        sel = np.arange(len(self)) if index is None else np.asarray(index)
+        K = len(sel)
+        if not self.moving[sel].any() or K == 0:
             shape = t.shape
             return ObstacleState(
-                np.broadcast_to(self.centres, shape + (K, 3)),
-                np.broadcast_to(self.radius, shape + (K,)),
-                np.broadcast_to(self.sigma, shape + (K,)),
+                np.broadcast_to(self.centres[sel], shape + (K, 3)),
+                np.broadcast_to(self.radius[sel], shape + (K,)),
+                np.broadcast_to(self.sigma[sel], shape + (K,)),
             )
         times, C, S = self._trajectory(float(np.max(t)) if t.size else self.t_ref)
+        C = C[:, sel]
+        S = S[:, sel]
         s = np.clip((t - self.t_ref) / self.dt_s, 0.0, len(times) - 1.0)
         i = np.minimum(np.floor(s).astype(int), len(times) - 2)
         f = (s - i)[..., None]
         centres = (1 - f)[..., None] * C[i] + f[..., None] * C[i + 1]
         sigma = (1 - f) * S[i] + f * S[i + 1]
-        return ObstacleState(centres, np.broadcast_to(self.radius, t.shape + (K,)), sigma)
+        return ObstacleState(centres, np.broadcast_to(self.radius[sel], t.shape + (K,)), sigma)
 
     def clearance(self, points, t, k_sigma: float = 3.0) -> np.ndarray:
         """Signed clearance (m) of points (..., 3) at times t (...) from every
@@ -235,12 +239,63 @@ class Obstacles:
             centres, rad = st.centres, st.inflated_radius(k_sigma)
         else:
             centres, rad = self.centres, self.radius + k_sigma * self.sigma
-        ab = (b - a)[..., None, :]
-        ac = centres - a[..., None, :]
-        L2 = np.maximum((ab * ab).sum(-1), 1e-12)
-        u = np.clip((ac * ab).sum(-1) / L2, 0.0, 1.0)
-        closest = a[..., None, :] + u[..., None] * ab
-        return np.linalg.norm(centres - closest, axis=-1) - rad
+        return _point_segment_distance(centres, a[..., None, :], b[..., None, :]) - rad
+
+    def piece_penetration(self, a, b, t, k_sigma: float = 3.0, clearance_m: float = 0.0) -> np.ndarray:
+        """How deep (m) each straight piece a -> b (B, n, 3) cuts into the
+        nearest inflated sphere grown by ``clearance_m``: ``max(0, clearance_m
+        - segment clearance)``, maximised over obstacles, shape (B, n).
+
+        The same value as from :meth:`segment_clearance`, computed fast: the
+        endpoint distances (one matrix product for static obstacles) bound each
+        piece's clearance from below by ``min endpoint clearance - length / 2``,
+        and only the pieces that bound lets through get the exact closest-point
+        distance. Moving obstacles are culled by where they go over the times
+        ``t`` (B, n) before their positions are interpolated."""
+        a = np.asarray(a, float)
+        b = np.asarray(b, float)
+        out = np.zeros(a.shape[:-1])
+        if len(self) == 0 or a.size == 0:
+            return out
+        half = 0.5 * np.linalg.norm(b - a, axis=-1)
+        lo = np.minimum(a.min(axis=tuple(range(a.ndim - 1))), b.min(axis=tuple(range(b.ndim - 1))))
+        hi = np.maximum(a.max(axis=tuple(range(a.ndim - 1))), b.max(axis=tuple(range(b.ndim - 1))))
+        static = np.nonzero(~self.moving)[0]
+        if static.size:
+            c = self.centres[static]
+            reach = self.radius[static] + k_sigma * self.sigma[static] + clearance_m
+            gap = np.linalg.norm(np.maximum(np.maximum(lo - c, c - hi), 0.0), axis=-1)
+            keep = gap < reach
+            c, reach = c[keep], reach[keep]
+            if len(c):
+                def dist(p):
+                    flat = p.reshape(-1, 3)
+                    d2 = (flat * flat).sum(1)[:, None] + (c * c).sum(1)[None, :] - 2.0 * flat @ c.T
+                    return np.sqrt(np.maximum(d2, 0.0)).reshape(p.shape[:-1] + (len(c),))
+
+                lower = np.minimum(dist(a), dist(b)) - half[..., None] - reach  # <= exact clearance
+                idx = np.nonzero(lower < 0.0)
+                if idx[0].size:
+                    pa, pb, cc = a[idx[:-1]], b[idx[:-1]], c[idx[-1]]
+                    exact = _point_segment_distance(cc, pa, pb) - reach[idx[-1]]
+                    np.maximum.at(out, idx[:-1], np.maximum(-exact, 0.0))
+        moving = np.nonzero(self.moving)[0]
+        if moving.size:
+            tt = np.broadcast_to(np.asarray(t, float), a.shape[:-1])
+            times, C, S = self._trajectory(float(tt.max()))
+            span = (times >= tt.min() - self.dt_s) & (times <= tt.max() + self.dt_s)
+            sw_lo = C[span][:, moving].min(axis=0)
+            sw_hi = C[span][:, moving].max(axis=0)
+            reach_max = self.radius[moving] + k_sigma * S[span][:, moving].max(axis=0) + clearance_m
+            gap = np.linalg.norm(np.maximum(np.maximum(lo - sw_hi, sw_lo - hi), 0.0), axis=-1)
+            sel = moving[gap < reach_max]
+            if sel.size:
+                st = self.at(tt, sel)
+                cen = st.centres
+                reach = st.inflated_radius(k_sigma) + clearance_m
+                d = _point_segment_distance(cen, a[..., None, :], b[..., None, :]) - reach
+                out = np.maximum(out, np.maximum(-d.min(axis=-1), 0.0))
+        return out
 
     def describe(self) -> list:
         return [
@@ -248,3 +303,12 @@ class Obstacles:
              "sigma": float(s), "moving": bool(m)}
             for c, r, s, m in zip(self.centres, self.radius, self.sigma, self.moving)
         ]
+
+
+def _point_segment_distance(c, a, b) -> np.ndarray:
+    """Distance (m) from points c to segments a -> b (broadcast, last axis 3)."""
+    ab = b - a
+    ac = c - a
+    L2 = np.maximum((ab * ab).sum(-1), 1e-12)
+    u = np.clip((ac * ab).sum(-1) / L2, 0.0, 1.0)
+    return np.linalg.norm(c - (a + u[..., None] * ab), axis=-1)

@@ -394,7 +394,12 @@ class LambVortexField(CurrentField):
         return prm
 
     # ------------------------------------------------------------------ evaluation
-    def velocity(self, points, t=0.0):
+    def velocity_reference(self, points, t=0.0):
+        """The field by plain numpy (:meth:`parameters` and
+        :func:`lamb_oseen_velocity`): the readable definition, which the
+        compiled kernel is tested against. numpy's vectorised maths is the
+        faster of the two without depth layers; with layers the per-point
+        parameter blending makes the fused compiled loop 3-4 times faster."""
         p = _as_points(points)
         shape = p.shape[:-1]
         x = p[..., 0].reshape(-1)
@@ -407,6 +412,40 @@ class LambVortexField(CurrentField):
             cx, cy, g, r = self.parameters(tt, p[..., 2].reshape(-1))
             u, v, w = lamb_oseen_velocity(x, y, cx, cy, g, r, self.gamma)
         return np.stack([u, v, w], axis=-1).reshape(shape + (3,))
+
+    @cached_property
+    def _steady_table(self) -> np.ndarray:
+        return np.ascontiguousarray(
+            np.stack([self.centres[:, 0], self.centres[:, 1], self.strengths, self.radii], axis=-1)[None])
+
+    @cached_property
+    def _kernel_layers(self):
+        """(L, n, 4) layer table for the kernel, first layer depth, spacing."""
+        if not self.layered:
+            return np.ones((1, len(self.radii), 4)), 0.0, 1.0
+        zd = self.layer_depths
+        return np.ascontiguousarray(self._layer_table.transpose(2, 1, 0)), float(zd[0]), float(zd[1] - zd[0])
+
+    def velocity(self, points, t=0.0):
+        if not self.layered:
+            return self.velocity_reference(points, t)
+        from models._lamb_kernel import lamb_field
+
+        p = _as_points(points)
+        shape = p.shape[:-1]
+        flat = np.ascontiguousarray(p.reshape(-1, 3))
+        P = flat.shape[0]
+        tt = np.ascontiguousarray(np.broadcast_to(np.asarray(t, float), shape).reshape(-1))
+        if self.evolve:
+            kmax = int(np.floor(max(float(tt.max()) if P else 0.0, 0.0) / self.update_period_s)) + 1
+            table = np.ascontiguousarray(self._time_table(kmax).transpose(2, 1, 0))
+        else:
+            table = self._steady_table
+        layers, z0, dz = self._kernel_layers
+        out = np.empty((P, 3))
+        lamb_field(flat[:, 0].copy(), flat[:, 1].copy(), flat[:, 2].copy(), tt, table,
+                   float(self.update_period_s if self.evolve else 1.0), layers, z0, dz, float(self.gamma), out)
+        return out.reshape(shape + (3,))
 
     def casadi_velocity(self, x, y, z, t, t_window=None):
         """Symbolic field with the same parameter interpolation as

@@ -84,3 +84,11 @@ def test_moving_obstacle_is_judged_when_the_vehicle_is_there():
     late = problem(obstacles=obs, start_time_s=2000.0, k_sigma=0)
     assert ev(late, line).violations["collision"][0] == 0
     assert math.isfinite(ev(late, line).cost[0])
+
+
+def test_a_path_that_stops_short_is_not_valid():
+    p = problem()
+    short = straight_control_points(p.start, [2900, 0, 10], 100)
+    e = ev(p, short)
+    assert e.violations["endpoints"][0] == pytest.approx(10.0)
+    assert e.violation[0] > 0

@@ -256,8 +256,8 @@ def test_deterministic_per_seed():
 
 def test_stops_within_its_time_budget():
     p = vortex_problem(1)
-    r = FireflyPlanner(iterations=100000).plan(p, time_budget_s=0.4, seed=0)
-    assert r.wall_s < 0.4 + 0.1
+    r = FireflyPlanner(iterations=100000).plan(p, time_budget_s=1.5, seed=0)
+    assert r.wall_s < 1.5 + 0.15
     assert r.status == Status.TIMEOUT and r.samples is not None
     assert 0 < r.info["iterations_done"] < 100000
 

@@ -16,7 +16,9 @@ terms of the paper's eq. 15, each the path integral of a normalised excess
 - ``depth``: distance outside the vehicle's depth band, or below the sea
   floor less ``bathymetry_clearance_m`` where a bathymetry is given, / 10 m;
 - ``bounds``: distance outside the horizontal search box / 10 m;
-- ``current``: pieces where the current cannot be beaten (see ``ground_speed``).
+- ``current``: pieces where the current cannot be beaten (see ``ground_speed``);
+- ``endpoints``: how far the path's first and last samples are from the
+  problem's start and goal, / 10 m (a path that stops short is not valid).
 
 ``cost = time + penalty_s_per_m * violation`` (s) is the eq. 15 cost.
 """
@@ -32,7 +34,7 @@ from planners.base import PathProblem, PathResult, Status
 
 __all__ = ["PathEvaluation", "evaluate_paths", "path_result", "VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M"]
 
-VIOLATION_TERMS = ("collision", "yaw_rate", "pitch", "depth", "bounds", "current")
+VIOLATION_TERMS = ("collision", "yaw_rate", "pitch", "depth", "bounds", "current", "endpoints")
 #: Seconds of cost per metre of violation: large, so that any valid path beats
 #: an invalid one of similar time.
 DEFAULT_PENALTY_S_PER_M = 1000.0
@@ -87,8 +89,7 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
     if obs is not None and len(obs):
         # closest point of each piece, so that no obstacle slips between two samples
         t_mid = 0.5 * (tt.arrival_s[..., 1:] + tt.arrival_s[..., :-1])
-        clr = obs.segment_clearance(P[..., :-1, :], P[..., 1:, :], t_mid, problem.k_sigma)  # (..., m-1, K)
-        pen_obs = np.maximum(problem.clearance_m - clr.min(axis=-1), 0.0)
+        pen_obs = obs.piece_penetration(P[..., :-1, :], P[..., 1:, :], t_mid, problem.k_sigma, problem.clearance_m)
         collision = collision + (pen_obs * tt.piece_length_m).sum(-1) / _LENGTH_SCALE_M
 
     # kinematics along the track
@@ -114,6 +115,10 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
            + np.maximum(y0 - P[..., 1], 0) + np.maximum(P[..., 1] - y1, 0))
     bounds_v = (out * w).sum(-1) / _LENGTH_SCALE_M
 
+    ends = (np.linalg.norm(P[..., 0, :] - problem.start, axis=-1)
+            + np.linalg.norm(P[..., -1, :] - problem.goal, axis=-1))
+    endpoints_v = np.where(ends > 1e-6, ends, 0.0) / _LENGTH_SCALE_M
+
     violations = {
         "collision": collision,
         "yaw_rate": yaw_v,
@@ -121,6 +126,7 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
         "depth": depth_v,
         "bounds": bounds_v,
         "current": tt.infeasible_m,
+        "endpoints": endpoints_v,
     }
     total = sum(violations.values())
     return PathEvaluation(
