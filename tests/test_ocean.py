@@ -149,3 +149,13 @@ def test_gridded_is_exact_for_linear_fields_and_keeps_nan():
     # constant along axes of length one, clamped outside
     g1 = GriddedCurrent([0.0], [0.0], y, x, u[:1, :1], v[:1, :1])
     assert np.allclose(g1.velocity([[5000.0, 500.0, 80.0]], 99.0)[0, 0], 0.1 + 1e-4 * 2000 - 2e-4 * 500)
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(evolve=True), dict(depth_variation=0.3),
+                                dict(evolve=True, depth_variation=0.2, gamma=0.1)])
+def test_compiled_kernel_matches_the_numpy_definition(kw):
+    rng = np.random.default_rng(4)
+    f = LambVortexField.random(rng, (0, 3500), (0, 3500), n_vortices=(6, 6), max_speed=2.0, seed=3, **kw)
+    pts = np.column_stack([rng.uniform(-500, 4000, 3000), rng.uniform(-500, 4000, 3000), rng.uniform(-10, 120, 3000)])
+    ts = rng.uniform(-100, 9000, 3000)
+    assert np.allclose(f.velocity(pts, ts), f.velocity_reference(pts, ts), rtol=1e-12, atol=1e-13)
