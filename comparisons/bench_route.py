@@ -53,7 +53,7 @@ DEFAULT_PLANNERS = {
     "missions": ["aco", "aco:variant=paper", "greedy"],
     "scaling": ["aco", "aco:variant=paper"],
 }
-DEFAULT_BUDGET = {"classic": 10.0, "oplib": 10.0, "milp": 60.0, "missions": 10.0, "scaling": 60.0}
+DEFAULT_BUDGET = {"classic": 1.0, "oplib": 10.0, "milp": 60.0, "missions": 10.0, "scaling": 60.0}
 SCALING_SIZES = (20, 50, 100, 150)
 MISSION_REFERENCE_BUDGET = 600.0
 
@@ -199,10 +199,10 @@ def summarise_classic(rows: list[dict]) -> str:
     if above:
         text += "\nAbove the known value (not proven optimal there): " + ", ".join(
             f"{r['instance']} {r['score']:g} > {r['known']:g} ({r['planner']})" for r in above) + "\n"
-    misses = [r for r in rows if not r["hit"]]
+    misses = sorted((r for r in rows if not r["hit"]), key=lambda r: -(r["gap"] or 0))
     if misses:
-        text += "\nMissed: " + ", ".join(f"{r['instance']} {r['score']:g} < {r['known']:g} ({r['planner']})"
-                                         for r in misses) + "\n"
+        text += f"\nMissed ({len(misses)}, largest gaps first): " + ", ".join(
+            f"{r['instance']} {r['score']:g} < {r['known']:g} ({r['planner']})" for r in misses[:12]) + "\n"
     return text
 
 

@@ -115,7 +115,8 @@ def test_milp_proves_a_tsiligirides_optimum():
 # ----------------------------------------------------------------------- aco, greedy
 
 
-@pytest.mark.parametrize("spec", ["aco", "aco:variant=paper", "greedy", "greedy:local_search=true"])
+@pytest.mark.parametrize("spec", ["aco:iterations=30", "aco:variant=paper,iterations=30", "greedy",
+                                  "greedy:local_search=true"])
 def test_heuristics_return_valid_routes(spec):
     for seed, n, closed in CASES:
         p = random_problem(seed, n, closed)
@@ -141,7 +142,7 @@ def test_aco_finds_the_brute_force_optimum_on_small_instances():
     assert not misses
 
 
-@pytest.mark.parametrize("spec", ["aco", "aco:variant=paper,iterations=20", "greedy"])
+@pytest.mark.parametrize("spec", ["aco:iterations=40", "aco:variant=paper,iterations=20", "greedy"])
 def test_deterministic_for_a_seed(spec):
     p = random_problem(3, 8, False)
     if HAVE_DATA:

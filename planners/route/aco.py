@@ -24,14 +24,21 @@ Two variants:
   cost). No local search. (The paper's "evaporation rate 1.8" is not a
   fraction in (0, 1] as eq. 20 needs; ``rho`` is the fraction used.)
 - ``variant="mmas"`` (default): the same colony with what makes ACO strong on
-  orienteering problems: candidate lists (the ``candidates`` best neighbours
-  by eta, falling back to every feasible neighbour), MAX-MIN pheromone bounds
-  (tau in [tau_min, tau0], tau_min from ``p_best`` as in Stuetzle & Hoos),
-  local search on the best ``ls_ants`` ants of every iteration (2-opt,
-  or-opt, insertion, drop/replace: :mod:`planners.route.common`), an
-  iterated-local-search kick of the best route when an iteration does not
-  improve it, and deposits of both the iteration-best and the best-so-far
-  route; the fitness is the collected score (ties: the shorter route).
+  orienteering problems: MAX-MIN pheromone bounds (tau in [tau_min, tau0],
+  tau_min from ``p_best`` as in Stuetzle & Hoos) with a pheromone restart
+  after ``restart_after`` iterations without improvement; local search on the
+  best ``ls_ants`` ants of every iteration (2-opt, insertion, drop/replace and
+  segment exchanges, task-edge insertion: :mod:`planners.route.common`, whose
+  exchange moves use nearest-neighbour candidate lists); an iterated local
+  search walk (``kicks`` per iteration that did not improve: drop a segment or
+  random nodes, or add nodes beyond the budget, shorten and drop the worst,
+  then local search; the walk may move to routes up to ``accept_worse``
+  worse); deposits of both the iteration-best and the best-so-far route. The
+  fitness is the collected score (ties: the shorter route). Candidate lists
+  in the ants' choice (``candidates`` > 0: choose among the k most attractive
+  neighbours when one is feasible) are available but off by default: on the
+  OPLib set they cost quality (pr107-gen3: 2.6 % below EA4OP with 20-node
+  lists, 4.2 % above without) and save no time in the vectorised colony.
 
 Units: times and the budget are the problem's (s); ``time_budget_s`` of
 ``plan`` is wall-clock seconds. ``history`` holds the best score after each
@@ -176,11 +183,12 @@ class ACOPlanner(RoutePlannerBase):
         ``decay`` (0.99) after every iteration.
     rho : evaporation fraction per iteration (eq. 20's r, in (0, 1]).
     q : deposit Q of eq. 20 ("paper"); the best ant adds Q / Omega.
-    candidates : candidate-list size per node ("mmas"; 0: every neighbour).
+    candidates : candidate-list size of the ants' choice ("mmas"; 0, the default:
+        every feasible neighbour).
     p_best : MAX-MIN parameter setting tau_min ("mmas").
     ls_ants : ants improved by local search per iteration ("mmas"; 0: none).
-    kicks : iterated-local-search kicks of the best route in an iteration
-        that did not improve it ("mmas").
+    kicks : iterated-local-search kicks of the walk's route in an iteration
+        that did not improve the best ("mmas").
     kick_strength : fraction of the route's nodes a kick drops (or adds).
     accept_worse : the kicks' walk continues from a route up to this fraction of
         the best score worse than its current one ("mmas").
@@ -196,8 +204,8 @@ class ACOPlanner(RoutePlannerBase):
 
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float = 0.9, decay: float = 0.99, rho: float = 0.1, q: float = 1.0,
-                 candidates: int = 20, p_best: float = 0.05, ls_ants: int = 3, kicks: int = 2,
-                 kick_strength: float = 0.2, accept_worse: float = 0.02, restart_after: int = 25,
+                 candidates: int = 0, p_best: float = 0.05, ls_ants: int = 3, kicks: int = 2,
+                 kick_strength: float = 0.4, accept_worse: float = 0.02, restart_after: int = 25,
                  or_opt: bool = False):
         self.variant = variant
         self.iterations = iterations
@@ -240,7 +248,7 @@ class ACOPlanner(RoutePlannerBase):
         paper = self.variant == "paper"
         n = data.n
         eta = heuristic_matrix(data)
-        cand = None if paper else candidate_mask(eta, self.candidates)
+        cand = None if (paper or self.candidates <= 0) else candidate_mask(eta, self.candidates)
         tau_max = float(self.tau0)
         tau_min = 1e-12 if paper else mmas_tau_min(tau_max, n, self.p_best)
         tau = np.full((n, n), tau_max)

@@ -23,10 +23,14 @@ feasible (time within the budget); each returns the improved route:
   times are symmetric);
 - :func:`insert_nodes`: best-ratio insertion of unvisited nodes
   (gain / added time) while the budget allows;
-- :func:`replace_nodes`: drop one visited node and insert one unvisited node
-  (in place or elsewhere) when that raises the score;
+- :func:`insert_pairs`: insert a heavy edge (a task on an edge) with both ends;
+- :func:`replace_nodes`: exchanges - drop a segment of 1-2 nodes and put an
+  unvisited node or a heavy edge in the gap (candidate lists: each end's
+  ``NEAR_K`` nearest nodes), or drop a node and insert another elsewhere;
 - :func:`local_search`: the moves above until none improves (or the deadline);
-- :func:`perturb`: drop a random segment / random nodes (iterated local search).
+- :func:`perturb`: kicks for iterated local search: drop a random segment or
+  random nodes, or :func:`add_drop` (add nodes beyond the budget, shorten with
+  2-opt, :func:`drop_until_feasible`).
 
 Moves accept a change when it raises the score, or keeps the score and
 shortens the route (lexicographic (score, -time)).
@@ -150,6 +154,7 @@ def compile_problem(problem: RouteProblem) -> RouteData:
 
 
 NEAR_K = 16  # candidate-list length of the exchange moves
+SMALL_INSERT = 4096  # |unvisited| x |route| up to which insertion re-evaluates everything
 
 
 def nearest(T: np.ndarray, k: int) -> np.ndarray:
@@ -480,15 +485,28 @@ def insert_nodes(data: RouteData, route, deadline=None, candidates: np.ndarray |
     """Insert unvisited nodes one at a time, best gain / added-time ratio first,
     while the budget allows and the gain is positive.
 
-    Each node keeps its best edge; after an insertion only the two new edges,
-    the nodes whose best edge was split and those whose best no longer fits
-    are re-evaluated (O(|U|) per insertion instead of O(|U| L))."""
+    Small instances re-evaluate every (node, edge) pair after each insertion;
+    large ones keep each node's best edge and re-evaluate only the two new
+    edges, the nodes whose best edge was split and those whose best no longer
+    fits (O(|U|) per insertion instead of O(|U| L))."""
     r = [int(v) for v in route]
     T, W, P = data.T, data.W, data.P
     U = _unvisited(data, np.asarray(r)) if candidates is None else np.asarray(candidates, int)
     if U.size == 0 or len(r) < 2:
         return r
     slack = data.budget + data.tol - seq_time(data, r)
+    if U.size * len(r) <= SMALL_INSERT:
+        while U.size:
+            if deadline is not None and deadline.expired():
+                break
+            key, bq, bdt, _ = _insertion_rows(data, np.asarray(r), U, slack)
+            m = int(np.argmax(key))
+            if not np.isfinite(key[m]):
+                break
+            r.insert(int(bq[m]) + 1, int(U[m]))
+            slack -= float(bdt[m])
+            U = np.delete(U, m)
+        return r
     key, bq, bdt, bds = _insertion_rows(data, np.asarray(r), U, slack)
     alive = np.ones(U.size, bool)
     while True:
@@ -629,31 +647,59 @@ def replace_nodes(data: RouteData, route, deadline=None, max_moves: int = 1000, 
         uu = np.broadcast_to(np.arange(Uc.size)[None, :], qs.shape)
         moves.append((np.where(valid, rem_t[:, None] + it[uu, qs], math.inf), rem_s[:, None] + ins_s[uu, qs],
                       "move", p, 1, (Uc, qs)))
-        best = None
+        # gap / pair exchanges on disjoint stretches of the route are independent: apply
+        # the best ones together (best gain first); else the best "move"
+        cands = []
         for dt, ds, kind, pp, k, payload in moves:
             # a gain, or the same score in less time (frees time for insertions)
             feas = np.isfinite(dt) & (dt <= slack) & ((ds > EPS) | ((ds >= -EPS) & (dt < -EPS)))
             if not feas.any():
                 continue
             key = np.where(feas, ds - 1e-12 * dt, -math.inf)
-            m = int(np.argmax(key))
-            pi, ui = np.unravel_index(m, key.shape)
-            cand = (float(ds[pi, ui]), -float(dt[pi, ui]), kind, int(pp[pi]), k, payload, int(ui), int(pi))
-            if best is None or cand[:2] > best[:2]:
-                best = cand
-        if best is None:
+            j = np.argmax(key, axis=1)
+            rows = np.flatnonzero(np.isfinite(key[np.arange(key.shape[0]), j]))
+            for pi in rows:
+                ui = int(j[pi])
+                cands.append((float(ds[pi, ui]), -float(dt[pi, ui]), kind, int(pp[pi]), k, payload, ui, int(pi)))
+        if not cands:
             break
-        _, _, kind, p0, k, payload, ui, pi = best
-        if kind == "gap":
-            r[p0:p0 + k] = [int(payload[pi, ui])]
-        elif kind == "pair":
-            r[p0:p0 + k] = [int(payload[ui, 0]), int(payload[ui, 1])]
-        else:
-            Uu, qs = payload
-            q0 = int(qs[pi, ui])
-            new = r[:q0 + 1] + [int(Uu[ui])] + r[q0 + 1:]
-            del new[p0 + 1 if q0 < p0 else p0]
-            r = new
+        cands.sort(key=lambda c: (c[0], c[1]), reverse=True)
+        used_edge = np.zeros(L, bool)
+        used_node = np.zeros(data.n, bool)
+        budget_left = slack
+        replace_at, delete, insert_after = {}, set(), {}
+        for _ds, mdt, kind, p0, k, payload, ui, pi in cands:
+            if -mdt > budget_left:
+                continue
+            if kind == "move":
+                Uu, qs = payload
+                q0, nodes = int(qs[pi, ui]), [int(Uu[ui])]
+                edges = [p0 - 1, p0, q0]
+            else:
+                nodes = [int(payload[pi, ui])] if kind == "gap" else [int(payload[ui, 0]), int(payload[ui, 1])]
+                edges = list(range(p0 - 1, p0 + k))
+            if used_edge[edges].any() or used_node[nodes].any():
+                continue
+            used_edge[edges] = True
+            used_node[nodes] = True
+            budget_left += mdt
+            if kind == "move":
+                delete.add(p0)
+                insert_after[q0] = nodes
+            else:
+                replace_at[p0] = (k, nodes)
+        out, i = [], 0
+        while i < L:  # rebuild the route with every picked (independent) edit
+            if i in replace_at:
+                k, nodes = replace_at[i]
+                out += nodes
+                i += k
+                continue
+            if i not in delete:
+                out.append(r[i])
+            out += insert_after.get(i, [])
+            i += 1
+        r = out
     return r
 
 
