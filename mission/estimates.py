@@ -29,7 +29,7 @@ from scipy.sparse.csgraph import dijkstra
 from models.spline import resample_polyline
 from models.vehicle import travel_time
 
-__all__ = ["EdgeEstimates", "estimate_edges", "ESTIMATORS"]
+__all__ = ["EdgeEstimates", "EdgeGeometry", "edge_geometry", "estimate_edges", "ESTIMATORS"]
 
 ESTIMATORS = ("straight-still", "straight-forecast", "water-forecast")
 
@@ -132,25 +132,29 @@ class _WaterGrid:
         return P
 
 
-def estimate_edges(positions, speed: float, current=None, terrain=None, estimator: str = "water-forecast",
-                   t0: float = 0.0, clearance_m: float = 30.0, cell_m: float = 100.0,
-                   x_range=None, y_range=None, samples: int = 40, pairs=None) -> EdgeEstimates:
-    """Estimated times of every directed edge between waypoints ``positions`` (N, 3) m.
+@dataclass
+class EdgeGeometry:
+    """Where each directed edge goes: ``paths`` (E, samples, 3) m for the edges
+    ``ii -> jj``, the detours ``routes`` {(i, j): polyline} and ``lengths``
+    (N, N) m (inf: no water route). It depends only on the waypoints and the
+    land, so a mission computes it once and times it in each new current."""
 
-    speed : V, m/s; current : the forecast CurrentField (None = still water);
-    terrain : Terrain or None; t0 : mission time of the estimate, s (the field
-    is evaluated as the law prescribes from there); clearance_m : an edge whose
-    straight segment comes closer to land than this detours; cell_m : routing
-    grid size, m; ``pairs``: restrict to these (i, j) (others inf).
-    """
-    if estimator not in ESTIMATORS:
-        raise ValueError(f"unknown edge estimator '{estimator}'; known: {', '.join(ESTIMATORS)}")
+    ii: np.ndarray
+    jj: np.ndarray
+    paths: np.ndarray
+    routes: dict
+    lengths: np.ndarray
+
+
+def edge_geometry(positions, terrain=None, clearance_m: float = 30.0, cell_m: float = 100.0, x_range=None,
+                  y_range=None, samples: int = 40, pairs=None, detour: bool = True) -> EdgeGeometry:
+    """The polylines of every directed edge between waypoints (N, 3) m:
+    straight, or (``detour``) the shortest water route when the straight
+    segment comes closer to land than ``clearance_m``; ``cell_m`` is the
+    routing grid size, m; ``pairs`` restricts the edges to these (i, j)."""
     P = np.asarray(positions, float)
     n = len(P)
-    D = np.linalg.norm(P[:, None] - P[None], axis=-1)
-    if estimator == "straight-still":
-        return EdgeEstimates(D / speed, estimator, lengths=D)
-
+    lengths = np.linalg.norm(P[:, None] - P[None], axis=-1)
     if pairs is None:
         ii, jj = np.nonzero(~np.eye(n, dtype=bool))
     else:
@@ -158,58 +162,78 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
     s = np.linspace(0.0, 1.0, samples)[None, :, None]
     segs = P[ii][:, None] + s * (P[jj] - P[ii])[:, None]  # (E, samples, 3)
     routes: dict = {}
-    lengths = D.copy()
-    if estimator == "water-forecast" and terrain is not None and getattr(terrain, "has_land", False):
-        sd = terrain.signed_distance(segs[..., :2])
-        blocked = (sd <= clearance_m).any(axis=1)
+    if detour and terrain is not None and getattr(terrain, "has_land", False):
+        blocked = (terrain.signed_distance(segs[..., :2]) <= clearance_m).any(axis=1)
         if blocked.any():
             xr = x_range or (P[:, 0].min() - 1000, P[:, 0].max() + 1000)
             yr = y_range or (P[:, 1].min() - 1000, P[:, 1].max() + 1000)
             grid = _WaterGrid(terrain, xr, yr, cell_m, clearance_m)
-            bi, bj = ii[blocked], jj[blocked]
-            srcs = np.unique(np.minimum(bi, bj))
-            cells = {k: grid.cell_of(P[k]) for k in np.unique(np.r_[bi, bj])}
-            dist, pred = dijkstra(grid.graph, directed=False, indices=[cells[k] for k in srcs],
-                                  return_predecessors=True)
-            row = {k: r for r, k in enumerate(srcs)}
-            done = {}
-            for a, b in zip(bi, bj):
-                lo, hi = int(min(a, b)), int(max(a, b))
-                if (lo, hi) in done:
-                    continue
-                r = row[lo]
-                c = cells[hi]
-                if not np.isfinite(dist[r, c]):
-                    done[(lo, hi)] = None
-                    continue
-                chain = [c]
-                while chain[-1] != cells[lo]:
-                    chain.append(pred[r, chain[-1]])
-                xy = np.array([grid.xy(k) for k in chain[::-1]])
-                z = np.linspace(P[lo, 2], P[hi, 2], len(xy) + 2)[1:-1, None]
-                poly = np.vstack([P[lo], np.column_stack([xy, z]), P[hi]])
-                done[(lo, hi)] = grid.shortcut(poly)
-            for (lo, hi), poly in done.items():
+            for (lo, hi), poly in _water_polylines(grid, P, ii[blocked], jj[blocked]).items():
                 if poly is None:
                     lengths[lo, hi] = lengths[hi, lo] = np.inf
                     continue
                 routes[(lo, hi)] = poly
                 routes[(hi, lo)] = poly[::-1].copy()
                 lengths[lo, hi] = lengths[hi, lo] = float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum())
-            # time the detours along their routes
             for e in np.nonzero(blocked)[0]:
                 poly = routes.get((int(ii[e]), int(jj[e])))
                 if poly is not None:
                     segs[e] = resample_polyline(poly, samples)
+    return EdgeGeometry(ii, jj, segs, routes, lengths)
 
+
+def _water_polylines(grid: "_WaterGrid", P: np.ndarray, bi, bj) -> dict:
+    """Shortest water routes {(lo, hi): polyline or None} for the pairs bi-bj."""
+    srcs = np.unique(np.minimum(bi, bj))
+    cells = {k: grid.cell_of(P[k]) for k in np.unique(np.r_[bi, bj])}
+    dist, pred = dijkstra(grid.graph, directed=False, indices=[cells[k] for k in srcs], return_predecessors=True)
+    row = {k: r for r, k in enumerate(srcs)}
+    done: dict = {}
+    for a, b in zip(bi, bj):
+        lo, hi = int(min(a, b)), int(max(a, b))
+        if (lo, hi) in done:
+            continue
+        r, c = row[lo], cells[hi]
+        if not np.isfinite(dist[r, c]):
+            done[(lo, hi)] = None
+            continue
+        chain = [c]
+        while chain[-1] != cells[lo]:
+            chain.append(pred[r, chain[-1]])
+        xy = np.array([grid.xy(k) for k in chain[::-1]])
+        z = np.linspace(P[lo, 2], P[hi, 2], len(xy) + 2)[1:-1, None]
+        done[(lo, hi)] = grid.shortcut(np.vstack([P[lo], np.column_stack([xy, z]), P[hi]]))
+    return done
+
+
+def estimate_edges(positions, speed: float, current=None, terrain=None, estimator: str = "water-forecast",
+                   t0: float = 0.0, clearance_m: float = 30.0, cell_m: float = 100.0,
+                   x_range=None, y_range=None, samples: int = 40, pairs=None,
+                   geometry: EdgeGeometry | None = None) -> EdgeEstimates:
+    """Estimated times of every directed edge between waypoints ``positions`` (N, 3) m.
+
+    speed : V, m/s; current : the forecast CurrentField (None = still water);
+    terrain : Terrain or None; t0 : mission time of the estimate, s (the field
+    is evaluated as the law prescribes from there); ``geometry`` : the edges'
+    polylines from :func:`edge_geometry` (computed here when not given; the
+    other keywords are passed to it).
+    """
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"unknown edge estimator '{estimator}'; known: {', '.join(ESTIMATORS)}")
+    P = np.asarray(positions, float)
+    n = len(P)
+    if estimator == "straight-still":
+        D = np.linalg.norm(P[:, None] - P[None], axis=-1)
+        return EdgeEstimates(D / speed, estimator, lengths=D)
+    g = geometry or edge_geometry(P, terrain, clearance_m, cell_m, x_range, y_range, samples, pairs,
+                                  detour=estimator == "water-forecast")
     T = np.full((n, n), np.inf)
     np.fill_diagonal(T, 0.0)
     if current is None:
-        L = np.linalg.norm(np.diff(segs, axis=1), axis=-1).sum(-1)
-        t = L / speed
+        t = np.linalg.norm(np.diff(g.paths, axis=1), axis=-1).sum(-1) / speed
     else:
-        tt = travel_time(segs, current, speed, t0=t0)
+        tt = travel_time(g.paths, current, speed, t0=t0)
         t = np.where(tt.feasible, tt.time_s, np.inf)
-    T[ii, jj] = t
-    T[~np.isfinite(lengths)] = np.inf
-    return EdgeEstimates(T, estimator, routes, lengths)
+    T[g.ii, g.jj] = t
+    T[~np.isfinite(g.lengths)] = np.inf
+    return EdgeEstimates(T, estimator, g.routes, g.lengths)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mission.estimates import EdgeEstimates, estimate_edges
+from mission.estimates import EdgeEstimates, edge_geometry, estimate_edges
 from planners.base import RouteProblem, RouteResult
 from planners.registry import make
 
@@ -84,11 +84,21 @@ class TOMP:
         self.estimator = estimator
         self.reserve_fraction = reserve_fraction
         self.clearance_m = clearance_m
+        self._geometry = None  # (network, terrain, geometry): the edges' polylines, computed once
 
     def estimates(self, network, vehicle, current, terrain, now: float, bounds=None) -> EdgeEstimates:
-        kw = {} if bounds is None else {"x_range": bounds[0], "y_range": bounds[1]}
+        """Edge times in ``current`` from time ``now``; the edges' geometry
+        (water routes around land) is computed once per network and terrain."""
+        if self.estimator == "straight-still":
+            return estimate_edges(network.positions, vehicle.speed, None, None, self.estimator)
+        cached = self._geometry
+        if cached is None or cached[0] is not network or cached[1] is not terrain:
+            kw = {} if bounds is None else {"x_range": bounds[0], "y_range": bounds[1]}
+            geo = edge_geometry(network.positions, terrain, self.clearance_m,
+                                detour=self.estimator == "water-forecast", **kw)
+            self._geometry = cached = (network, terrain, geo)
         return estimate_edges(network.positions, vehicle.speed, current, terrain, self.estimator, t0=now,
-                              clearance_m=self.clearance_m, **kw)
+                              geometry=cached[2])
 
     def route_problem(self, network, node: int, remaining_s: float, used_edges, est: EdgeEstimates,
                       name: str = "") -> RouteProblem:
