@@ -5,6 +5,9 @@
   T_path, T_eps, T_Total left, FM_re).
 - :func:`plot_mission` draws the network and the flown route over the
   coastline and the current (the paper's Fig. 2 and 10).
+- :func:`plot_leg_adaptation` draws one leg re-planned at successive
+  current updates, each path over the current map it was planned in (the
+  paper's Fig. 7-10).
 - :func:`plot_time_management` draws the remaining time and T_path against
   T_eps per leg (the paper's Fig. 15); it takes one or several records.
 """
@@ -12,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["table2", "summary_line", "plot_mission", "plot_time_management", "current_map"]
+__all__ = ["table2", "summary_line", "plot_mission", "plot_time_management", "plot_leg_adaptation",
+           "current_map"]
 
 
 def _fmt_seq(seq) -> str:
@@ -160,6 +164,57 @@ def plot_time_management(records, path, labels=None):
     a1.legend(fontsize=7, ncol=2)
     a2.legend(fontsize=7, ncol=2)
     fig.tight_layout()
+    atomic_savefig(fig, path)
+    plt.close(fig)
+    return path
+
+
+def plot_leg_adaptation(rec: dict, adaptation: dict, scenario, path, leg: int | None = None):
+    """A leg re-planned at each world update (Fig. 7-10): one panel per
+    update, the believed current map of that moment, the path followed from
+    there (solid: the new plan was kept; dashed: the old one was kept), the
+    earlier plans faded, and the obstacles. ``leg`` defaults to the leg with
+    the most updates. Returns the PNG path, or None without any re-plan."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mission.io import atomic_savefig
+
+    if leg is None:
+        counts = {k: len(v) for k, v in adaptation.items()}
+        if not counts or max(counts.values()) < 2:
+            return None
+        leg = max(counts, key=lambda k: (counts[k], -k))
+    snaps = adaptation[leg][:4]
+    allp = np.vstack([s[2] for s in snaps])
+    pad = 400.0
+    xr = (max(scenario.x_range[0], allp[:, 0].min() - pad), min(scenario.x_range[1], allp[:, 0].max() + pad))
+    yr = (max(scenario.y_range[0], allp[:, 1].min() - pad), min(scenario.y_range[1], allp[:, 1].max() + pad))
+    colours = ["tab:blue", "tab:green", "tab:purple", "tab:red"]
+    fig, axes = plt.subplots(1, len(snaps), figsize=(4.6 * len(snaps), 4.8), squeeze=False)
+    obs = scenario.obstacles()
+    edge = rec["legs"][leg]["edge"]
+    for k, (ax, (t, field, samples, kept)) in enumerate(zip(axes[0], snaps)):
+        current_map(ax, field, xr, yr, t, float(samples[0, 2]), n_arrows=18)
+        _land(ax, scenario.terrain(), scenario.x_range, scenario.y_range)
+        state = obs.at(t)
+        for c, r, sg in zip(state.centres, state.radius, state.sigma):
+            ax.add_patch(plt.Circle(c[:2], r, color="black", alpha=0.55, zorder=4))
+            ax.add_patch(plt.Circle(c[:2], r + 3 * sg, fill=False, ls=":", color="black", zorder=4))
+        for j in range(k):
+            ax.plot(snaps[j][2][:, 0], snaps[j][2][:, 1], color=colours[j], lw=1.0, alpha=0.45, zorder=5)
+        ax.plot(samples[:, 0], samples[:, 1], color=colours[k], lw=2.2, ls="-" if kept else "--", zorder=6)
+        ax.plot(*samples[0, :2], "o", color=colours[k], ms=6, zorder=7)
+        ax.set_xlim(*xr)
+        ax.set_ylim(*yr)
+        what = "first plan" if k == 0 else ("re-planned, new path kept" if kept else "re-planned, old path kept")
+        ax.set_title(f"t = {t:.0f} s: {what}", fontsize=9)
+        ax.set_xlabel("x east (m)")
+    axes[0][0].set_ylabel("y north (m)")
+    fig.suptitle(f"leg {edge[0]}-{edge[1]}: LOP-P at each current update (colour map: believed current speed)",
+                 fontsize=10)
     atomic_savefig(fig, path)
     plt.close(fig)
     return path

@@ -5,7 +5,7 @@ import sys
 from pathlib import Path
 
 from mission.io import atomic_write_json
-from mission.report import plot_mission, plot_time_management, table2
+from mission.report import plot_leg_adaptation, plot_mission, plot_time_management, table2
 from mission.synchron import run_mission
 
 __all__ = ["run_command"]
@@ -37,6 +37,9 @@ def run_command(args) -> int:
     if not args.no_plots:
         files["mission_png"] = plot_mission(d, scen, out / "mission.png")
         files["time_png"] = plot_time_management(d, out / "time_management.png")
+        adapted = plot_leg_adaptation(d, rec.adaptation, scen, out / "leg_adaptation.png")
+        if adapted:
+            files["adaptation_png"] = adapted
     if args.export:
         from mission.export import export_record
 

@@ -57,6 +57,8 @@ class LegRecord:
     distance_m: float = 0.0
     path: list = field(default_factory=list, repr=False)
     times: list = field(default_factory=list, repr=False)
+    #: the path LOP-P followed after each world update: t_s, kept_new, path (thinned)
+    plans: list = field(default_factory=list, repr=False)
 
 
 @dataclass
@@ -85,6 +87,8 @@ class MissionRecord:
     cpu_route_s: float = 0.0
     cpu_path_s: float = 0.0
     wall_s: float = 0.0
+    #: leg index -> [(t, believed current, path samples, kept_new)] (in memory only, for plots)
+    adaptation: dict = field(default_factory=dict, repr=False)
 
     @property
     def success(self) -> bool:
@@ -92,7 +96,12 @@ class MissionRecord:
         return self.arrived and self.aborted_reason is None and self.collisions == 0
 
     def to_dict(self) -> dict:
-        d = asdict(self)
+        keep, self.adaptation = self.adaptation, {}
+        try:
+            d = asdict(self)
+        finally:
+            self.adaptation = keep
+        d.pop("adaptation", None)
         d["success"] = self.success
         d["n_route_plans"] = len(self.route_plans)
         d["n_replans"] = max(len(self.route_plans) - 1, 0)
@@ -181,6 +190,8 @@ class _Mission:
         start_t = self.now
         parts: list[Flight] = []
         replans = kept = 0
+        # what LOP-P planned at each world update of this leg (the paper's Fig. 7-10)
+        snaps = [(self.now, self.belief.current, path.samples, True)]
         battery_out = False
         while True:
             flight = self.world.fly(path.samples, self.now)
@@ -207,6 +218,7 @@ class _Mission:
             cpu += new.cpu_s
             replans += 1
             kept += int(took_new)
+            snaps.append((self.now, self.belief.current, path.samples, took_new))
         track = np.vstack([parts[0].samples] + [p.samples[1:] for p in parts[1:]])
         times = np.concatenate([parts[0].arrival_s] + [p.arrival_s[1:] for p in parts[1:]])
         safety = self.world.judge(Flight(track, times, all(p.feasible for p in parts)))
@@ -219,9 +231,12 @@ class _Mission:
             remaining_s=float(self.remaining), replan=False, path_replans=replans, path_replans_kept=kept,
             status=res.status.value, abort=abort,
             distance_m=float(np.linalg.norm(np.diff(track, axis=0), axis=1).sum()),
-            path=thin_track.tolist(), times=thin_times.tolist())
+            path=thin_track.tolist(), times=thin_times.tolist(),
+            plans=[{"t_s": t, "kept_new": k, "path": _thin(p, np.zeros(len(p)), 80)[0].tolist()}
+                   for t, _, p, k in snaps])
         r = self.rec
         r.legs.append(leg)
+        r.adaptation[len(r.legs) - 1] = snaps
         r.cpu_path_s += leg.cpu_s
         r.distance_m += leg.distance_m
         r.collisions += leg.collisions
