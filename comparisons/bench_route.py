@@ -43,7 +43,7 @@ from planners.route.instances import DATA_ROOT, classic_instances, known_value, 
 
 __all__ = ["classic_case", "oplib_case", "milp_case", "mission_reference", "mission_case", "scaling_case",
            "summarise_classic", "summarise_oplib", "summarise_milp", "summarise_missions", "summarise_scaling",
-           "plot_fig12", "write_csv", "split_specs", "run_set", "main", "SETS"]
+           "plot_fig12", "write_csv", "read_csv", "split_specs", "run_set", "summarise_set", "report_only", "main", "SETS"]
 
 SETS = ("classic", "oplib", "milp", "missions", "scaling")
 DEFAULT_PLANNERS = {
@@ -160,6 +160,7 @@ def scaling_case(n_waypoints: int, seed: int, spec: str, budget_s: float) -> dic
     curve = res.info.get("mission_cost") or []
     row["mission_cost"] = curve[-1] if curve else None
     row["curve"] = json.dumps([round(float(c), 6) for c in curve])
+    row["history"] = json.dumps([float(h) for h in res.history])
     return row
 
 
@@ -221,13 +222,17 @@ def summarise_oplib(rows: list[dict]) -> str:
                          sum(x > 1e-12 for x in gaps), _mean([r["cpu_s"] for r in rs]),
                          max(r["cpu_s"] for r in rs), max(r["wall_s"] for r in rs)])
     text = "## OPLib instances (gap to the EA4OP score; negative = better than EA4OP)\n\n" + _md(head, body)
-    wins = [r for r in rows if r["gap_ea4op"] < -1e-12]
-    if wins:
-        text += "\nBetter than EA4OP: " + ", ".join(
-            f"{r['instance']} {r['score']:g} vs {r['ea4op']:g}"
-            + (f" (optimum {r['optimum']:g})" if r["optimum"] is not None else "") for r in wins) + "\n"
-    worst = sorted(rows, key=lambda r: -r["gap_ea4op"])[:8]
-    text += "\nLargest gaps: " + ", ".join(f"{r['instance']} {100 * r['gap_ea4op']:.2f} %" for r in worst) + "\n"
+    for spec in sorted({r["planner"] for r in rows}):
+        rs = [r for r in rows if r["planner"] == spec]
+        wins = [r for r in rs if r["gap_ea4op"] < -1e-12]
+        if wins:
+            text += f"\n{spec} better than EA4OP ({len(wins)}): " + ", ".join(
+                f"{r['instance']} {r['score']:g} vs {r['ea4op']:g}"
+                + (f" (optimum {r['optimum']:g})" if r["optimum"] is not None else "") for r in wins) + "\n"
+        worst = [r for r in sorted(rs, key=lambda r: -r["gap_ea4op"])[:8] if r["gap_ea4op"] > 1e-12]
+        if worst:
+            text += f"\n{spec} largest gaps: " + ", ".join(
+                f"{r['instance']} {100 * r['gap_ea4op']:.2f} %" for r in worst) + "\n"
     per = _md(["instance", "n", "planner", "score", "EA4OP", "optimum", "gap %", "CPU s", "iterations", "status"],
               [[r["instance"], r["n"], r["planner"], r["score"], r["ea4op"],
                 "" if r["optimum"] is None else r["optimum"], 100 * r["gap_ea4op"], r["cpu_s"], r["iterations"],
@@ -279,8 +284,9 @@ def summarise_scaling(rows: list[dict]) -> str:
 
 
 def plot_fig12(rows: list[dict], path) -> None:
-    """Fig. 12: (a) mission cost of the best route per iteration, one curve per network size;
-    (b) CPU time against the number of waypoints."""
+    """Fig. 12: per planner, (a) the mission cost (eq. 17) of the best route so far per
+    iteration and the best score per iteration, one curve per network size (median over
+    the topologies); (b) CPU time and final score against the number of waypoints."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -288,33 +294,53 @@ def plot_fig12(rows: list[dict], path) -> None:
 
     specs = sorted({r["planner"] for r in rows})
     sizes = sorted({r["n"] for r in rows})
-    fig, axes = plt.subplots(1, len(specs) + 1, figsize=(5 * (len(specs) + 1), 4))
+    fig, axes = plt.subplots(2, len(specs) + 1, figsize=(5 * (len(specs) + 1), 7.5), squeeze=False)
     cmap = plt.get_cmap("viridis")
-    for ax, spec in zip(axes, specs):
-        for k, n in enumerate(sizes):
-            curves = [json.loads(r["curve"]) for r in rows if r["planner"] == spec and r["n"] == n]
-            curves = [c for c in curves if c]
-            if not curves:
-                continue
-            L = min(len(c) for c in curves)
-            med = np.median(np.array([c[:L] for c in curves]), axis=0)
-            ax.plot(np.arange(1, L + 1), med, color=cmap(k / max(1, len(sizes) - 1)), label=f"{n} nodes")
-        ax.set_title(f"(a) {spec}")
-        ax.set_xlabel("iteration")
-        ax.set_ylabel("mission cost (eq. 17), best so far")
-        ax.legend()
-    ax = axes[-1]
-    for spec in specs:
-        xs = sizes
-        ys = [_mean([r["cpu_s"] for r in rows if r["planner"] == spec and r["n"] == n]) for n in xs]
-        ax.plot(xs, ys, "o-", label=spec)
-    ax.set_title("(b) CPU time")
-    ax.set_xlabel("waypoints")
-    ax.set_ylabel("CPU s per plan")
-    ax.legend()
+    for col, spec in enumerate(specs):
+        for row_i, (key, label) in enumerate((("curve", "mission cost (eq. 17), best route so far"),
+                                              ("history", "best score (collected weight)"))):
+            ax = axes[row_i, col]
+            for k, n in enumerate(sizes):
+                curves = [json.loads(r[key]) for r in rows if r["planner"] == spec and r["n"] == n and r.get(key)]
+                curves = [c for c in curves if c]
+                if not curves:
+                    continue
+                L = min(len(c) for c in curves)
+                med = np.median(np.array([c[:L] for c in curves]), axis=0)
+                ax.plot(np.arange(1, L + 1), med, color=cmap(k / max(1, len(sizes) - 1)), label=f"{n} nodes")
+            ax.set_title(f"(a) {spec}")
+            ax.set_xlabel("iteration")
+            ax.set_ylabel(label)
+            ax.legend(fontsize=8)
+    for row_i, (key, label) in enumerate((("cpu_s", "CPU s per plan"), ("score", "final score"))):
+        ax = axes[row_i, -1]
+        for spec in specs:
+            ys = [_mean([r[key] for r in rows if r["planner"] == spec and r["n"] == n]) for n in sizes]
+            ax.plot(sizes, ys, "o-", label=spec)
+        ax.set_title("(b) " + label)
+        ax.set_xlabel("waypoints")
+        ax.set_ylabel(label)
+        ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def read_csv(path) -> list[dict]:
+    """Rows written by :func:`write_csv`, with numbers, booleans and empty cells (None) restored."""
+    def conv(v: str):
+        if v == "":
+            return None
+        if v in ("True", "False"):
+            return v == "True"
+        try:
+            f = float(v)
+        except ValueError:
+            return v
+        return int(f) if f.is_integer() and "." not in v and "e" not in v.lower() else f
+
+    with open(path, newline="") as fh:
+        return [{k: conv(v) for k, v in r.items()} for r in csv.DictReader(fh)]
 
 
 def write_csv(rows: list[dict], path) -> None:
@@ -347,6 +373,33 @@ def _jobs(name: str, planners: list[str], budget: float, seeds: int, data_root: 
     raise ValueError(name)
 
 
+def summarise_set(name: str, rows: list[dict], refs: dict | None = None, out: Path | None = None) -> str:
+    """The Markdown summary of a set's rows (and, for ``scaling``, ``fig12.png`` in ``out``)."""
+    if name == "classic":
+        return summarise_classic(rows)
+    if name == "oplib":
+        return summarise_oplib(rows)
+    if name == "milp":
+        return summarise_milp(rows)
+    if name == "missions":
+        return summarise_missions(rows, refs or {})
+    if out is not None:
+        plot_fig12(rows, out / "fig12.png")
+    return summarise_scaling(rows)
+
+
+def report_only(name: str, out: Path) -> str:
+    """Rebuild ``SET.md`` (and the figure) from ``SET.csv`` without running anything."""
+    rows = read_csv(out / f"{name}.csv")
+    refs = {}
+    if name == "missions" and (out / "missions_references.csv").is_file():
+        refs = {r["seed"]: r for r in read_csv(out / "missions_references.csv")}
+    specs = sorted({str(r["planner"]) for r in rows})
+    text = summarise_set(name, rows, refs, out) + f"\nPlanners: {', '.join(specs)} (report rebuilt from {name}.csv)\n"
+    (out / f"{name}.md").write_text(text)
+    return text
+
+
 def run_set(name: str, planners: list[str], budget: float, seeds: int, out: Path, data_root: Path,
             reference_budget: float = MISSION_REFERENCE_BUDGET, progress: bool = True) -> str:
     from tqdm import tqdm
@@ -368,18 +421,9 @@ def run_set(name: str, planners: list[str], budget: float, seeds: int, out: Path
             rows.append(row)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / f"{name}.csv")
-    if name == "classic":
-        text = summarise_classic(rows)
-    elif name == "oplib":
-        text = summarise_oplib(rows)
-    elif name == "milp":
-        text = summarise_milp(rows)
-    elif name == "missions":
+    if name == "missions":
         write_csv(list(refs.values()), out / "missions_references.csv")
-        text = summarise_missions(rows, refs)
-    else:
-        plot_fig12(rows, out / "fig12.png")
-        text = summarise_scaling(rows)
+    text = summarise_set(name, rows, refs, out)
     text += f"\nBudget per run: {budget:g} s wall clock; planners: {', '.join(planners)}\n"
     (out / f"{name}.md").write_text(text)
     return text
@@ -411,9 +455,13 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, default=DATA_ROOT, help="the orienteering data folder")
     ap.add_argument("--out", type=Path, default=Path("results/bench_route"))
     ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--report-only", action="store_true", help="rebuild the tables from the CSVs in --out")
     a = ap.parse_args(argv)
     sets = a.set or list(SETS)
     for name in sets:
+        if a.report_only:
+            print(report_only(name, a.out))
+            continue
         planners = split_specs(a.planners) if a.planners else DEFAULT_PLANNERS[name]
         budget = a.budget if a.budget is not None else DEFAULT_BUDGET[name]
         text = run_set(name, planners, budget, a.seeds, a.out, a.data, a.reference_budget, not a.no_progress)

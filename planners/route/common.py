@@ -76,7 +76,8 @@ class RouteData:
 
     T : (n, n) effective times, s (inf: not allowed); W : (n, n) weights;
     P : (n,) prizes; D : (n,) shortest time from each node to the end, s
-    (inf: cannot reach it); budget : s; tol : feasibility tolerance, s.
+    (inf: cannot reach it); budget : s; tol : feasibility tolerance, s (below
+    the 1e-6 s of ``RouteProblem.check_route``, so internal feasibility implies a valid route).
     """
 
     n: int
@@ -149,7 +150,7 @@ def compile_problem(problem: RouteProblem) -> RouteData:
     budget = float(problem.time_budget_s)
     return RouteData(n=n, start=s, end=e, closed=closed, budget=budget, T=T, W=W,
                      P=problem.node_prize.astype(float), D=D, symmetric=symmetric,
-                     has_weights=bool(np.any(W != 0)), tol=1e-9 * max(1.0, abs(budget)),
+                     has_weights=bool(np.any(W != 0)), tol=min(1e-9 * max(1.0, abs(budget)), 5e-7),
                      heavy=heavy_edges(W, T, s, e), near=nearest(T, NEAR_K))
 
 
