@@ -166,7 +166,9 @@ def cmd_route(args) -> int:
         "feasible": res.feasible,
         "bound": res.bound,
         "gap": res.gap,
-        "known_value": known,
+        "known_value": None if known is None else known.value,
+        "known_kind": None if known is None else known.kind,
+        "known_optimum": None if known is None else known.optimum,
         "cpu_s": res.cpu_s,
         "wall_s": res.wall_s,
     }
@@ -175,7 +177,7 @@ def cmd_route(args) -> int:
     else:
         print(f"{problem.name}: {problem.n} nodes, budget {problem.time_budget_s:g}, planner {res.planner}")
         print(f"  status    {res.status.value} ({res.message})")
-        print(f"  score     {res.score:g}" + (f"  (known value {known:g})" if known is not None else ""))
+        print(f"  score     {res.score:g}" + (f"  (known value {known.value:g}, {known.kind})" if known else ""))
         if res.bound is not None:
             print(f"  bound     {res.bound:g}  gap {100 * (res.gap or 0):.3f}%")
         print(f"  time      {res.time_s:.3f} / {problem.time_budget_s:g}")

@@ -15,19 +15,10 @@ import numpy as np
 
 from mission.estimates import EdgeEstimates, edge_geometry, estimate_edges
 from planners.base import RouteProblem, RouteResult
+from planners.route.common import mission_cost_value
 from planners.registry import make
 
-__all__ = ["TOMP", "RoutePlan", "mission_cost", "route_problem_from_scenario"]
-
-
-def mission_cost(t_m_s: float, t_total_s: float, edge_weights) -> float:
-    """The paper's eq. 17 with both terms normalised (dimensionless):
-    the fraction of the available time left unused, |T_M - T_total| / T_total,
-    plus the mean inverse weight of the route's edges (low for routes made of
-    heavy tasks)."""
-    w = np.asarray(edge_weights, float)
-    inv = float(np.mean(1.0 / np.maximum(w, 1e-9))) if w.size else 1.0
-    return abs(t_m_s - t_total_s) / max(t_total_s, 1e-9) + inv
+__all__ = ["TOMP", "RoutePlan", "route_problem_from_scenario"]
 
 
 @dataclass
@@ -118,7 +109,7 @@ class TOMP:
         t_m = float(sum(t_eps))
         return RoutePlan(
             sequence=seq, t_eps_s=t_eps, n_tasks=n_tasks, weight=float(sum(w)), valid=bool(res.feasible and seq),
-            mission_cost=mission_cost(t_m, remaining_s, w) if seq else float("inf"), cpu_s=res.cpu_s,
+            mission_cost=mission_cost_value(t_m, remaining_s, sum(w)) if seq else float("inf"), cpu_s=res.cpu_s,
             t_m_s=t_m, t_total_s=float(remaining_s), estimator=est.estimator, status=res.status.value,
             message=res.message, planner=res.planner,
             routes={k: v for k, v in est.routes.items() if k in set(zip(seq[:-1], seq[1:]))}, result=res)

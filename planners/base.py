@@ -129,7 +129,6 @@ class RouteProblem:
     used_edges : undirected edges (i, j) already travelled: they may not be
         used again (and are never collected twice).
     positions : (n, 2 or 3) node coordinates, m, or None (explicit instances).
-    service_time : (n,) time spent at a node when visited, s (default zeros).
     labels : display numbers of the nodes (default 1..n).
     name : the instance's name.
 

@@ -77,3 +77,26 @@ def test_console_script_exit_code(uniform_leg, tmp_path):
     bad.write_text("[vehicle]\nspeed = -2\n")
     r = subprocess.run([sys.executable, "-m", "mission.cli", "path", str(bad)], capture_output=True, text=True)
     assert r.returncode == 2 and "vehicle.speed" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_route_on_a_classic_instance_with_the_exact_planner(capsys):
+    from pathlib import Path
+
+    inst = Path(__file__).resolve().parents[2] / "shared/data/orienteering/classic/tsiligirides/set1/tsiligirides_problem_1_budget_05.txt"
+    if not inst.exists():
+        pytest.skip("benchmark data not available")
+    code, out, err = run(capsys, "route", str(inst), "--planner", "milp", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["status"] == "exact" and d["score"] == d["known_value"] == 10
+    assert d["sequence"][0] == 1 and d["sequence"][-1] == 2 and d["time"] <= 5
+    assert "HiGHS" not in out  # the solver's banner does not leak into the JSON
+
+
+def test_route_on_a_scenario_network(capsys, tmp_path):
+    p = tmp_path / "net.toml"
+    p.write_text("[network]\nwaypoints = 12\ntasks = 8\n[mission]\ntime_budget_s = 5000\n")
+    code, out, err = run(capsys, "route", str(p), "--planner", "greedy", "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["feasible"] and d["sequence"][0] == 1 and d["sequence"][-1] == 12 and d["time"] <= 5000

@@ -10,7 +10,7 @@ ratio is a guaranteed lower bound on the true ratio to the optimum). The
 reference row keeps both (``milp_score``, ``milp_bound``, ``value_type``).
 
 Metrics: collected weight (score), ratio = score / reference, the paper's
-mission cost (eq. 17, as :func:`mission_cost`), budget use, CPU time.
+mission cost (eq. 17, as :func:`planners.route.common.mission_cost_value`), budget use, CPU time.
 """
 from __future__ import annotations
 
@@ -19,20 +19,9 @@ import math
 from comparisons.cases import mission_route_problem
 from comparisons.suites import Case, Suite, cached_problem, ratio, register_suite
 from comparisons.suites.common import route_metrics
+from planners.route.common import mission_cost_value
 
-__all__ = ["RouteMissions", "mission_cost", "milp_reference"]
-
-
-def mission_cost(time_s: float, score: float, budget_s: float) -> float | None:
-    """The paper's eq. 17 mission cost as the route planners read it
-    (:func:`planners.route.common.mission_cost`): ``|T_M - T| / T + 1 / W_M``
-    plus ten times the relative overrun; dimensionless, lower is better."""
-    if not (budget_s > 0 and math.isfinite(time_s)):
-        return None
-    c = abs(time_s - budget_s) / budget_s + 1.0 / max(score, 1e-9)
-    if time_s > budget_s * (1 + 1e-9):
-        c += 10.0 * (time_s - budget_s) / budget_s
-    return c
+__all__ = ["RouteMissions", "milp_reference"]
 
 
 def milp_reference(problem, spec: str, *, seed: int, budget_s: float) -> dict:
@@ -58,7 +47,7 @@ def route_run(suite, problem, planner: str, *, seed: int, budget_s: float) -> di
 
     res = make("route", planner).plan(problem, time_budget_s=budget_s, seed=seed)
     m = route_metrics(res, problem)
-    m["mission_cost"] = mission_cost(res.time_s, res.score, problem.time_budget_s) if res.success else None
+    m["mission_cost"] = mission_cost_value(res.time_s, problem.time_budget_s, res.score) if res.success else None
     return m
 
 

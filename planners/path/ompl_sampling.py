@@ -498,7 +498,7 @@ class OMPLPlanner(PathPlannerBase):
             n_it = int(self.iterations)
             t_end = time.perf_counter() + solve_s
             ptc = ob.PlannerTerminationCondition(
-                lambda: pl.numIterations() >= n_it or time.perf_counter() >= t_end)
+                lambda: pl.numIterations() >= n_it or time.perf_counter() >= t_end)  # noqa: F821 (pl is deleted after solve)
             status = ss.solve(ptc)
         elif self.planner in ("FMT", "BFMT") and self.iterations == 0:
             # FMT*/BFMT* stop after their sample batch: restart with twice the

@@ -822,36 +822,40 @@ def perturb(data: RouteData, route, rng: np.random.Generator, strength: float = 
 # =========================================================================== mission cost (eq. 17)
 
 
-def mission_cost(data: RouteData, seq, time_s: float | None = None, score: float | None = None) -> float:
-    """The paper's mission cost (eq. 17), made dimensionless:
+def mission_cost_value(time_s, budget_s: float, weight, tol: float = 0.0):
+    """The paper's mission cost (eq. 17), made dimensionless (scalars or arrays):
 
     M = |T_M - T_total| / T_total + 1 / W_M  (+ 10 x the relative overrun if T_M > T_total)
 
-    T_M: the route's time, T_total: the budget, W_M: the collected weight.
-    Eq. 17 prints the weight term as sum(l_ij / w_ij) over the selected edges;
-    taken literally that term grows with every edge the route adds and is
-    smallest for the single edge start -> end, which contradicts the paper's
-    own plans (8 tasks in Table 2); we therefore read it as the reciprocal of
-    the collected weight, so that a lower cost means more weight and a mission
-    time closer to the available time (eq. 3). Lower is better.
+    T_M (``time_s``): the route's time, T_total (``budget_s``): the time
+    available, W_M (``weight``): the collected weight. Eq. 17 prints the
+    weight term as sum(l_ij / w_ij) over the selected edges; taken literally
+    that term grows with every edge the route adds and is smallest for the
+    single edge start -> end, which contradicts the paper's own plans (8 tasks
+    in Table 2); we therefore read it as the reciprocal of the collected
+    weight, so that a lower cost means more weight and a mission time closer
+    to the available time (eq. 3). Lower is better.
     """
+    B = max(float(budget_s), 1e-12)
+    t = np.asarray(time_s, float)
+    c = np.abs(t - B) / B + 1.0 / np.maximum(np.asarray(weight, float), 1e-9)
+    c = c + np.where(t > B + tol, 10.0 * (t - B) / B, 0.0)
+    return float(c) if c.ndim == 0 else c
+
+
+def mission_cost(data: RouteData, seq, time_s: float | None = None, score: float | None = None) -> float:
+    """:func:`mission_cost_value` of a route of the compiled problem."""
     t = seq_time(data, seq) if time_s is None else time_s
     w = seq_score(data, seq) if score is None else score
-    B = max(data.budget, 1e-12)
-    c = abs(t - B) / B + 1.0 / max(w, 1e-9)
-    if t > B + data.tol:
-        c += 10.0 * (t - B) / B
-    return float(c)
+    return mission_cost_value(t, data.budget, w, data.tol)
 
 
 def mission_cost_batch(data: RouteData, times: np.ndarray, scores: np.ndarray) -> np.ndarray:
     """Vectorised :func:`mission_cost` for arrays of times and scores."""
-    B = max(data.budget, 1e-12)
-    c = np.abs(times - B) / B + 1.0 / np.maximum(scores, 1e-9)
-    return c + np.where(times > B + data.tol, 10.0 * (times - B) / B, 0.0)
+    return mission_cost_value(times, data.budget, scores, data.tol)
 
 
-__all__.append("mission_cost_batch")
+__all__ += ["mission_cost_batch", "mission_cost_value"]
 
 
 # =========================================================================== warm start / result

@@ -35,6 +35,8 @@ passed to HiGHS as they are.
 """
 from __future__ import annotations
 
+import contextlib
+
 import math
 import warnings
 
@@ -145,7 +147,7 @@ class ArcModel:
 
     def mtz_rows(self):
         """MTZ: u_j >= u_i + 1 - n (1 - x_ij) for arcs with j != s (u appended after z)."""
-        n, m, s = self.n, self.m, self.data.start
+        n, s = self.n, self.data.start
         arcs = np.flatnonzero(self.head != s)
         k = arcs.size
         r = np.arange(k)
@@ -250,7 +252,7 @@ def _solve(model: ArcModel, A_eq, b_eq, A_ub, b_ub, integer: bool, time_limit: f
     c = np.concatenate([model.cost, np.zeros(extra_cols)])
     cons = [A_eq @ zz == b_eq, A_ub @ zz <= b_ub]
     prob = cp.Problem(cp.Minimize(-(c @ zz)), cons)
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), _quiet_stdout(not opts.get("verbose")):
         warnings.simplefilter("ignore")
         try:
             prob.solve(solver="HIGHS", time_limit=max(time_limit, 0.01), **opts)
@@ -429,3 +431,26 @@ class MILPPlanner(RoutePlannerBase):
                     rounds["cuts"] += model.add_cut(S, k)
             if bound <= inc_s + (1.0 - 1e-6 if integral else 1e-9):
                 return finish(Status.EXACT, inc, "optimal (the incumbent meets the bound)")
+
+
+@contextlib.contextmanager
+def _quiet_stdout(active: bool = True):
+    """Send the C library's stdout (HiGHS prints a banner even when told to be
+    quiet) to /dev/null for the duration of a solve."""
+    if not active:
+        yield
+        return
+    import os
+    import sys
+
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
