@@ -42,7 +42,7 @@ class PathVortex(Suite):
     budget_s = 10.0
     quick_runs = 2
     quick_budget_s = 2.0
-    n_cases = 10
+    n_cases = 20
     quick_cases = 2
     coast = False
     quality = "travel_time_s"
@@ -55,7 +55,7 @@ class PathVortex(Suite):
     quick_reference_budget_s = 30.0
 
     def cases(self) -> list[Case]:
-        n = self.quick_cases if self.options.quick else self.n_cases
+        n = int(self.options.extra.get("cases", self.quick_cases if self.options.quick else self.n_cases))
         tag = "-coast" if self.coast else ""
         return [Case(f"vortex{tag}-{s}", {"seed": s, "coast": self.coast}, None, i) for i, s in enumerate(range(n))]
 
