@@ -54,6 +54,8 @@ class LegRecord:
     path_replans_kept: int
     status: str
     abort: bool = False
+    #: the violation LOP-P believed the path it followed had, after each world update
+    planned_violation: list = field(default_factory=list)
     distance_m: float = 0.0
     path: list = field(default_factory=list, repr=False)
     times: list = field(default_factory=list, repr=False)
@@ -168,8 +170,9 @@ class _Mission:
         return int(np.random.SeedSequence([self.seed, 60, self.calls]).generate_state(1)[0])
 
     def _observe(self) -> Belief:
-        return Belief(self.world.current_belief(self.now), self.world.observe_obstacles(self.now, self.pos),
-                      self.world.terrain, self.world.bathymetry)
+        current = self.world.current_belief(self.now)
+        return Belief(current, self.world.observe_obstacles(self.now, self.pos, current), self.world.terrain,
+                      self.world.bathymetry)
 
     @property
     def remaining(self) -> float:
@@ -192,6 +195,7 @@ class _Mission:
         replans = kept = 0
         # what LOP-P planned at each world update of this leg (the paper's Fig. 7-10)
         snaps = [(self.now, self.belief.current, path.samples, True)]
+        planned_violation = [float(path.violation)]
         battery_out = False
         while True:
             flight = self.world.fly(path.samples, self.now)
@@ -219,6 +223,7 @@ class _Mission:
             replans += 1
             kept += int(took_new)
             snaps.append((self.now, self.belief.current, path.samples, took_new))
+            planned_violation.append(float(path.violation))
         track = np.vstack([parts[0].samples] + [p.samples[1:] for p in parts[1:]])
         times = np.concatenate([parts[0].arrival_s] + [p.arrival_s[1:] for p in parts[1:]])
         safety = self.world.judge(Flight(track, times, all(p.feasible for p in parts)))
@@ -229,7 +234,7 @@ class _Mission:
             collisions=safety["land_hits"] + safety["obstacle_hits"], path_cost=float(path.cost),
             cpu_s=float(cpu), t_path_s=float(self.now - start_t), t_eps_s=float(t_eps),
             remaining_s=float(self.remaining), replan=False, path_replans=replans, path_replans_kept=kept,
-            status=res.status.value, abort=abort,
+            status=res.status.value, abort=abort, planned_violation=planned_violation,
             distance_m=float(np.linalg.norm(np.diff(track, axis=0), axis=1).sum()),
             path=thin_track.tolist(), times=thin_times.tolist(),
             plans=[{"t_s": t, "kept_new": k, "path": _thin(p, np.zeros(len(p)), 80)[0].tolist()}

@@ -91,8 +91,10 @@ class World:
         bias = tuple(self._rng.normal(0.0, 0.2 * self.noise, 2)) + (0.0,)
         return FrozenField(self.truth_current, float(t), scale, bias)
 
-    def observe_obstacles(self, t: float, position) -> Obstacles:
-        """A sonar sweep at time t from ``position``: the obstacle belief."""
+    def observe_obstacles(self, t: float, position, current=None) -> Obstacles:
+        """A sonar sweep at time t from ``position``: the obstacle belief;
+        moving obstacles are predicted to drift in ``current`` (the believed
+        field; default the forecast, or a new measurement)."""
         prev = self._belief_obstacles
         if not len(prev):
             return prev
@@ -103,7 +105,7 @@ class World:
         noise[:, 2] = 0.0
         centres = np.where(seen[:, None], truth.centres + noise, pred.centres)
         sigma = np.where(seen, self.sonar_sigma_m, pred.sigma)
-        drift = self.forecast if self.forecast is not None else self.current_belief(t)
+        drift = current if current is not None else (self.forecast or self.current_belief(t))
         self._belief_obstacles = prev.observed(t, centres, sigma, drift=drift if prev.any_moving else None)
         return self._belief_obstacles
 

@@ -13,7 +13,10 @@ The same class describes two views of the world:
   (``inflated_radius``);
 - the *truth* the simulator checks against (:meth:`Obstacles.realise`): radii
   drawn once around the nominal value (``N(radius, sigma)``), drift in the
-  true current plus a Gaussian random walk of the position, sigma zero.
+  true current plus a Gaussian random walk of the position whose steps scale
+  with the current's speed, sigma zero.
+
+Moving obstacles float at their depth: they drift with the horizontal current.
 """
 from __future__ import annotations
 
@@ -46,8 +49,10 @@ class Obstacles:
     moving : (K,) bool, which ones drift with ``drift``.
     drift : CurrentField or None — the current that carries moving obstacles.
     uncertainty_rate : growth of sigma per metre drifted (dimensionless).
-    position_noise_m : random-walk std of a moving obstacle's position per
-        step of ``dt_s`` seconds (truth only; 0 in a belief).
+    noise_rate : the truth's random walk (eq. 5): per step of ``dt_s`` a moving
+        obstacle's position gets a Gaussian kick of std ``noise_rate * |V_c|
+        * dt_s`` per horizontal axis, i.e. proportional to the current (0 in a
+        belief, whose ``uncertainty_rate`` growth of sigma covers it).
     dt_s : integration step of the drift, s.
     seed : seeds the random walk.
     """
@@ -58,7 +63,7 @@ class Obstacles:
     moving: np.ndarray
     drift: object = None
     uncertainty_rate: float = 0.05
-    position_noise_m: float = 0.0
+    noise_rate: float = 0.0
     dt_s: float = 30.0
     t_ref: float = 0.0
     seed: int = 0
@@ -131,16 +136,19 @@ class Obstacles:
         return bool(self.moving.any())
 
     # ------------------------------------------------------------------ views
-    def realise(self, drift=None, seed: int = 0, position_noise_m: float = 5.0) -> "Obstacles":
+    def realise(self, drift=None, seed: int = 0, noise_rate: float | None = None) -> "Obstacles":
         """The truth behind this belief: radii drawn from N(radius, sigma)
         (clipped to at least half the nominal), sigma 0, drifting in ``drift``
-        (default: this belief's current) with a position random walk."""
+        (default: this belief's current) with the eq. 5 random walk of std
+        ``noise_rate * |V_c| * dt`` per step (default: the belief's
+        ``uncertainty_rate``, so the belief's 1-sigma growth bounds it)."""
         rng = np.random.default_rng(np.random.SeedSequence([seed, 3]))
         r = np.maximum(self.radius + rng.normal(0.0, 1.0, len(self)) * self.sigma, 0.5 * self.radius)
         return Obstacles(
             self.centres, r, np.zeros(len(self)), self.moving,
             drift=drift if drift is not None else self.drift,
-            uncertainty_rate=0.0, position_noise_m=position_noise_m if self.any_moving else 0.0,
+            uncertainty_rate=0.0,
+            noise_rate=(self.uncertainty_rate if noise_rate is None else noise_rate) if self.any_moving else 0.0,
             dt_s=self.dt_s, t_ref=self.t_ref, seed=seed,
         )
 
@@ -150,7 +158,7 @@ class Obstacles:
         return Obstacles(
             centres, self.radius, np.broadcast_to(np.asarray(sigma, float), (len(self),)),
             self.moving, drift=drift if drift is not None else self.drift,
-            uncertainty_rate=self.uncertainty_rate, position_noise_m=0.0,
+            uncertainty_rate=self.uncertainty_rate, noise_rate=0.0,
             dt_s=self.dt_s, t_ref=float(t), seed=self.seed,
         )
 
@@ -175,13 +183,14 @@ class Obstacles:
             C[k] = C[k - 1]
             S[k] = S[k - 1]
             if mv.any():
-                c = self.drift.velocity(C[k - 1][mv], times[k - 1])
-                C[k][mv] = C[k - 1][mv] + c * self.dt_s
-                S[k][mv] = S[k - 1][mv] + self.uncertainty_rate * np.linalg.norm(c[:, :2], axis=-1) * self.dt_s
-                if self.position_noise_m > 0:
-                    noise = rng.normal(0.0, self.position_noise_m, (int(mv.sum()), 3))
-                    noise[:, 2] = 0.0
-                    C[k][mv] += noise
+                # floating obstacles keep their depth: they drift with the horizontal current
+                c = self.drift.velocity(C[k - 1][mv], times[k - 1])[:, :2]
+                speed = np.linalg.norm(c, axis=-1)
+                C[k][mv, :2] = C[k - 1][mv, :2] + c * self.dt_s
+                S[k][mv] = S[k - 1][mv] + self.uncertainty_rate * speed * self.dt_s
+                if self.noise_rate > 0:
+                    C[k][mv, :2] += rng.normal(0.0, 1.0, (int(mv.sum()), 2)) * (self.noise_rate * speed
+                                                                               * self.dt_s)[:, None]
         tr.update(t=times, c=C, s=S)
         return times, C, S
 
