@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from mission.lopp import LOPP, Belief
+from mission.lopp import LOPP, Belief, remainder
 from mission.tomp import TOMP, RoutePlan
 from mission.world import Flight, World
 from planners.path.evaluation import path_result
@@ -215,9 +215,10 @@ class _Mission:
                 break
             # a world update: new current map, sonar sweep, re-plan from here (Fig. 3)
             self.belief = self._observe()
-            if np.linalg.norm(goal - self.pos) < 50.0:
-                continue
             problem = self.lopp.problem(self.pos, goal, self.now, self.belief, self.vehicle, self.bounds)
+            if np.linalg.norm(goal - self.pos) < 50.0:  # nearly there: finish the path, no re-plan
+                path = path_result(problem, remainder(path.samples, self.pos))
+                continue
             path, took_new, new, _ = self.lopp.replan(problem, path, self._seed())
             cpu += new.cpu_s
             replans += 1

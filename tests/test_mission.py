@@ -139,3 +139,19 @@ def test_run_writes_record_and_plots(tmp_path, capsys):
 def test_unknown_planner_in_run_is_bad_input(tmp_path, capsys):
     code = main(["run", "--route", "telepathy", "--out", str(tmp_path)])
     assert code == 2 and "telepathy" in capsys.readouterr().err
+
+
+def test_frequent_world_updates_never_make_the_vehicle_fly_a_leg_twice():
+    # updates every 40 s: some fall within 50 m of a waypoint, where the vehicle finishes its path
+    s = small(seed=5, budget=6000, extra="")
+    s.config["planners"]["replan_every_s"] = 40.0
+    rec = run_mission(s).to_dict()
+    pos = np.asarray(rec["network"]["waypoints"])
+    assert rec["legs"]
+    for leg in rec["legs"]:
+        a, b = leg["edge"]
+        straight = float(np.linalg.norm(pos[a - 1] - pos[b - 1]))
+        track = np.asarray(leg["path"])
+        assert np.allclose(track[0], pos[a - 1]) and np.allclose(track[-1], pos[b - 1], atol=1e-6)
+        assert leg["distance_m"] <= 1.2 * straight + 50.0  # open water: no detours, certainly no re-flying
+        assert leg["path_replans"] >= 1 or leg["t_path_s"] < 40.0
