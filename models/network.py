@@ -86,10 +86,13 @@ class OperationNetwork:
         clearance_m: float = 100.0,
         start: int = 0,
         end: int = -1,
+        keep_out=(),
     ) -> "OperationNetwork":
         """Draw a network (eq. 1). Waypoints on land, closer than
         ``clearance_m`` to it, or in water cut off from the main body of
-        water (a lagoon) are drawn again."""
+        water (a lagoon) are drawn again, and so are waypoints inside a
+        ``keep_out`` sphere ((centre (3,), radius) pairs, m: known obstacles
+        with their uncertainty), which no safe path could reach."""
         if n_waypoints < 2:
             raise ValueError("a network needs at least 2 waypoints")
         n_edges = n_waypoints * (n_waypoints - 1) // 2
@@ -107,6 +110,8 @@ class OperationNetwork:
             ])
             if terrain is not None and terrain.has_land:
                 cand = cand[terrain.in_main_water(cand[:, :2], clearance_m)]
+            for centre, radius in keep_out:
+                cand = cand[np.linalg.norm(cand - np.asarray(centre, float), axis=1) > radius]
             pts = np.vstack([pts, cand[:need]])
         if len(pts) < n_waypoints:
             raise ValueError("could not place the waypoints in water: the area is (almost) all land")

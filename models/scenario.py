@@ -484,7 +484,9 @@ class Scenario:
                 self._rng(20), n_waypoints=n["waypoints"], n_tasks=n["tasks"],
                 weight_range=tuple(int(w) for w in n["weight_range"]), x_range=self.x_range,
                 y_range=self.y_range, depth_range=tuple(self.config["vehicle"]["depth"]),
-                terrain=self.terrain(), clearance_m=n["clearance_m"], start=m["start"] - 1, end=m["end"] - 1)
+                terrain=self.terrain(), clearance_m=n["clearance_m"], start=m["start"] - 1, end=m["end"] - 1,
+                keep_out=[((o["x"], o["y"], o["z"]), o["radius"] + 3.0 * o["sigma"] + n["clearance_m"])
+                          for o in self.config["obstacles"]])
         except ValueError as exc:
             raise ScenarioError("network", str(exc)) from None
         self._cache["network"] = net

@@ -155,3 +155,61 @@ def test_frequent_world_updates_never_make_the_vehicle_fly_a_leg_twice():
         assert np.allclose(track[0], pos[a - 1]) and np.allclose(track[-1], pos[b - 1], atol=1e-6)
         assert leg["distance_m"] <= 1.2 * straight + 50.0  # open water: no detours, certainly no re-flying
         assert leg["path_replans"] >= 1 or leg["t_path_s"] < 40.0
+
+
+COASTAL = """
+seed = {seed}
+[area]
+origin_lat = -35.15
+origin_lon = 137.70
+[coast]
+source = "gulf-st-vincent"
+resolution_m = 25
+[current]
+kind = "lamb"
+n_vortices = [3, 5]
+radius_range = [400, 1200]
+max_speed = 1.2
+evolve = true
+depth_variation = 0.2
+[random_obstacles]
+count = 12
+moving_fraction = 0.3
+[network]
+waypoints = 10
+tasks = 6
+[mission]
+time_budget_s = 5000
+[planners]
+route = "aco:iterations=30"
+path = "firefly:fireflies=40,iterations=40"
+route_budget_s = 1.0
+path_budget_s = 1.0
+"""
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_truth_never_sees_land_or_obstacle_hits_and_time_never_runs_negative(seed):
+    rec = run_mission(load_scenario(text=COASTAL.format(seed=seed))).to_dict()
+    assert rec["collisions"] == 0
+    for leg in rec["legs"]:
+        assert leg["violations"]["land_hits"] == 0 and leg["violations"]["obstacle_hits"] == 0
+        assert leg["remaining_s"] >= -1e-6
+    assert rec["arrived"] and rec["remaining_time_s"] >= 0
+
+
+@pytest.mark.parametrize("route,path", [("milp", "casadi"), ("aco", "ompl:planner=RRTstar,iterations=1500"),
+                                        ("greedy", "firefly>casadi"), ("aco:variant=paper", "reference")])
+def test_planner_combinations_run_the_same_mission(tmp_path, capsys, route, path):
+    p = tmp_path / "s.toml"
+    text = SMALL.format(seed=2, budget=5000, route="greedy", path="straight").replace(
+        "path_budget_s = 0.5", "path_budget_s = 3.0")  # budgets that let every planner finish its search
+    p.write_text(text + "[[obstacles]]\nx = 2000\ny = 2000\nz = 25\nradius = 120\nsigma = 10\n")
+    code = main(["run", str(p), "--route", route, "--path", path, "--out", str(tmp_path / "o"), "--json",
+                 "--no-plots"])
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["planners"] == {"route": route, "path": path}
+    assert rec["route_plans"][0]["planner"].startswith(route.split(":")[0])
+    assert rec["arrived"] and rec["collisions"] == 0 and code == 0
+    assert rec["network"]["waypoints"] == json.loads((tmp_path / "o" / "record.json").read_text())[
+        "network"]["waypoints"]

@@ -36,3 +36,9 @@ def test_network_is_seeded():
 def test_too_many_tasks_is_an_error():
     with pytest.raises(ValueError, match="tasks"):
         OperationNetwork.random(np.random.default_rng(0), n_waypoints=5, n_tasks=11)
+
+
+def test_waypoints_keep_out_of_known_obstacles():
+    net = OperationNetwork.random(np.random.default_rng(1), n_waypoints=60, n_tasks=5, x_range=(0, 2000),
+                                  y_range=(0, 2000), depth_range=(0, 50), keep_out=[((1000, 1000, 25), 400.0)])
+    assert (np.linalg.norm(net.positions - [1000, 1000, 25], axis=1) > 400.0).all()
