@@ -80,11 +80,9 @@ def test_console_script_exit_code(uniform_leg, tmp_path):
 
 
 def test_route_on_a_classic_instance_with_the_exact_planner(capsys):
-    from pathlib import Path
+    from planners.route.instances import DATA_ROOT
 
-    inst = Path(__file__).resolve().parents[2] / "shared/data/orienteering/classic/tsiligirides/set1/tsiligirides_problem_1_budget_05.txt"
-    if not inst.exists():
-        pytest.skip("benchmark data not available")
+    inst = DATA_ROOT / "classic/tsiligirides/set1/tsiligirides_problem_1_budget_05.txt"
     code, out, err = run(capsys, "route", str(inst), "--planner", "milp", "--json")
     assert code == 0, err
     d = json.loads(out)

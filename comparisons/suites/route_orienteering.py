@@ -21,7 +21,6 @@ holds an ``orienteering/`` subfolder is accepted too.
 """
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 from comparisons.suites import Case, Suite, SuiteInputError, cached_problem, ratio, register_suite
@@ -29,32 +28,18 @@ from comparisons.suites.common import route_metrics
 
 __all__ = ["RouteOrienteering", "RouteOPLib", "find_data_root"]
 
-_REPO = Path(__file__).resolve().parents[2]
-
-
 def _candidates(given: str | None) -> list[Path]:
-    c = []
-    if given:
-        c.append(Path(given).expanduser())
-    env = os.environ.get("SYNCHRON_DATA")
-    if env:
-        c.append(Path(env).expanduser())
-    c.append(_REPO.parent / "shared" / "data" / "orienteering")
-    try:
-        from planners.route.instances import DATA_ROOT
+    from planners.route.instances import data_roots
 
-        c.append(Path(DATA_ROOT))
-    except ImportError:
-        pass
-    return c
+    return ([Path(given).expanduser()] if given else []) + data_roots()
 
 
 def find_data_root(given: str | None, subdir: str) -> Path:
     """The orienteering data folder that holds ``subdir`` (``classic`` or ``oplib``).
 
     ``given`` (``--data``) must work if set; otherwise the first of
-    ``$SYNCHRON_DATA``, ``../shared/data/orienteering`` and the planners'
-    default that does. Raises SuiteInputError naming what was tried."""
+    :func:`planners.route.instances.data_roots` that does. Raises
+    SuiteInputError naming what was tried."""
     tried = []
     for root in (_candidates(given)[:1] if given else _candidates(None)):
         for d in (root, root / "orienteering"):

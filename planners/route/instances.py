@@ -30,10 +30,34 @@ import numpy as np
 from planners.base import RouteProblem
 
 __all__ = ["load_instance", "load_classic", "load_oplib", "tsplib_distances", "known_value", "KnownValue",
-           "DATA_ROOT", "classic_instances", "oplib_instances"]
+           "DATA_ROOT", "data_roots", "classic_instances", "oplib_instances"]
 
-#: the shared benchmark data (override with the environment variable SYNCHRON_ORIENTEERING_DATA)
-DATA_ROOT = Path(os.environ.get("SYNCHRON_ORIENTEERING_DATA", "/work/shared/data/orienteering"))
+_REPO = Path(__file__).resolve().parents[2]
+
+
+def data_roots() -> list[Path]:
+    """Where the orienteering benchmark data may be, in order of preference:
+    ``$SYNCHRON_DATA``, ``../shared/data/orienteering`` next to the
+    repository, and the subset shipped with the tests (``tests/data/orienteering``)."""
+    roots = []
+    env = os.environ.get("SYNCHRON_DATA")
+    if env:
+        roots.append(Path(env).expanduser())
+    roots.append(_REPO.parent / "shared" / "data" / "orienteering")
+    roots.append(_REPO / "tests" / "data" / "orienteering")
+    return roots
+
+
+def _first_root() -> Path:
+    for r in data_roots():
+        for d in (r, r / "orienteering"):
+            if (d / "classic").is_dir() or (d / "oplib").is_dir():
+                return d
+    return data_roots()[0]
+
+
+#: the benchmark data folder used by default (see :func:`data_roots`)
+DATA_ROOT = _first_root()
 
 
 # =========================================================================== distances (TSPLIB 95)
