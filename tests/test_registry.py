@@ -1,0 +1,133 @@
+"""The planner contract and registry: specs, chains, plug-ins, statuses."""
+import time
+
+import numpy as np
+import pytest
+
+import planners.registry as reg
+from comparisons.cases import uniform_problem
+from planners.base import PathPlannerBase, PathResult, RouteProblem, RoutePlannerBase, RouteResult, Status
+from planners.path.evaluation import path_result
+from planners.registry import Chain, SpecError, describe, make, parse_spec
+
+
+def test_parse_spec():
+    assert parse_spec("aco") == [("aco", {})]
+    assert parse_spec("aco:ants=40,iterations=200") == [("aco", {"ants": "40", "iterations": "200"})]
+    assert parse_spec("firefly:iterations=5>casadi") == [("firefly", {"iterations": "5"}), ("casadi", {})]
+    for bad in ("aco:ants", "a>>b", "aco:=3"):
+        with pytest.raises(SpecError):
+            parse_spec(bad)
+
+
+def test_make_types_parameters_and_names_what_is_wrong():
+    p = make("route", "aco:ants=40,iterations=7,tau0=2,or_opt=true")
+    assert (p.ants, p.iterations, p.tau0, p.or_opt) == (40, 7, 2.0, True)
+    assert isinstance(p.ants, int) and isinstance(p.tau0, float)
+    assert p.spec == "aco:iterations=7,ants=40,tau0=2.0,or_opt=True"
+    with pytest.raises(SpecError, match="known: .*aco.*greedy.*milp"):
+        make("route", "teleport")
+    with pytest.raises(SpecError, match="no parameter 'antz'.*ants=70"):
+        make("route", "aco:antz=3")
+    with pytest.raises(SpecError, match="bad value 'many' for ants"):
+        make("route", "aco:ants=many")
+    with pytest.raises(SpecError, match="unknown planner kind"):
+        make("mission", "aco")
+    with pytest.raises(SpecError, match="mixes"):
+        Chain([make("route", "greedy"), make("path", "straight")])
+
+
+def test_every_builtin_planner_is_listed_with_typed_defaults_and_cheap_to_build():
+    rows = describe()
+    names = {(r["kind"], r["name"]) for r in rows}
+    assert {("route", "aco"), ("route", "milp"), ("route", "greedy"), ("path", "straight"), ("path", "firefly"),
+            ("path", "casadi"), ("path", "ompl"), ("path", "reference")} <= names
+    for r in rows:
+        assert r["summary"] != "unavailable", r
+        t0 = time.perf_counter()
+        make(r["kind"], r["name"])
+        assert time.perf_counter() - t0 < 0.5  # constructors do no work
+        for k, v in r["params"].items():
+            assert v is None or isinstance(v, (bool, int, float, str)), (r["name"], k)
+
+
+class _Recorder(PathPlannerBase):
+    name = "recorder"
+    summary = "test planner: records its warm start and budget"
+    budget_share = 1.0
+
+    def __init__(self, offset: float = 0.0):
+        self.offset = offset
+
+    def _plan(self, problem, deadline, rng, seed, warm_start):
+        self.seen = (warm_start, deadline.seconds)
+        pts = np.linspace(problem.start, problem.goal, 50)
+        pts[1:-1, 1] += self.offset
+        return path_result(problem, pts)
+
+
+def test_chain_warm_starts_the_next_stage_shares_the_budget_and_keeps_the_best():
+    a, b = _Recorder(offset=300.0), _Recorder(offset=0.0)
+    chain = Chain([a, b])
+    res = chain.plan(uniform_problem(), time_budget_s=2.0, seed=1)
+    assert a.seen[0] is None and b.seen[0] is not None and b.seen[0].samples is not None
+    assert a.seen[1] == pytest.approx(1.0, abs=0.05)  # half, by budget_share
+    assert 1.5 < b.seen[1] <= 2.0  # the time the first stage did not use passes on
+    assert len(res.info["stages"]) == 2 and res.planner == "recorder:offset=300.0>recorder"
+    # the straight second stage is faster in this uniform current: it wins
+    assert res.travel_time_s == pytest.approx(res.info["stages"][1]["cost"])
+    worse_last = Chain([_Recorder(0.0), _Recorder(300.0)]).plan(uniform_problem(), time_budget_s=2.0, seed=1)
+    assert worse_last.travel_time_s == pytest.approx(worse_last.info["stages"][0]["cost"])
+
+
+class _Plugin(RoutePlannerBase):
+    name = "plugin-route"
+    summary = "a third-party route planner"
+
+    def __init__(self, k: int = 3):
+        self.k = k
+
+    def _plan(self, problem, deadline, rng, seed, warm_start):
+        return RouteResult(status=Status.EXACT, sequence=[problem.start, problem.end], feasible=True)
+
+
+class _EP:
+    name = "plugin-route"
+
+    @staticmethod
+    def load():
+        return _Plugin
+
+
+def test_third_party_planner_through_an_entry_point(monkeypatch):
+    monkeypatch.setattr(reg, "entry_points", lambda group: [_EP()] if group == "synchron.planners" else [])
+    monkeypatch.setattr(reg, "_ENTRY_POINTS_LOADED", False)
+    monkeypatch.setattr(reg, "_REGISTRY", dict(reg._REGISTRY))
+    assert "plugin-route" in reg.available("route")
+    p = make("route", "plugin-route:k=5")
+    assert isinstance(p, _Plugin) and p.k == 5
+    assert any(r["name"] == "plugin-route" and r["params"] == {"k": 3} for r in describe("route"))
+
+
+class _Boom(PathPlannerBase):
+    name = "boom"
+
+    def __init__(self):
+        pass
+
+    def _plan(self, problem, deadline, rng, seed, warm_start):
+        raise RuntimeError("solver exploded")
+
+
+def test_planners_return_statuses_instead_of_raising():
+    r = _Boom().plan(uniform_problem(), time_budget_s=1.0, seed=0)
+    assert isinstance(r, PathResult) and r.status == Status.ERROR and "exploded" in r.message
+    bad = uniform_problem()
+    object.__setattr__(bad, "start", np.array([np.nan, 0, 10]))
+    r = make("path", "straight").plan(bad, time_budget_s=1.0, seed=0)
+    assert r.status == Status.INVALID_INPUT and "start" in r.message
+    r = make("path", "straight").plan(uniform_problem(), time_budget_s=-1, seed=0)
+    assert r.status == Status.INVALID_INPUT and "time_budget_s" in r.message
+    rp = RouteProblem(travel_time=np.array([[0, 1.0], [1.0, np.nan]]), time_budget_s=5)
+    r = make("route", "greedy").plan(rp, time_budget_s=1.0, seed=0)
+    assert r.status == Status.INVALID_INPUT and "travel_time" in r.message
