@@ -186,6 +186,11 @@ class _Mission:
     # ------------------------------------------------------------------ one leg
     def fly_leg(self, goal_node: int, t_eps: float, route, plan_idx: int, abort: bool = False) -> LegRecord:
         goal = self.net.positions[goal_node]
+        # a sonar sweep at the waypoint before planning the leg: nearby obstacles are seen afresh
+        # (between sweeps their believed uncertainty keeps growing with the current, eq. 5)
+        self.belief = Belief(self.belief.current,
+                             self.world.observe_obstacles(self.now, self.pos, self.belief.current),
+                             self.belief.terrain, self.belief.bathymetry)
         problem = self.lopp.problem(self.pos, goal, self.now, self.belief, self.vehicle, self.bounds, route)
         res = self.lopp.plan(problem, self._seed(), route)
         cpu = res.cpu_s

@@ -265,6 +265,9 @@ class LambVortexField(CurrentField):
         random-walk steps of the centres (per axis) and the radii.
     strength_step : float — standard deviation of a strength step as a fraction
         of the vortex's initial |G|.
+    peak_speed_cap : float, m/s — the random walk never makes one vortex's
+        peak speed exceed this (random draws set it to their ``max_speed``,
+        so an evolving field stays below the vehicle's speed as it was drawn).
     seed : int — seeds the layer structure and the time evolution.
 
     With ``gamma = 0``, ``evolve = False`` and ``depth_variation = 0`` this is
@@ -283,6 +286,7 @@ class LambVortexField(CurrentField):
     centre_step_m: float = 100.0
     radius_step_m: float = 20.0
     strength_step: float = 0.05
+    peak_speed_cap: float = math.inf
     seed: int = 0
     _snapshots: list = field(default_factory=list, repr=False, compare=False)
     _snapshots_table: list = field(default_factory=list, repr=False, compare=False)
@@ -345,6 +349,9 @@ class LambVortexField(CurrentField):
             c = c + rng.normal(0.0, self.centre_step_m, (n, 2))
             r = np.maximum(r + rng.normal(0.0, self.radius_step_m, n), 0.25 * self.radii)
             s = s + rng.normal(0.0, self.strength_step, n) * np.abs(self.strengths)
+            # the walk may not make a vortex faster than the cap (its peak is 0.638 |G| / (2 pi l))
+            g_max = self.peak_speed_cap * 2.0 * math.pi * r / LAMB_PEAK_FACTOR
+            s = np.clip(s, -g_max, g_max)
             snaps.append((rng, (c, s, r)))
         return snaps[k][1]
 
@@ -535,6 +542,7 @@ class LambVortexField(CurrentField):
         peaks = rng.uniform(0.3, 1.0, n) * max_speed
         signs = rng.choice([-1.0, 1.0], n)
         strengths = signs * peaks * 2 * math.pi * radii / LAMB_PEAK_FACTOR
+        kwargs.setdefault("peak_speed_cap", max_speed)
         field_ = cls(centres, strengths, radii, **kwargs)
         top = field_.max_speed(x_range, y_range, n=80)
         if top > max_speed:

@@ -159,3 +159,12 @@ def test_compiled_kernel_matches_the_numpy_definition(kw):
     pts = np.column_stack([rng.uniform(-500, 4000, 3000), rng.uniform(-500, 4000, 3000), rng.uniform(-10, 120, 3000)])
     ts = rng.uniform(-100, 9000, 3000)
     assert np.allclose(f.velocity(pts, ts), f.velocity_reference(pts, ts), rtol=1e-12, atol=1e-13)
+
+
+def test_evolving_random_field_stays_below_its_cap():
+    rng = np.random.default_rng(11)
+    f = LambVortexField.random(rng, (0, 3500), (0, 3500), max_speed=1.5, evolve=True, update_rate=6.0,
+                               strength_step=0.3, radius_step_m=60.0, seed=2)
+    for k in (5, 20, 60):
+        c, g, r = f._snapshot(k)
+        assert (LAMB_PEAK_FACTOR * np.abs(g) / (2 * math.pi * r) <= 1.5 + 1e-9).all()
