@@ -35,9 +35,11 @@ Tables and keys (units in brackets; angles in degrees carry a ``_deg`` suffix):
   ``geotiff`` (``path``, ``band``, ``positive``) | ``synthetic`` (``kind``,
   ``shallow_m``, ``deep_m``); ``resolution_m``, ``clearance_m`` (kept above
   the sea floor)
-- ``[network]``: ``waypoints``, ``tasks``, ``weight_range``, ``clearance_m``;
-  or a survey: ``waypoints_file`` (CSV or GeoJSON in lat/lon) and
-  ``tasks_file``
+- ``[network]``: ``waypoints``, ``tasks``, ``weight_range``, ``clearance_m``
+  (a random network, eq. 1); or explicit waypoints in the local frame:
+  ``positions`` = [[x, y, z], ...] (m) and ``task_edges`` = [[from, to,
+  weight], ...] (1-based); or a survey: ``waypoints_file`` (CSV or GeoJSON
+  in lat/lon) and ``tasks_file``
 - ``[mission]``: ``start``, ``end`` (1-based waypoint numbers, or names
   from a survey file),
   ``time_budget_s``, ``observation_noise`` (relative current noise),
@@ -137,7 +139,7 @@ _SCHEMA = {
                    "resolution_m": _num(0.0, 0.0, 1e5), "clearance_m": _num(10.0, 0.0, 1e4)},
     "network": {"waypoints": _int(50, 2, 2000), "tasks": _int(30, 0, None), "weight_range": _rng([2, 10], 0, None),
                 "clearance_m": _num(100.0, 0.0, 1e5), "waypoints_file": _Key("str", ""),
-                "tasks_file": _Key("str", "")},
+                "tasks_file": _Key("str", ""), "positions": _Key("list", None), "task_edges": _Key("list", None)},
     "mission": {"start": _Key("ref", 1), "end": _Key("ref", -1), "time_budget_s": _num(10800.0, 0.0, 1e8),
                 "observation_noise": _num(0.1, 0.0, 10.0), "sonar_sigma_m": _num(5.0, 0.0, 1e4),
                 "overrun_tolerance_s": _num(0.0, 0.0, 1e6)},
@@ -256,7 +258,25 @@ def _validate(raw: dict) -> dict:
     if cfg["network"]["tasks"] > n_edges:
         raise ScenarioError("network.tasks", f"must be at most the number of edges, {n_edges}")
     m = cfg["mission"]
-    if not cfg["network"]["waypoints_file"]:  # a survey file checks its own references when it is read
+    net_cfg = cfg["network"]
+    if net_cfg["positions"] is not None:  # explicit waypoints in the local frame
+        pos = net_cfg["positions"]
+        if len(pos) < 2:
+            raise ScenarioError("network.positions", "needs at least 2 waypoints [x, y, z] (m)")
+        net_cfg["positions"] = [_check(f"network.positions[{i}]", _Key("vec3"), p) for i, p in enumerate(pos)]
+        n = net_cfg["waypoints"] = len(pos)
+        edges = []
+        for i, e in enumerate(net_cfg["task_edges"] or []):
+            key = f"network.task_edges[{i}]"
+            if not isinstance(e, list) or len(e) != 3 or any(isinstance(v, bool) for v in e):
+                raise ScenarioError(key, f"must be [from, to, weight] (1-based waypoint numbers), got {e!r}")
+            a, b, w = e
+            if not (isinstance(a, int) and isinstance(b, int) and 1 <= a <= n and 1 <= b <= n and a != b):
+                raise ScenarioError(key, f"must join two different waypoints in 1..{n}, got {a!r}, {b!r}")
+            edges.append([a, b, _check(key, _num(None, 0.0, 1e6), w)])
+        net_cfg["task_edges"] = edges
+        net_cfg["tasks"] = len(edges)
+    if not net_cfg["waypoints_file"]:  # a survey file checks its own references when it is read
         if m["end"] == -1:
             m["end"] = n
         for key in ("start", "end"):
@@ -468,6 +488,19 @@ class Scenario:
 
         n = self.config["network"]
         m = self.config["mission"]
+        if n["positions"] is not None:
+            P = np.asarray(n["positions"], float)
+            k = len(P)
+            W = np.ones((k, k)) - np.eye(k)
+            T = np.zeros((k, k), bool)
+            for a, b, w in n["task_edges"]:
+                W[a - 1, b - 1] = W[b - 1, a - 1] = w
+                T[a - 1, b - 1] = T[b - 1, a - 1] = True
+            for i, p in enumerate(P):
+                self.check_point(f"network.positions[{i}]", p)
+            net = OperationNetwork(P, W, T, start=m["start"] - 1, end=m["end"] - 1)
+            self._cache["network"] = net
+            return net
         if n["waypoints_file"]:
             from models.survey import load_network
 

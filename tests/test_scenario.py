@@ -123,3 +123,14 @@ def test_netcdf_current_needs_a_path_and_a_valid_start_time():
         load_scenario(text='[current]\nkind = "netcdf"\n')
     with pytest.raises(ScenarioError, match="current.start_time"):
         load_scenario(text='[current]\nkind = "netcdf"\npath = "x.nc"\nstart_time = "yesterday"\n')
+
+
+def test_explicit_local_waypoints_and_tasks():
+    s = load_scenario(text="[network]\npositions = [[100, 100, 10], [2000, 500, 20], [3000, 3000, 5]]\n"
+                           "task_edges = [[1, 3, 7]]\n")
+    net = s.network()
+    assert net.n == 3 and net.end == 2 and net.weights[0, 2] == 7 and net.task[2, 0] and net.weights[0, 1] == 1
+    with pytest.raises(ScenarioError, match=r"network.task_edges\[0\]"):
+        load_scenario(text="[network]\npositions = [[0, 0, 10], [10, 0, 10]]\ntask_edges = [[1, 5, 2]]\n")
+    with pytest.raises(ScenarioError, match=r"network.positions\[1\]"):
+        load_scenario(text="[network]\npositions = [[0, 0, 10], [10, 0]]\n")

@@ -215,6 +215,7 @@ _BUILTIN = {
     "path-zermelo": "comparisons.suites.path_zermelo:PathZermelo",
     "path-vortex": "comparisons.suites.path_vortex:PathVortex",
     "path-vortex-coast": "comparisons.suites.path_vortex:PathVortexCoast",
+    "path-adaptation": "comparisons.suites.path_adaptation:PathAdaptation",
     "mission-montecarlo": "comparisons.suites.mission_montecarlo:MissionMonteCarlo",
     "paper-table2": "comparisons.suites.paper_table2:PaperTable2",
 }
