@@ -6,7 +6,11 @@ Times one evaluation of 80 candidate paths x 200 samples (a firefly
 population) in a 6-vortex Lamb field over the paper's 3.5 km area: the
 travel-time law alone (steady field; evolving + layered field) and the whole
 shared evaluation (time, kinematics, obstacles, coast). Prints the median of
-``--repeats`` runs in milliseconds, all measured in one run.
+``--repeats`` runs in milliseconds, all measured in one run, and the speed-ups
+against the slower ways of doing the same work, measured in the same run:
+the population evaluated path by path (a Python loop over 80 paths) against
+one vectorised call, and the layered field through the readable numpy
+definition against the compiled kernel.
 """
 from __future__ import annotations
 
@@ -42,6 +46,19 @@ def population(rng, n_paths=80, n_ctrl=7, n_samples=200, area=3500.0):
     return sample_spline(ctrl, n_samples)
 
 
+class _NumpyLamb:
+    """The same field evaluated through :meth:`LambVortexField.velocity_reference`."""
+
+    def __init__(self, field):
+        self.field = field
+
+    def __getattr__(self, name):
+        return getattr(self.field, name)
+
+    def velocity(self, points, t=0.0):
+        return self.field.velocity_reference(points, t)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=50)
@@ -62,10 +79,22 @@ def main(argv=None) -> int:
                           obstacles=base.obstacles, bounds=base.bounds)
     rows.append(("whole evaluation (law, kinematics, 2-5 obstacles, coast)",
                  _median_ms(lambda: evaluate_paths(problem, S), args.repeats)))
+    few = max(args.repeats // 5, 3)
+    ratios = [
+        ("travel time, steady: path-by-path loop / one vectorised call",
+         _median_ms(lambda: [travel_time(S[i:i + 1], field, 2.5) for i in range(len(S))], few), rows[0][1]),
+        ("evolving + layered: numpy definition / compiled kernel",
+         _median_ms(lambda: travel_time(S, _NumpyLamb(evolving), 2.5), few), rows[1][1]),
+        ("whole evaluation: path-by-path loop / one vectorised call",
+         _median_ms(lambda: [evaluate_paths(problem, S[i:i + 1]) for i in range(len(S))], few), rows[2][1]),
+    ]
     print(f"80 paths x 200 samples, median of {args.repeats} runs")
     print(f"{'what':<60} {'ms':>8}")
     for name, ms in rows:
         print(f"{name:<60} {ms:>8.2f}")
+    print(f"{'speed-up (same run)':<60} {'slow ms':>8} {'ratio':>7}")
+    for name, slow, fast in ratios:
+        print(f"{name:<60} {slow:>8.2f} {slow / fast:>6.1f}x")
     return 0
 
 
