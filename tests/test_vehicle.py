@@ -26,14 +26,29 @@ def test_uniform_closed_form_example():
     assert straight_uniform_time([3000, 1000, 0], [0.8, -0.5, 0], V) == pytest.approx(1056.6659, abs=1e-4)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(u=st.floats(-1.7, 1.7), v=st.floats(-1.7, 1.7), dx=st.floats(-5000, 5000), dy=st.floats(-5000, 5000))
 def test_uniform_matches_closed_form(u, v, dx, dy):
-    if math.hypot(dx, dy) < 1.0:
+    L = math.hypot(dx, dy)
+    if L < 1.0:
         return
     tt = travel_time(line([0, 0, 5], [dx, dy, 5], 50), UniformCurrent(u, v), V)
+    exact = straight_uniform_time([dx, dy, 0], [u, v, 0], V)
+    if L / exact < MIN_GROUND_SPEED_FRACTION * V:
+        # a head current leaving less than the crawl speed over ground: infeasible by the law's definition
+        assert not tt.feasible and tt.infeasible_m > 0 and np.isfinite(tt.time_s)
+        return
     assert tt.feasible.all()
-    assert tt.time_s == pytest.approx(straight_uniform_time([dx, dy, 0], [u, v, 0], V), rel=1e-9)
+    assert tt.time_s == pytest.approx(exact, rel=1e-9)
+
+
+def test_head_current_below_crawl_speed_is_infeasible():
+    """|c| = 2.39 m/s straight against the leg: g = 0.114 m/s < 5 % of V."""
+    c = 1.6875
+    tt = travel_time(line([0, 0, 5], [-1000, -1000, 5], 50), UniformCurrent(c, c), V)
+    assert not tt.feasible and tt.infeasible_m > 0
+    # every piece is charged at the crawl speed, never at the (tiny, positive) true ground speed
+    assert tt.time_s == pytest.approx(math.hypot(1000, 1000) / (MIN_GROUND_SPEED_FRACTION * V), rel=1e-9)
 
 
 def test_cross_current_stronger_than_v_is_a_violation_not_nan():
