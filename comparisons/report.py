@@ -29,6 +29,8 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from comparisons import stats
 from comparisons.runner import RESERVED, Job
 from comparisons.store import row_key
@@ -202,6 +204,10 @@ def summary_rows(report: Report, confidence: float = 0.95, n_boot: int = 2000) -
         for m in dict.fromkeys([s.quality, *s.metrics]):
             if m:
                 metrics[m] = stats.summarize(r.get(m) for r in ok).to_dict()
+                flags = [r.get(m) for r in rows if r.get(m) is not None]
+                if flags and all(isinstance(v, (bool, np.bool_)) for v in flags):
+                    # a yes/no metric (e.g. arrived): how many of all runs, not a median
+                    metrics[m].update(true=int(sum(bool(v) for v in flags)), of=len(flags))
         out.append({
             "planner": p,
             "runs": n,
@@ -253,6 +259,8 @@ def fmt_ratio(v) -> str:
 
 
 def _med_iqr(d: dict) -> str:
+    if d and "true" in d:
+        return f"{d['true']}/{d['of']}"
     if not d or not d.get("n"):
         return "-"
     return f"{fmt(d['median'])} ({fmt(d['iqr'], 3)})"
@@ -281,7 +289,8 @@ def render_markdown(report: Report, summary: list[dict], figures: list[Path], no
     if has_ref:
         lines.append(f"- reference: {s.reference_label}; ratio = {s.ratio_label} "
                      f"({'higher' if s.higher_is_better else 'lower'} is better)")
-    lines.append("- metric columns: median (interquartile range) over successful runs; CPU over all runs; "
+    lines.append("- metric columns: median (interquartile range) over successful runs (yes/no metrics: "
+                 "count of yes over all runs); CPU over all runs; "
                  "ratio CI: 95 % percentile bootstrap of the median (2000 resamples, seed 0); "
                  "success: valid answer (Wilson 95 % interval)")
     lines.append("- overrun: wall time > budget x 1.1 + 0.5 s")

@@ -374,6 +374,18 @@ def test_summary_rows_on_known_runs():
     assert s["overruns"] == 1 and s["errors"] == 1
 
 
+def test_a_yes_no_metric_is_counted_over_all_runs():
+    class Flags(TinySuite):
+        metrics = ("travel_time_s", "arrived")
+
+    rows = [{"suite": "tiny-test", "case": "c", "planner": "a", "run": i, "seed": i, "status": "exact",
+             "success": i < 3, "ratio": 1.0, "travel_time_s": 100.0, "arrived": i != 1, "cpu_s": 0.1}
+            for i in range(4)]
+    (s,) = summary_rows(Report(Flags(), [Case("c", {})], ["a"], rows, {}, 4))
+    assert (s["metrics"]["arrived"]["true"], s["metrics"]["arrived"]["of"]) == (3, 4)
+    assert s["metrics"]["travel_time_s"]["median"] == 100.0 and "true" not in s["metrics"]["travel_time_s"]
+
+
 def test_ompl_log_is_read_by_the_shipped_reader(tmp_path):
     bench = pytest.importorskip("ompl._benchmark_statistics")
     suite = TinySuite()
