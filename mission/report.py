@@ -145,22 +145,40 @@ def plot_time_management(records, path, labels=None):
     if isinstance(records, dict):
         records = [records]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(9, 7), sharex=False)
+    colours = plt.get_cmap("tab10").colors
+    many = len(records) > 1
+    top = 0.0
     for k, rec in enumerate(records):
         legs = rec["legs"]
         lab = labels[k] if labels else f"mission {k + 1}"
+        col = colours[k % len(colours)]
         n = np.arange(1, len(legs) + 1)
         a1.plot(np.r_[0, n], np.r_[rec["time_budget_s"], [leg["remaining_s"] for leg in legs]], "-o", ms=3,
-                label=lab)
-        a2.plot(n, [leg["t_path_s"] for leg in legs], "-", lw=1.2, label=f"T_path {lab}" if k < 3 else None)
-        a2.plot(n, [leg["t_eps_s"] for leg in legs], "--", lw=1.0, label=f"T_eps {lab}" if k < 3 else None)
+                color=col, label=lab)
+        t_path = np.array([leg["t_path_s"] for leg in legs], float)
+        t_eps = np.array([leg["t_eps_s"] for leg in legs], float)
+        if many:
+            # ten missions' legs as one picture: flown against expected, the diagonal is "on time"
+            a2.plot(t_eps, t_path, "o", ms=4, color=col, alpha=0.8, label=lab)
+            top = max(top, np.nanmax(np.r_[t_eps, t_path, 0.0]))
+        else:
+            a2.plot(n, t_path, "-", lw=1.2, color=col, label="T_path (flown)")
+            a2.plot(n, t_eps, "--", lw=1.0, color="0.3", label="T_eps (expected)")
         rp = [i + 1 for i, leg in enumerate(legs) if leg["replan"]]
         a1.plot(rp, [legs[i - 1]["remaining_s"] for i in rp], "rx", ms=7)
     a1.axhline(0, color="k", lw=0.8)
     a1.set_ylabel("remaining time (s)")
     a1.set_title("remaining time after each leg (red x: route re-planned)")
-    a2.set_xlabel("leg (LOP-P call)")
-    a2.set_ylabel("time (s)")
-    a2.set_title("T_path (flown) vs T_eps (expected)")
+    a1.set_xlabel("leg (LOP-P call)")
+    if many:
+        a2.plot([0, 1.05 * top], [0, 1.05 * top], "k-", lw=0.8, label="T_path = T_eps")
+        a2.set_xlabel("T_eps, expected leg time (s)")
+        a2.set_ylabel("T_path, flown leg time (s)")
+        a2.set_title("every leg: flown vs expected (above the line: overrun, route re-planned)")
+    else:
+        a2.set_xlabel("leg (LOP-P call)")
+        a2.set_ylabel("time (s)")
+        a2.set_title("T_path (flown) vs T_eps (expected)")
     a1.legend(fontsize=7, ncol=2)
     a2.legend(fontsize=7, ncol=2)
     fig.tight_layout()
