@@ -220,6 +220,18 @@ def test_aco_records_history_and_mission_cost():
     assert all(b <= a + 1e-12 for a, b in zip(mc, mc[1:]))  # eq. 17 is the paper variant's fitness
 
 
+def test_aco_stops_a_converged_search_and_says_so():
+    p = random_problem(5, 8, False)
+    best, _ = brute_force(p)
+    r = make("route", "aco:stop_after=10").plan(p, time_budget_s=10, seed=0)
+    assert r.status is Status.EXACT and r.info["converged"] and r.score == pytest.approx(best)
+    # the best route last changed exactly stop_after iterations before the end
+    h = r.history
+    assert len(h) < 100 and all(x == h[-1] for x in h[-10:]) and "converged" in r.message
+    full = make("route", "aco:stop_after=0").plan(p, time_budget_s=10, seed=0)
+    assert full.info["iterations_done"] == 100 and not full.info["converged"] and full.score == r.score
+
+
 def test_warm_start_is_used_when_valid_and_ignored_otherwise():
     p = random_problem(11, 8, False)
     first = make("route", "greedy").plan(p, time_budget_s=5, seed=0)

@@ -194,6 +194,10 @@ class ACOPlanner(RoutePlannerBase):
         the best score worse than its current one ("mmas").
     restart_after : reset the pheromone to tau0 after this many iterations
         without improvement ("mmas"; 0: never).
+    stop_after : end the search when the best route has not improved for this
+        many iterations, restarts included ("mmas"; 0: always run every
+        iteration). The default, two restart periods, ends converged re-plans
+        early on board; the search still counts as complete (status exact).
     or_opt : add or-opt segment moves to the local search (slower, rarely better).
     """
 
@@ -206,7 +210,7 @@ class ACOPlanner(RoutePlannerBase):
                  alpha: float = 1.5, beta: float = 0.9, decay: float = 0.99, rho: float = 0.1, q: float = 1.0,
                  candidates: int = 0, p_best: float = 0.05, ls_ants: int = 3, kicks: int = 2,
                  kick_strength: float = 0.4, accept_worse: float = 0.02, restart_after: int = 25,
-                 or_opt: bool = False):
+                 stop_after: int = 50, or_opt: bool = False):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -223,6 +227,7 @@ class ACOPlanner(RoutePlannerBase):
         self.kick_strength = kick_strength
         self.accept_worse = accept_worse
         self.restart_after = restart_after
+        self.stop_after = stop_after
         self.or_opt = or_opt
 
     # ------------------------------------------------------------------ helpers
@@ -285,11 +290,12 @@ class ACOPlanner(RoutePlannerBase):
             return out
 
         walk, walk_s = best, best_s  # the iterated-local-search walk
-        stall, restarts = 0, 0
+        stall, restarts, since_best = 0, 0, 0
         history, mcost, it_best, it_mean = [], [], [], []
         alpha, beta = float(self.alpha), float(self.beta)
         evaluations = 0
         completed = 0
+        converged = False
         for it in range(self.iterations):
             if deadline.expired():
                 break
@@ -360,9 +366,10 @@ class ACOPlanner(RoutePlannerBase):
                         walk, walk_s = r, rs
             if improved:
                 walk, walk_s = best, best_s
-                stall = 0
+                stall = since_best = 0
             else:
                 stall += 1
+                since_best += 1
                 if not paper and self.restart_after > 0 and stall >= self.restart_after:
                     tau.fill(tau_max)  # MAX-MIN restart: forget the converged trail, keep the best route
                     walk, walk_s = best, best_s
@@ -383,13 +390,20 @@ class ACOPlanner(RoutePlannerBase):
             history.append(best_s)
             mcost.append(common.mission_cost(data, best, time_s=best_t, score=best_s))
             completed += 1
-        timed_out = completed < self.iterations
+            if not paper and self.stop_after > 0 and since_best >= self.stop_after:
+                converged = True
+                break
+        timed_out = completed < self.iterations and not converged
         status = Status.TIMEOUT if timed_out else Status.EXACT
-        msg = (f"time budget ended the search after {completed} of {self.iterations} iterations"
-               if timed_out else f"{completed} iterations")
+        if timed_out:
+            msg = f"time budget ended the search after {completed} of {self.iterations} iterations"
+        elif converged:
+            msg = f"converged: no better route in the last {self.stop_after} of {completed} iterations"
+        else:
+            msg = f"{completed} iterations"
         res = common.make_result(problem, data, best, status, msg, evaluations=evaluations, history=history)
         res.info = {"variant": self.variant, "iterations_done": completed, "mission_cost": mcost,
                     "iteration_best": it_best, "iteration_mean": it_mean,
                     "evaluations_unit": "constructed ants", "warm_start_used": warm is not None,
-                    "restarts": restarts}
+                    "restarts": restarts, "converged": converged}
         return res
