@@ -66,8 +66,13 @@ def test_uniform_current_within_half_percent():
 def test_uniform_current_with_the_numpy_law_cost_model():
     prob = uniform_problem()
     exact = straight_uniform_time(prob.goal - prob.start, [0.8, -0.5, 0.0], 2.5)
-    res = make("path", "ompl:cost=law").plan(prob, time_budget_s=1.5, seed=1)
+    # a fixed number of iterations, not a time budget: the slow numpy law gets some 10x fewer motions in
+    # a given time, so a timed run's quality depends on the machine's load (it failed CI on a busy host)
+    spec = "ompl:cost=law,iterations=600,simplify_rounds=10"
+    res = make("path", spec).plan(prob, time_budget_s=60, seed=1)
+    again = make("path", spec).plan(prob, time_budget_s=60, seed=1)
     assert res.valid and res.info["cost_model"] == "law"
+    assert again.travel_time_s == res.travel_time_s  # deterministic for a seed
     assert abs(res.travel_time_s - exact) / exact < 0.005
 
 
