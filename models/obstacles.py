@@ -267,8 +267,7 @@ class Obstacles:
         if len(self) == 0 or a.size == 0:
             return out
         half = 0.5 * np.linalg.norm(b - a, axis=-1)
-        lo = np.minimum(a.min(axis=tuple(range(a.ndim - 1))), b.min(axis=tuple(range(b.ndim - 1))))
-        hi = np.maximum(a.max(axis=tuple(range(a.ndim - 1))), b.max(axis=tuple(range(b.ndim - 1))))
+        lo, hi = _bounding_box(a, b)
         static = np.nonzero(~self.moving)[0]
         if static.size:
             c = self.centres[static]
@@ -312,6 +311,15 @@ class Obstacles:
              "sigma": float(s), "moving": bool(m)}
             for c, r, s, m in zip(self.centres, self.radius, self.sigma, self.moving)
         ]
+
+
+def _bounding_box(a: np.ndarray, b: np.ndarray):
+    """Corners (lo, hi), each (3,), of the box around the points a and b
+    (..., 3). Reduced one coordinate at a time: a reduction over the leading
+    axes of a (..., 3) view is strided and some 10x slower."""
+    lo = np.array([min(a[..., k].min(), b[..., k].min()) for k in range(3)])
+    hi = np.array([max(a[..., k].max(), b[..., k].max()) for k in range(3)])
+    return lo, hi
 
 
 def _point_segment_distance(c, a, b) -> np.ndarray:

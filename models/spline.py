@@ -100,14 +100,34 @@ def polyline_length(points: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("...i,...i->...", d, d)).sum(axis=-1)
 
 
-def piece_yaw_pitch(points: np.ndarray):
-    """Yaw (math angle from +x, rad) and pitch (rad, positive when depth
-    decreases) of each piece of polylines (..., n, 3): two (..., n-1) arrays."""
+def piece_geometry(points: np.ndarray):
+    """Yaw (math angle from +x, rad), pitch (rad, positive when depth
+    decreases) and horizontal length (m) of each piece of polylines
+    (..., n, 3): three (..., n-1) arrays."""
     d = np.diff(points, axis=-2)
     horiz = np.hypot(d[..., 0], d[..., 1])
     yaw = np.arctan2(d[..., 1], d[..., 0])
     pitch = np.arctan2(-d[..., 2], horiz)
+    return yaw, pitch, horiz
+
+
+def piece_yaw_pitch(points: np.ndarray):
+    """Yaw and pitch (rad) of each piece of polylines (..., n, 3), see
+    :func:`piece_geometry`: two (..., n-1) arrays."""
+    yaw, pitch, _ = piece_geometry(points)
     return yaw, pitch
+
+
+def turn_rate(yaw: np.ndarray, horiz_m: np.ndarray, piece_time_s: np.ndarray) -> np.ndarray:
+    """Yaw rate (rad/s) between consecutive pieces (..., n-1) of yaw (rad),
+    horizontal length (m) and travel time (s): the wrapped yaw change over
+    the time between the pieces' midpoints. A piece without horizontal length
+    (vertical, or a repeated point) has no yaw: no turn there. (..., n-2)."""
+    dpsi = np.remainder(np.diff(yaw, axis=-1) + np.pi, 2.0 * np.pi) - np.pi
+    flat = horiz_m < 1e-6
+    dpsi = np.where(flat[..., 1:] | flat[..., :-1], 0.0, dpsi)
+    dt = 0.5 * (piece_time_s[..., 1:] + piece_time_s[..., :-1])
+    return dpsi / np.maximum(dt, 1e-9)
 
 
 def yaw_rate(points: np.ndarray, piece_time_s: np.ndarray) -> np.ndarray:
@@ -117,14 +137,8 @@ def yaw_rate(points: np.ndarray, piece_time_s: np.ndarray) -> np.ndarray:
     over the time between their midpoints (from the travel-time law, so the
     rate is taken at the ground speed). Returns (..., n-2).
     """
-    yaw, _ = piece_yaw_pitch(points)
-    dpsi = np.angle(np.exp(1j * np.diff(yaw, axis=-1)))
-    # a piece without horizontal length (vertical, or a repeated point) has no yaw: no turn there
-    d = np.diff(points, axis=-2)
-    flat = np.hypot(d[..., 0], d[..., 1]) < 1e-6
-    dpsi = np.where(flat[..., 1:] | flat[..., :-1], 0.0, dpsi)
-    dt = 0.5 * (piece_time_s[..., 1:] + piece_time_s[..., :-1])
-    return dpsi / np.maximum(dt, 1e-9)
+    yaw, _, horiz = piece_geometry(points)
+    return turn_rate(yaw, horiz, piece_time_s)
 
 
 def resample_polyline(points: np.ndarray, n: int) -> np.ndarray:

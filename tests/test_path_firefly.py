@@ -183,7 +183,7 @@ def test_path_family_is_diverse_and_in_the_box():
 
 @pytest.fixture(scope="module")
 def zermelo_result():
-    return FireflyPlanner().plan(zermelo_problem(), time_budget_s=20, seed=3)
+    return FireflyPlanner(record_stats=True).plan(zermelo_problem(), time_budget_s=20, seed=3)
 
 
 def test_zermelo_within_half_a_percent(zermelo_result):
@@ -332,3 +332,19 @@ def test_goal_against_a_current_stronger_than_the_vehicle():
 def test_invalid_parameters_are_an_error_status_not_an_exception():
     r = FireflyPlanner(min_ctrl=9, max_ctrl=5).plan(zermelo_problem(), time_budget_s=5, seed=0)
     assert r.status == Status.ERROR
+
+
+def test_population_statistics_are_off_by_default_and_switched_on_for_the_figures():
+    from comparisons.suites.common import record_population_stats
+    from planners.registry import make
+
+    p = zermelo_problem()
+    plain = FireflyPlanner(iterations=5).plan(p, time_budget_s=20, seed=1)
+    assert not plain.info.get("population_stats")
+    chain = record_population_stats(make("path", "firefly:iterations=5>straight"))
+    assert chain.planners[0].record_stats is True
+    stats = FireflyPlanner(iterations=5, record_stats=True).plan(p, time_budget_s=20, seed=1).info["population_stats"]
+    assert len(stats["surge_m_s"]) == 6  # the initial population and 5 iterations
+    # recording changes nothing of the search
+    again = FireflyPlanner(iterations=5, record_stats=True).plan(p, time_budget_s=20, seed=1)
+    assert np.array_equal(again.samples, plain.samples)

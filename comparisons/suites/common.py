@@ -123,6 +123,16 @@ def path_metrics(res: PathResult, problem) -> dict:
     return m
 
 
+def record_population_stats(planner):
+    """Switch on the per-iteration population statistics (Fig. 11) of a
+    planner, or of every stage of a chain, that can record them
+    (``record_stats``); returns the planner."""
+    for stage in getattr(planner, "planners", [planner]):
+        if hasattr(stage, "record_stats"):
+            stage.record_stats = True
+    return planner
+
+
 def path_extra(res: PathResult, *, samples: bool, kinematics: bool, max_iterations: int = 60) -> dict:
     """Figure data of a path run: thinned samples (maps) and the population's
     per-iteration kinematics statistics (Fig. 11) when the planner reports

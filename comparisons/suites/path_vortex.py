@@ -81,9 +81,13 @@ class PathVortex(Suite):
         from planners.registry import make
 
         prob = self.problem(case)
-        res = make(self.kind, planner).plan(prob, time_budget_s=budget_s, seed=seed)
+        fig11 = case.index == 0  # the population's kinematics (Fig. 11) on the first case only
+        built = make(self.kind, planner)
+        if fig11:
+            record_population_stats(built)
+        res = built.plan(prob, time_budget_s=budget_s, seed=seed)
         m = path_metrics(res, prob)
-        m["extra"].update(path_extra(res, samples=case.index < MAP_CASES, kinematics=case.index == 0))
+        m["extra"].update(path_extra(res, samples=case.index < MAP_CASES, kinematics=fig11))
         return m
 
     def figures(self, report, out_dir) -> list:

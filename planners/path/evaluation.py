@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.spline import piece_yaw_pitch, yaw_rate
+from models.spline import piece_geometry, turn_rate
 from models.vehicle import travel_time
 from planners.base import PathProblem, PathResult, Status
 
@@ -93,11 +93,11 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
         collision = collision + (pen_obs * tt.piece_length_m).sum(-1) / _LENGTH_SCALE_M
 
     # kinematics along the track
-    _, pitch = piece_yaw_pitch(P)
+    yaw, pitch, horiz = piece_geometry(P)
     pitch_x = np.maximum(np.abs(pitch) - veh.max_pitch, 0.0) / veh.max_pitch
     pitch_v = (pitch_x * tt.piece_length_m).sum(-1)
     if P.shape[-2] >= 3:
-        yr = yaw_rate(P, tt.piece_time_s)
+        yr = turn_rate(yaw, horiz, tt.piece_time_s)
         yr_x = np.maximum(np.abs(yr) - veh.max_yaw_rate, 0.0) / veh.max_yaw_rate
         yaw_v = (yr_x * w[..., 1:-1]).sum(-1)
     else:

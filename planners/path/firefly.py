@@ -134,7 +134,9 @@ class FireflyPlanner(PathPlannerBase):
         ``n_samples``); the returned path is always judged at the problem's.
     neighbours : if > 0, only the nearest ``neighbours`` brighter fireflies
         attract (niching); 0: all brighter fireflies (the paper).
-    record_stats : record per-iteration kinematics statistics (Fig. 11).
+    record_stats : record per-iteration kinematics statistics of the whole
+        population in ``info["population_stats"]`` (Fig. 11; off by default:
+        it adds some 20 % to a call, which a vehicle does not need).
     """
 
     name = "firefly"
@@ -149,7 +151,7 @@ class FireflyPlanner(PathPlannerBase):
                  min_ctrl: int = 5, max_ctrl: int = 8, warm_fraction: float = 0.25,
                  uniform_fraction: float = 0.1, via_fraction: float = 0.35, penalty_s_per_m: float = 1000.0,
                  init_pool: int = 16, n_eval_samples: int = 0, neighbours: int = 0,
-                 record_stats: bool = True):
+                 record_stats: bool = False):
         self.fireflies = fireflies
         self.iterations = iterations
         self.beta0 = beta0
