@@ -430,3 +430,18 @@ def test_missing_orienteering_data_is_a_clear_input_error(tmp_path):
 
     with pytest.raises(InputError, match="orienteering data .* not found"):
         compare_command(A())
+
+
+def test_path_vortex_records_the_fig11_population_statistics_on_its_first_case_only():
+    from comparisons.suites import get_suite
+
+    suite = get_suite("path-vortex")()
+    first, second = suite.cases()[:2]
+    spec = "firefly:fireflies=12,iterations=4"
+    m0 = suite.run(first, spec, seed=1, budget_s=20)
+    m1 = suite.run(second, spec, seed=1, budget_s=20)
+    assert m0["success"] and m1["success"]
+    kin = m0["extra"]["kinematics"]
+    assert len(kin["surge_m_s"]) == 5  # the initial swarm and 4 iterations, quantiles + mean each
+    assert all(row[6] <= 2.5 + 1e-9 for row in kin["surge_m_s"])  # surge never above V
+    assert "kinematics" not in m1["extra"]

@@ -20,7 +20,7 @@ import math
 
 from comparisons.cases import coast_terrain, vortex_problem
 from comparisons.suites import Case, Suite, cached_problem, register_suite
-from comparisons.suites.common import path_extra, path_metrics, thin
+from comparisons.suites.common import path_extra, path_metrics, record_population_stats, thin
 
 __all__ = ["PathVortex", "PathVortexCoast", "MAP_CASES"]
 
