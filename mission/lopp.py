@@ -58,12 +58,19 @@ class LOPP:
     time_budget_s : per call, s. k_sigma, clearance_m : safety margins around
     obstacles (radius + k_sigma sigma + clearance) and land. margin_m : the
     search box around a leg (clipped to the area).
+    rescue : path planner spec called when the vehicle would otherwise have to
+    follow an invalid path (the planner found none, and at a re-plan the old
+    path is invalid too): the lattice reference, which finds a clear corridor
+    whenever its lattice has one; "" for none. rescue_budget_s : its budget, s.
     """
 
     def __init__(self, planner: str = "firefly", time_budget_s: float = 3.0, k_sigma: float = 3.0,
-                 clearance_m: float = 10.0, margin_m: float = 800.0, n_samples: int = 200):
+                 clearance_m: float = 10.0, margin_m: float = 800.0, n_samples: int = 200,
+                 rescue: str = "reference:refine=false,check=false", rescue_budget_s: float = 10.0):
         self.spec = planner
         self.planner = make("path", planner)
+        self.rescue_planner = make("path", rescue) if rescue else None
+        self.rescue_budget_s = rescue_budget_s
         self.time_budget_s = time_budget_s
         self.k_sigma = k_sigma
         self.clearance_m = clearance_m
@@ -90,7 +97,21 @@ class LOPP:
         warm = None
         if route is not None and len(route) > 2:
             warm = path_result(problem, resample_polyline(route, problem.n_samples))
-        return self.planner.plan(problem, time_budget_s=self.time_budget_s, seed=seed, warm_start=warm)
+        res = self.planner.plan(problem, time_budget_s=self.time_budget_s, seed=seed, warm_start=warm)
+        return self._rescue(problem, res, seed)
+
+    def _rescue(self, problem: PathProblem, res: PathResult, seed: int) -> PathResult:
+        """``res`` if it is valid, else the rescue planner's path when it is
+        valid or less unsafe (its CPU time includes the failed attempt's)."""
+        if self.rescue_planner is None or res.valid:
+            return res
+        alt = self.rescue_planner.plan(problem, time_budget_s=self.rescue_budget_s, seed=seed,
+                                       warm_start=res if res.samples is not None else None)
+        if alt.samples is None or not (alt.valid or res.samples is None or alt.violation < res.violation):
+            return res
+        alt.cpu_s += res.cpu_s
+        alt.info = {**(alt.info or {}), "rescued": res.message}
+        return alt
 
     def replan(self, problem: PathProblem, old: PathResult, seed: int):
         """Fig. 3: re-plan from ``problem.start`` warm-started from the old
@@ -98,8 +119,10 @@ class LOPP:
         planner result, the old path's remainder judged in the updated world)."""
         old_rest = path_result(problem, remainder(old.samples, problem.start))
         new = self.planner.plan(problem, time_budget_s=self.time_budget_s, seed=seed, warm_start=old_rest)
+        if not old_rest.valid:
+            new = self._rescue(problem, new, seed)
         take_new = new.valid and (not old_rest.valid or new.cost < old_rest.cost)
         if not take_new and not old_rest.valid and new.samples is not None and new.violation < old_rest.violation:
-            take_new = True  # neither is valid: follow the less unsafe one
+            take_new = True  # neither is valid, even after the rescue: follow the less unsafe one
         return (new if take_new else old_rest), take_new, new, old_rest
 

@@ -213,3 +213,25 @@ def test_planner_combinations_run_the_same_mission(tmp_path, capsys, route, path
     assert rec["arrived"] and rec["collisions"] == 0 and code == 0
     assert rec["network"]["waypoints"] == json.loads((tmp_path / "o" / "record.json").read_text())[
         "network"]["waypoints"]
+
+
+def test_lopp_rescues_a_leg_whose_planner_finds_no_valid_path():
+    """The straight line of vortex_problem runs through an obstacle: with the straight planner LOP-P would
+    have to follow an invalid path; the rescue planner (the lattice reference) finds a clear one, at the
+    first plan and at a re-plan where the old path is invalid too. Without a rescue the leg stays invalid."""
+    from comparisons.cases import vortex_problem
+    from mission.lopp import LOPP
+
+    prob = vortex_problem(1)
+    bare = LOPP("straight", rescue="")
+    first = bare.plan(prob, seed=0)
+    assert not first.valid and first.violation > 0
+    lopp = LOPP("straight")
+    rescued = lopp.plan(prob, seed=0)
+    assert rescued.valid and rescued.violation == 0.0 and "rescued" in rescued.info
+    assert rescued.cpu_s >= first.cpu_s
+    path, took_new, new, old_rest = lopp.replan(prob, first, seed=0)
+    assert not old_rest.valid and took_new and path.valid
+    # a valid old path is kept as it is: no rescue when nothing is unsafe
+    path2, took_new2, _, _ = lopp.replan(prob, rescued, seed=0)
+    assert path2.valid and not took_new2
