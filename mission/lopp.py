@@ -15,6 +15,7 @@ import numpy as np
 
 from models.spline import resample_polyline
 from planners.base import PathProblem, PathResult
+from planners.path.common import result_key
 from planners.path.evaluation import path_result
 from planners.registry import make
 
@@ -101,13 +102,15 @@ class LOPP:
         return self._rescue(problem, res, seed)
 
     def _rescue(self, problem: PathProblem, res: PathResult, seed: int) -> PathResult:
-        """``res`` if it is valid, else the rescue planner's path when it is
-        valid or less unsafe (its CPU time includes the failed attempt's)."""
+        """``res`` if it is valid, else the rescue planner's path when it ranks
+        better (valid first, then lower cost: the planners' ``result_key``);
+        its CPU time then includes the failed attempt's."""
         if self.rescue_planner is None or res.valid:
             return res
         alt = self.rescue_planner.plan(problem, time_budget_s=self.rescue_budget_s, seed=seed,
                                        warm_start=res if res.samples is not None else None)
-        if alt.samples is None or not (alt.valid or res.samples is None or alt.violation < res.violation):
+        if alt.samples is None or (res.samples is not None
+                                   and result_key(res.valid, res.cost) <= result_key(alt.valid, alt.cost)):
             return res
         alt.cpu_s += res.cpu_s
         alt.info = {**(alt.info or {}), "rescued": res.message}
