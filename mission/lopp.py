@@ -98,11 +98,15 @@ class LOPP:
         """First plan of a leg; ``route`` (a polyline around land from TOM-P's
         estimate) warm-starts the search when given."""
         clock = Deadline(self.budget.wall_s)
+        return self._rescue(problem, self.plan_alone(problem, seed, route), seed, clock)
+
+    def plan_alone(self, problem: PathProblem, seed: int, route=None) -> PathResult:
+        """The leg as the planner alone plans it (no rescue); the battery
+        guard prices legs ahead with it (:mod:`mission.synchron`)."""
         warm = None
         if route is not None and len(route) > 2:
             warm = path_result(problem, resample_polyline(route, problem.n_samples))
-        res = self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=warm)
-        return self._rescue(problem, res, seed, clock)
+        return self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=warm)
 
     def _rescue(self, problem: PathProblem, res: PathResult, seed: int, clock: Deadline) -> PathResult:
         """``res`` if it is valid, else the rescue planner's path when it ranks

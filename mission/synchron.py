@@ -22,8 +22,13 @@ The loop:
    the remaining time less a reserve learned from the legs so far (a high
    quantile of T_path / T_eps); at every waypoint and every path re-plan the
    rest of the route is checked against the remaining time with that
-   reserve. When it no longer fits, TOM-P re-plans; when no route fits, the
-   route is cut and the vehicle goes home on a planned path.
+   reserve. Once the rest of the route is ``_PRICE_LEGS`` legs or fewer, the
+   guard prices each of them with LOP-P itself (the leg planned in the
+   current belief from its waypoint at its expected start time: obstacles in
+   the way, not only the current, as TOM-P's edge estimates see it), and
+   TOM-P's later plans see those prices. When the rest no longer fits, TOM-P
+   re-plans; when no route fits, the route is cut and the vehicle goes home
+   on a planned path.
 6. The mission ends at the destination (``arrived``), or where the battery
    ran out (``battery_out``). A route cut (tasks dropped) is a separate fact
    with its reason; the mission succeeds when the vehicle arrived without a
@@ -123,6 +128,8 @@ class MissionRecord:
     min_obstacle_clearance_m: float | None = None
     #: the battery guard's reserve (share of the remaining time) when each route was planned
     reserves: list = field(default_factory=list)
+    #: the guard's LOP-P prices of the route's last legs: {t_s, edge (1-based), estimate_s, priced_s, valid}
+    prices: list = field(default_factory=list)
     event_replans: int = 0
     fallbacks: int = 0
     cpu_route_s: float = 0.0
@@ -229,6 +236,12 @@ _MIN_PROGRESS_S = 120.0
 #: on a leg to the destination that the battery guard finds too slow, LOP-P looks for a faster path
 #: from where the vehicle is at most this often (s of mission time)
 _GUARD_REPLAN_S = 120.0
+#: the battery guard prices the rest of the route with LOP-P once it is this many legs or fewer
+_PRICE_LEGS = 4
+#: a leg's price is kept this long (s of mission time) before it is planned again
+_PRICE_FRESH_S = 600.0
+#: TOM-P re-plans at most this often at one waypoint while the priced rest of its route does not fit
+_PRICE_ROUNDS = 6
 
 
 class _Progress:
@@ -281,6 +294,7 @@ class _Mission:
         self.used: set = set()
         self.calls = 0
         self.flown_times: list[tuple[float, float]] = []  # (T_path, T_eps) of the legs flown as planned
+        self.priced: dict[tuple[int, int], tuple[float, float]] = {}  # edge -> (LOP-P's planned time s, when)
         self.belief = self._observe()
         self.bar = None
         if progress:
@@ -602,6 +616,11 @@ class _Mission:
     def plan_route(self, warm) -> RoutePlan:
         est = self.tomp.estimates(self.net, self.vehicle, self.belief.current, self.world.terrain, self.now,
                                   self.bounds)
+        if self.priced:  # the guard's LOP-P prices replace TOM-P's estimates of those edges
+            times = est.times.copy()
+            for (i, j), (t, _) in self.priced.items():
+                times[i, j] = t
+            est = replace(est, times=times)
         self._est = est
         res = self.reserve
         self.tomp.reserve_fraction = res / (1.0 + res)  # the route fits remaining / (1 + reserve)
@@ -626,8 +645,36 @@ class _Mission:
 
     def _route_fits(self, plan: RoutePlan, k: int) -> bool:
         """The waypoint battery guard: the rest of the route after leg k, as
-        estimated when it was planned, fits the remaining time with the reserve."""
-        return sum(plan.t_eps_s[k + 1:]) * (1.0 + self.reserve) <= self.remaining
+        estimated when it was planned, or as LOP-P priced its legs, fits the
+        remaining time with the reserve."""
+        legs = list(zip(plan.sequence[k + 1:-1], plan.sequence[k + 2:]))
+        if len(legs) <= _PRICE_LEGS:
+            self._price(legs)
+        rest = sum(self.priced.get(e, (t, 0.0))[0] for e, t in zip(legs, plan.t_eps_s[k + 1:]))
+        return rest * (1.0 + self.reserve) <= self.remaining
+
+    def _price(self, legs) -> None:
+        """LOP-P's price of each leg (i, j): the leg planned in the current
+        belief from waypoint i at its expected start (now plus the prices of
+        the legs before it); kept ``_PRICE_FRESH_S``. The path planner alone,
+        no rescue: a leg it finds blocked is priced at its best path's time."""
+        t = self.now
+        for i, j in legs:
+            est = float(self._est.times[i, j])
+            old = self.priced.get((i, j))
+            if old is not None and self.now - old[1] < _PRICE_FRESH_S:
+                t += old[0]
+                continue
+            start = self.pos if i == self.node else self.net.positions[i]
+            problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds,
+                                        self._est.routes.get((i, j)))
+            res = self.lopp.plan_alone(problem, self._seed(), self._est.routes.get((i, j)))
+            self.rec.cpu_path_s += res.cpu_s
+            price = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
+            self.priced[(i, j)] = (price, self.now)
+            self.rec.prices.append({"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": price,
+                                    "valid": bool(res.valid), "stopped_by": res.stopped_by})
+            t += price
 
     def run(self) -> MissionRecord:
         t0 = time.perf_counter()
@@ -637,6 +684,17 @@ class _Mission:
         try:
             while len(self.rec.legs) < max_legs and self.node != end:
                 plan = self.plan_route(warm)
+                rounds = 0
+                while plan.valid and not self._route_fits(plan, -1):
+                    rounds += 1  # the guard priced the route's last legs: TOM-P plans again with those prices
+                    if rounds > _PRICE_ROUNDS:
+                        break
+                    plan = self.plan_route(None)
+                if plan.valid and rounds > _PRICE_ROUNDS:
+                    self.cut_route(f"at waypoint {self.node + 1}: after {_PRICE_ROUNDS} routes, none of whose "
+                                   f"last legs as LOP-P priced them fit the remaining {self.remaining:.0f} s "
+                                   f"with a {100 * self.reserve:.0f} % reserve")
+                    break
                 if not plan.valid:
                     fastest = self._est.times[self.node, end]
                     self.cut_route(f"at waypoint {self.node + 1}: no route reaches waypoint {end + 1} within the "

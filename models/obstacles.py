@@ -200,9 +200,11 @@ class Obstacles:
         :data:`MAX_TRACK_STEPS` steps (fewer if they would not fit in the
         memory limit of :mod:`models.limits`): later times keep the last state."""
         tr = self._track
+        if "t" in tr and tr["t"][-1] >= t_end:  # (before the memory limit: this is the hot path)
+            return tr["t"], tr["c"], tr["s"]
         K = len(self)
         cap = max(2, min(MAX_TRACK_STEPS, int(memory_limit_bytes() // (64 * max(K, 1)))))
-        if "t" in tr and (tr["t"][-1] >= t_end or len(tr["t"]) >= cap):
+        if "t" in tr and len(tr["t"]) >= cap:
             return tr["t"], tr["c"], tr["s"]
         steps = int(np.ceil(max(t_end - self.t_ref, 0.0) / self.dt_s)) + 1
         steps = min(max(steps, 2 * len(tr.get("t", [])), 2), cap)
