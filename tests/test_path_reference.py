@@ -324,8 +324,10 @@ def test_free_space_margin():
 
 
 def test_moving_segment_check_culls_only_obstacles_that_cannot_block():
-    """The lattice's moving-obstacle check only looks at obstacles that can come near the segments; its
-    verdicts equal the brute-force clearance of every obstacle, static and moving, at every sample."""
+    """The lattice's moving-obstacle check only looks at obstacles that can come near the segments, and it is
+    exact (the shared linear-relative-motion clearance, no sampling): its verdicts equal the exact clearance
+    of every obstacle, static and moving, without culling; every segment it calls free is free at every
+    5-m sample too."""
     rng = np.random.default_rng(3)
     n = 40
     centres = np.column_stack([rng.uniform(0, 4000, n), rng.uniform(-1500, 1500, n), np.full(n, 10.0)])
@@ -342,12 +344,16 @@ def test_moving_segment_check_culls_only_obstacles_that_cannot_block():
         t_a = rng.uniform(0, 3000, 300)
         t_b = t_a + np.hypot(*(b - a).T) / 2.0
         got = free.segments_free_moving(a, b, t_a, t_b)
+        a3 = np.column_stack([a, np.full(len(a), 10.0)])[None]
+        b3 = np.column_stack([b, np.full(len(b), 10.0)])[None]
+        exact, _ = obs.path_clearance(a3, b3, t_a[None], t_b[None], prob.k_sigma)  # every obstacle, exact
+        want = exact[0] >= free.required_m
+        assert np.array_equal(got, want)
         L = np.hypot(*(b - a).T)
         f = np.linspace(0.0, 1.0, int(np.ceil(L.max() / 5.0)) + 1)
         pts = a[:, None, :] + f[None, :, None] * (b - a)[:, None, :]
         P = np.concatenate([pts, np.full(pts.shape[:-1] + (1,), 10.0)], -1)
-        clr = obs.clearance(P, t_a[:, None] + f[None, :] * (t_b - t_a)[:, None], prob.k_sigma)
-        want = (clr >= free.required_m).all(axis=(-1, -2))
-        assert np.array_equal(got, want)
+        sampled = obs.clearance(P, t_a[:, None] + f[None, :] * (t_b - t_a)[:, None], prob.k_sigma)
+        assert (sampled[got] >= free.required_m - 1e-9).all()
         blocked += int((~want).sum())
     assert blocked > 50  # the case blocks segments, by static and by moving obstacles

@@ -263,36 +263,24 @@ class FreeSpace:
             ok[idx] = self._segment_disc_clear(a[idx], b[idx], self._discs)
         return ok
 
-    def segments_free_moving(self, a, b, t_a, t_b, step_m: float = 5.0) -> np.ndarray:
+    def segments_free_moving(self, a, b, t_a, t_b) -> np.ndarray:
         """Moving obstacles only: whether segments a -> b (E, 2), flown from
         time t_a to t_b (E,), keep clear of them where they are when the
-        vehicle passes (sampled every ``step_m`` m)."""
+        vehicle passes — the shared exact clearance of
+        :meth:`models.obstacles.Obstacles.path_clearance` (linear relative
+        motion between the obstacles' tabulated times; no sampling), with the
+        obstacles that cannot come within ``required_m`` culled."""
         a = np.asarray(a, float).reshape(-1, 2)
         b = np.asarray(b, float).reshape(-1, 2)
         if not self.moving or a.shape[0] == 0:
             return np.ones(a.shape[0], dtype=bool)
-        L = np.hypot(*(b - a).T)
-        n = int(np.ceil(L.max() / step_m)) + 1
-        f = np.linspace(0.0, 1.0, n)
-        pts = a[:, None, :] + f[None, :, None] * (b - a)[:, None, :]
         z = 0.5 * (self.z_lo + self.z_hi)
-        t_a = np.asarray(t_a, float)
-        t_b = np.asarray(t_b, float)
-        # only obstacles that may come within required_m of these segments over
-        # their times can block one: the others are culled (the same verdicts)
-        obs = self.obstacles
-        k_sigma = self.problem.k_sigma
-        lo = np.append(np.minimum(a, b).min(axis=0), z)
-        hi = np.append(np.maximum(a, b).max(axis=0), z)
-        near = np.sort(np.concatenate([obs.moving_near(lo, hi, t_a, t_b, k_sigma, self.required_m)[0],
-                                       obs.static_near(lo, hi, k_sigma, self.required_m)[0]]))
-        if len(near) == 0:
-            return np.ones(a.shape[0], dtype=bool)
-        tt = t_a[:, None] + f[None, :] * (t_b - t_a)[:, None]
-        st = self.obstacles.at(tt, index=near)
-        P = np.concatenate([pts, np.full(pts.shape[:-1] + (1,), z)], -1)
-        clr = np.linalg.norm(P[..., None, :] - st.centres, axis=-1) - st.inflated_radius(k_sigma)
-        return (clr >= self.required_m).all(axis=(-1, -2))
+        a3 = np.column_stack([a, np.full(len(a), z)])[None]
+        b3 = np.column_stack([b, np.full(len(b), z)])[None]
+        t_a = np.asarray(t_a, float).reshape(1, -1)
+        t_b = np.asarray(t_b, float).reshape(1, -1)
+        clr, _ = self.obstacles.path_clearance(a3, b3, t_a, t_b, self.problem.k_sigma, reach=self.required_m)
+        return clr[0] >= self.required_m
 
 
 # --------------------------------------------------------------------------- edge times
