@@ -660,18 +660,37 @@ def _crab_row(tan, cur, ds, V, dt_new, g_eff, ok, exc):
 
 
 @njit(cache=True, error_model="numpy")
-def _crab_pass(tan, cur, ds, V, dt_new, g_eff, ok, exc, dt_old):
-    """The crab law on every piece for currents cur (B, n-1, 3); returns the
-    largest change of a piece's time against dt_old (NaN if any is NaN)."""
-    moved = 0.0
-    nan = False
-    for b in range(ds.shape[0]):
-        _crab_row(tan[b], cur[b], ds[b], V, dt_new[b], g_eff[b], ok[b], exc[b])
-        for k in range(ds.shape[1]):
-            ch = abs(dt_new[b, k] - dt_old[b, k])
+def _crab_pass(tan, cur, ds, V, dt, g_eff, ok, exc, rows, tol, active):
+    """One fixed-point pass of the crab law on the paths ``rows`` (their
+    currents cur (len(rows), n-1, 3), row r of cur for path rows[r]): each
+    path's pieces get their new time, ground speed, ok and excess in place;
+    a path whose largest change of a piece's time is below ``tol`` (not NaN)
+    is settled (active[path] = False). Returns how many stay active."""
+    n = ds.shape[1]
+    dt_new = np.empty(n)
+    left = 0
+    for r in range(rows.shape[0]):
+        b = rows[r]
+        _crab_row(tan[b], cur[r], ds[b], V, dt_new, g_eff[b], ok[b], exc[b])
+        moved = 0.0
+        nan = False
+        for k in range(n):
+            ch = abs(dt_new[k] - dt[b, k])
             nan |= ch != ch
             moved = ch if ch > moved else moved
-    return math.nan if nan else moved
+            dt[b, k] = dt_new[k]
+        if nan or not moved < tol:
+            left += 1
+        else:
+            active[b] = False
+    return left
+
+
+@njit(cache=True, error_model="numpy")
+def _gather_rows(src, rows, out):
+    """out[r] = src[rows[r]] for (B, n, ...) src."""
+    for r in range(rows.shape[0]):
+        out[r] = src[rows[r]]
 
 
 @njit(cache=True, error_model="numpy")
@@ -706,7 +725,7 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
     B, n = Q.shape[0], Q.shape[1]
     passes = 1 if field.steady else int(max_passes)
     shape = (B, n - 1)
-    ds, dt, g, exc, work, tm = (np.empty(shape) for _ in range(6))
+    ds, dt, g, exc, tm = (np.empty(shape) for _ in range(5))
     ok = np.empty(shape, np.bool_)
     tan = np.empty(shape + (3,))
     mid = np.empty(shape + (3,))
@@ -714,23 +733,32 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
     _piece_geometry(Q, ds, tan, mid)
     np.divide(ds, speed, out=dt)
     prog = field_program(field, 0.0)
-    flat_mid, flat_cur, flat_tm = mid.reshape(-1, 3), cur.reshape(-1, 3), tm.reshape(-1)
-    flat_ds = ds.reshape(-1) if skip_zero and ds.size else np.full(1, -1.0)
-    for _ in range(passes):
+    rows = np.arange(B, dtype=np.int64)
+    active = np.ones(B, np.bool_)
+    for _ in range(passes):  # each path until its own pieces settle (its time never depends on the others)
         _mid_times(dt, t0, tm)
+        if len(rows) == B:  # every path (the first pass; a steady field)
+            m_mid, m_tm, m_ds, m_cur = mid, tm, ds, cur
+        else:  # only the paths still moving
+            m_mid, m_tm = np.empty((len(rows), n - 1, 3)), np.empty((len(rows), n - 1))
+            m_ds, m_cur = np.empty((len(rows), n - 1)), np.empty((len(rows), n - 1, 3))
+            _gather_rows(mid, rows, m_mid)
+            _gather_rows(tm, rows, m_tm)
+            _gather_rows(ds, rows, m_ds)
         if prog is None:
-            cur = np.ascontiguousarray(field.velocity(mid, tm), dtype=float)
+            m_cur = np.ascontiguousarray(field.velocity(m_mid, m_tm), dtype=float)
         else:
-            if tm.size and prog.t_cover < math.inf:
-                t_hi = float(np.nanmax(tm)) if np.isfinite(tm).any() else 0.0
+            if m_tm.size and prog.t_cover < math.inf:
+                t_hi = float(np.nanmax(m_tm)) if np.isfinite(m_tm).any() else 0.0
                 if t_hi >= prog.t_cover:  # an evolving field's table must reach further
                     prog = field_program(field, 2.0 * t_hi)
-            if tm.size:
-                _field_eval(*prog.args, flat_mid, flat_tm, flat_ds, flat_cur)
-        moved = _crab_pass(tan, cur, ds, float(speed), work, g, ok, exc, dt)
-        dt, work = work, dt
-        if passes == 1 or moved < tol_s:
+            if m_tm.size:
+                flat_ds = m_ds.reshape(-1) if skip_zero else np.full(1, -1.0)
+                _field_eval(*prog.args, m_mid.reshape(-1, 3), m_tm.reshape(-1), flat_ds, m_cur.reshape(-1, 3))
+        left = _crab_pass(tan, m_cur, ds, float(speed), dt, g, ok, exc, rows, float(tol_s), active)
+        if passes == 1 or left == 0:
             break
+        rows = np.nonzero(active)[0].astype(np.int64)
     arrival = np.empty((B, n))
     infeasible = np.empty(B)
     _arrivals(dt, ds, ok, exc, t0, arrival, infeasible)

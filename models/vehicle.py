@@ -136,7 +136,9 @@ def travel_time(
     vehicle is there. In a steady field that is one vectorised pass; in a
     time-varying field the arrival times are found by fixed-point passes
     (each fully vectorised over all paths and pieces) until no piece's time
-    moves by ``tol_s`` or more, starting from the still-water times.
+    moves by ``tol_s`` or more, starting from the still-water times; each
+    path stops on its own (a path's time never depends on the paths
+    evaluated with it), at most ``max_passes``.
     ``t0`` (s) is the time at the first sample (scalar or per path).
     ``backend``: ``"numpy"`` is the readable definition below; ``"compiled"``
     (default) computes the same numbers in compiled loops
@@ -167,17 +169,26 @@ def travel_time(
         g_eff = np.where(ok, np.maximum(g, g_floor), g_floor)
         return ds / g_eff, g_eff, ok, excess
 
-    # first guess: still water
+    # first guess: still water; each path iterates until its own pieces settle (a path's time never
+    # depends on the other paths evaluated with it)
     dt = ds / speed
     passes = 1 if field.steady else max_passes
+    active = np.ones(p.shape[:-2], bool)
     for _ in range(passes):
         start = t0b[..., None] + np.concatenate(
             [np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)[..., :-1]], axis=-1
         )
-        new_dt, g_eff, ok, excess = pieces(start + 0.5 * dt)
-        moved = np.max(np.abs(new_dt - dt)) if new_dt.size else 0.0
-        dt = new_dt
-        if field.steady or moved < tol_s:
+        new_dt, new_g, new_ok, new_excess = pieces(start + 0.5 * dt)
+        if _ == 0:
+            g_eff, ok, excess = new_g, new_ok, new_excess
+        keep = active[..., None]
+        moved = np.max(np.abs(new_dt - dt), axis=-1, initial=0.0)  # (NaN stays NaN: not settled)
+        dt = np.where(keep, new_dt, dt)
+        g_eff = np.where(keep, new_g, g_eff)
+        ok = np.where(keep, new_ok, ok)
+        excess = np.where(keep, new_excess, excess)
+        active = active & ~(moved < tol_s)
+        if field.steady or not active.any():
             break
     arrival = t0b[..., None] + np.concatenate(
         [np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)], axis=-1

@@ -120,3 +120,25 @@ def test_body_velocity_eq9():
     # pitch up (positive theta) decreases depth (z down)
     assert body_velocity(0.0, math.radians(30), 2.0)[2] == pytest.approx(-1.0)
     assert np.allclose(body_velocity(0.0, 0.0, 0.0, sway=1.0), [0, 1, 0])
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+def test_a_paths_time_in_an_evolving_field_does_not_depend_on_the_paths_evaluated_with_it(backend):
+    """Each path's fixed-point passes stop on their own: a short path in a weak part of the field settles in
+    fewer passes than a long one through the vortices, and its time is the same, to the last bit, whether it
+    is evaluated alone or in a batch (with one criterion over the whole batch it would take more passes
+    there, and a slightly different time)."""
+    from models.ocean import LambVortexField
+
+    rng = np.random.default_rng(11)
+    field = LambVortexField.random(rng, (0, 4000), (0, 4000), n_vortices=(5, 5), max_speed=1.8, gamma=0.1,
+                                   depth_variation=0.2, evolve=True, seed=3)
+    long_ = np.linspace([0.0, 0.0, 10.0], [4000.0, 4000.0, 30.0], 300)
+    short = np.linspace([0.0, 3900.0, 10.0], [60.0, 3960.0, 10.0], 300)
+    wavy = long_ + np.column_stack([np.zeros(300), 300 * np.sin(np.linspace(0, 9, 300)), np.zeros(300)])
+    batch = np.stack([long_, short, wavy])
+    together = travel_time(batch, field, 2.5, t0=500.0, backend=backend).time_s
+    alone = [travel_time(p[None], field, 2.5, t0=500.0, backend=backend).time_s[0] for p in batch]
+    assert np.array_equal(together, np.array(alone))
+    other = travel_time(batch, field, 2.5, t0=500.0, backend="compiled" if backend == "numpy" else "numpy").time_s
+    np.testing.assert_allclose(together, other, rtol=1e-9)
