@@ -140,34 +140,15 @@ def test_the_guard_never_diverts_a_leg_to_the_destination():
     assert all(p["t_s"] - q["t_s"] >= 120.0 - 1e-6 for q, p in zip(leg["plans"][1:], leg["plans"][2:]))
 
 
-PRICED = """
-seed = 4
-[area]
-x = [-500, 4500]
-y = [-1000, 3000]
-depth = [0, 40]
-[network]
-positions = [[0, 0, 10], [2000, 2000, 10], [4000, 0, 10]]
-task_edges = [[1, 2, 5]]
-[mission]
-start = 1
-end = 3
-time_budget_s = {budget}
-observation_noise = 0.0
-[current]
-kind = "uniform"
-u = 0.0
-[forecast]
-kind = "none"
-[[obstacles]]
-x = 3000
-y = 1100
-radius = 900
-[planners]
-route = "milp"
-path = "firefly"
-replan_every_s = 100000
-"""
+def line_with_obstacle(budget: float):
+    """LINE with a third waypoint off the line and a 900-m obstacle on the leg 2-3, in still water."""
+    extra = ('[current]\nkind = "uniform"\nu = 0.0\n[forecast]\nkind = "none"\n'
+             '[[obstacles]]\nx = 3000\ny = 1100\nradius = 900')
+    text = (LINE.format(budget=budget, path="firefly", extra=extra)
+            .replace("[4000, 0, 10]]", "[2000, 2000, 10], [4000, 0, 10]]")
+            .replace("y = [-2000, 2000]", "y = [-1000, 3000]")
+            .replace('route = "greedy"', 'route = "milp"').replace("seed = 3", "seed = 4"))
+    return load_scenario(text=text)
 
 
 def test_the_guard_prices_the_last_legs_with_lopp_and_goes_home_the_way_that_fits():
@@ -176,15 +157,16 @@ def test_the_guard_prices_the_last_legs_with_lopp_and_goes_home_the_way_that_fit
     about 19 % longer. The guard prices the route's last legs with LOP-P before flying them, TOM-P plans again
     with those prices and the vehicle goes straight home (1-3, 1600 s) with time left, instead of flying to 2
     and running out of battery on the way home."""
-    rec = run_mission(load_scenario(text=PRICED.format(budget=2450))).to_dict()
+    rec = run_mission(line_with_obstacle(2450)).to_dict()
     assert rec["flown_sequence"] == [1, 3]
     assert rec["arrived"] and not rec["battery_out"] and rec["remaining_time_s"] > 700.0 and rec["success"]
     priced = {tuple(p["edge"]): p for p in rec["prices"]}
     assert priced[(2, 3)]["priced_s"] > 1.15 * priced[(2, 3)]["estimate_s"]
     assert abs(priced[(1, 2)]["priced_s"] / priced[(1, 2)]["estimate_s"] - 1.0) < 0.02  # open water: as estimated
     # with more battery the task is worth its detour: the priced route fits and is flown
-    full = run_mission(load_scenario(text=PRICED.format(budget=3200))).to_dict()
-    assert full["flown_sequence"] == [1, 2, 3] and full["arrived"] and full["weight_collected"] > rec["weight_collected"]
+    full = run_mission(line_with_obstacle(3200)).to_dict()
+    assert full["flown_sequence"] == [1, 2, 3] and full["arrived"]
+    assert full["weight_collected"] > rec["weight_collected"]
 
 
 # ---------------------------------------------------------------- arrived / route cut / exit code
