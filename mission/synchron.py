@@ -356,15 +356,24 @@ class _Mission:
         margin = self.lopp.clearance_m
 
         def score(S, T):
+            """(the smallest clearance over the move, the clearance where it ends) m."""
             obs, land = timed_clearances(S, T, self.belief.obstacles, self.belief.terrain, self.lopp.k_sigma)
-            return float(min(obs.min(), land.min() - margin))
+            per_piece = np.minimum(obs, land - margin)
+            return float(per_piece.min()), float(per_piece[-1])
+
+        def better(a, b) -> bool:
+            # the smallest clearance decides; where it ties (the vehicle is already inside a margin, so the
+            # start binds every move), the move that ends farther out
+            return a[0] > b[0] + 1e-6 or (abs(a[0] - b[0]) <= 1e-6 and a[1] > b[1] + 1e-6)
 
         n = max(int(np.ceil(H / 10.0)), 1)
         T = self.now + np.linspace(0.0, H, n + 1)
         c = np.asarray(self.belief.current.velocity(self.pos[None], self.now), float).reshape(-1)
         stay = np.repeat(self.pos[None], n + 1, axis=0)
-        best = (score(stay, T) - (np.inf if np.linalg.norm(c[:2]) > V else 0.0), "hold", None)
-        if best[0] < margin:
+        cannot_hold = np.inf if np.linalg.norm(c[:2]) > V else 0.0
+        hold = score(stay, T)
+        best = ((hold[0] - cannot_hold, hold[1] - cannot_hold), "hold", None)
+        if best[0][0] < margin:
             (x0, x1), (y0, y1), _ = self.bounds
             for k in range(_ESCAPE_DIRECTIONS):
                 ang = 2.0 * np.pi * k / _ESCAPE_DIRECTIONS
@@ -373,7 +382,7 @@ class _Mission:
                 end[1] = min(max(end[1], y0), y1)
                 S = self.pos + np.linspace(0.0, 1.0, n + 1)[:, None] * (end - self.pos)
                 sc = score(S, T)
-                if sc > best[0] + 1e-9:
+                if better(sc, best[0]):
                     best = (sc, f"step away {int(round(np.degrees(ang))) % 360} deg", S)
         if best[2] is None:
             return self.world.hold(self.pos, self.now, H), "hold"
