@@ -158,6 +158,18 @@ class MissionRecord:
         return d
 
 
+def _same_obstacles(a, b) -> bool:
+    """Whether two obstacle beliefs are the same (a sonar sweep that saw nothing new builds an equal one)."""
+    if a is b:
+        return True
+    if a is None or b is None or len(a) != len(b):
+        return False
+    scalars = ("drift", "uncertainty_rate", "noise_rate", "dt_s", "t_ref", "seed")
+    arrays = ("centres", "radius", "sigma", "moving", "velocity_offset")
+    return (all(getattr(a, k) is getattr(b, k) or getattr(a, k) == getattr(b, k) for k in scalars)
+            and all(np.array_equal(getattr(a, k), getattr(b, k)) for k in arrays))
+
+
 def _search(res) -> dict:
     """What planned a LOP-P result and what stopped its search (the record's
     ``legs[].plans[]``): a plan stopped by ``wall_clock`` in the default work
@@ -295,6 +307,7 @@ class _Mission:
         self.calls = 0
         self.flown_times: list[tuple[float, float]] = []  # (T_path, T_eps) of the legs flown as planned
         self.priced: dict[tuple[int, int], tuple[float, float]] = {}  # edge -> (LOP-P's planned time s, when)
+        self._priced_plan = None  # the price of the next leg, kept as its first plan (see _price_plan)
         self.belief = self._observe()
         self.bar = None
         if progress:
@@ -430,7 +443,11 @@ class _Mission:
         # a sonar sweep at the waypoint before planning the leg, looking towards the goal
         self._sweep((goal - self.pos)[:2])
         problem = self._problem(goal, route)
-        res = self.lopp.plan(problem, self._seed(), route)
+        res = self._price_plan(goal_node)
+        if res is not None:
+            self.rec.cpu_path_s -= res.cpu_s  # the price's CPU now counts in this leg
+        else:
+            res = self.lopp.plan(problem, self._seed(), route)
         cpu = res.cpu_s
         path = res if res.samples is not None else path_result(problem, np.array([self.pos, goal]))
         if t_eps is None:  # a leg home from mid-leg: expected as LOP-P planned it
@@ -662,6 +679,19 @@ class _Mission:
         rest = sum(self.priced.get(e, (t, 0.0))[0] for e, t in zip(legs, plan.t_eps_s[k + 1:]))
         return rest * (1.0 + self.reserve) <= self.remaining
 
+    def _price_plan(self, goal_node: int):
+        """The guard's price of the leg from here to ``goal_node`` as the leg's
+        first plan: a valid LOP-P plan of the same problem (same place, time,
+        current and obstacles: the waypoint's sonar sweep saw nothing new), or
+        None."""
+        hit, self._priced_plan = self._priced_plan, None
+        if hit is None:
+            return None
+        i, j, t, current, obstacles, res = hit
+        same = (i, j) == (self.node, goal_node) and t == self.now and current is self.belief.current \
+            and _same_obstacles(obstacles, self.belief.obstacles)
+        return res if same and res.valid and res.samples is not None else None
+
     def _price(self, legs) -> None:
         """LOP-P's price of each leg (i, j): the leg planned in the current
         belief from waypoint i at its expected start (now plus the prices of
@@ -679,6 +709,8 @@ class _Mission:
                                         self._est.routes.get((i, j)))
             res = self.lopp.plan_alone(problem, self._seed(), self._est.routes.get((i, j)))
             self.rec.cpu_path_s += res.cpu_s
+            if i == self.node:  # the leg about to be flown: its first plan, if the belief stays the same
+                self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)
             price = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
             self.priced[(i, j)] = (price, self.now)
             self.rec.prices.append({"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": price,

@@ -222,3 +222,18 @@ def test_inside_a_believed_margin_the_fallback_steps_out_rather_than_holds():
     assert action.startswith("step away"), action
     end = flight.samples[-1]
     assert np.linalg.norm((end - c)[:2]) > r + m.lopp.clearance_m + 50.0  # out of the margin, well clear
+
+
+def test_a_leg_takes_its_price_as_first_plan_only_when_the_belief_is_the_same():
+    """The guard's price of the next leg is the leg's first plan only when the obstacles believed are the
+    same (an equal copy counts: a sweep that saw nothing new builds one); one moved centre is another belief."""
+    from mission.synchron import _same_obstacles
+    from models.obstacles import Obstacles
+    from models.ocean import UniformCurrent
+
+    drift = UniformCurrent(0.2, 0.0)
+    a = Obstacles([[0.0, 0.0, 10.0], [500.0, 0.0, 10.0]], [20.0, 30.0], [1.0, 2.0], [False, True], drift=drift)
+    assert _same_obstacles(a, a.subset([True, True]))
+    moved = Obstacles([[0.0, 0.0, 10.0], [501.0, 0.0, 10.0]], [20.0, 30.0], [1.0, 2.0], [False, True], drift=drift)
+    assert not _same_obstacles(a, moved)
+    assert not _same_obstacles(a, a.subset([True, False]))
