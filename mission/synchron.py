@@ -158,18 +158,6 @@ class MissionRecord:
         return d
 
 
-def _same_obstacles(a, b) -> bool:
-    """Whether two obstacle beliefs are the same (a sonar sweep that saw nothing new builds an equal one)."""
-    if a is b:
-        return True
-    if a is None or b is None or len(a) != len(b):
-        return False
-    scalars = ("drift", "uncertainty_rate", "noise_rate", "dt_s", "t_ref", "seed")
-    arrays = ("centres", "radius", "sigma", "moving", "velocity_offset")
-    return (all(getattr(a, k) is getattr(b, k) or getattr(a, k) == getattr(b, k) for k in scalars)
-            and all(np.array_equal(getattr(a, k), getattr(b, k)) for k in arrays))
-
-
 def _search(res) -> dict:
     """What planned a LOP-P result and what stopped its search (the record's
     ``legs[].plans[]``): a plan stopped by ``wall_clock`` in the default work
@@ -689,7 +677,7 @@ class _Mission:
             return None
         i, j, t, current, obstacles, res = hit
         same = (i, j) == (self.node, goal_node) and t == self.now and current is self.belief.current \
-            and _same_obstacles(obstacles, self.belief.obstacles)
+            and obstacles is self.belief.obstacles
         return res if same and res.valid and res.samples is not None else None
 
     def _price(self, legs) -> None:
@@ -705,9 +693,9 @@ class _Mission:
                 t += old[0]
                 continue
             start = self.pos if i == self.node else self.net.positions[i]
-            problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds,
-                                        self._est.routes.get((i, j)))
-            res = self.lopp.plan_alone(problem, self._seed(), self._est.routes.get((i, j)))
+            route = self._est.routes.get((i, j))
+            problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route)
+            res = self.lopp.plan_alone(problem, self._seed(), route)
             self.rec.cpu_path_s += res.cpu_s
             if i == self.node:  # the leg about to be flown: its first plan, if the belief stays the same
                 self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)

@@ -145,6 +145,7 @@ class World:
         #: moving obstacles the sonar looked for where the belief put them and did not find: left out of
         #: the planners' belief until seen again (their truth is somewhere the sonar is not looking)
         self._lost = np.zeros(len(belief), bool)
+        self._planning_cache = None  # (belief, lost mask, the planners' belief) of the last sweep
         #: the tracker's recent sonar contacts of each obstacle: [(t, x, y)], within TRACK_WINDOW_S
         self._contacts: list[list] = [[] for _ in range(len(belief))]
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 50]))
@@ -211,8 +212,18 @@ class World:
         return self._planning(self._belief_obstacles), events
 
     def _planning(self, belief: Obstacles) -> Obstacles:
-        """The belief the planners get: without the obstacles the sonar lost."""
-        return belief.subset(~self._lost) if self._lost.any() else belief
+        """The belief the planners get: without the obstacles the sonar lost.
+        The same belief and the same lost set give the same object (a sweep
+        that saw nothing new changes nothing: the planners' belief, and the
+        drift tables it has tabulated, stay as they were)."""
+        if not self._lost.any():
+            return belief
+        cached = self._planning_cache
+        if cached is not None and cached[0] is belief and np.array_equal(cached[1], self._lost):
+            return cached[2]
+        out = belief.subset(~self._lost)
+        self._planning_cache = (belief, self._lost.copy(), out)
+        return out
 
     def _track_velocities(self, t: float, seen_moving, measured, drift, offset) -> np.ndarray:
         """The tracker: each moving obstacle seen in at least three sweeps over

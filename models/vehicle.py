@@ -174,19 +174,17 @@ def travel_time(
     dt = ds / speed
     passes = 1 if field.steady else max_passes
     active = np.ones(p.shape[:-2], bool)
-    for _ in range(passes):
+    for k in range(passes):
         start = t0b[..., None] + np.concatenate(
             [np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)[..., :-1]], axis=-1
         )
-        new_dt, new_g, new_ok, new_excess = pieces(start + 0.5 * dt)
-        if _ == 0:
-            g_eff, ok, excess = new_g, new_ok, new_excess
-        keep = active[..., None]
-        moved = np.max(np.abs(new_dt - dt), axis=-1, initial=0.0)  # (NaN stays NaN: not settled)
-        dt = np.where(keep, new_dt, dt)
-        g_eff = np.where(keep, new_g, g_eff)
-        ok = np.where(keep, new_ok, ok)
-        excess = np.where(keep, new_excess, excess)
+        new = pieces(start + 0.5 * dt)
+        moved = np.max(np.abs(new[0] - dt), axis=-1, initial=0.0)  # (NaN stays NaN: not settled)
+        if k == 0:  # every path is active
+            dt, g_eff, ok, excess = new
+        else:  # a settled path keeps its pieces
+            keep = active[..., None]
+            dt, g_eff, ok, excess = (np.where(keep, n, o) for n, o in zip(new, (dt, g_eff, ok, excess)))
         active = active & ~(moved < tol_s)
         if field.steady or not active.any():
             break

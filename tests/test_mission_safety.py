@@ -226,14 +226,17 @@ def test_inside_a_believed_margin_the_fallback_steps_out_rather_than_holds():
 
 def test_a_leg_takes_its_price_as_first_plan_only_when_the_belief_is_the_same():
     """The guard's price of the next leg is the leg's first plan only when the obstacles believed are the
-    same (an equal copy counts: a sweep that saw nothing new builds one); one moved centre is another belief."""
-    from mission.synchron import _same_obstacles
-    from models.obstacles import Obstacles
-    from models.ocean import UniformCurrent
+    same: a sweep that sees nothing new hands the planners the very same belief (lost obstacles left out
+    alike), one that measures an obstacle another."""
+    from mission.world import World
 
-    drift = UniformCurrent(0.2, 0.0)
-    a = Obstacles([[0.0, 0.0, 10.0], [500.0, 0.0, 10.0]], [20.0, 30.0], [1.0, 2.0], [False, True], drift=drift)
-    assert _same_obstacles(a, a.subset([True, True]))
-    moved = Obstacles([[0.0, 0.0, 10.0], [501.0, 0.0, 10.0]], [20.0, 30.0], [1.0, 2.0], [False, True], drift=drift)
-    assert not _same_obstacles(a, moved)
-    assert not _same_obstacles(a, a.subset([True, False]))
+    scen = line_with_obstacle(3000)
+    world = World(scen, 4)
+    far = np.array([0.0, -900.0, 10.0])  # the obstacle is out of the sonar's range and view from here
+    world._lost[:] = True  # as if its track were lost: the planners' belief is a subset
+    a, _ = world.observe_obstacles(0.0, far, np.array([-1.0, 0.0]))
+    b, _ = world.observe_obstacles(10.0, far, np.array([-1.0, 0.0]))
+    assert a is b
+    near = np.array([1900.0, 1100.0, 10.0])  # 200 m from its surface, looking at it: measured afresh
+    c, _ = world.observe_obstacles(20.0, near, np.array([1.0, 0.0]))
+    assert c is not b
