@@ -660,7 +660,8 @@ class _Mission:
     def _route_fits(self, plan: RoutePlan, k: int) -> bool:
         """The waypoint battery guard: the rest of the route after leg k, as
         estimated when it was planned, or as LOP-P priced its legs, fits the
-        remaining time with the reserve."""
+        remaining time with the reserve. Prices the legs first (see
+        :meth:`_price`) once there are ``_PRICE_LEGS`` or fewer."""
         legs = list(zip(plan.sequence[k + 1:-1], plan.sequence[k + 2:]))
         if len(legs) <= _PRICE_LEGS:
             self._price(legs)
