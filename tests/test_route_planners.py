@@ -234,6 +234,24 @@ def test_aco_stops_a_converged_search_and_says_so():
     assert full.info["iterations_done"] == 100 and not full.info["converged"] and full.score == r.score
 
 
+
+def test_aco_size_scaled_budget_runs_fewer_iterations_on_larger_graphs_only():
+    small, large = random_problem(3, 8, False), random_problem(4, 12, False)
+    spec = "aco:iterations=40,stop_after=0,scale_nodes=8"
+    runs = {p.n: make("route", spec).plan(p, time_budget_s=30, seed=0) for p in (small, large)}
+    # 8 nodes: not above scale_nodes, every iteration; 12 nodes: 40 * (8/12)^2 = 17.8 -> 17
+    assert runs[8].work_done == 40 and runs[12].work_done == 17
+    assert all(r.stopped_by == "work_budget" for r in runs.values())
+    # the scaled run is the unscaled one cut at its budget: same seed, same first 17 iterations
+    plain = make("route", "aco:iterations=17,stop_after=0").plan(large, time_budget_s=30, seed=0)
+    assert plain.sequence == runs[12].sequence and plain.history == runs[12].history
+    # an explicit work budget is not scaled
+    from planners.base import Budget
+    explicit = make("route", spec).plan(large, budget=Budget(wall_s=30, work=25), seed=0)
+    assert explicit.work_done == 25
+    with pytest.raises(SpecError, match="scale_nodes"):
+        make("route", "aco:scale_nodes=-1")
+
 def test_warm_start_is_used_when_valid_and_ignored_otherwise():
     p = random_problem(11, 8, False)
     first = make("route", "greedy").plan(p, time_budget_s=5, seed=0)

@@ -313,6 +313,13 @@ class ACOPlanner(RoutePlannerBase):
         :meth:`settings` gives the values used for a size).
     gap_pairs : candidate-list length of the 1-2 / 2-2 exchanges (two unvisited
         nodes into a gap; 0, the default: off).
+    scale_nodes : size-scaled work budget (0, the default: off). When > 0, a
+        graph of n > scale_nodes nodes runs ``iterations * (scale_nodes / n)**2``
+        iterations (at least 1): an iteration's construction and local search
+        cost grows about as n**2, so one budget costs about the same CPU on any
+        graph size and stays a work budget (same seed, same result, however busy
+        the machine), where a wall-clock cap would decide how far a large graph
+        gets. A call's explicit work budget (``Budget.work``) is not scaled.
     """
 
     name = "aco"
@@ -329,7 +336,8 @@ class ACOPlanner(RoutePlannerBase):
                  q: float = 1.0, candidates: int | None = None, p_best: float = 0.05, ls_ants: int = 3,
                  kicks: int = 2, kick_strength: float = 0.4, accept_worse: float = 0.02,
                  restart_after: int | None = None, stop_after: int = 50, or_opt: str | None = None,
-                 granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0):
+                 granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
+                 scale_nodes: int = 0):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -351,6 +359,7 @@ class ACOPlanner(RoutePlannerBase):
         self.granular = granular
         self.large_graph = large_graph
         self.gap_pairs = gap_pairs
+        self.scale_nodes = scale_nodes
 
     work_unit = "iterations"
     work_param = "iterations"
@@ -381,6 +390,7 @@ class ACOPlanner(RoutePlannerBase):
         "granular": Param("bool", none_ok=True, doc="local-search moves on candidate lists (none: by graph size)"),
         "large_graph": Param("int", 1, 10**9, doc="graphs with more nodes take the large-graph settings"),
         "gap_pairs": Param("int", 0, 100_000, doc="candidate-list length of the 1-2 exchanges (0: off)"),
+        "scale_nodes": Param("int", 0, 10**9, doc="iterations scale by (scale_nodes / n)^2 on larger graphs (0: off)"),
     }
 
     @classmethod
@@ -401,6 +411,13 @@ class ACOPlanner(RoutePlannerBase):
         cfg["granular"] = bool(cfg["granular"])
         cfg["size_class"] = size
         return cfg
+
+    def iteration_budget(self, n: int) -> int:
+        """The iterations a graph of n nodes gets: ``iterations``, scaled by
+        (scale_nodes / n)**2 on graphs above ``scale_nodes`` nodes when it is set."""
+        if self.scale_nodes > 0 and n > self.scale_nodes:
+            return max(1, int(self.iterations * (self.scale_nodes / n) ** 2))
+        return int(self.iterations)
 
     def _local_search(self, data: RouteData, route, deadline, cfg: dict) -> list[int]:
         or_opt = {"off": False, "full": True}[cfg["or_opt"]] if cfg["or_opt"] != "granular" else "granular"
@@ -460,7 +477,7 @@ class ACOPlanner(RoutePlannerBase):
         evaluations = 0
         completed = 0
         converged = False
-        n_iter = deadline.work(self.iterations)
+        n_iter = deadline.work(self.iteration_budget(n))
         stopped_by = "work_budget"
         for it in range(n_iter):
             if deadline.expired():
