@@ -25,7 +25,7 @@ __all__ = ["ExecutorSpec", "parse_executor", "open_executor", "check_executor", 
 
 DEFAULT_WORKERS = 2
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS",
-                "VECLIB_MAXIMUM_THREADS")
+                "VECLIB_MAXIMUM_THREADS", "SYNCHRON_THREADS")  # the last: the evaluation kernels' threads
 
 
 class ExecutorError(InputError):
@@ -73,7 +73,8 @@ def parse_executor(text: str, workers: int | None = None) -> ExecutorSpec:
 
 
 def single_thread_env() -> None:
-    """Pin BLAS / OpenMP thread pools to one thread (call before numpy loads)."""
+    """Pin BLAS / OpenMP thread pools and the evaluation kernels (models._threads)
+    to one thread (call before numpy loads): the workers already use the cores."""
     for v in _THREAD_VARS:
         os.environ[v] = "1"
 

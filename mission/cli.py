@@ -338,6 +338,16 @@ def main(argv=None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_BAD_INPUT
+    import os
+    import sys
+
+    from models._threads import threads_from_env  # os and threading only: the answer stays fast
+
+    try:
+        threads_from_env(os.environ.get("SYNCHRON_THREADS"))
+    except ValueError as exc:
+        print(f"synchron: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     return guarded(args.func, args)
 
 

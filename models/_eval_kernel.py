@@ -43,6 +43,8 @@ import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic
 
+from models._threads import split_rows
+
 __all__ = [
     "FieldProgram",
     "field_program",
@@ -538,7 +540,7 @@ def _gridded_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
         out[p, 2] += s * w
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, out):
     """The program's current (m/s) at points pts (P, 3) m and times t (P,) s
     into out (P, 3): the terms' sum, term by term, then the bias. Points
@@ -631,7 +633,7 @@ def _geometry_row(q, ds, tan, mid):
         mid[k, 2] = 0.5 * (q[k + 1, 2] + q[k, 2])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _piece_geometry(Q, ds, tan, mid):
     """Length, unit tangent and midpoint of every piece of polylines Q (B, n, 3)."""
     for b in range(Q.shape[0]):
@@ -659,7 +661,7 @@ def _crab_row(tan, cur, ds, V, dt_new, g_eff, ok, exc):
         exc[k] = e
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _crab_pass(tan, cur, ds, V, dt, g_eff, ok, exc, rows, tol, active):
     """One fixed-point pass of the crab law on the paths ``rows`` (their
     currents cur (len(rows), n-1, 3), row r of cur for path rows[r]): each
@@ -708,6 +710,15 @@ def _arrivals(dt, ds, ok, exc, t0, arrival, infeasible):
         infeasible[b] = bad
 
 
+def _field_rows(prog: FieldProgram, pts, t, ds, out) -> None:
+    """_field_eval on points pts (P, 3) at times t (P,) into out (P, 3), split
+    across the kernel threads (point by point: the same numbers); ds (P,) or
+    None: points with ds 0 are left at 0."""
+    every = np.full(1, -1.0)
+    split_rows(pts.shape[0], 8, lambda a, b: _field_eval(*prog.args, pts[a:b], t[a:b],
+                                                         every if ds is None else ds[a:b], out[a:b]))
+
+
 def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int = 6,
                        tol_s: float = 1e-2, skip_zero: bool = False):
     """The travel-time law on polylines Q (B, n, 3) m (n >= 2) from times t0 (B,) s.
@@ -730,7 +741,7 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
     tan = np.empty(shape + (3,))
     mid = np.empty(shape + (3,))
     cur = np.empty(shape + (3,))
-    _piece_geometry(Q, ds, tan, mid)
+    split_rows(B, n, lambda a, b: _piece_geometry(Q[a:b], ds[a:b], tan[a:b], mid[a:b]))
     np.divide(ds, speed, out=dt)
     prog = field_program(field, 0.0)
     rows = np.arange(B, dtype=np.int64)
@@ -753,9 +764,10 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
                 if t_hi >= prog.t_cover:  # an evolving field's table must reach further
                     prog = field_program(field, 2.0 * t_hi)
             if m_tm.size:
-                flat_ds = m_ds.reshape(-1) if skip_zero else np.full(1, -1.0)
-                _field_eval(*prog.args, m_mid.reshape(-1, 3), m_tm.reshape(-1), flat_ds, m_cur.reshape(-1, 3))
-        left = _crab_pass(tan, m_cur, ds, float(speed), dt, g, ok, exc, rows, float(tol_s), active)
+                _field_rows(prog, m_mid.reshape(-1, 3), m_tm.reshape(-1), m_ds.reshape(-1) if skip_zero else None,
+                            m_cur.reshape(-1, 3))
+        left = sum(split_rows(len(rows), n, lambda a, b: _crab_pass(tan, m_cur[a:b], ds, float(speed), dt, g, ok, exc,
+                                                                    rows[a:b], float(tol_s), active)))
         if passes == 1 or left == 0:
             break
         rows = np.nonzero(active)[0].astype(np.int64)
@@ -1182,7 +1194,7 @@ def _bilinear(grid, x0, y0, dx, dy, x, y):
     return bottom + ty * (top - bottom)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def land_stage(Q, seg, clearance, exact, has_land, out_area, area, raster, F, SD,
                segs, gx0, gy0, h, gnx, gny, start, items, ref, ref_in, pen, clr):
     """planners.path.evaluation._land: the penetration pen (B, M-1) m of every
@@ -1299,7 +1311,7 @@ def _psd(cx, cy, cz, ax, ay, az, bx, by, bz):
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def static_obstacle_stage(Q, cen, R, cols, reach, piece_min, per_obs):
     """Obstacles.path_clearance, static obstacles near the population: for
     every refined piece and obstacle j (centre cen[j], inflated radius R[j],
@@ -1425,7 +1437,7 @@ def _rows(t_ref, dt_s, T, ta, tb):
     return i_lo, i_hi
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def moving_obstacle_stage(Q, arr, times, C, S, rad, cols, t_ref, dt_s, k_sigma, reach, piece_min, per_obs):
     """Obstacles.path_clearance for the moving obstacles near the population
     (tracks C (T, K, 3), S (T, K) of its columns, radius rad, per_obs column
@@ -1527,7 +1539,7 @@ def _seafloor(bx, by, bd, x, y):
             + fy * ((1 - fx) * bd[iy1, ix] + fx * bd[iy1, ix1]))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, bath_x, bath_y, bath_d,
                bath_clear, max_slope, box, start, goal, pitch_v, yaw_v, depth_v, bounds_v, end_v, arrival):
     """The kinematic (pitch per piece, corner yaw rate), depth-band / sea-floor,

@@ -9,6 +9,10 @@ by the session's xdist run id: every test holds ``main`` shared, an exclusive te
 holders. Before its first exclusive test, a worker compiles (or loads) every planner's numba kernels
 outside the lock, so that a cold cache's compilation (tens of seconds) does not hold the other worker up.
 Without xdist (``-p no:xdist`` or ``-n 0``) the locks are not taken.
+
+Under xdist the evaluation kernels run on one thread (``SYNCHRON_THREADS=1``, also for the
+commands the tests start): the workers already use the cores; the threaded kernels have their
+own test (tests/test_eval_kernel.py), which sets the count itself.
 """
 from __future__ import annotations
 
@@ -25,6 +29,9 @@ def _lock_dir(config) -> str | None:
         return None
     return os.path.join(tempfile.gettempdir(), f"synchron-pytest-{workerinput['testrunuid']}")
 
+
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("SYNCHRON_THREADS", "1")
 
 _warmed = False
 

@@ -79,6 +79,13 @@ def test_console_script_exit_code(uniform_leg, tmp_path):
     assert r.returncode == 2 and "vehicle.speed" in r.stderr and "Traceback" not in r.stderr
 
 
+@pytest.mark.parametrize("value", ["0", "two"])
+def test_a_bad_thread_count_is_refused_before_any_work(capsys, monkeypatch, uniform_leg, value):
+    monkeypatch.setenv("SYNCHRON_THREADS", value)
+    code, out, err = run(capsys, "path", str(uniform_leg), "--planner", "straight")
+    assert code == 2 and out == "" and err.strip().count("\n") == 0 and "SYNCHRON_THREADS" in err
+
+
 def test_route_on_a_classic_instance_with_the_exact_planner(capsys):
     from planners.route.instances import DATA_ROOT
 

@@ -289,3 +289,48 @@ def test_the_warm_up_compiles_every_kernel_signature_the_evaluation_uses():
         evaluate_paths(p, S, exact=exact)
         evaluate_paths(p, S[:1], exact=exact)
     assert signatures() == before
+
+
+@pytest.mark.parametrize("n_threads", [2, 3])
+def test_threads_give_the_serial_numbers_bit_for_bit(monkeypatch, n_threads):
+    """Every kernel split across threads (row ranges, even on tiny calls) gives
+    exactly the one-thread evaluation: verdicts, times, clearances, terms."""
+    from models import _threads
+
+    worlds = [world(seed) for seed in range(24)]
+    pops = [population(p, seed) for seed, p in enumerate(worlds)]
+    old = _threads.set_threads(1)
+    try:
+        serial = [[evaluate_paths(p, S, exact=ex) for ex in (False, True)] for p, S in zip(worlds, pops)]
+        _threads.set_threads(n_threads)
+        monkeypatch.setattr(_threads, "MIN_ITEMS", 1)
+        calls = []
+        real = _threads._pool
+
+        def counting_pool(workers):
+            calls.append(workers)
+            return real(workers)
+
+        monkeypatch.setattr(_threads, "_pool", counting_pool)
+        for p, S, ref in zip(worlds, pops, serial):
+            for ex, r in zip((False, True), ref):
+                got = evaluate_paths(p, S, exact=ex)
+                for name in FIELDS:
+                    a, b = getattr(got, name), getattr(r, name)
+                    assert (a is None) == (b is None), name
+                    if a is not None:
+                        np.testing.assert_array_equal(a, b, err_msg=name)
+                for term in VIOLATION_TERMS:
+                    np.testing.assert_array_equal(got.violations[term], r.violations[term], err_msg=term)
+        assert calls and max(calls) == n_threads - 1  # the calls were really split (fewer threads on two rows)
+    finally:
+        _threads.set_threads(old)
+
+
+def test_the_thread_count_is_checked():
+    from models._threads import threads_from_env
+
+    assert threads_from_env("3") == 3 and threads_from_env(None) >= 1 and threads_from_env(" ") >= 1
+    for bad in ("0", "-2", "two", "1.5"):
+        with pytest.raises(ValueError, match="SYNCHRON_THREADS"):
+            threads_from_env(bad)

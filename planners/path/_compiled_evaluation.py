@@ -18,6 +18,7 @@ import weakref
 import numpy as np
 
 from models import _eval_kernel as K
+from models._threads import split_rows
 from models.bathymetry import Bathymetry
 from models.obstacles import Obstacles
 from models.terrain import Terrain
@@ -86,17 +87,20 @@ def _obstacle_clearance(obs: Obstacles, Q, arrival, k_sigma: float, reach: float
         near, far, gap = obs.static_near(lo, hi, k_sigma, reach)
         per_obs[:, far] = gap
         if near.size:
-            K.static_obstacle_stage(Q, np.ascontiguousarray(obs.centres[near]),
-                                    np.ascontiguousarray(obs.radius[near] + k_sigma * obs.sigma[near]),
-                                    near.astype(np.int64), float(reach), piece_min, per_obs)
+            cen = np.ascontiguousarray(obs.centres[near])
+            R = np.ascontiguousarray(obs.radius[near] + k_sigma * obs.sigma[near])
+            cols = near.astype(np.int64)
+            split_rows(B, M * len(near), lambda a, b: K.static_obstacle_stage(Q[a:b], cen, R, cols, float(reach),
+                                                                              piece_min[a:b], per_obs[a:b]))
     if obs.any_moving:
         sel, far, gap, (times, C, S) = obs.moving_near(lo, hi, arrival[:, :-1], arrival[:, 1:], k_sigma, reach)
         per_obs[:, far] = gap
         if sel.size:
-            K.moving_obstacle_stage(Q, arrival, np.ascontiguousarray(times), np.ascontiguousarray(C[:, sel]),
-                                    np.ascontiguousarray(S[:, sel]), np.ascontiguousarray(obs.radius[sel]),
-                                    sel.astype(np.int64), float(obs.t_ref), float(obs.dt_s), float(k_sigma),
-                                    float(reach), piece_min, per_obs)
+            shared = (np.ascontiguousarray(times), np.ascontiguousarray(C[:, sel]), np.ascontiguousarray(S[:, sel]),
+                      np.ascontiguousarray(obs.radius[sel]), sel.astype(np.int64), float(obs.t_ref),
+                      float(obs.dt_s), float(k_sigma), float(reach))
+            split_rows(B, M * len(sel), lambda a, b: K.moving_obstacle_stage(Q[a:b], arrival[a:b], *shared,
+                                                                             piece_min[a:b], per_obs[a:b]))
     return piece_min, per_obs
 
 
@@ -125,7 +129,8 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     else:
         pen_land = np.empty((B, M - 1))
         land_piece = np.empty((B, M - 1))
-        K.land_stage(Q, seg, clearance, bool(exact), *land, pen_land, land_piece)
+        split_rows(B, M, lambda a, b: K.land_stage(Q[a:b], seg[a:b], clearance, bool(exact), *land, pen_land[a:b],
+                                                   land_piece[a:b]))
     Kn = len(obs) if obs is not None else 0
     obs_clr = np.full((B, Kn), np.inf)
     piece_min = np.full((B, M - 1), np.inf)
@@ -147,9 +152,11 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
         bathy_args = (True, bathy[0], bathy[1], bathy[2], float(problem.bathymetry_clearance_m), bathy[3])
     pitch_v, yaw_v, depth_v, bounds_v, end_v = (np.empty(B) for _ in range(5))
     arrival = np.empty((B, m))
-    K.path_terms(P, Q, seg, arrival_Q, index, float(veh.max_pitch), float(veh.max_yaw_rate), float(z0), float(z1),
-                 *bathy_args, np.array([bx0, bx1, by0, by1], float), np.asarray(problem.start, float),
-                 np.asarray(problem.goal, float), pitch_v, yaw_v, depth_v, bounds_v, end_v, arrival)
+    shared = (float(veh.max_pitch), float(veh.max_yaw_rate), float(z0), float(z1), *bathy_args,
+              np.array([bx0, bx1, by0, by1], float), np.asarray(problem.start, float), np.asarray(problem.goal, float))
+    split_rows(B, M, lambda a, b: K.path_terms(P[a:b], Q[a:b], seg[a:b], arrival_Q[a:b], index[a:b], *shared,
+                                               pitch_v[a:b], yaw_v[a:b], depth_v[a:b], bounds_v[a:b], end_v[a:b],
+                                               arrival[a:b]))
     violations = {
         "collision": collision,
         "yaw_rate": yaw_v,
