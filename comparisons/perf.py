@@ -24,7 +24,8 @@ Figures (the issue's goal table, paths and the mission):
 - ``evaluation``: one shared evaluation of 80 paths x 200 samples in an
   evolving layered 6-vortex field with the leg's obstacles (goal <= 3 ms);
 - ``mission``: the default ``synchron run`` (``--quiet --no-plots``), wall
-  clock of the whole command (goal <= 20 s).
+  clock of the whole command (goal <= 20 s), after one untimed run in each
+  tree (a fresh worktree's numba kernels compile there, not in the timing).
 
 The machine's load (1-minute average over its cores) is printed before and
 after: the machine is shared, so the ratios (measured side by side) are the
@@ -189,6 +190,9 @@ def main(argv=None) -> int:
             reps = 1 if name == "mission" else args.repeats
             rounds = 1 if name == "mission" else args.rounds
             best = {"old": None, "new": None}
+            if name == "mission":  # one untimed run in each tree first: numba compiles a fresh tree's kernels
+                for tree in (old_tree, REPO):
+                    _probe(tree, name, 1, script)
             for _ in range(rounds):
                 for side, tree in (("old", old_tree), ("new", REPO)):
                     r = _probe(tree, name, reps, script)
