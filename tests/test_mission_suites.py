@@ -60,6 +60,15 @@ def test_mission_metrics_read_the_new_record_keys_first():
     assert mission_metrics(_record(battery_out=False))["battery_out"] is False  # the flag wins over the message
 
 
+def test_legs_whose_flown_track_broke_a_kinematic_limit_are_counted():
+    legs = [{"path_replans": 2, "violations": {"yaw_rate": 488.1, "pitch": 0.0}},
+            {"path_replans": 0, "violations": {"yaw_rate": 0.0, "pitch": 0.3}},
+            {"path_replans": 0, "violations": {"yaw_rate": 0.0, "pitch": 0.0, "collision": 5.0}},
+            {"path_replans": 0, "violations": {}}]
+    assert mission_metrics(_record(legs=legs))["legs_over_limits"] == 2
+    assert mission_metrics(_record(legs=legs[2:]))["legs_over_limits"] == 0
+
+
 def test_the_stress_world_is_hard_and_keeps_the_default_scenario_otherwise():
     from comparisons.suites.mission_common import mission_scenario
 

@@ -78,14 +78,20 @@ def mission_metrics(rec: dict) -> dict:
     ``min_land_clearance_m`` / ``min_obstacle_clearance_m``, or, in records
     without them, the minimum over the legs' ``violations``; None when there
     is no land / no obstacle) and ``min_true_clearance_m`` (the smaller),
-    ``battery_out`` (the record's flag, or an abort for an exhausted battery)
-    and ``route_cut`` (tasks dropped to get home; False in records without it)."""
+    ``battery_out`` (the record's flag, or an abort for an exhausted battery),
+    ``route_cut`` (tasks dropped to get home; False in records without it) and
+    ``legs_over_limits``: legs whose flown track, judged in the truth, turned
+    faster than the vehicle's yaw-rate limit or pitched beyond its pitch limit
+    (each planned path is judged against them; where the vehicle switches to a
+    path re-planned mid-leg the junction is not, see README "Safety")."""
     plans = rec["route_plans"]
     legs = rec["legs"]
     n_lopp = sum(1 + leg["path_replans"] for leg in legs)
     hits = int(rec.get("collisions") or 0)
     battery_out = (bool(rec["battery_out"]) if "battery_out" in rec
                    else "battery exhausted" in (rec.get("aborted_reason") or ""))
+    over = sum(1 for leg in legs if sum(float((leg.get("violations") or {}).get(k) or 0.0)
+                                        for k in ("yaw_rate", "pitch")) > 1e-9)
     land = rec["min_land_clearance_m"] if "min_land_clearance_m" in rec else _leg_min(legs, "min_land_clearance_m")
     obstacle = (rec["min_obstacle_clearance_m"] if "min_obstacle_clearance_m" in rec
                 else _leg_min(legs, "min_obstacle_clearance_m"))
@@ -107,6 +113,7 @@ def mission_metrics(rec: dict) -> dict:
         "collisions": hits,
         "hit_pieces": hits,
         "collided": hits > 0,
+        "legs_over_limits": over,
         "min_land_clearance_m": land,
         "min_obstacle_clearance_m": obstacle,
         "min_true_clearance_m": _min_or_none(land, obstacle),
@@ -142,7 +149,7 @@ def run_mission_row(scenario, spec: str, seed: int, keep_legs: bool = True) -> d
 #: what a seeded mission family reports over all its missions (see ``Suite.summary``)
 SAFETY_SUMMARY = (("collided", "count_true"), ("hit_pieces", "sum"), ("min_true_clearance_m", "median"),
                   ("min_true_clearance_m", "min"), ("arrived", "count_true"), ("battery_out", "count_true"),
-                  ("remaining_time_s", "median"), ("weight", "median"))
+                  ("remaining_time_s", "median"), ("weight", "median"), ("legs_over_limits", "sum"))
 
 
 def _int_range(text: str) -> tuple[int, int]:
