@@ -8,7 +8,7 @@ numbers are the serial call's, bit for bit, whatever the thread count. A call
 too small to gain from it runs in the calling thread.
 
 The thread count is ``SYNCHRON_THREADS`` (an integer >= 1) when set, else the
-machine's cores (at most 4); :func:`set_threads` changes it at run time. Run
+cores this process may run on (its CPU affinity: ``taskset -c 0`` means one; at most 4); :func:`set_threads` changes it at run time. Run
 several processes side by side (the comparisons' process pool does) with one
 thread each: the processes already use the cores.
 """
@@ -30,10 +30,11 @@ _state: dict = {"threads": None, "pool": None, "size": 0}
 
 def threads_from_env(value: str | None) -> int:
     """The thread count a ``SYNCHRON_THREADS`` value asks for (None or empty:
-    the machine's cores, at most 4). Raises ValueError naming the variable for
-    anything but an integer >= 1."""
+    the cores this process may run on, at most 4). Raises ValueError naming the
+    variable for anything but an integer >= 1."""
     if value is None or not value.strip():
-        return max(1, min(os.cpu_count() or 1, _MAX_DEFAULT))
+        usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        return max(1, min(usable, _MAX_DEFAULT))
     try:
         n = int(value)
     except ValueError:

@@ -8,6 +8,7 @@ coasts (polygons, a thin spit, the area's edge as land, raster-only land),
 static and moving obstacles, and a sea floor.
 """
 import math
+import os
 
 import numpy as np
 import pytest
@@ -331,6 +332,8 @@ def test_the_thread_count_is_checked():
     from models._threads import threads_from_env
 
     assert threads_from_env("3") == 3 and threads_from_env(None) >= 1 and threads_from_env(" ") >= 1
+    if hasattr(os, "sched_getaffinity"):  # the default: the cores this process may use, at most 4
+        assert threads_from_env(None) == min(len(os.sched_getaffinity(0)), 4)
     for bad in ("0", "-2", "two", "1.5"):
         with pytest.raises(ValueError, match="SYNCHRON_THREADS"):
             threads_from_env(bad)

@@ -68,6 +68,12 @@ def _min_or_none(*values):
     return min(vals) if vals else None
 
 
+def _kinematic_violation(leg: dict) -> float:
+    """A leg's yaw-rate and pitch violation terms in the truth (0 where absent)."""
+    v = leg.get("violations") or {}
+    return float(v.get("yaw_rate") or 0.0) + float(v.get("pitch") or 0.0)
+
+
 def mission_metrics(rec: dict) -> dict:
     """The numbers a mission comparison summarises (times s, distance km,
     clearances m, CPU s) from a mission record (``MissionRecord.to_dict()``).
@@ -90,8 +96,7 @@ def mission_metrics(rec: dict) -> dict:
     hits = int(rec.get("collisions") or 0)
     battery_out = (bool(rec["battery_out"]) if "battery_out" in rec
                    else "battery exhausted" in (rec.get("aborted_reason") or ""))
-    over = sum(1 for leg in legs if sum(float((leg.get("violations") or {}).get(k) or 0.0)
-                                        for k in ("yaw_rate", "pitch")) > 1e-9)
+    over = sum(1 for leg in legs if _kinematic_violation(leg) > 1e-9)
     land = rec["min_land_clearance_m"] if "min_land_clearance_m" in rec else _leg_min(legs, "min_land_clearance_m")
     obstacle = (rec["min_obstacle_clearance_m"] if "min_obstacle_clearance_m" in rec
                 else _leg_min(legs, "min_obstacle_clearance_m"))

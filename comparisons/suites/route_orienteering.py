@@ -147,7 +147,7 @@ class RouteOPLib(RouteOrienteering):
     description = ("OPLib (Kobeaga, Merino & Lozano), TSPLIB-derived instances up to 400 nodes, closed tours: "
                    "score / the EA4OP best-known score, gap, CPU time.")
     #: ``aco`` at its default work (100 iterations, TOM-P's budget) and with a work budget that
-    #: takes up to about 8 s of CPU on any size (2000 iterations, stopping after 300 without
+    #: takes at most about 6.5 s of CPU on any size (2000 iterations, stopping after 300 without
     #: improvement, scaled by (100 / n)^2 above 100 nodes: 250 on 400 nodes), so that it ends on
     #: its work, not on the 10-s cap: same seed, same result, however busy the machine
     default_planners = ("aco", "aco:iterations=2000,stop_after=300,scale_nodes=100", "aco:variant=paper", "greedy")

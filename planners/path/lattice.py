@@ -264,9 +264,10 @@ class FreeSpace:
         return ok
 
     def segments_free_moving(self, a, b, t_a, t_b) -> np.ndarray:
-        """Moving obstacles only: whether segments a -> b (E, 2), flown from
-        time t_a to t_b (E,), keep clear of them where they are when the
-        vehicle passes — the shared exact clearance of
+        """Whether segments a -> b (E, 2), flown from time t_a to t_b (E,), keep
+        clear of the obstacles, the moving ones where they are when the vehicle
+        passes (static ones are judged too; the method is only called when some
+        obstacle moves) — the shared exact clearance of
         :meth:`models.obstacles.Obstacles.path_clearance` (linear relative
         motion between the obstacles' tabulated times; no sampling), with the
         obstacles that cannot come within ``required_m`` culled."""
