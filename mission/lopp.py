@@ -9,17 +9,19 @@ same updated world (the paper's Fig. 3).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from models.spline import resample_polyline
 from planners.base import Budget, Deadline, PathProblem, PathResult
+from planners.problems import ProblemError
 from planners.path.common import result_key
 from planners.path.evaluation import path_result
 from planners.registry import make
 
-__all__ = ["LOPP", "Belief", "remainder"]
+__all__ = ["LOPP", "Belief", "remainder", "approach"]
 
 
 @dataclass
@@ -52,6 +54,28 @@ def remainder(samples: np.ndarray, position) -> np.ndarray:
     return rest
 
 
+def approach(samples: np.ndarray, sample_times: np.ndarray, position):
+    """How the vehicle, flying the polyline ``samples`` (m, 3) with planned
+    arrival times ``sample_times`` (m,) s, arrives at ``position`` on it:
+    ``(velocity (3,) m/s, run m, piece)``: the ground velocity on the piece it
+    is on (as planned), the length of that piece flown so far, and the
+    piece's index (its end, ``samples[piece + 1]``, is the next sample ahead).
+    At a sample the piece that ends there counts (the vehicle's heading is
+    the one it arrived with)."""
+    S = np.asarray(samples, float)
+    T = np.asarray(sample_times, float)
+    p = np.asarray(position, float)
+    a, d = S[:-1], np.diff(S, axis=0)
+    dd = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.maximum(dd, 1e-12), 0.0, 1.0)
+    gap = np.linalg.norm(a + t[:, None] * d - p, axis=1)
+    gap = np.where(dd > 1e-12, gap, np.inf)  # a repeated point has no heading
+    i = int(np.argmin(gap))
+    dt = float(T[i + 1] - T[i])
+    v = d[i] / dt if dt > 1e-9 else np.zeros(3)
+    return v, max(float(t[i]) * math.sqrt(float(dd[i])), 1e-3), i
+
+
 class LOPP:
     """The local path planner module.
 
@@ -80,9 +104,13 @@ class LOPP:
         self.margin_m = margin_m
         self.n_samples = n_samples
 
-    def problem(self, start, goal, now: float, belief: Belief, vehicle, area_bounds, route=None) -> PathProblem:
+    def problem(self, start, goal, now: float, belief: Belief, vehicle, area_bounds, route=None,
+                moving=None) -> PathProblem:
         """The leg's PathProblem; the search box covers start, goal and the
-        estimated route (around land), grown by ``margin_m`` and clipped."""
+        estimated route (around land), grown by ``margin_m`` and clipped.
+        ``moving``: (ground velocity (3,) m/s, straight run flown m) when the
+        vehicle is under way on a path (:func:`approach`); None at rest or at a
+        waypoint (any heading)."""
         pts = np.vstack([np.asarray(start, float), np.asarray(goal, float)] +
                         ([np.asarray(route, float)] if route is not None else []))
         (ax0, ax1), (ay0, ay1), zr = area_bounds
@@ -92,7 +120,9 @@ class LOPP:
         return PathProblem(start=start, goal=goal, current=belief.current, vehicle=vehicle, terrain=belief.terrain,
                            obstacles=belief.obstacles, bathymetry=belief.bathymetry,
                            start_time_s=float(now), bounds=(bx, by, tuple(zr)),
-                           k_sigma=self.k_sigma, clearance_m=self.clearance_m, n_samples=self.n_samples)
+                           k_sigma=self.k_sigma, clearance_m=self.clearance_m, n_samples=self.n_samples,
+                           start_velocity=None if moving is None else moving[0],
+                           start_run_m=math.inf if moving is None else float(moving[1]))
 
     def plan(self, problem: PathProblem, seed: int, route=None) -> PathResult:
         """First plan of a leg; ``route`` (a polyline around land from TOM-P's
@@ -127,14 +157,60 @@ class LOPP:
     def replan(self, problem: PathProblem, old: PathResult, seed: int):
         """Fig. 3: re-plan from ``problem.start`` warm-started from the old
         path. Returns (the path to follow, whether it is the new one, the new
-        planner result, the old path's remainder judged in the updated world)."""
-        clock = Deadline(self.budget.wall_s)
+        planner result, the old path's remainder judged in the updated world).
+
+        On the move (``problem.start_velocity`` set: the vehicle is flying the
+        old path) the new path begins where the old path's current piece ends
+        (its next sample): the vehicle flies on to it while the planner works,
+        the approach run is that whole piece, and the turn onto the new path is
+        judged there like any corner of a path; the path returned starts at the
+        vehicle's position either way."""
         old_rest = path_result(problem, remainder(old.samples, problem.start))
+        sub, lead = self._commit_point(problem, old)
+        if sub is None:
+            new, take_new = self._choose(problem, old_rest, seed)
+            return (new if take_new else old_rest), take_new, new, old_rest
+        new, take_new = self._choose(sub, path_result(sub, remainder(old.samples, sub.start)), seed)
+        if not take_new:
+            return old_rest, False, new, old_rest
+        follow = path_result(problem, np.vstack([lead[:-1], new.samples]), info=new.info)
+        if not follow.valid and old_rest.valid:  # the stretch to the new path's start is not safe
+            return old_rest, False, new, old_rest
+        return follow, True, new, old_rest
+
+    def _commit_point(self, problem: PathProblem, old: PathResult):
+        """On the move: (the problem from the end of the old path's current
+        piece, the stretch flown to it (2, 3)), or (None, None) at rest, when
+        that piece ends at the goal, or without the old path's times."""
+        if problem.start_velocity is None or old.samples is None or old.sample_times is None \
+                or len(old.samples) < 3:
+            return None, None
+        i = approach(old.samples, old.sample_times, problem.start)[2]
+        nxt = np.asarray(old.samples[i + 1], float)
+        if i + 1 >= len(old.samples) - 1 or np.linalg.norm(nxt - problem.goal) < 1.0:
+            return None, None
+        lead = np.vstack([problem.start, nxt])
+        gap = float(np.linalg.norm(nxt - problem.start))
+        t1 = problem.start_time_s
+        if gap > 1e-6:
+            t1 = float(path_result(replace(problem, goal=nxt), lead).sample_times[-1])
+        sub = replace(problem, start=nxt, start_time_s=t1,
+                      start_run_m=problem.start_run_m + gap if gap > 1e-6 else problem.start_run_m)
+        try:
+            sub.validate()
+        except ProblemError:  # the old path's next sample is no place to start from (say on land)
+            return None, None
+        return sub, (lead if gap > 1e-6 else lead[:1])
+
+    def _choose(self, problem: PathProblem, old_rest: PathResult, seed: int):
+        """Plan ``problem`` warm-started from the old path's remainder
+        ``old_rest`` (rescued when both fail): (the planner's result, whether
+        to take it over the remainder)."""
+        clock = Deadline(self.budget.wall_s)
         new = self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=old_rest)
         if not old_rest.valid:
             new = self._rescue(problem, new, seed, clock)
         take_new = new.valid and (not old_rest.valid or new.cost < old_rest.cost)
         if not take_new and not old_rest.valid and new.samples is not None and new.violation < old_rest.violation:
             take_new = True  # neither is valid, even after the rescue: follow the less unsafe one
-        return (new if take_new else old_rest), take_new, new, old_rest
-
+        return new, take_new

@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from mission.budgets import planner_budgets
-from mission.lopp import LOPP, Belief, remainder
+from mission.lopp import LOPP, Belief, approach, remainder
 from mission.tomp import TOMP, RoutePlan
 from mission.world import Flight, World, merge_judgements, timed_clearances
 from planners.base import PathProblem
@@ -291,6 +291,7 @@ class _Mission:
         self.now = 0.0
         self.node = self.net.start
         self.pos = self.net.positions[self.node].copy()
+        self.moving = None  # (ground velocity m/s, straight run m) while under way on a path, else None
         self.used: set = set()
         self.calls = 0
         self.flown_times: list[tuple[float, float]] = []  # (T_path, T_eps) of the legs flown as planned
@@ -344,7 +345,10 @@ class _Mission:
         return (math.floor(self.now / self.period + 1e-9) + 1) * self.period
 
     def _problem(self, goal, route=None) -> PathProblem:
-        return self.lopp.problem(self.pos, goal, self.now, self.belief, self.vehicle, self.bounds, route)
+        """The path problem from where the vehicle is now, on the move
+        (``self.moving``: the approach along the path it flies) or not."""
+        return self.lopp.problem(self.pos, goal, self.now, self.belief, self.vehicle, self.bounds, route,
+                                 moving=self.moving)
 
     # ------------------------------------------------------------------ the safe fallback
     def _fallback(self) -> tuple[Flight, str]:
@@ -427,6 +431,7 @@ class _Mission:
         recorded as ``battery_out`` with how far the destination was)."""
         stay = home or goal_node == self.net.end  # the guard never diverts this leg
         goal = self.net.positions[goal_node]
+        self.moving = None  # a leg begins at a waypoint: any heading (the vehicle turns there)
         self.world.start_leg()
         # a sonar sweep at the waypoint before planning the leg, looking towards the goal
         self._sweep((goal - self.pos)[:2])
@@ -465,6 +470,7 @@ class _Mission:
                 runs.append([])
                 self.now = float(flight.arrival_s[-1])
                 self.pos = flight.samples[-1].copy()
+                self.moving = None  # held or stepped away: it turns where it is
                 if self.now >= self.T_total:
                     outcome = "battery_out"
                     break
@@ -492,6 +498,7 @@ class _Mission:
                     if target is path:
                         self.pos = goal.copy()
                         break
+                    self.moving = approach(target.samples, target.sample_times, self.pos)[:2]
                     trigger = "prefix"  # at the end of the safe part of an invalid path: look again, re-plan
                 else:
                     trigger = None
@@ -501,6 +508,7 @@ class _Mission:
                     flight = flight.after(t_stop)
                     self.now = float(t_stop)
                     self.pos = flight.samples[0].copy()
+                    self.moving = approach(target.samples, target.sample_times, self.pos)[:2]
                     if t_stop >= self.T_total:
                         outcome = "battery_out"
                         break

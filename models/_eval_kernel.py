@@ -1541,12 +1541,14 @@ def _seafloor(bx, by, bd, x, y):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, bath_x, bath_y, bath_d,
-               bath_clear, max_slope, box, start, goal, pitch_v, yaw_v, depth_v, bounds_v, end_v, arrival):
+               bath_clear, max_slope, box, start, goal, lead, pitch_v, yaw_v, depth_v, bounds_v, end_v, arrival):
     """The kinematic (pitch per piece, corner yaw rate), depth-band / sea-floor,
     search-box and end-point violations of paths P (B, m, 3) refined to Q
     (B, M, 3), as planners.path.evaluation defines them (the depth, box and
     end-point terms in metres, before the evaluation's length scale); also
-    the arrival times at the original samples (B, m)."""
+    the arrival times at the original samples (B, m). ``lead`` (B,) m: the
+    straight run flown before each path's start that the run before its first
+    corner adds (planners.path.verdict.start_turn; 0: none)."""
     B, m = P.shape[0], P.shape[1]
     M = Q.shape[1]
     bx0, bx1, by0, by1 = box[0], box[1], box[2], box[3]
@@ -1632,7 +1634,8 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
                     last = k + 1
             for k in range(m - 2):
                 sk = s[k + 1]
-                run = min(sk - s[prev[k]], s[nxt[k]] - sk)
+                sp = s[prev[k]] - lead[b] if prev[k] == 0 else s[prev[k]]
+                run = min(sk - sp, s[nxt[k]] - sk)
                 dt = (arrival[b, k + 2] - arrival[b, k + 1]) + (arrival[b, k + 1] - arrival[b, k])
                 g = (horiz[k + 1] + horiz[k]) / max(dt, 1e-12)
                 den = max(0.5 * run, 1e-9)

@@ -300,6 +300,14 @@ class PathProblem:
     k_sigma : obstacles must be cleared by radius + k_sigma * sigma.
     clearance_m : extra distance kept from land and obstacles, m.
     n_samples : samples along a path for evaluation.
+    start_velocity : (3,) m/s or None: the vehicle's ground velocity at the
+        start when the path begins on the move (a re-plan mid-leg); the turn
+        from its heading onto the path is then judged like any corner of the
+        path (:func:`planners.path.verdict.start_turn`). None (a leg begun at
+        a waypoint, or after holding station): any heading.
+    start_run_m : the straight run, m, the vehicle flew on that heading
+        before the start (the turn's arc fits within half of it and of the
+        path's first run); inf: a long straight approach.
     """
 
     start: np.ndarray
@@ -316,12 +324,16 @@ class PathProblem:
     clearance_m: float = 10.0
     n_samples: int = 200
     name: str = ""
+    start_velocity: Any = None
+    start_run_m: float = math.inf
 
     def __post_init__(self):
         from models.vehicle import VehicleLimits
 
         object.__setattr__(self, "start", np.asarray(self.start, float).reshape(-1))
         object.__setattr__(self, "goal", np.asarray(self.goal, float).reshape(-1))
+        if self.start_velocity is not None:
+            object.__setattr__(self, "start_velocity", np.asarray(self.start_velocity, float).reshape(-1))
         if self.vehicle is None:
             object.__setattr__(self, "vehicle", VehicleLimits())
         if self.bounds is None and self.start.shape == (3,) and self.goal.shape == (3,):
@@ -351,6 +363,12 @@ class PathProblem:
             raise ProblemError("current", "must be a current field")
         if self.n_samples < 2:
             raise ProblemError("n_samples", "must be at least 2")
+        if self.start_velocity is not None:
+            if self.start_velocity.shape != (3,) or not np.isfinite(self.start_velocity).all():
+                raise ProblemError("start_velocity", "must be 3 finite components (m/s) or None")
+        if not (self.start_run_m > 0):  # NaN fails too
+            raise ProblemError("start_run_m", f"must be a positive length in m (inf: a long approach), "
+                                              f"got {self.start_run_m}")
         b = self.bounds
         if len(b) != 3 or any(len(r) != 2 or not (r[0] <= r[1]) for r in b):
             raise ProblemError("bounds", "must be ((x0, x1), (y0, y1), (z0, z1)) with x0 <= x1 ...")

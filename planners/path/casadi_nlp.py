@@ -67,8 +67,10 @@ from planners.path.common import (
     fit_control_points,
     infeasible_result,
     path_family,
+    pin_start_heading,
     result_key,
     search_box,
+    start_heading,
     warm_start_candidate,
 )
 from planners.path.evaluation import evaluate_paths, path_result
@@ -392,8 +394,8 @@ class CasadiPlanner(PathPlannerBase):
         lo, hi = search_box(problem)
         if warm is not None:
             C = fit_control_points(warm.samples, self.n_ctrl, problem.start, problem.goal)
-            return np.clip(C, lo, hi)
-        C = path_family(problem, self.n_ctrl, 16, rng, uniform_fraction=0.0)
+            return pin_start_heading(problem, np.clip(C, lo, hi))
+        C = pin_start_heading(problem, path_family(problem, self.n_ctrl, 16, rng, uniform_fraction=0.0))
         S = np.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C)
         ev = evaluate_paths(problem, S, self.penalty_s_per_m, backend=_SETUP_BACKEND)
         return C[int(np.argmin(np.where(np.isfinite(ev.cost), ev.cost, np.inf)))]
@@ -501,13 +503,19 @@ class CasadiPlanner(PathPlannerBase):
         ter = problem.terrain
         land = ter is not None and getattr(ter, "has_land", True)
         field_key, velocity, field_values, field_ref = _field_parameters(problem.current)
+        # a path begun on the move: its heading and how far along it the second control point lies at least
+        heading = start_heading(problem)
+        turn_room = [] if heading is None else [  # the heading, the least lead along it (m), the approach
+            heading[0], heading[1], max(0.5 * problem.distance_m / (self.n_ctrl - 1), 1.0),
+            float(np.hypot(*problem.start_velocity[:2])), min(float(problem.start_run_m), 1e7)]
         params = np.concatenate([problem.start, problem.goal, lo, span,
                                  [T0, t0, t0 / T0, h * h, Lh * Lh, Lh,
                                   problem.clearance_m + self.safety_m + 0.1 * s_max], field_values]
-                                + [v for pair in zip(cen_rows, R2_rows) for v in pair])
+                                + [v for pair in zip(cen_rows, R2_rows) for v in pair] + [turn_room])
         return {"lo": lo, "hi": hi, "span": span, "P0": P0, "t_guess": t_guess, "T0": T0, "t0": t0,
                 "steady": steady, "crab": c_max >= min(self.crab_margin, 0.9) * V, "pattern": tuple(pattern),
-                "land": land, "params": params, "field": (field_key, velocity, field_values.size, field_ref)}
+                "land": land, "params": params, "field": (field_key, velocity, field_values.size, field_ref),
+                "heading": heading is not None}
 
     def _structure_key(self, problem: PathProblem, d: dict, max_iter: int) -> tuple:
         """What the NLP's expressions are built from, besides its parameters: the
@@ -519,7 +527,7 @@ class CasadiPlanner(PathPlannerBase):
         return (self.n_ctrl, self.n_nlp, self.tol, self.safety_m, self.crab_margin, self.yaw_margin,
                 self.pitch_margin, self.min_spacing, self.max_spacing, self.mu_init, self.hessian, int(max_iter),
                 float(veh.speed), float(veh.max_yaw_rate), float(veh.max_pitch), d["steady"], d["crab"],
-                d["field"][0], window, id(problem.terrain) if d["land"] else None, d["pattern"])
+                d["field"][0], window, id(problem.terrain) if d["land"] else None, d["pattern"], d["heading"])
 
     def _make_solver(self, problem: PathProblem, d: dict, max_iter: int, warm: bool = False):
         """The nlpsol of one structure with every problem number a parameter:
@@ -592,6 +600,26 @@ class CasadiPlanner(PathPlannerBase):
         turn = ca.atan2(cross, dot)
         t_turn = 0.5 * (dt[:-1] + dt[1:]) * self.yaw_margin * veh.max_yaw_rate
         add((turn * turn - t_turn * t_turn) * (N * N), -math.inf, 0.0)
+        if d["heading"]:
+            # a path begun on the move leaves along the vehicle's heading: the second control point on
+            # the heading ray (linear), so that the spline's own curvature, held by the constraints
+            # above, is the turn (a limit on the first piece's turn alone would depend on the sampling)
+            # (at least a quarter of the control spacing along it: a shorter lead hides a hook between the
+            # first samples), and the turn onto the first piece limited as at any sample
+            hx, hy, least = prm[-5], prm[-4], prm[-3]
+            lead = C[1, :] - start_r
+            add((lead[0] * hy - lead[1] * hx) / Lh, 0.0, 0.0)
+            add((lead[0] * hx + lead[1] * hy - least) / Lh, 0.0, math.inf)
+            # (the verdict's corner rule: ground speed g (the larger of the approach's and the first
+            # piece's) times tan(theta / 2) = cross / (l + dot) over half the shorter run, within the limit)
+            gb, run_b = prm[-2], prm[-1]
+            l0 = ca.sqrt(dh2[0] + 1e-12)
+            cross0 = hx * dd[0, 1] - hy * dd[0, 0]
+            dot0 = hx * dd[0, 0] + hy * dd[0, 1]
+            g0 = ca.fmax(gb, l0 / dt[0])
+            room = self.yaw_margin * veh.max_yaw_rate * 0.5 * ca.fmin(run_b, l0) * (l0 + dot0)
+            add(((g0 * cross0) ** 2 - room ** 2) / hh, -math.inf, 0.0)
+            add((l0 + dot0) / Lh, 0.0, math.inf)
         # pitch per piece
         tp = math.tan(self.pitch_margin * veh.max_pitch)
         add((dd[:, 2] ** 2 - tp * tp * dh2) / hh, -math.inf, 0.0)

@@ -23,6 +23,8 @@ from planners.path.evaluation import path_result
 
 __all__ = [
     "search_box",
+    "start_heading",
+    "pin_start_heading",
     "greville",
     "design_matrix",
     "lateral_axis",
@@ -57,6 +59,44 @@ def search_box(problem: PathProblem) -> tuple[np.ndarray, np.ndarray]:
     if zl > zh:
         zl, zh = d0, d1
     return np.array([x0, y0, zl], float), np.array([x1, y1, zh], float)
+
+
+def start_heading(problem: PathProblem) -> np.ndarray | None:
+    """The unit horizontal heading (3,) the vehicle has at the start of a path
+    begun on the move (``problem.start_velocity``), or None: any heading."""
+    v = problem.start_velocity
+    if v is None:
+        return None
+    g = float(np.hypot(v[0], v[1]))
+    return None if g < 1e-9 else np.array([v[0] / g, v[1] / g, 0.0])
+
+
+def pin_start_heading(problem: PathProblem, C: np.ndarray) -> np.ndarray:
+    """Control points C (..., n, 3) m with the second one moved onto the
+    vehicle's heading ray (keeping its depth): a clamped B-spline leaves its
+    first control point towards its second, so the path then starts along the
+    heading and the turn onto it is the spline's own curvature. The distance
+    along the ray is kept, at least a quarter of the control spacing (1 m at
+    least), at most where the ray leaves the search box. A problem without a
+    start heading returns C unchanged."""
+    h = start_heading(problem)
+    if h is None or C.shape[-2] < 3:
+        return C
+    lo, hi = search_box(problem)
+    p0 = problem.start
+    t_box = math.inf  # where the ray leaves the box (horizontally)
+    for k in range(2):
+        if h[k] > 1e-12:
+            t_box = min(t_box, (hi[k] - p0[k]) / h[k])
+        elif h[k] < -1e-12:
+            t_box = min(t_box, (lo[k] - p0[k]) / h[k])
+    n = C.shape[-2]
+    d_min = max(0.25 * problem.distance_m / (n - 1), 1.0)
+    d = np.einsum("...i,i->...", C[..., 1, :2] - p0[:2], h[:2])
+    d = np.minimum(np.maximum(d, d_min), max(t_box, 0.0))
+    out = np.array(C, float, copy=True)
+    out[..., 1, :2] = p0[:2] + d[..., None] * h[:2]
+    return out
 
 
 @lru_cache(maxsize=64)

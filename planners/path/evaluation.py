@@ -65,6 +65,8 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     VIOLATION_TERMS,
     PathEvaluation,
     max_piece_length,
+    start_turn,
+    track_corners,
 )
 from planners.problems import PathProblem, PathResult, Status
 
@@ -121,7 +123,7 @@ def refined_travel_time(samples: np.ndarray, field, speed: float, t0: float, max
     return np.take_along_axis(tt.arrival_s, index, axis=-1), tt.feasible, tt, Q, index
 
 
-def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray) -> np.ndarray:
+def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None) -> np.ndarray:
     """Yaw rate (rad/s) at the interior vertices of polylines P (..., m, 3)
     flown with ``arrival_s`` (..., m).
 
@@ -133,15 +135,13 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray) -> np.ndarray:
     and the yaw rate is the ground speed at the vertex over that radius. For
     finely sampled smooth paths (equal pieces l) this is the discrete turn
     rate ``theta g / l``. Pieces without horizontal length have no heading.
-    Returns (..., m - 2)."""
+    ``lead_m`` (...,) m: a straight run flown before the path's start that
+    continues into it (:func:`planners.path.verdict.start_turn`), added to
+    the run before the first corner. Returns (..., m - 2)."""
     m = P.shape[-2]
     if m < 3:
         return np.zeros(P.shape[:-2] + (0,))
-    yaw, _, horiz = piece_geometry(P)
-    dpsi = np.remainder(np.diff(yaw, axis=-1) + np.pi, 2.0 * np.pi) - np.pi
-    flat = horiz < 1e-6
-    dpsi = np.where(flat[..., 1:] | flat[..., :-1], 0.0, dpsi)
-    corner = np.abs(dpsi) > _CORNER_RAD  # (..., m-2): vertex k + 1
+    _, horiz, dpsi, corner = track_corners(P)  # corner (..., m-2): vertex k + 1
     s = np.concatenate([np.zeros(horiz.shape[:-1] + (1,)), np.cumsum(horiz, axis=-1)], axis=-1)  # (..., m)
     k = np.arange(1, m - 1)
     prev = np.where(corner, k, 0)
@@ -150,7 +150,10 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray) -> np.ndarray:
     nxt = np.concatenate([nxt[..., 1:], np.full(nxt.shape[:-1] + (1,), m - 1)], -1)
     nxt = np.flip(np.minimum.accumulate(np.flip(nxt, -1), -1), -1)
     sk = s[..., 1:-1]
-    run = np.minimum(sk - np.take_along_axis(s, prev, -1), np.take_along_axis(s, nxt, -1) - sk)
+    s_prev = np.take_along_axis(s, prev, -1)
+    if lead_m is not None:
+        s_prev = s_prev - np.where(prev == 0, np.asarray(lead_m, float)[..., None], 0.0)
+    run = np.minimum(sk - s_prev, np.take_along_axis(s, nxt, -1) - sk)
     dt = np.diff(arrival_s, axis=-1)
     g = (horiz[..., 1:] + horiz[..., :-1]) / np.maximum(dt[..., 1:] + dt[..., :-1], 1e-12)  # m/s at the vertex
     return np.sign(dpsi) * g * np.tan(0.5 * np.minimum(np.abs(dpsi), np.pi - 1e-9)) / np.maximum(0.5 * run, 1e-9)
@@ -261,12 +264,13 @@ def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float,
     _, pitch, _ = piece_geometry(P)
     pitch_x = np.maximum(np.abs(pitch) - veh.max_pitch, 0.0) / veh.max_pitch
     pitch_v = (pitch_x * piece_len).sum(-1)
+    start_v, lead = start_turn(problem, P, arrival)  # the turn onto a path begun on the move
     if P.shape[-2] >= 3:
-        yr = corner_yaw_rate(P, arrival)
+        yr = corner_yaw_rate(P, arrival, lead)
         yr_x = np.maximum(np.abs(yr) - veh.max_yaw_rate, 0.0) / veh.max_yaw_rate
-        yaw_v = (yr_x * w[..., 1:-1]).sum(-1)
+        yaw_v = (yr_x * w[..., 1:-1]).sum(-1) + start_v
     else:
-        yaw_v = np.zeros(P.shape[:-2])
+        yaw_v = start_v
 
     # depth band (z is linear along a piece: its ends decide) and the sea floor (bounded along a
     # piece by the floor's largest slope)

@@ -60,9 +60,11 @@ from planners.path.common import (
     infeasible_result,
     kinematics_stats,
     path_family,
+    pin_start_heading,
     remainder_path,
     result_key,
     search_box,
+    start_heading,
     warm_start_candidate,
 )
 from planners.path.evaluation import evaluate_paths, path_result
@@ -217,8 +219,9 @@ class FireflyPlanner(PathPlannerBase):
             if k:
                 k_warm = int(round(n_warm * k / P))
                 need[n] = (k_warm, k - k_warm)
-                pools[n] = path_family(problem, n, max(k - k_warm, 1) * max(self.init_pool, 1), rng,
-                                       self.uniform_fraction, self.via_fraction)
+                pools[n] = pin_start_heading(problem, path_family(
+                    problem, n, max(k - k_warm, 1) * max(self.init_pool, 1), rng, self.uniform_fraction,
+                    self.via_fraction))
         S = np.concatenate([np.matmul(basis_matrix(n, m), C) for n, C in pools.items()], axis=0)
         # judged in chunks so that the wall-clock cap also holds during the set-up (what the cap leaves
         # unjudged ranks last)
@@ -246,7 +249,7 @@ class FireflyPlanner(PathPlannerBase):
                 noise = rng.normal(0.0, 1.0, (k_warm, n, 3)) * scale
                 noise[0] = 0.0
                 noise[:, [0, -1]] = 0.0
-                parts.insert(0, np.clip(fit[None] + noise, lo, hi))
+                parts.insert(0, pin_start_heading(problem, np.clip(fit[None] + noise, lo, hi)))
             groups[n] = np.concatenate(parts, axis=0)[: k_warm + k_fam]
         return groups, judged
 
@@ -291,6 +294,7 @@ class FireflyPlanner(PathPlannerBase):
         warm_samples = remainder_path(problem, warm_start.samples) if warm is not None else None
 
         groups_m, n_init = self._initial(problem, rng, warm_samples, m, term)
+        heading = start_heading(problem) is not None
         order = sorted(groups_m)
         starts = np.cumsum([0] + [len(groups_m[n]) for n in order])
         index = {n: np.arange(starts[i], starts[i + 1]) for i, n in enumerate(order)}
@@ -321,6 +325,8 @@ class FireflyPlanner(PathPlannerBase):
             alpha_t = self.alpha * self.kappa ** t
             champion = int(np.argmin(cost))
             new = self._move(pop, cost, alpha_t, rng)
+            if heading:  # a path begun on the move leaves along the vehicle's heading
+                new = {n: (pin_start_heading(problem, lo + X * span) - lo) / span for n, X in new.items()}
             trial = _Population(new, index)
             c_new, S_new, ev_new = self._evaluate(problem, to_m(new), order, m)
             evaluations += pop.size

@@ -43,12 +43,14 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
 from models.limits import check_memory
 from models.vehicle import travel_time
 from planners.base import Param, PathPlannerBase, PathResult, Status
+from planners.path.common import start_heading
 from planners.path.evaluation import evaluate_paths, path_result
 from planners.path.lattice import (
     FreeSpace,
@@ -478,22 +480,27 @@ class ReferencePlanner(PathPlannerBase):
         ev = evaluate_paths(problem, S[None])
         return S, float(ev.time_s[0]), float(ev.violation[0])
 
-    def _solve_one(self, problem, h, radius, spacing, free, turn_r, deadline, td):
-        """Lattice + polish on one lattice: dict with the candidates."""
+    def _solve_one(self, problem, h, radius, spacing, free, turn_r, deadline, td, lead=None):
+        """Lattice + polish on one lattice: dict with the candidates. ``lead``:
+        (the problem from the end of a straight lead-in along the vehicle's
+        heading, the lead-in's start (2,)): the lattice and the polish plan
+        from its end, and every candidate is judged from the start with it."""
         out = {"h_m": h, "radius": radius, "polish_spacing_m": spacing}
-        lp = lattice_shortest_path(problem, h=h, radius=radius, sub_m=self.sub_m, margin_m=self.margin_m,
+        search, head = (problem, None) if lead is None else lead
+        with_lead = (lambda xy: xy) if head is None else (lambda xy: np.vstack([head, xy]))  # noqa: E731
+        lp = lattice_shortest_path(search, h=h, radius=radius, sub_m=self.sub_m, margin_m=self.margin_m,
                                    deadline=deadline, time_dependent=td)
         if lp is None:
             return None
-        S, T, viol = self._judge(problem, lp.points, turn_r)
+        S, T, viol = self._judge(problem, with_lead(lp.points), turn_r)
         out.update(lattice=lp, lattice_samples=S, lattice_time_s=T, lattice_violation=viol,
                    lattice_seconds=lp.seconds, angular_bound=lp.angular_bound, nodes=lp.n_nodes,
                    edges=lp.n_edges)
         out["best"] = (S, T, viol, "lattice")
         if self.polish and self._fits(deadline, 1.0):
             t1 = time.perf_counter()
-            xy, pinfo = polish_multilevel(problem, lp.points, free, spacing, deadline=deadline)
-            Sp, Tq, vp = self._judge(problem, xy, turn_r)
+            xy, pinfo = polish_multilevel(search, lp.points, free, spacing, deadline=deadline)
+            Sp, Tq, vp = self._judge(problem, with_lead(xy), turn_r)
             out.update(polish_seconds=time.perf_counter() - t1, polish=pinfo,
                        polished_time_s=Tq, polished_violation=vp)
             if vp <= PathResult.VALID_TOL and (Tq < T or viol > PathResult.VALID_TOL):
@@ -512,6 +519,32 @@ class ReferencePlanner(PathPlannerBase):
         if deadline is not None and deadline.cap_hit:
             res.stopped_by = "wall_clock"
         return res
+
+    @staticmethod
+    def _lead_in(problem, free, turn_r: float):
+        """A path begun on the move (``problem.start_velocity``): a straight
+        lead-in along the heading, long enough for the lattice's first corner
+        (rounded with the turn radius) to be flown after it when that corner
+        turns towards the goal (``turn_r (1 + tan(theta / 2))``, theta the
+        heading's angle to the goal, at most 150 deg; two turn radii at
+        least); None at rest, or where the lead-in is not free or would pass
+        the goal. Returns (the problem from the lead-in's end, the start (2,))."""
+        h = start_heading(problem)
+        if h is None:
+            return None
+        to_goal = problem.goal[:2] - problem.start[:2]
+        theta = abs(math.atan2(h[0] * to_goal[1] - h[1] * to_goal[0], h[0] * to_goal[0] + h[1] * to_goal[1]))
+        L = turn_r * max(2.0, 1.0 + math.tan(0.5 * min(theta, math.radians(150.0))))
+        q = problem.start + L * h
+        (x0, x1), (y0, y1), _ = problem.bounds
+        if L >= 0.5 * problem.distance_m or not (x0 <= q[0] <= x1 and y0 <= q[1] <= y1):
+            return None
+        a, b = problem.start[None, :2], q[None, :2]
+        if not (free.points_free(b)[0] and free.segments_free(a, b)[0]):
+            return None
+        g = max(float(np.hypot(*problem.start_velocity[:2])), 0.1 * problem.vehicle.speed)
+        return replace(problem, start=q, start_time_s=problem.start_time_s + L / g, start_velocity=None,
+                       start_run_m=math.inf), problem.start[:2].copy()
 
     def _lattice_h(self, problem, h: float, node_limit: int) -> float:
         """The lattice spacing (m): ``h``, enlarged when the box would need
@@ -543,12 +576,15 @@ class ReferencePlanner(PathPlannerBase):
                                                             problem.start_time_s + 4 * problem.distance_m / V))
         turn_r = min_turn_radius(V, c_max, problem.vehicle.max_yaw_rate)
         info = {"turn_radius_m": turn_r, "c_max_mps": c_max, "h_m": h_main, "check_h_m": h_check}
+        lead = self._lead_in(problem, bare, turn_r)
+        if lead is not None:
+            info["lead_in_m"] = float(np.linalg.norm(lead[0].start - problem.start))
         if deadline.expired():
             return self._straight(problem, Status.TIMEOUT, "the wall-clock cap ended the set-up; straight line "
                                   "attached", deadline)
         try:
             main = self._solve_one(problem, h_main, self.radius, self.polish_spacing_m, free, turn_r, deadline,
-                                   td)
+                                   td, lead)
         except TimeoutError as exc:
             return self._straight(problem, Status.TIMEOUT, f"{exc}; straight line attached", deadline)
         if main is None:
@@ -560,7 +596,7 @@ class ReferencePlanner(PathPlannerBase):
         if self.check and self._fits(deadline, 2.0):
             try:
                 chk = self._solve_one(problem, h_check, self.check_radius, self.check_spacing_m, free,
-                                      turn_r, deadline, td)
+                                      turn_r, deadline, td, lead)
                 if chk is not None:
                     runs.append(chk)
             except TimeoutError:

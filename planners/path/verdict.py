@@ -11,9 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from models.spline import piece_geometry
 from planners.problems import PathProblem
 
-__all__ = ["VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M", "PathEvaluation", "max_piece_length"]
+__all__ = ["VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M", "PathEvaluation", "max_piece_length", "track_corners",
+           "start_turn"]
 
 VIOLATION_TERMS = ("collision", "yaw_rate", "pitch", "depth", "bounds", "current", "endpoints")
 #: Seconds of cost per metre of violation: large, so that any valid path beats
@@ -70,3 +72,69 @@ def max_piece_length(problem: PathProblem, current=None) -> float:
     if obs is not None and len(obs) and obs.any_moving:
         L = min(L, problem.vehicle.speed * obs.dt_s)
     return L
+
+
+def track_corners(P: np.ndarray):
+    """The horizontal track of polylines P (..., m, 3): piece yaws (..., m-1)
+    rad (atan2(dy, dx)), horizontal piece lengths (..., m-1) m, the wrapped
+    turn at each interior vertex (..., m-2) rad (0 where either piece has no
+    horizontal length: no heading) and which interior vertices are corners
+    (turn above ``_CORNER_RAD``; collinear points are not)."""
+    yaw, _, horiz = piece_geometry(P)
+    dpsi = np.remainder(np.diff(yaw, axis=-1) + np.pi, 2.0 * np.pi) - np.pi
+    flat = horiz < 1e-6
+    dpsi = np.where(flat[..., 1:] | flat[..., :-1], 0.0, dpsi)
+    return yaw, horiz, dpsi, np.abs(dpsi) > _CORNER_RAD
+
+
+def start_turn(problem: PathProblem, P: np.ndarray, arrival_s: np.ndarray):
+    """The turn onto paths P (B, m, 3) that begin while the vehicle is moving
+    (``problem.start_velocity`` set; else nothing to judge).
+
+    The start is a corner like any other (:func:`planners.path.evaluation.
+    corner_yaw_rate`) between the straight run the vehicle flew on its
+    heading (``problem.start_run_m`` long, at the speed of
+    ``start_velocity``) and the path's first piece with horizontal length: the
+    arc fits within half of the shorter of that run and the path's first run
+    (to its first corner), and the ground speed is the larger of the two
+    pieces' (a conservative choice: the yaw rate grows with it).
+
+    Returns ``(violation (B,), lead (B,) m)``: the yaw-rate term of the start
+    vertex (normalised excess times half its piece, as every corner's), and
+    the run before the path's first corner that the approach adds (the
+    approach's length where the path leaves along the heading, so that a path
+    continuing the flown track straight is judged as the flown track; 0 where
+    the start is a corner)."""
+    B = P.shape[0]
+    v = problem.start_velocity
+    zero = np.zeros(B)
+    if v is None or P.shape[-2] < 2:
+        return zero, zero
+    gb = float(np.hypot(v[0], v[1]))
+    if gb < 1e-9:  # not moving over the ground: any heading
+        return zero, zero
+    run_b = float(problem.start_run_m)
+    yaw, horiz, _, corner = track_corners(P)
+    m = P.shape[-2]
+    has = horiz >= 1e-6
+    j0 = np.argmax(has, axis=-1)  # the first piece with a heading
+    rows = np.arange(B)
+    any_h = has[rows, j0]
+    dpsi0 = np.remainder(yaw[rows, j0] - math.atan2(v[1], v[0]) + np.pi, 2.0 * np.pi) - np.pi
+    dpsi0 = np.where(any_h, dpsi0, 0.0)
+    turn = np.abs(dpsi0) > _CORNER_RAD
+    s = np.concatenate([np.zeros((B, 1)), np.cumsum(horiz, axis=-1)], axis=-1)  # (B, m)
+    # the first corner after the start (interior vertex k + 1), else the end
+    if m >= 3:
+        first = np.where(corner.any(axis=-1), np.argmax(corner, axis=-1) + 1, m - 1)
+    else:
+        first = np.full(B, m - 1)
+    run = np.minimum(run_b, s[rows, first])
+    dt = arrival_s[rows, j0 + 1] - arrival_s[rows, j0]
+    g = np.maximum(gb, horiz[rows, j0] / np.maximum(dt, 1e-12))
+    yr = g * np.tan(0.5 * np.minimum(np.abs(dpsi0), np.pi - 1e-9)) / np.maximum(0.5 * run, 1e-9)
+    w = 0.5 * np.linalg.norm(P[rows, j0 + 1] - P[rows, j0], axis=-1)
+    omega = float(problem.vehicle.max_yaw_rate)
+    viol = np.where(turn, np.maximum(np.abs(yr) - omega, 0.0) / omega * w, 0.0)
+    lead = np.where(turn, 0.0, run_b)
+    return viol, lead

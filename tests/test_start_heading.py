@@ -1,0 +1,143 @@
+"""A path begun on the move (a re-plan mid-leg): the turn from the vehicle's
+heading onto the new path is judged like any corner of a path (the shared
+verdict, numpy and compiled alike), the spline planners leave along the
+heading, and LOP-P's re-plan joins the old path where the flown track can turn."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from models.ocean import LambVortexField, UniformCurrent
+from models.vehicle import VehicleLimits
+from planners.base import Budget, PathProblem
+from planners.path.evaluation import evaluate_paths, path_result
+from planners.problems import ProblemError
+from planners.registry import make
+from tests.eval_worlds import population, world
+from tests.test_eval_kernel import compare
+from tests.test_evaluation import densify
+
+V = VehicleLimits()
+
+
+def open_water(**kw):
+    return PathProblem(start=[0, 0, 10], goal=[2000, 0, 10], current=UniformCurrent(0.0, 0.0),
+                       bounds=((-800, 2800), (-1000, 1000), (0, 100)), **kw)
+
+
+def heading(deg, speed=V.speed):
+    a = math.radians(deg)
+    return [speed * math.cos(a), speed * math.sin(a), 0.0]
+
+
+def first_heading_deg(S):
+    d = S[1] - S[0]
+    return math.degrees(math.atan2(d[1], d[0]))
+
+
+def test_a_turn_too_sharp_for_the_approach_is_a_yaw_violation():
+    line = np.linspace([0, 0, 10], [2000, 0, 10], 60)
+    free = path_result(open_water(), line)
+    assert free.valid  # at a waypoint (no heading) the line is fine
+    # flying north on a 4-m run, the vehicle cannot swing east at the start
+    sharp = path_result(open_water(start_velocity=heading(90.0), start_run_m=4.0), line)
+    assert not sharp.valid and sharp.violations["yaw_rate"] > 0
+    # a long straight approach leaves room for the same turn (tangent half of the shorter run)
+    assert path_result(open_water(start_velocity=heading(90.0), start_run_m=math.inf), line).valid
+    # along the heading there is no turn at all, whatever the run
+    assert path_result(open_water(start_velocity=heading(0.0), start_run_m=0.5), line).valid
+    # holding station (no ground speed): any heading
+    assert path_result(open_water(start_velocity=[0.0, 0.0, 0.0], start_run_m=0.5), line).valid
+
+
+def test_a_path_that_goes_on_straight_uses_the_run_flown_before_it():
+    # the first corner is 3 m after the start: judged on that 3-m run alone it is too tight, but the
+    # vehicle has flown 300 m straight into it (as the flown track is judged in the truth)
+    S = np.vstack([[0, 0, 10], [3, 0, 10], np.linspace([3, 0, 10], [2000, 1000, 10], 40)[1:]])
+    p = replace(open_water(), goal=S[-1].copy())
+    assert not path_result(p, S).valid and path_result(p, S).violations["yaw_rate"] > 0
+    assert path_result(replace(p, start_velocity=heading(0.0), start_run_m=300.0), S).valid
+    assert not path_result(replace(p, start_velocity=heading(0.0), start_run_m=1.0), S).valid
+
+
+def test_the_start_turn_does_not_depend_on_the_sampling():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        p = open_water(start_velocity=heading(rng.uniform(-180, 180)), start_run_m=float(rng.uniform(2, 400)))
+        inner = np.column_stack([np.sort(rng.uniform(100, 1900, 3)), rng.uniform(-600, 600, 3), np.full(3, 10.0)])
+        P = np.vstack([p.start, inner, p.goal])
+        coarse = path_result(p, P)
+        for n in (30, 400):
+            fine = path_result(p, densify(P, n))
+            assert fine.valid == coarse.valid
+            assert (fine.violations["yaw_rate"] > 0) == (coarse.violations["yaw_rate"] > 0)
+
+
+def test_the_compiled_start_turn_is_the_definition():
+    turned = 0
+    for seed in range(0, 24, 2):
+        rng = np.random.default_rng(seed)
+        p = world(seed)
+        p = replace(p, start_velocity=[*rng.normal(0, 2, 2), 0.0], start_run_m=float(rng.uniform(1, 300)))
+        ev = compare(p, population(p, seed), False)
+        free = evaluate_paths(replace(p, start_velocity=None), population(p, seed), backend="numpy")
+        turned += int((ev.violations["yaw_rate"] > free.violations["yaw_rate"]).sum())
+    assert turned > 0  # the heading made some paths' start turns violations
+
+
+def test_a_bad_start_velocity_or_run_is_named():
+    with pytest.raises(ProblemError, match="start_velocity"):
+        open_water(start_velocity=[math.nan, 0, 0]).validate()
+    with pytest.raises(ProblemError, match="start_run_m"):
+        open_water(start_velocity=heading(0), start_run_m=0.0).validate()
+
+
+def vortex_leg(**kw):
+    field = LambVortexField(np.array([[600.0, 300.0], [1400.0, -300.0]]), np.array([400.0, 500.0]),
+                            np.array([200.0, 200.0]), gamma=0.3, seed=0)
+    return PathProblem(start=[0, 0, 10], goal=[2000, 0, 10], current=field,
+                       bounds=((-800, 2800), (-1000, 1000), (0, 100)), **kw)
+
+
+@pytest.mark.parametrize("spec", ["firefly:iterations=40", "firefly:iterations=20>casadi"])
+@pytest.mark.parametrize("deg", [90.0, -150.0])
+def test_the_spline_planners_leave_along_the_heading(spec, deg):
+    p = vortex_leg(start_velocity=heading(deg), start_run_m=20.0)
+    res = make("path", spec).plan(p, budget=Budget(wall_s=60.0), seed=2)
+    assert res.valid, res.message
+    assert res.violations["yaw_rate"] == 0.0
+    assert abs((first_heading_deg(res.samples) - deg + 180.0) % 360.0 - 180.0) < 30.0
+    # the same leg from a waypoint goes the short way: the heading is what changed the path
+    free = make("path", spec).plan(vortex_leg(), budget=Budget(wall_s=60.0), seed=2)
+    assert abs(first_heading_deg(free.samples)) < 60.0
+
+
+def test_a_replan_on_the_move_joins_the_old_path_where_the_track_can_turn():
+    from mission.lopp import LOPP, approach
+
+    p0 = vortex_leg()
+    lopp = LOPP("firefly:iterations=30", budget=Budget(wall_s=60.0), rescue="")
+    old = lopp.plan(p0, seed=1)
+    assert old.valid
+    # the vehicle is a third of the way along piece 40 of the old path, flying it
+    k = 40
+    pos = old.samples[k] + 0.3 * (old.samples[k + 1] - old.samples[k])
+    t = old.sample_times[k] + 0.3 * (old.sample_times[k + 1] - old.sample_times[k])
+    v, run, piece = approach(old.samples, old.sample_times, pos)
+    assert piece == k and run == pytest.approx(0.3 * np.linalg.norm(old.samples[k + 1] - old.samples[k]))
+    # the world changed: the goal moved, so the old path's rest is no longer the way
+    moved = replace(p0, start=pos, goal=np.array([1800.0, 700.0, 10.0]), start_time_s=float(t),
+                    start_velocity=v, start_run_m=run)
+    follow, took_new, new, old_rest = lopp.replan(moved, old, seed=3)
+    assert took_new and follow.valid
+    np.testing.assert_allclose(follow.samples[0], pos)
+    np.testing.assert_allclose(follow.samples[1], old.samples[k + 1])  # flies on to the piece's end first
+    # the track as flown (the old path up to the vehicle, then the new one), judged without any heading
+    # as the truth judges it: no turn beyond the vehicle's yaw-rate limit at the junction
+    track = np.vstack([old.samples[:k + 1], follow.samples])
+    judge = replace(p0, goal=track[-1].copy())
+    ev = evaluate_paths(judge, track[None])
+    assert ev.violations["yaw_rate"][0] == 0.0
