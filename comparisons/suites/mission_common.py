@@ -88,8 +88,9 @@ def mission_metrics(rec: dict) -> dict:
     ``route_cut`` (tasks dropped to get home; False in records without it) and
     ``legs_over_limits``: legs whose flown track, judged in the truth, turned
     faster than the vehicle's yaw-rate limit or pitched beyond its pitch limit
-    (each planned path is judged against them; where the vehicle switches to a
-    path re-planned mid-leg the junction is not, see README "Safety")."""
+    (each planned path is judged against them, the turn from the vehicle's
+    heading onto a path re-planned mid-leg included; see README "Safety"):
+    what is left is the truth's current, not the believed one, at the turns."""
     plans = rec["route_plans"]
     legs = rec["legs"]
     n_lopp = sum(1 + leg["path_replans"] for leg in legs)
