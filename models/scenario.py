@@ -236,7 +236,13 @@ _SCHEMA = {
     "leg": {
         "start": _Key("vec3", [0.0, 0.0, 10.0], unit="m", doc="synchron path: start (x, y, z)"),
         "goal": _Key("vec3", [3000.0, 0.0, 10.0], unit="m", doc="synchron path: goal (x, y, z)"),
-        "start_time": _num(0.0, 0.0, 1e9, "s", "synchron path: mission time at the start")},
+        "start_time": _num(0.0, 0.0, 1e9, "s", "synchron path: mission time at the start"),
+        "start_velocity": _Key("vec3", [0.0, 0.0, 0.0], unit="m/s",
+                               doc="synchron path: the vehicle's ground velocity at the start when the leg is "
+                                   "planned on the move (the turn from its heading is judged); [0, 0, 0]: at "
+                                   "rest, any heading"),
+        "start_run": _num(1e6, 1e-3, 1e9, "m", "synchron path: the straight run flown on that heading before "
+                                              "the start")},
 }
 _OBSTACLE_KEYS = {"x": _num(None, unit="m", doc="centre, east; required"),
                   "y": _num(None, unit="m", doc="centre, north; required"),
@@ -1006,7 +1012,9 @@ class Scenario:
         return PathProblem(start=leg["start"], goal=leg["goal"], current=self.forecast() or self.current(),
                            vehicle=self.vehicle(), terrain=self.terrain(), obstacles=self.obstacles(),
                            bathymetry=self.bathymetry(), start_time_s=leg["start_time"], bounds=self.bounds,
-                           name=f"{self.source}:leg")
+                           name=f"{self.source}:leg",
+                           start_velocity=leg["start_velocity"] if any(leg["start_velocity"]) else None,
+                           start_run_m=leg["start_run"])
 
 
 #: a scenario file larger than this is refused (a 300-waypoint list is a few kB)

@@ -36,6 +36,8 @@ def test_path_straight_json(capsys, uniform_leg):
     ('[current]\nkind = "uniform"\nu = "x"\n', "current.u"),
     ('[vehicle]\nspeed = nan\n', "vehicle.speed"),
     ('[leg]\nstart = [99999, 0, 10]\n', "leg.start"),
+    ('[leg]\nstart_velocity = [nan, 0, 0]\n', "leg.start_velocity"),
+    ('[leg]\nstart_run = 0\n', "leg.start_run"),
     ('[bogus]\n', "bogus"),
 ])
 def test_bad_scenarios_exit_2_with_one_line(capsys, tmp_path, text, key):
@@ -44,6 +46,21 @@ def test_bad_scenarios_exit_2_with_one_line(capsys, tmp_path, text, key):
     code, out, err = run(capsys, "path", str(p), "--planner", "straight")
     assert code == 2
     assert key in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_leg_planned_on_the_move_is_judged_from_its_heading(capsys, tmp_path):
+    # flying north at 2.5 m/s with 5 m of straight run behind it, the vehicle cannot swing onto the
+    # straight line east; from rest (or with a long approach) it can
+    text = '[current]\nkind = "uniform"\n[leg]\nstart = [0, 0, 10]\ngoal = [3000, 0, 10]\n'
+    verdicts = {}
+    for name, extra in (("rest", ""), ("north", "start_velocity = [0, 2.5, 0]\nstart_run = 5\n"),
+                        ("long", "start_velocity = [0, 2.5, 0]\nstart_run = 5000\n")):
+        p = tmp_path / f"{name}.toml"
+        p.write_text(text + extra)
+        code, out, err = run(capsys, "path", str(p), "--planner", "straight", "--json")
+        verdicts[name] = (code, json.loads(out)["violations"]["yaw_rate"])
+    assert verdicts["rest"] == (0, 0.0) and verdicts["long"] == (0, 0.0)
+    assert verdicts["north"][0] == 1 and verdicts["north"][1] > 0
 
 
 def test_unknown_planner_lists_known_ones(capsys, uniform_leg):
