@@ -160,11 +160,11 @@ class LOPP:
         planner result, the old path's remainder judged in the updated world).
 
         On the move (``problem.start_velocity`` set: the vehicle is flying the
-        old path) the new path begins where the old path's current piece ends
-        (its next sample): the vehicle flies on to it while the planner works,
-        the approach run is that whole piece, and the turn onto the new path is
-        judged there like any corner of a path; the path returned starts at the
-        vehicle's position either way."""
+        old path) the new path begins at a junction on the old path a piece
+        ahead (:meth:`_commit_point`): the vehicle flies on to it while the
+        planner works, and the turn onto the new path is judged there like any
+        corner of a path; the path returned starts at the vehicle's position
+        either way."""
         old_rest = path_result(problem, remainder(old.samples, problem.start))
         sub, lead = self._commit_point(problem, old)
         if sub is None:
@@ -179,28 +179,37 @@ class LOPP:
         return follow, True, new, old_rest
 
     def _commit_point(self, problem: PathProblem, old: PathResult):
-        """On the move: (the problem from the end of the old path's current
-        piece, the stretch flown to it (2, 3)), or (None, None) at rest, when
-        that piece ends at the goal, or without the old path's times."""
-        if problem.start_velocity is None or old.samples is None or old.sample_times is None \
-                or len(old.samples) < 3:
+        """On the move: (the problem from the junction, the stretch of the old
+        path flown to it (k, 3)), or (None, None) at rest, when the old path
+        ends there, or without the old path's times.
+
+        The junction is the end of the first piece of the old path that lies
+        wholly ahead of the vehicle (its second sample ahead): the vehicle
+        decides where it is, so the turn onto the new path may use that piece
+        (the arc's first half lies on it) but nothing already flown. The
+        problem from the junction has that piece as its approach (its planned
+        ground velocity and length) and starts when the vehicle gets there."""
+        if problem.start_velocity is None or old.samples is None or old.sample_times is None:
             return None, None
-        i = approach(old.samples, old.sample_times, problem.start)[2]
-        nxt = np.asarray(old.samples[i + 1], float)
-        if i + 1 >= len(old.samples) - 1 or np.linalg.norm(nxt - problem.goal) < 1.0:
+        S, T = np.asarray(old.samples, float), np.asarray(old.sample_times, float)
+        i = approach(S, T, problem.start)[2]
+        j = i + 2  # the junction: the end of the piece (i + 1, i + 2), wholly ahead
+        if j >= len(S) - 1 or np.linalg.norm(S[j] - problem.goal) < 1.0:
             return None, None
-        lead = np.vstack([problem.start, nxt])
-        gap = float(np.linalg.norm(nxt - problem.start))
-        t1 = problem.start_time_s
-        if gap > 1e-6:
-            t1 = float(path_result(replace(problem, goal=nxt), lead).sample_times[-1])
-        sub = replace(problem, start=nxt, start_time_s=t1,
-                      start_run_m=problem.start_run_m + gap if gap > 1e-6 else problem.start_run_m)
+        lead = np.vstack([problem.start, S[i + 1:j + 1]])
+        lead = lead[np.r_[True, np.linalg.norm(np.diff(lead, axis=0), axis=1) > 1e-6]]  # at a sample: once
+        dt = float(T[j] - T[j - 1])
+        piece = S[j] - S[j - 1]
+        run = float(np.linalg.norm(piece))
+        if dt <= 1e-9 or run <= 1e-6:
+            return None, None
+        t1 = float(path_result(replace(problem, goal=S[j].copy()), lead).sample_times[-1])
+        sub = replace(problem, start=S[j].copy(), start_time_s=t1, start_velocity=piece / dt, start_run_m=run)
         try:
             sub.validate()
-        except ProblemError:  # the old path's next sample is no place to start from (say on land)
+        except ProblemError:  # the junction is no place to start from (say on land)
             return None, None
-        return sub, (lead if gap > 1e-6 else lead[:1])
+        return sub, lead
 
     def _choose(self, problem: PathProblem, old_rest: PathResult, seed: int):
         """Plan ``problem`` warm-started from the old path's remainder

@@ -292,6 +292,7 @@ class _Mission:
         self.node = self.net.start
         self.pos = self.net.positions[self.node].copy()
         self.moving = None  # (ground velocity m/s, straight run m) while under way on a path, else None
+        self._flying = None  # the path followed when the last leg ended
         self.used: set = set()
         self.calls = 0
         self.flown_times: list[tuple[float, float]] = []  # (T_path, T_eps) of the legs flown as planned
@@ -431,18 +432,26 @@ class _Mission:
         recorded as ``battery_out`` with how far the destination was)."""
         stay = home or goal_node == self.net.end  # the guard never diverts this leg
         goal = self.net.positions[goal_node]
-        self.moving = None  # a leg begins at a waypoint: any heading (the vehicle turns there)
+        if np.linalg.norm(self.pos - self.net.positions[self.node]) < 1.0:
+            self.moving = None  # a leg begun at a waypoint: any heading (the vehicle turns there)
+        # else a leg home from where the guard diverted the vehicle: it is still under way on its heading
+        lead_in = self.moving  # how the leg's first run is entered (the truth judges its turn from it)
         self.world.start_leg()
         # a sonar sweep at the waypoint before planning the leg, looking towards the goal
         self._sweep((goal - self.pos)[:2])
         problem = self._problem(goal, route)
         res = self._price_plan(goal_node)
+        path = None
         if res is not None:
             self.rec.cpu_path_s -= res.cpu_s  # the price's CPU now counts in this leg
+        elif self.moving is not None and self._flying is not None:
+            # diverted mid-leg: re-planned from the path the vehicle is on, as any re-plan on the move
+            path, _, res, _ = self.lopp.replan(problem, self._flying, self._seed())
         else:
             res = self.lopp.plan(problem, self._seed(), route)
         cpu = res.cpu_s
-        path = res if res.samples is not None else path_result(problem, np.array([self.pos, goal]))
+        if path is None or path.samples is None:
+            path = res if res.samples is not None else path_result(problem, np.array([self.pos, goal]))
         if t_eps is None:  # a leg home from mid-leg: expected as LOP-P planned it
             t_eps = float(path.travel_time_s)
         start_t = self.now
@@ -558,7 +567,8 @@ class _Mission:
                 break
         leg = self._record_leg(goal_node, plan_idx, flown, runs, judgements, res, path, cpu, start_t, t_eps,
                                replans, kept, events, fallbacks, snaps, searches, planned_violation, outcome,
-                               home)
+                               home, lead_in)
+        self._flying = path  # what the vehicle was following when the leg ended
         return leg
 
     def _guard_fails(self, rest_s: float, elapsed_s: float, planned_elapsed_s: float, goal_node: int) -> bool:
@@ -576,13 +586,14 @@ class _Mission:
         return (rest_s + home_s) * (1.0 + reserve) > self.remaining
 
     def _record_leg(self, goal_node, plan_idx, flown, runs, judgements, res, path, cpu, start_t, t_eps, replans, kept,
-                    events, fallbacks, snaps, searches, planned_violation, outcome, home) -> LegRecord:
-        for run in runs:
+                    events, fallbacks, snaps, searches, planned_violation, outcome, home, lead_in=None) -> LegRecord:
+        for i, run in enumerate(runs):
             if run:
                 track = np.vstack([run[0].samples] + [p.samples[1:] for p in run[1:]])
                 times = np.concatenate([run[0].arrival_s] + [p.arrival_s[1:] for p in run[1:]])
                 if len(track) >= 2:
-                    judgements.append(self.world.judge(Flight(track, times, all(p.feasible for p in run))))
+                    judgements.append(self.world.judge(Flight(track, times, all(p.feasible for p in run)),
+                                                       approach=lead_in if i == 0 else None))
         safety = merge_judgements(judgements) if judgements else self.world.judge(
             Flight(self.pos[None].repeat(2, 0), np.array([self.now, self.now]), True))
         track = np.vstack([flown[0].samples] + [p.samples[1:] for p in flown[1:]]) if flown else self.pos[None]

@@ -18,6 +18,7 @@ without the planners' margins.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -291,10 +292,12 @@ class World:
         out["violation"] = float(max(-obs.min(), 0.0) + (max(-land.min(), 0.0) if has_land else 0.0))
         return out
 
-    def judge(self, flight: Flight) -> dict:
+    def judge(self, flight: Flight, approach=None) -> dict:
         """Safety of a flown track in the truth, by the shared evaluation with
         the exact geometry (the same verdict the planners get, without their
-        safety margins): the violation terms, ``land_hits`` and
+        safety margins; ``approach``: (ground velocity m/s, straight run m) with
+        which the vehicle entered the track, whose turn is then judged too): the
+        violation terms, ``land_hits`` and
         ``obstacle_hits`` (pieces of the refined track that touch land or
         enter a true obstacle), and the smallest true clearances
         ``min_land_clearance_m`` and ``min_obstacle_clearance_m`` (m; None
@@ -306,7 +309,8 @@ class World:
             start=flight.samples[0], goal=flight.samples[-1], current=self.truth_current, vehicle=self.vehicle,
             terrain=self.terrain, obstacles=self.truth_obstacles, bathymetry=self.bathymetry,
             bathymetry_clearance_m=0.0, start_time_s=float(flight.arrival_s[0]), bounds=self.bounds,
-            k_sigma=0.0, clearance_m=0.0)
+            k_sigma=0.0, clearance_m=0.0, start_velocity=None if approach is None else approach[0],
+            start_run_m=math.inf if approach is None else float(approach[1]))
         ev = evaluate_paths(truth_problem, flight.samples[None], exact=True)
         land = ev.piece_land_clearance_m[0]
         obs = ev.piece_obstacle_clearance_m[0]

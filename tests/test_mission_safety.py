@@ -122,6 +122,13 @@ path = "straight"
     assert rec["arrived"] and rec["remaining_time_s"] > 0 and not rec["battery_out"]
     assert rec["collisions"] == 0 and rec["success"]
     assert "battery guard" in rec["route_cut_reason"]  # cut mid-leg, as the vehicle saw its slow progress
+    # the way home begins on the move: it leaves the diversion point along the vehicle's heading (the
+    # turn home is flown after it, within the yaw-rate limit, not on the spot) and the truth, judging
+    # the home leg from that heading, finds no turn beyond the limit
+    out, home = (np.asarray(leg["path"]) for leg in rec["legs"][-2:])
+    a, b = out[-1] - out[-2], home[1] - home[0]
+    assert np.degrees(np.arccos(min(np.dot(a, b) / np.linalg.norm(a) / np.linalg.norm(b), 1.0))) < 5.0
+    assert all(leg["violations"]["yaw_rate"] == 0.0 for leg in rec["legs"])
 
 
 def test_the_guard_never_diverts_a_leg_to_the_destination():

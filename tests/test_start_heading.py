@@ -134,7 +134,8 @@ def test_a_replan_on_the_move_joins_the_old_path_where_the_track_can_turn():
     follow, took_new, new, old_rest = lopp.replan(moved, old, seed=3)
     assert took_new and follow.valid
     np.testing.assert_allclose(follow.samples[0], pos)
-    np.testing.assert_allclose(follow.samples[1], old.samples[k + 1])  # flies on to the piece's end first
+    # it flies on along the old path to the end of the first piece wholly ahead, and turns there
+    np.testing.assert_allclose(follow.samples[1:3], old.samples[k + 1:k + 3])
     # the track as flown (the old path up to the vehicle, then the new one), judged without any heading
     # as the truth judges it: no turn beyond the vehicle's yaw-rate limit at the junction
     track = np.vstack([old.samples[:k + 1], follow.samples])
