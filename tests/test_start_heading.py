@@ -142,3 +142,39 @@ def test_a_replan_on_the_move_joins_the_old_path_where_the_track_can_turn():
     judge = replace(p0, goal=track[-1].copy())
     ev = evaluate_paths(judge, track[None])
     assert ev.violations["yaw_rate"][0] == 0.0
+
+
+@pytest.mark.parametrize("deg", [90.0, -150.0])
+def test_ompl_leaves_along_the_heading_through_a_lead_in(deg):
+    # OMPL searches from the end of a straight lead-in along the heading; the lead-in's corner is rounded
+    # with the turn radius on the whole lead-in (nothing turns at its start), and a vertex after it too
+    # close for that turn is dropped (the old code planned from the start: yaw violation at the start)
+    for leg in (vortex_leg, open_water):
+        p = leg(start_velocity=heading(deg), start_run_m=20.0)
+        res = make("path", "ompl:iterations=1500").plan(p, budget=Budget(wall_s=60.0), seed=2)
+        assert res.valid, res.message
+        assert res.violations["yaw_rate"] == 0.0
+        assert res.info["lead_in_m"] >= 2 * res.info["turn_radius_m"] - 1e-6
+        assert abs((first_heading_deg(res.samples) - deg + 180.0) % 360.0 - 180.0) < 1.0
+    assert abs(first_heading_deg(make("path", "ompl:iterations=1500").plan(
+        open_water(), budget=Budget(wall_s=60.0), seed=2).samples)) < 5.0
+
+
+def test_a_lead_in_gives_its_corner_the_whole_segment():
+    from planners.path.lattice import fillet_polyline, relax_tight_corners
+
+    def smallest_radius(track):
+        d = np.diff(track, axis=0)
+        a = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        return float(np.min(np.linalg.norm(d[1:], axis=1) / np.maximum(np.abs(np.diff(a)), 1e-12)))
+
+    # a 150-deg turn 60 m after the start: rounding it with 15 m needs 56 m of straight before it
+    P = np.array([[0.0, 0.0], [60.0, 0.0], [60.0 - 200 * math.cos(math.radians(30)), 100.0]])
+    assert smallest_radius(fillet_polyline(P, 15.0, step_m=1.0)) < 9.0  # half the lead-in: shrunk
+    assert smallest_radius(fillet_polyline(P, 15.0, step_m=1.0, lead_in=True)) == pytest.approx(15.0, rel=0.02)
+    # a vertex 20 m after the lead-in's end leaves too little room: it goes, the lead-in's end stays
+    Q = np.array([[0.0, 0.0], [60.0, 0.0], [45.0, 10.0], [-500.0, 300.0]])
+    always = lambda a, b: np.ones(len(a), bool)  # noqa: E731
+    np.testing.assert_array_equal(relax_tight_corners(Q, 15.0, always, lead_in=True), Q[[0, 1, 3]])
+    assert len(relax_tight_corners(Q, 15.0, always)) < 4  # the plain rule drops the lead-in's end first
+    assert not (relax_tight_corners(Q, 15.0, always)[1] == Q[1]).all()

@@ -32,11 +32,12 @@ Units: metres, seconds, m/s, radians.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from models.vehicle import ground_speed
+from planners.path.common import start_heading
 
 __all__ = [
     "stencil",
@@ -49,6 +50,7 @@ __all__ = [
     "current_speed_bound",
     "fillet_polyline",
     "relax_tight_corners",
+    "heading_lead_in",
     "min_turn_radius",
     "to_3d",
     "polyline_length",
@@ -633,11 +635,15 @@ def min_turn_radius(speed: float, max_current: float, max_yaw_rate: float, facto
     return factor * (speed + max_current) / max_yaw_rate
 
 
-def fillet_polyline(points, radius_m: float, step_m: float = 5.0, arc_step_rad: float = math.radians(3.0)):
+def fillet_polyline(points, radius_m: float, step_m: float = 5.0, arc_step_rad: float = math.radians(3.0),
+                    lead_in: bool = False):
     """Round the corners of a polyline (n, 2) with circular arcs of radius
-    ``radius_m`` (m, shrunk where a segment is too short for it) and sample
-    it densely: straight parts every ``step_m`` m, arcs every ``arc_step_rad``.
-    Start and goal stay exact. Returns (m, 2)."""
+    ``radius_m`` (m, shrunk where a segment is too short for it: a corner may
+    use half of each adjacent segment) and sample it densely: straight parts
+    every ``step_m`` m, arcs every ``arc_step_rad``. ``lead_in``: the first
+    segment is a straight lead-in along the vehicle's heading (no corner at
+    its start), so the first corner may use all of it. Start and goal stay
+    exact. Returns (m, 2)."""
     P = np.asarray(points, float)
     keep = np.ones(len(P), dtype=bool)
     keep[1:] = np.linalg.norm(np.diff(P, axis=0), axis=-1) > 1e-9
@@ -656,7 +662,7 @@ def fillet_polyline(points, radius_m: float, step_m: float = 5.0, arc_step_rad: 
             out.append(P[i])
             continue
         d = radius_m * math.tan(theta / 2)
-        dmax = 0.5 * min(seglen[i - 1], seglen[i])
+        dmax = min(seglen[i - 1] if (lead_in and i == 1) else 0.5 * seglen[i - 1], 0.5 * seglen[i])
         if theta > math.radians(179.0):
             out.append(P[i])
             continue
@@ -678,12 +684,16 @@ def fillet_polyline(points, radius_m: float, step_m: float = 5.0, arc_step_rad: 
     return _densify(np.array(out), step_m)
 
 
-def relax_tight_corners(points, radius_m: float, segments_ok, max_rounds: int = 50) -> np.ndarray:
+def relax_tight_corners(points, radius_m: float, segments_ok, max_rounds: int = 50,
+                        lead_in: bool = False) -> np.ndarray:
     """Drop polyline vertices (n, 2) whose corner cannot be rounded with
     ``radius_m`` (m) inside half of each adjacent segment (a short segment
     next to a sharp turn, typically at the start or goal), where the straight
     segment that replaces the corner is free (``segments_ok(a, b)`` on (E, 2)
-    arrays -> bool (E,)). Returns the new polyline."""
+    arrays -> bool (E,)). ``lead_in``: the first segment is a straight
+    lead-in along the vehicle's heading: its end is kept, its corner may use
+    all of it, and when that corner is still too tight the vertex after it
+    goes instead. Returns the new polyline."""
     P = np.asarray(points, float)
     for _ in range(max_rounds):
         if len(P) < 3:
@@ -693,7 +703,14 @@ def relax_tight_corners(points, radius_m: float, segments_ok, max_rounds: int = 
         u = seg / np.maximum(L, 1e-12)[:, None]
         cosang = np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0)
         need = radius_m * np.tan(0.5 * np.arccos(cosang))
-        tight = np.nonzero(need > 0.5 * np.minimum(L[:-1], L[1:]) + 1e-9)[0] + 1
+        room = 0.5 * np.minimum(L[:-1], L[1:])
+        if lead_in:
+            room[0] = min(L[0], 0.5 * L[1])
+        tight = np.nonzero(need > room + 1e-9)[0] + 1
+        if lead_in and tight.size and tight[0] == 1:
+            # the lead-in's end stays: the vertex after it goes (never the goal)
+            tight = np.concatenate([[2], tight[1:]]) if len(P) > 3 else tight[1:]
+            tight = np.unique(tight)
         if tight.size == 0:
             break
         ok = segments_ok(P[tight - 1], P[tight + 1])
@@ -706,6 +723,35 @@ def relax_tight_corners(points, radius_m: float, segments_ok, max_rounds: int = 
                 drop.append(int(i))
         P = np.delete(P, drop, axis=0)
     return P
+
+
+def heading_lead_in(problem, free, turn_r: float):
+    """A polyline planner's start on the move (``problem.start_velocity``; the
+    lattice reference and OMPL plan from the lead-in's end and prepend the
+    start): a straight lead-in along the heading, long enough for the
+    polyline's first corner (rounded with the turn radius ``turn_r``, m) to
+    be flown after it when that corner
+    turns towards the goal (``turn_r (1 + tan(theta / 2))``, theta the
+    heading's angle to the goal, at most 150 deg; two turn radii at
+    least); None at rest, or where the lead-in is not free or would pass
+    the goal (``free``: a :class:`FreeSpace` without extra margin). Returns
+    (the problem from the lead-in's end, at rest there, the start (2,) m)."""
+    h = start_heading(problem)
+    if h is None:
+        return None
+    to_goal = problem.goal[:2] - problem.start[:2]
+    theta = abs(math.atan2(h[0] * to_goal[1] - h[1] * to_goal[0], h[0] * to_goal[0] + h[1] * to_goal[1]))
+    L = turn_r * max(2.0, 1.0 + math.tan(0.5 * min(theta, math.radians(150.0))))
+    q = problem.start + L * h
+    (x0, x1), (y0, y1), _ = problem.bounds
+    if L >= 0.5 * problem.distance_m or not (x0 <= q[0] <= x1 and y0 <= q[1] <= y1):
+        return None
+    a, b = problem.start[None, :2], q[None, :2]
+    if not (free.points_free(b)[0] and free.segments_free(a, b)[0]):
+        return None
+    g = max(float(np.hypot(*problem.start_velocity[:2])), 0.1 * problem.vehicle.speed)
+    return replace(problem, start=q, start_time_s=problem.start_time_s + L / g, start_velocity=None,
+                   start_run_m=math.inf), problem.start[:2].copy()
 
 
 def _densify(P, step_m: float):

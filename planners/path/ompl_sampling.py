@@ -26,6 +26,13 @@ field's own vectorised ``velocity`` and applies the same law, a plain-Python
 copy tested against ``ground_speed``, to bilinear look-ups (about 10 us per
 motion, some 10x more motions in the budget and clearly better paths).
 
+On the move (``problem.start_velocity``) the search starts at the end of a
+straight lead-in along the vehicle's heading
+(:func:`planners.path.lattice.heading_lead_in`) and the path is judged from
+the start with the lead-in prepended: its corner may use the whole lead-in
+(nothing turns where it begins), and a vertex after it too close for that
+turn is dropped where the shortcut is free.
+
 The objective cannot know when the vehicle reaches a motion: an evolving
 field is taken at the start time (moving obstacles where they are then); the
 returned path is re-evaluated time-aware by the shared evaluation.
@@ -52,7 +59,14 @@ import numpy as np
 from models.vehicle import ground_speed
 from planners.base import Param, PathPlannerBase, PathResult, Status
 from planners.path.evaluation import evaluate_paths, path_result
-from planners.path.lattice import FreeSpace, fillet_polyline, min_turn_radius, relax_tight_corners, to_3d
+from planners.path.lattice import (
+    FreeSpace,
+    fillet_polyline,
+    heading_lead_in,
+    min_turn_radius,
+    relax_tight_corners,
+    to_3d,
+)
 
 __all__ = ["OMPLPlanner", "SUPPORTED_PLANNERS", "REFUSED_PLANNERS"]
 
@@ -476,10 +490,13 @@ class OMPLPlanner(PathPlannerBase):
                                           (problem.start_time_s, problem.start_time_s), n=100)
         v_max = V + 1.05 * c_max + 1e-9
         turn_r = min_turn_radius(V, c_max, problem.vehicle.max_yaw_rate)
-        cost_fn = self._cost_function(problem, z)
+        # on the move: search from the end of a straight lead-in along the heading, judge from the start
+        lead = heading_lead_in(problem, bare, turn_r)
+        search, head = (problem, None) if lead is None else lead
+        cost_fn = self._cost_function(search, z)
         valid_xy = self._validity(problem, free)
         # if the start/goal sit inside our extra margin, accept them anyway
-        margin_ok = [valid_xy(*problem.start[:2]), valid_xy(*problem.goal[:2])]
+        margin_ok = [valid_xy(*search.start[:2]), valid_xy(*problem.goal[:2])]
 
         ou.RNG.setSeed(int(seed) % (2 ** 31 - 1) + 1)
         space = ob.RealVectorStateSpace(2)
@@ -490,7 +507,7 @@ class OMPLPlanner(PathPlannerBase):
         bnd.setHigh(1, y1)
         space.setBounds(bnd)
         ss = og.SimpleSetup(space)
-        sx, sy, gx, gy = (float(v) for v in (*problem.start[:2], *problem.goal[:2]))
+        sx, sy, gx, gy = (float(v) for v in (*search.start[:2], *problem.goal[:2]))
 
         def is_valid(s):
             x = s[0]
@@ -561,6 +578,8 @@ class OMPLPlanner(PathPlannerBase):
         info = {"planner": self.planner, "cost_model": self.cost, "setup_s": setup_s, "solve_s": solve_wall,
                 "ompl_status": str(status), "motion_costs": obj.calls, "turn_radius_m": turn_r,
                 "state_space": "RealVectorStateSpace(2) at the start depth"}
+        if head is not None:
+            info["lead_in_m"] = float(np.linalg.norm(search.start - problem.start))
         if restarts:
             info["fmt_runs"] = restarts
         work_done = 0
@@ -588,7 +607,7 @@ class OMPLPlanner(PathPlannerBase):
                 # that the returned path goes start -> goal and its violation shows what is missing
                 info["gap_to_goal_m"] = float(np.hypot(*(xy[-1] - [gx, gy])))
                 xy = np.vstack([xy, [gx, gy]])
-            S, T, viol = self._judge(problem, xy, turn_r, free)
+            S, T, viol = self._judge(problem, xy, turn_r, free, head)
             info["raw_time_s"] = T
             if self.simplify and exact and deadline.remaining() > 0.2:
                 ps = og.PathSimplifier(si, ss.getGoal(), obj)
@@ -600,7 +619,7 @@ class OMPLPlanner(PathPlannerBase):
                 info["simplify_s"] = time.perf_counter() - t_simp
                 info["simplify_rounds"] = rounds
                 xy2 = np.array([[p2.getState(i)[0], p2.getState(i)[1]] for i in range(p2.getStateCount())])
-                S2, T2, v2 = self._judge(problem, xy2, turn_r, free)
+                S2, T2, v2 = self._judge(problem, xy2, turn_r, free, head)
                 info["simplified_time_s"] = T2
                 if T2 <= T and (v2 <= PathResult.VALID_TOL or v2 <= viol):
                     S, T, viol, xy = S2, T2, v2, xy2
@@ -628,10 +647,13 @@ class OMPLPlanner(PathPlannerBase):
         res.stopped_by, res.work_done = stopped_by, work_done
         return res
 
-    def _judge(self, problem, xy, turn_r, free):
+    def _judge(self, problem, xy, turn_r, free, head=None):
         """Dense 3-D samples of a 2-D OMPL path with rounded corners, its time and
-        violation (corners too tight to round are cut first where that is free)."""
-        xy = relax_tight_corners(xy, turn_r, free.segments_free)
-        S = to_3d(fillet_polyline(xy, turn_r, step_m=5.0), problem.start[2], problem.goal[2])
+        violation (corners too tight to round are cut first where that is free;
+        ``head``: the start (2,) m of the lead-in the path was planned after)."""
+        if head is not None:
+            xy = np.vstack([head, xy])
+        xy = relax_tight_corners(xy, turn_r, free.segments_free, lead_in=head is not None)
+        S = to_3d(fillet_polyline(xy, turn_r, step_m=5.0, lead_in=head is not None), problem.start[2], problem.goal[2])
         ev = evaluate_paths(problem, S[None])
         return S, float(ev.time_s[0]), float(ev.violation[0])

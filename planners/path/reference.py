@@ -50,13 +50,13 @@ import numpy as np
 from models.limits import check_memory
 from models.vehicle import travel_time
 from planners.base import Param, PathPlannerBase, PathResult, Status
-from planners.path.common import start_heading
 from planners.path.evaluation import evaluate_paths, path_result
 from planners.path.lattice import (
     FreeSpace,
     Grid,
     current_speed_bound,
     fillet_polyline,
+    heading_lead_in,
     lattice_shortest_path,
     min_turn_radius,
     polyline_length,
@@ -520,32 +520,6 @@ class ReferencePlanner(PathPlannerBase):
             res.stopped_by = "wall_clock"
         return res
 
-    @staticmethod
-    def _lead_in(problem, free, turn_r: float):
-        """A path begun on the move (``problem.start_velocity``): a straight
-        lead-in along the heading, long enough for the lattice's first corner
-        (rounded with the turn radius) to be flown after it when that corner
-        turns towards the goal (``turn_r (1 + tan(theta / 2))``, theta the
-        heading's angle to the goal, at most 150 deg; two turn radii at
-        least); None at rest, or where the lead-in is not free or would pass
-        the goal. Returns (the problem from the lead-in's end, the start (2,))."""
-        h = start_heading(problem)
-        if h is None:
-            return None
-        to_goal = problem.goal[:2] - problem.start[:2]
-        theta = abs(math.atan2(h[0] * to_goal[1] - h[1] * to_goal[0], h[0] * to_goal[0] + h[1] * to_goal[1]))
-        L = turn_r * max(2.0, 1.0 + math.tan(0.5 * min(theta, math.radians(150.0))))
-        q = problem.start + L * h
-        (x0, x1), (y0, y1), _ = problem.bounds
-        if L >= 0.5 * problem.distance_m or not (x0 <= q[0] <= x1 and y0 <= q[1] <= y1):
-            return None
-        a, b = problem.start[None, :2], q[None, :2]
-        if not (free.points_free(b)[0] and free.segments_free(a, b)[0]):
-            return None
-        g = max(float(np.hypot(*problem.start_velocity[:2])), 0.1 * problem.vehicle.speed)
-        return replace(problem, start=q, start_time_s=problem.start_time_s + L / g, start_velocity=None,
-                       start_run_m=math.inf), problem.start[:2].copy()
-
     def _lattice_h(self, problem, h: float, node_limit: int) -> float:
         """The lattice spacing (m): ``h``, enlarged when the box would need
         more than ``node_limit`` nodes (the work and memory bound)."""
@@ -576,7 +550,7 @@ class ReferencePlanner(PathPlannerBase):
                                                             problem.start_time_s + 4 * problem.distance_m / V))
         turn_r = min_turn_radius(V, c_max, problem.vehicle.max_yaw_rate)
         info = {"turn_radius_m": turn_r, "c_max_mps": c_max, "h_m": h_main, "check_h_m": h_check}
-        lead = self._lead_in(problem, bare, turn_r)
+        lead = heading_lead_in(problem, bare, turn_r)
         if lead is not None:
             info["lead_in_m"] = float(np.linalg.norm(lead[0].start - problem.start))
         if deadline.expired():
