@@ -83,8 +83,13 @@ class LOPP:
     budget : the :class:`planners.base.Budget` of one call (a number: the
     wall-clock cap in s, deterministic mode); the rescue shares it.
     k_sigma, clearance_m : safety margins around obstacles (radius + k_sigma
-    sigma + clearance) and land. margin_m : the search box around a leg
-    (clipped to the area).
+    sigma + clearance) and land. turn_margin : the same for the vehicle's
+    yaw-rate limit: paths are planned and judged within ``(1 - turn_margin)``
+    of it, so that a track flown where the true current gives a ground speed
+    up to ``1 / (1 - turn_margin)`` times the believed one still turns within
+    the limit in the truth (a corner's yaw rate is the ground speed over its
+    radius; the truth judges the real limit). margin_m : the search box
+    around a leg (clipped to the area).
     rescue : path planner spec called when the vehicle would otherwise have to
     follow an invalid path (the planner found none, and at a re-plan the old
     path is invalid too): the lattice reference, which finds a clear corridor
@@ -94,7 +99,9 @@ class LOPP:
 
     def __init__(self, planner: str = "firefly", budget: Budget | float = 30.0, k_sigma: float = 3.0,
                  clearance_m: float = 10.0, margin_m: float = 800.0, n_samples: int = 200,
-                 rescue: str = "reference:refine=false,check=false"):
+                 rescue: str = "reference:refine=false,check=false", turn_margin: float = 0.1):
+        if not 0.0 <= turn_margin < 0.5:
+            raise ValueError(f"LOPP turn_margin must be in [0, 0.5) (got {turn_margin!r})")
         self.spec = planner
         self.planner = make("path", planner)
         self.rescue_planner = make("path", rescue) if rescue else None
@@ -103,12 +110,14 @@ class LOPP:
         self.clearance_m = clearance_m
         self.margin_m = margin_m
         self.n_samples = n_samples
+        self.turn_margin = turn_margin
 
     def problem(self, start, goal, now: float, belief: Belief, vehicle, area_bounds, route=None,
                 moving=None) -> PathProblem:
         """The leg's PathProblem; the search box covers start, goal and the
-        estimated route (around land), grown by ``margin_m`` and clipped.
-        ``moving``: (ground velocity (3,) m/s, straight run flown m) when the
+        estimated route (around land), grown by ``margin_m`` and clipped;
+        its vehicle turns within ``(1 - turn_margin)`` of ``vehicle``'s
+        yaw-rate limit. ``moving``: (ground velocity (3,) m/s, straight run flown m) when the
         vehicle is under way on a path (:func:`approach`); None at rest or at a
         waypoint (any heading)."""
         pts = np.vstack([np.asarray(start, float), np.asarray(goal, float)] +
@@ -117,6 +126,8 @@ class LOPP:
         m = max(self.margin_m, 0.25 * float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
         bx = (max(ax0, pts[:, 0].min() - m), min(ax1, pts[:, 0].max() + m))
         by = (max(ay0, pts[:, 1].min() - m), min(ay1, pts[:, 1].max() + m))
+        if self.turn_margin > 0:
+            vehicle = replace(vehicle, max_yaw_rate=(1.0 - self.turn_margin) * vehicle.max_yaw_rate)
         return PathProblem(start=start, goal=goal, current=belief.current, vehicle=vehicle, terrain=belief.terrain,
                            obstacles=belief.obstacles, bathymetry=belief.bathymetry,
                            start_time_s=float(now), bounds=(bx, by, tuple(zr)),

@@ -247,3 +247,44 @@ def test_a_leg_takes_its_price_as_first_plan_only_when_the_belief_is_the_same():
     near = np.array([1900.0, 1100.0, 10.0])  # 200 m from its surface, looking at it: measured afresh
     c, _ = world.observe_obstacles(20.0, near, np.array([1.0, 0.0]))
     assert c is not b
+
+
+def test_lopp_plans_turns_with_a_margin_the_truth_current_may_use():
+    # an arc at 95 % of the yaw-rate limit in the believed still water is flown 10 % faster where the true
+    # current runs along it (0.25 m/s): 104.5 % of the limit in the truth. LOP-P's problems keep turns within
+    # 90 % of the limit, so they call that arc invalid and one at 89 % valid (98 % in the truth)
+    from dataclasses import replace as _replace
+
+    from mission.lopp import LOPP, Belief
+    from models.obstacles import Obstacles
+    from models.ocean import UniformCurrent
+    from models.vehicle import VehicleLimits
+    from planners.path.evaluation import path_result
+
+    V = VehicleLimits()
+
+    def arc_path(f):  # east 200 m, a quarter circle at f times the limit at 2.5 m/s, north 200 m
+        R = V.speed / (f * V.max_yaw_rate)
+        a = np.linspace(-np.pi / 2, 0.0, 400)[1:-1]
+        xy = np.vstack([np.linspace([0, 0], [200, 0], 41), np.column_stack([200 + R * np.cos(a), R + R * np.sin(a)]),
+                        np.linspace([200 + R, R], [200 + R, R + 200], 41)])
+        return np.column_stack([xy, np.full(len(xy), 10.0)])
+
+    none = Obstacles(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, bool))
+    belief = Belief(current=UniformCurrent(0.0, 0.0), obstacles=none, terrain=None)
+    area = ((-1000.0, 3000.0), (-1500.0, 1500.0), (0.0, 100.0))
+    lopp = LOPP("straight")
+    assert lopp.turn_margin == pytest.approx(0.1)
+    verdicts = {}
+    for f in (0.89, 0.95):
+        S = arc_path(f)
+        p = lopp.problem(S[0], S[-1], 0.0, belief, V, area)
+        assert p.vehicle.max_yaw_rate == pytest.approx(0.9 * V.max_yaw_rate) and p.vehicle.speed == V.speed
+        truth = path_result(_replace(p, current=UniformCurrent(0.25, 0.0), vehicle=V), S)
+        verdicts[f] = (path_result(p, S).valid, truth.valid)
+        # without the margin the believed verdict is the bare limit's
+        bare = LOPP("straight", turn_margin=0.0).problem(S[0], S[-1], 0.0, belief, V, area)
+        assert bare.vehicle == V and path_result(bare, S).valid
+    assert verdicts == {0.89: (True, True), 0.95: (False, False)}
+    with pytest.raises(ValueError, match="turn_margin"):
+        LOPP("straight", turn_margin=0.5)
