@@ -592,8 +592,8 @@ class _Mission:
                 track = np.vstack([run[0].samples] + [p.samples[1:] for p in run[1:]])
                 times = np.concatenate([run[0].arrival_s] + [p.arrival_s[1:] for p in run[1:]])
                 if len(track) >= 2:
-                    judgements.append(self.world.judge(Flight(track, times, all(p.feasible for p in run)),
-                                                       approach=lead_in if i == 0 else None))
+                    flight = Flight(track, times, all(p.feasible for p in run), run[-1].ahead)
+                    judgements.append(self.world.judge(flight, approach=lead_in if i == 0 else None))
         safety = merge_judgements(judgements) if judgements else self.world.judge(
             Flight(self.pos[None].repeat(2, 0), np.array([self.now, self.now]), True))
         track = np.vstack([flown[0].samples] + [p.samples[1:] for p in flown[1:]]) if flown else self.pos[None]
@@ -704,13 +704,18 @@ class _Mission:
         """LOP-P's price of each leg (i, j): the leg planned in the current
         belief from waypoint i at its expected start (now plus the prices of
         the legs before it); kept ``_PRICE_FRESH_S``. The path planner alone,
-        no rescue: a leg it finds blocked is priced at its best path's time."""
+        no rescue: a leg it finds no valid path for is priced as blocked
+        (infinite: no route through it fits, and TOM-P's next plans avoid it
+        until the price is renewed; its best path's time still dates the
+        legs after it). An invalid path's time promises nothing (stress-1:
+        a leg priced 320 s on an invalid path took the route into a blocked
+        leg with no time left to go round)."""
         t = self.now
         for i, j in legs:
             est = float(self._est.times[i, j])
             old = self.priced.get((i, j))
             if old is not None and self.now - old[1] < _PRICE_FRESH_S:
-                t += old[0]
+                t += old[0] if math.isfinite(old[0]) else est
                 continue
             start = self.pos if i == self.node else self.net.positions[i]
             route = self._est.routes.get((i, j))
@@ -719,11 +724,11 @@ class _Mission:
             self.rec.cpu_path_s += res.cpu_s
             if i == self.node:  # the leg about to be flown: its first plan, if the belief stays the same
                 self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)
-            price = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
-            self.priced[(i, j)] = (price, self.now)
-            self.rec.prices.append({"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": price,
+            time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
+            self.priced[(i, j)] = (time_s if res.valid else math.inf, self.now)
+            self.rec.prices.append({"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
                                     "valid": bool(res.valid), "stopped_by": res.stopped_by})
-            t += price
+            t += time_s
 
     def run(self) -> MissionRecord:
         t0 = time.perf_counter()

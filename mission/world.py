@@ -19,7 +19,7 @@ without the planners' margins.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -40,11 +40,14 @@ TRACK_MIN_SPAN_S = 30.0
 @dataclass
 class Flight:
     """A path flown in the truth: samples (m, 3), arrival times (m,) s,
-    whether the current could be beaten everywhere."""
+    whether the current could be beaten everywhere, and ``ahead``: for a
+    flight cut part-way along a piece (:meth:`until`), the end (3,) of that
+    piece, else None."""
 
     samples: np.ndarray
     arrival_s: np.ndarray
     feasible: bool
+    ahead: np.ndarray | None = None
 
     @property
     def duration_s(self) -> float:
@@ -61,11 +64,12 @@ class Flight:
         return self.samples[k - 1] + f * (self.samples[k] - self.samples[k - 1]), k
 
     def until(self, t: float) -> "Flight":
-        """The part flown up to time t."""
+        """The part flown up to time t (``ahead``: the end of the piece it is cut on)."""
         p, k = self.position_at(t)
         if t >= self.arrival_s[-1]:
             return self
-        return Flight(np.vstack([self.samples[:k], p]), np.r_[self.arrival_s[:k], t], self.feasible)
+        return Flight(np.vstack([self.samples[:k], p]), np.r_[self.arrival_s[:k], t], self.feasible,
+                      self.samples[k].copy())
 
     def after(self, t: float) -> "Flight":
         """The part still to fly after time t (starting where the vehicle is then)."""
@@ -296,7 +300,11 @@ class World:
         """Safety of a flown track in the truth, by the shared evaluation with
         the exact geometry (the same verdict the planners get, without their
         safety margins; ``approach``: (ground velocity m/s, straight run m) with
-        which the vehicle entered the track, whose turn is then judged too): the
+        which the vehicle entered the track, whose turn is then judged too; a
+        track cut part-way along a piece (``flight.ahead``: the vehicle then
+        held, stepped away or turned home) has the turn onto that piece judged
+        with the whole piece, as it was planned and begun, not with the few
+        metres flown of it, a cut that no planner's corner rule saw): the
         violation terms, ``land_hits`` and
         ``obstacle_hits`` (pieces of the refined track that touch land or
         enter a true obstacle), and the smallest true clearances
@@ -315,8 +323,12 @@ class World:
         land = ev.piece_land_clearance_m[0]
         obs = ev.piece_obstacle_clearance_m[0]
         out = {k: float(v[0]) for k, v in ev.violations.items()}
+        if flight.ahead is not None and len(flight.samples) >= 3:
+            whole = np.vstack([flight.samples[:-1], flight.ahead])
+            turn = evaluate_paths(replace(truth_problem, goal=whole[-1]), whole[None])
+            out["yaw_rate"] = float(turn.violations["yaw_rate"][0])
         has_land = self.terrain is not None and self.terrain.has_land
-        out.update(violation=float(ev.violation[0]),
+        out.update(violation=float(sum(out.values())),
                    land_hits=int((land <= 0).sum()) if has_land else 0,
                    obstacle_hits=int((obs < 0).sum()),
                    min_land_clearance_m=float(land.min()) if has_land else None,

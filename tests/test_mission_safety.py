@@ -288,3 +288,51 @@ def test_lopp_plans_turns_with_a_margin_the_truth_current_may_use():
     assert verdicts == {0.89: (True, True), 0.95: (False, False)}
     with pytest.raises(ValueError, match="turn_margin"):
         LOPP("straight", turn_margin=0.5)
+
+
+def three_waypoints(path: str, budget: float, extra: str = ""):
+    """LINE with a third waypoint off the line (1 (0, 0), 2 (2000, 2000), 3 (4000, 0): the destination), in
+    still water."""
+    extra = '[current]\nkind = "uniform"\nu = 0.0\n[forecast]\nkind = "none"\n' + extra
+    text = (LINE.format(budget=budget, path=path, extra=extra)
+            .replace("[4000, 0, 10]]", "[2000, 2000, 10], [4000, 0, 10]]")
+            .replace("y = [-2000, 2000]", "y = [-1000, 3000]")
+            .replace('route = "greedy"', 'route = "milp"').replace("seed = 3", "seed = 4"))
+    return load_scenario(text=text)
+
+
+def test_a_leg_priced_on_an_invalid_path_counts_as_blocked():
+    """The straight-line planner's path 2-3 runs through a 300-m obstacle: its time (1131 s) is no promise.
+    The guard prices that leg as blocked, so TOM-P's next plan goes home directly (1-3) instead of flying to
+    2 and meeting the obstacle there (the old code took 1-2-3 on the invalid path's time)."""
+    rec = run_mission(three_waypoints("straight", 3200, "[[obstacles]]\nx = 3000\ny = 1000\nradius = 300")).to_dict()
+    priced = {tuple(p["edge"]): p for p in rec["prices"]}
+    assert not priced[(2, 3)]["valid"] and priced[(1, 2)]["valid"]
+    assert rec["flown_sequence"] == [1, 3] and rec["arrived"] and rec["success"]
+    # without the obstacle the task leg is flown
+    assert run_mission(three_waypoints("straight", 3200)).to_dict()["flown_sequence"] == [1, 2, 3]
+
+
+def test_a_track_cut_just_after_a_corner_is_judged_with_the_piece_it_was_cut_on():
+    """A flight cut 0.2 m after a 40-deg corner of a path (the vehicle then holds or turns home): that turn
+    was planned on 200-m pieces, within the yaw-rate limit; judged on the 0.2 m flown of the second piece it
+    looked 100 times too fast (stress-23 at ad563bb: a hold right after a corner). A corner too sharp for the
+    whole piece is still a violation."""
+    from mission.world import Flight, World
+
+    world = World(line(extra='[current]\nkind = "uniform"\nu = 0.0\n[forecast]\nkind = "none"'), seed=1)
+
+    def cut_after_corner(piece_m):
+        a = np.radians(40.0)
+        S = np.array([[0.0, 0, 10], [200.0, 0, 10], [200.0 + piece_m * np.cos(a), piece_m * np.sin(a), 10]])
+        flight = world.fly(S, 0.0)
+        return flight, flight.until(float(flight.arrival_s[1]) + 0.2 / 2.5)
+
+    whole, cut = cut_after_corner(200.0)
+    assert whole.ahead is None and cut.ahead is not None and len(cut.samples) == 3
+    assert world.judge(whole)["yaw_rate"] == 0.0
+    assert world.judge(cut)["yaw_rate"] == 0.0 and world.judge(cut)["violation"] == 0.0
+    bare = Flight(cut.samples, cut.arrival_s, cut.feasible)  # the same track without the piece it was cut on
+    assert world.judge(bare)["yaw_rate"] > 0.0
+    _, sharp = cut_after_corner(4.0)  # a 40-deg turn within 2 m: too fast however it is cut
+    assert world.judge(sharp)["yaw_rate"] > 0.0
