@@ -492,6 +492,11 @@ class _Mission:
                 snaps.append((self.now, self.belief.current, path.samples, took_new))
                 searches.append(_search(new))
                 planned_violation.append(float(path.violation))
+                if not stay and not path.valid and self._guard_fails(path.travel_time_s, 0.0, 0.0, goal_node):
+                    # still no safe way on after holding, and the way on no longer gets home in time (stress-97
+                    # held 17 times, 1000 s, off a blocked waypoint and then could not get home): go home now
+                    outcome = "diverted"
+                    break
                 continue
             flight = self.world.fly(target.samples, self.now)
             progress = _Progress(path, self.now)

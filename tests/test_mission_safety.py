@@ -290,10 +290,11 @@ def test_lopp_plans_turns_with_a_margin_the_truth_current_may_use():
         LOPP("straight", turn_margin=0.5)
 
 
-def three_waypoints(path: str, budget: float, extra: str = ""):
+def three_waypoints(path: str, budget: float, extra: str = "", still_water: bool = True):
     """LINE with a third waypoint off the line (1 (0, 0), 2 (2000, 2000), 3 (4000, 0): the destination), in
-    still water."""
-    extra = '[current]\nkind = "uniform"\nu = 0.0\n[forecast]\nkind = "none"\n' + extra
+    still water unless ``extra`` sets the current."""
+    if still_water:
+        extra = '[current]\nkind = "uniform"\nu = 0.0\n[forecast]\nkind = "none"\n' + extra
     text = (LINE.format(budget=budget, path=path, extra=extra)
             .replace("[4000, 0, 10]]", "[2000, 2000, 10], [4000, 0, 10]]")
             .replace("y = [-2000, 2000]", "y = [-1000, 3000]")
@@ -336,3 +337,19 @@ def test_a_track_cut_just_after_a_corner_is_judged_with_the_piece_it_was_cut_on(
     assert world.judge(bare)["yaw_rate"] > 0.0
     _, sharp = cut_after_corner(4.0)  # a 40-deg turn within 2 m: too fast however it is cut
     assert world.judge(sharp)["yaw_rate"] > 0.0
+
+
+def test_holding_off_a_blocked_waypoint_the_guard_still_sends_the_vehicle_home_in_time():
+    """A 300-m obstacle the forecast believes still drifts south (0.05 m/s) onto waypoint 2 and stays on it:
+    near it the vehicle holds station sweep after sweep (no safe way on). The battery guard judges each hold
+    too: once the way on and home from 2 no longer fit, it goes home directly. The old code checked only while
+    flying, held two more minutes and arrived with 3.6 s of battery left (stress-97 held 17 times and ran out
+    573 m short)."""
+    extra = ('[current]\nkind = "uniform"\nv = -0.05\n[forecast]\nkind = "uniform"\nv = 0.0\n'
+             '[[obstacles]]\nx = 2000\ny = 2350\nradius = 300\nmoving = true')
+    rec = run_mission(three_waypoints("firefly:fireflies=20,iterations=30", 4000, extra, still_water=False)).to_dict()
+    assert rec["route_cut"] and rec["arrived"] and rec["collisions"] == 0
+    assert rec["remaining_time_s"] > 60.0
+    out, _ = rec["legs"]
+    assert out["outcome"] == "diverted" and len(out["fallbacks"]) >= 10
+    assert all(f["action"] == "hold" for f in out["fallbacks"])
