@@ -1541,14 +1541,17 @@ def _seafloor(bx, by, bd, x, y):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, bath_x, bath_y, bath_d,
-               bath_clear, max_slope, box, start, goal, lead, pitch_v, yaw_v, depth_v, bounds_v, end_v, arrival):
+               bath_clear, max_slope, box, start, goal, approach, pitch_v, yaw_v, depth_v, bounds_v, end_v,
+               arrival):
     """The kinematic (pitch per piece, corner yaw rate), depth-band / sea-floor,
     search-box and end-point violations of paths P (B, m, 3) refined to Q
     (B, M, 3), as planners.path.evaluation defines them (the depth, box and
     end-point terms in metres, before the evaluation's length scale); also
-    the arrival times at the original samples (B, m). ``lead`` (B,) m: the
-    straight run flown before each path's start that the run before its first
-    corner adds (planners.path.verdict.start_turn; 0: none)."""
+    the arrival times at the original samples (B, m). ``approach`` (3,): the
+    ground velocity (vx, vy) m/s and the straight run m of a path begun on the
+    move (planners.path.verdict.start_turn: the turn from that heading onto
+    the path is a corner, and a path going on straight keeps the run; a zero
+    velocity: at rest, any heading)."""
     B, m = P.shape[0], P.shape[1]
     M = Q.shape[1]
     bx0, bx1, by0, by1 = box[0], box[1], box[2], box[3]
@@ -1567,6 +1570,10 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     floor = np.empty(M)
     tan_pitch = math.tan(max_pitch) * (1.0 - 1e-12)
     yaw_floor = max_yaw * (1.0 - 1e-9)
+    gvx, gvy, run_b = approach[0], approach[1], approach[2]
+    gb = math.hypot(gvx, gvy)
+    moving = gb >= 1e-9 and m >= 2
+    heading = math.atan2(gvy, gvx)
     for b in range(B):
         for k in range(m):
             arrival[b, k] = arr_Q[b, index[b, k]]
@@ -1596,10 +1603,10 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         # atan2(|cross|, dot) <= |cross| / dot, which decides whether the vertex is a corner
         # (|dpsi| > 1e-7) and bounds its yaw rate without atan2 unless it is close to either limit
         yv = 0.0
+        s[0] = 0.0
+        for k in range(m - 1):
+            s[k + 1] = s[k] + horiz[k]
         if m >= 3:
-            s[0] = 0.0
-            for k in range(m - 1):
-                s[k + 1] = s[k] + horiz[k]
             for k in range(m - 2):
                 have[k] = False
                 ratio[k] = math.inf  # an upper bound of |dpsi| (inf: none)
@@ -1632,9 +1639,32 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
                 nxt[k] = last
                 if corner[k]:
                     last = k + 1
+        # the turn onto a path begun on the move (planners.path.verdict.start_turn)
+        sv = 0.0
+        lead = 0.0
+        if moving:
+            j0 = 0  # the first piece with a heading
+            while j0 < m - 2 and horiz[j0] < 1e-6:
+                j0 += 1
+            d0 = 0.0
+            if horiz[j0] >= 1e-6:
+                d0 = ((math.atan2(pdy[j0], pdx[j0]) - heading) + math.pi) % _TWO_PI - math.pi
+            if abs(d0) > 1e-7:
+                first = m - 1  # the first corner after the start, else the end
+                for k in range(m - 2):
+                    if corner[k]:
+                        first = k + 1
+                        break
+                run0 = min(run_b, s[first])
+                g0 = _nmax(gb, horiz[j0] / _nmax(arrival[b, j0 + 1] - arrival[b, j0], 1e-12))
+                yr0 = g0 * math.tan(0.5 * min(abs(d0), math.pi - 1e-9)) / _nmax(0.5 * run0, 1e-9)
+                sv = _nmax(abs(yr0) - max_yaw, 0.0) / max_yaw * (0.5 * plen[j0])
+            else:
+                lead = run_b
+        if m >= 3:
             for k in range(m - 2):
                 sk = s[k + 1]
-                sp = s[prev[k]] - lead[b] if prev[k] == 0 else s[prev[k]]
+                sp = s[prev[k]] - lead if prev[k] == 0 else s[prev[k]]
                 run = min(sk - sp, s[nxt[k]] - sk)
                 dt = (arrival[b, k + 2] - arrival[b, k + 1]) + (arrival[b, k + 1] - arrival[b, k])
                 g = (horiz[k + 1] + horiz[k]) / max(dt, 1e-12)
@@ -1652,7 +1682,7 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
                 sign = 1.0 if d > 0 else (-1.0 if d < 0 else (0.0 if d == 0 else d))
                 yr = sign * g * math.tan(half) / den
                 yv += (_nmax(abs(yr) - max_yaw, 0.0) / max_yaw) * w[k + 1]
-        yaw_v[b] = yv
+        yaw_v[b] = yv + sv
         # depth band, and the sea floor bounded along a piece by its largest slope
         if has_bathy:
             for k in range(M):

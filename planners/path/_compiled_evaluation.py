@@ -154,15 +154,11 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     arrival = np.empty((B, m))
     shared = (float(veh.max_pitch), float(veh.max_yaw_rate), float(z0), float(z1), *bathy_args,
               np.array([bx0, bx1, by0, by1], float), np.asarray(problem.start, float), np.asarray(problem.goal, float))
-    if problem.start_velocity is None:
-        start_v, lead = 0.0, np.zeros(B)
-    else:  # the turn onto a path begun on the move (numpy: one vertex per path)
-        start_v, lead = E.start_turn(problem, P, np.take_along_axis(arrival_Q, index, axis=-1))
-        lead = np.ascontiguousarray(lead, dtype=float)
+    v = problem.start_velocity  # a path begun on the move: the turn from its heading is judged
+    approach = np.zeros(3) if v is None else np.array([v[0], v[1], float(problem.start_run_m)])
     split_rows(B, M, lambda a, b: K.path_terms(P[a:b], Q[a:b], seg[a:b], arrival_Q[a:b], index[a:b], *shared,
-                                               lead[a:b], pitch_v[a:b], yaw_v[a:b], depth_v[a:b], bounds_v[a:b],
+                                               approach, pitch_v[a:b], yaw_v[a:b], depth_v[a:b], bounds_v[a:b],
                                                end_v[a:b], arrival[a:b]))
-    yaw_v = yaw_v + start_v
     violations = {
         "collision": collision,
         "yaw_rate": yaw_v,

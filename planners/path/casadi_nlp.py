@@ -604,7 +604,7 @@ class CasadiPlanner(PathPlannerBase):
             # a path begun on the move leaves along the vehicle's heading: the second control point on
             # the heading ray (linear), so that the spline's own curvature, held by the constraints
             # above, is the turn (a limit on the first piece's turn alone would depend on the sampling)
-            # (at least a quarter of the control spacing along it: a shorter lead hides a hook between the
+            # (at least half the control spacing along it: a shorter lead hides a hook between the
             # first samples), and the turn onto the first piece limited as at any sample
             hx, hy, least = prm[-5], prm[-4], prm[-3]
             lead = C[1, :] - start_r
