@@ -43,7 +43,10 @@ import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic
 
+from models._memory import retain_freed_memory
 from models._threads import split_rows
+
+retain_freed_memory()  # the kernels' callers allocate per call: reuse freed pages (models._memory)
 
 __all__ = [
     "FieldProgram",
@@ -266,8 +269,12 @@ def _vortex_far(x, y, cx, cy, g2pi, r, gamma):
     q = r2 / (r * r)
     if gamma != 0.0:
         eh = _exp_neg(-0.5 * q)
-        fac = 1.0 - eh * eh
-        w = (gamma / _TWO_PI) * (g2pi * _TWO_PI) / r * eh
+        # far from the core eh * eh and w would be subnormal numbers, which the FPU computes slowly
+        # (3x the loop's time where the cores are small): below 1e-150 eh * eh is below 1e-300 and
+        # 1 - eh * eh is 1.0 exactly either way; a w below (strength term) * 1e-250 m/s is dropped
+        ehc = eh if eh > 1e-150 else 1e-150
+        fac = 1.0 - ehc * ehc
+        w = (gamma / _TWO_PI) * (g2pi * _TWO_PI) / r * (eh if eh > 1e-250 else 0.0)
     else:
         fac = 1.0 - _exp_neg(-q)
         w = 0.0
@@ -392,69 +399,21 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, out):
     tt = fo + 4
     lt = tt + K * n * 4
     P = pts.shape[0]
+    if K > 1 or L > 1:
+        _lamb_add_slots(fp, K, n, L, period, z0, dz, gamma, tt, lt, pts, t, tfix, s, out)
+        return
     u = np.zeros(P)
     v = np.zeros(P)
     w = np.zeros(P)
     near = np.zeros(P, np.int64)  # bit i: the point is near vortex i's core (n <= 63 per sweep)
     x = np.ascontiguousarray(pts[:, 0])
     y = np.ascontiguousarray(pts[:, 1])
-    vary = K > 1 or L > 1
-    if not vary:
-        for i in range(n):
-            b = tt + i * 4
-            _sweep(x, y, u, v, w, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI, fp[b + 3],
-                   gamma)
-    else:
-        # the time and depth slots of every point; consecutive points (a path's pieces) mostly share
-        # them, so runs of equal slots take the tables' rows as scalars and vectorise
-        kt = np.zeros(P, np.int64)
-        ft = np.zeros(P)
-        kz = np.zeros(P, np.int64)
-        fz = np.zeros(P)
-        for p in range(P):
-            if K > 1:
-                tm = t[p] if tfix != tfix else tfix
-                kt[p], ft[p] = _slot(max(tm, 0.0) / period if tm == tm else tm, K)
-            if L > 1:
-                kz[p], fz[p] = _slot((pts[p, 2] - z0) / dz, L)
-        rows = np.empty(16)
-        r0 = 0
-        while r0 < P:
-            r1 = r0 + 1
-            while r1 < P and kt[r1] == kt[r0] and kz[r1] == kz[r0]:
-                r1 += 1
-            for i in range(n):
-                a0 = tt + (kt[r0] * n + i) * 4
-                a1 = a0 + n * 4 if K > 1 else a0
-                t0x, t0y, t0g, t0r = fp[a0], fp[a0 + 1], fp[a0 + 2], fp[a0 + 3]
-                t1x, t1y, t1g, t1r = fp[a1], fp[a1 + 1], fp[a1 + 2], fp[a1 + 3]
-                if L > 1:
-                    b0 = lt + (kz[r0] * n + i) * 4
-                    b1 = b0 + n * 4
-                    l0x, l0y, l0r, l0g = fp[b0], fp[b0 + 1], fp[b0 + 2], fp[b0 + 3]
-                    l1x, l1y, l1r, l1g = fp[b1], fp[b1 + 1], fp[b1 + 2], fp[b1 + 3]
-                else:  # no layers: offsets 0 and factors 1 (exact)
-                    l0x, l0y, l0r, l0g = 0.0, 0.0, 1.0, 1.0
-                    l1x, l1y, l1r, l1g = 0.0, 0.0, 1.0, 1.0
-                rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7] = (t0x, t0y, t0g, t0r, t1x,
-                                                                                          t1y, t1g, t1r)
-                rows[8], rows[9], rows[10], rows[11], rows[12], rows[13], rows[14], rows[15] = (l0x, l0y, l0r, l0g,
-                                                                                              l1x, l1y, l1r, l1g)
-                # unsigned indices: no negative-index wrap to check, so the loop vectorises
-                _sweep_slots(x, y, ft, fz, u, v, w, near, np.uint64(r0), np.uint64(r1 - r0), np.int64(1) << (i % 63),
-                             rows, gamma)
-            r0 = r1
-        for p in range(P):  # the few pairs near a core: the swirl by expm1
-            if near[p]:
-                for i in range(n):
-                    if not (near[p] >> (i % 63)) & 1:
-                        continue
-                    cx, cy, g2pi, r = _vortex_params(fp, tt, lt, n, K, L, i, kt[p], ft[p], kz[p], fz[p])
-                    du, dv = _vortex_near(x[p], y[p], cx, cy, g2pi, r)
-                    u[p] += du
-                    v[p] += dv
+    for i in range(n):
+        b = tt + i * 4
+        _sweep(x, y, u, v, w, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI, fp[b + 3],
+               gamma)
     for p in range(P):
-        if near[p] and not vary:
+        if near[p]:  # the few pairs near a core: the swirl by expm1
             for i in range(n):
                 if not (near[p] >> (i % 63)) & 1:
                     continue
@@ -465,6 +424,96 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, out):
         out[p, 0] += s * u[p]
         out[p, 1] += s * v[p]
         out[p, 2] += s * w[p]
+
+
+@njit(cache=True, error_model="numpy")
+def _lamb_add_slots(fp, K, n, L, period, z0, dz, gamma, tt, lt, pts, t, tfix, s, out):
+    """:func:`_lamb_add` where the vortices change in time (K > 1 table rows) or
+    with depth (L > 1 layers): every point's time and depth slot, the points
+    grouped by slot pair (a stable counting sort), then per group and vortex
+    one long loop with the tables' rows as scalars (it vectorises). The
+    per-point arithmetic and the order of the vortices are those of the
+    definition, so the numbers do not depend on the grouping."""
+    P = pts.shape[0]
+    G = K * L
+    ft = np.empty(P)
+    fz = np.empty(P)
+    key = np.empty(P, np.int64)
+    start = np.zeros(G + 1, np.int64)
+    for p in range(P):
+        k_t = 0
+        f_t = 0.0
+        k_z = 0
+        f_z = 0.0
+        if K > 1:
+            tm = t[p] if tfix != tfix else tfix
+            k_t, f_t = _slot(max(tm, 0.0) / period if tm == tm else tm, K)
+        if L > 1:
+            k_z, f_z = _slot((pts[p, 2] - z0) / dz, L)
+        ft[p] = f_t
+        fz[p] = f_z
+        g = k_t * L + k_z
+        key[p] = g
+        start[g + 1] += 1
+    for g in range(G):
+        start[g + 1] += start[g]
+    fill = start[:G].copy()
+    order = np.empty(P, np.int64)
+    gx = np.empty(P)
+    gy = np.empty(P)
+    gft = np.empty(P)
+    gfz = np.empty(P)
+    for p in range(P):
+        j = fill[key[p]]
+        fill[key[p]] = j + 1
+        order[j] = p
+        gx[j] = pts[p, 0]
+        gy[j] = pts[p, 1]
+        gft[j] = ft[p]
+        gfz[j] = fz[p]
+    gu = np.zeros(P)
+    gv = np.zeros(P)
+    gw = np.zeros(P)
+    gnear = np.zeros(P, np.int64)  # bit i: the point is near vortex i's core (n <= 63 per sweep)
+    rows = np.empty(16)
+    for g in range(G):
+        r0 = start[g]
+        r1 = start[g + 1]
+        if r1 == r0:
+            continue
+        k_t = g // L
+        k_z = g - k_t * L
+        for i in range(n):
+            a0 = tt + (k_t * n + i) * 4
+            a1 = a0 + n * 4 if K > 1 else a0
+            rows[0], rows[1], rows[2], rows[3] = fp[a0], fp[a0 + 1], fp[a0 + 2], fp[a0 + 3]
+            rows[4], rows[5], rows[6], rows[7] = fp[a1], fp[a1 + 1], fp[a1 + 2], fp[a1 + 3]
+            if L > 1:
+                b0 = lt + (k_z * n + i) * 4
+                b1 = b0 + n * 4
+                rows[8], rows[9], rows[10], rows[11] = fp[b0], fp[b0 + 1], fp[b0 + 2], fp[b0 + 3]
+                rows[12], rows[13], rows[14], rows[15] = fp[b1], fp[b1 + 1], fp[b1 + 2], fp[b1 + 3]
+            else:  # no layers: offsets 0 and factors 1 (exact)
+                rows[8], rows[9], rows[10], rows[11] = 0.0, 0.0, 1.0, 1.0
+                rows[12], rows[13], rows[14], rows[15] = 0.0, 0.0, 1.0, 1.0
+            # unsigned indices: no negative-index wrap to check, so the loop vectorises
+            _sweep_slots(gx, gy, gft, gfz, gu, gv, gw, gnear, np.uint64(r0), np.uint64(r1 - r0),
+                         np.int64(1) << (i % 63), rows, gamma)
+    for j in range(P):
+        p = order[j]
+        if gnear[j]:  # the pairs near a core: the swirl by expm1
+            k_t = key[p] // L
+            k_z = key[p] - k_t * L
+            for i in range(n):
+                if not (gnear[j] >> (i % 63)) & 1:
+                    continue
+                cx, cy, g2pi, r = _vortex_params(fp, tt, lt, n, K, L, i, k_t, gft[j], k_z, gfz[j])
+                du, dv = _vortex_near(gx[j], gy[j], cx, cy, g2pi, r)
+                gu[j] += du
+                gv[j] += dv
+        out[p, 0] += s * gu[j]
+        out[p, 1] += s * gv[j]
+        out[p, 2] += s * gw[j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -540,17 +589,16 @@ def _gridded_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
         out[p, 2] += s * w
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
-def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, out):
-    """The program's current (m/s) at points pts (P, 3) m and times t (P,) s
-    into out (P, 3): the terms' sum, term by term, then the bias. Points
-    whose ds is 0 are left at 0 (ds[0] < 0: every point is evaluated)."""
+@njit(cache=True, error_model="numpy")
+def _field_terms(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, out):
+    """The program's current (m/s) at every point pts (P, 3) m at times t (P,) s
+    into out (P, 3): the terms' sum, term by term, then the bias."""
     P = pts.shape[0]
+    every = np.full(1, -1.0)
     for p in range(P):
         out[p, 0] = 0.0
         out[p, 1] = 0.0
         out[p, 2] = 0.0
-    skip = ds[0] >= 0.0
     for m in range(kinds.shape[0]):
         kind = kinds[m]
         fo = foff[m]
@@ -558,11 +606,9 @@ def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, out):
         if kind == _LAMB:
             _lamb_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, out)
         elif kind == _GRIDDED:
-            _gridded_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, ds, out)
+            _gridded_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, every, out)
         else:
             for p in range(P):
-                if skip and ds[p] == 0.0:
-                    continue
                 if kind == _UNIFORM:
                     out[p, 0] += s * fp[fo]
                     out[p, 1] += s * fp[fo + 1]
@@ -573,6 +619,47 @@ def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, out):
         out[p, 0] += bias[0]
         out[p, 1] += bias[1]
         out[p, 2] += bias[2]
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, out):
+    """The program's current (m/s) at points pts (P, 3) m and times t (P,) s
+    into out (P, 3): the terms' sum, term by term, then the bias. Points
+    whose ds is 0 (a padded path's zero-length pieces) get the bias alone and
+    are not sent to the terms (ds[0] < 0: every point is evaluated)."""
+    P = pts.shape[0]
+    live = 0
+    if ds[0] >= 0.0:
+        for p in range(P):
+            live += ds[p] != 0.0
+    else:
+        live = P
+    if live == P:
+        _field_terms(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, out)
+        return
+    idx = np.empty(live, np.int64)
+    sub_pts = np.empty((live, 3))
+    sub_t = np.empty(live)
+    j = 0
+    for p in range(P):
+        if ds[p] != 0.0:
+            idx[j] = p
+            sub_pts[j, 0] = pts[p, 0]
+            sub_pts[j, 1] = pts[p, 1]
+            sub_pts[j, 2] = pts[p, 2]
+            sub_t[j] = t[p]
+            j += 1
+    sub_out = np.empty((live, 3))
+    _field_terms(kinds, ioff, foff, ip, fp, scale, tfix, bias, sub_pts, sub_t, sub_out)
+    for p in range(P):
+        out[p, 0] = 0.0 + bias[0]
+        out[p, 1] = 0.0 + bias[1]
+        out[p, 2] = 0.0 + bias[2]
+    for q in range(live):
+        p = idx[q]
+        out[p, 0] = sub_out[q, 0]
+        out[p, 1] = sub_out[q, 1]
+        out[p, 2] = sub_out[q, 2]
 
 
 def field_velocity(prog: FieldProgram, points: np.ndarray, t) -> np.ndarray:
