@@ -381,14 +381,82 @@ def _sweep_slots(x, y, ft, fz, u, v, w, near, p0, count, bit, rows, gamma):
 
 
 @njit(cache=True, error_model="numpy")
-def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, out):
+def _near_slots(x, y, ft, fz, u, v, near, idx, bit, rows):
+    """Add one vortex's swirl by expm1 (:func:`_vortex_near`) at the points
+    idx of a slot group whose ``near`` has ``bit``; rows as in
+    :func:`_sweep_slots`, the parameters computed as there (the same numbers
+    as :func:`_vortex_params`: a lerp's ends times 1 - f and f)."""
+    t0x, t0y, t0g, t0r, t1x, t1y, t1g, t1r = rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7]
+    l0x, l0y, l0r, l0g, l1x, l1y, l1r, l1g = (rows[8], rows[9], rows[10], rows[11], rows[12], rows[13], rows[14],
+                                              rows[15])
+    for q in range(idx.shape[0]):
+        p = idx[q]
+        if not near[p] & bit:
+            continue
+        f1 = ft[p]
+        g1 = 1.0 - f1
+        f2 = fz[p]
+        g2 = 1.0 - f2
+        cx = (t0x * g1 + t1x * f1) + (l0x * g2 + l1x * f2)
+        cy = (t0y * g1 + t1y * f1) + (l0y * g2 + l1y * f2)
+        r = (t0r * g1 + t1r * f1) * (l0r * g2 + l1r * f2)
+        g2pi = ((t0g * g1 + t1g * f1) * (l0g * g2 + l1g * f2)) / _TWO_PI
+        du, dv = _vortex_near(x[p], y[p], cx, cy, g2pi, r)
+        u[p] += du
+        v[p] += dv
+
+
+@njit(cache=True, error_model="numpy")
+def _near_steady(x, y, u, v, near, idx, bit, cx, cy, g2pi, r):
+    """:func:`_near_slots` for a vortex with fixed parameters."""
+    for q in range(idx.shape[0]):
+        p = idx[q]
+        if near[p] & bit:
+            du, dv = _vortex_near(x[p], y[p], cx, cy, g2pi, r)
+            u[p] += du
+            v[p] += dv
+
+
+@njit(cache=True, error_model="numpy")
+def _slot_keys(pts, t, tfix, ds, K, L, period, z0, dz, ft, fz, key):
+    """Each point's time slot (row k, fraction) in the K-row time table and
+    depth slot in the L layers (:func:`_slot`, written without branches so the
+    loop vectorises), key = k_t * L + k_z; key K * L for a point skipped
+    (ds 0 when ds[0] >= 0)."""
+    G = K * L
+    skip = ds[0] >= 0.0
+    for p in range(pts.shape[0]):
+        tm = t[p] if tfix != tfix else tfix
+        st = max(tm, 0.0) / period if tm == tm else tm
+        st = 0.0 if st < 0.0 else st
+        st = K - 1.0 if st > K - 1.0 else st
+        kt = min(int(st if st == st else 0.0), K - 2) if K > 1 else 0
+        f_t = st - kt if K > 1 else 0.0
+        sz = (pts[p, 2] - z0) / dz
+        sz = 0.0 if sz < 0.0 else sz
+        sz = L - 1.0 if sz > L - 1.0 else sz
+        kz = min(int(sz if sz == sz else 0.0), L - 2) if L > 1 else 0
+        f_z = sz - kz if L > 1 else 0.0
+        ft[p] = f_t
+        fz[p] = f_z
+        key[p] = G if (skip and ds[p] == 0.0) else kt * L + kz
+
+
+@njit(cache=True, error_model="numpy")
+def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
     """out += s * the Lamb-Oseen vortices with their time and depth
     interpolation (models._lamb_kernel.lamb_field) at points pts (P, 3) and
-    times t (P,) (tfix instead when not NaN).
+    times t (P,) (tfix instead when not NaN); points whose ds is 0 are skipped
+    (ds[0] < 0: none).
 
-    Vortex by vortex over all points (a loop that vectorises), the swirl
-    factor 1 - exp(-q) from :func:`_exp_neg` where q >= 1/2; the few pairs
-    closer to a core (q < 1/2) get it from expm1 in a second pass."""
+    The points are grouped by their time and depth slot (a stable counting
+    sort; one group when the vortices neither evolve nor change with depth):
+    within a group the tables' rows are scalars, so one long loop per group
+    and vortex vectorises. Its swirl factor 1 - exp(-q) is :func:`_exp_neg`'s
+    where q >= 1/2; the pairs closer to a core (q < 1/2) get it from expm1
+    after all the vortices' sweeps. The per-point arithmetic and the order of
+    the vortices are the definition's, so the numbers do not depend on the
+    grouping."""
     K = ip[io]
     n = ip[io + 1]
     L = ip[io + 2]
@@ -399,83 +467,41 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, out):
     tt = fo + 4
     lt = tt + K * n * 4
     P = pts.shape[0]
-    if K > 1 or L > 1:
-        _lamb_add_slots(fp, K, n, L, period, z0, dz, gamma, tt, lt, pts, t, tfix, s, out)
-        return
-    u = np.zeros(P)
-    v = np.zeros(P)
-    w = np.zeros(P)
-    near = np.zeros(P, np.int64)  # bit i: the point is near vortex i's core (n <= 63 per sweep)
-    x = np.ascontiguousarray(pts[:, 0])
-    y = np.ascontiguousarray(pts[:, 1])
-    for i in range(n):
-        b = tt + i * 4
-        _sweep(x, y, u, v, w, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI, fp[b + 3],
-               gamma)
-    for p in range(P):
-        if near[p]:  # the few pairs near a core: the swirl by expm1
-            for i in range(n):
-                if not (near[p] >> (i % 63)) & 1:
-                    continue
-                b = tt + i * 4
-                du, dv = _vortex_near(x[p], y[p], fp[b], fp[b + 1], fp[b + 2] / _TWO_PI, fp[b + 3])
-                u[p] += du
-                v[p] += dv
-        out[p, 0] += s * u[p]
-        out[p, 1] += s * v[p]
-        out[p, 2] += s * w[p]
-
-
-@njit(cache=True, error_model="numpy")
-def _lamb_add_slots(fp, K, n, L, period, z0, dz, gamma, tt, lt, pts, t, tfix, s, out):
-    """:func:`_lamb_add` where the vortices change in time (K > 1 table rows) or
-    with depth (L > 1 layers): every point's time and depth slot, the points
-    grouped by slot pair (a stable counting sort), then per group and vortex
-    one long loop with the tables' rows as scalars (it vectorises). The
-    per-point arithmetic and the order of the vortices are those of the
-    definition, so the numbers do not depend on the grouping."""
-    P = pts.shape[0]
+    vary = K > 1 or L > 1
     G = K * L
     ft = np.empty(P)
     fz = np.empty(P)
     key = np.empty(P, np.int64)
-    start = np.zeros(G + 1, np.int64)
+    _slot_keys(pts, t, tfix, ds, K, L, period, z0, dz, ft, fz, key)
+    start = np.zeros(G + 2, np.int64)
     for p in range(P):
-        k_t = 0
-        f_t = 0.0
-        k_z = 0
-        f_z = 0.0
-        if K > 1:
-            tm = t[p] if tfix != tfix else tfix
-            k_t, f_t = _slot(max(tm, 0.0) / period if tm == tm else tm, K)
-        if L > 1:
-            k_z, f_z = _slot((pts[p, 2] - z0) / dz, L)
-        ft[p] = f_t
-        fz[p] = f_z
-        g = k_t * L + k_z
-        key[p] = g
-        start[g + 1] += 1
-    for g in range(G):
+        start[key[p] + 1] += 1
+    for g in range(G + 1):
         start[g + 1] += start[g]
-    fill = start[:G].copy()
-    order = np.empty(P, np.int64)
-    gx = np.empty(P)
-    gy = np.empty(P)
-    gft = np.empty(P)
-    gfz = np.empty(P)
+    fill = start[:G + 1].copy()
+    live = start[G]
+    order = np.empty(live, np.int64)
+    gx = np.empty(live)
+    gy = np.empty(live)
+    gft = np.empty(live)
+    gfz = np.empty(live)
     for p in range(P):
-        j = fill[key[p]]
-        fill[key[p]] = j + 1
+        g = key[p]
+        if g == G:
+            continue
+        j = fill[g]
+        fill[g] = j + 1
         order[j] = p
         gx[j] = pts[p, 0]
         gy[j] = pts[p, 1]
         gft[j] = ft[p]
         gfz[j] = fz[p]
-    gu = np.zeros(P)
-    gv = np.zeros(P)
-    gw = np.zeros(P)
-    gnear = np.zeros(P, np.int64)  # bit i: the point is near vortex i's core (n <= 63 per sweep)
-    rows = np.empty(16)
+    gu = np.zeros(live)
+    gv = np.zeros(live)
+    gw = np.zeros(live)
+    gnear = np.zeros(live, np.int64)  # bit i: the point is near vortex i's core (n <= 63 per sweep)
+    near_idx = np.empty(live, np.int64)
+    rows = np.empty((n, 16))
     for g in range(G):
         r0 = start[g]
         r1 = start[g + 1]
@@ -484,33 +510,42 @@ def _lamb_add_slots(fp, K, n, L, period, z0, dz, gamma, tt, lt, pts, t, tfix, s,
         k_t = g // L
         k_z = g - k_t * L
         for i in range(n):
+            bit = np.int64(1) << (i % 63)
+            if not vary:
+                b = tt + i * 4
+                _sweep(gx[r0:r1], gy[r0:r1], gu[r0:r1], gv[r0:r1], gw[r0:r1], gnear[r0:r1], bit, fp[b], fp[b + 1],
+                       fp[b + 2] / _TWO_PI, fp[b + 3], gamma)
+                continue
             a0 = tt + (k_t * n + i) * 4
             a1 = a0 + n * 4 if K > 1 else a0
-            rows[0], rows[1], rows[2], rows[3] = fp[a0], fp[a0 + 1], fp[a0 + 2], fp[a0 + 3]
-            rows[4], rows[5], rows[6], rows[7] = fp[a1], fp[a1 + 1], fp[a1 + 2], fp[a1 + 3]
+            rows[i, 0], rows[i, 1], rows[i, 2], rows[i, 3] = fp[a0], fp[a0 + 1], fp[a0 + 2], fp[a0 + 3]
+            rows[i, 4], rows[i, 5], rows[i, 6], rows[i, 7] = fp[a1], fp[a1 + 1], fp[a1 + 2], fp[a1 + 3]
             if L > 1:
                 b0 = lt + (k_z * n + i) * 4
                 b1 = b0 + n * 4
-                rows[8], rows[9], rows[10], rows[11] = fp[b0], fp[b0 + 1], fp[b0 + 2], fp[b0 + 3]
-                rows[12], rows[13], rows[14], rows[15] = fp[b1], fp[b1 + 1], fp[b1 + 2], fp[b1 + 3]
+                rows[i, 8], rows[i, 9], rows[i, 10], rows[i, 11] = fp[b0], fp[b0 + 1], fp[b0 + 2], fp[b0 + 3]
+                rows[i, 12], rows[i, 13], rows[i, 14], rows[i, 15] = fp[b1], fp[b1 + 1], fp[b1 + 2], fp[b1 + 3]
             else:  # no layers: offsets 0 and factors 1 (exact)
-                rows[8], rows[9], rows[10], rows[11] = 0.0, 0.0, 1.0, 1.0
-                rows[12], rows[13], rows[14], rows[15] = 0.0, 0.0, 1.0, 1.0
+                rows[i, 8], rows[i, 9], rows[i, 10], rows[i, 11] = 0.0, 0.0, 1.0, 1.0
+                rows[i, 12], rows[i, 13], rows[i, 14], rows[i, 15] = 0.0, 0.0, 1.0, 1.0
             # unsigned indices: no negative-index wrap to check, so the loop vectorises
-            _sweep_slots(gx, gy, gft, gfz, gu, gv, gw, gnear, np.uint64(r0), np.uint64(r1 - r0),
-                         np.int64(1) << (i % 63), rows, gamma)
-    for j in range(P):
+            _sweep_slots(gx, gy, gft, gfz, gu, gv, gw, gnear, np.uint64(r0), np.uint64(r1 - r0), bit, rows[i], gamma)
+        m = 0
+        for j in range(r0, r1):  # the group's points near some core
+            near_idx[m] = j
+            m += gnear[j] != 0
+        if m == 0:
+            continue
+        for i in range(n):  # their swirl by expm1, vortex by vortex
+            bit = np.int64(1) << (i % 63)
+            if vary:
+                _near_slots(gx, gy, gft, gfz, gu, gv, gnear, near_idx[:m], bit, rows[i])
+            else:
+                b = tt + i * 4
+                _near_steady(gx, gy, gu, gv, gnear, near_idx[:m], bit, fp[b], fp[b + 1], fp[b + 2] / _TWO_PI,
+                             fp[b + 3])
+    for j in range(live):
         p = order[j]
-        if gnear[j]:  # the pairs near a core: the swirl by expm1
-            k_t = key[p] // L
-            k_z = key[p] - k_t * L
-            for i in range(n):
-                if not (gnear[j] >> (i % 63)) & 1:
-                    continue
-                cx, cy, g2pi, r = _vortex_params(fp, tt, lt, n, K, L, i, k_t, gft[j], k_z, gfz[j])
-                du, dv = _vortex_near(gx[j], gy[j], cx, cy, g2pi, r)
-                gu[j] += du
-                gv[j] += dv
         out[p, 0] += s * gu[j]
         out[p, 1] += s * gv[j]
         out[p, 2] += s * gw[j]
@@ -589,26 +624,30 @@ def _gridded_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
         out[p, 2] += s * w
 
 
-@njit(cache=True, error_model="numpy")
-def _field_terms(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, out):
-    """The program's current (m/s) at every point pts (P, 3) m at times t (P,) s
-    into out (P, 3): the terms' sum, term by term, then the bias."""
+@njit(cache=True, error_model="numpy", nogil=True)
+def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, out):
+    """The program's current (m/s) at points pts (P, 3) m and times t (P,) s
+    into out (P, 3): the terms' sum, term by term, then the bias. Points
+    whose ds is 0 (a padded path's zero-length pieces) get the bias alone
+    (ds[0] < 0: every point is evaluated)."""
     P = pts.shape[0]
-    every = np.full(1, -1.0)
     for p in range(P):
         out[p, 0] = 0.0
         out[p, 1] = 0.0
         out[p, 2] = 0.0
+    skip = ds[0] >= 0.0
     for m in range(kinds.shape[0]):
         kind = kinds[m]
         fo = foff[m]
         s = scale[m]
         if kind == _LAMB:
-            _lamb_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, out)
+            _lamb_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, ds, out)
         elif kind == _GRIDDED:
-            _gridded_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, every, out)
+            _gridded_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, ds, out)
         else:
             for p in range(P):
+                if skip and ds[p] == 0.0:
+                    continue
                 if kind == _UNIFORM:
                     out[p, 0] += s * fp[fo]
                     out[p, 1] += s * fp[fo + 1]
@@ -619,47 +658,6 @@ def _field_terms(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, out):
         out[p, 0] += bias[0]
         out[p, 1] += bias[1]
         out[p, 2] += bias[2]
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, out):
-    """The program's current (m/s) at points pts (P, 3) m and times t (P,) s
-    into out (P, 3): the terms' sum, term by term, then the bias. Points
-    whose ds is 0 (a padded path's zero-length pieces) get the bias alone and
-    are not sent to the terms (ds[0] < 0: every point is evaluated)."""
-    P = pts.shape[0]
-    live = 0
-    if ds[0] >= 0.0:
-        for p in range(P):
-            live += ds[p] != 0.0
-    else:
-        live = P
-    if live == P:
-        _field_terms(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, out)
-        return
-    idx = np.empty(live, np.int64)
-    sub_pts = np.empty((live, 3))
-    sub_t = np.empty(live)
-    j = 0
-    for p in range(P):
-        if ds[p] != 0.0:
-            idx[j] = p
-            sub_pts[j, 0] = pts[p, 0]
-            sub_pts[j, 1] = pts[p, 1]
-            sub_pts[j, 2] = pts[p, 2]
-            sub_t[j] = t[p]
-            j += 1
-    sub_out = np.empty((live, 3))
-    _field_terms(kinds, ioff, foff, ip, fp, scale, tfix, bias, sub_pts, sub_t, sub_out)
-    for p in range(P):
-        out[p, 0] = 0.0 + bias[0]
-        out[p, 1] = 0.0 + bias[1]
-        out[p, 2] = 0.0 + bias[2]
-    for q in range(live):
-        p = idx[q]
-        out[p, 0] = sub_out[q, 0]
-        out[p, 1] = sub_out[q, 1]
-        out[p, 2] = sub_out[q, 2]
 
 
 def field_velocity(prog: FieldProgram, points: np.ndarray, t) -> np.ndarray:
