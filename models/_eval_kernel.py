@@ -418,36 +418,35 @@ def _near_steady(x, y, u, v, near, idx, bit, cx, cy, g2pi, r):
 
 
 @njit(cache=True, error_model="numpy")
-def _slot_keys(pts, t, tfix, ds, K, L, period, z0, dz, ft, fz, key):
+def _slot_keys(pts, t, tfix, ds, skip, lo, hi, K, L, period, z0, dz, ft, fz, key):
     """Each point's time slot (row k, fraction) in the K-row time table and
     depth slot in the L layers (:func:`_slot`, written without branches so the
-    loop vectorises), key = k_t * L + k_z; key K * L for a point skipped
-    (ds 0 when ds[0] >= 0)."""
+    loop vectorises) of the points lo <= p < hi (their arrays' entry p - lo),
+    key = k_t * L + k_z; key K * L for a point skipped (ds 0 when skip)."""
     G = K * L
-    skip = ds[0] >= 0.0
-    for p in range(pts.shape[0]):
+    for p in range(lo, hi):
         tm = t[p] if tfix != tfix else tfix
         st = max(tm, 0.0) / period if tm == tm else tm
         st = 0.0 if st < 0.0 else st
         st = K - 1.0 if st > K - 1.0 else st
         kt = min(int(st if st == st else 0.0), K - 2) if K > 1 else 0
         f_t = st - kt if K > 1 else 0.0
-        sz = (pts[p, 2] - z0) / dz
+        sz = (pts[2, p] - z0) / dz
         sz = 0.0 if sz < 0.0 else sz
         sz = L - 1.0 if sz > L - 1.0 else sz
         kz = min(int(sz if sz == sz else 0.0), L - 2) if L > 1 else 0
         f_z = sz - kz if L > 1 else 0.0
-        ft[p] = f_t
-        fz[p] = f_z
-        key[p] = G if (skip and ds[p] == 0.0) else kt * L + kz
+        ft[p - lo] = f_t
+        fz[p - lo] = f_z
+        key[p - lo] = G if (skip and ds[p] == 0.0) else kt * L + kz
 
 
 @njit(cache=True, error_model="numpy")
-def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
+def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, skip, lo, hi, out):
     """out += s * the Lamb-Oseen vortices with their time and depth
-    interpolation (models._lamb_kernel.lamb_field) at points pts (P, 3) and
-    times t (P,) (tfix instead when not NaN); points whose ds is 0 are skipped
-    (ds[0] < 0: none).
+    interpolation (models._lamb_kernel.lamb_field) at the points lo <= p < hi
+    of pts (3, N) at times t (N,) (tfix instead when not NaN); with ``skip``,
+    points whose ds is 0 are left out.
 
     The points are grouped by their time and depth slot (a stable counting
     sort; one group when the vortices neither evolve nor change with depth):
@@ -466,13 +465,13 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
     gamma = fp[fo + 3]
     tt = fo + 4
     lt = tt + K * n * 4
-    P = pts.shape[0]
+    P = hi - lo
     vary = K > 1 or L > 1
     G = K * L
     ft = np.empty(P)
     fz = np.empty(P)
     key = np.empty(P, np.int64)
-    _slot_keys(pts, t, tfix, ds, K, L, period, z0, dz, ft, fz, key)
+    _slot_keys(pts, t, tfix, ds, skip, lo, hi, K, L, period, z0, dz, ft, fz, key)
     start = np.zeros(G + 2, np.int64)
     for p in range(P):
         start[key[p] + 1] += 1
@@ -491,9 +490,9 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
             continue
         j = fill[g]
         fill[g] = j + 1
-        order[j] = p
-        gx[j] = pts[p, 0]
-        gy[j] = pts[p, 1]
+        order[j] = p + lo
+        gx[j] = pts[0, p + lo]
+        gy[j] = pts[1, p + lo]
         gft[j] = ft[p]
         gfz[j] = fz[p]
     gu = np.zeros(live)
@@ -546,9 +545,9 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
                              fp[b + 3])
     for j in range(live):
         p = order[j]
-        out[p, 0] += s * gu[j]
-        out[p, 1] += s * gv[j]
-        out[p, 2] += s * gw[j]
+        out[0, p] += s * gu[j]
+        out[1, p] += s * gv[j]
+        out[2, p] += s * gw[j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -578,10 +577,10 @@ def _locate(fp, g0, n, q):
 
 
 @njit(cache=True, error_model="numpy")
-def _gridded_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
+def _gridded_add(ip, fp, io, fo, pts, t, tfix, s, ds, skip, lo, hi, out):
     """out += s * the multilinear interpolation on a (t, z, y, x) grid, corner
     order and weights as models.ocean.GriddedCurrent.velocity (NaN corners
-    propagate)."""
+    propagate), at the points lo <= p < hi of pts (3, N); with ``skip``, points whose ds is 0 are left out."""
     nt = ip[io]
     nz = ip[io + 1]
     ny = ip[io + 2]
@@ -591,14 +590,13 @@ def _gridded_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
     gy = gz + nz
     gx = gy + ny
     data = gx + nx
-    skip = ds[0] >= 0.0
-    for p in range(pts.shape[0]):
+    for p in range(lo, hi):
         if skip and ds[p] == 0.0:
             continue
         it, ft = _locate(fp, gt, nt, t[p] if tfix != tfix else tfix)
-        iz, fz = _locate(fp, gz, nz, pts[p, 2])
-        iy, fy = _locate(fp, gy, ny, pts[p, 1])
-        ix, fx = _locate(fp, gx, nx, pts[p, 0])
+        iz, fz = _locate(fp, gz, nz, pts[2, p])
+        iy, fy = _locate(fp, gy, ny, pts[1, p])
+        ix, fx = _locate(fp, gx, nx, pts[0, p])
         u = 0.0
         v = 0.0
         w = 0.0
@@ -619,64 +617,71 @@ def _gridded_add(ip, fp, io, fo, pts, t, tfix, s, ds, out):
                         u += wgt * fp[at]
                         v += wgt * fp[at + 1]
                         w += wgt * fp[at + 2]
-        out[p, 0] += s * u
-        out[p, 1] += s * v
-        out[p, 2] += s * w
+        out[0, p] += s * u
+        out[1, p] += s * v
+        out[2, p] += s * w
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, out):
-    """The program's current (m/s) at points pts (P, 3) m and times t (P,) s
-    into out (P, 3): the terms' sum, term by term, then the bias. Points
-    whose ds is 0 (a padded path's zero-length pieces) get the bias alone
-    (ds[0] < 0: every point is evaluated)."""
-    P = pts.shape[0]
-    for p in range(P):
-        out[p, 0] = 0.0
-        out[p, 1] = 0.0
-        out[p, 2] = 0.0
-    skip = ds[0] >= 0.0
+def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, skip, lo, hi, out):
+    """The program's current (m/s) at the points lo <= p < hi of pts (3, N) m
+    (component-major: x, y, z rows) at times t (N,) s into out (3, N): the
+    terms' sum, term by term, then the bias. With ``skip``, points whose ds
+    (N,) is 0 (a padded path's zero-length pieces) get the bias alone."""
+    for p in range(lo, hi):
+        out[0, p] = 0.0
+        out[1, p] = 0.0
+        out[2, p] = 0.0
     for m in range(kinds.shape[0]):
         kind = kinds[m]
         fo = foff[m]
         s = scale[m]
         if kind == _LAMB:
-            _lamb_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, ds, out)
+            _lamb_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, ds, skip, lo, hi, out)
         elif kind == _GRIDDED:
-            _gridded_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, ds, out)
+            _gridded_add(ip, fp, ioff[m], fo, pts, t, tfix[m], s, ds, skip, lo, hi, out)
         else:
-            for p in range(P):
+            for p in range(lo, hi):
                 if skip and ds[p] == 0.0:
                     continue
                 if kind == _UNIFORM:
-                    out[p, 0] += s * fp[fo]
-                    out[p, 1] += s * fp[fo + 1]
-                    out[p, 2] += s * fp[fo + 2]
+                    out[0, p] += s * fp[fo]
+                    out[1, p] += s * fp[fo + 1]
+                    out[2, p] += s * fp[fo + 2]
                 else:  # shear u = a y
-                    out[p, 0] += s * (fp[fo] * pts[p, 1])
-    for p in range(P):
-        out[p, 0] += bias[0]
-        out[p, 1] += bias[1]
-        out[p, 2] += bias[2]
+                    out[0, p] += s * (fp[fo] * pts[1, p])
+    for p in range(lo, hi):
+        out[0, p] += bias[0]
+        out[1, p] += bias[1]
+        out[2, p] += bias[2]
 
 
 def field_velocity(prog: FieldProgram, points: np.ndarray, t) -> np.ndarray:
     """The program's current (..., 3) m/s at points (..., 3) m and times t (broadcast) s."""
     p = np.asarray(points, float)
-    flat = np.ascontiguousarray(p.reshape(-1, 3))
+    cols = np.ascontiguousarray(p.reshape(-1, 3).T)
     tt = np.ascontiguousarray(np.broadcast_to(np.asarray(t, float), p.shape[:-1]).reshape(-1))
-    out = np.empty(flat.shape)
-    _field_eval(*prog.args, flat, tt, np.full(1, -1.0), out)
-    return out.reshape(p.shape)
+    out = np.empty(cols.shape)
+    _field_eval(*prog.args, cols, tt, np.zeros(1), False, 0, cols.shape[1], out)
+    return np.ascontiguousarray(out.T).reshape(p.shape)
 
 
 # =========================================================================== the travel-time law
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _sel_max(a, b):
+    """np.maximum (NaN propagates) by selects only, so that loops vectorise."""
+    r = a if a >= b else b
+    r = b if b != b else r
+    return a if a != a else r
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _crab(tx, ty, tz, cx, cy, cz, ds, V):
     """One piece by the crab law (models.vehicle.ground_speed and the crawl
-    floor): (dt s, effective ground speed m/s, ok, excess)."""
+    floor): (dt s, effective ground speed m/s, ok, excess). Written with
+    selects, no branches, so that the loop over pieces vectorises."""
     V2 = V * V
     g_min = _CRAWL * V
     c_par = cx * tx + cy * ty + cz * tz
@@ -684,25 +689,21 @@ def _crab(tx, ty, tz, cx, cy, cz, ds, V):
     py = cy - c_par * ty
     pz = cz - c_par * tz
     c_perp2 = px * px + py * py + pz * pz
-    g = c_par + math.sqrt(_nmax(V2 - c_perp2, 0.0))
-    unknown = not math.isfinite(g)
-    feasible = (c_perp2 < V2) and (g > g_min) and not unknown
-    if unknown:
-        excess = 1.0
-        g = 0.0
-    else:
-        excess = _nmax(math.sqrt(_nmax(c_perp2, 0.0)) - V, 0.0) / V + _nmax(g_min - g, 0.0) / V
-        if excess != excess:
-            excess = 0.0
-        elif excess > _BIG:
-            excess = _BIG
-    ok = feasible or ds == 0.0
-    g_eff = _nmax(g, g_min) if ok else g_min
+    g = c_par + math.sqrt(_sel_max(V2 - c_perp2, 0.0))
+    unknown = not (abs(g) < math.inf)
+    feasible = (c_perp2 < V2) & (g > g_min) & (not unknown)
+    ex = _sel_max(math.sqrt(_sel_max(c_perp2, 0.0)) - V, 0.0) / V + _sel_max(g_min - g, 0.0) / V
+    ex = 0.0 if ex != ex else ex
+    ex = _BIG if ex > _BIG else ex
+    excess = 1.0 if unknown else ex
+    g = 0.0 if unknown else g
+    ok = feasible | (ds == 0.0)
+    g_eff = _sel_max(g, g_min) if ok else g_min
     return ds / g_eff, g_eff, ok, excess
 
 
 @njit(cache=True, error_model="numpy")
-def _geometry_row(q, ds, tan, mid):
+def _geometry_row(q, ds, tx, ty, tz, mx, my, mz):
     for k in range(ds.shape[0]):
         dx = q[k + 1, 0] - q[k, 0]
         dy = q[k + 1, 1] - q[k, 1]
@@ -710,19 +711,20 @@ def _geometry_row(q, ds, tan, mid):
         d = math.sqrt(dx * dx + dy * dy + dz * dz)
         ds[k] = d
         safe = d if d > 0 else 1.0
-        tan[k, 0] = dx / safe
-        tan[k, 1] = dy / safe
-        tan[k, 2] = dz / safe
-        mid[k, 0] = 0.5 * (q[k + 1, 0] + q[k, 0])
-        mid[k, 1] = 0.5 * (q[k + 1, 1] + q[k, 1])
-        mid[k, 2] = 0.5 * (q[k + 1, 2] + q[k, 2])
+        tx[k] = dx / safe
+        ty[k] = dy / safe
+        tz[k] = dz / safe
+        mx[k] = 0.5 * (q[k + 1, 0] + q[k, 0])
+        my[k] = 0.5 * (q[k + 1, 1] + q[k, 1])
+        mz[k] = 0.5 * (q[k + 1, 2] + q[k, 2])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _piece_geometry(Q, ds, tan, mid):
-    """Length, unit tangent and midpoint of every piece of polylines Q (B, n, 3)."""
-    for b in range(Q.shape[0]):
-        _geometry_row(Q[b], ds[b], tan[b], mid[b])
+def _piece_geometry(Q, ds, tan, mid, lo, hi):
+    """Length, unit tangent and midpoint of every piece of the polylines
+    lo <= b < hi of Q (B, n, 3); tan and mid are component-major (3, B, n-1)."""
+    for b in range(lo, hi):
+        _geometry_row(Q[b], ds[b], tan[0, b], tan[1, b], tan[2, b], mid[0, b], mid[1, b], mid[2, b])
 
 
 @njit(cache=True, error_model="numpy")
@@ -736,10 +738,10 @@ def _mid_times(dt, t0, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _crab_row(tan, cur, ds, V, dt_new, g_eff, ok, exc):
-    """The crab law on the pieces of one path (a loop of its own: it vectorises)."""
+def _crab_row(tx, ty, tz, cx, cy, cz, ds, V, dt_new, g_eff, ok, exc):
+    """The crab law on the pieces of one path (a loop of its own over contiguous rows: it vectorises)."""
     for k in range(ds.shape[0]):
-        d, g, o, e = _crab(tan[k, 0], tan[k, 1], tan[k, 2], cur[k, 0], cur[k, 1], cur[k, 2], ds[k], V)
+        d, g, o, e = _crab(tx[k], ty[k], tz[k], cx[k], cy[k], cz[k], ds[k], V)
         dt_new[k] = d
         g_eff[k] = g
         ok[k] = o
@@ -747,18 +749,20 @@ def _crab_row(tan, cur, ds, V, dt_new, g_eff, ok, exc):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def _crab_pass(tan, cur, ds, V, dt, g_eff, ok, exc, rows, tol, active):
-    """One fixed-point pass of the crab law on the paths ``rows`` (their
-    currents cur (len(rows), n-1, 3), row r of cur for path rows[r]): each
-    path's pieces get their new time, ground speed, ok and excess in place;
-    a path whose largest change of a piece's time is below ``tol`` (not NaN)
-    is settled (active[path] = False). Returns how many stay active."""
+def _crab_pass(tan, cur, ds, V, dt, g_eff, ok, exc, rows, tol, active, lo, hi):
+    """One fixed-point pass of the crab law on the paths rows[lo:hi] (their
+    currents cur (3, len(rows), n-1), row r of cur for path rows[r]; tan
+    (3, B, n-1)): each path's pieces get their new time, ground speed, ok and
+    excess in place; a path whose largest change of a piece's time is below
+    ``tol`` (not NaN) is settled (active[path] = False). Returns how many
+    stay active."""
     n = ds.shape[1]
     dt_new = np.empty(n)
     left = 0
-    for r in range(rows.shape[0]):
+    for r in range(lo, hi):
         b = rows[r]
-        _crab_row(tan[b], cur[r], ds[b], V, dt_new, g_eff[b], ok[b], exc[b])
+        _crab_row(tan[0, b], tan[1, b], tan[2, b], cur[0, r], cur[1, r], cur[2, r], ds[b], V, dt_new, g_eff[b],
+                  ok[b], exc[b])
         moved = 0.0
         nan = False
         for k in range(n):
@@ -781,6 +785,14 @@ def _gather_rows(src, rows, out):
 
 
 @njit(cache=True, error_model="numpy")
+def _gather_cols(src, rows, out):
+    """out[:, r] = src[:, rows[r]] for component-major (3, B, n) src."""
+    for c in range(src.shape[0]):
+        for r in range(rows.shape[0]):
+            out[c, r] = src[c, rows[r]]
+
+
+@njit(cache=True, error_model="numpy")
 def _arrivals(dt, ds, ok, exc, t0, arrival, infeasible):
     """Arrival times (B, n) s and the metres of infeasible path (B,)."""
     for b in range(dt.shape[0]):
@@ -796,12 +808,12 @@ def _arrivals(dt, ds, ok, exc, t0, arrival, infeasible):
 
 
 def _field_rows(prog: FieldProgram, pts, t, ds, out) -> None:
-    """_field_eval on points pts (P, 3) at times t (P,) into out (P, 3), split
-    across the kernel threads (point by point: the same numbers); ds (P,) or
-    None: points with ds 0 are left at 0."""
-    every = np.full(1, -1.0)
-    split_rows(pts.shape[0], 8, lambda a, b: _field_eval(*prog.args, pts[a:b], t[a:b],
-                                                         every if ds is None else ds[a:b], out[a:b]))
+    """_field_eval on points pts (3, P) (component-major) at times t (P,) into
+    out (3, P), split across the kernel threads (point by point: the same
+    numbers); ds (P,) or None: points with ds 0 get the bias alone."""
+    skip = ds is not None
+    dss = ds if skip else np.zeros(1)
+    split_rows(pts.shape[1], 8, lambda a, b: _field_eval(*prog.args, pts, t, dss, skip, a, b, out))
 
 
 def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int = 6,
@@ -815,6 +827,8 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
     zero-length pieces (padding) are not sent to the field (their time is 0
     whatever the current; their ground speed is then not the law's). A field
     without a program is evaluated through its vectorised ``velocity``.
+    The pieces' tangents, midpoints and currents are held component-major
+    (3, B, n-1), so the loops over pieces read contiguous rows and vectorise.
     """
     Q = np.ascontiguousarray(Q, dtype=float)
     t0 = np.ascontiguousarray(np.broadcast_to(np.asarray(t0, float), Q.shape[:1]))
@@ -823,36 +837,38 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
     shape = (B, n - 1)
     ds, dt, g, exc, tm = (np.empty(shape) for _ in range(5))
     ok = np.empty(shape, np.bool_)
-    tan = np.empty(shape + (3,))
-    mid = np.empty(shape + (3,))
-    cur = np.empty(shape + (3,))
-    split_rows(B, n, lambda a, b: _piece_geometry(Q[a:b], ds[a:b], tan[a:b], mid[a:b]))
+    tan = np.empty((3,) + shape)
+    mid = np.empty((3,) + shape)
+    cur = np.empty((3,) + shape)
+    split_rows(B, n, lambda a, b: _piece_geometry(Q, ds, tan, mid, a, b))
     np.divide(ds, speed, out=dt)
     prog = field_program(field, 0.0)
     rows = np.arange(B, dtype=np.int64)
     active = np.ones(B, np.bool_)
     for _ in range(passes):  # each path until its own pieces settle (its time never depends on the others)
         _mid_times(dt, t0, tm)
-        if len(rows) == B:  # every path (the first pass; a steady field)
+        R = len(rows)
+        if R == B:  # every path (the first pass; a steady field)
             m_mid, m_tm, m_ds, m_cur = mid, tm, ds, cur
         else:  # only the paths still moving
-            m_mid, m_tm = np.empty((len(rows), n - 1, 3)), np.empty((len(rows), n - 1))
-            m_ds, m_cur = np.empty((len(rows), n - 1)), np.empty((len(rows), n - 1, 3))
-            _gather_rows(mid, rows, m_mid)
+            m_mid, m_tm = np.empty((3, R, n - 1)), np.empty((R, n - 1))
+            m_ds, m_cur = np.empty((R, n - 1)), np.empty((3, R, n - 1))
+            _gather_cols(mid, rows, m_mid)
             _gather_rows(tm, rows, m_tm)
             _gather_rows(ds, rows, m_ds)
         if prog is None:
-            m_cur = np.ascontiguousarray(field.velocity(m_mid, m_tm), dtype=float)
+            vel = field.velocity(np.moveaxis(m_mid, 0, -1), m_tm)
+            m_cur = np.ascontiguousarray(np.moveaxis(np.asarray(vel, dtype=float), -1, 0))
         else:
             if m_tm.size and prog.t_cover < math.inf:
                 t_hi = float(np.nanmax(m_tm)) if np.isfinite(m_tm).any() else 0.0
                 if t_hi >= prog.t_cover:  # an evolving field's table must reach further
                     prog = field_program(field, 2.0 * t_hi)
             if m_tm.size:
-                _field_rows(prog, m_mid.reshape(-1, 3), m_tm.reshape(-1), m_ds.reshape(-1) if skip_zero else None,
-                            m_cur.reshape(-1, 3))
-        left = sum(split_rows(len(rows), n, lambda a, b: _crab_pass(tan, m_cur[a:b], ds, float(speed), dt, g, ok, exc,
-                                                                    rows[a:b], float(tol_s), active)))
+                _field_rows(prog, m_mid.reshape(3, -1), m_tm.reshape(-1), m_ds.reshape(-1) if skip_zero else None,
+                            m_cur.reshape(3, -1))
+        left = sum(split_rows(R, n, lambda a, b: _crab_pass(tan, m_cur, ds, float(speed), dt, g, ok, exc, rows,
+                                                            float(tol_s), active, a, b)))
         if passes == 1 or left == 0:
             break
         rows = np.nonzero(active)[0].astype(np.int64)
