@@ -670,6 +670,14 @@ def field_velocity(prog: FieldProgram, points: np.ndarray, t) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _sel_min(a, b):
+    """np.minimum (NaN propagates) by selects only, so that loops vectorise."""
+    r = a if a <= b else b
+    r = b if b != b else r
+    return a if a != a else r
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _sel_max(a, b):
     """np.maximum (NaN propagates) by selects only, so that loops vectorise."""
     r = a if a >= b else b
@@ -1424,12 +1432,20 @@ def static_obstacle_stage(Q, cen, R, cols, reach, piece_min, per_obs):
     K = cen.shape[0]
     dist = np.empty(M)  # centre distance of every point (the sqrt of a min is the min of the sqrts)
     half = np.empty(max(M - 1, 1))
+    bound = np.empty(max(M - 1, 1))
     box = np.empty(3)
+    qx = np.empty(M)  # the path's points component by component: contiguous rows for the loops below
+    qy = np.empty(M)
+    qz = np.empty(M)
     for b in range(B):
+        for k in range(M):
+            qx[k] = Q[b, k, 0]
+            qy[k] = Q[b, k, 1]
+            qz[k] = Q[b, k, 2]
         for k in range(M - 1):
-            dx = Q[b, k + 1, 0] - Q[b, k, 0]
-            dy = Q[b, k + 1, 1] - Q[b, k, 1]
-            dz = Q[b, k + 1, 2] - Q[b, k, 2]
+            dx = qx[k + 1] - qx[k]
+            dy = qy[k + 1] - qy[k]
+            dz = qz[k + 1] - qz[k]
             half[k] = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz)
         for j in range(K):
             cx, cy, cz = cen[j, 0], cen[j, 1], cen[j, 2]
@@ -1440,18 +1456,29 @@ def static_obstacle_stage(Q, cen, R, cols, reach, piece_min, per_obs):
                     per_obs[b, cols[j]] = whole
                     continue
             for k in range(M):
-                ex = Q[b, k, 0] - cx
-                ey = Q[b, k, 1] - cy
-                ez = Q[b, k, 2] - cz
+                ex = qx[k] - cx
+                ey = qy[k] - cy
+                ez = qz[k] - cz
                 dist[k] = math.sqrt(ex * ex + ey * ey + ez * ez)
+            # the bound from the end points on every piece (selects only: the loop vectorises), then
+            # the exact distance on the few pieces whose bound is below reach
+            Rj = R[j]
+            below = 0
+            for k in range(M - 1):
+                c = _sel_min(dist[k], dist[k + 1]) - half[k] - Rj
+                bound[k] = c
+                below += c < reach
+            if below:
+                for k in range(M - 1):
+                    if bound[k] < reach:
+                        bound[k] = _psd(cx, cy, cz, Q[b, k, 0], Q[b, k, 1], Q[b, k, 2], Q[b, k + 1, 0],
+                                        Q[b, k + 1, 1], Q[b, k + 1, 2]) - Rj
+            pm = piece_min[b]
+            for k in range(M - 1):
+                pm[k] = _sel_min(pm[k], bound[k])
             best = math.inf
             for k in range(M - 1):
-                c = _nmin(dist[k], dist[k + 1]) - half[k] - R[j]
-                if c < reach:
-                    c = _psd(cx, cy, cz, Q[b, k, 0], Q[b, k, 1], Q[b, k, 2], Q[b, k + 1, 0], Q[b, k + 1, 1],
-                             Q[b, k + 1, 2]) - R[j]
-                piece_min[b, k] = _nmin(piece_min[b, k], c)
-                best = _nmin(best, c)
+                best = _nmin(best, bound[k])
             per_obs[b, cols[j]] = best
 
 
