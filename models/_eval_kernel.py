@@ -484,15 +484,18 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, skip, lo, hi, out):
     gy = np.empty(live)
     gft = np.empty(live)
     gfz = np.empty(live)
-    for p in range(P):
+    lo_u = np.uint64(lo)  # unsigned indices: no negative-index wrap to check
+    x_row = pts[0]
+    y_row = pts[1]
+    for p in range(np.uint64(P)):
         g = key[p]
         if g == G:
             continue
-        j = fill[g]
-        fill[g] = j + 1
-        order[j] = p + lo
-        gx[j] = pts[0, p + lo]
-        gy[j] = pts[1, p + lo]
+        j = np.uint64(fill[g])
+        fill[g] = j + np.uint64(1)
+        order[j] = p + lo_u
+        gx[j] = x_row[p + lo_u]
+        gy[j] = y_row[p + lo_u]
         gft[j] = ft[p]
         gfz[j] = fz[p]
     gu = np.zeros(live)
@@ -628,10 +631,7 @@ def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, skip, 
     (component-major: x, y, z rows) at times t (N,) s into out (3, N): the
     terms' sum, term by term, then the bias. With ``skip``, points whose ds
     (N,) is 0 (a padded path's zero-length pieces) get the bias alone."""
-    for p in range(lo, hi):
-        out[0, p] = 0.0
-        out[1, p] = 0.0
-        out[2, p] = 0.0
+    out[:, lo:hi] = 0.0
     for m in range(kinds.shape[0]):
         kind = kinds[m]
         fo = foff[m]
@@ -650,10 +650,8 @@ def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, skip, 
                     out[2, p] += s * fp[fo + 2]
                 else:  # shear u = a y
                     out[0, p] += s * (fp[fo] * pts[1, p])
-    for p in range(lo, hi):
-        out[0, p] += bias[0]
-        out[1, p] += bias[1]
-        out[2, p] += bias[2]
+    for c in range(3):
+        out[c, lo:hi] += bias[c]
 
 
 def field_velocity(prog: FieldProgram, points: np.ndarray, t) -> np.ndarray:
