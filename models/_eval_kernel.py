@@ -35,6 +35,7 @@ definitions, and the loops over points can vectorise).
 from __future__ import annotations
 
 import math
+import threading
 import weakref
 from typing import NamedTuple
 
@@ -211,6 +212,7 @@ def _build_program(field, t_max: float) -> FieldProgram | None:
 
 
 _PROGRAMS: dict = {}
+_PROGRAMS_LOCK = threading.RLock()
 
 
 def field_program(field, t_max: float = 0.0) -> FieldProgram | None:
@@ -218,16 +220,17 @@ def field_program(field, t_max: float = 0.0) -> FieldProgram | None:
     cached per field object (rebuilt when an evolving field needs a longer
     time table); None when some part of the field has no kernel."""
     key = id(field)
-    hit = _PROGRAMS.get(key)
-    if hit is not None and hit[0]() is field and (hit[1] is None or t_max < hit[1].t_cover):
-        return hit[1]
-    prog = _build_program(field, max(t_max, 0.0))
-    try:
-        ref = weakref.ref(field, lambda _r, k=key: _PROGRAMS.pop(k, None))
-    except TypeError:  # not weak-referenceable: no cache
+    with _PROGRAMS_LOCK:  # the kernel threads of one travel-time call may ask at once (the field's tables grow)
+        hit = _PROGRAMS.get(key)
+        if hit is not None and hit[0]() is field and (hit[1] is None or t_max < hit[1].t_cover):
+            return hit[1]
+        prog = _build_program(field, max(t_max, 0.0))
+        try:
+            ref = weakref.ref(field, lambda _r, k=key: _PROGRAMS.pop(k, None))
+        except TypeError:  # not weak-referenceable: no cache
+            return prog
+        _PROGRAMS[key] = (ref, prog)
         return prog
-    _PROGRAMS[key] = (ref, prog)
-    return prog
 
 
 @intrinsic
@@ -733,7 +736,7 @@ def _piece_geometry(Q, ds, tan, mid, lo, hi):
         _geometry_row(Q[b], ds[b], tan[0, b], tan[1, b], tan[2, b], mid[0, b], mid[1, b], mid[2, b])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _mid_times(dt, t0, out):
     """Times (B, n-1) s at the pieces' middles: t0 + the time before the piece + half its own."""
     for b in range(dt.shape[0]):
@@ -783,14 +786,14 @@ def _crab_pass(tan, cur, ds, V, dt, g_eff, ok, exc, rows, tol, active, lo, hi):
     return left
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _gather_rows(src, rows, out):
     """out[r] = src[rows[r]] for (B, n, ...) src."""
     for r in range(rows.shape[0]):
         out[r] = src[rows[r]]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _gather_cols(src, rows, out):
     """out[:, r] = src[:, rows[r]] for component-major (3, B, n) src."""
     for c in range(src.shape[0]):
@@ -813,15 +816,6 @@ def _arrivals(dt, ds, ok, exc, t0, arrival, infeasible):
         infeasible[b] = bad
 
 
-def _field_rows(prog: FieldProgram, pts, t, ds, out) -> None:
-    """_field_eval on points pts (3, P) (component-major) at times t (P,) into
-    out (3, P), split across the kernel threads (point by point: the same
-    numbers); ds (P,) or None: points with ds 0 get the bias alone."""
-    skip = ds is not None
-    dss = ds if skip else np.zeros(1)
-    split_rows(pts.shape[1], 8, lambda a, b: _field_eval(*prog.args, pts, t, dss, skip, a, b, out))
-
-
 def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int = 6,
                        tol_s: float = 1e-2, skip_zero: bool = False):
     """The travel-time law on polylines Q (B, n, 3) m (n >= 2) from times t0 (B,) s.
@@ -833,24 +827,53 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
     zero-length pieces (padding) are not sent to the field (their time is 0
     whatever the current; their ground speed is then not the law's). A field
     without a program is evaluated through its vectorised ``velocity``.
-    The pieces' tangents, midpoints and currents are held component-major
-    (3, B, n-1), so the loops over pieces read contiguous rows and vectorise.
+
+    A path's time never depends on the others', so the paths are split across
+    the kernel threads once, each range running its own passes (the same
+    numbers as one range: every path settles on its own pieces).
     """
     Q = np.ascontiguousarray(Q, dtype=float)
     t0 = np.ascontiguousarray(np.broadcast_to(np.asarray(t0, float), Q.shape[:1]))
     B, n = Q.shape[0], Q.shape[1]
     passes = 1 if field.steady else int(max_passes)
     shape = (B, n - 1)
-    ds, dt, g, exc, tm = (np.empty(shape) for _ in range(5))
+    ds, dt, g, exc = (np.empty(shape) for _ in range(4))
     ok = np.empty(shape, np.bool_)
+    prog = field_program(field, 0.0)
+
+    def rows(a: int, b: int) -> None:
+        _travel_rows(Q[a:b], field, prog, float(speed), t0[a:b], passes, float(tol_s), skip_zero, ds[a:b], dt[a:b],
+                     g[a:b], ok[a:b], exc[a:b])
+
+    if prog is None:  # the field's own velocity (numpy): one range
+        rows(0, B)
+    else:
+        split_rows(B, n * (1 if passes == 1 else 3), rows)
+    arrival = np.empty((B, n))
+    infeasible = np.empty(B)
+    _arrivals(dt, ds, ok, exc, t0, arrival, infeasible)
+    return arrival, dt, g, ok, ds, infeasible
+
+
+def _travel_rows(Q, field, prog, speed: float, t0, passes: int, tol_s: float, skip_zero: bool, ds, dt, g, ok,
+                 exc) -> None:
+    """The fixed-point passes of :func:`travel_time_arrays` on the paths Q (B, n, 3)
+    into ds, dt, g, ok, exc (B, n-1) (one thread). The pieces' tangents,
+    midpoints and currents are held component-major (3, B, n-1), so the
+    loops over pieces read contiguous rows and vectorise."""
+    B, n = Q.shape[0], Q.shape[1]
+    if B == 0:
+        return
+    shape = (B, n - 1)
+    tm = np.empty(shape)
     tan = np.empty((3,) + shape)
     mid = np.empty((3,) + shape)
     cur = np.empty((3,) + shape)
-    split_rows(B, n, lambda a, b: _piece_geometry(Q, ds, tan, mid, a, b))
+    _piece_geometry(Q, ds, tan, mid, 0, B)
     np.divide(ds, speed, out=dt)
-    prog = field_program(field, 0.0)
     rows = np.arange(B, dtype=np.int64)
     active = np.ones(B, np.bool_)
+    no_ds = np.zeros(1)
     for _ in range(passes):  # each path until its own pieces settle (its time never depends on the others)
         _mid_times(dt, t0, tm)
         R = len(rows)
@@ -865,23 +888,18 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
         if prog is None:
             vel = field.velocity(np.moveaxis(m_mid, 0, -1), m_tm)
             m_cur = np.ascontiguousarray(np.moveaxis(np.asarray(vel, dtype=float), -1, 0))
-        else:
-            if m_tm.size and prog.t_cover < math.inf:
+        elif m_tm.size:
+            if prog.t_cover < math.inf:
                 t_hi = float(np.nanmax(m_tm)) if np.isfinite(m_tm).any() else 0.0
                 if t_hi >= prog.t_cover:  # an evolving field's table must reach further
                     prog = field_program(field, 2.0 * t_hi)
-            if m_tm.size:
-                _field_rows(prog, m_mid.reshape(3, -1), m_tm.reshape(-1), m_ds.reshape(-1) if skip_zero else None,
-                            m_cur.reshape(3, -1))
-        left = sum(split_rows(R, n, lambda a, b: _crab_pass(tan, m_cur, ds, float(speed), dt, g, ok, exc, rows,
-                                                            float(tol_s), active, a, b)))
+            P = R * (n - 1)
+            _field_eval(*prog.args, m_mid.reshape(3, P), m_tm.reshape(P), m_ds.reshape(P) if skip_zero else no_ds,
+                        skip_zero, 0, P, m_cur.reshape(3, P))
+        left = _crab_pass(tan, m_cur, ds, speed, dt, g, ok, exc, rows, tol_s, active, 0, R)
         if passes == 1 or left == 0:
             break
         rows = np.nonzero(active)[0].astype(np.int64)
-    arrival = np.empty((B, n))
-    infeasible = np.empty(B)
-    _arrivals(dt, ds, ok, exc, t0, arrival, infeasible)
-    return arrival, dt, g, ok, ds, infeasible
 
 
 # =========================================================================== refinement

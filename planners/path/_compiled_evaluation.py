@@ -71,37 +71,42 @@ def _bathymetry_data(bathy):
     return hit[1]
 
 
-def _obstacle_clearance(obs: Obstacles, Q, arrival, k_sigma: float, reach: float):
-    """Obstacles.path_clearance on the refined pieces of Q (B, M, 3) flown at
-    ``arrival`` (B, M): (piece_min (B, M-1), per_obstacle (B, K)), exact below
-    ``reach`` (everywhere when it is inf), lower bounds above it."""
-    B, M = Q.shape[0], Q.shape[1]
-    Kn = len(obs)
-    piece_min = np.full((B, M - 1), np.inf)
-    per_obs = np.full((B, Kn), np.inf)
-    if Kn == 0 or M < 2:
-        return piece_min, per_obs
+def _obstacle_plan(obs: Obstacles, Q, arrival, k_sigma: float, reach: float, per_obs):
+    """What the obstacle stages need, decided on the whole population (as
+    Obstacles.path_clearance does): the obstacles near its bounding box, the
+    far ones' gap written into per_obs (B, K). Returns (static args or None,
+    moving args or None) for :func:`_obstacle_rows`."""
+    M = Q.shape[1]
+    if len(obs) == 0 or M < 2:
+        return None, None
     lo, hi = np.empty(3), np.empty(3)
     K.bounding_box(Q, lo, hi)  # the population's box (Obstacles._bounding_box)
+    static = moving = None
     if not obs.moving.all():
         near, far, gap = obs.static_near(lo, hi, k_sigma, reach)
         per_obs[:, far] = gap
         if near.size:
-            cen = np.ascontiguousarray(obs.centres[near])
-            R = np.ascontiguousarray(obs.radius[near] + k_sigma * obs.sigma[near])
-            cols = near.astype(np.int64)
-            split_rows(B, M * len(near), lambda a, b: K.static_obstacle_stage(Q[a:b], cen, R, cols, float(reach),
-                                                                              piece_min[a:b], per_obs[a:b]))
+            static = (np.ascontiguousarray(obs.centres[near]),
+                      np.ascontiguousarray(obs.radius[near] + k_sigma * obs.sigma[near]), near.astype(np.int64),
+                      float(reach))
     if obs.any_moving:
         sel, far, gap, (times, C, S) = obs.moving_near(lo, hi, arrival[:, :-1], arrival[:, 1:], k_sigma, reach)
         per_obs[:, far] = gap
         if sel.size:
-            shared = (np.ascontiguousarray(times), np.ascontiguousarray(C[:, sel]), np.ascontiguousarray(S[:, sel]),
+            moving = (np.ascontiguousarray(times), np.ascontiguousarray(C[:, sel]), np.ascontiguousarray(S[:, sel]),
                       np.ascontiguousarray(obs.radius[sel]), sel.astype(np.int64), float(obs.t_ref),
                       float(obs.dt_s), float(k_sigma), float(reach))
-            split_rows(B, M * len(sel), lambda a, b: K.moving_obstacle_stage(Q[a:b], arrival[a:b], *shared,
-                                                                             piece_min[a:b], per_obs[a:b]))
-    return piece_min, per_obs
+    return static, moving
+
+
+def _obstacle_rows(Q, arrival, static, moving, piece_min, per_obs) -> None:
+    """Obstacles.path_clearance on the refined pieces of the paths Q (b, M, 3)
+    flown at ``arrival`` (b, M) (a row range): piece_min (b, M-1) and
+    per_obs (b, K), exact below the plan's reach, lower bounds above it."""
+    if static is not None:
+        K.static_obstacle_stage(Q, *static, piece_min, per_obs)
+    if moving is not None:
+        K.moving_obstacle_stage(Q, arrival, *moving, piece_min, per_obs)
 
 
 def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exact: bool):
@@ -121,29 +126,18 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     arrival_Q, _, _, _, seg, infeasible = K.travel_time_arrays(Q, field, veh.speed, np.full(B, t0), skip_zero=True)
     M = Q.shape[1]
 
-    # collision: land and obstacles on the refined pieces
+    # collision (land and obstacles on the refined pieces), kinematics, depth band and sea floor, search box,
+    # end points: path by path, so the paths are split across the kernel threads once
     clearance = float(problem.clearance_m)
-    if land is None:
-        pen_land = np.zeros((B, M - 1))
-        land_piece = np.full((B, M - 1), np.inf)
-    else:
-        pen_land = np.empty((B, M - 1))
-        land_piece = np.empty((B, M - 1))
-        split_rows(B, M, lambda a, b: K.land_stage(Q[a:b], seg[a:b], clearance, bool(exact), *land, pen_land[a:b],
-                                                   land_piece[a:b]))
     Kn = len(obs) if obs is not None else 0
     obs_clr = np.full((B, Kn), np.inf)
     piece_min = np.full((B, M - 1), np.inf)
+    static = moving = None
     if Kn:
         reach = math.inf if exact else clearance + 1.0
-        piece_min, obs_clr = _obstacle_clearance(obs, Q, arrival_Q, float(problem.k_sigma), reach)
-    sums = np.empty((B, 4))
-    K.piece_sums(seg, pen_land, piece_min, clearance, Kn > 0, land_piece, sums)
-    collision = sums[:, 1] / E._LENGTH_SCALE_M
-    if Kn:
-        collision = collision + sums[:, 2] / E._LENGTH_SCALE_M
-
-    # kinematics, depth band and sea floor, search box, end points
+        static, moving = _obstacle_plan(obs, Q, arrival_Q, float(problem.k_sigma), reach, obs_clr)
+    pen_land = np.zeros((B, M - 1)) if land is None else np.empty((B, M - 1))
+    land_piece = np.full((B, M - 1), np.inf) if land is None else np.empty((B, M - 1))
     z0, z1 = veh.depth_range
     (bx0, bx1), (by0, by1), _ = problem.bounds
     if bathy is None:
@@ -156,9 +150,21 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
               np.array([bx0, bx1, by0, by1], float), np.asarray(problem.start, float), np.asarray(problem.goal, float))
     v = problem.start_velocity  # a path begun on the move: the turn from its heading is judged
     approach = np.zeros(3) if v is None else np.array([v[0], v[1], float(problem.start_run_m)])
-    split_rows(B, M, lambda a, b: K.path_terms(P[a:b], Q[a:b], seg[a:b], arrival_Q[a:b], index[a:b], *shared,
-                                               approach, pitch_v[a:b], yaw_v[a:b], depth_v[a:b], bounds_v[a:b],
-                                               end_v[a:b], arrival[a:b]))
+
+    def rows(a: int, b: int) -> None:
+        if land is not None:
+            K.land_stage(Q[a:b], seg[a:b], clearance, bool(exact), *land, pen_land[a:b], land_piece[a:b])
+        if static is not None or moving is not None:
+            _obstacle_rows(Q[a:b], arrival_Q[a:b], static, moving, piece_min[a:b], obs_clr[a:b])
+        K.path_terms(P[a:b], Q[a:b], seg[a:b], arrival_Q[a:b], index[a:b], *shared, approach, pitch_v[a:b],
+                     yaw_v[a:b], depth_v[a:b], bounds_v[a:b], end_v[a:b], arrival[a:b])
+
+    split_rows(B, M * (2 + Kn), rows)
+    sums = np.empty((B, 4))
+    K.piece_sums(seg, pen_land, piece_min, clearance, Kn > 0, land_piece, sums)
+    collision = sums[:, 1] / E._LENGTH_SCALE_M
+    if Kn:
+        collision = collision + sums[:, 2] / E._LENGTH_SCALE_M
     violations = {
         "collision": collision,
         "yaw_rate": yaw_v,
