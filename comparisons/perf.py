@@ -23,6 +23,8 @@ Figures (the issue's goal table, paths and the mission):
   and re-plans of one structure);
 - ``evaluation``: one shared evaluation of 80 paths x 200 samples in an
   evolving layered 6-vortex field with the leg's obstacles (goal <= 3 ms);
+  ``evaluation:1thread`` the same with ``SYNCHRON_THREADS=1`` (the CPU of
+  two threads includes their hand-offs);
 - ``mission``: the default ``synchron run`` (``--quiet --no-plots``), wall
   clock of the whole command (goal <= 20 s), after one untimed run in each
   tree (a fresh worktree's numba kernels compile there, not in the timing).
@@ -52,6 +54,7 @@ FIGURES = {
     "firefly>casadi": ("firefly>casadi chain, the same leg (NLP built)", 0.8),
     "firefly>casadi:cached": ("firefly>casadi, a leg of an NLP structure seen before", 0.8),
     "evaluation": ("one evaluation 80 x 200, evolving layered 6-vortex field", 0.003),
+    "evaluation:1thread": ("the same evaluation on one thread (SYNCHRON_THREADS=1)", 0.003),
     "mission": ("default `synchron run`, wall", 20.0),
 }
 
@@ -89,7 +92,7 @@ if fig in ("firefly", "firefly>casadi", "firefly>casadi:cached"):
 
     cpu, wall, r = timed(call)
     answer = {"cost": float(r.cost), "valid": bool(r.valid), "evaluations": int(r.evaluations)}
-elif fig == "evaluation":
+elif fig in ("evaluation", "evaluation:1thread"):
     from comparisons.cases import vortex_problem
     from models.ocean import LambVortexField
     from models.spline import sample_spline
@@ -141,6 +144,8 @@ def _same(a, b, rtol=1e-9) -> bool:
 def _probe(tree: Path, figure: str, repeats: int, script: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
                MKL_NUM_THREADS="1")
+    if figure.endswith(":1thread"):
+        env["SYNCHRON_THREADS"] = "1"
     res = subprocess.run([sys.executable, str(script), figure, str(repeats)], cwd=tree, env=env,
                          capture_output=True, text=True)
     if res.returncode != 0:
@@ -204,15 +209,17 @@ def main(argv=None) -> int:
             print(f"  {name}: old {o['cpu']:.4f} s / new {n['cpu']:.4f} s CPU", flush=True)
         print("after: " + _load())
         print()
-        print(f"{'figure':<58} {'goal s':>7} {'old s':>9} {'new s':>9} {'old/new':>8} {'wall o/n':>9}  same")
+        print(f"{'figure':<58} {'goal s':>7} {'old s':>9} {'new s':>9} {'old/new':>8} {'new wall':>9} "
+              f"{'wall o/n':>9}  same")
         for name in names:
             what, goal = FIGURES[name]
             o, n = results[name]["old"], results[name]["new"]
             key = "wall" if name == "mission" else "cpu"
             same = "yes" if _same(o["answer"], n["answer"]) else "NO"
             print(f"{what:<58} {goal:>7.3g} {o[key]:>9.4f} {n[key]:>9.4f} {o[key] / n[key]:>7.2f}x "
-                  f"{o['wall'] / n['wall']:>8.2f}x  {same}")
-        print("(CPU seconds, least of the repeats; the mission: wall seconds of the whole command)")
+                  f"{n['wall']:>9.4f} {o['wall'] / n['wall']:>8.2f}x  {same}")
+        print("(CPU seconds of the process, all its threads, least of the repeats; `new wall`: the wall clock; "
+              "the mission: wall seconds of the whole command)")
         for name in names:
             o, n = results[name]["old"], results[name]["new"]
             if not _same(o["answer"], n["answer"]):
