@@ -1709,6 +1709,7 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     ratio = np.empty(max(m - 2, 1))
     have = np.empty(max(m - 2, 1), np.bool_)
     corner = np.empty(max(m - 2, 1), np.bool_)
+    close_k = np.empty(max(m - 2, 1), np.bool_)
     prev = np.empty(max(m - 2, 1), np.int64)
     nxt = np.empty(max(m - 2, 1), np.int64)
     floor = np.empty(M)
@@ -1718,24 +1719,37 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     gb = math.hypot(gvx, gvy)
     moving = gb >= 1e-9 and m >= 2
     heading = math.atan2(gvy, gvx)
+    px = np.empty(m)  # the path's samples component by component: contiguous rows, so the loops vectorise
+    py = np.empty(m)
+    pz = np.empty(m)
+    pdz = np.empty(max(m - 1, 1))
+    band = np.empty(max(M - 1, 1))
     for b in range(B):
         for k in range(m):
             arrival[b, k] = arr_Q[b, index[b, k]]
-        pv = 0.0
+            px[k] = P[b, k, 0]
+            py[k] = P[b, k, 1]
+            pz[k] = P[b, k, 2]
+        steep = 0
         for k in range(m - 1):
-            dx = P[b, k + 1, 0] - P[b, k, 0]
-            dy = P[b, k + 1, 1] - P[b, k, 1]
-            dz = P[b, k + 1, 2] - P[b, k, 2]
+            dx = px[k + 1] - px[k]
+            dy = py[k + 1] - py[k]
+            dz = pz[k + 1] - pz[k]
             plen[k] = math.sqrt(dx * dx + dy * dy + dz * dz)
             hz = math.sqrt(dx * dx + dy * dy)
             horiz[k] = hz
             pdx[k] = dx
             pdy[k] = dy
+            pdz[k] = dz
             # |pitch| = atan2(|dz|, hz) exceeds the limit only if |dz| > tan(limit) hz (a margin of
             # 1e-12 covers rounding): elsewhere its term is exactly 0 and atan2 is not needed
-            if not abs(dz) < tan_pitch * hz:
-                pitch = math.atan2(-dz, hz)
-                pv += (_nmax(abs(pitch) - max_pitch, 0.0) / max_pitch) * plen[k]
+            steep += not (abs(dz) < tan_pitch * hz)
+        pv = 0.0
+        if steep:
+            for k in range(m - 1):
+                if not abs(pdz[k]) < tan_pitch * horiz[k]:
+                    pitch = math.atan2(-pdz[k], horiz[k])
+                    pv += (_nmax(abs(pitch) - max_pitch, 0.0) / max_pitch) * plen[k]
         pitch_v[b] = pv
         for k in range(m):
             wk = 0.5 * plen[k - 1] if k > 0 else 0.0
@@ -1751,28 +1765,27 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         for k in range(m - 1):
             s[k + 1] = s[k] + horiz[k]
         if m >= 3:
-            for k in range(m - 2):
-                have[k] = False
-                ratio[k] = math.inf  # an upper bound of |dpsi| (inf: none)
-                if horiz[k + 1] < 1e-6 or horiz[k] < 1e-6:
-                    dpsi[k] = 0.0
-                    have[k] = True
-                    corner[k] = False
-                    continue
+            close = 0
+            for k in range(m - 2):  # selects only: the loop vectorises
+                flat = (horiz[k + 1] < 1e-6) | (horiz[k] < 1e-6)  # no heading: not a corner
                 cr = pdx[k] * pdy[k + 1] - pdy[k] * pdx[k + 1]
                 dt = pdx[k] * pdx[k + 1] + pdy[k] * pdy[k + 1]
                 x = abs(cr) / dt if dt > 0.0 else math.inf
-                ratio[k] = x
-                if dt > 0.0 and x < 0.9e-7:
-                    corner[k] = False
-                elif x > 1.1e-7:
-                    corner[k] = True
-                else:  # near the corner threshold: as the definition computes it
-                    d = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) % _TWO_PI \
-                        - math.pi  # np.remainder: the sign of the divisor (Python's float %)
-                    dpsi[k] = d
-                    have[k] = True
-                    corner[k] = abs(d) > 1e-7
+                ratio[k] = math.inf if flat else x  # an upper bound of |dpsi| (inf: none)
+                dpsi[k] = 0.0
+                have[k] = flat
+                corner[k] = (not flat) & (x > 1.1e-7)
+                near = (not flat) & (not ((dt > 0.0) & (x < 0.9e-7))) & (not (x > 1.1e-7))
+                close_k[k] = near
+                close += near
+            if close:
+                for k in range(m - 2):
+                    if close_k[k]:  # near the corner threshold: as the definition computes it
+                        d = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
+                            % _TWO_PI - math.pi  # np.remainder: the sign of the divisor (Python's float %)
+                        dpsi[k] = d
+                        have[k] = True
+                        corner[k] = abs(d) > 1e-7
             last = 0
             for k in range(m - 2):  # the corner before vertex k + 1 (0: the start)
                 prev[k] = last
@@ -1832,22 +1845,26 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
             for k in range(M):
                 f = _seafloor(bath_x, bath_y, bath_d, Q[b, k, 0], Q[b, k, 1]) - bath_clear
                 floor[k] = f if math.isfinite(f) else math.inf
-        dv = 0.0
-        for k in range(M - 1):
-            za = Q[b, k, 2]
-            zb = Q[b, k + 1, 2]
-            z_hi = _nmax(zb, za)
-            z_lo = _nmin(zb, za)
+        qb = Q[b]
+        sb = seg[b]
+        for k in range(M - 1):  # each piece's term (selects: it vectorises), then their sum in order
+            za = qb[k, 2]
+            zb = qb[k + 1, 2]
+            z_hi = _sel_max(zb, za)
+            z_lo = _sel_min(zb, za)
             deepest = z1
             if has_bathy:
-                deepest = _nmin(z1, _nmin(floor[k + 1], floor[k]) - max_slope * 0.5 * seg[b, k])
-            dv += (_nmax(z0 - z_lo, 0.0) + _nmax(z_hi - deepest, 0.0)) * seg[b, k]
+                deepest = _sel_min(z1, _sel_min(floor[k + 1], floor[k]) - max_slope * 0.5 * sb[k])
+            band[k] = (_sel_max(z0 - z_lo, 0.0) + _sel_max(z_hi - deepest, 0.0)) * sb[k]
+        dv = 0.0
+        for k in range(M - 1):
+            dv += band[k]
         depth_v[b] = dv
         bv = 0.0
         for k in range(m):
-            x = P[b, k, 0]
-            y = P[b, k, 1]
-            out = (_nmax(bx0 - x, 0.0) + _nmax(x - bx1, 0.0)) + _nmax(by0 - y, 0.0) + _nmax(y - by1, 0.0)
+            x = px[k]
+            y = py[k]
+            out = (_sel_max(bx0 - x, 0.0) + _sel_max(x - bx1, 0.0)) + _sel_max(by0 - y, 0.0) + _sel_max(y - by1, 0.0)
             bv += out * w[k]
         bounds_v[b] = bv
         e0 = 0.0
