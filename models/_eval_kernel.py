@@ -343,6 +343,27 @@ def _vortex_params(fp, tt, lt, n, K, L, i, kt, ft, kz, fz):
     return cx, cy, g / _TWO_PI, r
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _rows_tuple(rows):
+    """A vortex's 16 slot-group rows (see :func:`_sweep_slots`) as scalars, so the loops keep them in registers."""
+    return (rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7], rows[8], rows[9], rows[10],
+            rows[11], rows[12], rows[13], rows[14], rows[15])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _slot_vortex(c, f1, f2):
+    """Centre (m), strength / 2 pi (m^2/s) and core radius (m) of a vortex at a point's fractions f1 within
+    its time slot and f2 within its depth slot, from its rows c (:func:`_rows_tuple`): a lerp's ends times
+    1 - f and f, the same numbers as :func:`_vortex_params`."""
+    g1 = 1.0 - f1
+    g2 = 1.0 - f2
+    cx = (c[0] * g1 + c[4] * f1) + (c[8] * g2 + c[12] * f2)
+    cy = (c[1] * g1 + c[5] * f1) + (c[9] * g2 + c[13] * f2)
+    r = (c[3] * g1 + c[7] * f1) * (c[10] * g2 + c[14] * f2)
+    g2pi = ((c[2] * g1 + c[6] * f1) * (c[11] * g2 + c[15] * f2)) / _TWO_PI
+    return cx, cy, g2pi, r
+
+
 @njit(cache=True, error_model="numpy")
 def _sweep(x, y, u, v, w, near, bit, cx, cy, g2pi, r, gamma):
     """Add one vortex (fixed parameters) at every point (a loop of its own, so
@@ -363,19 +384,10 @@ def _sweep_slots(x, y, ft, fz, u, v, w, near, p0, count, bit, rows, gamma):
     rows = its time-table rows (x, y, strength, radius) at the slot's two ends,
     then its layer rows (dx, dy, radius factor, strength factor) at both ends;
     ft, fz the points' fractions within the slots (models._lamb_kernel.lamb_field)."""
-    t0x, t0y, t0g, t0r, t1x, t1y, t1g, t1r = rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7]
-    l0x, l0y, l0r, l0g, l1x, l1y, l1r, l1g = (rows[8], rows[9], rows[10], rows[11], rows[12], rows[13], rows[14],
-                                              rows[15])
+    c = _rows_tuple(rows)
     for q in range(count):
         p = p0 + q
-        f1 = ft[p]
-        g1 = 1.0 - f1
-        f2 = fz[p]
-        g2 = 1.0 - f2
-        cx = (t0x * g1 + t1x * f1) + (l0x * g2 + l1x * f2)
-        cy = (t0y * g1 + t1y * f1) + (l0y * g2 + l1y * f2)
-        r = (t0r * g1 + t1r * f1) * (l0r * g2 + l1r * f2)
-        g2pi = ((t0g * g1 + t1g * f1) * (l0g * g2 + l1g * f2)) / _TWO_PI
+        cx, cy, g2pi, r = _slot_vortex(c, ft[p], fz[p])
         du, dv, dw, nr = _vortex_far(x[p], y[p], cx, cy, g2pi, r, gamma)
         u[p] += du
         v[p] += dv
@@ -389,21 +401,12 @@ def _near_slots(x, y, ft, fz, u, v, near, idx, bit, rows):
     idx of a slot group whose ``near`` has ``bit``; rows as in
     :func:`_sweep_slots`, the parameters computed as there (the same numbers
     as :func:`_vortex_params`: a lerp's ends times 1 - f and f)."""
-    t0x, t0y, t0g, t0r, t1x, t1y, t1g, t1r = rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7]
-    l0x, l0y, l0r, l0g, l1x, l1y, l1r, l1g = (rows[8], rows[9], rows[10], rows[11], rows[12], rows[13], rows[14],
-                                              rows[15])
+    c = _rows_tuple(rows)
     for q in range(idx.shape[0]):
         p = idx[q]
         if not near[p] & bit:
             continue
-        f1 = ft[p]
-        g1 = 1.0 - f1
-        f2 = fz[p]
-        g2 = 1.0 - f2
-        cx = (t0x * g1 + t1x * f1) + (l0x * g2 + l1x * f2)
-        cy = (t0y * g1 + t1y * f1) + (l0y * g2 + l1y * f2)
-        r = (t0r * g1 + t1r * f1) * (l0r * g2 + l1r * f2)
-        g2pi = ((t0g * g1 + t1g * f1) * (l0g * g2 + l1g * f2)) / _TWO_PI
+        cx, cy, g2pi, r = _slot_vortex(c, ft[p], fz[p])
         du, dv = _vortex_near(x[p], y[p], cx, cy, g2pi, r)
         u[p] += du
         v[p] += dv
