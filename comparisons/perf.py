@@ -79,7 +79,14 @@ if fig in ("firefly", "firefly>casadi", "firefly>casadi:cached"):
     from planners.registry import make
     spec = fig.split(":")[0]
     p = vortex_problem(0)
-    make("path", spec).plan(vortex_problem(1), seed=0)
+    import inspect
+
+    def plan(problem):  # a tree from before the work budgets takes a wall-clock budget: one that never binds
+        planner = make("path", spec)
+        extra = {"time_budget_s": 600.0} if "time_budget_s" in inspect.signature(planner.plan).parameters else {}
+        return planner.plan(problem, seed=0, **extra)
+
+    plan(vortex_problem(1))
     try:  # a tree that caches built NLPs: the cold figure builds every time
         from planners.path.casadi_nlp import _SOLVERS as cache
     except ImportError:
@@ -88,7 +95,7 @@ if fig in ("firefly", "firefly>casadi", "firefly>casadi:cached"):
     def call():
         if fig == "firefly>casadi":
             cache.clear()
-        return make("path", spec).plan(p, seed=0)
+        return plan(p)
 
     cpu, wall, r = timed(call)
     answer = {"cost": float(r.cost), "valid": bool(r.valid), "evaluations": int(r.evaluations)}
