@@ -148,6 +148,10 @@ def _same(a, b, rtol=1e-9) -> bool:
     return a == b
 
 
+class ProbeError(RuntimeError):
+    """A probe's subprocess failed; the message names the figure, the tree and its last error line."""
+
+
 def _probe(tree: Path, figure: str, repeats: int, script: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
                MKL_NUM_THREADS="1")
@@ -156,7 +160,8 @@ def _probe(tree: Path, figure: str, repeats: int, script: Path) -> dict:
     res = subprocess.run([sys.executable, str(script), figure, str(repeats)], cwd=tree, env=env,
                          capture_output=True, text=True)
     if res.returncode != 0:
-        raise RuntimeError(f"{figure} in {tree}: {res.stderr.strip().splitlines()[-1:]}")
+        last = (res.stderr.strip().splitlines() or ["(no message)"])[-1]
+        raise ProbeError(f"figure {figure} failed in {tree}: {last}")
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
@@ -178,6 +183,10 @@ def main(argv=None) -> int:
     if unknown:
         print(f"perf: unknown figure(s) {', '.join(unknown)}; known: {', '.join(FIGURES)}", file=sys.stderr)
         return 2
+    for opt in ("repeats", "rounds"):
+        if getattr(args, opt) < 1:
+            print(f"perf: --{opt} must be at least 1, got {getattr(args, opt)}", file=sys.stderr)
+            return 2
     if args.skip_mission:
         names = [n for n in names if n != "mission"]
     rev = subprocess.run(["git", "rev-parse", "--verify", args.baseline + "^{commit}"], cwd=REPO,
@@ -188,6 +197,8 @@ def main(argv=None) -> int:
     base_rev = rev.stdout.strip()
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
                           text=True).stdout.strip()
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
+                           capture_output=True, text=True).stdout.strip()
     tmp = Path(tempfile.mkdtemp(prefix="synchron-perf-"))
     old_tree = tmp / "baseline"
     try:
@@ -195,7 +206,8 @@ def main(argv=None) -> int:
                        capture_output=True)
         script = tmp / "probe.py"
         script.write_text(_PROBE)
-        print(f"baseline {args.baseline} ({base_rev[:10]}) vs this tree ({head}, with its uncommitted changes)")
+        print(f"baseline {args.baseline} ({base_rev[:10]}) vs this tree ({head}"
+              f"{', with its uncommitted changes' if dirty else ''})")
         print("before: " + _load())
         results = {}
         for name in names:
@@ -237,6 +249,9 @@ def main(argv=None) -> int:
             print(f"mission CPU: TOM-P {o['cpu_route_s']:.1f} -> {n['cpu_route_s']:.1f} s, "
                   f"LOP-P {o['cpu_path_s']:.1f} -> {n['cpu_path_s']:.1f} s")
         return 0
+    except ProbeError as exc:
+        print(f"perf: {exc}", file=sys.stderr)
+        return 1
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(old_tree)], cwd=REPO, capture_output=True)
         shutil.rmtree(tmp, ignore_errors=True)

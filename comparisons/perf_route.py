@@ -37,6 +37,13 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
+def _oplib_file(name: str, data: str | None) -> Path | None:
+    """The OPLib instance file named ``name`` (file stem) under the data folder, or None."""
+    root = Path(data) if data else REPO.parent / "shared" / "data" / "orienteering"
+    files = sorted(root.glob(f"**/{name}.oplib"))
+    return files[0] if files else None
+
+
 def _problems(oplib: list[str], data: str | None):
     from mission.tomp import route_problem_from_scenario
     from models.scenario import default_scenario
@@ -46,12 +53,11 @@ def _problems(oplib: list[str], data: str | None):
     if oplib:
         from planners.route.instances import load_instance
 
-        root = Path(data) if data else REPO.parent / "shared" / "data" / "orienteering"
         for name in oplib:
-            files = sorted(root.glob(f"**/{name}.oplib"))
-            if not files:
-                raise SystemExit(f"perf_route: OPLib instance {name!r} not found under {root} (--data DIR)")
-            out.append((name, load_instance(files[0]), None))
+            path = _oplib_file(name, data)
+            if path is None:
+                raise SystemExit(f"perf_route: OPLib instance {name!r} not found (--data DIR)")
+            out.append((name, load_instance(path), None))
     return out
 
 
@@ -114,7 +120,24 @@ def main(argv=None) -> int:
     ap.add_argument("--measure", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--rounds", type=int, default=1, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    try:
+        seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
+    except ValueError:
+        seeds = []
+    problem = None
+    if not seeds:
+        problem = f"--seeds must be comma-separated integers, got {args.seeds!r}"
+    elif args.repeats < 1 or args.rounds < 1:
+        problem = f"--repeats must be at least 1, got {min(args.repeats, args.rounds)}"
+    elif any(_oplib_file(name, args.data) is None for name in args.oplib):
+        missing = next(name for name in args.oplib if _oplib_file(name, args.data) is None)
+        problem = f"--oplib {missing!r}: no such instance in the orienteering data (--data DIR)"
+    elif args.baseline and subprocess.run(["git", "-C", str(REPO), "rev-parse", "--verify", "--quiet",
+                                           args.baseline + "^{commit}"], capture_output=True).returncode != 0:
+        problem = f"--baseline {args.baseline!r} is not a revision of {REPO}"
+    if problem:
+        print(f"perf_route: {problem}", file=sys.stderr)
+        return 2
     if args.measure:
         print(json.dumps(measure(args.spec, seeds, args.rounds, args.oplib, args.data)))
         return 0

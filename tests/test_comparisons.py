@@ -471,3 +471,26 @@ def test_path_vortex_records_the_fig11_population_statistics_on_its_first_case_o
     assert len(kin["surge_m_s"]) == 5  # the initial swarm and 4 iterations, quantiles + mean each
     assert all(row[6] <= 2.5 + 1e-9 for row in kin["surge_m_s"])  # surge never above V
     assert "kinematics" not in m1["extra"]
+
+
+def test_perf_refuses_bad_options_before_any_work(capsys):
+    from comparisons import perf
+
+    assert perf.main(["--repeats", "0", "--only", "firefly"]) == 2
+    assert "--repeats must be at least 1" in capsys.readouterr().err
+    assert perf.main(["--rounds", "-1"]) == 2
+    assert perf.main(["--only", "firefly,nosuch"]) == 2
+    assert "unknown figure(s) nosuch" in capsys.readouterr().err
+    assert perf.main(["--baseline", "no-such-revision-xyz", "--only", "firefly"]) == 2
+    assert "is not a revision" in capsys.readouterr().err
+
+
+def test_perf_route_refuses_bad_options_before_any_work(capsys):
+    from comparisons import perf_route
+
+    for argv, says in ((["--seeds", "a,b"], "--seeds must be comma-separated integers"),
+                       (["--repeats", "0"], "--repeats must be at least 1"),
+                       (["--oplib", "no-such-instance"], "no such instance"),
+                       (["--baseline", "no-such-revision-xyz"], "is not a revision")):
+        assert perf_route.main(argv) == 2
+        assert says in capsys.readouterr().err
