@@ -341,10 +341,12 @@ def main(argv=None) -> int:
     import os
     import sys
 
-    from models._threads import threads_from_env  # os and threading only: the answer stays fast
+    from models._memory import keep_memory_from_env  # ctypes and os only: the answer stays fast
+    from models._threads import threads_from_env  # os and threading only
 
     try:
         threads_from_env(os.environ.get("SYNCHRON_THREADS"))
+        keep_memory_from_env(os.environ.get("SYNCHRON_KEEP_MEMORY"))
     except ValueError as exc:
         print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

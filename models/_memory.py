@@ -24,7 +24,7 @@ import ctypes
 import ctypes.util
 import os
 
-__all__ = ["retain_freed_memory", "MMAP_THRESHOLD_BYTES", "TRIM_THRESHOLD_BYTES"]
+__all__ = ["retain_freed_memory", "keep_memory_from_env", "MMAP_THRESHOLD_BYTES", "TRIM_THRESHOLD_BYTES"]
 
 #: blocks up to this size come from the heap (glibc's own ceiling for its dynamic threshold)
 MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024
@@ -37,13 +37,27 @@ _M_MMAP_THRESHOLD = -3
 _state = {"done": False, "applied": False}
 
 
+def keep_memory_from_env(value: str | None) -> bool:
+    """Whether a ``SYNCHRON_KEEP_MEMORY`` value asks for the thresholds (None or
+    empty: yes). Raises ValueError naming the variable for anything but 0 or 1."""
+    if value is None or not value.strip():
+        return True
+    if value.strip() not in ("0", "1"):
+        raise ValueError(f"SYNCHRON_KEEP_MEMORY must be 0 or 1, got {value!r}")
+    return value.strip() == "1"
+
+
 def retain_freed_memory() -> bool:
     """Raise glibc's mmap and trim thresholds once per process; returns whether they are set."""
     if _state["done"]:
         return _state["applied"]
     _state["done"] = True
     env = os.environ
-    if env.get("SYNCHRON_KEEP_MEMORY", "1").strip() == "0":
+    try:
+        keep = keep_memory_from_env(env.get("SYNCHRON_KEEP_MEMORY"))
+    except ValueError:
+        keep = True  # the command line refuses the value first (mission.cli)
+    if not keep:
         return False
     if "MALLOC_MMAP_THRESHOLD_" in env or "MALLOC_TRIM_THRESHOLD_" in env:
         return False

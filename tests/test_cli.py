@@ -103,6 +103,13 @@ def test_a_bad_thread_count_is_refused_before_any_work(capsys, monkeypatch, unif
     assert code == 2 and out == "" and err.strip().count("\n") == 0 and "SYNCHRON_THREADS" in err
 
 
+@pytest.mark.parametrize("value", ["no", "2"])
+def test_a_bad_keep_memory_setting_is_refused_before_any_work(capsys, monkeypatch, uniform_leg, value):
+    monkeypatch.setenv("SYNCHRON_KEEP_MEMORY", value)
+    code, out, err = run(capsys, "path", str(uniform_leg), "--planner", "straight")
+    assert code == 2 and out == "" and err.strip().count("\n") == 0 and "SYNCHRON_KEEP_MEMORY" in err
+
+
 def test_route_on_a_classic_instance_with_the_exact_planner(capsys):
     from planners.route.instances import DATA_ROOT
 
