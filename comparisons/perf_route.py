@@ -53,11 +53,8 @@ def _problems(oplib: list[str], data: str | None):
     if oplib:
         from planners.route.instances import load_instance
 
-        for name in oplib:
-            path = _oplib_file(name, data)
-            if path is None:
-                raise SystemExit(f"perf_route: OPLib instance {name!r} not found (--data DIR)")
-            out.append((name, load_instance(path), None))
+        for name in oplib:  # main() has checked that every name is there
+            out.append((name, load_instance(_oplib_file(name, data)), None))
     return out
 
 
@@ -124,14 +121,15 @@ def main(argv=None) -> int:
         seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     except ValueError:
         seeds = []
+    missing = [name for name in args.oplib if _oplib_file(name, args.data) is None]
     problem = None
     if not seeds:
         problem = f"--seeds must be comma-separated integers, got {args.seeds!r}"
     elif args.repeats < 1 or args.rounds < 1:
-        problem = f"--repeats must be at least 1, got {min(args.repeats, args.rounds)}"
-    elif any(_oplib_file(name, args.data) is None for name in args.oplib):
-        missing = next(name for name in args.oplib if _oplib_file(name, args.data) is None)
-        problem = f"--oplib {missing!r}: no such instance in the orienteering data (--data DIR)"
+        opt = "repeats" if args.repeats < 1 else "rounds"
+        problem = f"--{opt} must be at least 1, got {getattr(args, opt)}"
+    elif missing:
+        problem = f"--oplib {missing[0]!r}: no such instance in the orienteering data (--data DIR)"
     elif args.baseline and subprocess.run(["git", "-C", str(REPO), "rev-parse", "--verify", "--quiet",
                                            args.baseline + "^{commit}"], capture_output=True).returncode != 0:
         problem = f"--baseline {args.baseline!r} is not a revision of {REPO}"

@@ -300,50 +300,6 @@ def _vortex_near(x, y, cx, cy, g2pi, r):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _lerp(tab, base, n, k, f, i, comp):
-    """table[k, i, comp] * (1 - f) + table[k + 1, i, comp] * f of a flat (., n, 4) table."""
-    a = tab[base + (k * n + i) * 4 + comp]
-    b = tab[base + ((k + 1) * n + i) * 4 + comp]
-    return a * (1.0 - f) + b * f
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _slot(s, count):
-    """Lower row and fraction of a position s in [0, count - 1] (clamped; NaN: row 0, NaN)."""
-    if s != s:
-        return 0, s
-    if s < 0.0:
-        s = 0.0
-    if s > count - 1.0:
-        s = count - 1.0
-    k = min(int(s), count - 2)
-    return k, s - k
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _vortex_params(fp, tt, lt, n, K, L, i, kt, ft, kz, fz):
-    """Centre, strength / 2 pi and core radius of vortex i at a point's time slot
-    (kt, ft) and depth slot (kz, fz) (models._lamb_kernel.lamb_field)."""
-    if K > 1:
-        cx = _lerp(fp, tt, n, kt, ft, i, 0)
-        cy = _lerp(fp, tt, n, kt, ft, i, 1)
-        g = _lerp(fp, tt, n, kt, ft, i, 2)
-        r = _lerp(fp, tt, n, kt, ft, i, 3)
-    else:
-        b = tt + i * 4
-        cx = fp[b]
-        cy = fp[b + 1]
-        g = fp[b + 2]
-        r = fp[b + 3]
-    if L > 1:
-        cx += _lerp(fp, lt, n, kz, fz, i, 0)
-        cy += _lerp(fp, lt, n, kz, fz, i, 1)
-        r *= _lerp(fp, lt, n, kz, fz, i, 2)
-        g *= _lerp(fp, lt, n, kz, fz, i, 3)
-    return cx, cy, g / _TWO_PI, r
-
-
-@njit(cache=True, error_model="numpy", inline="always")
 def _rows_tuple(rows):
     """A vortex's 16 slot-group rows (see :func:`_sweep_slots`) as scalars, so the loops keep them in registers."""
     return (rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7], rows[8], rows[9], rows[10],
@@ -354,7 +310,7 @@ def _rows_tuple(rows):
 def _slot_vortex(c, f1, f2):
     """Centre (m), strength / 2 pi (m^2/s) and core radius (m) of a vortex at a point's fractions f1 within
     its time slot and f2 within its depth slot, from its rows c (:func:`_rows_tuple`): a lerp's ends times
-    1 - f and f, the same numbers as :func:`_vortex_params`."""
+    1 - f and f, as models._lamb_kernel.lamb_field interpolates them."""
     g1 = 1.0 - f1
     g2 = 1.0 - f2
     cx = (c[0] * g1 + c[4] * f1) + (c[8] * g2 + c[12] * f2)
@@ -399,8 +355,7 @@ def _sweep_slots(x, y, ft, fz, u, v, w, near, p0, count, bit, rows, gamma):
 def _near_slots(x, y, ft, fz, u, v, near, idx, bit, rows):
     """Add one vortex's swirl by expm1 (:func:`_vortex_near`) at the points
     idx of a slot group whose ``near`` has ``bit``; rows as in
-    :func:`_sweep_slots`, the parameters computed as there (the same numbers
-    as :func:`_vortex_params`: a lerp's ends times 1 - f and f)."""
+    :func:`_sweep_slots`, the parameters computed as there (:func:`_slot_vortex`)."""
     c = _rows_tuple(rows)
     for q in range(idx.shape[0]):
         p = idx[q]
@@ -426,7 +381,8 @@ def _near_steady(x, y, u, v, near, idx, bit, cx, cy, g2pi, r):
 @njit(cache=True, error_model="numpy")
 def _slot_keys(pts, t, tfix, ds, skip, lo, hi, K, L, period, z0, dz, ft, fz, key):
     """Each point's time slot (row k, fraction) in the K-row time table and
-    depth slot in the L layers (:func:`_slot`, written without branches so the
+    depth slot in the L layers (the position clamped to [0, count - 1], the
+    lower row at most count - 2, NaN in row 0; written without branches so the
     loop vectorises) of the points lo <= p < hi (their arrays' entry p - lo),
     key = k_t * L + k_z; key K * L for a point skipped (ds 0 when skip)."""
     G = K * L
@@ -1774,11 +1730,13 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
                 cr = pdx[k] * pdy[k + 1] - pdy[k] * pdx[k + 1]
                 dt = pdx[k] * pdx[k + 1] + pdy[k] * pdy[k + 1]
                 x = abs(cr) / dt if dt > 0.0 else math.inf
+                straight = (dt > 0.0) & (x < 0.9e-7)  # clearly below the corner threshold
+                sharp = x > 1.1e-7  # clearly above it
                 ratio[k] = math.inf if flat else x  # an upper bound of |dpsi| (inf: none)
                 dpsi[k] = 0.0
                 have[k] = flat
-                corner[k] = (not flat) & (x > 1.1e-7)
-                near = (not flat) & (not ((dt > 0.0) & (x < 0.9e-7))) & (not (x > 1.1e-7))
+                corner[k] = (not flat) & sharp
+                near = (not flat) & (not straight) & (not sharp)
                 close_k[k] = near
                 close += near
             if close:
