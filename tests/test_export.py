@@ -93,6 +93,9 @@ def test_moos_points_reproject_to_the_waypoints(tmp_path, dense):
         assert b["lead"] == ["8"]
         assert f"SYNCHRON_LEG = {k}" in b["condition"] and "DEPLOY = true" in b["condition"]
         assert f"SYNCHRON_LEG = {k + 1}" in b["endflag"] and f"SYNCHRON_LEG = {k}" in d["condition"]
+        # BHV_ConstantDepth's duration defaults to 0: without a limit it completes on its first tick and the
+        # helm has no depth decision (MissingDecVars:depth, the vehicle never leaves)
+        assert d["duration"] == ["no-time-limit"]
     assert "SYNCHRON_DONE = true" in wpt[-1]["endflag"]
     pts = np.array([[float(v) for v in p.split(",")] for b in wpt for p in b["points"][0].split(":")])
     lat, lon = moos_to_geo(LocalFrame(lat0, lon0), pts[:, 0], pts[:, 1])

@@ -143,6 +143,7 @@ def bhv_text(m: Mission, route: Route, options: ExportOptions, origin_file: str 
             "  condition = DEPLOY = true",
             f"  condition = SYNCHRON_LEG = {k}",
             f"  depth     = {float(depth[-1]):.2f}",
+            "  duration  = no-time-limit",
             "}",
         ]
     return "\n".join(lines) + "\n"
