@@ -93,7 +93,12 @@ def test_every_oplib_file_matches_its_csv_row():
     rows = _csv("oplib_known_values.csv")
     if len(oplib_instances()) < 69:
         pytest.skip("the shipped subset of OPLib: the full set is not available here")
-    assert len(rows) == len(oplib_instances()) == 69
+    # the folder holds the 69 graphs of up to 400 nodes of oplib_known_values.csv, and where the large set is
+    # there too (oplib_large_known_values.csv: 417-724 nodes), those; nothing else
+    large = _csv("oplib_large_known_values.csv") if (DATA_ROOT / "oplib_large_known_values.csv").exists() else []
+    files = {DATA_ROOT / r["file"] for r in rows + large}
+    assert len(rows) == 69 and set(oplib_instances()) == files
+    assert all(int(r["n_nodes"]) <= 400 for r in rows) and all(int(r["n_nodes"]) > 400 for r in large)
     kinds = set()
     for r in rows:
         p = load_instance(DATA_ROOT / r["file"])
