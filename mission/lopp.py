@@ -21,7 +21,7 @@ from planners.path.common import result_key
 from planners.path.evaluation import path_result
 from planners.registry import make
 
-__all__ = ["LOPP", "Belief", "remainder", "approach"]
+__all__ = ["LOPP", "Belief", "Replan", "remainder", "approach"]
 
 
 @dataclass
@@ -33,6 +33,18 @@ class Belief:
     obstacles: object
     terrain: object
     bathymetry: object = None
+
+
+@dataclass(frozen=True)
+class Replan:
+    """What a LOP-P re-plan (:meth:`LOPP.replan`) decided."""
+
+    #: the path to follow from the vehicle's position: the new one, or the rest of the old one
+    path: PathResult
+    #: the vehicle follows the new path
+    kept_new: bool
+    #: the planner's result (its CPU time, what stopped it), followed or not
+    planned: PathResult
 
 
 def remainder(samples: np.ndarray, position) -> np.ndarray:
@@ -165,10 +177,11 @@ class LOPP:
         alt.info = {**(alt.info or {}), "rescued": res.message}
         return alt
 
-    def replan(self, problem: PathProblem, old: PathResult, seed: int):
+    def replan(self, problem: PathProblem, old: PathResult, seed: int) -> Replan:
         """Fig. 3: re-plan from ``problem.start`` warm-started from the old
-        path. Returns (the path to follow, whether it is the new one, the new
-        planner result, the old path's remainder judged in the updated world).
+        path (:class:`Replan`: the path to follow, the new one or the old
+        path's remainder judged in the updated world; whether it is the new
+        one; the planner's result).
 
         On the move (``problem.start_velocity`` set: the vehicle is flying the
         old path) the new path begins at a junction on the old path a piece
@@ -180,14 +193,14 @@ class LOPP:
         sub, lead = self._commit_point(problem, old)
         if sub is None:
             new, take_new = self._choose(problem, old_rest, seed)
-            return (new if take_new else old_rest), take_new, new, old_rest
+            return Replan(new if take_new else old_rest, take_new, new)
         new, take_new = self._choose(sub, path_result(sub, remainder(old.samples, sub.start)), seed)
         if not take_new:
-            return old_rest, False, new, old_rest
+            return Replan(old_rest, False, new)
         follow = path_result(problem, np.vstack([lead[:-1], new.samples]), info=new.info)
         if not follow.valid and old_rest.valid:  # the stretch to the new path's start is not safe
-            return old_rest, False, new, old_rest
-        return follow, True, new, old_rest
+            return Replan(old_rest, False, new)
+        return Replan(follow, True, new)
 
     def _commit_point(self, problem: PathProblem, old: PathResult):
         """On the move: (the problem from the junction, the stretch of the old

@@ -70,7 +70,9 @@ class TOMP:
     wall-clock cap in s, deterministic mode). estimator : edge-time estimator name.
     reserve_fraction : share of the remaining time kept in reserve (the route
         is planned for ``(1 - reserve_fraction) * remaining``), so forecast
-        errors on the last legs do not run the battery flat.
+        errors on the last legs do not run the battery flat; a plan may be
+        given its own (the mission's battery guard gives each plan the share
+        it keeps back).
     """
 
     def __init__(self, planner: str = "aco", budget: Budget | float = 60.0, estimator: str = "water-forecast",
@@ -98,15 +100,20 @@ class TOMP:
                               geometry=cached[2])
 
     def route_problem(self, network, node: int, remaining_s: float, used_edges, est: EdgeEstimates,
-                      name: str = "") -> RouteProblem:
+                      name: str = "", reserve_fraction: float | None = None) -> RouteProblem:
+        """The RouteProblem from ``node`` within ``remaining_s`` less the
+        reserve (``reserve_fraction``; None: the module's)."""
+        share = self.reserve_fraction if reserve_fraction is None else reserve_fraction
         return RouteProblem(
-            travel_time=est.times, time_budget_s=max(remaining_s * (1.0 - self.reserve_fraction), 0.0),
+            travel_time=est.times, time_budget_s=max(remaining_s * (1.0 - share), 0.0),
             start=int(node), end=int(network.end), edge_weight=network.weights, used_edges=frozenset(used_edges),
             positions=network.positions, name=name)
 
     def plan(self, network, node: int, remaining_s: float, used_edges, est: EdgeEstimates, seed: int,
-             warm_start: RouteResult | None = None) -> RoutePlan:
-        problem = self.route_problem(network, node, remaining_s, used_edges, est)
+             warm_start: RouteResult | None = None, reserve_fraction: float | None = None) -> RoutePlan:
+        """A route from ``node`` to the network's end within ``remaining_s``
+        less the reserve (``reserve_fraction``; None: the module's)."""
+        problem = self.route_problem(network, node, remaining_s, used_edges, est, reserve_fraction=reserve_fraction)
         res = self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=warm_start)
         seq = [int(i) for i in res.sequence] if res.feasible else []
         t_eps = [float(problem.travel_time[a, b]) for a, b in zip(seq[:-1], seq[1:])]

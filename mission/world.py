@@ -15,6 +15,10 @@ The vehicle flies its path in the *true* current with the shared travel-time
 law, and the truth judges safety with the same exact geometry the planners'
 verdict uses (coastline, obstacle spheres at the times the vehicle passes),
 without the planners' margins.
+
+:class:`World` implements :class:`mission.world_interface.MissionWorld`, all
+the mission loop asks of the world it flies in (a live vehicle can implement
+it as well).
 """
 from __future__ import annotations
 
@@ -29,7 +33,8 @@ from models.ocean import FrozenField
 from planners.base import PathProblem
 from planners.path.evaluation import evaluate_paths, max_piece_length, refined_travel_time
 
-__all__ = ["World", "Flight", "merge_judgements", "timed_clearances", "TRACK_WINDOW_S", "TRACK_MIN_SPAN_S"]
+__all__ = ["World", "Flight", "SimulatedRun", "merge_judgements", "timed_clearances", "TRACK_WINDOW_S",
+           "TRACK_MIN_SPAN_S"]
 
 #: the tracker fits an obstacle's velocity to its sonar contacts of the last TRACK_WINDOW_S (s) ...
 TRACK_WINDOW_S = 180.0
@@ -85,6 +90,36 @@ class Flight:
         if len(self.samples) < 2:
             return np.zeros(2)
         return (self.samples[k] - self.samples[k - 1])[:2]
+
+
+class SimulatedRun:
+    """A path being flown in the simulated truth (:meth:`World.follow`): the
+    whole flight is computed at once and handed out stretch by stretch."""
+
+    def __init__(self, flight: Flight):
+        self._rest = flight
+        #: the path's end was reached
+        self.finished = False
+        #: where the vehicle is (3,) m and the mission time (s), after the last stretch
+        self.position = flight.samples[0].copy()
+        self.t = float(flight.arrival_s[0])
+
+    def advance(self, t_stop: float) -> Flight:
+        """Fly on until mission time ``t_stop`` (s) or the path's end, whichever
+        comes first; returns the stretch flown."""
+        f = self._rest
+        if f.arrival_s[-1] <= t_stop:
+            self.finished = True
+            self.position, self.t = f.samples[-1].copy(), float(f.arrival_s[-1])
+            return f
+        part = f.until(t_stop)
+        self._rest = f.after(t_stop)
+        self.position, self.t = self._rest.samples[0].copy(), float(t_stop)
+        return part
+
+    def heading(self) -> np.ndarray:
+        """The track's horizontal direction (2,) where the vehicle is (zero when stationary)."""
+        return self._rest.heading(self.t)
 
 
 def timed_clearances(samples, times, obstacles, terrain, k_sigma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -155,6 +190,18 @@ class World:
         self._contacts: list[list] = [[] for _ in range(len(belief))]
         self._rng = np.random.default_rng(np.random.SeedSequence([seed, 50]))
         self.bounds = scenario.bounds
+
+    @property
+    def update_period_s(self) -> float:
+        """The period (s) of the world's own updates: the true current's update
+        period when it evolves in steps, 600 s when it or an obstacle moves
+        otherwise, inf in a steady world."""
+        cur = self.truth_current
+        if not cur.steady and hasattr(cur, "update_period_s"):
+            return float(cur.update_period_s)
+        if not cur.steady or self.truth_obstacles.any_moving:
+            return 600.0
+        return math.inf
 
     # ------------------------------------------------------------------ what planners see
     def current_belief(self, t: float):
@@ -253,6 +300,11 @@ class World:
         return offset
 
     # ------------------------------------------------------------------ the truth
+    def follow(self, samples: np.ndarray, t0: float) -> SimulatedRun:
+        """Start flying a path from mission time t0 (s): a run to advance
+        stretch by stretch (:meth:`SimulatedRun.advance`)."""
+        return SimulatedRun(self.fly(samples, t0))
+
     def fly(self, samples: np.ndarray, t0: float) -> Flight:
         """Fly a path in the true current from time t0 (s), timed by the
         shared law on the same refined pieces the evaluation judges."""

@@ -235,8 +235,8 @@ def test_lopp_rescues_a_leg_whose_planner_finds_no_valid_path():
     rescued = lopp.plan(prob, seed=0)
     assert rescued.valid and rescued.violation == 0.0 and "rescued" in rescued.info
     assert rescued.cpu_s >= first.cpu_s
-    path, took_new, new, old_rest = lopp.replan(prob, first, seed=0)
-    assert not old_rest.valid and took_new and path.valid
+    again = lopp.replan(prob, first, seed=0)
+    assert again.kept_new and again.path.valid and again.planned.valid
     # a valid old path is kept as it is: no rescue when nothing is unsafe
-    path2, took_new2, _, _ = lopp.replan(prob, rescued, seed=0)
-    assert path2.valid and not took_new2
+    kept = lopp.replan(prob, rescued, seed=0)
+    assert kept.path.valid and not kept.kept_new

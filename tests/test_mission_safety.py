@@ -217,17 +217,19 @@ def test_inside_a_believed_margin_the_fallback_steps_out_rather_than_holds():
     """A vehicle a few metres inside an obstacle's believed margin (outside the truth: the sonar's noise moved
     the belief) cannot hold there safely, and every move starts at that same worst point: the fallback takes
     the step that ends farthest out, not a hold (which kept it inside, sweep after sweep)."""
+    from mission.leg import choose_fallback
     from mission.synchron import _Mission
 
     m = _Mission(line_with_obstacle(3000), "greedy", "straight", 4, False)
     c = m.belief.obstacles.centres[0]
     r = m.belief.obstacles.radius[0] + m.lopp.k_sigma * m.belief.obstacles.sigma[0]
     toward = np.array([-1.0, -1.0, 0.0]) / np.sqrt(2.0)
-    m.pos = c + (r + 0.5 * m.lopp.clearance_m) * toward
-    m.pos[2] = 10.0
-    flight, action = m._fallback()
+    pos = c + (r + 0.5 * m.lopp.clearance_m) * toward
+    pos[2] = 10.0
+    action, step = choose_fallback(m.belief, pos, 0.0, m.cfg.hold_s, m.vehicle.speed, m.bounds, m.lopp.k_sigma,
+                                   m.lopp.clearance_m)
     assert action.startswith("step away"), action
-    end = flight.samples[-1]
+    end = m.world.follow(step, 0.0).advance(np.inf).samples[-1]
     assert np.linalg.norm((end - c)[:2]) > r + m.lopp.clearance_m + 50.0  # out of the margin, well clear
 
 

@@ -131,8 +131,9 @@ def test_a_replan_on_the_move_joins_the_old_path_where_the_track_can_turn():
     # the world changed: the goal moved, so the old path's rest is no longer the way
     moved = replace(p0, start=pos, goal=np.array([1800.0, 700.0, 10.0]), start_time_s=float(t),
                     start_velocity=v, start_run_m=run)
-    follow, took_new, new, old_rest = lopp.replan(moved, old, seed=3)
-    assert took_new and follow.valid
+    again = lopp.replan(moved, old, seed=3)
+    follow = again.path
+    assert again.kept_new and follow.valid
     np.testing.assert_allclose(follow.samples[0], pos)
     # it flies on along the old path to the end of the first piece wholly ahead, and turns there
     np.testing.assert_allclose(follow.samples[1:3], old.samples[k + 1:k + 3])

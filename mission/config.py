@@ -1,0 +1,97 @@
+"""The parameters of one running mission, read from the scenario in one place.
+
+:class:`MissionConfig` is what the loop of :mod:`mission.synchron` is told:
+the scenario's ``[mission]`` keys (the time budget, the overrun tolerance,
+the safe fallback's hold, the battery guard's reserve floor and quantile),
+the period of the world updates, and the loop's own constants (how many legs
+the battery guard prices with LOP-P, how long a price is kept, ...). It is
+frozen: nothing changes it while the mission runs.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+__all__ = ["MissionConfig", "update_period", "check_update_count"]
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """One mission's parameters (SI units)."""
+
+    #: the battery, as mission time (s): the mission ends when it is spent
+    time_budget_s: float
+    #: a leg may overrun its expected time T_eps by this (s) before TOM-P re-plans
+    overrun_tolerance_s: float = 0.0
+    #: the safe fallback (no valid path) holds station, or steps away, this long (s)
+    hold_s: float = 60.0
+    #: the battery guard's smallest reserve, a share of the expected time of the rest of the route
+    reserve_floor: float = 0.03
+    #: the quantile of the legs' T_path / T_eps ratios the learned reserve covers
+    reserve_quantile: float = 0.9
+    #: the period of the world updates (s): a new current map, an all-round sweep, a LOP-P re-plan; inf: never
+    update_period_s: float = math.inf
+    #: the safe fallback steps away along the safest of this many directions
+    escape_directions: int = 8
+    #: an invalid path is flown up to this many sonar sweeps of travel before its first danger
+    stop_sweeps: int = 3
+    #: the guard trusts a leg's own progress once it has flown this much planned time (s)
+    min_progress_s: float = 120.0
+    #: on a leg to the destination that the battery guard finds too slow, LOP-P looks for a faster path
+    #: from where the vehicle is at most this often (s of mission time)
+    guard_replan_s: float = 120.0
+    #: the battery guard prices the rest of the route with LOP-P once it is this many legs or fewer
+    price_legs: int = 4
+    #: a leg's price is kept this long (s of mission time) before it is planned again
+    price_fresh_s: float = 600.0
+    #: TOM-P re-plans at most this often at one waypoint while the priced rest of its route does not fit
+    price_rounds: int = 6
+    #: at a world update this close to the leg's goal (m) the vehicle finishes the path it flies when that
+    #: is still valid, rather than re-planning
+    finish_radius_m: float = 50.0
+
+    @classmethod
+    def from_scenario(cls, scenario, world) -> "MissionConfig":
+        """The scenario's ``[mission]`` keys and the world's update period
+        (:func:`update_period`); refuses a mission with too many world updates
+        (:func:`check_update_count`)."""
+        m = scenario.config["mission"]
+        time_budget_s = float(m["time_budget_s"])
+        period = update_period(scenario, world)
+        check_update_count(scenario, period, time_budget_s)
+        return cls(time_budget_s=time_budget_s, overrun_tolerance_s=float(m["overrun_tolerance_s"]),
+                   hold_s=float(m["hold_s"]), reserve_floor=float(m["reserve_fraction"]),
+                   reserve_quantile=float(m["reserve_quantile"]), update_period_s=period)
+
+
+def update_period(scenario, world) -> float:
+    """The period (s) of the mission's world updates: ``[planners]
+    replan_every_s`` when set, else the world's own (:attr:`World.update_period_s`)."""
+    every = scenario.config["planners"]["replan_every_s"]
+    if every > 0:
+        return every
+    return world.update_period_s
+
+
+def check_update_count(scenario, period_s: float, time_budget_s: float) -> None:
+    """Refuse (ScenarioError naming the key that sets the period) a mission
+    whose world updates, each a sonar sweep and a LOP-P re-plan, would exceed
+    :data:`models.scenario.MAX_WORLD_UPDATES` over its time budget."""
+    from models.scenario import MAX_WORLD_UPDATES, ScenarioError
+
+    if not math.isfinite(period_s) or time_budget_s <= 0:
+        return
+    n = time_budget_s / period_s
+    if n <= MAX_WORLD_UPDATES:
+        return
+    cfg = scenario.config
+    if cfg["planners"]["replan_every_s"] > 0:
+        key = "planners.replan_every_s"
+    elif cfg["current"]["kind"] == "lamb" and cfg["current"]["evolve"]:
+        key = "current.update_rate"
+    else:
+        key = "mission.time_budget_s"
+    raise ScenarioError(key, f"a world update (sonar sweep and LOP-P re-plan) every {period_s:g} s over "
+                             f"mission.time_budget_s = {time_budget_s:g} s makes {n:.0f} updates; at most "
+                             f"{MAX_WORLD_UPDATES} are allowed (planners.replan_every_s >= "
+                             f"{time_budget_s / MAX_WORLD_UPDATES:g} s)")

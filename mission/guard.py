@@ -1,0 +1,147 @@
+"""The battery guard: does the rest of the route still fit what remains?
+
+Three small objects, each replaceable on its own:
+
+- :class:`Endurance` is *what remains*: the vehicle's battery as mission
+  time (s). The loop asks it how much is left and whether it is spent; it
+  never computes ``time budget - now`` itself (an energy budget in Wh is
+  another endurance).
+- a *reserve policy* decides whether an expected time fits what remains and
+  how much of it TOM-P may plan for. :class:`LearnedReserve` is today's: a
+  reserve learned from the legs flown (:func:`learned_reserve`).
+- :class:`BatteryGuard` asks the one question, with the legs flown so far as
+  its evidence: *does the rest of this route, with the leg in progress as
+  planned, fit what remains?* The loop asks it at every waypoint (the rest of
+  the route, as estimated or as LOP-P priced its legs), mid-leg and after a
+  safe fallback (the rest of the leg as LOP-P planned it, then home from its
+  goal), and when TOM-P plans a route (the share of what remains it keeps
+  back).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+
+__all__ = ["Endurance", "LegInProgress", "ReservePolicy", "LearnedReserve", "BatteryGuard", "learned_reserve"]
+
+
+@dataclass(frozen=True)
+class Endurance:
+    """The vehicle's battery as mission time: it is spent at ``total_s`` (s)."""
+
+    total_s: float
+
+    def remaining(self, now: float) -> float:
+        """What remains at mission time ``now`` (s)."""
+        return self.total_s - now
+
+    def spent(self, now: float) -> bool:
+        """Nothing remains at mission time ``now``."""
+        return now >= self.total_s
+
+    def runs_out_at(self, now: float) -> float:
+        """The mission time (s) at which what remains at ``now`` is spent."""
+        return self.total_s
+
+
+@dataclass(frozen=True)
+class LegInProgress:
+    """The leg the vehicle is flying: ``rest_s``, LOP-P's planned time of the
+    rest of it; ``elapsed_s`` the time it has flown of it, against
+    ``planned_elapsed_s``, the planned time of the stretch flown (s)."""
+
+    rest_s: float
+    elapsed_s: float = 0.0
+    planned_elapsed_s: float = 0.0
+
+
+def learned_reserve(t_path_s, t_eps_s, floor: float, quantile: float, cap: float = 0.5) -> float:
+    """The battery guard's reserve, a share of the expected time of the rest of
+    the route: the ``quantile`` of the flown legs' T_path / T_eps ratios, each
+    leg weighted by its expected time T_eps (a 60-s leg that took 90 s says
+    less about the next hour than a 20-min leg 10 % late), less one; never
+    below ``floor`` nor above ``cap``."""
+    tp = np.asarray(t_path_s, float)
+    te = np.asarray(t_eps_s, float)
+    ok = np.isfinite(tp) & np.isfinite(te) & (te > 0)
+    if not ok.any():
+        return float(floor)
+    ratio, w = tp[ok] / te[ok], te[ok]
+    order = np.argsort(ratio)
+    cum = np.cumsum(w[order]) / w.sum()
+    q = float(ratio[order][min(int(np.searchsorted(cum, quantile)), len(ratio) - 1)])
+    return float(min(max(floor, q - 1.0), cap))
+
+
+class ReservePolicy(Protocol):
+    """How the guard judges an expected time against what remains, given the
+    legs flown (``flown``: [(T_path s, T_eps s)]) and the leg in progress."""
+
+    def reserve(self, flown: Sequence[tuple[float, float]], leg: LegInProgress | None = None) -> float:
+        """The reserve kept (a share of the expected time), for the record."""
+
+    def fits(self, need_s: float, remaining: float, flown, leg: LegInProgress | None = None) -> bool:
+        """An expected time ``need_s`` (s) fits ``remaining``."""
+
+    def route_share(self, flown) -> float:
+        """The share of what remains TOM-P keeps back when it plans a route."""
+
+
+@dataclass(frozen=True)
+class LearnedReserve:
+    """Today's policy: an expected time fits when it does with a reserve
+    learned from the legs flown (:func:`learned_reserve` of their T_path /
+    T_eps, at least ``floor``, the ``quantile`` of the ratios); a leg in
+    progress counts once it has flown ``min_progress_s`` of planned time."""
+
+    floor: float
+    quantile: float
+    min_progress_s: float = 120.0
+
+    def reserve(self, flown, leg: LegInProgress | None = None) -> float:
+        trusted = leg is not None and leg.planned_elapsed_s >= self.min_progress_s
+        legs = list(flown) + ([(leg.elapsed_s, leg.planned_elapsed_s)] if trusted else [])
+        tp, te = zip(*legs) if legs else ((), ())
+        return learned_reserve(tp, te, self.floor, self.quantile)
+
+    def fits(self, need_s: float, remaining: float, flown, leg: LegInProgress | None = None) -> bool:
+        return need_s * (1.0 + self.reserve(flown, leg)) <= remaining
+
+    def route_share(self, flown) -> float:
+        res = self.reserve(flown)
+        return res / (1.0 + res)  # the route fits remaining / (1 + reserve)
+
+
+class BatteryGuard:
+    """Keeps the destination reachable: asks ``policy`` whether the rest of a
+    route fits what ``endurance`` has left, with the legs flown as planned
+    (:meth:`record_leg`) as its evidence."""
+
+    def __init__(self, policy: ReservePolicy, endurance: Endurance):
+        self.policy = policy
+        self.endurance = endurance
+        #: (T_path s, T_eps s) of the legs flown as planned
+        self.flown: list[tuple[float, float]] = []
+
+    def fits(self, later_s: Sequence[float], now: float, leg: LegInProgress | None = None) -> bool:
+        """The guard's one question: does the rest of this route, with the
+        leg in progress as planned, fit what remains at mission time ``now``?
+        ``leg``: the leg being flown (None at a waypoint); ``later_s``: the
+        expected times (s) of the legs after it (at a waypoint the rest of the
+        route; mid-leg, the way home from the leg's goal)."""
+        need = (0.0 if leg is None else leg.rest_s) + sum(later_s)
+        return self.policy.fits(need, self.endurance.remaining(now), self.flown, leg)
+
+    def reserve(self) -> float:
+        """The reserve the policy keeps now, from the legs flown (the record's ``reserves``)."""
+        return self.policy.reserve(self.flown)
+
+    def route_share(self) -> float:
+        """The share of what remains that TOM-P keeps back for the next route."""
+        return self.policy.route_share(self.flown)
+
+    def record_leg(self, t_path_s: float, t_eps_s: float) -> None:
+        """A leg flown as planned: its time T_path against its expectation T_eps (s)."""
+        self.flown.append((t_path_s, t_eps_s))

@@ -1,0 +1,397 @@
+"""One leg of a mission in flight: LOP-P's side of the loop (the paper's Fig. 3).
+
+A :class:`LegFlight` holds the leg's state, the path the vehicle follows and
+everything it flew, planned and decided, and has one method per step:
+
+1. :meth:`~LegFlight.plan`: at the waypoint, a sonar sweep towards the goal,
+   then the leg's first path (the battery guard's price of the leg when it
+   planned the same problem, else LOP-P).
+2. :meth:`~LegFlight.target`: the path to fly, or its safe part when it is
+   invalid; none when the vehicle cannot be kept safe on any path.
+3. :meth:`~LegFlight.fly_until_event`: fly it in the world until the goal,
+   the end of its safe part, or an event, and react: a world update (new
+   current map) or a sonar sweep that finds the rest unsafe re-plans from
+   where the vehicle is, warm-started from the old path, keeping the new one
+   only if it is valid and better; the battery guard, as the vehicle sees its
+   progress, diverts it home or asks for a faster path.
+4. :meth:`~LegFlight.fall_back`: no safe path: hold station, or step away
+   from the danger, look all round and re-plan.
+5. :meth:`~LegFlight.guard_the_way_on`: no safe way on that still gets home
+   in time: divert home.
+6. :meth:`~LegFlight.judge` and :meth:`~LegFlight.to_record`: the flown
+   track judged in the truth and the leg's Table 2 row.
+
+The loop that strings the steps together is :meth:`mission.synchron._Mission.fly_leg`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from mission.guard import LegInProgress
+from mission.lopp import approach, remainder
+from mission.records import LegRecord, search_summary, thin_track
+from mission.world import Flight, merge_judgements, timed_clearances
+from planners.base import PathProblem
+from planners.path.evaluation import path_result
+
+__all__ = ["LegFlight", "LegProgress", "choose_fallback", "safe_prefix"]
+
+
+class LegProgress:
+    """How far along a path the vehicle is, as it knows it (position and
+    clock): the planned time of the stretch flown and of the rest, from the
+    path's planned duration shared out by length."""
+
+    def __init__(self, path, t0: float):
+        S = np.asarray(path.samples, float)
+        self.samples = S
+        self.cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(S, axis=0), axis=1))]
+        self.duration = float(path.travel_time_s) if np.isfinite(path.travel_time_s) else 0.0
+        self.t0 = t0
+
+    def at(self, position, t: float) -> LegInProgress:
+        """The leg in progress at ``position`` and time t: the planned rest s,
+        the elapsed s and the planned time of the stretch flown s."""
+        total = self.cum[-1]
+        if total <= 0 or self.duration <= 0:
+            return LegInProgress(0.0, t - self.t0, 0.0)
+        k = int(np.argmin(np.linalg.norm(self.samples - np.asarray(position, float), axis=1)))
+        f = self.cum[k] / total
+        return LegInProgress((1.0 - f) * self.duration, t - self.t0, f * self.duration)
+
+
+def choose_fallback(belief, position, now: float, duration_s: float, speed: float, bounds, k_sigma: float,
+                    clearance_m: float, directions: int = 8):
+    """The safe fallback when no path is valid, chosen in the ``belief``: hold
+    station at ``position`` (m) for ``duration_s``, or, when holding is not
+    safe (a drifting obstacle, a current faster than ``speed`` m/s, a position
+    inside a margin), step away along the safest of ``directions`` directions
+    within the area ``bounds``. Safety is the clearance to the obstacles
+    inflated by ``k_sigma`` sigma and to land less ``clearance_m``. Returns
+    (action, samples (n + 1, 3) m of the step, or None for a hold)."""
+    pos = np.asarray(position, float)
+    H = duration_s
+
+    def score(S, T):
+        """(the smallest clearance over the move, the clearance where it ends) m."""
+        obs, land = timed_clearances(S, T, belief.obstacles, belief.terrain, k_sigma)
+        per_piece = np.minimum(obs, land - clearance_m)
+        return float(per_piece.min()), float(per_piece[-1])
+
+    def better(a, b) -> bool:
+        # the smallest clearance decides; where it ties (the vehicle is already inside a margin, so the
+        # start binds every move), the move that ends farther out
+        return a[0] > b[0] + 1e-6 or (abs(a[0] - b[0]) <= 1e-6 and a[1] > b[1] + 1e-6)
+
+    n = max(int(np.ceil(H / 10.0)), 1)
+    T = now + np.linspace(0.0, H, n + 1)
+    c = np.asarray(belief.current.velocity(pos[None], now), float).reshape(-1)
+    stay = np.repeat(pos[None], n + 1, axis=0)
+    cannot_hold = np.inf if np.linalg.norm(c[:2]) > speed else 0.0
+    hold = score(stay, T)
+    best = ((hold[0] - cannot_hold, hold[1] - cannot_hold), "hold", None)
+    if best[0][0] < clearance_m:
+        (x0, x1), (y0, y1), _ = bounds
+        for k in range(directions):
+            ang = 2.0 * np.pi * k / directions
+            end = pos + speed * H * np.array([np.cos(ang), np.sin(ang), 0.0])
+            end[0] = min(max(end[0], x0), x1)
+            end[1] = min(max(end[1], y0), y1)
+            S = pos + np.linspace(0.0, 1.0, n + 1)[:, None] * (end - pos)
+            sc = score(S, T)
+            if better(sc, best[0]):
+                best = (sc, f"step away {int(round(np.degrees(ang))) % 360} deg", S)
+    return best[1], best[2]
+
+
+def safe_prefix(problem: PathProblem, path, step_m: float, stop_steps: int):
+    """The part of an invalid path the vehicle may still fly: the longest
+    prefix that is valid in the belief (found by bisection over its samples),
+    less a stopping distance of ``stop_steps`` sonar sweeps of travel
+    (``step_m`` m each) before the danger; None when that is shorter than one
+    sweep's travel (the danger is at hand: fall back). A danger far ahead (say
+    an unseen obstacle whose believed uncertainty has grown over the goal) is
+    approached on a valid path and looked at with the sonar, not waited for."""
+    S = np.asarray(path.samples, float)
+    if len(S) < 3:
+        return None
+
+    def ok(k: int) -> bool:
+        sub = replace(problem, goal=S[k].copy())
+        return path_result(sub, S[:k + 1]).valid
+
+    lo, hi = 0, len(S) - 1  # ok(lo) holds (a point), ok(hi) does not (the path is invalid)
+    if not ok(1):
+        return None
+    lo = 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(S[:lo + 1], axis=0), axis=1))]
+    k = int(np.searchsorted(cum, cum[-1] - stop_steps * step_m, side="right")) - 1
+    if k < 1 or cum[k] < step_m:
+        return None
+    return path_result(replace(problem, goal=S[k].copy()), S[:k + 1])
+
+
+def _joined(flights: list[Flight]) -> tuple[np.ndarray, np.ndarray]:
+    """One track (m, 3) and its times (m,) from consecutive flights."""
+    track = np.vstack([flights[0].samples] + [p.samples[1:] for p in flights[1:]])
+    times = np.concatenate([flights[0].arrival_s] + [p.arrival_s[1:] for p in flights[1:]])
+    return track, times
+
+
+class LegFlight:
+    """One leg being flown to waypoint ``goal_node`` by the running mission
+    ``mission`` (:class:`mission.synchron._Mission`: the vehicle's position,
+    clock and belief, the world, LOP-P and the battery guard). ``t_eps``: the
+    leg's expected time T_eps (s; None: as LOP-P plans it); ``home``: a leg
+    home after a route cut. A leg to the destination is never diverted (going
+    home is what a diversion would do; a battery that cannot last is recorded
+    as ``battery_out``)."""
+
+    def __init__(self, mission, goal_node: int, t_eps: float | None, plan_idx: int, home: bool = False):
+        m = self.m = mission
+        self.goal_node = goal_node
+        self.goal = m.net.positions[goal_node]
+        self.start_node = m.node
+        self.t_eps = t_eps
+        self.plan_idx = plan_idx
+        self.home = home
+        self.stay = home or goal_node == m.net.end  # the guard never diverts this leg
+        self.start_t = m.now
+        self.lead_in = None  # how the leg's first run is entered (the truth judges its turn from it)
+        self.first = None  # the planner result of the leg's first plan
+        self.path = None  # the path the vehicle follows
+        self.cpu = 0.0
+        self.flown: list[Flight] = []  # every part flown, in order (the record's track)
+        self.runs: list[list[Flight]] = [[]]  # contiguous parts of planned paths, judged together
+        self.judgements: list[dict] = []  # the fallbacks' judgements in the truth
+        self.replans = self.kept = self.events = 0
+        self.fallbacks: list[dict] = []
+        self.snaps: list[tuple] = []  # (t, believed current, path samples, kept_new) of every plan
+        self.searches: list[dict] = []  # what planned each entry of snaps, and what stopped it
+        self.planned_violation: list[float] = []
+        #: "arrived" at the goal, "diverted" home by the battery guard, or "battery_out"
+        self.outcome = "arrived"
+        self.guard_t = -math.inf  # when the battery guard last asked for a faster path on this leg (s)
+
+    # ------------------------------------------------------------------ the steps
+    def plan(self, route=None) -> None:
+        """At the leg's start: a sonar sweep towards the goal, then the first
+        path (the guard's price of this leg when it is the same problem; on
+        the move, a re-plan from the path the vehicle is on; else LOP-P
+        warm-started from ``route``, TOM-P's polyline for the edge)."""
+        m = self.m
+        if np.linalg.norm(m.pos - m.net.positions[m.node]) < 1.0:
+            m.moving = None  # a leg begun at a waypoint: any heading (the vehicle turns there)
+        # else a leg home from where the guard diverted the vehicle: it is still under way on its heading
+        self.lead_in = m.moving
+        m.world.start_leg()
+        m.sweep((self.goal - m.pos)[:2])
+        problem = m.path_problem(self.goal, route)
+        res, path = m.priced_first_plan(self.goal_node), None
+        if res is not None:
+            m.rec.cpu_path_s -= res.cpu_s  # the price's CPU now counts in this leg
+        elif m.moving is not None and m.flying is not None:
+            # diverted mid-leg: re-planned from the path the vehicle is on, as any re-plan on the move
+            again = m.lopp.replan(problem, m.flying, m.next_seed())
+            path, res = again.path, again.planned
+        else:
+            res = m.lopp.plan(problem, m.next_seed(), route)
+        self.first, self.cpu = res, res.cpu_s
+        if path is None or path.samples is None:
+            path = res if res.samples is not None else path_result(problem, np.array([m.pos, self.goal]))
+        self.path = path
+        if self.t_eps is None:  # a leg home from mid-leg: expected as LOP-P planned it
+            self.t_eps = float(path.travel_time_s)
+        self.start_t = m.now
+        self._note(res, True)
+
+    def target(self):
+        """What to fly next: the path; when it is invalid, its safe part
+        (:func:`safe_prefix`); None when neither is valid and the goal is not
+        reached (the vehicle must fall back)."""
+        m = self.m
+        if self.path.valid or np.linalg.norm(self.goal - m.pos) < 1.0:
+            return self.path
+        target = safe_prefix(m.path_problem(self.goal), self.path, m.vehicle.speed * m.world.sonar.sweep_period_s,
+                             m.cfg.stop_sweeps) or self.path
+        return target if target.valid else None
+
+    def fly_until_event(self, target) -> None:
+        """Fly ``target`` (the path or its safe part) from where the vehicle
+        is, stretch by stretch between the world updates and the sonar
+        sweeps, until the goal, the end of the safe part or an event that
+        re-plans the path (:meth:`_react`), or until the leg ends (battery
+        out, diverted)."""
+        m = self.m
+        run = m.world.follow(target.samples, m.now)
+        progress = LegProgress(self.path, m.now)
+        while True:
+            t_up = m.next_update()
+            t_sweep = m.now + m.world.sonar.sweep_period_s
+            piece = run.advance(min(t_up, t_sweep, m.endurance.runs_out_at(m.now)))
+            self.runs[-1].append(piece)
+            self.flown.append(piece)
+            m.now, m.pos = run.t, run.position
+            if run.finished and target is self.path:
+                m.pos = self.goal.copy()
+                return
+            m.moving = approach(target.samples, target.sample_times, m.pos)[:2]
+            if run.finished:  # at the end of the safe part of an invalid path: look again, re-plan
+                m.sweep(run.heading())
+                trigger = "prefix"
+            else:
+                trigger = self._look(run, target, progress.at(m.pos, m.now), update=t_up <= t_sweep)
+                if trigger is None:
+                    if self.outcome != "arrived":
+                        return
+                    continue
+            target = self._react(trigger, target)
+            if target is None:
+                return
+
+    def fall_back(self) -> None:
+        """The vehicle cannot be kept safe on any path (never drive on
+        hoping): hold or step away (:func:`choose_fallback`) for ``hold_s``,
+        then look all round and re-plan from where it is."""
+        m = self.m
+        H = max(min(m.cfg.hold_s, m.remaining), 1.0)
+        action, step = choose_fallback(m.belief, m.pos, m.now, H, m.vehicle.speed, m.bounds, m.lopp.k_sigma,
+                                       m.lopp.clearance_m, m.cfg.escape_directions)
+        flight = m.world.hold(m.pos, m.now, H) if step is None else m.world.follow(step, m.now).advance(math.inf)
+        self.judgements.append(m.world.judge_hold(flight) if action == "hold" else m.world.judge(flight))
+        self.fallbacks.append({"t_s": m.now, "duration_s": flight.duration_s, "action": action,
+                               "position": m.pos.tolist()})
+        self.flown.append(flight)
+        self.runs.append([])
+        m.now = float(flight.arrival_s[-1])
+        m.pos = flight.samples[-1].copy()
+        m.moving = None  # held or stepped away: it turns where it is
+        if m.endurance.spent(m.now):
+            self.outcome = "battery_out"
+            return
+        m.belief = m.observe()  # held or stepped away: the vehicle turns and looks all round
+        self._replan(m.path_problem(self.goal), "fallback")
+
+    def guard_the_way_on(self) -> None:
+        """No safe way on to the waypoint (the path is invalid) and the way on
+        no longer gets home in time: divert home now (stress-97 held 17 times,
+        1000 s, off a blocked waypoint and then could not get home)."""
+        if not self.stay and not self.path.valid and not self._fits(LegInProgress(self.path.travel_time_s)):
+            self.outcome = "diverted"
+
+    def at_goal(self) -> bool:
+        return bool(np.linalg.norm(self.goal - self.m.pos) < 1e-6)
+
+    # ------------------------------------------------------------------ reactions
+    def _fits(self, leg: LegInProgress) -> bool:
+        """The battery guard mid-leg: the rest of this leg as planned, then
+        home from its goal, fits what remains."""
+        return self.m.guard.fits(self.m.way_home(self.goal_node), self.m.now, leg)
+
+    def _look(self, run, target, leg: LegInProgress, update: bool) -> str | None:
+        """Between two stretches: the battery (spent: ``battery_out``; the
+        guard, as the vehicle sees its progress ``leg``: divert), then a world
+        update (``update``: a new current map) or a sonar sweep. Returns the
+        re-plan trigger ("update", "event": the rest of ``target`` is unsafe in
+        what the sonar saw, "guard": a leg home that no longer fits looks for
+        a faster path) or None."""
+        m = self.m
+        if m.endurance.spent(m.now):
+            self.outcome = "battery_out"
+            return None
+        short = not self._fits(leg)
+        if short and not self.stay:
+            self.outcome = "diverted"  # the battery guard, as the vehicle sees its progress on the leg
+            return None
+        trigger = None
+        if update:  # a world update: new current map and a sweep (Fig. 3)
+            m.belief = m.observe(run.heading())
+            trigger = "update"
+        else:
+            m.sweep(run.heading())
+            # anything in view (newly seen, outside its belief, or closing in): is the rest safe?
+            if m.world.last_seen.any():
+                ahead = replace(m.path_problem(self.goal), goal=target.samples[-1].copy())
+                if not path_result(ahead, remainder(target.samples, m.pos)).valid:
+                    trigger = "event"
+        if trigger is None and short and m.now - self.guard_t >= m.cfg.guard_replan_s:
+            self.guard_t = m.now
+            trigger = "guard"
+        return trigger
+
+    def _react(self, trigger: str, target):
+        """Re-plan from where the vehicle is (Fig. 3) on ``trigger``; returns
+        the target to fly on along the same samples (nearly at the goal at a
+        world update, the rest of the path still valid: finish it), or None
+        once re-planned."""
+        m = self.m
+        problem = m.path_problem(self.goal)
+        if target is not self.path:  # the rest of the whole path, not of its safe part, is the old plan
+            self.path = path_result(problem, remainder(self.path.samples, m.pos))
+        if np.linalg.norm(self.goal - m.pos) < m.cfg.finish_radius_m and trigger == "update":
+            self.path = path_result(problem, remainder(self.path.samples, m.pos))  # nearly there: finish it
+            if self.path.valid:
+                return self.path
+        self._replan(problem, trigger)
+        return None
+
+    def _replan(self, problem: PathProblem, trigger: str) -> None:
+        """LOP-P re-plans ``problem`` warm-started from the path followed and
+        keeps the new path only if it is valid and better."""
+        m = self.m
+        again = m.lopp.replan(problem, self.path, m.next_seed())
+        self.path = again.path
+        self.cpu += again.planned.cpu_s
+        self.replans += 1
+        self.events += trigger == "event"
+        self.kept += int(again.kept_new)
+        self._note(again.planned, again.kept_new)
+
+    def _note(self, planned, kept_new: bool) -> None:
+        """A plan of the leg, for the record: the path followed after it and the planner result."""
+        self.snaps.append((self.m.now, self.m.belief.current, self.path.samples, kept_new))
+        self.searches.append(search_summary(planned))
+        self.planned_violation.append(float(self.path.violation))
+
+    # ------------------------------------------------------------------ the record
+    def judge(self) -> dict:
+        """The leg's safety in the truth: each run of planned paths judged as
+        one track (the first entered as the leg began), with the fallbacks."""
+        world = self.m.world
+        for i, run in enumerate(self.runs):
+            if run:
+                track, times = _joined(run)
+                if len(track) >= 2:
+                    flight = Flight(track, times, all(p.feasible for p in run), run[-1].ahead)
+                    self.judgements.append(world.judge(flight, approach=self.lead_in if i == 0 else None))
+        if self.judgements:
+            return merge_judgements(self.judgements)
+        m = self.m
+        return world.judge(Flight(m.pos[None].repeat(2, 0), np.array([m.now, m.now]), True))
+
+    def to_record(self, safety: dict, remaining: float) -> LegRecord:
+        """The leg's Table 2 row, with its safety in the truth (:meth:`judge`)
+        and what remains (s) at its end."""
+        m = self.m
+        track, times = _joined(self.flown) if self.flown else (m.pos[None], np.array([m.now]))
+        thin, thin_times = thin_track(track, times)
+        return LegRecord(
+            plan=self.plan_idx, edge=[self.start_node + 1, self.goal_node + 1],
+            violation=safety.get("violation", 0.0),
+            violations={k: v for k, v in safety.items() if k not in ("violation",)},
+            collisions=int(safety.get("land_hits", 0) + safety.get("obstacle_hits", 0)),
+            path_cost=float(self.path.cost), cpu_s=float(self.cpu), t_path_s=float(m.now - self.start_t),
+            t_eps_s=float(self.t_eps), remaining_s=float(remaining), replan=False, path_replans=self.replans,
+            path_replans_kept=self.kept, status=self.first.status.value, abort=self.home,
+            event_replans=self.events, fallbacks=self.fallbacks, outcome=self.outcome,
+            planned_violation=self.planned_violation,
+            distance_m=float(np.linalg.norm(np.diff(track, axis=0), axis=1).sum()),
+            path=thin.tolist(), times=thin_times.tolist(),
+            plans=[{"t_s": t, "kept_new": k, **srch, "path": thin_track(p, np.zeros(len(p)), 80)[0].tolist()}
+                   for (t, _, p, k), srch in zip(self.snaps, self.searches)])

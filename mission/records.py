@@ -1,0 +1,134 @@
+"""The mission's record: one :class:`LegRecord` per leg (a row of the
+paper's Table 2) inside one :class:`MissionRecord`, written as JSON by
+``to_dict()``."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+__all__ = ["LegRecord", "MissionRecord", "search_summary", "thin_track", "MAX_TRACK_POINTS"]
+
+#: a leg's flown track is recorded with at most this many points
+MAX_TRACK_POINTS = 300
+
+
+@dataclass
+class LegRecord:
+    """One LOP-P leg (a Table 2 row). ``edge`` uses 1-based waypoint numbers."""
+
+    plan: int
+    edge: list
+    violation: float
+    violations: dict
+    collisions: int
+    path_cost: float
+    cpu_s: float
+    t_path_s: float
+    t_eps_s: float
+    remaining_s: float
+    replan: bool
+    path_replans: int
+    path_replans_kept: int
+    status: str
+    #: a leg home after the route was cut (the destination, straight from where the vehicle was)
+    abort: bool = False
+    #: path re-plans triggered by the sonar (an obstacle newly seen or outside its belief)
+    event_replans: int = 0
+    #: safe fallbacks taken (no valid path): [{t_s, duration_s, action, position}]
+    fallbacks: list = field(default_factory=list)
+    #: "arrived" at the leg's goal, "diverted" home by the battery guard, or "battery_out"
+    outcome: str = "arrived"
+    #: the violation LOP-P believed the path it followed had, after each world update
+    planned_violation: list = field(default_factory=list)
+    distance_m: float = 0.0
+    path: list = field(default_factory=list, repr=False)
+    times: list = field(default_factory=list, repr=False)
+    #: every LOP-P plan of the leg: t_s, kept_new (the vehicle followed the new path), the planner
+    #: result that came out (planner spec, stopped_by, status, valid) and the path followed (thinned)
+    plans: list = field(default_factory=list, repr=False)
+
+
+@dataclass
+class MissionRecord:
+    """Everything about one mission run; ``to_dict()`` is the JSON record."""
+
+    scenario: str
+    seed: int
+    planners: dict
+    #: the planners' budgets: mode ("work": deterministic, "wall": real time) and per-call route / path budgets
+    budgets: dict
+    frame: dict
+    vehicle: dict
+    network: dict
+    estimator: str
+    update_period_s: float
+    time_budget_s: float
+    route_plans: list = field(default_factory=list)
+    legs: list = field(default_factory=list)
+    #: the vehicle reached the destination
+    arrived: bool = False
+    #: tasks were dropped and the vehicle sent home (route_cut_reason says why)
+    route_cut: bool = False
+    route_cut_reason: str | None = None
+    #: the battery ran out before the destination
+    battery_out: bool = False
+    #: why the mission failed (not arrived, or a collision in the truth); None on success
+    failure: str | None = None
+    remaining_time_s: float = 0.0
+    weight_collected: float = 0.0
+    n_tasks_done: int = 0
+    distance_m: float = 0.0
+    flown_sequence: list = field(default_factory=list)
+    #: pieces of the flown track that touched land or entered a true obstacle
+    collisions: int = 0
+    #: smallest true clearance (m) of the whole flown track to land / to any obstacle's true surface
+    min_land_clearance_m: float | None = None
+    min_obstacle_clearance_m: float | None = None
+    #: the battery guard's reserve (share of the remaining time) when each route was planned
+    reserves: list = field(default_factory=list)
+    #: the guard's LOP-P prices of the route's last legs: {t_s, edge (1-based), estimate_s, priced_s, valid}
+    prices: list = field(default_factory=list)
+    event_replans: int = 0
+    fallbacks: int = 0
+    cpu_route_s: float = 0.0
+    cpu_path_s: float = 0.0
+    wall_s: float = 0.0
+    #: leg index -> [(t, believed current, path samples, kept_new)] (in memory only, for plots)
+    adaptation: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def success(self) -> bool:
+        """Arrived at the destination and never in land or an obstacle in the
+        truth (a route cut alone is not a failure)."""
+        return self.arrived and self.collisions == 0
+
+    def to_dict(self) -> dict:
+        keep, self.adaptation = self.adaptation, {}
+        try:
+            d = asdict(self)
+        finally:
+            self.adaptation = keep
+        d.pop("adaptation", None)
+        d["success"] = self.success
+        d["collided"] = self.collisions > 0
+        d["n_route_plans"] = len(self.route_plans)
+        d["n_replans"] = max(len(self.route_plans) - 1, 0)
+        return d
+
+
+def search_summary(res) -> dict:
+    """What planned a LOP-P result and what stopped its search (the record's
+    ``legs[].plans[]``): a plan stopped by ``wall_clock`` in the default work
+    mode means the cap, not the work budget, ended it, so the mission may
+    differ on a slower or busier machine."""
+    return {"planner": res.planner, "stopped_by": res.stopped_by, "status": res.status.value,
+            "valid": bool(res.valid)}
+
+
+def thin_track(track: np.ndarray, times: np.ndarray, n: int = MAX_TRACK_POINTS):
+    """At most ``n`` points of a track (m, 3) and its times (m,), evenly by index, the last one kept."""
+    if len(track) <= n:
+        return track, times
+    idx = np.unique(np.r_[np.linspace(0, len(track) - 1, n).astype(int), len(track) - 1])
+    return track[idx], times[idx]
