@@ -22,6 +22,7 @@ import argparse
 import os
 import shlex
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["compare_command", "add_arguments", "split_planner_list", "main"]
@@ -146,21 +147,63 @@ def suite_check(suite, spec: str) -> None:
     suite.check_planner(spec)
 
 
+@dataclass
+class _Sweep:
+    """A validated ``synchron compare`` request: the suite, its cases, what to
+    run them with and where the report goes."""
+
+    name: str
+    suite: object
+    cases: list
+    planners: list
+    notes: list
+    runs: int
+    budget: float
+    seed: int
+    executor: object
+    out: Path
+    quick: bool
+
+
 def compare_command(args) -> int:
     """Run (or resume) a suite and write its report; returns the exit code."""
-    from comparisons.executors import ExecutorError, check_executor, parse_executor
-    from comparisons.report import assemble, fmt, write_report
-    from comparisons.runner import plan_jobs, sweep
-    from comparisons.store import Store, StoreLocked
-    from comparisons.suites import SuiteInputError, SuiteOptions, get_suite, suite_names
-    from models.errors import InputError
-    from mission.io import check_output_dir
+    from comparisons.report import assemble, write_report
+    from comparisons.runner import plan_jobs
 
-    name = args.suite
-    if name == "list":
+    if args.suite == "list":
         print("comparison suites:")
         _print_suites()
         return 0
+    req = _validated_request(args)
+    jobs = plan_jobs(req.suite, req.cases, req.planners, req.runs, req.seed, req.budget)
+    store = _open_store(req.out)
+    for n in req.notes:
+        print(f"note: {n}", file=sys.stderr)
+    _note_repairs(store.repaired)
+    meta = {"command": _command_line(args, req.name, req.out), "seed": req.seed, "runs": req.runs,
+            "budget_s": req.budget, "budget_mode": "wall" if req.suite.options.realtime else "work",
+            "executor": str(req.executor), "quick": req.quick, "planners": req.planners}
+    try:
+        code = _run_jobs(args, req, jobs, store, meta)
+        report = assemble(req.suite, jobs, store.reload(), meta)
+    finally:
+        store.close()
+    written = write_report(report, req.out, ompl_log=bool(_opt(args, "ompl_log")),
+                           figures=not _opt(args, "no_figures"))
+    _print_summary(report, written)
+    return code
+
+
+def _validated_request(args) -> _Sweep:
+    """Every option checked before any work (exit 2 with one line naming it):
+    the suite and its cases, the planners, runs, budget, seed, executor and
+    the output folder."""
+    from comparisons.executors import ExecutorError, parse_executor
+    from comparisons.suites import SuiteInputError, SuiteOptions, get_suite, suite_names
+    from mission.io import check_output_dir
+    from models.errors import InputError
+
+    name = args.suite
     try:
         cls = get_suite(name)
     except KeyError:
@@ -193,53 +236,61 @@ def compare_command(args) -> int:
     given = _opt(args, "out")
     out = check_output_dir(os.path.join("results", suite.name + ("-quick" if quick else "")) if given is None
                            else given, "--out")
-    jobs = plan_jobs(suite, cases, planners, runs, seed, budget)
+    return _Sweep(name, suite, cases, planners, notes, runs, budget, seed, executor, out, quick)
+
+
+def _open_store(out: Path):
+    """The result store of the report folder ``out`` (exit 2 when another sweep holds it)."""
+    from comparisons.store import Store, StoreLocked
+    from models.errors import InputError
+
     try:
-        store = Store(out / "store.jsonl")
+        return Store(out / "store.jsonl")
     except StoreLocked as exc:
         raise InputError(str(exc)) from None
-    for n in notes:
-        print(f"note: {n}", file=sys.stderr)
-    rep = store.repaired
+
+
+def _note_repairs(rep: dict) -> None:
     if rep["truncated_bytes"] or rep["bad_lines"] or rep["duplicates"]:
         print(f"note: repaired the store: cut a half-written last line ({rep['truncated_bytes']} bytes), "
               f"dropped {rep['bad_lines']} bad and {rep['duplicates']} duplicate lines", file=sys.stderr)
-    meta = {"command": _command_line(args, name, out), "seed": seed, "runs": runs, "budget_s": budget,
-            "budget_mode": "wall" if suite.options.realtime else "work",
-            "executor": str(executor), "quick": quick, "planners": planners}
-    code = 0
+
+
+def _run_jobs(args, req: _Sweep, jobs, store, meta: dict) -> int:
+    """Run the jobs not yet in ``store`` (unless ``--report-only``); the exit
+    code (0, 1: jobs lost, 130: interrupted); ``meta`` gets the elapsed time."""
+    from comparisons.executors import ExecutorError, check_executor
+    from comparisons.report import fmt
+    from comparisons.runner import sweep
+    from models.errors import InputError
+
+    todo = sum(1 for j in jobs if j.key not in store)
+    n_ref = sum(1 for j in jobs if j.is_reference)
+    print(f"{req.name}: {len(req.cases)} cases x {len(req.planners)} planners x {req.runs} runs"
+          + (f" + {n_ref} references" if n_ref else "")
+          + f" = {len(jobs)} jobs; {len(jobs) - todo} already stored, {todo} to run on {req.executor}; "
+            f"budget {fmt(req.budget)} s per run -> {req.out}", file=sys.stderr)
+    if _opt(args, "report_only") or not todo:
+        return 0
     try:
-        todo = sum(1 for j in jobs if j.key not in store)
-        n_ref = sum(1 for j in jobs if j.is_reference)
-        print(f"{name}: {len(cases)} cases x {len(planners)} planners x {runs} runs"
-              + (f" + {n_ref} references" if n_ref else "")
-              + f" = {len(jobs)} jobs; {len(jobs) - todo} already stored, {todo} to run on {executor}; "
-                f"budget {fmt(budget)} s per run -> {out}", file=sys.stderr)
-        if not _opt(args, "report_only") and todo:
-            try:
-                check_executor(executor)
-                res = sweep(jobs, store, executor, progress=not _opt(args, "no_progress"), desc=name)
-            except ExecutorError as exc:
-                raise InputError(str(exc)) from None
-            meta["elapsed_s"] = res.elapsed_s
-            if res.interrupted:
-                print(f"interrupted: {res.skipped + res.done} of {res.total} jobs stored; "
-                      "rerun the same command to resume", file=sys.stderr)
-                code = 130
-            elif res.lost:
-                print(f"{res.lost} jobs were lost (worker processes kept dying); rerun the same command to resume",
-                      file=sys.stderr)
-                code = 1
-            for what, msg in res.errors[:5]:
-                print(f"error row: {what}: {msg}", file=sys.stderr)
-            if len(res.errors) > 5:
-                print(f"... and {len(res.errors) - 5} more error rows (see results.csv)", file=sys.stderr)
-        report = assemble(suite, jobs, store.reload(), meta)
-    finally:
-        store.close()
-    written = write_report(report, out, ompl_log=bool(_opt(args, "ompl_log")),
-                           figures=not _opt(args, "no_figures"))
-    _print_summary(report, written)
+        check_executor(req.executor)
+        res = sweep(jobs, store, req.executor, progress=not _opt(args, "no_progress"), desc=req.name)
+    except ExecutorError as exc:
+        raise InputError(str(exc)) from None
+    meta["elapsed_s"] = res.elapsed_s
+    code = 0
+    if res.interrupted:
+        print(f"interrupted: {res.skipped + res.done} of {res.total} jobs stored; "
+              "rerun the same command to resume", file=sys.stderr)
+        code = 130
+    elif res.lost:
+        print(f"{res.lost} jobs were lost (worker processes kept dying); rerun the same command to resume",
+              file=sys.stderr)
+        code = 1
+    for what, msg in res.errors[:5]:
+        print(f"error row: {what}: {msg}", file=sys.stderr)
+    if len(res.errors) > 5:
+        print(f"... and {len(res.errors) - 5} more error rows (see results.csv)", file=sys.stderr)
     return code
 
 

@@ -170,35 +170,46 @@ def _load() -> str:
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} cores"
 
 
-def main(argv=None) -> int:
+def _arguments(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", default="main", help="git revision to compare with (default: main)")
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure and tree (least is kept)")
     ap.add_argument("--rounds", type=int, default=2, help="alternations old/new per figure")
     ap.add_argument("--only", default="", help="comma-separated figures (default: all)")
     ap.add_argument("--skip-mission", action="store_true", help="leave out the mission (two long runs)")
-    args = ap.parse_args(argv)
+    return ap.parse_args(argv)
+
+
+def _figures(args) -> list[str] | None:
+    """The figures to measure, or None (after one line on stderr) when an option is bad."""
     names = [n for n in (args.only.split(",") if args.only else FIGURES) if n]
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
         print(f"perf: unknown figure(s) {', '.join(unknown)}; known: {', '.join(FIGURES)}", file=sys.stderr)
-        return 2
+        return None
     for opt in ("repeats", "rounds"):
         if getattr(args, opt) < 1:
             print(f"perf: --{opt} must be at least 1, got {getattr(args, opt)}", file=sys.stderr)
-            return 2
-    if args.skip_mission:
-        names = [n for n in names if n != "mission"]
-    rev = subprocess.run(["git", "rev-parse", "--verify", args.baseline + "^{commit}"], cwd=REPO,
-                         capture_output=True, text=True)
+            return None
+    return [n for n in names if n != "mission"] if args.skip_mission else names
+
+
+def _git(*cmd: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["git", *cmd], cwd=REPO, capture_output=True, text=True)
+
+
+def main(argv=None) -> int:
+    args = _arguments(argv)
+    names = _figures(args)
+    if names is None:
+        return 2
+    rev = _git("rev-parse", "--verify", args.baseline + "^{commit}")
     if rev.returncode != 0:
         print(f"perf: --baseline {args.baseline!r} is not a revision of {REPO}", file=sys.stderr)
         return 2
     base_rev = rev.stdout.strip()
-    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
-                          text=True).stdout.strip()
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=REPO,
-                           capture_output=True, text=True).stdout.strip()
+    head = _git("rev-parse", "--short", "HEAD").stdout.strip()
+    dirty = _git("status", "--porcelain", "--untracked-files=no").stdout.strip()
     tmp = Path(tempfile.mkdtemp(prefix="synchron-perf-"))
     old_tree = tmp / "baseline"
     try:
@@ -209,45 +220,10 @@ def main(argv=None) -> int:
         print(f"baseline {args.baseline} ({base_rev[:10]}) vs this tree ({head}"
               f"{', with its uncommitted changes' if dirty else ''})")
         print("before: " + _load())
-        results = {}
-        for name in names:
-            reps = 1 if name == "mission" else args.repeats
-            rounds = 1 if name == "mission" else args.rounds
-            best = {"old": None, "new": None}
-            if name == "mission":  # one untimed run in each tree first: numba compiles a fresh tree's kernels
-                for tree in (old_tree, REPO):
-                    _probe(tree, name, 1, script)
-            for _ in range(rounds):
-                for side, tree in (("old", old_tree), ("new", REPO)):
-                    r = _probe(tree, name, reps, script)
-                    b = best[side]
-                    best[side] = r if b is None else {"cpu": min(b["cpu"], r["cpu"]), "wall": min(b["wall"], r["wall"]),
-                                                      "answer": r["answer"]}
-            results[name] = best
-            o, n = best["old"], best["new"]
-            print(f"  {name}: old {o['cpu']:.4f} s / new {n['cpu']:.4f} s CPU", flush=True)
+        results = {name: _measure(name, args, old_tree, script) for name in names}
         print("after: " + _load())
         print()
-        print(f"{'figure':<58} {'goal s':>7} {'old s':>9} {'new s':>9} {'old/new':>8} {'new wall':>9} "
-              f"{'wall o/n':>9}  same")
-        for name in names:
-            what, goal = FIGURES[name]
-            o, n = results[name]["old"], results[name]["new"]
-            key = "wall" if name == "mission" else "cpu"
-            same = "yes" if _same(o["answer"], n["answer"]) else "NO"
-            print(f"{what:<58} {goal:>7.3g} {o[key]:>9.4f} {n[key]:>9.4f} {o[key] / n[key]:>7.2f}x "
-                  f"{n['wall']:>9.4f} {o['wall'] / n['wall']:>8.2f}x  {same}")
-        print("(CPU seconds of the process, all its threads, least of the repeats; `new wall`: the wall clock; "
-              "the mission: wall seconds of the whole command)")
-        for name in names:
-            o, n = results[name]["old"], results[name]["new"]
-            if not _same(o["answer"], n["answer"]):
-                print(f"{name}: answers differ: old {json.dumps(o['answer'])[:300]}")
-                print(f"{' ' * len(name)}                 new {json.dumps(n['answer'])[:300]}")
-        if "mission" in results:
-            o, n = results["mission"]["old"]["answer"], results["mission"]["new"]["answer"]
-            print(f"mission CPU: TOM-P {o['cpu_route_s']:.1f} -> {n['cpu_route_s']:.1f} s, "
-                  f"LOP-P {o['cpu_path_s']:.1f} -> {n['cpu_path_s']:.1f} s")
+        _print_results(names, results)
         return 0
     except ProbeError as exc:
         print(f"perf: {exc}", file=sys.stderr)
@@ -255,6 +231,49 @@ def main(argv=None) -> int:
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(old_tree)], cwd=REPO, capture_output=True)
         shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _measure(name: str, args, old_tree: Path, script: Path) -> dict:
+    """One figure in both trees, alternating old/new ``--rounds`` times: {side: least CPU, wall, answer}."""
+    reps = 1 if name == "mission" else args.repeats
+    rounds = 1 if name == "mission" else args.rounds
+    best = {"old": None, "new": None}
+    if name == "mission":  # one untimed run in each tree first: numba compiles a fresh tree's kernels
+        for tree in (old_tree, REPO):
+            _probe(tree, name, 1, script)
+    for _ in range(rounds):
+        for side, tree in (("old", old_tree), ("new", REPO)):
+            r = _probe(tree, name, reps, script)
+            b = best[side]
+            best[side] = r if b is None else {"cpu": min(b["cpu"], r["cpu"]), "wall": min(b["wall"], r["wall"]),
+                                              "answer": r["answer"]}
+    o, n = best["old"], best["new"]
+    print(f"  {name}: old {o['cpu']:.4f} s / new {n['cpu']:.4f} s CPU", flush=True)
+    return best
+
+
+def _print_results(names: list[str], results: dict) -> None:
+    """The table of old/new figures, then the answers that differ and the mission's CPU split."""
+    print(f"{'figure':<58} {'goal s':>7} {'old s':>9} {'new s':>9} {'old/new':>8} {'new wall':>9} "
+          f"{'wall o/n':>9}  same")
+    for name in names:
+        what, goal = FIGURES[name]
+        o, n = results[name]["old"], results[name]["new"]
+        key = "wall" if name == "mission" else "cpu"
+        same = "yes" if _same(o["answer"], n["answer"]) else "NO"
+        print(f"{what:<58} {goal:>7.3g} {o[key]:>9.4f} {n[key]:>9.4f} {o[key] / n[key]:>7.2f}x "
+              f"{n['wall']:>9.4f} {o['wall'] / n['wall']:>8.2f}x  {same}")
+    print("(CPU seconds of the process, all its threads, least of the repeats; `new wall`: the wall clock; "
+          "the mission: wall seconds of the whole command)")
+    for name in names:
+        o, n = results[name]["old"], results[name]["new"]
+        if not _same(o["answer"], n["answer"]):
+            print(f"{name}: answers differ: old {json.dumps(o['answer'])[:300]}")
+            print(f"{' ' * len(name)}                 new {json.dumps(n['answer'])[:300]}")
+    if "mission" in results:
+        o, n = results["mission"]["old"]["answer"], results["mission"]["new"]["answer"]
+        print(f"mission CPU: TOM-P {o['cpu_route_s']:.1f} -> {n['cpu_route_s']:.1f} s, "
+              f"LOP-P {o['cpu_path_s']:.1f} -> {n['cpu_path_s']:.1f} s")
 
 
 if __name__ == "__main__":

@@ -298,17 +298,35 @@ def _table(header: list, rows: list) -> str:
 def render_markdown(report: Report, summary: list[dict], figures: list[Path], notes: list[str] = ()) -> str:
     """summary.md: the per-planner table, the per-case table, the references and the figures."""
     s = report.suite
-    m = report.meta
-    has_ref = s.has_reference
     lines = [f"# {s.name}", "", s.description, ""]
+    lines += _md_header(report)
+    lines += _md_planners(report, summary)
+    lines += _md_aggregates(report, summary)
+    lines += _md_per_case(report)
+    lines += _md_references(report)
+    lines += ["## Statuses", ""]
+    lines += [f"- `{r['planner']}`: " + ", ".join(f"{k} {v}" for k, v in r["statuses"].items()) for r in summary]
+    lines.append("")
+    if figures:
+        lines += ["## Figures", ""]
+        lines += [f"![{f.stem}]({f.name})" for f in figures]
+        lines.append("")
+    if notes:
+        lines += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
+    return "\n".join(lines)
+
+
+def _md_header(report: Report) -> list[str]:
+    """The sweep's command, size, seed, budget and how to read the tables."""
+    s, m = report.suite, report.meta
     done = len(report.rows)
-    lines.append(f"- command: `{m.get('command', '')}`")
-    lines.append(f"- {len(report.cases)} cases x {len(report.planners)} planners x {m.get('runs', '?')} runs: "
-                 f"{done} of {report.expected} runs stored"
-                 + ("" if done == report.expected else " (**incomplete**: rerun the same command to resume)"))
-    lines.append(f"- root seed {m.get('seed', '?')}; planner budget {fmt(m.get('budget_s'))} s per run; "
-                 f"executor {m.get('executor', '?')}; generated {m.get('generated', '')}")
-    if has_ref:
+    lines = [f"- command: `{m.get('command', '')}`",
+             f"- {len(report.cases)} cases x {len(report.planners)} planners x {m.get('runs', '?')} runs: "
+             f"{done} of {report.expected} runs stored"
+             + ("" if done == report.expected else " (**incomplete**: rerun the same command to resume)"),
+             f"- root seed {m.get('seed', '?')}; planner budget {fmt(m.get('budget_s'))} s per run; "
+             f"executor {m.get('executor', '?')}; generated {m.get('generated', '')}"]
+    if s.has_reference:
         lines.append(f"- reference: {s.reference_label}; ratio = {s.ratio_label} "
                      f"({'higher' if s.higher_is_better else 'lower'} is better)")
     lines.append("- metric columns: median (interquartile range) over successful runs (yes/no metrics: "
@@ -317,6 +335,13 @@ def render_markdown(report: Report, summary: list[dict], figures: list[Path], no
                  "success: valid answer (Wilson 95 % interval)")
     lines.append("- overrun: wall time > budget x 1.1 + 0.5 s")
     lines.append("")
+    return lines
+
+
+def _md_planners(report: Report, summary: list[dict]) -> list[str]:
+    """The per-planner table: runs, success, ratio, the suite's metrics, CPU, overruns, errors."""
+    s = report.suite
+    has_ref = s.has_reference
     metric_names = [x for x in dict.fromkeys([s.quality, *s.metrics]) if x]
     header = ["planner", "runs", "success"]
     if has_ref:
@@ -324,7 +349,6 @@ def render_markdown(report: Report, summary: list[dict], figures: list[Path], no
     header += metric_names + ["CPU s", "overruns", "errors"]
     body = []
     for r in summary:
-        lo, hi = r["success_ci"]
         cells = [f"`{r['planner']}`", str(r["runs"]),
                  f"{fmt(100 * r['success_rate'], 3)}% ({r['successes']}/{r['runs']})" if r["runs"] else "-"]
         if has_ref:
@@ -334,61 +358,60 @@ def render_markdown(report: Report, summary: list[dict], figures: list[Path], no
         cells += [_med_iqr(r["metrics"].get(k)) for k in metric_names]
         cells += [_med_iqr(r["cpu_s"]), str(r["overruns"]), str(r["errors"])]
         body.append(cells)
-    lines += [_table(header, body), ""]
+    return [_table(header, body), ""]
 
-    if s.summary:
-        lines += ["## Over all runs", "",
-                  "count_true: runs that say yes / runs that report it; sum, median, min: of the runs' values "
-                  "('-': none)", ""]
-        labels = [aggregate_label(m, how) for m, how in s.summary]
-        body = [[f"`{r['planner']}`", str(r["runs"])] + [fmt_aggregate(r["aggregates"].get(k)) for k in labels]
-                for r in summary]
-        lines += [_table(["planner", "runs"] + labels, body), ""]
 
-    # per case: median ratio (or quality) per planner
-    col = "ratio" if has_ref else s.quality
-    if col and report.cases:
-        lines += [f"## Per case: median {'ratio' if has_ref else col} over successful runs (successes/runs)", ""]
-        header = ["case"] + (["reference"] if has_ref else []) + [f"`{p}`" for p in report.planners]
-        body = []
-        for c in report.cases:
-            ref = report.references.get(c.name)
-            cells = [c.name] + ([fmt((ref or {}).get("value"))] if has_ref else [])
-            for p in report.planners:
-                rs = [r for r in report.rows if r["case"] == c.name and r["planner"] == p]
-                ok = [r for r in rs if r.get("success")]
-                med = stats.median(r.get(col) for r in ok)
-                cells.append(f"{fmt_ratio(med) if has_ref else fmt(med)} ({len(ok)}/{len(rs)})" if rs else "-")
-            body.append(cells)
-        lines += [_table(header, body), ""]
+def _md_aggregates(report: Report, summary: list[dict]) -> list[str]:
+    """The suite's over-all-runs aggregates per planner (none: no section)."""
+    s = report.suite
+    if not s.summary:
+        return []
+    labels = [aggregate_label(m, how) for m, how in s.summary]
+    body = [[f"`{r['planner']}`", str(r["runs"])] + [fmt_aggregate(r["aggregates"].get(k)) for k in labels]
+            for r in summary]
+    return ["## Over all runs", "",
+            "count_true: runs that say yes / runs that report it; sum, median, min: of the runs' values "
+            "('-': none)", "", _table(["planner", "runs"] + labels, body), ""]
 
-    if has_ref and report.references:
-        lines += ["## References", ""]
-        keys = sorted({k for r in report.references.values() for k in r}
-                      - set(RESERVED) - {"extra", "success", "_derived", "message", "value", "status", "cpu_s",
-                                         "wall_s"})
-        header = ["case", "value", "status", "CPU s"] + keys + ["message"]
-        body = []
-        for c in report.cases:
-            r = report.references.get(c.name)
-            if r is None:
-                body.append([c.name, "(not computed yet)"] + [""] * (len(header) - 2))
-                continue
-            body.append([c.name, fmt(r.get("value")), str(r.get("status")), fmt(r.get("cpu_s"))]
-                        + [fmt(r.get(k)) for k in keys] + [str(r.get("message") or "")[:80]])
-        lines += [_table(header, body), ""]
 
-    statuses = [(r["planner"], r["statuses"]) for r in summary]
-    lines += ["## Statuses", ""]
-    lines += [f"- `{p}`: " + ", ".join(f"{k} {v}" for k, v in st.items()) for p, st in statuses]
-    lines.append("")
-    if figures:
-        lines += ["## Figures", ""]
-        lines += [f"![{f.stem}]({f.name})" for f in figures]
-        lines.append("")
-    if notes:
-        lines += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
-    return "\n".join(lines)
+def _md_per_case(report: Report) -> list[str]:
+    """Per case: the median ratio (or quality) of each planner over its successful runs."""
+    has_ref = report.suite.has_reference
+    col = "ratio" if has_ref else report.suite.quality
+    if not col or not report.cases:
+        return []
+    header = ["case"] + (["reference"] if has_ref else []) + [f"`{p}`" for p in report.planners]
+    body = []
+    for c in report.cases:
+        ref = report.references.get(c.name)
+        cells = [c.name] + ([fmt((ref or {}).get("value"))] if has_ref else [])
+        for p in report.planners:
+            rs = [r for r in report.rows if r["case"] == c.name and r["planner"] == p]
+            ok = [r for r in rs if r.get("success")]
+            med = stats.median(r.get(col) for r in ok)
+            cells.append(f"{fmt_ratio(med) if has_ref else fmt(med)} ({len(ok)}/{len(rs)})" if rs else "-")
+        body.append(cells)
+    return [f"## Per case: median {'ratio' if has_ref else col} over successful runs (successes/runs)", "",
+            _table(header, body), ""]
+
+
+def _md_references(report: Report) -> list[str]:
+    """The references of the cases (value, status, CPU, their own fields)."""
+    if not (report.suite.has_reference and report.references):
+        return []
+    keys = sorted({k for r in report.references.values() for k in r}
+                  - set(RESERVED) - {"extra", "success", "_derived", "message", "value", "status", "cpu_s",
+                                     "wall_s"})
+    header = ["case", "value", "status", "CPU s"] + keys + ["message"]
+    body = []
+    for c in report.cases:
+        r = report.references.get(c.name)
+        if r is None:
+            body.append([c.name, "(not computed yet)"] + [""] * (len(header) - 2))
+            continue
+        body.append([c.name, fmt(r.get("value")), str(r.get("status")), fmt(r.get("cpu_s"))]
+                    + [fmt(r.get(k)) for k in keys] + [str(r.get("message") or "")[:80]])
+    return ["## References", "", _table(header, body), ""]
 
 
 # =========================================================================== generic figures

@@ -284,86 +284,107 @@ def sweep(jobs: list[Job], store: Store, executor: ExecutorSpec | str = "serial"
     """
     spec = parse_executor(executor) if isinstance(executor, str) else executor
     t_start = time.perf_counter()
-    todo = [j for j in jobs if j.key not in store]
-    res = SweepResult(total=len(jobs), skipped=len(jobs) - len(todo))
-    suspects: set[tuple] = set()
-    bar = _progress_bar(len(jobs), res.skipped, desc or (jobs[0].suite.name if jobs else ""), progress)
-    queue = list(reversed(todo))  # pop() from the end keeps the planned order
-
-    def record(job: Job, row: dict) -> None:
-        if store.append(row):
-            res.done += 1
-            if on_row is not None:
-                on_row(row)
-        if row.get("status") == "error":
-            res.errors.append((job.describe(), row.get("message", "")))
-        bar.update(1)
-        bar.set_postfix_str(f"{job.describe()}: {row.get('status')}", refresh=False)
-
+    run = _Sweeper(jobs, store, spec, on_row, max_restarts)
+    run.bar = _progress_bar(len(jobs), run.res.skipped, desc or (jobs[0].suite.name if jobs else ""), progress)
     try:
-        while queue:
-            casualties: list[Job] = []
-            with open_executor(spec) as ex:
-                cap = _capacity(ex, spec)
-                in_flight: dict = {}
-
-                broken_on_submit = []
-
-                def fill():
-                    while queue and len(in_flight) < cap and not broken_on_submit:
-                        nxt = queue[-1]
-                        alone = nxt.key in suspects
-                        if in_flight and (alone or any(j.key in suspects for j in in_flight.values())):
-                            return
-                        try:
-                            fut = ex.submit(execute, nxt)
-                        except BrokenProcessPool:  # the pool broke before we saw a failed future
-                            broken_on_submit.append(True)
-                            return
-                        queue.pop()
-                        in_flight[fut] = nxt
-                        if alone:
-                            return
-
-                fill()
-                while in_flight:
-                    done, _ = wait(list(in_flight), timeout=1.0, return_when=FIRST_COMPLETED)
-                    for f in done:
-                        job = in_flight.pop(f)
-                        try:
-                            row = f.result()
-                        except (BrokenProcessPool, CancelledError):
-                            casualties.append(job)
-                            continue
-                        except Exception as exc:  # transport errors, a Dask KilledWorker, unpicklable rows
-                            row = _lost_row(job, f"{type(exc).__name__}: {exc}")
-                        record(job, row)
-                    if casualties:
-                        casualties.extend(in_flight.values())  # the pool is gone: all in flight are lost
-                        in_flight.clear()
-                        break
-                    fill()
-            if broken_on_submit and not casualties:  # nothing was lost, just restart the pool
-                res.restarts += 1
-                if res.restarts > max_restarts:
-                    break
-                continue
-            if casualties:
-                res.restarts += 1
-                if len(casualties) == 1 and casualties[0].key in suspects:
-                    job = casualties[0]
-                    record(job, _lost_row(job, "the worker process died while running this job alone "
-                                               "(crash in the planner or out of memory)"))
-                else:
-                    for job in casualties:
-                        suspects.add(job.key)
-                        queue.append(job)
-                if res.restarts > max_restarts:
-                    break
+        run.run()
     except KeyboardInterrupt:
-        res.interrupted = True
+        run.res.interrupted = True
     finally:
-        bar.close()
+        run.bar.close()
+    res = run.res
     res.lost = res.total - res.skipped - res.done
     res.elapsed_s = time.perf_counter() - t_start
     return res
+
+
+class _Sweeper:
+    """One sweep's state: the queue of jobs to run (``pop()`` from the end
+    keeps the planned order), the suspects (jobs in flight when a pool
+    broke, re-run one at a time), the result and the progress bar."""
+
+    def __init__(self, jobs: list[Job], store: Store, spec: ExecutorSpec, on_row, max_restarts: int):
+        self.store, self.spec, self.on_row, self.max_restarts = store, spec, on_row, max_restarts
+        todo = [j for j in jobs if j.key not in store]
+        self.res = SweepResult(total=len(jobs), skipped=len(jobs) - len(todo))
+        self.suspects: set[tuple] = set()
+        self.queue = list(reversed(todo))
+        self.bar = None
+        self.broken_on_submit = False
+
+    def run(self) -> None:
+        """Pools one after another until the queue is empty (or too many restarts)."""
+        while self.queue:
+            casualties = self._one_pool()
+            if self.broken_on_submit and not casualties:  # nothing was lost, just restart the pool
+                self.res.restarts += 1
+                if self.res.restarts > self.max_restarts:
+                    break
+                continue
+            if casualties:
+                self.res.restarts += 1
+                if len(casualties) == 1 and casualties[0].key in self.suspects:
+                    job = casualties[0]
+                    self.record(job, _lost_row(job, "the worker process died while running this job alone "
+                                                    "(crash in the planner or out of memory)"))
+                else:
+                    for job in casualties:
+                        self.suspects.add(job.key)
+                        self.queue.append(job)
+                if self.res.restarts > self.max_restarts:
+                    break
+
+    def record(self, job: Job, row: dict) -> None:
+        if self.store.append(row):
+            self.res.done += 1
+            if self.on_row is not None:
+                self.on_row(row)
+        if row.get("status") == "error":
+            self.res.errors.append((job.describe(), row.get("message", "")))
+        self.bar.update(1)
+        self.bar.set_postfix_str(f"{job.describe()}: {row.get('status')}", refresh=False)
+
+    def _one_pool(self) -> list[Job]:
+        """Run queued jobs in one executor until the queue is empty or its
+        pool breaks; returns the jobs lost with a broken pool."""
+        casualties: list[Job] = []
+        self.broken_on_submit = False
+        with open_executor(self.spec) as ex:
+            cap = _capacity(ex, self.spec)
+            in_flight: dict = {}
+            self._fill(ex, cap, in_flight)
+            while in_flight:
+                done, _ = wait(list(in_flight), timeout=1.0, return_when=FIRST_COMPLETED)
+                for f in done:
+                    job = in_flight.pop(f)
+                    try:
+                        row = f.result()
+                    except (BrokenProcessPool, CancelledError):
+                        casualties.append(job)
+                        continue
+                    except Exception as exc:  # transport errors, a Dask KilledWorker, unpicklable rows
+                        row = _lost_row(job, f"{type(exc).__name__}: {exc}")
+                    self.record(job, row)
+                if casualties:
+                    casualties.extend(in_flight.values())  # the pool is gone: all in flight are lost
+                    in_flight.clear()
+                    break
+                self._fill(ex, cap, in_flight)
+        return casualties
+
+    def _fill(self, ex, cap: int, in_flight: dict) -> None:
+        """Submit queued jobs up to ``cap`` in flight; a suspect runs alone."""
+        while self.queue and len(in_flight) < cap and not self.broken_on_submit:
+            nxt = self.queue[-1]
+            alone = nxt.key in self.suspects
+            if in_flight and (alone or any(j.key in self.suspects for j in in_flight.values())):
+                return
+            try:
+                fut = ex.submit(execute, nxt)
+            except BrokenProcessPool:  # the pool broke before we saw a failed future
+                self.broken_on_submit = True
+                return
+            self.queue.pop()
+            in_flight[fut] = nxt
+            if alone:
+                return

@@ -173,7 +173,6 @@ def mission_figure(rec: dict, scenario, t_s: float | None = None):
     elapsed = mission_elapsed_s(rec)
     t = 0.5 * elapsed if t_s is None else float(t_s)
     wp = np.asarray(rec["network"]["waypoints"], float)
-    depth = float(np.round(np.median(wp[:, 2]))) if len(wp) else 10.0
     bathy = scenario.bathymetry()
     w, h = map_figsize(xr, yr, width_in=9.0, extra_h_in=2.6 + (1.8 if bathy is not None else 0.0))
     if bathy is not None:
@@ -183,7 +182,37 @@ def mission_figure(rec: dict, scenario, t_s: float | None = None):
         fig, ax = plt.subplots(figsize=(w, h), layout="constrained")
         axd = None
     terrain = scenario.terrain()
-    layer = draw_current(ax, scenario.current(), xr, yr, t, depth, terrain=terrain)
+    depth = float(np.round(np.median(wp[:, 2]))) if len(wp) else 10.0
+    _draw_world(fig, ax, scenario, terrain, bathy, t, depth)
+    lines, crossing, task_label = _draw_tasks_not_done(ax, rec, terrain)
+    _draw_obstacles_over_time(ax, scenario.obstacles(), t, elapsed)
+    n_plans = max(len(rec.get("route_plans") or []), 1)
+    _draw_route_by_plan(fig, ax, rec, n_plans)
+    visited = _draw_waypoints(ax, rec, wp)
+    set_map_axes(ax, xr, yr)
+    pl = rec.get("planners") or {}
+    outcome = "arrived" if rec.get("arrived") else "did not arrive"
+    set_map_title(ax, f"{pl.get('route', '?')} + {pl.get('path', '?')}: {outcome}, {len(rec.get('legs') or [])} "
+                      f"legs, {n_plans} route plans; current and obstacles at t = {t:.0f} s (mid-mission)"
+                  if t_s is None else f"{pl.get('route', '?')} + {pl.get('path', '?')}: {outcome}; current and "
+                                      f"obstacles at t = {t:.0f} s")
+    extra = [] if lines or not crossing else [Line2D([], [], color="0.3", alpha=0.3, lw=1.0, label=task_label)]
+    if bathy is not None:
+        extra.append(Line2D([], [], color="#6d4c41", lw=0.7, label="sea floor depth contours (m)"))
+        _depth_panel(axd, rec, scenario)
+    unique_legend(fig, extra=extra, loc="outside lower center", ncol=3)
+    track = np.vstack([s_[0] for s_ in _flown_segments(rec)] or [wp[:, :2]])
+    step = max(1, len(track) // 400)
+    names = rec["network"].get("names") or []
+    texts = [f"{k + 1} {names[k]}" if k < len(names) and names[k] and names[k] != str(k + 1) else str(k + 1)
+             for k in visited]
+    label_points(ax, wp[visited, :2], texts, avoid_xy=np.vstack([wp[:, :2], track[::step]]))
+    return fig
+
+
+def _draw_world(fig, ax, scenario, terrain, bathy, t: float, depth: float) -> None:
+    """The true current at time ``t`` (s) and ``depth`` (m) with its colour bar, land, the sea floor's contours."""
+    layer = draw_current(ax, scenario.current(), scenario.x_range, scenario.y_range, t, depth, terrain=terrain)
     current_colourbar(fig, ax, layer, what="true current speed")
     draw_land(ax, terrain)
     if bathy is not None:
@@ -191,29 +220,46 @@ def mission_figure(rec: dict, scenario, t_s: float | None = None):
         cs = ax.contour(bathy.x, bathy.y, bathy.depth, levels=levels, colors="#6d4c41", linewidths=0.7, zorder=2)
         ax.clabel(cs, fmt="%g m", fontsize=7)
         cs.set_label("sea floor depth contours (m)")
+
+
+def _draw_tasks_not_done(ax, rec, terrain):
+    """The tasks not done as grey lines (width: weight); (lines, how many cross land, their legend label)."""
     lines, crossing = _task_lines(rec, terrain)
     task_label = ("task not done (width: weight)" + (f"; {crossing} more across land not drawn" if crossing else "")
                   if lines else f"task not done: {crossing} across land, not drawn")
     for a, b, wgt in lines:
         ax.plot([a[0], b[0]], [a[1], b[1]], "-", color="0.3", alpha=0.3, lw=0.3 + 0.15 * wgt, zorder=2.5,
                 label=task_label)
-    obs = scenario.obstacles()
-    if len(obs):
-        st = obs.at(t)
-        draw_obstacles(ax, st.centres, st.radius, st.sigma, obs.moving, 3.0, when=f" (as planned) at t = {t:.0f} s")
-        if obs.any_moving:
-            ts = np.linspace(0.0, max(elapsed, 1.0), 60)
-            tr = obs.at(ts)
-            for k in np.flatnonzero(obs.moving):
-                ax.plot(tr.centres[:, k, 0], tr.centres[:, k, 1], "-", color=MOVING_COLOUR, lw=0.8, alpha=0.7,
-                        zorder=4, label=f"moving obstacle drift, t = 0 to {elapsed:.0f} s")
-    n_plans = max(len(rec.get("route_plans") or []), 1)
+    return lines, crossing, task_label
+
+
+def _draw_obstacles_over_time(ax, obs, t: float, elapsed: float) -> None:
+    """The obstacles as planned at time ``t`` (s), and the moving ones' drift over the mission."""
+    if not len(obs):
+        return
+    st = obs.at(t)
+    draw_obstacles(ax, st.centres, st.radius, st.sigma, obs.moving, 3.0, when=f" (as planned) at t = {t:.0f} s")
+    if obs.any_moving:
+        ts = np.linspace(0.0, max(elapsed, 1.0), 60)
+        tr = obs.at(ts)
+        for k in np.flatnonzero(obs.moving):
+            ax.plot(tr.centres[:, k, 0], tr.centres[:, k, 1], "-", color=MOVING_COLOUR, lw=0.8, alpha=0.7,
+                    zorder=4, label=f"moving obstacle drift, t = 0 to {elapsed:.0f} s")
+
+
+def _draw_route_by_plan(fig, ax, rec, n_plans: int) -> None:
+    """The flown legs coloured by route plan, with the plans' colour bar."""
+    plt = _plt()
     cmap, norm = plan_colours(n_plans)
     _draw_route(ax, rec, cmap, norm)
     sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
     cb = fig.colorbar(sm, ax=ax, location="bottom", shrink=0.6, pad=0.01, aspect=40)
     cb.set_label("route plan M_SEQ-k (colour of the flown legs)")
     cb.set_ticks(np.arange(1, n_plans + 1) if n_plans <= 15 else np.unique(np.linspace(1, n_plans, 8).round()))
+
+
+def _draw_waypoints(ax, rec, wp) -> list[int]:
+    """Waypoints visited and not, the route re-plans, the route cut, start and destination; the visited ones."""
     seq = rec.get("flown_sequence") or []
     visited = sorted({v - 1 for v in seq})
     others = [k for k in range(len(wp)) if k not in set(visited)]
@@ -234,25 +280,7 @@ def mission_figure(rec: dict, scenario, t_s: float | None = None):
     s, e = rec["network"]["start"] - 1, rec["network"]["end"] - 1
     ax.plot(*wp[s, :2], "^", ms=12, color="#2e7d32", mec="white", zorder=8, label=f"start (waypoint {s + 1})")
     ax.plot(*wp[e, :2], "s", ms=11, color="#6a1b9a", mec="white", zorder=8, label=f"destination (waypoint {e + 1})")
-    set_map_axes(ax, xr, yr)
-    pl = rec.get("planners") or {}
-    outcome = "arrived" if rec.get("arrived") else "did not arrive"
-    set_map_title(ax, f"{pl.get('route', '?')} + {pl.get('path', '?')}: {outcome}, {len(legs)} legs, "
-                      f"{n_plans} route plans; current and obstacles at t = {t:.0f} s (mid-mission)"
-                  if t_s is None else f"{pl.get('route', '?')} + {pl.get('path', '?')}: {outcome}; current and "
-                                      f"obstacles at t = {t:.0f} s")
-    extra = [] if lines or not crossing else [Line2D([], [], color="0.3", alpha=0.3, lw=1.0, label=task_label)]
-    if bathy is not None:
-        extra.append(Line2D([], [], color="#6d4c41", lw=0.7, label="sea floor depth contours (m)"))
-        _depth_panel(axd, rec, scenario)
-    unique_legend(fig, extra=extra, loc="outside lower center", ncol=3)
-    track = np.vstack([s_[0] for s_ in _flown_segments(rec)] or [wp[:, :2]])
-    step = max(1, len(track) // 400)
-    names = rec["network"].get("names") or []
-    texts = [f"{k + 1} {names[k]}" if k < len(names) and names[k] and names[k] != str(k + 1) else str(k + 1)
-             for k in visited]
-    label_points(ax, wp[visited, :2], texts, avoid_xy=np.vstack([wp[:, :2], track[::step]]))
-    return fig
+    return visited
 
 
 def plot_mission(rec: dict, scenario, path, t_s: float | None = None):

@@ -130,7 +130,7 @@ def _settings(n: int):
     return settings(max_examples=max(n, 1), deadline=None, database=None, suppress_health_check=list(HealthCheck))
 
 
-def main(argv=None) -> int:
+def _arguments(argv):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=20261216)
     ap.add_argument("--loader", type=int, default=1000)
@@ -141,56 +141,69 @@ def main(argv=None) -> int:
     ap.add_argument("--processes", action="store_true",
                     help="run the 'run' cases in child processes, measuring their peak memory")
     ap.add_argument("--timeout", type=float, default=300.0, help="per child process, s")
-    args = ap.parse_args(argv)
-    tallies = []
+    return ap.parse_args(argv)
+
+
+def _scenario_file(work: Path, text: str) -> Path:
+    p = work / "case.toml"
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def main(argv=None) -> int:
+    args = _arguments(argv)
     work = Path(tempfile.mkdtemp(prefix="synchron-fuzz-"))
+    tallies = [_fuzz_loader(args, work), _fuzz_cli(args, work, "path"), _fuzz_cli(args, work, "route"),
+               _fuzz_runs(args, work), _fuzz_instances(args, work)]
+    return _report(tallies, args.show)
 
-    def scenario_file(text: str) -> Path:
-        p = work / "case.toml"
-        p.write_text(text, encoding="utf-8")
-        return p
 
+def _fuzz_loader(args, work: Path) -> Tally:
+    """``--loader`` scenario texts through load_scenario and the world builders."""
     t = Tally("loader")
-    tallies.append(t)
 
     @seed(args.seed)
     @_settings(args.loader)
     @given(text=scenario_texts())
     def loader(text):
-        p = scenario_file(text)
+        p = _scenario_file(work, text)
         t0 = time.perf_counter()
         code, err = _loader(text, p)
         t.record(code, err, str(p), text, time.perf_counter() - t0)
 
     if args.loader:
         loader()
+    return t
 
-    def cli_cases(command: str, tc: Tally):
-        @seed(args.seed + (1 if command == "path" else 11))
-        @_settings(args.scenarios // 2)
-        @given(text=scenario_texts())
-        def cli_case(text):
-            p = scenario_file(text)
-            planner = "straight" if command == "path" else "greedy"
-            t0 = time.perf_counter()
-            code, err = _cli([command, str(p), "--planner", planner, "--time-budget", "0.2"])
-            tc.record(code, err, str(p), text, time.perf_counter() - t0)
 
-        return cli_case
+def _fuzz_cli(args, work: Path, command: str) -> Tally:
+    """``--scenarios`` / 2 scenario texts through ``synchron path`` or ``synchron route``."""
+    tc = Tally(command)
 
-    for command in ("path", "route"):
-        tallies.append(Tally(command))
-        if args.scenarios:
-            cli_cases(command, tallies[-1])()
+    @seed(args.seed + (1 if command == "path" else 11))
+    @_settings(args.scenarios // 2)
+    @given(text=scenario_texts())
+    def cli_case(text):
+        p = _scenario_file(work, text)
+        planner = "straight" if command == "path" else "greedy"
+        t0 = time.perf_counter()
+        code, err = _cli([command, str(p), "--planner", planner, "--time-budget", "0.2"])
+        tc.record(code, err, str(p), text, time.perf_counter() - t0)
 
+    if args.scenarios:
+        cli_case()
+    return tc
+
+
+def _fuzz_runs(args, work: Path) -> Tally:
+    """``--runs`` scenario texts through ``synchron run`` (tiny budgets, no plots, good and bad --out)."""
     tr = Tally("run")
-    tallies.append(tr)
 
     @seed(args.seed + 2)
     @_settings(args.runs)
     @given(text=scenario_texts(), out=st.sampled_from(["ok"] * 7 + ["", "file", "below-file"]))
     def run_case(text, out):
-        p = scenario_file(text)
+        p = _scenario_file(work, text)
         target = {"ok": work / "out", "": "", "file": p, "below-file": p / "x"}[out]
         argv = ["run", str(p), "--out", str(target), "--route", "greedy", "--path", "straight", "--no-plots",
                 "--quiet"]
@@ -205,9 +218,12 @@ def main(argv=None) -> int:
 
     if args.runs:
         run_case()
+    return tr
 
+
+def _fuzz_instances(args, work: Path) -> Tally:
+    """``--instances`` orienteering instance files through ``synchron route``."""
     ti = Tally("instances")
-    tallies.append(ti)
 
     @seed(args.seed + 3)
     @_settings(args.instances)
@@ -222,7 +238,11 @@ def main(argv=None) -> int:
 
     if args.instances:
         instance_case()
+    return ti
 
+
+def _report(tallies: list[Tally], show: int) -> int:
+    """Print the counts, the slowest cases and the first ``show`` bad cases; 1 if any was bad."""
     for tl in tallies:
         print(tl.line())
     for tl in tallies:
@@ -231,7 +251,7 @@ def main(argv=None) -> int:
     total = sum(sum(tl.codes.values()) for tl in tallies)
     bad = [b for tl in tallies for b in tl.bad]
     print(f"total {total} cases, {len(bad)} bad")
-    for b in bad[:args.show]:
+    for b in bad[:show]:
         print("\n" + b)
     return 1 if bad else 0
 
