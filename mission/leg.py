@@ -194,13 +194,11 @@ class LegFlight:
         m.sweep((self.goal - m.pos)[:2])
         problem = m.path_problem(self.goal, route)
         res, path = m.priced_first_plan(self.goal_node), None
-        if res is not None:
-            m.rec.cpu_path_s -= res.cpu_s  # the price's CPU now counts in this leg
-        elif m.moving is not None and m.flying is not None:
+        if res is None and m.moving is not None and m.flying is not None:
             # diverted mid-leg: re-planned from the path the vehicle is on, as any re-plan on the move
             again = m.lopp.replan(problem, m.flying, m.next_seed())
             path, res = again.path, again.planned
-        else:
+        elif res is None:
             res = m.lopp.plan(problem, m.next_seed(), route)
         self.first, self.cpu = res, res.cpu_s
         if path is None or path.samples is None:

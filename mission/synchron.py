@@ -295,14 +295,17 @@ class _Mission:
         """The guard's price of the leg from here to ``goal_node`` as the leg's
         first plan: a valid LOP-P plan of the same problem (same place, time,
         current and obstacles: the waypoint's sonar sweep saw nothing new), or
-        None."""
+        None. Its CPU time then counts in the leg, no longer in the prices."""
         hit, self._priced_plan = self._priced_plan, None
         if hit is None:
             return None
         i, j, t, current, obstacles, res = hit
         same = (i, j) == (self.node, goal_node) and t == self.now and current is self.belief.current \
             and obstacles is self.belief.obstacles
-        return res if same and res.valid and res.samples is not None else None
+        if not (same and res.valid and res.samples is not None):
+            return None
+        self.rec.cpu_path_s -= res.cpu_s
+        return res
 
     def _price(self, legs) -> None:
         """LOP-P's price of each leg (i, j): the leg planned in the current
