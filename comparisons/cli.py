@@ -6,7 +6,7 @@
                            [--no-progress] [--no-figures] [--report-only]
     synchron compare list
 
-``mission.cli`` defines the first line's options and calls
+``synchron.cli`` defines the first line's options and calls
 :func:`compare_command`; the others are read with defaults when absent
 (:func:`add_arguments` adds them all; ``python -m comparisons.cli`` has them).
 
@@ -28,7 +28,7 @@ __all__ = ["compare_command", "add_arguments", "split_planner_list", "main"]
 
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Every option of ``synchron compare`` (for mission.cli's sub-parser)."""
+    """Every option of ``synchron compare`` (for synchron.cli's sub-parser)."""
     p.add_argument("suite", help="suite name, or 'list'")
     p.add_argument("--planners", help="planner specs, separated by ',' or ';' (default: the suite's); "
                                       "a spec's own key=value parameters may follow it: aco:ants=40,iterations=50,greedy")

@@ -120,7 +120,8 @@ elif fig in ("evaluation", "evaluation:1thread"):
 elif fig == "mission":
     import os, subprocess, tempfile
     with tempfile.TemporaryDirectory() as out:
-        cmd = [sys.executable, "-m", "mission.cli", "run", "--quiet", "--no-plots", "--out", out]
+        entry = "synchron" if os.path.isfile(os.path.join("synchron", "__main__.py")) else "mission.cli"  # older trees
+        cmd = [sys.executable, "-m", entry, "run", "--quiet", "--no-plots", "--out", out]
         c0, w0 = os.times(), time.perf_counter()
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         wall = time.perf_counter() - w0

@@ -5,7 +5,7 @@
 
 Times ``plan`` of the scenario's route planner (``aco``) on the default
 mission's first TOM-P problem (50 waypoints,
-:func:`mission.tomp.route_problem_from_scenario`), one call per seed, the
+:func:`mission.problems.route_problem_from_scenario`), one call per seed, the
 median over ``--repeats`` rounds, after one warm-up call (numba compilation
 and caches are not counted). ``--oplib NAME`` adds OPLib instances (the full
 iteration budget, no wall-clock cut: 600 s).
@@ -45,7 +45,7 @@ def _oplib_file(name: str, data: str | None) -> Path | None:
 
 
 def _problems(oplib: list[str], data: str | None):
-    from mission.tomp import route_problem_from_scenario
+    from mission.problems import route_problem_from_scenario
     from models.scenario import default_scenario
 
     sc = default_scenario()

@@ -65,13 +65,14 @@ class _NumpyLamb:
 def _mission_leg():
     """The default scenario's leg in its current frozen at 1000 s (what LOP-P believes), with its
     coast, obstacles (static and moving) and sea floor, and a firefly-like population for it."""
+    from mission.problems import leg_problem
     from models.ocean import FrozenField
     from models.scenario import load_scenario
     from planners.path.common import path_family
     from models.spline import basis_matrix
 
     sc = load_scenario()
-    p0 = sc.leg_problem()
+    p0 = leg_problem(sc)
     p = PathProblem(start=p0.start, goal=p0.goal, current=FrozenField(sc.current(), 1000.0), vehicle=p0.vehicle,
                     terrain=p0.terrain, obstacles=p0.obstacles, bathymetry=p0.bathymetry, start_time_s=1000.0,
                     bounds=p0.bounds)

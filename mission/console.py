@@ -1,13 +1,16 @@
 """What every command-line entry shares, below the commands it serves.
 
-Exit codes, the JSON printer, and :func:`guarded`, which runs one command and
+Exit codes, the JSON printer, the option types (:func:`positive_seconds`,
+:func:`count`, :func:`seed`), and :func:`guarded`, which runs one command and
 turns what went wrong into an exit code and one line: bad input (any
 :class:`models.errors.InputError`) exits 2, an interrupt 130, anything else is
 an internal error (exit 3; ``SYNCHRON_DEBUG=1`` prints the traceback).
-``mission.cli`` and ``comparisons.cli`` both use it; it imports neither.
+Every command's module and the entry point (``synchron.cli``) use it; it
+imports none of them.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import signal
@@ -18,10 +21,35 @@ import traceback
 from models.errors import InputError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "InputError",
-           "print_json", "guarded", "exit_process"]
+           "print_json", "guarded", "exit_process", "positive_seconds", "count", "seed"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 EXIT_INTERRUPTED = 130
+
+
+def positive_seconds(text: str) -> float:
+    """An option's positive finite number of seconds (argparse type)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds, got '{text}'") from None
+    if not v > 0 or v != v or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number of seconds, got '{text}'")
+    return v
+
+
+def count(text: str) -> int:
+    """An option's non-negative integer (argparse type)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got '{text}'") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got '{text}'")
+    return v
+
+
+seed = count  # a seed is a non-negative integer too
 
 
 def print_json(obj) -> None:

@@ -1,19 +1,48 @@
-"""``synchron run``: one mission of a scenario, printed, recorded and plotted."""
+"""``synchron run``: one mission of a scenario, printed, recorded and plotted.
+
+    synchron run [SCENARIO] [--route SPEC] [--path SPEC] [--seed N] [--realtime] [--out DIR] [--json]
+                 [--export FORMAT ...] [--no-plots] [--animate] [--quiet]
+"""
 from __future__ import annotations
 
 import sys
 
-__all__ = ["run_command"]
+from mission.console import seed
+
+__all__ = ["add_arguments", "run_command"]
+
+
+def add_arguments(p) -> None:
+    """The ``run`` subcommand's arguments (and its handler)."""
+    p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the embedded default scenario)")
+    p.add_argument("--route", help="route planner spec (TOM-P), e.g. aco or milp")
+    p.add_argument("--path", help="path planner spec (LOP-P), e.g. firefly or firefly>casadi")
+    p.add_argument("--seed", type=seed, help="the scenario's seed (world, planners): same seed, same record")
+    p.add_argument("--realtime", action="store_true",
+                   help="real-time mode: the planners' deadlines (planners.route_budget_s / path_budget_s) rule; "
+                        "default: deterministic work budgets under a wall-clock cap")
+    p.add_argument("--out", default="synchron-out", help="output folder (record JSON and PNG plots)")
+    p.add_argument("--json", action="store_true", help="print the whole record as one JSON object")
+    p.add_argument("--export", metavar="FORMAT", action="append", default=[],
+                   help="also export the plan: moos, qgc, geojson or kml (repeatable)")
+    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    p.add_argument("--animate", action="store_true",
+                   help="also write the mission as an animation: mission.mp4 where ffmpeg exists, else mission.gif")
+    p.add_argument("--quiet", action="store_true", help="no progress display and no legend under Table 2")
+    p.set_defaults(func=run_command)
 
 
 def run_command(args) -> int:
+    """``synchron run``: fly the scenario's mission; 0 when it arrived, 1 when it failed or aborted."""
     from mission.console import EXIT_FAILED, EXIT_OK, InputError, print_json
     from mission.io import check_output_dir
+    from mission.problems import check_planner_specs
     from models.scenario import load_scenario
     from planners.registry import make
 
     out = check_output_dir(args.out, "--out")  # before any planning
     scen = load_scenario(args.scenario) if args.scenario else load_scenario()
+    check_planner_specs(scen)
     if args.seed is not None:
         scen = scen.with_seed(args.seed)
     if getattr(args, "realtime", False):

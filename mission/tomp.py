@@ -18,7 +18,7 @@ from planners.base import Budget, RouteProblem, RouteResult
 from planners.route.data import mission_cost_value
 from planners.registry import make
 
-__all__ = ["TOMP", "RoutePlan", "route_problem_from_scenario"]
+__all__ = ["TOMP", "RoutePlan"]
 
 
 @dataclass
@@ -119,13 +119,3 @@ class TOMP:
             t_m_s=t_m, t_total_s=float(remaining_s), estimator=est.estimator, status=res.status.value,
             message=res.message, planner=res.planner,
             routes={k: v for k, v in est.routes.items() if k in set(zip(seq[:-1], seq[1:]))}, result=res)
-
-
-def route_problem_from_scenario(scenario) -> RouteProblem:
-    """The mission's first RouteProblem for a scenario (``synchron route FILE.toml``)."""
-    net = scenario.network()
-    tomp = TOMP(scenario.config["planners"]["route"], reserve_fraction=0.0)
-    est = tomp.estimates(net, scenario.vehicle(), scenario.forecast() or scenario.current(), scenario.terrain(),
-                         0.0, scenario.bounds)
-    return tomp.route_problem(net, net.start, scenario.config["mission"]["time_budget_s"], (), est,
-                              name=f"{scenario.source}:network")

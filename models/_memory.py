@@ -56,7 +56,7 @@ def retain_freed_memory() -> bool:
     try:
         keep = keep_memory_from_env(env.get("SYNCHRON_KEEP_MEMORY"))
     except ValueError:
-        keep = True  # the command line refuses the value first (mission.cli)
+        keep = True  # the command line refuses the value first (synchron.cli)
     if not keep:
         return False
     if "MALLOC_MMAP_THRESHOLD_" in env or "MALLOC_TRIM_THRESHOLD_" in env:

@@ -50,7 +50,7 @@ def threads() -> int:
         try:
             _state["threads"] = threads_from_env(os.environ.get("SYNCHRON_THREADS"))
         except ValueError:
-            _state["threads"] = 1  # the command line refuses the value first (mission.cli)
+            _state["threads"] = 1  # the command line refuses the value first (synchron.cli)
     return _state["threads"]
 
 

@@ -9,7 +9,9 @@ scenario, the NetCDF reader, the bathymetry and survey readers all share
 """
 from __future__ import annotations
 
-__all__ = ["InputError", "ScenarioError", "MAX_SHOWN", "shown"]
+import difflib
+
+__all__ = ["InputError", "ScenarioError", "MAX_SHOWN", "shown", "shown_value", "did_you_mean"]
 
 #: the longest value or key (characters) an error message repeats
 MAX_SHOWN = 80
@@ -18,6 +20,21 @@ MAX_SHOWN = 80
 def shown(text: str, limit: int = MAX_SHOWN) -> str:
     """``text`` cut to ``limit`` characters (with ``...``) for a message."""
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def shown_value(value) -> str:
+    """``repr(value)`` cut to ``MAX_SHOWN`` characters, for a message about a bad value."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        text = f"<a {type(value).__name__} nested too deeply>"
+    return shown(text)
+
+
+def did_you_mean(word, known) -> str:
+    """`` (did you mean 'x'?)`` naming the closest of ``known`` to ``word``, or ``""``."""
+    near = difflib.get_close_matches(str(word), [str(k) for k in known], n=1, cutoff=0.6)
+    return f" (did you mean '{near[0]}'?)" if near else ""
 
 
 class InputError(ValueError):

@@ -356,22 +356,11 @@ def _check(key: str, spec: _Key, v):
 
 
 def _check_spec(key: str, kind: str, v) -> str:
-    """A planner spec's syntax and planner names (their parameters are checked
-    when the planner is built)."""
-    from planners.registry import SpecError, available, parse_spec
-
+    """A planner spec is a non-empty string; its syntax and planner names are
+    checked where the planners are known (:func:`mission.problems.check_planner_specs`)."""
     if not isinstance(v, str) or not v.strip():
         raise ScenarioError(key, f"must name a {kind} planner (e.g. {'aco' if kind == 'route' else 'firefly'}), "
                                  f"got {_short(v)}")
-    try:
-        stages = parse_spec(v)
-    except SpecError as exc:
-        raise ScenarioError(key, str(exc)) from None
-    known = available(kind)
-    for name, _ in stages:
-        if name not in known:
-            raise ScenarioError(key, f"unknown {kind} planner {_short(name)}{_suggest(name, known)}; "
-                                     f"known: {', '.join(known)}")
     return v
 
 
@@ -1000,21 +989,6 @@ class Scenario:
             if np.isnan(field.velocity(np.array([[p[0], p[1], z]]), t)[0, :2]).any():
                 raise ScenarioError(key, f"({p[0]:g}, {p[1]:g}) m at {z:g} m depth is on land in {name}.path's file "
                                          "(no current there: land, below the sea floor, or beside a land cell)")
-
-    def leg_problem(self):
-        """The PathProblem of ``[leg]`` (what ``synchron path`` plans), in the
-        forecast current if there is one, else the truth."""
-        from planners.base import PathProblem
-
-        leg = self.config["leg"]
-        self.check_point("leg.start", leg["start"], leg["start_time"])
-        self.check_point("leg.goal", leg["goal"], leg["start_time"])
-        return PathProblem(start=leg["start"], goal=leg["goal"], current=self.forecast() or self.current(),
-                           vehicle=self.vehicle(), terrain=self.terrain(), obstacles=self.obstacles(),
-                           bathymetry=self.bathymetry(), start_time_s=leg["start_time"], bounds=self.bounds,
-                           name=f"{self.source}:leg",
-                           start_velocity=leg["start_velocity"] if any(leg["start_velocity"]) else None,
-                           start_run_m=leg["start_run"])
 
 
 #: a scenario file larger than this is refused (a 300-waypoint list is a few kB)

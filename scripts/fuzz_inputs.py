@@ -72,7 +72,7 @@ class Tally:
 
 
 def _cli(argv):
-    from mission.cli import main
+    from synchron.cli import main
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -81,14 +81,14 @@ def _cli(argv):
 
 
 def _cli_process(argv, timeout_s: float):
-    """``python -m mission.cli ARGV`` in a child process: (exit code or 'timeout',
+    """``python -m synchron ARGV`` in a child process: (exit code or 'timeout',
     stderr, wall s, peak RSS bytes)."""
     import os
     import subprocess
 
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as err:
-        p = subprocess.Popen([sys.executable, "-m", "mission.cli", *argv], stdout=subprocess.DEVNULL, stderr=err,
+        p = subprocess.Popen([sys.executable, "-m", "synchron", *argv], stdout=subprocess.DEVNULL, stderr=err,
                              env={**os.environ, "PYTHONPATH": str(_ROOT)})
         deadline = t0 + timeout_s
         while True:
@@ -110,13 +110,15 @@ def _cli_process(argv, timeout_s: float):
 
 def _loader(text: str, path: Path):
     """load_scenario and every world builder; (2, message) on ScenarioError."""
+    from mission.problems import check_planner_specs, leg_problem
     from models.limits import MemoryLimitError
     from models.scenario import ScenarioError, load_scenario
     from planners.base import ProblemError
 
     try:
         s = load_scenario(path)
-        s.terrain(), s.network(), s.obstacles(), s.bathymetry(), s.current(), s.forecast(), s.leg_problem()
+        check_planner_specs(s)
+        s.terrain(), s.network(), s.obstacles(), s.bathymetry(), s.current(), s.forecast(), leg_problem(s)
         return 0, ""
     except (ScenarioError, ProblemError, MemoryLimitError) as exc:
         return 2, f"synchron: error: {exc}"

@@ -202,7 +202,7 @@ def test_help_and_bad_input_answer_fast(argv):
     """Under 0.5 s each on an idle machine (measured in comparisons). Here the outcome that decides it: the
     answer does not import the heavy libraries; and a generous cap (2x) on the child's CPU time, which a busy
     machine does not stretch as it stretches the wall clock (the subprocess timeout only catches a hang)."""
-    code = ("import time, sys; c0 = time.process_time(); from mission.cli import main\n"
+    code = ("import time, sys; c0 = time.process_time(); from synchron.cli import main\n"
             "try:\n    c = main(sys.argv[1:])\nexcept SystemExit as e:\n    c = e.code\n"
             "mods = ','.join(sorted({m.split('.')[0] for m in sys.modules}))\n"
             "sys.stderr.write(f'\\nCPU {time.process_time() - c0} {mods}\\n'); sys.exit(c)")

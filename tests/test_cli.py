@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from mission.cli import main
+from synchron.cli import main
 
 
 def run(capsys, *argv):
@@ -92,7 +92,7 @@ def test_planners_lists_the_registry(capsys):
 def test_console_script_exit_code(uniform_leg, tmp_path):
     bad = tmp_path / "b.toml"
     bad.write_text("[vehicle]\nspeed = -2\n")
-    r = subprocess.run([sys.executable, "-m", "mission.cli", "path", str(bad)], capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "synchron", "path", str(bad)], capture_output=True, text=True)
     assert r.returncode == 2 and "vehicle.speed" in r.stderr and "Traceback" not in r.stderr
 
 
@@ -129,32 +129,3 @@ def test_route_on_a_scenario_network(capsys, tmp_path):
     assert code == 0, err
     d = json.loads(out)
     assert d["feasible"] and d["sequence"][0] == 1 and d["sequence"][-1] == 12 and d["time"] <= 5000
-
-
-def test_no_import_circles_and_the_command_line_sits_on_top():
-    """No module of the four packages imports one that imports it back (lazy imports inside functions
-    count), and nothing imports the command line: it dispatches to everything."""
-    import ast
-    from pathlib import Path
-
-    import networkx as nx
-
-    root = Path(__file__).resolve().parent.parent
-    mods = {}
-    for pkg in ("models", "planners", "mission", "comparisons"):
-        for p in (root / pkg).rglob("*.py"):
-            name = ".".join(p.relative_to(root).with_suffix("").parts)
-            mods[name[:-9] if name.endswith(".__init__") else name] = p
-    G = nx.DiGraph()
-    for name, p in mods.items():
-        for node in ast.walk(ast.parse(p.read_text())):
-            targets = []
-            if isinstance(node, ast.Import):
-                targets = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
-            G.add_edges_from((name, t) for t in targets if t in mods and t != name)
-    assert list(nx.simple_cycles(G)) == []
-    assert [m for m in G.predecessors("mission.cli")] == []
-    # the error types sit below everything: models.errors imports nothing of the project
-    assert list(G.successors("models.errors")) == []

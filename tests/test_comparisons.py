@@ -111,7 +111,7 @@ class TinySuite(Suite):
 
 
 def _compare(*argv) -> int:
-    from mission.cli import main
+    from synchron.cli import main
 
     return main(["compare", *map(str, argv)])
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission.cli import main
+from synchron.cli import main
 from models.scenario import load_scenario
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"

@@ -13,8 +13,8 @@ import pytest
 
 import mission.io
 from models.errors import InputError
-from mission.exporters import (EXTENSIONS, FORMATS, ExportError, ExportOptions, default_path, export_command,
-                               export_files, export_record)
+from mission.export_command import export_command
+from mission.exporters import EXTENSIONS, FORMATS, ExportError, ExportOptions, default_path, export_files, export_record
 from mission.exporters.moos import moos_local, moos_to_geo
 from models.geo import LocalFrame
 
@@ -385,7 +385,7 @@ def test_moos_long_origin_is_normalised():
 
 
 def test_run_export_and_export_write_the_same_files(tmp_path, capsys):
-    from mission.cli import main
+    from synchron.cli import main
 
     rec, scen = record_with_scenario(tmp_path)
     scen.write_text(scen.read_text() + '[planners]\nroute = "greedy"\npath = "straight"\n[current]\nkind = "uniform"\n'

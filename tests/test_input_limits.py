@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mission.cli import main
+from synchron.cli import main
 from mission.io import OutputError, atomic_write_text, check_output_dir, remove_stale_temporaries
 from models import limits
 from models.limits import MemoryLimitError, check_memory, memory_limit_bytes
@@ -171,8 +171,6 @@ def test_a_huge_instance_dimension_is_refused_before_reading_the_nodes(tmp_path)
     ('[current]\nkind = "uniform"\ndepth_variation = 0.2\n', "current.depth_variation", "kind = lamb"),
     ('[current]\nkind = "lam"\n', "current.kind", "did you mean 'lamb'"),
     ('[planners]\nroute = ""\n', "planners.route", "must name a route planner"),
-    ('[planners]\npath = "fireflyy"\n', "planners.path", "did you mean 'firefly'"),
-    ('[planners]\nroute = "aco>"\n', "planners.route", "empty stage"),
     ("[network]\nweight_range = [1e308, 1e308]\n", "network.weight_range", "must be integers"),
     ("[network]\nweight_range = [2.5, 10]\n", "network.weight_range", "must be integers"),
     ('[current]\nkind = "lamb"\nn_vortices = [2.0, 4]\n', "current.n_vortices", "must be integers"),
@@ -197,6 +195,28 @@ def test_bad_scenarios_name_the_key(text, key, fragment):
     assert "\n" not in str(e.value)
 
 
+@pytest.mark.parametrize("text,key,fragment", [
+    ('[planners]\npath = "fireflyy"\n', "planners.path", "did you mean 'firefly'"),
+    ('[planners]\nroute = "aco>"\n', "planners.route", "empty stage"),
+])
+def test_bad_planner_specs_name_the_key_where_the_planners_are_known(text, key, fragment, tmp_path):
+    """The world floor loads the spec; the mission floor (which knows the planners) refuses it, and each
+    command answers exit 2 with that one line before any work."""
+    from mission.problems import check_planner_specs
+
+    s = load_scenario(text=text)
+    with pytest.raises(ScenarioError) as e:
+        check_planner_specs(s)
+    assert e.value.key == key, str(e.value)
+    assert fragment in str(e.value)
+    assert "\n" not in str(e.value)
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    for argv in (["run", str(f), "--out", str(tmp_path / "out")], ["path", str(f)], ["route", str(f)]):
+        code, err = run_cli(*argv)
+        assert code == 2 and err.strip() == f"synchron: error: {e.value}", (argv, err)
+
+
 def test_a_layered_field_over_a_zero_width_depth_band_is_one_layer():
     s = load_scenario(text='[area]\ndepth = [50, 50]\n[current]\nkind = "lamb"\ndepth_variation = 0.5\n'
                            '[leg]\nstart = [0, 0, 50]\ngoal = [3000, 0, 50]\n')
@@ -206,8 +226,10 @@ def test_a_layered_field_over_a_zero_width_depth_band_is_one_layer():
 
 
 def test_long_values_are_cut_in_messages():
+    from mission.problems import check_planner_specs
+
     with pytest.raises(ScenarioError) as e:
-        load_scenario(text='[planners]\nroute = "' + "x" * 1_000_000 + '"\n')
+        check_planner_specs(load_scenario(text='[planners]\nroute = "' + "x" * 1_000_000 + '"\n'))
     assert len(str(e.value)) < 300 and "..." in str(e.value)
     with pytest.raises(ScenarioError) as e:
         load_scenario(text='[vehicle]\nspeed = "' + "y" * 10_000 + '"\n')
@@ -397,7 +419,8 @@ def test_temporaries_of_killed_writers_are_removed_at_the_next_write(tmp_path):
 
 _INTERRUPTED = textwrap.dedent("""
     import os, signal, sys
-    import mission.cli as cli
+    import mission.plan_commands as plan_commands
+    import synchron.cli as cli
 
     TWICE = sys.argv[1] == "twice"
 
@@ -415,7 +438,7 @@ _INTERRUPTED = textwrap.dedent("""
         os.kill(os.getpid(), signal.SIGINT)
         signal.pause()
 
-    cli.cmd_planners = interrupted
+    plan_commands.planners_command = interrupted
     sys.argv[1:] = ["planners"]
     cli.entry()
 """)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from mission.cli import main
+from synchron.cli import main
 from mission.estimates import estimate_edges
 from mission.lopp import remainder
 from mission.synchron import run_mission

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from mission.cli import main
+from synchron.cli import main
 from mission.sonar import Sonar, in_view
 from mission.synchron import learned_reserve, run_mission
 from models.scenario import load_scenario

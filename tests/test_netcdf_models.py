@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from mission.cli import main
+from synchron.cli import main
 from models.geo import LocalFrame
 from models.netcdf import load_current, load_water_map
 from models.ocean import GriddedCurrent

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from mission.cli import main
+from synchron.cli import main
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 

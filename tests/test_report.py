@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from mission.cli import main  # noqa: E402
+from synchron.cli import main  # noqa: E402
 from mission.figures import (leg_adaptation_figure, mission_figure, plan_colours,  # noqa: E402
                              time_management_figure)
 from mission.maps import unnamed_marks  # noqa: E402

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from mission.problems import leg_problem
 from models.ocean import LambVortexField, ShearCurrent, UniformCurrent
 from models.scenario import ScenarioError, default_scenario, load_scenario
 
@@ -19,7 +20,7 @@ def test_default_scenario_builds_the_papers_setting():
     assert net.n == 50 and not t.is_land(net.positions[:, :2]).any()
     obs = s.obstacles()
     assert len(obs) == 25 and obs.any_moving and not obs.moving.all()
-    p = s.leg_problem()
+    p = leg_problem(s)
     p.validate()
 
 
@@ -83,10 +84,10 @@ def test_leg_on_land_or_outside_is_an_error():
     s = load_scenario(text=f'[coast]\nsource = "gulf-st-vincent"\n[area]\norigin_lat = {a["origin_lat"]}\n'
                            f'origin_lon = {a["origin_lon"]}\n[leg]\nstart = [{x}, {y}, 10]\n')
     with pytest.raises(ScenarioError, match="leg.start.*on land"):
-        s.leg_problem()
+        leg_problem(s)
     s = load_scenario(text='[leg]\ngoal = [20000, 0, 10]\n')
     with pytest.raises(ScenarioError, match="leg.goal.*outside"):
-        s.leg_problem()
+        leg_problem(s)
 
 
 def test_missing_file():
@@ -100,7 +101,7 @@ def test_bathymetry_limits_the_depth_of_a_leg():
 
     s = load_scenario(text='[bathymetry]\nsource = "synthetic"\nkind = "slope"\nshallow_m = 20\ndeep_m = 200\n'
                            'clearance_m = 5\n[leg]\nstart = [0, 5000, 30]\ngoal = [3000, 5000, 30]\n')
-    p = s.leg_problem()
+    p = leg_problem(s)
     assert p.bathymetry is not None
     shallow = evaluate_paths(p, straight_control_points(p.start, p.goal, 100)[None])
     assert shallow.violations["depth"][0] > 0  # 30 m is below the floor near x = 0 (20 m deep)

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from mission.cli import main
+from synchron.cli import main
 
 
 @pytest.mark.parametrize("suite,planner,figure", [

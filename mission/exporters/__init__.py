@@ -17,14 +17,13 @@ radius) of it and still passing the path verdict
 waypoints alone (straight lines between them, the old behaviour). GeoJSON and
 KML also carry every waypoint with its tasks.
 
-:func:`export_record` is the library entry point, :func:`export_command` is
-``synchron export``; both name files the same way: ``mission<extension>`` (and
+:func:`export_record` is the library entry point,
+:func:`mission.export_command.export_command` is ``synchron export``; both name files the same way: ``mission<extension>`` (and
 ``mission.moos_origin``) in the record's folder, as ``synchron run --export``
 writes them. Every file is written atomically (:mod:`mission.io`).
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -35,7 +34,7 @@ from mission.exporters.route import build_route
 from mission.exporters.thinning import scenario_problems, simplify
 
 __all__ = ["Exporter", "register", "exporter", "FORMATS", "EXTENSIONS", "export_record", "export_files",
-           "export_command", "default_path", "record_scenario", "ExportError", "ExportOptions", "Mission",
+           "default_path", "record_scenario", "ExportError", "ExportOptions", "Mission",
            "Route", "mission_from_record", "build_route", "simplify", "FROM_RECORD"]
 
 
@@ -143,49 +142,3 @@ def export_record(record: dict, fmt: str, out_path, *, scenario=FROM_RECORD,
     if option_values:
         options = ExportOptions(**{**(options.__dict__ if options else {}), **option_values})
     return export_files(record, fmt, out_path, scenario=scenario, options=options)[0][0]
-
-
-def export_command(args) -> int:
-    """``synchron export RECORD --format FORMAT [--out FILE] [--waypoints-only]
-    [--tolerance M] [--scenario FILE]``.
-
-    ``args``: ``record`` (path to a record JSON), ``format``, and optionally
-    ``out``, ``waypoints_only``, ``tolerance`` (m), ``scenario`` (a scenario
-    file overriding the record's). Prints the files written and what the
-    route carries; returns 0. Bad input raises :class:`mission.cli.InputError`.
-    """
-    from models.errors import InputError
-
-    fmt = str(getattr(args, "format", "") or "").strip().lower()
-    if fmt not in _REGISTRY:
-        raise InputError(f"--format: unknown export format '{getattr(args, 'format', '')}'; "
-                         f"known: {', '.join(_REGISTRY)}")
-    tol = getattr(args, "tolerance", None)
-    if tol is not None and not (isinstance(tol, (int, float)) and tol >= 0 and tol == tol and tol != float("inf")):
-        raise InputError(f"--tolerance: must be a non-negative finite number of metres, got {tol!r}")
-    rec_path = Path(args.record)
-    if not rec_path.is_file():
-        raise InputError(f"record file not found: {rec_path}")
-    try:
-        record = json.loads(rec_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"{rec_path}: not a JSON mission record: {exc}") from None
-    scenario = FROM_RECORD
-    if getattr(args, "scenario", None):
-        from models.scenario import load_scenario
-
-        scenario = load_scenario(args.scenario)
-        seed = record.get("seed") if isinstance(record, dict) else None
-        if isinstance(seed, int) and not isinstance(seed, bool):
-            scenario = scenario.with_seed(seed)
-    options = ExportOptions(waypoints_only=bool(getattr(args, "waypoints_only", False)),
-                            **({} if tol is None else {"tolerance_m": float(tol)}))
-    out = Path(args.out) if getattr(args, "out", None) else default_path(rec_path, fmt)
-    try:
-        paths, route = export_files(record, fmt, out, scenario=scenario, options=options)
-    except ExportError as exc:
-        raise InputError(f"{rec_path}: {exc}") from None
-    for p in paths:
-        print(f"wrote {p}")
-    print(f"route: {route.describe()}")
-    return 0

@@ -1,0 +1,4 @@
+"""``python -m synchron ...``: the ``synchron`` command line."""
+from synchron.cli import entry
+
+entry()
