@@ -22,7 +22,7 @@ import re
 
 from hypothesis import strategies as st
 
-from models.scenario import _CURRENT_KINDS, _SCHEMA, schema_keys
+from models.scenario.schema import CURRENT_KINDS, SCHEMA, schema_keys
 
 # --------------------------------------------------------------------------- TOML text
 
@@ -129,8 +129,8 @@ def _deep(n: int):
 
 def _all_key_paths() -> list[tuple[str, str]]:
     """(table, key) of every known key (current kinds included), and a few unknown ones."""
-    paths = [(t, k) for t, keys in _SCHEMA.items() for k in keys]
-    paths += [("current", k) for kind in _CURRENT_KINDS.values() for k in kind] + [("current", "kind")]
+    paths = [(t, k) for t, keys in SCHEMA.items() for k in keys]
+    paths += [("current", k) for kind in CURRENT_KINDS.values() for k in kind] + [("current", "kind")]
     paths += [("forecast", "kind"), ("", "seed"), ("", "bogus"), ("current", "knd"), ("area", "xx"),
               ("obstacles", ""), ("network", "way_points")]
     return paths
@@ -141,11 +141,11 @@ _KEY_PATHS = _all_key_paths()
 
 def _spec_of(table: str, key: str):
     if table in ("current", "forecast"):
-        for keys in ({"kind": None}, *_CURRENT_KINDS.values()):
+        for keys in ({"kind": None}, *CURRENT_KINDS.values()):
             if key in keys:
                 return keys[key]
         return None
-    return _SCHEMA.get(table, {}).get(key)
+    return SCHEMA.get(table, {}).get(key)
 
 
 def allowed_values(spec):
@@ -303,7 +303,7 @@ def planner_specs(kind: str):
 # --------------------------------------------------------------------------- the verdict
 
 #: what may stand before the first ': ' of an exit-2 message
-_KNOWN_HEADS = {k.split("[")[0] for k in schema_keys()} | set(_SCHEMA) | {"current", "forecast", "obstacles", "seed",
+_KNOWN_HEADS = {k.split("[")[0] for k in schema_keys()} | set(SCHEMA) | {"current", "forecast", "obstacles", "seed",
                                                                          "leg", "instance", "--out"}
 
 

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from models.scenario import _CURRENT_KINDS, ScenarioError, _schema_tables, load_scenario, reference_markdown
+from models.scenario import ScenarioError, load_scenario, reference_markdown
+from models.scenario.schema import CURRENT_KINDS, schema_tables
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
 
@@ -45,7 +46,7 @@ def test_the_reference_lists_every_key_the_validator_knows():
     for table in ("area", "vehicle", "random_obstacles", "coast", "bathymetry", "network", "mission", "planners",
                   "leg"):
         assert keys[table] == _known_to_the_validator(f"[{table}]\nzz_unknown = 1\n"), table
-    for kind in _CURRENT_KINDS:
+    for kind in CURRENT_KINDS:
         known = _known_to_the_validator(f'[current]\nkind = "{kind}"\nzz_unknown = 1\n')
         rows = {k for k, meaning in doc["current"] if meaning.endswith(f"(kind = {kind})")} | {"kind"}
         assert rows == known, kind
@@ -56,7 +57,7 @@ def test_the_reference_lists_every_key_the_validator_knows():
 
 
 def test_every_key_has_a_meaning_and_a_unit_where_it_has_one():
-    for table, rows in _schema_tables():
+    for table, rows in schema_tables():
         for k, spec, _ in rows:
             assert spec.doc.strip(), f"{table}.{k} has no doc"
             for suffix, unit in (("_deg_s", "deg/s"), ("_deg", "deg"), ("_m", "m"), ("_s", "s")):
@@ -66,7 +67,7 @@ def test_every_key_has_a_meaning_and_a_unit_where_it_has_one():
 
 
 def test_the_reference_is_printed_by_the_module(capsys):
-    from models.scenario import _main
+    from models.scenario.reference import main
 
-    assert _main(["--reference"]) == 0
+    assert main(["--reference"]) == 0
     assert capsys.readouterr().out == reference_markdown()

@@ -1,0 +1,266 @@
+"""The scenario schema: every key with its type, unit, default, range or choices and meaning.
+
+The one source of truth of the scenario format: the validator
+(:mod:`models.scenario.validation`) reads these tables, and the reference
+``docs/scenario.md`` is generated from them (:mod:`models.scenario.reference`).
+A key is a :class:`Key`; a table is a dict of them (:data:`SCHEMA` holds the
+plain tables; ``[current]`` / ``[forecast]`` have :data:`CURRENT_COMMON` plus
+the keys of their kind in :data:`CURRENT_KINDS`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+__all__ = ["Key", "SCHEMA", "TOP", "CURRENT_COMMON", "CURRENT_KINDS", "VORTEX_KEYS", "OBSTACLE_KEYS", "TABLE_DOCS",
+           "MAX_WAYPOINTS", "MAX_WORLD_UPDATES", "AREA_LIMIT_M", "schema_tables", "schema_keys"]
+
+#: the most waypoints a network may have: the edge estimates grow as n^2
+#: (about 10 kB and 30 us of travel-time law per directed edge, plus water
+#: routes around land), so 300 waypoints (89 700 edges) already take ~1 GB
+MAX_WAYPOINTS = 300
+#: the most world updates (current updates, sonar sweeps, each one a LOP-P
+#: re-plan) a mission may have over its time budget
+MAX_WORLD_UPDATES = 1000
+#: |x|, |y| of the operating area (m): the transverse Mercator local frame is
+#: true to about 1 % within 1000 km of its origin
+AREA_LIMIT_M = 1e6
+
+
+@dataclass(frozen=True)
+class Key:
+    """One scenario key: ``kind`` (``int`` ``float`` ``bool`` ``str`` ``range``
+    (a [min, max] pair of numbers) ``irange`` (of integers) ``vec3`` ``list``
+    ``ref`` (a waypoint number or name) ``paths`` (a file path or a list of
+    them) ``spec:route`` / ``spec:path`` (a planner spec)), its default, the allowed range ``lo``..``hi`` or
+    ``choices``, its ``unit`` and a one-line ``doc`` (for docs/scenario.md).
+    ``strict``: a range's min must be below its max."""
+
+    kind: str
+    default: Any = None
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple | None = None
+    unit: str = ""
+    doc: str = ""
+    strict: bool = False
+
+
+def _num(default, lo=None, hi=None, unit="", doc=""):
+    return Key("float", default, lo, hi, unit=unit, doc=doc)
+
+
+def _int(default, lo=None, hi=None, unit="", doc=""):
+    return Key("int", default, lo, hi, unit=unit, doc=doc)
+
+
+def _rng(default, lo=None, hi=None, unit="", doc="", strict=False):
+    return Key("range", default, lo, hi, unit=unit, doc=doc, strict=strict)
+
+
+def _str(default, choices=None, doc=""):
+    return Key("str", default, choices=choices, doc=doc)
+
+
+CURRENT_COMMON = {"kind": _str("none", ("none", "uniform", "shear", "lamb", "netcdf"),
+                                "the current model; each kind has its own keys below")}
+CURRENT_KINDS = {
+    "none": {},
+    "uniform": {"u": _num(0.0, -20, 20, "m/s", "eastward current"),
+                "v": _num(0.0, -20, 20, "m/s", "northward current"),
+                "w": _num(0.0, -20, 20, "m/s", "vertical current (positive down)")},
+    "shear": {"a": _num(5e-4, -1, 1, "1/s", "shear rate: u = a y, v = w = 0")},
+    "lamb": {
+        "vortices": Key("list", None, doc="explicit Lamb-Oseen vortices, an array of tables {x, y, strength, "
+                                           "radius} (see the vortex keys); without it vortices are drawn at random"),
+        "n_vortices": Key("irange", [3, 6], 1, 100, doc="random draw: how many vortices, [min, max]"),
+        "radius_range": _rng([300.0, 1500.0], 1.0, 1e6, "m", "random draw: core radius range"),
+        "max_speed": _num(1.2, 0.0, 20.0, "m/s", "random draw: the field's largest horizontal speed"),
+        "gamma": _num(0.0, 0.0, 10.0, "", "scale of the vertical component w (0: horizontal flow)"),
+        "update_rate": _num(3.0, 0.0, 3600.0, "1/h", "evolving field: random-walk steps per hour (eq. 7)"),
+        "evolve": Key("bool", False, doc="whether the field changes in time"),
+        "depth_variation": _num(0.0, 0.0, 5.0, "", "how much the pattern changes from one depth layer to the next "
+                                                   "(0: the same field at every depth)"),
+        "n_layers": _int(5, 1, 100, "", "depth layers over area.depth (velocities blend linearly between them)"),
+        "centre_step_m": _num(100.0, 0.0, 1e5, "m", "evolving field: standard deviation of a centre step per axis"),
+        "radius_step_m": _num(20.0, 0.0, 1e5, "m", "evolving field: standard deviation of a radius step"),
+        "strength_step": _num(0.05, 0.0, 10.0, "", "evolving field: standard deviation of a strength step, "
+                                                   "as a fraction of the initial strength"),
+        "seed": _int(-1, -1, None, "", "seed of the vortices and their evolution (-1: the scenario's seed)"),
+    },
+    "netcdf": {"path": Key("paths", "", doc="the NetCDF file, or a list of files and glob patterns (relative to "
+                                             "the scenario file's folder); required"),
+               "u_var": _str("", doc="eastward velocity variable (default: found by CF standard name)"),
+               "v_var": _str("", doc="northward velocity variable (default: found by CF standard name)"),
+               "w_var": _str("", doc="vertical velocity variable (default: none, or found by CF standard name)"),
+               "components": _str("auto", ("auto", "east-north", "grid"),
+                                  "whether u, v are east/north or along the grid's axes (auto: judged from the "
+                                  "names); see models.netcdf"),
+               "start_time": _str("", doc="ISO 8601 time of the file that is mission time 0 (default: its "
+                                          "first time)"),
+               "margin_m": _num(2000.0, 0.0, 1e6, "m", "the file is read this far around the area"),
+               "resolution_m": _num(0.0, 0.0, 1e5, "m", "regridding resolution (0: the file's own grid)")},
+}
+VORTEX_KEYS = {"x": _num(None, unit="m", doc="centre, east; required"),
+                "y": _num(None, unit="m", doc="centre, north; required"),
+                "strength": _num(None, -1e9, 1e9, "m^2/s", "circulation (positive: counter-clockwise); required"),
+                "radius": _num(None, 1e-3, 1e7, "m", "core radius; required")}
+
+SCHEMA = {
+    "area": {
+        "x": _rng([0.0, 10000.0], -AREA_LIMIT_M, AREA_LIMIT_M, "m", "east extent of the operating area in the local "
+                                                                    "frame (x east of the origin)", strict=True),
+        "y": _rng([0.0, 10000.0], -AREA_LIMIT_M, AREA_LIMIT_M, "m", "north extent of the operating area (y north "
+                                                                    "of the origin)", strict=True),
+        "depth": _rng([0.0, 100.0], 0.0, 11000.0, "m", "depth band of the area, positive down (also the vehicle's "
+                                                       "band unless vehicle.depth is given)"),
+        "origin_lat": _num(-34.95, -89.0, 89.0, "deg", "latitude of the local frame's origin (x = y = 0)"),
+        "origin_lon": _num(138.25, -180.0, 360.0, "deg", "longitude of the local frame's origin")},
+    "vehicle": {
+        "speed": _num(2.5, 0.1, 50.0, "m/s", "speed through the water V (the slowest AUVs and gliders make "
+                                               "about 0.2 m/s)"),
+        "max_yaw_rate_deg_s": _num(10.0, 1e-3, 360.0, "deg/s", "largest turn rate"),
+        "max_pitch_deg": _num(20.0, 1e-3, 90.0, "deg", "largest pitch angle (climb or dive)"),
+        "depth": _rng(None, 0.0, 11000.0, "m", "depth band the vehicle may use, positive down (default: area.depth)")},
+    "random_obstacles": {
+        "count": _int(0, 0, 1000, "", "obstacles scattered over the area, away from the waypoints and land"),
+        "moving_fraction": _num(0.0, 0.0, 1.0, "", "share of them that drift with the current"),
+        "radius_range": _rng([40.0, 150.0], 0.1, 1e5, "m", "radius range of the spheres"),
+        "sigma_fraction": _num(0.1, 0.0, 10.0, "", "position uncertainty sigma as a fraction of the radius"),
+        "keep_clear_m": _num(200.0, 0.0, 1e5, "m", "smallest gap between an obstacle and a waypoint")},
+    "coast": {
+        "source": _str("none", doc="land: none | gulf-st-vincent (the shipped GSHHG coastline, lon 137.5-138.7 E, "
+                                   "lat 34.4-35.8 S) | image:PATH (an RGB map stretched over the area) | "
+                                   "current-mask (the land/sea mask of the netcdf current's file)"),
+        "resolution_m": _num(20.0, 1.0, 1000.0, "m", "cell size of the land raster (memory grows as 1/resolution^2)")},
+    "bathymetry": {
+        "source": _str("none", ("none", "netcdf", "geotiff", "synthetic", "current-file"),
+                       "the sea floor (current-file: the netcdf current's own h / deptho ...)"),
+        "path": _str("", doc="netcdf / geotiff: the file (relative to the scenario file's folder)"),
+        "var": _str("", doc="netcdf, current-file: the elevation or depth variable (default: found by name)"),
+        "band": _int(0, 0, 1000, "", "geotiff: the band to read"),
+        "positive": _str("up", ("up", "down"), "geotiff: whether the values are elevations (up) or depths (down)"),
+        "kind": _str("slope", ("slope", "seamount", "flat"), "synthetic: the shape of the floor"),
+        "shallow_m": _num(20.0, -1e4, 1.1e4, "m", "synthetic slope: depth at the west edge (not deeper than deep_m)"),
+        "deep_m": _num(200.0, -1e4, 1.1e4, "m", "synthetic: depth at the east edge (slope), of the floor (seamount, "
+                                                "flat)"),
+        "resolution_m": _num(0.0, 0.0, 1e5, "m", "grid spacing (0: automatic; otherwise at least 1 m)"),
+        "clearance_m": _num(10.0, 0.0, 1e4, "m", "height kept above the sea floor")},
+    "network": {
+        "waypoints": _int(50, 2, MAX_WAYPOINTS, "", "random network: number of waypoints (eq. 1)"),
+        "tasks": _int(30, 0, None, "", "random network: edges that carry a task (at most n (n - 1) / 2)"),
+        "weight_range": Key("irange", [2, 10], 0, 1000000, doc="random network: integer task weights, [min, max]"),
+        "clearance_m": _num(100.0, 0.0, 1e5, "m", "random network: smallest distance from a waypoint to land"),
+        "near_land_fraction": _num(0.0, 0.0, 1.0, "", "random network: share of the waypoints (rounded up) drawn "
+                                                      "within near_land_m of land, still at least clearance_m "
+                                                      "from it (ignored without land)"),
+        "near_land_m": _num(1000.0, 1.0, 1e5, "m", "random network: what near_land_fraction counts as near land"),
+        "waypoints_file": _str("", doc="survey: waypoints in lat/lon (CSV or GeoJSON), instead of a random network"),
+        "tasks_file": _str("", doc="survey: tasks between the waypoints of waypoints_file (CSV)"),
+        "positions": Key("list", None, unit="m", doc="explicit waypoints [[x, y, z], ...] in the local frame, "
+                                                      "instead of a random network"),
+        "task_edges": Key("list", None, doc="with positions: tasks [[from, to, weight], ...] (1-based waypoint "
+                                             "numbers; weight in [0, 1e6])")},
+    "mission": {
+        "start": Key("ref", 1, doc="start waypoint: a 1-based number, or a name from the survey file"),
+        "end": Key("ref", -1, doc="destination waypoint: a 1-based number or a survey name (default: the last)"),
+        "time_budget_s": _num(10800.0, 0.0, 1e8, "s", "battery time of the mission"),
+        "observation_noise": _num(0.1, 0.0, 10.0, "", "relative error of the current the vehicle measures "
+                                                      "(without [forecast])"),
+        "hold_s": _num(60.0, 1.0, 3600.0, "s", "safe fallback: when LOP-P finds no valid path the vehicle holds "
+                                               "(or steps away from danger) this long, then re-plans"),
+        "reserve_fraction": _num(0.03, 0.0, 0.9, "", "battery guard: the smallest share of the remaining time kept "
+                                                    "in reserve; the guard learns a larger one from the legs' "
+                                                    "overruns (T_path / T_eps)"),
+        "reserve_quantile": _num(0.9, 0.5, 1.0, "", "battery guard: the quantile of the observed T_path / T_eps "
+                                                   "ratios the reserve covers"),
+        "overrun_tolerance_s": _num(0.0, 0.0, 1e6, "s", "a leg may overrun its expected time by this before "
+                                                        "TOM-P re-plans")},
+    "sonar": {
+        "range_m": _num(450.0, 1.0, 1e5, "m", "range of the forward-looking sonar (Teledyne BlueView M450-130: "
+                                              "450 m)"),
+        "fov_deg": _num(130.0, 1.0, 360.0, "deg", "horizontal field of view, centred on the track (M450-130: "
+                                                  "130 deg; 360: all round)"),
+        "sweep_period_s": _num(10.0, 0.5, 3600.0, "s", "time between two simulated sweeps along a leg (the real "
+                                                       "sonar pings at up to 15 Hz; 10 s is 25 m of travel at "
+                                                       "2.5 m/s)"),
+        "sigma_m": _num(5.0, 0.0, 1e4, "m", "position noise (standard deviation per horizontal axis) of a "
+                                            "sonar contact")},
+    "planners": {
+        "route": Key("spec:route", "aco", doc="route planner spec (TOM-P), e.g. aco, milp, greedy or aco>milp; "
+                                               "see synchron planners"),
+        "path": Key("spec:path", "firefly", doc="path planner spec (LOP-P), e.g. firefly or firefly>casadi"),
+        "budget": _str("work", ("work", "wall"), "work: planners run their work budgets (deterministic) under the "
+                                                 "caps; wall: real time, the deadlines rule"),
+        "route_budget_s": _num(5.0, 1e-3, 1e5, "s", "budget = wall: deadline of one route planner call"),
+        "path_budget_s": _num(3.0, 1e-3, 1e5, "s", "budget = wall: deadline of one path planner call"),
+        "route_cap_s": _num(60.0, 1e-3, 1e5, "s", "budget = work: wall-clock safety cap of one route planner call"),
+        "path_cap_s": _num(30.0, 1e-3, 1e5, "s", "budget = work: wall-clock safety cap of one path planner call"),
+        "replan_every_s": _num(0.0, 0.0, 1e6, "s", "period of the world updates (sonar sweep and LOP-P re-plan); "
+                                                   "0: the current's update period, or 600 s when anything moves")},
+    "leg": {
+        "start": Key("vec3", [0.0, 0.0, 10.0], unit="m", doc="synchron path: start (x, y, z)"),
+        "goal": Key("vec3", [3000.0, 0.0, 10.0], unit="m", doc="synchron path: goal (x, y, z)"),
+        "start_time": _num(0.0, 0.0, 1e9, "s", "synchron path: mission time at the start"),
+        "start_velocity": Key("vec3", [0.0, 0.0, 0.0], unit="m/s",
+                               doc="synchron path: the vehicle's ground velocity at the start when the leg is "
+                                   "planned on the move (the turn from its heading is judged); [0, 0, 0]: at "
+                                   "rest, any heading"),
+        "start_run": _num(1e6, 1e-3, 1e9, "m", "synchron path: the straight run flown on that heading before "
+                                              "the start")},
+}
+OBSTACLE_KEYS = {"x": _num(None, unit="m", doc="centre, east; required"),
+                  "y": _num(None, unit="m", doc="centre, north; required"),
+                  "z": _num(10.0, 0.0, 11000.0, "m", "centre depth, positive down"),
+                  "radius": _num(None, 0.0, 1e6, "m", "radius of the sphere; required"),
+                  "sigma": _num(0.0, 0.0, 1e6, "m", "position uncertainty (standard deviation)"),
+                  "moving": Key("bool", False, doc="whether it drifts with the current")}
+TOP = {"seed": _int(7, 0, None, "", "root seed: the random network, obstacles, vortices and noise")}
+
+#: what each table is, for the reference
+TABLE_DOCS = {
+    "": "Top-level keys.",
+    "area": "The operating area, a box in the local frame (transverse Mercator centred on the origin).",
+    "vehicle": "The AUV.",
+    "current": "The true current. `kind` selects the model; only that kind's keys are allowed.",
+    "forecast": "Optional: the current the planners believe (same keys as `[current]`); without it they see the "
+                "truth measured with `mission.observation_noise`.",
+    "current.vortices[]": "`kind = \"lamb\"`: one explicit vortex (`[[current.vortices]]` or an inline table).",
+    "obstacles[]": "One known spherical obstacle (an array of tables).",
+    "random_obstacles": "Obstacles drawn at random (seeded).",
+    "coast": "Land.",
+    "bathymetry": "The sea floor.",
+    "network": "The operation network: a random one (eq. 1), explicit `positions`, or a survey file.",
+    "mission": "The mission TOM-P and LOP-P fly.",
+    "sonar": "The simulated forward-looking sonar that sweeps along every leg: obstacles it sees are measured "
+             "afresh; one newly seen, or found outside its believed uncertainty, that comes too close to the rest "
+             "of the path triggers an immediate LOP-P re-plan.",
+    "planners": "Which planners, and their budgets.",
+    "leg": "The single leg `synchron path` plans.",
+}
+
+
+
+def schema_tables() -> list[tuple[str, list]]:
+    """Every table of the schema as (name, [(key, Key, note)]), in reference
+    order; current-kind keys carry their kind as the note (``forecast`` has
+    the same rows as ``current``: an empty list here)."""
+    current = [("kind", CURRENT_COMMON["kind"], "")]
+    current += [(k, spec, kind) for kind, keys in CURRENT_KINDS.items() for k, spec in keys.items()]
+
+    def rows(schema):
+        return [(k, spec, "") for k, spec in schema.items()]
+
+    tables = [("", rows(TOP))]
+    for name, schema in SCHEMA.items():
+        tables.append((name, rows(schema)))
+        if name == "vehicle":
+            tables += [("current", current), ("forecast", []), ("current.vortices[]", rows(VORTEX_KEYS)),
+                       ("obstacles[]", rows(OBSTACLE_KEYS))]
+    return tables
+
+
+def schema_keys() -> list[str]:
+    """The dotted name of every key the validator knows (``forecast`` keys are
+    the ``current`` ones; array tables carry ``[]``)."""
+    return sorted({f"{t}.{k}" if t else k for t, rows in schema_tables() for k, _, _ in rows})
