@@ -104,58 +104,13 @@ class OperationNetwork:
         the two kinds are shuffled together. Ignored without land. With 0 (the
         default) the draw is exactly the uniform one. ValueError when the area
         cannot hold that many near-land waypoints."""
-        if n_waypoints < 2:
-            raise ValueError("a network needs at least 2 waypoints")
-        n_edges = n_waypoints * (n_waypoints - 1) // 2
-        if not 0 <= n_tasks <= n_edges:
-            raise ValueError(f"network.tasks must be between 0 and {n_edges}")
-        if not 0.0 <= near_land_fraction <= 1.0:
-            raise ValueError(f"network.near_land_fraction must be in [0, 1], got {near_land_fraction:g}")
         has_land = terrain is not None and terrain.has_land
-        if has_land and near_land_fraction > 0 and near_land_m <= clearance_m:
-            raise ValueError(f"near_land_m ({near_land_m:g} m) must exceed clearance_m ({clearance_m:g} m): no water "
-                             "is both near land and clear of it")
+        _check_draw(n_waypoints, n_tasks, near_land_fraction, near_land_m, clearance_m, has_land)
         n_near = math.ceil(near_land_fraction * n_waypoints - 1e-9) if has_land else 0
-
-        def keep(cand: np.ndarray) -> np.ndarray:
-            """The candidates (k, 3) a waypoint may take: main water, clear of land and keep-out spheres."""
-            if has_land:
-                cand = cand[terrain.in_main_water(cand[:, :2], clearance_m)]
-            for centre, radius in keep_out:
-                cand = cand[np.linalg.norm(cand - np.asarray(centre, float), axis=1) > radius]
-            return cand
-
-        def uniform(k: int) -> np.ndarray:
-            return np.column_stack([rng.uniform(*x_range, k), rng.uniform(*y_range, k), rng.uniform(*depth_range, k)])
-
-        near = np.empty((0, 3))
-        if n_near:
-            sampler = _near_land_sampler(terrain, x_range, y_range, depth_range, clearance_m, near_land_m)
-            if sampler is not None:
-                near = _fill(n_near, lambda k: sampler(rng, k), keep)
-            if len(near) < n_near:
-                raise ValueError(
-                    f"could not place {n_near} of the {n_waypoints} waypoints (near_land_fraction = "
-                    f"{near_land_fraction:g}) within near_land_m = {near_land_m:g} m of land and at least "
-                    f"clearance_m = {clearance_m:g} m from it: {len(near)} fit; lower near_land_fraction or "
-                    "widen near_land_m")
-        far = _fill(n_waypoints - n_near, uniform, keep)
-        if len(far) < n_waypoints - n_near:
-            raise ValueError("could not place the waypoints in water: the area is (almost) all land")
-        pts = np.vstack([near, far])
-        if n_near:
-            pts = pts[rng.permutation(n_waypoints)]
-        W = np.ones((n_waypoints, n_waypoints))
-        np.fill_diagonal(W, 0.0)
-        T = np.zeros_like(W, dtype=bool)
-        iu, ju = np.triu_indices(n_waypoints, 1)
-        pick = rng.choice(len(iu), size=n_tasks, replace=False)
-        lo, hi = weight_range
-        w = rng.integers(int(lo), int(hi) + 1, size=n_tasks)
-        W[iu[pick], ju[pick]] = w
-        W[ju[pick], iu[pick]] = w
-        T[iu[pick], ju[pick]] = True
-        T[ju[pick], iu[pick]] = True
+        box = (x_range, y_range, depth_range)
+        pts = _draw_waypoints(rng, n_waypoints, n_near, box, terrain if has_land else None, clearance_m, keep_out,
+                              near_land_m, near_land_fraction)
+        W, T = _draw_tasks(rng, n_waypoints, n_tasks, weight_range)
         return cls(pts, W, T, start=start, end=end)
 
     def describe(self) -> dict:
@@ -167,6 +122,75 @@ class OperationNetwork:
             "tasks": [{"edge": [int(i) + 1, int(j) + 1], "weight": float(self.weights[i, j])}
                       for i, j in zip(iu, ju)],
         }
+
+
+def _check_draw(n_waypoints: int, n_tasks: int, near_land_fraction: float, near_land_m: float, clearance_m: float,
+                has_land: bool) -> None:
+    """ValueError naming the first argument of :meth:`OperationNetwork.random` that cannot be drawn."""
+    if n_waypoints < 2:
+        raise ValueError("a network needs at least 2 waypoints")
+    n_edges = n_waypoints * (n_waypoints - 1) // 2
+    if not 0 <= n_tasks <= n_edges:
+        raise ValueError(f"network.tasks must be between 0 and {n_edges}")
+    if not 0.0 <= near_land_fraction <= 1.0:
+        raise ValueError(f"network.near_land_fraction must be in [0, 1], got {near_land_fraction:g}")
+    if has_land and near_land_fraction > 0 and near_land_m <= clearance_m:
+        raise ValueError(f"near_land_m ({near_land_m:g} m) must exceed clearance_m ({clearance_m:g} m): no water "
+                         "is both near land and clear of it")
+
+
+def _draw_waypoints(rng: np.random.Generator, n_waypoints: int, n_near: int, box, terrain, clearance_m: float,
+                    keep_out, near_land_m: float, near_land_fraction: float) -> np.ndarray:
+    """(n_waypoints, 3) waypoints (m) in ``box`` (x, y, depth ranges): ``n_near`` of them within
+    ``near_land_m`` of land, then the rest uniform, shuffled together when there are near ones; every
+    one in the main water, ``clearance_m`` from land (``terrain`` None: no land) and outside the
+    ``keep_out`` spheres."""
+    x_range, y_range, depth_range = box
+
+    def keep(cand: np.ndarray) -> np.ndarray:
+        """The candidates (k, 3) a waypoint may take: main water, clear of land and keep-out spheres."""
+        if terrain is not None:
+            cand = cand[terrain.in_main_water(cand[:, :2], clearance_m)]
+        for centre, radius in keep_out:
+            cand = cand[np.linalg.norm(cand - np.asarray(centre, float), axis=1) > radius]
+        return cand
+
+    def uniform(k: int) -> np.ndarray:
+        return np.column_stack([rng.uniform(*x_range, k), rng.uniform(*y_range, k), rng.uniform(*depth_range, k)])
+
+    near = np.empty((0, 3))
+    if n_near:
+        sampler = _near_land_sampler(terrain, x_range, y_range, depth_range, clearance_m, near_land_m)
+        if sampler is not None:
+            near = _fill(n_near, lambda k: sampler(rng, k), keep)
+        if len(near) < n_near:
+            raise ValueError(
+                f"could not place {n_near} of the {n_waypoints} waypoints (near_land_fraction = "
+                f"{near_land_fraction:g}) within near_land_m = {near_land_m:g} m of land and at least "
+                f"clearance_m = {clearance_m:g} m from it: {len(near)} fit; lower near_land_fraction or "
+                "widen near_land_m")
+    far = _fill(n_waypoints - n_near, uniform, keep)
+    if len(far) < n_waypoints - n_near:
+        raise ValueError("could not place the waypoints in water: the area is (almost) all land")
+    pts = np.vstack([near, far])
+    return pts[rng.permutation(n_waypoints)] if n_near else pts
+
+
+def _draw_tasks(rng: np.random.Generator, n: int, n_tasks: int, weight_range):
+    """(weights (n, n), task (n, n) bool): ``n_tasks`` distinct edges drawn with integer weights in
+    ``weight_range``; the other edges weigh 1, the diagonal 0."""
+    W = np.ones((n, n))
+    np.fill_diagonal(W, 0.0)
+    T = np.zeros_like(W, dtype=bool)
+    iu, ju = np.triu_indices(n, 1)
+    pick = rng.choice(len(iu), size=n_tasks, replace=False)
+    lo, hi = weight_range
+    w = rng.integers(int(lo), int(hi) + 1, size=n_tasks)
+    W[iu[pick], ju[pick]] = w
+    W[ju[pick], iu[pick]] = w
+    T[iu[pick], ju[pick]] = True
+    T[ju[pick], iu[pick]] = True
+    return W, T
 
 
 def _fill(n: int, draw, keep, rounds: int = 1000) -> np.ndarray:
