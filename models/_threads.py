@@ -1,6 +1,6 @@
 """Row-split calls of the compiled evaluation kernels across threads.
 
-Every kernel of the shared path evaluation (:mod:`models._eval_kernel`) works
+Every kernel of the shared path evaluation (:mod:`models._compiled_physics`) works
 path by path (or point by point): path b's outputs depend on path b's inputs
 only. :func:`split_rows` cuts such a call into contiguous row ranges and runs
 them at once on a small thread pool (the kernels release the GIL), so that the

@@ -33,6 +33,8 @@ __all__ = ["Obstacles", "ObstacleState"]
 #: (about 7 days at the default 30 s, a few seconds of work): later times keep
 #: the last predicted state
 MAX_TRACK_STEPS = 20_000
+#: A segment shorter (squared length, m^2) than this is judged as its first point.
+_MIN_LENGTH2_M2 = 1e-12
 
 
 @dataclass(frozen=True)
@@ -485,6 +487,6 @@ def _point_segment_distance(c, a, b) -> np.ndarray:
     """Distance (m) from points c to segments a -> b (broadcast, last axis 3)."""
     ab = b - a
     ac = c - a
-    L2 = np.maximum((ab * ab).sum(-1), 1e-12)
+    L2 = np.maximum((ab * ab).sum(-1), _MIN_LENGTH2_M2)
     u = np.clip((ac * ab).sum(-1) / L2, 0.0, 1.0)
     return np.linalg.norm(c - (a + u[..., None] * ab), axis=-1)

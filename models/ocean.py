@@ -389,8 +389,10 @@ class LambVortexField(CurrentField):
             snaps.append((rng, (c, s, r)))
         return snaps[k][1]
 
-    def _time_table(self, kmax: int) -> np.ndarray:
-        """(4, n, kmax + 1) rows cx, cy, strength, radius of the random-walk steps 0..kmax."""
+    def time_table(self, kmax: int) -> np.ndarray:
+        """(4, n, >= kmax + 1) rows cx, cy (m), strength (m^2/s), radius (m) of the
+        random-walk steps 0..kmax (and possibly more: the table grows by doubling);
+        read by the compiled kernels."""
         tab = self._snapshots_table
         if tab and tab[0].shape[2] > kmax:
             return tab[0]
@@ -428,7 +430,7 @@ class LambVortexField(CurrentField):
         if self.evolve:
             s = np.maximum(t, 0.0) / self.update_period_s
             kmax = int(np.floor(s.max())) + 1 if s.size else 1
-            T = self._time_table(kmax)
+            T = self.time_table(kmax)
             prm = _interp_rows(T.reshape(4 * n, -1), s).reshape(4, n, P)
         else:
             base = np.stack([self.centres[:, 0], self.centres[:, 1], self.strengths, self.radii])
@@ -464,13 +466,16 @@ class LambVortexField(CurrentField):
         return np.stack([u, v, w], axis=-1).reshape(shape + (3,))
 
     @cached_property
-    def _steady_table(self) -> np.ndarray:
+    def steady_table(self) -> np.ndarray:
+        """(1, n, 4) the vortices at t = 0 (cx, cy m, strength m^2/s, radius m), as the kernels read them."""
         return np.ascontiguousarray(
             np.stack([self.centres[:, 0], self.centres[:, 1], self.strengths, self.radii], axis=-1)[None])
 
     @cached_property
-    def _kernel_layers(self):
-        """(L, n, 4) layer table for the kernel, first layer depth, spacing."""
+    def kernel_layers(self):
+        """The depth layers as the compiled kernels read them: (L, n, 4) per-layer
+        offsets dx, dy (m), radius and strength factors; the first layer's depth
+        and the layer spacing (m)."""
         if not self.layered:
             return np.ones((1, len(self.radii), 4)), 0.0, 1.0
         zd = self.layer_depths
@@ -488,10 +493,10 @@ class LambVortexField(CurrentField):
         tt = np.ascontiguousarray(np.broadcast_to(np.asarray(t, float), shape).reshape(-1))
         if self.evolve:
             kmax = int(np.floor(max(float(tt.max()) if P else 0.0, 0.0) / self.update_period_s)) + 1
-            table = np.ascontiguousarray(self._time_table(kmax).transpose(2, 1, 0))
+            table = np.ascontiguousarray(self.time_table(kmax).transpose(2, 1, 0))
         else:
-            table = self._steady_table
-        layers, z0, dz = self._kernel_layers
+            table = self.steady_table
+        layers, z0, dz = self.kernel_layers
         out = np.empty((P, 3))
         lamb_field(flat[:, 0].copy(), flat[:, 1].copy(), flat[:, 2].copy(), tt, table,
                    float(self.update_period_s if self.evolve else 1.0), layers, z0, dz, float(self.gamma), out)
@@ -646,7 +651,8 @@ class GriddedCurrent(CurrentField):
         return 4.0 * float(min(steps)) if steps else math.inf
 
     @cached_property
-    def _stack(self) -> np.ndarray:
+    def velocity_stack(self) -> np.ndarray:
+        """(nt, nz, ny, nx, 3) u, v, w (m/s) node by node, as the interpolation and the kernels read them."""
         return np.stack([self.u, self.v, self.w], axis=-1)  # (nt, nz, ny, nx, 3)
 
     @staticmethod
@@ -671,7 +677,7 @@ class GriddedCurrent(CurrentField):
             self._locate(self.x, flat[:, 0]),
         ]
         sizes = (self.t.size, self.z.size, self.y.size, self.x.size)
-        data = self._stack
+        data = self.velocity_stack
         out = np.zeros((flat.shape[0], 3))
         # sum over the 2^4 corners; axes of size 1 contribute a single corner. A corner of zero
         # weight is pointed at its partner node, so a NaN there (land below a level the point

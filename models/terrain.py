@@ -624,7 +624,7 @@ class Terrain:
         """(ny, nx) signed distance (m) at the cell centres of the area
         (positive in water), ignoring ``out_of_area_is_land``."""
         rows, cols = self._area_slices()
-        return self._sd_full[rows, cols]
+        return self.signed_distance_raster[rows, cols]
 
     @property
     def has_land(self) -> bool:
@@ -664,8 +664,10 @@ class Terrain:
         return self._cache["touch"]
 
     @property
-    def _sd_full(self) -> np.ndarray:
-        """Signed distance at the cell centres: the distance transform of the
+    def signed_distance_raster(self) -> np.ndarray:
+        """Signed distance (m, read-only) at the centre of every cell of the
+        raster (the area and its margin; :attr:`signed_distance_grid` is the
+        area's part): the distance transform of the
         forbidden cells, replaced near the coast (two cells) by the exact
         distance to the land geometry where there is one, and never positive
         in a cell the land touches (so that a spit thinner than a cell still
@@ -690,7 +692,7 @@ class Terrain:
         """Exact signed distance (m) of points to the land geometry (positive in
         water): the compiled distance to the boundary segments
         (:meth:`coast_index`), the same values as :meth:`_exact_signed_distance_shapely`."""
-        from models._eval_kernel import coast_signed_distance
+        from models._compiled_physics import coast_signed_distance
 
         return coast_signed_distance(self.coast_index, x, y).reshape(np.shape(x))
 
@@ -754,7 +756,7 @@ class Terrain:
         """
         x, y = _split_xy(xy)
         if self.has_land:
-            sd = self.raster.bilinear(self._sd_full, x, y)
+            sd = self.raster.bilinear(self.signed_distance_raster, x, y)
         else:
             sd = np.full(np.shape(x), NO_LAND_DISTANCE)
         if self.out_of_area_is_land:
@@ -770,7 +772,7 @@ class Terrain:
             return ~self.is_land(xy)
         key = ("main_water", float(clearance_m))
         if key not in self._cache:
-            free = self._sd_full > clearance_m
+            free = self.signed_distance_raster > clearance_m
             labels, n = ndimage.label(free)
             if n == 0:
                 main = np.zeros_like(free)
@@ -854,18 +856,19 @@ class Terrain:
     @property
     def coast_index(self):
         """The land's boundary segments in a uniform bucket grid
-        (:class:`models._eval_kernel.CoastIndex`): the compiled exact
+        (:class:`models._compiled_physics.CoastIndex`): the compiled exact
         distance and point-in-land queries of the shared evaluation."""
         if "coast_index" not in self._cache:
-            from models._eval_kernel import coast_index
+            from models._compiled_physics import coast_index
 
             self._cache["coast_index"] = coast_index(self.boundary_segment_coords, self.land_geometry)
         return self._cache["coast_index"]
 
     @property
-    def _touch_distance(self) -> np.ndarray:
-        """Distance (m) from each cell centre to the nearest centre of a cell
-        that touches land (0 on those): the basis of :meth:`clearance_lower_bound`."""
+    def touch_distance_grid(self) -> np.ndarray:
+        """Distance (m, read-only) from each cell centre of the raster to the
+        nearest centre of a cell that touches land (0 on those): the basis of
+        :meth:`clearance_lower_bound`."""
         if "touch_edt" not in self._cache:
             touch = self._touch
             if touch.any():
@@ -875,6 +878,30 @@ class Terrain:
             F.flags.writeable = False
             self._cache["touch_edt"] = F
         return self._cache["touch_edt"]
+
+    @property
+    def land_kernel_args(self) -> tuple:
+        """What the compiled land stage (:func:`models._compiled_physics.land_stage`)
+        reads of this terrain, built once: ``(has_land, out_of_area_is_land,
+        area (x0, x1, y0, y1) m, raster (x0, y0, dx, dy) m,``
+        :attr:`touch_distance_grid`, :attr:`signed_distance_raster`, then the
+        arrays of :attr:`coast_index` ``)`` (placeholders where there is no land)."""
+        if "kernel_args" not in self._cache:
+            r = self.raster
+            has = bool(self.has_land)
+            if has:
+                F = np.ascontiguousarray(self.touch_distance_grid, float)
+                SD = np.ascontiguousarray(self.signed_distance_raster, float)
+                coast = self.coast_index
+            else:
+                from models._compiled_physics import coast_index
+
+                F = SD = np.zeros((2, 2))
+                coast = coast_index(np.zeros((0, 2, 2)), None)
+            (x0, x1), (y0, y1) = self.x_range, self.y_range
+            self._cache["kernel_args"] = (has, bool(self.out_of_area_is_land), np.array([x0, x1, y0, y1], float),
+                                          np.array([r.x0, r.y0, r.dx, r.dy], float), F, SD) + coast.args
+        return self._cache["kernel_args"]
 
     def clearance_lower_bound(self, xy) -> np.ndarray:
         """A proven lower bound (m) of the distance from points to the land
@@ -891,7 +918,7 @@ class Terrain:
             lb = np.full(np.shape(x), NO_LAND_DISTANCE)
         else:
             r = self.raster
-            lb = r.bilinear(self._touch_distance, x, y) - math.hypot(r.dx, r.dy)
+            lb = r.bilinear(self.touch_distance_grid, x, y) - math.hypot(r.dx, r.dy)
             with np.errstate(invalid="ignore"):
                 off = ~((x >= r.x0) & (x <= r.x1) & (y >= r.y0) & (y <= r.y1))
             lb = np.where(off | ~np.isfinite(lb), -np.inf, lb)

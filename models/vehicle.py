@@ -30,10 +30,13 @@ __all__ = [
     "straight_uniform_time",
     "body_velocity",
     "MIN_GROUND_SPEED_FRACTION",
+    "MIN_INFEASIBLE_EXCESS",
 ]
 
 #: An infeasible piece is timed as if crossed at this fraction of V.
 MIN_GROUND_SPEED_FRACTION = 0.05
+#: An infeasible piece counts at least this excess (dimensionless) in ``TravelTime.infeasible_m``.
+MIN_INFEASIBLE_EXCESS = 1e-3
 
 
 @dataclass(frozen=True)
@@ -142,7 +145,7 @@ def travel_time(
     ``t0`` (s) is the time at the first sample (scalar or per path).
     ``backend``: ``"numpy"`` is the readable definition below; ``"compiled"``
     (default) computes the same numbers in compiled loops
-    (:func:`models._eval_kernel.travel_time_arrays`; fields without a
+    (:func:`models._compiled_physics.travel_time_arrays`; fields without a
     compiled form are asked for their ``velocity`` once per pass).
     """
     p = np.asarray(points, dtype=float)
@@ -191,7 +194,7 @@ def travel_time(
     arrival = t0b[..., None] + np.concatenate(
         [np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)], axis=-1
     )
-    infeasible_m = np.where(ok, 0.0, ds * np.maximum(excess, 1e-3)).sum(axis=-1)
+    infeasible_m = np.where(ok, 0.0, ds * np.maximum(excess, MIN_INFEASIBLE_EXCESS)).sum(axis=-1)
     return TravelTime(
         time_s=arrival[..., -1] - t0b,
         arrival_s=arrival,
@@ -204,7 +207,7 @@ def travel_time(
 
 
 def _travel_time_compiled(p: np.ndarray, field, speed: float, t0, max_passes: int, tol_s: float) -> TravelTime:
-    from models._eval_kernel import travel_time_arrays
+    from models._compiled_physics import travel_time_arrays
 
     batch = p.shape[:-2]
     n = p.shape[-2]

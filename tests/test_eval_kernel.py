@@ -1,4 +1,4 @@
-"""The compiled evaluation (models._eval_kernel) gives the numpy definition's numbers.
+"""The compiled evaluation (models._compiled_physics) gives the numpy definition's numbers.
 
 Verdicts must be identical; times, costs, violations and clearances equal to
 1e-9 relative (1e-9 absolute where a value is about zero), on random worlds
@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import shapely
 
-from models import _eval_kernel as K
+from models import _compiled_physics as K
 from models.obstacles import Obstacles
 from models.ocean import CurrentField, FrozenField, GriddedCurrent, LambVortexField, UniformCurrent
 from models.terrain import Raster, Terrain
@@ -254,7 +254,7 @@ def test_the_warm_up_compiles_every_kernel_signature_the_evaluation_uses():
     import shapely
     from numba.core.registry import CPUDispatcher
 
-    from models import _eval_kernel as K
+    from models import _compiled_physics as K
     from models.bathymetry import Bathymetry
     from models.obstacles import Obstacles
     from models.ocean import FrozenField, GriddedCurrent, LambVortexField, ShearCurrent, SumField, UniformCurrent

@@ -1,4 +1,4 @@
-"""What the evaluation's speed-ups must not change (models._eval_kernel, models._memory).
+"""What the evaluation's speed-ups must not change (models._compiled_physics, models._memory).
 
 The Lamb kernel groups points by time and depth slot, skips a padded path's
 zero-length pieces, and avoids subnormal arithmetic far from small cores; the
@@ -13,7 +13,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from models import _eval_kernel as K
+from models import _compiled_physics as K
 from models import _memory
 from models.ocean import FrozenField, LambVortexField, SumField, UniformCurrent
 from models.vehicle import travel_time

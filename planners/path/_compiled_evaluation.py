@@ -1,4 +1,4 @@
-"""The shared path evaluation through the compiled kernels (models._eval_kernel).
+"""The shared path evaluation through the compiled kernels (models._compiled_physics).
 
 :func:`planners.path.evaluation.evaluate_paths` calls :func:`evaluate_compiled`
 by default. It follows the numpy definition in that module step by step —
@@ -17,7 +17,7 @@ import weakref
 
 import numpy as np
 
-from models import _eval_kernel as K
+from models import _compiled_physics as K
 from models._threads import split_rows
 from models.bathymetry import Bathymetry
 from models.obstacles import Obstacles
@@ -35,21 +35,7 @@ def _terrain_data(terrain):
         return False
     if not (terrain.has_land or terrain.out_of_area_is_land):
         return None
-    cache = terrain._cache
-    if "kernel_args" not in cache:
-        r = terrain.raster
-        has = bool(terrain.has_land)
-        if has:
-            F = np.ascontiguousarray(terrain._touch_distance, float)
-            SD = np.ascontiguousarray(terrain._sd_full, float)
-            coast = terrain.coast_index
-        else:
-            F = SD = np.zeros((2, 2))
-            coast = K.coast_index(np.zeros((0, 2, 2)), None)
-        (x0, x1), (y0, y1) = terrain.x_range, terrain.y_range
-        cache["kernel_args"] = (has, bool(terrain.out_of_area_is_land), np.array([x0, x1, y0, y1], float),
-                                np.array([r.x0, r.y0, r.dx, r.dy], float), F, SD) + coast.args
-    return cache["kernel_args"]
+    return terrain.land_kernel_args
 
 
 _SLOPES: dict = {}
@@ -134,7 +120,7 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     piece_min = np.full((B, M - 1), np.inf)
     static = moving = None
     if Kn:
-        reach = math.inf if exact else clearance + 1.0
+        reach = math.inf if exact else clearance + E._EXACT_MARGIN_M
         static, moving = _obstacle_plan(obs, Q, arrival_Q, float(problem.k_sigma), reach, obs_clr)
     pen_land = np.zeros((B, M - 1)) if land is None else np.empty((B, M - 1))
     land_piece = np.full((B, M - 1), np.inf) if land is None else np.empty((B, M - 1))

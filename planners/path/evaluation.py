@@ -41,7 +41,7 @@ excess (units: metres of path weighted by how badly they violate):
 
 Two implementations compute it: this module's numpy code is the definition
 (``backend="numpy"``); by default the same steps run as compiled kernels
-(:mod:`planners.path._compiled_evaluation`, :mod:`models._eval_kernel`), which
+(:mod:`planners.path._compiled_evaluation`, :mod:`models._compiled_physics`), which
 the tests hold to the definition (identical verdicts; times, costs and
 violations within 1e-9 relative).
 
@@ -59,8 +59,16 @@ import numpy as np
 from models.spline import piece_geometry
 from models.vehicle import travel_time
 from planners.path.verdict import (  # noqa: F401 (part of this module's interface)
+    _AT_END_M,
     _CORNER_RAD,
+    _CROSSING_M,
+    _EXACT_MARGIN_M,
+    _INSIDE_LAND_M,
     _LENGTH_SCALE_M,
+    _LONE_PIECE_M,
+    _MAX_TURN_RAD,
+    _MIN_DT_S,
+    _MIN_HALF_RUN_M,
     DEFAULT_PENALTY_S_PER_M,
     VIOLATION_TERMS,
     PathEvaluation,
@@ -155,8 +163,9 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None) -> np.nda
         s_prev = s_prev - np.where(prev == 0, np.asarray(lead_m, float)[..., None], 0.0)
     run = np.minimum(sk - s_prev, np.take_along_axis(s, nxt, -1) - sk)
     dt = np.diff(arrival_s, axis=-1)
-    g = (horiz[..., 1:] + horiz[..., :-1]) / np.maximum(dt[..., 1:] + dt[..., :-1], 1e-12)  # m/s at the vertex
-    return np.sign(dpsi) * g * np.tan(0.5 * np.minimum(np.abs(dpsi), np.pi - 1e-9)) / np.maximum(0.5 * run, 1e-9)
+    g = (horiz[..., 1:] + horiz[..., :-1]) / np.maximum(dt[..., 1:] + dt[..., :-1], _MIN_DT_S)  # m/s at the vertex
+    half = 0.5 * np.minimum(np.abs(dpsi), _MAX_TURN_RAD)
+    return np.sign(dpsi) * g * np.tan(half) / np.maximum(0.5 * run, _MIN_HALF_RUN_M)
 
 
 # --------------------------------------------------------------------------- the evaluation
@@ -175,17 +184,17 @@ def _land(problem, Q, seg, exact: bool):
     if hasattr(terrain, "clearance_lower_bound"):
         lb = terrain.clearance_lower_bound(Q[..., :2])
         clr = np.minimum(lb[:, :-1], lb[:, 1:]) - 0.5 * seg  # proven lower bound along the piece
-        todo = ~zero & ((clr < c + 1.0) | exact)
+        todo = ~zero & ((clr < c + _EXACT_MARGIN_M) | exact)
         if todo.any() and not exact:
             # a piece with an end inside land is invalid whatever its exact clearance: no distance query
             inside = terrain.contains(Q[..., :2])
             wet = ~(inside[:, :-1] | inside[:, 1:])
-            clr = np.where(todo & ~wet, np.minimum(clr, -1e-3), clr)
+            clr = np.where(todo & ~wet, np.minimum(clr, _INSIDE_LAND_M), clr)
             todo &= wet
         if todo.any():
             clr[todo] = terrain.segment_clearance(a[todo], b[todo])
         if lone.any():
-            clr[lone] = terrain.segment_clearance(a[lone], a[lone] + np.array([1e-6, 0.0, 0.0]))
+            clr[lone] = terrain.segment_clearance(a[lone], a[lone] + np.array([_LONE_PIECE_M, 0.0, 0.0]))
     else:  # a terrain without exact geometry: its signed distance at the ends
         sd = terrain.signed_distance(Q[..., :2])
         clr = np.minimum(sd[:, :-1], sd[:, 1:])
@@ -195,7 +204,7 @@ def _land(problem, Q, seg, exact: bool):
     if crossing.any():  # plus the depth of the crossing (a gradient for the optimisers)
         sd = terrain.signed_distance(Q[..., :2])
         deep = np.maximum(-np.minimum(sd[:, :-1], sd[:, 1:]), 0.0)
-        pen = np.where(crossing, pen + 1.0 + deep, pen)
+        pen = np.where(crossing, pen + _CROSSING_M + deep, pen)
     return pen, clr
 
 
@@ -214,7 +223,7 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
     verdict is the same either way). ``backend``: ``"numpy"`` is the readable
     definition below; ``"compiled"`` (default) computes the same numbers
     (verdicts identical, times, costs and violations within 1e-9 relative)
-    in one compiled pass per stage (:mod:`models._eval_kernel`); a world it
+    in one compiled pass per stage (:mod:`models._compiled_physics`); a world it
     does not know (a terrain, obstacle set or bathymetry of another class)
     is evaluated by the definition.
     """
@@ -252,7 +261,7 @@ def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float,
     obs_clr = np.full((P.shape[0], K), np.inf)
     piece_min = np.full(seg.shape, np.inf)
     if K:
-        reach = np.inf if exact else problem.clearance_m + 1.0
+        reach = np.inf if exact else problem.clearance_m + _EXACT_MARGIN_M
         piece_min, obs_clr = obs.path_clearance(Q[:, :-1], Q[:, 1:], tt.arrival_s[:, :-1], tt.arrival_s[:, 1:],
                                                 problem.k_sigma, reach)
         pen_obs = np.maximum(problem.clearance_m - piece_min, 0.0)
@@ -294,7 +303,7 @@ def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float,
 
     ends = (np.linalg.norm(P[..., 0, :] - problem.start, axis=-1)
             + np.linalg.norm(P[..., -1, :] - problem.goal, axis=-1))
-    endpoints_v = np.where(ends > 1e-6, ends, 0.0) / _LENGTH_SCALE_M
+    endpoints_v = np.where(ends > _AT_END_M, ends, 0.0) / _LENGTH_SCALE_M
 
     violations = {
         "collision": collision,

@@ -22,8 +22,30 @@ VIOLATION_TERMS = ("collision", "yaw_rate", "pitch", "depth", "bounds", "current
 #: an invalid one of similar time.
 DEFAULT_PENALTY_S_PER_M = 1000.0
 _LENGTH_SCALE_M = 10.0
+# The verdict's thresholds (models/_compiled_physics.py holds copies, tests/test_kernel_constants.py
+# ties each copy to its name here).
 #: A vertex whose track turns by less than this (rad) is not a corner.
 _CORNER_RAD = 1e-7
+#: A piece with less horizontal length (m) has no heading.
+_NO_HEADING_M = 1e-6
+#: A vehicle slower over the ground (m/s) at the start is at rest: any heading.
+_AT_REST_M_S = 1e-9
+#: The shortest time (s) a corner's ground speed is taken over.
+_MIN_DT_S = 1e-12
+#: The shortest half-run (m) a corner's arc fits in.
+_MIN_HALF_RUN_M = 1e-9
+#: The largest turn (rad) a corner's arc is drawn for (just below a U-turn, where the arc has no size).
+_MAX_TURN_RAD = math.pi - 1e-9
+#: End points within this distance (m) of the start / goal are on them.
+_AT_END_M = 1e-6
+#: Clearances are exact below the problem's clearance plus this margin (m), lower bounds above it.
+_EXACT_MARGIN_M = 1.0
+#: The clearance (m) of a piece with an end inside land (invalid whatever its exact clearance).
+_INSIDE_LAND_M = -1e-3
+#: A path that is a single point is judged as a piece this long (m) eastwards.
+_LONE_PIECE_M = 1e-6
+#: The penalty (m) added to a piece that touches or crosses the coast, before the crossing's depth.
+_CROSSING_M = 1.0
 
 
 @dataclass
@@ -82,7 +104,7 @@ def track_corners(P: np.ndarray):
     (turn above ``_CORNER_RAD``; collinear points are not)."""
     yaw, _, horiz = piece_geometry(P)
     dpsi = np.remainder(np.diff(yaw, axis=-1) + np.pi, 2.0 * np.pi) - np.pi
-    flat = horiz < 1e-6
+    flat = horiz < _NO_HEADING_M
     dpsi = np.where(flat[..., 1:] | flat[..., :-1], 0.0, dpsi)
     return yaw, horiz, dpsi, np.abs(dpsi) > _CORNER_RAD
 
@@ -111,12 +133,12 @@ def start_turn(problem: PathProblem, P: np.ndarray, arrival_s: np.ndarray):
     if v is None or P.shape[-2] < 2:
         return zero, zero
     gb = float(np.hypot(v[0], v[1]))
-    if gb < 1e-9:  # not moving over the ground: any heading
+    if gb < _AT_REST_M_S:  # not moving over the ground: any heading
         return zero, zero
     run_b = float(problem.start_run_m)
     yaw, horiz, _, corner = track_corners(P)
     m = P.shape[-2]
-    has = horiz >= 1e-6
+    has = horiz >= _NO_HEADING_M
     j0 = np.argmax(has, axis=-1)  # the first piece with a heading
     rows = np.arange(B)
     any_h = has[rows, j0]
@@ -131,8 +153,8 @@ def start_turn(problem: PathProblem, P: np.ndarray, arrival_s: np.ndarray):
         first = np.full(B, m - 1)
     run = np.minimum(run_b, s[rows, first])
     dt = arrival_s[rows, j0 + 1] - arrival_s[rows, j0]
-    g = np.maximum(gb, horiz[rows, j0] / np.maximum(dt, 1e-12))
-    yr = g * np.tan(0.5 * np.minimum(np.abs(dpsi0), np.pi - 1e-9)) / np.maximum(0.5 * run, 1e-9)
+    g = np.maximum(gb, horiz[rows, j0] / np.maximum(dt, _MIN_DT_S))
+    yr = g * np.tan(0.5 * np.minimum(np.abs(dpsi0), _MAX_TURN_RAD)) / np.maximum(0.5 * run, _MIN_HALF_RUN_M)
     w = 0.5 * np.linalg.norm(P[rows, j0 + 1] - P[rows, j0], axis=-1)
     omega = float(problem.vehicle.max_yaw_rate)
     viol = np.where(turn, np.maximum(np.abs(yr) - omega, 0.0) / omega * w, 0.0)

@@ -1,14 +1,16 @@
-"""Compiled (numba) kernels of the shared path evaluation.
+"""The compiled physics: numba kernels of the current fields, the travel-time
+law, the coast and the path verdict's terms, in one module.
 
 The readable numpy definitions are the reference and stay where they are:
-the travel-time law (:func:`models.vehicle.travel_time` with
-``backend="numpy"``), the current fields' ``velocity``, the terrain's exact
-coast queries (:meth:`models.terrain.Terrain.segment_clearance`,
-:meth:`~models.terrain.Terrain.contains`, shapely/GEOS), the obstacles'
-exact clearance (:meth:`models.obstacles.Obstacles.path_clearance`) and the
-evaluation itself (:func:`planners.path.evaluation.evaluate_paths` with
-``backend="numpy"``). The kernels here compute the same numbers (tests hold
-them to 1e-9 relative on random worlds) in fused loops without temporaries:
+the current fields' ``velocity`` (:mod:`models.ocean`), the travel-time law
+(:func:`models.vehicle.travel_time` with ``backend="numpy"``), the terrain's
+exact coast queries (:meth:`models.terrain.Terrain.segment_clearance`,
+:meth:`~models.terrain.Terrain.contains`, shapely/GEOS), the obstacles' exact
+clearance (:meth:`models.obstacles.Obstacles.path_clearance`) and the path
+evaluation (:func:`planners.path.evaluation.evaluate_paths` with
+``backend="numpy"``). The kernels compute the same numbers (tests hold them to
+1e-9 relative on random worlds, tests/test_eval_kernel.py) in fused loops
+without temporaries. The module reads, section by section:
 
 - **current fields** as a *field program* (:func:`field_program`): uniform,
   shear, Lamb-Oseen (steady, evolving, layered), gridded, and frozen
@@ -16,20 +18,45 @@ them to 1e-9 relative on random worlds) in fused loops without temporaries:
   the travel-time law calls its vectorised ``velocity`` instead;
 - **the travel-time law** with its fixed-point passes for time-varying fields
   (:func:`travel_time_arrays`);
+- **refinement** of the pieces (:func:`refine`);
 - **the coast**: the exact distance from points and segments to the land's
   boundary segments through a uniform bucket grid, and the point-in-land test
   by crossing parity inside one bucket (:func:`coast_index`); the same
   distance formulas as GEOS (``Distance::pointToSegment``,
   ``segmentToSegment``), so the values agree with shapely's;
-- **the evaluation's stages**: refinement, land penetration, obstacle
-  clearance (static: closest point; moving: closest approach of the linear
-  relative motion between tabulated times), and the kinematic, depth, box and
-  end-point terms.
+- **the verdict's stages and terms**, table below.
+
+========================  ===============================================  =====================================================
+term / stage              kernel                                           numpy definition
+========================  ===============================================  =====================================================
+refinement                :func:`refine`                                   ``planners.path.evaluation.refine_polylines``
+travel time, ``current``  :func:`travel_time_arrays` (``_crab``)           ``models.vehicle.travel_time``, ``ground_speed``
+``collision``: land       :func:`land_stage`                               ``planners.path.evaluation._land``
+``collision``: obstacles  :func:`static_obstacle_stage`,                   ``models.obstacles.Obstacles.path_clearance``
+                          :func:`moving_obstacle_stage`
+lengths, sums             :func:`piece_sums`                               ``planners.path.evaluation._evaluate_numpy``
+(track pieces)            ``_track_pieces``                                ``models.spline.piece_geometry``
+``pitch``                 ``_pitch_term``                                  ``_evaluate_numpy`` (``pitch_x * piece_len``)
+(sample weights)          ``_sample_weights``                              ``planners.path.evaluation._sample_weights``
+(corners)                 ``_track_corners``                               ``planners.path.verdict.track_corners``
+``yaw_rate``: the start   ``_start_turn``                                  ``planners.path.verdict.start_turn``
+``yaw_rate``: corners     ``_corner_yaw_term``                             ``planners.path.evaluation.corner_yaw_rate``
+``depth`` (sea floor)     ``_depth_term`` (``_seafloor``)                  ``_evaluate_numpy`` (``Bathymetry.max_depth_at``)
+``bounds``                ``_box_term``                                    ``_evaluate_numpy`` (the search box)
+``endpoints``             ``_end_term``                                    ``_evaluate_numpy`` (``ends``)
+========================  ===============================================  =====================================================
+
+:func:`path_terms` runs the terms from ``_track_pieces`` down, path by path,
+in the order of the definition; the glue that calls the stages is
+:mod:`planners.path._compiled_evaluation`. Constants the kernels copy from
+the definitions are named once below, each with its source
+(tests/test_kernel_constants.py holds them equal).
 
 Every kernel lives in this one module on purpose: numba's on-disk cache
 (``cache=True``) notices a change only in the file of the function it
-compiled, so kernels that call one another must share a file. They use
-numpy's error model (a division by zero gives inf or NaN, as in the numpy
+compiled, so kernels that call one another must share a file (split into
+files, a change to a helper would leave its callers' cached code stale). They
+use numpy's error model (a division by zero gives inf or NaN, as in the numpy
 definitions, and the loops over points can vectorise).
 """
 from __future__ import annotations
@@ -66,11 +93,31 @@ __all__ = [
     "bounding_box",
 ]
 
-#: Below this fraction of V a piece is crawled (models.vehicle.MIN_GROUND_SPEED_FRACTION).
-_CRAWL = 0.05
-_NO_LAND = 1e9  # models.terrain.NO_LAND_DISTANCE
 _TWO_PI = 2.0 * math.pi
-_BIG = 1.7976931348623157e308  # what np.nan_to_num makes of +inf
+
+# Copies of the definitions' constants. A kernel reads a module global as a compile-time constant,
+# and this floor cannot import the planners' definitions; tests/test_kernel_constants.py holds every
+# copy equal to its source (named in its comment).
+_CRAWL = 0.05  # models.vehicle.MIN_GROUND_SPEED_FRACTION: below this fraction of V a piece is crawled
+_MIN_EXCESS = 1e-3  # models.vehicle.MIN_INFEASIBLE_EXCESS
+_BIG = 1.7976931348623157e308  # what np.nan_to_num makes of +inf (models.vehicle.ground_speed)
+_NO_LAND = 1e9  # models.terrain.NO_LAND_DISTANCE
+_MIN_LENGTH2_M2 = 1e-12  # models.obstacles._MIN_LENGTH2_M2
+_CORNER_RAD = 1e-7  # planners.path.verdict._CORNER_RAD
+_NO_HEADING_M = 1e-6  # planners.path.verdict._NO_HEADING_M
+_AT_REST_M_S = 1e-9  # planners.path.verdict._AT_REST_M_S
+_MIN_DT_S = 1e-12  # planners.path.verdict._MIN_DT_S
+_MIN_HALF_RUN_M = 1e-9  # planners.path.verdict._MIN_HALF_RUN_M
+_MAX_TURN_RAD = math.pi - 1e-9  # planners.path.verdict._MAX_TURN_RAD
+_AT_END_M = 1e-6  # planners.path.verdict._AT_END_M
+_EXACT_MARGIN_M = 1.0  # planners.path.verdict._EXACT_MARGIN_M
+_INSIDE_LAND_M = -1e-3  # planners.path.verdict._INSIDE_LAND_M
+_LONE_PIECE_M = 1e-6  # planners.path.verdict._LONE_PIECE_M
+_CROSSING_M = 1.0  # planners.path.verdict._CROSSING_M
+# The kernels' own: the corner test decides a vertex by the bound |cross| / dot of its turn, without
+# atan2, unless the bound lies in this band around _CORNER_RAD (wide enough for its rounding).
+_STRAIGHT_BELOW = 0.9e-7
+_SHARP_ABOVE = 1.1e-7
 
 
 # =========================================================================== NaN-propagating helpers
@@ -140,13 +187,13 @@ def _lamb_term(f, t_need: float):
     if f.evolve:
         period = float(f.update_period_s)
         kmax = int(math.floor(max(t_need, 0.0) / period)) + 1 if math.isfinite(t_need) else 1
-        table = np.ascontiguousarray(f._time_table(kmax).transpose(2, 1, 0))  # (K, n, 4)
+        table = np.ascontiguousarray(f.time_table(kmax).transpose(2, 1, 0))  # (K, n, 4)
         t_cover = (table.shape[0] - 1) * period
     else:
         period = 1.0
-        table = f._steady_table if n else np.zeros((1, 0, 4))
+        table = f.steady_table if n else np.zeros((1, 0, 4))
         t_cover = math.inf
-    layers, z0, dz = f._kernel_layers if n else (np.ones((1, 0, 4)), 0.0, 1.0)
+    layers, z0, dz = f.kernel_layers if n else (np.ones((1, 0, 4)), 0.0, 1.0)
     K, L = table.shape[0], layers.shape[0]
     ints = [K, n, L]
     floats = np.concatenate([[period, float(z0), float(dz), float(f.gamma)], table.ravel(), layers.ravel()])
@@ -155,7 +202,7 @@ def _lamb_term(f, t_need: float):
 
 def _gridded_term(f):
     ints = [f.t.size, f.z.size, f.y.size, f.x.size]
-    floats = np.concatenate([f.t, f.z, f.y, f.x, np.ascontiguousarray(f._stack).ravel()])
+    floats = np.concatenate([f.t, f.z, f.y, f.x, np.ascontiguousarray(f.velocity_stack).ravel()])
     return ints, floats
 
 
@@ -771,7 +818,7 @@ def _arrivals(dt, ds, ok, exc, t0, arrival, infeasible):
             acc += dt[b, k]
             arrival[b, k + 1] = t0[b] + acc
             if not ok[b, k]:
-                bad += ds[b, k] * _nmax(exc[b, k], 1e-3)
+                bad += ds[b, k] * _nmax(exc[b, k], _MIN_EXCESS)
         infeasible[b] = bad
 
 
@@ -1285,8 +1332,9 @@ def land_stage(Q, seg, clearance, exact, has_land, out_area, area, raster, F, SD
     refined piece into land's clearance band and its clearance clr (B, M-1) m.
 
     area : (x0, x1, y0, y1) of the terrain's area; raster : (x0, y0, dx, dy);
-    F : the touch-distance grid (Terrain._touch_distance); SD : the signed
-    distance grid (Terrain._sd_full); the coast index as in :class:`CoastIndex`.
+    F : the touch-distance grid (Terrain.touch_distance_grid); SD : the signed
+    distance raster (Terrain.signed_distance_raster); the coast index as in
+    :class:`CoastIndex` (all of them: Terrain.land_kernel_args).
     """
     B, M = Q.shape[0], Q.shape[1]
     ax0, ax1, ay0, ay1 = area[0], area[1], area[2], area[3]
@@ -1322,7 +1370,7 @@ def land_stage(Q, seg, clearance, exact, has_land, out_area, area, raster, F, SD
             zero = seg[b, k] <= 0.0
             lone = zero and not moving
             c = _nmin(lb[k], lb[k + 1]) - 0.5 * seg[b, k]
-            todo = (not zero) and (c < clearance + 1.0 or exact)
+            todo = (not zero) and (c < clearance + _EXACT_MARGIN_M or exact)
             if todo and not exact:
                 # a piece with an end inside land is invalid whatever its exact clearance
                 inside = False
@@ -1338,13 +1386,13 @@ def land_stage(Q, seg, clearance, exact, has_land, out_area, area, raster, F, SD
                         known[e] = 1 if ins else 0
                     inside = inside or known[e] == 1
                 if inside:
-                    c = _nmin(c, -1e-3)
+                    c = _nmin(c, _INSIDE_LAND_M)
                     todo = False
             if todo or lone:
                 px = Q[b, k, 0]
                 py = Q[b, k, 1]
                 if lone:
-                    qx = px + 1e-6
+                    qx = px + _LONE_PIECE_M
                     qy = py + 0.0
                 else:
                     qx = Q[b, k + 1, 0]
@@ -1373,7 +1421,7 @@ def land_stage(Q, seg, clearance, exact, has_land, out_area, area, raster, F, SD
                     if out_area:
                         v = _nmin(v, _box_distance(Q[b, e, 0], Q[b, e, 1], ax0, ax1, ay0, ay1))
                     sd = v if e == k else _nmin(sd, v)
-                p = p + 1.0 + _nmax(-sd, 0.0)
+                p = p + _CROSSING_M + _nmax(-sd, 0.0)
             pen[b, k] = p
             clr[b, k] = c
 
@@ -1387,7 +1435,7 @@ def _psd(cx, cy, cz, ax, ay, az, bx, by, bz):
     abx = bx - ax
     aby = by - ay
     abz = bz - az
-    L2 = max(abx * abx + aby * aby + abz * abz, 1e-12)
+    L2 = max(abx * abx + aby * aby + abz * abz, _MIN_LENGTH2_M2)
     u = _clip(((cx - ax) * abx + (cy - ay) * aby + (cz - az) * abz) / L2, 0.0, 1.0)
     ex = cx - (ax + u * abx)
     ey = cy - (ay + u * aby)
@@ -1626,7 +1674,7 @@ def moving_obstacle_stage(Q, arr, times, C, S, rad, cols, t_ref, dt_s, k_sigma, 
             per_obs[b, cols[j]] = best
 
 
-# =========================================================================== the other terms
+# =========================================================================== the path terms
 
 
 @njit(cache=True, error_model="numpy")
@@ -1642,6 +1690,214 @@ def _seafloor(bx, by, bd, x, y):
             + fy * ((1 - fx) * bd[iy1, ix] + fx * bd[iy1, ix1]))
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _track_pieces(P, b, tan_pitch, px, py, pz, plen, horiz, pdx, pdy, pdz):
+    """Path b's samples component by component (contiguous rows, so the loops
+    vectorise) and its pieces: 3-D and horizontal lengths (m), deltas (m).
+    Returns how many pieces may be steeper than the pitch limit."""
+    m = P.shape[1]
+    for k in range(m):
+        px[k] = P[b, k, 0]
+        py[k] = P[b, k, 1]
+        pz[k] = P[b, k, 2]
+    steep = 0
+    for k in range(m - 1):
+        dx = px[k + 1] - px[k]
+        dy = py[k + 1] - py[k]
+        dz = pz[k + 1] - pz[k]
+        plen[k] = math.sqrt(dx * dx + dy * dy + dz * dz)
+        hz = math.sqrt(dx * dx + dy * dy)
+        horiz[k] = hz
+        pdx[k] = dx
+        pdy[k] = dy
+        pdz[k] = dz
+        # |pitch| = atan2(|dz|, hz) exceeds the limit only if |dz| > tan(limit) hz (a margin of
+        # 1e-12 covers rounding): elsewhere its term is exactly 0 and atan2 is not needed
+        steep += not (abs(dz) < tan_pitch * hz)
+    return steep
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _pitch_term(m, plen, horiz, pdz, steep, tan_pitch, max_pitch):
+    """The pitch violation (m): each piece's normalised excess over the pitch limit times its length."""
+    pv = 0.0
+    if steep:
+        for k in range(m - 1):
+            if not abs(pdz[k]) < tan_pitch * horiz[k]:
+                pitch = math.atan2(-pdz[k], horiz[k])
+                pv += (_nmax(abs(pitch) - max_pitch, 0.0) / max_pitch) * plen[k]
+    return pv
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _sample_weights(m, plen, w):
+    """The length (m) each sample stands for: half of each adjacent piece."""
+    for k in range(m):
+        wk = 0.5 * plen[k - 1] if k > 0 else 0.0
+        if k < m - 1:
+            wk += 0.5 * plen[k]
+        w[k] = wk
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt):
+    """The track's horizontal arc length s (m) at each sample and its corners
+    (planners.path.verdict.track_corners): the turn at a vertex is dpsi = the
+    wrapped difference of the pieces' yaws (atan2 each); its size is also
+    atan2(|cross|, dot) <= |cross| / dot (``ratio``, inf without a heading),
+    which decides whether the vertex is a corner (|dpsi| > _CORNER_RAD) without
+    atan2 unless it is close to the threshold (``have``: dpsi is known). Then
+    the corner before (``prev``, 0: the start) and after (``nxt``, m - 1: the
+    end) each interior vertex."""
+    s[0] = 0.0
+    for k in range(m - 1):
+        s[k + 1] = s[k] + horiz[k]
+    if m < 3:
+        return
+    close = 0
+    for k in range(m - 2):  # selects only: the loop vectorises
+        flat = (horiz[k + 1] < _NO_HEADING_M) | (horiz[k] < _NO_HEADING_M)  # no heading: not a corner
+        cr = pdx[k] * pdy[k + 1] - pdy[k] * pdx[k + 1]
+        dt = pdx[k] * pdx[k + 1] + pdy[k] * pdy[k + 1]
+        x = abs(cr) / dt if dt > 0.0 else math.inf
+        straight = (dt > 0.0) & (x < _STRAIGHT_BELOW)  # clearly below the corner threshold
+        sharp = x > _SHARP_ABOVE  # clearly above it
+        ratio[k] = math.inf if flat else x  # an upper bound of |dpsi| (inf: none)
+        dpsi[k] = 0.0
+        have[k] = flat
+        corner[k] = (not flat) & sharp
+        near = (not flat) & (not straight) & (not sharp)
+        close_k[k] = near
+        close += near
+    if close:
+        for k in range(m - 2):
+            if close_k[k]:  # near the corner threshold: as the definition computes it
+                d = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
+                    % _TWO_PI - math.pi  # np.remainder: the sign of the divisor (Python's float %)
+                dpsi[k] = d
+                have[k] = True
+                corner[k] = abs(d) > _CORNER_RAD
+    last = 0
+    for k in range(m - 2):  # the corner before vertex k + 1 (0: the start)
+        prev[k] = last
+        if corner[k]:
+            last = k + 1
+    last = m - 1
+    for k in range(m - 3, -1, -1):  # the corner after vertex k + 1 (m - 1: the end)
+        nxt[k] = last
+        if corner[k]:
+            last = k + 1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw):
+    """The turn onto a path begun on the move (planners.path.verdict.start_turn):
+    (its yaw-rate violation (m), the run (m) before the first corner the
+    approach adds: its length ``run_b`` where the path leaves along the heading
+    ``heading`` (rad), 0 where the start is a corner). ``gb``: the approach's
+    ground speed (m/s)."""
+    j0 = 0  # the first piece with a heading
+    while j0 < m - 2 and horiz[j0] < _NO_HEADING_M:
+        j0 += 1
+    d0 = 0.0
+    if horiz[j0] >= _NO_HEADING_M:
+        d0 = ((math.atan2(pdy[j0], pdx[j0]) - heading) + math.pi) % _TWO_PI - math.pi
+    if not abs(d0) > _CORNER_RAD:
+        return 0.0, run_b
+    first = m - 1  # the first corner after the start, else the end
+    for k in range(m - 2):
+        if corner[k]:
+            first = k + 1
+            break
+    run0 = min(run_b, s[first])
+    g0 = _nmax(gb, horiz[j0] / _nmax(arrival[b, j0 + 1] - arrival[b, j0], _MIN_DT_S))
+    yr0 = g0 * math.tan(0.5 * min(abs(d0), _MAX_TURN_RAD)) / _nmax(0.5 * run0, _MIN_HALF_RUN_M)
+    return _nmax(abs(yr0) - max_yaw, 0.0) / max_yaw * (0.5 * plen[j0]), 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw, yaw_floor):
+    """The corners' yaw-rate violation (m) (planners.path.evaluation.corner_yaw_rate):
+    each corner's normalised excess over the yaw-rate limit times its sample
+    weight ``w``; ``lead`` (m) lengthens the run before the first corner."""
+    yv = 0.0
+    for k in range(m - 2):
+        sk = s[k + 1]
+        sp = s[prev[k]] - lead if prev[k] == 0 else s[prev[k]]
+        run = min(sk - sp, s[nxt[k]] - sk)
+        dt = (arrival[b, k + 2] - arrival[b, k + 1]) + (arrival[b, k + 1] - arrival[b, k])
+        g = (horiz[k + 1] + horiz[k]) / max(dt, _MIN_DT_S)
+        den = max(0.5 * run, _MIN_HALF_RUN_M)
+        # tan(x) <= x + (tan(1) - 1) x^3 on [0, 1] (its series has positive terms): a corner
+        # that bound keeps below the limit has a term of exactly 0, without tan
+        hb = 0.5 * ratio[k] * (1.0 + 1e-12) + 1e-15 if not have[k] else 0.5 * min(abs(dpsi[k]), _MAX_TURN_RAD)
+        if hb <= 1.0 and g * (hb + 0.5575 * hb * hb * hb) / den < yaw_floor:
+            continue
+        if not have[k]:
+            dpsi[k] = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
+                % _TWO_PI - math.pi
+        d = dpsi[k]
+        half = 0.5 * min(abs(d), _MAX_TURN_RAD)
+        sign = 1.0 if d > 0 else (-1.0 if d < 0 else (0.0 if d == 0 else d))
+        yr = sign * g * math.tan(half) / den
+        yv += (_nmax(abs(yr) - max_yaw, 0.0) / max_yaw) * w[k + 1]
+    return yv
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _depth_term(qb, sb, z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope, floor, band):
+    """The depth violation (m, before the length scale) of one refined path qb
+    (M, 3) with pieces sb (M-1,) m: outside the depth band [z0, z1], or below
+    the sea floor less ``bath_clear`` bounded along a piece by its largest
+    slope; each piece's term (selects: it vectorises), then their sum in order."""
+    M = qb.shape[0]
+    if has_bathy:
+        for k in range(M):
+            f = _seafloor(bath_x, bath_y, bath_d, qb[k, 0], qb[k, 1]) - bath_clear
+            floor[k] = f if math.isfinite(f) else math.inf
+    for k in range(M - 1):
+        za = qb[k, 2]
+        zb = qb[k + 1, 2]
+        z_hi = _sel_max(zb, za)
+        z_lo = _sel_min(zb, za)
+        deepest = z1
+        if has_bathy:
+            deepest = _sel_min(z1, _sel_min(floor[k + 1], floor[k]) - max_slope * 0.5 * sb[k])
+        band[k] = (_sel_max(z0 - z_lo, 0.0) + _sel_max(z_hi - deepest, 0.0)) * sb[k]
+    dv = 0.0
+    for k in range(M - 1):
+        dv += band[k]
+    return dv
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _box_term(m, px, py, w, bx0, bx1, by0, by1):
+    """The search-box violation (m, before the length scale): each sample's
+    distance outside the horizontal box times its weight (the box is convex:
+    the samples decide)."""
+    bv = 0.0
+    for k in range(m):
+        x = px[k]
+        y = py[k]
+        out = (_sel_max(bx0 - x, 0.0) + _sel_max(x - bx1, 0.0)) + _sel_max(by0 - y, 0.0) + _sel_max(y - by1, 0.0)
+        bv += out * w[k]
+    return bv
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _end_term(P, b, start, goal):
+    """The end-point violation (m, before the length scale): how far path b's
+    first and last samples are from the start and the goal (0 within _AT_END_M)."""
+    m = P.shape[1]
+    e0 = 0.0
+    e1 = 0.0
+    for c in range(3):
+        e0 += (P[b, 0, c] - start[c]) ** 2
+        e1 += (P[b, m - 1, c] - goal[c]) ** 2
+    ends = math.sqrt(e0) + math.sqrt(e1)
+    return ends if ends > _AT_END_M else 0.0
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, bath_x, bath_y, bath_d,
                bath_clear, max_slope, box, start, goal, approach, pitch_v, yaw_v, depth_v, bounds_v, end_v,
@@ -1654,7 +1910,8 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     ground velocity (vx, vy) m/s and the straight run m of a path begun on the
     move (planners.path.verdict.start_turn: the turn from that heading onto
     the path is a corner, and a path going on straight keeps the run; a zero
-    velocity: at rest, any heading)."""
+    velocity: at rest, any heading). One helper per term, in the order of the
+    definition (the module docstring's table)."""
     B, m = P.shape[0], P.shape[1]
     M = Q.shape[1]
     bx0, bx1, by0, by1 = box[0], box[1], box[2], box[3]
@@ -1662,6 +1919,7 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     horiz = np.empty(max(m - 1, 1))
     pdx = np.empty(max(m - 1, 1))
     pdy = np.empty(max(m - 1, 1))
+    pdz = np.empty(max(m - 1, 1))
     w = np.empty(m)
     s = np.empty(m)
     dpsi = np.empty(max(m - 2, 1))
@@ -1672,169 +1930,35 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     prev = np.empty(max(m - 2, 1), np.int64)
     nxt = np.empty(max(m - 2, 1), np.int64)
     floor = np.empty(M)
+    band = np.empty(max(M - 1, 1))
+    px = np.empty(m)
+    py = np.empty(m)
+    pz = np.empty(m)
     tan_pitch = math.tan(max_pitch) * (1.0 - 1e-12)
     yaw_floor = max_yaw * (1.0 - 1e-9)
     gvx, gvy, run_b = approach[0], approach[1], approach[2]
     gb = math.hypot(gvx, gvy)
-    moving = gb >= 1e-9 and m >= 2
+    moving = gb >= _AT_REST_M_S and m >= 2
     heading = math.atan2(gvy, gvx)
-    px = np.empty(m)  # the path's samples component by component: contiguous rows, so the loops vectorise
-    py = np.empty(m)
-    pz = np.empty(m)
-    pdz = np.empty(max(m - 1, 1))
-    band = np.empty(max(M - 1, 1))
     for b in range(B):
         for k in range(m):
             arrival[b, k] = arr_Q[b, index[b, k]]
-            px[k] = P[b, k, 0]
-            py[k] = P[b, k, 1]
-            pz[k] = P[b, k, 2]
-        steep = 0
-        for k in range(m - 1):
-            dx = px[k + 1] - px[k]
-            dy = py[k + 1] - py[k]
-            dz = pz[k + 1] - pz[k]
-            plen[k] = math.sqrt(dx * dx + dy * dy + dz * dz)
-            hz = math.sqrt(dx * dx + dy * dy)
-            horiz[k] = hz
-            pdx[k] = dx
-            pdy[k] = dy
-            pdz[k] = dz
-            # |pitch| = atan2(|dz|, hz) exceeds the limit only if |dz| > tan(limit) hz (a margin of
-            # 1e-12 covers rounding): elsewhere its term is exactly 0 and atan2 is not needed
-            steep += not (abs(dz) < tan_pitch * hz)
-        pv = 0.0
-        if steep:
-            for k in range(m - 1):
-                if not abs(pdz[k]) < tan_pitch * horiz[k]:
-                    pitch = math.atan2(-pdz[k], horiz[k])
-                    pv += (_nmax(abs(pitch) - max_pitch, 0.0) / max_pitch) * plen[k]
-        pitch_v[b] = pv
-        for k in range(m):
-            wk = 0.5 * plen[k - 1] if k > 0 else 0.0
-            if k < m - 1:
-                wk += 0.5 * plen[k]
-            w[k] = wk
-        # corner yaw rate (planners.path.evaluation.corner_yaw_rate). The turn at a vertex is
-        # dpsi = the wrapped difference of the pieces' yaws (atan2 each); its size is also
-        # atan2(|cross|, dot) <= |cross| / dot, which decides whether the vertex is a corner
-        # (|dpsi| > 1e-7) and bounds its yaw rate without atan2 unless it is close to either limit
-        yv = 0.0
-        s[0] = 0.0
-        for k in range(m - 1):
-            s[k + 1] = s[k] + horiz[k]
-        if m >= 3:
-            close = 0
-            for k in range(m - 2):  # selects only: the loop vectorises
-                flat = (horiz[k + 1] < 1e-6) | (horiz[k] < 1e-6)  # no heading: not a corner
-                cr = pdx[k] * pdy[k + 1] - pdy[k] * pdx[k + 1]
-                dt = pdx[k] * pdx[k + 1] + pdy[k] * pdy[k + 1]
-                x = abs(cr) / dt if dt > 0.0 else math.inf
-                straight = (dt > 0.0) & (x < 0.9e-7)  # clearly below the corner threshold
-                sharp = x > 1.1e-7  # clearly above it
-                ratio[k] = math.inf if flat else x  # an upper bound of |dpsi| (inf: none)
-                dpsi[k] = 0.0
-                have[k] = flat
-                corner[k] = (not flat) & sharp
-                near = (not flat) & (not straight) & (not sharp)
-                close_k[k] = near
-                close += near
-            if close:
-                for k in range(m - 2):
-                    if close_k[k]:  # near the corner threshold: as the definition computes it
-                        d = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
-                            % _TWO_PI - math.pi  # np.remainder: the sign of the divisor (Python's float %)
-                        dpsi[k] = d
-                        have[k] = True
-                        corner[k] = abs(d) > 1e-7
-            last = 0
-            for k in range(m - 2):  # the corner before vertex k + 1 (0: the start)
-                prev[k] = last
-                if corner[k]:
-                    last = k + 1
-            last = m - 1
-            for k in range(m - 3, -1, -1):  # the corner after vertex k + 1 (m - 1: the end)
-                nxt[k] = last
-                if corner[k]:
-                    last = k + 1
-        # the turn onto a path begun on the move (planners.path.verdict.start_turn)
-        sv = 0.0
-        lead = 0.0
+        steep = _track_pieces(P, b, tan_pitch, px, py, pz, plen, horiz, pdx, pdy, pdz)
+        pitch_v[b] = _pitch_term(m, plen, horiz, pdz, steep, tan_pitch, max_pitch)
+        _sample_weights(m, plen, w)
+        _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt)
+        sv, lead = 0.0, 0.0
         if moving:
-            j0 = 0  # the first piece with a heading
-            while j0 < m - 2 and horiz[j0] < 1e-6:
-                j0 += 1
-            d0 = 0.0
-            if horiz[j0] >= 1e-6:
-                d0 = ((math.atan2(pdy[j0], pdx[j0]) - heading) + math.pi) % _TWO_PI - math.pi
-            if abs(d0) > 1e-7:
-                first = m - 1  # the first corner after the start, else the end
-                for k in range(m - 2):
-                    if corner[k]:
-                        first = k + 1
-                        break
-                run0 = min(run_b, s[first])
-                g0 = _nmax(gb, horiz[j0] / _nmax(arrival[b, j0 + 1] - arrival[b, j0], 1e-12))
-                yr0 = g0 * math.tan(0.5 * min(abs(d0), math.pi - 1e-9)) / _nmax(0.5 * run0, 1e-9)
-                sv = _nmax(abs(yr0) - max_yaw, 0.0) / max_yaw * (0.5 * plen[j0])
-            else:
-                lead = run_b
+            sv, lead = _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw)
+        yv = 0.0
         if m >= 3:
-            for k in range(m - 2):
-                sk = s[k + 1]
-                sp = s[prev[k]] - lead if prev[k] == 0 else s[prev[k]]
-                run = min(sk - sp, s[nxt[k]] - sk)
-                dt = (arrival[b, k + 2] - arrival[b, k + 1]) + (arrival[b, k + 1] - arrival[b, k])
-                g = (horiz[k + 1] + horiz[k]) / max(dt, 1e-12)
-                den = max(0.5 * run, 1e-9)
-                # tan(x) <= x + (tan(1) - 1) x^3 on [0, 1] (its series has positive terms): a corner
-                # that bound keeps below the limit has a term of exactly 0, without tan
-                hb = 0.5 * ratio[k] * (1.0 + 1e-12) + 1e-15 if not have[k] else 0.5 * min(abs(dpsi[k]), math.pi - 1e-9)
-                if hb <= 1.0 and g * (hb + 0.5575 * hb * hb * hb) / den < yaw_floor:
-                    continue
-                if not have[k]:
-                    dpsi[k] = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
-                        % _TWO_PI - math.pi
-                d = dpsi[k]
-                half = 0.5 * min(abs(d), math.pi - 1e-9)
-                sign = 1.0 if d > 0 else (-1.0 if d < 0 else (0.0 if d == 0 else d))
-                yr = sign * g * math.tan(half) / den
-                yv += (_nmax(abs(yr) - max_yaw, 0.0) / max_yaw) * w[k + 1]
+            yv = _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw,
+                                  yaw_floor)
         yaw_v[b] = yv + sv
-        # depth band, and the sea floor bounded along a piece by its largest slope
-        if has_bathy:
-            for k in range(M):
-                f = _seafloor(bath_x, bath_y, bath_d, Q[b, k, 0], Q[b, k, 1]) - bath_clear
-                floor[k] = f if math.isfinite(f) else math.inf
-        qb = Q[b]
-        sb = seg[b]
-        for k in range(M - 1):  # each piece's term (selects: it vectorises), then their sum in order
-            za = qb[k, 2]
-            zb = qb[k + 1, 2]
-            z_hi = _sel_max(zb, za)
-            z_lo = _sel_min(zb, za)
-            deepest = z1
-            if has_bathy:
-                deepest = _sel_min(z1, _sel_min(floor[k + 1], floor[k]) - max_slope * 0.5 * sb[k])
-            band[k] = (_sel_max(z0 - z_lo, 0.0) + _sel_max(z_hi - deepest, 0.0)) * sb[k]
-        dv = 0.0
-        for k in range(M - 1):
-            dv += band[k]
-        depth_v[b] = dv
-        bv = 0.0
-        for k in range(m):
-            x = px[k]
-            y = py[k]
-            out = (_sel_max(bx0 - x, 0.0) + _sel_max(x - bx1, 0.0)) + _sel_max(by0 - y, 0.0) + _sel_max(y - by1, 0.0)
-            bv += out * w[k]
-        bounds_v[b] = bv
-        e0 = 0.0
-        e1 = 0.0
-        for c in range(3):
-            e0 += (P[b, 0, c] - start[c]) ** 2
-            e1 += (P[b, m - 1, c] - goal[c]) ** 2
-        ends = math.sqrt(e0) + math.sqrt(e1)
-        end_v[b] = ends if ends > 1e-6 else 0.0
+        depth_v[b] = _depth_term(Q[b], seg[b], z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope,
+                                 floor, band)
+        bounds_v[b] = _box_term(m, px, py, w, bx0, bx1, by0, by1)
+        end_v[b] = _end_term(P, b, start, goal)
 
 
 @njit(cache=True, error_model="numpy")
