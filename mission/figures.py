@@ -83,10 +83,6 @@ def route_cut(rec: dict):
     return bool(reason), reason or ""
 
 
-def _leg_times(leg) -> np.ndarray:
-    return np.asarray(leg.get("times") or [], float)
-
-
 # =========================================================================== mission.png
 
 

@@ -288,61 +288,6 @@ class Obstacles:
             centres, rad = self.centres, self.radius + k_sigma * self.sigma
         return _point_segment_distance(centres, a[..., None, :], b[..., None, :]) - rad
 
-    def piece_penetration(self, a, b, t, k_sigma: float = 3.0, clearance_m: float = 0.0) -> np.ndarray:
-        """How deep (m) each straight piece a -> b (B, n, 3) cuts into the
-        nearest inflated sphere grown by ``clearance_m``: ``max(0, clearance_m
-        - segment clearance)``, maximised over obstacles, shape (B, n).
-
-        The same value as from :meth:`segment_clearance`, computed fast: the
-        endpoint distances (one matrix product for static obstacles) bound each
-        piece's clearance from below by ``min endpoint clearance - length / 2``,
-        and only the pieces that bound lets through get the exact closest-point
-        distance. Moving obstacles are culled by where they go over the times
-        ``t`` (B, n) before their positions are interpolated."""
-        a = np.asarray(a, float)
-        b = np.asarray(b, float)
-        out = np.zeros(a.shape[:-1])
-        if len(self) == 0 or a.size == 0:
-            return out
-        half = 0.5 * np.linalg.norm(b - a, axis=-1)
-        lo, hi = _bounding_box(a, b)
-        static = np.nonzero(~self.moving)[0]
-        if static.size:
-            c = self.centres[static]
-            reach = self.radius[static] + k_sigma * self.sigma[static] + clearance_m
-            gap = np.linalg.norm(np.maximum(np.maximum(lo - c, c - hi), 0.0), axis=-1)
-            keep = gap < reach
-            c, reach = c[keep], reach[keep]
-            if len(c):
-                def dist(p):
-                    flat = p.reshape(-1, 3)
-                    d2 = (flat * flat).sum(1)[:, None] + (c * c).sum(1)[None, :] - 2.0 * flat @ c.T
-                    return np.sqrt(np.maximum(d2, 0.0)).reshape(p.shape[:-1] + (len(c),))
-
-                lower = np.minimum(dist(a), dist(b)) - half[..., None] - reach  # <= exact clearance
-                idx = np.nonzero(lower < 0.0)
-                if idx[0].size:
-                    pa, pb, cc = a[idx[:-1]], b[idx[:-1]], c[idx[-1]]
-                    exact = _point_segment_distance(cc, pa, pb) - reach[idx[-1]]
-                    np.maximum.at(out, idx[:-1], np.maximum(-exact, 0.0))
-        moving = np.nonzero(self.moving)[0]
-        if moving.size:
-            tt = np.broadcast_to(np.asarray(t, float), a.shape[:-1])
-            times, C, S = self._trajectory(float(tt.max()))
-            span = (times >= tt.min() - self.dt_s) & (times <= tt.max() + self.dt_s)
-            sw_lo = C[span][:, moving].min(axis=0)
-            sw_hi = C[span][:, moving].max(axis=0)
-            reach_max = self.radius[moving] + k_sigma * S[span][:, moving].max(axis=0) + clearance_m
-            gap = np.linalg.norm(np.maximum(np.maximum(lo - sw_hi, sw_lo - hi), 0.0), axis=-1)
-            sel = moving[gap < reach_max]
-            if sel.size:
-                st = self.at(tt, sel)
-                cen = st.centres
-                reach = st.inflated_radius(k_sigma) + clearance_m
-                d = _point_segment_distance(cen, a[..., None, :], b[..., None, :]) - reach
-                out = np.maximum(out, np.maximum(-d.min(axis=-1), 0.0))
-        return out
-
     def path_clearance(self, a, b, t_a, t_b, k_sigma: float = 3.0, reach: float = np.inf):
         """Signed clearance (m) of straight pieces a -> b (B, n, 3), flown from
         time t_a to t_b (B, n) s, from every obstacle's inflated sphere

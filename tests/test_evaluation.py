@@ -150,7 +150,8 @@ def test_the_verdict_and_the_time_do_not_depend_on_the_sampling(seed, n_vertices
 def test_a_thin_land_spit_between_two_samples_is_caught():
     spit = Polygon([(1495, -400), (1505, -400), (1505, 400), (1495, 400)])  # 10 m wide, thinner than a cell
     terrain = Terrain.from_polygons([spit], (-500, 3500), (-1000, 1000), resolution_m=25)
-    assert not terrain.is_land(np.array([[1500.0, 0.0]]))[0] or True  # the raster may miss it entirely
+    # the raster misses the spit entirely (no cell centre lies on it); the exact geometry has it
+    assert not terrain.forbidden_grid.any() and terrain.is_land(np.array([[1500.0, 0.0]]))[0]
     p = problem(terrain=terrain, clearance_m=0.0)
     for n in (2, 7, 200):  # no sample on the spit
         line = straight_control_points(p.start, p.goal, n)

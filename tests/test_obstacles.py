@@ -49,16 +49,3 @@ def test_random_along_keeps_ends_clear():
     assert len(obs) == 6
     for c, r in zip(obs.centres, obs.radius):
         assert min(np.linalg.norm(c - a), np.linalg.norm(c - b)) > r + 150.0
-
-
-def test_fast_piece_penetration_equals_the_plain_definition():
-    rng = np.random.default_rng(7)
-    cur = UniformCurrent(0.4, -0.3)
-    obs = Obstacles(rng.uniform(0, 3000, (12, 3)) * [1, 1, 0] + [0, 0, 10], rng.uniform(30, 120, 12),
-                    rng.uniform(0, 10, 12), rng.uniform(size=12) < 0.4, drift=cur)
-    pts = rng.uniform(0, 3000, (6, 40, 3)) * [1, 1, 0] + [0, 0, 10]
-    t = np.sort(rng.uniform(0, 2000, (6, 39)), axis=1)
-    fast = obs.piece_penetration(pts[:, :-1], pts[:, 1:], t, k_sigma=2.0, clearance_m=10.0)
-    plain = np.maximum(10.0 - obs.segment_clearance(pts[:, :-1], pts[:, 1:], t, k_sigma=2.0).min(-1), 0.0)
-    assert (plain > 0).any() and (plain == 0).any()
-    assert np.allclose(fast, plain, atol=1e-7)
