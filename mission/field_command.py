@@ -10,8 +10,12 @@ wrong (a direction, a unit, a mask).
 down) and time (s since the mission start; default 0). With ``--lat`` and
 ``--lon`` (degrees) the point is geographic and ``--at`` gives only ``Z[,T]``
 (default 0, 0). Velocities are printed east, north and vertical (positive
-down, the frame's z) in m/s. Bad input raises :class:`models.scenario.ScenarioError` naming the option
-(the CLI's exit 2).
+down, the frame's z) in m/s. For a current read from files, the lines under
+it say what was read and how (files, grid file, variables and their
+rotation, coordinates that had to be replaced, levels, times and the mission's
+time 0, the regridding and how well it keeps the file's values, ensemble
+members): the field's ``reading``, also in the JSON. Bad input raises
+:class:`models.scenario.ScenarioError` naming the option (the CLI's exit 2).
 """
 from __future__ import annotations
 
@@ -94,9 +98,10 @@ def _velocity(field, x, y, z, t) -> dict:
     c = field.velocity(np.array([[x, y, z]]), t)[0]
     known = bool(np.all(np.isfinite(c)))
     value = (lambda v: float(v) if np.isfinite(v) else None)  # noqa: E731
+    about = field.describe()
     return {"east_m_s": value(c[0]), "north_m_s": value(c[1]), "down_m_s": value(c[2]),
             "speed_m_s": value(math.hypot(c[0], c[1])) if known else None, "known": known,
-            "field": field.describe().get("source") or field.describe().get("kind")}
+            "field": about.get("source") or about.get("kind"), "reading": list(about.get("reading", []))}
 
 
 def point_report(scen, x, y, z, t) -> dict:
@@ -146,8 +151,12 @@ def _text(r) -> str:
              f"(lat {r['lat']:.6f}, lon {r['lon']:.6f})" + ("" if r["inside_area"] else "  [outside the area: the edge values hold]")]
     c = r["current"]
     lines.append(f"{c['which']:<10} {_fmt_velocity(c)}  [{c['field']}]")
-    if r["truth"] is not None:
-        lines.append(f"{'truth':<10} {_fmt_velocity(r['truth'])}  [{r['truth']['field']}]")
+    lines += [f"{'':<10} {line}" for line in c["reading"]]
+    t = r["truth"]
+    if t is not None:
+        lines.append(f"{'truth':<10} {_fmt_velocity(t)}  [{t['field']}]")
+        if t["reading"] != c["reading"]:
+            lines += [f"{'':<10} {line}" for line in t["reading"]]
     lines.append("water      " + ("yes" if r["water"] else "no: " + "; ".join(r["not_water_because"])))
     if r["seafloor_depth_m"] is not None:
         lines.append(f"sea floor  {r['seafloor_depth_m']:.2f} m  [{r['bathymetry']}]")

@@ -106,9 +106,10 @@ class Horizontal:
     lon_name: str
 
     @classmethod
-    def of(cls, ds, da, key) -> "Horizontal":
+    def of(cls, ds, da, key, check: bool = True) -> "Horizontal":
         """The layout of ``da`` in ``ds``: 2-D latitude/longitude arrays when
-        the file has them (the true node positions), else 1-D ones."""
+        the file has them (the true node positions), else 1-D ones; checked
+        (:meth:`check`) unless ``check`` is False."""
         cands = candidates(ds, da)
         lats = [c for c in cands if is_lat(c)]
         lons = [c for c in cands if is_lon(c)]
@@ -126,24 +127,35 @@ class Horizontal:
             found = ", ".join(f"{c.name}{tuple(c.dims)}" for c in cands) or "none"
             raise ScenarioError(key, f"variable '{da.name}' has no latitude/longitude coordinates "
                                      f"(dims {tuple(da.dims)}; coordinates found: {found})")
-        grid.check(key)
+        if check:
+            grid.check(key)
         return grid
 
     def check(self, key) -> None:
-        """Refuse coordinates no real grid has: empty, latitudes beyond +-90,
-        or every node at one latitude or longitude (e.g. an all-zero ``lat_u``)."""
+        """Refuse coordinates no real grid has (:meth:`degenerate`)."""
+        problem = self.degenerate()
+        if problem is not None:
+            raise ScenarioError(key, problem[0])
+
+    def degenerate(self):
+        """None for usable coordinates, else ``(message, placeholder)``:
+        empty arrays or latitudes beyond +-90 (``placeholder`` None), or
+        coordinates a tool wrote as placeholders (``placeholder`` a short
+        text): every node at one latitude or longitude (e.g. an all-zero
+        ``lat_u``), or no valid value at all."""
         for name, values, what in ((self.lat_name, self.lat, "latitude"), (self.lon_name, self.lon, "longitude")):
             if values.size == 0:
-                raise ScenarioError(key, f"{what} '{name}' is empty")
+                return f"{what} '{name}' is empty", None
             finite = values[np.isfinite(values)]
             if finite.size == 0:
-                raise ScenarioError(key, f"{what} '{name}' has no valid values")
+                return f"{what} '{name}' has no valid values", f"'{name}' has no valid values"
             if what == "latitude" and np.abs(finite).max() > 90.0:
-                raise ScenarioError(key, f"latitude '{name}' has values beyond +-90 degrees "
-                                         f"({finite.min():g}..{finite.max():g})")
+                return (f"latitude '{name}' has values beyond +-90 degrees ({finite.min():g}..{finite.max():g})",
+                        None)
             if finite.size > 1 and finite.min() == finite.max():
-                raise ScenarioError(key, f"{what} '{name}' has the same value ({finite[0]:g}) at every node: "
-                                         "the file's coordinates are missing or broken")
+                return (f"{what} '{name}' has the same value ({finite[0]:g}) at every node: the file's coordinates "
+                        "are missing or broken", f"'{name}' is constant ({finite[0]:g})")
+        return None
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -2,7 +2,9 @@
 
 :func:`load_current` reads a current forecast, reanalysis or model output and
 returns a :class:`models.ocean.GriddedCurrent` on a regular (time, depth, y, x)
-grid of the scenario's local frame, always in east/north components:
+grid of the scenario's local frame, always in east/north components;
+:func:`load_ensemble` reads a forecast ensemble as a
+:class:`models.ensemble.CurrentEnsemble` of such fields on one grid.
 
 - **Variables**: CF standard names (``eastward_/northward_sea_water_velocity``
   and kin; grid-relative ``sea_water_x_velocity``, ``x_sea_water_velocity``,
@@ -21,6 +23,13 @@ grid of the scenario's local frame, always in east/north components:
   are averaged to the rho points (a face the mask closes is a wall: no flow
   through it) and rotated there; other staggered pairs (e.g. NEMO U and V
   files) are interpolated from their own nodes.
+- **Coordinates that are placeholders or elsewhere**: where a velocity's own
+  coordinates (``lat_u``/``lon_u``...) are missing, constant (a subsetting
+  tool's zeros) or all fill values, the rho coordinates stand in: a velocity
+  on the rho grid's shape is read at ``lat_rho``/``lon_rho`` (with the rho
+  grid's ``angle`` and mask), one on a staggered shape at the mid-points of
+  the rho nodes. A separate **grid file** (``grid``; :mod:`models.ncfiles`)
+  supplies coordinates, ``angle``, ``mask_*`` and ``h`` for the data files.
 - **Vertical**: z levels (depth, positive down; ``positive = "up"`` axes and
   negative heights flipped) or ROMS/CROCO terrain-following s levels
   (:mod:`models.sigma`), which are interpolated to fixed depths below the free
@@ -31,47 +40,64 @@ grid of the scenario's local frame, always in east/north components:
   honoured; a masked value becomes NaN (land or unknown), never zero; so do
   +-inf and values over :data:`MAX_PLAUSIBLE_SPEED` m/s (undeclared fill
   values), with a warning.
-- **Time** in seconds since ``t0`` (default: the file's first time), any CF
-  calendar (NOLEAP, 360_day...); a time unit without a reference date takes it
-  from a ``time_origin`` attribute, else ``t0`` is the file's time 0. No time
-  axis gives a steady field.
+- **Time** (:mod:`models.nctime`) in seconds since the mission start: the
+  file's first time, unless ``t0`` (the scenario's ``start_time``) gives the
+  date that is mission time 0 or an offset from the first time ("6 h"). A
+  time axis without a reference date ("second", "seconds since
+  initialization") is relative model time. No time axis gives a steady field.
 - **Several files** for one field: ``path`` may be a list and hold glob
   patterns; u and v may live in different files, and a variable split over
-  files is joined along time.
+  files (one file per day) is joined along time: ordered by time, a time two
+  files hold kept once, a gap longer than 1.5 time steps warned about.
+- **Ensembles**: a velocity with an ensemble dimension (a coordinate of CF
+  standard name ``realization``, or a dimension named ``member``,
+  ``ensemble``, ``realization``, ``number``...) holds K members;
+  :func:`load_ensemble` reads them (or one member per file), and
+  :func:`load_current` returns their mean.
 - Longitudes in any convention (-180..180, 0..360, MOM's -280..80, across the
   seam).
 
 The file is cut to the operating box (the projected area plus ``margin_m``)
-once and interpolated onto a regular local grid (:mod:`models.ncgrid`).
-:func:`load_field_2d` reads one horizontal field (bathymetry) the same way and
-:func:`load_water_map` the file's land/sea mask. Bad input raises
-:class:`models.scenario.ScenarioError` naming the scenario key ``key``, in one
-line.
+once and interpolated onto a regular local grid whose default spacing keeps
+the file's values at its own nodes within 1 % of its largest speed
+(:mod:`models.ncregrid`). The returned field's ``reading`` says what was read
+and how (``synchron field`` prints it). :func:`load_field_2d` reads one
+horizontal field (bathymetry) the same way and :func:`load_water_map` the
+file's land/sea mask. Bad input raises :class:`models.errors.ScenarioError`
+naming the scenario key ``key``, in one line.
 """
 from __future__ import annotations
 
-import glob
 import math
 import re
 import warnings
 from contextlib import ExitStack
 from dataclasses import dataclass
-from datetime import datetime, timezone
-from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
-from models.ncgrid import (Horizontal, basis_from_angle, box_perimeter, candidates, grid_basis,
-                           interpolation_weights, is_lat, is_lon, local_grid, regrid_regular, wrap)
-from models.ocean import GriddedCurrent
+from models.ensemble import CurrentEnsemble
 from models.errors import ScenarioError
+from models.ncfiles import (Catalogue, NetcdfFiles, attr, convert_factor, expand_paths, plain_errors,
+                            sibling_key)
+from models.ncgrid import (Horizontal, basis_from_angle, box_perimeter, candidates, grid_basis,
+                           interpolation_weights, is_lat, is_lon, local_grid, regrid_regular)
+from models.ncregrid import (MAX_VALUES, NODE_TOLERANCE, Part, Target, check_coverage, choose_resolution, cutout,
+                             scalar_on, start_resolution)
+from models.nctime import describe as describe_times
+from models.nctime import join, mission_seconds, parse_start_time, time_axis
+from models.ocean import GriddedCurrent
 from models.sigma import SCoordinate, choose_levels, find_s_coordinate, lerp, to_levels
 
 __all__ = [
     "load_current",
+    "load_ensemble",
     "load_field_2d",
     "load_water_map",
+    "load_table",
+    "table_files",
+    "check_time_bases",
+    "NetcdfFiles",
     "expand_paths",
     "local_grid",
     "regrid_regular",
@@ -80,7 +106,10 @@ __all__ = [
     "ALIASES",
     "GRID_ALIASES",
     "COMPONENTS",
+    "ENSEMBLE_DIMS",
     "MAX_PLAUSIBLE_SPEED",
+    "MAX_VALUES",
+    "NODE_TOLERANCE",
 ]
 
 #: CF standard names of east/north/up components, in order of preference.
@@ -114,226 +143,381 @@ GRID_ALIASES = (
 #: Values of the scenario key ``components``.
 COMPONENTS = ("auto", "east-north", "grid")
 
+#: Dimension names (case-insensitive) that are an ensemble's members; a
+#: coordinate of CF standard name ``realization`` marks one too.
+ENSEMBLE_DIMS = ("member", "members", "ensemble", "ensemble_member", "ens", "realization", "realisation", "number")
+
 #: Speeds above this (m/s) are no ocean current: an undeclared fill value.
 MAX_PLAUSIBLE_SPEED = 50.0
 
-#: Largest number of values per velocity component the re-gridded field may
-#: hold; finer horizontal grids are coarsened to stay below it.
-MAX_VALUES = 20_000_000
-
 _GRID_SN = re.compile(r"(?:^|_)([xy])_(?:sea_water_)?velocity")
-_TIME_NAMES = ("time", "t", "ocean_time", "mt", "time_counter", "valid_time", "scrum_time")
 _DEPTH_NAMES = ("depth", "lev", "level", "z", "deptht", "depthu", "depthv", "depthw", "st_ocean", "sw_ocean",
                 "height", "altitude", "zlev")
-_ORIGIN_ATTRS = ("time_origin", "origin", "reference_date", "base_date", "ref_date")
 _MASK_NAMES = ("mask_rho", "mask_u", "mask_v", "mask", "mask_t", "tmask", "wet", "sea_binary_mask", "seamask",
                "land_binary_mask", "landmask", "land_mask", "lsm")
 _LAND_IS_ONE = ("land_binary_mask", "landmask", "land_mask", "lsm")
 _RHO_COORDS = (("lat_rho", "lon_rho"), ("nav_lat_rho", "nav_lon_rho"))
-_MONTHS = {m: i + 1 for i, m in enumerate(("jan", "feb", "mar", "apr", "may", "jun", "jul", "aug", "sep", "oct",
-                                           "nov", "dec"))}
-
-
-# --------------------------------------------------------------------------- files
-
-
-def expand_paths(path, key) -> list[Path]:
-    """The files named by ``path``: one path, or a list of paths and glob
-    patterns (each pattern sorted by name). Raises when one is missing."""
-    items = [path] if isinstance(path, (str, Path)) else list(path)
-    if not items:
-        raise ScenarioError(key, "no file given")
-    out = []
-    for item in items:
-        text = str(item)
-        if glob.has_magic(text):
-            found = sorted(Path(p) for p in glob.glob(text))
-            files = [p for p in found if p.is_file()]
-            if not files:
-                raise ScenarioError(key, f"no file matches {text}")
-            out.extend(files)
-        else:
-            p = Path(text)
-            if not p.exists():
-                raise ScenarioError(key, f"file not found: {p}")
-            if not p.is_file():
-                raise ScenarioError(key, f"not a file: {p}")
-            out.append(p)
-    unique = list(dict.fromkeys(out))
-    return unique
-
-
-def _open(path: Path, key):
-    import xarray as xr
-
-    try:
-        return xr.open_dataset(path, mask_and_scale=True, decode_times=False, decode_timedelta=False)
-    except Exception as exc:  # noqa: BLE001 - any reader failure is bad input
-        text = str(exc)
-        if "did not find a match in any of xarray's currently installed IO backends" in text:
-            text = "not a NetCDF (classic or HDF5) file"
-        raise ScenarioError(key, f"cannot read {path} as NetCDF: {_one_line(text)}") from None
-
-
-def _one_line(text: str, limit: int = 160) -> str:
-    line = " ".join(str(text).split())
-    return line if len(line) <= limit else line[:limit - 3] + "..."
-
-
-class _Catalogue:
-    """The open datasets of one field's files and where each variable is."""
-
-    def __init__(self, files, datasets):
-        self.files = files
-        self.datasets = datasets
-
-    @classmethod
-    def open(cls, files, key, stack: ExitStack) -> "_Catalogue":
-        datasets = [stack.enter_context(_open(p, key)) for p in files]
-        return cls(files, datasets)
-
-    @property
-    def label(self) -> str:
-        names = [p.name for p in self.files]
-        return names[0] if len(names) == 1 else f"{names[0]} (+{len(names) - 1} more)"
-
-    def data_vars(self) -> dict:
-        """Every data variable: name -> the first DataArray of that name."""
-        out = {}
-        for ds in self.datasets:
-            for n, v in ds.data_vars.items():
-                out.setdefault(str(n), v)
-        return out
-
-    def has(self, name) -> bool:
-        return any(name in ds.variables for ds in self.datasets)
-
-    def pieces(self, name) -> list:
-        """(file, dataset) of every file holding the variable ``name``."""
-        return [(p, ds) for p, ds in zip(self.files, self.datasets) if name in ds.variables]
-
-    def listing(self) -> str:
-        parts = []
-        for n, v in self.data_vars().items():
-            sn = v.attrs.get("standard_name")
-            parts.append(f"{n}{f' ({sn})' if sn else ''}")
-        return ", ".join(parts) or "no data variables"
 
 
 # --------------------------------------------------------------------------- public: currents
 
 
+@dataclass(frozen=True)
+class _Options:
+    """What the caller asked for (see :func:`load_current`)."""
+
+    frame: object
+    x_range: tuple
+    y_range: tuple
+    u_var: str | None
+    v_var: str | None
+    w_var: str | None
+    start: object  # models.nctime.StartTime or None
+    key: str
+    margin_m: float
+    resolution_m: float | None
+    depth_range: tuple | None
+    components: str
+
+    @classmethod
+    def of(cls, frame, x_range, y_range, u_var, v_var, w_var, t0, key, margin_m, resolution_m, depth_range,
+           components) -> "_Options":
+        if components not in COMPONENTS:
+            raise ValueError(f"components must be one of {COMPONENTS}, got {components!r}")
+        x_range, y_range = _box(x_range, y_range)
+        start = parse_start_time(t0, sibling_key(key, "start_time"))
+        return cls(frame, x_range, y_range, u_var or None, v_var or None, w_var or None, start, key, margin_m,
+                   resolution_m, None if depth_range is None else tuple(depth_range), components)
+
+
 def load_current(path, *, frame, x_range, y_range, u_var=None, v_var=None, w_var=None, t0=None,
                  key: str = "current.path", margin_m: float = 2000.0, resolution_m: float | None = None,
-                 depth_range=None, components: str = "auto") -> GriddedCurrent:
+                 depth_range=None, components: str = "auto", grid=None) -> GriddedCurrent:
     """Read currents from NetCDF into a :class:`GriddedCurrent` (east, north, down; m/s).
 
     Parameters
     ----------
-    path : the NetCDF file, or a list of files and glob patterns.
+    path : the NetCDF file, or a list of files and glob patterns (or a
+        :class:`NetcdfFiles`, which may name the grid file too).
     frame : :class:`models.geo.LocalFrame` of the scenario.
     x_range, y_range : the operating area (m, local frame); the result covers it.
     u_var, v_var, w_var : variable names, or None to find them (see the
         module doc; w is optional: zero if absent).
-    t0 : the mission start (``datetime``, ``numpy.datetime64`` or an ISO 8601
-        string, UTC); times become seconds since t0. Default: the file's first
-        time. For a time axis without a reference date (and no
-        ``time_origin``), t0 is the date of the file's time 0.
-    key : the scenario key named in errors.
+    t0 : mission time 0: a date (``datetime``, ``numpy.datetime64`` or an
+        ISO 8601 string, UTC; for a relative time axis the date of its time
+        0), or an offset from the file's first time (``timedelta`` or a
+        string such as "6 h"). Default: the file's first time.
+    key : the scenario key named in errors (a grid file's errors name the
+        sibling key ``grid``).
     margin_m : the file is cut to the area plus this margin (m) before re-gridding.
-    resolution_m : spacing of the local grid (m); default half the file's grid
-        spacing, between 1/256 and 1/8 of the area's larger side.
+    resolution_m : spacing of the local grid (m); default: the coarsest that
+        keeps the file's values at its nodes within 1 % of its largest speed
+        (:mod:`models.ncregrid`).
     depth_range : (min, max) depth (m) the vehicle may use: z levels outside
         it are dropped (but the nearest each side); s levels are interpolated
         to depths covering it. Default: all levels.
     components : "auto" (judge from the names), "east-north" or "grid"
         (grid-relative: rotate).
+    grid : a separate grid file (path) whose coordinates, angle, masks and h
+        are used with the data files' velocities.
+
+    A file whose velocity has an ensemble dimension gives the members' mean
+    (:func:`load_ensemble` gives the members).
     """
-    if components not in COMPONENTS:
-        raise ValueError(f"components must be one of {COMPONENTS}, got {components!r}")
-    files = expand_paths(path, key)
-    x_range, y_range = _box(x_range, y_range)
+    opt = _Options.of(frame, x_range, y_range, u_var, v_var, w_var, t0, key, margin_m, resolution_m, depth_range,
+                      components)
+    spec = _spec(path, grid)
     with ExitStack() as stack:
-        cat = _Catalogue.open(files, key, stack)
-        with _plain_errors(cat, key):
-            return _load_current(cat, frame, x_range, y_range, u_var, v_var, w_var, t0, key, margin_m,
-                                 resolution_m, depth_range, components)
+        cat = Catalogue.open(spec, key, stack)
+        with plain_errors(cat, key):
+            names = _find_velocity(cat, opt.u_var, opt.v_var, opt.w_var, key)
+            ens = _ensemble_dimension(cat, names["u"])
+            if ens is not None and ens[1].size > 1:
+                return _members_along(cat, names, ens, opt).mean()
+            return _Reader(cat, names, opt).field()
 
 
-class _plain_errors:
-    """Turns any unexpected failure while reading a file's contents into a
-    one-line ScenarioError naming the file (a malformed file is bad input)."""
+def load_ensemble(path=None, *, members=None, frame, x_range, y_range, u_var=None, v_var=None, w_var=None,
+                  t0=None, key: str = "current.path", margin_m: float = 2000.0, resolution_m: float | None = None,
+                  depth_range=None, components: str = "auto", grid=None) -> CurrentEnsemble:
+    """Read a forecast ensemble into a :class:`CurrentEnsemble` of K
+    :class:`GriddedCurrent` s on one grid (east, north, down; m/s).
 
-    def __init__(self, cat, key):
-        self.cat, self.key = cat, key
+    Either ``path`` (files as for :func:`load_current`) whose velocity has an
+    ensemble dimension (members in the dimension's order, labelled by its
+    coordinate values), or ``members`` (a path, or a list of paths and glob
+    patterns): one member per file, in the order given (each pattern's files
+    sorted by name), labelled by file name; each file is read as
+    :func:`load_current` would (``grid`` applies to each). Every member is
+    regridded at the resolution chosen for the first and, on s levels,
+    interpolated to the first member's depths; members must share their
+    times. Other parameters as for :func:`load_current`.
+    """
+    if (path is None) == (members is None):
+        raise ValueError("give path (a file with an ensemble dimension) or members (one file per member)")
+    opt = _Options.of(frame, x_range, y_range, u_var, v_var, w_var, t0, key, margin_m, resolution_m, depth_range,
+                      components)
+    with ExitStack() as stack:
+        if members is not None:
+            files = expand_paths(members, key)
+            cats = [Catalogue.open(_spec(p, grid), key, stack) for p in files]
+            return _members_in_files(cats, opt)
+        cat = Catalogue.open(_spec(path, grid), key, stack)
+        with plain_errors(cat, key):
+            names = _find_velocity(cat, opt.u_var, opt.v_var, opt.w_var, key)
+            ens = _ensemble_dimension(cat, names["u"])
+            if ens is None:
+                raise ScenarioError(key, f"{cat.label}: '{names['u']}' has no ensemble dimension (a coordinate "
+                                         f"of standard name realization, or a dimension named "
+                                         f"{'/'.join(ENSEMBLE_DIMS[:3])}...); give one file per member as "
+                                         "members instead")
+            return _members_along(cat, names, ens, opt)
 
-    def __enter__(self):
-        return self
 
-    def __exit__(self, kind, exc, tb):
-        if exc is None or isinstance(exc, (ScenarioError, MemoryError, KeyboardInterrupt)) or \
-                not isinstance(exc, Exception):
-            return False
-        raise ScenarioError(self.key, f"{self.cat.label}: cannot use the file's contents "
-                                      f"({type(exc).__name__}: {_one_line(exc, 120)})") from exc
+def _spec(path, grid):
+    if isinstance(path, NetcdfFiles):
+        return path if grid is None else NetcdfFiles(path.paths, grid)
+    return NetcdfFiles(path, grid)
 
 
-def _load_current(cat, frame, x_range, y_range, u_var, v_var, w_var, t0, key, margin_m, resolution_m,
-                  depth_range, components) -> GriddedCurrent:
-    names = _find_velocity(cat, u_var, v_var, w_var, key)
-    relative = _is_grid_relative(cat, names, components, key)
-    U = _Var.of(cat, names["u"], key, t0, depth_range)
-    V = _Var.of(cat, names["v"], key, t0, depth_range)
-    W = _Var.of(cat, names["w"], key, t0, depth_range) if names["w"] else None
-    for other, comp in ((V, "v"), (W, "w")):
-        if other is not None:
-            _same_times(U, other, comp, key)
-    rho = None
-    collocated = U.grid.dims == V.grid.dims and U.grid.shape == V.grid.shape
-    if not collocated:
-        rho = _rho_grid(cat, U, V, key)
-    main = rho if rho is not None else U.grid
-    nz_guess = U.z.size if U.z is not None else (U.s.s.size if U.s is not None else 1)
-    x, y, qlat, qlon = _target(main, frame, x_range, y_range, resolution_m, U.nt * nz_guess, cat.label, key)
-    ctx = _Context(cat, frame, x_range, y_range, margin_m, depth_range, key, qlat, qlon, t0)
-    if collocated or rho is not None:
-        east, north, z = _east_north_on_nodes(ctx, U, V, rho, relative)
+def _ensemble_dimension(cat, name):
+    """(dim, labels) of the ensemble dimension of variable ``name``, or None."""
+    _, ds = cat.pieces(name)[0]
+    da = ds[name]
+    for d in da.dims:
+        coord = ds[d] if d in ds.variables else None
+        realization = [v for v in ds.variables.values() if v.dims == (d,)
+                       and str(v.attrs.get("standard_name", "")).strip().lower() == "realization"]
+        if str(d).lower() in ENSEMBLE_DIMS or realization:
+            src = realization[0] if realization else coord
+            labels = np.asarray(src.values) if src is not None else np.arange(da.sizes[d])
+            return str(d), labels
+    return None
+
+
+def _members_along(cat, names, ens, opt) -> CurrentEnsemble:
+    """The K members along the ensemble dimension ``ens`` = (dim, labels) of one catalogue."""
+    dim, labels = ens
+    readers = [_Reader(cat.for_member(dim, k), names, opt) for k in range(labels.size)]
+    note = f"ensemble: {labels.size} members along the dimension '{dim}' ({_labels_text(labels)})"
+    return _ensemble(readers, [str(v) for v in labels], note, opt)
+
+
+def _members_in_files(cats, opt) -> CurrentEnsemble:
+    """One member per catalogue (file)."""
+    readers = []
+    for cat in cats:
+        with plain_errors(cat, opt.key):
+            names = _find_velocity(cat, opt.u_var, opt.v_var, opt.w_var, opt.key)
+            readers.append(_Reader(cat, names, opt))
+    labels = [cat.files[0].name for cat in cats]
+    note = f"ensemble: {len(cats)} members, one per file ({_labels_text(np.array(labels))})"
+    return _ensemble(readers, labels, note, opt)
+
+
+def _labels_text(labels) -> str:
+    text = [str(v) for v in labels]
+    return ", ".join(text) if len(text) <= 6 else f"{', '.join(text[:3])}, ..., {text[-1]}"
+
+
+def _ensemble(readers, labels, note, opt) -> CurrentEnsemble:
+    """Every reader's field on the first one's grid (resolution and depths)."""
+    first = readers[0]
+    with plain_errors(first.cat, opt.key):
+        fields = [first.field()]
+    worst = 0.0
+    for k, r in enumerate(readers[1:], start=1):
+        with plain_errors(r.cat, opt.key):
+            f = r.field(res=first.regridded.res, levels=fields[0].z)
+        if f.t.shape != fields[0].t.shape or not np.allclose(f.t, fields[0].t):
+            raise ScenarioError(opt.key, f"member {labels[k]} has different times from member {labels[0]}")
+        worst = max(worst, r.regridded.error / r.regridded.top if r.regridded.top > 0 else 0.0)
+        fields.append(f)
+    reading = list(fields[0].reading)
+    if len(readers) > 1:
+        reading.append(f"{note}; the other members regridded alike, within {100 * worst:.2f} % at their nodes")
     else:
-        east, north, z = _east_north_staggered(ctx, U, V, relative)
-    w = _vertical_velocity(ctx, W, z) if W is not None else None
-    t = _relative_times(U.t, U.ref, U.calendar, t0, key)
-    if np.all(np.isnan(east)) or np.all(np.isnan(north)):
-        raise ScenarioError(key, f"{cat.label}: every current value over the operating area is a fill value "
-                                 "(land or unknown)")
-    source = f"{cat.label}:{names['u']},{names['v']}" + (f",{names['w']}" if names["w"] else "")
-    return GriddedCurrent(t=t, z=z, y=y, x=x, u=east, v=north, w=w, source=source)
+        reading.append(note)
+    return CurrentEnsemble(tuple(fields), tuple(labels), source=fields[0].source, reading=tuple(reading))
+
+
+# --------------------------------------------------------------------------- scenario tables
+
+
+def table_files(table: dict, base_dir) -> NetcdfFiles:
+    """The files a scenario's ``kind = "netcdf"`` table names (``path`` or
+    ``members``, and ``grid``), relative to the scenario's folder ``base_dir``."""
+    from pathlib import Path
+
+    def resolve(text):
+        p = Path(text)
+        return str(p if p.is_absolute() else Path(base_dir) / p)
+
+    value = table.get("members") or table["path"]
+    paths = [resolve(v) for v in ([value] if isinstance(value, str) else value)]
+    return NetcdfFiles(paths, resolve(table["grid"]) if table.get("grid") else None)
+
+
+def load_table(table: dict, name: str, *, base_dir, frame, x_range, y_range, depth_range) -> GriddedCurrent:
+    """The current of a scenario's ``[current]``/``[forecast]`` table ``name``
+    of kind netcdf: its file's field, or an ensemble's mean (the field a
+    mission flies on until the forecast's uncertainty uses the members)."""
+    files = table_files(table, base_dir)
+    kw = dict(frame=frame, x_range=x_range, y_range=y_range, u_var=table["u_var"], v_var=table["v_var"],
+              w_var=table["w_var"], t0=table["start_time"] or None, margin_m=table["margin_m"],
+              resolution_m=table["resolution_m"] or None, depth_range=depth_range, components=table["components"],
+              grid=files.grid)
+    if table.get("members"):
+        return load_ensemble(members=files.paths, key=f"{name}.members", **kw).mean()
+    return load_current(files.paths, key=f"{name}.path", **kw)
+
+
+def check_time_bases(tables: dict, base_dir) -> None:
+    """Refuse a scenario whose netcdf tables (``{name: table or None}``) mix a
+    dated time axis with a relative one that has no date (its ``start_time``
+    an ISO date puts it on the calendar). Reads only the files' time axes."""
+    bases = {}
+    for name, table in tables.items():
+        if table is None or table.get("kind") != "netcdf":
+            continue
+        start = parse_start_time(table["start_time"] or None, f"{name}.start_time")
+        if start is not None and start.date is not None:
+            bases[name] = ("dated", "")
+            continue
+        key = f"{name}.members" if table.get("members") else f"{name}.path"
+        bases[name] = _time_basis(table_files(table, base_dir), table, key)
+    dated = [n for n, (b, _) in bases.items() if b == "dated"]
+    relative = [n for n, (b, _) in bases.items() if b == "relative"]
+    if dated and relative:
+        n = relative[0]
+        raise ScenarioError(f"{n}.start_time", f"{bases[n][1]}'s times are relative (no reference date) but "
+                                               f"{dated[0]}'s file is dated; give {n}.start_time as the date of "
+                                               "its time 0 (ISO 8601) so that the two line up")
+
+
+def _time_basis(files, table, key):
+    """("dated" | "relative" | None, the first file's name) of the velocity's time axis."""
+    with ExitStack() as stack:
+        cat = Catalogue.open(NetcdfFiles(files.paths[:1] if table.get("members") else files.paths, files.grid),
+                             key, stack)
+        with plain_errors(cat, key):
+            names = _find_velocity(cat, table["u_var"] or None, table["v_var"] or None, None, key)
+            path, ds = cat.pieces(names["u"])[0]
+            axis = time_axis(ds, ds[names["u"]], key)
+    if axis is None:
+        return None, path.name
+    return ("relative" if axis.ref is None else "dated"), path.name
+
+
+# --------------------------------------------------------------------------- the reading
 
 
 @dataclass
 class _Context:
     """What every step of one load shares."""
 
-    cat: _Catalogue
+    cat: Catalogue
     frame: object
     x_range: tuple
     y_range: tuple
     margin_m: float
     depth_range: tuple | None
     key: str
-    qlat: np.ndarray
-    qlon: np.ndarray
-    t0: object
+    start: object
+    levels: np.ndarray | None = None  # depths (m) to put s levels on (an ensemble's shared ones), or None
 
     def cutout(self, grid):
-        return _cutout(grid, self.frame, self.x_range, self.y_range, self.margin_m, self.cat.label, self.key)
+        return cutout(grid, self.frame, self.x_range, self.y_range, self.margin_m, self.cat.label, self.key)
 
-    def weights(self, grid, sel):
-        return interpolation_weights(grid, sel, self.frame, self.qlat, self.qlon, self.key, self.cat.label)
+
+class _Reader:
+    """One field of one catalogue: read on the file's nodes, then regridded."""
+
+    def __init__(self, cat, names, opt: _Options):
+        self.cat, self.names, self.opt = cat, names, opt
+        self.regridded = None
+
+    def field(self, res=None, levels=None) -> GriddedCurrent:
+        """The field; ``res`` (m) fixes the resolution, ``levels`` the s levels' depths."""
+        cat, names, opt = self.cat, self.names, self.opt
+        key = opt.key
+        relative = _is_grid_relative(cat, names, opt.components, key)
+        U = _Var.of(cat, names["u"], key, opt.start, opt.depth_range)
+        V = _Var.of(cat, names["v"], key, opt.start, opt.depth_range)
+        W = _Var.of(cat, names["w"], key, opt.start, opt.depth_range) if names["w"] else None
+        for other, comp in ((V, "v"), (W, "w")):
+            if other is not None:
+                _same_times(U, other, comp, key)
+        collocated = U.grid.dims == V.grid.dims and U.grid.shape == V.grid.shape
+        rho = None if collocated else _rho_grid(cat, U, V, key)
+        main = rho if rho is not None else U.grid
+        given = res is not None or opt.resolution_m is not None
+        res0 = start_resolution(main, opt.frame, opt.x_range, opt.y_range, res or opt.resolution_m, key)
+        check_coverage(main, opt.frame, opt.x_range, opt.y_range, res0, cat.label, key)
+        ctx = _Context(cat, opt.frame, opt.x_range, opt.y_range, opt.margin_m, opt.depth_range, key, opt.start,
+                       levels)
+        if collocated or rho is not None:
+            parts, z = _east_north_on_nodes(ctx, U, V, rho, relative)
+        else:
+            parts, z = _east_north_staggered(ctx, U, V, relative)
+        out = choose_resolution(parts, opt.frame, opt.x_range, opt.y_range, res0, given, key, cat.label)
+        self.regridded = out
+        w = scalar_on(out.target, _vertical_part(ctx, W, z)) if W is not None else None
+        t = mission_seconds(U.series, opt.start, key)
+        if np.all(np.isnan(out.east)) or np.all(np.isnan(out.north)):
+            raise ScenarioError(key, f"{cat.label}: every current value over the operating area is a fill value "
+                                     "(land or unknown)")
+        source = f"{cat.label}:{names['u']},{names['v']}" + (f",{names['w']}" if names["w"] else "")
+        reading = _reading(cat, names, U, V, rho, relative, z, opt, len(U.pieces)) + [out.note(given)]
+        return GriddedCurrent(t=t, z=z, y=out.y, x=out.x, u=out.east, v=out.north, w=w, source=source,
+                              reading=tuple(reading))
+
+
+def _reading(cat, names, U, V, rho, relative, z, opt, n_files) -> list[str]:
+    """The lines saying what was read and how (before the regrid line)."""
+    files = [p.name for p in cat.files]
+    lines = [f"file{'s' if len(files) > 1 else ''}: {_labels_text(np.array(files))}: "
+             f"{', '.join(n for n in (names['u'], names['v'], names['w']) if n)}"]
+    lines += [cat.notes[k] for k in ("grid",) if k in cat.notes]
+    lines.append(_layout_text(U, V, rho, relative))
+    fallen = [v for v in (U, V) if v.fallback]
+    if fallen:
+        what = ", ".join(v.fallback[0] for v in fallen)
+        lines.append(f"coordinates: {what}: {', '.join(v.name for v in fallen)} {fallen[0].fallback[1]}")
+    if U.s is not None:
+        lines.append(f"levels: {U.s.s.size} terrain-following s levels (Vtransform {U.s.vtransform}) interpolated "
+                     f"to {_depths_text(z)} below the free surface")
+    elif U.z is not None:
+        lines.append(f"levels: {z.size} of the file's {U.z.size} z levels: {_depths_text(z)}")
+    lines += describe_times(U.series, opt.start, n_files)
+    return lines
+
+
+def _depths_text(z) -> str:
+    return f"1 depth ({z[0]:g} m)" if z.size == 1 else f"{z.size} depths ({z[0]:g}..{z[-1]:g} m)"
+
+
+def _layout_text(U, V, rho, relative) -> str:
+    if rho is not None:
+        where = f"on a C grid: averaged to the rho points ({rho.lat_name}/{rho.lon_name})"
+    elif U.grid.dims == V.grid.dims:
+        where = f"on the same nodes ({U.grid.lat_name}/{U.grid.lon_name})"
+    else:
+        where = "on different nodes: each interpolated from its own"
+    if not relative:
+        turn = "east/north components"
+    elif not (rho or U.grid).curvilinear:
+        turn = "grid-relative on a lon/lat grid (already east/north)"
+    else:
+        angle = _angle_variable(U.ds, (rho or U.grid).dims)
+        turn = (f"grid-relative, turned to east/north by '{angle.name}'" if angle is not None
+                else "grid-relative, turned to east/north by the grid's orientation from its lon/lat")
+    return f"velocity: {turn}, {where}"
 
 
 def _east_north_on_nodes(ctx, U, V, rho, relative):
-    """East and north (nt, nz, ny, nx) from u and v on one set of nodes: their
-    own (collocated) or, on a C grid, the rho points ``rho``."""
+    """([Part] of east and north (nt, nz, rows, cols), depths) from u and v on
+    one set of nodes: their own (collocated) or, on a C grid, the rho points ``rho``."""
     if rho is None:
         grid = U.grid
         sel = ctx.cutout(grid)
@@ -354,23 +538,23 @@ def _east_north_on_nodes(ctx, U, V, rho, relative):
         u, v = u * ex[0] + v * ey[0], u * ex[1] + v * ey[1]
     if U.s is not None:
         depth, floor = _s_depths(ctx, U, grid, sel)
-        levels = choose_levels(depth.reshape(depth.shape[:2] + (-1,)), _band(ctx, depth),
-                               floor.reshape(floor.shape[0], -1))
+        levels = ctx.levels
+        if levels is None:
+            levels = choose_levels(depth.reshape(depth.shape[:2] + (-1,)), _band(ctx, depth),
+                                   floor.reshape(floor.shape[0], -1))
         u = _on_levels(u, depth, floor, levels)
         v = _on_levels(v, depth, floor, levels)
-        z = levels
+        z = np.asarray(levels, float)
     else:
         z = U.z_kept
         v = _align("v", v, V.z_kept, z)
-    W = ctx.weights(grid, sel)
-    return W.apply(u), W.apply(v), z
+    return [Part(grid, sel, u, v)], z
 
 
 def _east_north_staggered(ctx, U, V, relative):
-    """East and north from u and v on different nodes without rho points (e.g.
-    NEMO's U and V grids): each component, turned into an east/north vector
-    by its own grid's axis, is interpolated from its own nodes and the two
-    are added."""
+    """[Part] of u and v on different nodes without rho points (e.g. NEMO's U
+    and V grids): each component, turned into an east/north vector by its own
+    grid's axis, is a part of its own (the parts add up), and the depths."""
     z = U.z_kept
     parts = []
     for var, axis in ((U, 0), (V, 1)):
@@ -383,18 +567,17 @@ def _east_north_staggered(ctx, U, V, relative):
         if water is not None:
             data = np.where(water, data, np.nan)
         data = _align(var.name, data, var.z_kept, z)
-        W = ctx.weights(var.grid, sel)
         if relative and var.grid.curvilinear:
             e = _basis(ctx.cat, var, var.grid, sel, ctx.key)[axis]
-            parts.append((W.apply(data * e[0]), W.apply(data * e[1])))
+            parts.append(Part(var.grid, sel, data * e[0], data * e[1]))
         else:
-            zero = np.zeros(W.shape)
-            parts.append((W.apply(data), zero) if axis == 0 else (zero, W.apply(data)))
-    return parts[0][0] + parts[1][0], parts[0][1] + parts[1][1], z
+            zero = np.zeros_like(data)
+            parts.append(Part(var.grid, sel, data, zero) if axis == 0 else Part(var.grid, sel, zero, data))
+    return parts, z
 
 
-def _vertical_velocity(ctx, W, z):
-    """w (positive down, m/s) on the local grid and the depth levels ``z``."""
+def _vertical_part(ctx, W, z) -> Part:
+    """w (positive down, m/s) on its nodes and the depth levels ``z``."""
     sel = ctx.cutout(W.grid)
     data = W.speed(sel, ctx) * _w_sign(W.pieces[0])
     if W.s is not None:
@@ -402,7 +585,7 @@ def _vertical_velocity(ctx, W, z):
         data = _on_levels(data, depth, floor, z)
     else:
         data = _align("w", data, W.z_kept, z)
-    return ctx.weights(W.grid, sel).apply(data)
+    return Part(W.grid, sel, data)
 
 
 def _destagger(u, v, water):
@@ -482,7 +665,7 @@ def _angle_factor(angle, key) -> float:
     unless the values exceed 2 pi (then degrees)."""
     units = str(angle.attrs.get("units", "")).strip()
     if units:
-        f = _convert_factor(units, "radian")
+        f = convert_factor(units, "radian")
         if f is None:
             raise ScenarioError(key, f"grid angle '{angle.name}' has units '{units}'; expected radians or degrees")
         return f
@@ -577,7 +760,7 @@ def _is_grid_relative(cat, names, components, key) -> bool:
 
 @dataclass
 class _Var:
-    """One variable over its files: the horizontal grid, the sorted time axis
+    """One variable over its files: the horizontal grid, the time series
     joined over the files, and the vertical axis (z levels or s levels)."""
 
     name: str
@@ -585,70 +768,53 @@ class _Var:
     ds: object  # the first file's dataset (for h, zeta, angle, mask)
     grid: Horizontal
     tdim: str | None
-    t: np.ndarray | None  # sorted, seconds since ref
-    t_pick: np.ndarray | None  # indices into the pieces' concatenated times, in sorted order
-    ref: str | None
-    calendar: str
+    series: object  # models.nctime.Series, or None without a time axis
     zdim: str | None
     z: np.ndarray | None  # all z levels (m, positive down), file order
     s: SCoordinate | None
     band: tuple | None  # the depths (m) to keep z levels for (and the nearest level beyond each end)
+    fallback: tuple | None = None  # (what was wrong with its own coordinates, where it is read instead)
 
     @classmethod
-    def of(cls, cat, name, key, t0, band=None) -> "_Var":
-        pieces = cat.pieces(name)
+    def of(cls, cat, name, key, start, band=None, static=False) -> "_Var":
+        """The variable ``name`` over its files (``static``: a field that does
+        not change, such as ``h``, read from the first file holding it)."""
+        pieces = cat.pieces(name)[:1] if static else cat.pieces(name)
         path0, ds0 = pieces[0]
-        da0 = ds0[name]
-        grid = _grid_of(ds0, da0, key)
+        da0, grid, fallback = _grid_of(ds0, cat.array(ds0, name), key)
         s = find_s_coordinate(ds0, da0, key)
         if s is not None:
             zdim, z = s.dim, None
         else:
             zdim, z = _depth_axis(ds0, da0, grid, key)
-        arrays, times, tdims, refs, cal = [], [], [], [], "standard"
+        arrays, axes = [], []
         for path, ds in pieces:
-            da = ds[name]
-            tdim, t_sec, ref, cal_i = _time_axis(ds, da, key)
+            da = da0 if path is path0 else _same_grid(ds, cat.array(ds, name), grid, path, key)
+            axis = time_axis(ds, da, key)
             if da.ndim and any(da.sizes[d] == 0 for d in da.dims):
                 raise ScenarioError(key, f"{path.name}: variable '{name}' is empty (a dimension of size 0)")
+            tdim = None if axis is None else axis.dim
             other = [d for d in da.dims if d not in grid.dims and d not in (tdim, zdim)]
             for d in other:
                 if da.sizes[d] != 1:
                     raise ScenarioError(key, f"{path.name}: variable '{name}' has a dimension '{d}' of size "
                                              f"{da.sizes[d]} that is neither time, depth, latitude nor longitude")
-            da = da.isel({d: 0 for d in other})
-            if path is not path0:
-                _same_grid(_grid_of(ds, da, key), grid, path, name, key)
-            arrays.append(da)
-            tdims.append(tdim)
-            times.append(t_sec)
-            refs.append(ref)
-            cal = cal_i or cal
-        if len(set(tdims)) > 1:
+            arrays.append(da.isel({d: 0 for d in other}))
+            axes.append(axis)
+        if len({None if a is None else a.dim for a in axes}) > 1:
             raise ScenarioError(key, f"variable '{name}' has a time axis in some files and not in others")
-        tdim = tdims[0]
-        if tdim is None and len(arrays) > 1:
+        if axes[0] is None and len(arrays) > 1:
             raise ScenarioError(key, f"variable '{name}' is in {len(arrays)} files but has no time axis to join "
                                      "them along")
-        t = t_pick = ref = None
-        if tdim is not None:
-            ref = refs[0] or _ref_from_start(t0, name, key)
-            t_all = np.concatenate([tt + _ref_offset(r or ref, ref, cal, key) for tt, r in zip(times, refs)])
-            t_pick = np.argsort(t_all, kind="stable")
-            ts = t_all[t_pick]
-            if len(arrays) > 1:  # the same time in two files: keep the first
-                keep = np.concatenate([[True], np.diff(ts) > 0])
-                t_pick, ts = t_pick[keep], ts[keep]
-            elif ts.size > 1 and np.any(np.diff(ts) <= 0):
-                raise ScenarioError(key, f"variable '{name}': the time axis has repeated times")
-            t = ts
+        series = None if axes[0] is None else join([(p, a) for (p, _), a in zip(pieces, axes)], start, name, key)
         if z is not None and band is not None:
             _warn_far_levels(z, band, name, key)
-        return cls(name, arrays, ds0, grid, tdim, t, t_pick, ref, cal, zdim, z, s, band)
+        return cls(name, arrays, ds0, grid, None if axes[0] is None else axes[0].dim, series, zdim, z, s, band,
+                   fallback)
 
     @property
     def nt(self) -> int:
-        return 1 if self.t is None else self.t.size
+        return 1 if self.series is None else self.series.t.size
 
     @property
     def z_order(self):
@@ -676,7 +842,7 @@ class _Var:
                 data = data[:, None]
             parts.append(data)
         data = np.concatenate(parts, axis=0)
-        return data if self.t_pick is None else data[self.t_pick]
+        return data if self.series is None else data[self.series.pick]
 
     def speed(self, sel, ctx) -> np.ndarray:
         """The window in m/s, with +-inf and implausible values NaN (warned)."""
@@ -685,29 +851,55 @@ class _Var:
         return data
 
 
-def _grid_of(ds, da, key) -> Horizontal:
-    """``da``'s horizontal layout; a C-grid variable without coordinates of its
-    own (CROCO often writes only ``lat_rho``/``lon_rho``) gets the mid-points
-    of the rho nodes it sits between."""
-    cands = candidates(ds, da)
-    if any(is_lat(c) for c in cands) or any(is_lon(c) for c in cands) or da.ndim < 2:
-        return Horizontal.of(ds, da, key)  # its own coordinates, right or broken
+def _grid_of(ds, da, key):
+    """(``da``, its horizontal layout, fallback): fallback is None when ``da``
+    has good coordinates of its own, else (what is wrong with them, how it is
+    read instead). A variable whose own coordinates are missing, constant
+    (placeholders) or all fill values is read on the rho grid
+    (``lat_rho``/``lon_rho``): at the rho nodes when it has the rho grid's
+    shape (its dimensions renamed to the rho grid's, so that the rho grid's
+    angle and mask apply), at the mid-points of the rho nodes when it has a
+    staggered (u or v) shape."""
+    own = any(is_lat(c) or is_lon(c) for c in candidates(ds, da))
+    grid = Horizontal.of(ds, da, key, check=False) if own or da.ndim < 2 else None
+    problem = None if grid is None else grid.degenerate()
+    if grid is not None and (problem is None or problem[1] is None):
+        grid.check(key)  # raises what no placeholder explains (latitudes beyond 90)
+        return da, grid, None
+    found = _on_rho_grid(ds, da, key) if da.ndim >= 2 else None
+    if found is None:
+        if grid is not None:
+            grid.check(key)  # raises the placeholder's problem
+        Horizontal.of(ds, da, key)  # raises: no coordinates
+    renamed, rho, how = found
+    return renamed, rho, (problem[1] if problem else f"'{da.name}' has no coordinates of its own", how)
+
+
+def _on_rho_grid(ds, da, key):
+    """(``da`` on the rho dims, the rho layout, how) when ``da``'s horizontal
+    shape fits a rho grid of the file, else None."""
     ydim, xdim = da.dims[-2], da.dims[-1]
     ny, nx = da.sizes[ydim], da.sizes[xdim]
     for lat_name, lon_name in _RHO_COORDS:
         if lat_name not in ds.variables or lon_name not in ds.variables or ds[lat_name].ndim != 2:
             continue
-        lat, lon = np.asarray(ds[lat_name].values, float), np.asarray(ds[lon_name].values, float)
-        if lat.shape == (ny, nx + 1):
-            lat, lon = 0.5 * (lat[:, 1:] + lat[:, :-1]), _mid_lon(lon[:, :-1], lon[:, 1:])
-        elif lat.shape == (ny + 1, nx):
-            lat, lon = 0.5 * (lat[1:] + lat[:-1]), _mid_lon(lon[:-1], lon[1:])
-        elif lat.shape != (ny, nx):
-            continue
-        grid = Horizontal((ydim, xdim), lat, lon, True, f"{lat_name} (mid-points)", f"{lon_name} (mid-points)")
-        grid.check(key)
-        return grid
-    return Horizontal.of(ds, da, key)  # raises: no coordinates
+        rho = Horizontal(tuple(ds[lat_name].dims), np.asarray(ds[lat_name].values, float),
+                         np.asarray(ds[lon_name].values, float), True, lat_name, lon_name)
+        lat, lon = rho.lat, rho.lon
+        if lat.shape == (ny, nx):
+            rho.check(key)
+            if (ydim, xdim) != rho.dims:
+                da = da.rename({ydim: rho.dims[0], xdim: rho.dims[1]})
+            return da, rho, f"lie on the rho grid's shape ({ny} x {nx}): read at {lat_name}/{lon_name}"
+        if lat.shape in ((ny, nx + 1), (ny + 1, nx)):
+            rho.check(key)
+            if lat.shape == (ny, nx + 1):
+                lat, lon = 0.5 * (lat[:, 1:] + lat[:, :-1]), _mid_lon(lon[:, :-1], lon[:, 1:])
+            else:
+                lat, lon = 0.5 * (lat[1:] + lat[:-1]), _mid_lon(lon[:-1], lon[1:])
+            grid = Horizontal((ydim, xdim), lat, lon, True, f"{lat_name} (mid-points)", f"{lon_name} (mid-points)")
+            return da, grid, f"read at the mid-points of the {lat_name}/{lon_name} nodes"
+    return None
 
 
 def _mid_lon(a, b):
@@ -715,15 +907,19 @@ def _mid_lon(a, b):
     return a + 0.5 * (np.mod(b - a + 180.0, 360.0) - 180.0)
 
 
-def _same_grid(grid, ref, path, name, key):
+def _same_grid(ds, da, ref, path, key):
+    """``da`` of a further file (on the first file's dims), checked to be on the first file's grid ``ref``."""
+    da, grid, _ = _grid_of(ds, da, key)
     if grid.shape != ref.shape or not (np.allclose(grid.lat, ref.lat, equal_nan=True)
                                        and np.allclose(grid.lon, ref.lon, equal_nan=True)):
-        raise ScenarioError(key, f"{path.name}: variable '{name}' is on a different grid from the first file's")
+        raise ScenarioError(key, f"{path.name}: variable '{da.name}' is on a different grid from the first file's")
+    return da
 
 
 def _same_times(a, b, comp, key):
-    if (a.t is None) != (b.t is None) or (a.t is not None and (a.t.shape != b.t.shape or
-                                                                not np.allclose(a.t, b.t))):
+    ta = None if a.series is None else a.series.t
+    tb = None if b.series is None else b.series.t
+    if (ta is None) != (tb is None) or (ta is not None and (ta.shape != tb.shape or not np.allclose(ta, tb))):
         raise ScenarioError(key, f"the {comp} variable '{b.name}' has a different time axis from u ('{a.name}')")
 
 
@@ -782,15 +978,15 @@ def _depth_axis(ds, da, grid, key):
     for c in candidates(ds, da):
         if c.ndim != 1 or c.dims[0] in grid.dims:
             continue
-        sn, name, units = _attr(c, "standard_name"), str(c.name).lower(), str(c.attrs.get("units", "")).strip()
-        is_z = (_attr(c, "axis") == "z" or _attr(c, "cartesian_axis") == "z" or sn in ("depth", "height", "altitude")
-                or name in _DEPTH_NAMES or _attr(c, "positive") in ("up", "down"))
+        sn, name, units = attr(c, "standard_name"), str(c.name).lower(), str(c.attrs.get("units", "")).strip()
+        is_z = (attr(c, "axis") == "z" or attr(c, "cartesian_axis") == "z" or sn in ("depth", "height", "altitude")
+                or name in _DEPTH_NAMES or attr(c, "positive") in ("up", "down"))
         if not is_z or c.dims[0] not in da.dims:
             continue
         if c.size == 0:
             raise ScenarioError(key, f"depth axis '{c.name}' is empty")
         vals = np.asarray(c.values, float) * _length_factor(units, c.name, key)
-        positive = _attr(c, "positive")
+        positive = attr(c, "positive")
         if positive == "up" or (not positive and sn in ("height", "altitude")):
             vals = -vals
         elif not positive and vals.size and np.all(vals <= 0) and np.any(vals < 0):
@@ -840,13 +1036,13 @@ def _s_depths(ctx, var, grid, sel):
     """Depths (nt, ns, rows, cols) of ``var``'s s levels (surface first) at
     the window's nodes, and the sea floor depth (nt, rows, cols), m."""
     s = var.s
-    h_var = _Var.of(ctx.cat, s.h_name, ctx.key, None)
+    h_var = _Var.of(ctx.cat, s.h_name, ctx.key, None, static=True)
     if h_var.grid.dims != grid.dims:
         raise ScenarioError(ctx.key, f"the bathymetry '{s.h_name}' is not on the nodes of '{var.name}'")
     h = h_var.read(sel)[0, 0] * _length_factor(str(h_var.pieces[0].attrs.get("units", "m")), s.h_name, ctx.key)
     zeta = None
     if s.zeta_name is not None and ctx.cat.has(s.zeta_name):
-        z_var = _Var.of(ctx.cat, s.zeta_name, ctx.key, ctx.t0)
+        z_var = _Var.of(ctx.cat, s.zeta_name, ctx.key, ctx.start)
         if z_var.grid.dims == grid.dims:
             _same_times(var, z_var, "free surface", ctx.key)
             zeta = z_var.read(sel)[:, 0]
@@ -887,182 +1083,20 @@ def _align(comp, values, z_here, z_ref):
 def _w_sign(da) -> float:
     """-1 when the vertical velocity is upward (CF's convention, ROMS's w),
     +1 when it is already positive down."""
-    sn, positive = _attr(da, "standard_name"), _attr(da, "positive")
+    sn, positive = attr(da, "standard_name"), attr(da, "positive")
     if positive == "down" or sn.startswith("downward"):
         return 1.0
     return -1.0
 
 
-# --------------------------------------------------------------------------- time
-
-
-def _attr(da, name) -> str:
-    return str(da.attrs.get(name, "")).strip().lower()
-
-
-def _time_axis(ds, da, key):
-    """(dim, seconds since ref, ref or None, calendar) of ``da``'s time axis,
-    or (None, None, None, None) without one. A unit without a reference date
-    takes it from a ``time_origin``-like attribute; None when there is none."""
-    for c in candidates(ds, da):
-        if c.ndim != 1 or c.dims[0] not in da.dims:
-            continue
-        units = str(c.attrs.get("units", "")).strip()
-        is_time = (_attr(c, "standard_name") == "time" or _attr(c, "axis") == "t"
-                   or _attr(c, "cartesian_axis") == "t" or str(c.name).lower() in _TIME_NAMES
-                   or " since " in units.lower())
-        if not is_time:
-            continue
-        m = re.match(r"\s*(\w+)\s+since\s+(.+)$", units, re.IGNORECASE)
-        word, ref = (m.group(1), m.group(2).strip()) if m else (units, None)
-        if not word:
-            raise ScenarioError(key, f"time axis '{c.name}' has no units; expected e.g. 'hours since 2024-01-01'")
-        factor = _time_factor(word, c.name, key)
-        if c.size == 0:
-            raise ScenarioError(key, f"time axis '{c.name}' is empty (no times)")
-        vals = np.asarray(c.values, float) * factor
-        if not np.all(np.isfinite(vals)):
-            raise ScenarioError(key, f"time axis '{c.name}' has missing values")
-        calendar = str(c.attrs.get("calendar", "standard")).strip().lower() or "standard"
-        if ref is None:
-            ref = _origin_attribute(ds, c, key)
-        _check_calendar(ref, calendar, c.name, key)
-        return c.dims[0], vals, ref, calendar
-    return None, None, None, None
-
-
-def _time_factor(word, name, key) -> float:
-    if word.lower() in ("month", "months", "year", "years", "yr", "common_year", "a"):
-        raise ScenarioError(key, f"time axis '{name}': '{word}' is not a fixed length of time; "
-                                 "use seconds, minutes, hours or days")
-    f = _convert_factor(word, "s")
-    if f is None or not f > 0:
-        raise ScenarioError(key, f"time axis '{name}' has units '{word}'; expected a time such as 'seconds' or "
-                                 "'days since 2024-01-01'")
-    return f
-
-
-def _origin_attribute(ds, c, key):
-    for attrs in (c.attrs, ds.attrs):
-        for a in _ORIGIN_ATTRS:
-            if a in attrs and str(attrs[a]).strip():
-                return _normalise_date(str(attrs[a]).strip(), c.name, key)
-    return None
-
-
-def _normalise_date(text, name, key) -> str:
-    """A reference date as cftime reads it (NEMO writes '1950-JAN-01 00:00:00')."""
-    def month(m):
-        return f"{_MONTHS[m.group(0).lower()]:02d}"
-    return re.sub(r"(?i)\b(jan|feb|mar|apr|may|jun|jul|aug|sep|oct|nov|dec)\b", month, text)
-
-
-def _check_calendar(ref, calendar, name, key):
-    if ref is None:
-        return
-    import cftime
-
-    try:
-        cftime.num2date(0.0, f"seconds since {ref}", calendar=calendar)
-    except Exception as exc:  # noqa: BLE001
-        raise ScenarioError(key, f"time axis '{name}': cannot read the reference date '{ref}' "
-                                 f"(calendar {calendar}): {_one_line(exc, 80)}") from None
-
-
-def _ref_from_start(t0, name, key) -> str:
-    if t0 is None:
-        raise ScenarioError(key, f"the time axis of '{name}' has no reference date (units without 'since DATE' "
-                                 "and no time_origin attribute); give the date of the file's time 0 as the "
-                                 "current's start_time")
-    return _iso_ref(_as_datetime(t0, key))
-
-
-def _iso_ref(t) -> str:
-    if isinstance(t, str):
-        return t
-    return t.strftime("%Y-%m-%d %H:%M:%S.%f")
-
-
-def _ref_offset(ref, base, calendar, key) -> float:
-    """Seconds from the reference date ``base`` to ``ref``."""
-    if ref == base:
-        return 0.0
-    import cftime
-
-    when = cftime.num2date(0.0, f"seconds since {ref}", calendar=calendar)
-    return float(cftime.date2num(when, f"seconds since {base}", calendar=calendar))
-
-
-def _relative_times(t_file, ref, cal, t0, key):
-    if t_file is None:
-        return np.array([0.0])
-    if t0 is None:
-        return t_file - t_file[0]
-    import cftime
-
-    start = _as_datetime(t0, key)
-    try:
-        t0_sec = float(cftime.date2num(start, f"seconds since {ref}", calendar=cal))
-    except Exception as exc:  # noqa: BLE001
-        raise ScenarioError(key, f"cannot place the start time {t0!r} on the file's time axis: "
-                                 f"{_one_line(exc, 80)}") from None
-    t = t_file - t0_sec
-    if t[-1] < 0:
-        warnings.warn(f"{key}: the start time {t0!r} is {_duration(-t[-1])} after the file's last time; the last "
-                      "snapshot holds", stacklevel=4)
-    elif t[0] > 0:
-        warnings.warn(f"{key}: the start time {t0!r} is {_duration(t[0])} before the file's first time; the "
-                      "first snapshot holds until then", stacklevel=4)
-    return t
-
-
-def _duration(seconds: float) -> str:
-    if seconds >= 2 * 86400 * 365:
-        return f"{seconds / (86400 * 365.25):.1f} years"
-    if seconds >= 2 * 86400:
-        return f"{seconds / 86400:.1f} days"
-    return f"{seconds / 3600:.2f} h"
-
-
-def _as_datetime(t0, key) -> datetime:
-    if isinstance(t0, datetime):
-        dt = t0
-    else:
-        try:
-            text = str(t0).strip()
-            if text.endswith("Z"):
-                text = text[:-1]
-            dt = np.datetime64(text, "us").astype(datetime)
-        except Exception:  # noqa: BLE001
-            raise ScenarioError(key, f"start time {t0!r} is not an ISO 8601 date and time") from None
-    if dt.tzinfo is not None:
-        dt = dt.astimezone(timezone.utc).replace(tzinfo=None)
-    return dt
-
-
 # --------------------------------------------------------------------------- units and values
-
-
-@lru_cache(maxsize=256)
-def _convert_factor(units: str, to: str):
-    """Factor from ``units`` (a UDUNITS string) to ``to``, or None when it is
-    not a unit UDUNITS knows or not convertible."""
-    import cf_units
-
-    try:
-        u = cf_units.Unit(units)
-    except (ValueError, TypeError):
-        return None
-    if u.is_time_reference() or not u.is_convertible(to):
-        return None
-    return float(u.convert(1.0, to))
 
 
 def _speed_factor(da, key, name) -> float:
     units = str(da.attrs.get("units", "")).strip()
     if not units:
         return 1.0
-    f = _convert_factor(units, "m s-1")
+    f = convert_factor(units, "m s-1")
     if f is None:
         raise ScenarioError(key, f"variable '{name}' has units '{units}'; expected a speed such as m s-1, m/sec, "
                                  "cm/s or knots")
@@ -1074,11 +1108,11 @@ def _length_factor(units, name, key) -> float:
     units = str(units).strip()
     if not units or units.lower() in ("level", "levels", "1"):
         return 1.0
-    f = _convert_factor(units, "m")
+    f = convert_factor(units, "m")
     if f is not None:
         return f
-    if _convert_factor(units, "dbar") is not None:
-        return _convert_factor(units, "dbar")  # 1 dbar of sea water is about 1 m
+    if convert_factor(units, "dbar") is not None:
+        return convert_factor(units, "dbar")  # 1 dbar of sea water is about 1 m
     raise ScenarioError(key, f"depth '{name}' has units '{units}'; expected a length such as m")
 
 
@@ -1137,21 +1171,23 @@ def load_field_2d(path, *, frame, x_range, y_range, names, key, var=None, margin
     file's coverage) and a dict with ``name``, ``attrs``, ``standard_name``
     and ``file`` of the variable.
     """
-    files = expand_paths(path, key)
     x_range, y_range = _box(x_range, y_range)
     with ExitStack() as stack:
-        cat = _Catalogue.open(files, key, stack)
-        with _plain_errors(cat, key):
+        cat = Catalogue.open(path, key, stack)
+        with plain_errors(cat, key):
             name = _pick_variable(cat, var, names, key, "field")
             file, ds = cat.pieces(name)[0]
+            file = cat.origin(file, name)
             da, grid = _field_2d(ds, name, key)
-            sel = _cutout(grid, frame, x_range, y_range, margin_m, file.name, key)
-            x, y, qlat, qlon = _target(grid, frame, x_range, y_range, resolution_m, 1, file.name, key)
+            sel = cutout(grid, frame, x_range, y_range, margin_m, file.name, key)
+            res = start_resolution(grid, frame, x_range, y_range, resolution_m, key)
+            check_coverage(grid, frame, x_range, y_range, res, file.name, key)
+            target = Target(frame, x_range, y_range, res, 1, key, file.name)
             data = _masked_values(da.isel(sel).transpose(*grid.dims))
-            values = interpolation_weights(grid, sel, frame, qlat, qlon, key, file.name).apply(data)
+            values = target.weights(Part(grid, sel, data)).apply(data)
             info = {"name": name, "attrs": dict(da.attrs), "standard_name": str(da.attrs.get("standard_name", "")),
                     "file": file}
-    return x, y, values, info
+    return target.x, target.y, values, info
 
 
 def load_water_map(path, *, frame, qx, qy, key, margin_m=2000.0):
@@ -1160,19 +1196,18 @@ def load_water_map(path, *, frame, qx, qy, key, margin_m=2000.0):
     the mask's nodes), NaN outside the file. None when the file has no mask
     variable (``mask_rho``, ``mask``, ``tmask``, CF ``sea_binary_mask`` /
     ``land_binary_mask``...)."""
-    files = expand_paths(path, key)
     qx = np.asarray(qx, float)
     qy = np.asarray(qy, float)
     with ExitStack() as stack:
-        cat = _Catalogue.open(files, key, stack)
-        with _plain_errors(cat, key):
+        cat = Catalogue.open(path, key, stack)
+        with plain_errors(cat, key):
             for file, ds in zip(cat.files, cat.datasets):
                 mask = _mask_variable(ds)
                 if mask is not None:
                     da, grid = _field_2d(ds, mask.name, key)
                     x_range = (float(qx.min()), float(qx.max()))
                     y_range = (float(qy.min()), float(qy.max()))
-                    sel = _cutout(grid, frame, x_range, y_range, margin_m, file.name, key)
+                    sel = cutout(grid, frame, x_range, y_range, margin_m, file.name, key)
                     values = np.asarray(da.isel(sel).transpose(*grid.dims).values, float)
                     water = np.where(np.isfinite(values), _water_from_mask(da, values), np.nan).astype(float)
                     qlat, qlon = frame.to_geo(qx, qy)
@@ -1200,71 +1235,6 @@ def _pick_variable(cat, var, names, key, what):
         if n.lower() in lower:
             return lower[n.lower()]
     raise ScenarioError(key, f"no {what} variable found (tried {', '.join(names)}); the file has: {cat.listing()}")
-
-
-# --------------------------------------------------------------------------- the local grid
-
-
-def _area_text(frame, x_range, y_range):
-    centre = frame.origin_lon
-    alat, alon = frame.to_geo(*box_perimeter(x_range, y_range))
-    alon = wrap(alon, centre)
-    return f"lat {alat.min():.4f}..{alat.max():.4f}, lon {alon.min():.4f}..{alon.max():.4f}"
-
-
-def _cover_text(grid, centre):
-    b = grid.bounds(centre)
-    return f"lat {b[0]:.4f}..{b[1]:.4f}, lon {b[2]:.4f}..{b[3]:.4f}"
-
-
-def _cutout(grid: Horizontal, frame, x_range, y_range, margin_m, label, key) -> dict:
-    """isel indexers of the file's nodes over the operating box plus
-    ``margin_m``; raises when the box is outside the file's coverage."""
-    centre = frame.origin_lon
-    px, py = box_perimeter((x_range[0] - margin_m, x_range[1] + margin_m),
-                           (y_range[0] - margin_m, y_range[1] + margin_m))
-    plat, plon = frame.to_geo(px, py)
-    plon = wrap(plon, centre)
-    sel = grid.window(float(plat.min()), float(plat.max()), float(plon.min()), float(plon.max()), centre)
-    if any(len(v) == 0 for v in sel.values()):
-        raise ScenarioError(key, f"{label}: the operating area ({_area_text(frame, x_range, y_range)}) is "
-                                 f"outside the file's coverage ({_cover_text(grid, centre)})")
-    if any(len(v) < 2 for v in sel.values()) and not grid.curvilinear:
-        raise ScenarioError(key, f"{label}: the file has fewer than 2 nodes per horizontal axis over the "
-                                 "operating area")
-    return sel
-
-
-def _target(grid: Horizontal, frame, x_range, y_range, resolution_m, n_layers, label, key):
-    """The regular local grid ``(x, y)`` (m) and the lat/lon of its nodes
-    (ny, nx). Warns when the file covers only part of the area (the rest is
-    NaN); raises when it covers none of it."""
-    centre = frame.origin_lon
-    span = max(x_range[1] - x_range[0], y_range[1] - y_range[0], 1.0)
-    if resolution_m is None:
-        res = grid.spacing_m(centre) / 2.0
-        res = min(max(res, span / 256.0), span / 8.0)
-    else:
-        res = float(resolution_m)
-        if not res > 0:
-            raise ScenarioError(key, f"the grid resolution must be positive, got {resolution_m}")
-    x, y = local_grid(x_range, y_range, res)
-    while x.size * y.size * n_layers > MAX_VALUES and (x.size > 2 or y.size > 2):
-        res *= 1.5
-        x, y = local_grid(x_range, y_range, res)
-    X, Y = np.meshgrid(x, y)
-    qlat, qlon = frame.to_geo(X, Y)
-    qlon = wrap(qlon, centre)
-    b = grid.bounds(centre)
-    inside = (qlat >= b[0]) & (qlat <= b[1]) & (qlon >= b[2]) & (qlon <= b[3])
-    if not inside.any():
-        raise ScenarioError(key, f"{label}: the operating area ({_area_text(frame, x_range, y_range)}) is "
-                                 f"outside the file's coverage ({_cover_text(grid, centre)})")
-    if not inside.all():
-        warnings.warn(f"{key}: {label} covers only part of the operating area "
-                      f"({_area_text(frame, x_range, y_range)}; file: {_cover_text(grid, centre)}); "
-                      "the rest is unknown (NaN)", stacklevel=4)
-    return x, y, qlat, qlon
 
 
 def _box(x_range, y_range):

@@ -606,7 +606,9 @@ class GriddedCurrent(CurrentField):
     are (nt, nz, ny, nx) arrays in m/s. NaN marks unknown water or land: a
     point gets NaN when a node with a positive interpolation weight is NaN
     (a point exactly on a node or level ignores the NaN nodes beside it).
-    Outside the grid the nearest edge value holds.
+    Outside the grid the nearest edge value holds. ``source`` names where the
+    values came from; ``reading`` holds lines saying how a file reader built
+    the field (``synchron field`` prints them).
     """
 
     t: np.ndarray
@@ -617,6 +619,7 @@ class GriddedCurrent(CurrentField):
     v: np.ndarray
     w: np.ndarray | None = None
     source: str = ""
+    reading: tuple = ()
 
     def __post_init__(self):
         for name in ("t", "z", "y", "x"):
@@ -708,11 +711,14 @@ class GriddedCurrent(CurrentField):
         return ca.vertcat(*comps)
 
     def describe(self):
-        return {
+        out = {
             "kind": "gridded",
             "source": self.source,
             "shape": [int(self.t.size), int(self.z.size), int(self.y.size), int(self.x.size)],
         }
+        if self.reading:
+            out["reading"] = list(self.reading)
+        return out
 
 
 @dataclass(frozen=True)

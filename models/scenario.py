@@ -124,17 +124,27 @@ _CURRENT_KINDS = {
         "seed": _int(-1, -1, None, "", "seed of the vortices and their evolution (-1: the scenario's seed)"),
     },
     "netcdf": {"path": _Key("paths", "", doc="the NetCDF file, or a list of files and glob patterns (relative to "
-                                             "the scenario file's folder); required"),
+                                             "the scenario file's folder; one file per day is joined along time); "
+                                             "required unless members is given"),
+               "members": _Key("paths", "", doc="a forecast ensemble, one file per member: a list of files or glob "
+                                                "patterns (member order: as listed, each pattern sorted by name); "
+                                                "the field is the members' mean (docs/ocean-models.md)"),
+               "grid": _str("", doc="a separate grid file (ROMS/CROCO croco_grd.nc-like: coordinates, angle, mask_*, "
+                                    "h) used with the files' velocities; its dimensions must be theirs by name and "
+                                    "size"),
                "u_var": _str("", doc="eastward velocity variable (default: found by CF standard name)"),
                "v_var": _str("", doc="northward velocity variable (default: found by CF standard name)"),
                "w_var": _str("", doc="vertical velocity variable (default: none, or found by CF standard name)"),
                "components": _str("auto", ("auto", "east-north", "grid"),
                                   "whether u, v are east/north or along the grid's axes (auto: judged from the "
                                   "names); see models.netcdf"),
-               "start_time": _str("", doc="ISO 8601 time of the file that is mission time 0 (default: its "
-                                          "first time)"),
+               "start_time": _str("", doc="mission time 0: an ISO 8601 time of the file, or an offset from its "
+                                          "first time such as \"6 h\" (default: its first time); for a file whose "
+                                          "time has no reference date, a date is that of its time 0"),
                "margin_m": _num(2000.0, 0.0, 1e6, "m", "the file is read this far around the area"),
-               "resolution_m": _num(0.0, 0.0, 1e5, "m", "regridding resolution (0: the file's own grid)")},
+               "resolution_m": _num(0.0, 0.0, 1e5, "m", "regridding resolution (0: automatic, fine enough to keep "
+                                                           "the file's values at its nodes within 1 % of its largest "
+                                                           "speed)")},
 }
 _VORTEX_KEYS = {"x": _num(None, unit="m", doc="centre, east; required"),
                 "y": _num(None, unit="m", doc="centre, north; required"),
@@ -493,15 +503,13 @@ def _validate(raw: dict) -> dict:
     for name in ("current", "forecast"):
         c = cfg[name]
         if c is not None and c["kind"] == "netcdf":
-            if not c["path"]:
-                raise ScenarioError(f"{name}.path", "a netcdf current needs the file's path")
-            if c["start_time"]:
-                try:
-                    np.datetime64(c["start_time"])
-                except ValueError:
-                    raise ScenarioError(f"{name}.start_time",
-                                        f"must be an ISO 8601 time such as 2026-03-01T00:00, got "
-                                        f"{_short(c['start_time'])}") from None
+            if not c["path"] and not c["members"]:
+                raise ScenarioError(f"{name}.path", "a netcdf current needs the file's path (or members)")
+            if c["path"] and c["members"]:
+                raise ScenarioError(f"{name}.members", f"give {name}.path or {name}.members, not both")
+            from models.nctime import parse_start_time
+
+            parse_start_time(c["start_time"], f"{name}.start_time")
     b = cfg["bathymetry"]
     if b["source"] in ("netcdf", "geotiff") and not b["path"]:
         raise ScenarioError("bathymetry.path", f"a {b['source']} bathymetry needs the file's path")
@@ -734,7 +742,7 @@ class Scenario:
                                                    key="bathymetry.path")
                 elif src == "current-file":
                     name, cur = self._netcdf_current()
-                    bathy = Bathymetry.from_current_file(self._paths(cur["path"]), self.frame(), self.x_range,
+                    bathy = Bathymetry.from_current_file(self._files(cur), self.frame(), self.x_range,
                                                          self.y_range, var=b["var"] or None, resolution_m=res,
                                                          key=f"{name}.path")
                 else:
@@ -783,12 +791,9 @@ class Scenario:
         if kind == "netcdf":
             from models import netcdf
 
-            return netcdf.load_current(self._paths(c["path"]), frame=self.frame(), x_range=self.x_range,
-                                       y_range=self.y_range, u_var=c["u_var"] or None, v_var=c["v_var"] or None,
-                                       w_var=c["w_var"] or None, t0=c["start_time"] or None,
-                                       margin_m=c["margin_m"], resolution_m=c["resolution_m"] or None,
-                                       depth_range=self.depth_range, key=f"{name}.path",
-                                       components=c["components"])
+            netcdf.check_time_bases({n: self.config[n] for n in ("current", "forecast")}, self.base_dir)
+            return netcdf.load_table(c, name, base_dir=self.base_dir, frame=self.frame(), x_range=self.x_range,
+                                     y_range=self.y_range, depth_range=self.depth_range)
         raise AssertionError(kind)
 
     def current(self):
@@ -964,9 +969,11 @@ class Scenario:
         self._check_current_known(key, p, t)
 
     # -------------------------------------------------------------- the current's file (NetCDF)
-    def _paths(self, value) -> list[str]:
-        """A netcdf ``path`` value (a path or a list of paths and patterns) relative to the scenario."""
-        return [str(self._path(v)) for v in ([value] if isinstance(value, str) else value)]
+    def _files(self, c):
+        """The files (``models.netcdf.NetcdfFiles``) of a netcdf current table, relative to the scenario."""
+        from models.netcdf import table_files
+
+        return table_files(c, self.base_dir)
 
     def _netcdf_current(self):
         """(table name, table) of the netcdf current whose file gives the mask and the sea floor."""
@@ -982,7 +989,7 @@ class Scenario:
         from models.netcdf import load_water_map
 
         name, c = self._netcdf_current()
-        water = load_water_map(self._paths(c["path"]), frame=self.frame(), qx=X, qy=Y, key=f"{name}.path")
+        water = load_water_map(self._files(c), frame=self.frame(), qx=X, qy=Y, key=f"{name}.path")
         if water is None:
             field = self.current() if name == "current" else self.forecast()
             pts = np.stack([X, Y, np.full(np.shape(X), field.z[0])], axis=-1)

@@ -127,20 +127,6 @@ def test_current_mask_coast_and_the_field_command(wcofs, tmp_path, capsys):
     assert "--at" in capsys.readouterr().err
 
 
-def test_all_zero_lat_u_is_a_clear_exit_2(tmp_path, capsys):
-    with xr.open_dataset(WCOFS) as ds:
-        broken = ds.load()
-    broken["lat_u"] = broken.lat_u * 0.0
-    p = tmp_path / "broken.nc"
-    broken.to_netcdf(p)
-    toml = tmp_path / "s.toml"
-    toml.write_text(f'[area]\norigin_lat = 0\norigin_lon = 0\n[current]\nkind = "netcdf"\npath = "{p}"\n'
-                    '[leg]\nstart = [100, 100, 0]\ngoal = [900, 900, 0]\n')
-    assert main(["path", str(toml), "--planner", "straight"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "current.path" in err and "latitude 'lat_u' has the same value (0)" in err
-
-
 # --------------------------------------------------------------------------- rotation: a synthetic 30 degree grid
 
 
@@ -305,8 +291,8 @@ def test_croco_conventions_rho_coordinates_only_global_s_terms_and_time_in_secon
     ds.attrs.update(VertCoordType="NEW", hc=hc, sc_r=s_rho, Cs_r=cs_curve(s_rho), theta_s=5.0)
     ds["time"].attrs["units"] = "second"
     ds.to_netcdf(tmp_path / "croco.nc")
-    with pytest.raises(ScenarioError, match="start_time"):
-        load_current(tmp_path / "croco.nc", frame=frame, x_range=(0, 3000), y_range=(0, 3000))
+    relative = load_current(tmp_path / "croco.nc", frame=frame, x_range=(0, 3000), y_range=(0, 3000))
+    assert np.allclose(relative.t, [0.0, 3600.0])  # seconds without a date: relative to the first time
     g = load_current(tmp_path / "croco.nc", frame=frame, x_range=(0, 3000), y_range=(0, 3000),
                      t0="2020-01-01T00:00", depth_range=(0, 80))
     assert np.allclose(g.t, [0.0, 3600.0])
@@ -452,8 +438,7 @@ def test_udunits_speed_spellings(tmp_path, units, factor):
 def test_time_units_without_a_reference_date(tmp_path):
     hours = [0.0, 3600.0, 7200.0]
     p = small_cf(tmp_path / "croco.nc", time=hours, time_attrs={"units": "second", "long_name": "time since init"})
-    with pytest.raises(ScenarioError, match="no reference date.*start_time"):
-        load_current(p, frame=FRAME, **BOX)
+    assert np.allclose(load_current(p, frame=FRAME, **BOX).t, hours)  # relative: mission time 0 = its first time
     g = load_current(p, frame=FRAME, t0="2021-06-01T00:00", **BOX)  # the start time is the file's time 0
     assert np.allclose(g.t, hours)
     p2 = small_cf(tmp_path / "nemo.nc", time=hours, time_attrs={"units": "seconds",
