@@ -14,8 +14,9 @@ spacing:
   area, reproduces the file's east/north velocity there within
   :data:`NODE_TOLERANCE` (1 %) of the largest speed at those nodes (over every
   time and level; nodes where the regridded field is unknown, next to land,
-  are not counted), or until the grid would exceed the memory bound
-  :data:`MAX_VALUES` (then the reading says so).
+  are not counted), or until the grid would hold more than
+  :data:`AUTO_MAX_VALUES` values per component (then a warning and the
+  reading say so: set ``resolution_m`` to go finer, up to :data:`MAX_VALUES`).
 - An explicit ``resolution_m`` is used as given; the reading reports its
   error at the nodes all the same.
 
@@ -24,7 +25,6 @@ Lengths in metres, speeds in m/s. Bad input raises
 """
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
 
@@ -33,7 +33,7 @@ import numpy as np
 from models.errors import ScenarioError
 from models.ncgrid import Horizontal, box_perimeter, interpolation_weights, local_grid, regrid_regular, wrap
 
-__all__ = ["Part", "Regridded", "Target", "NODE_TOLERANCE", "MAX_VALUES", "cutout", "check_coverage",
+__all__ = ["Part", "Regridded", "Target", "NODE_TOLERANCE", "MAX_VALUES", "AUTO_MAX_VALUES", "cutout", "check_coverage",
            "start_resolution", "regrid", "choose_resolution", "scalar_on"]
 
 #: the default resolution reproduces the file's velocities at its nodes within
@@ -43,6 +43,10 @@ NODE_TOLERANCE = 0.01
 #: Largest number of values per velocity component the re-gridded field may
 #: hold; finer horizontal grids are coarsened to stay below it.
 MAX_VALUES = 20_000_000
+
+#: The automatic resolution refines no further than this many values per
+#: component (times x levels x nodes: about 100 MB for the field's three components)
+AUTO_MAX_VALUES = 4_000_000
 
 _MAX_REFINEMENTS = 8
 
@@ -91,7 +95,7 @@ class Regridded:
         line = (f"{head}; at the file's {self.nodes} nodes in the area its values are reproduced within "
                 f"{self.error:.4f} m/s ({share:.2f} % of their largest speed, {self.top:.3f} m/s)")
         if self.limited and not self.within_tolerance:
-            line += "; the memory limit keeps the grid from being finer (set resolution_m or a smaller area)"
+            line += "; the size bound keeps the grid from being finer (set resolution_m, or a smaller area)"
         return line
 
 
@@ -163,10 +167,10 @@ def check_coverage(grid: Horizontal, frame, x_range, y_range, res, label, key) -
 class Target:
     """The regular grid of one spacing and the interpolation weights of every part onto it."""
 
-    def __init__(self, frame, x_range, y_range, res, n_layers, key, label):
+    def __init__(self, frame, x_range, y_range, res, n_layers, key, label, max_values=MAX_VALUES):
         x, y = local_grid(x_range, y_range, res)
         limited = False
-        while x.size * y.size * n_layers > MAX_VALUES and (x.size > 2 or y.size > 2):
+        while x.size * y.size * n_layers > max_values and (x.size > 2 or y.size > 2):
             res *= 1.5
             limited = True
             x, y = local_grid(x_range, y_range, res)
@@ -200,11 +204,12 @@ def _node_error(part: Part, target: Target, east, north, x_range, y_range):
     return (float(diff[ok].max()) if ok.any() else 0.0), top, int(np.count_nonzero(ok.any(axis=(0, 1))))
 
 
-def regrid(parts, frame, x_range, y_range, res, key, label) -> Regridded:
-    """The vector parts summed on the regular grid of spacing ``res`` (m),
-    with their errors at the file's nodes."""
+def regrid(parts, frame, x_range, y_range, res, key, label, max_values=MAX_VALUES) -> Regridded:
+    """The vector parts summed on the regular grid of spacing ``res`` (m)
+    (coarser if it would hold more than ``max_values`` values per
+    component), with their errors at the file's nodes."""
     n_layers = parts[0].east.shape[0] * parts[0].east.shape[1]
-    target = Target(frame, x_range, y_range, res, n_layers, key, label)
+    target = Target(frame, x_range, y_range, res, n_layers, key, label, max_values)
     east = north = None
     error = top = 0.0
     nodes = 0
@@ -228,12 +233,17 @@ def choose_resolution(parts, frame, x_range, y_range, res, given: bool, key, lab
     spacing from ``res`` down that keeps the file's values at its nodes within
     :data:`NODE_TOLERANCE` of their largest speed (the error shrinks about in
     proportion to the spacing, so each step aims at the tolerance with a margin)."""
-    out = regrid(parts, frame, x_range, y_range, res, key, label)
+    if given:
+        return regrid(parts, frame, x_range, y_range, res, key, label)
+    out = regrid(parts, frame, x_range, y_range, res, key, label, AUTO_MAX_VALUES)
     for _ in range(_MAX_REFINEMENTS):
-        if given or out.within_tolerance or out.limited:
+        if out.within_tolerance or out.limited:
             break
         factor = min(max(0.8 * NODE_TOLERANCE * out.top / out.error, 1.0 / 8.0), 1.0 / 1.5)
-        out = regrid(parts, frame, x_range, y_range, out.res * factor, key, label)
-    if not math.isfinite(out.res):
-        raise ScenarioError(key, f"{label}: no usable grid spacing")
+        out = regrid(parts, frame, x_range, y_range, out.res * factor, key, label, AUTO_MAX_VALUES)
+    if not out.within_tolerance:
+        warnings.warn(f"{key}: {label}: the automatic regrid stops at {out.res:.4g} m (the size bound of "
+                      f"{AUTO_MAX_VALUES:,} values per component); it keeps the file's values at its nodes within "
+                      f"{100 * out.error / out.top:.2f} % of their largest speed, not "
+                      f"{100 * NODE_TOLERANCE:g} %; set resolution_m to choose the spacing", stacklevel=4)
     return out

@@ -32,8 +32,8 @@ from models.errors import ScenarioError, shown
 from models.ncfiles import attr, convert_factor, one_line
 from models.ncgrid import candidates
 
-__all__ = ["Axis", "StartTime", "Series", "time_axis", "parse_start_time", "join", "mission_seconds",
-           "duration_text", "GAP_STEPS"]
+__all__ = ["Axis", "StartTime", "Series", "time_axis", "parse_start_time", "join", "mission_seconds", "warn_gaps",
+           "describe", "duration_text", "GAP_STEPS"]
 
 TIME_NAMES = ("time", "t", "ocean_time", "mt", "time_counter", "valid_time", "scrum_time")
 _ORIGIN_ATTRS = ("time_origin", "origin", "reference_date", "base_date", "ref_date")
@@ -92,9 +92,9 @@ class Series:
         return self.ref is None
 
     def when(self, seconds: float) -> str:
-        """A time of the series as text (a date, or model seconds)."""
+        """A time of the series as text (a date, or a model time)."""
         if self.ref is None:
-            return f"model time {duration_text(seconds)}"
+            return duration_text(seconds)
         import cftime
 
         d = cftime.num2date(float(seconds), f"seconds since {self.ref}", calendar=self.calendar)
@@ -249,11 +249,7 @@ def join(pieces, start: StartTime | None, name: str, key) -> Series:
         pick, ts = pick[keep], ts[keep]
     elif ts.size > 1 and np.any(np.diff(ts) <= 0):
         raise ScenarioError(key, f"variable '{name}': the time axis has repeated times")
-    series = Series(ts, pick, ref, calendar, first.units, list(names[pick]), dropped)
-    series.gaps = _gaps(ts)
-    if series.gaps:
-        _warn_gaps(series, key)
-    return series
+    return Series(ts, pick, ref, calendar, first.units, list(names[pick]), dropped, _gaps(ts))
 
 
 def _ref_offset(ref, base, calendar) -> float:
@@ -274,15 +270,19 @@ def _gaps(ts) -> list:
     return [int(i) for i in np.flatnonzero(d > GAP_STEPS * step)]
 
 
-def _warn_gaps(series: Series, key) -> None:
+def warn_gaps(series: Series | None, key) -> None:
+    """Warn about the series' gaps longer than :data:`GAP_STEPS` time steps, naming the files each side."""
+    if series is None or not series.gaps:
+        return
     ts = series.t
     step = float(np.median(np.diff(ts)))
-    shown_gaps = [f"{duration_text(ts[i + 1] - ts[i])} between {series.when(ts[i])} ({series.files[i]}) and "
-                  f"{series.when(ts[i + 1])} ({series.files[i + 1]})" for i in series.gaps[:3]]
+    prefix = "model time " if series.relative else ""
+    shown_gaps = [f"{duration_text(ts[i + 1] - ts[i])} between {prefix}{series.when(ts[i])} ({series.files[i]}) and "
+                  f"{prefix}{series.when(ts[i + 1])} ({series.files[i + 1]})" for i in series.gaps[:3]]
     more = f" and {len(series.gaps) - 3} more" if len(series.gaps) > 3 else ""
     warnings.warn(f"{key}: the times have {'a gap' if len(series.gaps) == 1 else f'{len(series.gaps)} gaps'} "
                   f"longer than their step of {duration_text(step)}: {'; '.join(shown_gaps)}{more}; the current is "
-                  "interpolated linearly across", stacklevel=5)
+                  "interpolated linearly across", stacklevel=4)
 
 
 # --------------------------------------------------------------------------- mission time
@@ -320,8 +320,8 @@ def describe(series: Series | None, start: StartTime | None, files: int) -> list
     if series is None:
         return ["time: no time axis: a steady field"]
     ts = series.t
-    span = f"{ts.size} time{'s' if ts.size != 1 else ''} {series.when(ts[0])}" + \
-        (f"..{series.when(ts[-1])}" if ts.size > 1 else "")
+    span = f"{ts.size} time{'s' if ts.size != 1 else ''}{', model time' if series.relative else ''} " \
+        f"{series.when(ts[0])}" + (f"..{series.when(ts[-1])}" if ts.size > 1 else "")
     if start is None:
         zero = "its first time"
     elif start.date is None:

@@ -85,7 +85,7 @@ from models.ncgrid import (Horizontal, basis_from_angle, box_perimeter, candidat
 from models.ncregrid import (MAX_VALUES, NODE_TOLERANCE, Part, Target, check_coverage, choose_resolution, cutout,
                              scalar_on, start_resolution)
 from models.nctime import describe as describe_times
-from models.nctime import join, mission_seconds, parse_start_time, time_axis
+from models.nctime import join, mission_seconds, parse_start_time, time_axis, warn_gaps
 from models.ocean import GriddedCurrent
 from models.sigma import SCoordinate, choose_levels, find_s_coordinate, lerp, to_levels
 
@@ -464,6 +464,7 @@ class _Reader:
         self.regridded = out
         w = scalar_on(out.target, _vertical_part(ctx, W, z)) if W is not None else None
         t = mission_seconds(U.series, opt.start, key)
+        warn_gaps(U.series, key)
         if np.all(np.isnan(out.east)) or np.all(np.isnan(out.north)):
             raise ScenarioError(key, f"{cat.label}: every current value over the operating area is a fill value "
                                      "(land or unknown)")
@@ -482,8 +483,10 @@ def _reading(cat, names, U, V, rho, relative, z, opt, n_files) -> list[str]:
     lines.append(_layout_text(U, V, rho, relative))
     fallen = [v for v in (U, V) if v.fallback]
     if fallen:
-        what = ", ".join(v.fallback[0] for v in fallen)
-        lines.append(f"coordinates: {what}: {', '.join(v.name for v in fallen)} {fallen[0].fallback[1]}")
+        names, many = ", ".join(v.name for v in fallen), len(fallen) > 1
+        whats = [v.fallback[0] for v in fallen if v.fallback[0]]
+        why = ", ".join(whats) if whats else f"{names} {'have none of their' if many else 'has none of its'} own"
+        lines.append(f"coordinates: {why}: {names} {'are' if many else 'is'} {fallen[0].fallback[1]}")
     if U.s is not None:
         lines.append(f"levels: {U.s.s.size} terrain-following s levels (Vtransform {U.s.vtransform}) interpolated "
                      f"to {_depths_text(z)} below the free surface")
@@ -773,7 +776,7 @@ class _Var:
     z: np.ndarray | None  # all z levels (m, positive down), file order
     s: SCoordinate | None
     band: tuple | None  # the depths (m) to keep z levels for (and the nearest level beyond each end)
-    fallback: tuple | None = None  # (what was wrong with its own coordinates, where it is read instead)
+    fallback: tuple | None = None  # (what was wrong with its own coordinates or None: none, where it is read)
 
     @classmethod
     def of(cls, cat, name, key, start, band=None, static=False) -> "_Var":
@@ -872,7 +875,7 @@ def _grid_of(ds, da, key):
             grid.check(key)  # raises the placeholder's problem
         Horizontal.of(ds, da, key)  # raises: no coordinates
     renamed, rho, how = found
-    return renamed, rho, (problem[1] if problem else f"'{da.name}' has no coordinates of its own", how)
+    return renamed, rho, (problem[1] if problem else None, how)
 
 
 def _on_rho_grid(ds, da, key):
@@ -890,7 +893,7 @@ def _on_rho_grid(ds, da, key):
             rho.check(key)
             if (ydim, xdim) != rho.dims:
                 da = da.rename({ydim: rho.dims[0], xdim: rho.dims[1]})
-            return da, rho, f"lie on the rho grid's shape ({ny} x {nx}): read at {lat_name}/{lon_name}"
+            return da, rho, f"on the rho grid's shape ({ny} x {nx}), read at {lat_name}/{lon_name}"
         if lat.shape in ((ny, nx + 1), (ny + 1, nx)):
             rho.check(key)
             if lat.shape == (ny, nx + 1):
@@ -898,7 +901,7 @@ def _on_rho_grid(ds, da, key):
             else:
                 lat, lon = 0.5 * (lat[1:] + lat[:-1]), _mid_lon(lon[:-1], lon[1:])
             grid = Horizontal((ydim, xdim), lat, lon, True, f"{lat_name} (mid-points)", f"{lon_name} (mid-points)")
-            return da, grid, f"read at the mid-points of the {lat_name}/{lon_name} nodes"
+            return da, grid, f"between the rho nodes, read at the mid-points of {lat_name}/{lon_name}"
     return None
 
 

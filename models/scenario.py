@@ -124,8 +124,9 @@ _CURRENT_KINDS = {
         "seed": _int(-1, -1, None, "", "seed of the vortices and their evolution (-1: the scenario's seed)"),
     },
     "netcdf": {"path": _Key("paths", "", doc="the NetCDF file, or a list of files and glob patterns (relative to "
-                                             "the scenario file's folder; one file per day is joined along time); "
-                                             "required unless members is given"),
+                                             "the scenario file's folder; one file per day is joined along time; an "
+                                             "ensemble dimension gives the members' mean); required unless members "
+                                             "is given"),
                "members": _Key("paths", "", doc="a forecast ensemble, one file per member: a list of files or glob "
                                                 "patterns (member order: as listed, each pattern sorted by name); "
                                                 "the field is the members' mean (docs/ocean-models.md)"),

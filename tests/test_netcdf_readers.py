@@ -139,8 +139,8 @@ def test_zero_staggered_coordinates_fall_back_to_rho_on_the_rho_shape(tmp_path, 
     assert abs(raw.velocity(np.array([[6000.0, 6000.0, 5.0]]))[0, 1] - east_north(6000.0, 6000.0)[1]) > 0.05
     reading, text = field_reading(capsys, toml)
     fallback = [r for r in reading if r.startswith("coordinates:")]
-    assert fallback == ["coordinates: 'lat_u' is constant (0), 'lat_v' is constant (0): u, v lie on the rho grid's "
-                        "shape (21 x 31): read at lat_rho/lon_rho"]
+    assert fallback == ["coordinates: 'lat_u' is constant (0), 'lat_v' is constant (0): u, v are on the rho grid's "
+                        "shape (21 x 31), read at lat_rho/lon_rho"]
     assert "turned to east/north by 'angle'" in text and fallback[0] in text
     assert_firefly_leg(capsys, toml)
 
@@ -156,8 +156,8 @@ def test_zero_lat_u_on_a_c_grid_reads_at_the_rho_mid_points_and_zero_lat_rho_is_
                      y_range=(0, 2000))
     expected, _ = wcofs_rho_expected(good, j, i, 2)
     assert np.abs(g.velocity(np.array([[0.0, 0.0, 0.0]]), g.t[2])[0, :2] - expected).max() < 1e-6
-    assert "coordinates: 'lat_u' is constant (0): u_sur read at the mid-points of the lat_rho/lon_rho nodes" \
-        in g.reading
+    assert "coordinates: 'lat_u' is constant (0): u_sur is between the rho nodes, read at the mid-points of " \
+        "lat_rho/lon_rho" in g.reading
     broken["lat_rho"] = good.lat_rho * 0.0  # nothing left to read the nodes' positions from
     broken.to_netcdf(tmp_path / "broken2.nc")
     toml = tmp_path / "s.toml"
@@ -206,6 +206,8 @@ def test_a_grid_file_beside_a_history_file(tmp_path, capsys):
     reading, text = field_reading(capsys, toml)
     assert any(r.startswith("grid: croco_grd.nc: lat_rho, lon_rho, angle, mask_rho, h") for r in reading)
     assert any("on a C grid: averaged to the rho points" in r for r in reading)
+    assert "coordinates: u, v have none of their own: u, v are between the rho nodes, read at the mid-points of " \
+        "lat_rho/lon_rho" in reading
     assert "time: relative (units 'second', no reference date)" in text
     assert_firefly_leg(capsys, toml)
     # without the grid file the history file has no coordinates: exit 2 naming the path
@@ -328,7 +330,7 @@ def node_error(g, frame, lat, lon, E, N, box):
     return np.hypot(c[:, 0] - E[inside], c[:, 1] - N[inside]).max(), np.hypot(E[inside], N[inside]).max(), inside.sum()
 
 
-def test_default_regrid_reproduces_a_curvilinear_files_nodes_within_1_percent(tmp_path):
+def test_default_regrid_reproduces_a_curvilinear_files_nodes_within_1_percent(tmp_path, monkeypatch):
     frame = LocalFrame(78.0, 15.0)
     box = ((-100e3, 100e3), (-100e3, 100e3))
     lat, lon, E, N = polar_stereographic(tmp_path / "arctic.nc")
@@ -342,6 +344,11 @@ def test_default_regrid_reproduces_a_curvilinear_files_nodes_within_1_percent(tm
     err_coarse, _, _ = node_error(coarse, frame, lat, lon, E, N, box)
     assert err_coarse > 3 * NODE_TOLERANCE * top
     assert g.x[1] - g.x[0] < 10000.0
+    # where the size bound stops the refinement first, a warning and the reading say so
+    monkeypatch.setattr("models.ncregrid.AUTO_MAX_VALUES", 3000)
+    with pytest.warns(UserWarning, match="the automatic regrid stops at .* not 1 %; set resolution_m"):
+        small = load_current(tmp_path / "arctic.nc", frame=frame, x_range=box[0], y_range=box[1])
+    assert small.x.size * small.y.size <= 3000 and "the size bound keeps the grid from being finer" in small.reading[-1]
 
 
 # --------------------------------------------------------------------------- 5. forecast ensembles
