@@ -87,7 +87,8 @@ class Regridded:
 
     def note(self, given: bool) -> str:
         """One line for ``synchron field``: the grid and how well it keeps the file's values."""
-        head = f"regrid: {self.res:.4g} m local grid ({self.x.size} x {self.y.size} nodes)" + \
+        spacing = max(float(np.diff(a).max()) if a.size > 1 else 0.0 for a in (self.x, self.y))
+        head = f"regrid: {spacing:.4g} m local grid ({self.x.size} x {self.y.size} nodes)" + \
             (" (resolution_m)" if given else "")
         if self.nodes == 0:
             return head + "; no node of the file lies in the area (it is inside one of the file's cells)"
