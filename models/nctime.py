@@ -41,6 +41,7 @@ _MONTHS = {m: i + 1 for i, m in enumerate(("jan", "feb", "mar", "apr", "may", "j
                                            "nov", "dec"))}
 _NOT_FIXED = ("month", "months", "year", "years", "yr", "common_year", "a")
 _UNIT_ALIASES = {"sec": "s", "secs": "s", "mins": "min", "hrs": "h", "hr": "h", "days": "d"}
+_NUMBER = re.compile(r"^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$")
 _OFFSET = re.compile(r"^\s*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*([A-Za-z_]+)\s*$")
 
 #: a gap between two times longer than this many (median) time steps is warned about
@@ -188,6 +189,9 @@ def parse_start_time(value, key) -> StartTime | None:
     if isinstance(value, (datetime, np.datetime64)):
         return StartTime(str(value), date=_as_datetime(value, key))
     text = str(value).strip()
+    if _NUMBER.match(text):
+        raise ScenarioError(key, f"'{shown(text)}' needs a unit for an offset (e.g. \"{text} s\") or must be an ISO "
+                                 "8601 date and time such as 2026-03-01T00:00")
     m = _OFFSET.match(text)
     if m:
         unit = _UNIT_ALIASES.get(m.group(2).lower(), m.group(2))

@@ -251,6 +251,7 @@ def test_relative_time_starts_at_the_first_time_or_an_offset(tmp_path, capsys):
         g = load_scenario(scenario(tmp_path, common + '\nstart_time = "2021-05-01T00:00"', name="d.toml")).current()
     assert np.allclose(g.t, [86400.0, 90000.0, 93600.0])
     for bad, words in (('"6 parsecs"', "not a unit of time"), ('"3 months"', "not a unit of time"),
+                       ('"3600"', "needs a unit for an offset"),
                        ('"yesterday"', "or an offset from the file's first time")):
         err = exit_2(capsys, ["path", scenario(tmp_path, common + f"\nstart_time = {bad}", name="b.toml")],
                      "current.start_time")
