@@ -89,17 +89,28 @@ CURRENT_KINDS = {
         "seed": _int(-1, -1, None, "", "seed of the vortices and their evolution (-1: the scenario's seed)"),
     },
     "netcdf": {"path": Key("paths", "", doc="the NetCDF file, or a list of files and glob patterns (relative to "
-                                             "the scenario file's folder); required"),
+                                             "the scenario file's folder; one file per day is joined along time; an "
+                                             "ensemble dimension gives the members' mean); required unless members "
+                                             "is given"),
+               "members": Key("paths", "", doc="a forecast ensemble, one file per member: a list of files or glob "
+                                               "patterns (member order: as listed, each pattern sorted by name); "
+                                               "the field is the members' mean (docs/ocean-models.md)"),
+               "grid": _str("", doc="a separate grid file (ROMS/CROCO croco_grd.nc-like: coordinates, angle, mask_*, "
+                                    "h) used with the files' velocities; its dimensions must be theirs by name and "
+                                    "size"),
                "u_var": _str("", doc="eastward velocity variable (default: found by CF standard name)"),
                "v_var": _str("", doc="northward velocity variable (default: found by CF standard name)"),
                "w_var": _str("", doc="vertical velocity variable (default: none, or found by CF standard name)"),
                "components": _str("auto", ("auto", "east-north", "grid"),
                                   "whether u, v are east/north or along the grid's axes (auto: judged from the "
                                   "names); see models.netcdf"),
-               "start_time": _str("", doc="ISO 8601 time of the file that is mission time 0 (default: its "
-                                          "first time)"),
+               "start_time": _str("", doc="mission time 0: an ISO 8601 time of the file, or an offset from its "
+                                          "first time such as \"6 h\" (default: its first time); for a file whose "
+                                          "time has no reference date, a date is that of its time 0"),
                "margin_m": _num(2000.0, 0.0, 1e6, "m", "the file is read this far around the area"),
-               "resolution_m": _num(0.0, 0.0, 1e5, "m", "regridding resolution (0: the file's own grid)")},
+               "resolution_m": _num(0.0, 0.0, 1e5, "m", "regridding resolution (0: automatic, fine enough to keep "
+                                                          "the file's values at its nodes within 1 % of its largest "
+                                                          "speed)")},
 }
 VORTEX_KEYS = {"x": _num(None, unit="m", doc="centre, east; required"),
                 "y": _num(None, unit="m", doc="centre, north; required"),

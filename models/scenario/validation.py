@@ -146,15 +146,13 @@ def _check_netcdf_currents(cfg: dict) -> None:
     for name in ("current", "forecast"):
         c = cfg[name]
         if c is not None and c["kind"] == "netcdf":
-            if not c["path"]:
-                raise ScenarioError(f"{name}.path", "a netcdf current needs the file's path")
-            if c["start_time"]:
-                try:
-                    np.datetime64(c["start_time"])
-                except ValueError:
-                    raise ScenarioError(f"{name}.start_time",
-                                        f"must be an ISO 8601 time such as 2026-03-01T00:00, got "
-                                        f"{shown_value(c['start_time'])}") from None
+            if not c["path"] and not c["members"]:
+                raise ScenarioError(f"{name}.path", "a netcdf current needs the file's path (or members)")
+            if c["path"] and c["members"]:
+                raise ScenarioError(f"{name}.members", f"give {name}.path or {name}.members, not both")
+            from models.nctime import parse_start_time
+
+            parse_start_time(c["start_time"], f"{name}.start_time")
 
 
 def _check_bathymetry(cfg: dict) -> None:

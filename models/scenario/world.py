@@ -101,7 +101,7 @@ class Scenario:
                                                    key="bathymetry.path")
                 elif src == "current-file":
                     name, cur = self._netcdf_current()
-                    bathy = Bathymetry.from_current_file(self._paths(cur["path"]), self.frame(), self.x_range,
+                    bathy = Bathymetry.from_current_file(self._files(cur), self.frame(), self.x_range,
                                                          self.y_range, var=b["var"] or None, resolution_m=res,
                                                          key=f"{name}.path")
                 else:
@@ -150,12 +150,9 @@ class Scenario:
         if kind == "netcdf":
             from models import netcdf
 
-            return netcdf.load_current(self._paths(c["path"]), frame=self.frame(), x_range=self.x_range,
-                                       y_range=self.y_range, u_var=c["u_var"] or None, v_var=c["v_var"] or None,
-                                       w_var=c["w_var"] or None, t0=c["start_time"] or None,
-                                       margin_m=c["margin_m"], resolution_m=c["resolution_m"] or None,
-                                       depth_range=self.depth_range, key=f"{name}.path",
-                                       components=c["components"])
+            netcdf.check_time_bases({n: self.config[n] for n in ("current", "forecast")}, self.base_dir)
+            return netcdf.load_table(c, name, base_dir=self.base_dir, frame=self.frame(), x_range=self.x_range,
+                                     y_range=self.y_range, depth_range=self.depth_range)
         raise AssertionError(kind)
 
     def current(self):
@@ -309,9 +306,11 @@ class Scenario:
         self._check_current_known(key, p, t)
 
     # -------------------------------------------------------------- the current's file (NetCDF)
-    def _paths(self, value) -> list[str]:
-        """A netcdf ``path`` value (a path or a list of paths and patterns) relative to the scenario."""
-        return [str(self._path(v)) for v in ([value] if isinstance(value, str) else value)]
+    def _files(self, c):
+        """The files (``models.netcdf.NetcdfFiles``) of a netcdf current table, relative to the scenario."""
+        from models.netcdf import table_files
+
+        return table_files(c, self.base_dir)
 
     def _netcdf_current(self):
         """(table name, table) of the netcdf current whose file gives the mask and the sea floor."""
@@ -327,7 +326,7 @@ class Scenario:
         from models.netcdf import load_water_map
 
         name, c = self._netcdf_current()
-        water = load_water_map(self._paths(c["path"]), frame=self.frame(), qx=X, qy=Y, key=f"{name}.path")
+        water = load_water_map(self._files(c), frame=self.frame(), qx=X, qy=Y, key=f"{name}.path")
         if water is None:
             field = self.current() if name == "current" else self.forecast()
             pts = np.stack([X, Y, np.full(np.shape(X), field.z[0])], axis=-1)
