@@ -58,6 +58,19 @@ def _problems(oplib: list[str], data: str | None):
     return out
 
 
+def _capped_plan(planner, cap_s: float = 600.0):
+    """``plan(problem, seed)`` of ``planner`` under a wall-clock cap that does
+    not bind, in either contract: ``plan(problem, termination)`` or (code
+    before issue 25) the ``time_budget_s`` keyword."""
+    import inspect
+
+    if "termination" in inspect.signature(planner.plan).parameters:
+        from planners.base import Termination
+
+        return lambda problem, seed: planner.plan(problem, Termination(cap_s), seed=seed)
+    return lambda problem, seed: planner.plan(problem, time_budget_s=cap_s, seed=seed)
+
+
 def measure(spec: str | None, seeds: list[int], rounds: int, oplib: list[str], data: str | None) -> dict:
     """One side's figures: per problem, the wall time of each round (s) and each seed's route."""
     from planners.registry import make
@@ -65,13 +78,13 @@ def measure(spec: str | None, seeds: list[int], rounds: int, oplib: list[str], d
     res = {}
     for name, problem, default_spec in _problems(oplib, data):
         planner = make("route", spec or default_spec or "aco")
-        budget = 600.0
-        planner.plan(problem, time_budget_s=budget, seed=seeds[0])  # warm-up: compilation, caches
+        plan = _capped_plan(planner)
+        plan(problem, seeds[0])  # warm-up: compilation, caches
         times, routes = [], {}
         for _ in range(rounds):
             t0 = time.perf_counter()
             for s in seeds:
-                r = planner.plan(problem, time_budget_s=budget, seed=s)
+                r = plan(problem, s)
                 routes[str(s)] = [list(map(int, r.sequence)), float(r.score), r.message]
             times.append((time.perf_counter() - t0) / len(seeds))
         res[name] = {"times": times, "routes": routes, "planner": planner.spec}

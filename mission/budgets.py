@@ -11,19 +11,19 @@ Two modes (``[planners] budget``):
 """
 from __future__ import annotations
 
-from planners.base import Budget
+from planners.base import Termination
 
 __all__ = ["MODES", "planner_budgets"]
 
 MODES = ("work", "wall")
 
 
-def planner_budgets(planners_cfg: dict, realtime: bool | None = None) -> tuple[Budget, Budget]:
+def planner_budgets(planners_cfg: dict, realtime: bool | None = None) -> tuple[Termination, Termination]:
     """(route budget, path budget) of one TOM-P / LOP-P call; ``realtime``
     overrides the table's ``budget`` mode when given."""
     rt = planners_cfg.get("budget", "work") == "wall" if realtime is None else bool(realtime)
     if rt:
-        return (Budget(wall_s=planners_cfg["route_budget_s"], realtime=True),
-                Budget(wall_s=planners_cfg["path_budget_s"], realtime=True))
-    return (Budget(wall_s=planners_cfg.get("route_cap_s", 60.0)),
-            Budget(wall_s=planners_cfg.get("path_cap_s", 30.0)))
+        return (Termination(planners_cfg["route_budget_s"], realtime=True),
+                Termination(planners_cfg["path_budget_s"], realtime=True))
+    return (Termination(planners_cfg.get("route_cap_s", 60.0)),
+            Termination(planners_cfg.get("path_cap_s", 30.0)))

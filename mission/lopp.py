@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from models.spline import resample_polyline
-from planners.base import Budget, Deadline, PathProblem, PathResult
+from planners.base import PathProblem, PathResult, Termination
 from planners.problems import ProblemError
 from planners.path.common import result_key
 from planners.path.evaluation import path_result
@@ -92,8 +92,8 @@ class LOPP:
     """The local path planner module.
 
     planner : path planner spec (``firefly``, ``firefly>casadi``, ``ompl``...).
-    budget : the :class:`planners.base.Budget` of one call (a number: the
-    wall-clock cap in s, deterministic mode); the rescue shares it.
+    budget : the :class:`planners.base.Termination` of one call (default: a
+    30-s cap, deterministic mode); the rescue shares it.
     k_sigma, clearance_m : safety margins around obstacles (radius + k_sigma
     sigma + clearance) and land. turn_margin : the same for the vehicle's
     yaw-rate limit: paths are planned and judged within ``(1 - turn_margin)``
@@ -109,7 +109,7 @@ class LOPP:
     within what is left of the call's wall-clock budget.
     """
 
-    def __init__(self, planner: str = "firefly", budget: Budget | float = 30.0, k_sigma: float = 3.0,
+    def __init__(self, planner: str = "firefly", budget: Termination | None = None, k_sigma: float = 3.0,
                  clearance_m: float = 10.0, margin_m: float = 800.0, n_samples: int = 200,
                  rescue: str = "reference:refine=false,check=false", turn_margin: float = 0.1):
         if not 0.0 <= turn_margin < 0.5:
@@ -117,7 +117,7 @@ class LOPP:
         self.spec = planner
         self.planner = make("path", planner)
         self.rescue_planner = make("path", rescue) if rescue else None
-        self.budget = Budget.of(budget)
+        self.budget = Termination(30.0) if budget is None else budget
         self.k_sigma = k_sigma
         self.clearance_m = clearance_m
         self.margin_m = margin_m
@@ -150,7 +150,7 @@ class LOPP:
     def plan(self, problem: PathProblem, seed: int, route=None) -> PathResult:
         """First plan of a leg; ``route`` (a polyline around land from TOM-P's
         estimate) warm-starts the search when given."""
-        clock = Deadline(self.budget.wall_s)
+        clock = self.budget.start()
         return self._rescue(problem, self.plan_alone(problem, seed, route), seed, clock)
 
     def plan_alone(self, problem: PathProblem, seed: int, route=None) -> PathResult:
@@ -159,16 +159,16 @@ class LOPP:
         warm = None
         if route is not None and len(route) > 2:
             warm = path_result(problem, resample_polyline(route, problem.n_samples))
-        return self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=warm)
+        return self.planner.plan(problem, self.budget, seed=seed, warm_start=warm)
 
-    def _rescue(self, problem: PathProblem, res: PathResult, seed: int, clock: Deadline) -> PathResult:
+    def _rescue(self, problem: PathProblem, res: PathResult, seed: int, clock: Termination) -> PathResult:
         """``res`` if it is valid, else the rescue planner's path when it ranks
         better (valid first, then lower cost: the planners' ``result_key``);
         its CPU time then includes the failed attempt's. The rescue gets what
-        is left of the call's wall-clock budget (``clock``)."""
+        is left of the call's wall-clock budget (``clock``, running)."""
         if self.rescue_planner is None or res.valid or clock.remaining() < 0.05:
             return res
-        alt = self.rescue_planner.plan(problem, budget=self.budget.with_cap(clock.remaining()), seed=seed,
+        alt = self.rescue_planner.plan(problem, self.budget | clock, seed=seed,
                                        warm_start=res if res.samples is not None else None)
         if alt.samples is None or (res.samples is not None
                                    and result_key(res.valid, res.cost) <= result_key(alt.valid, alt.cost)):
@@ -239,8 +239,8 @@ class LOPP:
         """Plan ``problem`` warm-started from the old path's remainder
         ``old_rest`` (rescued when both fail): (the planner's result, whether
         to take it over the remainder)."""
-        clock = Deadline(self.budget.wall_s)
-        new = self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=old_rest)
+        clock = self.budget.start()
+        new = self.planner.plan(problem, self.budget, seed=seed, warm_start=old_rest)
         if not old_rest.valid:
             new = self._rescue(problem, new, seed, clock)
         take_new = new.valid and (not old_rest.valid or new.cost < old_rest.cost)

@@ -85,12 +85,12 @@ def _budget(args, planners_cfg: dict, kind: str):
     (the scenario's deadline); ``--time-budget`` sets the cap / deadline,
     ``--work`` and ``--evaluations`` the work and evaluation budgets."""
     from mission.budgets import planner_budgets
-    from planners.base import Budget
+    from planners.base import Termination
 
     route_b, path_b = planner_budgets(planners_cfg, realtime=True if args.realtime else None)
     base = path_b if kind == "path" else route_b
-    return Budget(wall_s=args.time_budget or base.wall_s, work=args.work, evaluations=args.evaluations,
-                  realtime=base.realtime)
+    return Termination(args.time_budget or base.wall_s, work=args.work, evaluations=args.evaluations,
+                       realtime=base.realtime)
 
 
 # --------------------------------------------------------------------------- planners
@@ -140,7 +140,7 @@ def path_command(args) -> int:
     planner = _make_planner("path", spec, "--planner" if args.planner is not None else "planners.path")
     budget = _budget(args, scen.config["planners"], "path")
     problem = leg_problem(scen)
-    res = planner.plan(problem, budget=budget, seed=scen.seed)
+    res = planner.plan(problem, budget, seed=scen.seed)
     if res.status.value == "invalid_input":
         raise InputError(f"leg: {res.message}")
     files = write_leg_outputs(args.out, problem, res, scen.frame()) if args.out is not None else {}
@@ -216,7 +216,7 @@ def route_command(args) -> int:
     """``synchron route``: plan a route on a scenario's network or a benchmark instance."""
     planner = _make_planner("route", args.planner, "--planner")
     problem, known, planners_cfg = _route_problem_from(args.instance)
-    res = planner.plan(problem, budget=_budget(args, planners_cfg, "route"), seed=args.seed)
+    res = planner.plan(problem, _budget(args, planners_cfg, "route"), seed=args.seed)
     if res.status.value == "invalid_input":
         raise InputError(f"instance: {res.message}")
     out = {

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mission.estimates import EdgeEstimates, edge_geometry, estimate_edges
-from planners.base import Budget, RouteProblem, RouteResult
+from planners.base import RouteProblem, RouteResult, Termination
 from planners.route.data import mission_cost_value
 from planners.registry import make
 
@@ -66,8 +66,8 @@ class TOMP:
     """The mission planner module.
 
     planner : route planner spec (``aco``, ``milp``, ``greedy``, chains...).
-    budget : the :class:`planners.base.Budget` of one call (a number: the
-    wall-clock cap in s, deterministic mode). estimator : edge-time estimator name.
+    budget : the :class:`planners.base.Termination` of one call (default: a
+    60-s cap, deterministic mode). estimator : edge-time estimator name.
     reserve_fraction : share of the remaining time kept in reserve (the route
         is planned for ``(1 - reserve_fraction) * remaining``), so forecast
         errors on the last legs do not run the battery flat; a plan may be
@@ -75,11 +75,11 @@ class TOMP:
         it keeps back).
     """
 
-    def __init__(self, planner: str = "aco", budget: Budget | float = 60.0, estimator: str = "water-forecast",
+    def __init__(self, planner: str = "aco", budget: Termination | None = None, estimator: str = "water-forecast",
                  reserve_fraction: float = 0.03, clearance_m: float = 30.0):
         self.spec = planner
         self.planner = make("route", planner)
-        self.budget = Budget.of(budget)
+        self.budget = Termination(60.0) if budget is None else budget
         self.estimator = estimator
         self.reserve_fraction = reserve_fraction
         self.clearance_m = clearance_m
@@ -114,7 +114,7 @@ class TOMP:
         """A route from ``node`` to the network's end within ``remaining_s``
         less the reserve (``reserve_fraction``; None: the module's)."""
         problem = self.route_problem(network, node, remaining_s, used_edges, est, reserve_fraction=reserve_fraction)
-        res = self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=warm_start)
+        res = self.planner.plan(problem, self.budget, seed=seed, warm_start=warm_start)
         seq = [int(i) for i in res.sequence] if res.feasible else []
         t_eps = [float(problem.travel_time[a, b]) for a, b in zip(seq[:-1], seq[1:])]
         w = [float(network.weights[a, b]) for a, b in zip(seq[:-1], seq[1:])]

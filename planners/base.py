@@ -1,14 +1,34 @@
-"""The planner contract: problems, results, status values and the base classes.
+"""The planner contract: one entry, one termination condition, one result.
 
-Two small protocols, in the spirit of ``scipy.optimize.minimize(method=...)``
-and OMPL's planner / problem definition / termination condition split:
+In the spirit of OMPL's ``solve(ptc)`` and scipy's one ``OptimizeResult``:
 
-- a *problem* (:class:`RouteProblem`, :class:`PathProblem`) holds the instance;
-- a *planner* is configured by explicit constructor keywords (the paper's values
-  as defaults, no work in ``__init__``) and answers
-  ``plan(problem, *, time_budget_s, seed, warm_start=None)``;
-- a *result* (:class:`RouteResult`, :class:`PathResult`) is one uniform object
-  with a :class:`Status`.
+    result = planner.plan(problem, termination=None, *, seed=0, warm_start=None)
+
+is the only entry of every planner, chains of planners included.
+
+- The *problem* (:class:`RouteProblem`, :class:`PathProblem`) holds the
+  instance; ``plan`` validates it first.
+- The *planner* is configured by explicit constructor keywords (the paper's
+  values as defaults, no work in ``__init__``): the constructor's signature
+  is the parameter list, ``params`` says what each accepts (:class:`Param`).
+- The *termination* (:class:`Termination`, OMPL's planner termination
+  condition) says when to stop: a work budget in the planner's own unit
+  (``Planner.work_unit``: iterations, IPOPT iterations, lattice nodes, MILP
+  nodes ...; None: the planner's own parameter), an evaluation budget, a
+  wall-clock cap (set-up included) and the realtime flag, whichever ends
+  first; ``a | b`` ends when either would. None: the planner's own work
+  budget under a cap of :data:`DEFAULT_CAP_S`. By default nothing a planner
+  decides depends on the clock except stopping at the cap, so a seed gives
+  the same answer on any machine; ``Termination(realtime=True)`` is the
+  on-board mode where the deadline rules (planners then skip stages that
+  would not fit and chains split their time by ``budget_share``).
+- ``seed`` makes the answer deterministic; ``warm_start`` is a previous
+  result (an old path, an old route) to start from.
+- The *result* (:class:`RouteResult`, :class:`PathResult`) is one uniform
+  object with a :class:`Status` and the record of the search, filled here
+  once for every planner: ``cpu_s``, ``wall_s``, ``planner`` (the spec that
+  rebuilds it), ``stopped_by``, ``work_done`` / ``work_unit``,
+  ``evaluations`` and ``budget`` (:meth:`Termination.describe`).
 
 Status values (what the attached answer is; in the spirit of OMPL's
 PlannerStatus):
@@ -21,7 +41,8 @@ PlannerStatus):
 - ``timeout``: the budget ended the search before any answer satisfying the
   constraints was found; the best effort so far is attached if any;
 - ``infeasible``: the instance has no valid answer (proven, or evident);
-- ``invalid_input``: the problem is malformed (the message names the field);
+- ``invalid_input``: the problem, the termination or a parameter is
+  malformed (the message names the field);
 - ``error``: the planner failed unexpectedly (the message says how).
 
 What stopped the search is a separate field, ``stopped_by`` (see
@@ -29,17 +50,9 @@ What stopped the search is a separate field, ``stopped_by`` (see
 (``work_budget``), the evaluation budget (``evaluation_budget``) or the
 wall-clock cap (``wall_clock``).
 
-Termination (:class:`Budget`, OMPL's planner termination condition): every
-planner stops on a work budget in its own unit (``Planner.work_unit``:
-iterations, IPOPT iterations, lattice expansions, MILP nodes ...) *and* a
-wall-clock cap, whichever comes first, set-up included. By default nothing a
-planner decides depends on the clock except stopping at the cap, so a seed
-gives the same answer on any machine; ``Budget(realtime=True)`` is the
-on-board mode where the deadline rules (planners then skip stages that would
-not fit and chains split their time by shares).
-
 A planner never raises on a hard instance: :meth:`Planner.plan` catches and
-returns a status.
+returns a status. A subclass implements ``_plan(problem, term, rng, seed,
+warm_start)``, where ``term`` is the running :class:`Termination`.
 """
 from __future__ import annotations
 
@@ -48,7 +61,7 @@ import math
 import time
 import traceback
 from dataclasses import dataclass
-from typing import ClassVar, Protocol, runtime_checkable
+from typing import ClassVar
 
 import numpy as np
 
@@ -66,148 +79,168 @@ from planners.problems import (  # noqa: F401 (the contract's data, re-exported 
 __all__ = [
     "Status",
     "ProblemError",
-    "Deadline",
-    "Budget",
     "Termination",
     "Param",
     "STOP_REASONS",
+    "DEFAULT_CAP_S",
     "RouteProblem",
     "RouteResult",
     "PathProblem",
     "PathResult",
     "Planner",
-    "RoutePlanner",
-    "PathPlanner",
     "RoutePlannerBase",
     "PathPlannerBase",
     "to_jsonable",
 ]
 
 
-class Deadline:
-    """A wall-clock deadline (OMPL's ``timedPlannerTerminationCondition``)."""
-
-    def __init__(self, seconds: float):
-        self.seconds = float(seconds)
-        self.t0 = time.perf_counter()
-
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.t0
-
-    def remaining(self) -> float:
-        return self.seconds - self.elapsed()
-
-    def expired(self) -> bool:
-        return self.elapsed() >= self.seconds
-
-
 #: What can end a search (``result.stopped_by``).
 STOP_REASONS = ("converged", "work_budget", "evaluation_budget", "wall_clock")
 
-#: The wall-clock cap when a budget gives none, s.
+#: The wall-clock cap when no termination is given, s.
 DEFAULT_CAP_S = 60.0
 
+#: The shortest cap a derived condition gets (a stage, what is left of a clock), s.
+_MIN_CAP_S = 1e-3
 
-@dataclass(frozen=True)
-class Budget:
-    """When a planner stops: a work budget in its own unit and a wall-clock
+
+def _tighter(a: int | None, b: int | None) -> int | None:
+    """The tighter of two limits (None: no limit)."""
+    return b if a is None else a if b is None else min(a, b)
+
+
+class Termination:
+    """When a planner stops (OMPL's planner termination condition): a work
+    budget in the planner's own unit, an evaluation budget and a wall-clock
     cap, whichever ends first (set-up included).
 
     wall_s : the wall-clock cap, s. In the default (deterministic) mode it is
         a safety net only: it should lie far above the time the work takes.
     work : work units in the planner's own unit (``Planner.work_unit``, e.g.
-        firefly or ACO iterations, IPOPT iterations, lattice expansions, MILP
+        firefly or ACO iterations, IPOPT iterations, lattice nodes, MILP
         nodes); None: the planner's own parameter (its default).
-    evaluations : at most this many shared evaluations (paths or routes judged,
-        ``Planner.evaluation_unit``), so that planners can be compared at equal
-        evaluations; None: no limit.
+    evaluations : at most this many shared evaluations (paths or routes
+        judged, ``Planner.evaluation_unit``), so that planners can be compared
+        at equal evaluations; None: no limit.
     realtime : the on-board mode: the deadline rules and planners may trade
         work for time (stop before an iteration that would not fit, skip an
         optional stage, split a chain's time by shares). Off (the default),
         nothing a planner does depends on the clock except stopping at the cap.
+
+    A condition is a value until it is started: :meth:`Planner.plan` starts a
+    copy (:meth:`start`) once the input is checked, and that running copy is
+    what ``_plan`` receives: ``expired()`` is the cap (it remembers that it
+    fired, ``cap_hit``), ``work_limit(default)`` the work limit,
+    ``count(n)`` books n shared evaluations and ``evaluations_left()`` says
+    how many the budget still allows.
+
+    ``a | b`` (OMPL's ``plannerOrTerminationCondition``) is the condition that
+    ends as soon as either would: each limit the tighter of the two, realtime
+    if either is. A running condition takes part with what is left of it when
+    combined (its remaining time, at least 1 ms, and its evaluations left), so
+    ``budget | clock`` is ``budget`` cut to what ``clock`` has left.
     """
 
-    wall_s: float = DEFAULT_CAP_S
-    work: int | None = None
-    evaluations: int | None = None
-    realtime: bool = False
+    __slots__ = ("wall_s", "work", "evaluations", "realtime", "spent", "cap_hit", "_t0")
 
-    @classmethod
-    def of(cls, budget=None, time_budget_s: float | None = None) -> "Budget":
-        """A Budget from what callers pass: a Budget, a number (the cap in s,
-        deterministic mode), or None (``time_budget_s`` or the default cap)."""
-        if isinstance(budget, Budget):
-            return budget
-        if budget is not None:
-            return cls(wall_s=float(budget))
-        return cls(wall_s=DEFAULT_CAP_S if time_budget_s is None else float(time_budget_s))
+    def __init__(self, wall_s: float = DEFAULT_CAP_S, *, work: int | None = None, evaluations: int | None = None,
+                 realtime: bool = False):
+        self.wall_s = wall_s
+        self.work = work
+        self.evaluations = evaluations
+        self.realtime = realtime
+        self.spent = 0  # evaluations booked so far (running)
+        self.cap_hit = False  # the cap fired (running)
+        self._t0 = None  # perf_counter at the start (running)
 
+    # ------------------------------------------------------------------ the limits
     @property
     def mode(self) -> str:
         return "wall" if self.realtime else "work"
 
     def validate(self) -> None:
+        """Raise :class:`ProblemError` naming the first limit that is not allowed."""
         if not (isinstance(self.wall_s, (int, float)) and math.isfinite(self.wall_s) and self.wall_s > 0):
-            raise ProblemError("time_budget_s", "the wall-clock cap must be a positive finite number of seconds")
+            raise ProblemError("termination.wall_s",
+                               "the wall-clock cap must be a positive finite number of seconds")
         for nm in ("work", "evaluations"):
             v = getattr(self, nm)
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0):
-                raise ProblemError(f"budget.{nm}", f"must be a non-negative integer or None, got {v!r}")
-
-    def with_cap(self, wall_s: float) -> "Budget":
-        """The same budget with another cap (a chain's stage, a rescue)."""
-        return Budget(wall_s=max(float(wall_s), 1e-3), work=self.work, evaluations=self.evaluations,
-                      realtime=self.realtime)
+                raise ProblemError(f"termination.{nm}", f"must be a non-negative integer or None, got {v!r}")
 
     def describe(self) -> dict:
+        """The limits, as results record them (``result.budget``)."""
         return {"mode": self.mode, "wall_s": self.wall_s, "work": self.work, "evaluations": self.evaluations}
 
+    def __or__(self, other: "Termination") -> "Termination":
+        if not isinstance(other, Termination):
+            return NotImplemented
+        (wa, ea), (wb, eb) = self._left(), other._left()
+        return Termination(min(wa, wb), work=_tighter(self.work, other.work), evaluations=_tighter(ea, eb),
+                           realtime=bool(self.realtime or other.realtime))
 
-class Termination(Deadline):
-    """The running termination condition a planner's ``_plan`` receives.
+    def _left(self) -> tuple:
+        """(cap s, evaluation limit) this condition leaves: all of it before
+        the start; once running, what remains of it."""
+        if self._t0 is None:
+            return self.wall_s, self.evaluations
+        ev = None if self.evaluations is None else max(self.evaluations - self.spent, 0)
+        return max(self.remaining(), _MIN_CAP_S), ev
 
-    ``expired()`` is the wall-clock cap (and remembers that it fired);
-    ``work(default)`` the work limit in the planner's unit;
-    ``count(n)`` books n shared evaluations and ``evaluations_left()`` says
-    how many the budget still allows; ``realtime`` the mode.
-    """
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, Termination):
+            return NotImplemented
+        return self.describe() == other.describe()
 
-    def __init__(self, budget: Budget):
-        super().__init__(budget.wall_s)
-        self.budget = budget
-        self.realtime = bool(budget.realtime)
-        self.evaluations = 0
-        self.cap_hit = False
+    __hash__ = None
+
+    def __repr__(self) -> str:
+        state = "" if self._t0 is None else f", running {self.elapsed():.3f} s"
+        return (f"Termination(wall_s={self.wall_s!r}, work={self.work!r}, evaluations={self.evaluations!r}, "
+                f"realtime={self.realtime!r}{state})")
+
+    # ------------------------------------------------------------------ running
+    def start(self) -> "Termination":
+        """A running copy of this condition, its clock started now."""
+        t = Termination(self.wall_s, work=self.work, evaluations=self.evaluations, realtime=bool(self.realtime))
+        t._t0 = time.perf_counter()
+        return t
+
+    def elapsed(self) -> float:
+        """Seconds since the start."""
+        if self._t0 is None:
+            raise RuntimeError("this termination condition has not been started (Termination.start)")
+        return time.perf_counter() - self._t0
+
+    def remaining(self) -> float:
+        """Seconds left of the cap (negative once it is over)."""
+        return self.wall_s - self.elapsed()
 
     def expired(self) -> bool:
-        if super().expired():
+        """Has the wall-clock cap been reached? (It then stays so: ``cap_hit``.)"""
+        if self.elapsed() >= self.wall_s:
             self.cap_hit = True
         return self.cap_hit
 
-    def work(self, default: int) -> int:
-        """The work limit: the budget's ``work`` when given, else the planner's own ``default``."""
-        return int(default) if self.budget.work is None else int(self.budget.work)
+    def work_limit(self, default: int) -> int:
+        """The work limit: ``work`` when given, else the planner's own ``default``."""
+        return int(default) if self.work is None else int(self.work)
 
     def count(self, n: int = 1) -> None:
-        self.evaluations += int(n)
+        """Book ``n`` shared evaluations."""
+        self.spent += int(n)
 
     def evaluations_left(self) -> float:
-        lim = self.budget.evaluations
-        return math.inf if lim is None else max(lim - self.evaluations, 0)
+        """How many more evaluations the budget allows (inf: no limit)."""
+        return math.inf if self.evaluations is None else max(self.evaluations - self.spent, 0)
 
-    def stage(self, cap_s: float | None = None) -> Budget:
-        """The budget of a planner run inside this one (an incumbent, a
+    def stage(self, cap_s: float | None = None) -> "Termination":
+        """The condition of a planner run inside this one (an incumbent, a
         refinement): its own work budget, the same mode, a cap of at most
-        what is left of this one."""
-        left = max(self.remaining(), 1e-3)
-        return Budget(wall_s=left if cap_s is None else max(min(cap_s, left), 1e-3), realtime=self.realtime)
-
-    def sub(self, wall_s: float) -> "Termination":
-        """A termination for a sub-task with its own cap (at most what is left
-        of this one); it shares the evaluation budget."""
-        t = Termination(self.budget.with_cap(min(wall_s, max(self.remaining(), 1e-3))))
-        t.evaluations = self.evaluations
-        return t
+        what is left of this one (``cap_s`` when smaller)."""
+        left = max(self.remaining(), _MIN_CAP_S)
+        return Termination(left if cap_s is None else max(min(cap_s, left), _MIN_CAP_S),
+                           realtime=bool(self.realtime))
 
 
 @dataclass(frozen=True)
@@ -282,22 +315,6 @@ class Param:
 # =========================================================================== planners
 
 
-@runtime_checkable
-class RoutePlanner(Protocol):
-    name: str
-
-    def plan(self, problem: RouteProblem, *, time_budget_s: float, seed: int,
-             warm_start: RouteResult | None = None) -> RouteResult: ...
-
-
-@runtime_checkable
-class PathPlanner(Protocol):
-    name: str
-
-    def plan(self, problem: PathProblem, *, time_budget_s: float, seed: int,
-             warm_start: PathResult | None = None) -> PathResult: ...
-
-
 class Planner:
     """Common machinery (like scikit-learn's BaseEstimator): parameters are the
     constructor's keywords, stored as attributes of the same name; ``plan``
@@ -318,6 +335,9 @@ class Planner:
     work_param: ClassVar[str | None] = None
     #: what ``evaluations`` counts
     evaluation_unit: ClassVar[str] = "evaluations"
+    #: the share of a chain's time this planner gets as a stage in real-time mode
+    #: (the chain splits what is left by its remaining stages' shares)
+    budget_share: ClassVar[float] = 1.0
     #: what each constructor parameter accepts (:class:`Param`); parameters not
     #: listed are checked by their default's type only
     params: ClassVar[dict] = {}
@@ -370,11 +390,13 @@ class Planner:
         """The work budget the planner's own parameters set (None: unbounded)."""
         return None if self.work_param is None else getattr(self, self.work_param)
 
-    def plan(self, problem, *, budget: "Budget | float | None" = None, time_budget_s: float | None = None,
-             seed: int = 0, warm_start=None):
-        """Plan ``problem`` within ``budget`` (a :class:`Budget`, or a number:
-        the wall-clock cap in s; ``time_budget_s`` is the same cap by its old
-        name), deterministic in ``seed``; ``warm_start`` a previous result.
+    def plan(self, problem, termination: Termination | None = None, *, seed: int = 0, warm_start=None):
+        """Plan ``problem`` until ``termination`` ends the search (None: the
+        planner's own work budget under a cap of :data:`DEFAULT_CAP_S`),
+        deterministic in ``seed``; ``warm_start`` a previous result. Returns
+        the result with the record of the search filled in (see the module
+        docstring); never raises on a hard instance.
+
         One-time preparation (compiling the numba kernels on the first call
         of a process) happens before the clock starts: it is not planning
         work, and a budget must mean the same on the first call as on the next."""
@@ -382,17 +404,22 @@ class Planner:
         wall0 = time.perf_counter()
         cpu0 = time.process_time()
         R = self.result_type
-        bud = None
+        limits = Termination() if termination is None else termination
+        term = None
         try:
-            bud = Budget.of(budget, time_budget_s)
-            bud.validate()
+            if not isinstance(limits, Termination):
+                raise ProblemError("termination", f"must be a planners.base.Termination or None, "
+                                                  f"got {type(limits).__name__}")
+            limits.validate()
+            why = self._check_termination(limits)
+            if why:
+                raise ProblemError(f"termination.{why[0]}", why[1])
             self.validate_params()
             problem.validate()
         except ProblemError as exc:
             res = R(status=Status.INVALID_INPUT, message=str(exc))
-            term = None
         else:
-            term = Termination(bud)
+            term = limits.start()
             try:
                 res = self._trivial(problem)
                 if res is None:
@@ -405,17 +432,20 @@ class Planner:
         res.cpu_s = time.process_time() - cpu0
         res.wall_s = time.perf_counter() - wall0
         res.planner = self.spec
+        res.work_unit = self.work_unit
         if term is not None:
             if term.cap_hit:  # the planner saw the cap and stopped on it
                 res.stopped_by = "wall_clock"
             elif not res.stopped_by:
                 res.stopped_by = "converged"
-            if not res.evaluations:
-                res.evaluations = term.evaluations
-        if not res.work_unit:
-            res.work_unit = self.work_unit
-        res.budget = {} if bud is None else bud.describe()
+            if term.spent:  # the planner booked its evaluations on the termination
+                res.evaluations = term.spent
+        res.budget = limits.describe() if isinstance(limits, Termination) else {}
         return res
+
+    def _check_termination(self, termination: Termination):
+        """(limit, message) when this planner cannot run under ``termination``, else None."""
+        return None
 
     def _trivial(self, problem):
         """The answer of a trivial instance without searching, or None."""
@@ -426,6 +456,8 @@ class Planner:
         """Once per process: compile or load what the planner's hot loops need."""
 
     def _plan(self, problem, term: Termination, rng: np.random.Generator, seed: int, warm_start):
+        """The search: the answer to ``problem`` as a result of ``result_type``,
+        stopping when the running ``term`` says so."""
         raise NotImplementedError
 
 

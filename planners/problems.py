@@ -236,7 +236,7 @@ class RouteResult(_SearchResult):
     history : best score after each iteration (for convergence plots).
     stopped_by : what ended the search (one of :data:`STOP_REASONS`).
     work_done, work_unit : the work spent, in the planner's unit.
-    budget : the budget it ran under (:meth:`Budget.describe`).
+    budget : the limits it ran under (:meth:`planners.base.Termination.describe`).
     """
 
     sequence: list = field(default_factory=list)

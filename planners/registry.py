@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass
 from importlib.metadata import entry_points
 
-from planners.base import Budget, Deadline, PathResult, Planner, ProblemError, RouteResult, Status
+from planners.base import PathResult, Planner, ProblemError, RouteResult, Status, Termination
 
 __all__ = ["register", "make", "available", "describe", "Chain", "SpecError", "parse_spec"]
 
@@ -197,8 +197,8 @@ class _Stage:
 class Chain:
     """Planners in sequence, each warm-started from the previous result.
 
-    Budget: every stage runs on its own work budget (its parameters) under the
-    chain's wall-clock cap. In real-time mode (``Budget(realtime=True)``) the
+    Termination: every stage runs on its own work budget (its parameters) under the
+    chain's wall-clock cap. In real-time mode (``Termination(realtime=True)``) the
     cap is split by the stages' ``budget_share`` class attribute (default 1)
     and time a stage leaves unused passes on. The chain returns the best
     result of its stages (valid before invalid, then lowest cost for paths /
@@ -235,14 +235,14 @@ class Chain:
             kb = (not b.feasible, -b.score)
         return ka < kb
 
-    def plan(self, problem, *, budget=None, time_budget_s=None, seed: int = 0, warm_start=None):
-        bud = Budget.of(budget, time_budget_s)
+    def plan(self, problem, termination: Termination | None = None, *, seed: int = 0, warm_start=None):
+        bud = Termination() if termination is None else termination
         if bud.work is not None:
             return (PathResult if self.kind == "path" else RouteResult)(
                 status=Status.INVALID_INPUT, planner=self.spec,
                 message="budget.work: a chain runs each stage on its own work budget; give the work in each "
                         "stage's spec (e.g. firefly:iterations=50>casadi:max_iter=100)")
-        clock = Deadline(bud.wall_s)
+        clock = bud.start()
         shares = [float(getattr(p, "budget_share", 1.0)) for p in self.planners]
         best = None
         prev = warm_start
@@ -257,9 +257,9 @@ class Chain:
                 stopped = "wall_clock"
                 break
             cap = remaining * shares[i] / sum(shares[i:]) if bud.realtime else remaining
-            stage_budget = Budget(wall_s=max(cap, 1e-3), realtime=bud.realtime,
-                                  evaluations=None if bud.evaluations is None else max(bud.evaluations - evals, 0))
-            res = p.plan(problem, budget=stage_budget, seed=seed, warm_start=prev)
+            stage_budget = Termination(max(cap, 1e-3), realtime=bud.realtime,
+                                       evaluations=None if bud.evaluations is None else max(bud.evaluations - evals, 0))
+            res = p.plan(problem, stage_budget, seed=seed, warm_start=prev)
             stages.append({"planner": res.planner, "status": str(res.status), "cpu_s": res.cpu_s,
                            "message": res.message, "stopped_by": res.stopped_by, "work_done": res.work_done,
                            "work_unit": res.work_unit,

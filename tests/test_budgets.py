@@ -15,7 +15,7 @@ import pytest
 from comparisons.cases import uniform_problem, vortex_problem
 from models.ocean import GriddedCurrent, UniformCurrent
 from models.scenario import load_scenario
-from planners.base import Budget, PathProblem, RouteProblem, Status
+from planners.base import PathProblem, RouteProblem, Status, Termination
 from planners.registry import make
 from planners.route.instances import load_instance
 from tests import caps
@@ -51,7 +51,7 @@ PATH_RUNAWAYS = [
 @pytest.mark.exclusive
 @pytest.mark.parametrize("spec", PATH_RUNAWAYS)
 def test_a_huge_work_budget_is_stopped_by_the_cap(spec):
-    res = make("path", spec).plan(vortex_problem(1), budget=Budget(wall_s=2.0), seed=0)
+    res = make("path", spec).plan(vortex_problem(1), Termination(wall_s=2.0), seed=0)
     assert within_cap(res, 2.0), (spec, res.wall_s)
     assert res.stopped_by in ("wall_clock", "converged"), res.stopped_by
     assert res.samples is not None and res.status != Status.ERROR, res.message
@@ -62,7 +62,7 @@ def test_a_huge_work_budget_is_stopped_by_the_cap(spec):
 @pytest.mark.exclusive
 def test_route_planners_keep_the_cap_on_large_instances(spec):
     for problem in (load_instance(DATA), big_route_problem()):
-        res = make("route", spec).plan(problem, budget=Budget(wall_s=2.0), seed=0)
+        res = make("route", spec).plan(problem, Termination(wall_s=2.0), seed=0)
         assert within_cap(res, 2.0), (spec, problem.name, res.wall_s)
         assert res.feasible and problem.check_route(res.sequence) is None, (spec, res.message)
 
@@ -89,7 +89,7 @@ def awkward_path_problems():
 @pytest.mark.parametrize("spec", ["reference", "ompl", "casadi", "firefly"])
 def test_awkward_inputs_keep_the_cap(name, spec):
     problem = awkward_path_problems()[name]
-    res = make("path", spec).plan(problem, budget=Budget(wall_s=2.0), seed=0)
+    res = make("path", spec).plan(problem, Termination(wall_s=2.0), seed=0)
     assert within_cap(res, 2.0), (spec, name, res.wall_s)
     assert res.status != Status.ERROR, res.message
     if name == "start = goal":
@@ -109,8 +109,8 @@ PATH_SPECS = ["straight", "firefly:iterations=15,fireflies=30", "casadi:max_iter
 @pytest.mark.parametrize("spec", PATH_SPECS)
 def test_path_planners_are_deterministic_for_a_seed_and_a_work_budget(spec):
     p = vortex_problem(3)
-    a = make("path", spec).plan(p, budget=Budget(wall_s=120.0), seed=4)
-    b = make("path", spec).plan(p, budget=Budget(wall_s=120.0), seed=4)
+    a = make("path", spec).plan(p, Termination(wall_s=120.0), seed=4)
+    b = make("path", spec).plan(p, Termination(wall_s=120.0), seed=4)
     assert a.stopped_by != "wall_clock" and a.work_done == b.work_done
     assert np.array_equal(a.samples, b.samples) and a.cost == b.cost and a.status == b.status
 
@@ -118,17 +118,17 @@ def test_path_planners_are_deterministic_for_a_seed_and_a_work_budget(spec):
 @pytest.mark.parametrize("spec", ["aco", "aco:variant=paper", "greedy:local_search=true", "milp:max_nodes=50"])
 def test_route_planners_are_deterministic_for_a_seed_and_a_work_budget(spec):
     p = load_instance(DATA.parent.parent / "gen1" / "berlin52-gen1-50.oplib")
-    a = make("route", spec).plan(p, budget=Budget(wall_s=300.0), seed=2)
-    b = make("route", spec).plan(p, budget=Budget(wall_s=300.0), seed=2)
+    a = make("route", spec).plan(p, Termination(wall_s=300.0), seed=2)
+    b = make("route", spec).plan(p, Termination(wall_s=300.0), seed=2)
     assert a.stopped_by != "wall_clock" and a.sequence == b.sequence and a.score == b.score
     assert a.history == b.history and a.bound == b.bound
 
 
 def test_the_work_budget_overrides_the_planners_parameter_and_counts_evaluations():
     p = vortex_problem(2)
-    res = make("path", "firefly:fireflies=20").plan(p, budget=Budget(wall_s=60.0, work=7), seed=0)
+    res = make("path", "firefly:fireflies=20").plan(p, Termination(wall_s=60.0, work=7), seed=0)
     assert res.work_done == 7 and res.stopped_by == "work_budget" and res.work_unit == "iterations"
-    capped = make("path", "firefly:fireflies=20").plan(p, budget=Budget(wall_s=60.0, evaluations=20 * 16 * 2 + 100),
+    capped = make("path", "firefly:fireflies=20").plan(p, Termination(wall_s=60.0, evaluations=20 * 16 * 2 + 100),
                                                        seed=0)
     assert capped.stopped_by == "evaluation_budget" and capped.evaluations <= 20 * 16 * 2 + 100
 

@@ -26,7 +26,7 @@ from comparisons.runner import execute, overrun, plan_jobs, run_seed, sweep
 from comparisons.store import REFERENCE, Store, row_key
 from comparisons.suites import Case, Suite, cached_problem, register_suite
 from comparisons.suites.common import path_metrics
-from planners.base import PathPlannerBase
+from planners.base import PathPlannerBase, Termination
 from planners.path.evaluation import path_result
 from planners.registry import register
 
@@ -107,7 +107,7 @@ class TinySuite(Suite):
         from planners.registry import make
 
         prob = self.problem(case)
-        return path_metrics(make("path", planner).plan(prob, time_budget_s=budget_s, seed=seed), prob)
+        return path_metrics(make("path", planner).plan(prob, Termination(wall_s=budget_s), seed=seed), prob)
 
 
 def _compare(*argv) -> int:

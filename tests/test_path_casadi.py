@@ -24,7 +24,7 @@ from comparisons.cases import (
 from models.obstacles import Obstacles
 from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits, straight_uniform_time
-from planners.base import PathProblem, Status
+from planners.base import PathProblem, Status, Termination
 from planners.path.casadi_nlp import CasadiPlanner, ipopt_status, ipopt_stopped_by
 from planners.path.common import warm_start_candidate
 from planners.path.firefly import FireflyPlanner
@@ -35,7 +35,7 @@ from tests.caps import within_cap
 
 
 def test_zermelo_within_five_hundredths_of_a_percent():
-    r = CasadiPlanner().plan(zermelo_problem(), time_budget_s=20, seed=0)
+    r = CasadiPlanner().plan(zermelo_problem(), Termination(wall_s=20), seed=0)
     assert r.status == Status.EXACT and r.valid, r.message
     assert abs(r.travel_time_s / ZERMELO_OPTIMUM_S - 1) < 5e-4
     assert r.travel_time_s < straight_time(zermelo_problem()) - 15.0  # straight: 1200 s
@@ -45,7 +45,7 @@ def test_zermelo_within_five_hundredths_of_a_percent():
 def test_uniform_current_within_half_a_percent():
     p = uniform_problem()
     ref = straight_uniform_time(p.goal - p.start, [0.8, -0.5, 0.0], 2.5)
-    r = CasadiPlanner().plan(p, time_budget_s=20, seed=0)
+    r = CasadiPlanner().plan(p, Termination(wall_s=20), seed=0)
     assert r.valid
     assert abs(r.travel_time_s / ref - 1) < 5e-3
 
@@ -57,12 +57,12 @@ def test_uniform_current_within_half_a_percent():
 def obstacle_warm():
     """A firefly plan of the obstacle leg (the refinement chain's first stage)."""
     p = obstacle_problem()
-    return p, FireflyPlanner(iterations=40).plan(p, time_budget_s=20, seed=0)
+    return p, FireflyPlanner(iterations=40).plan(p, Termination(wall_s=20), seed=0)
 
 
 def test_refines_a_firefly_path_without_collision(obstacle_warm):
     p, ff = obstacle_warm
-    r = CasadiPlanner().plan(p, time_budget_s=20, seed=0, warm_start=ff)
+    r = CasadiPlanner().plan(p, Termination(wall_s=20), seed=0, warm_start=ff)
     assert_collision_free(p, r)
     assert r.cost <= ff.cost + 1e-9
     assert r.info["source"] in ("nlp", "warm_start")
@@ -72,7 +72,7 @@ def test_refines_a_firefly_path_without_collision(obstacle_warm):
                          ids=["island-stand-in", "island-terrain"])
 def test_no_collision_with_land(make_problem):
     p = make_problem()
-    r = CasadiPlanner().plan(p, time_budget_s=20, seed=0)
+    r = CasadiPlanner().plan(p, Termination(wall_s=20), seed=0)
     assert_collision_free(p, r, land=True)
     assert r.info["source"] == "nlp", r.message
 
@@ -83,9 +83,9 @@ def test_respects_yaw_rate_and_pitch_limits():
     obs = Obstacles(centres=[[300.0, 0.0, 50.0]], radius=60.0, sigma=5.0, moving=False)
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[600.0, 0.0, 90.0], current=UniformCurrent(0.3, 0.2),
                     vehicle=veh, obstacles=obs, bounds=((-600.0, 1200.0), (-900.0, 900.0), (0.0, 100.0)))
-    straight = make("path", "straight").plan(p, time_budget_s=5, seed=0)
+    straight = make("path", "straight").plan(p, Termination(wall_s=5), seed=0)
     assert straight.violations["pitch"] > 0 and straight.violations["collision"] > 0
-    r = CasadiPlanner().plan(p, time_budget_s=20, seed=0)
+    r = CasadiPlanner().plan(p, Termination(wall_s=20), seed=0)
     assert r.valid, r.message
     assert max_abs_pitch(r.samples) <= veh.max_pitch + 1e-9
     assert max_abs_yaw_rate(r.samples, r.sample_times) <= veh.max_yaw_rate + 1e-9
@@ -97,7 +97,7 @@ def test_time_varying_field_uses_a_time_variable_per_sample():
                             radii=[400.0, 350.0], evolve=True, update_rate=6.0, centre_step_m=150.0, seed=4)
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=field, start_time_s=300.0,
                     bounds=((-500.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
-    r = CasadiPlanner().plan(p, time_budget_s=20, seed=0)
+    r = CasadiPlanner().plan(p, Termination(wall_s=20), seed=0)
     assert r.valid and r.info["time_model"] == "one time variable per sample"
     assert r.info["source"] == "nlp", r.message
     assert r.travel_time_s < straight_time(p)
@@ -109,8 +109,8 @@ def test_time_varying_field_uses_a_time_variable_per_sample():
 
 def test_deterministic_per_seed(obstacle_warm):
     p, ff = obstacle_warm
-    a = CasadiPlanner().plan(p, time_budget_s=20, seed=5, warm_start=ff)
-    b = CasadiPlanner().plan(p, time_budget_s=20, seed=5, warm_start=ff)
+    a = CasadiPlanner().plan(p, Termination(wall_s=20), seed=5, warm_start=ff)
+    b = CasadiPlanner().plan(p, Termination(wall_s=20), seed=5, warm_start=ff)
     assert np.array_equal(a.samples, b.samples)
 
 
@@ -118,7 +118,7 @@ def test_deterministic_per_seed(obstacle_warm):
 def test_stops_within_its_time_budget():
     p = vortex_problem(2)
     for budget in (0.3, 1.2):  # too short to build the NLP; long enough to start IPOPT
-        r = CasadiPlanner(tol=1e-14, max_iter=100000).plan(p, time_budget_s=budget, seed=0)
+        r = CasadiPlanner(tol=1e-14, max_iter=100000).plan(p, Termination(wall_s=budget), seed=0)
         assert within_cap(r.wall_s, budget)  # the cap, set-up included
         assert r.stopped_by == ("wall_clock" if budget < 1 else r.stopped_by)
         assert r.stopped_by in ("wall_clock", "converged")
@@ -127,7 +127,7 @@ def test_stops_within_its_time_budget():
 
 def test_iteration_limit_is_the_work_budget_and_keeps_the_warm_start(obstacle_warm):
     p, ff = obstacle_warm
-    r = CasadiPlanner(max_iter=1).plan(p, time_budget_s=20, seed=0, warm_start=ff)
+    r = CasadiPlanner(max_iter=1).plan(p, Termination(wall_s=20), seed=0, warm_start=ff)
     assert r.info["ipopt_status"] == "Maximum_Iterations_Exceeded"
     warm = warm_start_candidate(p, ff)
     assert r.valid and r.cost <= warm.cost + 1e-9 and r.status == Status.EXACT
@@ -153,14 +153,14 @@ def test_ipopt_status_mapping():
 
 def test_warm_replan_from_part_way_never_worse_than_the_old_remainder():
     p = vortex_problem(7)
-    old = FireflyPlanner(iterations=30).plan(p, time_budget_s=20, seed=7)
+    old = FireflyPlanner(iterations=30).plan(p, Termination(wall_s=20), seed=7)
     f = p.current
     moved = LambVortexField(f.centres + [80.0, 50.0], f.strengths * 0.9, f.radii)
     for k, current in ((60, None), (100, moved)):
         p2 = PathProblem(start=old.samples[k], goal=p.goal, current=current or p.current, vehicle=p.vehicle,
                          obstacles=p.obstacles, start_time_s=float(old.sample_times[k]), bounds=p.bounds)
         warm = warm_start_candidate(p2, old)
-        r = CasadiPlanner().plan(p2, time_budget_s=20, seed=0, warm_start=old)
+        r = CasadiPlanner().plan(p2, Termination(wall_s=20), seed=0, warm_start=old)
         assert np.allclose(r.samples[0], p2.start) and np.allclose(r.samples[-1], p2.goal)
         assert (not r.valid, r.cost) <= (not warm.valid, warm.cost + 1e-9)
 
@@ -168,7 +168,7 @@ def test_warm_replan_from_part_way_never_worse_than_the_old_remainder():
 def test_chain_refines_firefly():
     p = vortex_problem(4)
     chain = make("path", "firefly>casadi")
-    r = chain.plan(p, time_budget_s=20, seed=4)
+    r = chain.plan(p, Termination(wall_s=20), seed=4)
     stages = r.info["stages"]
     assert [s["planner"] for s in stages] == ["firefly", "casadi"]
     assert r.valid and r.cost <= stages[0]["cost"] + 1e-9
@@ -183,7 +183,7 @@ def test_start_boxed_in_by_obstacles_returns_a_status():
     obs = Obstacles(centres=ring, radius=150.0, sigma=10.0, moving=False)
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(0.2, 0.0),
                     obstacles=obs, bounds=((-1000.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
-    r = CasadiPlanner().plan(p, time_budget_s=10, seed=0)
+    r = CasadiPlanner().plan(p, Termination(wall_s=10), seed=0)
     assert r.status in (Status.APPROXIMATE, Status.INFEASIBLE, Status.TIMEOUT)
     assert not r.valid and r.samples is not None
 
@@ -192,7 +192,7 @@ def test_start_boxed_in_by_obstacles_returns_a_status():
 def test_goal_against_a_current_stronger_than_the_vehicle():
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(-3.0, 0.0),
                     bounds=((-500.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
-    r = CasadiPlanner().plan(p, time_budget_s=2, seed=0)
+    r = CasadiPlanner().plan(p, Termination(wall_s=2), seed=0)
     assert r.status in (Status.APPROXIMATE, Status.INFEASIBLE, Status.TIMEOUT)
     assert not r.valid and r.samples is not None and math.isfinite(r.cost)
     assert within_cap(r.wall_s, 2.0)  # the shared generous cap rule (tests/caps.py)
@@ -201,7 +201,7 @@ def test_goal_against_a_current_stronger_than_the_vehicle():
 def test_start_inside_an_obstacle_is_infeasible():
     obs = Obstacles(centres=[[0.0, 0.0, 10.0]], radius=100.0, sigma=10.0, moving=False)
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(), obstacles=obs)
-    r = CasadiPlanner().plan(p, time_budget_s=10, seed=0)
+    r = CasadiPlanner().plan(p, Termination(wall_s=10), seed=0)
     assert r.status == Status.INFEASIBLE and "start" in r.message
 
 

@@ -18,7 +18,7 @@ from comparisons.cases import (
 from models.obstacles import Obstacles
 from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits, straight_uniform_time
-from planners.base import PathProblem, PathResult, Status
+from planners.base import PathProblem, PathResult, Status, Termination
 from planners.path.common import (
     fit_control_points,
     path_family,
@@ -140,7 +140,7 @@ def assert_collision_free(problem: PathProblem, res: PathResult, land: bool = Fa
 
 
 def straight_time(problem: PathProblem) -> float:
-    return make("path", "straight").plan(problem, time_budget_s=5, seed=0).travel_time_s
+    return make("path", "straight").plan(problem, Termination(wall_s=5), seed=0).travel_time_s
 
 
 # =========================================================================== helpers (common.py)
@@ -189,7 +189,7 @@ def test_path_family_is_diverse_and_in_the_box():
 
 @pytest.fixture(scope="module")
 def zermelo_result():
-    return FireflyPlanner(record_stats=True).plan(zermelo_problem(), time_budget_s=20, seed=3)
+    return FireflyPlanner(record_stats=True).plan(zermelo_problem(), Termination(wall_s=20), seed=3)
 
 
 def test_zermelo_within_half_a_percent(zermelo_result):
@@ -204,7 +204,7 @@ def test_the_swarm_converges_from_the_papers_random_initialisation():
     """Without the diverse initial pool (eq. 10 uniform control points and the
     straight line only) the firefly moves themselves must close the gap."""
     ff = FireflyPlanner(init_pool=1, uniform_fraction=1.0, via_fraction=0.0)
-    r = ff.plan(zermelo_problem(), time_budget_s=20, seed=0)
+    r = ff.plan(zermelo_problem(), Termination(wall_s=20), seed=0)
     assert r.history[0] / ZERMELO_OPTIMUM_S - 1 > 5e-3  # nothing good to start from
     assert abs(r.travel_time_s / ZERMELO_OPTIMUM_S - 1) < 1e-3
 
@@ -212,7 +212,7 @@ def test_the_swarm_converges_from_the_papers_random_initialisation():
 def test_uniform_current_within_half_a_percent():
     p = uniform_problem()
     ref = straight_uniform_time(p.goal - p.start, [0.8, -0.5, 0.0], 2.5)
-    r = FireflyPlanner().plan(p, time_budget_s=20, seed=0)
+    r = FireflyPlanner().plan(p, Termination(wall_s=20), seed=0)
     assert r.valid
     assert abs(r.travel_time_s / ref - 1) < 5e-3
 
@@ -235,7 +235,7 @@ def test_history_and_fig11_statistics(zermelo_result):
                          ids=["obstacles", "island-stand-in", "island-terrain"])
 def test_no_collision_with_obstacles_or_land(make_problem):
     p = make_problem()
-    r = FireflyPlanner().plan(p, time_budget_s=20, seed=1)
+    r = FireflyPlanner().plan(p, Termination(wall_s=20), seed=1)
     assert r.status == Status.EXACT
     assert_collision_free(p, r, land=p.terrain is not None)
     assert r.travel_time_s < 3000.0 / 2.5 * 1.3
@@ -243,7 +243,7 @@ def test_no_collision_with_obstacles_or_land(make_problem):
 
 def test_vortex_leg_beats_the_straight_line_validly():
     p = vortex_problem(4)  # the straight line crosses an obstacle and fights the vortices
-    r = FireflyPlanner().plan(p, time_budget_s=20, seed=4)
+    r = FireflyPlanner().plan(p, Termination(wall_s=20), seed=4)
     assert_collision_free(p, r)
     assert r.travel_time_s < 0.8 * straight_time(p)
 
@@ -253,9 +253,9 @@ def test_vortex_leg_beats_the_straight_line_validly():
 
 def test_deterministic_per_seed():
     p = obstacle_problem()
-    a = FireflyPlanner(iterations=30).plan(p, time_budget_s=20, seed=11)
-    b = FireflyPlanner(iterations=30).plan(p, time_budget_s=20, seed=11)
-    c = FireflyPlanner(iterations=30).plan(p, time_budget_s=20, seed=12)
+    a = FireflyPlanner(iterations=30).plan(p, Termination(wall_s=20), seed=11)
+    b = FireflyPlanner(iterations=30).plan(p, Termination(wall_s=20), seed=11)
+    c = FireflyPlanner(iterations=30).plan(p, Termination(wall_s=20), seed=12)
     assert np.array_equal(a.samples, b.samples) and a.history == b.history
     assert not np.array_equal(a.samples, c.samples)
 
@@ -263,7 +263,7 @@ def test_deterministic_per_seed():
 @pytest.mark.exclusive
 def test_stops_within_its_time_budget():
     p = vortex_problem(1)
-    r = FireflyPlanner(iterations=100000).plan(p, time_budget_s=1.5, seed=0)
+    r = FireflyPlanner(iterations=100000).plan(p, Termination(wall_s=1.5), seed=0)
     assert within_cap(r.wall_s, 1.5)  # the cap, with a generous factor for a busy machine
     assert r.stopped_by == "wall_clock" and 0 < r.work_done == r.info["iterations_done"] < 100000
     assert r.samples is not None and r.status == (Status.EXACT if r.valid else Status.TIMEOUT)
@@ -279,14 +279,14 @@ def _replan_problem(p: PathProblem, old: PathResult, k: int, current=None) -> Pa
 @pytest.mark.parametrize("seed", [2, 5])
 def test_warm_replan_never_worse_than_the_old_remainder(seed):
     p = vortex_problem(seed)
-    old = FireflyPlanner(iterations=40).plan(p, time_budget_s=20, seed=seed)
+    old = FireflyPlanner(iterations=40).plan(p, Termination(wall_s=20), seed=seed)
     # the forecast changed: the vortices moved a little
     f = p.current
     moved = LambVortexField(f.centres + [60.0, -40.0], f.strengths * 1.1, f.radii)
     for current in (None, moved):
         p2 = _replan_problem(p, old, 70, current)
         warm = warm_start_candidate(p2, old)
-        r = FireflyPlanner(iterations=20).plan(p2, time_budget_s=20, seed=seed, warm_start=old)
+        r = FireflyPlanner(iterations=20).plan(p2, Termination(wall_s=20), seed=seed, warm_start=old)
         assert np.allclose(r.samples[0], p2.start) and np.allclose(r.samples[-1], p2.goal)
         assert (not r.valid, r.cost) <= (not warm.valid, warm.cost + 1e-9)
         if warm.valid:
@@ -295,8 +295,8 @@ def test_warm_replan_never_worse_than_the_old_remainder(seed):
 
 def test_warm_start_that_cannot_be_beaten_is_returned():
     p = uniform_problem()
-    best = FireflyPlanner().plan(p, time_budget_s=20, seed=0)  # the straight line is optimal here
-    r = FireflyPlanner(iterations=0).plan(p, time_budget_s=20, seed=1, warm_start=best)
+    best = FireflyPlanner().plan(p, Termination(wall_s=20), seed=0)  # the straight line is optimal here
+    r = FireflyPlanner(iterations=0).plan(p, Termination(wall_s=20), seed=1, warm_start=best)
     warm = warm_start_candidate(p, best)
     assert r.cost <= warm.cost + 1e-9
 
@@ -315,7 +315,7 @@ def test_start_boxed_in_by_obstacles_returns_a_status():
     obs = Obstacles(centres=ring, radius=150.0, sigma=10.0, moving=False)
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(0.2, 0.0),
                     obstacles=obs, bounds=((-1000.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
-    r = FireflyPlanner(iterations=20).plan(p, time_budget_s=10, seed=0)
+    r = FireflyPlanner(iterations=20).plan(p, Termination(wall_s=10), seed=0)
     assert r.status in (Status.APPROXIMATE, Status.INFEASIBLE)
     assert not r.valid and r.samples is not None and r.violations["collision"] > 0
 
@@ -324,20 +324,20 @@ def test_start_inside_an_obstacle_is_infeasible():
     obs = Obstacles(centres=[[0.0, 0.0, 10.0]], radius=100.0, sigma=10.0, moving=False)
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(),
                     obstacles=obs)
-    r = FireflyPlanner(iterations=10).plan(p, time_budget_s=10, seed=0)
+    r = FireflyPlanner(iterations=10).plan(p, Termination(wall_s=10), seed=0)
     assert r.status == Status.INFEASIBLE and "start" in r.message
 
 
 def test_goal_against_a_current_stronger_than_the_vehicle():
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(-3.0, 0.0),
                     bounds=((-500.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
-    r = FireflyPlanner(iterations=10).plan(p, time_budget_s=10, seed=0)
+    r = FireflyPlanner(iterations=10).plan(p, Termination(wall_s=10), seed=0)
     assert r.status == Status.APPROXIMATE and not r.valid
     assert r.violations["current"] > 0 and math.isfinite(r.travel_time_s)
 
 
 def test_invalid_parameters_are_an_invalid_input_status_not_an_exception():
-    r = FireflyPlanner(min_ctrl=9, max_ctrl=5).plan(zermelo_problem(), time_budget_s=5, seed=0)
+    r = FireflyPlanner(min_ctrl=9, max_ctrl=5).plan(zermelo_problem(), Termination(wall_s=5), seed=0)
     assert r.status == Status.INVALID_INPUT and "min_ctrl" in r.message
 
 
@@ -346,12 +346,12 @@ def test_population_statistics_are_off_by_default_and_switched_on_for_the_figure
     from planners.registry import make
 
     p = zermelo_problem()
-    plain = FireflyPlanner(iterations=5).plan(p, time_budget_s=20, seed=1)
+    plain = FireflyPlanner(iterations=5).plan(p, Termination(wall_s=20), seed=1)
     assert not plain.info.get("population_stats")
     chain = record_population_stats(make("path", "firefly:iterations=5>straight"))
     assert chain.planners[0].record_stats is True
-    stats = FireflyPlanner(iterations=5, record_stats=True).plan(p, time_budget_s=20, seed=1).info["population_stats"]
+    stats = FireflyPlanner(iterations=5, record_stats=True).plan(p, Termination(wall_s=20), seed=1).info["population_stats"]
     assert len(stats["surge_m_s"]) == 6  # the initial population and 5 iterations
     # recording changes nothing of the search
-    again = FireflyPlanner(iterations=5, record_stats=True).plan(p, time_budget_s=20, seed=1)
+    again = FireflyPlanner(iterations=5, record_stats=True).plan(p, Termination(wall_s=20), seed=1)
     assert np.array_equal(again.samples, plain.samples)

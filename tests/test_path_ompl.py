@@ -23,7 +23,7 @@ from comparisons.cases import ZERMELO_OPTIMUM_S, uniform_problem, vortex_problem
 from models.obstacles import Obstacles  # noqa: E402
 from models.ocean import UniformCurrent  # noqa: E402
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, ground_speed, straight_uniform_time  # noqa: E402
-from planners.base import PathProblem, Status  # noqa: E402
+from planners.base import PathProblem, Status, Termination  # noqa: E402
 from planners.path.ompl_sampling import (  # noqa: E402
     REFUSED_PLANNERS,
     SUPPORTED_PLANNERS,
@@ -51,7 +51,7 @@ def test_scalar_law_is_the_shared_law():
 
 
 def test_zermelo_within_half_percent():
-    res = make("path", "ompl").plan(zermelo_problem(), time_budget_s=5, seed=1)
+    res = make("path", "ompl").plan(zermelo_problem(), Termination(wall_s=5), seed=1)
     assert res.valid and res.status == Status.EXACT
     assert abs(res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S < 0.005
     assert res.travel_time_s < 1200.0 - 6.0  # clearly below the straight line (1200 s)
@@ -60,7 +60,7 @@ def test_zermelo_within_half_percent():
 def test_uniform_current_within_half_percent():
     prob = uniform_problem()
     exact = straight_uniform_time(prob.goal - prob.start, [0.8, -0.5, 0.0], 2.5)
-    res = make("path", "ompl").plan(prob, time_budget_s=3, seed=1)
+    res = make("path", "ompl").plan(prob, Termination(wall_s=3), seed=1)
     assert res.valid
     assert abs(res.travel_time_s - exact) / exact < 0.005
 
@@ -71,8 +71,8 @@ def test_uniform_current_with_the_numpy_law_cost_model():
     # a fixed number of iterations, not a time budget: the slow numpy law gets some 10x fewer motions in
     # a given time, so a timed run's quality depends on the machine's load (it failed CI on a busy host)
     spec = "ompl:cost=law,iterations=600,simplify_rounds=10"
-    res = make("path", spec).plan(prob, time_budget_s=60, seed=1)
-    again = make("path", spec).plan(prob, time_budget_s=60, seed=1)
+    res = make("path", spec).plan(prob, Termination(wall_s=60), seed=1)
+    again = make("path", spec).plan(prob, Termination(wall_s=60), seed=1)
     assert res.valid and res.info["cost_model"] == "law"
     assert again.travel_time_s == res.travel_time_s  # deterministic for a seed
     assert abs(res.travel_time_s - exact) / exact < 0.005
@@ -81,7 +81,7 @@ def test_uniform_current_with_the_numpy_law_cost_model():
 @pytest.mark.parametrize("planner", ["RRTstar", "BITstar"])
 def test_vortex_obstacles_zero_collisions(planner):
     prob = vortex_problem(4)
-    res = make("path", f"ompl:planner={planner}").plan(prob, time_budget_s=3, seed=2)
+    res = make("path", f"ompl:planner={planner}").plan(prob, Termination(wall_s=3), seed=2)
     assert res.valid and res.violation == 0.0, res.message
     assert obstacle_clearance(res.samples, prob.obstacles, prob.k_sigma) >= prob.clearance_m - 1e-6
     assert np.allclose(res.samples[0], prob.start) and np.allclose(res.samples[-1], prob.goal)
@@ -89,7 +89,7 @@ def test_vortex_obstacles_zero_collisions(planner):
 
 def test_coast_zero_collisions():
     prob, land = coast_problem()
-    res = make("path", "ompl").plan(prob, time_budget_s=3, seed=3)
+    res = make("path", "ompl").plan(prob, Termination(wall_s=3), seed=3)
     assert res.valid, res.message
     assert land_clearance(res.samples, land) >= prob.clearance_m - 10.0  # raster: about one 10 m cell
     assert land_clearance(res.samples, land) > 0
@@ -98,17 +98,17 @@ def test_coast_zero_collisions():
 def test_deterministic_for_a_seed_with_iteration_termination():
     prob = vortex_problem(6)
     spec = "ompl:iterations=1500,simplify_rounds=30"
-    a = make("path", spec).plan(prob, time_budget_s=20, seed=11)
-    b = make("path", spec).plan(prob, time_budget_s=20, seed=11)
+    a = make("path", spec).plan(prob, Termination(wall_s=20), seed=11)
+    b = make("path", spec).plan(prob, Termination(wall_s=20), seed=11)
     assert a.info["iterations"] == 1500 == b.info["iterations"] and a.info["simplify_rounds"] == 30
     assert np.array_equal(a.samples, b.samples)
-    c = make("path", spec).plan(prob, time_budget_s=20, seed=12)
+    c = make("path", spec).plan(prob, Termination(wall_s=20), seed=12)
     assert not np.array_equal(a.samples, c.samples)
 
 
 @pytest.mark.exclusive
 def test_time_budget_is_respected():
-    res = make("path", "ompl:planner=SORRTstar").plan(vortex_problem(1), time_budget_s=2.0, seed=0)
+    res = make("path", "ompl:planner=SORRTstar").plan(vortex_problem(1), Termination(wall_s=2.0), seed=0)
     assert within_cap(res.wall_s, 2.0)  # the shared generous cap rule (tests/caps.py)
     assert res.samples is not None
 
@@ -123,7 +123,7 @@ def test_goal_enclosed_by_obstacles_returns_a_status():
     base = zermelo_problem()
     prob = PathProblem(start=base.start, goal=base.goal, current=base.current, obstacles=_ring(base.goal),
                        bounds=base.bounds)
-    res = make("path", "ompl").plan(prob, time_budget_s=1.5, seed=0)
+    res = make("path", "ompl").plan(prob, Termination(wall_s=1.5), seed=0)
     assert res.status in (Status.APPROXIMATE, Status.TIMEOUT, Status.INFEASIBLE)
     assert not res.valid
 
@@ -131,7 +131,7 @@ def test_goal_enclosed_by_obstacles_returns_a_status():
 def test_current_stronger_than_the_vehicle_returns_a_status():
     prob = PathProblem(start=[0, 0, 10], goal=[3000, 0, 10], current=UniformCurrent(-3.0, 0.0),
                        bounds=((-500, 3500), (-1000, 1000), (0, 100)))
-    res = make("path", "ompl").plan(prob, time_budget_s=1.5, seed=0)
+    res = make("path", "ompl").plan(prob, Termination(wall_s=1.5), seed=0)
     assert res.status in (Status.APPROXIMATE, Status.TIMEOUT, Status.INFEASIBLE, Status.EXACT)
     assert not res.valid  # no path can beat that current
     assert math.isfinite(res.travel_time_s)
@@ -143,7 +143,7 @@ def test_unknown_and_refused_planner_names_fail_clearly():
     for name in ("PRMstar", "AORRTC", "SST"):
         with pytest.raises(SpecError, match=f"'{name}' is refused"):
             make("path", f"ompl:planner={name}")
-        res = OMPLPlanner(planner=name).plan(uniform_problem(), time_budget_s=5, seed=0)  # no work in __init__
+        res = OMPLPlanner(planner=name).plan(uniform_problem(), Termination(wall_s=5), seed=0)  # no work in __init__
         assert res.status == Status.INVALID_INPUT and "refused" in res.message
         assert name in OMPLPlanner.notes
     assert set(REFUSED_PLANNERS).isdisjoint(SUPPORTED_PLANNERS)
@@ -154,8 +154,9 @@ def test_unknown_and_refused_planner_names_fail_clearly():
 def test_interpreter_exit_is_clean():
     """No nanobind leak report (and no OMPL log) on stderr after planning."""
     code = ("from comparisons.cases import zermelo_problem\n"
+            "from planners.base import Termination\n"
             "from planners.registry import make\n"
-            "r = make('path', 'ompl:planner=BITstar').plan(zermelo_problem(), time_budget_s=0.5, seed=0)\n"
+            "r = make('path', 'ompl:planner=BITstar').plan(zermelo_problem(), Termination(wall_s=0.5), seed=0)\n"
             "print(r.status)\n")
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
                          env={**os.environ, "PYTHONPATH": REPO})

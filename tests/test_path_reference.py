@@ -23,7 +23,7 @@ from models.obstacles import Obstacles
 from models.ocean import UniformCurrent
 from models.terrain import Terrain
 from models.vehicle import VehicleLimits, straight_uniform_time
-from planners.base import PathProblem, Status
+from planners.base import PathProblem, Status, Termination
 from planners.path.evaluation import evaluate_paths
 from planners.path.lattice import (
     FreeSpace,
@@ -126,7 +126,7 @@ def test_fillet_keeps_ends_and_turns_within_the_radius():
 
 
 def test_zermelo_reference_within_half_percent():
-    res = make("path", "reference:refine=false").plan(zermelo_problem(), time_budget_s=30, seed=0)
+    res = make("path", "reference:refine=false").plan(zermelo_problem(), Termination(wall_s=30), seed=0)
     assert res.status == Status.EXACT and res.valid
     assert abs(res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S < 0.005
     assert res.travel_time_s < 1200.0 - 15.0  # clearly below the straight line
@@ -137,8 +137,8 @@ def test_zermelo_reference_within_half_percent():
 
 
 def test_zermelo_pure_lattice_and_its_bound():
-    res = make("path", "reference:polish=false,check=false,refine=false").plan(zermelo_problem(), time_budget_s=30,
-                                                                             seed=0)
+    res = make("path", "reference:polish=false,check=false,refine=false").plan(zermelo_problem(),
+                                                                             Termination(wall_s=30), seed=0)
     assert res.valid and res.info["stage"] == "lattice"
     err = (res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S
     assert 0 < err < 0.005
@@ -149,7 +149,7 @@ def test_zermelo_pure_lattice_and_its_bound():
 def test_uniform_current_reference_is_the_closed_form():
     prob = uniform_problem()
     exact = straight_uniform_time(prob.goal - prob.start, [0.8, -0.5, 0.0], 2.5)
-    res = make("path", FAST).plan(prob, time_budget_s=30, seed=0)
+    res = make("path", FAST).plan(prob, Termination(wall_s=30), seed=0)
     assert res.valid
     assert abs(res.travel_time_s - exact) / exact < 0.005
     assert res.travel_time_s == pytest.approx(exact, rel=1e-6)  # the direct edge wins
@@ -161,7 +161,7 @@ def test_uniform_current_reference_is_the_closed_form():
 @pytest.fixture(scope="module")
 def vortex_result():
     prob = vortex_problem(4)
-    return prob, make("path", "reference").plan(prob, time_budget_s=60, seed=0)
+    return prob, make("path", "reference").plan(prob, Termination(wall_s=60), seed=0)
 
 
 def test_vortex_obstacles_zero_collisions(vortex_result):
@@ -186,7 +186,7 @@ def test_vortex_work_is_recorded(vortex_result):
 
 def test_coast_zero_collisions():
     prob, land = coast_problem()
-    res = make("path", FAST).plan(prob, time_budget_s=60, seed=0)
+    res = make("path", FAST).plan(prob, Termination(wall_s=60), seed=0)
     assert res.valid, res.message
     assert land_clearance(res.samples, land) >= prob.clearance_m - 10.0  # raster: about one 10 m cell
     assert land_clearance(res.samples, land) > 0
@@ -195,14 +195,14 @@ def test_coast_zero_collisions():
 
 def test_deterministic():
     prob = vortex_problem(7)
-    a = make("path", FAST).plan(prob, time_budget_s=60, seed=0)
-    b = make("path", FAST).plan(prob, time_budget_s=60, seed=5)
+    a = make("path", FAST).plan(prob, Termination(wall_s=60), seed=0)
+    b = make("path", FAST).plan(prob, Termination(wall_s=60), seed=5)
     assert np.array_equal(a.samples, b.samples) and a.travel_time_s == b.travel_time_s
 
 
 @pytest.mark.exclusive
 def test_time_budget_is_respected():
-    res = make("path", "reference").plan(vortex_problem(2), time_budget_s=2.0, seed=0)  # with refine and check
+    res = make("path", "reference").plan(vortex_problem(2), Termination(wall_s=2.0), seed=0)  # with refine and check
     assert within_cap(res.wall_s, 2.0)  # the cap, set-up included
     assert res.status in (Status.EXACT, Status.TIMEOUT, Status.APPROXIMATE)
     assert res.samples is not None
@@ -212,10 +212,10 @@ def test_the_straight_line_fallback_is_judged_honestly():
     """A coastal leg whose lattice cannot run within the cap: the attached straight
     line crosses the peninsula, so it is invalid (status timeout), however few samples."""
     prob, _ = coast_problem()
-    res = make("path", "reference").plan(prob, time_budget_s=1e-3, seed=0)
+    res = make("path", "reference").plan(prob, Termination(wall_s=1e-3), seed=0)
     assert res.stopped_by == "wall_clock" and res.status == Status.TIMEOUT
     assert not res.valid and res.violations["collision"] > 0 and "straight line" in res.message
-    open_water = make("path", "reference").plan(uniform_problem(), time_budget_s=1e-3, seed=0)
+    open_water = make("path", "reference").plan(uniform_problem(), Termination(wall_s=1e-3), seed=0)
     # in open water the same line is valid, and its time is the honest crab-law time
     assert open_water.valid and open_water.travel_time_s == pytest.approx(
         straight_uniform_time(open_water.samples[-1] - open_water.samples[0], [0.8, -0.5, 0.0], 2.5), rel=1e-9)
@@ -225,7 +225,7 @@ def test_start_equal_to_goal_is_the_trivial_path():
     p = uniform_problem()
     same = PathProblem(start=p.start, goal=p.start, current=p.current, bounds=p.bounds)
     for spec in ("reference", "straight", "firefly:iterations=2", "ompl:iterations=50", "casadi"):
-        res = make("path", spec).plan(same, time_budget_s=30, seed=0)
+        res = make("path", spec).plan(same, Termination(wall_s=30), seed=0)
         assert res.valid and res.travel_time_s == pytest.approx(0.0, abs=1e-9), (spec, res.message)
 
 
@@ -235,7 +235,7 @@ def test_start_equal_to_goal_is_the_trivial_path():
 def test_time_dependent_reference_in_an_evolving_field():
     prob = vortex_problem(5, evolve=True)
     assert not prob.current.steady
-    res = make("path", "reference:check=false,refine=false,h_m=35").plan(prob, time_budget_s=60, seed=0)
+    res = make("path", "reference:check=false,refine=false,h_m=35").plan(prob, Termination(wall_s=60), seed=0)
     assert res.valid and res.info["run0"]["lattice_seconds"] >= 0
     lat = lattice_shortest_path(prob, h=35.0, radius=4)
     assert lat.mode == "time-dependent"
@@ -255,7 +255,7 @@ def test_moving_obstacle_is_avoided_where_it_is_when_the_vehicle_passes():
                        bounds=((-500, 3500), (-1500, 1500), (0, 100)))
     straight = evaluate_paths(prob, np.linspace(prob.start, prob.goal, 600)[None])
     assert straight.violations["collision"][0] > 0  # the obstacle crosses the line as the vehicle passes
-    res = make("path", FAST).plan(prob, time_budget_s=60, seed=0)
+    res = make("path", FAST).plan(prob, Termination(wall_s=60), seed=0)
     assert res.valid, res.message
     assert res.info["run0"]["lattice_seconds"] >= 0 and "time-dependent" in res.message
     st = obs.at(res.sample_times)
@@ -276,7 +276,7 @@ def test_goal_enclosed_by_obstacles_is_infeasible_not_an_exception():
     base = zermelo_problem()
     prob = PathProblem(start=base.start, goal=base.goal, current=base.current, obstacles=_ring(base.goal),
                        bounds=base.bounds)
-    res = make("path", FAST).plan(prob, time_budget_s=20, seed=0)
+    res = make("path", FAST).plan(prob, Termination(wall_s=20), seed=0)
     assert res.status == Status.INFEASIBLE
     assert "no lattice path" in res.message
 
@@ -284,7 +284,7 @@ def test_goal_enclosed_by_obstacles_is_infeasible_not_an_exception():
 def test_current_stronger_than_the_vehicle_is_infeasible_not_an_exception():
     prob = PathProblem(start=[0, 0, 10], goal=[3000, 0, 10], current=UniformCurrent(-3.0, 0.0),
                        bounds=((-500, 3500), (-1000, 1000), (0, 100)))
-    res = make("path", FAST).plan(prob, time_budget_s=20, seed=0)
+    res = make("path", FAST).plan(prob, Termination(wall_s=20), seed=0)
     assert res.status == Status.INFEASIBLE
 
 
@@ -292,7 +292,7 @@ def test_start_inside_an_obstacle_is_reported():
     base = zermelo_problem()
     obs = Obstacles([[0.0, 0.0, 10.0]], [50.0], [1.0], [False])
     prob = PathProblem(start=base.start, goal=base.goal, current=base.current, obstacles=obs, bounds=base.bounds)
-    res = make("path", FAST).plan(prob, time_budget_s=20, seed=0)
+    res = make("path", FAST).plan(prob, Termination(wall_s=20), seed=0)
     assert res.status == Status.INFEASIBLE and "start" in res.message
 
 
@@ -301,12 +301,12 @@ def test_refinement_failure_is_harmless():
     with pytest.raises(SpecError, match="refine_spec"):
         make("path", "reference:check=false,refine=true,refine_spec=nosuchplanner")
     res = make("path", "reference:check=false,refine=true,refine_spec=casadi:max_iter=0").plan(
-        zermelo_problem(), time_budget_s=30, seed=0)
+        zermelo_problem(), Termination(wall_s=30), seed=0)
     assert res.valid and res.info["refine"]["spec"] == "casadi:max_iter=0"  # kept only where it is better
 
 
 def test_bad_parameters_fail_clearly():
-    res = ReferencePlanner(time_dependent="maybe").plan(zermelo_problem(), time_budget_s=5, seed=0)
+    res = ReferencePlanner(time_dependent="maybe").plan(zermelo_problem(), Termination(wall_s=5), seed=0)
     assert res.status == Status.INVALID_INPUT and "time_dependent" in res.message
     with pytest.raises(SpecError, match="time_dependent"):
         make("path", "reference:time_dependent=maybe")

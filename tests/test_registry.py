@@ -5,7 +5,7 @@ import pytest
 
 import planners.registry as reg
 from comparisons.cases import uniform_problem
-from planners.base import Budget, PathPlannerBase, PathResult, RouteProblem, RoutePlannerBase, RouteResult, Status
+from planners.base import PathPlannerBase, PathResult, RouteProblem, RoutePlannerBase, RouteResult, Status, Termination
 from planners.path.evaluation import path_result
 from planners.registry import Chain, SpecError, describe, make, parse_spec
 
@@ -59,7 +59,7 @@ class _Recorder(PathPlannerBase):
         self.offset = offset
 
     def _plan(self, problem, deadline, rng, seed, warm_start):
-        self.seen = (warm_start, deadline.seconds)
+        self.seen = (warm_start, deadline.wall_s)
         pts = np.linspace(problem.start, problem.goal, 50)
         pts[1:-1, 1] += self.offset
         return path_result(problem, pts)
@@ -68,19 +68,19 @@ class _Recorder(PathPlannerBase):
 def test_chain_warm_starts_the_next_stage_shares_the_budget_and_keeps_the_best():
     a, b = _Recorder(offset=300.0), _Recorder(offset=0.0)
     chain = Chain([a, b])
-    res = chain.plan(uniform_problem(), budget=Budget(wall_s=200.0, realtime=True), seed=1)
+    res = chain.plan(uniform_problem(), Termination(wall_s=200.0, realtime=True), seed=1)
     assert a.seen[0] is None and b.seen[0] is not None and b.seen[0].samples is not None
     assert a.seen[1] == pytest.approx(100.0, abs=5)  # real time: half, by budget_share
     assert 150 < b.seen[1] <= 200.0  # the time the first stage did not use passes on
     # deterministic mode: every stage runs its own work under the whole remaining cap
     a2, b2 = _Recorder(offset=300.0), _Recorder(offset=0.0)
-    Chain([a2, b2]).plan(uniform_problem(), budget=Budget(wall_s=200.0), seed=1)
+    Chain([a2, b2]).plan(uniform_problem(), Termination(wall_s=200.0), seed=1)
     assert a2.seen[1] == pytest.approx(200.0, abs=5) and b2.seen[1] == pytest.approx(200.0, abs=5)
     assert res.stopped_by == "converged" and res.work_unit == "stages" and res.work_done == 2
     assert len(res.info["stages"]) == 2 and res.planner == "recorder:offset=300.0>recorder"
     # the straight second stage is faster in this uniform current: it wins
     assert res.travel_time_s == pytest.approx(res.info["stages"][1]["cost"])
-    worse_last = Chain([_Recorder(0.0), _Recorder(300.0)]).plan(uniform_problem(), budget=2.0, seed=1)
+    worse_last = Chain([_Recorder(0.0), _Recorder(300.0)]).plan(uniform_problem(), Termination(wall_s=2.0), seed=1)
     assert worse_last.travel_time_s == pytest.approx(worse_last.info["stages"][0]["cost"])
 
 
@@ -124,16 +124,16 @@ class _Boom(PathPlannerBase):
 
 
 def test_planners_return_statuses_instead_of_raising():
-    r = _Boom().plan(uniform_problem(), time_budget_s=1.0, seed=0)
+    r = _Boom().plan(uniform_problem(), Termination(wall_s=1.0), seed=0)
     assert isinstance(r, PathResult) and r.status == Status.ERROR and "exploded" in r.message
     bad = uniform_problem()
     object.__setattr__(bad, "start", np.array([np.nan, 0, 10]))
-    r = make("path", "straight").plan(bad, time_budget_s=1.0, seed=0)
+    r = make("path", "straight").plan(bad, Termination(wall_s=1.0), seed=0)
     assert r.status == Status.INVALID_INPUT and "start" in r.message
-    r = make("path", "straight").plan(uniform_problem(), time_budget_s=-1, seed=0)
-    assert r.status == Status.INVALID_INPUT and "time_budget_s" in r.message
+    r = make("path", "straight").plan(uniform_problem(), Termination(wall_s=-1), seed=0)
+    assert r.status == Status.INVALID_INPUT and "termination.wall_s" in r.message
     rp = RouteProblem(travel_time=np.array([[0, 1.0], [1.0, np.nan]]), time_budget_s=5)
-    r = make("route", "greedy").plan(rp, time_budget_s=1.0, seed=0)
+    r = make("route", "greedy").plan(rp, Termination(wall_s=1.0), seed=0)
     assert r.status == Status.INVALID_INPUT and "travel_time" in r.message
 
 
@@ -172,5 +172,5 @@ def test_every_parameter_declares_what_it_accepts():
 def test_a_planner_built_by_hand_with_a_bad_value_returns_invalid_input():
     from planners.path.firefly import FireflyPlanner
 
-    res = FireflyPlanner(fireflies=0).plan(uniform_problem(), budget=5.0)
+    res = FireflyPlanner(fireflies=0).plan(uniform_problem(), Termination(wall_s=5.0))
     assert res.status == Status.INVALID_INPUT and "fireflies" in res.message

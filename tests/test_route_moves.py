@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from planners.base import RouteProblem
+from planners.base import RouteProblem, Termination
 from planners.route import data as route_data, moves
 from planners.route.data import EPS
 
@@ -276,8 +276,8 @@ def test_large_graph_aco_is_deterministic_and_valid():
     from planners import make
 
     p = random_problem(21, 200, symmetric=True, weights=False)
-    a = make("route", "aco:iterations=4").plan(p, time_budget_s=60, seed=3)
-    b = make("route", "aco:iterations=4").plan(p, time_budget_s=60, seed=3)
+    a = make("route", "aco:iterations=4").plan(p, Termination(wall_s=60), seed=3)
+    b = make("route", "aco:iterations=4").plan(p, Termination(wall_s=60), seed=3)
     assert a.info["settings"]["size_class"] == "large"
     assert a.feasible and p.check_route(a.sequence) is None
     assert a.sequence == b.sequence and a.history == b.history

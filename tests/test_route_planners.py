@@ -10,7 +10,7 @@ import pytest
 
 from planners import make
 from planners.registry import SpecError
-from planners.base import RouteProblem, RouteResult, Status
+from planners.base import RouteProblem, RouteResult, Status, Termination
 from planners.route import data as route_data, moves
 from planners.route.instances import DATA_ROOT, known_value, load_instance
 
@@ -65,7 +65,7 @@ CASES = [(seed, 6 + seed % 3, seed % 2 == 0) for seed in range(12)]
 def test_milp_matches_brute_force(seed, n, closed):
     p = random_problem(seed, n, closed)
     best, _ = brute_force(p)
-    r = make("route", "milp").plan(p, time_budget_s=30, seed=0)
+    r = make("route", "milp").plan(p, Termination(wall_s=30), seed=0)
     if best == -math.inf:
         assert r.status == Status.INFEASIBLE
         return
@@ -79,19 +79,19 @@ def test_milp_matches_brute_force(seed, n, closed):
 def test_milp_mtz_matches_brute_force(seed, n, closed):
     p = random_problem(seed, n, closed)
     best, _ = brute_force(p)
-    r = make("route", "milp:subtours=mtz").plan(p, time_budget_s=30, seed=0)
+    r = make("route", "milp:subtours=mtz").plan(p, Termination(wall_s=30), seed=0)
     assert r.status == Status.EXACT and r.score == pytest.approx(best)
 
 
 def test_milp_unreachable_end_is_infeasible():
     T = np.full((4, 4), 10.0)
     p = RouteProblem(travel_time=T, time_budget_s=5.0, start=0, end=3)
-    r = make("route", "milp").plan(p, time_budget_s=10, seed=0)
+    r = make("route", "milp").plan(p, Termination(wall_s=10), seed=0)
     assert r.status == Status.INFEASIBLE and not r.sequence and "reached" in r.message
     # reachable only through an edge already travelled
     p2 = RouteProblem(travel_time=np.array([[0, 1, np.inf], [1, 0, 1], [np.inf, 1, 0]]), time_budget_s=10,
                       start=0, end=2, used_edges={(0, 1)})
-    assert make("route", "milp").plan(p2, time_budget_s=10, seed=0).status == Status.INFEASIBLE
+    assert make("route", "milp").plan(p2, Termination(wall_s=10), seed=0).status == Status.INFEASIBLE
 
 
 @pytest.mark.slow
@@ -100,14 +100,14 @@ def test_milp_node_budget_reports_incumbent_and_valid_bound():
     path = DATA_ROOT / "classic/chao/set_64_1/set_64_1_50.txt"
     p = load_instance(path)
     # the node budget ends the search: the wall-clock cap is only a generous guard (a loaded machine stretches it)
-    r = make("route", "milp:max_nodes=20,incumbent=greedy").plan(p, time_budget_s=600, seed=0)
+    r = make("route", "milp:max_nodes=20,incumbent=greedy").plan(p, Termination(wall_s=600), seed=0)
     assert r.status == Status.EXACT and r.feasible
     assert r.bound is not None and r.bound >= known_value(path).value - 1e-9 >= r.score - 1e-9
     if not r.optimal:
         assert r.stopped_by == "work_budget" and r.gap == pytest.approx((r.bound - r.score) / r.bound)
     # with the default aco incumbent the MILP never returns less than aco on the same seed
-    aco = make("route", "aco").plan(p, time_budget_s=600, seed=0)
-    m = make("route", "milp:max_nodes=20").plan(p, time_budget_s=600, seed=0)
+    aco = make("route", "aco").plan(p, Termination(wall_s=600), seed=0)
+    m = make("route", "milp:max_nodes=20").plan(p, Termination(wall_s=600), seed=0)
     assert aco.stopped_by != "wall_clock" and m.stopped_by != "wall_clock"
     assert m.score >= aco.score - 1e-9 and m.bound >= m.score
 
@@ -115,7 +115,7 @@ def test_milp_node_budget_reports_incumbent_and_valid_bound():
 @needs_data
 def test_milp_proves_a_tsiligirides_optimum():
     path = DATA_ROOT / "classic/tsiligirides/set1/tsiligirides_problem_1_budget_40.txt"
-    r = make("route", "milp").plan(load_instance(path), time_budget_s=60, seed=0)
+    r = make("route", "milp").plan(load_instance(path), Termination(wall_s=60), seed=0)
     assert r.status == Status.EXACT and r.score == known_value(path).optimum == r.bound
 
 
@@ -127,7 +127,7 @@ def test_milp_proves_a_tsiligirides_optimum():
 def test_heuristics_return_valid_routes(spec):
     for seed, n, closed in CASES:
         p = random_problem(seed, n, closed)
-        r = make("route", spec).plan(p, time_budget_s=10, seed=seed)
+        r = make("route", spec).plan(p, Termination(wall_s=10), seed=seed)
         if route_data.unreachable_message(route_data.compile_problem(p)):
             assert r.status == Status.INFEASIBLE and not r.sequence
             continue
@@ -143,7 +143,7 @@ def test_aco_finds_the_brute_force_optimum_on_small_instances():
     for seed, n, closed in CASES:
         p = random_problem(seed, n, closed)
         best, _ = brute_force(p)
-        r = make("route", "aco").plan(p, time_budget_s=10, seed=1)
+        r = make("route", "aco").plan(p, Termination(wall_s=10), seed=1)
         if best > -math.inf and r.score < best - 1e-9:
             misses.append(seed)
     assert not misses
@@ -154,8 +154,8 @@ def test_deterministic_for_a_seed(spec):
     p = random_problem(3, 8, False)
     if HAVE_DATA:
         p = load_instance(DATA_ROOT / "classic/tsiligirides/set2/tsiligirides_problem_2_budget_30.txt")
-    a = make("route", spec).plan(p, time_budget_s=30, seed=7)
-    b = make("route", spec).plan(p, time_budget_s=30, seed=7)
+    a = make("route", spec).plan(p, Termination(wall_s=30), seed=7)
+    b = make("route", spec).plan(p, Termination(wall_s=30), seed=7)
     assert a.status == b.status == Status.EXACT
     assert a.sequence == b.sequence and a.history == b.history
 
@@ -171,14 +171,14 @@ def test_deterministic_for_a_seed(spec):
 ])
 def test_aco_reaches_known_optimum(rel):
     path = DATA_ROOT / "classic" / rel
-    r = make("route", "aco").plan(load_instance(path), time_budget_s=20, seed=1)
+    r = make("route", "aco").plan(load_instance(path), Termination(wall_s=20), seed=1)
     assert r.feasible and r.score >= known_value(path).value - 1e-9
 
 
 def test_unreachable_end_is_a_clear_status_for_heuristics():
     p = RouteProblem(travel_time=np.full((5, 5), 10.0), time_budget_s=5.0, start=0, end=4)
     for spec in ("aco", "aco:variant=paper", "greedy"):
-        r = make("route", spec).plan(p, time_budget_s=5, seed=0)
+        r = make("route", spec).plan(p, Termination(wall_s=5), seed=0)
         assert r.status == Status.INFEASIBLE and not r.sequence and not r.feasible
         assert "budget" in r.message
 
@@ -192,10 +192,10 @@ def test_malformed_problem_is_invalid_input(spec):
         RouteProblem(travel_time=np.ones((3, 3)), time_budget_s=-1.0),
     ]
     for p in bad:
-        r = make("route", spec).plan(p, time_budget_s=5, seed=0)
+        r = make("route", spec).plan(p, Termination(wall_s=5), seed=0)
         assert r.status == Status.INVALID_INPUT and r.message
-    r = make("route", spec).plan(random_problem(0, 6, True), time_budget_s=-1, seed=0)
-    assert r.status == Status.INVALID_INPUT and "time_budget_s" in r.message
+    r = make("route", spec).plan(random_problem(0, 6, True), Termination(wall_s=-1), seed=0)
+    assert r.status == Status.INVALID_INPUT and "termination.wall_s" in r.message
 
 
 def test_bad_aco_parameter_is_refused():
@@ -203,7 +203,7 @@ def test_bad_aco_parameter_is_refused():
         make("route", "aco:variant=nonsense")
     from planners.route.aco import ACOPlanner
 
-    r = ACOPlanner(variant="nonsense").plan(random_problem(0, 6, True), time_budget_s=5, seed=0)
+    r = ACOPlanner(variant="nonsense").plan(random_problem(0, 6, True), Termination(wall_s=5), seed=0)
     assert r.status == Status.INVALID_INPUT and "variant" in r.message
 
 
@@ -213,11 +213,11 @@ def test_bad_aco_parameter_is_refused():
 def test_aco_records_history_and_mission_cost():
     p = random_problem(5, 8, False)
     for spec in ("aco:iterations=15", "aco:variant=paper,iterations=15"):
-        r = make("route", spec).plan(p, time_budget_s=10, seed=0)
+        r = make("route", spec).plan(p, Termination(wall_s=10), seed=0)
         assert len(r.history) == 15 == len(r.info["mission_cost"]) == r.info["iterations_done"]
         assert all(b >= a - 1e-9 for a, b in zip(r.history, r.history[1:])) or "paper" in spec
         assert r.evaluations == 15 * 70
-    paper = make("route", "aco:variant=paper,iterations=15").plan(p, time_budget_s=10, seed=0)
+    paper = make("route", "aco:variant=paper,iterations=15").plan(p, Termination(wall_s=10), seed=0)
     mc = paper.info["mission_cost"]
     assert all(b <= a + 1e-12 for a, b in zip(mc, mc[1:]))  # eq. 17 is the paper variant's fitness
 
@@ -225,12 +225,12 @@ def test_aco_records_history_and_mission_cost():
 def test_aco_stops_a_converged_search_and_says_so():
     p = random_problem(5, 8, False)
     best, _ = brute_force(p)
-    r = make("route", "aco:stop_after=10").plan(p, time_budget_s=10, seed=0)
+    r = make("route", "aco:stop_after=10").plan(p, Termination(wall_s=10), seed=0)
     assert r.status is Status.EXACT and r.info["converged"] and r.score == pytest.approx(best)
     # the best route last changed exactly stop_after iterations before the end
     h = r.history
     assert len(h) < 100 and all(x == h[-1] for x in h[-10:]) and "converged" in r.message
-    full = make("route", "aco:stop_after=0").plan(p, time_budget_s=10, seed=0)
+    full = make("route", "aco:stop_after=0").plan(p, Termination(wall_s=10), seed=0)
     assert full.info["iterations_done"] == 100 and not full.info["converged"] and full.score == r.score
 
 
@@ -238,27 +238,26 @@ def test_aco_stops_a_converged_search_and_says_so():
 def test_aco_size_scaled_budget_runs_fewer_iterations_on_larger_graphs_only():
     small, large = random_problem(3, 8, False), random_problem(4, 12, False)
     spec = "aco:iterations=40,stop_after=0,scale_nodes=8"
-    runs = {p.n: make("route", spec).plan(p, time_budget_s=30, seed=0) for p in (small, large)}
+    runs = {p.n: make("route", spec).plan(p, Termination(wall_s=30), seed=0) for p in (small, large)}
     # 8 nodes: not above scale_nodes, every iteration; 12 nodes: 40 * (8/12)^2 = 17.8 -> 17
     assert runs[8].work_done == 40 and runs[12].work_done == 17
     assert all(r.stopped_by == "work_budget" for r in runs.values())
     # the scaled run is the unscaled one cut at its budget: same seed, same first 17 iterations
-    plain = make("route", "aco:iterations=17,stop_after=0").plan(large, time_budget_s=30, seed=0)
+    plain = make("route", "aco:iterations=17,stop_after=0").plan(large, Termination(wall_s=30), seed=0)
     assert plain.sequence == runs[12].sequence and plain.history == runs[12].history
     # an explicit work budget is not scaled
-    from planners.base import Budget
-    explicit = make("route", spec).plan(large, budget=Budget(wall_s=30, work=25), seed=0)
+    explicit = make("route", spec).plan(large, Termination(wall_s=30, work=25), seed=0)
     assert explicit.work_done == 25
     with pytest.raises(SpecError, match="scale_nodes"):
         make("route", "aco:scale_nodes=-1")
 
 def test_warm_start_is_used_when_valid_and_ignored_otherwise():
     p = random_problem(11, 8, False)
-    first = make("route", "greedy").plan(p, time_budget_s=5, seed=0)
-    r = make("route", "aco:iterations=3").plan(p, time_budget_s=5, seed=0, warm_start=first)
+    first = make("route", "greedy").plan(p, Termination(wall_s=5), seed=0)
+    r = make("route", "aco:iterations=3").plan(p, Termination(wall_s=5), seed=0, warm_start=first)
     assert r.info["warm_start_used"] and r.score >= first.score - 1e-9
     junk = RouteResult(status=Status.EXACT, sequence=[0, 3, 3, 7])
-    r = make("route", "aco:iterations=3").plan(p, time_budget_s=5, seed=0, warm_start=junk)
+    r = make("route", "aco:iterations=3").plan(p, Termination(wall_s=5), seed=0, warm_start=junk)
     assert r.feasible and not r.info["warm_start_used"]
     # a re-plan from a later waypoint: the old route's suffix is the warm start
     seq = first.sequence
@@ -266,7 +265,7 @@ def test_warm_start_is_used_when_valid_and_ignored_otherwise():
         used = {tuple(sorted(e)) for e in zip(seq[:2], seq[1:3])} & {tuple(sorted((seq[0], seq[1])))}
         p2 = RouteProblem(travel_time=p.travel_time, time_budget_s=p.time_budget_s, start=seq[1], end=p.end,
                           edge_weight=p.edge_weight, node_prize=p.node_prize, used_edges=p.used_edges | used)
-        r2 = make("route", "aco:iterations=3").plan(p2, time_budget_s=5, seed=0, warm_start=first)
+        r2 = make("route", "aco:iterations=3").plan(p2, Termination(wall_s=5), seed=0, warm_start=first)
         assert r2.feasible and r2.sequence[0] == seq[1]
 
 
@@ -274,7 +273,7 @@ def test_aco_on_a_paper_mission():
     from comparisons.cases import mission_route_problem
 
     p = mission_route_problem(0)
-    r = make("route", "aco:iterations=10").plan(p, time_budget_s=20, seed=0)
+    r = make("route", "aco:iterations=10").plan(p, Termination(wall_s=20), seed=0)
     assert r.feasible and r.score > 10 and r.time_s <= 10800 + 1e-6
 
 
@@ -329,5 +328,5 @@ def test_closed_tour_empty_route_is_exported_as_the_start():
     T = np.full((3, 3), 100.0)
     p = RouteProblem(travel_time=T, time_budget_s=50.0, start=1, end=1, node_prize=[5, 7, 9])
     for spec in ("aco", "greedy", "milp"):
-        r = make("route", spec).plan(p, time_budget_s=10, seed=0)
+        r = make("route", spec).plan(p, Termination(wall_s=10), seed=0)
         assert r.status == Status.EXACT and r.sequence == [1] and r.score == 7 and r.feasible

@@ -12,7 +12,7 @@ import pytest
 
 from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits
-from planners.base import Budget, PathProblem
+from planners.base import PathProblem, Termination
 from planners.path.evaluation import evaluate_paths, path_result
 from planners.problems import ProblemError
 from planners.registry import make
@@ -106,12 +106,12 @@ def vortex_leg(**kw):
 @pytest.mark.parametrize("deg", [90.0, -150.0])
 def test_the_spline_planners_leave_along_the_heading(spec, deg):
     p = vortex_leg(start_velocity=heading(deg), start_run_m=20.0)
-    res = make("path", spec).plan(p, budget=Budget(wall_s=60.0), seed=2)
+    res = make("path", spec).plan(p, Termination(wall_s=60.0), seed=2)
     assert res.valid, res.message
     assert res.violations["yaw_rate"] == 0.0
     assert abs((first_heading_deg(res.samples) - deg + 180.0) % 360.0 - 180.0) < 30.0
     # the same leg from a waypoint goes the short way: the heading is what changed the path
-    free = make("path", spec).plan(vortex_leg(), budget=Budget(wall_s=60.0), seed=2)
+    free = make("path", spec).plan(vortex_leg(), Termination(wall_s=60.0), seed=2)
     assert abs(first_heading_deg(free.samples)) < 60.0
 
 
@@ -119,7 +119,7 @@ def test_a_replan_on_the_move_joins_the_old_path_where_the_track_can_turn():
     from mission.lopp import LOPP, approach
 
     p0 = vortex_leg()
-    lopp = LOPP("firefly:iterations=30", budget=Budget(wall_s=60.0), rescue="")
+    lopp = LOPP("firefly:iterations=30", Termination(wall_s=60.0), rescue="")
     old = lopp.plan(p0, seed=1)
     assert old.valid
     # the vehicle is a third of the way along piece 40 of the old path, flying it
@@ -152,13 +152,13 @@ def test_ompl_leaves_along_the_heading_through_a_lead_in(deg):
     # close for that turn is dropped (the old code planned from the start: yaw violation at the start)
     for leg in (vortex_leg, open_water):
         p = leg(start_velocity=heading(deg), start_run_m=20.0)
-        res = make("path", "ompl:iterations=1500").plan(p, budget=Budget(wall_s=60.0), seed=2)
+        res = make("path", "ompl:iterations=1500").plan(p, Termination(wall_s=60.0), seed=2)
         assert res.valid, res.message
         assert res.violations["yaw_rate"] == 0.0
         assert res.info["lead_in_m"] >= 2 * res.info["turn_radius_m"] - 1e-6
         assert abs((first_heading_deg(res.samples) - deg + 180.0) % 360.0 - 180.0) < 1.0
     assert abs(first_heading_deg(make("path", "ompl:iterations=1500").plan(
-        open_water(), budget=Budget(wall_s=60.0), seed=2).samples)) < 5.0
+        open_water(), Termination(wall_s=60.0), seed=2).samples)) < 5.0
 
 
 def test_a_lead_in_gives_its_corner_the_whole_segment():

@@ -182,12 +182,12 @@ class Suite:
         return self.quick_budget_s if self.options.quick else self.budget_s
 
     def budget(self, budget_s: float):
-        """The planners' :class:`planners.base.Budget` of one run: their work
-        budgets under the wall-clock cap ``budget_s`` (s), or, with
+        """The planners' :class:`planners.base.Termination` of one run: their
+        work budgets under the wall-clock cap ``budget_s`` (s), or, with
         ``--realtime``, the deadline ``budget_s``."""
-        from planners.base import Budget
+        from planners.base import Termination
 
-        return Budget(wall_s=float(budget_s), realtime=bool(self.options.realtime))
+        return Termination(float(budget_s), realtime=bool(self.options.realtime))
 
     def reference_budget(self) -> float:
         return self.quick_reference_budget_s if self.options.quick else self.reference_budget_s

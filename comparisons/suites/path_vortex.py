@@ -68,7 +68,7 @@ class PathVortex(Suite):
         from planners.registry import make
 
         prob = self.problem(case)
-        res = make(self.kind, self.reference_spec).plan(prob, budget=self.budget(budget_s), seed=seed)
+        res = make(self.kind, self.reference_spec).plan(prob, self.budget(budget_s), seed=seed)
         m = path_metrics(res, prob)
         out = {"value": m["travel_time_s"], "status": m["status"], "valid": m["valid"],
                "violation": m["violation"], "cpu_s": m["cpu_s"], "wall_s": m["wall_s"],
@@ -85,7 +85,7 @@ class PathVortex(Suite):
         built = make(self.kind, planner)
         if fig11:
             record_population_stats(built)
-        res = built.plan(prob, budget=self.budget(budget_s), seed=seed)
+        res = built.plan(prob, self.budget(budget_s), seed=seed)
         m = path_metrics(res, prob)
         m["extra"].update(path_extra(res, samples=case.index < MAP_CASES, kinematics=fig11))
         return m

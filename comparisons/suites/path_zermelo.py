@@ -85,7 +85,7 @@ class PathZermelo(Suite):
         from planners.registry import make
 
         prob = self.problem(case)
-        res = make(self.kind, planner).plan(prob, budget=self.budget(budget_s), seed=seed)
+        res = make(self.kind, planner).plan(prob, self.budget(budget_s), seed=seed)
         return path_metrics(res, prob)
 
     def derive(self, metrics: dict, reference: dict | None) -> dict:

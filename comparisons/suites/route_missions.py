@@ -26,9 +26,10 @@ __all__ = ["RouteMissions", "milp_reference"]
 
 def milp_reference(problem, spec: str, *, seed: int, budget_s: float) -> dict:
     """Run the exact MILP and turn its result into a reference row."""
+    from planners.base import Termination
     from planners.registry import make
 
-    res = make("route", spec).plan(problem, time_budget_s=budget_s, seed=seed)
+    res = make("route", spec).plan(problem, Termination(float(budget_s)), seed=seed)
     proven = res.success and res.bound is not None and res.gap is not None and res.gap <= 1e-6
     if proven:
         value, kind = float(res.score), "optimum"
@@ -45,7 +46,7 @@ def route_run(suite, problem, planner: str, *, seed: int, budget_s: float) -> di
     """One route planner run with the route metrics plus the mission cost."""
     from planners.registry import make
 
-    res = make("route", planner).plan(problem, budget=suite.budget(budget_s), seed=seed)
+    res = make("route", planner).plan(problem, suite.budget(budget_s), seed=seed)
     m = route_metrics(res, problem)
     m["mission_cost"] = mission_cost_value(res.time_s, problem.time_budget_s, res.score) if res.success else None
     return m

@@ -130,7 +130,7 @@ class RouteOrienteering(Suite):
         from planners.registry import make
 
         prob = self.problem(case)
-        res = make(self.kind, planner).plan(prob, budget=self.budget(budget_s), seed=seed)
+        res = make(self.kind, planner).plan(prob, self.budget(budget_s), seed=seed)
         m = route_metrics(res, prob)
         m["set"] = case.params["set"]
         return m

@@ -690,7 +690,7 @@ class CasadiPlanner(PathPlannerBase):
             return self._no_time(fallback, warm is not None)
         budget = max(0.9 * deadline.remaining(), 1e-2)
         t_build = deadline.elapsed()
-        max_iter = deadline.work(self.max_iter)
+        max_iter = deadline.work_limit(self.max_iter)
         solver, args, unpack, key = self._build(problem, C0, budget, deadline, max_iter, warm_from=warm)
         _BUILD_S_PER_SAMPLE[0] = 0.5 * _BUILD_S_PER_SAMPLE[0] + 0.5 * (deadline.elapsed() - t_build) / self.n_nlp
         sol = solver(**args)

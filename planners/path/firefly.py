@@ -312,7 +312,7 @@ class FireflyPlanner(PathPlannerBase):
         self._record(stats, problem, S, ev)
         done = 0
         t_iter = 0.0
-        n_iter = term.work(self.iterations)
+        n_iter = term.work_limit(self.iterations)
         stopped_by = "work_budget"
         for t in range(n_iter):
             if term.expired() or (term.realtime and term.remaining() < 1.5 * t_iter):

@@ -422,7 +422,7 @@ def lattice_shortest_path(problem, h: float = 25.0, radius: int = 4, sub_m: floa
     selects the time-dependent Dijkstra; False plans in the field frozen at
     the start time (with static obstacles where they are then). Returns None when the goal cannot be
     reached on the lattice. Raises TimeoutError when ``deadline`` (a
-    :class:`planners.base.Deadline`) expires during the search (the steady
+    running :class:`planners.base.Termination`) expires during the search (the steady
     lattice checks it between stencil moves).
     """
     import time as _time

@@ -543,7 +543,7 @@ class OMPLPlanner(PathPlannerBase):
         t_solve = time.perf_counter()
         restarts = []
         best_path = None
-        n_it = deadline.work(self.iterations)
+        n_it = deadline.work_limit(self.iterations)
         if self.planner in ("FMT", "BFMT") and n_it > 0:
             pl.setNumSamples(n_it)
             status = ss.solve(float(solve_s))

@@ -266,8 +266,7 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
         hist.append(t)
         if t < best["t"] and feasible(w):
             best.update(w=w.copy(), t=t)
-        if deadline is not None and (deadline.expired() or (getattr(deadline, "realtime", True)
-                                                            and deadline.remaining() < 0.5)):
+        if deadline is not None and (deadline.expired() or (deadline.realtime and deadline.remaining() < 0.5)):
             raise StopIteration
 
     # the search box: per vertex an interval of sideways moves (the box is
@@ -325,8 +324,7 @@ def polish_multilevel(problem, xy, free: FreeSpace, spacing_m: float, levels: in
         sp = spacing_m * 2 ** k
         if sp > L / 3 and k > 0:
             continue
-        if deadline is not None and (deadline.expired() or (getattr(deadline, "realtime", True)
-                                                            and deadline.remaining() < 1.0)):
+        if deadline is not None and (deadline.expired() or (deadline.realtime and deadline.remaining() < 1.0)):
             info["stopped"] = "time budget"
             break
         n_sub = max(2, int(math.ceil(sp / sample_m)))
@@ -539,7 +537,7 @@ class ReferencePlanner(PathPlannerBase):
                 return self._straight(problem, Status.INFEASIBLE,
                                       f"the {nm} lies inside the clearance of land or an obstacle")
         td = {"auto": None, "yes": True, "no": False}[self.time_dependent]
-        node_limit = deadline.work(self.max_nodes)
+        node_limit = deadline.work_limit(self.max_nodes)
         h_main = self._lattice_h(problem, self.h_m, node_limit)
         h_check = self._lattice_h(problem, self.check_h_m, node_limit)
         grid = Grid.over(problem.bounds, h_main, float(problem.start[2]))
@@ -640,7 +638,7 @@ class ReferencePlanner(PathPlannerBase):
             warm = path_result(problem, S)
             p = make("path", self.refine_spec)
             cap = max(deadline.remaining() - (0.5 if deadline.realtime else 0.0), 0.05)
-            res = p.plan(problem, budget=deadline.stage(cap), seed=seed, warm_start=warm)
+            res = p.plan(problem, deadline.stage(cap), seed=seed, warm_start=warm)
             out = {"spec": self.refine_spec, "status": str(res.status), "time_s": res.travel_time_s,
                    "valid": res.valid, "message": res.message}
             if res.valid and res.travel_time_s < T - 1e-6 and res.samples is not None:

@@ -54,8 +54,8 @@ The search depends only on the seed and the work (iterations, ants,
 kicks): ``deadline`` is a cap, checked between iterations, kicks and
 local-search rounds; a run cut by it says so (status timeout).
 
-Units: times and the budget are the problem's (s); ``time_budget_s`` of
-``plan`` is wall-clock seconds. ``history`` holds the best score after each
+Units: times and the budget are the problem's (s); the termination's
+``wall_s`` is wall-clock seconds. ``history`` holds the best score after each
 iteration; ``info["mission_cost"]`` the eq.-17 cost of the best route so far
 after each iteration (the paper's Fig. 12 curve), ``info["iteration_best"]``
 and ``info["iteration_mean"]`` the ants' scores per iteration.
@@ -319,7 +319,7 @@ class ACOPlanner(RoutePlannerBase):
         cost grows about as n**2, so one budget costs about the same CPU on any
         graph size and stays a work budget (same seed, same result, however busy
         the machine), where a wall-clock cap would decide how far a large graph
-        gets. A call's explicit work budget (``Budget.work``) is not scaled.
+        gets. A call's explicit work budget (``Termination.work``) is not scaled.
     """
 
     name = "aco"
@@ -477,7 +477,7 @@ class ACOPlanner(RoutePlannerBase):
         evaluations = 0
         completed = 0
         converged = False
-        n_iter = deadline.work(self.iteration_budget(n))
+        n_iter = deadline.work_limit(self.iteration_budget(n))
         stopped_by = "work_budget"
         for it in range(n_iter):
             if deadline.expired():

@@ -44,7 +44,7 @@ import warnings
 
 import numpy as np
 
-from planners.base import Param, RouteProblem, RoutePlannerBase, RouteResult, Status
+from planners.base import Param, RouteProblem, RoutePlannerBase, RouteResult, Status, Termination
 from planners.route import data as route_data, moves
 from planners.route.data import RouteData
 
@@ -353,14 +353,14 @@ class MILPPlanner(RoutePlannerBase):
             from planners.registry import make
 
             cap = 0.3 * term.remaining() if term.realtime else term.remaining()
-            h = make("route", self.incumbent).plan(problem, budget=term.stage(cap), seed=seed, warm_start=warm_start)
+            h = make("route", self.incumbent).plan(problem, term.stage(cap), seed=seed, warm_start=warm_start)
             if h.feasible and h.sequence:
                 cands.append(route_data.to_internal(data, h.sequence))
         if not cands:
-            sub = term.sub(0.1 * term.seconds) if term.realtime else term
+            sub = (term | Termination(0.1 * term.wall_s)).start() if term.realtime else term
             inc = route_data.initial_route(data)
             cands.append(moves.insert_nodes(data, inc, sub))
-        sub = term.sub(0.1 * term.seconds) if term.realtime else term
+        sub = (term | Termination(0.1 * term.wall_s)).start() if term.realtime else term
         cands = [moves.local_search(data, c, sub) for c in cands]
         return max(cands, key=lambda c: (route_data.seq_score(data, c), -route_data.seq_time(data, c)))
 
@@ -379,12 +379,12 @@ class MILPPlanner(RoutePlannerBase):
             return RouteResult(status=Status.INFEASIBLE, message=why, bound=0.0)
         integral = all(np.allclose(v, np.round(v)) for v in (data.P, data.W))
         opts = self._options(data)
-        margin = lambda: deadline.remaining() - 0.05 - 0.02 * deadline.seconds  # noqa: E731
+        margin = lambda: deadline.remaining() - 0.05 - 0.02 * deadline.wall_s  # noqa: E731
 
         # the incumbent to start from (and fall back on)
         inc = self._start_route(problem, data, deadline, seed, warm_start)
         inc_s = route_data.seq_score(data, inc)
-        node_limit = deadline.work(self.max_nodes)
+        node_limit = deadline.work_limit(self.max_nodes)
         nodes = [0]
 
         def nodes_left() -> int:
