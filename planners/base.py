@@ -83,6 +83,7 @@ __all__ = [
     "Param",
     "STOP_REASONS",
     "DEFAULT_CAP_S",
+    "MIN_CAP_S",
     "RouteProblem",
     "RouteResult",
     "PathProblem",
@@ -101,7 +102,7 @@ STOP_REASONS = ("converged", "work_budget", "evaluation_budget", "wall_clock")
 DEFAULT_CAP_S = 60.0
 
 #: The shortest cap a derived condition gets (a stage, what is left of a clock), s.
-_MIN_CAP_S = 1e-3
+MIN_CAP_S = 1e-3
 
 
 def _tighter(a: int | None, b: int | None) -> int | None:
@@ -185,7 +186,7 @@ class Termination:
         if self._t0 is None:
             return self.wall_s, self.evaluations
         ev = None if self.evaluations is None else max(self.evaluations - self.spent, 0)
-        return max(self.remaining(), _MIN_CAP_S), ev
+        return max(self.remaining(), MIN_CAP_S), ev
 
     def __eq__(self, other) -> bool:
         if not isinstance(other, Termination):
@@ -201,8 +202,10 @@ class Termination:
 
     # ------------------------------------------------------------------ running
     def start(self) -> "Termination":
-        """A running copy of this condition, its clock started now."""
-        t = Termination(self.wall_s, work=self.work, evaluations=self.evaluations, realtime=bool(self.realtime))
+        """A running copy of this condition, its clock started now (of a
+        condition already running: what is left of it)."""
+        wall_s, evaluations = self._left()
+        t = Termination(wall_s, work=self.work, evaluations=evaluations, realtime=bool(self.realtime))
         t._t0 = time.perf_counter()
         return t
 
@@ -238,8 +241,8 @@ class Termination:
         """The condition of a planner run inside this one (an incumbent, a
         refinement): its own work budget, the same mode, a cap of at most
         what is left of this one (``cap_s`` when smaller)."""
-        left = max(self.remaining(), _MIN_CAP_S)
-        return Termination(left if cap_s is None else max(min(cap_s, left), _MIN_CAP_S),
+        left = max(self.remaining(), MIN_CAP_S)
+        return Termination(left if cap_s is None else max(min(cap_s, left), MIN_CAP_S),
                            realtime=bool(self.realtime))
 
 

@@ -2,8 +2,8 @@
 
 A *spec* names a planner and its parameters: ``NAME[:key=value,...]``, e.g.
 ``aco:ants=40,iterations=200``. A *chain* ``A>B`` runs A, then B warm-started
-from A's result (``firefly>casadi`` is the refinement chain); the time budget
-is shared between the stages.
+from A's result (``firefly>casadi`` is the refinement chain); a chain is a
+planner like any other (:class:`Chain`), its stages share its termination.
 
 Built-in planners are registered by import path, so that ``make`` imports only
 the module it needs (OMPL, casadi and cvxpy are heavy). Third-party planners
@@ -12,14 +12,12 @@ names a Planner subclass (with ``name`` and ``kind`` class attributes).
 """
 from __future__ import annotations
 
-from models.errors import InputError
-
 import importlib
 import math
-from dataclasses import dataclass
 from importlib.metadata import entry_points
 
-from planners.base import PathResult, Planner, ProblemError, RouteResult, Status, Termination
+from models.errors import InputError
+from planners.base import MIN_CAP_S, PathResult, Planner, ProblemError, RouteResult, Status, Termination
 
 __all__ = ["register", "make", "available", "describe", "Chain", "SpecError", "parse_spec"]
 
@@ -180,30 +178,30 @@ def describe(kind: str | None = None) -> list[dict]:
                              "params": cls.param_defaults(),
                              "allowed": {p: cls.param_spec(p).describe() for p in cls.param_defaults()},
                              "docs": {p: cls.param_spec(p).doc for p in cls.param_defaults()},
-                             "work_unit": getattr(cls, "work_unit", ""),
-                             "work_param": getattr(cls, "work_param", None)})
+                             "work_unit": cls.work_unit, "work_param": cls.work_param})
             except Exception as exc:  # missing optional dependency etc.
                 rows.append({"kind": k, "name": n, "summary": "unavailable", "notes": str(exc), "params": {},
                              "allowed": {}, "docs": {}, "work_unit": "", "work_param": None})
     return rows
 
 
-@dataclass
-class _Stage:
-    planner: Planner
-    share: float
-
-
-class Chain:
+class Chain(Planner):
     """Planners in sequence, each warm-started from the previous result.
 
-    Termination: every stage runs on its own work budget (its parameters) under the
-    chain's wall-clock cap. In real-time mode (``Termination(realtime=True)``) the
-    cap is split by the stages' ``budget_share`` class attribute (default 1)
-    and time a stage leaves unused passes on. The chain returns the best
-    result of its stages (valid before invalid, then lowest cost for paths /
-    highest score for routes); ``info["stages"]`` lists each stage.
+    Termination: every stage runs on its own work budget (its parameters)
+    under what is left of the chain's wall-clock cap and evaluation budget (a
+    work budget for the whole chain is refused: give each stage's in its
+    spec). In real-time mode (``Termination(realtime=True)``) the time left is
+    split by the remaining stages' ``budget_share`` (a :class:`Planner` class
+    attribute, default 1), so time a stage leaves unused passes on. The chain
+    returns the best result of its stages (valid before invalid, then lowest
+    cost for paths / highest score for routes); ``info["stages"]`` lists each
+    stage, ``history`` joins theirs, its work is counted in stages. The
+    record of the call (CPU, wall, spec, what stopped it, evaluations, the
+    budget) is :meth:`Planner.plan`'s, as for any planner.
     """
+
+    work_unit = "stages"
 
     def __init__(self, planners):
         self.planners = list(planners)
@@ -212,7 +210,7 @@ class Chain:
             raise SpecError("a chain mixes route and path planners")
         self.kind = kinds.pop()
         self.name = ">".join(p.name for p in self.planners)
-        self.work_unit = "stages"
+        self.result_type = PathResult if self.kind == "path" else RouteResult
 
     @property
     def spec(self) -> str:
@@ -221,8 +219,22 @@ class Chain:
     def get_params(self):
         return {"stages": [p.spec for p in self.planners]}
 
+    def validate_params(self) -> None:
+        """Nothing to check here: each stage checks its own parameters when it
+        runs (a stage's invalid_input result ends the chain)."""
+
     def __repr__(self):
         return f"Chain({self.planners!r})"
+
+    def _prepare(self) -> None:
+        for p in self.planners:
+            p._prepare()
+
+    def _check_termination(self, termination: Termination):
+        if termination.work is not None:
+            return "work", ("a chain runs each stage on its own work budget; give the work in each stage's spec "
+                            "(e.g. firefly:iterations=50>casadi:max_iter=100)")
+        return None
 
     @staticmethod
     def _better(a, b) -> bool:
@@ -235,38 +247,28 @@ class Chain:
             kb = (not b.feasible, -b.score)
         return ka < kb
 
-    def plan(self, problem, termination: Termination | None = None, *, seed: int = 0, warm_start=None):
-        bud = Termination() if termination is None else termination
-        if bud.work is not None:
-            return (PathResult if self.kind == "path" else RouteResult)(
-                status=Status.INVALID_INPUT, planner=self.spec,
-                message="budget.work: a chain runs each stage on its own work budget; give the work in each "
-                        "stage's spec (e.g. firefly:iterations=50>casadi:max_iter=100)")
-        clock = bud.start()
-        shares = [float(getattr(p, "budget_share", 1.0)) for p in self.planners]
-        best = None
+    @staticmethod
+    def _stage_row(res) -> dict:
+        """What ``info["stages"]`` records of a stage's result."""
+        return {"planner": res.planner, "status": str(res.status), "cpu_s": res.cpu_s, "message": res.message,
+                "stopped_by": res.stopped_by, "work_done": res.work_done, "work_unit": res.work_unit,
+                **({"cost": res.cost, "valid": res.valid} if isinstance(res, PathResult)
+                   else {"score": res.score, "feasible": res.feasible})}
+
+    def _plan(self, problem, term, rng, seed, warm_start):
+        shares = [float(p.budget_share) for p in self.planners]
+        best = res = None
         prev = warm_start
-        stages = []
-        cpu = 0.0
-        evals = 0
-        history = []
+        stages, history = [], []
         stopped = ""
         for i, p in enumerate(self.planners):
-            remaining = clock.remaining()
-            if remaining <= 0:
-                stopped = "wall_clock"
+            if term.expired():
                 break
-            cap = remaining * shares[i] / sum(shares[i:]) if bud.realtime else remaining
-            stage_budget = Termination(max(cap, 1e-3), realtime=bud.realtime,
-                                       evaluations=None if bud.evaluations is None else max(bud.evaluations - evals, 0))
-            res = p.plan(problem, stage_budget, seed=seed, warm_start=prev)
-            stages.append({"planner": res.planner, "status": str(res.status), "cpu_s": res.cpu_s,
-                           "message": res.message, "stopped_by": res.stopped_by, "work_done": res.work_done,
-                           "work_unit": res.work_unit,
-                           **({"cost": res.cost, "valid": res.valid} if isinstance(res, PathResult)
-                              else {"score": res.score, "feasible": res.feasible})})
-            cpu += res.cpu_s
-            evals += res.evaluations
+            left = term.remaining()
+            cap = left * shares[i] / sum(shares[i:]) if term.realtime else left
+            res = p.plan(problem, term | Termination(max(cap, MIN_CAP_S)), seed=seed, warm_start=prev)
+            term.count(res.evaluations)
+            stages.append(self._stage_row(res))
             history.extend(res.history)
             if res.stopped_by == "wall_clock":
                 stopped = "wall_clock"
@@ -279,17 +281,9 @@ class Chain:
                     isinstance(res, RouteResult) and res.sequence):
                 prev = res
         if best is None:
-            best = res if stages else (PathResult if self.kind == "path" else RouteResult)(
-                status=Status.TIMEOUT, message="no time left for any stage")
-        best.info = dict(best.info)
-        best.info["stages"] = stages
-        best.cpu_s = cpu
-        best.wall_s = clock.elapsed()
-        best.evaluations = evals
+            best = res if stages else self.result_type(status=Status.TIMEOUT, message="no time left for any stage")
+        best.info = {**best.info, "stages": stages}
         best.history = history
-        best.planner = self.spec
         best.stopped_by = stopped or (stages[-1]["stopped_by"] if stages else "wall_clock")
         best.work_done = len(stages)
-        best.work_unit = "stages"
-        best.budget = bud.describe()
         return best
