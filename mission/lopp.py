@@ -15,9 +15,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from models.spline import resample_polyline
-from planners.base import PathProblem, PathResult, Termination
+from planners.base import PathProblem, PathResult, Termination, better
 from planners.problems import ProblemError
-from planners.path.common import result_key
 from planners.path.evaluation import path_result
 from planners.registry import make
 
@@ -163,15 +162,14 @@ class LOPP:
 
     def _rescue(self, problem: PathProblem, res: PathResult, seed: int, clock: Termination) -> PathResult:
         """``res`` if it is valid, else the rescue planner's path when it ranks
-        better (valid first, then lower cost: the planners' ``result_key``);
+        better (valid first, then lower cost: :func:`planners.base.better`);
         its CPU time then includes the failed attempt's. The rescue gets what
         is left of the call's wall-clock budget (``clock``, running)."""
         if self.rescue_planner is None or res.valid or clock.remaining() < 0.05:
             return res
         alt = self.rescue_planner.plan(problem, self.budget | clock, seed=seed,
                                        warm_start=res if res.samples is not None else None)
-        if alt.samples is None or (res.samples is not None
-                                   and result_key(res.valid, res.cost) <= result_key(alt.valid, alt.cost)):
+        if alt.samples is None or (res.samples is not None and not better(alt, res)):
             return res
         alt.cpu_s += res.cpu_s
         alt.info = {**(alt.info or {}), "rescued": res.message}
@@ -243,7 +241,7 @@ class LOPP:
         new = self.planner.plan(problem, self.budget, seed=seed, warm_start=old_rest)
         if not old_rest.valid:
             new = self._rescue(problem, new, seed, clock)
-        take_new = new.valid and (not old_rest.valid or new.cost < old_rest.cost)
+        take_new = new.valid and better(new, old_rest)
         if not take_new and not old_rest.valid and new.samples is not None and new.violation < old_rest.violation:
             take_new = True  # neither is valid, even after the rescue: follow the less unsafe one
         return new, take_new

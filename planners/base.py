@@ -28,7 +28,9 @@ is the only entry of every planner, chains of planners included.
   object with a :class:`Status` and the record of the search, filled here
   once for every planner: ``cpu_s``, ``wall_s``, ``planner`` (the spec that
   rebuilds it), ``stopped_by``, ``work_done`` / ``work_unit``,
-  ``evaluations`` and ``budget`` (:meth:`Termination.describe`).
+  ``evaluations`` and ``budget`` (:meth:`Termination.describe`). Which of
+  two results is better is one rule, :func:`better`: valid (a route:
+  feasible) first, then the lower cost (a route: the higher score).
 
 Status values (what the attached answer is; in the spirit of OMPL's
 PlannerStatus):
@@ -73,6 +75,7 @@ from planners.problems import (  # noqa: F401 (the contract's data, re-exported 
     RouteProblem,
     RouteResult,
     Status,
+    better,
     to_jsonable,
 )
 
@@ -88,6 +91,7 @@ __all__ = [
     "RouteResult",
     "PathProblem",
     "PathResult",
+    "better",
     "Planner",
     "RoutePlannerBase",
     "PathPlannerBase",

@@ -3,7 +3,8 @@
 A *problem* (:class:`RouteProblem`, :class:`PathProblem`) holds an instance; a
 *result* (:class:`RouteResult`, :class:`PathResult`) is one uniform object with
 a :class:`Status` (see :mod:`planners.base` for what each status means and
-for the planners and their budgets). This module sits below the shared path
+for the planners and their budgets); :func:`better` is the one rule that
+ranks results. This module sits below the shared path
 evaluation, which judges PathResults, and below the planner base classes,
 which use the evaluation: nothing here imports a planner.
 """
@@ -18,7 +19,8 @@ import numpy as np
 
 from models.errors import InputError
 
-__all__ = ["Status", "ProblemError", "RouteProblem", "RouteResult", "PathProblem", "PathResult", "to_jsonable"]
+__all__ = ["Status", "ProblemError", "RouteProblem", "RouteResult", "PathProblem", "PathResult", "to_jsonable",
+           "better", "rank", "path_rank"]
 
 
 class Status(str, Enum):
@@ -421,3 +423,26 @@ class PathResult(_SearchResult):
             d.pop("sample_times")
         d["valid"] = self.valid
         return to_jsonable(d)
+
+
+# =========================================================================== ranking
+
+
+def path_rank(valid: bool, cost: float) -> tuple:
+    """The rank of a path answer (smaller is better): valid before invalid,
+    then lower cost (s); a cost that is not finite ranks last."""
+    return (not valid, cost if math.isfinite(cost) else math.inf)
+
+
+def rank(result) -> tuple:
+    """The rank of a result (smaller is better): a path's :func:`path_rank`;
+    a route: feasible before infeasible, then higher score."""
+    if isinstance(result, PathResult):
+        return path_rank(result.valid, result.cost)
+    return (not result.feasible, -result.score)
+
+
+def better(a, b) -> bool:
+    """Is result ``a`` better than result ``b`` (:func:`rank`)? Strictly: on a
+    tie ``b``, the one already held, stays."""
+    return rank(a) < rank(b)

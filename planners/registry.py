@@ -13,11 +13,10 @@ names a Planner subclass (with ``name`` and ``kind`` class attributes).
 from __future__ import annotations
 
 import importlib
-import math
 from importlib.metadata import entry_points
 
 from models.errors import InputError
-from planners.base import MIN_CAP_S, PathResult, Planner, ProblemError, RouteResult, Status, Termination
+from planners.base import MIN_CAP_S, PathResult, Planner, ProblemError, RouteResult, Status, Termination, better
 
 __all__ = ["register", "make", "available", "describe", "Chain", "SpecError", "parse_spec"]
 
@@ -194,8 +193,8 @@ class Chain(Planner):
     spec). In real-time mode (``Termination(realtime=True)``) the time left is
     split by the remaining stages' ``budget_share`` (a :class:`Planner` class
     attribute, default 1), so time a stage leaves unused passes on. The chain
-    returns the best result of its stages (valid before invalid, then lowest
-    cost for paths / highest score for routes); ``info["stages"]`` lists each
+    returns the best result of its stages (:func:`planners.base.better`; on a
+    tie the earlier stage's); ``info["stages"]`` lists each
     stage, ``history`` joins theirs, its work is counted in stages. The
     record of the call (CPU, wall, spec, what stopped it, evaluations, the
     budget) is :meth:`Planner.plan`'s, as for any planner.
@@ -237,17 +236,6 @@ class Chain(Planner):
         return None
 
     @staticmethod
-    def _better(a, b) -> bool:
-        """Is result a better than result b?"""
-        if isinstance(a, PathResult):
-            ka = (not a.valid, a.cost if math.isfinite(a.cost) else math.inf)
-            kb = (not b.valid, b.cost if math.isfinite(b.cost) else math.inf)
-        else:
-            ka = (not a.feasible, -a.score)
-            kb = (not b.feasible, -b.score)
-        return ka < kb
-
-    @staticmethod
     def _stage_row(res) -> dict:
         """What ``info["stages"]`` records of a stage's result."""
         return {"planner": res.planner, "status": str(res.status), "cpu_s": res.cpu_s, "message": res.message,
@@ -272,7 +260,7 @@ class Chain(Planner):
             history.extend(res.history)
             if res.stopped_by == "wall_clock":
                 stopped = "wall_clock"
-            if res.status not in (Status.ERROR, Status.INVALID_INPUT) and (best is None or self._better(res, best)):
+            if res.status not in (Status.ERROR, Status.INVALID_INPUT) and (best is None or better(res, best)):
                 best = res
             if res.status == Status.INVALID_INPUT:
                 best = res

@@ -61,14 +61,13 @@ from collections import OrderedDict
 import numpy as np
 
 from models.spline import basis_matrix
-from planners.base import Param, PathPlannerBase, PathProblem, PathResult, Status
+from planners.base import Param, PathPlannerBase, PathProblem, PathResult, Status, better
 from planners.path.common import (
     evident_infeasibility,
     fit_control_points,
     infeasible_result,
     path_family,
     pin_start_heading,
-    result_key,
     search_box,
     start_heading,
     warm_start_candidate,
@@ -722,7 +721,7 @@ class CasadiPlanner(PathPlannerBase):
         res.history = [guess.cost, res.cost]
 
         # the shared law is the judge: never return something worse than what we started from
-        if result_key(fallback.valid, fallback.cost) < result_key(res.valid, res.cost):
+        if better(fallback, res):
             name = "warm start's" if warm is not None else "initial guess's"
             kept = fallback
             kept.info = {**info, "source": "warm_start" if warm is not None else "initial_guess",

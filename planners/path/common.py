@@ -37,7 +37,6 @@ __all__ = [
     "fit_control_points",
     "warm_start_candidate",
     "evident_infeasibility",
-    "result_key",
     "kinematics_stats",
     "STAT_QUANTILES",
 ]
@@ -352,11 +351,6 @@ def warm_start_candidate(problem: PathProblem, warm_start: PathResult | None) ->
     if P is None:
         return None
     return path_result(problem, P, info={"source": "warm_start"})
-
-
-def result_key(valid: bool, cost: float) -> tuple:
-    """Sort key of a result: valid before invalid, then lower cost."""
-    return (not valid, cost if math.isfinite(cost) else math.inf)
 
 
 # --------------------------------------------------------------------------- hard instances

@@ -53,7 +53,7 @@ from functools import lru_cache
 import numpy as np
 
 from models.spline import basis_matrix
-from planners.base import Param, PathPlannerBase, PathProblem, Status
+from planners.base import Param, PathPlannerBase, PathProblem, PathResult, Status, better
 from planners.path.common import (
     evident_infeasibility,
     fit_control_points,
@@ -62,12 +62,12 @@ from planners.path.common import (
     path_family,
     pin_start_heading,
     remainder_path,
-    result_key,
     search_box,
     start_heading,
     warm_start_candidate,
 )
 from planners.path.evaluation import evaluate_paths, path_result
+from planners.problems import path_rank
 
 __all__ = ["FireflyPlanner"]
 
@@ -359,7 +359,7 @@ class FireflyPlanner(PathPlannerBase):
                           history=history, info=info, penalty_s_per_m=self.penalty_s_per_m)
         if warm is not None:
             res.info["warm_start_cost"] = warm.cost
-            if result_key(warm.valid, warm.cost) <= result_key(res.valid, res.cost):
+            if not better(res, warm):
                 keep = res
                 res = warm
                 res.control_points = None
@@ -382,10 +382,10 @@ class FireflyPlanner(PathPlannerBase):
 
     def _best_of(self, cost, ev, S, pop: _Population, best):
         """Update the best firefly ever seen (valid first, then lower cost)."""
-        valid = ev.violation <= 1e-9
+        valid = ev.violation <= PathResult.VALID_TOL
         key = np.where(valid, 0.0, 1.0) * 1e18 + np.nan_to_num(cost, nan=np.inf, posinf=1e300)
         i = int(np.argmin(key))
-        if best is not None and result_key(best["valid"], best["cost"]) <= result_key(bool(valid[i]), float(cost[i])):
+        if best is not None and not path_rank(bool(valid[i]), float(cost[i])) < path_rank(best["valid"], best["cost"]):
             return best
         n = next(k for k, ix in pop.index.items() if i in ix)
         k = int(np.nonzero(pop.index[n] == i)[0][0])
