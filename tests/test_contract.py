@@ -1,13 +1,16 @@
 """The planner contract itself: the termination condition, the one ranking rule, the parameter declarations."""
 from __future__ import annotations
 
+import inspect
 import math
+import re
 
 import numpy as np
 import pytest
 
 from comparisons.cases import uniform_problem
 from planners.base import PathResult, RouteResult, Status, Termination, better
+import planners.registry as reg
 from planners.registry import make
 
 
@@ -62,3 +65,28 @@ def test_plan_accepts_only_a_termination_and_names_the_bad_limit():
     assert ok.valid and ok.budget == {"mode": "work", "wall_s": 60.0, "work": None, "evaluations": None}
     chain = make("path", "straight>straight").plan(uniform_problem(), Termination(5.0, work=3))
     assert chain.status == Status.INVALID_INPUT and chain.message.startswith("termination.work:")
+
+
+def documented_parameters(cls) -> list[str]:
+    """The names a planner's class docstring lists as ``name : ...`` (or ``a, b : ...``) at its first indentation."""
+    names = []
+    for line in inspect.cleandoc(cls.__doc__ or "").splitlines():
+        m = re.match(r"([a-z_][a-z0-9_]*(?:, [a-z_][a-z0-9_]*)*) :(?: |$)", line)
+        if m:
+            names += m.group(1).split(", ")
+    return names
+
+
+@pytest.mark.parametrize("kind,name", sorted(reg._BUILTIN))
+def test_the_constructor_signature_is_the_parameter_list(kind, name):
+    """scikit-learn's rule: the constructor's keywords are the parameters; ``params`` declares exactly them
+    (each with a doc line and a default it allows) and the class docstring documents each once."""
+    cls = reg._resolve(kind, name)
+    signature = list(cls.param_defaults())
+    assert set(cls.params) == set(signature), (name, set(cls.params) ^ set(signature))
+    documented = documented_parameters(cls)
+    assert sorted(documented) == sorted(signature), (name, set(documented) ^ set(signature))
+    for k, default in cls.param_defaults().items():
+        assert cls.params[k].doc.strip(), (name, k)
+        assert cls.params[k].check(k, default) == default, (name, k)  # the default is allowed
+    assert cls.work_param is None or isinstance(cls.param_defaults()[cls.work_param], int), name

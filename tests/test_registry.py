@@ -158,17 +158,6 @@ def test_out_of_range_parameters_are_refused_naming_them(kind, spec, param):
         make(kind, spec)
 
 
-def test_every_parameter_declares_what_it_accepts():
-    for r in describe():
-        if (r["kind"], r["name"]) not in reg._BUILTIN:
-            continue  # a plug-in (other tests register some) may rely on its defaults' types
-        cls = reg._resolve(r["kind"], r["name"])
-        for k, v in r["params"].items():
-            assert k in cls.params, (r["name"], k)  # declared, with a range or choices where it has one
-            assert cls.params[k].doc, (r["name"], k)
-            assert cls.param_spec(k).check(k, v) == v  # the default is allowed
-
-
 def test_a_planner_built_by_hand_with_a_bad_value_returns_invalid_input():
     from planners.path.firefly import FireflyPlanner
 

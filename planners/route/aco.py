@@ -285,8 +285,9 @@ class ACOPlanner(RoutePlannerBase):
     iterations, ants : colony size (the paper: 100 iterations, 70 ants).
     tau0 : initial pheromone (the paper: 1.5); the upper bound in "mmas".
     alpha, beta : pheromone and heuristic exponents (1.5; beta 0.9, on large
-        graphs 2.5), multiplied by ``decay`` (0.99, on large graphs 1) after
-        every iteration.
+        graphs 2.5).
+    decay : factor applied to alpha and beta after every iteration (0.99, on
+        large graphs 1).
     rho : evaporation fraction per iteration (eq. 20's r, in (0, 1]).
     q : deposit Q of eq. 20 ("paper"); the best ant adds Q / Omega.
     candidates : candidate-list size of the ants' choice ("mmas"; 0: every
