@@ -31,9 +31,9 @@ from dataclasses import replace
 import numpy as np
 
 from mission.guard import LegInProgress
-from mission.lopp import approach, remainder
 from mission.records import LegRecord, search_summary, thin_track
 from mission.world import Flight, merge_judgements, timed_clearances
+from models.polyline import approach, remainder
 from planners.base import PathProblem
 from planners.path.evaluation import path_result
 

@@ -14,13 +14,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from models.polyline import approach, remainder
 from models.spline import resample_polyline
 from planners.base import PathProblem, PathResult, Termination, better
 from planners.problems import ProblemError
 from planners.path.evaluation import path_result
 from planners.registry import make
 
-__all__ = ["LOPP", "Belief", "Replan", "remainder", "approach"]
+__all__ = ["LOPP", "Belief", "Replan"]
 
 
 @dataclass
@@ -44,47 +45,6 @@ class Replan:
     kept_new: bool
     #: the planner's result (its CPU time, what stopped it), followed or not
     planned: PathResult
-
-
-def remainder(samples: np.ndarray, position) -> np.ndarray:
-    """The rest of a path from the vehicle's position: the samples after the
-    point of the path closest to it, with the position in front (m)."""
-    S = np.asarray(samples, float)
-    p = np.asarray(position, float)
-    d = np.linalg.norm(S - p, axis=1)
-    k = int(np.argmin(d))
-    if k < len(S) - 1:
-        # move on if the vehicle is past the closest sample
-        ahead = np.dot(S[k + 1] - S[k], p - S[k]) > 0
-        k = k + 1 if ahead else k
-    rest = S[k:]
-    if len(rest) == 0 or np.linalg.norm(rest[0] - p) > 1e-9:
-        rest = np.vstack([p, rest])
-    if len(rest) < 2:
-        rest = np.vstack([p, S[-1]])
-    return rest
-
-
-def approach(samples: np.ndarray, sample_times: np.ndarray, position):
-    """How the vehicle, flying the polyline ``samples`` (m, 3) with planned
-    arrival times ``sample_times`` (m,) s, arrives at ``position`` on it:
-    ``(velocity (3,) m/s, run m, piece)``: the ground velocity on the piece it
-    is on (as planned), the length of that piece flown so far, and the
-    piece's index (its end, ``samples[piece + 1]``, is the next sample ahead).
-    At a sample the piece that ends there counts (the vehicle's heading is
-    the one it arrived with)."""
-    S = np.asarray(samples, float)
-    T = np.asarray(sample_times, float)
-    p = np.asarray(position, float)
-    a, d = S[:-1], np.diff(S, axis=0)
-    dd = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.maximum(dd, 1e-12), 0.0, 1.0)
-    gap = np.linalg.norm(a + t[:, None] * d - p, axis=1)
-    gap = np.where(dd > 1e-12, gap, np.inf)  # a repeated point has no heading
-    i = int(np.argmin(gap))
-    dt = float(T[i + 1] - T[i])
-    v = d[i] / dt if dt > 1e-9 else np.zeros(3)
-    return v, max(float(t[i]) * math.sqrt(float(dd[i])), 1e-3), i
 
 
 class LOPP:

@@ -7,7 +7,6 @@ from shapely.geometry import box
 
 from synchron.cli import main
 from mission.estimates import estimate_edges
-from mission.lopp import remainder
 from mission.synchron import run_mission
 from models.ocean import UniformCurrent
 from models.scenario import load_scenario
@@ -39,12 +38,6 @@ def small(seed=1, budget=4000, route="greedy", path="straight", extra=""):
 
 def travelled_edges(rec, upto_leg):
     return {tuple(sorted(leg["edge"])) for leg in rec["legs"][:upto_leg]}
-
-
-def test_remainder_starts_at_the_vehicle():
-    s = np.column_stack([np.linspace(0, 1000, 11), np.zeros(11), np.full(11, 5.0)])
-    r = remainder(s, [430.0, 5.0, 5.0])
-    assert np.allclose(r[0], [430, 5, 5]) and r[1, 0] == 500.0 and np.allclose(r[-1], s[-1])
 
 
 def test_edge_estimates_detour_around_land_and_follow_the_current():

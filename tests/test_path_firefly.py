@@ -22,7 +22,6 @@ from planners.base import PathProblem, PathResult, Status, Termination
 from planners.path.common import (
     fit_control_points,
     path_family,
-    remainder_path,
     search_box,
     warm_start_candidate,
 )
@@ -144,18 +143,6 @@ def straight_time(problem: PathProblem) -> float:
 
 
 # =========================================================================== helpers (common.py)
-
-
-def test_remainder_starts_at_vehicle_and_ends_at_goal():
-    p = zermelo_problem()
-    old = np.column_stack([np.linspace(0, 3000, 50), 400 * np.sin(np.linspace(0, np.pi, 50)), np.full(50, 10.0)])
-    pos = old[20] + [5.0, -3.0, 0.0]
-    p2 = PathProblem(start=pos, goal=p.goal, current=p.current, bounds=p.bounds)
-    rem = remainder_path(p2, old)
-    assert rem.shape == (p2.n_samples, 3)
-    assert np.allclose(rem[0], pos) and np.allclose(rem[-1], p.goal)
-    # it follows the old path (every remainder point is close to the old polyline)
-    assert np.linalg.norm(rem[:, None, :2] - old[None, :, :2], axis=-1).min(axis=1).max() < 40.0
 
 
 def test_fit_control_points_reproduces_a_spline():

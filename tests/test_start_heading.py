@@ -116,7 +116,8 @@ def test_the_spline_planners_leave_along_the_heading(spec, deg):
 
 
 def test_a_replan_on_the_move_joins_the_old_path_where_the_track_can_turn():
-    from mission.lopp import LOPP, approach
+    from mission.lopp import LOPP
+    from models.polyline import approach
 
     p0 = vortex_leg()
     lopp = LOPP("firefly:iterations=30", Termination(wall_s=60.0), rescue="")

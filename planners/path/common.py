@@ -17,6 +17,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from models.polyline import resampled_remainder
 from models.spline import basis_matrix, clamped_knots, piece_yaw_pitch, yaw_rate
 from planners.base import PathProblem, PathResult, Status
 from planners.path.evaluation import path_result
@@ -32,8 +33,6 @@ __all__ = [
     "via_point_control_points",
     "path_family",
     "sample_population",
-    "arc_length_resample",
-    "remainder_path",
     "fit_control_points",
     "warm_start_candidate",
     "evident_infeasibility",
@@ -265,45 +264,6 @@ def sample_population(ctrl_by_count: dict, n_samples: int) -> dict:
 # --------------------------------------------------------------------------- warm starts
 
 
-def arc_length_resample(points: np.ndarray, n: int) -> np.ndarray:
-    """n points (n, 3) evenly spaced by arc length along the polyline ``points`` (m, 3)."""
-    P = np.asarray(points, float)
-    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    if s[-1] <= 0:
-        return np.repeat(P[:1], n, axis=0)
-    keep = np.concatenate([[True], seg > 0])
-    s, P = s[keep], P[keep]
-    q = np.linspace(0.0, s[-1], n)
-    return np.stack([np.interp(q, s, P[:, k]) for k in range(3)], axis=1)
-
-
-def remainder_path(problem: PathProblem, samples: np.ndarray, n: int | None = None) -> np.ndarray | None:
-    """The rest of an old path from the vehicle's position (``problem.start``).
-
-    The old polyline is cut at the point nearest to the start (projected onto
-    its pieces); the start is joined to that point, and the new goal is
-    appended if the old path ended elsewhere. Returns ``n`` points (default
-    the problem's ``n_samples``) evenly spaced by arc length, or None when the
-    old path is unusable.
-    """
-    S = np.asarray(samples, float) if samples is not None else None
-    if S is None or S.ndim != 2 or S.shape[1] != 3 or len(S) < 2 or not np.isfinite(S).all():
-        return None
-    a, b = S[:-1], S[1:]
-    d = b - a
-    dd = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", problem.start - a, d) / np.maximum(dd, 1e-12), 0.0, 1.0)
-    foot = a + t[:, None] * d
-    k = int(np.argmin(np.linalg.norm(foot - problem.start, axis=1)))
-    pts = [problem.start[None], foot[k][None], S[k + 1:]]
-    if np.linalg.norm(S[-1] - problem.goal) > 1e-6:
-        pts.append(problem.goal[None])
-    P = np.concatenate(pts, axis=0)
-    P[-1] = problem.goal
-    return arc_length_resample(P, n or problem.n_samples)
-
-
 def fit_control_points(samples: np.ndarray, n_ctrl: int, start=None, goal=None,
                        corrections: int = 1) -> np.ndarray:
     """Least-squares control points (n_ctrl, 3) of a clamped cubic B-spline
@@ -347,7 +307,7 @@ def warm_start_candidate(problem: PathProblem, warm_start: PathResult | None) ->
     usable warm start. ``info["source"] = "warm_start"``."""
     if warm_start is None:
         return None
-    P = remainder_path(problem, getattr(warm_start, "samples", None))
+    P = resampled_remainder(getattr(warm_start, "samples", None), problem.start, problem.goal, problem.n_samples)
     if P is None:
         return None
     return path_result(problem, P, info={"source": "warm_start"})

@@ -61,7 +61,6 @@ from planners.path.common import (
     kinematics_stats,
     path_family,
     pin_start_heading,
-    remainder_path,
     search_box,
     start_heading,
     warm_start_candidate,
@@ -291,7 +290,7 @@ class FireflyPlanner(PathPlannerBase):
         span = np.where(hi - lo > 0, hi - lo, 1.0)
         m = self.n_eval_samples or problem.n_samples
         warm = warm_start_candidate(problem, warm_start)
-        warm_samples = remainder_path(problem, warm_start.samples) if warm is not None else None
+        warm_samples = warm.samples if warm is not None else None  # the warm start's remainder
 
         groups_m, n_init = self._initial(problem, rng, warm_samples, m, term)
         heading = start_heading(problem) is not None
