@@ -68,7 +68,7 @@ def _mission_leg():
     from mission.problems import leg_problem
     from models.ocean import FrozenField
     from models.scenario import load_scenario
-    from planners.path.common import path_family
+    from planners.path.candidates import path_family
     from models.spline import basis_matrix
 
     sc = load_scenario()

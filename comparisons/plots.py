@@ -399,7 +399,7 @@ def path_map_figure(problem, paths: list[dict], path, title: str = "", t: float 
 # =========================================================================== kinematics (Fig. 11)
 
 #: (quantile positions) of the per-iteration statistics planners report, see
-#: planners.path.common.STAT_QUANTILES: 0, 5, 25, 50, 75, 95, 100 and the mean
+#: planners.path.kinematics_stats.STAT_QUANTILES: 0, 5, 25, 50, 75, 95, 100 and the mean
 _Q = {"min": 0, "p5": 1, "q1": 2, "med": 3, "q3": 4, "p95": 5, "max": 6, "mean": 7}
 
 

@@ -9,6 +9,12 @@ seed, warm_start)`` returns one uniform result with a status; the registry
 >>> result = planner.plan(problem, Termination(wall_s=30), seed=1)   # doctest: +SKIP
 """
 from planners.base import (  # noqa: F401
-    PathProblem, PathResult, ProblemError, RouteProblem, RouteResult, Status, Termination,
+    PathProblem,
+    PathResult,
+    ProblemError,
+    RouteProblem,
+    RouteResult,
+    Status,
+    Termination,
 )
 from planners.registry import available, describe, make, register  # noqa: F401

@@ -8,9 +8,9 @@ import re
 import numpy as np
 import pytest
 
+import planners.registry as reg
 from comparisons.cases import uniform_problem
 from planners.base import PathResult, RouteResult, Status, Termination, better
-import planners.registry as reg
 from planners.registry import make
 
 

@@ -87,7 +87,7 @@ def test_a_population_of_one_and_a_batch_shape():
 def test_the_firefly_population_of_a_vortex_leg():
     from comparisons.cases import coast_terrain, vortex_problem
     from models.spline import basis_matrix
-    from planners.path.common import path_family
+    from planners.path.candidates import path_family
 
     for seed, terrain in ((0, None), (3, coast_terrain())):
         p = vortex_problem(seed, terrain=terrain)

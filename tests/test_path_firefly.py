@@ -19,12 +19,8 @@ from models.obstacles import Obstacles
 from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits, straight_uniform_time
 from planners.base import PathProblem, PathResult, Status, Termination
-from planners.path.common import (
-    fit_control_points,
-    path_family,
-    search_box,
-    warm_start_candidate,
-)
+from planners.path.candidates import path_family, search_box
+from planners.path.warm_start import fit_control_points, warm_start_candidate
 from planners.path.firefly import FireflyPlanner
 from planners.registry import make
 from tests.caps import within_cap
@@ -142,7 +138,7 @@ def straight_time(problem: PathProblem) -> float:
     return make("path", "straight").plan(problem, Termination(wall_s=5), seed=0).travel_time_s
 
 
-# =========================================================================== helpers (common.py)
+# =========================================================================== helpers (candidates.py, warm_start.py)
 
 
 def test_fit_control_points_reproduces_a_spline():

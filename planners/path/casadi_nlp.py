@@ -62,17 +62,10 @@ import numpy as np
 
 from models.spline import basis_matrix
 from planners.base import Param, PathPlannerBase, PathProblem, PathResult, Status, better
-from planners.path.common import (
-    evident_infeasibility,
-    fit_control_points,
-    infeasible_result,
-    path_family,
-    pin_start_heading,
-    search_box,
-    start_heading,
-    warm_start_candidate,
-)
+from planners.path.candidates import path_family, pin_start_heading, search_box, start_heading
 from planners.path.evaluation import evaluate_paths, path_result
+from planners.path.infeasibility import evident_infeasibility, infeasible_result
+from planners.path.warm_start import fit_control_points, warm_start_candidate
 
 __all__ = ["CasadiPlanner", "ipopt_status", "ipopt_stopped_by"]
 

@@ -54,18 +54,11 @@ import numpy as np
 
 from models.spline import basis_matrix
 from planners.base import Param, PathPlannerBase, PathProblem, PathResult, Status, better
-from planners.path.common import (
-    evident_infeasibility,
-    fit_control_points,
-    infeasible_result,
-    kinematics_stats,
-    path_family,
-    pin_start_heading,
-    search_box,
-    start_heading,
-    warm_start_candidate,
-)
+from planners.path.candidates import path_family, pin_start_heading, search_box, start_heading
 from planners.path.evaluation import evaluate_paths, path_result
+from planners.path.infeasibility import evident_infeasibility, infeasible_result
+from planners.path.kinematics_stats import kinematics_stats
+from planners.path.warm_start import fit_control_points, warm_start_candidate
 from planners.problems import path_rank
 
 __all__ = ["FireflyPlanner"]
@@ -128,7 +121,7 @@ class FireflyPlanner(PathPlannerBase):
     uniform_fraction : share initialised as in eq. 10 (uniform in the box) (0.1).
     via_fraction : share initialised through one or two random via points in
         the box (0.35); the rest are the straight line and bowed / S-shaped
-        paths at diverse offsets (see ``common.path_family``).
+        paths at diverse offsets (see ``candidates.path_family``).
     init_pool : the initial population is chosen from this many times as many
         candidate paths, judged at once: half the best, half at random (16).
     penalty_s_per_m : eq. 15 weight of the violations, s per metre (1000).

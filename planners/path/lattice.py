@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from models.vehicle import ground_speed
-from planners.path.common import start_heading
+from planners.path.candidates import start_heading
 
 __all__ = [
     "stencil",

@@ -1,14 +1,13 @@
-"""Small helpers shared by the B-spline path planners (firefly, casadi).
+"""Candidate paths of the B-spline planners (firefly, casadi): the search
+box, the start heading, and families of initial control points.
 
 Nothing here judges a path: travel time and violations come from
 :func:`planners.path.evaluation.evaluate_paths` only. These helpers build
-candidate control points, keep them in the search box, re-sample and re-fit
-old paths for warm starts, spot instances that are evidently infeasible and
-summarise the vehicle's kinematics along a population of paths (the paper's
-Fig. 11).
+candidate control points (straight, bowed, S-shaped, through via points,
+uniform as in the paper's eq. 10), keep them in the search box and pin a
+path begun on the move to the vehicle's heading.
 
-Units: metres, seconds, radians (statistics are reported in degrees and m/s,
-the key names say so).
+Units: metres, radians; control points (..., n, 3) m.
 """
 from __future__ import annotations
 
@@ -17,10 +16,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from models.polyline import resampled_remainder
-from models.spline import basis_matrix, clamped_knots, piece_yaw_pitch, yaw_rate
-from planners.base import PathProblem, PathResult, Status
-from planners.path.evaluation import path_result
+from models.spline import clamped_knots
+from planners.base import PathProblem
 
 __all__ = [
     "search_box",
@@ -32,19 +29,7 @@ __all__ = [
     "bowed_control_points",
     "via_point_control_points",
     "path_family",
-    "sample_population",
-    "fit_control_points",
-    "warm_start_candidate",
-    "evident_infeasibility",
-    "kinematics_stats",
-    "STAT_QUANTILES",
 ]
-
-#: Quantiles (percent) recorded per iteration for box plots.
-STAT_QUANTILES = (0, 5, 25, 50, 75, 95, 100)
-
-
-# --------------------------------------------------------------------------- geometry
 
 
 def search_box(problem: PathProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -254,137 +239,3 @@ def _uniform_control_points(problem, n_ctrl, n, rng, lo, hi) -> np.ndarray:
     inner = np.take_along_axis(inner, order[..., None], axis=1)
     ends = np.broadcast_to
     return np.concatenate([ends(problem.start, (n, 1, 3)), inner, ends(problem.goal, (n, 1, 3))], axis=1)
-
-
-def sample_population(ctrl_by_count: dict, n_samples: int) -> dict:
-    """Samples (M, n_samples, 3) of control-point groups {n_ctrl: (M, n_ctrl, 3)}."""
-    return {n: np.matmul(basis_matrix(n, n_samples), C) for n, C in ctrl_by_count.items()}
-
-
-# --------------------------------------------------------------------------- warm starts
-
-
-def fit_control_points(samples: np.ndarray, n_ctrl: int, start=None, goal=None,
-                       corrections: int = 1) -> np.ndarray:
-    """Least-squares control points (n_ctrl, 3) of a clamped cubic B-spline
-    through ``samples`` (m, 3), with the first and last control points fixed
-    at ``start`` / ``goal`` (default: the first and last sample).
-
-    The samples are first parameterised by normalised arc length; then
-    ``corrections`` rounds of parameter correction move each sample's
-    parameter to the nearest point of the fitted curve and fit again.
-    """
-    S = np.asarray(samples, float)
-    start = S[0] if start is None else np.asarray(start, float)
-    goal = S[-1] if goal is None else np.asarray(goal, float)
-    seg = np.linalg.norm(np.diff(S, axis=0), axis=1)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
-    u = s / s[-1] if s[-1] > 0 else np.linspace(0.0, 1.0, len(S))
-    fine = np.linspace(0.0, 1.0, 8 * len(S))
-    Bf = design_matrix(fine, n_ctrl)
-    for it in range(corrections + 1):
-        B = design_matrix(u, n_ctrl)
-        rhs = S - np.outer(B[:, 0], start) - np.outer(B[:, -1], goal)
-        inner, *_ = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)
-        C = np.concatenate([start[None], inner, goal[None]], axis=0)
-        if it == corrections:
-            break
-        curve = Bf @ C
-        # nearest curve point per sample, searched in a window around the current parameter
-        k = np.searchsorted(fine, u)
-        w = len(fine) // 10
-        cand = np.clip(k[:, None] + np.arange(-w, w + 1)[None, :], 0, len(fine) - 1)
-        dist = np.linalg.norm(curve[cand] - S[:, None, :], axis=-1)
-        u = fine[cand[np.arange(len(S)), np.argmin(dist, axis=1)]]
-        u[0], u[-1] = 0.0, 1.0
-        u = np.maximum.accumulate(u)
-    return C
-
-
-def warm_start_candidate(problem: PathProblem, warm_start: PathResult | None) -> PathResult | None:
-    """The warm start's remainder (from the vehicle's position to the goal),
-    re-evaluated on the new problem by the shared evaluation; None without a
-    usable warm start. ``info["source"] = "warm_start"``."""
-    if warm_start is None:
-        return None
-    P = resampled_remainder(getattr(warm_start, "samples", None), problem.start, problem.goal, problem.n_samples)
-    if P is None:
-        return None
-    return path_result(problem, P, info={"source": "warm_start"})
-
-
-# --------------------------------------------------------------------------- hard instances
-
-
-def evident_infeasibility(problem: PathProblem) -> str | None:
-    """Why no valid path can exist, when that is evident, else None: the start
-    or the goal lies inside an obstacle's inflated sphere (radius + k_sigma *
-    sigma + clearance_m, at the start time), or closer to land than
-    ``clearance_m``."""
-    obs = problem.obstacles
-    for name, p in (("start", problem.start), ("goal", problem.goal)):
-        if obs is not None and len(obs):
-            clr = obs.clearance(p[None], np.array([problem.start_time_s]), problem.k_sigma)[0]
-            if (clr < problem.clearance_m).any():
-                j = int(np.argmin(clr))
-                return f"the {name} lies within obstacle {j}'s clearance ({clr[j]:.1f} m < {problem.clearance_m:g} m)"
-        ter = problem.terrain
-        if ter is not None and getattr(ter, "has_land", True):
-            sd = float(np.asarray(ter.signed_distance(p[None, :2])).reshape(-1)[0])
-            if sd < problem.clearance_m:
-                return f"the {name} is {sd:.1f} m from land (< clearance {problem.clearance_m:g} m)"
-    return None
-
-
-def infeasible_result(problem: PathProblem, reason: str, best: PathResult | None) -> PathResult:
-    """An ``infeasible`` result carrying the best-effort path (if any)."""
-    if best is None:
-        return PathResult(status=Status.INFEASIBLE, message=reason)
-    best.status = Status.INFEASIBLE
-    best.message = f"{reason}; best-effort path attached ({best.message})"
-    return best
-
-
-# --------------------------------------------------------------------------- statistics
-
-
-def kinematics_stats(problem: PathProblem, samples: np.ndarray, arrival_s: np.ndarray,
-                     n_pieces: int = 24) -> dict:
-    """Population statistics of the vehicle's motion along paths (B, m, 3),
-    for the paper's Fig. 11 box plots.
-
-    On ``n_pieces`` pieces per path (the samples thinned evenly), with the
-    current taken at each piece's midpoint at the arrival time: yaw (deg,
-    math angle of the track), pitch (deg), yaw rate (deg/s), and the water
-    velocity the vehicle needs to hold the track, split into surge (along the
-    track, ``sqrt(V^2 - c_perp^2)``, m/s) and sway (across it, the crab that
-    cancels the cross current: ``-c_perp`` signed to the track's left, m/s).
-    Returns ``{name: [quantiles at STAT_QUANTILES..., mean]}``.
-    """
-    B, m, _ = samples.shape
-    idx = np.unique(np.linspace(0, m - 1, min(n_pieces + 1, m)).round().astype(int))
-    P = samples[:, idx]
-    T = arrival_s[:, idx]
-    d = np.diff(P, axis=1)
-    ds = np.maximum(np.linalg.norm(d, axis=-1), 1e-9)
-    tan = d / ds[..., None]
-    mid = 0.5 * (P[:, 1:] + P[:, :-1])
-    c = problem.current.velocity(mid, 0.5 * (T[:, 1:] + T[:, :-1]))
-    c_par = np.einsum("...i,...i->...", c, tan)
-    perp = c - c_par[..., None] * tan
-    left = np.stack([-tan[..., 1], tan[..., 0], np.zeros_like(ds)], axis=-1)
-    left /= np.maximum(np.linalg.norm(left, axis=-1, keepdims=True), 1e-9)
-    sway = -np.einsum("...i,...i->...", perp, left)
-    V = problem.vehicle.speed
-    surge = np.sqrt(np.maximum(V * V - np.einsum("...i,...i->...", perp, perp), 0.0))
-    yaw, pitch = piece_yaw_pitch(P)
-    yr = yaw_rate(P, np.diff(T, axis=1)) if P.shape[1] >= 3 else np.zeros((B, 0))
-    out = {}
-    for name, v in (("yaw_deg", np.degrees(yaw)), ("pitch_deg", np.degrees(pitch)),
-                    ("yaw_rate_deg_s", np.degrees(yr)), ("sway_m_s", sway), ("surge_m_s", surge)):
-        v = v[np.isfinite(v)]
-        if v.size == 0:
-            out[name] = [math.nan] * (len(STAT_QUANTILES) + 1)
-        else:
-            out[name] = [float(q) for q in np.percentile(v, STAT_QUANTILES)] + [float(v.mean())]
-    return out
