@@ -48,6 +48,7 @@ it, the remainder itself is returned and the message says so).
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
@@ -102,6 +103,31 @@ class _Population:
             # onto its own basis a firefly is itself (the identity map, exactly)
             out[self.index[m]] = X if m == n else np.matmul(_refit_matrix(n, m), X)
         return out
+
+
+@dataclass
+class _Swarm:
+    """The search's state between iterations: the population (box units,
+    ``lo + X * span`` in m) and its costs (s), the best firefly ever seen
+    (``{"cost", "valid", "ctrl"}``), the record (best cost per iteration,
+    population statistics, paths evaluated, iterations done) and the frame
+    (box corner ``lo`` and ``span`` m, samples per path ``m``, the control-point
+    counts in ``order`` and their places ``index``; ``heading``: the path
+    begins on the move, pinned to the vehicle's heading)."""
+
+    lo: np.ndarray
+    span: np.ndarray
+    m: int
+    order: list
+    index: dict
+    heading: bool
+    pop: _Population
+    cost: np.ndarray
+    best: dict
+    history: list
+    evaluations: int
+    stats: dict = field(default_factory=dict)
+    done: int = 0
 
 
 class FireflyPlanner(PathPlannerBase):
@@ -279,87 +305,110 @@ class FireflyPlanner(PathPlannerBase):
 
     # ------------------------------------------------------------------ the search
     def _plan(self, problem, term, rng, seed, warm_start):
+        warm = warm_start_candidate(problem, warm_start)
+        swarm = self._swarm(problem, term, rng, warm)
+        n_iter = term.work_limit(self.iterations)
+        stopped_by = self._fly(problem, swarm, term, rng, n_iter)
+        res = self._answer(problem, swarm)
+        if warm is not None:
+            res = self._not_worse_than(warm, res, swarm)
+        return self._finish(problem, res, stopped_by, swarm.done, n_iter)
+
+    def _swarm(self, problem, term, rng, warm) -> "_Swarm":
+        """The initial population (``warm``: the warm start's remainder seeds a
+        share of it), judged once: the search's state before the first iteration."""
         lo, hi = search_box(problem)
         span = np.where(hi - lo > 0, hi - lo, 1.0)
         m = self.n_eval_samples or problem.n_samples
-        warm = warm_start_candidate(problem, warm_start)
         warm_samples = warm.samples if warm is not None else None  # the warm start's remainder
-
         groups_m, n_init = self._initial(problem, rng, warm_samples, m, term)
-        heading = start_heading(problem) is not None
         order = sorted(groups_m)
         starts = np.cumsum([0] + [len(groups_m[n]) for n in order])
         index = {n: np.arange(starts[i], starts[i + 1]) for i, n in enumerate(order)}
         pop = _Population({n: (groups_m[n] - lo) / span for n in order}, index)
-
-        def to_m(groups):
-            return {n: lo + X * span for n, X in groups.items()}
-
         cost, S, ev = self._evaluate(problem, groups_m, order, m)
-        evaluations = n_init + pop.size
-        term.count(evaluations)
+        term.count(n_init + pop.size)
         best = self._best_of(cost, ev, S, pop, None)
-        history = [best["cost"]]
-        stats = {}
-        self._record(stats, problem, S, ev)
-        done = 0
+        swarm = _Swarm(lo=lo, span=span, m=m, order=order, index=index,
+                       heading=start_heading(problem) is not None, pop=pop, cost=cost, best=best,
+                       history=[best["cost"]], evaluations=n_init + pop.size)
+        self._record(swarm.stats, problem, S, ev)
+        return swarm
+
+    def _fly(self, problem, swarm: "_Swarm", term, rng, n_iter: int) -> str:
+        """Iterate until the work budget, the evaluation budget or the cap
+        ends the search (real time: or the next iteration would not fit);
+        returns what stopped it."""
         t_iter = 0.0
-        n_iter = term.work_limit(self.iterations)
-        stopped_by = "work_budget"
         for t in range(n_iter):
             if term.expired() or (term.realtime and term.remaining() < 1.5 * t_iter):
-                stopped_by = "wall_clock"
-                break
-            if term.evaluations_left() < pop.size:
-                stopped_by = "evaluation_budget"
-                break
+                return "wall_clock"
+            if term.evaluations_left() < swarm.pop.size:
+                return "evaluation_budget"
             t0 = term.elapsed()
-            alpha_t = self.alpha * self.kappa ** t
-            champion = int(np.argmin(cost))
-            new = self._move(pop, cost, alpha_t, rng)
-            if heading:  # a path begun on the move leaves along the vehicle's heading
-                new = {n: (pin_start_heading(problem, lo + X * span) - lo) / span for n, X in new.items()}
-            trial = _Population(new, index)
-            c_new, S_new, ev_new = self._evaluate(problem, to_m(new), order, m)
-            evaluations += pop.size
-            term.count(pop.size)
-            # elitism: the champion keeps its place unless its random step improved it
-            if c_new[champion] > cost[champion]:
-                n_c = next(n for n in order if champion in index[n])
-                k_c = int(np.nonzero(index[n_c] == champion)[0][0])
-                trial.groups[n_c][k_c] = pop.groups[n_c][k_c]
-                c_new[champion] = cost[champion]
-            pop, cost = trial, c_new
-            best = self._best_of(cost, ev_new, S_new, pop, best)
-            history.append(best["cost"])
-            self._record(stats, problem, S_new, ev_new)
-            done += 1
+            self._iteration(problem, swarm, t, rng)
+            term.count(swarm.pop.size)
             t_iter = term.elapsed() - t0
+        return "work_budget"
 
-        # the answer, judged at the problem's own sampling
-        ctrl = lo + best["ctrl"] * span
+    def _iteration(self, problem, swarm: "_Swarm", t: int, rng) -> None:
+        """Iteration ``t``: every firefly moves (eq. 22/23), the population is
+        judged, the champion keeps its place unless its random step improved it."""
+        pop, cost = swarm.pop, swarm.cost
+        alpha_t = self.alpha * self.kappa ** t
+        champion = int(np.argmin(cost))
+        new = self._move(pop, cost, alpha_t, rng)
+        lo, span = swarm.lo, swarm.span
+        if swarm.heading:  # a path begun on the move leaves along the vehicle's heading
+            new = {n: (pin_start_heading(problem, lo + X * span) - lo) / span for n, X in new.items()}
+        trial = _Population(new, swarm.index)
+        c_new, S_new, ev_new = self._evaluate(problem, {n: lo + X * span for n, X in new.items()}, swarm.order,
+                                              swarm.m)
+        swarm.evaluations += pop.size
+        # elitism: the champion keeps its place unless its random step improved it
+        if c_new[champion] > cost[champion]:
+            n_c = next(n for n in swarm.order if champion in swarm.index[n])
+            k_c = int(np.nonzero(swarm.index[n_c] == champion)[0][0])
+            trial.groups[n_c][k_c] = pop.groups[n_c][k_c]
+            c_new[champion] = cost[champion]
+        swarm.pop, swarm.cost = trial, c_new
+        swarm.best = self._best_of(c_new, ev_new, S_new, trial, swarm.best)
+        swarm.history.append(swarm.best["cost"])
+        self._record(swarm.stats, problem, S_new, ev_new)
+        swarm.done += 1
+
+    def _answer(self, problem, swarm: "_Swarm"):
+        """The best firefly ever seen, judged at the problem's own sampling."""
+        ctrl = swarm.lo + swarm.best["ctrl"] * swarm.span
         samples = np.matmul(basis_matrix(len(ctrl), problem.n_samples), ctrl)
         info = {
-            "iterations_done": done,
+            "iterations_done": swarm.done,
             "control_points": int(len(ctrl)),
-            "counts": {int(n): int(len(index[n])) for n in order},
+            "counts": {int(n): int(len(swarm.index[n])) for n in swarm.order},
             "distance_units": "search-box normalised (epsilon applies to these)",
-            "population_stats": stats,
+            "population_stats": swarm.stats,
             "source": "search",
         }
-        res = path_result(problem, samples, control_points=ctrl, evaluations=evaluations,
-                          history=history, info=info, penalty_s_per_m=self.penalty_s_per_m)
-        if warm is not None:
-            res.info["warm_start_cost"] = warm.cost
-            if not better(res, warm):
-                keep = res
-                res = warm
-                res.control_points = None
-                res.evaluations, res.history = evaluations, history
-                res.info = {**keep.info, "source": "warm_start", "search_cost": keep.cost,
-                            "warm_start_cost": warm.cost}
-                res.message = (f"kept the warm start's remainder (cost {warm.cost:.2f} s): the search's "
-                               f"best ({keep.cost:.2f} s) was not better")
+        return path_result(problem, samples, control_points=ctrl, evaluations=swarm.evaluations,
+                           history=swarm.history, info=info, penalty_s_per_m=self.penalty_s_per_m)
+
+    @staticmethod
+    def _not_worse_than(warm, res, swarm: "_Swarm"):
+        """The search's answer, or the warm start's remainder when the search did not beat it."""
+        res.info["warm_start_cost"] = warm.cost
+        if better(res, warm):
+            return res
+        warm.control_points = None
+        warm.evaluations, warm.history = swarm.evaluations, swarm.history
+        warm.info = {**res.info, "source": "warm_start", "search_cost": res.cost, "warm_start_cost": warm.cost}
+        warm.message = (f"kept the warm start's remainder (cost {warm.cost:.2f} s): the search's "
+                        f"best ({res.cost:.2f} s) was not better")
+        return warm
+
+    @staticmethod
+    def _finish(problem, res, stopped_by: str, done: int, n_iter: int):
+        """What stopped the search, in the result and its message; an evidently
+        infeasible problem's invalid answer says so."""
         res.stopped_by, res.work_done = stopped_by, done
         if stopped_by != "work_budget":
             why = "the wall-clock cap" if stopped_by == "wall_clock" else "the evaluation budget"
