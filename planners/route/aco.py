@@ -64,6 +64,7 @@ and ``info["iteration_mean"]`` the ants' scores per iteration.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -277,6 +278,65 @@ def deposit(tau: np.ndarray, route, amount: float, symmetric: bool) -> None:
         tau[b, a] += amount
 
 
+@dataclass
+class _Colony:
+    """The colony's state between iterations: the heuristic ``eta`` and its
+    power ``eta_beta``, candidate lists, the pheromone ``tau`` and its bounds,
+    the exponents, the incumbent (route, key, time s, score), the
+    iterated-local-search walk, the stall counters, the local-search memo and
+    the record (best score and mission cost after each iteration, the ants'
+    best and mean score per iteration, ants constructed, iterations done)."""
+
+    data: RouteData
+    cfg: dict
+    paper: bool
+    eta: np.ndarray
+    cand: np.ndarray | None
+    tau: np.ndarray
+    tau_max: float
+    tau_min: float
+    alpha: float
+    beta: float
+    eta_beta: tuple = (None, None)
+    best: list = field(default_factory=list)
+    best_key: object = None
+    best_t: float = 0.0
+    best_s: float = 0.0
+    walk: list = field(default_factory=list)
+    walk_s: float = 0.0
+    stall: int = 0
+    since_best: int = 0
+    restarts: int = 0
+    evaluations: int = 0
+    completed: int = 0
+    memo: dict = field(default_factory=dict)
+    history: list = field(default_factory=list)
+    mcost: list = field(default_factory=list)
+    it_best: list = field(default_factory=list)
+    it_mean: list = field(default_factory=list)
+
+    def key(self, route, time_s: float | None = None, score: float | None = None):
+        """How good a route is (larger is better): the paper's minus eq.-17
+        mission cost, else (score, -time)."""
+        if time_s is None:
+            time_s, score = route_data.seq_time(self.data, route), route_data.seq_score(self.data, route)
+        if self.paper:
+            return -route_data.mission_cost(self.data, None, time_s=time_s, score=score)
+        return (score, -time_s)
+
+    def take(self, route, key=None) -> None:
+        """Make ``route`` the incumbent."""
+        self.best = route
+        self.best_t, self.best_s = route_data.seq_time(self.data, route), route_data.seq_score(self.data, route)
+        self.best_key = self.key(route, self.best_t, self.best_s) if key is None else key
+
+    def record(self) -> None:
+        """The end of an iteration: the incumbent's score and mission cost."""
+        self.history.append(self.best_s)
+        self.mcost.append(route_data.mission_cost(self.data, self.best, time_s=self.best_t, score=self.best_s))
+        self.completed += 1
+
+
 class ACOPlanner(RoutePlannerBase):
     """Ant colony optimisation (the paper's TOM-P method; see the module docstring).
 
@@ -430,6 +490,16 @@ class ACOPlanner(RoutePlannerBase):
         why = route_data.unreachable_message(data)
         if why is not None:
             return RouteResult(status=Status.INFEASIBLE, message=why)
+        warm = route_data.warm_sequence(problem, data, warm_start)
+        colony = self._colony(data, warm, deadline)
+        n_iter = deadline.work_limit(self.iteration_budget(data.n))
+        stopped_by = self._search(colony, deadline, rng, n_iter, random_start=warm is None)
+        return self._result(problem, colony, stopped_by, n_iter, warm_used=warm is not None)
+
+    def _colony(self, data: RouteData, warm, deadline) -> "_Colony":
+        """The colony before the first iteration: the heuristic, the candidate
+        lists, the pheromone (the warm start's trail laid on it), the incumbent
+        (the smallest feasible route or the warm start, improved by local search)."""
         paper = self.variant == "paper"
         n = data.n
         eta = heuristic_matrix(data)
@@ -438,15 +508,7 @@ class ACOPlanner(RoutePlannerBase):
         tau_max = float(self.tau0)
         tau_min = 1e-12 if paper else mmas_tau_min(tau_max, n, self.p_best)
         tau = np.full((n, n), tau_max)
-
-        def key_of(score, time_s):  # larger is better
-            if paper:
-                return -route_data.mission_cost(data, None, time_s=time_s, score=score)
-            return (score, -time_s)
-
-        # incumbent: the smallest feasible route, or the warm start
         best = route_data.initial_route(data)
-        warm = route_data.warm_sequence(problem, data, warm_start)
         if warm is not None:
             best = warm
             deposit(tau, warm, self.q if paper else 0.0, data.symmetric)
@@ -455,147 +517,174 @@ class ACOPlanner(RoutePlannerBase):
                 deposit(tau, warm, tau_max * 0.5, data.symmetric)
         if not paper and self.ls_ants > 0:
             best = self._local_search(data, best, deadline, cfg)
-        best_t, best_s = route_data.seq_time(data, best), route_data.seq_score(data, best)
-        best_key = key_of(best_s, best_t)
+        colony = _Colony(data=data, cfg=cfg, paper=paper, eta=eta, cand=cand, tau=tau, tau_max=tau_max,
+                         tau_min=tau_min, alpha=float(self.alpha), beta=float(cfg["beta"]))
+        colony.take(best)
+        colony.walk, colony.walk_s = colony.best, colony.best_s  # the iterated-local-search walk
+        return colony
 
-        memo: dict[tuple, list[int]] = {}
-
-        def improve(r):
-            """Local search, memoised: converged colonies rebuild the same routes."""
-            k = tuple(r)
-            out = memo.get(k)
-            if out is None:
-                out = self._local_search(data, r, deadline, cfg)
-                if not deadline.expired():
-                    memo[k] = out
-            return out
-
-        walk, walk_s = best, best_s  # the iterated-local-search walk
-        stall, restarts, since_best = 0, 0, 0
-        history, mcost, it_best, it_mean = [], [], [], []
-        alpha, beta = float(self.alpha), float(cfg["beta"])
-        eta_beta = (None, None)
-        evaluations = 0
-        completed = 0
-        converged = False
-        n_iter = deadline.work_limit(self.iteration_budget(n))
-        stopped_by = "work_budget"
+    def _search(self, colony: "_Colony", deadline, rng, n_iter: int, random_start: bool) -> str:
+        """Iterate until the work budget, the evaluation budget, the cap or
+        convergence (``stop_after`` iterations without a better route) ends
+        the search; returns what stopped it."""
         for it in range(n_iter):
             if deadline.expired():
-                stopped_by = "wall_clock"
-                break
+                return "wall_clock"
             if deadline.evaluations_left() < self.ants:
-                stopped_by = "evaluation_budget"
+                return "evaluation_budget"
+            self._iteration(colony, deadline, rng, first_random=random_start and it == 0)
+            if not colony.paper and self.stop_after > 0 and colony.since_best >= self.stop_after:
+                return "converged"
+        return "work_budget"
+
+    def _iteration(self, colony: "_Colony", deadline, rng, first_random: bool) -> None:
+        """One iteration: the ants build routes, the best distinct ones are
+        improved, the best of them may replace the incumbent (else the walk is
+        kicked), then the pheromone is updated (eq. 20) and the exponents decay."""
+        routes, lengths, scores, ok, order = self._construct(colony, deadline, rng, first_random)
+        if order is None:  # no ant built a feasible route
+            colony.it_best.append(float("nan"))
+            colony.it_mean.append(float("nan"))
+            colony.record()
+            return
+        colony.it_best.append(float(scores[order[0]]))
+        colony.it_mean.append(float(scores[ok].mean()))
+        it_route, it_key = self._iteration_best(colony, routes, lengths, ok, order, deadline)
+        improved = it_key > colony.best_key
+        if improved:
+            colony.take(it_route, it_key)
+        elif not colony.paper:
+            improved = self._kick(colony, deadline, rng)
+        self._track_stall(colony, improved)
+        self._update_pheromone(colony, it_route, it_key)
+        colony.alpha *= colony.cfg["decay"]
+        colony.beta *= colony.cfg["decay"]
+        colony.record()
+
+    def _construct(self, colony: "_Colony", deadline, rng, first_random: bool):
+        """The ants' routes (``self.ants`` of them, booked as evaluations):
+        ``(routes, lengths, scores, ok, order)``, ``order`` the ants by
+        fitness, best first (None when no ant is feasible). The paper's
+        variant starts without a warm start from random priorities over the
+        adjacency."""
+        data = colony.data
+        if first_random and colony.paper:
+            attract = np.isfinite(data.T).astype(float)  # random priority vectors over the adjacency
+        else:
+            if colony.eta_beta[0] != colony.beta:  # eta ** beta changes only when beta decays
+                colony.eta_beta = (colony.beta, colony.eta ** colony.beta)
+            attract = colony.tau ** colony.alpha * colony.eta_beta[1]
+        routes, lengths, times, ok = construct_ants(data, attract, self.ants, rng, colony.cand)
+        colony.evaluations += self.ants
+        deadline.count(self.ants)
+        times_b, scores = route_data.batch_time_score(data, routes, lengths)
+        scores = np.where(ok, scores, -math.inf)
+        if colony.paper:
+            fit = np.where(ok, -route_data.mission_cost_batch(data, times_b, scores), -math.inf)
+        else:
+            fit = np.where(ok, scores - 1e-9 * times_b / max(data.budget, 1e-12), -math.inf)
+        order = np.argsort(-fit, kind="stable")
+        return routes, lengths, scores, ok, (order if np.isfinite(fit[order[0]]) else None)
+
+    def _iteration_best(self, colony: "_Colony", routes, lengths, ok, order, deadline):
+        """(route, key) of the iteration: the best of its best distinct ants
+        (``ls_ants`` of them, improved by local search; the paper: the best ant)."""
+        improved_routes = []
+        seen = set()
+        n_ls = 1 if colony.paper else max(1, self.ls_ants)
+        for a in order:
+            if len(improved_routes) >= n_ls or not ok[a]:
                 break
-            if paper and it == 0 and warm is None:
-                attract = np.isfinite(data.T).astype(float)  # random priority vectors over the adjacency
-            else:
-                if eta_beta[0] != beta:  # eta ** beta changes only when beta decays
-                    eta_beta = (beta, eta ** beta)
-                attract = tau ** alpha * eta_beta[1]
-            routes, lengths, times, ok = construct_ants(data, attract, self.ants, rng, cand)
-            evaluations += self.ants
-            deadline.count(self.ants)
-            times_b, scores = route_data.batch_time_score(data, routes, lengths)
-            scores = np.where(ok, scores, -math.inf)
-            if paper:
-                fit = np.where(ok, -route_data.mission_cost_batch(data, times_b, scores), -math.inf)
-            else:
-                fit = np.where(ok, scores - 1e-9 * times_b / max(data.budget, 1e-12), -math.inf)
-            order = np.argsort(-fit, kind="stable")
-            if not np.isfinite(fit[order[0]]):
-                it_best.append(float("nan"))
-                it_mean.append(float("nan"))
-                history.append(best_s)
-                mcost.append(route_data.mission_cost(data, best, time_s=best_t, score=best_s))
-                completed += 1
+            r = [int(v) for v in routes[a, :lengths[a]]]
+            k = tuple(r)
+            if k in seen:
                 continue
-            it_best.append(float(scores[order[0]]))
-            it_mean.append(float(scores[ok].mean()))
-            # local search on the best distinct ants
-            improved_routes = []
-            seen = set()
-            n_ls = 1 if paper else max(1, self.ls_ants)
-            for a in order:
-                if len(improved_routes) >= n_ls or not ok[a]:
-                    break
-                r = [int(v) for v in routes[a, :lengths[a]]]
-                k = tuple(r)
-                if k in seen:
-                    continue
-                seen.add(k)
-                if not paper and self.ls_ants > 0:
-                    r = improve(r)
-                improved_routes.append(r)
-            it_route = None
-            it_key = None
-            for r in improved_routes:
-                rt, rs = route_data.seq_time(data, r), route_data.seq_score(data, r)
-                kr = key_of(rs, rt)
-                if it_key is None or kr > it_key:
-                    it_key, it_route = kr, r
-            improved = it_key > best_key
-            if improved:
-                best, best_key = it_route, it_key
-                best_t, best_s = route_data.seq_time(data, best), route_data.seq_score(data, best)
-            elif not paper:
-                # iterated local search: kick the walk's current route, re-optimise; the walk
-                # moves on to equal or slightly worse routes (``accept_worse``) to leave a basin
-                for _ in range(self.kicks):
-                    if deadline.expired():
-                        break
-                    r = moves.perturb(data, walk, rng, self.kick_strength)
-                    r = self._local_search(data, r, deadline, cfg)
-                    rt, rs = route_data.seq_time(data, r), route_data.seq_score(data, r)
-                    kr = key_of(rs, rt)
-                    if kr > best_key:
-                        best, best_key, best_t, best_s = r, kr, rt, rs
-                        walk, walk_s = r, rs
-                        improved = True
-                        break
-                    if rs >= walk_s - self.accept_worse * abs(best_s) - EPS and tuple(r) != tuple(walk):
-                        walk, walk_s = r, rs
-            if improved:
-                walk, walk_s = best, best_s
-                stall = since_best = 0
-            else:
-                stall += 1
-                since_best += 1
-                if not paper and cfg["restart_after"] > 0 and stall >= cfg["restart_after"]:
-                    tau.fill(tau_max)  # MAX-MIN restart: forget the converged trail, keep the best route
-                    walk, walk_s = best, best_s
-                    stall = 0
-                    restarts += 1
-            # pheromone update (eq. 20)
-            tau *= (1.0 - self.rho)
-            if paper:
-                omega = max(-it_key, 1e-12)
-                deposit(tau, it_route, self.q / omega, data.symmetric)
-                np.maximum(tau, tau_min, out=tau)
-            else:
-                deposit(tau, it_route, 0.5 * self.rho * tau_max, data.symmetric)
-                deposit(tau, best, 0.5 * self.rho * tau_max, data.symmetric)
-                np.clip(tau, tau_min, tau_max, out=tau)
-            alpha *= cfg["decay"]
-            beta *= cfg["decay"]
-            history.append(best_s)
-            mcost.append(route_data.mission_cost(data, best, time_s=best_t, score=best_s))
-            completed += 1
-            if not paper and self.stop_after > 0 and since_best >= self.stop_after:
-                converged = True
+            seen.add(k)
+            if not colony.paper and self.ls_ants > 0:
+                r = self._improve(colony, r, deadline)
+            improved_routes.append(r)
+        it_route = it_key = None
+        for r in improved_routes:
+            kr = colony.key(r)
+            if it_key is None or kr > it_key:
+                it_key, it_route = kr, r
+        return it_route, it_key
+
+    def _improve(self, colony: "_Colony", r: list[int], deadline) -> list[int]:
+        """Local search, memoised: converged colonies rebuild the same routes."""
+        k = tuple(r)
+        out = colony.memo.get(k)
+        if out is None:
+            out = self._local_search(colony.data, r, deadline, colony.cfg)
+            if not deadline.expired():
+                colony.memo[k] = out
+        return out
+
+    def _kick(self, colony: "_Colony", deadline, rng) -> bool:
+        """Iterated local search: kick the walk's current route and re-optimise,
+        up to ``kicks`` times; the walk moves on to equal or slightly worse
+        routes (``accept_worse``) to leave a basin. Whether the incumbent improved."""
+        for _ in range(self.kicks):
+            if deadline.expired():
                 break
-        if converged:
-            stopped_by = "converged"
+            r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength)
+            r = self._local_search(colony.data, r, deadline, colony.cfg)
+            rt, rs = route_data.seq_time(colony.data, r), route_data.seq_score(colony.data, r)
+            kr = colony.key(r, rt, rs)
+            if kr > colony.best_key:
+                colony.best, colony.best_key, colony.best_t, colony.best_s = r, kr, rt, rs
+                colony.walk, colony.walk_s = r, rs
+                return True
+            if rs >= colony.walk_s - self.accept_worse * abs(colony.best_s) - EPS and tuple(r) != tuple(colony.walk):
+                colony.walk, colony.walk_s = r, rs
+        return False
+
+    def _track_stall(self, colony: "_Colony", improved: bool) -> None:
+        """Iterations without a better route; a MAX-MIN restart after
+        ``restart_after`` of them forgets the converged trail, keeps the best route."""
+        if improved:
+            colony.walk, colony.walk_s = colony.best, colony.best_s
+            colony.stall = colony.since_best = 0
+            return
+        colony.stall += 1
+        colony.since_best += 1
+        if not colony.paper and colony.cfg["restart_after"] > 0 and colony.stall >= colony.cfg["restart_after"]:
+            colony.tau.fill(colony.tau_max)
+            colony.walk, colony.walk_s = colony.best, colony.best_s
+            colony.stall = 0
+            colony.restarts += 1
+
+    def _update_pheromone(self, colony: "_Colony", it_route, it_key) -> None:
+        """Eq. 20: evaporation, then the deposit of the iteration's route (the
+        paper: Q / Omega) or, MAX-MIN, of the iteration's and the best route
+        within [tau_min, tau_max]."""
+        tau, sym = colony.tau, colony.data.symmetric
+        tau *= (1.0 - self.rho)
+        if colony.paper:
+            omega = max(-it_key, 1e-12)
+            deposit(tau, it_route, self.q / omega, sym)
+            np.maximum(tau, colony.tau_min, out=tau)
+        else:
+            deposit(tau, it_route, 0.5 * self.rho * colony.tau_max, sym)
+            deposit(tau, colony.best, 0.5 * self.rho * colony.tau_max, sym)
+            np.clip(tau, colony.tau_min, colony.tau_max, out=tau)
+
+    def _result(self, problem: RouteProblem, colony: "_Colony", stopped_by: str, n_iter: int,
+                warm_used: bool) -> RouteResult:
+        """The incumbent as the result, with what ended the search and the colony's record."""
+        completed = colony.completed
+        if stopped_by == "converged":
             msg = f"converged: no better route in the last {self.stop_after} of {completed} iterations"
         elif stopped_by == "work_budget":
             msg = f"{completed} iterations"
         else:
             why = "the wall-clock cap" if stopped_by == "wall_clock" else "the evaluation budget"
             msg = f"{why} ended the search after {completed} of {n_iter} iterations"
-        res = route_data.make_result(problem, data, best, Status.EXACT, msg, evaluations=evaluations,
-                                     history=history, stopped_by=stopped_by, work_done=completed)
-        res.info = {"variant": self.variant, "iterations_done": completed, "mission_cost": mcost,
-                    "iteration_best": it_best, "iteration_mean": it_mean,
-                    "evaluations_unit": "constructed ants", "warm_start_used": warm is not None,
-                    "restarts": restarts, "converged": converged, "settings": cfg}
+        res = route_data.make_result(problem, colony.data, colony.best, Status.EXACT, msg,
+                                     evaluations=colony.evaluations, history=colony.history,
+                                     stopped_by=stopped_by, work_done=completed)
+        res.info = {"variant": self.variant, "iterations_done": completed, "mission_cost": colony.mcost,
+                    "iteration_best": colony.it_best, "iteration_mean": colony.it_mean,
+                    "evaluations_unit": "constructed ants", "warm_start_used": warm_used,
+                    "restarts": colony.restarts, "converged": stopped_by == "converged", "settings": colony.cfg}
         return res
