@@ -377,162 +377,207 @@ class MILPPlanner(RoutePlannerBase):
         why = route_data.unreachable_message(data)
         if why is not None:
             return RouteResult(status=Status.INFEASIBLE, message=why, bound=0.0)
-        integral = all(np.allclose(v, np.round(v)) for v in (data.P, data.W))
         opts = self._options(data)
-        margin = lambda: deadline.remaining() - 0.05 - 0.02 * deadline.wall_s  # noqa: E731
-
-        # the incumbent to start from (and fall back on)
-        inc = self._start_route(problem, data, deadline, seed, warm_start)
-        inc_s = route_data.seq_score(data, inc)
-        node_limit = deadline.work_limit(self.max_nodes)
-        nodes = [0]
-
-        def nodes_left() -> int:
-            return max(node_limit - nodes[0], 0)
-
-        def offer(route):
-            nonlocal inc, inc_s
-            if route is None or not route_data.is_feasible(data, route):
-                return
-            route = moves.insert_nodes(data, route)
-            s = route_data.seq_score(data, route)
-            if s > inc_s + route_data.EPS:
-                inc, inc_s = route, s
-
-        rounds = {"lp": 0, "mip": 0, "cuts": 0}
+        inc = self._start_route(problem, data, deadline, seed, warm_start)  # the incumbent (and fallback)
+        search = _Search(self, problem, data, deadline, inc, opts)
         # the model's size: building it takes some 3 us per candidate arc (it cannot be interrupted)
         n_arcs = int(np.isfinite(data.T).sum())
         if deadline.expired() or deadline.remaining() < 3e-6 * n_arcs + 0.05:
-            deadline.cap_hit = True
-            seq = inc
-            res = route_data.make_result(problem, data, seq, Status.EXACT,
+            return search.no_time_to_build(n_arcs)
+        search.build()
+        if self.subtours == "mtz":
+            return search.mtz()
+        return search.cutting_planes() or search.lazy_mip()
+
+
+class _Search:
+    """One MILP search: the arc model, the incumbent route (internal
+    sequence) and its score, the best proven bound, the solves and MIP nodes
+    done; the phases are :meth:`mtz` (one compact solve) or
+    :meth:`cutting_planes` on the LP relaxation then :meth:`lazy_mip`."""
+
+    def __init__(self, planner: MILPPlanner, problem: RouteProblem, data: RouteData, deadline, inc, opts: dict):
+        self.planner, self.problem, self.data, self.deadline, self.opts = planner, problem, data, deadline, opts
+        self.integral = all(np.allclose(v, np.round(v)) for v in (data.P, data.W))
+        self.inc, self.inc_s = inc, route_data.seq_score(data, inc)
+        self.node_limit = deadline.work_limit(planner.max_nodes)
+        self.nodes = [0]  # MIP nodes over all solves (``_solve`` adds to it)
+        self.rounds = {"lp": 0, "mip": 0, "cuts": 0}
+        self.model = None
+        self.bound = math.inf
+
+    def build(self) -> None:
+        """The arc model, its base rows, and a trivial valid bound: every
+        prize, and the best outgoing weight of every node."""
+        data = self.data
+        self.model = ArcModel(data)
+        self.A_eq, self.b_eq, self.A_ub0, self.b_ub0 = self.model.base_rows()
+        self.bound = float(np.maximum(data.P, 0).sum()
+                           + np.maximum(np.where(np.isfinite(data.T), data.W, 0), 0).max(1).sum())
+
+    # ------------------------------------------------------------------ budget
+    def margin(self) -> float:
+        """Seconds a solve may take: what is left of the cap, less a reserve."""
+        return self.deadline.remaining() - 0.05 - 0.02 * self.deadline.wall_s
+
+    def nodes_left(self) -> int:
+        return max(self.node_limit - self.nodes[0], 0)
+
+    def fits(self) -> bool:
+        """Is there time for one more solve? (cvxpy's compilation cannot be interrupted:
+        about 3 us per arc and cut, doubled for safety)."""
+        return self.margin() > 6e-6 * (self.model.m + len(self.model.cuts) * 8) + 0.02
+
+    def budget_stop(self):
+        """Why the search must stop now (None: it may go on)."""
+        if not self.fits():
+            self.deadline.cap_hit = True
+            return "wall_clock"
+        if self.nodes_left() <= 0:
+            return "work_budget"
+        return None
+
+    def ran_out(self) -> str:
+        """What ended a solve that stopped early: the node budget or the cap."""
+        return "work_budget" if self.nodes_left() <= 0 else "wall_clock"
+
+    # ------------------------------------------------------------------ incumbent and bound
+    def offer(self, route) -> None:
+        """A MIP solution's route becomes the incumbent when feasible and better."""
+        if route is None or not route_data.is_feasible(self.data, route):
+            return
+        route = moves.insert_nodes(self.data, route)
+        s = route_data.seq_score(self.data, route)
+        if s > self.inc_s + route_data.EPS:
+            self.inc, self.inc_s = route, s
+
+    def closed(self) -> bool:
+        """Does the incumbent meet the bound (for integer data: within less than 1)?"""
+        return self.bound <= self.inc_s + (1.0 - 1e-6 if self.integral else 1e-9)
+
+    def rows_with_cuts(self):
+        C = self.model.cut_rows()
+        if C is None:
+            return self.A_ub0, self.b_ub0
+        return sp.vstack([self.A_ub0, C]).tocsr(), np.concatenate([self.b_ub0, np.zeros(C.shape[0])])
+
+    def add_cuts(self, cycles) -> None:
+        for S in cycles:
+            for k in S:
+                self.rounds["cuts"] += self.model.add_cut(S, k)
+
+    # ------------------------------------------------------------------ results
+    def finish(self, status, seq, msg, stopped_by="converged") -> RouteResult:
+        b = self.bound
+        if self.integral and math.isfinite(b):
+            b = math.floor(b + 1e-6)
+        if status == Status.TIMEOUT and seq is not None:
+            status = Status.EXACT  # the incumbent satisfies the constraints; the gap says how good it is
+        if self.deadline.cap_hit:
+            stopped_by = "wall_clock"
+        rounds = self.rounds
+        res = route_data.make_result(self.problem, self.data, seq, status, msg, bound=(b if math.isfinite(b) else None),
+                                     evaluations=rounds["mip"] + rounds["lp"], stopped_by=stopped_by,
+                                     work_done=self.nodes[0])
+        res.history = [res.score]
+        res.info = {"rounds": dict(rounds), "arcs": self.model.m, "subtours": self.planner.subtours,
+                    "evaluations_unit": "LP and MIP solves", "mip_nodes": self.nodes[0],
+                    "node_limit": self.node_limit}
+        if res.optimal is False:
+            res.message += f"; proven bound {res.bound:g}, gap {100 * (res.gap or 0):.2f} %"
+        return res
+
+    def no_time_to_build(self, n_arcs: int) -> RouteResult:
+        """The cap leaves no time to build the model: the incumbent heuristic's route."""
+        self.deadline.cap_hit = True
+        res = route_data.make_result(self.problem, self.data, self.inc, Status.EXACT,
                                      f"the wall-clock cap left no time to build the MILP ({n_arcs} arcs): "
                                      "the incumbent heuristic's route", stopped_by="wall_clock")
-            res.info = {"rounds": rounds, "arcs": n_arcs, "subtours": self.subtours}
-            return res
-        model = ArcModel(data)
-        A_eq, b_eq, A_ub0, b_ub0 = model.base_rows()
-        # a trivial valid bound: every prize, and the best outgoing weight of every node
-        bound = float(np.maximum(data.P, 0).sum() + np.maximum(np.where(np.isfinite(data.T), data.W, 0), 0).max(1).sum())
+        res.info = {"rounds": self.rounds, "arcs": n_arcs, "subtours": self.planner.subtours}
+        return res
 
-        def fits() -> bool:
-            """Is there time for one more solve? (cvxpy's compilation cannot be interrupted:
-            about 3 us per arc and cut, doubled for safety)."""
-            return margin() > 6e-6 * (model.m + len(model.cuts) * 8) + 0.02
+    # ------------------------------------------------------------------ phases
+    def mtz(self) -> RouteResult:
+        """The compact Miller-Tucker-Zemlin model, solved once."""
+        why = self.budget_stop()
+        if why:
+            return self.finish(Status.TIMEOUT, self.inc, "no budget left for the MTZ model", why)
+        model = self.model
+        M, bm = model.mtz_rows()
+        A_eq2 = sp.hstack([self.A_eq, sp.csr_matrix((self.A_eq.shape[0], model.n))]).tocsr()
+        A_ub2 = sp.vstack([sp.hstack([self.A_ub0, sp.csr_matrix((self.A_ub0.shape[0], model.n))]), M]).tocsr()
+        st, z, obj, b = _solve(model, A_eq2, self.b_eq, A_ub2, np.concatenate([self.b_ub0, bm]), True, self.margin(),
+                               {**self.opts, "mip_max_nodes": self.nodes_left()}, extra_cols=model.n,
+                               extra_ub=float(model.n), nodes=self.nodes)
+        self.rounds["mip"] += 1
+        if b is not None:
+            self.bound = min(self.bound, b)
+        if st == "infeasible":
+            return self.finish(Status.INFEASIBLE, None, "the MILP is infeasible")
+        if z is not None:
+            self.offer(model.start_path(z))
+        if st == "optimal" and z is not None:
+            seq = model.start_path(z)
+            self.bound = min(self.bound, obj)
+            return self.finish(Status.EXACT, seq, "optimal (MTZ)")
+        return self.finish(Status.TIMEOUT, self.inc, f"HiGHS stopped: {st}", self.ran_out())
 
-        def rows_with_cuts():
-            C = model.cut_rows()
-            if C is None:
-                return A_ub0, b_ub0
-            return sp.vstack([A_ub0, C]).tocsr(), np.concatenate([b_ub0, np.zeros(C.shape[0])])
-
-        def finish(status, seq, msg, stopped_by="converged"):
-            b = bound
-            if integral and math.isfinite(b):
-                b = math.floor(b + 1e-6)
-            if status == Status.TIMEOUT and seq is not None:
-                status = Status.EXACT  # the incumbent satisfies the constraints; the gap says how good it is
-            if deadline.cap_hit:
-                stopped_by = "wall_clock"
-            res = route_data.make_result(problem, data, seq, status, msg, bound=(b if math.isfinite(b) else None),
-                                     evaluations=rounds["mip"] + rounds["lp"], stopped_by=stopped_by,
-                                     work_done=nodes[0])
-            res.history = [res.score]
-            res.info = {"rounds": dict(rounds), "arcs": model.m, "subtours": self.subtours,
-                        "evaluations_unit": "LP and MIP solves", "mip_nodes": nodes[0], "node_limit": node_limit}
-            if res.optimal is False:
-                res.message += f"; proven bound {res.bound:g}, gap {100 * (res.gap or 0):.2f} %"
-            return res
-
-        def budget_stop():
-            """Why the search must stop now (None: it may go on)."""
-            if not fits():
-                deadline.cap_hit = True
-                return "wall_clock"
-            if nodes_left() <= 0:
-                return "work_budget"
-            return None
-
-        if self.subtours == "mtz":
-            why = budget_stop()
-            if why:
-                return finish(Status.TIMEOUT, inc, "no budget left for the MTZ model", why)
-            M, bm = model.mtz_rows()
-            A_eq2 = sp.hstack([A_eq, sp.csr_matrix((A_eq.shape[0], model.n))]).tocsr()
-            A_ub2 = sp.vstack([sp.hstack([A_ub0, sp.csr_matrix((A_ub0.shape[0], model.n))]), M]).tocsr()
-            st, z, obj, b = _solve(model, A_eq2, b_eq, A_ub2, np.concatenate([b_ub0, bm]), True, margin(),
-                                   {**opts, "mip_max_nodes": nodes_left()}, extra_cols=model.n,
-                                   extra_ub=float(model.n), nodes=nodes)
-            rounds["mip"] += 1
-            if b is not None:
-                bound = min(bound, b)
-            if st == "infeasible":
-                return finish(Status.INFEASIBLE, None, "the MILP is infeasible")
-            if z is not None:
-                offer(model.start_path(z))
-            if st == "optimal" and z is not None:
-                seq = model.start_path(z)
-                bound = min(bound, obj)
-                return finish(Status.EXACT, seq, "optimal (MTZ)")
-            return finish(Status.TIMEOUT, inc, f"HiGHS stopped: {st}",
-                          "work_budget" if nodes_left() <= 0 else "wall_clock")
-
-        # ---- LP cutting planes
-        for _ in range(self.lp_rounds):
-            if not fits():
-                deadline.cap_hit = True
+    def cutting_planes(self) -> RouteResult | None:
+        """LP cutting planes (up to ``lp_rounds``): the bound tightens; a result
+        when the incumbent meets it, else None (the MIP follows)."""
+        for _ in range(self.planner.lp_rounds):
+            if not self.fits():
+                self.deadline.cap_hit = True
                 break
-            A_ub, b_ub = rows_with_cuts()
-            st, z, obj, b = _solve(model, A_eq, b_eq, A_ub, b_ub, False, margin(), opts)
-            rounds["lp"] += 1
+            A_ub, b_ub = self.rows_with_cuts()
+            st, z, obj, b = _solve(self.model, self.A_eq, self.b_eq, A_ub, b_ub, False, self.margin(), self.opts)
+            self.rounds["lp"] += 1
             if st == "infeasible":
-                return finish(Status.INFEASIBLE, None, "the LP relaxation is infeasible")
+                return self.finish(Status.INFEASIBLE, None, "the LP relaxation is infeasible")
             if st != "optimal" or z is None:
                 break
-            bound = min(bound, obj)
-            added = model.separate(z)
-            rounds["cuts"] += added
-            if added == 0 or bound <= inc_s + (1.0 - 1e-6 if integral else 1e-9):
+            self.bound = min(self.bound, obj)
+            added = self.model.separate(z)
+            self.rounds["cuts"] += added
+            if added == 0 or self.closed():
                 break
-        if bound <= inc_s + (1.0 - 1e-6 if integral else 1e-9):
-            return finish(Status.EXACT, inc, "optimal (the incumbent meets the LP bound)")
+        if self.closed():
+            return self.finish(Status.EXACT, self.inc, "optimal (the incumbent meets the LP bound)")
+        return None
 
-        # ---- MIP with lazily added subtour cuts
+    def lazy_mip(self) -> RouteResult:
+        """The MIP, re-solved with every subtour of its solution cut off, until
+        its solution has none, the incumbent meets the bound, or a budget ends it."""
+        model = self.model
         while True:
-            why = budget_stop()
+            why = self.budget_stop()
             if why:
-                return finish(Status.TIMEOUT, inc, "the " + ("node budget" if why == "work_budget" else
-                                                             "wall-clock cap") + " ended the search", why)
-            A_ub, b_ub = rows_with_cuts()
-            st, z, obj, b = _solve(model, A_eq, b_eq, A_ub, b_ub, True, margin(),
-                                   {**opts, "mip_max_nodes": nodes_left()}, nodes=nodes)
-            rounds["mip"] += 1
+                return self.finish(Status.TIMEOUT, self.inc, "the " + ("node budget" if why == "work_budget" else
+                                                                       "wall-clock cap") + " ended the search", why)
+            A_ub, b_ub = self.rows_with_cuts()
+            st, z, obj, b = _solve(model, self.A_eq, self.b_eq, A_ub, b_ub, True, self.margin(),
+                                   {**self.opts, "mip_max_nodes": self.nodes_left()}, nodes=self.nodes)
+            self.rounds["mip"] += 1
             if b is not None:
-                bound = min(bound, b)
+                self.bound = min(self.bound, b)
             if st == "infeasible":
-                return finish(Status.INFEASIBLE, None, "the MILP is infeasible")
+                return self.finish(Status.INFEASIBLE, None, "the MILP is infeasible")
             if z is None:
-                return finish(Status.TIMEOUT, inc, f"HiGHS stopped without a solution ({st})",
-                              "work_budget" if nodes_left() <= 0 else "wall_clock")
+                return self.finish(Status.TIMEOUT, self.inc, f"HiGHS stopped without a solution ({st})",
+                                   self.ran_out())
             cyc = model.subtours(z)
-            offer(model.start_path(z))
+            self.offer(model.start_path(z))
             if not cyc and st == "optimal":
                 seq = model.start_path(z)
-                if route_data.seq_score(data, seq) + route_data.EPS < inc_s:  # cannot happen: the MIP is exact
-                    seq = inc
-                return finish(Status.EXACT, seq, f"optimal after {rounds['mip']} MIP solves")
+                if route_data.seq_score(self.data, seq) + route_data.EPS < self.inc_s:  # cannot happen: the MIP is exact
+                    seq = self.inc
+                return self.finish(Status.EXACT, seq, f"optimal after {self.rounds['mip']} MIP solves")
             if st != "optimal":
-                if cyc:
-                    for S in cyc:
-                        for k in S:
-                            rounds["cuts"] += model.add_cut(S, k)
-                return finish(Status.TIMEOUT, inc, f"the budget ended the search ({st})",
-                              "work_budget" if nodes_left() <= 0 else "wall_clock")
-            for S in cyc:
-                for k in S:
-                    rounds["cuts"] += model.add_cut(S, k)
-            if bound <= inc_s + (1.0 - 1e-6 if integral else 1e-9):
-                return finish(Status.EXACT, inc, "optimal (the incumbent meets the bound)")
+                self.add_cuts(cyc)
+                return self.finish(Status.TIMEOUT, self.inc, f"the budget ended the search ({st})", self.ran_out())
+            self.add_cuts(cyc)
+            if self.closed():
+                return self.finish(Status.EXACT, self.inc, "optimal (the incumbent meets the bound)")
 
 
 @contextlib.contextmanager
