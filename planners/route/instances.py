@@ -322,6 +322,18 @@ def load_oplib(path) -> RouteProblem:
     ``NODE_SCORE_SECTION``...)."""
     path = Path(path)
     header, sections = _oplib_parts(_read_text(path))
+    n, budget, kind = _oplib_header(header)
+    D, labels, positions = _oplib_distances(header, sections, n, kind)
+    index = {lab: i for i, lab in enumerate(labels)}
+    prize = _oplib_scores(sections, index, n)
+    depot = _oplib_depot(sections, index, n)
+    return RouteProblem(travel_time=D, time_budget_s=budget, start=depot, end=depot,
+                        node_prize=prize, positions=positions, labels=labels,
+                        name=path.stem)
+
+
+def _oplib_header(header: dict) -> tuple[int, float, str]:
+    """(nodes, the tour's length budget, the EDGE_WEIGHT_TYPE) of an OPLib header."""
     if "DIMENSION" not in header:
         raise InstanceError("DIMENSION", "missing (the number of nodes)")
     try:
@@ -340,6 +352,12 @@ def load_oplib(path) -> RouteProblem:
         raise InstanceError("EDGE_WEIGHT_TYPE", f"{_shown(kind)} is not supported; supported: "
                                                 f"{', '.join(_WEIGHT_TYPES)}")
     _check_matrix_memory(n, "DIMENSION")
+    return n, budget, kind
+
+
+def _oplib_distances(header: dict, sections: dict, n: int, kind: str):
+    """(the (n, n) distances, the node labels, the positions or None): from
+    the explicit EDGE_WEIGHT_SECTION or the TSPLIB distance of the coordinates."""
     positions = None
     labels = None
     if "NODE_COORD_SECTION" in sections:
@@ -365,32 +383,39 @@ def load_oplib(path) -> RouteProblem:
             D = tsplib_distances(positions, kind)
         if not np.isfinite(D).all():
             raise InstanceError("NODE_COORD_SECTION", "the coordinates are too large: distances overflow")
-    if labels is None:
-        labels = tuple(range(1, n + 1))
-    index = {lab: i for i, lab in enumerate(labels)}
+    return D, (tuple(range(1, n + 1)) if labels is None else labels), positions
 
-    def node(token: str, where: str) -> int:
-        i = _node_id(token, where)
-        if i not in index:
-            raise InstanceError(where, f"node {i} is not one of the {n} nodes")
-        return index[i]
 
+def _oplib_node(token: str, where: str, index: dict, n: int) -> int:
+    """The 0-based index of the node a file names (``index``: label -> index)."""
+    i = _node_id(token, where)
+    if i not in index:
+        raise InstanceError(where, f"node {i} is not one of the {n} nodes")
+    return index[i]
+
+
+def _oplib_scores(sections: dict, index: dict, n: int) -> np.ndarray:
+    """The (n,) node scores of the NODE_SCORE_SECTION (every node once)."""
     if "NODE_SCORE_SECTION" not in sections:
         raise InstanceError("NODE_SCORE_SECTION", "missing (the node scores)")
-    rows = sections["NODE_SCORE_SECTION"]
     prize = np.zeros(n)
     listed = set()
-    for k, r in rows:
+    for k, r in sections["NODE_SCORE_SECTION"]:
         where = f"NODE_SCORE_SECTION, line {k}"
         if len(r) != 2:
             raise InstanceError(where, f"a score is 'id score', got {len(r)} fields")
-        i = node(r[0], where)
+        i = _oplib_node(r[0], where, index, n)
         if i in listed:
             raise InstanceError(where, f"node {r[0]} is listed twice")
         listed.add(i)
         prize[i] = _number(r[1], where, "score")
     if len(listed) != n:
         raise InstanceError("NODE_SCORE_SECTION", f"{len(listed)} scores for DIMENSION {n} (is the file truncated?)")
+    return prize
+
+
+def _oplib_depot(sections: dict, index: dict, n: int) -> int:
+    """The depot's index: the one node of the DEPOT_SECTION (ended by -1)."""
     if "DEPOT_SECTION" not in sections:
         raise InstanceError("DEPOT_SECTION", "missing (the depot; is the file truncated?)")
     depot_ids = [t for _, r in sections["DEPOT_SECTION"] for t in r]
@@ -399,10 +424,7 @@ def load_oplib(path) -> RouteProblem:
     depot_ids = depot_ids[:depot_ids.index("-1")]
     if len(depot_ids) != 1:
         raise InstanceError("DEPOT_SECTION", f"one depot expected, got {len(depot_ids)}")
-    depot = node(depot_ids[0], "DEPOT_SECTION")
-    return RouteProblem(travel_time=D, time_budget_s=budget, start=depot, end=depot,
-                        node_prize=prize, positions=positions, labels=labels,
-                        name=path.stem)
+    return _oplib_node(depot_ids[0], "DEPOT_SECTION", index, n)
 
 
 def load_instance(path) -> RouteProblem:
