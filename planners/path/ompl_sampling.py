@@ -220,6 +220,24 @@ def _shortcut(ps, path, t_end: float, max_states: int, max_rounds: int = 0) -> i
 # --------------------------------------------------------------------------- planner
 
 
+class _Run:
+    """One OMPL run's objects (the setup, its planner, objective, space
+    information, state space and end states, the best path of FMT* restarts)
+    and what the result reports of it (``info``; the turn radius m, the
+    lead-in's start ``head`` (2,) m or None, the goal (x, y) m).
+    :meth:`release` frees every OMPL object, so that nothing is left for the
+    interpreter's shutdown (nanobind reports objects alive at exit)."""
+
+    def __init__(self, *, ss, pl, obj, si, space, start, goal, info, turn_r, head, lead_in_m, goal_xy):
+        self.ss, self.pl, self.obj, self.si, self.space, self.start, self.goal = ss, pl, obj, si, space, start, goal
+        self.best_path = None
+        self.info, self.turn_r, self.head, self.lead_in_m, self.goal_xy = info, turn_r, head, lead_in_m, goal_xy
+
+    def release(self) -> None:
+        self.ss.clear()
+        self.ss = self.pl = self.obj = self.si = self.space = self.start = self.goal = self.best_path = None
+
+
 class OMPLPlanner(PathPlannerBase):
     """OMPL geometric optimising planners (RRT*, Informed RRT*, SORRT*, BIT*,
     FMT*, BFMT*) with travel time in the current as the objective.
@@ -470,12 +488,6 @@ class OMPLPlanner(PathPlannerBase):
     # ------------------------------------------------------------------ plan
     def _plan(self, problem, deadline, rng, seed, warm_start):
         _silence_ompl()
-        from ompl import base as ob
-        from ompl import geometric as og
-        from ompl import util as ou
-
-        V = float(problem.vehicle.speed)
-        z = float(problem.start[2])
         zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
         free = FreeSpace(problem, margin_m=self.margin_m, z_lo=zs[0], z_hi=zs[1])
         bare = FreeSpace(problem, margin_m=0.0, z_lo=zs[0], z_hi=zs[1])
@@ -484,6 +496,43 @@ class OMPLPlanner(PathPlannerBase):
             if not bare.points_free(getattr(problem, nm)[None, :2])[0]:
                 return path_result(problem, straight, status=Status.INFEASIBLE,
                                    message=f"the {nm} lies inside the clearance of land or an obstacle")
+        run = self._setup(problem, free, bare, seed)
+        n_it = deadline.work_limit(self.iterations)
+        status = self._solve(run, deadline, n_it)
+        work_done = 0
+        if hasattr(run.pl, "numIterations"):
+            work_done = run.info["iterations"] = int(run.pl.numIterations())
+        elif self.planner in ("FMT", "BFMT"):
+            work_done = int(run.pl.getNumSamples())
+        if n_it > 0 and (work_done >= n_it or self.planner in ("FMT", "BFMT")):
+            stopped_by = "work_budget"
+        else:
+            stopped_by = "wall_clock"
+            deadline.cap_hit = True
+        result = self._answer(problem, run, free, deadline, n_it)
+        if result is not None:
+            result.stopped_by, result.work_done = stopped_by, work_done
+        info = run.info
+        run.release()
+        if result is not None:
+            return result
+        res = path_result(problem, straight, status=Status.TIMEOUT if stopped_by == "wall_clock" else Status.INFEASIBLE,
+                          message=f"OMPL {self.planner} found no path ({status}); straight line attached",
+                          info=info)
+        res.stopped_by, res.work_done = stopped_by, work_done
+        return res
+
+    def _setup(self, problem, free: FreeSpace, bare: FreeSpace, seed: int) -> "_Run":
+        """OMPL's set-up: the 2-D state space over the box at the start depth,
+        the validity checker (land and obstacles with the margin), the
+        travel-time objective, the planner; on the move the search starts at
+        the end of a straight lead-in along the heading."""
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+
+        V = float(problem.vehicle.speed)
+        z = float(problem.start[2])
         t_setup = time.perf_counter()
         (x0, x1), (y0, y1) = problem.bounds[0], problem.bounds[1]
         c_max = problem.current.max_speed((x0, x1), (y0, y1), (z, z),
@@ -535,22 +584,32 @@ class OMPLPlanner(PathPlannerBase):
         pl = self._make_planner(si)
         ss.setPlanner(pl)
         ss.setup()
-        setup_s = time.perf_counter() - t_setup
+        info = {"planner": self.planner, "cost_model": self.cost, "setup_s": time.perf_counter() - t_setup}
+        return _Run(ss=ss, pl=pl, obj=obj, si=si, space=space, start=start, goal=goal, info=info, turn_r=turn_r,
+                    head=head, lead_in_m=None if head is None else float(np.linalg.norm(search.start - problem.start)),
+                    goal_xy=(gx, gy))
 
+    def _solve(self, run: "_Run", deadline, n_it: int):
+        """Run the planner: its iterations (FMT*/BFMT*: samples) under the
+        cap less a reserve for the simplifier, or, without a work budget
+        (``iterations=0``), until the cap (FMT*/BFMT* restart with twice the
+        samples while it allows, keeping the cheapest exact path). Returns
+        OMPL's status; fills ``run.info`` and ``run.best_path``."""
+        from ompl import base as ob
+        from ompl import geometric as og
+
+        ss, pl, obj = run.ss, run.pl, run.obj
         remaining = deadline.remaining()
         reserve = 0.3 + (self.simplify_share * remaining if self.simplify else 0.0)
         solve_s = max(remaining - reserve, 0.05)
         t_solve = time.perf_counter()
         restarts = []
-        best_path = None
-        n_it = deadline.work_limit(self.iterations)
         if self.planner in ("FMT", "BFMT") and n_it > 0:
             pl.setNumSamples(n_it)
             status = ss.solve(float(solve_s))
         elif n_it > 0 and hasattr(pl, "numIterations"):
             t_end = time.perf_counter() + solve_s
-            ptc = ob.PlannerTerminationCondition(
-                lambda: pl.numIterations() >= n_it or time.perf_counter() >= t_end)  # noqa: F821 (pl is deleted after solve)
+            ptc = ob.PlannerTerminationCondition(lambda: pl.numIterations() >= n_it or time.perf_counter() >= t_end)
             status = ss.solve(ptc)
         elif self.planner in ("FMT", "BFMT"):
             # FMT*/BFMT* stop after their sample batch: restart with twice the
@@ -566,86 +625,74 @@ class OMPLPlanner(PathPlannerBase):
                 restarts.append((n, round(dt, 3)))
                 if ss.haveExactSolutionPath():
                     cand = og.PathGeometric(ss.getSolutionPath())
-                    if best_path is None or cand.cost(obj).value() < best_path.cost(obj).value():
-                        best_path = cand
+                    if run.best_path is None or cand.cost(obj).value() < run.best_path.cost(obj).value():
+                        run.best_path = cand
                 if time.perf_counter() + 2.5 * dt > t_end:
                     break
                 n *= 2
                 ss.clear()
         else:
             status = ss.solve(float(solve_s))
-        solve_wall = time.perf_counter() - t_solve
-        info = {"planner": self.planner, "cost_model": self.cost, "setup_s": setup_s, "solve_s": solve_wall,
-                "ompl_status": str(status), "motion_costs": obj.calls, "turn_radius_m": turn_r,
-                "state_space": "RealVectorStateSpace(2) at the start depth"}
-        if head is not None:
-            info["lead_in_m"] = float(np.linalg.norm(search.start - problem.start))
+        run.info.update({"solve_s": time.perf_counter() - t_solve, "ompl_status": str(status),
+                         "motion_costs": obj.calls, "turn_radius_m": run.turn_r,
+                         "state_space": "RealVectorStateSpace(2) at the start depth"})
+        if run.lead_in_m is not None:
+            run.info["lead_in_m"] = run.lead_in_m
         if restarts:
-            info["fmt_runs"] = restarts
-        work_done = 0
-        if hasattr(pl, "numIterations"):
-            work_done = info["iterations"] = int(pl.numIterations())
-        elif self.planner in ("FMT", "BFMT"):
-            work_done = int(pl.getNumSamples())
-        if n_it > 0 and (work_done >= n_it or self.planner in ("FMT", "BFMT")):
-            stopped_by = "work_budget"
-        else:
-            stopped_by = "wall_clock"
-            deadline.cap_hit = True
-        if best_path is not None:
+            run.info["fmt_runs"] = restarts
+        return status
+
+    def _answer(self, problem, run: "_Run", free: FreeSpace, deadline, n_it: int):
+        """The solution path with rounded corners, shortcut by OMPL's
+        simplifier when that is valid and not slower, judged by the shared
+        evaluation; None without a solution. An approximate solution is
+        finished with the straight piece to the goal."""
+        from ompl import geometric as og
+
+        ss, obj, info = run.ss, run.obj, run.info
+        if run.best_path is not None:
             exact = have = True
         else:
             exact = bool(ss.haveExactSolutionPath())
             have = bool(ss.haveSolutionPath())
-        result = None
-        if have:
-            path = best_path if best_path is not None else ss.getSolutionPath()
-            xy = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
-            info["ompl_cost_s"] = float(path.cost(obj).value())
-            if not exact:
-                # an approximate solution stops short of the goal: finish it with the straight piece, so
-                # that the returned path goes start -> goal and its violation shows what is missing
-                info["gap_to_goal_m"] = float(np.hypot(*(xy[-1] - [gx, gy])))
-                xy = np.vstack([xy, [gx, gy]])
-            S, T, viol = self._judge(problem, xy, turn_r, free, head)
-            info["raw_time_s"] = T
-            if self.simplify and exact and deadline.remaining() > 0.2:
-                ps = og.PathSimplifier(si, ss.getGoal(), obj)
-                p2 = og.PathGeometric(path)
-                t_simp = time.perf_counter()
-                n_rounds = self.simplify_rounds or (100 if n_it > 0 else 0)
-                rounds = _shortcut(ps, p2, t_simp + max(deadline.remaining() - 0.2, 0.02), self.simplify_states,
-                                   n_rounds)
-                info["simplify_s"] = time.perf_counter() - t_simp
-                info["simplify_rounds"] = rounds
-                xy2 = np.array([[p2.getState(i)[0], p2.getState(i)[1]] for i in range(p2.getStateCount())])
-                S2, T2, v2 = self._judge(problem, xy2, turn_r, free, head)
-                info["simplified_time_s"] = T2
-                if T2 <= T and (v2 <= PathResult.VALID_TOL or v2 <= viol):
-                    S, T, viol, xy = S2, T2, v2, xy2
-                    info["simplified"] = True
-                else:
-                    info["simplified"] = False
-                del p2, ps
-            info["vertices"] = int(len(xy))
-            st = None if exact else Status.APPROXIMATE
-            msg = (f"OMPL {self.planner}: {T:.2f} s" + ("" if exact else " (approximate: goal not reached)")
-                   + ("" if viol <= PathResult.VALID_TOL else "; the path violates a constraint"))
-            result = path_result(problem, S, status=st, message=msg, evaluations=obj.calls, info=info)
-            if not exact:
-                result.status = Status.APPROXIMATE
-            result.stopped_by, result.work_done = stopped_by, work_done
-        # release every OMPL object now, so that nothing is left for the
-        # interpreter's shutdown (nanobind reports objects alive at exit)
-        ss.clear()
-        del ss, pl, obj, si, space, start, goal, best_path
-        if result is not None:
-            return result
-        res = path_result(problem, straight, status=Status.TIMEOUT if stopped_by == "wall_clock" else Status.INFEASIBLE,
-                          message=f"OMPL {self.planner} found no path ({status}); straight line attached",
-                          info=info)
-        res.stopped_by, res.work_done = stopped_by, work_done
-        return res
+        if not have:
+            return None
+        path = run.best_path if run.best_path is not None else ss.getSolutionPath()
+        xy = np.array([[path.getState(i)[0], path.getState(i)[1]] for i in range(path.getStateCount())])
+        info["ompl_cost_s"] = float(path.cost(obj).value())
+        if not exact:
+            # an approximate solution stops short of the goal: finish it with the straight piece, so
+            # that the returned path goes start -> goal and its violation shows what is missing
+            info["gap_to_goal_m"] = float(np.hypot(*(xy[-1] - list(run.goal_xy))))
+            xy = np.vstack([xy, list(run.goal_xy)])
+        S, T, viol = self._judge(problem, xy, run.turn_r, free, run.head)
+        info["raw_time_s"] = T
+        if self.simplify and exact and deadline.remaining() > 0.2:
+            ps = og.PathSimplifier(run.si, ss.getGoal(), obj)
+            p2 = og.PathGeometric(path)
+            t_simp = time.perf_counter()
+            n_rounds = self.simplify_rounds or (100 if n_it > 0 else 0)
+            rounds = _shortcut(ps, p2, t_simp + max(deadline.remaining() - 0.2, 0.02), self.simplify_states,
+                               n_rounds)
+            info["simplify_s"] = time.perf_counter() - t_simp
+            info["simplify_rounds"] = rounds
+            xy2 = np.array([[p2.getState(i)[0], p2.getState(i)[1]] for i in range(p2.getStateCount())])
+            S2, T2, v2 = self._judge(problem, xy2, run.turn_r, free, run.head)
+            info["simplified_time_s"] = T2
+            if T2 <= T and (v2 <= PathResult.VALID_TOL or v2 <= viol):
+                S, T, viol, xy = S2, T2, v2, xy2
+                info["simplified"] = True
+            else:
+                info["simplified"] = False
+            del p2, ps
+        info["vertices"] = int(len(xy))
+        st = None if exact else Status.APPROXIMATE
+        msg = (f"OMPL {self.planner}: {T:.2f} s" + ("" if exact else " (approximate: goal not reached)")
+               + ("" if viol <= PathResult.VALID_TOL else "; the path violates a constraint"))
+        result = path_result(problem, S, status=st, message=msg, evaluations=obj.calls, info=info)
+        if not exact:
+            result.status = Status.APPROXIMATE
+        return result
 
     def _judge(self, problem, xy, turn_r, free, head=None):
         """Dense 3-D samples of a 2-D OMPL path with rounded corners, its time and
