@@ -297,6 +297,21 @@ def _field_parameters(field):
     return ("field", id(field)), constant, np.zeros(0), field
 
 
+class _Constraints:
+    """The NLP's constraint rows g (casadi expressions) with their bounds, in the order added."""
+
+    def __init__(self):
+        self.g, self.lbg, self.ubg = [], [], []
+
+    def add(self, expr, lb: float, ub: float) -> None:
+        import casadi as ca
+
+        e = ca.vec(expr)
+        self.g.append(e)
+        self.lbg.extend([lb] * e.numel())
+        self.ubg.extend([ub] * e.numel())
+
+
 class CasadiPlanner(PathPlannerBase):
     """IPOPT (casadi) refinement of a B-spline path: minimum time in the
     current under obstacle, coast, yaw-rate, pitch, depth and box constraints.
@@ -524,40 +539,52 @@ class CasadiPlanner(PathPlannerBase):
     def _make_solver(self, problem: PathProblem, d: dict, max_iter: int, warm: bool = False):
         """The nlpsol of one structure with every problem number a parameter:
         ``(solver, lbg, ubg, deadline callback, objects kept alive)``; ``warm``:
-        IPOPT starts from given multipliers (and a small barrier parameter)."""
+        IPOPT starts from given multipliers (and a small barrier parameter).
+
+        The variables: the interior control points w and the samples p (box
+        units), and in a time-varying field the arrival times tau; the
+        constraints, in this order: the samples on the spline, the travel-time
+        law (:meth:`_travel_time`), the kinematics (:meth:`_kinematics`), the
+        obstacles and the coast (:meth:`_clearance`)."""
         import casadi as ca
 
-        veh = problem.vehicle
-        V = float(veh.speed)
         n, N = self.n_ctrl, self.n_nlp
         n_in = n - 2
-        B0 = basis_matrix(n, N)
-        steady = d["steady"]
         prm = ca.SX.sym("prm", d["params"].size)
         start_r, goal_r, lo_r, span_r = prm[0:3].T, prm[3:6].T, prm[6:9].T, prm[9:12].T
-        T0, t0, t0_T0, hh, Lh2, Lh, coast_margin = (prm[12 + i] for i in range(7))
-        field_key, velocity, n_field, field_ref = d["field"]
-        fprm = prm[19:19 + n_field]
-        at = 19 + n_field
-
         w = ca.SX.sym("w", n_in, 3)
         p = ca.SX.sym("p", N, 3)
         C = ca.vertcat(start_r, ca.repmat(lo_r, n_in, 1) + w * ca.repmat(span_r, n_in, 1), goal_r)  # (n, 3) m
         P = ca.repmat(lo_r, N, 1) + p * ca.repmat(span_r, N, 1)  # (N, 3) m
         x_vars = [ca.vec(w), ca.vec(p)]
+        cons = _Constraints()
+        cons.add((ca.mtimes(ca.DM(basis_matrix(n, N)), C) - P) / ca.repmat(span_r, N, 1), 0.0, 0.0)  # on the spline
+        obj, dt = self._travel_time(problem, d, prm, P, x_vars, cons)
+        self._kinematics(problem, d, prm, C, P, dt, cons)
+        self._clearance(problem, d, prm, P, cons)
+        nlp = {"x": ca.vertcat(*x_vars), "f": obj, "g": ca.vertcat(*cons.g), "p": prm}
+        opts = self._ipopt_options(max_iter, warm)
+        # the wall-clock and CPU limits of a solve are the deadline callback's (armed per solve): options
+        # are fixed when the solver is built, and the solver serves many calls
+        stop = _DeadlineCallback(nlp["x"].numel(), nlp["g"].numel())
+        opts["iteration_callback"] = stop
+        solver = ca.nlpsol("path_nlp", "ipopt", nlp, opts)
+        return solver, np.array(cons.lbg), np.array(cons.ubg), stop, (d["field"][3], problem.terrain)
 
-        g, lbg, ubg = [], [], []
+    def _travel_time(self, problem: PathProblem, d: dict, prm, P, x_vars: list, cons: "_Constraints"):
+        """The travel-time law per piece (the current at its midpoint, at its
+        time): ``(objective, dt)``, the objective the time scaled by T0 and dt
+        (N-1, 1) s the pieces' times. A time-varying field adds the arrival
+        times tau to ``x_vars`` and ties them to dt; where the current can be
+        strong, crabbing must be possible and the ground speed well above the
+        crawl floor (both hold everywhere, and are left out, when the fastest
+        current on the box is below min(crab_margin, 0.9) V)."""
+        import casadi as ca
 
-        def add(expr, lb, ub):
-            e = ca.vec(expr)
-            g.append(e)
-            lbg.extend([lb] * e.numel())
-            ubg.extend([ub] * e.numel())
-
-        add((ca.mtimes(ca.DM(B0), C) - P) / ca.repmat(span_r, N, 1), 0.0, 0.0)  # samples on the spline
-
-        # the travel-time law per piece (current at the midpoint, at its time)
-        if steady:
+        N = self.n_nlp
+        T0, t0, t0_T0 = prm[12], prm[13], prm[14]
+        _, velocity, n_field, _ = d["field"]
+        if d["steady"]:
             t_mid = ca.DM.ones(1, N - 1) * t0
             tau = None
             window = None
@@ -567,31 +594,37 @@ class CasadiPlanner(PathPlannerBase):
             tt = ca.vertcat(t0_T0, tau) * T0
             t_mid = (0.5 * (tt[1:] + tt[:-1])).T
             window = (d["t0"], d["t0"] + 3.0 * d["T0"])
-        piece = _piece_function(velocity, V, window, n_field).map(N - 1)
-        dt, crab, gfrac = (o.T for o in piece(P[:-1, :].T, P[1:, :].T, t_mid, fprm))  # (N-1, 1) each
-        if steady:
+        piece = _piece_function(velocity, float(problem.vehicle.speed), window, n_field).map(N - 1)
+        dt, crab, gfrac = (o.T for o in piece(P[:-1, :].T, P[1:, :].T, t_mid, prm[19:19 + n_field]))  # (N-1, 1)
+        if d["steady"]:
             obj = ca.sum1(dt) / T0
         else:
-            add(tau - ca.vertcat(t0_T0, tau[:-1]) - dt / T0, 0.0, 0.0)
+            cons.add(tau - ca.vertcat(t0_T0, tau[:-1]) - dt / T0, 0.0, 0.0)
             obj = tau[-1] - t0_T0
-        # crabbing possible, ground speed well above the crawl floor; both hold everywhere (and
-        # are left out) when the fastest current on the box is below min(crab_margin, 0.9) V
         if d["crab"]:
-            add(crab - self.crab_margin ** 2, -math.inf, 0.0)
-            add(gfrac - 0.1, 0.0, math.inf)
+            cons.add(crab - self.crab_margin ** 2, -math.inf, 0.0)
+            cons.add(gfrac - 0.1, 0.0, math.inf)
+        return obj, dt
 
+    def _kinematics(self, problem: PathProblem, d: dict, prm, C, P, dt, cons: "_Constraints") -> None:
+        """The sample spacing, the yaw rate at interior samples, the turn onto a
+        path begun on the move, the pitch per piece."""
+        import casadi as ca
+
+        veh = problem.vehicle
+        N = self.n_nlp
+        hh, Lh = prm[15], prm[17]
         dd = P[1:, :] - P[:-1, :]
         dh2 = dd[:, 0] ** 2 + dd[:, 1] ** 2
         # sample spacing in [min_spacing, max_spacing] x average: no bunched samples (they would hide
         # sharp hooks of the spline), no long chords (they would cut corners of obstacles and coast)
-        add((dh2 + dd[:, 2] ** 2) / hh, self.min_spacing ** 2, self.max_spacing ** 2)
-        Q = ca.vertcat(P, 0.5 * (P[1:, :] + P[:-1, :]))  # samples and chord midpoints
+        cons.add((dh2 + dd[:, 2] ** 2) / hh, self.min_spacing ** 2, self.max_spacing ** 2)
         # yaw rate at interior samples: |turn angle| <= yaw_margin * max_yaw_rate * (time between pieces)
         cross = dd[:-1, 0] * dd[1:, 1] - dd[:-1, 1] * dd[1:, 0]
         dot = dd[:-1, 0] * dd[1:, 0] + dd[:-1, 1] * dd[1:, 1]
         turn = ca.atan2(cross, dot)
         t_turn = 0.5 * (dt[:-1] + dt[1:]) * self.yaw_margin * veh.max_yaw_rate
-        add((turn * turn - t_turn * t_turn) * (N * N), -math.inf, 0.0)
+        cons.add((turn * turn - t_turn * t_turn) * (N * N), -math.inf, 0.0)
         if d["heading"]:
             # a path begun on the move leaves along the vehicle's heading: the second control point on
             # the heading ray (linear), so that the spline's own curvature, held by the constraints
@@ -599,9 +632,9 @@ class CasadiPlanner(PathPlannerBase):
             # (at least half the control spacing along it: a shorter lead hides a hook between the
             # first samples), and the turn onto the first piece limited as at any sample
             hx, hy, least = prm[-5], prm[-4], prm[-3]
-            lead = C[1, :] - start_r
-            add((lead[0] * hy - lead[1] * hx) / Lh, 0.0, 0.0)
-            add((lead[0] * hx + lead[1] * hy - least) / Lh, 0.0, math.inf)
+            lead = C[1, :] - prm[0:3].T
+            cons.add((lead[0] * hy - lead[1] * hx) / Lh, 0.0, 0.0)
+            cons.add((lead[0] * hx + lead[1] * hy - least) / Lh, 0.0, math.inf)
             # (the verdict's corner rule: ground speed g (the larger of the approach's and the first
             # piece's) times tan(theta / 2) = cross / (l + dot) over half the shorter run, within the limit)
             gb, run_b = prm[-2], prm[-1]
@@ -610,14 +643,23 @@ class CasadiPlanner(PathPlannerBase):
             dot0 = hx * dd[0, 0] + hy * dd[0, 1]
             g0 = ca.fmax(gb, l0 / dt[0])
             room = self.yaw_margin * veh.max_yaw_rate * 0.5 * ca.fmin(run_b, l0) * (l0 + dot0)
-            add(((g0 * cross0) ** 2 - room ** 2) / hh, -math.inf, 0.0)
-            add((l0 + dot0) / Lh, 0.0, math.inf)
+            cons.add(((g0 * cross0) ** 2 - room ** 2) / hh, -math.inf, 0.0)
+            cons.add((l0 + dot0) / Lh, 0.0, math.inf)
         # pitch per piece
         tp = math.tan(self.pitch_margin * veh.max_pitch)
-        add((dd[:, 2] ** 2 - tp * tp * dh2) / hh, -math.inf, 0.0)
+        cons.add((dd[:, 2] ** 2 - tp * tp * dh2) / hh, -math.inf, 0.0)
 
-        # obstacles (where they are at the initial guess's arrival times), at samples and chord
-        # midpoints (the pattern of the structure), centres and radii^2 from the parameters
+    def _clearance(self, problem: PathProblem, d: dict, prm, P, cons: "_Constraints") -> None:
+        """Obstacles (where they are at the initial guess's arrival times) and
+        the coast (the terrain's smooth signed-distance interpolant), at the
+        samples and chord midpoints; the obstacles' centres and radii^2 come
+        from the parameters, the points each constrains from the structure."""
+        import casadi as ca
+
+        N = self.n_nlp
+        Lh2, Lh, coast_margin = prm[16], prm[17], prm[18]
+        Q = ca.vertcat(P, 0.5 * (P[1:, :] + P[:-1, :]))  # samples and chord midpoints
+        at = 19 + d["field"][2]
         for ks in d["pattern"]:
             if ks:
                 k = len(ks)
@@ -625,15 +667,16 @@ class CasadiPlanner(PathPlannerBase):
                 R2 = prm[at + 3 * k:at + 4 * k]
                 at += 4 * k
                 diff = Q[list(ks), :] - cen
-                add((ca.sum2(diff * diff) - R2) / Lh2, 0.0, math.inf)
-        # coast: the terrain's smooth signed-distance interpolant, at samples and chord midpoints
+                cons.add((ca.sum2(diff * diff) - R2) / Lh2, 0.0, math.inf)
         if d["land"]:
             sd = problem.terrain.casadi_signed_distance()
             keep = [k for k in range(Q.shape[0]) if k not in (0, N - 1)]
             dist = sd.map(len(keep))(Q[keep, 0].T, Q[keep, 1].T).T
-            add((dist - coast_margin) / Lh, 0.0, math.inf)
+            cons.add((dist - coast_margin) / Lh, 0.0, math.inf)
 
-        nlp = {"x": ca.vertcat(*x_vars), "f": obj, "g": ca.vertcat(*g), "p": prm}
+    def _ipopt_options(self, max_iter: int, warm: bool) -> dict:
+        """nlpsol's options: IPOPT quiet, its iteration limit and tolerances;
+        ``warm``: from given multipliers with a small barrier parameter."""
         opts = {
             "print_time": False,
             "error_on_fail": False,
@@ -652,12 +695,7 @@ class CasadiPlanner(PathPlannerBase):
         if warm:
             opts["ipopt"].update({"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-6,
                                   "warm_start_slack_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6})
-        # the wall-clock and CPU limits of a solve are the deadline callback's (armed per solve): options
-        # are fixed when the solver is built, and the solver serves many calls
-        stop = _DeadlineCallback(nlp["x"].numel(), nlp["g"].numel())
-        opts["iteration_callback"] = stop
-        solver = ca.nlpsol("path_nlp", "ipopt", nlp, opts)
-        return solver, np.array(lbg), np.array(ubg), stop, (field_ref, problem.terrain)
+        return opts
 
     # ------------------------------------------------------------------ plan
     @staticmethod
