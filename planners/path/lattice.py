@@ -428,154 +428,159 @@ def lattice_shortest_path(problem, h: float = 25.0, radius: int = 4, sub_m: floa
     import time as _time
 
     t_start = _time.perf_counter()
-    V = float(problem.vehicle.speed)
-    fld = problem.current
-    z = float(problem.start[2])
-    zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
-    free = FreeSpace(problem, margin_m=margin_m, z_lo=zs[0], z_hi=zs[1])
-    grid = Grid.over(problem.bounds, h, z)
-    offs = stencil(radius)
-    S = np.asarray(problem.start[:2], float)
-    G = np.asarray(problem.goal[:2], float)
-    t0 = float(problem.start_time_s)
+    lat = _Lattice(problem, h, radius, sub_m, margin_m, deadline)
     if time_dependent is None:
-        time_dependent = (not getattr(fld, "steady", True)) or free.moving
-    N = grid.n
-    s_id, g_id = N, N + 1
-    node_xy = grid.xy()
-    node_sd = free.land_sd(node_xy)
-    r_conn = radius * h * 1.0001
-
-    start_ids, start_xy = _connector_edges(grid, free, S, r_conn, outgoing=True)
-    goal_ids, goal_xy = _connector_edges(grid, free, G, r_conn, outgoing=False)
-    direct_ok = bool(free.segments_free(S[None], G[None])[0])
-    if not free.points_free(S[None])[0] or not free.points_free(G[None])[0]:
-        # start or goal itself inside the margin: still connect them (the
-        # margin is ours, the problem's clearance is judged by the evaluation)
-        free_nomargin = FreeSpace(problem, margin_m=0.0, z_lo=zs[0], z_hi=zs[1])
-        start_ids, start_xy = _connector_edges(grid, free_nomargin, S, r_conn, outgoing=True)
-        goal_ids, goal_xy = _connector_edges(grid, free_nomargin, G, r_conn, outgoing=False)
-    L_direct = float(np.hypot(*(G - S)))
-
-    info = {"grid": [grid.nx, grid.ny], "h_m": h, "stencil": int(len(offs))}
+        time_dependent = (not getattr(lat.fld, "steady", True)) or lat.free.moving
     if not time_dependent:
-        rows, cols, data = [], [], []
-        seen = set()
-        for di, dj in offs:
-            if (-di, -dj) in seen:
-                continue
-            _check_deadline(deadline, "building the steady lattice")
-            seen.add((int(di), int(dj)))
-            src_all, tgt_all = grid.offset_pairs(int(di), int(dj))
-            n = _n_sub(h * math.hypot(di, dj), sub_m)
-            for at in range(0, src_all.size, _BLOCK_EDGES):  # blocks: the cap is checked between them
-                _check_deadline(deadline, "building the steady lattice")
-                src, tgt = src_all[at:at + _BLOCK_EDGES], tgt_all[at:at + _BLOCK_EDGES]
-                ok = free.segments_free(node_xy[src], node_xy[tgt], node_sd[src], node_sd[tgt])
-                src, tgt = src[ok], tgt[ok]
-                fwd, bwd = edge_times(fld, V, node_xy[src], node_xy[tgt], z, t0, n, both=True, frozen=True)
-                for a_, b_, w in ((src, tgt, fwd), (tgt, src, bwd)):
-                    m = np.isfinite(w)
-                    rows.append(a_[m])
-                    cols.append(b_[m])
-                    data.append(w[m])
-        # connectors
-        ws = edge_times(fld, V, np.broadcast_to(S, start_xy.shape), start_xy, z, t0,
-                        _n_sub(r_conn, sub_m), frozen=True)
-        wg = edge_times(fld, V, goal_xy, np.broadcast_to(G, goal_xy.shape), z, t0, _n_sub(r_conn, sub_m),
-                        frozen=True)
-        m = np.isfinite(ws)
-        rows.append(np.full(int(m.sum()), s_id))
-        cols.append(start_ids[m])
-        data.append(ws[m])
-        m = np.isfinite(wg)
-        rows.append(goal_ids[m])
-        cols.append(np.full(int(m.sum()), g_id))
-        data.append(wg[m])
-        if direct_ok:
-            wd = edge_times(fld, V, S[None], G[None], z, t0, _n_sub(L_direct, sub_m), frozen=True)
-            if np.isfinite(wd[0]):
-                rows.append(np.array([s_id]))
-                cols.append(np.array([g_id]))
-                data.append(wd)
-        from scipy.sparse import csr_matrix
-        from scipy.sparse.csgraph import dijkstra
-
-        r = np.concatenate(rows)
-        c = np.concatenate(cols)
-        w = np.maximum(np.concatenate(data), 1e-12)
-        A = csr_matrix((w, (r, c)), shape=(N + 2, N + 2))
-        dist, pred = dijkstra(A, directed=True, indices=s_id, return_predecessors=True)
-        T_goal = float(dist[g_id])
-        n_edges = int(len(w))
-        info["dijkstra"] = "scipy.sparse.csgraph (steady)"
-        pred_of = lambda v: int(pred[v])  # noqa: E731
+        T_goal, pred, n_edges = _steady_dijkstra(lat)
     else:
-        T_goal, pred_arr, n_edges = _td_dijkstra(problem, grid, free, offs, fld, V, z, t0, S, G, node_xy,
-                                                 node_sd, start_ids, start_xy, goal_ids, goal_xy,
-                                                 direct_ok, L_direct, sub_m, r_conn, deadline, info)
-        T_goal -= t0
-        pred_of = lambda v: int(pred_arr[v])  # noqa: E731
-        info["dijkstra"] = "time-dependent label-setting (FIFO)"
+        T_goal, pred, n_edges = _td_dijkstra(lat)
+        T_goal -= lat.t0
     if not math.isfinite(T_goal):
         return None
-    seq = [g_id]
-    while seq[-1] != s_id:
-        p = pred_of(seq[-1])
+    seq = [lat.g_id]
+    while seq[-1] != lat.s_id:
+        p = int(pred[seq[-1]])
         if p < 0:
             return None
         seq.append(p)
     seq.reverse()
-    pts = [S] + [node_xy[v] for v in seq[1:-1]] + [G]
-    return LatticePath(points=np.array(pts), time_s=T_goal, n_nodes=N + 2, n_edges=n_edges,
+    pts = [lat.S] + [lat.node_xy[v] for v in seq[1:-1]] + [lat.G]
+    return LatticePath(points=np.array(pts), time_s=T_goal, n_nodes=lat.N + 2, n_edges=n_edges,
                        mode="time-dependent" if time_dependent else "steady", h=h, radius=radius,
-                       angular_bound=angular_bound(offs), seconds=_time.perf_counter() - t_start, info=info)
+                       angular_bound=angular_bound(lat.offs), seconds=_time.perf_counter() - t_start,
+                       info=lat.info)
 
 
-def _td_dijkstra(problem, grid, free, offs, fld, V, z, t0, S, G, node_xy, node_sd, start_ids, start_xy,
-                 goal_ids, goal_xy, direct_ok, L_direct, sub_m, r_conn, deadline, info):
-    """Time-dependent Dijkstra in time buckets (see the module docstring).
-    Returns (arrival time at the goal (absolute s), predecessors, edges timed)."""
-    N = grid.n
-    s_id, g_id = N, N + 1
-    M = len(offs)
-    # static blocking per (node, move): land and static obstacles
-    static_ok = np.zeros((N, M), dtype=bool)
-    for k, (di, dj) in enumerate(offs):
-        _check_deadline(deadline, "building the time-dependent lattice")
-        src, tgt = grid.offset_pairs(int(di), int(dj))
-        if src.size:
-            static_ok[src, k] = free.segments_free(node_xy[src], node_xy[tgt], node_sd[src], node_sd[tgt]) \
-                if not free.moving else free._segment_land_clear(node_xy[src], node_xy[tgt], node_sd[src],
-                                                                 node_sd[tgt])
-    move_id = offs[:, 1] * grid.nx + offs[:, 0]
-    lengths = grid.h * np.hypot(offs[:, 0], offs[:, 1])
-    n_sub = _n_sub(float(lengths.max()), sub_m)
+class _Lattice:
+    """One lattice search's frame: the free space (with the margin), the grid
+    of spacing h at the start's depth, the stencil, the field, the vehicle's
+    speed V (m/s), the start time t0 (s), the start S and goal G (2,) m (ids
+    ``s_id``, ``g_id`` after the N grid nodes), the nodes' positions and land
+    distances, the connector edges of start and goal (radius ``r_conn`` m),
+    whether the direct edge S -> G is free, the quadrature piece ``sub_m`` m,
+    the deadline and the search's ``info``."""
 
-    horizon = t0 + 4.0 * max(L_direct, grid.h) / V + 600.0
-    c_max = current_speed_bound(fld, grid, (t0, horizon))
-    delta = 0.999 * grid.h / (V + c_max)
-    info["bucket_s"] = delta
+    def __init__(self, problem, h: float, radius: int, sub_m: float, margin_m: float, deadline):
+        self.V = float(problem.vehicle.speed)
+        self.fld = problem.current
+        self.z = float(problem.start[2])
+        zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
+        self.free = FreeSpace(problem, margin_m=margin_m, z_lo=zs[0], z_hi=zs[1])
+        self.grid = Grid.over(problem.bounds, h, self.z)
+        self.offs = stencil(radius)
+        self.S = S = np.asarray(problem.start[:2], float)
+        self.G = G = np.asarray(problem.goal[:2], float)
+        self.t0 = float(problem.start_time_s)
+        self.N = self.grid.n
+        self.s_id, self.g_id = self.N, self.N + 1
+        self.node_xy = self.grid.xy()
+        self.node_sd = self.free.land_sd(self.node_xy)
+        self.r_conn = radius * h * 1.0001
+        self.sub_m, self.deadline = sub_m, deadline
+        free = self.free
+        self.start_ids, self.start_xy = _connector_edges(self.grid, free, S, self.r_conn, outgoing=True)
+        self.goal_ids, self.goal_xy = _connector_edges(self.grid, free, G, self.r_conn, outgoing=False)
+        self.direct_ok = bool(free.segments_free(S[None], G[None])[0])
+        if not free.points_free(S[None])[0] or not free.points_free(G[None])[0]:
+            # start or goal itself inside the margin: still connect them (the
+            # margin is ours, the problem's clearance is judged by the evaluation)
+            free_nomargin = FreeSpace(problem, margin_m=0.0, z_lo=zs[0], z_hi=zs[1])
+            self.start_ids, self.start_xy = _connector_edges(self.grid, free_nomargin, S, self.r_conn, outgoing=True)
+            self.goal_ids, self.goal_xy = _connector_edges(self.grid, free_nomargin, G, self.r_conn, outgoing=False)
+        self.L_direct = float(np.hypot(*(G - S)))
+        self.info = {"grid": [self.grid.nx, self.grid.ny], "h_m": h, "stencil": int(len(self.offs))}
 
-    T = np.full(N + 2, np.inf)
-    pred = np.full(N + 2, -1, dtype=np.int64)
-    settled = np.zeros(N + 2, dtype=bool)
-    T[s_id] = t0
-    goal_src = np.full(N, -1, dtype=np.int64)
-    goal_src[goal_ids] = np.arange(len(goal_ids))
-    n_timed = 0
 
-    def relax(src_nodes, a, b, tgt, t_dep):
-        nonlocal n_timed
+def _steady_dijkstra(lat: _Lattice):
+    """Dijkstra (scipy) on the lattice in the field frozen at the start time:
+    (the goal's time s after the start, predecessors, edges)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    rows, cols, data = _steady_edges(lat)
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    w = np.maximum(np.concatenate(data), 1e-12)
+    A = csr_matrix((w, (r, c)), shape=(lat.N + 2, lat.N + 2))
+    dist, pred = dijkstra(A, directed=True, indices=lat.s_id, return_predecessors=True)
+    lat.info["dijkstra"] = "scipy.sparse.csgraph (steady)"
+    return float(dist[lat.g_id]), pred, int(len(w))
+
+
+def _steady_edges(lat: _Lattice):
+    """The steady lattice's timed edges (rows, cols, times s, as lists of
+    arrays): every free stencil move both ways (timed in blocks, the cap
+    checked between them), the start's and the goal's connectors, the direct edge."""
+    grid, free, fld, V, z, t0, sub_m = lat.grid, lat.free, lat.fld, lat.V, lat.z, lat.t0, lat.sub_m
+    node_xy, node_sd, S, G = lat.node_xy, lat.node_sd, lat.S, lat.G
+    rows, cols, data = [], [], []
+    seen = set()
+    for di, dj in lat.offs:
+        if (-di, -dj) in seen:
+            continue
+        _check_deadline(lat.deadline, "building the steady lattice")
+        seen.add((int(di), int(dj)))
+        src_all, tgt_all = grid.offset_pairs(int(di), int(dj))
+        n = _n_sub(grid.h * math.hypot(di, dj), sub_m)
+        for at in range(0, src_all.size, _BLOCK_EDGES):  # blocks: the cap is checked between them
+            _check_deadline(lat.deadline, "building the steady lattice")
+            src, tgt = src_all[at:at + _BLOCK_EDGES], tgt_all[at:at + _BLOCK_EDGES]
+            ok = free.segments_free(node_xy[src], node_xy[tgt], node_sd[src], node_sd[tgt])
+            src, tgt = src[ok], tgt[ok]
+            fwd, bwd = edge_times(fld, V, node_xy[src], node_xy[tgt], z, t0, n, both=True, frozen=True)
+            for a_, b_, w in ((src, tgt, fwd), (tgt, src, bwd)):
+                m = np.isfinite(w)
+                rows.append(a_[m])
+                cols.append(b_[m])
+                data.append(w[m])
+    # connectors
+    ws = edge_times(fld, V, np.broadcast_to(S, lat.start_xy.shape), lat.start_xy, z, t0,
+                    _n_sub(lat.r_conn, sub_m), frozen=True)
+    wg = edge_times(fld, V, lat.goal_xy, np.broadcast_to(G, lat.goal_xy.shape), z, t0, _n_sub(lat.r_conn, sub_m),
+                    frozen=True)
+    m = np.isfinite(ws)
+    rows.append(np.full(int(m.sum()), lat.s_id))
+    cols.append(lat.start_ids[m])
+    data.append(ws[m])
+    m = np.isfinite(wg)
+    rows.append(lat.goal_ids[m])
+    cols.append(np.full(int(m.sum()), lat.g_id))
+    data.append(wg[m])
+    if lat.direct_ok:
+        wd = edge_times(fld, V, S[None], G[None], z, t0, _n_sub(lat.L_direct, sub_m), frozen=True)
+        if np.isfinite(wd[0]):
+            rows.append(np.array([lat.s_id]))
+            cols.append(np.array([lat.g_id]))
+            data.append(wd)
+    return rows, cols, data
+
+
+class _Labels:
+    """The time-dependent search's labels: arrival times T (absolute s),
+    predecessors, settled nodes, edges timed so far."""
+
+    def __init__(self, lat: _Lattice, n_sub: int):
+        self.lat, self.n_sub = lat, n_sub
+        self.T = np.full(lat.N + 2, np.inf)
+        self.pred = np.full(lat.N + 2, -1, dtype=np.int64)
+        self.settled = np.zeros(lat.N + 2, dtype=bool)
+        self.n_timed = 0
+
+    def relax(self, src_nodes, a, b, tgt, t_dep) -> None:
+        """Edges a -> b (k, 2) m from nodes ``src_nodes`` to ``tgt`` departing at
+        ``t_dep`` (k,) s: the earliest arrival of each unsettled target wins
+        (moving obstacles block an edge they meet)."""
+        lat = self.lat
         if len(tgt) == 0:
             return
-        w = edge_times(fld, V, a, b, z, t_dep, n_sub)
+        w = edge_times(lat.fld, lat.V, a, b, lat.z, t_dep, self.n_sub)
         cand = t_dep + w
-        if free.moving:
-            ok = free.segments_free_moving(a, b, t_dep, np.where(np.isfinite(cand), cand, t_dep))
+        if lat.free.moving:
+            ok = lat.free.segments_free_moving(a, b, t_dep, np.where(np.isfinite(cand), cand, t_dep))
             cand = np.where(ok, cand, np.inf)
-        n_timed += len(tgt)
-        m = np.isfinite(cand) & ~settled[tgt]
+        self.n_timed += len(tgt)
+        m = np.isfinite(cand) & ~self.settled[tgt]
         if not m.any():
             return
         tgt, cand, src_nodes = tgt[m], cand[m], src_nodes[m]
@@ -584,40 +589,71 @@ def _td_dijkstra(problem, grid, free, offs, fld, V, z, t0, S, G, node_xy, node_s
         first = np.ones(len(tgt), dtype=bool)
         first[1:] = tgt[1:] != tgt[:-1]
         tgt, cand, src_nodes = tgt[first], cand[first], src_nodes[first]
-        better = cand < T[tgt]
-        T[tgt[better]] = cand[better]
-        pred[tgt[better]] = src_nodes[better]
+        better = cand < self.T[tgt]
+        self.T[tgt[better]] = cand[better]
+        self.pred[tgt[better]] = src_nodes[better]
 
+
+def _static_moves(lat: _Lattice) -> np.ndarray:
+    """(N, M) bool: the stencil moves from each node that land and static
+    obstacles leave free (moving obstacles are judged per departure time)."""
+    grid, free, node_xy, node_sd = lat.grid, lat.free, lat.node_xy, lat.node_sd
+    static_ok = np.zeros((lat.N, len(lat.offs)), dtype=bool)
+    for k, (di, dj) in enumerate(lat.offs):
+        _check_deadline(lat.deadline, "building the time-dependent lattice")
+        src, tgt = grid.offset_pairs(int(di), int(dj))
+        if src.size:
+            static_ok[src, k] = free.segments_free(node_xy[src], node_xy[tgt], node_sd[src], node_sd[tgt]) \
+                if not free.moving else free._segment_land_clear(node_xy[src], node_xy[tgt], node_sd[src],
+                                                                 node_sd[tgt])
+    return static_ok
+
+
+def _td_dijkstra(lat: _Lattice):
+    """Time-dependent Dijkstra in time buckets (see the module docstring).
+    Returns (arrival time at the goal (absolute s), predecessors, edges timed)."""
+    grid, offs, N, G, node_xy = lat.grid, lat.offs, lat.N, lat.G, lat.node_xy
+    static_ok = _static_moves(lat)
+    move_id = offs[:, 1] * grid.nx + offs[:, 0]
+    lengths = grid.h * np.hypot(offs[:, 0], offs[:, 1])
+    labels = _Labels(lat, _n_sub(float(lengths.max()), lat.sub_m))
+    horizon = lat.t0 + 4.0 * max(lat.L_direct, grid.h) / lat.V + 600.0
+    c_max = current_speed_bound(lat.fld, grid, (lat.t0, horizon))
+    delta = 0.999 * grid.h / (lat.V + c_max)
+    lat.info["bucket_s"] = delta
+    T, settled = labels.T, labels.settled
+    T[lat.s_id] = lat.t0
+    goal_src = np.full(N, -1, dtype=np.int64)
+    goal_src[lat.goal_ids] = np.arange(len(lat.goal_ids))
     # the start: connectors and the direct edge
-    settled[s_id] = True
-    relax(np.full(len(start_ids), s_id), np.broadcast_to(S, start_xy.shape), start_xy, start_ids,
-          np.full(len(start_ids), t0))
-    if direct_ok:
-        relax(np.array([s_id]), S[None], G[None], np.array([g_id]), np.array([t0]))
+    settled[lat.s_id] = True
+    labels.relax(np.full(len(lat.start_ids), lat.s_id), np.broadcast_to(lat.S, lat.start_xy.shape), lat.start_xy,
+                 lat.start_ids, np.full(len(lat.start_ids), lat.t0))
+    if lat.direct_ok:
+        labels.relax(np.array([lat.s_id]), lat.S[None], G[None], np.array([lat.g_id]), np.array([lat.t0]))
     lattice_T = T[:N]
     lattice_settled = settled[:N]
     while True:
-        _check_deadline(deadline, "the time-dependent lattice search")
+        _check_deadline(lat.deadline, "the time-dependent lattice search")
         open_T = np.where(lattice_settled, np.inf, lattice_T)
         t_min = float(open_T.min())
-        if not math.isfinite(t_min) or t_min >= T[g_id]:
+        if not math.isfinite(t_min) or t_min >= T[lat.g_id]:
             break
         F = np.nonzero(open_T < t_min + delta)[0]
         settled[F] = True
         # lattice moves of the bucket
-        ok = static_ok[F]
-        fi, ki = np.nonzero(ok)
+        fi, ki = np.nonzero(static_ok[F])
         src = F[fi]
         tgt = src + move_id[ki]
-        relax(src, node_xy[src], node_xy[tgt], tgt, T[src])
+        labels.relax(src, node_xy[src], node_xy[tgt], tgt, T[src])
         # edges into the goal
-        gk = goal_src[F]
-        m = gk >= 0
+        m = goal_src[F] >= 0
         if m.any():
             src = F[m]
             a = node_xy[src]
-            relax(src, a, np.broadcast_to(G, a.shape), np.full(len(src), g_id), T[src])
-    return float(T[g_id]), pred, n_timed
+            labels.relax(src, a, np.broadcast_to(G, a.shape), np.full(len(src), lat.g_id), T[src])
+    lat.info["dijkstra"] = "time-dependent label-setting (FIFO)"
+    return float(T[lat.g_id]), labels.pred, labels.n_timed
 
 
 # --------------------------------------------------------------------------- polylines
