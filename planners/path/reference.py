@@ -123,189 +123,218 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
 
     xy0 = np.asarray(xy0, float)
     K = len(xy0)
-    V = problem.vehicle.speed
-    fld = problem.current
-    t0 = problem.start_time_s
     if K < 3:
-        tt = travel_time(to_3d(xy0, problem.start[2], problem.goal[2])[None], fld, V, t0=t0)
+        tt = travel_time(to_3d(xy0, problem.start[2], problem.goal[2])[None], problem.current, problem.vehicle.speed,
+                         t0=problem.start_time_s)
         return xy0, float(tt.time_s[0]), {"iterations": 0, "evaluations": 1, "vertices": K}
-    B = _interp_matrix(K, n_sub)
-    m = B.shape[0]
-    zs = problem.start[2] + np.linspace(0.0, 1.0, m) * (problem.goal[2] - problem.start[2])
-    nv = K - 2
-    N = _normals(xy0)  # (nv, 2)
-    steady = bool(getattr(fld, "steady", True))
-
-    def full(w):
-        P = xy0.copy()
-        P[1:-1] += np.asarray(w, float)[:, None] * N
-        return P
-
-    def samples3(Pxy):  # (..., K, 2) -> (..., m, 3)
-        Q = np.matmul(B, Pxy)
-        zz = np.broadcast_to(zs, Q.shape[:-1])[..., None]
-        return np.concatenate([Q, zz], axis=-1)
-
-    def penalised(tt):
-        return tt.time_s + np.where(tt.feasible, 0.0, 1e3 * tt.infeasible_m)
-
-    n_eval = [0]
-    fr = np.arange(n_sub + 1) / n_sub
-    zpiece = np.stack([zs[i * n_sub:(i + 1) * n_sub + 1] for i in range(K - 1)])  # (K-1, n_sub+1)
-
-    def seg_times(A, Bp):
-        """Times (s) of segments A -> Bp (..., K-1, 2) on n_sub pieces (steady field)."""
-        Q = A[..., None, :] + fr[:, None] * (Bp - A)[..., None, :]
-        zz = np.broadcast_to(zpiece, Q.shape[:-1])[..., None]
-        return penalised(travel_time(np.concatenate([Q, zz], -1), fld, V, t0=t0))
-
-    def f_and_grad_local(w):
-        """Steady field: a vertex only changes the times of its two segments."""
-        P = full(w)
-        A, Bp = P[:-1], P[1:]
-        nA = np.zeros_like(A)
-        nA[1:] = N  # segment k starts at vertex k (interior from k = 1)
-        nB = np.zeros_like(Bp)
-        nB[:-1] = N  # segment k ends at vertex k + 1
-        T = seg_times(np.stack([A, A + fd_step_m * nA, A]), np.stack([Bp, Bp, Bp + fd_step_m * nB]))
-        n_eval[0] += 1
-        g = (T[1, 1:] - T[0, 1:]) / fd_step_m + (T[2, :-1] - T[0, :-1]) / fd_step_m
-        return float(T[0].sum()), g
-
-    def f_and_grad_batch(w):
-        """Evolving field: a vertex moves every later arrival time, so the
-        gradient takes whole perturbed polylines (one batched call)."""
-        P = full(w)
-        batch = np.repeat(P[None], nv + 1, axis=0)
-        idx = np.arange(nv)
-        batch[1 + idx, 1 + idx] += fd_step_m * N
-        T = penalised(travel_time(samples3(batch), fld, V, t0=t0))
-        n_eval[0] += nv + 1
-        return float(T[0]), (T[1:] - T[0]) / fd_step_m
-
-    f_and_grad = f_and_grad_local if steady else f_and_grad_batch
-    cache = {}
-
-    def fun(w):
-        key = np.asarray(w, float).tobytes()
-        if key not in cache:
-            cache.clear()
-            cache[key] = f_and_grad(w)
-        return cache[key][0]
-
-    def jac(w):
-        fun(w)
-        return cache[np.asarray(w, float).tobytes()][1]
-
-    # constraints: obstacle discs near the initial path, and land
-    Q0 = B @ xy0
-    pairs = []  # (sample indices, centre x, centre y, radius) - arrays or scalars
-    reach = trust_m + 2.0 * polyline_length(xy0) / (K - 1) + 50.0
-    if free.moving:  # discs where the obstacles are when the vehicle passes (initial arrival times)
-        arr = travel_time(samples3(xy0), fld, V, t0=t0).arrival_s
-        st = free.obstacles.at(arr)
-        C = np.asarray(st.centres)  # (m, Kobs, 3)
-        R = np.asarray(st.inflated_radius(problem.k_sigma)) + free.required_m
-        for k in range(C.shape[1]):
-            near = np.nonzero(np.hypot(Q0[:, 0] - C[:, k, 0], Q0[:, 1] - C[:, k, 1]) < R[:, k] + reach)[0]
-            if near.size:
-                pairs.append((near, C[near, k, 0], C[near, k, 1], R[near, k]))
-    else:
-        for cx, cy, r in free.discs:
-            near = np.nonzero(np.hypot(Q0[:, 0] - cx, Q0[:, 1] - cy) < r + reach)[0]
-            if near.size:
-                pairs.append((near, cx, cy, r))
-    land_idx = np.zeros(0, dtype=int)
-    if free.terrain is not None:
-        land_idx = np.nonzero(free.land_sd(Q0) < free.required_m + reach)[0]
-    Bn = B[:, 1:-1]  # d sample / d interior vertex
-    eps = 1.0
-
-    def cons(w):
-        Q = B @ full(w)
-        out = [np.hypot(Q[near, 0] - cx, Q[near, 1] - cy) - r for near, cx, cy, r in pairs]
-        if land_idx.size:
-            out.append(free.land_sd(Q[land_idx]) - free.required_m)
-        return np.concatenate(out) if out else np.zeros(0)
-
-    def cons_jac(w):
-        Q = B @ full(w)
-        rows = []
-        for near, cx, cy, r in pairs:
-            dx = Q[near, 0] - cx
-            dy = Q[near, 1] - cy
-            d = np.maximum(np.hypot(dx, dy), 1e-9)
-            # d c / d w_k = grad_p c . (B[j, k] n_k)
-            rows.append(Bn[near] * ((dx / d)[:, None] * N[None, :, 0] + (dy / d)[:, None] * N[None, :, 1]))
-        if land_idx.size:
-            q = Q[land_idx]
-            gx = (free.land_sd(q + [eps, 0]) - free.land_sd(q - [eps, 0])) / (2 * eps)
-            gy = (free.land_sd(q + [0, eps]) - free.land_sd(q - [0, eps])) / (2 * eps)
-            rows.append(Bn[land_idx] * (gx[:, None] * N[None, :, 0] + gy[:, None] * N[None, :, 1]))
-        return np.concatenate(rows) if rows else np.zeros((0, nv))
-
-    def feasible(w):
-        c = cons(w)
-        return c.size == 0 or float(c.min()) >= -1e-6
-
-    w0 = np.zeros(nv)
+    task = _SidewaysPolish(problem, xy0, free, n_sub, trust_m, fd_step_m)
+    w0 = np.zeros(task.nv)
     best = {"w": None, "t": math.inf}
-    T0 = fun(w0)
-    if feasible(w0):
+    T0 = task.fun(w0)
+    if task.feasible(w0):
         best.update(w=w0.copy(), t=T0)
     hist = []
 
     # SLSQP starts from an identity Hessian: scale the variables so that the
     # curvature of the time for a vertex's sideways move, about
     # 2 / (V * spacing) s/m^2, becomes 1.
-    sigma = math.sqrt(2.0 / (V * max(polyline_length(xy0) / (K - 1), 1e-6)))
+    sigma = math.sqrt(2.0 / (task.V * max(polyline_length(xy0) / (K - 1), 1e-6)))
 
     def callback(uk, *args):
         w = np.asarray(uk, float) / sigma
-        t = fun(w)
+        t = task.fun(w)
         hist.append(t)
-        if t < best["t"] and feasible(w):
+        if t < best["t"] and task.feasible(w):
             best.update(w=w.copy(), t=t)
         if deadline is not None and (deadline.expired() or (deadline.realtime and deadline.remaining() < 0.5)):
             raise StopIteration
 
-    # the search box: per vertex an interval of sideways moves (the box is
-    # convex, so vertices inside it keep every sample inside it)
-    lo = np.full(nv, -trust_m)
-    hi = np.full(nv, trust_m)
-    for d, (b0, b1) in enumerate(problem.bounds[:2]):
-        nd = N[:, d]
-        p0 = xy0[1:-1, d]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            a = (b0 - p0) / nd
-            b = (b1 - p0) / nd
-        pos = nd > 1e-12
-        neg = nd < -1e-12
-        lo = np.where(pos, np.maximum(lo, a), np.where(neg, np.maximum(lo, b), lo))
-        hi = np.where(pos, np.minimum(hi, b), np.where(neg, np.minimum(hi, a), hi))
-    lo = np.minimum(lo, 0.0)  # a vertex already outside stays where it is at worst
-    hi = np.maximum(hi, 0.0)
-    has_cons = bool(pairs) or land_idx.size > 0
-    constraints = [{"type": "ineq", "fun": lambda u: cons(u / sigma),
-                    "jac": lambda u: cons_jac(u / sigma) / sigma}] if has_cons else []
+    lo, hi = task.box(trust_m)
+    constraints = [{"type": "ineq", "fun": lambda u: task.cons(u / sigma),
+                    "jac": lambda u: task.cons_jac(u / sigma) / sigma}] if task.has_constraints else []
     res = None
     try:
-        res = minimize(lambda u: fun(u / sigma), w0, jac=lambda u: jac(u / sigma) / sigma, method="SLSQP",
+        res = minimize(lambda u: task.fun(u / sigma), w0, jac=lambda u: task.jac(u / sigma) / sigma, method="SLSQP",
                        bounds=list(zip(lo * sigma, hi * sigma)), constraints=constraints,
                        callback=callback, options={"maxiter": max_iter, "ftol": ftol_s})
         wr = np.asarray(res.x, float) / sigma
-        tr = fun(wr)
-        if tr < best["t"] and feasible(wr):
+        tr = task.fun(wr)
+        if tr < best["t"] and task.feasible(wr):
             best.update(w=wr, t=tr)
     except StopIteration:
         pass
     info = {"iterations": int(getattr(res, "nit", 0)) if res is not None else -1,
             "slsqp": str(res.message) if res is not None else "stopped by the time budget",
-            "evaluations": n_eval[0], "vertices": K, "history": hist, "constraints": int(cons(w0).size)}
+            "evaluations": task.n_eval, "vertices": K, "history": hist, "constraints": int(task.cons(w0).size)}
     if best["w"] is None:
         return xy0, math.inf, info
     info["hit_trust_box"] = bool(np.any(np.abs(best["w"]) >= trust_m - 1e-3))  # the box edge does not count
-    return full(best["w"]), float(best["t"]), info
+    return task.full(best["w"]), float(best["t"]), info
+
+
+class _SidewaysPolish:
+    """The problem :func:`polish_polyline` gives SLSQP: the variables w (nv,) m
+    move the interior vertices of ``xy0`` (K, 2) m along their normals ``N``;
+    the time (s, with infeasible stretches penalised) and its forward-difference
+    gradient (:meth:`fun`, :meth:`jac`; the last point's both cached); the
+    clearance of the obstacle discs and the land near the initial path at the
+    samples (``n_sub`` pieces per segment) as inequalities with exact
+    Jacobians (:meth:`cons`, :meth:`cons_jac`); the search box (:meth:`box`)."""
+
+    def __init__(self, problem, xy0: np.ndarray, free: FreeSpace, n_sub: int, trust_m: float, fd_step_m: float):
+        self.problem, self.xy0, self.free, self.fd_step_m = problem, xy0, free, fd_step_m
+        K = len(xy0)
+        self.V = problem.vehicle.speed
+        self.fld = problem.current
+        self.t0 = problem.start_time_s
+        self.B = _interp_matrix(K, n_sub)
+        m = self.B.shape[0]
+        self.zs = problem.start[2] + np.linspace(0.0, 1.0, m) * (problem.goal[2] - problem.start[2])
+        self.nv = K - 2
+        self.N = _normals(xy0)  # (nv, 2)
+        self.steady = bool(getattr(self.fld, "steady", True))
+        self.n_eval = 0
+        self.fr = np.arange(n_sub + 1) / n_sub
+        self.zpiece = np.stack([self.zs[i * n_sub:(i + 1) * n_sub + 1] for i in range(K - 1)])  # (K-1, n_sub+1)
+        self.cache = {}
+        self._near_constraints(trust_m)
+
+    # ------------------------------------------------------------------ the time
+    def full(self, w) -> np.ndarray:
+        """The polyline (K, 2) m of the sideways moves w."""
+        P = self.xy0.copy()
+        P[1:-1] += np.asarray(w, float)[:, None] * self.N
+        return P
+
+    def samples3(self, Pxy) -> np.ndarray:
+        """(..., K, 2) -> (..., m, 3): the samples with their depths."""
+        Q = np.matmul(self.B, Pxy)
+        zz = np.broadcast_to(self.zs, Q.shape[:-1])[..., None]
+        return np.concatenate([Q, zz], axis=-1)
+
+    @staticmethod
+    def _penalised(tt):
+        return tt.time_s + np.where(tt.feasible, 0.0, 1e3 * tt.infeasible_m)
+
+    def seg_times(self, A, Bp):
+        """Times (s) of segments A -> Bp (..., K-1, 2) on n_sub pieces (steady field)."""
+        Q = A[..., None, :] + self.fr[:, None] * (Bp - A)[..., None, :]
+        zz = np.broadcast_to(self.zpiece, Q.shape[:-1])[..., None]
+        return self._penalised(travel_time(np.concatenate([Q, zz], -1), self.fld, self.V, t0=self.t0))
+
+    def _f_and_grad_local(self, w):
+        """Steady field: a vertex only changes the times of its two segments."""
+        P = self.full(w)
+        A, Bp = P[:-1], P[1:]
+        nA = np.zeros_like(A)
+        nA[1:] = self.N  # segment k starts at vertex k (interior from k = 1)
+        nB = np.zeros_like(Bp)
+        nB[:-1] = self.N  # segment k ends at vertex k + 1
+        h = self.fd_step_m
+        T = self.seg_times(np.stack([A, A + h * nA, A]), np.stack([Bp, Bp, Bp + h * nB]))
+        self.n_eval += 1
+        g = (T[1, 1:] - T[0, 1:]) / h + (T[2, :-1] - T[0, :-1]) / h
+        return float(T[0].sum()), g
+
+    def _f_and_grad_batch(self, w):
+        """Evolving field: a vertex moves every later arrival time, so the
+        gradient takes whole perturbed polylines (one batched call)."""
+        P = self.full(w)
+        batch = np.repeat(P[None], self.nv + 1, axis=0)
+        idx = np.arange(self.nv)
+        batch[1 + idx, 1 + idx] += self.fd_step_m * self.N
+        T = self._penalised(travel_time(self.samples3(batch), self.fld, self.V, t0=self.t0))
+        self.n_eval += self.nv + 1
+        return float(T[0]), (T[1:] - T[0]) / self.fd_step_m
+
+    def fun(self, w) -> float:
+        key = np.asarray(w, float).tobytes()
+        if key not in self.cache:
+            self.cache.clear()
+            self.cache[key] = self._f_and_grad_local(w) if self.steady else self._f_and_grad_batch(w)
+        return self.cache[key][0]
+
+    def jac(self, w) -> np.ndarray:
+        self.fun(w)
+        return self.cache[np.asarray(w, float).tobytes()][1]
+
+    # ------------------------------------------------------------------ the clearance
+    def _near_constraints(self, trust_m: float) -> None:
+        """The obstacle discs (where moving obstacles are when the vehicle
+        passes, at the initial arrival times) and the land samples within
+        reach of the initial path: ``pairs`` (sample indices, centre x, y,
+        radius m), ``land_idx``."""
+        free, xy0, K = self.free, self.xy0, len(self.xy0)
+        Q0 = self.B @ xy0
+        pairs = []
+        reach = trust_m + 2.0 * polyline_length(xy0) / (K - 1) + 50.0
+        if free.moving:
+            arr = travel_time(self.samples3(xy0), self.fld, self.V, t0=self.t0).arrival_s
+            st = free.obstacles.at(arr)
+            C = np.asarray(st.centres)  # (m, Kobs, 3)
+            R = np.asarray(st.inflated_radius(self.problem.k_sigma)) + free.required_m
+            for k in range(C.shape[1]):
+                near = np.nonzero(np.hypot(Q0[:, 0] - C[:, k, 0], Q0[:, 1] - C[:, k, 1]) < R[:, k] + reach)[0]
+                if near.size:
+                    pairs.append((near, C[near, k, 0], C[near, k, 1], R[near, k]))
+        else:
+            for cx, cy, r in free.discs:
+                near = np.nonzero(np.hypot(Q0[:, 0] - cx, Q0[:, 1] - cy) < r + reach)[0]
+                if near.size:
+                    pairs.append((near, cx, cy, r))
+        self.pairs = pairs
+        self.land_idx = np.zeros(0, dtype=int)
+        if free.terrain is not None:
+            self.land_idx = np.nonzero(free.land_sd(Q0) < free.required_m + reach)[0]
+        self.has_constraints = bool(pairs) or self.land_idx.size > 0
+
+    def cons(self, w) -> np.ndarray:
+        Q = self.B @ self.full(w)
+        out = [np.hypot(Q[near, 0] - cx, Q[near, 1] - cy) - r for near, cx, cy, r in self.pairs]
+        if self.land_idx.size:
+            out.append(self.free.land_sd(Q[self.land_idx]) - self.free.required_m)
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def cons_jac(self, w) -> np.ndarray:
+        Q = self.B @ self.full(w)
+        N, Bn, free, eps = self.N, self.B[:, 1:-1], self.free, 1.0  # Bn: d sample / d interior vertex
+        rows = []
+        for near, cx, cy, r in self.pairs:
+            dx = Q[near, 0] - cx
+            dy = Q[near, 1] - cy
+            d = np.maximum(np.hypot(dx, dy), 1e-9)
+            # d c / d w_k = grad_p c . (B[j, k] n_k)
+            rows.append(Bn[near] * ((dx / d)[:, None] * N[None, :, 0] + (dy / d)[:, None] * N[None, :, 1]))
+        if self.land_idx.size:
+            q = Q[self.land_idx]
+            gx = (free.land_sd(q + [eps, 0]) - free.land_sd(q - [eps, 0])) / (2 * eps)
+            gy = (free.land_sd(q + [0, eps]) - free.land_sd(q - [0, eps])) / (2 * eps)
+            rows.append(Bn[self.land_idx] * (gx[:, None] * N[None, :, 0] + gy[:, None] * N[None, :, 1]))
+        return np.concatenate(rows) if rows else np.zeros((0, self.nv))
+
+    def feasible(self, w) -> bool:
+        c = self.cons(w)
+        return c.size == 0 or float(c.min()) >= -1e-6
+
+    def box(self, trust_m: float):
+        """(lo, hi) (nv,) m: per vertex the interval of sideways moves within
+        ``trust_m`` that keeps it in the search box (the box is convex, so
+        vertices inside it keep every sample inside it); a vertex already
+        outside stays where it is at worst."""
+        xy0, N = self.xy0, self.N
+        lo = np.full(self.nv, -trust_m)
+        hi = np.full(self.nv, trust_m)
+        for d, (b0, b1) in enumerate(self.problem.bounds[:2]):
+            nd = N[:, d]
+            p0 = xy0[1:-1, d]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                a = (b0 - p0) / nd
+                b = (b1 - p0) / nd
+            pos = nd > 1e-12
+            neg = nd < -1e-12
+            lo = np.where(pos, np.maximum(lo, a), np.where(neg, np.maximum(lo, b), lo))
+            hi = np.where(pos, np.minimum(hi, b), np.where(neg, np.minimum(hi, a), hi))
+        return np.minimum(lo, 0.0), np.maximum(hi, 0.0)
 
 
 def polish_multilevel(problem, xy, free: FreeSpace, spacing_m: float, levels: int = 3, sample_m: float = 10.0,
@@ -527,7 +556,6 @@ class ReferencePlanner(PathPlannerBase):
         return h * math.sqrt(n / node_limit) * 1.01
 
     def _plan(self, problem, deadline, rng, seed, warm_start):
-        V = problem.vehicle.speed
         zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
         free = FreeSpace(problem, margin_m=self.margin_m, z_lo=zs[0], z_hi=zs[1])
         bare = FreeSpace(problem, margin_m=0.0, z_lo=zs[0], z_hi=zs[1])
@@ -537,16 +565,7 @@ class ReferencePlanner(PathPlannerBase):
                 return self._straight(problem, Status.INFEASIBLE,
                                       f"the {nm} lies inside the clearance of land or an obstacle")
         td = {"auto": None, "yes": True, "no": False}[self.time_dependent]
-        node_limit = deadline.work_limit(self.max_nodes)
-        h_main = self._lattice_h(problem, self.h_m, node_limit)
-        h_check = self._lattice_h(problem, self.check_h_m, node_limit)
-        grid = Grid.over(problem.bounds, h_main, float(problem.start[2]))
-        check_memory(f"{self.name}.max_nodes", f"a lattice of {grid.n} nodes", grid.n * _BYTES_PER_NODE,
-                     "lower max_nodes (the lattice then gets a coarser spacing)")
-        c_max = current_speed_bound(problem.current, grid, (problem.start_time_s,
-                                                            problem.start_time_s + 4 * problem.distance_m / V))
-        turn_r = min_turn_radius(V, c_max, problem.vehicle.max_yaw_rate)
-        info = {"turn_radius_m": turn_r, "c_max_mps": c_max, "h_m": h_main, "check_h_m": h_check}
+        h_main, h_check, turn_r, info = self._setup(problem, deadline)
         lead = heading_lead_in(problem, bare, turn_r)
         if lead is not None:
             info["lead_in_m"] = float(np.linalg.norm(lead[0].start - problem.start))
@@ -562,25 +581,76 @@ class ReferencePlanner(PathPlannerBase):
             return self._straight(problem, Status.INFEASIBLE,
                                   "no lattice path reaches the goal (enclosed by land/obstacles, or a current "
                                   "the vehicle cannot beat); straight line attached", deadline)
+        runs, timed_out = self._with_check(problem, main, h_check, free, turn_r, deadline, td, lead)
+        S, T, viol, stage = self._best_candidate(runs, info)
+        bound = self._discretisation_bound(runs, info, T, stage)
+        gain = 0.0
+        if self.refine and self._fits(deadline, 1.0):
+            info["refine"] = self._refine(problem, S, T, viol, deadline, seed)
+            if info["refine"].get("kept"):
+                T_ref = info["refine"]["time_s"]
+                gain = (T - T_ref) / T
+                S, T, viol, stage = info["refine"].pop("samples"), T_ref, 0.0, "refined"
+                info["refine_gain_rel"] = gain
+                bound = gain if not math.isfinite(bound) else max(bound, gain)
+                info["bound_rel"] = bound
+        info["stage"] = stage
+        if timed_out:
+            deadline.cap_hit = True
+        return self._result(problem, runs, S, T, viol, stage, gain, bound, timed_out, info, deadline)
+
+    def _setup(self, problem, deadline):
+        """(main lattice spacing m, check lattice spacing m, turn radius m,
+        info): the spacings within the node budget, the memory the lattice
+        takes checked, the fastest current on it bounding the turn radius."""
+        V = problem.vehicle.speed
+        node_limit = deadline.work_limit(self.max_nodes)
+        h_main = self._lattice_h(problem, self.h_m, node_limit)
+        h_check = self._lattice_h(problem, self.check_h_m, node_limit)
+        grid = Grid.over(problem.bounds, h_main, float(problem.start[2]))
+        check_memory(f"{self.name}.max_nodes", f"a lattice of {grid.n} nodes", grid.n * _BYTES_PER_NODE,
+                     "lower max_nodes (the lattice then gets a coarser spacing)")
+        c_max = current_speed_bound(problem.current, grid, (problem.start_time_s,
+                                                            problem.start_time_s + 4 * problem.distance_m / V))
+        turn_r = min_turn_radius(V, c_max, problem.vehicle.max_yaw_rate)
+        return h_main, h_check, turn_r, {"turn_radius_m": turn_r, "c_max_mps": c_max, "h_m": h_main,
+                                         "check_h_m": h_check}
+
+    def _with_check(self, problem, main: dict, h_check: float, free, turn_r, deadline, td, lead):
+        """(the runs: the main one and, when ``check`` and time allow, the
+        check lattice's; whether the check was skipped for lack of time)."""
         runs = [main]
-        timed_out = False
-        if self.check and self._fits(deadline, 2.0):
-            try:
-                chk = self._solve_one(problem, h_check, self.check_radius, self.check_spacing_m, free,
-                                      turn_r, deadline, td, lead)
-                if chk is not None:
-                    runs.append(chk)
-            except TimeoutError:
-                timed_out = True
-        elif self.check:
-            timed_out = True
-        # pick the best valid candidate of all runs
+        if not self.check:
+            return runs, False
+        if not self._fits(deadline, 2.0):
+            return runs, True
+        try:
+            chk = self._solve_one(problem, h_check, self.check_radius, self.check_spacing_m, free,
+                                  turn_r, deadline, td, lead)
+        except TimeoutError:
+            return runs, True
+        if chk is not None:
+            runs.append(chk)
+        return runs, False
+
+    @staticmethod
+    def _best_candidate(runs: list, info: dict):
+        """(samples, time s, violation, stage) of the best candidate of all
+        runs (valid first, then time + 1000 x violation); the runs' figures
+        go to ``info``."""
         cands = [r["best"] for r in runs]
         cands.sort(key=lambda c: (c[2] > PathResult.VALID_TOL, c[1] + 1e3 * c[2]))
-        S, T, viol, how = cands[0]
-        stage = how
         info.update({f"run{i}": {k: v for k, v in r.items() if k not in ("lattice", "lattice_samples", "best")}
                      for i, r in enumerate(runs)})
+        return cands[0]
+
+    @staticmethod
+    def _discretisation_bound(runs: list, info: dict, T: float, stage: str) -> float:
+        """The relative bound on the answer's distance from the optimum (nan:
+        the budget left no second resolution): from the two lattices and the
+        polish's two finest spacings when the polish ran, else the stencil's
+        angular bound and the two lattices."""
+        main = runs[0]
         info["lattice_time_s"] = main["lattice_time_s"]
         info["angular_bound_rel"] = main["angular_bound"]
         if len(runs) == 2:
@@ -601,20 +671,12 @@ class ReferencePlanner(PathPlannerBase):
         evidence = [e for e in evidence if math.isfinite(e)]
         bound = max(evidence) if evidence else math.nan  # nan: the budget left no second resolution
         info["bound_rel"] = bound
-        # optional refinement through the registry
-        gain = 0.0
-        if self.refine and self._fits(deadline, 1.0):
-            info["refine"] = self._refine(problem, S, T, viol, deadline, seed)
-            if info["refine"].get("kept"):
-                T_ref = info["refine"]["time_s"]
-                gain = (T - T_ref) / T
-                S, T, viol, stage = info["refine"].pop("samples"), T_ref, 0.0, "refined"
-                info["refine_gain_rel"] = gain
-                bound = gain if not math.isfinite(bound) else max(bound, gain)
-                info["bound_rel"] = bound
-        info["stage"] = stage
-        if timed_out:
-            deadline.cap_hit = True
+        return bound
+
+    def _result(self, problem, runs, S, T, viol, stage, gain, bound, timed_out, info, deadline) -> PathResult:
+        """The answer judged by the shared evaluation, with a message naming
+        its stage, the lattice, the refinement and the bound."""
+        main = runs[0]
         lat = main["lattice"]
         msg = (f"{stage} path {T:.2f} s; lattice {lat.info['stencil']}-neighbour h={lat.h:g} m ({lat.mode}) "
                f"{main['lattice_time_s']:.2f} s; "
