@@ -32,18 +32,18 @@ term / stage              kernel                                           numpy
 refinement                :func:`refine`                                   ``planners.path.evaluation.refine_polylines``
 travel time, ``current``  :func:`travel_time_arrays` (``_crab``)           ``models.vehicle.travel_time``, ``ground_speed``
 ``collision``: land       :func:`land_stage`                               ``planners.path.evaluation._land``
-``collision``: obstacles  :func:`static_obstacle_stage`,                   ``models.obstacles.Obstacles.path_clearance``
+``collision``: obstacles  :func:`static_obstacle_stage`,                   ``planners.path.evaluation._collision_term``
                           :func:`moving_obstacle_stage`
 lengths, sums             :func:`piece_sums`                               ``planners.path.evaluation._evaluate_numpy``
 (track pieces)            ``_track_pieces``                                ``models.spline.piece_geometry``
-``pitch``                 ``_pitch_term``                                  ``_evaluate_numpy`` (``pitch_x * piece_len``)
+``pitch``                 ``_pitch_term``                                  ``planners.path.evaluation._kinematic_terms``
 (sample weights)          ``_sample_weights``                              ``planners.path.evaluation._sample_weights``
 (corners)                 ``_track_corners``                               ``planners.path.verdict.track_corners``
 ``yaw_rate``: the start   ``_start_turn``                                  ``planners.path.verdict.start_turn``
 ``yaw_rate``: corners     ``_corner_yaw_term``                             ``planners.path.evaluation.corner_yaw_rate``
-``depth`` (sea floor)     ``_depth_term`` (``_seafloor``)                  ``_evaluate_numpy`` (``Bathymetry.max_depth_at``)
-``bounds``                ``_box_term``                                    ``_evaluate_numpy`` (the search box)
-``endpoints``             ``_end_term``                                    ``_evaluate_numpy`` (``ends``)
+``depth`` (sea floor)     ``_depth_term`` (``_seafloor``)                  ``planners.path.evaluation._depth_term``
+``bounds``                ``_box_term``                                    ``planners.path.evaluation._box_term``
+``endpoints``             ``_end_term``                                    ``planners.path.evaluation._endpoint_term``
 ========================  ===============================================  =====================================================
 
 :func:`path_terms` runs the terms from ``_track_pieces`` down, path by path,

@@ -248,71 +248,20 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
 def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float, field,
                     exact: bool) -> PathEvaluation:
     """The definition: polylines P (B, m, 3) judged with numpy, shapely and the models' own queries."""
-    veh = problem.vehicle
-    arrival, _, tt, Q, index = refined_travel_time(P, field, veh.speed, problem.start_time_s,
+    arrival, _, tt, Q, index = refined_travel_time(P, field, problem.vehicle.speed, problem.start_time_s,
                                                    max_piece_length(problem, field), backend="numpy")
     seg = tt.piece_length_m
-
-    # collision: land and obstacles, judged on the refined pieces
-    pen_land, land_piece = _land(problem, Q, seg, exact)
-    collision = (pen_land * seg).sum(-1) / _LENGTH_SCALE_M
-    obs = problem.obstacles
-    K = len(obs) if obs is not None else 0
-    obs_clr = np.full((P.shape[0], K), np.inf)
-    piece_min = np.full(seg.shape, np.inf)
-    if K:
-        reach = np.inf if exact else problem.clearance_m + _EXACT_MARGIN_M
-        piece_min, obs_clr = obs.path_clearance(Q[:, :-1], Q[:, 1:], tt.arrival_s[:, :-1], tt.arrival_s[:, 1:],
-                                                problem.k_sigma, reach)
-        pen_obs = np.maximum(problem.clearance_m - piece_min, 0.0)
-        collision = collision + (pen_obs * seg).sum(-1) / _LENGTH_SCALE_M
-
-    # kinematics along the track (original vertices: refinement adds no corners)
-    piece_len = np.linalg.norm(np.diff(P, axis=-2), axis=-1)
-    w = _sample_weights(piece_len)
-    _, pitch, _ = piece_geometry(P)
-    pitch_x = np.maximum(np.abs(pitch) - veh.max_pitch, 0.0) / veh.max_pitch
-    pitch_v = (pitch_x * piece_len).sum(-1)
-    start_v, lead = start_turn(problem, P, arrival)  # the turn onto a path begun on the move
-    if P.shape[-2] >= 3:
-        yr = corner_yaw_rate(P, arrival, lead)
-        yr_x = np.maximum(np.abs(yr) - veh.max_yaw_rate, 0.0) / veh.max_yaw_rate
-        yaw_v = (yr_x * w[..., 1:-1]).sum(-1) + start_v
-    else:
-        yaw_v = start_v
-
-    # depth band (z is linear along a piece: its ends decide) and the sea floor (bounded along a
-    # piece by the floor's largest slope)
-    z0, z1 = veh.depth_range
-    z_hi = np.maximum(Q[:, 1:, 2], Q[:, :-1, 2])
-    z_lo = np.minimum(Q[:, 1:, 2], Q[:, :-1, 2])
-    deepest = z1
-    if problem.bathymetry is not None:
-        bathy = problem.bathymetry
-        floor = bathy.max_depth_at(Q[..., :2], problem.bathymetry_clearance_m)
-        floor = np.where(np.isfinite(floor), floor, np.inf)  # unknown floor: the band only
-        lowest = np.minimum(floor[:, 1:], floor[:, :-1]) - bathy.max_slope * 0.5 * seg
-        deepest = np.minimum(z1, lowest)
-    depth_v = ((np.maximum(z0 - z_lo, 0.0) + np.maximum(z_hi - deepest, 0.0)) * seg).sum(-1) / _LENGTH_SCALE_M
-
-    # the horizontal search box is convex: the samples decide
-    (x0, x1), (y0, y1), _ = problem.bounds
-    out = (np.maximum(x0 - P[..., 0], 0) + np.maximum(P[..., 0] - x1, 0)
-           + np.maximum(y0 - P[..., 1], 0) + np.maximum(P[..., 1] - y1, 0))
-    bounds_v = (out * w).sum(-1) / _LENGTH_SCALE_M
-
-    ends = (np.linalg.norm(P[..., 0, :] - problem.start, axis=-1)
-            + np.linalg.norm(P[..., -1, :] - problem.goal, axis=-1))
-    endpoints_v = np.where(ends > _AT_END_M, ends, 0.0) / _LENGTH_SCALE_M
-
+    collision, land_piece, obs_clr, piece_min = _collision_term(problem, Q, seg, tt.arrival_s, exact)
+    w = _sample_weights(np.linalg.norm(np.diff(P, axis=-2), axis=-1))
+    yaw_v, pitch_v = _kinematic_terms(problem, P, arrival, w)
     violations = {
         "collision": collision,
         "yaw_rate": yaw_v,
         "pitch": pitch_v,
-        "depth": depth_v,
-        "bounds": bounds_v,
+        "depth": _depth_term(problem, Q, seg),
+        "bounds": _box_term(problem, P, w),
         "current": tt.infeasible_m,
-        "endpoints": endpoints_v,
+        "endpoints": _endpoint_term(problem, P),
     }
     total = sum(violations.values())
     ev = PathEvaluation(
@@ -329,6 +278,79 @@ def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float,
         piece_obstacle_clearance_m=piece_min if exact else None,
     )
     return ev
+
+
+def _collision_term(problem: PathProblem, Q: np.ndarray, seg: np.ndarray, arrival_s: np.ndarray, exact: bool):
+    """Land and obstacles, judged on the refined pieces Q (B, n, 3) m of
+    lengths ``seg`` (B, n - 1) m passed at ``arrival_s`` (B, n) s:
+    ``(violation (B,) m, land clearance per piece (B, n - 1) m, obstacle
+    clearance per path and obstacle (B, K) m, least obstacle clearance per
+    piece (B, n - 1) m)``."""
+    pen_land, land_piece = _land(problem, Q, seg, exact)
+    collision = (pen_land * seg).sum(-1) / _LENGTH_SCALE_M
+    obs = problem.obstacles
+    K = len(obs) if obs is not None else 0
+    obs_clr = np.full((Q.shape[0], K), np.inf)
+    piece_min = np.full(seg.shape, np.inf)
+    if K:
+        reach = np.inf if exact else problem.clearance_m + _EXACT_MARGIN_M
+        piece_min, obs_clr = obs.path_clearance(Q[:, :-1], Q[:, 1:], arrival_s[:, :-1], arrival_s[:, 1:],
+                                                problem.k_sigma, reach)
+        pen_obs = np.maximum(problem.clearance_m - piece_min, 0.0)
+        collision = collision + (pen_obs * seg).sum(-1) / _LENGTH_SCALE_M
+    return collision, land_piece, obs_clr, piece_min
+
+
+def _kinematic_terms(problem: PathProblem, P: np.ndarray, arrival: np.ndarray, w: np.ndarray):
+    """(yaw-rate, pitch) violations (B,) m along the track, at the original
+    vertices P (B, m, 3) m (refinement adds no corners) reached at ``arrival``
+    (B, m) s; ``w`` (B, m) m the samples' weights; the turn onto a path begun
+    on the move counts in the yaw rate."""
+    veh = problem.vehicle
+    piece_len = np.linalg.norm(np.diff(P, axis=-2), axis=-1)
+    _, pitch, _ = piece_geometry(P)
+    pitch_x = np.maximum(np.abs(pitch) - veh.max_pitch, 0.0) / veh.max_pitch
+    pitch_v = (pitch_x * piece_len).sum(-1)
+    start_v, lead = start_turn(problem, P, arrival)  # the turn onto a path begun on the move
+    if P.shape[-2] >= 3:
+        yr = corner_yaw_rate(P, arrival, lead)
+        yr_x = np.maximum(np.abs(yr) - veh.max_yaw_rate, 0.0) / veh.max_yaw_rate
+        yaw_v = (yr_x * w[..., 1:-1]).sum(-1) + start_v
+    else:
+        yaw_v = start_v
+    return yaw_v, pitch_v
+
+
+def _depth_term(problem: PathProblem, Q: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """The depth band and the sea floor (B,) m: z is linear along a piece, so
+    its ends decide the band; the floor is bounded along a piece by its
+    largest slope."""
+    z0, z1 = problem.vehicle.depth_range
+    z_hi = np.maximum(Q[:, 1:, 2], Q[:, :-1, 2])
+    z_lo = np.minimum(Q[:, 1:, 2], Q[:, :-1, 2])
+    deepest = z1
+    if problem.bathymetry is not None:
+        bathy = problem.bathymetry
+        floor = bathy.max_depth_at(Q[..., :2], problem.bathymetry_clearance_m)
+        floor = np.where(np.isfinite(floor), floor, np.inf)  # unknown floor: the band only
+        lowest = np.minimum(floor[:, 1:], floor[:, :-1]) - bathy.max_slope * 0.5 * seg
+        deepest = np.minimum(z1, lowest)
+    return ((np.maximum(z0 - z_lo, 0.0) + np.maximum(z_hi - deepest, 0.0)) * seg).sum(-1) / _LENGTH_SCALE_M
+
+
+def _box_term(problem: PathProblem, P: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The horizontal search box (B,) m: it is convex, so the samples decide."""
+    (x0, x1), (y0, y1), _ = problem.bounds
+    out = (np.maximum(x0 - P[..., 0], 0) + np.maximum(P[..., 0] - x1, 0)
+           + np.maximum(y0 - P[..., 1], 0) + np.maximum(P[..., 1] - y1, 0))
+    return (out * w).sum(-1) / _LENGTH_SCALE_M
+
+
+def _endpoint_term(problem: PathProblem, P: np.ndarray) -> np.ndarray:
+    """The distance (B,) of the paths' ends from the start and the goal (beyond ``_AT_END_M``)."""
+    ends = (np.linalg.norm(P[..., 0, :] - problem.start, axis=-1)
+            + np.linalg.norm(P[..., -1, :] - problem.goal, axis=-1))
+    return np.where(ends > _AT_END_M, ends, 0.0) / _LENGTH_SCALE_M
 
 
 def _reshape(ev: PathEvaluation, shape) -> PathEvaluation:
