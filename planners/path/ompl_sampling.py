@@ -486,7 +486,7 @@ class OMPLPlanner(PathPlannerBase):
         return pl
 
     # ------------------------------------------------------------------ plan
-    def _plan(self, problem, deadline, rng, seed, warm_start):
+    def _plan(self, problem, term, rng, seed, warm_start):
         _silence_ompl()
         zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
         free = FreeSpace(problem, margin_m=self.margin_m, z_lo=zs[0], z_hi=zs[1])
@@ -497,8 +497,8 @@ class OMPLPlanner(PathPlannerBase):
                 return path_result(problem, straight, status=Status.INFEASIBLE,
                                    message=f"the {nm} lies inside the clearance of land or an obstacle")
         run = self._setup(problem, free, bare, seed)
-        n_it = deadline.work_limit(self.iterations)
-        status = self._solve(run, deadline, n_it)
+        n_it = term.work_limit(self.iterations)
+        status = self._solve(run, term, n_it)
         work_done = 0
         if hasattr(run.pl, "numIterations"):
             work_done = run.info["iterations"] = int(run.pl.numIterations())
@@ -508,8 +508,8 @@ class OMPLPlanner(PathPlannerBase):
             stopped_by = "work_budget"
         else:
             stopped_by = "wall_clock"
-            deadline.cap_hit = True
-        result = self._answer(problem, run, free, deadline, n_it)
+            term.cap_hit = True
+        result = self._answer(problem, run, free, term, n_it)
         if result is not None:
             result.stopped_by, result.work_done = stopped_by, work_done
         info = run.info
@@ -589,7 +589,7 @@ class OMPLPlanner(PathPlannerBase):
                     head=head, lead_in_m=None if head is None else float(np.linalg.norm(search.start - problem.start)),
                     goal_xy=(gx, gy))
 
-    def _solve(self, run: "_Run", deadline, n_it: int):
+    def _solve(self, run: "_Run", term, n_it: int):
         """Run the planner: its iterations (FMT*/BFMT*: samples) under the
         cap less a reserve for the simplifier, or, without a work budget
         (``iterations=0``), until the cap (FMT*/BFMT* restart with twice the
@@ -599,7 +599,7 @@ class OMPLPlanner(PathPlannerBase):
         from ompl import geometric as og
 
         ss, pl, obj = run.ss, run.pl, run.obj
-        remaining = deadline.remaining()
+        remaining = term.remaining()
         reserve = 0.3 + (self.simplify_share * remaining if self.simplify else 0.0)
         solve_s = max(remaining - reserve, 0.05)
         t_solve = time.perf_counter()
@@ -642,7 +642,7 @@ class OMPLPlanner(PathPlannerBase):
             run.info["fmt_runs"] = restarts
         return status
 
-    def _answer(self, problem, run: "_Run", free: FreeSpace, deadline, n_it: int):
+    def _answer(self, problem, run: "_Run", free: FreeSpace, term, n_it: int):
         """The solution path with rounded corners, shortcut by OMPL's
         simplifier when that is valid and not slower, judged by the shared
         evaluation; None without a solution. An approximate solution is
@@ -667,12 +667,12 @@ class OMPLPlanner(PathPlannerBase):
             xy = np.vstack([xy, list(run.goal_xy)])
         S, T, viol = self._judge(problem, xy, run.turn_r, free, run.head)
         info["raw_time_s"] = T
-        if self.simplify and exact and deadline.remaining() > 0.2:
+        if self.simplify and exact and term.remaining() > 0.2:
             ps = og.PathSimplifier(run.si, ss.getGoal(), obj)
             p2 = og.PathGeometric(path)
             t_simp = time.perf_counter()
             n_rounds = self.simplify_rounds or (100 if n_it > 0 else 0)
-            rounds = _shortcut(ps, p2, t_simp + max(deadline.remaining() - 0.2, 0.02), self.simplify_states,
+            rounds = _shortcut(ps, p2, t_simp + max(term.remaining() - 0.2, 0.02), self.simplify_states,
                                n_rounds)
             info["simplify_s"] = time.perf_counter() - t_simp
             info["simplify_rounds"] = rounds

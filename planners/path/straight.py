@@ -25,7 +25,7 @@ class StraightPlanner(PathPlannerBase):
     def __init__(self, n_samples: int | None = None):
         self.n_samples = n_samples
 
-    def _plan(self, problem, deadline, rng, seed, warm_start):
+    def _plan(self, problem, term, rng, seed, warm_start):
         m = self.n_samples or problem.n_samples
         samples = straight_control_points(problem.start, problem.goal, m)
         return path_result(problem, samples, control_points=samples[[0, -1]], evaluations=1)

@@ -51,8 +51,8 @@ Two variants:
   MILP optimum in 5 of 20 seeds, the small-graph ones in 15).
 
 The search depends only on the seed and the work (iterations, ants,
-kicks): ``deadline`` is a cap, checked between iterations, kicks and
-local-search rounds; a run cut by it says so (status timeout).
+kicks): the termination's wall-clock cap is checked between iterations,
+kicks and local-search rounds; a run cut by it says so (status timeout).
 
 Units: times and the budget are the problem's (s); the termination's
 ``wall_s`` is wall-clock seconds. ``history`` holds the best score after each
@@ -69,8 +69,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from planners.base import Param, RouteProblem, RoutePlannerBase, RouteResult, Status
-from planners.route import data as route_data, moves
+from planners.base import Param, RoutePlannerBase, RouteProblem, RouteResult, Status
+from planners.route import data as route_data
+from planners.route import moves
 from planners.route.data import EPS, RouteData, np_sum
 
 VARIANTS = ("mmas", "paper")
@@ -480,23 +481,23 @@ class ACOPlanner(RoutePlannerBase):
             return max(1, int(self.iterations * (self.scale_nodes / n) ** 2))
         return int(self.iterations)
 
-    def _local_search(self, data: RouteData, route, deadline, cfg: dict) -> list[int]:
+    def _local_search(self, data: RouteData, route, term, cfg: dict) -> list[int]:
         or_opt = {"off": False, "full": True}[cfg["or_opt"]] if cfg["or_opt"] != "granular" else "granular"
-        return moves.local_search(data, route, deadline, use_or_opt=or_opt, gap_pairs=self.gap_pairs,
+        return moves.local_search(data, route, term, use_or_opt=or_opt, gap_pairs=self.gap_pairs,
                                   granular=cfg["granular"])
 
-    def _plan(self, problem: RouteProblem, deadline, rng, seed, warm_start) -> RouteResult:
+    def _plan(self, problem: RouteProblem, term, rng, seed, warm_start) -> RouteResult:
         data = route_data.compile_problem(problem)
         why = route_data.unreachable_message(data)
         if why is not None:
             return RouteResult(status=Status.INFEASIBLE, message=why)
         warm = route_data.warm_sequence(problem, data, warm_start)
-        colony = self._colony(data, warm, deadline)
-        n_iter = deadline.work_limit(self.iteration_budget(data.n))
-        stopped_by = self._search(colony, deadline, rng, n_iter, random_start=warm is None)
+        colony = self._colony(data, warm, term)
+        n_iter = term.work_limit(self.iteration_budget(data.n))
+        stopped_by = self._search(colony, term, rng, n_iter, random_start=warm is None)
         return self._result(problem, colony, stopped_by, n_iter, warm_used=warm is not None)
 
-    def _colony(self, data: RouteData, warm, deadline) -> "_Colony":
+    def _colony(self, data: RouteData, warm, term) -> "_Colony":
         """The colony before the first iteration: the heuristic, the candidate
         lists, the pheromone (the warm start's trail laid on it), the incumbent
         (the smallest feasible route or the warm start, improved by local search)."""
@@ -516,32 +517,32 @@ class ACOPlanner(RoutePlannerBase):
                 tau *= 0.5
                 deposit(tau, warm, tau_max * 0.5, data.symmetric)
         if not paper and self.ls_ants > 0:
-            best = self._local_search(data, best, deadline, cfg)
+            best = self._local_search(data, best, term, cfg)
         colony = _Colony(data=data, cfg=cfg, paper=paper, eta=eta, cand=cand, tau=tau, tau_max=tau_max,
                          tau_min=tau_min, alpha=float(self.alpha), beta=float(cfg["beta"]))
         colony.take(best)
         colony.walk, colony.walk_s = colony.best, colony.best_s  # the iterated-local-search walk
         return colony
 
-    def _search(self, colony: "_Colony", deadline, rng, n_iter: int, random_start: bool) -> str:
+    def _search(self, colony: "_Colony", term, rng, n_iter: int, random_start: bool) -> str:
         """Iterate until the work budget, the evaluation budget, the cap or
         convergence (``stop_after`` iterations without a better route) ends
         the search; returns what stopped it."""
         for it in range(n_iter):
-            if deadline.expired():
+            if term.expired():
                 return "wall_clock"
-            if deadline.evaluations_left() < self.ants:
+            if term.evaluations_left() < self.ants:
                 return "evaluation_budget"
-            self._iteration(colony, deadline, rng, first_random=random_start and it == 0)
+            self._iteration(colony, term, rng, first_random=random_start and it == 0)
             if not colony.paper and self.stop_after > 0 and colony.since_best >= self.stop_after:
                 return "converged"
         return "work_budget"
 
-    def _iteration(self, colony: "_Colony", deadline, rng, first_random: bool) -> None:
+    def _iteration(self, colony: "_Colony", term, rng, first_random: bool) -> None:
         """One iteration: the ants build routes, the best distinct ones are
         improved, the best of them may replace the incumbent (else the walk is
         kicked), then the pheromone is updated (eq. 20) and the exponents decay."""
-        routes, lengths, scores, ok, order = self._construct(colony, deadline, rng, first_random)
+        routes, lengths, scores, ok, order = self._construct(colony, term, rng, first_random)
         if order is None:  # no ant built a feasible route
             colony.it_best.append(float("nan"))
             colony.it_mean.append(float("nan"))
@@ -549,19 +550,19 @@ class ACOPlanner(RoutePlannerBase):
             return
         colony.it_best.append(float(scores[order[0]]))
         colony.it_mean.append(float(scores[ok].mean()))
-        it_route, it_key = self._iteration_best(colony, routes, lengths, ok, order, deadline)
+        it_route, it_key = self._iteration_best(colony, routes, lengths, ok, order, term)
         improved = it_key > colony.best_key
         if improved:
             colony.take(it_route, it_key)
         elif not colony.paper:
-            improved = self._kick(colony, deadline, rng)
+            improved = self._kick(colony, term, rng)
         self._track_stall(colony, improved)
         self._update_pheromone(colony, it_route, it_key)
         colony.alpha *= colony.cfg["decay"]
         colony.beta *= colony.cfg["decay"]
         colony.record()
 
-    def _construct(self, colony: "_Colony", deadline, rng, first_random: bool):
+    def _construct(self, colony: "_Colony", term, rng, first_random: bool):
         """The ants' routes (``self.ants`` of them, booked as evaluations):
         ``(routes, lengths, scores, ok, order)``, ``order`` the ants by
         fitness, best first (None when no ant is feasible). The paper's
@@ -576,7 +577,7 @@ class ACOPlanner(RoutePlannerBase):
             attract = colony.tau ** colony.alpha * colony.eta_beta[1]
         routes, lengths, times, ok = construct_ants(data, attract, self.ants, rng, colony.cand)
         colony.evaluations += self.ants
-        deadline.count(self.ants)
+        term.count(self.ants)
         times_b, scores = route_data.batch_time_score(data, routes, lengths)
         scores = np.where(ok, scores, -math.inf)
         if colony.paper:
@@ -586,7 +587,7 @@ class ACOPlanner(RoutePlannerBase):
         order = np.argsort(-fit, kind="stable")
         return routes, lengths, scores, ok, (order if np.isfinite(fit[order[0]]) else None)
 
-    def _iteration_best(self, colony: "_Colony", routes, lengths, ok, order, deadline):
+    def _iteration_best(self, colony: "_Colony", routes, lengths, ok, order, term):
         """(route, key) of the iteration: the best of its best distinct ants
         (``ls_ants`` of them, improved by local search; the paper: the best ant)."""
         improved_routes = []
@@ -601,7 +602,7 @@ class ACOPlanner(RoutePlannerBase):
                 continue
             seen.add(k)
             if not colony.paper and self.ls_ants > 0:
-                r = self._improve(colony, r, deadline)
+                r = self._improve(colony, r, term)
             improved_routes.append(r)
         it_route = it_key = None
         for r in improved_routes:
@@ -610,25 +611,25 @@ class ACOPlanner(RoutePlannerBase):
                 it_key, it_route = kr, r
         return it_route, it_key
 
-    def _improve(self, colony: "_Colony", r: list[int], deadline) -> list[int]:
+    def _improve(self, colony: "_Colony", r: list[int], term) -> list[int]:
         """Local search, memoised: converged colonies rebuild the same routes."""
         k = tuple(r)
         out = colony.memo.get(k)
         if out is None:
-            out = self._local_search(colony.data, r, deadline, colony.cfg)
-            if not deadline.expired():
+            out = self._local_search(colony.data, r, term, colony.cfg)
+            if not term.expired():
                 colony.memo[k] = out
         return out
 
-    def _kick(self, colony: "_Colony", deadline, rng) -> bool:
+    def _kick(self, colony: "_Colony", term, rng) -> bool:
         """Iterated local search: kick the walk's current route and re-optimise,
         up to ``kicks`` times; the walk moves on to equal or slightly worse
         routes (``accept_worse``) to leave a basin. Whether the incumbent improved."""
         for _ in range(self.kicks):
-            if deadline.expired():
+            if term.expired():
                 break
             r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength)
-            r = self._local_search(colony.data, r, deadline, colony.cfg)
+            r = self._local_search(colony.data, r, term, colony.cfg)
             rt, rs = route_data.seq_time(colony.data, r), route_data.seq_score(colony.data, r)
             kr = colony.key(r, rt, rs)
             if kr > colony.best_key:

@@ -7,8 +7,9 @@ Optionally polish with the shared local search (``local_search=True``).
 """
 from __future__ import annotations
 
-from planners.base import Param, RouteProblem, RoutePlannerBase, RouteResult, Status
-from planners.route import data as route_data, moves
+from planners.base import Param, RoutePlannerBase, RouteProblem, RouteResult, Status
+from planners.route import data as route_data
+from planners.route import moves
 
 
 class GreedyPlanner(RoutePlannerBase):

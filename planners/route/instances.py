@@ -20,8 +20,6 @@ instances (``classic_known_values.csv``, ``oplib_known_values.csv``).
 """
 from __future__ import annotations
 
-from models.errors import InputError
-
 import csv
 import math
 import os
@@ -30,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from models.errors import InputError
 from planners.base import RouteProblem
 
 __all__ = ["load_instance", "load_classic", "load_oplib", "InstanceError", "tsplib_distances", "known_value", "KnownValue",

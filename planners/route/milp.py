@@ -38,14 +38,14 @@ passed to HiGHS as they are.
 from __future__ import annotations
 
 import contextlib
-
 import math
 import warnings
 
 import numpy as np
 
-from planners.base import Param, RouteProblem, RoutePlannerBase, RouteResult, Status, Termination
-from planners.route import data as route_data, moves
+from planners.base import Param, RoutePlannerBase, RouteProblem, RouteResult, Status, Termination
+from planners.route import data as route_data
+from planners.route import moves
 from planners.route.data import RouteData
 
 
@@ -372,17 +372,17 @@ class MILPPlanner(RoutePlannerBase):
             opts["threads"] = int(self.threads)
         return opts
 
-    def _plan(self, problem: RouteProblem, deadline, rng, seed, warm_start) -> RouteResult:
+    def _plan(self, problem: RouteProblem, term, rng, seed, warm_start) -> RouteResult:
         data = route_data.compile_problem(problem)
         why = route_data.unreachable_message(data)
         if why is not None:
             return RouteResult(status=Status.INFEASIBLE, message=why, bound=0.0)
         opts = self._options(data)
-        inc = self._start_route(problem, data, deadline, seed, warm_start)  # the incumbent (and fallback)
-        search = _Search(self, problem, data, deadline, inc, opts)
+        inc = self._start_route(problem, data, term, seed, warm_start)  # the incumbent (and fallback)
+        search = _Search(self, problem, data, term, inc, opts)
         # the model's size: building it takes some 3 us per candidate arc (it cannot be interrupted)
         n_arcs = int(np.isfinite(data.T).sum())
-        if deadline.expired() or deadline.remaining() < 3e-6 * n_arcs + 0.05:
+        if term.expired() or term.remaining() < 3e-6 * n_arcs + 0.05:
             return search.no_time_to_build(n_arcs)
         search.build()
         if self.subtours == "mtz":
@@ -396,11 +396,11 @@ class _Search:
     done; the phases are :meth:`mtz` (one compact solve) or
     :meth:`cutting_planes` on the LP relaxation then :meth:`lazy_mip`."""
 
-    def __init__(self, planner: MILPPlanner, problem: RouteProblem, data: RouteData, deadline, inc, opts: dict):
-        self.planner, self.problem, self.data, self.deadline, self.opts = planner, problem, data, deadline, opts
+    def __init__(self, planner: MILPPlanner, problem: RouteProblem, data: RouteData, term, inc, opts: dict):
+        self.planner, self.problem, self.data, self.term, self.opts = planner, problem, data, term, opts
         self.integral = all(np.allclose(v, np.round(v)) for v in (data.P, data.W))
         self.inc, self.inc_s = inc, route_data.seq_score(data, inc)
-        self.node_limit = deadline.work_limit(planner.max_nodes)
+        self.node_limit = term.work_limit(planner.max_nodes)
         self.nodes = [0]  # MIP nodes over all solves (``_solve`` adds to it)
         self.rounds = {"lp": 0, "mip": 0, "cuts": 0}
         self.model = None
@@ -418,7 +418,7 @@ class _Search:
     # ------------------------------------------------------------------ budget
     def margin(self) -> float:
         """Seconds a solve may take: what is left of the cap, less a reserve."""
-        return self.deadline.remaining() - 0.05 - 0.02 * self.deadline.wall_s
+        return self.term.remaining() - 0.05 - 0.02 * self.term.wall_s
 
     def nodes_left(self) -> int:
         return max(self.node_limit - self.nodes[0], 0)
@@ -431,7 +431,7 @@ class _Search:
     def budget_stop(self):
         """Why the search must stop now (None: it may go on)."""
         if not self.fits():
-            self.deadline.cap_hit = True
+            self.term.cap_hit = True
             return "wall_clock"
         if self.nodes_left() <= 0:
             return "work_budget"
@@ -473,7 +473,7 @@ class _Search:
             b = math.floor(b + 1e-6)
         if status == Status.TIMEOUT and seq is not None:
             status = Status.EXACT  # the incumbent satisfies the constraints; the gap says how good it is
-        if self.deadline.cap_hit:
+        if self.term.cap_hit:
             stopped_by = "wall_clock"
         rounds = self.rounds
         res = route_data.make_result(self.problem, self.data, seq, status, msg, bound=(b if math.isfinite(b) else None),
@@ -489,7 +489,7 @@ class _Search:
 
     def no_time_to_build(self, n_arcs: int) -> RouteResult:
         """The cap leaves no time to build the model: the incumbent heuristic's route."""
-        self.deadline.cap_hit = True
+        self.term.cap_hit = True
         res = route_data.make_result(self.problem, self.data, self.inc, Status.EXACT,
                                      f"the wall-clock cap left no time to build the MILP ({n_arcs} arcs): "
                                      "the incumbent heuristic's route", stopped_by="wall_clock")
@@ -527,7 +527,7 @@ class _Search:
         when the incumbent meets it, else None (the MIP follows)."""
         for _ in range(self.planner.lp_rounds):
             if not self.fits():
-                self.deadline.cap_hit = True
+                self.term.cap_hit = True
                 break
             A_ub, b_ub = self.rows_with_cuts()
             st, z, obj, b = _solve(self.model, self.A_eq, self.b_eq, A_ub, b_ub, False, self.margin(), self.opts)
