@@ -14,14 +14,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from models.polyline import approach, remainder
 from models.spline import resample_polyline
-from planners.base import Budget, Deadline, PathProblem, PathResult
+from planners.base import PathProblem, PathResult, Termination, better
 from planners.problems import ProblemError
-from planners.path.common import result_key
 from planners.path.evaluation import path_result
 from planners.registry import make
 
-__all__ = ["LOPP", "Belief", "Replan", "remainder", "approach"]
+__all__ = ["LOPP", "Belief", "Replan"]
 
 
 @dataclass
@@ -47,53 +47,12 @@ class Replan:
     planned: PathResult
 
 
-def remainder(samples: np.ndarray, position) -> np.ndarray:
-    """The rest of a path from the vehicle's position: the samples after the
-    point of the path closest to it, with the position in front (m)."""
-    S = np.asarray(samples, float)
-    p = np.asarray(position, float)
-    d = np.linalg.norm(S - p, axis=1)
-    k = int(np.argmin(d))
-    if k < len(S) - 1:
-        # move on if the vehicle is past the closest sample
-        ahead = np.dot(S[k + 1] - S[k], p - S[k]) > 0
-        k = k + 1 if ahead else k
-    rest = S[k:]
-    if len(rest) == 0 or np.linalg.norm(rest[0] - p) > 1e-9:
-        rest = np.vstack([p, rest])
-    if len(rest) < 2:
-        rest = np.vstack([p, S[-1]])
-    return rest
-
-
-def approach(samples: np.ndarray, sample_times: np.ndarray, position):
-    """How the vehicle, flying the polyline ``samples`` (m, 3) with planned
-    arrival times ``sample_times`` (m,) s, arrives at ``position`` on it:
-    ``(velocity (3,) m/s, run m, piece)``: the ground velocity on the piece it
-    is on (as planned), the length of that piece flown so far, and the
-    piece's index (its end, ``samples[piece + 1]``, is the next sample ahead).
-    At a sample the piece that ends there counts (the vehicle's heading is
-    the one it arrived with)."""
-    S = np.asarray(samples, float)
-    T = np.asarray(sample_times, float)
-    p = np.asarray(position, float)
-    a, d = S[:-1], np.diff(S, axis=0)
-    dd = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.maximum(dd, 1e-12), 0.0, 1.0)
-    gap = np.linalg.norm(a + t[:, None] * d - p, axis=1)
-    gap = np.where(dd > 1e-12, gap, np.inf)  # a repeated point has no heading
-    i = int(np.argmin(gap))
-    dt = float(T[i + 1] - T[i])
-    v = d[i] / dt if dt > 1e-9 else np.zeros(3)
-    return v, max(float(t[i]) * math.sqrt(float(dd[i])), 1e-3), i
-
-
 class LOPP:
     """The local path planner module.
 
     planner : path planner spec (``firefly``, ``firefly>casadi``, ``ompl``...).
-    budget : the :class:`planners.base.Budget` of one call (a number: the
-    wall-clock cap in s, deterministic mode); the rescue shares it.
+    budget : the :class:`planners.base.Termination` of one call (default: a
+    30-s cap, deterministic mode); the rescue shares it.
     k_sigma, clearance_m : safety margins around obstacles (radius + k_sigma
     sigma + clearance) and land. turn_margin : the same for the vehicle's
     yaw-rate limit: paths are planned and judged within ``(1 - turn_margin)``
@@ -109,7 +68,7 @@ class LOPP:
     within what is left of the call's wall-clock budget.
     """
 
-    def __init__(self, planner: str = "firefly", budget: Budget | float = 30.0, k_sigma: float = 3.0,
+    def __init__(self, planner: str = "firefly", budget: Termination | None = None, k_sigma: float = 3.0,
                  clearance_m: float = 10.0, margin_m: float = 800.0, n_samples: int = 200,
                  rescue: str = "reference:refine=false,check=false", turn_margin: float = 0.1):
         if not 0.0 <= turn_margin < 0.5:
@@ -117,7 +76,7 @@ class LOPP:
         self.spec = planner
         self.planner = make("path", planner)
         self.rescue_planner = make("path", rescue) if rescue else None
-        self.budget = Budget.of(budget)
+        self.budget = Termination(30.0) if budget is None else budget
         self.k_sigma = k_sigma
         self.clearance_m = clearance_m
         self.margin_m = margin_m
@@ -150,7 +109,7 @@ class LOPP:
     def plan(self, problem: PathProblem, seed: int, route=None) -> PathResult:
         """First plan of a leg; ``route`` (a polyline around land from TOM-P's
         estimate) warm-starts the search when given."""
-        clock = Deadline(self.budget.wall_s)
+        clock = self.budget.start()
         return self._rescue(problem, self.plan_alone(problem, seed, route), seed, clock)
 
     def plan_alone(self, problem: PathProblem, seed: int, route=None) -> PathResult:
@@ -159,19 +118,18 @@ class LOPP:
         warm = None
         if route is not None and len(route) > 2:
             warm = path_result(problem, resample_polyline(route, problem.n_samples))
-        return self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=warm)
+        return self.planner.plan(problem, self.budget, seed=seed, warm_start=warm)
 
-    def _rescue(self, problem: PathProblem, res: PathResult, seed: int, clock: Deadline) -> PathResult:
+    def _rescue(self, problem: PathProblem, res: PathResult, seed: int, clock: Termination) -> PathResult:
         """``res`` if it is valid, else the rescue planner's path when it ranks
-        better (valid first, then lower cost: the planners' ``result_key``);
+        better (valid first, then lower cost: :func:`planners.base.better`);
         its CPU time then includes the failed attempt's. The rescue gets what
-        is left of the call's wall-clock budget (``clock``)."""
+        is left of the call's wall-clock budget (``clock``, running)."""
         if self.rescue_planner is None or res.valid or clock.remaining() < 0.05:
             return res
-        alt = self.rescue_planner.plan(problem, budget=self.budget.with_cap(clock.remaining()), seed=seed,
+        alt = self.rescue_planner.plan(problem, self.budget | clock, seed=seed,
                                        warm_start=res if res.samples is not None else None)
-        if alt.samples is None or (res.samples is not None
-                                   and result_key(res.valid, res.cost) <= result_key(alt.valid, alt.cost)):
+        if alt.samples is None or (res.samples is not None and not better(alt, res)):
             return res
         alt.cpu_s += res.cpu_s
         alt.info = {**(alt.info or {}), "rescued": res.message}
@@ -239,11 +197,11 @@ class LOPP:
         """Plan ``problem`` warm-started from the old path's remainder
         ``old_rest`` (rescued when both fail): (the planner's result, whether
         to take it over the remainder)."""
-        clock = Deadline(self.budget.wall_s)
-        new = self.planner.plan(problem, budget=self.budget, seed=seed, warm_start=old_rest)
+        clock = self.budget.start()
+        new = self.planner.plan(problem, self.budget, seed=seed, warm_start=old_rest)
         if not old_rest.valid:
             new = self._rescue(problem, new, seed, clock)
-        take_new = new.valid and (not old_rest.valid or new.cost < old_rest.cost)
+        take_new = new.valid and better(new, old_rest)
         if not take_new and not old_rest.valid and new.samples is not None and new.violation < old_rest.violation:
             take_new = True  # neither is valid, even after the rescue: follow the less unsafe one
         return new, take_new
