@@ -148,6 +148,9 @@ def _floor_room(area, bathymetry, bathymetry_clearance_m: float, depth_range):
     x, y, D = bathymetry.x, bathymetry.y, bathymetry.depth
     if x.size < 3 or y.size < 3:
         raise ScenarioError(area.key, "the bathymetry grid is too small to survey over (fewer than 3 x 3 nodes)")
+    if not (np.allclose(np.diff(x), x[1] - x[0]) and np.allclose(np.diff(y), y[1] - y[0])):
+        raise ScenarioError(area.key, "surveying over a bathymetry needs its grid regular (the loaders regrid "
+                                      "files onto one)")
     corners = np.stack([D[:-1, :-1], D[1:, :-1], D[:-1, 1:], D[1:, 1:]])
     with np.errstate(invalid="ignore"):
         lo, hi = np.min(corners, axis=0), np.max(corners, axis=0)

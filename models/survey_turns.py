@@ -19,8 +19,9 @@ Where the spacing ``s`` is below the turn diameter, flat turns need a jump of
 (:func:`line_order`): blocks of ``2 h`` lines with ``h = J + 1`` flown
 ``0, h, 1, h + 1, ..., h - 1, 2 h - 1`` (jumps ``h`` and ``h - 1 = J``), the next
 block mirrored, ``h, 0, h + 1, 1, ...``, so that the jump between blocks is
-``h + 1``; the last, shorter block uses the interleaving of its own size and
-bulb turns where a jump is still too short. The order with the least total
+``h + 1``; the last block (2 h to 4 h - 1 lines) is interleaved over its own
+size, and a pattern of fewer than 2 h lines uses bulb turns where its jumps stay
+too short. The order with the least total
 turn length among this one and the plain order with bulb turns is kept.
 """
 from __future__ import annotations
@@ -123,16 +124,14 @@ def _skipping(m: int, jump: int, offsets: np.ndarray, R: float) -> list[int]:
     order: list[int] = []
     base = 0
     mirrored = False
-    while m - base >= 2 * h:
+    while m - base >= 4 * h:  # whole blocks while the rest stays at least one block long
         order += [base + i for i in _interleaved(2 * h, mirrored)]
         base += 2 * h
         mirrored = not mirrored
-    r = m - base
-    if r:
-        tails = [[base + i for i in _interleaved(r, mir)] for mir in (False, True)]
-        tails += [t[::-1] for t in tails]
-        order += min(tails, key=lambda t: _cost(order[-1:] + t, offsets, R))
-    return order
+    r = m - base  # the last block: 2 h to 4 h - 1 lines (jumps of at least h - 1), or all of a short pattern
+    tails = [[base + i for i in _interleaved(r, mir)] for mir in (False, True)]
+    tails += [t[::-1] for t in tails]
+    return order + min(tails, key=lambda t: _cost(order[-1:] + t, offsets, R))
 
 
 def line_order(offsets, spacing: float, R: float) -> list[int]:
