@@ -14,7 +14,7 @@ from models.lawnmower import COVER_TOL_M
 from models.ocean import UniformCurrent
 from models.scenario import default_scenario
 from models.survey_areas import survey_area
-from models.survey_turns import ARC_STEP_RAD, line_order, turn_points
+from models.survey_turns import ARC_STEP_RAD, line_order, turn_points, turn_radius
 from models.vehicle import VehicleLimits
 from planners.path.evaluation import corner_yaw_rate, evaluate_paths
 from planners.path.pattern import judge_pattern, pattern_problem, survey_patterns
@@ -177,3 +177,37 @@ def test_altitude_lines_follow_the_floor():
         assert pp.valid
         assert np.allclose(bathy.seafloor_depth(P[:, :2]) - P[:, 2], 15.0)
         assert np.ptp(P[:, 2]) > 15.0  # it really climbs and dives with the floor
+
+
+def test_an_island_and_a_headland_split_the_lines_into_cells_and_passes():
+    from models.terrain import Terrain
+
+    island = shapely.Point(2000, 1500).buffer(200)
+    headland = shapely.Polygon([(2900, 500), (3100, 500), (3050, 1700), (2950, 1700)])
+    terrain = Terrain.from_polygons([island, headland], (0, 6000), (0, 4000), resolution_m=20)
+    tmpl = PathProblem(start=[100, 100, 10], goal=[101, 100, 10], current=UniformCurrent(0.2, 0.1), vehicle=VEH,
+                       terrain=terrain, bounds=((0, 6000), (0, 4000), (0, 100)))
+    area = survey_area("isl", shapely.box(1200, 800, 3800, 2200), {"spacing_m": 70, "depth_m": 20, "weight": 3}, "k")
+    built, priced = survey_patterns(area, tmpl)
+    straight = [pp for pp in priced if all(len(ln) == 2 for ln in pp.pattern.lines)]
+    loops = [pp for pp in priced if np.allclose(pp.pattern.entry, pp.pattern.exit)]
+    assert len(straight) >= 4  # south, north, and the cells either side of the island and the headland
+    assert loops  # a pass round the island
+    assert all(pp.valid for pp in priced) and built.coverage == 1.0
+    assert sum(pp.pattern.weight for pp in priced) == pytest.approx(3.0)
+    for pp in priced:
+        P = pp.pattern.points
+        assert terrain.segment_clearance(P[:-1], P[1:]).min() >= tmpl.clearance_m
+
+
+def test_a_current_stronger_than_sampled_widens_the_turns_until_the_verdict_accepts_them(monkeypatch):
+    import planners.path.pattern as pattern
+
+    monkeypatch.setattr(pattern, "_current_bound", lambda *a, **k: 0.0)  # as if the field were still
+    tmpl = world((1.5, 0.0))  # along the lines: 4 m/s over the ground downstream
+    area = survey_area("fast", shapely.box(1000, 1000, 2000, 1300), {"spacing_m": 60, "depth_m": 20}, "k")
+    built, priced = survey_patterns(area, tmpl)
+    R0 = turn_radius(VEH.speed, VEH.max_yaw_rate, 0.0)
+    assert built.turn_radius_m == pytest.approx(R0 * 1.25 ** 2)
+    assert all(pp.valid for pp in priced)
+    assert max_yaw_rate(tmpl, priced[0].pattern.points) <= VEH.max_yaw_rate
