@@ -213,6 +213,8 @@ def read_survey_areas(path, frame, *, key: str = "survey_areas", defaults: dict 
     file), ``key + '.<name>'`` (a default) or the feature and its property.
     """
     file_key = f"{key}.path"
+    table = {k: v for k, v in (defaults or {}).items() if v is not None}
+    area_values(table, key, complete=False)  # a bad table value names the table's key, before any reading
     p = Path(path)
     if not p.is_file():
         raise ScenarioError(file_key, f"file not found: {p}")
@@ -224,8 +226,6 @@ def read_survey_areas(path, frame, *, key: str = "survey_areas", defaults: dict 
         raise ScenarioError(file_key, f"{p.name} has no features")
     if len(wkb) > MAX_FEATURES:
         raise ScenarioError(file_key, f"{p.name} has {len(wkb)} features; at most {MAX_FEATURES} areas are allowed")
-    table = {k: v for k, v in (defaults or {}).items() if v is not None}
-    area_values(table, key, complete=False)  # a bad table value names the table's key
     to_local = pyproj.Transformer.from_crs(file_crs, frame.proj_string, always_xy=True)
     names = [str(f).lower() for f in meta["fields"]]
     areas = []
