@@ -37,7 +37,14 @@ paths that survey it:
    passes follow that edge inside the polygon, ``R``, ``R + spacing``, ...
    from it and rounded to the turn radius, each a pattern of its own (the
    headland passes of field-coverage planners).
-6. **Coverage** is measured exactly: the water farther than half a spacing
+6. **Small patterns dropped.** A pattern that on its own covers less than
+   ``MIN_PATTERN_SHARE`` (0.5 %) of the area's water (a sliver of a pass along
+   the edge, a cell cut off by a rock) is not worth a task of its own: such
+   patterns are dropped, the smallest first, as long as the dropped ones
+   together cover at most ``MAX_DROPPED_SHARE`` (1 %) of the water and one
+   pattern remains; their water counts as uncovered and the notes say so.
+   The area's weight is shared by the patterns kept.
+7. **Coverage** is measured exactly: the water farther than half a spacing
    (+1 cm) from every flown survey line and pass (turns do not count) is the
    area's ``uncovered`` geometry (what no pattern can reach within the
    turning limits, e.g. the tip of an inlet narrower than the turn).
@@ -56,7 +63,8 @@ from shapely import affinity
 from models.errors import ScenarioError
 from models.survey_turns import ARC_STEP_RAD, line_order, turn_points, turn_radius
 
-__all__ = ["Pattern", "AreaPatterns", "lawnmower", "navigable_water", "MAX_LINES", "LAND_MARGIN_M", "COVER_TOL_M"]
+__all__ = ["Pattern", "AreaPatterns", "lawnmower", "navigable_water", "densified", "MAX_LINES", "LAND_MARGIN_M",
+           "COVER_TOL_M", "MIN_PATTERN_SHARE", "MAX_DROPPED_SHARE"]
 
 #: lines and turns keep this far inside the operating area's box, m
 EDGE_M = 1.0
@@ -68,6 +76,10 @@ MAX_LINES = 2000
 MAX_PASSES = 3
 #: a water point counts as covered within half a spacing plus this, m
 COVER_TOL_M = 0.01
+#: a pattern that covers less than this share of its area's water on its own is dropped (see _small_patterns) ...
+MIN_PATTERN_SHARE = 0.005
+#: ... as long as the dropped ones together cover at most this share of it
+MAX_DROPPED_SHARE = 0.01
 
 
 @dataclass(frozen=True)
@@ -143,7 +155,7 @@ class AreaPatterns:
 
 def _floor_room(area, bathymetry, bathymetry_clearance_m: float, depth_range):
     """The region (shapely, m) over the bathymetry grid where the floor leaves room for the lines."""
-    from models.terrain import Raster, _cells_geometry
+    from models.terrain import cells_geometry
 
     x, y, D = bathymetry.x, bathymetry.y, bathymetry.depth
     if x.size < 3 or y.size < 3:
@@ -169,8 +181,7 @@ def _floor_room(area, bathymetry, bathymetry_clearance_m: float, depth_range):
                 | (hi - area.altitude_m > depth_range[1])
     dx, dy = float(x[1] - x[0]), float(y[1] - y[0])
     grid = shapely.box(x[0], y[0], x[-1], y[-1])
-    raster = Raster(np.zeros(blocked.shape), float(x[0]), float(y[0]), dx, dy)
-    return grid.difference(_cells_geometry(raster, blocked)) if blocked.any() else grid
+    return grid.difference(cells_geometry(blocked, float(x[0]), float(y[0]), dx, dy)) if blocked.any() else grid
 
 
 def navigable_water(area, *, x_range, y_range, reach_m: float, terrain=None, bathymetry=None,
@@ -427,8 +438,8 @@ def _depths(area, bathymetry, xy: np.ndarray) -> np.ndarray:
     return np.asarray(bathymetry.seafloor_depth(xy), float) - area.altitude_m
 
 
-def _densified(xy: np.ndarray, step_m: float) -> np.ndarray:
-    """``xy`` (m, 2) with points inserted so that no piece is longer than ``step_m``."""
+def densified(xy: np.ndarray, step_m: float) -> np.ndarray:
+    """``xy`` (m, k) with points inserted so that no piece is longer than ``step_m``."""
     if not math.isfinite(step_m) or len(xy) < 2:
         return xy
     n = np.maximum(np.ceil(np.linalg.norm(np.diff(xy, axis=0), axis=1) / step_m).astype(int), 1)
@@ -456,15 +467,34 @@ def _patterns(area, tracks, bathymetry, water) -> tuple[list, object]:
     total = shapely.union_all(covers) if covers else shapely.Polygon()
     patterns, seen = [], shapely.Polygon()
     for i, ((xy, lines), cov) in enumerate(zip(tracks, covers)):
-        xy = _densified(xy, step)
+        xy = densified(xy, step)
         survey = tuple(np.column_stack([d, _depths(area, bathymetry, d)]) for d in
-                       (_densified(ln, step) for ln in lines))
+                       (densified(ln, step) for ln in lines))
         first = float(cov.difference(seen).area)
         seen = shapely.union_all([seen, cov])
         patterns.append(Pattern(area=area.name, index=i, points=np.column_stack([xy, _depths(area, bathymetry, xy)]),
                                 lines=survey, weight=area.weight * first / total.area if total.area > 0 else 0.0,
                                 covered_m2=first))
     return patterns, water.difference(total)
+
+
+def _small_patterns(patterns: list) -> set:
+    """The indices of the patterns to drop (module docstring, step 6): the
+    smallest first (by the water each covers first), while each covers less
+    than ``MIN_PATTERN_SHARE`` of what all cover, the dropped together at
+    most ``MAX_DROPPED_SHARE``, and one pattern remains."""
+    total = sum(p.covered_m2 for p in patterns)
+    drop: set = set()
+    lost = 0.0
+    if total <= 0:
+        return drop
+    for p in sorted(patterns, key=lambda q: (q.covered_m2, q.index)):
+        share = p.covered_m2 / total
+        if share >= MIN_PATTERN_SHARE or lost + share > MAX_DROPPED_SHARE or len(drop) + 1 >= len(patterns):
+            break
+        drop.add(p.index)
+        lost += share
+    return drop
 
 
 def _check_depth(area, depth_range) -> None:
@@ -519,6 +549,13 @@ def lawnmower(area, *, x_range, y_range, vehicle, current_speed: float = 0.0, te
         notes.append(f"{len(passes)} pass(es) along the edge of the navigable water cover what the lines' turns "
                      "leave near it")
     patterns, uncovered = _patterns(area, tracks + passes, bathymetry, water)
+    small = _small_patterns(patterns)
+    if small:
+        lost = sum(p.covered_m2 for p in patterns if p.index in small) / max(water.area, 1e-12)
+        patterns, uncovered = _patterns(area, [t for k, t in enumerate(tracks + passes) if k not in small],
+                                        bathymetry, water)
+        notes.append(f"{len(small)} pattern(s) dropped, each covering under {100 * MIN_PATTERN_SHARE:g} % of the "
+                     f"water on its own ({100 * lost:.2f} % of it left uncovered): not worth a task of its own")
     if len(patterns) > 1:
         notes.append(f"{len(patterns)} patterns: the water is split (land, shallows, parts of the polygon) or "
                      "passes along its edge")

@@ -49,6 +49,7 @@ __all__ = [
     "NO_LAND_DISTANCE",
     "Raster",
     "Terrain",
+    "cells_geometry",
     "kmeans_map_values",
     "load_gulf_st_vincent_lonlat",
 ]
@@ -220,16 +221,18 @@ def signed_distance_grid(forbidden: np.ndarray, dx: float, dy: float) -> np.ndar
     return np.where(forbidden, half - to_allowed, to_forbidden - half)
 
 
-def _cells_geometry(raster: Raster, forbidden: np.ndarray):
-    """The union of the forbidden cells (closed squares) as a shapely geometry
-    (m): one box per horizontal run of forbidden cells, then a union."""
+def cells_geometry(forbidden: np.ndarray, x0: float, y0: float, dx: float, dy: float):
+    """The union of the cells of a regular grid where ``forbidden`` (ny, nx)
+    is True, as a shapely geometry (m): cell ``[j, i]`` is the closed square
+    ``[x0 + i dx, x0 + (i + 1) dx] x [y0 + j dy, y0 + (j + 1) dy]`` (``x0``,
+    ``y0``: the grid's west / south edge; ``dx``, ``dy``: cell size, m); one
+    box per horizontal run of forbidden cells, then a union."""
     boxes = []
     for j in np.nonzero(forbidden.any(axis=1))[0]:
         row = np.concatenate([[False], forbidden[j], [False]])
         edges = np.flatnonzero(row[1:] != row[:-1])
         for i0, i1 in zip(edges[::2], edges[1::2]):
-            boxes.append((raster.x0 + i0 * raster.dx, raster.y0 + j * raster.dy,
-                          raster.x0 + i1 * raster.dx, raster.y0 + (j + 1) * raster.dy))
+            boxes.append((x0 + i0 * dx, y0 + j * dy, x0 + i1 * dx, y0 + (j + 1) * dy))
     if not boxes:
         return shapely.Polygon()
     b = np.asarray(boxes)
@@ -834,7 +837,8 @@ class Terrain:
             elif self.geometry is not None:
                 g = self.geometry
             else:
-                g = _cells_geometry(self.raster, self._forbidden)
+                r = self.raster
+                g = cells_geometry(self._forbidden, r.x0, r.y0, r.dx, r.dy)
             shapely.prepare(g)
             self._cache["land_geometry"] = g
         return self._cache["land_geometry"]

@@ -10,7 +10,7 @@ import pytest
 import shapely
 
 from models.bathymetry import Bathymetry
-from models.lawnmower import COVER_TOL_M
+from models.lawnmower import COVER_TOL_M, MAX_DROPPED_SHARE
 from models.ocean import UniformCurrent
 from models.scenario import default_scenario
 from models.survey_areas import survey_area
@@ -143,10 +143,10 @@ def test_a_polygon_on_the_gulf_coast_keeps_every_line_off_the_land(gulf, orienta
         clearance = terrain.segment_clearance(P[:-1], P[1:])  # exact, every piece of lines and turns
         assert clearance.min() >= tmpl.clearance_m
         assert max_yaw_rate(tmpl, P) <= VEH.max_yaw_rate
-    # covered but for what the turning limits cannot reach
-    assert built.coverage > 0.9999
+    # covered but for what the turning limits cannot reach and the slivers not worth a pattern of their own
+    assert built.coverage > 1.0 - MAX_DROPPED_SHARE - 1e-4
     d = line_distance(built, water_samples(built.water, n=6000))
-    assert np.mean(d <= 40.0 + COVER_TOL_M) > 0.999
+    assert np.mean(d <= 40.0 + COVER_TOL_M) > 1.0 - MAX_DROPPED_SHARE - 1e-3
 
 
 def slope_floor(shallow, deep):
@@ -160,7 +160,7 @@ def test_constant_depth_lines_leave_the_shallows_out():
     area = survey_area("slope", shapely.box(500, 1000, 4500, 1800), {"spacing_m": 100, "depth_m": 20}, "k")
     built, priced = survey_patterns(area, tmpl)
     # the floor is 30 m deep (20 m + 10 m clearance) at x = 2500: the water starts a little east of it
-    assert 2500 < built.water.bounds[0] < 2700 and built.coverage == 1.0
+    assert 2500 < built.water.bounds[0] < 2700 and built.coverage >= 1.0 - MAX_DROPPED_SHARE
     for pp in priced:
         assert pp.valid and pp.forward.violations["depth"] == 0.0
         assert (bathy.seafloor_depth(pp.pattern.points[:, :2]) - 20.0 >= 10.0).all()
@@ -179,7 +179,8 @@ def test_altitude_lines_follow_the_floor():
         assert np.ptp(P[:, 2]) > 15.0  # it really climbs and dives with the floor
 
 
-def test_an_island_and_a_headland_split_the_lines_into_cells_and_passes():
+def test_an_island_and_a_headland_split_the_lines_into_cells_and_passes(monkeypatch):
+    import models.lawnmower as lawnmower
     from models.terrain import Terrain
 
     island = shapely.Point(2000, 1500).buffer(200)
@@ -188,6 +189,8 @@ def test_an_island_and_a_headland_split_the_lines_into_cells_and_passes():
     tmpl = PathProblem(start=[100, 100, 10], goal=[101, 100, 10], current=UniformCurrent(0.2, 0.1), vehicle=VEH,
                        terrain=terrain, bounds=((0, 6000), (0, 4000), (0, 100)))
     area = survey_area("isl", shapely.box(1200, 800, 3800, 2200), {"spacing_m": 70, "depth_m": 20, "weight": 3}, "k")
+    kept, _ = survey_patterns(area, tmpl)
+    monkeypatch.setattr(lawnmower, "MIN_PATTERN_SHARE", 0.0)  # every pass kept, however little it covers
     built, priced = survey_patterns(area, tmpl)
     straight = [pp for pp in priced if all(len(ln) == 2 for ln in pp.pattern.lines)]
     loops = [pp for pp in priced if np.allclose(pp.pattern.entry, pp.pattern.exit)]
@@ -198,6 +201,12 @@ def test_an_island_and_a_headland_split_the_lines_into_cells_and_passes():
     for pp in priced:
         P = pp.pattern.points
         assert terrain.segment_clearance(P[:-1], P[1:]).min() >= tmpl.clearance_m
+    # by default the passes that cover under 0.5 % each (0.4 % in all, 5.3 km of track) are dropped, and said so
+    small = [pp.pattern for pp in priced if pp.pattern.weight < 3 * 0.005]
+    assert len(small) == 3 and len(kept.patterns) == len(priced) - 3
+    assert kept.coverage == pytest.approx(1.0 - sum(p.covered_m2 for p in small) / built.water_m2, abs=1e-9)
+    assert any("3 pattern(s) dropped" in n for n in kept.notes)
+    assert sum(p.weight for p in kept.patterns) == pytest.approx(3.0)
 
 
 def test_a_current_stronger_than_sampled_widens_the_turns_until_the_verdict_accepts_them(monkeypatch):
