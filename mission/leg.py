@@ -21,6 +21,15 @@ everything it flew, planned and decided, and has one method per step:
 6. :meth:`~LegFlight.judge` and :meth:`~LegFlight.to_record`: the flown
    track judged in the truth and the leg's Table 2 row.
 
+A **survey leg** (the survey edge of a pattern, :mod:`mission.survey_tasks`)
+flies the pattern instead of a LOP-P path: the pattern is its path from the
+start, judged by the same verdict, and a world update keeps it while the rest
+of it is valid (a re-plan would trade the survey for a faster transit). When
+the rest becomes unsafe, the rules of any leg apply: its safe part is flown,
+then LOP-P re-plans to the pattern's exit (the rest of the survey is given
+up), or the vehicle falls back. Its progress is the distance flown along the
+pattern, not the nearest sample: a pattern's turns cross and overlap.
+
 The loop that strings the steps together is :meth:`mission.synchron._Mission.fly_leg`.
 """
 from __future__ import annotations
@@ -31,8 +40,8 @@ from dataclasses import replace
 import numpy as np
 
 from mission.guard import LegInProgress
-from mission.lopp import approach, remainder
-from mission.records import LegRecord, search_summary, thin_track
+from mission.lopp import approach, remainder, rest_along
+from mission.records import MAX_SURVEY_POINTS, MAX_TRACK_POINTS, LegRecord, search_summary, thin_track
 from mission.world import Flight, merge_judgements, timed_clearances
 from planners.base import PathProblem
 from planners.path.evaluation import path_result
@@ -52,14 +61,19 @@ class LegProgress:
         self.duration = float(path.travel_time_s) if np.isfinite(path.travel_time_s) else 0.0
         self.t0 = t0
 
-    def at(self, position, t: float) -> LegInProgress:
+    def at(self, position, t: float, along_m: float | None = None) -> LegInProgress:
         """The leg in progress at ``position`` and time t: the planned rest s,
-        the elapsed s and the planned time of the stretch flown s."""
+        the elapsed s and the planned time of the stretch flown s. ``along_m``:
+        the distance flown along the path (m), where the nearest sample cannot
+        tell (a path over itself)."""
         total = self.cum[-1]
         if total <= 0 or self.duration <= 0:
             return LegInProgress(0.0, t - self.t0, 0.0)
-        k = int(np.argmin(np.linalg.norm(self.samples - np.asarray(position, float), axis=1)))
-        f = self.cum[k] / total
+        if along_m is None:
+            k = int(np.argmin(np.linalg.norm(self.samples - np.asarray(position, float), axis=1)))
+            f = self.cum[k] / total
+        else:
+            f = min(max(along_m / total, 0.0), 1.0)
         return LegInProgress((1.0 - f) * self.duration, t - self.t0, f * self.duration)
 
 
@@ -151,7 +165,8 @@ class LegFlight:
     leg's expected time T_eps (s; None: as LOP-P plans it); ``home``: a leg
     home after a route cut. A leg to the destination is never diverted (going
     home is what a diversion would do; a battery that cannot last is recorded
-    as ``battery_out``)."""
+    as ``battery_out``). A leg along a survey edge flies its pattern (the
+    module docstring)."""
 
     def __init__(self, mission, goal_node: int, t_eps: float | None, plan_idx: int, home: bool = False):
         m = self.m = mission
@@ -178,6 +193,11 @@ class LegFlight:
         #: "arrived" at the goal, "diverted" home by the battery guard, or "battery_out"
         self.outcome = "arrived"
         self.guard_t = -math.inf  # when the battery guard last asked for a faster path on this leg (s)
+        #: the survey task (mission.survey_tasks.SurveyTask) whose pattern this leg flies, or None
+        self.survey = None if home or m.survey is None else m.survey.task(m.node, goal_node)
+        #: the vehicle follows the pattern (False once a re-plan gave up the rest of it)
+        self.surveying = self.survey is not None
+        self._flown_m = 0.0  # the distance flown along the target since it was set (a survey leg's progress)
 
     # ------------------------------------------------------------------ the steps
     def plan(self, route=None) -> None:
@@ -192,9 +212,14 @@ class LegFlight:
         self.lead_in = m.moving
         m.world.start_leg()
         m.sweep((self.goal - m.pos)[:2])
+        if self.surveying:
+            route = self.survey.path(self.start_node, self.goal_node)
         problem = m.path_problem(self.goal, route)
         res, path = m.priced_first_plan(self.goal_node), None
-        if res is None and m.moving is not None and m.flying is not None:
+        if self.surveying:  # the pattern is the path, judged by the same verdict
+            res = path_result(problem, route)
+            res.planner = "survey pattern"
+        elif res is None and m.moving is not None and m.flying is not None:
             # diverted mid-leg: re-planned from the path the vehicle is on, as any re-plan on the move
             again = m.lopp.replan(problem, m.flying, m.next_seed())
             path, res = again.path, again.planned
@@ -214,9 +239,10 @@ class LegFlight:
         (:func:`safe_prefix`); None when neither is valid and the goal is not
         reached (the vehicle must fall back)."""
         m = self.m
-        if self.path.valid or np.linalg.norm(self.goal - m.pos) < 1.0:
+        left = self.path.length_m if self.surveying else np.linalg.norm(self.goal - m.pos)  # a pattern may loop
+        if self.path.valid or left < 1.0:
             return self.path
-        target = safe_prefix(m.path_problem(self.goal), self.path, m.vehicle.speed * m.world.sonar.sweep_period_s,
+        target = safe_prefix(self._problem(), self.path, m.vehicle.speed * m.world.sonar.sweep_period_s,
                              m.cfg.stop_sweeps) or self.path
         return target if target.valid else None
 
@@ -229,6 +255,7 @@ class LegFlight:
         m = self.m
         run = m.world.follow(target.samples, m.now)
         progress = LegProgress(self.path, m.now)
+        along = self._flown_m = 0.0  # m flown along the path followed at the start, and along the target
         while True:
             t_up = m.next_update()
             t_sweep = m.now + m.world.sonar.sweep_period_s
@@ -239,12 +266,15 @@ class LegFlight:
             if run.finished and target is self.path:
                 m.pos = self.goal.copy()
                 return
-            m.moving = approach(target.samples, target.sample_times, m.pos)[:2]
+            step = float(np.linalg.norm(np.diff(piece.samples, axis=0), axis=1).sum())
+            along, self._flown_m = along + step, self._flown_m + step
+            m.moving = self._approach(target)
             if run.finished:  # at the end of the safe part of an invalid path: look again, re-plan
                 m.sweep(run.heading())
                 trigger = "prefix"
             else:
-                trigger = self._look(run, target, progress.at(m.pos, m.now), update=t_up <= t_sweep)
+                leg = progress.at(m.pos, m.now, along if self.surveying else None)
+                trigger = self._look(run, target, leg, update=t_up <= t_sweep)
                 if trigger is None:
                     if self.outcome != "arrived":
                         return
@@ -252,6 +282,7 @@ class LegFlight:
             target = self._react(trigger, target)
             if target is None:
                 return
+            self._flown_m = 0.0  # flying on along the same samples: the new target starts where the vehicle is
 
     def fall_back(self) -> None:
         """The vehicle cannot be kept safe on any path (never drive on
@@ -274,7 +305,7 @@ class LegFlight:
             self.outcome = "battery_out"
             return
         m.belief = m.observe()  # held or stepped away: the vehicle turns and looks all round
-        self._replan(m.path_problem(self.goal), "fallback")
+        self._replan(self._problem(), "fallback")
 
     def guard_the_way_on(self) -> None:
         """No safe way on to the waypoint (the path is invalid) and the way on
@@ -285,6 +316,31 @@ class LegFlight:
 
     def at_goal(self) -> bool:
         return bool(np.linalg.norm(self.goal - self.m.pos) < 1e-6)
+
+    # ------------------------------------------------------------------ where the vehicle is on its path
+    def _problem(self) -> PathProblem:
+        """The leg's problem from where the vehicle is; while it surveys, the
+        search box holds the rest of the pattern."""
+        return self.m.path_problem(self.goal, self.path.samples if self.surveying else None)
+
+    def _rest(self, samples) -> np.ndarray:
+        """The rest of ``samples`` (the target or the path followed, which
+        start where the vehicle was when it was set) from where the vehicle
+        is: the nearest point of a LOP-P path (:func:`remainder`), the distance
+        flown along a pattern (:func:`rest_along`)."""
+        if self.surveying:
+            return rest_along(samples, self._flown_m, self.m.pos)
+        return remainder(samples, self.m.pos)
+
+    def _approach(self, target):
+        """How the vehicle is under way on ``target`` (:func:`approach`): on a
+        pattern, on the piece the distance flown along it reaches."""
+        S, T = target.samples, target.sample_times
+        if self.surveying:
+            cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(S, axis=0), axis=1))]
+            i = min(max(int(np.searchsorted(cum, self._flown_m, side="left")) - 1, 0), len(S) - 2)
+            S, T = S[i:i + 2], T[i:i + 2]
+        return approach(S, T, self.m.pos)[:2]
 
     # ------------------------------------------------------------------ reactions
     def _fits(self, leg: LegInProgress) -> bool:
@@ -315,8 +371,8 @@ class LegFlight:
             m.sweep(run.heading())
             # anything in view (newly seen, outside its belief, or closing in): is the rest safe?
             if m.world.last_seen.any():
-                ahead = replace(m.path_problem(self.goal), goal=target.samples[-1].copy())
-                if not path_result(ahead, remainder(target.samples, m.pos)).valid:
+                ahead = replace(self._problem(), goal=target.samples[-1].copy())
+                if not path_result(ahead, self._rest(target.samples)).valid:
                     trigger = "event"
         if trigger is None and short and m.now - self.guard_t >= m.cfg.guard_replan_s:
             self.guard_t = m.now
@@ -329,10 +385,13 @@ class LegFlight:
         world update, the rest of the path still valid: finish it), or None
         once re-planned."""
         m = self.m
-        problem = m.path_problem(self.goal)
-        if target is not self.path:  # the rest of the whole path, not of its safe part, is the old plan
-            self.path = path_result(problem, remainder(self.path.samples, m.pos))
-        if np.linalg.norm(self.goal - m.pos) < m.cfg.finish_radius_m and trigger == "update":
+        problem = self._problem()
+        if target is not self.path or self.surveying:  # the rest of the whole path, not of its safe part
+            self.path = path_result(problem, self._rest(self.path.samples))
+        if self.surveying:
+            if trigger == "update" and self.path.valid:  # the pattern is the task: flown on while it is safe
+                return self.path
+        elif np.linalg.norm(self.goal - m.pos) < m.cfg.finish_radius_m and trigger == "update":
             self.path = path_result(problem, remainder(self.path.samples, m.pos))  # nearly there: finish it
             if self.path.valid:
                 return self.path
@@ -345,6 +404,7 @@ class LegFlight:
         m = self.m
         again = m.lopp.replan(problem, self.path, m.next_seed())
         self.path = again.path
+        self.surveying = self.surveying and not again.kept_new  # a new path gives up the rest of the pattern
         self.cpu += again.planned.cpu_s
         self.replans += 1
         self.events += trigger == "event"
@@ -373,12 +433,18 @@ class LegFlight:
         m = self.m
         return world.judge(Flight(m.pos[None].repeat(2, 0), np.array([m.now, m.now]), True))
 
+    def flown_track(self) -> tuple[np.ndarray, np.ndarray]:
+        """Everything the leg flew as one track (m, 3) m and its times (m,) s."""
+        m = self.m
+        return _joined(self.flown) if self.flown else (m.pos[None], np.array([m.now]))
+
     def to_record(self, safety: dict, remaining: float) -> LegRecord:
         """The leg's Table 2 row, with its safety in the truth (:meth:`judge`)
         and what remains (s) at its end."""
         m = self.m
-        track, times = _joined(self.flown) if self.flown else (m.pos[None], np.array([m.now]))
-        thin, thin_times = thin_track(track, times)
+        track, times = self.flown_track()
+        thin, thin_times = thin_track(track, times, MAX_TRACK_POINTS if self.survey is None else MAX_SURVEY_POINTS,
+                                      keep_shape=self.survey is not None)
         return LegRecord(
             plan=self.plan_idx, edge=[self.start_node + 1, self.goal_node + 1],
             violation=safety.get("violation", 0.0),

@@ -21,7 +21,7 @@ from planners.path.common import result_key
 from planners.path.evaluation import path_result
 from planners.registry import make
 
-__all__ = ["LOPP", "Belief", "Replan", "remainder", "approach"]
+__all__ = ["LOPP", "Belief", "Replan", "remainder", "rest_along", "approach"]
 
 
 @dataclass
@@ -63,6 +63,20 @@ def remainder(samples: np.ndarray, position) -> np.ndarray:
         rest = np.vstack([p, rest])
     if len(rest) < 2:
         rest = np.vstack([p, S[-1]])
+    return rest
+
+
+def rest_along(samples: np.ndarray, flown_m: float, position) -> np.ndarray:
+    """The rest of a path once the vehicle has flown ``flown_m`` (m) along
+    it from its first sample, with ``position`` (where it is, on the path) in
+    front. Unlike :func:`remainder` (the nearest sample), it cannot jump to
+    another part of a path that crosses or runs over itself, as a survey
+    pattern's turns do."""
+    S = np.asarray(samples, float)
+    p = np.asarray(position, float)
+    cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(S, axis=0), axis=1))]
+    rest = S[int(np.searchsorted(cum, flown_m + 1e-3, side="right")):]  # the samples more than 1 mm ahead
+    rest = np.vstack([p, rest]) if len(rest) else np.vstack([p, S[-1]])
     return rest
 
 

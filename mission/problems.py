@@ -57,13 +57,25 @@ def leg_problem(scenario) -> PathProblem:
 
 
 def route_problem_from_scenario(scenario) -> RouteProblem:
-    """The mission's first RouteProblem for a scenario (``synchron route FILE.toml``)."""
+    """The mission's first RouteProblem for a scenario (``synchron route FILE.toml``):
+    with survey areas, each pattern's survey edge priced as the mission's
+    first route plan prices it (:mod:`mission.survey_tasks`), in the
+    forecast (else the true) current from time 0."""
+    from functools import partial
+
+    from mission.lopp import LOPP
+    from mission.survey_tasks import build_survey_tasks, pattern_problem, scenario_belief
     from mission.tomp import TOMP
 
     check_planner_specs(scenario)
-    net = scenario.network()
+    lopp = LOPP("straight", rescue="")
+    survey = build_survey_tasks(scenario, scenario.network(), lopp)
+    net = scenario.network() if survey is None else survey.network
     tomp = TOMP(scenario.config["planners"]["route"], reserve_fraction=0.0)
     est = tomp.estimates(net, scenario.vehicle(), scenario.forecast() or scenario.current(), scenario.terrain(),
                          0.0, scenario.bounds)
+    if survey is not None:
+        problem_of = partial(pattern_problem, lopp, scenario_belief(scenario), scenario.vehicle(), scenario.bounds)
+        est = survey.estimates(est, survey.price(problem_of, 0.0))
     return tomp.route_problem(net, net.start, scenario.config["mission"]["time_budget_s"], (), est,
                               name=f"{scenario.source}:network")

@@ -7,10 +7,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-__all__ = ["LegRecord", "MissionRecord", "search_summary", "thin_track", "MAX_TRACK_POINTS"]
+__all__ = ["LegRecord", "MissionRecord", "search_summary", "thin_track", "MAX_TRACK_POINTS", "MAX_SURVEY_POINTS"]
 
 #: a leg's flown track is recorded with at most this many points
 MAX_TRACK_POINTS = 300
+#: ... a survey leg's (its points on straight runs dropped first), so that its lines and turns stay as flown
+MAX_SURVEY_POINTS = 5000
 
 
 @dataclass
@@ -47,6 +49,9 @@ class LegRecord:
     #: every LOP-P plan of the leg: t_s, kept_new (the vehicle followed the new path), the planner
     #: result that came out (planner spec, stopped_by, status, valid) and the path followed (thinned)
     plans: list = field(default_factory=list, repr=False)
+    #: a survey leg (it flew a pattern): area, pattern (1-based), reversed, weight (the pattern's),
+    #: flown_share (of its survey lines), weight_collected; None for a transit leg (left out of the JSON)
+    survey: dict | None = None
 
 
 @dataclass
@@ -94,6 +99,11 @@ class MissionRecord:
     cpu_route_s: float = 0.0
     cpu_path_s: float = 0.0
     wall_s: float = 0.0
+    #: the survey areas (mission.survey_tasks): per area its water, coverage, notes, patterns (edge, weight,
+    #: flown_share, weight_collected) and weight_collected; left out of the JSON without areas
+    survey_areas: list = field(default_factory=list)
+    #: the weight collected from survey areas (part of weight_collected)
+    survey_weight: float = 0.0
     #: leg index -> [(t, believed current, path samples, kept_new)] (in memory only, for plots)
     adaptation: dict = field(default_factory=dict, repr=False)
 
@@ -110,6 +120,11 @@ class MissionRecord:
         finally:
             self.adaptation = keep
         d.pop("adaptation", None)
+        if not self.survey_areas:  # a mission without survey areas is recorded as before there were any
+            d.pop("survey_areas")
+            d.pop("survey_weight")
+            for leg in d["legs"]:
+                leg.pop("survey", None)
         d["success"] = self.success
         d["collided"] = self.collisions > 0
         d["n_route_plans"] = len(self.route_plans)
@@ -126,8 +141,17 @@ def search_summary(res) -> dict:
             "valid": bool(res.valid)}
 
 
-def thin_track(track: np.ndarray, times: np.ndarray, n: int = MAX_TRACK_POINTS):
-    """At most ``n`` points of a track (m, 3) and its times (m,), evenly by index, the last one kept."""
+def thin_track(track: np.ndarray, times: np.ndarray, n: int = MAX_TRACK_POINTS, keep_shape: bool = False):
+    """At most ``n`` points of a track (m, 3) and its times (m,), evenly by
+    index, the last one kept; ``keep_shape``: first without the points that
+    lie on the straight run between their neighbours (within 1 mm)."""
+    if keep_shape and len(track) > 2:
+        keep = np.ones(len(track), bool)
+        a, p, b = track[:-2], track[1:-1], track[2:]
+        ab = b - a
+        t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12), 0.0, 1.0)
+        keep[1:-1] = np.linalg.norm(a + t[:, None] * ab - p, axis=1) > 1e-3
+        track, times = track[keep], times[keep]
     if len(track) <= n:
         return track, times
     idx = np.unique(np.r_[np.linspace(0, len(track) - 1, n).astype(int), len(track) - 1])

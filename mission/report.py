@@ -21,7 +21,7 @@ import textwrap
 
 from mission.figures import plot_leg_adaptation, plot_mission, plot_time_management
 
-__all__ = ["table2", "table2_legend", "summary_line", "search_outcome", "plot_mission", "plot_time_management",
+__all__ = ["table2", "table2_legend", "summary_line", "survey_summary", "search_outcome", "plot_mission", "plot_time_management",
            "plot_leg_adaptation", "TABLE2_COLUMNS"]
 
 #: (column, unit, definition) of Table 2, in print order: route-plan rows, then leg rows
@@ -93,6 +93,33 @@ def _flag(leg: dict, last: bool, arrived: bool) -> str:
     return str(int(bool(leg.get("replan"))))
 
 
+def _survey_mark(leg: dict) -> str:
+    """What a survey leg flew, after its row: ``  survey AREA #k (reversed): p % of its lines``."""
+    sv = leg.get("survey")
+    if not sv:
+        return ""
+    rev = " reversed" if sv.get("reversed") else ""
+    return f"  survey {sv.get('area', '?')} #{sv.get('pattern', '?')}{rev}: {100 * sv.get('flown_share', 0.0):.0f} %"
+
+
+def survey_summary(rec: dict) -> str:
+    """Which survey areas were surveyed: per area the patterns flown (their
+    share of the survey lines) and the weight collected of its weight; "" without areas."""
+    areas = rec.get("survey_areas") or []
+    if not areas:
+        return ""
+    parts = []
+    for a in areas:
+        pats = a.get("patterns") or []
+        flown = [p for p in pats if p.get("flown_share", 0.0) > 0]
+        if not flown:
+            parts.append(f"{a.get('name', '?')} not surveyed")
+            continue
+        parts.append(f"{a.get('name', '?')} {len(flown)}/{len(pats)} patterns, weight "
+                     f"{a.get('weight_collected', 0.0):.1f} of {a.get('weight', 0.0):g}")
+    return f"survey areas: {'; '.join(parts)} (weight {rec.get('survey_weight', 0.0):.1f} from areas)"
+
+
 def table2(rec: dict) -> str:
     """The record as the paper's Table 2 (text): per route plan a header row
     and its legs (columns: :data:`TABLE2_COLUMNS`, :func:`table2_legend`)."""
@@ -120,7 +147,7 @@ def table2(rec: dict) -> str:
             out.append(f"  {k + 1:>3} {edge:>7} {leg.get('violation', 0.0):>8.4f} "
                        f"{_num(leg.get('path_cost'), '.1f', 8)} "
                        f"{leg.get('cpu_s', 0.0):>6.2f} {leg['t_path_s']:>8.1f} {_num(t_eps, '.1f', 8)} "
-                       f"{_num(over, '+.1f', 6)} {leg.get('remaining_s', 0.0):>8.1f} {flag:>5}")
+                       f"{_num(over, '+.1f', 6)} {leg.get('remaining_s', 0.0):>8.1f} {flag:>5}{_survey_mark(leg)}")
         out.append("")
     out.append(summary_line(rec))
     return "\n".join(out)
@@ -140,6 +167,10 @@ def table2_legend(rec: dict | None = None, width: int = 110) -> str:
         "bound); 'edge times' names the estimator of T_eps (water-forecast: around land in the forecast current; "
         "straight-still: straight lines in still water). A '-' is a value the record does not hold.",
     ]
+    if rec is None or rec.get("survey_areas"):
+        notes.append("A leg marked 'survey AREA #k: p %' flew that survey pattern of the area (entry to exit, or "
+                     "'reversed') and went along p % of its survey lines; it collects that share of the pattern's "
+                     "weight.")
     if rec is not None:
         cut, why = (bool(rec.get("route_cut")), rec.get("route_cut_reason")) if "route_cut" in rec else (
             bool(rec.get("aborted_reason")), rec.get("aborted_reason"))
@@ -171,6 +202,8 @@ def summary_line(rec: dict) -> str:
          f"{rec.get('collisions', 0)} collisions in the truth{_clearance_note(rec)}; "
          f"{rec.get('event_replans', 0)} sonar re-plans, {rec.get('fallbacks', 0)} fallbacks; "
          f"CPU TOM-P {rec.get('cpu_route_s', 0.0):.1f} s, LOP-P {rec.get('cpu_path_s', 0.0):.1f} s")
+    if rec.get("survey_areas"):
+        s += "\n" + survey_summary(rec)
     if rec.get("route_cut"):
         s += f"\nROUTE CUT: {rec.get('route_cut_reason') or 'no reason recorded'}"
     if rec.get("aborted_reason"):  # a record of an earlier version

@@ -62,9 +62,10 @@ def run_command(args) -> int:
     for fmt in args.export:
         if fmt not in FORMATS:
             raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
-    # building the world validates the scenario (waypoints, obstacles) before any planning
+    # building the world validates the scenario (waypoints, obstacles, survey areas' files) before any planning
     scen.network()
     scen.obstacles()
+    scen.survey_areas()
 
     from mission.io import atomic_write_json
     from mission.report import plot_leg_adaptation, plot_mission, plot_time_management, table2, table2_legend

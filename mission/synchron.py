@@ -35,6 +35,12 @@ The loop (:meth:`_Mission.run`), in named steps:
    ran out (``battery_out``). A route cut (tasks dropped) is a separate fact
    with its reason; the mission succeeds when the vehicle arrived without a
    collision in the truth.
+
+Survey areas (:mod:`mission.survey_tasks`) are tasks like any other: each
+pattern's entry and exit are waypoints of the network, its survey edge's time
+is the pattern's (priced in the belief at every route plan), and a leg along
+it flies the pattern (:class:`mission.leg.LegFlight`); the weight it collects
+is its share of the pattern's survey lines flown.
 """
 from __future__ import annotations
 
@@ -50,6 +56,7 @@ from mission.guard import BatteryGuard, Endurance, LearnedReserve, learned_reser
 from mission.leg import LegFlight
 from mission.lopp import LOPP, Belief
 from mission.records import LegRecord, MissionRecord
+from mission.survey_tasks import COMPLETE_SHARE, build_survey_tasks, pattern_problem
 from mission.tomp import TOMP, RoutePlan
 from mission.world import World
 from planners.base import PathProblem
@@ -70,7 +77,9 @@ class _Mission:
         self.tomp = TOMP(route, budget=route_budget)
         self.lopp = LOPP(path, budget=path_budget)
         self.world = World(scenario, seed, k_sigma=self.lopp.k_sigma) if world is None else world
-        self.net = scenario.network()
+        #: the survey areas' patterns as tasks (None without areas); their ends extend the network
+        self.survey = build_survey_tasks(scenario, scenario.network(), self.lopp)
+        self.net = scenario.network() if self.survey is None else self.survey.network
         self.vehicle = scenario.vehicle()
         self.bounds = scenario.bounds
         self.cfg = MissionConfig.from_scenario(scenario, self.world) if config is None else config
@@ -105,9 +114,12 @@ class _Mission:
             planners={"route": self.tomp.spec, "path": self.lopp.spec},
             budgets={"mode": path_budget.mode, "route": route_budget.describe(), "path": path_budget.describe()},
             frame={"origin_lat": a["origin_lat"], "origin_lon": a["origin_lon"]}, vehicle=self.vehicle.describe(),
-            network=self.net.describe(), estimator=self.tomp.estimator,
+            network=self.net.describe() if self.survey is None else {**self.net.describe(),
+                                                                      "names": self.survey.names()},
+            estimator=self.tomp.estimator,
             update_period_s=period if math.isfinite(period) else None, time_budget_s=self.cfg.time_budget_s,
-            remaining_time_s=self.cfg.time_budget_s, flown_sequence=[self.node + 1])
+            remaining_time_s=self.cfg.time_budget_s, flown_sequence=[self.node + 1],
+            survey_areas=[] if self.survey is None else self.survey.describe())
 
     # ------------------------------------------------------------------ the vehicle and its world
     def next_seed(self) -> int:
@@ -144,6 +156,11 @@ class _Mission:
         (``self.moving``: the approach along the path it flies) or not."""
         return self.lopp.problem(self.pos, goal, self.now, self.belief, self.vehicle, self.bounds, route,
                                  moving=self.moving)
+
+    def pattern_problem(self, points, t0: float) -> PathProblem:
+        """The problem of flying a survey pattern ``points`` (m, 3) from mission
+        time ``t0`` in the current belief (:func:`mission.survey_tasks.pattern_problem`)."""
+        return pattern_problem(self.lopp, self.belief, self.vehicle, self.bounds, points, t0)
 
     def way_home(self, node: int) -> list[float]:
         """The fastest estimated way home from waypoint ``node``: its legs' times (s)."""
@@ -196,6 +213,8 @@ class _Mission:
         the share the guard keeps back."""
         est = self.tomp.estimates(self.net, self.vehicle, self.belief.current, self.world.terrain, self.now,
                                   self.bounds)
+        if self.survey is not None:  # each survey edge: its pattern flown from now in the belief
+            est = self.survey.estimates(est, self.survey.price(self.pattern_problem, self.now))
         if self.priced:  # the guard's LOP-P prices replace TOM-P's estimates of those edges
             times = est.times.copy()
             for (i, j), (t, _) in self.priced.items():
@@ -324,18 +343,27 @@ class _Mission:
             if old is not None and self.now - old[1] < self.cfg.price_fresh_s:
                 t += old[0] if math.isfinite(old[0]) else est
                 continue
-            start = self.pos if i == self.node else self.net.positions[i]
-            route = self.estimates.routes.get((i, j))
-            problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route)
-            res = self.lopp.plan_alone(problem, self.next_seed(), route)
+            res = self._price_leg(i, j, t)
             self.rec.cpu_path_s += res.cpu_s
-            if i == self.node:  # the leg about to be flown: its first plan, if the belief stays the same
-                self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)
             time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
             self.priced[(i, j)] = (time_s if res.valid else math.inf, self.now)
             self.rec.prices.append({"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
                                     "valid": bool(res.valid), "stopped_by": res.stopped_by})
             t += time_s
+
+    def _price_leg(self, i: int, j: int, t: float):
+        """One leg's price from waypoint i at mission time t: LOP-P's plan
+        (kept as the leg's first plan when it is the next one), or a survey
+        edge's pattern judged by the verdict."""
+        if self.survey is not None and self.survey.task(i, j) is not None:
+            return self.survey.price(self.pattern_problem, t, [(i, j)])[(i, j)]
+        start = self.pos if i == self.node else self.net.positions[i]
+        route = self.estimates.routes.get((i, j))
+        problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route)
+        res = self.lopp.plan_alone(problem, self.next_seed(), route)
+        if i == self.node:  # the leg about to be flown: its first plan, if the belief stays the same
+            self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)
+        return res
 
     # ------------------------------------------------------------------ the record
     def _account(self, leg: LegFlight) -> LegRecord:
@@ -362,11 +390,15 @@ class _Mission:
             r.battery_out = True
             r.failure = (f"the battery ran out {np.linalg.norm(self.net.positions[goal_node] - self.pos):.0f} m "
                          f"before waypoint {goal_node + 1}")
+        if leg.survey is not None:  # the lines flown were surveyed, whatever ended the leg
+            self._credit_survey(leg, row)
         elif row.outcome == "arrived":
             i, j = sorted((self.node, goal_node))
             if (i, j) not in self.used and not leg.home:
                 r.weight_collected += float(self.net.weights[i, j])
                 r.n_tasks_done += int(self.net.task[i, j])
+        if row.outcome == "arrived":
+            i, j = sorted((self.node, goal_node))
             self.used.add((i, j))
             self.node = goal_node
             r.flown_sequence.append(goal_node + 1)
@@ -376,6 +408,26 @@ class _Mission:
             self.bar.update(1)
             self.bar.set_postfix(node=self.node + 1, left=f"{self.remaining:.0f}s")
         return row
+
+    def _credit_survey(self, leg: LegFlight, row: LegRecord) -> None:
+        """A survey leg's weight: its pattern's, times the share of the
+        pattern's survey lines the flown track went along (never counted
+        twice); the leg's row and the record's area say what was surveyed."""
+        task, r = leg.survey, self.rec
+        share = task.flown_share(leg.flown_track()[0])
+        k = next(a for a, area in enumerate(self.survey.areas) if task in area.tasks)
+        area = r.survey_areas[k]
+        pattern = area["patterns"][self.survey.areas[k].tasks.index(task)]
+        before = pattern["flown_share"]
+        gained = task.weight * max(share - before, 0.0)
+        pattern["flown_share"] = max(share, before)
+        pattern["weight_collected"] += gained
+        area["weight_collected"] += gained
+        r.weight_collected += gained
+        r.survey_weight += gained
+        r.n_tasks_done += int(share >= COMPLETE_SHARE > before)  # a pattern done counts as a task done
+        row.survey = {"area": task.area, "pattern": task.index + 1, "reversed": leg.start_node == task.exit,
+                      "weight": task.weight, "flown_share": share, "weight_collected": gained}
 
 
 def run_mission(scenario, route: str | None = None, path: str | None = None, seed: int | None = None,

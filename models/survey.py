@@ -17,8 +17,9 @@ GeoJSON (``.geojson``/``.json``)
     ``depth_m``, else the negated third coordinate, and ``name``); LineString
     features joining two waypoints are tasks with a ``weight`` property (the
     ends are given by ``from``/``to`` properties or matched to the waypoint
-    within 1 m of each end). Features with ``"kind": "flown_path"`` (written by
-    :mod:`mission.exporters`) and other geometry types are ignored.
+    within 1 m of each end). Features with ``"kind": "flown_path"`` or
+    ``"survey"`` (written by :mod:`mission.exporters`) and other geometry
+    types are ignored.
 
 A waypoint reference (``from``/``to``, the mission's start and end) is a
 waypoint name, or a 1-based number (an ``int`` or a string of digits that is
@@ -298,7 +299,7 @@ def _read_geojson(p: Path, key) -> Survey:
         geom = (f or {}).get("geometry") or {}
         props = (f or {}).get("properties") or {}
         gtype = geom.get("type")
-        if props.get("kind") == "flown_path":
+        if props.get("kind") in ("flown_path", "survey"):
             continue
         coords = geom.get("coordinates")
         if gtype == "Point":

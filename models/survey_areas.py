@@ -42,6 +42,7 @@ import pyproj
 import shapely
 
 from models.errors import ScenarioError, shown
+from models.scenario.schema import SURVEY_AREA_VALUES
 
 __all__ = ["SurveyArea", "read_survey_areas", "survey_area", "area_values", "compass_to_math", "AREA_KEYS",
            "MAX_FILE_BYTES", "MAX_FEATURES"]
@@ -50,10 +51,10 @@ __all__ = ["SurveyArea", "read_survey_areas", "survey_area", "area_values", "com
 MAX_FILE_BYTES = 50_000_000
 #: at most this many areas in one file
 MAX_FEATURES = 200
-#: the keys an area takes (scenario table or feature property), with their defaults
-AREA_KEYS = {"weight": 1.0, "spacing_m": None, "depth_m": None, "altitude_m": None, "orientation_deg": "auto",
-             "name": ""}
-_LIMITS = {"weight": (0.0, 1e6), "spacing_m": (0.5, 1e5), "depth_m": (0.0, 11000.0), "altitude_m": (0.1, 11000.0)}
+#: the keys an area takes (scenario table or feature property), with their defaults (the scenario schema's)
+AREA_KEYS = {k: spec.default for k, spec in SURVEY_AREA_VALUES.items()}
+_LIMITS = {k: (SURVEY_AREA_VALUES[k].lo, SURVEY_AREA_VALUES[k].hi) for k in ("weight", "spacing_m", "depth_m",
+                                                                            "altitude_m")}
 
 
 def compass_to_math(deg: float) -> float:
@@ -116,8 +117,9 @@ def _orientation(value, key: str) -> float | None:
         deg = float(value)
     except (TypeError, ValueError):
         raise ScenarioError(key, f"orientation_deg must be 'auto' or compass degrees, got {shown(repr(value))}") from None
-    if not (math.isfinite(deg) and -360.0 <= deg <= 360.0):
-        raise ScenarioError(key, f"orientation_deg must be in [-360, 360] degrees or 'auto', got {value!r}")
+    lo, hi = SURVEY_AREA_VALUES["orientation_deg"].lo, SURVEY_AREA_VALUES["orientation_deg"].hi
+    if not (math.isfinite(deg) and lo <= deg <= hi):
+        raise ScenarioError(key, f"orientation_deg must be in [{lo:g}, {hi:g}] degrees or 'auto', got {value!r}")
     return compass_to_math(deg)
 
 
@@ -209,12 +211,16 @@ def read_survey_areas(path, frame, *, key: str = "survey_areas", defaults: dict 
     refused); its properties named as in :data:`AREA_KEYS` override
     ``defaults``; others are ignored. ``crs`` overrides (or supplies) the
     file's coordinate reference system; ``layer`` picks a layer (name or
-    0-based index) of a multi-layer file. Errors name ``key + '.path'`` (the
+    0-based index) of a multi-layer file. A ``name`` in ``defaults`` names
+    the areas (``name``, or ``name-k`` for the k-th of several; default: the
+    file's stem and the feature's number); a feature's ``name`` property
+    overrides it. Errors name ``key + '.path'`` (the
     file), ``key + '.<name>'`` (a default) or the feature and its property.
     """
     file_key = f"{key}.path"
     table = {k: v for k, v in (defaults or {}).items() if v is not None}
     area_values(table, key, complete=False)  # a bad table value names the table's key, before any reading
+    base = str(table.pop("name", "") or "")
     p = Path(path)
     if not p.is_file():
         raise ScenarioError(file_key, f"file not found: {p}")
@@ -242,7 +248,8 @@ def read_survey_areas(path, frame, *, key: str = "survey_areas", defaults: dict 
         local = shapely.transform(shapely.force_2d(geom), lambda c: np.column_stack(to_local.transform(c[:, 0],
                                                                                                        c[:, 1])))
         values = {**table, **{k: v for k, v in props.items() if k in AREA_KEYS and v is not None}}
-        areas.append(survey_area(f"{p.stem}-{i + 1}", local, values, fkey))
+        default = (base if len(wkb) == 1 else f"{base}-{i + 1}") if base else f"{p.stem}-{i + 1}"
+        areas.append(survey_area(default, local, values, fkey))
     return areas
 
 

@@ -100,8 +100,9 @@ def record_scenario(m: Mission):
 def _check_matches(m: Mission, scenario) -> None:
     import numpy as np
 
-    P = scenario.network().positions
-    if P.shape != m.waypoints.shape or not np.allclose(P, m.waypoints, atol=0.01):
+    P = scenario.network().positions  # the record's waypoints: these, then the survey patterns' ends
+    own = m.waypoints[:len(m.waypoints) - m.survey_nodes]
+    if P.shape != own.shape or not np.allclose(P, own, atol=0.01):
         raise ExportError(f"scenario {scenario.source} (seed {scenario.seed}) does not match the record: "
                           "its waypoints differ")
 

@@ -57,6 +57,10 @@ class Mission:
         paths allowed; times may be empty).
     scenario, seed : the record's scenario source and seed (to rebuild the
         world the path verdict needs).
+    surveys : legs[k] index -> the record's survey dict of a leg that flew a
+        survey pattern (area, pattern, weight, flown_share, ...).
+    survey_nodes : how many of the waypoints (the last ones) are the survey
+        patterns' entries and exits, appended after the scenario's own.
     """
 
     frame: object
@@ -68,6 +72,8 @@ class Mission:
     legs: list
     scenario: str = ""
     seed: int | None = None
+    surveys: dict = field(default_factory=dict)
+    survey_nodes: int = 0
 
     @property
     def flown_edges(self) -> set:
@@ -82,10 +88,12 @@ class Mission:
 @dataclass
 class RouteLeg:
     """One leg of an exported route: ``points`` (K, 3) m to follow in order
-    (the leg's start is the previous leg's last point)."""
+    (the leg's start is the previous leg's last point); ``survey``: the
+    record's survey dict when the leg flies a survey pattern, else None."""
 
     label: str
     points: np.ndarray
+    survey: dict | None = None
 
 
 @dataclass
@@ -112,6 +120,11 @@ class Route:
 
     def all_points(self) -> np.ndarray:
         return np.vstack([leg.points for leg in self.legs])
+
+    def survey_legs(self) -> list[tuple[RouteLeg, np.ndarray]]:
+        """Each leg that flies a survey pattern, with its points from the leg's start (K + 1, 3) m."""
+        return [(leg, np.vstack([prev.points[-1:], leg.points]))
+                for prev, leg in zip(self.legs[:-1], self.legs[1:]) if leg.survey is not None]
 
     def describe(self) -> str:
         if not self.dense:
@@ -196,7 +209,7 @@ def mission_from_record(record: dict) -> Mission:
             tasks.append((min(i, j), max(i, j), float(t.get("weight", 1.0))))
         except (KeyError, TypeError, ValueError) as exc:
             raise ExportError(f"malformed task {t!r}: {exc}") from None
-    legs = []
+    legs, surveys = [], {}
     for k, leg in enumerate(record.get("legs") or []):
         try:
             i, j = (_number(v, n, f"legs[{k}].edge") for v in leg["edge"])
@@ -207,8 +220,15 @@ def mission_from_record(record: dict) -> Mission:
         if len(times) != len(path):
             times = np.zeros(0)
         legs.append((i, j, path, times))
+        if isinstance(leg.get("survey"), dict):
+            surveys[k] = leg["survey"]
+    try:
+        survey_nodes = sum(2 * len(a["patterns"]) for a in record.get("survey_areas") or [])
+    except (KeyError, TypeError) as exc:
+        raise ExportError(f"malformed survey_areas: {exc}") from None
     speed = (record.get("vehicle") or {}).get("speed")
     speed = float(speed) if speed is not None else None
     seed = record.get("seed")
     return Mission(frame, speed, wps, names, sequence, tasks, legs, scenario=str(record.get("scenario") or ""),
-                   seed=int(seed) if isinstance(seed, int) and not isinstance(seed, bool) else None)
+                   seed=int(seed) if isinstance(seed, int) and not isinstance(seed, bool) else None,
+                   surveys=surveys, survey_nodes=survey_nodes)

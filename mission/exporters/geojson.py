@@ -4,7 +4,9 @@ A LineString (``"kind": "flown_path"``) of the exported route (the thinned
 flown path, or the waypoints only; properties say which and the tolerance)
 and a Point per waypoint (properties ``number``, ``name``, ``depth_m``,
 ``visited``, ``tasks``: the incident tasks with ``edge``, ``weight`` and
-``done``). Positions are ``[lon, lat, -depth]``: the optional third element
+``done``); and a LineString per leg that flew a survey pattern
+(``"kind": "survey"``, properties ``area``, ``pattern``, ``weight``,
+``flown_share``, ``weight_collected``, ``reversed``, ``leg``). Positions are ``[lon, lat, -depth]``: the optional third element
 is an altitude (m above sea level), so below the surface it is negative. The
 file reads back as a survey (:mod:`models.survey` skips the path).
 """
@@ -37,6 +39,11 @@ def document(m: Mission, route: Route) -> dict:
                        "altitude": "third coordinate = -depth (m, negative below sea level)",
                        "origin": [m.frame.origin_lat, lon180(m.frame.origin_lon)]},
     }]
+    for leg, pts in route.survey_legs():
+        la, lo, d = geo(m.frame, pts)
+        feats.append({"type": "Feature",
+                      "geometry": {"type": "LineString", "coordinates": [lonlat_alt(*v) for v in zip(la, lo, d)]},
+                      "properties": {"kind": "survey", "leg": leg.label, **leg.survey}})
     for (la, lo, d), props in zip(zip(wlat, wlon, wdep), waypoint_info(m)):
         feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": lonlat_alt(la, lo, d)},
                       "properties": {"kind": "waypoint", **props}})

@@ -1,6 +1,8 @@
 """KML (OGC KML 2.2): the route as a LineString and a folder of waypoint Placemarks.
 
-``altitudeMode`` is ``absolute`` with negative altitudes (-depth, m relative
+Each leg that flew a survey pattern is also a LineString of its own, in a
+folder ``survey patterns`` (its description: area, pattern, weight, share of
+the survey lines flown). ``altitudeMode`` is ``absolute`` with negative altitudes (-depth, m relative
 to sea level), so viewers draw the path under water.
 (``gx:relativeToSeaFloor`` would need the sea floor, which the record does not
 hold.)
@@ -52,6 +54,20 @@ def text(m: Mission, route: Route) -> str:
     line = _el(pm, "LineString")
     _el(line, "altitudeMode", "absolute")
     _el(line, "coordinates", _coords(*geo(m.frame, route.all_points())))
+    surveys = route.survey_legs()
+    if surveys:
+        sfolder = _el(doc, "Folder")
+        _el(sfolder, "name", "survey patterns")
+        for leg, pts in surveys:
+            sv = leg.survey
+            p = _el(sfolder, "Placemark")
+            _el(p, "name", f"survey {sv.get('area', '?')} #{sv.get('pattern', '?')}")
+            _el(p, "description", f"{leg.label}: weight {sv.get('weight', 0.0):g}, "
+                                  f"{100 * sv.get('flown_share', 0.0):.1f} % of its survey lines flown")
+            _el(p, "styleUrl", "#flown")
+            ls = _el(p, "LineString")
+            _el(ls, "altitudeMode", "absolute")
+            _el(ls, "coordinates", _coords(*geo(m.frame, pts)))
     folder = _el(doc, "Folder")
     _el(folder, "name", "waypoints")
     wlat, wlon, wdep = geo(m.frame, m.waypoints)

@@ -14,8 +14,10 @@ def build_route(m: Mission, *, waypoints_only: bool = False, tolerance_m: float 
     each flown leg's path thinned to ``tolerance_m`` (m) by
     :func:`mission.exporters.thinning.thin_path`, judged by the path verdict
     when ``problems`` (``problem(samples, t0) -> PathProblem``) is given; the
-    waypoints (leg ends) are always kept. ``waypoints_only``: one leg per
-    waypoint of the sequence (straight lines between them).
+    waypoints (leg ends) are always kept; a leg that flew a survey pattern
+    carries it like any flown path (and its record's survey dict).
+    ``waypoints_only``: one leg per waypoint of the sequence (straight lines
+    between them).
     """
     if waypoints_only:
         first = m.waypoints[m.sequence[0]]
@@ -23,16 +25,20 @@ def build_route(m: Mission, *, waypoints_only: bool = False, tolerance_m: float 
         for a, b in zip(m.sequence[:-1], m.sequence[1:]):
             legs.append(RouteLeg(f"leg {a + 1}-{b + 1}", m.waypoints[b][None, :]))
         return Route(legs, dense=False)
-    flown = [(i, j, p, t) for i, j, p, t in m.legs if len(p) >= 2]
+    flown = [(k, i, j, p, t) for k, (i, j, p, t) in enumerate(m.legs) if len(p) >= 2]
     if not flown:
         raise ExportError("the record's legs have no path samples to export; use --waypoints-only for the "
                           "waypoints alone")
-    route = Route([RouteLeg(f"to the start of leg {flown[0][0] + 1}-{flown[0][1] + 1}", flown[0][2][:1])],
-                  dense=True, tolerance_m=float(tolerance_m))
-    for i, j, path, times in flown:
+    _, i0, j0, path0, _ = flown[0]
+    route = Route([RouteLeg(f"to the start of leg {i0 + 1}-{j0 + 1}", path0[:1])], dense=True,
+                  tolerance_m=float(tolerance_m))
+    for k, i, j, path, times in flown:
         t0 = float(times[0]) if len(times) else 0.0
         th = thin_path(path, tolerance_m, problems(path, t0) if problems is not None else None)
-        route.legs.append(RouteLeg(f"leg {i + 1}-{j + 1}", th.points[1:]))
+        survey = m.surveys.get(k)
+        label = f"leg {i + 1}-{j + 1}" + (f" (survey {survey.get('area', '?')} #{survey.get('pattern', '?')})"
+                                          if survey else "")
+        route.legs.append(RouteLeg(label, th.points[1:], survey))
         route.samples += len(path)
         route.points += len(th.points) - 1
         route.added_back += th.added_back

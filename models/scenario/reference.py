@@ -40,7 +40,7 @@ def _fmt_allowed(spec: Key) -> str:
         return " \\| ".join(f"`{c}`" for c in spec.choices)
     kind = {"int": "integer", "float": "number", "bool": "true / false", "str": "text", "range": "[min, max]",
             "irange": "[min, max] integers", "vec3": "[x, y, z]", "list": "array", "ref": "number or name",
-            "paths": "path or [paths]",
+            "paths": "path or [paths]", "angle": "degrees or \"auto\"",
             "spec:route": "route planner spec", "spec:path": "path planner spec"}[spec.kind]
     if spec.lo is None and spec.hi is None:
         return kind

@@ -12,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Key", "SCHEMA", "TOP", "CURRENT_COMMON", "CURRENT_KINDS", "VORTEX_KEYS", "OBSTACLE_KEYS", "TABLE_DOCS",
+__all__ = ["Key", "SCHEMA", "TOP", "CURRENT_COMMON", "CURRENT_KINDS", "VORTEX_KEYS", "OBSTACLE_KEYS", "SURVEY_AREA_KEYS",
+           "SURVEY_AREA_VALUES", "TABLE_DOCS",
            "MAX_WAYPOINTS", "MAX_WORLD_UPDATES", "AREA_LIMIT_M", "schema_tables", "schema_keys"]
 
 #: the most waypoints a network may have: the edge estimates grow as n^2
@@ -32,7 +33,8 @@ class Key:
     """One scenario key: ``kind`` (``int`` ``float`` ``bool`` ``str`` ``range``
     (a [min, max] pair of numbers) ``irange`` (of integers) ``vec3`` ``list``
     ``ref`` (a waypoint number or name) ``paths`` (a file path or a list of
-    them) ``spec:route`` / ``spec:path`` (a planner spec)), its default, the allowed range ``lo``..``hi`` or
+    them) ``angle`` (a number, or the text ``auto``) ``spec:route`` / ``spec:path`` (a planner spec)), its
+    default, the allowed range ``lo``..``hi`` or
     ``choices``, its ``unit`` and a one-line ``doc`` (for docs/scenario.md).
     ``strict``: a range's min must be below its max."""
 
@@ -226,6 +228,32 @@ OBSTACLE_KEYS = {"x": _num(None, unit="m", doc="centre, east; required"),
                   "radius": _num(None, 0.0, 1e6, "m", "radius of the sphere; required"),
                   "sigma": _num(0.0, 0.0, 1e6, "m", "position uncertainty (standard deviation)"),
                   "moving": Key("bool", False, doc="whether it drifts with the current")}
+#: the values of one survey area: the keys of a [[survey_areas]] table that a feature's properties of the same
+#: names override (models.survey_areas reads both with these ranges)
+SURVEY_AREA_VALUES = {
+    "name": _str("", doc="the area's name in records and exports (default: the feature's name property, else "
+                         "FILE-k, the file's stem and the feature's number)"),
+    "weight": _num(1.0, 0.0, 1e6, "", "what surveying the whole area is worth to the route, like a task weight; "
+                                      "its patterns share it by the water each covers"),
+    "spacing_m": _num(None, 0.5, 1e5, "m", "distance between neighbouring survey lines (e.g. the sonar's swath): "
+                                           "every surveyed point lies within half of it of a line; required, here "
+                                           "or in every feature"),
+    "depth_m": _num(None, 0.0, 11000.0, "m", "depth of the survey lines, positive down; give this or altitude_m"),
+    "altitude_m": _num(None, 0.1, 11000.0, "m", "height of the survey lines above the sea floor (needs "
+                                                "[bathymetry]); give this or depth_m"),
+    "orientation_deg": Key("angle", "auto", -360.0, 360.0, unit="deg",
+                           doc="the lines' compass direction (0 = north, 90 = east; 10 and 190 are the same "
+                               "lines), or \"auto\": along the polygon's longest axis"),
+}
+SURVEY_AREA_KEYS = {
+    "path": _str("", doc="the GIS vector file of the areas (GeoJSON, ESRI shapefile with its .prj, GeoPackage, "
+                         "KML ...), relative to the scenario file's folder; required. Each Polygon or MultiPolygon "
+                         "feature is one area; its properties named like the keys below override them"),
+    "crs": _str("", doc="the file's coordinate reference system where it has none, or to override it, e.g. "
+                        "\"EPSG:32754\" (default: the file's own; a GeoJSON file without one is WGS84)"),
+    "layer": _str("", doc="the layer to read from a multi-layer file (default: the first)"),
+    **SURVEY_AREA_VALUES,
+}
 TOP = {"seed": _int(7, 0, None, "", "root seed: the random network, obstacles, vortices and noise")}
 
 #: what each table is, for the reference
@@ -238,6 +266,11 @@ TABLE_DOCS = {
                 "truth measured with `mission.observation_noise`.",
     "current.vortices[]": "`kind = \"lamb\"`: one explicit vortex (`[[current.vortices]]` or an inline table).",
     "obstacles[]": "One known spherical obstacle (an array of tables).",
+    "survey_areas[]": "Areas to survey, read from a GIS file (an array of tables, one per file). Each area becomes "
+                      "lawnmower patterns clipped to the navigable water (docs/survey-areas.md); each pattern is a "
+                      "task of the route between its entry and exit, with the pattern's travel time as its "
+                      "duration, so TOM-P chooses which areas fit the battery. The keys after `layer` are the "
+                      "areas' values; a feature's properties of the same names override them.",
     "random_obstacles": "Obstacles drawn at random (seeded).",
     "coast": "Land.",
     "bathymetry": "The sea floor.",
@@ -267,7 +300,7 @@ def schema_tables() -> list[tuple[str, list]]:
         tables.append((name, rows(schema)))
         if name == "vehicle":
             tables += [("current", current), ("forecast", []), ("current.vortices[]", rows(VORTEX_KEYS)),
-                       ("obstacles[]", rows(OBSTACLE_KEYS))]
+                       ("obstacles[]", rows(OBSTACLE_KEYS)), ("survey_areas[]", rows(SURVEY_AREA_KEYS))]
     return tables
 
 

@@ -4,7 +4,8 @@
 then checks what one key cannot say alone, step by step: the area's size,
 where the network comes from (random, explicit positions, a survey file) and
 the mission's ends on it, the netcdf currents, the bathymetry, the coast, the
-vehicle's depth band, explicit vortices, the obstacles' required keys, and
+vehicle's depth band, explicit vortices, the obstacles' required keys, the
+survey areas' tables (their files are read when the world is built), and
 whether an evolving field's steps fit in memory. Each step raises
 :class:`models.errors.ScenarioError` naming the key; the first one found wins.
 A planner spec is only checked to be a non-empty string here: its planner
@@ -23,6 +24,7 @@ from models.scenario.schema import (
     MAX_WAYPOINTS,
     OBSTACLE_KEYS,
     SCHEMA,
+    SURVEY_AREA_KEYS,
     TOP,
     VORTEX_KEYS,
     Key,
@@ -46,13 +48,14 @@ def validate(raw: dict) -> dict:
         cfg["vehicle"]["depth"] = list(cfg["area"]["depth"])
     _check_vortices(cfg)
     _check_obstacles(cfg)
+    _check_survey_areas(cfg)
     _check_evolution_memory(cfg)
     return cfg
 
 
 def _read_tables(raw: dict) -> dict:
     """Every table checked key by key against the schema (no unknown table)."""
-    known = set(SCHEMA) | set(TOP) | {"current", "forecast", "obstacles"}
+    known = set(SCHEMA) | set(TOP) | {"current", "forecast", "obstacles", "survey_areas"}
     unknown = sorted(set(raw) - known)
     if unknown:
         raise ScenarioError(unknown[0], f"unknown key or table{did_you_mean(unknown[0], known)}; "
@@ -66,6 +69,10 @@ def _read_tables(raw: dict) -> dict:
     if not isinstance(obs, list):
         raise ScenarioError("obstacles", "must be an array of tables ([[obstacles]])")
     cfg["obstacles"] = [_table(f"obstacles[{i}]", o, OBSTACLE_KEYS) for i, o in enumerate(obs)]
+    areas = raw.get("survey_areas", [])
+    if not isinstance(areas, list):
+        raise ScenarioError("survey_areas", "must be an array of tables ([[survey_areas]], one per file)")
+    cfg["survey_areas"] = [_table(f"survey_areas[{i}]", a, SURVEY_AREA_KEYS) for i, a in enumerate(areas)]
     return cfg
 
 
@@ -205,6 +212,21 @@ def _check_obstacles(cfg: dict) -> None:
                 raise ScenarioError(f"obstacles[{i}].{k}", "is required")
 
 
+def _check_survey_areas(cfg: dict) -> None:
+    """Each [[survey_areas]] table names its file and at most one of depth_m and altitude_m; altitude_m needs
+    a sea floor. (The file and the values its features carry are checked when it is read.)"""
+    for i, a in enumerate(cfg["survey_areas"]):
+        key = f"survey_areas[{i}]"
+        if not a["path"].strip():
+            raise ScenarioError(f"{key}.path", "required: the GIS file of the areas (GeoJSON, shapefile, ...)")
+        if a["depth_m"] is not None and a["altitude_m"] is not None:
+            raise ScenarioError(f"{key}.altitude_m", "give depth_m (m, positive down) or altitude_m (m above the "
+                                                     "sea floor), not both")
+        if a["altitude_m"] is not None and cfg["bathymetry"]["source"] == "none":
+            raise ScenarioError(f"{key}.altitude_m", "needs a sea floor ([bathymetry] source); give depth_m "
+                                                     "without one")
+
+
 def _check(key: str, spec: Key, v):
     """Validate one value against its spec; returns the normalised value."""
     def bad(msg):
@@ -257,6 +279,10 @@ def _check(key: str, spec: Key, v):
         if a > b or (spec.strict and a == b):
             bad(f"min must be {'below' if spec.strict else 'at most'} max, got [{a:g}, {b:g}]")
         return [int(a), int(b)] if k == "irange" else [a, b]
+    if k == "angle":  # degrees, or "auto"
+        if isinstance(v, str) and v.strip().lower() == "auto":
+            return "auto"
+        return in_range(number(v, 'a number of degrees or "auto"'))
     if k == "vec3":
         if not isinstance(v, list) or len(v) != 3:
             bad(f"must be [x, y, z] in m, got {shown_value(v)}")

@@ -290,6 +290,23 @@ class Scenario:
         self._cache["obstacles"] = obs
         return obs
 
+    def survey_areas(self) -> list:
+        """The areas to survey (:class:`models.survey_areas.SurveyArea`, local
+        frame), read from each ``[[survey_areas]]`` table's file with the
+        table's values as defaults; ScenarioError naming the table's key
+        (``survey_areas[0].path``, ``survey_areas[0].spacing_m``, ...)."""
+        if "survey_areas" not in self._cache:
+            from models.scenario.schema import SURVEY_AREA_VALUES
+            from models.survey_areas import read_survey_areas
+
+            areas = []
+            for i, t in enumerate(self.config["survey_areas"]):
+                defaults = {k: t[k] for k in SURVEY_AREA_VALUES if t[k] is not None and t[k] != ""}
+                areas += read_survey_areas(self._path(t["path"]), self.frame(), key=f"survey_areas[{i}]",
+                                           defaults=defaults, crs=t["crs"] or None, layer=t["layer"] or None)
+            self._cache["survey_areas"] = areas
+        return self._cache["survey_areas"]
+
     # -------------------------------------------------------------- checks
     def check_point(self, key: str, p, t: float = 0.0) -> None:
         """Raise ScenarioError(key) when point p is on land (in the coast map, or where a netcdf
