@@ -182,6 +182,7 @@ def mission_figure(rec: dict, scenario, t_s: float | None = None):
     _draw_world(fig, ax, scenario, terrain, bathy, t, depth)
     lines, crossing, task_label = _draw_tasks_not_done(ax, rec, terrain)
     _draw_obstacles_over_time(ax, scenario.obstacles(), t, elapsed)
+    _draw_survey_areas(ax, scenario)
     n_plans = max(len(rec.get("route_plans") or []), 1)
     _draw_route_by_plan(fig, ax, rec, n_plans)
     visited = _draw_waypoints(ax, rec, wp)
@@ -204,6 +205,16 @@ def mission_figure(rec: dict, scenario, t_s: float | None = None):
              for k in visited]
     label_points(ax, wp[visited, :2], texts, avoid_xy=np.vstack([wp[:, :2], track[::step]]))
     return fig
+
+
+def _draw_survey_areas(ax, scenario) -> None:
+    """The scenario's survey areas: each polygon's outline, dashed (their patterns are the flown survey legs)."""
+    import shapely
+
+    for area in scenario.survey_areas():
+        for part in shapely.get_parts(area.geometry):
+            x, y = part.exterior.xy
+            ax.plot(x, y, ls="--", lw=1.0, color="#00695c", zorder=3, label="survey area (polygon)")
 
 
 def _draw_world(fig, ax, scenario, terrain, bathy, t: float, depth: float) -> None:

@@ -13,11 +13,13 @@ become lawnmower patterns (:mod:`models.lawnmower`, built and judged by
 - The survey edge is the pattern and nothing else: the mission flies it as
   the pattern (:class:`mission.leg.LegFlight`), never as a transit, and its
   time is the pattern's; a route that does not survey the area does not take
-  the edge. The other edges of a pattern's ends are transits that weigh 1,
-  like every edge without a task (the paper's convention): an area's
-  waypoints are waypoints like the network's (and a route planner that
-  inserts one node at a time, such as ``greedy``, sees the gain of going
-  to a pattern's entry before the pattern's own).
+  the edge. A transit to or from a pattern's end weighs 1, like every edge
+  without a task (the paper's convention: a pattern's end is a place like the
+  network's waypoints, and a route planner that inserts one node at a time,
+  such as ``greedy``, sees the gain of going to a pattern's entry before the
+  pattern's own), except between two ends of the same area's patterns (0): a
+  route gains nothing by hopping between an area's pattern ends, which lie
+  close together, without surveying.
 - **Obstacles and currents.** A pattern is a path like any other, judged in the
   belief (obstacles with their uncertainty, the current, land, sea floor, the
   LOP-P margins): while the belief finds it unsafe in a direction it is not
@@ -130,7 +132,10 @@ class SurveyTasks:
         for t in self.tasks:
             self._by_edge[(t.entry, t.exit)] = self._by_edge[(t.exit, t.entry)] = t
         n, k = base.n, 2 * len(self.tasks)
-        W = np.ones((n + k, n + k)) - np.eye(n + k)  # edges without a task weigh 1
+        W = np.ones((n + k, n + k)) - np.eye(n + k)  # a transit to or from a pattern's end weighs 1 ...
+        for a in areas:  # ... but none between two ends of one area's patterns
+            ends = [v for t in a.tasks for v in (t.entry, t.exit)]
+            W[np.ix_(ends, ends)] = 0.0
         T = np.zeros((n + k, n + k), bool)
         W[:n, :n], T[:n, :n] = base.weights, base.task
         ends = np.zeros((k, 3))

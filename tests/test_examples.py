@@ -128,3 +128,29 @@ def test_netcdf_current_leg(capsys, tmp_path):
     assert (c[0], c[1]) == pytest.approx((cur["east_m_s"], cur["north_m_s"]), abs=1e-9)
     assert scen.terrain().has_land  # the file's mask is the coast
     assert not scen.terrain().is_land(P[:, :2]).any()
+
+
+def test_survey_area_mission(capsys, tmp_path):
+    out = tmp_path / "survey-areas"
+    code, stdout, err = run(capsys, "run", EXAMPLES / "survey_area_mission.toml", "--path", FIREFLY, "--out", out,
+                            "--export", "geojson", "--quiet", "--no-plots")
+    assert code == 0, err
+    rec = json.loads((out / "record.json").read_text())
+    assert rec["arrived"] and rec["collisions"] == 0
+    areas = rec["survey_areas"]
+    assert [a["name"] for a in areas] == ["headland-bay", "islet-shoal", "offshore-patch"]
+    assert areas[0]["water_m2"] < 0.85 * 900 * 600  # the bay's west side is land: clipped to the water
+    assert len(areas[1]["patterns"]) > 1  # the islet splits the shoal's lines into cells
+    patterns = [p for a in areas for p in a["patterns"]]
+    flown = [p for p in patterns if p["flown_share"] > 0]
+    assert 0 < len(flown) < len(patterns)  # the battery does not last for all: the route chose
+    legs = [leg for leg in rec["legs"] if leg.get("survey")]
+    assert len(legs) == len(flown) and all(leg["survey"]["flown_share"] > 0.999 for leg in legs)
+    assert rec["survey_weight"] > 0 and rec["survey_weight"] == pytest.approx(sum(a["weight_collected"] for a in areas))
+    # it prints which areas were surveyed, and marks the survey legs
+    line = next(ln for ln in stdout.splitlines() if ln.startswith("survey areas:"))
+    for a in areas:
+        assert a["name"] in line
+    assert stdout.count("  survey ") == len(legs)
+    gj = json.loads((out / "mission.geojson").read_text())
+    assert sum(f["properties"]["kind"] == "survey" for f in gj["features"]) == len(legs)
