@@ -21,7 +21,8 @@ import textwrap
 
 from mission.figures import plot_leg_adaptation, plot_mission, plot_time_management
 
-__all__ = ["table2", "table2_legend", "summary_line", "survey_summary", "search_outcome", "plot_mission", "plot_time_management",
+__all__ = ["table2", "table2_legend", "summary_line", "survey_summary", "search_outcome", "plot_mission",
+           "plot_time_management",
            "plot_leg_adaptation", "TABLE2_COLUMNS"]
 
 #: (column, unit, definition) of Table 2, in print order: route-plan rows, then leg rows

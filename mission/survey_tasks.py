@@ -23,11 +23,12 @@ become lawnmower patterns (:mod:`models.lawnmower`, built and judged by
 - **Obstacles and currents.** A pattern is a path like any other, judged in the
   belief (obstacles with their uncertainty, the current, land, sea floor, the
   LOP-P margins): while the belief finds it unsafe in a direction it is not
-  offered that way (its edge time is infinite), and TOM-P prices every pattern
-  afresh at each route plan. While a pattern is flown the sonar and the world
-  updates re-judge the rest of it; when it becomes unsafe the LOP-P rules of
-  any leg apply (fly its safe part, re-plan to the pattern's exit, or fall
-  back), and the rest of the pattern is given up.
+  offered that way (its edge time is infinite; unsafe both ways, its ends are
+  off the route too), and TOM-P prices every pattern afresh at each route
+  plan. While a pattern is flown the sonar and the world updates re-judge the
+  rest of it; when it becomes unsafe the LOP-P rules of any leg apply (fly
+  its safe part, re-plan to the pattern's exit, or fall back), and the rest
+  of the pattern is given up.
 - **Weight collected** is the pattern's weight times the share of its survey
   lines the flown track went along (within :data:`FLOWN_TOL_M`): a pattern
   given up half-way collects half.
@@ -176,12 +177,20 @@ class SurveyTasks:
     def estimates(self, est, priced: dict):
         """TOM-P's edge estimates ``est`` with each survey edge's time replaced
         by its pattern's (inf while the verdict finds it unsafe) and its route
-        by the pattern (:class:`mission.estimates.EdgeEstimates`)."""
+        by the pattern (:class:`mission.estimates.EdgeEstimates`). A pattern
+        unsafe both ways takes its ends off the route too (every edge to them
+        inf): they are there for the pattern, and may lie by what blocks it."""
         times = est.times.copy()
         routes = dict(est.routes)
         for (i, j), res in priced.items():
             times[i, j] = res.travel_time_s if res.valid else math.inf
             routes[(i, j)] = res.samples
+        for t in self.tasks:
+            if (t.entry, t.exit) in priced and (t.exit, t.entry) in priced \
+                    and not (priced[(t.entry, t.exit)].valid or priced[(t.exit, t.entry)].valid):
+                for v in (t.entry, t.exit):
+                    times[v, :] = times[:, v] = math.inf
+                    times[v, v] = 0.0
         return replace(est, times=times, routes=routes)
 
     def describe(self) -> list:

@@ -116,7 +116,8 @@ def _orientation(value, key: str) -> float | None:
     try:
         deg = float(value)
     except (TypeError, ValueError):
-        raise ScenarioError(key, f"orientation_deg must be 'auto' or compass degrees, got {shown(repr(value))}") from None
+        raise ScenarioError(key, f"orientation_deg must be 'auto' or compass degrees, got "
+                                 f"{shown(repr(value))}") from None
     lo, hi = SURVEY_AREA_VALUES["orientation_deg"].lo, SURVEY_AREA_VALUES["orientation_deg"].hi
     if not (math.isfinite(deg) and lo <= deg <= hi):
         raise ScenarioError(key, f"orientation_deg must be in [{lo:g}, {hi:g}] degrees or 'auto', got {value!r}")

@@ -42,7 +42,8 @@ def write_areas(path, areas, origin=ORIGIN):
     path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
 
 
-def scenario_text(extra="", current="", budget=100000, areas="areas.geojson", positions="[[500, 3000, 10], [6500, 3000, 10]]"):
+def scenario_text(extra="", current="", budget=100000, areas="areas.geojson",
+                  positions="[[500, 3000, 10], [6500, 3000, 10]]"):
     return f"""
 [area]
 x = [0, 7000]
@@ -169,9 +170,12 @@ def test_an_obstacle_on_a_pattern_keeps_it_off_the_route(tmp_path):
     problem = route_problem_from_scenario(scen)
     a = next(t for t in survey.tasks if t.area == "A")
     assert math.isinf(problem.travel_time[a.entry, a.exit]) and math.isinf(problem.travel_time[a.exit, a.entry])
+    for v in (a.entry, a.exit):  # blocked both ways: its ends are off the route too
+        T = problem.travel_time
+        assert np.isinf(np.delete(T[v], v)).all() and np.isinf(np.delete(T[:, v], v)).all()
     for name in ("milp", "aco", "greedy"):
         res = make("route", name).plan(problem, budget=Budget.of(60.0), seed=1)
-        assert res.feasible and not any(survey.task(i, j) is a for i, j in zip(res.sequence[:-1], res.sequence[1:]))
+        assert res.feasible and not {a.entry, a.exit} & set(res.sequence)
         surveyed = {survey.task(i, j).area for i, j in zip(res.sequence[:-1], res.sequence[1:]) if survey.task(i, j)}
         assert surveyed == {"B", "C"}  # the budget that fitted all three now goes to the other two
 
@@ -332,3 +336,15 @@ def test_a_record_without_survey_areas_has_no_survey_keys():
     leg.survey = {"area": "a"}
     d = rec.to_dict()
     assert d["survey_areas"] == [{"name": "a"}] and d["legs"][0]["survey"] == {"area": "a"}
+
+
+def test_the_rest_of_a_pattern_is_found_by_the_distance_flown_where_its_turns_run_over_each_other():
+    from mission.lopp import remainder, rest_along
+
+    # a racetrack: out along y = 0, back along y = 10, then out again along y = 0 (a turn's run flown twice)
+    S = np.array([[0, 0, 5], [100, 0, 5], [100, 10, 5], [0, 10, 5], [0, 0, 5], [50, 0, 5], [100, 0, 5]], float)
+    pos = np.array([75.0, 0.0, 5.0])  # on the last run: 220 m + 75 m flown
+    assert np.allclose(rest_along(S, 295.0, pos), [pos, S[-1]])
+    assert len(remainder(S, pos)) > 2  # the nearest sample lies on the first run: it would fly most of it again
+    assert np.allclose(rest_along(S, 0.0, S[0]), S)
+    assert np.allclose(rest_along(S, 1e9, S[-1]), [S[-1], S[-1]])

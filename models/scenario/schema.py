@@ -12,8 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Key", "SCHEMA", "TOP", "CURRENT_COMMON", "CURRENT_KINDS", "VORTEX_KEYS", "OBSTACLE_KEYS", "SURVEY_AREA_KEYS",
-           "SURVEY_AREA_VALUES", "TABLE_DOCS",
+__all__ = ["Key", "SCHEMA", "TOP", "CURRENT_COMMON", "CURRENT_KINDS", "VORTEX_KEYS", "OBSTACLE_KEYS",
+           "SURVEY_AREA_KEYS", "SURVEY_AREA_VALUES", "TABLE_DOCS",
            "MAX_WAYPOINTS", "MAX_WORLD_UPDATES", "AREA_LIMIT_M", "schema_tables", "schema_keys"]
 
 #: the most waypoints a network may have: the edge estimates grow as n^2
