@@ -267,6 +267,16 @@ def test_the_exports_carry_the_pattern(flown):
         assert within(np.asarray(leg["path"])[:, :2], np.column_stack([qx, qy]), 5.0 + 0.05)
     kml = (out / "mission.kml").read_text()
     assert "<name>survey patterns</name>" in kml and kml.count("<name>survey ") == len(legs) + 1
+    # waypoints only: straight lines between the waypoints, but a survey leg is its pattern
+    from mission.exporters import export_record
+
+    only = json.loads(export_record(rec, "geojson", d / "only.geojson", waypoints_only=True).read_text())
+    lines = [f for f in only["features"] if f["properties"]["kind"] == "survey"]
+    assert len(lines) == len(legs)
+    for f, leg in zip(lines, legs):
+        c = np.asarray(f["geometry"]["coordinates"])
+        x, y = frame.to_local(c[:, 1], c[:, 0])
+        assert within(np.asarray(leg["path"])[:, :2], np.column_stack([x, y]), 5.0 + 0.01)
 
 
 @pytest.mark.parametrize("extra, key", [

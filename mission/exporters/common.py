@@ -128,7 +128,9 @@ class Route:
 
     def describe(self) -> str:
         if not self.dense:
-            return f"{len(self.legs) - 1} legs through the waypoints only"
+            surveys = sum(leg.survey is not None for leg in self.legs)
+            return f"{len(self.legs) - 1} legs through the waypoints only" + (
+                f" ({surveys} survey legs along their patterns)" if surveys else "")
         checked = sum(v != "not checked" for v in self.verdict)
         return (f"flown path thinned from {self.samples} samples to {self.points} points (tolerance "
                 f"{self.tolerance_m:g} m, largest deviation {self.max_deviation_m:.2f} m; "

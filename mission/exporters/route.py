@@ -17,13 +17,18 @@ def build_route(m: Mission, *, waypoints_only: bool = False, tolerance_m: float 
     waypoints (leg ends) are always kept; a leg that flew a survey pattern
     carries it like any flown path (and its record's survey dict).
     ``waypoints_only``: one leg per waypoint of the sequence (straight lines
-    between them).
+    between them), but a survey leg: the pattern is the leg, so it carries
+    its flown path thinned to ``tolerance_m``.
     """
     if waypoints_only:
         first = m.waypoints[m.sequence[0]]
         legs = [RouteLeg(f"to waypoint {m.sequence[0] + 1}", first[None, :])]
+        surveyed = {(i, j): (p, m.surveys[k]) for k, (i, j, p, _) in enumerate(m.legs) if k in m.surveys
+                    and len(p) >= 2}
         for a, b in zip(m.sequence[:-1], m.sequence[1:]):
-            legs.append(RouteLeg(f"leg {a + 1}-{b + 1}", m.waypoints[b][None, :]))
+            path, survey = surveyed.get((a, b), (None, None))
+            points = m.waypoints[b][None, :] if path is None else thin_path(path, tolerance_m).points[1:]
+            legs.append(RouteLeg(_label(a, b, survey), points, survey))
         return Route(legs, dense=False)
     flown = [(k, i, j, p, t) for k, (i, j, p, t) in enumerate(m.legs) if len(p) >= 2]
     if not flown:
@@ -36,9 +41,7 @@ def build_route(m: Mission, *, waypoints_only: bool = False, tolerance_m: float 
         t0 = float(times[0]) if len(times) else 0.0
         th = thin_path(path, tolerance_m, problems(path, t0) if problems is not None else None)
         survey = m.surveys.get(k)
-        label = f"leg {i + 1}-{j + 1}" + (f" (survey {survey.get('area', '?')} #{survey.get('pattern', '?')})"
-                                          if survey else "")
-        route.legs.append(RouteLeg(label, th.points[1:], survey))
+        route.legs.append(RouteLeg(_label(i, j, survey), th.points[1:], survey))
         route.samples += len(path)
         route.points += len(th.points) - 1
         route.added_back += th.added_back
@@ -47,3 +50,9 @@ def build_route(m: Mission, *, waypoints_only: bool = False, tolerance_m: float 
     route.points += 1
     return route
 
+
+
+def _label(i: int, j: int, survey: dict | None) -> str:
+    """A leg's label: its edge (1-based), and the survey pattern it flies."""
+    return f"leg {i + 1}-{j + 1}" + (f" (survey {survey.get('area', '?')} #{survey.get('pattern', '?')})"
+                                     if survey else "")
