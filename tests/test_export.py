@@ -73,41 +73,150 @@ def parse_bhv(text):
     return blocks
 
 
-@pytest.mark.parametrize("dense", [False, True])
-def test_moos_points_reproject_to_the_waypoints(tmp_path, dense):
+def moos_blocks(tmp_path, dense, **options):
+    """Export the test record as MOOS; returns (blocks, text, origin (lat, lon))."""
     rec = make_record()
-    out = export_record(rec, "moos", tmp_path / "mission.moos", scenario=None, waypoints_only=not dense, tolerance_m=0)
+    out = export_record(rec, "moos", tmp_path / "mission.moos", scenario=None, waypoints_only=not dense,
+                        **{"tolerance_m": 0, **options})
     assert out.name == "mission.bhv"  # the generic name gets the real extension
     text = out.read_text()
     origin = (tmp_path / "mission.moos_origin").read_text()
     lat0 = float(re.search(r"^LatOrigin\s*=\s*(\S+)", origin, re.M).group(1))
     lon0 = float(re.search(r"^LongOrigin\s*=\s*(\S+)", origin, re.M).group(1))
-    assert (lat0, lon0) == ORIGIN
+    return parse_bhv(text), text, (lat0, lon0)
+
+
+def _points(block):
+    return np.array([[float(v) for v in p.split(",")] for p in block["points"][0].split(":")])
+
+
+@pytest.mark.parametrize("dense", [False, True])
+def test_moos_legs_hand_over_without_a_gap(tmp_path, dense):
+    """Leg k flies while leg k-1's index has reached its points and its own
+    has not; it flies on to leg k+1's first point, so the helm always has a
+    course decision; the depth behaviours have a duration (a ConstantDepth
+    without one completes on its first tick: MissingDecVars:depth)."""
+    blocks, text, origin = moos_blocks(tmp_path, dense)
+    rec = make_record()
+    assert origin == ORIGIN
+    assert f"synchron mission export: {len(rec['legs'])} legs, and leg 1 the lead-in" in text
     assert "initialize SYNCHRON_LEG = 1" in text and "initialize DEPLOY = false" in text
-    blocks = parse_bhv(text)
     wpt = [b for b in blocks if b["kind"] == "BHV_Waypoint"]
     dep = [b for b in blocks if b["kind"] == "BHV_ConstantDepth"]
-    assert len(wpt) == len(dep) == (len(rec["legs"]) + 1)
-    for k, (b, d) in enumerate(zip(wpt, dep), start=1):
+    end = [b for b in blocks if b["kind"] == "BHV_StationKeep"]
+    assert len(wpt) == len(rec["legs"]) + 1 and len(end) == 1 and len(dep) >= len(wpt)
+    for k, b in enumerate(wpt, start=1):
+        pts = _points(b)
+        n = len(pts) - 1  # the last point is the next leg's first: where this leg hands over
+        assert f"SYNCHRON_WPT_{k:03d} < {n}" in b["condition"] and "DEPLOY = true" in b["condition"]
+        assert b["runflag"] == [f"SYNCHRON_LEG = {k}"] and b["wpt_index_var"] == [f"SYNCHRON_WPT_{k:03d}"]
+        assert b["runxflag"] == [f"SYNCHRON_TOGO_{k:03d} = $[ALL_DIST_TOGO]"]
+        assert b["lead_to_start"] == ["true"] and b["capture_line"] == ["true"] and b["lead"] == ["8"]
         assert b["speed"] == ["2.500"] and b["capture_radius"] == ["5"] and b["slip_radius"] == ["15"]
-        assert b["lead"] == ["8"]
-        assert f"SYNCHRON_LEG = {k}" in b["condition"] and "DEPLOY = true" in b["condition"]
-        assert f"SYNCHRON_LEG = {k + 1}" in b["endflag"] and f"SYNCHRON_LEG = {k}" in d["condition"]
-        # BHV_ConstantDepth's duration defaults to 0: without a limit it completes on its first tick and the
-        # helm has no depth decision (MissingDecVars:depth, the vehicle never leaves)
-        assert d["duration"] == ["no-time-limit"]
-    assert "SYNCHRON_DONE = true" in wpt[-1]["endflag"]
-    pts = np.array([[float(v) for v in p.split(",")] for b in wpt for p in b["points"][0].split(":")])
-    lat, lon = moos_to_geo(LocalFrame(lat0, lon0), pts[:, 0], pts[:, 1])
-    want = route_xyz(rec, dense)
-    assert np.abs(geo_to_local(lat, lon) - want[:, :2]).max() < 1.0  # metres
-    depths = [float(d["depth"][0]) for d in dep]
-    ends = [want[0, 2]] + [np.asarray(leg["path"])[-1, 2] for leg in rec["legs"]] if dense else want[:, 2]
-    assert np.allclose(depths, ends, atol=0.01)
-    # MOOS's UTM-based local grid is not synchron's origin-centred TM: the export re-projects
+        if k < len(wpt):
+            nxt = wpt[k]
+            assert f"SYNCHRON_WPT_{k:03d} = {n}" in nxt["condition"]
+            assert np.allclose(pts[-1], _points(nxt)[0])
+        else:
+            assert f"SYNCHRON_WPT_{k:03d} = {n}" in end[0]["condition"]
+    assert end[0]["runflag"] == ["SYNCHRON_DONE = true"]
+    assert all(d["duration"] == ["no-time-limit"] for d in dep)
+    assert f"initialize SYNCHRON_TOGO_{len(wpt):03d} = 1000000000" in text  # a double: the bands compare numbers
+
+
+@pytest.mark.parametrize("dense", [False, True])
+def test_moos_points_reproject_to_the_route(tmp_path, dense):
+    """The points are the route's in MOOS's UTM-based local grid (not
+    synchron's origin-centred TM: the export re-projects); corners a vehicle
+    cannot turn are rounded, passing within the capture radius of the
+    waypoint that ends each leg, and never far from the planned path."""
+    blocks, _, origin = moos_blocks(tmp_path, dense)
+    rec = make_record()
+    wpt = [b for b in blocks if b["kind"] == "BHV_Waypoint"]
+    frame = LocalFrame(*origin)
+    ends = np.asarray(rec["network"]["waypoints"])[np.asarray(rec["flown_sequence"]) - 1]
+    plan = route_xyz(rec, dense)
+    for k, b in enumerate(wpt):
+        pts = _points(b)[:-1]
+        lat, lon = moos_to_geo(frame, pts[:, 0], pts[:, 1])
+        local = geo_to_local(lat, lon)
+        assert np.hypot(*(local[-1] - ends[k, :2])) <= 5.0  # the leg ends at its waypoint
+        assert max(_polyline_distance(np.r_[q, 0.0], np.column_stack([plan[:, :2], 0 * plan[:, 0]]))
+                   for q in local) < 20.0
     lat_w, lon_w = FRAME.to_geo(*np.asarray(rec["network"]["waypoints"])[4, :2])
     mx, my = moos_local(FRAME, lat_w, lon_w)
     assert np.hypot(mx - 8000.0, my - 7000.0) > 10.0
+
+
+def test_moos_depth_bands_follow_the_planned_depth(tmp_path):
+    """Each leg's depth bands partition its distance to go, step by at most
+    depth_step_m and stay within the leg's planned depths."""
+    from mission.exporters.common import ExportOptions
+
+    blocks, _, _ = moos_blocks(tmp_path, dense=True)
+    rec = make_record()
+    for k, leg in enumerate(rec["legs"], start=2):
+        bands = [d for d in blocks if d["kind"] == "BHV_ConstantDepth" and f"SYNCHRON_LEG = {k}" in d["condition"]]
+        hi = [next((float(c.split("<=")[1]) for c in d["condition"] if "<=" in c), np.inf) for d in bands]
+        lo = [next((float(c.split(">")[1]) for c in d["condition"] if ">" in c), -np.inf) for d in bands]
+        assert hi[0] == np.inf and lo[-1] == -np.inf and np.allclose(lo[:-1], hi[1:])  # a partition
+        depth = np.array([float(d["depth"][0]) for d in bands])
+        z = np.asarray(leg["path"])[:, 2]
+        assert np.all(np.abs(np.diff(depth)) <= ExportOptions().depth_step_m + 0.05)
+        assert z.min() - 0.01 <= depth.min() and depth.max() <= z.max() + 0.01
+        assert len(bands) >= abs(z[-1] - z[0]) / ExportOptions().depth_step_m  # the profile is carried
+
+
+def test_depth_bands_hold_the_depth_one_lead_ahead():
+    """On a leg whose depth changes linearly along its track, the band holding
+    at a distance to go d commands the planned depth at d - lead (to half a step)."""
+    from mission.exporters.moos_legs import depth_bands, distance_to_go
+
+    s = np.linspace(0.0, 400.0, 201)
+    profile = np.column_stack([s, 0.3 * np.sin(s / 50.0), 10.0 + 0.25 * s])  # 14 deg down, gently weaving
+    xy = profile[[0, 100, 200], :2] + 1000.0  # a thinned polyline in another frame (shifted)
+    togo = distance_to_go(profile, xy, [(0, 0), (1, 100), (2, 200)])
+    assert togo[0] == pytest.approx(np.hypot(*np.diff(xy, axis=0).T).sum()) and togo[-1] == 0.0
+    assert np.all(np.diff(togo) < 0)
+    bands = depth_bands(togo, profile[:, 2], step_m=1.0, lead_m=10.0)
+    for d in (350.0, 200.0, 55.0, 12.0):
+        band = next(b for b in bands if (b.lo is None or b.lo < d) and (b.hi is None or d <= b.hi))
+        want = np.interp(-(d - 10.0), -togo, profile[:, 2])
+        assert abs(band.depth - want) <= 0.5 + 0.15
+    assert bands[-1].depth == pytest.approx(profile[-1, 2], abs=0.5)
+
+
+def test_moos_mission_is_a_plain_moos_file(tmp_path):
+    """moos-mission: a .moos file pAntler reads without nsplug, configured
+    from the record's vehicle, beside the .bhv."""
+    from mission.moos.mission_file import PITCH_MARGIN_DEG
+
+    rec = make_record()
+    rec["vehicle"].update(max_yaw_rate_deg_s=10.0, depth_range=[0.0, 80.0])
+    out = export_record(rec, "moos-mission", tmp_path / "mission.moos-mission", scenario=None)
+    assert out.name == "mission.moos" and (tmp_path / "mission.bhv").is_file()
+    text = out.read_text()
+    assert "#include" not in text and "$(" not in text  # nothing for nsplug
+    glob = dict(re.findall(r"^(\w+)\s*=\s*(.+?)\s*$", text.split("ProcessConfig")[0], re.M))
+    assert glob["ServerHost"] == "localhost" and glob["ServerPort"] == "9000" and glob["MOOSTimeWarp"] == "20"
+    assert (float(glob["LatOrigin"]), float(glob["LongOrigin"])) == ORIGIN
+    blocks = dict(re.findall(r"ProcessConfig\s*=\s*(\w+)\s*\{(.*?)\}", text, re.S))
+    runs = re.findall(r"Run\s*=\s*(\w+)", blocks["ANTLER"])
+    assert runs == ["MOOSDB", "pLogger", "uSimMarineV22", "pMarinePIDV22", "pHelmIvP", "pNodeReporter", "uTimerScript"]
+    conf = {app: dict((k.lower(), v) for k, v in re.findall(r"^\s*(\w+)\s*=\s*(.+?)\s*$", body, re.M))
+            for app, body in blocks.items()}
+    assert conf["pHelmIvP"]["behaviors"] == "mission.bhv"
+    assert float(conf["pMarinePIDV22"]["maxpitch"]) == 20 - PITCH_MARGIN_DEG
+    sim = conf["uSimMarineV22"]
+    # full rudder (100 %) at cruise thrust (50 %) turns at the vehicle's 10 deg/s: turn_rate x 2.5 / 5
+    assert float(sim["turn_rate"]) * 2.5 / 5.0 == pytest.approx(10.0)
+    assert float(sim["thrust_factor"]) * 2.5 == pytest.approx(50.0) and sim["turn_spd_loss"] == "0"
+    start = dict(kv.split("=") for kv in sim["start_pos"].replace(" ", "").split(","))
+    first = _points(parse_bhv((tmp_path / "mission.bhv").read_text())[0])[0]
+    assert np.allclose([float(start["x"]), float(start["y"])], first, atol=0.01)
+    assert float(start["depth"]) == pytest.approx(5.0)
+    assert "domain    = course:0:359:360" in blocks["pHelmIvP"] and "depth:0:80:321" in blocks["pHelmIvP"]
+    assert "var=DEPLOY, val=true" in blocks["uTimerScript"]
 
 
 @pytest.mark.parametrize("dense", [False, True])
@@ -413,3 +522,49 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path, monkeypatch):
             export_record(make_record(), fmt, tmp_path / name, scenario=None)
     assert out.read_text() == "previous version"  # the old file is intact
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.geojson"]  # no partial or temporary files
+
+
+@pytest.mark.parametrize("turn_deg", [60.0, 119.0, 130.0, -150.0])
+def test_corner_turn_is_flyable_and_stays_near_the_corner(turn_deg):
+    """A corner manoeuvre is made of arcs of the given radius (no tighter
+    turn), leaves the incoming line and joins the outgoing one heading along
+    it, passes within the capture radius of the corner, and stays within the
+    deviation its search reports (about R (1 - cos(theta / 2)) or less)."""
+    from mission.exporters.moos_turns import corner_turn
+
+    R, c = 16.0, 5.0
+    th = np.radians(turn_deg)
+    u_in, u_out = np.array([0.0, 1.0]), np.array([-np.sin(th), np.cos(th)])  # heading north, turning by th
+    P, ic, turn = corner_turn(u_in, u_out, R, c, 200.0, 200.0)
+    assert np.hypot(*P[ic]) <= c + 1e-6
+    d = np.diff(P, axis=0)
+    heading = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+    step = np.hypot(*d.T)
+    assert np.all(np.abs(np.diff(heading)) <= 0.5 * (step[1:] + step[:-1]) / R * 1.05 + 1e-9)  # radius >= R
+    assert abs(P[0] @ np.array([u_in[1], -u_in[0]])) < 1e-6 and P[0] @ u_in < 0   # starts on the incoming line
+    end_off = P[-1, 0] * u_out[1] - P[-1, 1] * u_out[0]
+    assert abs(end_off) < 0.05 * R and P[-1] @ u_out > 0                          # ends on the outgoing line
+    assert abs((heading[-1] - heading[0]) - th) < step.max() / R + 0.01              # heading along it (chords)
+    lines = [np.array([[0.0, 0.0, 0.0], [*(-400 * u_in), 0.0]]), np.array([[0.0, 0.0, 0.0], [*(400 * u_out), 0.0]])]
+    worst = max(min(_polyline_distance(np.r_[q, 0.0], ln) for ln in lines) for q in P)
+    assert worst <= turn.deviation * R + 0.05
+    assert worst <= R * (1 - np.cos(th / 2)) + 0.5
+
+
+def test_thinning_keeps_points_apart():
+    """No two thinned points closer than the spacing (a waypoint behaviour
+    would capture the next inside its radius), a leg shorter than it keeps
+    its ends, and the tolerance still holds where the spacing allows it."""
+    from mission.exporters.thinning import thin_path
+
+    t = np.linspace(0.0, np.pi, 400)
+    arc = np.column_stack([15.0 * np.cos(t), 15.0 * np.sin(t), np.full_like(t, 10.0)])  # a tight U-turn
+    S = np.vstack([np.column_stack([np.full(50, 15.0), np.linspace(-200, -0.5, 50), np.full(50, 10.0)]), arc])
+    for spacing in (0.0, 5.0, 12.0):
+        th = thin_path(S, 0.5, min_spacing_m=spacing)
+        gaps = np.hypot(*np.diff(th.points[:, :2], axis=0).T)
+        assert gaps.min() >= spacing - 1e-9
+        assert np.allclose(th.points[[0, -1]], S[[0, -1]])
+    assert thin_path(S, 0.5, min_spacing_m=5.0).max_deviation_m <= 0.5  # 5 m chords of a 15 m arc sag 0.2 m
+    short = thin_path(S[-5:], 0.5, min_spacing_m=5.0)
+    assert len(short.points) == 2

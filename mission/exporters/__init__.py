@@ -5,15 +5,19 @@ summary and ``write(mission, route, out_path, options) -> [paths written]``
 (:class:`Exporter`, :func:`register`); the built-in ones are
 
 - ``moos`` (:mod:`mission.exporters.moos`): MOOS-IvP ``.bhv`` + ``.moos_origin``;
+- ``moos-mission`` (:mod:`mission.exporters.moos_mission`): a complete
+  simulated MOOS-IvP mission, ``.moos`` (no nsplug) + ``.bhv``;
 - ``qgc`` (:mod:`mission.exporters.qgc`): QGroundControl ``.plan`` for ArduSub;
 - ``geojson`` (:mod:`mission.exporters.geojson`): RFC 7946 ``.geojson``;
 - ``kml`` (:mod:`mission.exporters.kml`): OGC KML 2.2 ``.kml``.
 
 What every format carries (:func:`mission.exporters.route.build_route`): by
 default the path LOP-P planned and the vehicle flew, leg by leg, thinned to
-the fewest points within ``tolerance_m`` (default 5 m, the MOOS capture
-radius) of it and still passing the path verdict
-(:mod:`mission.exporters.thinning`); with ``waypoints_only`` the visited
+the fewest points within ``tolerance_m`` (default 2 m: flown by the MOOS-IvP
+helm, the median distance to the plan stays below 1 m) of it, no two closer
+than ``min_spacing_m`` (default: the MOOS capture radius, 5 m) and still
+passing the path verdict (:mod:`mission.exporters.thinning`); with
+``waypoints_only`` the visited
 waypoints alone (straight lines between them, the old behaviour). GeoJSON and
 KML also carry every waypoint with its tasks.
 
@@ -28,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from mission.exporters import geojson, kml, moos, qgc
+from mission.exporters import geojson, kml, moos, moos_mission, qgc
 from mission.exporters.common import ExportError, ExportOptions, Mission, Route, mission_from_record
 from mission.exporters.route import build_route
 from mission.exporters.thinning import scenario_problems, simplify
@@ -57,7 +61,7 @@ def register(e: Exporter) -> Exporter:
     return e
 
 
-for _m in (moos, qgc, geojson, kml):
+for _m in (moos, moos_mission, qgc, geojson, kml):
     register(Exporter(_m.NAME, _m.EXTENSION, _m.SUMMARY, _m.write))
 
 FORMATS = tuple(_REGISTRY)
@@ -132,7 +136,7 @@ def export_files(record: dict, fmt: str, out_path, *, scenario=FROM_RECORD,
         _check_matches(m, scen)
         problems = scenario_problems(scen)
     route = build_route(m, waypoints_only=options.waypoints_only, tolerance_m=options.tolerance_m,
-                        problems=problems)
+                        problems=problems, min_spacing_m=options.spacing_m)
     return e.write(m, route, out, options), route
 
 

@@ -33,14 +33,32 @@ class ExportOptions:
         lies within it of the exported polyline (0 keeps every sample).
     capture_radius_m, slip_radius_m, lead_m : MOOS ``BHV_Waypoint`` radii and
         track-line lead, m. accept_radius_m : QGC acceptance radius, m.
+    min_spacing_m : no two exported points of a leg closer than this
+        (horizontally, m; None: ``capture_radius_m``, so that a waypoint
+        behaviour never starts inside the next point's capture radius).
+    depth_step_m, depth_lead_m : MOOS: the planned depth along a leg is
+        commanded in steps of at most ``depth_step_m`` (m) as the leg
+        progresses, looked ``depth_lead_m`` (m) ahead along the leg.
+    moos_time_warp, moos_port : the ``moos-mission`` format's ``MOOSTimeWarp``
+        and MOOSDB port.
     """
 
     waypoints_only: bool = False
-    tolerance_m: float = 5.0
+    tolerance_m: float = 2.0
     capture_radius_m: float = 5.0
     slip_radius_m: float = 15.0
     lead_m: float = 8.0
     accept_radius_m: float = 2.0
+    min_spacing_m: float | None = None
+    depth_step_m: float = 1.0
+    depth_lead_m: float = 10.0
+    moos_time_warp: float = 20.0
+    moos_port: int = 9000
+
+    @property
+    def spacing_m(self) -> float:
+        """The spacing of exported points (m): ``min_spacing_m`` or the capture radius."""
+        return float(self.capture_radius_m if self.min_spacing_m is None else self.min_spacing_m)
 
 
 @dataclass
@@ -61,6 +79,9 @@ class Mission:
         survey pattern (area, pattern, weight, flown_share, ...).
     survey_nodes : how many of the waypoints (the last ones) are the survey
         patterns' entries and exits, appended after the scenario's own.
+    vehicle : the record's vehicle entries that are numbers (``speed`` m/s,
+        ``max_yaw_rate_deg_s``, ``max_pitch_deg``) or number pairs
+        (``depth_range`` m), as floats.
     """
 
     frame: object
@@ -74,6 +95,7 @@ class Mission:
     seed: int | None = None
     surveys: dict = field(default_factory=dict)
     survey_nodes: int = 0
+    vehicle: dict = field(default_factory=dict)
 
     @property
     def flown_edges(self) -> set:
@@ -89,11 +111,16 @@ class Mission:
 class RouteLeg:
     """One leg of an exported route: ``points`` (K, 3) m to follow in order
     (the leg's start is the previous leg's last point); ``survey``: the
-    record's survey dict when the leg flies a survey pattern, else None."""
+    record's survey dict when the leg flies a survey pattern, else None;
+    ``profile`` (L, 3) m: the path planned along the leg from its start (the
+    flown samples; the straight line between waypoints with
+    ``waypoints_only``; the start point alone for the lead-in to the first
+    leg), which the points thin."""
 
     label: str
     points: np.ndarray
     survey: dict | None = None
+    profile: np.ndarray | None = None
 
 
 @dataclass
@@ -103,6 +130,7 @@ class Route:
     legs : the first goes to the route's first point; then one per flown leg.
     dense : the legs carry the flown path (False: only the waypoints).
     tolerance_m : the thinning tolerance, m.
+    min_spacing_m : the smallest horizontal distance between a leg's points, m.
     samples, points : flown samples in, exported points out (dense only).
     added_back : points the path verdict put back after thinning.
     max_deviation_m : largest distance of a flown sample from the exported polyline, m.
@@ -112,6 +140,7 @@ class Route:
     legs: list
     dense: bool
     tolerance_m: float = 0.0
+    min_spacing_m: float = 0.0
     samples: int = 0
     points: int = 0
     added_back: int = 0
@@ -132,9 +161,11 @@ class Route:
             return f"{len(self.legs) - 1} legs through the waypoints only" + (
                 f" ({surveys} survey legs along their patterns)" if surveys else "")
         checked = sum(v != "not checked" for v in self.verdict)
+        worse = sum(v == "worse than flown" for v in self.verdict)
         return (f"flown path thinned from {self.samples} samples to {self.points} points (tolerance "
-                f"{self.tolerance_m:g} m, largest deviation {self.max_deviation_m:.2f} m; "
-                f"{self.added_back} points put back by the path verdict; {checked}/{len(self.verdict)} legs checked)")
+                f"{self.tolerance_m:g} m, spacing {self.min_spacing_m:g} m, largest deviation "
+                f"{self.max_deviation_m:.2f} m; {self.added_back} points put back by the path verdict; "
+                f"{checked}/{len(self.verdict)} legs checked" + (f", {worse} worse than flown" if worse else "") + ")")
 
 
 def lon180(lon: float) -> float:
@@ -228,9 +259,22 @@ def mission_from_record(record: dict) -> Mission:
         survey_nodes = sum(2 * len(a["patterns"]) for a in record.get("survey_areas") or [])
     except (KeyError, TypeError) as exc:
         raise ExportError(f"malformed survey_areas: {exc}") from None
-    speed = (record.get("vehicle") or {}).get("speed")
-    speed = float(speed) if speed is not None else None
+    vehicle = _vehicle(record.get("vehicle"))
+    speed = vehicle.get("speed")
     seed = record.get("seed")
     return Mission(frame, speed, wps, names, sequence, tasks, legs, scenario=str(record.get("scenario") or ""),
                    seed=int(seed) if isinstance(seed, int) and not isinstance(seed, bool) else None,
-                   surveys=surveys, survey_nodes=survey_nodes)
+                   surveys=surveys, survey_nodes=survey_nodes, vehicle=vehicle)
+
+
+def _vehicle(entries) -> dict:
+    """The record's vehicle entries that are finite numbers or pairs of them, as floats."""
+    out = {}
+    for k, v in (entries if isinstance(entries, dict) else {}).items():
+        try:
+            val = float(v) if not isinstance(v, (list, tuple)) else tuple(float(x) for x in v)
+        except (TypeError, ValueError):
+            continue
+        if np.all(np.isfinite(val)) and not isinstance(v, bool):
+            out[k] = val
+    return out

@@ -1,20 +1,34 @@
 """MOOS-IvP: a pHelmIvP behaviour file (``.bhv``) and its origin (``.moos_origin``).
 
-One ``BHV_Waypoint`` (``points = x1,y1:x2,y2:...``, ``speed``,
-``capture_radius``, ``slip_radius``, ``lead``) and one ``BHV_ConstantDepth``
-per leg, gated by ``condition = SYNCHRON_LEG = k``; each leg's ``endflag``
-starts the next, the last one posts ``SYNCHRON_DONE = true``. All legs wait for
-``DEPLOY = true``. The first leg goes to the route's first point. A leg's
-depth is the depth of the point it ends at (the helm changes depth at the
-start of the leg). Coordinates are MOOS local coordinates: metres east/north
+Per leg k (the lead-in to the first leg's start is leg 1) one ``BHV_Waypoint``
+(``points``, ``speed``, ``capture_radius``, ``slip_radius``, ``capture_line``,
+a track line on every piece: ``lead`` and ``lead_to_start``) and its depth
+behaviours (``BHV_ConstantDepth`` with ``duration = no-time-limit``, one per
+depth band of :mod:`mission.exporters.moos_legs`). All wait for
+``DEPLOY = true``. The legs hand over without a tick lacking a decision:
+
+- leg k's waypoint behaviour flies on to the next leg's first point after its
+  last one; reaching its last point raises its index ``SYNCHRON_WPT_k`` (the
+  behaviour's ``wpt_index``) to the number of its points, which idles it and
+  starts leg k+1's behaviour on the next tick (its condition
+  ``SYNCHRON_WPT_<k-1> = <points of leg k-1>``);
+- a running leg posts ``SYNCHRON_LEG = k`` (``runflag``) and its distance to
+  go ``SYNCHRON_TOGO_k`` (``runxflag``, every tick); a depth band of leg k
+  holds while ``SYNCHRON_LEG = k`` and the distance to go is in its band, so
+  leg k's last band holds until leg k+1 posts its own progress;
+- after the last leg, ``BHV_StationKeep`` keeps station at its end
+  (``runflag SYNCHRON_DONE = true``) at the last planned depth.
+
+Coordinates are MOOS local coordinates: metres east/north
 of ``LatOrigin``/``LongOrigin`` as MOOS-IvP computes them (built with
 ``USE_UTM``, the default of its build scripts: the UTM offsets from the origin
 in the origin's UTM zone). These differ from synchron's local frame (a
 transverse Mercator centred on the origin) by the UTM grid convergence and
 scale, which is why the export re-projects rather than copying x, y. The two
 origin lines (``LongOrigin`` in -180..180) are written to ``<name>.moos_origin``
-(``#include`` it in the ``.moos`` file's global section) and repeated in the
-``.bhv`` header comment.
+(``#include`` it in the ``.moos`` file's global section, through nsplug, or
+copy the two lines; the ``moos-mission`` format writes a complete ``.moos``)
+and repeated in the ``.bhv`` header comment.
 """
 from __future__ import annotations
 
@@ -87,65 +101,97 @@ def origin_text(m: Mission) -> str:
             f"{lat_line}\n{lon_line}\n")
 
 
-def bhv_text(m: Mission, route: Route, options: ExportOptions, origin_file: str = "mission.moos_origin") -> str:
-    """The pHelmIvP behaviour file (see the module docstring)."""
-    if m.speed is None or not m.speed > 0:
-        raise ExportError("MOOS export needs the vehicle's speed (vehicle.speed in the record)")
+def _var(name: str, k: int) -> str:
+    return f"SYNCHRON_{name}_{k:03d}"
+
+
+def _header(m: Mission, route: Route, origin_file: str) -> list[str]:
     zone = utm_zone(m.frame.origin_lat, m.frame.origin_lon)
     seq = " -> ".join(str(i + 1) for i in m.sequence)
     lat_line, lon_line = _origin_lines(m)
-    lines = [
+    flown = len(route.legs) - 1
+    return [
         "//--------------------------------------------------------------------",
-        f"// synchron mission export: {len(route.legs)} legs",
+        f"// synchron mission export: {flown} legs, and leg 1 the lead-in to the first leg's start",
+        f"//   ({flown + 1} waypoint behaviours)",
         f"// route (waypoint numbers): {seq}",
         f"// points: {route.describe()}",
         f"// MOOS local frame: x east, y north (m) from {lat_line.replace('  ', ' ')},",
         f"//   {lon_line} (UTM zone {zone} offsets, MOOS-IvP's USE_UTM geodesy);",
-        f"//   #include \"{origin_file}\" in the .moos file's global section.",
-        "// Legs run one after the other: leg k is active while SYNCHRON_LEG = k",
-        "// and DEPLOY = true; its endflag starts leg k+1. The last leg posts",
-        "// SYNCHRON_DONE = true. Depth is held per leg (BHV_ConstantDepth).",
+        f"//   #include \"{origin_file}\" in the .moos file's global section (the",
+        "//   moos-mission format's .moos file has the two lines).",
+        "// Leg k flies while SYNCHRON_WPT_<k-1> has reached its last index and",
+        "// SYNCHRON_WPT_k has not (DEPLOY = true); it posts SYNCHRON_LEG = k and its",
+        "// distance to go SYNCHRON_TOGO_k, and the planned depth is held in bands",
+        "// of that distance (BHV_ConstantDepth). After the last leg the vehicle",
+        "// keeps station at the end (BHV_StationKeep) and SYNCHRON_DONE = true.",
         "//--------------------------------------------------------------------",
-        "",
-        "initialize DEPLOY = false",
-        "initialize SYNCHRON_LEG = 1",
-        "initialize SYNCHRON_DONE = false",
     ]
-    for k, leg in enumerate(route.legs, start=1):
-        lat, lon, depth = geo(m.frame, leg.points)
-        x, y = moos_local(m.frame, lat, lon)
-        points = ":".join(f"{a:.2f},{b:.2f}" for a, b in zip(np.atleast_1d(x), np.atleast_1d(y)))
-        lines += [
-            "",
-            f"// leg {k}: {leg.label}",
-            "Behavior = BHV_Waypoint",
-            "{",
-            f"  name           = synchron_wpt_{k:03d}",
-            "  pwt            = 100",
-            "  condition      = DEPLOY = true",
-            f"  condition      = SYNCHRON_LEG = {k}",
-            f"  endflag        = SYNCHRON_LEG = {k + 1}",
-        ]
-        if k == len(route.legs):
-            lines.append("  endflag        = SYNCHRON_DONE = true")
-        lines += [
-            f"  speed          = {m.speed:.3f}",
-            f"  capture_radius = {options.capture_radius_m:g}",
-            f"  slip_radius    = {options.slip_radius_m:g}",
-            f"  lead           = {options.lead_m:g}",
-            f"  points         = {points}",
-            "}",
-            "",
-            "Behavior = BHV_ConstantDepth",
-            "{",
-            f"  name      = synchron_depth_{k:03d}",
-            "  pwt       = 100",
-            "  condition = DEPLOY = true",
-            f"  condition = SYNCHRON_LEG = {k}",
-            f"  depth     = {float(depth[-1]):.2f}",
-            "  duration  = no-time-limit",
-            "}",
-        ]
+
+
+def _waypoint_block(leg, prev_points: int | None, speed: float, options: ExportOptions) -> list[str]:
+    k = leg.number
+    pts = np.vstack([leg.points, leg.handover[None]])
+    points = ":".join(f"{a:.2f},{b:.2f}" for a, b in pts)
+    lines = ["", f"// leg {k}: {leg.label}", "Behavior = BHV_Waypoint", "{",
+             f"  name           = synchron_wpt_{k:03d}", "  pwt            = 100",
+             "  condition      = DEPLOY = true"]
+    if prev_points is not None:
+        lines.append(f"  condition      = {_var('WPT', k - 1)} = {prev_points}")
+    lines += [f"  condition      = {_var('WPT', k)} < {len(leg.points)}",
+              f"  runflag        = SYNCHRON_LEG = {k}",
+              f"  runxflag       = {_var('TOGO', k)} = $[ALL_DIST_TOGO]",
+              f"  wpt_index_var  = {_var('WPT', k)}",
+              f"  speed          = {speed:.3f}",
+              f"  capture_radius = {options.capture_radius_m:g}",
+              f"  slip_radius    = {options.slip_radius_m:g}",
+              "  capture_line   = true",
+              f"  lead           = {options.lead_m:g}",
+              "  lead_to_start  = true",
+              f"  points         = {points}",
+              "}"]
+    return lines
+
+
+def _depth_blocks(leg) -> list[str]:
+    k = leg.number
+    lines = []
+    for j, band in enumerate(leg.bands, start=1):
+        lines += ["", "Behavior = BHV_ConstantDepth", "{", f"  name      = synchron_depth_{k:03d}_{j:03d}",
+                  "  pwt       = 100", "  condition = DEPLOY = true", f"  condition = SYNCHRON_LEG = {k}"]
+        if band.hi is not None:
+            lines.append(f"  condition = {_var('TOGO', k)} <= {band.hi:.2f}")
+        if band.lo is not None:
+            lines.append(f"  condition = {_var('TOGO', k)} > {band.lo:.2f}")
+        lines += [f"  depth     = {band.depth:.2f}", "  duration  = no-time-limit", "}"]
+    return lines
+
+
+def _end_block(last, options: ExportOptions, speed: float) -> list[str]:
+    x, y = last.points[-1]
+    return ["", "// the end: keep station at the last point (its depth bands hold the last depth)",
+            "Behavior = BHV_StationKeep", "{", "  name         = synchron_end", "  pwt          = 100",
+            "  condition    = DEPLOY = true", f"  condition    = {_var('WPT', last.number)} = {len(last.points)}",
+            "  runflag      = SYNCHRON_DONE = true", f"  station_pt   = {x:.2f},{y:.2f}",
+            f"  inner_radius = {options.capture_radius_m:g}", f"  outer_radius = {options.slip_radius_m:g}",
+            f"  outer_speed  = {0.5 * speed:.3f}", f"  transit_speed = {speed:.3f}", "}"]
+
+
+def bhv_text(m: Mission, route: Route, options: ExportOptions, origin_file: str = "mission.moos_origin") -> str:
+    """The pHelmIvP behaviour file (see the module docstring)."""
+    from mission.exporters.moos_legs import moos_legs
+
+    if m.speed is None or not m.speed > 0:
+        raise ExportError("MOOS export needs the vehicle's speed (vehicle.speed in the record)")
+    legs = moos_legs(m, route, options)
+    lines = _header(m, route, origin_file) + ["", "initialize DEPLOY = false", "initialize SYNCHRON_LEG = 1",
+                                              "initialize SYNCHRON_DONE = false"]
+    for leg in legs:
+        lines += [f"initialize {_var('WPT', leg.number)} = 0", f"initialize {_var('TOGO', leg.number)} = 1000000000"]
+    for i, leg in enumerate(legs):
+        prev = len(legs[i - 1].points) if i else None
+        lines += _waypoint_block(leg, prev, m.speed, options) + _depth_blocks(leg)
+    lines += _end_block(legs[-1], options, m.speed)
     return "\n".join(lines) + "\n"
 
 

@@ -7,11 +7,13 @@ from mission.exporters.thinning import thin_path
 __all__ = ["build_route"]
 
 
-def build_route(m: Mission, *, waypoints_only: bool = False, tolerance_m: float = 5.0, problems=None) -> Route:
+def build_route(m: Mission, *, waypoints_only: bool = False, tolerance_m: float = 2.0, problems=None,
+                min_spacing_m: float = 0.0) -> Route:
     """The route of ``m``.
 
     Dense (the default): the first leg goes to the first flown sample, then
-    each flown leg's path thinned to ``tolerance_m`` (m) by
+    each flown leg's path thinned to ``tolerance_m`` (m) with its points at
+    least ``min_spacing_m`` (m, horizontally) apart by
     :func:`mission.exporters.thinning.thin_path`, judged by the path verdict
     when ``problems`` (``problem(samples, t0) -> PathProblem``) is given; the
     waypoints (leg ends) are always kept; a leg that flew a survey pattern
@@ -22,26 +24,30 @@ def build_route(m: Mission, *, waypoints_only: bool = False, tolerance_m: float 
     """
     if waypoints_only:
         first = m.waypoints[m.sequence[0]]
-        legs = [RouteLeg(f"to waypoint {m.sequence[0] + 1}", first[None, :])]
+        legs = [RouteLeg(f"to waypoint {m.sequence[0] + 1}", first[None, :], profile=first[None, :])]
         surveyed = {(i, j): (p, m.surveys[k]) for k, (i, j, p, _) in enumerate(m.legs) if k in m.surveys
                     and len(p) >= 2}
         for a, b in zip(m.sequence[:-1], m.sequence[1:]):
             path, survey = surveyed.get((a, b), (None, None))
-            points = m.waypoints[b][None, :] if path is None else thin_path(path, tolerance_m).points[1:]
-            legs.append(RouteLeg(_label(a, b, survey), points, survey))
+            if path is None:
+                points, profile = m.waypoints[b][None, :], m.waypoints[[a, b]]
+            else:
+                points, profile = thin_path(path, tolerance_m, min_spacing_m=min_spacing_m).points[1:], path
+            legs.append(RouteLeg(_label(a, b, survey), points, survey, profile))
         return Route(legs, dense=False)
     flown = [(k, i, j, p, t) for k, (i, j, p, t) in enumerate(m.legs) if len(p) >= 2]
     if not flown:
         raise ExportError("the record's legs have no path samples to export; use --waypoints-only for the "
                           "waypoints alone")
     _, i0, j0, path0, _ = flown[0]
-    route = Route([RouteLeg(f"to the start of leg {i0 + 1}-{j0 + 1}", path0[:1])], dense=True,
-                  tolerance_m=float(tolerance_m))
+    route = Route([RouteLeg(f"to the start of leg {i0 + 1}-{j0 + 1}", path0[:1], profile=path0[:1])], dense=True,
+                  tolerance_m=float(tolerance_m), min_spacing_m=float(min_spacing_m))
     for k, i, j, path, times in flown:
         t0 = float(times[0]) if len(times) else 0.0
-        th = thin_path(path, tolerance_m, problems(path, t0) if problems is not None else None)
+        th = thin_path(path, tolerance_m, problems(path, t0) if problems is not None else None,
+                       min_spacing_m=min_spacing_m)
         survey = m.surveys.get(k)
-        route.legs.append(RouteLeg(_label(i, j, survey), th.points[1:], survey))
+        route.legs.append(RouteLeg(_label(i, j, survey), th.points[1:], survey, path))
         route.samples += len(path)
         route.points += len(th.points) - 1
         route.added_back += th.added_back
