@@ -50,7 +50,7 @@ class ExportOptions:
     lead_m: float = 8.0
     accept_radius_m: float = 2.0
     min_spacing_m: float | None = None
-    depth_step_m: float = 1.0
+    depth_step_m: float = 2.0
     depth_lead_m: float = 10.0
     moos_time_warp: float = 20.0
     moos_port: int = 9000

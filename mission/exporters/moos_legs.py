@@ -35,7 +35,7 @@ _END_REACH = 3.0
 #: resolution of the band search along the leg (m)
 _GRID_M = 0.5
 #: corner manoeuvres are drawn with the vehicle's turning radius times this (room for the helm's lag)
-TURN_MARGIN = 1.15
+TURN_MARGIN = 1.05
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,11 @@ first decision after ``DEPLOY`` to ``SYNCHRON_DONE``:
 - the all-stops (``IVPHELM_ALLSTOP`` other than ``clear``) and ``BHV_ERROR``
   messages after deploy (to the end of the log);
 - the cross-track distance (m): horizontal distance of each NAV fix to the
-  planned path of the leg the helm was flying (MOOS local frame);
+  planned path around the leg the helm was flying (that leg and the two
+  beside it, so that a turn from one leg onto the next is measured against
+  both; MOOS local frame);
 - the depth error (m): NAV_DEPTH less the planned depth at the point of
-  that leg's path nearest the fix;
+  the leg's own path nearest the fix;
 - the largest |pitch| (deg) against the vehicle's limit, and the flown
   length against the planned one.
 
@@ -114,16 +116,23 @@ def _nearest_on(path: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def match_track(plan: list, leg_of_fix: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cross-track distance (m) and planned depth (m) of every fix ``xy``
-    (n, 2) on the plan of its leg (``leg_of_fix`` (n,), 1-based)."""
-    dist = np.full(len(xy), np.nan)
+    """Cross-track distance (m) of every fix ``xy`` (n, 2) to the plan around
+    its leg (``leg_of_fix`` (n,), 1-based: that leg and its neighbours), and
+    the planned depth (m) at the nearest point of its own leg (legs that
+    double back pass the same place at other depths)."""
+    dist = np.full(len(xy), np.inf)
     zplan = np.full(len(xy), np.nan)
     for k in np.unique(leg_of_fix):
-        sel = leg_of_fix == k
-        if 1 <= k <= len(plan):
-            for chunk in np.array_split(np.flatnonzero(sel), max(1, int(sel.sum()) // 2000)):
-                dist[chunk], zplan[chunk] = _nearest_on(plan[k - 1], xy[chunk])
-    return dist, zplan
+        sel = np.flatnonzero(leg_of_fix == k)
+        for j in (k, k - 1, k + 1):
+            if not 1 <= j <= len(plan):
+                continue
+            for chunk in np.array_split(sel, max(1, len(sel) // 2000)):
+                d, z = _nearest_on(plan[j - 1], xy[chunk])
+                dist[chunk] = np.minimum(dist[chunk], d)
+                if j == k:
+                    zplan[chunk] = z
+    return np.where(np.isfinite(dist), dist, np.nan), zplan
 
 
 def _window(alog: Alog) -> tuple[float, float | None]:

@@ -50,7 +50,7 @@ def plot_flight(record: dict, alog: Alog, out_png, check: FlightCheck | None = N
     ax.plot(ends[:, 0], ends[:, 1], "o", ms=5, mfc="white", mec="k", label="leg ends (waypoints)")
     ax.plot(*allp[0, :2], "^", color="tab:green", ms=10, label="start")
     ax.plot(*allp[-1, :2], "s", color="tab:red", ms=9, label="end")
-    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x east (m, MOOS local)")
     ax.set_ylabel("y north (m, MOOS local)")
     ax.legend(loc="best", fontsize=9)

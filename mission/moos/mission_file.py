@@ -47,7 +47,7 @@ LOGGED = ("NAV_X", "NAV_Y", "NAV_DEPTH", "NAV_HEADING", "NAV_SPEED", "NAV_PITCH"
           "DESIRED_SPEED", "DESIRED_DEPTH", "DESIRED_ELEVATOR", "DESIRED_RUDDER", "DEPLOY", "MOOS_MANUAL_OVERRIDE", "SYNCHRON_LEG", "SYNCHRON_DONE",
           "IVPHELM_ALLSTOP", "IVPHELM_STATE", "BHV_ERROR", "BHV_WARNING")
 #: heading error (deg) at which the rudder saturates
-YAW_KP_SATURATION_DEG = 20.0
+YAW_KP_SATURATION_DEG = 10.0
 #: maxpitch is the vehicle's limit less this (deg): the pitch loop's overshoot when the simulator's steps are
 #: coarse (a busy machine at MOOSTimeWarp 20 gives uSimMarineV22 3-4 steps per simulated second)
 PITCH_MARGIN_DEG = 1.5
@@ -61,6 +61,9 @@ MAX_ELEVATOR = 25.0
 #: warp 20, 0.16 s simulated per hop, a loop delay the depth and heading loops cannot take); pAntler gives every
 #: application this command-line option (pHelmIvP refuses unknown configuration parameters)
 _NO_WARP_DELAY = "--moos_tw_delay_factor=0"
+#: pMarinePIDV22 stops the vehicle when the helm's or the simulator's last word is older than this (simulated s;
+#: its default of 2 s stops it whenever a busy machine starves the helm for 0.1 s of wall clock at warp 20)
+TARDY_S = 10.0
 #: simulated seconds after start at which uTimerScript deploys
 DEPLOY_AFTER_S = 10.0
 
@@ -118,7 +121,8 @@ def _sim_block(m: Mission, route: Route, options: ExportOptions) -> list[str]:
 def _pid_block(m: Mission, options: ExportOptions) -> list[str]:
     speed, _, pitch, _ = _vehicle(m)
     return ["ProcessConfig = pMarinePIDV22", "{", "  AppTick   = 10", "  CommsTick = 10", "",
-            "  depth_control = true", "  active_start  = true", "",
+            "  depth_control = true", "  active_start  = true",
+            f"  tardy_helm_threshold = {TARDY_S:g}", f"  tardy_nav_threshold  = {TARDY_S:g}", "",
             f"  speed_factor = {50.0 / speed:.4f}", "  speed_pid_kp = 0.5", "  speed_pid_kd = 0",
             "  speed_pid_ki = 0", "  speed_pid_integral_limit = 0", "  maxthrust = 100", "",
             f"  yaw_pid_kp = {100.0 / YAW_KP_SATURATION_DEG:.3f}", "  yaw_pid_kd = 0", "  yaw_pid_ki = 0",
