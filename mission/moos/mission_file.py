@@ -53,9 +53,11 @@ YAW_KP_SATURATION_DEG = 10.0
 PITCH_MARGIN_DEG = 1.5
 #: the pitch loop (rad of pitch error -> rad of elevator; uSimMarineV22 adds elevator % x max_depth_rate to the
 #: depth rate on every step, so the loop's gain per step is fixed and its delay is 2-4 steps): gains and
-#: elevator limit chosen to stay stable from 2 to 10 steps per second with 1-4 steps of delay
+#: elevator limit chosen to stay stable from 2 to 10 steps per second with 1-4 steps of delay; no derivative
+#: term: two PID iterations a millisecond apart (a starved process catching up) make ScalarPID's derivative
+#: huge, and its 10-sample average holds the elevator saturated the wrong way for a second and more
 PITCH_KP = 0.3
-PITCH_KD = 0.3
+PITCH_KD = 0.0
 MAX_ELEVATOR = 25.0
 #: MOOS clients delay their writes by ``moos_tw_delay_factor`` x MOOSTimeWarp ms (0.4 by default: 8 ms at
 #: warp 20, 0.16 s simulated per hop, a loop delay the depth and heading loops cannot take); pAntler gives every
