@@ -19,12 +19,12 @@ __all__ = ["add_arguments", "export_command"]
 def add_arguments(p) -> None:
     """The ``export`` subcommand's arguments (and its handler)."""
     p.add_argument("record", help="record JSON written by synchron run")
-    p.add_argument("--format", required=True, help="moos, qgc, geojson or kml")
+    p.add_argument("--format", required=True, help="moos, moos-mission, qgc, geojson or kml")
     p.add_argument("--out", help="output file (default: mission.<ext> next to the record, as run --export)")
     p.add_argument("--waypoints-only", action="store_true",
                    help="carry only the visited waypoints (straight lines between them), not the flown path")
     p.add_argument("--tolerance", type=float, metavar="M",
-                   help="thinning tolerance of the flown path, m (default 5; 0 keeps every sample)")
+                   help="thinning tolerance of the flown path, m (default 2; 0 keeps every sample)")
     p.add_argument("--scenario", metavar="FILE",
                    help="the mission's scenario, for the path verdict on the thinned path (default: the one the "
                         "record names)")
