@@ -9,15 +9,21 @@ behaviour per band holds the planned depth while the distance to go lies in
 the band. :func:`moos_legs` builds, per route leg,
 
 - the points in MOOS's local frame (:func:`mission.exporters.moos.moos_local`);
+- the corners between legs that the vehicle cannot turn (synchron plans each
+  leg from a waypoint with any heading) replaced by a manoeuvre of arcs of
+  :data:`TURN_MARGIN` times the vehicle's turning radius
+  (:mod:`mission.exporters.moos_turns`), which passes within the capture
+  radius of the waypoint;
 - the hand-over point: the next leg's first point (the last leg: a point
   beyond its end, on its last heading). A leg's waypoint behaviour flies on
   to it after its last point, so that the helm has a course decision on the
   tick its leg ends, and hands over to the next behaviour on the next tick;
 - the depth bands: the distance to go of every planned sample (mapped onto
-  the exported polyline piece by piece, so that a sample between two kept
-  points maps between them), the planned depth looked ``lead_m`` ahead (the
-  depth loop's lag), cut into bands over which it changes by less than
-  ``step_m``; each band commands the middle of its range.
+  the exported polyline between anchors, the kept points and the waypoint,
+  so that a sample between two of them maps between them), the planned depth
+  looked ``depth_lead_m`` ahead (the depth loop's lag), cut into bands over
+  which it changes by less than ``depth_step_m``; each band commands the
+  middle of its range.
 """
 from __future__ import annotations
 

@@ -10,7 +10,9 @@
 - :mod:`mission.moos.flight`: fly an exported mission headless under pAntler
   and read back its log;
 - :mod:`mission.moos.check`: judge a flown log against the record's plan
-  (cross-track, depth, pitch, legs, all-stops) and draw it.
+  (cross-track, depth, pitch, legs, all-stops);
+- :mod:`mission.moos.figure`: draw it (flown track against the plan, depth
+  against the planned profile).
 
 ``python -m mission.moos RECORD.json`` flies a record's export and prints the
 check (see ``docs/moos.md``).
