@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mission.exporters.common import ExportOptions, Mission, Route, geo
+from mission.exporters.moos_frame import moos_local
 
 __all__ = ["DepthBand", "MoosLeg", "moos_legs", "depth_bands", "distance_to_go", "to_moos_xy", "turn_radius_m",
            "TURN_MARGIN"]
@@ -70,8 +71,6 @@ class MoosLeg:
 
 def to_moos_xy(m: Mission, pts) -> np.ndarray:
     """MOOS local (x, y) m, (K, 2), of synchron local points (K, 3) m."""
-    from mission.exporters.moos import moos_local
-
     lat, lon, _ = geo(m.frame, pts)
     x, y = moos_local(m.frame, lat, lon)
     return np.column_stack([np.atleast_1d(x), np.atleast_1d(y)])

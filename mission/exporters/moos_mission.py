@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mission.exporters import moos
 from mission.exporters.common import ExportOptions, Mission, Route
+from mission.exporters.moos import bhv_text
 from mission.io import atomic_write_text
 
 __all__ = ["NAME", "EXTENSION", "SUMMARY", "write"]
@@ -25,6 +25,6 @@ def write(m: Mission, route: Route, out: Path, options: ExportOptions) -> list[P
     from mission.moos.mission_file import mission_text
 
     bhv = out.with_suffix(".bhv")
-    bhv_text = moos.bhv_text(m, route, options, origin_file=out.with_suffix(".moos_origin").name)
+    behaviours = bhv_text(m, route, options, origin_file=out.with_suffix(".moos_origin").name)
     text = mission_text(m, route, options, bhv_name=bhv.name)  # both fail before anything is written
-    return [atomic_write_text(out, text), atomic_write_text(bhv, bhv_text)]
+    return [atomic_write_text(out, text), atomic_write_text(bhv, behaviours)]

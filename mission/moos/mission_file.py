@@ -157,7 +157,7 @@ def _logger_block() -> list[str]:
 def mission_text(m: Mission, route: Route, options: ExportOptions, bhv_name: str = "mission.bhv") -> str:
     """The ``.moos`` file (see the module docstring); ``bhv_name``: the
     behaviour file, relative to the mission file's folder."""
-    from mission.exporters.moos import utm_zone
+    from mission.exporters.moos_frame import utm_zone
 
     speed, yaw, pitch, depth = _vehicle(m)
     warp = float(options.moos_time_warp)
