@@ -6,6 +6,7 @@ pAntler with the real pHelmIvP, pMarinePIDV22 and uSimMarineV22 at
 ``--warp`` (MOOSTimeWarp), reads pLogger's alog, prints the check
 (:mod:`mission.moos.check`) and writes ``flight.png`` (the flown track against
 the plan, depth against the planned profile) and ``check.json`` there.
+``--alog FILE`` checks and draws a flight already flown instead.
 
 Exit codes: 0 every goal kept, 1 a goal missed (listed), 2 bad input or no
 MOOS-IvP binaries (one line saying why).
@@ -28,17 +29,14 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--cap", type=float, default=None,
                     help="wall-clock cap on the flight, s (default: 3 x the record's mission time / warp + 120)")
     ap.add_argument("--scenario", help="the record's scenario file, for the path verdict (default: the record's)")
+    ap.add_argument("--alog", help="check and draw this flight's pLogger log instead of flying")
     return ap
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     from mission.exporters import ExportError, ExportOptions, export_files
-    from mission.io import atomic_write_json
-    from mission.moos.alog import read_alog
     from mission.moos.binaries import MoosUnavailable, find_binaries
-    from mission.moos.check import check_flight
-    from mission.moos.figure import plot_flight
     from mission.moos.flight import FlightError, fly, free_port
 
     rec_path = Path(args.record)
@@ -52,6 +50,8 @@ def main(argv=None) -> int:
         return 2
     out = Path(args.out) if args.out else rec_path.parent / "moos"
     out.mkdir(parents=True, exist_ok=True)
+    if args.alog:
+        return _report(record, Path(args.alog), out, None, args.warp)
     try:
         bins = find_binaries()
         scenario = "from-record"
@@ -72,12 +72,27 @@ def main(argv=None) -> int:
     except FlightError as exc:
         print(f"{exc}", file=sys.stderr)
         return 1
-    alog = read_alog(flight.alog)
-    chk = check_flight(record, alog)
+    return _report(record, flight.alog, out, flight.wall_s, args.warp)
+
+
+def _report(record: dict, alog_path: Path, out: Path, wall_s, warp: float) -> int:
+    """Check and draw the flight in ``alog_path``; print the summary; 0 / 1 as the goals are kept or not."""
+    from mission.io import atomic_write_json
+    from mission.moos.alog import read_alog
+    from mission.moos.check import check_flight
+    from mission.moos.figure import plot_flight
+
+    alog = read_alog(alog_path)
+    try:
+        chk = check_flight(record, alog)
+    except ValueError as exc:
+        print(f"{alog_path}: {exc}", file=sys.stderr)
+        return 2
     png = plot_flight(record, alog, out / "flight.png", chk)
-    atomic_write_json(out / "check.json", {**chk.as_dict(), "wall_s": flight.wall_s, "warp": args.warp})
-    print(f"flown at MOOSTimeWarp {args.warp:g} in {flight.wall_s:.0f} s wall: {chk.summary()}")
-    print(f"wrote {png}, {out / 'check.json'}, {flight.alog}")
+    atomic_write_json(out / "check.json", {**chk.as_dict(), "wall_s": wall_s, "warp": warp})
+    how = f"flown at MOOSTimeWarp {warp:g} in {wall_s:.0f} s wall" if wall_s is not None else f"{alog_path}"
+    print(f"{how}: {chk.summary()}")
+    print(f"wrote {png}, {out / 'check.json'}")
     missed = chk.failures()
     for line in missed:
         print(f"missed: {line}")
