@@ -199,6 +199,8 @@ def _validated_request(args) -> _Sweep:
     the suite and its cases, the planners, runs, budget, seed, executor and
     the output folder."""
     from comparisons.executors import ExecutorError, parse_executor
+    from comparisons.report import REPORT_FILES
+    from comparisons.store import STORE_FILES
     from comparisons.suites import SuiteInputError, SuiteOptions, get_suite, suite_names
     from mission.io import check_output_dir
     from models.errors import InputError
@@ -235,17 +237,17 @@ def _validated_request(args) -> _Sweep:
         raise InputError(str(exc)) from None
     given = _opt(args, "out")
     out = check_output_dir(os.path.join("results", suite.name + ("-quick" if quick else "")) if given is None
-                           else given, "--out")
+                           else given, "--out", REPORT_FILES + STORE_FILES)
     return _Sweep(name, suite, cases, planners, notes, runs, budget, seed, executor, out, quick)
 
 
 def _open_store(out: Path):
     """The result store of the report folder ``out`` (exit 2 when another sweep holds it)."""
-    from comparisons.store import Store, StoreLocked
+    from comparisons.store import STORE_FILES, Store, StoreLocked
     from models.errors import InputError
 
     try:
-        return Store(out / "store.jsonl")
+        return Store(out / STORE_FILES[0])
     except StoreLocked as exc:
         raise InputError(str(exc)) from None
 

@@ -42,7 +42,10 @@ from planners.base import to_jsonable
 
 __all__ = ["Report", "assemble", "summary_rows", "aggregates", "aggregate_label", "render_markdown", "write_report",
            "write_results", "fmt", "fmt_ratio", "fmt_aggregate",
-           "ompl_log_text", "write_ompl_logs", "LEADING_COLUMNS"]
+           "ompl_log_text", "write_ompl_logs", "LEADING_COLUMNS", "REPORT_FILES"]
+
+#: the tables :func:`write_report` writes into the report folder (figures and ompl/ logs beside them)
+REPORT_FILES = ("results.csv", "results.jsonl", "references.csv", "summary.md", "summary.json")
 
 LEADING_COLUMNS = ("suite", "case", "planner", "run", "seed", "status", "success", "overrun", "cpu_s", "wall_s",
                    "budget_s")

@@ -24,10 +24,13 @@ import json
 import os
 from pathlib import Path
 
-from mission.io import atomic_write_text
+from mission.io import OutputError, atomic_write_bytes, atomic_write_text, check_output_file
 from planners.base import to_jsonable
 
-__all__ = ["Store", "StoreLocked", "REFERENCE", "KEY_FIELDS", "row_key", "repair", "is_final"]
+__all__ = ["Store", "StoreLocked", "REFERENCE", "KEY_FIELDS", "STORE_FILES", "row_key", "repair", "is_final"]
+
+#: a report folder's store and its lock file
+STORE_FILES = ("store.jsonl", "store.jsonl.lock")
 
 #: the planner field of a reference row
 REFERENCE = "@reference"
@@ -88,7 +91,7 @@ def repair(path) -> dict:
     rows, bad, dup = _parse_lines(data)
     report["bad_lines"], report["duplicates"] = bad, dup
     if bad:  # keep the damaged file for inspection
-        path.with_name(path.name + ".corrupt").write_bytes(data)
+        atomic_write_bytes(path.with_name(path.name + ".corrupt"), data)
     if bad or dup:
         atomic_write_text(path, "".join(_dump(r) for r in rows))
     return report
@@ -108,7 +111,8 @@ class Store:
 
     def __init__(self, path, *, fsync: bool = True):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for p in (self.path, self._lock_path):  # regular files only (a folder, a FIFO: OutputError)
+            check_output_file(p, "")
         self.fsync = fsync
         self._lock_fh = self._lock()
         try:
@@ -121,10 +125,14 @@ class Store:
             raise
 
     # ------------------------------------------------------------------ locking
+    @property
+    def _lock_path(self) -> Path:
+        return self.path.with_name(self.path.name + ".lock")
+
     def _lock(self):
         import fcntl
 
-        fh = open(self.path.with_name(self.path.name + ".lock"), "a")
+        fh = open(self._lock_path, "a")
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -157,11 +165,14 @@ class Store:
         if key in self:
             return False
         line = _dump(row).encode()
-        n = os.write(self._fd, line)
-        while n < len(line):  # a short write (rare): finish the line
-            n += os.write(self._fd, line[n:])
-        if self.fsync:
-            os.fsync(self._fd)
+        try:
+            n = os.write(self._fd, line)
+            while n < len(line):  # a short write (rare): finish the line
+                n += os.write(self._fd, line[n:])
+            if self.fsync:
+                os.fsync(self._fd)
+        except OSError as exc:  # no space left...: the next open cuts the half-written line
+            raise OutputError("", f"cannot write {self.path}: {exc.strerror or exc}") from None
         self._by_key[key] = json.loads(line)
         return True
 

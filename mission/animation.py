@@ -31,7 +31,7 @@ import numpy as np
 from mission.maps import (MOVING_COLOUR, STATIC_COLOUR, current_colourbar, draw_current, draw_land, map_figsize,
                           set_map_axes, set_map_title, unique_legend)
 
-__all__ = ["MissionAnimator", "write_animation", "frame_times", "vehicle_track", "plan_at"]
+__all__ = ["MissionAnimator", "write_animation", "animation_path", "frame_times", "vehicle_track", "plan_at"]
 
 _AFTER_REPLAN_FRAMES = 4  # the replaced path stays visible this many frames
 
@@ -284,15 +284,23 @@ class MissionAnimator:
 
         from mission.io import atomic_write_with
 
-        if animation.writers.is_available("ffmpeg"):
-            out = Path(out_stem).with_suffix(".mp4")
+        out = animation_path(out_stem)
+        if out.suffix == ".mp4":
             anim = animation.FuncAnimation(self.fig, lambda i: self.draw(float(self.times[i])),
                                            frames=len(self.times), blit=False, repeat=False)
             writer = animation.FFMpegWriter(fps=fps, bitrate=1800)
-            return atomic_write_with(out, lambda tmp: anim.save(tmp, writer=writer, dpi=self.dpi), suffix=".mp4")
+
+            def write_mp4(tmp):
+                import subprocess
+
+                try:
+                    anim.save(tmp, writer=writer, dpi=self.dpi)
+                except subprocess.CalledProcessError as exc:  # e.g. no space left: an output error
+                    raise OSError(0, f"ffmpeg failed (exit status {exc.returncode})") from None
+
+            return atomic_write_with(out, write_mp4, suffix=".mp4")
         from PIL import Image
 
-        out = Path(out_stem).with_suffix(".gif")
         images = [Image.fromarray(f[..., :3]).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
                   for f in self.frames()]
 
@@ -319,6 +327,13 @@ def _speed_top(field, xr, yr, times, depth) -> float:
 
     pick = np.asarray(times)[np.linspace(0, len(times) - 1, min(len(times), 8)).astype(int)]
     return speed_limits(field, xr, yr, pick, depth, n=40)
+
+
+def animation_path(out_stem) -> Path:
+    """The file :func:`write_animation` writes for ``out_stem``: ``.mp4`` where ffmpeg exists, else ``.gif``."""
+    from matplotlib import animation
+
+    return Path(out_stem).with_suffix(".mp4" if animation.writers.is_available("ffmpeg") else ".gif")
 
 
 def write_animation(rec: dict, scenario, out_stem, n_frames: int = 120, fps: int = 8) -> Path:

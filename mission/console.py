@@ -11,6 +11,7 @@ imports none of them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import signal
@@ -20,8 +21,8 @@ import traceback
 
 from models.errors import InputError
 
-__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "InputError",
-           "print_json", "guarded", "exit_process", "positive_seconds", "count", "seed"]
+__all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "InputError", "StdoutError",
+           "print_json", "guarded", "checked_stdout", "exit_process", "positive_seconds", "count", "seed"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 EXIT_INTERRUPTED = 130
@@ -76,10 +77,73 @@ def second_interrupt_exits() -> None:
         signal.signal(signal.SIGINT, _exit_now)
 
 
+class StdoutError(InputError):
+    """The standard output cannot be written (a full disk, ``/dev/full``, a closed pipe): exit 2."""
+
+
+def _drop_output(stream) -> None:
+    """Point ``stream``'s file at /dev/null, so that what it still buffers is dropped without error."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, stream.fileno())
+        os.close(devnull)
+    except (OSError, AttributeError, ValueError):  # not a real file (a StringIO in tests)
+        pass
+
+
+class _CheckedStdout:
+    """``sys.stdout`` while a command runs: a failed write or flush raises
+    :class:`StdoutError` (one line, exit 2) instead of an internal error, and
+    the output still buffered is dropped, so that the interpreter's last flush
+    at exit does not fail (and print a traceback) again."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def _failed(self, exc: OSError) -> StdoutError:
+        _drop_output(self._stream)
+        return StdoutError(f"cannot write to the standard output: {exc.strerror or exc}")
+
+    def write(self, text):
+        try:
+            return self._stream.write(text)
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def flush(self):
+        try:
+            return self._stream.flush()
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def checked_stdout():
+    """While inside, a failed write to ``sys.stdout`` raises :class:`StdoutError`
+    (argparse's ``--help`` would drop it silently, anything else would end with
+    a traceback)."""
+    stdout = sys.stdout
+    sys.stdout = stdout if isinstance(stdout, _CheckedStdout) else _CheckedStdout(stdout)
+    try:
+        yield
+    finally:
+        sys.stdout = stdout
+
+
 def guarded(command, args) -> int:
-    """Run ``command(args)`` and return its exit code, or the code of what it raised."""
+    """Run ``command(args)`` and return its exit code, or the code of what it
+    raised (a standard output that cannot be written is exit 2 too)."""
+    with checked_stdout():
+        return _run_guarded(command, args)
+
+
+def _run_guarded(command, args) -> int:
     try:
         code = command(args)
+        sys.stdout.flush()
     except KeyboardInterrupt:
         second_interrupt_exits()
         print("synchron: interrupted", file=sys.stderr)
@@ -93,7 +157,10 @@ def guarded(command, args) -> int:
         print(f"synchron: internal error: {type(exc).__name__}: {exc} "
               "(set SYNCHRON_DEBUG=1 for the traceback)", file=sys.stderr)
         code = EXIT_INTERNAL
-    sys.stdout.flush()
+    try:
+        sys.stdout.flush()
+    except StdoutError:  # after the failure reported above: its code stands
+        pass
     return code
 
 

@@ -40,7 +40,9 @@ def export_command(args) -> int:
     file overriding the record's). Prints the files written and what the
     route carries; returns 0. Bad input raises :class:`models.errors.InputError`.
     """
-    from mission.exporters import FORMATS, FROM_RECORD, ExportError, ExportOptions, default_path, export_files
+    from mission.exporters import (FORMATS, FROM_RECORD, ExportError, ExportOptions, default_path, export_files,
+                                   output_paths)
+    from mission.io import check_output_file
 
     fmt = str(getattr(args, "format", "") or "").strip().lower()
     if fmt not in FORMATS:
@@ -52,6 +54,10 @@ def export_command(args) -> int:
     rec_path = Path(args.record)
     if not rec_path.is_file():
         raise InputError(f"record file not found: {rec_path}")
+    given = getattr(args, "out", None)
+    out = default_path(rec_path, fmt) if given is None else check_output_file(given, "--out")
+    for path in output_paths(fmt, out):  # before any work
+        check_output_file(path, "--out")
     try:
         record = json.loads(rec_path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -66,7 +72,6 @@ def export_command(args) -> int:
             scenario = scenario.with_seed(seed)
     options = ExportOptions(waypoints_only=bool(getattr(args, "waypoints_only", False)),
                             **({} if tol is None else {"tolerance_m": float(tol)}))
-    out = Path(args.out) if getattr(args, "out", None) else default_path(rec_path, fmt)
     try:
         paths, route = export_files(record, fmt, out, scenario=scenario, options=options)
     except ExportError as exc:

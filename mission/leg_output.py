@@ -28,9 +28,11 @@ import numpy as np
 from mission.exporters.common import geo, lonlat_alt
 from mission.io import atomic_savefig, atomic_write_json, atomic_write_text
 
-__all__ = ["leg_samples", "write_leg_outputs", "leg_figure", "CSV_COLUMNS"]
+__all__ = ["leg_samples", "write_leg_outputs", "leg_figure", "CSV_COLUMNS", "LEG_FILES"]
 
 CSV_COLUMNS = ("sample", "time_s", "x_m", "y_m", "depth_m", "lat_deg", "lon_deg")
+#: the files :func:`write_leg_outputs` writes into its folder
+LEG_FILES = ("leg.csv", "leg.geojson", "leg.png")
 
 
 def leg_samples(result, frame) -> list[dict]:
@@ -127,13 +129,13 @@ def write_leg_outputs(out_dir, problem, result, frame, title: str = "") -> dict[
 
     if result.samples is None:
         return {}
-    out = Path(out_dir)
+    csv_path, geojson_path, png_path = (Path(out_dir) / name for name in LEG_FILES)
     rows = leg_samples(result, frame)
-    files = {"csv": atomic_write_text(out / "leg.csv", _csv_text(rows)),
-             "geojson": atomic_write_json(out / "leg.geojson", _geojson(rows, problem, result, frame))}
+    files = {"csv": atomic_write_text(csv_path, _csv_text(rows)),
+             "geojson": atomic_write_json(geojson_path, _geojson(rows, problem, result, frame))}
     fig = leg_figure(problem, result, title)
     try:
-        files["png"] = atomic_savefig(fig, out / "leg.png")
+        files["png"] = atomic_savefig(fig, png_path)
     finally:
         plt.close(fig)
     return files

@@ -126,12 +126,12 @@ def planners_command(args) -> int:
 def path_command(args) -> int:
     """``synchron path``: plan the scenario's ``[leg]``."""
     from mission.io import check_output_dir
-    from mission.leg_output import leg_samples, write_leg_outputs
+    from mission.leg_output import LEG_FILES, leg_samples, write_leg_outputs
     from mission.problems import check_planner_specs, leg_problem
     from models.scenario import load_scenario
 
     if args.out is not None:
-        check_output_dir(args.out, "--out")  # before any planning
+        check_output_dir(args.out, "--out", LEG_FILES)  # before any planning
     scen = load_scenario(args.scenario)
     check_planner_specs(scen)
     if args.seed is not None:

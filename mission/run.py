@@ -9,7 +9,10 @@ import sys
 
 from mission.console import seed
 
-__all__ = ["add_arguments", "run_command"]
+__all__ = ["add_arguments", "run_command", "output_names", "PLOTS"]
+
+#: the plots ``run`` writes into its output folder (unless --no-plots)
+PLOTS = ("mission.png", "time_management.png", "leg_adaptation.png")
 
 
 def add_arguments(p) -> None:
@@ -32,15 +35,38 @@ def add_arguments(p) -> None:
     p.set_defaults(func=run_command)
 
 
+def output_names(args) -> list[tuple[str, str]]:
+    """(name, option) of every file ``run`` with ``args`` writes in its
+    ``--out`` folder (checked before any planning); ``option`` is the one that
+    asked for the file."""
+    names = [(n, "--out") for n in ("record.json",) + (() if args.no_plots else PLOTS)]
+    if getattr(args, "animate", False):
+        from mission.animation import animation_path
+
+        names.append((animation_path("mission").name, "--animate"))
+    if args.export:
+        from mission.exporters import output_paths
+
+        names += [(p.name, "--export") for fmt in args.export for p in output_paths(fmt, f"mission.{fmt}")]
+    return names
+
+
 def run_command(args) -> int:
     """``synchron run``: fly the scenario's mission; 0 when it arrived, 1 when it failed or aborted."""
     from mission.console import EXIT_FAILED, EXIT_OK, InputError, print_json
-    from mission.io import check_output_dir
+    from mission.io import check_output_dir, check_output_file
     from mission.problems import check_planner_specs
     from models.scenario import load_scenario
     from planners.registry import make
 
+    if args.export:
+        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
+    for fmt in args.export:
+        if fmt not in FORMATS:
+            raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
     out = check_output_dir(args.out, "--out")  # before any planning
+    for name, option in output_names(args):
+        check_output_file(out / name, option)
     scen = load_scenario(args.scenario) if args.scenario else load_scenario()
     check_planner_specs(scen)
     if args.seed is not None:
@@ -57,11 +83,6 @@ def run_command(args) -> int:
             make(kind, spec)  # fail fast on a bad spec (exit 2), naming where it came from
         except SpecError as exc:
             raise InputError(f"{key}: {exc}") from None
-    if args.export:
-        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
-    for fmt in args.export:
-        if fmt not in FORMATS:
-            raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
     # building the world validates the scenario (waypoints, obstacles, survey areas' files) before any planning
     scen.network()
     scen.obstacles()
@@ -75,10 +96,10 @@ def run_command(args) -> int:
     d = rec.to_dict()
     files = {"record": atomic_write_json(out / "record.json", d)}
     if not args.no_plots:
-        files["mission_png"] = plot_mission(d, scen, out / "mission.png")
-        files["time_png"] = plot_time_management(d, out / "time_management.png",
-                                                 tolerance_s=scen.config["mission"]["overrun_tolerance_s"])
-        adapted = plot_leg_adaptation(d, rec.adaptation, scen, out / "leg_adaptation.png")
+        mission_png, time_png, adaptation_png = (out / name for name in PLOTS)
+        files["mission_png"] = plot_mission(d, scen, mission_png)
+        files["time_png"] = plot_time_management(d, time_png, tolerance_s=scen.config["mission"]["overrun_tolerance_s"])
+        adapted = plot_leg_adaptation(d, rec.adaptation, scen, adaptation_png)
         if adapted:
             files["adaptation_png"] = adapted
     if getattr(args, "animate", False):

@@ -16,8 +16,11 @@ this module. Building the parser imports no numerical library, so ``--help``
 and bad options answer at once.
 
 Exit codes: 0 success, 1 planned but the mission failed or aborted (or no
-valid plan was found), 2 bad input (one line naming the problem, no
-traceback), 3 an internal error (set SYNCHRON_DEBUG=1 for the traceback).
+valid plan was found), 2 bad input or an output that cannot be written (one
+line naming the problem, the option or the file, no traceback; an output
+path is checked before any work, and a standard output that fails, such as
+``/dev/full``, is exit 2 too), 3 an internal error (set SYNCHRON_DEBUG=1 for
+the traceback), 130 interrupted.
 """
 from __future__ import annotations
 
@@ -25,7 +28,7 @@ import argparse
 import os
 import sys
 
-from mission.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, exit_process, guarded
+from mission.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, StdoutError, checked_stdout, exit_process, guarded
 
 __all__ = ["build_parser", "main", "entry"]
 
@@ -63,9 +66,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Parse ``argv`` (default: the process's) and run the subcommand; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
+    try:
+        with checked_stdout():
+            args = parser.parse_args(argv)  # --help: SystemExit(0)
+            if not getattr(args, "func", None):
+                parser.print_help()
+                return EXIT_BAD_INPUT
+            sys.stdout.flush()
+    except StdoutError as exc:
+        print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     from models._memory import keep_memory_from_env  # ctypes and os only: the answer stays fast
     from models._threads import threads_from_env  # os and threading only

@@ -518,7 +518,7 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path, monkeypatch):
 
     monkeypatch.setattr(mission.io.os, "replace", broken_replace)
     for fmt, name in (("geojson", "m.geojson"), ("kml", "new.kml"), ("qgc", "new.plan"), ("moos", "new.bhv")):
-        with pytest.raises(OSError, match="disk full"):
+        with pytest.raises(mission.io.OutputError, match=f"^cannot write {tmp_path / name}: disk full"):
             export_record(make_record(), fmt, tmp_path / name, scenario=None)
     assert out.read_text() == "previous version"  # the old file is intact
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.geojson"]  # no partial or temporary files

@@ -38,19 +38,22 @@ from mission.exporters.route import build_route
 from mission.exporters.thinning import scenario_problems, simplify
 
 __all__ = ["Exporter", "register", "exporter", "FORMATS", "EXTENSIONS", "export_record", "export_files",
-           "default_path", "record_scenario", "ExportError", "ExportOptions", "Mission",
+           "default_path", "output_paths", "record_scenario", "ExportError", "ExportOptions", "Mission",
            "Route", "mission_from_record", "build_route", "simplify", "FROM_RECORD"]
 
 
 @dataclass(frozen=True)
 class Exporter:
     """A format: ``write(mission, route, out_path, options)`` writes the file(s)
-    and returns their paths (the main file first)."""
+    and returns their paths (the main file first); ``extra_suffixes``: the
+    suffixes of the files it writes beside the main one (``out_path`` with that
+    suffix), so that they are checked before any work."""
 
     name: str
     extension: str
     summary: str
     write: Callable
+    extra_suffixes: tuple = ()
 
 
 _REGISTRY: dict[str, Exporter] = {}
@@ -62,7 +65,7 @@ def register(e: Exporter) -> Exporter:
 
 
 for _m in (moos, moos_mission, qgc, geojson, kml):
-    register(Exporter(_m.NAME, _m.EXTENSION, _m.SUMMARY, _m.write))
+    register(Exporter(_m.NAME, _m.EXTENSION, _m.SUMMARY, _m.write, tuple(getattr(_m, "EXTRA_SUFFIXES", ()))))
 
 FORMATS = tuple(_REGISTRY)
 EXTENSIONS = {k: e.extension for k, e in _REGISTRY.items()}
@@ -83,6 +86,22 @@ def default_path(record_path, fmt: str) -> Path:
     """Where ``synchron export`` writes by default: ``mission<extension>`` next
     to the record, the name ``synchron run --export`` uses."""
     return Path(record_path).parent / f"mission{exporter(fmt).extension}"
+
+
+def _main_path(e: Exporter, out_path) -> Path:
+    """Where format ``e`` writes its main file for ``out_path``: an ``out_path``
+    whose suffix is the format's name (``mission.moos``) gets the format's extension."""
+    out = Path(out_path)
+    if out.suffix.lower() == f".{e.name}" and e.extension != out.suffix.lower():
+        out = out.with_suffix(e.extension)
+    return out
+
+
+def output_paths(fmt: str, out_path) -> list[Path]:
+    """Every file :func:`export_files` writes for ``fmt`` at ``out_path``, the main one first."""
+    e = exporter(fmt)
+    out = _main_path(e, out_path)
+    return [out] + [out.with_suffix(s) for s in e.extra_suffixes]
 
 
 def record_scenario(m: Mission):
@@ -126,9 +145,7 @@ def export_files(record: dict, fmt: str, out_path, *, scenario=FROM_RECORD,
     """
     e = exporter(fmt)
     options = options or ExportOptions()
-    out = Path(out_path)
-    if out.suffix.lower() == f".{fmt}" and e.extension != out.suffix.lower():
-        out = out.with_suffix(e.extension)
+    out = _main_path(e, out_path)
     m = mission_from_record(record)
     problems = None
     if not options.waypoints_only and m.has_paths and scenario is not None:

@@ -47,6 +47,7 @@ __all__ = ["NAME", "EXTENSION", "SUMMARY", "write", "bhv_text", "origin_text", "
 NAME = "moos"
 EXTENSION = ".bhv"
 SUMMARY = "MOOS-IvP pHelmIvP behaviour file (.bhv) + its origin (.moos_origin)"
+EXTRA_SUFFIXES = (".moos_origin",)  # written beside the .bhv (checked before any work)
 
 
 def _origin_lines(m: Mission) -> tuple[str, str]:

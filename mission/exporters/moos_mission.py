@@ -18,6 +18,7 @@ __all__ = ["NAME", "EXTENSION", "SUMMARY", "write"]
 NAME = "moos-mission"
 EXTENSION = ".moos"
 SUMMARY = "MOOS-IvP mission (.moos, plain, no nsplug) + its behaviour file (.bhv), simulated vehicle"
+EXTRA_SUFFIXES = (".bhv",)  # written beside the .moos (checked before any work)
 
 
 def write(m: Mission, route: Route, out: Path, options: ExportOptions) -> list[Path]:
