@@ -18,11 +18,12 @@ import signal
 import sys
 import threading
 import traceback
+import warnings
 
 from models.errors import InputError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "InputError", "StdoutError",
-           "print_json", "guarded", "checked_stdout", "exit_process", "positive_seconds", "count", "seed"]
+           "print_json", "guarded", "checked_stdout", "plain_warnings", "exit_process", "positive_seconds", "count", "seed"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 EXIT_INTERRUPTED = 130
@@ -133,10 +134,29 @@ def checked_stdout():
         sys.stdout = stdout
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line for users: ``synchron: warning: MESSAGE`` (the
+    category named unless it is a plain UserWarning), without Python's source line."""
+    kind = "" if category is UserWarning else f"{category.__name__}: "
+    try:
+        (file or sys.stderr).write(f"synchron: warning: {kind}{message}\n")
+    except (OSError, ValueError):  # no stderr to tell
+        pass
+
+
+@contextlib.contextmanager
+def plain_warnings():
+    """While inside, warnings print as :func:`_show_warning` does (restored after)."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        yield
+
+
 def guarded(command, args) -> int:
     """Run ``command(args)`` and return its exit code, or the code of what it
-    raised (a standard output that cannot be written is exit 2 too)."""
-    with checked_stdout():
+    raised (a standard output that cannot be written is exit 2 too); warnings
+    are printed as one line each."""
+    with checked_stdout(), plain_warnings():
         return _run_guarded(command, args)
 
 

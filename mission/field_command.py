@@ -41,9 +41,15 @@ def field_command(args) -> int:
     """Run ``synchron field``; returns the exit code (0)."""
     from models.scenario import load_scenario
 
+    from models.errors import shown_number
+    from models.limits import MemoryLimitError
+
     scen = load_scenario(args.scenario)
     x, y, z, t = _point(args, scen.frame())
-    report = point_report(scen, x, y, z, t)
+    try:
+        report = point_report(scen, x, y, z, t)
+    except MemoryLimitError as exc:  # an evolving field asked too far in time: the option set the time
+        raise _bad(f"--at: at t = {shown_number(t)} s, {exc.detail}") from None
     print(json.dumps(report, indent=2) if args.json else _text(report))
     return 0
 
@@ -71,6 +77,9 @@ def _numbers(text, name, counts):
 
 def _point(args, frame):
     """(x, y, z, t) of the command line's point (m, m, m, s)."""
+    from models.errors import shown_number
+    from models.scenario.schema import SCHEMA
+
     geographic = args.lat is not None or args.lon is not None
     if geographic:
         if args.lat is None or args.lon is None:
@@ -88,7 +97,11 @@ def _point(args, frame):
         v = _numbers(args.at, "--at", (3, 4))
         x, y, z, t = v[0], v[1], v[2], (v[3] if len(v) > 3 else 0.0)
     if z < 0:
-        raise _bad(f"--at: the depth must be >= 0 m (positive down), got {z:g}")
+        raise _bad(f"--at: the depth must be >= 0 m (positive down), got {shown_number(z)}")
+    t_max = SCHEMA["leg"]["start_time"].hi
+    if not 0.0 <= t <= t_max:
+        raise _bad(f"--at: the time must be in [0, {shown_number(t_max)}] s since the mission start (the range of "
+                   f"leg.start_time), got {shown_number(t)}")
     return float(x), float(y), float(z), float(t)
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import difflib
 
-__all__ = ["InputError", "ScenarioError", "MAX_SHOWN", "shown", "shown_value", "did_you_mean"]
+__all__ = ["InputError", "ScenarioError", "MAX_SHOWN", "shown", "shown_value", "shown_number", "did_you_mean"]
 
 #: the longest value or key (characters) an error message repeats
 MAX_SHOWN = 80
@@ -29,6 +29,18 @@ def shown_value(value) -> str:
     except RecursionError:
         text = f"<a {type(value).__name__} nested too deeply>"
     return shown(text)
+
+
+def shown_number(x) -> str:
+    """A number for a message, as the user gave it: ``1000001`` (not rounded
+    onto a bound of ``1e+06``), ``0.001``, ``1e+300`` (never hundreds of digits)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return shown_value(x)
+    if isinstance(x, int):
+        return str(x) if abs(x) < 10 ** 15 else f"{x:.6e}"
+    if x == x and abs(x) < 1e15 and float(x).is_integer():
+        return str(int(x))
+    return repr(float(x))
 
 
 def did_you_mean(word, known) -> str:

@@ -9,8 +9,10 @@ the limit in the message instead of exhausting the machine.
 The limit of one such structure (with the temporaries built alongside it) is
 :data:`MEMORY_SHARE` of the machine's physical memory (``os.sysconf``), at
 most :data:`MAX_BYTES` (1.5 GB, so that a run stays below 2 GB with the
-libraries loaded). ``$SYNCHRON_MEMORY_LIMIT_GB`` replaces the limit (for a
-large machine that should accept finer grids).
+libraries loaded). ``$SYNCHRON_MEMORY_LIMIT_GB`` (a positive number of
+gigabytes, 1e9 bytes) replaces the limit (for a large machine that should
+accept finer grids); the command line refuses any other value with exit 2
+(:func:`memory_limit_from_env`).
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ from models.errors import InputError
 import os
 
 __all__ = ["MEMORY_SHARE", "MAX_BYTES", "MemoryLimitError", "total_memory_bytes", "memory_limit_bytes",
-           "check_memory"]
+           "memory_limit_from_env", "check_memory"]
 
 #: share of the machine's physical memory one checked structure may take
 MEMORY_SHARE = 0.25
@@ -45,17 +47,31 @@ def total_memory_bytes() -> int | None:
         return None
 
 
+def memory_limit_from_env(value: str | None) -> float | None:
+    """The limit (bytes) a ``SYNCHRON_MEMORY_LIMIT_GB`` value asks for (None
+    or empty: None, the default). Raises ValueError naming the variable for
+    anything but a positive finite number of gigabytes."""
+    if value is None or not value.strip():
+        return None
+    try:
+        n_bytes = float(value) * 1e9
+    except ValueError:
+        n_bytes = float("nan")
+    if not (n_bytes > 0 and n_bytes != float("inf")):
+        raise ValueError(f"SYNCHRON_MEMORY_LIMIT_GB must be a positive finite number of gigabytes, got {value!r}")
+    return n_bytes
+
+
 def memory_limit_bytes() -> float:
     """The limit of one checked structure, bytes: ``$SYNCHRON_MEMORY_LIMIT_GB``
-    if set, else min(:data:`MAX_BYTES`, :data:`MEMORY_SHARE` x physical memory)."""
-    env = os.environ.get("SYNCHRON_MEMORY_LIMIT_GB", "").strip()
-    if env:
-        try:
-            value = float(env) * 1e9
-        except ValueError:
-            value = float("nan")
-        if value > 0 and value != float("inf"):
-            return value
+    if set (and valid: the command line refuses the rest first), else
+    min(:data:`MAX_BYTES`, :data:`MEMORY_SHARE` x physical memory)."""
+    try:
+        given = memory_limit_from_env(os.environ.get("SYNCHRON_MEMORY_LIMIT_GB"))
+    except ValueError:
+        given = None
+    if given is not None:
+        return given
     total = total_memory_bytes()
     return MAX_BYTES if total is None else min(MAX_BYTES, MEMORY_SHARE * total)
 

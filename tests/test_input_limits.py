@@ -165,7 +165,7 @@ def test_a_huge_instance_dimension_is_refused_before_reading_the_nodes(tmp_path)
     ('[area]\norigin_lat = -34.95\norigin_lon = 138.25\nx = [-60000, 60000]\ny = [-60000, 60000]\n'
      '[coast]\nsource = "gulf-st-vincent"\n', "area", "coastline data"),
     ("[area]\nx = [0, 0]\n", "area.x", "min must be below max"),
-    ("[area]\nx = [0, 1e12]\n", "area.x", "must be <= 1e+06"),
+    ("[area]\nx = [0, 1e12]\n", "area.x", "must be <= 1000000, got 1000000000000"),
     ("seed = " + "[" * 500 + "]" * 500 + "\n", "", "nested too deeply"),
     ('[current]\nknd = "lamb"\ndepth_variation = 0.2\n', "current.knd", "did you mean 'kind'"),
     ('[current]\nkind = "uniform"\ndepth_variation = 0.2\n', "current.depth_variation", "kind = lamb"),

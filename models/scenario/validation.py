@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from models.errors import ScenarioError, did_you_mean, shown_value
+from models.errors import ScenarioError, did_you_mean, shown_number, shown_value
 from models.scenario.schema import (
     CURRENT_COMMON,
     CURRENT_KINDS,
@@ -80,7 +80,8 @@ def _check_area(cfg: dict) -> None:
     for k in ("x", "y"):
         lo, hi = cfg["area"][k]
         if hi - lo < 1.0:
-            raise ScenarioError(f"area.{k}", f"the area must be at least 1 m wide, got [{lo:g}, {hi:g}]")
+            raise ScenarioError(f"area.{k}", f"the area must be at least 1 m wide, got [{shown_number(lo)}, "
+                                             f"{shown_number(hi)}]")
 
 
 def _check_network_source(cfg: dict, raw: dict) -> None:
@@ -247,9 +248,9 @@ def _check(key: str, spec: Key, v):
 
     def in_range(x):
         if spec.lo is not None and x < spec.lo:
-            bad(f"must be >= {spec.lo:g}, got {x:g}")
+            bad(f"must be >= {shown_number(spec.lo)}, got {shown_number(x)}")
         if spec.hi is not None and x > spec.hi:
-            bad(f"must be <= {spec.hi:g}, got {x:g}")
+            bad(f"must be <= {shown_number(spec.hi)}, got {shown_number(x)}")
         return x
 
     def pair(v, what):
@@ -277,7 +278,7 @@ def _check(key: str, spec: Key, v):
         pair(v, "numbers" if k == "range" else "integers")
         a, b = (in_range(number(integer(x) if k == "irange" else x)) for x in v)
         if a > b or (spec.strict and a == b):
-            bad(f"min must be {'below' if spec.strict else 'at most'} max, got [{a:g}, {b:g}]")
+            bad(f"min must be {'below' if spec.strict else 'at most'} max, got [{shown_number(a)}, {shown_number(b)}]")
         return [int(a), int(b)] if k == "irange" else [a, b]
     if k == "angle":  # degrees, or "auto"
         if isinstance(v, str) and v.strip().lower() == "auto":
