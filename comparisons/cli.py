@@ -25,7 +25,14 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["compare_command", "add_arguments", "split_planner_list", "main"]
+__all__ = ["compare_command", "add_arguments", "split_planner_list", "main", "MAX_RUNS", "MAX_BUDGET_S", "MAX_JOBS"]
+
+#: the most seeded runs per (case, planner)
+MAX_RUNS = 10_000
+#: the longest planner cap per run, s (the scenario's planner caps go no higher)
+MAX_BUDGET_S = 1e5
+#: the most jobs (runs and references) one sweep may plan
+MAX_JOBS = 100_000
 
 
 def add_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -213,7 +220,9 @@ def _validated_request(args) -> _Sweep:
     quick = bool(_opt(args, "quick"))
     suite = cls(SuiteOptions(quick=quick, data=_opt(args, "data"), extra=parse_options(_opt(args, "option")),
                              realtime=bool(_opt(args, "realtime"))))
+    runs, budget, seed = _sweep_numbers(args, suite)
     try:
+        suite.check_options()
         cases = suite.cases()
     except SuiteInputError as exc:
         raise InputError(f"{name}: {exc}") from None
@@ -222,15 +231,10 @@ def _validated_request(args) -> _Sweep:
     planners, notes = _resolve_planners(suite, _opt(args, "planners"))
     if not planners:
         raise InputError(f"{name}: none of the suite's planners is available here ({'; '.join(notes)})")
-    runs = _opt(args, "runs") or suite.run_count()
-    if runs < 1:
-        raise InputError(f"--runs must be at least 1, got {runs}")
-    budget = _opt(args, "budget") or suite.run_budget_s()
-    if not budget > 0:
-        raise InputError(f"--budget must be a positive number of seconds, got {budget}")
-    seed = int(_opt(args, "seed", 0) or 0)
-    if seed < 0:
-        raise InputError(f"--seed must be a non-negative integer, got {seed}")
+    jobs = len(cases) * len(planners) * runs + (len(cases) if suite.has_reference else 0)
+    if jobs > MAX_JOBS:
+        raise InputError(f"--runs: {len(cases)} cases x {len(planners)} planners x {runs} runs is {jobs} jobs, over "
+                         f"the limit of {MAX_JOBS} per sweep; use fewer runs, cases or planners")
     try:
         executor = parse_executor(_opt(args, "executor", "local") or "local")
     except ExecutorError as exc:
@@ -239,6 +243,28 @@ def _validated_request(args) -> _Sweep:
     out = check_output_dir(os.path.join("results", suite.name + ("-quick" if quick else "")) if given is None
                            else given, "--out", REPORT_FILES + STORE_FILES)
     return _Sweep(name, suite, cases, planners, notes, runs, budget, seed, executor, out, quick)
+
+
+def _sweep_numbers(args, suite) -> tuple[int, float, int]:
+    """(runs, budget s, seed) of the sweep: the options given (checked: runs
+    in 1..MAX_RUNS, a positive finite budget of at most MAX_BUDGET_S, seed >=
+    0) or the suite's defaults."""
+    from models.errors import InputError, shown_number
+
+    runs = _opt(args, "runs")
+    runs = suite.run_count() if runs is None else runs
+    if not 1 <= runs <= MAX_RUNS:
+        raise InputError(f"--runs: must be in [1, {MAX_RUNS}], got {runs}")
+    budget = _opt(args, "budget")
+    budget = suite.run_budget_s() if budget is None else budget
+    if not 0 < budget <= MAX_BUDGET_S:  # also refuses NaN and infinity
+        raise InputError(f"--budget: must be a positive finite number of seconds, at most {shown_number(MAX_BUDGET_S)}, "
+                         f"got {shown_number(budget)}")
+    seed = _opt(args, "seed", 0)
+    seed = 0 if seed is None else seed
+    if seed < 0:
+        raise InputError(f"--seed: must be a non-negative integer, got {seed}")
+    return runs, float(budget), int(seed)
 
 
 def _open_store(out: Path):

@@ -28,6 +28,7 @@ The interface (class attributes declare, methods compute)::
         def reference(self, case, *, seed, budget_s) -> dict | None: ... # {"value": ..., ...}
         def figures(self, report, out_dir) -> list[Path]: ...          # suite-specific PNGs
         def check_planner(self, spec) -> None: ...                      # default: registry.make(kind, spec)
+        options_read = {"cases": "how many cases"}  # the --option keys it reads (self.option(...))
 
 - ``run`` returns a *flat* dict of metrics (numbers, bools, short strings).
   It should set ``status`` (a :class:`planners.base.Status` value),
@@ -48,6 +49,9 @@ The interface (class attributes declare, methods compute)::
   (more keys are kept and shown); ``value`` is what ``quality`` is divided by.
 - :meth:`Suite.derive` joins a run with its case's reference at report time
   (default: ``ratio = quality / value``); override it to add e.g. a gap.
+- ``--option KEY=VALUE`` options are read with :meth:`Suite.option`
+  (parsed, range-checked, the key named when bad); ``options_read`` lists
+  the keys a suite reads, and any other key is refused before any run.
 - Exceptions inside ``run`` / ``reference`` become error rows; they never
   stop a sweep.
 
@@ -66,6 +70,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 __all__ = [
+    "MAX_CASES",
     "Case",
     "SuiteOptions",
     "Suite",
@@ -79,6 +84,10 @@ __all__ = [
 
 class SuiteInputError(InputError):
     """Bad input for a suite (missing data folder, bad option): the CLI exits 2."""
+
+
+#: the most cases an option (``cases``, ``missions``) may ask a suite for
+MAX_CASES = 10_000
 
 
 @dataclass(frozen=True)
@@ -139,9 +148,44 @@ class Suite:
     ratio_label: ClassVar[str] = "ratio"
     reference_label: ClassVar[str] = ""
     size_axis: ClassVar[str | None] = None
+    #: the ``--option`` keys the suite reads, each with what it sets (any other key is refused)
+    options_read: ClassVar[dict] = {}
 
     def __init__(self, options: SuiteOptions | None = None):
         self.options = options or SuiteOptions()
+
+    # ------------------------------------------------------------------ options
+    def check_options(self) -> None:
+        """Refuse an ``--option`` key the suite does not read (SuiteInputError naming it and the known ones)."""
+        for key in self.options.extra:
+            if key not in self.options_read:
+                from models.errors import did_you_mean, shown
+
+                known = (f"its options: {', '.join(f'{k} ({v})' for k, v in self.options_read.items())}"
+                         if self.options_read else "it takes none")
+                raise SuiteInputError(f"--option {shown(key)}: no such option"
+                                      f"{did_you_mean(key, self.options_read)}; {known}")
+
+    def option(self, key: str, default, parse=int, lo=None, hi=None):
+        """Option ``key`` (``--option key=value``) parsed by ``parse``, or
+        ``default``; every number it gives must be finite and within
+        ``lo``..``hi`` (SuiteInputError naming the key otherwise)."""
+        raw = self.options.extra.get(key)
+        if raw is None:
+            return default
+        from models.errors import shown_number, shown_value
+
+        try:
+            value = parse(raw)
+        except (TypeError, ValueError):
+            raise SuiteInputError(f"--option {key}: {shown_value(raw)} is not valid") from None
+        for v in (value if isinstance(value, tuple) else (value,)):
+            if isinstance(v, float) and not math.isfinite(v) or (lo is not None and v < lo) \
+                    or (hi is not None and v > hi):
+                bounds = f"in [{shown_number(lo)}, {shown_number(hi)}]" if hi is not None else \
+                    f">= {shown_number(lo)}"
+                raise SuiteInputError(f"--option {key}: must be {bounds}, got {shown_value(raw)}")
+        return value
 
     # ------------------------------------------------------------------ declared by subclasses
     def cases(self) -> list[Case]:

@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from comparisons.suites import Case, Suite, SuiteInputError
+from comparisons.suites import MAX_CASES, Case, Suite, SuiteInputError
 from planners.registry import SpecError, make
 
 __all__ = ["split_spec", "check_mission_spec", "mission_scenario", "mission_metrics", "run_mission_row",
@@ -202,29 +202,26 @@ class SeededMissions(Suite):
     quick_tables: ClassVar[dict] = {}
     #: the distributions figure's file name
     figure_name: ClassVar[str] = "missions.png"
+    options_read = {"missions": "how many seeded missions", "first_seed": "the first mission's seed",
+                    "waypoints": "lo-hi: the range the waypoint counts are drawn from",
+                    "budget": "the missions' time budget, s"}
 
     def check_planner(self, spec: str) -> None:
         check_mission_spec(spec)
 
-    def _option(self, key: str, default, parse):
-        """Option ``key`` (``--option key=value``) parsed by ``parse``, or ``default``."""
-        raw = self.options.extra.get(key)
-        if raw is None:
-            return default
-        try:
-            return parse(raw)
-        except (TypeError, ValueError):
-            raise SuiteInputError(f"{self.name}: option {key}={raw!r} is not valid") from None
-
     def cases(self) -> list[Case]:
+        from models.scenario.schema import SCHEMA
+
         quick = self.options.quick
-        n = self._option("missions", self.quick_missions if quick else self.n_missions, int)
-        first = self._option("first_seed", 0, int)
-        lo, hi = self._option("waypoints", self.quick_waypoint_range if quick else self.waypoint_range, _int_range)
-        budget = self._option("budget", self.quick_mission_budget_s if quick else self.mission_budget_s, float)
-        if n < 0 or first < 0 or not 2 <= lo <= hi:
-            raise SuiteInputError(f"{self.name}: needs missions >= 0, first_seed >= 0 and waypoints lo-hi with "
-                                  f"2 <= lo <= hi (got missions={n}, first_seed={first}, waypoints={lo}-{hi})")
+        n = self.option("missions", self.quick_missions if quick else self.n_missions, int, 0, MAX_CASES)
+        first = self.option("first_seed", 0, int, 0, 2 ** 32 - 1)
+        wp, tb = SCHEMA["network"]["waypoints"], SCHEMA["mission"]["time_budget_s"]
+        lo, hi = self.option("waypoints", self.quick_waypoint_range if quick else self.waypoint_range, _int_range,
+                             wp.lo, wp.hi)
+        budget = self.option("budget", self.quick_mission_budget_s if quick else self.mission_budget_s, float,
+                             tb.lo, tb.hi)
+        if lo > hi:
+            raise SuiteInputError(f"--option waypoints: needs lo-hi with lo <= hi, got {lo}-{hi}")
         rng = np.random.default_rng(np.random.SeedSequence([2016, 14]))
         sizes = rng.integers(lo, hi + 1, size=first + n)[first:]
         return [Case(f"{self.case_prefix}-{k}", {"seed": k, "waypoints": int(w), "budget": budget}, float(w), i)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from comparisons.suites import Case, Suite, register_suite
+from comparisons.suites import MAX_CASES, Case, Suite, register_suite
 
 __all__ = ["PathAdaptation", "adaptation_scenario"]
 
@@ -95,10 +95,11 @@ class PathAdaptation(Suite):
     reference_label = ""
     n_cases = 6
     quick_cases = 2
+    options_read = {"cases": "how many seeded legs"}
     figure_cases = 3
 
     def cases(self) -> list[Case]:
-        n = int(self.options.extra.get("cases", self.quick_cases if self.options.quick else self.n_cases))
+        n = self.option("cases", self.quick_cases if self.options.quick else self.n_cases, int, 0, MAX_CASES)
         return [Case(f"leg-{k}" + ("-obstacles" if k % 2 else ""), {"seed": k, "obstacles": bool(k % 2)}, None, k)
                 for k in range(n)]
 

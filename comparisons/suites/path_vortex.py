@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 from comparisons.cases import coast_terrain, vortex_problem
-from comparisons.suites import Case, Suite, cached_problem, register_suite
+from comparisons.suites import MAX_CASES, Case, Suite, cached_problem, register_suite
 from comparisons.suites.common import path_extra, path_metrics, record_population_stats, thin
 
 __all__ = ["PathVortex", "PathVortexCoast", "MAP_CASES"]
@@ -44,6 +44,7 @@ class PathVortex(Suite):
     quick_budget_s = 2.0
     n_cases = 20
     quick_cases = 2
+    options_read = {"cases": "how many seeded legs"}
     coast = False
     quality = "travel_time_s"
     higher_is_better = False
@@ -55,7 +56,7 @@ class PathVortex(Suite):
     quick_reference_budget_s = 30.0
 
     def cases(self) -> list[Case]:
-        n = int(self.options.extra.get("cases", self.quick_cases if self.options.quick else self.n_cases))
+        n = self.option("cases", self.quick_cases if self.options.quick else self.n_cases, int, 0, MAX_CASES)
         tag = "-coast" if self.coast else ""
         return [Case(f"vortex{tag}-{s}", {"seed": s, "coast": self.coast}, None, i) for i, s in enumerate(range(n))]
 

@@ -78,6 +78,8 @@ class RouteOrienteering(Suite):
     quick_names = ("tsiligirides_problem_1_budget_40", "tsiligirides_problem_2_budget_30",
                    "set_64_1_45")
     size_axis = None
+    options_read = {"names": "A,B,...: only these instances (file stems)",
+                    "max_nodes": "only instances of at most this many nodes"}
 
     def _files(self, root: Path) -> list[Path]:
         from planners.route.instances import classic_instances
@@ -101,10 +103,7 @@ class RouteOrienteering(Suite):
             if unknown:
                 raise SuiteInputError(f"option names: no instance {', '.join(unknown)} in {root / self.subdir}")
             files = [f for f in files if f.stem in want]
-        try:
-            max_nodes = int(ex["max_nodes"]) if ex.get("max_nodes") else None
-        except ValueError:
-            raise SuiteInputError(f"option max_nodes must be an integer, got {ex['max_nodes']!r}") from None
+        max_nodes = self.option("max_nodes", None, int, 2)
         out = []
         for i, f in enumerate(files):
             n = load_instance(f).n
