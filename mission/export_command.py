@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from models.errors import InputError
+from models.errors import InputError, shown
 
 __all__ = ["add_arguments", "export_command"]
 
@@ -58,10 +58,15 @@ def export_command(args) -> int:
     out = default_path(rec_path, fmt) if given is None else check_output_file(given, "--out")
     for path in output_paths(fmt, out):  # before any work
         check_output_file(path, "--out")
-    try:
+    from models.limits import MemoryLimitError, check_memory
+
+    try:  # Python's objects take about ten times the JSON text
+        check_memory("", f"reading the record ({rec_path.stat().st_size} bytes)", 10.0 * rec_path.stat().st_size)
         record = json.loads(rec_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"{rec_path}: not a JSON mission record: {exc}") from None
+    except MemoryLimitError as exc:
+        raise InputError(f"{rec_path}: {exc}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(f"{rec_path}: not a JSON mission record: {shown(str(exc) or type(exc).__name__)}") from None
     scenario = FROM_RECORD
     if getattr(args, "scenario", None):
         from models.scenario import load_scenario

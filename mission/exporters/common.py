@@ -1,7 +1,8 @@
 """What every export format reads from a mission record, and the route it carries.
 
-:func:`mission_from_record` reads the keys the exports need (leniently: extra
-keys are ignored, missing ones raise :class:`ExportError` naming them) into a
+:func:`mission_from_record` reads the keys the exports need (extra keys are
+ignored; a key that is there must have the right type and shape, and missing
+or malformed ones raise :class:`ExportError` naming them) into a
 :class:`Mission` in local metres with 0-based indices. :class:`Route` is what
 a vehicle format writes: one leg per flown leg, each the points to follow
 (the thinned flown path, :mod:`mission.exporters.thinning`, or just the next
@@ -9,8 +10,9 @@ waypoint with ``--waypoints-only``).
 """
 from __future__ import annotations
 
-from models.errors import InputError
+from models.errors import InputError, shown_value
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -200,77 +202,151 @@ def join_polylines(parts) -> np.ndarray:
 
 def _number(v, n, where) -> int:
     """A 1-based waypoint number -> 0-based index."""
-    k = int(v)
-    if k != v or not 1 <= k <= n:
-        raise ExportError(f"{where}: waypoint number {v!r} is not in 1..{n}")
-    return k - 1
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or int(v) != v or not 1 <= v <= n:
+        raise ExportError(f"{where}: waypoint number {shown_value(v)} is not in 1..{n}")
+    return int(v) - 1
+
+
+def _table(parent: dict, key: str, where: str) -> dict:
+    """``parent[key]``, which must be a JSON object ({} when absent or null)."""
+    v = parent.get(key)
+    if v is None:
+        return {}
+    if not isinstance(v, dict):
+        raise ExportError(f"{where}: must be a JSON object, got {shown_value(v)}")
+    return v
+
+
+def _list(v, where: str) -> list:
+    """``v``, which must be a JSON array ([] when null)."""
+    if v is None:
+        return []
+    if not isinstance(v, list):
+        raise ExportError(f"{where}: must be a JSON array, got {shown_value(v)}")
+    return v
+
+
+def _real(v, where: str, what: str = "a finite number") -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ExportError(f"{where}: must be {what}, got {shown_value(v)}")
+    return float(v)
+
+
+def _points(v, where: str) -> np.ndarray:
+    """(K, 3) finite points of a JSON array of [x, y, z] (m)."""
+    rows = _list(v, where)
+    for k, p in enumerate(rows):
+        if not isinstance(p, list) or len(p) != 3:
+            raise ExportError(f"{where}[{k}]: must be [x, y, z] (m, depth positive down), got {shown_value(p)}")
+        for c in p:
+            _real(c, f"{where}[{k}]")
+    return np.asarray(rows, float).reshape(-1, 3)
+
+
+def _edge(v, n: int, where: str) -> tuple[int, int]:
+    """The 0-based ends of a JSON [from, to] pair of 1-based waypoint numbers."""
+    edge = _list(v, where)
+    if len(edge) != 2:
+        raise ExportError(f"{where}: must be [from, to] (waypoint numbers), got {shown_value(edge)}")
+    return _number(edge[0], n, where), _number(edge[1], n, where)
+
+
+def _sequence(record: dict, n: int) -> list:
+    """The 0-based visited (or last planned) waypoint indices of a record."""
+    seq, where = _list(record.get("flown_sequence"), "flown_sequence"), "flown_sequence"
+    if not seq:
+        plans = _list(record.get("route_plans"), "route_plans")
+        if plans:
+            where = f"route_plans[{len(plans) - 1}].sequence"
+            last = plans[-1] if plans[-1] is not None else {}
+            if not isinstance(last, dict):
+                raise ExportError(f"route_plans[{len(plans) - 1}]: must be a JSON object, got {shown_value(last)}")
+            seq = _list(last.get("sequence"), where)
+    if not seq:
+        raise ExportError("the record has neither flown_sequence nor route_plans[-1].sequence")
+    return [_number(v, n, f"{where}[{k}]") for k, v in enumerate(seq)]
+
+
+def _tasks(net: dict, n: int) -> list:
+    tasks = []
+    for k, t in enumerate(_list(net.get("tasks"), "network.tasks")):
+        where = f"network.tasks[{k}]"
+        if not isinstance(t, dict):
+            raise ExportError(f"{where}: must be a JSON object {{edge, weight}}, got {shown_value(t)}")
+        i, j = _edge(t.get("edge"), n, f"{where}.edge")
+        tasks.append((min(i, j), max(i, j), _real(t.get("weight", 1.0), f"{where}.weight")))
+    return tasks
+
+
+def _legs(record: dict, n: int) -> tuple[list, dict]:
+    """The flown legs (i, j, path, times) and the survey legs' descriptions by leg index."""
+    legs, surveys = [], {}
+    for k, leg in enumerate(_list(record.get("legs"), "legs")):
+        where = f"legs[{k}]"
+        if not isinstance(leg, dict):
+            raise ExportError(f"{where}: must be a JSON object, got {shown_value(leg)}")
+        i, j = _edge(leg.get("edge"), n, f"{where}.edge")
+        path = _points(leg.get("path"), f"{where}.path")
+        times = _list(leg.get("times"), f"{where}.times")
+        times = np.array([_real(t, f"{where}.times[{m}]") for m, t in enumerate(times)], float)
+        legs.append((i, j, path, times if len(times) == len(path) else np.zeros(0)))
+        if leg.get("survey") is not None:
+            surveys[k] = _table(leg, "survey", f"{where}.survey")
+    return legs, surveys
+
+
+def _survey_nodes(record: dict) -> int:
+    """The network nodes the record's survey areas add (two per pattern)."""
+    nodes = 0
+    for k, area in enumerate(_list(record.get("survey_areas"), "survey_areas")):
+        if not isinstance(area, dict):
+            raise ExportError(f"survey_areas[{k}]: must be a JSON object, got {shown_value(area)}")
+        nodes += 2 * len(_list(area.get("patterns"), f"survey_areas[{k}].patterns"))
+    return nodes
 
 
 def mission_from_record(record: dict) -> Mission:
-    """Read the keys the exports need, leniently (extra keys are ignored)."""
+    """Read the keys the exports need, as strictly as a scenario is read:
+    extra keys are ignored, but a key that is there must have the right type
+    and shape (ExportError naming it otherwise)."""
     from models.geo import LocalFrame
 
     if not isinstance(record, dict):
         raise ExportError("a mission record must be a JSON object")
-    fr = record.get("frame") or {}
+    fr = _table(record, "frame", "frame")
     try:
-        frame = LocalFrame(float(fr["origin_lat"]), float(fr["origin_lon"]))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ExportError(f"the record needs frame.origin_lat and frame.origin_lon ({exc})") from None
-    net = record.get("network") or {}
-    try:
-        wps = np.asarray(net["waypoints"], float).reshape(-1, 3)
-    except (KeyError, TypeError, ValueError):
-        raise ExportError("the record needs network.waypoints as [[x, y, z], ...] (m)") from None
+        frame = LocalFrame(*(_real(fr.get(k), f"frame.{k}", "a latitude / longitude in degrees")
+                             for k in ("origin_lat", "origin_lon")))
+    except ValueError as exc:
+        raise ExportError(f"frame: {exc}") from None
+    net = _table(record, "network", "network")
+    if net.get("waypoints") is None:
+        raise ExportError("the record needs network.waypoints as [[x, y, z], ...] (m)")
+    wps = _points(net["waypoints"], "network.waypoints")
     n = len(wps)
-    if n == 0 or not np.all(np.isfinite(wps)):
-        raise ExportError("network.waypoints is empty or not finite")
-    names = [str(v) for v in net.get("names") or []]
+    if n == 0:
+        raise ExportError("network.waypoints: is empty")
+    names = [str(v) for v in _list(net.get("names"), "network.names")]
     if len(names) != n:
         names = [str(k + 1) for k in range(n)]
-    seq = record.get("flown_sequence") or []
-    if len(seq) < 1:
-        plans = record.get("route_plans") or []
-        seq = (plans[-1] or {}).get("sequence", []) if plans else []
-    if not seq:
-        raise ExportError("the record has neither flown_sequence nor route_plans[-1].sequence")
-    sequence = [_number(v, n, "flown_sequence") for v in seq]
-    tasks = []
-    for t in net.get("tasks") or []:
-        try:
-            i, j = (_number(v, n, "network.tasks") for v in t["edge"])
-            tasks.append((min(i, j), max(i, j), float(t.get("weight", 1.0))))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ExportError(f"malformed task {t!r}: {exc}") from None
-    legs, surveys = [], {}
-    for k, leg in enumerate(record.get("legs") or []):
-        try:
-            i, j = (_number(v, n, f"legs[{k}].edge") for v in leg["edge"])
-            path = np.asarray(leg.get("path") or [], float).reshape(-1, 3)
-            times = np.asarray(leg.get("times") or [], float).reshape(-1)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ExportError(f"malformed legs[{k}]: {exc}") from None
-        if len(times) != len(path):
-            times = np.zeros(0)
-        legs.append((i, j, path, times))
-        if isinstance(leg.get("survey"), dict):
-            surveys[k] = leg["survey"]
-    try:
-        survey_nodes = sum(2 * len(a["patterns"]) for a in record.get("survey_areas") or [])
-    except (KeyError, TypeError) as exc:
-        raise ExportError(f"malformed survey_areas: {exc}") from None
-    vehicle = _vehicle(record.get("vehicle"))
-    speed = vehicle.get("speed")
-    seed = record.get("seed")
-    return Mission(frame, speed, wps, names, sequence, tasks, legs, scenario=str(record.get("scenario") or ""),
-                   seed=int(seed) if isinstance(seed, int) and not isinstance(seed, bool) else None,
-                   surveys=surveys, survey_nodes=survey_nodes, vehicle=vehicle)
+    table = _table(record, "vehicle", "vehicle")
+    speed = table.get("speed")
+    speed = None if speed is None else _real(speed, "vehicle.speed", "a positive speed in m/s")
+    if speed is not None and speed <= 0:
+        raise ExportError(f"vehicle.speed: must be a positive speed in m/s, got {shown_value(speed)}")
+    scenario, seed = record.get("scenario"), record.get("seed")
+    if scenario is not None and not isinstance(scenario, str):
+        raise ExportError(f"scenario: must be the scenario's file name, got {shown_value(scenario)}")
+    legs, surveys = _legs(record, n)
+    return Mission(frame, speed, wps, names, _sequence(record, n), _tasks(net, n), legs, scenario=scenario or "",
+                   seed=seed if isinstance(seed, int) and not isinstance(seed, bool) else None, surveys=surveys,
+                   survey_nodes=_survey_nodes(record), vehicle=_vehicle(table))
 
 
-def _vehicle(entries) -> dict:
+def _vehicle(entries: dict) -> dict:
     """The record's vehicle entries that are finite numbers or pairs of them, as floats."""
     out = {}
-    for k, v in (entries if isinstance(entries, dict) else {}).items():
+    for k, v in entries.items():
         try:
             val = float(v) if not isinstance(v, (list, tuple)) else tuple(float(x) for x in v)
         except (TypeError, ValueError):
