@@ -134,22 +134,23 @@ def checked_stdout():
         sys.stdout = stdout
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+def _format_warning(message, category, filename, lineno, line=None) -> str:
     """A warning as one line for users: ``synchron: warning: MESSAGE`` (the
     category named unless it is a plain UserWarning), without Python's source line."""
     kind = "" if category is UserWarning else f"{category.__name__}: "
-    try:
-        (file or sys.stderr).write(f"synchron: warning: {kind}{message}\n")
-    except (OSError, ValueError):  # no stderr to tell
-        pass
+    return f"synchron: warning: {kind}{message}\n"
 
 
 @contextlib.contextmanager
 def plain_warnings():
-    """While inside, warnings print as :func:`_show_warning` does (restored after)."""
-    with warnings.catch_warnings():
-        warnings.showwarning = _show_warning
+    """While inside, warnings print as :func:`_format_warning` does (restored
+    after; where warnings are recorded, as under pytest, they still are)."""
+    before = warnings.formatwarning
+    warnings.formatwarning = _format_warning
+    try:
         yield
+    finally:
+        warnings.formatwarning = before
 
 
 def guarded(command, args) -> int:

@@ -46,6 +46,7 @@ def field_command(args) -> int:
 
     scen = load_scenario(args.scenario)
     x, y, z, t = _point(args, scen.frame())
+    scen.current(), scen.forecast(), scen.terrain(), scen.bathymetry()  # the world first: its errors are its keys'
     try:
         report = point_report(scen, x, y, z, t)
     except MemoryLimitError as exc:  # an evolving field asked too far in time: the option set the time

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from models.errors import ScenarioError
+from models.errors import InputError, ScenarioError
 from models.ncgrid import is_lat, is_lon
 
 __all__ = ["NetcdfFiles", "Catalogue", "expand_paths", "sibling_key", "attr", "convert_factor", "one_line",
@@ -236,7 +236,7 @@ class plain_errors:
         return self
 
     def __exit__(self, kind, exc, tb):
-        if exc is None or isinstance(exc, (ScenarioError, MemoryError, KeyboardInterrupt)) or \
+        if exc is None or isinstance(exc, (InputError, MemoryError, KeyboardInterrupt)) or \
                 not isinstance(exc, Exception):
             return False
         raise ScenarioError(self.key, f"{self.cat.label}: cannot use the file's contents "

@@ -31,7 +31,7 @@ import numpy as np
 
 from models.errors import ScenarioError
 
-__all__ = ["Horizontal", "Weights", "interpolation_weights", "grid_basis", "wrap", "local_grid", "regrid_regular",
+__all__ = ["Horizontal", "Weights", "interpolation_weights", "grid_basis", "wrap", "local_grid", "local_grid_shape", "regrid_regular",
            "box_perimeter"]
 
 _LAT_NAMES = ("lat", "latitude", "nav_lat", "lat_rho", "lat_u", "lat_v", "y", "yc", "ylat", "geolat_c", "geolat_t",
@@ -434,14 +434,26 @@ def basis_from_angle(angle):
 # --------------------------------------------------------------------------- local grids
 
 
+def _axis_nodes(lo, hi, resolution_m: float) -> int:
+    return max(2, int(math.ceil((float(hi) - float(lo)) / resolution_m - 1e-9)) + 1)
+
+
+def local_grid_shape(x_range, y_range, resolution_m: float) -> tuple[int, int]:
+    """``(nx, ny)``: the node counts of :func:`local_grid`, without building it
+    (a size to check before allocating; floats beyond 2**63 stay floats)."""
+    def count(lo, hi):
+        n = (float(hi) - float(lo)) / resolution_m
+        return _axis_nodes(lo, hi, resolution_m) if n < 2.0 ** 62 else n
+
+    return count(*x_range), count(*y_range)
+
+
 def local_grid(x_range, y_range, resolution_m: float):
     """Regular node coordinates covering ``x_range`` x ``y_range`` (m) with a
     spacing of at most ``resolution_m`` (m); returns ``(x, y)`` 1-D arrays,
     both ends included, at least 2 nodes per axis."""
     def axis(lo, hi):
-        lo, hi = float(lo), float(hi)
-        n = max(2, int(math.ceil((hi - lo) / resolution_m - 1e-9)) + 1)
-        return np.linspace(lo, hi, n)
+        return np.linspace(float(lo), float(hi), _axis_nodes(lo, hi, resolution_m))
 
     return axis(*x_range), axis(*y_range)
 

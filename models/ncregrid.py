@@ -18,7 +18,9 @@ spacing:
   :data:`AUTO_MAX_VALUES` values per component (then a warning and the
   reading say so: set ``resolution_m`` to go finer, up to :data:`MAX_VALUES`).
 - An explicit ``resolution_m`` is used as given; the reading reports its
-  error at the nodes all the same.
+  error at the nodes all the same. One that would make more than
+  :data:`MAX_VALUES` values per component is refused before anything is
+  allocated (naming the key and the finest spacing the area allows).
 
 Lengths in metres, speeds in m/s. Bad input raises
 :class:`models.errors.ScenarioError` naming the scenario key.
@@ -31,24 +33,43 @@ from dataclasses import dataclass
 import numpy as np
 
 from models.errors import ScenarioError
-from models.ncgrid import Horizontal, box_perimeter, interpolation_weights, local_grid, regrid_regular, wrap
+from models.ncfiles import sibling_key
+from models.ncgrid import (Horizontal, box_perimeter, interpolation_weights, local_grid, local_grid_shape,
+                           regrid_regular, wrap)
 
 __all__ = ["Part", "Regridded", "Target", "NODE_TOLERANCE", "MAX_VALUES", "AUTO_MAX_VALUES", "cutout", "check_coverage",
-           "start_resolution", "regrid", "choose_resolution", "scalar_on"]
+           "start_resolution", "regrid", "choose_resolution", "scalar_on", "refuse_too_fine", "values_limit",
+           "FIELD_BYTES_PER_VALUE"]
 
 #: the default resolution reproduces the file's velocities at its nodes within
 #: this fraction of their largest speed
 NODE_TOLERANCE = 0.01
 
 #: Largest number of values per velocity component the re-gridded field may
-#: hold; finer horizontal grids are coarsened to stay below it.
+#: hold (fewer under a smaller memory limit, :func:`values_limit`); finer
+#: automatic grids are coarsened to stay below it, a finer ``resolution_m`` is refused.
 MAX_VALUES = 20_000_000
 
 #: The automatic resolution refines no further than this many values per
 #: component (times x levels x nodes: about 100 MB for the field's three components)
 AUTO_MAX_VALUES = 4_000_000
 
+#: Bytes a run takes per regridded value of one component, all told: the three
+#: components, the interpolation and the kernels' stacked copy (``synchron path``
+#: on a 19 m WCOFS grid of 1.9e7 values per component peaked 1.7 GB above the
+#: libraries): the memory limit (:mod:`models.limits`) caps the values at
+#: limit / this, below :data:`MAX_VALUES` at the default 1.5 GB
+FIELD_BYTES_PER_VALUE = 96
+
 _MAX_REFINEMENTS = 8
+
+
+def values_limit(max_values: int = MAX_VALUES) -> int:
+    """The most values per component a regridded field may hold: ``max_values``,
+    or fewer where the memory limit (``SYNCHRON_MEMORY_LIMIT_GB``) is smaller."""
+    from models.limits import memory_limit_bytes
+
+    return int(min(max_values, memory_limit_bytes() / FIELD_BYTES_PER_VALUE))
 
 
 @dataclass
@@ -165,16 +186,53 @@ def check_coverage(grid: Horizontal, frame, x_range, y_range, res, label, key) -
 # --------------------------------------------------------------------------- regridding
 
 
-class Target:
-    """The regular grid of one spacing and the interpolation weights of every part onto it."""
+def _values(x_range, y_range, res, n_layers) -> float:
+    nx, ny = local_grid_shape(x_range, y_range, res)
+    return float(nx) * float(ny) * n_layers
 
-    def __init__(self, frame, x_range, y_range, res, n_layers, key, label, max_values=MAX_VALUES):
-        x, y = local_grid(x_range, y_range, res)
+
+def refuse_too_fine(x_range, y_range, res, n_layers, key, max_values=MAX_VALUES) -> None:
+    """Raise :class:`models.limits.MemoryLimitError` naming the resolution key
+    (``current.resolution_m`` for ``current.path``) when an explicit spacing
+    ``res`` (m) would make more than ``max_values`` values per component, with
+    the finest spacing the area allows; checked before anything is allocated."""
+    from models.errors import shown_number
+    from models.limits import MemoryLimitError
+
+    max_values = values_limit(max_values)
+    values = _values(x_range, y_range, res, n_layers)
+    if values <= max_values:
+        return
+    nx, ny = local_grid_shape(x_range, y_range, res)
+    finest = res * (values / max_values) ** 0.5
+    while _values(x_range, y_range, finest, n_layers) > max_values:
+        finest *= 1.01
+    raise MemoryLimitError(sibling_key(key, "resolution_m"),
+                           f"{shown_number(res)} m makes a {nx:.6g} x {ny:.6g} node grid x {n_layers} times and "
+                           f"levels = {values:.3g} values per component, over the limit of {max_values:,} "
+                           f"(models.ncregrid: MAX_VALUES and the memory limit); the finest spacing this area allows "
+                           f"is about "
+                           f"{finest:.3g} m")
+
+
+class Target:
+    """The regular grid of one spacing and the interpolation weights of every part onto it.
+
+    ``explicit``: ``res`` is the user's, refused when too fine
+    (:func:`refuse_too_fine`); otherwise the grid is coarsened (``limited``)
+    until it holds at most ``max_values`` values per component."""
+
+    def __init__(self, frame, x_range, y_range, res, n_layers, key, label, max_values=MAX_VALUES,
+                 explicit=False):
+        if explicit:
+            refuse_too_fine(x_range, y_range, res, n_layers, key, max_values)
+        max_values = values_limit(max_values)
         limited = False
-        while x.size * y.size * n_layers > max_values and (x.size > 2 or y.size > 2):
+        while _values(x_range, y_range, res, n_layers) > max_values \
+                and max(local_grid_shape(x_range, y_range, res)) > 2:
             res *= 1.5
             limited = True
-            x, y = local_grid(x_range, y_range, res)
+        x, y = local_grid(x_range, y_range, res)
         X, Y = np.meshgrid(x, y)
         self.qlat, qlon = frame.to_geo(X, Y)
         self.qlon = wrap(qlon, frame.origin_lon)
@@ -205,12 +263,12 @@ def _node_error(part: Part, target: Target, east, north, x_range, y_range):
     return (float(diff[ok].max()) if ok.any() else 0.0), top, int(np.count_nonzero(ok.any(axis=(0, 1))))
 
 
-def regrid(parts, frame, x_range, y_range, res, key, label, max_values=MAX_VALUES) -> Regridded:
+def regrid(parts, frame, x_range, y_range, res, key, label, max_values=MAX_VALUES, explicit=False) -> Regridded:
     """The vector parts summed on the regular grid of spacing ``res`` (m)
     (coarser if it would hold more than ``max_values`` values per
-    component), with their errors at the file's nodes."""
+    component, or refused if ``explicit``), with their errors at the file's nodes."""
     n_layers = parts[0].east.shape[0] * parts[0].east.shape[1]
-    target = Target(frame, x_range, y_range, res, n_layers, key, label, max_values)
+    target = Target(frame, x_range, y_range, res, n_layers, key, label, max_values, explicit)
     east = north = None
     error = top = 0.0
     nodes = 0
@@ -235,7 +293,7 @@ def choose_resolution(parts, frame, x_range, y_range, res, given: bool, key, lab
     :data:`NODE_TOLERANCE` of their largest speed (the error shrinks about in
     proportion to the spacing, so each step aims at the tolerance with a margin)."""
     if given:
-        return regrid(parts, frame, x_range, y_range, res, key, label)
+        return regrid(parts, frame, x_range, y_range, res, key, label, explicit=True)
     out = regrid(parts, frame, x_range, y_range, res, key, label, AUTO_MAX_VALUES)
     for _ in range(_MAX_REFINEMENTS):
         if out.within_tolerance or out.limited:

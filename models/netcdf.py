@@ -1185,7 +1185,7 @@ def load_field_2d(path, *, frame, x_range, y_range, names, key, var=None, margin
             sel = cutout(grid, frame, x_range, y_range, margin_m, file.name, key)
             res = start_resolution(grid, frame, x_range, y_range, resolution_m, key)
             check_coverage(grid, frame, x_range, y_range, res, file.name, key)
-            target = Target(frame, x_range, y_range, res, 1, key, file.name)
+            target = Target(frame, x_range, y_range, res, 1, key, file.name, explicit=resolution_m is not None)
             data = _masked_values(da.isel(sel).transpose(*grid.dims))
             values = target.weights(Part(grid, sel, data)).apply(data)
             info = {"name": name, "attrs": dict(da.attrs), "standard_name": str(da.attrs.get("standard_name", "")),
