@@ -238,7 +238,7 @@ def _validated_request(args) -> _Sweep:
     try:
         executor = parse_executor(_opt(args, "executor", "local") or "local")
     except ExecutorError as exc:
-        raise InputError(str(exc)) from None
+        raise InputError(f"--executor: {exc}") from None
     given = _opt(args, "out")
     out = check_output_dir(os.path.join("results", suite.name + ("-quick" if quick else "")) if given is None
                            else given, "--out", REPORT_FILES + STORE_FILES)
@@ -353,9 +353,9 @@ def _print_summary(report, written) -> None:
 
 def main(argv=None) -> int:
     """``python -m comparisons.cli SUITE ...`` (the same as ``synchron compare``, with every option)."""
-    from mission.console import guarded
+    from mission.console import OneLineParser, guarded
 
-    args = add_arguments(argparse.ArgumentParser(prog="python -m comparisons.cli")).parse_args(argv)
+    args = add_arguments(OneLineParser(prog="python -m comparisons.cli")).parse_args(argv)
     return guarded(compare_command, args)
 
 

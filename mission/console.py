@@ -23,10 +23,19 @@ import warnings
 from models.errors import InputError
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "InputError", "StdoutError",
-           "print_json", "guarded", "checked_stdout", "plain_warnings", "exit_process", "positive_seconds", "count", "seed"]
+           "print_json", "guarded", "OneLineParser", "checked_stdout", "plain_warnings", "exit_process", "positive_seconds", "count", "seed"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 EXIT_INTERRUPTED = 130
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, as every other bad input's:
+    ``synchron: error: argument --runs: invalid int value: 'abc' (see synchron compare --help)``,
+    exit 2 (its sub-parsers are of the same class)."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"synchron: error: {message} (see {self.prog} --help)\n")
 
 
 def positive_seconds(text: str) -> float:

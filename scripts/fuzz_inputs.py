@@ -1,15 +1,25 @@
 """Re-fuzz the command line's inputs with new seeds and count the outcomes.
 
     PYTHONPATH=. python scripts/fuzz_inputs.py [--seed S] [--scenarios N] [--runs N] [--instances N]
-                                                [--loader N] [--show K]
+                                                [--loader N] [--ranges N] [--outputs N] [--records N]
+                                                [--compare N] [--env N] [--show K]
 
-Uses the generators of tests/fuzz_cases.py (the suite's fuzz test runs them
-briefly and derandomised): ``--loader`` scenario texts through
-``load_scenario`` and the world builders, ``--scenarios`` through ``synchron
-path`` and ``synchron route``, ``--runs`` through ``synchron run`` (tiny
-budgets, no plots) and ``--instances`` instance files through ``synchron
-route``. Prints the count of exits 0 / 1 / 2 / 3, of tracebacks and of
-exit-2 messages that name no key, and the first ``--show`` bad cases.
+Uses the generators of tests/fuzz_cases.py, tests/scenario_ranges.py and
+tests/fuzz_edges.py (the suite's fuzz and range tests run them briefly and
+derandomised): ``--loader`` scenario texts through ``load_scenario`` and the
+world builders, ``--scenarios`` through ``synchron path`` and ``synchron
+route``, ``--runs`` through ``synchron run`` (tiny budgets, no plots) and
+``--instances`` instance files through ``synchron route``; ``--ranges``
+scenarios with every value inside its documented range through ``path``
+(straight, firefly), ``route`` and ``run`` in child processes (peak memory
+and wall time measured); ``--outputs`` output paths that are devices, FIFOs,
+sockets, folders, links, names too long or paths below files, through
+every command that writes (a special file found replaced counts as bad);
+``--records`` hand-edited records through ``synchron export``;
+``--compare`` odd ``synchron compare`` options; ``--env`` odd environment
+variables and a standard output on /dev/full. Prints the count of exits 0 /
+1 / 2 / 3, of tracebacks and of exit-2 messages that name nothing, and the
+first ``--show`` bad cases.
 """
 from __future__ import annotations
 
@@ -28,7 +38,10 @@ sys.path[:0] = [str(_ROOT), str(_ROOT / "tests")]
 from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from fuzz_cases import instance_files, names_a_key, scenario_texts  # noqa: E402
+from fuzz_cases import BASE_SCENARIO, instance_files, names_a_key, scenario_texts, to_toml  # noqa: E402
+from fuzz_edges import (OUTPUT_COMMANDS, TARGET_KINDS, compare_argv, edit_record, env_values,  # noqa: E402
+                        make_target, record_edits, untouched)
+from scenario_ranges import ranged_texts  # noqa: E402
 
 
 class Tally:
@@ -43,7 +56,9 @@ class Tally:
         self.slowest = (0.0, "")
         self.peak_rss = 0
 
-    def record(self, code, err: str, path: str, case: str, wall_s: float = 0.0, rss: int = 0) -> None:
+    def record(self, code, err: str, path: str, case: str, wall_s: float = 0.0, rss: int = 0, named=None) -> None:
+        """Count one case; ``named(message)`` says whether an exit-2 message names what it
+        blames (default: a scenario key, the file ``path`` or a key of ``case``)."""
         self.t1 = time.perf_counter()
         self.t0 = self.t0 or self.t1
         self.codes[code] += 1
@@ -55,7 +70,8 @@ class Tally:
         unnamed = False
         if code == 2:
             lines = err.strip().splitlines()
-            unnamed = len(lines) != 1 or not names_a_key(lines[0].removeprefix("synchron: error: "), path, case)
+            message = lines[0].removeprefix("synchron: error: ") if lines else ""
+            unnamed = len(lines) != 1 or not (named(message) if named else names_a_key(message, path, case))
             self.unnamed += unnamed
         if code not in (0, 1, 2) or tb or unnamed:
             self.bad.append(f"[{self.name}] exit {code}: {err.strip()[:400]}\n--- case:\n{case[:1500]}")
@@ -76,20 +92,24 @@ def _cli(argv):
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(argv)
+        try:
+            code = main(argv)
+        except SystemExit as exc:  # argparse: a bad option (its usage line and message), or --help
+            code = exc.code
     return code, err.getvalue()
 
 
-def _cli_process(argv, timeout_s: float):
-    """``python -m synchron ARGV`` in a child process: (exit code or 'timeout',
+def _cli_process(argv, timeout_s: float, stdout=None, env=None):
+    """``python -m synchron ARGV`` in a child process (stdout to ``stdout``, a
+    file, default /dev/null; ``env``: variables to set): (exit code or 'timeout',
     stderr, wall s, peak RSS bytes)."""
     import os
     import subprocess
 
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as err:
-        p = subprocess.Popen([sys.executable, "-m", "synchron", *argv], stdout=subprocess.DEVNULL, stderr=err,
-                             env={**os.environ, "PYTHONPATH": str(_ROOT)})
+        p = subprocess.Popen([sys.executable, "-m", "synchron", *argv], stdout=stdout or subprocess.DEVNULL,
+                             stderr=err, env={**os.environ, "PYTHONPATH": str(_ROOT), **(env or {})})
         deadline = t0 + timeout_s
         while True:
             pid, status, usage = os.wait4(p.pid, os.WNOHANG)
@@ -139,6 +159,11 @@ def _arguments(argv):
     ap.add_argument("--scenarios", type=int, default=400)
     ap.add_argument("--runs", type=int, default=100)
     ap.add_argument("--instances", type=int, default=500)
+    ap.add_argument("--ranges", type=int, default=0, help="in-range scenarios through path/route/run (child processes)")
+    ap.add_argument("--outputs", type=int, default=0, help="odd output paths through the commands that write")
+    ap.add_argument("--records", type=int, default=0, help="hand-edited records through synchron export")
+    ap.add_argument("--compare", type=int, default=0, help="odd synchron compare options")
+    ap.add_argument("--env", type=int, default=0, help="odd environment variables, stdout on /dev/full")
     ap.add_argument("--show", type=int, default=5)
     ap.add_argument("--processes", action="store_true",
                     help="run the 'run' cases in child processes, measuring their peak memory")
@@ -146,8 +171,8 @@ def _arguments(argv):
     return ap.parse_args(argv)
 
 
-def _scenario_file(work: Path, text: str) -> Path:
-    p = work / "case.toml"
+def _scenario_file(work: Path, text: str, name: str = "case.toml") -> Path:
+    p = work / name
     p.write_text(text, encoding="utf-8")
     return p
 
@@ -156,7 +181,8 @@ def main(argv=None) -> int:
     args = _arguments(argv)
     work = Path(tempfile.mkdtemp(prefix="synchron-fuzz-"))
     tallies = [_fuzz_loader(args, work), _fuzz_cli(args, work, "path"), _fuzz_cli(args, work, "route"),
-               _fuzz_runs(args, work), _fuzz_instances(args, work)]
+               _fuzz_runs(args, work), _fuzz_instances(args, work), _fuzz_ranges(args, work),
+               _fuzz_outputs(args, work), _fuzz_records(args, work), _fuzz_compare(args, work), _fuzz_env(args, work)]
     return _report(tallies, args.show)
 
 
@@ -241,6 +267,189 @@ def _fuzz_instances(args, work: Path) -> Tally:
     if args.instances:
         instance_case()
     return ti
+
+
+_RANGE_COMMANDS = (("path", "straight"), ("path", "straight"), ("path", "firefly"), ("route", "greedy"),
+                   ("run", "greedy+straight"))
+
+
+def _fuzz_ranges(args, work: Path) -> Tally:
+    """``--ranges`` in-range scenarios through path/route/run in child processes:
+    exits, peak memory (bad above 2 GB) and wall time (bad above the cap's limit plus 60 s)."""
+    from caps import cap_limit_s
+
+    t = Tally("ranges")
+    cap = 1.0
+
+    @seed(args.seed + 4)
+    @_settings(args.ranges)
+    @given(text=ranged_texts(), how=st.sampled_from(_RANGE_COMMANDS))
+    def range_case(text, how):
+        command, planner = how
+        p = _scenario_file(work, text)
+        if command == "run":
+            route, path = planner.split("+")
+            argv = ["run", str(p), "--route", route, "--path", path, "--no-plots", "--quiet", "--out",
+                    str(work / "out")]
+        else:
+            argv = [command, str(p), "--planner", planner, "--time-budget", str(cap)]
+        code, err, wall, rss = _cli_process(argv, args.timeout)
+        t.record(code, err, str(p), f"{' '.join(argv[:1] + argv[2:])}\n{text}", wall, rss)
+        if rss > 2e9 or code == "timeout" or (command != "run" and wall > cap_limit_s(cap) + 60.0):
+            t.bad.append(f"[ranges] {code}, {wall:.0f} s, {rss / 1e9:.2f} GB: {' '.join(argv)}\n{text[:1500]}")
+
+    if args.ranges:
+        range_case()
+    return t
+
+
+def _small_record(work: Path) -> Path:
+    """A record of a tiny mission (the fuzz's base scenario), written once."""
+    out = work / "mission"
+    if not (out / "record.json").exists():
+        scen = _scenario_file(work, to_toml(BASE_SCENARIO), "base.toml")
+        code, err = _cli(["run", str(scen), "--out", str(out), "--no-plots", "--quiet"])
+        assert code in (0, 1), err
+    return out / "record.json"
+
+
+def _output_argv(command: str, target: str, work: Path, record: Path) -> list[str]:
+    """The command line of ``command`` (:data:`fuzz_edges.OUTPUT_COMMANDS`) writing to ``target``."""
+    scen = str(work / "base.toml")
+    quick = ["--route", "greedy", "--path", "straight", "--quiet"]
+    return {
+        "export": ["export", str(record), "--format", "geojson", "--out", target],
+        "export-default": ["export", target, "--format", "kml"],
+        "run-out": ["run", scen, "--out", target, "--no-plots", *quick],
+        "run-inner": ["run", scen, "--out", str(Path(target).parent), *quick],
+        "run-animate": ["run", scen, "--out", str(Path(target).parent), "--no-plots", "--animate", *quick],
+        "run-export": ["run", scen, "--out", str(Path(target).parent), "--no-plots", "--export", "moos", *quick],
+        "path-out": ["path", scen, "--planner", "straight", "--out", target],
+        "path-inner": ["path", scen, "--planner", "straight", "--out", str(Path(target).parent)],
+        "compare-out": ["compare", "path-zermelo", "--quick", "--report-only", "--no-figures", "--out", target],
+        "compare-store": ["compare", "path-zermelo", "--quick", "--report-only", "--no-figures", "--out",
+                          str(Path(target).parent)],
+    }[command]
+
+
+_INNER_NAMES = {"run-inner": "record.json", "run-animate": "mission.gif", "run-export": "mission.bhv",
+                "path-inner": "leg.png", "compare-store": "store.jsonl"}
+
+
+def _fuzz_outputs(args, work: Path) -> Tally:
+    """``--outputs`` odd output paths through every command that writes; bad: exit 3, a traceback,
+    an exit 2 naming neither the option nor the file, a special file replaced."""
+    import shutil
+
+    t = Tally("outputs")
+    record = _small_record(work)
+    _scenario_file(work, to_toml(BASE_SCENARIO), "base.toml")
+
+    @seed(args.seed + 5)
+    @_settings(args.outputs)
+    @given(kind=st.sampled_from(TARGET_KINDS), command=st.sampled_from(OUTPUT_COMMANDS))
+    def output_case(kind, command):
+        case_dir = work / "case"
+        if case_dir.exists():
+            _chmod_all(case_dir)
+            shutil.rmtree(case_dir)
+        case_dir.mkdir()
+        if command == "export-default":  # the default output, mission.kml next to the record, is the target
+            keep = make_target(kind, case_dir, "mission.kml")[1]
+            target = str(case_dir / "record.json")
+            Path(target).write_text(record.read_text())
+        else:
+            target, keep = make_target(kind, case_dir, _INNER_NAMES.get(command, "target.out"))
+        argv = _output_argv(command, target, work, record)
+        t0 = time.perf_counter()
+        code, err = _cli(argv)
+        names = (lambda m: any(o in m for o in ("--out", "--animate", "--export", "cannot write", target or "@")))
+        t.record(code, err, target, f"{kind}: {' '.join(argv)}", time.perf_counter() - t0, named=names)
+        replaced = untouched(keep)
+        if replaced:
+            t.bad.append(f"[outputs] {kind}: {' '.join(argv)}: replaced {replaced}")
+
+    if args.outputs:
+        output_case()
+    return t
+
+
+def _chmod_all(folder: Path) -> None:
+    import os
+
+    for root, dirs, _ in os.walk(folder):
+        for d in dirs:
+            try:
+                os.chmod(os.path.join(root, d), 0o755)
+            except OSError:
+                pass
+
+
+def _fuzz_records(args, work: Path) -> Tally:
+    """``--records`` hand-edited records through ``synchron export`` (every format, waypoints only or not)."""
+    import json
+
+    t = Tally("records")
+    base = json.loads(_small_record(work).read_text())
+
+    @seed(args.seed + 6)
+    @_settings(args.records)
+    @given(edits=record_edits(), fmt=st.sampled_from(["geojson", "kml", "qgc", "moos"]), only=st.booleans())
+    def record_case(edits, fmt, only):
+        p = work / "edited.json"
+        p.write_text(json.dumps(edit_record(base, edits), allow_nan=True))
+        argv = ["export", str(p), "--format", fmt, "--out", str(work / f"edited.{fmt}")]
+        if only:
+            argv.append("--waypoints-only")
+        t0 = time.perf_counter()
+        code, err = _cli(argv)
+        t.record(code, err, str(p), f"{edits}", time.perf_counter() - t0)
+
+    if args.records:
+        record_case()
+    return t
+
+
+def _fuzz_compare(args, work: Path) -> Tally:
+    """``--compare`` odd options of ``synchron compare`` (``--report-only``: checked, nothing runs)."""
+    t = Tally("compare")
+
+    @seed(args.seed + 7)
+    @_settings(args.compare)
+    @given(argv=compare_argv())
+    def compare_case(argv):
+        argv = argv + ["--out", str(work / "compare")]
+        t0 = time.perf_counter()
+        code, err = _cli(argv)
+        names = (lambda m: m.startswith(("--", "argument --", "unknown suite")) or m.split(": ")[0] in argv)
+        t.record(code, err, "", " ".join(argv), time.perf_counter() - t0, named=names)
+
+    if args.compare:
+        compare_case()
+    return t
+
+
+def _fuzz_env(args, work: Path) -> Tally:
+    """``--env`` odd environment variables (child processes), half with stdout on /dev/full."""
+    t = Tally("env")
+    scen = _scenario_file(work, to_toml(BASE_SCENARIO), "base.toml")
+
+    @seed(args.seed + 8)
+    @_settings(args.env)
+    @given(var=env_values(), full=st.booleans(), command=st.sampled_from([["planners"], ["--help"],
+                                                                          ["path", "--planner", "straight"]]))
+    def env_case(var, full, command):
+        name, value = var
+        argv = command + ([str(scen)] if command[0] == "path" else [])
+        with open("/dev/full" if full else "/dev/null", "w") as out:
+            code, err, wall, rss = _cli_process(argv, args.timeout, stdout=out, env={name: value})
+        names = (lambda m: name in m or "standard output" in m)
+        t.record(code, err, "", f"{name}={value!r} {' '.join(argv)}{' > /dev/full' if full else ''}", wall, rss,
+                 named=names)
+
+    if args.env:
+        env_case()
+    return t
 
 
 def _report(tallies: list[Tally], show: int) -> int:

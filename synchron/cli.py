@@ -28,7 +28,8 @@ import argparse
 import os
 import sys
 
-from mission.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, StdoutError, checked_stdout, exit_process, guarded
+from mission.console import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, OneLineParser, StdoutError, checked_stdout,
+                              exit_process, guarded)
 
 __all__ = ["build_parser", "main", "entry"]
 
@@ -44,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The parser of every subcommand, each with its handler as ``func``."""
     from mission import export_command, field_command, plan_commands, run
 
-    ap = argparse.ArgumentParser(
+    ap = OneLineParser(
         prog="synchron",
         description="Plan and run AUV missions: TOM-P routes, LOP-P paths in currents, and their synchronisation.")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
