@@ -120,7 +120,7 @@ def ranged_docs(draw) -> dict:
     with one to three keys set to values inside their documented ranges."""
     keys = RANGED_KEYS
     table, key, spec, kind = draw(st.sampled_from(keys + [("current.vortices[]", "", None, "lamb"),
-                                                          ("obstacles[]", "", None, "")] * 4))
+                                                          ("obstacles[]", "", None, "")] * 8))
     netcdf = kind == "netcdf" or draw(st.integers(0, 7)) == 0
     doc = json.loads(json.dumps(NETCDF_BASE if netcdf else BASE_SCENARIO))
     chosen = [(table, key, spec, kind)] + [draw(st.sampled_from(keys)) for _ in range(draw(st.integers(0, 2)))]

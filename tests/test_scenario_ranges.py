@@ -20,13 +20,13 @@ import re
 import time
 
 import pytest
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, Phase, example, given, settings
 from hypothesis import strategies as st
 
 from caps import cap_limit_s
-from fuzz_cases import names_a_key
+from fuzz_cases import names_a_key, to_toml
 from models.limits import memory_limit_bytes
-from scenario_ranges import ranged_texts
+from scenario_ranges import NETCDF_BASE, ranged_texts
 from synchron.cli import main
 
 EXAMPLES = int(os.environ.get("SYNCHRON_RANGE_EXAMPLES", "24"))
@@ -71,8 +71,18 @@ RANGES = settings(max_examples=EXAMPLES, deadline=None, derandomize=True, databa
                   suppress_health_check=list(HealthCheck), phases=(Phase.explicit, Phase.generate))
 
 
+#: the issue's cases, at the ends of the documented ranges: a vortex with the smallest core radius and a
+#: strong circulation (today: 4.4 GB for ``straight``, 353 GiB asked by firefly), a regrid at 1e-9 m
+TINY_CORE = ('[current]\nkind = "lamb"\nevolve = true\n'
+             'vortices = [{x = 1500, y = 0, strength = 1e6, radius = 0.001}]\n')
+FINEST_REGRID = to_toml({**NETCDF_BASE, "current": {**NETCDF_BASE["current"], "resolution_m": 1e-9}})
+
+
 @pytest.mark.exclusive
 @RANGES
+@example(text=TINY_CORE, how=("path", "straight"))
+@example(text=TINY_CORE, how=("path", "firefly"))
+@example(text=FINEST_REGRID, how=("path", "straight"))
 @given(text=ranged_texts(), how=st.sampled_from([("path", "straight")] * 3 + [("path", "firefly"),
                                                                                ("route", "greedy")]))
 def test_values_in_their_documented_ranges_give_bounded_work(tmp_path_factory, text, how):
