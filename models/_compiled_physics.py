@@ -913,8 +913,9 @@ def _travel_rows(Q, field, prog, speed: float, t0, passes: int, tol_s: float, sk
 
 @njit(cache=True, error_model="numpy")
 def _refine_counts(P, L, n_sub, index):
-    """Sub-pieces per piece (ceil(length / L), at least 1) and where each
-    original sample lands in the refined polyline; returns the refined length."""
+    """Sub-pieces per piece (ceil(length / L[b]), at least 1; L (B,) the
+    piece length of each path) and where each original sample lands in the
+    refined polyline; returns the refined length."""
     B, m = P.shape[0], P.shape[1]
     M = 0
     for b in range(B):
@@ -924,7 +925,7 @@ def _refine_counts(P, L, n_sub, index):
             dx = P[b, k + 1, 0] - P[b, k, 0]
             dy = P[b, k + 1, 1] - P[b, k, 1]
             dz = P[b, k + 1, 2] - P[b, k, 2]
-            c = math.ceil(math.sqrt(dx * dx + dy * dy + dz * dz) / L)
+            c = math.ceil(math.sqrt(dx * dx + dy * dy + dz * dz) / L[b])
             nk = int(c) if c > 1.0 else 1
             n_sub[b, k] = nk
             acc += nk
@@ -970,16 +971,20 @@ def _longest_piece(P):
     return best
 
 
-def refine(P: np.ndarray, max_piece_m: float):
-    """planners.path.evaluation.refine_polylines: ``(Q (B, M, 3), index (B, m))``."""
+def refine(P: np.ndarray, max_piece_m):
+    """planners.path.evaluation.refine_polylines: ``(Q (B, M, 3), index (B, m))``;
+    ``max_piece_m``: one piece length (m) for every path, or one per path (B,)
+    (planners.path.verdict.path_piece_lengths: the refinement's cap applied)."""
     P = np.ascontiguousarray(P, dtype=float)
     B, m, _ = P.shape
+    L = np.ascontiguousarray(np.broadcast_to(np.asarray(max_piece_m, float), (B,)))
+    shortest = float(L.min()) if B else math.inf
     longest = _longest_piece(P) if m > 1 else 0.0
-    if not math.isfinite(max_piece_m) or max_piece_m <= 0 or not math.isfinite(longest) or longest <= max_piece_m:
+    if not shortest > 0 or not math.isfinite(longest) or longest <= shortest:  # (inf: no refinement)
         return P, np.broadcast_to(np.arange(m), (B, m))
     n_sub = np.empty((B, m - 1), np.int64)
     index = np.empty((B, m), np.int64)
-    M = _refine_counts(P, float(max_piece_m), n_sub, index)
+    M = _refine_counts(P, L, n_sub, index)
     Q = np.empty((B, M, 3))
     _refine_fill(P, n_sub, index, Q)
     return Q, index

@@ -28,17 +28,21 @@ start_time = "2024-10-17T01:00"
 
 def _peak_while(build) -> tuple[Exception | None, float]:
     """(what ``build()`` raised, the peak of Python's allocations meanwhile, bytes)."""
+    raised, _, peak = _traced(build)
+    return raised, peak
+
+
+def _traced(build):
+    """(what ``build()`` raised, what it returned, the peak of Python's allocations meanwhile, bytes)."""
     import models.netcdf  # noqa: F401 - imported before the tracing (xarray's first import is slow under it)
     import xarray  # noqa: F401
 
     tracemalloc.start()
     try:
         try:
-            build()
-            raised = None
+            return None, build(), tracemalloc.get_traced_memory()[1]
         except Exception as exc:  # noqa: BLE001 - returned to the test
-            raised = exc
-        return raised, tracemalloc.get_traced_memory()[1]
+            return exc, None, tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
 
@@ -90,3 +94,115 @@ def test_a_netcdf_bathymetry_resolution_too_fine_names_its_key(tmp_path):
     assert getattr(raised, "key", None) == "bathymetry.resolution_m", raised
     assert "1 m makes a 45001 x 40001 node grid" in str(raised) and peak < 200e6
     assert load_scenario(text=text + "resolution_m = 100\n").bathymetry() is not None
+
+
+# ----------------------------------------------------------------------- the path refinement
+
+TINY_CORE = 'vortices = [{x = 1500, y = 0, strength = 1e6, radius = 0.001}]\n'
+
+
+def _tiny_core_problem(evolve: bool):
+    from mission.problems import leg_problem
+
+    text = '[current]\nkind = "lamb"\n' + ("evolve = true\n" if evolve else "") + TINY_CORE
+    return leg_problem(load_scenario(text=text))
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_the_refinement_cuts_a_path_into_at_most_the_cap(backend):
+    """A 1 mm vortex core asks for pieces of 0.125 mm: 24 million on a 3 km leg (4.4 GB for ``straight``
+    today); the evaluation keeps to MAX_REFINED_PIECES and says so."""
+    import numpy as np
+
+    from planners.path.evaluation import evaluate_paths, max_piece_length
+    from planners.path.verdict import MAX_REFINED_PIECES
+
+    from planners.path._compiled_evaluation import warm_up_once
+
+    warm_up_once()  # the kernels compiled (or loaded) before the tracing
+    prob = _tiny_core_problem(evolve=True)
+    assert max_piece_length(prob) == pytest.approx(0.000125)
+    S = np.linspace(prob.start, prob.goal, 30)[None].repeat(4, axis=0)
+    with pytest.warns(UserWarning, match=r"at most 0\.000125 m .* at most 8192 pieces"):
+        raised, ev, peak = _traced(lambda: evaluate_paths(prob, S, backend=backend))
+    assert raised is None, raised
+    assert ev.pieces <= MAX_REFINED_PIECES
+    assert np.all(ev.violations["current"] > 0)  # the core's current cannot be beaten: judged, not skipped
+    assert peak < 100e6
+
+
+def test_the_two_evaluations_agree_under_the_cap():
+    import numpy as np
+
+    from planners.path.evaluation import evaluate_paths
+
+    prob = _tiny_core_problem(evolve=False)
+    rng = np.random.default_rng(3)
+    S = np.linspace(prob.start, prob.goal, 12)[None].repeat(3, axis=0)
+    S[:, 1:-1, :2] += rng.normal(0, 200, (3, 10, 2))
+    with pytest.warns(UserWarning):
+        a = evaluate_paths(prob, S, backend="compiled")
+        b = evaluate_paths(prob, S, backend="numpy")
+    assert a.pieces == b.pieces
+    assert np.allclose(a.time_s, b.time_s, rtol=1e-9) and np.allclose(a.violation, b.violation, rtol=1e-9)
+
+
+def test_worlds_without_a_fine_length_scale_are_refined_as_before():
+    """The cap binds only where the world asks for more pieces than it allows: a 300 m vortex core
+    on a 3 km leg still gets its pieces of a quarter core radius (the default run's fingerprint is kept)."""
+    import warnings
+
+    import numpy as np
+
+    from mission.problems import leg_problem
+    from planners.path.evaluation import evaluate_paths
+
+    prob = leg_problem(load_scenario(text='[current]\nkind = "lamb"\n'
+                                          'vortices = [{x = 1500, y = 0, strength = 5e3, radius = 300}]\n'))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ev = evaluate_paths(prob, np.linspace(prob.start, prob.goal, 2)[None])
+    assert ev.pieces == 40  # 3000 m / 75 m
+
+
+@pytest.mark.exclusive
+@pytest.mark.parametrize("spec,cap", [("reference", 3.0), ("ompl", 1.0), ("firefly", 1.0)])
+def test_planners_keep_their_cap_on_a_tiny_core_field(spec, cap):
+    """Today the reference takes 8.4 s at a 3 s cap, OMPL 6.4 s at 1 s, firefly asks for 353 GiB."""
+    from caps import within_cap
+    from planners.base import Termination
+    from planners.registry import make
+
+    prob = _tiny_core_problem(evolve=False)
+    with pytest.warns(UserWarning, match="MAX_REFINED_PIECES"):
+        res = make("path", spec).plan(prob, Termination(wall_s=cap), seed=0)
+    assert within_cap(res.wall_s, cap), res.wall_s
+    assert res.status.value in ("timeout", "approximate", "infeasible") and res.samples is not None
+
+
+# ----------------------------------------------------------------------- planner messages
+
+
+def test_the_references_straight_line_message_says_what_the_line_is():
+    from planners.base import Termination
+    from planners.registry import make
+
+    prob = _tiny_core_problem(evolve=False)
+    with pytest.warns(UserWarning):
+        res = make("path", "reference").plan(prob, Termination(wall_s=1e-3), seed=0)
+    head = res.message.split(" (")[0]
+    assert res.message.count(head) == 1, res.message
+    assert "straight line attached (path violates: current=" in res.message
+
+
+@pytest.mark.parametrize("planner", ["RRTstar", "FMT"])
+def test_ompl_on_a_1_m_area_gives_a_clear_answer(planner):
+    from mission.problems import leg_problem
+    from planners.base import Termination
+    from planners.registry import make
+
+    prob = leg_problem(load_scenario(text="[area]\nx = [0, 1]\ny = [0, 1]\n[leg]\nstart = [0.1, 0.1, 10]\n"
+                                          "goal = [0.9, 0.9, 10]\n"))
+    res = make("path", f"ompl:planner={planner}").plan(prob, Termination(wall_s=1.0), seed=0)
+    assert res.status.value == "exact" and res.valid, res.message
+    assert res.travel_time_s == pytest.approx(0.8 * 2 ** 0.5 / 2.5, rel=1e-6)

@@ -107,7 +107,7 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     B, m = P.shape[0], P.shape[1]
     veh = problem.vehicle
     t0 = float(problem.start_time_s)
-    Q, index = K.refine(P, E.max_piece_length(problem, field))
+    Q, index = K.refine(P, E.path_piece_lengths(P, E.max_piece_length(problem, field)))
     index = np.array(index, dtype=np.int64, order="C")  # a writable copy: one kernel signature for every case
     arrival_Q, _, _, _, seg, infeasible = K.travel_time_arrays(Q, field, veh.speed, np.full(B, t0), skip_zero=True)
     M = Q.shape[1]

@@ -9,7 +9,11 @@ neither its validity nor (beyond 0.1 %) its time, because
   no piece longer than a quarter of the current field's length scale
   (:attr:`models.ocean.CurrentField.length_scale_m`), than the sea floor's
   grid, or than the distance a moving obstacle's tabulated drift takes to
-  change (``speed * dt_s``);
+  change (``speed * dt_s``); a path is cut into at most
+  :data:`planners.path.verdict.MAX_REFINED_PIECES` pieces (longer ones, with
+  a warning, in worlds whose length scale asks for more: only the travel
+  time's accuracy suffers, land and obstacles are judged exactly on pieces of
+  any length);
 - land is judged against the exact coastline geometry: a piece is certified
   clear by a proven lower bound of the distance to land
   (:meth:`models.terrain.Terrain.clearance_lower_bound`, 1-Lipschitz along
@@ -73,6 +77,7 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     VIOLATION_TERMS,
     PathEvaluation,
     max_piece_length,
+    path_piece_lengths,
     start_turn,
     track_corners,
 )
@@ -94,7 +99,10 @@ def _sample_weights(piece_len: np.ndarray) -> np.ndarray:
 
 
 def refine_polylines(P: np.ndarray, max_piece_m: float):
-    """Insert evenly spaced points on every piece longer than ``max_piece_m``.
+    """Insert evenly spaced points on every piece longer than ``max_piece_m``
+    (longer on a path that would otherwise be cut into more than
+    :data:`planners.path.verdict.MAX_REFINED_PIECES` pieces:
+    :func:`planners.path.verdict.path_piece_lengths`).
 
     P : (B, m, 3). Returns ``(Q, index)``: the refined polylines (B, M, 3),
     padded to a common length by repeating the last point (zero-length pieces
@@ -106,7 +114,8 @@ def refine_polylines(P: np.ndarray, max_piece_m: float):
     if not math.isfinite(max_piece_m) or max_piece_m <= 0 or not np.isfinite(seg).all() \
             or seg.max(initial=0.0) <= max_piece_m:
         return P, np.broadcast_to(np.arange(m), (B, m))
-    n = np.maximum(np.ceil(seg / max_piece_m), 1).astype(np.int64)  # sub-pieces per piece
+    L = path_piece_lengths(P, max_piece_m)
+    n = np.maximum(np.ceil(seg / L[:, None]), 1).astype(np.int64)  # sub-pieces per piece
     index = np.concatenate([np.zeros((B, 1), np.int64), np.cumsum(n, axis=1)], axis=1)
     M = int(index[:, -1].max()) + 1
     Q = np.repeat(P[:, -1:, :], M, axis=1)  # padding: the last point

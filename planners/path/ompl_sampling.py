@@ -516,9 +516,10 @@ class OMPLPlanner(PathPlannerBase):
         run.release()
         if result is not None:
             return result
-        res = path_result(problem, straight, status=Status.TIMEOUT if stopped_by == "wall_clock" else Status.INFEASIBLE,
-                          message=f"OMPL {self.planner} found no path ({status}); straight line attached",
-                          info=info)
+        res = path_result(problem, straight, info=info)  # exact when the straight line is valid
+        if not res.valid:
+            res.status = Status.TIMEOUT if stopped_by == "wall_clock" else Status.INFEASIBLE
+        res.message = f"OMPL {self.planner} found no path ({status}); straight line attached ({res.message})"
         res.stopped_by, res.work_done = stopped_by, work_done
         return res
 
@@ -568,7 +569,9 @@ class OMPLPlanner(PathPlannerBase):
 
         ss.setStateValidityChecker(is_valid)
         si = ss.getSpaceInformation()
-        si.setStateValidityCheckingResolution(self.resolution_m / si.getMaximumExtent())
+        # OMPL takes the step as a fraction of the space's extent, in (0, 1): over an area smaller than the
+        # step (a 1 m x 1 m box), half the extent (the shared evaluation judges the answer exactly anyway)
+        si.setStateValidityCheckingResolution(min(self.resolution_m / si.getMaximumExtent(), 0.5))
         start = space.allocState()
         start[0], start[1] = sx, sy
         goal = space.allocState()

@@ -538,7 +538,7 @@ class ReferencePlanner(PathPlannerBase):
         """The straight line start -> goal, judged honestly by the shared
         evaluation: ``status`` when it is invalid, exact when it is valid."""
         S = to_3d(np.array([problem.start[:2], problem.goal[:2]]), problem.start[2], problem.goal[2])
-        res = path_result(problem, S, message=message)
+        res = path_result(problem, S)  # its message: the straight line's own verdict
         if not res.valid:
             res.status = status
         res.message = f"{message} ({'valid' if res.valid else res.message})"

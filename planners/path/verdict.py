@@ -1,12 +1,13 @@
 """What a path verdict is: its violation terms and cost weight, the batch
 evaluation's result (:class:`PathEvaluation`) and the refinement rule
-(:func:`max_piece_length`), shared by the readable numpy definition
+(:func:`max_piece_length`, capped per path by :func:`path_piece_lengths`), shared by the readable numpy definition
 (:mod:`planners.path.evaluation`) and the compiled pass
 (:mod:`planners.path._compiled_evaluation`) without either importing the other.
 """
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,7 +15,8 @@ import numpy as np
 from models.spline import piece_geometry
 from planners.problems import PathProblem
 
-__all__ = ["VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M", "PathEvaluation", "max_piece_length", "track_corners",
+__all__ = ["VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M", "MAX_REFINED_PIECES", "PathEvaluation", "max_piece_length",
+           "path_piece_lengths", "track_corners",
            "start_turn"]
 
 VIOLATION_TERMS = ("collision", "yaw_rate", "pitch", "depth", "bounds", "current", "endpoints")
@@ -46,6 +48,13 @@ _INSIDE_LAND_M = -1e-3
 _LONE_PIECE_M = 1e-6
 #: The penalty (m) added to a piece that touches or crosses the coast, before the crossing's depth.
 _CROSSING_M = 1.0
+#: The most pieces the refinement cuts one path into. The pieces follow the world's length scale
+#: (:func:`max_piece_length`), which in-range values can make as fine as a quarter of a 1 mm vortex
+#: core or of a 1/s shear's 0.5 m; a path that would need more pieces gets longer ones (its length
+#: over this many, :func:`path_piece_lengths`) and a warning says so. So refining B paths costs at
+#: most about B x this many pieces of memory and time (every normal world needs far fewer: a 14 km
+#: leg in 300 m vortex cores takes about 400).
+MAX_REFINED_PIECES = 8192
 
 
 @dataclass
@@ -93,6 +102,30 @@ def max_piece_length(problem: PathProblem, current=None) -> float:
     obs = problem.obstacles
     if obs is not None and len(obs) and obs.any_moving:
         L = min(L, problem.vehicle.speed * obs.dt_s)
+    return L
+
+
+def path_piece_lengths(P: np.ndarray, max_piece_m: float) -> np.ndarray:
+    """The piece length (m) each polyline of P (B, m, 3) is refined to:
+    ``max_piece_m``, or, on a path that would then have more than
+    :data:`MAX_REFINED_PIECES` pieces, its length over the pieces left once
+    its own m - 1 are counted (inf when none are left: it is judged as given),
+    with a warning (once per ``max_piece_m``). Its own pieces' ceilings add at
+    most one piece each, so no path is cut into more than the cap."""
+    B, m = P.shape[0], P.shape[1]
+    L = np.full(B, float(max_piece_m))
+    if m < 2 or not (math.isfinite(max_piece_m) and max_piece_m > 0):
+        return L
+    length = np.linalg.norm(np.diff(P, axis=1), axis=-1).sum(axis=-1)
+    room = MAX_REFINED_PIECES - (m - 1)
+    over = np.isfinite(length) & (length / max_piece_m > room)
+    if over.any():
+        L[over] = length[over] / room if room > 0 else math.inf
+        warnings.warn(f"this world asks for path pieces of at most {max_piece_m:.3g} m (a quarter of the current's "
+                      "length scale, the sea floor's grid spacing or a moving obstacle's drift step); the path "
+                      f"evaluation cuts a path into at most {MAX_REFINED_PIECES} pieces "
+                      "(planners.path.verdict.MAX_REFINED_PIECES), so longer paths are judged with longer pieces "
+                      "and their travel times are less exact", stacklevel=3)
     return L
 
 
