@@ -216,6 +216,14 @@ def _make_folder(p: Path, option: str, what: str) -> None:
         raise OutputError(option, f"cannot write {what}: {problem}")
 
 
+def _named(path, option: str, what: str) -> Path:
+    """``path`` as a Path; OutputError naming ``option`` when it is empty."""
+    text = "" if path is None else str(path)
+    if not text.strip():
+        raise OutputError(option, f"must name {what}, got an empty path")
+    return Path(text)
+
+
 def check_output_file(path, option: str = "--out") -> Path:
     """Make sure a file can be written at ``path`` before any long work: it
     must not exist as anything but a regular file we may write, its folder is
@@ -223,10 +231,7 @@ def check_output_file(path, option: str = "--out") -> Path:
     made and removed there (so that a name too long for it fails here).
     Raises :class:`OutputError` naming ``option`` and the file otherwise;
     returns ``path`` (a Path)."""
-    text = "" if path is None else str(path)
-    if not text.strip():
-        raise OutputError(option, "must name a file, got an empty path")
-    p = Path(text)
+    p = _named(path, option, "a file")
     try:
         target = _target(p)
     except OSError as exc:
@@ -253,10 +258,7 @@ def check_output_dir(path, option: str = "--out", files=()) -> Path:
     :func:`check_output_file`. Raises :class:`OutputError` naming ``option``
     when the path is empty, is (or lies below) a file, or cannot be created
     or written, or when one of ``files`` cannot be written."""
-    text = "" if path is None else str(path)
-    if not text.strip():
-        raise OutputError(option, "must name a folder, got an empty path")
-    p = Path(text)
+    p = _named(path, option, "a folder")
     try:
         problem = _folder_problem(p)
     except OSError as exc:

@@ -99,6 +99,13 @@ def _cli(argv):
     return code, err.getvalue()
 
 
+def _timed_cli(argv) -> tuple[int, str, float]:
+    """:func:`_cli` and its wall time: (exit code, stderr, s)."""
+    t0 = time.perf_counter()
+    code, err = _cli(argv)
+    return code, err, time.perf_counter() - t0
+
+
 def _cli_process(argv, timeout_s: float, stdout=None, env=None):
     """``python -m synchron ARGV`` in a child process (stdout to ``stdout``, a
     file, default /dev/null; ``env``: variables to set): (exit code or 'timeout',
@@ -148,6 +155,12 @@ def _loader(text: str, path: Path):
         return 3, f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
 
 
+def _search(n: int, seed_value: int, body, **strategies) -> None:
+    """Run ``body(**drawn)`` on ``n`` seeded hypothesis draws of ``strategies`` (none when ``n`` is 0)."""
+    if n:
+        seed(seed_value)(_settings(n)(given(**strategies)(body)))()
+
+
 def _settings(n: int):
     return settings(max_examples=max(n, 1), deadline=None, database=None, suppress_health_check=list(HealthCheck))
 
@@ -190,17 +203,13 @@ def _fuzz_loader(args, work: Path) -> Tally:
     """``--loader`` scenario texts through load_scenario and the world builders."""
     t = Tally("loader")
 
-    @seed(args.seed)
-    @_settings(args.loader)
-    @given(text=scenario_texts())
     def loader(text):
         p = _scenario_file(work, text)
         t0 = time.perf_counter()
         code, err = _loader(text, p)
         t.record(code, err, str(p), text, time.perf_counter() - t0)
 
-    if args.loader:
-        loader()
+    _search(args.loader, args.seed, loader, text=scenario_texts())
     return t
 
 
@@ -208,18 +217,13 @@ def _fuzz_cli(args, work: Path, command: str) -> Tally:
     """``--scenarios`` / 2 scenario texts through ``synchron path`` or ``synchron route``."""
     tc = Tally(command)
 
-    @seed(args.seed + (1 if command == "path" else 11))
-    @_settings(args.scenarios // 2)
-    @given(text=scenario_texts())
     def cli_case(text):
         p = _scenario_file(work, text)
         planner = "straight" if command == "path" else "greedy"
-        t0 = time.perf_counter()
-        code, err = _cli([command, str(p), "--planner", planner, "--time-budget", "0.2"])
-        tc.record(code, err, str(p), text, time.perf_counter() - t0)
+        code, err, wall = _timed_cli([command, str(p), "--planner", planner, "--time-budget", "0.2"])
+        tc.record(code, err, str(p), text, wall)
 
-    if args.scenarios:
-        cli_case()
+    _search(args.scenarios // 2, args.seed + (1 if command == "path" else 11), cli_case, text=scenario_texts())
     return tc
 
 
@@ -227,9 +231,6 @@ def _fuzz_runs(args, work: Path) -> Tally:
     """``--runs`` scenario texts through ``synchron run`` (tiny budgets, no plots, good and bad --out)."""
     tr = Tally("run")
 
-    @seed(args.seed + 2)
-    @_settings(args.runs)
-    @given(text=scenario_texts(), out=st.sampled_from(["ok"] * 7 + ["", "file", "below-file"]))
     def run_case(text, out):
         p = _scenario_file(work, text)
         target = {"ok": work / "out", "": "", "file": p, "below-file": p / "x"}[out]
@@ -238,14 +239,13 @@ def _fuzz_runs(args, work: Path) -> Tally:
         if args.processes:
             code, err, wall, rss = _cli_process(argv, args.timeout)
         else:
-            t0 = time.perf_counter()
-            (code, err), wall, rss = _cli(argv), time.perf_counter() - t0, 0
+            (code, err, wall), rss = _timed_cli(argv), 0
         tr.record(code, err, str(p), f"--out {target!s}\n{text}", wall, rss)
         if rss > 2e9 or code == "timeout":
             tr.bad.append(f"[run] {code}, {wall:.0f} s, {rss / 1e9:.2f} GB:\n{text[:1500]}")
 
-    if args.runs:
-        run_case()
+    _search(args.runs, args.seed + 2, run_case,
+            text=scenario_texts(), out=st.sampled_from(["ok"] * 7 + ["", "file", "below-file"]))
     return tr
 
 
@@ -253,19 +253,15 @@ def _fuzz_instances(args, work: Path) -> Tally:
     """``--instances`` orienteering instance files through ``synchron route``."""
     ti = Tally("instances")
 
-    @seed(args.seed + 3)
-    @_settings(args.instances)
-    @given(case=instance_files(), planner=st.sampled_from(["greedy", "aco:iterations=5", "milp"]))
     def instance_case(case, planner):
         suffix, text = case
         p = work / f"case{suffix}"
         p.write_text(text, encoding="utf-8")
-        t0 = time.perf_counter()
-        code, err = _cli(["route", str(p), "--planner", planner, "--time-budget", "0.3"])
-        ti.record(code, err, str(p), text, time.perf_counter() - t0)
+        code, err, wall = _timed_cli(["route", str(p), "--planner", planner, "--time-budget", "0.3"])
+        ti.record(code, err, str(p), text, wall)
 
-    if args.instances:
-        instance_case()
+    _search(args.instances, args.seed + 3, instance_case,
+            case=instance_files(), planner=st.sampled_from(["greedy", "aco:iterations=5", "milp"]))
     return ti
 
 
@@ -281,9 +277,6 @@ def _fuzz_ranges(args, work: Path) -> Tally:
     t = Tally("ranges")
     cap = 1.0
 
-    @seed(args.seed + 4)
-    @_settings(args.ranges)
-    @given(text=ranged_texts(), how=st.sampled_from(_RANGE_COMMANDS))
     def range_case(text, how):
         command, planner = how
         p = _scenario_file(work, text)
@@ -298,8 +291,7 @@ def _fuzz_ranges(args, work: Path) -> Tally:
         if rss > 2e9 or code == "timeout" or (command != "run" and wall > cap_limit_s(cap) + 60.0):
             t.bad.append(f"[ranges] {code}, {wall:.0f} s, {rss / 1e9:.2f} GB: {' '.join(argv)}\n{text[:1500]}")
 
-    if args.ranges:
-        range_case()
+    _search(args.ranges, args.seed + 4, range_case, text=ranged_texts(), how=st.sampled_from(_RANGE_COMMANDS))
     return t
 
 
@@ -345,9 +337,6 @@ def _fuzz_outputs(args, work: Path) -> Tally:
     record = _small_record(work)
     _scenario_file(work, to_toml(BASE_SCENARIO), "base.toml")
 
-    @seed(args.seed + 5)
-    @_settings(args.outputs)
-    @given(kind=st.sampled_from(TARGET_KINDS), command=st.sampled_from(OUTPUT_COMMANDS))
     def output_case(kind, command):
         case_dir = work / "case"
         if case_dir.exists():
@@ -361,16 +350,15 @@ def _fuzz_outputs(args, work: Path) -> Tally:
         else:
             target, keep = make_target(kind, case_dir, _INNER_NAMES.get(command, "target.out"))
         argv = _output_argv(command, target, work, record)
-        t0 = time.perf_counter()
-        code, err = _cli(argv)
+        code, err, wall = _timed_cli(argv)
         names = (lambda m: any(o in m for o in ("--out", "--animate", "--export", "cannot write", target or "@")))
-        t.record(code, err, target, f"{kind}: {' '.join(argv)}", time.perf_counter() - t0, named=names)
+        t.record(code, err, target, f"{kind}: {' '.join(argv)}", wall, named=names)
         replaced = untouched(keep)
         if replaced:
             t.bad.append(f"[outputs] {kind}: {' '.join(argv)}: replaced {replaced}")
 
-    if args.outputs:
-        output_case()
+    _search(args.outputs, args.seed + 5, output_case,
+            kind=st.sampled_from(TARGET_KINDS), command=st.sampled_from(OUTPUT_COMMANDS))
     return t
 
 
@@ -392,21 +380,17 @@ def _fuzz_records(args, work: Path) -> Tally:
     t = Tally("records")
     base = json.loads(_small_record(work).read_text())
 
-    @seed(args.seed + 6)
-    @_settings(args.records)
-    @given(edits=record_edits(), fmt=st.sampled_from(["geojson", "kml", "qgc", "moos"]), only=st.booleans())
     def record_case(edits, fmt, only):
         p = work / "edited.json"
         p.write_text(json.dumps(edit_record(base, edits), allow_nan=True))
         argv = ["export", str(p), "--format", fmt, "--out", str(work / f"edited.{fmt}")]
         if only:
             argv.append("--waypoints-only")
-        t0 = time.perf_counter()
-        code, err = _cli(argv)
-        t.record(code, err, str(p), f"{edits}", time.perf_counter() - t0)
+        code, err, wall = _timed_cli(argv)
+        t.record(code, err, str(p), f"{edits}", wall)
 
-    if args.records:
-        record_case()
+    _search(args.records, args.seed + 6, record_case,
+            edits=record_edits(), fmt=st.sampled_from(["geojson", "kml", "qgc", "moos"]), only=st.booleans())
     return t
 
 
@@ -414,18 +398,13 @@ def _fuzz_compare(args, work: Path) -> Tally:
     """``--compare`` odd options of ``synchron compare`` (``--report-only``: checked, nothing runs)."""
     t = Tally("compare")
 
-    @seed(args.seed + 7)
-    @_settings(args.compare)
-    @given(argv=compare_argv())
     def compare_case(argv):
         argv = argv + ["--out", str(work / "compare")]
-        t0 = time.perf_counter()
-        code, err = _cli(argv)
+        code, err, wall = _timed_cli(argv)
         names = (lambda m: m.startswith(("--", "argument --", "unknown suite")) or m.split(": ")[0] in argv)
-        t.record(code, err, "", " ".join(argv), time.perf_counter() - t0, named=names)
+        t.record(code, err, "", " ".join(argv), wall, named=names)
 
-    if args.compare:
-        compare_case()
+    _search(args.compare, args.seed + 7, compare_case, argv=compare_argv())
     return t
 
 
@@ -434,10 +413,6 @@ def _fuzz_env(args, work: Path) -> Tally:
     t = Tally("env")
     scen = _scenario_file(work, to_toml(BASE_SCENARIO), "base.toml")
 
-    @seed(args.seed + 8)
-    @_settings(args.env)
-    @given(var=env_values(), full=st.booleans(), command=st.sampled_from([["planners"], ["--help"],
-                                                                          ["path", "--planner", "straight"]]))
     def env_case(var, full, command):
         name, value = var
         argv = command + ([str(scen)] if command[0] == "path" else [])
@@ -447,8 +422,9 @@ def _fuzz_env(args, work: Path) -> Tally:
         t.record(code, err, "", f"{name}={value!r} {' '.join(argv)}{' > /dev/full' if full else ''}", wall, rss,
                  named=names)
 
-    if args.env:
-        env_case()
+    _search(args.env, args.seed + 8, env_case,
+            var=env_values(), full=st.booleans(),
+            command=st.sampled_from([["planners"], ["--help"], ["path", "--planner", "straight"]]))
     return t
 
 

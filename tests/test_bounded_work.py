@@ -54,7 +54,8 @@ def test_a_netcdf_resolution_too_fine_for_the_area_is_refused_before_allocating(
     assert isinstance(raised, MemoryLimitError), raised
     assert raised.key == "current.resolution_m"
     assert f"{resolution} m makes a" in str(raised) if "e" not in resolution else " m makes a" in str(raised)
-    assert "over the limit of 15,625,000" in str(raised) and "the finest spacing this area allows is about" in str(raised)
+    assert "over the limit of 15,625,000" in str(raised)
+    assert "the finest spacing this area allows is about" in str(raised)
     assert peak < 200e6  # the file's window, not the grid (72.8 TiB at 1e-9 m)
 
 

@@ -26,9 +26,13 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def run_cli(*argv) -> tuple[int, str]:
+    """(exit code, stderr) of ``synchron ARGV`` in this process, argparse's errors included."""
     err = io.StringIO()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-        code = main(list(argv))
+        try:
+            code = main([str(a) for a in argv])
+        except SystemExit as exc:  # argparse's errors (one line, exit 2)
+            code = exc.code
     return code, err.getvalue()
 
 

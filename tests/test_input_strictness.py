@@ -3,8 +3,6 @@ files: exit 2 with one line naming what is wrong (the option, the record's
 field, the variable), before any work; messages print the value as given."""
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import os
 import subprocess
@@ -12,20 +10,8 @@ import sys
 
 import pytest
 
-from synchron.cli import main
 from test_export import make_record
-from test_input_limits import REPO
-
-
-def run_cli(*argv) -> tuple[int, str]:
-    """(exit code, stderr) of ``synchron ARGV``, argparse's errors included."""
-    err = io.StringIO()
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
-        try:
-            code = main([str(a) for a in argv])
-        except SystemExit as exc:  # argparse's errors
-            code = exc.code
-    return code, err.getvalue()
+from test_input_limits import REPO, run_cli
 
 
 # ----------------------------------------------------------------------- synchron compare
