@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from models.errors import InputError
+from models.errors import InputError, shown
 
 __all__ = ["add_arguments", "export_command"]
 
@@ -40,7 +40,9 @@ def export_command(args) -> int:
     file overriding the record's). Prints the files written and what the
     route carries; returns 0. Bad input raises :class:`models.errors.InputError`.
     """
-    from mission.exporters import FORMATS, FROM_RECORD, ExportError, ExportOptions, default_path, export_files
+    from mission.exporters import (FORMATS, FROM_RECORD, ExportError, ExportOptions, default_path, export_files,
+                                   output_paths)
+    from mission.io import check_output_file
 
     fmt = str(getattr(args, "format", "") or "").strip().lower()
     if fmt not in FORMATS:
@@ -52,10 +54,19 @@ def export_command(args) -> int:
     rec_path = Path(args.record)
     if not rec_path.is_file():
         raise InputError(f"record file not found: {rec_path}")
-    try:
+    given = getattr(args, "out", None)
+    out = default_path(rec_path, fmt) if given is None else check_output_file(given, "--out")
+    for path in output_paths(fmt, out):  # before any work
+        check_output_file(path, "--out")
+    from models.limits import MemoryLimitError, check_memory
+
+    try:  # Python's objects take about ten times the JSON text
+        check_memory("", f"reading the record ({rec_path.stat().st_size} bytes)", 10.0 * rec_path.stat().st_size)
         record = json.loads(rec_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(f"{rec_path}: not a JSON mission record: {exc}") from None
+    except MemoryLimitError as exc:
+        raise InputError(f"{rec_path}: {exc}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(f"{rec_path}: not a JSON mission record: {shown(str(exc) or type(exc).__name__)}") from None
     scenario = FROM_RECORD
     if getattr(args, "scenario", None):
         from models.scenario import load_scenario
@@ -66,7 +77,6 @@ def export_command(args) -> int:
             scenario = scenario.with_seed(seed)
     options = ExportOptions(waypoints_only=bool(getattr(args, "waypoints_only", False)),
                             **({} if tol is None else {"tolerance_m": float(tol)}))
-    out = Path(args.out) if getattr(args, "out", None) else default_path(rec_path, fmt)
     try:
         paths, route = export_files(record, fmt, out, scenario=scenario, options=options)
     except ExportError as exc:

@@ -16,8 +16,11 @@ this module. Building the parser imports no numerical library, so ``--help``
 and bad options answer at once.
 
 Exit codes: 0 success, 1 planned but the mission failed or aborted (or no
-valid plan was found), 2 bad input (one line naming the problem, no
-traceback), 3 an internal error (set SYNCHRON_DEBUG=1 for the traceback).
+valid plan was found), 2 bad input or an output that cannot be written (one
+line naming the problem, the option or the file, no traceback; an output
+path is checked before any work, and a standard output that fails, such as
+``/dev/full``, is exit 2 too), 3 an internal error (set SYNCHRON_DEBUG=1 for
+the traceback), 130 interrupted.
 """
 from __future__ import annotations
 
@@ -25,7 +28,8 @@ import argparse
 import os
 import sys
 
-from mission.console import EXIT_BAD_INPUT, EXIT_INTERRUPTED, exit_process, guarded
+from mission.console import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, OneLineParser, StdoutError, checked_stdout,
+                              exit_process, guarded)
 
 __all__ = ["build_parser", "main", "entry"]
 
@@ -41,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The parser of every subcommand, each with its handler as ``func``."""
     from mission import export_command, field_command, plan_commands, run
 
-    ap = argparse.ArgumentParser(
+    ap = OneLineParser(
         prog="synchron",
         description="Plan and run AUV missions: TOM-P routes, LOP-P paths in currents, and their synchronisation.")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
@@ -63,16 +67,24 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Parse ``argv`` (default: the process's) and run the subcommand; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
+    try:
+        with checked_stdout():
+            args = parser.parse_args(argv)  # --help: SystemExit(0)
+            if not getattr(args, "func", None):
+                parser.print_help()
+                return EXIT_BAD_INPUT
+            sys.stdout.flush()
+    except StdoutError as exc:
+        print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     from models._memory import keep_memory_from_env  # ctypes and os only: the answer stays fast
     from models._threads import threads_from_env  # os and threading only
+    from models.limits import memory_limit_from_env  # os only
 
     try:
         threads_from_env(os.environ.get("SYNCHRON_THREADS"))
         keep_memory_from_env(os.environ.get("SYNCHRON_KEEP_MEMORY"))
+        memory_limit_from_env(os.environ.get("SYNCHRON_MEMORY_LIMIT_GB"))
     except ValueError as exc:
         print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
