@@ -24,6 +24,7 @@ travel-time law treats such a piece as infeasible, never as still water.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -293,6 +294,9 @@ class LambVortexField(CurrentField):
         peak speed exceed this (random draws set it to their ``max_speed``,
         so an evolving field stays below the vehicle's speed as it was drawn).
     seed : int — seeds the layer structure and the time evolution.
+    walk_seed, walk_from_step : a branch of the evolution: the random walk
+        follows ``seed`` up to step ``walk_from_step`` and draws its later
+        steps from ``walk_seed`` (None: no branch). See :meth:`continued`.
 
     With ``gamma = 0``, ``evolve = False`` and ``depth_variation = 0`` this is
     the same 2-D field at every depth and time (``steady`` is then True).
@@ -312,6 +316,8 @@ class LambVortexField(CurrentField):
     strength_step: float = 0.05
     peak_speed_cap: float = math.inf
     seed: int = 0
+    walk_seed: int | None = None
+    walk_from_step: int = 0
     _snapshots: list = field(default_factory=list, repr=False, compare=False)
     _snapshots_table: list = field(default_factory=list, repr=False, compare=False)
 
@@ -379,6 +385,8 @@ class LambVortexField(CurrentField):
             snaps.append((rng, (self.centres, self.strengths, self.radii)))
         while len(snaps) <= k:
             rng, (c, s, r) = snaps[-1]
+            if self.walk_seed is not None and len(snaps) - 1 == self.walk_from_step:
+                rng = np.random.default_rng(np.random.SeedSequence([self.walk_seed, 2]))  # the branch point
             n = len(r)
             c = c + rng.normal(0.0, self.centre_step_m, (n, 2))
             r = np.maximum(r + rng.normal(0.0, self.radius_step_m, n), 0.25 * self.radii)
@@ -444,6 +452,42 @@ class LambVortexField(CurrentField):
             prm[3] *= off[2]
             prm[2] *= off[3]
         return prm
+
+    # ------------------------------------------------------------------ other realisations of the law
+    def _copy(self, **changes) -> "LambVortexField":
+        """A new field with ``changes`` and empty caches (dataclasses.replace
+        would share this field's snapshot lists)."""
+        kw = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init and not f.name.startswith("_")}
+        kw.update(changes)
+        return LambVortexField(**kw)
+
+    def continued(self, t: float, walk_seed: int) -> "LambVortexField":
+        """Another realisation of this field's evolution from time t (s): the
+        same field (its layers, its random-walk steps) up to the last step at
+        or before t, then eq. 7's random walk with the same step sizes, floors
+        and cap drawn from ``walk_seed``. What a vehicle that knows the law,
+        not the realisation, can imagine the field doing after it measured it
+        at t. A steady field has no evolution: it is returned itself."""
+        if not self.evolve:
+            return self
+        k = int(math.floor(max(float(t), 0.0) / self.update_period_s + 1e-9)) if self.update_rate > 0 else 0
+        if self.walk_seed is not None and k > self.walk_from_step:
+            raise ValueError("continued: a branch of a branch is not supported (continue the original field)")
+        return self._copy(walk_seed=int(walk_seed), walk_from_step=k)
+
+    def scaled(self, gain: float, within_cap: bool = False) -> "LambVortexField":
+        """``gain`` times this field, exactly, at every point and time: the
+        strengths, their random-walk steps and the peak-speed cap scale
+        together (centres and radii walk as before). ``within_cap``: the
+        scaled field still obeys this field's cap instead (each vortex's peak
+        speed at most ``peak_speed_cap`` at every step, the first included),
+        as any realisation of the law does: gain times the field where that
+        stays below the cap, the cap where it would not."""
+        g = float(gain)
+        if not within_cap:
+            return self._copy(strengths=self.strengths * g, peak_speed_cap=self.peak_speed_cap * abs(g))
+        g_max = self.peak_speed_cap * 2.0 * math.pi * self.radii / LAMB_PEAK_FACTOR
+        return self._copy(strengths=np.clip(self.strengths * g, -g_max, g_max))
 
     # ------------------------------------------------------------------ evaluation
     def velocity_reference(self, points, t=0.0):

@@ -1,0 +1,142 @@
+"""The chance constraint of TOM-P: the most weight with P_home >= 1 - eps.
+
+A route planner (ACO, MILP, greedy, any registry planner) solves a
+deterministic problem: edge times and a time budget. The chance-constrained
+route is found with a **deterministic equivalent** and an **exact check**:
+
+- each edge's time is taken as its members' mean plus a share ``lambda`` of
+  its spread, ``t_e = mean_e + lambda * z * sigma_e`` with ``z`` the standard
+  normal's (1 - eps) quantile and ``sigma_e`` the edge's spread (the members'
+  standard deviation and the leg's independent path error, combined in
+  quadrature): linear in the route, so the MILP takes it as it is. With
+  ``lambda = 1`` it bounds the normal quantile of the route's time (a sum's
+  standard deviation is at most the sum of the legs'), and is exact when the
+  legs' errors are perfectly correlated;
+- the chosen route is then checked by the members' route times
+  (:meth:`mission.risk.EnsembleLegTimes.home`: the legs flown one after the
+  other in each member, the tail fitted): its (1 - eps) quantile against what
+  remains. The share is then set to what that route needed (its exact
+  quantile less its mean, over ``z`` times its legs' spreads), which tightens
+  the next search when the check failed (heavier tails, correlation) and
+  loosens it when the legs' errors partly cancel, and the search is run
+  again, at most ``rounds`` times; the best route that passed the check is
+  kept.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy import stats
+
+__all__ = ["ChanceConstraint", "ChancePlan"]
+
+
+@dataclass
+class ChancePlan:
+    """What :meth:`ChanceConstraint.plan` chose.
+
+    result : the planner's result for the chosen route (None: none passed).
+    home : its P_home estimate (:class:`mission.risk.HomeEstimate`), or that
+        of the last route tried when none passed (None when none was found).
+    share : the spread share ``lambda`` of the search that found it.
+    rounds : searches run.  tried : [(weight, p_home, share)] of each round.
+    """
+
+    result: object | None
+    home: object | None
+    share: float
+    rounds: int
+    tried: list = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.result is not None and self.home is not None and self.home.ok
+
+
+class ChanceConstraint:
+    """Maximise weight subject to P_home >= 1 - ``risk`` (see the module docstring).
+
+    risk : eps.  rounds : at most this many searches per plan.
+    share : the first search's spread share (a mission passes on the last
+        plan's share: the next plan usually needs about the same).
+    max_share : the share is never set above this.
+    """
+
+    def __init__(self, risk: float = 0.001, rounds: int = 3, share: float = 1.0, max_share: float = 4.0):
+        if not 0.0 < risk < 1.0:
+            raise ValueError(f"risk must be in (0, 1), got {risk}")
+        self.risk = float(risk)
+        self.rounds = max(int(rounds), 1)
+        self.share = float(share)
+        self.max_share = float(max_share)
+
+    @property
+    def z(self) -> float:
+        """The standard normal's (1 - risk) quantile."""
+        return float(stats.norm.ppf(1.0 - self.risk))
+
+    @staticmethod
+    def spreads(leg_times) -> tuple[np.ndarray, np.ndarray]:
+        """(mean (n, n), spread (n, n)) s of each edge: the members' mean and
+        their standard deviation combined with the leg's path error."""
+        mean, std = leg_times.edge_moments()
+        finite = np.isfinite(leg_times.point) & np.isfinite(std)
+        path = leg_times.path_sigma * np.where(finite, leg_times.point, 0.0)
+        spread = np.where(finite, np.sqrt(np.where(finite, std, 0.0) ** 2 + path * path), np.inf)
+        np.fill_diagonal(spread, 0.0)
+        return mean, spread
+
+    def equivalent(self, mean: np.ndarray, spread: np.ndarray, share: float) -> np.ndarray:
+        """The deterministic edge times ``mean + share * z * spread`` (n, n) s."""
+        with np.errstate(invalid="ignore"):
+            T = mean + max(share, 0.0) * self.z * spread
+        T[~np.isfinite(mean)] = np.inf
+        np.fill_diagonal(T, 0.0)
+        return T
+
+    def plan(self, solve: Callable, leg_times, remaining_s: float, home: Callable | None = None) -> ChancePlan:
+        """The chance-constrained route.
+
+        solve(times (n, n), budget_s) -> a RouteResult (``success``,
+        ``sequence``, ``score``): the route planner on the deterministic
+        problem. leg_times : the edges' distributions (``edge_moments``,
+        ``point``, ``path_sigma``, and ``home(seq, remaining_s, risk)``).
+        home : the exact check of a sequence (default ``leg_times.home``).
+        """
+        check = home or (lambda seq: leg_times.home(seq, remaining_s, self.risk))
+        mean, spread = self.spreads(leg_times)
+        share = self.share
+        best, best_home, best_share, last_home = None, None, share, None
+        tried = []
+        rounds = 0
+        for rounds in range(1, self.rounds + 1):
+            res = solve(self.equivalent(mean, spread, share), float(remaining_s))
+            if not getattr(res, "success", False):
+                break
+            seq = [int(v) for v in res.sequence]
+            h = check(seq)
+            last_home = h
+            tried.append((float(res.score), float(h.p_home), float(share)))
+            if h.ok and (best is None or res.score > best.score + 1e-9):
+                best, best_home, best_share = res, h, share
+            needed = self._needed_share(seq, mean, spread, h)
+            if abs(needed - share) < 0.05 or (h.ok and needed > share):
+                break  # the share this route needed is the one it was found with (or more: it passed anyway)
+            share = needed
+        self.share = best_share if best is not None else share
+        return ChancePlan(best, best_home if best is not None else last_home, best_share if best is not None
+                          else share, rounds, tried)
+
+    def _needed_share(self, seq, mean, spread, h) -> float:
+        """The share at which the equivalent time of ``seq`` equals its exact
+        (1 - eps) quantile (within [0, max_share])."""
+        a, b = np.asarray(seq[:-1], int), np.asarray(seq[1:], int)
+        mu, sd = float(mean[a, b].sum()), float(spread[a, b].sum())
+        if not math.isfinite(h.quantile_s):
+            return self.max_share
+        if sd <= 0.0:
+            return 0.0
+        return float(min(max((h.quantile_s - mu) / (self.z * sd), 0.0), self.max_share))

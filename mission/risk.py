@@ -1,0 +1,340 @@
+"""Leg times as distributions, and the probability of getting home.
+
+TOM-P's edge estimates (:mod:`mission.estimates`) are point times T_eps in the
+current the planners believe. Over the K plausible truths of
+:class:`models.uncertainty.Uncertainty` each edge has K times:
+
+- **cheaply**: the edge's polyline (the estimate's own, around land) is
+  coarse-sampled (``coarse`` samples) and timed by the shared compiled
+  travel-time law in the belief and in each member; the member's time of the
+  edge is the accurate point estimate times the member / belief ratio of the
+  coarse times. No path is planned per member.
+- **along a route**, the members' legs start when that member's previous leg
+  ends (one polyline per member through the route's legs, timed once), so an
+  evolving field is met when each member reaches it; the route's time in a
+  member is the sum of its legs (the correlation the members carry: one gain
+  error, one field, for every leg).
+
+The probability of getting home is ``P_home = P(T_route <= remaining)``.
+With K = 32 an empirical frequency cannot resolve ``eps = 0.001``, so the
+tail is a fitted one (:func:`home_estimate`), in two parts:
+
+- the **gain error** (the map measured too weak or too strong, one factor for
+  the whole field) is what skews route times: a stronger adverse current
+  slows the vehicle far more than a weaker one speeds it. Its law is known,
+  so it is integrated exactly: the route is timed in the belief at 17 gain
+  quantiles (its gain curve ``rho(z)``, relative to the believed gain,
+  interpolated by monotone cubic pieces), and
+  ``P_home = integral phi(z) P(rho(z) X <= remaining) dz``;
+- the rest (the field's evolution, the bias) leaves the members' times at
+  nominal gain, ``X_k = S_k / rho(z_k)``, close to normal with now and then a
+  heavier tail (a vortex walks across a leg): ``X`` is a Student t with
+  ``TAIL_DOF`` = 6 degrees of freedom, centre ``mean(X)``, scale ``std(X)
+  sqrt(1 + 1/K)``, widened by the legs' independent path errors
+  (``Uncertainty.path_sigma``).
+
+A normal or lognormal fit of the sums alone misses the gain's skew: against
+4096-member ensembles of the same model it exceeded its 0.999 quantile 3 to
+17 times too often (docs/risk.md has the validation).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+from scipy.interpolate import PchipInterpolator
+
+from models.vehicle import travel_time
+
+__all__ = ["HomeEstimate", "home_estimate", "TabulatedLegTimes", "EnsembleLegTimes", "coarse_paths",
+           "COARSE_SAMPLES"]
+
+#: samples per edge polyline when it is timed in every member (8 pieces)
+COARSE_SAMPLES = 9
+
+
+@dataclass(frozen=True)
+class HomeEstimate:
+    """The probability of reaching home with a plan.
+
+    p_home : P(remaining route time <= remaining), in [0, 1].
+    quantile_s : the route time not exceeded with probability 1 - risk, s.
+    mean_s, std_s : the predictive distribution's centre and its standard
+        deviation (members and path errors), s.
+    members : K.  risk : eps.  remaining_s : what remains, s.
+    """
+
+    p_home: float
+    quantile_s: float
+    mean_s: float
+    std_s: float
+    members: int
+    risk: float
+    remaining_s: float
+
+    @property
+    def ok(self) -> bool:
+        """P_home >= 1 - eps."""
+        return self.p_home >= 1.0 - self.risk
+
+    def to_record(self) -> dict:
+        return {"p_home": self.p_home, "quantile_s": self.quantile_s, "quantile": 1.0 - self.risk,
+                "mean_s": self.mean_s, "std_s": self.std_s, "members": self.members}
+
+
+#: degrees of freedom of the predictive t of the members' times at nominal gain: heavier tails than the
+#: normal (now and then the walk drives a vortex across a leg); chosen on 4096-member ensembles of the
+#: development seeds (docs/risk.md)
+TAIL_DOF = 6.0
+#: the gain quantiles (standard-normal z) at which a route is timed in the belief (its gain curve)
+GAIN_NODES = np.arange(-8.0, 8.5, 1.0)
+#: the fine grid the gain's law is integrated on (the curve interpolated linearly between nodes)
+_Z_FINE = np.linspace(-8.0, 8.0, 641)
+
+
+def _gain_weights() -> np.ndarray:
+    """Trapezoid weights of the standard normal density on ``_Z_FINE`` (sum 1)."""
+    w = stats.norm.pdf(_Z_FINE) * np.gradient(_Z_FINE)
+    return w / w.sum()
+
+
+_W_FINE = _gain_weights()
+
+
+def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0.0, gain=None,
+                  dof: float | None = TAIL_DOF) -> HomeEstimate:
+    """P_home from the members' route times ``sums`` (K,) s.
+
+    Without ``gain``: the sums are modelled by a Student t with ``dof``
+    degrees of freedom (None: K - 1, the posterior predictive of a normal
+    model with unknown mean and variance), centre ``mean(S)``, scale
+    ``std(S) sqrt(1 + 1/K)``, widened by ``extra_var_s2`` (s^2, the legs'
+    independent errors).
+
+    ``gain = (z (K,), curve (len(GAIN_NODES),))``: each member's gain
+    quantile and the route's time in the belief at the gain quantiles
+    ``GAIN_NODES``. The gain, the error that skews route times, is then
+    integrated over its known law: with ``rho(z) = curve(z) / curve(0)``,
+    the members' times at nominal gain ``S_k / rho(z_k)`` get the t model
+    above, and ``P_home = integral phi(z) P_t(rho(z) X <= remaining) dz``
+    (normal density phi, ``X`` the t). Infinite sums (a member that cannot
+    fly the route) count as over any time."""
+    S = np.asarray(sums, float).reshape(-1)
+    K = S.size
+    if K < 2:
+        raise ValueError("home_estimate needs at least 2 member sums")
+    finite = np.isfinite(S)
+    if finite.sum() < 2:
+        return HomeEstimate(0.0, math.inf, math.inf, math.inf, K, float(risk), float(remaining_s))
+    if gain is not None:
+        z, curve = (np.asarray(v, float) for v in gain)
+        ok = np.isfinite(curve) & (curve > 0)
+        if ok.sum() < 2:
+            return HomeEstimate(0.0, math.inf, math.inf, math.inf, K, float(risk), float(remaining_s))
+        ref = curve[np.argmin(np.abs(GAIN_NODES))]
+        curve_of = PchipInterpolator(GAIN_NODES[ok], curve[ok] / ref, extrapolate=False)  # monotone pieces
+        rho_k = curve_of(np.clip(z, GAIN_NODES[ok].min(), GAIN_NODES[ok].max()))
+        rho = curve_of(np.maximum(_Z_FINE, GAIN_NODES[ok].min()))
+        rho[~np.isfinite(rho)] = np.inf  # beyond the last flyable gain: not home
+        F = S[finite] / rho_k[finite]
+    else:
+        F = S[finite]
+        rho = np.ones(1)
+    weights = _W_FINE if gain is not None else np.ones(1)
+    share = F.size / K
+    mean = float(F.mean())
+    var = float(F.var(ddof=1)) * (1.0 + 1.0 / F.size)
+    extra = max(float(extra_var_s2), 0.0)
+    df = F.size - 1 if dof is None else min(float(dof), F.size - 1)
+
+    def cdf(x: float) -> float:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            scale = np.sqrt(rho * rho * var + extra)
+            u = np.where(np.isfinite(rho), (x - rho * mean) / np.maximum(scale, 1e-9), -np.inf)
+        return share * float(weights @ stats.t.cdf(u, df))
+
+    p = cdf(float(remaining_s))
+    centre = float(weights @ np.where(np.isfinite(rho), rho, 0.0)) * mean
+    spread = math.sqrt(max(float(weights @ np.where(np.isfinite(rho), rho * rho * (var + mean * mean), 0.0))
+                           + extra - centre * centre, 0.0))
+    return HomeEstimate(p, _quantile(cdf, 1.0 - risk, centre, spread), centre, spread, K, float(risk),
+                        float(remaining_s))
+
+
+def _quantile(cdf, level: float, centre: float, spread: float) -> float:
+    """The x with cdf(x) = level (inf when no time reaches it)."""
+    from scipy.optimize import brentq
+
+    lo, hi = centre, centre + 4.0 * max(spread, 1.0)
+    for _ in range(60):
+        if cdf(hi) >= level:
+            break
+        lo, hi = hi, centre + 2.0 * (hi - centre)
+    else:
+        return math.inf
+    while cdf(lo) > level:
+        lo -= 4.0 * max(spread, 1.0)
+    return float(brentq(lambda x: cdf(x) - level, lo, hi, xtol=0.5))
+
+
+class TabulatedLegTimes:
+    """Leg-time distributions given as K member times of every edge
+    (``members`` (K, n, n) s; inf: no edge), no start-time effects: a leg's
+    member time is the same whenever it is flown. ``point`` (n, n) s is the
+    point estimate (default the members' mean); ``path_sigma`` the legs'
+    independent relative error; ``dof`` the tail's degrees of freedom
+    (:func:`home_estimate`; None for members known to be normal). The
+    analytic networks of the tests use it."""
+
+    def __init__(self, members, point=None, path_sigma: float = 0.0, dof: float | None = TAIL_DOF):
+        self.members = np.asarray(members, float)
+        self.dof = dof
+        with np.errstate(invalid="ignore"):
+            self.point = self.members.mean(axis=0) if point is None else np.asarray(point, float)
+        self.path_sigma = float(path_sigma)
+
+    @property
+    def K(self) -> int:
+        return self.members.shape[0]
+
+    def edge_moments(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mean (n, n), standard deviation (n, n)) of each edge's member times, s."""
+        with np.errstate(invalid="ignore"):
+            return self.members.mean(axis=0), self.members.std(axis=0, ddof=1)
+
+    def route_times(self, seq) -> np.ndarray:
+        """(K, L) member times of the L legs of the node sequence ``seq``, s."""
+        a, b = np.asarray(seq[:-1], int), np.asarray(seq[1:], int)
+        return self.members[:, a, b]
+
+    def home(self, seq, remaining_s: float, risk: float) -> HomeEstimate:
+        """P_home of the route ``seq`` with ``remaining_s`` left (:func:`home_estimate`)."""
+        a, b = np.asarray(seq[:-1], int), np.asarray(seq[1:], int)
+        extra = float(np.sum((self.path_sigma * self.point[a, b]) ** 2))
+        return home_estimate(self.route_times(seq).sum(axis=1), remaining_s, risk, extra, dof=self.dof)
+
+
+def coarse_paths(paths: np.ndarray, samples: int = COARSE_SAMPLES) -> np.ndarray:
+    """``samples`` of the samples (evenly spread, ends kept) of polylines (E, n, 3) m."""
+    P = np.asarray(paths, float)
+    n = P.shape[-2]
+    if n <= samples:
+        return P
+    idx = np.unique(np.round(np.linspace(0, n - 1, samples)).astype(int))
+    return P[..., idx, :]
+
+
+class EnsembleLegTimes:
+    """Leg-time distributions over an :class:`models.uncertainty.Ensemble`
+    (see the module docstring).
+
+    geometry : :class:`mission.estimates.EdgeGeometry` (the edges' polylines).
+    point : (n, n) the accurate point estimates T_eps, s (TOM-P's).
+    ensemble : the K plausible truths and the belief they were drawn around.
+    speed : V, m/s.  t0 : mission time of the estimates, s.
+    path_sigma : the legs' independent relative error.
+    coarse : samples per polyline when timed in the members.
+    """
+
+    def __init__(self, geometry, point, ensemble, speed: float, t0: float, path_sigma: float = 0.0,
+                 coarse: int = COARSE_SAMPLES):
+        self.geometry = geometry
+        self.point = np.asarray(point, float)
+        self.ensemble = ensemble
+        self.belief = ensemble.belief
+        self.speed = float(speed)
+        self.t0 = float(t0)
+        self.path_sigma = float(path_sigma)
+        self.coarse = int(coarse)
+        self._paths = coarse_paths(geometry.paths, self.coarse)
+        self._index = {(int(i), int(j)): e for e, (i, j) in enumerate(zip(geometry.ii, geometry.jj))}
+        self._ratios = None
+        self._gain_fields = None
+
+    @property
+    def K(self) -> int:
+        return len(self.ensemble)
+
+    def _ratio_table(self) -> np.ndarray:
+        """(K, E) member / belief ratios of the coarse edge times from t0 (computed once)."""
+        if self._ratios is None:
+            P = self._paths
+            base = np.maximum(travel_time(P, self.belief, self.speed, t0=self.t0).time_s, 1e-9)
+            self._ratios = np.array([travel_time(P, f, self.speed, t0=self.t0).time_s / base
+                                     for f in self.ensemble.fields]).reshape(self.K, len(P))
+        return self._ratios
+
+    def edge_moments(self) -> tuple[np.ndarray, np.ndarray]:
+        """(mean (n, n), standard deviation (n, n)) of each edge's member
+        times flown from t0, s (inf where the point estimate is)."""
+        R = self._ratio_table()
+        n = self.point.shape[0]
+        mean = np.full((n, n), np.inf)
+        std = np.full((n, n), np.inf)
+        np.fill_diagonal(mean, 0.0)
+        np.fill_diagonal(std, 0.0)
+        ii, jj = self.geometry.ii, self.geometry.jj
+        T = self.point[ii, jj]
+        mean[ii, jj] = T * R.mean(axis=0)
+        std[ii, jj] = T * R.std(axis=0, ddof=1)
+        bad = ~np.isfinite(self.point)
+        mean[bad] = std[bad] = np.inf
+        return mean, std
+
+    def _parts(self, seq, lead) -> list:
+        """[(coarse polyline, point time s)] of the lead stretch and the legs of seq."""
+        parts = []
+        if lead is not None:
+            poly = np.asarray(lead[0], float)
+            if len(poly) > self.coarse:
+                from models.spline import resample_polyline
+
+                poly = resample_polyline(poly, self.coarse)
+            parts.append((poly, float(lead[1])))
+        for a, b in zip(seq[:-1], seq[1:]):
+            e = self._index.get((int(a), int(b)))
+            if e is None:
+                raise KeyError(f"no polyline for edge {int(a) + 1}-{int(b) + 1}")
+            parts.append((self._paths[e], float(self.point[a, b])))
+        return parts
+
+    def route_times(self, seq, t0: float | None = None, lead=None) -> np.ndarray:
+        """(K, L) member times of the legs of ``seq`` flown one after the
+        other from ``t0`` (s; default the estimates' time), each member's leg
+        starting when its previous one ends. ``lead``: (polyline (m, 3), its
+        point time s) of a stretch flown first (the rest of the leg in
+        progress, as LOP-P planned it), returned as the first column."""
+        return self._timed(self._parts(seq, lead), self.ensemble.fields, self.t0 if t0 is None else float(t0))
+
+    def _timed(self, parts, fields, t0: float) -> np.ndarray:
+        """(len(fields), len(parts)) the parts' point times scaled by each
+        field's / the belief's coarse times, flown one after the other from t0."""
+        if not parts:
+            return np.zeros((len(fields), 0))
+        poly = np.vstack([parts[0][0]] + [p[1:] for p, _ in parts[1:]])
+        ends = np.r_[0, np.cumsum([len(p) - 1 for p, _ in parts])]  # the sample where each part starts / ends
+        point = np.array([t for _, t in parts])
+
+        def times(field):
+            return np.diff(travel_time(poly[None], field, self.speed, t0=t0).arrival_s[0][ends])
+
+        base = np.maximum(times(self.belief), 1e-9)
+        return np.array([point * times(f) / base for f in fields]).reshape(len(fields), len(parts))
+
+    def home(self, seq, remaining_s: float, risk: float, t0: float | None = None, lead=None) -> HomeEstimate:
+        """P_home of the route ``seq`` (after the ``lead`` stretch) with
+        ``remaining_s`` left, from ``t0`` (:func:`home_estimate`; the gain
+        integrated over its law where the ensemble has one)."""
+        t0 = self.t0 if t0 is None else float(t0)
+        parts = self._parts(seq, lead)
+        sums = self._timed(parts, self.ensemble.fields, t0).sum(axis=1)
+        extra = float(np.sum((self.path_sigma * np.array([t for _, t in parts])) ** 2))
+        gain = None
+        if self.ensemble.gain_z is not None and self.ensemble.gain_sigma > 0:
+            if self._gain_fields is None:
+                self._gain_fields = [self.ensemble.at_gain(z) for z in GAIN_NODES]
+            curve = self._timed(parts, self._gain_fields, t0).sum(axis=1)
+            gain = (self.ensemble.gain_z, curve)
+        return home_estimate(sums, remaining_s, risk, extra, gain)

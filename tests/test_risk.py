@@ -1,0 +1,244 @@
+"""Leg times as distributions and P_home (mission.risk), and the chance
+constraint of TOM-P (mission.chance) on hand-built networks whose leg times
+are Gaussian with known quantiles."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate, stats
+from scipy.optimize import brentq
+
+from mission.chance import ChanceConstraint
+from mission.estimates import edge_geometry, estimate_edges
+from mission.risk import GAIN_NODES, EnsembleLegTimes, TabulatedLegTimes, home_estimate
+from mission.tomp import TOMP
+from models.network import OperationNetwork
+from models.ocean import UniformCurrent
+from models.uncertainty import Uncertainty
+from models.vehicle import straight_uniform_time
+from planners import make
+from planners.base import Budget, RouteProblem
+
+EPS = 0.001
+Z = stats.norm.ppf(1 - EPS)
+
+
+# ----------------------------------------------------------------------- P_home
+
+
+def test_home_estimate_of_normal_sums_is_the_normal_probability_and_quantile():
+    rng = np.random.default_rng(0)
+    S = rng.normal(900.0, 50.0, 4000)
+    h = home_estimate(S, 1000.0, EPS, dof=None)
+    assert h.p_home == pytest.approx(stats.norm.cdf(2.0), abs=0.005)
+    assert h.quantile_s == pytest.approx(900.0 + Z * 50.0, rel=0.01)
+    assert not h.ok and home_estimate(S, 1100.0, EPS, dof=None).ok
+
+
+def test_home_estimate_widens_a_small_ensemble_and_adds_the_path_errors():
+    rng = np.random.default_rng(1)
+    S = rng.normal(900.0, 20.0, 32)
+    t = home_estimate(S, 1e6, EPS, dof=None)
+    # the t predictive: centre mean(S), scale std(S) sqrt(1 + 1/K), 31 degrees of freedom
+    assert t.quantile_s == pytest.approx(S.mean() + stats.t.ppf(1 - EPS, 31) * S.std(ddof=1) * math.sqrt(33 / 32),
+                                         abs=0.6)
+    wider = home_estimate(S, 1e6, EPS, extra_var_s2=30.0 ** 2, dof=None)
+    assert wider.quantile_s > t.quantile_s + 30.0
+    heavy = home_estimate(S, 1e6, EPS)  # the default tail: 6 degrees of freedom
+    assert heavy.quantile_s > t.quantile_s
+
+
+def test_home_estimate_integrates_the_gain_over_its_law():
+    """S_k = rho(z_k) X_k with rho(z) = 1 + 0.04 z + 0.01 z^2 and X ~ N(900, 15^2): P(S <= R) is the
+    integral of phi(z) Phi((R / rho(z) - 900) / 15)."""
+    rng = np.random.default_rng(2)
+    K = 4000
+    z = rng.standard_normal(K)
+
+    def rho(v):
+        return 1.0 + 0.04 * v + 0.01 * v * v
+
+    S = rho(z) * rng.normal(900.0, 15.0, K)
+    curve = 900.0 * rho(GAIN_NODES)
+    for R in (960.0, 1000.0, 1050.0):
+        want = integrate.quad(lambda v: stats.norm.pdf(v) * stats.norm.cdf((R / rho(v) - 900.0) / 15.0), -8, 8)[0]
+        got = home_estimate(S, R, EPS, gain=(z, curve), dof=None).p_home
+        assert got == pytest.approx(want, abs=0.004)
+    # the sums alone (no gain law) miss the skew: their fitted tail is too short
+    q_gain = home_estimate(S, 1e6, EPS, gain=(z, curve), dof=None).quantile_s
+    q_sums = home_estimate(S, 1e6, EPS, dof=None).quantile_s
+    big = rho(rng.standard_normal(400000)) * rng.normal(900.0, 15.0, 400000)
+    assert np.mean(big > q_gain) == pytest.approx(EPS, rel=0.35)
+    assert np.mean(big > q_sums) > 2 * EPS
+
+
+def test_members_that_cannot_fly_the_route_cap_p_home():
+    S = np.r_[np.full(31, 800.0) + np.arange(31), np.inf]
+    h = home_estimate(S, 5000.0, EPS, dof=None)
+    assert h.p_home == pytest.approx(31 / 32, abs=1e-6) and math.isinf(h.quantile_s)
+
+
+# ----------------------------------------------------------------------- leg times in a current
+
+
+def _network(positions):
+    P = np.asarray(positions, float)
+    n = len(P)
+    return P, edge_geometry(P, samples=40)
+
+
+def test_ensemble_leg_times_in_a_uniform_current_are_the_closed_form_per_member():
+    """A uniform current and gain errors only: each member's leg is the closed-form straight time in
+    m_k times the current, whatever the coarse sampling; a route's legs add up."""
+    P, geo = _network([[0, 0, 10], [3000, 500, 10], [4000, 4000, 10], [500, 3500, 10]])
+    c = np.array([0.6, -0.3, 0.0])
+    B = UniformCurrent(*c)
+    est = estimate_edges(P, 2.5, B, geometry=geo)
+    u = Uncertainty(members=12, gain_sigma=0.1, bias_sigma_m_s=0.0, forecast_gain_sigma=0.1,
+                    forecast_bias_sigma_m_s=0.0, evolve=False, mode="forecast", seed=3)
+    ens = u.members_of(B, 0.0)
+    lt = EnsembleLegTimes(geo, est.times, ens, 2.5, 0.0)
+    seq = [0, 1, 2, 3]
+    R = lt.route_times(seq)
+    for k in range(12):
+        m = ens.multiplier(ens.gain_z[k])
+        want = [straight_uniform_time(P[b] - P[a], m * c, 2.5) for a, b in zip(seq[:-1], seq[1:])]
+        assert R[k] == pytest.approx(want, rel=1e-6)
+    mean, std = lt.edge_moments()
+    assert mean[0, 1] == pytest.approx(R[:, 0].mean(), rel=1e-6)
+    assert std[0, 1] == pytest.approx(R[:, 0].std(ddof=1), rel=1e-6)
+
+
+def test_p_home_in_a_uniform_current_with_a_gain_error_is_the_gains_probability():
+    """Only a forecast gain error g = 1 + 0.2 z on a uniform head current: the route time is a known
+    increasing function of z, so P_home = Phi(z*) with z* the gain quantile that takes exactly R."""
+    P, geo = _network([[0, 0, 10], [6000, 0, 10]])
+    c = np.array([-0.8, 0.0, 0.0])
+    B = UniformCurrent(*c)
+    est = estimate_edges(P, 2.5, B, geometry=geo)
+    u = Uncertainty(members=32, forecast_gain_sigma=0.2, forecast_bias_sigma_m_s=0.0, evolve=False,
+                    mode="forecast", seed=5)
+    lt = EnsembleLegTimes(geo, est.times, u.members_of(B, 0.0), 2.5, 0.0)
+
+    def T(v):
+        return straight_uniform_time(P[1] - P[0], (1.0 + 0.2 * v) * c, 2.5)
+
+    for R in (T(1.0), T(2.5), T(3.5)):
+        zstar = brentq(lambda v: T(v) - R, -4, 4.5)
+        assert lt.home([0, 1], R, EPS).p_home == pytest.approx(stats.norm.cdf(zstar), abs=0.003)
+
+
+# ----------------------------------------------------------------------- the chance constraint
+
+
+def _members(K, means, sigmas, rng, common=False):
+    """(K, n, n) Gaussian member times: ``means``/``sigmas`` {(i, j): s} (the members' exact mean and
+    standard deviation); independent edges, or one common standard normal for all (perfectly correlated)."""
+    n = 1 + max(max(e) for e in means)
+    M = np.full((K, n, n), np.inf)
+    for k in range(K):
+        np.fill_diagonal(M[k], 0.0)
+    def draw():  # exactly mean 0 and standard deviation 1 over the K members
+        x = rng.standard_normal(K)
+        return (x - x.mean()) / x.std(ddof=1)
+
+    shared = draw()
+    for e, mu in means.items():
+        M[:, e[0], e[1]] = mu + sigmas[e] * (shared if common else draw())
+    return M
+
+
+def _solver(spec, W, start=0, end=-1):
+    planner = make("route", spec)
+
+    def solve(times, budget):
+        prob = RouteProblem(travel_time=times, time_budget_s=budget, start=start, end=end, edge_weight=W)
+        return planner.plan(prob, budget=Budget(wall_s=30.0), seed=1)
+
+    return solve
+
+
+def _weights(n, w):
+    W = np.zeros((n, n))
+    for (i, j), v in w.items():
+        W[i, j] = W[j, i] = v
+    return W
+
+
+#: route A 0-1-3 (weight 10, 900 +- 56.6 s), route B 0-2-3 (weight 8, 960 +- 7.1 s), direct 0-3 (700 +- 5 s)
+_MEANS = {(0, 1): 450.0, (1, 3): 450.0, (0, 2): 480.0, (2, 3): 480.0, (0, 3): 700.0, (1, 2): 900.0, (2, 1): 900.0}
+_SIGMAS = {(0, 1): 40.0, (1, 3): 40.0, (0, 2): 5.0, (2, 3): 5.0, (0, 3): 5.0, (1, 2): 5.0, (2, 1): 5.0}
+_W = _weights(4, {(0, 1): 10.0, (0, 2): 8.0})
+
+
+def _analytic_p(seq, R, common=False):
+    legs = list(zip(seq[:-1], seq[1:]))
+    mu = sum(_MEANS[e] for e in legs)
+    sd = sum(_SIGMAS[e] for e in legs) if common else math.sqrt(sum(_SIGMAS[e] ** 2 for e in legs))
+    return stats.norm.cdf((R - mu) / sd)
+
+
+@pytest.mark.parametrize("spec", ["aco", "milp", "greedy"])
+def test_chance_constraint_takes_the_safe_route_the_point_estimate_misses(spec):
+    """R = 1000 s: A fits its point estimate with a 3 % reserve (900 <= 970) but gets home only with
+    P = 0.961; B gets home with P > 0.999999. Today's TOM-P takes A; the chance constraint takes B."""
+    rng = np.random.default_rng(7)
+    lt = TabulatedLegTimes(_members(4000, _MEANS, _SIGMAS, rng), dof=None)
+    R = 1000.0
+    chosen = ChanceConstraint(EPS).plan(_solver(spec, _W, end=3), lt, R)
+    assert chosen.ok and chosen.result.sequence == [0, 2, 3] and chosen.result.score == 8.0
+    assert chosen.home.p_home >= 1 - EPS and _analytic_p([0, 2, 3], R) >= 1 - EPS
+    assert chosen.home.quantile_s == pytest.approx(960.0 + Z * math.sqrt(50.0), rel=0.01)
+    # today's TOM-P: the point estimates with the 3 % reserve
+    net = OperationNetwork(positions=np.zeros((4, 3)), weights=_W, task=_W > 0, start=0, end=3)
+    today = TOMP(spec, budget=Budget(wall_s=30.0)).plan(net, 0, R, (), _Estimates(lt.point), seed=1)
+    assert today.sequence == [0, 1, 3] and _analytic_p(today.sequence, R) < 0.97
+
+
+def test_chance_constraint_tightens_and_plans_again_when_the_check_fails():
+    """Perfectly correlated legs: A's sum is 900 +- 30 s, normal quantile 992.7 s, which the equivalent
+    (mean + z sigma per leg) finds within R = 1000 s; the exact check's heavier tail (the default t with
+    6 degrees of freedom, K = 32) puts A's quantile above 1000 s, so the share is raised and B (weight 8,
+    960 +- 4 s) is planned."""
+    rng = np.random.default_rng(3)
+    sig = {**_SIGMAS, (0, 1): 15.0, (1, 3): 15.0, (0, 2): 2.0, (2, 3): 2.0}
+    lt = TabulatedLegTimes(_members(32, _MEANS, sig, rng, common=True))
+    cc = ChanceConstraint(EPS, rounds=3)
+    chosen = cc.plan(_solver("milp", _W, end=3), lt, 1000.0)
+    assert chosen.tried[0][0] == 10.0 and chosen.tried[0][1] < 1 - EPS  # A first, and it failed the check
+    assert chosen.rounds >= 2 and chosen.ok and chosen.result.sequence == [0, 2, 3]
+    assert cc.share > 1.0  # the next plan starts from the share that worked
+
+
+def test_chance_constraint_loosens_when_the_legs_errors_cancel():
+    """Route C 0-1-2-4 has three independent legs of 300 +- 12 s (sum 900 +- 20.8 s: inside R = 1000 s
+    with P > 0.999) and weight 12, but the equivalent with a share of 1 (mean + z sigma per leg) times
+    it 1011 s: the share is lowered to what the chosen route needed and C is found."""
+    means = {(0, 1): 300.0, (1, 2): 300.0, (2, 4): 300.0, (0, 3): 480.0, (3, 4): 480.0, (0, 4): 700.0,
+             (1, 4): 650.0, (2, 3): 900.0, (3, 2): 900.0, (0, 2): 650.0, (1, 3): 900.0, (3, 1): 900.0}
+    sig = {e: (12.0 if e in ((0, 1), (1, 2), (2, 4)) else 5.0) for e in means}
+    rng = np.random.default_rng(11)
+    lt = TabulatedLegTimes(_members(4000, means, sig, rng), dof=None)
+    W = _weights(5, {(0, 1): 4.0, (1, 2): 4.0, (2, 4): 4.0, (0, 3): 8.0})
+    chosen = ChanceConstraint(EPS, rounds=4).plan(_solver("milp", W, end=4), lt, 1000.0)
+    assert chosen.tried[0][0] == 8.0  # B first: C does not fit the share-1 equivalent
+    assert chosen.ok and chosen.result.sequence == [0, 1, 2, 4] and chosen.share < 1.0
+    assert stats.norm.cdf((1000.0 - 900.0) / math.sqrt(3 * 144.0)) >= 1 - EPS
+
+
+def test_no_route_passes_when_nothing_can_get_home():
+    rng = np.random.default_rng(5)
+    lt = TabulatedLegTimes(_members(64, _MEANS, _SIGMAS, rng), dof=None)
+    chosen = ChanceConstraint(EPS).plan(_solver("greedy", _W, end=3), lt, 690.0)
+    assert not chosen.ok and chosen.result is None
+
+
+class _Estimates:
+    """The EdgeEstimates TOMP.plan reads (times, estimator name, routes)."""
+
+    def __init__(self, times):
+        self.times = times
+        self.estimator = "tabulated"
+        self.routes = {}
