@@ -234,11 +234,11 @@ class EnsembleLegTimes:
     point : (n, n) the accurate point estimates T_eps, s (TOM-P's).
     ensemble : the K plausible truths and the belief they were drawn around.
     speed : V, m/s.  t0 : mission time of the estimates, s.
-    path_sigma : the legs' independent relative error.
+    path_sigma : the legs' independent relative error (default the ensemble's model's).
     coarse : samples per polyline when timed in the members.
     """
 
-    def __init__(self, geometry, point, ensemble, speed: float, t0: float, path_sigma: float = 0.0,
+    def __init__(self, geometry, point, ensemble, speed: float, t0: float, path_sigma: float | None = None,
                  coarse: int = COARSE_SAMPLES):
         self.geometry = geometry
         self.point = np.asarray(point, float)
@@ -246,7 +246,7 @@ class EnsembleLegTimes:
         self.belief = ensemble.belief
         self.speed = float(speed)
         self.t0 = float(t0)
-        self.path_sigma = float(path_sigma)
+        self.path_sigma = float(ensemble.model.path_sigma if path_sigma is None else path_sigma)
         self.coarse = int(coarse)
         self._paths = coarse_paths(geometry.paths, self.coarse)
         self._index = {(int(i), int(j)): e for e, (i, j) in enumerate(zip(geometry.ii, geometry.jj))}
@@ -323,10 +323,12 @@ class EnsembleLegTimes:
         base = np.maximum(times(self.belief), 1e-9)
         return np.array([point * times(f) / base for f in fields]).reshape(len(fields), len(parts))
 
-    def home(self, seq, remaining_s: float, risk: float, t0: float | None = None, lead=None) -> HomeEstimate:
-        """P_home of the route ``seq`` (after the ``lead`` stretch) with
-        ``remaining_s`` left, from ``t0`` (:func:`home_estimate`; the gain
-        integrated over its law where the ensemble has one)."""
+    def route_distribution(self, seq, t0: float | None = None, lead=None) -> dict:
+        """What P_home is estimated from, for the route ``seq`` (after the
+        ``lead`` stretch) from ``t0``: ``sums`` (K,) the members' route times,
+        s; ``gain`` (the members' gain quantiles, the route's gain curve at
+        ``GAIN_NODES``) or None; ``extra_var_s2`` the legs' independent
+        path errors, s^2 (the keywords of :func:`home_estimate`)."""
         t0 = self.t0 if t0 is None else float(t0)
         parts = self._parts(seq, lead)
         sums = self._timed(parts, self.ensemble.fields, t0).sum(axis=1)
@@ -335,6 +337,12 @@ class EnsembleLegTimes:
         if self.ensemble.gain_z is not None and self.ensemble.gain_sigma > 0:
             if self._gain_fields is None:
                 self._gain_fields = [self.ensemble.at_gain(z) for z in GAIN_NODES]
-            curve = self._timed(parts, self._gain_fields, t0).sum(axis=1)
-            gain = (self.ensemble.gain_z, curve)
-        return home_estimate(sums, remaining_s, risk, extra, gain)
+            gain = (self.ensemble.gain_z, self._timed(parts, self._gain_fields, t0).sum(axis=1))
+        return {"sums": sums, "gain": gain, "extra_var_s2": extra}
+
+    def home(self, seq, remaining_s: float, risk: float, t0: float | None = None, lead=None) -> HomeEstimate:
+        """P_home of the route ``seq`` (after the ``lead`` stretch) with
+        ``remaining_s`` left, from ``t0`` (:func:`home_estimate` of
+        :meth:`route_distribution`: the gain integrated over its law where
+        the ensemble has one)."""
+        return home_estimate(remaining_s=remaining_s, risk=risk, **self.route_distribution(seq, t0, lead))

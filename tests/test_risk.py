@@ -119,7 +119,7 @@ def test_p_home_in_a_uniform_current_with_a_gain_error_is_the_gains_probability(
     B = UniformCurrent(*c)
     est = estimate_edges(P, 2.5, B, geometry=geo)
     u = Uncertainty(members=32, forecast_gain_sigma=0.2, forecast_bias_sigma_m_s=0.0, evolve=False,
-                    mode="forecast", seed=5)
+                    path_sigma=0.0, mode="forecast", seed=5)
     lt = EnsembleLegTimes(geo, est.times, u.members_of(B, 0.0), 2.5, 0.0)
 
     def T(v):

@@ -1,0 +1,86 @@
+"""Calibration of a stated probability: predicted P_home bins against the observed frequency.
+
+Every route plan of a mission states P_home, the probability of reaching the destination with it.
+Over a mission suite, the plans are binned by P_home; in each bin the mean predicted probability is
+set against the share of those plans whose mission did arrive (with a 95 % Wilson interval). A
+calibrated estimate has the two equal; a bin whose observed frequency is higher was pessimistic,
+lower optimistic. The bins are finer towards 1, where the chance constraint keeps most plans.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["BIN_EDGES", "calibration_table", "calibration_figure", "wilson_interval"]
+
+#: P_home bin edges (the last bin holds exactly 1 too)
+BIN_EDGES = (0.0, 0.5, 0.8, 0.9, 0.95, 0.99, 0.999, 0.9999, 1.0)
+
+
+def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a frequency k / n (95 % by default)."""
+    if n <= 0:
+        return 0.0, 1.0
+    p = k / n
+    d = 1.0 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return max(c - h, 0.0), min(c + h, 1.0)
+
+
+def calibration_table(predicted, observed, edges=BIN_EDGES, min_count: int = 30, tolerance: float = 0.02) -> list:
+    """Bins of the predicted probabilities (``edges``) with, in each: ``n``,
+    ``mean_predicted``, ``observed`` (the frequency of True), its Wilson
+    interval ``low``/``high``, and ``within``: the observed frequency is
+    within ``tolerance`` of the mean prediction (None when the bin holds
+    fewer than ``min_count`` plans: too few to judge)."""
+    p = np.asarray(predicted, float)
+    o = np.asarray(observed, bool)
+    keep = np.isfinite(p)
+    p, o = p[keep], o[keep]
+    rows = []
+    for i, (lo, hi) in enumerate(zip(edges[:-1], edges[1:])):
+        last = i == len(edges) - 2
+        m = (p >= lo) & ((p <= hi) if last else (p < hi))
+        n = int(m.sum())
+        if n == 0:
+            continue
+        k = int(o[m].sum())
+        mean_p = float(p[m].mean())
+        low, high = wilson_interval(k, n)
+        rows.append({"lo": float(lo), "hi": float(hi), "n": n, "mean_predicted": mean_p, "observed": k / n,
+                     "low": low, "high": high,
+                     "within": (abs(k / n - mean_p) <= tolerance) if n >= min_count else None})
+    return rows
+
+
+def calibration_figure(table: list, path, title: str = "", tolerance: float = 0.02) -> Path:
+    """A reliability diagram of :func:`calibration_table`: observed
+    frequency (with its interval) against the mean predicted P_home per bin,
+    on a ``-log10(1 - p)`` axis that spreads the bins near 1, with the plans
+    per bin written above. Written as PNG (atomically)."""
+    from comparisons.plots import plt, save
+
+    def axis(v):
+        return -np.log10(np.maximum(1.0 - np.asarray(v, float), 1e-5))
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    grid = np.linspace(0.0, 1.0 - 1e-5, 400)
+    ax.plot(axis(grid), grid, color="0.4", lw=1, label="calibrated")
+    ax.fill_between(axis(grid), grid - tolerance, np.minimum(grid + tolerance, 1.0), color="0.85",
+                    label=f"within {100 * tolerance:.0f} points")
+    for r in table:
+        x = axis(r["mean_predicted"])
+        ax.errorbar([x], [r["observed"]], yerr=[[r["observed"] - r["low"]], [r["high"] - r["observed"]]], fmt="o",
+                    color="tab:blue" if r["within"] is not False else "tab:red", capsize=3)
+        ax.annotate(str(r["n"]), (x, r["observed"]), textcoords="offset points", xytext=(4, 6), fontsize=8)
+    ticks = [0.0, 0.9, 0.99, 0.999, 0.9999]
+    ax.set_xticks(axis(ticks), [f"{t:g}" for t in ticks])
+    ax.set_xlabel("predicted P_home (mean of the bin)")
+    ax.set_ylabel("observed arrival frequency")
+    ax.set_ylim(min(0.0, *(r["low"] for r in table)) if table else 0.0, 1.02)
+    ax.set_title(title or "calibration of P_home (plans per bin above each point)")
+    ax.legend(loc="lower right", fontsize=8)
+    return save(fig, path)
