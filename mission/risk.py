@@ -33,9 +33,10 @@ tail is a fitted one (:func:`home_estimate`), in two parts:
   sqrt(1 + 1/K)``, widened by the legs' independent path errors
   (``Uncertainty.path_sigma``).
 
-A normal or lognormal fit of the sums alone misses the gain's skew: against
-4096-member ensembles of the same model it exceeded its 0.999 quantile 3 to
-17 times too often (docs/risk.md has the validation).
+A normal, t or lognormal fit of the sums alone misses the gain's skew:
+against 2048- and 4096-member ensembles of the same model it exceeded its
+0.999 quantile 5.7 times too often on average, up to 22 times (docs/risk.md
+has the validation; ``python -m comparisons.risk_tail`` repeats it).
 """
 from __future__ import annotations
 

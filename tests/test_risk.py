@@ -242,3 +242,47 @@ class _Estimates:
         self.times = times
         self.estimator = "tabulated"
         self.routes = {}
+
+
+def test_a_lead_stretch_is_timed_first_and_each_members_legs_start_when_its_previous_one_ends():
+    """The rest of the leg in progress (a polyline with LOP-P's planned time) comes first, and each leg
+    starts when the one before it ends: in a head current that builds up from 1000 s to 3000 s, each
+    member's legs take what the shared law gives them flown one by one from those start times."""
+    from models.ocean import GriddedCurrent
+    from models.vehicle import travel_time
+
+    P, geo = _network([[0, 0, 10], [3000, 0, 10], [6000, 0, 10]])
+    u = np.zeros((3, 1, 2, 2))
+    u[2] = -1.0
+    fields = [GriddedCurrent(np.array([0.0, t_on, t_on + 2000.0]), np.array([0.0]), np.array([-1e4, 1e4]),
+                             np.array([-1e4, 1e4]), u, np.zeros_like(u)) for t_on in (1000.0, 600.0)]
+    ens = Uncertainty.for_ensemble(fields).members_of(UniformCurrent(), 0.0)
+    est = estimate_edges(P, 2.5, UniformCurrent(), geometry=geo)
+    lt = EnsembleLegTimes(geo, est.times, ens, 2.5, 0.0, path_sigma=0.0)
+    lead = np.array([[-2000.0, 0.0, 10.0], [0.0, 0.0, 10.0]])
+    R = lt.route_times([0, 1, 2], lead=(lead, 800.0))
+    assert R.shape == (2, 3)
+    for k, f in enumerate(fields):
+        t = 0.0
+        for col, poly in enumerate([lead] + [geo.paths[list(zip(geo.ii, geo.jj)).index(e)] for e in ((0, 1), (1, 2))]):
+            leg = float(travel_time(coarse(poly), f, 2.5, t0=t).time_s)
+            assert R[k, col] == pytest.approx(leg, rel=2e-3)
+            t += leg
+    assert R[1].sum() > R[0].sum() + 100.0  # the current that builds up earlier costs more
+    h = lt.home([0, 1, 2], R.sum(axis=1).mean(), EPS, lead=(lead, 800.0))  # at the members' mean: 1 in 2
+    assert h.p_home == pytest.approx(0.5, abs=1e-9) and h.mean_s == pytest.approx(R.sum(axis=1).mean(), rel=1e-9)
+
+
+def coarse(poly):
+    from mission.risk import coarse_paths
+
+    return coarse_paths(np.asarray(poly, float)[None])[0]
+
+
+@pytest.mark.parametrize("args", [["--seeds", "x"], ["--big", "10"], ["--times", "20000"], ["--risk", "0"]])
+def test_the_tail_check_refuses_bad_options_before_any_work(args, capsys):
+    from comparisons.risk_tail import main
+
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("risk_tail:") and err.count("\n") == 1
