@@ -41,13 +41,13 @@ def tail_case(family: str, seed: int, t_plan: float, big: int, members: int, dra
     from mission.tomp import TOMP
     from mission.world import World
     from models.uncertainty import Uncertainty
-    from planners.base import Budget
+    from planners.base import Termination
 
     scen = mission_scenario(seed, 35, 10800.0, **(STRESS_TABLES if family == "stress" else {}))
     world = World(scen, seed)
     net, veh = scen.network(), scen.vehicle()
     belief = world.current_belief(t_plan)
-    tomp = TOMP("aco", budget=Budget(wall_s=60.0))
+    tomp = TOMP("aco", budget=Termination(60.0))
     est = tomp.estimates(net, veh, belief, world.terrain, t_plan, scen.bounds)
     geo = tomp._geometry[2]
     seq = tomp.plan(net, net.start, 10800.0 - t_plan, (), est, seed).sequence

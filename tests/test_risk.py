@@ -19,7 +19,7 @@ from models.ocean import UniformCurrent
 from models.uncertainty import Uncertainty
 from models.vehicle import straight_uniform_time
 from planners import make
-from planners.base import Budget, RouteProblem
+from planners.base import RouteProblem, Termination
 
 EPS = 0.001
 Z = stats.norm.ppf(1 - EPS)
@@ -155,7 +155,7 @@ def _solver(spec, W, start=0, end=-1):
 
     def solve(times, budget):
         prob = RouteProblem(travel_time=times, time_budget_s=budget, start=start, end=end, edge_weight=W)
-        return planner.plan(prob, budget=Budget(wall_s=30.0), seed=1)
+        return planner.plan(prob, Termination(30.0), seed=1)
 
     return solve
 
@@ -193,7 +193,7 @@ def test_chance_constraint_takes_the_safe_route_the_point_estimate_misses(spec):
     assert chosen.home.quantile_s == pytest.approx(960.0 + Z * math.sqrt(50.0), rel=0.01)
     # today's TOM-P: the point estimates with the 3 % reserve
     net = OperationNetwork(positions=np.zeros((4, 3)), weights=_W, task=_W > 0, start=0, end=3)
-    today = TOMP(spec, budget=Budget(wall_s=30.0)).plan(net, 0, R, (), _Estimates(lt.point), seed=1)
+    today = TOMP(spec, budget=Termination(30.0)).plan(net, 0, R, (), _Estimates(lt.point), seed=1)
     assert today.sequence == [0, 1, 3] and _analytic_p(today.sequence, R) < 0.97
 
 
