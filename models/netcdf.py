@@ -92,6 +92,7 @@ from models.sigma import SCoordinate, choose_levels, find_s_coordinate, lerp, to
 __all__ = [
     "load_current",
     "load_ensemble",
+    "load_table_ensemble",
     "load_field_2d",
     "load_water_map",
     "load_table",
@@ -358,18 +359,43 @@ def table_files(table: dict, base_dir) -> NetcdfFiles:
     return NetcdfFiles(paths, resolve(table["grid"]) if table.get("grid") else None)
 
 
+def _table_options(table: dict, files: NetcdfFiles, frame, x_range, y_range, depth_range) -> dict:
+    """The reader's keywords of a scenario's netcdf table."""
+    return dict(frame=frame, x_range=x_range, y_range=y_range, u_var=table["u_var"], v_var=table["v_var"],
+                w_var=table["w_var"], t0=table["start_time"] or None, margin_m=table["margin_m"],
+                resolution_m=table["resolution_m"] or None, depth_range=depth_range, components=table["components"],
+                grid=files.grid)
+
+
 def load_table(table: dict, name: str, *, base_dir, frame, x_range, y_range, depth_range) -> GriddedCurrent:
     """The current of a scenario's ``[current]``/``[forecast]`` table ``name``
     of kind netcdf: its file's field, or an ensemble's mean (the field a
-    mission flies on until the forecast's uncertainty uses the members)."""
+    mission flies on; the members are :func:`load_table_ensemble`'s)."""
     files = table_files(table, base_dir)
-    kw = dict(frame=frame, x_range=x_range, y_range=y_range, u_var=table["u_var"], v_var=table["v_var"],
-              w_var=table["w_var"], t0=table["start_time"] or None, margin_m=table["margin_m"],
-              resolution_m=table["resolution_m"] or None, depth_range=depth_range, components=table["components"],
-              grid=files.grid)
+    kw = _table_options(table, files, frame, x_range, y_range, depth_range)
     if table.get("members"):
         return load_ensemble(members=files.paths, key=f"{name}.members", **kw).mean()
     return load_current(files.paths, key=f"{name}.path", **kw)
+
+
+def load_table_ensemble(table: dict, name: str, *, base_dir, frame, x_range, y_range,
+                        depth_range) -> CurrentEnsemble | None:
+    """The members of a scenario's netcdf table ``name`` when it is a forecast
+    ensemble (``members`` files, or a file whose velocity has an ensemble
+    dimension of two members or more), else None (a deterministic file)."""
+    files = table_files(table, base_dir)
+    kw = _table_options(table, files, frame, x_range, y_range, depth_range)
+    if table.get("members"):
+        return load_ensemble(members=files.paths, key=f"{name}.members", **kw)
+    key = f"{name}.path"
+    with ExitStack() as stack:
+        cat = Catalogue.open(_spec(files.paths, files.grid), key, stack)
+        with plain_errors(cat, key):
+            names = _find_velocity(cat, table["u_var"] or None, table["v_var"] or None, table["w_var"] or None, key)
+            ens = _ensemble_dimension(cat, names["u"])
+    if ens is None or ens[1].size < 2:
+        return None
+    return load_ensemble(files.paths, key=key, **kw)
 
 
 def check_time_bases(tables: dict, base_dir) -> None:

@@ -407,6 +407,30 @@ def test_an_ensemble_dimension_is_read_as_k_members(tmp_path, capsys, dim, reali
         load_ensemble(roms_subset(tmp_path / "det.nc"), frame=FRAME, **BOX)
 
 
+def test_a_forecast_ensemble_file_is_the_uncertainty_of_the_mission(tmp_path):
+    """[forecast] naming an ensemble file: the planners fly on the members' mean and the risk
+    estimates draw the file's K members (scenario.uncertainty(), mode ensemble), read once; a
+    deterministic forecast file is a forecast wrong by [uncertainty]'s gain and bias."""
+    ensemble_file(tmp_path / "ens.nc")
+    roms_subset(tmp_path / "det.nc")
+    head = (f'[area]\nx = [0, 12000]\ny = [0, 12000]\ndepth = [0, 20]\norigin_lat = {FRAME.origin_lat}\n'
+            f'origin_lon = {FRAME.origin_lon}\n[current]\nkind = "uniform"\nu = 0.2\n[forecast]\nkind = "netcdf"\n')
+    (tmp_path / "e.toml").write_text(head + 'path = "ens.nc"\n[uncertainty]\nmembers = 64\npath_sigma = 0.05\n')
+    scen = load_scenario(tmp_path / "e.toml")
+    model = scen.uncertainty()
+    assert model.mode == "ensemble" and model.members == 4 and model.path_sigma == 0.05
+    ens = model.members_of(scen.forecast(), 0.0)
+    pts = points(20)
+    E, N = east_north(pts[:, 0], pts[:, 1])
+    for k, f in enumerate(ens.fields):
+        assert np.abs(f.velocity(pts, 1800.0)[:, 0] - (E + 0.02 * k)).max() < 1e-6
+    assert np.abs(scen.forecast().velocity(pts, 1800.0)[:, 0] - (E + 0.03)).max() < 1e-6  # the mean of 4
+    assert scen.forecast() is scen._ensemble("forecast").mean()  # the file was read once
+    (tmp_path / "d.toml").write_text(head + 'path = "det.nc"\n[uncertainty]\nforecast_gain = 0.3\n')
+    model = load_scenario(tmp_path / "d.toml").uncertainty()
+    assert model.mode == "forecast" and model.forecast_gain_sigma == 0.3 and model.members == 32
+
+
 def test_one_file_per_member(tmp_path, capsys):
     for k in range(3):  # member k: zeta k * 0.5 m (other s-level depths), snapshot k's field
         roms_subset(tmp_path / f"fc_{k:02d}.nc", snapshot0=k, zeta=0.5 * k)

@@ -59,6 +59,13 @@ BAD = [
     ('[vehicle]\nspeed = nan\n', "vehicle.speed"),
     ('[mission]\nstart = 0\n', "mission.start"),
     ('[mission]\nend = 99\n', "mission.end"),
+    ('[mission]\nrecovery = [3, 51]\n', "mission.recovery"),
+    ('[mission]\nrecovery = ["A"]\n', "mission.recovery"),
+    ('[mission]\nrecovery = 3\n', "mission.recovery"),
+    ('[mission]\nguard = "hope"\n', "mission.guard"),
+    ('[mission]\nrisk = 0\n', "mission.risk"),
+    ('[uncertainty]\nmembers = 1\n', "uncertainty.members"),
+    ('[uncertainty]\nk = 1\n', "uncertainty.k"),
     ('[mission]\ntime_budget_s = "long"\n', "mission.time_budget_s"),
     ('[network]\nwaypoints = 5\ntasks = 11\n', "network.tasks"),
     ('[area]\nx = [10, 0]\n', "area.x"),
@@ -116,6 +123,10 @@ def test_survey_waypoints_file(tmp_path):
                            '[area]\norigin_lat = -35.15\norigin_lon = 137.70\n')
     net = s.network()
     assert net.n == 3 and net.start == 0 and net.end == 2
+    again = load_scenario(text=f'[network]\nwaypoints_file = "{csv}"\n[mission]\nrecovery = ["B", 1]\n'
+                               '[area]\norigin_lat = -35.15\norigin_lon = 137.70\n')
+    assert again.recovery_nodes() == (1, 0)
+    assert load_scenario(text="[mission]\nrecovery = [7, 3, 7]\n").recovery_nodes() == (6, 2)
     assert 1500 < net.positions[0, 0] < 2000 and 5000 < net.positions[0, 1] < 6000
 
 

@@ -43,8 +43,8 @@ def test_the_reference_lists_every_key_the_validator_knows():
     doc = _documented()
     keys = {s: {k for k, _ in rows} for s, rows in doc.items()}
     assert sum(len(v) for v in keys.values()) > 80
-    for table in ("area", "vehicle", "random_obstacles", "coast", "bathymetry", "network", "mission", "planners",
-                  "leg"):
+    for table in ("area", "vehicle", "random_obstacles", "coast", "bathymetry", "network", "mission", "uncertainty",
+                  "planners", "leg"):
         assert keys[table] == _known_to_the_validator(f"[{table}]\nzz_unknown = 1\n"), table
     for kind in CURRENT_KINDS:
         known = _known_to_the_validator(f'[current]\nkind = "{kind}"\nzz_unknown = 1\n')
@@ -60,7 +60,7 @@ def test_every_key_has_a_meaning_and_a_unit_where_it_has_one():
     for table, rows in schema_tables():
         for k, spec, _ in rows:
             assert spec.doc.strip(), f"{table}.{k} has no doc"
-            for suffix, unit in (("_deg_s", "deg/s"), ("_deg", "deg"), ("_m", "m"), ("_s", "s")):
+            for suffix, unit in (("_deg_s", "deg/s"), ("_m_s", "m/s"), ("_deg", "deg"), ("_m", "m"), ("_s", "s")):
                 if k.endswith(suffix):
                     assert spec.unit == unit, f"{table}.{k} needs its unit {unit}"
                     break

@@ -182,13 +182,35 @@ SCHEMA = {
                                                       "(without [forecast])"),
         "hold_s": _num(60.0, 1.0, 3600.0, "s", "safe fallback: when LOP-P finds no valid path the vehicle holds "
                                                "(or steps away from danger) this long, then re-plans"),
-        "reserve_fraction": _num(0.03, 0.0, 0.9, "", "battery guard: the smallest share of the remaining time kept "
-                                                    "in reserve; the guard learns a larger one from the legs' "
+        "guard": _str("risk", ("risk", "reserve"), "the battery guard: risk (routes and checks keep P_home, the "
+                                                    "probability of getting home, at least 1 - risk; docs/risk.md) "
+                                                    "or reserve (a fixed reserve on the expected times, learned "
+                                                    "from the legs' overruns)"),
+        "risk": _num(0.001, 1e-6, 0.5, "", "guard = risk: eps, the largest accepted probability of not getting "
+                                          "home; TOM-P's routes and the guard's checks keep P_home >= 1 - eps"),
+        "recovery": Key("list", None, doc="waypoints where the vehicle may also be recovered (1-based numbers, or "
+                                          "names with a survey file): when the battery guard cuts the route it "
+                                          "goes to the nearest one it reaches with P_home >= 1 - risk (the "
+                                          "destination counts as one); default: the destination only"),
+        "reserve_fraction": _num(0.03, 0.0, 0.9, "", "guard = reserve: the smallest share of the remaining time "
+                                                    "kept in reserve; the guard learns a larger one from the legs' "
                                                     "overruns (T_path / T_eps)"),
-        "reserve_quantile": _num(0.9, 0.5, 1.0, "", "battery guard: the quantile of the observed T_path / T_eps "
+        "reserve_quantile": _num(0.9, 0.5, 1.0, "", "guard = reserve: the quantile of the observed T_path / T_eps "
                                                    "ratios the reserve covers"),
         "overrun_tolerance_s": _num(0.0, 0.0, 1e6, "s", "a leg may overrun its expected time by this before "
                                                         "TOM-P re-plans")},
+    "uncertainty": {
+        "members": _int(32, 2, 4096, "", "K: plausible truths of the current drawn for the risk estimates (a "
+                                         "forecast ensemble file: its own members instead)"),
+        "forecast_gain": _num(0.2, 0.0, 2.0, "", "with [forecast]: standard deviation of the forecast's relative "
+                                                 "gain error (the truth is g times the forecast, g = 1 + N(0, s^2))"),
+        "forecast_bias_m_s": _num(0.1, 0.0, 5.0, "m/s", "with [forecast]: standard deviation of the forecast's "
+                                                        "bias per horizontal axis"),
+        "path_sigma": _num(0.03, 0.0, 1.0, "", "a flown leg's relative time error against its estimate in the same "
+                                               "current (LOP-P's path is not the edge's polyline), independent "
+                                               "from leg to leg"),
+        "evolve": Key("bool", True, doc="members continue the Lamb field's random walk after the measurement or "
+                                        "forecast time (false: only its gain and bias are wrong)")},
     "sonar": {
         "range_m": _num(450.0, 1.0, 1e5, "m", "range of the forward-looking sonar (Teledyne BlueView M450-130: "
                                               "450 m)"),
@@ -276,6 +298,11 @@ TABLE_DOCS = {
     "bathymetry": "The sea floor.",
     "network": "The operation network: a random one (eq. 1), explicit `positions`, or a survey file.",
     "mission": "The mission TOM-P and LOP-P fly.",
+    "uncertainty": "How wrong the planners' current may be, for the risk of not getting home (docs/risk.md). "
+                   "Without [forecast] the planners see the truth measured with a gain error of "
+                   "`mission.observation_noise` and a bias of 0.2 times it (m/s per axis), the model the simulated "
+                   "world draws its measurements from; with [forecast], the forecast is wrong by the gain and bias "
+                   "below; a forecast ensemble file's members are the plausible truths.",
     "sonar": "The simulated forward-looking sonar that sweeps along every leg: obstacles it sees are measured "
              "afresh; one newly seen, or found outside its believed uncertainty, that comes too close to the rest "
              "of the path triggers an immediate LOP-P re-plan.",

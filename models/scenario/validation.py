@@ -40,6 +40,7 @@ def validate(raw: dict) -> dict:
     _check_area(cfg)
     _check_network_source(cfg, raw)
     _check_explicit_positions(cfg["network"])
+    _check_recovery(cfg)
     _check_mission_ends(cfg)
     _check_netcdf_currents(cfg)
     _check_bathymetry(cfg)
@@ -147,6 +148,21 @@ def _check_mission_ends(cfg: dict) -> None:
     for key in ("start", "end"):
         if not isinstance(m[key], int) or not 1 <= m[key] <= n:
             raise ScenarioError(f"mission.{key}", f"must be a waypoint number in 1..{n}, got {shown_value(m[key])}")
+    for v in m["recovery"]:
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= n:
+            raise ScenarioError("mission.recovery", f"must list waypoint numbers in 1..{n}, got {shown_value(v)}")
+
+
+def _check_recovery(cfg: dict) -> None:
+    """mission.recovery is a list of waypoint references (numbers; names too with a survey file)."""
+    m = cfg["mission"]
+    rec = [] if m["recovery"] is None else m["recovery"]
+    names = bool(cfg["network"]["waypoints_file"])
+    for v in rec:
+        if isinstance(v, bool) or not isinstance(v, (int, str)) or (isinstance(v, str) and not names):
+            raise ScenarioError("mission.recovery", f"must list waypoint numbers{' or names' if names else ''}, "
+                                                    f"got {shown_value(v)}")
+    m["recovery"] = list(rec)
 
 
 def _check_netcdf_currents(cfg: dict) -> None:

@@ -150,10 +150,25 @@ class Scenario:
         if kind == "netcdf":
             from models import netcdf
 
-            netcdf.check_time_bases({n: self.config[n] for n in ("current", "forecast")}, self.base_dir)
+            ensemble = self._ensemble(name)
+            if ensemble is not None:
+                return ensemble.mean()
             return netcdf.load_table(c, name, base_dir=self.base_dir, frame=self.frame(), x_range=self.x_range,
                                      y_range=self.y_range, depth_range=self.depth_range)
         raise AssertionError(kind)
+
+    def _ensemble(self, name: str):
+        """The members (:class:`models.ensemble.CurrentEnsemble`) of the netcdf
+        table ``name`` when it is a forecast ensemble, else None (read once)."""
+        key = f"ensemble:{name}"
+        if key not in self._cache:
+            from models import netcdf
+
+            netcdf.check_time_bases({n: self.config[n] for n in ("current", "forecast")}, self.base_dir)
+            self._cache[key] = netcdf.load_table_ensemble(
+                self.config[name], name, base_dir=self.base_dir, frame=self.frame(), x_range=self.x_range,
+                y_range=self.y_range, depth_range=self.depth_range)
+        return self._cache[key]
 
     def current(self):
         """The true current field."""
@@ -169,6 +184,45 @@ class Scenario:
         if "forecast" not in self._cache:
             self._cache["forecast"] = self._build_field(self.config["forecast"], "forecast", 1)
         return self._cache["forecast"]
+
+    def uncertainty(self):
+        """How wrong the planners' current may be
+        (:class:`models.uncertainty.Uncertainty`, ``[uncertainty]``): the
+        members of a ``[forecast]`` ensemble file; a ``[forecast]`` wrong by
+        ``forecast_gain`` and ``forecast_bias_m_s``; without ``[forecast]``,
+        the measurement error of ``mission.observation_noise`` (the model the
+        simulated world measures with)."""
+        if "uncertainty" not in self._cache:
+            from models.uncertainty import Uncertainty
+
+            u = self.config["uncertainty"]
+            kw = dict(path_sigma=u["path_sigma"], evolve=u["evolve"], seed=self.seed)
+            f = self.config["forecast"]
+            ensemble = self._ensemble("forecast") if f is not None and f["kind"] == "netcdf" else None
+            if ensemble is not None:
+                model = Uncertainty.for_ensemble(ensemble.members, **kw)
+            elif f is not None:
+                model = Uncertainty(members=u["members"], forecast_gain_sigma=u["forecast_gain"],
+                                    forecast_bias_sigma_m_s=u["forecast_bias_m_s"], mode="forecast", **kw)
+            else:
+                model = Uncertainty.for_measurement(self.config["mission"]["observation_noise"],
+                                                    members=u["members"], **kw)
+            self._cache["uncertainty"] = model
+        return self._cache["uncertainty"]
+
+    def recovery_nodes(self) -> tuple:
+        """The 0-based waypoints of ``mission.recovery`` (names looked up in the survey file)."""
+        refs = self.config["mission"]["recovery"]
+        if not refs:
+            return ()
+        n = self.config["network"]
+        if n["waypoints_file"]:
+            from models.survey import read_survey
+
+            survey = read_survey(self._path(n["waypoints_file"]),
+                                 tasks_path=self._path(n["tasks_file"]) if n["tasks_file"] else None)
+            return tuple(dict.fromkeys(survey.index_of(r, "mission.recovery") for r in refs))
+        return tuple(dict.fromkeys(int(r) - 1 for r in refs))
 
     def terrain(self):
         """The land map (open water for ``coast.source = none``)."""
