@@ -4,8 +4,9 @@ The truth evolves (currents eq. 7, obstacles eq. 5); planners only see
 
 - the current they are told: the scenario's ``[forecast]`` when it has one,
   otherwise, after each current update, the true field measured at that time
-  with a gain and bias error (``observation_noise``) and held until the next
-  update (:class:`models.ocean.FrozenField`);
+  with a gain and bias error (``observation_noise``, drawn by the belief's
+  error model :meth:`models.uncertainty.Uncertainty.measure`) and held until
+  the next update (:class:`models.ocean.FrozenField`);
 - the obstacles as the forward-looking sonar of :mod:`mission.sonar`
   measures them along the leg (scenario ``[sonar]``), the unseen ones
   predicted from the last belief (drifting in the believed current,
@@ -29,7 +30,6 @@ import numpy as np
 
 from mission.sonar import Sonar
 from models.obstacles import Obstacles
-from models.ocean import FrozenField
 from planners.base import PathProblem
 from planners.path.evaluation import evaluate_paths, max_piece_length, refined_travel_time
 
@@ -165,14 +165,15 @@ class World:
     """Truth and observations for one mission (deterministic in ``seed``)."""
 
     def __init__(self, scenario, seed: int, k_sigma: float = 3.0):
-        m = scenario.config["mission"]
         self.scenario = scenario
         self.vehicle = scenario.vehicle()
         self.terrain = scenario.terrain()
         self.bathymetry = scenario.bathymetry()
         self.truth_current = scenario.current()
         self.forecast = scenario.forecast()
-        self.noise = m["observation_noise"]
+        #: the belief's error model (models.uncertainty.Uncertainty): the world measures the current with it, the
+        #: planners price the risk of not getting home with it
+        self.uncertainty = scenario.uncertainty()
         self.sonar = Sonar.from_config(scenario.config)
         self.k_sigma = float(k_sigma)
         belief = scenario.obstacles()
@@ -208,11 +209,7 @@ class World:
         """The current the planners use from time t until the next update."""
         if self.forecast is not None:
             return self.forecast
-        if self.noise <= 0:
-            return FrozenField(self.truth_current, float(t))
-        scale = 1.0 + self._rng.normal(0.0, self.noise)
-        bias = tuple(self._rng.normal(0.0, 0.2 * self.noise, 2)) + (0.0,)
-        return FrozenField(self.truth_current, float(t), scale, bias)
+        return self.uncertainty.measure(self.truth_current, t, self._rng)
 
     def start_leg(self) -> None:
         """A new leg begins: every obstacle the sonar sees again counts as newly seen."""

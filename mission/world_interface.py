@@ -49,6 +49,8 @@ class MissionWorld(Protocol):
     sonar: object
     #: which obstacles the last sweep saw (K,) bool
     last_seen: np.ndarray
+    #: how wrong the current it tells may be (models.uncertainty.Uncertainty): the battery guard's risk model
+    uncertainty: object
 
     @property
     def update_period_s(self) -> float:
