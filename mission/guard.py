@@ -6,25 +6,33 @@ Three small objects, each replaceable on its own:
   time (s). The loop asks it how much is left and whether it is spent; it
   never computes ``time budget - now`` itself (an energy budget in Wh is
   another endurance).
-- a *reserve policy* decides whether an expected time fits what remains and
-  how much of it TOM-P may plan for. :class:`LearnedReserve` is today's: a
-  reserve learned from the legs flown (:func:`learned_reserve`).
+- a *policy* decides whether the rest of a route (:class:`RestOfRoute`: the
+  leg in progress as LOP-P planned it, then the legs after it with their
+  expected times) fits what remains, and how much of it TOM-P may plan for.
+  :class:`LearnedReserve` keeps a reserve learned from the legs flown
+  (:func:`learned_reserve`) on the expected times; the risk policy
+  (:class:`mission.risk_policy.RiskPolicy`) asks for the probability of
+  getting home with it.
 - :class:`BatteryGuard` asks the one question, with the legs flown so far as
   its evidence: *does the rest of this route, with the leg in progress as
   planned, fit what remains?* The loop asks it at every waypoint (the rest of
   the route, as estimated or as LOP-P priced its legs), mid-leg and after a
   safe fallback (the rest of the leg as LOP-P planned it, then home from its
   goal), and when TOM-P plans a route (the share of what remains it keeps
-  back).
+  back). Its answer is a :class:`Verdict` (fits, the time needed, and the
+  policy's probability of getting home where it states one).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol, Sequence
+from typing import Any, Protocol, Sequence
 
 import numpy as np
 
-__all__ = ["Endurance", "LegInProgress", "ReservePolicy", "LearnedReserve", "BatteryGuard", "learned_reserve"]
+from models.polyline import rest_along
+
+__all__ = ["Endurance", "LegInProgress", "RestOfRoute", "Verdict", "ReservePolicy", "LearnedReserve", "BatteryGuard",
+           "learned_reserve"]
 
 
 @dataclass(frozen=True)
@@ -46,15 +54,54 @@ class Endurance:
         return self.total_s
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class LegInProgress:
     """The leg the vehicle is flying: ``rest_s``, LOP-P's planned time of the
     rest of it; ``elapsed_s`` the time it has flown of it, against
-    ``planned_elapsed_s``, the planned time of the stretch flown (s)."""
+    ``planned_elapsed_s``, the planned time of the stretch flown (s).
+    ``path`` (m, 3) m: the path it follows (None: not known), of which it has
+    flown ``flown_m`` (m) and is at ``position`` (3,) m."""
 
     rest_s: float
     elapsed_s: float = 0.0
     planned_elapsed_s: float = 0.0
+    path: np.ndarray | None = None
+    flown_m: float = 0.0
+    position: np.ndarray | None = None
+
+    def rest_path(self) -> np.ndarray | None:
+        """The rest of the path from where the vehicle is (m, 3) m, or None."""
+        if self.path is None:
+            return None
+        return rest_along(self.path, self.flown_m, self.path[0] if self.position is None else self.position)
+
+
+@dataclass(frozen=True, eq=False)
+class RestOfRoute:
+    """What the vehicle still has to fly to get home: the leg in progress
+    (None at a waypoint), then the legs ``edges`` ((i, j), 0-based
+    waypoints) with their expected times ``times_s`` (s: T_eps, or LOP-P's
+    prices)."""
+
+    leg: LegInProgress | None = None
+    edges: tuple = ()
+    times_s: tuple = ()
+
+    @property
+    def need_s(self) -> float:
+        """The expected time of it all (s)."""
+        return (0.0 if self.leg is None else float(self.leg.rest_s)) + float(sum(self.times_s))
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The guard's answer: ``fits``; ``need_s`` the expected time of the rest
+    (s); ``home`` the policy's probability of getting home with it
+    (:class:`mission.risk.HomeEstimate`; None for a policy that states none)."""
+
+    fits: bool
+    need_s: float
+    home: Any = None
 
 
 def learned_reserve(t_path_s, t_eps_s, floor: float, quantile: float, cap: float = 0.5) -> float:
@@ -76,14 +123,14 @@ def learned_reserve(t_path_s, t_eps_s, floor: float, quantile: float, cap: float
 
 
 class ReservePolicy(Protocol):
-    """How the guard judges an expected time against what remains, given the
-    legs flown (``flown``: [(T_path s, T_eps s)]) and the leg in progress."""
+    """How the guard judges the rest of a route against what remains, given
+    the legs flown (``flown``: [(T_path s, T_eps s)])."""
 
     def reserve(self, flown: Sequence[tuple[float, float]], leg: LegInProgress | None = None) -> float:
         """The reserve kept (a share of the expected time), for the record."""
 
-    def fits(self, need_s: float, remaining: float, flown, leg: LegInProgress | None = None) -> bool:
-        """An expected time ``need_s`` (s) fits ``remaining``."""
+    def check(self, rest: RestOfRoute, remaining: float, now: float, flown) -> Verdict:
+        """Whether ``rest`` fits ``remaining`` (s) at mission time ``now`` (s)."""
 
     def route_share(self, flown) -> float:
         """The share of what remains TOM-P keeps back when it plans a route."""
@@ -106,8 +153,9 @@ class LearnedReserve:
         tp, te = zip(*legs) if legs else ((), ())
         return learned_reserve(tp, te, self.floor, self.quantile)
 
-    def fits(self, need_s: float, remaining: float, flown, leg: LegInProgress | None = None) -> bool:
-        return need_s * (1.0 + self.reserve(flown, leg)) <= remaining
+    def check(self, rest: RestOfRoute, remaining: float, now: float, flown) -> Verdict:
+        need = rest.need_s
+        return Verdict(need * (1.0 + self.reserve(flown, rest.leg)) <= remaining, need)
 
     def route_share(self, flown) -> float:
         res = self.reserve(flown)
@@ -125,14 +173,17 @@ class BatteryGuard:
         #: (T_path s, T_eps s) of the legs flown as planned
         self.flown: list[tuple[float, float]] = []
 
-    def fits(self, later_s: Sequence[float], now: float, leg: LegInProgress | None = None) -> bool:
+    def check(self, rest: RestOfRoute, now: float) -> Verdict:
         """The guard's one question: does the rest of this route, with the
         leg in progress as planned, fit what remains at mission time ``now``?
-        ``leg``: the leg being flown (None at a waypoint); ``later_s``: the
-        expected times (s) of the legs after it (at a waypoint the rest of the
-        route; mid-leg, the way home from the leg's goal)."""
-        need = (0.0 if leg is None else leg.rest_s) + sum(later_s)
-        return self.policy.fits(need, self.endurance.remaining(now), self.flown, leg)
+        ``rest.leg``: the leg being flown (None at a waypoint); ``rest.edges``:
+        the legs after it (at a waypoint the rest of the route; mid-leg, the
+        way home from the leg's goal)."""
+        return self.policy.check(rest, self.endurance.remaining(now), now, self.flown)
+
+    def fits(self, rest: RestOfRoute, now: float) -> bool:
+        """:meth:`check`'s answer alone."""
+        return self.check(rest, now).fits
 
     def reserve(self) -> float:
         """The reserve the policy keeps now, from the legs flown (the record's ``reserves``)."""

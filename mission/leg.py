@@ -39,7 +39,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from mission.guard import LegInProgress
+from mission.guard import LegInProgress, RestOfRoute
 from mission.records import MAX_SURVEY_POINTS, MAX_TRACK_POINTS, LegRecord, search_summary, thin_track
 from mission.world import Flight, merge_judgements, timed_clearances
 from models.polyline import approach, remainder, rest_along
@@ -67,14 +67,15 @@ class LegProgress:
         the distance flown along the path (m), where the nearest sample cannot
         tell (a path over itself)."""
         total = self.cum[-1]
+        pos = np.asarray(position, float)
         if total <= 0 or self.duration <= 0:
-            return LegInProgress(0.0, t - self.t0, 0.0)
+            return LegInProgress(0.0, t - self.t0, 0.0, self.samples, total, pos)
         if along_m is None:
-            k = int(np.argmin(np.linalg.norm(self.samples - np.asarray(position, float), axis=1)))
+            k = int(np.argmin(np.linalg.norm(self.samples - pos, axis=1)))
             f = self.cum[k] / total
         else:
             f = min(max(along_m / total, 0.0), 1.0)
-        return LegInProgress((1.0 - f) * self.duration, t - self.t0, f * self.duration)
+        return LegInProgress((1.0 - f) * self.duration, t - self.t0, f * self.duration, self.samples, f * total, pos)
 
 
 def choose_fallback(belief, position, now: float, duration_s: float, speed: float, bounds, k_sigma: float,
@@ -311,7 +312,10 @@ class LegFlight:
         """No safe way on to the waypoint (the path is invalid) and the way on
         no longer gets home in time: divert home now (stress-97 held 17 times,
         1000 s, off a blocked waypoint and then could not get home)."""
-        if not self.stay and not self.path.valid and not self._fits(LegInProgress(self.path.travel_time_s)):
+        if self.stay or self.path.valid:
+            return
+        path = self.path
+        if not self._fits(LegInProgress(path.travel_time_s, path=path.samples, position=self.m.pos)):
             self.outcome = "diverted"
 
     def at_goal(self) -> bool:
@@ -346,7 +350,8 @@ class LegFlight:
     def _fits(self, leg: LegInProgress) -> bool:
         """The battery guard mid-leg: the rest of this leg as planned, then
         home from its goal, fits what remains."""
-        return self.m.guard.fits(self.m.way_home(self.goal_node), self.m.now, leg)
+        edges, times = self.m.way_home(self.goal_node)
+        return self.m.guard.fits(RestOfRoute(leg, edges, times), self.m.now)
 
     def _look(self, run, target, leg: LegInProgress, update: bool) -> str | None:
         """Between two stretches: the battery (spent: ``battery_out``; the

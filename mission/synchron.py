@@ -52,7 +52,7 @@ import numpy as np
 
 from mission.budgets import planner_budgets
 from mission.config import MissionConfig, check_update_count
-from mission.guard import BatteryGuard, Endurance, LearnedReserve, learned_reserve
+from mission.guard import BatteryGuard, Endurance, LearnedReserve, RestOfRoute, learned_reserve
 from mission.leg import LegFlight
 from mission.lopp import LOPP, Belief
 from mission.records import LegRecord, MissionRecord
@@ -162,10 +162,11 @@ class _Mission:
         time ``t0`` in the current belief (:func:`mission.survey_tasks.pattern_problem`)."""
         return pattern_problem(self.lopp, self.belief, self.vehicle, self.bounds, points, t0)
 
-    def way_home(self, node: int) -> list[float]:
-        """The fastest estimated way home from waypoint ``node``: its legs' times (s)."""
+    def way_home(self, node: int) -> tuple[tuple, tuple]:
+        """The fastest estimated way home from waypoint ``node``: its legs
+        ((i, j), 0-based) and their expected times (s)."""
         end = self.net.end
-        return [] if node == end else [float(self.estimates.times[node, end])]
+        return ((), ()) if node == end else (((node, end),), (float(self.estimates.times[node, end]),))
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> MissionRecord:
@@ -301,14 +302,15 @@ class _Mission:
         remains (:meth:`BatteryGuard.fits`)."""
         return self.guard.fits(self._rest_of_route(plan, k), self.now)
 
-    def _rest_of_route(self, plan: RoutePlan, k: int) -> list[float]:
-        """The expected times (s) of the route's legs after leg k: LOP-P's
+    def _rest_of_route(self, plan: RoutePlan, k: int) -> RestOfRoute:
+        """The route's legs after leg k with their expected times (s): LOP-P's
         prices where the guard priced them (first pricing them, see
         :meth:`_price`, once there are ``price_legs`` or fewer), else T_eps."""
         legs = list(zip(plan.sequence[k + 1:-1], plan.sequence[k + 2:]))
         if len(legs) <= self.cfg.price_legs:
             self._price(legs)
-        return [self.priced.get(e, (t, 0.0))[0] for e, t in zip(legs, plan.t_eps_s[k + 1:])]
+        times = [self.priced.get(e, (t, 0.0))[0] for e, t in zip(legs, plan.t_eps_s[k + 1:])]
+        return RestOfRoute(None, tuple(legs), tuple(times))
 
     def priced_first_plan(self, goal_node: int):
         """The guard's price of the leg from here to ``goal_node`` as the leg's
