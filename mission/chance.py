@@ -19,8 +19,8 @@ route is found with a **deterministic equivalent** and an **exact check**:
   quantile less its mean, over ``z`` times its legs' spreads), which tightens
   the next search when the check failed (heavier tails, correlation) and
   loosens it when the legs' errors partly cancel, and the search is run
-  again, at most ``rounds`` times; the best route that passed the check is
-  kept.
+  again, at most ``rounds`` times (a route that passed is loosened once);
+  the best route that passed the check is kept.
 """
 from __future__ import annotations
 
@@ -43,6 +43,7 @@ class ChancePlan:
         of the last route tried when none passed (None when none was found).
     share : the spread share ``lambda`` of the search that found it.
     rounds : searches run.  tried : [(weight, p_home, share)] of each round.
+    last : the last search's result (the planner's answer when none passed).
     """
 
     result: object | None
@@ -50,6 +51,7 @@ class ChancePlan:
     share: float
     rounds: int
     tried: list = field(default_factory=list)
+    last: object | None = None
 
     @property
     def ok(self) -> bool:
@@ -89,6 +91,10 @@ class ChanceConstraint:
         np.fill_diagonal(spread, 0.0)
         return mean, spread
 
+    def describe(self, share: float) -> str:
+        """The deterministic equivalent a search used, in words (the record's ``equivalent``)."""
+        return f"edge time = mean + {share:.3g} x {self.z:.2f} x spread"
+
     def equivalent(self, mean: np.ndarray, spread: np.ndarray, share: float) -> np.ndarray:
         """The deterministic edge times ``mean + share * z * spread`` (n, n) s."""
         with np.errstate(invalid="ignore"):
@@ -109,7 +115,7 @@ class ChanceConstraint:
         check = home or (lambda seq: leg_times.home(seq, remaining_s, self.risk))
         mean, spread = self.spreads(leg_times)
         share = self.share
-        best, best_home, best_share, last_home = None, None, share, None
+        best, best_home, best_share, last_home, res = None, None, share, None, None
         tried = []
         rounds = 0
         for rounds in range(1, self.rounds + 1):
@@ -120,15 +126,17 @@ class ChanceConstraint:
             h = check(seq)
             last_home = h
             tried.append((float(res.score), float(h.p_home), float(share)))
+            passed_before = best is not None
             if h.ok and (best is None or res.score > best.score + 1e-9):
                 best, best_home, best_share = res, h, share
             needed = self._needed_share(seq, mean, spread, h)
-            if abs(needed - share) < 0.05 or (h.ok and needed > share):
-                break  # the share this route needed is the one it was found with (or more: it passed anyway)
+            if abs(needed - share) < 0.05 or (h.ok and (needed > share or passed_before)):
+                break  # the share this route needed is the one it was found with (or more: it passed anyway;
+                # or a route passed already and was loosened once)
             share = needed
         self.share = best_share if best is not None else share
         return ChancePlan(best, best_home if best is not None else last_home, best_share if best is not None
-                          else share, rounds, tried)
+                          else share, rounds, tried, res)
 
     def _needed_share(self, seq, mean, spread, h) -> float:
         """The share at which the equivalent time of ``seq`` equals its exact

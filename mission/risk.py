@@ -40,6 +40,7 @@ has the validation; ``python -m comparisons.risk_tail`` repeats it).
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -47,6 +48,7 @@ import numpy as np
 from scipy import stats
 from scipy.interpolate import PchipInterpolator
 
+from models.spline import resample_polyline
 from models.vehicle import travel_time
 
 __all__ = ["HomeEstimate", "home_estimate", "TabulatedLegTimes", "EnsembleLegTimes", "coarse_paths",
@@ -251,21 +253,32 @@ class EnsembleLegTimes:
         self.coarse = int(coarse)
         self._paths = coarse_paths(geometry.paths, self.coarse)
         self._index = {(int(i), int(j)): e for e, (i, j) in enumerate(zip(geometry.ii, geometry.jj))}
-        self._ratios = None
-        self._gain_fields = None
+        #: what is computed once and shared by the copies of :meth:`at`: the ratio table, the gain curve's fields
+        self._shared: dict = {}
+
+    def at(self, point, t0: float) -> "EnsembleLegTimes":
+        """The same ensemble with other point estimates ``point`` (n, n) s at
+        mission time ``t0`` (s): the edge statistics are not computed again
+        (they stay those of the first time they were asked for; a route's
+        member times are always flown from the time asked)."""
+        other = copy.copy(self)
+        other.point = np.asarray(point, float)
+        other.t0 = float(t0)
+        return other
 
     @property
     def K(self) -> int:
         return len(self.ensemble)
 
     def _ratio_table(self) -> np.ndarray:
-        """(K, E) member / belief ratios of the coarse edge times from t0 (computed once)."""
-        if self._ratios is None:
+        """(K, E) member / belief ratios of the coarse edge times from t0
+        (computed once; 1 where the belief cannot fly the coarse polyline)."""
+        if "ratios" not in self._shared:
             P = self._paths
-            base = np.maximum(travel_time(P, self.belief, self.speed, t0=self.t0).time_s, 1e-9)
-            self._ratios = np.array([travel_time(P, f, self.speed, t0=self.t0).time_s / base
-                                     for f in self.ensemble.fields]).reshape(self.K, len(P))
-        return self._ratios
+            base = travel_time(P, self.belief, self.speed, t0=self.t0).time_s
+            self._shared["ratios"] = np.array([_ratio(travel_time(P, f, self.speed, t0=self.t0).time_s, base)
+                                               for f in self.ensemble.fields]).reshape(self.K, len(P))
+        return self._shared["ratios"]
 
     def edge_moments(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean (n, n), standard deviation (n, n)) of each edge's member
@@ -278,40 +291,48 @@ class EnsembleLegTimes:
         np.fill_diagonal(std, 0.0)
         ii, jj = self.geometry.ii, self.geometry.jj
         T = self.point[ii, jj]
-        mean[ii, jj] = T * R.mean(axis=0)
-        std[ii, jj] = T * R.std(axis=0, ddof=1)
+        with np.errstate(invalid="ignore"):  # an edge without a route: inf times a spread of 0
+            mean[ii, jj] = T * R.mean(axis=0)
+            std[ii, jj] = T * R.std(axis=0, ddof=1)
         bad = ~np.isfinite(self.point)
         mean[bad] = std[bad] = np.inf
         return mean, std
 
-    def _parts(self, seq, lead) -> list:
-        """[(coarse polyline, point time s)] of the lead stretch and the legs of seq."""
+    def _parts(self, seq, lead, times=None) -> list:
+        """[(coarse polyline, point time s)] of the lead stretch and the legs
+        of seq (their point times ``times`` s, default the point estimates)."""
         parts = []
         if lead is not None:
             poly = np.asarray(lead[0], float)
             if len(poly) > self.coarse:
-                from models.spline import resample_polyline
-
                 poly = resample_polyline(poly, self.coarse)
             parts.append((poly, float(lead[1])))
-        for a, b in zip(seq[:-1], seq[1:]):
+        legs = list(zip(seq[:-1], seq[1:]))
+        times = [self.point[a, b] for a, b in legs] if times is None else list(times)
+        if len(times) != len(legs):
+            raise ValueError(f"{len(times)} leg times for {len(legs)} legs")
+        for (a, b), t in zip(legs, times):
             e = self._index.get((int(a), int(b)))
             if e is None:
                 raise KeyError(f"no polyline for edge {int(a) + 1}-{int(b) + 1}")
-            parts.append((self._paths[e], float(self.point[a, b])))
+            parts.append((self._paths[e], float(t)))
         return parts
 
-    def route_times(self, seq, t0: float | None = None, lead=None) -> np.ndarray:
+    def route_times(self, seq, t0: float | None = None, lead=None, times=None) -> np.ndarray:
         """(K, L) member times of the legs of ``seq`` flown one after the
         other from ``t0`` (s; default the estimates' time), each member's leg
         starting when its previous one ends. ``lead``: (polyline (m, 3), its
         point time s) of a stretch flown first (the rest of the leg in
-        progress, as LOP-P planned it), returned as the first column."""
-        return self._timed(self._parts(seq, lead), self.ensemble.fields, self.t0 if t0 is None else float(t0))
+        progress, as LOP-P planned it), returned as the first column;
+        ``times``: the legs' point times (s; default the point estimates)."""
+        return self._timed(self._parts(seq, lead, times), self.ensemble.fields,
+                           self.t0 if t0 is None else float(t0))
 
-    def _timed(self, parts, fields, t0: float) -> np.ndarray:
+    def _timed(self, parts, fields, t0: float, bases=None) -> np.ndarray:
         """(len(fields), len(parts)) the parts' point times scaled by each
-        field's / the belief's coarse times, flown one after the other from t0."""
+        field's / the point's own field's coarse times, flown one after the
+        other from t0. ``bases``: the field each part's point time was
+        estimated in (None, or a None entry: the belief)."""
         if not parts:
             return np.zeros((len(fields), 0))
         poly = np.vstack([parts[0][0]] + [p[1:] for p, _ in parts[1:]])
@@ -321,29 +342,49 @@ class EnsembleLegTimes:
         def times(field):
             return np.diff(travel_time(poly[None], field, self.speed, t0=t0).arrival_s[0][ends])
 
-        base = np.maximum(times(self.belief), 1e-9)
-        return np.array([point * times(f) / base for f in fields]).reshape(len(fields), len(parts))
+        base = times(self.belief)
+        for f in {id(b): b for b in (bases or ()) if b is not None and b is not self.belief}.values():
+            mine = np.array([b is f for b in bases])
+            base[mine] = times(f)[mine]
+        return np.array([point * _ratio(times(f), base) for f in fields]).reshape(len(fields), len(parts))
 
-    def route_distribution(self, seq, t0: float | None = None, lead=None) -> dict:
+    def route_distribution(self, seq, t0: float | None = None, lead=None, times=None, estimated_in=None) -> dict:
         """What P_home is estimated from, for the route ``seq`` (after the
-        ``lead`` stretch) from ``t0``: ``sums`` (K,) the members' route times,
-        s; ``gain`` (the members' gain quantiles, the route's gain curve at
-        ``GAIN_NODES``) or None; ``extra_var_s2`` the legs' independent
-        path errors, s^2 (the keywords of :func:`home_estimate`)."""
+        ``lead`` stretch, its legs' point times ``times`` estimated in the
+        fields ``estimated_in``, default the belief) from ``t0``: ``sums``
+        (K,) the members' route times, s; ``gain`` (the members' gain
+        quantiles, the route's gain curve at ``GAIN_NODES``) or None;
+        ``extra_var_s2`` the legs' independent path errors, s^2 (the keywords
+        of :func:`home_estimate`). A leg estimated in an earlier belief is
+        first carried into this one by the ratio of its polyline's times in
+        the two."""
         t0 = self.t0 if t0 is None else float(t0)
-        parts = self._parts(seq, lead)
-        sums = self._timed(parts, self.ensemble.fields, t0).sum(axis=1)
-        extra = float(np.sum((self.path_sigma * np.array([t for _, t in parts])) ** 2))
+        parts = self._parts(seq, lead, times)
+        bases = None if not estimated_in else [None] * (len(parts) - len(estimated_in)) + list(estimated_in)
+        sums = self._timed(parts, self.ensemble.fields, t0, bases).sum(axis=1)
+        point = np.array([t for _, t in parts])
+        extra = float(np.sum((self.path_sigma * point) ** 2)) if np.isfinite(point).all() else math.inf
         gain = None
         if self.ensemble.gain_z is not None and self.ensemble.gain_sigma > 0:
-            if self._gain_fields is None:
-                self._gain_fields = [self.ensemble.at_gain(z) for z in GAIN_NODES]
-            gain = (self.ensemble.gain_z, self._timed(parts, self._gain_fields, t0).sum(axis=1))
+            if "gain_fields" not in self._shared:
+                self._shared["gain_fields"] = [self.ensemble.at_gain(z) for z in GAIN_NODES]
+            gain = (self.ensemble.gain_z, self._timed(parts, self._shared["gain_fields"], t0, bases).sum(axis=1))
         return {"sums": sums, "gain": gain, "extra_var_s2": extra}
 
-    def home(self, seq, remaining_s: float, risk: float, t0: float | None = None, lead=None) -> HomeEstimate:
-        """P_home of the route ``seq`` (after the ``lead`` stretch) with
+    def home(self, seq, remaining_s: float, risk: float, t0: float | None = None, lead=None, times=None,
+             estimated_in=None) -> HomeEstimate:
+        """P_home of the route ``seq`` (after the ``lead`` stretch, its legs'
+        point times ``times`` estimated in ``estimated_in``) with
         ``remaining_s`` left, from ``t0`` (:func:`home_estimate` of
         :meth:`route_distribution`: the gain integrated over its law where
         the ensemble has one)."""
-        return home_estimate(remaining_s=remaining_s, risk=risk, **self.route_distribution(seq, t0, lead))
+        return home_estimate(remaining_s=remaining_s, risk=risk,
+                             **self.route_distribution(seq, t0, lead, times, estimated_in))
+
+
+def _ratio(member_s, belief_s) -> np.ndarray:
+    """Member / belief times of the same polylines: 1 where the belief's is
+    not finite (no information), inf where only the member's is not."""
+    m, b = np.asarray(member_s, float), np.asarray(belief_s, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(np.isfinite(b), m / np.maximum(b, 1e-9), 1.0)
