@@ -81,11 +81,13 @@ class RestOfRoute:
     """What the vehicle still has to fly to get home: the leg in progress
     (None at a waypoint), then the legs ``edges`` ((i, j), 0-based
     waypoints) with their expected times ``times_s`` (s: T_eps, or LOP-P's
-    prices)."""
+    prices), each estimated in the current field ``estimated_in`` (the
+    belief of that moment; empty: all in the belief now)."""
 
     leg: LegInProgress | None = None
     edges: tuple = ()
     times_s: tuple = ()
+    estimated_in: tuple = ()
 
     @property
     def need_s(self) -> float:
@@ -135,6 +137,12 @@ class ReservePolicy(Protocol):
     def route_share(self, flown) -> float:
         """The share of what remains TOM-P keeps back when it plans a route."""
 
+    def terms(self, flown) -> str:
+        """What the policy keeps, in words (for the record's reasons)."""
+
+    def time_factor(self, flown) -> float:
+        """The factor TOM-P's expected times are taken at (1: as estimated)."""
+
 
 @dataclass(frozen=True)
 class LearnedReserve:
@@ -160,6 +168,12 @@ class LearnedReserve:
     def route_share(self, flown) -> float:
         res = self.reserve(flown)
         return res / (1.0 + res)  # the route fits remaining / (1 + reserve)
+
+    def terms(self, flown) -> str:
+        return f"a {100 * self.reserve(flown):.0f} % reserve"
+
+    def time_factor(self, flown) -> float:
+        return 1.0  # the reserve is the margin
 
 
 class BatteryGuard:
@@ -192,6 +206,14 @@ class BatteryGuard:
     def route_share(self) -> float:
         """The share of what remains that TOM-P keeps back for the next route."""
         return self.policy.route_share(self.flown)
+
+    def terms(self) -> str:
+        """What the guard keeps now, in words ("a 3 % reserve", "P_home >= 0.999")."""
+        return self.policy.terms(self.flown)
+
+    def time_factor(self) -> float:
+        """The factor on the expected times the policy takes from the legs flown (1: as estimated)."""
+        return self.policy.time_factor(self.flown)
 
     def record_leg(self, t_path_s: float, t_eps_s: float) -> None:
         """A leg flown as planned: its time T_path against its expectation T_eps (s)."""
