@@ -6,17 +6,27 @@ honest edge-time estimates (:mod:`mission.estimates`: around land, in the
 forecast current), asks the route planner chosen by name, and returns a
 :class:`RoutePlan`: the waypoint sequence with the expected time T_eps of
 each leg, as recorded in the paper's Table 2.
+
+Given the edges' time distributions (:class:`mission.risk.EnsembleLegTimes`)
+a plan states P_home, the probability of getting home with it; given a
+:class:`mission.chance.ChanceConstraint` as well, TOM-P plans the route with
+the most weight whose P_home is at least 1 - eps: any route planner searches
+the constraint's deterministic equivalent (a quantile-like time per edge,
+linear in the route, so the MILP takes it as it is), the chosen route is
+checked by the members' route times and the search re-run with the share it
+needed (:mod:`mission.chance`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from mission.estimates import EdgeEstimates, edge_geometry, estimate_edges
-from planners.base import RouteProblem, RouteResult, Termination
-from planners.route.data import mission_cost_value
+from planners.base import RouteProblem, RouteResult, Status, Termination
 from planners.registry import make
+from planners.route.data import mission_cost_value
 
 __all__ = ["TOMP", "RoutePlan"]
 
@@ -40,6 +50,11 @@ class RoutePlan:
     planner: str
     routes: dict = field(default_factory=dict, repr=False)
     result: RouteResult | None = field(default=None, repr=False)
+    #: P_home of the route (mission.risk.HomeEstimate; None without the edges' distributions)
+    home: object | None = None
+    #: the chance constraint's search: its deterministic equivalent in words and the searches run ("" / 0: none)
+    equivalent: str = ""
+    search_rounds: int = 0
 
     def leg_route(self, k: int, positions) -> np.ndarray:
         """The polyline the estimate assumed for leg k (m)."""
@@ -59,7 +74,16 @@ class RoutePlan:
             "gap": self.result.gap if self.result is not None else None,
             "work_done": self.result.work_done if self.result is not None else 0,
             "work_unit": self.result.work_unit if self.result is not None else "",
+            **_home_record(self.home), "equivalent": self.equivalent, "search_rounds": self.search_rounds,
         }
+
+
+def _home_record(home) -> dict:
+    """A plan's P_home, the quantile of its time used and K (None each without an estimate)."""
+    if home is None:
+        return {"p_home": None, "quantile_s": None, "quantile": None, "members": None}
+    return {"p_home": float(home.p_home), "quantile_s": float(home.quantile_s), "quantile": 1.0 - float(home.risk),
+            "members": int(home.members)}
 
 
 class TOMP:
@@ -85,19 +109,24 @@ class TOMP:
         self.clearance_m = clearance_m
         self._geometry = None  # (network, terrain, geometry): the edges' polylines, computed once
 
-    def estimates(self, network, vehicle, current, terrain, now: float, bounds=None) -> EdgeEstimates:
-        """Edge times in ``current`` from time ``now``; the edges' geometry
-        (water routes around land) is computed once per network and terrain."""
-        if self.estimator == "straight-still":
-            return estimate_edges(network.positions, vehicle.speed, None, None, self.estimator)
+    def geometry(self, network, terrain, bounds=None):
+        """The edges' polylines (:class:`mission.estimates.EdgeGeometry`:
+        water routes around land for the ``water-forecast`` estimator),
+        computed once per network and terrain."""
         cached = self._geometry
         if cached is None or cached[0] is not network or cached[1] is not terrain:
             kw = {} if bounds is None else {"x_range": bounds[0], "y_range": bounds[1]}
             geo = edge_geometry(network.positions, terrain, self.clearance_m,
                                 detour=self.estimator == "water-forecast", **kw)
             self._geometry = cached = (network, terrain, geo)
+        return cached[2]
+
+    def estimates(self, network, vehicle, current, terrain, now: float, bounds=None) -> EdgeEstimates:
+        """Edge times in ``current`` from time ``now``, along :meth:`geometry`."""
+        if self.estimator == "straight-still":
+            return estimate_edges(network.positions, vehicle.speed, None, None, self.estimator)
         return estimate_edges(network.positions, vehicle.speed, current, terrain, self.estimator, t0=now,
-                              geometry=cached[2])
+                              geometry=self.geometry(network, terrain, bounds))
 
     def route_problem(self, network, node: int, remaining_s: float, used_edges, est: EdgeEstimates,
                       name: str = "", reserve_fraction: float | None = None) -> RouteProblem:
@@ -110,19 +139,60 @@ class TOMP:
             positions=network.positions, name=name)
 
     def plan(self, network, node: int, remaining_s: float, used_edges, est: EdgeEstimates, seed: int,
-             warm_start: RouteResult | None = None, reserve_fraction: float | None = None) -> RoutePlan:
+             warm_start: RouteResult | None = None, reserve_fraction: float | None = None, leg_times=None,
+             chance=None, risk: float = 0.001) -> RoutePlan:
         """A route from ``node`` to the network's end within ``remaining_s``
-        less the reserve (``reserve_fraction``; None: the module's)."""
-        problem = self.route_problem(network, node, remaining_s, used_edges, est, reserve_fraction=reserve_fraction)
-        res = self.planner.plan(problem, self.budget, seed=seed, warm_start=warm_start)
+        less the reserve (``reserve_fraction``; None: the module's).
+
+        leg_times : the edges' time distributions at this plan's time
+            (:class:`mission.risk.EnsembleLegTimes`, point estimates
+            ``est.times``): the plan states its P_home (at ``1 - risk``).
+        chance : a :class:`mission.chance.ChanceConstraint` (with
+            ``leg_times``): the route with the most weight whose P_home is at
+            least ``1 - chance.risk``, planned for all of ``remaining_s``
+            (the reserve is the constraint's). The plan's CPU time is the
+            whole call's (searches, edge statistics, checks)."""
+        cpu0 = time.process_time()
+        if chance is not None:
+            res, home, rounds, equivalent = self._chance_plan(network, node, remaining_s, used_edges, est, seed,
+                                                             warm_start, leg_times, chance)
+        else:
+            problem = self.route_problem(network, node, remaining_s, used_edges, est,
+                                         reserve_fraction=reserve_fraction)
+            res = self.planner.plan(problem, self.budget, seed=seed, warm_start=warm_start)
+            seq = [int(i) for i in res.sequence] if res.feasible else []
+            home = leg_times.home(seq, remaining_s, risk) if leg_times is not None and len(seq) > 1 else None
+            rounds, equivalent = 0, ""
         seq = [int(i) for i in res.sequence] if res.feasible else []
-        t_eps = [float(problem.travel_time[a, b]) for a, b in zip(seq[:-1], seq[1:])]
-        w = [float(network.weights[a, b]) for a, b in zip(seq[:-1], seq[1:])]
-        n_tasks = int(sum(bool(network.task[a, b]) for a, b in zip(seq[:-1], seq[1:])))
+        legs = list(zip(seq[:-1], seq[1:]))
+        t_eps = [float(est.times[a, b]) for a, b in legs]
+        w = [float(network.weights[a, b]) for a, b in legs]
+        n_tasks = int(sum(bool(network.task[a, b]) for a, b in legs))
         t_m = float(sum(t_eps))
         return RoutePlan(
             sequence=seq, t_eps_s=t_eps, n_tasks=n_tasks, weight=float(sum(w)), valid=bool(res.feasible and seq),
-            mission_cost=mission_cost_value(t_m, remaining_s, sum(w)) if seq else float("inf"), cpu_s=res.cpu_s,
+            mission_cost=mission_cost_value(t_m, remaining_s, sum(w)) if seq else float("inf"),
+            cpu_s=res.cpu_s if leg_times is None else time.process_time() - cpu0,
             t_m_s=t_m, t_total_s=float(remaining_s), estimator=est.estimator, status=res.status.value,
             message=res.message, planner=res.planner,
-            routes={k: v for k, v in est.routes.items() if k in set(zip(seq[:-1], seq[1:]))}, result=res)
+            routes={k: v for k, v in est.routes.items() if k in set(legs)}, result=res, home=home,
+            equivalent=equivalent, search_rounds=rounds)
+
+    def _chance_plan(self, network, node, remaining_s, used_edges, est, seed, warm_start, leg_times, chance):
+        """The chance-constrained search (:meth:`ChanceConstraint.plan`): (the
+        result, marked infeasible when no route passed the check; its P_home;
+        the searches run; the equivalent in words)."""
+        base = self.route_problem(network, node, remaining_s, used_edges, est, reserve_fraction=0.0)
+
+        def solve(times, budget_s):
+            problem = replace(base, travel_time=times, time_budget_s=budget_s)
+            return self.planner.plan(problem, self.budget, seed=seed, warm_start=warm_start)
+
+        cp = chance.plan(solve, leg_times, remaining_s)
+        res = cp.result if cp.ok else cp.last  # the search always runs at least once
+        if not cp.ok:
+            best = max((p for _, p, _ in cp.tried), default=0.0)
+            res = replace(res, feasible=False, status=Status.INFEASIBLE,
+                          message=f"no route reaches waypoint {network.end + 1} with P_home >= {1 - chance.risk:g} "
+                                  f"(best found {best:.4f}; {res.status.value}: {res.message})")
+        return res, cp.home, cp.rounds, chance.describe(cp.share)
