@@ -90,17 +90,20 @@ def affine(field: CurrentField, gain: float, bias=(0.0, 0.0, 0.0), within_cap: b
     return core if not b.any() else SumField((core, UniformCurrent(*b)))
 
 
-def continued(field: CurrentField, t: float, walk_seed: int) -> CurrentField:
+def continued(field: CurrentField, t: float, walk_seed: int, freeze_others: bool = False) -> CurrentField:
     """Another realisation of ``field``'s evolution after time t (s): each
     evolving Lamb part continues along a random walk of its own drawn from
     ``walk_seed`` (:meth:`models.ocean.LambVortexField.continued`); parts
     without a known law of evolution (uniform, shear, gridded, frozen) stay
-    as they are."""
+    as they are, or, with ``freeze_others``, as they were at t (a measured
+    truth: its later changes are not known, only the Lamb law is)."""
     if isinstance(field, LambVortexField):
         return field.continued(t, walk_seed)
     if isinstance(field, SumField):
         seeds = np.random.SeedSequence([int(walk_seed), 3]).generate_state(len(field.fields))
-        return SumField(tuple(continued(f, t, int(s)) for f, s in zip(field.fields, seeds)))
+        return SumField(tuple(continued(f, t, int(s), freeze_others) for f, s in zip(field.fields, seeds)))
+    if freeze_others and not field.steady:
+        return FrozenField(field, float(t))
     return field
 
 
@@ -218,7 +221,7 @@ class Uncertainty:
             if measured:
                 # B = s C + b, so a truth consistent with B is (B - b_k) / s_k = m (B - b_k): the measured gain s
                 # and bias b are what B is made of, not knowledge of the errors
-                base = continued(belief.base, belief.t_freeze, int(w)) if self.evolve else \
+                base = continued(belief.base, belief.t_freeze, int(w), freeze_others=True) if self.evolve else \
                     FrozenField(belief.base, belief.t_freeze)
                 out.append(affine(base, float(belief.scale) * m, m * (np.asarray(belief.bias, float)
                                                                       - np.r_[b_k, 0.0]), within_cap=True))

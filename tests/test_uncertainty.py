@@ -121,6 +121,21 @@ def test_members_are_the_measured_map_undone_by_each_members_error():
     assert not np.array_equal(u.members_of(B, 2400.0, stream=4).gain_z, ens.gain_z)
 
 
+def test_a_measured_truth_without_a_law_of_evolution_is_not_known_after_its_measurement():
+    """A gridded truth that changes at 1000 s, measured at 0 s: the members are the map as measured at 0 s
+    at every later time (the vehicle knows the Lamb law, not a file's future), whatever the draw."""
+    t = np.array([0.0, 999.0, 1000.0, 1e6])
+    U = np.zeros((4, 1, 2, 2))
+    U[2:] = 1.0
+    truth = GriddedCurrent(t, np.array([0.0]), np.array([-1e5, 1e5]), np.array([-1e5, 1e5]), U, np.zeros_like(U))
+    B = FrozenField(truth, 0.0)
+    ens = Uncertainty.for_measurement(0.1, members=8, seed=2).members_of(B, 0.0)
+    P = _points(10)
+    for f in ens.fields:
+        np.testing.assert_allclose(f.velocity(P, 5000.0), f.velocity(P, 0.0), atol=1e-12)
+        assert np.abs(f.velocity(P, 5000.0)[:, 0]).max() < 0.2  # about 0 m/s, the measured map
+
+
 def test_forecast_members_are_gain_times_the_forecast_plus_bias():
     F = UniformCurrent(0.4, 0.1)
     u = Uncertainty(members=8, forecast_gain_sigma=0.2, forecast_bias_sigma_m_s=0.05, mode="forecast", seed=1)
