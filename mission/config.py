@@ -2,7 +2,8 @@
 
 :class:`MissionConfig` is what the loop of :mod:`mission.synchron` is told:
 the scenario's ``[mission]`` keys (the time budget, the overrun tolerance,
-the safe fallback's hold, the battery guard's reserve floor and quantile),
+the safe fallback's hold, the battery guard: its kind, risk and recovery
+waypoints, or its reserve floor and quantile),
 the period of the world updates, and the loop's own constants (how many legs
 the battery guard prices with LOP-P, how long a price is kept, ...). It is
 frozen: nothing changes it while the mission runs.
@@ -25,6 +26,12 @@ class MissionConfig:
     overrun_tolerance_s: float = 0.0
     #: the safe fallback (no valid path) holds station, or steps away, this long (s)
     hold_s: float = 60.0
+    #: the battery guard: "risk" (P_home >= 1 - risk, mission.risk_policy) or "reserve" (a learned reserve)
+    guard: str = "risk"
+    #: eps: the largest accepted probability of not getting home (the risk guard; every plan states P_home)
+    risk: float = 0.001
+    #: waypoints (0-based) where the vehicle may also be recovered after a route cut
+    recovery: tuple = ()
     #: the battery guard's smallest reserve, a share of the expected time of the rest of the route
     reserve_floor: float = 0.03
     #: the quantile of the legs' T_path / T_eps ratios the learned reserve covers
@@ -60,7 +67,8 @@ class MissionConfig:
         period = update_period(scenario, world)
         check_update_count(scenario, period, time_budget_s)
         return cls(time_budget_s=time_budget_s, overrun_tolerance_s=float(m["overrun_tolerance_s"]),
-                   hold_s=float(m["hold_s"]), reserve_floor=float(m["reserve_fraction"]),
+                   hold_s=float(m["hold_s"]), guard=m["guard"], risk=float(m["risk"]),
+                   recovery=scenario.recovery_nodes(), reserve_floor=float(m["reserve_fraction"]),
                    reserve_quantile=float(m["reserve_quantile"]), update_period_s=period)
 
 

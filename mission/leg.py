@@ -350,8 +350,7 @@ class LegFlight:
     def _fits(self, leg: LegInProgress) -> bool:
         """The battery guard mid-leg: the rest of this leg as planned, then
         home from its goal, fits what remains."""
-        edges, times = self.m.way_home(self.goal_node)
-        return self.m.guard.fits(RestOfRoute(leg, edges, times), self.m.now)
+        return self.m.guard.fits(RestOfRoute(leg, *self.m.way_home(self.goal_node)), self.m.now)
 
     def _look(self, run, target, leg: LegInProgress, update: bool) -> str | None:
         """Between two stretches: the battery (spent: ``battery_out``; the

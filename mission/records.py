@@ -52,6 +52,9 @@ class LegRecord:
     #: a survey leg (it flew a pattern): area, pattern (1-based), reversed, weight (the pattern's),
     #: flown_share (of its survey lines), weight_collected; None for a transit leg (left out of the JSON)
     survey: dict | None = None
+    #: the battery guard's P_home of the rest of the route at the leg's end (None: not asked, or a guard
+    #: that states none)
+    p_home: float | None = None
 
 
 @dataclass
@@ -69,10 +72,15 @@ class MissionRecord:
     estimator: str
     update_period_s: float
     time_budget_s: float
+    #: the battery guard (kind "risk" or "reserve", risk eps, members K, recovery waypoints 1-based) and the
+    #: belief's error model it prices risk with (models.uncertainty.Uncertainty.describe())
+    guard: dict = field(default_factory=dict)
     route_plans: list = field(default_factory=list)
     legs: list = field(default_factory=list)
     #: the vehicle reached the destination
     arrived: bool = False
+    #: after a route cut, the recovery waypoint (1-based, scenario mission.recovery) the vehicle went to instead
+    recovered_at: int | None = None
     #: tasks were dropped and the vehicle sent home (route_cut_reason says why)
     route_cut: bool = False
     route_cut_reason: str | None = None
@@ -98,6 +106,8 @@ class MissionRecord:
     fallbacks: int = 0
     cpu_route_s: float = 0.0
     cpu_path_s: float = 0.0
+    #: CPU time of the battery guard's risk estimates (TOM-P's plans count their own in cpu_route_s)
+    cpu_guard_s: float = 0.0
     wall_s: float = 0.0
     #: the survey areas (mission.survey_tasks): per area its water, coverage, notes, patterns (edge, weight,
     #: flown_share, weight_collected) and weight_collected; left out of the JSON without areas
@@ -109,9 +119,10 @@ class MissionRecord:
 
     @property
     def success(self) -> bool:
-        """Arrived at the destination and never in land or an obstacle in the
-        truth (a route cut alone is not a failure)."""
-        return self.arrived and self.collisions == 0
+        """Arrived at the destination (or, after a route cut, a recovery
+        waypoint) and never in land or an obstacle in the truth (a route cut
+        alone is not a failure)."""
+        return (self.arrived or self.recovered_at is not None) and self.collisions == 0
 
     def to_dict(self) -> dict:
         keep, self.adaptation = self.adaptation, {}

@@ -52,10 +52,12 @@ import numpy as np
 
 from mission.budgets import planner_budgets
 from mission.config import MissionConfig, check_update_count
-from mission.guard import BatteryGuard, Endurance, LearnedReserve, RestOfRoute, learned_reserve
+from mission.chance import ChanceConstraint
+from mission.guard import BatteryGuard, Endurance, LearnedReserve, LegInProgress, RestOfRoute, Verdict, learned_reserve
 from mission.leg import LegFlight
 from mission.lopp import LOPP, Belief
 from mission.records import LegRecord, MissionRecord
+from mission.risk_policy import MissionRisk, RiskPolicy
 from mission.survey_tasks import COMPLETE_SHARE, build_survey_tasks, pattern_problem
 from mission.tomp import TOMP, RoutePlan
 from mission.world import World
@@ -85,8 +87,16 @@ class _Mission:
         self.cfg = MissionConfig.from_scenario(scenario, self.world) if config is None else config
         #: what remains of the battery, and the guard that keeps the destination within it
         self.endurance = Endurance(self.cfg.time_budget_s)
-        self.guard = BatteryGuard(LearnedReserve(self.cfg.reserve_floor, self.cfg.reserve_quantile,
-                                                 self.cfg.min_progress_s), self.endurance)
+        #: the risk model: every route plan states its P_home; with the risk guard, TOM-P's chance constraint
+        #: and the guard's checks keep it at least 1 - risk
+        self.risk = MissionRisk(self.world.uncertainty, self.cfg.risk, self.vehicle.speed,
+                                lambda: self.tomp.geometry(self.net, self.world.terrain, self.bounds))
+        self.chance = ChanceConstraint(self.cfg.risk) if self.cfg.guard == "risk" else None
+        if self.cfg.guard == "risk":
+            policy = RiskPolicy(self.risk, lambda: self.belief.current, lambda: self.estimates.times)
+        else:
+            policy = LearnedReserve(self.cfg.reserve_floor, self.cfg.reserve_quantile, self.cfg.min_progress_s)
+        self.guard = BatteryGuard(policy, self.endurance)
         self.now = 0.0
         self.node = self.net.start
         self.pos = self.net.positions[self.node].copy()
@@ -96,7 +106,9 @@ class _Mission:
         self.calls = 0
         #: TOM-P's edge estimates of the last route plan (with the guard's prices); None before it
         self.estimates = None
-        self.priced: dict[tuple[int, int], tuple[float, float]] = {}  # edge -> (LOP-P's planned time s, when)
+        self.estimated_in = None  # the current they were estimated in
+        #: edge -> (LOP-P's planned time s, when s, the current it was planned in)
+        self.priced: dict[tuple[int, int], tuple[float, float, object]] = {}
         self._priced_plan = None  # the price of the next leg, kept as its first plan (see priced_first_plan)
         self.belief = self.observe()
         self.bar = None
@@ -116,10 +128,15 @@ class _Mission:
             frame={"origin_lat": a["origin_lat"], "origin_lon": a["origin_lon"]}, vehicle=self.vehicle.describe(),
             network=self.net.describe() if self.survey is None else {**self.net.describe(),
                                                                       "names": self.survey.names()},
-            estimator=self.tomp.estimator,
+            estimator=self.tomp.estimator, guard=self._guard_record(),
             update_period_s=period if math.isfinite(period) else None, time_budget_s=self.cfg.time_budget_s,
             remaining_time_s=self.cfg.time_budget_s, flown_sequence=[self.node + 1],
             survey_areas=[] if self.survey is None else self.survey.describe())
+
+    def _guard_record(self) -> dict:
+        """The battery guard and the risk model, for the record."""
+        return {"kind": self.cfg.guard, "risk": self.cfg.risk, "members": self.risk.members,
+                "recovery": [k + 1 for k in self.cfg.recovery], "uncertainty": self.world.uncertainty.describe()}
 
     # ------------------------------------------------------------------ the vehicle and its world
     def next_seed(self) -> int:
@@ -162,11 +179,16 @@ class _Mission:
         time ``t0`` in the current belief (:func:`mission.survey_tasks.pattern_problem`)."""
         return pattern_problem(self.lopp, self.belief, self.vehicle, self.bounds, points, t0)
 
-    def way_home(self, node: int) -> tuple[tuple, tuple]:
-        """The fastest estimated way home from waypoint ``node``: its legs
-        ((i, j), 0-based) and their expected times (s)."""
-        end = self.net.end
-        return ((), ()) if node == end else (((node, end),), (float(self.estimates.times[node, end]),))
+    def way_home(self, node: int) -> tuple[tuple, tuple, tuple]:
+        """The fastest estimated way home from waypoint ``node`` (to the
+        destination or a recovery waypoint): its legs ((i, j), 0-based),
+        their expected times (s) and the currents they were estimated in."""
+        ends = (self.net.end,) + tuple(self.cfg.recovery)
+        if node in ends:
+            return (), (), ()
+        times = self.estimates.times[node]
+        end = min(ends, key=lambda c: times[c])
+        return ((node, end),), (float(times[end]),), (self.estimated_in,)
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> MissionRecord:
@@ -196,14 +218,14 @@ class _Mission:
             if rounds > self.cfg.price_rounds:
                 self.cut_route(f"at waypoint {self.node + 1}: after {self.cfg.price_rounds} routes, none of whose "
                                f"last legs as LOP-P priced them fit the remaining {self.remaining:.0f} s "
-                               f"with a {100 * self.guard.reserve():.0f} % reserve")
+                               f"with {self.guard.terms()}")
                 return None
             plan = self.plan_route()
         if not plan.valid:
             end = self.net.end
             fastest = self.estimates.times[self.node, end]
             self.cut_route(f"at waypoint {self.node + 1}: no route reaches waypoint {end + 1} within the "
-                           f"remaining {self.remaining:.0f} s with a {100 * self.guard.reserve():.0f} % reserve "
+                           f"remaining {self.remaining:.0f} s with {self.guard.terms()} "
                            f"(direct estimate {fastest:.0f} s; {plan.status}: {plan.message})")
             return None
         return plan
@@ -218,12 +240,14 @@ class _Mission:
             est = self.survey.estimates(est, self.survey.price(self.pattern_problem, self.now))
         if self.priced:  # the guard's LOP-P prices replace TOM-P's estimates of those edges
             times = est.times.copy()
-            for (i, j), (t, _) in self.priced.items():
+            for (i, j), (t, *_) in self.priced.items():
                 times[i, j] = t
             est = replace(est, times=times)
-        self.estimates = est
+        self.estimates, self.estimated_in = est, self.belief.current
+        leg_times = self.risk.leg_times(self.belief.current, est.times * self.guard.time_factor(), self.now)
         plan = self.tomp.plan(self.net, self.node, self.remaining, self.used, est, self.next_seed(),
-                              reserve_fraction=self.guard.route_share())
+                              reserve_fraction=self.guard.route_share(), leg_times=leg_times, chance=self.chance,
+                              risk=self.cfg.risk)
         self.rec.route_plans.append(plan.to_record())
         self.rec.reserves.append(self.guard.reserve())
         self.rec.cpu_route_s += plan.cpu_s
@@ -241,29 +265,59 @@ class _Mission:
                 return False
             if leg.outcome == "diverted":
                 self.cut_route(f"battery guard on leg {leg.edge[0]}-{leg.edge[1]}: the waypoint and then "
-                               f"home no longer fit the remaining {self.remaining:.0f} s with the "
-                               f"reserve learned from the legs so far", from_waypoint=False)
+                               f"home no longer fit the remaining {self.remaining:.0f} s with "
+                               f"{self.guard.terms()}", from_waypoint=False)
                 return False
             if self.node == self.net.end:
                 return False
             overran = leg.t_path_s > leg.t_eps_s + self.cfg.overrun_tolerance_s
-            if overran or not self._route_fits(plan, k):
+            verdict = self._route_check(plan, k)
+            leg.p_home = None if verdict.home is None else float(verdict.home.p_home)
+            if overran or not verdict.fits:
                 leg.replan = True
                 return True
         return False
 
     def cut_route(self, reason: str, from_waypoint: bool = True) -> None:
         """The route is cut: record why and go home on a planned path (from the
-        waypoint the vehicle is at, or from where it was diverted)."""
+        waypoint the vehicle is at, or from where it was diverted), to the
+        destination or the nearest recovery waypoint it reaches
+        (:meth:`recovery_target`)."""
         r = self.rec
         r.route_cut = True
         r.route_cut_reason = f"{r.route_cut_reason}; {reason}" if r.route_cut_reason else reason
-        end = self.net.end
-        if self.node == end and from_waypoint:
+        ends = (self.net.end,) + tuple(self.cfg.recovery)
+        if self.node in ends and from_waypoint:
             return
+        end = self.recovery_target(from_waypoint)
         t_eps = float(self.estimates.times[self.node, end]) if from_waypoint else None
         route = self.estimates.routes.get((self.node, end)) if from_waypoint else None
         self.fly_leg(end, t_eps, route, len(r.route_plans) - 1, home=True)
+
+    def recovery_target(self, from_waypoint: bool) -> int:
+        """Where a cut route goes: the destination, or (where the scenario
+        names recovery waypoints) the one with the shortest expected time
+        among those reached with P_home >= 1 - risk, else the one most likely
+        reached. From a waypoint the ways are TOM-P's edges; from where the
+        vehicle was diverted, LOP-P's plans to each."""
+        ends = (self.net.end,) + tuple(self.cfg.recovery)
+        if len(ends) == 1:
+            return ends[0]
+        best = None
+        for c in ends:
+            if from_waypoint:
+                rest = RestOfRoute(None, ((self.node, c),), (float(self.estimates.times[self.node, c]),),
+                                   (self.estimated_in,))
+            else:
+                res = self.lopp.plan_alone(self.path_problem(self.net.positions[c]), self.next_seed())
+                self.rec.cpu_path_s += res.cpu_s
+                rest = RestOfRoute(LegInProgress(float(res.travel_time_s) if res.valid else math.inf,
+                                                 path=res.samples, position=self.pos))
+            home = self.risk.home(rest, self.remaining, self.now, self.belief.current, self.estimates.times)
+            key = (home.ok, -rest.need_s if home.ok else home.p_home)
+            if best is None or key > best[0]:
+                best = (key, c)
+        return best[1]
 
     def fly_leg(self, goal_node: int, t_eps: float | None, route, plan_idx: int, home: bool = False) -> LegRecord:
         """Fly to waypoint ``goal_node`` (the steps of :class:`LegFlight`);
@@ -287,11 +341,14 @@ class _Mission:
         r = self.rec
         end = self.net.end
         r.arrived = self.node == end and not r.battery_out
+        if not r.arrived and r.route_cut and self.node in self.cfg.recovery and not r.battery_out:
+            r.recovered_at = self.node + 1
         r.remaining_time_s = self.remaining
-        if not r.arrived and r.failure is None:
+        if not r.arrived and r.recovered_at is None and r.failure is None:
             r.failure = f"the vehicle did not reach the destination (waypoint {end + 1})"
         if r.collisions and r.failure is None:
             r.failure = f"the flown track entered land or an obstacle in {r.collisions} pieces"
+        r.cpu_guard_s = self.risk.cpu_s
         r.wall_s = time.perf_counter() - t0
         return r
 
@@ -299,8 +356,12 @@ class _Mission:
     def _route_fits(self, plan: RoutePlan, k: int) -> bool:
         """The waypoint battery guard: the rest of the route after leg k, as
         estimated when it was planned, or as LOP-P priced its legs, fits what
-        remains (:meth:`BatteryGuard.fits`)."""
-        return self.guard.fits(self._rest_of_route(plan, k), self.now)
+        remains (:meth:`_route_check`)."""
+        return self._route_check(plan, k).fits
+
+    def _route_check(self, plan: RoutePlan, k: int) -> Verdict:
+        """The guard's verdict on the rest of the route after leg k (:meth:`BatteryGuard.check`)."""
+        return self.guard.check(self._rest_of_route(plan, k), self.now)
 
     def _rest_of_route(self, plan: RoutePlan, k: int) -> RestOfRoute:
         """The route's legs after leg k with their expected times (s): LOP-P's
@@ -309,8 +370,12 @@ class _Mission:
         legs = list(zip(plan.sequence[k + 1:-1], plan.sequence[k + 2:]))
         if len(legs) <= self.cfg.price_legs:
             self._price(legs)
-        times = [self.priced.get(e, (t, 0.0))[0] for e, t in zip(legs, plan.t_eps_s[k + 1:])]
-        return RestOfRoute(None, tuple(legs), tuple(times))
+        times, made_in = [], []
+        for e, t in zip(legs, plan.t_eps_s[k + 1:]):
+            price = self.priced.get(e)
+            times.append(t if price is None else price[0])
+            made_in.append(self.estimated_in if price is None else price[2])
+        return RestOfRoute(None, tuple(legs), tuple(times), tuple(made_in))
 
     def priced_first_plan(self, goal_node: int):
         """The guard's price of the leg from here to ``goal_node`` as the leg's
@@ -348,7 +413,7 @@ class _Mission:
             res = self._price_leg(i, j, t)
             self.rec.cpu_path_s += res.cpu_s
             time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
-            self.priced[(i, j)] = (time_s if res.valid else math.inf, self.now)
+            self.priced[(i, j)] = (time_s if res.valid else math.inf, self.now, self.belief.current)
             self.rec.prices.append({"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
                                     "valid": bool(res.valid), "stopped_by": res.stopped_by})
             t += time_s

@@ -104,10 +104,13 @@ def test_too_small_a_budget_cuts_the_route_and_fails_honestly(tmp_path, capsys):
 
 
 def test_unforeseen_current_never_runs_silently_past_the_budget():
-    # a cross current of almost V that the planners do not know slows every leg several times over
+    # a cross current of almost V that the planners do not know (24 times the forecast's bias sigma) slows
+    # every leg several times over: the guard may cut the route or the battery may run out (on main before
+    # the risk guard it did both), but the record says which and why, and no time is flown past the budget
     extra = '[current]\nkind = "uniform"\nv = 2.45\n[forecast]\nkind = "none"\n'
     rec = run_mission(small(seed=2, budget=2500, extra=extra)).to_dict()
-    assert rec["route_cut"] and rec["route_cut_reason"]
+    assert rec["route_cut"] or rec["battery_out"]
+    assert (rec["route_cut_reason"] if rec["route_cut"] else "battery ran out" in rec["failure"])
     assert rec["success"] == (rec["arrived"] and rec["collisions"] == 0)
     assert rec["remaining_time_s"] >= -1e-6
     assert all(leg["remaining_s"] >= -1e-6 for leg in rec["legs"])

@@ -102,7 +102,7 @@ y = [-3000, 3000]
 depth = [0, 40]
 [network]
 positions = [[0, 0, 10], [6000, 0, 10], [6000, 2000, 10], [0, 2000, 10], [0, 1000, 10]]
-task_edges = [[1, 2, 5], [2, 3, 5], [3, 4, 5], [4, 5, 5]]
+task_edges = [[1, 2, 6], [2, 3, 5], [3, 4, 5], [4, 5, 5]]  # 1-2-5 (7) beats 1-4-5 (6)
 [mission]
 start = 1
 end = 5
@@ -147,31 +147,34 @@ def test_the_guard_never_diverts_a_leg_to_the_destination():
     assert all(p["t_s"] - q["t_s"] >= 120.0 - 1e-6 for q, p in zip(leg["plans"][1:], leg["plans"][2:]))
 
 
-def line_with_obstacle(budget: float):
+def line_with_obstacle(budget: float, guard: str = "risk"):
     """LINE with a third waypoint off the line and a 900-m obstacle on the leg 2-3, in still water."""
     extra = ('[current]\nkind = "uniform"\nu = 0.0\n[forecast]\nkind = "none"\n'
              '[[obstacles]]\nx = 3000\ny = 1100\nradius = 900')
     text = (LINE.format(budget=budget, path="firefly", extra=extra)
             .replace("[4000, 0, 10]]", "[2000, 2000, 10], [4000, 0, 10]]")
             .replace("y = [-2000, 2000]", "y = [-1000, 3000]")
+            .replace("observation_noise = 0.0", f'observation_noise = 0.0\nguard = "{guard}"')
             .replace('route = "greedy"', 'route = "milp"').replace("seed = 3", "seed = 4"))
     return load_scenario(text=text)
 
 
-def test_the_guard_prices_the_last_legs_with_lopp_and_goes_home_the_way_that_fits():
+@pytest.mark.parametrize("guard, budget", [("reserve", 2450), ("risk", 2800)])
+def test_the_guard_prices_the_last_legs_with_lopp_and_goes_home_the_way_that_fits(guard, budget):
     """TOM-P's edge estimates see the current, not obstacles: 1-2-3 is estimated at 2 x 1131 s = 2262 s, which
-    fits 2450 s with the 3 % reserve, but a 900-m obstacle sits on the leg 2-3, and LOP-P's path around it is
-    about 19 % longer. The guard prices the route's last legs with LOP-P before flying them, TOM-P plans again
-    with those prices and the vehicle goes straight home (1-3, 1600 s) with time left, instead of flying to 2
-    and running out of battery on the way home."""
-    rec = run_mission(line_with_obstacle(2450)).to_dict()
+    fits 2450 s with the 3 % reserve (and 2800 s with P_home >= 0.999 in a forecast wrong by its default
+    error, 0.1 m/s of bias: its 0.999 quantile is about 2690 s), but a 900-m obstacle sits on the leg 2-3, and
+    LOP-P's path around it is about 19 % longer. The guard prices the route's last legs with LOP-P before
+    flying them, TOM-P plans again with those prices and the vehicle goes straight home (1-3, 1600 s) with time
+    left, instead of flying to 2 and running out of battery on the way home."""
+    rec = run_mission(line_with_obstacle(budget, guard)).to_dict()
     assert rec["flown_sequence"] == [1, 3]
     assert rec["arrived"] and not rec["battery_out"] and rec["remaining_time_s"] > 700.0 and rec["success"]
     priced = {tuple(p["edge"]): p for p in rec["prices"]}
     assert priced[(2, 3)]["priced_s"] > 1.15 * priced[(2, 3)]["estimate_s"]
     assert abs(priced[(1, 2)]["priced_s"] / priced[(1, 2)]["estimate_s"] - 1.0) < 0.02  # open water: as estimated
     # with more battery the task is worth its detour: the priced route fits and is flown
-    full = run_mission(line_with_obstacle(3200)).to_dict()
+    full = run_mission(line_with_obstacle(3200, guard)).to_dict()
     assert full["flown_sequence"] == [1, 2, 3] and full["arrived"]
     assert full["weight_collected"] > rec["weight_collected"]
 

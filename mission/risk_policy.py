@@ -1,0 +1,182 @@
+"""The battery guard's risk policy: the probability of getting home, re-checked as the mission runs.
+
+:class:`MissionRisk` is one mission's risk model: the belief's error model
+(:class:`models.uncertainty.Uncertainty`), eps, the vehicle's speed and the
+edges' polylines (TOM-P's). For each new belief (a world update: a new
+current map) it draws the K plausible truths once, from a stream of their
+own, and keeps the edges' statistics (:class:`mission.risk.EnsembleLegTimes`)
+for every plan made in that belief (:meth:`MissionRisk.leg_times`).
+:meth:`MissionRisk.home` is P_home of a rest of route
+(:class:`mission.guard.RestOfRoute`): the rest of the leg in progress along
+LOP-P's path with LOP-P's planned time, then the legs after it along their
+polylines with their expected times (T_eps, or LOP-P's prices, carried into
+the current belief when they were estimated in an earlier one), each
+member's legs flown one after the other from now.
+
+:class:`RiskPolicy` is the guard's policy (:class:`mission.guard.ReservePolicy`):
+the rest fits when P_home >= 1 - eps. It estimates P_home afresh at every
+waypoint, after a fallback, at a new belief and on a new path; between those,
+while the vehicle flies the same path in the same belief, it carries the last
+estimate forward: the (1 - eps) quantile of the rest, less the planned time
+flown since, against what remains. A vehicle that keeps to its plan keeps its
+margin, one that falls behind loses it; a margin that would be lost is
+estimated afresh before the vehicle is turned home. TOM-P keeps nothing back
+(:meth:`RiskPolicy.route_share` is 0): the chance constraint is its reserve.
+
+The model is checked against the legs flown (:func:`evidence_factor`): when
+the legs' times say, beyond the noise the model expects of them, that its
+times run short (a current the model does not foresee), the rest's expected
+times are scaled up by what they say, and TOM-P plans with them too
+(:meth:`RiskPolicy.time_factor`). A model that is right leaves the factor at 1.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from mission.guard import RestOfRoute, Verdict
+from mission.risk import EnsembleLegTimes, HomeEstimate
+
+__all__ = ["MissionRisk", "RiskPolicy", "evidence_factor", "LEG_NOISE"]
+
+#: the relative error of one flown leg's time against its expected time that the model expects (the
+#: members' spread of a leg, median 1.6-2.2 %, and the path's against the edge's polyline, robust spread
+#: 1.2-2.5 %, on the development worlds: docs/risk.md)
+LEG_NOISE = 0.035
+
+
+def evidence_factor(flown, noise: float = LEG_NOISE, min_leg_s: float = 120.0, z: float = 2.0) -> float:
+    """What the legs flown (``flown``: [(T_path s, T_eps s)]) say of the
+    expected times: ``exp(b)``, with ``b`` the legs' mean log overrun
+    ``ln(T_path / T_eps)`` weighted by T_eps, when it exceeds ``z`` times
+    its standard error under the model (each leg's log time off by
+    ``noise``, independently: ``noise sqrt(sum w^2) / sum w``); else 1 (the
+    model stands). Legs shorter than ``min_leg_s`` say too little to count."""
+    legs = [(tp, te) for tp, te in flown if np.isfinite(tp) and np.isfinite(te) and te >= min_leg_s and tp > 0]
+    if not legs:
+        return 1.0
+    tp, w = (np.array(v, float) for v in zip(*legs))
+    b = float(w @ np.log(tp / w) / w.sum())
+    se = noise * float(np.sqrt(w @ w)) / float(w.sum())
+    return float(np.exp(b)) if b > z * se else 1.0
+
+
+class MissionRisk:
+    """One mission's risk model (see the module docstring).
+
+    uncertainty : the belief's error model.  risk : eps.  speed : V, m/s.
+    geometry : returns the edges' polylines (:class:`mission.estimates.EdgeGeometry`).
+    """
+
+    def __init__(self, uncertainty, risk: float, speed: float, geometry: Callable):
+        self.uncertainty = uncertainty
+        self.risk = float(risk)
+        self.speed = float(speed)
+        self._geometry = geometry
+        self._belief = None  # the belief of the last ensemble drawn
+        self._base: EnsembleLegTimes | None = None
+        self._streams = 0  # ensembles drawn: each belief's members come from a stream of their own
+        #: CPU time (s) of the guard's estimates (TOM-P's plans count theirs in the plan)
+        self.cpu_s = 0.0
+
+    @property
+    def members(self) -> int:
+        """K."""
+        return int(self.uncertainty.members)
+
+    def leg_times(self, belief, point, now: float) -> EnsembleLegTimes:
+        """The edges' time distributions in ``belief`` at mission time ``now``
+        (s), with the point estimates ``point`` (n, n) s: the members drawn
+        and the edge statistics computed once per belief."""
+        if belief is not self._belief or self._base is None:
+            ensemble = self.uncertainty.members_of(belief, now, self._streams)
+            self._streams += 1
+            self._base = EnsembleLegTimes(self._geometry(), point, ensemble, self.speed, now)
+            self._belief = belief
+        return self._base.at(point, now)
+
+    def home(self, rest: RestOfRoute, remaining_s: float, now: float, belief, point) -> HomeEstimate:
+        """P_home of ``rest`` with ``remaining_s`` (s) left at mission time
+        ``now`` in ``belief`` (``point``: the point estimates of the edges)."""
+        lt = self.leg_times(belief, point, now)
+        lead = None
+        if rest.leg is not None and rest.leg.rest_s > 0:
+            poly = rest.leg.rest_path()
+            if poly is not None and len(poly) >= 2 and np.linalg.norm(poly[-1] - poly[0]) > 0:
+                lead = (poly, float(rest.leg.rest_s))
+        seq = [rest.edges[0][0]] + [j for _, j in rest.edges] if rest.edges else []
+        if lead is None and not rest.edges:  # nothing left to fly
+            return HomeEstimate(float(remaining_s >= 0), 0.0, 0.0, 0.0, lt.K, self.risk, float(remaining_s))
+        return lt.home(seq, remaining_s, self.risk, t0=now, lead=lead, times=rest.times_s,
+                       estimated_in=rest.estimated_in or None)
+
+
+@dataclass(frozen=True, eq=False)
+class _Carried:
+    """The last fresh estimate mid-leg: for what (belief, path, legs after
+    it), its quantile (s), the planned rest of the leg then (s), the estimate."""
+
+    belief: object
+    path: object
+    edges: tuple
+    times_s: tuple
+    quantile_s: float
+    rest_s: float
+    home: HomeEstimate
+
+    def holds_for(self, belief, rest: RestOfRoute) -> bool:
+        return (self.belief is belief and self.path is rest.leg.path and self.edges == rest.edges
+                and self.times_s == rest.times_s)
+
+
+class RiskPolicy:
+    """The battery guard's policy with a stated risk (see the module
+    docstring): the rest of a route fits when its P_home is at least
+    ``1 - model.risk``. ``belief`` returns the planners' current now,
+    ``point`` TOM-P's point estimates of the edges (n, n) s."""
+
+    def __init__(self, model: MissionRisk, belief: Callable, point: Callable):
+        self.model = model
+        self._belief = belief
+        self._point = point
+        self._carried: _Carried | None = None
+
+    def reserve(self, flown, leg=None) -> float:
+        """No reserve share: the risk is priced (the record's ``reserves`` hold 0)."""
+        return 0.0
+
+    def route_share(self, flown) -> float:
+        """TOM-P plans for all that remains: the chance constraint is its reserve."""
+        return 0.0
+
+    def terms(self, flown) -> str:
+        """What the policy keeps, in words."""
+        f = self.time_factor(flown)
+        scaled = f" on expected times scaled by {f:.2f} (the legs flown)" if f > 1.0 else ""
+        return f"P_home >= {1.0 - self.model.risk:g}{scaled}"
+
+    def time_factor(self, flown) -> float:
+        """The factor on the expected times that the legs flown call for (:func:`evidence_factor`)."""
+        return evidence_factor(flown)
+
+    def check(self, rest: RestOfRoute, remaining: float, now: float, flown) -> Verdict:
+        """P_home of ``rest`` against ``1 - eps`` (carried forward mid-leg, see the module docstring)."""
+        belief = self._belief()
+        f = self.time_factor(flown)
+        if f != 1.0:
+            leg = rest.leg if rest.leg is None else replace(rest.leg, rest_s=rest.leg.rest_s * f)
+            rest = replace(rest, leg=leg, times_s=tuple(t * f for t in rest.times_s))
+        c = self._carried
+        if rest.leg is not None and c is not None and c.holds_for(belief, rest):
+            if c.quantile_s - (c.rest_s - rest.leg.rest_s) <= remaining:
+                return Verdict(True, rest.need_s, c.home)
+        cpu0 = time.process_time()
+        home = self.model.home(rest, remaining, now, belief, self._point())
+        self.model.cpu_s += time.process_time() - cpu0
+        if rest.leg is not None:
+            self._carried = _Carried(belief, rest.leg.path, rest.edges, rest.times_s, home.quantile_s,
+                                     float(rest.leg.rest_s), home)
+        return Verdict(home.ok, rest.need_s, home)
