@@ -17,6 +17,7 @@ Records are read with ``.get`` where the key may be missing: per route plan
 """
 from __future__ import annotations
 
+import math
 import textwrap
 
 from mission.figures import plot_leg_adaptation, plot_mission, plot_time_management
@@ -36,6 +37,11 @@ TABLE2_COLUMNS = (
     ("T_CPU", "s", "CPU time of the planner call (route row: TOM-P; leg row: LOP-P, all its re-plans)"),
     ("T_M", "s", "the route's expected time: the sum of its legs' T_eps"),
     ("T_Total", "s", "time left in the battery when the route was planned"),
+    ("P_home", "-", "the estimated probability of reaching the destination with the route (its rest taking no "
+                    "longer than T_Total; docs/risk.md), floored to 4 decimals; the risk guard keeps it at least "
+                    "1 - risk"),
+    ("T_q", "s", "the quantile used: the route's time not exceeded with probability 1 - risk"),
+    ("K", "count", "plausible truths of the current (ensemble members) the estimate was made with"),
     ("PP", "", "leg number within the route plan (a LOP-P leg)"),
     ("E_G", "", "the leg's edge: from-to waypoint numbers"),
     ("viol", "m", "violation of the flown track judged in the truth (eq. 15 terms, metres of path weighted "
@@ -79,6 +85,26 @@ def search_outcome(plan: dict) -> str:
     else:
         parts.append("optimality unknown" + (f", gap {100 * gap:.2f}%" if gap is not None else ""))
     return "; ".join(parts)
+
+
+def _finite(v):
+    return v if v is not None and v == v and abs(v) != float("inf") else None
+
+
+def _p_home(p) -> str:
+    """P_home floored to 4 decimals (0.99996 is shown 0.9999, never 1.0000), "-" when not stated."""
+    if p is None:
+        return f"{'-':>6}"
+    return f"{math.floor(float(p) * 1e4) / 1e4:>6.4f}"
+
+
+def _chance_note(plan: dict) -> str:
+    """How the chance constraint searched, after a plan's label ("" without it)."""
+    eq = plan.get("equivalent")
+    if not eq:
+        return ""
+    n = plan.get("search_rounds") or 0
+    return f"; chance constraint: {eq} ({n} search{'es' if n != 1 else ''})"
 
 
 def _flag(leg: dict, last: bool, arrived: bool) -> str:
@@ -130,12 +156,14 @@ def table2(rec: dict) -> str:
         seq = plan.get("sequence") or []
         out.append(f"M_SEQ-{p_idx + 1}: {_fmt_seq(seq) if seq else '(none)'}")
         out.append(f"  {'N_Tsk':>5} {'W_M':>6} {'Valid':>5} {'MC':>7} {'T_CPU':>7} {'T_M':>8} {'T_Total':>8}"
-                   f"  {plan.get('planner', '?')}: {search_outcome(plan)}; edge times: {plan.get('estimator', '?')}")
+                   f" {'P_home':>6} {'T_q':>7} {'K':>4}  {plan.get('planner', '?')}: {search_outcome(plan)}; "
+                   f"edge times: {plan.get('estimator', '?')}{_chance_note(plan)}")
         mc = plan.get("mission_cost")
         mc = mc if mc is not None and mc == mc and mc != float("inf") else None
         out.append(f"  {plan.get('n_tasks', 0):>5d} {plan.get('weight', 0.0):>6.0f} {int(bool(plan.get('valid'))):>5d} "
                    f"{_num(mc, '.3f', 7)} {plan.get('cpu_s', 0.0):>7.2f} {plan.get('t_m_s', 0.0):>8.0f} "
-                   f"{plan.get('t_total_s', 0.0):>8.0f}")
+                   f"{plan.get('t_total_s', 0.0):>8.0f} {_p_home(plan.get('p_home'))} "
+                   f"{_num(_finite(plan.get('quantile_s')), '.0f', 7)} {_num(plan.get('members'), 'd', 4)}")
         mine = [leg for leg in legs if leg.get("plan") == p_idx]
         if mine:
             out.append(f"  {'PP':>3} {'E_G':>7} {'viol':>8} {'path C':>8} {'T_CPU':>6} {'T_path':>8} {'T_eps':>8} "
@@ -166,7 +194,10 @@ def table2_legend(rec: dict | None = None, width: int = 110) -> str:
         "Route-plan labels: '<planner>: stopped by converged | work budget | wall clock; optimal (proven) | not "
         "proven optimal, gap g% | optimality unknown' (gap = (bound - weight) / bound, for planners that prove a "
         "bound); 'edge times' names the estimator of T_eps (water-forecast: around land in the forecast current; "
-        "straight-still: straight lines in still water). A '-' is a value the record does not hold.",
+        "straight-still: straight lines in still water); 'chance constraint' the deterministic equivalent the "
+        "route planner searched (each edge's time its members' mean plus a share of z = the normal's 1 - risk "
+        "quantile times its spread) and the searches run before the route passed the exact check of P_home. "
+        "A '-' is a value the record does not hold.",
     ]
     if rec is None or rec.get("survey_areas"):
         notes.append("A leg marked 'survey AREA #k: p %' flew that survey pattern of the area (entry to exit, or "
@@ -191,6 +222,15 @@ def _clearance_note(rec: dict) -> str:
     return f" (closest: {', '.join(parts)})" if parts else ""
 
 
+def _guard_note(rec: dict) -> str:
+    """The guard's CPU time and what it kept, after the summary's CPU ("" in records without a guard)."""
+    g = rec.get("guard") or {}
+    if not g:
+        return ""
+    keeps = f"P_home >= {1 - g.get('risk', 0.0):g}" if g.get("kind") == "risk" else "a learned reserve"
+    return f", guard {rec.get('cpu_guard_s', 0.0):.1f} s ({keeps}, K = {g.get('members', '?')})"
+
+
 def summary_line(rec: dict) -> str:
     """The mission's outcome: arrived or not, time left, weight, tasks,
     distance, plans, safety in the truth, sonar re-plans and fallbacks, CPU;
@@ -202,7 +242,8 @@ def summary_line(rec: dict) -> str:
          f"{len(rec.get('route_plans') or [])} route plans, {len(rec.get('legs') or [])} legs; "
          f"{rec.get('collisions', 0)} collisions in the truth{_clearance_note(rec)}; "
          f"{rec.get('event_replans', 0)} sonar re-plans, {rec.get('fallbacks', 0)} fallbacks; "
-         f"CPU TOM-P {rec.get('cpu_route_s', 0.0):.1f} s, LOP-P {rec.get('cpu_path_s', 0.0):.1f} s")
+         f"CPU TOM-P {rec.get('cpu_route_s', 0.0):.1f} s, LOP-P {rec.get('cpu_path_s', 0.0):.1f} s"
+         f"{_guard_note(rec)}")
     if rec.get("survey_areas"):
         s += "\n" + survey_summary(rec)
     if rec.get("route_cut"):

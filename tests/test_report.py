@@ -83,7 +83,7 @@ def test_table2_columns_are_all_defined_in_the_legend(mission):
     for line in text.splitlines():
         s = line.strip()
         if s.startswith("N_Tsk") or s.startswith("PP"):
-            headers |= set(s.replace("path C", "path_C").split()[:10 if s.startswith("PP") else 7])
+            headers |= set(s.replace("path C", "path_C").split()[:10])
     defined = {c.replace(" ", "_") for c, _, _ in TABLE2_COLUMNS}
     assert headers and headers <= defined
     for col, unit, _ in TABLE2_COLUMNS:
