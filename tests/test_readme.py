@@ -2,7 +2,8 @@
 
 The README's "A worked example" block is an excerpt of what `synchron run` prints on the embedded default
 scenario; every line of it (but `...`) must appear in the real output. CPU times are the only numbers
-allowed to differ (they depend on the machine): the T_CPU column of Table 2 and the CPU summary are masked.
+allowed to differ (they depend on the machine): the T_CPU column of Table 2 and the CPU summary (TOM-P, LOP-P,
+the battery guard) are masked.
 """
 from __future__ import annotations
 
@@ -36,6 +37,7 @@ def mask_cpu(lines: list[str]) -> list[str]:
         elif not tokens or not re.fullmatch(r"[-+.\d]+", tokens[0]):
             col = None if "T_CPU" not in tokens else col
         ln = re.sub(r"CPU TOM-P [\d.]+ s, LOP-P [\d.]+ s", "CPU TOM-P * s, LOP-P * s", ln)
+        ln = re.sub(r", guard [\d.]+ s \(", ", guard * s (", ln)
         out.append(" ".join(ln.split()))
     return out
 
