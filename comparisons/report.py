@@ -295,13 +295,16 @@ def _table(header: list, rows: list) -> str:
     return "\n".join(lines)
 
 
-def render_markdown(report: Report, summary: list[dict], figures: list[Path], notes: list[str] = ()) -> str:
-    """summary.md: the per-planner table, the per-case table, the references and the figures."""
+def render_markdown(report: Report, summary: list[dict], figures: list[Path], notes: list[str] = (),
+                    findings: list[str] = ()) -> str:
+    """summary.md: the per-planner table, the suite's findings, the per-case table, the references and the figures."""
     s = report.suite
     lines = [f"# {s.name}", "", s.description, ""]
     lines += _md_header(report)
     lines += _md_planners(report, summary)
     lines += _md_aggregates(report, summary)
+    if findings:
+        lines += ["## Findings", ""] + list(findings) + [""]
     lines += _md_per_case(report)
     lines += _md_references(report)
     lines += ["## Statuses", ""]
@@ -615,7 +618,13 @@ def write_report(report: Report, out_dir, *, ompl_log: bool = False, figures: bo
         else:
             notes.append("--ompl-log applies to path suites only")
     summary = summary_rows(report)
-    files.append(atomic_write_text(out / "summary.md", render_markdown(report, summary, figs, notes)))
+    findings = []
+    if report.rows:
+        try:
+            findings = list(report.suite.findings(report))
+        except Exception as exc:
+            notes.append(f"suite findings failed: {type(exc).__name__}: {exc}")
+    files.append(atomic_write_text(out / "summary.md", render_markdown(report, summary, figs, notes, findings)))
     files.append(atomic_write_json(out / "summary.json", {"suite": report.suite.describe(), "meta": report.meta,
-                                                          "planners": summary, "notes": notes}))
+                                                          "planners": summary, "findings": findings, "notes": notes}))
     return {"files": files, "figures": figs, "notes": notes, "summary": summary}

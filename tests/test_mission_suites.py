@@ -104,3 +104,35 @@ def test_mission_stress_quick_runs_a_mission_and_reports_safety_over_all_runs():
     md = render_markdown(rep, [planner], [])
     assert "## Over all runs" in md
     assert f"| `greedy+straight` | 1 | {int(row['collided'])}/1 | {row['hit_pieces']} |" in md
+
+
+def test_guard_both_flies_each_mission_with_both_guards_and_reports_calibration_and_weight(tmp_path):
+    """--option guard=both: the same world and seed flown with the risk guard and the fixed reserve; the
+    row keeps the reserve's outcome (reserve_*) and the weight given up; the report's findings hold the
+    calibration of the stated P_home (both guards' plans) and the weight given up, and the figures the
+    reliability diagrams."""
+    from comparisons.report import Report
+    from comparisons.suites.mission_common import calibration_findings, guard_findings
+
+    opts = {"missions": "2", "waypoints": "4", "guard": "both"}
+    suite = get_suite("mission-montecarlo")(SuiteOptions(quick=True, extra=opts))
+    assert suite.run_budget_s() == 2 * get_suite("mission-montecarlo")(SuiteOptions(quick=True)).run_budget_s()
+    rows = []
+    for case in suite.cases():
+        row = suite.run(case, "greedy+straight", seed=0, budget_s=240.0)
+        assert row["guard"] == "risk" and row["weight_given_up"] == row["reserve_weight"] - row["weight"]
+        assert row["extra"]["p_home"] and row["extra"]["reserve_p_home"]  # both guards' plans state P_home
+        assert all(0.0 <= p <= 1.0 for p in row["extra"]["p_home"] + row["extra"]["reserve_p_home"])
+        row.update(suite=suite.name, case=case.name, planner="greedy+straight", run=0, seed=0)
+        rows.append(row)
+    rep = Report(suite, suite.cases(), ["greedy+straight"], rows, {}, 1)
+    cal = "\n".join(calibration_findings(rep))
+    assert "Calibration of P_home: `greedy+straight (risk guard)`" in cal
+    assert "Calibration of P_home: `greedy+straight (reserve guard)`" in cal and "no bin holds 30 plans" in cal
+    (given,) = [ln for ln in guard_findings(rep) if ln.startswith("On the same 2 missions")]
+    assert "with the risk guard" in given and "given up (reserve - risk) median" in given
+    figs = suite.figures(rep, tmp_path)
+    assert {f.name for f in figs} >= {"calibration-1.png", "calibration-2.png"}
+    assert all(f.stat().st_size > 5000 for f in figs)
+    with pytest.raises(SuiteInputError, match="guard"):
+        get_suite("mission-stress")(SuiteOptions(extra={"guard": "hope"})).cases()

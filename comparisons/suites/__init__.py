@@ -27,6 +27,7 @@ The interface (class attributes declare, methods compute)::
         def run(self, case, planner, *, seed, budget_s) -> dict: ...   # one run: a flat dict of metrics
         def reference(self, case, *, seed, budget_s) -> dict | None: ... # {"value": ..., ...}
         def figures(self, report, out_dir) -> list[Path]: ...          # suite-specific PNGs
+        def findings(self, report) -> list[str]: ...                    # suite-specific markdown lines
         def check_planner(self, spec) -> None: ...                      # default: registry.make(kind, spec)
 
 - ``run`` returns a *flat* dict of metrics (numbers, bools, short strings).
@@ -153,6 +154,11 @@ class Suite:
     def reference(self, case: Case, *, seed: int, budget_s: float) -> dict | None:
         """The case's reference (``{"value": ...}``), or None without one."""
         return None
+
+    def findings(self, report) -> list[str]:
+        """Markdown lines of what the suite finds over the whole sweep (its
+        "Findings" section of summary.md); none by default."""
+        return []
 
     def figures(self, report, out_dir: Path) -> list[Path]:
         """Suite-specific PNGs (the generic ones are drawn by the report)."""

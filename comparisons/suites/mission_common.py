@@ -5,6 +5,15 @@ mission families (``mission-montecarlo``, ``mission-stress``).
 A mission suite's planner spec is ``ROUTE+PATH`` (e.g. ``aco+firefly``,
 ``milp+firefly>casadi``): the route planner inside TOM-P and the path planner
 inside LOP-P, each a registry spec.
+
+The seeded families fly the scenario's battery guard (``[mission] guard``,
+the risk guard by default); the option ``guard=reserve`` flies the fixed
+reserve instead, and ``guard=both`` flies every mission with both, on the
+same world and seed, the fixed reserve's outcome in the row's ``reserve_*``
+metrics. They report how well the plans' stated P_home held
+(:func:`calibration_findings`: P_home bins against the arrival frequency,
+with the reliability figure) and, with ``guard=both``, the weight the risk
+guard gave up against the fixed reserve (:func:`guard_findings`).
 """
 from __future__ import annotations
 
@@ -17,7 +26,14 @@ from comparisons.suites import Case, Suite, SuiteInputError
 from planners.registry import SpecError, make
 
 __all__ = ["split_spec", "check_mission_spec", "mission_scenario", "mission_metrics", "run_mission_row",
-           "SeededMissions", "SAFETY_SUMMARY"]
+           "SeededMissions", "SAFETY_SUMMARY", "GUARD_OPTIONS", "calibration_findings", "guard_findings"]
+
+#: the suites' option ``guard``: the battery guard the missions fly ([mission] guard), or both
+GUARD_OPTIONS = ("risk", "reserve", "both")
+#: what a ``guard=both`` row keeps of the fixed reserve's mission, as ``reserve_<metric>``
+RESERVE_METRICS = ("weight", "arrived", "battery_out", "route_cut", "collided", "remaining_time_s", "n_tasks",
+                   "p_home_first", "cpu_s")
+
 
 def split_spec(spec: str) -> tuple[str, str]:
     """``"aco+firefly>casadi"`` -> ``("aco", "firefly>casadi")``."""
@@ -93,6 +109,7 @@ def mission_metrics(rec: dict) -> dict:
     what is left is the truth's current, not the believed one, at the turns."""
     plans = rec["route_plans"]
     legs = rec["legs"]
+    stated = [p["p_home"] for p in plans if p.get("valid") and p.get("p_home") is not None]
     n_lopp = sum(1 + leg["path_replans"] for leg in legs)
     hits = int(rec.get("collisions") or 0)
     battery_out = (bool(rec["battery_out"]) if "battery_out" in rec
@@ -124,26 +141,33 @@ def mission_metrics(rec: dict) -> dict:
         "min_obstacle_clearance_m": obstacle,
         "min_true_clearance_m": _min_or_none(land, obstacle),
         "mission_cost": plans[0]["mission_cost"] if plans and plans[0]["valid"] else None,
+        "guard": (rec.get("guard") or {}).get("kind", "reserve"),
+        "p_home_first": stated[0] if stated else None,
+        "p_home_min": min(stated) if stated else None,
         "cpu_route_s": rec["cpu_route_s"],
         "cpu_path_s": rec["cpu_path_s"],
+        "cpu_guard_s": rec.get("cpu_guard_s", 0.0),
         "cpu_per_tomp_s": rec["cpu_route_s"] / max(len(plans), 1),
         "cpu_per_lopp_s": rec["cpu_path_s"] / max(n_lopp, 1),
-        "cpu_s": rec["cpu_route_s"] + rec["cpu_path_s"],
+        "cpu_s": rec["cpu_route_s"] + rec["cpu_path_s"] + rec.get("cpu_guard_s", 0.0),
         "message": (rec.get("failure") or rec.get("route_cut_reason") or rec.get("aborted_reason") or "")[:200],
     }
 
 
 def run_mission_row(scenario, spec: str, seed: int, keep_legs: bool = True) -> dict:
-    """Run one mission and return its metrics, with the per-leg times (for
-    the Fig. 15 plot) and the Table 2 text under ``extra``."""
+    """Run one mission and return its metrics, with the P_home each valid
+    route plan stated (for the calibration) and, with ``keep_legs``, the
+    per-leg times (for the Fig. 15 plot) and the Table 2 text under ``extra``."""
     from mission.report import table2
     from mission.synchron import run_mission
 
     route, path = split_spec(spec)
     rec = run_mission(scenario, route, path, seed=seed).to_dict()
     row = mission_metrics(rec)
+    row["extra"] = {"p_home": [p["p_home"] for p in rec["route_plans"]
+                               if p.get("valid") and p.get("p_home") is not None]}
     if keep_legs:
-        row["extra"] = {
+        row["extra"] |= {
             "legs": [{k: leg[k] for k in ("edge", "t_path_s", "t_eps_s", "remaining_s", "replan", "plan")}
                      for leg in rec["legs"]],
             "time_budget_s": rec["time_budget_s"],
@@ -225,6 +249,7 @@ class SeededMissions(Suite):
         if n < 0 or first < 0 or not 2 <= lo <= hi:
             raise SuiteInputError(f"{self.name}: needs missions >= 0, first_seed >= 0 and waypoints lo-hi with "
                                   f"2 <= lo <= hi (got missions={n}, first_seed={first}, waypoints={lo}-{hi})")
+        self.default_guard()
         rng = np.random.default_rng(np.random.SeedSequence([2016, 14]))
         sizes = rng.integers(lo, hi + 1, size=first + n)[first:]
         return [Case(f"{self.case_prefix}-{k}", {"seed": k, "waypoints": int(w), "budget": budget}, float(w), i)
@@ -235,10 +260,40 @@ class SeededMissions(Suite):
         extra = self.quick_tables if self.options.quick else {}
         return {t: {**self.tables.get(t, {}), **extra.get(t, {})} for t in {**self.tables, **extra}}
 
+    def default_guard(self) -> str | None:
+        """The option ``guard`` (risk, reserve or both), or None (the scenario's)."""
+        guard = self._option("guard", None, str)
+        if guard is not None and guard not in GUARD_OPTIONS:
+            raise SuiteInputError(f"{self.name}: option guard={guard!r} is not one of {', '.join(GUARD_OPTIONS)}")
+        return guard
+
+    def run_budget_s(self) -> float:
+        """A mission's wall budget; twice that with ``guard=both`` (two missions a run)."""
+        return super().run_budget_s() * (2 if self.default_guard() == "both" else 1)
+
     def run(self, case: Case, planner: str, *, seed: int, budget_s: float) -> dict:
+        guard = self.default_guard()
+        if guard != "both":
+            return self._mission(case, planner, seed, guard)
+        row = self._mission(case, planner, seed, "risk")
+        other = self._mission(case, planner, seed, "reserve")
+        row |= {f"reserve_{k}": other.get(k) for k in RESERVE_METRICS}
+        row["weight_given_up"] = float(other["weight"]) - float(row["weight"])
+        row["extra"]["reserve_p_home"] = other["extra"]["p_home"]
+        return row
+
+    def _mission(self, case: Case, planner: str, seed: int, guard: str | None) -> dict:
+        """One mission of the case with the battery guard ``guard`` (None: the scenario's)."""
         p = case.params
-        scen = mission_scenario(p["seed"], p["waypoints"], p["budget"], self.options.quick, **self.scenario_tables())
+        tables = self.scenario_tables()
+        if guard is not None:
+            tables["mission"] = {**tables.get("mission", {}), "guard": guard}
+        scen = mission_scenario(p["seed"], p["waypoints"], p["budget"], self.options.quick, **tables)
         return run_mission_row(scen, planner, seed=p["seed"] * 1000 + seed % 1000, keep_legs=False)
+
+    def findings(self, report) -> list[str]:
+        """The calibration of the stated P_home and, with both guards, the weight given up (markdown)."""
+        return calibration_findings(report) + guard_findings(report)
 
     def figures(self, report, out_dir) -> list:
         """The distributions of weight, tasks, time, distance, CPU and cost (the paper's Fig. 14)."""
@@ -251,5 +306,100 @@ class SeededMissions(Suite):
             groups = {pl: [v for v in report.values(pl, metric, successful=False) if v is not None]
                       for pl in report.planners}
             panels.append({"groups": groups, "ylabel": label, "title": label})
-        return [box_figure(panels, Path(out_dir) / self.figure_name,
+        figs = [box_figure(panels, Path(out_dir) / self.figure_name,
                            title=f"{len(report.cases)} seeded missions ({self.name})")]
+        return figs + calibration_figures(report, out_dir, self.name)
+
+
+# ----------------------------------------------------------------------- what the stated P_home was worth
+
+
+def _calibration_points(report, planner: str, prefix: str = "") -> tuple[list, list]:
+    """(P_home stated by each valid route plan, whether its mission got home) over a planner's runs
+    (``prefix`` "reserve_": the fixed reserve's missions of ``guard=both``)."""
+    predicted, observed = [], []
+    for r in report.for_planner(planner):
+        ps = (r.get("extra") or {}).get(f"{prefix}p_home") or []
+        home = bool(r.get(f"{prefix}arrived"))
+        predicted += [float(p) for p in ps]
+        observed += [home] * len(ps)
+    return predicted, observed
+
+
+def _calibrated(report) -> list:
+    """(label, planner, prefix) of every set of missions whose plans stated P_home."""
+    out = []
+    for pl in report.planners:
+        rows = report.for_planner(pl)
+        for prefix in ("", "reserve_"):
+            if _calibration_points(report, pl, prefix)[0]:
+                guards = {r.get(f"{prefix}guard", "reserve" if prefix else None) for r in rows} - {None}
+                out.append((f"{pl} ({', '.join(sorted(guards)) or '?'} guard)", pl, prefix))
+    return out
+
+
+def calibration_findings(report) -> list[str]:
+    """Per planner (and guard): the valid route plans binned by their stated
+    P_home against the share of them whose mission got home
+    (:func:`comparisons.calibration.calibration_table`; bins of 30 plans or
+    more judged within 2 points)."""
+    from comparisons.calibration import calibration_table
+
+    out = []
+    for label, pl, prefix in _calibrated(report):
+        predicted, observed = _calibration_points(report, pl, prefix)
+        rows = calibration_table(predicted, observed)
+        judged = [r for r in rows if r["within"] is not None]
+        verdict = (f"{sum(r['within'] for r in judged)} of {len(judged)} bins with 30 plans or more within 2 points"
+                   if judged else "no bin holds 30 plans yet")
+        out += [f"### Calibration of P_home: `{label}`", "",
+                f"{len(predicted)} route plans of {len(report.for_planner(pl))} missions, each plan's stated "
+                f"P_home against whether its mission got home; {verdict}.", "",
+                "| P_home bin | plans | mean predicted | observed | 95 % interval | within 2 points |",
+                "|---|---|---|---|---|---|"]
+        out += [f"| [{r['lo']:g}, {r['hi']:g}{']' if r['hi'] == 1.0 else ')'} | {r['n']} | {r['mean_predicted']:.5f} "
+                f"| {r['observed']:.4f} | {r['low']:.4f}-{r['high']:.4f} | "
+                f"{'-' if r['within'] is None else ('yes' if r['within'] else 'NO')} |" for r in rows]
+        out.append("")
+    return out
+
+
+def calibration_figures(report, out_dir, name: str) -> list:
+    """One reliability diagram per planner and guard whose plans stated P_home (``calibration[-k].png``)."""
+    from comparisons.calibration import calibration_figure, calibration_table
+
+    figs = []
+    sets = _calibrated(report)
+    for k, (label, pl, prefix) in enumerate(sets, start=1):
+        predicted, observed = _calibration_points(report, pl, prefix)
+        stem = "calibration" if len(sets) == 1 else f"calibration-{k}"
+        figs.append(calibration_figure(calibration_table(predicted, observed), Path(out_dir) / f"{stem}.png",
+                                       title=f"P_home of {len(predicted)} route plans ({name}, {label})"))
+    return figs
+
+
+def guard_findings(report) -> list[str]:
+    """Per planner flown with ``guard=both``: the weight medians, the weight
+    the risk guard gave up against the fixed reserve on the same missions
+    (the median and mean of the paired differences reserve - risk) and both
+    guards' arrivals and out-of-battery counts."""
+    out = []
+    for pl in report.planners:
+        rows = [r for r in report.for_planner(pl) if r.get("weight_given_up") is not None]
+        if not rows:
+            continue
+        risk = np.array([float(r.get("weight") or 0.0) for r in rows])
+        reserve = np.array([float(r.get("reserve_weight") or 0.0) for r in rows])
+        diff = reserve - risk
+
+        def count(m):
+            return sum(bool(r.get(m)) for r in rows)
+
+        out += [f"### Weight given up against the fixed reserve: `{pl}`", "",
+                f"On the same {len(rows)} missions (world and seed): weight median {np.median(risk):g} with the risk "
+                f"guard, {np.median(reserve):g} with the fixed reserve; given up (reserve - risk) median "
+                f"{np.median(diff):g}, mean {diff.mean():.2f}; the risk guard collected less in "
+                f"{int((diff > 0).sum())}, more in {int((diff < 0).sum())}. Arrived {count('arrived')} vs "
+                f"{count('reserve_arrived')}; out of battery {count('battery_out')} vs {count('reserve_battery_out')}.",
+                ""]
+    return out

@@ -15,7 +15,13 @@ quick 2; the paper ran 200), ``first_seed`` (the cases are seeds
 ``first_seed .. first_seed + missions - 1``, default 0; a seed keeps its
 number of waypoints whatever ``first_seed``), ``waypoints`` (``lo-hi``,
 default 20-50, quick 8-12), ``budget`` (the mission's battery time, s, default
-10 800, quick 6000).
+10 800, quick 6000),
+``guard`` (``risk`` or ``reserve``: the battery guard every mission flies, default the
+scenario's, the risk guard; ``both``: each mission flown with both on the same
+world and seed, the fixed reserve's outcome in the ``reserve_*`` metrics and
+the weight given up in ``weight_given_up``). The report's findings: the
+calibration of the plans' stated P_home (with ``calibration.png``) and, with
+``guard=both``, the weight given up against the fixed reserve.
 """
 from __future__ import annotations
 
