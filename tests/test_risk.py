@@ -286,3 +286,24 @@ def test_the_tail_check_refuses_bad_options_before_any_work(args, capsys):
     assert main(args) == 2
     err = capsys.readouterr().err
     assert err.startswith("risk_tail:") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("spec", ["aco", "milp", "greedy"])
+def test_tomp_plans_the_chance_constrained_route_and_states_it(spec):
+    """Through TOM-P: the route planner searches the deterministic equivalent, the plan is the safe route B
+    with its P_home, the quantile used and K in the record, T_eps the point estimates; without the
+    constraint the same planner takes A, and the plan states A's P_home (< 0.97)."""
+    rng = np.random.default_rng(7)
+    lt = TabulatedLegTimes(_members(4000, _MEANS, _SIGMAS, rng), dof=None)
+    net = OperationNetwork(positions=np.zeros((4, 3)), weights=_W, task=_W > 0, start=0, end=3)
+    tomp = TOMP(spec, budget=Termination(30.0))
+    plan = tomp.plan(net, 0, 1000.0, (), _Estimates(lt.point), seed=1, leg_times=lt, chance=ChanceConstraint(EPS))
+    rec = plan.to_record()
+    assert plan.valid and plan.sequence == [0, 2, 3] and rec["p_home"] >= 1 - EPS
+    assert rec["quantile"] == 1 - EPS and rec["members"] == 4000 and rec["quantile_s"] <= 1000.0
+    assert rec["equivalent"].startswith("edge time = mean + ") and rec["search_rounds"] >= 1
+    assert plan.t_eps_s == pytest.approx([lt.point[0, 2], lt.point[2, 3]])
+    plain = tomp.plan(net, 0, 1000.0, (), _Estimates(lt.point), seed=1, leg_times=lt, risk=EPS)
+    assert plain.sequence == [0, 1, 3] and plain.to_record()["p_home"] < 0.97 and plain.search_rounds == 0
+    hopeless = tomp.plan(net, 0, 690.0, (), _Estimates(lt.point), seed=1, leg_times=lt, chance=ChanceConstraint(EPS))
+    assert not hopeless.valid and "P_home >= 0.999" in hopeless.message

@@ -18,12 +18,9 @@ Options (``--option key=value``): ``missions`` (number of cases, default 20,
 quick 2), ``first_seed`` (the cases are seeds ``first_seed .. first_seed +
 missions - 1``, default 0), ``waypoints`` (``lo-hi``, default 20-50, quick
 3-5), ``budget`` (the mission's battery time, s, default 10 800, quick 6000),
-``guard`` (``risk`` or ``reserve``: the battery guard every mission flies, default the
-scenario's, the risk guard; ``both``: each mission flown with both on the same
-world and seed, the fixed reserve's outcome in the ``reserve_*`` metrics and
-the weight given up in ``weight_given_up``). The report's findings: the
-calibration of the plans' stated P_home (with ``calibration.png``) and, with
-``guard=both``, the weight given up against the fixed reserve.
+``guard`` (``risk``, ``reserve`` or ``both``, as for ``mission-montecarlo``:
+the battery guard; the report's findings are the same, the calibration of
+P_home and, with both guards, the weight given up).
 """
 from __future__ import annotations
 
