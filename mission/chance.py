@@ -17,10 +17,11 @@ route is found with a **deterministic equivalent** and an **exact check**:
   other in each member, the tail fitted): its (1 - eps) quantile against what
   remains. The share is then set to what that route needed (its exact
   quantile less its mean, over ``z`` times its legs' spreads), which tightens
-  the next search when the check failed (heavier tails, correlation) and
-  loosens it when the legs' errors partly cancel, and the search is run
-  again, at most ``rounds`` times (a route that passed is loosened once);
-  the best route that passed the check is kept.
+  the next search when the check failed (heavier tails, correlation; by at
+  least a step of ``TIGHTEN``: a route that failed by a hair needs a share a
+  little above its own) and loosens it when the legs' errors partly cancel,
+  and the search is run again, at most ``rounds`` times (a route that passed
+  is loosened once); the best route that passed the check is kept.
 """
 from __future__ import annotations
 
@@ -66,6 +67,9 @@ class ChanceConstraint:
         plan's share: the next plan usually needs about the same).
     max_share : the share is never set above this.
     """
+
+    #: a failed check raises the share to at least (needed or the share tried) x (1 + TIGHTEN) + TIGHTEN
+    TIGHTEN = 0.1
 
     def __init__(self, risk: float = 0.001, rounds: int = 3, share: float = 1.0, max_share: float = 4.0):
         if not 0.0 < risk < 1.0:
@@ -130,10 +134,15 @@ class ChanceConstraint:
             if h.ok and (best is None or res.score > best.score + 1e-9):
                 best, best_home, best_share = res, h, share
             needed = self._needed_share(seq, mean, spread, h)
-            if abs(needed - share) < 0.05 or (h.ok and (needed > share or passed_before)):
-                break  # the share this route needed is the one it was found with (or more: it passed anyway;
-                # or a route passed already and was loosened once)
-            share = needed
+            if h.ok:
+                if abs(needed - share) < 0.05 or needed > share or passed_before:
+                    break  # the share it needed is the one it was found with (or more: it passed anyway), or a
+                    # route passed already and was loosened once
+                share = needed
+            elif share >= self.max_share:
+                break  # as tight as the search goes: nothing passes
+            else:  # tighten, by at least a step: a route that just failed needs a share a little above its own
+                share = min(max(needed, share) * (1.0 + self.TIGHTEN) + self.TIGHTEN, self.max_share)
         self.share = best_share if best is not None else share
         return ChancePlan(best, best_home if best is not None else last_home, best_share if best is not None
                           else share, rounds, tried, res)

@@ -307,3 +307,25 @@ def test_tomp_plans_the_chance_constrained_route_and_states_it(spec):
     assert plain.sequence == [0, 1, 3] and plain.to_record()["p_home"] < 0.97 and plain.search_rounds == 0
     hopeless = tomp.plan(net, 0, 690.0, (), _Estimates(lt.point), seed=1, leg_times=lt, chance=ChanceConstraint(EPS))
     assert not hopeless.valid and "P_home >= 0.999" in hopeless.message
+
+
+def test_a_route_that_fails_the_check_by_a_hair_still_tightens_the_search():
+    """mc-7001 (development seed) at waypoint 20: the route found failed its check with P_home 0.99899, its
+    needed share within 0.05 of the share it was found with, and the search stopped: no route, the mission
+    cut with 10 207 s left. A failed check now raises the share by at least a step, and B is found."""
+    from mission.risk import HomeEstimate
+
+    rng = np.random.default_rng(7)
+    lt = TabulatedLegTimes(_members(4000, _MEANS, _SIGMAS, rng), dof=None)
+    cc = ChanceConstraint(EPS)
+    mean, spread = cc.spreads(lt)
+
+    def check(seq):  # A misses by one second whatever the share; B passes
+        a, b = np.asarray(seq[:-1]), np.asarray(seq[1:])
+        q = mean[a, b].sum() + cc.share * cc.z * spread[a, b].sum() + (1.0 if seq == [0, 1, 3] else -50.0)
+        return HomeEstimate(0.9989 if seq == [0, 1, 3] else 0.99999, q, 0.0, 0.0, 32, EPS, 1000.0)
+
+    cc.share = (1000.0 - 900.0) / (Z * 80.0) * 0.999  # A just fits the first equivalent
+    chosen = cc.plan(_solver("milp", _W, end=3), lt, 1000.0, home=check)
+    assert chosen.tried[0][0] == 10.0 and chosen.tried[0][1] < 1 - EPS
+    assert chosen.ok and chosen.result.sequence == [0, 2, 3] and chosen.tried[1][2] > chosen.tried[0][2] * 1.1
