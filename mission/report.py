@@ -51,8 +51,8 @@ TABLE2_COLUMNS = (
     ("T_eps", "s", "TOM-P's expected time for the leg (the estimate the route was planned with)"),
     ("over", "%", "overrun (T_path - T_eps) / T_eps; beyond the overrun tolerance the route is re-planned"),
     ("T_left", "s", "time left in the battery after the leg"),
-    ("FM_re", "", "1: the leg overran (or the rest of the route no longer fitted the battery with its reserve) "
-                  "and TOM-P re-planned the route at its end; 0: no re-plan; done: the destination; cut: the "
+    ("FM_re", "", "1: the leg overran (or the rest of the route no longer fitted the battery: P_home below "
+                  "1 - risk, or short of its reserve) and TOM-P re-planned the route at its end; 0: no re-plan; done: the destination; cut: the "
                   "battery guard turned the vehicle home during the leg; home: the planned leg to the "
                   "destination after the route was cut; empty: the battery ran out on the leg"),
 )
