@@ -17,7 +17,10 @@ lattice rescue of a blocked leg among the moving obstacles would spend the
 Options (``--option key=value``): ``missions`` (number of cases, default 20,
 quick 2), ``first_seed`` (the cases are seeds ``first_seed .. first_seed +
 missions - 1``, default 0), ``waypoints`` (``lo-hi``, default 20-50, quick
-3-5), ``budget`` (the mission's battery time, s, default 10 800, quick 6000).
+3-5), ``budget`` (the mission's battery time, s, default 10 800, quick 6000),
+``guard`` (``risk``, ``reserve`` or ``both``, as for ``mission-montecarlo``:
+the battery guard; the report's findings are the same, the calibration of
+P_home and, with both guards, the weight given up).
 """
 from __future__ import annotations
 
