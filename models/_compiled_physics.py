@@ -763,6 +763,20 @@ def _crab_row(tx, ty, tz, cx, cy, cz, ds, V, dt_new, g_eff, ok, exc):
         exc[k] = e
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _settle(dt_new, dt_row, tol):
+    """A path's new piece times into ``dt_row``; True while it is not settled
+    (its largest change of a piece's time is NaN or not below ``tol``)."""
+    moved = 0.0
+    nan = False
+    for k in range(dt_row.shape[0]):
+        ch = abs(dt_new[k] - dt_row[k])
+        nan |= ch != ch
+        moved = ch if ch > moved else moved
+        dt_row[k] = dt_new[k]
+    return nan or not moved < tol
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def _crab_pass(tan, cur, ds, V, dt, g_eff, ok, exc, rows, tol, active, lo, hi):
     """One fixed-point pass of the crab law on the paths rows[lo:hi] (their
@@ -778,14 +792,40 @@ def _crab_pass(tan, cur, ds, V, dt, g_eff, ok, exc, rows, tol, active, lo, hi):
         b = rows[r]
         _crab_row(tan[0, b], tan[1, b], tan[2, b], cur[0, r], cur[1, r], cur[2, r], ds[b], V, dt_new, g_eff[b],
                   ok[b], exc[b])
-        moved = 0.0
-        nan = False
-        for k in range(n):
-            ch = abs(dt_new[k] - dt[b, k])
-            nan |= ch != ch
-            moved = ch if ch > moved else moved
-            dt[b, k] = dt_new[k]
-        if nan or not moved < tol:
+        if _settle(dt_new, dt[b], tol):
+            left += 1
+        else:
+            active[b] = False
+    return left
+
+
+# ------------------------------------------------------------- a speed profile (issue 28)
+# The same law with a through-water speed per piece, V (B, n-1) m/s: the pass and its row loop are separate
+# kernels (the constant-speed ones above stay as they are).
+
+
+@njit(cache=True, error_model="numpy")
+def _crab_row_profile(tx, ty, tz, cx, cy, cz, ds, V, dt_new, g_eff, ok, exc):
+    """:func:`_crab_row` with the speed V[k] (m/s) of each piece."""
+    for k in range(ds.shape[0]):
+        d, g, o, e = _crab(tx[k], ty[k], tz[k], cx[k], cy[k], cz[k], ds[k], V[k])
+        dt_new[k] = d
+        g_eff[k] = g
+        ok[k] = o
+        exc[k] = e
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def _crab_pass_profile(tan, cur, ds, V, dt, g_eff, ok, exc, rows, tol, active, lo, hi):
+    """:func:`_crab_pass` with a speed per piece, V (B, n-1) m/s."""
+    n = ds.shape[1]
+    dt_new = np.empty(n)
+    left = 0
+    for r in range(lo, hi):
+        b = rows[r]
+        _crab_row_profile(tan[0, b], tan[1, b], tan[2, b], cur[0, r], cur[1, r], cur[2, r], ds[b], V[b], dt_new,
+                          g_eff[b], ok[b], exc[b])
+        if _settle(dt_new, dt[b], tol):
             left += 1
         else:
             active[b] = False
@@ -822,9 +862,11 @@ def _arrivals(dt, ds, ok, exc, t0, arrival, infeasible):
         infeasible[b] = bad
 
 
-def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int = 6,
+def travel_time_arrays(Q: np.ndarray, field, speed, t0, max_passes: int = 6,
                        tol_s: float = 1e-2, skip_zero: bool = False):
-    """The travel-time law on polylines Q (B, n, 3) m (n >= 2) from times t0 (B,) s.
+    """The travel-time law on polylines Q (B, n, 3) m (n >= 2) from times t0 (B,) s
+    at the through-water ``speed`` (m/s): one number, or one per piece
+    (broadcast to (B, n-1): a speed profile).
 
     Returns ``(arrival (B, n), dt (B, n-1), ground speed (B, n-1), ok (B, n-1),
     piece length (B, n-1), infeasible_m (B,))``, the same as
@@ -846,10 +888,15 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
     ds, dt, g, exc = (np.empty(shape) for _ in range(4))
     ok = np.empty(shape, np.bool_)
     prog = field_program(field, 0.0)
+    if np.ndim(speed):  # a speed per piece
+        V = np.ascontiguousarray(np.broadcast_to(np.asarray(speed, float), shape))
+        speed_of = lambda a, b: V[a:b]  # noqa: E731
+    else:
+        speed_of = lambda a, b: float(speed)  # noqa: E731
 
     def rows(a: int, b: int) -> None:
-        _travel_rows(Q[a:b], field, prog, float(speed), t0[a:b], passes, float(tol_s), skip_zero, ds[a:b], dt[a:b],
-                     g[a:b], ok[a:b], exc[a:b])
+        _travel_rows(Q[a:b], field, prog, speed_of(a, b), t0[a:b], passes, float(tol_s), skip_zero, ds[a:b],
+                     dt[a:b], g[a:b], ok[a:b], exc[a:b])
 
     if prog is None:  # the field's own velocity (numpy): one range
         rows(0, B)
@@ -861,12 +908,14 @@ def travel_time_arrays(Q: np.ndarray, field, speed: float, t0, max_passes: int =
     return arrival, dt, g, ok, ds, infeasible
 
 
-def _travel_rows(Q, field, prog, speed: float, t0, passes: int, tol_s: float, skip_zero: bool, ds, dt, g, ok,
+def _travel_rows(Q, field, prog, speed, t0, passes: int, tol_s: float, skip_zero: bool, ds, dt, g, ok,
                  exc) -> None:
     """The fixed-point passes of :func:`travel_time_arrays` on the paths Q (B, n, 3)
-    into ds, dt, g, ok, exc (B, n-1) (one thread). The pieces' tangents,
-    midpoints and currents are held component-major (3, B, n-1), so the
-    loops over pieces read contiguous rows and vectorise."""
+    into ds, dt, g, ok, exc (B, n-1) (one thread); ``speed`` m/s, a number
+    or one per piece (B, n-1). The pieces' tangents, midpoints and currents
+    are held component-major (3, B, n-1), so the loops over pieces read
+    contiguous rows and vectorise."""
+    crab_pass = _crab_pass if np.ndim(speed) == 0 else _crab_pass_profile
     B, n = Q.shape[0], Q.shape[1]
     if B == 0:
         return
@@ -902,7 +951,7 @@ def _travel_rows(Q, field, prog, speed: float, t0, passes: int, tol_s: float, sk
             P = R * (n - 1)
             _field_eval(*prog.args, m_mid.reshape(3, P), m_tm.reshape(P), m_ds.reshape(P) if skip_zero else no_ds,
                         skip_zero, 0, P, m_cur.reshape(3, P))
-        left = _crab_pass(tan, m_cur, ds, speed, dt, g, ok, exc, rows, tol_s, active, 0, R)
+        left = crab_pass(tan, m_cur, ds, speed, dt, g, ok, exc, rows, tol_s, active, 0, R)
         if passes == 1 or left == 0:
             break
         rows = np.nonzero(active)[0].astype(np.int64)

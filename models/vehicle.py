@@ -47,12 +47,19 @@ class VehicleLimits:
     max_yaw_rate : rad/s (10 deg/s).
     max_pitch : rad (20 deg), climb or dive angle of the track.
     depth_range : (min, max) operating depth band, m (positive down).
+    speed_range : (v_min, v_max) m/s, the through-water speeds the planners may
+        choose along a path (the speed is then a decision; ``speed`` is the
+        cruise speed, inside the range); None: always ``speed``.
+    energy : :class:`models.energy.EnergyModel` (hotel load, propulsion power,
+        battery) or None: no energy is computed.
     """
 
     speed: float = 2.5
     max_yaw_rate: float = math.radians(10.0)
     max_pitch: float = math.radians(20.0)
     depth_range: tuple = (0.0, 100.0)
+    speed_range: tuple | None = None
+    energy: object = None
 
     def __post_init__(self):
         if not (self.speed > 0 and math.isfinite(self.speed)):
@@ -61,20 +68,51 @@ class VehicleLimits:
             raise ValueError("vehicle yaw-rate and pitch limits must be positive")
         if self.depth_range[0] > self.depth_range[1]:
             raise ValueError("vehicle depth band must have min <= max")
+        if self.speed_range is not None:
+            lo, hi = (float(v) for v in self.speed_range)
+            if not (0 < lo <= self.speed <= hi and math.isfinite(hi)):
+                raise ValueError("vehicle speed range must be 0 < v_min <= speed <= v_max (m/s)")
+            object.__setattr__(self, "speed_range", (lo, hi))
+
+    @property
+    def decides_speed(self) -> bool:
+        """The planners choose the through-water speed along a path (a speed range wider than a point)."""
+        return self.speed_range is not None and self.speed_range[0] < self.speed_range[1]
+
+    @property
+    def speed_bounds(self) -> tuple[float, float]:
+        """(v_min, v_max) m/s: the speed range, or (speed, speed)."""
+        return self.speed_range if self.speed_range is not None else (self.speed, self.speed)
+
+    @property
+    def top_speed(self) -> float:
+        """The fastest through-water speed the vehicle flies, m/s."""
+        return self.speed_bounds[1]
+
+    @property
+    def cruise_power_w(self) -> float:
+        """Power (W) at the cruise speed: the objective's reference (needs an energy model)."""
+        return float(self.energy.power_w(self.speed))
 
     def describe(self) -> dict:
-        return {
+        d = {
             "speed": self.speed,
             "max_yaw_rate_deg_s": math.degrees(self.max_yaw_rate),
             "max_pitch_deg": math.degrees(self.max_pitch),
             "depth_range": list(self.depth_range),
         }
+        if self.speed_range is not None:  # (a vehicle without them is recorded as before they existed)
+            d["speed_range"] = list(self.speed_range)
+        if self.energy is not None and self.energy.battery_wh is not None:
+            d["energy"] = self.energy.describe()
+        return d
 
 
 def ground_speed(tangent: np.ndarray, current: np.ndarray, speed: float):
     """Ground speed along unit tangents in a current, and where it is feasible.
 
-    tangent, current : (..., 3) arrays (unit, and m/s). speed : V in m/s.
+    tangent, current : (..., 3) arrays (unit, and m/s). speed : V in m/s (a
+    number, or an array of the batch shape: a speed per piece).
     Returns ``(g, feasible, excess)``: g (m/s, the formula's value, may be
     <= 0 where infeasible), a bool mask, and a non-negative dimensionless
     infeasibility measure (``max(0, c_perp - V) / V + max(0, g_min - g) / V``,
@@ -127,7 +165,7 @@ class TravelTime:
 def travel_time(
     points: np.ndarray,
     field,
-    speed: float,
+    speed,
     t0=0.0,
     max_passes: int = 6,
     tol_s: float = 1e-2,
@@ -143,6 +181,9 @@ def travel_time(
     path stops on its own (a path's time never depends on the paths
     evaluated with it), at most ``max_passes``.
     ``t0`` (s) is the time at the first sample (scalar or per path).
+    ``speed`` (m/s) is the through-water speed V: one number, or one per
+    piece (broadcast to (..., n - 1): a speed profile; each piece is crabbed
+    and crawled at its own V).
     ``backend``: ``"numpy"`` is the readable definition below; ``"compiled"``
     (default) computes the same numbers in compiled loops
     (:func:`models._compiled_physics.travel_time_arrays`; fields without a
@@ -162,6 +203,8 @@ def travel_time(
     mid = 0.5 * (p[..., 1:, :] + p[..., :-1, :])
     t0 = np.asarray(t0, dtype=float)
     t0b = np.broadcast_to(t0, p.shape[:-2])
+    if np.ndim(speed):  # a speed per piece
+        speed = np.broadcast_to(np.asarray(speed, dtype=float), ds.shape)
 
     g_floor = MIN_GROUND_SPEED_FRACTION * speed
 
@@ -206,12 +249,14 @@ def travel_time(
     )
 
 
-def _travel_time_compiled(p: np.ndarray, field, speed: float, t0, max_passes: int, tol_s: float) -> TravelTime:
+def _travel_time_compiled(p: np.ndarray, field, speed, t0, max_passes: int, tol_s: float) -> TravelTime:
     from models._compiled_physics import travel_time_arrays
 
     batch = p.shape[:-2]
     n = p.shape[-2]
     t0b = np.broadcast_to(np.asarray(t0, dtype=float), batch)
+    if np.ndim(speed):  # a speed per piece
+        speed = np.broadcast_to(np.asarray(speed, dtype=float), batch + (n - 1,)).reshape(-1, n - 1)
     arrival, dt, g, ok, ds, infeasible = travel_time_arrays(p.reshape(-1, n, 3), field, speed, t0b.reshape(-1),
                                                             max_passes, tol_s)
     arrival = arrival.reshape(batch + (n,))

@@ -310,6 +310,10 @@ class PathProblem:
     start_run_m : the straight run, m, the vehicle flew on that heading
         before the start (the turn's arc fits within half of it and of the
         path's first run); inf: a long straight approach.
+    objective : :class:`models.energy.Objective`, what the planners minimise
+        (the time, the energy or a weighted sum, in seconds); None: the time.
+        With a speed range on the vehicle (``vehicle.decides_speed``) the
+        through-water speed along the path is a decision too.
     """
 
     start: np.ndarray
@@ -328,6 +332,7 @@ class PathProblem:
     name: str = ""
     start_velocity: Any = None
     start_run_m: float = math.inf
+    objective: Any = None
 
     def __post_init__(self):
         from models.vehicle import VehicleLimits
@@ -371,6 +376,8 @@ class PathProblem:
         if not (self.start_run_m > 0):  # NaN fails too
             raise ProblemError("start_run_m", f"must be a positive length in m (inf: a long approach), "
                                               f"got {self.start_run_m}")
+        if self.objective is not None and self.objective.uses_energy and getattr(self.vehicle, "energy", None) is None:
+            raise ProblemError("objective", "an energy objective needs the vehicle's energy model (vehicle.energy)")
         b = self.bounds
         if len(b) != 3 or any(len(r) != 2 or not (r[0] <= r[1]) for r in b):
             raise ProblemError("bounds", "must be ((x0, x1), (y0, y1), (z0, z1)) with x0 <= x1 ...")
@@ -393,7 +400,11 @@ class PathResult(_SearchResult):
     violations : named non-negative terms (``collision``, ``yaw_rate``,
         ``pitch``, ``depth``, ``bounds``, ``current``), each the path integral of
         a normalised excess, m; ``violation`` is their sum; ``valid`` when 0.
-    cost : travel time plus the weighted violation (the paper's eq. 15), s.
+    cost : the objective (the travel time unless the problem says otherwise)
+        plus the weighted violation (the paper's eq. 15), s.
+    speeds : (m - 1,) through-water speed of each piece of the samples, m/s,
+        when the planner chose them (a speed range); None: the vehicle's speed.
+    energy_wh : the path's energy at its speeds, Wh (with an energy model), else None.
     stopped_by, work_done, work_unit, budget : as for :class:`RouteResult`.
     """
 
@@ -405,6 +416,8 @@ class PathResult(_SearchResult):
     violation: float = math.inf
     violations: dict = field(default_factory=dict)
     cost: float = math.inf
+    speeds: np.ndarray | None = None
+    energy_wh: float | None = None
 
     VALID_TOL: ClassVar[float] = 1e-9
 
@@ -421,6 +434,10 @@ class PathResult(_SearchResult):
         if not with_samples:
             d.pop("samples")
             d.pop("sample_times")
+            d.pop("speeds")
+        for k in ("speeds", "energy_wh"):  # a result without them is written as before they existed
+            if d.get(k, 0) is None:
+                d.pop(k)
         d["valid"] = self.valid
         return to_jsonable(d)
 

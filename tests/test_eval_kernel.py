@@ -24,7 +24,7 @@ from planners.path.evaluation import VIOLATION_TERMS, evaluate_paths
 from tests.eval_worlds import AREA, field_of, population, world
 
 FIELDS = ("time_s", "length_m", "arrival_s", "violation", "cost", "land_clearance_m", "obstacle_clearance_m",
-          "piece_land_clearance_m", "piece_obstacle_clearance_m")
+          "piece_land_clearance_m", "piece_obstacle_clearance_m", "energy_j")
 
 
 def assert_same(a, b, what, rtol=1e-9, atol=1e-9):
@@ -38,9 +38,9 @@ def assert_same(a, b, what, rtol=1e-9, atol=1e-9):
     assert not bad.any(), f"{what}: {a[bad][:3]} != {b[bad][:3]}"
 
 
-def compare(problem, S, exact):
-    a = evaluate_paths(problem, S, exact=exact)
-    b = evaluate_paths(problem, S, exact=exact, backend="numpy")
+def compare(problem, S, exact, speeds=None):
+    a = evaluate_paths(problem, S, exact=exact, speeds=speeds)
+    b = evaluate_paths(problem, S, exact=exact, backend="numpy", speeds=speeds)
     assert a.pieces == b.pieces
     np.testing.assert_array_equal(a.violation <= 1e-9, b.violation <= 1e-9)  # the verdicts
     for name in FIELDS:
@@ -72,6 +72,25 @@ def test_the_compiled_evaluation_is_the_definition(chunk):
         judged += len(S)
         valid += int((ev.violation <= 1e-9).sum())
     assert 0 < valid < judged  # both verdicts occur
+
+
+@pytest.mark.parametrize("chunk", range(2))
+def test_the_compiled_evaluation_with_a_speed_profile_is_the_definition(chunk):
+    """A speed per piece (issue 28): the travel-time law crabs each piece at its own speed, the energy is
+    P(v) dt summed, the cost the energy objective; the same numbers by both backends."""
+    from dataclasses import replace
+
+    from models.energy import EnergyModel, Objective
+    from models.vehicle import VehicleLimits
+
+    for seed in range(chunk, 24, 2):
+        p = world(seed)
+        veh = VehicleLimits(speed=2.0, speed_range=(0.8, 3.0), energy=EnergyModel(), depth_range=(0.0, 100.0))
+        p = replace(p, vehicle=veh, objective=Objective(time=0.3, energy=0.7))
+        S = population(p, seed)
+        V = np.random.default_rng(seed).uniform(0.8, 3.0, (S.shape[0], S.shape[1] - 1))
+        ev = compare(p, S, bool(seed % 2), speeds=V)
+        assert np.isfinite(ev.energy_j).all() and (ev.energy_j >= 0).all()
 
 
 def test_a_population_of_one_and_a_batch_shape():
@@ -134,13 +153,15 @@ def test_the_compiled_travel_time_is_the_definition(kind):
     P[..., 2] = rng.uniform(0, 100, (6, 30))
     P[1, 5:9] = P[1, 5]  # zero-length pieces
     t0 = rng.uniform(0, 20000, 6)  # far beyond an evolving field's first time table
-    a = travel_time(P, field, 2.5, t0=t0)
-    b = travel_time(P, field, 2.5, t0=t0, backend="numpy")
-    for name in ("time_s", "arrival_s", "piece_time_s", "ground_speed", "piece_length_m", "infeasible_m"):
-        assert_same(getattr(a, name), getattr(b, name), name)
-    np.testing.assert_array_equal(a.feasible, b.feasible)
-    one = travel_time(P[0], field, 2.5, t0=float(t0[0]))  # one path, no batch axis
-    assert one.arrival_s.shape == (30,) and one.time_s == pytest.approx(b.time_s[0], rel=1e-12)
+    V = rng.uniform(0.5, 3.0, (6, 29))  # a speed per piece (issue 28)
+    for speed in (2.5, V):
+        a = travel_time(P, field, speed, t0=t0)
+        b = travel_time(P, field, speed, t0=t0, backend="numpy")
+        for name in ("time_s", "arrival_s", "piece_time_s", "ground_speed", "piece_length_m", "infeasible_m"):
+            assert_same(getattr(a, name), getattr(b, name), name)
+        np.testing.assert_array_equal(a.feasible, b.feasible)
+        one = travel_time(P[0], field, speed if np.ndim(speed) == 0 else speed[0], t0=float(t0[0]))  # one path
+        assert one.arrival_s.shape == (30,) and one.time_s == pytest.approx(b.time_s[0], rel=1e-12 if np.ndim(speed) == 0 else 1e-9)
 
 
 def test_field_programs_give_the_fields_velocity():
@@ -289,6 +310,7 @@ def test_the_warm_up_compiles_every_kernel_signature_the_evaluation_uses():
         S[1, -1] = p.goal
         evaluate_paths(p, S, exact=exact)
         evaluate_paths(p, S[:1], exact=exact)
+        evaluate_paths(p, S, exact=exact, speeds=np.full((2, 11), 2.0))  # a speed profile (issue 28)
     assert signatures() == before
 
 

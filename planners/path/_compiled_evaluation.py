@@ -95,9 +95,10 @@ def _obstacle_rows(Q, arrival, static, moving, piece_min, per_obs) -> None:
         K.moving_obstacle_stage(Q, arrival, *moving, piece_min, per_obs)
 
 
-def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exact: bool):
-    """The evaluation of polylines P (B, m >= 2, 3) by the compiled kernels, or
-    None when the problem holds something they cannot read."""
+def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exact: bool, V=None):
+    """The evaluation of polylines P (B, m >= 2, 3) flown at the speeds V (a
+    number, or (B, m - 1) m/s; None: the vehicle's) by the compiled kernels,
+    or None when the problem holds something they cannot read."""
     land = _terrain_data(problem.terrain)
     bathy = _bathymetry_data(problem.bathymetry)
     obs = problem.obstacles
@@ -109,7 +110,8 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     t0 = float(problem.start_time_s)
     Q, index = K.refine(P, E.path_piece_lengths(P, E.max_piece_length(problem, field)))
     index = np.array(index, dtype=np.int64, order="C")  # a writable copy: one kernel signature for every case
-    arrival_Q, _, _, _, seg, infeasible = K.travel_time_arrays(Q, field, veh.speed, np.full(B, t0), skip_zero=True)
+    VQ = E.refined_speeds(veh.speed if V is None else V, index, Q.shape[1])
+    arrival_Q, dt_Q, _, _, seg, infeasible = K.travel_time_arrays(Q, field, VQ, np.full(B, t0), skip_zero=True)
     M = Q.shape[1]
 
     # collision (land and obstacles on the refined pieces), kinematics, depth band and sea floor, search box,
@@ -162,18 +164,20 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     }
     total = sum(violations.values())
     time_s = arrival_Q[:, -1] - t0
+    cost, energy = E.objective_cost(problem, time_s, dt_Q, VQ, total, penalty_s_per_m)
     return E.PathEvaluation(
         time_s=time_s,
         length_m=sums[:, 0],
         arrival_s=arrival,
         violations=violations,
         violation=total,
-        cost=time_s + penalty_s_per_m * total,
+        cost=cost,
         land_clearance_m=sums[:, 3],
         obstacle_clearance_m=obs_clr,
         pieces=int(M - 1),
         piece_land_clearance_m=land_piece if exact else None,
         piece_obstacle_clearance_m=piece_min if exact else None,
+        energy_j=energy,
     )
 
 
@@ -199,6 +203,7 @@ def warm_up() -> None:
     S[1, -1] = p.goal
     evaluate_compiled(p, S, E.DEFAULT_PENALTY_S_PER_M, field, False)
     evaluate_compiled(p, S[:1], E.DEFAULT_PENALTY_S_PER_M, field, True)
+    evaluate_compiled(p, S, E.DEFAULT_PENALTY_S_PER_M, field, False, np.full((2, 11), 2.0))  # a speed profile
 
 
 _WARM = []

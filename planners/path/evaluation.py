@@ -78,6 +78,9 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     PathEvaluation,
     max_piece_length,
     path_piece_lengths,
+    objective_cost,
+    piece_speeds,
+    refined_speeds,
     start_turn,
     track_corners,
 )
@@ -130,13 +133,15 @@ def refine_polylines(P: np.ndarray, max_piece_m: float):
     return Q, index
 
 
-def refined_travel_time(samples: np.ndarray, field, speed: float, t0: float, max_piece_m: float,
+def refined_travel_time(samples: np.ndarray, field, speed, t0: float, max_piece_m: float,
                         backend: str = "compiled"):
-    """The travel-time law on polylines (B, m, 3) refined to ``max_piece_m``:
-    ``(arrival (B, m) s at the original samples, feasible (B,), TravelTime
-    of the refined pieces, refined points Q, index)``."""
+    """The travel-time law on polylines (B, m, 3) refined to ``max_piece_m``
+    at ``speed`` (m/s: a number, or one per piece (B, m - 1), which each
+    refined piece takes from its piece): ``(arrival (B, m) s at the original
+    samples, feasible (B,), TravelTime of the refined pieces, refined points
+    Q, index)``."""
     Q, index = refine_polylines(np.asarray(samples, float), max_piece_m)
-    tt = travel_time(Q, field, speed, t0=t0, backend=backend)
+    tt = travel_time(Q, field, refined_speeds(speed, index, Q.shape[1]), t0=t0, backend=backend)
     return np.take_along_axis(tt.arrival_s, index, axis=-1), tt.feasible, tt, Q, index
 
 
@@ -223,8 +228,14 @@ BACKENDS = ("compiled", "numpy")
 
 def evaluate_paths(problem: PathProblem, samples: np.ndarray,
                    penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M,
-                   current=None, exact: bool = False, backend: str = "compiled") -> PathEvaluation:
+                   current=None, exact: bool = False, backend: str = "compiled", speeds=None) -> PathEvaluation:
     """Evaluate polylines ``samples`` (..., m, 3) for ``problem``.
+
+    ``speeds`` (..., m - 1) m/s: the through-water speed of each piece (a
+    refined piece takes its piece's); None: the vehicle's speed. The cost is
+    the problem's objective (:class:`models.energy.Objective`: the travel
+    time unless it says otherwise) plus the weighted violation, and with an
+    energy model the evaluation reports each path's energy.
 
     ``current`` overrides the problem's field (the simulator judges a plan in
     the true current with the same code). ``exact=True`` computes the exact
@@ -242,22 +253,26 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
     field = problem.current if current is None else current
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    V = piece_speeds(problem, P0, speeds)
+    V = V if np.ndim(V) == 0 else np.ascontiguousarray(V.reshape(P.shape[0], -1))
     ev = None
     if backend == "compiled" and P.shape[-2] >= 2 and P.shape[0] > 0:
         from planners.path._compiled_evaluation import evaluate_compiled
 
-        ev = evaluate_compiled(problem, P, penalty_s_per_m, field, exact)
+        ev = evaluate_compiled(problem, P, penalty_s_per_m, field, exact, V)
     if ev is None:
-        ev = _evaluate_numpy(problem, P, penalty_s_per_m, field, exact)
+        ev = _evaluate_numpy(problem, P, penalty_s_per_m, field, exact, V)
     if batch_shape != (P.shape[0],):
         ev = _reshape(ev, batch_shape)
     return ev
 
 
 def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float, field,
-                    exact: bool) -> PathEvaluation:
-    """The definition: polylines P (B, m, 3) judged with numpy, shapely and the models' own queries."""
-    arrival, _, tt, Q, index = refined_travel_time(P, field, problem.vehicle.speed, problem.start_time_s,
+                    exact: bool, V=None) -> PathEvaluation:
+    """The definition: polylines P (B, m, 3) judged with numpy, shapely and the models' own queries,
+    flown at the speeds V (a number, or (B, m - 1) m/s; None: the vehicle's)."""
+    V = problem.vehicle.speed if V is None else V
+    arrival, _, tt, Q, index = refined_travel_time(P, field, V, problem.start_time_s,
                                                    max_piece_length(problem, field), backend="numpy")
     seg = tt.piece_length_m
     collision, land_piece, obs_clr, piece_min = _collision_term(problem, Q, seg, tt.arrival_s, exact)
@@ -273,18 +288,21 @@ def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float,
         "endpoints": _endpoint_term(problem, P),
     }
     total = sum(violations.values())
+    cost, energy = objective_cost(problem, tt.time_s, tt.piece_time_s, refined_speeds(V, index, Q.shape[1]), total,
+                                  penalty_s_per_m)
     ev = PathEvaluation(
         time_s=tt.time_s,
         length_m=seg.sum(-1),
         arrival_s=arrival,
         violations=violations,
         violation=total,
-        cost=tt.time_s + penalty_s_per_m * total,
+        cost=cost,
         land_clearance_m=land_piece.min(axis=-1),
         obstacle_clearance_m=obs_clr,
         pieces=int(Q.shape[1] - 1),
         piece_land_clearance_m=land_piece if exact else None,
         piece_obstacle_clearance_m=piece_min if exact else None,
+        energy_j=energy,
     )
     return ev
 
@@ -369,19 +387,29 @@ def _reshape(ev: PathEvaluation, shape) -> PathEvaluation:
                           cost=r(ev.cost), land_clearance_m=r(ev.land_clearance_m),
                           obstacle_clearance_m=r(ev.obstacle_clearance_m), pieces=ev.pieces,
                           piece_land_clearance_m=r(ev.piece_land_clearance_m),
-                          piece_obstacle_clearance_m=r(ev.piece_obstacle_clearance_m))
+                          piece_obstacle_clearance_m=r(ev.piece_obstacle_clearance_m), energy_j=r(ev.energy_j))
 
 
 def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=None,
                 status: Status | None = None, message: str = "", evaluations: int = 0,
-                history=None, info=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M) -> PathResult:
+                history=None, info=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M,
+                speeds=None) -> PathResult:
     """Build a PathResult for one path by the shared evaluation.
 
     Without an explicit ``status`` it is ``exact`` when the path is valid and
-    ``approximate`` otherwise.
+    ``approximate`` otherwise. ``speeds`` (m - 1,) m/s: the speed of each
+    piece; None: the vehicle's speed, or, where the speed is a decision
+    (``problem.vehicle.decides_speed``), the best speeds for this geometry
+    (:func:`planners.path.speed_profile.best_speeds`: a path cut or joined
+    from others gets its own).
     """
     S = np.asarray(samples, float)
-    ev = evaluate_paths(problem, S[None], penalty_s_per_m)
+    if speeds is None and problem.vehicle.decides_speed and len(S) >= 2:
+        from planners.path.speed_profile import best_speeds
+
+        speeds = best_speeds(problem, S, penalty_s_per_m=penalty_s_per_m)
+    V = None if speeds is None else np.asarray(speeds, float).reshape(-1)
+    ev = evaluate_paths(problem, S[None], penalty_s_per_m, speeds=None if V is None else V[None])
     viol = float(ev.violation[0])
     if status is None:
         status = Status.EXACT if viol <= PathResult.VALID_TOL else Status.APPROXIMATE
@@ -399,6 +427,8 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
         violation=viol,
         violations=ev.row(0),
         cost=float(ev.cost[0]),
+        speeds=V,
+        energy_wh=None if ev.energy_j is None else float(ev.energy_j[0]) / 3600.0,
         evaluations=evaluations,
         history=list(history or []),
         info=dict(info or {}),

@@ -16,8 +16,7 @@ from models.spline import piece_geometry
 from planners.problems import PathProblem
 
 __all__ = ["VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M", "MAX_REFINED_PIECES", "PathEvaluation", "max_piece_length",
-           "path_piece_lengths", "track_corners",
-           "start_turn"]
+           "path_piece_lengths", "track_corners", "start_turn", "piece_speeds", "refined_speeds", "objective_cost"]
 
 VIOLATION_TERMS = ("collision", "yaw_rate", "pitch", "depth", "bounds", "current", "endpoints")
 #: Seconds of cost per metre of violation: large, so that any valid path beats
@@ -69,6 +68,8 @@ class PathEvaluation:
     pieces : number of pieces judged per path after refinement.
     piece_land_clearance_m, piece_obstacle_clearance_m : (B, pieces) the
         clearance of every refined piece (``exact=True`` only, else None).
+    energy_j : (B,) the energy of each path (J) at its speeds, when the
+        vehicle has an energy model (else None).
     """
 
     time_s: np.ndarray
@@ -82,6 +83,7 @@ class PathEvaluation:
     pieces: int = 0
     piece_land_clearance_m: np.ndarray | None = None
     piece_obstacle_clearance_m: np.ndarray | None = None
+    energy_j: np.ndarray | None = None
 
     def row(self, i) -> dict:
         return {k: float(v[i]) for k, v in self.violations.items()}
@@ -101,7 +103,7 @@ def max_piece_length(problem: PathProblem, current=None) -> float:
             L = min(L, min(steps))
     obs = problem.obstacles
     if obs is not None and len(obs) and obs.any_moving:
-        L = min(L, problem.vehicle.speed * obs.dt_s)
+        L = min(L, problem.vehicle.top_speed * obs.dt_s)
     return L
 
 
@@ -127,6 +129,54 @@ def path_piece_lengths(P: np.ndarray, max_piece_m: float) -> np.ndarray:
                       "(planners.path.verdict.MAX_REFINED_PIECES), so longer paths are judged with longer pieces "
                       "and their travel times are less exact", stacklevel=3)
     return L
+
+
+def piece_speeds(problem: PathProblem, P: np.ndarray, speeds):
+    """The through-water speed of each piece of polylines P (B, m, 3): the
+    vehicle's speed (a number) when ``speeds`` is None, else ``speeds``
+    broadcast to (B, m - 1) m/s (ProblemError where it is not a positive
+    finite speed per piece)."""
+    if speeds is None:
+        return float(problem.vehicle.speed)
+    from planners.problems import ProblemError
+
+    try:
+        V = np.broadcast_to(np.asarray(speeds, float), P.shape[:-2] + (P.shape[-2] - 1,))
+    except ValueError:
+        raise ProblemError("speeds", f"must give one speed per piece, {P.shape[-2] - 1}, got shape "
+                                     f"{np.shape(speeds)}") from None
+    if not (np.isfinite(V).all() and (V > 0).all()):
+        raise ProblemError("speeds", "must be positive finite speeds (m/s)")
+    return V
+
+
+def refined_speeds(V, index: np.ndarray, M: int):
+    """The speed of each refined piece (B, M - 1): its original piece's
+    (``index`` (B, m): where the original samples lie among the M refined
+    ones; padding after the last sample takes the last piece's speed). A
+    number stays a number."""
+    if np.ndim(V) == 0:
+        return V
+    B, m = index.shape
+    if M == m:
+        return np.ascontiguousarray(V)
+    mark = np.zeros((B, M - 1), np.int64)
+    if m > 2:
+        np.put_along_axis(mark, np.asarray(index[:, 1:-1], np.int64), 1, axis=1)
+    piece = np.minimum(np.cumsum(mark, axis=1), m - 2)
+    return np.take_along_axis(np.asarray(V, float), piece, axis=1)
+
+
+def objective_cost(problem: PathProblem, time_s, dt_s, V, violation, penalty_s_per_m: float):
+    """``(cost (B,) s, energy (B,) J or None)``: the problem's objective of
+    paths flown in ``time_s`` (B,) s on pieces of ``dt_s`` (B, M - 1) s at the
+    speeds V (a number or (B, M - 1) m/s), plus the weighted violation."""
+    veh = problem.vehicle
+    energy = None if veh.energy is None else veh.energy.energy_j(np.broadcast_to(V, np.shape(dt_s)), dt_s)
+    obj = problem.objective
+    if obj is None or obj.is_time:
+        return time_s + penalty_s_per_m * violation, energy
+    return obj.cost_s(time_s, energy, veh.cruise_power_w) + penalty_s_per_m * violation, energy
 
 
 def track_corners(P: np.ndarray):
