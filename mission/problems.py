@@ -53,7 +53,7 @@ def leg_problem(scenario) -> PathProblem:
                        bathymetry=scenario.bathymetry(), start_time_s=leg["start_time"], bounds=scenario.bounds,
                        name=f"{scenario.source}:leg",
                        start_velocity=leg["start_velocity"] if any(leg["start_velocity"]) else None,
-                       start_run_m=leg["start_run"])
+                       start_run_m=leg["start_run"], objective=scenario.objective())
 
 
 def route_problem_from_scenario(scenario) -> RouteProblem:

@@ -11,6 +11,7 @@ Fields
 ------
 - :class:`UniformCurrent`: the same vector everywhere.
 - :class:`ShearCurrent`: Zermelo's linear shear ``u = a * y``.
+- :class:`TidalCurrent`: a uniform current that oscillates with a tide.
 - :class:`LambVortexField`: Lamb-Oseen vortices of the paper's eq. 6 with the
   layered depth structure and the eq. 7 random-walk evolution in time.
 - :class:`GriddedCurrent`: ``(time, depth, y, x)`` arrays, multilinear
@@ -160,6 +161,49 @@ class ShearCurrent(CurrentField):
 
     def describe(self):
         return {"kind": "shear", "a": self.a}
+
+
+@dataclass(frozen=True)
+class TidalCurrent(CurrentField):
+    """A tidal stream, the same everywhere: ``(u, v) + (amplitude_u,
+    amplitude_v) sin(2 pi (t - phase_s) / period_s)`` m/s, w = 0."""
+
+    u: float = 0.0
+    v: float = 0.0
+    amplitude_u: float = 0.5
+    amplitude_v: float = 0.0
+    period_s: float = 44714.0
+    phase_s: float = 0.0
+
+    @property
+    def steady(self):  # type: ignore[override]
+        return self.amplitude_u == 0 and self.amplitude_v == 0
+
+    def _tide(self, t):
+        return np.sin(2.0 * math.pi * (np.asarray(t, float) - self.phase_s) / self.period_s)
+
+    def velocity(self, points, t=0.0):
+        p = _as_points(points)
+        s = np.broadcast_to(self._tide(t), p.shape[:-1])
+        out = np.zeros(p.shape)
+        out[..., 0] = self.u + self.amplitude_u * s
+        out[..., 1] = self.v + self.amplitude_v * s
+        return out
+
+    def casadi_velocity(self, x, y, z, t, t_window=None):
+        import casadi as ca
+
+        s = ca.sin(2.0 * math.pi * (t - self.phase_s) / self.period_s) + 0 * x
+        return ca.vertcat(self.u + self.amplitude_u * s, self.v + self.amplitude_v * s, 0 * x)
+
+    def max_speed(self, x_range, y_range, z_range=(0.0, 0.0), t_range=(0.0, 0.0), n=60) -> float:
+        """The largest speed over the tide (its peak, m/s: the same everywhere)."""
+        return max(math.hypot(self.u + self.amplitude_u, self.v + self.amplitude_v),
+                   math.hypot(self.u - self.amplitude_u, self.v - self.amplitude_v))
+
+    def describe(self):
+        return {"kind": "tidal", "u": self.u, "v": self.v, "amplitude_u": self.amplitude_u,
+                "amplitude_v": self.amplitude_v, "period_s": self.period_s, "phase_s": self.phase_s}
 
 
 @dataclass(frozen=True)

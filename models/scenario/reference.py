@@ -41,7 +41,8 @@ def _fmt_allowed(spec: Key) -> str:
     kind = {"int": "integer", "float": "number", "bool": "true / false", "str": "text", "range": "[min, max]",
             "irange": "[min, max] integers", "vec3": "[x, y, z]", "list": "array", "ref": "number or name",
             "paths": "path or [paths]", "angle": "degrees or \"auto\"",
-            "spec:route": "route planner spec", "spec:path": "path planner spec"}[spec.kind]
+            "spec:route": "route planner spec", "spec:path": "path planner spec",
+            "objective": "\"time\" \\| \"energy\" \\| {time, energy}"}[spec.kind]
     if spec.lo is None and spec.hi is None:
         return kind
     lo = "" if spec.lo is None else _fmt_num(spec.lo)

@@ -64,7 +64,7 @@ def _str(default, choices=None, doc=""):
     return Key("str", default, choices=choices, doc=doc)
 
 
-CURRENT_COMMON = {"kind": _str("none", ("none", "uniform", "shear", "lamb", "netcdf"),
+CURRENT_COMMON = {"kind": _str("none", ("none", "uniform", "shear", "tidal", "lamb", "netcdf"),
                                 "the current model; each kind has its own keys below")}
 CURRENT_KINDS = {
     "none": {},
@@ -72,6 +72,13 @@ CURRENT_KINDS = {
                 "v": _num(0.0, -20, 20, "m/s", "northward current"),
                 "w": _num(0.0, -20, 20, "m/s", "vertical current (positive down)")},
     "shear": {"a": _num(5e-4, -1, 1, "1/s", "shear rate: u = a y, v = w = 0")},
+    "tidal": {"u": _num(0.0, -20, 20, "m/s", "mean eastward current"),
+              "v": _num(0.0, -20, 20, "m/s", "mean northward current"),
+              "amplitude_u": _num(0.5, -20, 20, "m/s", "eastward tidal amplitude: u(t) = u + amplitude_u "
+                                                       "sin(2 pi (t - phase_s) / period_s), the same everywhere"),
+              "amplitude_v": _num(0.0, -20, 20, "m/s", "northward tidal amplitude (same phase)"),
+              "period_s": _num(44714.0, 1.0, 1e8, "s", "tidal period (M2: 12.42 h = 44 714 s)"),
+              "phase_s": _num(0.0, -1e8, 1e8, "s", "mission time of the flood's rising zero crossing")},
     "lamb": {
         "vortices": Key("list", None, doc="explicit Lamb-Oseen vortices, an array of tables {x, y, strength, "
                                            "radius} (see the vortex keys); without it vortices are drawn at random"),
@@ -134,7 +141,23 @@ SCHEMA = {
                                                "about 0.2 m/s)"),
         "max_yaw_rate_deg_s": _num(10.0, 1e-3, 360.0, "deg/s", "largest turn rate"),
         "max_pitch_deg": _num(20.0, 1e-3, 90.0, "deg", "largest pitch angle (climb or dive)"),
-        "depth": _rng(None, 0.0, 11000.0, "m", "depth band the vehicle may use, positive down (default: area.depth)")},
+        "depth": _rng(None, 0.0, 11000.0, "m", "depth band the vehicle may use, positive down (default: area.depth)"),
+        "speed_range": _rng(None, 0.01, 50.0, "m/s", "through-water speeds the planners may choose along a path, "
+                                                     "[v_min, v_max] around vehicle.speed (the speed is then a "
+                                                     "decision; default: always vehicle.speed); docs/energy.md"),
+        "battery_wh": _num(0.0, 0.0, 1e8, "Wh", "battery capacity: the mission's budget is this energy, not "
+                                                "mission.time_budget_s (0: no battery, the budget is time)"),
+        "hotel_w": _num(40.0, 0.0, 1e6, "W", "hotel load (sensors, computer), drawn at every speed and at rest"),
+        "propulsion_k": _num(0.0, 0.0, 1e8, "W s^3/m^3", "propulsion power P = propulsion_k v^3 (0: from "
+                                                         "drag_coefficient, frontal_area_m2 and propulsive_efficiency)"),
+        "drag_coefficient": _num(0.2, 1e-4, 10.0, "", "drag coefficient Cd on the frontal area: k = 1025 Cd A / "
+                                                      "(2 efficiency)"),
+        "frontal_area_m2": _num(0.05, 1e-6, 1e3, "m^2", "frontal area A of the hull"),
+        "propulsive_efficiency": _num(0.4, 1e-3, 1.0, "", "share of the electric propulsion power that becomes "
+                                                          "thrust power"),
+        "power_table": Key("list", None, doc="propulsion power as [[speed m/s, power W], ...] points (speeds "
+                                             "increasing, powers not decreasing), interpolated monotonically "
+                                             "(PCHIP) instead of the k v^3 law; must cover the speeds flown")},
     "random_obstacles": {
         "count": _int(0, 0, 1000, "", "obstacles scattered over the area, away from the waypoints and land"),
         "moving_fraction": _num(0.0, 0.0, 1.0, "", "share of them that drift with the current"),
@@ -198,7 +221,11 @@ SCHEMA = {
         "reserve_quantile": _num(0.9, 0.5, 1.0, "", "guard = reserve: the quantile of the observed T_path / T_eps "
                                                    "ratios the reserve covers"),
         "overrun_tolerance_s": _num(0.0, 0.0, 1e6, "s", "a leg may overrun its expected time by this before "
-                                                        "TOM-P re-plans")},
+                                                        "TOM-P re-plans"),
+        "depart": _rng(None, 0.0, 1e9, "s", "a departure window [t0, t1] of mission time: synchron run starts at "
+                                            "the time in it whose planned route is best (most weight, then the "
+                                            "least time or energy); default: at 0"),
+        "depart_step_s": _num(0.0, 0.0, 1e9, "s", "the departure search's step (0: a 20th of the window)")},
     "uncertainty": {
         "members": _int(32, 2, 4096, "", "K: plausible truths of the current drawn for the risk estimates (a "
                                          "forecast ensemble file: its own members instead)"),
@@ -232,7 +259,10 @@ SCHEMA = {
         "route_cap_s": _num(60.0, 1e-3, 1e5, "s", "budget = work: wall-clock safety cap of one route planner call"),
         "path_cap_s": _num(30.0, 1e-3, 1e5, "s", "budget = work: wall-clock safety cap of one path planner call"),
         "replan_every_s": _num(0.0, 0.0, 1e6, "s", "period of the world updates (sonar sweep and LOP-P re-plan); "
-                                                   "0: the current's update period, or 600 s when anything moves")},
+                                                   "0: the current's update period, or 600 s when anything moves"),
+        "objective": Key("objective", "time", doc="what the path planners minimise: \"time\", \"energy\", or a "
+                                                  "weighted sum {time = a, energy = b} (energy counted in seconds "
+                                                  "at the cruise speed's power; docs/energy.md)")},
     "leg": {
         "start": Key("vec3", [0.0, 0.0, 10.0], unit="m", doc="synchron path: start (x, y, z)"),
         "goal": Key("vec3", [3000.0, 0.0, 10.0], unit="m", doc="synchron path: goal (x, y, z)"),
@@ -242,7 +272,12 @@ SCHEMA = {
                                    "planned on the move (the turn from its heading is judged); [0, 0, 0]: at "
                                    "rest, any heading"),
         "start_run": _num(1e6, 1e-3, 1e9, "m", "synchron path: the straight run flown on that heading before "
-                                              "the start")},
+                                              "the start"),
+        "depart": _rng(None, 0.0, 1e9, "s", "synchron path: a departure window [t0, t1] of mission time instead of "
+                                            "start_time: the leg is planned for the start time in it with the best "
+                                            "objective"),
+        "depart_step_s": _num(0.0, 0.0, 1e9, "s", "synchron path: the departure search's step (0: a 20th of the "
+                                                  "window)")},
 }
 OBSTACLE_KEYS = {"x": _num(None, unit="m", doc="centre, east; required"),
                   "y": _num(None, unit="m", doc="centre, north; required"),

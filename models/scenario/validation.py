@@ -30,7 +30,7 @@ from models.scenario.schema import (
     Key,
 )
 
-__all__ = ["validate"]
+__all__ = ["validate", "mission_horizon_s"]
 
 
 def validate(raw: dict) -> dict:
@@ -47,6 +47,8 @@ def validate(raw: dict) -> dict:
     _check_coast(cfg)
     if cfg["vehicle"]["depth"] is None:
         cfg["vehicle"]["depth"] = list(cfg["area"]["depth"])
+    _check_vehicle_energy(cfg)
+    _check_departure(cfg)
     _check_vortices(cfg)
     _check_obstacles(cfg)
     _check_survey_areas(cfg)
@@ -222,6 +224,60 @@ def _check_vortices(cfg: dict) -> None:
                     raise ScenarioError(f"{name}.vortices[{i}].{k}", "is required")
 
 
+def _check_vehicle_energy(cfg: dict) -> None:
+    """The speed range holds the cruise speed; a power table is [[speed, power], ...] increasing in speed,
+    not decreasing in power, and covers every speed flown; an energy objective has a power to weigh."""
+    v = cfg["vehicle"]
+    lo, hi = v["speed_range"] if v["speed_range"] is not None else (v["speed"], v["speed"])
+    if not lo <= v["speed"] <= hi:
+        raise ScenarioError("vehicle.speed_range", f"must contain vehicle.speed = {v['speed']:g} m/s (the cruise "
+                                                   f"speed), got [{lo:g}, {hi:g}]")
+    table = v["power_table"]
+    if table is not None:
+        rows = []
+        for i, row in enumerate(table):
+            if not isinstance(row, list) or len(row) != 2:
+                raise ScenarioError(f"vehicle.power_table[{i}]", f"must be [speed m/s, power W], got "
+                                                                 f"{shown_value(row)}")
+            rows.append([_check(f"vehicle.power_table[{i}]", Key("float", None, 0.0, 1e8), x) for x in row])
+        if len(rows) < 2:
+            raise ScenarioError("vehicle.power_table", "needs at least two [speed, power] points")
+        for i in range(1, len(rows)):
+            if rows[i][0] <= rows[i - 1][0]:
+                raise ScenarioError(f"vehicle.power_table[{i}]", "speeds must increase from point to point")
+            if rows[i][1] < rows[i - 1][1]:
+                raise ScenarioError(f"vehicle.power_table[{i}]", "power must not decrease as the speed grows")
+        if not rows[0][0] <= lo or not hi <= rows[-1][0]:
+            raise ScenarioError("vehicle.power_table", f"covers {rows[0][0]:g}-{rows[-1][0]:g} m/s, not every speed "
+                                                       f"flown ({lo:g}-{hi:g} m/s: vehicle.speed / speed_range)")
+        v["power_table"] = rows
+
+
+def _check_departure(cfg: dict) -> None:
+    """A departure window replaces leg.start_time (synchron path)."""
+    if cfg["leg"]["depart"] is not None and cfg["leg"]["start_time"] != 0:
+        raise ScenarioError("leg.depart", "replaces leg.start_time: give one of them")
+
+
+def mission_horizon_s(cfg: dict) -> float:
+    """The latest mission time (s) a mission may last to: its departure (the
+    window's end) plus its time budget, or, on a battery, the longest the
+    battery lasts (at the hotel load and the slowest speed's propulsion)."""
+    v = cfg["vehicle"]
+    depart = cfg["mission"]["depart"][1] if cfg["mission"]["depart"] is not None else 0.0
+    if not v["battery_wh"]:
+        return depart + cfg["mission"]["time_budget_s"]
+    v_min = v["speed_range"][0] if v["speed_range"] is not None else v["speed"]
+    if v["power_table"] is not None:
+        prop = float(np.interp(v_min, [p[0] for p in v["power_table"]], [p[1] for p in v["power_table"]]))
+    else:
+        from models.energy import drag_k
+
+        k = v["propulsion_k"] or drag_k(v["drag_coefficient"], v["frontal_area_m2"], v["propulsive_efficiency"])
+        prop = k * v_min ** 3
+    return depart + v["battery_wh"] * 3600.0 / max(v["hotel_w"] + prop, 1e-3)
+
+
 def _check_obstacles(cfg: dict) -> None:
     for i, o in enumerate(cfg["obstacles"]):
         for k in ("x", "y", "radius"):
@@ -320,7 +376,27 @@ def _check(key: str, spec: Key, v):
         return v
     if k.startswith("spec:"):
         return _check_spec(key, k[len("spec:"):], v)
+    if k == "objective":
+        return _check_objective(key, v)
     raise AssertionError(k)
+
+
+def _check_objective(key: str, v):
+    """``"time"``, ``"energy"`` or a table {time = a, energy = b} of weights >= 0, not both 0."""
+    if isinstance(v, str):
+        if v not in ("time", "energy"):
+            raise ScenarioError(key, f"must be \"time\", \"energy\" or {{time = a, energy = b}}; got "
+                                     f"{shown_value(v)}{did_you_mean(v, ('time', 'energy'))}")
+        return v
+    if not isinstance(v, dict):
+        raise ScenarioError(key, f"must be \"time\", \"energy\" or {{time = a, energy = b}}; got {shown_value(v)}")
+    unknown = sorted(set(v) - {"time", "energy"})
+    if unknown:
+        raise ScenarioError(f"{key}.{unknown[0]}", "unknown weight; the objective weighs time and energy")
+    out = {w: _check(f"{key}.{w}", Key("float", 0.0, 0.0, 1e6), v.get(w, 0.0)) for w in ("time", "energy")}
+    if out["time"] == 0 and out["energy"] == 0:
+        raise ScenarioError(key, "the weights time and energy must not both be 0")
+    return out
 
 
 def _check_spec(key: str, kind: str, v) -> str:
@@ -383,7 +459,7 @@ def _check_evolution_memory(cfg: dict) -> None:
     from models.limits import MemoryLimitError, check_memory
     from models.ocean import evolution_bytes
 
-    horizon = cfg["mission"]["time_budget_s"] + cfg["leg"]["start_time"]
+    horizon = mission_horizon_s(cfg) + max(cfg["leg"]["start_time"], (cfg["leg"]["depart"] or [0, 0])[1])
     for name in ("current", "forecast"):
         c = cfg[name]
         if c is None or c["kind"] != "lamb" or not c["evolve"] or c["update_rate"] <= 0:
@@ -391,7 +467,8 @@ def _check_evolution_memory(cfg: dict) -> None:
         n = len(c["vortices"]) if c["vortices"] else c["n_vortices"][1]
         steps = int(horizon * c["update_rate"] / 3600.0) + 2
         try:
-            check_memory("", f"{steps} random-walk steps of {n} vortices over mission.time_budget_s + leg.start_time "
-                             f"= {horizon:g} s", evolution_bytes(n, steps), "use a lower update rate")
+            check_memory("", f"{steps} random-walk steps of {n} vortices over the mission (mission.time_budget_s, "
+                             f"or the battery, after the departure) and the leg's start = {horizon:g} s",
+                         evolution_bytes(n, steps), "use a lower update rate")
         except MemoryLimitError as exc:
             raise ScenarioError(f"{name}.update_rate", exc.detail) from None

@@ -114,11 +114,37 @@ class Scenario:
         return bathy
 
     def vehicle(self):
+        """The vehicle's limits, its speed range and its energy model (``[vehicle]``)."""
         from models.vehicle import VehicleLimits
 
         v = self.config["vehicle"]
         return VehicleLimits(speed=v["speed"], max_yaw_rate=math.radians(v["max_yaw_rate_deg_s"]),
-                             max_pitch=math.radians(v["max_pitch_deg"]), depth_range=tuple(v["depth"]))
+                             max_pitch=math.radians(v["max_pitch_deg"]), depth_range=tuple(v["depth"]),
+                             speed_range=tuple(v["speed_range"]) if v["speed_range"] is not None else None,
+                             energy=self.energy_model())
+
+    def energy_model(self):
+        """The vehicle's power draw and battery (:class:`models.energy.EnergyModel`)."""
+        from models.energy import EnergyModel, drag_k
+
+        v = self.config["vehicle"]
+        k = v["propulsion_k"] or drag_k(v["drag_coefficient"], v["frontal_area_m2"], v["propulsive_efficiency"])
+        table = tuple(tuple(p) for p in v["power_table"]) if v["power_table"] is not None else None
+        return EnergyModel(hotel_w=v["hotel_w"], propulsion_k=k, table=table, battery_wh=v["battery_wh"] or None)
+
+    def objective(self):
+        """What the path planners minimise (``planners.objective``, :class:`models.energy.Objective`)."""
+        from models.energy import ENERGY, TIME, Objective
+
+        o = self.config["planners"]["objective"]
+        if isinstance(o, dict):
+            return Objective(time=o["time"], energy=o["energy"])
+        return ENERGY if o == "energy" else TIME
+
+    @property
+    def on_battery(self) -> bool:
+        """The mission's budget is the battery's energy (``vehicle.battery_wh`` > 0), not time."""
+        return bool(self.config["vehicle"]["battery_wh"])
 
     # -------------------------------------------------------------- world
     def _build_field(self, c: dict, name: str, stream: int):
@@ -131,6 +157,8 @@ class Scenario:
             return ocean.UniformCurrent(c["u"], c["v"], c["w"])
         if kind == "shear":
             return ocean.ShearCurrent(c["a"])
+        if kind == "tidal":
+            return ocean.TidalCurrent(c["u"], c["v"], c["amplitude_u"], c["amplitude_v"], c["period_s"], c["phase_s"])
         if kind == "lamb":
             seed = self.seed if c["seed"] < 0 else c["seed"]
             kw = dict(gamma=c["gamma"], depth_range=self.depth_range, n_layers=c["n_layers"],

@@ -393,7 +393,7 @@ def _reshape(ev: PathEvaluation, shape) -> PathEvaluation:
 def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=None,
                 status: Status | None = None, message: str = "", evaluations: int = 0,
                 history=None, info=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M,
-                speeds=None) -> PathResult:
+                speeds=None, speed_hint=None) -> PathResult:
     """Build a PathResult for one path by the shared evaluation.
 
     Without an explicit ``status`` it is ``exact`` when the path is valid and
@@ -401,13 +401,14 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
     piece; None: the vehicle's speed, or, where the speed is a decision
     (``problem.vehicle.decides_speed``), the best speeds for this geometry
     (:func:`planners.path.speed_profile.best_speeds`: a path cut or joined
-    from others gets its own).
+    from others gets its own; ``speed_hint``, a planner's own speeds, is
+    kept when they are no better).
     """
     S = np.asarray(samples, float)
     if speeds is None and problem.vehicle.decides_speed and len(S) >= 2:
         from planners.path.speed_profile import best_speeds
 
-        speeds = best_speeds(problem, S, penalty_s_per_m=penalty_s_per_m)
+        speeds = best_speeds(problem, S, hint=speed_hint, penalty_s_per_m=penalty_s_per_m)
     V = None if speeds is None else np.asarray(speeds, float).reshape(-1)
     ev = evaluate_paths(problem, S[None], penalty_s_per_m, speeds=None if V is None else V[None])
     viol = float(ev.violation[0])

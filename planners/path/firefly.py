@@ -40,6 +40,17 @@ reach with their peak anywhere along the leg, S-curves, paths through one or
 two via points in the box or near its edges, and eq. 10's uniform control
 points; half of the places go to the best candidates, half to random ones.
 
+The through-water speed (issue 28): where the vehicle has a speed range,
+each firefly also carries ``speed_knots`` speeds (box units over the range),
+a piecewise-linear profile along the path, judged with its geometry by the
+shared evaluation (the problem's objective: time, energy or a weighted sum).
+The speed genes move by the same rules in their own space (eq. 22/23 with
+their own distances and random step, after the control points' moves, so a
+fixed-speed search draws exactly the numbers it did before). The answer's
+speeds are then polished for its geometry
+(:func:`planners.path.speed_profile.best_speeds`, never worse than the
+genes' profile).
+
 Warm start (on-line re-planning, Fig. 3): the old path's remainder from the
 vehicle's position (``problem.start``) is re-fitted onto every control-point
 count and seeds a share of the population; the result is never worse than
@@ -59,6 +70,7 @@ from planners.path.candidates import path_family, pin_start_heading, search_box,
 from planners.path.evaluation import evaluate_paths, path_result
 from planners.path.infeasibility import evident_infeasibility, infeasible_result
 from planners.path.kinematics_stats import kinematics_stats
+from planners.path.speed_profile import knot_profile, knot_weights
 from planners.path.warm_start import fit_control_points, warm_start_candidate
 from planners.problems import path_rank
 
@@ -128,6 +140,8 @@ class _Swarm:
     evaluations: int
     stats: dict = field(default_factory=dict)
     done: int = 0
+    #: (P, speed_knots) the speed genes in box units over the speed range, global order; None: a fixed speed
+    knots: np.ndarray | None = None
 
 
 class FireflyPlanner(PathPlannerBase):
@@ -158,6 +172,8 @@ class FireflyPlanner(PathPlannerBase):
     record_stats : record per-iteration kinematics statistics of the whole
         population in ``info["population_stats"]`` (Fig. 11; off by default:
         it adds some 20 % to a call, which a vehicle does not need).
+    speed_knots : speeds per firefly where the speed is a decision (a
+        piecewise-linear profile along the path through this many knots) (4).
     """
 
     name = "firefly"
@@ -186,6 +202,7 @@ class FireflyPlanner(PathPlannerBase):
         "n_eval_samples": Param("int", 0, 1_000_000, doc="samples per path during the search (0: the problem's)"),
         "neighbours": Param("int", 0, 100_000, doc="nearest brighter fireflies that attract (0: all)"),
         "record_stats": Param("bool", doc="record the population's kinematics per iteration (Fig. 11)"),
+        "speed_knots": Param("int", 1, 100, doc="speed genes per firefly where the speed is a decision"),
     }
 
     def _check_param_rules(self):
@@ -202,7 +219,7 @@ class FireflyPlanner(PathPlannerBase):
                  min_ctrl: int = 5, max_ctrl: int = 8, warm_fraction: float = 0.25,
                  uniform_fraction: float = 0.1, via_fraction: float = 0.35, penalty_s_per_m: float = 1000.0,
                  init_pool: int = 16, n_eval_samples: int = 0, neighbours: int = 0,
-                 record_stats: bool = False):
+                 record_stats: bool = False, speed_knots: int = 4):
         self.fireflies = fireflies
         self.iterations = iterations
         self.beta0 = beta0
@@ -219,6 +236,7 @@ class FireflyPlanner(PathPlannerBase):
         self.init_pool = init_pool
         self.neighbours = neighbours
         self.record_stats = record_stats
+        self.speed_knots = speed_knots
 
     # ------------------------------------------------------------------ setup
     def _initial(self, problem: PathProblem, rng, warm_samples, m: int, term=None) -> tuple[dict, int]:
@@ -271,13 +289,58 @@ class FireflyPlanner(PathPlannerBase):
             groups[n] = np.concatenate(parts, axis=0)[: k_warm + k_fam]
         return groups, judged
 
+    def _initial_knots(self, problem, rng, warm) -> np.ndarray | None:
+        """The speed genes (P, speed_knots) in box units, or None where the
+        speed is fixed: a quarter near the objective's best constant speed in
+        still water, the warm start's share fitted to its speeds, the rest
+        uniform over the range."""
+        veh = problem.vehicle
+        if not veh.decides_speed:
+            return None
+        from models.energy import best_constant_speed
+
+        lo, hi = veh.speed_bounds
+        P, K = self.fireflies, self.speed_knots
+        knots = rng.random((P, K))
+        obj = problem.objective
+        v0 = hi if obj is None or not obj.uses_energy else best_constant_speed(veh.energy, obj, veh.cruise_power_w,
+                                                                             (lo, hi))
+        near = P // 4
+        knots[:near] = np.clip((v0 - lo) / (hi - lo) + rng.normal(0.0, 0.05, (near, K)), 0.0, 1.0)
+        if warm is not None and warm.speeds is not None:  # the warm start's profile, on the warm share
+            W = knot_weights(K, len(warm.speeds))
+            fit = np.clip(np.linalg.lstsq(W, (warm.speeds - lo) / (hi - lo), rcond=None)[0], 0.0, 1.0)
+            k_warm = max(int(round(self.warm_fraction * P)), 1)
+            knots[near:near + k_warm] = np.clip(fit + rng.normal(0.0, 0.02, (k_warm, K)), 0.0, 1.0)
+            knots[near] = fit
+        return knots
+
+    def _speeds(self, problem, knots, m: int):
+        """The pieces' speeds (P, m - 1) m/s of the speed genes, or None (a fixed speed)."""
+        if knots is None:
+            return None
+        lo, hi = problem.vehicle.speed_bounds
+        return knot_profile(knots, m - 1, lo, hi)
+
     # ------------------------------------------------------------------ one step
-    def _evaluate(self, problem, groups_m: dict, order: list, m: int):
+    def _evaluate(self, problem, groups_m: dict, order: list, m: int, knots=None):
         """Evaluate all fireflies (one evaluate_paths call): cost (P,), samples, evaluation."""
         S = np.concatenate([np.matmul(basis_matrix(n, m), groups_m[n]) for n in order], axis=0)
-        ev = evaluate_paths(problem, S, self.penalty_s_per_m)
+        ev = evaluate_paths(problem, S, self.penalty_s_per_m, speeds=self._speeds(problem, knots, m))
         cost = np.where(np.isfinite(ev.cost), ev.cost, np.inf)
         return cost, S, ev
+
+    def _move_knots(self, knots: np.ndarray, cost: np.ndarray, alpha_t: float, rng) -> np.ndarray:
+        """The eq. 22/23 moves of the speed genes (box units), in their own
+        space: attraction to every brighter firefly by the distance between
+        speed genes, averaged, plus the random step."""
+        brighter = cost[None, :] < cost[:, None]
+        sq = (knots * knots).sum(1)
+        D2 = np.maximum(sq[:, None] + sq[None, :] - 2.0 * knots @ knots.T, 0.0)
+        A = self.beta0 * np.exp(-self.epsilon * D2) * brighter
+        nb = np.maximum(brighter.sum(1), 1)[:, None]
+        step = (A @ knots - A.sum(1)[:, None] * knots) / nb + alpha_t * (rng.random(knots.shape) - 0.5)
+        return np.clip(knots + step, 0.0, 1.0)
 
     def _move(self, pop: _Population, cost: np.ndarray, alpha_t: float, rng) -> dict:
         """The eq. 22/23 moves of every firefly (box units); returns new groups."""
@@ -326,12 +389,13 @@ class FireflyPlanner(PathPlannerBase):
         starts = np.cumsum([0] + [len(groups_m[n]) for n in order])
         index = {n: np.arange(starts[i], starts[i + 1]) for i, n in enumerate(order)}
         pop = _Population({n: (groups_m[n] - lo) / span for n in order}, index)
-        cost, S, ev = self._evaluate(problem, groups_m, order, m)
+        knots = self._initial_knots(problem, rng, warm)
+        cost, S, ev = self._evaluate(problem, groups_m, order, m, knots)
         term.count(n_init + pop.size)
-        best = self._best_of(cost, ev, S, pop, None)
+        best = self._best_of(cost, ev, S, pop, None, knots)
         swarm = _Swarm(lo=lo, span=span, m=m, order=order, index=index,
                        heading=start_heading(problem) is not None, pop=pop, cost=cost, best=best,
-                       history=[best["cost"]], evaluations=n_init + pop.size)
+                       history=[best["cost"]], evaluations=n_init + pop.size, knots=knots)
         self._record(swarm.stats, problem, S, ev)
         return swarm
 
@@ -362,8 +426,9 @@ class FireflyPlanner(PathPlannerBase):
         if swarm.heading:  # a path begun on the move leaves along the vehicle's heading
             new = {n: (pin_start_heading(problem, lo + X * span) - lo) / span for n, X in new.items()}
         trial = _Population(new, swarm.index)
+        knots = None if swarm.knots is None else self._move_knots(swarm.knots, cost, alpha_t, rng)
         c_new, S_new, ev_new = self._evaluate(problem, {n: lo + X * span for n, X in new.items()}, swarm.order,
-                                              swarm.m)
+                                              swarm.m, knots)
         swarm.evaluations += pop.size
         # elitism: the champion keeps its place unless its random step improved it
         if c_new[champion] > cost[champion]:
@@ -371,8 +436,10 @@ class FireflyPlanner(PathPlannerBase):
             k_c = int(np.nonzero(swarm.index[n_c] == champion)[0][0])
             trial.groups[n_c][k_c] = pop.groups[n_c][k_c]
             c_new[champion] = cost[champion]
-        swarm.pop, swarm.cost = trial, c_new
-        swarm.best = self._best_of(c_new, ev_new, S_new, trial, swarm.best)
+            if knots is not None:
+                knots[champion] = swarm.knots[champion]
+        swarm.pop, swarm.cost, swarm.knots = trial, c_new, knots
+        swarm.best = self._best_of(c_new, ev_new, S_new, trial, swarm.best, knots)
         swarm.history.append(swarm.best["cost"])
         self._record(swarm.stats, problem, S_new, ev_new)
         swarm.done += 1
@@ -389,8 +456,10 @@ class FireflyPlanner(PathPlannerBase):
             "population_stats": swarm.stats,
             "source": "search",
         }
+        hint = self._speeds(problem, swarm.best.get("knots"), problem.n_samples)
         return path_result(problem, samples, control_points=ctrl, evaluations=swarm.evaluations,
-                           history=swarm.history, info=info, penalty_s_per_m=self.penalty_s_per_m)
+                           history=swarm.history, info=info, penalty_s_per_m=self.penalty_s_per_m,
+                           speed_hint=None if hint is None else hint[0])
 
     @staticmethod
     def _not_worse_than(warm, res, swarm: "_Swarm"):
@@ -421,7 +490,7 @@ class FireflyPlanner(PathPlannerBase):
                 return infeasible_result(problem, reason, res)
         return res
 
-    def _best_of(self, cost, ev, S, pop: _Population, best):
+    def _best_of(self, cost, ev, S, pop: _Population, best, knots=None):
         """Update the best firefly ever seen (valid first, then lower cost)."""
         valid = ev.violation <= PathResult.VALID_TOL
         key = np.where(valid, 0.0, 1.0) * 1e18 + np.nan_to_num(cost, nan=np.inf, posinf=1e300)
@@ -430,7 +499,8 @@ class FireflyPlanner(PathPlannerBase):
             return best
         n = next(k for k, ix in pop.index.items() if i in ix)
         k = int(np.nonzero(pop.index[n] == i)[0][0])
-        return {"cost": float(cost[i]), "valid": bool(valid[i]), "ctrl": pop.groups[n][k].copy()}
+        return {"cost": float(cost[i]), "valid": bool(valid[i]), "ctrl": pop.groups[n][k].copy(),
+                "knots": None if knots is None else knots[i:i + 1].copy()}
 
     def _record(self, stats: dict, problem, S, ev):
         if not self.record_stats:
