@@ -23,6 +23,13 @@ piece k taken at its midpoint time ``(t_k + t_{k+1}) / 2`` (equality
 constraints), objective ``t_end - t_0``. Moving obstacles are taken where
 they are at the initial guess's arrival times (fixed per sample).
 
+Speed as a decision (issue 28; a vehicle with a speed range): one more
+variable per piece, its through-water speed V_k within [v_min, v_max] (box
+units), which the law above crabs with; the objective is then the problem's
+(:class:`models.energy.Objective`): ``a T + b sum P(V_k) dt_k / P_ref``,
+the power law or table as casadi expressions. The answer's speeds are
+polished for its geometry (:func:`planners.path.speed_profile.best_speeds`).
+
 Constraints (with the margins ``crab_margin``, ``yaw_margin``,
 ``pitch_margin`` and ``safety_m`` so the judge at the problem's own
 sampling agrees):
@@ -181,17 +188,21 @@ _SOLVERS: OrderedDict = OrderedDict()
 _SOLVER_CACHE_SIZE = 8
 
 
-def _piece_function(velocity, speed: float, t_window, n_field: int = 0):
+def _piece_function(velocity, speed, t_window, n_field: int = 0):
     """casadi Function ``(a (3), b (3), t, f) -> (dt (s), (c_perp / V)^2, g / V)`` of one path
     piece a -> b (m) by the crabbing law, the current taken at the midpoint at time t (s);
     ``velocity(x, y, z, t, t_window, f)`` is the field's symbolic current, f its ``n_field``
-    parameters."""
+    parameters. ``speed`` None: the speed V (m/s) is a fifth input ``v`` (a speed per piece)."""
     import casadi as ca
 
     a = ca.SX.sym("a", 3)
     b = ca.SX.sym("b", 3)
     t = ca.SX.sym("t")
     f = ca.SX.sym("f", n_field)
+    ins, names = [a, b, t, f], ["a", "b", "t", "f"]
+    if speed is None:
+        speed = ca.SX.sym("v")
+        ins, names = ins + [speed], names + ["v"]
     d = b - a
     m = 0.5 * (a + b)
     c = velocity(m[0], m[1], m[2], t, t_window, f)
@@ -202,7 +213,7 @@ def _piece_function(velocity, speed: float, t_window, n_field: int = 0):
     arg = ca.fmax((V2 - cc) * dd + cd * cd, 1e-9 * V2 * dd)
     den = cd + ca.sqrt(arg)  # = g |d|
     outs = [dd / ca.fmax(den, 1e-9), (cc * dd - cd * cd) / (V2 * dd), den / (speed * ca.sqrt(dd))]
-    return ca.Function("piece", [a, b, t, f], outs, ["a", "b", "t", "f"], ["dt", "crab", "g"])
+    return ca.Function("piece", ins, outs, names, ["dt", "crab", "g"])
 
 
 def _lamb_template(field, cx, cy, g, r):
@@ -454,6 +465,10 @@ class CasadiPlanner(PathPlannerBase):
             lbx.append(np.full(N - 1, d["t0"] / d["T0"]))
             ubx.append(np.full(N - 1, math.inf))
             x0.append(d["t_guess"][1:] / d["T0"])
+        if d["speeds"] is not None:  # the pieces' speeds, box units over the speed range
+            lbx.append(np.zeros(N - 1))
+            ubx.append(np.ones(N - 1))
+            x0.append(d["speeds"])
         args = {"x0": np.concatenate(x0), "lbx": np.concatenate(lbx), "ubx": np.concatenate(ubx),
                 "lbg": lbg, "ubg": ubg, "p": d["params"]}
         if warm is not None:
@@ -464,6 +479,16 @@ class CasadiPlanner(PathPlannerBase):
             wv = np.clip(wv, 0.0, 1.0)  # IPOPT may relax bounds by ~1e-8
             return np.concatenate([problem.start[None], lo + wv * span, problem.goal[None]], axis=0)
 
+        def unpack_speeds(xopt):
+            """The NLP's speeds at the problem's sampling (m/s per piece), or None (a fixed speed)."""
+            if d["speeds"] is None:
+                return None
+            v_lo, v_hi = problem.vehicle.speed_bounds
+            vv = np.clip(np.asarray(xopt).reshape(-1)[-(N - 1):], 0.0, 1.0)
+            at = ((np.arange(problem.n_samples - 1) + 0.5) / (problem.n_samples - 1) * (N - 1)).astype(int)
+            return v_lo + vv[np.minimum(at, N - 2)] * (v_hi - v_lo)
+
+        unpack.speeds = unpack_speeds
         return solver, args, unpack, key
 
     def _nlp_data(self, problem: PathProblem, C0: np.ndarray) -> dict:
@@ -477,7 +502,10 @@ class CasadiPlanner(PathPlannerBase):
         span = np.where(hi - lo > 0, hi - lo, 1.0)
         N = self.n_nlp
         P0 = basis_matrix(self.n_ctrl, N) @ C0
-        ev0 = evaluate_paths(problem, P0[None], self.penalty_s_per_m, backend=_SETUP_BACKEND)
+        speeds0 = self._initial_speeds(problem, N)  # box units per NLP piece, or None (a fixed speed)
+        V0 = None if speeds0 is None else veh.speed_bounds[0] + speeds0 * np.diff(veh.speed_bounds)[0]
+        ev0 = evaluate_paths(problem, P0[None], self.penalty_s_per_m, backend=_SETUP_BACKEND,
+                             speeds=None if V0 is None else V0[None])
         t_guess = ev0.arrival_s[0]
         T0 = max(float(ev0.time_s[0]), problem.distance_m / V, 1.0)
         Lh = max(problem.distance_m, 1.0)
@@ -519,10 +547,31 @@ class CasadiPlanner(PathPlannerBase):
                                  [T0, t0, t0 / T0, h * h, Lh * Lh, Lh,
                                   problem.clearance_m + self.safety_m + 0.1 * s_max], field_values]
                                 + [v for pair in zip(cen_rows, R2_rows) for v in pair] + [turn_room])
+        v_slow = veh.speed_bounds[0]
         return {"lo": lo, "hi": hi, "span": span, "P0": P0, "t_guess": t_guess, "T0": T0, "t0": t0,
-                "steady": steady, "crab": c_max >= min(self.crab_margin, 0.9) * V, "pattern": tuple(pattern),
+                "speeds": speeds0, "steady": steady, "crab": c_max >= min(self.crab_margin, 0.9) * v_slow,
+                "pattern": tuple(pattern),
                 "land": land, "params": params, "field": (field_key, velocity, field_values.size, field_ref),
                 "heading": heading is not None}
+
+    def _initial_speeds(self, problem: PathProblem, N: int):
+        """The NLP's first speeds (N - 1,) in box units over the speed range:
+        the warm start's (:meth:`_plan` keeps them in ``self._warm_speeds``), else the
+        objective's best constant speed in still water; None where the speed is fixed."""
+        veh = problem.vehicle
+        if not veh.decides_speed:
+            return None
+        lo, hi = veh.speed_bounds
+        warm = getattr(self, "_warm_speeds", None)
+        if warm is not None and len(warm):
+            at = ((np.arange(N - 1) + 0.5) / (N - 1) * len(warm)).astype(int)
+            return np.clip((np.asarray(warm, float)[np.minimum(at, len(warm) - 1)] - lo) / (hi - lo), 0.0, 1.0)
+        from models.energy import best_constant_speed
+
+        obj = problem.objective
+        v0 = hi if obj is None or not obj.uses_energy else best_constant_speed(veh.energy, obj, veh.cruise_power_w,
+                                                                             (lo, hi))
+        return np.full(N - 1, (v0 - lo) / (hi - lo))
 
     def _structure_key(self, problem: PathProblem, d: dict, max_iter: int) -> tuple:
         """What the NLP's expressions are built from, besides its parameters: the
@@ -534,7 +583,8 @@ class CasadiPlanner(PathPlannerBase):
         return (self.n_ctrl, self.n_nlp, self.tol, self.safety_m, self.crab_margin, self.yaw_margin,
                 self.pitch_margin, self.min_spacing, self.max_spacing, self.mu_init, self.hessian, int(max_iter),
                 float(veh.speed), float(veh.max_yaw_rate), float(veh.max_pitch), d["steady"], d["crab"],
-                d["field"][0], window, id(problem.terrain) if d["land"] else None, d["pattern"], d["heading"])
+                d["field"][0], window, id(problem.terrain) if d["land"] else None, d["pattern"], d["heading"]) + (
+            () if d["speeds"] is None else ("speeds", veh.speed_bounds, veh.energy, problem.objective))
 
     def _make_solver(self, problem: PathProblem, d: dict, max_iter: int, warm: bool = False):
         """The nlpsol of one structure with every problem number a parameter:
@@ -594,13 +644,26 @@ class CasadiPlanner(PathPlannerBase):
             tt = ca.vertcat(t0_T0, tau) * T0
             t_mid = (0.5 * (tt[1:] + tt[:-1])).T
             window = (d["t0"], d["t0"] + 3.0 * d["T0"])
-        piece = _piece_function(velocity, float(problem.vehicle.speed), window, n_field).map(N - 1)
-        dt, crab, gfrac = (o.T for o in piece(P[:-1, :].T, P[1:, :].T, t_mid, prm[19:19 + n_field]))  # (N-1, 1)
+        if d["speeds"] is None:
+            piece = _piece_function(velocity, float(problem.vehicle.speed), window, n_field).map(N - 1)
+            dt, crab, gfrac = (o.T for o in piece(P[:-1, :].T, P[1:, :].T, t_mid, prm[19:19 + n_field]))  # (N-1, 1)
+        else:  # a speed per piece, box units over the range
+            v_lo, v_hi = problem.vehicle.speed_bounds
+            vv = ca.SX.sym("vv", N - 1)
+            x_vars.append(vv)
+            V = v_lo + vv * (v_hi - v_lo)
+            piece = _piece_function(velocity, None, window, n_field).map(N - 1)
+            dt, crab, gfrac = (o.T for o in piece(P[:-1, :].T, P[1:, :].T, t_mid, prm[19:19 + n_field], V.T))
         if d["steady"]:
             obj = ca.sum1(dt) / T0
         else:
             cons.add(tau - ca.vertcat(t0_T0, tau[:-1]) - dt / T0, 0.0, 0.0)
             obj = tau[-1] - t0_T0
+        objective = problem.objective
+        if d["speeds"] is not None and objective is not None and not objective.is_time:
+            veh = problem.vehicle
+            energy = ca.sum1(veh.energy.casadi_power(V) * dt)  # J
+            obj = objective.time * obj + objective.energy * energy / (veh.cruise_power_w * T0)
         if d["crab"]:
             cons.add(crab - self.crab_margin ** 2, -math.inf, 0.0)
             cons.add(gfrac - 0.1, 0.0, math.inf)
@@ -711,6 +774,7 @@ class CasadiPlanner(PathPlannerBase):
 
     def _plan(self, problem, deadline, rng, seed, warm_start):
         warm = warm_start_candidate(problem, warm_start)
+        self._warm_speeds = None if warm is None else warm.speeds
         C0 = self._initial_guess(problem, warm, rng)
         guess = path_result(problem, np.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C0),
                             control_points=C0, penalty_s_per_m=self.penalty_s_per_m)
@@ -744,7 +808,7 @@ class CasadiPlanner(PathPlannerBase):
                 "time_model": ("steady field" if getattr(problem.current, "steady", True)
                                else "one time variable per sample")}
         res = path_result(problem, samples, control_points=C, evaluations=int(stats.get("iter_count", 0)) + 1,
-                          info=info, penalty_s_per_m=self.penalty_s_per_m)
+                          info=info, penalty_s_per_m=self.penalty_s_per_m, speed_hint=unpack.speeds(sol["x"]))
         res.status = ipopt_status(ipopt, res.valid)
         res.stopped_by = ipopt_stopped_by(ipopt)
         res.work_done = int(stats.get("iter_count", 0))

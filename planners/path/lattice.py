@@ -290,7 +290,7 @@ class FreeSpace:
 
 
 def edge_times(field_, speed: float, a: np.ndarray, b: np.ndarray, z: float, t_dep, n_sub: int,
-               both: bool = False, frozen: bool = False):
+               both: bool = False, frozen: bool = False, objective=None):
     """Crab time (s) of straight edges a -> b (E, 2) at depth z (m), departing at
     ``t_dep`` (s, scalar or (E,)), by the travel-time law on ``n_sub`` equal
     sub-pieces (current at each sub-piece's midpoint, at the time the vehicle
@@ -301,6 +301,13 @@ def edge_times(field_, speed: float, a: np.ndarray, b: np.ndarray, z: float, t_d
     ``inf`` where the current cannot be beaten; with ``both=True`` (steady or
     frozen only) also the times of the reverse edges b -> a, which use the
     same currents: ``(forward, backward)``.
+
+    ``objective`` (steady or frozen only; issue 28): ``(rate, v_min, v_max)``,
+    the objective's cost per second of flight as a function of the speed and
+    the speed range: each sub-piece is then flown at its own best speed and
+    the edges' values are their objective costs (s), not times
+    (:func:`planners.path.speed_profile.piece_optimum`, a coarse search:
+    the lattice only picks the corridor).
     """
     a = np.asarray(a, float)
     b = np.asarray(b, float)
@@ -323,6 +330,8 @@ def edge_times(field_, speed: float, a: np.ndarray, b: np.ndarray, z: float, t_d
     t_dep = np.broadcast_to(np.asarray(t_dep, float), (E,))
 
     def timed(c, sign):
+        if objective is not None:
+            return _objective_costs(c, sign * tan, ds, objective)
         g, ok, _ = ground_speed(np.broadcast_to(sign * tan, c.shape), c, speed)
         ok = ok | (ds == 0)
         dt = np.where(ok, ds / np.where(ok & (g > 0), g, 1.0), np.inf)
@@ -346,6 +355,24 @@ def edge_times(field_, speed: float, a: np.ndarray, b: np.ndarray, z: float, t_d
         fin = np.where(np.isfinite(dt), dt, ds / speed)
         t_mid = t_dep[:, None] + np.cumsum(fin, axis=1) - 0.5 * fin
     return dt.sum(axis=1)
+
+
+def _objective_costs(c, tan, ds, objective):
+    """The objective's cost (s) of sub-pieces of lengths ds along unit
+    tangents ``tan`` in currents c, each at its best speed (inf: no speed in
+    the range beats the current), from the tabulated least cost per metre
+    (:func:`planners.path.speed_profile.best_rate_table`)."""
+    from planners.path.speed_profile import best_rate_table
+
+    rate, lo, hi = objective
+    c_par = np.einsum("...i,...i->...", c, np.broadcast_to(tan, c.shape))
+    perp = c - c_par[..., None] * tan
+    c_perp = np.sqrt(np.einsum("...i,...i->...", perp, perp))
+    finite = np.isfinite(c_par) & np.isfinite(c_perp)
+    c_max = float(np.max(np.abs(c_par[finite]), initial=0.0)) + float(np.max(c_perp[finite], initial=0.0))
+    per_metre = best_rate_table(rate, lo, hi, c_max)(c_par, c_perp)
+    dsb = np.broadcast_to(ds, c_par.shape)
+    return np.where(dsb == 0, 0.0, np.where(finite, per_metre * dsb, np.inf))
 
 
 #: lattice edges timed per vectorised block (the wall-clock cap is checked between blocks)
@@ -424,6 +451,12 @@ def lattice_shortest_path(problem, h: float = 25.0, radius: int = 4, sub_m: floa
     reached on the lattice. Raises TimeoutError when ``deadline`` (a
     running :class:`planners.base.Termination`) expires during the search (the steady
     lattice checks it between stencil moves).
+
+    Where the speed is a decision or the objective weighs energy
+    (:class:`models.energy.Objective`), the steady search's edges weigh the
+    objective at each sub-piece's best speed, so it finds the objective's
+    corridor (``time_s`` is then that objective, s); the time-dependent search
+    stays the time-optimal one at the cruise speed.
     """
     import time as _time
 
@@ -464,6 +497,8 @@ class _Lattice:
     def __init__(self, problem, h: float, radius: int, sub_m: float, margin_m: float, deadline):
         self.V = float(problem.vehicle.speed)
         self.fld = problem.current
+        #: the steady search weighs edges by the objective at their best speeds (edge_times' ``objective``)
+        self.objective = _edge_objective(problem)
         self.z = float(problem.start[2])
         zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
         self.free = FreeSpace(problem, margin_m=margin_m, z_lo=zs[0], z_hi=zs[1])
@@ -490,6 +525,19 @@ class _Lattice:
             self.goal_ids, self.goal_xy = _connector_edges(self.grid, free_nomargin, G, self.r_conn, outgoing=False)
         self.L_direct = float(np.hypot(*(G - S)))
         self.info = {"grid": [self.grid.nx, self.grid.ny], "h_m": h, "stencil": int(len(self.offs))}
+
+
+def _edge_objective(problem):
+    """``(rate, v_min, v_max)`` for :func:`edge_times` where the speed is a
+    decision or the objective is not the time alone, else None (edges timed
+    at the cruise speed)."""
+    veh, obj = problem.vehicle, problem.objective
+    if not veh.decides_speed and (obj is None or obj.is_time):
+        return None
+    from planners.path.speed_profile import speed_rate
+
+    lo, hi = veh.speed_bounds
+    return speed_rate(veh, obj), lo, hi
 
 
 def _steady_dijkstra(lat: _Lattice):
@@ -528,7 +576,8 @@ def _steady_edges(lat: _Lattice):
             src, tgt = src_all[at:at + _BLOCK_EDGES], tgt_all[at:at + _BLOCK_EDGES]
             ok = free.segments_free(node_xy[src], node_xy[tgt], node_sd[src], node_sd[tgt])
             src, tgt = src[ok], tgt[ok]
-            fwd, bwd = edge_times(fld, V, node_xy[src], node_xy[tgt], z, t0, n, both=True, frozen=True)
+            fwd, bwd = edge_times(fld, V, node_xy[src], node_xy[tgt], z, t0, n, both=True, frozen=True,
+                                  objective=lat.objective)
             for a_, b_, w in ((src, tgt, fwd), (tgt, src, bwd)):
                 m = np.isfinite(w)
                 rows.append(a_[m])
@@ -536,9 +585,9 @@ def _steady_edges(lat: _Lattice):
                 data.append(w[m])
     # connectors
     ws = edge_times(fld, V, np.broadcast_to(S, lat.start_xy.shape), lat.start_xy, z, t0,
-                    _n_sub(lat.r_conn, sub_m), frozen=True)
+                    _n_sub(lat.r_conn, sub_m), frozen=True, objective=lat.objective)
     wg = edge_times(fld, V, lat.goal_xy, np.broadcast_to(G, lat.goal_xy.shape), z, t0, _n_sub(lat.r_conn, sub_m),
-                    frozen=True)
+                    frozen=True, objective=lat.objective)
     m = np.isfinite(ws)
     rows.append(np.full(int(m.sum()), lat.s_id))
     cols.append(lat.start_ids[m])
@@ -548,7 +597,8 @@ def _steady_edges(lat: _Lattice):
     cols.append(np.full(int(m.sum()), lat.g_id))
     data.append(wg[m])
     if lat.direct_ok:
-        wd = edge_times(fld, V, S[None], G[None], z, t0, _n_sub(lat.L_direct, sub_m), frozen=True)
+        wd = edge_times(fld, V, S[None], G[None], z, t0, _n_sub(lat.L_direct, sub_m), frozen=True,
+                        objective=lat.objective)
         if np.isfinite(wd[0]):
             rows.append(np.array([lat.s_id]))
             cols.append(np.array([lat.g_id]))

@@ -38,6 +38,18 @@ Corners are rounded with arcs the vehicle can turn at its yaw-rate limit at
 the fastest ground speed, the track is sampled every ``step_m`` and judged by
 :func:`planners.path.evaluation.path_result` (the one shared evaluation).
 Units: metres, seconds.
+
+**Energy-optimal mode** (issue 28: the vehicle has a speed range, or the
+objective weighs energy): every candidate is ranked by the problem's
+objective with its speeds chosen for its geometry
+(:func:`planners.path.speed_profile.best_speeds`, the exact per-piece
+optimum in a steady field), not by its time at the cruise speed; a steady
+lattice weighs its edges by the objective at their best speeds (the
+objective's corridor; a time-dependent one keeps the time-optimal corridor);
+the polish still moves vertices for the time and is kept only where the
+objective improves; the refinement (casadi) optimises geometry and speeds
+for the objective together. On a straight leg in still water or a uniform
+current this is the closed form: ``v*`` of least ``rate(P(v)) / g(v)``.
 """
 from __future__ import annotations
 
@@ -49,7 +61,7 @@ import numpy as np
 from models.limits import check_memory
 from models.vehicle import travel_time
 from planners.base import Param, PathPlannerBase, PathResult, Status
-from planners.path.evaluation import evaluate_paths, path_result
+from planners.path.evaluation import DEFAULT_PENALTY_S_PER_M, evaluate_paths, path_result
 from planners.path.lattice import (
     FreeSpace,
     Grid,
@@ -66,6 +78,13 @@ __all__ = ["ReferencePlanner", "polish_polyline", "polish_multilevel", "resample
 
 #: memory of one lattice node (48 timed edges, their sparse matrix and temporaries), bytes
 _BYTES_PER_NODE = 3000
+
+
+def _objective_mode(problem) -> bool:
+    """The energy-optimal mode (the module docstring): the speed is a decision
+    or the objective is not the time alone."""
+    obj = problem.objective
+    return problem.vehicle.decides_speed or not (obj is None or obj.is_time)
 
 
 # --------------------------------------------------------------------------- polish
@@ -502,7 +521,12 @@ class ReferencePlanner(PathPlannerBase):
         return to_3d(fillet_polyline(xy, radius_m, step_m=self.step_m), problem.start[2], problem.goal[2])
 
     def _judge(self, problem, xy, radius_m):
+        """(samples, the value that ranks them: the time, or in the energy-optimal
+        mode the objective at the best speeds (s), violation)."""
         S = self._track(problem, xy, radius_m)
+        if _objective_mode(problem):
+            res = path_result(problem, S)
+            return S, res.cost - DEFAULT_PENALTY_S_PER_M * res.violation, res.violation
         ev = evaluate_paths(problem, S[None])
         return S, float(ev.time_s[0]), float(ev.violation[0])
 
@@ -701,9 +725,11 @@ class ReferencePlanner(PathPlannerBase):
             p = make("path", self.refine_spec)
             cap = max(deadline.remaining() - (0.5 if deadline.realtime else 0.0), 0.05)
             res = p.plan(problem, deadline.stage(cap), seed=seed, warm_start=warm)
-            out = {"spec": self.refine_spec, "status": str(res.status), "time_s": res.travel_time_s,
+            value = res.cost - DEFAULT_PENALTY_S_PER_M * res.violation if _objective_mode(problem) else \
+                res.travel_time_s  # what ranks the candidates (see _judge)
+            out = {"spec": self.refine_spec, "status": str(res.status), "time_s": value,
                    "valid": res.valid, "message": res.message}
-            if res.valid and res.travel_time_s < T - 1e-6 and res.samples is not None:
+            if res.valid and value < T - 1e-6 and res.samples is not None:
                 out.update(kept=True, samples=np.asarray(res.samples))
             else:
                 out["kept"] = False

@@ -33,7 +33,7 @@ import numpy as np
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 from planners.path.verdict import DEFAULT_PENALTY_S_PER_M, start_turn
 
-__all__ = ["piece_optimum", "best_speeds", "estimate_speeds", "knot_profile", "knot_weights", "speed_rate",
+__all__ = ["piece_optimum", "best_rate_table", "best_speeds", "estimate_speeds", "knot_profile", "knot_weights", "speed_rate",
            "GRID_POINTS", "GOLDEN_STEPS", "PASSES"]
 
 #: speeds of the grid scan over the range
@@ -91,6 +91,37 @@ def piece_optimum(ds, c_par, c_perp, rate, lo: float, hi, grid: int = GRID_POINT
     best = np.where(_piece_cost(best, ds, c_par, c_perp2, rate)
                     <= _piece_cost(grid_best, ds, c_par, c_perp2, rate), best, grid_best)
     return np.where(none, hi, best)
+
+
+def best_rate_table(rate, lo: float, hi: float, c_max: float, n: int = 129):
+    """The least objective cost per metre (s/m) over the speed range as a
+    function of the current along and across a piece, ``(c_par, c_perp) ->
+    min_v rate(v) / g(v)``: tabulated on an n x n grid over
+    [-c_max, c_max] x [0, c_max] m/s by :func:`piece_optimum` and
+    interpolated bilinearly (inf where a grid corner cannot be flown), for
+    searches that weigh millions of pieces (the reference's lattice)."""
+    c_max = max(float(c_max), 1e-6)
+    par = np.linspace(-c_max, c_max, n)
+    perp = np.linspace(0.0, c_max, n)
+    Cp, Cq = np.meshgrid(par, perp, indexing="ij")
+    v = piece_optimum(np.ones_like(Cp), Cp, Cq, rate, lo, hi)
+    g = Cp + np.sqrt(np.maximum(v * v - Cq * Cq, 0.0))
+    ok = (Cq < v) & (g > MIN_GROUND_SPEED_FRACTION * v)
+    table = np.where(ok, rate(v) / np.where(ok, g, 1.0), np.inf)
+    step = c_max / (n - 1)
+
+    def per_metre(c_par, c_perp):
+        x = np.clip((np.asarray(c_par, float) + c_max) / step, 0.0, n - 1.0)
+        y = np.clip(np.asarray(c_perp, float) / step, 0.0, n - 1.0)
+        i = np.minimum(x.astype(int), n - 2)
+        j = np.minimum(y.astype(int), n - 2)
+        fx, fy = x - i, y - j
+        t00, t10, t01, t11 = table[i, j], table[i + 1, j], table[i, j + 1], table[i + 1, j + 1]
+        with np.errstate(invalid="ignore"):
+            out = (t00 * (1 - fx) + t10 * fx) * (1 - fy) + (t01 * (1 - fx) + t11 * fx) * fy
+        return np.where(np.isfinite(out), out, np.inf)
+
+    return per_metre
 
 
 def _pieces(S: np.ndarray):
