@@ -56,20 +56,38 @@ class MissionConfig:
     #: at a world update this close to the leg's goal (m) the vehicle finishes the path it flies when that
     #: is still valid, rather than re-planning
     finish_radius_m: float = 50.0
+    #: the battery in watt-hours (``vehicle.battery_wh``): the mission's budget is this energy, not the time
+    #: budget; None: the budget is time
+    energy_budget_wh: float | None = None
+    #: the departure window [t0, t1] (s of mission time): the mission starts at the time in it whose planned
+    #: route is best; None: at 0
+    depart: tuple | None = None
+    #: the departure search's step (s; 0: a 20th of the window)
+    depart_step_s: float = 0.0
+
+    def __post_init__(self):
+        if self.energy_budget_wh is not None and self.guard == "risk":
+            raise ValueError("the risk guard's P_home is a probability on time: a battery in Wh "
+                             "(energy_budget_wh) takes guard = 'reserve'")
 
     @classmethod
     def from_scenario(cls, scenario, world) -> "MissionConfig":
-        """The scenario's ``[mission]`` keys and the world's update period
-        (:func:`update_period`); refuses a mission with too many world updates
-        (:func:`check_update_count`)."""
+        """The scenario's ``[mission]`` keys (and ``vehicle.battery_wh``) and the
+        world's update period (:func:`update_period`); refuses a mission with
+        too many world updates (:func:`check_update_count`)."""
+        from models.scenario.validation import mission_horizon_s
+
         m = scenario.config["mission"]
         time_budget_s = float(m["time_budget_s"])
         period = update_period(scenario, world)
-        check_update_count(scenario, period, time_budget_s)
+        check_update_count(scenario, period, mission_horizon_s(scenario.config))
+        battery = float(scenario.config["vehicle"]["battery_wh"]) or None
         return cls(time_budget_s=time_budget_s, overrun_tolerance_s=float(m["overrun_tolerance_s"]),
                    hold_s=float(m["hold_s"]), guard=m["guard"], risk=float(m["risk"]),
                    recovery=scenario.recovery_nodes(), reserve_floor=float(m["reserve_fraction"]),
-                   reserve_quantile=float(m["reserve_quantile"]), update_period_s=period)
+                   reserve_quantile=float(m["reserve_quantile"]), update_period_s=period, energy_budget_wh=battery,
+                   depart=tuple(m["depart"]) if m["depart"] is not None else None,
+                   depart_step_s=float(m["depart_step_s"]))
 
 
 def update_period(scenario, world) -> float:
@@ -98,8 +116,9 @@ def check_update_count(scenario, period_s: float, time_budget_s: float) -> None:
     elif cfg["current"]["kind"] == "lamb" and cfg["current"]["evolve"]:
         key = "current.update_rate"
     else:
-        key = "mission.time_budget_s"
+        key = "vehicle.battery_wh" if cfg["vehicle"]["battery_wh"] else "mission.time_budget_s"
+    what = ("the battery's longest mission" if cfg["vehicle"]["battery_wh"] else "mission.time_budget_s")
     raise ScenarioError(key, f"a world update (sonar sweep and LOP-P re-plan) every {period_s:g} s over "
-                             f"mission.time_budget_s = {time_budget_s:g} s makes {n:.0f} updates; at most "
+                             f"{what} = {time_budget_s:g} s makes {n:.0f} updates; at most "
                              f"{MAX_WORLD_UPDATES} are allowed (planners.replan_every_s >= "
                              f"{time_budget_s / MAX_WORLD_UPDATES:g} s)")

@@ -17,6 +17,11 @@ Estimators (named in the mission record):
 
 The water routes are returned too: LOP-P starts its search around the coast
 from them.
+
+With the vehicle's energy model (issue 28) each estimate also holds the
+edges' energies (Wh), and where the speed is a decision the edges are timed
+at the speeds LOP-P's objective would fly them (the best speed per piece of
+the edge's polyline, :func:`planners.path.speed_profile.estimate_speeds`).
 """
 from __future__ import annotations
 
@@ -45,12 +50,14 @@ BYTES_PER_ROUTING_CELL = 400
 @dataclass
 class EdgeEstimates:
     """times (N, N) s (inf: no route; diagonal 0); routes {(i, j): (k, 3) polyline}
-    for edges that detour around land (both directions); estimator name."""
+    for edges that detour around land (both directions); estimator name;
+    ``energy_wh`` (N, N) Wh with an energy model, else None."""
 
     times: np.ndarray
     estimator: str
     routes: dict = field(default_factory=dict)
     lengths: np.ndarray | None = None
+    energy_wh: np.ndarray | None = None
 
     def route(self, i: int, j: int, positions) -> np.ndarray:
         """The polyline the estimate assumed for edge i -> j (m)."""
@@ -247,19 +254,26 @@ def _water_polylines(grid: "_WaterGrid", P: np.ndarray, bi, bj) -> dict:
 def estimate_edges(positions, speed: float, current=None, terrain=None, estimator: str = "water-forecast",
                    t0: float = 0.0, clearance_m: float = 30.0, cell_m: float = 100.0,
                    x_range=None, y_range=None, samples: int = 40, pairs=None,
-                   geometry: EdgeGeometry | None = None) -> EdgeEstimates:
+                   geometry: EdgeGeometry | None = None, vehicle=None, objective=None) -> EdgeEstimates:
     """Estimated times of every directed edge between waypoints ``positions`` (N, 3) m.
 
     speed : V, m/s; current : the forecast CurrentField (None = still water);
     terrain : Terrain or None; t0 : mission time of the estimate, s (the field
     is evaluated as the law prescribes from there); ``geometry`` : the edges'
     polylines from :func:`edge_geometry` (computed here when not given; the
-    other keywords are passed to it).
+    other keywords are passed to it). ``vehicle`` (VehicleLimits with an
+    energy model or a speed range) and ``objective``: the edges' energies
+    too, flown at the speeds the objective chooses (the module docstring);
+    None: times at ``speed`` alone.
     """
     if estimator not in ESTIMATORS:
         raise ValueError(f"unknown edge estimator '{estimator}'; known: {', '.join(ESTIMATORS)}")
     P = np.asarray(positions, float)
     n = len(P)
+    if vehicle is not None and (vehicle.decides_speed or vehicle.energy is not None):
+        return _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0, geometry,
+                                     dict(clearance_m=clearance_m, cell_m=cell_m, x_range=x_range, y_range=y_range,
+                                          samples=samples, pairs=pairs))
     if estimator == "straight-still":
         D = np.linalg.norm(P[:, None] - P[None], axis=-1)
         return EdgeEstimates(D / speed, estimator, lengths=D)
@@ -275,3 +289,37 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
     T[g.ii, g.jj] = t
     T[~np.isfinite(g.lengths)] = np.inf
     return EdgeEstimates(T, estimator, g.routes, g.lengths)
+
+
+def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0, geometry, kw) -> EdgeEstimates:
+    """:func:`estimate_edges` with the vehicle's speeds and energy: every edge's
+    polyline flown at the best speed per piece for ``objective`` (the cruise
+    speed where the speed is fixed), its time by the shared law and its energy
+    ``sum P(v) dt`` (Wh)."""
+    from planners.path.speed_profile import estimate_speeds
+
+    n = len(P)
+    if estimator == "straight-still":
+        ii, jj = np.nonzero(~np.eye(n, dtype=bool))
+        paths = np.stack([P[ii], P[jj]], axis=1)
+        g = EdgeGeometry(ii, jj, paths, {}, np.linalg.norm(P[:, None] - P[None], axis=-1))
+        current = None
+    else:
+        g = geometry or edge_geometry(P, terrain, kw["clearance_m"], kw["cell_m"], kw["x_range"], kw["y_range"],
+                                      kw["samples"], kw["pairs"], detour=estimator == "water-forecast")
+    V = (estimate_speeds(g.paths, current, vehicle, objective, t0) if vehicle.decides_speed
+         else float(vehicle.speed))
+    from models.ocean import UniformCurrent
+
+    tt = travel_time(g.paths, UniformCurrent() if current is None else current, V, t0=t0)
+    T = np.full((n, n), np.inf)
+    E = np.full((n, n), np.inf)
+    np.fill_diagonal(T, 0.0)
+    np.fill_diagonal(E, 0.0)
+    T[g.ii, g.jj] = np.where(tt.feasible, tt.time_s, np.inf)
+    if vehicle.energy is not None:
+        e = vehicle.energy.energy_j(np.broadcast_to(V, tt.piece_time_s.shape), tt.piece_time_s) / 3600.0
+        E[g.ii, g.jj] = np.where(tt.feasible, e, np.inf)
+    T[~np.isfinite(g.lengths)] = np.inf
+    E[~np.isfinite(g.lengths)] = np.inf
+    return EdgeEstimates(T, estimator, g.routes, g.lengths, E if vehicle.energy is not None else None)

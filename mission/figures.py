@@ -298,9 +298,23 @@ def plot_mission(rec: dict, scenario, path, t_s: float | None = None):
 # =========================================================================== time_management.png
 
 
-def _overrun_pct(legs) -> np.ndarray:
-    t_path = np.array([leg["t_path_s"] for leg in legs], float)
-    t_eps = np.array([leg["t_eps_s"] for leg in legs], float)
+def _budget(rec: dict) -> tuple:
+    """What the battery is counted in: ("time", "s", "T", the budget, the legs'
+    keys of what is left, flown and expected), or on an energy battery
+    ("energy", "Wh", "E", ...) (issue 28)."""
+    energy = rec.get("energy")
+    if energy is None:
+        return "time", "s", "T", rec.get("time_budget_s", np.nan), "remaining_s", "t_path_s", "t_eps_s"
+    return "energy", "Wh", "E", energy.get("budget_wh", np.nan), "energy_left_wh", "e_path_wh", "e_eps_wh"
+
+
+def _values(legs, key: str) -> np.ndarray:
+    return np.array([np.nan if leg.get(key) is None else leg[key] for leg in legs], float)
+
+
+def _overrun_pct(legs, flown: str = "t_path_s", expected: str = "t_eps_s") -> np.ndarray:
+    t_path = _values(legs, flown)
+    t_eps = _values(legs, expected)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(t_eps > 0, 100.0 * (t_path - t_eps) / t_eps, np.nan)
 
@@ -330,18 +344,19 @@ def time_management_figure(records, labels=None, tolerance_s: float = 0.0):
         lab = labels[k] if labels else (f"mission {k + 1}" if many else "")
         col = colours[k % len(colours)] if many else "#37474f"
         n = np.arange(1, len(legs) + 1)
-        left = np.r_[rec.get("time_budget_s", np.nan), [leg["remaining_s"] for leg in legs]]
+        what, unit, sym, budget, left_key, flown_key, eps_key = _budget(rec)
+        left = np.r_[budget, _values(legs, left_key)]
         a1.plot(np.r_[0, n], left, "-o", ms=3.5, lw=1.0, color=col,
-                label=f"{lab}: remaining time after the leg" if lab else "remaining time after the leg")
-        over = _overrun_pct(legs)
+                label=f"{lab}: remaining {what} after the leg" if lab else f"remaining {what} after the leg")
+        over = _overrun_pct(legs, flown_key, eps_key)
         x = n - 0.4 + width * (k + 0.5)
         if many:
             a2.bar(x, over, width=width, color=col, alpha=0.85, label=f"{lab}: overrun")
         else:
             a2.bar(x[over > 0], over[over > 0], width=width, color="#c62828", alpha=0.85,
-                   label="overrun: T_path > T_eps")
+                   label=f"overrun: {sym}_path > {sym}_eps")
             a2.bar(x[over <= 0], over[over <= 0], width=width, color="#1565c0", alpha=0.85,
-                   label="ahead of the estimate: T_path <= T_eps")
+                   label=f"ahead of the estimate: {sym}_path <= {sym}_eps")
         rp = np.array([i for i, leg in enumerate(legs) if leg.get("replan")], int)
         if rp.size:
             a1.plot(n[rp], left[1:][rp], "x", ms=9, mew=2, color="#c62828", zorder=5,
@@ -358,18 +373,19 @@ def time_management_figure(records, labels=None, tolerance_s: float = 0.0):
             for a in (a1, a2):
                 a.axvline(at, color="#6a1b9a", ls="--", lw=1.2,
                           label="route cut" + (f": {why[:70]}" if why and not many else ""))
-        if tolerance_s > 0 and not many:
+        if tolerance_s > 0 and not many and unit == "s":
             t_eps = np.array([leg["t_eps_s"] for leg in legs], float)
             a2.plot(x, 100.0 * tolerance_s / np.where(t_eps > 0, t_eps, np.nan), "_", ms=14, color="black",
                     label=f"overrun tolerance ({tolerance_s:g} s)")
-    a1.axhline(0, color="black", lw=0.8, label="battery empty (0 s left)")
-    a2.axhline(0, color="black", lw=0.8, label="no overrun: T_path = T_eps")
-    a1.set_ylabel("remaining time (s)")
-    a1.set_title("remaining time after each leg", fontsize=10, loc="left")
-    a2.set_ylabel("overrun (T_path - T_eps) / T_eps (%)")
+    what, unit, sym, *_ = _budget(records[0]) if records else _budget({})
+    a1.axhline(0, color="black", lw=0.8, label=f"battery empty (0 {unit} left)")
+    a2.axhline(0, color="black", lw=0.8, label=f"no overrun: {sym}_path = {sym}_eps")
+    a1.set_ylabel(f"remaining {what} ({unit})")
+    a1.set_title(f"remaining {what} after each leg", fontsize=10, loc="left")
+    a2.set_ylabel(f"overrun ({sym}_path - {sym}_eps) / {sym}_eps (%)")
     a2.set_xlabel("leg (LOP-P leg number, in flight order)")
-    a2.set_title("overrun of each leg against TOM-P's estimate T_eps (an overrun re-plans the route)", fontsize=10,
-                 loc="left")
+    a2.set_title(f"overrun of each leg against TOM-P's estimate {sym}_eps (an overrun re-plans the route)",
+                 fontsize=10, loc="left")
     n_max = max((len(r.get("legs") or []) for r in records), default=1)
     for a in (a1, a2):
         if n_max <= 30:

@@ -4,15 +4,20 @@ Three small objects, each replaceable on its own:
 
 - :class:`Endurance` is *what remains*: the vehicle's battery as mission
   time (s). The loop asks it how much is left and whether it is spent; it
-  never computes ``time budget - now`` itself (an energy budget in Wh is
-  another endurance).
+  never computes ``time budget - now`` itself. :class:`EnergyEndurance` is
+  the battery in Wh (issue 28): it is told about every stretch flown
+  (:meth:`EnergyEndurance.spend`, from the loop's flights and fallbacks) and
+  counts their energy. Both speak in their own unit (``unit``: "s" or "Wh"):
+  the amounts the guard weighs (a path's planned amount, the route's
+  estimates, the legs' flown and expected amounts) are in it.
 - a *policy* decides whether the rest of a route (:class:`RestOfRoute`: the
   leg in progress as LOP-P planned it, then the legs after it with their
-  expected times) fits what remains, and how much of it TOM-P may plan for.
+  expected amounts) fits what remains, and how much of it TOM-P may plan for.
   :class:`LearnedReserve` keeps a reserve learned from the legs flown
-  (:func:`learned_reserve`) on the expected times; the risk policy
-  (:class:`mission.risk_policy.RiskPolicy`) asks for the probability of
-  getting home with it.
+  (:func:`learned_reserve`) on the expected amounts (in either unit); the
+  risk policy (:class:`mission.risk_policy.RiskPolicy`) asks for the
+  probability of getting home with it, on time only (a battery in Wh takes
+  the learned reserve).
 - :class:`BatteryGuard` asks the one question, with the legs flown so far as
   its evidence: *does the rest of this route, with the leg in progress as
   planned, fit what remains?* The loop asks it at every waypoint (the rest of
@@ -31,8 +36,11 @@ import numpy as np
 
 from models.polyline import rest_along
 
-__all__ = ["Endurance", "LegInProgress", "RestOfRoute", "Verdict", "ReservePolicy", "LearnedReserve", "BatteryGuard",
-           "learned_reserve"]
+__all__ = ["Endurance", "EnergyEndurance", "LegInProgress", "RestOfRoute", "Verdict", "ReservePolicy",
+           "LearnedReserve", "BatteryGuard", "learned_reserve", "SPENT_S_AT_TOP_POWER"]
+
+#: an energy battery is spent when less than this many seconds at the top speed's power remain (s)
+SPENT_S_AT_TOP_POWER = 1.0
 
 
 @dataclass(frozen=True)
@@ -40,6 +48,8 @@ class Endurance:
     """The vehicle's battery as mission time: it is spent at ``total_s`` (s)."""
 
     total_s: float
+    #: the unit of what remains and of the amounts the guard weighs
+    unit = "s"
 
     def remaining(self, now: float) -> float:
         """What remains at mission time ``now`` (s)."""
@@ -53,12 +63,78 @@ class Endurance:
         """The mission time (s) at which what remains at ``now`` is spent."""
         return self.total_s
 
+    def spend(self, flight) -> None:
+        """A stretch was flown (time is the clock: nothing to count)."""
+
+    def used(self, now: float) -> float:
+        """What has been used by mission time ``now``, in the unit (s: the clock)."""
+        return now
+
+    @staticmethod
+    def amount(path) -> float:
+        """A planned path's amount in the unit: its travel time (s)."""
+        return float(path.travel_time_s)
+
+    @staticmethod
+    def costs(estimates):
+        """TOM-P's edge estimates in the unit: their times (N, N) s."""
+        return estimates.times
+
+
+class EnergyEndurance:
+    """The vehicle's battery in watt-hours (issue 28): ``capacity_wh`` less the
+    energy of every stretch flown (:meth:`spend`, at the flight's speeds by
+    ``model``, :class:`models.energy.EnergyModel`); ``cruise_speed`` is what a
+    flight without speeds flew at, ``top_speed`` bounds how fast it can drain
+    (m/s)."""
+
+    unit = "Wh"
+
+    def __init__(self, capacity_wh: float, model, cruise_speed: float, top_speed: float):
+        self.capacity_wh = float(capacity_wh)
+        self.model = model
+        self.cruise_speed = float(cruise_speed)
+        self.top_power_w = float(model.power_w(max(top_speed, cruise_speed)))
+        #: the energy drawn so far, Wh
+        self.used_wh = 0.0
+
+    def remaining(self, now: float) -> float:
+        """What remains (Wh)."""
+        return self.capacity_wh - self.used_wh
+
+    def spent(self, now: float) -> bool:
+        """Less than :data:`SPENT_S_AT_TOP_POWER` at the top speed's power remains."""
+        return self.remaining(now) * 3600.0 <= SPENT_S_AT_TOP_POWER * self.top_power_w
+
+    def runs_out_at(self, now: float) -> float:
+        """The earliest mission time (s) what remains can be spent: at the top speed's power."""
+        return now + max(self.remaining(now), 0.0) * 3600.0 / self.top_power_w
+
+    def spend(self, flight) -> None:
+        """A stretch was flown (:class:`mission.world.Flight`): its energy is drawn."""
+        self.used_wh += flight.energy_j(self.model, self.cruise_speed) / 3600.0
+
+    def used(self, now: float) -> float:
+        """The energy drawn so far (Wh)."""
+        return self.used_wh
+
+    @staticmethod
+    def amount(path) -> float:
+        """A planned path's energy (Wh)."""
+        return float(path.energy_wh)
+
+    @staticmethod
+    def costs(estimates):
+        """TOM-P's edge estimates in the unit: their energies (N, N) Wh."""
+        return estimates.energy_wh
+
 
 @dataclass(frozen=True, eq=False)
 class LegInProgress:
     """The leg the vehicle is flying: ``rest_s``, LOP-P's planned time of the
     rest of it; ``elapsed_s`` the time it has flown of it, against
-    ``planned_elapsed_s``, the planned time of the stretch flown (s).
+    ``planned_elapsed_s``, the planned time of the stretch flown (s; on an
+    energy battery, these amounts are in its unit, Wh).
     ``path`` (m, 3) m: the path it follows (None: not known), of which it has
     flown ``flown_m`` (m) and is at ``position`` (3,) m."""
 
@@ -81,7 +157,7 @@ class RestOfRoute:
     """What the vehicle still has to fly to get home: the leg in progress
     (None at a waypoint), then the legs ``edges`` ((i, j), 0-based
     waypoints) with their expected times ``times_s`` (s: T_eps, or LOP-P's
-    prices), each estimated in the current field ``estimated_in`` (the
+    prices; on an energy battery their amounts in its unit, Wh), each estimated in the current field ``estimated_in`` (the
     belief of that moment; empty: all in the belief now)."""
 
     leg: LegInProgress | None = None
@@ -91,7 +167,7 @@ class RestOfRoute:
 
     @property
     def need_s(self) -> float:
-        """The expected time of it all (s)."""
+        """The expected time of it all (s; on an energy battery its energy, Wh)."""
         return (0.0 if self.leg is None else float(self.leg.rest_s)) + float(sum(self.times_s))
 
 

@@ -52,14 +52,19 @@ __all__ = ["LegFlight", "LegProgress", "choose_fallback", "safe_prefix"]
 class LegProgress:
     """How far along a path the vehicle is, as it knows it (position and
     clock): the planned time of the stretch flown and of the rest, from the
-    path's planned duration shared out by length."""
+    path's planned duration shared out by length. With ``endurance`` (the
+    battery, :mod:`mission.guard`) these amounts are in its unit: on an
+    energy battery the path's planned energy, and what it drew since ``t0``."""
 
-    def __init__(self, path, t0: float):
+    def __init__(self, path, t0: float, endurance=None):
         S = np.asarray(path.samples, float)
         self.samples = S
         self.cum = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(S, axis=0), axis=1))]
-        self.duration = float(path.travel_time_s) if np.isfinite(path.travel_time_s) else 0.0
+        planned = float(path.travel_time_s) if endurance is None else endurance.amount(path)
+        self.duration = planned if np.isfinite(planned) else 0.0
         self.t0 = t0
+        self.endurance = endurance
+        self.used0 = t0 if endurance is None else endurance.used(t0)
 
     def at(self, position, t: float, along_m: float | None = None) -> LegInProgress:
         """The leg in progress at ``position`` and time t: the planned rest s,
@@ -68,14 +73,15 @@ class LegProgress:
         tell (a path over itself)."""
         total = self.cum[-1]
         pos = np.asarray(position, float)
+        elapsed = (t if self.endurance is None else self.endurance.used(t)) - self.used0
         if total <= 0 or self.duration <= 0:
-            return LegInProgress(0.0, t - self.t0, 0.0, self.samples, total, pos)
+            return LegInProgress(0.0, elapsed, 0.0, self.samples, total, pos)
         if along_m is None:
             k = int(np.argmin(np.linalg.norm(self.samples - pos, axis=1)))
             f = self.cum[k] / total
         else:
             f = min(max(along_m / total, 0.0), 1.0)
-        return LegInProgress((1.0 - f) * self.duration, t - self.t0, f * self.duration, self.samples, f * total, pos)
+        return LegInProgress((1.0 - f) * self.duration, elapsed, f * self.duration, self.samples, f * total, pos)
 
 
 def choose_fallback(belief, position, now: float, duration_s: float, speed: float, bounds, k_sigma: float,
@@ -169,12 +175,17 @@ class LegFlight:
     as ``battery_out``). A leg along a survey edge flies its pattern (the
     module docstring)."""
 
-    def __init__(self, mission, goal_node: int, t_eps: float | None, plan_idx: int, home: bool = False):
+    def __init__(self, mission, goal_node: int, t_eps: float | None, plan_idx: int, home: bool = False,
+                 e_eps: float | None = None):
         m = self.m = mission
         self.goal_node = goal_node
         self.goal = m.net.positions[goal_node]
         self.start_node = m.node
         self.t_eps = t_eps
+        #: on an energy battery: the leg's expected energy E_eps (Wh; None: as LOP-P plans it) and the
+        #: energy drawn before it (Wh)
+        self.e_eps = e_eps
+        self.used0 = m.endurance.used(m.now)
         self.plan_idx = plan_idx
         self.home = home
         self.stay = home or goal_node == m.net.end  # the guard never diverts this leg
@@ -232,6 +243,8 @@ class LegFlight:
         self.path = path
         if self.t_eps is None:  # a leg home from mid-leg: expected as LOP-P planned it
             self.t_eps = float(path.travel_time_s)
+        if self.e_eps is None and m.endurance.unit == "Wh":
+            self.e_eps = m.endurance.amount(path)
         self.start_t = m.now
         self._note(res, True)
 
@@ -243,7 +256,7 @@ class LegFlight:
         left = self.path.length_m if self.surveying else np.linalg.norm(self.goal - m.pos)  # a pattern may loop
         if self.path.valid or left < 1.0:
             return self.path
-        target = safe_prefix(self._problem(), self.path, m.vehicle.speed * m.world.sonar.sweep_period_s,
+        target = safe_prefix(self._problem(), self.path, m.vehicle.top_speed * m.world.sonar.sweep_period_s,
                              m.cfg.stop_sweeps) or self.path
         return target if target.valid else None
 
@@ -254,13 +267,14 @@ class LegFlight:
         re-plans the path (:meth:`_react`), or until the leg ends (battery
         out, diverted)."""
         m = self.m
-        run = m.world.follow(target.samples, m.now)
-        progress = LegProgress(self.path, m.now)
+        run = m.world.follow(target.samples, m.now, target.speeds)
+        progress = LegProgress(self.path, m.now, m.endurance)
         along = self._flown_m = 0.0  # m flown along the path followed at the start, and along the target
         while True:
             t_up = m.next_update()
             t_sweep = m.now + m.world.sonar.sweep_period_s
             piece = run.advance(min(t_up, t_sweep, m.endurance.runs_out_at(m.now)))
+            m.endurance.spend(piece)
             self.runs[-1].append(piece)
             self.flown.append(piece)
             m.now, m.pos = run.t, run.position
@@ -290,10 +304,11 @@ class LegFlight:
         hoping): hold or step away (:func:`choose_fallback`) for ``hold_s``,
         then look all round and re-plan from where it is."""
         m = self.m
-        H = max(min(m.cfg.hold_s, m.remaining), 1.0)
+        H = max(min(m.cfg.hold_s, m.endurance.runs_out_at(m.now) - m.now), 1.0)
         action, step = choose_fallback(m.belief, m.pos, m.now, H, m.vehicle.speed, m.bounds, m.lopp.k_sigma,
                                        m.lopp.clearance_m, m.cfg.escape_directions)
         flight = m.world.hold(m.pos, m.now, H) if step is None else m.world.follow(step, m.now).advance(math.inf)
+        m.endurance.spend(flight)
         self.judgements.append(m.world.judge_hold(flight) if action == "hold" else m.world.judge(flight))
         self.fallbacks.append({"t_s": m.now, "duration_s": flight.duration_s, "action": action,
                                "position": m.pos.tolist()})
@@ -315,7 +330,7 @@ class LegFlight:
         if self.stay or self.path.valid:
             return
         path = self.path
-        if not self._fits(LegInProgress(path.travel_time_s, path=path.samples, position=self.m.pos)):
+        if not self._fits(LegInProgress(self.m.endurance.amount(path), path=path.samples, position=self.m.pos)):
             self.outcome = "diverted"
 
     def at_goal(self) -> bool:
@@ -442,14 +457,31 @@ class LegFlight:
         m = self.m
         return _joined(self.flown) if self.flown else (m.pos[None], np.array([m.now]))
 
+    def _energy_fields(self, remaining: float) -> dict:
+        """On an energy battery: the leg's E_path, E_eps, the energy left (Wh)
+        and its mean through-water speed (m/s); {} on a time budget."""
+        m = self.m
+        if m.endurance.unit != "Wh":
+            return {}
+        flown = [f for f in self.flown if len(f.samples) > 1]
+        mean_v = None
+        if flown:  # the time-weighted mean of the through-water speeds flown (holds: the station-keeping speed)
+            v = np.concatenate([np.full(len(f.samples) - 1, m.vehicle.speed) if f.speeds is None else f.speeds
+                                for f in flown])
+            w = np.concatenate([np.diff(f.arrival_s) for f in flown])
+            mean_v = float(np.average(v, weights=w)) if w.sum() > 0 else None
+        return {"remaining_s": None, "e_path_wh": float(m.endurance.used(m.now) - self.used0),
+                "e_eps_wh": None if self.e_eps is None else float(self.e_eps), "energy_left_wh": float(remaining),
+                "mean_speed_m_s": mean_v}
+
     def to_record(self, safety: dict, remaining: float) -> LegRecord:
         """The leg's Table 2 row, with its safety in the truth (:meth:`judge`)
-        and what remains (s) at its end."""
+        and what remains (s, or Wh on an energy battery) at its end."""
         m = self.m
         track, times = self.flown_track()
         thin, thin_times = thin_track(track, times, MAX_TRACK_POINTS if self.survey is None else MAX_SURVEY_POINTS,
                                       keep_shape=self.survey is not None)
-        return LegRecord(
+        row = LegRecord(
             plan=self.plan_idx, edge=[self.start_node + 1, self.goal_node + 1],
             violation=safety.get("violation", 0.0),
             violations={k: v for k, v in safety.items() if k not in ("violation",)},
@@ -463,3 +495,6 @@ class LegFlight:
             path=thin.tolist(), times=thin_times.tolist(),
             plans=[{"t_s": t, "kept_new": k, **srch, "path": thin_track(p, np.zeros(len(p)), 80)[0].tolist()}
                    for (t, _, p, k), srch in zip(self.snaps, self.searches)])
+        for key, value in self._energy_fields(remaining).items():
+            setattr(row, key, value)
+        return row

@@ -61,6 +61,9 @@ class LOPP:
     the limit in the truth (a corner's yaw rate is the ground speed over its
     radius; the truth judges the real limit). margin_m : the search box
     around a leg (clipped to the area).
+    objective : what the legs' planners minimise (:class:`models.energy.Objective`;
+    None: the time); with a speed range on the vehicle, the speed along each
+    path is a decision too.
     rescue : path planner spec called when the vehicle would otherwise have to
     follow an invalid path (the planner found none, and at a re-plan the old
     path is invalid too): the lattice reference, which finds a clear corridor
@@ -70,7 +73,7 @@ class LOPP:
 
     def __init__(self, planner: str = "firefly", budget: Termination | None = None, k_sigma: float = 3.0,
                  clearance_m: float = 10.0, margin_m: float = 800.0, n_samples: int = 200,
-                 rescue: str = "reference:refine=false,check=false", turn_margin: float = 0.1):
+                 rescue: str = "reference:refine=false,check=false", turn_margin: float = 0.1, objective=None):
         if not 0.0 <= turn_margin < 0.5:
             raise ValueError(f"LOPP turn_margin must be in [0, 0.5) (got {turn_margin!r})")
         self.spec = planner
@@ -82,6 +85,7 @@ class LOPP:
         self.margin_m = margin_m
         self.n_samples = n_samples
         self.turn_margin = turn_margin
+        self.objective = objective
 
     def problem(self, start, goal, now: float, belief: Belief, vehicle, area_bounds, route=None,
                 moving=None) -> PathProblem:
@@ -104,7 +108,7 @@ class LOPP:
                            start_time_s=float(now), bounds=(bx, by, tuple(zr)),
                            k_sigma=self.k_sigma, clearance_m=self.clearance_m, n_samples=self.n_samples,
                            start_velocity=None if moving is None else moving[0],
-                           start_run_m=math.inf if moving is None else float(moving[1]))
+                           start_run_m=math.inf if moving is None else float(moving[1]), objective=self.objective)
 
     def plan(self, problem: PathProblem, seed: int, route=None) -> PathResult:
         """First plan of a leg; ``route`` (a polyline around land from TOM-P's

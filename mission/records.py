@@ -55,6 +55,13 @@ class LegRecord:
     #: the battery guard's P_home of the rest of the route at the leg's end (None: not asked, or a guard
     #: that states none)
     p_home: float | None = None
+    #: on a battery in Wh (issue 28; left out of the JSON on a time budget): the energy the leg drew in the
+    #: truth, its expected energy E_eps, the energy left after it (Wh), and the mean through-water speed
+    #: flown (m/s); ``remaining_s`` is then None (no time budget)
+    e_path_wh: float | None = None
+    e_eps_wh: float | None = None
+    energy_left_wh: float | None = None
+    mean_speed_m_s: float | None = None
 
 
 @dataclass
@@ -114,6 +121,13 @@ class MissionRecord:
     survey_areas: list = field(default_factory=list)
     #: the weight collected from survey areas (part of weight_collected)
     survey_weight: float = 0.0
+    #: on a battery in Wh (issue 28): budget_wh, used_wh, remaining_wh, the mission's time mission_time_s and
+    #: the objective; ``time_budget_s`` and ``remaining_time_s`` are then None; left out of the JSON on a time
+    #: budget
+    energy: dict | None = None
+    #: a departure window: window_s, step_s, the chosen depart_s and the curve (times_s, and per departure
+    #: the planned route's weight and expected amount); left out of the JSON without a window
+    departure: dict | None = None
     #: leg index -> [(t, believed current, path samples, kept_new)] (in memory only, for plots)
     adaptation: dict = field(default_factory=dict, repr=False)
 
@@ -136,6 +150,13 @@ class MissionRecord:
             d.pop("survey_weight")
             for leg in d["legs"]:
                 leg.pop("survey", None)
+        for key in ("energy", "departure"):  # (a mission on a time budget, from 0, is recorded as before)
+            if d[key] is None:
+                d.pop(key)
+        if self.energy is None:
+            for leg in d["legs"]:
+                for key in ("e_path_wh", "e_eps_wh", "energy_left_wh", "mean_speed_m_s"):
+                    leg.pop(key, None)
         d["success"] = self.success
         d["collided"] = self.collisions > 0
         d["n_route_plans"] = len(self.route_plans)

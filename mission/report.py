@@ -24,7 +24,7 @@ from mission.figures import plot_leg_adaptation, plot_mission, plot_time_managem
 
 __all__ = ["table2", "table2_legend", "summary_line", "survey_summary", "search_outcome", "plot_mission",
            "plot_time_management",
-           "plot_leg_adaptation", "TABLE2_COLUMNS"]
+           "plot_leg_adaptation", "TABLE2_COLUMNS", "ENERGY_COLUMNS"]
 
 #: (column, unit, definition) of Table 2, in print order: route-plan rows, then leg rows
 TABLE2_COLUMNS = (
@@ -56,6 +56,37 @@ TABLE2_COLUMNS = (
                   "battery guard turned the vehicle home during the leg; home: the planned leg to the "
                   "destination after the route was cut; empty: the battery ran out on the leg"),
 )
+
+
+#: the columns a mission on an energy battery adds (issue 28): after the route-plan row's, after the leg row's
+ENERGY_COLUMNS = (
+    ("E_M", "Wh", "the route's expected energy: the sum of its legs' E_eps (on a battery in Wh the route is planned "
+                  "within E_Total, and T_Total is '-')"),
+    ("E_Total", "Wh", "energy left in the battery when the route was planned"),
+    ("E_path", "Wh", "energy the leg drew in the truth (every stretch at its through-water speed, holds at the "
+                     "station-keeping speed)"),
+    ("E_eps", "Wh", "TOM-P's expected energy for the leg (at the speeds LOP-P's objective chooses)"),
+    ("E_over", "%", "energy overrun (E_path - E_eps) / E_eps; on a battery in Wh it decides the re-plan"),
+    ("E_left", "Wh", "energy left in the battery after the leg (T_left is then '-')"),
+    ("v", "m/s", "the leg's mean through-water speed (time-weighted)"),
+)
+
+
+def _energy_plan(plan: dict) -> str:
+    """The route-plan row's energy columns (E_M, E_Total), or "" on a time budget."""
+    if plan.get("e_total_wh") is None:
+        return ""
+    return f" {_num(plan.get('e_m_wh'), '.1f', 8)} {_num(plan.get('e_total_wh'), '.1f', 8)}"
+
+
+def _energy_leg(leg: dict) -> str:
+    """The leg row's energy columns (E_path, E_eps, E_over, E_left, v), or "" on a time budget."""
+    if leg.get("energy_left_wh") is None:
+        return ""
+    e, e_eps = leg.get("e_path_wh"), leg.get("e_eps_wh")
+    over = 100.0 * (e - e_eps) / e_eps if e is not None and e_eps else None
+    return (f" {_num(e, '.1f', 7)} {_num(e_eps, '.1f', 7)} {_num(over, '+.1f', 6)} "
+            f"{_num(leg.get('energy_left_wh'), '.1f', 7)} {_num(leg.get('mean_speed_m_s'), '.2f', 5)}")
 
 
 def _fmt_seq(seq) -> str:
@@ -152,22 +183,25 @@ def table2(rec: dict) -> str:
     and its legs (columns: :data:`TABLE2_COLUMNS`, :func:`table2_legend`)."""
     out = []
     legs = rec.get("legs") or []
+    energy = rec.get("energy") is not None
+    plan_e = f" {'E_M':>8} {'E_Total':>8}" if energy else ""
+    leg_e = f" {'E_path':>7} {'E_eps':>7} {'E_over':>6} {'E_left':>7} {'v':>5}" if energy else ""
     for p_idx, plan in enumerate(rec.get("route_plans") or []):
         seq = plan.get("sequence") or []
         out.append(f"M_SEQ-{p_idx + 1}: {_fmt_seq(seq) if seq else '(none)'}")
-        out.append(f"  {'N_Tsk':>5} {'W_M':>6} {'Valid':>5} {'MC':>7} {'T_CPU':>7} {'T_M':>8} {'T_Total':>8}"
+        out.append(f"  {'N_Tsk':>5} {'W_M':>6} {'Valid':>5} {'MC':>7} {'T_CPU':>7} {'T_M':>8} {'T_Total':>8}{plan_e}"
                    f" {'P_home':>6} {'T_q':>7} {'K':>4}  {plan.get('planner', '?')}: {search_outcome(plan)}; "
                    f"edge times: {plan.get('estimator', '?')}{_chance_note(plan)}")
         mc = plan.get("mission_cost")
         mc = mc if mc is not None and mc == mc and mc != float("inf") else None
         out.append(f"  {plan.get('n_tasks', 0):>5d} {plan.get('weight', 0.0):>6.0f} {int(bool(plan.get('valid'))):>5d} "
                    f"{_num(mc, '.3f', 7)} {plan.get('cpu_s', 0.0):>7.2f} {plan.get('t_m_s', 0.0):>8.0f} "
-                   f"{plan.get('t_total_s', 0.0):>8.0f} {_p_home(plan.get('p_home'))} "
+                   f"{_num(plan.get('t_total_s', 0.0), '.0f', 8)}{_energy_plan(plan)} {_p_home(plan.get('p_home'))} "
                    f"{_num(_finite(plan.get('quantile_s')), '.0f', 7)} {_num(plan.get('members'), 'd', 4)}")
         mine = [leg for leg in legs if leg.get("plan") == p_idx]
         if mine:
             out.append(f"  {'PP':>3} {'E_G':>7} {'viol':>8} {'path C':>8} {'T_CPU':>6} {'T_path':>8} {'T_eps':>8} "
-                       f"{'over':>6} {'T_left':>8} {'FM_re':>5}")
+                       f"{'over':>6} {'T_left':>8} {'FM_re':>5}{leg_e}")
         for k, leg in enumerate(mine):
             edge = f"{leg['edge'][0]}-{leg['edge'][1]}"
             t_eps = leg.get("t_eps_s")
@@ -176,7 +210,8 @@ def table2(rec: dict) -> str:
             out.append(f"  {k + 1:>3} {edge:>7} {leg.get('violation', 0.0):>8.4f} "
                        f"{_num(leg.get('path_cost'), '.1f', 8)} "
                        f"{leg.get('cpu_s', 0.0):>6.2f} {leg['t_path_s']:>8.1f} {_num(t_eps, '.1f', 8)} "
-                       f"{_num(over, '+.1f', 6)} {leg.get('remaining_s', 0.0):>8.1f} {flag:>5}{_survey_mark(leg)}")
+                       f"{_num(over, '+.1f', 6)} {_num(leg.get('remaining_s', 0.0), '.1f', 8)} {flag:>5}"
+                       f"{_energy_leg(leg)}{_survey_mark(leg)}")
         out.append("")
     out.append(summary_line(rec))
     return "\n".join(out)
@@ -185,9 +220,10 @@ def table2(rec: dict) -> str:
 def table2_legend(rec: dict | None = None, width: int = 110) -> str:
     """Every column of :func:`table2` with its unit, and the labels, wrapped
     to ``width`` characters; with a record, also its route cut."""
-    w = max(len(c) for c, _, _ in TABLE2_COLUMNS)
+    columns = TABLE2_COLUMNS + (ENERGY_COLUMNS if rec is not None and rec.get("energy") is not None else ())
+    w = max(len(c) for c, _, _ in columns)
     lines = ["Table 2 columns (route-plan rows, then the plan's legs):"]
-    for col, unit, text in TABLE2_COLUMNS:
+    for col, unit, text in columns:
         head = f"  {col:<{w}}  {('[' + unit + ']') if unit else '':<8} "
         lines += textwrap.wrap(text, width=width, initial_indent=head, subsequent_indent=" " * len(head))
     notes = [
@@ -237,7 +273,14 @@ def summary_line(rec: dict) -> str:
     then a line for a route cut and one for a failure, with their reasons."""
     arrived = rec.get("arrived")
     state = "arrived" if arrived else "did not arrive"
-    s = (f"{state} with {rec.get('remaining_time_s', 0.0):.1f} s left; weight {rec.get('weight_collected', 0.0):.0f} "
+    energy = rec.get("energy")
+    left = (f"{rec.get('remaining_time_s', 0.0):.1f} s left" if energy is None else
+            f"{energy.get('remaining_wh', 0.0):.1f} Wh left of {energy.get('budget_wh', 0.0):.1f} Wh after "
+            f"{energy.get('mission_time_s', 0.0):.0f} s")
+    depart = rec.get("departure")
+    if depart is not None:
+        left += f" (departed at {depart.get('depart_s', 0.0):.0f} s)"
+    s = (f"{state} with {left}; weight {rec.get('weight_collected', 0.0):.0f} "
          f"from {rec.get('n_tasks_done', 0)} tasks over {rec.get('distance_m', 0.0) / 1000:.1f} km; "
          f"{len(rec.get('route_plans') or [])} route plans, {len(rec.get('legs') or [])} legs; "
          f"{rec.get('collisions', 0)} collisions in the truth{_clearance_note(rec)}; "

@@ -181,17 +181,22 @@ class SurveyTasks:
         unsafe both ways takes its ends off the route too (every edge to them
         inf): they are there for the pattern, and may lie by what blocks it."""
         times = est.times.copy()
+        energy = None if est.energy_wh is None else est.energy_wh.copy()  # (with an energy model: Wh too)
         routes = dict(est.routes)
         for (i, j), res in priced.items():
             times[i, j] = res.travel_time_s if res.valid else math.inf
+            if energy is not None:
+                energy[i, j] = res.energy_wh if res.valid and res.energy_wh is not None else math.inf
             routes[(i, j)] = res.samples
         for t in self.tasks:
             if (t.entry, t.exit) in priced and (t.exit, t.entry) in priced \
                     and not (priced[(t.entry, t.exit)].valid or priced[(t.exit, t.entry)].valid):
                 for v in (t.entry, t.exit):
-                    times[v, :] = times[:, v] = math.inf
-                    times[v, v] = 0.0
-        return replace(est, times=times, routes=routes)
+                    for m in (times, energy):
+                        if m is not None:
+                            m[v, :] = m[:, v] = math.inf
+                            m[v, v] = 0.0
+        return replace(est, times=times, routes=routes, energy_wh=energy)
 
     def describe(self) -> list:
         """The record's ``survey_areas``: per area its water, coverage, notes and patterns."""

@@ -36,6 +36,15 @@ The loop (:meth:`_Mission.run`), in named steps:
    with its reason; the mission succeeds when the vehicle arrived without a
    collision in the truth.
 
+On a battery in watt-hours (``vehicle.battery_wh``, issue 28) the budget is
+energy: :class:`mission.guard.EnergyEndurance` counts the energy of every
+stretch flown (the through-water speeds the paths were planned at, holds at
+the station-keeping speed), TOM-P plans within the energy left with edge
+estimates in Wh, the guard weighs energies, and Table 2 carries E_path,
+E_eps and the energy left. A departure window (``mission.depart``) starts the
+mission at the time whose first route is best
+(:func:`mission.departure.best_mission_departure`).
+
 Survey areas (:mod:`mission.survey_tasks`) are tasks like any other: each
 pattern's entry and exit are waypoints of the network, its survey edge's time
 is the pattern's (priced in the belief at every route plan), and a leg along
@@ -53,7 +62,8 @@ import numpy as np
 from mission.budgets import planner_budgets
 from mission.config import MissionConfig, check_update_count
 from mission.chance import ChanceConstraint
-from mission.guard import BatteryGuard, Endurance, LearnedReserve, LegInProgress, RestOfRoute, Verdict, learned_reserve
+from mission.guard import (BatteryGuard, Endurance, EnergyEndurance, LearnedReserve, LegInProgress, RestOfRoute,
+                           Verdict, learned_reserve)
 from mission.leg import LegFlight
 from mission.lopp import LOPP, Belief
 from mission.records import LegRecord, MissionRecord
@@ -76,19 +86,29 @@ class _Mission:
         self.scenario = scenario
         self.seed = seed
         route_budget, path_budget = planner_budgets(scenario.config["planners"])
-        self.tomp = TOMP(route, budget=route_budget)
-        self.lopp = LOPP(path, budget=path_budget)
+        self.objective = scenario.objective()
+        self.lopp = LOPP(path, budget=path_budget, objective=None if self.objective.is_time else self.objective)
         self.world = World(scenario, seed, k_sigma=self.lopp.k_sigma) if world is None else world
+        self.cfg = MissionConfig.from_scenario(scenario, self.world) if config is None else config
+        self.tomp = TOMP(route, budget=route_budget, unit="s" if self.cfg.energy_budget_wh is None else "Wh",
+                         objective=self.objective)
         #: the survey areas' patterns as tasks (None without areas); their ends extend the network
         self.survey = build_survey_tasks(scenario, scenario.network(), self.lopp)
         self.net = scenario.network() if self.survey is None else self.survey.network
         self.vehicle = scenario.vehicle()
         self.bounds = scenario.bounds
-        self.cfg = MissionConfig.from_scenario(scenario, self.world) if config is None else config
+        self.node = self.net.start
+        self.calls = 0
+        #: the departure (s of mission time): 0, or the best of the window (mission.departure)
+        self.departure = None if self.cfg.depart is None else self._choose_departure()
+        self.now = 0.0 if self.departure is None else float(self.departure["depart_s"])
         #: what remains of the battery, and the guard that keeps the destination within it
-        self.endurance = Endurance(self.cfg.time_budget_s)
-        #: the risk model: every route plan states its P_home; with the risk guard, TOM-P's chance constraint
-        #: and the guard's checks keep it at least 1 - risk
+        self.endurance = (Endurance(self.now + self.cfg.time_budget_s) if self.cfg.energy_budget_wh is None else
+                          EnergyEndurance(self.cfg.energy_budget_wh, self.vehicle.energy, self.vehicle.speed,
+                                          self.vehicle.top_speed))
+        #: the risk model: every route plan on a time budget states its P_home; with the risk guard, TOM-P's
+        #: chance constraint and the guard's checks keep it at least 1 - risk (a battery in Wh takes the
+        #: learned reserve on energy: P_home is a probability on time, see docs/energy.md)
         self.risk = MissionRisk(self.world.uncertainty, self.cfg.risk, self.vehicle.speed,
                                 lambda: self.tomp.geometry(self.net, self.world.terrain, self.bounds))
         self.chance = ChanceConstraint(self.cfg.risk) if self.cfg.guard == "risk" else None
@@ -97,18 +117,16 @@ class _Mission:
         else:
             policy = LearnedReserve(self.cfg.reserve_floor, self.cfg.reserve_quantile, self.cfg.min_progress_s)
         self.guard = BatteryGuard(policy, self.endurance)
-        self.now = 0.0
-        self.node = self.net.start
         self.pos = self.net.positions[self.node].copy()
         self.moving = None  # (ground velocity m/s, straight run m) while under way on a path, else None
         self.flying = None  # the path followed when the last leg ended
         self.used: set = set()
-        self.calls = 0
         #: TOM-P's edge estimates of the last route plan (with the guard's prices); None before it
         self.estimates = None
         self.estimated_in = None  # the current they were estimated in
-        #: edge -> (LOP-P's planned time s, when s, the current it was planned in)
-        self.priced: dict[tuple[int, int], tuple[float, float, object]] = {}
+        #: edge -> (LOP-P's planned time s, its amount in the budget's unit (s or Wh), when s, the current it was
+        #: planned in)
+        self.priced: dict[tuple[int, int], tuple[float, float, float, object]] = {}
         self._priced_plan = None  # the price of the next leg, kept as its first plan (see priced_first_plan)
         self.belief = self.observe()
         self.bar = None
@@ -121,22 +139,33 @@ class _Mission:
     def _new_record(self, route_budget, path_budget) -> MissionRecord:
         a = self.scenario.config["area"]
         period = self.cfg.update_period_s
+        planners = {"route": self.tomp.spec, "path": self.lopp.spec}
+        if not self.objective.is_time:  # (a time objective is recorded as before there were others)
+            planners["objective"] = self.objective.describe()
+        battery = self.cfg.energy_budget_wh
+        energy = None if battery is None else {"budget_wh": battery, "used_wh": 0.0, "remaining_wh": battery,
+                                               "mission_time_s": 0.0, "objective": self.objective.describe()}
         return MissionRecord(
-            scenario=self.scenario.source, seed=self.seed,
-            planners={"route": self.tomp.spec, "path": self.lopp.spec},
+            scenario=self.scenario.source, seed=self.seed, planners=planners,
             budgets={"mode": path_budget.mode, "route": route_budget.describe(), "path": path_budget.describe()},
             frame={"origin_lat": a["origin_lat"], "origin_lon": a["origin_lon"]}, vehicle=self.vehicle.describe(),
             network=self.net.describe() if self.survey is None else {**self.net.describe(),
                                                                       "names": self.survey.names()},
             estimator=self.tomp.estimator, guard=self._guard_record(),
-            update_period_s=period if math.isfinite(period) else None, time_budget_s=self.cfg.time_budget_s,
-            remaining_time_s=self.cfg.time_budget_s, flown_sequence=[self.node + 1],
-            survey_areas=[] if self.survey is None else self.survey.describe())
+            update_period_s=period if math.isfinite(period) else None,
+            time_budget_s=self.cfg.time_budget_s if battery is None else None,
+            remaining_time_s=self.cfg.time_budget_s if battery is None else None, flown_sequence=[self.node + 1],
+            survey_areas=[] if self.survey is None else self.survey.describe(), energy=energy,
+            departure=self.departure)
 
     def _guard_record(self) -> dict:
         """The battery guard and the risk model, for the record."""
-        return {"kind": self.cfg.guard, "risk": self.cfg.risk, "members": self.risk.members,
-                "recovery": [k + 1 for k in self.cfg.recovery], "uncertainty": self.world.uncertainty.describe()}
+        guard = {"kind": self.cfg.guard, "risk": self.cfg.risk, "members": self.risk.members,
+                 "recovery": [k + 1 for k in self.cfg.recovery], "uncertainty": self.world.uncertainty.describe()}
+        if self.unit == "Wh":  # (issue 28: the risk guard's P_home is a probability on time)
+            guard["basis"] = ("a battery in Wh: the reserve learned from the legs' E_path / E_eps on the expected "
+                              "energies; no P_home (the risk guard's is on time)")
+        return guard
 
     # ------------------------------------------------------------------ the vehicle and its world
     def next_seed(self) -> int:
@@ -158,8 +187,37 @@ class _Mission:
 
     @property
     def remaining(self) -> float:
-        """What remains of the battery now (s)."""
+        """What remains of the battery now (s, or Wh on an energy battery)."""
         return self.endurance.remaining(self.now)
+
+    @property
+    def unit(self) -> str:
+        """The budget's unit: "s" (time) or "Wh" (an energy battery)."""
+        return self.endurance.unit
+
+    def _choose_departure(self) -> dict:
+        """The departure window's search (:func:`mission.departure.best_mission_departure`):
+        TOM-P's first route from the start planned for each departure time, in
+        the current known before the mission (the forecast, else the current
+        model); the curve, with the chosen ``depart_s``."""
+        from mission.departure import best_mission_departure
+        from mission.survey_tasks import scenario_belief
+
+        belief = scenario_belief(self.scenario)
+        budget = self.cfg.time_budget_s if self.cfg.energy_budget_wh is None else self.cfg.energy_budget_wh
+
+        def patterns(points, t0):
+            return pattern_problem(self.lopp, belief, self.vehicle, self.bounds, points, t0)
+
+        def plan_at(t: float):
+            est = self.tomp.estimates(self.net, self.vehicle, belief.current, belief.terrain, t, self.bounds)
+            if self.survey is not None:
+                est = self.survey.estimates(est, self.survey.price(patterns, t))
+            return self.tomp.plan(self.net, self.node, budget, (), est, self.next_seed(),
+                                  reserve_fraction=self.cfg.reserve_floor)
+
+        _, curve = best_mission_departure(plan_at, self.cfg.depart, self.cfg.depart_step_s, self.tomp.unit)
+        return curve
 
     def next_update(self) -> float:
         """The mission time (s) of the next world update (inf: none)."""
@@ -180,15 +238,16 @@ class _Mission:
         return pattern_problem(self.lopp, self.belief, self.vehicle, self.bounds, points, t0)
 
     def way_home(self, node: int) -> tuple[tuple, tuple, tuple]:
-        """The fastest estimated way home from waypoint ``node`` (to the
+        """The cheapest estimated way home from waypoint ``node`` (to the
         destination or a recovery waypoint): its legs ((i, j), 0-based),
-        their expected times (s) and the currents they were estimated in."""
+        their expected amounts (s, or Wh on an energy battery) and the
+        currents they were estimated in."""
         ends = (self.net.end,) + tuple(self.cfg.recovery)
         if node in ends:
             return (), (), ()
-        times = self.estimates.times[node]
-        end = min(ends, key=lambda c: times[c])
-        return ((node, end),), (float(times[end]),), (self.estimated_in,)
+        costs = self.tomp.costs(self.estimates)[node]
+        end = min(ends, key=lambda c: costs[c])
+        return ((node, end),), (float(costs[end]),), (self.estimated_in,)
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> MissionRecord:
@@ -217,16 +276,16 @@ class _Mission:
             rounds += 1  # the guard priced the route's last legs: TOM-P plans again with those prices
             if rounds > self.cfg.price_rounds:
                 self.cut_route(f"at waypoint {self.node + 1}: after {self.cfg.price_rounds} routes, none of whose "
-                               f"last legs as LOP-P priced them fit the remaining {self.remaining:.0f} s "
+                               f"last legs as LOP-P priced them fit the remaining {self.remaining:.0f} {self.unit} "
                                f"with {self.guard.terms()}")
                 return None
             plan = self.plan_route()
         if not plan.valid:
             end = self.net.end
-            fastest = self.estimates.times[self.node, end]
+            fastest = self.tomp.costs(self.estimates)[self.node, end]
             self.cut_route(f"at waypoint {self.node + 1}: no route reaches waypoint {end + 1} within the "
-                           f"remaining {self.remaining:.0f} s with {self.guard.terms()} "
-                           f"(direct estimate {fastest:.0f} s; {plan.status}: {plan.message})")
+                           f"remaining {self.remaining:.0f} {self.unit} with {self.guard.terms()} "
+                           f"(direct estimate {fastest:.0f} {self.unit}; {plan.status}: {plan.message})")
             return None
         return plan
 
@@ -240,11 +299,15 @@ class _Mission:
             est = self.survey.estimates(est, self.survey.price(self.pattern_problem, self.now))
         if self.priced:  # the guard's LOP-P prices replace TOM-P's estimates of those edges
             times = est.times.copy()
-            for (i, j), (t, *_) in self.priced.items():
+            energy = None if est.energy_wh is None else est.energy_wh.copy()
+            for (i, j), (t, amount, *_) in self.priced.items():
                 times[i, j] = t
-            est = replace(est, times=times)
+                if energy is not None and self.unit == "Wh":
+                    energy[i, j] = amount
+            est = replace(est, times=times, energy_wh=energy)
         self.estimates, self.estimated_in = est, self.belief.current
-        leg_times = self.risk.leg_times(self.belief.current, est.times * self.guard.time_factor(), self.now)
+        leg_times = None if self.unit != "s" else \
+            self.risk.leg_times(self.belief.current, est.times * self.guard.time_factor(), self.now)
         plan = self.tomp.plan(self.net, self.node, self.remaining, self.used, est, self.next_seed(),
                               reserve_fraction=self.guard.route_share(), leg_times=leg_times, chance=self.chance,
                               risk=self.cfg.risk)
@@ -260,23 +323,32 @@ class _Mission:
         for k in range(len(plan.sequence) - 1):
             nxt = plan.sequence[k + 1]
             leg = self.fly_leg(nxt, plan.t_eps_s[k], plan.routes.get((plan.sequence[k], nxt)),
-                               len(self.rec.route_plans) - 1)
+                               len(self.rec.route_plans) - 1,
+                               e_eps=None if plan.e_eps_wh is None else plan.e_eps_wh[k])
             if leg.outcome == "battery_out":
                 return False
             if leg.outcome == "diverted":
                 self.cut_route(f"battery guard on leg {leg.edge[0]}-{leg.edge[1]}: the waypoint and then "
-                               f"home no longer fit the remaining {self.remaining:.0f} s with "
+                               f"home no longer fit the remaining {self.remaining:.0f} {self.unit} with "
                                f"{self.guard.terms()}", from_waypoint=False)
                 return False
             if self.node == self.net.end:
                 return False
-            overran = leg.t_path_s > leg.t_eps_s + self.cfg.overrun_tolerance_s
             verdict = self._route_check(plan, k)
             leg.p_home = None if verdict.home is None else float(verdict.home.p_home)
-            if overran or not verdict.fits:
+            if self._overran(leg) or not verdict.fits:
                 leg.replan = True
                 return True
         return False
+
+    def _overran(self, leg: LegRecord) -> bool:
+        """The leg took more than expected: its time T_path over T_eps plus the
+        overrun tolerance; on an energy battery its energy E_path over E_eps
+        plus the tolerance's energy at the cruise speed's power."""
+        if self.unit == "s":
+            return leg.t_path_s > leg.t_eps_s + self.cfg.overrun_tolerance_s
+        tol_wh = self.cfg.overrun_tolerance_s * self.vehicle.cruise_power_w / 3600.0
+        return leg.e_eps_wh is not None and leg.e_path_wh > leg.e_eps_wh + tol_wh
 
     def cut_route(self, reason: str, from_waypoint: bool = True) -> None:
         """The route is cut: record why and go home on a planned path (from the
@@ -291,38 +363,46 @@ class _Mission:
             return
         end = self.recovery_target(from_waypoint)
         t_eps = float(self.estimates.times[self.node, end]) if from_waypoint else None
+        e_eps = float(self.estimates.energy_wh[self.node, end]) if from_waypoint and self.unit == "Wh" else None
         route = self.estimates.routes.get((self.node, end)) if from_waypoint else None
-        self.fly_leg(end, t_eps, route, len(r.route_plans) - 1, home=True)
+        self.fly_leg(end, t_eps, route, len(r.route_plans) - 1, home=True, e_eps=e_eps)
 
     def recovery_target(self, from_waypoint: bool) -> int:
         """Where a cut route goes: the destination, or (where the scenario
         names recovery waypoints) the one with the shortest expected time
         among those reached with P_home >= 1 - risk, else the one most likely
-        reached. From a waypoint the ways are TOM-P's edges; from where the
-        vehicle was diverted, LOP-P's plans to each."""
+        reached (on an energy battery: the least expected energy among those
+        the guard's reserve fits, else the least). From a waypoint the ways
+        are TOM-P's edges; from where the vehicle was diverted, LOP-P's plans
+        to each."""
         ends = (self.net.end,) + tuple(self.cfg.recovery)
         if len(ends) == 1:
             return ends[0]
         best = None
         for c in ends:
             if from_waypoint:
-                rest = RestOfRoute(None, ((self.node, c),), (float(self.estimates.times[self.node, c]),),
+                rest = RestOfRoute(None, ((self.node, c),), (float(self.tomp.costs(self.estimates)[self.node, c]),),
                                    (self.estimated_in,))
             else:
                 res = self.lopp.plan_alone(self.path_problem(self.net.positions[c]), self.next_seed())
                 self.rec.cpu_path_s += res.cpu_s
-                rest = RestOfRoute(LegInProgress(float(res.travel_time_s) if res.valid else math.inf,
+                rest = RestOfRoute(LegInProgress(self.endurance.amount(res) if res.valid else math.inf,
                                                  path=res.samples, position=self.pos))
-            home = self.risk.home(rest, self.remaining, self.now, self.belief.current, self.estimates.times)
-            key = (home.ok, -rest.need_s if home.ok else home.p_home)
+            if self.unit == "s":
+                home = self.risk.home(rest, self.remaining, self.now, self.belief.current, self.estimates.times)
+                key = (home.ok, -rest.need_s if home.ok else home.p_home)
+            else:
+                key = (self.guard.fits(rest, self.now), -rest.need_s)
             if best is None or key > best[0]:
                 best = (key, c)
         return best[1]
 
-    def fly_leg(self, goal_node: int, t_eps: float | None, route, plan_idx: int, home: bool = False) -> LegRecord:
+    def fly_leg(self, goal_node: int, t_eps: float | None, route, plan_idx: int, home: bool = False,
+                e_eps: float | None = None) -> LegRecord:
         """Fly to waypoint ``goal_node`` (the steps of :class:`LegFlight`);
-        ``home``: a leg to the destination after a route cut."""
-        leg = LegFlight(self, goal_node, t_eps, plan_idx, home)
+        ``home``: a leg to the destination after a route cut; ``e_eps``: its
+        expected energy (Wh) on an energy battery."""
+        leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps)
         leg.plan(route)
         while leg.outcome == "arrived":
             target = leg.target()
@@ -343,7 +423,7 @@ class _Mission:
         r.arrived = self.node == end and not r.battery_out
         if not r.arrived and r.route_cut and self.node in self.cfg.recovery and not r.battery_out:
             r.recovered_at = self.node + 1
-        r.remaining_time_s = self.remaining
+        self._note_remaining()
         if not r.arrived and r.recovered_at is None and r.failure is None:
             r.failure = f"the vehicle did not reach the destination (waypoint {end + 1})"
         if r.collisions and r.failure is None:
@@ -371,10 +451,10 @@ class _Mission:
         if len(legs) <= self.cfg.price_legs:
             self._price(legs)
         times, made_in = [], []
-        for e, t in zip(legs, plan.t_eps_s[k + 1:]):
+        for i, e in zip(range(k + 1, len(plan.sequence) - 1), legs):
             price = self.priced.get(e)
-            times.append(t if price is None else price[0])
-            made_in.append(self.estimated_in if price is None else price[2])
+            times.append(plan.expected(i) if price is None else price[1])
+            made_in.append(self.estimated_in if price is None else price[3])
         return RestOfRoute(None, tuple(legs), tuple(times), tuple(made_in))
 
     def priced_first_plan(self, goal_node: int):
@@ -407,15 +487,20 @@ class _Mission:
         for i, j in legs:
             est = float(self.estimates.times[i, j])
             old = self.priced.get((i, j))
-            if old is not None and self.now - old[1] < self.cfg.price_fresh_s:
+            if old is not None and self.now - old[2] < self.cfg.price_fresh_s:
                 t += old[0] if math.isfinite(old[0]) else est
                 continue
             res = self._price_leg(i, j, t)
             self.rec.cpu_path_s += res.cpu_s
             time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
-            self.priced[(i, j)] = (time_s if res.valid else math.inf, self.now, self.belief.current)
-            self.rec.prices.append({"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
-                                    "valid": bool(res.valid), "stopped_by": res.stopped_by})
+            amount = time_s if self.unit == "s" else self.endurance.amount(res)
+            self.priced[(i, j)] = (time_s if res.valid else math.inf, amount if res.valid else math.inf, self.now,
+                                   self.belief.current)
+            price = {"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
+                     "valid": bool(res.valid), "stopped_by": res.stopped_by}
+            if self.unit == "Wh":
+                price.update(estimate_wh=float(self.estimates.energy_wh[i, j]), priced_wh=amount)
+            self.rec.prices.append(price)
             t += time_s
 
     def _price_leg(self, i: int, j: int, t: float):
@@ -451,7 +536,7 @@ class _Mission:
             if v is not None:
                 old = getattr(r, key)
                 setattr(r, key, float(v) if old is None else min(old, float(v)))
-        r.remaining_time_s = self.remaining
+        self._note_remaining()
         goal_node = leg.goal_node
         if row.outcome == "battery_out":
             r.battery_out = True
@@ -469,12 +554,24 @@ class _Mission:
             self.used.add((i, j))
             self.node = goal_node
             r.flown_sequence.append(goal_node + 1)
-            if not leg.home and leg.t_eps > 0 and math.isfinite(leg.t_eps):
-                self.guard.record_leg(row.t_path_s, leg.t_eps)
+            flown, expected = (row.t_path_s, leg.t_eps) if self.unit == "s" else (row.e_path_wh, leg.e_eps)
+            if not leg.home and expected is not None and expected > 0 and math.isfinite(expected):
+                self.guard.record_leg(flown, expected)
         if self.bar is not None:
             self.bar.update(1)
-            self.bar.set_postfix(node=self.node + 1, left=f"{self.remaining:.0f}s")
+            self.bar.set_postfix(node=self.node + 1, left=f"{self.remaining:.0f}{self.unit}")
         return row
+
+    def _note_remaining(self) -> None:
+        """What remains, in the record: the time left, or on an energy battery
+        the energy used and left and the mission's time so far."""
+        r = self.rec
+        if r.energy is None:
+            r.remaining_time_s = self.remaining
+            return
+        start = 0.0 if self.departure is None else float(self.departure["depart_s"])
+        r.energy.update(used_wh=float(self.endurance.used_wh), remaining_wh=float(self.remaining),
+                        mission_time_s=float(self.now - start))
 
     def _credit_survey(self, leg: LegFlight, row: LegRecord) -> None:
         """A survey leg's weight: its pattern's, times the share of the

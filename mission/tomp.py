@@ -15,6 +15,13 @@ the constraint's deterministic equivalent (a quantile-like time per edge,
 linear in the route, so the MILP takes it as it is), the chosen route is
 checked by the members' route times and the search re-run with the share it
 needed (:mod:`mission.chance`).
+
+On a battery in watt-hours (``unit = "Wh"``, issue 28) the route is planned
+within the energy that remains: the RouteProblem's edge costs and budget are
+the edges' estimated energies (Wh) and what the battery holds, and the plan
+carries each leg's expected energy E_eps beside its expected time; P_home and
+the chance constraint are on time, so a battery takes the learned reserve
+(the mission's guard, docs/energy.md).
 """
 from __future__ import annotations
 
@@ -55,6 +62,14 @@ class RoutePlan:
     #: the chance constraint's search: its deterministic equivalent in words and the searches run ("" / 0: none)
     equivalent: str = ""
     search_rounds: int = 0
+    #: the legs' expected energies E_eps (Wh) on a battery in Wh, else None
+    e_eps_wh: list | None = None
+    #: the unit the route was planned in: "s" (time) or "Wh" (energy); t_total_s is then the energy left (Wh)
+    unit: str = "s"
+
+    def expected(self, k: int) -> float:
+        """Leg k's expected amount in the plan's unit (T_eps s, or E_eps Wh)."""
+        return self.t_eps_s[k] if self.unit == "s" else self.e_eps_wh[k]
 
     def leg_route(self, k: int, positions) -> np.ndarray:
         """The polyline the estimate assumed for leg k (m)."""
@@ -62,6 +77,13 @@ class RoutePlan:
         return self.routes.get((i, j), np.array([positions[i], positions[j]], float))
 
     def to_record(self) -> dict:
+        d = self._time_record()
+        if self.unit == "Wh":  # on a battery: the energies (a time-budget plan is recorded as before)
+            d.update(t_total_s=None, e_eps_wh=[float(e) for e in self.e_eps_wh],
+                     e_m_wh=float(sum(self.e_eps_wh)), e_total_wh=float(self.t_total_s))
+        return d
+
+    def _time_record(self) -> dict:
         return {
             "sequence": [int(i) + 1 for i in self.sequence],
             "t_eps_s": [float(t) for t in self.t_eps_s],
@@ -100,13 +122,19 @@ class TOMP:
     """
 
     def __init__(self, planner: str = "aco", budget: Termination | None = None, estimator: str = "water-forecast",
-                 reserve_fraction: float = 0.03, clearance_m: float = 30.0):
+                 reserve_fraction: float = 0.03, clearance_m: float = 30.0, unit: str = "s", objective=None):
+        if unit not in ("s", "Wh"):
+            raise ValueError(f"TOMP unit must be 's' (time) or 'Wh' (energy), got {unit!r}")
         self.spec = planner
         self.planner = make("route", planner)
         self.budget = Termination(60.0) if budget is None else budget
         self.estimator = estimator
         self.reserve_fraction = reserve_fraction
         self.clearance_m = clearance_m
+        #: the budget's unit: "s" (a time budget) or "Wh" (a battery in watt-hours)
+        self.unit = unit
+        #: LOP-P's objective (models.energy.Objective): the speeds the edges are estimated at
+        self.objective = objective
         self._geometry = None  # (network, terrain, geometry): the edges' polylines, computed once
 
     def geometry(self, network, terrain, bounds=None):
@@ -122,11 +150,20 @@ class TOMP:
         return cached[2]
 
     def estimates(self, network, vehicle, current, terrain, now: float, bounds=None) -> EdgeEstimates:
-        """Edge times in ``current`` from time ``now``, along :meth:`geometry`."""
+        """Edge times in ``current`` from time ``now``, along :meth:`geometry`.
+        On a battery in Wh, or where the speed is a decision, the edges are
+        flown at the objective's speeds and their energies estimated too."""
+        aware = {}
+        if self.unit == "Wh" or vehicle.decides_speed:
+            aware = {"vehicle": vehicle, "objective": self.objective}
         if self.estimator == "straight-still":
-            return estimate_edges(network.positions, vehicle.speed, None, None, self.estimator)
+            return estimate_edges(network.positions, vehicle.speed, None, None, self.estimator, **aware)
         return estimate_edges(network.positions, vehicle.speed, current, terrain, self.estimator, t0=now,
-                              geometry=self.geometry(network, terrain, bounds))
+                              geometry=self.geometry(network, terrain, bounds), **aware)
+
+    def costs(self, est: EdgeEstimates) -> np.ndarray:
+        """The edges' costs in the budget's unit: times (s), or energies (Wh) on a battery."""
+        return est.times if self.unit == "s" else est.energy_wh
 
     def route_problem(self, network, node: int, remaining_s: float, used_edges, est: EdgeEstimates,
                       name: str = "", reserve_fraction: float | None = None) -> RouteProblem:
@@ -134,7 +171,7 @@ class TOMP:
         reserve (``reserve_fraction``; None: the module's)."""
         share = self.reserve_fraction if reserve_fraction is None else reserve_fraction
         return RouteProblem(
-            travel_time=est.times, time_budget_s=max(remaining_s * (1.0 - share), 0.0),
+            travel_time=self.costs(est), time_budget_s=max(remaining_s * (1.0 - share), 0.0),
             start=int(node), end=int(network.end), edge_weight=network.weights, used_edges=frozenset(used_edges),
             positions=network.positions, name=name)
 
@@ -142,7 +179,8 @@ class TOMP:
              warm_start: RouteResult | None = None, reserve_fraction: float | None = None, leg_times=None,
              chance=None, risk: float = 0.001) -> RoutePlan:
         """A route from ``node`` to the network's end within ``remaining_s``
-        less the reserve (``reserve_fraction``; None: the module's).
+        (in the budget's unit: s, or Wh on a battery) less the reserve
+        (``reserve_fraction``; None: the module's).
 
         leg_times : the edges' time distributions at this plan's time
             (:class:`mission.risk.EnsembleLegTimes`, point estimates
@@ -153,6 +191,8 @@ class TOMP:
             (the reserve is the constraint's). The plan's CPU time is the
             whole call's (searches, edge statistics, checks)."""
         cpu0 = time.process_time()
+        if chance is not None and self.unit != "s":
+            raise ValueError("TOM-P's chance constraint is on time: a battery in Wh plans with a reserve")
         if chance is not None:
             res, home, rounds, equivalent = self._chance_plan(network, node, remaining_s, used_edges, est, seed,
                                                              warm_start, leg_times, chance)
@@ -166,17 +206,19 @@ class TOMP:
         seq = [int(i) for i in res.sequence] if res.feasible else []
         legs = list(zip(seq[:-1], seq[1:]))
         t_eps = [float(est.times[a, b]) for a, b in legs]
+        e_eps = None if est.energy_wh is None or self.unit == "s" else [float(est.energy_wh[a, b]) for a, b in legs]
         w = [float(network.weights[a, b]) for a, b in legs]
         n_tasks = int(sum(bool(network.task[a, b]) for a, b in legs))
         t_m = float(sum(t_eps))
+        spent = t_m if e_eps is None else float(sum(e_eps))  # the route's expected amount in the budget's unit
         return RoutePlan(
             sequence=seq, t_eps_s=t_eps, n_tasks=n_tasks, weight=float(sum(w)), valid=bool(res.feasible and seq),
-            mission_cost=mission_cost_value(t_m, remaining_s, sum(w)) if seq else float("inf"),
+            mission_cost=mission_cost_value(spent, remaining_s, sum(w)) if seq else float("inf"),
             cpu_s=res.cpu_s if leg_times is None else time.process_time() - cpu0,
             t_m_s=t_m, t_total_s=float(remaining_s), estimator=est.estimator, status=res.status.value,
             message=res.message, planner=res.planner,
             routes={k: v for k, v in est.routes.items() if k in set(legs)}, result=res, home=home,
-            equivalent=equivalent, search_rounds=rounds)
+            equivalent=equivalent, search_rounds=rounds, e_eps_wh=e_eps, unit=self.unit)
 
     def _chance_plan(self, network, node, remaining_s, used_edges, est, seed, warm_start, leg_times, chance):
         """The chance-constrained search (:meth:`ChanceConstraint.plan`): (the

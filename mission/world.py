@@ -47,12 +47,21 @@ class Flight:
     """A path flown in the truth: samples (m, 3), arrival times (m,) s,
     whether the current could be beaten everywhere, and ``ahead``: for a
     flight cut part-way along a piece (:meth:`until`), the end (3,) of that
-    piece, else None."""
+    piece, else None. ``speeds``: the through-water speed of each piece
+    (m - 1,) m/s, None: the vehicle's cruise speed (what its energy is
+    counted at, :meth:`energy_j`)."""
 
     samples: np.ndarray
     arrival_s: np.ndarray
     feasible: bool
     ahead: np.ndarray | None = None
+    speeds: np.ndarray | None = None
+
+    def energy_j(self, model, cruise_speed: float) -> float:
+        """The energy (J) the flight drew: ``P(v) dt`` of its pieces (:class:`models.energy.EnergyModel`)."""
+        dt = np.diff(self.arrival_s)
+        v = np.full(len(dt), float(cruise_speed)) if self.speeds is None else self.speeds
+        return float(model.energy_j(v, dt)) if len(dt) else 0.0
 
     @property
     def duration_s(self) -> float:
@@ -73,15 +82,18 @@ class Flight:
         p, k = self.position_at(t)
         if t >= self.arrival_s[-1]:
             return self
+        V = None if self.speeds is None else self.speeds[:k]  # the pieces before k, and k-1 up to p
         return Flight(np.vstack([self.samples[:k], p]), np.r_[self.arrival_s[:k], t], self.feasible,
-                      self.samples[k].copy())
+                      self.samples[k].copy(), V)
 
     def after(self, t: float) -> "Flight":
         """The part still to fly after time t (starting where the vehicle is then)."""
         p, k = self.position_at(t)
         if t >= self.arrival_s[-1]:
-            return Flight(self.samples[-1:].copy(), self.arrival_s[-1:].copy(), self.feasible)
-        return Flight(np.vstack([p, self.samples[k:]]), np.r_[t, self.arrival_s[k:]], self.feasible)
+            return Flight(self.samples[-1:].copy(), self.arrival_s[-1:].copy(), self.feasible,
+                          speeds=None if self.speeds is None else self.speeds[:0])
+        V = None if self.speeds is None else self.speeds[k - 1:]  # from p on the piece k-1, then k ...
+        return Flight(np.vstack([p, self.samples[k:]]), np.r_[t, self.arrival_s[k:]], self.feasible, speeds=V)
 
     def heading(self, t: float) -> np.ndarray:
         """The track's horizontal direction (2,) at time t (zero when stationary)."""
@@ -297,20 +309,24 @@ class World:
         return offset
 
     # ------------------------------------------------------------------ the truth
-    def follow(self, samples: np.ndarray, t0: float) -> SimulatedRun:
-        """Start flying a path from mission time t0 (s): a run to advance
-        stretch by stretch (:meth:`SimulatedRun.advance`)."""
-        return SimulatedRun(self.fly(samples, t0))
+    def follow(self, samples: np.ndarray, t0: float, speeds=None) -> SimulatedRun:
+        """Start flying a path from mission time t0 (s) at ``speeds`` (m/s per
+        piece; None: the cruise speed): a run to advance stretch by stretch
+        (:meth:`SimulatedRun.advance`)."""
+        return SimulatedRun(self.fly(samples, t0, speeds))
 
-    def fly(self, samples: np.ndarray, t0: float) -> Flight:
-        """Fly a path in the true current from time t0 (s), timed by the
+    def fly(self, samples: np.ndarray, t0: float, speeds=None) -> Flight:
+        """Fly a path in the true current from time t0 (s) at the through-water
+        ``speeds`` (m/s per piece; None: the cruise speed), timed by the
         shared law on the same refined pieces the evaluation judges."""
         S = np.asarray(samples, float)
         probe = PathProblem(start=S[0], goal=S[-1], current=self.truth_current, vehicle=self.vehicle,
                             obstacles=self.truth_obstacles, bathymetry=self.bathymetry, bounds=self.bounds)
-        arrival, feasible, *_ = refined_travel_time(S[None], self.truth_current, self.vehicle.speed, t0,
+        V = None if speeds is None or len(S) < 2 else np.asarray(speeds, float).reshape(-1)
+        arrival, feasible, *_ = refined_travel_time(S[None], self.truth_current,
+                                                    self.vehicle.speed if V is None else V[None], t0,
                                                     max_piece_length(probe))
-        return Flight(S, arrival[0], bool(feasible[0]))
+        return Flight(S, arrival[0], bool(feasible[0]), speeds=V)
 
     def hold(self, position, t0: float, duration_s: float, step_s: float = 10.0) -> Flight:
         """Hold station at ``position`` from t0 for ``duration_s`` (s) in the
@@ -322,14 +338,16 @@ class World:
         P[0] = np.asarray(position, float)
         V = self.vehicle.speed
         feasible = True
+        keep = np.empty(n)  # the through-water speed that holds station: the current's, at most V
         for k in range(n):
             c = np.asarray(self.truth_current.velocity(P[k][None], times[k]), float).reshape(-1)[:3]
             sp = float(np.linalg.norm(c[:2]))
             P[k + 1] = P[k]
+            keep[k] = min(sp, V)
             if sp > V:
                 feasible = False
                 P[k + 1, :2] += c[:2] / sp * (sp - V) * (times[k + 1] - times[k])
-        return Flight(P, times, feasible)
+        return Flight(P, times, feasible, speeds=keep)
 
     def judge_hold(self, flight: Flight) -> dict:
         """Safety of a hold (:meth:`hold`) in the truth, timed by its own

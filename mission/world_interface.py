@@ -69,11 +69,13 @@ class MissionWorld(Protocol):
         call for a re-plan: newly seen or outside their belief)."""
 
     # -- fly
-    def follow(self, samples: np.ndarray, t0: float) -> PathRun:
-        """Start flying the path ``samples`` (m, 3) from mission time t0."""
+    def follow(self, samples: np.ndarray, t0: float, speeds=None) -> PathRun:
+        """Start flying the path ``samples`` (m, 3) from mission time t0 at the
+        through-water ``speeds`` (m/s per piece; None: the cruise speed)."""
 
     def hold(self, position, t0: float, duration_s: float) -> "Flight":
-        """Hold station at ``position`` from t0 for ``duration_s`` (what was flown)."""
+        """Hold station at ``position`` from t0 for ``duration_s`` (what was
+        flown; its ``speeds``: the through-water speed that held station)."""
 
     # -- judge in the truth
     def judge(self, flight: "Flight", approach=None) -> dict:

@@ -208,7 +208,8 @@ SCHEMA = {
         "guard": _str("risk", ("risk", "reserve"), "the battery guard: risk (routes and checks keep P_home, the "
                                                     "probability of getting home, at least 1 - risk; docs/risk.md) "
                                                     "or reserve (a fixed reserve on the expected times, learned "
-                                                    "from the legs' overruns)"),
+                                                    "from the legs' overruns); with vehicle.battery_wh: reserve "
+                                                    "(on the expected energies; risk is refused: docs/energy.md)"),
         "risk": _num(0.001, 1e-6, 0.5, "", "guard = risk: eps, the largest accepted probability of not getting "
                                           "home; TOM-P's routes and the guard's checks keep P_home >= 1 - eps"),
         "recovery": Key("list", None, doc="waypoints where the vehicle may also be recovered (1-based numbers, or "

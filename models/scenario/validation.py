@@ -49,6 +49,7 @@ def validate(raw: dict) -> dict:
         cfg["vehicle"]["depth"] = list(cfg["area"]["depth"])
     _check_vehicle_energy(cfg)
     _check_departure(cfg)
+    _check_battery_guard(cfg, raw)
     _check_vortices(cfg)
     _check_obstacles(cfg)
     _check_survey_areas(cfg)
@@ -257,6 +258,19 @@ def _check_departure(cfg: dict) -> None:
     """A departure window replaces leg.start_time (synchron path)."""
     if cfg["leg"]["depart"] is not None and cfg["leg"]["start_time"] != 0:
         raise ScenarioError("leg.depart", "replaces leg.start_time: give one of them")
+
+
+def _check_battery_guard(cfg: dict, raw: dict) -> None:
+    """A battery in Wh takes the learned reserve on energy: the risk guard's
+    P_home is a probability on time (docs/energy.md). Without ``guard`` the
+    choice is made here (the record says so); ``guard = "risk"`` is refused."""
+    if not cfg["vehicle"]["battery_wh"]:
+        return
+    if (raw.get("mission") or {}).get("guard") == "risk":
+        raise ScenarioError("mission.guard", "\"risk\" keeps P_home, a probability on time; a battery in Wh "
+                                             "(vehicle.battery_wh) takes guard = \"reserve\" (the reserve learned "
+                                             "on energy): set it, or leave mission.guard out")
+    cfg["mission"]["guard"] = "reserve"
 
 
 def mission_horizon_s(cfg: dict) -> float:
