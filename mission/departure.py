@@ -117,10 +117,10 @@ def departure_figure(curve: dict, title: str = ""):
         unit = curve.get("unit", "s")
         ax2.plot(t, e, "--s", color="#e65100", ms=3, label=f"its expected {'time' if unit == 's' else 'energy'}")
         ax2.set_ylabel(f"expected {'time (s)' if unit == 's' else 'energy (Wh)'}")
-        ax2.legend(loc="upper right")
+        ax2.legend(loc="lower right", fontsize=8)
     ax.axvline(best, color="#2e7d32", lw=1.5, ls=":", label=f"chosen departure t = {best:.0f} s")
     ax.set_xlabel("departure time (s of mission time)")
     ax.set_title(title or f"departure window {curve['window_s'][0]:.0f}-{curve['window_s'][1]:.0f} s, "
                           f"step {curve['step_s']:.0f} s")
-    ax.legend(loc="upper left")
+    ax.legend(loc="best", fontsize=8)
     return fig

@@ -12,7 +12,15 @@
 - ``leg.png``: the path over the current (speed colour map and arrows at the
   leg's start time and depth), the obstacles at that time with their
   uncertainty (moving ones also where they are when the vehicle arrives), the
-  coast, start and goal.
+  coast, start and goal;
+- where the planner chose the speeds (issue 28): a ``speed_m_s`` column in
+  ``leg.csv`` (the through-water speed of the piece leaving each sample; the
+  last sample repeats the last piece's) and ``speeds_m_s`` and ``energy_wh``
+  in the GeoJSON's properties; ``pareto.png`` (energy against time for the
+  leg across speeds, :mod:`mission.energy_figures`) where the speed is a
+  decision or the objective weighs energy; with a departure window,
+  ``departure.png`` (the objective against the departure time) and the
+  chosen ``start_time_s`` in the GeoJSON.
 
 :func:`leg_samples` is the same table as a list of dicts (the ``samples`` of
 ``synchron path --json``). Every file is written atomically.
@@ -28,11 +36,22 @@ import numpy as np
 from mission.exporters.common import geo, lonlat_alt
 from mission.io import atomic_savefig, atomic_write_json, atomic_write_text
 
-__all__ = ["leg_samples", "write_leg_outputs", "leg_figure", "CSV_COLUMNS", "LEG_FILES"]
+__all__ = ["leg_samples", "sample_speeds", "write_leg_outputs", "leg_figure", "CSV_COLUMNS", "LEG_FILES"]
 
 CSV_COLUMNS = ("sample", "time_s", "x_m", "y_m", "depth_m", "lat_deg", "lon_deg")
 #: the files :func:`write_leg_outputs` writes into its folder
 LEG_FILES = ("leg.csv", "leg.geojson", "leg.png")
+#: and where they apply (issue 28): the energy-time Pareto figure, the departure window's curve
+PARETO_FILE, DEPARTURE_FILE = "pareto.png", "departure.png"
+
+
+def sample_speeds(result) -> np.ndarray | None:
+    """The through-water speed at each sample (m/s): the piece leaving it, the
+    last sample the last piece's; None where the planner did not choose them."""
+    V = getattr(result, "speeds", None)
+    if V is None or result.samples is None or len(V) == 0:
+        return None
+    return np.r_[np.asarray(V, float), float(V[-1])]
 
 
 def leg_samples(result, frame) -> list[dict]:
@@ -43,19 +62,25 @@ def leg_samples(result, frame) -> list[dict]:
     S = np.asarray(result.samples, float)
     times = np.asarray(result.sample_times if result.sample_times is not None else np.full(len(S), np.nan), float)
     lat, lon, _ = geo(frame, S)
-    return [{"sample": k, "time_s": float(t), "x_m": float(p[0]), "y_m": float(p[1]), "depth_m": float(p[2]),
+    rows = [{"sample": k, "time_s": float(t), "x_m": float(p[0]), "y_m": float(p[1]), "depth_m": float(p[2]),
              "lat_deg": float(la), "lon_deg": float(lo)}
             for k, (p, t, la, lo) in enumerate(zip(S, times, lat, lon))]
+    V = sample_speeds(result)
+    if V is not None:
+        for r, v in zip(rows, V):
+            r["speed_m_s"] = float(v)
+    return rows
 
 
 def _csv_text(rows) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(CSV_COLUMNS)
+    cols = CSV_COLUMNS + (("speed_m_s",) if rows and "speed_m_s" in rows[0] else ())
+    w.writerow(cols)
     fmt = {"sample": "{:d}", "time_s": "{:.3f}", "x_m": "{:.3f}", "y_m": "{:.3f}", "depth_m": "{:.3f}",
-           "lat_deg": "{:.9f}", "lon_deg": "{:.9f}"}
+           "lat_deg": "{:.9f}", "lon_deg": "{:.9f}", "speed_m_s": "{:.4f}"}
     for r in rows:
-        w.writerow([fmt[c].format(r[c]) for c in CSV_COLUMNS])
+        w.writerow([fmt[c].format(r[c]) for c in cols])
     return buf.getvalue()
 
 
@@ -68,6 +93,10 @@ def _geojson(rows, problem, result, frame) -> dict:
              "local_xyz_m": [[round(r["x_m"], 3), round(r["y_m"], 3), round(r["depth_m"], 3)] for r in rows],
              "altitude": "third coordinate = -depth (m, negative below sea level)",
              "origin": [frame.origin_lat, frame.origin_lon]}
+    if rows and "speed_m_s" in rows[0]:  # the speeds the planner chose (issue 28)
+        props["speeds_m_s"] = [round(r["speed_m_s"], 4) for r in rows]
+    if result.energy_wh is not None and getattr(result, "speeds", None) is not None:
+        props["energy_wh"] = result.energy_wh
     feats = [{"type": "Feature", "geometry": {"type": "LineString", "coordinates": coords}, "properties": props}]
     for name, p in (("start", problem.start), ("goal", problem.goal)):
         la, lo, d = (v[0] for v in geo(frame, p[None, :]))
@@ -121,21 +150,38 @@ def leg_figure(problem, result, title: str = ""):
     return fig
 
 
-def write_leg_outputs(out_dir, problem, result, frame, title: str = "") -> dict[str, Path]:
+def write_leg_outputs(out_dir, problem, result, frame, title: str = "", departure=None) -> dict[str, Path]:
     """Write ``leg.csv``, ``leg.geojson`` and ``leg.png`` of a planned leg into
-    ``out_dir`` (created); returns {"csv", "geojson", "png"} -> path. Nothing is
-    written when the planner returned no path (returns {})."""
-    import matplotlib.pyplot as plt
-
+    ``out_dir`` (created), and ``pareto.png`` / ``departure.png`` where they
+    apply (the module docstring; ``departure``: the departure search's curve,
+    :func:`mission.departure.best_leg_departure`); returns {"csv", "geojson",
+    "png", ...} -> path. Nothing is written when the planner returned no path
+    (returns {})."""
     if result.samples is None:
         return {}
     csv_path, geojson_path, png_path = (Path(out_dir) / name for name in LEG_FILES)
     rows = leg_samples(result, frame)
-    files = {"csv": atomic_write_text(csv_path, _csv_text(rows)),
-             "geojson": atomic_write_json(geojson_path, _geojson(rows, problem, result, frame))}
-    fig = leg_figure(problem, result, title)
+    gj = _geojson(rows, problem, result, frame)
+    if departure is not None:
+        gj["features"][0]["properties"]["departure"] = {k: departure[k] for k in ("window_s", "step_s", "depart_s")}
+    files = {"csv": atomic_write_text(csv_path, _csv_text(rows)), "geojson": atomic_write_json(geojson_path, gj)}
+    files["png"] = _save(leg_figure(problem, result, title), png_path)
+    veh, obj = problem.vehicle, problem.objective
+    if veh.energy is not None and (veh.decides_speed or (obj is not None and not obj.is_time)):
+        from mission.energy_figures import leg_pareto, pareto_figure
+
+        files["pareto_png"] = _save(pareto_figure(leg_pareto(problem, result)), Path(out_dir) / PARETO_FILE)
+    if departure is not None:
+        from mission.departure import departure_figure
+
+        files["departure_png"] = _save(departure_figure(departure), Path(out_dir) / DEPARTURE_FILE)
+    return files
+
+
+def _save(fig, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
     try:
-        files["png"] = atomic_savefig(fig, png_path)
+        return atomic_savefig(fig, path)
     finally:
         plt.close(fig)
-    return files

@@ -56,7 +56,9 @@ def add_path_arguments(p) -> None:
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--out", metavar="DIR",
                    help="also write the path as leg.csv and leg.geojson (local x/y/depth and lat/lon) and a "
-                        "picture leg.png of it over the current, obstacles and coast into DIR")
+                        "picture leg.png of it over the current, obstacles and coast into DIR; where the speed "
+                        "is a decision or the objective weighs energy, pareto.png (energy against time across "
+                        "speeds); with leg.depart, departure.png (the objective against the departure time)")
     p.set_defaults(func=path_command)
 
 
@@ -126,12 +128,12 @@ def planners_command(args) -> int:
 def path_command(args) -> int:
     """``synchron path``: plan the scenario's ``[leg]``."""
     from mission.io import check_output_dir
-    from mission.leg_output import LEG_FILES, leg_samples, write_leg_outputs
+    from mission.leg_output import DEPARTURE_FILE, LEG_FILES, PARETO_FILE, leg_samples, write_leg_outputs
     from mission.problems import check_planner_specs, leg_problem
     from models.scenario import load_scenario
 
     if args.out is not None:
-        check_output_dir(args.out, "--out", LEG_FILES)  # before any planning
+        check_output_dir(args.out, "--out", LEG_FILES + (PARETO_FILE, DEPARTURE_FILE))  # before any planning
     scen = load_scenario(args.scenario)
     check_planner_specs(scen)
     if args.seed is not None:
@@ -140,10 +142,19 @@ def path_command(args) -> int:
     planner = _make_planner("path", spec, "--planner" if args.planner is not None else "planners.path")
     budget = _budget(args, scen.config["planners"], "path")
     problem = leg_problem(scen)
-    res = planner.plan(problem, budget, seed=scen.seed)
+    leg = scen.config["leg"]
+    departure = None
+    if leg["depart"] is not None:  # the best start time in the window (mission.departure)
+        from mission.departure import best_leg_departure
+
+        res, problem, departure = best_leg_departure(planner, problem, budget, scen.seed, leg["depart"],
+                                                     leg["depart_step_s"])
+    else:
+        res = planner.plan(problem, budget, seed=scen.seed)
     if res.status.value == "invalid_input":
         raise InputError(f"leg: {res.message}")
-    files = write_leg_outputs(args.out, problem, res, scen.frame()) if args.out is not None else {}
+    files = write_leg_outputs(args.out, problem, res, scen.frame(), departure=departure) \
+        if args.out is not None else {}
     out = {
         "status": res.status.value,
         "message": res.message,
@@ -165,19 +176,53 @@ def path_command(args) -> int:
         "goal": problem.goal,
         "samples": leg_samples(res, scen.frame()),
         "files": files,
+        **_energy_output(problem, res, departure),
     }
     if args.json:
         print_json(out)
     else:
-        _print_path(problem, res, files)
+        _print_path(problem, res, files, departure)
     return EXIT_OK if res.valid else EXIT_FAILED
 
 
-def _print_path(problem, res, files: dict) -> None:
+def _energy_output(problem, res, departure) -> dict:
+    """The JSON's energy keys (issue 28): the path's energy (Wh), the objective,
+    its speeds (mean, min, max m/s) where the planner chose them, the start
+    time and the departure search; {} for a time-only leg at a fixed speed."""
+    import numpy as np
+
+    obj = problem.objective
+    out = {}
+    if res.energy_wh is not None:
+        out["energy_wh"] = res.energy_wh
+    if obj is not None and not obj.is_time:
+        out["objective"] = obj.describe()
+    if res.speeds is not None and len(res.speeds):
+        w = np.linalg.norm(np.diff(res.samples, axis=0), axis=1)
+        out["speed_m_s"] = {"mean": float(np.average(res.speeds, weights=w) if w.sum() > 0 else res.speeds.mean()),
+                            "min": float(res.speeds.min()), "max": float(res.speeds.max())}
+    if departure is not None:
+        out["start_time_s"] = problem.start_time_s
+        out["departure"] = departure
+    return out
+
+
+def _print_path(problem, res, files: dict, departure=None) -> None:
     fmt = lambda v: "(" + ", ".join(f"{c:g}" for c in v) + ")"  # noqa: E731
     print(f"leg {fmt(problem.start)} -> {fmt(problem.goal)} m with {res.planner}")
     print(f"  status       {res.status.value} ({res.message})")
+    if departure is not None:
+        print(f"  departure    {problem.start_time_s:.1f} s, the best of {len(departure['times_s'])} in "
+              f"[{departure['window_s'][0]:g}, {departure['window_s'][1]:g}] s (step {departure['step_s']:g} s)")
     print(f"  travel time  {res.travel_time_s:.3f} s")
+    if res.energy_wh is not None and (res.speeds is not None or not (problem.objective is None
+                                                                      or problem.objective.is_time)):
+        from planners.path.verdict import DEFAULT_PENALTY_S_PER_M
+
+        print(f"  energy       {res.energy_wh:.3f} Wh (objective {problem.objective.describe()}: "
+              f"{res.cost - DEFAULT_PENALTY_S_PER_M * res.violation:.3f} s)")
+    if res.speeds is not None and len(res.speeds):
+        print(f"  speed        {res.speeds.min():.3f}-{res.speeds.max():.3f} m/s through the water")
     print(f"  length       {res.length_m:.1f} m")
     print(f"  violation    {res.violation:.6g}")
     print(f"  stopped by   {res.stopped_by} after {res.work_done} {res.work_unit} ({res.budget.get('mode')} mode)")

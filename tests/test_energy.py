@@ -62,7 +62,7 @@ def test_closed_forms_of_the_best_constant_speed():
         assert v == pytest.approx(closed_form_speed(c), rel=1e-7)
 
 
-@pytest.mark.parametrize("planner", ["firefly", "reference:check=false,h_m=40",
+@pytest.mark.parametrize("planner", ["firefly", "reference:check=false,refine=false,h_m=50",
                                      "casadi:n_nlp=40"])
 @pytest.mark.parametrize("c", [0.0, -0.6, 0.6])
 def test_the_leg_optimum_is_the_closed_form(planner, c):

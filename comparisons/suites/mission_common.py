@@ -30,6 +30,7 @@ __all__ = ["split_spec", "check_mission_spec", "mission_scenario", "mission_metr
 
 #: the suites' option ``guard``: the battery guard the missions fly ([mission] guard), or both
 GUARD_OPTIONS = ("risk", "reserve", "both")
+ENERGY_OPTIONS = ("off", "fixed", "aware")
 #: what a ``guard=both`` row keeps of the fixed reserve's mission, as ``reserve_<metric>``
 RESERVE_METRICS = ("weight", "arrived", "battery_out", "route_cut", "collided", "remaining_time_s", "n_tasks",
                    "p_home_first", "cpu_s")
@@ -115,6 +116,9 @@ def mission_metrics(rec: dict) -> dict:
     battery_out = (bool(rec["battery_out"]) if "battery_out" in rec
                    else "battery exhausted" in (rec.get("aborted_reason") or ""))
     over = sum(1 for leg in legs if _kinematic_violation(leg) > 1e-9)
+    energy = rec.get("energy")  # a mission on a battery in Wh (issue 28): no time budget
+    mission_time = (rec["time_budget_s"] - rec["remaining_time_s"] if energy is None
+                    else energy.get("mission_time_s"))
     land = rec["min_land_clearance_m"] if "min_land_clearance_m" in rec else _leg_min(legs, "min_land_clearance_m")
     obstacle = (rec["min_obstacle_clearance_m"] if "min_obstacle_clearance_m" in rec
                 else _leg_min(legs, "min_obstacle_clearance_m"))
@@ -126,7 +130,7 @@ def mission_metrics(rec: dict) -> dict:
         "route_cut": bool(rec.get("route_cut", False)),
         "battery_out": battery_out,
         "remaining_time_s": rec["remaining_time_s"],
-        "mission_time_s": rec["time_budget_s"] - rec["remaining_time_s"],
+        "mission_time_s": mission_time,
         "weight": rec["weight_collected"],
         "n_tasks": rec["n_tasks_done"],
         "distance_km": rec["distance_m"] / 1000.0,
@@ -151,6 +155,8 @@ def mission_metrics(rec: dict) -> dict:
         "cpu_per_lopp_s": rec["cpu_path_s"] / max(n_lopp, 1),
         "cpu_s": rec["cpu_route_s"] + rec["cpu_path_s"] + rec.get("cpu_guard_s", 0.0),
         "message": (rec.get("failure") or rec.get("route_cut_reason") or rec.get("aborted_reason") or "")[:200],
+        **({} if energy is None else {"energy_used_wh": energy.get("used_wh"),
+                                      "energy_left_wh": energy.get("remaining_wh")}),
     }
 
 
@@ -229,15 +235,48 @@ class SeededMissions(Suite):
     options_read = {"missions": "how many seeded missions", "first_seed": "the first mission's seed",
                     "waypoints": "lo-hi: the range the waypoint counts are drawn from",
                     "budget": "the missions' time budget, s",
-                    "guard": "risk | reserve | both: the battery guard (both: each mission flown with each)"}
+                    "guard": "risk | reserve | both: the battery guard (both: each mission flown with each)",
+                    "energy": "off | fixed | aware: a battery of the budget's energy at the cruise speed (issue 28)",
+                    "speed_min": "energy=aware: the slowest through-water speed, m/s"}
 
     def check_planner(self, spec: str) -> None:
         check_mission_spec(spec)
+
+    def energy_tables(self, scenario) -> dict:
+        """Option ``energy`` (issue 28): ``off`` (default: the time budget), ``fixed``
+        (a battery of the time budget's energy at the cruise speed,
+        ``vehicle.battery_wh = P(V) budget / 3600``, the speed fixed: the same
+        mission counted in Wh) or ``aware`` (that battery, the speed a decision
+        in [``speed_min``, V] (option, default 0.8 m/s) and the objective the
+        energy); the scenario overrides it makes (a battery flies the reserve
+        guard: the risk guard's P_home is on time)."""
+        mode, v_min = self._energy_mode()
+        if mode == "off":
+            return {}
+        v = scenario.vehicle()
+        battery = float(v.energy.power_w(v.speed)) * float(scenario.config["mission"]["time_budget_s"]) / 3600.0
+        tables = {"vehicle": {"battery_wh": battery}, "mission": {"guard": "reserve"}}
+        if mode == "aware":
+            tables["vehicle"]["speed_range"] = [min(v_min, v.speed), v.speed]
+            tables["planners"] = {"objective": "energy"}
+        return tables
+
+    def _energy_mode(self) -> tuple[str, float]:
+        """The options ``energy`` and ``speed_min``, checked (a battery takes the reserve guard)."""
+        mode = self.option("energy", "off", str)
+        if mode not in ENERGY_OPTIONS:
+            raise SuiteInputError(f"--option energy: must be one of {', '.join(ENERGY_OPTIONS)}, got {mode!r}")
+        v_min = self.option("speed_min", 0.8, float, 1e-3, 50.0)
+        if mode != "off" and self.default_guard() in ("risk", "both"):
+            raise SuiteInputError(f"--option guard: a battery (energy={mode}) takes the reserve guard (the risk "
+                                  "guard's P_home is on time)")
+        return mode, v_min
 
     def cases(self) -> list[Case]:
         from models.scenario.schema import SCHEMA
 
         quick = self.options.quick
+        self._energy_mode()  # bad energy options fail before any mission
         n = self.option("missions", self.quick_missions if quick else self.n_missions, int, 0, MAX_CASES)
         first = self.option("first_seed", 0, int, 0, 2 ** 32 - 1)
         wp, tb = SCHEMA["network"]["waypoints"], SCHEMA["mission"]["time_budget_s"]
@@ -287,6 +326,8 @@ class SeededMissions(Suite):
         if guard is not None:
             tables["mission"] = {**tables.get("mission", {}), "guard": guard}
         scen = mission_scenario(p["seed"], p["waypoints"], p["budget"], self.options.quick, **tables)
+        for table, values in self.energy_tables(scen).items():
+            scen.config[table].update(values)
         return run_mission_row(scen, planner, seed=p["seed"] * 1000 + seed % 1000, keep_legs=False)
 
     def findings(self, report) -> list[str]:

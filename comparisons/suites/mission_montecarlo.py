@@ -21,7 +21,11 @@ scenario's, the risk guard; ``both``: each mission flown with both on the same
 world and seed, the fixed reserve's outcome in the ``reserve_*`` metrics and
 the weight given up in ``weight_given_up``). The report's findings: the
 calibration of the plans' stated P_home (with ``calibration.png``) and, with
-``guard=both``, the weight given up against the fixed reserve.
+``guard=both``, the weight given up against the fixed reserve;
+``energy`` (``off``, ``fixed`` or ``aware``: the mission
+on a battery of the budget's energy at the cruise speed, at that speed or with
+the speed a decision and the energy as the objective, with the reserve guard;
+``speed_min``, default 0.8 m/s, the slowest speed then; issue 28).
 """
 from __future__ import annotations
 

@@ -302,12 +302,12 @@ def edge_times(field_, speed: float, a: np.ndarray, b: np.ndarray, z: float, t_d
     frozen only) also the times of the reverse edges b -> a, which use the
     same currents: ``(forward, backward)``.
 
-    ``objective`` (steady or frozen only; issue 28): ``(rate, v_min, v_max)``,
-    the objective's cost per second of flight as a function of the speed and
-    the speed range: each sub-piece is then flown at its own best speed and
-    the edges' values are their objective costs (s), not times
-    (:func:`planners.path.speed_profile.piece_optimum`, a coarse search:
-    the lattice only picks the corridor).
+    ``objective`` (steady or frozen only; issue 28): the least objective
+    cost per metre as a function of the current along and across a piece
+    (:func:`planners.path.speed_profile.best_rate_table`): each sub-piece is
+    then flown at its own best speed and the edges' values are their
+    objective costs (s), not times (a tabulated optimum: the lattice only
+    picks the corridor).
     """
     a = np.asarray(a, float)
     b = np.asarray(b, float)
@@ -357,22 +357,18 @@ def edge_times(field_, speed: float, a: np.ndarray, b: np.ndarray, z: float, t_d
     return dt.sum(axis=1)
 
 
-def _objective_costs(c, tan, ds, objective):
+def _objective_costs(c, tan, ds, per_metre):
     """The objective's cost (s) of sub-pieces of lengths ds along unit
     tangents ``tan`` in currents c, each at its best speed (inf: no speed in
-    the range beats the current), from the tabulated least cost per metre
-    (:func:`planners.path.speed_profile.best_rate_table`)."""
-    from planners.path.speed_profile import best_rate_table
-
-    rate, lo, hi = objective
+    the range beats the current), by the least cost per metre ``per_metre``
+    (c_par, c_perp) -> s/m."""
     c_par = np.einsum("...i,...i->...", c, np.broadcast_to(tan, c.shape))
     perp = c - c_par[..., None] * tan
     c_perp = np.sqrt(np.einsum("...i,...i->...", perp, perp))
     finite = np.isfinite(c_par) & np.isfinite(c_perp)
-    c_max = float(np.max(np.abs(c_par[finite]), initial=0.0)) + float(np.max(c_perp[finite], initial=0.0))
-    per_metre = best_rate_table(rate, lo, hi, c_max)(c_par, c_perp)
     dsb = np.broadcast_to(ds, c_par.shape)
-    return np.where(dsb == 0, 0.0, np.where(finite, per_metre * dsb, np.inf))
+    cost = per_metre(np.where(finite, c_par, 0.0), np.where(finite, c_perp, 0.0)) * dsb
+    return np.where(dsb == 0, 0.0, np.where(finite, cost, np.inf))
 
 
 #: lattice edges timed per vectorised block (the wall-clock cap is checked between blocks)
@@ -497,8 +493,6 @@ class _Lattice:
     def __init__(self, problem, h: float, radius: int, sub_m: float, margin_m: float, deadline):
         self.V = float(problem.vehicle.speed)
         self.fld = problem.current
-        #: the steady search weighs edges by the objective at their best speeds (edge_times' ``objective``)
-        self.objective = _edge_objective(problem)
         self.z = float(problem.start[2])
         zs = (min(problem.start[2], problem.goal[2]), max(problem.start[2], problem.goal[2]))
         self.free = FreeSpace(problem, margin_m=margin_m, z_lo=zs[0], z_hi=zs[1])
@@ -525,19 +519,23 @@ class _Lattice:
             self.goal_ids, self.goal_xy = _connector_edges(self.grid, free_nomargin, G, self.r_conn, outgoing=False)
         self.L_direct = float(np.hypot(*(G - S)))
         self.info = {"grid": [self.grid.nx, self.grid.ny], "h_m": h, "stencil": int(len(self.offs))}
+        #: the steady search weighs edges by the objective at their best speeds (edge_times' ``objective``)
+        self.objective = _edge_objective(problem, self.grid)
 
 
-def _edge_objective(problem):
-    """``(rate, v_min, v_max)`` for :func:`edge_times` where the speed is a
-    decision or the objective is not the time alone, else None (edges timed
-    at the cruise speed)."""
+def _edge_objective(problem, grid: Grid):
+    """The least objective cost per metre for :func:`edge_times` where the
+    speed is a decision or the objective is not the time alone, tabulated up
+    to the fastest current on the lattice at the start time; else None (edges
+    timed at the cruise speed)."""
     veh, obj = problem.vehicle, problem.objective
     if not veh.decides_speed and (obj is None or obj.is_time):
         return None
-    from planners.path.speed_profile import speed_rate
+    from planners.path.speed_profile import best_rate_table, speed_rate
 
     lo, hi = veh.speed_bounds
-    return speed_rate(veh, obj), lo, hi
+    t0 = float(problem.start_time_s)
+    return best_rate_table(speed_rate(veh, obj), lo, hi, current_speed_bound(problem.current, grid, (t0, t0)), n=65)
 
 
 def _steady_dijkstra(lat: _Lattice):

@@ -1,0 +1,146 @@
+"""Energy in TOM-P and Synchron, and the best departure time (issue 28), end to end on small missions."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mission.departure import best_leg_departure, departure_times
+from mission.report import table2, table2_legend
+from mission.synchron import run_mission
+from models.energy import EnergyModel
+from models.ocean import TidalCurrent
+from models.scenario import load_scenario
+from planners.base import PathProblem, Termination
+from planners.registry import make
+from synchron.cli import main
+from tests.test_mission import SMALL
+
+P_CRUISE = float(EnergyModel().power_w(2.5))  # the default vehicle's power at 2.5 m/s, W
+
+
+def scenario(extra: str = "", budget: float = 4000.0, seed: int = 3):
+    return load_scenario(text=SMALL.format(seed=seed, budget=budget, route="greedy", path="straight") + extra)
+
+
+def battery(budget_s: float = 4000.0, aware: bool = False) -> str:
+    text = f"[vehicle]\nbattery_wh = {P_CRUISE * budget_s / 3600.0!r}\n"
+    if aware:
+        text += 'speed_range = [0.8, 2.5]\n'
+    return text
+
+
+def test_a_battery_at_the_fixed_speed_flies_the_time_budgets_mission():
+    """The battery of the time budget's energy at the cruise speed, the speed fixed: the same mission, counted in
+    Wh (the same route, legs and times; the energy left is the time left at the cruise speed's power); a
+    mission on a time budget has no energy keys in its record."""
+    extra = '[current]\nkind = "uniform"\nu = 0.3\nv = -0.2\n'
+    timed = run_mission(scenario(extra)).to_dict()
+    on_battery = run_mission(scenario(extra + battery())).to_dict()
+    assert "energy" not in timed and all("e_path_wh" not in leg for leg in timed["legs"])
+    assert timed["arrived"] and on_battery["arrived"]
+    assert on_battery["flown_sequence"] == timed["flown_sequence"]
+    assert on_battery["weight_collected"] == timed["weight_collected"]
+    np.testing.assert_allclose([leg["t_path_s"] for leg in on_battery["legs"]],
+                               [leg["t_path_s"] for leg in timed["legs"]], rtol=1e-12)
+    e = on_battery["energy"]
+    assert on_battery["time_budget_s"] is None and on_battery["remaining_time_s"] is None
+    assert e["remaining_wh"] == pytest.approx(timed["remaining_time_s"] * P_CRUISE / 3600.0, rel=1e-9)
+    assert e["used_wh"] + e["remaining_wh"] == pytest.approx(e["budget_wh"])
+    for leg in on_battery["legs"]:
+        assert leg["e_path_wh"] == pytest.approx(leg["t_path_s"] * P_CRUISE / 3600.0, rel=1e-9)
+        assert leg["mean_speed_m_s"] == pytest.approx(2.5)
+
+
+def test_the_energy_aware_mission_goes_further_on_the_same_battery():
+    fixed = run_mission(scenario(battery(2000.0), budget=2000.0, seed=4)).to_dict()
+    text = SMALL.format(seed=4, budget=2000.0, route="greedy", path="straight").replace(
+        'path = "straight"', 'path = "straight"\nobjective = "energy"')
+    aware = run_mission(load_scenario(text=text + battery(2000.0, aware=True))).to_dict()
+    assert fixed["arrived"] and aware["arrived"] and aware["collisions"] == 0
+    assert aware["planners"]["objective"] == "energy"
+    assert aware["distance_m"] > 1.3 * fixed["distance_m"]
+    assert aware["weight_collected"] >= fixed["weight_collected"]
+    assert 0 <= aware["energy"]["remaining_wh"] < aware["energy"]["budget_wh"]
+    speeds = [leg["mean_speed_m_s"] for leg in aware["legs"]]
+    assert all(0.8 - 1e-9 <= v <= 2.5 + 1e-9 for v in speeds) and np.mean(speeds) < 2.0
+    plans = aware["route_plans"]
+    assert all(p["t_total_s"] is None and p["e_total_wh"] > 0 for p in plans)
+    assert plans[0]["e_m_wh"] <= plans[0]["e_total_wh"]
+    text2 = table2(aware)
+    assert "E_path" in text2 and "Wh left of" in text2 and "E_left" in table2_legend(aware)
+    assert "E_path" not in table2(fixed).split("M_SEQ-1")[0]  # (the header line only in energy records)
+
+
+def test_the_best_departure_of_a_tidal_leg_is_the_exact_one_within_a_step():
+    """A straight leg in the tide u(t) = U sin(2 pi t / T): the leg's time is exact by root finding
+    (x(t0 + T) = d), its minimum over t0 on a 1-s grid is the exact optimum; the search's best departure lies
+    within one of its steps of it."""
+    from scipy.optimize import brentq
+
+    U, period, V, d = 1.0, 3600.0, 2.5, 3000.0
+
+    def exact_time(t0):
+        x = lambda t: V * (t - t0) - U * period / (2 * math.pi) * (math.cos(2 * math.pi * t / period)  # noqa: E731
+                                                                   - math.cos(2 * math.pi * t0 / period)) - d
+        return brentq(x, t0, t0 + d / (V - U) + 10.0) - t0
+
+    grid = np.arange(0.0, period, 1.0)
+    t_star = grid[int(np.argmin([exact_time(t) for t in grid]))]
+    problem = PathProblem(start=[0, 0, 10.0], goal=[d, 0, 10.0], current=TidalCurrent(amplitude_u=U, period_s=period))
+    for spec, step in (("straight", 100.0), ("firefly:fireflies=12,iterations=8", 300.0)):
+        res, chosen, curve = best_leg_departure(make("path", spec), problem, Termination(30.0), 1, (0.0, period), step)
+        assert curve["step_s"] == step and len(curve["times_s"]) == period / step + 1
+        assert abs(curve["depart_s"] - t_star) <= step, spec
+        assert chosen.start_time_s == curve["depart_s"] and res.valid
+        assert res.travel_time_s == pytest.approx(exact_time(curve["depart_s"]), rel=2e-3)
+
+
+def test_departure_times_cover_the_window():
+    np.testing.assert_allclose(departure_times((0, 100), 30), [0, 30, 60, 90, 100])
+    assert len(departure_times((0, 100))) == 21 and departure_times((5, 5)).tolist() == [5.0]
+
+
+def test_synchron_path_searches_a_departure_window(tmp_path, capsys):
+    p = tmp_path / "tide.toml"
+    p.write_text('[current]\nkind = "tidal"\namplitude_u = 1.0\nperiod_s = 3600\n[leg]\nstart = [0, 0, 10]\n'
+                 'goal = [3000, 0, 10]\ndepart = [0, 3600]\ndepart_step_s = 600\n')
+    out = tmp_path / "out"
+    assert main(["path", str(p), "--planner", "straight", "--json", "--out", str(out)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    dep = d["departure"]
+    assert dep["times_s"] == [0, 600, 1200, 1800, 2400, 3000, 3600] and d["start_time_s"] == dep["depart_s"] == 600
+    assert (out / "departure.png").stat().st_size > 10_000
+    gj = json.loads((out / "leg.geojson").read_text())
+    assert gj["features"][0]["properties"]["departure"]["depart_s"] == 600
+    p.write_text(p.read_text() + "start_time = 10\n")
+    assert main(["path", str(p)]) == 2 and "leg.depart" in capsys.readouterr().err
+
+
+def test_synchron_path_reports_energy_speeds_and_the_pareto_figure(tmp_path, capsys):
+    p = tmp_path / "leg.toml"
+    p.write_text('[vehicle]\nspeed_range = [0.5, 2.5]\n[current]\nkind = "uniform"\nu = -0.4\n[planners]\n'
+                 'objective = "energy"\n[leg]\nstart = [0, 0, 10]\ngoal = [2000, 0, 10]\n')
+    out = tmp_path / "out"
+    assert main(["path", str(p), "--planner", "straight", "--json", "--out", str(out)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["objective"] == "energy" and d["energy_wh"] > 0 and 0.5 <= d["speed_m_s"]["mean"] <= 2.5
+    assert all("speed_m_s" in row for row in d["samples"])
+    assert "speed_m_s" in (out / "leg.csv").read_text().splitlines()[0]
+    assert (out / "pareto.png").stat().st_size > 10_000
+
+
+def test_a_mission_departs_at_the_best_time_of_its_window():
+    extra = ('[current]\nkind = "tidal"\namplitude_u = 0.8\namplitude_v = 0.4\nperiod_s = 7200\n'
+             '[forecast]\nkind = "tidal"\namplitude_u = 0.8\namplitude_v = 0.4\nperiod_s = 7200\n')
+    text = SMALL.format(seed=5, budget=3000, route="greedy", path="straight").replace(
+        "observation_noise = 0.05", "observation_noise = 0.05\ndepart = [0, 7200]\ndepart_step_s = 1200")
+    rec = run_mission(load_scenario(text=text + extra)).to_dict()
+    dep = rec["departure"]
+    assert dep["times_s"] == [0, 1200, 2400, 3600, 4800, 6000, 7200] and dep["unit"] == "s"
+    best = max(range(len(dep["times_s"])), key=lambda i: (dep["valid"][i], dep["weight"][i], -dep["expected"][i]))
+    assert dep["depart_s"] == dep["times_s"][best]
+    assert rec["legs"][0]["times"][0] == pytest.approx(dep["depart_s"])  # the mission began then
+    # the time budget runs from the departure
+    assert rec["remaining_time_s"] == pytest.approx(3000 - sum(leg["t_path_s"] for leg in rec["legs"]))
+    assert f"departed at {dep['depart_s']:.0f} s" in table2(rec)
