@@ -459,9 +459,10 @@ class LegFlight:
 
     def _energy_fields(self, remaining: float) -> dict:
         """On an energy battery: the leg's E_path, E_eps, the energy left (Wh)
-        and its mean through-water speed (m/s); {} on a time budget."""
+        and its mean through-water speed (m/s); where the speed is a decision
+        on a time budget, the mean speed alone; {} otherwise."""
         m = self.m
-        if m.endurance.unit != "Wh":
+        if m.endurance.unit != "Wh" and not m.vehicle.decides_speed:
             return {}
         flown = [f for f in self.flown if len(f.samples) > 1]
         mean_v = None
@@ -470,6 +471,8 @@ class LegFlight:
                                 for f in flown])
             w = np.concatenate([np.diff(f.arrival_s) for f in flown])
             mean_v = float(np.average(v, weights=w)) if w.sum() > 0 else None
+        if m.endurance.unit != "Wh":
+            return {"mean_speed_m_s": mean_v}
         return {"remaining_s": None, "e_path_wh": float(m.endurance.used(m.now) - self.used0),
                 "e_eps_wh": None if self.e_eps is None else float(self.e_eps), "energy_left_wh": float(remaining),
                 "mean_speed_m_s": mean_v}

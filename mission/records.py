@@ -57,7 +57,8 @@ class LegRecord:
     p_home: float | None = None
     #: on a battery in Wh (issue 28; left out of the JSON on a time budget): the energy the leg drew in the
     #: truth, its expected energy E_eps, the energy left after it (Wh), and the mean through-water speed
-    #: flown (m/s); ``remaining_s`` is then None (no time budget)
+    #: flown (m/s; also where the speed is a decision on a time budget); ``remaining_s`` is then None (no
+    #: time budget)
     e_path_wh: float | None = None
     e_eps_wh: float | None = None
     energy_left_wh: float | None = None
@@ -153,9 +154,9 @@ class MissionRecord:
         for key in ("energy", "departure"):  # (a mission on a time budget, from 0, is recorded as before)
             if d[key] is None:
                 d.pop(key)
-        if self.energy is None:
-            for leg in d["legs"]:
-                for key in ("e_path_wh", "e_eps_wh", "energy_left_wh", "mean_speed_m_s"):
+        for leg in d["legs"]:
+            for key in ("e_path_wh", "e_eps_wh", "energy_left_wh", "mean_speed_m_s"):
+                if (self.energy is None and key != "mean_speed_m_s") or leg.get(key, 0) is None:
                     leg.pop(key, None)
         d["success"] = self.success
         d["collided"] = self.collisions > 0

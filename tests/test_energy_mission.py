@@ -144,3 +144,35 @@ def test_a_mission_departs_at_the_best_time_of_its_window():
     # the time budget runs from the departure
     assert rec["remaining_time_s"] == pytest.approx(3000 - sum(leg["t_path_s"] for leg in rec["legs"]))
     assert f"departed at {dep['depart_s']:.0f} s" in table2(rec)
+
+
+def test_exports_carry_the_legs_speeds_and_the_departure(tmp_path):
+    """MOOS: each leg's BHV_Waypoint at the leg's speed; QGC: a speed-change item (178) where the speed
+    changes; GeoJSON / KML: the speeds and the departure time in the properties."""
+    from mission.exporters import export_record
+
+    text = SMALL.format(seed=4, budget=2000.0, route="greedy", path="straight").replace(
+        'path = "straight"', 'path = "straight"\nobjective = "energy"').replace(
+        "observation_noise = 0.05", "observation_noise = 0.05\ndepart = [0, 600]\ndepart_step_s = 300")
+    rec = run_mission(load_scenario(text=text + battery(2000.0, aware=True))).to_dict()
+    speeds = [leg["mean_speed_m_s"] for leg in rec["legs"]]
+    bhv = export_record(rec, "moos", tmp_path / "m.bhv", scenario=None).read_text()
+    moos_speeds = [float(line.split("=")[1]) for line in bhv.splitlines() if line.strip().startswith("speed ")]
+    assert moos_speeds[1:] == pytest.approx([round(v, 3) for v in speeds], abs=1e-3)  # (the first: to the start)
+    assert f"SYNCHRON_DEPART_S = {rec['departure']['depart_s']:.1f}" in bhv
+    plan = json.loads(export_record(rec, "qgc", tmp_path / "m.plan", scenario=None).read_text())
+    changes = [it["params"][1] for it in plan["mission"]["items"] if it["command"] == 178]
+    assert changes and all(0.8 <= v <= 2.5 for v in changes)
+    assert [it["doJumpId"] for it in plan["mission"]["items"]] == list(range(1, len(plan["mission"]["items"]) + 1))
+    gj = json.loads(export_record(rec, "geojson", tmp_path / "m.geojson", scenario=None).read_text())
+    props = gj["features"][0]["properties"]
+    assert props["departure_s"] == rec["departure"]["depart_s"]
+    assert len(props["speeds_m_s"]) == len(gj["features"][0]["geometry"]["coordinates"])
+    kml = export_record(rec, "kml", tmp_path / "m.kml", scenario=None).read_text()
+    assert "leg_speeds_m_s" in kml and "departure_s" in kml
+    # a mission on a time budget at the fixed speed exports as before: no speed changes, no new keys
+    plain = run_mission(scenario()).to_dict()
+    plan = json.loads(export_record(plain, "qgc", tmp_path / "p.plan", scenario=None).read_text())
+    assert all(it["command"] == 16 for it in plan["mission"]["items"])
+    gj = json.loads(export_record(plain, "geojson", tmp_path / "p.geojson", scenario=None).read_text())
+    assert "speeds_m_s" not in gj["features"][0]["properties"]

@@ -84,6 +84,10 @@ class Mission:
     vehicle : the record's vehicle entries that are numbers (``speed`` m/s,
         ``max_yaw_rate_deg_s``, ``max_pitch_deg``) or number pairs
         (``depth_range`` m), as floats.
+    leg_speeds : per leg its mean through-water speed (m/s) where the planners
+        chose the speeds (issue 28), else None (the vehicle's speed).
+    departure_s : the mission's departure time (s of mission time) when it
+        searched a departure window, else None.
     """
 
     frame: object
@@ -98,6 +102,8 @@ class Mission:
     surveys: dict = field(default_factory=dict)
     survey_nodes: int = 0
     vehicle: dict = field(default_factory=dict)
+    leg_speeds: list = field(default_factory=list)
+    departure_s: float | None = None
 
     @property
     def flown_edges(self) -> set:
@@ -117,12 +123,15 @@ class RouteLeg:
     ``profile`` (L, 3) m: the path planned along the leg from its start (the
     flown samples; the straight line between waypoints with
     ``waypoints_only``; the start point alone for the lead-in to the first
-    leg), which the points thin."""
+    leg), which the points thin.;
+    ``speed_m_s``: its through-water speed where the planners chose it
+    (issue 28), else None (the vehicle's speed)."""
 
     label: str
     points: np.ndarray
     survey: dict | None = None
     profile: np.ndarray | None = None
+    speed_m_s: float | None = None
 
 
 @dataclass
@@ -151,6 +160,17 @@ class Route:
 
     def all_points(self) -> np.ndarray:
         return np.vstack([leg.points for leg in self.legs])
+
+    @property
+    def has_speeds(self) -> bool:
+        """Some leg carries its own speed (the planners chose the speeds)."""
+        return any(leg.speed_m_s is not None for leg in self.legs)
+
+    def point_speeds(self, default: float | None) -> list:
+        """The through-water speed (m/s) towards each of :meth:`all_points`:
+        its leg's, or ``default``."""
+        return [leg.speed_m_s if leg.speed_m_s is not None else default for leg in self.legs
+                for _ in range(len(leg.points))]
 
     def survey_legs(self) -> list[tuple[RouteLeg, np.ndarray]]:
         """Each leg that flies a survey pattern, with its points from the leg's start (K + 1, 3) m."""
@@ -232,6 +252,13 @@ def _real(v, where: str, what: str = "a finite number") -> float:
     return float(v)
 
 
+def _positive(v, where: str, what: str) -> float:
+    x = _real(v, where, what)
+    if x <= 0:
+        raise ExportError(f"{where}: must be {what}, got {shown_value(v)}")
+    return x
+
+
 def _points(v, where: str) -> np.ndarray:
     """(K, 3) finite points of a JSON array of [x, y, z] (m)."""
     rows = _list(v, where)
@@ -278,9 +305,11 @@ def _tasks(net: dict, n: int) -> list:
     return tasks
 
 
-def _legs(record: dict, n: int) -> tuple[list, dict]:
-    """The flown legs (i, j, path, times) and the survey legs' descriptions by leg index."""
-    legs, surveys = [], {}
+def _legs(record: dict, n: int) -> tuple[list, dict, list]:
+    """The flown legs (i, j, path, times), the survey legs' descriptions by
+    leg index and the legs' mean through-water speeds (m/s, None where not
+    recorded: the planners did not choose them)."""
+    legs, surveys, speeds = [], {}, []
     for k, leg in enumerate(_list(record.get("legs"), "legs")):
         where = f"legs[{k}]"
         if not isinstance(leg, dict):
@@ -290,9 +319,11 @@ def _legs(record: dict, n: int) -> tuple[list, dict]:
         times = _list(leg.get("times"), f"{where}.times")
         times = np.array([_real(t, f"{where}.times[{m}]") for m, t in enumerate(times)], float)
         legs.append((i, j, path, times if len(times) == len(path) else np.zeros(0)))
+        v = leg.get("mean_speed_m_s")
+        speeds.append(None if v is None else _positive(v, f"{where}.mean_speed_m_s", "a positive speed in m/s"))
         if leg.get("survey") is not None:
             surveys[k] = _table(leg, "survey", f"{where}.survey")
-    return legs, surveys
+    return legs, surveys, speeds
 
 
 def _survey_nodes(record: dict) -> int:
@@ -331,16 +362,17 @@ def mission_from_record(record: dict) -> Mission:
         names = [str(k + 1) for k in range(n)]
     table = _table(record, "vehicle", "vehicle")
     speed = table.get("speed")
-    speed = None if speed is None else _real(speed, "vehicle.speed", "a positive speed in m/s")
-    if speed is not None and speed <= 0:
-        raise ExportError(f"vehicle.speed: must be a positive speed in m/s, got {shown_value(speed)}")
+    speed = None if speed is None else _positive(speed, "vehicle.speed", "a positive speed in m/s")
+    depart = _table(record, "departure", "departure").get("depart_s")
+    depart = None if depart is None else _real(depart, "departure.depart_s", "a mission time in s")
     scenario, seed = record.get("scenario"), record.get("seed")
     if scenario is not None and not isinstance(scenario, str):
         raise ExportError(f"scenario: must be the scenario's file name, got {shown_value(scenario)}")
-    legs, surveys = _legs(record, n)
+    legs, surveys, speeds = _legs(record, n)
     return Mission(frame, speed, wps, names, _sequence(record, n), _tasks(net, n), legs, scenario=scenario or "",
                    seed=seed if isinstance(seed, int) and not isinstance(seed, bool) else None, surveys=surveys,
-                   survey_nodes=_survey_nodes(record), vehicle=_vehicle(table))
+                   survey_nodes=_survey_nodes(record), vehicle=_vehicle(table), leg_speeds=speeds,
+                   departure_s=depart)
 
 
 def _vehicle(entries: dict) -> dict:

@@ -8,7 +8,11 @@ and a Point per waypoint (properties ``number``, ``name``, ``depth_m``,
 (``"kind": "survey"``, properties ``area``, ``pattern``, ``weight``,
 ``flown_share``, ``weight_collected``, ``reversed``, ``leg``). Positions are ``[lon, lat, -depth]``: the optional third element
 is an altitude (m above sea level), so below the surface it is negative. The
-file reads back as a survey (:mod:`models.survey` skips the path).
+file reads back as a survey (:mod:`models.survey` skips the path). Where the
+planners chose the speeds (issue 28) the route's properties carry
+``speeds_m_s`` (the through-water speed towards each point: its leg's) and
+``leg_speeds_m_s``; a mission that searched a departure window carries
+``departure_s``.
 """
 from __future__ import annotations
 
@@ -37,7 +41,7 @@ def document(m: Mission, route: Route) -> dict:
                        "dense": route.dense, "tolerance_m": route.tolerance_m if route.dense else None,
                        "description": route.describe(),
                        "altitude": "third coordinate = -depth (m, negative below sea level)",
-                       "origin": [m.frame.origin_lat, lon180(m.frame.origin_lon)]},
+                       "origin": [m.frame.origin_lat, lon180(m.frame.origin_lon)], **_speed_properties(m, route)},
     }]
     for leg, pts in route.survey_legs():
         la, lo, d = geo(m.frame, pts)
@@ -48,6 +52,17 @@ def document(m: Mission, route: Route) -> dict:
         feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": lonlat_alt(la, lo, d)},
                       "properties": {"kind": "waypoint", **props}})
     return {"type": "FeatureCollection", "features": feats}
+
+
+def _speed_properties(m: Mission, route: Route) -> dict:
+    """The route's speeds and the departure (issue 28), where the record has them."""
+    props = {}
+    if route.has_speeds:
+        props["speeds_m_s"] = [None if v is None else round(v, 4) for v in route.point_speeds(m.speed)]
+        props["leg_speeds_m_s"] = [leg.speed_m_s for leg in route.legs]
+    if m.departure_s is not None:
+        props["departure_s"] = m.departure_s
+    return props
 
 
 def write(m: Mission, route: Route, out: Path, options: ExportOptions) -> list[Path]:

@@ -5,7 +5,9 @@ folder ``survey patterns`` (its description: area, pattern, weight, share of
 the survey lines flown). ``altitudeMode`` is ``absolute`` with negative altitudes (-depth, m relative
 to sea level), so viewers draw the path under water.
 (``gx:relativeToSeaFloor`` would need the sea floor, which the record does not
-hold.)
+hold.) Where the planners chose the speeds (issue 28) the route's placemark
+carries ExtendedData ``leg_speeds_m_s`` (per leg, m/s, comma-separated) and,
+after a departure window's search, ``departure_s``.
 """
 from __future__ import annotations
 
@@ -51,6 +53,14 @@ def text(m: Mission, route: Route) -> str:
     _el(pm, "name", "flown path" if route.dense else "route through the waypoints")
     _el(pm, "description", "route: " + " -> ".join(str(i + 1) for i in m.sequence))
     _el(pm, "styleUrl", "#flown")
+    if route.has_speeds or m.departure_s is not None:  # (issue 28)
+        ext = _el(pm, "ExtendedData")
+        if route.has_speeds:
+            data = _el(ext, "Data", name="leg_speeds_m_s")
+            _el(data, "value", ",".join("" if leg.speed_m_s is None else f"{leg.speed_m_s:.3f}" for leg in route.legs))
+        if m.departure_s is not None:
+            data = _el(ext, "Data", name="departure_s")
+            _el(data, "value", f"{m.departure_s:.1f}")
     line = _el(pm, "LineString")
     _el(line, "altitudeMode", "absolute")
     _el(line, "coordinates", _coords(*geo(m.frame, route.all_points())))

@@ -19,6 +19,11 @@ depth band of :mod:`mission.exporters.moos_legs`). All wait for
 - after the last leg, ``BHV_StationKeep`` keeps station at its end
   (``runflag SYNCHRON_DONE = true``) at the last planned depth.
 
+A leg's ``speed`` is the through-water speed the planners chose for it (its
+mean, issue 28), else the vehicle's; the corner manoeuvres are drawn for the
+fastest. A mission that chose its departure time in a window posts
+``SYNCHRON_DEPART_S`` (s of mission time) and says so in the header.
+
 Coordinates are MOOS local coordinates: metres east/north
 of ``LatOrigin``/``LongOrigin`` as MOOS-IvP computes them (built with
 ``USE_UTM``, the default of its build scripts: the UTM offsets from the origin
@@ -87,11 +92,13 @@ def _header(m: Mission, route: Route, origin_file: str) -> list[str]:
         "// distance to go SYNCHRON_TOGO_k, and the planned depth is held in bands",
         "// of that distance (BHV_ConstantDepth). After the last leg the vehicle",
         "// keeps station at the end (BHV_StationKeep) and SYNCHRON_DONE = true.",
+    ] + ([] if m.departure_s is None else [  # (issue 28)
+        f"// Departure: at mission time {m.departure_s:.0f} s (the best of the window; set DEPLOY = true then)."]) + [
         "//--------------------------------------------------------------------",
     ]
 
 
-def _waypoint_block(leg, prev_points: int | None, speed: float, options: ExportOptions) -> list[str]:
+def _waypoint_block(leg, prev_points: int | None, options: ExportOptions) -> list[str]:
     k = leg.number
     pts = np.vstack([leg.points, leg.handover[None]])
     points = ":".join(f"{a:.2f},{b:.2f}" for a, b in pts)
@@ -104,7 +111,7 @@ def _waypoint_block(leg, prev_points: int | None, speed: float, options: ExportO
               f"  runflag        = SYNCHRON_LEG = {k}",
               f"  runxflag       = {_var('TOGO', k)} = $[ALL_DIST_TOGO]",
               f"  wpt_index_var  = {_var('WPT', k)}",
-              f"  speed          = {speed:.3f}",
+              f"  speed          = {leg.speed:.3f}",
               f"  capture_radius = {options.capture_radius_m:g}",
               f"  slip_radius    = {options.slip_radius_m:g}",
               "  capture_line   = true",
@@ -146,11 +153,13 @@ def bhv_text(m: Mission, route: Route, options: ExportOptions, origin_file: str 
     legs = moos_legs(m, route, options)
     lines = _header(m, route, origin_file) + ["", "initialize DEPLOY = false", "initialize SYNCHRON_LEG = 1",
                                               "initialize SYNCHRON_DONE = false"]
+    if m.departure_s is not None:  # the departure the mission chose in its window (issue 28)
+        lines.append(f"initialize SYNCHRON_DEPART_S = {m.departure_s:.1f}")
     for leg in legs:
         lines += [f"initialize {_var('WPT', leg.number)} = 0", f"initialize {_var('TOGO', leg.number)} = 1000000000"]
     for i, leg in enumerate(legs):
         prev = len(legs[i - 1].points) if i else None
-        lines += _waypoint_block(leg, prev, m.speed, options) + _depth_blocks(leg)
+        lines += _waypoint_block(leg, prev, options) + _depth_blocks(leg)
     lines += _end_block(legs[-1], options, m.speed)
     return "\n".join(lines) + "\n"
 

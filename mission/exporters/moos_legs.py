@@ -58,8 +58,10 @@ class DepthBand:
 @dataclass
 class MoosLeg:
     """One leg for the helm (MOOS local metres): ``points`` (n, 2),
-    ``handover`` (2,), ``bands`` (first band: at the leg's start), and the
-    planned depth at the leg's end ``end_depth`` (m)."""
+    ``handover`` (2,), ``bands`` (first band: at the leg's start), the
+    planned depth at the leg's end ``end_depth`` (m) and its through-water
+    ``speed`` (m/s: the planners' where they chose it, issue 28, else the
+    vehicle's)."""
 
     number: int
     label: str
@@ -67,6 +69,7 @@ class MoosLeg:
     handover: np.ndarray
     bands: list
     end_depth: float
+    speed: float
 
 
 def to_moos_xy(m: Mission, pts) -> np.ndarray:
@@ -194,9 +197,10 @@ def _round_corner(a: _Polyline, b: _Polyline, last_sample: int, radius_m: float,
 
 def turn_radius_m(m: Mission) -> float:
     """The radius (m) the corner manoeuvres are drawn with: the vehicle's
-    turning radius (speed over its yaw-rate limit) with :data:`TURN_MARGIN`."""
+    turning radius (speed over its yaw-rate limit) with :data:`TURN_MARGIN`,
+    at the fastest speed a leg flies (the vehicle's, or a planner's faster one)."""
     yaw = float(m.vehicle.get("max_yaw_rate_deg_s", 10.0))
-    return TURN_MARGIN * float(m.speed) / np.radians(yaw)
+    return TURN_MARGIN * max([float(m.speed)] + [v for v in m.leg_speeds if v is not None]) / np.radians(yaw)
 
 
 def moos_legs(m: Mission, route: Route, options: ExportOptions) -> list[MoosLeg]:
@@ -215,7 +219,9 @@ def moos_legs(m: Mission, route: Route, options: ExportOptions) -> list[MoosLeg]
             handover = xy[-1] + _END_REACH * options.capture_radius_m * _last_heading(xy)
         togo = distance_to_go(profile, xy, line.anchors) + float(np.hypot(*(handover - xy[-1])))
         bands = depth_bands(togo, profile[:, 2], options.depth_step_m, options.depth_lead_m)
-        legs.append(MoosLeg(k + 1, route.legs[k].label, xy[1:], handover, bands, float(profile[-1, 2])))
+        speed = route.legs[k].speed_m_s
+        legs.append(MoosLeg(k + 1, route.legs[k].label, xy[1:], handover, bands, float(profile[-1, 2]),
+                            float(m.speed) if speed is None else float(speed)))
     return legs
 
 

@@ -6,6 +6,10 @@ first point on the surface, and one ``SimpleItem`` per point: command 16
 (MAV_CMD_NAV_WAYPOINT), frame 3 (global, relative altitude), params ``[hold 0,
 acceptance radius, pass radius 0, yaw null, lat, lon, -depth]`` (depth as a
 negative altitude). ``geoFence`` and ``rallyPoints`` are present and empty.
+Where the planners chose the speeds (issue 28) a speed-change item (command
+178, MAV_CMD_DO_CHANGE_SPEED, frame 2: params ``[0 (speed through the
+water), speed m/s, -1 (throttle unchanged), 0, 0, 0, 0]``) precedes each
+leg's first point whose speed differs from the one before.
 """
 from __future__ import annotations
 
@@ -26,9 +30,15 @@ def plan(m: Mission, route: Route, options: ExportOptions) -> dict:
     if m.speed is None or not m.speed > 0:
         raise ExportError("QGC export needs the vehicle's speed (vehicle.speed in the record)")
     lat, lon, depth = geo(m.frame, route.all_points())
-    items = []
-    for k, (la, lo, d) in enumerate(zip(lat, lon, depth), start=1):
+    speeds = route.point_speeds(float(m.speed)) if route.has_speeds else [None] * len(lat)
+    items, current = [], float(m.speed)
+    for la, lo, d, v in zip(lat, lon, depth, speeds):
         alt = -float(d)
+        if v is not None and abs(v - current) > 1e-3:  # the leg's own speed (issue 28)
+            current = float(v)
+            items.append({"autoContinue": True, "command": 178, "doJumpId": len(items) + 1, "frame": 2,
+                          "params": [0, round(current, 3), -1, 0, 0, 0, 0], "type": "SimpleItem"})
+        k = len(items) + 1
         items.append({
             "AMSLAltAboveTerrain": None,
             "Altitude": alt,
