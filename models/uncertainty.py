@@ -53,7 +53,7 @@ import numpy as np
 from scipy import stats
 
 from models.ocean import (CurrentField, FrozenField, GriddedCurrent, LambVortexField, ShearCurrent, SumField,
-                          UniformCurrent)
+                          TidalCurrent, UniformCurrent)
 
 __all__ = ["Uncertainty", "Ensemble", "affine", "continued", "DEFAULT_MEMBERS", "MODES"]
 
@@ -74,6 +74,10 @@ def affine(field: CurrentField, gain: float, bias=(0.0, 0.0, 0.0), within_cap: b
     g = float(gain)
     if isinstance(field, UniformCurrent):
         return UniformCurrent(g * field.u + b[0], g * field.v + b[1], g * field.w + b[2])
+    if isinstance(field, TidalCurrent):  # (issue 28's tide: its mean, amplitude and bias scale alike)
+        tide = TidalCurrent(g * field.u + b[0], g * field.v + b[1], g * field.amplitude_u, g * field.amplitude_v,
+                            field.period_s, field.phase_s)
+        return tide if b[2] == 0 else SumField((tide, UniformCurrent(0.0, 0.0, b[2])))
     if isinstance(field, FrozenField):
         return FrozenField(field.base, field.t_freeze, g * field.scale, tuple(g * np.asarray(field.bias, float) + b))
     if isinstance(field, LambVortexField):

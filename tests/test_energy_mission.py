@@ -19,8 +19,11 @@ from tests.test_mission import SMALL
 P_CRUISE = float(EnergyModel().power_w(2.5))  # the default vehicle's power at 2.5 m/s, W
 
 
-def scenario(extra: str = "", budget: float = 4000.0, seed: int = 3):
-    return load_scenario(text=SMALL.format(seed=seed, budget=budget, route="greedy", path="straight") + extra)
+def scenario(extra: str = "", budget: float = 4000.0, seed: int = 3, guard: str | None = None):
+    text = SMALL.format(seed=seed, budget=budget, route="greedy", path="straight")
+    if guard is not None:
+        text = text.replace("observation_noise = 0.05", f'observation_noise = 0.05\nguard = "{guard}"')
+    return load_scenario(text=text + extra)
 
 
 def battery(budget_s: float = 4000.0, aware: bool = False) -> str:
@@ -32,10 +35,10 @@ def battery(budget_s: float = 4000.0, aware: bool = False) -> str:
 
 def test_a_battery_at_the_fixed_speed_flies_the_time_budgets_mission():
     """The battery of the time budget's energy at the cruise speed, the speed fixed: the same mission, counted in
-    Wh (the same route, legs and times; the energy left is the time left at the cruise speed's power); a
-    mission on a time budget has no energy keys in its record."""
+    Wh (the same route, legs and times; the energy left is the time left at the cruise speed's power), both with
+    the learned reserve (a battery's guard); a mission on a time budget has no energy keys in its record."""
     extra = '[current]\nkind = "uniform"\nu = 0.3\nv = -0.2\n'
-    timed = run_mission(scenario(extra)).to_dict()
+    timed = run_mission(scenario(extra, guard="reserve")).to_dict()
     on_battery = run_mission(scenario(extra + battery())).to_dict()
     assert "energy" not in timed and all("e_path_wh" not in leg for leg in timed["legs"])
     assert timed["arrived"] and on_battery["arrived"]
@@ -176,3 +179,28 @@ def test_exports_carry_the_legs_speeds_and_the_departure(tmp_path):
     assert all(it["command"] == 16 for it in plan["mission"]["items"])
     gj = json.loads(export_record(plain, "geojson", tmp_path / "p.geojson", scenario=None).read_text())
     assert "speeds_m_s" not in gj["features"][0]["properties"]
+
+
+def test_a_battery_takes_the_learned_reserve_and_refuses_the_risk_guard(tmp_path, capsys):
+    """P_home is a probability on time: a battery in Wh flies the reserve learned on energy (chosen when
+    mission.guard is left out, stated in the record), an explicit guard = "risk" is exit 2 naming the key, and
+    the suites refuse --option guard=risk with a battery."""
+    from comparisons.suites import SuiteInputError, SuiteOptions
+    from comparisons.suites.mission_montecarlo import MissionMonteCarlo
+    from models.scenario import ScenarioError
+
+    rec = run_mission(scenario(battery(2000.0), budget=2000.0, seed=4)).to_dict()
+    assert rec["guard"]["kind"] == "reserve" and "no P_home" in rec["guard"]["basis"]
+    assert all(p.get("p_home") is None for p in rec["route_plans"]) and rec["arrived"]
+    assert "basis" not in run_mission(scenario(budget=2000.0, seed=4)).to_dict()["guard"]
+    with pytest.raises(ScenarioError, match="mission.guard"):
+        scenario(battery(), guard="risk")
+    p = tmp_path / "s.toml"
+    p.write_text(SMALL.format(seed=1, budget=2000.0, route="greedy", path="straight").replace(
+        "observation_noise = 0.05", 'observation_noise = 0.05\nguard = "risk"') + battery())
+    assert main(["run", str(p), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "mission.guard" in err and "battery_wh" in err and len(err.splitlines()) == 1
+    suite = MissionMonteCarlo(SuiteOptions(quick=True, extra={"energy": "aware", "guard": "risk"}))
+    with pytest.raises(SuiteInputError, match="reserve guard"):
+        suite.cases()
