@@ -21,13 +21,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
 from planners.path.verdict import DEFAULT_PENALTY_S_PER_M
 from planners.problems import path_rank
 
-__all__ = ["departure_times", "best_leg_departure", "best_mission_departure", "departure_figure", "DEFAULT_STEPS"]
+__all__ = ["departure_times", "best_leg_departure", "best_mission_departure", "departure_figure",
+           "write_departure_figure", "DEFAULT_STEPS"]
 
 #: the search's default: the window in this many steps
 DEFAULT_STEPS = 20
@@ -124,3 +126,16 @@ def departure_figure(curve: dict, title: str = ""):
                           f"step {curve['step_s']:.0f} s")
     ax.legend(loc="best", fontsize=8)
     return fig
+
+
+def write_departure_figure(curve: dict, path) -> Path:
+    """Write :func:`departure_figure` of ``curve`` to ``path`` (atomically); returns the path."""
+    import matplotlib.pyplot as plt
+
+    from mission.io import atomic_savefig
+
+    fig = departure_figure(curve)
+    try:
+        return atomic_savefig(fig, Path(path))
+    finally:
+        plt.close(fig)

@@ -172,9 +172,9 @@ def write_leg_outputs(out_dir, problem, result, frame, title: str = "", departur
 
         files["pareto_png"] = _save(pareto_figure(leg_pareto(problem, result)), Path(out_dir) / PARETO_FILE)
     if departure is not None:
-        from mission.departure import departure_figure
+        from mission.departure import write_departure_figure
 
-        files["departure_png"] = _save(departure_figure(departure), Path(out_dir) / DEPARTURE_FILE)
+        files["departure_png"] = write_departure_figure(departure, Path(out_dir) / DEPARTURE_FILE)
     return files
 
 

@@ -13,6 +13,8 @@ __all__ = ["add_arguments", "run_command", "output_names", "PLOTS"]
 
 #: the plots ``run`` writes into its output folder (unless --no-plots)
 PLOTS = ("mission.png", "time_management.png", "leg_adaptation.png")
+#: written too where the mission searched a departure window ([mission] depart, issue 28)
+DEPARTURE_PLOT = "departure.png"
 
 
 def add_arguments(p) -> None:
@@ -39,7 +41,7 @@ def output_names(args) -> list[tuple[str, str]]:
     """(name, option) of every file ``run`` with ``args`` writes in its
     ``--out`` folder (checked before any planning); ``option`` is the one that
     asked for the file."""
-    names = [(n, "--out") for n in ("record.json",) + (() if args.no_plots else PLOTS)]
+    names = [(n, "--out") for n in ("record.json",) + (() if args.no_plots else PLOTS + (DEPARTURE_PLOT,))]
     if getattr(args, "animate", False):
         from mission.animation import animation_path
 
@@ -89,6 +91,7 @@ def run_command(args) -> int:
     scen.survey_areas()
 
     from mission.io import atomic_write_json
+    from mission.departure import write_departure_figure
     from mission.report import plot_leg_adaptation, plot_mission, plot_time_management, table2, table2_legend
     from mission.synchron import run_mission
 
@@ -102,6 +105,8 @@ def run_command(args) -> int:
         adapted = plot_leg_adaptation(d, rec.adaptation, scen, adaptation_png)
         if adapted:
             files["adaptation_png"] = adapted
+        if d.get("departure"):
+            files["departure_png"] = write_departure_figure(d["departure"], out / DEPARTURE_PLOT)
     if getattr(args, "animate", False):
         from mission.animation import write_animation
 

@@ -215,15 +215,12 @@ def travel_time(
         g_eff = np.where(ok, np.maximum(g, g_floor), g_floor)
         return ds / g_eff, g_eff, ok, excess
 
-    # first guess: still water; each path iterates until its own pieces settle (a path's time never
-    # depends on the other paths evaluated with it)
+    # first guess: still water; each path iterates until its own pieces settle (independent of the others)
     dt = ds / speed
     passes = 1 if field.steady else max_passes
     active = np.ones(p.shape[:-2], bool)
     for k in range(passes):
-        start = t0b[..., None] + np.concatenate(
-            [np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)[..., :-1]], axis=-1
-        )
+        start = _arrivals(t0b, dt)[..., :-1]
         new = pieces(start + 0.5 * dt)
         moved = np.max(np.abs(new[0] - dt), axis=-1, initial=0.0)  # (NaN stays NaN: not settled)
         if k == 0:  # every path is active
@@ -234,9 +231,7 @@ def travel_time(
         active = active & ~(moved < tol_s)
         if field.steady or not active.any():
             break
-    arrival = t0b[..., None] + np.concatenate(
-        [np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)], axis=-1
-    )
+    arrival = _arrivals(t0b, dt)
     infeasible_m = np.where(ok, 0.0, ds * np.maximum(excess, MIN_INFEASIBLE_EXCESS)).sum(axis=-1)
     return TravelTime(
         time_s=arrival[..., -1] - t0b,
@@ -247,6 +242,11 @@ def travel_time(
         infeasible_m=infeasible_m,
         feasible=ok.all(axis=-1),
     )
+
+
+def _arrivals(t0b: np.ndarray, dt: np.ndarray) -> np.ndarray:
+    """The times (s) at the samples of paths starting at ``t0b`` (...) whose pieces take ``dt`` (..., n - 1)."""
+    return t0b[..., None] + np.concatenate([np.zeros(dt.shape[:-1] + (1,)), np.cumsum(dt, axis=-1)], axis=-1)
 
 
 def _travel_time_compiled(p: np.ndarray, field, speed, t0, max_passes: int, tol_s: float) -> TravelTime:

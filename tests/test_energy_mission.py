@@ -133,12 +133,19 @@ def test_synchron_path_reports_energy_speeds_and_the_pareto_figure(tmp_path, cap
     assert (out / "pareto.png").stat().st_size > 10_000
 
 
-def test_a_mission_departs_at_the_best_time_of_its_window():
+def test_a_mission_departs_at_the_best_time_of_its_window(tmp_path, capsys):
+    """synchron run: the departure of the window whose first route is best, its curve in the record and in
+    departure.png."""
     extra = ('[current]\nkind = "tidal"\namplitude_u = 0.8\namplitude_v = 0.4\nperiod_s = 7200\n'
              '[forecast]\nkind = "tidal"\namplitude_u = 0.8\namplitude_v = 0.4\nperiod_s = 7200\n')
     text = SMALL.format(seed=5, budget=3000, route="greedy", path="straight").replace(
         "observation_noise = 0.05", "observation_noise = 0.05\ndepart = [0, 7200]\ndepart_step_s = 1200")
-    rec = run_mission(load_scenario(text=text + extra)).to_dict()
+    p, out = tmp_path / "tide.toml", tmp_path / "out"
+    p.write_text(text + extra)
+    assert main(["run", str(p), "--quiet", "--out", str(out)]) in (0, 1)
+    capsys.readouterr()
+    rec = json.loads((out / "record.json").read_text())
+    assert (out / "departure.png").stat().st_size > 10_000
     dep = rec["departure"]
     assert dep["times_s"] == [0, 1200, 2400, 3600, 4800, 6000, 7200] and dep["unit"] == "s"
     best = max(range(len(dep["times_s"])), key=lambda i: (dep["valid"][i], dep["weight"][i], -dep["expected"][i]))

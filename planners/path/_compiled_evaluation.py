@@ -150,18 +150,7 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     split_rows(B, M * (2 + Kn), rows)
     sums = np.empty((B, 4))
     K.piece_sums(seg, pen_land, piece_min, clearance, Kn > 0, land_piece, sums)
-    collision = sums[:, 1] / E._LENGTH_SCALE_M
-    if Kn:
-        collision = collision + sums[:, 2] / E._LENGTH_SCALE_M
-    violations = {
-        "collision": collision,
-        "yaw_rate": yaw_v,
-        "pitch": pitch_v,
-        "depth": depth_v / E._LENGTH_SCALE_M,
-        "bounds": bounds_v / E._LENGTH_SCALE_M,
-        "current": infeasible,
-        "endpoints": end_v / E._LENGTH_SCALE_M,
-    }
+    violations = _violations(sums, Kn > 0, yaw_v, pitch_v, depth_v, bounds_v, infeasible, end_v)
     total = sum(violations.values())
     time_s = arrival_Q[:, -1] - t0
     cost, energy = E.objective_cost(problem, time_s, dt_Q, VQ, total, penalty_s_per_m)
@@ -179,6 +168,22 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
         piece_obstacle_clearance_m=piece_min if exact else None,
         energy_j=energy,
     )
+
+
+def _violations(sums, obstacles: bool, yaw_v, pitch_v, depth_v, bounds_v, infeasible, end_v) -> dict:
+    """The verdict's terms (:data:`planners.path.verdict.VIOLATION_TERMS`) from the kernels' sums and stages."""
+    collision = sums[:, 1] / E._LENGTH_SCALE_M
+    if obstacles:
+        collision = collision + sums[:, 2] / E._LENGTH_SCALE_M
+    return {
+        "collision": collision,
+        "yaw_rate": yaw_v,
+        "pitch": pitch_v,
+        "depth": depth_v / E._LENGTH_SCALE_M,
+        "bounds": bounds_v / E._LENGTH_SCALE_M,
+        "current": infeasible,
+        "endpoints": end_v / E._LENGTH_SCALE_M,
+    }
 
 
 def warm_up() -> None:
