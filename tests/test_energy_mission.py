@@ -104,13 +104,17 @@ def test_departure_times_cover_the_window():
     assert len(departure_times((0, 100))) == 21 and departure_times((5, 5)).tolist() == [5.0]
 
 
-def test_synchron_path_searches_a_departure_window(tmp_path, capsys):
-    p = tmp_path / "tide.toml"
-    p.write_text('[current]\nkind = "tidal"\namplitude_u = 1.0\nperiod_s = 3600\n[leg]\nstart = [0, 0, 10]\n'
-                 'goal = [3000, 0, 10]\ndepart = [0, 3600]\ndepart_step_s = 600\n')
-    out = tmp_path / "out"
+def planned_leg(tmp_path, capsys, text: str):
+    """``synchron path`` on a scenario ``text`` with the straight planner: (its JSON, the scenario file, --out)."""
+    p, out = tmp_path / "leg.toml", tmp_path / "out"
+    p.write_text(text)
     assert main(["path", str(p), "--planner", "straight", "--json", "--out", str(out)]) == 0
-    d = json.loads(capsys.readouterr().out)
+    return json.loads(capsys.readouterr().out), p, out
+
+
+def test_synchron_path_searches_a_departure_window(tmp_path, capsys):
+    d, p, out = planned_leg(tmp_path, capsys, '[current]\nkind = "tidal"\namplitude_u = 1.0\nperiod_s = 3600\n'
+                            '[leg]\nstart = [0, 0, 10]\ngoal = [3000, 0, 10]\ndepart = [0, 3600]\ndepart_step_s = 600\n')
     dep = d["departure"]
     assert dep["times_s"] == [0, 600, 1200, 1800, 2400, 3000, 3600] and d["start_time_s"] == dep["depart_s"] == 600
     assert (out / "departure.png").stat().st_size > 10_000
@@ -121,12 +125,9 @@ def test_synchron_path_searches_a_departure_window(tmp_path, capsys):
 
 
 def test_synchron_path_reports_energy_speeds_and_the_pareto_figure(tmp_path, capsys):
-    p = tmp_path / "leg.toml"
-    p.write_text('[vehicle]\nspeed_range = [0.5, 2.5]\n[current]\nkind = "uniform"\nu = -0.4\n[planners]\n'
-                 'objective = "energy"\n[leg]\nstart = [0, 0, 10]\ngoal = [2000, 0, 10]\n')
-    out = tmp_path / "out"
-    assert main(["path", str(p), "--planner", "straight", "--json", "--out", str(out)]) == 0
-    d = json.loads(capsys.readouterr().out)
+    d, _, out = planned_leg(tmp_path, capsys, '[vehicle]\nspeed_range = [0.5, 2.5]\n[current]\nkind = "uniform"\n'
+                            'u = -0.4\n[planners]\nobjective = "energy"\n[leg]\nstart = [0, 0, 10]\n'
+                            'goal = [2000, 0, 10]\n')
     assert d["objective"] == "energy" and d["energy_wh"] > 0 and 0.5 <= d["speed_m_s"]["mean"] <= 2.5
     assert all("speed_m_s" in row for row in d["samples"])
     assert "speed_m_s" in (out / "leg.csv").read_text().splitlines()[0]
