@@ -109,7 +109,7 @@ class _Mission:
         #: the risk model: every route plan on a time budget states its P_home; with the risk guard, TOM-P's
         #: chance constraint and the guard's checks keep it at least 1 - risk (a battery in Wh takes the
         #: learned reserve on energy: P_home is a probability on time, see docs/energy.md)
-        self.risk = MissionRisk(self.world.uncertainty, self.cfg.risk, self.vehicle.speed,
+        self.risk = MissionRisk(self.world.uncertainty, self.cfg.risk, self.risk_speed(),
                                 lambda: self.tomp.geometry(self.net, self.world.terrain, self.bounds))
         self.chance = ChanceConstraint(self.cfg.risk) if self.cfg.guard == "risk" else None
         if self.cfg.guard == "risk":
@@ -158,10 +158,24 @@ class _Mission:
             survey_areas=[] if self.survey is None else self.survey.describe(), energy=energy,
             departure=self.departure)
 
+    def risk_speed(self) -> float:
+        """The through-water speed (m/s) the risk model times its members at:
+        the vehicle's, or, where the speed is a decision, the constant speed
+        of least objective per metre in still water (what LOP-P flies without
+        a current: the top speed for time, v* for energy)."""
+        veh = self.vehicle
+        if not veh.decides_speed or veh.energy is None:
+            return float(veh.speed)
+        from models.energy import best_constant_speed
+
+        return best_constant_speed(veh.energy, self.objective, veh.cruise_power_w, veh.speed_bounds)
+
     def _guard_record(self) -> dict:
         """The battery guard and the risk model, for the record."""
         guard = {"kind": self.cfg.guard, "risk": self.cfg.risk, "members": self.risk.members,
                  "recovery": [k + 1 for k in self.cfg.recovery], "uncertainty": self.world.uncertainty.describe()}
+        if self.vehicle.decides_speed:  # (issue 28)
+            guard["speed_m_s"] = self.risk.speed
         if self.unit == "Wh":  # (issue 28: the risk guard's P_home is a probability on time)
             guard["basis"] = ("a battery in Wh: the reserve learned from the legs' E_path / E_eps on the expected "
                               "energies; no P_home (the risk guard's is on time)")

@@ -212,3 +212,18 @@ def test_a_battery_takes_the_learned_reserve_and_refuses_the_risk_guard(tmp_path
     suite = MissionMonteCarlo(SuiteOptions(quick=True, extra={"energy": "aware", "guard": "risk"}))
     with pytest.raises(SuiteInputError, match="reserve guard"):
         suite.cases()
+
+
+def test_the_risk_guard_times_its_members_at_the_objectives_speed():
+    """On a time budget with the speed a decision and the energy as the objective, P_home's members are timed at
+    the still-water speed of least energy (v* = (hotel / 2k)^(1/3)), not at the cruise speed."""
+    from models.energy import still_water_best_speed
+
+    text = SMALL.format(seed=4, budget=4000.0, route="greedy", path="straight").replace(
+        'path = "straight"', 'path = "straight"\nobjective = "energy"')
+    rec = run_mission(load_scenario(text=text + '[vehicle]\nspeed_range = [0.8, 2.5]\n')).to_dict()
+    model = EnergyModel()
+    assert rec["guard"]["kind"] == "risk"
+    assert rec["guard"]["speed_m_s"] == pytest.approx(still_water_best_speed(model.hotel_w, model.propulsion_k),
+                                                      rel=1e-6)
+    assert rec["collisions"] == 0 and rec["route_plans"][0]["p_home"] is not None
