@@ -165,6 +165,16 @@ def _joined(flights: list[Flight]) -> tuple[np.ndarray, np.ndarray]:
     return track, times
 
 
+def _joined_speeds(flights: list[Flight], cruise: float) -> np.ndarray | None:
+    """The through-water speed of each piece of :func:`_joined`'s track (m/s):
+    each flight's own (``cruise`` for one flown without speeds); None when no
+    flight carries speeds (all at the cruise speed)."""
+    if all(f.speeds is None for f in flights):
+        return None
+    return np.concatenate([np.full(len(f.samples) - 1, float(cruise)) if f.speeds is None else
+                           np.asarray(f.speeds, float) for f in flights])
+
+
 class LegFlight:
     """One leg being flown to waypoint ``goal_node`` by the running mission
     ``mission`` (:class:`mission.synchron._Mission`: the vehicle's position,
@@ -445,7 +455,8 @@ class LegFlight:
             if run:
                 track, times = _joined(run)
                 if len(track) >= 2:
-                    flight = Flight(track, times, all(p.feasible for p in run), run[-1].ahead)
+                    flight = Flight(track, times, all(p.feasible for p in run), run[-1].ahead,
+                                    _joined_speeds(run, self.m.vehicle.speed))  # judged as it was flown
                     self.judgements.append(world.judge(flight, approach=self.lead_in if i == 0 else None))
         if self.judgements:
             return merge_judgements(self.judgements)

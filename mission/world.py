@@ -386,13 +386,14 @@ class World:
             bathymetry_clearance_m=0.0, start_time_s=float(flight.arrival_s[0]), bounds=self.bounds,
             k_sigma=0.0, clearance_m=0.0, start_velocity=None if approach is None else approach[0],
             start_run_m=math.inf if approach is None else float(approach[1]))
-        ev = evaluate_paths(truth_problem, flight.samples[None], exact=True)
+        V = None if flight.speeds is None or len(flight.speeds) != len(flight.samples) - 1 else flight.speeds[None]
+        ev = evaluate_paths(truth_problem, flight.samples[None], exact=True, speeds=V)  # timed as it was flown
         land = ev.piece_land_clearance_m[0]
         obs = ev.piece_obstacle_clearance_m[0]
         out = {k: float(v[0]) for k, v in ev.violations.items()}
         if flight.ahead is not None and len(flight.samples) >= 3:
             whole = np.vstack([flight.samples[:-1], flight.ahead])
-            turn = evaluate_paths(replace(truth_problem, goal=whole[-1]), whole[None])
+            turn = evaluate_paths(replace(truth_problem, goal=whole[-1]), whole[None], speeds=V)
             out["yaw_rate"] = float(turn.violations["yaw_rate"][0])
         has_land = self.terrain is not None and self.terrain.has_land
         out.update(violation=float(sum(out.values())),

@@ -227,3 +227,27 @@ def test_the_risk_guard_times_its_members_at_the_objectives_speed():
     assert rec["guard"]["speed_m_s"] == pytest.approx(still_water_best_speed(model.hotel_w, model.propulsion_k),
                                                       rel=1e-6)
     assert rec["collisions"] == 0 and rec["route_plans"][0]["p_home"] is not None
+
+
+def test_a_slow_flight_is_judged_at_the_speeds_it_flew():
+    """The truth's verdict times a track as it was flown: a moving obstacle drifting east at 0.5 m/s crosses a
+    northward leg where a vehicle at 1 m/s meets it (y = 0 at t = 1000 s) and a vehicle at the cruise speed
+    does not; the slow flight is a collision, judged at its speeds (at 2.5 m/s the judge would miss it), and a
+    leg's stretches are joined with their own speeds."""
+    from mission.leg import _joined_speeds
+    from mission.world import World
+
+    text = ('seed = 1\n[area]\nx = [-2000, 2000]\ny = [-2000, 2000]\ndepth = [0, 50]\n[vehicle]\n'
+            'speed_range = [0.8, 2.5]\n[current]\nkind = "uniform"\nu = 0.5\n'
+            '[[obstacles]]\nx = -500\ny = 0\nz = 10\nradius = 80\nsigma = 0\nmoving = true\n')
+    world = World(load_scenario(text=text), 1)
+    track = np.c_[np.zeros(41), np.linspace(-1000, 1000, 41), np.full(41, 10.0)]
+    slow = world.fly(track, 0.0, np.full(40, float(np.hypot(1.0, 0.5))))  # 1 m/s over the ground, crabbing
+    fast = world.fly(track, 0.0)
+    assert slow.arrival_s[20] == pytest.approx(1000.0, rel=1e-3) and fast.arrival_s[20] < 500
+    assert world.judge(slow)["obstacle_hits"] > 0 and world.judge(slow)["min_obstacle_clearance_m"] < 0
+    assert world.judge(fast)["obstacle_hits"] == 0
+    a, b = slow.until(600.0), slow.after(600.0)
+    V = _joined_speeds([a, b], 2.5)
+    assert len(V) == len(a.samples) + len(b.samples) - 2 and np.allclose(V, np.hypot(1.0, 0.5))
+    assert _joined_speeds([fast.until(100.0), fast.after(100.0)], 2.5) is None
