@@ -3,7 +3,7 @@
 :func:`leg_pareto` takes a planned leg's geometry and flies it (by the shared
 verdict) at constant through-water speeds across the vehicle's range, and at
 the best speed profiles for objectives from the time alone to the energy
-alone (:func:`planners.path.speed_profile.best_speeds` for each weighting):
+alone (:func:`planners.path.evaluation.best_speeds` for each weighting):
 each gives a (time, energy) point. :func:`pareto_figure` draws them, with the
 plan itself; ``synchron path --out`` writes it as ``pareto.png`` where the
 speed is a decision or the objective weighs energy.
@@ -16,7 +16,7 @@ import numpy as np
 
 from models.energy import Objective
 from planners.path.evaluation import evaluate_paths
-from planners.path.speed_profile import best_speeds
+from planners.path.evaluation import best_speeds
 
 __all__ = ["leg_pareto", "pareto_figure", "WEIGHTS"]
 

@@ -206,7 +206,7 @@ class TOMP:
         seq = [int(i) for i in res.sequence] if res.feasible else []
         legs = list(zip(seq[:-1], seq[1:]))
         t_eps = [float(est.times[a, b]) for a, b in legs]
-        e_eps = None if est.energy_wh is None or self.unit == "s" else [float(est.energy_wh[a, b]) for a, b in legs]
+        e_eps = None if self.unit == "s" or est.energy_wh is None else [float(est.energy_wh[a, b]) for a, b in legs]
         w = [float(network.weights[a, b]) for a, b in legs]
         n_tasks = int(sum(bool(network.task[a, b]) for a, b in legs))
         t_m = float(sum(t_eps))

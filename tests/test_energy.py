@@ -16,7 +16,8 @@ from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits
 from planners.base import PathProblem, Termination
 from planners.path.evaluation import evaluate_paths, path_result
-from planners.path.speed_profile import best_speeds, knot_profile, piece_optimum, speed_rate
+from planners.path.evaluation import best_speeds
+from planners.path.speed_profile import knot_profile, piece_optimum, speed_rate
 from planners.registry import make
 
 MODEL = EnergyModel(hotel_w=40.0, propulsion_k=drag_k(0.2, 0.05, 0.4))

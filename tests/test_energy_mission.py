@@ -251,3 +251,19 @@ def test_a_slow_flight_is_judged_at_the_speeds_it_flew():
     V = _joined_speeds([a, b], 2.5)
     assert len(V) == len(a.samples) + len(b.samples) - 2 and np.allclose(V, np.hypot(1.0, 0.5))
     assert _joined_speeds([fast.until(100.0), fast.after(100.0)], 2.5) is None
+
+
+def test_the_documented_tidal_leg_prints_what_docs_energy_md_shows(tmp_path, capsys):
+    """docs/energy.md's worked example: the best departure of the 6 km leg in the M2 tide, its energy and its
+    speed (the following stream's optimum, slower than the still-water 1.16 m/s), and the worst departure."""
+    from pathlib import Path
+
+    toml = Path(__file__).resolve().parent.parent / "docs" / "energy_tidal_leg.toml"
+    assert main(["path", str(toml), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["start_time_s"] == 8944.0 and d["energy_wh"] == pytest.approx(55.079, abs=1e-3)
+    assert d["travel_time_s"] == pytest.approx(3948.328, abs=1e-3)
+    assert 0.925 <= d["speed_m_s"]["min"] and d["speed_m_s"]["max"] <= 0.935
+    dep = d["departure"]
+    worst = int(np.argmax(dep["energy_wh"]))
+    assert dep["times_s"][worst] == 31304.0 and dep["energy_wh"][worst] == pytest.approx(150.0, abs=0.05)

@@ -28,7 +28,7 @@ variable per piece, its through-water speed V_k within [v_min, v_max] (box
 units), which the law above crabs with; the objective is then the problem's
 (:class:`models.energy.Objective`): ``a T + b sum P(V_k) dt_k / P_ref``,
 the power law or table as casadi expressions. The answer's speeds are
-polished for its geometry (:func:`planners.path.speed_profile.best_speeds`).
+polished for its geometry (:func:`planners.path.evaluation.best_speeds`).
 
 Constraints (with the margins ``crab_margin``, ``yaw_margin``,
 ``pitch_margin`` and ``safety_m`` so the judge at the problem's own

@@ -84,9 +84,10 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     start_turn,
     track_corners,
 )
+from planners.path.speed_profile import PASSES, piece_currents, piece_frames, piece_optimum, speed_rate
 from planners.problems import PathProblem, PathResult, Status
 
-__all__ = ["PathEvaluation", "evaluate_paths", "path_result", "refine_polylines", "max_piece_length",
+__all__ = ["PathEvaluation", "evaluate_paths", "path_result", "best_speeds", "refine_polylines", "max_piece_length",
            "refined_travel_time", "BACKENDS",
            "corner_yaw_rate", "VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M"]
 
@@ -400,14 +401,12 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
     ``approximate`` otherwise. ``speeds`` (m - 1,) m/s: the speed of each
     piece; None: the vehicle's speed, or, where the speed is a decision
     (``problem.vehicle.decides_speed``), the best speeds for this geometry
-    (:func:`planners.path.speed_profile.best_speeds`: a path cut or joined
+    (:func:`best_speeds`: a path cut or joined
     from others gets its own; ``speed_hint``, a planner's own speeds, is
     kept when they are no better).
     """
     S = np.asarray(samples, float)
     if speeds is None and problem.vehicle.decides_speed and len(S) >= 2:
-        from planners.path.speed_profile import best_speeds
-
         speeds = best_speeds(problem, S, hint=speed_hint, penalty_s_per_m=penalty_s_per_m)
     V = None if speeds is None else np.asarray(speeds, float).reshape(-1)
     ev = evaluate_paths(problem, S[None], penalty_s_per_m, speeds=None if V is None else V[None])
@@ -434,3 +433,57 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
         history=list(history or []),
         info=dict(info or {}),
     )
+
+
+# --------------------------------------------------------------------------- the speed polish (issue 28)
+
+
+def _ground_caps(problem, S: np.ndarray, tangent, c_par, c_perp, v_hi: float) -> np.ndarray:
+    """The fastest through-water speed (m/s) of each piece of the path S (m, 3)
+    that keeps the corners beside it within the yaw-rate limit (the verdict's
+    rule: the yaw rate is the ground speed at the vertex times a factor of
+    the corner's geometry, the factor being its yaw rate at unit speed)."""
+    n = len(S) - 1
+    cap = np.full(n, v_hi)
+    if n < 2:
+        return cap
+    horiz = np.hypot(*np.diff(S[:, :2], axis=0).T)
+    unit = np.r_[0.0, np.cumsum(np.maximum(horiz, 1e-9))]  # arrival times at a horizontal speed of 1 m/s
+    _, lead = start_turn(problem, S[None], unit[None])
+    factor = np.abs(corner_yaw_rate(S[None], unit[None], lead))[0]  # (n - 1,) 1/m: yaw rate per m/s of ground speed
+    with np.errstate(divide="ignore"):
+        g_vertex = np.where(factor > 0, problem.vehicle.max_yaw_rate / factor, np.inf)
+    ds = np.linalg.norm(np.diff(S, axis=0), axis=1)
+    g_piece = np.full(n, np.inf)
+    g_piece[:-1] = np.minimum(g_piece[:-1], g_vertex)
+    g_piece[1:] = np.minimum(g_piece[1:], g_vertex)
+    g_piece = g_piece * np.where(horiz > 1e-9, ds / np.maximum(horiz, 1e-9), np.inf)  # horizontal -> along the piece
+    room = g_piece - c_par
+    v_cap = np.where(room > 0, np.sqrt(np.maximum(room, 0.0) ** 2 + c_perp ** 2), 0.0)
+    return np.minimum(cap, v_cap)
+
+
+def best_speeds(problem, samples, hint=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M) -> np.ndarray:
+    """The through-water speed (m - 1,) m/s of each piece of the path
+    ``samples`` (m, 3) that minimises the problem's objective within the speed
+    range and the corners' yaw-rate caps (:func:`planners.path.speed_profile.piece_optimum`, currents at
+    the times the vehicle passes), judged by the shared verdict against the
+    constant cruise speed and ``hint`` (the planner's own speeds): the best
+    of them (valid first, then the lower cost)."""
+    S = np.asarray(samples, float)
+    veh = problem.vehicle
+    lo, hi = veh.speed_bounds
+    rate = speed_rate(veh, problem.objective)
+    ds, tangent, mid = piece_frames(S)
+    V = np.full(len(ds), float(veh.speed)) if hint is None else np.asarray(hint, float).reshape(-1)
+    field = problem.current
+    for _ in range(1 if field.steady else PASSES):
+        c_par, c_perp = piece_currents(field, S, mid, tangent, V, problem.start_time_s)
+        cap = _ground_caps(problem, S, tangent, c_par, c_perp, hi)
+        V = piece_optimum(ds, c_par, c_perp, rate, lo, np.maximum(cap, lo))
+    candidates = [V, np.full(len(ds), float(veh.speed))] + ([] if hint is None else [np.asarray(hint, float)])
+    C = np.stack([np.clip(c.reshape(-1), lo, hi) for c in candidates])
+    ev = evaluate_paths(problem, np.broadcast_to(S, (len(C),) + S.shape), penalty_s_per_m, speeds=C)
+    valid = ev.violation <= 1e-9
+    key = np.where(valid, 0.0, 1.0) * 1e300 + np.nan_to_num(ev.cost, nan=np.inf)
+    return C[int(np.argmin(key))].copy()

@@ -48,7 +48,7 @@ The speed genes move by the same rules in their own space (eq. 22/23 with
 their own distances and random step, after the control points' moves, so a
 fixed-speed search draws exactly the numbers it did before). The answer's
 speeds are then polished for its geometry
-(:func:`planners.path.speed_profile.best_speeds`, never worse than the
+(:func:`planners.path.evaluation.best_speeds`, never worse than the
 genes' profile).
 
 Warm start (on-line re-planning, Fig. 3): the old path's remainder from the

@@ -42,7 +42,7 @@ Units: metres, seconds.
 **Energy-optimal mode** (issue 28: the vehicle has a speed range, or the
 objective weighs energy): every candidate is ranked by the problem's
 objective with its speeds chosen for its geometry
-(:func:`planners.path.speed_profile.best_speeds`, the exact per-piece
+(:func:`planners.path.evaluation.best_speeds`, the exact per-piece
 optimum in a steady field), not by its time at the cruise speed; a steady
 lattice weighs its edges by the objective at their best speeds (the
 objective's corridor; a time-dependent one keeps the time-optimal corridor);

@@ -16,8 +16,8 @@ hence the through-water speed, of the pieces beside it. In a time-varying
 field the currents are taken at the times the vehicle passes at the chosen
 speeds, and the choice is repeated (a few fixed-point passes).
 
-:func:`best_speeds` is the speed polish every planner's answer gets
-(:func:`planners.path.evaluation.path_result` calls it): the optimum per
+:func:`planners.path.evaluation.best_speeds` is the speed polish every
+planner's answer gets (:func:`planners.path.evaluation.path_result` calls it): the optimum per
 piece, judged by the shared verdict against the constant cruise speed and the
 planner's own speeds (``hint``), the best kept (valid first, then the lower
 cost), so it is never worse than either. :func:`estimate_speeds` is the same
@@ -33,8 +33,8 @@ import numpy as np
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 from planners.path.verdict import DEFAULT_PENALTY_S_PER_M, start_turn
 
-__all__ = ["piece_optimum", "best_rate_table", "best_speeds", "estimate_speeds", "knot_profile", "knot_weights", "speed_rate",
-           "GRID_POINTS", "GOLDEN_STEPS", "PASSES"]
+__all__ = ["piece_optimum", "piece_frames", "piece_currents", "best_rate_table", "estimate_speeds", "knot_profile",
+           "knot_weights", "speed_rate", "GRID_POINTS", "GOLDEN_STEPS", "PASSES"]
 
 #: speeds of the grid scan over the range
 GRID_POINTS = 33
@@ -124,14 +124,14 @@ def best_rate_table(rate, lo: float, hi: float, c_max: float, n: int = 129):
     return per_metre
 
 
-def _pieces(S: np.ndarray):
+def piece_frames(S: np.ndarray):
     """Lengths (..., n) m, unit tangents (..., n, 3) and midpoints of the pieces of polylines S (..., n + 1, 3)."""
     d = np.diff(S, axis=-2)
     ds = np.linalg.norm(d, axis=-1)
     return ds, d / np.where(ds > 0, ds, 1.0)[..., None], 0.5 * (S[..., 1:, :] + S[..., :-1, :])
 
 
-def _currents(field, S, mid, tangent, V, t0):
+def piece_currents(field, S, mid, tangent, V, t0):
     """(c_par, c_perp) m/s of the pieces of S (..., n + 1, 3) at the times the vehicle passes their
     middles flown at the speeds V (a number or (..., n))."""
     if field.steady:
@@ -145,74 +145,19 @@ def _currents(field, S, mid, tangent, V, t0):
     return c_par, np.sqrt(np.einsum("...i,...i->...", perp, perp))
 
 
-def _ground_caps(problem, S: np.ndarray, tangent, c_par, c_perp, v_hi: float) -> np.ndarray:
-    """The fastest through-water speed (m/s) of each piece of the path S (m, 3)
-    that keeps the corners beside it within the yaw-rate limit (the verdict's
-    rule: the yaw rate is the ground speed at the vertex times a factor of
-    the corner's geometry, the factor being its yaw rate at unit speed)."""
-    from planners.path.evaluation import corner_yaw_rate
-
-    n = len(S) - 1
-    cap = np.full(n, v_hi)
-    if n < 2:
-        return cap
-    horiz = np.hypot(*np.diff(S[:, :2], axis=0).T)
-    unit = np.r_[0.0, np.cumsum(np.maximum(horiz, 1e-9))]  # arrival times at a horizontal speed of 1 m/s
-    _, lead = start_turn(problem, S[None], unit[None])
-    factor = np.abs(corner_yaw_rate(S[None], unit[None], lead))[0]  # (n - 1,) 1/m: yaw rate per m/s of ground speed
-    with np.errstate(divide="ignore"):
-        g_vertex = np.where(factor > 0, problem.vehicle.max_yaw_rate / factor, np.inf)
-    ds = np.linalg.norm(np.diff(S, axis=0), axis=1)
-    g_piece = np.full(n, np.inf)
-    g_piece[:-1] = np.minimum(g_piece[:-1], g_vertex)
-    g_piece[1:] = np.minimum(g_piece[1:], g_vertex)
-    g_piece = g_piece * np.where(horiz > 1e-9, ds / np.maximum(horiz, 1e-9), np.inf)  # horizontal -> along the piece
-    room = g_piece - c_par
-    v_cap = np.where(room > 0, np.sqrt(np.maximum(room, 0.0) ** 2 + c_perp ** 2), 0.0)
-    return np.minimum(cap, v_cap)
-
-
-def best_speeds(problem, samples, hint=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M) -> np.ndarray:
-    """The through-water speed (m - 1,) m/s of each piece of the path
-    ``samples`` (m, 3) that minimises the problem's objective within the speed
-    range and the corners' yaw-rate caps (:func:`piece_optimum`, currents at
-    the times the vehicle passes), judged by the shared verdict against the
-    constant cruise speed and ``hint`` (the planner's own speeds): the best
-    of them (valid first, then the lower cost)."""
-    from planners.path.evaluation import evaluate_paths
-
-    S = np.asarray(samples, float)
-    veh = problem.vehicle
-    lo, hi = veh.speed_bounds
-    rate = speed_rate(veh, problem.objective)
-    ds, tangent, mid = _pieces(S)
-    V = np.full(len(ds), float(veh.speed)) if hint is None else np.asarray(hint, float).reshape(-1)
-    field = problem.current
-    for _ in range(1 if field.steady else PASSES):
-        c_par, c_perp = _currents(field, S, mid, tangent, V, problem.start_time_s)
-        cap = _ground_caps(problem, S, tangent, c_par, c_perp, hi)
-        V = piece_optimum(ds, c_par, c_perp, rate, lo, np.maximum(cap, lo))
-    candidates = [V, np.full(len(ds), float(veh.speed))] + ([] if hint is None else [np.asarray(hint, float)])
-    C = np.stack([np.clip(c.reshape(-1), lo, hi) for c in candidates])
-    ev = evaluate_paths(problem, np.broadcast_to(S, (len(C),) + S.shape), penalty_s_per_m, speeds=C)
-    valid = ev.violation <= 1e-9
-    key = np.where(valid, 0.0, 1.0) * 1e300 + np.nan_to_num(ev.cost, nan=np.inf)
-    return C[int(np.argmin(key))].copy()
-
-
 def estimate_speeds(S: np.ndarray, field, vehicle, objective, t0=0.0) -> np.ndarray:
     """The speed (..., n) m/s of least objective for each piece of polylines
     S (..., n + 1, 3) within the vehicle's speed range (no kinematic caps:
     TOM-P's estimates), currents at the times the vehicle passes (a few
     passes in a time-varying field; ``field`` None: still water)."""
     lo, hi = vehicle.speed_bounds
-    ds, tangent, mid = _pieces(np.asarray(S, float))
+    ds, tangent, mid = piece_frames(np.asarray(S, float))
     rate = speed_rate(vehicle, objective)
     if field is None:
         return piece_optimum(ds, np.zeros_like(ds), np.zeros_like(ds), rate, lo, hi)
     V = np.full(ds.shape, float(vehicle.speed))
     for _ in range(1 if field.steady else PASSES):
-        c_par, c_perp = _currents(field, S, mid, tangent, V, t0)
+        c_par, c_perp = piece_currents(field, S, mid, tangent, V, t0)
         V = piece_optimum(ds, c_par, c_perp, rate, lo, hi)
     return V
 
