@@ -1,9 +1,9 @@
 """The parameters of one running mission, read from the scenario in one place.
 
 :class:`MissionConfig` is what the loop of :mod:`mission.synchron` is told:
-the scenario's ``[mission]`` keys (the time budget, the overrun tolerance,
-the safe fallback's hold, the battery guard: its kind, risk and recovery
-waypoints, or its reserve floor and quantile),
+the scenario's ``[mission]`` keys (the time budget, the re-plan rule's
+overrun tolerance, the safe fallback's hold, the battery guard: its kind, risk
+and recovery waypoints, or its reserve floor and quantile),
 the period of the world updates, and the loop's own constants (how many legs
 the battery guard prices with LOP-P, how long a price is kept, ...). It is
 frozen: nothing changes it while the mission runs.
@@ -22,7 +22,9 @@ class MissionConfig:
 
     #: the battery, as mission time (s): the mission ends when it is spent
     time_budget_s: float
-    #: a leg may overrun its expected time T_eps by this (s) before TOM-P re-plans
+    #: the re-plan rule (:meth:`overran`): a leg may overrun its expected time T_eps by this share of it ...
+    overrun_tolerance: float = 0.0
+    #: ... plus this (s) before TOM-P re-plans the route
     overrun_tolerance_s: float = 0.0
     #: the safe fallback (no valid path) holds station, or steps away, this long (s)
     hold_s: float = 60.0
@@ -57,6 +59,16 @@ class MissionConfig:
     #: is still valid, rather than re-planning
     finish_radius_m: float = 50.0
 
+    def replan_threshold_s(self, t_eps_s: float) -> float:
+        """The longest a leg expected to take ``t_eps_s`` (s) may take before
+        TOM-P re-plans: T_eps (1 + overrun_tolerance) + overrun_tolerance_s."""
+        return float(t_eps_s) * (1.0 + self.overrun_tolerance) + self.overrun_tolerance_s
+
+    def overran(self, t_path_s: float, t_eps_s: float) -> bool:
+        """The re-plan rule (the paper's T_path > T_eps, with a tolerance): the
+        leg's time ``t_path_s`` went beyond :meth:`replan_threshold_s`."""
+        return float(t_path_s) > self.replan_threshold_s(t_eps_s)
+
     @classmethod
     def from_scenario(cls, scenario, world) -> "MissionConfig":
         """The scenario's ``[mission]`` keys and the world's update period
@@ -66,7 +78,8 @@ class MissionConfig:
         time_budget_s = float(m["time_budget_s"])
         period = update_period(scenario, world)
         check_update_count(scenario, period, time_budget_s)
-        return cls(time_budget_s=time_budget_s, overrun_tolerance_s=float(m["overrun_tolerance_s"]),
+        return cls(time_budget_s=time_budget_s, overrun_tolerance=float(m["overrun_tolerance"]),
+                   overrun_tolerance_s=float(m["overrun_tolerance_s"]),
                    hold_s=float(m["hold_s"]), guard=m["guard"], risk=float(m["risk"]),
                    recovery=scenario.recovery_nodes(), reserve_floor=float(m["reserve_fraction"]),
                    reserve_quantile=float(m["reserve_quantile"]), update_period_s=period)

@@ -246,8 +246,8 @@ def _draw_obstacles_over_time(ax, obs, t: float, elapsed: float) -> None:
         return
     st = obs.at(t)
     draw_obstacles(ax, st.centres, st.radius, st.sigma, obs.moving, 3.0, when=f" (as planned) at t = {t:.0f} s")
-    if obs.any_moving:
-        ts = np.linspace(0.0, max(elapsed, 1.0), 60)
+    if obs.any_moving:  # at the drift's own tabulated times: the track stays in water as the drift does
+        ts = np.r_[np.arange(0.0, max(elapsed, 1.0), obs.dt_s), max(elapsed, 1.0)]
         tr = obs.at(ts)
         for k in np.flatnonzero(obs.moving):
             ax.plot(tr.centres[:, k, 0], tr.centres[:, k, 1], "-", color=MOVING_COLOUR, lw=0.8, alpha=0.7,

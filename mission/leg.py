@@ -40,7 +40,8 @@ from dataclasses import replace
 import numpy as np
 
 from mission.guard import LegInProgress, RestOfRoute
-from mission.records import MAX_SURVEY_POINTS, MAX_TRACK_POINTS, LegRecord, search_summary, thin_track
+from mission.records import (MAX_SURVEY_POINTS, MAX_TRACK_POINTS, LegRecord, flown_cost_s, search_summary,
+                             thin_track)
 from mission.world import Flight, merge_judgements, timed_clearances
 from models.polyline import approach, remainder, rest_along
 from planners.base import PathProblem
@@ -447,6 +448,7 @@ class LegFlight:
         and what remains (s) at its end."""
         m = self.m
         track, times = self.flown_track()
+        t_path = float(m.now - self.start_t)
         thin, thin_times = thin_track(track, times, MAX_TRACK_POINTS if self.survey is None else MAX_SURVEY_POINTS,
                                       keep_shape=self.survey is not None)
         return LegRecord(
@@ -454,7 +456,7 @@ class LegFlight:
             violation=safety.get("violation", 0.0),
             violations={k: v for k, v in safety.items() if k not in ("violation",)},
             collisions=int(safety.get("land_hits", 0) + safety.get("obstacle_hits", 0)),
-            path_cost=float(self.path.cost), cpu_s=float(self.cpu), t_path_s=float(m.now - self.start_t),
+            path_cost=flown_cost_s(t_path, safety.get("violation", 0.0)), cpu_s=float(self.cpu), t_path_s=t_path,
             t_eps_s=float(self.t_eps), remaining_s=float(remaining), replan=False, path_replans=self.replans,
             path_replans_kept=self.kept, status=self.first.status.value, abort=self.home,
             event_replans=self.events, fallbacks=self.fallbacks, outcome=self.outcome,

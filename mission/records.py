@@ -1,13 +1,18 @@
 """The mission's record: one :class:`LegRecord` per leg (a row of the
 paper's Table 2) inside one :class:`MissionRecord`, written as JSON by
-``to_dict()``."""
+``to_dict()``. What each Table 2 column means is in
+:data:`mission.report.TABLE2_COLUMNS`; :func:`flown_cost_s` is the ``path C``
+of a leg."""
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-__all__ = ["LegRecord", "MissionRecord", "search_summary", "thin_track", "MAX_TRACK_POINTS", "MAX_SURVEY_POINTS"]
+from planners.path.verdict import DEFAULT_PENALTY_S_PER_M
+
+__all__ = ["LegRecord", "MissionRecord", "search_summary", "thin_track", "flown_cost_s", "MAX_TRACK_POINTS",
+           "MAX_SURVEY_POINTS"]
 
 #: a leg's flown track is recorded with at most this many points
 MAX_TRACK_POINTS = 300
@@ -21,9 +26,11 @@ class LegRecord:
 
     plan: int
     edge: list
+    #: the flown track's violation judged in the truth (the sum of its eq. 15 terms over the leg's parts)
     violation: float
     violations: dict
     collisions: int
+    #: the flown track's eq. 15 cost in the truth (:func:`flown_cost_s` of t_path_s and violation), s
     path_cost: float
     cpu_s: float
     t_path_s: float
@@ -47,7 +54,7 @@ class LegRecord:
     path: list = field(default_factory=list, repr=False)
     times: list = field(default_factory=list, repr=False)
     #: every LOP-P plan of the leg: t_s, kept_new (the vehicle followed the new path), the planner
-    #: result that came out (planner spec, stopped_by, status, valid) and the path followed (thinned)
+    #: result that came out (planner spec, stopped_by, status, valid, cpu_s) and the path followed (thinned)
     plans: list = field(default_factory=list, repr=False)
     #: a survey leg (it flew a pattern): area, pattern (1-based), reversed, weight (the pattern's),
     #: flown_share (of its survey lines), weight_collected; None for a transit leg (left out of the JSON)
@@ -55,6 +62,10 @@ class LegRecord:
     #: the battery guard's P_home of the rest of the route at the leg's end (None: not asked, or a guard
     #: that states none)
     p_home: float | None = None
+    #: why TOM-P re-planned the route at the leg's end (``replan``): "overrun" (T_path beyond the
+    #: re-plan tolerance of T_eps), "rest does not fit" (the rest of the route no longer fits what
+    #: remains with the guard's reserve); "" without a re-plan
+    replan_reason: str = ""
 
 
 @dataclass
@@ -75,6 +86,8 @@ class MissionRecord:
     #: the battery guard (kind "risk" or "reserve", risk eps, members K, recovery waypoints 1-based) and the
     #: belief's error model it prices risk with (models.uncertainty.Uncertainty.describe())
     guard: dict = field(default_factory=dict)
+    #: the re-plan rule's tolerances: {"overrun_tolerance": share of T_eps, "overrun_tolerance_s": s}
+    replan_rule: dict = field(default_factory=dict)
     route_plans: list = field(default_factory=list)
     legs: list = field(default_factory=list)
     #: the vehicle reached the destination
@@ -89,8 +102,12 @@ class MissionRecord:
     #: why the mission failed (not arrived, or a collision in the truth); None on success
     failure: str | None = None
     remaining_time_s: float = 0.0
+    #: W_M's rule: a task edge flown the first time adds its weight, any other edge flown the first time 1
     weight_collected: float = 0.0
     n_tasks_done: int = 0
+    #: the part of weight_collected from tasks, and the transit legs (first-time edges without a task)
+    weight_from_tasks: float = 0.0
+    n_transit_legs: int = 0
     distance_m: float = 0.0
     flown_sequence: list = field(default_factory=list)
     #: pieces of the flown track that touched land or entered a true obstacle
@@ -149,7 +166,15 @@ def search_summary(res) -> dict:
     mode means the cap, not the work budget, ended it, so the mission may
     differ on a slower or busier machine."""
     return {"planner": res.planner, "stopped_by": res.stopped_by, "status": res.status.value,
-            "valid": bool(res.valid)}
+            "valid": bool(res.valid), "cpu_s": float(res.cpu_s)}
+
+
+def flown_cost_s(t_path_s: float, violation: float) -> float:
+    """A leg's ``path C``: the eq. 15 cost of the track flown, judged in the
+    truth: its time T_path (s) plus the evaluation's penalty
+    (:data:`planners.path.evaluation.DEFAULT_PENALTY_S_PER_M`, 1000 s) per
+    unit of violation."""
+    return float(t_path_s) + DEFAULT_PENALTY_S_PER_M * float(violation)
 
 
 def thin_track(track: np.ndarray, times: np.ndarray, n: int = MAX_TRACK_POINTS, keep_shape: bool = False):

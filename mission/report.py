@@ -5,7 +5,9 @@
   viol, path C, T_CPU, T_path, T_eps, over, T_left, FM_re);
 - :func:`table2_legend` defines every column with its unit and every label
   (printed under the table by ``synchron run`` unless ``--quiet``);
-- :func:`summary_line`: the outcome in one or two lines;
+- :func:`replan_rule`: the re-plan rule with the record's tolerances;
+- :func:`summary_line`: the outcome in one or two lines, with how the
+  weight is made (:func:`weight_made`);
 - the pictures live in :mod:`mission.figures` (re-exported here:
   :func:`plot_mission`, :func:`plot_time_management`,
   :func:`plot_leg_adaptation`).
@@ -22,21 +24,23 @@ import textwrap
 
 from mission.figures import plot_leg_adaptation, plot_mission, plot_time_management
 
-__all__ = ["table2", "table2_legend", "summary_line", "survey_summary", "search_outcome", "plot_mission",
-           "plot_time_management",
-           "plot_leg_adaptation", "TABLE2_COLUMNS"]
+__all__ = ["table2", "table2_legend", "summary_line", "weight_made", "replan_rule", "survey_summary",
+           "search_outcome", "plot_mission", "plot_time_management", "plot_leg_adaptation", "TABLE2_COLUMNS"]
 
 #: (column, unit, definition) of Table 2, in print order: route-plan rows, then leg rows
 TABLE2_COLUMNS = (
     ("M_SEQ-k", "", "the k-th route plan (TOM-P): its waypoint sequence from the waypoint it was planned at"),
     ("N_Tsk", "count", "tasks (weighted edges) on the planned route"),
-    ("W_M", "weight", "weight the route would collect (task weights; 1 per edge without a task)"),
-    ("Valid", "1/0", "1 when the route reaches the destination within T_Total by TOM-P's estimates"),
+    ("W_M", "weight", "weight the route would collect (W_M's rule): each task's weight, and 1 for each edge "
+                      "without a task (edges already flown are not used again)"),
+    ("Valid", "1/0", "1 when the route reaches the destination, by TOM-P's estimates, within T_Total less the "
+                     "battery guard's reserve: T_M <= T_Total / (1 + reserve)"),
     ("MC", "-", "mission cost (eq. 17): |T_M - T_Total| / T_Total + 1 / W_M (+ 10 x the relative overrun when "
                 "T_M > T_Total); lower is better"),
-    ("T_CPU", "s", "CPU time of the planner call (route row: TOM-P; leg row: LOP-P, all its re-plans)"),
+    ("T_CPU", "s", "CPU time of the planner calls: route row, TOM-P's call; leg row, every LOP-P plan of the leg "
+                   "(its first plan and each re-plan)"),
     ("T_M", "s", "the route's expected time: the sum of its legs' T_eps"),
-    ("T_Total", "s", "time left in the battery when the route was planned"),
+    ("T_Total", "s", "time left in the battery when the route was planned (the T_left of the leg before)"),
     ("P_home", "-", "the estimated probability of reaching the destination with the route (its rest taking no "
                     "longer than T_Total; docs/risk.md), floored to 4 decimals; the risk guard keeps it at least "
                     "1 - risk"),
@@ -44,18 +48,49 @@ TABLE2_COLUMNS = (
     ("K", "count", "plausible truths of the current (ensemble members) the estimate was made with"),
     ("PP", "", "leg number within the route plan (a LOP-P leg)"),
     ("E_G", "", "the leg's edge: from-to waypoint numbers"),
-    ("viol", "m", "violation of the flown track judged in the truth (eq. 15 terms, metres of path weighted "
-                  "by how badly they violate; 0 = safe)"),
-    ("path C", "s", "cost of the path flown: travel time plus 1000 s per metre of violation (eq. 15)"),
-    ("T_path", "s", "time the vehicle took to fly the leg in the true current"),
-    ("T_eps", "s", "TOM-P's expected time for the leg (the estimate the route was planned with)"),
-    ("over", "%", "overrun (T_path - T_eps) / T_eps; beyond the overrun tolerance the route is re-planned"),
-    ("T_left", "s", "time left in the battery after the leg"),
-    ("FM_re", "", "1: the leg overran (or the rest of the route no longer fitted the battery: P_home below "
-                  "1 - risk, or short of its reserve) and TOM-P re-planned the route at its end; 0: no re-plan; done: the destination; cut: the "
-                  "battery guard turned the vehicle home during the leg; home: the planned leg to the "
-                  "destination after the route was cut; empty: the battery ran out on the leg"),
+    ("viol", "m", "violation of the track flown, judged in the truth without the planners' margins: the eq. 15 "
+                  "terms summed over the leg (metres of path weighted by how badly they break a limit); 0: no "
+                  "limit broken"),
+    ("path C", "s", "cost of the track flown (eq. 15, in the truth): T_path + 1000 s x viol; equal to T_path "
+                    "when viol is 0"),
+    ("T_path", "s", "time the vehicle took over the leg in the true current, from its start to its end (holds and "
+                    "safe fallbacks included)"),
+    ("T_eps", "s", "the leg's expected time when its route was planned: TOM-P's estimate of the edge (a leg home "
+                   "begun mid-leg: LOP-P's planned time)"),
+    ("over", "%", "overrun (T_path - T_eps) / T_eps; the route is re-planned when the leg took longer than the "
+                  "re-plan rule allows (printed under the table)"),
+    ("T_left", "s", "time left in the battery after the leg: T_Total of its route plan less the T_path of the "
+                    "plan's legs so far"),
+    ("FM_re", "", "1: TOM-P re-planned the route at the leg's end, because the leg overran (the re-plan rule) or "
+                  "the rest of the route no longer fitted the battery (the risk guard: P_home below 1 - risk; the reserve "
+                  "guard: short of its reserve); 0: no re-plan; done: the "
+                  "destination; cut: the battery guard turned the vehicle home during the leg; home: the planned "
+                  "leg to the destination after the route was cut; empty: the battery ran out on the leg"),
 )
+
+
+def replan_rule(rec: dict | None = None) -> str:
+    """The re-plan rule in words, with the record's tolerances (``replan_rule``;
+    the keys' names without a record) and, with a record, how many re-plans
+    each cause made."""
+    rule = (rec or {}).get("replan_rule")
+    if rule is None:
+        text = ("TOM-P re-plans the route at a waypoint when the leg took T_path > T_eps x (1 + "
+                "mission.overrun_tolerance) + mission.overrun_tolerance_s (the paper's rule T_path > T_eps, "
+                "with a tolerance)")
+    else:
+        share, sec = float(rule.get("overrun_tolerance", 0.0)), float(rule.get("overrun_tolerance_s", 0.0))
+        text = (f"TOM-P re-plans the route at a waypoint when the leg took T_path > T_eps x (1 + {100 * share:g} %) "
+                f"+ {sec:g} s (mission.overrun_tolerance = {share:g}, mission.overrun_tolerance_s = {sec:g}; the "
+                f"paper's rule T_path > T_eps, with a tolerance), or when the rest of the route no longer fits "
+                f"the battery with the guard's reserve")
+    if rec is not None and rec.get("legs"):
+        why = [leg.get("replan_reason") for leg in rec["legs"] if leg.get("replan")]
+        if why and all(w for w in why):
+            over, rest = why.count("overrun"), why.count("rest does not fit")
+            text += (f"; this mission: {over} re-plan{'s' if over != 1 else ''} after an overrun, {rest} because "
+                     f"the rest no longer fitted")
+    return text + "."
 
 
 def _fmt_seq(seq) -> str:
@@ -191,6 +226,7 @@ def table2_legend(rec: dict | None = None, width: int = 110) -> str:
         head = f"  {col:<{w}}  {('[' + unit + ']') if unit else '':<8} "
         lines += textwrap.wrap(text, width=width, initial_indent=head, subsequent_indent=" " * len(head))
     notes = [
+        "Re-plan rule: " + replan_rule(rec),
         "Route-plan labels: '<planner>: stopped by converged | work budget | wall clock; optimal (proven) | not "
         "proven optimal, gap g% | optimality unknown' (gap = (bound - weight) / bound, for planners that prove a "
         "bound); 'edge times' names the estimator of T_eps (water-forecast: around land in the forecast current; "
@@ -231,14 +267,28 @@ def _guard_note(rec: dict) -> str:
     return f", guard {rec.get('cpu_guard_s', 0.0):.1f} s ({keeps}, K = {g.get('members', '?')})"
 
 
+def weight_made(rec: dict) -> str:
+    """How the weight collected is made (W_M's rule): "weight 68: 50 from 6
+    tasks, 18 from 18 transit legs at 1 each (W_M's rule)"; the total and the
+    tasks alone for a record without the parts."""
+    total, n_tasks = float(rec.get("weight_collected", 0.0)), int(rec.get("n_tasks_done", 0))
+    if "weight_from_tasks" not in rec:
+        return f"weight {total:.0f} from {n_tasks} tasks"
+    tasks, n_transit = float(rec["weight_from_tasks"]), int(rec.get("n_transit_legs", 0))
+    transit = total - tasks
+    each = " at 1 each" if abs(transit - n_transit) < 1e-9 else ""
+    return (f"weight {total:.0f}: {tasks:.0f} from {n_tasks} task{'s' if n_tasks != 1 else ''}, {transit:.0f} from "
+            f"{n_transit} transit leg{'s' if n_transit != 1 else ''}{each} (W_M's rule)")
+
+
 def summary_line(rec: dict) -> str:
     """The mission's outcome: arrived or not, time left, weight, tasks,
     distance, plans, safety in the truth, sonar re-plans and fallbacks, CPU;
     then a line for a route cut and one for a failure, with their reasons."""
     arrived = rec.get("arrived")
     state = "arrived" if arrived else "did not arrive"
-    s = (f"{state} with {rec.get('remaining_time_s', 0.0):.1f} s left; weight {rec.get('weight_collected', 0.0):.0f} "
-         f"from {rec.get('n_tasks_done', 0)} tasks over {rec.get('distance_m', 0.0) / 1000:.1f} km; "
+    s = (f"{state} with {rec.get('remaining_time_s', 0.0):.1f} s left; {weight_made(rec)} "
+         f"over {rec.get('distance_m', 0.0) / 1000:.1f} km; "
          f"{len(rec.get('route_plans') or [])} route plans, {len(rec.get('legs') or [])} legs; "
          f"{rec.get('collisions', 0)} collisions in the truth{_clearance_note(rec)}; "
          f"{rec.get('event_replans', 0)} sonar re-plans, {rec.get('fallbacks', 0)} fallbacks; "

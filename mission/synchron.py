@@ -26,8 +26,11 @@ The loop (:meth:`_Mission.run`), in named steps:
    (hold station, or step away from the danger, for ``hold_s``), recorded in
    the leg, and re-plans.
 3. **Re-plan the route** after a waypoint when the leg's real time T_path
-   overran T_eps, or when the rest of the route no longer fits what remains:
-   the travelled edges are dropped and TOM-P plans again from this waypoint.
+   overran T_eps beyond the tolerance (the paper's rule T_path > T_eps, as
+   T_path > T_eps (1 + ``overrun_tolerance``) + ``overrun_tolerance_s``:
+   :meth:`MissionConfig.overran`), or when the rest of the route no longer
+   fits what remains: the travelled edges are dropped and TOM-P plans again
+   from this waypoint.
 4. **Cut the route** (:meth:`_Mission.cut_route`) when the battery guard
    (:class:`mission.guard.BatteryGuard`) finds mid-leg that the leg and then
    home no longer fit: the vehicle goes home on a planned path.
@@ -130,6 +133,8 @@ class _Mission:
                                                                       "names": self.survey.names()},
             estimator=self.tomp.estimator, guard=self._guard_record(),
             update_period_s=period if math.isfinite(period) else None, time_budget_s=self.cfg.time_budget_s,
+            replan_rule={"overrun_tolerance": self.cfg.overrun_tolerance,
+                         "overrun_tolerance_s": self.cfg.overrun_tolerance_s},
             remaining_time_s=self.cfg.time_budget_s, flown_sequence=[self.node + 1],
             survey_areas=[] if self.survey is None else self.survey.describe())
 
@@ -270,11 +275,11 @@ class _Mission:
                 return False
             if self.node == self.net.end:
                 return False
-            overran = leg.t_path_s > leg.t_eps_s + self.cfg.overrun_tolerance_s
+            overran = self.cfg.overran(leg.t_path_s, leg.t_eps_s)
             verdict = self._route_check(plan, k)
             leg.p_home = None if verdict.home is None else float(verdict.home.p_home)
             if overran or not verdict.fits:
-                leg.replan = True
+                leg.replan, leg.replan_reason = True, "overrun" if overran else "rest does not fit"
                 return True
         return False
 
@@ -461,9 +466,14 @@ class _Mission:
             self._credit_survey(leg, row)
         elif row.outcome == "arrived":
             i, j = sorted((self.node, goal_node))
-            if (i, j) not in self.used and not leg.home:
-                r.weight_collected += float(self.net.weights[i, j])
-                r.n_tasks_done += int(self.net.task[i, j])
+            if (i, j) not in self.used and not leg.home:  # W_M's rule: a task's weight, else 1 per edge
+                w = float(self.net.weights[i, j])
+                r.weight_collected += w
+                if self.net.task[i, j]:
+                    r.n_tasks_done += 1
+                    r.weight_from_tasks += w
+                else:
+                    r.n_transit_legs += 1
         if row.outcome == "arrived":
             i, j = sorted((self.node, goal_node))
             self.used.add((i, j))

@@ -144,7 +144,7 @@ def timed_clearances(samples, times, obstacles, terrain, k_sigma: float) -> tupl
 
 def merge_judgements(parts: list[dict]) -> dict:
     """One leg's safety from the judgements of its parts (flown pieces and
-    holds): violations and hits add up per kind as the worst / the total,
+    holds): violation terms (path integrals) and hits add up over the parts,
     clearances take the smallest."""
     out: dict = {}
     for j in parts:
@@ -157,7 +157,7 @@ def merge_judgements(parts: list[dict]) -> dict:
                 else:
                     out.setdefault(k, None)
             else:
-                out[k] = max(out.get(k, 0.0), float(v))
+                out[k] = out.get(k, 0.0) + float(v)
     return out
 
 

@@ -16,7 +16,13 @@ The same class describes two views of the world:
   true current plus a Gaussian random walk of the position whose steps scale
   with the current's speed, sigma zero.
 
-Moving obstacles float at their depth: they drift with the horizontal current.
+Moving obstacles float at their depth: they drift with the horizontal current,
+and stay in water: given the ``land`` (a :class:`models.terrain.Terrain`), a
+drift step that would bring a moving obstacle's centre closer to land than
+its radius is reflected off the coast (its component towards the land
+reversed), or, where the reflected step still would (a corner), slides along
+the coast, or waits (:func:`step_in_water`). The truth and every belief drift
+by the same rule.
 """
 from __future__ import annotations
 
@@ -26,7 +32,7 @@ import numpy as np
 
 from models.limits import memory_limit_bytes
 
-__all__ = ["Obstacles", "ObstacleState"]
+__all__ = ["Obstacles", "ObstacleState", "step_in_water"]
 
 
 #: the drift of moving obstacles is integrated over at most this many steps
@@ -68,6 +74,8 @@ class Obstacles:
     velocity_offset : (K, 2) m/s added to the drift of the moving ones (a
         tracker's correction: the velocity it measured less the current it
         believes there); None: zero.
+    land : the land moving obstacles keep out of (a Terrain with
+        ``exact_signed_distance``; :func:`step_in_water`); None: no land.
     """
 
     centres: np.ndarray
@@ -81,6 +89,7 @@ class Obstacles:
     t_ref: float = 0.0
     seed: int = 0
     velocity_offset: object = None
+    land: object = None
     _track: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
@@ -168,7 +177,7 @@ class Obstacles:
             drift=drift if drift is not None else self.drift,
             uncertainty_rate=0.0,
             noise_rate=(self.uncertainty_rate if noise_rate is None else noise_rate) if self.any_moving else 0.0,
-            dt_s=self.dt_s, t_ref=self.t_ref, seed=seed,
+            dt_s=self.dt_s, t_ref=self.t_ref, seed=seed, land=self.land,
         )
 
     def observed(self, t: float, centres, sigma, drift=None, velocity_offset=None, radius=None) -> "Obstacles":
@@ -182,7 +191,7 @@ class Obstacles:
             self.moving, drift=drift if drift is not None else self.drift,
             uncertainty_rate=self.uncertainty_rate, noise_rate=0.0,
             dt_s=self.dt_s, t_ref=float(t), seed=self.seed,
-            velocity_offset=self.velocity_offset if velocity_offset is None else velocity_offset,
+            velocity_offset=self.velocity_offset if velocity_offset is None else velocity_offset, land=self.land,
         )
 
     def subset(self, keep) -> "Obstacles":
@@ -192,7 +201,7 @@ class Obstacles:
         return Obstacles(
             self.centres[k], self.radius[k], self.sigma[k], self.moving[k], drift=self.drift,
             uncertainty_rate=self.uncertainty_rate, noise_rate=self.noise_rate, dt_s=self.dt_s,
-            t_ref=self.t_ref, seed=self.seed, velocity_offset=self.velocity_offset[k],
+            t_ref=self.t_ref, seed=self.seed, velocity_offset=self.velocity_offset[k], land=self.land,
         )
 
     # ------------------------------------------------------------------ queries
@@ -217,6 +226,9 @@ class Obstacles:
         S[0] = self.sigma
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, 4]))
         mv = self.moving
+        land = self.land if self.land is not None and getattr(self.land, "has_land", False) else None
+        # each moving obstacle's clearance to land where it is (m): a step keeps min(radius, it)
+        clear = land.exact_signed_distance(C[0][mv, :2]) if land is not None and mv.any() else None
         for k in range(1, steps):
             C[k] = C[k - 1]
             S[k] = S[k - 1]
@@ -229,6 +241,9 @@ class Obstacles:
                 if self.noise_rate > 0:
                     C[k][mv, :2] += rng.normal(0.0, 1.0, (int(mv.sum()), 2)) * (self.noise_rate * speed
                                                                                * self.dt_s)[:, None]
+                if land is not None:
+                    C[k][mv, :2], clear = step_in_water(land, C[k - 1][mv, :2], C[k][mv, :2], clear,
+                                                        self.radius[mv])
         tr.update(t=times, c=C, s=S)
         return times, C, S
 
@@ -417,6 +432,45 @@ class Obstacles:
              "sigma": float(s), "moving": bool(m)}
             for c, r, s, m in zip(self.centres, self.radius, self.sigma, self.moving)
         ]
+
+
+#: the finite-difference step (m) of the coast's normal in :func:`step_in_water`
+_NORMAL_STEP_M = 1.0
+
+
+def step_in_water(land, xy, proposed, clearance, radius):
+    """One drift step of obstacles at ``xy`` (K, 2) m to ``proposed`` (K, 2)
+    m, kept in water: a centre may not come closer to ``land`` (its exact
+    signed distance, m, positive in water) than ``min(radius, clearance)``
+    (``clearance`` (K,): its distance now, so an obstacle already nearer
+    than its radius never comes nearer). A step that would is reflected off
+    the coast (its component along the land's normal, taken where the
+    obstacle is, reversed); where that still would (a corner), it slides along
+    the coast (that component removed); else the obstacle waits. Returns the
+    new centres (K, 2) and their clearances (K,)."""
+    xy = np.asarray(xy, float)
+    new = np.array(proposed, float)
+    step = new - xy
+    floor = np.minimum(np.asarray(radius, float), clearance)
+    d = land.exact_signed_distance(new)
+    bad = np.flatnonzero(d < floor)
+    if bad.size:
+        p, h = xy[bad], _NORMAL_STEP_M
+        grad = np.stack([land.exact_signed_distance(p + [h, 0.0]) - land.exact_signed_distance(p - [h, 0.0]),
+                         land.exact_signed_distance(p + [0.0, h]) - land.exact_signed_distance(p - [0.0, h])], -1)
+        n = grad / np.maximum(np.linalg.norm(grad, axis=-1, keepdims=True), 1e-12)  # towards open water
+        towards = np.minimum((step[bad] * n).sum(-1), 0.0)[:, None]
+        for moved in (step[bad] - 2.0 * towards * n, step[bad] - towards * n):  # reflected, then slid
+            left = np.flatnonzero(d[bad] < floor[bad])
+            if not left.size:
+                break
+            trial = p[left] + moved[left]
+            d_trial = land.exact_signed_distance(trial)
+            ok = d_trial >= floor[bad][left]
+            new[bad[left[ok]]], d[bad[left[ok]]] = trial[ok], d_trial[ok]
+        stuck = bad[d[bad] < floor[bad]]
+        new[stuck], d[stuck] = xy[stuck], clearance[stuck]  # it waits where it is
+    return new, d
 
 
 def _bounding_box(a: np.ndarray, b: np.ndarray):

@@ -173,7 +173,7 @@ def scenario_docs(draw):
     """A scenario dict: a base with 1-4 keys replaced by odd values, or by
     allowed values at the ends of their ranges."""
     base = draw(st.sampled_from([BASE_SCENARIO] + EXTRA_BASES))
-    doc = json.loads(json.dumps(base))  # deep copy
+    doc = {"base": "none", **json.loads(json.dumps(base))}  # deep copy; every base is an open-water world
     for _ in range(draw(st.sampled_from([1, 1, 1, 2, 2, 3, 4]))):
         table, key = draw(st.sampled_from(_KEY_PATHS))
         odd = draw(st.integers(0, 2)) == 0  # a third odd values, two thirds allowed extremes

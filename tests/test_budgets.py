@@ -137,6 +137,7 @@ def test_the_work_budget_overrides_the_planners_parameter_and_counts_evaluations
 
 
 SMALL = textwrap.dedent("""
+    base = "none"
     seed = 5
     [area]
     x = [0, 5000]

@@ -17,7 +17,7 @@ def run(capsys, *argv):
 @pytest.fixture
 def uniform_leg(tmp_path):
     p = tmp_path / "leg.toml"
-    p.write_text('[current]\nkind = "uniform"\nu = 0.8\nv = -0.5\n[leg]\nstart = [0, 0, 10]\n'
+    p.write_text('base = "none"\n[current]\nkind = "uniform"\nu = 0.8\nv = -0.5\n[leg]\nstart = [0, 0, 10]\n'
                  'goal = [3000, 1000, 10]\n')
     return p
 
@@ -51,7 +51,7 @@ def test_bad_scenarios_exit_2_with_one_line(capsys, tmp_path, text, key):
 def test_a_leg_planned_on_the_move_is_judged_from_its_heading(capsys, tmp_path):
     # flying north at 2.5 m/s with 5 m of straight run behind it, the vehicle cannot swing onto the
     # straight line east; from rest (or with a long approach) it can
-    text = '[current]\nkind = "uniform"\n[leg]\nstart = [0, 0, 10]\ngoal = [3000, 0, 10]\n'
+    text = 'base = "none"\n[current]\nkind = "uniform"\n[leg]\nstart = [0, 0, 10]\ngoal = [3000, 0, 10]\n'
     verdicts = {}
     for name, extra in (("rest", ""), ("north", "start_velocity = [0, 2.5, 0]\nstart_run = 5\n"),
                         ("long", "start_velocity = [0, 2.5, 0]\nstart_run = 5000\n")):
@@ -72,7 +72,8 @@ def test_unknown_planner_lists_known_ones(capsys, uniform_leg):
 
 def test_infeasible_leg_exits_1(capsys, tmp_path):
     p = tmp_path / "strong.toml"
-    p.write_text('[current]\nkind = "uniform"\nv = 3.0\n[leg]\nstart = [0, 0, 10]\ngoal = [3000, 0, 10]\n')
+    p.write_text('base = "none"\n'
+                 '[current]\nkind = "uniform"\nv = 3.0\n[leg]\nstart = [0, 0, 10]\ngoal = [3000, 0, 10]\n')
     code, out, err = run(capsys, "path", str(p), "--planner", "straight", "--json")
     assert code == 1
     d = json.loads(out)
@@ -124,7 +125,7 @@ def test_route_on_a_classic_instance_with_the_exact_planner(capsys):
 
 def test_route_on_a_scenario_network(capsys, tmp_path):
     p = tmp_path / "net.toml"
-    p.write_text("[network]\nwaypoints = 12\ntasks = 8\n[mission]\ntime_budget_s = 5000\n")
+    p.write_text('base = "none"\n[network]\nwaypoints = 12\ntasks = 8\n[mission]\ntime_budget_s = 5000\n')
     code, out, err = run(capsys, "route", str(p), "--planner", "greedy", "--json")
     assert code == 0, err
     d = json.loads(out)

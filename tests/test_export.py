@@ -367,7 +367,8 @@ def record_with_scenario(tmp_path, **extra):
     rec = make_record()
     wps = rec["network"]["waypoints"]
     scen = tmp_path / "scen.toml"
-    scen.write_text(f"""seed = 7
+    scen.write_text(f"""base = "none"
+seed = 7
 [area]
 x = [-5000, 10000]
 y = [-2000, 9000]

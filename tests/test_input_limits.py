@@ -60,7 +60,7 @@ def test_memory_limit_is_a_share_of_the_machine_at_most_1_5_gb(monkeypatch):
 
 # ----------------------------------------------------------------------- run-away values
 
-GULF = '[area]\norigin_lat = -35.10\norigin_lon = 138.42\n[coast]\nsource = "gulf-st-vincent"\n'
+GULF = 'base = "none"\n[area]\norigin_lat = -35.10\norigin_lon = 138.42\n[coast]\nsource = "gulf-st-vincent"\n'
 
 
 def test_a_1_m_coast_raster_is_refused_before_allocating():
@@ -88,7 +88,7 @@ def test_2000_waypoints_are_refused_with_the_limit():
         load_scenario(text="[network]\nwaypoints = 2000\n")
     rows = "\n".join(f"[{i}.0, 0.0, 10.0]," for i in range(301))
     with pytest.raises(ScenarioError, match=r"^network\.positions: needs 2 to 300 waypoints"):
-        load_scenario(text=f"[area]\nx = [0, 1000]\n[network]\npositions = [{rows}]\n")
+        load_scenario(text=f"base = \"none\"\n[area]\nx = [0, 1000]\n[network]\npositions = [{rows}]\n")
 
 
 def test_edge_estimates_are_refused_when_they_would_not_fit(small_memory):
@@ -222,7 +222,7 @@ def test_bad_planner_specs_name_the_key_where_the_planners_are_known(text, key, 
 
 
 def test_a_layered_field_over_a_zero_width_depth_band_is_one_layer():
-    s = load_scenario(text='[area]\ndepth = [50, 50]\n[current]\nkind = "lamb"\ndepth_variation = 0.5\n'
+    s = load_scenario(text='base = "none"\n[area]\ndepth = [50, 50]\n[current]\nkind = "lamb"\ndepth_variation = 0.5\n'
                            '[leg]\nstart = [0, 0, 50]\ngoal = [3000, 0, 50]\n')
     f = s.current()
     assert not f.layered

@@ -13,6 +13,7 @@ from models.scenario import load_scenario
 from models.terrain import Terrain
 
 SMALL = """
+base = "none"
 seed = {seed}
 [area]
 x = [0, 4000]
@@ -158,6 +159,7 @@ def test_frequent_world_updates_never_make_the_vehicle_fly_a_leg_twice():
 
 
 COASTAL = """
+base = "none"
 seed = {seed}
 [area]
 origin_lat = -35.15

@@ -12,6 +12,7 @@ from mission.synchron import learned_reserve, run_mission
 from models.scenario import load_scenario
 
 LINE = """
+base = "none"
 seed = 3
 [area]
 x = [-1000, 5000]
@@ -95,6 +96,7 @@ def test_no_valid_path_means_a_safe_fallback_not_driving_on():
 # ---------------------------------------------------------------- the battery guard
 def test_a_current_turning_against_the_vehicle_cuts_the_route_and_it_arrives_home():
     text = """
+base = "none"
 seed = 2
 [area]
 x = [-500, 6500]

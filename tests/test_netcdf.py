@@ -267,7 +267,7 @@ def test_errors_name_the_key(tmp_path):
 def test_scenario_kind_netcdf_builds_through_the_reader(tmp_path):
     cf_dataset(LAT, LON, DEPTH, HOURS).to_netcdf(tmp_path / "forecast.nc")
     toml = tmp_path / "s.toml"
-    toml.write_text(f'[area]\nx = [0, 10000]\ny = [0, 8000]\norigin_lat = {LAT0}\norigin_lon = {LON0}\n'
+    toml.write_text(f'base = "none"\n[area]\nx = [0, 10000]\ny = [0, 8000]\norigin_lat = {LAT0}\norigin_lon = {LON0}\n'
                     '[current]\nkind = "netcdf"\npath = "forecast.nc"\n')
     g = load_scenario(toml).current()
     assert isinstance(g, GriddedCurrent) and g.t.size == 3

@@ -42,7 +42,8 @@ WATER, LAND = (12, 14), (12, 24)  # WCOFS rho nodes: open water by the coast, an
 def wcofs_scenario(tmp_path, origin, x=(0, 20000), y=(0, 20000), extra="",
                    leg="start = [1000, 1000, 0]\ngoal = [19000, 15000, 0]"):
     p = tmp_path / "wcofs.toml"
-    p.write_text(f'[area]\nx = [{x[0]}, {x[1]}]\ny = [{y[0]}, {y[1]}]\ndepth = [0, 10]\norigin_lat = {origin[0]!r}\n'
+    p.write_text('base = "none"\n'
+                 f'[area]\nx = [{x[0]}, {x[1]}]\ny = [{y[0]}, {y[1]}]\ndepth = [0, 10]\norigin_lat = {origin[0]!r}\n'
                  f'origin_lon = {origin[1]!r}\n[current]\nkind = "netcdf"\npath = "{WCOFS}"\n{extra}\n'
                  f'[leg]\n{leg}\n')
     return p
@@ -339,7 +340,8 @@ def test_bathymetry_and_land_from_the_current_file(tmp_path):
     ds["h"].values[:] = 60.0
     ds.to_netcdf(tmp_path / "land.nc")
     toml = tmp_path / "s.toml"
-    toml.write_text('[area]\nx = [0, 5000]\ny = [0, 3000]\ndepth = [0, 50]\norigin_lat = 44.0\norigin_lon = -124.0\n'
+    toml.write_text('base = "none"\n'
+                    '[area]\nx = [0, 5000]\ny = [0, 3000]\ndepth = [0, 50]\norigin_lat = 44.0\norigin_lon = -124.0\n'
                     '[current]\nkind = "netcdf"\npath = "land.nc"\n[coast]\nsource = "current-mask"\n'
                     'resolution_m = 50\n[bathymetry]\nsource = "current-file"\nclearance_m = 2\n'
                     '[leg]\nstart = [500, 1500, 5]\ngoal = [2500, 1500, 5]\n')
@@ -487,7 +489,7 @@ def test_malformed_files_are_refused_in_one_line(tmp_path, capsys):
     # a file that is no NetCDF at all: one line through the CLI
     (tmp_path / "text.nc").write_text("hello\n")
     toml = tmp_path / "s.toml"
-    toml.write_text('[area]\nx = [0, 5000]\ny = [0, 5000]\norigin_lat = -35.1\norigin_lon = 138.42\n'
+    toml.write_text('base = "none"\n[area]\nx = [0, 5000]\ny = [0, 5000]\norigin_lat = -35.1\norigin_lon = 138.42\n'
                     '[current]\nkind = "netcdf"\npath = "text.nc"\n[leg]\ngoal = [3000, 0, 10]\n')
     assert main(["path", str(toml), "--planner", "straight"]) == 2
     err = capsys.readouterr().err
@@ -496,7 +498,7 @@ def test_malformed_files_are_refused_in_one_line(tmp_path, capsys):
 
 def test_scenario_path_lists_and_components_keys(tmp_path):
     toml = tmp_path / "s.toml"
-    toml.write_text(f'[area]\norigin_lat = -64.1\norigin_lon = 113.0\nx = [0, 5000]\ny = [0, 5000]\n'
+    toml.write_text(f'base = "none"\n[area]\norigin_lat = -64.1\norigin_lon = 113.0\nx = [0, 5000]\ny = [0, 5000]\n'
                     f'[current]\nkind = "netcdf"\npath = ["{ACCESS_U}", "{ACCESS_V}"]\ncomponents = "grid"\n')
     g = load_scenario(toml).current()
     assert g.source.startswith("access-om2-01_u.nc (+1 more)")

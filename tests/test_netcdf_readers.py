@@ -86,7 +86,8 @@ def roms_subset(path, times_h=(0.0, 1.0), time_units="seconds since 2020-01-01",
 
 def scenario(tmp_path, current, extra="", name="s.toml", leg="start = [2000, 2000, 5]\ngoal = [9000, 7000, 5]"):
     p = tmp_path / name
-    p.write_text(f'[area]\nx = [0, 12000]\ny = [0, 12000]\ndepth = [0, 20]\norigin_lat = {FRAME.origin_lat}\n'
+    p.write_text('base = "none"\n'
+                 f'[area]\nx = [0, 12000]\ny = [0, 12000]\ndepth = [0, 20]\norigin_lat = {FRAME.origin_lat}\n'
                  f'origin_lon = {FRAME.origin_lon}\n[current]\nkind = "netcdf"\n{current}\n{extra}\n[leg]\n{leg}\n')
     return p
 
@@ -161,7 +162,7 @@ def test_zero_lat_u_on_a_c_grid_reads_at_the_rho_mid_points_and_zero_lat_rho_is_
     broken["lat_rho"] = good.lat_rho * 0.0  # nothing left to read the nodes' positions from
     broken.to_netcdf(tmp_path / "broken2.nc")
     toml = tmp_path / "s.toml"
-    toml.write_text('[area]\norigin_lat = 44.6\norigin_lon = -124.6\n[current]\nkind = "netcdf"\n'
+    toml.write_text('base = "none"\n[area]\norigin_lat = 44.6\norigin_lon = -124.6\n[current]\nkind = "netcdf"\n'
                     'path = "broken2.nc"\n[leg]\nstart = [100, 100, 0]\ngoal = [900, 900, 0]\n')
     err = exit_2(capsys, ["path", toml, "--planner", "straight"], "current.path")
     assert "latitude 'lat_rho' has the same value (0)" in err

@@ -20,6 +20,7 @@ from mission.synchron import run_mission  # noqa: E402
 from models.scenario import load_scenario  # noqa: E402
 
 SCENARIO = """
+base = "none"
 seed = 2
 [area]
 x = [0, 10000]
@@ -277,6 +278,7 @@ def test_leg_adaptation_panels_differ_share_scales_and_keep_obstacles_whole():
     from models.ocean import UniformCurrent
 
     scen = load_scenario(text="""
+base = "none"
 [area]
 x = [0, 6000]
 y = [0, 6000]

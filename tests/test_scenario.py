@@ -36,12 +36,38 @@ def test_fields_from_keys():
     assert s.current() == UniformCurrent(0.8, -0.5, 0.0)
     s = load_scenario(text='[current]\nkind = "shear"\na = 5e-4\n')
     assert s.current() == ShearCurrent(5e-4)
-    s = load_scenario(text='[current]\nkind = "lamb"\nvortices = [{x = 2000, y = 1500, strength = 15000, radius = 300}]\n')
+    s = load_scenario(text='base = "none"\n[current]\nkind = "lamb"\n'
+                           'vortices = [{x = 2000, y = 1500, strength = 15000, radius = 300}]\n')
     f = s.current()
     assert f.steady and np.allclose(f.centres, [[2000, 1500]])
-    s = load_scenario(text='[forecast]\nkind = "uniform"\nu = 0.1\n')
+    s = load_scenario(text='base = "none"\n[forecast]\nkind = "uniform"\nu = 0.1\n')
     assert s.forecast() == UniformCurrent(0.1, 0.0, 0.0) and s.current() == UniformCurrent(0, 0, 0)
     assert load_scenario(text="").forecast() is None
+
+
+def test_a_file_changes_the_default_scenario_unless_its_base_is_none():
+    default = default_scenario().config
+    three = load_scenario(text="seed = 3\n[mission]\ntime_budget_s = 5000\n[current]\nmax_speed = 0.8\n").config
+    tables = [t for t, v in default.items() if isinstance(v, dict)]
+    changed = {(t, k) for t in tables for k in default[t] if default[t][k] != three[t][k]}
+    assert changed == {("mission", "time_budget_s"), ("current", "max_speed")} and three["seed"] == 3
+    assert three["coast"]["source"] == "gulf-st-vincent" and three["current"]["kind"] == "lamb"
+    assert three["random_obstacles"]["count"] == 25
+    # a table of another model replaces the default's whole; so do explicit waypoints and [[obstacles]]
+    other = load_scenario(text='[current]\nkind = "uniform"\nu = 0.3\n[network]\npositions = [[6000, 1000, 10], '
+                               '[6500, 1500, 10]]\n[[obstacles]]\nx = 6200\ny = 1200\nradius = 20\n').config
+    assert other["current"] == {"kind": "uniform", "u": 0.3, "v": 0.0, "w": 0.0}
+    assert other["network"]["waypoints"] == 2 and other["mission"]["end"] == 2 and len(other["obstacles"]) == 1
+    assert other["coast"]["source"] == "gulf-st-vincent"
+    # base = "none": an empty open-water world
+    empty = load_scenario(text='base = "none"\n[mission]\ntime_budget_s = 5000\n')
+    assert empty.config["current"]["kind"] == "none" and not empty.terrain().has_land
+    assert empty.config["random_obstacles"]["count"] == 0 and len(empty.obstacles()) == 0
+    # an inherited key that no longer fits says where it came from
+    with pytest.raises(ScenarioError, match="the default scenario's 30 tasks"):
+        load_scenario(text="[network]\nwaypoints = 5\n")
+    with pytest.raises(ScenarioError, match="base: must be one of default, none"):
+        load_scenario(text='base = "gulf"\n')
 
 
 def land_point():
@@ -106,7 +132,8 @@ def test_bathymetry_limits_the_depth_of_a_leg():
     from planners.path.evaluation import evaluate_paths
     from models.spline import straight_control_points
 
-    s = load_scenario(text='[bathymetry]\nsource = "synthetic"\nkind = "slope"\nshallow_m = 20\ndeep_m = 200\n'
+    s = load_scenario(text='base = "none"\n'
+                           '[bathymetry]\nsource = "synthetic"\nkind = "slope"\nshallow_m = 20\ndeep_m = 200\n'
                            'clearance_m = 5\n[leg]\nstart = [0, 5000, 30]\ngoal = [3000, 5000, 30]\n')
     p = leg_problem(s)
     assert p.bathymetry is not None
@@ -119,7 +146,7 @@ def test_bathymetry_limits_the_depth_of_a_leg():
 def test_survey_waypoints_file(tmp_path):
     csv = tmp_path / "wp.csv"
     csv.write_text("name,lat,lon,depth\nA,-35.10,137.72,10\nB,-35.09,137.73,20\nC,-35.08,137.74,15\n")
-    s = load_scenario(text=f'[network]\nwaypoints_file = "{csv}"\n[mission]\nstart = "A"\nend = "C"\n'
+    s = load_scenario(text=f'base = "none"\n[network]\nwaypoints_file = "{csv}"\n[mission]\nstart = "A"\nend = "C"\n'
                            '[area]\norigin_lat = -35.15\norigin_lon = 137.70\n')
     net = s.network()
     assert net.n == 3 and net.start == 0 and net.end == 2
@@ -138,7 +165,8 @@ def test_netcdf_current_needs_a_path_and_a_valid_start_time():
 
 
 def test_explicit_local_waypoints_and_tasks():
-    s = load_scenario(text="[network]\npositions = [[100, 100, 10], [2000, 500, 20], [3000, 3000, 5]]\n"
+    s = load_scenario(text="base = \"none\"\n"
+                           "[network]\npositions = [[100, 100, 10], [2000, 500, 20], [3000, 3000, 5]]\n"
                            "task_edges = [[1, 3, 7]]\n")
     net = s.network()
     assert net.n == 3 and net.end == 2 and net.weights[0, 2] == 7 and net.task[2, 0] and net.weights[0, 1] == 1

@@ -53,7 +53,7 @@ def test_the_reference_lists_every_key_the_validator_knows():
     assert keys["obstacles[]"] == _known_to_the_validator("[[obstacles]]\nzz_unknown = 1\n")
     assert keys["current.vortices[]"] == _known_to_the_validator(
         '[current]\nkind = "lamb"\nvortices = [{zz_unknown = 1}]\n')
-    assert keys[""] == {"seed"}
+    assert keys[""] == {"base", "seed"}
 
 
 def test_every_key_has_a_meaning_and_a_unit_where_it_has_one():

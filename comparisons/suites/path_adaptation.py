@@ -35,6 +35,7 @@ def adaptation_scenario(seed: int, path_spec: str, budget_s: float, obstacles: b
     rng = np.random.default_rng(np.random.SeedSequence([seed, 707]))
     y0, y1 = rng.uniform(600, 2900, 2)
     text = f"""
+base = "none"
 seed = {seed}
 [area]
 x = [0, 3500]

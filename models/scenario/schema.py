@@ -197,8 +197,12 @@ SCHEMA = {
                                                     "overruns (T_path / T_eps)"),
         "reserve_quantile": _num(0.9, 0.5, 1.0, "", "guard = reserve: the quantile of the observed T_path / T_eps "
                                                    "ratios the reserve covers"),
-        "overrun_tolerance_s": _num(0.0, 0.0, 1e6, "s", "a leg may overrun its expected time by this before "
-                                                        "TOM-P re-plans")},
+        "overrun_tolerance": _num(0.0, 0.0, 10.0, "", "the re-plan rule: TOM-P re-plans the route at a waypoint "
+                                                      "when the leg took T_path > T_eps (1 + overrun_tolerance) + "
+                                                      "overrun_tolerance_s (the paper's T_path > T_eps with a "
+                                                      "tolerance); this is the share of T_eps"),
+        "overrun_tolerance_s": _num(0.0, 0.0, 1e6, "s", "the re-plan rule's tolerance in seconds (see "
+                                                        "overrun_tolerance)")},
     "uncertainty": {
         "members": _int(32, 2, 4096, "", "K: plausible truths of the current drawn for the risk estimates (a "
                                          "forecast ensemble file: its own members instead)"),
@@ -276,7 +280,11 @@ SURVEY_AREA_KEYS = {
     "layer": _str("", doc="the layer to read from a multi-layer file (default: the first)"),
     **SURVEY_AREA_VALUES,
 }
-TOP = {"seed": _int(7, 0, None, "", "root seed: the random network, obstacles, vortices and noise")}
+TOP = {"base": _str("default", ("default", "none"),
+                   "what the file's keys change: default, the default scenario (Gulf St Vincent, evolving Lamb "
+                   "vortices, obstacles; `synchron run` with no file); none, an empty open-water world (every other "
+                   "key at its default in docs/scenario.md)"),
+       "seed": _int(7, 0, None, "", "root seed: the random network, obstacles, vortices and noise")}
 
 #: what each table is, for the reference
 TABLE_DOCS = {

@@ -33,12 +33,14 @@ from models.scenario.schema import (
 __all__ = ["validate"]
 
 
-def validate(raw: dict) -> dict:
+def validate(raw: dict, own: dict | None = None) -> dict:
     """The validated configuration of a parsed scenario file: every table and
-    key with its default filled in (ScenarioError naming the first bad key)."""
+    key with its default filled in (ScenarioError naming the first bad key).
+    ``own``: the file's own tables when ``raw`` is them put onto the default
+    scenario (:func:`models.scenario.loader.on_base`), for the messages."""
     cfg = _read_tables(raw)
     _check_area(cfg)
-    _check_network_source(cfg, raw)
+    _check_network_source(cfg, raw, own)
     _check_explicit_positions(cfg["network"])
     _check_recovery(cfg)
     _check_mission_ends(cfg)
@@ -85,8 +87,9 @@ def _check_area(cfg: dict) -> None:
                                              f"{shown_number(hi)}]")
 
 
-def _check_network_source(cfg: dict, raw: dict) -> None:
-    """One source of waypoints (random, network.positions or a survey file), and only its keys."""
+def _check_network_source(cfg: dict, raw: dict, own: dict | None) -> None:
+    """One source of waypoints (random, network.positions or a survey file), and only its keys
+    (``own``: the file's own tables when ``raw`` holds them on the default scenario)."""
     net_cfg = cfg["network"]
     explicit = [k for k in ("positions", "waypoints_file") if net_cfg[k]]
     if len(explicit) > 1:
@@ -106,7 +109,10 @@ def _check_network_source(cfg: dict, raw: dict) -> None:
     n = net_cfg["waypoints"]
     n_edges = n * (n - 1) // 2
     if not explicit and net_cfg["tasks"] > n_edges:
-        raise ScenarioError("network.tasks", f"must be at most the number of edges, {n_edges}")
+        inherited = own is not None and not _given(own, "network", "tasks")
+        raise ScenarioError("network.tasks", f"must be at most the number of edges, {n_edges}" + (
+            f" (the default scenario's {net_cfg['tasks']} tasks on network.waypoints = {n}: set network.tasks too)"
+            if inherited else ""))
 
 
 def _check_explicit_positions(net_cfg: dict) -> None:

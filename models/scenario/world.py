@@ -243,7 +243,9 @@ class Scenario:
                 except MemoryLimitError as exc:
                     raise ScenarioError("coast.resolution_m", exc.detail) from None
                 except ValueError as exc:  # the area is not covered by the shipped coastline
-                    raise ScenarioError("area", f"with coast.source = gulf-st-vincent: {exc}") from None
+                    hint = (" (the default scenario's coast: set coast.source, or base = \"none\" for open water)"
+                            if self.config["base"] == "default" else "")
+                    raise ScenarioError("area", f"with coast.source = gulf-st-vincent: {exc}{hint}") from None
             elif src == "current-mask":
                 try:
                     t = Terrain.from_water_fraction(self._current_water, self.x_range, self.y_range,
@@ -319,7 +321,7 @@ class Scenario:
 
     def obstacles(self):
         """The obstacle belief (nominal radii, sigma; moving ones drift in the
-        forecast, or the truth when there is no forecast)."""
+        forecast, or the truth when there is no forecast, and stay in water)."""
         if "obstacles" in self._cache:
             return self._cache["obstacles"]
         from models.obstacles import Obstacles
@@ -340,7 +342,7 @@ class Scenario:
         drift = self.forecast() or self.current()
         obs = Obstacles(np.array(centres, float).reshape(-1, 3), np.array(radius, float),
                         np.array(sigma, float), np.array(moving, bool), drift=drift if any(moving) else None,
-                        seed=self.seed)
+                        seed=self.seed, land=self.terrain() if any(moving) else None)
         self._cache["obstacles"] = obs
         return obs
 

@@ -1,0 +1,216 @@
+"""Table 2 means what its legend says, on every row: each column of the
+printed table is recomputed from the record's own facts (the route plans'
+sequences and estimates, the legs' tracks, times and plans) on a small seeded
+mission whose legs include kept path re-plans and a route re-plan."""
+import numpy as np
+import pytest
+
+from mission.config import MissionConfig
+from mission.report import replan_rule, summary_line, table2, table2_legend, weight_made
+from mission.synchron import run_mission
+from models.scenario import load_scenario
+from tests.test_report import SCENARIO as FIGURES_SCENARIO
+
+#: the figures' coastal mission (tests/test_report.py) with a forecast a little off the true current: the
+#: legs over- and under-run their estimates (one within the re-plan tolerance, one beyond it); a world
+#: update every 150 s re-plans the leg's path from where the vehicle is
+SCENARIO = (FIGURES_SCENARIO.replace('[forecast]\nkind = "none"', '[forecast]\nkind = "uniform"\nu = 0.25\nv = 0.30')
+            .replace("time_budget_s = 6000", "time_budget_s = 6000\noverrun_tolerance = 0.03\noverrun_tolerance_s = 5")
+            .replace('path = "straight"', 'path = "straight"\nreplan_every_s = 150'))
+
+LEG_COLUMNS = ("PP", "E_G", "viol", "path C", "T_CPU", "T_path", "T_eps", "over", "T_left", "FM_re")
+PLAN_COLUMNS = ("N_Tsk", "W_M", "Valid", "MC", "T_CPU", "T_M", "T_Total")
+
+
+def _parse(text: str) -> list[dict]:
+    """The printed table as [{"plan": {column: text}, "legs": [{column: text}]}], in print order."""
+    blocks, lines = [], text.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("M_SEQ-"):
+            blocks.append({"plan": dict(zip(PLAN_COLUMNS, lines[i + 2].split())), "legs": []})
+        elif line.strip().startswith("PP "):
+            k = i + 1
+            while k < len(lines) and lines[k].strip():
+                blocks[-1]["legs"].append(dict(zip(LEG_COLUMNS, lines[k].split())))
+                k += 1
+    return blocks
+
+
+@pytest.fixture(scope="module")
+def mission():
+    rec = run_mission(load_scenario(text=SCENARIO)).to_dict()
+    blocks = _parse(table2(rec))
+    rows = [leg for b in blocks for leg in b["legs"]]
+    assert len(rows) == len(rec["legs"]) and len(blocks) == len(rec["route_plans"])
+    return rec, blocks, rows
+
+
+def _close(printed: str, value: float, decimals: int) -> bool:
+    return abs(float(printed) - value) <= 0.51 * 10.0 ** -decimals + 1e-9
+
+
+def test_the_mission_has_kept_path_replans_and_a_route_replan(mission):
+    rec, _, _ = mission
+    assert sum(leg["path_replans_kept"] for leg in rec["legs"]) >= 3
+    assert any(leg["replan"] for leg in rec["legs"]) and len(rec["route_plans"]) >= 2
+
+
+# --------------------------------------------------------------------------- route-plan rows
+
+
+def _edge_weight(rec: dict, a: int, b: int) -> tuple[float, bool]:
+    for t in rec["network"]["tasks"]:
+        if sorted(t["edge"]) == sorted((a, b)):
+            return float(t["weight"]), True
+    return 1.0, False
+
+
+def test_n_tsk_and_w_m_count_the_route_tasks_and_one_per_other_edge(mission):
+    rec, blocks, _ = mission
+    for plan, b in zip(rec["route_plans"], blocks):
+        edges = list(zip(plan["sequence"][:-1], plan["sequence"][1:]))
+        parts = [_edge_weight(rec, i, j) for i, j in edges]
+        assert int(b["plan"]["N_Tsk"]) == sum(task for _, task in parts)
+        assert _close(b["plan"]["W_M"], sum(w for w, _ in parts), 0)
+
+
+def test_t_m_is_the_sum_of_the_legs_t_eps_and_t_total_what_was_left(mission):
+    rec, blocks, _ = mission
+    left = rec["time_budget_s"]
+    for p, (plan, b) in enumerate(zip(rec["route_plans"], blocks)):
+        assert _close(b["plan"]["T_M"], sum(plan["t_eps_s"]), 0)
+        assert _close(b["plan"]["T_Total"], left, 0)
+        mine = [leg for leg in rec["legs"] if leg["plan"] == p]
+        left = mine[-1]["remaining_s"] if mine else left
+
+
+def test_valid_means_the_route_fits_t_total_less_the_reserve(mission):
+    rec, blocks, _ = mission
+    for plan, b, reserve in zip(rec["route_plans"], blocks, rec["reserves"]):
+        fits = sum(plan["t_eps_s"]) <= plan["t_total_s"] / (1.0 + reserve) + 1e-6
+        assert int(b["plan"]["Valid"]) == int(fits)
+
+
+def test_mc_is_eq_17(mission):
+    rec, blocks, _ = mission
+    for plan, b in zip(rec["route_plans"], blocks):
+        t_m, t_total = sum(plan["t_eps_s"]), plan["t_total_s"]
+        w = sum(_edge_weight(rec, i, j)[0] for i, j in zip(plan["sequence"][:-1], plan["sequence"][1:]))
+        mc = abs(t_m - t_total) / t_total + 1.0 / w + (10.0 * (t_m - t_total) / t_total if t_m > t_total else 0.0)
+        assert _close(b["plan"]["MC"], mc, 3)
+
+
+def test_route_t_cpu_is_the_planner_calls(mission):
+    rec, blocks, _ = mission
+    for plan, b in zip(rec["route_plans"], blocks):
+        assert _close(b["plan"]["T_CPU"], plan["cpu_s"], 2)
+    assert _close(f"{rec['cpu_route_s']:.2f}", sum(p["cpu_s"] for p in rec["route_plans"]), 2)
+
+
+# --------------------------------------------------------------------------- leg rows
+
+
+def test_pp_and_e_g_follow_the_route_plan(mission):
+    rec, blocks, _ = mission
+    for p, (plan, b) in enumerate(zip(rec["route_plans"], blocks)):
+        for k, row in enumerate(b["legs"]):
+            assert int(row["PP"]) == k + 1
+            assert row["E_G"] == f"{plan['sequence'][k]}-{plan['sequence'][k + 1]}"
+
+
+def test_t_path_is_the_time_over_the_leg_in_the_truth(mission):
+    rec, _, rows = mission
+    for leg, row in zip(rec["legs"], rows):
+        t = leg["times"]
+        assert _close(row["T_path"], t[-1] - t[0], 1)
+        assert abs(leg["t_path_s"] - (t[-1] - t[0])) < 1e-6
+
+
+def test_viol_sums_the_truth_terms_and_path_c_is_the_flown_cost(mission):
+    from planners.path.evaluation import VIOLATION_TERMS
+
+    rec, _, rows = mission
+    for leg, row in zip(rec["legs"], rows):
+        terms = sum(float(leg["violations"].get(k, 0.0)) for k in VIOLATION_TERMS)
+        assert _close(row["viol"], terms, 4)
+        # path C: the track flown, T_path + 1000 s per unit of violation; not the last re-plan's cost
+        assert _close(row["path C"], leg["t_path_s"] + 1000.0 * leg["violation"], 1)
+    replanned = [(leg, row) for leg, row in zip(rec["legs"], rows) if leg["path_replans_kept"]]
+    assert replanned and all(_close(row["path C"], leg["t_path_s"], 1) for leg, row in replanned)
+
+
+def test_leg_t_cpu_counts_every_lopp_plan_of_the_leg(mission):
+    rec, _, rows = mission
+    for leg, row in zip(rec["legs"], rows):
+        assert len(leg["plans"]) == 1 + leg["path_replans"]
+        assert _close(row["T_CPU"], sum(p["cpu_s"] for p in leg["plans"]), 2)
+
+
+def test_t_eps_is_the_route_plans_estimate_and_over_the_overrun(mission):
+    rec, blocks, _ = mission
+    for plan, b in zip(rec["route_plans"], blocks):
+        for k, row in enumerate(b["legs"]):
+            leg = [x for x in rec["legs"] if x["plan"] == rec["route_plans"].index(plan)][k]
+            assert _close(row["T_eps"], plan["t_eps_s"][k], 1)
+            assert _close(row["over"], 100.0 * (leg["t_path_s"] - plan["t_eps_s"][k]) / plan["t_eps_s"][k], 1)
+
+
+def test_t_left_is_the_budget_less_the_time_flown(mission):
+    rec, _, rows = mission
+    flown = np.cumsum([leg["t_path_s"] for leg in rec["legs"]])
+    for row, used in zip(rows, flown):
+        assert _close(row["T_left"], rec["time_budget_s"] - used, 1)
+    assert abs(rec["remaining_time_s"] - (rec["time_budget_s"] - flown[-1])) < 1e-6
+
+
+def test_fm_re_follows_the_replan_rule(mission):
+    rec, _, rows = mission
+    cfg = MissionConfig(time_budget_s=rec["time_budget_s"], **rec["replan_rule"])
+    assert rec["replan_rule"] == {"overrun_tolerance": 0.03, "overrun_tolerance_s": 5.0}
+    legs = rec["legs"]
+    for k, (leg, row) in enumerate(zip(legs, rows)):
+        if k == len(legs) - 1:
+            assert row["FM_re"] == ("done" if rec["arrived"] else row["FM_re"])
+            continue
+        new_plan = legs[k + 1]["plan"] == leg["plan"] + 1
+        assert row["FM_re"] == str(int(new_plan))
+        overran = cfg.overran(leg["t_path_s"], leg["t_eps_s"])
+        assert leg["replan_reason"] == ("overrun" if overran else "rest does not fit" if new_plan else "")
+    assert any(leg["replan_reason"] == "overrun" for leg in legs)
+    assert any(leg["t_path_s"] > leg["t_eps_s"] and not leg["replan"] for leg in legs[:-1])
+    # a leg within the tolerance but over T_eps is not re-planned: the rule, not T_path > T_eps alone
+    assert cfg.replan_threshold_s(1000.0) == pytest.approx(1035.0)
+    assert not cfg.overran(1030.0, 1000.0) and cfg.overran(1036.0, 1000.0)
+
+
+# --------------------------------------------------------------------------- the summary and the legend
+
+
+def test_the_summary_says_how_the_weight_is_made(mission):
+    rec, _, _ = mission
+    tasks = transit = 0.0
+    n_tasks = n_transit = 0
+    seen = set()
+    for leg in rec["legs"]:
+        e = tuple(sorted(leg["edge"]))
+        if leg["outcome"] != "arrived" or leg["abort"] or e in seen:
+            continue
+        seen.add(e)
+        w, is_task = _edge_weight(rec, *e)
+        tasks, n_tasks = (tasks + w, n_tasks + 1) if is_task else (tasks, n_tasks)
+        transit, n_transit = (transit, n_transit) if is_task else (transit + w, n_transit + 1)
+    assert rec["weight_collected"] == pytest.approx(tasks + transit)
+    expect = (f"weight {tasks + transit:.0f}: {tasks:.0f} from {n_tasks} tasks, {transit:.0f} from {n_transit} "
+              f"transit leg{'s' if n_transit != 1 else ''} at 1 each (W_M's rule)")
+    assert weight_made(rec) == expect and expect in summary_line(rec)
+    old = {k: v for k, v in rec.items() if k not in ("weight_from_tasks", "n_transit_legs")}
+    assert weight_made(old) == f"weight {rec['weight_collected']:.0f} from {rec['n_tasks_done']} tasks"
+
+
+def test_the_legend_states_the_replan_rule_with_the_records_tolerances(mission):
+    rec, _, _ = mission
+    legend = table2_legend(rec)
+    assert "T_path > T_eps x (1 + 3 %) + 5 s" in " ".join(legend.split())
+    n = sum(leg["replan_reason"] == "overrun" for leg in rec["legs"])
+    assert f"{n} re-plan{'s' if n != 1 else ''} after an overrun" in replan_rule(rec)
+    assert "mission.overrun_tolerance" in replan_rule(None)
