@@ -109,13 +109,21 @@ def metric_label(name: str) -> str:
     return name.replace("_", " ")
 
 
+#: a box plot's marks, each drawn its own way so that the legend tells them apart: the box (the
+#: interquartile range) grey-filled, the median a thick orange line, the whiskers dashed with plain caps
+BOX_STYLE = {"boxprops": {"facecolor": "0.88", "edgecolor": "black"},
+             "medianprops": {"color": "#e65100", "linewidth": 2.4},
+             "whiskerprops": {"color": "black", "linestyle": (0, (4, 2)), "linewidth": 1.0},
+             "capprops": {"color": "black", "linewidth": 1.0}}
+BOX_NAMES = {"boxes": "interquartile range (box)", "medians": "median", "whiskers": "whiskers: 1.5 IQR",
+             "caps": "whiskers: 1.5 IQR", "fliers": "outlier beyond the whiskers", "means": "mean"}
+
+
 def _label_boxes(parts: dict, colour_=None) -> None:
     """Name a boxplot's marks for the legend (one entry each kind)."""
-    names = {"boxes": "interquartile range (box)", "medians": "median", "whiskers": "whiskers: 1.5 IQR",
-             "caps": "whiskers: 1.5 IQR", "fliers": "outlier beyond the whiskers", "means": "mean"}
     for kind, artists in parts.items():
         for a in artists:
-            a.set_label(names.get(kind, kind))
+            a.set_label(BOX_NAMES.get(kind, kind))
 
 
 def _maybe_log(ax, data, log) -> None:
@@ -138,8 +146,8 @@ def box_panel(ax, groups: dict, ylabel: str = "", hline: float | None = None, lo
     labels = list(groups)
     data = [finite(groups[k]) for k in labels]
     shown = [d if d.size else np.array([np.nan]) for d in data]
-    parts = ax.boxplot(shown, showfliers=True, widths=0.6, medianprops={"color": "k"},
-                       flierprops={"marker": "+", "markeredgecolor": "0.4"})
+    parts = ax.boxplot(shown, showfliers=True, widths=0.6, patch_artist=True,
+                       flierprops={"marker": "+", "markeredgecolor": "0.4"}, **BOX_STYLE)
     _label_boxes(parts)
     ax.set_xticks(range(1, len(labels) + 1), [_short(lb) for lb in labels], rotation=20, ha="right")
     for i, d in enumerate(data):
@@ -169,9 +177,8 @@ def box_panel_by_case(ax, by_case: dict, ylabel: str = "", hline: float | None =
         shown = [d if d.size else np.array([np.nan]) for d in data]
         pos = np.arange(len(cases)) + 1 - 0.4 + width * (j + 0.5)
         parts = ax.boxplot(shown, positions=pos, widths=0.85 * width, patch_artist=True, showfliers=True,
-                           manage_ticks=False, medianprops={"color": "k"},
-                           flierprops={"marker": "+", "markeredgecolor": colour(j)},
-                           boxprops={"facecolor": colour(j), "alpha": 0.55})
+                           manage_ticks=False, flierprops={"marker": "+", "markeredgecolor": colour(j)},
+                           **{**BOX_STYLE, "boxprops": {"facecolor": colour(j), "alpha": 0.55}})
         _label_boxes(parts)
         for b in parts["boxes"]:
             b.set_label(f"{_short(p, 30)} (box: interquartile range)")
@@ -194,7 +201,8 @@ def box_plot(panels: list[dict], title: str = ""):
     """One figure, one box-plot panel per entry of ``panels``:
     ``{"groups": {label: values}, "ylabel": str, "title": str, "hline": float | None,
     "hline_label": str}``, or ``{"by_case": {case: {planner: values}}, ...}``
-    for boxes per case. Each panel has a legend naming its marks."""
+    for boxes per case. One legend under the panels names every mark (box,
+    median and whiskers each drawn their own way, :data:`BOX_STYLE`)."""
     from mission.maps import unique_legend
 
     n = max(1, len(panels))
@@ -213,11 +221,12 @@ def box_plot(panels: list[dict], title: str = ""):
         else:
             box_panel(ax, p["groups"], **kw)
         ax.set_title(p.get("title", ""), fontsize=10)
-        unique_legend(ax, fontsize=7, loc="best")
     for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
     if title:
         fig.suptitle(title)
+    # one legend for every panel, under them: it never covers a box or a run
+    unique_legend(fig, fontsize=8, loc="outside lower center", ncol=3)
     return fig
 
 

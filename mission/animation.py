@@ -146,7 +146,7 @@ class MissionAnimator:
             proxies += [Patch(facecolor="none", edgecolor="0.1", ls="--", label=self.belief_label),
                         Line2D([], [], ls="none", marker="o", ms=10, mfc="none", mec="#fdd835", mew=2.0,
                                label="sonar contact (in range)")]
-        unique_legend(self.fig, extra=proxies, loc="outside lower center", ncol=2, fontsize=7)
+        unique_legend(self.fig, extra=proxies, placeholders=True, loc="outside lower center", ncol=2, fontsize=7)
         self.draw(float(self.times[0]))
         self.fig.canvas.draw()
         self.fig.set_layout_engine("none")  # the layout is fixed now: frames only move marks

@@ -12,8 +12,9 @@
 - :func:`time_management_figure` / :func:`plot_time_management`
   (``time_management.png``, the paper's Fig. 15): per leg (integer axis) the
   remaining time, and the overrun T_path - T_eps in % of T_eps as bars, with
-  the legs that triggered a route re-plan, the home leg and any route cut marked;
-  several records share the axes;
+  the re-plan rule's threshold, the legs after which TOM-P re-planned (by
+  cause: an overrun beyond the rule, or a rest that no longer fitted), the
+  home leg and any route cut marked; several records share the axes;
 - :func:`leg_adaptation_figure` / :func:`plot_leg_adaptation`
   (``leg_adaptation.png``, Fig. 7-10): one leg re-planned at successive world
   updates, up to four panels that differ, on one colour scale and one arrow
@@ -30,9 +31,11 @@ import numpy as np
 from mission.maps import (MOVING_COLOUR, current_colourbar, draw_current, draw_land,
                           draw_obstacles, label_points, map_figsize, set_map_axes, set_map_title, unique_legend,
                           view_box)
+from mission.palette import PLAN_COLOURS, plan_colour
 
 __all__ = ["mission_figure", "plot_mission", "time_management_figure", "plot_time_management",
-           "leg_adaptation_figure", "plot_leg_adaptation", "plan_colours", "mission_elapsed_s", "route_cut"]
+           "leg_adaptation_figure", "plot_leg_adaptation", "plan_colours", "plan_labels", "mission_elapsed_s",
+           "route_cut", "replan_marks"]
 
 
 def _plt():
@@ -55,15 +58,29 @@ def _save(fig, path):
 
 
 def plan_colours(n_plans: int):
-    """(cmap, norm) of the route plans 1..n on a sequential colour map
-    (orange for the first plan to dark red for the last), one colour each."""
-    import matplotlib as mpl
+    """(cmap, norm) of the route plans 1..n: the qualitative
+    :data:`mission.palette.PLAN_COLOURS` in turn, one colour each (they
+    repeat beyond eight plans; the map then labels each plan on its track)."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
     n = max(int(n_plans), 1)
-    base = mpl.colormaps["YlOrRd"]
-    cmap = ListedColormap(base(np.linspace(0.45, 1.0, n)) if n > 1 else base([0.75]), name="route_plans")
+    cmap = ListedColormap([plan_colour(k) for k in range(1, n + 1)], name="route_plans")
     return cmap, BoundaryNorm(np.arange(0.5, n + 1.5), cmap.N)
+
+
+def plan_labels(rec: dict) -> list[tuple[np.ndarray, str, str]]:
+    """Where the map names each route plan on its track, when the plans'
+    colours repeat (more plans than :data:`PLAN_COLOURS`): [(point (2,) m,
+    "M_SEQ-k", colour)] at the middle of each plan's first flown leg; [] else."""
+    n = len(rec.get("route_plans") or [])
+    if n <= len(PLAN_COLOURS):
+        return []
+    out, seen = [], set()
+    for pts, k, _ in _flown_segments(rec):
+        if k not in seen:
+            seen.add(k)
+            out.append((pts[len(pts) // 2], f"M_SEQ-{k}", plan_colour(k)))
+    return out
 
 
 def mission_elapsed_s(rec: dict) -> float:
@@ -189,13 +206,17 @@ def mission_figure(rec: dict, scenario, t_s: float | None = None):
     set_map_axes(ax, xr, yr)
     pl = rec.get("planners") or {}
     outcome = "arrived" if rec.get("arrived") else "did not arrive"
-    set_map_title(ax, f"{pl.get('route', '?')} + {pl.get('path', '?')}: {outcome}, {len(rec.get('legs') or [])} "
-                      f"legs, {n_plans} route plans; current and obstacles at t = {t:.0f} s (mid-mission)"
-                  if t_s is None else f"{pl.get('route', '?')} + {pl.get('path', '?')}: {outcome}; current and "
-                                      f"obstacles at t = {t:.0f} s")
-    extra = [] if lines or not crossing else [Line2D([], [], color="0.3", alpha=0.3, lw=1.0, label=task_label)]
+    title = (f"{pl.get('route', '?')} + {pl.get('path', '?')}: {outcome}, {len(rec.get('legs') or [])} legs, "
+             f"{n_plans} route plans; current and obstacles at t = {t:.0f} s (mid-mission)" if t_s is None else
+             f"{pl.get('route', '?')} + {pl.get('path', '?')}: {outcome}; current and obstacles at t = {t:.0f} s")
+    # tasks not done of which none is drawn (all cross land): said in the title, the legend names what is drawn
+    set_map_title(ax, title + (f"\n{task_label}" if crossing and not lines else ""))
+    extra = []
     if bathy is not None:
-        extra.append(Line2D([], [], color="#6d4c41", lw=0.7, label="sea floor depth contours (m)"))
+        import matplotlib.patheffects as pe
+
+        extra.append(Line2D([], [], color="#4e342e", lw=0.9, label="sea floor depth contours (m)",
+                            path_effects=[pe.withStroke(linewidth=2.6, foreground="white")]))
         _depth_panel(axd, rec, scenario)
     unique_legend(fig, extra=extra, loc="outside lower center", ncol=3)
     track = np.vstack([s_[0] for s_ in _flown_segments(rec)] or [wp[:, :2]])
@@ -203,7 +224,10 @@ def mission_figure(rec: dict, scenario, t_s: float | None = None):
     names = rec["network"].get("names") or []
     texts = [f"{k + 1} {names[k]}" if k < len(names) and names[k] and names[k] != str(k + 1) else str(k + 1)
              for k in visited]
-    label_points(ax, wp[visited, :2], texts, avoid_xy=np.vstack([wp[:, :2], track[::step]]))
+    plans = plan_labels(rec)
+    points = np.vstack([wp[visited, :2]] + [p[None] for p, _, _ in plans])
+    label_points(ax, points, texts + [t for _, t, _ in plans], avoid_xy=track[::step],
+                 edge_colours=["0.45"] * len(texts) + [c for _, _, c in plans])
     return fig
 
 
@@ -224,8 +248,14 @@ def _draw_world(fig, ax, scenario, terrain, bathy, t: float, depth: float) -> No
     draw_land(ax, terrain)
     if bathy is not None:
         levels = np.unique(np.round(np.linspace(*bathy.depth_range, 7)[1:-1], 0))
-        cs = ax.contour(bathy.x, bathy.y, bathy.depth, levels=levels, colors="#6d4c41", linewidths=0.7, zorder=2)
-        ax.clabel(cs, fmt="%g m", fontsize=7)
+        import matplotlib.patheffects as pe
+
+        halo = [pe.withStroke(linewidth=2.6, foreground="white")]
+        cs = ax.contour(bathy.x, bathy.y, bathy.depth, levels=levels, colors="#4e342e", linewidths=0.9, zorder=3.2)
+        cs.set(path_effects=halo)  # dark lines with a white halo: seen on light and dark water alike
+        for label in ax.clabel(cs, fmt="%g m", fontsize=8, inline_spacing=6):
+            label.set(zorder=3.4, color="#3e2723", bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none",
+                                                         "alpha": 0.85})
         cs.set_label("sea floor depth contours (m)")
 
 
@@ -275,10 +305,11 @@ def _draw_waypoints(ax, rec, wp) -> list[int]:
                 label="waypoint not visited")
     ax.plot(wp[visited, 0], wp[visited, 1], "o", ms=5, color="black", zorder=7, label="waypoint visited (number)")
     legs = rec.get("legs") or []
-    rp = [leg["edge"][1] - 1 for leg in legs if leg.get("replan")]
-    if rp:
-        ax.plot(wp[rp, 0], wp[rp, 1], "o", ms=11, mfc="none", mec="#1565c0", mew=1.6, zorder=7,
-                label="leg overran here: route re-planned")
+    for cause, what, at in replan_marks(rec):
+        colour, size = REPLAN_STYLE[cause]
+        at = [legs[i]["edge"][1] - 1 for i in at]
+        ax.plot(wp[at, 0], wp[at, 1], "o", ms=size, mfc="none", mec=colour, mew=1.6, zorder=7,
+                label=f"route re-planned here: {what}")
     cut, why = route_cut(rec)
     if cut and legs:
         end = np.asarray(legs[-1].get("path") or [wp[legs[-1]["edge"][1] - 1]], float)[-1]
@@ -288,6 +319,30 @@ def _draw_waypoints(ax, rec, wp) -> list[int]:
     ax.plot(*wp[s, :2], "^", ms=12, color="#2e7d32", mec="white", zorder=8, label=f"start (waypoint {s + 1})")
     ax.plot(*wp[e, :2], "s", ms=11, color="#6a1b9a", mec="white", zorder=8, label=f"destination (waypoint {e + 1})")
     return visited
+
+
+#: how each cause of a route re-plan is marked: ring colour and size (points)
+REPLAN_STYLE = {"overrun": ("#1565c0", 11.0), "rest does not fit": ("#00838f", 15.0), "": ("#1565c0", 11.0)}
+
+
+def replan_marks(rec: dict) -> list[tuple[str, str, list[int]]]:
+    """The route re-plans by cause: [(cause, what happened, [indices of the
+    legs after which TOM-P re-planned])]; cause "overrun" (the leg overran
+    beyond the re-plan rule, with the record's tolerances), "rest does not
+    fit" (the rest of the route no longer fitted the battery), or "" in a
+    record without causes."""
+    rule = rec.get("replan_rule")
+    words = {"overrun": "the leg overran the re-plan rule" + (
+                 f" (T_path > T_eps x (1 + {100 * rule['overrun_tolerance']:g} %) + {rule['overrun_tolerance_s']:g} s)"
+                 if rule else " (T_path > T_eps with the tolerance)"),
+             "rest does not fit": "the rest of the route no longer fitted the battery",
+             "": "the leg overran or the rest no longer fitted"}
+    out: dict[str, list[int]] = {}
+    for i, leg in enumerate(rec.get("legs") or []):
+        if leg.get("replan"):
+            cause = leg.get("replan_reason") or ""
+            out.setdefault(cause if cause in words else "", []).append(i)
+    return [(cause, words[cause], legs) for cause, legs in out.items()]
 
 
 def plot_mission(rec: dict, scenario, path, t_s: float | None = None):
@@ -305,8 +360,49 @@ def _overrun_pct(legs) -> np.ndarray:
         return np.where(t_eps > 0, 100.0 * (t_path - t_eps) / t_eps, np.nan)
 
 
-def time_management_figure(records, labels=None, tolerance_s: float = 0.0):
-    """The ``time_management.png`` Figure for one record (a dict) or several."""
+def _replan_threshold_pct(rec: dict, legs) -> np.ndarray | None:
+    """Per leg, the overrun (% of T_eps) beyond which TOM-P re-plans (the
+    record's re-plan rule); None without a rule or with a zero tolerance."""
+    rule = rec.get("replan_rule")
+    if not rule or not (rule.get("overrun_tolerance") or rule.get("overrun_tolerance_s")):
+        return None
+    t_eps = np.array([leg["t_eps_s"] for leg in legs], float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 100.0 * float(rule.get("overrun_tolerance", 0.0)) + 100.0 * float(
+            rule.get("overrun_tolerance_s", 0.0)) / np.where(t_eps > 0, t_eps, np.nan)
+
+
+def _time_marks(a1, a2, rec: dict, n, left, over, x, width: float, many: bool) -> None:
+    """One record's re-plans (by cause), home leg, route cut and re-plan threshold on the two panels."""
+    legs = rec["legs"]
+    for cause, what, idx in replan_marks(rec):
+        colour = REPLAN_STYLE[cause][0]
+        idx = np.asarray(idx, int)
+        for a, y in ((a1, left[1:][idx]), (a2, np.maximum(over[idx], 0))):
+            a.plot(n[idx] if a is a1 else x[idx], y, "v", ms=8, color=colour, mec="black", mew=0.5, zorder=5,
+                   label=f"route re-planned after the leg: {what}")
+    ab = np.array([i for i, leg in enumerate(legs) if leg.get("abort")], int)
+    if ab.size:
+        a2.bar(x[ab], over[ab], width=width, facecolor="none", edgecolor="black", hatch="///", zorder=4,
+               label="home leg after the route cut")
+    cut, why = route_cut(rec)
+    if cut:
+        at = len(legs) - (1 if ab.size else 0) + 0.5
+        for a in (a1, a2):
+            a.axvline(at, color="#6a1b9a", ls="--", lw=1.2,
+                      label="route cut" + (f": {why[:70]}" if why and not many else ""))
+    threshold = None if many else _replan_threshold_pct(rec, legs)
+    if threshold is not None:
+        rule = rec["replan_rule"]
+        a2.plot(x, threshold, "_", ms=14, mew=1.6, color="black", zorder=5,
+                label=f"re-plan threshold: T_eps x (1 + {100 * rule['overrun_tolerance']:g} %) + "
+                      f"{rule['overrun_tolerance_s']:g} s")
+
+
+def time_management_figure(records, labels=None):
+    """The ``time_management.png`` Figure for one record (a dict) or several:
+    the remaining time after each leg, and each leg's overrun with the
+    re-plans by cause and, for one record, the re-plan rule's threshold."""
     plt = _plt()
     from matplotlib.ticker import MaxNLocator
 
@@ -340,36 +436,17 @@ def time_management_figure(records, labels=None, tolerance_s: float = 0.0):
         else:
             a2.bar(x[over > 0], over[over > 0], width=width, color="#c62828", alpha=0.85,
                    label="overrun: T_path > T_eps")
-            a2.bar(x[over <= 0], over[over <= 0], width=width, color="#1565c0", alpha=0.85,
+            a2.bar(x[over <= 0], over[over <= 0], width=width, color="#78909c", alpha=0.85,
                    label="ahead of the estimate: T_path <= T_eps")
-        rp = np.array([i for i, leg in enumerate(legs) if leg.get("replan")], int)
-        if rp.size:
-            a1.plot(n[rp], left[1:][rp], "x", ms=9, mew=2, color="#c62828", zorder=5,
-                    label="leg overran: route re-planned after it")
-            a2.plot(x[rp], np.maximum(over[rp], 0) + 0.0, "v", ms=7, color="black", zorder=5,
-                    label="route re-planned after this leg")
-        ab = np.array([i for i, leg in enumerate(legs) if leg.get("abort")], int)
-        if ab.size:
-            a2.bar(x[ab], over[ab], width=width, facecolor="none", edgecolor="black", hatch="///", zorder=4,
-                   label="home leg after the route cut")
-        cut, why = route_cut(rec)
-        if cut:
-            at = len(legs) - (1 if ab.size else 0) + 0.5
-            for a in (a1, a2):
-                a.axvline(at, color="#6a1b9a", ls="--", lw=1.2,
-                          label="route cut" + (f": {why[:70]}" if why and not many else ""))
-        if tolerance_s > 0 and not many:
-            t_eps = np.array([leg["t_eps_s"] for leg in legs], float)
-            a2.plot(x, 100.0 * tolerance_s / np.where(t_eps > 0, t_eps, np.nan), "_", ms=14, color="black",
-                    label=f"overrun tolerance ({tolerance_s:g} s)")
+        _time_marks(a1, a2, rec, n, left, over, x, width, many)
     a1.axhline(0, color="black", lw=0.8, label="battery empty (0 s left)")
     a2.axhline(0, color="black", lw=0.8, label="no overrun: T_path = T_eps")
     a1.set_ylabel("remaining time (s)")
     a1.set_title("remaining time after each leg", fontsize=10, loc="left")
     a2.set_ylabel("overrun (T_path - T_eps) / T_eps (%)")
     a2.set_xlabel("leg (LOP-P leg number, in flight order)")
-    a2.set_title("overrun of each leg against TOM-P's estimate T_eps (an overrun re-plans the route)", fontsize=10,
-                 loc="left")
+    a2.set_title("overrun of each leg against TOM-P's estimate T_eps (beyond the re-plan rule, TOM-P re-plans)",
+                 fontsize=10, loc="left")
     n_max = max((len(r.get("legs") or []) for r in records), default=1)
     for a in (a1, a2):
         if n_max <= 30:
@@ -378,54 +455,68 @@ def time_management_figure(records, labels=None, tolerance_s: float = 0.0):
             a.xaxis.set_major_locator(MaxNLocator(integer=True))
         a.grid(True, axis="y", alpha=0.3)
     a2.set_xlim(-0.4, n_max + 0.6)
-    unique_legend(a1, fontsize=7, loc="upper right")
-    unique_legend(a2, fontsize=7, loc="best")
+    unique_legend(fig, fontsize=8, loc="outside lower center", ncol=2)  # under the panels: it covers no bar
     return fig
 
 
-def plot_time_management(records, path, labels=None, tolerance_s: float = 0.0):
+def plot_time_management(records, path, labels=None):
     """Write ``time_management.png`` (:func:`time_management_figure`); returns the path."""
-    return _save(time_management_figure(records, labels, tolerance_s), path)
+    return _save(time_management_figure(records, labels), path)
 
 
 # =========================================================================== leg_adaptation.png
 
 
+#: a re-planned path differs from the one before when it strays from it by more than this share of the
+#: leg's extent, and at least _STRAY_MIN_M (m): smaller changes would look the same in a panel
+_STRAY_SHARE = 0.04
+_STRAY_MIN_M = 20.0
+
+
+def _stray_m(new, old) -> float:
+    """How far (m) the path ``new`` strays from ``old``: its farthest sample from old's samples."""
+    A, B = np.asarray(new, float)[:, :2], np.asarray(old, float)[:, :2]
+    return float(np.linalg.norm(A[:, None] - B[None], axis=-1).min(1).max())
+
+
+def _changes(snaps) -> list[tuple[float, int]]:
+    """(stray m, index) of each re-plan of a leg that differs from the path before it (:data:`_STRAY_SHARE`)."""
+    if len(snaps) < 2:
+        return []
+    extent = float(np.ptp(np.vstack([np.asarray(s[2], float)[:, :2] for s in snaps]), axis=0).max())
+    need = max(_STRAY_SHARE * extent, _STRAY_MIN_M)
+    strays = [(_stray_m(snaps[k][2], snaps[k - 1][2]), k) for k in range(1, len(snaps))]
+    return [(v, k) for v, k in strays if v > need]
+
+
 def _distinct_snapshots(snaps, n: int = 4) -> list:
     """Indices of up to ``n`` snapshots that differ: the first plan, then the
-    updates whose path strays farthest from the previous one (a kept old path
-    is the previous path's remainder: it strays by 0 and is left out), in
-    time order; the last update when nothing else differs."""
-    def moved(new, old):  # how far the new path strays from the old one
-        A, B = np.asarray(new, float)[:, :2], np.asarray(old, float)[:, :2]
-        return float(np.linalg.norm(A[:, None] - B[None], axis=-1).min(1).max())
-
-    if len(snaps) < 2:
-        return list(range(len(snaps)))
-    scale = float(np.ptp(np.asarray(snaps[0][2], float)[:, :2], axis=0).max())
-    score = [(moved(snaps[k][2], snaps[k - 1][2]), k) for k in range(1, len(snaps))]
-    picked = sorted(k for v, k in sorted(score, reverse=True)[: n - 1] if v > 0.01 * scale)
-    return [0] + (picked or [len(snaps) - 1])
+    re-plans whose path strays farthest from the one before (beyond
+    :data:`_STRAY_SHARE` of the leg's extent; a kept old path is the previous
+    path's remainder and strays by 0), in time order."""
+    return [0] + sorted(k for _, k in sorted(_changes(snaps), reverse=True)[: n - 1])
 
 
 def _most_adapted_leg(adaptation: dict):
-    """The leg whose re-plans changed its path most: most new paths kept,
-    then most updates, then the earliest; None without any re-plan."""
+    """The leg whose re-plans changed its path most (the largest stray of a
+    re-plan, then the most re-plans that changed it, then the earliest); None
+    when no re-plan changed a path visibly."""
     best, key = None, None
     for k, snaps in adaptation.items():
-        if len(snaps) < 2:
+        changes = _changes(snaps)
+        if not changes:
             continue
-        kk = (sum(bool(s[3]) for s in snaps[1:]), len(snaps), -k)
+        kk = (max(v for v, _ in changes), len(changes), -k)
         if key is None or kk > key:
             best, key = k, kk
     return best
 
 
 def leg_adaptation_figure(rec: dict, adaptation: dict, scenario, leg: int | None = None):
-    """The ``leg_adaptation.png`` Figure, or None without a leg re-planned at
-    least once. ``adaptation``: leg index -> [(t s, believed current, path
-    samples (K, 3) m, new path kept)]; ``leg`` defaults to the leg with the
-    most updates."""
+    """The ``leg_adaptation.png`` Figure, or None without a leg whose path a
+    re-plan changed visibly (:func:`_changes`). ``adaptation``: leg index ->
+    [(t s, believed current, path samples (K, 3) m, new path kept)]; ``leg``
+    defaults to the leg whose re-plans changed its path most."""
     plt = _plt()
 
     if leg is None:

@@ -83,19 +83,24 @@ def leg_figure(problem, result, title: str = ""):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mission.maps import (current_colourbar, draw_current, draw_land, draw_obstacles, map_figsize,
-                              set_map_axes, set_map_title, unique_legend, view_box)
+    from mission.maps import (MOVING_COLOUR, current_colourbar, draw_current, draw_land, draw_obstacles,
+                              map_figsize, set_map_axes, set_map_title, unique_legend, view_box)
 
     S = np.asarray(result.samples, float)
     t0 = float(problem.start_time_s)
     t1 = float(result.sample_times[-1]) if result.sample_times is not None else t0
     obs = problem.obstacles
     st0 = obs.at(t0) if obs is not None and len(obs) else None
+    st1 = obs.at(t1) if st0 is not None and obs.any_moving else None
     reach = None if st0 is None else (st0.centres, st0.inflated_radius(problem.k_sigma))
+    shown = [S, problem.start[None], problem.goal[None]]
+    if st1 is not None:  # the moving ones where they are at arrival are in view too, whole
+        mv = obs.moving
+        shown.append(st1.centres[mv])
+        reach = (np.vstack([reach[0], st1.centres[mv]]), np.r_[reach[1], st1.inflated_radius(problem.k_sigma)[mv]])
     (bx, by, _) = problem.bounds
     L = float(np.linalg.norm(problem.goal[:2] - problem.start[:2]))
-    xr, yr = view_box(np.vstack([S, problem.start, problem.goal]), (bx, by), margin_m=0.15 * L + 100.0, discs=reach,
-                      min_size_m=0.4 * L)
+    xr, yr = view_box(np.vstack(shown), (bx, by), margin_m=0.15 * L + 100.0, discs=reach, min_size_m=0.4 * L)
     fig, ax = plt.subplots(figsize=map_figsize(xr, yr), layout="constrained")
     layer = draw_current(ax, problem.current, xr, yr, t0, float(problem.start[2]), terrain=problem.terrain)
     current_colourbar(fig, ax, layer, what="believed current speed")
@@ -103,11 +108,14 @@ def leg_figure(problem, result, title: str = ""):
     if st0 is not None:
         draw_obstacles(ax, st0.centres, st0.radius, st0.sigma, obs.moving, problem.k_sigma,
                        when=f" at t = {t0:.0f} s")
-        if obs.any_moving:
-            st1 = obs.at(t1)
+        if st1 is not None:
             mv = obs.moving
             draw_obstacles(ax, st1.centres[mv], st1.radius[mv], st1.sigma[mv], mv[mv], problem.k_sigma,
                            when=f" at arrival, t = {t1:.0f} s", filled=False)
+            drift = obs.at(np.r_[np.arange(t0, t1, obs.dt_s), t1]).centres[:, mv]
+            for k in range(drift.shape[1]):
+                ax.plot(drift[:, k, 0], drift[:, k, 1], "-", color=MOVING_COLOUR, lw=0.9, alpha=0.8, zorder=4,
+                        label=f"moving obstacle drift, t = {t0:.0f} to {t1:.0f} s")
     ax.plot(S[:, 0], S[:, 1], "-", color="#e65100", lw=2.2, zorder=6,
             label=f"{result.planner} path: {result.travel_time_s:.0f} s, {result.length_m:.0f} m"
                   f"{'' if result.valid else ', NOT VALID'}")

@@ -12,8 +12,8 @@ comparison figures), so they look alike and each mark is explained once:
   terrain (an image) the contour of its forbidden cells;
 - :func:`draw_obstacles`: obstacles at one time, static and moving apart, with
   their uncertainty (radius + k sigma) as dashed rings;
-- :func:`label_points`: text labels moved apart so that none overlaps another
-  (adjustText, a fixed number of iterations: the same picture every time);
+- :func:`label_points`: text labels each put where it overlaps no other
+  label and no marker (:func:`marker_boxes`), deterministically;
 - :func:`unique_legend`: a legend with one entry per label, so that every
   labelled mark is named exactly once.
 
@@ -30,8 +30,8 @@ import numpy as np
 
 __all__ = ["SPEED_CMAP", "LAND_COLOUR", "COAST_COLOUR", "STATIC_COLOUR", "MOVING_COLOUR", "CurrentLayer",
            "speed_limits", "arrow_grid", "draw_current", "current_colourbar", "draw_land", "land_paths",
-           "draw_obstacles", "label_points", "unique_legend", "nice_number", "view_box", "map_figsize",
-           "set_map_axes", "set_map_title", "unnamed_marks"]
+           "draw_obstacles", "label_points", "marker_boxes", "in_view", "unique_legend", "nice_number", "view_box",
+           "map_figsize", "set_map_axes", "set_map_title", "unnamed_marks"]
 
 #: colour map of the current speed (light: slack water, darker: stronger current); the
 #: darkest blues are left out so that the black arrows show everywhere
@@ -127,6 +127,7 @@ def draw_current(ax, field, x_range, y_range, t: float = 0.0, depth: float = 10.
     vmax = max(vmax if vmax is not None else top, 1e-6)
     im = ax.imshow(speed, origin="lower", extent=[*x_range, *y_range], cmap=cmap, vmin=0.0, vmax=vmax,
                    aspect="equal", interpolation="bilinear", zorder=0, label="_current speed")
+    _draw_no_data(ax, xs, ys, ~np.isfinite(speed))
     xa, ya, spacing = arrow_grid(x_range, y_range, n_arrows)
     XA, YA, ua, va = _velocity_grid(field, xa, ya, t, depth)
     if terrain is not None and getattr(terrain, "has_land", False):
@@ -144,6 +145,27 @@ def draw_current(ax, field, x_range, y_range, t: float = 0.0, depth: float = 10.
     key = ax.quiverkey(q, *key_xy, ref, f"{ref:g} m/s", labelpos="W", coordinates="axes",
                        fontproperties={"size": 8}) if ref > 0 else None
     return CurrentLayer(im, q, key, scale, vmax, float(t), float(depth))
+
+
+def _draw_no_data(ax, xs, ys, missing) -> None:
+    """Where the field has no value (a gridded field's masked cells: land in
+    its file, or cells beside it), a hatched patch named in the legend. It
+    lies under the speed image, grown by two grid cells: it shows where the
+    image has no value, up to the image's edge."""
+    if not missing.any():
+        return
+    import contourpy
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path
+    from scipy.ndimage import binary_dilation
+
+    grown = binary_dilation(missing, iterations=2)
+    gen = contourpy.contour_generator(xs, ys, grown.astype(float), fill_type=contourpy.FillType.OuterCode)
+    points, codes = gen.filled(0.5, 1.5)
+    paths = [Path(p, c) for p, c in zip(points, codes) if len(p)]
+    if paths:
+        ax.add_patch(PathPatch(Path.make_compound_path(*paths), facecolor="0.93", edgecolor="0.6", hatch="////",
+                               lw=0.0, zorder=-0.5, label="no current data (the field's masked cells)"))
 
 
 def current_colourbar(fig, ax, layer: CurrentLayer, what: str = "current speed", **kw):
@@ -252,26 +274,118 @@ def draw_obstacles(ax, centres, radius, sigma, moving, k_sigma: float = 3.0, *, 
 # --------------------------------------------------------------------------- labels and legends
 
 
-def label_points(ax, xy, texts, *, fontsize: float = 8, avoid_xy=None, iterations: int = 400) -> list:
-    """Put ``texts`` next to the points ``xy`` (N, 2) and move them apart so
-    that none overlaps another (adjustText; a fixed number of iterations, no
-    time limit: the same picture every time); ``avoid_xy`` (M, 2): further
-    points the labels keep off (markers, a path). Labels that moved away
-    from their point get a thin leader line. Returns the Text objects. Call
-    it last, once the axes limits and the layout are final."""
-    from adjustText import adjust_text
+#: candidate label positions: gaps (points) from the labelled point to the label's nearest corner or edge,
+#: and directions (degrees from east), the diagonals first
+_LABEL_GAPS_PT = (5.0, 9.0, 14.0, 21.0, 30.0, 42.0)
+_LABEL_DIRECTIONS_DEG = (45.0, 135.0, 315.0, 225.0, 90.0, 270.0, 0.0, 180.0)
+#: a label this far (points) from its point gets a thin leader line
+_LEADER_FROM_PT = 12.0
 
+
+def marker_boxes(ax) -> list:
+    """Display-space boxes (matplotlib ``Bbox``) of every marker the lines of
+    ``ax`` draw (marker size plus edge), and of every small patch of its
+    patch collections (obstacle discs, uncertainty rings): what labels keep off."""
+    from matplotlib.transforms import Bbox
+
+    boxes = []
+    scale = ax.figure.dpi / 72.0
+    for ln in ax.lines:
+        if not ln.get_visible() or ln.get_marker() in (None, "", " ", "None", "none"):
+            continue
+        half = 0.5 * (float(ln.get_markersize()) + float(ln.get_markeredgewidth())) * scale
+        xy = np.column_stack([np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float)])
+        for x, y in ln.get_transform().transform(xy):
+            if np.isfinite(x) and np.isfinite(y):
+                boxes.append(Bbox.from_extents(x - half, y - half, x + half, y + half))
+    axes_w = ax.bbox.width
+    for coll in ax.collections:
+        if not coll.get_visible() or type(coll).__name__ != "PatchCollection":
+            continue
+        for path in coll.get_paths():
+            v = coll.get_transform().transform(path.vertices)
+            box = Bbox.from_extents(*v.min(0), *v.max(0))
+            if box.width < 0.25 * axes_w:
+                boxes.append(box)
+    return boxes
+
+
+def _overlap_area(box, others) -> float:
+    return float(sum(max(0.0, min(box.x1, o.x1) - max(box.x0, o.x0)) * max(0.0, min(box.y1, o.y1) - max(box.y0, o.y0))
+                     for o in others))
+
+
+def _label_box(cx: float, cy: float, w: float, h: float):
+    from matplotlib.transforms import Bbox
+
+    return Bbox.from_extents(cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
+
+
+def _best_place(p, w: float, h: float, hard: list, soft: list, inside, scale: float):
+    """The centre (display) of a w x h label for the point ``p``: the first
+    candidate around it clear of ``hard`` and ``soft`` boxes inside the axes,
+    else the first clear of ``hard``, else the one overlapping them least."""
+    best, best_cost = None, None
+    for tier in (hard + soft, hard, None):
+        for gap in _LABEL_GAPS_PT:
+            for ang in np.radians(_LABEL_DIRECTIONS_DEG):
+                c, s_ = np.cos(ang), np.sin(ang)
+                dx = gap * scale * c + np.sign(np.round(c, 6)) * w / 2
+                dy = gap * scale * s_ + np.sign(np.round(s_, 6)) * h / 2
+                box = _label_box(p[0] + dx, p[1] + dy, w, h)
+                if not (inside.x0 <= box.x0 and box.x1 <= inside.x1 and inside.y0 <= box.y0 and box.y1 <= inside.y1):
+                    continue
+                if tier is not None:
+                    if _overlap_area(box, tier) == 0.0:
+                        return p[0] + dx, p[1] + dy
+                    continue
+                cost = _overlap_area(box, hard)
+                if best_cost is None or cost < best_cost:
+                    best, best_cost = (p[0] + dx, p[1] + dy), cost
+    return best if best is not None else (p[0], p[1])
+
+
+def label_points(ax, xy, texts, *, fontsize: float = 8, avoid_xy=None, edge_colours=None) -> list:
+    """Put ``texts`` next to the points ``xy`` (N, 2), each on the first of a
+    fixed set of positions around its point (gaps of 5 to 42 pt, the
+    diagonals first) where it overlaps no other label, no marker and no small
+    patch of the axes (:func:`marker_boxes`) and, where it can, none of the
+    points ``avoid_xy`` (M, 2) (a path); deterministic: the same picture every
+    time. Labels set off their point get a thin leader line.
+    ``edge_colours``: the label boxes' edge colours (default grey). Returns
+    the Text objects. Call it last, once the axes limits and the layout are
+    final."""
     P = np.asarray(xy, float).reshape(-1, 2)
     if not len(P):
         return []
-    labels = [ax.text(p[0], p[1], str(t), fontsize=fontsize, ha="center", va="center", zorder=9,
-                      bbox={"boxstyle": "round,pad=0.12", "fc": "white", "ec": "0.45", "lw": 0.4, "alpha": 0.9})
-              for p, t in zip(P, texts)]
-    Q = P if avoid_xy is None else np.vstack([P, np.asarray(avoid_xy, float).reshape(-1, 2)])
-    ax.figure.canvas.draw()  # final layout before measuring the texts
-    adjust_text(labels, x=Q[:, 0], y=Q[:, 1], ax=ax, iter_lim=iterations, time_lim=None, expand=(1.2, 1.35),
-                force_text=(0.4, 0.6), force_static=(0.15, 0.25), min_arrow_len=8,
-                arrowprops={"arrowstyle": "-", "color": "0.2", "lw": 0.5})
+    fig = ax.figure
+    fig.canvas.draw()  # final layout before measuring
+    renderer = fig.canvas.get_renderer()
+    scale = fig.dpi / 72.0
+    hard = marker_boxes(ax)
+    soft = []
+    if avoid_xy is not None:
+        for x, y in ax.transData.transform(np.asarray(avoid_xy, float).reshape(-1, 2)):
+            soft.append(_label_box(x, y, 2.0, 2.0))
+    to_data = ax.transData.inverted()
+    pad = 0.12 * fontsize * scale
+    labels = []
+    style = {"fontsize": fontsize, "ha": "center", "va": "center", "zorder": 9}
+    for k, (p, t) in enumerate(zip(P, texts)):
+        box = {"boxstyle": "round,pad=0.12", "fc": "white", "ec": "0.45" if edge_colours is None else edge_colours[k],
+               "lw": 0.6, "alpha": 0.92}
+        probe = ax.text(p[0], p[1], str(t), **style)
+        ext = probe.get_window_extent(renderer)
+        probe.remove()
+        w, h = ext.width + 2 * pad + 2.0, ext.height + 2 * pad + 2.0
+        pd = ax.transData.transform(p)
+        cx, cy = _best_place(pd, w, h, hard, soft, ax.bbox, scale)
+        far = np.hypot(cx - pd[0], cy - pd[1]) > _LEADER_FROM_PT * scale + 0.5 * max(w, h)
+        labels.append(ax.annotate(str(t), xy=(p[0], p[1]), xytext=tuple(to_data.transform((cx, cy))),
+                                  textcoords="data", bbox=box, annotation_clip=False,
+                                  arrowprops={"arrowstyle": "-", "color": "0.2", "lw": 0.5, "shrinkA": 0,
+                                              "shrinkB": 2} if far else None, **style))
+        hard.append(_label_box(cx, cy, w, h))
     return labels
 
 
@@ -282,11 +396,44 @@ def _map_axes(target) -> list:
     return [a for a in target.axes if not hasattr(a, "_colorbar")]
 
 
-def unique_legend(target, extra: list | None = None, **kw):
+def in_view(artist, ax, renderer=None) -> bool:
+    """Whether any part of a mark lies inside the axes ``ax`` (display
+    space; each path of a patch collection on its own): a mark drawn wholly
+    outside the view, or a line without data, is not shown, so no legend
+    names it."""
+    from matplotlib.collections import PatchCollection
+    from matplotlib.lines import Line2D
+
+    renderer = renderer or ax.figure.canvas.get_renderer()
+    if isinstance(artist, Line2D) and len(artist.get_xdata()) == 0:
+        return False  # nothing drawn (a box plot's fliers when there is no outlier)
+    if isinstance(artist, PatchCollection):
+        t = artist.get_transform()
+        for path in artist.get_paths():
+            v = t.transform(path.vertices)
+            lo, hi = v.min(0), v.max(0)
+            if lo[0] <= ax.bbox.x1 and hi[0] >= ax.bbox.x0 and lo[1] <= ax.bbox.y1 and hi[1] >= ax.bbox.y0:
+                return True
+        return False
+    try:
+        box = artist.get_window_extent(renderer)
+    except (AttributeError, TypeError, ValueError, RuntimeError):
+        return True  # a container or a proxy: shown
+    if box is None or not np.all(np.isfinite(box.extents)):
+        return True
+    return box.x0 <= ax.bbox.x1 and box.x1 >= ax.bbox.x0 and box.y0 <= ax.bbox.y1 and box.y1 >= ax.bbox.y0
+
+
+def unique_legend(target, extra: list | None = None, placeholders: bool = False, **kw):
     """A legend with one entry per distinct label of the marks of ``target``
     (an Axes, or a Figure: all its axes, as a figure legend; with a
     constrained layout ``loc="outside lower center"`` puts it under the
-    panels), plus ``extra`` proxy handles; marks labelled ``_...`` are left out."""
+    panels), plus ``extra`` proxy handles; marks labelled ``_...`` and marks
+    not shown (:func:`in_view`: drawn wholly outside their axes, or lines
+    without data, unless ``placeholders``: an animation's lines, filled
+    frame by frame) are left out."""
+    from matplotlib.lines import Line2D
+
     import warnings
 
     seen = {}
@@ -295,7 +442,8 @@ def unique_legend(target, extra: list | None = None, **kw):
             warnings.filterwarnings("ignore", message="Legend does not support handles for")
             handles, labels = a.get_legend_handles_labels()
         for h, lab in zip(handles, labels):
-            if lab and not lab.startswith("_") and lab not in seen:
+            shown = in_view(h, a) or (placeholders and isinstance(h, Line2D) and len(h.get_xdata()) == 0)
+            if lab and not lab.startswith("_") and lab not in seen and shown:
                 seen[lab] = h
     for h in extra or []:
         seen.setdefault(h.get_label(), h)
@@ -395,6 +543,8 @@ def unnamed_marks(fig) -> list[str]:
                 continue
             if isinstance(a, Collection) and not isinstance(a, Quiver) and len(a.get_paths()) == 0:
                 continue
+            if not in_view(a, ax):
+                continue  # drawn wholly outside the view: not seen
             if id(a) in mappables or shares_a_bar(a) or (isinstance(a, Quiver) and id(a) in keyed) \
                     or a.get_label() in names:
                 continue

@@ -98,7 +98,7 @@ def run_command(args) -> int:
     if not args.no_plots:
         mission_png, time_png, adaptation_png = (out / name for name in PLOTS)
         files["mission_png"] = plot_mission(d, scen, mission_png)
-        files["time_png"] = plot_time_management(d, time_png, tolerance_s=scen.config["mission"]["overrun_tolerance_s"])
+        files["time_png"] = plot_time_management(d, time_png)
         adapted = plot_leg_adaptation(d, rec.adaptation, scen, adaptation_png)
         if adapted:
             files["adaptation_png"] = adapted

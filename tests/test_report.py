@@ -200,8 +200,9 @@ def test_mission_figure(mission):
         across = sum(bool(scen.terrain().segment_hits_land(wp[i - 1, :2], wp[j - 1, :2])) for i, j in todo)
         drawn = [ln for ln in ax.lines if ln.get_label().startswith("task not done")]
         assert len(drawn) == len(todo) - across and across
-        assert across == 0 or any(f"{across} more across land not drawn" in n or f"{across} across land, not drawn" in n
-                                  for n in names)
+        title = ax.get_title(loc="left")
+        assert across == 0 or any(f"{across} more across land not drawn" in n for n in names) or (
+            not drawn and f"{across} across land, not drawn" in title)
         assert any(n.startswith("static obstacle") for n in names)
         assert any(n.startswith("moving obstacle") for n in names)
         assert any(n.startswith("uncertainty") for n in names)
@@ -209,11 +210,16 @@ def test_mission_figure(mission):
         close(fig)
 
 
-def test_mission_figure_depth_panel_with_a_sea_floor(tmp_path):
+def sea_floor_mission(keys: str):
+    """The figures' mission without the coast, over a synthetic sea floor of ``keys`` ([bathymetry] lines)."""
     text = SCENARIO.replace('[coast]\nsource = "gulf-st-vincent"\nresolution_m = 50\n', "") + (
-        '[bathymetry]\nsource = "synthetic"\nkind = "slope"\nshallow_m = 30\ndeep_m = 60\n')
+        '[bathymetry]\nsource = "synthetic"\n' + keys)
     scen = load_scenario(text=text)
-    d = run_mission(scen).to_dict()
+    return scen, run_mission(scen).to_dict()
+
+
+def test_mission_figure_depth_panel_with_a_sea_floor(tmp_path):
+    scen, d = sea_floor_mission('kind = "slope"\nshallow_m = 30\ndeep_m = 60\n')
     fig = mission_figure(d, scen)
     try:
         assert unnamed_marks(fig) == []
@@ -249,7 +255,7 @@ def test_time_management_integer_legs_overrun_percent_replans_and_cut():
         bars = [p for c in a2.containers if not c.get_label().startswith("home leg") for p in c]
         heights = sorted(round(b.get_height(), 6) for b in bars)
         assert heights == sorted(round(v, 6) for v in (10.0, -10.0, 30.0, -12.5))
-        replan_marks = [ln for ln in a2.lines if ln.get_label() == "route re-planned after this leg"]
+        replan_marks = [ln for ln in a2.lines if ln.get_label().startswith("route re-planned after the leg")]
         assert len(replan_marks) == 1 and list(replan_marks[0].get_xdata()) == [1.0, 3.0]
         cut = [ln for ln in a2.lines if ln.get_label().startswith("route cut")]
         assert len(cut) == 1 and "no route reaches waypoint 9" in cut[0].get_label()
@@ -265,7 +271,7 @@ def test_time_management_several_records_share_the_axes():
     fig = time_management_figure(recs, labels=["case a", "case b"])
     try:
         assert unnamed_marks(fig) == []
-        names = {t.get_text() for t in fig.axes[1].get_legend().get_texts()}
+        names = {t.get_text() for t in fig.legends[0].get_texts()}
         assert {"case a: overrun", "case b: overrun"} <= names
     finally:
         close(fig)
