@@ -214,3 +214,13 @@ def test_the_legend_states_the_replan_rule_with_the_records_tolerances(mission):
     n = sum(leg["replan_reason"] == "overrun" for leg in rec["legs"])
     assert f"{n} re-plan{'s' if n != 1 else ''} after an overrun" in replan_rule(rec)
     assert "mission.overrun_tolerance" in replan_rule(None)
+
+
+def test_docs_table2_is_the_legend():
+    from pathlib import Path
+
+    from mission.report import table2_markdown
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "table2.md"
+    assert doc.read_text(encoding="utf-8") == table2_markdown(), (
+        "docs/table2.md is stale: run python -m mission.report docs/table2.md")
