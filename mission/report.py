@@ -34,8 +34,9 @@ TABLE2_COLUMNS = (
     ("N_Tsk", "count", "tasks (weighted edges) on the planned route"),
     ("W_M", "weight", "weight the route would collect (W_M's rule): each task's weight, and 1 for each edge "
                       "without a task (edges already flown are not used again)"),
-    ("Valid", "1/0", "1 when the route reaches the destination, by TOM-P's estimates, within T_Total less the "
-                     "battery guard's reserve: T_M <= T_Total / (1 + reserve)"),
+    ("Valid", "1/0", "1 when TOM-P found a route to the destination that fits the battery: with the risk guard "
+                     "(the default), P_home >= 1 - risk by the exact check of its members; with the reserve "
+                     "guard, T_M <= T_Total / (1 + reserve)"),
     ("MC", "-", "mission cost (eq. 17): |T_M - T_Total| / T_Total + 1 / W_M (+ 10 x the relative overrun when "
                 "T_M > T_Total); lower is better"),
     ("T_CPU", "s", "CPU time of the planner calls: route row, TOM-P's call; leg row, every LOP-P plan of the leg "
@@ -45,7 +46,8 @@ TABLE2_COLUMNS = (
     ("P_home", "-", "the estimated probability of reaching the destination with the route (its rest taking no "
                     "longer than T_Total; docs/risk.md), floored to 4 decimals; the risk guard keeps it at least "
                     "1 - risk"),
-    ("T_q", "s", "the quantile used: the route's time not exceeded with probability 1 - risk"),
+    ("T_q", "s", "the quantile used: the route's time not exceeded with probability 1 - risk (so T_q <= T_Total "
+                 "exactly when P_home >= 1 - risk)"),
     ("K", "count", "plausible truths of the current (ensemble members) the estimate was made with"),
     ("PP", "", "leg number within the route plan (a LOP-P leg)"),
     ("E_G", "", "the leg's edge: from-to waypoint numbers"),

@@ -19,7 +19,7 @@ SCENARIO = (FIGURES_SCENARIO.replace('[forecast]\nkind = "none"', '[forecast]\nk
             .replace('path = "straight"', 'path = "straight"\nreplan_every_s = 150'))
 
 LEG_COLUMNS = ("PP", "E_G", "viol", "path C", "T_CPU", "T_path", "T_eps", "over", "T_left", "FM_re")
-PLAN_COLUMNS = ("N_Tsk", "W_M", "Valid", "MC", "T_CPU", "T_M", "T_Total")
+PLAN_COLUMNS = ("N_Tsk", "W_M", "Valid", "MC", "T_CPU", "T_M", "T_Total", "P_home", "T_q", "K")
 
 
 def _parse(text: str) -> list[dict]:
@@ -84,11 +84,31 @@ def test_t_m_is_the_sum_of_the_legs_t_eps_and_t_total_what_was_left(mission):
         left = mine[-1]["remaining_s"] if mine else left
 
 
-def test_valid_means_the_route_fits_t_total_less_the_reserve(mission):
+def test_valid_means_the_route_fits_the_battery_as_its_guard_judges(mission):
     rec, blocks, _ = mission
-    for plan, b, reserve in zip(rec["route_plans"], blocks, rec["reserves"]):
-        fits = sum(plan["t_eps_s"]) <= plan["t_total_s"] / (1.0 + reserve) + 1e-6
-        assert int(b["plan"]["Valid"]) == int(fits)
+    assert rec["guard"]["kind"] == "risk"  # the default guard: the chance constraint
+    for plan, b in zip(rec["route_plans"], blocks):
+        passed = plan["p_home"] is not None and plan["p_home"] >= 1.0 - rec["guard"]["risk"]
+        assert int(b["plan"]["Valid"]) == int(passed and bool(plan["sequence"]))
+    assert any(int(b["plan"]["Valid"]) for b in blocks)
+
+
+def test_p_home_t_q_and_k_are_the_plans_risk_estimate(mission):
+    rec, blocks, _ = mission
+    risk, members = rec["guard"]["risk"], rec["guard"]["members"]
+    for plan, b in zip(rec["route_plans"], blocks):
+        if plan["p_home"] is None:
+            assert b["plan"]["P_home"] == b["plan"]["T_q"] == b["plan"]["K"] == "-"
+            continue
+        # P_home floored to 4 decimals: never printed above the estimate
+        assert float(b["plan"]["P_home"]) == pytest.approx(np.floor(plan["p_home"] * 1e4) / 1e4)
+        assert float(b["plan"]["P_home"]) <= plan["p_home"]
+        # T_q the route time at 1 - risk: within T_Total exactly when P_home >= 1 - risk
+        assert plan["quantile"] == pytest.approx(1.0 - risk)
+        assert _close(b["plan"]["T_q"], plan["quantile_s"], 0)
+        assert (plan["quantile_s"] <= plan["t_total_s"] + 1e-6) == (plan["p_home"] >= 1.0 - risk - 1e-9)
+        # K the members the estimate was made with: the guard's
+        assert int(b["plan"]["K"]) == plan["members"] == members
 
 
 def test_mc_is_eq_17(mission):
