@@ -23,7 +23,7 @@ class MissionConfig:
     #: the battery, as mission time (s): the mission ends when it is spent
     time_budget_s: float
     #: the re-plan rule (:meth:`overran`): a leg may overrun its expected time T_eps by this share of it ...
-    overrun_tolerance: float = 0.0
+    overrun_tolerance: float = 0.01
     #: ... plus this (s) before TOM-P re-plans the route
     overrun_tolerance_s: float = 0.0
     #: the safe fallback (no valid path) holds station, or steps away, this long (s)

@@ -197,7 +197,7 @@ SCHEMA = {
                                                     "overruns (T_path / T_eps)"),
         "reserve_quantile": _num(0.9, 0.5, 1.0, "", "guard = reserve: the quantile of the observed T_path / T_eps "
                                                    "ratios the reserve covers"),
-        "overrun_tolerance": _num(0.0, 0.0, 10.0, "", "the re-plan rule: TOM-P re-plans the route at a waypoint "
+        "overrun_tolerance": _num(0.01, 0.0, 10.0, "", "the re-plan rule: TOM-P re-plans the route at a waypoint "
                                                       "when the leg took T_path > T_eps (1 + overrun_tolerance) + "
                                                       "overrun_tolerance_s (the paper's T_path > T_eps with a "
                                                       "tolerance); this is the share of T_eps"),
