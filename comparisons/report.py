@@ -36,6 +36,7 @@ import numpy as np
 from comparisons import stats
 from comparisons.runner import RESERVED, Job
 from comparisons.store import row_key
+from planners.problems import Status
 from comparisons.suites import Case, Suite
 from mission.io import atomic_write_json, atomic_write_text
 from planners.base import to_jsonable
@@ -511,13 +512,25 @@ def generic_figures(report: Report, out_dir) -> list[Path]:
 #: OMPL's planner status enum, in its order (ompl::base::PlannerStatus)
 OMPL_STATUS = ("Unknown status", "Invalid start", "Invalid goal", "Unrecognized goal type", "Timeout",
                "Approximate solution", "Exact solution", "Crash", "Abort", "Infeasible")
-_STATUS_TO_OMPL = {"exact": 6, "approximate": 5, "timeout": 4, "infeasible": 9, "invalid_input": 1, "error": 7}
+#: planners.base.Status -> OMPL's enum: a valid answer is OMPL's exact solution, one that breaks a constraint its
+#: approximate solution
+_STATUS_TO_OMPL = {"optimal": 6, "valid": 6, "violating": 5, "timeout": 4, "infeasible": 9, "invalid_input": 1,
+                   "error": 7}
 #: (OMPL property "name TYPE", row field)
 _OMPL_PROPS = (("time REAL", "wall_s"), ("cpu time REAL", "cpu_s"), ("solved BOOLEAN", "success"),
                ("approximate solution BOOLEAN", "_approximate"), ("status ENUM", "_status"),
                ("best cost REAL", "travel_time_s"), ("solution length REAL", "length_m"),
                ("violation REAL", "violation"), ("ratio REAL", "ratio"), ("seed INTEGER", "seed"),
                ("overrun BOOLEAN", "overrun"))
+
+
+def _row_status(row: dict) -> str:
+    """A stored row's status by today's names (rows of earlier versions: ``exact``, ``approximate``); "" when
+    the row names none or a status this version does not know."""
+    try:
+        return Status.parse(row.get("status")).value
+    except ValueError:
+        return ""
 
 
 def _ompl_value(v) -> str:
@@ -572,10 +585,11 @@ def ompl_log_text(report: Report, case: Case) -> str:
         for r in prow:
             vals = []
             for _, fld in _OMPL_PROPS:
+                status = _row_status(r)
                 if fld == "_status":
-                    v = _STATUS_TO_OMPL.get(str(r.get("status")), 0)
+                    v = _STATUS_TO_OMPL.get(status, 0)
                 elif fld == "_approximate":
-                    v = str(r.get("status")) == "approximate"
+                    v = status == "violating"
                 else:
                     v = r.get(fld)
                 vals.append(_ompl_value(v))

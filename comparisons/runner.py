@@ -40,6 +40,7 @@ import numpy as np
 from comparisons.executors import ExecutorSpec, open_executor, parse_executor
 from comparisons.store import REFERENCE, Store
 from comparisons.suites import Case, Suite
+from planners.problems import Status
 
 __all__ = ["Job", "SweepResult", "run_seed", "plan_jobs", "execute", "sweep", "overrun",
            "hard_limit_s", "RESERVED"]
@@ -198,8 +199,9 @@ def execute(job: Job) -> dict:
     for k in RESERVED:
         if k in metrics:
             extra.setdefault("suite_" + k, metrics.pop(k))
-    metrics.setdefault("status", "exact")
-    metrics.setdefault("success", metrics["status"] not in ("error", "timeout", "invalid_input", "infeasible"))
+    metrics.setdefault("status", "valid")
+    metrics["status"] = Status.parse(metrics["status"]).value  # a suite's own status, by today's names
+    metrics.setdefault("success", Status(metrics["status"]).has_valid_answer)
     metrics.setdefault("cpu_s", cpu)
     metrics.setdefault("wall_s", wall)
     metrics.setdefault("message", "")

@@ -10,6 +10,10 @@ at most the line being written. Opening the store repairs it:
   as ``*.corrupt``);
 - when a key occurs twice, the later row wins (the file is compacted).
 
+Rows of earlier versions name their status as those versions did: they are
+read with today's names (``exact`` is ``valid``, ``approximate``
+``violating``; :data:`planners.problems.LEGACY_STATUS`).
+
 A row with status ``error`` is not final: the next sweep runs its job again
 and the new row supersedes it (an error is often circumstantial: a planner
 not installed yet, a worker that died). Every other status is final.
@@ -26,6 +30,7 @@ from pathlib import Path
 
 from mission.io import OutputError, atomic_write_bytes, atomic_write_text, check_output_file
 from planners.base import to_jsonable
+from planners.problems import LEGACY_STATUS
 
 __all__ = ["Store", "StoreLocked", "REFERENCE", "KEY_FIELDS", "STORE_FILES", "row_key", "repair", "is_final"]
 
@@ -67,6 +72,8 @@ def _parse_lines(data: bytes):
             continue
         if key in by_key:
             dup += 1
+        if row.get("status") in LEGACY_STATUS:
+            row["status"] = LEGACY_STATUS[row["status"]]
         by_key[key] = row
     return list(by_key.values()), bad, dup
 

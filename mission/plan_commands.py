@@ -99,6 +99,7 @@ def _budget(args, planners_cfg: dict, kind: str):
 def planners_command(args) -> int:
     """``synchron planners``: every registered planner, its parameters and defaults."""
     from planners.registry import describe
+    from planners.status_table import status_text
 
     rows = describe()
     if args.json:
@@ -117,6 +118,8 @@ def planners_command(args) -> int:
                 print(f"  {'':<10} notes: {r['notes']}")
         print()
     print("spec syntax: NAME[:key=value,...]; chains A>B warm-start B from A (e.g. firefly>casadi)")
+    print()
+    print(status_text())
     return EXIT_OK
 
 

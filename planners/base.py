@@ -32,20 +32,31 @@ is the only entry of every planner, chains of planners included.
   two results is better is one rule, :func:`better`: valid (a route:
   feasible) first, then the lower cost (a route: the higher score).
 
-Status values (what the attached answer is; in the spirit of OMPL's
-PlannerStatus):
+Status values (what the attached answer is, in the spirit of OMPL's
+PlannerStatus; the one table is :data:`planners.problems.STATUS_MEANINGS`,
+printed by ``synchron planners``):
 
-- ``exact``: an answer satisfying every constraint is attached (a route
-  within the budget, a valid path); it says nothing about optimality (see
-  ``RouteResult.optimal`` and ``gap``);
-- ``approximate``: an answer is attached but it violates some constraint
-  (best effort: a path with a violation, a route over the budget);
-- ``timeout``: the budget ended the search before any answer satisfying the
-  constraints was found; the best effort so far is attached if any;
+- ``optimal``: a valid answer, proven optimal (a route whose weight meets a
+  proven bound: milp with its gap closed); no path planner proves optimality;
+- ``valid``: an answer satisfying every constraint (a route within the
+  budget, a valid path), with no proof of optimality (``RouteResult.gap``
+  says how far a bound leaves it);
+- ``violating``: the search ended on its own (``converged``) with a best
+  effort that breaks a constraint (a path with a violation, a route over the
+  budget);
+- ``timeout``: a limit (wall-clock cap, work or evaluation budget;
+  ``stopped_by`` names it) ended the search before any valid answer was
+  found; the best effort so far is attached if any;
 - ``infeasible``: the instance has no valid answer (proven, or evident);
 - ``invalid_input``: the problem, the termination or a parameter is
   malformed (the message names the field);
 - ``error``: the planner failed unexpectedly (the message says how).
+
+Planners state ``valid`` or ``violating`` for an answer they judged;
+:meth:`Planner.plan` settles it (:func:`planners.problems.settled_status`):
+``optimal`` where a bound is met, ``timeout`` where a limit ended a search
+without a valid answer. Records of earlier versions named ``valid``
+``exact`` and ``violating`` ``approximate``: :meth:`Status.parse` reads both.
 
 What stopped the search is a separate field, ``stopped_by`` (see
 :data:`STOP_REASONS`): the method's own end (``converged``), its work budget
@@ -69,6 +80,7 @@ import numpy as np
 
 from models.errors import InputError
 from planners.problems import (  # noqa: F401 (the contract's data, re-exported here)
+    STATUS_MEANINGS,
     PathProblem,
     PathResult,
     ProblemError,
@@ -76,11 +88,13 @@ from planners.problems import (  # noqa: F401 (the contract's data, re-exported 
     RouteResult,
     Status,
     better,
+    settled_status,
     to_jsonable,
 )
 
 __all__ = [
     "Status",
+    "STATUS_MEANINGS",
     "ProblemError",
     "Termination",
     "Param",
@@ -448,6 +462,7 @@ class Planner:
             if term.spent:  # the planner booked its evaluations on the termination
                 res.evaluations = term.spent
         res.budget = limits.describe() if isinstance(limits, Termination) else {}
+        res.status = settled_status(res)
         return res
 
     def _check_termination(self, termination: Termination):

@@ -19,13 +19,17 @@ import numpy as np
 
 from models.errors import InputError
 
-__all__ = ["Status", "ProblemError", "RouteProblem", "RouteResult", "PathProblem", "PathResult", "to_jsonable",
-           "better", "rank", "path_rank"]
+__all__ = ["Status", "STATUS_MEANINGS", "LEGACY_STATUS", "settled_status", "ProblemError", "RouteProblem",
+           "RouteResult", "PathProblem", "PathResult", "to_jsonable", "better", "rank", "path_rank"]
 
 
 class Status(str, Enum):
-    EXACT = "exact"
-    APPROXIMATE = "approximate"
+    """What a planner's answer is: one value per result, named for what it
+    promises (:data:`STATUS_MEANINGS`, printed by ``synchron planners``)."""
+
+    OPTIMAL = "optimal"
+    VALID = "valid"
+    VIOLATING = "violating"
     TIMEOUT = "timeout"
     INFEASIBLE = "infeasible"
     INVALID_INPUT = "invalid_input"
@@ -33,6 +37,62 @@ class Status(str, Enum):
 
     def __str__(self) -> str:  # print as the plain value
         return self.value
+
+    @property
+    def has_valid_answer(self) -> bool:
+        """A valid answer is attached (``optimal`` or ``valid``)."""
+        return self in (Status.OPTIMAL, Status.VALID)
+
+    @classmethod
+    def parse(cls, value) -> "Status":
+        """The status named ``value``: today's names, or a name of an earlier
+        version (:data:`LEGACY_STATUS`: ``exact`` is ``valid``, ``approximate``
+        ``violating``); ValueError naming the known ones for anything else."""
+        text = str(value.value if isinstance(value, Enum) else value)
+        text = LEGACY_STATUS.get(text, text)
+        try:
+            return cls(text)
+        except ValueError:
+            known = ", ".join(s.value for s in cls)
+            raise ValueError(f"unknown planner status {value!r} (known: {known}; from earlier versions: "
+                             f"{', '.join(LEGACY_STATUS)})") from None
+
+
+#: status names of earlier versions, as read back from old records and result stores: ``exact`` promised a
+#: valid answer without a proof of optimality, ``approximate`` an answer that breaks a constraint
+LEGACY_STATUS = {"exact": "valid", "approximate": "violating"}
+
+#: (status, is a valid answer attached, what it promises): the one table of the statuses, printed by
+#: ``synchron planners`` and in the README; :func:`settled_status` applies the rules it states
+STATUS_MEANINGS = (
+    (Status.OPTIMAL, "yes", "proven optimal: the route's weight meets a proven bound (milp with its gap closed)"),
+    (Status.VALID, "yes", "satisfies every constraint (a route within its time budget; a path clear of land, "
+                          "obstacles and the vehicle's limits in the planner's belief), with no proof of "
+                          "optimality (heuristics; milp with a gap > 0: see its gap)"),
+    (Status.VIOLATING, "no", "the search ended on its own (converged) with a best effort that breaks a constraint "
+                             "(a path with a violation, a route over its budget): attached, never to be flown"),
+    (Status.TIMEOUT, "no", "a limit (the wall-clock cap, the work or evaluation budget: stopped_by names it) ended "
+                           "the search before a valid answer was found; the best effort so far, which breaks a "
+                           "constraint, is attached when there is one"),
+    (Status.INFEASIBLE, "no", "no valid answer exists (proven, or evident: the goal on land, no route within the "
+                              "budget)"),
+    (Status.INVALID_INPUT, "no", "the problem, the termination or a parameter is malformed (the message names the "
+                                 "field)"),
+    (Status.ERROR, "no", "the planner failed unexpectedly (the message says how)"),
+)
+
+
+def settled_status(res) -> Status:
+    """The status a finished search states (:data:`STATUS_MEANINGS`): a valid
+    route with a proven bound met is ``optimal``; an answer that breaks a
+    constraint is ``timeout`` when a limit (``res.stopped_by`` other than
+    ``converged``) ended the search, else ``violating``; others as given."""
+    status = Status.parse(res.status)
+    if status == Status.VALID and getattr(res, "optimal", None) is True:
+        return Status.OPTIMAL
+    if status == Status.VIOLATING and res.stopped_by and res.stopped_by != "converged":
+        return Status.TIMEOUT
+    return status
 
 
 class ProblemError(InputError):

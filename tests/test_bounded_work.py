@@ -178,7 +178,7 @@ def test_planners_keep_their_cap_on_a_tiny_core_field(spec, cap):
     with pytest.warns(UserWarning, match="MAX_REFINED_PIECES"):
         res = make("path", spec).plan(prob, Termination(wall_s=cap), seed=0)
     assert within_cap(res.wall_s, cap), res.wall_s
-    assert res.status.value in ("timeout", "approximate", "infeasible") and res.samples is not None
+    assert res.status.value in ("timeout", "violating", "infeasible") and res.samples is not None
 
 
 # ----------------------------------------------------------------------- planner messages
@@ -205,5 +205,5 @@ def test_ompl_on_a_1_m_area_gives_a_clear_answer(planner):
     prob = leg_problem(load_scenario(text="[area]\nx = [0, 1]\ny = [0, 1]\n[leg]\nstart = [0.1, 0.1, 10]\n"
                                           "goal = [0.9, 0.9, 10]\n"))
     res = make("path", f"ompl:planner={planner}").plan(prob, Termination(wall_s=1.0), seed=0)
-    assert res.status.value == "exact" and res.valid, res.message
+    assert res.status.value == "valid" and res.valid, res.message
     assert res.travel_time_s == pytest.approx(0.8 * 2 ** 0.5 / 2.5, rel=1e-6)

@@ -26,7 +26,7 @@ def test_path_straight_json(capsys, uniform_leg):
     code, out, err = run(capsys, "path", str(uniform_leg), "--planner", "straight", "--json")
     assert code == 0, err
     d = json.loads(out)
-    assert d["status"] == "exact"
+    assert d["status"] == "valid"
     assert d["travel_time_s"] == pytest.approx(1056.6659027873645, rel=1e-9)
     assert d["length_m"] == pytest.approx(3162.2776601683795)
     assert d["violation"] == 0.0 and d["cpu_s"] >= 0
@@ -77,7 +77,7 @@ def test_infeasible_leg_exits_1(capsys, tmp_path):
     code, out, err = run(capsys, "path", str(p), "--planner", "straight", "--json")
     assert code == 1
     d = json.loads(out)
-    assert d["status"] == "approximate" and d["violations"]["current"] > 0
+    assert d["status"] == "violating" and d["violations"]["current"] > 0
 
 
 def test_planners_lists_the_registry(capsys):
@@ -118,7 +118,7 @@ def test_route_on_a_classic_instance_with_the_exact_planner(capsys):
     code, out, err = run(capsys, "route", str(inst), "--planner", "milp", "--json")
     assert code == 0, err
     d = json.loads(out)
-    assert d["status"] == "exact" and d["score"] == d["known_value"] == 10
+    assert d["status"] == "optimal" and d["optimal"] and d["score"] == d["known_value"] == 10
     assert d["sequence"][0] == 1 and d["sequence"][-1] == 2 and d["time"] <= 5
     assert "HiGHS" not in out  # the solver's banner does not leak into the JSON
 

@@ -145,7 +145,7 @@ def test_tiny_suite_end_to_end(tmp_path, capsys):
                 "reference", "overrun"):
         assert col in header
     for r in rows:
-        assert r["status"] in ("exact", "approximate") and r["success"] is True
+        assert r["status"] in ("optimal", "valid") and r["success"] is True
         if r["planner"] == "straight":  # the straight leg is optimal in a uniform current
             assert r["ratio"] == pytest.approx(1.0, abs=1e-9)
         else:
@@ -244,7 +244,7 @@ def test_a_planner_that_kills_its_worker_is_an_error_row(tmp_path):
     for case in ("cross", "tail"):
         assert rows[(case, "tiny-test:crash=true")]["status"] == "error"
         assert "worker process died" in rows[(case, "tiny-test:crash=true")]["message"]
-        assert rows[(case, "straight")]["status"] == "exact" and rows[(case, "tiny-test")]["success"]
+        assert rows[(case, "straight")]["status"] == "valid" and rows[(case, "tiny-test")]["success"]
 
 
 # =========================================================================== the store and resume
@@ -268,7 +268,8 @@ def test_store_drops_a_half_written_line_and_supersedes_errors(tmp_path):
         assert st.append({**rows[0], "run": 9, "status": "exact"})  # ... and is superseded
     with Store(p) as st:
         assert st.repaired["duplicates"] == 1 and len(st) == 4
-        assert st.get(("s", "c", "p", 9, 1))["status"] == "exact"
+        # a row of an earlier version ("exact") is read by today's name
+        assert st.get(("s", "c", "p", 9, 1))["status"] == "valid"
     assert p.read_bytes().endswith(b"\n")
 
 

@@ -15,11 +15,11 @@ from planners.registry import make
 
 
 def path(valid: bool, cost: float) -> PathResult:
-    return PathResult(status=Status.EXACT, samples=np.zeros((2, 3)), violation=0.0 if valid else 1.0, cost=cost)
+    return PathResult(status=Status.VALID, samples=np.zeros((2, 3)), violation=0.0 if valid else 1.0, cost=cost)
 
 
 def route(feasible: bool, score: float) -> RouteResult:
-    return RouteResult(status=Status.EXACT, feasible=feasible, score=score)
+    return RouteResult(status=Status.VALID, feasible=feasible, score=score)
 
 
 def test_better_ranks_valid_first_then_cost_and_keeps_the_held_one_on_a_tie():
@@ -28,7 +28,7 @@ def test_better_ranks_valid_first_then_cost_and_keeps_the_held_one_on_a_tie():
     assert not better(path(True, 100.0), path(True, 100.0))  # a tie: the one held stays
     assert better(path(False, 100.0), path(False, math.nan))  # a cost that is not finite ranks last
     assert not better(path(False, math.inf), path(False, math.nan))
-    assert not better(PathResult(status=Status.EXACT, violation=0.0, cost=5.0), path(True, 900.0))  # no path: invalid
+    assert not better(PathResult(status=Status.VALID, violation=0.0, cost=5.0), path(True, 900.0))  # no path: invalid
     assert better(route(True, 1.0), route(False, 50.0)) and better(route(True, 3.0), route(True, 2.0))
     assert not better(route(True, 2.0), route(True, 2.0))
 

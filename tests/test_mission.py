@@ -70,7 +70,7 @@ def test_mission_arrives_and_records_table2():
         for key in ("edge", "violation", "path_cost", "cpu_s", "t_path_s", "t_eps_s", "remaining_s", "replan"):
             assert key in leg
         # every LOP-P plan of the leg says which planner made it and what stopped its search
-        assert leg["plans"] and all(p["planner"] == "straight" and p["stopped_by"] and p["status"] == "exact"
+        assert leg["plans"] and all(p["planner"] == "straight" and p["stopped_by"] and p["status"] == "valid"
                                     and p["valid"] for p in leg["plans"])
     # remaining time bookkeeping: budget minus the flown times
     assert rec["legs"][-1]["remaining_s"] == pytest.approx(4000 - sum(leg["t_path_s"] for leg in rec["legs"]))

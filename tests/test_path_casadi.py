@@ -36,7 +36,7 @@ from tests.caps import within_cap
 
 def test_zermelo_within_five_hundredths_of_a_percent():
     r = CasadiPlanner().plan(zermelo_problem(), Termination(wall_s=20), seed=0)
-    assert r.status == Status.EXACT and r.valid, r.message
+    assert r.status == Status.VALID and r.valid, r.message
     assert abs(r.travel_time_s / ZERMELO_OPTIMUM_S - 1) < 5e-4
     assert r.travel_time_s < straight_time(zermelo_problem()) - 15.0  # straight: 1200 s
     assert r.info["ipopt_status"] == "Solve_Succeeded"
@@ -122,7 +122,7 @@ def test_stops_within_its_time_budget():
         assert within_cap(r.wall_s, budget)  # the cap, set-up included
         assert r.stopped_by == ("wall_clock" if budget < 1 else r.stopped_by)
         assert r.stopped_by in ("wall_clock", "converged")
-    assert r.status == (Status.EXACT if r.valid else Status.TIMEOUT) and r.samples is not None
+    assert r.status == (Status.VALID if r.valid else Status.TIMEOUT) and r.samples is not None
 
 
 def test_iteration_limit_is_the_work_budget_and_keeps_the_warm_start(obstacle_warm):
@@ -130,25 +130,25 @@ def test_iteration_limit_is_the_work_budget_and_keeps_the_warm_start(obstacle_wa
     r = CasadiPlanner(max_iter=1).plan(p, Termination(wall_s=20), seed=0, warm_start=ff)
     assert r.info["ipopt_status"] == "Maximum_Iterations_Exceeded"
     warm = warm_start_candidate(p, ff)
-    assert r.valid and r.cost <= warm.cost + 1e-9 and r.status == Status.EXACT
+    assert r.valid and r.cost <= warm.cost + 1e-9 and r.status == Status.VALID
     assert r.stopped_by == "work_budget" and r.work_done == 1 and r.work_unit == "IPOPT iterations"
     if r.info["source"] == "warm_start":
         assert "warm start" in r.message
 
 
 def test_ipopt_status_mapping():
-    assert ipopt_status("Solve_Succeeded", True) == Status.EXACT
-    assert ipopt_status("Solved_To_Acceptable_Level", True) == Status.EXACT
-    assert ipopt_status("Solve_Succeeded", False) == Status.APPROXIMATE
-    assert ipopt_status("Maximum_Iterations_Exceeded", True) == Status.EXACT
-    assert ipopt_status("Maximum_Iterations_Exceeded", False) == Status.APPROXIMATE
+    assert ipopt_status("Solve_Succeeded", True) == Status.VALID
+    assert ipopt_status("Solved_To_Acceptable_Level", True) == Status.VALID
+    assert ipopt_status("Solve_Succeeded", False) == Status.VIOLATING
+    assert ipopt_status("Maximum_Iterations_Exceeded", True) == Status.VALID
+    assert ipopt_status("Maximum_Iterations_Exceeded", False) == Status.VIOLATING
     assert ipopt_status("Maximum_CpuTime_Exceeded", False) == Status.TIMEOUT
-    assert ipopt_status("Maximum_WallTime_Exceeded", True) == Status.EXACT
+    assert ipopt_status("Maximum_WallTime_Exceeded", True) == Status.VALID
     assert ipopt_stopped_by("Maximum_WallTime_Exceeded") == "wall_clock"
     assert ipopt_stopped_by("Maximum_Iterations_Exceeded") == "work_budget"
     assert ipopt_stopped_by("Solve_Succeeded") == "converged"
     assert ipopt_status("Infeasible_Problem_Detected", False) == Status.INFEASIBLE
-    assert ipopt_status("Restoration_Failed", False) == Status.APPROXIMATE
+    assert ipopt_status("Restoration_Failed", False) == Status.VIOLATING
 
 
 def test_warm_replan_from_part_way_never_worse_than_the_old_remainder():
@@ -184,7 +184,7 @@ def test_start_boxed_in_by_obstacles_returns_a_status():
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(0.2, 0.0),
                     obstacles=obs, bounds=((-1000.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
     r = CasadiPlanner().plan(p, Termination(wall_s=10), seed=0)
-    assert r.status in (Status.APPROXIMATE, Status.INFEASIBLE, Status.TIMEOUT)
+    assert r.status in (Status.VIOLATING, Status.INFEASIBLE, Status.TIMEOUT)
     assert not r.valid and r.samples is not None
 
 
@@ -193,7 +193,7 @@ def test_goal_against_a_current_stronger_than_the_vehicle():
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(-3.0, 0.0),
                     bounds=((-500.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
     r = CasadiPlanner().plan(p, Termination(wall_s=2), seed=0)
-    assert r.status in (Status.APPROXIMATE, Status.INFEASIBLE, Status.TIMEOUT)
+    assert r.status in (Status.VIOLATING, Status.INFEASIBLE, Status.TIMEOUT)
     assert not r.valid and r.samples is not None and math.isfinite(r.cost)
     assert within_cap(r.wall_s, 2.0)  # the shared generous cap rule (tests/caps.py)
 

@@ -177,7 +177,7 @@ def zermelo_result():
 
 def test_zermelo_within_half_a_percent(zermelo_result):
     r = zermelo_result
-    assert r.status == Status.EXACT and r.valid
+    assert r.status == Status.VALID and r.valid
     assert abs(r.travel_time_s / ZERMELO_OPTIMUM_S - 1) < 5e-3
     assert r.travel_time_s < straight_time(zermelo_problem()) - 10.0  # straight: 1200 s
     assert r.info["iterations_done"] == 100
@@ -219,7 +219,7 @@ def test_history_and_fig11_statistics(zermelo_result):
 def test_no_collision_with_obstacles_or_land(make_problem):
     p = make_problem()
     r = FireflyPlanner().plan(p, Termination(wall_s=20), seed=1)
-    assert r.status == Status.EXACT
+    assert r.status == Status.VALID
     assert_collision_free(p, r, land=p.terrain is not None)
     assert r.travel_time_s < 3000.0 / 2.5 * 1.3
 
@@ -249,7 +249,7 @@ def test_stops_within_its_time_budget():
     r = FireflyPlanner(iterations=100000).plan(p, Termination(wall_s=1.5), seed=0)
     assert within_cap(r.wall_s, 1.5)  # the cap, with a generous factor for a busy machine
     assert r.stopped_by == "wall_clock" and 0 < r.work_done == r.info["iterations_done"] < 100000
-    assert r.samples is not None and r.status == (Status.EXACT if r.valid else Status.TIMEOUT)
+    assert r.samples is not None and r.status == (Status.VALID if r.valid else Status.TIMEOUT)
 
 
 def _replan_problem(p: PathProblem, old: PathResult, k: int, current=None) -> PathProblem:
@@ -299,7 +299,7 @@ def test_start_boxed_in_by_obstacles_returns_a_status():
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(0.2, 0.0),
                     obstacles=obs, bounds=((-1000.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
     r = FireflyPlanner(iterations=20).plan(p, Termination(wall_s=10), seed=0)
-    assert r.status in (Status.APPROXIMATE, Status.INFEASIBLE)
+    assert r.status in (Status.VIOLATING, Status.INFEASIBLE)
     assert not r.valid and r.samples is not None and r.violations["collision"] > 0
 
 
@@ -315,7 +315,7 @@ def test_goal_against_a_current_stronger_than_the_vehicle():
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(-3.0, 0.0),
                     bounds=((-500.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))
     r = FireflyPlanner(iterations=10).plan(p, Termination(wall_s=10), seed=0)
-    assert r.status == Status.APPROXIMATE and not r.valid
+    assert r.status == Status.VIOLATING and not r.valid
     assert r.violations["current"] > 0 and math.isfinite(r.travel_time_s)
 
 

@@ -52,7 +52,7 @@ def test_scalar_law_is_the_shared_law():
 
 def test_zermelo_within_half_percent():
     res = make("path", "ompl").plan(zermelo_problem(), Termination(wall_s=5), seed=1)
-    assert res.valid and res.status == Status.EXACT
+    assert res.valid and res.status == Status.VALID
     assert abs(res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S < 0.005
     assert res.travel_time_s < 1200.0 - 6.0  # clearly below the straight line (1200 s)
 
@@ -124,7 +124,7 @@ def test_goal_enclosed_by_obstacles_returns_a_status():
     prob = PathProblem(start=base.start, goal=base.goal, current=base.current, obstacles=_ring(base.goal),
                        bounds=base.bounds)
     res = make("path", "ompl").plan(prob, Termination(wall_s=1.5), seed=0)
-    assert res.status in (Status.APPROXIMATE, Status.TIMEOUT, Status.INFEASIBLE)
+    assert res.status in (Status.VIOLATING, Status.TIMEOUT, Status.INFEASIBLE)
     assert not res.valid
 
 
@@ -132,7 +132,7 @@ def test_current_stronger_than_the_vehicle_returns_a_status():
     prob = PathProblem(start=[0, 0, 10], goal=[3000, 0, 10], current=UniformCurrent(-3.0, 0.0),
                        bounds=((-500, 3500), (-1000, 1000), (0, 100)))
     res = make("path", "ompl").plan(prob, Termination(wall_s=1.5), seed=0)
-    assert res.status in (Status.APPROXIMATE, Status.TIMEOUT, Status.INFEASIBLE, Status.EXACT)
+    assert res.status in (Status.VIOLATING, Status.TIMEOUT, Status.INFEASIBLE, Status.VALID)
     assert not res.valid  # no path can beat that current
     assert math.isfinite(res.travel_time_s)
 
@@ -161,5 +161,5 @@ def test_interpreter_exit_is_clean():
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=60,
                          env={**os.environ, "PYTHONPATH": REPO})
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() in ("exact", "approximate")
+    assert out.stdout.strip() in ("valid", "violating", "timeout")
     assert out.stderr == ""

@@ -127,7 +127,7 @@ def test_fillet_keeps_ends_and_turns_within_the_radius():
 
 def test_zermelo_reference_within_half_percent():
     res = make("path", "reference:refine=false").plan(zermelo_problem(), Termination(wall_s=30), seed=0)
-    assert res.status == Status.EXACT and res.valid
+    assert res.status == Status.VALID and res.valid
     assert abs(res.travel_time_s - ZERMELO_OPTIMUM_S) / ZERMELO_OPTIMUM_S < 0.005
     assert res.travel_time_s < 1200.0 - 15.0  # clearly below the straight line
     # the polished reference is in fact much closer than the spec asks
@@ -166,7 +166,7 @@ def vortex_result():
 
 def test_vortex_obstacles_zero_collisions(vortex_result):
     prob, res = vortex_result
-    assert res.status == Status.EXACT and res.valid and res.violation == 0.0
+    assert res.status == Status.VALID and res.valid and res.violation == 0.0
     assert obstacle_clearance(res.samples, prob.obstacles, prob.k_sigma) >= prob.clearance_m - 1e-6
     # better than the lattice it started from, and than the straight line would be
     assert res.travel_time_s <= res.info["lattice_time_s"] + 1e-6
@@ -204,7 +204,7 @@ def test_deterministic():
 def test_time_budget_is_respected():
     res = make("path", "reference").plan(vortex_problem(2), Termination(wall_s=2.0), seed=0)  # with refine and check
     assert within_cap(res.wall_s, 2.0)  # the cap, set-up included
-    assert res.status in (Status.EXACT, Status.TIMEOUT, Status.APPROXIMATE)
+    assert res.status in (Status.VALID, Status.TIMEOUT, Status.VIOLATING)
     assert res.samples is not None
 
 

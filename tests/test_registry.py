@@ -92,7 +92,7 @@ class _Plugin(RoutePlannerBase):
         self.k = k
 
     def _plan(self, problem, deadline, rng, seed, warm_start):
-        return RouteResult(status=Status.EXACT, sequence=[problem.start, problem.end], feasible=True)
+        return RouteResult(status=Status.VALID, sequence=[problem.start, problem.end], feasible=True)
 
 
 class _EP:

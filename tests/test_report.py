@@ -106,7 +106,7 @@ def test_readme_defines_every_column_with_its_unit():
 
 
 def test_search_outcome_reads_the_new_fields_and_falls_back_to_the_status():
-    assert search_outcome({"status": "exact"}) == "status exact"
+    assert search_outcome({"status": "valid"}) == "status valid"
     assert search_outcome({"stopped_by": "converged", "optimal": True}) == "stopped by converged; optimal (proven)"
     s = search_outcome({"stopped_by": "wall_clock", "optimal": False, "gap": 0.0321})
     assert s == "stopped by wall clock; not proven optimal, gap 3.21%"

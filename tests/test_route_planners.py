@@ -69,7 +69,7 @@ def test_milp_matches_brute_force(seed, n, closed):
     if best == -math.inf:
         assert r.status == Status.INFEASIBLE
         return
-    assert r.status == Status.EXACT, r.message
+    assert r.status == Status.VALID, r.message
     assert r.feasible and p.check_route(r.sequence) is None
     assert r.score == pytest.approx(best)
     assert r.bound == pytest.approx(best) and r.gap == pytest.approx(0.0)
@@ -80,7 +80,7 @@ def test_milp_mtz_matches_brute_force(seed, n, closed):
     p = random_problem(seed, n, closed)
     best, _ = brute_force(p)
     r = make("route", "milp:subtours=mtz").plan(p, Termination(wall_s=30), seed=0)
-    assert r.status == Status.EXACT and r.score == pytest.approx(best)
+    assert r.status == Status.VALID and r.score == pytest.approx(best)
 
 
 def test_milp_unreachable_end_is_infeasible():
@@ -101,7 +101,7 @@ def test_milp_node_budget_reports_incumbent_and_valid_bound():
     p = load_instance(path)
     # the node budget ends the search: the wall-clock cap is only a generous guard (a loaded machine stretches it)
     r = make("route", "milp:max_nodes=20,incumbent=greedy").plan(p, Termination(wall_s=600), seed=0)
-    assert r.status == Status.EXACT and r.feasible
+    assert r.status == Status.VALID and r.feasible
     assert r.bound is not None and r.bound >= known_value(path).value - 1e-9 >= r.score - 1e-9
     if not r.optimal:
         assert r.stopped_by == "work_budget" and r.gap == pytest.approx((r.bound - r.score) / r.bound)
@@ -116,7 +116,7 @@ def test_milp_node_budget_reports_incumbent_and_valid_bound():
 def test_milp_proves_a_tsiligirides_optimum():
     path = DATA_ROOT / "classic/tsiligirides/set1/tsiligirides_problem_1_budget_40.txt"
     r = make("route", "milp").plan(load_instance(path), Termination(wall_s=60), seed=0)
-    assert r.status == Status.EXACT and r.score == known_value(path).optimum == r.bound
+    assert r.status == Status.VALID and r.score == known_value(path).optimum == r.bound
 
 
 # ----------------------------------------------------------------------- aco, greedy
@@ -131,7 +131,7 @@ def test_heuristics_return_valid_routes(spec):
         if route_data.unreachable_message(route_data.compile_problem(p)):
             assert r.status == Status.INFEASIBLE and not r.sequence
             continue
-        assert r.status == Status.EXACT, (spec, seed, r.message)
+        assert r.status == Status.VALID, (spec, seed, r.message)
         assert r.feasible and p.check_route(r.sequence) is None, (spec, seed)
         assert not uses_used_edge(p, r.sequence)
         assert r.score == pytest.approx(p.route_score(r.sequence))
@@ -156,7 +156,7 @@ def test_deterministic_for_a_seed(spec):
         p = load_instance(DATA_ROOT / "classic/tsiligirides/set2/tsiligirides_problem_2_budget_30.txt")
     a = make("route", spec).plan(p, Termination(wall_s=30), seed=7)
     b = make("route", spec).plan(p, Termination(wall_s=30), seed=7)
-    assert a.status == b.status == Status.EXACT
+    assert a.status == b.status == Status.VALID
     assert a.sequence == b.sequence and a.history == b.history
 
 
@@ -226,7 +226,7 @@ def test_aco_stops_a_converged_search_and_says_so():
     p = random_problem(5, 8, False)
     best, _ = brute_force(p)
     r = make("route", "aco:stop_after=10").plan(p, Termination(wall_s=10), seed=0)
-    assert r.status is Status.EXACT and r.info["converged"] and r.score == pytest.approx(best)
+    assert r.status is Status.VALID and r.info["converged"] and r.score == pytest.approx(best)
     # the best route last changed exactly stop_after iterations before the end
     h = r.history
     assert len(h) < 100 and all(x == h[-1] for x in h[-10:]) and "converged" in r.message
@@ -256,7 +256,7 @@ def test_warm_start_is_used_when_valid_and_ignored_otherwise():
     first = make("route", "greedy").plan(p, Termination(wall_s=5), seed=0)
     r = make("route", "aco:iterations=3").plan(p, Termination(wall_s=5), seed=0, warm_start=first)
     assert r.info["warm_start_used"] and r.score >= first.score - 1e-9
-    junk = RouteResult(status=Status.EXACT, sequence=[0, 3, 3, 7])
+    junk = RouteResult(status=Status.VALID, sequence=[0, 3, 3, 7])
     r = make("route", "aco:iterations=3").plan(p, Termination(wall_s=5), seed=0, warm_start=junk)
     assert r.feasible and not r.info["warm_start_used"]
     # a re-plan from a later waypoint: the old route's suffix is the warm start
@@ -329,4 +329,4 @@ def test_closed_tour_empty_route_is_exported_as_the_start():
     p = RouteProblem(travel_time=T, time_budget_s=50.0, start=1, end=1, node_prize=[5, 7, 9])
     for spec in ("aco", "greedy", "milp"):
         r = make("route", spec).plan(p, Termination(wall_s=10), seed=0)
-        assert r.status == Status.EXACT and r.sequence == [1] and r.score == 7 and r.feasible
+        assert r.status == Status.VALID and r.sequence == [1] and r.score == 7 and r.feasible

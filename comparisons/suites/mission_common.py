@@ -119,7 +119,7 @@ def mission_metrics(rec: dict) -> dict:
     obstacle = (rec["min_obstacle_clearance_m"] if "min_obstacle_clearance_m" in rec
                 else _leg_min(legs, "min_obstacle_clearance_m"))
     return {
-        "status": "exact" if rec["success"] else "approximate",
+        "status": "valid" if rec["success"] else "violating",  # planners.base.Status: a mission that failed broke a constraint
         "success": bool(rec["success"]),
         "arrived": bool(rec["arrived"]),
         "aborted": bool(rec.get("route_cut", rec.get("aborted_reason"))),

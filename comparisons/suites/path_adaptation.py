@@ -111,7 +111,7 @@ class PathAdaptation(Suite):
         _, off = _fly(s, planner, budget_s, p["obstacles"], False)
         ok = on is not None and off is not None and on_rec.arrived
         row = {
-            "status": "exact" if ok and on["collisions"] == 0 else "approximate",
+            "status": "valid" if ok and on["collisions"] == 0 else "violating",
             "success": bool(ok and on["collisions"] == 0),
             "t_online_s": on["t_path_s"] if on else None,
             "t_offline_s": off["t_path_s"] if off else None,

@@ -75,11 +75,11 @@ class PathZermelo(Suite):
         p = case.params
         if p["kind"] == "uniform":
             t = straight_uniform_time(prob.goal - prob.start, np.array([p["u"], p["v"], 0.0]), prob.vehicle.speed)
-            return {"value": t, "status": "exact", "method": "closed form (straight leg, uniform current)"}
+            return {"value": t, "status": "optimal", "method": "closed form (straight leg, uniform current)"}
         t = zermelo_min_time(p["a"], float(prob.goal[0] - prob.start[0]), prob.vehicle.speed)
         if p["a"] == 5e-4:
             assert abs(t - ZERMELO_OPTIMUM_S) < 1e-3, (t, ZERMELO_OPTIMUM_S)
-        return {"value": t, "status": "exact", "method": "closed form (Zermelo, linear shear)"}
+        return {"value": t, "status": "optimal", "method": "closed form (Zermelo, linear shear)"}
 
     def run(self, case: Case, planner: str, *, seed: int, budget_s: float) -> dict:
         from planners.registry import make

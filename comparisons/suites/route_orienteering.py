@@ -122,7 +122,7 @@ class RouteOrienteering(Suite):
         kv = known_value(case.params["file"])
         if kv is None:
             return {"value": None, "status": "error", "message": "no known value for this instance"}
-        return {"value": kv.value, "optimum": kv.optimum, "status": "exact", "value_type": kv.kind,
+        return {"value": kv.value, "optimum": kv.optimum, "status": "optimal" if kv.optimum else "valid", "value_type": kv.kind,
                 "nodes": self.problem(case).n}
 
     def run(self, case: Case, planner: str, *, seed: int, budget_s: float) -> dict:

@@ -79,17 +79,17 @@ _INFEASIBLE = {"Infeasible_Problem_Detected"}
 
 def ipopt_status(return_status: str, valid: bool) -> Status:
     """Status of an answer given IPOPT's return status and whether the shared
-    evaluation finds the answer valid: a valid answer is exact whatever
+    evaluation finds the answer valid: a valid answer is valid whatever
     stopped IPOPT; an invalid one is a timeout when a time limit stopped
-    IPOPT, infeasible on local infeasibility, else approximate (restoration
+    IPOPT, infeasible on local infeasibility, else violating (restoration
     failed, the iteration limit, evaluation errors, ...)."""
     if valid:
-        return Status.EXACT
+        return Status.VALID
     if return_status in _TIME_LIMIT:
         return Status.TIMEOUT
     if return_status in _INFEASIBLE:
         return Status.INFEASIBLE
-    return Status.APPROXIMATE
+    return Status.VIOLATING
 
 
 def ipopt_stopped_by(return_status: str) -> str:

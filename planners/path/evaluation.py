@@ -377,14 +377,15 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
                 history=None, info=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M) -> PathResult:
     """Build a PathResult for one path by the shared evaluation.
 
-    Without an explicit ``status`` it is ``exact`` when the path is valid and
-    ``approximate`` otherwise.
+    Without an explicit ``status`` it is ``valid`` when the path is valid and
+    ``violating`` otherwise (:meth:`planners.base.Planner.plan` then settles a
+    violating answer that a limit stopped as ``timeout``).
     """
     S = np.asarray(samples, float)
     ev = evaluate_paths(problem, S[None], penalty_s_per_m)
     viol = float(ev.violation[0])
     if status is None:
-        status = Status.EXACT if viol <= PathResult.VALID_TOL else Status.APPROXIMATE
+        status = Status.VALID if viol <= PathResult.VALID_TOL else Status.VIOLATING
     if not message:
         message = "valid path" if viol <= PathResult.VALID_TOL else "path violates: " + ", ".join(
             f"{k}={v:.3g}" for k, v in ev.row(0).items() if v > 0)

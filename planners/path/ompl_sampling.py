@@ -516,7 +516,7 @@ class OMPLPlanner(PathPlannerBase):
         run.release()
         if result is not None:
             return result
-        res = path_result(problem, straight, info=info)  # exact when the straight line is valid
+        res = path_result(problem, straight, info=info)  # valid when the straight line is
         if not res.valid:
             res.status = Status.TIMEOUT if stopped_by == "wall_clock" else Status.INFEASIBLE
         res.message = f"OMPL {self.planner} found no path ({status}); straight line attached ({res.message})"
@@ -689,12 +689,12 @@ class OMPLPlanner(PathPlannerBase):
                 info["simplified"] = False
             del p2, ps
         info["vertices"] = int(len(xy))
-        st = None if exact else Status.APPROXIMATE
+        st = None if exact else Status.VIOLATING
         msg = (f"OMPL {self.planner}: {T:.2f} s" + ("" if exact else " (approximate: goal not reached)")
                + ("" if viol <= PathResult.VALID_TOL else "; the path violates a constraint"))
         result = path_result(problem, S, status=st, message=msg, evaluations=obj.calls, info=info)
         if not exact:
-            result.status = Status.APPROXIMATE
+            result.status = Status.VIOLATING
         return result
 
     def _judge(self, problem, xy, turn_r, free, head=None):

@@ -536,7 +536,7 @@ class ReferencePlanner(PathPlannerBase):
     # ------------------------------------------------------------------ plan
     def _straight(self, problem, status: Status, message: str, deadline=None) -> PathResult:
         """The straight line start -> goal, judged honestly by the shared
-        evaluation: ``status`` when it is invalid, exact when it is valid."""
+        evaluation: ``status`` when it is invalid, valid when it is."""
         S = to_3d(np.array([problem.start[:2], problem.goal[:2]]), problem.start[2], problem.goal[2])
         res = path_result(problem, S)  # its message: the straight line's own verdict
         if not res.valid:

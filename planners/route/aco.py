@@ -365,7 +365,7 @@ class ACOPlanner(RoutePlannerBase):
     stop_after : end the search when the best route has not improved for this
         many iterations, restarts included ("mmas"; 0: always run every
         iteration). The default ends converged re-plans early on board; the
-        search still counts as complete (status exact).
+        search still counts as complete (status valid).
     or_opt : or-opt segment moves in the local search: "off" (default),
         "full" (every move, O(L^2) per move; ``true`` is accepted) or
         "granular" (candidate lists; the default on large graphs).
@@ -681,7 +681,7 @@ class ACOPlanner(RoutePlannerBase):
         else:
             why = "the wall-clock cap" if stopped_by == "wall_clock" else "the evaluation budget"
             msg = f"{why} ended the search after {completed} of {n_iter} iterations"
-        res = route_data.make_result(problem, colony.data, colony.best, Status.EXACT, msg,
+        res = route_data.make_result(problem, colony.data, colony.best, Status.VALID, msg,
                                      evaluations=colony.evaluations, history=colony.history,
                                      stopped_by=stopped_by, work_done=completed)
         res.info = {"variant": self.variant, "iterations_done": completed, "mission_cost": colony.mcost,

@@ -459,7 +459,7 @@ def warm_sequence(problem: RouteProblem, data: RouteData, warm_start) -> list[in
 def make_result(problem: RouteProblem, data: RouteData, seq, status: Status, message: str = "", **kw) -> RouteResult:
     """A RouteResult for an internal sequence, checked with ``problem.check_route``.
 
-    A sequence that fails the check is reported (status approximate,
+    A sequence that fails the check is reported (status violating,
     feasible False) rather than hidden."""
     if seq is None:
         return RouteResult(status=status, message=message, **kw)
@@ -468,6 +468,6 @@ def make_result(problem: RouteProblem, data: RouteData, seq, status: Status, mes
     res = RouteResult(status=status, message=message, sequence=ext, score=problem.route_score(ext),
                       time_s=problem.route_time(ext), feasible=why is None, **kw)
     if why is not None:
-        res.status = Status.APPROXIMATE
+        res.status = Status.VIOLATING
         res.message = (message + "; " if message else "") + f"route check failed: {why}"
     return res

@@ -40,7 +40,7 @@ class GreedyPlanner(RoutePlannerBase):
         if self.local_search:
             route = moves.local_search(data, route, term)
         msg = "the wall-clock cap ended the insertion" if term.cap_hit else ""
-        res = route_data.make_result(problem, data, route, Status.EXACT, msg, evaluations=1)
+        res = route_data.make_result(problem, data, route, Status.VALID, msg, evaluations=1)
         res.history = [res.score]
         res.work_done = 1
         return res

@@ -25,9 +25,8 @@ constraints instead (one solve, weaker LP bound).
 The incumbent: the route of the ``incumbent`` heuristic (``aco`` by default,
 through the registry) or the warm start, whichever is better, polished by
 the shared local search; every MIP solution's route is offered to it. The
-result: status ``exact`` with the incumbent; ``optimal`` is true when the
-proven bound meets it (within ``mip_rel_gap``; 0 by default: for integer
-data a gap below 1 proves it), else the result carries the bound and the gap
+result: status ``optimal`` when the proven bound meets the incumbent (within ``mip_rel_gap``; 0 by default: for integer
+data a gap below 1 proves it), else ``valid``: the result carries the bound and the gap
 (``stopped_by``: the node budget ``max_nodes``, or the wall-clock cap);
 ``infeasible`` when the end cannot be reached in time. cvxpy's HIGHS interface gives ``problem.value`` (the
 incumbent), ``solver_stats.extra_stats`` (HiGHS's ``HighsInfo``: ``mip_dual_bound``,
@@ -472,7 +471,7 @@ class _Search:
         if self.integral and math.isfinite(b):
             b = math.floor(b + 1e-6)
         if status == Status.TIMEOUT and seq is not None:
-            status = Status.EXACT  # the incumbent satisfies the constraints; the gap says how good it is
+            status = Status.VALID  # the incumbent satisfies the constraints; the gap says how good it is
         if self.term.cap_hit:
             stopped_by = "wall_clock"
         rounds = self.rounds
@@ -490,7 +489,7 @@ class _Search:
     def no_time_to_build(self, n_arcs: int) -> RouteResult:
         """The cap leaves no time to build the model: the incumbent heuristic's route."""
         self.term.cap_hit = True
-        res = route_data.make_result(self.problem, self.data, self.inc, Status.EXACT,
+        res = route_data.make_result(self.problem, self.data, self.inc, Status.VALID,
                                      f"the wall-clock cap left no time to build the MILP ({n_arcs} arcs): "
                                      "the incumbent heuristic's route", stopped_by="wall_clock")
         res.info = {"rounds": self.rounds, "arcs": n_arcs, "subtours": self.planner.subtours}
@@ -519,7 +518,7 @@ class _Search:
         if st == "optimal" and z is not None:
             seq = model.start_path(z)
             self.bound = min(self.bound, obj)
-            return self.finish(Status.EXACT, seq, "optimal (MTZ)")
+            return self.finish(Status.VALID, seq, "optimal (MTZ)")
         return self.finish(Status.TIMEOUT, self.inc, f"HiGHS stopped: {st}", self.ran_out())
 
     def cutting_planes(self) -> RouteResult | None:
@@ -542,7 +541,7 @@ class _Search:
             if added == 0 or self.closed():
                 break
         if self.closed():
-            return self.finish(Status.EXACT, self.inc, "optimal (the incumbent meets the LP bound)")
+            return self.finish(Status.VALID, self.inc, "optimal (the incumbent meets the LP bound)")
         return None
 
     def lazy_mip(self) -> RouteResult:
@@ -571,13 +570,13 @@ class _Search:
                 seq = model.start_path(z)
                 if route_data.seq_score(self.data, seq) + route_data.EPS < self.inc_s:  # cannot happen: the MIP is exact
                     seq = self.inc
-                return self.finish(Status.EXACT, seq, f"optimal after {self.rounds['mip']} MIP solves")
+                return self.finish(Status.VALID, seq, f"optimal after {self.rounds['mip']} MIP solves")
             if st != "optimal":
                 self.add_cuts(cyc)
                 return self.finish(Status.TIMEOUT, self.inc, f"the budget ended the search ({st})", self.ran_out())
             self.add_cuts(cyc)
             if self.closed():
-                return self.finish(Status.EXACT, self.inc, "optimal (the incumbent meets the bound)")
+                return self.finish(Status.VALID, self.inc, "optimal (the incumbent meets the bound)")
 
 
 @contextlib.contextmanager
