@@ -41,12 +41,13 @@ printed by ``synchron planners``):
 - ``valid``: an answer satisfying every constraint (a route within the
   budget, a valid path), with no proof of optimality (``RouteResult.gap``
   says how far a bound leaves it);
-- ``violating``: the search ended on its own (``converged``) with a best
-  effort that breaks a constraint (a path with a violation, a route over the
+- ``violating``: the search ended (converged, or its work or evaluation
+  budget was spent) without a valid answer; the best effort attached, if
+  any, breaks a constraint (a path with a violation, a route over the
   budget);
-- ``timeout``: a limit (wall-clock cap, work or evaluation budget;
-  ``stopped_by`` names it) ended the search before any valid answer was
-  found; the best effort so far is attached if any;
+- ``timeout``: the wall-clock cap ended the search before any valid answer
+  was found; the best effort so far is attached if any (a valid answer
+  found before the cap is ``valid``, with ``stopped_by`` ``wall_clock``);
 - ``infeasible``: the instance has no valid answer (proven, or evident);
 - ``invalid_input``: the problem, the termination or a parameter is
   malformed (the message names the field);
@@ -54,8 +55,8 @@ printed by ``synchron planners``):
 
 Planners state ``valid`` or ``violating`` for an answer they judged;
 :meth:`Planner.plan` settles it (:func:`planners.problems.settled_status`):
-``optimal`` where a bound is met, ``timeout`` where a limit ended a search
-without a valid answer. Records of earlier versions named ``valid``
+``optimal`` where a bound is met; without a valid answer, ``timeout`` when
+the cap ended the search, else ``violating``. Records of earlier versions named ``valid``
 ``exact`` and ``violating`` ``approximate``: :meth:`Status.parse` reads both.
 
 What stopped the search is a separate field, ``stopped_by`` (see

@@ -69,11 +69,13 @@ STATUS_MEANINGS = (
     (Status.VALID, "yes", "satisfies every constraint (a route within its time budget; a path clear of land, "
                           "obstacles and the vehicle's limits in the planner's belief), with no proof of "
                           "optimality (heuristics; milp with a gap > 0: see its gap)"),
-    (Status.VIOLATING, "no", "the search ended on its own (converged) with a best effort that breaks a constraint "
-                             "(a path with a violation, a route over its budget): attached, never to be flown"),
-    (Status.TIMEOUT, "no", "a limit (the wall-clock cap, the work or evaluation budget: stopped_by names it) ended "
-                           "the search before a valid answer was found; the best effort so far, which breaks a "
-                           "constraint, is attached when there is one"),
+    (Status.VIOLATING, "no", "the search ended (converged, or its work or evaluation budget was spent: stopped_by "
+                             "says which) without a valid answer; its best effort, attached when there is one, "
+                             "breaks a constraint (a path with a violation, a route over its budget): never to be "
+                             "flown"),
+    (Status.TIMEOUT, "no", "the wall-clock cap ended the search before a valid answer was found; the best effort so "
+                           "far, which breaks a constraint, is attached when there is one (a valid answer found "
+                           "before the cap is valid, with stopped_by wall_clock)"),
     (Status.INFEASIBLE, "no", "no valid answer exists (proven, or evident: the goal on land, no route within the "
                               "budget)"),
     (Status.INVALID_INPUT, "no", "the problem, the termination or a parameter is malformed (the message names the "
@@ -84,14 +86,14 @@ STATUS_MEANINGS = (
 
 def settled_status(res) -> Status:
     """The status a finished search states (:data:`STATUS_MEANINGS`): a valid
-    route with a proven bound met is ``optimal``; an answer that breaks a
-    constraint is ``timeout`` when a limit (``res.stopped_by`` other than
-    ``converged``) ended the search, else ``violating``; others as given."""
+    route with a proven bound met is ``optimal``; a search without a valid
+    answer is ``timeout`` when the wall-clock cap ended it
+    (``res.stopped_by``), else ``violating``; others as given."""
     status = Status.parse(res.status)
     if status == Status.VALID and getattr(res, "optimal", None) is True:
         return Status.OPTIMAL
-    if status == Status.VIOLATING and res.stopped_by and res.stopped_by != "converged":
-        return Status.TIMEOUT
+    if status in (Status.VIOLATING, Status.TIMEOUT):
+        return Status.TIMEOUT if res.stopped_by == "wall_clock" else Status.VIOLATING
     return status
 
 

@@ -13,6 +13,7 @@ from models.scenario import load_scenario
 from scenario_ranges import WCOFS
 
 NETCDF = f"""
+base = "none"
 [area]
 x = [0, 45000]
 y = [0, 40000]
@@ -105,7 +106,7 @@ TINY_CORE = 'vortices = [{x = 1500, y = 0, strength = 1e6, radius = 0.001}]\n'
 def _tiny_core_problem(evolve: bool):
     from mission.problems import leg_problem
 
-    text = '[current]\nkind = "lamb"\n' + ("evolve = true\n" if evolve else "") + TINY_CORE
+    text = 'base = "none"\n[current]\nkind = "lamb"\n' + ("evolve = true\n" if evolve else "") + TINY_CORE
     return leg_problem(load_scenario(text=text))
 
 
@@ -158,7 +159,7 @@ def test_worlds_without_a_fine_length_scale_are_refined_as_before():
     from mission.problems import leg_problem
     from planners.path.evaluation import evaluate_paths
 
-    prob = leg_problem(load_scenario(text='[current]\nkind = "lamb"\n'
+    prob = leg_problem(load_scenario(text='base = "none"\n[current]\nkind = "lamb"\n'
                                           'vortices = [{x = 1500, y = 0, strength = 5e3, radius = 300}]\n'))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -202,7 +203,7 @@ def test_ompl_on_a_1_m_area_gives_a_clear_answer(planner):
     from planners.base import Termination
     from planners.registry import make
 
-    prob = leg_problem(load_scenario(text="[area]\nx = [0, 1]\ny = [0, 1]\n[leg]\nstart = [0.1, 0.1, 10]\n"
+    prob = leg_problem(load_scenario(text="base = 'none'\n[area]\nx = [0, 1]\ny = [0, 1]\n[leg]\nstart = [0.1, 0.1, 10]\n"
                                           "goal = [0.9, 0.9, 10]\n"))
     res = make("path", f"ompl:planner={planner}").plan(prob, Termination(wall_s=1.0), seed=0)
     assert res.status.value == "valid" and res.valid, res.message

@@ -69,7 +69,7 @@ def test_milp_matches_brute_force(seed, n, closed):
     if best == -math.inf:
         assert r.status == Status.INFEASIBLE
         return
-    assert r.status == Status.VALID, r.message
+    assert r.status == Status.OPTIMAL and r.optimal, r.message  # proven: the bound meets the route
     assert r.feasible and p.check_route(r.sequence) is None
     assert r.score == pytest.approx(best)
     assert r.bound == pytest.approx(best) and r.gap == pytest.approx(0.0)
@@ -80,7 +80,7 @@ def test_milp_mtz_matches_brute_force(seed, n, closed):
     p = random_problem(seed, n, closed)
     best, _ = brute_force(p)
     r = make("route", "milp:subtours=mtz").plan(p, Termination(wall_s=30), seed=0)
-    assert r.status == Status.VALID and r.score == pytest.approx(best)
+    assert r.status == Status.OPTIMAL and r.score == pytest.approx(best)
 
 
 def test_milp_unreachable_end_is_infeasible():
@@ -101,7 +101,7 @@ def test_milp_node_budget_reports_incumbent_and_valid_bound():
     p = load_instance(path)
     # the node budget ends the search: the wall-clock cap is only a generous guard (a loaded machine stretches it)
     r = make("route", "milp:max_nodes=20,incumbent=greedy").plan(p, Termination(wall_s=600), seed=0)
-    assert r.status == Status.VALID and r.feasible
+    assert r.status == (Status.OPTIMAL if r.optimal else Status.VALID) and r.feasible
     assert r.bound is not None and r.bound >= known_value(path).value - 1e-9 >= r.score - 1e-9
     if not r.optimal:
         assert r.stopped_by == "work_budget" and r.gap == pytest.approx((r.bound - r.score) / r.bound)
@@ -116,7 +116,7 @@ def test_milp_node_budget_reports_incumbent_and_valid_bound():
 def test_milp_proves_a_tsiligirides_optimum():
     path = DATA_ROOT / "classic/tsiligirides/set1/tsiligirides_problem_1_budget_40.txt"
     r = make("route", "milp").plan(load_instance(path), Termination(wall_s=60), seed=0)
-    assert r.status == Status.VALID and r.score == known_value(path).optimum == r.bound
+    assert r.status == Status.OPTIMAL and r.score == known_value(path).optimum == r.bound
 
 
 # ----------------------------------------------------------------------- aco, greedy
@@ -329,4 +329,5 @@ def test_closed_tour_empty_route_is_exported_as_the_start():
     p = RouteProblem(travel_time=T, time_budget_s=50.0, start=1, end=1, node_prize=[5, 7, 9])
     for spec in ("aco", "greedy", "milp"):
         r = make("route", spec).plan(p, Termination(wall_s=10), seed=0)
-        assert r.status == Status.VALID and r.sequence == [1] and r.score == 7 and r.feasible
+        assert r.status == (Status.OPTIMAL if spec == "milp" else Status.VALID), spec
+        assert r.sequence == [1] and r.score == 7 and r.feasible

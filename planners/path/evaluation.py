@@ -379,7 +379,7 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
 
     Without an explicit ``status`` it is ``valid`` when the path is valid and
     ``violating`` otherwise (:meth:`planners.base.Planner.plan` then settles a
-    violating answer that a limit stopped as ``timeout``).
+    violating answer that the wall-clock cap stopped as ``timeout``).
     """
     S = np.asarray(samples, float)
     ev = evaluate_paths(problem, S[None], penalty_s_per_m)
