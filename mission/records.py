@@ -105,9 +105,14 @@ class MissionRecord:
     #: W_M's rule: a task edge flown the first time adds its weight, any other edge flown the first time 1
     weight_collected: float = 0.0
     n_tasks_done: int = 0
-    #: the part of weight_collected from tasks, and the transit legs (first-time edges without a task)
+    #: how weight_collected is made (with survey_weight): the task edges flown the first time (their weight,
+    #: their count), the other edges flown the first time that weigh (1 each by W_M's rule: weight, count),
+    #: and those that weigh 0 (hops between one survey area's pattern ends)
     weight_from_tasks: float = 0.0
+    n_task_legs: int = 0
+    weight_from_transits: float = 0.0
     n_transit_legs: int = 0
+    n_free_legs: int = 0
     distance_m: float = 0.0
     flown_sequence: list = field(default_factory=list)
     #: pieces of the flown track that touched land or entered a true obstacle

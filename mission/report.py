@@ -272,7 +272,11 @@ def table2_markdown() -> str:
               "## The summary line", "",
               "It says whether the vehicle arrived and with how much time left, and how the weight is made "
               "(W_M's rule): each task edge flown the first time adds its weight, every other edge flown the first "
-              "time adds 1, e.g. `weight 68: 50 from 6 tasks, 18 from 18 transit legs at 1 each (W_M's rule)`.",
+              "time adds 1, e.g. `weight 68 = 50 from 6 tasks + 18 from 18 transit legs (1 each, W_M's rule)`. "
+              "With survey areas, a survey leg adds its pattern's weight times the share of the pattern's lines "
+              "it flew, and a hop between two pattern ends of one area adds 0: `weight 23.4 = 10 from 1 task + "
+              "8.4 from survey areas (2 patterns of 1 area) + 5 from 5 transit legs (1 each, W_M's rule; 3 hops "
+              "between one area's pattern ends count 0)`.",
               ""]
     return "\n".join(lines)
 
@@ -295,18 +299,43 @@ def _guard_note(rec: dict) -> str:
     return f", guard {rec.get('cpu_guard_s', 0.0):.1f} s ({keeps}, K = {g.get('members', '?')})"
 
 
+def _weight(v: float) -> str:
+    """A weight as the table prints it: whole numbers without decimals, shares of a survey pattern with one."""
+    return f"{v:.0f}" if abs(v - round(v)) < 0.05 else f"{v:.1f}"
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'s' if n != 1 else ''}"
+
+
+def _survey_part(rec: dict) -> str:
+    """"8.4 from survey areas (2 patterns of 1 area)" for a record with survey weight, else ""."""
+    weight = float(rec.get("survey_weight") or 0.0)
+    areas = [a for a in rec.get("survey_areas") or [] if any(p.get("flown_share", 0.0) > 0 for p in a["patterns"])]
+    if not areas:
+        return ""
+    n = sum(1 for a in areas for p in a["patterns"] if p.get("flown_share", 0.0) > 0)
+    return f"{_weight(weight)} from survey areas ({_plural(n, 'pattern')} of {_plural(len(areas), 'area')})"
+
+
 def weight_made(rec: dict) -> str:
-    """How the weight collected is made (W_M's rule): "weight 68: 50 from 6
-    tasks, 18 from 18 transit legs at 1 each (W_M's rule)"; the total and the
-    tasks alone for a record without the parts."""
-    total, n_tasks = float(rec.get("weight_collected", 0.0)), int(rec.get("n_tasks_done", 0))
+    """How the weight collected is made (W_M's rule): "weight 68 = 50 from 6
+    tasks + 18 from 18 transit legs (1 each, W_M's rule)", with the survey
+    areas' share and the hops between one area's pattern ends (weight 0);
+    the total and the tasks alone for a record without the parts."""
+    total, n_done = float(rec.get("weight_collected", 0.0)), int(rec.get("n_tasks_done", 0))
     if "weight_from_tasks" not in rec:
-        return f"weight {total:.0f} from {n_tasks} tasks"
-    tasks, n_transit = float(rec["weight_from_tasks"]), int(rec.get("n_transit_legs", 0))
-    transit = total - tasks
-    each = " at 1 each" if abs(transit - n_transit) < 1e-9 else ""
-    return (f"weight {total:.0f}: {tasks:.0f} from {n_tasks} task{'s' if n_tasks != 1 else ''}, {transit:.0f} from "
-            f"{n_transit} transit leg{'s' if n_transit != 1 else ''}{each} (W_M's rule)")
+        return f"weight {_weight(total)} from {n_done} tasks"
+    tasks = float(rec["weight_from_tasks"])
+    n_tasks, n_transit = int(rec.get("n_task_legs", n_done)), int(rec.get("n_transit_legs", 0))
+    transit = float(rec.get("weight_from_transits", total - tasks - float(rec.get("survey_weight") or 0.0)))
+    parts = [f"{_weight(tasks)} from {_plural(n_tasks, 'task')}", _survey_part(rec),
+             f"{_weight(transit)} from {_plural(n_transit, 'transit leg')}"]
+    rule = ("1 each, " if abs(transit - n_transit) < 1e-9 else "") + "W_M's rule"
+    free = int(rec.get("n_free_legs", 0))
+    if free:
+        rule += f"; {_plural(free, 'hop')} between one area's pattern ends count 0"
+    return f"weight {_weight(total)} = " + " + ".join(p for p in parts if p) + f" ({rule})"
 
 
 def summary_line(rec: dict) -> str:

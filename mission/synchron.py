@@ -466,14 +466,8 @@ class _Mission:
             self._credit_survey(leg, row)
         elif row.outcome == "arrived":
             i, j = sorted((self.node, goal_node))
-            if (i, j) not in self.used and not leg.home:  # W_M's rule: a task's weight, else 1 per edge
-                w = float(self.net.weights[i, j])
-                r.weight_collected += w
-                if self.net.task[i, j]:
-                    r.n_tasks_done += 1
-                    r.weight_from_tasks += w
-                else:
-                    r.n_transit_legs += 1
+            if (i, j) not in self.used and not leg.home:
+                self._credit_edge(i, j)
         if row.outcome == "arrived":
             i, j = sorted((self.node, goal_node))
             self.used.add((i, j))
@@ -485,6 +479,23 @@ class _Mission:
             self.bar.update(1)
             self.bar.set_postfix(node=self.node + 1, left=f"{self.remaining:.0f}s")
         return row
+
+    def _credit_edge(self, i: int, j: int) -> None:
+        """W_M's rule for an edge flown the first time (0-based ``i < j``): a
+        task's weight, else the edge's (1; 0 between one survey area's
+        pattern ends), booked by kind so the summary can say how the weight
+        is made (:func:`mission.report.weight_made`)."""
+        r, w = self.rec, float(self.net.weights[i, j])
+        r.weight_collected += w
+        if self.net.task[i, j]:
+            r.n_tasks_done += 1
+            r.n_task_legs += 1
+            r.weight_from_tasks += w
+        elif w > 0:
+            r.n_transit_legs += 1
+            r.weight_from_transits += w
+        else:
+            r.n_free_legs += 1
 
     def _credit_survey(self, leg: LegFlight, row: LegRecord) -> None:
         """A survey leg's weight: its pattern's, times the share of the

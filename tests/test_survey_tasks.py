@@ -227,6 +227,20 @@ def test_a_mission_flies_the_patterns_it_chose_and_covers_their_water(flown):
     assert [a["weight_collected"] for a in rec["survey_areas"]] == pytest.approx([6.0, 4.0])
 
 
+def test_the_summary_says_how_the_weight_is_made_with_survey_areas(flown):
+    from mission.report import summary_line, weight_made
+
+    _, _, _, rec = flown
+    assert rec["weight_from_tasks"] + rec["survey_weight"] + rec["weight_from_transits"] == pytest.approx(
+        rec["weight_collected"])
+    transits = [leg for leg in rec["legs"] if not leg.get("survey")]  # no task edges in this network
+    assert rec["n_task_legs"] == 0 and rec["n_transit_legs"] + rec["n_free_legs"] == len(transits)
+    text = weight_made(rec)
+    assert text.startswith(f"weight {rec['weight_collected']:.0f} = 0 from 0 tasks + 10 from survey areas "
+                           f"(2 patterns of 2 areas) + {rec['n_transit_legs']} from {rec['n_transit_legs']} transit ")
+    assert "(1 each, W_M's rule" in text and text in summary_line(rec)
+
+
 def test_the_exports_carry_the_pattern(flown):
     code, d, out, rec = flown
     legs = [leg for leg in rec["legs"] if leg.get("survey")]

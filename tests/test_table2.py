@@ -220,10 +220,11 @@ def test_the_summary_says_how_the_weight_is_made(mission):
         tasks, n_tasks = (tasks + w, n_tasks + 1) if is_task else (tasks, n_tasks)
         transit, n_transit = (transit, n_transit) if is_task else (transit + w, n_transit + 1)
     assert rec["weight_collected"] == pytest.approx(tasks + transit)
-    expect = (f"weight {tasks + transit:.0f}: {tasks:.0f} from {n_tasks} tasks, {transit:.0f} from {n_transit} "
-              f"transit leg{'s' if n_transit != 1 else ''} at 1 each (W_M's rule)")
+    expect = (f"weight {tasks + transit:.0f} = {tasks:.0f} from {n_tasks} tasks + {transit:.0f} from {n_transit} "
+              f"transit leg{'s' if n_transit != 1 else ''} (1 each, W_M's rule)")
     assert weight_made(rec) == expect and expect in summary_line(rec)
-    old = {k: v for k, v in rec.items() if k not in ("weight_from_tasks", "n_transit_legs")}
+    assert (rec["n_task_legs"], rec["n_transit_legs"], rec["n_free_legs"]) == (n_tasks, n_transit, 0)
+    old = {k: v for k, v in rec.items() if not k.startswith(("weight_from", "n_task_legs", "n_transit", "n_free"))}
     assert weight_made(old) == f"weight {rec['weight_collected']:.0f} from {rec['n_tasks_done']} tasks"
 
 
