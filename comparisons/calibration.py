@@ -73,8 +73,10 @@ def calibration_figure(table: list, path, title: str = "", tolerance: float = 0.
                     label=f"within {100 * tolerance:.0f} points")
     for r in table:
         x = axis(r["mean_predicted"])
+        judged = {True: ("tab:blue", "within the tolerance"), False: ("tab:red", "outside the tolerance"),
+                  None: ("0.5", "too few plans to judge")}[r["within"]]
         ax.errorbar([x], [r["observed"]], yerr=[[r["observed"] - r["low"]], [r["high"] - r["observed"]]], fmt="o",
-                    color="tab:blue" if r["within"] is not False else "tab:red", capsize=3)
+                    color=judged[0], capsize=3, label=f"bin {judged[1]}: observed frequency (interval)")
         ax.annotate(str(r["n"]), (x, r["observed"]), textcoords="offset points", xytext=(4, 6), fontsize=8)
     ticks = [0.0, 0.9, 0.99, 0.999, 0.9999]
     ax.set_xticks(axis(ticks), [f"{t:g}" for t in ticks])

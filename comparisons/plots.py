@@ -437,13 +437,19 @@ def kinematics_figure(stats: dict, limits: dict, path, title: str = "", max_boxe
                 "whishi": r[_Q["p95"]], "mean": r[_Q["mean"]], "fliers": [], "label": f"{i:g}"}
                for i, r in zip(pos, rows[idx])]
         width = 0.6 * float(np.min(np.diff(pos))) if len(pos) > 1 else 0.6
-        ax.bxp(bxp, positions=pos, widths=width,
-               showmeans=True, meanprops={"marker": "x", "markeredgecolor": "tab:red"},
-               boxprops={"color": "tab:blue"}, medianprops={"color": "tab:blue"}, manage_ticks=False)
+        parts = ax.bxp(bxp, positions=pos, widths=width,
+                       showmeans=True, meanprops={"marker": "x", "markeredgecolor": "tab:red"},
+                       boxprops={"color": "tab:blue"}, medianprops={"color": "#e65100", "linewidth": 2.0},
+                       whiskerprops={"color": "tab:blue", "linestyle": (0, (4, 2))}, manage_ticks=False)
+        _label_boxes(parts)
+        for kind, text in (("boxes", "population quartiles (box)"), ("whiskers", "whiskers: 5-95 %"),
+                           ("caps", "whiskers: 5-95 %"), ("means", "mean (cross)")):
+            for a in parts.get(kind, []):
+                a.set_label(text)
         lo, hi = (limits.get(name) or (None, None))
         for v in (lo, hi):
             if v is not None:
-                ax.axhline(v, color="tab:red", ls="--", lw=1.2)
+                ax.axhline(v, color="tab:red", ls="--", lw=1.2, label="limit")
         ax.set_xlabel("iteration")
         ax.set_ylabel((labels or {}).get(name, name))
         ax.grid(True, alpha=0.3)
@@ -451,5 +457,8 @@ def kinematics_figure(stats: dict, limits: dict, path, title: str = "", max_boxe
         ax.set_visible(False)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    from mission.maps import unique_legend
+
+    unique_legend(fig, loc="lower center", ncol=5, fontsize=8)  # one legend under the panels, on no box
     return save(fig, path)

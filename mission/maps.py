@@ -503,6 +503,14 @@ def set_map_axes(ax, x_range, y_range) -> None:
     ax.set_ylabel("y north (m)")
 
 
+def _flat(container) -> list:
+    """The artists of a container (an errorbar's holds tuples of cap lines and bar collections)."""
+    out = []
+    for p in container:
+        out += _flat(p) if isinstance(p, (tuple, list)) else [] if p is None else [p]
+    return out
+
+
 def unnamed_marks(fig) -> list[str]:
     """The marks of ``fig`` that no legend entry (by label, or the label of
     the bar container they belong to), colour bar (its mappable, or an image
@@ -532,7 +540,7 @@ def unnamed_marks(fig) -> list[str]:
         if hasattr(ax, "_colorbar") or not ax.get_visible():
             continue
         keyed = {id(k.Q) for k in ax.get_children() if isinstance(k, QuiverKey)}
-        in_named = {id(p) for c in ax.containers if c.get_label() in names for p in c}
+        in_named = {id(p) for c in ax.containers if c.get_label() in names for p in _flat(c)}
         spines = set(map(id, ax.spines.values()))
         for a in ax.get_children():
             if a is ax.patch or id(a) in spines or not a.get_visible() or id(a) in in_named:

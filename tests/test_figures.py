@@ -41,6 +41,7 @@ def _drawn_in_view(fig) -> set[str]:
 
 def assert_legend_matches_drawn(fig, proxies=()):
     """Every legend entry names a mark drawn in view (or a stated proxy), and every mark drawn is named."""
+    fig.canvas.draw()  # the layout and the axes' limits as they are written
     entries = _legend_entries(fig)
     missing = entries - _drawn_in_view(fig) - set(proxies)
     assert not missing, f"legend entries with nothing drawn in view: {sorted(missing)}"
@@ -61,13 +62,13 @@ def _marker_boxes(ax):
     return out
 
 
-def assert_labels_clear(ax):
-    """No boxed label overlaps another boxed label or any marker of the axes."""
+def assert_labels_clear(ax, boxed_only: bool = True):
+    """No boxed label (every label, ``boxed_only=False``) overlaps another label or any marker of the axes."""
     fig = ax.figure
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
-    labels = [t for t in ax.texts if t.get_bbox_patch() is not None and t.get_text()]
-    boxes = [t.get_bbox_patch().get_window_extent(renderer) for t in labels]
+    labels = [t for t in ax.texts if (t.get_bbox_patch() is not None or not boxed_only) and t.get_text()]
+    boxes = [(t.get_bbox_patch() or t).get_window_extent(renderer) for t in labels]
     for i, a in enumerate(boxes):
         for j, b in enumerate(boxes[i + 1:], i + 1):
             assert not a.overlaps(b), f"labels {labels[i].get_text()!r} and {labels[j].get_text()!r} overlap"
@@ -286,4 +287,128 @@ def test_box_plot_legend_tells_box_whiskers_median_apart_and_covers_no_panel():
         box = legend.get_window_extent()
         assert not any(box.overlaps(a.get_window_extent()) for a in fig.axes if a.get_visible())
     finally:
+        plt.close(fig)
+
+
+# --------------------------------------------------------------------------- the suites' and the flight's figures
+
+
+@pytest.fixture
+def saved(monkeypatch):
+    """The figures the comparison helpers would write, kept open (``comparisons.plots.save`` captured)."""
+    import comparisons.plots as plots
+
+    figs = []
+    monkeypatch.setattr(plots, "save", lambda fig, path: figs.append(fig) or Path(path))
+    yield figs
+    for fig in figs:
+        plt.close(fig)
+
+
+def test_convergence_plot_names_its_bands_reference_and_floor():
+    from comparisons.plots import convergence_plot
+
+    rng = np.random.default_rng(1)
+    curves = {p: [list(np.minimum.accumulate(rng.uniform(0.01, 1.0, 30))) for _ in range(5)] for p in ("aco", "milp")}
+    fig = convergence_plot(curves, "relative error", hline=0.05, floor=0.01, hline_label="5 % of the optimum")
+    try:
+        assert_legend_matches_drawn(fig)
+        entries = _legend_entries(fig)
+        assert {"aco: median (n=5)", "milp: median (n=5)", "5 % of the optimum", "0.01: at or below (exact)",
+                "interquartile range over runs (band)"} <= entries
+    finally:
+        plt.close(fig)
+
+
+def test_scaling_figure_names_each_planners_medians(saved):
+    from comparisons.plots import scaling_figure
+
+    scaling_figure({"aco": [(20, 1.0), (20, 1.2), (50, 2.0)], "milp": [(20, 3.0), (50, 9.0), (50, 8.0)]}, "x.png",
+                   "nodes", "CPU time (s)")
+    (fig,) = saved
+    assert_legend_matches_drawn(fig)
+    assert _legend_entries(fig) == {"aco", "milp"}
+
+
+def test_path_map_figure_names_its_paths_and_marks(saved):
+    from comparisons.cases import zermelo_problem
+    from comparisons.plots import path_map_figure
+
+    prob = zermelo_problem()
+    line = np.linspace(prob.start, prob.goal, 20)
+    bowed = line + np.c_[np.zeros(20), 300 * np.sin(np.linspace(0, np.pi, 20)), np.zeros(20)]
+    path_map_figure(prob, [{"label": "straight", "samples": line}, {"label": "bowed", "samples": bowed}], "x.png",
+                    title="two paths")
+    (fig,) = saved
+    assert_legend_matches_drawn(fig)
+    assert {"straight", "bowed", "start", "goal"} <= _legend_entries(fig)
+    assert_labels_clear(fig.axes[0])
+
+
+def test_kinematics_figure_names_its_boxes_means_and_limits(saved):
+    from comparisons.plots import kinematics_figure
+
+    rng = np.random.default_rng(2)
+
+    def rows(scale):
+        out = []
+        for _ in range(12):
+            v = np.sort(rng.normal(0, scale, 50))
+            out.append(list(np.percentile(v, [0, 5, 25, 50, 75, 95, 100])) + [float(v.mean())])
+        return out
+
+    kinematics_figure({"yaw_rate": rows(0.05), "pitch": rows(0.1)}, {"yaw_rate": (-0.1, 0.1), "pitch": (None, 0.3)},
+                      "x.png", labels={"yaw_rate": "yaw rate (rad/s)", "pitch": "pitch (rad)"})
+    (fig,) = saved
+    assert_legend_matches_drawn(fig)
+    entries = _legend_entries(fig)
+    assert {"limit", "mean (cross)", "median"} <= entries and any("quartiles" in e for e in entries)
+
+
+def test_calibration_figure_names_its_bins_and_counts_clear(saved):
+    from comparisons.calibration import calibration_figure
+
+    table = [{"mean_predicted": p, "observed": o, "low": o - 0.05, "high": min(o + 0.03, 1.0), "n": n, "within": w}
+             for p, o, n, w in ((0.9, 0.88, 12, True), (0.99, 0.95, 30, False), (0.999, 1.0, 80, True))]
+    calibration_figure(table, "x.png")
+    (fig,) = saved
+    assert_legend_matches_drawn(fig)
+    entries = _legend_entries(fig)
+    assert any("within" in e and "bin" in e for e in entries) and any("outside" in e for e in entries)
+    counts = assert_labels_clear(fig.axes[0], boxed_only=False)  # the plans per bin, above each point
+    assert sorted(t.get_text() for t in counts) == ["12", "30", "80"]
+
+
+def _synthetic_flight(record: dict):
+    """An Alog of a vehicle that flies the record's export plan exactly (NAV_* along the planned legs)."""
+    from mission.moos.alog import Alog
+    from mission.moos.check import planned_legs
+
+    entries = {"DEPLOY": [(0.0, "pMarineViewer", "true")]}
+    t = 1.0
+    for k, leg in enumerate(planned_legs(record), 1):
+        entries.setdefault("SYNCHRON_LEG", []).append((t, "pHelmIvP", str(k)))
+        for x, y, z in leg:
+            for name, v in (("NAV_X", x), ("NAV_Y", y), ("NAV_DEPTH", z), ("NAV_PITCH", 0.05)):
+                entries.setdefault(name, []).append((t, "uSimMarineV22", f"{v:.3f}"))
+            t += 10.0
+    entries["SYNCHRON_DONE"] = [(t, "pHelmIvP", "true")]
+    return Alog(0.0, entries)
+
+
+def test_the_moos_flight_figure_names_what_it_draws(monkeypatch, tmp_path):
+    import mission.io
+    from mission.moos.figure import plot_flight
+
+    record = json.loads((Path(__file__).parent / "data" / "moos" / "small_record.json").read_text())
+    figs = []
+    monkeypatch.setattr(mission.io, "atomic_savefig", lambda fig, path, **kw: figs.append(fig) or Path(path))
+    monkeypatch.setattr(plt, "close", lambda fig=None: None)  # keep it open for the checks
+    plot_flight(record, _synthetic_flight(record), tmp_path / "flight.png")
+    (fig,) = figs
+    try:
+        assert_legend_matches_drawn(fig)
+        assert {"planned path (record)", "start", "end", "leg ends (waypoints)"} <= _legend_entries(fig)
+    finally:
+        monkeypatch.undo()
         plt.close(fig)
