@@ -36,10 +36,10 @@ import numpy as np
 from comparisons import stats
 from comparisons.runner import RESERVED, Job
 from comparisons.store import row_key
-from planners.problems import Status
 from comparisons.suites import Case, Suite
 from mission.io import atomic_write_json, atomic_write_text
 from planners.base import to_jsonable
+from planners.problems import Status
 
 __all__ = ["Report", "assemble", "summary_rows", "aggregates", "aggregate_label", "render_markdown", "write_report",
            "write_results", "fmt", "fmt_ratio", "fmt_aggregate",

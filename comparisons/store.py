@@ -28,7 +28,12 @@ import json
 import os
 from pathlib import Path
 
-from mission.io import OutputError, atomic_write_bytes, atomic_write_text, check_output_file
+from mission.io import (
+    OutputError,
+    atomic_write_bytes,
+    atomic_write_text,
+    check_output_file,
+)
 from planners.base import to_jsonable
 from planners.problems import LEGACY_STATUS
 

@@ -65,9 +65,8 @@ TABLE2_COLUMNS = (
     ("T_left", "s", "time left in the battery after the leg: T_Total of its route plan less the T_path of the "
                     "plan's legs so far"),
     ("FM_re", "", "1: TOM-P re-planned the route at the leg's end, because the leg overran (the re-plan rule) or "
-                  "the rest of the route no longer fitted the battery (the risk guard: P_home below 1 - risk; the reserve "
-                  "guard: short of its reserve); 0: no re-plan; done: the "
-                  "destination; cut: the battery guard turned the vehicle home during the leg; home: the planned "
+                  "the rest of the route no longer fitted the battery (the risk guard: P_home below 1 - risk; the "
+                  "reserve guard: short of its reserve); 0: no re-plan; done: the destination; cut: the battery guard turned the vehicle home during the leg; home: the planned "
                   "leg to the destination after the route was cut; empty: the battery ran out on the leg"),
 )
 
@@ -84,7 +83,8 @@ def replan_rule(rec: dict | None = None) -> str:
         text = (f"T_path > T_eps x (1 + {100 * share:g} %) + {sec:g} s (mission.overrun_tolerance = {share:g}, "
                 f"mission.overrun_tolerance_s = {sec:g})")
     text = (f"TOM-P re-plans the route at a waypoint when the leg took {text} (the paper's rule T_path > T_eps, "
-            f"with a tolerance), or when the rest of the route no longer fits the battery with the guard's reserve")
+            f"with a tolerance), or when the rest of the route no longer fits the battery (the risk guard: P_home "
+            f"below 1 - risk; the reserve guard: short of its reserve)")
     if rec is not None and rec.get("legs"):
         why = [leg.get("replan_reason") for leg in rec["legs"] if leg.get("replan")]
         if why and all(w for w in why):

@@ -7,8 +7,8 @@ Each rule ``SHARE:SECONDS`` sets ``[mission] overrun_tolerance = SHARE`` and
 ``overrun_tolerance_s = SECONDS`` (TOM-P re-plans after a leg that took T_path
 > T_eps (1 + SHARE) + SECONDS) on the cases of ``synchron compare
 mission-montecarlo`` (the same seeds, waypoint counts and budget; aco+firefly on
-their work budgets: deterministic; rule 0:0 is the suite's own run of the same commit). Prints per rule: arrivals, collisions,
-route cuts, re-plans after an overrun (of the route re-plans), the median and
+their work budgets: deterministic; rule 0:0 is the suite's own run of the same commit).
+Prints per rule: arrivals, collisions, route cuts, re-plans after an overrun (of the route re-plans), the median and
 range of weight and of the time left, the summed CPU time, and against the
 first rule, mission by mission: how many collected more / less weight, and
 the mean change of weight and of the time left. ``--out`` also writes every

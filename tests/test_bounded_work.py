@@ -203,8 +203,8 @@ def test_ompl_on_a_1_m_area_gives_a_clear_answer(planner):
     from planners.base import Termination
     from planners.registry import make
 
-    prob = leg_problem(load_scenario(text="base = 'none'\n[area]\nx = [0, 1]\ny = [0, 1]\n[leg]\nstart = [0.1, 0.1, 10]\n"
-                                          "goal = [0.9, 0.9, 10]\n"))
+    prob = leg_problem(load_scenario(text="base = 'none'\n[area]\nx = [0, 1]\ny = [0, 1]\n"
+                                          "[leg]\nstart = [0.1, 0.1, 10]\ngoal = [0.9, 0.9, 10]\n"))
     res = make("path", f"ompl:planner={planner}").plan(prob, Termination(wall_s=1.0), seed=0)
     assert res.status.value == "valid" and res.valid, res.message
     assert res.travel_time_s == pytest.approx(0.8 * 2 ** 0.5 / 2.5, rel=1e-6)

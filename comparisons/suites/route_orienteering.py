@@ -122,8 +122,9 @@ class RouteOrienteering(Suite):
         kv = known_value(case.params["file"])
         if kv is None:
             return {"value": None, "status": "error", "message": "no known value for this instance"}
-        return {"value": kv.value, "optimum": kv.optimum, "status": "optimal" if kv.optimum else "valid", "value_type": kv.kind,
-                "nodes": self.problem(case).n}
+        proven = kv.optimum is not None  # a proven optimum, else a published heuristic's score
+        return {"value": kv.value, "optimum": kv.optimum, "status": "optimal" if proven else "valid",
+                "value_type": kv.kind, "nodes": self.problem(case).n}
 
     def run(self, case: Case, planner: str, *, seed: int, budget_s: float) -> dict:
         from planners.registry import make
