@@ -264,7 +264,7 @@ def table2_markdown() -> str:
              "and, unless `--quiet`, this legend. The same numbers are in `record.json` (`route_plans[]`, "
              "`legs[]`).", "",
              "| column | unit | meaning |", "|---|---|---|"]
-    lines += [f"| `{col}` | {unit} | {cell(text)} |" for col, unit, text in TABLE2_COLUMNS]
+    lines += [f"| `{col}` | {unit + ' ' if unit else ''}| {cell(text)} |" for col, unit, text in TABLE2_COLUMNS]
     lines += ["", "## The re-plan rule", "", replan_rule(None) + " The tolerances' defaults are in "
               "docs/scenario.md (`[mission]`); the legend under the table prints the mission's own values and "
               "how many re-plans each cause made. Each leg that ends in a re-plan has `replan_reason` in the "

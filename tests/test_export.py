@@ -99,7 +99,10 @@ def test_moos_legs_hand_over_without_a_gap(tmp_path, dense):
     blocks, text, origin = moos_blocks(tmp_path, dense)
     rec = make_record()
     assert origin == ORIGIN
-    assert f"synchron mission export: {len(rec['legs'])} legs, and leg 1 the lead-in" in text
+    n = len(rec["legs"])
+    header = " ".join(ln[2:].strip() for ln in text.splitlines() if ln.startswith("//"))
+    assert f"synchron mission export: {n + 1} legs (waypoint behaviours) = 1 lead-in + {n} " in header
+    assert f"legs 2-{n + 1} are the record's legs 1-{n} in order" in header
     assert "initialize SYNCHRON_LEG = 1" in text and "initialize DEPLOY = false" in text
     wpt = [b for b in blocks if b["kind"] == "BHV_Waypoint"]
     dep = [b for b in blocks if b["kind"] == "BHV_ConstantDepth"]

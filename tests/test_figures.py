@@ -228,12 +228,12 @@ def test_leg_adaptation_shows_panels_that_differ_and_lists_only_what_it_draws():
 def _straight_leg_figure(name: str):
     from mission.leg_output import leg_figure
     from mission.problems import leg_problem
-    from planners.base import Budget
+    from planners.base import Termination
     from planners.registry import make
 
     scen = load_scenario(EXAMPLES / name)
     problem = leg_problem(scen)
-    result = make("path", "straight").plan(problem, budget=Budget.of(10.0), seed=1)
+    result = make("path", "straight").plan(problem, Termination(wall_s=10.0), seed=1)
     return problem, leg_figure(problem, result)
 
 

@@ -19,6 +19,7 @@ from models.scenario import load_scenario
 #: out 6 km east to the task (waypoint 2), home 6.1 km west to waypoint 3, 1 km north of the start; still
 #: water at first (measured without error), 5600 s of battery: 1-2-3 is estimated at 4833 s
 SCRIPTED = """
+base = "none"
 seed = 1
 [area]
 x = [-1000, 7000]

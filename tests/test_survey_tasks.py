@@ -45,6 +45,7 @@ def write_areas(path, areas, origin=ORIGIN):
 def scenario_text(extra="", current="", budget=100000, areas="areas.geojson",
                   positions="[[500, 3000, 10], [6500, 3000, 10]]"):
     return f"""
+base = "none"
 [area]
 x = [0, 7000]
 y = [0, 6000]

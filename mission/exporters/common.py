@@ -164,9 +164,12 @@ class Route:
                 f" ({surveys} survey legs along their patterns)" if surveys else "")
         checked = sum(v != "not checked" for v in self.verdict)
         worse = sum(v == "worse than flown" for v in self.verdict)
+        why = (f": samples the {self.tolerance_m:g} m simplification had dropped, which the path verdict in the "
+               f"mission's truth needed back: without them a thinned stretch breaks a limit the flown path kept "
+               f"(clearance from land or obstacles, turn rate, pitch, depth)" if self.added_back else "")
         return (f"flown path thinned from {self.samples} samples to {self.points} points (tolerance "
                 f"{self.tolerance_m:g} m, spacing {self.min_spacing_m:g} m, largest deviation "
-                f"{self.max_deviation_m:.2f} m; {self.added_back} points put back by the path verdict; "
+                f"{self.max_deviation_m:.2f} m; {self.added_back} of them put back by the path verdict{why}; "
                 f"{checked}/{len(self.verdict)} legs checked" + (f", {worse} worse than flown" if worse else "") + ")")
 
 

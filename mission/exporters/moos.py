@@ -32,6 +32,7 @@ and repeated in the ``.bhv`` header comment.
 """
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -67,17 +68,31 @@ def _var(name: str, k: int) -> str:
     return f"SYNCHRON_{name}_{k:03d}"
 
 
+def _leg_count_lines(m: Mission, route: Route) -> list[str]:
+    """Why the file has one leg more than the record: leg 1 is the lead-in to
+    where the record's first leg starts (a record has no leg for it), and
+    which record legs are left out (none with a path to fly)."""
+    n = len(route.legs)
+    kind = "waypoint legs of the route" if not route.dense else "legs flown in the record"
+    text = (f"synchron mission export: {n} legs (waypoint behaviours) = 1 lead-in + {n - 1} {kind}. Leg 1, the "
+            f"lead-in, goes from wherever the vehicle is deployed to {route.legs[0].label.replace('to ', '', 1)}, "
+            f"where the record's first leg begins (the record has no leg for it); legs 2-{n} are the record's "
+            f"legs 1-{n - 1} in order.")
+    missing = len(m.legs) - (n - 1) if route.dense else 0
+    if missing > 0:
+        text += f" {missing} record leg{'s' if missing != 1 else ''} without path samples left out."
+    return textwrap.wrap(text, 70, initial_indent="// ", subsequent_indent="//   ")
+
+
 def _header(m: Mission, route: Route, origin_file: str) -> list[str]:
     zone = utm_zone(m.frame.origin_lat, m.frame.origin_lon)
     seq = " -> ".join(str(i + 1) for i in m.sequence)
     lat_line, lon_line = _origin_lines(m)
-    flown = len(route.legs) - 1
     return [
         "//--------------------------------------------------------------------",
-        f"// synchron mission export: {flown} legs, and leg 1 the lead-in to the first leg's start",
-        f"//   ({flown + 1} waypoint behaviours)",
+        *_leg_count_lines(m, route),
         f"// route (waypoint numbers): {seq}",
-        f"// points: {route.describe()}",
+        *textwrap.wrap(f"points: {route.describe()}", 70, initial_indent="// ", subsequent_indent="//   "),
         f"// MOOS local frame: x east, y north (m) from {lat_line.replace('  ', ' ')},",
         f"//   {lon_line} (UTM zone {zone} offsets, MOOS-IvP's USE_UTM geodesy);",
         f"//   #include \"{origin_file}\" in the .moos file's global section (the",
