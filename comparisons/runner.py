@@ -172,6 +172,19 @@ def _flat(out: dict) -> tuple[dict, dict]:
     return metrics, extra
 
 
+def _settle_status(metrics: dict) -> None:
+    """A row's status by today's names (:meth:`planners.problems.Status.parse`;
+    a suite that names none: ``valid``) and its success (default: a valid
+    answer); a status no version knows makes the row an ``error`` saying so."""
+    try:
+        status = Status.parse(metrics.get("status", "valid"))
+    except ValueError as exc:
+        metrics.update(status="error", success=False, message=f"the suite's row: {exc}")
+        return
+    metrics["status"] = status.value
+    metrics.setdefault("success", status.has_valid_answer)
+
+
 def execute(job: Job) -> dict:
     """Run one job and return its row. Never raises (except KeyboardInterrupt)."""
     t0 = time.perf_counter()
@@ -199,9 +212,7 @@ def execute(job: Job) -> dict:
     for k in RESERVED:
         if k in metrics:
             extra.setdefault("suite_" + k, metrics.pop(k))
-    metrics.setdefault("status", "valid")
-    metrics["status"] = Status.parse(metrics["status"]).value  # a suite's own status, by today's names
-    metrics.setdefault("success", Status(metrics["status"]).has_valid_answer)
+    _settle_status(metrics)
     metrics.setdefault("cpu_s", cpu)
     metrics.setdefault("wall_s", wall)
     metrics.setdefault("message", "")
