@@ -40,6 +40,7 @@ import numpy as np
 from comparisons.executors import ExecutorSpec, open_executor, parse_executor
 from comparisons.store import REFERENCE, Store
 from comparisons.suites import Case, Suite
+from planners.problems import Status
 
 __all__ = ["Job", "SweepResult", "run_seed", "plan_jobs", "execute", "sweep", "overrun",
            "hard_limit_s", "RESERVED"]
@@ -171,6 +172,19 @@ def _flat(out: dict) -> tuple[dict, dict]:
     return metrics, extra
 
 
+def _settle_status(metrics: dict) -> None:
+    """A row's status by today's names (:meth:`planners.problems.Status.parse`;
+    a suite that names none: ``valid``) and its success (default: a valid
+    answer); a status no version knows makes the row an ``error`` saying so."""
+    try:
+        status = Status.parse(metrics.get("status", "valid"))
+    except ValueError as exc:
+        metrics.update(status="error", success=False, message=f"the suite's row: {exc}")
+        return
+    metrics["status"] = status.value
+    metrics.setdefault("success", status.has_valid_answer)
+
+
 def execute(job: Job) -> dict:
     """Run one job and return its row. Never raises (except KeyboardInterrupt)."""
     t0 = time.perf_counter()
@@ -198,8 +212,7 @@ def execute(job: Job) -> dict:
     for k in RESERVED:
         if k in metrics:
             extra.setdefault("suite_" + k, metrics.pop(k))
-    metrics.setdefault("status", "exact")
-    metrics.setdefault("success", metrics["status"] not in ("error", "timeout", "invalid_input", "infeasible"))
+    _settle_status(metrics)
     metrics.setdefault("cpu_s", cpu)
     metrics.setdefault("wall_s", wall)
     metrics.setdefault("message", "")

@@ -35,6 +35,7 @@ def adaptation_scenario(seed: int, path_spec: str, budget_s: float, obstacles: b
     rng = np.random.default_rng(np.random.SeedSequence([seed, 707]))
     y0, y1 = rng.uniform(600, 2900, 2)
     text = f"""
+base = "none"
 seed = {seed}
 [area]
 x = [0, 3500]
@@ -110,7 +111,7 @@ class PathAdaptation(Suite):
         _, off = _fly(s, planner, budget_s, p["obstacles"], False)
         ok = on is not None and off is not None and on_rec.arrived
         row = {
-            "status": "exact" if ok and on["collisions"] == 0 else "approximate",
+            "status": "valid" if ok and on["collisions"] == 0 else "violating",
             "success": bool(ok and on["collisions"] == 0),
             "t_online_s": on["t_path_s"] if on else None,
             "t_offline_s": off["t_path_s"] if off else None,
