@@ -20,12 +20,14 @@ from them.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from models import linalg
 from models.limits import check_memory
 from models.spline import resample_polyline
 from models.vehicle import travel_time
@@ -63,7 +65,7 @@ def _densify(poly: np.ndarray, step_m: float) -> np.ndarray:
     """Resample a polyline (k, 3) with pieces of at most step_m (keeps its vertices)."""
     out = [poly[:1]]
     for a, b in zip(poly[:-1], poly[1:]):
-        n = max(int(np.ceil(np.linalg.norm(b - a) / step_m)), 1)
+        n = max(int(np.ceil(math.dist(b, a) / step_m)), 1)
         s = np.linspace(0, 1, n + 1)[1:, None]
         out.append(a + s * (b - a))
     return np.vstack(out)
@@ -116,7 +118,7 @@ class _WaterGrid:
         or less, ends included (the samples of :func:`_densify`)."""
         a2 = np.array([a[0], a[1], 0.0])
         ends = np.column_stack([bs[:, 0], bs[:, 1], np.zeros(len(bs))])
-        counts = np.array([max(int(np.ceil(np.linalg.norm(b - a2) / step_m)), 1) for b in ends])
+        counts = np.array([max(int(np.ceil(math.dist(b, a2) / step_m)), 1) for b in ends])
         seg = np.repeat(np.arange(len(ends)), counts + 1)
         first = np.concatenate([[0], np.cumsum(counts + 1)[:-1]])
         k = np.arange(len(seg)) - first[seg]
@@ -150,11 +152,11 @@ class _WaterGrid:
             for k in range(1, len(P) - 1):
                 a, v, b = P[k - 1], P[k], P[k + 1]
                 ab = b - a
-                t = np.clip(np.dot(v - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
+                t = np.clip(linalg.dot(v - a, ab) / max(linalg.dot(ab, ab), 1e-12), 0.0, 1.0)
                 target = a + t * ab
                 for lam in (1.0, 0.5, 0.25, 0.125, 0.0625):
                     cand = v + lam * (target - v)
-                    if np.linalg.norm(cand - v) < 1.0:
+                    if math.dist(cand, v) < 1.0:
                         break
                     if self.clear(a, cand) and self.clear(cand, b):
                         P[k] = cand

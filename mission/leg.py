@@ -42,6 +42,7 @@ import numpy as np
 from mission.guard import LegInProgress, RestOfRoute
 from mission.records import MAX_SURVEY_POINTS, MAX_TRACK_POINTS, LegRecord, search_summary, thin_track
 from mission.world import Flight, merge_judgements, timed_clearances
+from models import linalg
 from models.polyline import approach, remainder, rest_along
 from planners.base import PathProblem
 from planners.path.evaluation import path_result
@@ -105,7 +106,7 @@ def choose_fallback(belief, position, now: float, duration_s: float, speed: floa
     T = now + np.linspace(0.0, H, n + 1)
     c = np.asarray(belief.current.velocity(pos[None], now), float).reshape(-1)
     stay = np.repeat(pos[None], n + 1, axis=0)
-    cannot_hold = np.inf if np.linalg.norm(c[:2]) > speed else 0.0
+    cannot_hold = np.inf if linalg.norm(c[:2]) > speed else 0.0
     hold = score(stay, T)
     best = ((hold[0] - cannot_hold, hold[1] - cannot_hold), "hold", None)
     if best[0][0] < clearance_m:
@@ -207,7 +208,7 @@ class LegFlight:
         the move, a re-plan from the path the vehicle is on; else LOP-P
         warm-started from ``route``, TOM-P's polyline for the edge)."""
         m = self.m
-        if np.linalg.norm(m.pos - m.net.positions[m.node]) < 1.0:
+        if math.dist(m.pos, m.net.positions[m.node]) < 1.0:
             m.moving = None  # a leg begun at a waypoint: any heading (the vehicle turns there)
         # else a leg home from where the guard diverted the vehicle: it is still under way on its heading
         self.lead_in = m.moving
@@ -240,7 +241,7 @@ class LegFlight:
         (:func:`safe_prefix`); None when neither is valid and the goal is not
         reached (the vehicle must fall back)."""
         m = self.m
-        left = self.path.length_m if self.surveying else np.linalg.norm(self.goal - m.pos)  # a pattern may loop
+        left = self.path.length_m if self.surveying else math.dist(self.goal, m.pos)  # a pattern may loop
         if self.path.valid or left < 1.0:
             return self.path
         target = safe_prefix(self._problem(), self.path, m.vehicle.speed * m.world.sonar.sweep_period_s,
@@ -319,7 +320,7 @@ class LegFlight:
             self.outcome = "diverted"
 
     def at_goal(self) -> bool:
-        return bool(np.linalg.norm(self.goal - self.m.pos) < 1e-6)
+        return bool(math.dist(self.goal, self.m.pos) < 1e-6)
 
     # ------------------------------------------------------------------ where the vehicle is on its path
     def _problem(self) -> PathProblem:
@@ -395,7 +396,7 @@ class LegFlight:
         if self.surveying:
             if trigger == "update" and self.path.valid:  # the pattern is the task: flown on while it is safe
                 return self.path
-        elif np.linalg.norm(self.goal - m.pos) < m.cfg.finish_radius_m and trigger == "update":
+        elif math.dist(self.goal, m.pos) < m.cfg.finish_radius_m and trigger == "update":
             self.path = path_result(problem, remainder(self.path.samples, m.pos))  # nearly there: finish it
             if self.path.valid:
                 return self.path

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from pathlib import Path
 
 import numpy as np
@@ -93,7 +94,7 @@ def leg_figure(problem, result, title: str = ""):
     st0 = obs.at(t0) if obs is not None and len(obs) else None
     reach = None if st0 is None else (st0.centres, st0.inflated_radius(problem.k_sigma))
     (bx, by, _) = problem.bounds
-    L = float(np.linalg.norm(problem.goal[:2] - problem.start[:2]))
+    L = math.dist(problem.goal[:2], problem.start[:2])
     xr, yr = view_box(np.vstack([S, problem.start, problem.goal]), (bx, by), margin_m=0.15 * L + 100.0, discs=reach,
                       min_size_m=0.4 * L)
     fig, ax = plt.subplots(figsize=map_figsize(xr, yr), layout="constrained")

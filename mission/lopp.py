@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from models import linalg
 from models.polyline import approach, remainder
 from models.spline import resample_polyline
 from planners.base import PathProblem, PathResult, Termination, better
@@ -94,7 +95,7 @@ class LOPP:
         pts = np.vstack([np.asarray(start, float), np.asarray(goal, float)] +
                         ([np.asarray(route, float)] if route is not None else []))
         (ax0, ax1), (ay0, ay1), zr = area_bounds
-        m = max(self.margin_m, 0.25 * float(np.linalg.norm(np.asarray(goal) - np.asarray(start))))
+        m = max(self.margin_m, 0.25 * math.dist(goal, start))
         bx = (max(ax0, pts[:, 0].min() - m), min(ax1, pts[:, 0].max() + m))
         by = (max(ay0, pts[:, 1].min() - m), min(ay1, pts[:, 1].max() + m))
         if self.turn_margin > 0:
@@ -176,13 +177,13 @@ class LOPP:
         S, T = np.asarray(old.samples, float), np.asarray(old.sample_times, float)
         i = approach(S, T, problem.start)[2]
         j = i + 2  # the junction: the end of the piece (i + 1, i + 2), wholly ahead
-        if j >= len(S) - 1 or np.linalg.norm(S[j] - problem.goal) < 1.0:
+        if j >= len(S) - 1 or math.dist(S[j], problem.goal) < 1.0:
             return None, None
         lead = np.vstack([problem.start, S[i + 1:j + 1]])
         lead = lead[np.r_[True, np.linalg.norm(np.diff(lead, axis=0), axis=1) > 1e-6]]  # at a sample: once
         dt = float(T[j] - T[j - 1])
         piece = S[j] - S[j - 1]
-        run = float(np.linalg.norm(piece))
+        run = linalg.norm(piece)
         if dt <= 1e-9 or run <= 1e-6:
             return None, None
         t1 = float(path_result(replace(problem, goal=S[j].copy()), lead).sample_times[-1])

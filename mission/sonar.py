@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from models import linalg
+
 __all__ = ["Sonar", "in_view"]
 
 
@@ -38,10 +40,10 @@ def in_view(position, heading, centres, radius, range_m: float, fov_deg: float) 
     r = np.asarray(radius, float)
     seen = dist - r <= range_m
     h = np.asarray(heading, float)[:2]
-    hn = float(np.linalg.norm(h))
+    hn = linalg.norm(h)
     if fov_deg >= 360.0 or hn < 1e-12:
         return seen
-    cos_angle = (rel @ h) / np.maximum(dist * hn, 1e-12)
+    cos_angle = linalg.dot(rel, h) / np.maximum(dist * hn, 1e-12)
     # the obstacle's angular half-width widens the cone: a big sphere at the edge is still seen
     half = np.radians(0.5 * fov_deg) + np.arcsin(np.clip(r / np.maximum(dist, 1e-12), 0.0, 1.0))
     ahead = cos_angle >= np.cos(np.minimum(half, np.pi))

@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mission.sonar import Sonar
+from models import linalg
 from models.obstacles import Obstacles
 from planners.base import PathProblem
 from planners.path.evaluation import evaluate_paths, max_piece_length, refined_travel_time
@@ -291,7 +292,7 @@ class World:
                 continue
             XY = np.array([x[1:] for x in c])
             Tc = T - T.mean()
-            v = (Tc @ (XY - XY.mean(axis=0))) / float(Tc @ Tc)
+            v = (Tc[:, None] * (XY - XY.mean(axis=0))).sum(axis=0) / float((Tc * Tc).sum())
             here = np.asarray(drift.velocity(measured[k][None], t), float).reshape(-1)[:2]
             offset[k] = v - here
         return offset
@@ -324,7 +325,7 @@ class World:
         feasible = True
         for k in range(n):
             c = np.asarray(self.truth_current.velocity(P[k][None], times[k]), float).reshape(-1)[:3]
-            sp = float(np.linalg.norm(c[:2]))
+            sp = linalg.norm(c[:2])
             P[k + 1] = P[k]
             if sp > V:
                 feasible = False

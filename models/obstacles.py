@@ -20,10 +20,12 @@ Moving obstacles float at their depth: they drift with the horizontal current.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from models import linalg
 from models.limits import memory_limit_bytes
 
 __all__ = ["Obstacles", "ObstacleState"]
@@ -125,12 +127,12 @@ class Obstacles:
         length), kept ``keep_clear_m`` + radius away from both ends."""
         a = np.asarray(start, float)
         b = np.asarray(goal, float)
-        L = float(np.linalg.norm(b - a))
+        L = math.dist(b, a)
         axis = (b - a) / max(L, 1e-9)
         normal = np.array([-axis[1], axis[0], 0.0])
-        if np.linalg.norm(normal) < 1e-9:
+        if linalg.norm(normal) < 1e-9:
             normal = np.array([1.0, 0.0, 0.0])
-        normal /= np.linalg.norm(normal)
+        normal /= linalg.norm(normal)
         centres, radii = [], []
         tries = 0
         while len(centres) < n and tries < 100 * max(n, 1):
@@ -138,7 +140,7 @@ class Obstacles:
             r = rng.uniform(*radius_range)
             c = a + rng.uniform(0.15, 0.85) * (b - a) + rng.normal(0.0, spread * L) * normal
             c[2] = a[2] + rng.uniform(0, 1) * (b[2] - a[2])
-            if min(np.linalg.norm(c - a), np.linalg.norm(c - b)) > r + keep_clear_m:
+            if min(math.dist(c, a), math.dist(c, b)) > r + keep_clear_m:
                 centres.append(c)
                 radii.append(r)
         radii = np.asarray(radii)
@@ -325,8 +327,8 @@ class Obstacles:
             if near.size:
                 c, R = self.centres[near], self.radius[near] + k_sigma * self.sigma[near]
                 flat_a, flat_b = a.reshape(-1, 3), b.reshape(-1, 3)
-                d2a = (flat_a * flat_a).sum(1)[:, None] + (c * c).sum(1)[None, :] - 2.0 * flat_a @ c.T
-                d2b = (flat_b * flat_b).sum(1)[:, None] + (c * c).sum(1)[None, :] - 2.0 * flat_b @ c.T
+                d2a = linalg.dot(flat_a[:, None, :] - c[None], flat_a[:, None, :] - c[None])
+                d2b = linalg.dot(flat_b[:, None, :] - c[None], flat_b[:, None, :] - c[None])
                 lower = (np.sqrt(np.maximum(np.minimum(d2a, d2b), 0.0)) - half.reshape(-1, 1) - R).reshape(B, n, -1)
                 clr = lower.copy()
                 idx = np.nonzero(lower < reach)

@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from models import linalg
+
 __all__ = ["project_onto_pieces", "approach", "remainder", "rest_along", "resampled_remainder",
            "resample_by_arc_length"]
 
@@ -66,10 +68,10 @@ def remainder(samples: np.ndarray, position) -> np.ndarray:
     k = int(np.argmin(d))
     if k < len(S) - 1:
         # move on if the vehicle is past the closest sample
-        ahead = np.dot(S[k + 1] - S[k], p - S[k]) > 0
+        ahead = linalg.dot(S[k + 1] - S[k], p - S[k]) > 0
         k = k + 1 if ahead else k
     rest = S[k:]
-    if len(rest) == 0 or np.linalg.norm(rest[0] - p) > 1e-9:
+    if len(rest) == 0 or math.dist(rest[0], p) > 1e-9:
         rest = np.vstack([p, rest])
     if len(rest) < 2:
         rest = np.vstack([p, S[-1]])
@@ -107,7 +109,7 @@ def resampled_remainder(samples: np.ndarray | None, start, goal, n: int) -> np.n
     _, foot, _ = project_onto_pieces(S, start)
     k = int(np.argmin(np.linalg.norm(foot - start, axis=1)))
     pts = [start[None], foot[k][None], S[k + 1:]]
-    if np.linalg.norm(S[-1] - goal) > 1e-6:
+    if math.dist(S[-1], goal) > 1e-6:
         pts.append(goal[None])
     P = np.concatenate(pts, axis=0)
     P[-1] = goal

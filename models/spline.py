@@ -17,6 +17,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from models import linalg
+
 __all__ = [
     "clamped_knots",
     "basis_matrix",
@@ -69,15 +71,15 @@ def sample_spline(ctrl: np.ndarray, n_samples: int = 200, degree: int = 3) -> np
     """Points (..., n_samples, 3) of the clamped B-spline of ``ctrl`` (..., n, 3)."""
     ctrl = np.asarray(ctrl, float)
     B = basis_matrix(ctrl.shape[-2], n_samples, degree)
-    return np.matmul(B, ctrl)
+    return linalg.matmul(B, ctrl)
 
 
 def spline_derivatives(ctrl: np.ndarray, n_samples: int = 200, degree: int = 3):
     """First and second derivatives dP/du, d2P/du2, each (..., n_samples, 3)."""
     ctrl = np.asarray(ctrl, float)
     n = ctrl.shape[-2]
-    d1 = np.matmul(basis_matrix(n, n_samples, degree, 1), ctrl)
-    d2 = np.matmul(basis_matrix(n, n_samples, degree, 2), ctrl)
+    d1 = linalg.matmul(basis_matrix(n, n_samples, degree, 1), ctrl)
+    d2 = linalg.matmul(basis_matrix(n, n_samples, degree, 2), ctrl)
     return d1, d2
 
 

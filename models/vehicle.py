@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from models import linalg
+
 __all__ = [
     "VehicleLimits",
     "TravelTime",
@@ -234,9 +236,9 @@ def straight_uniform_time(displacement, current, speed: float) -> float:
     """
     d = np.asarray(displacement, float)
     w = np.asarray(current, float)
-    lam = speed * speed - float(w @ w)
-    dw = float(d @ w)
-    dd = float(d @ d)
+    lam = speed * speed - float(linalg.dot(w, w))
+    dw = float(linalg.dot(d, w))
+    dd = float(linalg.dot(d, d))
     if lam <= 0:
         return math.inf
     return (-dw + math.sqrt(dw * dw + lam * dd)) / lam

@@ -341,7 +341,7 @@ class PathProblem:
         if self.bounds is None and self.start.shape == (3,) and self.goal.shape == (3,):
             lo = np.minimum(self.start, self.goal)
             hi = np.maximum(self.start, self.goal)
-            m = 0.5 * float(np.linalg.norm(self.goal[:2] - self.start[:2])) + 100.0
+            m = 0.5 * math.hypot(*(self.goal[:2] - self.start[:2])) + 100.0
             zr = tuple(float(v) for v in self.vehicle.depth_range)
             object.__setattr__(self, "bounds", ((lo[0] - m, hi[0] + m), (lo[1] - m, hi[1] + m), zr))
         elif self.bounds is not None:
@@ -349,7 +349,7 @@ class PathProblem:
 
     @property
     def distance_m(self) -> float:
-        return float(np.linalg.norm(self.goal - self.start))
+        return math.dist(self.goal, self.start)
 
     def validate(self) -> None:
         """Raise :class:`ProblemError` naming the first malformed field."""

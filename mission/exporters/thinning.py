@@ -41,6 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from models import linalg
+
 __all__ = ["rdp_mask", "space_mask", "simplify", "max_deviation", "thin_path", "Thinned", "scenario_problems"]
 
 
@@ -107,9 +109,9 @@ def _chord_distance(run: np.ndarray) -> np.ndarray:
     a, b = run[0], run[-1]
     seg = b - a
     rel = run[1:-1] - a
-    L2 = float(seg @ seg)
+    L2 = float(linalg.dot(seg, seg))
     if L2 > 0:
-        s = np.clip(rel @ seg / L2, 0.0, 1.0)
+        s = np.clip(linalg.dot(rel, seg) / L2, 0.0, 1.0)
         return np.linalg.norm(rel - s[:, None] * seg, axis=1)
     return np.linalg.norm(rel, axis=1)
 

@@ -23,6 +23,7 @@ __all__ = [
     "search_box",
     "start_heading",
     "pin_start_heading",
+    "heading_pin",
     "greville",
     "design_matrix",
     "lateral_axis",
@@ -54,6 +55,24 @@ def start_heading(problem: PathProblem) -> np.ndarray | None:
     return None if g < 1e-9 else np.array([v[0] / g, v[1] / g, 0.0])
 
 
+def _ray_exit(problem: PathProblem, h: np.ndarray) -> float:
+    """Distance (m, >= 0) along the heading ray h from the start to where it leaves the search box (horizontally)."""
+    lo, hi = search_box(problem)
+    p0 = problem.start
+    t_box = math.inf
+    for k in range(2):
+        if h[k] > 1e-12:
+            t_box = min(t_box, (hi[k] - p0[k]) / h[k])
+        elif h[k] < -1e-12:
+            t_box = min(t_box, (lo[k] - p0[k]) / h[k])
+    return max(t_box, 0.0)
+
+
+def _pin_distance(problem: PathProblem, n: int) -> float:
+    """The least distance (m) of the pinned second control point from the start, n control points."""
+    return max(0.25 * problem.distance_m / (n - 1), 1.0)
+
+
 def pin_start_heading(problem: PathProblem, C: np.ndarray) -> np.ndarray:
     """Control points C (..., n, 3) m with the second one moved onto the
     vehicle's heading ray (keeping its depth): a clamped B-spline leaves its
@@ -65,21 +84,24 @@ def pin_start_heading(problem: PathProblem, C: np.ndarray) -> np.ndarray:
     h = start_heading(problem)
     if h is None or C.shape[-2] < 3:
         return C
-    lo, hi = search_box(problem)
     p0 = problem.start
-    t_box = math.inf  # where the ray leaves the box (horizontally)
-    for k in range(2):
-        if h[k] > 1e-12:
-            t_box = min(t_box, (hi[k] - p0[k]) / h[k])
-        elif h[k] < -1e-12:
-            t_box = min(t_box, (lo[k] - p0[k]) / h[k])
-    n = C.shape[-2]
-    d_min = max(0.25 * problem.distance_m / (n - 1), 1.0)
-    d = np.einsum("...i,i->...", C[..., 1, :2] - p0[:2], h[:2])
-    d = np.minimum(np.maximum(d, d_min), max(t_box, 0.0))
+    d = (C[..., 1, 0] - p0[0]) * h[0] + (C[..., 1, 1] - p0[1]) * h[1]
+    d = np.minimum(np.maximum(d, _pin_distance(problem, C.shape[-2])), _ray_exit(problem, h))
     out = np.array(C, float, copy=True)
     out[..., 1, :2] = p0[:2] + d[..., None] * h[:2]
     return out
+
+
+def heading_pin(problem: PathProblem, n_lo: int, n_hi: int) -> tuple:
+    """:func:`pin_start_heading`'s arguments for the compiled firefly
+    iteration, control-point counts n_lo..n_hi: (pin?, start (3,) m, heading
+    (3,), least distance per count (N,) m, the ray's exit distance m)."""
+    h = start_heading(problem)
+    counts = range(n_lo, n_hi + 1)
+    if h is None:
+        return False, np.zeros(3), np.zeros(3), np.ones(len(counts)), math.inf
+    d_min = np.array([_pin_distance(problem, n) if n >= 3 else 1.0 for n in counts])
+    return True, np.asarray(problem.start, float), h, d_min, _ray_exit(problem, h)
 
 
 @lru_cache(maxsize=64)
@@ -205,7 +227,7 @@ def path_family(problem: PathProblem, n_ctrl: int, n_paths: int, rng: np.random.
         vias[:, :, 2] = problem.start[2] + rng.random((n_via, 2)) * (problem.goal[2] - problem.start[2])
         axis = problem.goal - problem.start
         two = vias[k == 2]
-        order = np.argsort(two @ axis, axis=1)
+        order = np.argsort(_along(two, axis), axis=1)
         vias[k == 2] = np.take_along_axis(two, order[..., None], axis=1)
         out.append(via_point_control_points(problem, n_ctrl, vias[k == 1, :1]))
         out.append(via_point_control_points(problem, n_ctrl, vias[k == 2]))
@@ -235,7 +257,12 @@ def _uniform_control_points(problem, n_ctrl, n, rng, lo, hi) -> np.ndarray:
     """eq. 10: interior control points uniform in the box, sorted along the leg's axis."""
     inner = lo + rng.random((n, n_ctrl - 2, 3)) * (hi - lo)
     axis = problem.goal - problem.start
-    order = np.argsort(inner @ axis, axis=1)
+    order = np.argsort(_along(inner, axis), axis=1)
     inner = np.take_along_axis(inner, order[..., None], axis=1)
     ends = np.broadcast_to
     return np.concatenate([ends(problem.start, (n, 1, 3)), inner, ends(problem.goal, (n, 1, 3))], axis=1)
+
+
+def _along(points: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Projections (...,) of points (..., 3) onto ``axis`` (3,), x + y + z in that order (no BLAS)."""
+    return points[..., 0] * axis[0] + points[..., 1] * axis[1] + points[..., 2] * axis[2]

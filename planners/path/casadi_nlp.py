@@ -60,6 +60,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from models import linalg
 from models.spline import basis_matrix
 from planners.base import Param, PathPlannerBase, PathProblem, PathResult, Status, better
 from planners.path.candidates import path_family, pin_start_heading, search_box, start_heading
@@ -403,7 +404,7 @@ class CasadiPlanner(PathPlannerBase):
             C = fit_control_points(warm.samples, self.n_ctrl, problem.start, problem.goal)
             return pin_start_heading(problem, np.clip(C, lo, hi))
         C = pin_start_heading(problem, path_family(problem, self.n_ctrl, 16, rng, uniform_fraction=0.0))
-        S = np.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C)
+        S = linalg.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C)
         ev = evaluate_paths(problem, S, self.penalty_s_per_m, backend=_SETUP_BACKEND)
         return C[int(np.argmin(np.where(np.isfinite(ev.cost), ev.cost, np.inf)))]
 
@@ -476,7 +477,7 @@ class CasadiPlanner(PathPlannerBase):
         lo, hi = search_box(problem)
         span = np.where(hi - lo > 0, hi - lo, 1.0)
         N = self.n_nlp
-        P0 = basis_matrix(self.n_ctrl, N) @ C0
+        P0 = linalg.matmul(basis_matrix(self.n_ctrl, N), C0)
         ev0 = evaluate_paths(problem, P0[None], self.penalty_s_per_m, backend=_SETUP_BACKEND)
         t_guess = ev0.arrival_s[0]
         T0 = max(float(ev0.time_s[0]), problem.distance_m / V, 1.0)
@@ -712,7 +713,7 @@ class CasadiPlanner(PathPlannerBase):
     def _plan(self, problem, deadline, rng, seed, warm_start):
         warm = warm_start_candidate(problem, warm_start)
         C0 = self._initial_guess(problem, warm, rng)
-        guess = path_result(problem, np.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C0),
+        guess = path_result(problem, linalg.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C0),
                             control_points=C0, penalty_s_per_m=self.penalty_s_per_m)
         fallback = warm if warm is not None else guess
         if deadline.remaining() < 1.5 * _BUILD_S_PER_SAMPLE[0] * self.n_nlp + 0.05:
@@ -737,7 +738,7 @@ class CasadiPlanner(PathPlannerBase):
             while len(self._memory) > 4:
                 self._memory.popitem(last=False)
         C = unpack(sol["x"])
-        samples = np.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C)
+        samples = linalg.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C)
         info = {"ipopt_status": ipopt, "ipopt_iterations": int(stats.get("iter_count", -1)),
                 "n_ctrl": self.n_ctrl, "n_nlp": self.n_nlp, "budget_s": budget,
                 "initial_cost": guess.cost, "source": "nlp", "warm_multipliers": "lam_x0" in args,

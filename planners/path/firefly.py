@@ -53,9 +53,11 @@ from functools import lru_cache
 
 import numpy as np
 
+from models import linalg
 from models.spline import basis_matrix
 from planners.base import Param, PathPlannerBase, PathProblem, PathResult, Status, better
-from planners.path.candidates import path_family, pin_start_heading, search_box, start_heading
+from planners.path._compiled_firefly import firefly_iteration, sampling_bands, spline_samples
+from planners.path.candidates import heading_pin, path_family, pin_start_heading, search_box
 from planners.path.evaluation import evaluate_paths, path_result
 from planners.path.infeasibility import evident_infeasibility, infeasible_result
 from planners.path.kinematics_stats import kinematics_stats
@@ -69,7 +71,8 @@ __all__ = ["FireflyPlanner"]
 def _refit_matrix(n_to: int, n_from: int, n_fit: int = 64) -> np.ndarray:
     """(n_to, n_from) linear map of control points: the n_to-point spline that
     best fits (least squares on n_fit common parameter values) the n_from-point
-    spline, with the same first and last control points."""
+    spline, with the same first and last control points (a fixed-order least
+    squares: the same bits on every CPU)."""
     if n_to == n_from:
         return np.eye(n_to)
     Bt = basis_matrix(n_to, n_fit)
@@ -80,49 +83,58 @@ def _refit_matrix(n_to: int, n_from: int, n_fit: int = 64) -> np.ndarray:
     Q = np.zeros((n_to, n_from))
     Q[0, 0] = 1.0
     Q[-1, -1] = 1.0
-    Q[1:-1] = np.linalg.pinv(Bt[:, 1:-1]) @ (Bf - ends)
+    Q[1:-1] = linalg.lstsq(Bt[:, 1:-1], Bf - ends)
     return Q
 
 
-class _Population:
-    """Fireflies grouped by control-point count, in normalised coordinates.
+@lru_cache(maxsize=16)
+def _kernel_tables(n_lo: int, n_hi: int, m: int):
+    """The compiled iteration's constant tables for counts n_lo..n_hi and m
+    samples per path: the re-fit maps (N, N, n_hi, n_hi), the sampling bases
+    (N, m, n_hi) and their non-zero bands (N, m) (planners.path._compiled_firefly)."""
+    N = n_hi - n_lo + 1
+    refit = np.zeros((N, N, n_hi, n_hi))
+    basis = np.zeros((N, m, n_hi))
+    for a, n_to in enumerate(range(n_lo, n_hi + 1)):
+        basis[a, :, :n_to] = basis_matrix(n_to, m)
+        for b, n_from in enumerate(range(n_lo, n_hi + 1)):
+            refit[a, b, :n_to, :n_from] = _refit_matrix(n_to, n_from)
+    first, last = sampling_bands(basis)
+    for arr in (refit, basis, first, last):
+        arr.setflags(write=False)
+    return refit, basis, first, last
 
-    ``groups[n]`` is an (M_n, n, 3) array of full control points (end rows
-    fixed) in box units; ``index[n]`` their positions in the global order.
-    """
 
-    def __init__(self, groups: dict, index: dict):
-        self.groups = groups
-        self.index = index
-        self.size = sum(len(v) for v in index.values())
-
-    def in_space(self, n: int) -> np.ndarray:
-        """Every firefly re-fitted onto the n-point basis, global order: (P, n, 3)."""
-        out = np.empty((self.size, n, 3))
-        for m, X in self.groups.items():
-            # onto its own basis a firefly is itself (the identity map, exactly)
-            out[self.index[m]] = X if m == n else np.matmul(_refit_matrix(n, m), X)
-        return out
+def spline_points(ctrl: np.ndarray, m: int) -> np.ndarray:
+    """Samples (M, m, 3) m of the splines ``ctrl`` (M, n, 3) m, by the compiled
+    iteration's basis products (the same bits as its moves' samples)."""
+    C = np.ascontiguousarray(ctrl, float)
+    n = C.shape[1]
+    _, basis, first, last = _kernel_tables(n, n, m)
+    out = np.empty((C.shape[0], m, 3))
+    spline_samples(C, basis[0], first[0], last[0], out)
+    return out
 
 
 @dataclass
 class _Swarm:
-    """The search's state between iterations: the population (box units,
-    ``lo + X * span`` in m) and its costs (s), the best firefly ever seen
-    (``{"cost", "valid", "ctrl"}``), the record (best cost per iteration,
-    population statistics, paths evaluated, iterations done) and the frame
-    (box corner ``lo`` and ``span`` m, samples per path ``m``, the control-point
-    counts in ``order`` and their places ``index``; ``heading``: the path
-    begins on the move, pinned to the vehicle's heading)."""
+    """The search's state between iterations: the population ``X`` (P, n_max, 3)
+    in box units (``lo + X * span`` in m; firefly i uses its first
+    ``counts[i]`` rows; the fireflies ordered by count), its costs (s) and
+    validity, the best firefly ever seen (``{"cost", "valid", "ctrl"}``), the
+    record (best cost per iteration, population statistics, paths evaluated,
+    iterations done) and the frame (box corner ``lo`` and ``span`` m, samples
+    per path ``m``; ``pin``: the start-heading pin's arguments of the
+    compiled iteration, :func:`planners.path.candidates.heading_pin`)."""
 
     lo: np.ndarray
     span: np.ndarray
     m: int
-    order: list
-    index: dict
-    heading: bool
-    pop: _Population
+    X: np.ndarray
+    counts: np.ndarray
+    pin: tuple
     cost: np.ndarray
+    valid: np.ndarray
     best: dict
     history: list
     evaluations: int
@@ -240,7 +252,7 @@ class FireflyPlanner(PathPlannerBase):
                 pools[n] = pin_start_heading(problem, path_family(
                     problem, n, max(k - k_warm, 1) * max(self.init_pool, 1), rng, self.uniform_fraction,
                     self.via_fraction))
-        S = np.concatenate([np.matmul(basis_matrix(n, m), C) for n, C in pools.items()], axis=0)
+        S = np.concatenate([spline_points(C, m) for C in pools.values()], axis=0)
         # judged in chunks so that the wall-clock cap also holds during the set-up (what the cap leaves
         # unjudged ranks last)
         cost = np.full(len(S), np.inf)
@@ -272,36 +284,25 @@ class FireflyPlanner(PathPlannerBase):
         return groups, judged
 
     # ------------------------------------------------------------------ one step
-    def _evaluate(self, problem, groups_m: dict, order: list, m: int):
-        """Evaluate all fireflies (one evaluate_paths call): cost (P,), samples, evaluation."""
-        S = np.concatenate([np.matmul(basis_matrix(n, m), groups_m[n]) for n in order], axis=0)
+    def _evaluate(self, problem, S: np.ndarray):
+        """Evaluate all fireflies' samples S (P, m, 3) (one evaluate_paths call): cost (P,), valid (P,), evaluation."""
         ev = evaluate_paths(problem, S, self.penalty_s_per_m)
         cost = np.where(np.isfinite(ev.cost), ev.cost, np.inf)
-        return cost, S, ev
+        return cost, ev.violation <= PathResult.VALID_TOL, ev
 
-    def _move(self, pop: _Population, cost: np.ndarray, alpha_t: float, rng) -> dict:
-        """The eq. 22/23 moves of every firefly (box units); returns new groups."""
-        brighter = cost[None, :] < cost[:, None]  # [i, j]: j is brighter than i
-        new = {}
-        for n, X in pop.groups.items():
-            idx = pop.index[n]
-            R = pop.in_space(n)[:, 1:-1].reshape(pop.size, -1)  # (P, d)
-            Xi = X[:, 1:-1].reshape(len(idx), -1)  # (M, d)
-            D2 = np.maximum((Xi * Xi).sum(1)[:, None] + (R * R).sum(1)[None, :] - 2.0 * Xi @ R.T, 0.0)
-            mask = brighter[idx]
-            if 0 < self.neighbours < pop.size:
-                # only the `neighbours` nearest brighter fireflies attract (niches stay apart)
-                far = np.where(mask, D2, np.inf)
-                kth = np.partition(far, self.neighbours - 1, axis=1)[:, self.neighbours - 1:self.neighbours]
-                mask = mask & (far <= kth)
-            A = self.beta0 * np.exp(-self.epsilon * D2) * mask
-            nb = np.maximum(mask.sum(1), 1)[:, None]
-            step = (A @ R - A.sum(1)[:, None] * Xi) / nb
-            step += alpha_t * (rng.random(Xi.shape) - 0.5)
-            Y = X.copy()
-            Y[:, 1:-1] = np.clip(Xi + step, 0.0, 1.0).reshape(len(idx), n - 2, 3)
-            new[n] = Y
-        return new
+    def _move(self, swarm: "_Swarm", alpha_t: float, rng):
+        """The eq. 22/23 moves of every firefly and their samples (the compiled
+        iteration, planners.path._compiled_firefly): (X (P, n_max, 3) box
+        units, samples (P, m, 3) m)."""
+        X, counts = swarm.X, swarm.counts
+        refit, basis, first, last = _kernel_tables(self.min_ctrl, self.max_ctrl, swarm.m)
+        noise = rng.random(int(((counts - 2) * 3).sum()))  # firefly by firefly, row by row
+        X_new = np.empty_like(X)
+        S = np.empty((len(X), swarm.m, 3))
+        firefly_iteration(X, counts, self.min_ctrl, refit, swarm.cost, float(self.beta0), float(self.epsilon),
+                          float(alpha_t), noise, int(self.neighbours), swarm.lo, swarm.span, *swarm.pin, basis,
+                          first, last, X_new, S)
+        return X_new, S
 
     # ------------------------------------------------------------------ the search
     def _plan(self, problem, term, rng, seed, warm_start):
@@ -323,15 +324,21 @@ class FireflyPlanner(PathPlannerBase):
         warm_samples = warm.samples if warm is not None else None  # the warm start's remainder
         groups_m, n_init = self._initial(problem, rng, warm_samples, m, term)
         order = sorted(groups_m)
-        starts = np.cumsum([0] + [len(groups_m[n]) for n in order])
-        index = {n: np.arange(starts[i], starts[i + 1]) for i, n in enumerate(order)}
-        pop = _Population({n: (groups_m[n] - lo) / span for n in order}, index)
-        cost, S, ev = self._evaluate(problem, groups_m, order, m)
-        term.count(n_init + pop.size)
-        best = self._best_of(cost, ev, S, pop, None)
-        swarm = _Swarm(lo=lo, span=span, m=m, order=order, index=index,
-                       heading=start_heading(problem) is not None, pop=pop, cost=cost, best=best,
-                       history=[best["cost"]], evaluations=n_init + pop.size)
+        counts = np.concatenate([np.full(len(groups_m[n]), n, np.int64) for n in order])
+        X = np.zeros((len(counts), self.max_ctrl, 3))
+        at = 0
+        for n in order:
+            X[at:at + len(groups_m[n]), :n] = (groups_m[n] - lo) / span
+            at += len(groups_m[n])
+        S = np.concatenate([spline_points(lo + X[counts == n, :n] * span, m) for n in order], axis=0)
+        cost, valid, ev = self._evaluate(problem, S)
+        term.count(n_init + len(X))
+        swarm = _Swarm(lo=lo, span=span, m=m, X=X, counts=counts,
+                       pin=heading_pin(problem, self.min_ctrl, self.max_ctrl), cost=cost, valid=valid,
+                       best={"cost": np.inf, "valid": False, "ctrl": None}, history=[],
+                       evaluations=n_init + len(X))
+        self._best_of(swarm)
+        swarm.history.append(swarm.best["cost"])
         self._record(swarm.stats, problem, S, ev)
         return swarm
 
@@ -340,39 +347,32 @@ class FireflyPlanner(PathPlannerBase):
         ends the search (real time: or the next iteration would not fit);
         returns what stopped it."""
         t_iter = 0.0
+        P = len(swarm.X)
         for t in range(n_iter):
             if term.expired() or (term.realtime and term.remaining() < 1.5 * t_iter):
                 return "wall_clock"
-            if term.evaluations_left() < swarm.pop.size:
+            if term.evaluations_left() < P:
                 return "evaluation_budget"
             t0 = term.elapsed()
             self._iteration(problem, swarm, t, rng)
-            term.count(swarm.pop.size)
+            term.count(P)
             t_iter = term.elapsed() - t0
         return "work_budget"
 
     def _iteration(self, problem, swarm: "_Swarm", t: int, rng) -> None:
         """Iteration ``t``: every firefly moves (eq. 22/23), the population is
         judged, the champion keeps its place unless its random step improved it."""
-        pop, cost = swarm.pop, swarm.cost
-        alpha_t = self.alpha * self.kappa ** t
-        champion = int(np.argmin(cost))
-        new = self._move(pop, cost, alpha_t, rng)
-        lo, span = swarm.lo, swarm.span
-        if swarm.heading:  # a path begun on the move leaves along the vehicle's heading
-            new = {n: (pin_start_heading(problem, lo + X * span) - lo) / span for n, X in new.items()}
-        trial = _Population(new, swarm.index)
-        c_new, S_new, ev_new = self._evaluate(problem, {n: lo + X * span for n, X in new.items()}, swarm.order,
-                                              swarm.m)
-        swarm.evaluations += pop.size
+        champion = int(np.argmin(swarm.cost))
+        X_new, S_new = self._move(swarm, self.alpha * self.kappa ** t, rng)
+        c_new, v_new, ev_new = self._evaluate(problem, S_new)
+        swarm.evaluations += len(X_new)
         # elitism: the champion keeps its place unless its random step improved it
-        if c_new[champion] > cost[champion]:
-            n_c = next(n for n in swarm.order if champion in swarm.index[n])
-            k_c = int(np.nonzero(swarm.index[n_c] == champion)[0][0])
-            trial.groups[n_c][k_c] = pop.groups[n_c][k_c]
-            c_new[champion] = cost[champion]
-        swarm.pop, swarm.cost = trial, c_new
-        swarm.best = self._best_of(c_new, ev_new, S_new, trial, swarm.best)
+        if c_new[champion] > swarm.cost[champion]:
+            X_new[champion] = swarm.X[champion]
+            c_new[champion] = swarm.cost[champion]
+            v_new[champion] = swarm.valid[champion]
+        swarm.X, swarm.cost, swarm.valid = X_new, c_new, v_new
+        self._best_of(swarm)
         swarm.history.append(swarm.best["cost"])
         self._record(swarm.stats, problem, S_new, ev_new)
         swarm.done += 1
@@ -380,11 +380,12 @@ class FireflyPlanner(PathPlannerBase):
     def _answer(self, problem, swarm: "_Swarm"):
         """The best firefly ever seen, judged at the problem's own sampling."""
         ctrl = swarm.lo + swarm.best["ctrl"] * swarm.span
-        samples = np.matmul(basis_matrix(len(ctrl), problem.n_samples), ctrl)
+        samples = spline_points(ctrl[None], problem.n_samples)[0]
+        order = sorted(set(swarm.counts.tolist()))
         info = {
             "iterations_done": swarm.done,
             "control_points": int(len(ctrl)),
-            "counts": {int(n): int(len(swarm.index[n])) for n in swarm.order},
+            "counts": {int(n): int((swarm.counts == n).sum()) for n in order},
             "distance_units": "search-box normalised (epsilon applies to these)",
             "population_stats": swarm.stats,
             "source": "search",
@@ -421,16 +422,17 @@ class FireflyPlanner(PathPlannerBase):
                 return infeasible_result(problem, reason, res)
         return res
 
-    def _best_of(self, cost, ev, S, pop: _Population, best):
-        """Update the best firefly ever seen (valid first, then lower cost)."""
-        valid = ev.violation <= PathResult.VALID_TOL
-        key = np.where(valid, 0.0, 1.0) * 1e18 + np.nan_to_num(cost, nan=np.inf, posinf=1e300)
+    @staticmethod
+    def _best_of(swarm: "_Swarm") -> None:
+        """Update the best firefly ever seen from the population (valid first, then lower cost)."""
+        key = np.where(swarm.valid, 0.0, 1.0) * 1e18 + np.nan_to_num(swarm.cost, nan=np.inf, posinf=1e300)
         i = int(np.argmin(key))
-        if best is not None and not path_rank(bool(valid[i]), float(cost[i])) < path_rank(best["valid"], best["cost"]):
-            return best
-        n = next(k for k, ix in pop.index.items() if i in ix)
-        k = int(np.nonzero(pop.index[n] == i)[0][0])
-        return {"cost": float(cost[i]), "valid": bool(valid[i]), "ctrl": pop.groups[n][k].copy()}
+        best = swarm.best
+        if best["ctrl"] is not None and \
+                not path_rank(bool(swarm.valid[i]), float(swarm.cost[i])) < path_rank(best["valid"], best["cost"]):
+            return
+        swarm.best = {"cost": float(swarm.cost[i]), "valid": bool(swarm.valid[i]),
+                      "ctrl": swarm.X[i, :swarm.counts[i]].copy()}
 
     def _record(self, stats: dict, problem, S, ev):
         if not self.record_stats:

@@ -692,7 +692,7 @@ def fillet_polyline(points, radius_m: float, step_m: float = 5.0, arc_step_rad: 
     out = [P[0]]
     for i in range(1, len(P) - 1):
         u0, u1 = u[i - 1], u[i]
-        cosang = float(np.clip(u0 @ u1, -1.0, 1.0))
+        cosang = min(max(float(u0[0] * u1[0] + u0[1] * u1[1]), -1.0), 1.0)
         theta = math.acos(cosang)  # turn angle
         if theta < 1e-6:
             out.append(P[i])
@@ -797,7 +797,7 @@ def _densify(P, step_m: float):
         return P
     out = [P[:1]]
     for a, b in zip(P[:-1], P[1:]):
-        L = float(np.linalg.norm(b - a))
+        L = math.dist(a, b)
         if L <= 1e-12:
             continue
         n = max(1, int(math.ceil(L / step_m)))

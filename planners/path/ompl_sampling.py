@@ -589,7 +589,7 @@ class OMPLPlanner(PathPlannerBase):
         ss.setup()
         info = {"planner": self.planner, "cost_model": self.cost, "setup_s": time.perf_counter() - t_setup}
         return _Run(ss=ss, pl=pl, obj=obj, si=si, space=space, start=start, goal=goal, info=info, turn_r=turn_r,
-                    head=head, lead_in_m=None if head is None else float(np.linalg.norm(search.start - problem.start)),
+                    head=head, lead_in_m=None if head is None else math.dist(search.start, problem.start),
                     goal_xy=(gx, gy))
 
     def _solve(self, run: "_Run", term, n_it: int):

@@ -46,6 +46,7 @@ import time
 
 import numpy as np
 
+from models import linalg
 from models.limits import check_memory
 from models.vehicle import travel_time
 from planners.base import Param, PathPlannerBase, PathResult, Status
@@ -208,7 +209,7 @@ class _SidewaysPolish:
 
     def samples3(self, Pxy) -> np.ndarray:
         """(..., K, 2) -> (..., m, 3): the samples with their depths."""
-        Q = np.matmul(self.B, Pxy)
+        Q = linalg.matmul(self.B, Pxy)
         zz = np.broadcast_to(self.zs, Q.shape[:-1])[..., None]
         return np.concatenate([Q, zz], axis=-1)
 
@@ -265,7 +266,7 @@ class _SidewaysPolish:
         reach of the initial path: ``pairs`` (sample indices, centre x, y,
         radius m), ``land_idx``."""
         free, xy0, K = self.free, self.xy0, len(self.xy0)
-        Q0 = self.B @ xy0
+        Q0 = linalg.matmul(self.B, xy0)
         pairs = []
         reach = trust_m + 2.0 * polyline_length(xy0) / (K - 1) + 50.0
         if free.moving:
@@ -289,14 +290,14 @@ class _SidewaysPolish:
         self.has_constraints = bool(pairs) or self.land_idx.size > 0
 
     def cons(self, w) -> np.ndarray:
-        Q = self.B @ self.full(w)
+        Q = linalg.matmul(self.B, self.full(w))
         out = [np.hypot(Q[near, 0] - cx, Q[near, 1] - cy) - r for near, cx, cy, r in self.pairs]
         if self.land_idx.size:
             out.append(self.free.land_sd(Q[self.land_idx]) - self.free.required_m)
         return np.concatenate(out) if out else np.zeros(0)
 
     def cons_jac(self, w) -> np.ndarray:
-        Q = self.B @ self.full(w)
+        Q = linalg.matmul(self.B, self.full(w))
         N, Bn, free, eps = self.N, self.B[:, 1:-1], self.free, 1.0  # Bn: d sample / d interior vertex
         rows = []
         for near, cx, cy, r in self.pairs:
@@ -568,7 +569,7 @@ class ReferencePlanner(PathPlannerBase):
         h_main, h_check, turn_r, info = self._setup(problem, deadline)
         lead = heading_lead_in(problem, bare, turn_r)
         if lead is not None:
-            info["lead_in_m"] = float(np.linalg.norm(lead[0].start - problem.start))
+            info["lead_in_m"] = math.dist(lead[0].start, problem.start)
         if deadline.expired():
             return self._straight(problem, Status.TIMEOUT, "the wall-clock cap ended the set-up; straight line "
                                   "attached", deadline)

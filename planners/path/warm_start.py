@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from models import linalg
 from models.polyline import resampled_remainder
 from planners.base import PathProblem, PathResult
 from planners.path.candidates import design_matrix
@@ -37,11 +38,11 @@ def fit_control_points(samples: np.ndarray, n_ctrl: int, start=None, goal=None,
     for it in range(corrections + 1):
         B = design_matrix(u, n_ctrl)
         rhs = S - np.outer(B[:, 0], start) - np.outer(B[:, -1], goal)
-        inner, *_ = np.linalg.lstsq(B[:, 1:-1], rhs, rcond=None)
+        inner = linalg.lstsq(B[:, 1:-1], rhs)
         C = np.concatenate([start[None], inner, goal[None]], axis=0)
         if it == corrections:
             break
-        curve = Bf @ C
+        curve = linalg.matmul(Bf, C)
         # nearest curve point per sample, searched in a window around the current parameter
         k = np.searchsorted(fine, u)
         w = len(fine) // 10

@@ -1,0 +1,96 @@
+"""Same seed, same bits on any CPU: planners and a short mission give identical
+results whichever BLAS kernels OpenBLAS picks (``OPENBLAS_CORETYPE``: what
+other machines' CPUs select) and with one or two kernel threads.
+
+Each configuration runs in its own process (the BLAS kernel is chosen when the
+library loads). Excepted, by design: the internals of IPOPT (casadi) and of
+scipy's SLSQP (the reference's polish), which call the BLAS they ship with;
+so neither ``casadi`` nor ``reference`` is run here.
+"""
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+_PROBE = r'''
+import json
+import numpy as np
+from comparisons.cases import mission_route_problem, vortex_problem
+from models.scenario import load_scenario
+from mission.synchron import run_mission
+from planners.base import Termination
+from planners.registry import make
+
+out = {}
+p = vortex_problem(11, n_obstacles=(4, 4))
+ff = make("path", "firefly:fireflies=24,iterations=12")
+r = ff.plan(p, seed=3)
+out["firefly"] = [r.cost.hex(), r.samples.tobytes().hex()[:64], r.evaluations]
+# re-planned on the move from that path (a warm start: the fit, the heading pin)
+q = vortex_problem(11, n_obstacles=(4, 4))
+from dataclasses import replace
+q = replace(q, start=r.samples[40], start_velocity=np.array([1.5, 0.8, 0.0]), start_run_m=30.0)
+w = ff.plan(q, seed=4, warm_start=r)
+out["firefly-warm"] = [w.cost.hex(), w.samples.tobytes().hex()[:64]]
+o = make("path", "ompl:planner=BITstar,iterations=300").plan(p, seed=1)
+out["ompl"] = o.cost.hex()
+a = make("route", "aco:iterations=40").plan(mission_route_problem(2, n_waypoints=30), seed=1)
+out["aco"] = [list(map(int, a.sequence)), float(a.score).hex(), float(a.time_s).hex()]
+sc = load_scenario(text="""
+seed = 5
+[area]
+x = [0, 4000]
+y = [0, 4000]
+depth = [0, 50]
+[current]
+kind = "lamb"
+vortices = [{x = 1500, y = 2000, strength = 9000, radius = 500}, {x = 3000, y = 1000, strength = -7000, radius = 400}]
+gamma = 0.1
+evolve = true
+[[obstacles]]
+x = 2000
+y = 2000
+z = 20
+radius = 60
+sigma = 5
+moving = true
+[network]
+waypoints = 8
+tasks = 4
+[mission]
+time_budget_s = 5000
+[planners]
+path = "firefly:fireflies=16,iterations=8"
+""")
+rec = run_mission(sc).to_dict()
+out["mission"] = [rec["flown_sequence"], float(rec["remaining_time_s"]).hex(),
+                  [float(leg["t_path_s"]).hex() for leg in rec["legs"]]]
+print(json.dumps(out))
+'''
+
+
+def _run(coretype: str | None, threads: int) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(REPO), SYNCHRON_THREADS=str(threads))
+    env.pop("OPENBLAS_CORETYPE", None)
+    if coretype:
+        env["OPENBLAS_CORETYPE"] = coretype
+    return subprocess.Popen([sys.executable, "-c", _PROBE], cwd=REPO, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def test_planners_and_a_mission_do_not_depend_on_the_blas_kernel_or_the_threads():
+    configs = [(None, 1), ("Haswell", 2), ("Nehalem", 1), ("Nehalem", 2)]
+    procs = [_run(*c) for c in configs]
+    results = []
+    for (core, threads), proc in zip(configs, procs):
+        stdout, stderr = proc.communicate(timeout=900)
+        assert proc.returncode == 0, f"OPENBLAS_CORETYPE={core}, {threads} threads: {stderr[-2000:]}"
+        results.append(json.loads(stdout.strip().splitlines()[-1]))
+    first = results[0]
+    assert first["mission"][0] and len(first["mission"][2]) >= 3  # a real mission: legs were flown
+    for (core, threads), res in zip(configs[1:], results[1:]):
+        for key in first:
+            assert res[key] == first[key], f"{key} differs with OPENBLAS_CORETYPE={core}, {threads} threads"
