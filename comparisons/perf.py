@@ -27,7 +27,15 @@ Figures (the issue's goal table, paths and the mission):
   two threads includes their hand-offs);
 - ``mission``: the default ``synchron run`` (``--quiet --no-plots``), wall
   clock of the whole command (goal <= 20 s), after one untimed run in each
-  tree (a fresh worktree's numba kernels compile there, not in the timing).
+  tree (a fresh worktree's numba kernels compile there, not in the timing);
+- ``firefly:held-out``: firefly 80 x 100 on six held-out legs
+  (:func:`held_out_legs`: steady 3-6 vortex fields, 1-4 obstacles, 3.5 km,
+  seeds no suite uses), one kernel thread, CPU per call: the median over the
+  legs of each leg's least (goal <= 0.12 s); the table adds the per-leg
+  old/new ratios (median and least);
+- ``path:process``: the whole ``synchron path`` process on the first
+  held-out leg (a scenario file written for it), wall, warm (after one
+  untimed run), one kernel thread (goal <= 0.5 s).
 
 The machine's load (1-minute average over its cores) is printed before and
 after: the machine is shared, so the ratios (measured side by side) are the
@@ -39,6 +47,7 @@ import argparse
 import json
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -56,7 +65,42 @@ FIGURES = {
     "evaluation": ("one evaluation 80 x 200, evolving layered 6-vortex field", 0.003),
     "evaluation:1thread": ("the same evaluation on one thread (SYNCHRON_THREADS=1)", 0.003),
     "mission": ("default `synchron run`, wall", 20.0),
+    "firefly:held-out": ("firefly 80 x 100, six held-out legs, 1 thread (median)", 0.12),
+    "path:process": ("`synchron path` on a held-out leg, whole process, wall", 0.5),
 }
+
+#: seeds of the held-out legs (comparisons/cases.py's suites use 0-19)
+HELD_OUT_SEEDS = (7001, 7002, 7003, 7004, 7005, 7006)
+
+
+def held_out_legs(seeds=HELD_OUT_SEEDS) -> list[dict]:
+    """The held-out legs as plain numbers (so that any tree rebuilds the same
+    problem): :func:`comparisons.cases.vortex_problem` with 1-4 obstacles
+    (one on the straight line) over the 3.5 km area, steady fields."""
+    from comparisons.cases import vortex_problem
+
+    legs = []
+    for seed in seeds:
+        p = vortex_problem(seed, n_obstacles=(1, 4))
+        f, o = p.current, p.obstacles
+        legs.append({"seed": seed, "start": p.start.tolist(), "goal": p.goal.tolist(),
+                     "centres": f.centres.tolist(), "strengths": f.strengths.tolist(), "radii": f.radii.tolist(),
+                     "obstacles": {"centres": o.centres.tolist(), "radius": o.radius.tolist(),
+                                   "sigma": o.sigma.tolist()}, "bounds": [list(b) for b in p.bounds]})
+    return legs
+
+
+def leg_scenario(leg: dict) -> str:
+    """A scenario file (TOML) whose ``[leg]`` is ``leg`` (:func:`held_out_legs`), firefly by default."""
+    vort = ", ".join(f"{{ x = {c[0]!r}, y = {c[1]!r}, strength = {s!r}, radius = {r!r} }}"
+                     for c, s, r in zip(leg["centres"], leg["strengths"], leg["radii"]))
+    o = leg["obstacles"]
+    obs = "".join(f"\n[[obstacles]]\nx = {c[0]!r}\ny = {c[1]!r}\nz = {c[2]!r}\nradius = {r!r}\nsigma = {g!r}\n"
+                  for c, r, g in zip(o["centres"], o["radius"], o["sigma"]))
+    (x0, x1), (y0, y1), (z0, z1) = leg["bounds"]
+    return (f"seed = 1\n[area]\nx = [{x0!r}, {x1!r}]\ny = [{y0!r}, {y1!r}]\ndepth = [{z0!r}, {z1!r}]\n"
+            f"[current]\nkind = \"lamb\"\nvortices = [{vort}]\n{obs}\n[planners]\npath = \"firefly\"\n"
+            f"[leg]\nstart = {leg['start']!r}\ngoal = {leg['goal']!r}\n")
 
 # The probe: runs in either tree (only interfaces the baseline has too). argv: figure, repeats.
 _PROBE = r'''
@@ -74,7 +118,58 @@ def timed(fn):
         cpu, wall = min(cpu, time.process_time() - c), min(wall, time.perf_counter() - w)
     return cpu, wall, out
 
-if fig in ("firefly", "firefly>casadi", "firefly>casadi:cached"):
+import inspect, os
+
+def planned(spec, problem, seed=0):  # a tree from before the work budgets takes a wall-clock budget: one that never binds
+    from planners.registry import make
+    planner = make("path", spec)
+    extra = {"time_budget_s": 600.0} if "time_budget_s" in inspect.signature(planner.plan).parameters else {}
+    return planner.plan(problem, seed=seed, **extra)
+
+def held_out():
+    from models.obstacles import Obstacles
+    from models.ocean import LambVortexField
+    from models.vehicle import VehicleLimits
+    from planners.base import PathProblem
+    out = []
+    for leg in json.loads(os.environ["SYNCHRON_PERF_LEGS"]):
+        o = leg["obstacles"]
+        out.append(PathProblem(start=leg["start"], goal=leg["goal"],
+                               current=LambVortexField(np.array(leg["centres"]), np.array(leg["strengths"]),
+                                                       np.array(leg["radii"])),
+                               vehicle=VehicleLimits(), obstacles=Obstacles(o["centres"], o["radius"], o["sigma"],
+                                                                            [False] * len(o["radius"])),
+                               bounds=tuple(tuple(b) for b in leg["bounds"])))
+    return out
+
+if fig == "firefly:held-out":
+    legs = held_out()
+    planned("firefly", legs[-1])
+    per_leg, costs = [], []
+    for p in legs:
+        cpu, wall, r = timed(lambda: planned("firefly", p))
+        per_leg.append(cpu)
+        costs.append(float(r.cost))
+    cpu, wall = float(np.median(per_leg)), float("nan")
+    answer = {"costs": costs}
+elif fig == "path:process":
+    import subprocess, tempfile
+    entry = "synchron" if os.path.isfile(os.path.join("synchron", "__main__.py")) else "mission.cli"  # older trees
+    with tempfile.TemporaryDirectory() as tmp:
+        scen = os.path.join(tmp, "leg.toml")
+        open(scen, "w").write(os.environ["SYNCHRON_PERF_LEG_TOML"])
+        cmd = [sys.executable, "-m", entry, "path", scen, "--json"]
+        subprocess.run(cmd, check=True, capture_output=True)  # warm
+        cpu = wall = float("inf")
+        for _ in range(repeats):
+            c0, w0 = os.times(), time.perf_counter()
+            out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+            w = time.perf_counter() - w0
+            c1 = os.times()
+            cpu = min(cpu, (c1.children_user - c0.children_user) + (c1.children_system - c0.children_system))
+            wall = min(wall, w)
+    answer = {"travel_time_s": json.loads(out)["travel_time_s"]}
+elif fig in ("firefly", "firefly>casadi", "firefly>casadi:cached"):
     from comparisons.cases import vortex_problem
     from planners.registry import make
     spec = fig.split(":")[0]
@@ -133,7 +228,7 @@ elif fig == "mission":
     answer["cpu_route_s"], answer["cpu_path_s"] = rec["cpu_route_s"], rec["cpu_path_s"]
 else:
     raise SystemExit(f"unknown figure {fig}")
-print(json.dumps({"cpu": cpu, "wall": wall, "answer": answer}))
+print(json.dumps({"cpu": cpu, "wall": wall, "answer": answer, "per_leg": globals().get("per_leg")}))
 '''
 
 
@@ -156,8 +251,12 @@ class ProbeError(RuntimeError):
 def _probe(tree: Path, figure: str, repeats: int, script: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
                MKL_NUM_THREADS="1")
-    if figure.endswith(":1thread"):
+    if figure.endswith(":1thread") or figure in ("firefly:held-out", "path:process"):
         env["SYNCHRON_THREADS"] = "1"
+    if figure in ("firefly:held-out", "path:process"):
+        legs = held_out_legs()
+        env["SYNCHRON_PERF_LEGS"] = json.dumps(legs)
+        env["SYNCHRON_PERF_LEG_TOML"] = leg_scenario(legs[0])
     res = subprocess.run([sys.executable, str(script), figure, str(repeats)], cwd=tree, env=env,
                          capture_output=True, text=True)
     if res.returncode != 0:
@@ -247,10 +346,18 @@ def _measure(name: str, args, old_tree: Path, script: Path) -> dict:
             r = _probe(tree, name, reps, script)
             b = best[side]
             best[side] = r if b is None else {"cpu": min(b["cpu"], r["cpu"]), "wall": min(b["wall"], r["wall"]),
-                                              "answer": r["answer"]}
+                                              "answer": r["answer"], "per_leg": _least(b.get("per_leg"),
+                                                                                       r.get("per_leg"))}
     o, n = best["old"], best["new"]
     print(f"  {name}: old {o['cpu']:.4f} s / new {n['cpu']:.4f} s CPU", flush=True)
     return best
+
+
+def _least(a, b):
+    """Element-wise least of two per-leg lists (None: the other)."""
+    if a is None or b is None:
+        return a if b is None else b
+    return [min(x, y) for x, y in zip(a, b)]
 
 
 def _print_results(names: list[str], results: dict) -> None:
@@ -260,12 +367,19 @@ def _print_results(names: list[str], results: dict) -> None:
     for name in names:
         what, goal = FIGURES[name]
         o, n = results[name]["old"], results[name]["new"]
-        key = "wall" if name == "mission" else "cpu"
+        key = "wall" if name in ("mission", "path:process") else "cpu"
         same = "yes" if _same(o["answer"], n["answer"]) else "NO"
         print(f"{what:<58} {goal:>7.3g} {o[key]:>9.4f} {n[key]:>9.4f} {o[key] / n[key]:>7.2f}x "
               f"{n['wall']:>9.4f} {o['wall'] / n['wall']:>8.2f}x  {same}")
     print("(CPU seconds of the process, all its threads, least of the repeats; `new wall`: the wall clock; "
-          "the mission: wall seconds of the whole command)")
+          "the mission and `synchron path`: wall seconds of the whole command)")
+    for name in names:
+        o, n = results[name]["old"].get("per_leg"), results[name]["new"].get("per_leg")
+        if o and n:
+            ratios = sorted(a / b for a, b in zip(o, n))
+            print(f"{name}: per leg old/new {', '.join(f'{r:.2f}' for r in ratios)}x (median "
+                  f"{statistics.median(ratios):.2f}x, least {ratios[0]:.2f}x); new CPU per leg "
+                  f"{', '.join(f'{c:.3f}' for c in n)} s")
     for name in names:
         o, n = results[name]["old"], results[name]["new"]
         if not _same(o["answer"], n["answer"]):
