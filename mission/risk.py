@@ -48,6 +48,7 @@ import numpy as np
 from scipy import stats
 from scipy.interpolate import PchipInterpolator
 
+from models.linalg import weighted_sum
 from models.spline import resample_polyline
 from models.vehicle import travel_time
 
@@ -156,11 +157,11 @@ def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0
         with np.errstate(invalid="ignore", divide="ignore"):
             scale = np.sqrt(rho * rho * var + extra)
             u = np.where(np.isfinite(rho), (x - rho * mean) / np.maximum(scale, 1e-9), -np.inf)
-        return share * float(weights @ stats.t.cdf(u, df))
+        return share * weighted_sum(weights, stats.t.cdf(u, df))
 
     p = cdf(float(remaining_s))
-    centre = float(weights @ np.where(np.isfinite(rho), rho, 0.0)) * mean
-    spread = math.sqrt(max(float(weights @ np.where(np.isfinite(rho), rho * rho * (var + mean * mean), 0.0))
+    centre = weighted_sum(weights, np.where(np.isfinite(rho), rho, 0.0)) * mean
+    spread = math.sqrt(max(weighted_sum(weights, np.where(np.isfinite(rho), rho * rho * (var + mean * mean), 0.0))
                            + extra - centre * centre, 0.0))
     return HomeEstimate(p, _quantile(cdf, 1.0 - risk, centre, spread), centre, spread, K, float(risk),
                         float(remaining_s))

@@ -31,6 +31,7 @@ times are scaled up by what they say, and TOM-P plans with them too
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, replace
 from typing import Callable
@@ -39,6 +40,7 @@ import numpy as np
 
 from mission.guard import RestOfRoute, Verdict
 from mission.risk import EnsembleLegTimes, HomeEstimate
+from models.linalg import weighted_sum
 
 __all__ = ["MissionRisk", "RiskPolicy", "evidence_factor", "LEG_NOISE"]
 
@@ -59,8 +61,8 @@ def evidence_factor(flown, noise: float = LEG_NOISE, min_leg_s: float = 120.0, z
     if not legs:
         return 1.0
     tp, w = (np.array(v, float) for v in zip(*legs))
-    b = float(w @ np.log(tp / w) / w.sum())
-    se = noise * float(np.sqrt(w @ w)) / float(w.sum())
+    b = weighted_sum(w, np.log(tp / w)) / float(w.sum())
+    se = noise * math.sqrt(weighted_sum(w, w)) / float(w.sum())
     return float(np.exp(b)) if b > z * se else 1.0
 
 

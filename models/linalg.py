@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-__all__ = ["matmul", "dot", "norm", "lstsq"]
+__all__ = ["matmul", "dot", "weighted_sum", "norm", "lstsq"]
 
 
 def matmul(A: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -47,6 +47,13 @@ def dot(a, b) -> np.ndarray:
     for j in range(1, a.shape[-1]):
         out = out + a[..., j] * b[..., j]
     return out
+
+
+def weighted_sum(w, x) -> float:
+    """``w @ x`` for two 1-D arrays of any length (ensemble weights and
+    member values), correctly rounded: :func:`math.fsum` of the element-wise
+    products (the result does not depend on any summation order)."""
+    return math.fsum(np.multiply(np.asarray(w, float), np.asarray(x, float)).tolist())
 
 
 def norm(v) -> float:

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from models import linalg
+
 __all__ = ["Turn", "corner_turn", "MIN_TURN_DEG"]
 
 #: corners turning less than this (deg) are left to the helm
@@ -148,7 +150,7 @@ def corner_turn(u_in, u_out, radius_m: float, miss_m: float, before_m: float, af
     none or no manoeuvre fits within ``before_m`` / ``after_m`` of it."""
     u_in = np.asarray(u_in, float)
     u_out = np.asarray(u_out, float)
-    theta = float(np.arctan2(u_in[0] * u_out[1] - u_in[1] * u_out[0], u_in @ u_out))
+    theta = float(np.arctan2(u_in[0] * u_out[1] - u_in[1] * u_out[0], float(linalg.dot(u_in, u_out))))
     if abs(np.degrees(theta)) < MIN_TURN_DEG:
         return None
     R = float(radius_m)
@@ -159,5 +161,5 @@ def corner_turn(u_in, u_out, radius_m: float, miss_m: float, before_m: float, af
     if theta < 0:
         P[:, 1] = -P[:, 1]
     rot = np.array([[u_in[0], -u_in[1]], [u_in[1], u_in[0]]])
-    P = P @ rot.T
+    P = linalg.matmul(P, rot.T)
     return P, int(np.argmin(np.hypot(P[:, 0], P[:, 1]))), turn
