@@ -14,6 +14,7 @@ returns 0 for a valid plan, 1 otherwise; bad input raises
 """
 from __future__ import annotations
 
+from mission.compile_notice import first_run_notice
 from mission.console import EXIT_FAILED, EXIT_OK, InputError, count, positive_seconds, print_json, seed
 
 __all__ = ["add_route_arguments", "add_path_arguments", "add_planners_arguments", "route_command", "path_command",
@@ -140,6 +141,7 @@ def path_command(args) -> int:
     planner = _make_planner("path", spec, "--planner" if args.planner is not None else "planners.path")
     budget = _budget(args, scen.config["planners"], "path")
     problem = leg_problem(scen)
+    first_run_notice(("path",))
     res = planner.plan(problem, budget, seed=scen.seed)
     if res.status.value == "invalid_input":
         raise InputError(f"leg: {res.message}")
@@ -216,6 +218,7 @@ def route_command(args) -> int:
     """``synchron route``: plan a route on a scenario's network or a benchmark instance."""
     planner = _make_planner("route", args.planner, "--planner")
     problem, known, planners_cfg = _route_problem_from(args.instance)
+    first_run_notice(("route",))
     res = planner.plan(problem, _budget(args, planners_cfg, "route"), seed=args.seed)
     if res.status.value == "invalid_input":
         raise InputError(f"instance: {res.message}")

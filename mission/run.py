@@ -87,6 +87,9 @@ def run_command(args) -> int:
     scen.network()
     scen.obstacles()
     scen.survey_areas()
+    from mission.compile_notice import first_run_notice
+
+    first_run_notice(("path", "route"))
 
     from mission.io import atomic_write_json
     from mission.report import plot_leg_adaptation, plot_mission, plot_time_management, table2, table2_legend

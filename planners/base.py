@@ -407,7 +407,7 @@ class Planner:
         One-time preparation (compiling the numba kernels on the first call
         of a process) happens before the clock starts: it is not planning
         work, and a budget must mean the same on the first call as on the next."""
-        self._prepare()
+        self._prepare_for(problem)
         wall0 = time.perf_counter()
         cpu0 = time.process_time()
         R = self.result_type
@@ -462,6 +462,11 @@ class Planner:
     def _prepare(cls) -> None:
         """Once per process: compile or load what the planner's hot loops need."""
 
+    def _prepare_for(self, problem) -> None:
+        """What :meth:`plan` calls before its clock: compile or load what the
+        hot loops need for ``problem`` (default: :meth:`_prepare`, everything)."""
+        self._prepare()
+
     def _plan(self, problem, term: Termination, rng: np.random.Generator, seed: int, warm_start):
         """The search: the answer to ``problem`` as a result of ``result_type``,
         stopping when the running ``term`` says so."""
@@ -479,6 +484,12 @@ class RoutePlannerBase(Planner):
 
         moves.warm_up()
 
+    def _prepare_for(self, problem) -> None:
+        """The local search's default kernels (:func:`planners.route.moves.local_search`: no granular moves)."""
+        from planners.route import moves
+
+        moves.warm_up(moves.local_search_kernels())
+
 
 class PathPlannerBase(Planner):
     kind: ClassVar[str] = "path"
@@ -490,6 +501,12 @@ class PathPlannerBase(Planner):
         from planners.path import _compiled_evaluation
 
         _compiled_evaluation.warm_up_once()
+
+    def _prepare_for(self, problem) -> None:
+        """The compiled evaluation's kernels for the features of ``problem``'s world only."""
+        from planners.path import _compiled_evaluation
+
+        _compiled_evaluation.warm_up_for(problem)
 
     def _trivial(self, problem):
         """A zero-length leg (start = goal): the path of its one point, judged

@@ -229,6 +229,10 @@ class Chain(Planner):
         for p in self.planners:
             p._prepare()
 
+    def _prepare_for(self, problem) -> None:
+        for p in self.planners:
+            p._prepare_for(problem)
+
     def _check_termination(self, termination: Termination):
         if termination.work is not None:
             return "work", ("a chain runs each stage on its own work budget; give the work in each stage's spec "

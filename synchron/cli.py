@@ -79,12 +79,14 @@ def main(argv=None) -> int:
         return EXIT_BAD_INPUT
     from models._memory import keep_memory_from_env  # ctypes and os only: the answer stays fast
     from models._threads import threads_from_env  # os and threading only
+    from mission.compile_notice import notice_setting_from_env  # os and sys only
     from models.limits import memory_limit_from_env  # os only
 
     try:
         threads_from_env(os.environ.get("SYNCHRON_THREADS"))
         keep_memory_from_env(os.environ.get("SYNCHRON_KEEP_MEMORY"))
         memory_limit_from_env(os.environ.get("SYNCHRON_MEMORY_LIMIT_GB"))
+        notice_setting_from_env(os.environ.get("SYNCHRON_COMPILE_NOTICE"))
     except ValueError as exc:
         print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -282,6 +282,7 @@ def ratio(value, reference) -> float | None:
 _BUILTIN = {
     "route-orienteering": "comparisons.suites.route_orienteering:RouteOrienteering",
     "route-oplib": "comparisons.suites.route_orienteering:RouteOPLib",
+    "route-oplib-large": "comparisons.suites.route_orienteering:RouteOPLibLarge",
     "route-missions": "comparisons.suites.route_missions:RouteMissions",
     "route-scaling": "comparisons.suites.route_scaling:RouteScaling",
     "path-zermelo": "comparisons.suites.path_zermelo:PathZermelo",

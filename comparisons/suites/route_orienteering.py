@@ -6,7 +6,10 @@ with known values.
   proven optimum of ``classic_known_values.csv``.
 - ``route-oplib``: OPLib (Kobeaga, Merino & Lozano; 69 instances up to 400
   nodes); the reference is the score of the published EA4OP solution
-  (``oplib_known_values.csv``), a strong best-known value.
+  (``oplib_known_values.csv``), a strong best-known value;
+- ``route-oplib-large``: the 24 OPLib graphs of 417-724 nodes
+  (``oplib_large_known_values.csv``: the EA4OP route's score recomputed from
+  its route), 30 s per run.
 
 Metrics: the score (collected prizes), ``ratio = score / reference`` and
 ``gap = (reference - score) / reference`` (0 is optimal), the route's use of
@@ -29,7 +32,7 @@ from pathlib import Path
 from comparisons.suites import Case, Suite, SuiteInputError, cached_problem, ratio, register_suite
 from comparisons.suites.common import route_metrics
 
-__all__ = ["RouteOrienteering", "RouteOPLib", "find_data_root"]
+__all__ = ["RouteOrienteering", "RouteOPLib", "RouteOPLibLarge", "find_data_root"]
 
 def _candidates(given: str | None) -> list[Path]:
     from planners.route.instances import data_roots
@@ -158,7 +161,34 @@ class RouteOPLib(RouteOrienteering):
     quick_names = ("berlin52-gen1-50", "eil76-gen2-50", "brazil58-gen3-50")
     size_axis = "nodes"
 
+    #: the CSV listing this suite's instances (its ``file`` column)
+    listed_in = "oplib_known_values.csv"
+
     def _files(self, root: Path) -> list[Path]:
+        import csv
+
         from planners.route.instances import oplib_instances
 
-        return oplib_instances(root)
+        listing = root / self.listed_in
+        if not listing.is_file():
+            raise SuiteInputError(f"no {self.listed_in} in {root}")
+        with open(listing, newline="") as fh:
+            listed = {Path(r["file"]).name for r in csv.DictReader(fh)}
+        return [f for f in oplib_instances(root) if f.name in listed]
+
+
+@register_suite
+class RouteOPLibLarge(RouteOPLib):
+    name = "route-oplib-large"
+    description = ("OPLib's 24 graphs of 417-724 nodes (8 TSPLIB graphs x 3 generations), closed tours: "
+                   "score / the EA4OP route's recomputed score, gap, CPU time.")
+    #: ``aco`` at its default work and with a work budget that keeps searching (restarts after
+    #: converging) within the 30-s cap
+    default_planners = ("aco", "aco:iterations=600,stop_after=150", "greedy")
+    quick_planners = ("aco", "greedy")
+    listed_in = "oplib_large_known_values.csv"
+    budget_s = 30.0
+    quick_budget_s = 5.0
+    reference_budget_s = 30.0
+    quick_reference_budget_s = 30.0
+    quick_names = ("fl417-gen1-50", "pr439-gen2-50", "u724-gen1-50")

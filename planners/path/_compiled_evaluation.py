@@ -24,7 +24,7 @@ from models.obstacles import Obstacles
 from models.terrain import Terrain
 from planners.path import verdict as E
 
-__all__ = ["evaluate_compiled", "warm_up"]
+__all__ = ["evaluate_compiled", "warm_up", "warm_up_for", "WORLD_FEATURES"]
 
 
 def _terrain_data(terrain):
@@ -177,22 +177,30 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     )
 
 
-def warm_up() -> None:
+#: What a world may hold that has kernels of its own: land, obstacles, moving obstacles, a sea floor.
+WORLD_FEATURES = ("land", "obstacles", "moving", "seafloor")
+
+
+def warm_up(features=WORLD_FEATURES) -> None:
     """Compile the kernels (or load them from numba's cache) on a tiny world
-    with land, static and moving obstacles, a bathymetry and an evolving
-    layered current, so that the first real evaluation does not pay for it."""
+    with an evolving layered current and the ``features`` (of
+    :data:`WORLD_FEATURES`; default all: land, static and moving obstacles, a
+    bathymetry), so that the first real evaluation does not pay for it."""
     import shapely
 
     from models.ocean import LambVortexField, UniformCurrent
     from planners.problems import PathProblem
 
-    terrain = Terrain.from_polygons([shapely.box(400, 400, 600, 600)], (0, 1000), (0, 1000), resolution_m=50,
-                                    margin_m=0.0, out_of_area_is_land=True)
+    terrain = (Terrain.from_polygons([shapely.box(400, 400, 600, 600)], (0, 1000), (0, 1000), resolution_m=50,
+                                     margin_m=0.0, out_of_area_is_land=True) if "land" in features else None)
     field = LambVortexField(np.array([[300.0, 700.0]]), np.array([500.0]), np.array([150.0]), gamma=0.1,
                             depth_variation=0.2, evolve=True, seed=0)
-    obs = Obstacles([[500.0, 200.0, 10.0], [200.0, 500.0, 10.0]], [20.0, 20.0], [1.0, 1.0], [False, True],
-                    drift=UniformCurrent(0.1, 0.0))
-    bathy = Bathymetry.synthetic((0, 1000), (0, 1000), "slope", resolution_m=100.0)
+    moving = "moving" in features
+    obs = (Obstacles([[500.0, 200.0, 10.0], [200.0, 500.0, 10.0]][:1 + moving], [20.0, 20.0][:1 + moving],
+                     [1.0, 1.0][:1 + moving], [False, True][:1 + moving], drift=UniformCurrent(0.1, 0.0))
+           if "obstacles" in features or moving else None)
+    bathy = (Bathymetry.synthetic((0, 1000), (0, 1000), "slope", resolution_m=100.0) if "seafloor" in features
+             else None)
     p = PathProblem(start=[50, 50, 10], goal=[950, 950, 10], current=field, terrain=terrain, obstacles=obs,
                     bathymetry=bathy, bounds=((0, 1000), (0, 1000), (0, 100)))
     S = np.stack([np.linspace(p.start, p.goal, 12), np.linspace(p.start, [900, 100, 10], 12)])
@@ -201,14 +209,41 @@ def warm_up() -> None:
     evaluate_compiled(p, S[:1], E.DEFAULT_PENALTY_S_PER_M, field, True)
 
 
-_WARM = []
+_WARM: set = set()
 
 
 def warm_up_once() -> None:
-    """:func:`warm_up`, the first time it is asked for in a process."""
-    if not _WARM:
-        warm_up()
-        _WARM.append(True)
+    """:func:`warm_up` of every feature, the first time it is asked for in a process."""
+    warm_up_for(None)
+
+
+def world_features(problem) -> frozenset:
+    """The :data:`WORLD_FEATURES` a path problem's world holds (None, or a
+    problem whose world cannot be read: all of them)."""
+    try:
+        terrain, obs = problem.terrain, problem.obstacles
+        out = set()
+        if terrain is not None and (getattr(terrain, "has_land", True) or getattr(terrain, "out_of_area_is_land", True)):
+            out.add("land")
+        if obs is not None and len(obs.radius):
+            out.add("obstacles")
+            if np.any(np.asarray(obs.moving, bool)):
+                out.add("moving")
+        if problem.bathymetry is not None:
+            out.add("seafloor")
+        return frozenset(out)
+    except (AttributeError, TypeError, ValueError):
+        return frozenset(WORLD_FEATURES)
+
+
+def warm_up_for(problem) -> None:
+    """The kernels ``problem``'s world needs (:func:`world_features`), each
+    set compiled or loaded once per process: an open-water leg compiles
+    neither the land, obstacle nor sea-floor kernels."""
+    features = frozenset(WORLD_FEATURES) if problem is None else world_features(problem)
+    if not any(features <= done for done in _WARM):
+        warm_up(features)
+        _WARM.add(features)
 
 
 if __name__ == "__main__":  # python -m planners.path._compiled_evaluation: compile (or load) the kernels

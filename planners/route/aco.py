@@ -81,11 +81,11 @@ VARIANTS = ("mmas", "paper")
 #: granular local search, a greedier heuristic without decay, longer restarts)
 DEFAULTS = {
     ("paper", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                         "granular": False},
+                         "granular": False, "stop_after": 50},
     ("mmas", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                        "granular": False},
+                        "granular": False, "stop_after": 50},
     ("mmas", "large"): {"beta": 2.5, "decay": 1.0, "candidates": 15, "restart_after": 50, "or_opt": "granular",
-                        "granular": True},
+                        "granular": True, "stop_after": 0},
 }
 
 
@@ -247,12 +247,13 @@ def construct_ants(data: RouteData, attract: np.ndarray, n_ants: int, rng: np.ra
     return routes, lengths, t, ok
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's cache) the colony's and the local search's kernels
-    before a first call, so that its time budget is spent on the search. Idempotent."""
+def warm_up(kernels=moves.LOCAL_SEARCH_KERNELS) -> None:
+    """Compile (or load from numba's cache) the colony's and the local search's ``kernels``
+    (:func:`planners.route.moves.warm_up`) before a first call, so that its time budget is
+    spent on the search. Idempotent."""
+    moves.warm_up(kernels)
     if _WARM:
         return
-    moves.warm_up()
     T = np.array([[0.0, 1.0, 2.0], [1.0, 0.0, 1.5], [2.0, 1.5, 0.0]])
     data = route_data.compile_problem(RouteProblem(travel_time=T, time_budget_s=5.0, start=0, end=0,
                                                    node_prize=np.array([0.0, 1.0, 2.0])))
@@ -364,8 +365,11 @@ class ACOPlanner(RoutePlannerBase):
         without improvement ("mmas"; 0: never; default 25, on large graphs 50).
     stop_after : end the search when the best route has not improved for this
         many iterations, restarts included ("mmas"; 0: always run every
-        iteration). The default ends converged re-plans early on board; the
-        search still counts as complete (status exact).
+        iteration; default 50, on large graphs 0: there a converged colony
+        restarts, after ``restart_after`` iterations, and searches on until its
+        work budget). The default ends converged re-plans early on board (the
+        mission's graphs are small); the search still counts as complete
+        (status exact).
     or_opt : or-opt segment moves in the local search: "off" (default),
         "full" (every move, O(L^2) per move; ``true`` is accepted) or
         "granular" (candidate lists; the default on large graphs).
@@ -390,14 +394,14 @@ class ACOPlanner(RoutePlannerBase):
              "orienteering benchmarks; deterministic for a seed and work budget (iterations) unless the "
              "wall-clock cap cuts the run; "
              "parameters at None follow the graph's size (up to / above large_graph nodes): beta 0.9 / 2.5, "
-             "decay 0.99 / 1, candidates 0 / 15, restart_after 25 / 50, or_opt off / granular, "
+             "decay 0.99 / 1, candidates 0 / 15, restart_after 25 / 50, stop_after 50 / 0, or_opt off / granular, "
              "granular false / true (the paper variant: the first values)")
 
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float | None = None, decay: float | None = None, rho: float = 0.1,
                  q: float = 1.0, candidates: int | None = None, p_best: float = 0.05, ls_ants: int = 3,
                  kicks: int = 2, kick_strength: float = 0.4, accept_worse: float = 0.02,
-                 restart_after: int | None = None, stop_after: int = 50, or_opt: str | None = None,
+                 restart_after: int | None = None, stop_after: int | None = None, or_opt: str | None = None,
                  granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
                  scale_nodes: int = 0):
         self.variant = variant
@@ -446,7 +450,8 @@ class ACOPlanner(RoutePlannerBase):
         "accept_worse": Param("float", 0.0, 1.0, doc="how much worse (fraction) a kicked walk may move"),
         "restart_after": Param("int", 0, 10_000_000, none_ok=True,
                                doc="iterations without improvement before a pheromone reset (none: by size)"),
-        "stop_after": Param("int", 0, 10_000_000, doc="iterations without improvement that end the search (0: never)"),
+        "stop_after": Param("int", 0, 10_000_000, none_ok=True,
+                            doc="iterations without improvement that end the search (0: never; none: by size)"),
         "or_opt": Param("str", choices=("off", "full", "granular", "true", "false"), none_ok=True,
                         doc="or-opt segment moves in the local search (none: by graph size)"),
         "granular": Param("bool", none_ok=True, doc="local-search moves on candidate lists (none: by graph size)"),
@@ -458,6 +463,19 @@ class ACOPlanner(RoutePlannerBase):
     @classmethod
     def _prepare(cls) -> None:
         warm_up()  # the moves and the ants' walk, compiled or loaded once, before the first call's clock
+
+    def _prepare_for(self, problem) -> None:
+        """The ants' walk and the local-search kernels this graph's settings run (a small graph:
+        no granular moves)."""
+        try:
+            cfg = self.settings(int(problem.n))
+        except (AttributeError, TypeError, ValueError, KeyError):  # a bad problem or parameter: plan() says so
+            return
+        if self.variant == "paper":
+            warm_up(("plain",))
+            return
+        or_opt = {"off": False, "full": True}.get(cfg["or_opt"], cfg["or_opt"])
+        warm_up(moves.local_search_kernels(or_opt, self.gap_pairs, cfg["granular"]))
 
     # ------------------------------------------------------------------ helpers
     def settings(self, n: int) -> dict:
@@ -534,7 +552,8 @@ class ACOPlanner(RoutePlannerBase):
             if term.evaluations_left() < self.ants:
                 return "evaluation_budget"
             self._iteration(colony, term, rng, first_random=random_start and it == 0)
-            if not colony.paper and self.stop_after > 0 and colony.since_best >= self.stop_after:
+            stop_after = colony.cfg["stop_after"]
+            if not colony.paper and stop_after > 0 and colony.since_best >= stop_after:
                 return "converged"
         return "work_budget"
 
@@ -675,7 +694,7 @@ class ACOPlanner(RoutePlannerBase):
         """The incumbent as the result, with what ended the search and the colony's record."""
         completed = colony.completed
         if stopped_by == "converged":
-            msg = f"converged: no better route in the last {self.stop_after} of {completed} iterations"
+            msg = f"converged: no better route in the last {colony.cfg['stop_after']} of {completed} iterations"
         elif stopped_by == "work_budget":
             msg = f"{completed} iterations"
         else:

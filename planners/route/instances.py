@@ -16,7 +16,8 @@ Two formats, both returned as a :class:`~planners.base.RouteProblem` whose
   (:func:`tsplib_distances`).
 
 :func:`known_value` looks an instance up in the CSV files shipped next to the
-instances (``classic_known_values.csv``, ``oplib_known_values.csv``).
+instances (``classic_known_values.csv``, ``oplib_known_values.csv`` and, for
+the graphs of 417-724 nodes, ``oplib_large_known_values.csv``).
 """
 from __future__ import annotations
 
@@ -460,6 +461,12 @@ class KnownValue:
     row: dict = field(default_factory=dict, compare=False, repr=False)
 
 
+#: The OPLib known values: (CSV file, the column holding the EA4OP route's score recomputed from its
+#: route); the large graphs (417-724 nodes) have their own file.
+OPLIB_KNOWN_VALUES = (("oplib_known_values.csv", "ea4op_route_score_recomputed"),
+                      ("oplib_large_known_values.csv", "score_recomputed_from_route"))
+
+
 def _float_or_none(s):
     s = (s or "").strip()
     return float(s) if s else None
@@ -490,14 +497,13 @@ def known_value(path) -> KnownValue | None:
 
 def _known_value(path: Path) -> KnownValue | None:
     if path.suffix.lower() == ".oplib":
-        c = _find_csv(path, "oplib_known_values.csv")
-        if c is None:
-            return None
-        for r in _rows(c):
-            if Path(r["file"]).name == path.name:
-                exact = _float_or_none(r.get("exact_optimum_here"))
-                return KnownValue(value=float(r["ea4op_route_score_recomputed"]), optimum=exact,
-                                  kind="ea4op" + (" (optimum proven)" if exact is not None else ""), row=r)
+        for name, column in OPLIB_KNOWN_VALUES:
+            c = _find_csv(path, name)
+            for r in _rows(c) if c is not None else ():
+                if Path(r["file"]).name == path.name:
+                    exact = _float_or_none(r.get("exact_optimum_here"))
+                    return KnownValue(value=float(r[column]), optimum=exact,
+                                      kind="ea4op" + (" (optimum proven)" if exact is not None else ""), row=r)
         return None
     c = _find_csv(path, "classic_known_values.csv")
     if c is None:

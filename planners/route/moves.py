@@ -1041,14 +1041,30 @@ def perturb(data: RouteData, route, rng: np.random.Generator, strength: float = 
     return keep
 
 
-_WARM = []
+_WARM: set = set()
+#: The local search's kernel sets: "plain" (2-opt, insertion, replacement, task pairs, the kicks), "or_opt"
+#: (every or-opt move), "granular" (the candidate-list moves, or-opt and the 1-2 / 2-2 exchanges).
+LOCAL_SEARCH_KERNELS = ("plain", "or_opt", "granular")
 
 
-def warm_up() -> None:
-    """Compile every kernel of this module once (or load it from numba's on-disk
-    cache), on a 6-node problem, so that a planner's first call does not spend
-    its time budget on compilation. Idempotent; route planners call it before their first clock starts."""
-    if _WARM:
+def local_search_kernels(use_or_opt=True, gap_pairs: int = 0, granular: bool = False) -> frozenset:
+    """The :data:`LOCAL_SEARCH_KERNELS` a :func:`local_search` with these settings runs."""
+    out = {"plain"}
+    if use_or_opt is True:
+        out.add("or_opt")
+    if granular or use_or_opt == "granular" or gap_pairs > 0:
+        out.add("granular")
+    return frozenset(out)
+
+
+def warm_up(kernels=LOCAL_SEARCH_KERNELS) -> None:
+    """Compile the ``kernels`` (of :data:`LOCAL_SEARCH_KERNELS`; default all)
+    of this module once (or load them from numba's on-disk cache), on a
+    6-node problem, so that a planner's first call does not spend its time
+    budget on compilation. Idempotent; route planners call it before their
+    first clock starts."""
+    kernels = frozenset(kernels)
+    if any(kernels <= done for done in _WARM):
         return
     from planners.problems import RouteProblem
     from planners.route.data import compile_problem, initial_route
@@ -1062,8 +1078,12 @@ def warm_up() -> None:
         d = compile_problem(RouteProblem(travel_time=T, time_budget_s=30.0, start=0, end=end, edge_weight=W,
                                          node_prize=np.arange(6.0)))
         r = initial_route(d)
-        r = local_search(d, r, use_or_opt=True)
-        r = local_search(d, perturb(d, r, rng, 0.5, add_share=1.0), use_or_opt="granular", gap_pairs=4)
-        r = local_search(d, perturb(d, r, rng, 0.5, add_share=0.0), gap_pairs=4, granular=True)
-        or_opt(d, r, limit=math.inf)
-    _WARM.append(True)
+        r = local_search(d, r, use_or_opt="or_opt" in kernels)
+        if "or_opt" in kernels:
+            or_opt(d, r, limit=math.inf)
+        r = perturb(d, r, rng, 0.5, add_share=1.0)
+        r = perturb(d, r, rng, 0.5, add_share=0.0)
+        if "granular" in kernels:
+            r = local_search(d, r, use_or_opt="granular", gap_pairs=4)
+            local_search(d, r, gap_pairs=4, granular=True)
+    _WARM.add(kernels)

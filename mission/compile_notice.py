@@ -1,0 +1,119 @@
+"""The first run's notice: numba compiles synchron's kernels once (about a
+minute), then later runs load them from its on-disk cache.
+
+Two ways to say so, each at most once per process and only when numba
+really compiles:
+
+- :func:`announce_if_cold` looks, before the work starts, whether numba's
+  cache holds every kernel the command's warm-ups compile (reading the
+  cache's index files: no compilation, a few milliseconds once numba is
+  imported) and prints the notice when one is missing;
+- :func:`watch` listens for numba's own ``numba:compile`` event (fired for
+  a real compilation, never for a load from the cache) and prints the notice
+  at the first one, should a kernel compile that the look-up did not expect.
+
+The notice goes to standard error (``--json`` output stays clean) when that
+is a terminal, like a progress display; ``SYNCHRON_COMPILE_NOTICE=1`` prints
+it anyway (a log), ``=0`` never.
+"""
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+
+__all__ = ["NOTICE", "KERNEL_MODULES", "uncached_kernels", "announce_if_cold", "watch", "wanted",
+           "notice_setting_from_env", "first_run_notice"]
+
+NOTICE = "synchron: compiling the evaluation kernels, once, about a minute (numba keeps them for later runs)"
+
+#: The modules holding compiled kernels, by what uses them.
+KERNEL_MODULES = {
+    "path": ("models._compiled_physics", "models._lamb_kernel", "planners.path._compiled_firefly"),
+    "route": ("planners.route.data", "planners.route.moves", "planners.route.aco"),
+}
+#: Kernels no warm-up compiles (served to tests and tools only), so a missing cache entry for them is no sign.
+NOT_WARMED = frozenset({"models._compiled_physics._coast_queries"})
+
+_SAID: list[bool] = []
+
+
+def uncached_kernels(kinds=("path", "route")) -> list[str]:
+    """The kernels (``module.name``) of ``kinds`` that numba's cache (as
+    ``NUMBA_CACHE_DIR`` or the source tree's ``__pycache__`` places it) holds
+    no compiled version of for this source: the ones a first call compiles.
+    Kernels inlined into others (``inline="always"``) have no entry of their own."""
+    from numba.core.registry import CPUDispatcher
+
+    missing = []
+    for name in (m for kind in kinds for m in KERNEL_MODULES[kind]):
+        module = importlib.import_module(name)
+        for attr, obj in vars(module).items():
+            qual = f"{name}.{attr}"
+            if (not isinstance(obj, CPUDispatcher) or obj.__module__ != name or qual in NOT_WARMED
+                    or obj.targetoptions.get("inline") == "always" or obj._cache is None):
+                continue
+            if not _cached_index(obj):
+                missing.append(qual)
+    return missing
+
+
+def _cached_index(dispatcher) -> bool:
+    """Whether numba's cache index for ``dispatcher`` holds a version compiled from the current source."""
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except (AttributeError, OSError):  # numba's internals moved, or an unreadable cache: assume it compiles
+        return False
+
+
+def wanted() -> bool:
+    """Whether the notice is printed: ``SYNCHRON_COMPILE_NOTICE`` (1 / 0), else when standard error is a terminal."""
+    setting = notice_setting_from_env(os.environ.get("SYNCHRON_COMPILE_NOTICE"))
+    return sys.stderr.isatty() if setting is None else setting
+
+
+def notice_setting_from_env(value: str | None) -> bool | None:
+    """``SYNCHRON_COMPILE_NOTICE`` read: True (1), False (0) or None (unset); ValueError naming it otherwise."""
+    if value is None or not value.strip():
+        return None
+    if value.strip() not in ("0", "1"):
+        raise ValueError(f"SYNCHRON_COMPILE_NOTICE: expected 0 or 1, got {value!r}")
+    return value.strip() == "1"
+
+
+def _say() -> None:
+    if not _SAID:
+        _SAID.append(True)
+        print(NOTICE, file=sys.stderr, flush=True)
+
+
+def announce_if_cold(kinds=("path", "route")) -> bool:
+    """Print :data:`NOTICE` (once) when a kernel of ``kinds`` is not in numba's cache; True when it printed now."""
+    if _SAID or not uncached_kernels(kinds):
+        return False
+    _say()
+    return True
+
+
+def watch() -> None:
+    """Print :data:`NOTICE` (once) at numba's first real compilation in this process."""
+    from numba.core import event
+
+    class _FirstCompile(event.Listener):
+        def on_start(self, ev) -> None:
+            _say()
+
+        def on_end(self, ev) -> None:
+            pass
+
+    if not getattr(watch, "_installed", False):
+        event.register("numba:compile", _FirstCompile())
+        watch._installed = True
+
+
+def first_run_notice(kinds=("path", "route")) -> None:
+    """What a command calls once its input is checked, before its work: :func:`watch`, then
+    :func:`announce_if_cold` for the kernels of ``kinds`` (``"path"``, ``"route"``)."""
+    if wanted():
+        watch()
+        announce_if_cold(kinds)
