@@ -5,9 +5,10 @@ Two ways to say so, each at most once per process and only when numba
 really compiles:
 
 - :func:`announce_if_cold` looks, before the work starts, whether numba's
-  cache holds every kernel the command's warm-ups compile (reading the
-  cache's index files: no compilation, a few milliseconds once numba is
-  imported) and prints the notice when one is missing;
+  cache holds the kernels every path evaluation or route search compiles
+  (:data:`ENTRY_KERNELS`, reading the cache's index files: no compilation,
+  a few milliseconds once numba is imported) and prints the notice when one
+  is missing;
 - :func:`watch` listens for numba's own ``numba:compile`` event (fired for
   a real compilation, never for a load from the cache) and prints the notice
   at the first one, should a kernel compile that the look-up did not expect.
@@ -22,39 +23,33 @@ import importlib
 import os
 import sys
 
-__all__ = ["NOTICE", "KERNEL_MODULES", "uncached_kernels", "announce_if_cold", "watch", "wanted",
+__all__ = ["NOTICE", "ENTRY_KERNELS", "uncached_kernels", "announce_if_cold", "watch", "wanted",
            "notice_setting_from_env", "first_run_notice"]
 
 NOTICE = "synchron: compiling the evaluation kernels, once, about a minute (numba keeps them for later runs)"
 
-#: The modules holding compiled kernels, by what uses them.
-KERNEL_MODULES = {
-    "path": ("models._compiled_physics", "models._lamb_kernel", "planners.path._compiled_firefly"),
-    "route": ("planners.route.data", "planners.route.moves", "planners.route.aco"),
+#: The kernels every path evaluation (any world: the warm-ups are lazy, :mod:`planners.path._compiled_evaluation`)
+#: or every route search (:func:`planners.route.moves.local_search`) compiles, by module. A cache without
+#: them is a first run; the kernels of a world's other features or of one planner (firefly's, the ants')
+#: are announced by :func:`watch` should they compile.
+ENTRY_KERNELS = {
+    "path": {"models._compiled_physics": ("path_terms", "piece_sums", "_field_eval", "_arrivals", "_refine_fill")},
+    "route": {"planners.route.moves": ("_two_opt", "_insert_nodes", "_replace_nodes"),
+              "planners.route.data": ("route_score",)},
 }
-#: Kernels no warm-up compiles (served to tests and tools only), so a missing cache entry for them is no sign.
-NOT_WARMED = frozenset({"models._compiled_physics._coast_queries"})
 
 _SAID: list[bool] = []
 
 
 def uncached_kernels(kinds=("path", "route")) -> list[str]:
-    """The kernels (``module.name``) of ``kinds`` that numba's cache (as
-    ``NUMBA_CACHE_DIR`` or the source tree's ``__pycache__`` places it) holds
-    no compiled version of for this source: the ones a first call compiles.
-    Kernels inlined into others (``inline="always"``) have no entry of their own."""
-    from numba.core.registry import CPUDispatcher
-
+    """The :data:`ENTRY_KERNELS` (``module.name``) of ``kinds`` that numba's
+    cache (as ``NUMBA_CACHE_DIR`` or the source tree's ``__pycache__`` places
+    it) holds no compiled version of for this source: a first call compiles them."""
     missing = []
-    for name in (m for kind in kinds for m in KERNEL_MODULES[kind]):
-        module = importlib.import_module(name)
-        for attr, obj in vars(module).items():
-            qual = f"{name}.{attr}"
-            if (not isinstance(obj, CPUDispatcher) or obj.__module__ != name or qual in NOT_WARMED
-                    or obj.targetoptions.get("inline") == "always" or obj._cache is None):
-                continue
-            if not _cached_index(obj):
-                missing.append(qual)
+    for kind in kinds:
+        for name, kernels in ENTRY_KERNELS[kind].items():
+            module = importlib.import_module(name)
+            missing += [f"{name}.{k}" for k in kernels if not _cached_index(getattr(module, k))]
     return missing
 
 

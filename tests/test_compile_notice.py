@@ -53,7 +53,9 @@ def test_an_empty_cache_is_announced_once_and_a_real_compilation_too(tmp_path):
                 "c.first_run_notice()\n", cache_dir=tmp_path)
     assert r.returncode == 0, r.stderr
     n_missing, n_route = map(int, r.stdout.split())
-    assert n_missing > 30 and n_route > 10
+    entry = compile_notice.ENTRY_KERNELS
+    assert (n_missing, n_route) == (sum(len(v) for kind in entry.values() for v in kind.values()),
+                                    sum(map(len, entry["route"].values())))
     assert r.stderr.splitlines() == [compile_notice.NOTICE]
     r = _python("from numba import njit\nfrom mission import compile_notice as c\nc.watch()\n"
                 "f = njit(lambda x: x + 1)\nprint(f(1), f(2))\n", cache_dir=tmp_path)
@@ -76,15 +78,15 @@ def test_a_warm_cache_says_nothing_and_a_bad_setting_is_refused(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_first_run_from_a_cold_cache_says_so_first(tmp_path):
+def test_the_first_run_from_a_cold_cache_says_so_first_and_the_second_does_not(tmp_path):
     leg = tmp_path / "leg.toml"
     leg.write_text(LEG)
     e = dict(os.environ, PYTHONPATH=str(REPO), SYNCHRON_COMPILE_NOTICE="1", NUMBA_CACHE_DIR=str(tmp_path / "nc"))
-    r = subprocess.run([sys.executable, "-m", "synchron", "path", str(leg), "--json"], cwd=REPO, env=e,
-                       capture_output=True, text=True, timeout=900)
-    assert r.returncode == 0, r.stderr
-    assert r.stderr.splitlines()[0] == compile_notice.NOTICE
-    assert '"status"' in r.stdout
+    runs = [subprocess.run([sys.executable, "-m", "synchron", "path", str(leg), "--json"], cwd=REPO, env=e,
+                           capture_output=True, text=True, timeout=900) for _ in range(2)]
+    assert all(r.returncode == 0 and '"status"' in r.stdout for r in runs), runs[-1].stderr
+    assert runs[0].stderr.splitlines()[0] == compile_notice.NOTICE
+    assert compile_notice.NOTICE not in runs[1].stderr  # the open-water leg's lazy kernels: all it needs
 
 
 _LAZY_PROBE = r'''
