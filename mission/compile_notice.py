@@ -24,7 +24,7 @@ import os
 import sys
 
 __all__ = ["NOTICE", "ENTRY_KERNELS", "uncached_kernels", "announce_if_cold", "watch", "wanted",
-           "notice_setting_from_env", "first_run_notice"]
+           "notice_setting_from_env", "start_watching", "first_run_notice"]
 
 NOTICE = "synchron: compiling the evaluation kernels, once, about a minute (numba keeps them for later runs)"
 
@@ -106,9 +106,15 @@ def watch() -> None:
         watch._installed = True
 
 
-def first_run_notice(kinds=("path", "route")) -> None:
-    """What a command calls once its input is checked, before its work: :func:`watch`, then
-    :func:`announce_if_cold` for the kernels of ``kinds`` (``"path"``, ``"route"``)."""
+def start_watching() -> None:
+    """What a command calls first (when the notice is :func:`wanted`): :func:`watch`, so that
+    a compilation while the input is read and the world built (the coast's kernels) is announced."""
     if wanted():
         watch()
+
+
+def first_run_notice(kinds=("path", "route")) -> None:
+    """What a command calls once its input is checked, before its work: :func:`announce_if_cold`
+    for the kernels of ``kinds`` (``"path"``, ``"route"``), when the notice is :func:`wanted`."""
+    if wanted():
         announce_if_cold(kinds)

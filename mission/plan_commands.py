@@ -14,7 +14,7 @@ returns 0 for a valid plan, 1 otherwise; bad input raises
 """
 from __future__ import annotations
 
-from mission.compile_notice import first_run_notice
+from mission.compile_notice import first_run_notice, start_watching
 from mission.console import EXIT_FAILED, EXIT_OK, InputError, count, positive_seconds, print_json, seed
 
 __all__ = ["add_route_arguments", "add_path_arguments", "add_planners_arguments", "route_command", "path_command",
@@ -131,6 +131,7 @@ def path_command(args) -> int:
     from mission.problems import check_planner_specs, leg_problem
     from models.scenario import load_scenario
 
+    start_watching()
     if args.out is not None:
         check_output_dir(args.out, "--out", LEG_FILES)  # before any planning
     scen = load_scenario(args.scenario)
@@ -216,6 +217,7 @@ def _route_problem_from(path: str):
 
 def route_command(args) -> int:
     """``synchron route``: plan a route on a scenario's network or a benchmark instance."""
+    start_watching()
     planner = _make_planner("route", args.planner, "--planner")
     problem, known, planners_cfg = _route_problem_from(args.instance)
     first_run_notice(("route",))

@@ -53,12 +53,14 @@ def output_names(args) -> list[tuple[str, str]]:
 
 def run_command(args) -> int:
     """``synchron run``: fly the scenario's mission; 0 when it arrived, 1 when it failed or aborted."""
+    from mission.compile_notice import first_run_notice, start_watching
     from mission.console import EXIT_FAILED, EXIT_OK, InputError, print_json
     from mission.io import check_output_dir, check_output_file
     from mission.problems import check_planner_specs
     from models.scenario import load_scenario
     from planners.registry import make
 
+    start_watching()
     if args.export:
         from mission.exporters import FORMATS  # numpy and the exporters only when asked for
     for fmt in args.export:
@@ -87,8 +89,6 @@ def run_command(args) -> int:
     scen.network()
     scen.obstacles()
     scen.survey_areas()
-    from mission.compile_notice import first_run_notice
-
     first_run_notice(("path", "route"))
 
     from mission.io import atomic_write_json

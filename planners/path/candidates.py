@@ -55,17 +55,21 @@ def start_heading(problem: PathProblem) -> np.ndarray | None:
     return None if g < 1e-9 else np.array([v[0] / g, v[1] / g, 0.0])
 
 
+def _box_exit(p: np.ndarray, d: np.ndarray, lo, hi) -> float:
+    """Distance (m) along the horizontal direction d (unit) from p to where it leaves the box [lo, hi]
+    (inf when d is about 0; negative when p lies outside)."""
+    t = math.inf
+    for k in range(2):
+        if d[k] > 1e-12:
+            t = min(t, (hi[k] - p[k]) / d[k])
+        elif d[k] < -1e-12:
+            t = min(t, (lo[k] - p[k]) / d[k])
+    return t
+
+
 def _ray_exit(problem: PathProblem, h: np.ndarray) -> float:
     """Distance (m, >= 0) along the heading ray h from the start to where it leaves the search box (horizontally)."""
-    lo, hi = search_box(problem)
-    p0 = problem.start
-    t_box = math.inf
-    for k in range(2):
-        if h[k] > 1e-12:
-            t_box = min(t_box, (hi[k] - p0[k]) / h[k])
-        elif h[k] < -1e-12:
-            t_box = min(t_box, (lo[k] - p0[k]) / h[k])
-    return max(t_box, 0.0)
+    return max(_box_exit(problem.start, h, *search_box(problem)), 0.0)
 
 
 def _pin_distance(problem: PathProblem, n: int) -> float:
@@ -242,13 +246,7 @@ def _reach(problem, normal, lo, hi) -> tuple[float, float]:
     mid = 0.5 * (problem.start + problem.goal)
     out = []
     for sgn in (1.0, -1.0):
-        n = sgn * normal[:2]
-        lim = math.inf
-        for k in range(2):
-            if n[k] > 1e-12:
-                lim = min(lim, (hi[k] - mid[k]) / n[k])
-            elif n[k] < -1e-12:
-                lim = min(lim, (lo[k] - mid[k]) / n[k])
+        lim = _box_exit(mid, sgn * normal[:2], lo, hi)
         out.append(max(min(lim, 2.0 * problem.distance_m), 0.0))
     return out[0], out[1]
 
