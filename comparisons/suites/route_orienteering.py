@@ -182,9 +182,10 @@ class RouteOPLibLarge(RouteOPLib):
     name = "route-oplib-large"
     description = ("OPLib's 24 graphs of 417-724 nodes (8 TSPLIB graphs x 3 generations), closed tours: "
                    "score / the EA4OP route's recomputed score, gap, CPU time.")
-    #: ``aco`` at its default work and with a work budget that keeps searching (restarts after
-    #: converging) within the 30-s cap
-    default_planners = ("aco", "aco:iterations=600,stop_after=150", "greedy")
+    #: ``aco`` at its default work (100 iterations: 4-12 s of CPU on these sizes) and with a work budget
+    #: scaled by size (600 iterations on 417 nodes, 199 on 724: about 25 s of CPU on a busy host), so that
+    #: the work, not the 30-s cap, ends the run; on large graphs aco does not stop when it converges
+    default_planners = ("aco", "aco:iterations=600,scale_nodes=417", "greedy")
     quick_planners = ("aco", "greedy")
     listed_in = "oplib_large_known_values.csv"
     budget_s = 30.0
