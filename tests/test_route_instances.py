@@ -152,3 +152,15 @@ def test_explicit_formats(fmt, values, expected):
     assert np.array_equal(_explicit_matrix(values, 4, fmt), expected)
     with pytest.raises(ValueError):
         _explicit_matrix(values + [9], 4, fmt)
+
+
+def test_known_value_of_a_large_oplib_graph_is_its_routes_recomputed_score(tmp_path):
+    (tmp_path / "oplib" / "gen1").mkdir(parents=True)
+    f = tmp_path / "oplib" / "gen1" / "u724-gen1-50.oplib"
+    f.write_text("NAME : u724-gen1-50\n")
+    (tmp_path / "oplib_large_known_values.csv").write_text(
+        "generation,instance,file,n_nodes,cost_limit,edge_weight_type,ea4op_route_score,ea4op_route_cost,"
+        "score_recomputed_from_route\ngen1,u724-gen1-50,oplib/instances/gen1/u724-gen1-50.oplib,724,20919,EUC_2D,"
+        "430,20900,429\n")
+    kv = known_value(f)
+    assert kv is not None and kv.value == 429.0 and kv.optimum is None and kv.kind == "ea4op"
