@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from pathlib import Path
 
 import numpy as np
@@ -99,7 +100,7 @@ def leg_figure(problem, result, title: str = ""):
         shown.append(st1.centres[mv])
         reach = (np.vstack([reach[0], st1.centres[mv]]), np.r_[reach[1], st1.inflated_radius(problem.k_sigma)[mv]])
     (bx, by, _) = problem.bounds
-    L = float(np.linalg.norm(problem.goal[:2] - problem.start[:2]))
+    L = math.dist(problem.goal[:2], problem.start[:2])
     xr, yr = view_box(np.vstack(shown), (bx, by), margin_m=0.15 * L + 100.0, discs=reach, min_size_m=0.4 * L)
     fig, ax = plt.subplots(figsize=map_figsize(xr, yr), layout="constrained")
     layer = draw_current(ax, problem.current, xr, yr, t0, float(problem.start[2]), terrain=problem.terrain)
