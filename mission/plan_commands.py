@@ -14,6 +14,7 @@ returns 0 for a valid plan, 1 otherwise; bad input raises
 """
 from __future__ import annotations
 
+from mission.compile_notice import first_run_notice, start_watching
 from mission.console import EXIT_FAILED, EXIT_OK, InputError, count, positive_seconds, print_json, seed
 
 __all__ = ["add_route_arguments", "add_path_arguments", "add_planners_arguments", "route_command", "path_command",
@@ -101,6 +102,7 @@ def _budget(args, planners_cfg: dict, kind: str):
 def planners_command(args) -> int:
     """``synchron planners``: every registered planner, its parameters and defaults."""
     from planners.registry import describe
+    from planners.status_table import status_text
 
     rows = describe()
     if args.json:
@@ -119,6 +121,8 @@ def planners_command(args) -> int:
                 print(f"  {'':<10} notes: {r['notes']}")
         print()
     print("spec syntax: NAME[:key=value,...]; chains A>B warm-start B from A (e.g. firefly>casadi)")
+    print()
+    print(status_text())
     return EXIT_OK
 
 
@@ -132,6 +136,7 @@ def path_command(args) -> int:
     from mission.problems import check_planner_specs, leg_problem
     from models.scenario import load_scenario
 
+    start_watching()
     if args.out is not None:
         check_output_dir(args.out, "--out", LEG_FILES + (PARETO_FILE, DEPARTURE_FILE))  # before any planning
     scen = load_scenario(args.scenario)
@@ -142,6 +147,7 @@ def path_command(args) -> int:
     planner = _make_planner("path", spec, "--planner" if args.planner is not None else "planners.path")
     budget = _budget(args, scen.config["planners"], "path")
     problem = leg_problem(scen)
+    first_run_notice(("path",))
     leg = scen.config["leg"]
     departure = None
     if leg["depart"] is not None:  # the best start time in the window (mission.departure)
@@ -259,8 +265,10 @@ def _route_problem_from(path: str):
 
 def route_command(args) -> int:
     """``synchron route``: plan a route on a scenario's network or a benchmark instance."""
+    start_watching()
     planner = _make_planner("route", args.planner, "--planner")
     problem, known, planners_cfg = _route_problem_from(args.instance)
+    first_run_notice(("route",))
     res = planner.plan(problem, _budget(args, planners_cfg, "route"), seed=args.seed)
     if res.status.value == "invalid_input":
         raise InputError(f"instance: {res.message}")

@@ -55,12 +55,14 @@ def output_names(args) -> list[tuple[str, str]]:
 
 def run_command(args) -> int:
     """``synchron run``: fly the scenario's mission; 0 when it arrived, 1 when it failed or aborted."""
+    from mission.compile_notice import first_run_notice, start_watching
     from mission.console import EXIT_FAILED, EXIT_OK, InputError, print_json
     from mission.io import check_output_dir, check_output_file
     from mission.problems import check_planner_specs
     from models.scenario import load_scenario
     from planners.registry import make
 
+    start_watching()
     if args.export:
         from mission.exporters import FORMATS  # numpy and the exporters only when asked for
     for fmt in args.export:
@@ -89,6 +91,7 @@ def run_command(args) -> int:
     scen.network()
     scen.obstacles()
     scen.survey_areas()
+    first_run_notice(("path", "route"))
 
     from mission.io import atomic_write_json
     from mission.departure import write_departure_figure
@@ -101,7 +104,7 @@ def run_command(args) -> int:
     if not args.no_plots:
         mission_png, time_png, adaptation_png = (out / name for name in PLOTS)
         files["mission_png"] = plot_mission(d, scen, mission_png)
-        files["time_png"] = plot_time_management(d, time_png, tolerance_s=scen.config["mission"]["overrun_tolerance_s"])
+        files["time_png"] = plot_time_management(d, time_png)
         adapted = plot_leg_adaptation(d, rec.adaptation, scen, adaptation_png)
         if adapted:
             files["adaptation_png"] = adapted

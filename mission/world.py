@@ -29,6 +29,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from mission.sonar import Sonar
+from models import linalg
 from models.obstacles import Obstacles
 from planners.base import PathProblem
 from planners.path.evaluation import evaluate_paths, max_piece_length, refined_travel_time
@@ -156,7 +157,7 @@ def timed_clearances(samples, times, obstacles, terrain, k_sigma: float) -> tupl
 
 def merge_judgements(parts: list[dict]) -> dict:
     """One leg's safety from the judgements of its parts (flown pieces and
-    holds): violations and hits add up per kind as the worst / the total,
+    holds): violation terms (path integrals) and hits add up over the parts,
     clearances take the smallest."""
     out: dict = {}
     for j in parts:
@@ -169,7 +170,7 @@ def merge_judgements(parts: list[dict]) -> dict:
                 else:
                     out.setdefault(k, None)
             else:
-                out[k] = max(out.get(k, 0.0), float(v))
+                out[k] = out.get(k, 0.0) + float(v)
     return out
 
 
@@ -303,7 +304,7 @@ class World:
                 continue
             XY = np.array([x[1:] for x in c])
             Tc = T - T.mean()
-            v = (Tc @ (XY - XY.mean(axis=0))) / float(Tc @ Tc)
+            v = (Tc[:, None] * (XY - XY.mean(axis=0))).sum(axis=0) / float((Tc * Tc).sum())
             here = np.asarray(drift.velocity(measured[k][None], t), float).reshape(-1)[:2]
             offset[k] = v - here
         return offset
@@ -341,7 +342,7 @@ class World:
         keep = np.empty(n)  # the through-water speed that holds station: the current's, at most V
         for k in range(n):
             c = np.asarray(self.truth_current.velocity(P[k][None], times[k]), float).reshape(-1)[:3]
-            sp = float(np.linalg.norm(c[:2]))
+            sp = linalg.norm(c[:2])
             P[k + 1] = P[k]
             keep[k] = min(sp, V)
             if sp > V:

@@ -221,8 +221,14 @@ SCHEMA = {
                                                     "overruns (T_path / T_eps)"),
         "reserve_quantile": _num(0.9, 0.5, 1.0, "", "guard = reserve: the quantile of the observed T_path / T_eps "
                                                    "ratios the reserve covers"),
-        "overrun_tolerance_s": _num(0.0, 0.0, 1e6, "s", "a leg may overrun its expected time by this before "
-                                                        "TOM-P re-plans"),
+        "overrun_tolerance": _num(0.01, 0.0, 10.0, "", "the re-plan rule: TOM-P re-plans the route at a waypoint "
+                                                      "when the leg took T_path > T_eps (1 + overrun_tolerance) + "
+                                                      "overrun_tolerance_s (the paper's T_path > T_eps with a "
+                                                      "tolerance); this is the share of T_eps (on a battery: "
+                                                      "E_path > E_eps (1 + overrun_tolerance) + the energy of "
+                                                      "overrun_tolerance_s at cruise power)"),
+        "overrun_tolerance_s": _num(0.0, 0.0, 1e6, "s", "the re-plan rule's tolerance in seconds (see "
+                                                        "overrun_tolerance)"),
         "depart": _rng(None, 0.0, 1e9, "s", "a departure window [t0, t1] of mission time: synchron run starts at "
                                             "the time in it whose planned route is best (most weight, then the "
                                             "least time or energy); default: at 0"),
@@ -312,7 +318,11 @@ SURVEY_AREA_KEYS = {
     "layer": _str("", doc="the layer to read from a multi-layer file (default: the first)"),
     **SURVEY_AREA_VALUES,
 }
-TOP = {"seed": _int(7, 0, None, "", "root seed: the random network, obstacles, vortices and noise")}
+TOP = {"base": _str("default", ("default", "none"),
+                   "what the file's keys change: default, the default scenario (Gulf St Vincent, evolving Lamb "
+                   "vortices, obstacles; `synchron run` with no file); none, an empty open-water world (every other "
+                   "key at its default in docs/scenario.md)"),
+       "seed": _int(7, 0, None, "", "root seed: the random network, obstacles, vortices and noise")}
 
 #: what each table is, for the reference
 TABLE_DOCS = {

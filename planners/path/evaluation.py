@@ -397,13 +397,14 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
                 speeds=None, speed_hint=None) -> PathResult:
     """Build a PathResult for one path by the shared evaluation.
 
-    Without an explicit ``status`` it is ``exact`` when the path is valid and
-    ``approximate`` otherwise. ``speeds`` (m - 1,) m/s: the speed of each
-    piece; None: the vehicle's speed, or, where the speed is a decision
+    Without an explicit ``status`` it is ``valid`` when the path is valid and
+    ``violating`` otherwise (:meth:`planners.base.Planner.plan` then settles a
+    violating answer that the wall-clock cap stopped as ``timeout``).
+    ``speeds`` (m - 1,) m/s: the speed of each piece; None: the vehicle's
+    speed, or, where the speed is a decision
     (``problem.vehicle.decides_speed``), the best speeds for this geometry
-    (:func:`best_speeds`: a path cut or joined
-    from others gets its own; ``speed_hint``, a planner's own speeds, is
-    kept when they are no better).
+    (:func:`best_speeds`: a path cut or joined from others gets its own;
+    ``speed_hint``, a planner's own speeds, is kept when they are no better).
     """
     S = np.asarray(samples, float)
     if speeds is None and problem.vehicle.decides_speed and len(S) >= 2:
@@ -412,7 +413,7 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
     ev = evaluate_paths(problem, S[None], penalty_s_per_m, speeds=None if V is None else V[None])
     viol = float(ev.violation[0])
     if status is None:
-        status = Status.EXACT if viol <= PathResult.VALID_TOL else Status.APPROXIMATE
+        status = Status.VALID if viol <= PathResult.VALID_TOL else Status.VIOLATING
     if not message:
         message = "valid path" if viol <= PathResult.VALID_TOL else "path violates: " + ", ".join(
             f"{k}={v:.3g}" for k, v in ev.row(0).items() if v > 0)

@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from models import linalg
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 from planners.path.verdict import DEFAULT_PENALTY_S_PER_M, start_turn
 
@@ -176,4 +177,4 @@ def knot_profile(knots: np.ndarray, n_pieces: int, lo: float, hi: float) -> np.n
     """Speeds (..., n_pieces) m/s of the profiles through ``knots`` (..., K) in
     box units (0: ``lo``, 1: ``hi`` m/s)."""
     W = knot_weights(knots.shape[-1], n_pieces)
-    return lo + np.clip(np.asarray(knots, float) @ W.T, 0.0, 1.0) * (hi - lo)
+    return lo + np.clip(linalg.matmul(np.asarray(knots, float)[..., None, :], W.T)[..., 0, :], 0.0, 1.0) * (hi - lo)
