@@ -237,7 +237,7 @@ def test_a_slow_flight_is_judged_at_the_speeds_it_flew():
     from mission.leg import _joined_speeds
     from mission.world import World
 
-    text = ('seed = 1\n[area]\nx = [-2000, 2000]\ny = [-2000, 2000]\ndepth = [0, 50]\n[vehicle]\n'
+    text = ('base = "none"\nseed = 1\n[area]\nx = [-2000, 2000]\ny = [-2000, 2000]\ndepth = [0, 50]\n[vehicle]\n'
             'speed_range = [0.8, 2.5]\n[current]\nkind = "uniform"\nu = 0.5\n'
             '[[obstacles]]\nx = -500\ny = 0\nz = 10\nradius = 80\nsigma = 0\nmoving = true\n')
     world = World(load_scenario(text=text), 1)

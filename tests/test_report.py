@@ -15,7 +15,7 @@ from synchron.cli import main  # noqa: E402
 from mission.figures import (leg_adaptation_figure, mission_figure, plan_colours,  # noqa: E402
                              time_management_figure)
 from mission.maps import unnamed_marks  # noqa: E402
-from mission.report import TABLE2_COLUMNS, search_outcome, table2, table2_legend  # noqa: E402
+from mission.report import ENERGY_COLUMNS, TABLE2_COLUMNS, search_outcome, table2, table2_legend  # noqa: E402
 from mission.synchron import run_mission  # noqa: E402
 from models.scenario import load_scenario  # noqa: E402
 
@@ -88,6 +88,9 @@ def test_table2_columns_are_all_defined_in_the_legend(mission):
     defined = {c.replace(" ", "_") for c, _, _ in TABLE2_COLUMNS}
     assert headers and headers <= defined
     for col, unit, _ in TABLE2_COLUMNS:
+        if (col, unit, _) in ENERGY_COLUMNS:  # a time budget prints (and defines) no energy columns
+            assert f"  {col} " not in legend
+            continue
         assert col in legend and (not unit or f"[{unit}]" in legend)
     # the overrun column is the leg's (T_path - T_eps) / T_eps in %
     leg = d["legs"][0]
@@ -102,6 +105,8 @@ def test_readme_defines_every_column_with_its_unit():
     section = readme[readme.index("## Table 2"):]
     section = section[: section.index("\n## ", 5)]
     for col, unit, _ in TABLE2_COLUMNS:
+        if (col, unit, _) in ENERGY_COLUMNS:  # a battery's columns: docs/table2.md (tests/test_table2.py)
+            continue
         assert (f"| `{col}` | {unit} |" if unit else f"| `{col}` | |") in section, col
 
 

@@ -245,3 +245,96 @@ def test_docs_table2_is_the_legend():
     doc = Path(__file__).resolve().parents[1] / "docs" / "table2.md"
     assert doc.read_text(encoding="utf-8") == table2_markdown(), (
         "docs/table2.md is stale: run python -m mission.report docs/table2.md")
+
+
+# --------------------------------------------------------------------------- the energy columns (a battery in Wh)
+
+#: the rows of a mission on a battery in Wh: the energy columns after T_Total and after FM_re (issue 28)
+ENERGY_PLAN_COLUMNS = PLAN_COLUMNS[:7] + ("E_M", "E_Total") + PLAN_COLUMNS[7:]
+ENERGY_LEG_COLUMNS = LEG_COLUMNS + ("E_path", "E_eps", "E_over", "E_left", "v")
+
+
+@pytest.fixture(scope="module")
+def energy_mission():
+    from tests.test_energy_mission import battery
+    from tests.test_mission import SMALL
+
+    text = SMALL.format(seed=4, budget=2000.0, route="greedy", path="straight").replace(
+        'path = "straight"', 'path = "straight"\nobjective = "energy"')
+    rec = run_mission(load_scenario(text=text + battery(2000.0, aware=True))).to_dict()
+    text = table2(rec)
+    blocks, lines = [], text.splitlines()
+    for i, line in enumerate(lines):
+        if line.startswith("M_SEQ-"):
+            blocks.append({"plan": dict(zip(ENERGY_PLAN_COLUMNS, lines[i + 2].split())), "legs": []})
+        elif line.strip().startswith("PP "):
+            k = i + 1
+            while k < len(lines) and lines[k].strip():
+                blocks[-1]["legs"].append(dict(zip(ENERGY_LEG_COLUMNS, lines[k].split())))
+                k += 1
+    rows = [leg for b in blocks for leg in b["legs"]]
+    assert rec["arrived"] and len(rows) == len(rec["legs"]) >= 3
+    return rec, text, blocks, rows
+
+
+def test_every_energy_column_printed_is_defined_with_its_unit(energy_mission):
+    from mission.report import ENERGY_COLUMNS, TABLE2_COLUMNS
+
+    rec, text, _, _ = energy_mission
+    headers = set()
+    for line in text.splitlines():
+        s = line.strip()
+        if s.startswith("N_Tsk"):
+            headers |= set(s.split()[:len(ENERGY_PLAN_COLUMNS)])
+        elif s.startswith("PP"):
+            headers |= set(s.replace("path C", "path_C").split())
+    defined = {c.replace(" ", "_") for c, _, _ in TABLE2_COLUMNS}
+    energy = {c for c, _, _ in ENERGY_COLUMNS}
+    assert energy == {"E_M", "E_Total", "E_path", "E_eps", "E_over", "E_left", "v"} and energy <= headers <= defined
+    legend = table2_legend(rec)
+    for col, unit, _ in ENERGY_COLUMNS:
+        assert f"  {col} " in legend and f"[{unit}]" in legend
+    time_legend = table2_legend({"legs": [], "route_plans": []})  # a time budget prints no energy columns
+    assert all(f"  {col} " not in time_legend for col in energy)
+
+
+def test_e_m_is_the_sum_of_the_legs_e_eps_and_e_total_what_was_left(energy_mission):
+    rec, _, blocks, _ = energy_mission
+    left = rec["energy"]["budget_wh"]
+    for p, (plan, b) in enumerate(zip(rec["route_plans"], blocks)):
+        assert _close(b["plan"]["E_M"], sum(plan["e_eps_wh"]), 1)
+        assert _close(b["plan"]["E_Total"], left, 1) and b["plan"]["T_Total"] == "-"
+        mine = [leg for leg in rec["legs"] if leg["plan"] == p]
+        left = mine[-1]["energy_left_wh"] if mine else left
+
+
+def test_e_path_e_eps_e_over_e_left_and_v_are_the_legs_energy(energy_mission):
+    rec, _, blocks, rows = energy_mission
+    budget, used = rec["energy"]["budget_wh"], 0.0
+    lo, hi = rec["vehicle"]["speed_range"]
+    for p, (plan, b) in enumerate(zip(rec["route_plans"], blocks)):
+        mine = [leg for leg in rec["legs"] if leg["plan"] == p]
+        for k, (leg, row) in enumerate(zip(mine, b["legs"])):
+            used += leg["e_path_wh"]
+            assert _close(row["E_path"], leg["e_path_wh"], 1)
+            assert _close(row["E_eps"], plan["e_eps_wh"][k], 1) and leg["e_eps_wh"] == plan["e_eps_wh"][k]
+            assert _close(row["E_over"], 100.0 * (leg["e_path_wh"] - leg["e_eps_wh"]) / leg["e_eps_wh"], 1)
+            assert _close(row["E_left"], budget - used, 1) and row["T_left"] == "-"
+            assert _close(row["v"], leg["mean_speed_m_s"], 2) and lo - 1e-9 <= leg["mean_speed_m_s"] <= hi + 1e-9
+    assert rec["energy"]["remaining_wh"] == pytest.approx(budget - used, abs=1e-6)
+
+
+def test_the_replan_rule_on_energy_takes_the_same_tolerances():
+    """On a battery in Wh a leg re-plans when E_path > E_eps (1 + overrun_tolerance) + the energy of
+    overrun_tolerance_s at the cruise speed's power (mission.synchron._Mission._overran)."""
+    from types import SimpleNamespace
+
+    from mission.synchron import _Mission
+
+    cfg = MissionConfig(time_budget_s=0.0, overrun_tolerance=0.02, overrun_tolerance_s=36.0)
+    mission = SimpleNamespace(unit="Wh", cfg=cfg, vehicle=SimpleNamespace(cruise_power_w=100.0))
+    leg = SimpleNamespace(t_path_s=100.0, t_eps_s=100.0)
+    for e_path, overran in ((11.19, False), (11.21, True)):  # 10 Wh x 1.02 + 36 s x 100 W = 10.2 + 1.0 Wh
+        leg.e_path_wh, leg.e_eps_wh = e_path, 10.0
+        assert _Mission._overran(mission, leg) is overran
+    assert "E_path > E_eps x (1 + mission.overrun_tolerance)" in replan_rule(None)
