@@ -5,7 +5,8 @@ other machines' CPUs select) and with one or two kernel threads.
 Each configuration runs in its own process (the BLAS kernel is chosen when the
 library loads). Excepted, by design: the internals of IPOPT (casadi) and of
 scipy's SLSQP (the reference's polish), which call the BLAS they ship with;
-so neither ``casadi`` nor ``reference`` is run here.
+so neither ``casadi`` nor ``reference`` is run here. Firefly runs with the
+speed fixed and with the speed a decision (its speed genes, issue 28).
 """
 import json
 import os
@@ -35,11 +36,18 @@ from dataclasses import replace
 q = replace(q, start=r.samples[40], start_velocity=np.array([1.5, 0.8, 0.0]), start_run_m=30.0)
 w = ff.plan(q, seed=4, warm_start=r)
 out["firefly-warm"] = [w.cost.hex(), w.samples.tobytes().hex()[:64]]
+# the speed a decision on the energy objective (issue 28): the speed genes move beside the compiled iteration
+from models.energy import ENERGY, EnergyModel
+from models.vehicle import VehicleLimits
+e = replace(p, vehicle=VehicleLimits(speed=2.5, speed_range=(0.5, 3.0), energy=EnergyModel()), objective=ENERGY)
+s = ff.plan(e, seed=3)
+out["firefly-speeds"] = [s.cost.hex(), s.speeds.tobytes().hex()[:64], s.samples.tobytes().hex()[:64]]
 o = make("path", "ompl:planner=BITstar,iterations=300").plan(p, seed=1)
 out["ompl"] = o.cost.hex()
 a = make("route", "aco:iterations=40").plan(mission_route_problem(2, n_waypoints=30), seed=1)
 out["aco"] = [list(map(int, a.sequence)), float(a.score).hex(), float(a.time_s).hex()]
 sc = load_scenario(text="""
+base = "none"
 seed = 5
 [area]
 x = [0, 4000]
