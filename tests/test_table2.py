@@ -22,16 +22,16 @@ LEG_COLUMNS = ("PP", "E_G", "viol", "path C", "T_CPU", "T_path", "T_eps", "over"
 PLAN_COLUMNS = ("N_Tsk", "W_M", "Valid", "MC", "T_CPU", "T_M", "T_Total", "P_home", "T_q", "K")
 
 
-def _parse(text: str) -> list[dict]:
+def _parse(text: str, plan_columns=PLAN_COLUMNS, leg_columns=LEG_COLUMNS) -> list[dict]:
     """The printed table as [{"plan": {column: text}, "legs": [{column: text}]}], in print order."""
     blocks, lines = [], text.splitlines()
     for i, line in enumerate(lines):
         if line.startswith("M_SEQ-"):
-            blocks.append({"plan": dict(zip(PLAN_COLUMNS, lines[i + 2].split())), "legs": []})
+            blocks.append({"plan": dict(zip(plan_columns, lines[i + 2].split())), "legs": []})
         elif line.strip().startswith("PP "):
             k = i + 1
             while k < len(lines) and lines[k].strip():
-                blocks[-1]["legs"].append(dict(zip(LEG_COLUMNS, lines[k].split())))
+                blocks[-1]["legs"].append(dict(zip(leg_columns, lines[k].split())))
                 k += 1
     return blocks
 
@@ -263,15 +263,7 @@ def energy_mission():
         'path = "straight"', 'path = "straight"\nobjective = "energy"')
     rec = run_mission(load_scenario(text=text + battery(2000.0, aware=True))).to_dict()
     text = table2(rec)
-    blocks, lines = [], text.splitlines()
-    for i, line in enumerate(lines):
-        if line.startswith("M_SEQ-"):
-            blocks.append({"plan": dict(zip(ENERGY_PLAN_COLUMNS, lines[i + 2].split())), "legs": []})
-        elif line.strip().startswith("PP "):
-            k = i + 1
-            while k < len(lines) and lines[k].strip():
-                blocks[-1]["legs"].append(dict(zip(ENERGY_LEG_COLUMNS, lines[k].split())))
-                k += 1
+    blocks = _parse(text, ENERGY_PLAN_COLUMNS, ENERGY_LEG_COLUMNS)
     rows = [leg for b in blocks for leg in b["legs"]]
     assert rec["arrived"] and len(rows) == len(rec["legs"]) >= 3
     return rec, text, blocks, rows
