@@ -9,14 +9,15 @@ import sys
 
 from mission.console import seed
 
-__all__ = ["add_arguments", "run_command", "output_names", "PLOTS"]
+__all__ = ["add_arguments", "add_mission_arguments", "prepare_run", "run_command", "output_names", "PLOTS"]
 
 #: the plots ``run`` writes into its output folder (unless --no-plots)
 PLOTS = ("mission.png", "time_management.png", "leg_adaptation.png")
 
 
-def add_arguments(p) -> None:
-    """The ``run`` subcommand's arguments (and its handler)."""
+def add_mission_arguments(p, out_default: str = "synchron-out") -> None:
+    """The arguments every mission command shares (``run``, ``moos``): the
+    scenario, the planners, the seed, the planners' mode and the output."""
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the embedded default scenario)")
     p.add_argument("--route", help="route planner spec (TOM-P), e.g. aco or milp")
     p.add_argument("--path", help="path planner spec (LOP-P), e.g. firefly or firefly>casadi")
@@ -24,14 +25,19 @@ def add_arguments(p) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="real-time mode: the planners' deadlines (planners.route_budget_s / path_budget_s) rule; "
                         "default: deterministic work budgets under a wall-clock cap")
-    p.add_argument("--out", default="synchron-out", help="output folder (record JSON and PNG plots)")
+    p.add_argument("--out", default=out_default, help=f"output folder (record JSON and PNG plots; default {out_default})")
     p.add_argument("--json", action="store_true", help="print the whole record as one JSON object")
+    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress display and no legend under Table 2")
+
+
+def add_arguments(p) -> None:
+    """The ``run`` subcommand's arguments (and its handler)."""
+    add_mission_arguments(p)
     p.add_argument("--export", metavar="FORMAT", action="append", default=[],
                    help="also export the plan: moos, qgc, geojson or kml (repeatable)")
-    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--animate", action="store_true",
                    help="also write the mission as an animation: mission.mp4 where ffmpeg exists, else mission.gif")
-    p.add_argument("--quiet", action="store_true", help="no progress display and no legend under Table 2")
     p.set_defaults(func=run_command)
 
 
@@ -51,23 +57,23 @@ def output_names(args) -> list[tuple[str, str]]:
     return names
 
 
-def run_command(args) -> int:
-    """``synchron run``: fly the scenario's mission; 0 when it arrived, 1 when it failed or aborted."""
+def prepare_run(args, names):
+    """What a mission command checks before any planning (bad input: an
+    :class:`InputError`, exit 2): the output folder and the files ``names``
+    ((name, option) in it, :func:`output_names`), the scenario (its seed and
+    planners' mode from ``args``), the planner specs, the world's waypoints,
+    obstacles and survey areas; then the first run's compile notice. Returns
+    (out folder, scenario, route spec, path spec)."""
     from mission.compile_notice import first_run_notice, start_watching
-    from mission.console import EXIT_FAILED, EXIT_OK, InputError, print_json
+    from mission.console import InputError
     from mission.io import check_output_dir, check_output_file
     from mission.problems import check_planner_specs
     from models.scenario import load_scenario
-    from planners.registry import make
+    from planners.registry import SpecError, make
 
     start_watching()
-    if args.export:
-        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
-    for fmt in args.export:
-        if fmt not in FORMATS:
-            raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
     out = check_output_dir(args.out, "--out")  # before any planning
-    for name, option in output_names(args):
+    for name, option in names:
         check_output_file(out / name, option)
     scen = load_scenario(args.scenario) if args.scenario else load_scenario()
     check_planner_specs(scen)
@@ -75,8 +81,6 @@ def run_command(args) -> int:
         scen = scen.with_seed(args.seed)
     if getattr(args, "realtime", False):
         scen.config["planners"]["budget"] = "wall"
-    from planners.registry import SpecError
-
     route = scen.config["planners"]["route"] if args.route is None else args.route
     path = scen.config["planners"]["path"] if args.path is None else args.path
     for kind, spec, key in (("route", route, "--route" if args.route is not None else "planners.route"),
@@ -90,6 +94,19 @@ def run_command(args) -> int:
     scen.obstacles()
     scen.survey_areas()
     first_run_notice(("path", "route"))
+    return out, scen, route, path
+
+
+def run_command(args) -> int:
+    """``synchron run``: fly the scenario's mission; 0 when it arrived, 1 when it failed or aborted."""
+    from mission.console import InputError
+
+    if args.export:
+        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
+    for fmt in args.export:
+        if fmt not in FORMATS:
+            raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
+    out, scen, route, path = prepare_run(args, output_names(args))
 
     from mission.io import atomic_write_json
     from mission.report import plot_leg_adaptation, plot_mission, plot_time_management, table2, table2_legend

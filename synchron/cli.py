@@ -7,10 +7,11 @@
     synchron compare SUITE [--planners A,B,...] [--runs N] [--seed N] [--executor local|dask://HOST:PORT] [--out DIR]
     synchron export RECORD --format FORMAT [--out FILE] [--waypoints-only] [--tolerance M] [--scenario FILE]
     synchron field SCENARIO --at X,Y,Z[,T] [--lat LAT --lon LON] [--json]
+    synchron moos [SCENARIO] (--launch [--warp W] | [--host H] [--port P]) [--out DIR] [--json]
 
 Each subcommand lives with what it runs (:mod:`mission.run`,
 :mod:`mission.plan_commands`, :mod:`comparisons.cli`,
-:mod:`mission.export_command`, :mod:`mission.field_command`): its module's
+:mod:`mission.export_command`, :mod:`mission.field_command`, :mod:`mission.moos.command`): its module's
 ``add_arguments`` defines the options and the handler; nothing below imports
 this module. Building the parser imports no numerical library, so ``--help``
 and bad options answer at once.
@@ -44,6 +45,7 @@ def _add_compare(p) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The parser of every subcommand, each with its handler as ``func``."""
     from mission import export_command, field_command, plan_commands, run
+    from mission.moos import command as moos_command
 
     ap = OneLineParser(
         prog="synchron",
@@ -58,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
         ("compare", "run a comparison suite and write a report folder", _add_compare),
         ("export", "export a mission record for a vehicle", export_command.add_arguments),
         ("field", "print what the scenario's world is at one point", field_command.add_arguments),
+        ("moos", "run a mission on-line in MOOS-IvP: the real helm flies synchron's paths", moos_command.add_arguments),
     )
     for name, summary, add_arguments in commands:
         add_arguments(sub.add_parser(name, help=summary))

@@ -12,7 +12,7 @@ import numpy as np
 
 from mission.exporters.common import lon180
 
-__all__ = ["utm_zone", "moos_local", "moos_to_geo"]
+__all__ = ["utm_zone", "moos_local", "moos_to_geo", "MoosLocal"]
 
 
 def utm_zone(lat: float, lon: float) -> int:
@@ -54,3 +54,37 @@ def moos_to_geo(frame, x, y):
     _, inv, e0, n0, _ = _utm(frame)
     lon, lat = inv.transform(np.asarray(x, float) + e0, np.asarray(y, float) + n0)
     return np.asarray(lat), np.asarray(lon)
+
+
+class MoosLocal:
+    """Synchron's local frame and MOOS's, both ways, for many calls (a live
+    bridge converts every navigation fix): the projections are built once.
+
+    frame : :class:`models.geo.LocalFrame` (the scenario's; its origin is MOOS's ``LatOrigin``/``LongOrigin``).
+    """
+
+    def __init__(self, frame):
+        self.frame = frame
+        self._fwd, self._inv, self._e0, self._n0, self.zone = _utm(frame)
+
+    def to_moos(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """MOOS local (x, y) m of synchron local (x, y) m (arrays or scalars)."""
+        lat, lon = self.frame.to_geo(x, y)
+        lon = np.asarray(lon, float)
+        lon = np.where((lon >= -180.0) & (lon <= 180.0), lon, (lon + 180.0) % 360.0 - 180.0)
+        e, n = self._fwd.transform(lon, np.asarray(lat, float))
+        return np.asarray(e) - self._e0, np.asarray(n) - self._n0
+
+    def to_local(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """Synchron local (x, y) m of MOOS local (x, y) m (arrays or scalars)."""
+        lon, lat = self._inv.transform(np.asarray(x, float) + self._e0, np.asarray(y, float) + self._n0)
+        return self.frame.to_local(lat, lon)
+
+    def jacobian(self, x: float, y: float, step_m: float = 10.0) -> np.ndarray:
+        """(2, 2): d(MOOS x, y) / d(local x, y) at local (x, y) m (the grid
+        convergence and scale between the frames, by central differences):
+        turns a local vector (a current, m/s) into MOOS's frame."""
+        xs = np.array([x + step_m, x - step_m, x, x])
+        ys = np.array([y, y, y + step_m, y - step_m])
+        mx, my = self.to_moos(xs, ys)
+        return np.array([[mx[0] - mx[1], mx[2] - mx[3]], [my[0] - my[1], my[2] - my[3]]]) / (2.0 * step_m)

@@ -37,7 +37,8 @@ import numpy as np
 
 from mission.exporters.common import ExportError, ExportOptions, Mission, Route, lon180
 
-__all__ = ["mission_text", "start_pose", "LOG_NAME", "LOGGED", "YAW_KP_SATURATION_DEG", "PITCH_MARGIN_DEG", "PITCH_KP",
+__all__ = ["mission_text", "start_pose", "sim_block", "pid_block", "helm_block", "logger_block", "global_lines",
+           "antler_block", "LOG_NAME", "LOGGED", "YAW_KP_SATURATION_DEG", "PITCH_MARGIN_DEG", "PITCH_KP",
            "PITCH_KD", "MAX_ELEVATOR"]
 
 #: pLogger's file stem: the log is ``LOG_NAME/LOG_NAME.alog`` beside the mission file
@@ -100,9 +101,11 @@ def _vehicle(m: Mission) -> tuple[float, float, float, tuple[float, float]]:
     return float(speed), yaw, pitch, (float(depth[0]), float(depth[1]))
 
 
-def _sim_block(m: Mission, route: Route, options: ExportOptions) -> list[str]:
+def sim_block(m: Mission, pose) -> list[str]:
+    """uSimMarineV22's block: the vehicle of ``m`` starting at ``pose`` = (x,
+    y MOOS local m, depth m, compass heading deg), at rest, without drift."""
     speed, yaw, pitch, _ = _vehicle(m)
-    x, y, depth, heading = start_pose(m, route, options)
+    x, y, depth, heading = pose
     thrust_factor = 50.0 / speed  # thrust % per m/s: cruise at 50 %
     turn_rate = min(yaw / min(speed / 5.0, 1.0), 100.0)
     return ["ProcessConfig = uSimMarineV22", "{", "  AppTick   = 10", "  CommsTick = 10", "",
@@ -120,7 +123,8 @@ def _sim_block(m: Mission, route: Route, options: ExportOptions) -> list[str]:
             "}"]
 
 
-def _pid_block(m: Mission, options: ExportOptions) -> list[str]:
+def pid_block(m: Mission, options: ExportOptions) -> list[str]:
+    """pMarinePIDV22's block for the vehicle of ``m`` (see the module docstring)."""
     speed, _, pitch, _ = _vehicle(m)
     return ["ProcessConfig = pMarinePIDV22", "{", "  AppTick   = 10", "  CommsTick = 10", "",
             "  depth_control = true", "  active_start  = true",
@@ -136,7 +140,8 @@ def _pid_block(m: Mission, options: ExportOptions) -> list[str]:
             "  pitch_pid_integral_limit = 0", f"  maxelevator = {MAX_ELEVATOR:g}", "}"]
 
 
-def _helm_block(m: Mission, bhv_name: str) -> list[str]:
+def helm_block(m: Mission, bhv_name: str) -> list[str]:
+    """pHelmIvP's block: behaviour file ``bhv_name``, decision domain from the vehicle of ``m``."""
     speed, _, _, (z0, z1) = _vehicle(m)
     vmax = 2.0 * speed
     zmax = max(z1, 1.0)
@@ -147,11 +152,31 @@ def _helm_block(m: Mission, bhv_name: str) -> list[str]:
             f"  domain    = depth:0:{zmax:g}:{int(round(zmax / 0.25)) + 1}", "}"]
 
 
-def _logger_block() -> list[str]:
+def logger_block(logged=LOGGED) -> list[str]:
+    """pLogger's block: the variables ``logged`` into ``LOG_NAME/LOG_NAME.alog``."""
     return (["ProcessConfig = pLogger", "{", "  AppTick   = 10", "  CommsTick = 10", "",
              "  File          = " + LOG_NAME, "  PATH          = ./", "  FileTimeStamp = false",
              "  AsyncLog      = true", "  WildCardLogging = false", ""]
-            + [f"  Log = {v} @ 0 NOSYNC" for v in LOGGED] + ["}"])
+            + [f"  Log = {v} @ 0 NOSYNC" for v in logged] + ["}"])
+
+
+def global_lines(m: Mission, options: ExportOptions) -> list[str]:
+    """The global section: server, community, ``MOOSTimeWarp`` and the origin
+    (``options.moos_time_warp`` in (0, 400], ``options.moos_port``)."""
+    warp = float(options.moos_time_warp)
+    port = int(options.moos_port)
+    if not 0 < warp <= 400 or not 1 <= port <= 65535:
+        raise ExportError(f"MOOSTimeWarp must be in (0, 400] and the port in 1..65535, got {warp:g}, {port}")
+    return ["ServerHost   = localhost", f"ServerPort   = {port}", "Community    = synchron",
+            f"MOOSTimeWarp = {warp:g}", f"LatOrigin    = {m.frame.origin_lat!r}",
+            f"LongOrigin   = {lon180(m.frame.origin_lon)!r}", ""]
+
+
+def antler_block(apps) -> list[str]:
+    """pAntler's block launching MOOSDB and ``apps`` (each without the warp's write delay)."""
+    return ["ProcessConfig = ANTLER", "{", "  MSBetweenLaunches = 100", f"  NoWarpDelay = {_NO_WARP_DELAY}", ""] + [
+        f"  Run = {app:<14} @ NewConsole = false" + ("" if app == "MOOSDB" else ", ExtraProcessParams = NoWarpDelay")
+        for app in ("MOOSDB",) + tuple(apps)] + ["}"]
 
 
 def mission_text(m: Mission, route: Route, options: ExportOptions, bhv_name: str = "mission.bhv") -> str:
@@ -160,10 +185,7 @@ def mission_text(m: Mission, route: Route, options: ExportOptions, bhv_name: str
     from mission.exporters.moos_frame import utm_zone
 
     speed, yaw, pitch, depth = _vehicle(m)
-    warp = float(options.moos_time_warp)
-    port = int(options.moos_port)
-    if not 0 < warp <= 400 or not 1 <= port <= 65535:
-        raise ExportError(f"MOOSTimeWarp must be in (0, 400] and the port in 1..65535, got {warp:g}, {port}")
+    glob = global_lines(m, options)
     zone = utm_zone(m.frame.origin_lat, m.frame.origin_lon)
     head = ["//--------------------------------------------------------------------",
             "// synchron mission export: a simulated MOOS-IvP mission (no nsplug needed)",
@@ -173,21 +195,15 @@ def mission_text(m: Mission, route: Route, options: ExportOptions, bhv_name: str
             "//   fly it: pAntler <this file>   (uTimerScript deploys after"
             f" {DEPLOY_AFTER_S:g} s; MOOSTimeWarp below)",
             f"//   local frame: UTM zone {zone} offsets from the origin (MOOS-IvP's USE_UTM geodesy)",
-            "//--------------------------------------------------------------------",
-            "ServerHost   = localhost", f"ServerPort   = {port}", "Community    = synchron",
-            f"MOOSTimeWarp = {warp:g}", f"LatOrigin    = {m.frame.origin_lat!r}",
-            f"LongOrigin   = {lon180(m.frame.origin_lon)!r}", ""]
-    antler = ["ProcessConfig = ANTLER", "{", "  MSBetweenLaunches = 100", f"  NoWarpDelay = {_NO_WARP_DELAY}", ""] + [
-        f"  Run = {app:<14} @ NewConsole = false" + ("" if app == "MOOSDB" else ", ExtraProcessParams = NoWarpDelay")
-        for app in ("MOOSDB", "pLogger", "uSimMarineV22", "pMarinePIDV22", "pHelmIvP", "pNodeReporter",
-                    "uTimerScript")] + ["}"]
+            "//--------------------------------------------------------------------"] + glob
+    antler = antler_block(("pLogger", "uSimMarineV22", "pMarinePIDV22", "pHelmIvP", "pNodeReporter", "uTimerScript"))
     timer = ["ProcessConfig = uTimerScript", "{", "  AppTick   = 4", "  CommsTick = 4", "",
              f"  event = var=MOOS_MANUAL_OVERRIDE, val=false, time={DEPLOY_AFTER_S - 1.0:g}",
              f"  event = var=DEPLOY, val=true, time={DEPLOY_AFTER_S:g}", "}"]
     reporter = ["ProcessConfig = pNodeReporter", "{", "  AppTick   = 2", "  CommsTick = 2", "",
                 "  platform_type   = UUV", "  platform_length = 4", "}"]
-    blocks = [antler, _logger_block(), _sim_block(m, route, options), _pid_block(m, options), _helm_block(m, bhv_name),
-              reporter, timer]
+    blocks = [antler, logger_block(), sim_block(m, start_pose(m, route, options)), pid_block(m, options),
+              helm_block(m, bhv_name), reporter, timer]
     lines = head
     for b in blocks:
         lines += b + [""]

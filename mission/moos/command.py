@@ -1,0 +1,211 @@
+"""``synchron moos``: run a mission on-line against a MOOS-IvP community: the real helm flies synchron's paths.
+
+    synchron moos [SCENARIO] (--launch [--warp W] | [--host H] [--port P]) [--route SPEC] [--path SPEC]
+                  [--seed N] [--realtime] [--out DIR] [--json] [--no-plots] [--quiet] [--no-drift]
+
+The bridge is a MOOS application written in Python (:mod:`mission.moos.client`):
+it connects to the community's MOOSDB as ``synchron_bridge``, reads the
+vehicle's navigation, deploys the helm and runs the mission loop of ``synchron
+run`` in :class:`mission.moos.bridge.MoosWorld`, handing every path to pHelmIvP
+and posting the true current as uSimMarineV22's drift. ``--launch`` starts the
+community itself under pAntler from a generated mission (``DIR/moos/bridge.moos``
+and ``bridge.bhv``: MOOSDB, pLogger, uSimMarineV22 at the start waypoint,
+pMarinePIDV22, pHelmIvP) on a free port and ends it afterwards; without it
+the bridge attaches to a running community at ``--host``/``--port`` whose
+pHelmIvP runs the bridge's behaviour file (``synchron moos --write-config DIR``
+writes both files without flying).
+
+Writes ``DIR/record.json`` (the record of ``synchron run`` and its ``moos``
+part: the navigation track, every hand-over to the helm with the mission
+decision it carried, and the route and path re-plans the helm took, counted
+in pLogger's log when the bridge launched the community, else in the helm's
+replies to the bridge) and ``DIR/moos_track.png``. Exit codes as ``synchron
+run``: 0 arrived without a collision in the truth, 1 not (or the community
+stopped answering), 2 bad input (no MOOS-IvP binaries, no MOOSDB at the
+address, a vehicle far from the start waypoint).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import argparse
+
+from mission.console import EXIT_FAILED, EXIT_OK, InputError
+
+__all__ = ["add_arguments", "moos_command", "START_TOLERANCE_M"]
+
+#: the vehicle must be within this (m) of the mission's start waypoint when the bridge deploys it
+START_TOLERANCE_M = 50.0
+#: wall-clock seconds to reach the MOOSDB: one pAntler is starting, one already running
+LAUNCH_WAIT_S, ATTACH_WAIT_S = 30.0, 5.0
+#: wall-clock seconds the community runs on after the mission (the last replies, pLogger's last lines)
+SETTLE_WALL_S = 2.0
+
+
+def time_warp(text: str) -> float:
+    """An option's MOOSTimeWarp: a number in (0, 400] (argparse type)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got '{text}'") from None
+    if not 0 < v <= 400:
+        raise argparse.ArgumentTypeError(f"must be in (0, 400], got '{text}'")
+    return v
+
+
+def add_arguments(p) -> None:
+    """The ``moos`` subcommand's arguments (and its handler)."""
+    from mission.run import add_mission_arguments
+
+    add_mission_arguments(p, "synchron-moos")
+    p.add_argument("--launch", action="store_true",
+                   help="start MOOSDB, pLogger, uSimMarineV22, pMarinePIDV22 and pHelmIvP under pAntler from a "
+                        "generated mission (DIR/moos/) and end them afterwards; default: attach to --host/--port")
+    p.add_argument("--host", default="localhost", help="the MOOSDB to attach to (default localhost)")
+    p.add_argument("--port", type=int, help="its port (default 9000; with --launch: the first free of 9301-9340)")
+    p.add_argument("--warp", type=time_warp, default=20.0,
+                   help="MOOSTimeWarp of a launched community (default 20; attached: the community's own)")
+    p.add_argument("--no-drift", action="store_true",
+                   help="do not post the true current as the simulator's drift (DRIFT_X/DRIFT_Y)")
+    p.add_argument("--write-config", metavar="DIR",
+                   help="only write the bridge's mission (bridge.moos) and behaviour file (bridge.bhv) into DIR")
+    p.set_defaults(func=moos_command)
+
+
+def _files(scen, folder: Path, warp: float, port: int):
+    """Write the bridge's ``bridge.moos`` and ``bridge.bhv`` into ``folder``; their paths."""
+    from mission.exporters.common import ExportError, ExportOptions
+    from mission.exporters.moos_frame import MoosLocal
+    from mission.io import atomic_write_text
+    from mission.moos import bridge_files
+
+    m = bridge_files.bridge_mission(scen)
+    net = scen.network()
+    start, end = net.positions[net.start], net.positions[net.end]
+    frame = MoosLocal(m.frame)
+    sx, sy = (float(v) for v in frame.to_moos(start[0], start[1]))
+    ex, ey = (float(v) for v in frame.to_moos(end[0], end[1]))
+    pose = (sx, sy, float(start[2]), bridge_files.start_heading_deg((sx, sy), (ex, ey)))
+    options = ExportOptions(moos_time_warp=warp, moos_port=port)
+    try:
+        moos = bridge_files.mission_text(m, pose, options)
+    except ExportError as exc:
+        raise InputError(str(exc)) from None
+    bhv = bridge_files.bhv_text(m.speed, (sx, sy), float(start[2]), options)
+    folder.mkdir(parents=True, exist_ok=True)
+    return atomic_write_text(folder / "bridge.moos", moos), atomic_write_text(folder / "bridge.bhv", bhv)
+
+
+@contextmanager
+def _community(args, scen, out: Path):
+    """(host, port, warp or None, alog path or None): a community launched
+    under pAntler for the block (``--launch``), or the one to attach to."""
+    if not args.launch:
+        yield args.host, 9000 if args.port is None else args.port, None, None
+        return
+    from mission.moos.binaries import MoosUnavailable, find_binaries
+    from mission.moos.bridge_files import LOG_NAME
+    from mission.moos.flight import FlightError, free_port, running
+
+    try:
+        bins = find_binaries()
+        port = free_port() if args.port is None else args.port
+    except (MoosUnavailable, FlightError) as exc:
+        raise InputError(f"--launch: {exc}") from None
+    moos_file, _ = _files(scen, out / "moos", args.warp, port)
+    alog = moos_file.parent / LOG_NAME / f"{LOG_NAME}.alog"
+    if alog.exists():
+        alog.unlink()
+    with running(["pAntler", moos_file.name], moos_file.parent, bins, moos_file.parent / "pAntler.log"):
+        yield "localhost", port, args.warp, alog
+
+
+def moos_command(args) -> int:
+    """``synchron moos``: fly the scenario's mission on-line in a MOOS community (see the module docstring)."""
+    from mission.run import prepare_run
+
+    if args.write_config:
+        args.out = args.write_config
+    out, scen, route, path = prepare_run(args)
+    if args.write_config:
+        files = _files(scen, out, args.warp, 9000 if args.port is None else args.port)
+        print("wrote " + ", ".join(str(f) for f in files))
+        return EXIT_OK
+    from mission.moos.client import MoosClient, MoosError
+    from mission.moos.link import BridgeError
+
+    progress = not (args.quiet or args.json)
+    with _community(args, scen, out) as (host, port, warp, alog):
+        try:
+            client = MoosClient("synchron_bridge", host, port, time_warp=warp,
+                                timeout_s=LAUNCH_WAIT_S if alog is not None else ATTACH_WAIT_S).connect()
+        except MoosError as exc:
+            raise InputError(f"--host/--port: {exc}") from None
+        try:
+            with client:
+                rec, link = _fly(scen, route, path, client, drift=not args.no_drift, progress=progress)
+        except BridgeError as exc:
+            print(f"synchron: moos: {exc}", file=sys.stderr)
+            return EXIT_FAILED
+    return _report(args, scen, out, rec, link, alog, host, port)
+
+
+def _fly(scen, route: str, path: str, client, *, drift: bool, progress: bool):
+    """Run the mission loop in the MOOS world (its first path deploys the vehicle); (record, link)."""
+    import numpy as np
+
+    from mission.exporters.common import ExportOptions
+    from mission.exporters.moos_frame import MoosLocal
+    from mission.lopp import LOPP
+    from mission.moos.bridge import MoosWorld
+    from mission.moos.bridge_files import bridge_mission
+    from mission.moos.link import VehicleLink
+    from mission.synchron import _Mission
+    from mission.world import World
+
+    truth = World(scen, scen.seed, k_sigma=LOPP(path).k_sigma)
+    frame = MoosLocal(bridge_mission(scen).frame)
+    link = VehicleLink(client, frame, truth.truth_current if drift else None, ExportOptions()).start()
+    try:
+        net = scen.network()
+        start = np.asarray(net.positions[net.start], float)
+        here = link.first_fix()
+        gap = float(np.hypot(*(here[:2] - start[:2])))
+        if gap > START_TOLERANCE_M:
+            raise InputError(f"the vehicle is {gap:.0f} m from the start waypoint {net.start + 1} (more than "
+                             f"{START_TOLERANCE_M:g} m): start it there (x={start[0]:.1f}, y={start[1]:.1f} m local)")
+        rec = _Mission(scen, route, path, scen.seed, progress, world=MoosWorld(truth, link)).run()
+        link.finish()
+        time.sleep(SETTLE_WALL_S)  # the helm acknowledges the last hold, pLogger writes its last lines
+    finally:
+        link.close()
+    return rec, link
+
+
+def _report(args, scen, out: Path, rec, link, alog, host: str, port: int) -> int:
+    """Write the record (with its ``moos`` part) and the picture; print; the exit code."""
+    from mission.console import print_json
+    from mission.io import atomic_write_json
+    from mission.moos.helm_log import moos_summary, summary_line
+
+    d = rec.to_dict()
+    d["moos"] = moos_summary(d, link, alog, host, port, warp=link.client.time_warp)
+    files = {"record": atomic_write_json(out / "record.json", d)}
+    if not args.no_plots:
+        from mission.moos.bridge_figure import plot_bridge
+
+        files["track_png"] = plot_bridge(d, scen, out / "moos_track.png")
+    if args.json:
+        print_json(d)
+    else:
+        from mission.report import table2
+
+        print(table2(d))
+        print(summary_line(d))
+        print("wrote " + ", ".join(str(p) for p in files.values()))
+    sys.stdout.flush()
+    return EXIT_OK if rec.success else EXIT_FAILED
+

@@ -1,0 +1,180 @@
+"""The live bridge, ``synchron moos``: synchron's mission loop flying the real MOOS-IvP helm and simulator.
+
+The test marked ``moos`` flies the mission of ``tests/data/moos/bridge.toml``
+(waypoint 1 to 38 in 1800 s, a world update every 300 s) on-line with the
+real MOOSDB, pHelmIvP, pMarinePIDV22 and uSimMarineV22 under pAntler at
+MOOSTimeWarp 20 (about two minutes of wall clock), the true current posted as
+the simulator's drift, and asserts from the record and pLogger's log: the
+vehicle arrived without a collision in the truth, the helm took route and
+path re-plans (the bridge's updates and the helm's acknowledgements counted
+in the log), and the drift posted was the truth's current where the vehicle
+was. The other tests check the bridge's parts without MOOS.
+"""
+from __future__ import annotations
+
+import json
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mission.moos.link import AlongPath, Handover, parse_update_result
+from synchron.cli import main
+
+DATA = Path(__file__).parent / "data" / "moos"
+
+
+@pytest.fixture(scope="module")
+def moos_bin():
+    from mission.moos.binaries import MoosUnavailable, find_binaries, missing_tools
+
+    try:
+        return find_binaries(build=True)
+    except MoosUnavailable as exc:
+        missing = missing_tools()
+        if missing:
+            pytest.skip(f"the MOOS-IvP binaries cannot be built here: {', '.join(missing)} missing ({exc})")
+        raise
+
+
+# --------------------------------------------------------------------------- the parts (no MOOS needed)
+def test_the_helms_reply_and_the_frames():
+    """An IVPHELM_UPDATE_RESULT keeps the whole update (commas and all); MOOS's
+    local frame and synchron's convert both ways and turn vectors by the grid convergence."""
+    from mission.exporters.moos_frame import MoosLocal, moos_local
+    from mission.moos.link import moos_points
+    from models.geo import LocalFrame
+
+    r = parse_update_result("bhv=synchron_path,var=SYNCHRON_PATH_UPDATES,time=375.65,result=success,"
+                            "val=points=pts={1.00,2.00:3.00,4.00},label=synchron_7")
+    assert (r["bhv"], r["var"], r["result"]) == ("synchron_path", "SYNCHRON_PATH_UPDATES", "success")
+    assert r["val"] == "points=pts={1.00,2.00:3.00,4.00},label=synchron_7"
+    frame = LocalFrame(-35.15, 137.70)
+    f = MoosLocal(frame)
+    P = np.array([[0.0, 0.0], [5000.0, 5000.0], [9000.0, 1000.0]])
+    mx, my = f.to_moos(P[:, 0], P[:, 1])
+    lat, lon = frame.to_geo(P[:, 0], P[:, 1])
+    assert np.allclose(np.column_stack(moos_local(frame, lat, lon)), np.column_stack([mx, my]), atol=1e-6)
+    assert np.allclose(np.column_stack(f.to_local(mx, my)), P, atol=1e-6)
+    assert moos_points(f, [[5000.0, 5000.0, 3.0]]) == f"{float(mx[1]):.2f},{float(my[1]):.2f}"
+    J = f.jacobian(5000.0, 5000.0)
+    assert np.allclose(J @ J.T, np.eye(2) * np.linalg.det(J), atol=1e-9)  # a rotation and a scale
+    assert 1.0 < np.degrees(np.arctan2(-J[1, 0], J[0, 0])) < 2.0  # the UTM grid's convergence here
+
+
+def test_the_place_along_a_path_never_jumps_to_its_other_branch():
+    """A path out and back 10 m beside itself: fixes along the way out, 3 m
+    off it, stay on the way out (the place abreast, 3 m off) until the turn."""
+    out = np.column_stack([np.linspace(0, 200, 21), np.zeros(21), np.linspace(10, 30, 21)])
+    back = np.column_stack([np.linspace(200, 0, 21), np.full(21, 10.0), np.full(21, 30.0)])
+    a = AlongPath(np.vstack([out, [[210.0, 5.0, 30.0]], back]))
+    for x in np.arange(5.0, 185.0, 5.0):  # a fix every 2 s at 2.5 m/s
+        a.update([x, 7.0, 0.0])  # nearer the way back (3 m) than the way out (7 m)
+        assert a.along_m == pytest.approx(x) and a.offset_m == pytest.approx(7.0)
+    assert a.at(a.along_m)[2] == pytest.approx(10.0 + 180.0 / 10.0)  # the planned depth there
+    a.update([100.0, 12.0, 0.0])  # beside the way back, but far beyond reach along the path: no jump
+    assert a.along_m == pytest.approx(180.0)
+    a.update([150.0, 1.0, 0.0])  # and never back along the way out
+    assert a.along_m == pytest.approx(180.0)
+
+
+def test_replan_roles_and_the_helms_counts_in_a_log(tmp_path):
+    """Each path hand-over gets the decision it carried from the record (by
+    its mission time); the log counts what the bridge posted and the helm applied."""
+    from mission.moos.alog import read_alog
+    from mission.moos.bridge import replan_roles
+    from mission.moos.helm_log import log_counts
+
+    record = {"legs": [
+        {"plan": 0, "plans": [{"t_s": 0.0, "kept_new": True}, {"t_s": 300.0, "kept_new": False}]},
+        {"plan": 1, "plans": [{"t_s": 410.0, "kept_new": True}, {"t_s": 600.0, "kept_new": True}]},
+        {"plan": 1, "abort": True, "plans": [{"t_s": 700.0, "kept_new": True}]}]}
+    hs = [Handover(1, "path", 0.0, 1.0, 2, "points=a"), Handover(2, "hold", 200.0, 201.0, 1, "station_pt=1,2"),
+          Handover(3, "path", 410.0, 440.0, 3, "points=b"), Handover(4, "path", 600.0, 630.0, 3, "points=c"),
+          Handover(5, "path", 700.0, 720.0, 1, "points=d")]
+    roles = replan_roles(record, hs)
+    assert roles == {1: "leg", 3: "route", 4: "path", 5: "home"}
+    log = tmp_path / "x.alog"
+    log.write_text("%% LOGSTART 100.0\n"
+                   "1.0 SYNCHRON_PATH_UPDATES synchron_bridge points=a\n"
+                   "1.5 IVPHELM_UPDATE_RESULT pHelmIvP bhv=synchron_path,var=SYNCHRON_PATH_UPDATES,time=1,"
+                   "result=success,val=points=a\n"
+                   "440.0 SYNCHRON_PATH_UPDATES synchron_bridge points=b\n"
+                   "440.5 IVPHELM_UPDATE_RESULT pHelmIvP bhv=synchron_path,var=SYNCHRON_PATH_UPDATES,time=440,"
+                   "result=success,val=points=b\n"
+                   "630.0 SYNCHRON_PATH_UPDATES synchron_bridge points=c\n"
+                   "630.5 IVPHELM_UPDATE_RESULT pHelmIvP bhv=synchron_path,var=SYNCHRON_PATH_UPDATES,time=630,"
+                   "result=param_error,val=points=c\n"
+                   "720.0 SYNCHRON_PATH_UPDATES someone_else points=d\n")
+    c = log_counts(read_alog(log), hs, roles)
+    assert (c["paths_posted"], c["paths_acknowledged"]) == (3, 2)
+    assert (c["route_posted"], c["route_taken"], c["path_posted"], c["path_taken"]) == (1, 1, 1, 0)
+    assert (c["leg_taken"], c["home_posted"]) == (1, 0)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_no_moosdb_at_the_address_is_bad_input(tmp_path, capsys):
+    code = main(["moos", str(DATA / "bridge.toml"), "--port", str(_free_port()), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "cannot reach a MOOSDB" in err[0], err
+
+
+def test_write_config_writes_the_bridges_mission(tmp_path):
+    """The files a community of one's own runs: the helm's three behaviours,
+    each driven through its updates variable; the simulator at the start waypoint."""
+    assert main(["moos", str(DATA / "bridge.toml"), "--write-config", str(tmp_path), "--port", "9123"]) == 0
+    bhv = (tmp_path / "bridge.bhv").read_text()
+    for line in ("updates        = SYNCHRON_PATH_UPDATES", "endflag        = SYNCHRON_MODE = hold",
+                 "condition      = SYNCHRON_MODE = path", "updates       = SYNCHRON_HOLD_UPDATES",
+                 "updates   = SYNCHRON_DEPTH_UPDATES", "duration  = no-time-limit"):
+        assert line in bhv
+    moos = (tmp_path / "bridge.moos").read_text()
+    assert "ServerPort   = 9123" in moos and "behaviors = bridge.bhv" in moos and "uTimerScript" not in moos
+    assert "Log = SYNCHRON_PATH_UPDATES @ 0 NOSYNC" in moos and "Log = IVPHELM_UPDATE_RESULT @ 0 NOSYNC" in moos
+
+
+# --------------------------------------------------------------------------- the closed loop
+@pytest.mark.moos
+def test_the_closed_loop_reaches_the_destination_along_replanned_paths(tmp_path, moos_bin):
+    from mission.exporters.moos_frame import MoosLocal
+    from mission.moos.alog import read_alog
+    from mission.world import World
+    from models.scenario import load_scenario
+
+    out = tmp_path / "out"
+    code = main(["moos", str(DATA / "bridge.toml"), "--launch", "--warp", "20", "--out", str(out), "--quiet",
+                 "--no-plots"])
+    rec = json.loads((out / "record.json").read_text())
+    mo = rec["moos"]
+    helm = mo["helm"]
+    assert code == 0 and rec["arrived"] and rec["collisions"] == 0, (rec.get("failure"), helm)
+    assert mo["launched"] and mo["time_warp"] == 20.0
+    alog_path = out / "moos" / "LOG_SYNCHRON" / "LOG_SYNCHRON.alog"
+    assert helm["counted_in"] == str(alog_path)
+    assert helm["route_taken"] >= 1 and helm["path_taken"] >= 1, helm  # acknowledged by the helm, in the log
+    assert helm["paths_acknowledged"] == helm["paths_posted"] == sum(h["kind"] == "path" for h in mo["handovers"])
+    nav = mo["nav"]
+    end = np.asarray(rec["network"]["waypoints"][rec["flown_sequence"][-1] - 1], float)
+    assert rec["flown_sequence"][-1] == 38 and np.hypot(nav["x"][-1] - end[0], nav["y"][-1] - end[1]) < 20.0
+    # the drift: posted every simulated second, taken by uSimMarineV22, the truth's current where the vehicle was
+    alog = read_alog(alog_path)
+    tx, dx = alog.series("DRIFT_X")
+    _, dy = alog.series("DRIFT_Y")
+    assert mo["drift"]["logged"] == mo["drift"]["posts"] == len(dx) > 0.9 * nav["t_s"][-1]
+    assert any("mag=0," not in v for _, v in alog.strings("USM_DRIFT_SUMMARY"))
+    scen = load_scenario(DATA / "bridge.toml")
+    truth = World(scen, scen.seed)
+    t = np.asarray(nav["t_s"], float)
+    P = np.column_stack([nav["x"], nav["y"], nav["depth"]])
+    k = np.linspace(1, len(t) - 1, 40).astype(int)
+    expected = np.array([truth.truth_current.velocity(P[i][None], t[i])[0, :2] for i in k])
+    J = MoosLocal(scen.frame()).jacobian(*P[0, :2])  # MOOS's frame is turned by the UTM grid's convergence
+    at = t[k] + mo["mission_start_moos_s"] - alog.start  # the fixes' times in the log
+    posted = np.column_stack([dx, dy])[np.searchsorted(tx, at - 1e-6)]  # posted right after each fix
+    assert np.abs(posted - expected @ J.T).max() < 0.005
