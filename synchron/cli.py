@@ -7,7 +7,7 @@
     synchron compare SUITE [--planners A,B,...] [--runs N] [--seed N] [--executor local|dask://HOST:PORT] [--out DIR]
     synchron export RECORD --format FORMAT [--out FILE] [--waypoints-only] [--tolerance M] [--scenario FILE]
     synchron field SCENARIO --at X,Y,Z[,T] [--lat LAT --lon LON] [--json]
-    synchron moos [SCENARIO] (--launch [--warp W] | [--host H] [--port P]) [--out DIR] [--json]
+    synchron moos [SCENARIO] [--warp W] [--port P] [--attach [--host H]] [--out DIR] [--json]
 
 Each subcommand lives with what it runs (:mod:`mission.run`,
 :mod:`mission.plan_commands`, :mod:`comparisons.cli`,

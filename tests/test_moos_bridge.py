@@ -120,7 +120,7 @@ def _free_port() -> int:
 
 
 def test_no_moosdb_at_the_address_is_bad_input(tmp_path, capsys):
-    code = main(["moos", str(DATA / "bridge.toml"), "--port", str(_free_port()), "--out", str(tmp_path / "o")])
+    code = main(["moos", str(DATA / "bridge.toml"), "--attach", "--port", str(_free_port()), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "cannot reach a MOOSDB" in err[0], err
 
@@ -148,7 +148,7 @@ def test_the_closed_loop_reaches_the_destination_along_replanned_paths(tmp_path,
     from models.scenario import load_scenario
 
     out = tmp_path / "out"
-    code = main(["moos", str(DATA / "bridge.toml"), "--launch", "--warp", "20", "--out", str(out), "--quiet",
+    code = main(["moos", str(DATA / "bridge.toml"), "--warp", "20", "--out", str(out), "--quiet",
                  "--no-plots"])
     rec = json.loads((out / "record.json").read_text())
     mo = rec["moos"]

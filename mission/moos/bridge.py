@@ -100,6 +100,8 @@ class MoosWorld:
         self.terrain = truth.terrain
         self.bathymetry = truth.bathymetry
         self.sonar = truth.sonar
+        #: how wrong the current the truth tells may be (the battery guard's risk model)
+        self.uncertainty = truth.uncertainty
         self._handed: np.ndarray | None = None  # the samples of the path last handed to the helm
 
     @property

@@ -25,8 +25,8 @@ helm reports every update it applies in ``IVPHELM_UPDATE_RESULT``
 (``bhv=...,var=...,time=...,result=success,val=<the update>``): that is the
 bridge's acknowledgement of a hand-over.
 
-:func:`mission_text` is a complete ``.moos`` file for ``synchron moos
---launch``: MOOSDB, pLogger, uSimMarineV22 (at the mission's start waypoint,
+:func:`mission_text` is the complete ``.moos`` file ``synchron moos``
+launches: MOOSDB, pLogger, uSimMarineV22 (at the mission's start waypoint,
 at rest, heading towards the destination), pMarinePIDV22 and pHelmIvP
 configured from the scenario's vehicle as in the ``moos-mission`` export
 (:mod:`mission.moos.mission_file`); no uTimerScript (the bridge deploys).
@@ -94,7 +94,7 @@ def bhv_text(speed: float, start_xy, start_depth: float, options: ExportOptions)
 
 
 def mission_text(m: Mission, pose, options: ExportOptions, bhv_name: str = "bridge.bhv") -> str:
-    """The ``.moos`` file ``synchron moos --launch`` runs under pAntler (see
+    """The ``.moos`` file ``synchron moos`` runs under pAntler (see
     the module docstring): the vehicle of ``m`` starting at ``pose`` = (x, y
     MOOS local m, depth m, compass heading deg), ``options.moos_time_warp``
     and ``options.moos_port``."""

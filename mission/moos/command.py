@@ -1,19 +1,20 @@
 """``synchron moos``: run a mission on-line against a MOOS-IvP community: the real helm flies synchron's paths.
 
-    synchron moos [SCENARIO] (--launch [--warp W] | [--host H] [--port P]) [--route SPEC] [--path SPEC]
+    synchron moos [SCENARIO] [--warp W] [--port P] [--attach [--host H]] [--route SPEC] [--path SPEC]
                   [--seed N] [--realtime] [--out DIR] [--json] [--no-plots] [--quiet] [--no-drift]
+    synchron moos [SCENARIO] --write-config DIR [--port P] [--warp W]
 
 The bridge is a MOOS application written in Python (:mod:`mission.moos.client`):
 it connects to the community's MOOSDB as ``synchron_bridge``, reads the
 vehicle's navigation, deploys the helm and runs the mission loop of ``synchron
 run`` in :class:`mission.moos.bridge.MoosWorld`, handing every path to pHelmIvP
-and posting the true current as uSimMarineV22's drift. ``--launch`` starts the
-community itself under pAntler from a generated mission (``DIR/moos/bridge.moos``
+and posting the true current as uSimMarineV22's drift. By default it starts
+the community itself under pAntler from a generated mission (``DIR/moos/bridge.moos``
 and ``bridge.bhv``: MOOSDB, pLogger, uSimMarineV22 at the start waypoint,
-pMarinePIDV22, pHelmIvP) on a free port and ends it afterwards; without it
-the bridge attaches to a running community at ``--host``/``--port`` whose
-pHelmIvP runs the bridge's behaviour file (``synchron moos --write-config DIR``
-writes both files without flying).
+pMarinePIDV22, pHelmIvP) on a free port (or ``--port``) and ends it
+afterwards; with ``--attach`` it joins a running community at
+``--host``/``--port`` whose pHelmIvP runs the bridge's behaviour file
+(``--write-config DIR`` writes both files without flying).
 
 Writes ``DIR/record.json`` (the record of ``synchron run`` and its ``moos``
 part: the navigation track, every hand-over to the helm with the mission
@@ -21,8 +22,9 @@ decision it carried, and the route and path re-plans the helm took, counted
 in pLogger's log when the bridge launched the community, else in the helm's
 replies to the bridge) and ``DIR/moos_track.png``. Exit codes as ``synchron
 run``: 0 arrived without a collision in the truth, 1 not (or the community
-stopped answering), 2 bad input (no MOOS-IvP binaries, no MOOSDB at the
-address, a vehicle far from the start waypoint).
+stopped answering), 2 bad input (no MOOS-IvP binaries, a port in use, no
+MOOSDB at the address, an unusable ``--out``, a vehicle far from the start
+waypoint), each before any planning.
 """
 from __future__ import annotations
 
@@ -35,7 +37,7 @@ import argparse
 
 from mission.console import EXIT_FAILED, EXIT_OK, InputError
 
-__all__ = ["add_arguments", "moos_command", "START_TOLERANCE_M"]
+__all__ = ["add_arguments", "moos_command", "output_names", "START_TOLERANCE_M", "TRACK_PNG", "CONFIG_FILES"]
 
 #: the vehicle must be within this (m) of the mission's start waypoint when the bridge deploys it
 START_TOLERANCE_M = 50.0
@@ -43,6 +45,12 @@ START_TOLERANCE_M = 50.0
 LAUNCH_WAIT_S, ATTACH_WAIT_S = 30.0, 5.0
 #: wall-clock seconds the community runs on after the mission (the last replies, pLogger's last lines)
 SETTLE_WALL_S = 2.0
+#: the picture of the flown track against the plan
+TRACK_PNG = "moos_track.png"
+#: the community's files (in ``DIR/moos`` when launched, in ``--write-config DIR``)
+CONFIG_FILES = ("bridge.moos", "bridge.bhv")
+#: the port an attached bridge looks for the MOOSDB on by default (MOOS's own default)
+ATTACH_PORT = 9000
 
 
 def time_warp(text: str) -> float:
@@ -56,23 +64,50 @@ def time_warp(text: str) -> float:
     return v
 
 
+def tcp_port(text: str) -> int:
+    """An option's TCP port: an integer in 1..65535 (argparse type)."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer, got '{text}'") from None
+    if not 1 <= v <= 65535:
+        raise argparse.ArgumentTypeError(f"must be in 1..65535, got '{text}'")
+    return v
+
+
 def add_arguments(p) -> None:
     """The ``moos`` subcommand's arguments (and its handler)."""
     from mission.run import add_mission_arguments
 
     add_mission_arguments(p, "synchron-moos")
-    p.add_argument("--launch", action="store_true",
-                   help="start MOOSDB, pLogger, uSimMarineV22, pMarinePIDV22 and pHelmIvP under pAntler from a "
-                        "generated mission (DIR/moos/) and end them afterwards; default: attach to --host/--port")
-    p.add_argument("--host", default="localhost", help="the MOOSDB to attach to (default localhost)")
-    p.add_argument("--port", type=int, help="its port (default 9000; with --launch: the first free of 9301-9340)")
+    p.add_argument("--attach", action="store_true",
+                   help="join a running community at --host/--port (its pHelmIvP running the bridge's behaviour "
+                        "file, see --write-config); default: start MOOSDB, pLogger, uSimMarineV22, pMarinePIDV22 "
+                        "and pHelmIvP under pAntler from a generated mission (DIR/moos/) and end them afterwards")
+    p.add_argument("--host", default="localhost", help="with --attach: the MOOSDB's host (default localhost)")
+    p.add_argument("--port", type=tcp_port,
+                   help=f"the MOOSDB's port (with --attach default {ATTACH_PORT}; launched: the first free of "
+                        "9301-9340)")
     p.add_argument("--warp", type=time_warp, default=20.0,
-                   help="MOOSTimeWarp of a launched community (default 20; attached: the community's own)")
+                   help="MOOSTimeWarp of the launched community (default 20; attached: the community's own)")
     p.add_argument("--no-drift", action="store_true",
                    help="do not post the true current as the simulator's drift (DRIFT_X/DRIFT_Y)")
     p.add_argument("--write-config", metavar="DIR",
                    help="only write the bridge's mission (bridge.moos) and behaviour file (bridge.bhv) into DIR")
     p.set_defaults(func=moos_command)
+
+
+def output_names(args) -> list[tuple[str, str]]:
+    """(name, option) of every file ``moos`` with ``args`` writes in its
+    output folder (checked before any planning)."""
+    if args.write_config:
+        return [(n, "--write-config") for n in CONFIG_FILES]
+    names = [("record.json", "--out")] + ([] if args.no_plots else [(TRACK_PNG, "--out")])
+    if not args.attach:
+        from mission.moos.bridge_files import LOG_NAME
+
+        names += [(f"moos/{n}", "--out") for n in CONFIG_FILES + ("pAntler.log", f"{LOG_NAME}/{LOG_NAME}.alog")]
+    return names
 
 
 def _files(scen, folder: Path, warp: float, port: int):
@@ -96,29 +131,52 @@ def _files(scen, folder: Path, warp: float, port: int):
         raise InputError(str(exc)) from None
     bhv = bridge_files.bhv_text(m.speed, (sx, sy), float(start[2]), options)
     folder.mkdir(parents=True, exist_ok=True)
-    return atomic_write_text(folder / "bridge.moos", moos), atomic_write_text(folder / "bridge.bhv", bhv)
+    names = iter(CONFIG_FILES)
+    return atomic_write_text(folder / next(names), moos), atomic_write_text(folder / next(names), bhv)
+
+
+def _launch_port(args) -> int:
+    """The port of the community to launch: ``--port`` when free (else bad input), or the first free one."""
+    from mission.moos.flight import FlightError, free_port
+
+    try:
+        return free_port() if args.port is None else free_port((args.port,))
+    except FlightError:
+        if args.port is None:
+            raise InputError("--port: none of the ports 9301-9340 is free for the community's MOOSDB; "
+                             "give a free one with --port") from None
+        raise InputError(f"--port: port {args.port} is in use: give a free one, or --attach to the MOOSDB "
+                         "listening there") from None
+
+
+def _binaries():
+    """The MOOS-IvP binaries' folder, or bad input naming where they come from (nothing is built here)."""
+    from mission.moos.binaries import MoosUnavailable, build_script, find_binaries
+
+    try:
+        return find_binaries(build=False)
+    except MoosUnavailable as exc:
+        script = build_script() or "the shared tools/build-moos-ivp.sh"
+        raise InputError(f"no MOOS-IvP binaries to launch the community ({exc}): set SYNCHRON_MOOS_BIN to the "
+                         f"folder holding them, or build them once with {script}") from None
 
 
 @contextmanager
 def _community(args, scen, out: Path):
     """(host, port, warp or None, alog path or None): a community launched
-    under pAntler for the block (``--launch``), or the one to attach to."""
-    if not args.launch:
-        yield args.host, 9000 if args.port is None else args.port, None, None
+    under pAntler for the block, or the one to attach to (``--attach``)."""
+    if args.attach:
+        yield args.host, ATTACH_PORT if args.port is None else args.port, None, None
         return
-    from mission.moos.binaries import MoosUnavailable, find_binaries
     from mission.moos.bridge_files import LOG_NAME
-    from mission.moos.flight import FlightError, free_port, running
+    from mission.moos.flight import running
 
-    try:
-        bins = find_binaries()
-        port = free_port() if args.port is None else args.port
-    except (MoosUnavailable, FlightError) as exc:
-        raise InputError(f"--launch: {exc}") from None
+    bins = _binaries()
+    port = _launch_port(args)
     moos_file, _ = _files(scen, out / "moos", args.warp, port)
     alog = moos_file.parent / LOG_NAME / f"{LOG_NAME}.alog"
     if alog.exists():
-        alog.unlink()
+        alog.unlink()  # our own log of an earlier run (checked writable with the outputs)
     with running(["pAntler", moos_file.name], moos_file.parent, bins, moos_file.parent / "pAntler.log"):
         yield "localhost", port, args.warp, alog
 
@@ -129,9 +187,11 @@ def moos_command(args) -> int:
 
     if args.write_config:
         args.out = args.write_config
-    out, scen, route, path = prepare_run(args)
+    if not args.attach and not args.write_config:
+        _binaries()  # before any other work
+    out, scen, route, path = prepare_run(args, output_names(args))
     if args.write_config:
-        files = _files(scen, out, args.warp, 9000 if args.port is None else args.port)
+        files = _files(scen, out, args.warp, ATTACH_PORT if args.port is None else args.port)
         print("wrote " + ", ".join(str(f) for f in files))
         return EXIT_OK
     from mission.moos.client import MoosClient, MoosError
@@ -197,7 +257,7 @@ def _report(args, scen, out: Path, rec, link, alog, host: str, port: int) -> int
     if not args.no_plots:
         from mission.moos.bridge_figure import plot_bridge
 
-        files["track_png"] = plot_bridge(d, scen, out / "moos_track.png")
+        files["track_png"] = plot_bridge(d, scen, out / TRACK_PNG)
     if args.json:
         print_json(d)
     else:
