@@ -1,14 +1,15 @@
 """The live bridge, ``synchron moos``: synchron's mission loop flying the real MOOS-IvP helm and simulator.
 
 The test marked ``moos`` flies the mission of ``tests/data/moos/bridge.toml``
-(waypoint 1 to 38 in 1800 s, a world update every 300 s) on-line with the
+(waypoint 1 to 7 in 800 s, a world update every 120 s) on-line with the
 real MOOSDB, pHelmIvP, pMarinePIDV22 and uSimMarineV22 under pAntler at
-MOOSTimeWarp 20 (about two minutes of wall clock), the true current posted as
-the simulator's drift, and asserts from the record and pLogger's log: the
+MOOSTimeWarp 20 (about 50 s of wall clock), the true current posted as the
+simulator's drift, and asserts from the record and pLogger's log: the
 vehicle arrived without a collision in the truth, the helm took route and
 path re-plans (the bridge's updates and the helm's acknowledgements counted
 in the log), and the drift posted was the truth's current where the vehicle
-was. The other tests check the bridge's parts without MOOS.
+was. It is skipped, saying why, only where the binaries cannot be built.
+The other tests check the bridge's parts and its bad input without MOOS.
 """
 from __future__ import annotations
 
@@ -121,8 +122,40 @@ def _free_port() -> int:
 
 def test_no_moosdb_at_the_address_is_bad_input(tmp_path, capsys):
     code = main(["moos", str(DATA / "bridge.toml"), "--attach", "--port", str(_free_port()), "--out", str(tmp_path / "o")])
+    assert code == 2 and "cannot reach a MOOSDB" in _one_line_error(capsys)
+
+
+def _one_line_error(capsys) -> str:
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "cannot reach a MOOSDB" in err[0], err
+    assert len(err) == 1, err
+    return err[0]
+
+
+def test_bad_input_is_one_line_before_any_work(tmp_path, capsys, monkeypatch):
+    """No binaries, a port in use, an unusable --out: exit 2, one line naming what to change."""
+    scen = str(DATA / "bridge.toml")
+    monkeypatch.setenv("SYNCHRON_MOOS_BIN", str(tmp_path))
+    assert main(["moos", scen, "--out", str(tmp_path / "o")]) == 2
+    line = _one_line_error(capsys)
+    assert "SYNCHRON_MOOS_BIN=" in line and "build-moos-ivp.sh" in line, line
+    monkeypatch.delenv("SYNCHRON_MOOS_BIN")
+    monkeypatch.setenv("SYNCHRON_MOOS_CACHE", str(tmp_path / "no-cache"))
+    monkeypatch.setattr("mission.moos.binaries.shutil.which", lambda _: None)  # no MOOS-IvP on the PATH either
+    assert main(["moos", scen, "--out", str(tmp_path / "o")]) == 2
+    line = _one_line_error(capsys)
+    assert "SYNCHRON_MOOS_BIN" in line and "build-moos-ivp.sh" in line, line
+    monkeypatch.undo()
+    (tmp_path / "file").write_text("x")
+    assert main(["moos", scen, "--attach", "--out", str(tmp_path / "file" / "o")]) == 2
+    assert _one_line_error(capsys).startswith("synchron: error: --out:")
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        monkeypatch.setattr("mission.moos.command._binaries", lambda: tmp_path)  # whatever the machine has
+        assert main(["moos", scen, "--port", str(port), "--out", str(tmp_path / "o")]) == 2
+        assert f"--port: port {port} is in use" in _one_line_error(capsys)
+    assert not (tmp_path / "o" / "record.json").exists()
 
 
 def test_write_config_writes_the_bridges_mission(tmp_path):
@@ -155,13 +188,14 @@ def test_the_closed_loop_reaches_the_destination_along_replanned_paths(tmp_path,
     helm = mo["helm"]
     assert code == 0 and rec["arrived"] and rec["collisions"] == 0, (rec.get("failure"), helm)
     assert mo["launched"] and mo["time_warp"] == 20.0
+    assert mo["iter_gap"]["PHELMIVP_ITER_GAP"]["median"] > 0  # the helm reported how it kept up (measured, not bounded)
     alog_path = out / "moos" / "LOG_SYNCHRON" / "LOG_SYNCHRON.alog"
     assert helm["counted_in"] == str(alog_path)
     assert helm["route_taken"] >= 1 and helm["path_taken"] >= 1, helm  # acknowledged by the helm, in the log
     assert helm["paths_acknowledged"] == helm["paths_posted"] == sum(h["kind"] == "path" for h in mo["handovers"])
     nav = mo["nav"]
     end = np.asarray(rec["network"]["waypoints"][rec["flown_sequence"][-1] - 1], float)
-    assert rec["flown_sequence"][-1] == 38 and np.hypot(nav["x"][-1] - end[0], nav["y"][-1] - end[1]) < 20.0
+    assert rec["flown_sequence"][-1] == 7 and np.hypot(nav["x"][-1] - end[0], nav["y"][-1] - end[1]) < 20.0
     # the drift: posted every simulated second, taken by uSimMarineV22, the truth's current where the vehicle was
     alog = read_alog(alog_path)
     tx, dx = alog.series("DRIFT_X")

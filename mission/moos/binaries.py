@@ -17,12 +17,13 @@ none of these works; :func:`missing_tools` names what a build would need.
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import subprocess
 from pathlib import Path
 
-__all__ = ["APPS", "MoosUnavailable", "find_binaries", "build_script", "missing_tools"]
+__all__ = ["APPS", "MoosUnavailable", "find_binaries", "build_script", "script_cache", "missing_tools"]
 
 #: the applications a flight needs
 APPS = ("MOOSDB", "pAntler", "pLogger", "uPokeDB", "uTimerScript", "pHelmIvP", "uSimMarineV22",
@@ -50,6 +51,20 @@ def build_script() -> Path | None:
     return None
 
 
+def script_cache(script: Path) -> Path | None:
+    """Where the build script keeps the binaries it built (without running
+    it): ``${SYNCHRON_MOOS_CACHE:-~/.cache/synchron-moos-ivp}/<the first 12
+    hex digits of the vendored tarball's sha256>/moos-ivp/bin``, as the script
+    computes it; None without the tarball (``../vendor/moos-ivp-src.tar.xz``
+    beside the script)."""
+    tarball = script.resolve().parent.parent / "vendor" / "moos-ivp-src.tar.xz"
+    if not tarball.is_file():
+        return None
+    key = hashlib.sha256(tarball.read_bytes()).hexdigest()[:12]
+    cache = Path(os.environ.get("SYNCHRON_MOOS_CACHE") or Path.home() / ".cache" / "synchron-moos-ivp")
+    return cache / key / "moos-ivp" / "bin"
+
+
 def missing_tools() -> list[str]:
     """The build tools (cmake, g++, make) that are not on the PATH."""
     return [t for t in ("cmake", "g++", "make") if shutil.which(t) is None]
@@ -57,8 +72,9 @@ def missing_tools() -> list[str]:
 
 def find_binaries(*, build: bool = True, timeout_s: float = 3600.0) -> Path:
     """The folder holding every application of :data:`APPS` (see the module
-    docstring). ``build``: run the shared build script when the binaries are
-    not there yet (minutes, once per machine). Raises :class:`MoosUnavailable`."""
+    docstring; the script's cache is looked in first, :func:`script_cache`).
+    ``build``: run the shared build script when the binaries are not there yet
+    (minutes, once per machine). Raises :class:`MoosUnavailable`."""
     env = os.environ.get("SYNCHRON_MOOS_BIN")
     if env:
         if _complete(env):
@@ -66,6 +82,9 @@ def find_binaries(*, build: bool = True, timeout_s: float = 3600.0) -> Path:
         raise MoosUnavailable(f"SYNCHRON_MOOS_BIN={env} does not hold all of {', '.join(APPS)}")
     script = build_script()
     if script is not None:
+        cached = script_cache(script)
+        if _complete(cached):
+            return cached
         if not build:
             raise MoosUnavailable(f"the MOOS-IvP binaries are not built yet: run {script}")
         return _run_build(script, timeout_s)

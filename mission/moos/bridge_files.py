@@ -42,7 +42,7 @@ from mission.moos.mission_file import (LOG_NAME, LOGGED, antler_block, global_li
                                        pid_block, sim_block)
 
 __all__ = ["CLIENT_NAME", "MODE", "PATH_UPDATES", "HOLD_UPDATES", "DEPTH_UPDATES", "UPDATE_RESULT", "DONE",
-           "NAV_VARS", "SUBSCRIBED", "BRIDGE_LOGGED", "bhv_text", "mission_text", "bridge_mission", "LOG_NAME"]
+           "NAV_VARS", "SUBSCRIBED", "BRIDGE_LOGGED", "ITER_GAPS", "bhv_text", "mission_text", "bridge_mission", "LOG_NAME"]
 
 #: the bridge's name in the MOOS community
 CLIENT_NAME = "synchron_bridge"
@@ -58,9 +58,11 @@ HOLD_PWT = 1.0
 NAV_VARS = ("NAV_X", "NAV_Y", "NAV_DEPTH", "NAV_HEADING", "NAV_SPEED")
 #: everything the bridge subscribes to
 SUBSCRIBED = NAV_VARS + (UPDATE_RESULT, MODE)
+#: the helm's and the simulator's iteration gaps (1 = on time; above: the machine cannot keep up with MOOSTimeWarp)
+ITER_GAPS = ("PHELMIVP_ITER_GAP", "USIMMARINEV22_ITER_GAP")
 #: what pLogger records in a launched community (the export's variables and the bridge's)
 BRIDGE_LOGGED = tuple(dict.fromkeys(LOGGED + (MODE, PATH_UPDATES, HOLD_UPDATES, DEPTH_UPDATES, UPDATE_RESULT, DONE,
-                                              "DRIFT_X", "DRIFT_Y", "USM_DRIFT_SUMMARY")))
+                                              "DRIFT_X", "DRIFT_Y", "USM_DRIFT_SUMMARY") + ITER_GAPS))
 
 
 def _xy(p) -> str:

@@ -151,28 +151,33 @@ def _launch_port(args) -> int:
 
 def _binaries():
     """The MOOS-IvP binaries' folder, or bad input naming where they come from (nothing is built here)."""
+    import os
+
     from mission.moos.binaries import MoosUnavailable, build_script, find_binaries
 
     try:
         return find_binaries(build=False)
-    except MoosUnavailable as exc:
+    except MoosUnavailable:
         script = build_script() or "the shared tools/build-moos-ivp.sh"
-        raise InputError(f"no MOOS-IvP binaries to launch the community ({exc}): set SYNCHRON_MOOS_BIN to the "
-                         f"folder holding them, or build them once with {script}") from None
+        env = os.environ.get("SYNCHRON_MOOS_BIN")
+        what = f"SYNCHRON_MOOS_BIN={env} does not hold them" if env else "no MOOS-IvP binaries"
+        raise InputError(f"{what}: set SYNCHRON_MOOS_BIN to the folder holding MOOSDB, pAntler, pLogger, "
+                         f"pHelmIvP, uSimMarineV22 and pMarinePIDV22, or build them once with {script} "
+                         "(cmake, g++, make; 4-15 min)") from None
 
 
 @contextmanager
-def _community(args, scen, out: Path):
+def _community(args, scen, out: Path, launch):
     """(host, port, warp or None, alog path or None): a community launched
-    under pAntler for the block, or the one to attach to (``--attach``)."""
-    if args.attach:
+    under pAntler for the block (``launch`` = (binaries' folder, port)), or
+    the one to attach to (``launch`` None: ``--attach``)."""
+    if launch is None:
         yield args.host, ATTACH_PORT if args.port is None else args.port, None, None
         return
     from mission.moos.bridge_files import LOG_NAME
     from mission.moos.flight import running
 
-    bins = _binaries()
-    port = _launch_port(args)
+    bins, port = launch
     moos_file, _ = _files(scen, out / "moos", args.warp, port)
     alog = moos_file.parent / LOG_NAME / f"{LOG_NAME}.alog"
     if alog.exists():
@@ -187,8 +192,7 @@ def moos_command(args) -> int:
 
     if args.write_config:
         args.out = args.write_config
-    if not args.attach and not args.write_config:
-        _binaries()  # before any other work
+    launch = None if args.attach or args.write_config else (_binaries(), _launch_port(args))  # before any work
     out, scen, route, path = prepare_run(args, output_names(args))
     if args.write_config:
         files = _files(scen, out, args.warp, ATTACH_PORT if args.port is None else args.port)
@@ -198,7 +202,7 @@ def moos_command(args) -> int:
     from mission.moos.link import BridgeError
 
     progress = not (args.quiet or args.json)
-    with _community(args, scen, out) as (host, port, warp, alog):
+    with _community(args, scen, out, launch) as (host, port, warp, alog):
         try:
             client = MoosClient("synchron_bridge", host, port, time_warp=warp,
                                 timeout_s=LAUNCH_WAIT_S if alog is not None else ATTACH_WAIT_S).connect()

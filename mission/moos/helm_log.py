@@ -65,8 +65,9 @@ def _spread(values) -> dict:
 
 def moos_summary(record: dict, link, alog_path, host: str, port: int, warp) -> dict:
     """The record's ``moos`` part: the community, the drift, the helm's counts
-    (in the log when there is one), the loop's lag, every hand-over and the
-    navigation track."""
+    (in the log when there is one), the helm's and the simulator's iteration
+    gaps (``iter_gap``, in the log: 1 = on time under ``MOOSTimeWarp``), the
+    loop's lag, every hand-over and the navigation track."""
     from mission.moos.alog import read_alog
     from mission.moos.bridge import latency_s, replan_roles
 
@@ -75,8 +76,10 @@ def moos_summary(record: dict, link, alog_path, host: str, port: int, warp) -> d
         alog = read_alog(alog_path)
         counts, where = log_counts(alog, link.handovers, roles), str(alog_path)
         drift_logged = sum(1 for _, src, _ in alog.entries.get("DRIFT_X", []) if src.split(":")[0] == V.CLIENT_NAME)
+        gaps = {name: _spread(alog.series(name)[1]) for name in V.ITER_GAPS}
     else:
         counts, where, drift_logged = mail_counts(link.handovers, roles), "the helm's replies", None
+        gaps = {}
     return {
         "host": host, "port": port, "time_warp": warp, "launched": alog_path is not None,
         "mission_start_moos_s": link.origin,
@@ -85,6 +88,7 @@ def moos_summary(record: dict, link, alog_path, host: str, port: int, warp) -> d
                   "logged": drift_logged, "max_mps": link.drift_max_mps},
         "helm": {"counted_in": where, **counts,
                  "holds": sum(h.kind == "hold" for h in link.handovers)},
+        "iter_gap": gaps,
         "latency_s": latency_s(link.handovers),
         "cross_track_m": _spread(link.offsets()),
         "handovers": [{**h.describe(), "role": roles.get(h.ident)} for h in link.handovers],
@@ -101,6 +105,10 @@ def summary_line(record: dict) -> str:
     outcome = "arrived" if record.get("arrived") else "did not arrive"
     lag_txt = "" if lag["median"] is None else (f"; the vehicle ran {lag['median']:.1f} s (median), "
                                                 f"{lag['max']:.1f} s (max) ahead of the planners")
+    gap = (mo.get("iter_gap") or {}).get(V.ITER_GAPS[0]) or {}
+    if gap.get("median") is not None:
+        lag_txt += (f"; pHelmIvP iterated {gap['median']:.2f}x its period (median; 95th percentile "
+                    f"{gap['p95']:.2f}x, 1 = on time)")
     return (f"MOOS-IvP at MOOSTimeWarp {mo['time_warp']:g}: {outcome}, {record.get('collisions', 0)} collisions in "
             f"the truth; the helm took {h['paths_acknowledged']}/{h['paths_posted']} paths "
             f"({h['route_taken']} route re-plans, {h['path_taken']} path re-plans; counted in {h['counted_in']}) "

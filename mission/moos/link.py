@@ -54,6 +54,10 @@ ACK_TIMEOUT_S = 120.0
 NAV_TIMEOUT_WALL_S = 60.0
 #: a path is handed to the helm thinned to within this (m) of the planned samples
 THIN_TOLERANCE_M = 1.0
+#: every this many simulated seconds the bridge asks every application for its iteration gaps
+#: (``LOADCAST_REQ``) during the next :data:`LOADCAST_WINDOW_S` simulated seconds: a sample of how well the
+#: helm and the simulator keep up with ``MOOSTimeWarp`` (``PHELMIVP_ITER_GAP``, 1 = on time)
+LOADCAST_PERIOD_S, LOADCAST_WINDOW_S = 20.0, 2.0
 
 
 class BridgeError(RuntimeError):
@@ -166,6 +170,7 @@ class VehicleLink:
         self._depth_cmd = ""
         self._depth_z = math.nan
         self._jac = None
+        self._loadcast_t = -math.inf  # MOOS time of the last LOADCAST_REQ
         self.error: Exception | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="synchron-bridge-link", daemon=True)
@@ -194,6 +199,7 @@ class VehicleLink:
                     self._cv.notify_all()
                 if fix is not None:
                     self._post_drift(*fix)
+                    self._ask_loadcast()
                 if depth is not None:
                     self._post_depth(depth)
                 if not self.client.connected and not self._stop.is_set():
@@ -232,6 +238,14 @@ class VehicleLink:
         self._hs.append([get("NAV_HEADING"), get("NAV_SPEED"), self._depth_z, math.nan])
         self._wall_fix = time.monotonic()
         return p, self._mission_t(x.time)
+
+    def _ask_loadcast(self) -> None:
+        """Every :data:`LOADCAST_PERIOD_S` of the vehicle's clock: ask every
+        application for its iteration gaps for :data:`LOADCAST_WINDOW_S`."""
+        t = self._t[-1]
+        if t - self._loadcast_t >= LOADCAST_PERIOD_S:
+            self._loadcast_t = t
+            self.client.post("LOADCAST_REQ", f"app=all,duration={LOADCAST_WINDOW_S:g},thresh=0")
 
     def _post_drift(self, p: np.ndarray, t: float | None) -> None:
         """The true current at the fix ``p`` (local m), mission time ``t``, as
