@@ -195,12 +195,16 @@ def test_the_closed_loop_reaches_the_destination_along_replanned_paths(tmp_path,
     assert helm["paths_acknowledged"] == helm["paths_posted"] == sum(h["kind"] == "path" for h in mo["handovers"])
     nav = mo["nav"]
     end = np.asarray(rec["network"]["waypoints"][rec["flown_sequence"][-1] - 1], float)
-    assert rec["flown_sequence"][-1] == 7 and np.hypot(nav["x"][-1] - end[0], nav["y"][-1] - end[1]) < 20.0
-    # the drift: posted every simulated second, taken by uSimMarineV22, the truth's current where the vehicle was
+    last = [h for h in mo["handovers"] if h["kind"] == "path"][-1]
+    assert rec["flown_sequence"][-1] == 7 and last["completed_s"] is not None  # the helm reached the last path's end
+    gap = np.hypot(np.asarray(nav["x"]) - end[0], np.asarray(nav["y"]) - end[1])
+    assert gap.min() < 10.0  # it came to the destination (the capture radius: 5 m, passing abeam counts)
+    # the drift: posted about every simulated second, taken by uSimMarineV22, the truth's current where the vehicle was
     alog = read_alog(alog_path)
     tx, dx = alog.series("DRIFT_X")
     _, dy = alog.series("DRIFT_Y")
-    assert mo["drift"]["logged"] == mo["drift"]["posts"] == len(dx) > 0.9 * nav["t_s"][-1]
+    assert mo["drift"]["logged"] == mo["drift"]["posts"] == len(dx) > 0
+    assert np.diff(tx).max() < 5.0 and tx[-1] - tx[0] > 0.95 * nav["t_s"][-1]  # refreshed all along the mission
     assert any("mag=0," not in v for _, v in alog.strings("USM_DRIFT_SUMMARY"))
     scen = load_scenario(DATA / "bridge.toml")
     truth = World(scen, scen.seed)

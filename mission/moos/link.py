@@ -432,8 +432,11 @@ class VehicleLink:
         return h
 
     def finish(self) -> None:
-        """The mission is over: keep station where the vehicle is and post ``SYNCHRON_DONE``."""
-        if self.origin is not None:
+        """The mission is over: keep station (at the end of the path flown when
+        the helm completed it, the destination; else where the vehicle is) and
+        post ``SYNCHRON_DONE``."""
+        h = self.current_handover
+        if self.origin is not None and not (h is not None and h.kind == "path" and h.completed_s is not None):
             self.hand_hold(self.now())
         self.client.post(V.DONE, "true")
 
