@@ -72,3 +72,19 @@ def _exclusive_while_timing(request):
             fcntl.flock(main, fcntl.LOCK_UN)
             if exclusive:
                 fcntl.flock(gate, fcntl.LOCK_UN)
+
+
+@pytest.fixture(scope="session")
+def moos_bin():
+    """The MOOS-IvP binaries' folder for the tests marked ``moos`` (built once
+    per machine by the shared script when needed); the test is skipped, saying
+    why, only where cmake, g++ or make are missing to build them."""
+    from mission.moos.binaries import MoosUnavailable, find_binaries, missing_tools
+
+    try:
+        return find_binaries(build=True)
+    except MoosUnavailable as exc:
+        missing = missing_tools()
+        if missing:
+            pytest.skip(f"the MOOS-IvP binaries cannot be built here: {', '.join(missing)} missing ({exc})")
+        raise

@@ -30,19 +30,6 @@ from mission.moos.client import (Message, MoosClient, MoosError, pack_message, p
 DATA = Path(__file__).parent / "data" / "moos"
 
 
-@pytest.fixture(scope="module")
-def moos_bin():
-    from mission.moos.binaries import MoosUnavailable, find_binaries, missing_tools
-
-    try:
-        return find_binaries(build=True)
-    except MoosUnavailable as exc:
-        missing = missing_tools()
-        if missing:
-            pytest.skip(f"the MOOS-IvP binaries cannot be built here: {', '.join(missing)} missing ({exc})")
-        raise
-
-
 def small_record() -> dict:
     return json.loads((DATA / "small_record.json").read_text())
 

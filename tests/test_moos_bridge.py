@@ -26,19 +26,6 @@ from synchron.cli import main
 DATA = Path(__file__).parent / "data" / "moos"
 
 
-@pytest.fixture(scope="module")
-def moos_bin():
-    from mission.moos.binaries import MoosUnavailable, find_binaries, missing_tools
-
-    try:
-        return find_binaries(build=True)
-    except MoosUnavailable as exc:
-        missing = missing_tools()
-        if missing:
-            pytest.skip(f"the MOOS-IvP binaries cannot be built here: {', '.join(missing)} missing ({exc})")
-        raise
-
-
 # --------------------------------------------------------------------------- the parts (no MOOS needed)
 def test_the_helms_reply_and_the_frames():
     """An IVPHELM_UPDATE_RESULT keeps the whole update (commas and all); MOOS's

@@ -53,26 +53,25 @@ CONFIG_FILES = ("bridge.moos", "bridge.bhv")
 ATTACH_PORT = 9000
 
 
-def time_warp(text: str) -> float:
-    """An option's MOOSTimeWarp: a number in (0, 400] (argparse type)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got '{text}'") from None
-    if not 0 < v <= 400:
-        raise argparse.ArgumentTypeError(f"must be in (0, 400], got '{text}'")
-    return v
+def _within(cast, low: float, high: float, what: str, low_open: bool = False):
+    """An argparse type: ``cast`` of the text, in [low, high] (or (low, high])."""
+    interval = f"{'(' if low_open else '['}{low:g}, {high:g}]"
+
+    def parse(text: str):
+        try:
+            v = cast(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be {what}, got '{text}'") from None
+        if not ((low < v) if low_open else (low <= v)) or not v <= high:
+            raise argparse.ArgumentTypeError(f"must be in {interval}, got '{text}'")
+        return v
+
+    return parse
 
 
-def tcp_port(text: str) -> int:
-    """An option's TCP port: an integer in 1..65535 (argparse type)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got '{text}'") from None
-    if not 1 <= v <= 65535:
-        raise argparse.ArgumentTypeError(f"must be in 1..65535, got '{text}'")
-    return v
+#: the option types: MOOSTimeWarp in (0, 400] (as the export's), a TCP port
+time_warp = _within(float, 0, 400, "a number", low_open=True)
+tcp_port = _within(int, 1, 65535, "an integer")
 
 
 def add_arguments(p) -> None:
@@ -265,9 +264,12 @@ def _report(args, scen, out: Path, rec, link, alog, host: str, port: int) -> int
     if args.json:
         print_json(d)
     else:
-        from mission.report import table2
+        from mission.report import table2, table2_legend
 
         print(table2(d))
+        if not args.quiet:
+            print()
+            print(table2_legend(d))
         print(summary_line(d))
         print("wrote " + ", ".join(str(p) for p in files.values()))
     sys.stdout.flush()
