@@ -9,7 +9,8 @@ import sys
 
 from mission.console import seed
 
-__all__ = ["add_arguments", "add_mission_arguments", "prepare_run", "run_command", "output_names", "PLOTS"]
+__all__ = ["add_arguments", "add_mission_arguments", "prepare_run", "print_outcome", "run_command", "output_names",
+           "PLOTS"]
 
 #: the plots ``run`` writes into its output folder (unless --no-plots)
 PLOTS = ("mission.png", "time_management.png", "leg_adaptation.png")
@@ -102,14 +103,16 @@ def run_command(args) -> int:
     from mission.console import InputError
 
     if args.export:
-        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
+        from mission.exporters import (
+            FORMATS,  # numpy and the exporters only when asked for
+        )
     for fmt in args.export:
         if fmt not in FORMATS:
             raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
     out, scen, route, path = prepare_run(args, output_names(args))
 
     from mission.io import atomic_write_json
-    from mission.report import plot_leg_adaptation, plot_mission, plot_time_management, table2, table2_legend
+    from mission.report import plot_leg_adaptation, plot_mission, plot_time_management
     from mission.synchron import run_mission
 
     rec = run_mission(scen, route, path, progress=not (args.quiet or args.json))
@@ -131,13 +134,25 @@ def run_command(args) -> int:
 
         for fmt in args.export:
             files[f"export_{fmt}"] = export_record(d, fmt, out / f"mission.{fmt}", scenario=scen)
+    return print_outcome(args, d, files, rec.success)
+
+
+def print_outcome(args, record: dict, files: dict, success: bool, lines=()) -> int:
+    """What a mission command prints at its end: the whole record (``--json``),
+    or Table 2 (its legend unless ``--quiet``), ``lines`` and the files
+    written; the exit code (0 ``success``, else 1)."""
+    from mission.console import EXIT_FAILED, EXIT_OK, print_json
+    from mission.report import table2, table2_legend
+
     if args.json:
-        print_json(d)
+        print_json(record)
     else:
-        print(table2(d))
+        print(table2(record))
         if not args.quiet:
             print()
-            print(table2_legend(d))
+            print(table2_legend(record))
+        for line in lines:
+            print(line)
         print("wrote " + ", ".join(str(p) for p in files.values()))
     sys.stdout.flush()
-    return EXIT_OK if rec.success else EXIT_FAILED
+    return EXIT_OK if success else EXIT_FAILED

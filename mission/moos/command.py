@@ -28,12 +28,11 @@ waypoint), each before any planning.
 """
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
-
-import argparse
 
 from mission.console import EXIT_FAILED, EXIT_OK, InputError
 
@@ -250,9 +249,9 @@ def _fly(scen, route: str, path: str, client, *, drift: bool, progress: bool):
 
 def _report(args, scen, out: Path, rec, link, alog, host: str, port: int) -> int:
     """Write the record (with its ``moos`` part) and the picture; print; the exit code."""
-    from mission.console import print_json
     from mission.io import atomic_write_json
     from mission.moos.helm_log import moos_summary, summary_line
+    from mission.run import print_outcome
 
     d = rec.to_dict()
     d["moos"] = moos_summary(d, link, alog, host, port, warp=link.client.time_warp)
@@ -261,17 +260,5 @@ def _report(args, scen, out: Path, rec, link, alog, host: str, port: int) -> int
         from mission.moos.bridge_figure import plot_bridge
 
         files["track_png"] = plot_bridge(d, scen, out / TRACK_PNG)
-    if args.json:
-        print_json(d)
-    else:
-        from mission.report import table2, table2_legend
-
-        print(table2(d))
-        if not args.quiet:
-            print()
-            print(table2_legend(d))
-        print(summary_line(d))
-        print("wrote " + ", ".join(str(p) for p in files.values()))
-    sys.stdout.flush()
-    return EXIT_OK if rec.success else EXIT_FAILED
+    return print_outcome(args, d, files, rec.success, [summary_line(d)])
 
