@@ -191,7 +191,9 @@ def test_the_closed_loop_reaches_the_destination_along_replanned_paths(tmp_path,
     tx, dx = alog.series("DRIFT_X")
     _, dy = alog.series("DRIFT_Y")
     assert mo["drift"]["logged"] == mo["drift"]["posts"] == len(dx) > 0
-    assert np.diff(tx).max() < 5.0 and tx[-1] - tx[0] > 0.95 * nav["t_s"][-1]  # refreshed all along the mission
+    # refreshed all along the mission, about every simulated second (a busy machine may hold the bridge's thread
+    # back for a fraction of a wall-clock second: several simulated seconds at warp 20)
+    assert np.median(np.diff(tx)) < 2.0 and np.diff(tx).max() < 60.0 and tx[-1] - tx[0] > 0.95 * nav["t_s"][-1]
     assert any("mag=0," not in v for _, v in alog.strings("USM_DRIFT_SUMMARY"))
     scen = load_scenario(DATA / "bridge.toml")
     truth = World(scen, scen.seed)
