@@ -103,9 +103,7 @@ def run_command(args) -> int:
     from mission.console import InputError
 
     if args.export:
-        from mission.exporters import (
-            FORMATS,  # numpy and the exporters only when asked for
-        )
+        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
     for fmt in args.export:
         if fmt not in FORMATS:
             raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
