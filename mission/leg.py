@@ -44,11 +44,13 @@ from mission.records import (MAX_SURVEY_POINTS, MAX_TRACK_POINTS, LegRecord, flo
                              thin_track)
 from mission.world import Flight, merge_judgements, timed_clearances
 from models import linalg
+from models.survey_turns import arc_points, turn_radius
 from models.polyline import approach, remainder, rest_along
 from planners.base import PathProblem
 from planners.path.evaluation import path_result
+from planners.path.verdict import _NO_HEADING_M, track_corners
 
-__all__ = ["LegFlight", "LegProgress", "choose_fallback", "safe_prefix"]
+__all__ = ["LegFlight", "LegProgress", "arrival", "choose_fallback", "escape_track", "safe_prefix"]
 
 
 class LegProgress:
@@ -80,15 +82,48 @@ class LegProgress:
         return LegInProgress((1.0 - f) * self.duration, t - self.t0, f * self.duration, self.samples, f * total, pos)
 
 
+def escape_track(position, heading, direction: float, length_m: float, radius_m: float, piece_m: float,
+                 bounds) -> np.ndarray:
+    """A step away from ``position`` (3,) m along ``direction`` (rad), as a
+    vehicle with the horizontal ``heading`` (2,) (None: at rest, any heading)
+    flies it: an arc of ``radius_m`` m turning the shorter way onto the
+    direction (sampled as :func:`models.survey_turns.arc_points`), then
+    straight in pieces of at most ``piece_m`` m, ``length_m`` m in all, the
+    straight part shortened to stay within the area ``bounds``. Points (k, 3)
+    m at the position's depth."""
+    p = np.asarray(position, float)
+    xy = p[None, :2]
+    if heading is not None and radius_m > 0:
+        h = math.atan2(heading[1], heading[0])
+        turn = (direction - h + math.pi) % (2.0 * math.pi) - math.pi
+        side = 1.0 if turn >= 0 else -1.0  # +1: a left turn, the centre on the left
+        centre = p[:2] + side * radius_m * np.array([-math.sin(h), math.cos(h)])
+        a0 = h - side * 0.5 * math.pi
+        turn = math.copysign(min(abs(turn), length_m / radius_m), turn)  # a step too short for the whole turn
+        xy = arc_points(centre, radius_m, a0, a0 + turn)
+    (x0, x1), (y0, y1), _ = bounds
+    xy = np.column_stack([np.clip(xy[:, 0], x0, x1), np.clip(xy[:, 1], y0, y1)])
+    u = np.array([math.cos(direction), math.sin(direction)])
+    rest = length_m - float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    for k in range(2):  # where the straight run leaves the area
+        if abs(u[k]) > 1e-12:
+            rest = min(rest, ((bounds[k][1] if u[k] > 0 else bounds[k][0]) - xy[-1, k]) / u[k])
+    n = max(int(math.ceil(max(rest, 0.0) / piece_m)), 1)
+    straight = xy[-1] + np.linspace(0.0, max(rest, 0.0), n + 1)[1:, None] * u
+    return np.column_stack([np.vstack([xy, straight]), np.full(len(xy) + n, p[2])])
+
+
 def choose_fallback(belief, position, now: float, duration_s: float, speed: float, bounds, k_sigma: float,
-                    clearance_m: float, directions: int = 8):
+                    clearance_m: float, directions: int = 8, heading=None, turn_radius_m: float = 0.0):
     """The safe fallback when no path is valid, chosen in the ``belief``: hold
     station at ``position`` (m) for ``duration_s``, or, when holding is not
     safe (a drifting obstacle, a current faster than ``speed`` m/s, a position
     inside a margin), step away along the safest of ``directions`` directions
-    within the area ``bounds``. Safety is the clearance to the obstacles
-    inflated by ``k_sigma`` sigma and to land less ``clearance_m``. Returns
-    (action, samples (n + 1, 3) m of the step, or None for a hold)."""
+    within the area ``bounds`` (flown from the vehicle's ``heading``, (2,) or
+    None at rest, on a turn of ``turn_radius_m`` m: :func:`escape_track`).
+    Safety is the clearance to the obstacles inflated by ``k_sigma`` sigma
+    and to land less ``clearance_m``. Returns (action, samples (k, 3) m of
+    the step, or None for a hold)."""
     pos = np.asarray(position, float)
     H = duration_s
 
@@ -111,14 +146,11 @@ def choose_fallback(belief, position, now: float, duration_s: float, speed: floa
     hold = score(stay, T)
     best = ((hold[0] - cannot_hold, hold[1] - cannot_hold), "hold", None)
     if best[0][0] < clearance_m:
-        (x0, x1), (y0, y1), _ = bounds
         for k in range(directions):
             ang = 2.0 * np.pi * k / directions
-            end = pos + speed * H * np.array([np.cos(ang), np.sin(ang), 0.0])
-            end[0] = min(max(end[0], x0), x1)
-            end[1] = min(max(end[1], y0), y1)
-            S = pos + np.linspace(0.0, 1.0, n + 1)[:, None] * (end - pos)
-            sc = score(S, T)
+            S = escape_track(pos, heading, ang, speed * H, turn_radius_m, speed * H / n, bounds)
+            along = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(S, axis=0), axis=1))]
+            sc = score(S, now + along / speed)
             if better(sc, best[0]):
                 best = (sc, f"step away {int(round(np.degrees(ang))) % 360} deg", S)
     return best[1], best[2]
@@ -161,6 +193,28 @@ def _joined(flights: list[Flight]) -> tuple[np.ndarray, np.ndarray]:
     return track, times
 
 
+def arrival(track: np.ndarray, times: np.ndarray):
+    """How the vehicle arrives at the end of the ``track`` (m, 3) m it flew
+    at ``times`` (m,) s, as the next leg begins with it (a vehicle at speed
+    cannot turn on a point): (its ground velocity (3,) m/s on the last piece
+    with horizontal length, the straight run (m) it flew on that heading,
+    back to the track's last corner or its start). None where the track has
+    no horizontal length (the vehicle is at rest: any heading)."""
+    yaw, horiz, _, corner = track_corners(np.asarray(track, float)[None])
+    horiz, corner = horiz[0], corner[0]
+    moved = np.flatnonzero(horiz >= _NO_HEADING_M)
+    if not len(moved):
+        return None
+    j = int(moved[-1])  # the last piece with a heading
+    dt = float(times[j + 1] - times[j])
+    if dt <= 0.0:
+        return None
+    v = (np.asarray(track[j + 1], float) - np.asarray(track[j], float)) / dt
+    turns = np.flatnonzero(corner[:j])  # corners at vertices k + 1 <= j: the run ends at the last one
+    k0 = int(turns[-1]) + 1 if len(turns) else 0
+    return v, float(horiz[k0:j + 1].sum())
+
+
 class LegFlight:
     """One leg being flown to waypoint ``goal_node`` by the running mission
     ``mission`` (:class:`mission.synchron._Mission`: the vehicle's position,
@@ -181,7 +235,8 @@ class LegFlight:
         self.home = home
         self.stay = home or goal_node == m.net.end  # the guard never diverts this leg
         self.start_t = m.now
-        self.lead_in = None  # how the leg's first run is entered (the truth judges its turn from it)
+        #: how each run is entered ((ground velocity, straight run) or None at rest): the truth judges its turn
+        self.leads: list = [None]
         self.first = None  # the planner result of the leg's first plan
         self.path = None  # the path the vehicle follows
         self.cpu = 0.0
@@ -205,14 +260,16 @@ class LegFlight:
     # ------------------------------------------------------------------ the steps
     def plan(self, route=None) -> None:
         """At the leg's start: a sonar sweep towards the goal, then the first
-        path (the guard's price of this leg when it is the same problem; on
-        the move, a re-plan from the path the vehicle is on; else LOP-P
-        warm-started from ``route``, TOM-P's polyline for the edge)."""
+        path (the guard's price of this leg when it is the same problem;
+        diverted mid-leg, a re-plan from the path the vehicle is on; else
+        LOP-P warm-started from ``route``, TOM-P's polyline for the edge).
+        The vehicle is under way (``m.moving``): at a waypoint with the
+        heading and straight run it arrived with (:func:`arrival`), so the
+        path turns from that heading and the truth judges the turn; at rest
+        (any heading) only at the mission's start."""
         m = self.m
-        if math.dist(m.pos, m.net.positions[m.node]) < 1.0:
-            m.moving = None  # a leg begun at a waypoint: any heading (the vehicle turns there)
-        # else a leg home from where the guard diverted the vehicle: it is still under way on its heading
-        self.lead_in = m.moving
+        diverted = math.dist(m.pos, m.net.positions[m.node]) >= 1.0  # a leg home from mid-leg
+        self.leads[0] = m.moving
         m.world.start_leg()
         m.sweep((self.goal - m.pos)[:2])
         if self.surveying:
@@ -222,7 +279,7 @@ class LegFlight:
         if self.surveying:  # the pattern is the path, judged by the same verdict
             res = path_result(problem, route)
             res.planner = "survey pattern"
-        elif res is None and m.moving is not None and m.flying is not None:
+        elif res is None and diverted and m.moving is not None and m.flying is not None:
             # diverted mid-leg: re-planned from the path the vehicle is on, as any re-plan on the move
             again = m.lopp.replan(problem, m.flying, m.next_seed())
             path, res = again.path, again.planned
@@ -268,6 +325,7 @@ class LegFlight:
             m.now, m.pos = run.t, run.position
             if run.finished and target is self.path:
                 m.pos = self.goal.copy()
+                m.moving = arrival(*_joined(self.runs[-1]))  # the next leg begins on the move
                 return
             step = float(np.linalg.norm(np.diff(piece.samples, axis=0), axis=1).sum())
             along, self._flown_m = along + step, self._flown_m + step
@@ -290,25 +348,42 @@ class LegFlight:
     def fall_back(self) -> None:
         """The vehicle cannot be kept safe on any path (never drive on
         hoping): hold or step away (:func:`choose_fallback`) for ``hold_s``,
-        then look all round and re-plan from where it is."""
+        then look all round and re-plan from where it is.
+
+        A hold stops the vehicle where it is (station keeping) with the
+        heading it had: a vehicle steered by fins cannot turn without way on
+        (MOOS-IvP's simulator turns it at the yaw rate its rudder gets from
+        its speed and thrust), so the path after the hold turns from that
+        heading like any junction. A step away is flown at speed from that
+        heading (the truth judges the turn onto it) and the path after it
+        turns from the step's."""
         m = self.m
         H = max(min(m.cfg.hold_s, m.remaining), 1.0)
+        heading, radius = None, 0.0
+        if m.moving is not None and np.hypot(*m.moving[0][:2]) > 0:
+            drift = float(np.hypot(*np.asarray(m.belief.current.velocity(m.pos[None], m.now), float).ravel()[:2]))
+            heading, radius = m.moving[0][:2], turn_radius(m.vehicle.speed, m.vehicle.max_yaw_rate, drift)
         action, step = choose_fallback(m.belief, m.pos, m.now, H, m.vehicle.speed, m.bounds, m.lopp.k_sigma,
-                                       m.lopp.clearance_m, m.cfg.escape_directions)
-        flight = m.world.hold(m.pos, m.now, H) if step is None else m.world.follow(step, m.now).advance(math.inf)
-        self.judgements.append(m.world.judge_hold(flight) if action == "hold" else m.world.judge(flight))
+                                       m.lopp.clearance_m, m.cfg.escape_directions, heading, radius)
+        if step is None:  # the heading is kept through the hold (m.moving unchanged)
+            flight = m.world.hold(m.pos, m.now, H)
+            self.judgements.append(m.world.judge_hold(flight))
+        else:
+            flight = m.world.follow(step, m.now).advance(math.inf)
+            self.judgements.append(m.world.judge(flight, approach=m.moving))
+            m.moving = arrival(flight.samples, flight.arrival_s)
         self.fallbacks.append({"t_s": m.now, "duration_s": flight.duration_s, "action": action,
                                "position": m.pos.tolist()})
         self.flown.append(flight)
         self.runs.append([])
+        self.leads.append(m.moving)
         m.now = float(flight.arrival_s[-1])
         m.pos = flight.samples[-1].copy()
-        m.moving = None  # held or stepped away: it turns where it is
         if m.endurance.spent(m.now):
             self.outcome = "battery_out"
             return
-        m.belief = m.observe()  # held or stepped away: the vehicle turns and looks all round
-        self._replan(self._problem(), "fallback")
+        m.belief = m.observe()  # held or stepped away: the vehicle looks all round
+        self._replan(self._problem(), "fallback", on_the_way=False)
 
     def guard_the_way_on(self) -> None:
         """No safe way on to the waypoint (the path is invalid) and the way on
@@ -404,11 +479,13 @@ class LegFlight:
         self._replan(problem, trigger)
         return None
 
-    def _replan(self, problem: PathProblem, trigger: str) -> None:
+    def _replan(self, problem: PathProblem, trigger: str, on_the_way: bool = True) -> None:
         """LOP-P re-plans ``problem`` warm-started from the path followed and
-        keeps the new path only if it is valid and better."""
+        keeps the new path only if it is valid and better; ``on_the_way``:
+        the vehicle flies on along the path followed while LOP-P plans (not
+        after a fallback: the new path begins where it is)."""
         m = self.m
-        again = m.lopp.replan(problem, self.path, m.next_seed())
+        again = m.lopp.replan(problem, self.path, m.next_seed(), on_the_way)
         self.path = again.path
         self.surveying = self.surveying and not again.kept_new  # a new path gives up the rest of the pattern
         self.cpu += again.planned.cpu_s
@@ -426,14 +503,16 @@ class LegFlight:
     # ------------------------------------------------------------------ the record
     def judge(self) -> dict:
         """The leg's safety in the truth: each run of planned paths judged as
-        one track (the first entered as the leg began), with the fallbacks."""
+        one track, the turn it is entered with included (:attr:`leads`: the
+        first as the leg began, the others as the fallback before them left
+        the vehicle), with the fallbacks."""
         world = self.m.world
         for i, run in enumerate(self.runs):
             if run:
                 track, times = _joined(run)
                 if len(track) >= 2:
                     flight = Flight(track, times, all(p.feasible for p in run), run[-1].ahead)
-                    self.judgements.append(world.judge(flight, approach=self.lead_in if i == 0 else None))
+                    self.judgements.append(world.judge(flight, approach=self.leads[i]))
         if self.judgements:
             return merge_judgements(self.judgements)
         m = self.m

@@ -90,8 +90,9 @@ class LOPP:
         estimated route (around land), grown by ``margin_m`` and clipped;
         its vehicle turns within ``(1 - turn_margin)`` of ``vehicle``'s
         yaw-rate limit. ``moving``: (ground velocity (3,) m/s, straight run flown m) when the
-        vehicle is under way on a path (:func:`approach`); None at rest or at a
-        waypoint (any heading)."""
+        vehicle is under way (on a path, :func:`approach`; at a waypoint it
+        arrived at; after a hold, the heading it held with); None at rest
+        with no heading to keep (the mission's start: any heading)."""
         pts = np.vstack([np.asarray(start, float), np.asarray(goal, float)] +
                         ([np.asarray(route, float)] if route is not None else []))
         (ax0, ax1), (ay0, ay1), zr = area_bounds
@@ -136,20 +137,22 @@ class LOPP:
         alt.info = {**(alt.info or {}), "rescued": res.message}
         return alt
 
-    def replan(self, problem: PathProblem, old: PathResult, seed: int) -> Replan:
+    def replan(self, problem: PathProblem, old: PathResult, seed: int, on_the_way: bool = True) -> Replan:
         """Fig. 3: re-plan from ``problem.start`` warm-started from the old
         path (:class:`Replan`: the path to follow, the new one or the old
         path's remainder judged in the updated world; whether it is the new
         one; the planner's result).
 
-        On the move (``problem.start_velocity`` set: the vehicle is flying the
-        old path) the new path begins at a junction on the old path a piece
-        ahead (:meth:`_commit_point`): the vehicle flies on to it while the
-        planner works, and the turn onto the new path is judged there like any
-        corner of a path; the path returned starts at the vehicle's position
-        either way."""
+        On the move (``problem.start_velocity`` set) and ``on_the_way`` (the
+        vehicle is flying the old path) the new path begins at a junction on
+        the old path a piece ahead (:meth:`_commit_point`): the vehicle flies
+        on to it while the planner works, and the turn onto the new path is
+        judged there like any corner of a path; the path returned starts at
+        the vehicle's position either way. Not ``on_the_way`` (it held or
+        stepped away) the new path begins where it is, turning from
+        ``problem.start_velocity``'s heading."""
         old_rest = path_result(problem, remainder(old.samples, problem.start))
-        sub, lead = self._commit_point(problem, old)
+        sub, lead = self._commit_point(problem, old) if on_the_way else (None, None)
         if sub is None:
             new, take_new = self._choose(problem, old_rest, seed)
             return Replan(new if take_new else old_rest, take_new, new)

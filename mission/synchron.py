@@ -425,15 +425,19 @@ class _Mission:
 
     def _price_leg(self, i: int, j: int, t: float):
         """One leg's price from waypoint i at mission time t: LOP-P's plan
-        (kept as the leg's first plan when it is the next one), or a survey
-        edge's pattern judged by the verdict."""
+        (kept as the leg's first plan when it is the next one: from the
+        heading the vehicle arrived with; a leg ahead from any heading, its
+        arrival not known yet), or a survey edge's pattern judged by the
+        verdict."""
         if self.survey is not None and self.survey.task(i, j) is not None:
             return self.survey.price(self.pattern_problem, t, [(i, j)])[(i, j)]
-        start = self.pos if i == self.node else self.net.positions[i]
+        here = i == self.node  # from where the vehicle is, as it is under way; a leg ahead: any heading
+        start = self.pos if here else self.net.positions[i]
         route = self.estimates.routes.get((i, j))
-        problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route)
+        problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route,
+                                    moving=self.moving if here else None)
         res = self.lopp.plan_alone(problem, self.next_seed(), route)
-        if i == self.node:  # the leg about to be flown: its first plan, if the belief stays the same
+        if here:  # the leg about to be flown: its first plan, if the belief stays the same
             self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)
         return res
 

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-__all__ = ["turn_radius", "turn_points", "turn_reach", "turn_length", "line_order", "ARC_STEP_RAD",
+__all__ = ["turn_radius", "arc_points", "turn_points", "turn_reach", "turn_length", "line_order", "ARC_STEP_RAD",
            "TURN_MARGIN"]
 
 #: arcs are sampled every this many radians (the shared evaluation sees each vertex as a corner
@@ -47,8 +47,10 @@ def turn_radius(speed: float, max_yaw_rate: float, current_speed: float = 0.0) -
     return TURN_MARGIN * (float(speed) + max(float(current_speed), 0.0)) / float(max_yaw_rate)
 
 
-def _arc(centre, radius: float, a0: float, a1: float) -> np.ndarray:
-    """Points (k, 2) on a circle from angle a0 to a1 (rad, either sense), both ends included."""
+def arc_points(centre, radius: float, a0: float, a1: float) -> np.ndarray:
+    """Points (k, 2) m on a circle of ``radius`` m round ``centre`` (2,) m
+    from angle a0 to a1 (rad, either sense), both ends included, every at
+    most :data:`ARC_STEP_RAD` apart."""
     n = max(1, int(math.ceil(abs(a1 - a0) / ARC_STEP_RAD - 1e-9)))
     a = np.linspace(a0, a1, n + 1)
     return np.column_stack([centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a)])
@@ -58,9 +60,9 @@ def _flat(d: float, R: float) -> np.ndarray:
     chord = 2.0 * R * math.sin(0.5 * ARC_STEP_RAD)
     if d - 2.0 * R < chord:  # a run shorter than an arc step would be a sharp corner: a half circle
         r = 0.5 * d
-        return _arc((0.0, r), r, -0.5 * math.pi, 0.5 * math.pi)
-    first = _arc((0.0, R), R, -0.5 * math.pi, 0.0)
-    last = _arc((0.0, d - R), R, 0.0, 0.5 * math.pi)
+        return arc_points((0.0, r), r, -0.5 * math.pi, 0.5 * math.pi)
+    first = arc_points((0.0, R), R, -0.5 * math.pi, 0.0)
+    last = arc_points((0.0, d - R), R, 0.0, 0.5 * math.pi)
     return np.concatenate([first, last])
 
 
@@ -68,9 +70,9 @@ def _bulb(d: float, R: float) -> np.ndarray:
     u2 = math.sqrt(max(4.0 * R * R - (0.5 * d + R) ** 2, 0.0))
     phi = math.atan2(0.5 * d + R, u2)  # direction from the first centre to the middle one
     c1, c2, c3 = (0.0, -R), (u2, 0.5 * d), (0.0, d + R)
-    away = _arc(c1, R, 0.5 * math.pi, phi)
-    round_ = _arc(c2, R, phi - math.pi, math.pi - phi)
-    back = _arc(c3, R, -phi, -0.5 * math.pi)
+    away = arc_points(c1, R, 0.5 * math.pi, phi)
+    round_ = arc_points(c2, R, phi - math.pi, math.pi - phi)
+    back = arc_points(c3, R, -phi, -0.5 * math.pi)
     return np.concatenate([away, round_[1:], back[1:]])
 
 
