@@ -239,6 +239,7 @@ class LegFlight:
         self.leads: list = [None]
         self.first = None  # the planner result of the leg's first plan
         self.path = None  # the path the vehicle follows
+        self.under_way = False  # the vehicle flies the path (not held or stepped away since it was planned)
         self.cpu = 0.0
         self.flown: list[Flight] = []  # every part flown, in order (the record's track)
         self.runs: list[list[Flight]] = [[]]  # contiguous parts of planned paths, judged together
@@ -313,6 +314,7 @@ class LegFlight:
         re-plans the path (:meth:`_react`), or until the leg ends (battery
         out, diverted)."""
         m = self.m
+        self.under_way = True
         run = m.world.follow(target.samples, m.now)
         progress = LegProgress(self.path, m.now)
         along = self._flown_m = 0.0  # m flown along the path followed at the start, and along the target
@@ -379,6 +381,7 @@ class LegFlight:
         self.leads.append(m.moving)
         m.now = float(flight.arrival_s[-1])
         m.pos = flight.samples[-1].copy()
+        self.under_way = False  # the new path begins where the vehicle is
         if m.endurance.spent(m.now):
             self.outcome = "battery_out"
             return

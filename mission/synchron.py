@@ -104,7 +104,7 @@ class _Mission:
         self.node = self.net.start
         self.pos = self.net.positions[self.node].copy()
         self.moving = None  # (ground velocity m/s, straight run m) while under way on a path, else None
-        self.flying = None  # the path followed when the last leg ended
+        self.flying = None  # the path the vehicle was flying when the last leg ended (None: held or stepped away)
         self.used: set = set()
         self.calls = 0
         #: TOM-P's edge estimates of the last route plan (with the guard's prices); None before it
@@ -339,7 +339,7 @@ class _Mission:
                     break
             if leg.outcome == "arrived":
                 leg.guard_the_way_on()
-        self.flying = leg.path  # what the vehicle was following when the leg ended
+        self.flying = leg.path if leg.under_way else None  # what the vehicle was flying when the leg ended
         return self._account(leg)
 
     def _finish(self, t0: float) -> MissionRecord:
