@@ -240,6 +240,7 @@ class LegFlight:
         self.first = None  # the planner result of the leg's first plan
         self.path = None  # the path the vehicle follows
         self.under_way = False  # the vehicle flies the path (not held or stepped away since it was planned)
+        self.started_at_rest = False  # the leg began at rest (the mission's start, or no room to turn)
         self.cpu = 0.0
         self.flown: list[Flight] = []  # every part flown, in order (the record's track)
         self.runs: list[list[Flight]] = [[]]  # contiguous parts of planned paths, judged together
@@ -267,7 +268,10 @@ class LegFlight:
         The vehicle is under way (``m.moving``): at a waypoint with the
         heading and straight run it arrived with (:func:`arrival`), so the
         path turns from that heading and the truth judges the turn; at rest
-        (any heading) only at the mission's start."""
+        (any heading) at the mission's start, after a hold, and where no
+        valid path leaves along the heading (:meth:`mission.lopp.LOPP.plan_turning`:
+        the vehicle stops and turns where it is; the record's
+        ``started_at_rest``)."""
         m = self.m
         diverted = math.dist(m.pos, m.net.positions[m.node]) >= 1.0  # a leg home from mid-leg
         self.leads[0] = m.moving
@@ -278,14 +282,16 @@ class LegFlight:
         problem = m.path_problem(self.goal, route)
         res, path = m.priced_first_plan(self.goal_node), None
         if self.surveying:  # the pattern is the path, judged by the same verdict
-            res = path_result(problem, route)
-            res.planner = "survey pattern"
+            res = self._pattern_result(problem, route)
         elif res is None and diverted and m.moving is not None and m.flying is not None:
             # diverted mid-leg: re-planned from the path the vehicle is on, as any re-plan on the move
             again = m.lopp.replan(problem, m.flying, m.next_seed())
             path, res = again.path, again.planned
         elif res is None:
-            res = m.lopp.plan(problem, m.next_seed(), route)
+            res = m.lopp.plan_turning(problem, m.next_seed(), route)
+        if (res.info or {}).get("at_rest"):  # no room to turn along the heading: it stops and turns there
+            m.moving = self.leads[0] = None
+        self.started_at_rest = self.leads[0] is None
         self.first, self.cpu = res, res.cpu_s
         if path is None or path.samples is None:
             path = res if res.samples is not None else path_result(problem, np.array([m.pos, self.goal]))
@@ -294,6 +300,19 @@ class LegFlight:
             self.t_eps = float(path.travel_time_s)
         self.start_t = m.now
         self._note(res, True)
+
+    def _pattern_result(self, problem: PathProblem, pattern):
+        """A survey leg's pattern as its path, judged by the verdict from the
+        heading the vehicle arrived with; where the turn onto it does not fit
+        but the pattern is valid from rest, from rest (as
+        :meth:`mission.lopp.LOPP.plan_turning`)."""
+        res = path_result(problem, pattern)
+        if not res.valid and problem.start_velocity is not None:
+            alt = path_result(replace(problem, start_velocity=None, start_run_m=math.inf), pattern)
+            if alt.valid:
+                res, res.info = alt, {**(alt.info or {}), "at_rest": True}
+        res.planner = "survey pattern"
+        return res
 
     def target(self):
         """What to fly next: the path; when it is invalid, its safe part
@@ -352,13 +371,10 @@ class LegFlight:
         hoping): hold or step away (:func:`choose_fallback`) for ``hold_s``,
         then look all round and re-plan from where it is.
 
-        A hold stops the vehicle where it is (station keeping) with the
-        heading it had: a vehicle steered by fins cannot turn without way on
-        (MOOS-IvP's simulator turns it at the yaw rate its rudder gets from
-        its speed and thrust), so the path after the hold turns from that
-        heading like any junction. A step away is flown at speed from that
-        heading (the truth judges the turn onto it) and the path after it
-        turns from the step's."""
+        A hold stops the vehicle where it is (station keeping): the path
+        after it begins at rest and turns where it is. A step away is flown
+        at speed from the heading the vehicle had (the truth judges the turn
+        onto it) and the path after it turns from the step's heading."""
         m = self.m
         H = max(min(m.cfg.hold_s, m.remaining), 1.0)
         heading, radius = None, 0.0
@@ -367,9 +383,10 @@ class LegFlight:
             heading, radius = m.moving[0][:2], turn_radius(m.vehicle.speed, m.vehicle.max_yaw_rate, drift)
         action, step = choose_fallback(m.belief, m.pos, m.now, H, m.vehicle.speed, m.bounds, m.lopp.k_sigma,
                                        m.lopp.clearance_m, m.cfg.escape_directions, heading, radius)
-        if step is None:  # the heading is kept through the hold (m.moving unchanged)
+        if step is None:  # held: at rest, it turns where it is
             flight = m.world.hold(m.pos, m.now, H)
             self.judgements.append(m.world.judge_hold(flight))
+            m.moving = None
         else:
             flight = m.world.follow(step, m.now).advance(math.inf)
             self.judgements.append(m.world.judge(flight, approach=m.moving))
@@ -543,6 +560,7 @@ class LegFlight:
             t_eps_s=float(self.t_eps), remaining_s=float(remaining), replan=False, path_replans=self.replans,
             path_replans_kept=self.kept, status=self.first.status.value, abort=self.home,
             event_replans=self.events, fallbacks=self.fallbacks, outcome=self.outcome,
+            started_at_rest=self.started_at_rest,
             planned_violation=self.planned_violation,
             distance_m=float(np.linalg.norm(np.diff(track, axis=0), axis=1).sum()),
             path=thin.tolist(), times=thin_times.tolist(),

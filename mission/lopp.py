@@ -114,6 +114,27 @@ class LOPP:
         clock = self.budget.start()
         return self._rescue(problem, self.plan_alone(problem, seed, route), seed, clock)
 
+    def plan_turning(self, problem: PathProblem, seed: int, route=None, alone: bool = False) -> PathResult:
+        """A leg's plan from the waypoint the vehicle arrived at under way
+        (``problem.start_velocity``: the path turns from the heading it
+        arrived with, the turn judged as any corner); where no valid path
+        leaves along that heading (a waypoint at the area's edge or close to
+        land, with no room to turn) but one does from rest, that one: the
+        vehicle stops at the waypoint and turns where it is, as after a hold
+        (its ``info["at_rest"]`` is True; its CPU time includes the first
+        attempt's). ``alone``: the planner alone (:meth:`plan_alone`), else
+        with the rescue (:meth:`plan`)."""
+        plan = self.plan_alone if alone else self.plan
+        res = plan(problem, seed, route)
+        if res.valid or problem.start_velocity is None:
+            return res
+        alt = plan(replace(problem, start_velocity=None, start_run_m=math.inf), seed, route)
+        if not alt.valid:
+            return res
+        alt.cpu_s += res.cpu_s
+        alt.info = {**(alt.info or {}), "at_rest": True}
+        return alt
+
     def plan_alone(self, problem: PathProblem, seed: int, route=None) -> PathResult:
         """The leg as the planner alone plans it (no rescue); the battery
         guard prices legs ahead with it (:mod:`mission.synchron`)."""

@@ -48,6 +48,10 @@ class LegRecord:
     fallbacks: list = field(default_factory=list)
     #: "arrived" at the leg's goal, "diverted" home by the battery guard, or "battery_out"
     outcome: str = "arrived"
+    #: the leg began with the vehicle at rest (any heading: the mission's start, after a hold, or where no
+    #: valid path left along the heading it arrived with, so it stopped and turned there); else its path
+    #: turns from the heading the vehicle arrived with, within its turn-rate limit
+    started_at_rest: bool = False
     #: the violation LOP-P believed the path it followed had, after each world update
     planned_violation: list = field(default_factory=list)
     distance_m: float = 0.0

@@ -436,7 +436,7 @@ class _Mission:
         route = self.estimates.routes.get((i, j))
         problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route,
                                     moving=self.moving if here else None)
-        res = self.lopp.plan_alone(problem, self.next_seed(), route)
+        res = self.lopp.plan_turning(problem, self.next_seed(), route, alone=True)
         if here:  # the leg about to be flown: its first plan, if the belief stays the same
             self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)
         return res
