@@ -180,3 +180,91 @@ def test_a_lead_in_gives_its_corner_the_whole_segment():
     np.testing.assert_array_equal(relax_tight_corners(Q, 15.0, always, lead_in=True), Q[[0, 1, 3]])
     assert len(relax_tight_corners(Q, 15.0, always)) < 4  # the plain rule drops the lead-in's end first
     assert not (relax_tight_corners(Q, 15.0, always)[1] == Q[1]).all()
+
+
+# --------------------------------------------------------------------------- legs begun at a waypoint
+REVERSAL = """
+seed = 5
+[area]
+x = [-1000, 4000]
+y = [-1500, 1500]
+depth = [0, 40]
+[network]
+positions = [[0, 0, 10], [2000, 0, 10], [200, 300, 10]]
+task_edges = [[1, 2, 5], [2, 3, 5]]
+[mission]
+time_budget_s = 3000
+observation_noise = 0.0
+[current]
+kind = "uniform"
+u = 0.1
+[forecast]
+kind = "none"
+[planners]
+route = "greedy"
+path = "firefly:fireflies=20,iterations=30"
+replan_every_s = 100000
+"""
+
+
+def junction_turns(rec: dict, window_m: float = 150.0) -> list[tuple[float, float]]:
+    """At each junction of consecutive legs of a mission record, from the
+    record's points: (the largest excess (rad) of the track's turn between two
+    pieces of the recorded paths near the junction over what the vehicle's
+    turn-rate limit allows there, the distance (m) by which the vehicle
+    rounding the corner at the junction itself misses the waypoint). A turn
+    is allowed the track between the two pieces plus the shorter of them (a
+    corner's arc fits within half of each piece next to it) over the turning
+    radius (ground speed over the yaw-rate limit); collinear pieces are one
+    run; the corner at the junction, rounded on that radius, misses the
+    waypoint by R (1 / cos(theta / 2) - 1)."""
+    omega = math.radians(rec["vehicle"]["max_yaw_rate_deg_s"])
+    out = []
+    for a, b in zip(rec["legs"], rec["legs"][1:]):
+        P = np.vstack([np.array(a["path"]), np.array(b["path"])[1:]])
+        T = np.r_[a["times"], b["times"][1:]]
+        d = np.diff(P[:, :2], axis=0)
+        length = np.hypot(d[:, 0], d[:, 1])
+        keep = length > 1e-6
+        d, length, dt = d[keep], length[keep], np.diff(T)[keep]
+        yaw = np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
+        first_b = int(np.searchsorted(np.flatnonzero(keep), len(a["path"]) - 1))  # the second leg's first piece
+        new_run = np.abs(np.diff(yaw)) > 1e-6
+        new_run[first_b - 1] = True  # a run ends at the waypoint
+        run = np.r_[0, np.cumsum(new_run)]
+        yaw, dt, length = yaw[np.r_[True, new_run]], np.bincount(run, dt), np.bincount(run, length)
+        end = np.cumsum(length)
+        at = end[run[first_b] - 1]  # the junction, m along
+        near = (end >= at - window_m) & (end - length <= at + window_m)
+        radius = float(np.max(length[near] / dt[near])) / omega
+        y, s0, s1, ln = yaw[near], (end - length)[near], end[near], length[near]
+        room = np.where(s0[None, :] >= s1[:, None], s0[None, :] - s1[:, None], s0[:, None] - s1[None, :])
+        room = np.maximum(room, 0.0) + np.minimum(ln[:, None], ln[None, :])
+        theta = min(abs(yaw[run[first_b]] - yaw[run[first_b] - 1]), math.pi - 1e-9)
+        out.append((float(np.max(np.abs(y[:, None] - y[None, :]) - room / radius)),
+                    radius * (1.0 / math.cos(0.5 * theta) - 1.0)))
+    return out
+
+
+def test_a_leg_begun_at_a_waypoint_turns_from_the_heading_it_arrived_with():
+    """Waypoint 2 reverses the route (the heading turns by about 170 deg): the second leg leaves along the
+    heading the vehicle arrived with and turns round within its turn-rate limit, as the recorded paths show,
+    and the truth judges that turn (no yaw-rate violation, no collision). Before, each leg was planned from
+    the waypoint with any heading: a 170-deg corner at a point."""
+    from mission.synchron import run_mission
+    from models.scenario import load_scenario
+
+    rec = run_mission(load_scenario(text=REVERSAL)).to_dict()
+    assert rec["flown_sequence"] == [1, 2, 3] and rec["arrived"] and rec["collisions"] == 0
+    first, second = rec["legs"]
+    u = np.diff(np.array(first["path"])[-2:, :2], axis=0)[0]
+    w = np.array(second["path"])[-1, :2] - np.array(second["path"])[0, :2]
+    assert math.degrees(math.acos(u @ w / np.linalg.norm(u) / np.linalg.norm(w))) > 150.0  # a reversal
+    assert not second["started_at_rest"] and first["started_at_rest"]
+    (excess, miss), = junction_turns(rec)
+    assert excess <= 0.02 and miss <= 0.5
+    assert all(leg["violations"]["yaw_rate"] == 0.0 for leg in rec["legs"])
+    # the same record with the second leg flown straight from the waypoint (as before: any heading there)
+    straight = {**second, "path": [second["path"][0], second["path"][-1]], "times": [second["times"][0],
+                                                                                     second["times"][-1]]}
+    assert junction_turns({**rec, "legs": [first, straight]})[0][1] > 100.0
