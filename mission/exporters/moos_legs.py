@@ -9,11 +9,14 @@ behaviour per band holds the planned depth while the distance to go lies in
 the band. :func:`moos_legs` builds, per route leg,
 
 - the points in MOOS's local frame (:func:`mission.exporters.moos.moos_local`);
-- the corners between legs that the vehicle cannot turn (synchron plans each
-  leg from a waypoint with any heading) replaced by a manoeuvre of arcs of
-  :data:`TURN_MARGIN` times the vehicle's turning radius
-  (:mod:`mission.exporters.moos_turns`), which passes within the capture
-  radius of the waypoint;
+- the corners between legs that the vehicle cannot turn replaced by a
+  manoeuvre of arcs of :data:`TURN_MARGIN` times the vehicle's turning
+  radius (:mod:`mission.exporters.moos_turns`), which passes within the
+  capture radius of the waypoint. synchron plans each leg from the heading
+  the vehicle arrived with, so its junctions turn within the vehicle's limit
+  and need none; a leg that began at rest (no room to turn at its waypoint,
+  the record's ``started_at_rest``) or a record from before synchron did so
+  may meet the leg before it at a sharp corner;
 - the hand-over point: the next leg's first point (the last leg: a point
   beyond its end, on its last heading). A leg's waypoint behaviour flies on
   to it after its last point, so that the helm has a course decision on the

@@ -1,7 +1,9 @@
 """Turns a real vehicle can fly at the corners between legs.
 
-synchron plans each leg from a waypoint with any heading, so consecutive legs
-may meet at a sharp corner (up to a reversal); a vehicle with a turning
+Where a leg begins at rest (synchron plans each leg from the heading the
+vehicle arrived with, except where there is no room to turn at its waypoint;
+older records planned every leg from a waypoint with any heading) consecutive
+legs may meet at a sharp corner (up to a reversal); a vehicle with a turning
 radius R cannot follow it, and a waypoint behaviour that only starts turning
 inside its capture radius overshoots by up to 2 R. :func:`corner_turn`
 replaces such a corner by a manoeuvre of three arcs of radius R (away from
