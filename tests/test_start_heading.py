@@ -262,7 +262,7 @@ def test_a_leg_begun_at_a_waypoint_turns_from_the_heading_it_arrived_with():
     assert math.degrees(math.acos(u @ w / np.linalg.norm(u) / np.linalg.norm(w))) > 150.0  # a reversal
     assert not second["started_at_rest"] and first["started_at_rest"]
     (excess, miss), = junction_turns(rec)
-    assert excess <= 0.02 and miss <= 0.5
+    assert excess <= 0.1 and miss <= 0.5  # 0.1 rad: the record's points, not the planned samples
     assert all(leg["violations"]["yaw_rate"] == 0.0 for leg in rec["legs"])
     # the same record with the second leg flown straight from the waypoint (as before: any heading there)
     straight = {**second, "path": [second["path"][0], second["path"][-1]], "times": [second["times"][0],
