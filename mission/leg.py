@@ -44,11 +44,13 @@ from mission.records import (MAX_SURVEY_POINTS, MAX_TRACK_POINTS, LegRecord, flo
                              thin_track)
 from mission.world import Flight, merge_judgements, timed_clearances
 from models import linalg
+from models.survey_turns import arc_points, turn_radius
 from models.polyline import approach, remainder, rest_along
 from planners.base import PathProblem
 from planners.path.evaluation import path_result
+from planners.path.verdict import _NO_HEADING_M, track_corners
 
-__all__ = ["LegFlight", "LegProgress", "choose_fallback", "safe_prefix"]
+__all__ = ["LegFlight", "LegProgress", "arrival", "choose_fallback", "escape_track", "safe_prefix"]
 
 
 class LegProgress:
@@ -86,15 +88,48 @@ class LegProgress:
         return LegInProgress((1.0 - f) * self.duration, elapsed, f * self.duration, self.samples, f * total, pos)
 
 
+def escape_track(position, heading, direction: float, length_m: float, radius_m: float, piece_m: float,
+                 bounds) -> np.ndarray:
+    """A step away from ``position`` (3,) m along ``direction`` (rad), as a
+    vehicle with the horizontal ``heading`` (2,) (None: at rest, any heading)
+    flies it: an arc of ``radius_m`` m turning the shorter way onto the
+    direction (sampled as :func:`models.survey_turns.arc_points`), then
+    straight in pieces of at most ``piece_m`` m, ``length_m`` m in all, the
+    straight part shortened to stay within the area ``bounds``. Points (k, 3)
+    m at the position's depth."""
+    p = np.asarray(position, float)
+    xy = p[None, :2]
+    if heading is not None and radius_m > 0:
+        h = math.atan2(heading[1], heading[0])
+        turn = (direction - h + math.pi) % (2.0 * math.pi) - math.pi
+        side = 1.0 if turn >= 0 else -1.0  # +1: a left turn, the centre on the left
+        centre = p[:2] + side * radius_m * np.array([-math.sin(h), math.cos(h)])
+        a0 = h - side * 0.5 * math.pi
+        turn = math.copysign(min(abs(turn), length_m / radius_m), turn)  # a step too short for the whole turn
+        xy = arc_points(centre, radius_m, a0, a0 + turn)
+    (x0, x1), (y0, y1), _ = bounds
+    xy = np.column_stack([np.clip(xy[:, 0], x0, x1), np.clip(xy[:, 1], y0, y1)])
+    u = np.array([math.cos(direction), math.sin(direction)])
+    rest = length_m - float(np.hypot(*np.diff(xy, axis=0).T).sum())
+    for k in range(2):  # where the straight run leaves the area
+        if abs(u[k]) > 1e-12:
+            rest = min(rest, ((bounds[k][1] if u[k] > 0 else bounds[k][0]) - xy[-1, k]) / u[k])
+    n = max(int(math.ceil(max(rest, 0.0) / piece_m)), 1)
+    straight = xy[-1] + np.linspace(0.0, max(rest, 0.0), n + 1)[1:, None] * u
+    return np.column_stack([np.vstack([xy, straight]), np.full(len(xy) + n, p[2])])
+
+
 def choose_fallback(belief, position, now: float, duration_s: float, speed: float, bounds, k_sigma: float,
-                    clearance_m: float, directions: int = 8):
+                    clearance_m: float, directions: int = 8, heading=None, turn_radius_m: float = 0.0):
     """The safe fallback when no path is valid, chosen in the ``belief``: hold
     station at ``position`` (m) for ``duration_s``, or, when holding is not
     safe (a drifting obstacle, a current faster than ``speed`` m/s, a position
     inside a margin), step away along the safest of ``directions`` directions
-    within the area ``bounds``. Safety is the clearance to the obstacles
-    inflated by ``k_sigma`` sigma and to land less ``clearance_m``. Returns
-    (action, samples (n + 1, 3) m of the step, or None for a hold)."""
+    within the area ``bounds`` (flown from the vehicle's ``heading``, (2,) or
+    None at rest, on a turn of ``turn_radius_m`` m: :func:`escape_track`).
+    Safety is the clearance to the obstacles inflated by ``k_sigma`` sigma
+    and to land less ``clearance_m``. Returns (action, samples (k, 3) m of
+    the step, or None for a hold)."""
     pos = np.asarray(position, float)
     H = duration_s
 
@@ -117,14 +152,11 @@ def choose_fallback(belief, position, now: float, duration_s: float, speed: floa
     hold = score(stay, T)
     best = ((hold[0] - cannot_hold, hold[1] - cannot_hold), "hold", None)
     if best[0][0] < clearance_m:
-        (x0, x1), (y0, y1), _ = bounds
         for k in range(directions):
             ang = 2.0 * np.pi * k / directions
-            end = pos + speed * H * np.array([np.cos(ang), np.sin(ang), 0.0])
-            end[0] = min(max(end[0], x0), x1)
-            end[1] = min(max(end[1], y0), y1)
-            S = pos + np.linspace(0.0, 1.0, n + 1)[:, None] * (end - pos)
-            sc = score(S, T)
+            S = escape_track(pos, heading, ang, speed * H, turn_radius_m, speed * H / n, bounds)
+            along = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(S, axis=0), axis=1))]
+            sc = score(S, now + along / speed)
             if better(sc, best[0]):
                 best = (sc, f"step away {int(round(np.degrees(ang))) % 360} deg", S)
     return best[1], best[2]
@@ -177,6 +209,28 @@ def _joined_speeds(flights: list[Flight], cruise: float) -> np.ndarray | None:
                            np.asarray(f.speeds, float) for f in flights])
 
 
+def arrival(track: np.ndarray, times: np.ndarray):
+    """How the vehicle arrives at the end of the ``track`` (m, 3) m it flew
+    at ``times`` (m,) s, as the next leg begins with it (a vehicle at speed
+    cannot turn on a point): (its ground velocity (3,) m/s on the last piece
+    with horizontal length, the straight run (m) it flew on that heading,
+    back to the track's last corner or its start). None where the track has
+    no horizontal length (the vehicle is at rest: any heading)."""
+    yaw, horiz, _, corner = track_corners(np.asarray(track, float)[None])
+    horiz, corner = horiz[0], corner[0]
+    moved = np.flatnonzero(horiz >= _NO_HEADING_M)
+    if not len(moved):
+        return None
+    j = int(moved[-1])  # the last piece with a heading
+    dt = float(times[j + 1] - times[j])
+    if dt <= 0.0:
+        return None
+    v = (np.asarray(track[j + 1], float) - np.asarray(track[j], float)) / dt
+    turns = np.flatnonzero(corner[:j])  # corners at vertices k + 1 <= j: the run ends at the last one
+    k0 = int(turns[-1]) + 1 if len(turns) else 0
+    return v, float(horiz[k0:j + 1].sum())
+
+
 class LegFlight:
     """One leg being flown to waypoint ``goal_node`` by the running mission
     ``mission`` (:class:`mission.synchron._Mission`: the vehicle's position,
@@ -202,9 +256,12 @@ class LegFlight:
         self.home = home
         self.stay = home or goal_node == m.net.end  # the guard never diverts this leg
         self.start_t = m.now
-        self.lead_in = None  # how the leg's first run is entered (the truth judges its turn from it)
+        #: how each run is entered ((ground velocity, straight run) or None at rest): the truth judges its turn
+        self.leads: list = [None]
         self.first = None  # the planner result of the leg's first plan
         self.path = None  # the path the vehicle follows
+        self.under_way = False  # the vehicle flies the path (not held or stepped away since it was planned)
+        self.started_at_rest = False  # the leg began at rest (the mission's start, or no room to turn)
         self.cpu = 0.0
         self.flown: list[Flight] = []  # every part flown, in order (the record's track)
         self.runs: list[list[Flight]] = [[]]  # contiguous parts of planned paths, judged together
@@ -226,14 +283,19 @@ class LegFlight:
     # ------------------------------------------------------------------ the steps
     def plan(self, route=None) -> None:
         """At the leg's start: a sonar sweep towards the goal, then the first
-        path (the guard's price of this leg when it is the same problem; on
-        the move, a re-plan from the path the vehicle is on; else LOP-P
-        warm-started from ``route``, TOM-P's polyline for the edge)."""
+        path (the guard's price of this leg when it is the same problem;
+        diverted mid-leg, a re-plan from the path the vehicle is on; else
+        LOP-P warm-started from ``route``, TOM-P's polyline for the edge).
+        The vehicle is under way (``m.moving``): at a waypoint with the
+        heading and straight run it arrived with (:func:`arrival`), so the
+        path turns from that heading and the truth judges the turn; at rest
+        (any heading) at the mission's start, after a hold, and where no
+        valid path leaves along the heading (:meth:`mission.lopp.LOPP.plan_turning`:
+        the vehicle stops and turns where it is; the record's
+        ``started_at_rest``)."""
         m = self.m
-        if math.dist(m.pos, m.net.positions[m.node]) < 1.0:
-            m.moving = None  # a leg begun at a waypoint: any heading (the vehicle turns there)
-        # else a leg home from where the guard diverted the vehicle: it is still under way on its heading
-        self.lead_in = m.moving
+        diverted = math.dist(m.pos, m.net.positions[m.node]) >= 1.0  # a leg home from mid-leg
+        self.leads[0] = m.moving
         m.world.start_leg()
         m.sweep((self.goal - m.pos)[:2])
         if self.surveying:
@@ -241,14 +303,16 @@ class LegFlight:
         problem = m.path_problem(self.goal, route)
         res, path = m.priced_first_plan(self.goal_node), None
         if self.surveying:  # the pattern is the path, judged by the same verdict
-            res = path_result(problem, route)
-            res.planner = "survey pattern"
-        elif res is None and m.moving is not None and m.flying is not None:
+            res = self._pattern_result(problem, route)
+        elif res is None and diverted and m.moving is not None and m.flying is not None:
             # diverted mid-leg: re-planned from the path the vehicle is on, as any re-plan on the move
             again = m.lopp.replan(problem, m.flying, m.next_seed())
             path, res = again.path, again.planned
         elif res is None:
-            res = m.lopp.plan(problem, m.next_seed(), route)
+            res = m.lopp.plan_turning(problem, m.next_seed(), route)
+        if (res.info or {}).get("at_rest"):  # no room to turn along the heading: it stops and turns there
+            m.moving = self.leads[0] = None
+        self.started_at_rest = self.leads[0] is None
         self.first, self.cpu = res, res.cpu_s
         if path is None or path.samples is None:
             path = res if res.samples is not None else path_result(problem, np.array([m.pos, self.goal]))
@@ -259,6 +323,19 @@ class LegFlight:
             self.e_eps = m.endurance.amount(path)
         self.start_t = m.now
         self._note(res, True)
+
+    def _pattern_result(self, problem: PathProblem, pattern):
+        """A survey leg's pattern as its path, judged by the verdict from the
+        heading the vehicle arrived with; where the turn onto it does not fit
+        but the pattern is valid from rest, from rest (as
+        :meth:`mission.lopp.LOPP.plan_turning`)."""
+        res = path_result(problem, pattern)
+        if not res.valid and problem.start_velocity is not None:
+            alt = path_result(replace(problem, start_velocity=None, start_run_m=math.inf), pattern)
+            if alt.valid:
+                res, res.info = alt, {**(alt.info or {}), "at_rest": True}
+        res.planner = "survey pattern"
+        return res
 
     def target(self):
         """What to fly next: the path; when it is invalid, its safe part
@@ -279,6 +356,7 @@ class LegFlight:
         re-plans the path (:meth:`_react`), or until the leg ends (battery
         out, diverted)."""
         m = self.m
+        self.under_way = True
         run = m.world.follow(target.samples, m.now, target.speeds)
         progress = LegProgress(self.path, m.now, m.endurance)
         along = self._flown_m = 0.0  # m flown along the path followed at the start, and along the target
@@ -292,6 +370,7 @@ class LegFlight:
             m.now, m.pos = run.t, run.position
             if run.finished and target is self.path:
                 m.pos = self.goal.copy()
+                m.moving = arrival(*_joined(self.runs[-1]))  # the next leg begins on the move
                 return
             step = float(np.linalg.norm(np.diff(piece.samples, axis=0), axis=1).sum())
             along, self._flown_m = along + step, self._flown_m + step
@@ -314,26 +393,42 @@ class LegFlight:
     def fall_back(self) -> None:
         """The vehicle cannot be kept safe on any path (never drive on
         hoping): hold or step away (:func:`choose_fallback`) for ``hold_s``,
-        then look all round and re-plan from where it is."""
+        then look all round and re-plan from where it is.
+
+        A hold stops the vehicle where it is (station keeping): the path
+        after it begins at rest and turns where it is. A step away is flown
+        at speed from the heading the vehicle had (the truth judges the turn
+        onto it) and the path after it turns from the step's heading."""
         m = self.m
         H = max(min(m.cfg.hold_s, m.endurance.runs_out_at(m.now) - m.now), 1.0)
+        heading, radius = None, 0.0
+        if m.moving is not None and np.hypot(*m.moving[0][:2]) > 0:
+            drift = float(np.hypot(*np.asarray(m.belief.current.velocity(m.pos[None], m.now), float).ravel()[:2]))
+            heading, radius = m.moving[0][:2], turn_radius(m.vehicle.speed, m.vehicle.max_yaw_rate, drift)
         action, step = choose_fallback(m.belief, m.pos, m.now, H, m.vehicle.speed, m.bounds, m.lopp.k_sigma,
-                                       m.lopp.clearance_m, m.cfg.escape_directions)
-        flight = m.world.hold(m.pos, m.now, H) if step is None else m.world.follow(step, m.now).advance(math.inf)
+                                       m.lopp.clearance_m, m.cfg.escape_directions, heading, radius)
+        if step is None:  # held: at rest, it turns where it is
+            flight = m.world.hold(m.pos, m.now, H)
+            self.judgements.append(m.world.judge_hold(flight))
+            m.moving = None
+        else:
+            flight = m.world.follow(step, m.now).advance(math.inf)
+            self.judgements.append(m.world.judge(flight, approach=m.moving))
+            m.moving = arrival(flight.samples, flight.arrival_s)
         m.endurance.spend(flight)
-        self.judgements.append(m.world.judge_hold(flight) if action == "hold" else m.world.judge(flight))
         self.fallbacks.append({"t_s": m.now, "duration_s": flight.duration_s, "action": action,
                                "position": m.pos.tolist()})
         self.flown.append(flight)
         self.runs.append([])
+        self.leads.append(m.moving)
         m.now = float(flight.arrival_s[-1])
         m.pos = flight.samples[-1].copy()
-        m.moving = None  # held or stepped away: it turns where it is
+        self.under_way = False  # the new path begins where the vehicle is
         if m.endurance.spent(m.now):
             self.outcome = "battery_out"
             return
-        m.belief = m.observe()  # held or stepped away: the vehicle turns and looks all round
-        self._replan(self._problem(), "fallback")
+        m.belief = m.observe()  # held or stepped away: the vehicle looks all round
+        self._replan(self._problem(), "fallback", on_the_way=False)
 
     def guard_the_way_on(self) -> None:
         """No safe way on to the waypoint (the path is invalid) and the way on
@@ -429,11 +524,13 @@ class LegFlight:
         self._replan(problem, trigger)
         return None
 
-    def _replan(self, problem: PathProblem, trigger: str) -> None:
+    def _replan(self, problem: PathProblem, trigger: str, on_the_way: bool = True) -> None:
         """LOP-P re-plans ``problem`` warm-started from the path followed and
-        keeps the new path only if it is valid and better."""
+        keeps the new path only if it is valid and better; ``on_the_way``:
+        the vehicle flies on along the path followed while LOP-P plans (not
+        after a fallback: the new path begins where it is)."""
         m = self.m
-        again = m.lopp.replan(problem, self.path, m.next_seed())
+        again = m.lopp.replan(problem, self.path, m.next_seed(), on_the_way)
         self.path = again.path
         self.surveying = self.surveying and not again.kept_new  # a new path gives up the rest of the pattern
         self.cpu += again.planned.cpu_s
@@ -451,7 +548,9 @@ class LegFlight:
     # ------------------------------------------------------------------ the record
     def judge(self) -> dict:
         """The leg's safety in the truth: each run of planned paths judged as
-        one track (the first entered as the leg began), with the fallbacks."""
+        one track, the turn it is entered with included (:attr:`leads`: the
+        first as the leg began, the others as the fallback before them left
+        the vehicle), with the fallbacks."""
         world = self.m.world
         for i, run in enumerate(self.runs):
             if run:
@@ -459,7 +558,7 @@ class LegFlight:
                 if len(track) >= 2:
                     flight = Flight(track, times, all(p.feasible for p in run), run[-1].ahead,
                                     _joined_speeds(run, self.m.vehicle.speed))  # judged as it was flown
-                    self.judgements.append(world.judge(flight, approach=self.lead_in if i == 0 else None))
+                    self.judgements.append(world.judge(flight, approach=self.leads[i]))
         if self.judgements:
             return merge_judgements(self.judgements)
         m = self.m
@@ -507,6 +606,7 @@ class LegFlight:
             t_eps_s=float(self.t_eps), remaining_s=float(remaining), replan=False, path_replans=self.replans,
             path_replans_kept=self.kept, status=self.first.status.value, abort=self.home,
             event_replans=self.events, fallbacks=self.fallbacks, outcome=self.outcome,
+            started_at_rest=self.started_at_rest,
             planned_violation=self.planned_violation,
             distance_m=float(np.linalg.norm(np.diff(track, axis=0), axis=1).sum()),
             path=thin.tolist(), times=thin_times.tolist(),

@@ -94,8 +94,9 @@ class LOPP:
         estimated route (around land), grown by ``margin_m`` and clipped;
         its vehicle turns within ``(1 - turn_margin)`` of ``vehicle``'s
         yaw-rate limit. ``moving``: (ground velocity (3,) m/s, straight run flown m) when the
-        vehicle is under way on a path (:func:`approach`); None at rest or at a
-        waypoint (any heading)."""
+        vehicle is under way (on a path, :func:`approach`; at a waypoint it
+        arrived at; after a hold, the heading it held with); None at rest
+        with no heading to keep (the mission's start: any heading)."""
         pts = np.vstack([np.asarray(start, float), np.asarray(goal, float)] +
                         ([np.asarray(route, float)] if route is not None else []))
         (ax0, ax1), (ay0, ay1), zr = area_bounds
@@ -116,6 +117,27 @@ class LOPP:
         estimate) warm-starts the search when given."""
         clock = self.budget.start()
         return self._rescue(problem, self.plan_alone(problem, seed, route), seed, clock)
+
+    def plan_turning(self, problem: PathProblem, seed: int, route=None, alone: bool = False) -> PathResult:
+        """A leg's plan from the waypoint the vehicle arrived at under way
+        (``problem.start_velocity``: the path turns from the heading it
+        arrived with, the turn judged as any corner); where no valid path
+        leaves along that heading (a waypoint at the area's edge or close to
+        land, with no room to turn) but one does from rest, that one: the
+        vehicle stops at the waypoint and turns where it is, as after a hold
+        (its ``info["at_rest"]`` is True; its CPU time includes the first
+        attempt's). ``alone``: the planner alone (:meth:`plan_alone`), else
+        with the rescue (:meth:`plan`)."""
+        plan = self.plan_alone if alone else self.plan
+        res = plan(problem, seed, route)
+        if res.valid or problem.start_velocity is None:
+            return res
+        alt = plan(replace(problem, start_velocity=None, start_run_m=math.inf), seed, route)
+        if not alt.valid:
+            return res
+        alt.cpu_s += res.cpu_s
+        alt.info = {**(alt.info or {}), "at_rest": True}
+        return alt
 
     def plan_alone(self, problem: PathProblem, seed: int, route=None) -> PathResult:
         """The leg as the planner alone plans it (no rescue); the battery
@@ -140,20 +162,22 @@ class LOPP:
         alt.info = {**(alt.info or {}), "rescued": res.message}
         return alt
 
-    def replan(self, problem: PathProblem, old: PathResult, seed: int) -> Replan:
+    def replan(self, problem: PathProblem, old: PathResult, seed: int, on_the_way: bool = True) -> Replan:
         """Fig. 3: re-plan from ``problem.start`` warm-started from the old
         path (:class:`Replan`: the path to follow, the new one or the old
         path's remainder judged in the updated world; whether it is the new
         one; the planner's result).
 
-        On the move (``problem.start_velocity`` set: the vehicle is flying the
-        old path) the new path begins at a junction on the old path a piece
-        ahead (:meth:`_commit_point`): the vehicle flies on to it while the
-        planner works, and the turn onto the new path is judged there like any
-        corner of a path; the path returned starts at the vehicle's position
-        either way."""
+        On the move (``problem.start_velocity`` set) and ``on_the_way`` (the
+        vehicle is flying the old path) the new path begins at a junction on
+        the old path a piece ahead (:meth:`_commit_point`): the vehicle flies
+        on to it while the planner works, and the turn onto the new path is
+        judged there like any corner of a path; the path returned starts at
+        the vehicle's position either way. Not ``on_the_way`` (it held or
+        stepped away) the new path begins where it is, turning from
+        ``problem.start_velocity``'s heading."""
         old_rest = path_result(problem, remainder(old.samples, problem.start))
-        sub, lead = self._commit_point(problem, old)
+        sub, lead = self._commit_point(problem, old) if on_the_way else (None, None)
         if sub is None:
             new, take_new = self._choose(problem, old_rest, seed)
             return Replan(new if take_new else old_rest, take_new, new)

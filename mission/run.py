@@ -9,7 +9,8 @@ import sys
 
 from mission.console import seed
 
-__all__ = ["add_arguments", "run_command", "output_names", "PLOTS"]
+__all__ = ["add_arguments", "add_mission_arguments", "prepare_run", "print_outcome", "run_command", "output_names",
+           "PLOTS"]
 
 #: the plots ``run`` writes into its output folder (unless --no-plots)
 PLOTS = ("mission.png", "time_management.png", "leg_adaptation.png")
@@ -17,8 +18,9 @@ PLOTS = ("mission.png", "time_management.png", "leg_adaptation.png")
 DEPARTURE_PLOT = "departure.png"
 
 
-def add_arguments(p) -> None:
-    """The ``run`` subcommand's arguments (and its handler)."""
+def add_mission_arguments(p, out_default: str = "synchron-out") -> None:
+    """The arguments every mission command shares (``run``, ``moos``): the
+    scenario, the planners, the seed, the planners' mode and the output."""
     p.add_argument("scenario", nargs="?", help="scenario TOML file (default: the embedded default scenario)")
     p.add_argument("--route", help="route planner spec (TOM-P), e.g. aco or milp")
     p.add_argument("--path", help="path planner spec (LOP-P), e.g. firefly or firefly>casadi")
@@ -26,14 +28,19 @@ def add_arguments(p) -> None:
     p.add_argument("--realtime", action="store_true",
                    help="real-time mode: the planners' deadlines (planners.route_budget_s / path_budget_s) rule; "
                         "default: deterministic work budgets under a wall-clock cap")
-    p.add_argument("--out", default="synchron-out", help="output folder (record JSON and PNG plots)")
+    p.add_argument("--out", default=out_default, help=f"output folder (record JSON and PNG plots; default {out_default})")
     p.add_argument("--json", action="store_true", help="print the whole record as one JSON object")
+    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress display and no legend under Table 2")
+
+
+def add_arguments(p) -> None:
+    """The ``run`` subcommand's arguments (and its handler)."""
+    add_mission_arguments(p)
     p.add_argument("--export", metavar="FORMAT", action="append", default=[],
                    help="also export the plan: moos, qgc, geojson or kml (repeatable)")
-    p.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
     p.add_argument("--animate", action="store_true",
                    help="also write the mission as an animation: mission.mp4 where ffmpeg exists, else mission.gif")
-    p.add_argument("--quiet", action="store_true", help="no progress display and no legend under Table 2")
     p.set_defaults(func=run_command)
 
 
@@ -53,23 +60,23 @@ def output_names(args) -> list[tuple[str, str]]:
     return names
 
 
-def run_command(args) -> int:
-    """``synchron run``: fly the scenario's mission; 0 when it arrived, 1 when it failed or aborted."""
+def prepare_run(args, names):
+    """What a mission command checks before any planning (bad input: an
+    :class:`InputError`, exit 2): the output folder and the files ``names``
+    ((name, option) in it, :func:`output_names`), the scenario (its seed and
+    planners' mode from ``args``), the planner specs, the world's waypoints,
+    obstacles and survey areas; then the first run's compile notice. Returns
+    (out folder, scenario, route spec, path spec)."""
     from mission.compile_notice import first_run_notice, start_watching
-    from mission.console import EXIT_FAILED, EXIT_OK, InputError, print_json
+    from mission.console import InputError
     from mission.io import check_output_dir, check_output_file
     from mission.problems import check_planner_specs
     from models.scenario import load_scenario
-    from planners.registry import make
+    from planners.registry import SpecError, make
 
     start_watching()
-    if args.export:
-        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
-    for fmt in args.export:
-        if fmt not in FORMATS:
-            raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
     out = check_output_dir(args.out, "--out")  # before any planning
-    for name, option in output_names(args):
+    for name, option in names:
         check_output_file(out / name, option)
     scen = load_scenario(args.scenario) if args.scenario else load_scenario()
     check_planner_specs(scen)
@@ -77,8 +84,6 @@ def run_command(args) -> int:
         scen = scen.with_seed(args.seed)
     if getattr(args, "realtime", False):
         scen.config["planners"]["budget"] = "wall"
-    from planners.registry import SpecError
-
     route = scen.config["planners"]["route"] if args.route is None else args.route
     path = scen.config["planners"]["path"] if args.path is None else args.path
     for kind, spec, key in (("route", route, "--route" if args.route is not None else "planners.route"),
@@ -92,10 +97,23 @@ def run_command(args) -> int:
     scen.obstacles()
     scen.survey_areas()
     first_run_notice(("path", "route"))
+    return out, scen, route, path
+
+
+def run_command(args) -> int:
+    """``synchron run``: fly the scenario's mission; 0 when it arrived, 1 when it failed or aborted."""
+    from mission.console import InputError
+
+    if args.export:
+        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
+    for fmt in args.export:
+        if fmt not in FORMATS:
+            raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
+    out, scen, route, path = prepare_run(args, output_names(args))
 
     from mission.io import atomic_write_json
     from mission.departure import write_departure_figure
-    from mission.report import plot_leg_adaptation, plot_mission, plot_time_management, table2, table2_legend
+    from mission.report import plot_leg_adaptation, plot_mission, plot_time_management
     from mission.synchron import run_mission
 
     rec = run_mission(scen, route, path, progress=not (args.quiet or args.json))
@@ -119,13 +137,25 @@ def run_command(args) -> int:
 
         for fmt in args.export:
             files[f"export_{fmt}"] = export_record(d, fmt, out / f"mission.{fmt}", scenario=scen)
+    return print_outcome(args, d, files, rec.success)
+
+
+def print_outcome(args, record: dict, files: dict, success: bool, lines=()) -> int:
+    """What a mission command prints at its end: the whole record (``--json``),
+    or Table 2 (its legend unless ``--quiet``), ``lines`` and the files
+    written; the exit code (0 ``success``, else 1)."""
+    from mission.console import EXIT_FAILED, EXIT_OK, print_json
+    from mission.report import table2, table2_legend
+
     if args.json:
-        print_json(d)
+        print_json(record)
     else:
-        print(table2(d))
+        print(table2(record))
         if not args.quiet:
             print()
-            print(table2_legend(d))
+            print(table2_legend(record))
+        for line in lines:
+            print(line)
         print("wrote " + ", ".join(str(p) for p in files.values()))
     sys.stdout.flush()
-    return EXIT_OK if rec.success else EXIT_FAILED
+    return EXIT_OK if success else EXIT_FAILED

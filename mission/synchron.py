@@ -123,7 +123,7 @@ class _Mission:
         self.guard = BatteryGuard(policy, self.endurance)
         self.pos = self.net.positions[self.node].copy()
         self.moving = None  # (ground velocity m/s, straight run m) while under way on a path, else None
-        self.flying = None  # the path followed when the last leg ended
+        self.flying = None  # the path the vehicle was flying when the last leg ended (None: held or stepped away)
         self.used: set = set()
         #: TOM-P's edge estimates of the last route plan (with the guard's prices); None before it
         self.estimates = None
@@ -438,7 +438,7 @@ class _Mission:
                     break
             if leg.outcome == "arrived":
                 leg.guard_the_way_on()
-        self.flying = leg.path  # what the vehicle was following when the leg ended
+        self.flying = leg.path if leg.under_way else None  # what the vehicle was flying when the leg ended
         return self._account(leg)
 
     def _finish(self, t0: float) -> MissionRecord:
@@ -529,15 +529,19 @@ class _Mission:
 
     def _price_leg(self, i: int, j: int, t: float):
         """One leg's price from waypoint i at mission time t: LOP-P's plan
-        (kept as the leg's first plan when it is the next one), or a survey
-        edge's pattern judged by the verdict."""
+        (kept as the leg's first plan when it is the next one: from the
+        heading the vehicle arrived with; a leg ahead from any heading, its
+        arrival not known yet), or a survey edge's pattern judged by the
+        verdict."""
         if self.survey is not None and self.survey.task(i, j) is not None:
             return self.survey.price(self.pattern_problem, t, [(i, j)])[(i, j)]
-        start = self.pos if i == self.node else self.net.positions[i]
+        here = i == self.node  # from where the vehicle is, as it is under way; a leg ahead: any heading
+        start = self.pos if here else self.net.positions[i]
         route = self.estimates.routes.get((i, j))
-        problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route)
-        res = self.lopp.plan_alone(problem, self.next_seed(), route)
-        if i == self.node:  # the leg about to be flown: its first plan, if the belief stays the same
+        problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route,
+                                    moving=self.moving if here else None)
+        res = self.lopp.plan_turning(problem, self.next_seed(), route, alone=True)
+        if here:  # the leg about to be flown: its first plan, if the belief stays the same
             self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)
         return res
 
