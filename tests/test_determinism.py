@@ -40,6 +40,7 @@ out["ompl"] = o.cost.hex()
 a = make("route", "aco:iterations=40").plan(mission_route_problem(2, n_waypoints=30), seed=1)
 out["aco"] = [list(map(int, a.sequence)), float(a.score).hex(), float(a.time_s).hex()]
 sc = load_scenario(text="""
+base = "none"
 seed = 5
 [area]
 x = [0, 4000]
