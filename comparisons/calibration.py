@@ -20,14 +20,16 @@ BIN_EDGES = (0.0, 0.5, 0.8, 0.9, 0.95, 0.99, 0.999, 0.9999, 1.0)
 
 
 def wilson_interval(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """The Wilson score interval of a frequency k / n (95 % by default)."""
+    """The Wilson score interval of a frequency k / n (95 % by default); it
+    always holds k / n itself (rounding once put 1 - 1e-16 as the top of 100
+    of 100, and the figure's error bar below zero)."""
     if n <= 0:
         return 0.0, 1.0
     p = k / n
     d = 1.0 + z * z / n
     c = (p + z * z / (2 * n)) / d
     h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return max(c - h, 0.0), min(c + h, 1.0)
+    return max(min(c - h, p), 0.0), min(max(c + h, p), 1.0)
 
 
 def calibration_table(predicted, observed, edges=BIN_EDGES, min_count: int = 30, tolerance: float = 0.02) -> list:

@@ -35,3 +35,12 @@ def test_calibration_figure_is_written(tmp_path):
     rows = calibration_table(np.r_[np.full(50, 0.9995), np.full(40, 0.7)], np.r_[np.ones(50, bool), np.arange(40) < 28])
     out = calibration_figure(rows, tmp_path / "cal.png")
     assert out.exists() and out.stat().st_size > 5000
+
+
+def test_the_wilson_interval_holds_the_frequency_itself_at_the_ends():
+    from comparisons.calibration import wilson_interval
+
+    for k, n in [(100, 100), (30, 30), (0, 40), (1, 1), (7, 9)]:
+        lo, hi = wilson_interval(k, n)
+        assert 0.0 <= lo <= k / n <= hi <= 1.0
+    assert wilson_interval(100, 100)[1] == 1.0
