@@ -329,7 +329,7 @@ def scaling_figure(points: dict, path, xlabel: str, ylabel: str, title: str = ""
         med = np.array([np.median(by[x]) for x in xs])
         lo = np.array([np.percentile(by[x], 25) for x in xs])
         hi = np.array([np.percentile(by[x], 75) for x in xs])
-        ax.errorbar(xs, med, yerr=[med - lo, hi - med], marker="o", capsize=3, color=colour(i),
+        ax.errorbar(xs, med, yerr=[np.maximum(med - lo, 0.0), np.maximum(hi - med, 0.0)], marker="o", capsize=3, color=colour(i),
                     label=_short(label, 30))
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -357,7 +357,7 @@ def iteration_errorbars(ax, series: list, label: str, colour_: str, every: int |
         mean = np.nanmean(A[:, idx], axis=0)
         lo = np.nanmin(A[:, idx], axis=0)
         hi = np.nanmax(A[:, idx], axis=0)
-    ax.errorbar(idx, mean, yerr=[mean - lo, hi - mean], fmt="x", color=colour_, ecolor=colour_, capsize=2,
+    ax.errorbar(idx, mean, yerr=[np.maximum(mean - lo, 0.0), np.maximum(hi - mean, 0.0)], fmt="x", color=colour_, ecolor=colour_, capsize=2,
                 alpha=0.9, label=f"{_short(label, 30)}: mean, min-max (n={len(series)})")
 
 

@@ -412,3 +412,15 @@ def test_the_moos_flight_figure_names_what_it_draws(monkeypatch, tmp_path):
     finally:
         monkeypatch.undo()
         plt.close(fig)
+
+
+def test_error_bars_of_identical_runs_draw(tmp_path):
+    """Runs that agree to the last bit: their mean can round below their
+    minimum (0.7 thrice: -1.1e-16), which matplotlib refuses as a negative
+    error bar; the figures clip it."""
+    from comparisons.plots import convergence_figure, scaling_figure
+
+    runs = [[0.1, 0.7, 0.7]] * 3
+    assert convergence_figure({"firefly": runs}, tmp_path / "c.png", ylabel="cost, s").exists()
+    assert scaling_figure({"aco": [(10, 0.7)] * 3 + [(20, 0.1)] * 3}, tmp_path / "s.png", "waypoints",
+                          "CPU, s").exists()
