@@ -353,26 +353,45 @@ def plot_mission(rec: dict, scenario, path, t_s: float | None = None):
 # =========================================================================== time_management.png
 
 
-def _overrun_pct(legs) -> np.ndarray:
-    t_path = np.array([leg["t_path_s"] for leg in legs], float)
-    t_eps = np.array([leg["t_eps_s"] for leg in legs], float)
+def _budget(rec: dict) -> tuple:
+    """What the battery is counted in: ("time", "s", "T", the budget, the legs'
+    keys of what is left, flown and expected), or on an energy battery
+    ("energy", "Wh", "E", ...) (issue 28)."""
+    energy = rec.get("energy")
+    if energy is None:
+        return "time", "s", "T", rec.get("time_budget_s", np.nan), "remaining_s", "t_path_s", "t_eps_s"
+    return "energy", "Wh", "E", energy.get("budget_wh", np.nan), "energy_left_wh", "e_path_wh", "e_eps_wh"
+
+
+def _values(legs, key: str) -> np.ndarray:
+    return np.array([np.nan if leg.get(key) is None else leg[key] for leg in legs], float)
+
+
+def _overrun_pct(legs, flown: str = "t_path_s", expected: str = "t_eps_s") -> np.ndarray:
+    t_path = _values(legs, flown)
+    t_eps = _values(legs, expected)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(t_eps > 0, 100.0 * (t_path - t_eps) / t_eps, np.nan)
 
 
-def _replan_threshold_pct(rec: dict, legs) -> np.ndarray | None:
+def _replan_threshold_pct(rec: dict, legs, sym: str = "T") -> np.ndarray | None:
     """Per leg, the overrun (% of T_eps) beyond which TOM-P re-plans (the
-    record's re-plan rule); None without a rule or with a zero tolerance."""
+    record's re-plan rule); None without a rule or with a zero tolerance. On
+    an energy battery (``sym`` "E") the share of E_eps, drawn only when the
+    rule has no seconds (their energy depends on the vehicle's power)."""
     rule = rec.get("replan_rule")
     if not rule or not (rule.get("overrun_tolerance") or rule.get("overrun_tolerance_s")):
         return None
+    if sym != "T":
+        share = float(rule.get("overrun_tolerance", 0.0))
+        return None if rule.get("overrun_tolerance_s") else np.full(len(legs), 100.0 * share)
     t_eps = np.array([leg["t_eps_s"] for leg in legs], float)
     with np.errstate(divide="ignore", invalid="ignore"):
         return 100.0 * float(rule.get("overrun_tolerance", 0.0)) + 100.0 * float(
             rule.get("overrun_tolerance_s", 0.0)) / np.where(t_eps > 0, t_eps, np.nan)
 
 
-def _time_marks(a1, a2, rec: dict, n, left, over, x, width: float, many: bool) -> None:
+def _time_marks(a1, a2, rec: dict, n, left, over, x, width: float, many: bool, sym: str = "T") -> None:
     """One record's re-plans (by cause), home leg, route cut and re-plan threshold on the two panels."""
     legs = rec["legs"]
     for cause, what, idx in replan_marks(rec):
@@ -391,12 +410,12 @@ def _time_marks(a1, a2, rec: dict, n, left, over, x, width: float, many: bool) -
         for a in (a1, a2):
             a.axvline(at, color="#6a1b9a", ls="--", lw=1.2,
                       label="route cut" + (f": {why[:70]}" if why and not many else ""))
-    threshold = None if many else _replan_threshold_pct(rec, legs)
+    threshold = None if many else _replan_threshold_pct(rec, legs, sym)
     if threshold is not None:
         rule = rec["replan_rule"]
         a2.plot(x, threshold, "_", ms=14, mew=1.6, color="black", zorder=5,
-                label=f"re-plan threshold: T_eps x (1 + {100 * rule['overrun_tolerance']:g} %) + "
-                      f"{rule['overrun_tolerance_s']:g} s")
+                label=f"re-plan threshold: {sym}_eps x (1 + {100 * rule['overrun_tolerance']:g} %)" + (
+                    f" + {rule['overrun_tolerance_s']:g} s" if sym == "T" else ""))
 
 
 def time_management_figure(records, labels=None):
@@ -426,27 +445,29 @@ def time_management_figure(records, labels=None):
         lab = labels[k] if labels else (f"mission {k + 1}" if many else "")
         col = colours[k % len(colours)] if many else "#37474f"
         n = np.arange(1, len(legs) + 1)
-        left = np.r_[rec.get("time_budget_s", np.nan), [leg["remaining_s"] for leg in legs]]
+        what, unit, sym, budget, left_key, flown_key, eps_key = _budget(rec)
+        left = np.r_[budget, _values(legs, left_key)]
         a1.plot(np.r_[0, n], left, "-o", ms=3.5, lw=1.0, color=col,
-                label=f"{lab}: remaining time after the leg" if lab else "remaining time after the leg")
-        over = _overrun_pct(legs)
+                label=f"{lab}: remaining {what} after the leg" if lab else f"remaining {what} after the leg")
+        over = _overrun_pct(legs, flown_key, eps_key)
         x = n - 0.4 + width * (k + 0.5)
         if many:
             a2.bar(x, over, width=width, color=col, alpha=0.85, label=f"{lab}: overrun")
         else:
             a2.bar(x[over > 0], over[over > 0], width=width, color="#c62828", alpha=0.85,
-                   label="overrun: T_path > T_eps")
+                   label=f"overrun: {sym}_path > {sym}_eps")
             a2.bar(x[over <= 0], over[over <= 0], width=width, color="#78909c", alpha=0.85,
-                   label="ahead of the estimate: T_path <= T_eps")
-        _time_marks(a1, a2, rec, n, left, over, x, width, many)
-    a1.axhline(0, color="black", lw=0.8, label="battery empty (0 s left)")
-    a2.axhline(0, color="black", lw=0.8, label="no overrun: T_path = T_eps")
-    a1.set_ylabel("remaining time (s)")
-    a1.set_title("remaining time after each leg", fontsize=10, loc="left")
-    a2.set_ylabel("overrun (T_path - T_eps) / T_eps (%)")
+                   label=f"ahead of the estimate: {sym}_path <= {sym}_eps")
+        _time_marks(a1, a2, rec, n, left, over, x, width, many, sym)
+    what, unit, sym, *_ = _budget(records[0]) if records else _budget({})
+    a1.axhline(0, color="black", lw=0.8, label=f"battery empty (0 {unit} left)")
+    a2.axhline(0, color="black", lw=0.8, label=f"no overrun: {sym}_path = {sym}_eps")
+    a1.set_ylabel(f"remaining {what} ({unit})")
+    a1.set_title(f"remaining {what} after each leg", fontsize=10, loc="left")
+    a2.set_ylabel(f"overrun ({sym}_path - {sym}_eps) / {sym}_eps (%)")
     a2.set_xlabel("leg (LOP-P leg number, in flight order)")
-    a2.set_title("overrun of each leg against TOM-P's estimate T_eps (beyond the re-plan rule, TOM-P re-plans)",
-                 fontsize=10, loc="left")
+    a2.set_title(f"overrun of each leg against TOM-P's estimate {sym}_eps (beyond the re-plan rule, TOM-P "
+                 "re-plans)", fontsize=10, loc="left")
     n_max = max((len(r.get("legs") or []) for r in records), default=1)
     for a in (a1, a2):
         if n_max <= 30:

@@ -14,6 +14,8 @@ __all__ = ["add_arguments", "add_mission_arguments", "prepare_run", "print_outco
 
 #: the plots ``run`` writes into its output folder (unless --no-plots)
 PLOTS = ("mission.png", "time_management.png", "leg_adaptation.png")
+#: written too where the mission searched a departure window ([mission] depart, issue 28)
+DEPARTURE_PLOT = "departure.png"
 
 
 def add_mission_arguments(p, out_default: str = "synchron-out") -> None:
@@ -46,7 +48,7 @@ def output_names(args) -> list[tuple[str, str]]:
     """(name, option) of every file ``run`` with ``args`` writes in its
     ``--out`` folder (checked before any planning); ``option`` is the one that
     asked for the file."""
-    names = [(n, "--out") for n in ("record.json",) + (() if args.no_plots else PLOTS)]
+    names = [(n, "--out") for n in ("record.json",) + (() if args.no_plots else PLOTS + (DEPARTURE_PLOT,))]
     if getattr(args, "animate", False):
         from mission.animation import animation_path
 
@@ -110,6 +112,7 @@ def run_command(args) -> int:
     out, scen, route, path = prepare_run(args, output_names(args))
 
     from mission.io import atomic_write_json
+    from mission.departure import write_departure_figure
     from mission.report import plot_leg_adaptation, plot_mission, plot_time_management
     from mission.synchron import run_mission
 
@@ -123,6 +126,8 @@ def run_command(args) -> int:
         adapted = plot_leg_adaptation(d, rec.adaptation, scen, adaptation_png)
         if adapted:
             files["adaptation_png"] = adapted
+        if d.get("departure"):
+            files["departure_png"] = write_departure_figure(d["departure"], out / DEPARTURE_PLOT)
     if getattr(args, "animate", False):
         from mission.animation import write_animation
 

@@ -78,12 +78,16 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     PathEvaluation,
     max_piece_length,
     path_piece_lengths,
+    objective_cost,
+    piece_speeds,
+    refined_speeds,
     start_turn,
     track_corners,
 )
+from planners.path.speed_profile import PASSES, piece_currents, piece_frames, piece_optimum, speed_rate
 from planners.problems import PathProblem, PathResult, Status
 
-__all__ = ["PathEvaluation", "evaluate_paths", "path_result", "refine_polylines", "max_piece_length",
+__all__ = ["PathEvaluation", "evaluate_paths", "path_result", "best_speeds", "refine_polylines", "max_piece_length",
            "refined_travel_time", "BACKENDS",
            "corner_yaw_rate", "VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M"]
 
@@ -130,13 +134,15 @@ def refine_polylines(P: np.ndarray, max_piece_m: float):
     return Q, index
 
 
-def refined_travel_time(samples: np.ndarray, field, speed: float, t0: float, max_piece_m: float,
+def refined_travel_time(samples: np.ndarray, field, speed, t0: float, max_piece_m: float,
                         backend: str = "compiled"):
-    """The travel-time law on polylines (B, m, 3) refined to ``max_piece_m``:
-    ``(arrival (B, m) s at the original samples, feasible (B,), TravelTime
-    of the refined pieces, refined points Q, index)``."""
+    """The travel-time law on polylines (B, m, 3) refined to ``max_piece_m``
+    at ``speed`` (m/s: a number, or one per piece (B, m - 1), which each
+    refined piece takes from its piece): ``(arrival (B, m) s at the original
+    samples, feasible (B,), TravelTime of the refined pieces, refined points
+    Q, index)``."""
     Q, index = refine_polylines(np.asarray(samples, float), max_piece_m)
-    tt = travel_time(Q, field, speed, t0=t0, backend=backend)
+    tt = travel_time(Q, field, refined_speeds(speed, index, Q.shape[1]), t0=t0, backend=backend)
     return np.take_along_axis(tt.arrival_s, index, axis=-1), tt.feasible, tt, Q, index
 
 
@@ -223,8 +229,14 @@ BACKENDS = ("compiled", "numpy")
 
 def evaluate_paths(problem: PathProblem, samples: np.ndarray,
                    penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M,
-                   current=None, exact: bool = False, backend: str = "compiled") -> PathEvaluation:
+                   current=None, exact: bool = False, backend: str = "compiled", speeds=None) -> PathEvaluation:
     """Evaluate polylines ``samples`` (..., m, 3) for ``problem``.
+
+    ``speeds`` (..., m - 1) m/s: the through-water speed of each piece (a
+    refined piece takes its piece's); None: the vehicle's speed. The cost is
+    the problem's objective (:class:`models.energy.Objective`: the travel
+    time unless it says otherwise) plus the weighted violation, and with an
+    energy model the evaluation reports each path's energy.
 
     ``current`` overrides the problem's field (the simulator judges a plan in
     the true current with the same code). ``exact=True`` computes the exact
@@ -242,22 +254,26 @@ def evaluate_paths(problem: PathProblem, samples: np.ndarray,
     field = problem.current if current is None else current
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    V = piece_speeds(problem, P0, speeds)
+    V = V if np.ndim(V) == 0 else np.ascontiguousarray(V.reshape(P.shape[0], -1))
     ev = None
     if backend == "compiled" and P.shape[-2] >= 2 and P.shape[0] > 0:
         from planners.path._compiled_evaluation import evaluate_compiled
 
-        ev = evaluate_compiled(problem, P, penalty_s_per_m, field, exact)
+        ev = evaluate_compiled(problem, P, penalty_s_per_m, field, exact, V)
     if ev is None:
-        ev = _evaluate_numpy(problem, P, penalty_s_per_m, field, exact)
+        ev = _evaluate_numpy(problem, P, penalty_s_per_m, field, exact, V)
     if batch_shape != (P.shape[0],):
         ev = _reshape(ev, batch_shape)
     return ev
 
 
 def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float, field,
-                    exact: bool) -> PathEvaluation:
-    """The definition: polylines P (B, m, 3) judged with numpy, shapely and the models' own queries."""
-    arrival, _, tt, Q, index = refined_travel_time(P, field, problem.vehicle.speed, problem.start_time_s,
+                    exact: bool, V=None) -> PathEvaluation:
+    """The definition: polylines P (B, m, 3) judged with numpy, shapely and the models' own queries,
+    flown at the speeds V (a number, or (B, m - 1) m/s; None: the vehicle's)."""
+    V = problem.vehicle.speed if V is None else V
+    arrival, _, tt, Q, index = refined_travel_time(P, field, V, problem.start_time_s,
                                                    max_piece_length(problem, field), backend="numpy")
     seg = tt.piece_length_m
     collision, land_piece, obs_clr, piece_min = _collision_term(problem, Q, seg, tt.arrival_s, exact)
@@ -273,18 +289,21 @@ def _evaluate_numpy(problem: PathProblem, P: np.ndarray, penalty_s_per_m: float,
         "endpoints": _endpoint_term(problem, P),
     }
     total = sum(violations.values())
+    cost, energy = objective_cost(problem, tt.time_s, tt.piece_time_s, refined_speeds(V, index, Q.shape[1]), total,
+                                  penalty_s_per_m)
     ev = PathEvaluation(
         time_s=tt.time_s,
         length_m=seg.sum(-1),
         arrival_s=arrival,
         violations=violations,
         violation=total,
-        cost=tt.time_s + penalty_s_per_m * total,
+        cost=cost,
         land_clearance_m=land_piece.min(axis=-1),
         obstacle_clearance_m=obs_clr,
         pieces=int(Q.shape[1] - 1),
         piece_land_clearance_m=land_piece if exact else None,
         piece_obstacle_clearance_m=piece_min if exact else None,
+        energy_j=energy,
     )
     return ev
 
@@ -369,20 +388,29 @@ def _reshape(ev: PathEvaluation, shape) -> PathEvaluation:
                           cost=r(ev.cost), land_clearance_m=r(ev.land_clearance_m),
                           obstacle_clearance_m=r(ev.obstacle_clearance_m), pieces=ev.pieces,
                           piece_land_clearance_m=r(ev.piece_land_clearance_m),
-                          piece_obstacle_clearance_m=r(ev.piece_obstacle_clearance_m))
+                          piece_obstacle_clearance_m=r(ev.piece_obstacle_clearance_m), energy_j=r(ev.energy_j))
 
 
 def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=None,
                 status: Status | None = None, message: str = "", evaluations: int = 0,
-                history=None, info=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M) -> PathResult:
+                history=None, info=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M,
+                speeds=None, speed_hint=None) -> PathResult:
     """Build a PathResult for one path by the shared evaluation.
 
     Without an explicit ``status`` it is ``valid`` when the path is valid and
     ``violating`` otherwise (:meth:`planners.base.Planner.plan` then settles a
     violating answer that the wall-clock cap stopped as ``timeout``).
+    ``speeds`` (m - 1,) m/s: the speed of each piece; None: the vehicle's
+    speed, or, where the speed is a decision
+    (``problem.vehicle.decides_speed``), the best speeds for this geometry
+    (:func:`best_speeds`: a path cut or joined from others gets its own;
+    ``speed_hint``, a planner's own speeds, is kept when they are no better).
     """
     S = np.asarray(samples, float)
-    ev = evaluate_paths(problem, S[None], penalty_s_per_m)
+    if speeds is None and problem.vehicle.decides_speed and len(S) >= 2:
+        speeds = best_speeds(problem, S, hint=speed_hint, penalty_s_per_m=penalty_s_per_m)
+    V = None if speeds is None else np.asarray(speeds, float).reshape(-1)
+    ev = evaluate_paths(problem, S[None], penalty_s_per_m, speeds=None if V is None else V[None])
     viol = float(ev.violation[0])
     if status is None:
         status = Status.VALID if viol <= PathResult.VALID_TOL else Status.VIOLATING
@@ -400,7 +428,63 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
         violation=viol,
         violations=ev.row(0),
         cost=float(ev.cost[0]),
+        speeds=V,
+        energy_wh=None if ev.energy_j is None else float(ev.energy_j[0]) / 3600.0,
         evaluations=evaluations,
         history=list(history or []),
         info=dict(info or {}),
     )
+
+
+# --------------------------------------------------------------------------- the speed polish (issue 28)
+
+
+def _ground_caps(problem, S: np.ndarray, tangent, c_par, c_perp, v_hi: float) -> np.ndarray:
+    """The fastest through-water speed (m/s) of each piece of the path S (m, 3)
+    that keeps the corners beside it within the yaw-rate limit (the verdict's
+    rule: the yaw rate is the ground speed at the vertex times a factor of
+    the corner's geometry, the factor being its yaw rate at unit speed)."""
+    n = len(S) - 1
+    cap = np.full(n, v_hi)
+    if n < 2:
+        return cap
+    horiz = np.hypot(*np.diff(S[:, :2], axis=0).T)
+    unit = np.r_[0.0, np.cumsum(np.maximum(horiz, 1e-9))]  # arrival times at a horizontal speed of 1 m/s
+    _, lead = start_turn(problem, S[None], unit[None])
+    factor = np.abs(corner_yaw_rate(S[None], unit[None], lead))[0]  # (n - 1,) 1/m: yaw rate per m/s of ground speed
+    with np.errstate(divide="ignore"):
+        g_vertex = np.where(factor > 0, problem.vehicle.max_yaw_rate / factor, np.inf)
+    ds = np.linalg.norm(np.diff(S, axis=0), axis=1)
+    g_piece = np.full(n, np.inf)
+    g_piece[:-1] = np.minimum(g_piece[:-1], g_vertex)
+    g_piece[1:] = np.minimum(g_piece[1:], g_vertex)
+    g_piece = g_piece * np.where(horiz > 1e-9, ds / np.maximum(horiz, 1e-9), np.inf)  # horizontal -> along the piece
+    room = g_piece - c_par
+    v_cap = np.where(room > 0, np.sqrt(np.maximum(room, 0.0) ** 2 + c_perp ** 2), 0.0)
+    return np.minimum(cap, v_cap)
+
+
+def best_speeds(problem, samples, hint=None, penalty_s_per_m: float = DEFAULT_PENALTY_S_PER_M) -> np.ndarray:
+    """The through-water speed (m - 1,) m/s of each piece of the path
+    ``samples`` (m, 3) that minimises the problem's objective within the speed
+    range and the corners' yaw-rate caps (:func:`planners.path.speed_profile.piece_optimum`, currents at
+    the times the vehicle passes), judged by the shared verdict against the
+    constant cruise speed and ``hint`` (the planner's own speeds): the best
+    of them (valid first, then the lower cost)."""
+    S = np.asarray(samples, float)
+    veh = problem.vehicle
+    lo, hi = veh.speed_bounds
+    rate = speed_rate(veh, problem.objective)
+    ds, tangent, mid = piece_frames(S)
+    V = np.full(len(ds), float(veh.speed)) if hint is None else np.asarray(hint, float).reshape(-1)
+    field = problem.current
+    for _ in range(1 if field.steady else PASSES):
+        c_par, c_perp = piece_currents(field, S, mid, tangent, V, problem.start_time_s)
+        cap = _ground_caps(problem, S, tangent, c_par, c_perp, hi)
+        V = piece_optimum(ds, c_par, c_perp, rate, lo, np.maximum(cap, lo))
+    candidates = [V, np.full(len(ds), float(veh.speed))] + ([] if hint is None else [np.asarray(hint, float)])
+    C = np.stack([np.clip(c.reshape(-1), lo, hi) for c in candidates])
+    ev = evaluate_paths(problem, np.broadcast_to(S, (len(C),) + S.shape), penalty_s_per_m, speeds=C)
+    valid = ev.violation <= 1e-9
+    key = np.where(valid, 0.0, 1.0) * 1e300 + np.nan_to_num(ev.cost, nan=np.inf)
+    return C[int(np.argmin(key))].copy()

@@ -45,6 +45,17 @@ vehicle's position (``problem.start``) is re-fitted onto every control-point
 count and seeds a share of the population; the result is never worse than
 that remainder re-evaluated on the new problem (if the search does not beat
 it, the remainder itself is returned and the message says so).
+
+The through-water speed (issue 28): where the vehicle has a speed range,
+each firefly also carries ``speed_knots`` speeds (box units over the range),
+a piecewise-linear profile along the path, judged with its geometry by the
+shared evaluation (the problem's objective: time, energy or a weighted sum).
+The speed genes move by the same rules in their own space (eq. 22/23 with
+their own distances and random step, drawn after the control points' moves,
+so a fixed-speed search draws exactly the numbers it did before; fixed-order
+products, :mod:`models.linalg`). The answer's speeds are then polished for
+its geometry (:func:`planners.path.evaluation.best_speeds`, never worse than
+the genes' profile).
 """
 from __future__ import annotations
 
@@ -61,6 +72,7 @@ from planners.path.candidates import heading_pin, path_family, pin_start_heading
 from planners.path.evaluation import evaluate_paths, path_result
 from planners.path.infeasibility import evident_infeasibility, infeasible_result
 from planners.path.kinematics_stats import kinematics_stats
+from planners.path.speed_profile import knot_profile, knot_weights
 from planners.path.warm_start import fit_control_points, warm_start_candidate
 from planners.problems import path_rank
 
@@ -140,6 +152,8 @@ class _Swarm:
     evaluations: int
     stats: dict = field(default_factory=dict)
     done: int = 0
+    #: (P, speed_knots) the speed genes in box units over the speed range, global order; None: a fixed speed
+    knots: np.ndarray | None = None
 
 
 class FireflyPlanner(PathPlannerBase):
@@ -170,6 +184,8 @@ class FireflyPlanner(PathPlannerBase):
     record_stats : record per-iteration kinematics statistics of the whole
         population in ``info["population_stats"]`` (Fig. 11; off by default:
         it adds some 20 % to a call, which a vehicle does not need).
+    speed_knots : speeds per firefly where the speed is a decision (a
+        piecewise-linear profile along the path through this many knots) (4).
     """
 
     name = "firefly"
@@ -198,6 +214,7 @@ class FireflyPlanner(PathPlannerBase):
         "n_eval_samples": Param("int", 0, 1_000_000, doc="samples per path during the search (0: the problem's)"),
         "neighbours": Param("int", 0, 100_000, doc="nearest brighter fireflies that attract (0: all)"),
         "record_stats": Param("bool", doc="record the population's kinematics per iteration (Fig. 11)"),
+        "speed_knots": Param("int", 1, 100, doc="speed genes per firefly where the speed is a decision"),
     }
 
     def _check_param_rules(self):
@@ -214,7 +231,7 @@ class FireflyPlanner(PathPlannerBase):
                  min_ctrl: int = 5, max_ctrl: int = 8, warm_fraction: float = 0.25,
                  uniform_fraction: float = 0.1, via_fraction: float = 0.35, penalty_s_per_m: float = 1000.0,
                  init_pool: int = 16, n_eval_samples: int = 0, neighbours: int = 0,
-                 record_stats: bool = False):
+                 record_stats: bool = False, speed_knots: int = 4):
         self.fireflies = fireflies
         self.iterations = iterations
         self.beta0 = beta0
@@ -231,6 +248,7 @@ class FireflyPlanner(PathPlannerBase):
         self.init_pool = init_pool
         self.neighbours = neighbours
         self.record_stats = record_stats
+        self.speed_knots = speed_knots
 
     # ------------------------------------------------------------------ setup
     def _initial(self, problem: PathProblem, rng, warm_samples, m: int, term=None) -> tuple[dict, int]:
@@ -283,10 +301,45 @@ class FireflyPlanner(PathPlannerBase):
             groups[n] = np.concatenate(parts, axis=0)[: k_warm + k_fam]
         return groups, judged
 
+    def _initial_knots(self, problem, rng, warm) -> np.ndarray | None:
+        """The speed genes (P, speed_knots) in box units, or None where the
+        speed is fixed: a quarter near the objective's best constant speed in
+        still water, the warm start's share fitted to its speeds, the rest
+        uniform over the range."""
+        veh = problem.vehicle
+        if not veh.decides_speed:
+            return None
+        from models.energy import best_constant_speed
+
+        lo, hi = veh.speed_bounds
+        P, K = self.fireflies, self.speed_knots
+        knots = rng.random((P, K))
+        obj = problem.objective
+        v0 = hi if obj is None or not obj.uses_energy else best_constant_speed(veh.energy, obj, veh.cruise_power_w,
+                                                                             (lo, hi))
+        near = P // 4
+        knots[:near] = np.clip((v0 - lo) / (hi - lo) + rng.normal(0.0, 0.05, (near, K)), 0.0, 1.0)
+        if warm is not None and warm.speeds is not None:  # the warm start's profile, on the warm share
+            W = knot_weights(K, len(warm.speeds))
+            fit = np.clip(linalg.lstsq(W, (np.asarray(warm.speeds, float) - lo) / (hi - lo)), 0.0, 1.0)
+            k_warm = max(int(round(self.warm_fraction * P)), 1)
+            knots[near:near + k_warm] = np.clip(fit + rng.normal(0.0, 0.02, (k_warm, K)), 0.0, 1.0)
+            knots[near] = fit
+        return knots
+
+    @staticmethod
+    def _speeds(problem, knots, m: int):
+        """The pieces' speeds (P, m - 1) m/s of the speed genes, or None (a fixed speed)."""
+        if knots is None:
+            return None
+        lo, hi = problem.vehicle.speed_bounds
+        return knot_profile(knots, m - 1, lo, hi)
+
     # ------------------------------------------------------------------ one step
-    def _evaluate(self, problem, S: np.ndarray):
-        """Evaluate all fireflies' samples S (P, m, 3) (one evaluate_paths call): cost (P,), valid (P,), evaluation."""
-        ev = evaluate_paths(problem, S, self.penalty_s_per_m)
+    def _evaluate(self, problem, S: np.ndarray, knots=None):
+        """Evaluate all fireflies' samples S (P, m, 3) with their speed genes
+        (one evaluate_paths call): cost (P,), valid (P,), evaluation."""
+        ev = evaluate_paths(problem, S, self.penalty_s_per_m, speeds=self._speeds(problem, knots, S.shape[1]))
         cost = np.where(np.isfinite(ev.cost), ev.cost, np.inf)
         return cost, ev.violation <= PathResult.VALID_TOL, ev
 
@@ -303,6 +356,19 @@ class FireflyPlanner(PathPlannerBase):
                           float(alpha_t), noise, int(self.neighbours), swarm.lo, swarm.span, *swarm.pin, basis,
                           first, last, X_new, S)
         return X_new, S
+
+    def _move_knots(self, knots: np.ndarray, cost: np.ndarray, alpha_t: float, rng) -> np.ndarray:
+        """The eq. 22/23 moves of the speed genes (box units), in their own
+        space: attraction to every brighter firefly by the distance between
+        speed genes, averaged, plus the random step (fixed-order products)."""
+        brighter = cost[None, :] < cost[:, None]
+        diff = knots[:, None, :] - knots[None, :, :]
+        D2 = linalg.dot(diff, diff)
+        A = self.beta0 * np.exp(-self.epsilon * D2) * brighter
+        nb = np.maximum(brighter.sum(1), 1)[:, None]
+        pull = linalg.matmul(A, knots) - A.sum(1)[:, None] * knots
+        step = pull / nb + alpha_t * (rng.random(knots.shape) - 0.5)
+        return np.clip(knots + step, 0.0, 1.0)
 
     # ------------------------------------------------------------------ the search
     def _plan(self, problem, term, rng, seed, warm_start):
@@ -331,12 +397,13 @@ class FireflyPlanner(PathPlannerBase):
             X[at:at + len(groups_m[n]), :n] = (groups_m[n] - lo) / span
             at += len(groups_m[n])
         S = np.concatenate([spline_points(lo + X[counts == n, :n] * span, m) for n in order], axis=0)
-        cost, valid, ev = self._evaluate(problem, S)
+        knots = self._initial_knots(problem, rng, warm)
+        cost, valid, ev = self._evaluate(problem, S, knots)
         term.count(n_init + len(X))
         swarm = _Swarm(lo=lo, span=span, m=m, X=X, counts=counts,
                        pin=heading_pin(problem, self.min_ctrl, self.max_ctrl), cost=cost, valid=valid,
                        best={"cost": np.inf, "valid": False, "ctrl": None}, history=[],
-                       evaluations=n_init + len(X))
+                       evaluations=n_init + len(X), knots=knots)
         self._best_of(swarm)
         swarm.history.append(swarm.best["cost"])
         self._record(swarm.stats, problem, S, ev)
@@ -363,15 +430,19 @@ class FireflyPlanner(PathPlannerBase):
         """Iteration ``t``: every firefly moves (eq. 22/23), the population is
         judged, the champion keeps its place unless its random step improved it."""
         champion = int(np.argmin(swarm.cost))
-        X_new, S_new = self._move(swarm, self.alpha * self.kappa ** t, rng)
-        c_new, v_new, ev_new = self._evaluate(problem, S_new)
+        alpha_t = self.alpha * self.kappa ** t
+        X_new, S_new = self._move(swarm, alpha_t, rng)
+        knots = None if swarm.knots is None else self._move_knots(swarm.knots, swarm.cost, alpha_t, rng)
+        c_new, v_new, ev_new = self._evaluate(problem, S_new, knots)
         swarm.evaluations += len(X_new)
         # elitism: the champion keeps its place unless its random step improved it
         if c_new[champion] > swarm.cost[champion]:
             X_new[champion] = swarm.X[champion]
             c_new[champion] = swarm.cost[champion]
             v_new[champion] = swarm.valid[champion]
-        swarm.X, swarm.cost, swarm.valid = X_new, c_new, v_new
+            if knots is not None:
+                knots[champion] = swarm.knots[champion]
+        swarm.X, swarm.cost, swarm.valid, swarm.knots = X_new, c_new, v_new, knots
         self._best_of(swarm)
         swarm.history.append(swarm.best["cost"])
         self._record(swarm.stats, problem, S_new, ev_new)
@@ -390,8 +461,10 @@ class FireflyPlanner(PathPlannerBase):
             "population_stats": swarm.stats,
             "source": "search",
         }
+        hint = self._speeds(problem, swarm.best.get("knots"), problem.n_samples)
         return path_result(problem, samples, control_points=ctrl, evaluations=swarm.evaluations,
-                           history=swarm.history, info=info, penalty_s_per_m=self.penalty_s_per_m)
+                           history=swarm.history, info=info, penalty_s_per_m=self.penalty_s_per_m,
+                           speed_hint=None if hint is None else hint[0])
 
     @staticmethod
     def _not_worse_than(warm, res, swarm: "_Swarm"):
@@ -432,7 +505,8 @@ class FireflyPlanner(PathPlannerBase):
                 not path_rank(bool(swarm.valid[i]), float(swarm.cost[i])) < path_rank(best["valid"], best["cost"]):
             return
         swarm.best = {"cost": float(swarm.cost[i]), "valid": bool(swarm.valid[i]),
-                      "ctrl": swarm.X[i, :swarm.counts[i]].copy()}
+                      "ctrl": swarm.X[i, :swarm.counts[i]].copy(),
+                      "knots": None if swarm.knots is None else swarm.knots[i:i + 1].copy()}
 
     def _record(self, stats: dict, problem, S, ev):
         if not self.record_stats:
