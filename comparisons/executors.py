@@ -13,12 +13,12 @@ threads a library happened to use.
 """
 from __future__ import annotations
 
-from models.errors import InputError
-
 import os
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
+
+from models.errors import InputError
 
 __all__ = ["ExecutorSpec", "parse_executor", "open_executor", "check_executor", "SerialExecutor", "ExecutorError",
            "single_thread_env", "DEFAULT_WORKERS"]

@@ -68,8 +68,8 @@ def _mission_leg():
     from mission.problems import leg_problem
     from models.ocean import FrozenField
     from models.scenario import load_scenario
-    from planners.path.candidates import path_family
     from models.spline import basis_matrix
+    from planners.path.candidates import path_family
 
     sc = load_scenario()
     p0 = leg_problem(sc)

@@ -381,8 +381,16 @@ def path_map_figure(problem, paths: list[dict], path, title: str = "", t: float 
     their scale at the start's depth and time, the obstacles with their
     uncertainty, the coast, and start / goal.
     """
-    from mission.maps import (current_colourbar, draw_current, draw_land, draw_obstacles, map_figsize,
-                              set_map_axes, set_map_title, unique_legend)
+    from mission.maps import (
+        current_colourbar,
+        draw_current,
+        draw_land,
+        draw_obstacles,
+        map_figsize,
+        set_map_axes,
+        set_map_title,
+        unique_legend,
+    )
 
     b = problem.bounds
     t0 = problem.start_time_s if t is None else t

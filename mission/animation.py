@@ -28,8 +28,17 @@ from pathlib import Path
 
 import numpy as np
 
-from mission.maps import (MOVING_COLOUR, STATIC_COLOUR, current_colourbar, draw_current, draw_land, map_figsize,
-                          set_map_axes, set_map_title, unique_legend)
+from mission.maps import (
+    MOVING_COLOUR,
+    STATIC_COLOUR,
+    current_colourbar,
+    draw_current,
+    draw_land,
+    map_figsize,
+    set_map_axes,
+    set_map_title,
+    unique_legend,
+)
 
 __all__ = ["MissionAnimator", "write_animation", "animation_path", "frame_times", "vehicle_track", "plan_at"]
 

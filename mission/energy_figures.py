@@ -15,8 +15,7 @@ from dataclasses import replace
 import numpy as np
 
 from models.energy import Objective
-from planners.path.evaluation import evaluate_paths
-from planners.path.evaluation import best_speeds
+from planners.path.evaluation import best_speeds, evaluate_paths
 
 __all__ = ["leg_pareto", "pareto_figure", "WEIGHTS"]
 

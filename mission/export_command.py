@@ -40,8 +40,15 @@ def export_command(args) -> int:
     file overriding the record's). Prints the files written and what the
     route carries; returns 0. Bad input raises :class:`models.errors.InputError`.
     """
-    from mission.exporters import (FORMATS, FROM_RECORD, ExportError, ExportOptions, default_path, export_files,
-                                   output_paths)
+    from mission.exporters import (
+        FORMATS,
+        FROM_RECORD,
+        ExportError,
+        ExportOptions,
+        default_path,
+        export_files,
+        output_paths,
+    )
     from mission.io import check_output_file
 
     fmt = str(getattr(args, "format", "") or "").strip().lower()

@@ -39,10 +39,9 @@ def add_arguments(parser) -> None:
 
 def field_command(args) -> int:
     """Run ``synchron field``; returns the exit code (0)."""
-    from models.scenario import load_scenario
-
     from models.errors import shown_number
     from models.limits import MemoryLimitError
+    from models.scenario import load_scenario
 
     scen = load_scenario(args.scenario)
     x, y, z, t = _point(args, scen.frame())

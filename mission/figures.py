@@ -28,9 +28,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from mission.maps import (MOVING_COLOUR, current_colourbar, draw_current, draw_land,
-                          draw_obstacles, label_points, map_figsize, set_map_axes, set_map_title, unique_legend,
-                          view_box)
+from mission.maps import (
+    MOVING_COLOUR,
+    current_colourbar,
+    draw_current,
+    draw_land,
+    draw_obstacles,
+    label_points,
+    map_figsize,
+    set_map_axes,
+    set_map_title,
+    unique_legend,
+    view_box,
+)
 from mission.palette import PLAN_COLOURS, plan_colour
 
 __all__ = ["mission_figure", "plot_mission", "time_management_figure", "plot_time_management",

@@ -21,8 +21,6 @@ where each file will go.
 """
 from __future__ import annotations
 
-from models.errors import InputError
-
 import json
 import os
 import re
@@ -30,6 +28,7 @@ import stat
 import tempfile
 from pathlib import Path
 
+from models.errors import InputError
 from planners.problems import to_jsonable
 
 __all__ = ["atomic_write_text", "atomic_write_json", "atomic_savefig", "atomic_write_with", "to_jsonable",

@@ -40,12 +40,18 @@ from dataclasses import replace
 import numpy as np
 
 from mission.guard import LegInProgress, RestOfRoute
-from mission.records import (MAX_SURVEY_POINTS, MAX_TRACK_POINTS, LegRecord, flown_cost_s, search_summary,
-                             thin_track)
+from mission.records import (
+    MAX_SURVEY_POINTS,
+    MAX_TRACK_POINTS,
+    LegRecord,
+    flown_cost_s,
+    search_summary,
+    thin_track,
+)
 from mission.world import Flight, merge_judgements, timed_clearances
 from models import linalg
-from models.survey_turns import arc_points, turn_radius
 from models.polyline import approach, remainder, rest_along
+from models.survey_turns import arc_points, turn_radius
 from planners.base import PathProblem
 from planners.path.evaluation import path_result
 from planners.path.verdict import _NO_HEADING_M, track_corners

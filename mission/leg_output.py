@@ -113,8 +113,18 @@ def leg_figure(problem, result, title: str = ""):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mission.maps import (MOVING_COLOUR, current_colourbar, draw_current, draw_land, draw_obstacles,
-                              map_figsize, set_map_axes, set_map_title, unique_legend, view_box)
+    from mission.maps import (
+        MOVING_COLOUR,
+        current_colourbar,
+        draw_current,
+        draw_land,
+        draw_obstacles,
+        map_figsize,
+        set_map_axes,
+        set_map_title,
+        unique_legend,
+        view_box,
+    )
 
     S = np.asarray(result.samples, float)
     t0 = float(problem.start_time_s)

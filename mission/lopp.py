@@ -18,8 +18,8 @@ from models import linalg
 from models.polyline import approach, remainder
 from models.spline import resample_polyline
 from planners.base import PathProblem, PathResult, Termination, better
-from planners.problems import ProblemError
 from planners.path.evaluation import path_result
+from planners.problems import ProblemError
 from planners.registry import make
 
 __all__ = ["LOPP", "Belief", "Replan"]

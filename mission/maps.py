@@ -432,9 +432,9 @@ def unique_legend(target, extra: list | None = None, placeholders: bool = False,
     not shown (:func:`in_view`: drawn wholly outside their axes, or lines
     without data, unless ``placeholders``: an animation's lines, filled
     frame by frame) are left out."""
-    from matplotlib.lines import Line2D
-
     import warnings
+
+    from matplotlib.lines import Line2D
 
     seen = {}
     for a in _map_axes(target):
@@ -521,10 +521,8 @@ def unnamed_marks(fig) -> list[str]:
     from matplotlib.collections import Collection
     from matplotlib.image import AxesImage
     from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
+    from matplotlib.patches import FancyArrowPatch, Patch
     from matplotlib.quiver import Quiver, QuiverKey
-
-    from matplotlib.patches import FancyArrowPatch
 
     every = [a for ax in fig.axes for a in [ax, *ax.child_axes]]
     legends = [a.get_legend() for a in every if a.get_legend() is not None] + list(fig.legends)

@@ -15,7 +15,15 @@ returns 0 for a valid plan, 1 otherwise; bad input raises
 from __future__ import annotations
 
 from mission.compile_notice import first_run_notice, start_watching
-from mission.console import EXIT_FAILED, EXIT_OK, InputError, count, positive_seconds, print_json, seed
+from mission.console import (
+    EXIT_FAILED,
+    EXIT_OK,
+    InputError,
+    count,
+    positive_seconds,
+    print_json,
+    seed,
+)
 
 __all__ = ["add_route_arguments", "add_path_arguments", "add_planners_arguments", "route_command", "path_command",
            "planners_command"]
@@ -132,7 +140,13 @@ def planners_command(args) -> int:
 def path_command(args) -> int:
     """``synchron path``: plan the scenario's ``[leg]``."""
     from mission.io import check_output_dir
-    from mission.leg_output import DEPARTURE_FILE, LEG_FILES, PARETO_FILE, leg_samples, write_leg_outputs
+    from mission.leg_output import (
+        DEPARTURE_FILE,
+        LEG_FILES,
+        PARETO_FILE,
+        leg_samples,
+        write_leg_outputs,
+    )
     from mission.problems import check_planner_specs, leg_problem
     from models.scenario import load_scenario
 

@@ -64,7 +64,11 @@ def route_problem_from_scenario(scenario) -> RouteProblem:
     from functools import partial
 
     from mission.lopp import LOPP
-    from mission.survey_tasks import build_survey_tasks, pattern_problem, scenario_belief
+    from mission.survey_tasks import (
+        build_survey_tasks,
+        pattern_problem,
+        scenario_belief,
+    )
     from mission.tomp import TOMP
 
     check_planner_specs(scenario)

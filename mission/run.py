@@ -105,14 +105,16 @@ def run_command(args) -> int:
     from mission.console import InputError
 
     if args.export:
-        from mission.exporters import FORMATS  # numpy and the exporters only when asked for
+        from mission.exporters import (
+            FORMATS,  # numpy and the exporters only when asked for
+        )
     for fmt in args.export:
         if fmt not in FORMATS:
             raise InputError(f"--export: unknown format '{fmt}'; known: {', '.join(FORMATS)}")
     out, scen, route, path = prepare_run(args, output_names(args))
 
-    from mission.io import atomic_write_json
     from mission.departure import write_departure_figure
+    from mission.io import atomic_write_json
     from mission.report import plot_leg_adaptation, plot_mission, plot_time_management
     from mission.synchron import run_mission
 

@@ -64,10 +64,18 @@ from dataclasses import replace
 import numpy as np
 
 from mission.budgets import planner_budgets
-from mission.config import MissionConfig, check_update_count
 from mission.chance import ChanceConstraint
-from mission.guard import (BatteryGuard, Endurance, EnergyEndurance, LearnedReserve, LegInProgress, RestOfRoute,
-                           Verdict, learned_reserve)
+from mission.config import MissionConfig, check_update_count
+from mission.guard import (
+    BatteryGuard,
+    Endurance,
+    EnergyEndurance,
+    LearnedReserve,
+    LegInProgress,
+    RestOfRoute,
+    Verdict,
+    learned_reserve,
+)
 from mission.leg import LegFlight
 from mission.lopp import LOPP, Belief
 from mission.records import LegRecord, MissionRecord

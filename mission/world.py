@@ -32,7 +32,11 @@ from mission.sonar import Sonar
 from models import linalg
 from models.obstacles import Obstacles
 from planners.base import PathProblem
-from planners.path.evaluation import evaluate_paths, max_piece_length, refined_travel_time
+from planners.path.evaluation import (
+    evaluate_paths,
+    max_piece_length,
+    refined_travel_time,
+)
 
 __all__ = ["World", "Flight", "SimulatedRun", "merge_judgements", "timed_clearances", "TRACK_WINDOW_S",
            "TRACK_MIN_SPAN_S"]

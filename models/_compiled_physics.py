@@ -208,7 +208,14 @@ def _gridded_term(f):
 
 def _flatten(field, scale: float, tfix, t_max: float, terms: list, bias: np.ndarray) -> float:
     """Append field's terms (kind, ints, floats, scale, tfix); add its bias. Returns its t_cover."""
-    from models.ocean import FrozenField, GriddedCurrent, LambVortexField, ShearCurrent, SumField, UniformCurrent
+    from models.ocean import (
+        FrozenField,
+        GriddedCurrent,
+        LambVortexField,
+        ShearCurrent,
+        SumField,
+        UniformCurrent,
+    )
 
     kind = type(field)
     t_val = math.nan if tfix is None else float(tfix)

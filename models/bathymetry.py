@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from models.limits import check_memory
 from models.errors import ScenarioError
+from models.limits import check_memory
 
 __all__ = ["Bathymetry", "ELEVATION_NAMES", "CURRENT_FILE_NAMES"]
 

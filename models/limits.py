@@ -16,9 +16,9 @@ accept finer grids); the command line refuses any other value with exit 2
 """
 from __future__ import annotations
 
-from models.errors import InputError
-
 import os
+
+from models.errors import InputError
 
 __all__ = ["MEMORY_SHARE", "MAX_BYTES", "MemoryLimitError", "total_memory_bytes", "memory_limit_bytes",
            "memory_limit_from_env", "check_memory"]

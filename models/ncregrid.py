@@ -34,8 +34,15 @@ import numpy as np
 
 from models.errors import ScenarioError
 from models.ncfiles import sibling_key
-from models.ncgrid import (Horizontal, box_perimeter, interpolation_weights, local_grid, local_grid_shape,
-                           regrid_regular, wrap)
+from models.ncgrid import (
+    Horizontal,
+    box_perimeter,
+    interpolation_weights,
+    local_grid,
+    local_grid_shape,
+    regrid_regular,
+    wrap,
+)
 
 __all__ = ["Part", "Regridded", "Target", "NODE_TOLERANCE", "MAX_VALUES", "AUTO_MAX_VALUES", "cutout", "check_coverage",
            "start_resolution", "regrid", "choose_resolution", "scalar_on", "refuse_too_fine", "values_limit",

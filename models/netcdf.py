@@ -78,12 +78,38 @@ import numpy as np
 
 from models.ensemble import CurrentEnsemble
 from models.errors import ScenarioError
-from models.ncfiles import (Catalogue, NetcdfFiles, attr, convert_factor, expand_paths, plain_errors,
-                            sibling_key)
-from models.ncgrid import (Horizontal, basis_from_angle, box_perimeter, candidates, grid_basis,
-                           interpolation_weights, is_lat, is_lon, local_grid, regrid_regular)
-from models.ncregrid import (MAX_VALUES, NODE_TOLERANCE, Part, Target, check_coverage, choose_resolution, cutout,
-                             scalar_on, start_resolution)
+from models.ncfiles import (
+    Catalogue,
+    NetcdfFiles,
+    attr,
+    convert_factor,
+    expand_paths,
+    plain_errors,
+    sibling_key,
+)
+from models.ncgrid import (
+    Horizontal,
+    basis_from_angle,
+    box_perimeter,
+    candidates,
+    grid_basis,
+    interpolation_weights,
+    is_lat,
+    is_lon,
+    local_grid,
+    regrid_regular,
+)
+from models.ncregrid import (
+    MAX_VALUES,
+    NODE_TOLERANCE,
+    Part,
+    Target,
+    check_coverage,
+    choose_resolution,
+    cutout,
+    scalar_on,
+    start_resolution,
+)
 from models.nctime import describe as describe_times
 from models.nctime import join, mission_seconds, parse_start_time, time_axis, warn_gaps
 from models.ocean import GriddedCurrent

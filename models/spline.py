@@ -44,7 +44,9 @@ def clamped_knots(n_ctrl: int, degree: int) -> np.ndarray:
 
 @lru_cache(maxsize=64)
 def _basis(n_ctrl: int, n_samples: int, degree: int, nu: int) -> np.ndarray:
-    from scipy.interpolate import BSpline  # (scipy.interpolate costs half a second to import)
+    from scipy.interpolate import (
+        BSpline,  # (scipy.interpolate costs half a second to import)
+    )
 
     k = min(degree, n_ctrl - 1)
     knots = clamped_knots(n_ctrl, k)

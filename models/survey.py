@@ -41,8 +41,8 @@ from pathlib import Path
 
 import numpy as np
 
-from models.network import OperationNetwork
 from models.errors import ScenarioError
+from models.network import OperationNetwork
 
 __all__ = ["Waypoint", "Task", "Survey", "read_survey", "load_network"]
 

@@ -52,8 +52,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from models.ocean import (CurrentField, FrozenField, GriddedCurrent, LambVortexField, ShearCurrent, SumField,
-                          TidalCurrent, UniformCurrent)
+from models.ocean import (
+    CurrentField,
+    FrozenField,
+    GriddedCurrent,
+    LambVortexField,
+    ShearCurrent,
+    SumField,
+    TidalCurrent,
+    UniformCurrent,
+)
 
 __all__ = ["Uncertainty", "Ensemble", "affine", "continued", "DEFAULT_MEMBERS", "MODES"]
 

@@ -529,7 +529,9 @@ class PathPlannerBase(Planner):
         by the shared evaluation like any other."""
         if problem.distance_m >= 1e-6:
             return None
-        from planners.path.evaluation import path_result  # (below this module: it judges PathResults)
+        from planners.path.evaluation import (
+            path_result,  # (below this module: it judges PathResults)
+        )
 
         res = path_result(problem, np.array([problem.start, problem.goal]),
                           message="start equals goal: the trivial path")

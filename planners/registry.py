@@ -16,7 +16,16 @@ import importlib
 from importlib.metadata import entry_points
 
 from models.errors import InputError
-from planners.base import MIN_CAP_S, PathResult, Planner, ProblemError, RouteResult, Status, Termination, better
+from planners.base import (
+    MIN_CAP_S,
+    PathResult,
+    Planner,
+    ProblemError,
+    RouteResult,
+    Status,
+    Termination,
+    better,
+)
 
 __all__ = ["register", "make", "available", "describe", "Chain", "SpecError", "parse_spec"]
 

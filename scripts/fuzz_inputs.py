@@ -35,12 +35,25 @@ from pathlib import Path
 _ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(_ROOT), str(_ROOT / "tests")]
 
+from fuzz_cases import (  # noqa: E402
+    BASE_SCENARIO,
+    instance_files,
+    names_a_key,
+    scenario_texts,
+    to_toml,
+)
+from fuzz_edges import (  # noqa: E402
+    OUTPUT_COMMANDS,
+    TARGET_KINDS,
+    compare_argv,
+    edit_record,
+    env_values,
+    make_target,
+    record_edits,
+    untouched,
+)
 from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
-
-from fuzz_cases import BASE_SCENARIO, instance_files, names_a_key, scenario_texts, to_toml  # noqa: E402
-from fuzz_edges import (OUTPUT_COMMANDS, TARGET_KINDS, compare_argv, edit_record, env_values,  # noqa: E402
-                        make_target, record_edits, untouched)
 from scenario_ranges import ranged_texts  # noqa: E402
 
 

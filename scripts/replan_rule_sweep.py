@@ -28,7 +28,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 def _fly(args) -> dict:
     """One mission of the suite's case ``params`` under the rule (share, seconds)."""
-    from comparisons.suites.mission_common import mission_metrics, mission_scenario, split_spec
+    from comparisons.suites.mission_common import (
+        mission_metrics,
+        mission_scenario,
+        split_spec,
+    )
     from mission.synchron import run_mission
 
     params, job_seed, (share, seconds), spec = args

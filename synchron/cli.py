@@ -29,8 +29,15 @@ import argparse
 import os
 import sys
 
-from mission.console import (EXIT_BAD_INPUT, EXIT_INTERRUPTED, OneLineParser, StdoutError, checked_stdout,
-                              exit_process, guarded)
+from mission.console import (
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    OneLineParser,
+    StdoutError,
+    checked_stdout,
+    exit_process,
+    guarded,
+)
 
 __all__ = ["build_parser", "main", "entry"]
 
@@ -80,9 +87,11 @@ def main(argv=None) -> int:
     except StdoutError as exc:
         print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from models._memory import keep_memory_from_env  # ctypes and os only: the answer stays fast
-    from models._threads import threads_from_env  # os and threading only
     from mission.compile_notice import notice_setting_from_env  # os and sys only
+    from models._memory import (
+        keep_memory_from_env,  # ctypes and os only: the answer stays fast
+    )
+    from models._threads import threads_from_env  # os and threading only
     from models.limits import memory_limit_from_env  # os only
 
     try:

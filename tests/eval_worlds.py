@@ -4,7 +4,14 @@ import shapely
 
 from models.bathymetry import Bathymetry
 from models.obstacles import Obstacles
-from models.ocean import FrozenField, GriddedCurrent, LambVortexField, ShearCurrent, SumField, UniformCurrent
+from models.ocean import (
+    FrozenField,
+    GriddedCurrent,
+    LambVortexField,
+    ShearCurrent,
+    SumField,
+    UniformCurrent,
+)
 from models.spline import sample_spline
 from models.terrain import Raster, Terrain
 from models.vehicle import VehicleLimits

@@ -16,9 +16,8 @@ import socket
 import stat
 from pathlib import Path
 
-from hypothesis import strategies as st
-
 from fuzz_cases import _ODD_NUMBERS, odd_values
+from hypothesis import strategies as st
 
 __all__ = ["TARGET_KINDS", "make_target", "untouched", "record_edits", "edit_record", "compare_argv",
            "ENV_VARIABLES", "env_values", "OUTPUT_COMMANDS"]

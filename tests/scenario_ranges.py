@@ -19,9 +19,9 @@ import json
 import math
 from pathlib import Path
 
+from fuzz_cases import BASE_SCENARIO, to_toml
 from hypothesis import strategies as st
 
-from fuzz_cases import BASE_SCENARIO, to_toml
 from models.scenario.schema import OBSTACLE_KEYS, VORTEX_KEYS, Key, schema_tables
 
 __all__ = ["RANGED_KEYS", "in_range", "ranged_docs", "ranged_texts", "WCOFS", "NETCDF_BASE"]

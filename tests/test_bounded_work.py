@@ -7,10 +7,10 @@ from __future__ import annotations
 import tracemalloc
 
 import pytest
+from scenario_ranges import WCOFS
 
 from models.limits import MemoryLimitError
 from models.scenario import load_scenario
-from scenario_ranges import WCOFS
 
 NETCDF = f"""
 base = "none"
@@ -35,8 +35,9 @@ def _peak_while(build) -> tuple[Exception | None, float]:
 
 def _traced(build):
     """(what ``build()`` raised, what it returned, the peak of Python's allocations meanwhile, bytes)."""
-    import models.netcdf  # noqa: F401 - imported before the tracing (xarray's first import is slow under it)
     import xarray  # noqa: F401
+
+    import models.netcdf  # noqa: F401 - imported before the tracing (xarray's first import is slow under it)
 
     tracemalloc.start()
     try:
@@ -116,10 +117,9 @@ def test_the_refinement_cuts_a_path_into_at_most_the_cap(backend):
     today); the evaluation keeps to MAX_REFINED_PIECES and says so."""
     import numpy as np
 
+    from planners.path._compiled_evaluation import warm_up_once
     from planners.path.evaluation import evaluate_paths, max_piece_length
     from planners.path.verdict import MAX_REFINED_PIECES
-
-    from planners.path._compiled_evaluation import warm_up_once
 
     warm_up_once()  # the kernels compiled (or loaded) before the tracing
     prob = _tiny_core_problem(evolve=True)
@@ -172,6 +172,7 @@ def test_worlds_without_a_fine_length_scale_are_refined_as_before():
 def test_planners_keep_their_cap_on_a_tiny_core_field(spec, cap):
     """Today the reference takes 8.4 s at a 3 s cap, OMPL 6.4 s at 1 s, firefly asks for 353 GiB."""
     from caps import within_cap
+
     from planners.base import Termination
     from planners.registry import make
 

@@ -2,9 +2,12 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from comparisons.calibration import calibration_figure, calibration_table, wilson_interval
+from comparisons.calibration import (
+    calibration_figure,
+    calibration_table,
+    wilson_interval,
+)
 
 
 def test_calibrated_predictions_are_within_two_points_and_optimistic_ones_are_not():

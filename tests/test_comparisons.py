@@ -21,7 +21,13 @@ import pytest
 
 from comparisons import stats
 from comparisons.cases import uniform_problem
-from comparisons.report import Report, assemble, ompl_log_text, summary_rows, write_report
+from comparisons.report import (
+    Report,
+    assemble,
+    ompl_log_text,
+    summary_rows,
+    write_report,
+)
 from comparisons.runner import execute, overrun, plan_jobs, run_seed, sweep
 from comparisons.store import REFERENCE, Store, row_key
 from comparisons.suites import Case, Suite, cached_problem, register_suite

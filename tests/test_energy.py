@@ -11,12 +11,18 @@ import math
 import numpy as np
 import pytest
 
-from models.energy import ENERGY, EnergyModel, Objective, best_constant_speed, drag_k, still_water_best_speed
+from models.energy import (
+    ENERGY,
+    EnergyModel,
+    Objective,
+    best_constant_speed,
+    drag_k,
+    still_water_best_speed,
+)
 from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits
 from planners.base import PathProblem, Termination
-from planners.path.evaluation import evaluate_paths, path_result
-from planners.path.evaluation import best_speeds
+from planners.path.evaluation import best_speeds, evaluate_paths, path_result
 from planners.path.speed_profile import knot_profile, piece_optimum, speed_rate
 from planners.registry import make
 

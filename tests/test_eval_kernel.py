@@ -16,7 +16,13 @@ import shapely
 
 from models import _compiled_physics as K
 from models.obstacles import Obstacles
-from models.ocean import CurrentField, FrozenField, GriddedCurrent, LambVortexField, UniformCurrent
+from models.ocean import (
+    CurrentField,
+    FrozenField,
+    GriddedCurrent,
+    LambVortexField,
+    UniformCurrent,
+)
 from models.terrain import Raster, Terrain
 from models.vehicle import travel_time
 from planners.base import PathProblem
@@ -278,7 +284,14 @@ def test_the_warm_up_compiles_every_kernel_signature_the_evaluation_uses():
     from models import _compiled_physics as K
     from models.bathymetry import Bathymetry
     from models.obstacles import Obstacles
-    from models.ocean import FrozenField, GriddedCurrent, LambVortexField, ShearCurrent, SumField, UniformCurrent
+    from models.ocean import (
+        FrozenField,
+        GriddedCurrent,
+        LambVortexField,
+        ShearCurrent,
+        SumField,
+        UniformCurrent,
+    )
     from models.terrain import Terrain
     from planners.path import _compiled_evaluation as C
     from planners.path.evaluation import evaluate_paths

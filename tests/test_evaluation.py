@@ -9,7 +9,11 @@ from models.ocean import UniformCurrent
 from models.spline import resample_polyline, straight_control_points
 from models.vehicle import VehicleLimits
 from planners.base import PathProblem
-from planners.path.evaluation import DEFAULT_PENALTY_S_PER_M, evaluate_paths, path_result
+from planners.path.evaluation import (
+    DEFAULT_PENALTY_S_PER_M,
+    evaluate_paths,
+    path_result,
+)
 
 
 def problem(**kw):

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synchron.cli import main
 from models.scenario import load_scenario
+from synchron.cli import main
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 FIREFLY = "firefly:iterations=20,fireflies=24"  # the examples' planner, on a smaller work budget

@@ -12,10 +12,18 @@ import numpy as np
 import pytest
 
 import mission.io
-from models.errors import InputError
 from mission.export_command import export_command
-from mission.exporters import EXTENSIONS, FORMATS, ExportError, ExportOptions, default_path, export_files, export_record
+from mission.exporters import (
+    EXTENSIONS,
+    FORMATS,
+    ExportError,
+    ExportOptions,
+    default_path,
+    export_files,
+    export_record,
+)
 from mission.exporters.moos import moos_local, moos_to_geo
+from models.errors import InputError
 from models.geo import LocalFrame
 
 ORIGIN = (-35.10, 138.42)

@@ -11,8 +11,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from mission.figures import (leg_adaptation_figure, mission_figure, plan_colours, plan_labels,  # noqa: E402
-                             time_management_figure)
+from mission.figures import (  # noqa: E402
+    leg_adaptation_figure,
+    mission_figure,
+    plan_colours,
+    plan_labels,
+    time_management_figure,
+)
 from mission.maps import in_view, unnamed_marks  # noqa: E402
 from mission.palette import MIN_PLAN_DIFFERENCE, PLAN_COLOURS, colour_difference, lab  # noqa: E402
 from models.scenario import load_scenario  # noqa: E402

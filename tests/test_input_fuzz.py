@@ -13,10 +13,10 @@ import io
 import tempfile
 from pathlib import Path
 
+from fuzz_cases import instance_files, names_a_key, planner_specs, scenario_texts
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from fuzz_cases import instance_files, names_a_key, planner_specs, scenario_texts
 from synchron.cli import main
 
 FUZZ = settings(max_examples=200, deadline=None, derandomize=True, database=None,

@@ -15,12 +15,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synchron.cli import main
-from mission.io import OutputError, atomic_write_text, check_output_dir, remove_stale_temporaries
+from mission.io import (
+    OutputError,
+    atomic_write_text,
+    check_output_dir,
+    remove_stale_temporaries,
+)
 from models import limits
 from models.limits import MemoryLimitError, check_memory, memory_limit_bytes
 from models.scenario import MAX_WORLD_UPDATES, ScenarioError, load_scenario
 from planners.route.instances import InstanceError, load_instance
+from synchron.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -9,10 +9,8 @@ import subprocess
 import sys
 
 import pytest
-
 from test_export import make_record
 from test_input_limits import REPO, run_cli
-
 
 # ----------------------------------------------------------------------- synchron compare
 

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from synchron.cli import main
 from mission.estimates import estimate_edges
 from mission.synchron import run_mission
 from models.ocean import UniformCurrent
 from models.scenario import load_scenario
 from models.terrain import Terrain
+from synchron.cli import main
 
 SMALL = """
 base = "none"

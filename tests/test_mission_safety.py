@@ -6,10 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from synchron.cli import main
 from mission.sonar import Sonar, in_view
 from mission.synchron import learned_reserve, run_mission
 from models.scenario import load_scenario
+from synchron.cli import main
 
 LINE = """
 base = "none"

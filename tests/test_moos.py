@@ -24,8 +24,15 @@ import numpy as np
 import pytest
 
 from mission.moos.alog import read_alog
-from mission.moos.client import (Message, MoosClient, MoosError, pack_message, pack_packet, unpack_message,
-                                 unpack_packet)
+from mission.moos.client import (
+    Message,
+    MoosClient,
+    MoosError,
+    pack_message,
+    pack_packet,
+    unpack_message,
+    unpack_packet,
+)
 
 DATA = Path(__file__).parent / "data" / "moos"
 

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from synchron.cli import main
 from models.geo import LocalFrame
 from models.netcdf import load_current, load_water_map
 from models.ocean import GriddedCurrent
 from models.scenario import ScenarioError, load_scenario
+from synchron.cli import main
 
 DATA = Path(__file__).parent / "data" / "ocean"
 WCOFS = DATA / "WCOFS_subset.nc"

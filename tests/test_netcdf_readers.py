@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from synchron.cli import main
 from models.ensemble import CurrentEnsemble
 from models.geo import LocalFrame
 from models.netcdf import NODE_TOLERANCE, load_current, load_ensemble
 from models.ocean import GriddedCurrent
 from models.scenario import ScenarioError, load_scenario
+from synchron.cli import main
 from tests.test_netcdf_models import WCOFS, node, rotated_grid, wcofs_rho_expected
 
 FRAME = LocalFrame(68.0, 13.0)  # off Lofoten, where the Norwegian 4 km model runs

@@ -52,9 +52,10 @@ def test_random_along_keeps_ends_clear():
 
 
 def test_a_drifting_obstacle_reflects_off_the_coast():
+    from shapely.geometry import box
+
     from models.obstacles import step_in_water
     from models.terrain import Terrain
-    from shapely.geometry import box
 
     # land east of x = 1000: a step east from x = 930 m (radius 50) would end 30 m from the coast
     land = Terrain.from_polygons([box(1000, -5000, 6000, 5000)], (0.0, 2000.0), (-1000.0, 1000.0), resolution_m=10)

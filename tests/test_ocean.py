@@ -5,8 +5,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from models.ocean import (LAMB_PEAK_FACTOR, GriddedCurrent, LambVortexField, ShearCurrent, SumField,
-                          UniformCurrent, lamb_oseen_velocity)
+from models.ocean import (
+    LAMB_PEAK_FACTOR,
+    GriddedCurrent,
+    LambVortexField,
+    ShearCurrent,
+    SumField,
+    UniformCurrent,
+    lamb_oseen_velocity,
+)
 
 
 def casadi_eval(field, pts, ts, t_window=None):

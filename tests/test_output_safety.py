@@ -10,10 +10,10 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from mission.io import OutputError, atomic_write_text, check_output_file
 from test_export import make_record
 from test_input_limits import REPO, run_cli
+
+from mission.io import OutputError, atomic_write_text, check_output_file
 
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 

@@ -26,8 +26,8 @@ from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits, straight_uniform_time
 from planners.base import PathProblem, Status, Termination
 from planners.path.casadi_nlp import CasadiPlanner, ipopt_status, ipopt_stopped_by
-from planners.path.warm_start import warm_start_candidate
 from planners.path.firefly import FireflyPlanner
+from planners.path.warm_start import warm_start_candidate
 from planners.registry import make
 from tests.caps import within_cap
 

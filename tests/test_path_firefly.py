@@ -20,8 +20,8 @@ from models.ocean import LambVortexField, UniformCurrent
 from models.vehicle import VehicleLimits, straight_uniform_time
 from planners.base import PathProblem, PathResult, Status, Termination
 from planners.path.candidates import path_family, search_box
-from planners.path.warm_start import fit_control_points, warm_start_candidate
 from planners.path.firefly import FireflyPlanner
+from planners.path.warm_start import fit_control_points, warm_start_candidate
 from planners.registry import make
 from tests.caps import within_cap
 

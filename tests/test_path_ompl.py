@@ -19,10 +19,21 @@ from tests.caps import within_cap
 
 pytest.importorskip("ompl")
 
-from comparisons.cases import ZERMELO_OPTIMUM_S, uniform_problem, vortex_problem, zermelo_problem  # noqa: E402
+from test_path_reference import coast_problem, land_clearance, obstacle_clearance  # noqa: E402
+
+from comparisons.cases import (  # noqa: E402
+    ZERMELO_OPTIMUM_S,
+    uniform_problem,
+    vortex_problem,
+    zermelo_problem,
+)
 from models.obstacles import Obstacles  # noqa: E402
 from models.ocean import UniformCurrent  # noqa: E402
-from models.vehicle import MIN_GROUND_SPEED_FRACTION, ground_speed, straight_uniform_time  # noqa: E402
+from models.vehicle import (  # noqa: E402
+    MIN_GROUND_SPEED_FRACTION,
+    ground_speed,
+    straight_uniform_time,
+)
 from planners.base import PathProblem, Status, Termination  # noqa: E402
 from planners.path.ompl_sampling import (  # noqa: E402
     REFUSED_PLANNERS,
@@ -31,7 +42,6 @@ from planners.path.ompl_sampling import (  # noqa: E402
     _scalar_ground_speed,
 )
 from planners.registry import SpecError, make  # noqa: E402
-from test_path_reference import coast_problem, land_clearance, obstacle_clearance  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

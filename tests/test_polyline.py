@@ -4,7 +4,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from models.polyline import approach, project_onto_pieces, remainder, resample_by_arc_length, resampled_remainder
+from models.polyline import (
+    approach,
+    project_onto_pieces,
+    remainder,
+    resample_by_arc_length,
+    resampled_remainder,
+)
 
 
 def line(n=11, length=1000.0):

@@ -5,7 +5,15 @@ import pytest
 
 import planners.registry as reg
 from comparisons.cases import uniform_problem
-from planners.base import PathPlannerBase, PathResult, RouteProblem, RoutePlannerBase, RouteResult, Status, Termination
+from planners.base import (
+    PathPlannerBase,
+    PathResult,
+    RoutePlannerBase,
+    RouteProblem,
+    RouteResult,
+    Status,
+    Termination,
+)
 from planners.path.evaluation import path_result
 from planners.registry import Chain, SpecError, describe, make, parse_spec
 

@@ -11,13 +11,23 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from synchron.cli import main  # noqa: E402
-from mission.figures import (leg_adaptation_figure, mission_figure, plan_colours,  # noqa: E402
-                             time_management_figure)
+from mission.figures import (  # noqa: E402
+    leg_adaptation_figure,
+    mission_figure,
+    plan_colours,
+    time_management_figure,
+)
 from mission.maps import unnamed_marks  # noqa: E402
-from mission.report import ENERGY_COLUMNS, TABLE2_COLUMNS, search_outcome, table2, table2_legend  # noqa: E402
+from mission.report import (  # noqa: E402
+    ENERGY_COLUMNS,
+    TABLE2_COLUMNS,
+    search_outcome,
+    table2,
+    table2_legend,
+)
 from mission.synchron import run_mission  # noqa: E402
 from models.scenario import load_scenario  # noqa: E402
+from synchron.cli import main  # noqa: E402
 
 SCENARIO = """
 base = "none"
@@ -371,7 +381,12 @@ def test_animation_frames_and_marks(mission, tmp_path):
 
 
 def test_comparison_box_plots_and_convergence_figures():
-    from comparisons.plots import box_plot, convergence_plot, metric_label, relative_error_series
+    from comparisons.plots import (
+        box_plot,
+        convergence_plot,
+        metric_label,
+        relative_error_series,
+    )
 
     assert metric_label("travel_time_s") == "travel time (s)"
     assert metric_label("fuel_used_km") == "fuel used (km)"

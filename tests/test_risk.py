@@ -85,7 +85,6 @@ def test_members_that_cannot_fly_the_route_cap_p_home():
 
 def _network(positions):
     P = np.asarray(positions, float)
-    n = len(P)
     return P, edge_geometry(P, samples=40)
 
 

@@ -7,8 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from planners.route.instances import (DATA_ROOT, _explicit_matrix, classic_instances, known_value, load_instance,
-                                      oplib_instances, tsplib_distances)
+from planners.route.instances import (
+    DATA_ROOT,
+    _explicit_matrix,
+    classic_instances,
+    known_value,
+    load_instance,
+    oplib_instances,
+    tsplib_distances,
+)
 
 pytestmark = pytest.mark.skipif(not DATA_ROOT.is_dir(), reason="benchmark data not available")
 

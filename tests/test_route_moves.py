@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from planners.base import RouteProblem, Termination
-from planners.route import data as route_data, moves
+from planners.route import data as route_data
+from planners.route import moves
 from planners.route.data import EPS
 
 
@@ -248,7 +249,7 @@ def test_granular_insertion_reaches_a_full_insertion_optimum():
 
 
 def test_aco_switches_to_the_large_graph_settings_above_the_threshold():
-    from planners.route.aco import ACOPlanner, DEFAULTS
+    from planners.route.aco import DEFAULTS, ACOPlanner
 
     a = ACOPlanner()
     small, large = a.settings(50), a.settings(151)

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from planners import make
-from planners.registry import SpecError
 from planners.base import RouteProblem, RouteResult, Status, Termination
-from planners.route import data as route_data, moves
+from planners.registry import SpecError
+from planners.route import data as route_data
+from planners.route import moves
 from planners.route.instances import DATA_ROOT, known_value, load_instance
 
 HAVE_DATA = DATA_ROOT.is_dir()

@@ -129,8 +129,8 @@ def test_missing_file():
 
 
 def test_bathymetry_limits_the_depth_of_a_leg():
-    from planners.path.evaluation import evaluate_paths
     from models.spline import straight_control_points
+    from planners.path.evaluation import evaluate_paths
 
     s = load_scenario(text='base = "none"\n'
                            '[bathymetry]\nsource = "synthetic"\nkind = "slope"\nshallow_m = 20\ndeep_m = 200\n'

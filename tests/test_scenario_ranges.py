@@ -20,13 +20,13 @@ import re
 import time
 
 import pytest
-from hypothesis import HealthCheck, Phase, example, given, settings
-from hypothesis import strategies as st
-
 from caps import cap_limit_s
 from fuzz_cases import names_a_key, to_toml
-from models.limits import memory_limit_bytes
+from hypothesis import HealthCheck, Phase, example, given, settings
+from hypothesis import strategies as st
 from scenario_ranges import NETCDF_BASE, ranged_texts
+
+from models.limits import memory_limit_bytes
 from synchron.cli import main
 
 EXAMPLES = int(os.environ.get("SYNCHRON_RANGE_EXAMPLES", "24"))

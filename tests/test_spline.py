@@ -4,8 +4,15 @@ import math
 import numpy as np
 import pytest
 
-from models.spline import (basis_matrix, piece_yaw_pitch, polyline_length, sample_spline, spline_curvature,
-                           straight_control_points, yaw_rate)
+from models.spline import (
+    basis_matrix,
+    piece_yaw_pitch,
+    polyline_length,
+    sample_spline,
+    spline_curvature,
+    straight_control_points,
+    yaw_rate,
+)
 
 
 @pytest.mark.parametrize("n_ctrl", [2, 3, 5, 8, 12])

@@ -5,8 +5,14 @@ from pathlib import Path
 
 import pytest
 
-from planners.problems import (LEGACY_STATUS, STATUS_MEANINGS, PathResult, RouteResult, Status,
-                               settled_status)
+from planners.problems import (
+    LEGACY_STATUS,
+    STATUS_MEANINGS,
+    PathResult,
+    RouteResult,
+    Status,
+    settled_status,
+)
 from planners.status_table import status_markdown
 from synchron.cli import main
 

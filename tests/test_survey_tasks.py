@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import shapely
 
-from models.geo import LocalFrame
-from models.scenario import load_scenario
 from mission.problems import route_problem_from_scenario
 from mission.survey_tasks import build_survey_tasks
+from models.geo import LocalFrame
+from models.scenario import load_scenario
 from planners.base import Termination
 from planners.registry import make
 from synchron.cli import main
@@ -144,9 +144,9 @@ def test_a_survey_edge_is_its_pattern_priced_both_ways_in_the_current(tmp_path):
     a = survey.areas[0].tasks[0]
     fwd, rev = problem.travel_time[a.entry, a.exit], problem.travel_time[a.exit, a.entry]
     assert fwd != pytest.approx(rev, rel=1e-3)  # the current along the lines: each way its own time
-    from planners.path.evaluation import path_result
     from mission.lopp import LOPP
     from mission.survey_tasks import pattern_problem, scenario_belief
+    from planners.path.evaluation import path_result
 
     lopp, belief = LOPP("straight", rescue=""), scenario_belief(scen)
     for (i, j), t in (((a.entry, a.exit), fwd), ((a.exit, a.entry), rev)):

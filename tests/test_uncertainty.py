@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from models.ocean import (LAMB_PEAK_FACTOR, FrozenField, GriddedCurrent, LambVortexField, ShearCurrent, SumField,
-                          UniformCurrent)
+from models.ocean import (
+    LAMB_PEAK_FACTOR,
+    FrozenField,
+    GriddedCurrent,
+    LambVortexField,
+    ShearCurrent,
+    SumField,
+    UniformCurrent,
+)
 from models.uncertainty import Uncertainty, affine, continued
 from models.vehicle import travel_time
 

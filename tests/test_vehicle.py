@@ -10,8 +10,13 @@ from scipy.optimize import brentq
 
 from models.ocean import GriddedCurrent, ShearCurrent, UniformCurrent
 from models.spline import straight_control_points
-from models.vehicle import (MIN_GROUND_SPEED_FRACTION, body_velocity, ground_speed, straight_uniform_time,
-                            travel_time)
+from models.vehicle import (
+    MIN_GROUND_SPEED_FRACTION,
+    body_velocity,
+    ground_speed,
+    straight_uniform_time,
+    travel_time,
+)
 
 V = 2.5
 

@@ -61,14 +61,14 @@ pickled), so a suite must be importable in the worker processes.
 """
 from __future__ import annotations
 
-from models.errors import InputError
-
 import importlib
 import importlib.util
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
+
+from models.errors import InputError
 
 __all__ = [
     "MAX_CASES",

@@ -13,7 +13,11 @@ from __future__ import annotations
 from pathlib import Path
 
 from comparisons.suites import Case, Suite, register_suite
-from comparisons.suites.mission_common import check_mission_spec, mission_scenario, run_mission_row
+from comparisons.suites.mission_common import (
+    check_mission_spec,
+    mission_scenario,
+    run_mission_row,
+)
 
 __all__ = ["PaperTable2"]
 

@@ -20,7 +20,12 @@ import math
 
 from comparisons.cases import coast_terrain, vortex_problem
 from comparisons.suites import MAX_CASES, Case, Suite, cached_problem, register_suite
-from comparisons.suites.common import path_extra, path_metrics, record_population_stats, thin
+from comparisons.suites.common import (
+    path_extra,
+    path_metrics,
+    record_population_stats,
+    thin,
+)
 
 __all__ = ["PathVortex", "PathVortexCoast", "MAP_CASES"]
 

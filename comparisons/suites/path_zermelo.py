@@ -10,10 +10,14 @@ planner's discretisation).
 """
 from __future__ import annotations
 
-
 import numpy as np
 
-from comparisons.cases import ZERMELO_OPTIMUM_S, uniform_problem, zermelo_min_time, zermelo_problem
+from comparisons.cases import (
+    ZERMELO_OPTIMUM_S,
+    uniform_problem,
+    zermelo_min_time,
+    zermelo_problem,
+)
 from comparisons.suites import Case, Suite, cached_problem, ratio, register_suite
 from comparisons.suites.common import path_metrics
 

@@ -29,7 +29,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from comparisons.suites import Case, Suite, SuiteInputError, cached_problem, ratio, register_suite
+from comparisons.suites import (
+    Case,
+    Suite,
+    SuiteInputError,
+    cached_problem,
+    ratio,
+    register_suite,
+)
 from comparisons.suites.common import route_metrics
 
 __all__ = ["RouteOrienteering", "RouteOPLib", "RouteOPLibLarge", "find_data_root"]

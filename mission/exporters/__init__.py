@@ -33,7 +33,13 @@ from pathlib import Path
 from typing import Callable
 
 from mission.exporters import geojson, kml, moos, moos_mission, qgc
-from mission.exporters.common import ExportError, ExportOptions, Mission, Route, mission_from_record
+from mission.exporters.common import (
+    ExportError,
+    ExportOptions,
+    Mission,
+    Route,
+    mission_from_record,
+)
 from mission.exporters.route import build_route
 from mission.exporters.thinning import scenario_problems, simplify
 

@@ -10,12 +10,12 @@ waypoint with ``--waypoints-only``).
 """
 from __future__ import annotations
 
-from models.errors import InputError, shown_value
-
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from models.errors import InputError, shown_value
 
 __all__ = ["ExportError", "Mission", "Route", "RouteLeg", "ExportOptions", "mission_from_record", "geo",
            "lonlat_alt", "join_polylines", "lon180"]

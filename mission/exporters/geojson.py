@@ -18,7 +18,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mission.exporters.common import ExportOptions, Mission, Route, geo, lon180, lonlat_alt
+from mission.exporters.common import (
+    ExportOptions,
+    Mission,
+    Route,
+    geo,
+    lon180,
+    lonlat_alt,
+)
 from mission.exporters.features import waypoint_info
 from mission.io import atomic_write_json
 

@@ -38,8 +38,16 @@ import math
 import numpy as np
 
 from mission.exporters.common import ExportOptions, Mission
-from mission.moos.mission_file import (LOG_NAME, LOGGED, antler_block, global_lines, helm_block, logger_block,
-                                       pid_block, sim_block)
+from mission.moos.mission_file import (
+    LOG_NAME,
+    LOGGED,
+    antler_block,
+    global_lines,
+    helm_block,
+    logger_block,
+    pid_block,
+    sim_block,
+)
 
 __all__ = ["CLIENT_NAME", "MODE", "PATH_UPDATES", "HOLD_UPDATES", "DEPTH_UPDATES", "UPDATE_RESULT", "DONE",
            "NAV_VARS", "SUBSCRIBED", "BRIDGE_LOGGED", "ITER_GAPS", "bhv_text", "mission_text", "bridge_mission", "LOG_NAME"]

@@ -30,7 +30,12 @@ The planners' problems are built from a scenario on the mission floor
 (:mod:`mission.problems`): the world knows no planner.
 """
 from models.errors import ScenarioError
-from models.scenario.loader import DEFAULT_SCENARIO_NAME, MAX_SCENARIO_BYTES, default_scenario, load_scenario
+from models.scenario.loader import (
+           DEFAULT_SCENARIO_NAME,
+           MAX_SCENARIO_BYTES,
+           default_scenario,
+           load_scenario,
+)
 from models.scenario.reference import reference_markdown
 from models.scenario.schema import AREA_LIMIT_M, MAX_WAYPOINTS, MAX_WORLD_UPDATES
 from models.scenario.world import Scenario

@@ -8,7 +8,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from models.scenario.schema import MAX_WAYPOINTS, MAX_WORLD_UPDATES, TABLE_DOCS, Key, schema_tables
+from models.scenario.schema import (
+    MAX_WAYPOINTS,
+    MAX_WORLD_UPDATES,
+    TABLE_DOCS,
+    Key,
+    schema_tables,
+)
 
 __all__ = ["reference_markdown", "main"]
 

@@ -62,6 +62,13 @@ import numpy as np
 
 from models.spline import piece_geometry
 from models.vehicle import travel_time
+from planners.path.speed_profile import (
+    PASSES,
+    piece_currents,
+    piece_frames,
+    piece_optimum,
+    speed_rate,
+)
 from planners.path.verdict import (  # noqa: F401 (part of this module's interface)
     _AT_END_M,
     _CORNER_RAD,
@@ -77,14 +84,13 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     VIOLATION_TERMS,
     PathEvaluation,
     max_piece_length,
-    path_piece_lengths,
     objective_cost,
+    path_piece_lengths,
     piece_speeds,
     refined_speeds,
     start_turn,
     track_corners,
 )
-from planners.path.speed_profile import PASSES, piece_currents, piece_frames, piece_optimum, speed_rate
 from planners.problems import PathProblem, PathResult, Status
 
 __all__ = ["PathEvaluation", "evaluate_paths", "path_result", "best_speeds", "refine_polylines", "max_piece_length",

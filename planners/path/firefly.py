@@ -66,9 +66,25 @@ import numpy as np
 
 from models import linalg
 from models.spline import basis_matrix
-from planners.base import Param, PathPlannerBase, PathProblem, PathResult, Status, better
-from planners.path._compiled_firefly import firefly_iteration, sampling_bands, spline_samples
-from planners.path.candidates import heading_pin, path_family, pin_start_heading, search_box
+from planners.base import (
+    Param,
+    PathPlannerBase,
+    PathProblem,
+    PathResult,
+    Status,
+    better,
+)
+from planners.path._compiled_firefly import (
+    firefly_iteration,
+    sampling_bands,
+    spline_samples,
+)
+from planners.path.candidates import (
+    heading_pin,
+    path_family,
+    pin_start_heading,
+    search_box,
+)
 from planners.path.evaluation import evaluate_paths, path_result
 from planners.path.infeasibility import evident_infeasibility, infeasible_result
 from planners.path.kinematics_stats import kinematics_stats

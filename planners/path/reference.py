@@ -62,7 +62,11 @@ from models import linalg
 from models.limits import check_memory
 from models.vehicle import travel_time
 from planners.base import Param, PathPlannerBase, PathResult, Status
-from planners.path.evaluation import DEFAULT_PENALTY_S_PER_M, evaluate_paths, path_result
+from planners.path.evaluation import (
+    DEFAULT_PENALTY_S_PER_M,
+    evaluate_paths,
+    path_result,
+)
 from planners.path.lattice import (
     FreeSpace,
     Grid,

@@ -32,7 +32,6 @@ import numpy as np
 
 from models import linalg
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
-from planners.path.verdict import DEFAULT_PENALTY_S_PER_M, start_turn
 
 __all__ = ["piece_optimum", "piece_frames", "piece_currents", "best_rate_table", "estimate_speeds", "knot_profile",
            "knot_weights", "speed_rate", "GRID_POINTS", "GOLDEN_STEPS", "PASSES"]

@@ -42,7 +42,14 @@ import warnings
 
 import numpy as np
 
-from planners.base import Param, RoutePlannerBase, RouteProblem, RouteResult, Status, Termination
+from planners.base import (
+    Param,
+    RoutePlannerBase,
+    RouteProblem,
+    RouteResult,
+    Status,
+    Termination,
+)
 from planners.route import data as route_data
 from planners.route import moves
 from planners.route.data import RouteData

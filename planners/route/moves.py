@@ -33,7 +33,16 @@ import math
 import numpy as np
 from numba import njit
 
-from planners.route.data import EPS, RouteData, edge_times, is_feasible, np_sum, route_time, seq_score, seq_time
+from planners.route.data import (
+    EPS,
+    RouteData,
+    edge_times,
+    is_feasible,
+    np_sum,
+    route_time,
+    seq_score,
+    seq_time,
+)
 
 __all__ = [
     "two_opt", "or_opt", "insert_nodes", "insert_pairs", "replace_nodes", "local_search", "perturb", "add_drop",
