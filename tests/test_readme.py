@@ -1,6 +1,6 @@
 """The README cannot drift: its worked example is the output of the command it names.
 
-The README's "A worked example" block is an excerpt of what `synchron run` prints on the embedded default
+The README's "What a run prints" block is an excerpt of what `synchron run` prints on the embedded default
 scenario; every line of it (but `...`) must appear in the real output. CPU times are the only numbers
 allowed to differ (they depend on the machine): the T_CPU column of Table 2 and the CPU summary (TOM-P, LOP-P,
 the battery guard) are masked.
@@ -19,7 +19,7 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 
 def worked_example_block() -> list[str]:
     text = README.read_text(encoding="utf-8")
-    section = text.split("## A worked example", 1)[1].split("\n## ", 1)[0]
+    section = text.split("## What a run prints", 1)[1].split("\n## ", 1)[0]
     block = section.split("```", 2)[1]
     return [ln for ln in block.splitlines()[1:] if ln.strip()]
 
