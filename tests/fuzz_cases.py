@@ -66,6 +66,7 @@ def to_toml(doc: dict) -> str:
 
 #: a small, fast valid scenario the mutations start from (open water, 6 waypoints)
 BASE_SCENARIO = {
+    "base": "none",
     "seed": 3,
     "area": {"x": [0.0, 4000.0], "y": [0.0, 4000.0], "depth": [0.0, 50.0]},
     "current": {"kind": "uniform", "u": 0.3, "v": -0.2},
