@@ -130,9 +130,11 @@ class MoosWorld:
         return (prev is not None and h is not None and h.kind == "path" and 1 <= n <= len(prev)
                 and np.array_equal(prev[-n:], samples[1:]))
 
-    def follow(self, samples, t0: float) -> MoosRun:
+    def follow(self, samples, t0: float, speeds=None) -> MoosRun:
         """Fly the path ``samples`` (m, 3) the loop planned from mission time
-        ``t0``: handed to the helm, unless it is the rest of the path it flies."""
+        ``t0``: handed to the helm, unless it is the rest of the path it flies.
+        ``speeds`` (m/s per piece, the energy planners' profile) are not handed
+        on yet: the helm flies its waypoint behaviour's speed (the cruise speed)."""
         S = np.asarray(samples, float)
         if self._continues(S):
             return MoosRun(self.link, self.link.current_handover, S, t0)
