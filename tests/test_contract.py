@@ -43,13 +43,18 @@ def test_termination_or_is_the_tighter_of_each_limit():
         a | 5.0
 
 
-def test_a_running_condition_combines_and_starts_with_what_is_left_of_it():
+def test_a_running_condition_combines_and_starts_with_what_is_left_of_it(monkeypatch):
+    import planners.base
+
+    now = [1000.0]  # a clock the test moves (s), not the machine's
+    monkeypatch.setattr(planners.base.time, "perf_counter", lambda: now[0])
     clock = Termination(100.0, evaluations=50).start()
     clock.count(20)
+    now[0] += 4.0
     cut = Termination(300.0, work=3) | clock
-    assert 99.0 < cut.wall_s <= 100.0 and cut.evaluations == 30 and cut.work == 3
+    assert cut.wall_s == 96.0 and cut.evaluations == 30 and cut.work == 3
     again = clock.start()  # a running condition passed to a planner keeps its clock
-    assert again.wall_s < 100.0 and again.evaluations_left() == 30
+    assert again.wall_s == 96.0 and again.evaluations_left() == 30
     with pytest.raises(RuntimeError, match="not been started"):
         Termination(5.0).remaining()
 
