@@ -179,7 +179,7 @@ def test_planners_keep_their_cap_on_a_tiny_core_field(spec, cap):
     prob = _tiny_core_problem(evolve=False)
     with pytest.warns(UserWarning, match="MAX_REFINED_PIECES"):
         res = make("path", spec).plan(prob, Termination(wall_s=cap), seed=0)
-    assert within_cap(res.wall_s, cap), res.wall_s
+    assert within_cap(res, cap), res.wall_s
     assert res.status.value in ("timeout", "violating", "infeasible") and res.samples is not None
 
 

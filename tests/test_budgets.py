@@ -24,7 +24,7 @@ DATA = Path(__file__).parent / "data" / "orienteering" / "oplib" / "instances" /
 
 
 def within_cap(res, cap: float) -> bool:
-    return caps.within_cap(res.wall_s, cap)
+    return caps.within_cap(res, cap)
 
 
 def big_route_problem(n: int = 3000, seed: int = 0) -> RouteProblem:

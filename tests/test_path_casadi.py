@@ -119,7 +119,7 @@ def test_stops_within_its_time_budget():
     p = vortex_problem(2)
     for budget in (0.3, 1.2):  # too short to build the NLP; long enough to start IPOPT
         r = CasadiPlanner(tol=1e-14, max_iter=100000).plan(p, Termination(wall_s=budget), seed=0)
-        assert within_cap(r.wall_s, budget)  # the cap, set-up included
+        assert within_cap(r, budget)  # the cap, set-up included
         assert r.stopped_by == ("wall_clock" if budget < 1 else r.stopped_by)
         assert r.stopped_by in ("wall_clock", "converged")
     assert r.status == (Status.VALID if r.valid else Status.TIMEOUT) and r.samples is not None
@@ -195,13 +195,14 @@ def test_goal_against_a_current_stronger_than_the_vehicle():
     r = CasadiPlanner().plan(p, Termination(wall_s=2), seed=0)
     assert r.status in (Status.VIOLATING, Status.INFEASIBLE, Status.TIMEOUT)
     assert not r.valid and r.samples is not None and math.isfinite(r.cost)
-    assert within_cap(r.wall_s, 2.0)  # the shared generous cap rule (tests/caps.py)
+    assert within_cap(r, 2.0)  # the shared generous cap rule (tests/caps.py)
 
 
-def test_start_inside_an_obstacle_is_infeasible():
+@pytest.mark.parametrize("cap_s", [10.0, 0.01])  # 0.01 s: no time to build the NLP (as on a very busy machine)
+def test_start_inside_an_obstacle_is_infeasible(cap_s):
     obs = Obstacles(centres=[[0.0, 0.0, 10.0]], radius=100.0, sigma=10.0, moving=False)
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(), obstacles=obs)
-    r = CasadiPlanner().plan(p, Termination(wall_s=10), seed=0)
+    r = CasadiPlanner().plan(p, Termination(wall_s=cap_s), seed=0)
     assert r.status == Status.INFEASIBLE and "start" in r.message
 
 

@@ -119,7 +119,7 @@ def test_deterministic_for_a_seed_with_iteration_termination():
 @pytest.mark.exclusive
 def test_time_budget_is_respected():
     res = make("path", "ompl:planner=SORRTstar").plan(vortex_problem(1), Termination(wall_s=2.0), seed=0)
-    assert within_cap(res.wall_s, 2.0)  # the shared generous cap rule (tests/caps.py)
+    assert within_cap(res, 2.0)  # the shared generous cap rule (tests/caps.py)
     assert res.samples is not None
 
 

@@ -203,7 +203,7 @@ def test_deterministic():
 @pytest.mark.exclusive
 def test_time_budget_is_respected():
     res = make("path", "reference").plan(vortex_problem(2), Termination(wall_s=2.0), seed=0)  # with refine and check
-    assert within_cap(res.wall_s, 2.0)  # the cap, set-up included
+    assert within_cap(res, 2.0)  # the cap, set-up included
     assert res.status in (Status.VALID, Status.TIMEOUT, Status.VIOLATING)
     assert res.samples is not None
 

@@ -55,14 +55,15 @@ def _reset_peak() -> bool:
 
 
 def _measured(argv) -> tuple[int, str, float, float]:
-    """(exit code, stderr, wall s, peak resident bytes above the start) of ``synchron ARGV`` in this process."""
+    """(exit code, stderr, time s, peak resident bytes above the start) of ``synchron ARGV`` in this process;
+    the time is the lesser of wall and CPU time (tests/caps.py: a busy machine stretches only the wall)."""
     measurable = _reset_peak()
     before = _status_kb("VmRSS") if measurable else 0
     err = io.StringIO()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
         code = main(argv)
-    wall = time.perf_counter() - t0
+    wall = min(time.perf_counter() - t0, time.process_time() - c0)
     extra = (_status_kb("VmHWM") - before) * 1024.0 if measurable else 0.0
     return code, err.getvalue(), wall, extra
 

@@ -794,7 +794,9 @@ class CasadiPlanner(PathPlannerBase):
         fallback = warm if warm is not None else guess
         if deadline.remaining() < 1.5 * _BUILD_S_PER_SAMPLE[0] * self.n_nlp + 0.05:
             deadline.cap_hit = True
-            return self._no_time(fallback, warm is not None)
+            res = self._no_time(fallback, warm is not None)
+            reason = None if res.valid else evident_infeasibility(problem)
+            return infeasible_result(problem, reason, res) if reason else res
         budget = max(0.9 * deadline.remaining(), 1e-2)
         t_build = deadline.elapsed()
         max_iter = deadline.work_limit(self.max_iter)
