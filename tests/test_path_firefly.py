@@ -248,7 +248,7 @@ def test_stops_within_its_time_budget():
     p = vortex_problem(1)
     r = FireflyPlanner(iterations=100000).plan(p, Termination(wall_s=1.5), seed=0)
     assert within_cap(r, 1.5)  # the cap, with a generous factor for a busy machine
-    assert r.stopped_by == "wall_clock" and 0 < r.work_done == r.info["iterations_done"] < 100000
+    assert r.stopped_by == "wall_clock" and 0 <= r.work_done == r.info["iterations_done"] < 100000  # 0 if set-up took the cap
     assert r.samples is not None and r.status == (Status.VALID if r.valid else Status.TIMEOUT)
 
 
