@@ -13,9 +13,12 @@ is stored is skipped. Rows are appended as runs finish, so re-running the
 same command after an interruption runs exactly the missing jobs.
 
 Failure isolation. :func:`execute` never raises: an exception in a suite or
-planner becomes a row with status ``error``; a run that exceeds a hard wall
-limit (``3 * budget + 30`` s, enforced with ``SIGALRM`` where the run is in a
-process's main thread) becomes a ``timeout`` row; ``overrun`` flags runs
+planner becomes a row with status ``error``; a run that exceeds a hard CPU
+limit (``3 * budget + 30`` s of the process's CPU time, enforced with
+``SIGPROF`` where the run is in a process's main thread: a busy machine does
+not move it, so whether a run is stopped does not depend on the load) or a
+hang limit (``10`` times that, of wall time, ``SIGALRM``: a run that waits
+without computing) becomes a ``timeout`` row; ``overrun`` flags runs
 whose wall time exceeds ``budget * 1.1 + 0.5`` s. A process-pool worker that
 dies (segfault, OOM killer) breaks the pool: the pool is restarted and the
 runs that were in flight are re-run one at a time; one that breaks the pool
@@ -108,8 +111,13 @@ def plan_jobs(suite: Suite, cases: list[Case], planners: list[str], runs: int, r
 
 
 def hard_limit_s(budget_s: float) -> float:
-    """Wall time after which the runner stops a run itself, s."""
+    """CPU time (s, the run's process) after which the runner stops a run itself."""
     return 3.0 * float(budget_s) + 30.0
+
+
+def hang_limit_s(budget_s: float) -> float:
+    """Wall time (s) after which the runner stops a run that waits without computing."""
+    return 10.0 * hard_limit_s(budget_s)
 
 
 def overrun(wall_s, budget_s: float) -> bool:
@@ -121,26 +129,34 @@ def overrun(wall_s, budget_s: float) -> bool:
 
 
 class _HardLimit(BaseException):
-    """Raised by the alarm; a BaseException so that planners' ``except Exception`` do not swallow it."""
+    """Raised by a timer; a BaseException so that planners' ``except Exception`` do not swallow it.
+    ``args[0]``: which limit (``"CPU"`` or ``"hang"``)."""
+
+
+#: the timers :func:`_hard_limit` sets: (limit name, signal, itimer)
+_TIMERS = (("CPU", "SIGPROF", "ITIMER_PROF"), ("hang", "SIGALRM", "ITIMER_REAL"))
 
 
 @contextmanager
-def _hard_limit(seconds: float):
+def _hard_limit(cpu_s: float, wall_s: float):
+    """Stop the run (raise :class:`_HardLimit`) after ``cpu_s`` of the process's
+    CPU time or ``wall_s`` of wall time, whichever comes first."""
     usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
     if not usable:
         yield
         return
-
-    def _alarm(signum, frame):
-        raise _HardLimit()
-
-    old = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    old = {}
+    for (name, sig, timer), seconds in zip(_TIMERS, (cpu_s, wall_s)):
+        def _stop(signum, frame, name=name):
+            raise _HardLimit(name)
+        old[sig] = signal.signal(getattr(signal, sig), _stop)
+        signal.setitimer(getattr(signal, timer), seconds)
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        for name, sig, timer in _TIMERS:
+            signal.setitimer(getattr(signal, timer), 0)
+            signal.signal(getattr(signal, sig), old[sig])
 
 
 @contextmanager
@@ -189,9 +205,9 @@ def execute(job: Job) -> dict:
     """Run one job and return its row. Never raises (except KeyboardInterrupt)."""
     t0 = time.perf_counter()
     c0 = time.process_time()
-    limit = hard_limit_s(job.budget_s)
+    limit, hang = hard_limit_s(job.budget_s), hang_limit_s(job.budget_s)
     try:
-        with _one_thread(), _hard_limit(limit):
+        with _one_thread(), _hard_limit(limit, hang):
             if job.is_reference:
                 out = job.suite.reference(job.case, seed=job.seed, budget_s=job.budget_s)
                 out = {"value": None, "status": "error", "message": "the suite returned no reference"} \
@@ -200,9 +216,11 @@ def execute(job: Job) -> dict:
                 out = job.suite.run(job.case, job.planner, seed=job.seed, budget_s=job.budget_s)
         if not isinstance(out, dict):
             raise TypeError(f"{type(job.suite).__name__}.run returned {type(out).__name__}, not a dict")
-    except _HardLimit:
-        out = {"status": "timeout", "success": False,
-               "message": f"stopped by the runner after {limit:.0f} s (hard wall limit)"}
+    except _HardLimit as stop:
+        which = stop.args[0] if stop.args else "CPU"
+        said = f"{limit:.0f} s of CPU time (hard limit)" if which == "CPU" else \
+            f"{hang:.0f} s of wall time (hang limit)"
+        out = {"status": "timeout", "success": False, "message": f"stopped by the runner after {said}"}
     except Exception as exc:
         out = {"status": "error", "success": False, "message": f"{type(exc).__name__}: {exc}",
                "extra": {"traceback": traceback.format_exc(limit=8)}}

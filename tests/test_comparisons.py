@@ -53,9 +53,11 @@ class TinyPlanner(PathPlannerBase):
     name = "tiny-test"
     summary = "test planner: a seeded bent line"
 
-    def __init__(self, bend_m: float = 80.0, sleep_s: float = 0.0, fail: bool = False, crash: bool = False):
+    def __init__(self, bend_m: float = 80.0, sleep_s: float = 0.0, fail: bool = False, crash: bool = False,
+                 spin_s: float = 0.0):
         self.bend_m = bend_m
         self.sleep_s = sleep_s
+        self.spin_s = spin_s
         self.fail = fail
         self.crash = crash
 
@@ -66,6 +68,9 @@ class TinyPlanner(PathPlannerBase):
             raise RuntimeError("tiny-test was asked to fail")
         if self.sleep_s:
             time.sleep(self.sleep_s)
+        c0 = time.process_time()
+        while time.process_time() - c0 < self.spin_s:  # computing, in Python (where the runner's timers act)
+            pass
         s = np.linspace(0.0, 1.0, problem.n_samples)
         d = problem.goal - problem.start
         normal = np.array([-d[1], d[0], 0.0]) / np.linalg.norm(d[:2])
@@ -238,6 +243,26 @@ def test_failing_and_overrunning_runs_are_rows(tmp_path):
     # a suite that raises is an error row too
     bad = execute(type(jobs[0])(suite, Case("nowhere", {}), "straight", 0, 1, 1.0))
     assert bad["status"] == "error" and "KeyError" in bad["message"]
+
+
+def test_the_hard_limit_counts_cpu_time_and_a_hang_has_its_own_wall_limit(monkeypatch):
+    """A run is stopped by its CPU time, which a busy machine does not stretch (a loaded host's wall clock
+    used to stop missions that had computed a third of their limit), and by a much longer wall limit only
+    when it waits without computing."""
+    import comparisons.runner as runner
+
+    monkeypatch.setattr(runner, "hard_limit_s", lambda budget_s: 1.5)
+    monkeypatch.setattr(runner, "hang_limit_s", lambda budget_s: 60.0)  # 1.5 s of CPU may take 30 s at a load of 20
+    suite = TinySuite()
+    case = suite.cases()[0]
+    spin = execute(runner.Job(suite, case, "tiny-test:spin_s=8", 0, 1, 1.0))
+    assert spin["status"] == "timeout" and "2 s of CPU time (hard limit)" in spin["message"], spin["message"]
+    assert spin["cpu_s"] < 4.0  # stopped near its 1.5 s of CPU, not after the 8 s it asked for
+    waits = execute(runner.Job(suite, case, "tiny-test:sleep_s=0.8", 0, 1, 1.0))
+    assert waits["status"] != "timeout" and waits["wall_s"] >= 0.8  # 0.8 s of wall, no CPU: not stopped
+    monkeypatch.setattr(runner, "hang_limit_s", lambda budget_s: 1.0)
+    hangs = execute(runner.Job(suite, case, "tiny-test:sleep_s=30", 0, 1, 1.0))
+    assert hangs["status"] == "timeout" and "(hang limit)" in hangs["message"] and hangs["wall_s"] < 20
 
 
 def test_a_planner_that_kills_its_worker_is_an_error_row(tmp_path):
