@@ -81,11 +81,11 @@ VARIANTS = ("mmas", "paper")
 #: granular local search, a greedier heuristic without decay, longer restarts)
 DEFAULTS = {
     ("paper", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                         "granular": False, "stop_after": 50},
+                         "granular": False, "stop_after": 50, "exchange": False},
     ("mmas", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                        "granular": False, "stop_after": 50},
+                        "granular": False, "stop_after": 50, "exchange": False},
     ("mmas", "large"): {"beta": 2.5, "decay": 1.0, "candidates": 15, "restart_after": 50, "or_opt": "granular",
-                        "granular": True, "stop_after": 0},
+                        "granular": True, "stop_after": 0, "exchange": True},
 }
 
 
@@ -403,7 +403,7 @@ class ACOPlanner(RoutePlannerBase):
                  kicks: int = 2, kick_strength: float = 0.4, accept_worse: float = 0.02,
                  restart_after: int | None = None, stop_after: int | None = None, or_opt: str | None = None,
                  granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
-                 scale_nodes: int = 0):
+                 scale_nodes: int = 0, exchange: bool | None = None):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -426,6 +426,7 @@ class ACOPlanner(RoutePlannerBase):
         self.large_graph = large_graph
         self.gap_pairs = gap_pairs
         self.scale_nodes = scale_nodes
+        self.exchange = exchange
 
     work_unit = "iterations"
     work_param = "iterations"
@@ -458,6 +459,8 @@ class ACOPlanner(RoutePlannerBase):
         "large_graph": Param("int", 1, 10**9, doc="graphs with more nodes take the large-graph settings"),
         "gap_pairs": Param("int", 0, 100_000, doc="candidate-list length of the 1-2 exchanges (0: off)"),
         "scale_nodes": Param("int", 0, 10**9, doc="iterations scale by (scale_nodes / n)^2 on larger graphs (0: off)"),
+        "exchange": Param("bool", none_ok=True,
+                          doc="segment exchanges (3-opt) in the local search (none: by graph size)"),
     }
 
     @classmethod
@@ -475,7 +478,7 @@ class ACOPlanner(RoutePlannerBase):
             warm_up(("plain",))
             return
         or_opt = {"off": False, "full": True}.get(cfg["or_opt"], cfg["or_opt"])
-        warm_up(moves.local_search_kernels(or_opt, self.gap_pairs, cfg["granular"]))
+        warm_up(moves.local_search_kernels(or_opt, self.gap_pairs, cfg["granular"], cfg["exchange"]))
 
     # ------------------------------------------------------------------ helpers
     def settings(self, n: int) -> dict:
@@ -489,6 +492,7 @@ class ACOPlanner(RoutePlannerBase):
                 cfg[k] = v
         cfg["or_opt"] = {True: "full", False: "off", "true": "full", "false": "off"}.get(cfg["or_opt"], cfg["or_opt"])
         cfg["granular"] = bool(cfg["granular"])
+        cfg["exchange"] = bool(cfg["exchange"])
         cfg["size_class"] = size
         return cfg
 
@@ -502,7 +506,7 @@ class ACOPlanner(RoutePlannerBase):
     def _local_search(self, data: RouteData, route, term, cfg: dict) -> list[int]:
         or_opt = {"off": False, "full": True}[cfg["or_opt"]] if cfg["or_opt"] != "granular" else "granular"
         return moves.local_search(data, route, term, use_or_opt=or_opt, gap_pairs=self.gap_pairs,
-                                  granular=cfg["granular"])
+                                  granular=cfg["granular"], exchange=cfg["exchange"])
 
     def _plan(self, problem: RouteProblem, term, rng, seed, warm_start) -> RouteResult:
         data = route_data.compile_problem(problem)
@@ -647,7 +651,7 @@ class ACOPlanner(RoutePlannerBase):
         for _ in range(self.kicks):
             if term.expired():
                 break
-            r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength)
+            r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength, granular=colony.cfg["granular"])
             r = self._local_search(colony.data, r, term, colony.cfg)
             rt, rs = route_data.seq_time(colony.data, r), route_data.seq_score(colony.data, r)
             kr = colony.key(r, rt, rs)

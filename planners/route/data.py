@@ -70,6 +70,7 @@ class RouteData:
     heavy: np.ndarray | None = None  # (k, 2) directed edges whose weight exceeds the common one (tasks)
     near: np.ndarray | None = None  # (n, K) each node's K fastest successors (candidate lists)
     near_in: np.ndarray | None = None  # (n, K) each node's K fastest predecessors
+    T_in: np.ndarray | None = None  # (n, n) T transposed, C-contiguous: T_in[b, u] = T[u, b] (rows read in order)
 
     @property
     def free(self) -> np.ndarray:
@@ -146,7 +147,7 @@ def _compile(problem: RouteProblem) -> RouteData:
                      P=problem.node_prize.astype(float), D=D, symmetric=symmetric,
                      has_weights=bool(np.any(W != 0)), tol=min(1e-9 * max(1.0, abs(budget)), 5e-7),
                      heavy=heavy_edges(W, T, s, e), near=nearest(T, NEAR_K),
-                     near_in=nearest(T.T, NEAR_K))
+                     near_in=nearest(T.T, NEAR_K), T_in=T if np.array_equal(T, T.T) else np.ascontiguousarray(T.T))
 
 
 NEAR_K = 16  # candidate-list length of the exchange moves

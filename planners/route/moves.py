@@ -33,6 +33,7 @@ import math
 import numpy as np
 from numba import njit
 
+from planners.route import three_opt
 from planners.route.data import (
     EPS,
     RouteData,
@@ -265,14 +266,16 @@ def _two_opt_granular(r, T, W, near_out, near_in, symmetric, has_weights, limit,
     return r
 
 
-def two_opt_granular(data: RouteData, route, max_moves: int = 100000) -> list[int]:
+def two_opt_granular(data: RouteData, route, max_moves: int = 100000, limit: float | None = None) -> list[int]:
     """2-opt restricted to candidate lists (``data.near`` / ``data.near_in``): the fast
-    variant for long routes (O(L K) per pass instead of O(L^2))."""
+    variant for long routes (O(L K) per pass instead of O(L^2)). ``limit``: the time the
+    route must stay within (default: the budget; inf shortens an over-budget route)."""
     r = np.asarray(route, np.int64)
     if len(r) < 4:
         return [int(v) for v in r]
+    limit = data.budget + data.tol if limit is None else limit
     return _two_opt_granular(r, data.T, data.W, data.near, data.near_in, data.symmetric, data.has_weights,
-                             data.budget + data.tol, int(max_moves)).tolist()
+                             float(limit), int(max_moves)).tolist()
 
 
 def two_opt(data: RouteData, route, deadline=None, max_passes: int = 1000, limit: float | None = None) -> list[int]:
@@ -572,34 +575,109 @@ def _insertion_row_granular(T, W, P, has_weights, r, pos, near_out, near_in, u, 
 
 
 @njit(cache=True)
-def _insert_nodes_granular(r, U, T, W, P, near_out, near_in, has_weights, limit, floor):
+def _best_insertion(T, T_in, W, P, has_weights, r, U, alive, slack, floor):
+    """The best (node, edge) insertion over every route edge: (x, key, q, dt), x the index
+    in U (-1 if none has a finite key). The same choice as :func:`_insertion_row` of each
+    alive node, best key first (ties: the first node, its first edge), read edge by edge
+    from the rows of T and of its transpose ``T_in`` (contiguous: a large graph's T
+    does not fit in the cache)."""
+    nU = U.size
+    best_k = np.full(nU, -_INF)
+    best_q = np.zeros(nU, np.int64)
+    best_dt = np.zeros(nU)
+    for q in range(r.size - 1):
+        a, b = r[q], r[q + 1]
+        tab = T[a, b]
+        for x in range(nU):
+            if not alive[x]:
+                continue
+            u = U[x]
+            dt = T[a, u] + T_in[b, u] - tab
+            ds = P[u]
+            if has_weights:
+                ds = ds + W[a, u] + W[u, b] - W[a, b]
+            k = _ratio(dt, ds, slack, floor)
+            if k > best_k[x]:
+                best_k[x], best_q[x], best_dt[x] = k, q, dt
+    m, km, qm, dtm = -1, -_INF, 0, 0.0
+    for x in range(nU):
+        if alive[x] and best_k[x] > km:
+            m, km, qm, dtm = x, best_k[x], best_q[x], best_dt[x]
+    return m, km, qm, dtm
+
+
+@njit(cache=True)
+def _candidate_users(U, near_out, near_in, n):
+    """Which of the nodes U (by index x) list a node w among their fastest predecessors
+    (``near_in``) or successors (``near_out``): CSR arrays (start (n + 1,), x's), the
+    rows an insertion next to w changes."""
+    K = near_in.shape[1]
+    count = np.zeros(n + 1, np.int64)
+    for x in range(U.size):
+        for c in range(K):
+            count[near_in[U[x], c] + 1] += 1
+            count[near_out[U[x], c] + 1] += 1
+    start = np.cumsum(count)
+    fill = start[:n].copy()
+    users = np.empty(start[n], np.int64)
+    for x in range(U.size):
+        for c in range(K):
+            for w in (near_in[U[x], c], near_out[U[x], c]):
+                users[fill[w]] = x
+                fill[w] += 1
+    return start, users
+
+
+@njit(cache=True)
+def _insert_nodes_granular(r, U, T, T_in, W, P, near_out, near_in, has_weights, limit, floor):
     """Best-ratio insertion over candidate edges (each node's fastest neighbours on the
-    route); when none fits, one full scan of every (node, edge) pair confirms it."""
+    route); when none fits, one full scan of every (node, edge) pair confirms it.
+
+    Each node's best candidate edge is kept between insertions and re-evaluated only
+    when an inserted node's edges are among its candidates (a node next to the new
+    node lists it, or the new node) or its best no longer fits: the same choices as
+    re-evaluating every node after each insertion."""
     n = T.shape[0]
+    nU = U.size
     slack = limit - route_time(T, r)
-    alive = np.ones(U.size, np.bool_)
+    alive = np.ones(nU, np.bool_)
+    stale = np.ones(nU, np.bool_)
+    key = np.full(nU, -_INF)
+    bq = np.full(nU, -1, np.int64)
+    bdt = np.zeros(nU)
     pos = _positions(r, n)
+    start, users = np.zeros(0, np.int64), np.zeros(0, np.int64)  # built at the first insertion
     while True:
         m, km, qm, dtm = -1, -_INF, 0, 0.0
-        for x in range(U.size):
-            if alive[x]:
-                k, q, dt = _insertion_row_granular(T, W, P, has_weights, r, pos, near_out, near_in, U[x], slack,
-                                                   floor)
-                if k > km:
-                    m, km, qm, dtm = x, k, q, dt
+        for x in range(nU):
+            if not alive[x]:
+                continue
+            if stale[x]:
+                key[x], bq[x], bdt[x] = _insertion_row_granular(T, W, P, has_weights, r, pos, near_out, near_in,
+                                                                U[x], slack, floor)
+                stale[x] = False
+            if key[x] > km:
+                m, km, qm, dtm = x, key[x], bq[x], bdt[x]
         if m < 0:  # nothing among the candidates: every edge
-            for x in range(U.size):
-                if alive[x]:
-                    k, q, dt, _ = _insertion_row(T, W, P, has_weights, r, U[x], slack, floor)
-                    if k > km:
-                        m, km, qm, dtm = x, k, q, dt
+            m, km, qm, dtm = _best_insertion(T, T_in, W, P, has_weights, r, U, alive, slack, floor)
         if m < 0 or not math.isfinite(km):
             break
+        a, u, b = r[qm], U[m], r[qm + 1]
         r = _insert_at(r, qm, U[m:m + 1])
         slack -= dtm
         alive[m] = False
         for i in range(qm + 1, r.size - 1):
             pos[r[i]] = i
+        for x in range(nU):
+            if bq[x] > qm:
+                bq[x] += 1  # the same edge, one place on
+            if math.isfinite(key[x]) and bdt[x] > slack:
+                stale[x] = True
+        if start.size == 0:
+            start, users = _candidate_users(U, near_out, near_in, n)
+        for w in (a, u, b):
+            for c in range(start[w], start[w + 1]):
+                stale[users[c]] = True
     return r
 
 
@@ -625,8 +703,8 @@ def insert_nodes(data: RouteData, route, deadline=None, candidates: np.ndarray |
     if U.size == 0 or len(r) < 2:
         return [int(v) for v in r]
     if granular:
-        return _insert_nodes_granular(r, U.astype(np.int64), data.T, data.W, data.P, data.near, data.near_in,
-                                      data.has_weights, data.budget + data.tol, _floor(data)).tolist()
+        return _insert_nodes_granular(r, U.astype(np.int64), data.T, data.T_in, data.W, data.P, data.near,
+                                      data.near_in, data.has_weights, data.budget + data.tol, _floor(data)).tolist()
     return _insert_nodes(r, U.astype(np.int64), data.T, data.W, data.P, data.has_weights,
                          data.budget + data.tol, _floor(data), SMALL_INSERT).tolist()
 
@@ -943,11 +1021,13 @@ def drop_until_feasible(data: RouteData, route) -> list[int]:
                                 _floor(data)).tolist()
 
 
-def add_drop(data: RouteData, route, rng: np.random.Generator, n_add: int, deadline=None) -> list[int]:
+def add_drop(data: RouteData, route, rng: np.random.Generator, n_add: int, deadline=None,
+             granular: bool = False) -> list[int]:
     """Insert about ``n_add`` unvisited nodes ignoring the budget - drawn among
     the best gain / added-time ratios, each at its best edge, and (with edge
     weights) heavy edges with both ends - then shorten the over-budget route
-    with 2-opt and drop nodes until it fits again."""
+    with 2-opt (``granular``: on candidate lists, :func:`two_opt_granular`) and
+    drop nodes until it fits again."""
     r = [int(v) for v in route]
     T, W, P = data.T, data.W, data.P
     ra = np.asarray(r)
@@ -983,12 +1063,12 @@ def add_drop(data: RouteData, route, rng: np.random.Generator, n_add: int, deadl
         r[q + 1:q + 1] = nodes
     if not inserts:
         return r
-    r = two_opt(data, r, deadline, limit=math.inf)
+    r = two_opt_granular(data, r, limit=math.inf) if granular else two_opt(data, r, deadline, limit=math.inf)
     return drop_until_feasible(data, r)
 
 
 def local_search(data: RouteData, route, deadline=None, max_rounds: int = 50, use_or_opt=True,
-                 gap_pairs: int = 0, granular: bool = False) -> list[int]:
+                 gap_pairs: int = 0, granular: bool = False, exchange: bool = False) -> list[int]:
     """2-opt, or-opt, insertion and replacement until no move improves
     (score, -time), or the deadline (checked between rounds). The result is
     feasible if ``route`` is.
@@ -1000,13 +1080,17 @@ def local_search(data: RouteData, route, deadline=None, max_rounds: int = 50, us
     granular : every move on candidate lists (:func:`two_opt_granular`,
         :func:`or_opt_granular` unless ``use_or_opt`` is False, granular
         insertion and exchanges): O(L K) per pass instead of O(L^2), for long
-        routes."""
+        routes.
+    exchange : also the segment exchange (the pure 3-opt move on candidate
+        lists, :func:`planners.route.three_opt.segment_exchange`) after 2-opt."""
     r = [int(v) for v in route]
     best_key = (seq_score(data, r), -seq_time(data, r))
     for _ in range(max_rounds):
         if deadline is not None and deadline.expired():
             break
         r = two_opt_granular(data, r) if granular else two_opt(data, r, deadline)
+        if exchange:
+            r = three_opt.segment_exchange(data, r)
         if use_or_opt == "granular" or (granular and use_or_opt):
             r = or_opt_granular(data, r)
         elif use_or_opt:
@@ -1023,15 +1107,16 @@ def local_search(data: RouteData, route, deadline=None, max_rounds: int = 50, us
 
 
 def perturb(data: RouteData, route, rng: np.random.Generator, strength: float = 0.2,
-            add_share: float = 0.5) -> list[int]:
+            add_share: float = 0.5, granular: bool = False) -> list[int]:
     """A kick for iterated local search, about ``strength`` of the route's nodes:
     with probability ``add_share`` :func:`add_drop` (add nodes beyond the budget,
-    shorten, drop the worst), else drop a random contiguous segment or random
-    interior nodes."""
+    shorten, drop the worst; ``granular``: shorten by :func:`two_opt_granular`),
+    else drop a random contiguous segment or random interior nodes."""
     r = [int(v) for v in route]
     interior = len(r) - 2
     if rng.random() < add_share:
-        out = add_drop(data, r, rng, max(1, int(round(strength * max(interior, 1) * rng.uniform(0.5, 1.5)))))
+        out = add_drop(data, r, rng, max(1, int(round(strength * max(interior, 1) * rng.uniform(0.5, 1.5)))),
+                       granular=granular)
         return out if is_feasible(data, out) else r
     if interior <= 0:
         return r
@@ -1052,17 +1137,21 @@ def perturb(data: RouteData, route, rng: np.random.Generator, strength: float = 
 
 _WARM: set = set()
 #: The local search's kernel sets: "plain" (2-opt, insertion, replacement, task pairs, the kicks), "or_opt"
-#: (every or-opt move), "granular" (the candidate-list moves, or-opt and the 1-2 / 2-2 exchanges).
-LOCAL_SEARCH_KERNELS = ("plain", "or_opt", "granular")
+#: (every or-opt move), "granular" (the candidate-list moves, or-opt and the 1-2 / 2-2 exchanges),
+#: "exchange" (the segment exchange, :mod:`planners.route.three_opt`).
+LOCAL_SEARCH_KERNELS = ("plain", "or_opt", "granular", "exchange")
 
 
-def local_search_kernels(use_or_opt=True, gap_pairs: int = 0, granular: bool = False) -> frozenset:
+def local_search_kernels(use_or_opt=True, gap_pairs: int = 0, granular: bool = False,
+                         exchange: bool = False) -> frozenset:
     """The :data:`LOCAL_SEARCH_KERNELS` a :func:`local_search` with these settings runs."""
     out = {"plain"}
     if use_or_opt is True:
         out.add("or_opt")
     if granular or use_or_opt == "granular" or gap_pairs > 0:
         out.add("granular")
+    if exchange:
+        out.add("exchange")
     return frozenset(out)
 
 
@@ -1095,4 +1184,6 @@ def warm_up(kernels=LOCAL_SEARCH_KERNELS) -> None:
         if "granular" in kernels:
             r = local_search(d, r, use_or_opt="granular", gap_pairs=4)
             local_search(d, r, gap_pairs=4, granular=True)
+        if "exchange" in kernels:
+            three_opt.segment_exchange(d, r)
     _WARM.add(kernels)
