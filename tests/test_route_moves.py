@@ -282,3 +282,48 @@ def test_large_graph_aco_is_deterministic_and_valid():
     assert a.info["settings"]["size_class"] == "large"
     assert a.feasible and p.check_route(a.sequence) is None
     assert a.sequence == b.sequence and a.history == b.history
+
+
+def held_karp_tour(T: np.ndarray) -> float:
+    """The optimal closed tour from node 0 through every node (Held-Karp dynamic programme)."""
+    n = len(T) - 1
+    best = {(1 << j, j): T[0, j + 1] for j in range(n)}
+    for size in range(2, n + 1):
+        for subset in itertools.combinations(range(n), size):
+            S = sum(1 << j for j in subset)
+            for j in subset:
+                rest = S & ~(1 << j)
+                best[S, j] = min(best[rest, k] + T[k + 1, j + 1] for k in subset if k != j)
+    full = (1 << n) - 1
+    return min(best[full, j] + T[j + 1, 0] for j in range(n))
+
+
+def test_segment_exchange_reaches_the_optimal_tour_the_two_and_or_opt_search_misses():
+    # 12 random points, every node fits: the granular 2-opt / or-opt / insertion / exchange search stops
+    # 15 s above the optimal tour; with the segment exchange (3-opt) it reaches the optimum
+    rng = np.random.default_rng(313)
+    xy = rng.uniform(0, 100, (12, 2))
+    T = np.round(np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1)))
+    d = route_data.compile_problem(RouteProblem(travel_time=T, time_budget_s=1e6, start=0, end=0,
+                                                node_prize=np.ones(12)))
+    start = [0, *rng.permutation(np.arange(1, 12)).tolist(), 0]
+    optimum = held_karp_tour(T)
+    without = moves.local_search(d, start, use_or_opt="granular", granular=True)
+    with_exchange = moves.local_search(d, start, use_or_opt="granular", granular=True, exchange=True)
+    assert route_data.seq_time(d, without) > optimum + 10.0
+    assert route_data.seq_time(d, with_exchange) == optimum
+    assert sorted(with_exchange) == sorted(start)
+
+
+@pytest.mark.parametrize("symmetric", [True, False])
+def test_segment_exchange_keeps_the_nodes_and_never_lengthens(symmetric):
+    from planners.route.three_opt import segment_exchange
+
+    for seed in range(3):
+        p = random_problem(seed, 40, symmetric=symmetric, weights=seed == 2, closed=seed != 1)
+        d = route_data.compile_problem(p)
+        r = moves.two_opt_granular(d, moves.insert_nodes(d, route_data.initial_route(d)))
+        g = segment_exchange(d, r)
+        assert sorted(g) == sorted(r) and g[0] == r[0] and g[-1] == r[-1]
+        assert route_data.is_feasible(d, g) and (g == r or improves(d, g, r))
+        assert segment_exchange(d, g) == g  # a local optimum of its moves

@@ -43,9 +43,11 @@ Two variants:
   heuristic weighs more (beta 2.5) and does not decay, restarts wait 50
   iterations, and every local-search move works on candidate lists (granular
   2-opt and or-opt, insertion and exchanges next to each node's 16 fastest
-  neighbours: O(L K) per pass instead of O(L^2)). On the 24 OPLib instances
-  above 150 nodes the default 100 iterations then stay within 1.4 % of EA4OP
-  (median of 3 seeds; up to 3.2 % with the small-graph settings). Smaller graphs (TOM-P's 50 waypoints, the classic sets) keep the
+  neighbours: O(L K) per pass instead of O(L^2)), with the segment exchange
+  (the pure 3-opt move, :mod:`planners.route.three_opt`: a route that 2-opt
+  and or-opt cannot shorten any more often still has one, and the time it frees
+  takes more nodes), and the kicks' add-and-drop shortens by granular 2-opt.
+  Smaller graphs (TOM-P's 50 waypoints, the classic sets) keep the
   full neighbourhoods: there they are cheap and find the optimum more often
   (on the default mission's TOM-P problem the large-graph settings reach the
   MILP optimum in 5 of 20 seeds, the small-graph ones in 15).
@@ -375,6 +377,9 @@ class ACOPlanner(RoutePlannerBase):
         "granular" (candidate lists; the default on large graphs).
     granular : every local-search move on candidate lists (default: on large
         graphs only).
+    exchange : the segment exchange (pure 3-opt on candidate lists,
+        :func:`planners.route.three_opt.segment_exchange`) in every local
+        search (default: on large graphs only).
     large_graph : graphs with more nodes are "large" (see the module docstring;
         :meth:`settings` gives the values used for a size).
     gap_pairs : candidate-list length of the 1-2 / 2-2 exchanges (two unvisited
@@ -395,7 +400,7 @@ class ACOPlanner(RoutePlannerBase):
              "wall-clock cap cuts the run; "
              "parameters at None follow the graph's size (up to / above large_graph nodes): beta 0.9 / 2.5, "
              "decay 0.99 / 1, candidates 0 / 15, restart_after 25 / 50, stop_after 50 / 0, or_opt off / granular, "
-             "granular false / true (the paper variant: the first values)")
+             "granular false / true, exchange false / true (the paper variant: the first values)")
 
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float | None = None, decay: float | None = None, rho: float = 0.1,
