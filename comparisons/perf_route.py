@@ -6,8 +6,10 @@
 Times ``plan`` of the scenario's route planner (``aco``) on the default
 mission's first TOM-P problem (50 waypoints,
 :func:`mission.problems.route_problem_from_scenario`), one call per seed, the
-median over ``--repeats`` rounds, after one warm-up call (numba compilation
-and caches are not counted). ``--oplib NAME`` adds OPLib instances (the full
+least over ``--repeats`` rounds of the process's CPU time per call (on a shared
+machine the CPU time, not the wall time, is what the code costs; the least of
+the rounds is the one the other processes disturbed least), after one warm-up
+call (numba compilation and caches are not counted). ``--oplib NAME`` adds OPLib instances (the full
 iteration budget, no wall-clock cut: 600 s).
 
 ``--baseline REV`` (a git revision of this repository; the branch point,
@@ -15,7 +17,7 @@ iteration budget, no wall-clock cut: 600 s).
 runs the same measurement on that revision's code too - extracted with ``git archive``
 into a temporary folder and run in a separate process with the same
 interpreter - alternating old and new rounds, so both see the same machine
-load. It prints each side's median time per call, the ratio old / new, and
+load. It prints each side's CPU time per call, the ratio old / new, and
 whether the routes (sequence, score) are identical for every seed; with
 ``--spec`` both sides run that spec instead (a spec the old code knows, e.g.
 to compare the same algorithm). Without a baseline it prints the new figures
@@ -26,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tarfile
@@ -72,7 +73,7 @@ def _capped_plan(planner, cap_s: float = 600.0):
 
 
 def measure(spec: str | None, seeds: list[int], rounds: int, oplib: list[str], data: str | None) -> dict:
-    """One side's figures: per problem, the wall time of each round (s) and each seed's route."""
+    """One side's figures: per problem, the CPU time per call of each round (s) and each seed's route."""
     from planners.registry import make
 
     res = {}
@@ -82,11 +83,11 @@ def measure(spec: str | None, seeds: list[int], rounds: int, oplib: list[str], d
         plan(problem, seeds[0])  # warm-up: compilation, caches
         times, routes = [], {}
         for _ in range(rounds):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             for s in seeds:
                 r = plan(problem, s)
                 routes[str(s)] = [list(map(int, r.sequence)), float(r.score), r.message]
-            times.append((time.perf_counter() - t0) / len(seeds))
+            times.append((time.process_time() - t0) / len(seeds))
         res[name] = {"times": times, "routes": routes, "planner": planner.spec}
     return res
 
@@ -164,13 +165,13 @@ def main(argv=None) -> int:
                     g["times"] += v["times"]
     for name in got["new"]:
         new = got["new"][name]
-        t_new = statistics.median(new["times"])
-        line = f"{name:22s} new {t_new:7.3f} s/call ({new['planner']})"
+        t_new = min(new["times"])
+        line = f"{name:22s} new {t_new:7.3f} s CPU/call ({new['planner']})"
         if "old" in got:
             old = got["old"][name]
-            t_old = statistics.median(old["times"])
+            t_old = min(old["times"])
             same = old["routes"] == new["routes"]
-            line += f"   old {t_old:7.3f} s/call   old/new {t_old / t_new:5.2f}x   routes identical: {same}"
+            line += f"   old {t_old:7.3f} s CPU/call   old/new {t_old / t_new:5.2f}x   routes identical: {same}"
             if not same:
                 for s in new["routes"]:
                     o, n = old["routes"][s], new["routes"][s]
