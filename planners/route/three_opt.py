@@ -119,47 +119,41 @@ def _best_exchange_at(T, W, r, tf, pos, near_out, near_in, has_weights, time_now
 
 
 @njit(cache=True)
+def _route_state(T, r, n):
+    """Edge times, the route's time and the node positions (a closed tour's start at 0)."""
+    tf = edge_times(T, r)
+    pos = _route_positions(r, n)
+    if r[0] == r[r.size - 1]:
+        pos[r[0]] = 0  # the end is never a new edge's head, the start may be a
+    return tf, np_sum(tf), pos
+
+
+@njit(cache=True)
+def _exchanged(r, i, j, k):
+    """r with r[i + 1 .. j] and r[j + 1 .. k] swapped."""
+    return np.concatenate((r[:i + 1], r[j + 1:k + 1], r[i + 1:j + 1], r[k + 1:]))
+
+
+@njit(cache=True)
 def _segment_exchange(r, T, W, near_out, near_in, has_weights, limit, max_moves):
+    """Round the route's positions, applying each position's best move, until a whole
+    round (L - 1 positions in a row on the same route) finds none, or ``max_moves``."""
     n = T.shape[0]
-    r = r.copy()
     L = r.size
-    moves = 0
-    improved = L >= 4
-    while improved and moves < max_moves:
-        improved = False
-        x_pos = 0
-        stale = True
-        while x_pos < L - 1 and moves < max_moves:
-            if stale:
-                tf = edge_times(T, r)
-                time_now = np_sum(tf)
-                pos = _route_positions(r, n)
-                if r[0] == r[L - 1]:
-                    pos[r[0]] = 0  # a closed tour: the start as the first node (the end is never a new edge's head)
-                stale = False
-            _, i, j, k = _best_exchange_at(T, W, r, tf, pos, near_out, near_in, has_weights, time_now, limit,
-                                           x_pos)
-            if i >= 0:
-                out = np.empty(L, np.int64)
-                m = 0
-                for p in range(i + 1):
-                    out[m] = r[p]
-                    m += 1
-                for p in range(j + 1, k + 1):
-                    out[m] = r[p]
-                    m += 1
-                for p in range(i + 1, j + 1):
-                    out[m] = r[p]
-                    m += 1
-                for p in range(k + 1, L):
-                    out[m] = r[p]
-                    m += 1
-                r = out
-                moves += 1
-                improved = True
-                stale = True
-            else:
-                x_pos += 1
+    if L < 4:
+        return r.copy()
+    tf, time_now, pos = _route_state(T, r, n)
+    x_pos = done = idle = 0
+    while done < max_moves and idle < L - 1:
+        _, i, j, k = _best_exchange_at(T, W, r, tf, pos, near_out, near_in, has_weights, time_now, limit, x_pos)
+        if i >= 0:
+            r = _exchanged(r, i, j, k)
+            tf, time_now, pos = _route_state(T, r, n)
+            done += 1
+            idle = 0
+        else:
+            x_pos = (x_pos + 1) % (L - 1)
+            idle += 1
     return r
 
 
