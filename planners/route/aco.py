@@ -43,9 +43,11 @@ Two variants:
   heuristic weighs more (beta 2.5) and does not decay, restarts wait 50
   iterations, and every local-search move works on candidate lists (granular
   2-opt and or-opt, insertion and exchanges next to each node's 16 fastest
-  neighbours: O(L K) per pass instead of O(L^2)). On the 24 OPLib instances
-  above 150 nodes the default 100 iterations then stay within 1.4 % of EA4OP
-  (median of 3 seeds; up to 3.2 % with the small-graph settings). Smaller graphs (TOM-P's 50 waypoints, the classic sets) keep the
+  neighbours: O(L K) per pass instead of O(L^2)), with the segment exchange
+  (the pure 3-opt move, :mod:`planners.route.three_opt`: a route that 2-opt
+  and or-opt cannot shorten any more often still has one, and the time it frees
+  takes more nodes), and the kicks' add-and-drop shortens by granular 2-opt.
+  Smaller graphs (TOM-P's 50 waypoints, the classic sets) keep the
   full neighbourhoods: there they are cheap and find the optimum more often
   (on the default mission's TOM-P problem the large-graph settings reach the
   MILP optimum in 5 of 20 seeds, the small-graph ones in 15).
@@ -81,11 +83,11 @@ VARIANTS = ("mmas", "paper")
 #: granular local search, a greedier heuristic without decay, longer restarts)
 DEFAULTS = {
     ("paper", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                         "granular": False, "stop_after": 50},
+                         "granular": False, "stop_after": 50, "exchange": False},
     ("mmas", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                        "granular": False, "stop_after": 50},
+                        "granular": False, "stop_after": 50, "exchange": False},
     ("mmas", "large"): {"beta": 2.5, "decay": 1.0, "candidates": 15, "restart_after": 50, "or_opt": "granular",
-                        "granular": True, "stop_after": 0},
+                        "granular": True, "stop_after": 0, "exchange": True},
 }
 
 
@@ -375,6 +377,9 @@ class ACOPlanner(RoutePlannerBase):
         "granular" (candidate lists; the default on large graphs).
     granular : every local-search move on candidate lists (default: on large
         graphs only).
+    exchange : the segment exchange (pure 3-opt on candidate lists,
+        :func:`planners.route.three_opt.segment_exchange`) in every local
+        search (default: on large graphs only).
     large_graph : graphs with more nodes are "large" (see the module docstring;
         :meth:`settings` gives the values used for a size).
     gap_pairs : candidate-list length of the 1-2 / 2-2 exchanges (two unvisited
@@ -395,7 +400,7 @@ class ACOPlanner(RoutePlannerBase):
              "wall-clock cap cuts the run; "
              "parameters at None follow the graph's size (up to / above large_graph nodes): beta 0.9 / 2.5, "
              "decay 0.99 / 1, candidates 0 / 15, restart_after 25 / 50, stop_after 50 / 0, or_opt off / granular, "
-             "granular false / true (the paper variant: the first values)")
+             "granular false / true, exchange false / true (the paper variant: the first values)")
 
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float | None = None, decay: float | None = None, rho: float = 0.1,
@@ -403,7 +408,7 @@ class ACOPlanner(RoutePlannerBase):
                  kicks: int = 2, kick_strength: float = 0.4, accept_worse: float = 0.02,
                  restart_after: int | None = None, stop_after: int | None = None, or_opt: str | None = None,
                  granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
-                 scale_nodes: int = 0):
+                 scale_nodes: int = 0, exchange: bool | None = None):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -426,6 +431,7 @@ class ACOPlanner(RoutePlannerBase):
         self.large_graph = large_graph
         self.gap_pairs = gap_pairs
         self.scale_nodes = scale_nodes
+        self.exchange = exchange
 
     work_unit = "iterations"
     work_param = "iterations"
@@ -458,6 +464,8 @@ class ACOPlanner(RoutePlannerBase):
         "large_graph": Param("int", 1, 10**9, doc="graphs with more nodes take the large-graph settings"),
         "gap_pairs": Param("int", 0, 100_000, doc="candidate-list length of the 1-2 exchanges (0: off)"),
         "scale_nodes": Param("int", 0, 10**9, doc="iterations scale by (scale_nodes / n)^2 on larger graphs (0: off)"),
+        "exchange": Param("bool", none_ok=True,
+                          doc="segment exchanges (3-opt) in the local search (none: by graph size)"),
     }
 
     @classmethod
@@ -475,7 +483,7 @@ class ACOPlanner(RoutePlannerBase):
             warm_up(("plain",))
             return
         or_opt = {"off": False, "full": True}.get(cfg["or_opt"], cfg["or_opt"])
-        warm_up(moves.local_search_kernels(or_opt, self.gap_pairs, cfg["granular"]))
+        warm_up(moves.local_search_kernels(or_opt, self.gap_pairs, cfg["granular"], cfg["exchange"]))
 
     # ------------------------------------------------------------------ helpers
     def settings(self, n: int) -> dict:
@@ -489,6 +497,7 @@ class ACOPlanner(RoutePlannerBase):
                 cfg[k] = v
         cfg["or_opt"] = {True: "full", False: "off", "true": "full", "false": "off"}.get(cfg["or_opt"], cfg["or_opt"])
         cfg["granular"] = bool(cfg["granular"])
+        cfg["exchange"] = bool(cfg["exchange"])
         cfg["size_class"] = size
         return cfg
 
@@ -502,7 +511,7 @@ class ACOPlanner(RoutePlannerBase):
     def _local_search(self, data: RouteData, route, term, cfg: dict) -> list[int]:
         or_opt = {"off": False, "full": True}[cfg["or_opt"]] if cfg["or_opt"] != "granular" else "granular"
         return moves.local_search(data, route, term, use_or_opt=or_opt, gap_pairs=self.gap_pairs,
-                                  granular=cfg["granular"])
+                                  granular=cfg["granular"], exchange=cfg["exchange"])
 
     def _plan(self, problem: RouteProblem, term, rng, seed, warm_start) -> RouteResult:
         data = route_data.compile_problem(problem)
@@ -647,7 +656,7 @@ class ACOPlanner(RoutePlannerBase):
         for _ in range(self.kicks):
             if term.expired():
                 break
-            r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength)
+            r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength, granular=colony.cfg["granular"])
             r = self._local_search(colony.data, r, term, colony.cfg)
             rt, rs = route_data.seq_time(colony.data, r), route_data.seq_score(colony.data, r)
             kr = colony.key(r, rt, rs)
