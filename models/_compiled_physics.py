@@ -85,6 +85,7 @@ __all__ = [
     "coast_signed_distance",
     "coast_queries",
     "refine",
+    "piece_lengths",
     "land_stage",
     "static_obstacle_stage",
     "moving_obstacle_stage",
@@ -968,20 +969,18 @@ def _travel_rows(Q, field, prog, speed, t0, passes: int, tol_s: float, skip_zero
 
 
 @njit(cache=True, error_model="numpy")
-def _refine_counts(P, L, n_sub, index):
-    """Sub-pieces per piece (ceil(length / L[b]), at least 1; L (B,) the
-    piece length of each path) and where each original sample lands in the
-    refined polyline; returns the refined length."""
-    B, m = P.shape[0], P.shape[1]
+def _refine_counts(seg, L, n_sub, index):
+    """Sub-pieces per piece (ceil(length / L[b]), at least 1; seg (B, m-1)
+    the pieces' lengths, :func:`piece_lengths`; L (B,) the piece length of
+    each path) and where each original sample lands in the refined polyline;
+    returns the refined length."""
+    B, m = seg.shape[0], seg.shape[1] + 1
     M = 0
     for b in range(B):
         index[b, 0] = 0
         acc = 0
         for k in range(m - 1):
-            dx = P[b, k + 1, 0] - P[b, k, 0]
-            dy = P[b, k + 1, 1] - P[b, k, 1]
-            dz = P[b, k + 1, 2] - P[b, k, 2]
-            c = math.ceil(math.sqrt(dx * dx + dy * dy + dz * dz) / L[b])
+            c = math.ceil(seg[b, k] / L[b])
             nk = int(c) if c > 1.0 else 1
             n_sub[b, k] = nk
             acc += nk
@@ -1010,37 +1009,49 @@ def _refine_fill(P, n_sub, index, Q):
                 Q[b, r, c] = P[b, m - 1, c]
 
 
-@njit(cache=True, error_model="numpy")
-def _longest_piece(P):
-    """The longest piece of all polylines (NaN if any piece is not finite)."""
+@njit(cache=True, error_model="numpy", nogil=True)
+def piece_lengths(P, seg, total):
+    """The pieces of the polylines P (B, m, 3) m: seg (B, m-1) each piece's
+    length (m) and total (B,) their sum in piece order (m: a plain running
+    sum, not numpy's pairwise one, so within (m - 1) ulp of
+    ``np.linalg.norm(np.diff(P, axis=1), axis=-1).sum(-1)``). Returns the
+    longest piece (NaN if any piece is not finite)."""
     best = 0.0
+    finite = True
     for b in range(P.shape[0]):
+        acc = 0.0
         for k in range(P.shape[1] - 1):
             dx = P[b, k + 1, 0] - P[b, k, 0]
             dy = P[b, k + 1, 1] - P[b, k, 1]
             dz = P[b, k + 1, 2] - P[b, k, 2]
             d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if not math.isfinite(d):
-                return math.nan
-            if d > best:
-                best = d
-    return best
+            seg[b, k] = d
+            acc += d
+            finite &= abs(d) < math.inf
+            best = d if d > best else best
+        total[b] = acc
+    return best if finite else math.nan
 
 
-def refine(P: np.ndarray, max_piece_m):
+def refine(P: np.ndarray, max_piece_m, pieces=None):
     """planners.path.evaluation.refine_polylines: ``(Q (B, M, 3), index (B, m))``;
     ``max_piece_m``: one piece length (m) for every path, or one per path (B,)
-    (planners.path.verdict.path_piece_lengths: the refinement's cap applied)."""
+    (planners.path.verdict.path_piece_lengths: the refinement's cap applied).
+    ``pieces``: P's (seg, longest) from :func:`piece_lengths` when the caller
+    has them (else they are computed here)."""
     P = np.ascontiguousarray(P, dtype=float)
     B, m, _ = P.shape
     L = np.ascontiguousarray(np.broadcast_to(np.asarray(max_piece_m, float), (B,)))
     shortest = float(L.min()) if B else math.inf
-    longest = _longest_piece(P) if m > 1 else 0.0
+    if pieces is None and m > 1:
+        seg = np.empty((B, m - 1))
+        pieces = (seg, piece_lengths(P, seg, np.empty(B)))
+    longest = pieces[1] if m > 1 else 0.0
     if not shortest > 0 or not math.isfinite(longest) or longest <= shortest:  # (inf: no refinement)
         return P, np.broadcast_to(np.arange(m), (B, m))
     n_sub = np.empty((B, m - 1), np.int64)
     index = np.empty((B, m), np.int64)
-    M = _refine_counts(P, L, n_sub, index)
+    M = _refine_counts(pieces[0], L, n_sub, index)
     Q = np.empty((B, M, 3))
     _refine_fill(P, n_sub, index, Q)
     return Q, index

@@ -108,7 +108,10 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
     B, m = P.shape[0], P.shape[1]
     veh = problem.vehicle
     t0 = float(problem.start_time_s)
-    Q, index = K.refine(P, E.path_piece_lengths(P, E.max_piece_length(problem, field)))
+    seg_P, length_P = np.empty((B, m - 1)), np.empty(B)
+    longest = K.piece_lengths(P, seg_P, length_P)
+    L = E.path_piece_lengths(P, E.max_piece_length(problem, field), approx_length=length_P)
+    Q, index = K.refine(P, L, (seg_P, longest))
     index = np.array(index, dtype=np.int64, order="C")  # a writable copy: one kernel signature for every case
     VQ = E.refined_speeds(veh.speed if V is None else V, index, Q.shape[1])
     arrival_Q, dt_Q, _, _, seg, infeasible = K.travel_time_arrays(Q, field, VQ, np.full(B, t0), skip_zero=True)

@@ -107,19 +107,31 @@ def max_piece_length(problem: PathProblem, current=None) -> float:
     return L
 
 
-def path_piece_lengths(P: np.ndarray, max_piece_m: float) -> np.ndarray:
+def path_piece_lengths(P: np.ndarray, max_piece_m: float, approx_length=None) -> np.ndarray:
     """The piece length (m) each polyline of P (B, m, 3) is refined to:
     ``max_piece_m``, or, on a path that would then have more than
     :data:`MAX_REFINED_PIECES` pieces, its length over the pieces left once
     its own m - 1 are counted (inf when none are left: it is judged as given),
     with a warning (once per ``max_piece_m``). Its own pieces' ceilings add at
-    most one piece each, so no path is cut into more than the cap."""
+    most one piece each, so no path is cut into more than the cap.
+
+    ``approx_length`` (B,) m: the paths' lengths summed in another order
+    (the compiled kernels' running sum, within m - 1 ulp): only the paths
+    it puts within 1e-9 of the cap are measured again here, so the result is
+    the same as without it."""
     B, m = P.shape[0], P.shape[1]
     L = np.full(B, float(max_piece_m))
     if m < 2 or not (math.isfinite(max_piece_m) and max_piece_m > 0):
         return L
-    length = np.linalg.norm(np.diff(P, axis=1), axis=-1).sum(axis=-1)
     room = MAX_REFINED_PIECES - (m - 1)
+    if approx_length is not None:
+        near = ~(approx_length / max_piece_m <= room * (1.0 - 1e-9))  # (NaN: measured again)
+        if not near.any():
+            return L
+        length = np.full(B, np.nan)
+        length[near] = np.linalg.norm(np.diff(P[near], axis=1), axis=-1).sum(axis=-1)
+    else:
+        length = np.linalg.norm(np.diff(P, axis=1), axis=-1).sum(axis=-1)
     over = np.isfinite(length) & (length / max_piece_m > room)
     if over.any():
         L[over] = length[over] / room if room > 0 else math.inf
