@@ -458,6 +458,59 @@ def _slot_keys(pts, t, tfix, ds, skip, lo, hi, K, L, period, z0, dz, ft, fz, key
         key[p - lo] = G if (skip and ds[p] == 0.0) else kt * L + kz
 
 
+#: points per block of :func:`_lamb_steady` (its work arrays stay in the L1 cache)
+_FIELD_BLOCK = 256
+
+
+@njit(cache=True, error_model="numpy")
+def _lamb_steady(n, fp, tt, gamma, pts, s, ds, skip, lo, hi, out):
+    """:func:`_lamb_add` for vortices that neither evolve nor change with
+    depth (one slot): the points lo <= p < hi in blocks of _FIELD_BLOCK in
+    their own order (no grouping; the work arrays stay in the cache), the
+    points whose ds is 0 (with ``skip``) swept too but left out of ``out``.
+    Per point the same arithmetic in the same vortex order as
+    :func:`_lamb_add`'s, so the same bits."""
+    W = _FIELD_BLOCK
+    gx = np.empty(W)
+    gy = np.empty(W)
+    gu = np.empty(W)
+    gv = np.empty(W)
+    gw = np.empty(W)
+    gnear = np.empty(W, np.int64)  # bit i: the point is near vortex i's core (n <= 63 per sweep)
+    near_idx = np.empty(W, np.int64)
+    for a in range(lo, hi, W):
+        P = min(W, hi - a)
+        px, py, pds = pts[0, a:a + P], pts[1, a:a + P], ds[a:a + P] if skip else ds
+        ou, ov, ow = out[0, a:a + P], out[1, a:a + P], out[2, a:a + P]
+        x, y, u, v, w, near = gx[:P], gy[:P], gu[:P], gv[:P], gw[:P], gnear[:P]
+        for j in range(P):  # (indices from 0: no negative-index wrap to check, the loops vectorise)
+            x[j] = px[j]
+            y[j] = py[j]
+            u[j] = 0.0
+            v[j] = 0.0
+            w[j] = 0.0
+            near[j] = 0
+        for i in range(n):
+            b = tt + i * 4
+            _sweep(x, y, u, v, w, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI,
+                   fp[b + 3], gamma)
+        m = 0
+        for j in range(P):  # the points near some core
+            near_idx[m] = j
+            m += near[j] != 0
+        if m:
+            for i in range(n):  # their swirl by expm1, vortex by vortex
+                b = tt + i * 4
+                _near_steady(x, y, u, v, near, near_idx[:m], np.int64(1) << (i % 63), fp[b], fp[b + 1],
+                             fp[b + 2] / _TWO_PI, fp[b + 3])
+        for j in range(P):
+            if skip and pds[j] == 0.0:
+                continue
+            ou[j] += s * u[j]
+            ov[j] += s * v[j]
+            ow[j] += s * w[j]
+
+
 @njit(cache=True, error_model="numpy")
 def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, skip, lo, hi, out):
     """out += s * the Lamb-Oseen vortices with their time and depth
@@ -484,6 +537,9 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, skip, lo, hi, out):
     lt = tt + K * n * 4
     P = hi - lo
     vary = K > 1 or L > 1
+    if not vary:
+        _lamb_steady(n, fp, tt, gamma, pts, s, ds, skip, lo, hi, out)
+        return
     G = K * L
     ft = np.empty(P)
     fz = np.empty(P)
@@ -648,7 +704,10 @@ def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, skip, 
     (component-major: x, y, z rows) at times t (N,) s into out (3, N): the
     terms' sum, term by term, then the bias. With ``skip``, points whose ds
     (N,) is 0 (a padded path's zero-length pieces) get the bias alone."""
-    out[:, lo:hi] = 0.0
+    for c in range(3):
+        row = out[c, lo:hi]
+        for j in range(row.shape[0]):  # (indices from 0: the loop vectorises)
+            row[j] = 0.0
     for m in range(kinds.shape[0]):
         kind = kinds[m]
         fo = foff[m]
@@ -668,7 +727,10 @@ def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, skip, 
                 else:  # shear u = a y
                     out[0, p] += s * (fp[fo] * pts[1, p])
     for c in range(3):
-        out[c, lo:hi] += bias[c]
+        row = out[c, lo:hi]
+        bc = bias[c]
+        for j in range(row.shape[0]):
+            row[j] += bc
 
 
 def field_velocity(prog: FieldProgram, points: np.ndarray, t) -> np.ndarray:
