@@ -788,28 +788,39 @@ def _crab(tx, ty, tz, cx, cy, cz, ds, V):
 
 
 @njit(cache=True, error_model="numpy")
-def _geometry_row(q, ds, tx, ty, tz, mx, my, mz):
+def _geometry_row(qx, qy, qz, ds, tx, ty, tz, mx, my, mz):
+    """One path's pieces from its points component by component (contiguous
+    rows: the loop vectorises)."""
     for k in range(ds.shape[0]):
-        dx = q[k + 1, 0] - q[k, 0]
-        dy = q[k + 1, 1] - q[k, 1]
-        dz = q[k + 1, 2] - q[k, 2]
+        dx = qx[k + 1] - qx[k]
+        dy = qy[k + 1] - qy[k]
+        dz = qz[k + 1] - qz[k]
         d = math.sqrt(dx * dx + dy * dy + dz * dz)
         ds[k] = d
         safe = d if d > 0 else 1.0
         tx[k] = dx / safe
         ty[k] = dy / safe
         tz[k] = dz / safe
-        mx[k] = 0.5 * (q[k + 1, 0] + q[k, 0])
-        my[k] = 0.5 * (q[k + 1, 1] + q[k, 1])
-        mz[k] = 0.5 * (q[k + 1, 2] + q[k, 2])
+        mx[k] = 0.5 * (qx[k + 1] + qx[k])
+        my[k] = 0.5 * (qy[k + 1] + qy[k])
+        mz[k] = 0.5 * (qz[k + 1] + qz[k])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def _piece_geometry(Q, ds, tan, mid, lo, hi):
     """Length, unit tangent and midpoint of every piece of the polylines
     lo <= b < hi of Q (B, n, 3); tan and mid are component-major (3, B, n-1)."""
+    n = Q.shape[1]
+    qx = np.empty(n)
+    qy = np.empty(n)
+    qz = np.empty(n)
     for b in range(lo, hi):
-        _geometry_row(Q[b], ds[b], tan[0, b], tan[1, b], tan[2, b], mid[0, b], mid[1, b], mid[2, b])
+        q = Q[b]
+        for k in range(n):
+            qx[k] = q[k, 0]
+            qy[k] = q[k, 1]
+            qz[k] = q[k, 2]
+        _geometry_row(qx, qy, qz, ds[b], tan[0, b], tan[1, b], tan[2, b], mid[0, b], mid[1, b], mid[2, b])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -1950,22 +1961,37 @@ def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, ru
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw, yaw_floor):
+def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw, yaw_floor,
+                     g_at, den_at, todo):
     """The corners' yaw-rate violation (m) (planners.path.evaluation.corner_yaw_rate):
     each corner's normalised excess over the yaw-rate limit times its sample
-    weight ``w``; ``lead`` (m) lengthens the run before the first corner."""
-    yv = 0.0
+    weight ``w``; ``lead`` (m) lengthens the run before the first corner.
+    First every vertex's ground speed, half run and whether a bound keeps it
+    below the limit (selects only: the loop vectorises; g_at, den_at, todo
+    (m - 2,) its scratch), then the exact term on the vertices left."""
+    arr = arrival[b]
+    left = 0
     for k in range(m - 2):
         sk = s[k + 1]
-        sp = s[prev[k]] - lead if prev[k] == 0 else s[prev[k]]
+        pk = prev[k]
+        sp = s[pk] - lead if pk == 0 else s[pk]
         run = min(sk - sp, s[nxt[k]] - sk)
-        dt = (arrival[b, k + 2] - arrival[b, k + 1]) + (arrival[b, k + 1] - arrival[b, k])
+        dt = (arr[k + 2] - arr[k + 1]) + (arr[k + 1] - arr[k])
         g = (horiz[k + 1] + horiz[k]) / max(dt, _MIN_DT_S)
         den = max(0.5 * run, _MIN_HALF_RUN_M)
         # tan(x) <= x + (tan(1) - 1) x^3 on [0, 1] (its series has positive terms): a corner
         # that bound keeps below the limit has a term of exactly 0, without tan
         hb = 0.5 * ratio[k] * (1.0 + 1e-12) + 1e-15 if not have[k] else 0.5 * min(abs(dpsi[k]), _MAX_TURN_RAD)
-        if hb <= 1.0 and g * (hb + 0.5575 * hb * hb * hb) / den < yaw_floor:
+        below = (hb <= 1.0) & (g * (hb + 0.5575 * hb * hb * hb) / den < yaw_floor)
+        g_at[k] = g
+        den_at[k] = den
+        todo[k] = not below
+        left += not below
+    yv = 0.0
+    if left == 0:
+        return yv
+    for k in range(m - 2):
+        if not todo[k]:
             continue
         if not have[k]:
             dpsi[k] = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
@@ -1973,7 +1999,7 @@ def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, 
         d = dpsi[k]
         half = 0.5 * min(abs(d), _MAX_TURN_RAD)
         sign = 1.0 if d > 0 else (-1.0 if d < 0 else (0.0 if d == 0 else d))
-        yr = sign * g * math.tan(half) / den
+        yr = sign * g_at[k] * math.tan(half) / den_at[k]
         yv += (_nmax(abs(yr) - max_yaw, 0.0) / max_yaw) * w[k + 1]
     return yv
 
@@ -2063,6 +2089,9 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     close_k = np.empty(max(m - 2, 1), np.bool_)
     prev = np.empty(max(m - 2, 1), np.int64)
     nxt = np.empty(max(m - 2, 1), np.int64)
+    g_at = np.empty(max(m - 2, 1))
+    den_at = np.empty(max(m - 2, 1))
+    todo = np.empty(max(m - 2, 1), np.bool_)
     floor = np.empty(M)
     band = np.empty(max(M - 1, 1))
     px = np.empty(m)
@@ -2087,7 +2116,7 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         yv = 0.0
         if m >= 3:
             yv = _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw,
-                                  yaw_floor)
+                                  yaw_floor, g_at, den_at, todo)
         yaw_v[b] = yv + sv
         depth_v[b] = _depth_term(Q[b], seg[b], z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope,
                                  floor, band)
