@@ -1588,38 +1588,63 @@ def _psd(cx, cy, cz, ax, ay, az, bx, by, bz):
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _row_box(qx, qy, qz, box):
+    """box (6,): the lower then upper corner of the points (qx, qy, qz) (NaN
+    coordinates ignored, as :func:`_box_gap` does)."""
+    for e in range(3):
+        q = qx if e == 0 else (qy if e == 1 else qz)
+        a = math.inf
+        z = -math.inf
+        for k in range(q.shape[0]):
+            v = q[k]
+            a = v if v < a else a
+            z = v if v > z else z
+        box[e] = a
+        box[3 + e] = z
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _row_box_gap(box, cx, cy, cz):
+    """:func:`_box_gap` of a path's box (:func:`_row_box`) and the point (cx, cy, cz)."""
+    g2 = 0.0
+    for e in range(3):
+        c = cx if e == 0 else (cy if e == 1 else cz)
+        gap = max(max(box[e] - c, c - box[3 + e]), 0.0)
+        g2 += gap * gap
+    return math.sqrt(g2) * (1.0 - 1e-12)
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
-def static_obstacle_stage(Q, cen, R, cols, reach, piece_min, per_obs):
+def static_obstacle_stage(Q, seg, cen, R, cols, reach, piece_min, per_obs):
     """Obstacles.path_clearance, static obstacles near the population: for
-    every refined piece and obstacle j (centre cen[j], inflated radius R[j],
-    column cols[j] of per_obs), the lower bound from the end points, exact
-    (closest point) where that bound is below ``reach``. A path whose box
-    keeps ``reach`` from the obstacle reports that distance (a lower bound,
-    as the definition promises above reach) without looking at its pieces."""
+    every refined piece (lengths seg (B, M-1) m) and obstacle j (centre
+    cen[j], inflated radius R[j], column cols[j] of per_obs), the lower bound
+    from the end points, exact (closest point) where that bound is below
+    ``reach``. A path whose box keeps ``reach`` from the obstacle reports
+    that distance (a lower bound, as the definition promises above reach)
+    without looking at its pieces."""
     B, M = Q.shape[0], Q.shape[1]
     K = cen.shape[0]
     dist = np.empty(M)  # centre distance of every point (the sqrt of a min is the min of the sqrts)
-    half = np.empty(max(M - 1, 1))
     bound = np.empty(max(M - 1, 1))
-    box = np.empty(3)
+    box = np.empty(6)
     qx = np.empty(M)  # the path's points component by component: contiguous rows for the loops below
     qy = np.empty(M)
     qz = np.empty(M)
+    finite_reach = math.isfinite(reach)
     for b in range(B):
         for k in range(M):
             qx[k] = Q[b, k, 0]
             qy[k] = Q[b, k, 1]
             qz[k] = Q[b, k, 2]
-        for k in range(M - 1):
-            dx = qx[k + 1] - qx[k]
-            dy = qy[k + 1] - qy[k]
-            dz = qz[k + 1] - qz[k]
-            half[k] = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz)
+        sb = seg[b]
+        if finite_reach:
+            _row_box(qx, qy, qz, box)
         for j in range(K):
             cx, cy, cz = cen[j, 0], cen[j, 1], cen[j, 2]
-            if math.isfinite(reach):
-                box[0], box[1], box[2] = cx, cy, cz
-                whole = _box_gap(Q, b, 0, M - 1, box, box) - R[j] - 1e-9
+            if finite_reach:
+                whole = _row_box_gap(box, cx, cy, cz) - R[j] - 1e-9
                 if whole >= reach:  # the path stays clear: its lower bound, no piece below reach
                     per_obs[b, cols[j]] = whole
                     continue
@@ -1628,19 +1653,19 @@ def static_obstacle_stage(Q, cen, R, cols, reach, piece_min, per_obs):
                 ey = qy[k] - cy
                 ez = qz[k] - cz
                 dist[k] = math.sqrt(ex * ex + ey * ey + ez * ez)
-            # the bound from the end points on every piece (selects only: the loop vectorises), then
-            # the exact distance on the few pieces whose bound is below reach
+            # the bound from the end points on every piece (half its length: the point midway is the
+            # farthest from both ends; selects only: the loop vectorises), then the exact distance on the
+            # few pieces whose bound is below reach
             Rj = R[j]
             below = 0
             for k in range(M - 1):
-                c = _sel_min(dist[k], dist[k + 1]) - half[k] - Rj
+                c = _sel_min(dist[k], dist[k + 1]) - 0.5 * sb[k] - Rj
                 bound[k] = c
                 below += c < reach
             if below:
                 for k in range(M - 1):
                     if bound[k] < reach:
-                        bound[k] = _psd(cx, cy, cz, Q[b, k, 0], Q[b, k, 1], Q[b, k, 2], Q[b, k + 1, 0],
-                                        Q[b, k + 1, 1], Q[b, k + 1, 2]) - Rj
+                        bound[k] = _psd(cx, cy, cz, qx[k], qy[k], qz[k], qx[k + 1], qy[k + 1], qz[k + 1]) - Rj
             pm = piece_min[b]
             for k in range(M - 1):
                 pm[k] = _sel_min(pm[k], bound[k])

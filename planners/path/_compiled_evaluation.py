@@ -85,12 +85,13 @@ def _obstacle_plan(obs: Obstacles, Q, arrival, k_sigma: float, reach: float, per
     return static, moving
 
 
-def _obstacle_rows(Q, arrival, static, moving, piece_min, per_obs) -> None:
-    """Obstacles.path_clearance on the refined pieces of the paths Q (b, M, 3)
-    flown at ``arrival`` (b, M) (a row range): piece_min (b, M-1) and
-    per_obs (b, K), exact below the plan's reach, lower bounds above it."""
+def _obstacle_rows(Q, seg, arrival, static, moving, piece_min, per_obs) -> None:
+    """Obstacles.path_clearance on the refined pieces (lengths seg (b, M-1) m)
+    of the paths Q (b, M, 3) flown at ``arrival`` (b, M) (a row range):
+    piece_min (b, M-1) and per_obs (b, K), exact below the plan's reach,
+    lower bounds above it."""
     if static is not None:
-        K.static_obstacle_stage(Q, *static, piece_min, per_obs)
+        K.static_obstacle_stage(Q, seg, *static, piece_min, per_obs)
     if moving is not None:
         K.moving_obstacle_stage(Q, arrival, *moving, piece_min, per_obs)
 
@@ -146,7 +147,7 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
         if land is not None:
             K.land_stage(Q[a:b], seg[a:b], clearance, bool(exact), *land, pen_land[a:b], land_piece[a:b])
         if static is not None or moving is not None:
-            _obstacle_rows(Q[a:b], arrival_Q[a:b], static, moving, piece_min[a:b], obs_clr[a:b])
+            _obstacle_rows(Q[a:b], seg[a:b], arrival_Q[a:b], static, moving, piece_min[a:b], obs_clr[a:b])
         K.path_terms(P[a:b], Q[a:b], seg[a:b], arrival_Q[a:b], index[a:b], *shared, approach, pitch_v[a:b],
                      yaw_v[a:b], depth_v[a:b], bounds_v[a:b], end_v[a:b], arrival[a:b])
 
