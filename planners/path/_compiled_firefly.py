@@ -15,7 +15,12 @@ arrays:
   a count ``n_lo + b`` spline onto the count ``n_lo + a`` basis (its first
   ``n_lo + a`` rows, ``n_lo + b`` columns; :func:`refit_matrix`);
 - ``basis`` (N, m, n_max) with ``first`` / ``last`` (N, m): the sampling
-  basis of each count and the band of its non-zero columns per sample.
+  basis of each count and the band of its non-zero columns per sample;
+- ``window`` (N, m) with ``weights`` (N, 4, m) and ``windowed`` (N,)
+  (:func:`sampling_windows`): where every band of a count fits in four
+  columns (a cubic's), the first of four columns holding it per sample and
+  their four weights (zero outside the band), so the samples sharing a knot
+  span are one loop over contiguous weights.
 
 Every kernel lives in this one file (numba's cache notices a change only in
 the file of the function it compiled).
@@ -27,7 +32,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["spline_samples", "firefly_iteration", "sampling_bands"]
+__all__ = ["spline_samples", "firefly_iteration", "sampling_bands", "sampling_windows"]
 
 
 def sampling_bands(basis: np.ndarray):
@@ -40,22 +45,42 @@ def sampling_bands(basis: np.ndarray):
     return np.ascontiguousarray(first, np.int64), np.ascontiguousarray(last, np.int64)
 
 
+def sampling_windows(basis: np.ndarray, first: np.ndarray, last: np.ndarray):
+    """(window (..., m) int64, weights (..., 4, m), windowed (...,) bool) of
+    the bases (..., m, n) and their bands (:func:`sampling_bands`): for a
+    basis whose every band fits in four columns (and n >= 4), the first of
+    the four columns ``window`` that hold each sample's band and their
+    ``weights`` (the basis' own values, zero outside the band); ``windowed``
+    False (and zero tables) where a band does not fit."""
+    lead = basis.shape[:-2]
+    m, n = basis.shape[-2], basis.shape[-1]
+    window = np.zeros(lead + (m,), np.int64)
+    weights = np.zeros(lead + (4, m))
+    windowed = np.zeros(lead, np.bool_)
+    for idx in np.ndindex(*lead):
+        cols = np.nonzero(basis[idx].any(axis=0))[0]
+        width = int(cols[-1]) + 1 if cols.size else 0  # the count's columns in use
+        if width < 4 or (last[idx] - first[idx]).max(initial=0) > 4:
+            continue
+        start = np.minimum(first[idx], width - 4)
+        rows = np.arange(m)
+        for k in range(4):
+            col = basis[idx][rows, start + k]
+            inside = (start + k >= first[idx]) & (start + k < last[idx])
+            weights[idx + (k,)] = np.where(inside, col, 0.0)
+        window[idx] = start
+        windowed[idx] = True
+    return np.ascontiguousarray(window), np.ascontiguousarray(weights), windowed
+
+
 @njit(cache=True, error_model="numpy", inline="always")
-def _sample_one(C, B, first, last, out):
+def _sample_banded(C, B, first, last, out):
     """out (m, 3) m: the spline of control points C (n, 3) m sampled by the
     basis B (m, >= n): each sample the sum over its band of non-zero columns,
-    in column order."""
+    in column order, from 0.0."""
     for s in range(B.shape[0]):
         a = first[s]
         b = last[s]
-        if b - a == 4:  # a cubic's band (unrolled)
-            w0 = B[s, a]
-            w1 = B[s, a + 1]
-            w2 = B[s, a + 2]
-            w3 = B[s, a + 3]
-            for c in range(3):
-                out[s, c] = (((0.0 + w0 * C[a, c]) + w1 * C[a + 1, c]) + w2 * C[a + 2, c]) + w3 * C[a + 3, c]
-            continue
         for c in range(3):
             acc = 0.0
             for k in range(a, b):
@@ -63,25 +88,71 @@ def _sample_one(C, B, first, last, out):
             out[s, c] = acc
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _sample_one(C, B, first, last, window, weights, windowed, out):
+    """out (m, 3) m: the spline of control points C (n, 3) m sampled by the
+    basis B (m, >= n) with its bands (first, last) and, where ``windowed``,
+    its four-column windows (:func:`sampling_windows`): each sample the sum
+    over its band in column order from 0.0 (a window's zero weights add
+    +-0.0, which changes no sum: the sums start at +0.0 and round to
+    nearest, so they are never -0.0). With windows, the samples of one knot
+    span are one loop over contiguous weights, the span's twelve control
+    coordinates held as scalars."""
+    if not windowed:
+        _sample_banded(C, B, first, last, out)
+        return
+    m = B.shape[0]
+    w0 = weights[0]
+    w1 = weights[1]
+    w2 = weights[2]
+    w3 = weights[3]
+    s0 = 0
+    while s0 < m:
+        a = window[s0]
+        s1 = s0 + 1
+        while s1 < m and window[s1] == a:
+            s1 += 1
+        x0, x1, x2, x3 = C[a, 0], C[a + 1, 0], C[a + 2, 0], C[a + 3, 0]
+        y0, y1, y2, y3 = C[a, 1], C[a + 1, 1], C[a + 2, 1], C[a + 3, 1]
+        z0, z1, z2, z3 = C[a, 2], C[a + 1, 2], C[a + 2, 2], C[a + 3, 2]
+        v0 = w0[s0:s1]
+        v1 = w1[s0:s1]
+        v2 = w2[s0:s1]
+        v3 = w3[s0:s1]
+        dst = out[s0:s1]
+        for q in range(s1 - s0):  # (indices from 0: no negative-index wrap to check)
+            a0 = v0[q]
+            a1 = v1[q]
+            a2 = v2[q]
+            a3 = v3[q]
+            dst[q, 0] = (((0.0 + a0 * x0) + a1 * x1) + a2 * x2) + a3 * x3
+            dst[q, 1] = (((0.0 + a0 * y0) + a1 * y1) + a2 * y2) + a3 * y3
+            dst[q, 2] = (((0.0 + a0 * z0) + a1 * z1) + a2 * z2) + a3 * z3
+        s0 = s1
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
-def spline_samples(C, B, first, last, out):
+def spline_samples(C, B, first, last, window, weights, windowed, out):
     """out (M, m, 3) m: the samples of the splines C (M, n, 3) m (one count n)
-    through the basis B (m, n) and its bands (:func:`sampling_bands`)."""
+    through the basis B (m, n), its bands (:func:`sampling_bands`) and
+    windows (:func:`sampling_windows`)."""
     for i in range(C.shape[0]):
-        _sample_one(C[i], B, first, last, out[i])
+        _sample_one(C[i], B, first, last, window, weights, windowed, out[i])
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _refit_interior(X, counts, refit, n_lo, n, R):
-    """R (3 (n - 2), P): every firefly's control points re-fitted onto the
-    n-point basis, its interior rows flattened (x, y, z of row 1, then row 2,
-    ...) in column j (a firefly of count n is itself, exactly)."""
+def _refit_interior(X, counts, refit, n_lo, n, R, RT):
+    """R (3 (n - 2), P) and its transpose RT (P, 3 (n - 2)): every firefly's
+    control points re-fitted onto the n-point basis, its interior rows
+    flattened (x, y, z of row 1, then row 2, ...) in column j of R, row j of
+    RT (a firefly of count n is itself, exactly)."""
     for j in range(X.shape[0]):
         mj = counts[j]
         if mj == n:
             for a in range(n - 2):
                 for c in range(3):
                     R[3 * a + c, j] = X[j, a + 1, c]
+                    RT[j, 3 * a + c] = X[j, a + 1, c]
             continue
         Qm = refit[n - n_lo, mj - n_lo]
         for a in range(n - 2):
@@ -90,6 +161,7 @@ def _refit_interior(X, counts, refit, n_lo, n, R):
                 for k in range(mj):
                     acc += Qm[a + 1, k] * X[j, k, c]
                 R[3 * a + c, j] = acc
+                RT[j, 3 * a + c] = acc
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -114,6 +186,30 @@ def _attracted_by(cost, D2, i, neighbours, mask, buf):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _attraction_step(RT, xi, att, bet, na, d, step):
+    """step (d,): ``sum_q bet[q] (RT[att[q]] - xi)`` over the attracting
+    fireflies q < na in order, each coordinate's sum from 0.0. The d = 3 (n -
+    2) coordinates go one control point (x, y, z) at a time, its three sums
+    held as scalars (independent chains, no store between the terms)."""
+    for t0 in range(0, d, 3):
+        x0 = xi[t0]
+        x1 = xi[t0 + 1]
+        x2 = xi[t0 + 2]
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for q in range(na):
+            row = RT[att[q]]
+            be = bet[q]
+            s0 += be * (row[t0] - x0)
+            s1 += be * (row[t0 + 1] - x1)
+            s2 += be * (row[t0 + 2] - x2)
+        step[t0] = s0
+        step[t0 + 1] = s1
+        step[t0 + 2] = s2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _pin(C1, p0, h, d_min, t_box):
     """Move the second control point C1 (3,) m onto the heading ray p0 + d h
     (planners.path.candidates.pin_start_heading), its distance along the ray
@@ -127,7 +223,7 @@ def _pin(C1, p0, h, d_min, t_box):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def firefly_iteration(X, counts, n_lo, refit, cost, beta0, epsilon, alpha_t, noise, neighbours, lo, span, pin,
-                      p0, h, d_min, t_box, basis, first, last, X_new, S_new):
+                      p0, h, d_min, t_box, basis, first, last, window, weights, windowed, X_new, S_new):
     """One iteration's moves: X_new (P, n_max, 3) box units and the samples
     S_new (P, m, 3) m of the moved fireflies.
 
@@ -137,10 +233,14 @@ def firefly_iteration(X, counts, n_lo, refit, cost, beta0, epsilon, alpha_t, noi
     ``alpha_t (noise - 1/2)``, clipped to the box [0, 1]; its ends stay.
     ``noise`` (sum (counts - 2) * 3,): uniform draws, firefly by firefly,
     row by row. With ``pin`` the second control point is put on the heading
-    ray (``d_min`` per count, index n - n_lo). Then each path's samples."""
+    ray (``d_min`` per count, index n - n_lo). Then each path's samples
+    (the bases' bands and windows, :func:`sampling_windows`)."""
     P = X.shape[0]
     n_max = X.shape[1]
     R = np.empty((max(3 * (n_max - 2), 1), P))
+    RT = np.empty((P, max(3 * (n_max - 2), 1)))
+    att = np.empty(P, np.int64)
+    bet = np.empty(P)
     D2 = np.empty(P)
     mask = np.empty(P, np.bool_)
     buf = np.empty(P)
@@ -157,7 +257,7 @@ def firefly_iteration(X, counts, n_lo, refit, cost, beta0, epsilon, alpha_t, noi
         if not have:
             continue
         d = 3 * (n - 2)
-        _refit_interior(X, counts, refit, n_lo, n, R)
+        _refit_interior(X, counts, refit, n_lo, n, R, RT)
         for i in range(P):
             if counts[i] != n:
                 continue
@@ -174,13 +274,13 @@ def firefly_iteration(X, counts, n_lo, refit, cost, beta0, epsilon, alpha_t, noi
                     D2[j] += e * e
             k = _attracted_by(cost, D2, i, neighbours, mask, buf)
             nb = k if k > 1 else 1
-            for t in range(d):
-                step[t] = 0.0
-            for j in range(P):
+            na = 0
+            for j in range(P):  # the attracting fireflies (j ascending) and their attractions
                 if mask[j]:
-                    beta = beta0 * math.exp(-epsilon * D2[j])
-                    for t in range(d):
-                        step[t] += beta * (R[t, j] - xi[t])
+                    att[na] = j
+                    bet[na] = beta0 * math.exp(-epsilon * D2[j])
+                    na += 1
+            _attraction_step(RT, xi, att, bet, na, d, step)
             at = off[i]
             for c in range(3):
                 X_new[i, 0, c] = X[i, 0, c]
@@ -203,4 +303,4 @@ def firefly_iteration(X, counts, n_lo, refit, cost, beta0, epsilon, alpha_t, noi
                 for c in range(3):
                     C[a, c] = lo[c] + X_new[i, a, c] * span[c]
             b = n - n_lo
-            _sample_one(C, basis[b], first[b], last[b], S_new[i])
+            _sample_one(C, basis[b], first[b], last[b], window[b], weights[b], windowed[b], S_new[i])

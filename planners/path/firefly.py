@@ -77,6 +77,7 @@ from planners.base import (
 from planners.path._compiled_firefly import (
     firefly_iteration,
     sampling_bands,
+    sampling_windows,
     spline_samples,
 )
 from planners.path.candidates import (
@@ -119,7 +120,8 @@ def _refit_matrix(n_to: int, n_from: int, n_fit: int = 64) -> np.ndarray:
 def _kernel_tables(n_lo: int, n_hi: int, m: int):
     """The compiled iteration's constant tables for counts n_lo..n_hi and m
     samples per path: the re-fit maps (N, N, n_hi, n_hi), the sampling bases
-    (N, m, n_hi) and their non-zero bands (N, m) (planners.path._compiled_firefly)."""
+    (N, m, n_hi), their non-zero bands (N, m) and four-column windows
+    (planners.path._compiled_firefly.sampling_windows)."""
     N = n_hi - n_lo + 1
     refit = np.zeros((N, N, n_hi, n_hi))
     basis = np.zeros((N, m, n_hi))
@@ -128,9 +130,10 @@ def _kernel_tables(n_lo: int, n_hi: int, m: int):
         for b, n_from in enumerate(range(n_lo, n_hi + 1)):
             refit[a, b, :n_to, :n_from] = _refit_matrix(n_to, n_from)
     first, last = sampling_bands(basis)
-    for arr in (refit, basis, first, last):
+    window, weights, windowed = sampling_windows(basis, first, last)
+    for arr in (refit, basis, first, last, window, weights, windowed):
         arr.setflags(write=False)
-    return refit, basis, first, last
+    return refit, basis, first, last, window, weights, windowed
 
 
 def spline_points(ctrl: np.ndarray, m: int) -> np.ndarray:
@@ -138,9 +141,9 @@ def spline_points(ctrl: np.ndarray, m: int) -> np.ndarray:
     iteration's basis products (the same bits as its moves' samples)."""
     C = np.ascontiguousarray(ctrl, float)
     n = C.shape[1]
-    _, basis, first, last = _kernel_tables(n, n, m)
+    _, basis, first, last, window, weights, windowed = _kernel_tables(n, n, m)
     out = np.empty((C.shape[0], m, 3))
-    spline_samples(C, basis[0], first[0], last[0], out)
+    spline_samples(C, basis[0], first[0], last[0], window[0], weights[0], windowed[0], out)
     return out
 
 
@@ -364,13 +367,13 @@ class FireflyPlanner(PathPlannerBase):
         iteration, planners.path._compiled_firefly): (X (P, n_max, 3) box
         units, samples (P, m, 3) m)."""
         X, counts = swarm.X, swarm.counts
-        refit, basis, first, last = _kernel_tables(self.min_ctrl, self.max_ctrl, swarm.m)
+        refit, basis, first, last, window, weights, windowed = _kernel_tables(self.min_ctrl, self.max_ctrl, swarm.m)
         noise = rng.random(int(((counts - 2) * 3).sum()))  # firefly by firefly, row by row
         X_new = np.empty_like(X)
         S = np.empty((len(X), swarm.m, 3))
         firefly_iteration(X, counts, self.min_ctrl, refit, swarm.cost, float(self.beta0), float(self.epsilon),
                           float(alpha_t), noise, int(self.neighbours), swarm.lo, swarm.span, *swarm.pin, basis,
-                          first, last, X_new, S)
+                          first, last, window, weights, windowed, X_new, S)
         return X_new, S
 
     def _move_knots(self, knots: np.ndarray, cost: np.ndarray, alpha_t: float, rng) -> np.ndarray:
