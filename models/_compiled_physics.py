@@ -41,8 +41,8 @@ lengths, sums             :func:`piece_sums`                               ``pla
 (corners)                 ``_track_corners``                               ``planners.path.verdict.track_corners``
 ``yaw_rate``: the start   ``_start_turn``                                  ``planners.path.verdict.start_turn``
 ``yaw_rate``: corners     ``_corner_yaw_term``                             ``planners.path.evaluation.corner_yaw_rate``
-``depth`` (sea floor)     ``_depth_term`` (``_seafloor``)                  ``planners.path.evaluation._depth_term``
-``bounds``                ``_box_term``                                    ``planners.path.evaluation._box_term``
+``depth`` (sea floor)     ``_depth_bands`` (``_seafloor``)                 ``planners.path.evaluation._depth_term``
+``bounds``                ``_box_samples``                                 ``planners.path.evaluation._box_term``
 ``endpoints``             ``_end_term``                                    ``planners.path.evaluation._endpoint_term``
 ========================  ===============================================  =====================================================
 
@@ -1918,10 +1918,7 @@ def _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, pr
     which decides whether the vertex is a corner (|dpsi| > _CORNER_RAD) without
     atan2 unless it is close to the threshold (``have``: dpsi is known). Then
     the corner before (``prev``, 0: the start) and after (``nxt``, m - 1: the
-    end) each interior vertex."""
-    s[0] = 0.0
-    for k in range(m - 1):
-        s[k + 1] = s[k] + horiz[k]
+    end) each interior vertex. (``s`` is filled by :func:`_running_sums`.)"""
     if m < 3:
         return
     close = 0
@@ -1987,20 +1984,28 @@ def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, ru
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw, yaw_floor,
-                     g_at, den_at, todo):
+                     work, todo):
     """The corners' yaw-rate violation (m) (planners.path.evaluation.corner_yaw_rate):
     each corner's normalised excess over the yaw-rate limit times its sample
     weight ``w``; ``lead`` (m) lengthens the run before the first corner.
-    First every vertex's ground speed, half run and whether a bound keeps it
-    below the limit (selects only: the loop vectorises; g_at, den_at, todo
-    (m - 2,) its scratch), then the exact term on the vertices left."""
+    First the arc length at the corners before and after each vertex (a
+    gather), then every vertex's ground speed, half run and whether a bound
+    keeps it below the limit (selects only: the loop vectorises; work
+    (4, m - 2) and todo (m - 2,) its scratch), then the exact term on the
+    vertices left."""
     arr = arrival[b]
+    g_at = work[0]
+    den_at = work[1]
+    s_before = work[2]
+    s_after = work[3]
+    for k in range(m - 2):
+        pk = prev[k]
+        s_before[k] = s[pk] - lead if pk == 0 else s[pk]
+        s_after[k] = s[nxt[k]]
     left = 0
     for k in range(m - 2):
         sk = s[k + 1]
-        pk = prev[k]
-        sp = s[pk] - lead if pk == 0 else s[pk]
-        run = min(sk - sp, s[nxt[k]] - sk)
+        run = min(sk - s_before[k], s_after[k] - sk)
         dt = (arr[k + 2] - arr[k + 1]) + (arr[k + 1] - arr[k])
         g = (horiz[k + 1] + horiz[k]) / max(dt, _MIN_DT_S)
         den = max(0.5 * run, _MIN_HALF_RUN_M)
@@ -2030,11 +2035,12 @@ def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, 
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _depth_term(qb, sb, z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope, floor, band):
-    """The depth violation (m, before the length scale) of one refined path qb
-    (M, 3) with pieces sb (M-1,) m: outside the depth band [z0, z1], or below
-    the sea floor less ``bath_clear`` bounded along a piece by its largest
-    slope; each piece's term (selects: it vectorises), then their sum in order."""
+def _depth_bands(qb, sb, z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope, floor, band):
+    """Each piece's depth violation band (M-1,) (m, before the length scale;
+    their sum in order is the term, :func:`_running_sums`) of one refined path
+    qb (M, 3) with pieces sb (M-1,) m: outside the depth band [z0, z1], or
+    below the sea floor less ``bath_clear`` bounded along a piece by its
+    largest slope (selects: it vectorises)."""
     M = qb.shape[0]
     if has_bathy:
         for k in range(M):
@@ -2049,24 +2055,45 @@ def _depth_term(qb, sb, z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, m
         if has_bathy:
             deepest = _sel_min(z1, _sel_min(floor[k + 1], floor[k]) - max_slope * 0.5 * sb[k])
         band[k] = (_sel_max(z0 - z_lo, 0.0) + _sel_max(z_hi - deepest, 0.0)) * sb[k]
-    dv = 0.0
-    for k in range(M - 1):
-        dv += band[k]
-    return dv
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _box_term(m, px, py, w, bx0, bx1, by0, by1):
-    """The search-box violation (m, before the length scale): each sample's
-    distance outside the horizontal box times its weight (the box is convex:
-    the samples decide)."""
-    bv = 0.0
+def _box_samples(m, px, py, w, bx0, bx1, by0, by1, out):
+    """Each sample's search-box violation out (m,) (m, before the length
+    scale; their sum in order is the term): its distance outside the
+    horizontal box times its weight (the box is convex: the samples decide)."""
     for k in range(m):
         x = px[k]
         y = py[k]
-        out = (_sel_max(bx0 - x, 0.0) + _sel_max(x - bx1, 0.0)) + _sel_max(by0 - y, 0.0) + _sel_max(y - by1, 0.0)
-        bv += out * w[k]
-    return bv
+        o = (_sel_max(bx0 - x, 0.0) + _sel_max(x - bx1, 0.0)) + _sel_max(by0 - y, 0.0) + _sel_max(y - by1, 0.0)
+        out[k] = o * w[k]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _running_sums(m, M, horiz, s, band, box):
+    """The three running sums of a path, each in its own order, in one loop
+    (independent chains overlap): the horizontal arc length s (m,) at the
+    samples (s[0] = 0), and returns (the depth term: the sum of band (M-1,),
+    the box term: the sum of box (m,))."""
+    s[0] = 0.0
+    arc = 0.0
+    dv = 0.0
+    bv = 0.0
+    common = min(m - 1, M - 1)
+    for k in range(common):
+        arc = arc + horiz[k]
+        s[k + 1] = arc
+        dv += band[k]
+        bv += box[k]
+    for k in range(common, m - 1):
+        arc = arc + horiz[k]
+        s[k + 1] = arc
+        bv += box[k]
+    for k in range(common, M - 1):
+        dv += band[k]
+    for k in range(max(m - 1, 0), m):
+        bv += box[k]
+    return dv, bv
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -2114,11 +2141,11 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     close_k = np.empty(max(m - 2, 1), np.bool_)
     prev = np.empty(max(m - 2, 1), np.int64)
     nxt = np.empty(max(m - 2, 1), np.int64)
-    g_at = np.empty(max(m - 2, 1))
-    den_at = np.empty(max(m - 2, 1))
+    work = np.empty((4, max(m - 2, 1)))
     todo = np.empty(max(m - 2, 1), np.bool_)
     floor = np.empty(M)
     band = np.empty(max(M - 1, 1))
+    box_w = np.empty(m)
     px = np.empty(m)
     py = np.empty(m)
     pz = np.empty(m)
@@ -2134,6 +2161,9 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         steep = _track_pieces(P, b, tan_pitch, px, py, pz, plen, horiz, pdx, pdy, pdz)
         pitch_v[b] = _pitch_term(m, plen, horiz, pdz, steep, tan_pitch, max_pitch)
         _sample_weights(m, plen, w)
+        _depth_bands(Q[b], seg[b], z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope, floor, band)
+        _box_samples(m, px, py, w, bx0, bx1, by0, by1, box_w)
+        depth_v[b], bounds_v[b] = _running_sums(m, M, horiz, s, band, box_w)
         _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt)
         sv, lead = 0.0, 0.0
         if moving:
@@ -2141,11 +2171,8 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         yv = 0.0
         if m >= 3:
             yv = _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw,
-                                  yaw_floor, g_at, den_at, todo)
+                                  yaw_floor, work, todo)
         yaw_v[b] = yv + sv
-        depth_v[b] = _depth_term(Q[b], seg[b], z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope,
-                                 floor, band)
-        bounds_v[b] = _box_term(m, px, py, w, bx0, bx1, by0, by1)
         end_v[b] = _end_term(P, b, start, goal)
 
 
