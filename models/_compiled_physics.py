@@ -390,6 +390,18 @@ def _sweep(x, y, u, v, w, near, bit, cx, cy, g2pi, r, gamma):
 
 
 @njit(cache=True, error_model="numpy")
+def _sweep_swirl(x, y, u, v, near, bit, cx, cy, g2pi, r):
+    """:func:`_sweep` of a vortex without vertical velocity (gamma 0: its w
+    term is +0.0 at every point, and adding it changes no w, which starts at
+    +0.0), so w is not touched."""
+    for p in range(x.shape[0]):
+        du, dv, dw, nr = _vortex_far(x[p], y[p], cx, cy, g2pi, r, 0.0)
+        u[p] += du
+        v[p] += dv
+        near[p] |= bit if nr else 0
+
+
+@njit(cache=True, error_model="numpy")
 def _sweep_slots(x, y, ft, fz, u, v, w, near, p0, count, bit, rows, gamma):
     """Add one vortex at the ``count`` points from ``p0`` (unsigned) that share their time and depth slots:
     rows = its time-table rows (x, y, strength, radius) at the slot's two ends,
@@ -492,8 +504,12 @@ def _lamb_steady(n, fp, tt, gamma, pts, s, ds, skip, lo, hi, out):
             near[j] = 0
         for i in range(n):
             b = tt + i * 4
-            _sweep(x, y, u, v, w, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI,
-                   fp[b + 3], gamma)
+            if gamma == 0.0:
+                _sweep_swirl(x, y, u, v, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI,
+                             fp[b + 3])
+            else:
+                _sweep(x, y, u, v, w, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI,
+                       fp[b + 3], gamma)
         m = 0
         for j in range(P):  # the points near some core
             near_idx[m] = j
