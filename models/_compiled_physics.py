@@ -1062,18 +1062,33 @@ def _refine_counts(seg, L, n_sub, index):
     """Sub-pieces per piece (ceil(length / L[b]), at least 1; seg (B, m-1)
     the pieces' lengths, :func:`piece_lengths`; L (B,) the piece length of
     each path) and where each original sample lands in the refined polyline;
-    returns the refined length."""
+    returns the refined length. A path none of whose pieces is longer than
+    its L (most of a population: one long piece refines them all) is counted
+    by a loop without ceilings."""
     B, m = seg.shape[0], seg.shape[1] + 1
     M = 0
     for b in range(B):
-        index[b, 0] = 0
-        acc = 0
-        for k in range(m - 1):
-            c = math.ceil(seg[b, k] / L[b])
-            nk = int(c) if c > 1.0 else 1
-            n_sub[b, k] = nk
-            acc += nk
-            index[b, k + 1] = acc
+        sb = seg[b]
+        nb = n_sub[b]
+        ib = index[b]
+        Lb = L[b]
+        long = 0
+        for k in range(m - 1):  # (indices from 0: the loop vectorises)
+            long += sb[k] / Lb > 1.0
+        ib[0] = 0
+        if long == 0:  # every ceiling is 1 (or 0, counted as 1)
+            for k in range(m - 1):
+                nb[k] = 1
+                ib[k + 1] = k + 1
+            acc = m - 1
+        else:
+            acc = 0
+            for k in range(m - 1):
+                c = math.ceil(sb[k] / Lb)
+                nk = int(c) if c > 1.0 else 1
+                nb[k] = nk
+                acc += nk
+                ib[k + 1] = acc
         if acc + 1 > M:
             M = acc + 1
     return M
@@ -1082,17 +1097,25 @@ def _refine_counts(seg, L, n_sub, index):
 @njit(cache=True, error_model="numpy")
 def _refine_fill(P, n_sub, index, Q):
     """Evenly spaced points on every piece (models: refine_polylines), padded
-    with each path's last point."""
+    with each path's last point. A path without sub-pieces gets its points as
+    ``P + 0.0 * (next - P)`` (the general formula's first point, bit for bit),
+    in one flat loop."""
     B, m = P.shape[0], P.shape[1]
     M = Q.shape[1]
     for b in range(B):
-        for k in range(m - 1):
-            nk = n_sub[b, k]
-            at = index[b, k]
-            for j in range(nk):
-                f = j / nk
-                for c in range(3):
-                    Q[b, at + j, c] = P[b, k, c] + f * (P[b, k + 1, c] - P[b, k, c])
+        if index[b, m - 1] == m - 1:
+            src = P[b].reshape(-1)
+            dst = Q[b].reshape(-1)
+            for i in range(3 * (m - 1)):
+                dst[i] = src[i] + 0.0 * (src[i + 3] - src[i])
+        else:
+            for k in range(m - 1):
+                nk = n_sub[b, k]
+                at = index[b, k]
+                for j in range(nk):
+                    f = j / nk
+                    for c in range(3):
+                        Q[b, at + j, c] = P[b, k, c] + f * (P[b, k + 1, c] - P[b, k, c])
         for r in range(index[b, m - 1], M):
             for c in range(3):
                 Q[b, r, c] = P[b, m - 1, c]
@@ -2239,19 +2262,25 @@ def piece_sums(seg, pen_land, piece_min, clearance, obstacles, land_clr, out):
 
 @njit(cache=True, error_model="numpy")
 def bounding_box(Q, lo, hi):
-    """Corners of the box around every point of Q (B, M, 3) (NaN if any coordinate is NaN)."""
+    """Corners of the box around every point of Q (B, M, 3) (NaN if any coordinate is NaN):
+    one pass over the points, the six running extremes side by side."""
     flat = Q.reshape(-1)
     nan = False
-    for c in range(3):
-        a = math.inf
-        z = -math.inf
-        for i in range(c, flat.shape[0], 3):
-            v = flat[i]
-            nan |= v != v
-            a = v if v < a else a
-            z = v if v > z else z
-        lo[c] = a
-        hi[c] = z
+    x0 = y0 = z0 = math.inf
+    x1 = y1 = z1 = -math.inf
+    for i in range(flat.shape[0] // 3):
+        x = flat[3 * i]
+        y = flat[3 * i + 1]
+        z = flat[3 * i + 2]
+        nan |= (x != x) | (y != y) | (z != z)
+        x0 = x if x < x0 else x0
+        x1 = x if x > x1 else x1
+        y0 = y if y < y0 else y0
+        y1 = y if y > y1 else y1
+        z0 = z if z < z0 else z0
+        z1 = z if z > z1 else z1
+    lo[0], lo[1], lo[2] = x0, y0, z0
+    hi[0], hi[1], hi[2] = x1, y1, z1
     if nan:
         for c in range(3):
             lo[c] = math.nan
