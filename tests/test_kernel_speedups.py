@@ -148,3 +148,121 @@ def test_keeping_memory_respects_the_users_choice(monkeypatch):
         assert _memory.retain_freed_memory() is False
         for k in env:
             monkeypatch.delenv(k)
+
+
+# --------------------------------------------------------------- issue 27's firefly speed work: the new kernel paths
+
+import warnings  # noqa: E402
+
+from numba import njit  # noqa: E402
+
+
+@njit
+def _lamb_reference(centres, strengths, radii, gamma, x, y):
+    """The Lamb kernel's arithmetic point by point: every vortex's far part in
+    order, then the near cores' swirl by expm1 in order (models._compiled_physics)."""
+    n, N = centres.shape[0], x.shape[0]
+    out = np.zeros((3, N))
+    for p in range(N):
+        u = 0.0
+        v = 0.0
+        w = 0.0
+        near = np.zeros(n, np.bool_)
+        for i in range(n):
+            du, dv, dw, nr = K._vortex_far(x[p], y[p], centres[i, 0], centres[i, 1], strengths[i] / K._TWO_PI,
+                                           radii[i], gamma)
+            u += du
+            v += dv
+            w += dw
+            near[i] = nr
+        for i in range(n):
+            if near[i]:
+                du, dv = K._vortex_near(x[p], y[p], centres[i, 0], centres[i, 1], strengths[i] / K._TWO_PI, radii[i])
+                u += du
+                v += dv
+        out[0, p] = 0.0 + u
+        out[1, p] = 0.0 + v
+        out[2, p] = 0.0 + w
+    return out
+
+
+@pytest.mark.parametrize("gamma", [0.0, 0.2])
+def test_the_steady_lamb_blocks_are_the_point_by_point_arithmetic(gamma):
+    """Steady vortices are swept in blocks of points (no slot grouping; with
+    gamma 0 w is not touched): every point's current is the per-point
+    arithmetic bit for bit, across block borders, with skipped points left to
+    the bias."""
+    rng = np.random.default_rng(11)
+    base = LambVortexField.random(rng, AREA, AREA, n_vortices=(5, 5))
+    field = LambVortexField(base.centres, base.strengths, base.radii, gamma=gamma)
+    n = 3 * K._FIELD_BLOCK + 17
+    pts, t = _points(rng, n)
+    pts[:40, :2] = field.centres[0] + rng.normal(0, 5.0, (40, 2))  # inside a core: the expm1 swirl
+    ref = _lamb_reference(field.centres, field.strengths, field.radii, gamma, pts[:, 0].copy(), pts[:, 1].copy())
+    prog = K.field_program(field, 0.0)
+    cols = np.ascontiguousarray(pts.T)
+    got = np.empty((3, n))
+    K._field_eval(*prog.args, cols, t, np.zeros(1), False, 0, n, got)
+    assert got.tobytes() == ref.tobytes()
+    ds = np.where(rng.random(n) < 0.2, 0.0, 1.0)
+    part = np.full((3, n), np.nan)
+    K._field_eval(*prog.args, cols, t, ds, True, 100, n - 3, part)
+    live = np.zeros(n, bool)
+    live[100:n - 3] = ds[100:n - 3] != 0.0
+    assert part[:, live].tobytes() == ref[:, live].tobytes()
+    assert (part[:, (ds == 0.0) & (np.arange(n) >= 100) & (np.arange(n) < n - 3)] == 0.0).all()
+
+
+def test_piece_lengths_and_the_refinement_cap_are_numpys():
+    """The compiled piece lengths are numpy's norms bit for bit, their running
+    total within m - 1 ulp of numpy's sum, the longest piece NaN where a piece
+    is not finite; the cap computed with that total is the cap without it,
+    also on a path long enough to reach MAX_REFINED_PIECES."""
+    from planners.path import verdict as V
+
+    rng = np.random.default_rng(12)
+    P = rng.uniform(0, 100, (7, 30, 3))
+    P[3] *= 1e4  # 29 pieces of ~1e5 m: over the cap at 50 m pieces
+    seg, total = np.empty((7, 29)), np.empty(7)
+    longest = K.piece_lengths(P, seg, total)
+    ref = np.linalg.norm(np.diff(P, axis=1), axis=-1)
+    assert seg.tobytes() == ref.tobytes()
+    assert longest == ref.max()
+    np.testing.assert_allclose(total, ref.sum(-1), rtol=30 * np.finfo(float).eps, atol=0)
+    with pytest.warns(UserWarning, match="MAX_REFINED_PIECES"):
+        got = V.path_piece_lengths(P, 50.0, approx_length=total)
+    with pytest.warns(UserWarning, match="MAX_REFINED_PIECES"):
+        want = V.path_piece_lengths(P, 50.0)
+    assert got.tobytes() == want.tobytes()
+    assert got[3] > 50.0 and (np.delete(got, 3) == 50.0).all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert (V.path_piece_lengths(P, 1e6, approx_length=total) == 1e6).all()
+    P[5, 4, 1] = np.nan
+    assert np.isnan(K.piece_lengths(P, seg, total))
+
+
+def test_the_compiled_refinement_is_the_definition_bit_for_bit():
+    """Paths with and without long pieces (the short ones take the flat copy
+    loop), -0.0 coordinates, a padded population: the numpy definition's
+    points and indices exactly; the bounding box is numpy's."""
+    from planners.path.evaluation import refine_polylines
+    from planners.path.verdict import path_piece_lengths
+
+    rng = np.random.default_rng(13)
+    P = np.cumsum(rng.uniform(-20, 20, (6, 25, 3)), axis=1)
+    P[1, 7:9] += [400.0, -300.0, 0.0]  # one long excursion: the whole population is refined
+    P[2, :, 2] = -0.0
+    P[4, 3:6] = P[4, 3]  # repeated points
+    Q_ref, i_ref = refine_polylines(P, 60.0)
+    Q, idx = K.refine(P, path_piece_lengths(P, 60.0))
+    assert Q.shape == Q_ref.shape and Q.shape[1] > P.shape[1]
+    assert Q.tobytes() == Q_ref.tobytes()
+    np.testing.assert_array_equal(idx, i_ref)
+    lo, hi = np.empty(3), np.empty(3)
+    K.bounding_box(Q, lo, hi)
+    np.testing.assert_array_equal(lo, Q.reshape(-1, 3).min(0))
+    np.testing.assert_array_equal(hi, Q.reshape(-1, 3).max(0))
+    Q[3, 5, 1] = np.nan
+    K.bounding_box(Q, lo, hi)
+    assert np.isnan(lo).all() and np.isnan(hi).all()
