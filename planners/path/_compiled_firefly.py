@@ -53,7 +53,7 @@ def sampling_windows(basis: np.ndarray, first: np.ndarray, last: np.ndarray):
     ``weights`` (the basis' own values, zero outside the band); ``windowed``
     False (and zero tables) where a band does not fit."""
     lead = basis.shape[:-2]
-    m, n = basis.shape[-2], basis.shape[-1]
+    m = basis.shape[-2]
     window = np.zeros(lead + (m,), np.int64)
     weights = np.zeros(lead + (4, m))
     windowed = np.zeros(lead, np.bool_)
