@@ -41,8 +41,8 @@ lengths, sums             :func:`piece_sums`                               ``pla
 (corners)                 ``_track_corners``                               ``planners.path.verdict.track_corners``
 ``yaw_rate``: the start   ``_start_turn``                                  ``planners.path.verdict.start_turn``
 ``yaw_rate``: corners     ``_corner_yaw_term``                             ``planners.path.evaluation.corner_yaw_rate``
-``depth`` (sea floor)     ``_depth_term`` (``_seafloor``)                  ``planners.path.evaluation._depth_term``
-``bounds``                ``_box_term``                                    ``planners.path.evaluation._box_term``
+``depth`` (sea floor)     ``_depth_bands`` (``_seafloor``)                 ``planners.path.evaluation._depth_term``
+``bounds``                ``_box_samples``                                 ``planners.path.evaluation._box_term``
 ``endpoints``             ``_end_term``                                    ``planners.path.evaluation._endpoint_term``
 ========================  ===============================================  =====================================================
 
@@ -85,6 +85,7 @@ __all__ = [
     "coast_signed_distance",
     "coast_queries",
     "refine",
+    "piece_lengths",
     "land_stage",
     "static_obstacle_stage",
     "moving_obstacle_stage",
@@ -389,6 +390,18 @@ def _sweep(x, y, u, v, w, near, bit, cx, cy, g2pi, r, gamma):
 
 
 @njit(cache=True, error_model="numpy")
+def _sweep_swirl(x, y, u, v, near, bit, cx, cy, g2pi, r):
+    """:func:`_sweep` of a vortex without vertical velocity (gamma 0: its w
+    term is +0.0 at every point, and adding it changes no w, which starts at
+    +0.0), so w is not touched."""
+    for p in range(x.shape[0]):
+        du, dv, dw, nr = _vortex_far(x[p], y[p], cx, cy, g2pi, r, 0.0)
+        u[p] += du
+        v[p] += dv
+        near[p] |= bit if nr else 0
+
+
+@njit(cache=True, error_model="numpy")
 def _sweep_slots(x, y, ft, fz, u, v, w, near, p0, count, bit, rows, gamma):
     """Add one vortex at the ``count`` points from ``p0`` (unsigned) that share their time and depth slots:
     rows = its time-table rows (x, y, strength, radius) at the slot's two ends,
@@ -457,6 +470,63 @@ def _slot_keys(pts, t, tfix, ds, skip, lo, hi, K, L, period, z0, dz, ft, fz, key
         key[p - lo] = G if (skip and ds[p] == 0.0) else kt * L + kz
 
 
+#: points per block of :func:`_lamb_steady` (its work arrays stay in the L1 cache)
+_FIELD_BLOCK = 256
+
+
+@njit(cache=True, error_model="numpy")
+def _lamb_steady(n, fp, tt, gamma, pts, s, ds, skip, lo, hi, out):
+    """:func:`_lamb_add` for vortices that neither evolve nor change with
+    depth (one slot): the points lo <= p < hi in blocks of _FIELD_BLOCK in
+    their own order (no grouping; the work arrays stay in the cache), the
+    points whose ds is 0 (with ``skip``) swept too but left out of ``out``.
+    Per point the same arithmetic in the same vortex order as
+    :func:`_lamb_add`'s, so the same bits."""
+    W = _FIELD_BLOCK
+    gx = np.empty(W)
+    gy = np.empty(W)
+    gu = np.empty(W)
+    gv = np.empty(W)
+    gw = np.empty(W)
+    gnear = np.empty(W, np.int64)  # bit i: the point is near vortex i's core (n <= 63 per sweep)
+    near_idx = np.empty(W, np.int64)
+    for a in range(lo, hi, W):
+        P = min(W, hi - a)
+        px, py, pds = pts[0, a:a + P], pts[1, a:a + P], ds[a:a + P] if skip else ds
+        ou, ov, ow = out[0, a:a + P], out[1, a:a + P], out[2, a:a + P]
+        x, y, u, v, w, near = gx[:P], gy[:P], gu[:P], gv[:P], gw[:P], gnear[:P]
+        for j in range(P):  # (indices from 0: no negative-index wrap to check, the loops vectorise)
+            x[j] = px[j]
+            y[j] = py[j]
+            u[j] = 0.0
+            v[j] = 0.0
+            w[j] = 0.0
+            near[j] = 0
+        for i in range(n):
+            b = tt + i * 4
+            if gamma == 0.0:
+                _sweep_swirl(x, y, u, v, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI,
+                             fp[b + 3])
+            else:
+                _sweep(x, y, u, v, w, near, np.int64(1) << (i % 63), fp[b], fp[b + 1], fp[b + 2] / _TWO_PI,
+                       fp[b + 3], gamma)
+        m = 0
+        for j in range(P):  # the points near some core
+            near_idx[m] = j
+            m += near[j] != 0
+        if m:
+            for i in range(n):  # their swirl by expm1, vortex by vortex
+                b = tt + i * 4
+                _near_steady(x, y, u, v, near, near_idx[:m], np.int64(1) << (i % 63), fp[b], fp[b + 1],
+                             fp[b + 2] / _TWO_PI, fp[b + 3])
+        for j in range(P):
+            if skip and pds[j] == 0.0:
+                continue
+            ou[j] += s * u[j]
+            ov[j] += s * v[j]
+            ow[j] += s * w[j]
+
+
 @njit(cache=True, error_model="numpy")
 def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, skip, lo, hi, out):
     """out += s * the Lamb-Oseen vortices with their time and depth
@@ -483,6 +553,9 @@ def _lamb_add(ip, fp, io, fo, pts, t, tfix, s, ds, skip, lo, hi, out):
     lt = tt + K * n * 4
     P = hi - lo
     vary = K > 1 or L > 1
+    if not vary:
+        _lamb_steady(n, fp, tt, gamma, pts, s, ds, skip, lo, hi, out)
+        return
     G = K * L
     ft = np.empty(P)
     fz = np.empty(P)
@@ -647,7 +720,10 @@ def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, skip, 
     (component-major: x, y, z rows) at times t (N,) s into out (3, N): the
     terms' sum, term by term, then the bias. With ``skip``, points whose ds
     (N,) is 0 (a padded path's zero-length pieces) get the bias alone."""
-    out[:, lo:hi] = 0.0
+    for c in range(3):
+        row = out[c, lo:hi]
+        for j in range(row.shape[0]):  # (indices from 0: the loop vectorises)
+            row[j] = 0.0
     for m in range(kinds.shape[0]):
         kind = kinds[m]
         fo = foff[m]
@@ -667,7 +743,10 @@ def _field_eval(kinds, ioff, foff, ip, fp, scale, tfix, bias, pts, t, ds, skip, 
                 else:  # shear u = a y
                     out[0, p] += s * (fp[fo] * pts[1, p])
     for c in range(3):
-        out[c, lo:hi] += bias[c]
+        row = out[c, lo:hi]
+        bc = bias[c]
+        for j in range(row.shape[0]):
+            row[j] += bc
 
 
 def field_velocity(prog: FieldProgram, points: np.ndarray, t) -> np.ndarray:
@@ -725,28 +804,39 @@ def _crab(tx, ty, tz, cx, cy, cz, ds, V):
 
 
 @njit(cache=True, error_model="numpy")
-def _geometry_row(q, ds, tx, ty, tz, mx, my, mz):
+def _geometry_row(qx, qy, qz, ds, tx, ty, tz, mx, my, mz):
+    """One path's pieces from its points component by component (contiguous
+    rows: the loop vectorises)."""
     for k in range(ds.shape[0]):
-        dx = q[k + 1, 0] - q[k, 0]
-        dy = q[k + 1, 1] - q[k, 1]
-        dz = q[k + 1, 2] - q[k, 2]
+        dx = qx[k + 1] - qx[k]
+        dy = qy[k + 1] - qy[k]
+        dz = qz[k + 1] - qz[k]
         d = math.sqrt(dx * dx + dy * dy + dz * dz)
         ds[k] = d
         safe = d if d > 0 else 1.0
         tx[k] = dx / safe
         ty[k] = dy / safe
         tz[k] = dz / safe
-        mx[k] = 0.5 * (q[k + 1, 0] + q[k, 0])
-        my[k] = 0.5 * (q[k + 1, 1] + q[k, 1])
-        mz[k] = 0.5 * (q[k + 1, 2] + q[k, 2])
+        mx[k] = 0.5 * (qx[k + 1] + qx[k])
+        my[k] = 0.5 * (qy[k + 1] + qy[k])
+        mz[k] = 0.5 * (qz[k + 1] + qz[k])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def _piece_geometry(Q, ds, tan, mid, lo, hi):
     """Length, unit tangent and midpoint of every piece of the polylines
     lo <= b < hi of Q (B, n, 3); tan and mid are component-major (3, B, n-1)."""
+    n = Q.shape[1]
+    qx = np.empty(n)
+    qy = np.empty(n)
+    qz = np.empty(n)
     for b in range(lo, hi):
-        _geometry_row(Q[b], ds[b], tan[0, b], tan[1, b], tan[2, b], mid[0, b], mid[1, b], mid[2, b])
+        q = Q[b]
+        for k in range(n):
+            qx[k] = q[k, 0]
+            qy[k] = q[k, 1]
+            qz[k] = q[k, 2]
+        _geometry_row(qx, qy, qz, ds[b], tan[0, b], tan[1, b], tan[2, b], mid[0, b], mid[1, b], mid[2, b])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -968,24 +1058,37 @@ def _travel_rows(Q, field, prog, speed, t0, passes: int, tol_s: float, skip_zero
 
 
 @njit(cache=True, error_model="numpy")
-def _refine_counts(P, L, n_sub, index):
-    """Sub-pieces per piece (ceil(length / L[b]), at least 1; L (B,) the
-    piece length of each path) and where each original sample lands in the
-    refined polyline; returns the refined length."""
-    B, m = P.shape[0], P.shape[1]
+def _refine_counts(seg, L, n_sub, index):
+    """Sub-pieces per piece (ceil(length / L[b]), at least 1; seg (B, m-1)
+    the pieces' lengths, :func:`piece_lengths`; L (B,) the piece length of
+    each path) and where each original sample lands in the refined polyline;
+    returns the refined length. A path none of whose pieces is longer than
+    its L (most of a population: one long piece refines them all) is counted
+    by a loop without ceilings."""
+    B, m = seg.shape[0], seg.shape[1] + 1
     M = 0
     for b in range(B):
-        index[b, 0] = 0
-        acc = 0
-        for k in range(m - 1):
-            dx = P[b, k + 1, 0] - P[b, k, 0]
-            dy = P[b, k + 1, 1] - P[b, k, 1]
-            dz = P[b, k + 1, 2] - P[b, k, 2]
-            c = math.ceil(math.sqrt(dx * dx + dy * dy + dz * dz) / L[b])
-            nk = int(c) if c > 1.0 else 1
-            n_sub[b, k] = nk
-            acc += nk
-            index[b, k + 1] = acc
+        sb = seg[b]
+        nb = n_sub[b]
+        ib = index[b]
+        Lb = L[b]
+        long = 0
+        for k in range(m - 1):  # (indices from 0: the loop vectorises)
+            long += sb[k] / Lb > 1.0
+        ib[0] = 0
+        if long == 0:  # every ceiling is 1 (or 0, counted as 1)
+            for k in range(m - 1):
+                nb[k] = 1
+                ib[k + 1] = k + 1
+            acc = m - 1
+        else:
+            acc = 0
+            for k in range(m - 1):
+                c = math.ceil(sb[k] / Lb)
+                nk = int(c) if c > 1.0 else 1
+                nb[k] = nk
+                acc += nk
+                ib[k + 1] = acc
         if acc + 1 > M:
             M = acc + 1
     return M
@@ -994,53 +1097,73 @@ def _refine_counts(P, L, n_sub, index):
 @njit(cache=True, error_model="numpy")
 def _refine_fill(P, n_sub, index, Q):
     """Evenly spaced points on every piece (models: refine_polylines), padded
-    with each path's last point."""
+    with each path's last point. A path without sub-pieces gets its points as
+    ``P + 0.0 * (next - P)`` (the general formula's first point, bit for bit),
+    in one flat loop."""
     B, m = P.shape[0], P.shape[1]
     M = Q.shape[1]
     for b in range(B):
-        for k in range(m - 1):
-            nk = n_sub[b, k]
-            at = index[b, k]
-            for j in range(nk):
-                f = j / nk
-                for c in range(3):
-                    Q[b, at + j, c] = P[b, k, c] + f * (P[b, k + 1, c] - P[b, k, c])
+        if index[b, m - 1] == m - 1:
+            src = P[b].reshape(-1)
+            dst = Q[b].reshape(-1)
+            for i in range(3 * (m - 1)):
+                dst[i] = src[i] + 0.0 * (src[i + 3] - src[i])
+        else:
+            for k in range(m - 1):
+                nk = n_sub[b, k]
+                at = index[b, k]
+                for j in range(nk):
+                    f = j / nk
+                    for c in range(3):
+                        Q[b, at + j, c] = P[b, k, c] + f * (P[b, k + 1, c] - P[b, k, c])
         for r in range(index[b, m - 1], M):
             for c in range(3):
                 Q[b, r, c] = P[b, m - 1, c]
 
 
-@njit(cache=True, error_model="numpy")
-def _longest_piece(P):
-    """The longest piece of all polylines (NaN if any piece is not finite)."""
+@njit(cache=True, error_model="numpy", nogil=True)
+def piece_lengths(P, seg, total):
+    """The pieces of the polylines P (B, m, 3) m: seg (B, m-1) each piece's
+    length (m) and total (B,) their sum in piece order (m: a plain running
+    sum, not numpy's pairwise one, so within (m - 1) ulp of
+    ``np.linalg.norm(np.diff(P, axis=1), axis=-1).sum(-1)``). Returns the
+    longest piece (NaN if any piece is not finite)."""
     best = 0.0
+    finite = True
     for b in range(P.shape[0]):
+        acc = 0.0
         for k in range(P.shape[1] - 1):
             dx = P[b, k + 1, 0] - P[b, k, 0]
             dy = P[b, k + 1, 1] - P[b, k, 1]
             dz = P[b, k + 1, 2] - P[b, k, 2]
             d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            if not math.isfinite(d):
-                return math.nan
-            if d > best:
-                best = d
-    return best
+            seg[b, k] = d
+            acc += d
+            finite &= abs(d) < math.inf
+            best = d if d > best else best
+        total[b] = acc
+    return best if finite else math.nan
 
 
-def refine(P: np.ndarray, max_piece_m):
+def refine(P: np.ndarray, max_piece_m, pieces=None):
     """planners.path.evaluation.refine_polylines: ``(Q (B, M, 3), index (B, m))``;
     ``max_piece_m``: one piece length (m) for every path, or one per path (B,)
-    (planners.path.verdict.path_piece_lengths: the refinement's cap applied)."""
+    (planners.path.verdict.path_piece_lengths: the refinement's cap applied).
+    ``pieces``: P's (seg, longest) from :func:`piece_lengths` when the caller
+    has them (else they are computed here)."""
     P = np.ascontiguousarray(P, dtype=float)
     B, m, _ = P.shape
     L = np.ascontiguousarray(np.broadcast_to(np.asarray(max_piece_m, float), (B,)))
     shortest = float(L.min()) if B else math.inf
-    longest = _longest_piece(P) if m > 1 else 0.0
+    if pieces is None and m > 1:
+        seg = np.empty((B, m - 1))
+        pieces = (seg, piece_lengths(P, seg, np.empty(B)))
+    longest = pieces[1] if m > 1 else 0.0
     if not shortest > 0 or not math.isfinite(longest) or longest <= shortest:  # (inf: no refinement)
         return P, np.broadcast_to(np.arange(m), (B, m))
     n_sub = np.empty((B, m - 1), np.int64)
     index = np.empty((B, m), np.int64)
-    M = _refine_counts(P, L, n_sub, index)
+    M = _refine_counts(pieces[0], L, n_sub, index)
     Q = np.empty((B, M, 3))
     _refine_fill(P, n_sub, index, Q)
     return Q, index
@@ -1504,38 +1627,63 @@ def _psd(cx, cy, cz, ax, ay, az, bx, by, bz):
     return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _row_box(qx, qy, qz, box):
+    """box (6,): the lower then upper corner of the points (qx, qy, qz) (NaN
+    coordinates ignored, as :func:`_box_gap` does)."""
+    for e in range(3):
+        q = qx if e == 0 else (qy if e == 1 else qz)
+        a = math.inf
+        z = -math.inf
+        for k in range(q.shape[0]):
+            v = q[k]
+            a = v if v < a else a
+            z = v if v > z else z
+        box[e] = a
+        box[3 + e] = z
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _row_box_gap(box, cx, cy, cz):
+    """:func:`_box_gap` of a path's box (:func:`_row_box`) and the point (cx, cy, cz)."""
+    g2 = 0.0
+    for e in range(3):
+        c = cx if e == 0 else (cy if e == 1 else cz)
+        gap = max(max(box[e] - c, c - box[3 + e]), 0.0)
+        g2 += gap * gap
+    return math.sqrt(g2) * (1.0 - 1e-12)
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
-def static_obstacle_stage(Q, cen, R, cols, reach, piece_min, per_obs):
+def static_obstacle_stage(Q, seg, cen, R, cols, reach, piece_min, per_obs):
     """Obstacles.path_clearance, static obstacles near the population: for
-    every refined piece and obstacle j (centre cen[j], inflated radius R[j],
-    column cols[j] of per_obs), the lower bound from the end points, exact
-    (closest point) where that bound is below ``reach``. A path whose box
-    keeps ``reach`` from the obstacle reports that distance (a lower bound,
-    as the definition promises above reach) without looking at its pieces."""
+    every refined piece (lengths seg (B, M-1) m) and obstacle j (centre
+    cen[j], inflated radius R[j], column cols[j] of per_obs), the lower bound
+    from the end points, exact (closest point) where that bound is below
+    ``reach``. A path whose box keeps ``reach`` from the obstacle reports
+    that distance (a lower bound, as the definition promises above reach)
+    without looking at its pieces."""
     B, M = Q.shape[0], Q.shape[1]
     K = cen.shape[0]
     dist = np.empty(M)  # centre distance of every point (the sqrt of a min is the min of the sqrts)
-    half = np.empty(max(M - 1, 1))
     bound = np.empty(max(M - 1, 1))
-    box = np.empty(3)
+    box = np.empty(6)
     qx = np.empty(M)  # the path's points component by component: contiguous rows for the loops below
     qy = np.empty(M)
     qz = np.empty(M)
+    finite_reach = math.isfinite(reach)
     for b in range(B):
         for k in range(M):
             qx[k] = Q[b, k, 0]
             qy[k] = Q[b, k, 1]
             qz[k] = Q[b, k, 2]
-        for k in range(M - 1):
-            dx = qx[k + 1] - qx[k]
-            dy = qy[k + 1] - qy[k]
-            dz = qz[k + 1] - qz[k]
-            half[k] = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz)
+        sb = seg[b]
+        if finite_reach:
+            _row_box(qx, qy, qz, box)
         for j in range(K):
             cx, cy, cz = cen[j, 0], cen[j, 1], cen[j, 2]
-            if math.isfinite(reach):
-                box[0], box[1], box[2] = cx, cy, cz
-                whole = _box_gap(Q, b, 0, M - 1, box, box) - R[j] - 1e-9
+            if finite_reach:
+                whole = _row_box_gap(box, cx, cy, cz) - R[j] - 1e-9
                 if whole >= reach:  # the path stays clear: its lower bound, no piece below reach
                     per_obs[b, cols[j]] = whole
                     continue
@@ -1544,19 +1692,19 @@ def static_obstacle_stage(Q, cen, R, cols, reach, piece_min, per_obs):
                 ey = qy[k] - cy
                 ez = qz[k] - cz
                 dist[k] = math.sqrt(ex * ex + ey * ey + ez * ez)
-            # the bound from the end points on every piece (selects only: the loop vectorises), then
-            # the exact distance on the few pieces whose bound is below reach
+            # the bound from the end points on every piece (half its length: the point midway is the
+            # farthest from both ends; selects only: the loop vectorises), then the exact distance on the
+            # few pieces whose bound is below reach
             Rj = R[j]
             below = 0
             for k in range(M - 1):
-                c = _sel_min(dist[k], dist[k + 1]) - half[k] - Rj
+                c = _sel_min(dist[k], dist[k + 1]) - 0.5 * sb[k] - Rj
                 bound[k] = c
                 below += c < reach
             if below:
                 for k in range(M - 1):
                     if bound[k] < reach:
-                        bound[k] = _psd(cx, cy, cz, Q[b, k, 0], Q[b, k, 1], Q[b, k, 2], Q[b, k + 1, 0],
-                                        Q[b, k + 1, 1], Q[b, k + 1, 2]) - Rj
+                        bound[k] = _psd(cx, cy, cz, qx[k], qy[k], qz[k], qx[k + 1], qy[k + 1], qz[k + 1]) - Rj
             pm = piece_min[b]
             for k in range(M - 1):
                 pm[k] = _sel_min(pm[k], bound[k])
@@ -1809,10 +1957,7 @@ def _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, pr
     which decides whether the vertex is a corner (|dpsi| > _CORNER_RAD) without
     atan2 unless it is close to the threshold (``have``: dpsi is known). Then
     the corner before (``prev``, 0: the start) and after (``nxt``, m - 1: the
-    end) each interior vertex."""
-    s[0] = 0.0
-    for k in range(m - 1):
-        s[k + 1] = s[k] + horiz[k]
+    end) each interior vertex. (``s`` is filled by :func:`_running_sums`.)"""
     if m < 3:
         return
     close = 0
@@ -1877,22 +2022,45 @@ def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, ru
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw, yaw_floor):
+def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw, yaw_floor,
+                     work, todo):
     """The corners' yaw-rate violation (m) (planners.path.evaluation.corner_yaw_rate):
     each corner's normalised excess over the yaw-rate limit times its sample
-    weight ``w``; ``lead`` (m) lengthens the run before the first corner."""
-    yv = 0.0
+    weight ``w``; ``lead`` (m) lengthens the run before the first corner.
+    First the arc length at the corners before and after each vertex (a
+    gather), then every vertex's ground speed, half run and whether a bound
+    keeps it below the limit (selects only: the loop vectorises; work
+    (4, m - 2) and todo (m - 2,) its scratch), then the exact term on the
+    vertices left."""
+    arr = arrival[b]
+    g_at = work[0]
+    den_at = work[1]
+    s_before = work[2]
+    s_after = work[3]
+    for k in range(m - 2):
+        pk = prev[k]
+        s_before[k] = s[pk] - lead if pk == 0 else s[pk]
+        s_after[k] = s[nxt[k]]
+    left = 0
     for k in range(m - 2):
         sk = s[k + 1]
-        sp = s[prev[k]] - lead if prev[k] == 0 else s[prev[k]]
-        run = min(sk - sp, s[nxt[k]] - sk)
-        dt = (arrival[b, k + 2] - arrival[b, k + 1]) + (arrival[b, k + 1] - arrival[b, k])
+        run = min(sk - s_before[k], s_after[k] - sk)
+        dt = (arr[k + 2] - arr[k + 1]) + (arr[k + 1] - arr[k])
         g = (horiz[k + 1] + horiz[k]) / max(dt, _MIN_DT_S)
         den = max(0.5 * run, _MIN_HALF_RUN_M)
         # tan(x) <= x + (tan(1) - 1) x^3 on [0, 1] (its series has positive terms): a corner
         # that bound keeps below the limit has a term of exactly 0, without tan
         hb = 0.5 * ratio[k] * (1.0 + 1e-12) + 1e-15 if not have[k] else 0.5 * min(abs(dpsi[k]), _MAX_TURN_RAD)
-        if hb <= 1.0 and g * (hb + 0.5575 * hb * hb * hb) / den < yaw_floor:
+        below = (hb <= 1.0) & (g * (hb + 0.5575 * hb * hb * hb) / den < yaw_floor)
+        g_at[k] = g
+        den_at[k] = den
+        todo[k] = not below
+        left += not below
+    yv = 0.0
+    if left == 0:
+        return yv
+    for k in range(m - 2):
+        if not todo[k]:
             continue
         if not have[k]:
             dpsi[k] = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
@@ -1900,17 +2068,18 @@ def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, 
         d = dpsi[k]
         half = 0.5 * min(abs(d), _MAX_TURN_RAD)
         sign = 1.0 if d > 0 else (-1.0 if d < 0 else (0.0 if d == 0 else d))
-        yr = sign * g * math.tan(half) / den
+        yr = sign * g_at[k] * math.tan(half) / den_at[k]
         yv += (_nmax(abs(yr) - max_yaw, 0.0) / max_yaw) * w[k + 1]
     return yv
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _depth_term(qb, sb, z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope, floor, band):
-    """The depth violation (m, before the length scale) of one refined path qb
-    (M, 3) with pieces sb (M-1,) m: outside the depth band [z0, z1], or below
-    the sea floor less ``bath_clear`` bounded along a piece by its largest
-    slope; each piece's term (selects: it vectorises), then their sum in order."""
+def _depth_bands(qb, sb, z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope, floor, band):
+    """Each piece's depth violation band (M-1,) (m, before the length scale;
+    their sum in order is the term, :func:`_running_sums`) of one refined path
+    qb (M, 3) with pieces sb (M-1,) m: outside the depth band [z0, z1], or
+    below the sea floor less ``bath_clear`` bounded along a piece by its
+    largest slope (selects: it vectorises)."""
     M = qb.shape[0]
     if has_bathy:
         for k in range(M):
@@ -1925,24 +2094,45 @@ def _depth_term(qb, sb, z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, m
         if has_bathy:
             deepest = _sel_min(z1, _sel_min(floor[k + 1], floor[k]) - max_slope * 0.5 * sb[k])
         band[k] = (_sel_max(z0 - z_lo, 0.0) + _sel_max(z_hi - deepest, 0.0)) * sb[k]
-    dv = 0.0
-    for k in range(M - 1):
-        dv += band[k]
-    return dv
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _box_term(m, px, py, w, bx0, bx1, by0, by1):
-    """The search-box violation (m, before the length scale): each sample's
-    distance outside the horizontal box times its weight (the box is convex:
-    the samples decide)."""
-    bv = 0.0
+def _box_samples(m, px, py, w, bx0, bx1, by0, by1, out):
+    """Each sample's search-box violation out (m,) (m, before the length
+    scale; their sum in order is the term): its distance outside the
+    horizontal box times its weight (the box is convex: the samples decide)."""
     for k in range(m):
         x = px[k]
         y = py[k]
-        out = (_sel_max(bx0 - x, 0.0) + _sel_max(x - bx1, 0.0)) + _sel_max(by0 - y, 0.0) + _sel_max(y - by1, 0.0)
-        bv += out * w[k]
-    return bv
+        o = (_sel_max(bx0 - x, 0.0) + _sel_max(x - bx1, 0.0)) + _sel_max(by0 - y, 0.0) + _sel_max(y - by1, 0.0)
+        out[k] = o * w[k]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _running_sums(m, M, horiz, s, band, box):
+    """The three running sums of a path, each in its own order, in one loop
+    (independent chains overlap): the horizontal arc length s (m,) at the
+    samples (s[0] = 0), and returns (the depth term: the sum of band (M-1,),
+    the box term: the sum of box (m,))."""
+    s[0] = 0.0
+    arc = 0.0
+    dv = 0.0
+    bv = 0.0
+    common = min(m - 1, M - 1)
+    for k in range(common):
+        arc = arc + horiz[k]
+        s[k + 1] = arc
+        dv += band[k]
+        bv += box[k]
+    for k in range(common, m - 1):
+        arc = arc + horiz[k]
+        s[k + 1] = arc
+        bv += box[k]
+    for k in range(common, M - 1):
+        dv += band[k]
+    for k in range(max(m - 1, 0), m):
+        bv += box[k]
+    return dv, bv
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1990,8 +2180,11 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     close_k = np.empty(max(m - 2, 1), np.bool_)
     prev = np.empty(max(m - 2, 1), np.int64)
     nxt = np.empty(max(m - 2, 1), np.int64)
+    work = np.empty((4, max(m - 2, 1)))
+    todo = np.empty(max(m - 2, 1), np.bool_)
     floor = np.empty(M)
     band = np.empty(max(M - 1, 1))
+    box_w = np.empty(m)
     px = np.empty(m)
     py = np.empty(m)
     pz = np.empty(m)
@@ -2007,6 +2200,9 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         steep = _track_pieces(P, b, tan_pitch, px, py, pz, plen, horiz, pdx, pdy, pdz)
         pitch_v[b] = _pitch_term(m, plen, horiz, pdz, steep, tan_pitch, max_pitch)
         _sample_weights(m, plen, w)
+        _depth_bands(Q[b], seg[b], z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope, floor, band)
+        _box_samples(m, px, py, w, bx0, bx1, by0, by1, box_w)
+        depth_v[b], bounds_v[b] = _running_sums(m, M, horiz, s, band, box_w)
         _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt)
         sv, lead = 0.0, 0.0
         if moving:
@@ -2014,11 +2210,8 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         yv = 0.0
         if m >= 3:
             yv = _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw,
-                                  yaw_floor)
+                                  yaw_floor, work, todo)
         yaw_v[b] = yv + sv
-        depth_v[b] = _depth_term(Q[b], seg[b], z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope,
-                                 floor, band)
-        bounds_v[b] = _box_term(m, px, py, w, bx0, bx1, by0, by1)
         end_v[b] = _end_term(P, b, start, goal)
 
 
@@ -2069,19 +2262,25 @@ def piece_sums(seg, pen_land, piece_min, clearance, obstacles, land_clr, out):
 
 @njit(cache=True, error_model="numpy")
 def bounding_box(Q, lo, hi):
-    """Corners of the box around every point of Q (B, M, 3) (NaN if any coordinate is NaN)."""
+    """Corners of the box around every point of Q (B, M, 3) (NaN if any coordinate is NaN):
+    one pass over the points, the six running extremes side by side."""
     flat = Q.reshape(-1)
     nan = False
-    for c in range(3):
-        a = math.inf
-        z = -math.inf
-        for i in range(c, flat.shape[0], 3):
-            v = flat[i]
-            nan |= v != v
-            a = v if v < a else a
-            z = v if v > z else z
-        lo[c] = a
-        hi[c] = z
+    x0 = y0 = z0 = math.inf
+    x1 = y1 = z1 = -math.inf
+    for i in range(flat.shape[0] // 3):
+        x = flat[3 * i]
+        y = flat[3 * i + 1]
+        z = flat[3 * i + 2]
+        nan |= (x != x) | (y != y) | (z != z)
+        x0 = x if x < x0 else x0
+        x1 = x if x > x1 else x1
+        y0 = y if y < y0 else y0
+        y1 = y if y > y1 else y1
+        z0 = z if z < z0 else z0
+        z1 = z if z > z1 else z1
+    lo[0], lo[1], lo[2] = x0, y0, z0
+    hi[0], hi[1], hi[2] = x1, y1, z1
     if nan:
         for c in range(3):
             lo[c] = math.nan
