@@ -22,8 +22,10 @@ Three small objects, each replaceable on its own:
   its evidence: *does the rest of this route, with the leg in progress as
   planned, fit what remains?* The loop asks it at every waypoint (the rest of
   the route, as estimated or as LOP-P priced its legs), mid-leg and after a
-  safe fallback (the rest of the leg as LOP-P planned it, then home from its
-  goal), and when TOM-P plans a route (the share of what remains it keeps
+  safe fallback (the rest of the leg as LOP-P planned it, then a way home
+  from its goal: :meth:`BatteryGuard.check_any`, the rest of the route as
+  planned or the fastest way home, the vehicle turned only when neither
+  fits), and when TOM-P plans a route (the share of what remains it keeps
   back). Its answer is a :class:`Verdict` (fits, the time needed, and the
   policy's probability of getting home where it states one).
 """
@@ -252,6 +254,13 @@ class LearnedReserve:
         return 1.0  # the reserve is the margin
 
 
+def _likelier(a: Verdict, b: Verdict) -> bool:
+    """Verdict ``a`` is likelier home than ``b``: a higher P_home, or without one a smaller need."""
+    if a.home is not None and b.home is not None:
+        return a.home.p_home > b.home.p_home
+    return a.need_s < b.need_s
+
+
 class BatteryGuard:
     """Keeps the destination reachable: asks ``policy`` whether the rest of a
     route fits what ``endurance`` has left, with the legs flown as planned
@@ -262,6 +271,7 @@ class BatteryGuard:
         self.endurance = endurance
         #: (T_path s, T_eps s) of the legs flown as planned
         self.flown: list[tuple[float, float]] = []
+        self._last_way: tuple = ()  # the edges of the way home that fitted last mid-leg (asked first)
 
     def check(self, rest: RestOfRoute, now: float) -> Verdict:
         """The guard's one question: does the rest of this route, with the
@@ -274,6 +284,25 @@ class BatteryGuard:
     def fits(self, rest: RestOfRoute, now: float) -> bool:
         """:meth:`check`'s answer alone."""
         return self.check(rest, now).fits
+
+    def check_any(self, leg: LegInProgress, ways: Sequence[RestOfRoute], now: float) -> Verdict:
+        """Mid-leg: the leg in progress ``leg``, then any of ``ways`` (ways
+        home from the leg's goal: the rest of the route as planned, the
+        fastest way home; their ``leg`` is ignored), fits what remains at
+        mission time ``now``. The vehicle flies on while one way fits; the
+        verdict is the first that fits (the way that fitted last is asked
+        first), else the one most likely home (the least need where the
+        policy states no probability)."""
+        ways = sorted(ways, key=lambda w: w.edges != self._last_way)  # (a stable sort: the rest keep their order)
+        worst = None
+        for way in ways:
+            verdict = self.check(RestOfRoute(leg, way.edges, way.times_s, way.estimated_in), now)
+            if verdict.fits:
+                self._last_way = way.edges
+                return verdict
+            if worst is None or _likelier(verdict, worst):
+                worst = verdict
+        return worst if worst is not None else self.check(RestOfRoute(leg), now)
 
     def reserve(self) -> float:
         """The reserve the policy keeps now, from the legs flown (the record's ``reserves``)."""

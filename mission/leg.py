@@ -248,8 +248,10 @@ class LegFlight:
     module docstring)."""
 
     def __init__(self, mission, goal_node: int, t_eps: float | None, plan_idx: int, home: bool = False,
-                 e_eps: float | None = None):
+                 e_eps: float | None = None, onward: RestOfRoute | None = None):
         m = self.m = mission
+        #: the rest of the route after this leg (None: not known), a way home the guard weighs mid-leg
+        self.onward = onward
         self.goal_node = goal_node
         self.goal = m.net.positions[goal_node]
         self.start_node = m.node
@@ -476,9 +478,11 @@ class LegFlight:
 
     # ------------------------------------------------------------------ reactions
     def _fits(self, leg: LegInProgress) -> bool:
-        """The battery guard mid-leg: the rest of this leg as planned, then
-        home from its goal, fits what remains."""
-        return self.m.guard.fits(RestOfRoute(leg, *self.m.way_home(self.goal_node)), self.m.now)
+        """The battery guard mid-leg: the rest of this leg as planned, then a
+        way home from its goal (the fastest, or the rest of the route as
+        planned: :meth:`mission.guard.BatteryGuard.check_any`), fits what remains."""
+        m = self.m
+        return m.guard.check_any(leg, m.ways_home(self.goal_node, self.onward), m.now).fits
 
     def _look(self, run, target, leg: LegInProgress, update: bool) -> str | None:
         """Between two stretches: the battery (spent: ``battery_out``; the
@@ -486,15 +490,20 @@ class LegFlight:
         update (``update``: a new current map) or a sonar sweep. Returns the
         re-plan trigger ("update", "event": the rest of ``target`` is unsafe in
         what the sonar saw, "guard": a leg home that no longer fits looks for
-        a faster path) or None."""
+        a faster path, "faster": the guard found the leg short and LOP-P a
+        faster path that fits, :meth:`_faster_path_fits`) or None."""
         m = self.m
         if m.endurance.spent(m.now):
             self.outcome = "battery_out"
             return None
         short = not self._fits(leg)
+        faster = False  # a faster path that fits was found just now (fly it)
         if short and not self.stay:
-            self.outcome = "diverted"  # the battery guard, as the vehicle sees its progress on the leg
-            return None
+            faster = self._faster_path_fits()
+            if not faster:
+                self.outcome = "diverted"  # the battery guard, as the vehicle sees its progress on the leg
+                return None
+            short = False
         trigger = None
         if update:  # a world update: new current map and a sweep (Fig. 3)
             m.belief = m.observe(run.heading())
@@ -509,13 +518,29 @@ class LegFlight:
         if trigger is None and short and m.now - self.guard_t >= m.cfg.guard_replan_s:
             self.guard_t = m.now
             trigger = "guard"
-        return trigger
+        return "faster" if trigger is None and faster else trigger
+
+    def _faster_path_fits(self) -> bool:
+        """Before the guard turns the vehicle: LOP-P asked at once for a
+        faster path from where the vehicle is (at most once every
+        ``guard_replan_s``; not on a survey pattern, whose re-plan would give
+        up the survey). True when it found one on which the rest of the leg,
+        then a way home, fits (the vehicle flies on along it)."""
+        m = self.m
+        if self.surveying or m.now - self.guard_t < m.cfg.guard_replan_s:
+            return False
+        self.guard_t = m.now
+        kept = self.kept
+        self._replan(self._problem(), "guard")
+        return self.kept > kept and self._fits(LegProgress(self.path, m.now, m.endurance).at(m.pos, m.now))
 
     def _react(self, trigger: str, target):
         """Re-plan from where the vehicle is (Fig. 3) on ``trigger``; returns
         the target to fly on along the same samples (nearly at the goal at a
         world update, the rest of the path still valid: finish it), or None
         once re-planned."""
+        if trigger == "faster":  # the guard's re-plan found a faster path just now: fly it
+            return None
         m = self.m
         problem = self._problem()
         if target is not self.path or self.surveying:  # the rest of the whole path, not of its safe part

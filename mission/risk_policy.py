@@ -17,7 +17,7 @@ member's legs flown one after the other from now.
 the rest fits when P_home >= 1 - eps. It estimates P_home afresh at every
 waypoint, after a fallback, at a new belief and on a new path; between those,
 while the vehicle flies the same path in the same belief, it carries the last
-estimate forward: the (1 - eps) quantile of the rest, less the planned time
+estimate of each way home after the leg forward: the (1 - eps) quantile of the rest, less the planned time
 flown since, against what remains. A vehicle that keeps to its plan keeps its
 margin, one that falls behind loses it; a margin that would be lost is
 estimated afresh before the vehicle is turned home. TOM-P keeps nothing back
@@ -144,7 +144,8 @@ class RiskPolicy:
         self.model = model
         self._belief = belief
         self._point = point
-        self._carried: _Carried | None = None
+        #: the last fresh estimate mid-leg of each way home (its edges) after the leg in progress
+        self._carried: dict[tuple, _Carried] = {}
 
     def reserve(self, flown, leg=None) -> float:
         """No reserve share: the risk is priced (the record's ``reserves`` hold 0)."""
@@ -171,14 +172,16 @@ class RiskPolicy:
         if f != 1.0:
             leg = rest.leg if rest.leg is None else replace(rest.leg, rest_s=rest.leg.rest_s * f)
             rest = replace(rest, leg=leg, times_s=tuple(t * f for t in rest.times_s))
-        c = self._carried
-        if rest.leg is not None and c is not None and c.holds_for(belief, rest):
+        c = None if rest.leg is None else self._carried.get(rest.edges)
+        if c is not None and c.holds_for(belief, rest):
             if c.quantile_s - (c.rest_s - rest.leg.rest_s) <= remaining:
                 return Verdict(True, rest.need_s, c.home)
         cpu0 = time.process_time()
         home = self.model.home(rest, remaining, now, belief, self._point())
         self.model.cpu_s += time.process_time() - cpu0
         if rest.leg is not None:
-            self._carried = _Carried(belief, rest.leg.path, rest.edges, rest.times_s, home.quantile_s,
-                                     float(rest.leg.rest_s), home)
+            if any(k.path is not rest.leg.path for k in self._carried.values()):
+                self._carried = {}  # a new path: the estimates of the old one say nothing of it
+            self._carried[rest.edges] = _Carried(belief, rest.leg.path, rest.edges, rest.times_s, home.quantile_s,
+                                                 float(rest.leg.rest_s), home)
         return Verdict(home.ok, rest.need_s, home)

@@ -265,17 +265,23 @@ class _Mission:
         time ``t0`` in the current belief (:func:`mission.survey_tasks.pattern_problem`)."""
         return pattern_problem(self.lopp, self.belief, self.vehicle, self.bounds, points, t0)
 
-    def way_home(self, node: int) -> tuple[tuple, tuple, tuple]:
-        """The cheapest estimated way home from waypoint ``node`` (to the
-        destination or a recovery waypoint): its legs ((i, j), 0-based),
-        their expected amounts (s, or Wh on an energy battery) and the
-        currents they were estimated in."""
+    def ways_home(self, node: int, onward: RestOfRoute | None = None) -> list[RestOfRoute]:
+        """The ways home from waypoint ``node`` the guard weighs mid-leg: the
+        cheapest estimated one (to the destination or a recovery waypoint,
+        one edge), then ``onward`` (the rest of the route as planned from
+        ``node``, when it is another way). Each a :class:`RestOfRoute`
+        without a leg in progress: its legs ((i, j), 0-based), their expected
+        amounts (s, or Wh on an energy battery) and the currents they were
+        estimated in."""
         ends = (self.net.end,) + tuple(self.cfg.recovery)
         if node in ends:
-            return (), (), ()
+            return [RestOfRoute()]
         costs = self.tomp.costs(self.estimates)[node]
         end = min(ends, key=lambda c: costs[c])
-        return ((node, end),), (float(costs[end]),), (self.estimated_in,)
+        ways = [RestOfRoute(None, ((node, end),), (float(costs[end]),), (self.estimated_in,))]
+        if onward is not None and onward.edges and onward.edges != ways[0].edges:
+            ways.append(onward)
+        return ways
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> MissionRecord:
@@ -352,7 +358,8 @@ class _Mission:
             nxt = plan.sequence[k + 1]
             leg = self.fly_leg(nxt, plan.t_eps_s[k], plan.routes.get((plan.sequence[k], nxt)),
                                len(self.rec.route_plans) - 1,
-                               e_eps=None if plan.e_eps_wh is None else plan.e_eps_wh[k])
+                               e_eps=None if plan.e_eps_wh is None else plan.e_eps_wh[k],
+                               onward=self._rest_of_route(plan, k, price=False))
             if leg.outcome == "battery_out":
                 return False
             if leg.outcome == "diverted":
@@ -430,11 +437,12 @@ class _Mission:
         return best[1]
 
     def fly_leg(self, goal_node: int, t_eps: float | None, route, plan_idx: int, home: bool = False,
-                e_eps: float | None = None) -> LegRecord:
+                e_eps: float | None = None, onward: RestOfRoute | None = None) -> LegRecord:
         """Fly to waypoint ``goal_node`` (the steps of :class:`LegFlight`);
         ``home``: a leg to the destination after a route cut; ``e_eps``: its
-        expected energy (Wh) on an energy battery."""
-        leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps)
+        expected energy (Wh) on an energy battery; ``onward``: the rest of
+        the route after it (one of the guard's ways home mid-leg)."""
+        leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps, onward)
         leg.plan(route)
         while leg.outcome == "arrived":
             target = leg.target()
@@ -475,12 +483,13 @@ class _Mission:
         """The guard's verdict on the rest of the route after leg k (:meth:`BatteryGuard.check`)."""
         return self.guard.check(self._rest_of_route(plan, k), self.now)
 
-    def _rest_of_route(self, plan: RoutePlan, k: int) -> RestOfRoute:
+    def _rest_of_route(self, plan: RoutePlan, k: int, price: bool = True) -> RestOfRoute:
         """The route's legs after leg k with their expected times (s): LOP-P's
         prices where the guard priced them (first pricing them, see
-        :meth:`_price`, once there are ``price_legs`` or fewer), else T_eps."""
+        :meth:`_price`, once there are ``price_legs`` or fewer, unless
+        ``price`` is False: the prices so far), else T_eps."""
         legs = list(zip(plan.sequence[k + 1:-1], plan.sequence[k + 2:]))
-        if len(legs) <= self.cfg.price_legs:
+        if price and len(legs) <= self.cfg.price_legs:
             self._price(legs)
         times, made_in = [], []
         for i, e in zip(range(k + 1, len(plan.sequence) - 1), legs):
