@@ -532,7 +532,13 @@ class LegFlight:
         self.guard_t = m.now
         kept = self.kept
         self._replan(self._problem(), "guard")
-        return self.kept > kept and self._fits(LegProgress(self.path, m.now, m.endurance).at(m.pos, m.now))
+        return self.kept > kept and self.fits_as_planned()
+
+    def fits_as_planned(self) -> bool:
+        """The battery guard on the path as planned from where the vehicle is:
+        all of its rest, then a way home, fits (:meth:`_fits`)."""
+        m = self.m
+        return self._fits(LegProgress(self.path, m.now, m.endurance).at(m.pos, m.now))
 
     def _react(self, trigger: str, target):
         """Re-plan from where the vehicle is (Fig. 3) on ``trigger``; returns

@@ -32,9 +32,14 @@ The loop (:meth:`_Mission.run`), in named steps:
    against E_eps by the same rule), or when the rest of the route no longer
    fits what remains: the travelled edges are dropped and TOM-P plans again
    from this waypoint.
+   A leg whose first path (LOP-P's), then any way home, does not fit what
+   remains is not flown: its path's time becomes its price and TOM-P plans
+   again from the waypoint (:meth:`_Mission._declined`).
 4. **Cut the route** (:meth:`_Mission.cut_route`) when the battery guard
    (:class:`mission.guard.BatteryGuard`) finds mid-leg that the leg and then
-   home no longer fit: the vehicle goes home on a planned path.
+   no way home from its goal (the fastest, or the rest of the route as
+   planned) fit any longer, and LOP-P finds no faster path that does: the
+   vehicle goes home on a planned path.
 5. The mission ends at the destination (``arrived``), or where the battery
    ran out (``battery_out``). A route cut (tasks dropped) is a separate fact
    with its reason; the mission succeeds when the vehicle arrived without a
@@ -140,6 +145,7 @@ class _Mission:
         #: planned in)
         self.priced: dict[tuple[int, int], tuple[float, float, float, object]] = {}
         self._priced_plan = None  # the price of the next leg, kept as its first plan (see priced_first_plan)
+        self._declines = (None, 0)  # ((waypoint, time), legs declined there then: see _declined)
         self.belief = self.observe()
         self.bar = None
         if progress:
@@ -360,6 +366,8 @@ class _Mission:
                                len(self.rec.route_plans) - 1,
                                e_eps=None if plan.e_eps_wh is None else plan.e_eps_wh[k],
                                onward=self._rest_of_route(plan, k, price=False))
+            if leg is None:  # declined as LOP-P first planned it: TOM-P plans again from here with its price
+                return True
             if leg.outcome == "battery_out":
                 return False
             if leg.outcome == "diverted":
@@ -437,13 +445,17 @@ class _Mission:
         return best[1]
 
     def fly_leg(self, goal_node: int, t_eps: float | None, route, plan_idx: int, home: bool = False,
-                e_eps: float | None = None, onward: RestOfRoute | None = None) -> LegRecord:
+                e_eps: float | None = None, onward: RestOfRoute | None = None) -> LegRecord | None:
         """Fly to waypoint ``goal_node`` (the steps of :class:`LegFlight`);
         ``home``: a leg to the destination after a route cut; ``e_eps``: its
         expected energy (Wh) on an energy battery; ``onward``: the rest of
-        the route after it (one of the guard's ways home mid-leg)."""
+        the route after it (one of the guard's ways home mid-leg). None: the
+        guard declined the leg as first planned (:meth:`_declined`)."""
         leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps, onward)
+        moving = self.moving
         leg.plan(route)
+        if self._declined(leg, moving):
+            return None
         while leg.outcome == "arrived":
             target = leg.target()
             if target is None:
@@ -533,16 +545,45 @@ class _Mission:
                 continue
             res = self._price_leg(i, j, t)
             self.rec.cpu_path_s += res.cpu_s
-            time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
-            amount = time_s if self.unit == "s" else self.endurance.amount(res)
-            self.priced[(i, j)] = (time_s if res.valid else math.inf, amount if res.valid else math.inf, self.now,
-                                   self.belief.current)
-            price = {"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
-                     "valid": bool(res.valid), "stopped_by": res.stopped_by}
-            if self.unit == "Wh":
-                price.update(estimate_wh=float(self.estimates.energy_wh[i, j]), priced_wh=amount)
-            self.rec.prices.append(price)
-            t += time_s
+            t += self._keep_price(i, j, res)
+
+    def _keep_price(self, i: int, j: int, res) -> float:
+        """LOP-P's plan ``res`` of leg (i, j) kept as its price (infinite when
+        it is not valid) and recorded; returns its time (s; TOM-P's estimate
+        when it has none)."""
+        est = float(self.estimates.times[i, j])
+        time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
+        amount = time_s if self.unit == "s" else self.endurance.amount(res)
+        self.priced[(i, j)] = (time_s if res.valid else math.inf, amount if res.valid else math.inf, self.now,
+                               self.belief.current)
+        price = {"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
+                 "valid": bool(res.valid), "stopped_by": res.stopped_by}
+        if self.unit == "Wh":
+            price.update(estimate_wh=float(self.estimates.energy_wh[i, j]), priced_wh=amount)
+        self.rec.prices.append(price)
+        return time_s
+
+    def _declined(self, leg: LegFlight, moving) -> bool:
+        """The guard at a leg's start: when the leg as LOP-P first planned it
+        (its path valid), then any way home, does not fit what remains, the
+        leg is not flown. Its first plan becomes its price, so TOM-P plans
+        again from this waypoint knowing it (a route with fewer tasks, or
+        another order), at most ``price_rounds`` times at one waypoint and
+        time; after that the leg is flown and the guard mid-leg decides. A
+        leg to the destination, home or along a survey pattern is always
+        flown. ``moving``: how the vehicle was under way before the leg's
+        plan (restored: it did not stop to turn)."""
+        if leg.stay or leg.surveying or not leg.path.valid or leg.fits_as_planned():
+            return False
+        at, n = self._declines
+        n = n + 1 if at == (self.node, self.now) else 1
+        if n > self.cfg.price_rounds:
+            return False
+        self._declines = ((self.node, self.now), n)
+        self._keep_price(self.node, leg.goal_node, leg.path)
+        self.rec.cpu_path_s += leg.cpu
+        self.moving = moving
+        return True
 
     def _price_leg(self, i: int, j: int, t: float):
         """One leg's price from waypoint i at mission time t: LOP-P's plan

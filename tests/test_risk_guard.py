@@ -4,6 +4,7 @@ to a recovery waypoint, before P_home drops below 1 - eps; the model checked aga
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -16,22 +17,21 @@ from mission.world import World
 from models.ocean import GriddedCurrent
 from models.scenario import load_scenario
 
-#: out 6 km east to the task (waypoint 2), home 6.1 km west to waypoint 3, 1 km north of the start; still
-#: water at first (measured without error), 5600 s of battery: 1-2-3 is estimated at 4833 s
-SCRIPTED = """
+#: a scenario of a few waypoints in open water, its current scripted by the test (the world's truth)
+WORLD = """
 base = "none"
-seed = 1
+seed = {seed}
 [area]
-x = [-1000, 7000]
-y = [-2000, 3000]
+x = {x}
+y = {y}
 depth = [0, 40]
 [network]
-positions = [[0, 0, 10], [6000, 0, 10], [0, 1000, 10]{extra_waypoint}]
-task_edges = [[1, 2, 10]]
+positions = {positions}
+task_edges = {tasks}
 [mission]
-end = 3
-time_budget_s = 5600
-observation_noise = 0.0
+end = {end}
+time_budget_s = {budget}
+observation_noise = {noise}
 guard = "{guard}"
 {recovery}
 [current]
@@ -41,6 +41,10 @@ route = "milp"
 path = "straight"
 replan_every_s = 1000
 """
+
+#: out 6 km east to the task (waypoint 2), home 6.1 km west to waypoint 3, 1 km north of the start; still
+#: water at first (measured without error), 5600 s of battery: 1-2-3 is estimated at 4833 s
+SCRIPTED = dict(seed=1, x=[-1000, 7000], y=[-2000, 3000], tasks=[[1, 2, 10]], end=3, budget=5600, noise=0.0)
 
 
 def east_from(t_on: float, u: float = 1.0) -> GriddedCurrent:
@@ -54,8 +58,8 @@ def east_from(t_on: float, u: float = 1.0) -> GriddedCurrent:
 def scripted_mission(guard: str, recovery: bool = False) -> dict:
     """The world update at 1000 s measures a 1 m/s current to the east: the leg out now takes 1000 s
     more, the way home from waypoint 2 about 4055 s instead of 2433 s."""
-    text = SCRIPTED.format(guard=guard, extra_waypoint=", [3000, -500, 10]" if recovery else "",
-                           recovery="recovery = [4]" if recovery else "")
+    positions = [[0, 0, 10], [6000, 0, 10], [0, 1000, 10]] + ([[3000, -500, 10]] if recovery else [])
+    text = WORLD.format(**SCRIPTED, positions=positions, guard=guard, recovery="recovery = [4]" if recovery else "")
     scen = load_scenario(text=text)
     world = World(scen, 1)
     world.truth_current = east_from(1000.0)
@@ -153,3 +157,66 @@ def test_the_risk_policy_keeps_no_reserve_share_and_says_its_terms():
     assert policy.terms([]) == "P_home >= 0.999"
     assert "scaled by 1.20" in policy.terms([(1200.0, 1000.0), (2400.0, 2000.0)])
     assert math.isclose(policy.time_factor([(1200.0, 1000.0), (2400.0, 2000.0)]), 1.2)
+
+
+# ----------------------------------------------------------------------- mid-leg: any way home that fits
+
+#: a task out east (1-2), then north (2-3) and a second task west to the destination (3-4); the direct way
+#: home from waypoint 2 (the diagonal 2-4) crosses a band of 1.7 m/s current against it (the vehicle: 2.5 m/s),
+#: measured with a 10 % gain error: a truth 1.6 sigma stronger than measured would stop the vehicle there
+DETOUR = WORLD.format(seed=2, x=[-1000, 5000], y=[-1000, 4000], positions=[[0, 0, 10], [4000, 0, 10],
+                      [4000, 3000, 10], [0, 3000, 10]], tasks=[[1, 2, 10], [3, 4, 10]], end=4, budget=6000,
+                      noise=0.1, guard="risk", recovery="")
+
+
+def band_against_the_diagonal(speed: float = 1.7) -> GriddedCurrent:
+    """``speed`` m/s towards the south-east (against the diagonal from waypoint 2 to 4) in the square
+    x 1500-2500 m, y 1000-2000 m, fading to still water 500 m beyond it; still water elsewhere."""
+    x = np.array([-1e5, 1000.0, 1500.0, 2500.0, 3000.0, 1e5])
+    y = np.array([-1e5, 500.0, 1000.0, 2000.0, 2500.0, 1e5])
+    U, V = np.zeros((1, 1, 6, 6)), np.zeros((1, 1, 6, 6))
+    U[0, 0, 2:4, 2:4], V[0, 0, 2:4, 2:4] = 0.8 * speed, -0.6 * speed
+    return GriddedCurrent(np.array([0.0]), np.array([0.0]), y, x, U, V)
+
+
+def test_mid_leg_the_guard_flies_on_while_the_rest_of_the_route_gets_home():
+    """The route 1-2-3-4 gets home with P_home >= 0.999 (it avoids the band). On the first leg the fastest
+    way home from waypoint 2, the diagonal through the band, has P_home below 0.999 (the gain error's tail):
+    the old guard, asking only for that way, turned the vehicle home at its first sonar sweep with 5990 s of
+    6000 s left and no task done. The rest of the route as planned still fits, so the guard flies on, and
+    the vehicle collects both tasks and arrives."""
+    scen = load_scenario(text=DETOUR)
+    world = World(scen, 2)
+    world.truth_current = band_against_the_diagonal()
+    mission = _Mission(scen, "milp", "straight", 2, False, world=world)
+    rec = mission.run().to_dict()
+    plan = rec["route_plans"][0]
+    assert plan["sequence"] == [1, 2, 3, 4] and plan["p_home"] >= 0.999
+    assert rec["flown_sequence"] == [1, 2, 3, 4] and not rec["route_cut"]
+    assert rec["weight_collected"] == 21.0 and rec["arrived"] and rec["success"]
+    # the fastest way home from waypoint 2 alone, as the old guard weighed it after the first sweep
+    first = LegInProgress(1590.0, 10.0, 10.0, path=np.array([[25.0, 0.0, 10.0], [4000.0, 0.0, 10.0]]))
+    direct, onward = mission.ways_home(1, RestOfRoute(None, ((1, 2), (2, 3)), (1200.0, 1600.0)))
+    assert direct.edges == ((1, 3),) and onward.edges == ((1, 2), (2, 3))
+    home = mission.risk.home(replace(direct, leg=first), 5990.0, 10.0, mission.belief.current,
+                             mission.estimates.times)
+    assert home.p_home < 0.999
+
+
+def test_check_any_turns_the_vehicle_only_when_no_way_home_fits():
+    """The leg then each way home: flies on when one fits (the one that fitted is asked first next time),
+    turns when none does."""
+    path = np.array([[0.0, 0.0, 10.0], [2500.0, 0.0, 10.0]])
+    need = {((1, 0),): 2500.0, ((1, 2), (2, 0)): 1800.0}  # the way's time at the 1 - eps level after the leg
+    model = _CountingModel(lambda rest: rest.leg.rest_s + need[rest.edges])
+    belief = object()
+    guard = BatteryGuard(RiskPolicy(model, lambda: belief, lambda: None), Endurance(3000.0))
+    leg = LegInProgress(1000.0, 0.0, 0.0, path=path)
+    ways = [RestOfRoute(None, ((1, 0),), (1200.0,)), RestOfRoute(None, ((1, 2), (2, 0)), (700.0, 900.0))]
+    v = guard.check_any(leg, ways, 0.0)
+    assert v.fits and v.home.quantile_s == 2800.0 and model.calls == 2  # direct 3500 s > 3000 s; onward fits
+    assert guard.check_any(leg, ways, 0.0).fits and model.calls == 2  # the onward way first: carried
+    need[((1, 2), (2, 0))] = 2200.0
+    other = object()  # a world update: both ways estimated afresh, neither fits
+    guard.policy._belief = lambda: other
+    assert not guard.check_any(leg, ways, 0.0).fits and model.calls == 4
