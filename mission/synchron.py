@@ -565,15 +565,16 @@ class _Mission:
 
     def _declined(self, leg: LegFlight, moving) -> bool:
         """The guard at a leg's start: when the leg as LOP-P first planned it
-        (its path valid), then any way home, does not fit what remains, the
-        leg is not flown. Its first plan becomes its price, so TOM-P plans
-        again from this waypoint knowing it (a route with fewer tasks, or
-        another order), at most ``price_rounds`` times at one waypoint and
+        (valid or not), then any way home, does not fit what remains, the
+        leg is not flown. Its first plan becomes its price (infinite when it
+        is not valid: a blocked leg, as :meth:`_price` prices it), so TOM-P
+        plans again from this waypoint knowing it (a route with fewer tasks,
+        or another order), at most ``price_rounds`` times at one waypoint and
         time; after that the leg is flown and the guard mid-leg decides. A
         leg to the destination, home or along a survey pattern is always
         flown. ``moving``: how the vehicle was under way before the leg's
         plan (restored: it did not stop to turn)."""
-        if leg.stay or leg.surveying or not leg.path.valid or leg.fits_as_planned():
+        if leg.stay or leg.surveying or leg.fits_as_planned():
             return False
         at, n = self._declines
         n = n + 1 if at == (self.node, self.now) else 1
