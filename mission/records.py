@@ -134,7 +134,8 @@ class MissionRecord:
     min_obstacle_clearance_m: float | None = None
     #: the battery guard's reserve (share of the remaining time) when each route was planned
     reserves: list = field(default_factory=list)
-    #: the guard's LOP-P prices of the route's last legs: {t_s, edge (1-based), estimate_s, priced_s, valid}
+    #: the guard's LOP-P prices of the route's last legs and of the legs it declined as first planned:
+    #: {t_s, edge (1-based), estimate_s, priced_s, valid}
     prices: list = field(default_factory=list)
     event_replans: int = 0
     fallbacks: int = 0
