@@ -32,9 +32,14 @@ The loop (:meth:`_Mission.run`), in named steps:
    against E_eps by the same rule), or when the rest of the route no longer
    fits what remains: the travelled edges are dropped and TOM-P plans again
    from this waypoint.
+   A leg whose first path (LOP-P's), then any way home, does not fit what
+   remains is not flown: its path's time becomes its price and TOM-P plans
+   again from the waypoint (:meth:`_Mission._declined`).
 4. **Cut the route** (:meth:`_Mission.cut_route`) when the battery guard
    (:class:`mission.guard.BatteryGuard`) finds mid-leg that the leg and then
-   home no longer fit: the vehicle goes home on a planned path.
+   no way home from its goal (the fastest, or the rest of the route as
+   planned) fit any longer, and LOP-P finds no faster path that does: the
+   vehicle goes home on a planned path.
 5. The mission ends at the destination (``arrived``), or where the battery
    ran out (``battery_out``). A route cut (tasks dropped) is a separate fact
    with its reason; the mission succeeds when the vehicle arrived without a
@@ -140,6 +145,7 @@ class _Mission:
         #: planned in)
         self.priced: dict[tuple[int, int], tuple[float, float, float, object]] = {}
         self._priced_plan = None  # the price of the next leg, kept as its first plan (see priced_first_plan)
+        self._declines = (None, 0)  # ((waypoint, time), legs declined there then: see _declined)
         self.belief = self.observe()
         self.bar = None
         if progress:
@@ -265,17 +271,23 @@ class _Mission:
         time ``t0`` in the current belief (:func:`mission.survey_tasks.pattern_problem`)."""
         return pattern_problem(self.lopp, self.belief, self.vehicle, self.bounds, points, t0)
 
-    def way_home(self, node: int) -> tuple[tuple, tuple, tuple]:
-        """The cheapest estimated way home from waypoint ``node`` (to the
-        destination or a recovery waypoint): its legs ((i, j), 0-based),
-        their expected amounts (s, or Wh on an energy battery) and the
-        currents they were estimated in."""
+    def ways_home(self, node: int, onward: RestOfRoute | None = None) -> list[RestOfRoute]:
+        """The ways home from waypoint ``node`` the guard weighs mid-leg: the
+        cheapest estimated one (to the destination or a recovery waypoint,
+        one edge), then ``onward`` (the rest of the route as planned from
+        ``node``, when it is another way). Each a :class:`RestOfRoute`
+        without a leg in progress: its legs ((i, j), 0-based), their expected
+        amounts (s, or Wh on an energy battery) and the currents they were
+        estimated in."""
         ends = (self.net.end,) + tuple(self.cfg.recovery)
         if node in ends:
-            return (), (), ()
+            return [RestOfRoute()]
         costs = self.tomp.costs(self.estimates)[node]
         end = min(ends, key=lambda c: costs[c])
-        return ((node, end),), (float(costs[end]),), (self.estimated_in,)
+        ways = [RestOfRoute(None, ((node, end),), (float(costs[end]),), (self.estimated_in,))]
+        if onward is not None and onward.edges and onward.edges != ways[0].edges:
+            ways.append(onward)
+        return ways
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> MissionRecord:
@@ -352,7 +364,10 @@ class _Mission:
             nxt = plan.sequence[k + 1]
             leg = self.fly_leg(nxt, plan.t_eps_s[k], plan.routes.get((plan.sequence[k], nxt)),
                                len(self.rec.route_plans) - 1,
-                               e_eps=None if plan.e_eps_wh is None else plan.e_eps_wh[k])
+                               e_eps=None if plan.e_eps_wh is None else plan.e_eps_wh[k],
+                               onward=self._rest_of_route(plan, k, price=False))
+            if leg is None:  # declined as LOP-P first planned it: TOM-P plans again from here with its price
+                return True
             if leg.outcome == "battery_out":
                 return False
             if leg.outcome == "diverted":
@@ -430,12 +445,17 @@ class _Mission:
         return best[1]
 
     def fly_leg(self, goal_node: int, t_eps: float | None, route, plan_idx: int, home: bool = False,
-                e_eps: float | None = None) -> LegRecord:
+                e_eps: float | None = None, onward: RestOfRoute | None = None) -> LegRecord | None:
         """Fly to waypoint ``goal_node`` (the steps of :class:`LegFlight`);
         ``home``: a leg to the destination after a route cut; ``e_eps``: its
-        expected energy (Wh) on an energy battery."""
-        leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps)
+        expected energy (Wh) on an energy battery; ``onward``: the rest of
+        the route after it (one of the guard's ways home mid-leg). None: the
+        guard declined the leg as first planned (:meth:`_declined`)."""
+        leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps, onward)
+        moving = self.moving
         leg.plan(route)
+        if self._declined(leg, moving):
+            return None
         while leg.outcome == "arrived":
             target = leg.target()
             if target is None:
@@ -475,12 +495,13 @@ class _Mission:
         """The guard's verdict on the rest of the route after leg k (:meth:`BatteryGuard.check`)."""
         return self.guard.check(self._rest_of_route(plan, k), self.now)
 
-    def _rest_of_route(self, plan: RoutePlan, k: int) -> RestOfRoute:
+    def _rest_of_route(self, plan: RoutePlan, k: int, price: bool = True) -> RestOfRoute:
         """The route's legs after leg k with their expected times (s): LOP-P's
         prices where the guard priced them (first pricing them, see
-        :meth:`_price`, once there are ``price_legs`` or fewer), else T_eps."""
+        :meth:`_price`, once there are ``price_legs`` or fewer, unless
+        ``price`` is False: the prices so far), else T_eps."""
         legs = list(zip(plan.sequence[k + 1:-1], plan.sequence[k + 2:]))
-        if len(legs) <= self.cfg.price_legs:
+        if price and len(legs) <= self.cfg.price_legs:
             self._price(legs)
         times, made_in = [], []
         for i, e in zip(range(k + 1, len(plan.sequence) - 1), legs):
@@ -524,16 +545,46 @@ class _Mission:
                 continue
             res = self._price_leg(i, j, t)
             self.rec.cpu_path_s += res.cpu_s
-            time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
-            amount = time_s if self.unit == "s" else self.endurance.amount(res)
-            self.priced[(i, j)] = (time_s if res.valid else math.inf, amount if res.valid else math.inf, self.now,
-                                   self.belief.current)
-            price = {"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
-                     "valid": bool(res.valid), "stopped_by": res.stopped_by}
-            if self.unit == "Wh":
-                price.update(estimate_wh=float(self.estimates.energy_wh[i, j]), priced_wh=amount)
-            self.rec.prices.append(price)
-            t += time_s
+            t += self._keep_price(i, j, res)
+
+    def _keep_price(self, i: int, j: int, res) -> float:
+        """LOP-P's plan ``res`` of leg (i, j) kept as its price (infinite when
+        it is not valid) and recorded; returns its time (s; TOM-P's estimate
+        when it has none)."""
+        est = float(self.estimates.times[i, j])
+        time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
+        amount = time_s if self.unit == "s" else self.endurance.amount(res)
+        self.priced[(i, j)] = (time_s if res.valid else math.inf, amount if res.valid else math.inf, self.now,
+                               self.belief.current)
+        price = {"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
+                 "valid": bool(res.valid), "stopped_by": res.stopped_by}
+        if self.unit == "Wh":
+            price.update(estimate_wh=float(self.estimates.energy_wh[i, j]), priced_wh=amount)
+        self.rec.prices.append(price)
+        return time_s
+
+    def _declined(self, leg: LegFlight, moving) -> bool:
+        """The guard at a leg's start: when the leg as LOP-P first planned it
+        (valid or not), then any way home, does not fit what remains, the
+        leg is not flown. Its first plan becomes its price (infinite when it
+        is not valid: a blocked leg, as :meth:`_price` prices it), so TOM-P
+        plans again from this waypoint knowing it (a route with fewer tasks,
+        or another order), at most ``price_rounds`` times at one waypoint and
+        time; after that the leg is flown and the guard mid-leg decides. A
+        leg to the destination, home or along a survey pattern is always
+        flown. ``moving``: how the vehicle was under way before the leg's
+        plan (restored: it did not stop to turn)."""
+        if leg.stay or leg.surveying or leg.fits_as_planned():
+            return False
+        at, n = self._declines
+        n = n + 1 if at == (self.node, self.now) else 1
+        if n > self.cfg.price_rounds:
+            return False
+        self._declines = ((self.node, self.now), n)
+        self._keep_price(self.node, leg.goal_node, leg.path)
+        self.rec.cpu_path_s += leg.cpu
+        self.moving = moving
+        return True
 
     def _price_leg(self, i: int, j: int, t: float):
         """One leg's price from waypoint i at mission time t: LOP-P's plan
