@@ -71,6 +71,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic
 
+from models._kernel_args import broadcast_array
 from models._memory import retain_freed_memory
 from models._threads import split_rows
 
@@ -674,7 +675,7 @@ def field_velocity(prog: FieldProgram, points: np.ndarray, t) -> np.ndarray:
     """The program's current (..., 3) m/s at points (..., 3) m and times t (broadcast) s."""
     p = np.asarray(points, float)
     cols = np.ascontiguousarray(p.reshape(-1, 3).T)
-    tt = np.ascontiguousarray(np.broadcast_to(np.asarray(t, float), p.shape[:-1]).reshape(-1))
+    tt = broadcast_array(t, p.shape[:-1]).reshape(-1)
     out = np.empty(cols.shape)
     _field_eval(*prog.args, cols, tt, np.zeros(1), False, 0, cols.shape[1], out)
     return np.ascontiguousarray(out.T).reshape(p.shape)
@@ -888,7 +889,7 @@ def travel_time_arrays(Q: np.ndarray, field, speed, t0, max_passes: int = 6,
     numbers as one range: every path settles on its own pieces).
     """
     Q = np.ascontiguousarray(Q, dtype=float)
-    t0 = np.ascontiguousarray(np.broadcast_to(np.asarray(t0, float), Q.shape[:1]))
+    t0 = broadcast_array(t0, Q.shape[:1])
     B, n = Q.shape[0], Q.shape[1]
     passes = 1 if field.steady else int(max_passes)
     shape = (B, n - 1)
@@ -896,7 +897,7 @@ def travel_time_arrays(Q: np.ndarray, field, speed, t0, max_passes: int = 6,
     ok = np.empty(shape, np.bool_)
     prog = field_program(field, 0.0)
     if np.ndim(speed):  # a speed per piece
-        V = np.ascontiguousarray(np.broadcast_to(np.asarray(speed, float), shape))
+        V = broadcast_array(speed, shape)
         speed_of = lambda a, b: V[a:b]  # noqa: E731
     else:
         speed_of = lambda a, b: float(speed)  # noqa: E731
@@ -1033,7 +1034,7 @@ def refine(P: np.ndarray, max_piece_m):
     (planners.path.verdict.path_piece_lengths: the refinement's cap applied)."""
     P = np.ascontiguousarray(P, dtype=float)
     B, m, _ = P.shape
-    L = np.ascontiguousarray(np.broadcast_to(np.asarray(max_piece_m, float), (B,)))
+    L = broadcast_array(max_piece_m, (B,))
     shortest = float(L.min()) if B else math.inf
     longest = _longest_piece(P) if m > 1 else 0.0
     if not shortest > 0 or not math.isfinite(longest) or longest <= shortest:  # (inf: no refinement)
@@ -1285,7 +1286,7 @@ def _signed_distances(segs, gx0, gy0, h, gnx, gny, start, items, ref, ref_in, x,
     stamp = np.full(segs.shape[0], -1, np.int64)
     for p in range(x.shape[0]):
         d = _nearest(segs, gx0, gy0, h, gnx, gny, start, items, stamp, p, x[p], y[p], x[p], y[p])
-        if _in_land(segs, gx0, gy0, h, gnx, gny, start, items, ref, ref_in, x[p], y[p], True):
+        if _in_land(segs, gx0, gy0, h, gnx, gny, start, items, ref, ref_in, x[p], y[p], np.bool_(True)):
             d = -d
         out[p] = d
 
@@ -1406,7 +1407,7 @@ def land_stage(Q, seg, clearance, exact, has_land, out_area, area, raster, F, SD
     lb = np.empty(M)
     known = np.empty(M, np.int8)
     stamp = np.full(segs.shape[0], -1, np.int64)
-    qid = 0
+    qid = np.int64(0)  # not a literal: _nearest compiles one specialisation for every caller
     for b in range(B):
         known[:] = -1
         for k in range(M):  # Terrain.clearance_lower_bound
@@ -1441,7 +1442,8 @@ def land_stage(Q, seg, clearance, exact, has_land, out_area, area, raster, F, SD
                         y = Q[b, e, 1]
                         ins = not (math.isfinite(x) and math.isfinite(y))
                         if not ins and has_land:
-                            ins = _in_land(segs, gx0, gy0, h, gnx, gny, start, items, ref, ref_in, x, y, True)
+                            ins = _in_land(segs, gx0, gy0, h, gnx, gny, start, items, ref, ref_in, x, y,
+                                           np.bool_(True))  # a typed bool, not a literal: one specialisation
                         if out_area and not ins:
                             ins = not (_box_distance(x, y, ax0, ax1, ay0, ay1) >= 0.0)
                         known[e] = 1 if ins else 0
@@ -1464,7 +1466,8 @@ def land_stage(Q, seg, clearance, exact, has_land, out_area, area, raster, F, SD
                 elif has_land:
                     d = _nearest(segs, gx0, gy0, h, gnx, gny, start, items, stamp, qid, px, py, qx, qy)
                     qid += 1
-                    if d > 0 and _in_land(segs, gx0, gy0, h, gnx, gny, start, items, ref, ref_in, px, py, False):
+                    if d > 0 and _in_land(segs, gx0, gy0, h, gnx, gny, start, items, ref, ref_in, px, py,
+                                          np.bool_(False)):
                         d = -d
                     c = d
                 else:

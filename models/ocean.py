@@ -572,13 +572,14 @@ class LambVortexField(CurrentField):
     def velocity(self, points, t=0.0):
         if not self.layered:
             return self.velocity_reference(points, t)
+        from models._kernel_args import broadcast_array
         from models._lamb_kernel import lamb_field
 
         p = _as_points(points)
         shape = p.shape[:-1]
         flat = np.ascontiguousarray(p.reshape(-1, 3))
         P = flat.shape[0]
-        tt = np.ascontiguousarray(np.broadcast_to(np.asarray(t, float), shape).reshape(-1))
+        tt = broadcast_array(t, shape).reshape(-1)  # writable: one kernel signature
         if self.evolve:
             kmax = int(np.floor(max(float(tt.max()) if P else 0.0, 0.0) / self.update_period_s)) + 1
             table = np.ascontiguousarray(self.time_table(kmax).transpose(2, 1, 0))
