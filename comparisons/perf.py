@@ -91,14 +91,16 @@ def held_out_legs(seeds=HELD_OUT_SEEDS) -> list[dict]:
 
 
 def leg_scenario(leg: dict) -> str:
-    """A scenario file (TOML) whose ``[leg]`` is ``leg`` (:func:`held_out_legs`), firefly by default."""
+    """A scenario file (TOML) whose ``[leg]`` is ``leg`` (:func:`held_out_legs`), firefly by default, in an
+    otherwise empty world (``base = "none"``: not the default scenario's Gulf, whose land the leg would cross)."""
     vort = ", ".join(f"{{ x = {c[0]!r}, y = {c[1]!r}, strength = {s!r}, radius = {r!r} }}"
                      for c, s, r in zip(leg["centres"], leg["strengths"], leg["radii"]))
     o = leg["obstacles"]
     obs = "".join(f"\n[[obstacles]]\nx = {c[0]!r}\ny = {c[1]!r}\nz = {c[2]!r}\nradius = {r!r}\nsigma = {g!r}\n"
                   for c, r, g in zip(o["centres"], o["radius"], o["sigma"]))
     (x0, x1), (y0, y1), (z0, z1) = leg["bounds"]
-    return (f"seed = 1\n[area]\nx = [{x0!r}, {x1!r}]\ny = [{y0!r}, {y1!r}]\ndepth = [{z0!r}, {z1!r}]\n"
+    return (f"base = \"none\"\nseed = 1\n"
+            f"[area]\nx = [{x0!r}, {x1!r}]\ny = [{y0!r}, {y1!r}]\ndepth = [{z0!r}, {z1!r}]\n"
             f"[current]\nkind = \"lamb\"\nvortices = [{vort}]\n{obs}\n[planners]\npath = \"firefly\"\n"
             f"[leg]\nstart = {leg['start']!r}\ngoal = {leg['goal']!r}\n")
 

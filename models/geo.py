@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-import pyproj
 
 __all__ = ["LocalFrame"]
 
@@ -52,11 +51,15 @@ class LocalFrame:
         )
 
     @cached_property
-    def _forward(self) -> pyproj.Transformer:
+    def _forward(self):
+        import pyproj  # on first use: a command in local metres never imports it
+
         return pyproj.Transformer.from_crs("EPSG:4326", self.proj_string, always_xy=True)
 
     @cached_property
-    def _inverse(self) -> pyproj.Transformer:
+    def _inverse(self):
+        import pyproj  # on first use: a command in local metres never imports it
+
         return pyproj.Transformer.from_crs(self.proj_string, "EPSG:4326", always_xy=True)
 
     def to_local(self, lat, lon):

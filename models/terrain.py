@@ -35,7 +35,6 @@ from typing import TYPE_CHECKING, Iterable
 
 import numpy as np
 import shapely
-from scipy import ndimage
 
 from models.limits import check_memory
 
@@ -215,6 +214,8 @@ def signed_distance_grid(forbidden: np.ndarray, dx: float, dy: float) -> np.ndar
         return np.full(forbidden.shape, NO_LAND_DISTANCE)
     if forbidden.all():
         return np.full(forbidden.shape, -NO_LAND_DISTANCE)
+    from scipy import ndimage  # here: a leg in open water never imports scipy
+
     half = 0.5 * min(dx, dy)
     to_forbidden = ndimage.distance_transform_edt(~forbidden, sampling=(dy, dx))
     to_allowed = ndimage.distance_transform_edt(forbidden, sampling=(dy, dx))
@@ -775,6 +776,8 @@ class Terrain:
             return ~self.is_land(xy)
         key = ("main_water", float(clearance_m))
         if key not in self._cache:
+            from scipy import ndimage
+
             free = self.signed_distance_raster > clearance_m
             labels, n = ndimage.label(free)
             if n == 0:

@@ -381,10 +381,11 @@ class Scenario:
         (``survey_areas[0].path``, ``survey_areas[0].spacing_m``, ...)."""
         if "survey_areas" not in self._cache:
             from models.scenario.schema import SURVEY_AREA_VALUES
-            from models.survey_areas import read_survey_areas
 
             areas = []
             for i, t in enumerate(self.config["survey_areas"]):
+                from models.survey_areas import read_survey_areas  # (pyproj) only where there are areas
+
                 defaults = {k: t[k] for k in SURVEY_AREA_VALUES if t[k] is not None and t[k] != ""}
                 areas += read_survey_areas(self._path(t["path"]), self.frame(), key=f"survey_areas[{i}]",
                                            defaults=defaults, crs=t["crs"] or None, layer=t["layer"] or None)
