@@ -492,7 +492,7 @@ def _insert_nodes(r, U, T, W, P, has_weights, limit, floor, small_limit):
         alive = np.ones(U.size, np.bool_)
         n_alive = U.size
         while n_alive > 0:
-            m, km, qm, dtm = -1, -_INF, 0, 0.0
+            m, km, qm, dtm = -1, -_INF, np.int64(0), 0.0  # typed: _insert_at compiles once
             for x in range(U.size):
                 if not alive[x]:
                     continue
@@ -599,7 +599,7 @@ def _best_insertion(T, T_in, W, P, has_weights, r, U, alive, slack, floor):
             k = _ratio(dt, ds, slack, floor)
             if k > best_k[x]:
                 best_k[x], best_q[x], best_dt[x] = k, q, dt
-    m, km, qm, dtm = -1, -_INF, 0, 0.0
+    m, km, qm, dtm = -1, -_INF, np.int64(0), 0.0  # typed: _insert_at compiles once
     for x in range(nU):
         if alive[x] and best_k[x] > km:
             m, km, qm, dtm = x, best_k[x], best_q[x], best_dt[x]
@@ -648,7 +648,7 @@ def _insert_nodes_granular(r, U, T, T_in, W, P, near_out, near_in, has_weights, 
     pos = _positions(r, n)
     start, users = np.zeros(0, np.int64), np.zeros(0, np.int64)  # built at the first insertion
     while True:
-        m, km, qm, dtm = -1, -_INF, 0, 0.0
+        m, km, qm, dtm = -1, -_INF, np.int64(0), 0.0  # typed: _insert_at compiles once
         for x in range(nU):
             if not alive[x]:
                 continue
@@ -716,7 +716,7 @@ def _insert_pairs(r, H, T, W, P, n, limit, floor, max_moves):
         for v in r:
             inr[v] = True
         slack = limit - route_time(T, r)
-        best_k, best_h, best_q = -_INF, -1, 0
+        best_k, best_h, best_q = -_INF, -1, np.int64(0)  # typed: _insert_at compiles once
         first = True
         for h in range(H.shape[0]):
             u, v = H[h, 0], H[h, 1]
