@@ -214,7 +214,7 @@ def signed_distance_grid(forbidden: np.ndarray, dx: float, dy: float) -> np.ndar
         return np.full(forbidden.shape, NO_LAND_DISTANCE)
     if forbidden.all():
         return np.full(forbidden.shape, -NO_LAND_DISTANCE)
-    from scipy import ndimage  # here: a leg in open water never imports scipy
+    from scipy import ndimage  # here: a world without land never imports it
 
     half = 0.5 * min(dx, dy)
     to_forbidden = ndimage.distance_transform_edt(~forbidden, sampling=(dy, dx))
@@ -879,6 +879,8 @@ class Terrain:
         if "touch_edt" not in self._cache:
             touch = self._touch
             if touch.any():
+                from scipy import ndimage
+
                 F = ndimage.distance_transform_edt(~touch, sampling=(self.raster.dy, self.raster.dx))
             else:
                 F = np.full(touch.shape, NO_LAND_DISTANCE)
