@@ -70,6 +70,7 @@ def prepare_run(args, names):
     from mission.compile_notice import first_run_notice, start_watching
     from mission.console import InputError
     from mission.io import check_output_dir, check_output_file
+    from mission.kernel_workers import start as start_compile_workers
     from mission.problems import check_planner_specs
     from models.scenario import load_scenario
     from planners.registry import SpecError, make
@@ -97,6 +98,7 @@ def prepare_run(args, names):
     scen.obstacles()
     scen.survey_areas()
     first_run_notice(("path", "route"))
+    start_compile_workers()  # a cold cache: the kernels compile in worker processes while the mission plans
     return out, scen, route, path
 
 

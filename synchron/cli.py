@@ -88,6 +88,7 @@ def main(argv=None) -> int:
         print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     from mission.compile_notice import notice_setting_from_env  # os and sys only
+    from mission.kernel_workers import workers_from_env  # os, sys and subprocess only
     from models._memory import (
         keep_memory_from_env,  # ctypes and os only: the answer stays fast
     )
@@ -99,6 +100,7 @@ def main(argv=None) -> int:
         keep_memory_from_env(os.environ.get("SYNCHRON_KEEP_MEMORY"))
         memory_limit_from_env(os.environ.get("SYNCHRON_MEMORY_LIMIT_GB"))
         notice_setting_from_env(os.environ.get("SYNCHRON_COMPILE_NOTICE"))
+        workers_from_env(os.environ.get("SYNCHRON_COMPILE_WORKERS"))
     except ValueError as exc:
         print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -4,9 +4,11 @@ numba compiles a kernel again for every new combination of argument types: a rea
 ``np.broadcast_to`` view) is a type of its own, so is an int where a float came before. A short
 workload that reaches the kernels the way the commands do (a leg planned through ``synchron path``
 with static and moving obstacles, firefly on a coastal vortex leg, a route search, the field and the
-travel-time law called with a scalar and with an array of times) must leave every dispatcher of
-synchron's modules with one signature. It runs in a fresh process (other tests call kernels with
-types of their own) on the tree's cache.
+travel-time law called with a scalar and with an array of times), then the warm-ups of a first run's
+compile workers (mission.kernel_workers), must leave every dispatcher of synchron's modules with one
+signature: the workers compile what the commands load, and every kernel a worker claims (a command
+waits for it) is among them. It runs in a fresh process (other tests call kernels with types of their
+own) on the tree's cache.
 """
 import json
 import os
@@ -24,6 +26,7 @@ from comparisons.cases import coast_terrain, mission_route_problem, vortex_probl
 from models import _compiled_physics as K
 from models.ocean import LambVortexField
 from planners.registry import make
+from mission.kernel_workers import SHARES, warm_share
 from synchron.cli import main
 
 with contextlib.redirect_stdout(io.StringIO()):
@@ -39,22 +42,27 @@ Q = np.stack([np.linspace([0, 0, 10], [900, 400, 10], 5)] * 2)
 for t0 in (0.0, np.zeros(2)):
     K.travel_time_arrays(Q, field, 2.0, t0)
     K.travel_time_arrays(Q, field, np.full((2, 4), 2.0), t0)
+for share in SHARES:  # the first-run workers' warm-ups: the very signatures the commands use
+    warm_share(share)
+claimed_unreached = [f"{m}.{k}" for share in SHARES.values() for m, ks in share.items() for k in ks
+                     if not getattr(sys.modules[m], k).signatures]
 counts = {}
 for name, module in list(sys.modules.items()):
     if name.split(".")[0] in ("models", "planners", "mission", "comparisons"):
         for f in vars(module).values():
             if isinstance(f, CPUDispatcher) and f.py_func.__module__ == name and f.signatures:
                 counts[f"{name}.{f.py_func.__name__}"] = [str(s) for s in f.signatures]
-print(json.dumps(counts))
+print(json.dumps([counts, claimed_unreached]))
 '''
 
 
-def test_each_kernel_the_commands_reach_compiles_one_specialisation():
+def test_each_kernel_the_commands_and_the_first_run_workers_reach_compiles_one_specialisation():
     env = dict(os.environ, PYTHONPATH=str(REPO), SYNCHRON_COMPILE_NOTICE="0")
     r = subprocess.run([sys.executable, "-c", _WORKLOAD], cwd=REPO, env=env, capture_output=True, text=True,
                        timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
-    counts = json.loads(r.stdout.strip().splitlines()[-1])
+    counts, claimed_unreached = json.loads(r.stdout.strip().splitlines()[-1])
+    assert claimed_unreached == []  # a first run's worker compiles every kernel it claims
     assert len(counts) >= 30  # the workload reached the field, travel-time, verdict, firefly and route kernels
     for kernel in ("models._compiled_physics._field_eval", "models._compiled_physics.moving_obstacle_stage",
                    "models._compiled_physics.land_stage", "models._lamb_kernel.lamb_field",
