@@ -22,6 +22,7 @@ from models import linalg
 __all__ = [
     "clamped_knots",
     "basis_matrix",
+    "design_matrix",
     "sample_spline",
     "spline_derivatives",
     "polyline_length",
@@ -42,18 +43,48 @@ def clamped_knots(n_ctrl: int, degree: int) -> np.ndarray:
     return np.concatenate([np.zeros(degree), inner, np.ones(degree)])
 
 
+def design_matrix(u: np.ndarray, knots: np.ndarray, k: int) -> np.ndarray:
+    """(len(u), len(knots) - k - 1) values of the degree-``k`` B-spline basis
+    on ``knots`` at the parameters u (inside the knots' span): the same
+    numbers, bit for bit, as ``scipy.interpolate.BSpline.design_matrix(u,
+    knots, k).toarray()`` (the same Cox-de Boor recurrence in the same order
+    of operations, over all parameters at once), without importing
+    scipy.interpolate (a quarter to half a second of a short command's start)."""
+    u = np.asarray(u, float)
+    t = np.asarray(knots, float)
+    n = t.size - k - 1
+    if u.size and not (t[k] <= u.min() and u.max() <= t[n]):
+        raise ValueError("design_matrix: parameters outside the knots' span")
+    # the knot interval of each parameter: t[ell] <= u < t[ell + 1], the last one closed (scipy's find_interval)
+    ell = np.clip(np.searchsorted(t, u, side="right") - 1, k, n - 1)
+    h = np.zeros((u.size, k + 1))
+    h[:, 0] = 1.0
+    for j in range(1, k + 1):
+        hh = h[:, :j].copy()
+        h[:, 0] = 0.0
+        for m in range(1, j + 1):
+            xb, xa = t[ell + m], t[ell + m - j]
+            same = xb == xa
+            with np.errstate(divide="ignore", invalid="ignore"):
+                w = hh[:, m - 1] / (xb - xa)
+                h[:, m - 1] = np.where(same, h[:, m - 1], h[:, m - 1] + w * (xb - u))
+                h[:, m] = np.where(same, 0.0, w * (u - xa))
+    B = np.zeros((u.size, n))
+    cols = ell[:, None] - k + np.arange(k + 1)
+    B[np.arange(u.size)[:, None], cols] = h
+    return B
+
+
 @lru_cache(maxsize=64)
 def _basis(n_ctrl: int, n_samples: int, degree: int, nu: int) -> np.ndarray:
-    from scipy.interpolate import (
-        BSpline,  # (scipy.interpolate costs half a second to import)
-    )
-
     k = min(degree, n_ctrl - 1)
     knots = clamped_knots(n_ctrl, k)
     u = np.linspace(0.0, 1.0, n_samples)
     if nu == 0:
-        B = BSpline.design_matrix(u, knots, k).toarray()
+        B = design_matrix(u, knots, k)
     else:
+        from scipy.interpolate import BSpline  # (slow to import: the derivatives only)
+
         # derivative of the basis: differentiate each basis spline
         B = np.empty((n_samples, n_ctrl))
         eye = np.eye(n_ctrl)

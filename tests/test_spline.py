@@ -58,3 +58,24 @@ def test_spline_curvature_of_a_straight_line_is_zero_and_sign_of_a_left_turn():
     assert np.allclose(spline_curvature(straight_control_points([0, 0, 0], [100, 0, 0], 5)), 0.0)
     ctrl = np.array([[0, 0, 0], [100, 0, 0], [200, 100, 0], [200, 200, 0.0]])
     assert (spline_curvature(ctrl)[5:-5] > 0).all()
+
+
+def test_the_design_matrix_is_scipys_bit_for_bit():
+    """models.spline.design_matrix replaces scipy.interpolate.BSpline.design_matrix (a short command
+    then never imports scipy.interpolate): every basis the planners build, and odd parameters, the same bits."""
+    from scipy.interpolate import BSpline
+
+    from models.spline import clamped_knots, design_matrix
+
+    rng = np.random.default_rng(3)
+    for n_ctrl in range(2, 20):
+        for k in {1, 2, 3, min(3, n_ctrl - 1)}:
+            if k > n_ctrl - 1:
+                continue
+            t = clamped_knots(n_ctrl, k)
+            for u in (np.linspace(0.0, 1.0, 7), np.linspace(0.0, 1.0, 200), np.sort(rng.uniform(0, 1, 50)),
+                      np.array([0.0, 1.0, 0.5, 1.0 - 1e-16, 1e-300])):
+                ours = design_matrix(u, t, k)
+                theirs = BSpline.design_matrix(u, t, k).toarray()
+                assert ours.shape == theirs.shape and np.array_equal(ours.view(np.int64), theirs.view(np.int64)), \
+                    (n_ctrl, k, len(u))  # the bits, signed zeros too

@@ -1,6 +1,7 @@
 """``synchron path`` imports what the leg uses (issue 27's start-up): on a held-out style leg (a steady
 vortex field, static obstacles, local metres, no coast) none of the optimisers' or plotting libraries,
-no image-processing part of scipy (the coast's distance transforms) and no survey-area reader load.
+neither scipy's interpolation (the B-spline basis is models.spline's) nor its image processing (the
+coast's distance transforms), and no survey-area reader load.
 What makes a short command slow to start is what it imports; the test checks that outcome in a fresh
 process, not a time."""
 import json
@@ -33,7 +34,8 @@ def test_synchron_path_on_a_vortex_leg_imports_no_library_it_does_not_use(tmp_pa
     out = json.loads(r.stdout.strip().splitlines()[-1])
     assert out["code"] == 0 and out["status"] == "valid"
     modules = set(out["modules"])
-    # (pyproj stays: the answer gives each sample's latitude and longitude; scipy.interpolate: the B-spline basis)
+    # (pyproj stays: the answer gives each sample's latitude and longitude; scipy.linalg too: numba imports it
+    # at its first kernel load, to find BLAS)
     unused = {"casadi", "ompl", "cvxpy", "matplotlib", "xarray", "netCDF4", "dask", "sklearn", "scipy.ndimage",
-              "models.survey_areas", "mission.risk"}
+              "scipy.interpolate", "scipy.optimize", "models.survey_areas", "mission.risk"}
     assert not unused & modules, sorted(unused & modules)

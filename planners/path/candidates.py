@@ -17,6 +17,7 @@ from functools import lru_cache
 import numpy as np
 
 from models.spline import clamped_knots
+from models.spline import design_matrix as spline_design_matrix
 from planners.base import PathProblem
 
 __all__ = [
@@ -124,9 +125,7 @@ def design_matrix(u: np.ndarray, n_ctrl: int, degree: int = 3) -> np.ndarray:
     """(len(u), n_ctrl) basis of the clamped uniform B-spline at parameters u in [0, 1]."""
     k = min(degree, n_ctrl - 1)
     u = np.clip(np.asarray(u, float), 0.0, 1.0)
-    from scipy.interpolate import BSpline  # (imported where used: it is slow to import)
-
-    return BSpline.design_matrix(u, clamped_knots(n_ctrl, k), k).toarray()
+    return spline_design_matrix(u, clamped_knots(n_ctrl, k), k)
 
 
 def lateral_axis(problem: PathProblem) -> tuple[np.ndarray, float]:
