@@ -64,9 +64,9 @@ def prepare_run(args, names):
     """What a mission command checks before any planning (bad input: an
     :class:`InputError`, exit 2): the output folder and the files ``names``
     ((name, option) in it, :func:`output_names`), the scenario (its seed and
-    planners' mode from ``args``), the planner specs, the world's waypoints,
-    obstacles and survey areas (a cold cache's compile workers start before the world is built:
-    :mod:`mission.kernel_workers`); then the first run's compile notice. Returns
+    planners' mode from ``args``), the planner specs, then (a cold cache) the first run's compile
+    notice and its compile workers (:mod:`mission.kernel_workers`), then the world's waypoints,
+    obstacles and survey areas, whose building compiles the coast's kernels beside them. Returns
     (out folder, scenario, route spec, path spec)."""
     from mission.compile_notice import first_run_notice, start_watching
     from mission.console import InputError
@@ -94,13 +94,13 @@ def prepare_run(args, names):
             make(kind, spec)  # fail fast on a bad spec (exit 2), naming where it came from
         except SpecError as exc:
             raise InputError(f"{key}: {exc}") from None
-    # a cold cache: the kernels compile in worker processes while the world is built and the mission plans
+    # a cold cache: say so at once, and compile in worker processes while the world is built and the mission plans
+    first_run_notice(("path", "route"))
     start_compile_workers()
     # building the world validates the scenario (waypoints, obstacles, survey areas' files) before any planning
     scen.network()
     scen.obstacles()
     scen.survey_areas()
-    first_run_notice(("path", "route"))
     return out, scen, route, path
 
 
