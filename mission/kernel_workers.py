@@ -65,11 +65,12 @@ def workers_from_env(value: str | None) -> int:
 
 
 def _dispatchers(share: str) -> list:
-    """The claimed kernels' numba dispatchers of ``share``."""
+    """The claimed kernels' numba dispatchers of ``share`` (a name no longer in its module is skipped: nothing
+    then waits for it; tests/test_kernel_signatures.py fails on it)."""
     out = []
     for name, kernels in SHARES[share].items():
         module = importlib.import_module(name)
-        out += [getattr(module, k) for k in kernels]
+        out += [d for d in (getattr(module, k, None) for k in kernels) if d is not None]
     return out
 
 

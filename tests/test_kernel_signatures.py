@@ -45,7 +45,7 @@ for t0 in (0.0, np.zeros(2)):
 for share in SHARES:  # the first-run workers' warm-ups: the very signatures the commands use
     warm_share(share)
 claimed_unreached = [f"{m}.{k}" for share in SHARES.values() for m, ks in share.items() for k in ks
-                     if not getattr(sys.modules[m], k).signatures]
+                     if not getattr(getattr(sys.modules[m], k, None), "signatures", None)]  # (or renamed)
 counts = {}
 for name, module in list(sys.modules.items()):
     if name.split(".")[0] in ("models", "planners", "mission", "comparisons"):
