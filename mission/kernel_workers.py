@@ -37,7 +37,7 @@ _PHYSICS = "models._compiled_physics"
 SHARES = {
     "evaluation": {
         _PHYSICS: ("_field_eval", "_mid_times", "_piece_geometry", "_crab_pass", "_crab_pass_profile", "_arrivals",
-                   "_refine_counts", "_refine_fill", "_longest_piece", "path_terms", "piece_sums", "bounding_box",
+                   "_refine_counts", "_refine_fill", "piece_lengths", "path_terms", "piece_sums", "bounding_box",
                    "land_stage", "static_obstacle_stage", "moving_obstacle_stage"),
         "models._lamb_kernel": ("lamb_field",),
     },
