@@ -167,7 +167,7 @@ def test_worlds_without_a_fine_length_scale_are_refined_as_before():
     assert ev.pieces == 40  # 3000 m / 75 m
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 @pytest.mark.parametrize("spec,cap", [("reference", 3.0), ("ompl", 1.0), ("firefly", 1.0)])
 def test_planners_keep_their_cap_on_a_tiny_core_field(spec, cap):
     """Today the reference takes 8.4 s at a 3 s cap, OMPL 6.4 s at 1 s, firefly asks for 353 GiB."""

@@ -48,7 +48,7 @@ PATH_RUNAWAYS = [
 ]
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 @pytest.mark.parametrize("spec", PATH_RUNAWAYS)
 def test_a_huge_work_budget_is_stopped_by_the_cap(spec):
     res = make("path", spec).plan(vortex_problem(1), Termination(wall_s=2.0), seed=0)
@@ -59,7 +59,7 @@ def test_a_huge_work_budget_is_stopped_by_the_cap(spec):
 
 @pytest.mark.parametrize("spec", ["aco:iterations=10000000,stop_after=0", "aco:variant=paper,iterations=10000000",
                                   "greedy:local_search=true", "milp:max_nodes=1000000000"])
-@pytest.mark.exclusive
+@pytest.mark.capped
 def test_route_planners_keep_the_cap_on_large_instances(spec):
     for problem in (load_instance(DATA), big_route_problem()):
         res = make("route", spec).plan(problem, Termination(wall_s=2.0), seed=0)
@@ -84,7 +84,7 @@ def awkward_path_problems():
     return {"strong current": strong, "steady lattice": steady, "gridded current": grid, "start = goal": same}
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 @pytest.mark.parametrize("name", list(awkward_path_problems()))
 @pytest.mark.parametrize("spec", ["reference", "ompl", "casadi", "firefly"])
 def test_awkward_inputs_keep_the_cap(name, spec):
@@ -198,7 +198,7 @@ def test_the_same_mission_on_an_idle_and_a_loaded_machine_gives_the_same_record(
 @pytest.mark.parametrize("argv", [["--help"], ["run", "--help"], ["path", "--help"], ["route", "--help"],
                                   ["compare", "--help"], ["export", "--help"], ["path", "NOPE.toml"],
                                   ["run", "--route", "bogus"], ["route", "NOPE.oplib"]])
-@pytest.mark.exclusive
+@pytest.mark.capped
 def test_help_and_bad_input_answer_fast(argv):
     """Under 0.5 s each on an idle machine (measured in comparisons). Here the outcome that decides it: the
     answer does not import the heavy libraries; and a generous cap (2x) on the child's CPU time, which a busy

@@ -114,7 +114,7 @@ def test_deterministic_per_seed(obstacle_warm):
     assert np.array_equal(a.samples, b.samples)
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 def test_stops_within_its_time_budget():
     p = vortex_problem(2)
     for budget in (0.3, 1.2):  # too short to build the NLP; long enough to start IPOPT
@@ -188,7 +188,7 @@ def test_start_boxed_in_by_obstacles_returns_a_status():
     assert not r.valid and r.samples is not None
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 def test_goal_against_a_current_stronger_than_the_vehicle():
     p = PathProblem(start=[0.0, 0.0, 10.0], goal=[3000.0, 0.0, 10.0], current=UniformCurrent(-3.0, 0.0),
                     bounds=((-500.0, 3500.0), (-1500.0, 1500.0), (0.0, 100.0)))

@@ -243,7 +243,7 @@ def test_deterministic_per_seed():
     assert not np.array_equal(a.samples, c.samples)
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 def test_stops_within_its_time_budget():
     p = vortex_problem(1)
     r = FireflyPlanner(iterations=100000).plan(p, Termination(wall_s=1.5), seed=0)

@@ -116,7 +116,7 @@ def test_deterministic_for_a_seed_with_iteration_termination():
     assert not np.array_equal(a.samples, c.samples)
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 def test_time_budget_is_respected():
     res = make("path", "ompl:planner=SORRTstar").plan(vortex_problem(1), Termination(wall_s=2.0), seed=0)
     assert within_cap(res, 2.0)  # the shared generous cap rule (tests/caps.py)

@@ -200,7 +200,7 @@ def test_deterministic():
     assert np.array_equal(a.samples, b.samples) and a.travel_time_s == b.travel_time_s
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 def test_time_budget_is_respected():
     res = make("path", "reference").plan(vortex_problem(2), Termination(wall_s=2.0), seed=0)  # with refine and check
     assert within_cap(res, 2.0)  # the cap, set-up included

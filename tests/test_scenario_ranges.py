@@ -79,7 +79,7 @@ TINY_CORE = ('[current]\nkind = "lamb"\nevolve = true\n'
 FINEST_REGRID = to_toml({**NETCDF_BASE, "current": {**NETCDF_BASE["current"], "resolution_m": 1e-9}})
 
 
-@pytest.mark.exclusive
+@pytest.mark.capped
 @RANGES
 @example(text=TINY_CORE, how=("path", "straight"))
 @example(text=TINY_CORE, how=("path", "firefly"))
