@@ -36,6 +36,19 @@ def _warm_up_planners() -> None:
             type(make(kind, name))._prepare()
 
 
+def pytest_configure(config):
+    """In the xdist controller, before the workers start: on a cold numba cache (a fresh clone), compile the
+    mission's kernels once in the two first-run compile workers (mission/kernel_workers.py) and wait for
+    them, so that the test workers load the kernels instead of each compiling all of them at once."""
+    if getattr(config, "workerinput", None) is not None or not config.getoption("numprocesses", None):
+        return
+    from mission import kernel_workers
+
+    if kernel_workers.start(2):
+        for proc in kernel_workers._WORKERS:
+            proc.wait()
+
+
 @pytest.fixture(autouse=True)
 def _warm_before_a_cap(request):
     if request.node.get_closest_marker("capped") is not None:
