@@ -84,7 +84,7 @@ from planners.path.candidates import (
     start_heading,
 )
 from planners.path.evaluation import evaluate_paths, path_result
-from planners.path.infeasibility import evident_infeasibility, infeasible_result
+from planners.path.infeasibility import labelled_if_evidently_infeasible
 from planners.path.warm_start import fit_control_points, warm_start_candidate
 
 __all__ = ["CasadiPlanner", "ipopt_status", "ipopt_stopped_by"]
@@ -786,6 +786,10 @@ class CasadiPlanner(PathPlannerBase):
         return fallback
 
     def _plan(self, problem, deadline, rng, seed, warm_start):
+        return labelled_if_evidently_infeasible(problem, self._solve(problem, deadline, rng, warm_start))
+
+    def _solve(self, problem, deadline, rng, warm_start):
+        """The NLP's answer (or the starting path when there is no time to build it)."""
         warm = warm_start_candidate(problem, warm_start)
         self._warm_speeds = None if warm is None else warm.speeds
         C0 = self._initial_guess(problem, warm, rng)
@@ -794,9 +798,7 @@ class CasadiPlanner(PathPlannerBase):
         fallback = warm if warm is not None else guess
         if deadline.remaining() < 1.5 * _BUILD_S_PER_SAMPLE[0] * self.n_nlp + 0.05:
             deadline.cap_hit = True
-            res = self._no_time(fallback, warm is not None)
-            reason = None if res.valid else evident_infeasibility(problem)
-            return infeasible_result(problem, reason, res) if reason else res
+            return self._no_time(fallback, warm is not None)
         budget = max(0.9 * deadline.remaining(), 1e-2)
         t_build = deadline.elapsed()
         max_iter = deadline.work_limit(self.max_iter)
@@ -844,8 +846,4 @@ class CasadiPlanner(PathPlannerBase):
                             f"{'valid' if res.valid else 'invalid'}) was not better: returned the {name} path "
                             f"(cost {kept.cost:.2f} s)")
             res = kept
-        if not res.valid:
-            reason = evident_infeasibility(problem)
-            if reason:
-                return infeasible_result(problem, reason, res)
         return res

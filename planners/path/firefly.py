@@ -87,7 +87,7 @@ from planners.path.candidates import (
     search_box,
 )
 from planners.path.evaluation import evaluate_paths, path_result
-from planners.path.infeasibility import evident_infeasibility, infeasible_result
+from planners.path.infeasibility import labelled_if_evidently_infeasible
 from planners.path.kinematics_stats import kinematics_stats
 from planners.path.speed_profile import knot_profile, knot_weights
 from planners.path.warm_start import fit_control_points, warm_start_candidate
@@ -508,11 +508,7 @@ class FireflyPlanner(PathPlannerBase):
             res.message = f"{why} ended the search after {done} of {n_iter} iterations; " + res.message
             if not res.valid and stopped_by == "wall_clock":
                 res.status = Status.TIMEOUT
-        if not res.valid:
-            reason = evident_infeasibility(problem)
-            if reason:
-                return infeasible_result(problem, reason, res)
-        return res
+        return labelled_if_evidently_infeasible(problem, res)
 
     @staticmethod
     def _best_of(swarm: "_Swarm") -> None:

@@ -8,7 +8,7 @@ import numpy as np
 
 from planners.base import PathProblem, PathResult, Status
 
-__all__ = ["evident_infeasibility", "infeasible_result"]
+__all__ = ["evident_infeasibility", "infeasible_result", "labelled_if_evidently_infeasible"]
 
 
 def evident_infeasibility(problem: PathProblem) -> str | None:
@@ -38,3 +38,10 @@ def infeasible_result(problem: PathProblem, reason: str, best: PathResult | None
     best.status = Status.INFEASIBLE
     best.message = f"{reason}; best-effort path attached ({best.message})"
     return best
+
+
+def labelled_if_evidently_infeasible(problem: PathProblem, res: PathResult) -> PathResult:
+    """``res`` as it is when valid or when no reason is evident; else marked
+    ``infeasible`` with the reason (:func:`evident_infeasibility`), its path kept."""
+    reason = None if res.valid else evident_infeasibility(problem)
+    return infeasible_result(problem, reason, res) if reason else res
