@@ -29,7 +29,7 @@ import subprocess
 import sys
 import time
 
-__all__ = ["SHARES", "start", "workers_from_env", "warm_share"]
+__all__ = ["SHARES", "start", "wait", "workers_from_env", "warm_share"]
 
 _PHYSICS = "models._compiled_physics"
 
@@ -133,6 +133,12 @@ def start(n_workers: int | None = None) -> int:
     _WORKERS.extend(procs)
     atexit.register(_stop_workers)
     return len(procs)
+
+
+def wait() -> None:
+    """Until every worker :func:`start` launched has ended (its kernels are then in the cache)."""
+    for p in _WORKERS:
+        p.wait()
 
 
 def _stop_workers() -> None:

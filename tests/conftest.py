@@ -44,9 +44,8 @@ def pytest_configure(config):
         return
     from mission import kernel_workers
 
-    if kernel_workers.start(2):
-        for proc in kernel_workers._WORKERS:
-            proc.wait()
+    kernel_workers.start(2)
+    kernel_workers.wait()
 
 
 @pytest.fixture(autouse=True)
