@@ -284,6 +284,22 @@ def _note_repairs(rep: dict) -> None:
               f"dropped {rep['bad_lines']} bad and {rep['duplicates']} duplicate lines", file=sys.stderr)
 
 
+def _compile_before_workers(spec) -> None:
+    """A cold numba cache and local worker processes: compile the kernels once, in
+    :mod:`mission.kernel_workers`' two compile workers, before the pool starts. Worker
+    processes that all compile the same kernels into an empty cache at once cost each one the
+    whole compilation and can fail (numba's "no compiled object yet for <Library ...>", seen
+    on 2 of the first 4 missions of a Monte Carlo sweep in a fresh tree)."""
+    from mission import kernel_workers
+    from mission.compile_notice import first_run_notice
+
+    if spec.kind != "local" or spec.workers < 2:
+        return
+    first_run_notice(("path", "route"))
+    if kernel_workers.start(2):
+        kernel_workers.wait()
+
+
 def _run_jobs(args, req: _Sweep, jobs, store, meta: dict) -> int:
     """Run the jobs not yet in ``store`` (unless ``--report-only``); the exit
     code (0, 1: jobs lost, 130: interrupted); ``meta`` gets the elapsed time."""
@@ -302,6 +318,7 @@ def _run_jobs(args, req: _Sweep, jobs, store, meta: dict) -> int:
         return 0
     try:
         check_executor(req.executor)
+        _compile_before_workers(req.executor)
         res = sweep(jobs, store, req.executor, progress=not _opt(args, "no_progress"), desc=req.name)
     except ExecutorError as exc:
         raise InputError(str(exc)) from None

@@ -53,3 +53,20 @@ def test_a_warm_cache_starts_no_worker_and_a_bad_setting_is_refused(tmp_path):
     assert r.returncode == 2 and r.stderr.strip().splitlines() == [
         "synchron: error: SYNCHRON_COMPILE_WORKERS: expected 0, 1 or 2, got '3'"]
     assert kernel_workers.workers_from_env("0") == 0 and kernel_workers.workers_from_env(" 1 ") == 1
+
+
+def test_a_sweep_on_local_workers_compiles_once_before_its_pool_and_serial_does_not(monkeypatch):
+    """``synchron compare`` on local worker processes fills a cold cache with the compile workers, and
+    waits for them, before its pool starts (its workers then load, not compile at once); in-process
+    (serial) and one worker compile as a command does."""
+    from comparisons import cli
+    from comparisons.executors import parse_executor
+
+    calls = []
+    monkeypatch.setattr(kernel_workers, "start", lambda n=None: calls.append(("start", n)) or 2)
+    monkeypatch.setattr(kernel_workers, "wait", lambda: calls.append(("wait",)))
+    for text in ("serial", "local:1"):
+        cli._compile_before_workers(parse_executor(text))
+    assert calls == []
+    cli._compile_before_workers(parse_executor("local:2"))
+    assert calls == [("start", 2), ("wait",)]
