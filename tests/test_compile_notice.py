@@ -15,6 +15,7 @@ import pytest
 from mission import compile_notice
 
 REPO = Path(__file__).resolve().parents[1]
+DATA = REPO / "tests" / "data" / "orienteering"
 LEG = '[current]\nkind = "uniform"\nu = 0.3\n[leg]\nstart = [0, 0, 10]\ngoal = [1500, 200, 10]\n'
 
 
@@ -79,14 +80,16 @@ def test_a_warm_cache_says_nothing_and_a_bad_setting_is_refused(tmp_path):
 
 @pytest.mark.slow
 def test_the_first_run_from_a_cold_cache_says_so_first_and_the_second_does_not(tmp_path):
-    leg = tmp_path / "leg.toml"
-    leg.write_text(LEG)
+    """The cheapest command that compiles (a route on a 21-node benchmark by greedy insertion: the
+    route kernels only, half the compilation of a path); ``synchron path``'s and ``synchron run``'s
+    decision is the same function, checked without compiling above."""
+    instance = DATA / "classic" / "tsiligirides" / "set2" / "tsiligirides_problem_2_budget_38.txt"
     e = dict(os.environ, PYTHONPATH=str(REPO), SYNCHRON_COMPILE_NOTICE="1", NUMBA_CACHE_DIR=str(tmp_path / "nc"))
-    runs = [subprocess.run([sys.executable, "-m", "synchron", "path", str(leg), "--json"], cwd=REPO, env=e,
-                           capture_output=True, text=True, timeout=900) for _ in range(2)]
+    runs = [subprocess.run([sys.executable, "-m", "synchron", "route", str(instance), "--planner", "greedy", "--json"],
+                           cwd=REPO, env=e, capture_output=True, text=True, timeout=900) for _ in range(2)]
     assert all(r.returncode == 0 and '"status"' in r.stdout for r in runs), runs[-1].stderr
     assert runs[0].stderr.splitlines()[0] == compile_notice.NOTICE
-    assert compile_notice.NOTICE not in runs[1].stderr  # the open-water leg's lazy kernels: all it needs
+    assert compile_notice.NOTICE not in runs[1].stderr  # the route's lazy kernels: all it needs
 
 
 _LAZY_PROBE = r'''
