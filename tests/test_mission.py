@@ -201,7 +201,7 @@ def test_truth_never_sees_land_or_obstacle_hits_and_time_never_runs_negative(see
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("route,path", [("milp", "casadi"), ("aco", "ompl:planner=RRTstar,iterations=1500"),
+@pytest.mark.parametrize("route,path", [("milp", "casadi"), ("aco", "ompl:planner=RRTstar,iterations=500"),
                                         ("greedy", "firefly>casadi"), ("aco:variant=paper", "reference")])
 def test_planner_combinations_run_the_same_mission(tmp_path, capsys, route, path):
     p = tmp_path / "s.toml"

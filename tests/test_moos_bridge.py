@@ -8,7 +8,9 @@ simulator's drift, and asserts from the record and pLogger's log: the
 vehicle arrived without a collision in the truth, the helm took route and
 path re-plans (the bridge's updates and the helm's acknowledgements counted
 in the log), and the drift posted was the truth's current where the vehicle
-was. It is skipped, saying why, only where the binaries cannot be built.
+was. A second flight (``bridge_energy.toml``, a battery and the speed a
+decision) checks that the helm flies the speed each path is handed with.
+They are skipped, saying why, only where the binaries cannot be built.
 The other tests check the bridge's parts and its bad input without MOOS.
 """
 from __future__ import annotations
@@ -205,3 +207,45 @@ def test_the_closed_loop_reaches_the_destination_along_replanned_paths(tmp_path,
     at = t[k] + mo["mission_start_moos_s"] - alog.start  # the fixes' times in the log
     posted = np.column_stack([dx, dy])[np.searchsorted(tx, at - 1e-6)]  # posted right after each fix
     assert np.abs(posted - expected @ J.T).max() < 0.005
+
+
+@pytest.mark.moos
+def test_the_helm_flies_the_speed_each_path_is_handed_with(tmp_path, moos_bin):
+    """On a battery with the speed a decision (tests/data/moos/bridge_energy.toml: [2.0, 2.5] m/s, LOP-P
+    minimising energy) every path goes to the helm with its speed; the real helm and simulator fly it,
+    not the behaviour's cruise speed (2.5 m/s), and the leg's energy is counted at the speeds flown."""
+    from models.scenario import load_scenario
+
+    out = tmp_path / "out"
+    code = main(["moos", str(DATA / "bridge_energy.toml"), "--warp", "20", "--out", str(out), "--quiet",
+                 "--no-plots"])
+    rec = json.loads((out / "record.json").read_text())
+    assert code == 0 and rec["arrived"] and rec["collisions"] == 0, rec.get("failure")
+    paths = [h for h in rec["moos"]["handovers"] if h["kind"] == "path"]
+    assert paths and all(2.0 - 1e-9 <= h["speed_m_s"] <= 2.2 for h in paths), paths  # slower than cruise: energy
+    nav = rec["moos"]["nav"]
+    t, v = np.asarray(nav["t_s"]), np.asarray(nav["speed_mps"])
+    ends = [h["posted_s"] for h in paths[1:]] + [t[-1]]
+    flown = 0
+    for h, end in zip(paths, ends):
+        on = (t > h["posted_s"] + 20.0) & (t < end)  # after the simulator's acceleration (0.5 m/s^2)
+        if on.sum() >= 10:
+            flown += 1
+            assert np.median(v[on]) == pytest.approx(h["speed_m_s"], abs=0.05), (h, np.median(v[on]))
+    assert flown >= 1
+    energy = load_scenario(DATA / "bridge_energy.toml").vehicle().energy
+    leg = rec["legs"][0]
+    at_cruise_wh = energy.power_w(2.5) * leg["t_path_s"] / 3600.0
+    assert 0.5 * at_cruise_wh < leg["e_path_wh"] < 0.8 * at_cruise_wh  # counted at ~2.0 m/s, not at 2.5
+
+
+def test_speeds_beyond_the_moos_vehicles_thrust_map_are_bad_input(tmp_path, capsys):
+    """The MOOS vehicle cruises at 50 % thrust, so it flies at most 2 x vehicle.speed: a speed range
+    beyond it is refused with one line naming it, before any file is written."""
+    scen = tmp_path / "fast.toml"
+    scen.write_text((DATA / "bridge_energy.toml").read_text().replace("speed_range = [2.0, 2.5]",
+                                                                      "speed_range = [2.0, 5.5]"))
+    assert main(["moos", str(scen), "--write-config", str(tmp_path / "cfg")]) == 2
+    line = _one_line_error(capsys)
+    assert "at most 2 x vehicle.speed = 5 m/s" in line and "5.5 m/s" in line, line
+    assert not (tmp_path / "cfg" / "bridge.moos").exists()

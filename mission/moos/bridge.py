@@ -31,7 +31,7 @@ import numpy as np
 
 from mission.moos.link import AlongPath, Handover, VehicleLink
 
-__all__ = ["MoosWorld", "MoosRun", "judge_track", "replan_roles", "latency_s", "REACH_M"]
+__all__ = ["MoosWorld", "MoosRun", "handed_speed", "judge_track", "replan_roles", "latency_s", "REACH_M"]
 
 #: how far ahead (m) of its last place on the path, beyond the distance flown, the vehicle's next place is looked for
 REACH_M = 20.0
@@ -69,6 +69,18 @@ class MoosRun:
     def heading(self) -> np.ndarray:
         """The ground track's horizontal direction (2,) where the vehicle is."""
         return self._link.direction_at(self.t)
+
+
+def handed_speed(samples, speeds) -> float | None:
+    """The one through-water speed (m/s) the helm is given for a path whose
+    pieces the planners gave ``speeds`` (m/s, one per piece of ``samples``):
+    the length-weighted harmonic mean, which flies the path's length in the
+    same time through still water; None for None (the cruise speed)."""
+    if speeds is None:
+        return None
+    v = np.asarray(speeds, float)
+    length = np.linalg.norm(np.diff(np.asarray(samples, float), axis=0), axis=1)
+    return float(length.sum() / (length / v).sum()) if length.sum() > 0 else float(v.mean())
 
 
 def judge_track(truth, flight) -> dict:
@@ -133,12 +145,14 @@ class MoosWorld:
     def follow(self, samples, t0: float, speeds=None) -> MoosRun:
         """Fly the path ``samples`` (m, 3) the loop planned from mission time
         ``t0``: handed to the helm, unless it is the rest of the path it flies.
-        ``speeds`` (m/s per piece, the energy planners' profile) are not handed
-        on yet: the helm flies its waypoint behaviour's speed (the cruise speed)."""
+        ``speeds`` (m/s per piece: the energy planners' profile; None: the
+        cruise speed) are handed as one speed per path, :func:`handed_speed`
+        (the helm's waypoint behaviour flies one speed per update; each LOP-P
+        re-plan hands a new one)."""
         S = np.asarray(samples, float)
         if self._continues(S):
             return MoosRun(self.link, self.link.current_handover, S, t0)
-        handover = self.link.hand_path(S, t0)
+        handover = self.link.hand_path(S, t0, handed_speed(S, speeds))
         self._handed = S
         return MoosRun(self.link, handover, S, t0)
 

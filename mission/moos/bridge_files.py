@@ -126,7 +126,7 @@ def bridge_mission(scenario) -> Mission:
     net = scenario.network()
     v = scenario.vehicle().describe()
     vehicle = {k: tuple(float(x) for x in val) if isinstance(val, (list, tuple)) else float(val)
-               for k, val in v.items()}
+               for k, val in v.items() if not isinstance(val, dict)}  # the numbers (not the energy model's table)
     return Mission(LocalFrame(a["origin_lat"], a["origin_lon"]), float(v["speed"]), np.asarray(net.positions, float),
                    [str(k + 1) for k in range(net.n)], [int(net.start)], [], [], scenario=scenario.source,
                    seed=scenario.seed, vehicle=vehicle)

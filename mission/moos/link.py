@@ -120,11 +120,13 @@ class Handover:
     completed_s: float | None = None
     #: where the vehicle is along ``samples`` (the depth it is given)
     along: AlongPath | None = field(default=None, repr=False)
+    #: the through-water speed handed with a path (m/s; None: the behaviour's cruise speed)
+    speed_m_s: float | None = None
 
     def describe(self) -> dict:
         return {"id": self.ident, "kind": self.kind, "t_s": self.t_s, "posted_s": self.posted_s,
                 "points": self.points, "acked_s": self.acked_s, "result": self.result,
-                "completed_s": self.completed_s}
+                "completed_s": self.completed_s, "speed_m_s": self.speed_m_s}
 
 
 def parse_update_result(text: str) -> dict:
@@ -335,14 +337,22 @@ class VehicleLink:
 
     def flight(self, t_a: float, t_b: float) -> Flight:
         """The track flown from mission time ``t_a`` to ``t_b`` (s): the fixes
-        between them and the positions at both ends."""
+        between them and the positions at both ends, each piece's through-water
+        speed the mean of its ends' ``NAV_SPEED`` (m/s: what its energy is counted at)."""
         with self._cv:
             lo = bisect.bisect_right(self._t, t_a + self.origin)
             hi = bisect.bisect_left(self._t, t_b + self.origin)
             inner_t = [x - self.origin for x in self._t[lo:hi]]
             pts = [self._at(t_a)] + self._p[lo:hi] + ([self._at(t_b)] if t_b > t_a else [])
             times = [t_a] + inner_t + ([t_b] if t_b > t_a else [])
-        return Flight(np.array(pts, float), np.array(times, float), True)
+            ends = [self._speed_at(t_a)] + [x[1] for x in self._hs[lo:hi]] + ([self._speed_at(t_b)] if t_b > t_a else [])
+        v = np.array(ends, float)
+        return Flight(np.array(pts, float), np.array(times, float), True, speeds=0.5 * (v[1:] + v[:-1]))
+
+    def _speed_at(self, t: float) -> float:
+        """``NAV_SPEED`` (m/s) of the last fix at or before mission time t (the first fix's before it)."""
+        k = min(max(bisect.bisect_right(self._t, t + self.origin) - 1, 0), len(self._t) - 1)
+        return float(self._hs[k][1]) if self._hs else 0.0
 
     def direction_at(self, t: float) -> np.ndarray:
         """The ground track's horizontal direction (2,) at mission time t (zero while the vehicle stays put)."""
@@ -394,12 +404,14 @@ class VehicleLink:
         self.client.post("MOOS_MANUAL_OVERRIDE", "false")
         self.client.post("DEPLOY", "true")
 
-    def hand_path(self, samples, t0: float) -> Handover:
+    def hand_path(self, samples, t0: float, speed: float | None = None) -> Handover:
         """Hand the helm the path ``samples`` (local m, (m, 3)) the mission loop
         follows from mission time ``t0``: its rest from where the vehicle is
         now, thinned to within :data:`THIN_TOLERANCE_M` with no two points
         closer than the capture radius (``points=pts={...},label=synchron_<id>``:
-        every hand-over its own update); the helm keeps station at its end.
+        every hand-over its own update), flown at ``speed`` (m/s through the
+        water, ``# speed=...`` in the update; None: the behaviour's own, the
+        cruise speed); the helm keeps station at its end.
         The first hand-over deploys the vehicle: the mission's clock starts."""
         S = np.asarray(samples, float)
         with self._cv:
@@ -409,7 +421,10 @@ class VehicleLink:
         pts = rest[keep][1:]
         with self._cv:
             update = f"points=pts={{{moos_points(self.frame, pts)}}},label=synchron_{len(self.handovers) + 1}"
+            if speed is not None:
+                update += f" # speed={float(speed):.3f}"
             h, first = self._new_handover("path", t0, update, rest, len(pts))
+            h.speed_m_s = None if speed is None else float(speed)
             z = self._planned_depth(h, here)
         self._post_depth(z)
         self.client.post(V.HOLD_UPDATES, f"station_pt={moos_points(self.frame, rest[-1:])}")

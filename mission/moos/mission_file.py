@@ -98,6 +98,10 @@ def _vehicle(m: Mission) -> tuple[float, float, float, tuple[float, float]]:
         raise ExportError(f"the MOOS mission needs a positive yaw-rate limit and a pitch limit in (0, 90) deg, got "
                           f"vehicle.max_yaw_rate_deg_s={yaw:g}, vehicle.max_pitch_deg={pitch:g}")
     depth = v.get("depth_range", (0.0, 100.0))
+    top = max([float(speed)] + [float(x) for x in v.get("speed_range", ())] + [s for s in m.leg_speeds if s is not None])
+    if top > 2.0 * speed * (1 + 1e-9):
+        raise ExportError(f"the MOOS vehicle flies at most 2 x vehicle.speed = {2.0 * speed:g} m/s (its thrust map "
+                          f"cruises at 50 %), but the speeds to fly reach {top:g} m/s (vehicle.speed_range or a leg's)")
     return float(speed), yaw, pitch, (float(depth[0]), float(depth[1]))
 
 
