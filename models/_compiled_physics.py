@@ -66,14 +66,20 @@ import threading
 import weakref
 from typing import NamedTuple
 
-import llvmlite.ir as lir
 import numpy as np
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
+from models._det_math import atan2 as _atan2
+from models._det_math import exp_neg as _exp_neg
+from models._det_math import expm1_neg
+from models._det_math import tan as _tan
 from models._kernel_args import broadcast_array
 from models._memory import retain_freed_memory
 from models._threads import split_rows
+
+#: :func:`models._det_math.source_digest` when these kernels were last compiled against it (numba's cache
+#: notices a change only in this file: a change there must change this line; tests/test_det_math.py)
+DET_MATH_DIGEST = "88bd5224a358"
 
 retain_freed_memory()  # the kernels' callers allocate per call: reuse freed pages (models._memory)
 
@@ -289,34 +295,6 @@ def field_program(field, t_max: float = 0.0) -> FieldProgram | None:
         return prog
 
 
-@intrinsic
-def _int_bits_as_float(typingctx, x):
-    """The float64 whose bits are the int64 x (to build 2**n without a call)."""
-    sig = types.float64(types.int64)
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], lir.DoubleType())
-
-    return sig, codegen
-
-
-_LOG2E = 1.4426950408889634
-_LN2_HI = 6.93147180369123816490e-01  # ln 2 split so that n * _LN2_HI is exact (Cody-Waite)
-_LN2_LO = 1.90821492927058770002e-10
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def _exp_neg(x):
-    """exp(x) for x <= 0 within 1 ulp (below -708: exp(-708)), without a
-    branch or a call, so that loops over points vectorise: x = n ln 2 + r,
-    |r| <= ln 2 / 2, a degree-13 Taylor polynomial of exp(r) times 2**n."""
-    x = x if x > -708.0 else -708.0  # (NaN too: its result is not used)
-    nf = math.floor(x * _LOG2E + 0.5)
-    r = (x - nf * _LN2_HI) - nf * _LN2_LO
-    p = 1.0 + r * (1.0 + r * (0.5 + r * (0.16666666666666666 + r * (0.041666666666666664 + r * (0.008333333333333333 + r * (0.001388888888888889 + r * (0.0001984126984126984 + r * (2.48015873015873e-05 + r * (2.7557319223985893e-06 + r * (2.755731922398589e-07 + r * (2.505210838544172e-08 + r * (2.08767569878681e-09 + r * (1.6059043836821613e-10)))))))))))))
-    return p * _int_bits_as_float((np.int64(nf) + 1023) << 52)
-
-
 @njit(cache=True, error_model="numpy", inline="always")
 def _vortex_far(x, y, cx, cy, g2pi, r, gamma):
     """One Lamb-Oseen vortex's (u, v, w) m/s at (x, y) (models.ocean.lamb_oseen_velocity;
@@ -351,7 +329,7 @@ def _vortex_near(x, y, cx, cy, g2pi, r):
     q = r2 / (r * r)
     if not q < 0.5:
         return 0.0, 0.0
-    kk = g2pi * (-math.expm1(-q)) / max(r2, 1e-300)
+    kk = g2pi * (-expm1_neg(-q)) / max(r2, 1e-300)
     return -kk * ddy, kk * ddx
 
 
@@ -1936,7 +1914,7 @@ def _pitch_term(m, plen, horiz, pdz, steep, tan_pitch, max_pitch):
     if steep:
         for k in range(m - 1):
             if not abs(pdz[k]) < tan_pitch * horiz[k]:
-                pitch = math.atan2(-pdz[k], horiz[k])
+                pitch = _atan2(-pdz[k], horiz[k])
                 pv += (_nmax(abs(pitch) - max_pitch, 0.0) / max_pitch) * plen[k]
     return pv
 
@@ -1981,7 +1959,7 @@ def _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, pr
     if close:
         for k in range(m - 2):
             if close_k[k]:  # near the corner threshold: as the definition computes it
-                d = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
+                d = ((_atan2(pdy[k + 1], pdx[k + 1]) - _atan2(pdy[k], pdx[k])) + math.pi) \
                     % _TWO_PI - math.pi  # np.remainder: the sign of the divisor (Python's float %)
                 dpsi[k] = d
                 have[k] = True
@@ -2010,7 +1988,7 @@ def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, ru
         j0 += 1
     d0 = 0.0
     if horiz[j0] >= _NO_HEADING_M:
-        d0 = ((math.atan2(pdy[j0], pdx[j0]) - heading) + math.pi) % _TWO_PI - math.pi
+        d0 = ((_atan2(pdy[j0], pdx[j0]) - heading) + math.pi) % _TWO_PI - math.pi
     if not abs(d0) > _CORNER_RAD:
         return 0.0, run_b
     first = m - 1  # the first corner after the start, else the end
@@ -2020,7 +1998,7 @@ def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, ru
             break
     run0 = min(run_b, s[first])
     g0 = _nmax(gb, horiz[j0] / _nmax(arrival[b, j0 + 1] - arrival[b, j0], _MIN_DT_S))
-    yr0 = g0 * math.tan(0.5 * min(abs(d0), _MAX_TURN_RAD)) / _nmax(0.5 * run0, _MIN_HALF_RUN_M)
+    yr0 = g0 * _tan(0.5 * min(abs(d0), _MAX_TURN_RAD)) / _nmax(0.5 * run0, _MIN_HALF_RUN_M)
     return _nmax(abs(yr0) - max_yaw, 0.0) / max_yaw * (0.5 * plen[j0]), 0.0
 
 
@@ -2066,12 +2044,12 @@ def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, 
         if not todo[k]:
             continue
         if not have[k]:
-            dpsi[k] = ((math.atan2(pdy[k + 1], pdx[k + 1]) - math.atan2(pdy[k], pdx[k])) + math.pi) \
+            dpsi[k] = ((_atan2(pdy[k + 1], pdx[k + 1]) - _atan2(pdy[k], pdx[k])) + math.pi) \
                 % _TWO_PI - math.pi
         d = dpsi[k]
         half = 0.5 * min(abs(d), _MAX_TURN_RAD)
         sign = 1.0 if d > 0 else (-1.0 if d < 0 else (0.0 if d == 0 else d))
-        yr = sign * g_at[k] * math.tan(half) / den_at[k]
+        yr = sign * g_at[k] * _tan(half) / den_at[k]
         yv += (_nmax(abs(yr) - max_yaw, 0.0) / max_yaw) * w[k + 1]
     return yv
 
@@ -2191,12 +2169,12 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     px = np.empty(m)
     py = np.empty(m)
     pz = np.empty(m)
-    tan_pitch = math.tan(max_pitch) * (1.0 - 1e-12)
+    tan_pitch = _tan(max_pitch) * (1.0 - 1e-12)
     yaw_floor = max_yaw * (1.0 - 1e-9)
     gvx, gvy, run_b = approach[0], approach[1], approach[2]
     gb = math.hypot(gvx, gvy)
     moving = gb >= _AT_REST_M_S and m >= 2
-    heading = math.atan2(gvy, gvx)
+    heading = _atan2(gvy, gvx)
     for b in range(B):
         for k in range(m):
             arrival[b, k] = arr_Q[b, index[b, k]]

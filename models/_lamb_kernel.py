@@ -12,6 +12,12 @@ import math
 import numpy as np
 from numba import njit
 
+from models._det_math import exp_neg, expm1_neg
+
+#: :func:`models._det_math.source_digest` when these kernels were last compiled against it (numba's cache
+#: notices a change only in this file: a change there must change this line; tests/test_det_math.py)
+DET_MATH_DIGEST = "88bd5224a358"
+
 __all__ = ["lamb_field"]
 
 _TWO_PI = 2.0 * math.pi
@@ -80,11 +86,11 @@ def lamb_field(x, y, z, t, time_table, period, layer_table, z0, dz, gamma, out):
             dy = y[p] - cy
             r2 = dx * dx + dy * dy
             q = r2 / (r * r)
-            kk = (g / _TWO_PI) * (-math.expm1(-q)) / max(r2, 1e-300)
+            kk = (g / _TWO_PI) * (-expm1_neg(-q)) / max(r2, 1e-300)
             u -= kk * dy
             v += kk * dx
             if gamma != 0.0:
-                w += (gamma / _TWO_PI) * g / r * math.exp(-0.5 * q)
+                w += (gamma / _TWO_PI) * g / r * exp_neg(-0.5 * q)
         out[p, 0] = u
         out[p, 1] = v
         out[p, 2] = w

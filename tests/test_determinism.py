@@ -1,6 +1,9 @@
 """Same seed, same bits on any CPU: planners and a short mission give identical
 results whichever BLAS kernels OpenBLAS picks (``OPENBLAS_CORETYPE``: what
-other machines' CPUs select) and with one or two kernel threads.
+other machines' CPUs select), whichever variants of its maths functions the C
+library picks (``GLIBC_TUNABLES`` turning off AVX2 and FMA, as on a CPU without
+them: glibc's exp, expm1, atan2 and tan then round differently, so the kernels
+use :mod:`models._det_math` instead) and with one or two kernel threads.
 
 Each configuration runs in its own process (the BLAS kernel is chosen when the
 library loads). Excepted, by design: the internals of IPOPT (casadi) and of
@@ -30,6 +33,9 @@ p = vortex_problem(11, n_obstacles=(4, 4))
 ff = make("path", "firefly:fireflies=24,iterations=12")
 r = ff.plan(p, seed=3)
 out["firefly"] = [r.cost.hex(), r.samples.tobytes().hex()[:64], r.evaluations]
+# the paper's 80 x 100: about 6e5 attractions exp(-epsilon r^2), where glibc's exp with and without FMA
+# differ in about 1 in 1000 (on 56d5e04, which called it, this cost's last digit changed)
+out["firefly-paper"] = make("path", "firefly").plan(p, seed=3).cost.hex()
 # re-planned on the move from that path (a warm start: the fit, the heading pin)
 q = vortex_problem(11, n_obstacles=(4, 4))
 from dataclasses import replace
@@ -42,6 +48,17 @@ from models.vehicle import VehicleLimits
 e = replace(p, vehicle=VehicleLimits(speed=2.5, speed_range=(0.5, 3.0), energy=EnergyModel()), objective=ENERGY)
 s = ff.plan(e, seed=3)
 out["firefly-speeds"] = [s.cost.hex(), s.speeds.tobytes().hex()[:64], s.samples.tobytes().hex()[:64]]
+# the shared evaluation and the field on many paths and points: a maths function that rounds one value in
+# a thousand differently shows here (the current's vortices, the turn and pitch terms of the verdict)
+import hashlib
+from planners.path.evaluation import evaluate_paths
+rng = np.random.default_rng(0)
+line = p.start + (p.goal - p.start) * np.linspace(0.0, 1.0, 40)[:, None]
+wiggle = rng.normal(0.0, 1.0, (300, 40, 3)) * np.array([300.0, 300.0, 4.0]) * np.sin(np.linspace(0, np.pi, 40))[:, None]
+ev = evaluate_paths(p, line + wiggle)
+out["evaluation"] = hashlib.sha256(np.concatenate([ev.cost, ev.time_s, ev.violation]).tobytes()).hexdigest()
+pts = np.column_stack([rng.uniform(0, 3500, 50000), rng.uniform(0, 3500, 50000), np.full(50000, 10.0)])
+out["field"] = hashlib.sha256(np.asarray(p.current.velocity(pts, 0.0)).tobytes()).hexdigest()
 o = make("path", "ompl:planner=BITstar,iterations=300").plan(p, seed=1)
 out["ompl"] = o.cost.hex()
 a = make("route", "aco:iterations=40").plan(mission_route_problem(2, n_waypoints=30), seed=1)
@@ -80,25 +97,38 @@ print(json.dumps(out))
 '''
 
 
-def _run(coretype: str | None, threads: int) -> subprocess.Popen:
+#: glibc's CPU features turned off: its maths functions take their variants without FMA
+NO_FMA = "glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-AVX2,-FMA"
+
+
+def _run(coretype: str | None, threads: int, no_fma: bool = False) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO), SYNCHRON_THREADS=str(threads))
     env.pop("OPENBLAS_CORETYPE", None)
+    env.pop("GLIBC_TUNABLES", None)
     if coretype:
         env["OPENBLAS_CORETYPE"] = coretype
+    if no_fma:
+        env["GLIBC_TUNABLES"] = NO_FMA
     return subprocess.Popen([sys.executable, "-c", _PROBE], cwd=REPO, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
 
 
-def test_planners_and_a_mission_do_not_depend_on_the_blas_kernel_or_the_threads():
-    configs = [(None, 1), ("Haswell", 2), ("Nehalem", 1), ("Nehalem", 2)]
+def test_planners_and_a_mission_do_not_depend_on_the_blas_kernel_the_maths_library_or_the_threads():
+    # a Nehalem has neither AVX2 nor FMA: its OpenBLAS kernel and glibc's variants without FMA together
+    configs = [(None, 1, False), ("Haswell", 2, False), ("Nehalem", 1, True), ("Nehalem", 2, True)]
     procs = [_run(*c) for c in configs]
     results = []
-    for (core, threads), proc in zip(configs, procs):
+    for config, proc in zip(configs, procs):
         stdout, stderr = proc.communicate(timeout=900)
-        assert proc.returncode == 0, f"OPENBLAS_CORETYPE={core}, {threads} threads: {stderr[-2000:]}"
+        assert proc.returncode == 0, f"{_say(config)}: {stderr[-2000:]}"
         results.append(json.loads(stdout.strip().splitlines()[-1]))
     first = results[0]
     assert first["mission"][0] and len(first["mission"][2]) >= 3  # a real mission: legs were flown
-    for (core, threads), res in zip(configs[1:], results[1:]):
+    for config, res in zip(configs[1:], results[1:]):
         for key in first:
-            assert res[key] == first[key], f"{key} differs with OPENBLAS_CORETYPE={core}, {threads} threads"
+            assert res[key] == first[key], f"{key} differs with {_say(config)}"
+
+
+def _say(config) -> str:
+    core, threads, no_fma = config
+    return f"OPENBLAS_CORETYPE={core}, {threads} threads" + (f", GLIBC_TUNABLES={NO_FMA}" if no_fma else "")

@@ -3,12 +3,12 @@ plain statements of what it computes: the spline samples are the basis
 products (models.linalg's fixed order), the four-column windows the bands'
 sums bit for bit, and one iteration's moves the eq. 22/23 loop written out in
 Python in the kernel's stated order, bit for bit."""
-import math
 
 import numpy as np
 import pytest
 
 from models import linalg
+from models._det_math import exp_neg
 from models.spline import basis_matrix
 from planners.path._compiled_firefly import firefly_iteration, spline_samples
 from planners.path.firefly import _kernel_tables, spline_points
@@ -55,7 +55,7 @@ def _reference_iteration(X, counts, n_lo, refit, cost, beta0, eps, alpha_t, nois
             D2 = 0.0
             for t in range(d):
                 D2 += (xi[t] - R[j, t]) * (xi[t] - R[j, t])
-            beta = beta0 * math.exp(-eps * D2)
+            beta = beta0 * exp_neg(-eps * D2)  # the kernels' exponential (models._det_math), not the C library's
             for t in range(d):
                 step[t] += beta * (R[j, t] - xi[t])
         nb = max(len(brighter), 1)

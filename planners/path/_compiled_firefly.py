@@ -4,8 +4,8 @@ control-point counts, the search box, the start-heading pin and the B-spline
 sampling (the basis products) of the whole population in one call.
 
 Written as loops in a stated order (no BLAS), so the bits of a firefly run do
-not depend on the CPU's BLAS kernels or the thread count; ``math.exp`` is the
-C library's. The readable statement of the iteration is
+not depend on the CPU's BLAS kernels or the thread count; the exponential is
+:func:`models._det_math.exp_neg`, not the C library's (whose bits depend on the CPU). The readable statement of the iteration is
 :meth:`planners.path.firefly.FireflyPlanner` (its module docstring); the
 arrays:
 
@@ -31,6 +31,12 @@ import math
 
 import numpy as np
 from numba import njit
+
+from models._det_math import exp_neg
+
+#: :func:`models._det_math.source_digest` when these kernels were last compiled against it (numba's cache
+#: notices a change only in this file: a change there must change this line; tests/test_det_math.py)
+DET_MATH_DIGEST = "88bd5224a358"
 
 __all__ = ["spline_samples", "firefly_iteration", "sampling_bands", "sampling_windows"]
 
@@ -278,7 +284,7 @@ def firefly_iteration(X, counts, n_lo, refit, cost, beta0, epsilon, alpha_t, noi
             for j in range(P):  # the attracting fireflies (j ascending) and their attractions
                 if mask[j]:
                     att[na] = j
-                    bet[na] = beta0 * math.exp(-epsilon * D2[j])
+                    bet[na] = beta0 * exp_neg(-epsilon * D2[j])
                     na += 1
             _attraction_step(RT, xi, att, bet, na, d, step)
             at = off[i]
