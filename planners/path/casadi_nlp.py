@@ -55,9 +55,21 @@ re-fitted by least squares onto the NLP's basis (``firefly>casadi`` is the
 refinement chain), or, without one, the best of a few straight and bowed
 paths by the shared evaluation. IPOPT's wall/CPU limits come from the time
 budget; its return status maps onto Status (see :func:`ipopt_status`). The final
-answer is re-judged by :func:`evaluate_paths` at the problem's sampling; if
-it is worse or invalid while the warm start was valid, the warm start's path
-is returned (the message says so).
+answer is re-judged by :func:`evaluate_paths` at the problem's sampling (the
+shared verdict: the NLP's own constraints are only a means); if it is not
+better (:func:`planners.base.better`: invalid, or slower), the better of the
+input paths (the warm start, its fit onto the NLP's spline) is returned with
+its own status, ``info["source"]`` says which and the message why.
+
+Determinism: IPOPT stops on its iteration budget (``max_iter``) under the
+wall-clock cap, so the same problem and settings give the same answer on one
+machine whatever its load (unless the cap binds). Outside our control: IPOPT's
+linear solver (MUMPS) and the BLAS it calls (casadi's own OpenBLAS, whose
+kernels are picked per CPU: ``OPENBLAS_CORETYPE``), and the C library's
+``exp``/``atan2``/``sqrt`` in casadi's expression evaluation, may round
+differently on another CPU or build, and IPOPT's iterates can amplify such a
+last-bit difference (another local solution in rare cases); the answer is
+always re-judged by the shared evaluation, whose bits are fixed.
 """
 from __future__ import annotations
 
@@ -343,7 +355,9 @@ class CasadiPlanner(PathPlannerBase):
     Parameters
     ----------
     n_ctrl : control points of the NLP's spline, start and goal included (12).
-    n_nlp : samples along the path inside the NLP (100).
+    n_nlp : samples along the path inside the NLP (64; the build of the NLP and each
+        iteration grow with it: 64 reaches the reference within 0.03 % on the held-out legs,
+        100 within 0.01 % at about 1.6 times the CPU).
     max_iter : IPOPT iteration limit (300).
     tol : IPOPT tolerance on the scaled problem (1e-8).
     safety_m : extra clearance kept from obstacles and land inside the NLP, m (2).
@@ -355,6 +369,9 @@ class CasadiPlanner(PathPlannerBase):
     obstacle_reach : an obstacle constrains the samples whose initial guess lies within
         its inflated radius + this fraction of the start-goal distance (0.3).
     mu_init : IPOPT's initial barrier parameter (0.1).
+    obj_scale : IPOPT's objective scaling factor (10): the objective (the travel time over
+        the time scale T0, about 1) against the barrier terms of some 500 inequality rows;
+        at 1 IPOPT's first iterations follow the barrier far from a good warm start.
     hessian : "exact" or "limited-memory" (IPOPT's hessian_approximation).
     penalty_s_per_m : eq. 15 weight used when comparing with the warm start (1000).
     warm_multipliers : a re-plan of a leg this planner solved before (same goal,
@@ -390,17 +407,18 @@ class CasadiPlanner(PathPlannerBase):
         "max_spacing": Param("float", 1.0, 100.0, doc="largest sample spacing / average"),
         "obstacle_reach": Param("float", 0.0, 100.0, doc="obstacle constraint reach / leg length"),
         "mu_init": Param("float", 0.0, 1e6, lo_open=True, doc="IPOPT's initial barrier parameter"),
+        "obj_scale": Param("float", 0.0, 1e6, lo_open=True, doc="IPOPT's objective scaling factor"),
         "hessian": Param("str", choices=("exact", "limited-memory"), doc="IPOPT's hessian_approximation"),
         "penalty_s_per_m": Param("float", 0.0, 1e12, lo_open=True, doc="eq. 15 weight of the violations, s/m"),
         "warm_multipliers": Param("bool", doc="a re-plan of the same leg and NLP structure starts IPOPT from the "
                                                "last solve's multipliers"),
     }
 
-    def __init__(self, n_ctrl: int = 12, n_nlp: int = 100, max_iter: int = 300, tol: float = 1e-8,
+    def __init__(self, n_ctrl: int = 12, n_nlp: int = 64, max_iter: int = 300, tol: float = 1e-8,
                  safety_m: float = 2.0, crab_margin: float = 0.98, yaw_margin: float = 0.9,
                  pitch_margin: float = 0.95, min_spacing: float = 0.2, max_spacing: float = 2.5,
                  obstacle_reach: float = 0.3,
-                 mu_init: float = 0.1, hessian: str = "exact", penalty_s_per_m: float = 1000.0,
+                 mu_init: float = 0.1, obj_scale: float = 10.0, hessian: str = "exact", penalty_s_per_m: float = 1000.0,
                  warm_multipliers: bool = True):
         self.n_ctrl = n_ctrl
         self.n_nlp = n_nlp
@@ -414,6 +432,7 @@ class CasadiPlanner(PathPlannerBase):
         self.max_spacing = max_spacing
         self.obstacle_reach = obstacle_reach
         self.mu_init = mu_init
+        self.obj_scale = obj_scale
         self.hessian = hessian
         self.penalty_s_per_m = penalty_s_per_m
         self.warm_multipliers = warm_multipliers
@@ -594,7 +613,7 @@ class CasadiPlanner(PathPlannerBase):
         veh = problem.vehicle
         window = None if d["steady"] else (d["t0"], d["t0"] + 3.0 * d["T0"])
         return (self.n_ctrl, self.n_nlp, self.tol, self.safety_m, self.crab_margin, self.yaw_margin,
-                self.pitch_margin, self.min_spacing, self.max_spacing, self.mu_init, self.hessian, int(max_iter),
+                self.pitch_margin, self.min_spacing, self.max_spacing, self.mu_init, self.obj_scale, self.hessian, int(max_iter),
                 float(veh.speed), float(veh.max_yaw_rate), float(veh.max_pitch), d["steady"], d["crab"],
                 d["field"][0], window, id(problem.terrain) if d["land"] else None, d["pattern"], d["heading"]) + (
             () if d["speeds"] is None else ("speeds", veh.speed_bounds, veh.energy, problem.objective))
@@ -768,6 +787,8 @@ class CasadiPlanner(PathPlannerBase):
                 "mu_init": float(self.mu_init),
             },
         }
+        if self.obj_scale != 1.0:
+            opts["ipopt"]["obj_scaling_factor"] = float(self.obj_scale)
         if warm:
             opts["ipopt"].update({"warm_start_init_point": "yes", "mu_init": 1e-4, "warm_start_bound_push": 1e-6,
                                   "warm_start_slack_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6})
@@ -795,10 +816,13 @@ class CasadiPlanner(PathPlannerBase):
         C0 = self._initial_guess(problem, warm, rng)
         guess = path_result(problem, linalg.matmul(basis_matrix(self.n_ctrl, problem.n_samples), C0),
                             control_points=C0, penalty_s_per_m=self.penalty_s_per_m)
-        fallback = warm if warm is not None else guess
+        # what is returned when the NLP's answer is not better by the shared verdict: the better of the
+        # input paths (the warm start as given, and its fit onto the NLP's spline, the NLP's start)
+        from_warm = warm is not None and not better(guess, warm)
+        fallback = warm if from_warm else guess
         if deadline.remaining() < 1.5 * _BUILD_S_PER_SAMPLE[0] * self.n_nlp + 0.05:
             deadline.cap_hit = True
-            return self._no_time(fallback, warm is not None)
+            return self._no_time(fallback, from_warm)
         budget = max(0.9 * deadline.remaining(), 1e-2)
         t_build = deadline.elapsed()
         max_iter = deadline.work_limit(self.max_iter)
@@ -834,9 +858,10 @@ class CasadiPlanner(PathPlannerBase):
 
         # the shared law is the judge: never return something worse than what we started from
         if better(fallback, res):
-            name = "warm start's" if warm is not None else "initial guess's"
+            name = ("warm start's" if from_warm else "initial guess's" if warm is None
+                    else "initial guess's (the warm start fitted onto the NLP's spline)")
             kept = fallback
-            kept.info = {**info, "source": "warm_start" if warm is not None else "initial_guess",
+            kept.info = {**info, "source": "warm_start" if from_warm else "initial_guess",
                          "nlp_cost": res.cost, "nlp_valid": res.valid}
             kept.evaluations = res.evaluations
             kept.history = res.history

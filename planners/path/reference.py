@@ -81,6 +81,10 @@ from planners.path.lattice import (
 
 __all__ = ["ReferencePlanner", "polish_polyline", "polish_multilevel", "resample_polyline"]
 
+#: the refinement's spec: casadi at the settings the reference was checked with (n_nlp=100, IPOPT's objective
+#: unscaled), not the casadi planner's defaults (tuned for the firefly>casadi chain's CPU)
+REFINE_SPEC = "casadi:n_nlp=100,obj_scale=1"
+
 #: memory of one lattice node (48 timed edges, their sparse matrix and temporaries), bytes
 _BYTES_PER_NODE = 3000
 
@@ -440,7 +444,9 @@ class ReferencePlanner(PathPlannerBase):
         result; keep its path only if valid and faster (it adds the depth
         dimension; see the module docstring).
     refine_spec : str
-        Registry spec of the refining planner.
+        Registry spec of the refining planner ("casadi:n_nlp=100,obj_scale=1": the
+        settings the reference was checked with against an independent level-set
+        solver; the casadi planner's own defaults are tuned for the chain's CPU).
     time_dependent : str
         "auto" (evolving field or moving obstacles), "yes" or "no": which
         Dijkstra the lattice uses.
@@ -464,7 +470,7 @@ class ReferencePlanner(PathPlannerBase):
                  polish: bool = True, polish_spacing_m: float = 20.0, check: bool = True,
                  check_h_m: float = 35.0, check_radius: int = 5, check_spacing_m: float = 30.0,
                  refine: bool = True,
-                 refine_spec: str = "casadi", time_dependent: str = "auto", step_m: float = 5.0,
+                 refine_spec: str = REFINE_SPEC, time_dependent: str = "auto", step_m: float = 5.0,
                  max_nodes: int = 250_000):
         self.h_m = h_m
         self.radius = radius
