@@ -740,14 +740,20 @@ class CasadiPlanner(PathPlannerBase):
             room = self.yaw_margin * veh.max_yaw_rate * 0.5 * ca.fmin(run_b, l0) * (l0 + dot0)
             cons.add(((g0 * cross0) ** 2 - room ** 2) / hh, -math.inf, 0.0)
             cons.add((l0 + dot0) / Lh, 0.0, math.inf)
-        # the ends: a hook of the spline inside the first or last piece hides from the turns between
-        # pieces (a spline leaving its start backwards and turning round within the first piece); the
-        # spline's end tangent (its first or last control leg) points along the end piece's chord
-        ends = [(C[-1, :] - C[-2, :], dd[-1, :])]
+        # the ends: the turn inside the first and last pieces hides from the turns between pieces (a
+        # spline leaving its start sideways or backwards and turning round within the first piece). The
+        # spline's end tangent (its first or last control leg) against the end piece's chord: an arc turns
+        # twice its tangent-chord angle, so that angle within half the turn the limit allows over the
+        # piece's time (sin(angle) <= angle: sin^2 |t|^2 |c|^2 = cross^2), the tangent along the chord
+        ends = [(C[-1, :] - C[-2, :], dd[-1, :], dt[-1])]
         if not d["heading"]:  # (a path begun on the move has its own rule above)
-            ends.append((C[1, :] - C[0, :], dd[0, :]))
-        for tangent, chord in ends:
+            ends.append((C[1, :] - C[0, :], dd[0, :], dt[0]))
+        for tangent, chord, dt_end in ends:
+            cr = tangent[0] * chord[1] - tangent[1] * chord[0]
+            room = 0.5 * self.yaw_margin * veh.max_yaw_rate * dt_end  # rad
+            t2, c2 = tangent[0] ** 2 + tangent[1] ** 2, chord[0] ** 2 + chord[1] ** 2
             cons.add((tangent[0] * chord[0] + tangent[1] * chord[1]) / (Lh * ca.sqrt(hh)), 0.0, math.inf)
+            cons.add((cr * cr - room * room * t2 * c2) / (Lh * Lh * hh), -math.inf, 0.0)
         # pitch per piece
         tp = math.tan(self.pitch_margin * veh.max_pitch)
         cons.add((dd[:, 2] ** 2 - tp * tp * dh2) / hh, -math.inf, 0.0)
