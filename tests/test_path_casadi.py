@@ -175,6 +175,25 @@ def test_chain_refines_firefly():
     assert 0 < CasadiPlanner.budget_share < 1
 
 
+#: the reference planner's travel time (s) on vortex_problem(7107, n_obstacles=(2, 2)), a two-obstacle
+#: vortex leg no suite uses: ``make("path", "reference").plan(p, seed=0).travel_time_s`` (lattice, polish
+#: and casadi:n_nlp=100,obj_scale=1, 20 s of CPU: too long for the suite)
+REFERENCE_7107_S = 808.8840473124163
+
+
+def test_chain_reaches_the_reference_on_a_small_work_budget():
+    # a weak firefly (20 iterations, 0.23 % slower than the reference) and 15 IPOPT iterations: the NLP,
+    # its objective scaled against its barrier terms, reaches the reference's corridor optimum within 0.2 %
+    # (IPOPT's objective unscaled wandered off its warm start and returned it: +0.234 %)
+    p = vortex_problem(7107, n_obstacles=(2, 2))
+    r = make("path", "firefly:iterations=20>casadi:max_iter=15").plan(p, Termination(wall_s=60), seed=0)
+    stages = r.info["stages"]
+    assert r.valid and r.info["source"] == "nlp", r.message
+    assert stages[0]["cost"] > 1.002 * REFERENCE_7107_S  # (firefly alone does not)
+    assert r.travel_time_s <= 1.002 * REFERENCE_7107_S
+    assert r.info["ipopt_iterations"] <= 15
+
+
 # =========================================================================== hard instances
 
 
