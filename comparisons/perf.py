@@ -33,6 +33,10 @@ Figures (the issue's goal table, paths and the mission):
   seeds no suite uses), one kernel thread, CPU per call: the median over the
   legs of each leg's least (goal <= 0.12 s); the table adds the per-leg
   old/new ratios (median and least);
+- ``firefly>casadi:held-out``: the refinement chain on the same legs, its NLP
+  built every call (the cache emptied), one kernel thread, CPU per call as
+  above (goal <= 0.8 s); ``python -m comparisons.chain_gap`` gives its travel
+  times against the reference planner's;
 - ``path:process``: the whole ``synchron path`` process on the first
   held-out leg (a scenario file written for it), wall, warm (after one
   untimed run), one kernel thread (goal <= 0.5 s).
@@ -66,6 +70,7 @@ FIGURES = {
     "evaluation:1thread": ("the same evaluation on one thread (SYNCHRON_THREADS=1)", 0.003),
     "mission": ("default `synchron run`, wall", 20.0),
     "firefly:held-out": ("firefly 80 x 100, six held-out legs, 1 thread (median)", 0.12),
+    "firefly>casadi:held-out": ("firefly>casadi, six held-out legs, NLP built, 1 thread (median)", 0.8),
     "path:process": ("`synchron path` on a held-out leg, whole process, wall", 0.5),
 }
 
@@ -144,12 +149,17 @@ def held_out():
                                bounds=tuple(tuple(b) for b in leg["bounds"])))
     return out
 
-if fig == "firefly:held-out":
+if fig in ("firefly:held-out", "firefly>casadi:held-out"):
+    spec = fig.split(":")[0]
+    try:  # a tree that caches built NLPs: the figure builds every time
+        from planners.path.casadi_nlp import _SOLVERS as cache
+    except ImportError:
+        cache = {}
     legs = held_out()
-    planned("firefly", legs[-1])
+    planned(spec, legs[-1])
     per_leg, costs = [], []
     for p in legs:
-        cpu, wall, r = timed(lambda: planned("firefly", p))
+        cpu, wall, r = timed(lambda: (cache.clear(), planned(spec, p))[1])
         per_leg.append(cpu)
         costs.append(float(r.cost))
     cpu, wall = float(np.median(per_leg)), float("nan")
@@ -253,9 +263,9 @@ class ProbeError(RuntimeError):
 def _probe(tree: Path, figure: str, repeats: int, script: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1",
                MKL_NUM_THREADS="1")
-    if figure.endswith(":1thread") or figure in ("firefly:held-out", "path:process"):
+    if figure.endswith(":1thread") or figure.endswith(":held-out") or figure == "path:process":
         env["SYNCHRON_THREADS"] = "1"
-    if figure in ("firefly:held-out", "path:process"):
+    if figure.endswith(":held-out") or figure == "path:process":
         legs = held_out_legs()
         env["SYNCHRON_PERF_LEGS"] = json.dumps(legs)
         env["SYNCHRON_PERF_LEG_TOML"] = leg_scenario(legs[0])
