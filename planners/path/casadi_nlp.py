@@ -372,6 +372,8 @@ class CasadiPlanner(PathPlannerBase):
     obj_scale : IPOPT's objective scaling factor (10): the objective (the travel time over
         the time scale T0, about 1) against the barrier terms of some 500 inequality rows;
         at 1 IPOPT's first iterations follow the barrier far from a good warm start.
+    end_turns : limit the turn inside the first and last pieces, which the turns between
+        pieces do not see: the spline's end tangent against the end piece's chord (True).
     hessian : "exact" or "limited-memory" (IPOPT's hessian_approximation).
     penalty_s_per_m : eq. 15 weight used when comparing with the warm start (1000).
     warm_multipliers : a re-plan of a leg this planner solved before (same goal,
@@ -408,6 +410,8 @@ class CasadiPlanner(PathPlannerBase):
         "obstacle_reach": Param("float", 0.0, 100.0, doc="obstacle constraint reach / leg length"),
         "mu_init": Param("float", 0.0, 1e6, lo_open=True, doc="IPOPT's initial barrier parameter"),
         "obj_scale": Param("float", 0.0, 1e6, lo_open=True, doc="IPOPT's objective scaling factor"),
+        "end_turns": Param("bool", doc="limit the turn inside the first and last pieces (the spline's end "
+                                       "tangents against the end chords)"),
         "hessian": Param("str", choices=("exact", "limited-memory"), doc="IPOPT's hessian_approximation"),
         "penalty_s_per_m": Param("float", 0.0, 1e12, lo_open=True, doc="eq. 15 weight of the violations, s/m"),
         "warm_multipliers": Param("bool", doc="a re-plan of the same leg and NLP structure starts IPOPT from the "
@@ -418,7 +422,8 @@ class CasadiPlanner(PathPlannerBase):
                  safety_m: float = 2.0, crab_margin: float = 0.98, yaw_margin: float = 0.9,
                  pitch_margin: float = 0.95, min_spacing: float = 0.2, max_spacing: float = 2.5,
                  obstacle_reach: float = 0.3,
-                 mu_init: float = 0.1, obj_scale: float = 10.0, hessian: str = "exact", penalty_s_per_m: float = 1000.0,
+                 mu_init: float = 0.1, obj_scale: float = 10.0, end_turns: bool = True, hessian: str = "exact",
+                 penalty_s_per_m: float = 1000.0,
                  warm_multipliers: bool = True):
         self.n_ctrl = n_ctrl
         self.n_nlp = n_nlp
@@ -433,6 +438,7 @@ class CasadiPlanner(PathPlannerBase):
         self.obstacle_reach = obstacle_reach
         self.mu_init = mu_init
         self.obj_scale = obj_scale
+        self.end_turns = end_turns
         self.hessian = hessian
         self.penalty_s_per_m = penalty_s_per_m
         self.warm_multipliers = warm_multipliers
@@ -613,7 +619,8 @@ class CasadiPlanner(PathPlannerBase):
         veh = problem.vehicle
         window = None if d["steady"] else (d["t0"], d["t0"] + 3.0 * d["T0"])
         return (self.n_ctrl, self.n_nlp, self.tol, self.safety_m, self.crab_margin, self.yaw_margin,
-                self.pitch_margin, self.min_spacing, self.max_spacing, self.mu_init, self.obj_scale, self.hessian, int(max_iter),
+                self.pitch_margin, self.min_spacing, self.max_spacing, self.mu_init, self.obj_scale, self.end_turns,
+                self.hessian, int(max_iter),
                 float(veh.speed), float(veh.max_yaw_rate), float(veh.max_pitch), d["steady"], d["crab"],
                 d["field"][0], window, id(problem.terrain) if d["land"] else None, d["pattern"], d["heading"]) + (
             () if d["speeds"] is None else ("speeds", veh.speed_bounds, veh.energy, problem.objective))
@@ -745,8 +752,8 @@ class CasadiPlanner(PathPlannerBase):
         # spline's end tangent (its first or last control leg) against the end piece's chord: an arc turns
         # twice its tangent-chord angle, so that angle within half the turn the limit allows over the
         # piece's time (sin(angle) <= angle: sin^2 |t|^2 |c|^2 = cross^2), the tangent along the chord
-        ends = [(C[-1, :] - C[-2, :], dd[-1, :], dt[-1])]
-        if not d["heading"]:  # (a path begun on the move has its own rule above)
+        ends = [(C[-1, :] - C[-2, :], dd[-1, :], dt[-1])] if self.end_turns else []
+        if self.end_turns and not d["heading"]:  # (a path begun on the move has its own rule above)
             ends.append((C[1, :] - C[0, :], dd[0, :], dt[0]))
         for tangent, chord, dt_end in ends:
             cr = tangent[0] * chord[1] - tangent[1] * chord[0]

@@ -83,7 +83,7 @@ __all__ = ["ReferencePlanner", "polish_polyline", "polish_multilevel", "resample
 
 #: the refinement's spec: casadi at the settings the reference was checked with (n_nlp=100, IPOPT's objective
 #: unscaled), not the casadi planner's defaults (tuned for the firefly>casadi chain's CPU)
-REFINE_SPEC = "casadi:n_nlp=100,obj_scale=1"
+REFINE_SPEC = "casadi:n_nlp=100,obj_scale=1,end_turns=false"
 
 #: memory of one lattice node (48 timed edges, their sparse matrix and temporaries), bytes
 _BYTES_PER_NODE = 3000
@@ -444,7 +444,7 @@ class ReferencePlanner(PathPlannerBase):
         result; keep its path only if valid and faster (it adds the depth
         dimension; see the module docstring).
     refine_spec : str
-        Registry spec of the refining planner ("casadi:n_nlp=100,obj_scale=1": the
+        Registry spec of the refining planner ("casadi:n_nlp=100,obj_scale=1,end_turns=false": the
         settings the reference was checked with against an independent level-set
         solver; the casadi planner's own defaults are tuned for the chain's CPU).
     time_dependent : str
