@@ -369,7 +369,7 @@ class CasadiPlanner(PathPlannerBase):
     obstacle_reach : an obstacle constrains the samples whose initial guess lies within
         its inflated radius + this fraction of the start-goal distance (0.3).
     mu_init : IPOPT's initial barrier parameter (0.1).
-    obj_scale : IPOPT's objective scaling factor (10): the objective (the travel time over
+    obj_scale : IPOPT's objective scaling factor (3): the objective (the travel time over
         the time scale T0, about 1) against the barrier terms of some 500 inequality rows;
         at 1 IPOPT's first iterations follow the barrier far from a good warm start.
     end_turns : limit the turn inside the first and last pieces, which the turns between
@@ -422,7 +422,7 @@ class CasadiPlanner(PathPlannerBase):
                  safety_m: float = 2.0, crab_margin: float = 0.98, yaw_margin: float = 0.9,
                  pitch_margin: float = 0.95, min_spacing: float = 0.2, max_spacing: float = 2.5,
                  obstacle_reach: float = 0.3,
-                 mu_init: float = 0.1, obj_scale: float = 10.0, end_turns: bool = True, hessian: str = "exact",
+                 mu_init: float = 0.1, obj_scale: float = 3.0, end_turns: bool = True, hessian: str = "exact",
                  penalty_s_per_m: float = 1000.0,
                  warm_multipliers: bool = True):
         self.n_ctrl = n_ctrl
