@@ -203,4 +203,6 @@ def exit_process(code: int) -> None:  # pragma: no cover - ends the process
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(EXIT_INTERRUPTED)
-    sys.exit(code)
+    from models._startup import end_process  # no interpreter tear-down: 0.2-0.4 s of a short command
+
+    end_process(code)

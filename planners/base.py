@@ -79,6 +79,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from models._startup import resume_collection
 from models.errors import InputError
 from planners.problems import (  # noqa: F401 (the contract's data, re-exported here)
     STATUS_MEANINGS,
@@ -423,6 +424,7 @@ class Planner:
         of a process) happens before the clock starts: it is not planning
         work, and a budget must mean the same on the first call as on the next."""
         self._prepare_for(problem)
+        resume_collection()  # the process's start-up is over (models._startup)
         wall0 = time.perf_counter()
         cpu0 = time.process_time()
         R = self.result_type

@@ -39,7 +39,11 @@ from mission.console import (
     guarded,
 )
 
-__all__ = ["build_parser", "main", "entry"]
+__all__ = ["build_parser", "main", "entry", "PLANNING_COMMANDS"]
+
+#: the subcommands that plan in their own process: the garbage collector, paused while the process starts,
+#: resumes at their first plan (:mod:`models._startup`); every other command resumes it before its work
+PLANNING_COMMANDS = ("run", "route", "path")
 
 
 def _add_compare(p) -> None:
@@ -104,11 +108,19 @@ def main(argv=None) -> int:
     except ValueError as exc:
         print(f"synchron: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.command not in PLANNING_COMMANDS:
+        from models._startup import resume_collection
+
+        resume_collection()
     return guarded(args.func, args)
 
 
 def entry() -> None:  # pragma: no cover - console script
-    """The console script ``synchron`` (and ``python -m synchron``)."""
+    """The console script ``synchron`` (and ``python -m synchron``): no garbage collection while the process
+    starts, no interpreter tear-down at its end (:mod:`models._startup`)."""
+    from models._startup import pause_collection
+
+    pause_collection()
     try:
         code = main()
     except KeyboardInterrupt:  # while starting, or while reporting the first interrupt
