@@ -90,25 +90,42 @@ def announce_if_cold(kinds=("path", "route")) -> bool:
     return True
 
 
-def watch() -> None:
-    """Print :data:`NOTICE` (once) at numba's first real compilation in this process."""
+def _on_compile(action) -> None:
+    """Call ``action()`` at the start of each of numba's real compilations in this process."""
     from numba.core import event
 
-    class _FirstCompile(event.Listener):
+    class _Compile(event.Listener):
         def on_start(self, ev) -> None:
-            _say()
+            action()
 
         def on_end(self, ev) -> None:
             pass
 
+    event.register("numba:compile", _Compile())
+
+
+def watch() -> None:
+    """Print :data:`NOTICE` (once) at numba's first real compilation in this process."""
     if not getattr(watch, "_installed", False):
-        event.register("numba:compile", _FirstCompile())
+        _on_compile(_say)
         watch._installed = True
 
 
+def _resume_collection_at_first_compile() -> None:
+    """A real compilation allocates much short-lived garbage: the collector the command line paused for the
+    start-up (:mod:`models._startup`) resumes at numba's first compilation of the process, if not before."""
+    from models._startup import collection_paused, resume_collection
+
+    if collection_paused() and not getattr(_resume_collection_at_first_compile, "_installed", False):
+        _on_compile(resume_collection)
+        _resume_collection_at_first_compile._installed = True
+
+
 def start_watching() -> None:
-    """What a command calls first (when the notice is :func:`wanted`): :func:`watch`, so that
-    a compilation while the input is read and the world built (the coast's kernels) is announced."""
+    """What a command calls first: :func:`watch` when the notice is :func:`wanted`, so that a compilation
+    while the input is read and the world built (the coast's kernels) is announced; and the collector's
+    resumption at a first compilation."""
+    _resume_collection_at_first_compile()
     if wanted():
         watch()
 

@@ -9,7 +9,9 @@ What a ``synchron path`` process spends besides planning (issue 27), measured on
   collector off; :func:`resume_collection` (called when a planner starts its first search, and by the command
   line before any command that plans nothing) moves everything allocated so far to the collector's permanent
   generation (:func:`gc.freeze`, so later full collections do not walk numba's millions of objects again) and
-  turns it back on. A long mission collects exactly as before from its first plan on.
+  turns it back on; so does numba's first real compilation in the process
+  (:func:`mission.compile_notice.start_watching`: a first run's compilation makes much short-lived garbage).
+  A long mission collects exactly as before from its first plan on.
 - The interpreter's tear-down after the command (destroying every module, numba's compiled libraries, the
   collector's last passes) takes another 0.2-0.4 s. :func:`end_process` does what a normal exit does that
   matters to the user (it runs the ``atexit`` handlers, which also run ``weakref.finalize`` clean-ups such as
@@ -27,7 +29,7 @@ import os
 import sys
 import threading
 
-__all__ = ["pause_collection", "resume_collection", "end_process"]
+__all__ = ["pause_collection", "resume_collection", "collection_paused", "end_process"]
 
 _state = {"paused": False}
 
@@ -37,6 +39,11 @@ def pause_collection() -> None:
     if gc.isenabled():
         gc.disable()
         _state["paused"] = True
+
+
+def collection_paused() -> bool:
+    """Whether :func:`pause_collection` turned the collector off and nothing has resumed it yet."""
+    return _state["paused"]
 
 
 def resume_collection() -> None:
