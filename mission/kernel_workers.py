@@ -14,9 +14,13 @@ a second time. A worker that dies or is still running when the command ends
 only costs time: a load that finds nothing compiles the kernel in the process
 (numba's own path), and the cache files are written atomically by numba.
 
-The shares are balanced for the default mission (about 30 s of compilation
-each on an idle core): the evaluation's kernels (field, travel time, verdict
-stages), and the route search's plus firefly's (firefly's warm-up evaluates
+The shares are balanced for the default mission (measured one after the
+other on a loaded host: about 32 s of compile CPU for the first, 29 s for the
+second): the evaluation's kernels (field, travel time, verdict stages), and
+the route search's as the default mission's planner runs them (aco on a small
+graph: the plain moves; the or-opt, granular and segment-exchange moves of
+other settings compile at their first use, about 14 s of CPU a first run did
+not need), firefly's and the layered field's (firefly's warm-up evaluates
 paths, so that worker waits for the evaluation kernels it needs the same way).
 ``SYNCHRON_COMPILE_WORKERS=0`` compiles in the command's process instead.
 """
@@ -39,7 +43,6 @@ SHARES = {
         _PHYSICS: ("_field_eval", "_mid_times", "_piece_geometry", "_crab_pass", "_crab_pass_profile", "_arrivals",
                    "_refine_counts", "_refine_fill", "piece_lengths", "path_terms", "piece_sums", "bounding_box",
                    "land_stage", "static_obstacle_stage", "moving_obstacle_stage"),
-        "models._lamb_kernel": ("lamb_field",),
     },
     "route+firefly": {
         "planners.route.data": ("route_score", "route_time"),
@@ -47,6 +50,7 @@ SHARES = {
                                  "_drop_until_feasible"),
         "planners.route.aco": ("_walk_ants",),
         "planners.path._compiled_firefly": ("firefly_iteration", "spline_samples"),
+        "models._lamb_kernel": ("lamb_field",),
     },
 }
 
@@ -155,27 +159,29 @@ def _stop_workers() -> None:
 
 def _warm_evaluation() -> None:
     """The evaluation's kernels: an open-water world first (what firefly's warm-up waits for), then every feature."""
-    from models._lamb_kernel import warm_up as lamb_warm_up
     from planners.path._compiled_evaluation import warm_up
 
     warm_up(frozenset())
     warm_up()
-    lamb_warm_up()
 
 
 def _warm_route_and_firefly() -> None:
-    """The route search's kernels (the ants' walk, every local-search move), then firefly's on an open-water leg."""
+    """The route search's kernels as the default mission runs them (the ants' walk and the plain local-search
+    moves of aco on a small graph), then firefly's on an open-water leg, then the layered field's."""
     import numpy as np
 
+    from models._lamb_kernel import warm_up as lamb_warm_up
     from models.ocean import LambVortexField
     from planners.problems import PathProblem
     from planners.registry import make
     from planners.route.aco import warm_up
+    from planners.route.moves import local_search_kernels
 
-    warm_up()
+    warm_up(local_search_kernels(use_or_opt=False))
     field = LambVortexField(np.array([[300.0, 700.0]]), np.array([500.0]), np.array([150.0]))
     leg = PathProblem(start=[50, 50, 10], goal=[950, 950, 10], current=field, bounds=((0, 1000), (0, 1000), (0, 100)))
     make("path", "firefly:fireflies=4,iterations=2").plan(leg, seed=0)
+    lamb_warm_up()
 
 
 _WARM_UPS = {"evaluation": _warm_evaluation, "route+firefly": _warm_route_and_firefly}

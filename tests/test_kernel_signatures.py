@@ -33,6 +33,8 @@ with contextlib.redirect_stdout(io.StringIO()):
     assert main(["path", "examples/open_water_leg.toml", "--json"]) == 0
 make("path", "firefly:fireflies=6,iterations=3").plan(vortex_problem(1, terrain=coast_terrain()), seed=0)
 make("route", "aco").plan(mission_route_problem(0, n_waypoints=12, n_tasks=6, budget_s=3000.0), seed=0)
+from planners.route.aco import warm_up as route_warm_up
+route_warm_up()  # every local-search move, as a large graph's settings (granular, or-opt, exchange) load them
 field = LambVortexField(np.array([[300.0, 700.0]]), np.array([500.0]), np.array([150.0]), gamma=0.1,
                         depth_variation=0.2, evolve=True, seed=0)
 pts = np.array([[100.0, 200.0, 10.0], [400.0, 600.0, 30.0]])
