@@ -49,14 +49,15 @@ from scipy import stats
 from scipy.interpolate import PchipInterpolator
 
 from models.linalg import weighted_sum
-from models.spline import resample_polyline
 from models.vehicle import travel_time
 
 __all__ = ["HomeEstimate", "home_estimate", "TabulatedLegTimes", "EnsembleLegTimes", "coarse_paths",
-           "COARSE_SAMPLES"]
+           "lead_polyline", "COARSE_SAMPLES", "LEAD_SAMPLES"]
 
 #: samples per edge polyline when it is timed in every member (8 pieces)
 COARSE_SAMPLES = 9
+#: at most this many samples of the leg in progress (LOP-P's path, 200 samples) are timed in every member
+LEAD_SAMPLES = 201
 
 
 @dataclass(frozen=True)
@@ -220,6 +221,26 @@ class TabulatedLegTimes:
         return home_estimate(self.route_times(seq).sum(axis=1), remaining_s, risk, extra, dof=self.dof)
 
 
+def lead_polyline(poly, max_samples: int = LEAD_SAMPLES) -> np.ndarray:
+    """The rest of the leg in progress (m, 3) m as the members time it: where
+    the vehicle is, then LOP-P's own samples ahead, all of them up to
+    ``max_samples`` (a longer polyline keeps every s-th sample counted back
+    from its end, s the smallest stride that fits). The samples stay where
+    the path has them as the vehicle flies on, so two checks a few seconds
+    apart time the same path. Resampled evenly from the vehicle's position
+    instead, every sample moved with it, and a few chords across a detour's
+    corners met a strong current that the path does not: in a stress world
+    the 0.999 quantile of the same rest jumped by 600 s between checks 10 s
+    apart, and the vehicle was turned home on a jump."""
+    P = np.asarray(poly, float)
+    n = len(P)
+    if n <= max_samples:
+        return P
+    stride = -(-(n - 2) // (max_samples - 2))  # ceil: at most max_samples - 1 samples ahead of the vehicle
+    ahead = np.arange(n - 1, 0, -stride)[::-1]
+    return np.vstack([P[:1], P[ahead]])
+
+
 def coarse_paths(paths: np.ndarray, samples: int = COARSE_SAMPLES) -> np.ndarray:
     """``samples`` of the samples (evenly spread, ends kept) of polylines (E, n, 3) m."""
     P = np.asarray(paths, float)
@@ -300,14 +321,10 @@ class EnsembleLegTimes:
         return mean, std
 
     def _parts(self, seq, lead, times=None) -> list:
-        """[(coarse polyline, point time s)] of the lead stretch and the legs
-        of seq (their point times ``times`` s, default the point estimates)."""
-        parts = []
-        if lead is not None:
-            poly = np.asarray(lead[0], float)
-            if len(poly) > self.coarse:
-                poly = resample_polyline(poly, self.coarse)
-            parts.append((poly, float(lead[1])))
+        """[(polyline, point time s)] of the lead stretch (:func:`lead_polyline`)
+        and the legs of seq (their coarse polylines; their point times
+        ``times`` s, default the point estimates)."""
+        parts = [] if lead is None else [(lead_polyline(lead[0]), float(lead[1]))]
         legs = list(zip(seq[:-1], seq[1:]))
         times = [self.point[a, b] for a, b in legs] if times is None else list(times)
         if len(times) != len(legs):

@@ -328,3 +328,29 @@ def test_a_route_that_fails_the_check_by_a_hair_still_tightens_the_search():
     chosen = cc.plan(_solver("milp", _W, end=3), lt, 1000.0, home=check)
     assert chosen.tried[0][0] == 10.0 and chosen.tried[0][1] < 1 - EPS
     assert chosen.ok and chosen.result.sequence == [0, 2, 3] and chosen.tried[1][2] > chosen.tried[0][2] * 1.1
+
+
+def test_the_leg_in_progress_is_timed_in_every_member_on_lopps_own_samples_wherever_the_vehicle_is():
+    """The rest of a detour (LOP-P's 200 samples: 2 km north, 3 km east into a 1.5 m/s head current,
+    2 km south), from wherever the vehicle is on it, is timed in each member exactly as the shared law
+    times that rest of the path: a rest resampled to 9 points from the vehicle's position moved its
+    chords with the vehicle (off by up to 0.8 % here; on a stress world's detour the 0.999 quantile of
+    the same rest jumped by hundreds of seconds between checks 10 s apart)."""
+    from models.polyline import rest_along
+    from models.spline import resample_polyline
+    from models.vehicle import travel_time
+
+    P, geo = _network([[0, 0, 10], [3000, 0, 10]])
+    B = UniformCurrent(-1.5, 0.0, 0.0)
+    est = estimate_edges(P, 2.5, B, geometry=geo)
+    u = Uncertainty(members=8, forecast_gain_sigma=0.2, forecast_bias_sigma_m_s=0.0, evolve=False,
+                    path_sigma=0.0, mode="forecast", seed=2)
+    ens = u.members_of(B, 0.0)
+    lt = EnsembleLegTimes(geo, est.times, ens, 2.5, 0.0)
+    path = resample_polyline(np.array([[0, 0, 10], [0, 2000, 10], [3000, 2000, 10], [3000, 0, 10.0]]), 200)
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    for s in (0.0, 37.0, 62.0, 1111.0, 4000.0):  # m flown along the path
+        rest = rest_along(path, s, np.array([np.interp(s, arc, path[:, i]) for i in range(3)]))
+        planned = float(travel_time(rest[None], B, 2.5).time_s[0])
+        R = lt.route_times([1], lead=(rest, planned))[:, 0]
+        assert R == pytest.approx([float(travel_time(rest[None], f, 2.5).time_s[0]) for f in ens.fields], rel=1e-6)
