@@ -108,6 +108,15 @@ def _gain_weights() -> np.ndarray:
 _W_FINE = _gain_weights()
 
 
+def _gain_weights_below(z_max: float) -> np.ndarray:
+    """The gain's weights on ``_Z_FINE`` of the standard normal truncated
+    above ``z_max`` (sum 1; :meth:`models.uncertainty.Uncertainty.gain_z_max`)."""
+    if not z_max < _Z_FINE[-1]:
+        return _W_FINE
+    w = np.where(_Z_FINE <= z_max, _W_FINE, 0.0)
+    return w / w.sum()
+
+
 def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0.0, gain=None,
                   dof: float | None = TAIL_DOF) -> HomeEstimate:
     """P_home from the members' route times ``sums`` (K,) s.
@@ -118,10 +127,11 @@ def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0
     ``std(S) sqrt(1 + 1/K)``, widened by ``extra_var_s2`` (s^2, the legs'
     independent errors).
 
-    ``gain = (z (K,), curve (len(GAIN_NODES),))``: each member's gain
-    quantile and the route's time in the belief at the gain quantiles
-    ``GAIN_NODES``. The gain, the error that skews route times, is then
-    integrated over its known law: with ``rho(z) = curve(z) / curve(0)``,
+    ``gain = (z (K,), curve (len(GAIN_NODES),)[, z_max])``: each member's
+    gain quantile and the route's time in the belief at the gain quantiles
+    ``GAIN_NODES`` (and the largest gain quantile a truth can have: the law
+    is truncated there; default none). The gain, the error that skews route
+    times, is then integrated over its known law: with ``rho(z) = curve(z) / curve(0)``,
     the members' times at nominal gain ``S_k / rho(z_k)`` get the t model
     above, and ``P_home = integral phi(z) P_t(rho(z) X <= remaining) dz``
     (normal density phi, ``X`` the t). Infinite sums (a member that cannot
@@ -133,8 +143,10 @@ def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0
     finite = np.isfinite(S)
     if finite.sum() < 2:
         return HomeEstimate(0.0, math.inf, math.inf, math.inf, K, float(risk), float(remaining_s))
+    z_max = math.inf
     if gain is not None:
-        z, curve = (np.asarray(v, float) for v in gain)
+        z, curve = (np.asarray(v, float) for v in gain[:2])
+        z_max = float(gain[2]) if len(gain) > 2 else math.inf
         ok = np.isfinite(curve) & (curve > 0)
         if ok.sum() < 2:
             return HomeEstimate(0.0, math.inf, math.inf, math.inf, K, float(risk), float(remaining_s))
@@ -147,7 +159,7 @@ def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0
     else:
         F = S[finite]
         rho = np.ones(1)
-    weights = _W_FINE if gain is not None else np.ones(1)
+    weights = _gain_weights_below(z_max) if gain is not None else np.ones(1)
     share = F.size / K
     mean = float(F.mean())
     var = float(F.var(ddof=1)) * (1.0 + 1.0 / F.size)
@@ -386,7 +398,8 @@ class EnsembleLegTimes:
         if self.ensemble.gain_z is not None and self.ensemble.gain_sigma > 0:
             if "gain_fields" not in self._shared:
                 self._shared["gain_fields"] = [self.ensemble.at_gain(z) for z in GAIN_NODES]
-            gain = (self.ensemble.gain_z, self._timed(parts, self._shared["gain_fields"], t0, bases).sum(axis=1))
+            gain = (self.ensemble.gain_z, self._timed(parts, self._shared["gain_fields"], t0, bases).sum(axis=1),
+                    self.ensemble.gain_z_max)
         return {"sums": sums, "gain": gain, "extra_var_s2": extra}
 
     def home(self, seq, remaining_s: float, risk: float, t0: float | None = None, lead=None, times=None,

@@ -53,6 +53,7 @@ import numpy as np
 from scipy import stats
 
 from models.ocean import (
+    LAMB_PEAK_FACTOR,
     CurrentField,
     FrozenField,
     GriddedCurrent,
@@ -196,14 +197,14 @@ class Uncertainty:
         return FrozenField(truth, float(t), scale, bias)
 
     # ------------------------------------------------------------------ the planners' side
-    def _draws(self, stream: int, bias_sigma: float):
+    def _draws(self, stream: int, bias_sigma: float, z_max: float = math.inf):
         """K (gain quantile z, bias (2,), walk seed) draws of one stream: the
         gain quantiles stratified (one in each of K equal-probability slices
-        of the standard normal, in random order: a small ensemble covers the
-        gain's range evenly), the rest at random."""
+        of the standard normal below ``z_max``, in random order: a small
+        ensemble covers the gain's range evenly), the rest at random."""
         rng = np.random.default_rng(np.random.SeedSequence([int(self.seed), 23, int(stream)]))
         K = int(self.members)
-        z = stats.norm.ppf((rng.permutation(K) + rng.uniform(0.0, 1.0, K)) / K)
+        z = stats.norm.ppf((rng.permutation(K) + rng.uniform(0.0, 1.0, K)) / K * stats.norm.cdf(z_max))
         biases = rng.normal(0.0, bias_sigma, (K, 2))
         walks = rng.integers(0, 2**62, K)
         return z, biases, walks
@@ -217,6 +218,24 @@ class Uncertainty:
     def _measured(self, belief) -> bool:
         return self.mode == "measurement" and isinstance(belief, FrozenField)
 
+    def gain_z_max(self, belief) -> float:
+        """The largest gain quantile z a truth consistent with the measured
+        map ``belief`` can have (inf: no bound). The world measures the whole
+        field with one gain ``s = 1 - gain_sigma z`` (:meth:`measure`), and
+        no vortex of a Lamb field with a peak-speed cap is ever faster than
+        it (its random walk clips every step; between steps strength and
+        radius blend linearly, so the peak stays under the cap): a measured
+        vortex of peak ``p`` means ``s >= p / cap``, for every vortex at
+        once. So ``s >= s_min``, the largest measured peak over its cap, and
+        ``z <= (1 - s_min) / gain_sigma`` (kept at least -6: a measurement
+        more than 6 sigma too strong is not drawn)."""
+        if not self._measured(belief) or self.gain_sigma <= 0:
+            return math.inf
+        s_min = abs(float(belief.scale)) * _peak_over_cap(belief.base, float(belief.t_freeze))
+        if s_min <= 0:
+            return math.inf
+        return max((1.0 - s_min) / self.gain_sigma, -6.0)
+
     def members_of(self, belief: CurrentField, t: float, stream: int = 0) -> "Ensemble":
         """K plausible truths given the planners' current ``belief`` at time
         t (s), the same for the same (seed, stream). A measurement belief
@@ -225,8 +244,10 @@ class Uncertainty:
         if self.mode == "ensemble":
             return Ensemble(self.ensemble, None, self, belief)
         measured = self._measured(belief)
-        z, biases, walks = self._draws(stream, self.bias_sigma_m_s if measured else self.forecast_bias_sigma_m_s)
-        ens = Ensemble((), z, self, belief)
+        z_max = self.gain_z_max(belief)
+        z, biases, walks = self._draws(stream, self.bias_sigma_m_s if measured else self.forecast_bias_sigma_m_s,
+                                       z_max)
+        ens = Ensemble((), z, self, belief, z_max)
         out = []
         for z_k, b_k, w in zip(z, biases, walks):
             m = ens.multiplier(z_k)
@@ -240,7 +261,21 @@ class Uncertainty:
             else:
                 out.append(affine(continued(belief, t, int(w)) if self.evolve else belief, m, np.r_[b_k, 0.0],
                                   within_cap=True))
-        return Ensemble(tuple(out), z, self, belief)
+        return Ensemble(tuple(out), z, self, belief, z_max)
+
+
+def _peak_over_cap(field: CurrentField, t: float) -> float:
+    """The largest ratio of a vortex's peak speed at time t (s; top layer) to
+    its field's peak-speed cap, over the Lamb parts of ``field`` with a
+    finite cap (0 when there are none)."""
+    if isinstance(field, SumField):
+        return max((_peak_over_cap(f, t) for f in field.fields), default=0.0)
+    if not isinstance(field, LambVortexField) or not math.isfinite(field.peak_speed_cap) or \
+            field.peak_speed_cap <= 0 or len(field.radii) == 0:
+        return 0.0
+    _, _, g, r = field.parameters(np.array([float(t)]), np.array([float(field.layer_depths[0])]))[..., 0]
+    peaks = LAMB_PEAK_FACTOR * np.abs(g) / (2.0 * math.pi * r)
+    return float(peaks.max() / field.peak_speed_cap)
 
 
 @dataclass(frozen=True)
@@ -251,12 +286,16 @@ class Ensemble:
     gain_z : (K,) each member's gain error as a standard-normal quantile
         (larger: a stronger current than believed); None for a file ensemble.
     model : the :class:`Uncertainty` that drew them.  belief : the planners' current.
+    gain_z_max : the largest gain quantile a truth can have
+        (:meth:`Uncertainty.gain_z_max`): the gain's law is the standard
+        normal truncated there (inf: not truncated).
     """
 
     fields: tuple
     gain_z: np.ndarray | None
     model: Uncertainty
     belief: CurrentField
+    gain_z_max: float = math.inf
 
     def __len__(self) -> int:
         return len(self.fields)

@@ -354,3 +354,37 @@ def test_the_leg_in_progress_is_timed_in_every_member_on_lopps_own_samples_where
         planned = float(travel_time(rest[None], B, 2.5).time_s[0])
         R = lt.route_times([1], lead=(rest, planned))[:, 0]
         assert R == pytest.approx([float(travel_time(rest[None], f, 2.5).time_s[0]) for f in ens.fields], rel=1e-6)
+
+
+def test_a_measured_vortex_bounds_the_shared_gain_error_and_p_home_integrates_it_below_the_bound():
+    """The world measures the whole field with one gain s, and no vortex is ever faster than its field's
+    cap: a map whose vortex peaks at 0.8 x the cap, measured with s = 1, means s >= 0.8 (z <= 2), so no
+    truth is stronger than 1.25 x the map. The members' gains are stratified below the bound, and on a
+    route into the vortex's head current P_home is the truncated law's: above 0.9999 with 1 % more than the time of
+    the strongest possible truth left (its 0.999 quantile below that), Phi(1) / Phi(2) with the time at z = 1
+    (the untruncated law: about 0.98 and 0.841)."""
+    from models.ocean import LAMB_PEAK_FACTOR, FrozenField, LambVortexField
+    from models.vehicle import travel_time
+
+    r, cap = 800.0, 1.25
+    truth = LambVortexField(np.array([[0.0, 900.0]]), np.array([1.0 * 2 * math.pi * r / LAMB_PEAK_FACTOR]),
+                            np.array([r]), peak_speed_cap=cap)
+    B = FrozenField(truth, 0.0, 1.0, (0.0, 0.0, 0.0))
+    u = Uncertainty(members=16, gain_sigma=0.1, bias_sigma_m_s=0.0, evolve=False, path_sigma=0.0, seed=4)
+    assert u.gain_z_max(B) == pytest.approx(2.0, abs=1e-9)
+    ens = u.members_of(B, 0.0)
+    assert ens.gain_z.max() <= 2.0 and np.array_equal(np.sort(np.floor(stats.norm.cdf(ens.gain_z)
+                                                                        / stats.norm.cdf(2.0) * 16)), np.arange(16))
+    P, geo = _network([[1500, 0, 10], [-1500, 0, 10]])  # westward, south of a counter-clockwise vortex
+    est = estimate_edges(P, 2.5, B, geometry=geo)
+    lt = EnsembleLegTimes(geo, est.times, ens, 2.5, 0.0)
+    poly = coarse(geo.paths[list(zip(geo.ii, geo.jj)).index((0, 1))])
+
+    def T(z):  # the route's time in the truth at gain quantile z
+        return est.times[0, 1] * float(travel_time(poly[None], ens.at_gain(z), 2.5).time_s[0]
+                                       / travel_time(poly[None], B, 2.5).time_s[0])
+
+    assert T(2.0) > T(1.0) + 50.0
+    h = lt.home([0, 1], T(2.0) * 1.01, EPS)
+    assert h.p_home > 0.9999 and h.quantile_s < T(2.0) * 1.01
+    assert lt.home([0, 1], T(1.0), EPS).p_home == pytest.approx(stats.norm.cdf(1.0) / stats.norm.cdf(2.0), abs=0.003)
