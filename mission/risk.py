@@ -25,7 +25,11 @@ tail is a fitted one (:func:`home_estimate`), in two parts:
   so it is integrated exactly: the route is timed in the belief at 17 gain
   quantiles (its gain curve ``rho(z)``, relative to the believed gain,
   interpolated by monotone cubic pieces), and
-  ``P_home = integral phi(z) P(rho(z) X <= remaining) dz``;
+  ``P_home = integral phi(z) P(rho(z) X <= remaining) dz``, ``phi`` the
+  standard normal density truncated (renormalised) above the largest gain
+  quantile a truth can have (:meth:`models.uncertainty.Uncertainty.gain_z_max`:
+  a measured map's strongest vortex, the one gain shared by the whole field
+  and the Lamb law's cap bound how much stronger the truth can be);
 - the rest (the field's evolution, the bias) leaves the members' times at
   nominal gain, ``X_k = S_k / rho(z_k)``, close to normal with now and then a
   heavier tail (a vortex walks across a leg): ``X`` is a Student t with

@@ -27,7 +27,11 @@ members. The gain errors are stratified over the K members (one in each of K
 equal-probability slices), and each member carries its gain's quantile: the
 gain is the error that skews the times (a strong adverse current slows the
 vehicle far more than a weak one speeds it), so the risk estimate integrates
-it over its known law (:mod:`mission.risk`). The simulated world draws its
+it over its known law (:mod:`mission.risk`). For a measurement that law is
+the normal truncated where the measured map says it must end
+(:meth:`Uncertainty.gain_z_max`): one gain for the whole field, and no vortex
+of a capped Lamb field is ever faster than its cap, so the truth is at most
+cap / (the measured map's strongest vortex peak) times the map. The simulated world draws its
 measurement error with the same object (:meth:`Uncertainty.measure`), so the
 model the planners price risk with is the model the world runs.
 
