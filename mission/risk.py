@@ -26,10 +26,11 @@ tail is a fitted one (:func:`home_estimate`), in two parts:
   quantiles (its gain curve ``rho(z)``, relative to the believed gain,
   interpolated by monotone cubic pieces), and
   ``P_home = integral phi(z) P(rho(z) X <= remaining) dz``, ``phi`` the
-  standard normal density truncated (renormalised) above the largest gain
-  quantile a truth can have (:meth:`models.uncertainty.Uncertainty.gain_z_max`:
-  a measured map's strongest vortex, the one gain shared by the whole field
-  and the Lamb law's cap bound how much stronger the truth can be);
+  standard normal law with its probability above the largest gain quantile
+  a truth can have taken at that quantile
+  (:meth:`models.uncertainty.Uncertainty.gain_z_max`: a measured map's
+  strongest vortex, the one gain shared by the whole field and the Lamb
+  law's cap bound how much stronger the truth can be);
 - the rest (the field's evolution, the bias) leaves the members' times at
   nominal gain, ``X_k = S_k / rho(z_k)``, close to normal with now and then a
   heavier tail (a vortex walks across a leg): ``X`` is a Student t with
@@ -112,13 +113,15 @@ def _gain_weights() -> np.ndarray:
 _W_FINE = _gain_weights()
 
 
-def _gain_weights_below(z_max: float) -> np.ndarray:
-    """The gain's weights on ``_Z_FINE`` of the standard normal truncated
-    above ``z_max`` (sum 1; :meth:`models.uncertainty.Uncertainty.gain_z_max`)."""
+def _gain_law(z_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """(z, weights) the gain's law is integrated on: ``_Z_FINE`` below
+    ``z_max`` with the normal's weights, then ``z_max`` itself with all the
+    probability above it (the strongest truth the measured map allows:
+    :meth:`models.uncertainty.Uncertainty.gain_z_max`); sum 1."""
     if not z_max < _Z_FINE[-1]:
-        return _W_FINE
-    w = np.where(_Z_FINE <= z_max, _W_FINE, 0.0)
-    return w / w.sum()
+        return _Z_FINE, _W_FINE
+    below = _Z_FINE < z_max
+    return np.r_[_Z_FINE[below], z_max], np.r_[_W_FINE[below], max(1.0 - float(_W_FINE[below].sum()), 0.0)]
 
 
 def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0.0, gain=None,
@@ -133,8 +136,8 @@ def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0
 
     ``gain = (z (K,), curve (len(GAIN_NODES),)[, z_max])``: each member's
     gain quantile and the route's time in the belief at the gain quantiles
-    ``GAIN_NODES`` (and the largest gain quantile a truth can have: the law
-    is truncated there; default none). The gain, the error that skews route
+    ``GAIN_NODES`` (and the largest gain quantile a truth can have: the
+    law's probability above it is taken there; default none). The gain, the error that skews route
     times, is then integrated over its known law: with ``rho(z) = curve(z) / curve(0)``,
     the members' times at nominal gain ``S_k / rho(z_k)`` get the t model
     above, and ``P_home = integral phi(z) P_t(rho(z) X <= remaining) dz``
@@ -157,13 +160,13 @@ def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0
         ref = curve[np.argmin(np.abs(GAIN_NODES))]
         curve_of = PchipInterpolator(GAIN_NODES[ok], curve[ok] / ref, extrapolate=False)  # monotone pieces
         rho_k = curve_of(np.clip(z, GAIN_NODES[ok].min(), GAIN_NODES[ok].max()))
-        rho = curve_of(np.maximum(_Z_FINE, GAIN_NODES[ok].min()))
+        z_law, weights = _gain_law(z_max)
+        rho = curve_of(np.maximum(z_law, GAIN_NODES[ok].min()))
         rho[~np.isfinite(rho)] = np.inf  # beyond the last flyable gain: not home
         F = S[finite] / rho_k[finite]
     else:
         F = S[finite]
-        rho = np.ones(1)
-    weights = _gain_weights_below(z_max) if gain is not None else np.ones(1)
+        rho, weights = np.ones(1), np.ones(1)
     share = F.size / K
     mean = float(F.mean())
     var = float(F.var(ddof=1)) * (1.0 + 1.0 / F.size)

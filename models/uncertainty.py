@@ -28,10 +28,11 @@ equal-probability slices), and each member carries its gain's quantile: the
 gain is the error that skews the times (a strong adverse current slows the
 vehicle far more than a weak one speeds it), so the risk estimate integrates
 it over its known law (:mod:`mission.risk`). For a measurement that law is
-the normal truncated where the measured map says it must end
-(:meth:`Uncertainty.gain_z_max`): one gain for the whole field, and no vortex
-of a capped Lamb field is ever faster than its cap, so the truth is at most
-cap / (the measured map's strongest vortex peak) times the map. The simulated world draws its
+bounded where the measured map says it must end (:meth:`Uncertainty.gain_z_max`):
+one gain for the whole field, and no vortex of a capped Lamb field is ever
+faster than its cap, so the truth is at most cap / (the measured map's
+strongest vortex peak) times the map; the normal's probability beyond the
+bound is taken at the bound. The simulated world draws its
 measurement error with the same object (:meth:`Uncertainty.measure`), so the
 model the planners price risk with is the model the world runs.
 
@@ -204,11 +205,12 @@ class Uncertainty:
     def _draws(self, stream: int, bias_sigma: float, z_max: float = math.inf):
         """K (gain quantile z, bias (2,), walk seed) draws of one stream: the
         gain quantiles stratified (one in each of K equal-probability slices
-        of the standard normal below ``z_max``, in random order: a small
-        ensemble covers the gain's range evenly), the rest at random."""
+        of the standard normal, in random order: a small ensemble covers the
+        gain's range evenly; a draw above ``z_max`` is taken at ``z_max``, the
+        strongest truth the map allows), the rest at random."""
         rng = np.random.default_rng(np.random.SeedSequence([int(self.seed), 23, int(stream)]))
         K = int(self.members)
-        z = stats.norm.ppf((rng.permutation(K) + rng.uniform(0.0, 1.0, K)) / K * stats.norm.cdf(z_max))
+        z = np.minimum(stats.norm.ppf((rng.permutation(K) + rng.uniform(0.0, 1.0, K)) / K), z_max)
         biases = rng.normal(0.0, bias_sigma, (K, 2))
         walks = rng.integers(0, 2**62, K)
         return z, biases, walks
@@ -232,7 +234,12 @@ class Uncertainty:
         vortex of peak ``p`` means ``s >= p / cap``, for every vortex at
         once. So ``s >= s_min``, the largest measured peak over its cap, and
         ``z <= (1 - s_min) / gain_sigma`` (kept at least -6: a measurement
-        more than 6 sigma too strong is not drawn)."""
+        more than 6 sigma too strong is not drawn). The gain's law above the
+        bound is taken at the bound (not renormalised below it): the walk's
+        clip holds vortices at the cap, so a truth exactly as strong as the
+        map allows is common (the world's own gains, 2700 measurements of
+        fresh stress worlds: 1.0 % above the 0.999 quantile of the law
+        renormalised below the bound, none above the bound)."""
         if not self._measured(belief) or self.gain_sigma <= 0:
             return math.inf
         s_min = abs(float(belief.scale)) * _peak_over_cap(belief.base, float(belief.t_freeze))
@@ -292,7 +299,7 @@ class Ensemble:
     model : the :class:`Uncertainty` that drew them.  belief : the planners' current.
     gain_z_max : the largest gain quantile a truth can have
         (:meth:`Uncertainty.gain_z_max`): the gain's law is the standard
-        normal truncated there (inf: not truncated).
+        normal below it, with the rest of its probability at it (inf: no bound).
     """
 
     fields: tuple

@@ -359,10 +359,11 @@ def test_the_leg_in_progress_is_timed_in_every_member_on_lopps_own_samples_where
 def test_a_measured_vortex_bounds_the_shared_gain_error_and_p_home_integrates_it_below_the_bound():
     """The world measures the whole field with one gain s, and no vortex is ever faster than its field's
     cap: a map whose vortex peaks at 0.8 x the cap, measured with s = 1, means s >= 0.8 (z <= 2), so no
-    truth is stronger than 1.25 x the map. The members' gains are stratified below the bound, and on a
-    route into the vortex's head current P_home is the truncated law's: above 0.9999 with 1 % more than the time of
-    the strongest possible truth left (its 0.999 quantile below that), Phi(1) / Phi(2) with the time at z = 1
-    (the untruncated law: about 0.98 and 0.841)."""
+    truth is stronger than 1.25 x the map. The members' gains are stratified and none is above the bound
+    (a draw above it is the strongest truth, at it), and on a route into the vortex's head current P_home
+    is the normal law's below the bound, Phi(1) with the time at z = 1, and above 0.999 with 1 % more
+    than the time of the strongest possible truth (its 0.999 quantile below that; without the bound about
+    0.98: the truths beyond it, the vortex held at the cap and the rest of the field stronger still)."""
     from models.ocean import LAMB_PEAK_FACTOR, FrozenField, LambVortexField
     from models.vehicle import travel_time
 
@@ -373,8 +374,8 @@ def test_a_measured_vortex_bounds_the_shared_gain_error_and_p_home_integrates_it
     u = Uncertainty(members=16, gain_sigma=0.1, bias_sigma_m_s=0.0, evolve=False, path_sigma=0.0, seed=4)
     assert u.gain_z_max(B) == pytest.approx(2.0, abs=1e-9)
     ens = u.members_of(B, 0.0)
-    assert ens.gain_z.max() <= 2.0 and np.array_equal(np.sort(np.floor(stats.norm.cdf(ens.gain_z)
-                                                                        / stats.norm.cdf(2.0) * 16)), np.arange(16))
+    assert ens.gain_z.max() <= 2.0 and np.array_equal(np.sort(np.floor(stats.norm.cdf(ens.gain_z) * 16)),
+                                                      np.arange(16))
     P, geo = _network([[1500, 0, 10], [-1500, 0, 10]])  # westward, south of a counter-clockwise vortex
     est = estimate_edges(P, 2.5, B, geometry=geo)
     lt = EnsembleLegTimes(geo, est.times, ens, 2.5, 0.0)
@@ -386,5 +387,5 @@ def test_a_measured_vortex_bounds_the_shared_gain_error_and_p_home_integrates_it
 
     assert T(2.0) > T(1.0) + 50.0
     h = lt.home([0, 1], T(2.0) * 1.01, EPS)
-    assert h.p_home > 0.9999 and h.quantile_s < T(2.0) * 1.01
-    assert lt.home([0, 1], T(1.0), EPS).p_home == pytest.approx(stats.norm.cdf(1.0) / stats.norm.cdf(2.0), abs=0.003)
+    assert h.p_home > 1.0 - EPS and h.quantile_s < T(2.0) * 1.01
+    assert lt.home([0, 1], T(1.0), EPS).p_home == pytest.approx(stats.norm.cdf(1.0), abs=0.003)
