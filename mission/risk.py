@@ -25,7 +25,12 @@ tail is a fitted one (:func:`home_estimate`), in two parts:
   so it is integrated exactly: the route is timed in the belief at 17 gain
   quantiles (its gain curve ``rho(z)``, relative to the believed gain,
   interpolated by monotone cubic pieces), and
-  ``P_home = integral phi(z) P(rho(z) X <= remaining) dz``;
+  ``P_home = integral phi(z) P(rho(z) X <= remaining) dz``, ``phi`` the
+  standard normal law with its probability above the largest gain quantile
+  a truth can have taken at that quantile
+  (:meth:`models.uncertainty.Uncertainty.gain_z_max`: a measured map's
+  strongest vortex, the one gain shared by the whole field and the Lamb
+  law's cap bound how much stronger the truth can be);
 - the rest (the field's evolution, the bias) leaves the members' times at
   nominal gain, ``X_k = S_k / rho(z_k)``, close to normal with now and then a
   heavier tail (a vortex walks across a leg): ``X`` is a Student t with
@@ -49,14 +54,15 @@ from scipy import stats
 from scipy.interpolate import PchipInterpolator
 
 from models.linalg import weighted_sum
-from models.spline import resample_polyline
 from models.vehicle import travel_time
 
 __all__ = ["HomeEstimate", "home_estimate", "TabulatedLegTimes", "EnsembleLegTimes", "coarse_paths",
-           "COARSE_SAMPLES"]
+           "lead_polyline", "COARSE_SAMPLES", "LEAD_SAMPLES"]
 
 #: samples per edge polyline when it is timed in every member (8 pieces)
 COARSE_SAMPLES = 9
+#: at most this many samples of the leg in progress (LOP-P's path, 200 samples) are timed in every member
+LEAD_SAMPLES = 201
 
 
 @dataclass(frozen=True)
@@ -107,6 +113,17 @@ def _gain_weights() -> np.ndarray:
 _W_FINE = _gain_weights()
 
 
+def _gain_law(z_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """(z, weights) the gain's law is integrated on: ``_Z_FINE`` below
+    ``z_max`` with the normal's weights, then ``z_max`` itself with all the
+    probability above it (the strongest truth the measured map allows:
+    :meth:`models.uncertainty.Uncertainty.gain_z_max`); sum 1."""
+    if not z_max < _Z_FINE[-1]:
+        return _Z_FINE, _W_FINE
+    below = _Z_FINE < z_max
+    return np.r_[_Z_FINE[below], z_max], np.r_[_W_FINE[below], max(1.0 - float(_W_FINE[below].sum()), 0.0)]
+
+
 def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0.0, gain=None,
                   dof: float | None = TAIL_DOF) -> HomeEstimate:
     """P_home from the members' route times ``sums`` (K,) s.
@@ -117,10 +134,11 @@ def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0
     ``std(S) sqrt(1 + 1/K)``, widened by ``extra_var_s2`` (s^2, the legs'
     independent errors).
 
-    ``gain = (z (K,), curve (len(GAIN_NODES),))``: each member's gain
-    quantile and the route's time in the belief at the gain quantiles
-    ``GAIN_NODES``. The gain, the error that skews route times, is then
-    integrated over its known law: with ``rho(z) = curve(z) / curve(0)``,
+    ``gain = (z (K,), curve (len(GAIN_NODES),)[, z_max])``: each member's
+    gain quantile and the route's time in the belief at the gain quantiles
+    ``GAIN_NODES`` (and the largest gain quantile a truth can have: the
+    law's probability above it is taken there; default none). The gain, the error that skews route
+    times, is then integrated over its known law: with ``rho(z) = curve(z) / curve(0)``,
     the members' times at nominal gain ``S_k / rho(z_k)`` get the t model
     above, and ``P_home = integral phi(z) P_t(rho(z) X <= remaining) dz``
     (normal density phi, ``X`` the t). Infinite sums (a member that cannot
@@ -132,21 +150,23 @@ def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0
     finite = np.isfinite(S)
     if finite.sum() < 2:
         return HomeEstimate(0.0, math.inf, math.inf, math.inf, K, float(risk), float(remaining_s))
+    z_max = math.inf
     if gain is not None:
-        z, curve = (np.asarray(v, float) for v in gain)
+        z, curve = (np.asarray(v, float) for v in gain[:2])
+        z_max = float(gain[2]) if len(gain) > 2 else math.inf
         ok = np.isfinite(curve) & (curve > 0)
         if ok.sum() < 2:
             return HomeEstimate(0.0, math.inf, math.inf, math.inf, K, float(risk), float(remaining_s))
         ref = curve[np.argmin(np.abs(GAIN_NODES))]
         curve_of = PchipInterpolator(GAIN_NODES[ok], curve[ok] / ref, extrapolate=False)  # monotone pieces
         rho_k = curve_of(np.clip(z, GAIN_NODES[ok].min(), GAIN_NODES[ok].max()))
-        rho = curve_of(np.maximum(_Z_FINE, GAIN_NODES[ok].min()))
+        z_law, weights = _gain_law(z_max)
+        rho = curve_of(np.maximum(z_law, GAIN_NODES[ok].min()))
         rho[~np.isfinite(rho)] = np.inf  # beyond the last flyable gain: not home
         F = S[finite] / rho_k[finite]
     else:
         F = S[finite]
-        rho = np.ones(1)
-    weights = _W_FINE if gain is not None else np.ones(1)
+        rho, weights = np.ones(1), np.ones(1)
     share = F.size / K
     mean = float(F.mean())
     var = float(F.var(ddof=1)) * (1.0 + 1.0 / F.size)
@@ -218,6 +238,26 @@ class TabulatedLegTimes:
         a, b = np.asarray(seq[:-1], int), np.asarray(seq[1:], int)
         extra = float(np.sum((self.path_sigma * self.point[a, b]) ** 2))
         return home_estimate(self.route_times(seq).sum(axis=1), remaining_s, risk, extra, dof=self.dof)
+
+
+def lead_polyline(poly, max_samples: int = LEAD_SAMPLES) -> np.ndarray:
+    """The rest of the leg in progress (m, 3) m as the members time it: where
+    the vehicle is, then LOP-P's own samples ahead, all of them up to
+    ``max_samples`` (a longer polyline keeps every s-th sample counted back
+    from its end, s the smallest stride that fits). The samples stay where
+    the path has them as the vehicle flies on, so two checks a few seconds
+    apart time the same path. Resampled evenly from the vehicle's position
+    instead, every sample moved with it, and a few chords across a detour's
+    corners met a strong current that the path does not: in a stress world
+    the 0.999 quantile of the same rest jumped by 600 s between checks 10 s
+    apart, and the vehicle was turned home on a jump."""
+    P = np.asarray(poly, float)
+    n = len(P)
+    if n <= max_samples:
+        return P
+    stride = -(-(n - 2) // (max_samples - 2))  # ceil: at most max_samples - 1 samples ahead of the vehicle
+    ahead = np.arange(n - 1, 0, -stride)[::-1]
+    return np.vstack([P[:1], P[ahead]])
 
 
 def coarse_paths(paths: np.ndarray, samples: int = COARSE_SAMPLES) -> np.ndarray:
@@ -300,14 +340,10 @@ class EnsembleLegTimes:
         return mean, std
 
     def _parts(self, seq, lead, times=None) -> list:
-        """[(coarse polyline, point time s)] of the lead stretch and the legs
-        of seq (their point times ``times`` s, default the point estimates)."""
-        parts = []
-        if lead is not None:
-            poly = np.asarray(lead[0], float)
-            if len(poly) > self.coarse:
-                poly = resample_polyline(poly, self.coarse)
-            parts.append((poly, float(lead[1])))
+        """[(polyline, point time s)] of the lead stretch (:func:`lead_polyline`)
+        and the legs of seq (their coarse polylines; their point times
+        ``times`` s, default the point estimates)."""
+        parts = [] if lead is None else [(lead_polyline(lead[0]), float(lead[1]))]
         legs = list(zip(seq[:-1], seq[1:]))
         times = [self.point[a, b] for a, b in legs] if times is None else list(times)
         if len(times) != len(legs):
@@ -369,7 +405,8 @@ class EnsembleLegTimes:
         if self.ensemble.gain_z is not None and self.ensemble.gain_sigma > 0:
             if "gain_fields" not in self._shared:
                 self._shared["gain_fields"] = [self.ensemble.at_gain(z) for z in GAIN_NODES]
-            gain = (self.ensemble.gain_z, self._timed(parts, self._shared["gain_fields"], t0, bases).sum(axis=1))
+            gain = (self.ensemble.gain_z, self._timed(parts, self._shared["gain_fields"], t0, bases).sum(axis=1),
+                    self.ensemble.gain_z_max)
         return {"sums": sums, "gain": gain, "extra_var_s2": extra}
 
     def home(self, seq, remaining_s: float, risk: float, t0: float | None = None, lead=None, times=None,

@@ -328,3 +328,64 @@ def test_a_route_that_fails_the_check_by_a_hair_still_tightens_the_search():
     chosen = cc.plan(_solver("milp", _W, end=3), lt, 1000.0, home=check)
     assert chosen.tried[0][0] == 10.0 and chosen.tried[0][1] < 1 - EPS
     assert chosen.ok and chosen.result.sequence == [0, 2, 3] and chosen.tried[1][2] > chosen.tried[0][2] * 1.1
+
+
+def test_the_leg_in_progress_is_timed_in_every_member_on_lopps_own_samples_wherever_the_vehicle_is():
+    """The rest of a detour (LOP-P's 200 samples: 2 km north, 3 km east into a 1.5 m/s head current,
+    2 km south), from wherever the vehicle is on it, is timed in each member exactly as the shared law
+    times that rest of the path: a rest resampled to 9 points from the vehicle's position moved its
+    chords with the vehicle (off by up to 0.8 % here; on a stress world's detour the 0.999 quantile of
+    the same rest jumped by hundreds of seconds between checks 10 s apart)."""
+    from models.polyline import rest_along
+    from models.spline import resample_polyline
+    from models.vehicle import travel_time
+
+    P, geo = _network([[0, 0, 10], [3000, 0, 10]])
+    B = UniformCurrent(-1.5, 0.0, 0.0)
+    est = estimate_edges(P, 2.5, B, geometry=geo)
+    u = Uncertainty(members=8, forecast_gain_sigma=0.2, forecast_bias_sigma_m_s=0.0, evolve=False,
+                    path_sigma=0.0, mode="forecast", seed=2)
+    ens = u.members_of(B, 0.0)
+    lt = EnsembleLegTimes(geo, est.times, ens, 2.5, 0.0)
+    path = resample_polyline(np.array([[0, 0, 10], [0, 2000, 10], [3000, 2000, 10], [3000, 0, 10.0]]), 200)
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))]
+    for s in (0.0, 37.0, 62.0, 1111.0, 4000.0):  # m flown along the path
+        rest = rest_along(path, s, np.array([np.interp(s, arc, path[:, i]) for i in range(3)]))
+        planned = float(travel_time(rest[None], B, 2.5).time_s[0])
+        R = lt.route_times([1], lead=(rest, planned))[:, 0]
+        assert R == pytest.approx([float(travel_time(rest[None], f, 2.5).time_s[0]) for f in ens.fields], rel=1e-6)
+
+
+def test_a_measured_vortex_bounds_the_shared_gain_error_and_p_home_integrates_it_below_the_bound():
+    """The world measures the whole field with one gain s, and no vortex is ever faster than its field's
+    cap: a map whose vortex peaks at 0.8 x the cap, measured with s = 1, means s >= 0.8 (z <= 2), so no
+    truth is stronger than 1.25 x the map. The members' gains are stratified and none is above the bound
+    (a draw above it is the strongest truth, at it), and on a route into the vortex's head current P_home
+    is the normal law's below the bound, Phi(1) with the time at z = 1, and above 0.999 with 1 % more
+    than the time of the strongest possible truth (its 0.999 quantile below that; without the bound about
+    0.98: the truths beyond it, the vortex held at the cap and the rest of the field stronger still)."""
+    from models.ocean import LAMB_PEAK_FACTOR, FrozenField, LambVortexField
+    from models.vehicle import travel_time
+
+    r, cap = 800.0, 1.25
+    truth = LambVortexField(np.array([[0.0, 900.0]]), np.array([1.0 * 2 * math.pi * r / LAMB_PEAK_FACTOR]),
+                            np.array([r]), peak_speed_cap=cap)
+    B = FrozenField(truth, 0.0, 1.0, (0.0, 0.0, 0.0))
+    u = Uncertainty(members=16, gain_sigma=0.1, bias_sigma_m_s=0.0, evolve=False, path_sigma=0.0, seed=4)
+    assert u.gain_z_max(B) == pytest.approx(2.0, abs=1e-9)
+    ens = u.members_of(B, 0.0)
+    assert ens.gain_z.max() <= 2.0 and np.array_equal(np.sort(np.floor(stats.norm.cdf(ens.gain_z) * 16)),
+                                                      np.arange(16))
+    P, geo = _network([[1500, 0, 10], [-1500, 0, 10]])  # westward, south of a counter-clockwise vortex
+    est = estimate_edges(P, 2.5, B, geometry=geo)
+    lt = EnsembleLegTimes(geo, est.times, ens, 2.5, 0.0)
+    poly = coarse(geo.paths[list(zip(geo.ii, geo.jj)).index((0, 1))])
+
+    def T(z):  # the route's time in the truth at gain quantile z
+        return est.times[0, 1] * float(travel_time(poly[None], ens.at_gain(z), 2.5).time_s[0]
+                                       / travel_time(poly[None], B, 2.5).time_s[0])
+
+    assert T(2.0) > T(1.0) + 50.0
+    h = lt.home([0, 1], T(2.0) * 1.01, EPS)
+    assert h.p_home > 1.0 - EPS and h.quantile_s < T(2.0) * 1.01
+    assert lt.home([0, 1], T(1.0), EPS).p_home == pytest.approx(stats.norm.cdf(1.0), abs=0.003)
