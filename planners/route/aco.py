@@ -73,7 +73,7 @@ from numba import njit
 
 from planners.base import Param, RoutePlannerBase, RouteProblem, RouteResult, Status
 from planners.route import data as route_data
-from planners.route import moves
+from planners.route import moves, ruin
 from planners.route.data import EPS, RouteData, np_sum
 
 VARIANTS = ("mmas", "paper")
@@ -83,11 +83,14 @@ VARIANTS = ("mmas", "paper")
 #: granular local search, a greedier heuristic without decay, longer restarts)
 DEFAULTS = {
     ("paper", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                         "granular": False, "stop_after": 50, "exchange": False},
+                         "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.0,
+                         "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
     ("mmas", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                        "granular": False, "stop_after": 50, "exchange": False},
+                        "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.0,
+                         "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
     ("mmas", "large"): {"beta": 2.5, "decay": 1.0, "candidates": 15, "restart_after": 50, "or_opt": "granular",
-                        "granular": True, "stop_after": 0, "exchange": True},
+                        "granular": True, "stop_after": 0, "exchange": True, "ruin": 0.5,
+                        "ls_ants": 1, "kicks": 20, "accept_worse": 0.0},
 }
 
 
@@ -404,11 +407,12 @@ class ACOPlanner(RoutePlannerBase):
 
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float | None = None, decay: float | None = None, rho: float = 0.1,
-                 q: float = 1.0, candidates: int | None = None, p_best: float = 0.05, ls_ants: int = 3,
-                 kicks: int = 2, kick_strength: float = 0.4, accept_worse: float = 0.02,
+                 q: float = 1.0, candidates: int | None = None, p_best: float = 0.05, ls_ants: int | None = None,
+                 kicks: int | None = None, kick_strength: float = 0.4, accept_worse: float | None = None,
                  restart_after: int | None = None, stop_after: int | None = None, or_opt: str | None = None,
                  granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
-                 scale_nodes: int = 0, exchange: bool | None = None):
+                 scale_nodes: int = 0, exchange: bool | None = None, ruin: float | None = None,
+                 ruin_strength: float = 0.03):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -432,6 +436,8 @@ class ACOPlanner(RoutePlannerBase):
         self.gap_pairs = gap_pairs
         self.scale_nodes = scale_nodes
         self.exchange = exchange
+        self.ruin = ruin
+        self.ruin_strength = ruin_strength
 
     work_unit = "iterations"
     work_param = "iterations"
@@ -450,10 +456,13 @@ class ACOPlanner(RoutePlannerBase):
         "candidates": Param("int", 0, 100_000, none_ok=True,
                             doc="candidate-list size of the ants' choice (0: all; none: by graph size)"),
         "p_best": Param("float", 0.0, 1.0, lo_open=True, hi_open=True, doc="MAX-MIN parameter setting tau_min"),
-        "ls_ants": Param("int", 0, 100_000, doc="ants improved by local search per iteration"),
-        "kicks": Param("int", 0, 10_000, doc="iterated-local-search kicks per non-improving iteration"),
+        "ls_ants": Param("int", 0, 100_000, none_ok=True,
+                         doc="ants improved by local search per iteration (none: by graph size)"),
+        "kicks": Param("int", 0, 10_000, none_ok=True,
+                       doc="iterated-local-search kicks per non-improving iteration (none: by graph size)"),
         "kick_strength": Param("float", 0.0, 1.0, lo_open=True, doc="fraction of the route a kick changes"),
-        "accept_worse": Param("float", 0.0, 1.0, doc="how much worse (fraction) a kicked walk may move"),
+        "accept_worse": Param("float", 0.0, 1.0, none_ok=True,
+                              doc="how much worse (fraction) a kicked walk may move (none: by graph size)"),
         "restart_after": Param("int", 0, 10_000_000, none_ok=True,
                                doc="iterations without improvement before a pheromone reset (none: by size)"),
         "stop_after": Param("int", 0, 10_000_000, none_ok=True,
@@ -466,6 +475,10 @@ class ACOPlanner(RoutePlannerBase):
         "scale_nodes": Param("int", 0, 10**9, doc="iterations scale by (scale_nodes / n)^2 on larger graphs (0: off)"),
         "exchange": Param("bool", none_ok=True,
                           doc="segment exchanges (3-opt) in the local search (none: by graph size)"),
+        "ruin": Param("float", 0.0, 1.0, none_ok=True,
+                      doc="share of the kicks that are ruin-and-recreate cluster kicks (none: by graph size)"),
+        "ruin_strength": Param("float", 0.0, 1.0, lo_open=True,
+                               doc="cluster size of a ruin-and-recreate kick, as a fraction of the route"),
     }
 
     @classmethod
@@ -543,7 +556,7 @@ class ACOPlanner(RoutePlannerBase):
             if not paper:
                 tau *= 0.5
                 deposit(tau, warm, tau_max * 0.5, data.symmetric)
-        if not paper and self.ls_ants > 0:
+        if not paper and cfg["ls_ants"] > 0:
             best = self._local_search(data, best, term, cfg)
         colony = _Colony(data=data, cfg=cfg, paper=paper, eta=eta, cand=cand, tau=tau, tau_max=tau_max,
                          tau_min=tau_min, alpha=float(self.alpha), beta=float(cfg["beta"]))
@@ -620,7 +633,7 @@ class ACOPlanner(RoutePlannerBase):
         (``ls_ants`` of them, improved by local search; the paper: the best ant)."""
         improved_routes = []
         seen = set()
-        n_ls = 1 if colony.paper else max(1, self.ls_ants)
+        n_ls = 1 if colony.paper else max(1, colony.cfg["ls_ants"])
         for a in order:
             if len(improved_routes) >= n_ls or not ok[a]:
                 break
@@ -629,7 +642,7 @@ class ACOPlanner(RoutePlannerBase):
             if k in seen:
                 continue
             seen.add(k)
-            if not colony.paper and self.ls_ants > 0:
+            if not colony.paper and colony.cfg["ls_ants"] > 0:
                 r = self._improve(colony, r, term)
             improved_routes.append(r)
         it_route = it_key = None
@@ -653,10 +666,14 @@ class ACOPlanner(RoutePlannerBase):
         """Iterated local search: kick the walk's current route and re-optimise,
         up to ``kicks`` times; the walk moves on to equal or slightly worse
         routes (``accept_worse``) to leave a basin. Whether the incumbent improved."""
-        for _ in range(self.kicks):
+        for _ in range(colony.cfg["kicks"]):
             if term.expired():
                 break
-            r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength, granular=colony.cfg["granular"])
+            if colony.cfg["ruin"] > 0 and rng.random() < colony.cfg["ruin"]:
+                r = ruin.ruin_kick(colony.data, colony.walk, rng, self.ruin_strength)
+            else:
+                r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength,
+                                  granular=colony.cfg["granular"])
             r = self._local_search(colony.data, r, term, colony.cfg)
             rt, rs = route_data.seq_time(colony.data, r), route_data.seq_score(colony.data, r)
             kr = colony.key(r, rt, rs)
@@ -664,7 +681,7 @@ class ACOPlanner(RoutePlannerBase):
                 colony.best, colony.best_key, colony.best_t, colony.best_s = r, kr, rt, rs
                 colony.walk, colony.walk_s = r, rs
                 return True
-            if rs >= colony.walk_s - self.accept_worse * abs(colony.best_s) - EPS and tuple(r) != tuple(colony.walk):
+            if rs >= colony.walk_s - colony.cfg["accept_worse"] * abs(colony.best_s) - EPS and tuple(r) != tuple(colony.walk):
                 colony.walk, colony.walk_s = r, rs
         return False
 

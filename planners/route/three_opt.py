@@ -157,12 +157,13 @@ def _segment_exchange(r, T, W, near_out, near_in, has_weights, limit, max_moves)
     return r
 
 
-def segment_exchange(data: RouteData, route, max_moves: int = 100000) -> list[int]:
+def segment_exchange(data: RouteData, route, max_moves: int = 100000, limit: float | None = None) -> list[int]:
     """Segment exchanges (see the module docstring) on ``data.near`` / ``data.near_in``
-    until none improves (score, -time) within the budget; the result is feasible if
+    until none improves (score, -time) within the budget (``limit``, s: another time
+    limit, e.g. ``math.inf`` to shorten an over-budget route); the result is feasible if
     ``route`` is."""
     r = np.asarray(route, np.int64)
     if len(r) < 4:
         return [int(v) for v in r]
     return _segment_exchange(r, data.T, data.W, data.near, data.near_in, data.has_weights,
-                             data.budget + data.tol, int(max_moves)).tolist()
+                             data.budget + data.tol if limit is None else float(limit), int(max_moves)).tolist()
