@@ -327,3 +327,64 @@ def test_segment_exchange_keeps_the_nodes_and_never_lengthens(symmetric):
         assert sorted(g) == sorted(r) and g[0] == r[0] and g[-1] == r[-1]
         assert route_data.is_feasible(d, g) and (g == r or improves(d, g, r))
         assert segment_exchange(d, g) == g  # a local optimum of its moves
+
+
+def two_cluster_problem() -> RouteProblem:
+    """A depot between two tight clusters of 4 nodes: west at 10 (prizes 2.5), east at 12 (prizes 3), and a
+    lone node north (0.5); the budget takes one cluster, not both: the optimum is the east cluster (12)."""
+    ang = np.arange(4) * math.pi / 2
+    ring = np.column_stack([np.cos(ang), np.sin(ang)])
+    xy = np.vstack([[0.0, 0.0], ring + [-10.0, 0.0], ring + [12.0, 0.0], [[0.0, 30.0]]])
+    T = np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1))
+    P = np.array([0.0] + [2.5] * 4 + [3.0] * 4 + [0.5])
+    return RouteProblem(travel_time=T, time_budget_s=22.0 + 4 * math.sqrt(2) + 0.5, start=0, end=0, node_prize=P)
+
+
+def best_subset_score(p: RouteProblem) -> float:
+    """The optimum by enumeration: the best prize sum of a node set whose optimal tour fits the budget."""
+    n = len(p.node_prize)
+    best = 0.0
+    for mask in range(1 << (n - 1)):
+        nodes = [0] + [i + 1 for i in range(n - 1) if mask >> i & 1]
+        prize = float(np.sum(p.node_prize[nodes]))
+        if prize > best and (len(nodes) == 1 or held_karp_tour(p.travel_time[np.ix_(nodes, nodes)])
+                             <= p.time_budget_s):
+            best = prize
+    return best
+
+
+def test_cluster_swap_trades_a_cluster_the_local_search_and_old_kicks_cannot_leave():
+    from planners.route import ruin
+
+    p = two_cluster_problem()
+    d = route_data.compile_problem(p)
+    west = moves.local_search(d, [0, 1, 2, 3, 4, 0], use_or_opt="granular", granular=True, exchange=True)
+    assert route_data.seq_score(d, west) == 10.0  # a local optimum of every tour and exchange move
+    rng = np.random.default_rng(0)
+    kicked = [moves.local_search(d, moves.perturb(d, west, rng, 0.4, granular=True), granular=True)
+              for _ in range(4)]
+    assert max(route_data.seq_score(d, r) for r in kicked) == 10.0  # the scattered kicks stay in the west
+    rng = np.random.default_rng(0)
+    swaps = [ruin.cluster_swap(d, west, rng, 4) for _ in range(3)]  # a cluster around a random unvisited node
+    assert all(route_data.is_feasible(d, r) for r in swaps)
+    swapped = max(swaps, key=lambda r: route_data.seq_score(d, r))
+    assert route_data.seq_score(d, swapped) == best_subset_score(p) == 12.0
+    assert sorted(swapped[1:-1]) == [5, 6, 7, 8]
+
+
+@pytest.mark.parametrize("kick", ["swap", "ruin"])
+def test_cluster_kicks_keep_routes_feasible_and_elementary(kick):
+    from planners.route import ruin
+
+    fn = ruin.cluster_swap if kick == "swap" else ruin.cluster_ruin
+    for seed in range(3):
+        p = random_problem(seed, 40, symmetric=seed != 1, weights=seed == 2, closed=seed != 1)
+        d = route_data.compile_problem(p)
+        r = moves.insert_nodes(d, route_data.initial_route(d))
+        rng = np.random.default_rng(seed)
+        for size in (2, 5):
+            g = fn(d, r, rng, size)
+            assert route_data.is_feasible(d, g) and g[0] == r[0] and g[-1] == r[-1]
+            assert len(set(g[1:-1])) == len(g) - 2 and d.start not in g[1:-1] and d.end not in g[1:-1]
+            if kick == "ruin":
+                assert not set(g) >= set(r) or g == r  # a cluster left (unless nothing could be removed)

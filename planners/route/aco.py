@@ -360,12 +360,22 @@ class ACOPlanner(RoutePlannerBase):
     candidates : candidate-list size of the ants' choice ("mmas"; 0: every
         feasible neighbour; default 0, on large graphs 15).
     p_best : MAX-MIN parameter setting tau_min ("mmas").
-    ls_ants : ants improved by local search per iteration ("mmas"; 0: none).
+    ls_ants : ants improved by local search per iteration ("mmas"; 0: none;
+        default 3, on large graphs 1).
     kicks : iterated-local-search kicks of the walk's route in an iteration
-        that did not improve the best ("mmas").
+        that did not improve the best ("mmas"; default 2, on large graphs 20).
     kick_strength : fraction of the route's nodes a kick drops (or adds).
     accept_worse : the kicks' walk continues from a route up to this fraction of
-        the best score worse than its current one ("mmas").
+        the best score worse than its current one ("mmas"; default 0.02, on
+        large graphs 0: equal or better).
+    ruin : share of the kicks that are ruin-and-recreate cluster kicks
+        (:func:`planners.route.ruin.ruin_kick`: trade part of the route for a
+        cluster of unvisited nodes, or remove a cluster of visited nodes and
+        refill the time with others), the rest the scattered kicks of
+        :func:`planners.route.moves.perturb` ("mmas"; default 0, on large
+        graphs 0.5).
+    ruin_strength : a cluster kick's size, as a fraction of the route's nodes
+        (times a uniform draw in [0.5, 1.5], at least 2 nodes).
     restart_after : reset the pheromone to tau0 after this many iterations
         without improvement ("mmas"; 0: never; default 25, on large graphs 50).
     stop_after : end the search when the best route has not improved for this
@@ -403,7 +413,8 @@ class ACOPlanner(RoutePlannerBase):
              "wall-clock cap cuts the run; "
              "parameters at None follow the graph's size (up to / above large_graph nodes): beta 0.9 / 2.5, "
              "decay 0.99 / 1, candidates 0 / 15, restart_after 25 / 50, stop_after 50 / 0, or_opt off / granular, "
-             "granular false / true, exchange false / true (the paper variant: the first values)")
+             "granular false / true, exchange false / true, ls_ants 3 / 1, kicks 2 / 20, accept_worse 0.02 / 0, "
+             "ruin 0 / 0.5 (the paper variant: the first values)")
 
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float | None = None, decay: float | None = None, rho: float = 0.1,
