@@ -157,10 +157,12 @@ class RouteOPLib(RouteOrienteering):
     description = ("OPLib (Kobeaga, Merino & Lozano), TSPLIB-derived instances up to 400 nodes, closed tours: "
                    "score / the EA4OP best-known score, gap, CPU time.")
     #: ``aco`` at its default work (100 iterations, TOM-P's budget) and with a work budget that
-    #: takes at most about 6.5 s of CPU on any size (2000 iterations, stopping after 300 without
-    #: improvement, scaled by (100 / n)^2 above 100 nodes: 250 on 400 nodes), so that it ends on
-    #: its work, not on the 10-s cap: same seed, same result, however busy the machine
-    default_planners = ("aco", "aco:iterations=2000,stop_after=300,scale_nodes=100", "aco:variant=paper", "greedy")
+    #: takes at most about 7 s of CPU on any size (2000 iterations, stopping after 300 without
+    #: improvement, scaled by (100 / n)^2 above 100 nodes; 60 on the graphs above 150 nodes, whose
+    #: iterations are mostly kicks: 1.4-6.6 s), so that it ends on its work, not on the 10-s cap:
+    #: same seed, same result, however busy the machine
+    default_planners = ("aco", "aco:iterations=2000,stop_after=300,scale_nodes=100,large_iterations=60",
+                        "aco:variant=paper", "greedy")
     ratio_label = "score / EA4OP score"
     reference_label = "EA4OP best-known score"
     subdir = "oplib"
@@ -190,10 +192,10 @@ class RouteOPLibLarge(RouteOPLib):
     name = "route-oplib-large"
     description = ("OPLib's 24 graphs of 417-724 nodes (8 TSPLIB graphs x 3 generations), closed tours: "
                    "score / the EA4OP route's recomputed score, gap, CPU time.")
-    #: ``aco`` at its default work (100 iterations: 4-12 s of CPU on these sizes) and with a work budget
-    #: scaled by size (600 iterations on 417 nodes, 199 on 724: about 25 s of CPU on a busy host), so that
-    #: the work, not the 30-s cap, ends the run; on large graphs aco does not stop when it converges
-    default_planners = ("aco", "aco:iterations=600,scale_nodes=417", "greedy")
+    #: ``aco`` at its default work (100 iterations) and with a work budget scaled by size (160
+    #: iterations up to 500 nodes, 76 on 724: 16-28 s of CPU), so that the work, not the 30-s cap,
+    #: ends the run on an idle core; on large graphs aco does not stop when it converges
+    default_planners = ("aco", "aco:iterations=160,scale_nodes=500", "greedy")
     quick_planners = ("aco", "greedy")
     listed_in = "oplib_large_known_values.csv"
     budget_s = 30.0

@@ -47,6 +47,15 @@ Two variants:
   (the pure 3-opt move, :mod:`planners.route.three_opt`: a route that 2-opt
   and or-opt cannot shorten any more often still has one, and the time it frees
   takes more nodes), and the kicks' add-and-drop shortens by granular 2-opt.
+  There the routes the tour moves leave are close to optimal tours of their
+  nodes; what decides the score is which nodes they visit. So the large-graph
+  colony is mostly an iterated local search: one ant improved per iteration, 20
+  kicks of the walk in an iteration that did not improve (the walk moves to
+  equal or better routes only), half of them ruin-and-recreate kicks on a
+  spatial cluster (:mod:`planners.route.ruin`: trade part of the route for a
+  cluster of unvisited nodes, or remove a cluster of visited nodes and refill
+  the freed time with others); the colony's ants and its pheromone restarts
+  keep bringing the walk new starting points (the best route so far).
   Smaller graphs (TOM-P's 50 waypoints, the classic sets) keep the
   full neighbourhoods: there they are cheap and find the optimum more often
   (on the default mission's TOM-P problem the large-graph settings reach the
@@ -376,6 +385,11 @@ class ACOPlanner(RoutePlannerBase):
         graphs 0.5).
     ruin_strength : a cluster kick's size, as a fraction of the route's nodes
         (times a uniform draw in [0.5, 1.5], at least 2 nodes).
+    large_iterations : the work budget (iterations) on graphs above
+        ``large_graph`` nodes, not scaled (default: ``iterations``, scaled as
+        ``scale_nodes`` says): a large graph's iteration costs more (about
+        0.02-0.2 s of CPU on 150-724 nodes, most of it the kicks), so that one
+        spec can give small and large graphs each a budget that fits a cap.
     restart_after : reset the pheromone to tau0 after this many iterations
         without improvement ("mmas"; 0: never; default 25, on large graphs 50).
     stop_after : end the search when the best route has not improved for this
@@ -423,7 +437,7 @@ class ACOPlanner(RoutePlannerBase):
                  restart_after: int | None = None, stop_after: int | None = None, or_opt: str | None = None,
                  granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
                  scale_nodes: int = 0, exchange: bool | None = None, ruin: float | None = None,
-                 ruin_strength: float = 0.03):
+                 ruin_strength: float = 0.03, large_iterations: int | None = None):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -449,6 +463,7 @@ class ACOPlanner(RoutePlannerBase):
         self.exchange = exchange
         self.ruin = ruin
         self.ruin_strength = ruin_strength
+        self.large_iterations = large_iterations
 
     work_unit = "iterations"
     work_param = "iterations"
@@ -490,6 +505,8 @@ class ACOPlanner(RoutePlannerBase):
                       doc="share of the kicks that are ruin-and-recreate cluster kicks (none: by graph size)"),
         "ruin_strength": Param("float", 0.0, 1.0, lo_open=True,
                                doc="cluster size of a ruin-and-recreate kick, as a fraction of the route"),
+        "large_iterations": Param("int", 1, 10_000_000, none_ok=True,
+                                  doc="the work budget on large graphs (none: iterations, scaled by scale_nodes)"),
     }
 
     @classmethod
@@ -526,8 +543,11 @@ class ACOPlanner(RoutePlannerBase):
         return cfg
 
     def iteration_budget(self, n: int) -> int:
-        """The iterations a graph of n nodes gets: ``iterations``, scaled by
-        (scale_nodes / n)**2 on graphs above ``scale_nodes`` nodes when it is set."""
+        """The iterations a graph of n nodes gets: ``large_iterations`` on a large graph when
+        it is set, else ``iterations``, scaled by (scale_nodes / n)**2 on graphs above
+        ``scale_nodes`` nodes when that is set."""
+        if self.large_iterations is not None and self.settings(n)["size_class"] == "large":
+            return int(self.large_iterations)
         if self.scale_nodes > 0 and n > self.scale_nodes:
             return max(1, int(self.iterations * (self.scale_nodes / n) ** 2))
         return int(self.iterations)
