@@ -251,6 +251,11 @@ def test_aco_size_scaled_budget_runs_fewer_iterations_on_larger_graphs_only():
     assert explicit.work_done == 25
     with pytest.raises(SpecError, match="scale_nodes"):
         make("route", "aco:scale_nodes=-1")
+    # large_iterations: the budget of the graphs above large_graph (here 10 nodes), not scaled
+    spec_l = spec + ",large_graph=10,large_iterations=5"
+    runs_l = {p.n: make("route", spec_l).plan(p, Termination(wall_s=30), seed=0) for p in (small, large)}
+    assert runs_l[8].work_done == 40 and runs_l[12].work_done == 5
+    assert runs_l[12].info["settings"]["size_class"] == "large"
 
 def test_warm_start_is_used_when_valid_and_ignored_otherwise():
     p = random_problem(11, 8, False)
