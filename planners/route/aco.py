@@ -712,9 +712,23 @@ class ACOPlanner(RoutePlannerBase):
                 colony.best, colony.best_key, colony.best_t, colony.best_s = r, kr, rt, rs
                 colony.walk, colony.walk_s = r, rs
                 return True
-            if rs >= colony.walk_s - colony.cfg["accept_worse"] * abs(colony.best_s) - EPS and tuple(r) != tuple(colony.walk):
+            if self._walk_accepts(colony, r, rt, rs):
                 colony.walk, colony.walk_s = r, rs
         return False
+
+    @staticmethod
+    def _walk_accepts(colony: "_Colony", r, rt: float, rs: float) -> bool:
+        """Whether the walk moves on to the kicked route ``r`` (time rt s, score rs): a
+        different route at most ``accept_worse`` of the best score worse; with
+        ``accept_worse`` 0, a better one or one of the same score that is not longer (a
+        walk over equal scores would otherwise drift to ever longer routes)."""
+        if tuple(r) == tuple(colony.walk):
+            return False
+        tol = colony.cfg["accept_worse"] * abs(colony.best_s)
+        if tol > 0:
+            return rs >= colony.walk_s - tol - EPS
+        return rs > colony.walk_s + EPS or (
+            rs >= colony.walk_s - EPS and rt <= route_data.seq_time(colony.data, colony.walk) + EPS)
 
     def _track_stall(self, colony: "_Colony", improved: bool) -> None:
         """Iterations without a better route; a MAX-MIN restart after
