@@ -193,7 +193,7 @@ class RouteOPLibLarge(RouteOPLib):
     description = ("OPLib's 24 graphs of 417-724 nodes (8 TSPLIB graphs x 3 generations), closed tours: "
                    "score / the EA4OP route's recomputed score, gap, CPU time.")
     #: ``aco`` at its default work (100 iterations) and with a work budget scaled by size (160
-    #: iterations up to 500 nodes, 76 on 724: 16-28 s of CPU), so that the work, not the 30-s cap,
+    #: iterations up to 500 nodes, 76 on 724: 13-36 s of CPU, median 19 s), so that the work, not the 30-s cap,
     #: ends the run on an idle core; on large graphs aco does not stop when it converges
     default_planners = ("aco", "aco:iterations=160,scale_nodes=500", "greedy")
     quick_planners = ("aco", "greedy")
