@@ -47,6 +47,15 @@ Two variants:
   (the pure 3-opt move, :mod:`planners.route.three_opt`: a route that 2-opt
   and or-opt cannot shorten any more often still has one, and the time it frees
   takes more nodes), and the kicks' add-and-drop shortens by granular 2-opt.
+  There the routes the tour moves leave are close to optimal tours of their
+  nodes; what decides the score is which nodes they visit. So the large-graph
+  colony is mostly an iterated local search: one ant improved per iteration, 20
+  kicks of the walk in an iteration that did not improve (the walk moves to
+  equal or better routes only), half of them ruin-and-recreate kicks on a
+  spatial cluster (:mod:`planners.route.ruin`: trade part of the route for a
+  cluster of unvisited nodes, or remove a cluster of visited nodes and refill
+  the freed time with others); the colony's ants and its pheromone restarts
+  keep bringing the walk new starting points (the best route so far).
   Smaller graphs (TOM-P's 50 waypoints, the classic sets) keep the
   full neighbourhoods: there they are cheap and find the optimum more often
   (on the default mission's TOM-P problem the large-graph settings reach the
@@ -73,7 +82,7 @@ from numba import njit
 
 from planners.base import Param, RoutePlannerBase, RouteProblem, RouteResult, Status
 from planners.route import data as route_data
-from planners.route import moves
+from planners.route import moves, ruin
 from planners.route.data import EPS, RouteData, np_sum
 
 VARIANTS = ("mmas", "paper")
@@ -83,11 +92,14 @@ VARIANTS = ("mmas", "paper")
 #: granular local search, a greedier heuristic without decay, longer restarts)
 DEFAULTS = {
     ("paper", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                         "granular": False, "stop_after": 50, "exchange": False},
+                         "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.0,
+                         "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
     ("mmas", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                        "granular": False, "stop_after": 50, "exchange": False},
+                        "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.0,
+                         "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
     ("mmas", "large"): {"beta": 2.5, "decay": 1.0, "candidates": 15, "restart_after": 50, "or_opt": "granular",
-                        "granular": True, "stop_after": 0, "exchange": True},
+                        "granular": True, "stop_after": 0, "exchange": True, "ruin": 0.5,
+                        "ls_ants": 1, "kicks": 20, "accept_worse": 0.0},
 }
 
 
@@ -357,12 +369,27 @@ class ACOPlanner(RoutePlannerBase):
     candidates : candidate-list size of the ants' choice ("mmas"; 0: every
         feasible neighbour; default 0, on large graphs 15).
     p_best : MAX-MIN parameter setting tau_min ("mmas").
-    ls_ants : ants improved by local search per iteration ("mmas"; 0: none).
+    ls_ants : ants improved by local search per iteration ("mmas"; 0: none;
+        default 3, on large graphs 1).
     kicks : iterated-local-search kicks of the walk's route in an iteration
-        that did not improve the best ("mmas").
+        that did not improve the best ("mmas"; default 2, on large graphs 20).
     kick_strength : fraction of the route's nodes a kick drops (or adds).
     accept_worse : the kicks' walk continues from a route up to this fraction of
-        the best score worse than its current one ("mmas").
+        the best score worse than its current one ("mmas"; default 0.02, on
+        large graphs 0: equal or better).
+    ruin : share of the kicks that are ruin-and-recreate cluster kicks
+        (:func:`planners.route.ruin.ruin_kick`: trade part of the route for a
+        cluster of unvisited nodes, or remove a cluster of visited nodes and
+        refill the time with others), the rest the scattered kicks of
+        :func:`planners.route.moves.perturb` ("mmas"; default 0, on large
+        graphs 0.5).
+    ruin_strength : a cluster kick's size, as a fraction of the route's nodes
+        (times a uniform draw in [0.5, 1.5], at least 2 nodes).
+    large_iterations : the work budget (iterations) on graphs above
+        ``large_graph`` nodes, not scaled (default: ``iterations``, scaled as
+        ``scale_nodes`` says): a large graph's iteration costs more (about
+        0.02-0.2 s of CPU on 150-724 nodes, most of it the kicks), so that one
+        spec can give small and large graphs each a budget that fits a cap.
     restart_after : reset the pheromone to tau0 after this many iterations
         without improvement ("mmas"; 0: never; default 25, on large graphs 50).
     stop_after : end the search when the best route has not improved for this
@@ -400,15 +427,17 @@ class ACOPlanner(RoutePlannerBase):
              "wall-clock cap cuts the run; "
              "parameters at None follow the graph's size (up to / above large_graph nodes): beta 0.9 / 2.5, "
              "decay 0.99 / 1, candidates 0 / 15, restart_after 25 / 50, stop_after 50 / 0, or_opt off / granular, "
-             "granular false / true, exchange false / true (the paper variant: the first values)")
+             "granular false / true, exchange false / true, ls_ants 3 / 1, kicks 2 / 20, accept_worse 0.02 / 0, "
+             "ruin 0 / 0.5 (the paper variant: the first values)")
 
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float | None = None, decay: float | None = None, rho: float = 0.1,
-                 q: float = 1.0, candidates: int | None = None, p_best: float = 0.05, ls_ants: int = 3,
-                 kicks: int = 2, kick_strength: float = 0.4, accept_worse: float = 0.02,
+                 q: float = 1.0, candidates: int | None = None, p_best: float = 0.05, ls_ants: int | None = None,
+                 kicks: int | None = None, kick_strength: float = 0.4, accept_worse: float | None = None,
                  restart_after: int | None = None, stop_after: int | None = None, or_opt: str | None = None,
                  granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
-                 scale_nodes: int = 0, exchange: bool | None = None):
+                 scale_nodes: int = 0, exchange: bool | None = None, ruin: float | None = None,
+                 ruin_strength: float = 0.03, large_iterations: int | None = None):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -432,6 +461,9 @@ class ACOPlanner(RoutePlannerBase):
         self.gap_pairs = gap_pairs
         self.scale_nodes = scale_nodes
         self.exchange = exchange
+        self.ruin = ruin
+        self.ruin_strength = ruin_strength
+        self.large_iterations = large_iterations
 
     work_unit = "iterations"
     work_param = "iterations"
@@ -450,10 +482,13 @@ class ACOPlanner(RoutePlannerBase):
         "candidates": Param("int", 0, 100_000, none_ok=True,
                             doc="candidate-list size of the ants' choice (0: all; none: by graph size)"),
         "p_best": Param("float", 0.0, 1.0, lo_open=True, hi_open=True, doc="MAX-MIN parameter setting tau_min"),
-        "ls_ants": Param("int", 0, 100_000, doc="ants improved by local search per iteration"),
-        "kicks": Param("int", 0, 10_000, doc="iterated-local-search kicks per non-improving iteration"),
+        "ls_ants": Param("int", 0, 100_000, none_ok=True,
+                         doc="ants improved by local search per iteration (none: by graph size)"),
+        "kicks": Param("int", 0, 10_000, none_ok=True,
+                       doc="iterated-local-search kicks per non-improving iteration (none: by graph size)"),
         "kick_strength": Param("float", 0.0, 1.0, lo_open=True, doc="fraction of the route a kick changes"),
-        "accept_worse": Param("float", 0.0, 1.0, doc="how much worse (fraction) a kicked walk may move"),
+        "accept_worse": Param("float", 0.0, 1.0, none_ok=True,
+                              doc="how much worse (fraction) a kicked walk may move (none: by graph size)"),
         "restart_after": Param("int", 0, 10_000_000, none_ok=True,
                                doc="iterations without improvement before a pheromone reset (none: by size)"),
         "stop_after": Param("int", 0, 10_000_000, none_ok=True,
@@ -466,6 +501,12 @@ class ACOPlanner(RoutePlannerBase):
         "scale_nodes": Param("int", 0, 10**9, doc="iterations scale by (scale_nodes / n)^2 on larger graphs (0: off)"),
         "exchange": Param("bool", none_ok=True,
                           doc="segment exchanges (3-opt) in the local search (none: by graph size)"),
+        "ruin": Param("float", 0.0, 1.0, none_ok=True,
+                      doc="share of the kicks that are ruin-and-recreate cluster kicks (none: by graph size)"),
+        "ruin_strength": Param("float", 0.0, 1.0, lo_open=True,
+                               doc="cluster size of a ruin-and-recreate kick, as a fraction of the route"),
+        "large_iterations": Param("int", 1, 10_000_000, none_ok=True,
+                                  doc="the work budget on large graphs (none: iterations, scaled by scale_nodes)"),
     }
 
     @classmethod
@@ -502,8 +543,11 @@ class ACOPlanner(RoutePlannerBase):
         return cfg
 
     def iteration_budget(self, n: int) -> int:
-        """The iterations a graph of n nodes gets: ``iterations``, scaled by
-        (scale_nodes / n)**2 on graphs above ``scale_nodes`` nodes when it is set."""
+        """The iterations a graph of n nodes gets: ``large_iterations`` on a large graph when
+        it is set, else ``iterations``, scaled by (scale_nodes / n)**2 on graphs above
+        ``scale_nodes`` nodes when that is set."""
+        if self.large_iterations is not None and self.settings(n)["size_class"] == "large":
+            return int(self.large_iterations)
         if self.scale_nodes > 0 and n > self.scale_nodes:
             return max(1, int(self.iterations * (self.scale_nodes / n) ** 2))
         return int(self.iterations)
@@ -543,7 +587,7 @@ class ACOPlanner(RoutePlannerBase):
             if not paper:
                 tau *= 0.5
                 deposit(tau, warm, tau_max * 0.5, data.symmetric)
-        if not paper and self.ls_ants > 0:
+        if not paper and cfg["ls_ants"] > 0:
             best = self._local_search(data, best, term, cfg)
         colony = _Colony(data=data, cfg=cfg, paper=paper, eta=eta, cand=cand, tau=tau, tau_max=tau_max,
                          tau_min=tau_min, alpha=float(self.alpha), beta=float(cfg["beta"]))
@@ -620,7 +664,7 @@ class ACOPlanner(RoutePlannerBase):
         (``ls_ants`` of them, improved by local search; the paper: the best ant)."""
         improved_routes = []
         seen = set()
-        n_ls = 1 if colony.paper else max(1, self.ls_ants)
+        n_ls = 1 if colony.paper else max(1, colony.cfg["ls_ants"])
         for a in order:
             if len(improved_routes) >= n_ls or not ok[a]:
                 break
@@ -629,7 +673,7 @@ class ACOPlanner(RoutePlannerBase):
             if k in seen:
                 continue
             seen.add(k)
-            if not colony.paper and self.ls_ants > 0:
+            if not colony.paper and colony.cfg["ls_ants"] > 0:
                 r = self._improve(colony, r, term)
             improved_routes.append(r)
         it_route = it_key = None
@@ -653,10 +697,14 @@ class ACOPlanner(RoutePlannerBase):
         """Iterated local search: kick the walk's current route and re-optimise,
         up to ``kicks`` times; the walk moves on to equal or slightly worse
         routes (``accept_worse``) to leave a basin. Whether the incumbent improved."""
-        for _ in range(self.kicks):
+        for _ in range(colony.cfg["kicks"]):
             if term.expired():
                 break
-            r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength, granular=colony.cfg["granular"])
+            if colony.cfg["ruin"] > 0 and rng.random() < colony.cfg["ruin"]:
+                r = ruin.ruin_kick(colony.data, colony.walk, rng, self.ruin_strength)
+            else:
+                r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength,
+                                  granular=colony.cfg["granular"])
             r = self._local_search(colony.data, r, term, colony.cfg)
             rt, rs = route_data.seq_time(colony.data, r), route_data.seq_score(colony.data, r)
             kr = colony.key(r, rt, rs)
@@ -664,9 +712,23 @@ class ACOPlanner(RoutePlannerBase):
                 colony.best, colony.best_key, colony.best_t, colony.best_s = r, kr, rt, rs
                 colony.walk, colony.walk_s = r, rs
                 return True
-            if rs >= colony.walk_s - self.accept_worse * abs(colony.best_s) - EPS and tuple(r) != tuple(colony.walk):
+            if self._walk_accepts(colony, r, rt, rs):
                 colony.walk, colony.walk_s = r, rs
         return False
+
+    @staticmethod
+    def _walk_accepts(colony: "_Colony", r, rt: float, rs: float) -> bool:
+        """Whether the walk moves on to the kicked route ``r`` (time rt s, score rs): a
+        different route at most ``accept_worse`` of the best score worse; with
+        ``accept_worse`` 0, a better one or one of the same score that is not longer (a
+        walk over equal scores would otherwise drift to ever longer routes)."""
+        if tuple(r) == tuple(colony.walk):
+            return False
+        tol = colony.cfg["accept_worse"] * abs(colony.best_s)
+        if tol > 0:
+            return rs >= colony.walk_s - tol - EPS
+        return rs > colony.walk_s + EPS or (
+            rs >= colony.walk_s - EPS and rt <= route_data.seq_time(colony.data, colony.walk) + EPS)
 
     def _track_stall(self, colony: "_Colony", improved: bool) -> None:
         """Iterations without a better route; a MAX-MIN restart after
