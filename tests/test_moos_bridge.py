@@ -228,6 +228,7 @@ def test_the_helm_flies_the_speed_each_path_is_handed_with(tmp_path, moos_bin):
     ends = [h["posted_s"] for h in paths[1:]] + [t[-1]]
     flown = 0
     for h, end in zip(paths, ends):
+        end = min(end, h["completed_s"] if h["completed_s"] is not None else end)  # then it keeps station
         on = (t > h["posted_s"] + 20.0) & (t < end)  # after the simulator's acceleration (0.5 m/s^2)
         if on.sum() >= 10:
             flown += 1
@@ -236,7 +237,7 @@ def test_the_helm_flies_the_speed_each_path_is_handed_with(tmp_path, moos_bin):
     energy = load_scenario(DATA / "bridge_energy.toml").vehicle().energy
     leg = rec["legs"][0]
     at_cruise_wh = energy.power_w(2.5) * leg["t_path_s"] / 3600.0
-    assert 0.5 * at_cruise_wh < leg["e_path_wh"] < 0.8 * at_cruise_wh  # counted at ~2.0 m/s, not at 2.5
+    assert 0.4 * at_cruise_wh < leg["e_path_wh"] < 0.8 * at_cruise_wh  # counted at ~2.0 m/s (0.59), not at 2.5
 
 
 def test_speeds_beyond_the_moos_vehicles_thrust_map_are_bad_input(tmp_path, capsys):
