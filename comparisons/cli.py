@@ -296,8 +296,7 @@ def _compile_before_workers(spec) -> None:
     if spec.kind != "local" or spec.workers < 2:
         return
     first_run_notice(("path", "route"))
-    if kernel_workers.start(2):
-        kernel_workers.wait()
+    kernel_workers.fill_cache(2)
 
 
 def _run_jobs(args, req: _Sweep, jobs, store, meta: dict) -> int:

@@ -33,7 +33,7 @@ import subprocess
 import sys
 import time
 
-__all__ = ["SHARES", "start", "wait", "workers_from_env", "warm_share"]
+__all__ = ["SHARES", "start", "wait", "fill_cache", "workers_from_env", "warm_share"]
 
 _PHYSICS = "models._compiled_physics"
 
@@ -143,6 +143,16 @@ def wait() -> None:
     """Until every worker :func:`start` launched has ended (its kernels are then in the cache)."""
     for p in _WORKERS:
         p.wait()
+
+
+def fill_cache(n_workers: int = 2) -> int:
+    """Before other processes start that would each compile the same kernels into an empty cache at once
+    (a test session's or a sweep's workers): compile them in ``n_workers`` compile workers and wait for
+    them; how many ran (0: warm cache)."""
+    started = start(n_workers)
+    if started:
+        wait()
+    return started
 
 
 def _stop_workers() -> None:

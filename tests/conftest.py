@@ -44,8 +44,7 @@ def pytest_configure(config):
         return
     from mission import kernel_workers
 
-    kernel_workers.start(2)
-    kernel_workers.wait()
+    kernel_workers.fill_cache(2)
 
 
 @pytest.fixture(autouse=True)
