@@ -59,7 +59,14 @@ Two variants:
   Smaller graphs (TOM-P's 50 waypoints, the classic sets) keep the
   full neighbourhoods: there they are cheap and find the optimum more often
   (on the default mission's TOM-P problem the large-graph settings reach the
-  MILP optimum in 5 of 20 seeds, the small-graph ones in 15).
+  MILP optimum in 5 of 20 seeds, the small-graph ones in 15). On a small
+  graph whose prizes are all on nodes (no edge weights: the orienteering
+  benchmarks) the colony's routes are soon good tours of their nodes and the
+  search is again about which nodes to visit: the walk gets 10 kicks in an
+  iteration that did not improve, half of them ruin-and-recreate kicks of about
+  a tenth of the route (a few nodes); on TOM-P's problems, whose tasks are
+  edges, those kicks find the optimum less often, so these keep 2 scattered
+  kicks.
 
 The search depends only on the seed and the work (iterations, ants,
 kicks): the termination's wall-clock cap is checked between iterations,
@@ -87,19 +94,28 @@ from planners.route.data import EPS, RouteData, np_sum
 
 VARIANTS = ("mmas", "paper")
 
-#: values of the parameters left at None, per (variant, graph size): "large" is
+#: values of the parameters left at None, per (variant, size class): "large" is
 #: ``mmas`` on more than ``large_graph`` nodes (candidate lists in the colony, the
-#: granular local search, a greedier heuristic without decay, longer restarts)
+#: granular local search, a greedier heuristic without decay, longer restarts);
+#: "small-nodes" is ``mmas`` up to ``large_graph`` nodes on a problem whose prizes are
+#: all on nodes (no edge weights: the orienteering benchmarks), where what decides the
+#: score is which nodes the route visits, so the walk gets more kicks and half of them
+#: are ruin-and-recreate kicks of a few nodes; "small" (TOM-P's tasks on edges) keeps
+#: the colony's own settings, where those kicks do not help (on the default mission's
+#: TOM-P problem they find the MILP optimum in fewer seeds and cost more)
 DEFAULTS = {
     ("paper", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
                          "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.0,
-                         "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
+                         "ruin_strength": 0.03, "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
     ("mmas", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
                         "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.0,
-                         "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
+                        "ruin_strength": 0.03, "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
+    ("mmas", "small-nodes"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
+                              "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.5,
+                              "ruin_strength": 0.1, "ls_ants": 3, "kicks": 10, "accept_worse": 0.02},
     ("mmas", "large"): {"beta": 2.5, "decay": 1.0, "candidates": 15, "restart_after": 50, "or_opt": "granular",
                         "granular": True, "stop_after": 0, "exchange": True, "ruin": 0.5,
-                        "ls_ants": 1, "kicks": 20, "accept_worse": 0.0},
+                        "ruin_strength": 0.03, "ls_ants": 1, "kicks": 20, "accept_worse": 0.0},
 }
 
 
@@ -372,7 +388,8 @@ class ACOPlanner(RoutePlannerBase):
     ls_ants : ants improved by local search per iteration ("mmas"; 0: none;
         default 3, on large graphs 1).
     kicks : iterated-local-search kicks of the walk's route in an iteration
-        that did not improve the best ("mmas"; default 2, on large graphs 20).
+        that did not improve the best ("mmas"; default 2, on large graphs 20, on
+        small graphs whose prizes are all on nodes 10).
     kick_strength : fraction of the route's nodes a kick drops (or adds).
     accept_worse : the kicks' walk continues from a route up to this fraction of
         the best score worse than its current one ("mmas"; default 0.02, on
@@ -382,9 +399,10 @@ class ACOPlanner(RoutePlannerBase):
         cluster of unvisited nodes, or remove a cluster of visited nodes and
         refill the time with others), the rest the scattered kicks of
         :func:`planners.route.moves.perturb` ("mmas"; default 0, on large
-        graphs 0.5).
+        graphs and on small graphs whose prizes are all on nodes 0.5).
     ruin_strength : a cluster kick's size, as a fraction of the route's nodes
-        (times a uniform draw in [0.5, 1.5], at least 2 nodes).
+        (times a uniform draw in [0.5, 1.5], at least 2 nodes; default 0.03, on
+        small graphs with node prizes only 0.1: a few nodes of a short route).
     large_iterations : the work budget (iterations) on graphs above
         ``large_graph`` nodes, not scaled (default: ``iterations``, scaled as
         ``scale_nodes`` says): a large graph's iteration costs more (about
@@ -428,7 +446,9 @@ class ACOPlanner(RoutePlannerBase):
              "parameters at None follow the graph's size (up to / above large_graph nodes): beta 0.9 / 2.5, "
              "decay 0.99 / 1, candidates 0 / 15, restart_after 25 / 50, stop_after 50 / 0, or_opt off / granular, "
              "granular false / true, exchange false / true, ls_ants 3 / 1, kicks 2 / 20, accept_worse 0.02 / 0, "
-             "ruin 0 / 0.5 (the paper variant: the first values)")
+             "ruin 0 / 0.5, ruin_strength 0.03 (the paper variant: the first values); on graphs up to "
+             "large_graph nodes whose prizes are all on nodes (no edge weights) kicks 10, ruin 0.5, "
+             "ruin_strength 0.1")
 
     def __init__(self, variant: str = "mmas", iterations: int = 100, ants: int = 70, tau0: float = 1.5,
                  alpha: float = 1.5, beta: float | None = None, decay: float | None = None, rho: float = 0.1,
@@ -437,7 +457,7 @@ class ACOPlanner(RoutePlannerBase):
                  restart_after: int | None = None, stop_after: int | None = None, or_opt: str | None = None,
                  granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
                  scale_nodes: int = 0, exchange: bool | None = None, ruin: float | None = None,
-                 ruin_strength: float = 0.03, large_iterations: int | None = None):
+                 ruin_strength: float | None = None, large_iterations: int | None = None):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -503,8 +523,9 @@ class ACOPlanner(RoutePlannerBase):
                           doc="segment exchanges (3-opt) in the local search (none: by graph size)"),
         "ruin": Param("float", 0.0, 1.0, none_ok=True,
                       doc="share of the kicks that are ruin-and-recreate cluster kicks (none: by graph size)"),
-        "ruin_strength": Param("float", 0.0, 1.0, lo_open=True,
-                               doc="cluster size of a ruin-and-recreate kick, as a fraction of the route"),
+        "ruin_strength": Param("float", 0.0, 1.0, lo_open=True, none_ok=True,
+                               doc="cluster size of a ruin-and-recreate kick, as a fraction of the route "
+                                   "(none: by graph size and problem)"),
         "large_iterations": Param("int", 1, 10_000_000, none_ok=True,
                                   doc="the work budget on large graphs (none: iterations, scaled by scale_nodes)"),
     }
@@ -517,20 +538,24 @@ class ACOPlanner(RoutePlannerBase):
         """The ants' walk and the local-search kernels this graph's settings run (a small graph:
         no granular moves)."""
         try:
-            cfg = self.settings(int(problem.n))
+            cfg = self.settings(int(problem.n), node_prizes=not np.any(problem.edge_weight))
         except (AttributeError, TypeError, ValueError, KeyError):  # a bad problem or parameter: plan() says so
             return
         if self.variant == "paper":
             warm_up(("plain",))
             return
         or_opt = {"off": False, "full": True}.get(cfg["or_opt"], cfg["or_opt"])
-        warm_up(moves.local_search_kernels(or_opt, self.gap_pairs, cfg["granular"], cfg["exchange"]))
+        kernels = moves.local_search_kernels(or_opt, self.gap_pairs, cfg["granular"], cfg["exchange"])
+        warm_up(kernels | ruin.KERNELS if cfg["ruin"] > 0 else kernels)
 
     # ------------------------------------------------------------------ helpers
-    def settings(self, n: int) -> dict:
-        """The values used on a graph of n nodes: the parameters given, else
-        :data:`DEFAULTS` of the variant and the graph's size class."""
+    def settings(self, n: int, node_prizes: bool = False) -> dict:
+        """The values used on a graph of n nodes (``node_prizes``: a problem without edge
+        weights): the parameters given, else :data:`DEFAULTS` of the variant and the
+        problem's size class."""
         size = "large" if (self.variant == "mmas" and n > self.large_graph) else "small"
+        if size == "small" and node_prizes and self.variant == "mmas":
+            size = "small-nodes"
         cfg = dict(DEFAULTS[(self.variant, size)])
         for k in cfg:
             v = getattr(self, k)
@@ -575,7 +600,7 @@ class ACOPlanner(RoutePlannerBase):
         paper = self.variant == "paper"
         n = data.n
         eta = heuristic_matrix(data)
-        cfg = self.settings(n)
+        cfg = self.settings(n, node_prizes=not data.has_weights)
         cand = None if (paper or cfg["candidates"] <= 0) else candidate_lists(eta, cfg["candidates"])
         tau_max = float(self.tau0)
         tau_min = 1e-12 if paper else mmas_tau_min(tau_max, n, self.p_best)
@@ -701,7 +726,7 @@ class ACOPlanner(RoutePlannerBase):
             if term.expired():
                 break
             if colony.cfg["ruin"] > 0 and rng.random() < colony.cfg["ruin"]:
-                r = ruin.ruin_kick(colony.data, colony.walk, rng, self.ruin_strength)
+                r = ruin.ruin_kick(colony.data, colony.walk, rng, colony.cfg["ruin_strength"])
             else:
                 r = moves.perturb(colony.data, colony.walk, rng, self.kick_strength,
                                   granular=colony.cfg["granular"])

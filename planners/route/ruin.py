@@ -31,7 +31,11 @@ import numpy as np
 from planners.route import moves, three_opt
 from planners.route.data import RouteData, is_feasible
 
-__all__ = ["cluster_swap", "cluster_ruin", "ruin_kick"]
+__all__ = ["cluster_swap", "cluster_ruin", "ruin_kick", "KERNELS"]
+
+#: the :data:`planners.route.moves.LOCAL_SEARCH_KERNELS` the kicks run (granular 2-opt and
+#: insertion, the segment exchange, the drop), for a planner's warm-up
+KERNELS = frozenset({"plain", "granular", "exchange"})
 
 
 def _cluster(data: RouteData, centre: int, pool: np.ndarray, size: int) -> np.ndarray:
