@@ -259,6 +259,14 @@ def test_aco_switches_to_the_large_graph_settings_above_the_threshold():
     assert ACOPlanner(large_graph=10).settings(50)["granular"]
     assert ACOPlanner(candidates=0, granular=False).settings(400)["candidates"] == 0
     assert not ACOPlanner(variant="paper").settings(400)["granular"]
+    # prizes on nodes only (no edge weights): a small graph's walk gets more kicks, half of them cluster kicks
+    nodes = a.settings(50, node_prizes=True)
+    assert nodes["size_class"] == "small-nodes" and nodes["kicks"] == 10 and nodes["ruin"] == 0.5
+    assert {k: nodes[k] for k in DEFAULTS[("mmas", "small")] if k not in ("kicks", "ruin", "ruin_strength")} == \
+        {k: small[k] for k in DEFAULTS[("mmas", "small")] if k not in ("kicks", "ruin", "ruin_strength")}
+    assert a.settings(151, node_prizes=True)["size_class"] == "large"
+    assert ACOPlanner(variant="paper").settings(50, node_prizes=True)["size_class"] == "small"
+    assert ACOPlanner(kicks=3, ruin_strength=0.2).settings(50, node_prizes=True)["kicks"] == 3
 
 
 def test_candidate_lists_of_the_colony():

@@ -176,6 +176,18 @@ def test_aco_reaches_known_optimum(rel):
     assert r.feasible and r.score >= known_value(path).value - 1e-9
 
 
+@needs_data
+def test_aco_finds_the_proven_optimum_of_a_node_prize_graph_by_its_ruin_kicks():
+    # brazil58-gen1: 58 nodes, every prize 1; milp proves 46 (about 11 s of CPU). The colony's 45-node
+    # routes are good tours of their nodes (12346 of 12698 s; no node fits in at less than 479 s): a 46th
+    # takes another choice of nodes, which the walk's ruin-and-recreate kicks on a node-prize graph find
+    # within the 60 iterations (before them, with 2 scattered kicks, these seeds stopped at 45)
+    p = load_instance(DATA_ROOT / "oplib/instances/gen1/brazil58-gen1-50.oplib")
+    for seed in (1, 2, 3):
+        r = make("route", "aco:iterations=60").plan(p, Termination(wall_s=60), seed=seed)
+        assert r.feasible and r.score == 46.0 and r.info["settings"]["size_class"] == "small-nodes"
+
+
 def test_unreachable_end_is_a_clear_status_for_heuristics():
     p = RouteProblem(travel_time=np.full((5, 5), 10.0), time_budget_s=5.0, start=0, end=4)
     for spec in ("aco", "aco:variant=paper", "greedy"):
