@@ -64,9 +64,9 @@ Two variants:
   benchmarks) the colony's routes are soon good tours of their nodes and the
   search is again about which nodes to visit: the walk gets 10 kicks in an
   iteration that did not improve, half of them ruin-and-recreate kicks of about
-  a tenth of the route (a few nodes); on TOM-P's problems, whose tasks are
-  edges, those kicks find the optimum less often, so these keep 2 scattered
-  kicks.
+  a tenth of the route (a few nodes). TOM-P's problems (tasks on edges, a
+  dozen calls per mission) keep 2 scattered kicks: there the extra kicks cost
+  2.3 times the CPU for one more of 20 seeds at the MILP optimum.
 
 The search depends only on the seed and the work (iterations, ants,
 kicks): the termination's wall-clock cap is checked between iterations,
@@ -94,6 +94,10 @@ from planners.route.data import EPS, RouteData, np_sum
 
 VARIANTS = ("mmas", "paper")
 
+#: the small graphs' values (see DEFAULTS)
+_SMALL = {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off", "granular": False,
+          "stop_after": 50, "exchange": False, "ruin": 0.0, "ruin_strength": 0.03, "ls_ants": 3, "kicks": 2,
+          "accept_worse": 0.02}
 #: values of the parameters left at None, per (variant, size class): "large" is
 #: ``mmas`` on more than ``large_graph`` nodes (candidate lists in the colony, the
 #: granular local search, a greedier heuristic without decay, longer restarts);
@@ -101,18 +105,13 @@ VARIANTS = ("mmas", "paper")
 #: all on nodes (no edge weights: the orienteering benchmarks), where what decides the
 #: score is which nodes the route visits, so the walk gets more kicks and half of them
 #: are ruin-and-recreate kicks of a few nodes; "small" (TOM-P's tasks on edges) keeps
-#: the colony's own settings, where those kicks do not help (on the default mission's
-#: TOM-P problem they find the MILP optimum in fewer seeds and cost more)
+#: 2 scattered kicks: the mission calls it a dozen times, and on the default mission's
+#: TOM-P problem the "small-nodes" values cost 2.3 times the CPU for 18 instead of 17
+#: of 20 seeds at the MILP optimum
 DEFAULTS = {
-    ("paper", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                         "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.0,
-                         "ruin_strength": 0.03, "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
-    ("mmas", "small"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                        "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.0,
-                        "ruin_strength": 0.03, "ls_ants": 3, "kicks": 2, "accept_worse": 0.02},
-    ("mmas", "small-nodes"): {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off",
-                              "granular": False, "stop_after": 50, "exchange": False, "ruin": 0.5,
-                              "ruin_strength": 0.1, "ls_ants": 3, "kicks": 10, "accept_worse": 0.02},
+    ("paper", "small"): dict(_SMALL),
+    ("mmas", "small"): dict(_SMALL),
+    ("mmas", "small-nodes"): {**_SMALL, "kicks": 10, "ruin": 0.5, "ruin_strength": 0.1},
     ("mmas", "large"): {"beta": 2.5, "decay": 1.0, "candidates": 15, "restart_after": 50, "or_opt": "granular",
                         "granular": True, "stop_after": 0, "exchange": True, "ruin": 0.5,
                         "ruin_strength": 0.03, "ls_ants": 1, "kicks": 20, "accept_worse": 0.0},
