@@ -504,7 +504,7 @@ class ACOPlanner(RoutePlannerBase):
         "ls_ants": Param("int", 0, 100_000, none_ok=True,
                          doc="ants improved by local search per iteration (none: by graph size)"),
         "kicks": Param("int", 0, 10_000, none_ok=True,
-                       doc="iterated-local-search kicks per non-improving iteration (none: by graph size)"),
+                       doc="iterated-local-search kicks per non-improving iteration (none: by graph size and problem)"),
         "kick_strength": Param("float", 0.0, 1.0, lo_open=True, doc="fraction of the route a kick changes"),
         "accept_worse": Param("float", 0.0, 1.0, none_ok=True,
                               doc="how much worse (fraction) a kicked walk may move (none: by graph size)"),
@@ -521,7 +521,8 @@ class ACOPlanner(RoutePlannerBase):
         "exchange": Param("bool", none_ok=True,
                           doc="segment exchanges (3-opt) in the local search (none: by graph size)"),
         "ruin": Param("float", 0.0, 1.0, none_ok=True,
-                      doc="share of the kicks that are ruin-and-recreate cluster kicks (none: by graph size)"),
+                      doc="share of the kicks that are ruin-and-recreate cluster kicks "
+                          "(none: by graph size and problem)"),
         "ruin_strength": Param("float", 0.0, 1.0, lo_open=True, none_ok=True,
                                doc="cluster size of a ruin-and-recreate kick, as a fraction of the route "
                                    "(none: by graph size and problem)"),
