@@ -3,7 +3,11 @@ results whichever BLAS kernels OpenBLAS picks (``OPENBLAS_CORETYPE``: what
 other machines' CPUs select), whichever variants of its maths functions the C
 library picks (``GLIBC_TUNABLES`` turning off AVX2 and FMA, as on a CPU without
 them: glibc's exp, expm1, atan2 and tan then round differently, so the kernels
-use :mod:`models._det_math` instead) and with one or two kernel threads.
+use :mod:`models._det_math` instead), whichever SIMD kernels numpy dispatches
+(``NPY_DISABLE_CPU_FEATURES``: without AVX-512 numpy's own exp, expm1, log,
+power, arctan2, tan, arcsin... round differently in 0.5-10 % of values, so what
+feeds a decision uses :mod:`models.det_numpy` instead) and with one or two
+kernel threads.
 
 Each configuration runs in its own process (the BLAS kernel is chosen when the
 library loads). Excepted, by design: the internals of IPOPT (casadi) and of
@@ -99,14 +103,21 @@ print(json.dumps(out))
 
 #: glibc's CPU features turned off: its maths functions take their variants without FMA
 NO_FMA = "glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-AVX2,-FMA"
+#: numpy's dispatch targets (numpy 2.4: ``numpy._core._multiarray_umath.__cpu_dispatch__``) a Haswell lacks
+#: (AVX-512) and those a Nehalem lacks too (AVX2, FMA3: X86_V3); numpy reads this when it is imported
+NPY_NO_AVX512 = "X86_V4 AVX512_ICL AVX512_SPR"
+NPY_NO_AVX2 = "X86_V3 " + NPY_NO_AVX512
 
 
 def _run(coretype: str | None, threads: int, no_fma: bool = False) -> subprocess.Popen:
+    """The probe in a process that sees the CPU as a ``coretype`` would (OpenBLAS's kernel, numpy's SIMD
+    targets; ``no_fma``: glibc's variants without AVX2 and FMA, numpy's too); None: this host's own."""
     env = dict(os.environ, PYTHONPATH=str(REPO), SYNCHRON_THREADS=str(threads))
-    env.pop("OPENBLAS_CORETYPE", None)
-    env.pop("GLIBC_TUNABLES", None)
+    for name in ("OPENBLAS_CORETYPE", "GLIBC_TUNABLES", "NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES"):
+        env.pop(name, None)
     if coretype:
         env["OPENBLAS_CORETYPE"] = coretype
+        env["NPY_DISABLE_CPU_FEATURES"] = NPY_NO_AVX2 if no_fma else NPY_NO_AVX512
     if no_fma:
         env["GLIBC_TUNABLES"] = NO_FMA
     return subprocess.Popen([sys.executable, "-c", _PROBE], cwd=REPO, env=env, stdout=subprocess.PIPE,
@@ -114,7 +125,8 @@ def _run(coretype: str | None, threads: int, no_fma: bool = False) -> subprocess
 
 
 def test_planners_and_a_mission_do_not_depend_on_the_blas_kernel_the_maths_library_or_the_threads():
-    # a Nehalem has neither AVX2 nor FMA: its OpenBLAS kernel and glibc's variants without FMA together
+    # as on a Haswell (AVX2 and FMA, no AVX-512) and a Nehalem (neither: OpenBLAS's kernel, numpy's SIMD
+    # targets and glibc's variants without FMA together); this host has AVX-512 (numpy's default kernels)
     configs = [(None, 1, False), ("Haswell", 2, False), ("Nehalem", 1, True), ("Nehalem", 2, True)]
     procs = [_run(*c) for c in configs]
     results = []
@@ -131,4 +143,5 @@ def test_planners_and_a_mission_do_not_depend_on_the_blas_kernel_the_maths_libra
 
 def _say(config) -> str:
     core, threads, no_fma = config
-    return f"OPENBLAS_CORETYPE={core}, {threads} threads" + (f", GLIBC_TUNABLES={NO_FMA}" if no_fma else "")
+    npy = "" if core is None else f", NPY_DISABLE_CPU_FEATURES={NPY_NO_AVX2 if no_fma else NPY_NO_AVX512}"
+    return f"OPENBLAS_CORETYPE={core}, {threads} threads" + npy + (f", GLIBC_TUNABLES={NO_FMA}" if no_fma else "")
