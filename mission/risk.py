@@ -46,6 +46,7 @@ has the validation; ``python -m comparisons.risk_tail`` repeats it).
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import dataclass
 
@@ -104,13 +105,14 @@ GAIN_NODES = np.arange(-8.0, 8.5, 1.0)
 _Z_FINE = np.linspace(-8.0, 8.0, 641)
 
 
+@functools.cache
 def _gain_weights() -> np.ndarray:
-    """Trapezoid weights of the standard normal density on ``_Z_FINE`` (sum 1)."""
-    w = stats.norm.pdf(_Z_FINE) * np.gradient(_Z_FINE)
+    """Trapezoid weights of the standard normal density on ``_Z_FINE`` (sum 1; the density by
+    :mod:`models.det_numpy`'s exp, as scipy's by numpy's would round by the CPU)."""
+    from models import det_numpy  # (numba: loaded when a guard first needs it)
+
+    w = det_numpy.exp(-0.5 * _Z_FINE * _Z_FINE) / math.sqrt(2.0 * math.pi) * np.gradient(_Z_FINE)
     return w / w.sum()
-
-
-_W_FINE = _gain_weights()
 
 
 def _gain_law(z_max: float) -> tuple[np.ndarray, np.ndarray]:
@@ -119,9 +121,10 @@ def _gain_law(z_max: float) -> tuple[np.ndarray, np.ndarray]:
     probability above it (the strongest truth the measured map allows:
     :meth:`models.uncertainty.Uncertainty.gain_z_max`); sum 1."""
     if not z_max < _Z_FINE[-1]:
-        return _Z_FINE, _W_FINE
+        return _Z_FINE, _gain_weights()
     below = _Z_FINE < z_max
-    return np.r_[_Z_FINE[below], z_max], np.r_[_W_FINE[below], max(1.0 - float(_W_FINE[below].sum()), 0.0)]
+    w = _gain_weights()
+    return np.r_[_Z_FINE[below], z_max], np.r_[w[below], max(1.0 - float(w[below].sum()), 0.0)]
 
 
 def home_estimate(sums, remaining_s: float, risk: float, extra_var_s2: float = 0.0, gain=None,

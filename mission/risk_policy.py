@@ -60,10 +60,12 @@ def evidence_factor(flown, noise: float = LEG_NOISE, min_leg_s: float = 120.0, z
     legs = [(tp, te) for tp, te in flown if np.isfinite(tp) and np.isfinite(te) and te >= min_leg_s and tp > 0]
     if not legs:
         return 1.0
+    from models import det_numpy  # (numba: loaded when the evidence is first weighed)
+
     tp, w = (np.array(v, float) for v in zip(*legs))
-    b = weighted_sum(w, np.log(tp / w)) / float(w.sum())
+    b = weighted_sum(w, det_numpy.log(tp / w)) / float(w.sum())  # (numpy's log rounds by the CPU)
     se = noise * math.sqrt(weighted_sum(w, w)) / float(w.sum())
-    return float(np.exp(b)) if b > z * se else 1.0
+    return det_numpy.exp(b) if b > z * se else 1.0
 
 
 class MissionRisk:

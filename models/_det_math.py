@@ -12,6 +12,10 @@ contraction into FMA and no reassociation), each within 3 ulp of the exact
 value on the ranges the kernels use (tests/test_det_math.py measures it).
 
 - :func:`exp_neg` (x <= 0): Cody-Waite reduction by ln 2, degree-13 Taylor;
+  :func:`exp` the same for any x (the scale by 2**n split where it would
+  overflow or underflow);
+- :func:`log` (x > 0): fdlibm's reduction to sqrt(1/2) <= m < sqrt(2) and its
+  polynomial in s = (m - 1) / (m + 1) (within 1 ulp);
 - :func:`expm1_neg` (x <= 0): a degree-18 Taylor series above -1/2 (full
   relative precision near 0), ``exp_neg(x) - 1`` below;
 - :func:`atan2`: Cephes' rational ``atan`` (S. L. Moshier) on the reduced
@@ -28,12 +32,13 @@ from llvmlite import ir as lir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["exp_neg", "expm1_neg", "atan2", "tan", "source_digest", "DEPENDENTS"]
+__all__ = ["exp_neg", "exp", "expm1_neg", "log", "atan2", "tan", "source_digest", "DEPENDENTS"]
 
 #: the kernel modules that compile these functions into theirs: numba's cache notices a change only in
 #: the file of the function it compiled, so each of them states :func:`source_digest` as ``DET_MATH_DIGEST``
 #: (tests/test_det_math.py holds them equal) and a change here changes them, and their cached code
-DEPENDENTS = ("models._compiled_physics", "models._lamb_kernel", "planners.path._compiled_firefly")
+DEPENDENTS = ("models._compiled_physics", "models._lamb_kernel", "planners.path._compiled_firefly",
+              "models.det_numpy")
 
 _LOG2E = 1.4426950408889634
 _LN2_HI = 6.93147180369123816490e-01  # ln 2 split so that n * _LN2_HI is exact (Cody-Waite)
@@ -47,6 +52,9 @@ _PIO2_HI = 1.5707963267341256  # pi / 2 split likewise
 _PIO2_LO = 6.077100506506192e-11
 _T3P8 = 2.414213562373095  # tan(3 pi / 8)
 _MOREBITS = 6.123233995736766e-17  # pi / 2 - _PIO2
+_SQRT_HALF = 0.7071067811865476
+_LG = (6.666666666666735130e-01, 3.999999999940941908e-01, 2.857142874366239149e-01, 2.222219843214978396e-01,
+       1.818357216161805012e-01, 1.531383769920937332e-01, 1.479819860511658591e-01)  # fdlibm's e_log.c Lg1..7
 
 
 def source_digest() -> str:
@@ -78,6 +86,53 @@ def exp_neg(x):
     r = (x - nf * _LN2_HI) - nf * _LN2_LO
     p = 1.0 + r * (1.0 + r * (0.5 + r * (0.16666666666666666 + r * (0.041666666666666664 + r * (0.008333333333333333 + r * (0.001388888888888889 + r * (0.0001984126984126984 + r * (2.48015873015873e-05 + r * (2.7557319223985893e-06 + r * (2.755731922398589e-07 + r * (2.505210838544172e-08 + r * (2.08767569878681e-09 + r * (1.6059043836821613e-10)))))))))))))  # noqa: E501
     return p * _int_bits_as_float((np.int64(nf) + 1023) << 52)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def exp(x):
+    """exp(x) for any float x within 1 ulp (0 below -745.2, inf above
+    709.79, NaN for NaN): :func:`exp_neg`'s reduction and polynomial, the
+    scale 2**n applied in two exact steps where n is near the exponent's ends."""
+    if x != x:
+        return x
+    if x > 709.782712893384:
+        return math.inf
+    if x < -745.2:
+        return 0.0
+    nf = math.floor(x * _LOG2E + 0.5)
+    r = (x - nf * _LN2_HI) - nf * _LN2_LO
+    p = 1.0 + r * (1.0 + r * (0.5 + r * (0.16666666666666666 + r * (0.041666666666666664 + r * (0.008333333333333333 + r * (0.001388888888888889 + r * (0.0001984126984126984 + r * (2.48015873015873e-05 + r * (2.7557319223985893e-06 + r * (2.755731922398589e-07 + r * (2.505210838544172e-08 + r * (2.08767569878681e-09 + r * (1.6059043836821613e-10)))))))))))))  # noqa: E501
+    n = np.int64(nf)
+    if n > 1000:
+        return p * _int_bits_as_float((n - 512 + 1023) << 52) * 1.3407807929942597e154  # 2**512
+    if n < -1000:
+        return p * _int_bits_as_float((n + 512 + 1023) << 52) * 7.458340731200207e-155  # 2**-512
+    return p * _int_bits_as_float((n + 1023) << 52)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def log(x):
+    """The natural logarithm within 1 ulp (fdlibm's e_log.c): x = 2**k m with
+    sqrt(1/2) <= m < sqrt(2) (``frexp``, exact), f = m - 1 (exact), s = f /
+    (2 + f), log(1 + f) = f - (f^2/2 - s (f^2/2 + R(s^2))); -inf at 0, NaN
+    below 0 and for NaN, inf at inf."""
+    if not x > 0.0:
+        return -math.inf if x == 0.0 else math.nan
+    if x == math.inf:
+        return x
+    m, e = math.frexp(x)
+    if m < _SQRT_HALF:
+        m = m + m
+        e -= 1
+    f = m - 1.0
+    dk = float(e)
+    s = f / (2.0 + f)
+    z = s * s
+    w = z * z
+    t1 = w * (_LG[1] + w * (_LG[3] + w * _LG[5]))
+    t2 = z * (_LG[0] + w * (_LG[2] + w * (_LG[4] + w * _LG[6])))
+    hfsq = 0.5 * f * f
+    return dk * _LN2_HI - ((hfsq - (s * (hfsq + (t2 + t1)) + dk * _LN2_LO)) - f)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

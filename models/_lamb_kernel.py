@@ -16,9 +16,9 @@ from models._det_math import exp_neg, expm1_neg
 
 #: :func:`models._det_math.source_digest` when these kernels were last compiled against it (numba's cache
 #: notices a change only in this file: a change there must change this line; tests/test_det_math.py)
-DET_MATH_DIGEST = "88bd5224a358"
+DET_MATH_DIGEST = "54d12ef36149"
 
-__all__ = ["lamb_field"]
+__all__ = ["lamb_field", "lamb_steady"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -97,7 +97,36 @@ def lamb_field(x, y, z, t, time_table, period, layer_table, z0, dz, gamma, out):
     return out
 
 
+@njit(cache=True, error_model="numpy")
+def lamb_steady(x, y, cx, cy, strength, radius, gamma, u, v, w):
+    """Velocity (m/s, added into ``u, v, w`` (P,)) of steady Lamb-Oseen vortices
+    without depth layers at points ``x, y`` (P,) m: centres ``cx, cy`` (n,) m,
+    strengths (n,) m^2/s, core radii (n,) m. The same operations in the same
+    order as :func:`lamb_field` (and :func:`models.ocean.lamb_oseen_velocity`
+    with these functions), the vortices outside, the points inside: a loop
+    the compiler vectorises, as fast as numpy's own SIMD exp."""
+    P = x.shape[0]
+    for i in range(cx.shape[0]):
+        a = strength[i] / _TWO_PI
+        l2 = radius[i] * radius[i]
+        for p in range(P):
+            dx = x[p] - cx[i]
+            dy = y[p] - cy[i]
+            r2 = dx * dx + dy * dy
+            k = a * (-expm1_neg(-(r2 / l2))) / max(r2, 1e-300)
+            u[p] -= k * dy
+            v[p] += k * dx
+        if gamma != 0.0:
+            c = (gamma / _TWO_PI) * strength[i] / radius[i]
+            for p in range(P):
+                dx = x[p] - cx[i]
+                dy = y[p] - cy[i]
+                w[p] += c * exp_neg(-0.5 * ((dx * dx + dy * dy) / l2))
+    return u, v, w
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) once, e.g. before timing."""
     one = np.zeros(1)
     lamb_field(one, one, one, one, np.ones((1, 1, 4)), 1.0, np.ones((1, 1, 4)), 0.0, 1.0, 0.0, np.zeros((1, 3)))
+    lamb_steady(one, one, one, one, one, one, 0.0, np.zeros(1), np.zeros(1), np.zeros(1))

@@ -537,9 +537,8 @@ class LambVortexField(CurrentField):
     def velocity_reference(self, points, t=0.0):
         """The field by plain numpy (:meth:`parameters` and
         :func:`lamb_oseen_velocity`): the readable definition, which the
-        compiled kernel is tested against. numpy's vectorised maths is the
-        faster of the two without depth layers; with layers the per-point
-        parameter blending makes the fused compiled loop 3-4 times faster."""
+        compiled kernels are tested against (:meth:`velocity` is theirs: numpy's
+        exp and expm1 round by the CPU's SIMD kernels, theirs do not)."""
         p = _as_points(points)
         shape = p.shape[:-1]
         x = p[..., 0].reshape(-1)
@@ -570,15 +569,21 @@ class LambVortexField(CurrentField):
         return np.ascontiguousarray(self._layer_table.transpose(2, 1, 0)), float(zd[0]), float(zd[1] - zd[0])
 
     def velocity(self, points, t=0.0):
-        if not self.layered:
-            return self.velocity_reference(points, t)
+        """The compiled kernels (:mod:`models._lamb_kernel`): the same bits on any CPU; a steady field
+        without layers by vortex (as fast as numpy's SIMD maths), else by point (3-4 times numpy's)."""
         from models._kernel_args import broadcast_array
-        from models._lamb_kernel import lamb_field
+        from models._lamb_kernel import lamb_field, lamb_steady
 
         p = _as_points(points)
         shape = p.shape[:-1]
         flat = np.ascontiguousarray(p.reshape(-1, 3))
         P = flat.shape[0]
+        if self.steady and not self.layered:
+            c = self.centres
+            out = np.zeros((3, P))
+            lamb_steady(flat[:, 0].copy(), flat[:, 1].copy(), c[:, 0].copy(), c[:, 1].copy(),
+                        np.array(self.strengths, float), np.array(self.radii, float), float(self.gamma), *out)
+            return np.ascontiguousarray(out.T).reshape(shape + (3,))
         tt = broadcast_array(t, shape).reshape(-1)  # writable: one kernel signature
         if self.evolve:
             kmax = int(np.floor(max(float(tt.max()) if P else 0.0, 0.0) / self.update_period_s)) + 1

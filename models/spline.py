@@ -139,11 +139,14 @@ def polyline_length(points: np.ndarray) -> np.ndarray:
 def piece_geometry(points: np.ndarray):
     """Yaw (math angle from +x, rad), pitch (rad, positive when depth
     decreases) and horizontal length (m) of each piece of polylines
-    (..., n, 3): three (..., n-1) arrays."""
+    (..., n, 3): three (..., n-1) arrays. (The angles by :mod:`models.det_numpy`:
+    numpy's arctan2 rounds by the CPU's SIMD kernels.)"""
+    from models import det_numpy
+
     d = np.diff(points, axis=-2)
     horiz = np.hypot(d[..., 0], d[..., 1])
-    yaw = np.arctan2(d[..., 1], d[..., 0])
-    pitch = np.arctan2(-d[..., 2], horiz)
+    yaw = det_numpy.arctan2(d[..., 1], d[..., 0])
+    pitch = det_numpy.arctan2(-d[..., 2], horiz)
     return yaw, pitch, horiz
 
 

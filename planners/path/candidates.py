@@ -209,8 +209,10 @@ def path_family(problem: PathProblem, n_ctrl: int, n_paths: int, rng: np.random.
     n_s = n_shape // 6
     n_bow = n_shape - 1 - n_s
     if n_bow > 0:
+        from models import det_numpy  # (numpy's power rounds by the CPU's SIMD kernels)
+
         side = np.where(np.arange(n_bow) % 2 == 0, 1.0, -1.0)
-        mag = 1.3 * rng.uniform(0.03, 1.0, n_bow) ** 1.5  # more small bows than large ones
+        mag = 1.3 * det_numpy.power(rng.uniform(0.03, 1.0, n_bow), 1.5)  # more small bows than large ones
         offs = side * mag * np.where(side > 0, reach[0], reach[1])
         centres = rng.uniform(0.2, 0.8, n_bow)
         out.append(bowed_control_points(problem, n_ctrl, offs, "bow", centres))

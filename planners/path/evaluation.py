@@ -186,7 +186,9 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None) -> np.nda
     dt = np.diff(arrival_s, axis=-1)
     g = (horiz[..., 1:] + horiz[..., :-1]) / np.maximum(dt[..., 1:] + dt[..., :-1], _MIN_DT_S)  # m/s at the vertex
     half = 0.5 * np.minimum(np.abs(dpsi), _MAX_TURN_RAD)
-    return np.sign(dpsi) * g * np.tan(half) / np.maximum(0.5 * run, _MIN_HALF_RUN_M)
+    from models import det_numpy  # (numpy's tan rounds by the CPU's SIMD kernels)
+
+    return np.sign(dpsi) * g * det_numpy.tan(half) / np.maximum(0.5 * run, _MIN_HALF_RUN_M)
 
 
 # --------------------------------------------------------------------------- the evaluation

@@ -786,7 +786,9 @@ def relax_tight_corners(points, radius_m: float, segments_ok, max_rounds: int = 
         L = np.linalg.norm(seg, axis=-1)
         u = seg / np.maximum(L, 1e-12)[:, None]
         cosang = np.clip(np.einsum("ij,ij->i", u[:-1], u[1:]), -1.0, 1.0)
-        need = radius_m * np.tan(0.5 * np.arccos(cosang))
+        with np.errstate(divide="ignore"):  # tan(theta / 2) = sqrt((1 - cos) / (1 + cos)), inf at a U-turn (numpy's
+            # arccos and tan round by the CPU: sqrt is exact)
+            need = radius_m * np.sqrt((1.0 - cosang) / (1.0 + cosang))
         room = 0.5 * np.minimum(L[:-1], L[1:])
         if lead_in:
             room[0] = min(L[0], 0.5 * L[1])
