@@ -50,7 +50,8 @@ SHARES = {
                                  "_drop_until_feasible"),
         "planners.route.aco": ("_walk_ants",),
         "planners.path._compiled_firefly": ("firefly_iteration", "spline_samples"),
-        "models._lamb_kernel": ("lamb_field",),
+        "models._lamb_kernel": ("lamb_field", "lamb_steady"),
+        "models.det_numpy": ("_unary", "_binary"),
     },
 }
 
@@ -177,9 +178,11 @@ def _warm_evaluation() -> None:
 
 def _warm_route_and_firefly() -> None:
     """The route search's kernels as the default mission runs them (the ants' walk and the plain local-search
-    moves of aco on a small graph), then firefly's on an open-water leg, then the layered field's."""
+    moves of aco on a small graph), then firefly's on an open-water leg, then the Lamb field's and the
+    CPU-independent numpy functions'."""
     import numpy as np
 
+    from models import det_numpy
     from models._lamb_kernel import warm_up as lamb_warm_up
     from models.ocean import LambVortexField
     from planners.problems import PathProblem
@@ -192,6 +195,8 @@ def _warm_route_and_firefly() -> None:
     leg = PathProblem(start=[50, 50, 10], goal=[950, 950, 10], current=field, bounds=((0, 1000), (0, 1000), (0, 100)))
     make("path", "firefly:fireflies=4,iterations=2").plan(leg, seed=0)
     lamb_warm_up()
+    det_numpy.exp(np.zeros(1))
+    det_numpy.arctan2(np.zeros(1), np.ones(1))
 
 
 _WARM_UPS = {"evaluation": _warm_evaluation, "route+firefly": _warm_route_and_firefly}

@@ -23,7 +23,7 @@ __all__ = ["lamb_field", "lamb_steady"]
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # (inlined: a cold cache would compile it once per literal ``comp``)
 def _interp(table, i, f, v, comp):
     return table[i, v, comp] * (1.0 - f) + table[i + 1, v, comp] * f
 

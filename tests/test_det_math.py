@@ -59,3 +59,30 @@ def test_every_kernel_module_states_the_current_source(name):
     models/_det_math.py must change it (and so the module's cached code) too."""
     assert importlib.import_module(name).DET_MATH_DIGEST == D.source_digest(), \
         f"{name}.DET_MATH_DIGEST: set it to {D.source_digest()!r} (models/_det_math.py changed)"
+
+
+def test_exp_and_log_within_an_ulp_everywhere():
+    rng = np.random.default_rng(3)
+    x = np.concatenate([rng.uniform(-745.0, 709.7, 100_000), rng.normal(0.0, 1e-3, 10_000)])
+    p = np.ldexp(rng.uniform(0.5, 1.0, 100_000), rng.integers(-1070, 1024, 100_000))  # subnormals to the top
+    got = numba.njit(lambda a, b: ([D.exp(v) for v in a], [D.log(v) for v in b]))(x, p)
+    for got_, ref in ((np.array(got[0]), np.exp(x)), (np.array(got[1]), np.log(p))):
+        ulp = np.abs(got_ - ref) / np.spacing(np.abs(ref))
+        assert ulp.max() <= 2 and ulp.mean() < 0.5, (ulp.max(), ulp.mean())
+    f = numba.njit(lambda v: (D.exp(v), D.log(v)))
+    assert f(0.0) == (1.0, -math.inf) and f(1.0)[1] == 0.0 and f(math.inf) == (math.inf, math.inf)
+    assert f(-math.inf)[0] == 0.0 and math.isnan(f(-1.0)[1]) and all(math.isnan(v) for v in f(math.nan))
+    assert f(710.0)[0] == math.inf and f(-746.0)[0] == 0.0
+
+
+def test_the_numpy_style_functions_take_any_shape_and_scalars():
+    from models import det_numpy as dn
+
+    y = np.linspace(-3.0, 3.0, 12).reshape(3, 4)
+    assert dn.arctan2(y, -1.0).shape == (3, 4) and isinstance(dn.exp(0.5), float)
+    assert np.allclose(dn.arctan2(y, -1.0), np.arctan2(y, -1.0), rtol=1e-15, atol=0.0)
+    assert np.allclose(dn.tan(y * 0.5), np.tan(y * 0.5), rtol=1e-15, atol=0.0)
+    x = np.array([0.0, 0.25, 3.0, np.inf])
+    assert dn.power(x, 1.5)[[0, 3]].tolist() == [0.0, math.inf] and np.allclose(dn.power(x, 1.5), x ** 1.5, rtol=1e-14)
+    assert dn.power(x, 2.0).tolist() == (x * x).tolist() and dn.power(x, 0.5).tolist() == np.sqrt(x).tolist()
+    assert np.array_equal(dn.log(dn.exp(np.array([[-1.0], [2.0]]))), [[-1.0], [2.0]])

@@ -65,7 +65,7 @@ pts = np.column_stack([rng.uniform(0, 3500, 50000), rng.uniform(0, 3500, 50000),
 out["field"] = hashlib.sha256(np.asarray(p.current.velocity(pts, 0.0)).tobytes()).hexdigest()
 o = make("path", "ompl:planner=BITstar,iterations=300").plan(p, seed=1)
 out["ompl"] = o.cost.hex()
-a = make("route", "aco:iterations=40").plan(mission_route_problem(2, n_waypoints=30), seed=1)
+a = make("route", "aco:iterations=40").plan(mission_route_problem(2, n_waypoints=50), seed=1)
 out["aco"] = [list(map(int, a.sequence)), float(a.score).hex(), float(a.time_s).hex()]
 sc = load_scenario(text="""
 base = "none"
