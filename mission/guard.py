@@ -196,7 +196,7 @@ def learned_reserve(t_path_s, t_eps_s, floor: float, quantile: float, cap: float
     if not ok.any():
         return float(floor)
     ratio, w = tp[ok] / te[ok], te[ok]
-    order = np.argsort(ratio)
+    order = np.argsort(ratio, kind="stable")  # (ties by index: an unstable sort orders them by the CPU)
     cum = np.cumsum(w[order]) / w.sum()
     q = float(ratio[order][min(int(np.searchsorted(cum, quantile)), len(ratio) - 1)])
     return float(min(max(floor, q - 1.0), cap))

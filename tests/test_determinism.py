@@ -6,8 +6,9 @@ them: glibc's exp, expm1, atan2 and tan then round differently, so the kernels
 use :mod:`models._det_math` instead), whichever SIMD kernels numpy dispatches
 (``NPY_DISABLE_CPU_FEATURES``: without AVX-512 numpy's own exp, expm1, log,
 power, arctan2, tan, arcsin... round differently in 0.5-10 % of values, so what
-feeds a decision uses :mod:`models.det_numpy` instead) and with one or two
-kernel threads.
+feeds a decision uses :mod:`models.det_numpy` instead; its partitions and
+unstable sorts order ties differently, so those that choose are stable) and
+with one or two kernel threads.
 
 Each configuration runs in its own process (the BLAS kernel is chosen when the
 library loads). Excepted, by design: the internals of IPOPT (casadi) and of
@@ -67,6 +68,14 @@ o = make("path", "ompl:planner=BITstar,iterations=300").plan(p, seed=1)
 out["ompl"] = o.cost.hex()
 a = make("route", "aco:iterations=40").plan(mission_route_problem(2, n_waypoints=50), seed=1)
 out["aco"] = [list(map(int, a.sequence)), float(a.score).hex(), float(a.time_s).hex()]
+# an OPLib-style graph (integer coordinates, rounded times): ties everywhere, which numpy's partition and
+# unstable sorts order by the SIMD kernels the CPU has (on 458adcd this route changed without AVX2)
+from planners.base import RouteProblem
+xy = np.random.default_rng(2).integers(0, 60, (50, 2)).astype(float)
+T = np.rint(np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)))
+tied = RouteProblem(travel_time=T, time_budget_s=150.0, start=0, end=0, node_prize=np.r_[0.0, np.ones(49)])
+a = make("route", "aco:iterations=60").plan(tied, seed=1)
+out["aco-ties"] = [list(map(int, a.sequence)), float(a.score).hex()]
 sc = load_scenario(text="""
 base = "none"
 seed = 5

@@ -232,7 +232,7 @@ def path_family(problem: PathProblem, n_ctrl: int, n_paths: int, rng: np.random.
         vias[:, :, 2] = problem.start[2] + rng.random((n_via, 2)) * (problem.goal[2] - problem.start[2])
         axis = problem.goal - problem.start
         two = vias[k == 2]
-        order = np.argsort(_along(two, axis), axis=1)
+        order = np.argsort(_along(two, axis), axis=1, kind="stable")  # (ties by index on any CPU)
         vias[k == 2] = np.take_along_axis(two, order[..., None], axis=1)
         out.append(via_point_control_points(problem, n_ctrl, vias[k == 1, :1]))
         out.append(via_point_control_points(problem, n_ctrl, vias[k == 2]))
@@ -256,7 +256,7 @@ def _uniform_control_points(problem, n_ctrl, n, rng, lo, hi) -> np.ndarray:
     """eq. 10: interior control points uniform in the box, sorted along the leg's axis."""
     inner = lo + rng.random((n, n_ctrl - 2, 3)) * (hi - lo)
     axis = problem.goal - problem.start
-    order = np.argsort(_along(inner, axis), axis=1)
+    order = np.argsort(_along(inner, axis), axis=1, kind="stable")
     inner = np.take_along_axis(inner, order[..., None], axis=1)
     ends = np.broadcast_to
     return np.concatenate([ends(problem.start, (n, 1, 3)), inner, ends(problem.goal, (n, 1, 3))], axis=1)

@@ -136,17 +136,7 @@ def candidate_lists(eta: np.ndarray, k: int) -> np.ndarray:
     -1 pads where fewer than k have eta > 0)."""
     n = eta.shape[0]
     k = max(1, min(k, n - 1))
-    neg = -eta
-    # the k smallest of -eta by partition (linear), then sorted; a full stable sort of the row
-    # (n log n: most of the set-up time on a large graph) only where ties straddle the k-th place,
-    # since there the stable order takes the lowest indices, which a partition need not
-    part = np.argpartition(neg, k - 1, axis=1)[:, :k]
-    kth = np.take_along_axis(neg, part, 1).max(axis=1, keepdims=True)
-    ambiguous = np.flatnonzero(np.count_nonzero(neg <= kth, axis=1) > k)
-    part.sort(axis=1)
-    order = np.take_along_axis(part, np.argsort(np.take_along_axis(neg, part, 1), axis=1, kind="stable"), 1)
-    if ambiguous.size:
-        order[ambiguous] = np.argsort(neg[ambiguous], axis=1, kind="stable")[:, :k]
+    order = route_data.smallest_per_row(-eta, k)
     return np.where(np.take_along_axis(eta, order, 1) > 0, order, -1).astype(np.int64)
 
 

@@ -33,7 +33,7 @@ from numba import njit
 from planners.problems import RouteProblem, RouteResult, Status
 
 __all__ = [
-    "RouteData", "compile_problem", "dijkstra", "nearest", "heavy_edges", "seq_time", "seq_score",
+    "RouteData", "compile_problem", "dijkstra", "nearest", "smallest_per_row", "heavy_edges", "seq_time", "seq_score",
     "batch_time_score", "to_external", "to_internal", "is_feasible", "unreachable_message", "initial_route",
     "shortest_path", "complete_route", "mission_cost", "mission_cost_batch", "mission_cost_value",
     "warm_sequence", "make_result", "EPS", "NEAR_K", "np_sum", "edge_times", "route_time", "route_score",
@@ -154,14 +154,27 @@ NEAR_K = 16  # candidate-list length of the exchange moves
 
 
 def nearest(T: np.ndarray, k: int) -> np.ndarray:
-    """(n, k) the k fastest successors of every node (ties and missing edges last; repeats when n - 1 < k)."""
+    """(n, k) the k fastest successors of every node (ties by index, missing edges last)."""
     n = T.shape[0]
     M = T.copy()
     np.fill_diagonal(M, math.inf)
     k = max(1, min(k, n - 1)) if n > 1 else 1
-    idx = np.argpartition(M, k - 1, axis=1)[:, :k] if k < n else np.argsort(M, axis=1)[:, :k]
-    order = np.argsort(np.take_along_axis(M, idx, 1), axis=1)
-    return np.take_along_axis(idx, order, 1).astype(np.int64)
+    return smallest_per_row(M, k).astype(np.int64)
+
+
+def smallest_per_row(M: np.ndarray, k: int) -> np.ndarray:
+    """(n, k) the columns of each row's k smallest values of M (n, m), k <= m, ascending, ties by the lowest
+    column (what a stable sort of the row gives; numpy's partition and unstable sorts order ties by the
+    SIMD kernels the CPU has). By partition (linear), then sorted; a full stable sort of the row (n log n)
+    only where ties straddle the k-th place."""
+    part = np.argpartition(M, k - 1, axis=1)[:, :k]
+    kth = np.take_along_axis(M, part, 1).max(axis=1, keepdims=True)
+    ambiguous = np.flatnonzero(np.count_nonzero(M <= kth, axis=1) > k)
+    part.sort(axis=1)
+    order = np.take_along_axis(part, np.argsort(np.take_along_axis(M, part, 1), axis=1, kind="stable"), 1)
+    if ambiguous.size:
+        order[ambiguous] = np.argsort(M[ambiguous], axis=1, kind="stable")[:, :k]
+    return order
 
 
 def heavy_edges(W: np.ndarray, T: np.ndarray, s: int, e: int, cap: int = 400) -> np.ndarray:

@@ -230,7 +230,7 @@ class ArcModel:
             G.add_edge(int(self.tail[a]), int(self.head[a]), capacity=float(x[a]))
         added = 0
         done = set()
-        for k in np.argsort(-y):
+        for k in np.argsort(-y, kind="stable"):  # (ties by index: an unstable sort orders them by the CPU)
             k = int(k)
             if y[k] <= eps or k == d.start or k in done:
                 continue

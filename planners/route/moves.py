@@ -1056,7 +1056,7 @@ def add_drop(data: RouteData, route, rng: np.random.Generator, n_add: int, deadl
             best_q = np.argmax(ratio, axis=1)
             best_r = ratio[np.arange(U.size), best_q]
             fin = np.flatnonzero(np.isfinite(best_r))
-            pool = fin[np.argsort(-best_r[fin])[:max(3, 2 * n_single)]]
+            pool = fin[np.argsort(-best_r[fin], kind="stable")[:max(3, 2 * n_single)]]  # (ties by index on any CPU)
             for k in rng.permutation(pool)[:n_single]:
                 inserts.append((int(best_q[k]), [int(U[k])]))
     for q, nodes in sorted(inserts, key=lambda x: -x[0]):  # right to left: earlier positions stay valid
