@@ -22,6 +22,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from comparisons.cpu_bits import GLIBC_NO_FMA, NPY_NO_AVX2, NPY_NO_AVX512
+
 REPO = Path(__file__).resolve().parents[1]
 
 _PROBE = r'''
@@ -110,12 +112,9 @@ print(json.dumps(out))
 '''
 
 
-#: glibc's CPU features turned off: its maths functions take their variants without FMA
-NO_FMA = "glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-AVX2,-FMA"
-#: numpy's dispatch targets (numpy 2.4: ``numpy._core._multiarray_umath.__cpu_dispatch__``) a Haswell lacks
-#: (AVX-512) and those a Nehalem lacks too (AVX2, FMA3: X86_V3); numpy reads this when it is imported
-NPY_NO_AVX512 = "X86_V4 AVX512_ICL AVX512_SPR"
-NPY_NO_AVX2 = "X86_V3 " + NPY_NO_AVX512
+#: glibc's CPU features turned off (its maths functions take their variants without FMA); numpy's dispatch
+#: targets a Haswell lacks (AVX-512) and those a Nehalem lacks too (AVX2, FMA3), read when numpy is imported
+NO_FMA = GLIBC_NO_FMA
 
 
 def _run(coretype: str | None, threads: int, no_fma: bool = False) -> subprocess.Popen:
