@@ -51,7 +51,7 @@ SHARES = {
         "planners.route.aco": ("_walk_ants",),
         "planners.path._compiled_firefly": ("firefly_iteration", "spline_samples"),
         "models._lamb_kernel": ("lamb_field", "lamb_steady"),
-        "models.det_numpy": ("_unary", "_binary"),
+        "models.det_numpy": ("_exp_k", "_exp_neg_k", "_log_k", "_tan_k", "_atan2_k", "_power_k"),
     },
 }
 
@@ -195,8 +195,7 @@ def _warm_route_and_firefly() -> None:
     leg = PathProblem(start=[50, 50, 10], goal=[950, 950, 10], current=field, bounds=((0, 1000), (0, 1000), (0, 100)))
     make("path", "firefly:fireflies=4,iterations=2").plan(leg, seed=0)
     lamb_warm_up()
-    det_numpy.exp(np.zeros(1))
-    det_numpy.arctan2(np.zeros(1), np.ones(1))
+    det_numpy.warm_up()
 
 
 _WARM_UPS = {"evaluation": _warm_evaluation, "route+firefly": _warm_route_and_firefly}

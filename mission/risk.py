@@ -111,7 +111,7 @@ def _gain_weights() -> np.ndarray:
     :mod:`models.det_numpy`'s exp, as scipy's by numpy's would round by the CPU)."""
     from models import det_numpy  # (numba: loaded when a guard first needs it)
 
-    w = det_numpy.exp(-0.5 * _Z_FINE * _Z_FINE) / math.sqrt(2.0 * math.pi) * np.gradient(_Z_FINE)
+    w = det_numpy.exp_neg(-0.5 * _Z_FINE * _Z_FINE) / math.sqrt(2.0 * math.pi) * np.gradient(_Z_FINE)
     return w / w.sum()
 
 

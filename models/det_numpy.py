@@ -11,9 +11,9 @@ what numpy's take (any shape, broadcasting, scalars: a float back for
 scalars) and loop in numba over :mod:`models._det_math`'s plain arithmetic,
 within 1-3 ulp of the exact value:
 
-- :func:`exp`, :func:`log`, :func:`arctan2`, :func:`tan` (|x| < pi/2 within
-  3 ulp);
-- :func:`power` ``x ** a`` for x >= 0: exactly x, x * x and sqrt(x) for a = 1,
+- :func:`exp` (:func:`exp_neg` for x <= 0: faster), :func:`log`,
+  :func:`arctan2`, :func:`tan` (|x| < pi/2 within 3 ulp);
+- :func:`power` ``x ** a`` for x >= 0 and one exponent: exactly x, x * x and sqrt(x) for a = 1,
   2 and 1/2 (as numpy's own fast paths), else exp(a log x) (within about
   |a log x| + 2 ulp: the ACO's pheromone and heuristic weights).
 
@@ -34,79 +34,115 @@ from models._kernel_args import broadcast_array
 #: notices a change only in this file: a change there must change this line; tests/test_det_math.py)
 DET_MATH_DIGEST = "54d12ef36149"
 
-__all__ = ["exp", "log", "arctan2", "tan", "power"]
+__all__ = ["exp", "exp_neg", "log", "arctan2", "tan", "power"]
 
 
 @njit(cache=True, error_model="numpy")
-def _unary(code, x, out):
-    """out[i] = f(x[i]) over 1-D arrays, f by ``code`` (0 exp, 1 log, 2 tan): one kernel, one compilation."""
+def _exp_k(x, out):
     for i in range(x.shape[0]):
-        if code == 0:
-            out[i] = _D.exp(x[i])
-        elif code == 1:
-            out[i] = _D.log(x[i])
-        else:
-            out[i] = _D.tan(x[i])
+        out[i] = _D.exp(x[i])
     return out
 
 
 @njit(cache=True, error_model="numpy")
-def _binary(code, a, b, out):
-    """out[i] = f(a[i], b[i]) over 1-D arrays, f by ``code`` (0 atan2(a, b), 1 a ** b)."""
-    for i in range(a.shape[0]):
-        if code == 0:
-            out[i] = _D.atan2(a[i], b[i])
-        else:
-            out[i] = _power(a[i], b[i])
+def _exp_neg_k(x, out):
+    for i in range(x.shape[0]):  # (no branch, no call: the loop vectorises)
+        out[i] = _D.exp_neg(x[i])
     return out
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _power(x, a):
-    if a == 1.0:
-        return x
-    if a == 2.0:
-        return x * x
-    if a == 0.5:
-        return math.sqrt(x)
-    if a == 0.0:
-        return 1.0
-    if x < 0.0:
-        return math.nan
-    return _D.exp(a * _D.log(x))
+@njit(cache=True, error_model="numpy")
+def _log_k(x, out):
+    for i in range(x.shape[0]):
+        out[i] = _D.log(x[i])
+    return out
 
 
-def _apply(kernel, code: int, *args):
-    """The kernel over the arguments broadcast together (new writable contiguous arrays: one
-    specialisation); a float for scalar arguments, else an array of the broadcast shape."""
-    shape = np.broadcast_shapes(*(np.shape(a) for a in args))
-    flat = [broadcast_array(a, shape).reshape(-1) for a in args]
-    out = kernel(code, *flat, np.empty(flat[0].shape[0]))
+@njit(cache=True, error_model="numpy")
+def _tan_k(x, out):
+    for i in range(x.shape[0]):
+        out[i] = _D.tan(x[i])
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _atan2_k(y, x, out):
+    for i in range(y.shape[0]):
+        out[i] = _D.atan2(y[i], x[i])
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _power_k(x, a, out):
+    """out[i] = x[i] ** a for one exponent a (see :func:`power`)."""
+    for i in range(x.shape[0]):
+        v = x[i]
+        if a == 1.0:
+            out[i] = v
+        elif a == 2.0:
+            out[i] = v * v
+        elif a == 0.5:
+            out[i] = math.sqrt(v)
+        elif a == 0.0:
+            out[i] = 1.0
+        elif v < 0.0:
+            out[i] = math.nan
+        else:
+            out[i] = _D.exp(a * _D.log(v))
+    return out
+
+
+def _flat(value) -> np.ndarray:
+    """``value`` as a writable C-contiguous 1-D float64 array (itself when it already is one: one kernel
+    specialisation, no copy)."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim != 1 or not (a.flags.c_contiguous and a.flags.writeable):
+        a = broadcast_array(a, a.shape).reshape(-1)
+    return a
+
+
+def _apply(kernel, *args, scalar=()):
+    """The kernel over the array arguments broadcast together (then any scalar ones); a float for scalar
+    arguments, else an array of the broadcast shape."""
+    shape = np.broadcast_shapes(*(np.shape(a) for a in args)) if len(args) > 1 else np.shape(args[0])
+    flat = [_flat(a if np.shape(a) == shape else np.broadcast_to(a, shape)) for a in args]
+    out = kernel(*flat, *scalar, np.empty(flat[0].shape[0]))
     return float(out[0]) if not shape else out.reshape(shape)
 
 
 def exp(x):
     """e**x elementwise (:func:`models._det_math.exp`)."""
-    return _apply(_unary, 0, x)
+    return _apply(_exp_k, x)
+
+
+def exp_neg(x):
+    """e**x elementwise for x <= 0 (:func:`models._det_math.exp_neg`: below -708, exp(-708)), the
+    same bits as :func:`exp` there and several times faster (the loop vectorises)."""
+    return _apply(_exp_neg_k, x)
 
 
 def log(x):
     """The natural logarithm elementwise (:func:`models._det_math.log`)."""
-    return _apply(_unary, 1, x)
+    return _apply(_log_k, x)
 
 
 def tan(x):
     """tan(x) (x in rad) elementwise (:func:`models._det_math.tan`: within 3 ulp for |x| < pi/2)."""
-    return _apply(_unary, 2, x)
+    return _apply(_tan_k, x)
 
 
 def arctan2(y, x):
     """The angle (rad, in [-pi, pi]) of the vectors (x, y) elementwise (:func:`models._det_math.atan2`)."""
-    return _apply(_binary, 0, y, x)
+    return _apply(_atan2_k, y, x)
 
 
-def power(x, a):
-    """``x ** a`` elementwise for x >= 0 (NaN for x < 0): x, x * x, sqrt(x)
-    exactly for a = 1, 2, 1/2; 1 for a = 0; else exp(a log x) (0 ** a = 0 and
-    inf ** a = inf for a > 0)."""
-    return _apply(_binary, 1, x, a)
+def power(x, a: float):
+    """``x ** a`` elementwise for x >= 0 (NaN for x < 0) and one exponent ``a``: x, x * x, sqrt(x)
+    exactly for a = 1, 2, 1/2; 1 for a = 0; else exp(a log x) (0 ** a = 0 and inf ** a = inf for a > 0)."""
+    return _apply(_power_k, x, scalar=(float(a),))
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel, e.g. in a first run's compile worker."""
+    one = np.ones(1)
+    exp(one), exp_neg(-one), log(one), tan(one), arctan2(one, one), power(one, 1.5)

@@ -383,7 +383,7 @@ class FireflyPlanner(PathPlannerBase):
         brighter = cost[None, :] < cost[:, None]
         diff = knots[:, None, :] - knots[None, :, :]
         D2 = linalg.dot(diff, diff)
-        A = self.beta0 * det_numpy.exp(-self.epsilon * D2) * brighter  # (numpy's exp rounds by the CPU)
+        A = self.beta0 * det_numpy.exp_neg(-self.epsilon * D2) * brighter  # (numpy's exp rounds by the CPU)
         nb = np.maximum(brighter.sum(1), 1)[:, None]
         pull = linalg.matmul(A, knots) - A.sum(1)[:, None] * knots
         step = pull / nb + alpha_t * (rng.random(knots.shape) - 0.5)
