@@ -51,7 +51,7 @@ SHARES = {
         "planners.route.aco": ("_walk_ants",),
         "planners.path._compiled_firefly": ("firefly_iteration", "spline_samples"),
         "models._lamb_kernel": ("lamb_field", "lamb_steady"),
-        "models.det_numpy": ("_exp_k", "_exp_neg_k", "_log_k", "_tan_k", "_atan2_k", "_power_k"),
+        "models.det_numpy": ("_exp_k", "_other_k"),
     },
 }
 

@@ -38,57 +38,42 @@ __all__ = ["exp", "exp_neg", "log", "arctan2", "tan", "power"]
 
 
 @njit(cache=True, error_model="numpy")
-def _exp_k(x, out):
-    for i in range(x.shape[0]):
-        out[i] = _D.exp(x[i])
+def _exp_k(x, nonpositive, out):
+    """out[i] = exp(x[i]); ``nonpositive``: every x[i] <= 0, by :func:`models._det_math.exp_neg` (no branch,
+    no call: the loop vectorises)."""
+    if nonpositive:
+        for i in range(x.shape[0]):
+            out[i] = _D.exp_neg(x[i])
+    else:
+        for i in range(x.shape[0]):
+            out[i] = _D.exp(x[i])
     return out
 
 
 @njit(cache=True, error_model="numpy")
-def _exp_neg_k(x, out):
-    for i in range(x.shape[0]):  # (no branch, no call: the loop vectorises)
-        out[i] = _D.exp_neg(x[i])
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _log_k(x, out):
-    for i in range(x.shape[0]):
-        out[i] = _D.log(x[i])
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _tan_k(x, out):
-    for i in range(x.shape[0]):
-        out[i] = _D.tan(x[i])
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _atan2_k(y, x, out):
-    for i in range(y.shape[0]):
-        out[i] = _D.atan2(y[i], x[i])
-    return out
-
-
-@njit(cache=True, error_model="numpy")
-def _power_k(x, a, out):
-    """out[i] = x[i] ** a for one exponent a (see :func:`power`)."""
-    for i in range(x.shape[0]):
-        v = x[i]
-        if a == 1.0:
+def _other_k(code, a, b, power_of, out):
+    """out[i] = log(a[i]) (code 0), tan(a[i]) (1), atan2(a[i], b[i]) (2) or a[i] ** power_of (3, see
+    :func:`power`): one kernel for the functions used on a few values at a time."""
+    for i in range(a.shape[0]):
+        v = a[i]
+        if code == 0:
+            out[i] = _D.log(v)
+        elif code == 1:
+            out[i] = _D.tan(v)
+        elif code == 2:
+            out[i] = _D.atan2(v, b[i])
+        elif power_of == 1.0:
             out[i] = v
-        elif a == 2.0:
+        elif power_of == 2.0:
             out[i] = v * v
-        elif a == 0.5:
+        elif power_of == 0.5:
             out[i] = math.sqrt(v)
-        elif a == 0.0:
+        elif power_of == 0.0:
             out[i] = 1.0
         elif v < 0.0:
             out[i] = math.nan
         else:
-            out[i] = _D.exp(a * _D.log(v))
+            out[i] = _D.exp(power_of * _D.log(v))
     return out
 
 
@@ -101,45 +86,45 @@ def _flat(value) -> np.ndarray:
     return a
 
 
-def _apply(kernel, *args, scalar=()):
-    """The kernel over the array arguments broadcast together (then any scalar ones); a float for scalar
+def _apply(kernel, arrays, before=(), after=()):
+    """``kernel(*before, *arrays, *after, out)`` over the arrays broadcast together; a float for scalar
     arguments, else an array of the broadcast shape."""
-    shape = np.broadcast_shapes(*(np.shape(a) for a in args)) if len(args) > 1 else np.shape(args[0])
-    flat = [_flat(a if np.shape(a) == shape else np.broadcast_to(a, shape)) for a in args]
-    out = kernel(*flat, *scalar, np.empty(flat[0].shape[0]))
+    shape = np.broadcast_shapes(*(np.shape(a) for a in arrays))
+    flat = [_flat(a if np.shape(a) == shape else np.broadcast_to(a, shape)) for a in arrays]
+    out = kernel(*before, *flat, *after, np.empty(flat[0].shape[0]))
     return float(out[0]) if not shape else out.reshape(shape)
 
 
 def exp(x):
     """e**x elementwise (:func:`models._det_math.exp`)."""
-    return _apply(_exp_k, x)
+    return _apply(_exp_k, [x], after=(False,))
 
 
 def exp_neg(x):
     """e**x elementwise for x <= 0 (:func:`models._det_math.exp_neg`: below -708, exp(-708)), the
     same bits as :func:`exp` there and several times faster (the loop vectorises)."""
-    return _apply(_exp_neg_k, x)
+    return _apply(_exp_k, [x], after=(True,))
 
 
 def log(x):
     """The natural logarithm elementwise (:func:`models._det_math.log`)."""
-    return _apply(_log_k, x)
+    return _apply(_other_k, [x, x], before=(0,), after=(0.0,))
 
 
 def tan(x):
     """tan(x) (x in rad) elementwise (:func:`models._det_math.tan`: within 3 ulp for |x| < pi/2)."""
-    return _apply(_tan_k, x)
+    return _apply(_other_k, [x, x], before=(1,), after=(0.0,))
 
 
 def arctan2(y, x):
     """The angle (rad, in [-pi, pi]) of the vectors (x, y) elementwise (:func:`models._det_math.atan2`)."""
-    return _apply(_atan2_k, y, x)
+    return _apply(_other_k, [y, x], before=(2,), after=(0.0,))
 
 
 def power(x, a: float):
     """``x ** a`` elementwise for x >= 0 (NaN for x < 0) and one exponent ``a``: x, x * x, sqrt(x)
     exactly for a = 1, 2, 1/2; 1 for a = 0; else exp(a log x) (0 ** a = 0 and inf ** a = inf for a > 0)."""
-    return _apply(_power_k, x, scalar=(float(a),))
+    return _apply(_other_k, [x, x], before=(3,), after=(float(a),))
 
 
 def warm_up() -> None:

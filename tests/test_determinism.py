@@ -35,6 +35,7 @@ from mission.synchron import run_mission
 from planners.base import Termination
 from planners.registry import make
 
+from numpy._core import _multiarray_umath as _umath
 out = {}
 p = vortex_problem(11, n_obstacles=(4, 4))
 ff = make("path", "firefly:fireflies=24,iterations=12")
@@ -108,6 +109,8 @@ path = "firefly:fireflies=16,iterations=8"
 rec = run_mission(sc).to_dict()
 out["mission"] = [rec["flown_sequence"], float(rec["remaining_time_s"]).hex(),
                   [float(leg["t_path_s"]).hex() for leg in rec["legs"]]]
+# numpy's SIMD targets, and those this process runs (not compared: the test checks that the settings took)
+out["npy"] = [list(_umath.__cpu_dispatch__), [t for t in _umath.__cpu_dispatch__ if _umath.__cpu_features__.get(t)]]
 print(json.dumps(out))
 '''
 
@@ -142,6 +145,9 @@ def test_planners_and_a_mission_do_not_depend_on_the_blas_kernel_the_maths_libra
         stdout, stderr = proc.communicate(timeout=900)
         assert proc.returncode == 0, f"{_say(config)}: {stderr[-2000:]}"
         results.append(json.loads(stdout.strip().splitlines()[-1]))
+        off = set((NPY_NO_AVX2 if config[2] else NPY_NO_AVX512).split()) if config[0] else set()
+        targets, running = results[-1].pop("npy")
+        assert off <= set(targets) and not off & set(running), f"{_say(config)}: numpy does not take {off}"
     first = results[0]
     assert first["mission"][0] and len(first["mission"][2]) >= 3  # a real mission: legs were flown
     for config, res in zip(configs[1:], results[1:]):
