@@ -10,15 +10,23 @@ ran away from the process, in CPU time), so no test needs the machine to itself.
 Under xdist the evaluation kernels run on one thread (``SYNCHRON_THREADS=1``, also for the
 commands the tests start): the workers already use the cores; the threaded kernels have their
 own test (tests/test_eval_kernel.py), which sets the count itself.
+
+Ctrl-C is restored if the suite was started with SIGINT ignored (``.ci/run &`` from a script: a
+non-interactive shell starts background jobs so): the ignore would pass to every command a test starts,
+and the tests of Ctrl-C's status 130 would wait for an interrupt that never comes.
 """
 from __future__ import annotations
 
 import os
+import signal
 
 import pytest
 
 if os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ.setdefault("SYNCHRON_THREADS", "1")
+
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 _warmed = False
 
