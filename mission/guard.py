@@ -320,6 +320,12 @@ class BatteryGuard:
         """The factor on the expected times the policy takes from the legs flown (1: as estimated)."""
         return self.policy.time_factor(self.flown)
 
-    def record_leg(self, t_path_s: float, t_eps_s: float) -> None:
-        """A leg flown as planned: its time T_path against its expectation T_eps (s)."""
-        self.flown.append((t_path_s, t_eps_s))
+    def record_leg(self, t_path_s: float, t_eps_s: float, stretch: tuple[float, float] | None = None) -> None:
+        """A leg flown as planned: its time T_path against its expectation T_eps
+        (s). ``stretch``: (flown, planned) s of the stretch flown since its path
+        was first planned in the map it ended in (:meth:`mission.leg.LegFlight.stretch`),
+        the evidence instead of (T_path, T_eps) for a policy that judges its
+        model in the map the vehicle flew in (``evidence = "map"``: the risk
+        policy); the learned reserve keeps judging T_eps."""
+        judged_in_map = stretch is not None and getattr(self.policy, "evidence", "estimate") == "map"
+        self.flown.append((float(stretch[0]), float(stretch[1])) if judged_in_map else (t_path_s, t_eps_s))

@@ -287,6 +287,9 @@ class LegFlight:
         #: the vehicle follows the pattern (False once a re-plan gave up the rest of it)
         self.surveying = self.survey is not None
         self._flown_m = 0.0  # the distance flown along the target since it was set (a survey leg's progress)
+        #: (mission time s, LOP-P's planned time of the rest then s, the current map) when the leg's path was
+        #: first planned in the map it is flown in: the stretch the guard's model is judged on (:meth:`stretch`)
+        self._in_map: tuple | None = None
 
     # ------------------------------------------------------------------ the steps
     def plan(self, route=None) -> None:
@@ -553,10 +556,12 @@ class LegFlight:
             self.path = path_result(problem, self._rest(self.path.samples))
         if self.surveying:
             if trigger == "update" and self.path.valid:  # the pattern is the task: flown on while it is safe
+                self._planned_in_map()
                 return self.path
         elif math.dist(self.goal, m.pos) < m.cfg.finish_radius_m and trigger == "update":
             self.path = path_result(problem, remainder(self.path.samples, m.pos))  # nearly there: finish it
             if self.path.valid:
+                self._planned_in_map()
                 return self.path
         self._replan(problem, trigger)
         return None
@@ -576,8 +581,30 @@ class LegFlight:
         self.kept += int(again.kept_new)
         self._note(again.planned, again.kept_new)
 
+    def _planned_in_map(self) -> None:
+        """The path followed was just planned (or judged again) in the current
+        map: the first time in this map, the stretch the model is judged on
+        starts here (:meth:`stretch`)."""
+        m = self.m
+        if self._in_map is None or self._in_map[2] is not m.belief.current:
+            self._in_map = (m.now, float(self.path.travel_time_s), m.belief.current)
+
+    def stretch(self) -> tuple[float, float] | None:
+        """(flown, planned) of the stretch of the leg flown since its path was
+        first planned in the map it ended in: the time flown since then and
+        LOP-P's planned time of the rest of the path then (s; None on an
+        energy battery, whose guard keeps the learned reserve). What the model predicted with all it knew, against what
+        the leg took: a leg that overran its T_eps because the map was wrong
+        and a world update then corrected it says nothing of the new map, and
+        a leg whose path went round an obstacle from the start was planned
+        that long (None before the first plan)."""
+        if self._in_map is None or self.m.endurance.unit != "s":
+            return None
+        return float(self.m.now - self._in_map[0]), float(self._in_map[1])
+
     def _note(self, planned, kept_new: bool) -> None:
         """A plan of the leg, for the record: the path followed after it and the planner result."""
+        self._planned_in_map()
         self.snaps.append((self.m.now, self.m.belief.current, self.path.samples, kept_new))
         self.searches.append(search_summary(planned))
         self.planned_violation.append(float(self.path.violation))

@@ -28,6 +28,17 @@ the legs' times say, beyond the noise the model expects of them, that its
 times run short (a current the model does not foresee), the rest's expected
 times are scaled up by what they say, and TOM-P plans with them too
 (:meth:`RiskPolicy.time_factor`). A model that is right leaves the factor at 1.
+Each leg is judged in the map it was flown in (``RiskPolicy.evidence =
+"map"``: :meth:`mission.leg.LegFlight.stretch`): the time flown since its
+path was first planned in the map of its end, against LOP-P's planned time
+then. Judged against its T_eps instead, a leg that met a current the map of
+its start got wrong, corrected by a world update on the way, or whose first
+path went round an obstacle, scaled every later leg as if every map would be
+as wrong: on ``mission-montecarlo`` seed 65000 a 689-s leg flown in 1857 s
+through two world updates (the last 190 s of it as planned), then a 134-s
+edge whose first path was a 2.4-km loop round a vortex, took every expected
+time 1.66 and then 1.89 times longer, and the route was cut to weight 33
+against the fixed reserve's 42 with 1941 s of battery left.
 """
 from __future__ import annotations
 
@@ -141,6 +152,9 @@ class RiskPolicy:
     docstring): the rest of a route fits when its P_home is at least
     ``1 - model.risk``. ``belief`` returns the planners' current now,
     ``point`` TOM-P's point estimates of the edges (n, n) s."""
+
+    #: the legs' evidence: each judged in the map it was flown in (:meth:`mission.guard.BatteryGuard.record_leg`)
+    evidence = "map"
 
     def __init__(self, model: MissionRisk, belief: Callable, point: Callable):
         self.model = model

@@ -642,7 +642,7 @@ class _Mission:
             r.flown_sequence.append(goal_node + 1)
             flown, expected = (row.t_path_s, leg.t_eps) if self.unit == "s" else (row.e_path_wh, leg.e_eps)
             if not leg.home and expected is not None and expected > 0 and math.isfinite(expected):
-                self.guard.record_leg(flown, expected)
+                self.guard.record_leg(flown, expected, leg.stretch())
         if self.bar is not None:
             self.bar.update(1)
             self.bar.set_postfix(node=self.node + 1, left=f"{self.remaining:.0f}{self.unit}")

@@ -55,15 +55,19 @@ def east_from(t_on: float, u: float = 1.0) -> GriddedCurrent:
     return GriddedCurrent(t, np.array([0.0]), np.array([-1e5, 1e5]), np.array([-1e5, 1e5]), U, np.zeros_like(U))
 
 
-def scripted_mission(guard: str, recovery: bool = False) -> dict:
-    """The world update at 1000 s measures a 1 m/s current to the east: the leg out now takes 1000 s
-    more, the way home from waypoint 2 about 4055 s instead of 2433 s."""
+def scripted_mission(guard: str, recovery: bool = False, u: float = 1.0, mission: list | None = None) -> dict:
+    """The world update at 1000 s measures a 1 m/s current to the east (``u`` m/s): the rest of the leg out
+    now takes 1000 s, the way home from waypoint 2 about 4055 s instead of 2433 s. ``mission``: the
+    mission object is appended to it."""
     positions = [[0, 0, 10], [6000, 0, 10], [0, 1000, 10]] + ([[3000, -500, 10]] if recovery else [])
     text = WORLD.format(**SCRIPTED, positions=positions, guard=guard, recovery="recovery = [4]" if recovery else "")
     scen = load_scenario(text=text)
     world = World(scen, 1)
-    world.truth_current = east_from(1000.0)
-    return _Mission(scen, "milp", "straight", 1, False, world=world).run().to_dict()
+    world.truth_current = east_from(1000.0, u)
+    m = _Mission(scen, "milp", "straight", 1, False, world=world)
+    if mission is not None:
+        mission.append(m)
+    return m.run().to_dict()
 
 
 def test_a_world_update_that_slows_the_home_leg_turns_the_vehicle_home():
@@ -92,6 +96,26 @@ def test_with_a_recovery_waypoint_the_vehicle_collects_the_task_and_is_recovered
     assert rec["flown_sequence"] == [1, 2, 4] and rec["weight_collected"] == 10.0
     assert rec["route_cut"] and rec["recovered_at"] == 4 and not rec["arrived"] and not rec["battery_out"]
     assert rec["success"] and rec["failure"] is None and rec["guard"]["recovery"] == [4]
+
+
+def test_a_leg_slowed_by_a_current_the_next_map_measures_is_judged_in_that_map():
+    """A 0.7 m/s current to the west from 1000 s: the leg out, estimated at 2400 s in still water, takes
+    2944 s (the rest, 3.5 km, at 1.8 m/s from the update on). The maps measured from 1000 s on are right,
+    so the leg says nothing against the model: the guard judges it in the map it ended in (the stretch
+    from that map's update at 2000 s, 944 s, against LOP-P's planned 944 s) and the way home is expected as
+    estimated. Judged against its T_eps (2400 s), the leg scaled every expected time 1.23 times: home
+    from waypoint 2 (1908 s, 2656 s left) no longer fitted with P_home >= 0.999 and the route was cut."""
+    box = []
+    rec = scripted_mission("risk", u=-0.7, mission=box)
+    out = rec["legs"][0]
+    assert out["edge"] == [1, 2] and out["t_eps_s"] == pytest.approx(2400.0, rel=0.01)
+    assert out["t_path_s"] == pytest.approx(1000.0 + 3500.0 / 1.8, rel=0.01)
+    guard = box[0].guard
+    flown, planned = guard.flown[0]
+    assert flown == pytest.approx(out["t_path_s"] - 2000.0, abs=1.0) and flown == pytest.approx(planned, rel=0.01)
+    assert guard.time_factor() == 1.0
+    assert rec["flown_sequence"] == [1, 2, 3] and not rec["route_cut"] and rec["arrived"] and rec["success"]
+    assert rec["weight_collected"] == 11.0 and rec["remaining_time_s"] > 700.0  # the task and the transit home (cut: 10)
 
 
 # ----------------------------------------------------------------------- the policy's pieces
