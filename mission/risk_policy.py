@@ -35,10 +35,10 @@ then. Judged against its T_eps instead, a leg that met a current the map of
 its start got wrong, corrected by a world update on the way, or whose first
 path went round an obstacle, scaled every later leg as if every map would be
 as wrong: on ``mission-montecarlo`` seed 65000 a 689-s leg flown in 1857 s
-through two world updates (the last 190 s of it as planned), then a 134-s
-edge whose first path was a 2.4-km loop round a vortex, took every expected
-time 1.66 and then 1.89 times longer, and the route was cut to weight 33
-against the fixed reserve's 42 with 1941 s of battery left.
+through two world updates (its last 188 s as planned in the last map), then
+a 134-s edge whose first path was a 2.4-km loop, took every expected time
+1.66 and then 1.89 times longer, and the routes were cut to weight 33 (the
+fixed reserve: 42) with 1941 s of battery left; judged in their maps, 48.
 """
 from __future__ import annotations
 
@@ -62,9 +62,11 @@ LEG_NOISE = 0.035
 
 
 def evidence_factor(flown, noise: float = LEG_NOISE, min_leg_s: float = 120.0, z: float = 2.0) -> float:
-    """What the legs flown (``flown``: [(T_path s, T_eps s)]) say of the
-    expected times: ``exp(b)``, with ``b`` the legs' mean log overrun
-    ``ln(T_path / T_eps)`` weighted by T_eps, when it exceeds ``z`` times
+    """What the legs flown (``flown``: [(flown s, expected s)]; the risk
+    guard's: each leg's stretch in the map it ended in,
+    :meth:`mission.leg.LegFlight.stretch`) say of the expected times:
+    ``exp(b)``, with ``b`` the legs' mean log overrun ``ln(flown /
+    expected)`` weighted by the expected time, when it exceeds ``z`` times
     its standard error under the model (each leg's log time off by
     ``noise``, independently: ``noise sqrt(sum w^2) / sum w``); else 1 (the
     model stands). Legs shorter than ``min_leg_s`` say too little to count."""
