@@ -62,15 +62,16 @@ def calibration_figure(table: list, path, title: str = "", tolerance: float = 0.
     """A reliability diagram of :func:`calibration_table`: observed
     frequency (with its interval) against the mean predicted P_home per bin,
     on a ``-log10(1 - p)`` axis that spreads the bins near 1, with the plans
-    per bin written beside each point; the frequency axis starts a little
-    below the lowest point or interval, so a 2-point band near 1 can be read.
+    per bin written under each interval; the frequency axis starts a little
+    below the lowest interval, so a 2-point band near 1 can be read; the
+    legend under the axes.
     Written as PNG (atomically)."""
     from comparisons.plots import plt, save
 
     def axis(v):
         return -np.log10(np.maximum(1.0 - np.asarray(v, float), 1e-5))
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = plt.subplots(figsize=(6.4, 5.4))
     points = f"{100 * tolerance:.0f} points"
     grid = np.linspace(0.0, 1.0 - 1e-5, 400)
     ax.plot(axis(grid), grid, color="0.4", lw=1, label="calibrated (observed = predicted)")
@@ -84,15 +85,17 @@ def calibration_figure(table: list, path, title: str = "", tolerance: float = 0.
         ax.errorbar([x], [r["observed"]], yerr=[[r["observed"] - r["low"]], [r["high"] - r["observed"]]], fmt="o",
                     color=colour, capsize=3, label=None if kind in labelled else f"a bin, {kind} (95 % interval)")
         labelled.add(kind)
-        ax.annotate(f"{r['n']} plans", (x, r["observed"]), textcoords="offset points", xytext=(-6, -4),
-                    ha="right", va="top", fontsize=8)
+        ax.annotate(f"{r['n']} plans", (x, r["low"]), textcoords="offset points", xytext=(0, -5), rotation=90,
+                    ha="center", va="top", fontsize=8)  # under the interval: neighbouring bins' labels never meet
     ticks = [0.0, 0.9, 0.99, 0.999, 0.9999, 0.99999]
     ax.set_xticks(axis(ticks), [f"{t:g}" for t in ticks])
     ax.set_xlim(-0.2, axis(0.99999) + 0.2)
     ax.set_xlabel("predicted P_home, mean of the bin (scale: -log10(1 - P))")
     ax.set_ylabel("observed arrival frequency")
     lowest = min([r["low"] for r in table] + [r["mean_predicted"] for r in table], default=0.0)
-    ax.set_ylim(max(math.floor((lowest - 0.05) * 20.0) / 20.0, 0.0), 1.01)
+    room = max(0.05, 0.2 * (1.01 - lowest))  # below the lowest interval: its label
+    ax.set_ylim(max(math.floor((lowest - room) * 20.0) / 20.0, 0.0), 1.01)
     ax.set_title(title or "calibration of P_home", fontsize=10)
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False)
+    fig.subplots_adjust(bottom=0.27)
     return save(fig, path)
