@@ -592,12 +592,12 @@ class LegFlight:
     def stretch(self) -> tuple[float, float] | None:
         """(flown, planned) of the stretch of the leg flown since its path was
         first planned in the map it ended in: the time flown since then and
-        LOP-P's planned time of the rest of the path then (s; None on an
-        energy battery, whose guard keeps the learned reserve). What the model predicted with all it knew, against what
-        the leg took: a leg that overran its T_eps because the map was wrong
-        and a world update then corrected it says nothing of the new map, and
-        a leg whose path went round an obstacle from the start was planned
-        that long (None before the first plan)."""
+        LOP-P's planned time of the rest of the path then (s; None before the
+        first plan, and on an energy battery, whose guard keeps the learned
+        reserve). What the model predicted with all it knew, against what the
+        leg took: a leg that overran its T_eps because the map was wrong and
+        a world update then corrected it says nothing of the new map, and a
+        leg whose first path went round an obstacle was planned that long."""
         if self._in_map is None or self.m.endurance.unit != "s":
             return None
         return float(self.m.now - self._in_map[0]), float(self._in_map[1])
