@@ -115,7 +115,8 @@ def test_a_leg_slowed_by_a_current_the_next_map_measures_is_judged_in_that_map()
     assert flown == pytest.approx(out["t_path_s"] - 2000.0, abs=1.0) and flown == pytest.approx(planned, rel=0.01)
     assert guard.time_factor() == 1.0
     assert rec["flown_sequence"] == [1, 2, 3] and not rec["route_cut"] and rec["arrived"] and rec["success"]
-    assert rec["weight_collected"] == 11.0 and rec["remaining_time_s"] > 700.0  # the task and the transit home (cut: 10)
+    assert rec["weight_collected"] == 11.0  # the task and the transit home (a cut route: 10)
+    assert rec["remaining_time_s"] > 700.0
 
 
 # ----------------------------------------------------------------------- the policy's pieces
