@@ -77,14 +77,12 @@ def calibration_figure(table: list, path, title: str = "", tolerance: float = 0.
     ax.plot(axis(grid), grid, color="0.4", lw=1, label="calibrated (observed = predicted)")
     ax.fill_between(axis(grid), grid - tolerance, np.minimum(grid + tolerance, 1.0), color="0.85",
                     label=f"within {points}")
-    labelled = set()
     for r in table:
         x = axis(r["mean_predicted"])
         colour, kind = {True: ("tab:blue", f"within {points}"), False: ("tab:red", f"outside {points}"),
                         None: ("0.5", "too few plans to judge")}[r["within"]]
         ax.errorbar([x], [r["observed"]], yerr=[[r["observed"] - r["low"]], [r["high"] - r["observed"]]], fmt="o",
-                    color=colour, capsize=3, label=None if kind in labelled else f"a bin, {kind} (95 % interval)")
-        labelled.add(kind)
+                    color=colour, capsize=3, label=f"a bin, {kind} (95 % interval)")
         ax.annotate(f"{r['n']} plans", (x, r["low"]), textcoords="offset points", xytext=(0, -5), rotation=90,
                     ha="center", va="top", fontsize=8)  # under the interval: neighbouring bins' labels never meet
     ticks = [0.0, 0.9, 0.99, 0.999, 0.9999, 0.99999]
@@ -96,6 +94,8 @@ def calibration_figure(table: list, path, title: str = "", tolerance: float = 0.
     room = max(0.05, 0.2 * (1.01 - lowest))  # below the lowest interval: its label
     ax.set_ylim(max(math.floor((lowest - room) * 20.0) / 20.0, 0.0), 1.01)
     ax.set_title(title or "calibration of P_home", fontsize=10)
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8, frameon=False)
+    named = dict(zip(*ax.get_legend_handles_labels()[::-1]))  # one entry per kind of bin (the last mark of each)
+    ax.legend(named.values(), named.keys(), loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize=8,
+              frameon=False)
     fig.subplots_adjust(bottom=0.27)
     return save(fig, path)

@@ -380,8 +380,10 @@ def test_calibration_figure_names_its_bins_and_counts_clear(saved):
     assert_legend_matches_drawn(fig)
     entries = _legend_entries(fig)
     assert any("within" in e and "bin" in e for e in entries) and any("outside" in e for e in entries)
-    counts = assert_labels_clear(fig.axes[0], boxed_only=False)  # the plans per bin, above each point
-    assert sorted(t.get_text() for t in counts) == ["12", "30", "80"]
+    texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert len(texts) == len(set(texts)) == 2 + 2  # one entry per kind of bin (two are within), the line, the band
+    counts = assert_labels_clear(fig.axes[0], boxed_only=False)  # the plans per bin, under each interval
+    assert sorted(t.get_text() for t in counts) == ["12 plans", "30 plans", "80 plans"]
 
 
 def _synthetic_flight(record: dict):
