@@ -32,7 +32,7 @@ Three small objects, each replaceable on its own:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Protocol, Sequence
+from typing import Any, ClassVar, Protocol, Sequence
 
 import numpy as np
 
@@ -204,7 +204,12 @@ def learned_reserve(t_path_s, t_eps_s, floor: float, quantile: float, cap: float
 
 class ReservePolicy(Protocol):
     """How the guard judges the rest of a route against what remains, given
-    the legs flown (``flown``: [(T_path s, T_eps s)])."""
+    the legs flown (``flown``: [(T_path s, T_eps s)], or with ``evidence =
+    "map"`` each leg's stretch in the map it ended in, see
+    :meth:`BatteryGuard.record_leg`)."""
+
+    #: what a flown leg is judged by: "estimate" (T_path against T_eps) or "map"
+    evidence: ClassVar[str]
 
     def reserve(self, flown: Sequence[tuple[float, float]], leg: LegInProgress | None = None) -> float:
         """The reserve kept (a share of the expected time), for the record."""
@@ -232,6 +237,8 @@ class LearnedReserve:
     floor: float
     quantile: float
     min_progress_s: float = 120.0
+    #: each flown leg judged against its T_eps (:meth:`BatteryGuard.record_leg`)
+    evidence: ClassVar[str] = "estimate"
 
     def reserve(self, flown, leg: LegInProgress | None = None) -> float:
         trusted = leg is not None and leg.planned_elapsed_s >= self.min_progress_s
@@ -327,5 +334,5 @@ class BatteryGuard:
         the evidence instead of (T_path, T_eps) for a policy that judges its
         model in the map the vehicle flew in (``evidence = "map"``: the risk
         policy); the learned reserve keeps judging T_eps."""
-        judged_in_map = stretch is not None and getattr(self.policy, "evidence", "estimate") == "map"
+        judged_in_map = stretch is not None and self.policy.evidence == "map"
         self.flown.append((float(stretch[0]), float(stretch[1])) if judged_in_map else (t_path_s, t_eps_s))
