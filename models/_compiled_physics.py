@@ -79,7 +79,7 @@ from models._threads import split_rows
 
 #: :func:`models._det_math.source_digest` when these kernels were last compiled against it (numba's cache
 #: notices a change only in this file: a change there must change this line; tests/test_det_math.py)
-DET_MATH_DIGEST = "54d12ef36149"
+DET_MATH_DIGEST = "0fc723bf1d7a"
 
 retain_freed_memory()  # the kernels' callers allocate per call: reuse freed pages (models._memory)
 

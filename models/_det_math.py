@@ -77,14 +77,22 @@ def _int_bits_as_float(typingctx, x):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _exp_reduced(x):
+    """(p, nf): x = nf ln 2 + r with |r| <= ln 2 / 2 (Cody-Waite, nf a whole
+    float) and p the degree-13 Taylor polynomial of exp(r), so exp(x) = p 2**nf."""
+    nf = math.floor(x * _LOG2E + 0.5)
+    r = (x - nf * _LN2_HI) - nf * _LN2_LO
+    p = 1.0 + r * (1.0 + r * (0.5 + r * (0.16666666666666666 + r * (0.041666666666666664 + r * (0.008333333333333333 + r * (0.001388888888888889 + r * (0.0001984126984126984 + r * (2.48015873015873e-05 + r * (2.7557319223985893e-06 + r * (2.755731922398589e-07 + r * (2.505210838544172e-08 + r * (2.08767569878681e-09 + r * (1.6059043836821613e-10)))))))))))))  # noqa: E501
+    return p, nf
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def exp_neg(x):
     """exp(x) for x <= 0 within 1 ulp (below -708: exp(-708)), without a
     branch or a call, so that loops over points vectorise: x = n ln 2 + r,
     |r| <= ln 2 / 2, a degree-13 Taylor polynomial of exp(r) times 2**n."""
     x = x if x > -708.0 else -708.0  # (NaN too: its result is not used)
-    nf = math.floor(x * _LOG2E + 0.5)
-    r = (x - nf * _LN2_HI) - nf * _LN2_LO
-    p = 1.0 + r * (1.0 + r * (0.5 + r * (0.16666666666666666 + r * (0.041666666666666664 + r * (0.008333333333333333 + r * (0.001388888888888889 + r * (0.0001984126984126984 + r * (2.48015873015873e-05 + r * (2.7557319223985893e-06 + r * (2.755731922398589e-07 + r * (2.505210838544172e-08 + r * (2.08767569878681e-09 + r * (1.6059043836821613e-10)))))))))))))  # noqa: E501
+    p, nf = _exp_reduced(x)
     return p * _int_bits_as_float((np.int64(nf) + 1023) << 52)
 
 
@@ -99,9 +107,7 @@ def exp(x):
         return math.inf
     if x < -745.2:
         return 0.0
-    nf = math.floor(x * _LOG2E + 0.5)
-    r = (x - nf * _LN2_HI) - nf * _LN2_LO
-    p = 1.0 + r * (1.0 + r * (0.5 + r * (0.16666666666666666 + r * (0.041666666666666664 + r * (0.008333333333333333 + r * (0.001388888888888889 + r * (0.0001984126984126984 + r * (2.48015873015873e-05 + r * (2.7557319223985893e-06 + r * (2.755731922398589e-07 + r * (2.505210838544172e-08 + r * (2.08767569878681e-09 + r * (1.6059043836821613e-10)))))))))))))  # noqa: E501
+    p, nf = _exp_reduced(x)
     n = np.int64(nf)
     if n > 1000:
         return p * _int_bits_as_float((n - 512 + 1023) << 52) * 1.3407807929942597e154  # 2**512

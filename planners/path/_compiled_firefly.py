@@ -36,7 +36,7 @@ from models._det_math import exp_neg
 
 #: :func:`models._det_math.source_digest` when these kernels were last compiled against it (numba's cache
 #: notices a change only in this file: a change there must change this line; tests/test_det_math.py)
-DET_MATH_DIGEST = "54d12ef36149"
+DET_MATH_DIGEST = "0fc723bf1d7a"
 
 __all__ = ["spline_samples", "firefly_iteration", "sampling_bands", "sampling_windows"]
 
