@@ -206,8 +206,11 @@ def test_the_closed_loop_reaches_the_destination_along_replanned_paths(tmp_path,
     expected = np.array([truth.truth_current.velocity(P[i][None], t[i])[0, :2] for i in k])
     J = MoosLocal(scen.frame()).jacobian(*P[0, :2])  # MOOS's frame is turned by the UTM grid's convergence
     at = t[k] + mo["mission_start_moos_s"] - alog.start  # the fixes' times in the log
-    posted = np.column_stack([dx, dy])[np.searchsorted(tx, at - 1e-6)]  # posted right after each fix
-    assert np.abs(posted - expected @ J.T).max() < 0.005
+    after = np.searchsorted(tx, at - 1e-6)  # the post right after each fix
+    has_post = after < len(dx)  # the last fix's post may be the one in flight at the shutdown (as above)
+    assert has_post[:-1].all()
+    posted = np.column_stack([dx, dy])[after[has_post]]
+    assert np.abs(posted - (expected @ J.T)[has_post]).max() < 0.005
 
 
 @pytest.mark.moos
