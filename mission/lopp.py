@@ -28,12 +28,17 @@ __all__ = ["LOPP", "Belief", "Replan"]
 @dataclass
 class Belief:
     """What the vehicle believes at one moment: the current field, the
-    obstacles (with their uncertainty), the map and the sea floor."""
+    obstacles (with their uncertainty), the map and the sea floor, and how
+    wrong the current may be: ``current_error_m_s``, one standard deviation
+    of its error along a track, m/s (:meth:`models.uncertainty.Uncertainty.current_error_m_s`;
+    0: taken as exact), the legs' corner margin
+    (:attr:`planners.problems.PathProblem.current_error_m_s`)."""
 
     current: object
     obstacles: object
     terrain: object
     bathymetry: object = None
+    current_error_m_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -55,7 +60,8 @@ class LOPP:
     budget : the :class:`planners.base.Termination` of one call (default: a
     30-s cap, deterministic mode); the rescue shares it.
     k_sigma, clearance_m : safety margins around obstacles (radius + k_sigma
-    sigma + clearance) and land. turn_margin : the same for the vehicle's
+    sigma + clearance) and land; corners are judged at the ground speed plus
+    k_sigma times the belief's ``current_error_m_s``. turn_margin : a margin for the vehicle's
     yaw-rate limit: paths are planned and judged within ``(1 - turn_margin)``
     of it, so that a track flown where the true current gives a ground speed
     up to ``1 / (1 - turn_margin)`` times the believed one still turns within
@@ -93,8 +99,9 @@ class LOPP:
         """The leg's PathProblem; the search box covers start, goal and the
         estimated route (around land), grown by ``margin_m`` and clipped;
         its vehicle turns within ``(1 - turn_margin)`` of ``vehicle``'s
-        yaw-rate limit. ``moving``: (ground velocity (3,) m/s, straight run flown m) when the
-        vehicle is under way (on a path, :func:`approach`; at a waypoint it
+        yaw-rate limit, its corners judged at the ground speed plus k_sigma
+        times ``belief.current_error_m_s``. ``moving``: (ground velocity (3,)
+        m/s, straight run flown m) when the vehicle is under way (on a path, :func:`approach`; at a waypoint it
         arrived at; after a hold, the heading it held with); None at rest
         with no heading to keep (the mission's start: any heading)."""
         pts = np.vstack([np.asarray(start, float), np.asarray(goal, float)] +
@@ -110,7 +117,8 @@ class LOPP:
                            start_time_s=float(now), bounds=(bx, by, tuple(zr)),
                            k_sigma=self.k_sigma, clearance_m=self.clearance_m, n_samples=self.n_samples,
                            start_velocity=None if moving is None else moving[0],
-                           start_run_m=math.inf if moving is None else float(moving[1]), objective=self.objective)
+                           start_run_m=math.inf if moving is None else float(moving[1]), objective=self.objective,
+                           current_error_m_s=float(belief.current_error_m_s))
 
     def plan(self, problem: PathProblem, seed: int, route=None) -> PathResult:
         """First plan of a leg; ``route`` (a polyline around land from TOM-P's

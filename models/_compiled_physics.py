@@ -1977,12 +1977,12 @@ def _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, pr
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw):
+def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw, margin):
     """The turn onto a path begun on the move (planners.path.verdict.start_turn):
     (its yaw-rate violation (m), the run (m) before the first corner the
     approach adds: its length ``run_b`` where the path leaves along the heading
     ``heading`` (rad), 0 where the start is a corner). ``gb``: the approach's
-    ground speed (m/s)."""
+    ground speed (m/s); ``margin`` (m/s): added to the turn's ground speed."""
     j0 = 0  # the first piece with a heading
     while j0 < m - 2 and horiz[j0] < _NO_HEADING_M:
         j0 += 1
@@ -1997,17 +1997,18 @@ def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, ru
             first = k + 1
             break
     run0 = min(run_b, s[first])
-    g0 = _nmax(gb, horiz[j0] / _nmax(arrival[b, j0 + 1] - arrival[b, j0], _MIN_DT_S))
+    g0 = _nmax(gb, horiz[j0] / _nmax(arrival[b, j0 + 1] - arrival[b, j0], _MIN_DT_S)) + margin
     yr0 = g0 * _tan(0.5 * min(abs(d0), _MAX_TURN_RAD)) / _nmax(0.5 * run0, _MIN_HALF_RUN_M)
     return _nmax(abs(yr0) - max_yaw, 0.0) / max_yaw * (0.5 * plen[j0]), 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw, yaw_floor,
-                     work, todo):
+def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, margin, max_yaw,
+                     yaw_floor, work, todo):
     """The corners' yaw-rate violation (m) (planners.path.evaluation.corner_yaw_rate):
     each corner's normalised excess over the yaw-rate limit times its sample
-    weight ``w``; ``lead`` (m) lengthens the run before the first corner.
+    weight ``w``; ``lead`` (m) lengthens the run before the first corner;
+    ``margin`` (m/s) is added to every corner's ground speed.
     First the arc length at the corners before and after each vertex (a
     gather), then every vertex's ground speed, half run and whether a bound
     keeps it below the limit (selects only: the loop vectorises; work
@@ -2027,7 +2028,7 @@ def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, 
         sk = s[k + 1]
         run = min(sk - s_before[k], s_after[k] - sk)
         dt = (arr[k + 2] - arr[k + 1]) + (arr[k + 1] - arr[k])
-        g = (horiz[k + 1] + horiz[k]) / max(dt, _MIN_DT_S)
+        g = (horiz[k + 1] + horiz[k]) / max(dt, _MIN_DT_S) + margin
         den = max(0.5 * run, _MIN_HALF_RUN_M)
         # tan(x) <= x + (tan(1) - 1) x^3 on [0, 1] (its series has positive terms): a corner
         # that bound keeps below the limit has a term of exactly 0, without tan
@@ -2132,7 +2133,7 @@ def _end_term(P, b, start, goal):
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, bath_x, bath_y, bath_d,
-               bath_clear, max_slope, box, start, goal, approach, pitch_v, yaw_v, depth_v, bounds_v, end_v,
+               bath_clear, max_slope, box, start, goal, approach, margin, pitch_v, yaw_v, depth_v, bounds_v, end_v,
                arrival):
     """The kinematic (pitch per piece, corner yaw rate), depth-band / sea-floor,
     search-box and end-point violations of paths P (B, m, 3) refined to Q
@@ -2142,7 +2143,9 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     ground velocity (vx, vy) m/s and the straight run m of a path begun on the
     move (planners.path.verdict.start_turn: the turn from that heading onto
     the path is a corner, and a path going on straight keeps the run; a zero
-    velocity: at rest, any heading). One helper per term, in the order of the
+    velocity: at rest, any heading). ``margin`` (m/s): added to the ground
+    speed of every corner and of the start's turn (the problem's
+    ``corner_margin_m_s``). One helper per term, in the order of the
     definition (the module docstring's table)."""
     B, m = P.shape[0], P.shape[1]
     M = Q.shape[1]
@@ -2187,11 +2190,12 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt)
         sv, lead = 0.0, 0.0
         if moving:
-            sv, lead = _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw)
+            sv, lead = _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw,
+                                   margin)
         yv = 0.0
         if m >= 3:
-            yv = _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, max_yaw,
-                                  yaw_floor, work, todo)
+            yv = _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, margin,
+                                  max_yaw, yaw_floor, work, todo)
         yaw_v[b] = yv + sv
         end_v[b] = _end_term(P, b, start, goal)
 

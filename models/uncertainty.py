@@ -274,6 +274,40 @@ class Uncertainty:
                                   within_cap=True))
         return Ensemble(tuple(out), z, self, belief, z_max)
 
+    def current_error_m_s(self, belief: CurrentField, x_range, y_range, z_range, t_range=(0.0, 0.0),
+                          n: int = 60) -> float:
+        """One standard deviation (m/s) of the believed current's error along
+        a track anywhere in the box ``x_range`` x ``y_range`` x ``z_range`` (m)
+        over the times ``t_range`` (s): the corner margin's scale (LOP-P's
+        :attr:`planners.problems.PathProblem.current_error_m_s`, judged at
+        k_sigma of it). A measurement or a forecast is wrong by a gain and a
+        bias per horizontal axis, so along a track by ``(s - 1) c + b``, of
+        standard deviation ``hypot(gain_sigma |c|, bias_sigma)``, taken where
+        the believed current ``|c|`` is strongest (its largest speed on an
+        ``n`` x ``n`` grid over the box at a few times,
+        :meth:`models.ocean.CurrentField.max_speed`). A file ensemble: the
+        largest root-mean-square distance of its members from the belief on
+        that grid (per horizontal axis). The Lamb law's evolution after the
+        measurement is not in it (k_sigma of this covers the runs measured
+        in docs/measurements.md)."""
+        if self.mode == "ensemble":
+            xs, ys = np.linspace(*x_range, n), np.linspace(*y_range, n)
+            X, Y = np.meshgrid(xs, ys)
+            worst = 0.0
+            for z in np.unique(np.asarray(z_range, float)):
+                pts = np.stack([X, Y, np.full_like(X, z)], axis=-1).reshape(-1, 3)
+                for t in np.unique(np.linspace(*t_range, 3)):
+                    b = np.asarray(belief.velocity(pts, t), float)[:, :2]
+                    d2 = sum(np.sum((np.asarray(f.velocity(pts, t), float)[:, :2] - b) ** 2, axis=-1)
+                             for f in self.ensemble) / len(self.ensemble)
+                    worst = max(worst, float(np.sqrt(0.5 * np.nanmax(d2))))
+            return worst
+        gain, bias = ((self.gain_sigma, self.bias_sigma_m_s) if self.mode == "measurement" else
+                      (self.forecast_gain_sigma, self.forecast_bias_sigma_m_s))
+        c_max = float(belief.max_speed(tuple(x_range), tuple(y_range), tuple(np.atleast_1d(z_range)),
+                                       tuple(t_range), n=n)) if gain > 0 else 0.0
+        return float(math.hypot(gain * c_max if math.isfinite(c_max) else 0.0, bias))
+
 
 def _peak_over_cap(field: CurrentField, t: float) -> float:
     """The largest ratio of a vortex's peak speed at time t (s; top layer) to

@@ -361,7 +361,16 @@ class PathProblem:
     bounds : ((x0, x1), (y0, y1), (z0, z1)) search box, m; default: the box
         around start and goal grown by half their distance (depth: the
         vehicle's band).
-    k_sigma : obstacles must be cleared by radius + k_sigma * sigma.
+    k_sigma : obstacles must be cleared by radius + k_sigma * sigma; corners
+        are judged at the ground speed plus k_sigma * ``current_error_m_s``.
+    current_error_m_s : one standard deviation (m/s) of the believed
+        current's error along a track (LOP-P sets it from the world's
+        uncertainty, :meth:`models.uncertainty.Uncertainty.current_error_m_s`;
+        0: the current is taken as exact, as ``synchron path`` does). A
+        corner's yaw rate is its ground speed over its radius, and the vehicle
+        flies in the true current, so the verdict judges every corner (and the
+        turn onto a path begun on the move) at the ground speed plus
+        :attr:`corner_margin_m_s`, as it keeps obstacles k_sigma sigma away.
     clearance_m : extra distance kept from land and obstacles, m.
     n_samples : samples along a path for evaluation.
     start_velocity : (3,) m/s or None: the vehicle's ground velocity at the
@@ -395,6 +404,7 @@ class PathProblem:
     start_velocity: Any = None
     start_run_m: float = math.inf
     objective: Any = None
+    current_error_m_s: float = 0.0
 
     def __post_init__(self):
         from models.vehicle import VehicleLimits
@@ -418,6 +428,13 @@ class PathProblem:
     def distance_m(self) -> float:
         return math.dist(self.goal, self.start)
 
+    @property
+    def corner_margin_m_s(self) -> float:
+        """The ground speed (m/s) added to every corner's before its yaw rate
+        is judged: ``k_sigma * current_error_m_s`` (0 when the current is
+        taken as exact)."""
+        return float(self.k_sigma) * float(self.current_error_m_s) if self.current_error_m_s > 0 else 0.0
+
     def validate(self) -> None:
         """Raise :class:`ProblemError` naming the first malformed field."""
         for nm in ("start", "goal"):
@@ -435,6 +452,10 @@ class PathProblem:
         if self.start_velocity is not None:
             if self.start_velocity.shape != (3,) or not np.isfinite(self.start_velocity).all():
                 raise ProblemError("start_velocity", "must be 3 finite components (m/s) or None")
+        if not (math.isfinite(self.current_error_m_s) and self.current_error_m_s >= 0):
+            raise ProblemError("current_error_m_s", f"must be a finite speed >= 0 in m/s, got {self.current_error_m_s}")
+        if self.current_error_m_s > 0 and not (math.isfinite(self.k_sigma) and self.k_sigma >= 0):
+            raise ProblemError("k_sigma", f"must be a finite number >= 0, got {self.k_sigma}")
         if not (self.start_run_m > 0):  # NaN fails too
             raise ProblemError("start_run_m", f"must be a positive length in m (inf: a long approach), "
                                               f"got {self.start_run_m}")

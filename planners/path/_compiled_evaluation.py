@@ -142,13 +142,14 @@ def evaluate_compiled(problem, P: np.ndarray, penalty_s_per_m: float, field, exa
               np.array([bx0, bx1, by0, by1], float), np.asarray(problem.start, float), np.asarray(problem.goal, float))
     v = problem.start_velocity  # a path begun on the move: the turn from its heading is judged
     approach = np.zeros(3) if v is None else np.array([v[0], v[1], float(problem.start_run_m)])
+    margin = float(problem.corner_margin_m_s)  # judged at the ground speed plus it (PathProblem.corner_margin_m_s)
 
     def rows(a: int, b: int) -> None:
         if land is not None:
             K.land_stage(Q[a:b], seg[a:b], clearance, bool(exact), *land, pen_land[a:b], land_piece[a:b])
         if static is not None or moving is not None:
             _obstacle_rows(Q[a:b], seg[a:b], arrival_Q[a:b], static, moving, piece_min[a:b], obs_clr[a:b])
-        K.path_terms(P[a:b], Q[a:b], seg[a:b], arrival_Q[a:b], index[a:b], *shared, approach, pitch_v[a:b],
+        K.path_terms(P[a:b], Q[a:b], seg[a:b], arrival_Q[a:b], index[a:b], *shared, approach, margin, pitch_v[a:b],
                      yaw_v[a:b], depth_v[a:b], bounds_v[a:b], end_v[a:b], arrival[a:b])
 
     split_rows(B, M * (2 + Kn), rows)

@@ -26,7 +26,11 @@ neither its validity nor (beyond 0.1 %) its time, because
 - the current is taken on the refined pieces, where and when the vehicle is;
 - the sea floor is bounded along a piece by its grid's largest slope;
 - the yaw rate of a corner is its turn over the time between the middles of
-  the straight runs on either side (collinear points do not split a run).
+  the straight runs on either side (collinear points do not split a run),
+  judged at the ground speed plus the problem's corner margin
+  (:attr:`planners.problems.PathProblem.corner_margin_m_s`: k_sigma times the
+  believed current's error, so that a corner at the limit in the belief is
+  within it where the true current runs that much faster along the track).
 
 Violation terms (the paper's eq. 15), each the path integral of a normalised
 excess (units: metres of path weighted by how badly they violate):
@@ -34,7 +38,7 @@ excess (units: metres of path weighted by how badly they violate):
 - ``collision``: pieces closer to land than ``clearance_m`` (by how much) and
   pieces closer than ``clearance_m`` to an obstacle's inflated sphere
   (radius + k_sigma * sigma), / 10 m;
-- ``yaw_rate``: (|yaw rate at the ground speed| - limit) / limit;
+- ``yaw_rate``: (|yaw rate at the ground speed plus the corner margin| - limit) / limit;
 - ``pitch``: (|pitch| - limit) / limit;
 - ``depth``: distance outside the vehicle's depth band, or below the sea
   floor less ``bathymetry_clearance_m`` where a bathymetry is given, / 10 m;
@@ -152,7 +156,7 @@ def refined_travel_time(samples: np.ndarray, field, speed, t0: float, max_piece_
     return np.take_along_axis(tt.arrival_s, index, axis=-1), tt.feasible, tt, Q, index
 
 
-def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None) -> np.ndarray:
+def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None, margin_m_s: float = 0.0) -> np.ndarray:
     """Yaw rate (rad/s) at the interior vertices of polylines P (..., m, 3)
     flown with ``arrival_s`` (..., m).
 
@@ -166,7 +170,9 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None) -> np.nda
     rate ``theta g / l``. Pieces without horizontal length have no heading.
     ``lead_m`` (...,) m: a straight run flown before the path's start that
     continues into it (:func:`planners.path.verdict.start_turn`), added to
-    the run before the first corner. Returns (..., m - 2)."""
+    the run before the first corner. ``margin_m_s`` (m/s >= 0): added to
+    every corner's ground speed (the problem's
+    :attr:`~planners.problems.PathProblem.corner_margin_m_s`). Returns (..., m - 2)."""
     m = P.shape[-2]
     if m < 3:
         return np.zeros(P.shape[:-2] + (0,))
@@ -185,6 +191,7 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None) -> np.nda
     run = np.minimum(sk - s_prev, np.take_along_axis(s, nxt, -1) - sk)
     dt = np.diff(arrival_s, axis=-1)
     g = (horiz[..., 1:] + horiz[..., :-1]) / np.maximum(dt[..., 1:] + dt[..., :-1], _MIN_DT_S)  # m/s at the vertex
+    g = g + float(margin_m_s)
     half = 0.5 * np.minimum(np.abs(dpsi), _MAX_TURN_RAD)
     from models import det_numpy  # (numpy's tan rounds by the CPU's SIMD kernels)
 
@@ -341,7 +348,8 @@ def _kinematic_terms(problem: PathProblem, P: np.ndarray, arrival: np.ndarray, w
     """(yaw-rate, pitch) violations (B,) m along the track, at the original
     vertices P (B, m, 3) m (refinement adds no corners) reached at ``arrival``
     (B, m) s; ``w`` (B, m) m the samples' weights; the turn onto a path begun
-    on the move counts in the yaw rate."""
+    on the move counts in the yaw rate; every turn is judged at its ground
+    speed plus the problem's corner margin."""
     veh = problem.vehicle
     piece_len = np.linalg.norm(np.diff(P, axis=-2), axis=-1)
     _, pitch, _ = piece_geometry(P)
@@ -349,7 +357,7 @@ def _kinematic_terms(problem: PathProblem, P: np.ndarray, arrival: np.ndarray, w
     pitch_v = (pitch_x * piece_len).sum(-1)
     start_v, lead = start_turn(problem, P, arrival)  # the turn onto a path begun on the move
     if P.shape[-2] >= 3:
-        yr = corner_yaw_rate(P, arrival, lead)
+        yr = corner_yaw_rate(P, arrival, lead, problem.corner_margin_m_s)
         yr_x = np.maximum(np.abs(yr) - veh.max_yaw_rate, 0.0) / veh.max_yaw_rate
         yaw_v = (yr_x * w[..., 1:-1]).sum(-1) + start_v
     else:
@@ -450,8 +458,9 @@ def path_result(problem: PathProblem, samples: np.ndarray, *, control_points=Non
 def _ground_caps(problem, S: np.ndarray, tangent, c_par, c_perp, v_hi: float) -> np.ndarray:
     """The fastest through-water speed (m/s) of each piece of the path S (m, 3)
     that keeps the corners beside it within the yaw-rate limit (the verdict's
-    rule: the yaw rate is the ground speed at the vertex times a factor of
-    the corner's geometry, the factor being its yaw rate at unit speed)."""
+    rule: the yaw rate is the ground speed at the vertex, plus the problem's
+    corner margin, times a factor of the corner's geometry, the factor being
+    its yaw rate at unit speed)."""
     n = len(S) - 1
     cap = np.full(n, v_hi)
     if n < 2:
@@ -461,7 +470,7 @@ def _ground_caps(problem, S: np.ndarray, tangent, c_par, c_perp, v_hi: float) ->
     _, lead = start_turn(problem, S[None], unit[None])
     factor = np.abs(corner_yaw_rate(S[None], unit[None], lead))[0]  # (n - 1,) 1/m: yaw rate per m/s of ground speed
     with np.errstate(divide="ignore"):
-        g_vertex = np.where(factor > 0, problem.vehicle.max_yaw_rate / factor, np.inf)
+        g_vertex = np.where(factor > 0, problem.vehicle.max_yaw_rate / factor - problem.corner_margin_m_s, np.inf)
     ds = np.linalg.norm(np.diff(S, axis=0), axis=1)
     g_piece = np.full(n, np.inf)
     g_piece[:-1] = np.minimum(g_piece[:-1], g_vertex)

@@ -715,7 +715,8 @@ def polyline_length(points) -> float:
 def min_turn_radius(speed: float, max_current: float, max_yaw_rate: float, factor: float = 1.1) -> float:
     """Smallest turn radius (m) a track may have so that the yaw rate at the
     fastest possible ground speed ``V + |c|max`` stays below the limit (rad/s),
-    with a safety factor."""
+    with a safety factor (the planners pass ``V`` plus the problem's corner
+    margin, :attr:`planners.problems.PathProblem.corner_margin_m_s`, at which the verdict judges corners)."""
     return factor * (speed + max_current) / max_yaw_rate
 
 

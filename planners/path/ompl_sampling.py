@@ -539,7 +539,7 @@ class OMPLPlanner(PathPlannerBase):
         c_max = problem.current.max_speed((x0, x1), (y0, y1), (z, z),
                                           (problem.start_time_s, problem.start_time_s), n=100)
         v_max = V + 1.05 * c_max + 1e-9
-        turn_r = min_turn_radius(V, c_max, problem.vehicle.max_yaw_rate)
+        turn_r = min_turn_radius(V + problem.corner_margin_m_s, c_max, problem.vehicle.max_yaw_rate)
         # on the move: search from the end of a straight lead-in along the heading, judge from the start
         lead = heading_lead_in(problem, bare, turn_r)
         search, head = (problem, None) if lead is None else lead

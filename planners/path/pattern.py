@@ -89,7 +89,7 @@ def survey_patterns(area, template: PathProblem, *, horizon_s: float = 0.0) -> t
     be surveyed."""
     veh = template.vehicle
     (x_range, y_range, _) = template.bounds
-    R = turn_radius(veh.speed, veh.max_yaw_rate, _current_bound(template, area, horizon_s))
+    R = turn_radius(veh.speed + template.corner_margin_m_s, veh.max_yaw_rate, _current_bound(template, area, horizon_s))
     for attempt in range(RADIUS_RETRIES + 1):
         built = lawnmower(area, x_range=x_range, y_range=y_range, vehicle=veh, terrain=template.terrain,
                           bathymetry=template.bathymetry, clearance_m=template.clearance_m,

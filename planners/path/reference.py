@@ -647,7 +647,7 @@ class ReferencePlanner(PathPlannerBase):
                      "lower max_nodes (the lattice then gets a coarser spacing)")
         c_max = current_speed_bound(problem.current, grid, (problem.start_time_s,
                                                             problem.start_time_s + 4 * problem.distance_m / V))
-        turn_r = min_turn_radius(V, c_max, problem.vehicle.max_yaw_rate)
+        turn_r = min_turn_radius(V + problem.corner_margin_m_s, c_max, problem.vehicle.max_yaw_rate)
         return h_main, h_check, turn_r, {"turn_radius_m": turn_r, "c_max_mps": c_max, "h_m": h_main,
                                          "check_h_m": h_check}
 

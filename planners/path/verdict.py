@@ -214,7 +214,8 @@ def start_turn(problem: PathProblem, P: np.ndarray, arrival_s: np.ndarray):
     ``start_velocity``) and the path's first piece with horizontal length: the
     arc fits within half of the shorter of that run and the path's first run
     (to its first corner), and the ground speed is the larger of the two
-    pieces' (a conservative choice: the yaw rate grows with it).
+    pieces' (a conservative choice: the yaw rate grows with it), plus the
+    problem's corner margin (:attr:`planners.problems.PathProblem.corner_margin_m_s`).
 
     Returns ``(violation (B,), lead (B,) m)``: the yaw-rate term of the start
     vertex (normalised excess times half its piece, as every corner's), and
@@ -248,7 +249,7 @@ def start_turn(problem: PathProblem, P: np.ndarray, arrival_s: np.ndarray):
         first = np.full(B, m - 1)
     run = np.minimum(run_b, s[rows, first])
     dt = arrival_s[rows, j0 + 1] - arrival_s[rows, j0]
-    g = np.maximum(gb, horiz[rows, j0] / np.maximum(dt, _MIN_DT_S))
+    g = np.maximum(gb, horiz[rows, j0] / np.maximum(dt, _MIN_DT_S)) + problem.corner_margin_m_s
     yr = g * np.tan(0.5 * np.minimum(np.abs(dpsi0), _MAX_TURN_RAD)) / np.maximum(0.5 * run, _MIN_HALF_RUN_M)
     w = 0.5 * np.linalg.norm(P[rows, j0 + 1] - P[rows, j0], axis=-1)
     omega = float(problem.vehicle.max_yaw_rate)
