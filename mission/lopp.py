@@ -29,16 +29,23 @@ __all__ = ["LOPP", "Belief", "Replan"]
 class Belief:
     """What the vehicle believes at one moment: the current field, the
     obstacles (with their uncertainty), the map and the sea floor, and how
-    wrong the current may be: ``current_error_m_s``, one standard deviation
-    of its error along a track, m/s (:meth:`models.uncertainty.Uncertainty.current_error_m_s`;
-    0: taken as exact), the legs' corner margin
-    (:attr:`planners.problems.PathProblem.current_error_m_s`)."""
+    wrong the current may be (``uncertainty``, a
+    :class:`models.uncertainty.Uncertainty`; None: taken as exact), from
+    which each leg's corner margin is set (:meth:`LOPP.problem`)."""
 
     current: object
     obstacles: object
     terrain: object
     bathymetry: object = None
-    current_error_m_s: float = 0.0
+    uncertainty: object = None
+
+    def current_error_m_s(self, x_range, y_range, z_range, t_range) -> float:
+        """One standard deviation (m/s) of the believed current's error along a
+        track in that box (m) and time window (s)
+        (:meth:`models.uncertainty.Uncertainty.current_error_m_s`; 0 without an uncertainty)."""
+        if self.uncertainty is None:
+            return 0.0
+        return self.uncertainty.current_error_m_s(self.current, x_range, y_range, z_range, t_range)
 
 
 @dataclass(frozen=True)
@@ -61,7 +68,8 @@ class LOPP:
     30-s cap, deterministic mode); the rescue shares it.
     k_sigma, clearance_m : safety margins around obstacles (radius + k_sigma
     sigma + clearance) and land; corners are judged at the ground speed plus
-    k_sigma times the belief's ``current_error_m_s``. turn_margin : a margin for the vehicle's
+    k_sigma times the believed current's error over the leg's search box
+    (:meth:`Belief.current_error_m_s`). turn_margin : a margin for the vehicle's
     yaw-rate limit: paths are planned and judged within ``(1 - turn_margin)``
     of it, so that a track flown where the true current gives a ground speed
     up to ``1 / (1 - turn_margin)`` times the believed one still turns within
@@ -100,7 +108,9 @@ class LOPP:
         estimated route (around land), grown by ``margin_m`` and clipped;
         its vehicle turns within ``(1 - turn_margin)`` of ``vehicle``'s
         yaw-rate limit, its corners judged at the ground speed plus k_sigma
-        times ``belief.current_error_m_s``. ``moving``: (ground velocity (3,)
+        times the believed current's error over the search box and depth band
+        while the leg is flown (:meth:`Belief.current_error_m_s`, up to four
+        times the straight line's time at the cruise speed). ``moving``: (ground velocity (3,)
         m/s, straight run flown m) when the vehicle is under way (on a path, :func:`approach`; at a waypoint it
         arrived at; after a hold, the heading it held with); None at rest
         with no heading to keep (the mission's start: any heading)."""
@@ -110,6 +120,8 @@ class LOPP:
         m = max(self.margin_m, 0.25 * math.dist(goal, start))
         bx = (max(ax0, pts[:, 0].min() - m), min(ax1, pts[:, 0].max() + m))
         by = (max(ay0, pts[:, 1].min() - m), min(ay1, pts[:, 1].max() + m))
+        horizon = 4.0 * math.dist(goal, start) / vehicle.speed
+        error = belief.current_error_m_s(bx, by, vehicle.depth_range, (float(now), float(now) + horizon))
         if self.turn_margin > 0:
             vehicle = replace(vehicle, max_yaw_rate=(1.0 - self.turn_margin) * vehicle.max_yaw_rate)
         return PathProblem(start=start, goal=goal, current=belief.current, vehicle=vehicle, terrain=belief.terrain,
@@ -118,7 +130,7 @@ class LOPP:
                            k_sigma=self.k_sigma, clearance_m=self.clearance_m, n_samples=self.n_samples,
                            start_velocity=None if moving is None else moving[0],
                            start_run_m=math.inf if moving is None else float(moving[1]), objective=self.objective,
-                           current_error_m_s=float(belief.current_error_m_s))
+                           current_error_m_s=error)
 
     def plan(self, problem: PathProblem, seed: int, route=None) -> PathResult:
         """First plan of a leg; ``route`` (a polyline around land from TOM-P's

@@ -205,14 +205,12 @@ class SurveyTasks:
 
 def scenario_belief(scenario):
     """What the planners believe before the mission: the scenario's forecast
-    (else the truth), its obstacle belief, map and sea floor, and the error
-    the scenario's uncertainty gives that current at the start (a :class:`mission.lopp.Belief`)."""
+    (else the truth), its obstacle belief, map and sea floor, and how wrong
+    that current may be (the scenario's uncertainty; a :class:`mission.lopp.Belief`)."""
     from mission.lopp import Belief
 
-    current = scenario.forecast() or scenario.current()
-    (x_range, y_range, _) = scenario.bounds
-    error = scenario.uncertainty().current_error_m_s(current, x_range, y_range, scenario.vehicle().depth_range)
-    return Belief(current, scenario.obstacles(), scenario.terrain(), scenario.bathymetry(), error)
+    return Belief(scenario.forecast() or scenario.current(), scenario.obstacles(), scenario.terrain(),
+                  scenario.bathymetry(), scenario.uncertainty())
 
 
 def pattern_problem(lopp, belief, vehicle, bounds, points, t0: float):

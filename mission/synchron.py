@@ -211,11 +211,7 @@ class _Mission:
         """A world update: the current measured afresh and a sonar sweep."""
         current = self.world.current_belief(self.now)
         obstacles, _ = self.world.observe_obstacles(self.now, self.pos, heading, current)
-        period = self.world.update_period_s  # the belief holds until the next update
-        until = self.now + (period if math.isfinite(period) else 0.0)
-        error = self.world.uncertainty.current_error_m_s(current, *self.bounds[:2], self.vehicle.depth_range,
-                                                         (self.now, until))
-        return Belief(current, obstacles, self.world.terrain, self.world.bathymetry, error)
+        return Belief(current, obstacles, self.world.terrain, self.world.bathymetry, self.world.uncertainty)
 
     def sweep(self, heading) -> np.ndarray:
         """A sonar sweep along the track: the belief's obstacles updated; the events."""

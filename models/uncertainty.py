@@ -290,6 +290,8 @@ class Uncertainty:
         that grid (per horizontal axis). The Lamb law's evolution after the
         measurement is not in it (k_sigma of this covers the runs measured
         in docs/measurements.md)."""
+        if belief.steady:
+            t_range = (t_range[0], t_range[0])
         if self.mode == "ensemble":
             xs, ys = np.linspace(*x_range, n), np.linspace(*y_range, n)
             X, Y = np.meshgrid(xs, ys)
