@@ -83,7 +83,7 @@ def world(seed):
     return PathProblem(start=start, goal=goal, current=field, vehicle=VehicleLimits(), terrain=terrain,
                        obstacles=obstacles, bathymetry=bathy, start_time_s=float(rng.uniform(0, 500)),
                        bounds=(AREA, AREA, (0.0, 100.0)), clearance_m=float(rng.choice([0.0, 10.0])),
-                       k_sigma=float(rng.choice([0.0, 3.0])))
+                       k_sigma=float(rng.choice([0.0, 3.0])), current_error_m_s=0.1 if seed % 4 in (1, 2) else 0.0)
 
 
 def population(problem, seed, n_paths=12, n_samples=40):

@@ -297,6 +297,51 @@ def test_lopp_plans_turns_with_a_margin_the_truth_current_may_use():
         LOPP("straight", turn_margin=0.5)
 
 
+def test_lopp_judges_corners_at_the_ground_speed_plus_k_sigma_of_the_believed_currents_error():
+    # an energy-aware leg: the speed polish slows the pieces beside a 40-degree corner (3 m runs) to the yaw-rate
+    # cap in the believed 0.6 m/s current along the corner. The truth's current is 30 % stronger (3 sigma of a
+    # 0.1 gain error): without the corner margin the leg is valid in the belief and 1 % over the limit in the
+    # truth (the 10 % turn margin is not enough at 1.3 m/s over the ground); with the world's error model
+    # (gain sigma 0.1, bias 0.02 m/s: current_error_m_s = hypot(0.06, 0.02)) the corner is judged 3 sigma
+    # faster, the polish slows it further, and the leg is valid in the belief and within the limit in the truth
+    import math
+    from dataclasses import replace as _replace
+
+    from mission.lopp import LOPP, Belief
+    from models.energy import ENERGY, EnergyModel, drag_k
+    from models.ocean import UniformCurrent
+    from models.uncertainty import Uncertainty
+    from models.vehicle import VehicleLimits
+    from planners.path.evaluation import corner_yaw_rate, path_result
+    from planners.problems import ProblemError
+
+    V = VehicleLimits(speed=2.5, speed_range=(0.5, 2.5), energy=EnergyModel(hotel_w=40.0,
+                                                                            propulsion_k=drag_k(0.2, 0.05, 0.4)))
+    u = np.array([math.cos(math.radians(40)), math.sin(math.radians(40))])
+    xy = np.array([[0.0, 0.0], [3, 0], [6, 0], [6 + 3 * u[0], 3 * u[1]], [6 + 6 * u[0], 6 * u[1]]])
+    S = np.column_stack([xy, np.full(5, 10.0)])
+    along = np.array([math.cos(math.radians(20)), math.sin(math.radians(20))])  # the corner's bisector
+    believed, true = UniformCurrent(*(0.6 * along)), UniformCurrent(*(0.78 * along))
+    area = ((-500.0, 500.0), (-500.0, 500.0), (0.0, 100.0))
+    outcome = {}
+    for model in (None, Uncertainty.for_measurement(0.1)):
+        p = LOPP("straight", objective=ENERGY).problem(S[0], S[-1], 0.0, Belief(believed, None, None, None, model),
+                                                      V, area)
+        planned = path_result(p, S)  # the speed polish at the corner's cap
+        truth = _replace(p, current=true, vehicle=V, k_sigma=0.0, current_error_m_s=0.0)  # as World.judge
+        flown = path_result(truth, S, speeds=planned.speeds)
+        outcome[model is not None] = (p.current_error_m_s, planned.valid, flown.violations["yaw_rate"])
+    assert outcome[False][0] == 0.0 and outcome[False][1] and outcome[False][2] > 0.005  # valid, and breaks it
+    error, valid, over = outcome[True]
+    assert error == pytest.approx(math.hypot(0.06, 0.02), rel=1e-3)
+    assert valid and over == 0.0  # valid, and safe in the truth
+    # the rule: the corner's yaw rate at the ground speed plus the margin
+    T = np.arange(5.0)  # 3 m/s along the track
+    assert corner_yaw_rate(S, T, margin_m_s=0.5)[1] == pytest.approx(corner_yaw_rate(S, T)[1] * 3.5 / 3.0)
+    with pytest.raises(ProblemError, match="current_error_m_s"):
+        _replace(p, current_error_m_s=-0.1).validate()
+
+
 def three_waypoints(path: str, budget: float, extra: str = "", still_water: bool = True):
     """LINE with a third waypoint off the line (1 (0, 0), 2 (2000, 2000), 3 (4000, 0): the destination), in
     still water unless ``extra`` sets the current."""
