@@ -176,3 +176,17 @@ def test_continued_recurses_into_sums_and_leaves_lawless_fields_alone():
     assert c.fields[0] is s.fields[0] and c.fields[1].walk_seed is not None
     g = _gridded()
     assert continued(g, 0.0, 1) is g
+
+
+def test_the_current_error_along_a_track_is_the_gain_on_the_strongest_current_and_the_bias():
+    # LOP-P's corner margin is k_sigma of this: measurement and forecast by their own sigmas on the strongest
+    # believed current in the box; a file ensemble by its members' spread about the belief, per axis
+    box = ((0.0, 1000.0), (0.0, 1000.0), (0.0, 50.0))
+    c = UniformCurrent(0.3, 0.4)  # 0.5 m/s
+    measured = Uncertainty.for_measurement(0.1)
+    assert measured.current_error_m_s(FrozenField(c, 0.0), *box) == pytest.approx(math.hypot(0.05, 0.02))
+    forecast = Uncertainty(forecast_gain_sigma=0.2, forecast_bias_sigma_m_s=0.1, mode="forecast")
+    assert forecast.current_error_m_s(c, *box, (0.0, 3600.0)) == pytest.approx(math.hypot(0.1, 0.1))
+    ensemble = Uncertainty.for_ensemble([UniformCurrent(0.4, 0.4), UniformCurrent(0.2, 0.4)])
+    assert ensemble.current_error_m_s(c, *box) == pytest.approx(0.1 / math.sqrt(2.0))
+    assert Uncertainty.for_measurement(0.0).current_error_m_s(c, *box) == 0.0
