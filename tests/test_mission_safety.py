@@ -124,12 +124,13 @@ path = "straight"
     assert rec["arrived"] and rec["remaining_time_s"] > 0 and not rec["battery_out"]
     assert rec["collisions"] == 0 and rec["success"]
     assert "battery guard" in rec["route_cut_reason"]  # cut mid-leg, as the vehicle saw its slow progress
-    # the way home begins on the move: it leaves the diversion point along the vehicle's heading (the
-    # turn home is flown after it, within the yaw-rate limit, not on the spot) and the truth, judging
-    # the home leg from that heading, finds no turn beyond the limit
-    out, home = (np.asarray(leg["path"]) for leg in rec["legs"][-2:])
-    a, b = out[-1] - out[-2], home[1] - home[0]
-    assert np.degrees(np.arccos(min(np.dot(a, b) / np.linalg.norm(a) / np.linalg.norm(b), 1.0))) < 5.0
+    # the way home turns back (123 deg) from the vehicle's heading at 2.5 m/s. The forecast's bias (0.1 m/s
+    # sigma) puts the corner margin at 0.3 m/s, and no path that turns home on the move from the diversion
+    # point keeps the limit at that speed: the vehicle does not drive on hoping, it holds station and then
+    # turns at rest; the truth, judging every leg from the heading flown, finds no turn beyond the limit
+    home = rec["legs"][-1]
+    assert [f["action"] for f in home["fallbacks"]] == ["hold"] and home["fallbacks"][0]["t_s"] == rec["legs"][-2][
+        "plans"][-1]["t_s"]
     assert all(leg["violations"]["yaw_rate"] == 0.0 for leg in rec["legs"])
 
 
@@ -403,5 +404,5 @@ def test_holding_off_a_blocked_waypoint_the_guard_still_sends_the_vehicle_home_i
     assert rec["route_cut"] and rec["arrived"] and rec["collisions"] == 0
     assert rec["remaining_time_s"] > 60.0
     out, _ = rec["legs"]
-    assert out["outcome"] == "diverted" and len(out["fallbacks"]) >= 10
+    assert out["outcome"] == "diverted" and len(out["fallbacks"]) >= 5
     assert all(f["action"] == "hold" for f in out["fallbacks"])

@@ -344,7 +344,9 @@ TABLE_DOCS = {
     "bathymetry": "The sea floor.",
     "network": "The operation network: a random one (eq. 1), explicit `positions`, or a survey file.",
     "mission": "The mission TOM-P and LOP-P fly.",
-    "uncertainty": "How wrong the planners' current may be, for the risk of not getting home (docs/risk.md). "
+    "uncertainty": "How wrong the planners' current may be, for the risk of not getting home (docs/risk.md) "
+                   "and for the corners' margin (each corner judged at its ground speed plus k_sigma times this "
+                   "error, docs/energy.md). "
                    "Without [forecast] the planners see the truth measured with a gain error of "
                    "`mission.observation_noise` and a bias of 0.2 times it (m/s per axis), the model the simulated "
                    "world draws its measurements from; with [forecast], the forecast is wrong by the gain and bias "
