@@ -13,10 +13,14 @@ Estimators (named in the mission record):
   segment comes closer to land than ``clearance_m`` follows the shortest water
   route instead (Dijkstra on a coarse grid of water cells, then shortened by
   line-of-sight), timed in the forecast current. Edges with no water route
-  get an infinite time.
+  get an infinite time. An edge whose polyline the forecast current blocks
+  (somewhere on it the current outruns the vehicle) is timed on a detour
+  round the strong water instead (:mod:`mission.detours`); infinite only
+  when no detour is found.
 
-The water routes are returned too: LOP-P starts its search around the coast
-from them.
+The water routes and the detours are returned too: LOP-P starts its search
+around the coast and the strong water from them, and the risk model times
+the edges on the same polylines (``EdgeEstimates.geometry``).
 
 With the vehicle's energy model (issue 28) each estimate also holds the
 edges' energies (Wh), and where the speed is a decision the edges are timed
@@ -37,7 +41,7 @@ from models.limits import check_memory
 from models.spline import resample_polyline
 from models.vehicle import travel_time
 
-__all__ = ["EdgeEstimates", "EdgeGeometry", "edge_geometry", "estimate_edges", "ESTIMATORS"]
+__all__ = ["EdgeEstimates", "EdgeGeometry", "edge_geometry", "estimate_edges", "current_detours", "ESTIMATORS"]
 
 ESTIMATORS = ("straight-still", "straight-forecast", "water-forecast")
 
@@ -52,14 +56,18 @@ BYTES_PER_ROUTING_CELL = 400
 @dataclass
 class EdgeEstimates:
     """times (N, N) s (inf: no route; diagonal 0); routes {(i, j): (k, 3) polyline}
-    for edges that detour around land (both directions); estimator name;
-    ``energy_wh`` (N, N) Wh with an energy model, else None."""
+    for edges that detour around land (both directions) or round strong water
+    (that direction); estimator name; ``energy_wh`` (N, N) Wh with an energy
+    model, else None; ``geometry`` the polylines the times are of
+    (:class:`EdgeGeometry`, the detours round strong water included; None for
+    ``straight-still``)."""
 
     times: np.ndarray
     estimator: str
     routes: dict = field(default_factory=dict)
     lengths: np.ndarray | None = None
     energy_wh: np.ndarray | None = None
+    geometry: "EdgeGeometry | None" = None
 
     def route(self, i: int, j: int, positions) -> np.ndarray:
         """The polyline the estimate assumed for edge i -> j (m)."""
@@ -193,7 +201,8 @@ def edge_geometry(positions, terrain=None, clearance_m: float = 30.0, cell_m: fl
     """The polylines of every directed edge between waypoints (N, 3) m:
     straight, or (``detour``) the shortest water route when the straight
     segment comes closer to land than ``clearance_m``; ``cell_m`` is the
-    routing grid size, m; ``pairs`` restricts the edges to these (i, j)."""
+    routing grid size, m; ``pairs`` restricts the edges to these (i, j).
+    (The current's detours are the estimates', :func:`current_detours`.)"""
     P = np.asarray(positions, float)
     n = len(P)
     lengths = np.linalg.norm(P[:, None] - P[None], axis=-1)
@@ -288,9 +297,38 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
     else:
         tt = travel_time(g.paths, current, speed, t0=t0)
         t = np.where(tt.feasible, tt.time_s, np.inf)
+        if estimator == "water-forecast":
+            g, moved, t_moved = current_detours(g, t, current, speed, t0, terrain, clearance_m)
+            t[moved] = t_moved
     T[g.ii, g.jj] = t
     T[~np.isfinite(g.lengths)] = np.inf
-    return EdgeEstimates(T, estimator, g.routes, g.lengths)
+    return EdgeEstimates(T, estimator, g.routes, g.lengths, geometry=g)
+
+
+def current_detours(g: EdgeGeometry, times, current, speed: float, t0: float, terrain=None,
+                    clearance_m: float = 30.0):
+    """The edges of ``g`` with a route but no finite time ``times`` (E,) s
+    (the current blocks their polylines) detoured round the strong water at
+    the through-water speed ``speed`` (m/s) from mission time ``t0`` (s)
+    (:func:`mission.detours.detour_blocked`): (the geometry with the detours,
+    a copy, or ``g`` itself when no edge was detoured; the indices of the
+    detoured edges (k,); their times (k,) s)."""
+    from mission.detours import detour_blocked
+
+    blocked = np.nonzero(~np.isfinite(times) & np.isfinite(g.lengths[g.ii, g.jj]))[0]
+    if not len(blocked):
+        return g, blocked, np.zeros(0)
+    polys, t, found = detour_blocked(g.paths[blocked], current, speed, t0, terrain, clearance_m)
+    moved = blocked[found]
+    if not len(moved):
+        return g, moved, np.zeros(0)
+    paths, routes, lengths = g.paths.copy(), dict(g.routes), g.lengths.copy()
+    paths[moved] = polys[found]
+    for e, poly in zip(moved, polys[found]):
+        i, j = int(g.ii[e]), int(g.jj[e])
+        routes[(i, j)] = poly
+        lengths[i, j] = float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum())
+    return EdgeGeometry(g.ii, g.jj, paths, routes, lengths), moved, t[found]
 
 
 def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0, geometry, kw) -> EdgeEstimates:
@@ -298,8 +336,6 @@ def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0
     polyline flown at the best speed per piece for ``objective`` (the cruise
     speed where the speed is fixed), its time by the shared law and its energy
     ``sum P(v) dt`` (Wh)."""
-    from planners.path.speed_profile import estimate_speeds
-
     n = len(P)
     if estimator == "straight-still":
         ii, jj = np.nonzero(~np.eye(n, dtype=bool))
@@ -309,19 +345,35 @@ def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0
     else:
         g = geometry or edge_geometry(P, terrain, kw["clearance_m"], kw["cell_m"], kw["x_range"], kw["y_range"],
                                       kw["samples"], kw["pairs"], detour=estimator == "water-forecast")
-    V = (estimate_speeds(g.paths, current, vehicle, objective, t0) if vehicle.decides_speed
-         else float(vehicle.speed))
-    from models.ocean import UniformCurrent
-
-    tt = travel_time(g.paths, UniformCurrent() if current is None else current, V, t0=t0)
     T = np.full((n, n), np.inf)
     E = np.full((n, n), np.inf)
     np.fill_diagonal(T, 0.0)
     np.fill_diagonal(E, 0.0)
-    T[g.ii, g.jj] = np.where(tt.feasible, tt.time_s, np.inf)
-    if vehicle.energy is not None:
-        e = vehicle.energy.energy_j(np.broadcast_to(V, tt.piece_time_s.shape), tt.piece_time_s) / 3600.0
-        E[g.ii, g.jj] = np.where(tt.feasible, e, np.inf)
+    t, e = _timed_at_speeds(g.paths, current, vehicle, objective, t0)
+    if current is not None and estimator == "water-forecast":  # detours flown at the top speed, then timed alike
+        g, moved, _ = current_detours(g, t, current, vehicle.top_speed, t0, terrain, kw["clearance_m"])
+        if len(moved):
+            t[moved], e[moved] = _timed_at_speeds(g.paths[moved], current, vehicle, objective, t0)
+    T[g.ii, g.jj] = t
+    E[g.ii, g.jj] = e
     T[~np.isfinite(g.lengths)] = np.inf
     E[~np.isfinite(g.lengths)] = np.inf
-    return EdgeEstimates(T, estimator, g.routes, g.lengths, E if vehicle.energy is not None else None)
+    return EdgeEstimates(T, estimator, g.routes, g.lengths, E if vehicle.energy is not None else None, geometry=g)
+
+
+def _timed_at_speeds(paths, current, vehicle, objective, t0):
+    """(times (E,) s, energies (E,) Wh: inf where infeasible, or where the
+    vehicle has no energy model) of polylines (E, n, 3) m flown at the best
+    speed per piece for ``objective`` (the cruise speed where it is fixed)."""
+    from models.ocean import UniformCurrent
+    from planners.path.speed_profile import estimate_speeds
+
+    V = (estimate_speeds(paths, current, vehicle, objective, t0) if vehicle.decides_speed
+         else float(vehicle.speed))
+    tt = travel_time(paths, UniformCurrent() if current is None else current, V, t0=t0)
+    t = np.where(tt.feasible, tt.time_s, np.inf)
+    e = np.full(len(t), np.inf)
+    if vehicle.energy is not None:
+        e = np.where(tt.feasible, vehicle.energy.energy_j(np.broadcast_to(V, tt.piece_time_s.shape),
+                                                          tt.piece_time_s) / 3600.0, np.inf)
+    return t, e

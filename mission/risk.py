@@ -4,7 +4,8 @@ TOM-P's edge estimates (:mod:`mission.estimates`) are point times T_eps in the
 current the planners believe. Over the K plausible truths of
 :class:`models.uncertainty.Uncertainty` each edge has K times:
 
-- **cheaply**: the edge's polyline (the estimate's own, around land) is
+- **cheaply**: the edge's polyline (the estimate's own, around land and
+  round strong water: :attr:`mission.estimates.EdgeEstimates.geometry`) is
   coarse-sampled (``coarse`` samples) and timed by the shared compiled
   travel-time law in the belief and in each member; the member's time of the
   edge is the accurate point estimate times the member / belief ratio of the
@@ -314,15 +315,44 @@ class EnsembleLegTimes:
     def K(self) -> int:
         return len(self.ensemble)
 
+    def with_geometry(self, geometry, point, t0: float) -> "EnsembleLegTimes":
+        """The same ensemble on other polylines of the same edges
+        (``geometry``: e.g. the estimates' detours round strong water,
+        :attr:`mission.estimates.EdgeEstimates.geometry`), with the point
+        estimates ``point`` (n, n) s at mission time ``t0`` (s): the edge
+        statistics of the edges whose polylines changed are computed again
+        (from ``t0``), the others kept. ``self`` itself when the geometry is
+        its own."""
+        other = self.at(point, t0)
+        if geometry is self.geometry:
+            return other
+        if not (np.array_equal(geometry.ii, self.geometry.ii) and np.array_equal(geometry.jj, self.geometry.jj)):
+            raise ValueError("with_geometry needs the polylines of the same edges")
+        other.geometry = geometry
+        other._paths = coarse_paths(geometry.paths, self.coarse)
+        other._shared = {k: v for k, v in self._shared.items() if k != "ratios"}
+        if "ratios" in self._shared:
+            changed = np.nonzero((other._paths != self._paths).any(axis=(1, 2)))[0]
+            ratios = self._shared["ratios"].copy()
+            ratios[:, changed] = other._ratios(changed)
+            other._shared["ratios"] = ratios
+        return other
+
     def _ratio_table(self) -> np.ndarray:
         """(K, E) member / belief ratios of the coarse edge times from t0
         (computed once; 1 where the belief cannot fly the coarse polyline)."""
         if "ratios" not in self._shared:
-            P = self._paths
-            base = travel_time(P, self.belief, self.speed, t0=self.t0).time_s
-            self._shared["ratios"] = np.array([_ratio(travel_time(P, f, self.speed, t0=self.t0).time_s, base)
-                                               for f in self.ensemble.fields]).reshape(self.K, len(P))
+            self._shared["ratios"] = self._ratios(np.arange(len(self._paths)))
         return self._shared["ratios"]
+
+    def _ratios(self, edges) -> np.ndarray:
+        """(K, len(edges)) member / belief ratios of the coarse times of the edges ``edges`` from t0."""
+        P = self._paths[edges]
+        if not len(P):
+            return np.ones((self.K, 0))
+        base = travel_time(P, self.belief, self.speed, t0=self.t0).time_s
+        return np.array([_ratio(travel_time(P, f, self.speed, t0=self.t0).time_s, base)
+                         for f in self.ensemble.fields]).reshape(self.K, len(P))
 
     def edge_moments(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean (n, n), standard deviation (n, n)) of each edge's member

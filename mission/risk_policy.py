@@ -85,7 +85,8 @@ class MissionRisk:
     """One mission's risk model (see the module docstring).
 
     uncertainty : the belief's error model.  risk : eps.  speed : V, m/s.
-    geometry : returns the edges' polylines (:class:`mission.estimates.EdgeGeometry`).
+    geometry : returns the edges' polylines (:class:`mission.estimates.EdgeGeometry`), those the
+        point estimates are of (the estimates' own, detours round strong water included).
     """
 
     def __init__(self, uncertainty, risk: float, speed: float, geometry: Callable):
@@ -107,12 +108,17 @@ class MissionRisk:
     def leg_times(self, belief, point, now: float) -> EnsembleLegTimes:
         """The edges' time distributions in ``belief`` at mission time ``now``
         (s), with the point estimates ``point`` (n, n) s: the members drawn
-        and the edge statistics computed once per belief."""
+        and the edge statistics computed once per belief (again for the
+        edges whose polylines the geometry changed: detours round strong
+        water, :meth:`mission.risk.EnsembleLegTimes.with_geometry`)."""
+        geometry = self._geometry()
         if belief is not self._belief or self._base is None:
             ensemble = self.uncertainty.members_of(belief, now, self._streams)
             self._streams += 1
-            self._base = EnsembleLegTimes(self._geometry(), point, ensemble, self.speed, now)
+            self._base = EnsembleLegTimes(geometry, point, ensemble, self.speed, now)
             self._belief = belief
+        elif geometry is not self._base.geometry:
+            self._base = self._base.with_geometry(geometry, point, now)
         return self._base.at(point, now)
 
     def home(self, rest: RestOfRoute, remaining_s: float, now: float, belief, point) -> HomeEstimate:

@@ -126,8 +126,7 @@ class _Mission:
         #: the risk model: every route plan on a time budget states its P_home; with the risk guard, TOM-P's
         #: chance constraint and the guard's checks keep it at least 1 - risk (a battery in Wh takes the
         #: learned reserve on energy: P_home is a probability on time, see docs/energy.md)
-        self.risk = MissionRisk(self.world.uncertainty, self.cfg.risk, self.risk_speed(),
-                                lambda: self.tomp.geometry(self.net, self.world.terrain, self.bounds))
+        self.risk = MissionRisk(self.world.uncertainty, self.cfg.risk, self.risk_speed(), self.estimated_geometry)
         self.chance = ChanceConstraint(self.cfg.risk) if self.cfg.guard == "risk" else None
         if self.cfg.guard == "risk":
             policy = RiskPolicy(self.risk, lambda: self.belief.current, lambda: self.estimates.times)
@@ -206,6 +205,13 @@ class _Mission:
         """The seed of the next planner call (one stream per mission seed)."""
         self.calls += 1
         return int(np.random.SeedSequence([self.seed, 60, self.calls]).generate_state(1)[0])
+
+    def estimated_geometry(self):
+        """The polylines of TOM-P's last estimates (:attr:`mission.estimates.EdgeEstimates.geometry`:
+        around land and round strong water), or before any its edges' polylines around land."""
+        if self.estimates is not None and self.estimates.geometry is not None:
+            return self.estimates.geometry
+        return self.tomp.geometry(self.net, self.world.terrain, self.bounds)
 
     def observe(self, heading=None) -> Belief:
         """A world update: the current measured afresh and a sonar sweep."""

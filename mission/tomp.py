@@ -159,7 +159,7 @@ class TOMP:
         if self.estimator == "straight-still":
             return estimate_edges(network.positions, vehicle.speed, None, None, self.estimator, **aware)
         return estimate_edges(network.positions, vehicle.speed, current, terrain, self.estimator, t0=now,
-                              geometry=self.geometry(network, terrain, bounds), **aware)
+                              clearance_m=self.clearance_m, geometry=self.geometry(network, terrain, bounds), **aware)
 
     def costs(self, est: EdgeEstimates) -> np.ndarray:
         """The edges' costs in the budget's unit: times (s), or energies (Wh) on a battery."""

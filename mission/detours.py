@@ -1,0 +1,195 @@
+"""Detours round strong water: edges the believed current blocks.
+
+Somewhere on an edge's polyline the current may outrun the vehicle (its
+component across the edge exceeds the speed, or the ground speed along it
+falls to the crawl floor): the travel-time law then calls the polyline
+infeasible. The vehicle can still fly the edge: LOP-P plans round the strong
+water. TOM-P's estimate of such an edge is the time of a detour of the same
+kind:
+
+- the stretch of the polyline from its first to its last infeasible piece
+  is pushed sideways, to either side, by ``OFFSETS_M`` (m), with a run-in
+  and a run-out of ``TAPERS`` times the offset along the polyline (a
+  trapezoid bump, the rest of the polyline kept), and each candidate is
+  resampled evenly by arc length to the edge's sample count;
+- every candidate of every blocked edge is timed in one batch by the shared
+  travel-time law, and kept only if it is feasible both as timed and at the
+  risk model's coarse sampling (:func:`mission.risk.coarse_paths`: the
+  ensemble's times of the edge are then the members' own, not a ratio of 1)
+  and its displaced pieces stay farther than the clearance from land;
+- the fastest candidate kept is the edge's polyline; where none is, the
+  candidate with the least infeasible length is pushed again (``ROUNDS``
+  in all: two vortices on one edge). An edge with no feasible candidate
+  after that keeps an infinite time.
+
+The detour is what TOM-P's estimate, the risk model's ensemble times and
+LOP-P's warm start all use (:class:`mission.estimates.EdgeEstimates`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
+
+__all__ = ["detour_blocked", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS"]
+
+#: how far a detour pushes the blocked stretch sideways, m (each to either side)
+OFFSETS_M = (150.0, 300.0, 600.0, 1200.0, 2400.0, 4000.0)
+#: a detour's run-in and run-out along the polyline, in offsets
+TAPERS = (0.75, 2.0)
+#: pushes of a blocked stretch at most (a second one: another strong patch on the same edge)
+ROUNDS = 2
+#: land is checked along a detour's displaced pieces at least every this many metres
+LAND_STEP_M = 10.0
+
+
+def segments_clear(terrain, starts, ends, clearance_m: float, step_m: float = LAND_STEP_M) -> np.ndarray:
+    """(M,) whether each segment ``starts[k] -> ends[k]`` ((M, 2 or 3) m, in
+    the horizontal) stays farther than ``clearance_m`` from land, in one
+    signed-distance query: each sampled every ``step_m`` (m) or less, ends
+    included."""
+    A = np.asarray(starts, float)[:, :2]
+    B = np.asarray(ends, float)[:, :2]
+    if not len(A):
+        return np.zeros(0, bool)
+    counts = np.array([max(int(np.ceil(math.dist(b, a) / step_m)), 1) for a, b in zip(A, B)])
+    seg = np.repeat(np.arange(len(A)), counts + 1)
+    first = np.concatenate([[0], np.cumsum(counts + 1)[:-1]])
+    k = np.arange(len(seg)) - first[seg]
+    t = k * (1.0 / counts[seg])  # np.linspace(0, 1, n + 1), exactly
+    t[k == counts[seg]] = 1.0
+    pts = A[seg] + t[:, None] * (B[seg] - A[seg])
+    ok = terrain.signed_distance(pts) > clearance_m
+    return np.logical_and.reduceat(ok, first)
+
+
+def _blocked_pieces(tt, speed) -> np.ndarray:
+    """(B, n - 1) the pieces a :class:`models.vehicle.TravelTime` found
+    infeasible (their ground speed is the crawl floor, the law's mark)."""
+    floor = MIN_GROUND_SPEED_FRACTION * np.broadcast_to(np.asarray(speed, float), tt.ground_speed.shape)
+    return (tt.ground_speed <= floor) & (tt.piece_length_m > 0)
+
+
+def _arc(P: np.ndarray) -> np.ndarray:
+    """(..., n) arc length at each sample of polylines (..., n, 3), m."""
+    d = np.linalg.norm(np.diff(P, axis=-2), axis=-1)
+    return np.concatenate([np.zeros(d.shape[:-1] + (1,)), np.cumsum(d, axis=-1)], axis=-1)
+
+
+def _points_at(P: np.ndarray, cum: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(R, q, 3) the points at arc lengths x (R, q) m along polylines P (R, m, 3)
+    whose arc lengths at the samples are ``cum`` (R, m)."""
+    k = np.clip((cum[:, None, :] <= x[:, :, None]).sum(-1) - 1, 0, P.shape[1] - 2)  # (R, q) piece index
+    rows = np.arange(len(P))[:, None]
+    c0, c1 = cum[rows, k], cum[rows, k + 1]
+    frac = np.clip(np.where(c1 > c0, (x - c0) / np.where(c1 > c0, c1 - c0, 1.0), 0.0), 0.0, 1.0)
+    return P[rows, k] + frac[..., None] * (P[rows, k + 1] - P[rows, k])
+
+
+def _resample_rows(P: np.ndarray, n: int) -> np.ndarray:
+    """Polylines (R, m, 3) resampled to n samples each, evenly by arc length (ends kept)."""
+    cum = _arc(P)
+    out = _points_at(P, cum, np.linspace(0.0, 1.0, n)[None] * cum[:, -1:])
+    out[:, 0], out[:, -1] = P[:, 0], P[:, -1]
+    return out
+
+
+def _candidates(P: np.ndarray, blocked: np.ndarray):
+    """The detours of polylines P (B, n, 3) whose pieces ``blocked`` (B, n - 1)
+    are infeasible: (B, C, n, 3) candidates (C = 2 sides x offsets x tapers,
+    see the module docstring)."""
+    B, n, _ = P.shape
+    dense = np.empty((B, 2 * n - 1, 3))
+    dense[:, 0::2] = P
+    dense[:, 1::2] = 0.5 * (P[:, 1:] + P[:, :-1])
+    s = _arc(dense)  # (B, 2n - 1)
+    s_piece = _arc(P)
+    first = np.argmax(blocked, axis=1)
+    last = blocked.shape[1] - 1 - np.argmax(blocked[:, ::-1], axis=1)
+    rows = np.arange(B)
+    s_a, s_b, L = s_piece[rows, first], s_piece[rows, last + 1], s_piece[:, -1]
+    h = np.array([side * o for side in (1.0, -1.0) for o in OFFSETS_M for _ in TAPERS])  # (C,)
+    run = np.array([o * t for _ in (1.0, -1.0) for o in OFFSETS_M for t in TAPERS])
+    s_in = np.maximum(s_a[:, None] - run[None], 0.0)  # (B, C)
+    s_out = np.minimum(s_b[:, None] + run[None], L[:, None])
+    ss = s[:, None, :]  # (B, 1, 2n-1)
+    up = np.clip((ss - s_in[..., None]) / np.maximum(s_a[:, None, None] - s_in[..., None], 1e-9), 0.0, 1.0)
+    down = np.clip((s_out[..., None] - ss) / np.maximum(s_out[..., None] - s_b[:, None, None], 1e-9), 0.0, 1.0)
+    w = np.minimum(up, down)
+    w[..., 0] = w[..., -1] = 0.0  # the waypoints stay where they are
+    chord = _points_at(dense, s, s_out) - _points_at(dense, s, s_in)  # (B, C, 3)
+    normal = np.stack([-chord[..., 1], chord[..., 0], np.zeros(chord.shape[:-1])], axis=-1)
+    normal /= np.maximum(np.linalg.norm(normal, axis=-1, keepdims=True), 1e-9)
+    moved = dense[:, None] + (w * h[None, :, None])[..., None] * normal[:, :, None, :]
+    C = len(h)
+    return _resample_rows(moved.reshape(B * C, 2 * n - 1, 3), n).reshape(B, C, n, 3)
+
+
+def _clear_of_land(terrain, cands: np.ndarray, clearance_m: float) -> np.ndarray:
+    """(R,) whether the pieces of polylines ``cands`` (R, n, 3) stay clear of land."""
+    if terrain is None or not getattr(terrain, "has_land", False):
+        return np.ones(len(cands), bool)
+    R, n, _ = cands.shape
+    ok = segments_clear(terrain, cands[:, :-1].reshape(-1, 3), cands[:, 1:].reshape(-1, 3), clearance_m)
+    return ok.reshape(R, n - 1).all(axis=1)
+
+
+def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=None, clearance_m: float = 30.0,
+                   coarse: int | None = None):
+    """Detours of the polylines ``paths`` (B, n, 3) m that are infeasible in
+    ``current`` at the through-water speed ``speed`` (m/s) from mission time
+    ``t0`` (s) (see the module docstring). Returns (polylines (B, n, 3): the
+    detour, or the polyline given where none was found; their times (B,) s,
+    inf where none was found; whether each is a detour (B,) bool)."""
+    from mission.risk import COARSE_SAMPLES, coarse_paths
+
+    coarse = COARSE_SAMPLES if coarse is None else int(coarse)
+    given = np.asarray(paths, float)
+    P = given.copy()
+    B, n, _ = P.shape
+    times = np.full(B, np.inf)
+    blocked = _blocked_pieces(travel_time(P, current, speed, t0=t0), speed)
+    todo = np.arange(B)
+    for _ in range(ROUNDS):
+        todo = todo[blocked[todo].any(axis=1)]
+        if not len(todo):
+            break
+        cands = _candidates(P[todo], blocked[todo])
+        C = cands.shape[1]
+        flat = cands.reshape(-1, n, 3)
+        tt = travel_time(flat, current, speed, t0=t0)
+        ok = (tt.feasible & travel_time(coarse_paths(flat, coarse), current, speed, t0=t0).feasible).reshape(-1, C)
+        # the fastest feasible candidate clear of land; failing that, the least blocked one, to push again
+        key = np.where(ok, tt.time_s.reshape(-1, C), 1e30 + tt.infeasible_m.reshape(-1, C))
+        pick = _first_clear(np.argsort(key, axis=1, kind="stable"), cands, terrain, clearance_m)
+        rows = np.nonzero(pick >= 0)[0]
+        P[todo[rows]] = cands[rows, pick[rows]]
+        won = ok[rows, pick[rows]]
+        times[todo[rows[won]]] = tt.time_s.reshape(-1, C)[rows[won], pick[rows[won]]]
+        again = _blocked_pieces(tt, speed).reshape(len(todo), C, n - 1)
+        blocked[todo] = False  # pushed again only where the pick is still blocked
+        blocked[todo[rows]] = again[rows, pick[rows]] & ~won[:, None]
+    found = np.isfinite(times)
+    P[~found] = given[~found]
+    return P, times, found
+
+
+def _first_clear(order: np.ndarray, cands: np.ndarray, terrain, clearance_m: float) -> np.ndarray:
+    """(B,) for each row of candidates ``cands`` (B, C, n, 3), the first in
+    its ``order`` (B, C) whose pieces stay clear of land (-1: none); the
+    rows' next candidates land-checked together."""
+    B, C = order.shape
+    pick = np.full(B, -1)
+    rank = np.zeros(B, int)
+    pending = np.ones(B, bool)
+    while pending.any():
+        r = np.nonzero(pending)[0]
+        c = order[r, rank[r]]
+        clear = _clear_of_land(terrain, cands[r, c], clearance_m)
+        pick[r[clear]] = c[clear]
+        rank[r] += 1
+        pending[r[clear]] = False
+        pending[r[rank[r] >= C]] = False
+    return pick
