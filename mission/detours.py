@@ -10,8 +10,10 @@ kind:
 - the stretch of the polyline from its first to its last infeasible piece
   is pushed sideways, to either side, by ``OFFSETS_M`` (m), with a run-in
   and a run-out of ``TAPERS`` times the offset along the polyline (a
-  trapezoid bump, the rest of the polyline kept), and each candidate is
-  resampled evenly by arc length to the edge's sample count;
+  trapezoid bump, the rest of the polyline kept; a stretch blocked up to a
+  waypoint rises from the waypoint over the run-in, so the vehicle leaves
+  or arrives at an angle to the edge), and each candidate is resampled
+  evenly by arc length to the edge's sample count;
 - every candidate of every blocked edge is timed in one batch by the shared
   travel-time law, and kept only if it is feasible both as timed and at the
   risk model's coarse sampling (:func:`mission.risk.coarse_paths`: the
@@ -38,9 +40,9 @@ __all__ = ["detour_blocked", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS"]
 #: how far a detour pushes the blocked stretch sideways, m (each to either side)
 OFFSETS_M = (150.0, 300.0, 600.0, 1200.0, 2400.0, 4000.0)
 #: a detour's run-in and run-out along the polyline, in offsets
-TAPERS = (0.75, 2.0)
+TAPERS = (0.3, 0.75, 2.0)
 #: pushes of a blocked stretch at most (a second one: another strong patch on the same edge)
-ROUNDS = 2
+ROUNDS = 3
 #: land is checked along a detour's displaced pieces at least every this many metres
 LAND_STEP_M = 10.0
 
@@ -114,9 +116,13 @@ def _candidates(P: np.ndarray, blocked: np.ndarray):
     run = np.array([o * t for _ in (1.0, -1.0) for o in OFFSETS_M for t in TAPERS])
     s_in = np.maximum(s_a[:, None] - run[None], 0.0)  # (B, C)
     s_out = np.minimum(s_b[:, None] + run[None], L[:, None])
+    # a stretch blocked up to a waypoint: the waypoint stays, the push rises over the run from it (the
+    # vehicle leaves, or arrives, at an angle to the edge instead of across it)
+    top_a = np.maximum(s_a[:, None], np.minimum(run[None], s_b[:, None]))
+    top_b = np.maximum(np.minimum(s_b[:, None], L[:, None] - run[None]), top_a)
     ss = s[:, None, :]  # (B, 1, 2n-1)
-    up = np.clip((ss - s_in[..., None]) / np.maximum(s_a[:, None, None] - s_in[..., None], 1e-9), 0.0, 1.0)
-    down = np.clip((s_out[..., None] - ss) / np.maximum(s_out[..., None] - s_b[:, None, None], 1e-9), 0.0, 1.0)
+    up = np.clip((ss - s_in[..., None]) / np.maximum(top_a - s_in, 1e-9)[..., None], 0.0, 1.0)
+    down = np.clip((s_out[..., None] - ss) / np.maximum(s_out - top_b, 1e-9)[..., None], 0.0, 1.0)
     w = np.minimum(up, down)
     w[..., 0] = w[..., -1] = 0.0  # the waypoints stay where they are
     chord = _points_at(dense, s, s_out) - _points_at(dense, s, s_in)  # (B, C, 3)

@@ -1,0 +1,102 @@
+"""Edges the believed current blocks: timed on a detour round the strong water (mission/detours.py),
+the same polyline in the risk model's ensemble times and in LOP-P's warm start."""
+import numpy as np
+import pytest
+import shapely
+
+from mission.detours import segments_clear
+from mission.estimates import edge_geometry, estimate_edges
+from mission.risk import EnsembleLegTimes, coarse_paths
+from models.energy import EnergyModel
+from models.ocean import LambVortexField
+from models.terrain import Terrain
+from models.uncertainty import Uncertainty
+from models.vehicle import VehicleLimits, travel_time
+
+#: waypoints: an edge 0-1 of 6 km straight through a vortex, a third waypoint well clear of it (m)
+WAYPOINTS = np.array([[0.0, 2000.0, 10.0], [6000.0, 2000.0, 10.0], [3000.0, 5500.0, 10.0]])
+#: a Lamb vortex on the edge's middle whose ring (peak 3.25 m/s) outruns the vehicle's 2.5 m/s
+VORTEX = LambVortexField(np.array([[3000.0, 2000.0]]), np.array([16000.0]), np.array([500.0]))
+#: LOP-P's planned time of the edge 0 -> 1 may be this much faster / slower than the detour's estimate
+LOPP_FACTOR = 1.15
+
+
+def _straight_blocked() -> bool:
+    """Whether the straight edge 0 -> 1, as the estimates sample it, is infeasible in VORTEX."""
+    g = edge_geometry(WAYPOINTS)
+    e = list(zip(g.ii, g.jj)).index((0, 1))
+    return not bool(travel_time(g.paths[e][None], VORTEX, 2.5).feasible[0])
+
+
+def test_an_edge_through_a_vortex_is_timed_on_a_detour_near_lopps_time():
+    """The straight edge is infeasible (its estimate was infinite); the estimate is now finite, its
+    polyline (the route LOP-P starts from) feasible and clear of the ring, and LOP-P's own plan of the
+    leg takes within LOPP_FACTOR of it (measured: estimate 1878 s, LOP-P 1854 s)."""
+    from mission.lopp import LOPP, Belief
+    from planners.base import Termination
+
+    assert _straight_blocked()
+    est = estimate_edges(WAYPOINTS, 2.5, VORTEX, None)
+    t = est.times[0, 1]
+    assert np.isfinite(t) and np.isfinite(est.times[1, 0])
+    route = est.routes[(0, 1)]
+    assert np.allclose(route[[0, -1]], WAYPOINTS[[0, 1]])
+    assert travel_time(route[None], VORTEX, 2.5).time_s[0] == pytest.approx(t)
+    assert np.abs(route[:, 1] - 2000.0).max() > 500.0  # round the ring, not through it
+    assert (0, 2) not in est.routes and (2, 0) not in est.routes  # an edge the current does not block: straight
+    assert est.geometry.paths[list(zip(est.geometry.ii, est.geometry.jj)).index((0, 1))] is not None
+    lopp = LOPP("firefly", budget=Termination(60.0, work=60))
+    belief = Belief(VORTEX, None, None)
+    prob = lopp.problem(WAYPOINTS[0], WAYPOINTS[1], 0.0, belief, VehicleLimits(), ((-1000, 7000), (-2000, 6000),
+                                                                                    (0, 100)), route)
+    res = lopp.plan(prob, seed=0, route=route)
+    assert res.valid
+    assert res.travel_time_s / LOPP_FACTOR <= t <= res.travel_time_s * LOPP_FACTOR
+
+
+def test_the_risk_model_times_the_detour_so_the_edge_has_a_spread():
+    """On the estimate's geometry the ensemble times the detour (its coarse samples, feasible in the
+    belief, so the members' ratios are their own, not 1): the detoured edge's member times spread
+    (> 1 % of its time). Moved onto the detours, an ensemble keeps the other edges' statistics."""
+    est = estimate_edges(WAYPOINTS, 2.5, VORTEX, None)
+    u = Uncertainty(members=16, forecast_gain_sigma=0.1, forecast_bias_sigma_m_s=0.02, evolve=False,
+                    path_sigma=0.0, mode="forecast", seed=3)
+    ens = u.members_of(VORTEX, 0.0)
+    e = list(zip(est.geometry.ii, est.geometry.jj)).index((0, 1))
+    assert travel_time(coarse_paths(est.geometry.paths[e][None]), VORTEX, 2.5).feasible[0]
+    lt = EnsembleLegTimes(est.geometry, est.times, ens, 2.5, 0.0)
+    assert np.array_equal(lt._paths[e], coarse_paths(est.routes[(0, 1)][None])[0])  # the polyline LOP-P gets
+    _, std = lt.edge_moments()
+    assert std[0, 1] > 0.01 * est.times[0, 1] and std[1, 0] > 0.01 * est.times[1, 0]
+    # the same ensemble moved onto the detours: only the changed edges' statistics are new
+    base = EnsembleLegTimes(edge_geometry(WAYPOINTS), est.times, ens, 2.5, 0.0)
+    before = base.edge_moments()[1]
+    moved = base.with_geometry(est.geometry, est.times, 0.0)
+    after = moved.edge_moments()[1]
+    assert after[0, 1] == pytest.approx(std[0, 1]) and after[0, 2] == before[0, 2]
+    assert np.isfinite(moved.home([0, 1], 3.0 * est.times[0, 1], 0.001).p_home)
+
+
+def test_both_estimate_branches_detour_and_keep_clear_of_land():
+    """With land south of the edge the detour goes north, clear of land; the energy branch (an energy
+    model, the speed a decision) detours too and gives the edge a finite time and energy."""
+    land = shapely.Polygon([(1500, 1700), (4500, 1700), (4500, -1000), (1500, -1000)])
+    terrain = Terrain.from_polygons([land], (-1000.0, 7000.0), (-1000.0, 6000.0), resolution_m=25.0,
+                                    margin_m=500.0)
+    est = estimate_edges(WAYPOINTS, 2.5, VORTEX, terrain)
+    assert np.isfinite(est.times[0, 1])
+    route = est.routes[(0, 1)]
+    assert route[:, 1].max() > 2500.0 and route[:, 1].min() > 1700.0 + 30.0
+    assert segments_clear(terrain, route[:-1], route[1:], 30.0).all()
+    v = VehicleLimits(speed_range=(1.0, 2.5), energy=EnergyModel())
+    aware = estimate_edges(WAYPOINTS, 2.5, VORTEX, terrain, vehicle=v)
+    assert np.isfinite(aware.times[0, 1]) and np.isfinite(aware.energy_wh[0, 1]) and aware.energy_wh[0, 1] > 0
+    assert (0, 1) in aware.routes and aware.geometry is not None
+
+
+def test_an_edge_no_detour_frees_stays_infinite():
+    """A vortex far stronger than the vehicle round a waypoint: no push of the edge gets there, so its
+    estimate stays infinite (never a made-up time)."""
+    strong = LambVortexField(np.array([[6000.0, 2000.0]]), np.array([200000.0]), np.array([2500.0]))
+    est = estimate_edges(WAYPOINTS, 2.5, strong, None)
+    assert not np.isfinite(est.times[0, 1]) and (0, 1) not in est.routes
