@@ -36,6 +36,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from mission.detours import segments_clear
 from models import linalg
 from models.limits import check_memory
 from models.spline import resample_polyline
@@ -131,17 +132,9 @@ class _WaterGrid:
         """:meth:`clear` of the segments from a to each row of bs (k, 2 or 3), in
         one signed-distance query: each segment sampled every ``step_m`` (m)
         or less, ends included (the samples of :func:`_densify`)."""
-        a2 = np.array([a[0], a[1], 0.0])
-        ends = np.column_stack([bs[:, 0], bs[:, 1], np.zeros(len(bs))])
-        counts = np.array([max(int(np.ceil(math.dist(b, a2) / step_m)), 1) for b in ends])
-        seg = np.repeat(np.arange(len(ends)), counts + 1)
-        first = np.concatenate([[0], np.cumsum(counts + 1)[:-1]])
-        k = np.arange(len(seg)) - first[seg]
-        t = k * (1.0 / counts[seg])  # np.linspace(0, 1, n + 1), exactly
-        t[k == counts[seg]] = 1.0
-        pts = a2[None, :2] + t[:, None] * (ends[seg, :2] - a2[None, :2])
-        ok = self.terrain.signed_distance(pts) > self.clearance
-        return np.logical_and.reduceat(ok, first)
+        bs = np.asarray(bs, float)
+        return segments_clear(self.terrain, np.broadcast_to(np.asarray(a, float)[:2], (len(bs), 2)), bs[:, :2],
+                              self.clearance, step_m)
 
     def shortcut(self, pts: np.ndarray, passes: int = 12) -> np.ndarray:
         """Shorten a polyline (k, 3) staying clear of land: greedy
