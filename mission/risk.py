@@ -330,19 +330,24 @@ class EnsembleLegTimes:
             raise ValueError("with_geometry needs the polylines of the same edges")
         other.geometry = geometry
         other._paths = coarse_paths(geometry.paths, self.coarse)
-        other._shared = {k: v for k, v in self._shared.items() if k != "ratios"}
-        if "ratios" in self._shared:
+        other._shared = {k: v for k, v in self._shared.items() if k not in ("ratios", "stale")}
+        if "ratios" in self._shared:  # (computed when first asked for: in the plan that asks)
             changed = np.nonzero((other._paths != self._paths).any(axis=(1, 2)))[0]
-            ratios = self._shared["ratios"].copy()
-            ratios[:, changed] = other._ratios(changed)
-            other._shared["ratios"] = ratios
+            other._shared["stale"] = (self._shared["ratios"], changed)
         return other
 
     def _ratio_table(self) -> np.ndarray:
         """(K, E) member / belief ratios of the coarse edge times from t0
-        (computed once; 1 where the belief cannot fly the coarse polyline)."""
+        (computed once; 1 where the belief cannot fly the coarse polyline;
+        after :meth:`with_geometry`, those of the changed edges only)."""
         if "ratios" not in self._shared:
-            self._shared["ratios"] = self._ratios(np.arange(len(self._paths)))
+            stale = self._shared.pop("stale", None)
+            if stale is None:
+                self._shared["ratios"] = self._ratios(np.arange(len(self._paths)))
+            else:
+                ratios = stale[0].copy()
+                ratios[:, stale[1]] = self._ratios(stale[1])
+                self._shared["ratios"] = ratios
         return self._shared["ratios"]
 
     def _ratios(self, edges) -> np.ndarray:
