@@ -18,7 +18,8 @@ kind:
   travel-time law, and kept only if it is feasible both as timed and at the
   risk model's coarse sampling (:func:`mission.risk.coarse_paths`: the
   ensemble's times of the edge are then the members' own, not a ratio of 1)
-  and its displaced pieces stay farther than the clearance from land;
+  and it stays inside the mission area and farther than the clearance
+  from land;
 - the fastest candidate kept is the edge's polyline; where none is, the
   candidate with the least infeasible length is pushed again (``ROUNDS``
   in all: two vortices on one edge). An edge with no feasible candidate
@@ -133,20 +134,29 @@ def _candidates(P: np.ndarray, blocked: np.ndarray):
     return _resample_rows(moved.reshape(B * C, 2 * n - 1, 3), n).reshape(B, C, n, 3)
 
 
-def _clear_of_land(terrain, cands: np.ndarray, clearance_m: float) -> np.ndarray:
-    """(R,) whether the pieces of polylines ``cands`` (R, n, 3) stay clear of land."""
-    if terrain is None or not getattr(terrain, "has_land", False):
-        return np.ones(len(cands), bool)
+def _allowed(terrain, area, cands: np.ndarray, clearance_m: float) -> np.ndarray:
+    """(R,) whether polylines ``cands`` (R, n, 3) stay inside the mission area
+    (``area`` ((x0, x1), (y0, y1)) m, or None) and their pieces clear of land."""
     R, n, _ = cands.shape
-    ok = segments_clear(terrain, cands[:, :-1].reshape(-1, 3), cands[:, 1:].reshape(-1, 3), clearance_m)
-    return ok.reshape(R, n - 1).all(axis=1)
+    ok = np.ones(R, bool)
+    if area is not None:
+        (x0, x1), (y0, y1) = area
+        x, y = cands[..., 0], cands[..., 1]
+        ok = ((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)).all(axis=1)
+    if terrain is None or not getattr(terrain, "has_land", False) or not ok.any():
+        return ok
+    r = np.nonzero(ok)[0]
+    clear = segments_clear(terrain, cands[r, :-1].reshape(-1, 3), cands[r, 1:].reshape(-1, 3), clearance_m)
+    ok[r] = clear.reshape(len(r), n - 1).all(axis=1)
+    return ok
 
 
 def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=None, clearance_m: float = 30.0,
-                   coarse: int | None = None):
+                   area=None, coarse: int | None = None):
     """Detours of the polylines ``paths`` (B, n, 3) m that are infeasible in
     ``current`` at the through-water speed ``speed`` (m/s) from mission time
-    ``t0`` (s) (see the module docstring). Returns (polylines (B, n, 3): the
+    ``t0`` (s) (see the module docstring), inside ``area`` ((x0, x1), (y0,
+    y1)) m when given and ``clearance_m`` (m) from land. Returns (polylines (B, n, 3): the
     detour, or the polyline given where none was found; their times (B,) s,
     inf where none was found; whether each is a detour (B,) bool)."""
     from mission.risk import COARSE_SAMPLES, coarse_paths
@@ -169,7 +179,7 @@ def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=
         ok = (tt.feasible & travel_time(coarse_paths(flat, coarse), current, speed, t0=t0).feasible).reshape(-1, C)
         # the fastest feasible candidate clear of land; failing that, the least blocked one, to push again
         key = np.where(ok, tt.time_s.reshape(-1, C), 1e30 + tt.infeasible_m.reshape(-1, C))
-        pick = _first_clear(np.argsort(key, axis=1, kind="stable"), cands, terrain, clearance_m)
+        pick = _first_allowed(np.argsort(key, axis=1, kind="stable"), cands, terrain, area, clearance_m)
         rows = np.nonzero(pick >= 0)[0]
         P[todo[rows]] = cands[rows, pick[rows]]
         won = ok[rows, pick[rows]]
@@ -182,10 +192,10 @@ def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=
     return P, times, found
 
 
-def _first_clear(order: np.ndarray, cands: np.ndarray, terrain, clearance_m: float) -> np.ndarray:
+def _first_allowed(order: np.ndarray, cands: np.ndarray, terrain, area, clearance_m: float) -> np.ndarray:
     """(B,) for each row of candidates ``cands`` (B, C, n, 3), the first in
-    its ``order`` (B, C) whose pieces stay clear of land (-1: none); the
-    rows' next candidates land-checked together."""
+    its ``order`` (B, C) that :func:`_allowed` allows (-1: none); the rows'
+    next candidates checked together."""
     B, C = order.shape
     pick = np.full(B, -1)
     rank = np.zeros(B, int)
@@ -193,7 +203,7 @@ def _first_clear(order: np.ndarray, cands: np.ndarray, terrain, clearance_m: flo
     while pending.any():
         r = np.nonzero(pending)[0]
         c = order[r, rank[r]]
-        clear = _clear_of_land(terrain, cands[r, c], clearance_m)
+        clear = _allowed(terrain, area, cands[r, c], clearance_m)
         pick[r[clear]] = c[clear]
         rank[r] += 1
         pending[r[clear]] = False

@@ -265,7 +265,8 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
     terrain : Terrain or None; t0 : mission time of the estimate, s (the field
     is evaluated as the law prescribes from there); ``geometry`` : the edges'
     polylines from :func:`edge_geometry` (computed here when not given; the
-    other keywords are passed to it). ``vehicle`` (VehicleLimits with an
+    other keywords are passed to it; ``x_range`` and ``y_range``, m, are also
+    the area the detours round strong water stay in). ``vehicle`` (VehicleLimits with an
     energy model or a speed range) and ``objective``: the edges' energies
     too, flown at the speeds the objective chooses (the module docstring);
     None: times at ``speed`` alone.
@@ -291,7 +292,8 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
         tt = travel_time(g.paths, current, speed, t0=t0)
         t = np.where(tt.feasible, tt.time_s, np.inf)
         if estimator == "water-forecast":
-            g, moved, t_moved = current_detours(g, t, current, speed, t0, terrain, clearance_m)
+            g, moved, t_moved = current_detours(g, t, current, speed, t0, terrain, clearance_m,
+                                                _area(x_range, y_range))
             t[moved] = t_moved
     T[g.ii, g.jj] = t
     T[~np.isfinite(g.lengths)] = np.inf
@@ -299,11 +301,12 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
 
 
 def current_detours(g: EdgeGeometry, times, current, speed: float, t0: float, terrain=None,
-                    clearance_m: float = 30.0):
+                    clearance_m: float = 30.0, area=None):
     """The edges of ``g`` with a route but no finite time ``times`` (E,) s
     (the current blocks their polylines) detoured round the strong water at
     the through-water speed ``speed`` (m/s) from mission time ``t0`` (s)
-    (:func:`mission.detours.detour_blocked`): (the geometry with the detours,
+    (:func:`mission.detours.detour_blocked`; inside ``area`` ((x0, x1), (y0,
+    y1)) m when given): (the geometry with the detours,
     a copy, or ``g`` itself when no edge was detoured; the indices of the
     detoured edges (k,); their times (k,) s)."""
     from mission.detours import detour_blocked
@@ -311,7 +314,7 @@ def current_detours(g: EdgeGeometry, times, current, speed: float, t0: float, te
     blocked = np.nonzero(~np.isfinite(times) & np.isfinite(g.lengths[g.ii, g.jj]))[0]
     if not len(blocked):
         return g, blocked, np.zeros(0)
-    polys, t, found = detour_blocked(g.paths[blocked], current, speed, t0, terrain, clearance_m)
+    polys, t, found = detour_blocked(g.paths[blocked], current, speed, t0, terrain, clearance_m, area)
     moved = blocked[found]
     if not len(moved):
         return g, moved, np.zeros(0)
@@ -322,6 +325,11 @@ def current_detours(g: EdgeGeometry, times, current, speed: float, t0: float, te
         routes[(i, j)] = poly
         lengths[i, j] = float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum())
     return EdgeGeometry(g.ii, g.jj, paths, routes, lengths), moved, t[found]
+
+
+def _area(x_range, y_range):
+    """((x0, x1), (y0, y1)) m, the area the detours stay in, or None when either range is not given."""
+    return None if x_range is None or y_range is None else (tuple(x_range), tuple(y_range))
 
 
 def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0, geometry, kw) -> EdgeEstimates:
@@ -344,7 +352,8 @@ def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0
     np.fill_diagonal(E, 0.0)
     t, e = _timed_at_speeds(g.paths, current, vehicle, objective, t0)
     if current is not None and estimator == "water-forecast":  # detours flown at the top speed, then timed alike
-        g, moved, _ = current_detours(g, t, current, vehicle.top_speed, t0, terrain, kw["clearance_m"])
+        g, moved, _ = current_detours(g, t, current, vehicle.top_speed, t0, terrain, kw["clearance_m"],
+                                      _area(kw["x_range"], kw["y_range"]))
         if len(moved):
             t[moved], e[moved] = _timed_at_speeds(g.paths[moved], current, vehicle, objective, t0)
     T[g.ii, g.jj] = t

@@ -153,13 +153,15 @@ class TOMP:
         """Edge times in ``current`` from time ``now``, along :meth:`geometry`.
         On a battery in Wh, or where the speed is a decision, the edges are
         flown at the objective's speeds and their energies estimated too."""
-        aware = {}
+        kw = {}
         if self.unit == "Wh" or vehicle.decides_speed:
-            aware = {"vehicle": vehicle, "objective": self.objective}
+            kw = {"vehicle": vehicle, "objective": self.objective}
         if self.estimator == "straight-still":
-            return estimate_edges(network.positions, vehicle.speed, None, None, self.estimator, **aware)
+            return estimate_edges(network.positions, vehicle.speed, None, None, self.estimator, **kw)
+        if bounds is not None:  # (the area the detours round strong water stay in)
+            kw |= {"x_range": bounds[0], "y_range": bounds[1]}
         return estimate_edges(network.positions, vehicle.speed, current, terrain, self.estimator, t0=now,
-                              clearance_m=self.clearance_m, geometry=self.geometry(network, terrain, bounds), **aware)
+                              clearance_m=self.clearance_m, geometry=self.geometry(network, terrain, bounds), **kw)
 
     def costs(self, est: EdgeEstimates) -> np.ndarray:
         """The edges' costs in the budget's unit: times (s), or energies (Wh) on a battery."""

@@ -78,8 +78,9 @@ def test_the_risk_model_times_the_detour_so_the_edge_has_a_spread():
 
 
 def test_both_estimate_branches_detour_and_keep_clear_of_land():
-    """With land south of the edge the detour goes north, clear of land; the energy branch (an energy
-    model, the speed a decision) detours too and gives the edge a finite time and energy."""
+    """With land south of the edge the detour goes north, clear of land, and north too when the area
+    ends south of the edge; the energy branch (an energy model, the speed a decision) detours too and
+    gives the edge a finite time and energy."""
     land = shapely.Polygon([(1500, 1700), (4500, 1700), (4500, -1000), (1500, -1000)])
     terrain = Terrain.from_polygons([land], (-1000.0, 7000.0), (-1000.0, 6000.0), resolution_m=25.0,
                                     margin_m=500.0)
@@ -88,6 +89,8 @@ def test_both_estimate_branches_detour_and_keep_clear_of_land():
     route = est.routes[(0, 1)]
     assert route[:, 1].max() > 2500.0 and route[:, 1].min() > 1700.0 + 30.0
     assert segments_clear(terrain, route[:-1], route[1:], 30.0).all()
+    inside = estimate_edges(WAYPOINTS, 2.5, VORTEX, None, x_range=(-500.0, 6500.0), y_range=(1900.0, 6000.0))
+    assert np.isfinite(inside.times[0, 1]) and inside.routes[(0, 1)][:, 1].min() >= 1900.0  # within the area
     v = VehicleLimits(speed_range=(1.0, 2.5), energy=EnergyModel())
     aware = estimate_edges(WAYPOINTS, 2.5, VORTEX, terrain, vehicle=v)
     assert np.isfinite(aware.times[0, 1]) and np.isfinite(aware.energy_wh[0, 1]) and aware.energy_wh[0, 1] > 0
