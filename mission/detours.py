@@ -84,8 +84,10 @@ def _arc(P: np.ndarray) -> np.ndarray:
 def _points_at(P: np.ndarray, cum: np.ndarray, x: np.ndarray) -> np.ndarray:
     """(R, q, 3) the points at arc lengths x (R, q) m along polylines P (R, m, 3)
     whose arc lengths at the samples are ``cum`` (R, m)."""
-    k = np.clip((cum[:, None, :] <= x[:, :, None]).sum(-1) - 1, 0, P.shape[1] - 2)  # (R, q) piece index
     rows = np.arange(len(P))[:, None]
+    # the piece index of each x: the samples at or before it, less one
+    k = np.array([np.searchsorted(c, v, side="right") for c, v in zip(cum, x)]).reshape(x.shape) - 1
+    k = np.clip(k, 0, P.shape[1] - 2)  # (R, q)
     c0, c1 = cum[rows, k], cum[rows, k + 1]
     frac = np.clip(np.where(c1 > c0, (x - c0) / np.where(c1 > c0, c1 - c0, 1.0), 0.0), 0.0, 1.0)
     return P[rows, k] + frac[..., None] * (P[rows, k + 1] - P[rows, k])
