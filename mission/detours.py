@@ -136,21 +136,30 @@ def _candidates(P: np.ndarray, blocked: np.ndarray):
     return _resample_rows(moved.reshape(B * C, 2 * n - 1, 3), n).reshape(B, C, n, 3)
 
 
-def _allowed(terrain, area, cands: np.ndarray, clearance_m: float) -> np.ndarray:
-    """(R,) whether polylines ``cands`` (R, n, 3) stay inside the mission area
-    (``area`` ((x0, x1), (y0, y1)) m, or None) and their pieces clear of land."""
-    R, n, _ = cands.shape
-    ok = np.ones(R, bool)
+def _screened(terrain, area, cands: np.ndarray, clearance_m: float) -> np.ndarray:
+    """(..., ) whether the samples of polylines ``cands`` (..., n, 3) all lie
+    inside the mission area (``area`` ((x0, x1), (y0, y1)) m, or None) and
+    farther than the clearance from land: one query, before the pieces'
+    finer check (:func:`_clear`)."""
+    ok = np.ones(cands.shape[:-2], bool)
     if area is not None:
         (x0, x1), (y0, y1) = area
         x, y = cands[..., 0], cands[..., 1]
-        ok = ((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)).all(axis=1)
-    if terrain is None or not getattr(terrain, "has_land", False) or not ok.any():
-        return ok
-    r = np.nonzero(ok)[0]
-    clear = segments_clear(terrain, cands[r, :-1].reshape(-1, 3), cands[r, 1:].reshape(-1, 3), clearance_m)
-    ok[r] = clear.reshape(len(r), n - 1).all(axis=1)
+        ok = ((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)).all(axis=-1)
+    if terrain is not None and getattr(terrain, "has_land", False):
+        sd = terrain.signed_distance(cands[..., :2].reshape(-1, 2)).reshape(cands.shape[:-1])
+        ok &= (sd > clearance_m).all(axis=-1)
     return ok
+
+
+def _clear(terrain, cands: np.ndarray, clearance_m: float) -> np.ndarray:
+    """(R,) whether the pieces of polylines ``cands`` (R, n, 3) stay clear of
+    land (:func:`segments_clear`)."""
+    R, n, _ = cands.shape
+    if terrain is None or not getattr(terrain, "has_land", False):
+        return np.ones(R, bool)
+    clear = segments_clear(terrain, cands[:, :-1].reshape(-1, 3), cands[:, 1:].reshape(-1, 3), clearance_m)
+    return clear.reshape(R, n - 1).all(axis=1)
 
 
 def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=None, clearance_m: float = 30.0,
@@ -181,7 +190,7 @@ def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=
         ok = (tt.feasible & travel_time(coarse_paths(flat, coarse), current, speed, t0=t0).feasible).reshape(-1, C)
         # the fastest feasible candidate clear of land; failing that, the least blocked one, to push again
         key = np.where(ok, tt.time_s.reshape(-1, C), 1e30 + tt.infeasible_m.reshape(-1, C))
-        pick = _first_allowed(np.argsort(key, axis=1, kind="stable"), cands, terrain, area, clearance_m)
+        pick = _first_allowed(key, cands, terrain, area, clearance_m)
         rows = np.nonzero(pick >= 0)[0]
         P[todo[rows]] = cands[rows, pick[rows]]
         won = ok[rows, pick[rows]]
@@ -194,20 +203,25 @@ def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=
     return P, times, found
 
 
-def _first_allowed(order: np.ndarray, cands: np.ndarray, terrain, area, clearance_m: float) -> np.ndarray:
-    """(B,) for each row of candidates ``cands`` (B, C, n, 3), the first in
-    its ``order`` (B, C) that :func:`_allowed` allows (-1: none); the rows'
-    next candidates checked together."""
-    B, C = order.shape
+def _first_allowed(key: np.ndarray, cands: np.ndarray, terrain, area, clearance_m: float) -> np.ndarray:
+    """(B,) for each row of candidates ``cands`` (B, C, n, 3), the one of
+    least ``key`` (B, C) inside the area whose pieces stay clear of land
+    (-1: none): the samples of all screened in one query
+    (:func:`_screened`), then the rows' best survivors' pieces checked
+    together, the next where one fails."""
+    screen = _screened(terrain, area, cands, clearance_m)
+    order = np.argsort(np.where(screen, key, np.inf), axis=1, kind="stable")
+    survivors = screen.sum(axis=1)
+    B = len(key)
     pick = np.full(B, -1)
     rank = np.zeros(B, int)
-    pending = np.ones(B, bool)
+    pending = survivors > 0
     while pending.any():
         r = np.nonzero(pending)[0]
         c = order[r, rank[r]]
-        clear = _allowed(terrain, area, cands[r, c], clearance_m)
+        clear = _clear(terrain, cands[r, c], clearance_m)
         pick[r[clear]] = c[clear]
         rank[r] += 1
         pending[r[clear]] = False
-        pending[r[rank[r] >= C]] = False
+        pending[r[rank[r] >= survivors[r]]] = False
     return pick
