@@ -19,7 +19,7 @@ kind:
   risk model's coarse sampling (:func:`mission.risk.coarse_paths`: the
   ensemble's times of the edge are then the members' own, not a ratio of 1)
   and it stays inside the mission area and farther than the clearance
-  from land;
+  from land (checked every ``LAND_STEP_M`` along its pieces);
 - the fastest candidate kept is the edge's polyline; where none is, the
   candidate with the least infeasible length is pushed again (``ROUNDS``
   in all: two vortices on one edge). An edge with no feasible candidate
@@ -44,11 +44,12 @@ OFFSETS_M = (150.0, 300.0, 600.0, 1200.0, 2400.0, 4000.0)
 TAPERS = (0.3, 0.75, 2.0)
 #: pushes of a blocked stretch at most (a second one: another strong patch on the same edge)
 ROUNDS = 3
-#: land is checked along a detour's displaced pieces at least every this many metres
-LAND_STEP_M = 10.0
+#: land is checked along a detour's pieces at least every this many metres: the signed distance changes by
+#: at most 1 m per metre, so a piece whose checks all exceed the clearance c stays c - 12.5 m from land
+LAND_STEP_M = 25.0
 
 
-def segments_clear(terrain, starts, ends, clearance_m: float, step_m: float = LAND_STEP_M) -> np.ndarray:
+def segments_clear(terrain, starts, ends, clearance_m: float, step_m: float = 10.0) -> np.ndarray:
     """(M,) whether each segment ``starts[k] -> ends[k]`` ((M, 2 or 3) m, in
     the horizontal) stays farther than ``clearance_m`` from land, in one
     signed-distance query: each sampled every ``step_m`` (m) or less, ends
@@ -57,7 +58,7 @@ def segments_clear(terrain, starts, ends, clearance_m: float, step_m: float = LA
     B = np.asarray(ends, float)[:, :2]
     if not len(A):
         return np.zeros(0, bool)
-    counts = np.array([max(int(np.ceil(math.dist(b, a) / step_m)), 1) for a, b in zip(A, B)])
+    counts = np.array([max(int(np.ceil(d / step_m)), 1) for d in map(math.dist, B.tolist(), A.tolist())])
     seg = np.repeat(np.arange(len(A)), counts + 1)
     first = np.concatenate([[0], np.cumsum(counts + 1)[:-1]])
     k = np.arange(len(seg)) - first[seg]
@@ -85,12 +86,25 @@ def _points_at(P: np.ndarray, cum: np.ndarray, x: np.ndarray) -> np.ndarray:
     """(R, q, 3) the points at arc lengths x (R, q) m along polylines P (R, m, 3)
     whose arc lengths at the samples are ``cum`` (R, m)."""
     rows = np.arange(len(P))[:, None]
-    # the piece index of each x: the samples at or before it, less one
-    k = np.array([np.searchsorted(c, v, side="right") for c, v in zip(cum, x)]).reshape(x.shape) - 1
-    k = np.clip(k, 0, P.shape[1] - 2)  # (R, q)
+    k = np.clip(_samples_at_or_before(cum, x) - 1, 0, P.shape[1] - 2)  # (R, q) the piece of each x
     c0, c1 = cum[rows, k], cum[rows, k + 1]
     frac = np.clip(np.where(c1 > c0, (x - c0) / np.where(c1 > c0, c1 - c0, 1.0), 0.0), 0.0, 1.0)
     return P[rows, k] + frac[..., None] * (P[rows, k + 1] - P[rows, k])
+
+
+def _samples_at_or_before(cum: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(R, q) how many of each row's increasing ``cum`` (R, m) are <= each of
+    its ``x`` (R, q): one stable sort of the rows' values together (a ``cum``
+    entry sorts before an equal ``x``), an x's place in it less its place
+    among the x's."""
+    R, m = cum.shape
+    q = x.shape[1]
+    order = np.argsort(np.concatenate([cum, x], axis=1), axis=1, kind="stable")
+    place = np.empty_like(order)
+    place[np.arange(R)[:, None], order] = np.arange(m + q)[None]
+    among = np.empty_like(x, dtype=order.dtype)
+    among[np.arange(R)[:, None], np.argsort(x, axis=1, kind="stable")] = np.arange(q)[None]
+    return place[:, m:] - among
 
 
 def _resample_rows(P: np.ndarray, n: int) -> np.ndarray:
@@ -158,7 +172,8 @@ def _clear(terrain, cands: np.ndarray, clearance_m: float) -> np.ndarray:
     R, n, _ = cands.shape
     if terrain is None or not getattr(terrain, "has_land", False):
         return np.ones(R, bool)
-    clear = segments_clear(terrain, cands[:, :-1].reshape(-1, 3), cands[:, 1:].reshape(-1, 3), clearance_m)
+    clear = segments_clear(terrain, cands[:, :-1].reshape(-1, 3), cands[:, 1:].reshape(-1, 3), clearance_m,
+                           LAND_STEP_M)
     return clear.reshape(R, n - 1).all(axis=1)
 
 
