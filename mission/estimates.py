@@ -360,7 +360,8 @@ def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0
     E[g.ii, g.jj] = e
     T[~np.isfinite(g.lengths)] = np.inf
     E[~np.isfinite(g.lengths)] = np.inf
-    return EdgeEstimates(T, estimator, g.routes, g.lengths, E if vehicle.energy is not None else None, geometry=g)
+    return EdgeEstimates(T, estimator, g.routes, g.lengths, E if vehicle.energy is not None else None,
+                         geometry=None if estimator == "straight-still" else g)
 
 
 def _timed_at_speeds(paths, current, vehicle, objective, t0):
