@@ -103,3 +103,21 @@ def test_an_edge_no_detour_frees_stays_infinite():
     strong = LambVortexField(np.array([[6000.0, 2000.0]]), np.array([200000.0]), np.array([2500.0]))
     est = estimate_edges(WAYPOINTS, 2.5, strong, None)
     assert not np.isfinite(est.times[0, 1]) and (0, 1) not in est.routes
+
+
+def test_the_mission_risk_model_follows_the_estimates_polylines_without_redrawing_its_members():
+    """MissionRisk.leg_times in one belief: when TOM-P's estimates move onto detours (a new geometry),
+    the edge statistics follow the new polylines and the members stay the ones drawn."""
+    from mission.risk_policy import MissionRisk
+
+    u = Uncertainty(members=8, forecast_gain_sigma=0.1, forecast_bias_sigma_m_s=0.02, evolve=False,
+                    path_sigma=0.0, mode="forecast", seed=3)
+    est = estimate_edges(WAYPOINTS, 2.5, VORTEX, None)
+    current = {"geometry": edge_geometry(WAYPOINTS)}  # before the first estimate: the straight polylines
+    risk = MissionRisk(u, 0.001, 2.5, lambda: current["geometry"])
+    first = risk.leg_times(VORTEX, est.times, 0.0)
+    current["geometry"] = est.geometry
+    second = risk.leg_times(VORTEX, est.times, 0.0)
+    assert second.geometry is est.geometry and second.ensemble is first.ensemble
+    assert np.array_equal(second._paths, coarse_paths(est.geometry.paths))
+    assert second.edge_moments()[1][0, 1] > 0.01 * est.times[0, 1]
