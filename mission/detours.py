@@ -36,12 +36,14 @@ import numpy as np
 
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 
-__all__ = ["detour_blocked", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS"]
+__all__ = ["detour_blocked", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS", "BATCH"]
 
 #: how far a detour pushes the blocked stretch sideways, m (each to either side)
 OFFSETS_M = (150.0, 300.0, 600.0, 1200.0, 2400.0, 4000.0)
 #: a detour's run-in and run-out along the polyline, in offsets
 TAPERS = (0.3, 0.75, 2.0)
+#: blocked edges searched together (36 candidates each of 2 n - 1 samples: about 10 MB for 40-sample edges)
+BATCH = 128
 #: pushes of a blocked stretch at most (a second one: another strong patch on the same edge)
 ROUNDS = 3
 #: land is checked along a detour's pieces at least every this many metres: the signed distance changes by
@@ -182,9 +184,20 @@ def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=
     """Detours of the polylines ``paths`` (B, n, 3) m that are infeasible in
     ``current`` at the through-water speed ``speed`` (m/s) from mission time
     ``t0`` (s) (see the module docstring), inside ``area`` ((x0, x1), (y0,
-    y1)) m when given and ``clearance_m`` (m) from land. Returns (polylines (B, n, 3): the
-    detour, or the polyline given where none was found; their times (B,) s,
-    inf where none was found; whether each is a detour (B,) bool)."""
+    y1)) m when given and ``clearance_m`` (m) from land; ``coarse``: the
+    risk model's samples per polyline (default its own). Returns (polylines
+    (B, n, 3): the detour, or the polyline given where none was found;
+    their times (B,) s, inf where none was found; whether each is a detour
+    (B,) bool). Searched ``BATCH`` edges at a time (each edge's detour is
+    its own: the batches bound the candidates' memory, not the answer)."""
+    P = np.asarray(paths, float)
+    parts = [_detour_batch(P[k:k + BATCH], current, speed, t0, terrain, clearance_m, area, coarse)
+             for k in range(0, len(P), BATCH)] or [(P.copy(), np.zeros(0), np.zeros(0, bool))]
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+
+
+def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, clearance_m: float, area, coarse):
+    """:func:`detour_blocked` of one batch of polylines (B, n, 3) m."""
     from mission.risk import COARSE_SAMPLES, coarse_paths
 
     coarse = COARSE_SAMPLES if coarse is None else int(coarse)

@@ -121,3 +121,16 @@ def test_the_mission_risk_model_follows_the_estimates_polylines_without_redrawin
     assert second.geometry is est.geometry and second.ensemble is first.ensemble
     assert np.array_equal(second._paths, coarse_paths(est.geometry.paths))
     assert second.edge_moments()[1][0, 1] > 0.01 * est.times[0, 1]
+
+
+def test_detours_do_not_depend_on_the_batch_they_are_searched_in(monkeypatch):
+    """Each edge's detour is its own: searched one edge at a time, the same polylines and times."""
+    import mission.detours as detours
+
+    g = edge_geometry(WAYPOINTS)
+    together = detours.detour_blocked(g.paths, VORTEX, 2.5, 0.0)
+    monkeypatch.setattr(detours, "BATCH", 1)
+    alone = detours.detour_blocked(g.paths, VORTEX, 2.5, 0.0)
+    assert together[2].sum() == 2  # 0 -> 1 and 1 -> 0
+    for a, b in zip(together, alone):
+        assert np.array_equal(a, b)
