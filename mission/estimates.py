@@ -13,10 +13,14 @@ Estimators (named in the mission record):
   segment comes closer to land than ``clearance_m`` follows the shortest water
   route instead (Dijkstra on a coarse grid of water cells, then shortened by
   line-of-sight), timed in the forecast current. Edges with no water route
-  get an infinite time.
+  get an infinite time. An edge whose polyline the forecast current blocks
+  (somewhere on it the current outruns the vehicle) is timed on a detour
+  round the strong water instead (:mod:`mission.detours`); infinite only
+  when no detour is found.
 
-The water routes are returned too: LOP-P starts its search around the coast
-from them.
+The water routes and the detours are returned too: LOP-P starts its search
+around the coast and the strong water from them, and the risk model times
+the edges on the same polylines (``EdgeEstimates.geometry``).
 
 With the vehicle's energy model (issue 28) each estimate also holds the
 edges' energies (Wh), and where the speed is a decision the edges are timed
@@ -32,12 +36,13 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from mission.detours import segments_clear
 from models import linalg
 from models.limits import check_memory
 from models.spline import resample_polyline
 from models.vehicle import travel_time
 
-__all__ = ["EdgeEstimates", "EdgeGeometry", "edge_geometry", "estimate_edges", "ESTIMATORS"]
+__all__ = ["EdgeEstimates", "EdgeGeometry", "edge_geometry", "estimate_edges", "current_detours", "ESTIMATORS"]
 
 ESTIMATORS = ("straight-still", "straight-forecast", "water-forecast")
 
@@ -52,14 +57,18 @@ BYTES_PER_ROUTING_CELL = 400
 @dataclass
 class EdgeEstimates:
     """times (N, N) s (inf: no route; diagonal 0); routes {(i, j): (k, 3) polyline}
-    for edges that detour around land (both directions); estimator name;
-    ``energy_wh`` (N, N) Wh with an energy model, else None."""
+    for edges that detour around land (both directions) or round strong water
+    (that direction); estimator name; ``energy_wh`` (N, N) Wh with an energy
+    model, else None; ``geometry`` the polylines the times are of
+    (:class:`EdgeGeometry`, the detours round strong water included; None for
+    ``straight-still``)."""
 
     times: np.ndarray
     estimator: str
     routes: dict = field(default_factory=dict)
     lengths: np.ndarray | None = None
     energy_wh: np.ndarray | None = None
+    geometry: "EdgeGeometry | None" = None
 
     def route(self, i: int, j: int, positions) -> np.ndarray:
         """The polyline the estimate assumed for edge i -> j (m)."""
@@ -123,17 +132,9 @@ class _WaterGrid:
         """:meth:`clear` of the segments from a to each row of bs (k, 2 or 3), in
         one signed-distance query: each segment sampled every ``step_m`` (m)
         or less, ends included (the samples of :func:`_densify`)."""
-        a2 = np.array([a[0], a[1], 0.0])
-        ends = np.column_stack([bs[:, 0], bs[:, 1], np.zeros(len(bs))])
-        counts = np.array([max(int(np.ceil(math.dist(b, a2) / step_m)), 1) for b in ends])
-        seg = np.repeat(np.arange(len(ends)), counts + 1)
-        first = np.concatenate([[0], np.cumsum(counts + 1)[:-1]])
-        k = np.arange(len(seg)) - first[seg]
-        t = k * (1.0 / counts[seg])  # np.linspace(0, 1, n + 1), exactly
-        t[k == counts[seg]] = 1.0
-        pts = a2[None, :2] + t[:, None] * (ends[seg, :2] - a2[None, :2])
-        ok = self.terrain.signed_distance(pts) > self.clearance
-        return np.logical_and.reduceat(ok, first)
+        bs = np.asarray(bs, float)
+        return segments_clear(self.terrain, np.broadcast_to(np.asarray(a, float)[:2], (len(bs), 2)), bs[:, :2],
+                              self.clearance, step_m)
 
     def shortcut(self, pts: np.ndarray, passes: int = 12) -> np.ndarray:
         """Shorten a polyline (k, 3) staying clear of land: greedy
@@ -193,7 +194,8 @@ def edge_geometry(positions, terrain=None, clearance_m: float = 30.0, cell_m: fl
     """The polylines of every directed edge between waypoints (N, 3) m:
     straight, or (``detour``) the shortest water route when the straight
     segment comes closer to land than ``clearance_m``; ``cell_m`` is the
-    routing grid size, m; ``pairs`` restricts the edges to these (i, j)."""
+    routing grid size, m; ``pairs`` restricts the edges to these (i, j).
+    (The current's detours are the estimates', :func:`current_detours`.)"""
     P = np.asarray(positions, float)
     n = len(P)
     lengths = np.linalg.norm(P[:, None] - P[None], axis=-1)
@@ -263,7 +265,8 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
     terrain : Terrain or None; t0 : mission time of the estimate, s (the field
     is evaluated as the law prescribes from there); ``geometry`` : the edges'
     polylines from :func:`edge_geometry` (computed here when not given; the
-    other keywords are passed to it). ``vehicle`` (VehicleLimits with an
+    other keywords are passed to it; ``x_range`` and ``y_range``, m, are also
+    the area the detours round strong water stay in). ``vehicle`` (VehicleLimits with an
     energy model or a speed range) and ``objective``: the edges' energies
     too, flown at the speeds the objective chooses (the module docstring);
     None: times at ``speed`` alone.
@@ -288,9 +291,45 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
     else:
         tt = travel_time(g.paths, current, speed, t0=t0)
         t = np.where(tt.feasible, tt.time_s, np.inf)
+        if estimator == "water-forecast":
+            g, moved, t_moved = current_detours(g, t, current, speed, t0, terrain, clearance_m,
+                                                _area(x_range, y_range))
+            t[moved] = t_moved
     T[g.ii, g.jj] = t
     T[~np.isfinite(g.lengths)] = np.inf
-    return EdgeEstimates(T, estimator, g.routes, g.lengths)
+    return EdgeEstimates(T, estimator, g.routes, g.lengths, geometry=g)
+
+
+def current_detours(g: EdgeGeometry, times, current, speed: float, t0: float, terrain=None,
+                    clearance_m: float = 30.0, area=None):
+    """The edges of ``g`` with a route but no finite time ``times`` (E,) s
+    (the current blocks their polylines) detoured round the strong water at
+    the through-water speed ``speed`` (m/s) from mission time ``t0`` (s)
+    (:func:`mission.detours.detour_blocked`; inside ``area`` ((x0, x1), (y0,
+    y1)) m when given): (the geometry with the detours,
+    a copy, or ``g`` itself when no edge was detoured; the indices of the
+    detoured edges (k,); their times (k,) s)."""
+    from mission.detours import detour_blocked
+
+    blocked = np.nonzero(~np.isfinite(times) & np.isfinite(g.lengths[g.ii, g.jj]))[0]
+    if not len(blocked):
+        return g, blocked, np.zeros(0)
+    polys, t, found = detour_blocked(g.paths[blocked], current, speed, t0, terrain, clearance_m, area)
+    moved = blocked[found]
+    if not len(moved):
+        return g, moved, np.zeros(0)
+    paths, routes, lengths = g.paths.copy(), dict(g.routes), g.lengths.copy()
+    paths[moved] = polys[found]
+    for e, poly in zip(moved, polys[found]):
+        i, j = int(g.ii[e]), int(g.jj[e])
+        routes[(i, j)] = poly
+        lengths[i, j] = float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum())
+    return EdgeGeometry(g.ii, g.jj, paths, routes, lengths), moved, t[found]
+
+
+def _area(x_range, y_range):
+    """((x0, x1), (y0, y1)) m, the area the detours stay in, or None when either range is not given."""
+    return None if x_range is None or y_range is None else (tuple(x_range), tuple(y_range))
 
 
 def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0, geometry, kw) -> EdgeEstimates:
@@ -298,8 +337,6 @@ def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0
     polyline flown at the best speed per piece for ``objective`` (the cruise
     speed where the speed is fixed), its time by the shared law and its energy
     ``sum P(v) dt`` (Wh)."""
-    from planners.path.speed_profile import estimate_speeds
-
     n = len(P)
     if estimator == "straight-still":
         ii, jj = np.nonzero(~np.eye(n, dtype=bool))
@@ -309,19 +346,37 @@ def _estimate_with_speeds(P, vehicle, objective, current, terrain, estimator, t0
     else:
         g = geometry or edge_geometry(P, terrain, kw["clearance_m"], kw["cell_m"], kw["x_range"], kw["y_range"],
                                       kw["samples"], kw["pairs"], detour=estimator == "water-forecast")
-    V = (estimate_speeds(g.paths, current, vehicle, objective, t0) if vehicle.decides_speed
-         else float(vehicle.speed))
-    from models.ocean import UniformCurrent
-
-    tt = travel_time(g.paths, UniformCurrent() if current is None else current, V, t0=t0)
     T = np.full((n, n), np.inf)
     E = np.full((n, n), np.inf)
     np.fill_diagonal(T, 0.0)
     np.fill_diagonal(E, 0.0)
-    T[g.ii, g.jj] = np.where(tt.feasible, tt.time_s, np.inf)
-    if vehicle.energy is not None:
-        e = vehicle.energy.energy_j(np.broadcast_to(V, tt.piece_time_s.shape), tt.piece_time_s) / 3600.0
-        E[g.ii, g.jj] = np.where(tt.feasible, e, np.inf)
+    t, e = _timed_at_speeds(g.paths, current, vehicle, objective, t0)
+    if current is not None and estimator == "water-forecast":  # detours flown at the top speed, then timed alike
+        g, moved, _ = current_detours(g, t, current, vehicle.top_speed, t0, terrain, kw["clearance_m"],
+                                      _area(kw["x_range"], kw["y_range"]))
+        if len(moved):
+            t[moved], e[moved] = _timed_at_speeds(g.paths[moved], current, vehicle, objective, t0)
+    T[g.ii, g.jj] = t
+    E[g.ii, g.jj] = e
     T[~np.isfinite(g.lengths)] = np.inf
     E[~np.isfinite(g.lengths)] = np.inf
-    return EdgeEstimates(T, estimator, g.routes, g.lengths, E if vehicle.energy is not None else None)
+    return EdgeEstimates(T, estimator, g.routes, g.lengths, E if vehicle.energy is not None else None,
+                         geometry=None if estimator == "straight-still" else g)
+
+
+def _timed_at_speeds(paths, current, vehicle, objective, t0):
+    """(times (E,) s, energies (E,) Wh: inf where infeasible, or where the
+    vehicle has no energy model) of polylines (E, n, 3) m flown at the best
+    speed per piece for ``objective`` (the cruise speed where it is fixed)."""
+    from models.ocean import UniformCurrent
+    from planners.path.speed_profile import estimate_speeds
+
+    V = (estimate_speeds(paths, current, vehicle, objective, t0) if vehicle.decides_speed
+         else float(vehicle.speed))
+    tt = travel_time(paths, UniformCurrent() if current is None else current, V, t0=t0)
+    t = np.where(tt.feasible, tt.time_s, np.inf)
+    e = np.full(len(t), np.inf)
+    if vehicle.energy is not None:
+        e = np.where(tt.feasible, vehicle.energy.energy_j(np.broadcast_to(V, tt.piece_time_s.shape),
+                                                          tt.piece_time_s) / 3600.0, np.inf)
+    return t, e
