@@ -56,7 +56,8 @@ from scipy import stats
 from scipy.interpolate import PchipInterpolator
 
 from models.linalg import weighted_sum
-from models.vehicle import travel_time
+from mission.detours import detour_blocked
+from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 
 __all__ = ["HomeEstimate", "home_estimate", "TabulatedLegTimes", "EnsembleLegTimes", "coarse_paths",
            "lead_polyline", "COARSE_SAMPLES", "LEAD_SAMPLES"]
@@ -284,11 +285,17 @@ class EnsembleLegTimes:
     speed : V, m/s.  t0 : mission time of the estimates, s.
     path_sigma : the legs' independent relative error (default the ensemble's model's).
     coarse : samples per polyline when timed in the members.
+    terrain, area, clearance_m : where a member's detour may go (the map, the mission area ((x0, x1),
+        (y0, y1)) m, the clearance from land, m): an edge a member's current blocks is timed in that
+        member on a detour round the strong water (:func:`mission.detours.detour_blocked`), as LOP-P
+        would fly it in that truth, not at the travel-time law's crawl.
     """
 
     def __init__(self, geometry, point, ensemble, speed: float, t0: float, path_sigma: float | None = None,
-                 coarse: int = COARSE_SAMPLES):
+                 coarse: int = COARSE_SAMPLES, terrain=None, area=None, clearance_m: float = 30.0):
         self.geometry = geometry
+        #: where a member's detours round water it blocks may go (:meth:`_detoured`): the map, the area, m
+        self.terrain, self.area, self.clearance_m = terrain, area, float(clearance_m)
         self.point = np.asarray(point, float)
         self.ensemble = ensemble
         self.belief = ensemble.belief
@@ -356,8 +363,28 @@ class EnsembleLegTimes:
         if not len(P):
             return np.ones((self.K, 0))
         base = travel_time(P, self.belief, self.speed, t0=self.t0).time_s
-        return np.array([_ratio(travel_time(P, f, self.speed, t0=self.t0).time_s, base)
-                         for f in self.ensemble.fields]).reshape(self.K, len(P))
+        return np.array([_ratio(self._edge_times(P, f), base) for f in self.ensemble.fields]).reshape(self.K, len(P))
+
+    def _edge_times(self, P: np.ndarray, field) -> np.ndarray:
+        """(E,) times (s) of the coarse polylines P (E, m, 3) flown in ``field``
+        from t0; one that ``field`` blocks (its current outruns the vehicle
+        somewhere on it) is timed on its detour in ``field``
+        (:func:`mission.detours.detour_blocked`), as LOP-P would fly round the
+        strong water in that truth; where no detour frees it, its crawl time."""
+        tt = travel_time(P, field, self.speed, t0=self.t0)
+        t = tt.time_s.copy()
+        rows = np.nonzero(~tt.feasible)[0]
+        if len(rows):
+            t[rows] = self._detoured(P[rows], field, self.t0, t[rows])
+        return t
+
+    def _detoured(self, P: np.ndarray, field, t0: float, crawl_s: np.ndarray) -> np.ndarray:
+        """(B,) the times (s) from ``t0`` of the polylines P (B, m, 3) that
+        ``field`` blocks, each on its detour in ``field`` where one is found,
+        else ``crawl_s`` (B,) (the law's crawl over the blocked pieces)."""
+        _, times, found = detour_blocked(P, field, self.speed, t0, self.terrain, self.clearance_m, self.area,
+                                         coarse=P.shape[1])
+        return np.where(found, np.minimum(times, crawl_s), crawl_s)
 
     def edge_moments(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean (n, n), standard deviation (n, n)) of each edge's member
@@ -421,7 +448,37 @@ class EnsembleLegTimes:
         for f in {id(b): b for b in (bases or ()) if b is not None and b is not self.belief}.values():
             mine = np.array([b is f for b in bases])
             base[mine] = times(f)[mine]
-        return np.array([point * _ratio(times(f), base) for f in fields]).reshape(len(fields), len(parts))
+        polys = [p for p, _ in parts]
+        return np.array([point * _ratio(self._route_times_in(polys, f, t0), base)
+                         for f in fields]).reshape(len(fields), len(parts))
+
+    def _route_times_in(self, polys: list, field, t0: float) -> np.ndarray:
+        """(len(polys),) the times (s) of the polylines ``polys`` flown one
+        after the other in ``field`` from ``t0``; each that ``field`` blocks is
+        flown on its detour in that field from when the vehicle gets there
+        (:meth:`_detoured`; in turn, first to last, each at most once)."""
+        polys = list(polys)
+        ends = np.r_[0, np.cumsum([len(p) - 1 for p in polys])]
+        tried = np.zeros(len(polys), bool)
+        while True:
+            poly = np.vstack([polys[0]] + [p[1:] for p in polys[1:]])
+            tt = travel_time(poly[None], field, self.speed, t0=t0)
+            arrival = tt.arrival_s[0][ends]
+            if bool(tt.feasible[0]):
+                return np.diff(arrival)
+            floor = MIN_GROUND_SPEED_FRACTION * self.speed
+            blocked = np.logical_or.reduceat((tt.ground_speed[0] <= floor) & (tt.piece_length_m[0] > 0), ends[:-1])
+            todo = np.nonzero(blocked & ~tried)[0]
+            if not len(todo):
+                return np.diff(arrival)
+            k = int(todo[0])
+            tried[k] = True
+            crawl = float(arrival[k + 1] - arrival[k])
+            P = np.asarray(polys[k], float)[None]
+            detour, found_t, found = detour_blocked(P, field, self.speed, float(arrival[k]), self.terrain,
+                                                    self.clearance_m, self.area, coarse=P.shape[1])
+            if found[0] and found_t[0] < crawl:
+                polys[k] = detour[0]
 
     def route_distribution(self, seq, t0: float | None = None, lead=None, times=None, estimated_in=None) -> dict:
         """What P_home is estimated from, for the route ``seq`` (after the

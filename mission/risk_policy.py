@@ -85,12 +85,17 @@ class MissionRisk:
     """One mission's risk model (see the module docstring).
 
     uncertainty : the belief's error model.  risk : eps.  speed : V, m/s.
+    terrain, area, clearance_m : the map, the mission area ((x0, x1), (y0, y1)) m and the clearance from land
+        (m) of the detours a member flies round water it blocks.
     geometry : returns the edges' polylines (:class:`mission.estimates.EdgeGeometry`), those the
         point estimates are of (the estimates' own, detours round strong water included).
     """
 
-    def __init__(self, uncertainty, risk: float, speed: float, geometry: Callable):
+    def __init__(self, uncertainty, risk: float, speed: float, geometry: Callable, terrain=None, area=None,
+                 clearance_m: float = 30.0):
         self.uncertainty = uncertainty
+        #: where a member's detours round water it blocks may go (:class:`mission.risk.EnsembleLegTimes`)
+        self.detour_bounds = {"terrain": terrain, "area": area, "clearance_m": float(clearance_m)}
         self.risk = float(risk)
         self.speed = float(speed)
         self._geometry = geometry
@@ -115,7 +120,7 @@ class MissionRisk:
         if belief is not self._belief or self._base is None:
             ensemble = self.uncertainty.members_of(belief, now, self._streams)
             self._streams += 1
-            self._base = EnsembleLegTimes(geometry, point, ensemble, self.speed, now)
+            self._base = EnsembleLegTimes(geometry, point, ensemble, self.speed, now, **self.detour_bounds)
             self._belief = belief
         elif geometry is not self._base.geometry:
             self._base = self._base.with_geometry(geometry, point, now)

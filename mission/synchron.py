@@ -126,7 +126,9 @@ class _Mission:
         #: the risk model: every route plan on a time budget states its P_home; with the risk guard, TOM-P's
         #: chance constraint and the guard's checks keep it at least 1 - risk (a battery in Wh takes the
         #: learned reserve on energy: P_home is a probability on time, see docs/energy.md)
-        self.risk = MissionRisk(self.world.uncertainty, self.cfg.risk, self.risk_speed(), self.estimated_geometry)
+        self.risk = MissionRisk(self.world.uncertainty, self.cfg.risk, self.risk_speed(), self.estimated_geometry,
+                                terrain=self.world.terrain, area=None if self.bounds is None else self.bounds[:2],
+                                clearance_m=self.tomp.clearance_m)
         self.chance = ChanceConstraint(self.cfg.risk) if self.cfg.guard == "risk" else None
         if self.cfg.guard == "risk":
             policy = RiskPolicy(self.risk, lambda: self.belief.current, lambda: self.estimates.times)

@@ -134,3 +134,26 @@ def test_detours_do_not_depend_on_the_batch_they_are_searched_in(monkeypatch):
     assert together[2].sum() == 2  # 0 -> 1 and 1 -> 0
     for a, b in zip(together, alone):
         assert np.array_equal(a, b)
+
+
+def test_a_member_that_blocks_an_edge_times_it_on_a_detour_not_a_crawl():
+    """A vortex (peak about 2.3 m/s) the vehicle (2.5 m/s) can still cross in the belief, but not in a
+    truth about 10 % stronger (the gain 1 sigma up): the members and gain quantiles that block the edge
+    time it on a detour in their own current, as LOP-P would fly it, not at the travel-time law's crawl
+    (which took up to 26 000 s for the 3225-s edge and put P_home at 0.998 with three times the edge's
+    time left). With the detours P_home is above 1 - 0.001, and every member's time of the edge is
+    finite and below the crawl's."""
+    vortex = LambVortexField(np.array([[3000.0, 2000.0]]), np.array([11500.0]), np.array([500.0]))
+    est = estimate_edges(WAYPOINTS, 2.5, vortex, None)
+    t = est.times[0, 1]
+    assert np.isfinite(t) and (0, 1) not in est.routes  # the belief flies the straight edge
+    u = Uncertainty(members=32, forecast_gain_sigma=0.1, forecast_bias_sigma_m_s=0.02, evolve=False,
+                    path_sigma=0.0, mode="forecast", seed=3)
+    lt = EnsembleLegTimes(est.geometry, est.times, u.members_of(vortex, 0.0), 2.5, 0.0)
+    gain_curve = lt.route_distribution([0, 1])["gain"][1]
+    assert gain_curve.max() < 2.0 * t  # no crawl at any gain quantile (it reached 8 x t before)
+    assert lt.home([0, 1], 3.0 * t, 0.001).p_home >= 0.999
+    e = list(zip(est.geometry.ii, est.geometry.jj)).index((0, 1))
+    crawl = np.array([travel_time(lt._paths[e][None], f, 2.5).time_s[0] for f in lt.ensemble.fields])
+    member = lt.route_times([0, 1])[:, 0] * travel_time(lt._paths[e][None], vortex, 2.5).time_s[0] / t
+    assert np.isfinite(member).all() and (member <= crawl + 1e-6).all()
