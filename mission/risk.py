@@ -55,8 +55,8 @@ import numpy as np
 from scipy import stats
 from scipy.interpolate import PchipInterpolator
 
-from models.linalg import weighted_sum
 from mission.detours import detour_blocked
+from models.linalg import weighted_sum
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 
 __all__ = ["HomeEstimate", "home_estimate", "TabulatedLegTimes", "EnsembleLegTimes", "coarse_paths",
