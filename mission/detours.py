@@ -16,7 +16,7 @@ kind:
   evenly by arc length to the edge's sample count;
 - every candidate of every blocked edge is timed in one batch by the shared
   travel-time law, and kept only if it is feasible both as timed and at the
-  risk model's coarse sampling (:func:`mission.risk.coarse_paths`: the
+  risk model's coarse sampling (:func:`coarse_paths`: the
   ensemble's times of the edge are then the members' own, not a ratio of 1)
   and it stays inside the mission area and farther than the clearance
   from land (checked every ``LAND_STEP_M`` along its pieces);
@@ -36,7 +36,21 @@ import numpy as np
 
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 
-__all__ = ["detour_blocked", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS", "BATCH"]
+__all__ = ["detour_blocked", "coarse_paths", "COARSE_SAMPLES", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS", "BATCH"]
+
+#: samples per edge polyline when it is timed in every member (8 pieces)
+COARSE_SAMPLES = 9
+
+
+def coarse_paths(paths: np.ndarray, samples: int = COARSE_SAMPLES) -> np.ndarray:
+    """``samples`` of the samples (evenly spread, ends kept) of polylines (E, n, 3) m."""
+    P = np.asarray(paths, float)
+    n = P.shape[-2]
+    if n <= samples:
+        return P
+    idx = np.unique(np.round(np.linspace(0, n - 1, samples)).astype(int))
+    return P[..., idx, :]
+
 
 #: how far a detour pushes the blocked stretch sideways, m (each to either side)
 OFFSETS_M = (150.0, 300.0, 600.0, 1200.0, 2400.0, 4000.0)
@@ -198,8 +212,6 @@ def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=
 
 def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, clearance_m: float, area, coarse):
     """:func:`detour_blocked` of one batch of polylines (B, n, 3) m."""
-    from mission.risk import COARSE_SAMPLES, coarse_paths
-
     coarse = COARSE_SAMPLES if coarse is None else int(coarse)
     given = np.asarray(paths, float)
     P = given.copy()

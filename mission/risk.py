@@ -55,15 +55,13 @@ import numpy as np
 from scipy import stats
 from scipy.interpolate import PchipInterpolator
 
-from mission.detours import detour_blocked
+from mission.detours import COARSE_SAMPLES, coarse_paths, detour_blocked
 from models.linalg import weighted_sum
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 
 __all__ = ["HomeEstimate", "home_estimate", "TabulatedLegTimes", "EnsembleLegTimes", "coarse_paths",
            "lead_polyline", "COARSE_SAMPLES", "LEAD_SAMPLES"]
 
-#: samples per edge polyline when it is timed in every member (8 pieces)
-COARSE_SAMPLES = 9
 #: at most this many samples of the leg in progress (LOP-P's path, 200 samples) are timed in every member
 LEAD_SAMPLES = 201
 
@@ -263,16 +261,6 @@ def lead_polyline(poly, max_samples: int = LEAD_SAMPLES) -> np.ndarray:
     stride = -(-(n - 2) // (max_samples - 2))  # ceil: at most max_samples - 1 samples ahead of the vehicle
     ahead = np.arange(n - 1, 0, -stride)[::-1]
     return np.vstack([P[:1], P[ahead]])
-
-
-def coarse_paths(paths: np.ndarray, samples: int = COARSE_SAMPLES) -> np.ndarray:
-    """``samples`` of the samples (evenly spread, ends kept) of polylines (E, n, 3) m."""
-    P = np.asarray(paths, float)
-    n = P.shape[-2]
-    if n <= samples:
-        return P
-    idx = np.unique(np.round(np.linspace(0, n - 1, samples)).astype(int))
-    return P[..., idx, :]
 
 
 class EnsembleLegTimes:
