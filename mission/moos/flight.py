@@ -45,8 +45,13 @@ class Flight:
 
 
 def free_port(ports=PORTS) -> int:
-    """The first of ``ports`` nothing listens on (FlightError when none is free)."""
-    for p in ports:
+    """The first of ``ports`` nothing listens on (FlightError when none is free), the scan
+    starting at an offset set by the process id: two processes that launch a community at
+    the same moment (the test workers) do not both find the same port free before either
+    MOOSDB binds it (one bridge then joined the other's community and saw its vehicle)."""
+    ports = tuple(ports)
+    k = os.getpid() % len(ports)
+    for p in ports[k:] + ports[:k]:
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
             try:
                 s.bind(("127.0.0.1", p))
