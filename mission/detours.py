@@ -36,7 +36,7 @@ import numpy as np
 
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 
-__all__ = ["detour_blocked", "coarse_paths", "COARSE_SAMPLES", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS", "BATCH"]
+__all__ = ["detour_blocked", "blocked_pieces", "coarse_paths", "COARSE_SAMPLES", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS", "BATCH"]
 
 #: samples per edge polyline when it is timed in every member (8 pieces)
 COARSE_SAMPLES = 9
@@ -85,7 +85,7 @@ def segments_clear(terrain, starts, ends, clearance_m: float, step_m: float = 10
     return np.logical_and.reduceat(ok, first)
 
 
-def _blocked_pieces(tt, speed) -> np.ndarray:
+def blocked_pieces(tt, speed) -> np.ndarray:
     """(B, n - 1) the pieces a :class:`models.vehicle.TravelTime` found
     infeasible (their ground speed is the crawl floor, the law's mark)."""
     floor = MIN_GROUND_SPEED_FRACTION * np.broadcast_to(np.asarray(speed, float), tt.ground_speed.shape)
@@ -217,7 +217,7 @@ def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, 
     P = given.copy()
     B, n, _ = P.shape
     times = np.full(B, np.inf)
-    blocked = _blocked_pieces(travel_time(P, current, speed, t0=t0), speed)
+    blocked = blocked_pieces(travel_time(P, current, speed, t0=t0), speed)
     todo = np.arange(B)
     for _ in range(ROUNDS):
         todo = todo[blocked[todo].any(axis=1)]
@@ -235,7 +235,7 @@ def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, 
         P[todo[rows]] = cands[rows, pick[rows]]
         won = ok[rows, pick[rows]]
         times[todo[rows[won]]] = tt.time_s.reshape(-1, C)[rows[won], pick[rows[won]]]
-        again = _blocked_pieces(tt, speed).reshape(len(todo), C, n - 1)
+        again = blocked_pieces(tt, speed).reshape(len(todo), C, n - 1)
         blocked[todo] = False  # pushed again only where the pick is still blocked
         blocked[todo[rows]] = again[rows, pick[rows]] & ~won[:, None]
     found = np.isfinite(times)

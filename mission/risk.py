@@ -55,9 +55,9 @@ import numpy as np
 from scipy import stats
 from scipy.interpolate import PchipInterpolator
 
-from mission.detours import COARSE_SAMPLES, coarse_paths, detour_blocked
+from mission.detours import COARSE_SAMPLES, blocked_pieces, coarse_paths, detour_blocked
 from models.linalg import weighted_sum
-from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
+from models.vehicle import travel_time
 
 __all__ = ["HomeEstimate", "home_estimate", "TabulatedLegTimes", "EnsembleLegTimes", "coarse_paths",
            "lead_polyline", "COARSE_SAMPLES", "LEAD_SAMPLES"]
@@ -363,16 +363,19 @@ class EnsembleLegTimes:
         t = tt.time_s.copy()
         rows = np.nonzero(~tt.feasible)[0]
         if len(rows):
-            t[rows] = self._detoured(P[rows], field, self.t0, t[rows])
+            t[rows] = self._detoured(P[rows], field, self.t0, t[rows])[1]
         return t
 
-    def _detoured(self, P: np.ndarray, field, t0: float, crawl_s: np.ndarray) -> np.ndarray:
-        """(B,) the times (s) from ``t0`` of the polylines P (B, m, 3) that
-        ``field`` blocks, each on its detour in ``field`` where one is found,
-        else ``crawl_s`` (B,) (the law's crawl over the blocked pieces)."""
-        _, times, found = detour_blocked(P, field, self.speed, t0, self.terrain, self.clearance_m, self.area,
-                                         coarse=P.shape[1])
-        return np.where(found, np.minimum(times, crawl_s), crawl_s)
+    def _detoured(self, P: np.ndarray, field, t0: float, crawl_s: np.ndarray):
+        """(polylines (B, m, 3), times (B,) s) from ``t0`` of the polylines P
+        (B, m, 3) that ``field`` blocks: each on its detour in ``field``
+        (:func:`mission.detours.detour_blocked`, within this ensemble's map
+        and area) where one is found and beats ``crawl_s`` (B,) s (the law's
+        crawl over the blocked pieces), else itself at ``crawl_s``."""
+        detour, times, found = detour_blocked(P, field, self.speed, t0, self.terrain, self.clearance_m, self.area,
+                                              coarse=P.shape[1])
+        better = found & (times < crawl_s)
+        return np.where(better[:, None, None], detour, P), np.where(better, times, crawl_s)
 
     def edge_moments(self) -> tuple[np.ndarray, np.ndarray]:
         """(mean (n, n), standard deviation (n, n)) of each edge's member
@@ -437,36 +440,32 @@ class EnsembleLegTimes:
             mine = np.array([b is f for b in bases])
             base[mine] = times(f)[mine]
         polys = [p for p, _ in parts]
-        return np.array([point * _ratio(self._route_times_in(polys, f, t0), base)
+        return np.array([point * _ratio(self._route_times_in(polys, poly, ends, f, t0), base)
                          for f in fields]).reshape(len(fields), len(parts))
 
-    def _route_times_in(self, polys: list, field, t0: float) -> np.ndarray:
+    def _route_times_in(self, polys: list, poly: np.ndarray, ends: np.ndarray, field, t0: float) -> np.ndarray:
         """(len(polys),) the times (s) of the polylines ``polys`` flown one
-        after the other in ``field`` from ``t0``; each that ``field`` blocks is
-        flown on its detour in that field from when the vehicle gets there
-        (:meth:`_detoured`; in turn, first to last, each at most once)."""
-        polys = list(polys)
-        ends = np.r_[0, np.cumsum([len(p) - 1 for p in polys])]
+        after the other in ``field`` from ``t0`` (``poly``: them joined,
+        ``ends``: the sample where each starts and ends); each that ``field``
+        blocks is flown on its detour in that field from when the vehicle
+        gets there (:meth:`_detoured`; in turn, first to last, each once)."""
         tried = np.zeros(len(polys), bool)
         while True:
-            poly = np.vstack([polys[0]] + [p[1:] for p in polys[1:]])
             tt = travel_time(poly[None], field, self.speed, t0=t0)
             arrival = tt.arrival_s[0][ends]
             if bool(tt.feasible[0]):
                 return np.diff(arrival)
-            floor = MIN_GROUND_SPEED_FRACTION * self.speed
-            blocked = np.logical_or.reduceat((tt.ground_speed[0] <= floor) & (tt.piece_length_m[0] > 0), ends[:-1])
+            blocked = np.logical_or.reduceat(blocked_pieces(tt, self.speed)[0], ends[:-1])
             todo = np.nonzero(blocked & ~tried)[0]
             if not len(todo):
                 return np.diff(arrival)
             k = int(todo[0])
             tried[k] = True
-            crawl = float(arrival[k + 1] - arrival[k])
             P = np.asarray(polys[k], float)[None]
-            detour, found_t, found = detour_blocked(P, field, self.speed, float(arrival[k]), self.terrain,
-                                                    self.clearance_m, self.area, coarse=P.shape[1])
-            if found[0] and found_t[0] < crawl:
-                polys[k] = detour[0]
+            detour, _ = self._detoured(P, field, float(arrival[k]), np.array([arrival[k + 1] - arrival[k]]))
+            if not np.array_equal(detour[0], P[0]):
+                polys = polys[:k] + [detour[0]] + polys[k + 1:]
+                poly = np.vstack([polys[0]] + [p[1:] for p in polys[1:]])
 
     def route_distribution(self, seq, t0: float | None = None, lead=None, times=None, estimated_in=None) -> dict:
         """What P_home is estimated from, for the route ``seq`` (after the
