@@ -25,6 +25,16 @@ kind:
   in all: two vortices on one edge). An edge with no feasible candidate
   after that keeps an infinite time.
 
+Slow water is the same search for a feasible edge: where somewhere on its
+polyline the ground speed falls below ``SLOW_FRACTION`` of the through-water
+speed, the stretch from the first to the last such piece is pushed aside
+alike (:func:`detour_slow`), and the fastest candidate is kept only where
+it beats the polyline's own time (again, from the new polyline, while a
+push gains). A current that nearly stops the vehicle is flown round by
+LOP-P; an estimate through it can be 3x LOP-P's time (stress-76010: an
+edge home estimated at 6871 s through such water, while LOP-P planned the
+way home from near the edge's start in 2206 s).
+
 The detour is what TOM-P's estimate, the risk model's ensemble times and
 LOP-P's warm start all use (:class:`mission.estimates.EdgeEstimates`).
 """
@@ -36,7 +46,7 @@ import numpy as np
 
 from models.vehicle import MIN_GROUND_SPEED_FRACTION, travel_time
 
-__all__ = ["detour_blocked", "blocked_pieces", "coarse_paths", "COARSE_SAMPLES", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS", "BATCH"]
+__all__ = ["detour_blocked", "detour_slow", "blocked_pieces", "slow_pieces", "slow_edges", "SLOW_FRACTION", "coarse_paths", "COARSE_SAMPLES", "segments_clear", "OFFSETS_M", "TAPERS", "ROUNDS", "BATCH"]
 
 #: samples per edge polyline when it is timed in every member (8 pieces)
 COARSE_SAMPLES = 9
@@ -52,6 +62,10 @@ def coarse_paths(paths: np.ndarray, samples: int = COARSE_SAMPLES) -> np.ndarray
     return P[..., idx, :]
 
 
+#: a piece whose ground speed is below this fraction of the through-water speed is slow water: an edge
+#: through it is offered the same detours as a blocked one, kept where one is faster (a current that nearly
+#: stops the vehicle: LOP-P flies round it, a fixed polyline would crawl through it)
+SLOW_FRACTION = 0.5
 #: how far a detour pushes the blocked stretch sideways, m (each to either side)
 OFFSETS_M = (150.0, 300.0, 600.0, 1200.0, 2400.0, 4000.0)
 #: a detour's run-in and run-out along the polyline, in offsets
@@ -90,6 +104,20 @@ def blocked_pieces(tt, speed) -> np.ndarray:
     infeasible (their ground speed is the crawl floor, the law's mark)."""
     floor = MIN_GROUND_SPEED_FRACTION * np.broadcast_to(np.asarray(speed, float), tt.ground_speed.shape)
     return (tt.ground_speed <= floor) & (tt.piece_length_m > 0)
+
+
+def slow_pieces(tt, speed) -> np.ndarray:
+    """(B, n - 1) the pieces of slow water a :class:`models.vehicle.TravelTime`
+    found: ground speed below ``SLOW_FRACTION`` of the through-water speed
+    (the blocked pieces among them)."""
+    floor = SLOW_FRACTION * np.broadcast_to(np.asarray(speed, float), tt.ground_speed.shape)
+    return (tt.ground_speed < floor) & (tt.piece_length_m > 0)
+
+
+def slow_edges(tt, speed) -> np.ndarray:
+    """(B,) the polylines a :class:`models.vehicle.TravelTime` found feasible
+    that cross slow water somewhere (:func:`slow_pieces`): a detour may be faster."""
+    return tt.feasible & slow_pieces(tt, speed).any(axis=1)
 
 
 def _arc(P: np.ndarray) -> np.ndarray:
@@ -210,20 +238,41 @@ def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=
     return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
 
 
-def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, clearance_m: float, area, coarse):
-    """:func:`detour_blocked` of one batch of polylines (B, n, 3) m."""
+def detour_slow(paths: np.ndarray, current, speed: float, t0: float, own_s, terrain=None,
+                clearance_m: float = 30.0, area=None, coarse: int | None = None):
+    """Detours of the feasible polylines ``paths`` (B, n, 3) m through slow
+    water (:func:`slow_pieces`) in ``current`` at ``speed`` (m/s) from
+    ``t0`` (s), found as :func:`detour_blocked` finds them (the stretch from
+    the first to the last slow piece pushed aside; a second push round slow
+    water the first left) and kept only where faster than the polylines' own
+    times ``own_s`` (B,) s. Returns (polylines (B, n, 3); their times (B,)
+    s, ``own_s`` where no detour is faster; whether each is a detour (B,) bool)."""
+    P = np.asarray(paths, float)
+    own = np.asarray(own_s, float)
+    parts = [_detour_batch(P[k:k + BATCH], current, speed, t0, terrain, clearance_m, area, coarse, own[k:k + BATCH])
+             for k in range(0, len(P), BATCH)] or [(P.copy(), np.zeros(0), np.zeros(0, bool))]
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+
+
+def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, clearance_m: float, area, coarse,
+                  own_s: np.ndarray | None = None):
+    """:func:`detour_blocked` (``own_s`` None) or :func:`detour_slow` (the
+    polylines' own times ``own_s`` (B,) s to beat) of one batch of polylines
+    (B, n, 3) m."""
     coarse = COARSE_SAMPLES if coarse is None else int(coarse)
+    slow = own_s is not None
     given = np.asarray(paths, float)
     P = given.copy()
     B, n, _ = P.shape
-    times = np.full(B, np.inf)
-    blocked = blocked_pieces(travel_time(P, current, speed, t0=t0), speed)
+    start = np.full(B, np.inf) if own_s is None else np.asarray(own_s, float).copy()
+    times = start.copy()
+    avoid = _avoided(travel_time(P, current, speed, t0=t0), speed, slow)
     todo = np.arange(B)
     for _ in range(ROUNDS):
-        todo = todo[blocked[todo].any(axis=1)]
+        todo = todo[avoid[todo].any(axis=1)]
         if not len(todo):
             break
-        cands = _candidates(P[todo], blocked[todo])
+        cands = _candidates(P[todo], avoid[todo])
         C = cands.shape[1]
         flat = cands.reshape(-1, n, 3)
         tt = travel_time(flat, current, speed, t0=t0)
@@ -232,15 +281,27 @@ def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, 
         key = np.where(ok, tt.time_s.reshape(-1, C), 1e30 + tt.infeasible_m.reshape(-1, C))
         pick = _first_allowed(key, cands, terrain, area, clearance_m)
         rows = np.nonzero(pick >= 0)[0]
-        P[todo[rows]] = cands[rows, pick[rows]]
-        won = ok[rows, pick[rows]]
-        times[todo[rows[won]]] = tt.time_s.reshape(-1, C)[rows[won], pick[rows[won]]]
-        again = blocked_pieces(tt, speed).reshape(len(todo), C, n - 1)
-        blocked[todo] = False  # pushed again only where the pick is still blocked
-        blocked[todo[rows]] = again[rows, pick[rows]] & ~won[:, None]
-    found = np.isfinite(times)
+        t_pick = tt.time_s.reshape(-1, C)[rows, pick[rows]]
+        won = ok[rows, pick[rows]] & (t_pick < times[todo[rows]])
+        moved = rows[won] if slow else rows  # a blocked edge's least blocked candidate is pushed again
+        P[todo[moved]] = cands[moved, pick[moved]]
+        times[todo[rows[won]]] = t_pick[won]
+        again = _avoided(tt, speed, slow).reshape(len(todo), C, n - 1)
+        avoid[todo] = False  # pushed again only where the pick still crosses water to avoid
+        if slow:
+            avoid[todo[rows[won]]] = again[rows[won], pick[rows[won]]]
+        else:
+            avoid[todo[rows]] = again[rows, pick[rows]] & ~won[:, None]
+    found = times < start
     P[~found] = given[~found]
     return P, times, found
+
+
+def _avoided(tt, speed, slow: bool) -> np.ndarray:
+    """(B, n - 1) the pieces a detour pushes away: the blocked ones
+    (:func:`blocked_pieces`), or with ``slow`` those of slow water
+    (:func:`slow_pieces`, which include them)."""
+    return slow_pieces(tt, speed) if slow else blocked_pieces(tt, speed)
 
 
 def _first_allowed(key: np.ndarray, cands: np.ndarray, terrain, area, clearance_m: float) -> np.ndarray:

@@ -36,7 +36,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from mission.detours import segments_clear
+from mission.detours import segments_clear, slow_edges
 from models import linalg
 from models.limits import check_memory
 from models.spline import resample_polyline
@@ -293,7 +293,7 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
         t = np.where(tt.feasible, tt.time_s, np.inf)
         if estimator == "water-forecast":
             g, moved, t_moved = current_detours(g, t, current, speed, t0, terrain, clearance_m,
-                                                _area(x_range, y_range))
+                                                _area(x_range, y_range), slow=slow_edges(tt, speed))
             t[moved] = t_moved
     T[g.ii, g.jj] = t
     T[~np.isfinite(g.lengths)] = np.inf
@@ -301,30 +301,41 @@ def estimate_edges(positions, speed: float, current=None, terrain=None, estimato
 
 
 def current_detours(g: EdgeGeometry, times, current, speed: float, t0: float, terrain=None,
-                    clearance_m: float = 30.0, area=None):
+                    clearance_m: float = 30.0, area=None, slow=None):
     """The edges of ``g`` with a route but no finite time ``times`` (E,) s
     (the current blocks their polylines) detoured round the strong water at
     the through-water speed ``speed`` (m/s) from mission time ``t0`` (s)
     (:func:`mission.detours.detour_blocked`; inside ``area`` ((x0, x1), (y0,
-    y1)) m when given): (the geometry with the detours,
+    y1)) m when given); with ``slow`` (E,) bool, also the feasible edges it
+    marks (their polylines cross slow water) where a detour is faster
+    (:func:`mission.detours.detour_slow`): (the geometry with the detours,
     a copy, or ``g`` itself when no edge was detoured; the indices of the
     detoured edges (k,); their times (k,) s)."""
-    from mission.detours import detour_blocked
+    from mission.detours import detour_blocked, detour_slow
 
-    blocked = np.nonzero(~np.isfinite(times) & np.isfinite(g.lengths[g.ii, g.jj]))[0]
-    if not len(blocked):
-        return g, blocked, np.zeros(0)
-    polys, t, found = detour_blocked(g.paths[blocked], current, speed, t0, terrain, clearance_m, area)
-    moved = blocked[found]
+    times = np.asarray(times, float)
+    routed = np.isfinite(g.lengths[g.ii, g.jj])
+    blocked = np.nonzero(~np.isfinite(times) & routed)[0]
+    moved, polys, t_moved = [np.zeros(0, int)], [np.zeros((0,) + g.paths.shape[1:])], [np.zeros(0)]
+    if len(blocked):
+        P, t, found = detour_blocked(g.paths[blocked], current, speed, t0, terrain, clearance_m, area)
+        moved.append(blocked[found]), polys.append(P[found]), t_moved.append(t[found])
+    if slow is not None:
+        crawling = np.nonzero(np.asarray(slow, bool) & np.isfinite(times) & routed)[0]
+        if len(crawling):
+            P, t, found = detour_slow(g.paths[crawling], current, speed, t0, times[crawling], terrain,
+                                      clearance_m, area)
+            moved.append(crawling[found]), polys.append(P[found]), t_moved.append(t[found])
+    moved, polys, t_moved = np.concatenate(moved), np.concatenate(polys), np.concatenate(t_moved)
     if not len(moved):
-        return g, moved, np.zeros(0)
+        return g, moved, t_moved
     paths, routes, lengths = g.paths.copy(), dict(g.routes), g.lengths.copy()
-    paths[moved] = polys[found]
-    for e, poly in zip(moved, polys[found]):
+    paths[moved] = polys
+    for e, poly in zip(moved, polys):
         i, j = int(g.ii[e]), int(g.jj[e])
         routes[(i, j)] = poly
         lengths[i, j] = float(np.linalg.norm(np.diff(poly, axis=0), axis=1).sum())
-    return EdgeGeometry(g.ii, g.jj, paths, routes, lengths), moved, t[found]
+    return EdgeGeometry(g.ii, g.jj, paths, routes, lengths), moved, t_moved
 
 
 def _area(x_range, y_range):

@@ -248,8 +248,10 @@ class LegFlight:
     module docstring)."""
 
     def __init__(self, mission, goal_node: int, t_eps: float | None, plan_idx: int, home: bool = False,
-                 e_eps: float | None = None, onward: RestOfRoute | None = None):
+                 e_eps: float | None = None, onward: RestOfRoute | None = None, rejoin: bool = False):
         m = self.m = mission
+        #: a leg from where the guard diverted the vehicle to the waypoint the route is planned again at
+        self.rejoin = rejoin
         #: the rest of the route after this leg (None: not known), a way home the guard weighs mid-leg
         self.onward = onward
         self.goal_node = goal_node
@@ -283,7 +285,7 @@ class LegFlight:
         self.outcome = "arrived"
         self.guard_t = -math.inf  # when the battery guard last asked for a faster path on this leg (s)
         #: the survey task (mission.survey_tasks.SurveyTask) whose pattern this leg flies, or None
-        self.survey = None if home or m.survey is None else m.survey.task(m.node, goal_node)
+        self.survey = None if home or rejoin or m.survey is None else m.survey.task(m.node, goal_node)
         #: the vehicle follows the pattern (False once a re-plan gave up the rest of it)
         self.surveying = self.survey is not None
         self._flown_m = 0.0  # the distance flown along the target since it was set (a survey leg's progress)
@@ -443,13 +445,27 @@ class LegFlight:
 
     def guard_the_way_on(self) -> None:
         """No safe way on to the waypoint (the path is invalid) and the way on
-        no longer gets home in time: divert home now (stress-97 held 17 times,
-        1000 s, off a blocked waypoint and then could not get home)."""
+        no longer gets home in time: divert now (stress-97 held 17 times,
+        1000 s, off a blocked waypoint and then could not get home). An
+        invalid path's time promises nothing, long or short (stress-70013: a
+        4342-m invalid path of 1439 s cut the route with 3622 s left): before
+        the vehicle is turned, LOP-P is asked once more for a path from where
+        it is (:meth:`_valid_path_fits`)."""
         if self.stay or self.path.valid:
             return
         path = self.path
-        if not self._fits(LegInProgress(self.m.endurance.amount(path), path=path.samples, position=self.m.pos)):
+        if self._fits(LegInProgress(self.m.endurance.amount(path), path=path.samples, position=self.m.pos)):
+            return
+        if not self._valid_path_fits():
             self.outcome = "diverted"
+
+    def _valid_path_fits(self) -> bool:
+        """LOP-P asked at once for a path from where the vehicle is (the guard's
+        re-plan); True when it is valid and the rest of the leg along it, then
+        a way home, fits what remains (the vehicle flies on along it)."""
+        self.guard_t = self.m.now
+        self._replan(self._problem(), "guard")
+        return bool(self.path.valid) and self.fits_as_planned()
 
     def at_goal(self) -> bool:
         return bool(math.dist(self.goal, self.m.pos) < 1e-6)
@@ -668,7 +684,7 @@ class LegFlight:
             collisions=int(safety.get("land_hits", 0) + safety.get("obstacle_hits", 0)),
             path_cost=flown_cost_s(t_path, safety.get("violation", 0.0)), cpu_s=float(self.cpu), t_path_s=t_path,
             t_eps_s=float(self.t_eps), remaining_s=float(remaining), replan=False, path_replans=self.replans,
-            path_replans_kept=self.kept, status=self.first.status.value, abort=self.home,
+            path_replans_kept=self.kept, status=self.first.status.value, abort=self.home, rejoin=self.rejoin,
             event_replans=self.events, fallbacks=self.fallbacks, outcome=self.outcome,
             started_at_rest=self.started_at_rest,
             planned_violation=self.planned_violation,

@@ -42,6 +42,10 @@ class LegRecord:
     status: str
     #: a leg home after the route was cut (the destination, straight from where the vehicle was)
     abort: bool = False
+    #: a leg from where the battery guard diverted the vehicle mid-leg to the waypoint the route is planned
+    #: again at (:meth:`mission.synchron._Mission.rejoin`); its edge is (the waypoint left, that waypoint) and it
+    #: collects no task (it does not fly the edge)
+    rejoin: bool = False
     #: path re-plans triggered by the sonar (an obstacle newly seen or outside its belief)
     event_replans: int = 0
     #: safe fallbacks taken (no valid path): [{t_s, duration_s, action, position}]
@@ -137,6 +141,11 @@ class MissionRecord:
     #: the guard's LOP-P prices of the route's last legs and of the legs it declined as first planned:
     #: {t_s, edge (1-based), estimate_s, priced_s, valid}
     prices: list = field(default_factory=list)
+    #: the battery guard's diversions mid-leg and the waypoints weighed as places to plan the route again at
+    #: instead of going home: {t_s, leg (1-based), to (the 1-based waypoint flown to; None: none was worth it,
+    #: the vehicle went home), need (its LOP-P time s, or energy Wh), planned_weight, planned_tasks (TOM-P's
+    #: route from there), candidates [{waypoint, need, fits, planned_weight}]}
+    rejoins: list = field(default_factory=list)
     event_replans: int = 0
     fallbacks: int = 0
     cpu_route_s: float = 0.0
@@ -181,7 +190,11 @@ class MissionRecord:
         for key in ("energy", "departure"):  # (a mission on a time budget, from 0, is recorded as before)
             if d[key] is None:
                 d.pop(key)
+        if not self.rejoins:  # (a mission the guard never re-routed mid-leg is recorded as before)
+            d.pop("rejoins")
         for leg in d["legs"]:
+            if not leg.get("rejoin"):
+                leg.pop("rejoin", None)
             for key in ("e_path_wh", "e_eps_wh", "energy_left_wh", "mean_speed_m_s"):
                 if (self.energy is None and key != "mean_speed_m_s") or leg.get(key, 0) is None:
                     leg.pop(key, None)

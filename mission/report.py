@@ -71,8 +71,11 @@ TABLE2_COLUMNS = (
                     "plan's legs so far"),
     ("FM_re", "", "1: TOM-P re-planned the route at the leg's end, because the leg overran (the re-plan rule) or "
                   "the rest of the route no longer fitted the battery (the risk guard: P_home below 1 - risk; the "
-                  "reserve guard: short of its reserve); 0: no re-plan; done: the destination; cut: the battery guard turned the vehicle home during the leg; home: the planned "
-                  "leg to the destination after the route was cut; empty: the battery ran out on the leg"),
+                  "reserve guard: short of its reserve); 0: no re-plan; done: the destination; turn: the battery "
+                  "guard diverted the vehicle during the leg; rejoin: the leg from there to a waypoint near it, "
+                  "where TOM-P plans the route again; home: the planned leg to the destination after the route "
+                  "was cut (from a waypoint, or from where the vehicle was diverted when no waypoint near it led "
+                  "to a task that fits); empty: the battery ran out on the leg"),
     ("E_path", "Wh", "on a battery in Wh only: energy the leg drew in the truth (every stretch at its "
                      "through-water speed, holds at the station-keeping speed)"),
     ("E_eps", "Wh", "on a battery in Wh only: TOM-P's expected energy for the leg (at the speeds LOP-P's "
@@ -188,9 +191,11 @@ def _flag(leg: dict, last: bool, arrived: bool) -> str:
     if outcome == "battery_out":
         return "empty"
     if outcome == "diverted":
-        return "cut"
+        return "turn"
     if leg.get("abort"):
         return "home"
+    if leg.get("rejoin"):
+        return "rejoin"
     return str(int(bool(leg.get("replan"))))
 
 
@@ -404,6 +409,10 @@ def summary_line(rec: dict) -> str:
          f"{_guard_note(rec)}")
     if rec.get("survey_areas"):
         s += "\n" + survey_summary(rec)
+    for r in rec.get("rejoins") or []:
+        if r.get("to") is not None:
+            s += (f"\nDIVERTED at {r['t_s']:.0f} s on leg {r['leg'][0]}-{r['leg'][1]}: on to waypoint {r['to']}, "
+                  f"where TOM-P plans the route again (from there it planned weight {r['planned_weight']:g})")
     if rec.get("route_cut"):
         s += f"\nROUTE CUT: {rec.get('route_cut_reason') or 'no reason recorded'}"
     if rec.get("aborted_reason"):  # a record of an earlier version

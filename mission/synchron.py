@@ -35,11 +35,15 @@ The loop (:meth:`_Mission.run`), in named steps:
    A leg whose first path (LOP-P's), then any way home, does not fit what
    remains is not flown: its path's time becomes its price and TOM-P plans
    again from the waypoint (:meth:`_Mission._declined`).
-4. **Cut the route** (:meth:`_Mission.cut_route`) when the battery guard
-   (:class:`mission.guard.BatteryGuard`) finds mid-leg that the leg and then
-   no way home from its goal (the fastest, or the rest of the route as
-   planned) fit any longer, and LOP-P finds no faster path that does: the
-   vehicle goes home on a planned path.
+4. **Divert** when the battery guard (:class:`mission.guard.BatteryGuard`)
+   finds mid-leg that the leg and then no way home from its goal (the
+   fastest, or the rest of the route as planned) fit any longer, and LOP-P
+   finds no faster path that does. The vehicle does not give up what time
+   remains (:meth:`_Mission.rejoin`): it flies to a waypoint near it (the
+   one it left, or one of the nearest) from which TOM-P plans a route that
+   does a task and that the guard passes, and the loop plans again there.
+   Where no such waypoint is, the route is **cut**
+   (:meth:`_Mission.cut_route`) and the vehicle goes home on a planned path.
 5. The mission ends at the destination (``arrived``), or where the battery
    ran out (``battery_out``). A route cut (tasks dropped) is a separate fact
    with its reason; the mission succeeds when the vehicle arrived without a
@@ -89,6 +93,10 @@ from mission.survey_tasks import COMPLETE_SHARE, build_survey_tasks, pattern_pro
 from mission.tomp import TOMP, RoutePlan
 from mission.world import World
 from planners.base import PathProblem
+
+#: diverted mid-leg, the waypoints nearest the vehicle tried as places to plan the route again at, besides the
+#: waypoint the leg left (:meth:`_Mission.rejoin`; each costs a LOP-P plan and a TOM-P plan)
+REJOIN_NEAREST = 3
 
 __all__ = ["run_mission", "MissionRecord", "LegRecord", "MissionConfig", "check_update_count", "learned_reserve"]
 
@@ -341,6 +349,17 @@ class _Mission:
         """TOM-P's route from this waypoint: edge estimates in the belief (the
         guard's prices replace those it priced), planned for what remains less
         the share the guard keeps back."""
+        self.estimates, self.estimated_in = self._edge_estimates(), self.belief.current
+        plan = self._tomp_plan(self.node, self.remaining)
+        self.rec.route_plans.append(plan.to_record())
+        self.rec.reserves.append(self.guard.reserve())
+        self.rec.cpu_route_s += plan.cpu_s
+        return plan
+
+    def _edge_estimates(self):
+        """TOM-P's edge estimates in the current belief from now: each survey
+        edge its pattern's, and the guard's LOP-P prices in place of the
+        estimates of the edges it priced."""
         est = self.tomp.estimates(self.net, self.vehicle, self.belief.current, self.world.terrain, self.now,
                                   self.bounds)
         if self.survey is not None:  # each survey edge: its pattern flown from now in the belief
@@ -353,16 +372,18 @@ class _Mission:
                 if energy is not None and self.unit == "Wh":
                     energy[i, j] = amount
             est = replace(est, times=times, energy_wh=energy)
-        self.estimates, self.estimated_in = est, self.belief.current
+        return est
+
+    def _tomp_plan(self, node: int, remaining: float) -> RoutePlan:
+        """TOM-P's plan from waypoint ``node`` with ``remaining`` left (s, or
+        Wh) on the current estimates, under the guard's chance constraint or
+        share (not recorded: :meth:`plan_route` records the plans flown)."""
+        est = self.estimates
         leg_times = None if self.unit != "s" else \
             self.risk.leg_times(self.belief.current, est.times * self.guard.time_factor(), self.now)
-        plan = self.tomp.plan(self.net, self.node, self.remaining, self.used, est, self.next_seed(),
+        return self.tomp.plan(self.net, node, remaining, self.used, est, self.next_seed(),
                               reserve_fraction=self.guard.route_share(), leg_times=leg_times, chance=self.chance,
                               risk=self.cfg.risk)
-        self.rec.route_plans.append(plan.to_record())
-        self.rec.reserves.append(self.guard.reserve())
-        self.rec.cpu_route_s += plan.cpu_s
-        return plan
 
     def fly_route(self, plan: RoutePlan) -> bool:
         """Fly the route's legs in turn; True when TOM-P is to re-plan from the
@@ -379,10 +400,7 @@ class _Mission:
             if leg.outcome == "battery_out":
                 return False
             if leg.outcome == "diverted":
-                self.cut_route(f"battery guard on leg {leg.edge[0]}-{leg.edge[1]}: the waypoint and then "
-                               f"home no longer fit the remaining {self.remaining:.0f} {self.unit} with "
-                               f"{self.guard.terms()}", from_waypoint=False)
-                return False
+                return self.after_divert(leg)
             if self.node == self.net.end:
                 return False
             overran = self._overran(leg)
@@ -392,6 +410,77 @@ class _Mission:
                 leg.replan, leg.replan_reason = True, "overrun" if overran else "rest does not fit"
                 return True
         return False
+
+    def after_divert(self, leg: LegRecord) -> bool:
+        """The battery guard diverted the vehicle mid-leg ``leg``: on to a
+        waypoint to plan the route again at (:meth:`rejoin`; True: TOM-P plans
+        from there), or, where none is worth it, the route is cut and the
+        vehicle goes home (False: the mission is over)."""
+        why = (f"battery guard on leg {leg.edge[0]}-{leg.edge[1]}: the waypoint and then home no longer fit the "
+               f"remaining {self.remaining:.0f} {self.unit} with {self.guard.terms()}")
+        w = None if leg.rejoin else self.rejoin(leg.edge[1] - 1)
+        if w is not None:
+            row = self.fly_leg(w, None, None, len(self.rec.route_plans) - 1, rejoin=True)
+            if row.outcome == "arrived":
+                return True
+            if row.outcome == "battery_out":
+                return False
+            why = (f"battery guard on the way from leg {leg.edge[0]}-{leg.edge[1]} to waypoint {w + 1}: the "
+                   f"waypoint and then home no longer fit the remaining {self.remaining:.0f} {self.unit} with "
+                   f"{self.guard.terms()}")
+        self.cut_route(why, from_waypoint=False)
+        return False
+
+    def rejoin(self, goal: int) -> int | None:
+        """Diverted mid-leg to waypoint ``goal`` (it, then home, no longer fits):
+        the waypoint to fly to and plan the route again at, instead of ending
+        the mission there, or None (home).
+
+        The candidates are the waypoint the leg left and the
+        ``REJOIN_NEAREST`` waypoints nearest the vehicle (not the leg's goal,
+        the destination or a recovery waypoint). Each gets LOP-P's plan from
+        where the vehicle is (turning from its heading, or stopped and turned
+        where it is when no valid path leaves along it: a waypoint behind
+        it); a candidate counts only if that path is valid,
+        the battery guard passes it and then a way home from there (the same
+        check as mid-leg), and TOM-P, asked from there with what would then
+        remain, plans a valid route that does a task. The one whose route
+        weighs most (then the nearest) is flown to; its LOP-P plan is the
+        leg's first path. All of it in the belief (TOM-P's estimates renewed
+        first when they are of an earlier map); the CPU counts in the
+        mission's."""
+        if self.estimated_in is not self.belief.current:
+            self.estimates, self.estimated_in = self._edge_estimates(), self.belief.current
+        ends = {self.net.end, *self.cfg.recovery}
+        d = np.linalg.norm(self.net.positions[:, :2] - self.pos[:2], axis=1)
+        near = [int(k) for k in np.argsort(d, kind="stable")
+                if int(k) not in ends and int(k) not in (goal, self.node)][:REJOIN_NEAREST]
+        cands = ([self.node] if self.node not in ends else []) + near
+        best, tried = None, []
+        for w in cands:
+            res = self.lopp.plan_turning(self.path_problem(self.net.positions[w]), self.next_seed(), alone=True)
+            self.rec.cpu_path_s += res.cpu_s
+            need = float(self.endurance.amount(res)) if res.valid else math.inf
+            fits = res.valid and self.guard.check_any(LegInProgress(need, path=res.samples, position=self.pos),
+                                                      self.ways_home(w), self.now).fits
+            plan = None
+            if fits:
+                plan = self._tomp_plan(w, self.remaining - need)
+                self.rec.cpu_route_s += plan.cpu_s
+            worth = plan is not None and plan.valid and plan.n_tasks > 0
+            tried.append({"waypoint": w + 1, "need": need if math.isfinite(need) else None, "fits": bool(fits),
+                          "planned_weight": float(plan.weight) if worth else None})
+            if worth and (best is None or (plan.weight, -need) > (best[3].weight, -best[2])):
+                best = (w, res, need, plan)
+        row = {"t_s": self.now, "leg": [self.node + 1, goal + 1], "to": None, "need": None, "planned_weight": None,
+               "planned_tasks": None, "candidates": tried}
+        self.rec.rejoins.append(row)
+        if best is None:
+            return None
+        w, res, need, plan = best
+        self._priced_plan = (self.node, w, self.now, self.belief.current, self.belief.obstacles, res)
+        row.update(to=w + 1, need=need, planned_weight=float(plan.weight), planned_tasks=int(plan.n_tasks))
+        return w
 
     def _overran(self, leg: LegRecord) -> bool:
         """The re-plan rule: the leg took more than expected, its time T_path
@@ -439,7 +528,7 @@ class _Mission:
                 rest = RestOfRoute(None, ((self.node, c),), (float(self.tomp.costs(self.estimates)[self.node, c]),),
                                    (self.estimated_in,))
             else:
-                res = self.lopp.plan_alone(self.path_problem(self.net.positions[c]), self.next_seed())
+                res = self.lopp.plan_turning(self.path_problem(self.net.positions[c]), self.next_seed(), alone=True)
                 self.rec.cpu_path_s += res.cpu_s
                 rest = RestOfRoute(LegInProgress(self.endurance.amount(res) if res.valid else math.inf,
                                                  path=res.samples, position=self.pos))
@@ -453,13 +542,16 @@ class _Mission:
         return best[1]
 
     def fly_leg(self, goal_node: int, t_eps: float | None, route, plan_idx: int, home: bool = False,
-                e_eps: float | None = None, onward: RestOfRoute | None = None) -> LegRecord | None:
+                e_eps: float | None = None, onward: RestOfRoute | None = None,
+                rejoin: bool = False) -> LegRecord | None:
         """Fly to waypoint ``goal_node`` (the steps of :class:`LegFlight`);
         ``home``: a leg to the destination after a route cut; ``e_eps``: its
         expected energy (Wh) on an energy battery; ``onward``: the rest of
-        the route after it (one of the guard's ways home mid-leg). None: the
+        the route after it (one of the guard's ways home mid-leg);
+        ``rejoin``: a leg from where the guard diverted the vehicle to the
+        waypoint the route is planned again at (:meth:`rejoin`). None: the
         guard declined the leg as first planned (:meth:`_declined`)."""
-        leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps, onward)
+        leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps, onward, rejoin)
         moving = self.moving
         leg.plan(route)
         if self._declined(leg, moving):
@@ -582,7 +674,7 @@ class _Mission:
         leg to the destination, home or along a survey pattern is always
         flown. ``moving``: how the vehicle was under way before the leg's
         plan (restored: it did not stop to turn)."""
-        if leg.stay or leg.surveying or leg.fits_as_planned():
+        if leg.stay or leg.rejoin or leg.surveying or leg.fits_as_planned():
             return False
         at, n = self._declines
         n = n + 1 if at == (self.node, self.now) else 1
@@ -639,17 +731,17 @@ class _Mission:
                          f"before waypoint {goal_node + 1}")
         if leg.survey is not None:  # the lines flown were surveyed, whatever ended the leg
             self._credit_survey(leg, row)
-        elif row.outcome == "arrived":
+        elif row.outcome == "arrived" and not leg.rejoin:
             i, j = sorted((self.node, goal_node))
             if (i, j) not in self.used and not leg.home:
                 self._credit_edge(i, j)
         if row.outcome == "arrived":
-            i, j = sorted((self.node, goal_node))
-            self.used.add((i, j))
+            if not leg.rejoin:  # (a leg from mid-edge flies no edge: none is used up)
+                self.used.add(tuple(sorted((self.node, goal_node))))
             self.node = goal_node
             r.flown_sequence.append(goal_node + 1)
             flown, expected = (row.t_path_s, leg.t_eps) if self.unit == "s" else (row.e_path_wh, leg.e_eps)
-            if not leg.home and expected is not None and expected > 0 and math.isfinite(expected):
+            if not (leg.home or leg.rejoin) and expected is not None and expected > 0 and math.isfinite(expected):
                 self.guard.record_leg(flown, expected, leg.stretch())
         if self.bar is not None:
             self.bar.update(1)

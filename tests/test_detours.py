@@ -136,13 +136,44 @@ def test_detours_do_not_depend_on_the_batch_they_are_searched_in(monkeypatch):
         assert np.array_equal(a, b)
 
 
-def test_a_member_that_blocks_an_edge_times_it_on_a_detour_not_a_crawl():
+def test_an_edge_through_slow_water_is_timed_on_a_faster_detour_near_lopps_time():
+    """A vortex (peak about 2.3 m/s) the vehicle (2.5 m/s) crosses at a crawl in the belief: the edge is
+    feasible but slow straight through (3225 s; LOP-P flies round it). Its estimate is a detour's (2013 s
+    measured), at most LOPP_FACTOR from LOP-P's own plan of the leg; no estimate is slower than its
+    straight polyline, and an edge clear of slow water keeps its straight polyline."""
+    from mission.lopp import LOPP, Belief
+    from planners.base import Termination
+
+    vortex = LambVortexField(np.array([[3000.0, 2000.0]]), np.array([11500.0]), np.array([500.0]))
+    g = edge_geometry(WAYPOINTS)
+    straight = travel_time(g.paths, vortex, 2.5)
+    assert straight.feasible.all()
+    est = estimate_edges(WAYPOINTS, 2.5, vortex, None)
+    e = list(zip(g.ii, g.jj)).index((0, 1))
+    t = est.times[0, 1]
+    assert t < 0.8 * straight.time_s[e] and (0, 1) in est.routes
+    assert (est.times[g.ii, g.jj] <= straight.time_s + 1e-9).all()
+    assert (0, 2) not in est.routes and est.times[0, 2] == straight.time_s[list(zip(g.ii, g.jj)).index((0, 2))]
+    route = est.routes[(0, 1)]
+    assert travel_time(route[None], vortex, 2.5).time_s[0] == pytest.approx(t)
+    lopp = LOPP("firefly", budget=Termination(60.0, work=60))
+    prob = lopp.problem(WAYPOINTS[0], WAYPOINTS[1], 0.0, Belief(vortex, None, None), VehicleLimits(),
+                        ((-1000, 7000), (-2000, 6000), (0, 100)), route)
+    res = lopp.plan(prob, seed=0, route=route)
+    assert res.valid
+    assert res.travel_time_s / LOPP_FACTOR <= t <= res.travel_time_s * LOPP_FACTOR
+
+
+def test_a_member_that_blocks_an_edge_times_it_on_a_detour_not_a_crawl(monkeypatch):
     """A vortex (peak about 2.3 m/s) the vehicle (2.5 m/s) can still cross in the belief, but not in a
     truth about 10 % stronger (the gain 1 sigma up): the members and gain quantiles that block the edge
     time it on a detour in their own current, as LOP-P would fly it, not at the travel-time law's crawl
     (which took up to 26 000 s for the 3225-s edge and put P_home at 0.998 with three times the edge's
     time left). With the detours P_home is above 1 - 0.001, and every member's time of the edge is
     finite and below the crawl's."""
+    import mission.detours as detours
+
+    monkeypatch.setattr(detours, "SLOW_FRACTION", 0.0)  # the belief's edge kept straight through the slow water
     vortex = LambVortexField(np.array([[3000.0, 2000.0]]), np.array([11500.0]), np.array([500.0]))
     est = estimate_edges(WAYPOINTS, 2.5, vortex, None)
     t = est.times[0, 1]

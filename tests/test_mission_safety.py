@@ -94,8 +94,8 @@ def test_no_valid_path_means_a_safe_fallback_not_driving_on():
 
 
 # ---------------------------------------------------------------- the battery guard
-def test_a_current_turning_against_the_vehicle_cuts_the_route_and_it_arrives_home():
-    text = """
+#: a current against the vehicle on the way out to the first task (waypoint 2, 6 km east)
+AGAINST = """
 base = "none"
 seed = 2
 [area]
@@ -104,7 +104,7 @@ y = [-3000, 3000]
 depth = [0, 40]
 [network]
 positions = [[0, 0, 10], [6000, 0, 10], [6000, 2000, 10], [0, 2000, 10], [0, 1000, 10]]
-task_edges = [[1, 2, 6], [2, 3, 5], [3, 4, 5], [4, 5, 5]]  # 1-2-5 (7) beats 1-4-5 (6)
+task_edges = {tasks}
 [mission]
 start = 1
 end = 5
@@ -119,11 +119,17 @@ kind = "none"
 route = "milp"
 path = "straight"
 """
-    rec = run_mission(load_scenario(text=text)).to_dict()
+
+
+def test_a_current_turning_against_the_vehicle_cuts_the_route_and_it_arrives_home():
+    """No task is left that the vehicle could still do after the divert (the only ones are out east):
+    the route is cut mid-leg and the vehicle goes home from where it is."""
+    rec = run_mission(load_scenario(text=AGAINST.format(tasks="[[1, 2, 6], [2, 3, 5]]"))).to_dict()
     assert rec["route_cut"], rec["route_cut_reason"]
     assert rec["arrived"] and rec["remaining_time_s"] > 0 and not rec["battery_out"]
     assert rec["collisions"] == 0 and rec["success"]
     assert "battery guard" in rec["route_cut_reason"]  # cut mid-leg, as the vehicle saw its slow progress
+    assert [r["to"] for r in rec["rejoins"]] == [None]  # no waypoint near it leads to a task that fits
     # the way home turns back (123 deg) from the vehicle's heading at 2.5 m/s. The forecast's bias (0.1 m/s
     # sigma) puts the corner margin at 0.3 m/s, and no path that turns home on the move from the diversion
     # point keeps the limit at that speed: the vehicle does not drive on hoping, it holds station and then
@@ -131,6 +137,23 @@ path = "straight"
     home = rec["legs"][-1]
     assert [f["action"] for f in home["fallbacks"]] == ["hold"] and home["fallbacks"][0]["t_s"] == rec["legs"][-2][
         "plans"][-1]["t_s"]
+    assert all(leg["violations"]["yaw_rate"] == 0.0 for leg in rec["legs"])
+
+
+def test_diverted_by_a_current_against_it_the_vehicle_turns_back_and_does_the_task_it_still_can():
+    """The same current with the tasks of the way round (1-2-5 (7) beats 1-4-5 (6) in still water): diverted
+    on the way out, the vehicle turns back to waypoint 1 (stopped and turned there: no path turns back on the
+    move within the limit), and TOM-P's route from there does task 4-5; it arrives with time left. Before,
+    the route was cut and it went home with weight 0. No turn in the truth is beyond the limit."""
+    rec = run_mission(load_scenario(text=AGAINST.format(tasks="[[1, 2, 6], [2, 3, 5], [3, 4, 5], [4, 5, 5]]"))
+                      ).to_dict()
+    assert rec["route_plans"][0]["sequence"] == [1, 2, 5]
+    (rejoin,) = rec["rejoins"]
+    assert rejoin["leg"] == [1, 2] and rejoin["to"] == 1 and rejoin["planned_tasks"] == 1
+    assert rec["flown_sequence"] == [1, 1, 4, 5] and [leg.get("rejoin", False) for leg in rec["legs"]] == [
+        False, True, False, False]
+    assert not rec["route_cut"] and rec["weight_collected"] == 6.0 and rec["n_tasks_done"] == 1
+    assert rec["arrived"] and rec["success"] and not rec["battery_out"] and rec["remaining_time_s"] > 1000.0
     assert all(leg["violations"]["yaw_rate"] == 0.0 for leg in rec["legs"])
 
 

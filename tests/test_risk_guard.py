@@ -88,6 +88,65 @@ def test_a_world_update_that_slows_the_home_leg_turns_the_vehicle_home():
     assert old["flown_sequence"] == [1, 2] and old["battery_out"] and not old["arrived"]
 
 
+def test_diverted_mid_leg_with_time_to_spare_the_vehicle_plans_the_route_again_from_a_waypoint_near_it():
+    """The scripted update of the test above, with a second, smaller task (weight 5) on the edge from the
+    start to waypoint 4, 2 km south of it: too far to add to the first route (1-4-2-3 takes 5763 s of the
+    5600 s). Diverted at 1000 s, 2.5 km out, with 4590 s left, the vehicle does not end the mission: from
+    the waypoints near it (the start it left, waypoint 4) TOM-P finds a route home through the small task
+    that P_home passes, the vehicle flies to the best of them (a leg that collects nothing itself), does
+    the task and arrives home with time left. Before, it went home from where it was: weight 0."""
+    text = WORLD.format(**(SCRIPTED | {"tasks": [[1, 2, 10], [1, 4, 5]]}), guard="risk", recovery="",
+                        positions=[[0, 0, 10], [6000, 0, 10], [0, 1000, 10], [0, -2000, 10]])
+    scen = load_scenario(text=text)
+    world = World(scen, 1)
+    world.truth_current = east_from(1000.0)
+    rec = _Mission(scen, "milp", "straight", 1, False, world=world).run().to_dict()
+    assert rec["route_plans"][0]["sequence"] == [1, 2, 3]
+    out, back = rec["legs"][:2]
+    assert out["outcome"] == "diverted" and not out.get("rejoin")
+    (rejoin,) = rec["rejoins"]
+    assert rejoin["leg"] == [1, 2] and rejoin["to"] in (1, 4) and rejoin["planned_tasks"] == 1
+    assert back["rejoin"] and back["outcome"] == "arrived" and back["edge"][1] == rejoin["to"]
+    assert {1, 4} <= set(rec["flown_sequence"]) and rec["flown_sequence"][-1] == 3
+    assert rec["n_tasks_done"] == 1 and rec["weight_collected"] >= 5.0
+    assert rec["arrived"] and rec["success"] and not rec["battery_out"] and rec["remaining_time_s"] > 0.0
+
+
+def test_an_invalid_paths_time_does_not_divert_the_vehicle_before_lopp_is_asked_again(monkeypatch):
+    """Mid-leg the path followed is invalid (here a loop out of the area) and, priced on its 7600 s, the
+    way on does not fit the 5600 s. An invalid path's time promises nothing: LOP-P is asked once more from
+    where the vehicle is. When it returns a valid path that fits, the vehicle flies on (before: diverted
+    on the invalid path's time); when it finds none, the vehicle is diverted."""
+    from mission.leg import LegFlight
+    from mission.lopp import Replan
+    from planners.path.evaluation import path_result
+
+    text = WORLD.format(**SCRIPTED, positions=[[0, 0, 10], [6000, 0, 10], [0, 1000, 10]], guard="risk",
+                        recovery="")
+    scen = load_scenario(text=text)
+    m = _Mission(scen, "milp", "straight", 1, False, world=World(scen, 1))
+    plan = m.plan_fitting_route()
+    assert plan.sequence == [0, 1, 2]
+
+    def leg_on(replanned):
+        leg = LegFlight(m, 1, plan.t_eps_s[0], 0, onward=m._rest_of_route(plan, 0, price=False))
+        leg.plan()
+        assert leg.path.valid
+        good = leg.path
+        loop = np.array([[0.0, 0.0, 10.0], [3000.0, -9000.0, 10.0], [6000.0, 0.0, 10.0]])
+        leg.path = path_result(leg._problem(), loop)
+        assert not leg.path.valid and leg.path.travel_time_s > 7000.0
+        new = good if replanned else leg.path
+        monkeypatch.setattr(m.lopp, "replan", lambda problem, old, seed, on_the_way=True: Replan(new, replanned, new))
+        leg.guard_the_way_on()
+        return leg
+
+    leg = leg_on(replanned=True)
+    assert leg.outcome == "arrived" and leg.path.valid and leg.replans == 1
+    leg = leg_on(replanned=False)
+    assert leg.outcome == "diverted" and leg.replans == 1
+
+
 def test_with_a_recovery_waypoint_the_vehicle_collects_the_task_and_is_recovered_there():
     """Waypoint 4 (3 km out, 500 m south) is a recovery point: from waypoint 2 it is about 2030 s away in the
     new current, so the guard lets the vehicle fly on to the task; at waypoint 2 no route reaches the
@@ -204,12 +263,16 @@ def band_against_the_diagonal(speed: float = 1.7) -> GriddedCurrent:
     return GriddedCurrent(np.array([0.0]), np.array([0.0]), y, x, U, V)
 
 
-def test_mid_leg_the_guard_flies_on_while_the_rest_of_the_route_gets_home():
+def test_mid_leg_the_guard_flies_on_while_the_rest_of_the_route_gets_home(monkeypatch):
     """The route 1-2-3-4 gets home with P_home >= 0.999 (it avoids the band). On the first leg the fastest
     way home from waypoint 2, the diagonal through the band, has P_home below 0.999 (the gain error's tail):
     the old guard, asking only for that way, turned the vehicle home at its first sonar sweep with 5990 s of
     6000 s left and no task done. The rest of the route as planned still fits, so the guard flies on, and
     the vehicle collects both tasks and arrives."""
+    import mission.detours as detours
+
+    # the diagonal's estimate kept through the band (no slow-water detour round it), as the old guard saw it
+    monkeypatch.setattr(detours, "SLOW_FRACTION", 0.0)
     scen = load_scenario(text=DETOUR)
     world = World(scen, 2)
     world.truth_current = band_against_the_diagonal()
