@@ -112,6 +112,7 @@ _BIG = 1.7976931348623157e308  # what np.nan_to_num makes of +inf (models.vehicl
 _NO_LAND = 1e9  # models.terrain.NO_LAND_DISTANCE
 _MIN_LENGTH2_M2 = 1e-12  # models.obstacles._MIN_LENGTH2_M2
 _CORNER_RAD = 1e-7  # planners.path.verdict._CORNER_RAD
+_HEADING_ULPS = 8.0 * 2.220446049250313e-16  # planners.path.verdict._HEADING_ULPS
 _NO_HEADING_M = 1e-6  # planners.path.verdict._NO_HEADING_M
 _AT_REST_M_S = 1e-9  # planners.path.verdict._AT_REST_M_S
 _MIN_DT_S = 1e-12  # planners.path.verdict._MIN_DT_S
@@ -123,9 +124,10 @@ _INSIDE_LAND_M = -1e-3  # planners.path.verdict._INSIDE_LAND_M
 _LONE_PIECE_M = 1e-6  # planners.path.verdict._LONE_PIECE_M
 _CROSSING_M = 1.0  # planners.path.verdict._CROSSING_M
 # The kernels' own: the corner test decides a vertex by the bound |cross| / dot of its turn, without
-# atan2, unless the bound lies in this band around _CORNER_RAD (wide enough for its rounding).
-_STRAIGHT_BELOW = 0.9e-7
-_SHARP_ABOVE = 1.1e-7
+# atan2, unless the bound lies in this band around its corner tolerance (planners.path.verdict.
+# corner_tolerance, at least _CORNER_RAD), as factors of it (wide enough for the bound's rounding).
+_STRAIGHT_BELOW = 0.9
+_SHARP_ABOVE = 1.1
 
 
 # =========================================================================== NaN-propagating helpers
@@ -1930,25 +1932,46 @@ def _sample_weights(m, plen, w):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt):
+def _corner_tolerance(x, y, h0, h1):
+    """The smallest turn (rad) that makes a vertex at x, y (m) between pieces of
+    horizontal lengths h0, h1 (m; h1 < 0: one piece) a corner
+    (planners.path.verdict.corner_tolerance, the same operations in the same order)."""
+    inv = 1.0 / max(h0, _NO_HEADING_M)
+    if h1 >= 0.0:
+        inv = inv + 1.0 / max(h1, _NO_HEADING_M)
+    return _CORNER_RAD + (_HEADING_ULPS * max(abs(x), abs(y))) * inv
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _track_corners(m, px, py, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt, inc):
     """The track's horizontal arc length s (m) at each sample and its corners
     (planners.path.verdict.track_corners): the turn at a vertex is dpsi = the
-    wrapped difference of the pieces' yaws (atan2 each); its size is also
+    wrapped difference of the yaws (atan2 each) of the piece the track comes
+    in on (``inc``, planners.path.verdict.incoming_pieces: the last with a
+    heading, -1: none) and the next; its size is also
     atan2(|cross|, dot) <= |cross| / dot (``ratio``, inf without a heading),
-    which decides whether the vertex is a corner (|dpsi| > _CORNER_RAD) without
+    which decides whether the vertex is a corner (|dpsi| above its tolerance,
+    :func:`_corner_tolerance` of the vertex ``px``, ``py`` and its pieces) without
     atan2 unless it is close to the threshold (``have``: dpsi is known). Then
     the corner before (``prev``, 0: the start) and after (``nxt``, m - 1: the
     end) each interior vertex. (``s`` is filled by :func:`_running_sums`.)"""
     if m < 3:
         return
+    j = -1
+    for k in range(m - 2):  # the piece the track comes in on at vertex k + 1 (a repeated point carries it)
+        if horiz[k] >= _NO_HEADING_M:
+            j = k
+        inc[k] = j
     close = 0
-    for k in range(m - 2):  # selects only: the loop vectorises
-        flat = (horiz[k + 1] < _NO_HEADING_M) | (horiz[k] < _NO_HEADING_M)  # no heading: not a corner
-        cr = pdx[k] * pdy[k + 1] - pdy[k] * pdx[k + 1]
-        dt = pdx[k] * pdx[k + 1] + pdy[k] * pdy[k + 1]
+    for k in range(m - 2):  # selects and gathers only
+        j = max(inc[k], 0)
+        flat = (horiz[k + 1] < _NO_HEADING_M) | (inc[k] < 0)  # no heading: not a corner
+        cr = pdx[j] * pdy[k + 1] - pdy[j] * pdx[k + 1]
+        dt = pdx[j] * pdx[k + 1] + pdy[j] * pdy[k + 1]
         x = abs(cr) / dt if dt > 0.0 else math.inf
-        straight = (dt > 0.0) & (x < _STRAIGHT_BELOW)  # clearly below the corner threshold
-        sharp = x > _SHARP_ABOVE  # clearly above it
+        tol = _corner_tolerance(px[k + 1], py[k + 1], horiz[j], horiz[k + 1])
+        straight = (dt > 0.0) & (x < _STRAIGHT_BELOW * tol)  # clearly below the corner threshold
+        sharp = x > _SHARP_ABOVE * tol  # clearly above it
         ratio[k] = math.inf if flat else x  # an upper bound of |dpsi| (inf: none)
         dpsi[k] = 0.0
         have[k] = flat
@@ -1959,11 +1982,12 @@ def _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, pr
     if close:
         for k in range(m - 2):
             if close_k[k]:  # near the corner threshold: as the definition computes it
-                d = ((_atan2(pdy[k + 1], pdx[k + 1]) - _atan2(pdy[k], pdx[k])) + math.pi) \
+                j = inc[k]
+                d = ((_atan2(pdy[k + 1], pdx[k + 1]) - _atan2(pdy[j], pdx[j])) + math.pi) \
                     % _TWO_PI - math.pi  # np.remainder: the sign of the divisor (Python's float %)
                 dpsi[k] = d
                 have[k] = True
-                corner[k] = abs(d) > _CORNER_RAD
+                corner[k] = abs(d) > _corner_tolerance(px[k + 1], py[k + 1], horiz[j], horiz[k + 1])
     last = 0
     for k in range(m - 2):  # the corner before vertex k + 1 (0: the start)
         prev[k] = last
@@ -1977,7 +2001,7 @@ def _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, pr
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw, margin):
+def _start_turn(m, b, px, py, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw, margin):
     """The turn onto a path begun on the move (planners.path.verdict.start_turn):
     (its yaw-rate violation (m), the run (m) before the first corner the
     approach adds: its length ``run_b`` where the path leaves along the heading
@@ -1989,7 +2013,7 @@ def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, ru
     d0 = 0.0
     if horiz[j0] >= _NO_HEADING_M:
         d0 = ((_atan2(pdy[j0], pdx[j0]) - heading) + math.pi) % _TWO_PI - math.pi
-    if not abs(d0) > _CORNER_RAD:
+    if not abs(d0) > _corner_tolerance(px[j0], py[j0], horiz[j0], -1.0):
         return 0.0, run_b
     first = m - 1  # the first corner after the start, else the end
     for k in range(m - 2):
@@ -2003,11 +2027,12 @@ def _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, ru
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, margin, max_yaw,
-                     yaw_floor, work, todo):
+def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, corner, inc, prev, nxt, w, arrival, lead, margin,
+                     max_yaw, yaw_floor, work, todo):
     """The corners' yaw-rate violation (m) (planners.path.evaluation.corner_yaw_rate):
     each corner's normalised excess over the yaw-rate limit times its sample
-    weight ``w``; ``lead`` (m) lengthens the run before the first corner;
+    weight ``w`` (a vertex that is not a ``corner`` turns by nothing; its ground
+    speed over the piece the track comes in on, ``inc``, and the next); ``lead`` (m) lengthens the run before the first corner;
     ``margin`` (m/s) is added to every corner's ground speed.
     First the arc length at the corners before and after each vertex (a
     gather), then every vertex's ground speed, half run and whether a bound
@@ -2027,13 +2052,14 @@ def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, 
     for k in range(m - 2):
         sk = s[k + 1]
         run = min(sk - s_before[k], s_after[k] - sk)
-        dt = (arr[k + 2] - arr[k + 1]) + (arr[k + 1] - arr[k])
-        g = (horiz[k + 1] + horiz[k]) / max(dt, _MIN_DT_S) + margin
+        j = max(inc[k], 0)
+        dt = (arr[k + 2] - arr[k + 1]) + (arr[j + 1] - arr[j])
+        g = (horiz[k + 1] + horiz[j]) / max(dt, _MIN_DT_S) + margin
         den = max(0.5 * run, _MIN_HALF_RUN_M)
         # tan(x) <= x + (tan(1) - 1) x^3 on [0, 1] (its series has positive terms): a corner
         # that bound keeps below the limit has a term of exactly 0, without tan
         hb = 0.5 * ratio[k] * (1.0 + 1e-12) + 1e-15 if not have[k] else 0.5 * min(abs(dpsi[k]), _MAX_TURN_RAD)
-        below = (hb <= 1.0) & (g * (hb + 0.5575 * hb * hb * hb) / den < yaw_floor)
+        below = (not corner[k]) | ((hb <= 1.0) & (g * (hb + 0.5575 * hb * hb * hb) / den < yaw_floor))
         g_at[k] = g
         den_at[k] = den
         todo[k] = not below
@@ -2045,7 +2071,8 @@ def _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, 
         if not todo[k]:
             continue
         if not have[k]:
-            dpsi[k] = ((_atan2(pdy[k + 1], pdx[k + 1]) - _atan2(pdy[k], pdx[k])) + math.pi) \
+            j = inc[k]
+            dpsi[k] = ((_atan2(pdy[k + 1], pdx[k + 1]) - _atan2(pdy[j], pdx[j])) + math.pi) \
                 % _TWO_PI - math.pi
         d = dpsi[k]
         half = 0.5 * min(abs(d), _MAX_TURN_RAD)
@@ -2164,6 +2191,7 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
     close_k = np.empty(max(m - 2, 1), np.bool_)
     prev = np.empty(max(m - 2, 1), np.int64)
     nxt = np.empty(max(m - 2, 1), np.int64)
+    inc = np.empty(max(m - 2, 1), np.int64)
     work = np.empty((4, max(m - 2, 1)))
     todo = np.empty(max(m - 2, 1), np.bool_)
     floor = np.empty(M)
@@ -2187,15 +2215,15 @@ def path_terms(P, Q, seg, arr_Q, index, max_pitch, max_yaw, z0, z1, has_bathy, b
         _depth_bands(Q[b], seg[b], z0, z1, has_bathy, bath_x, bath_y, bath_d, bath_clear, max_slope, floor, band)
         _box_samples(m, px, py, w, bx0, bx1, by0, by1, box_w)
         depth_v[b], bounds_v[b] = _running_sums(m, M, horiz, s, band, box_w)
-        _track_corners(m, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt)
+        _track_corners(m, px, py, horiz, pdx, pdy, s, dpsi, ratio, have, corner, close_k, prev, nxt, inc)
         sv, lead = 0.0, 0.0
         if moving:
-            sv, lead = _start_turn(m, b, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b, max_yaw,
-                                   margin)
+            sv, lead = _start_turn(m, b, px, py, horiz, pdx, pdy, plen, s, corner, arrival, gb, heading, run_b,
+                                   max_yaw, margin)
         yv = 0.0
         if m >= 3:
-            yv = _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, prev, nxt, w, arrival, lead, margin,
-                                  max_yaw, yaw_floor, work, todo)
+            yv = _corner_yaw_term(m, b, horiz, pdx, pdy, s, dpsi, ratio, have, corner, inc, prev, nxt, w, arrival,
+                                  lead, margin, max_yaw, yaw_floor, work, todo)
         yaw_v[b] = yv + sv
         end_v[b] = _end_term(P, b, start, goal)
 

@@ -26,6 +26,7 @@ COPIES = {
     "_NO_LAND": terrain.NO_LAND_DISTANCE,
     "_MIN_LENGTH2_M2": obstacles._MIN_LENGTH2_M2,
     "_CORNER_RAD": verdict._CORNER_RAD,
+    "_HEADING_ULPS": verdict._HEADING_ULPS,
     "_NO_HEADING_M": verdict._NO_HEADING_M,
     "_AT_REST_M_S": verdict._AT_REST_M_S,
     "_MIN_DT_S": verdict._MIN_DT_S,
@@ -59,8 +60,8 @@ def test_every_copy_is_listed_with_the_source_its_comment_names():
 def test_the_corner_test_band_brackets_the_corner_threshold():
     """Outside (_STRAIGHT_BELOW, _SHARP_ABOVE) the bound |cross| / dot of a turn decides the vertex without
     atan2; the band must hold _CORNER_RAD with room for the bound's rounding (some 1e-15 relative)."""
-    assert 0.0 < K._STRAIGHT_BELOW <= 0.95 * K._CORNER_RAD
-    assert K._SHARP_ABOVE >= 1.05 * K._CORNER_RAD
+    assert 0.0 < K._STRAIGHT_BELOW <= 0.95  # factors of the vertex's tolerance (at least _CORNER_RAD)
+    assert K._SHARP_ABOVE >= 1.05
 
 
 def test_the_travel_time_defaults_are_the_definitions():

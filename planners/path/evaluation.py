@@ -92,6 +92,7 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     path_piece_lengths,
     piece_speeds,
     refined_speeds,
+    incoming_pieces,
     start_turn,
     track_corners,
 )
@@ -167,7 +168,11 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None, margin_m_
     length ``t = min(run_before, run_after) / 2``, radius ``t / tan(theta/2)``,
     and the yaw rate is the ground speed at the vertex over that radius. For
     finely sampled smooth paths (equal pieces l) this is the discrete turn
-    rate ``theta g / l``. Pieces without horizontal length have no heading.
+    rate ``theta g / l``. Pieces without horizontal length have no heading
+    (a repeated point: the track comes in on the piece before it, its turn
+    and ground speed those of that piece, :func:`planners.path.verdict.incoming_pieces`);
+    a vertex that is not a corner (its turn within its pieces' heading
+    rounding, :func:`planners.path.verdict.corner_tolerance`) turns by nothing.
     ``lead_m`` (...,) m: a straight run flown before the path's start that
     continues into it (:func:`planners.path.verdict.start_turn`), added to
     the run before the first corner. ``margin_m_s`` (m/s >= 0): added to
@@ -190,8 +195,11 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None, margin_m_
         s_prev = s_prev - np.where(prev == 0, np.asarray(lead_m, float)[..., None], 0.0)
     run = np.minimum(sk - s_prev, np.take_along_axis(s, nxt, -1) - sk)
     dt = np.diff(arrival_s, axis=-1)
-    g = (horiz[..., 1:] + horiz[..., :-1]) / np.maximum(dt[..., 1:] + dt[..., :-1], _MIN_DT_S)  # m/s at the vertex
+    j = np.maximum(incoming_pieces(horiz), 0)  # the piece the track comes in on (past repeated points)
+    h_in, dt_in = np.take_along_axis(horiz, j, -1), np.take_along_axis(dt, j, -1)
+    g = (horiz[..., 1:] + h_in) / np.maximum(dt[..., 1:] + dt_in, _MIN_DT_S)  # m/s at the vertex
     g = g + float(margin_m_s)
+    dpsi = np.where(corner, dpsi, 0.0)  # a vertex that is not a corner turns by nothing (its rounding)
     half = 0.5 * np.minimum(np.abs(dpsi), _MAX_TURN_RAD)
     from models import det_numpy  # (numpy's tan rounds by the CPU's SIMD kernels)
 

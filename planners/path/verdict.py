@@ -16,7 +16,7 @@ from models.spline import piece_geometry
 from planners.problems import PathProblem
 
 __all__ = ["VIOLATION_TERMS", "DEFAULT_PENALTY_S_PER_M", "MAX_REFINED_PIECES", "PathEvaluation", "max_piece_length",
-           "path_piece_lengths", "track_corners", "start_turn", "piece_speeds", "refined_speeds", "objective_cost"]
+           "path_piece_lengths", "incoming_pieces", "track_corners", "start_turn", "piece_speeds", "refined_speeds", "objective_cost"]
 
 VIOLATION_TERMS = ("collision", "yaw_rate", "pitch", "depth", "bounds", "current", "endpoints")
 #: Seconds of cost per metre of violation: large, so that any valid path beats
@@ -27,6 +27,11 @@ _LENGTH_SCALE_M = 10.0
 # ties each copy to its name here).
 #: A vertex whose track turns by less than this (rad) is not a corner.
 _CORNER_RAD = 1e-7
+#: A piece's heading is known to within about this many units of rounding of its ends' coordinates
+#: over its horizontal length (rad): a vertex whose turn is within that of its pieces' headings (a
+#: point a few micrometres from a sample, where a flown track was cut) is not a corner either
+#: (:func:`corner_tolerance`).
+_HEADING_ULPS = 8.0 * 2.220446049250313e-16
 #: A piece with less horizontal length (m) has no heading.
 _NO_HEADING_M = 1e-6
 #: A vehicle slower over the ground (m/s) at the start is at rest: any heading.
@@ -191,17 +196,49 @@ def objective_cost(problem: PathProblem, time_s, dt_s, V, violation, penalty_s_p
     return obj.cost_s(time_s, energy, veh.cruise_power_w) + penalty_s_per_m * violation, energy
 
 
+def corner_tolerance(x, y, *lengths) -> np.ndarray:
+    """The smallest turn (rad) that makes a vertex at ``x``, ``y`` (m) a
+    corner: ``_CORNER_RAD`` plus the rounding of the headings of the pieces
+    next to it, of horizontal ``lengths`` (m; the piece before, then the one
+    after). A piece's heading is known to ``_HEADING_ULPS`` times the vertex's
+    larger horizontal coordinate over its horizontal length (rad), so a point
+    inserted on a straight piece (in floating point: a flown track cut
+    micrometres from a sample) is not a corner, whatever its rounding, and the
+    verdict does not depend on it. Pieces of a few metres add some 1e-11 rad."""
+    inv = 1.0 / np.maximum(lengths[0], _NO_HEADING_M)
+    for h in lengths[1:]:
+        inv = inv + 1.0 / np.maximum(h, _NO_HEADING_M)
+    return _CORNER_RAD + (_HEADING_ULPS * np.maximum(np.abs(x), np.abs(y))) * inv
+
+
+def incoming_pieces(horiz: np.ndarray) -> np.ndarray:
+    """For each interior vertex k + 1 of polylines with horizontal piece
+    lengths ``horiz`` (..., m-1) m, the piece its track comes in on (..., m-2):
+    the last piece up to k with a heading (``_NO_HEADING_M`` or longer), -1
+    where none has. A repeated point (a piece without length) carries the
+    heading on, so a corner with a point repeated at it is the same corner."""
+    n = horiz.shape[-1]
+    idx = np.where(horiz >= _NO_HEADING_M, np.arange(n), -1)
+    return np.maximum.accumulate(idx, axis=-1)[..., :-1] if n else idx
+
+
 def track_corners(P: np.ndarray):
     """The horizontal track of polylines P (..., m, 3): piece yaws (..., m-1)
     rad (atan2(dy, dx)), horizontal piece lengths (..., m-1) m, the wrapped
-    turn at each interior vertex (..., m-2) rad (0 where either piece has no
-    horizontal length: no heading) and which interior vertices are corners
-    (turn above ``_CORNER_RAD``; collinear points are not)."""
+    turn at each interior vertex (..., m-2) rad from the piece the track comes
+    in on (:func:`incoming_pieces`: a repeated point carries the heading on)
+    to the next (0 where either has no heading) and which interior vertices
+    are corners (turn above :func:`corner_tolerance`: ``_CORNER_RAD`` and the
+    rounding of the pieces' headings; collinear points are not)."""
     yaw, _, horiz = piece_geometry(P)
-    dpsi = np.remainder(np.diff(yaw, axis=-1) + np.pi, 2.0 * np.pi) - np.pi
-    flat = horiz < _NO_HEADING_M
-    dpsi = np.where(flat[..., 1:] | flat[..., :-1], 0.0, dpsi)
-    return yaw, horiz, dpsi, np.abs(dpsi) > _CORNER_RAD
+    inc = incoming_pieces(horiz)
+    j = np.maximum(inc, 0)
+    yaw_in = np.take_along_axis(yaw, j, -1)
+    h_in = np.take_along_axis(horiz, j, -1)
+    dpsi = np.remainder((yaw[..., 1:] - yaw_in) + np.pi, 2.0 * np.pi) - np.pi
+    dpsi = np.where((horiz[..., 1:] < _NO_HEADING_M) | (inc < 0), 0.0, dpsi)
+    tol = corner_tolerance(P[..., 1:-1, 0], P[..., 1:-1, 1], h_in, horiz[..., 1:])
+    return yaw, horiz, dpsi, np.abs(dpsi) > tol
 
 
 def start_turn(problem: PathProblem, P: np.ndarray, arrival_s: np.ndarray):
@@ -240,7 +277,7 @@ def start_turn(problem: PathProblem, P: np.ndarray, arrival_s: np.ndarray):
     any_h = has[rows, j0]
     dpsi0 = np.remainder(yaw[rows, j0] - math.atan2(v[1], v[0]) + np.pi, 2.0 * np.pi) - np.pi
     dpsi0 = np.where(any_h, dpsi0, 0.0)
-    turn = np.abs(dpsi0) > _CORNER_RAD
+    turn = np.abs(dpsi0) > corner_tolerance(P[rows, j0, 0], P[rows, j0, 1], horiz[rows, j0])
     s = np.concatenate([np.zeros((B, 1)), np.cumsum(horiz, axis=-1)], axis=-1)  # (B, m)
     # the first corner after the start (interior vertex k + 1), else the end
     if m >= 3:
