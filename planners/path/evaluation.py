@@ -26,7 +26,11 @@ neither its validity nor (beyond 0.1 %) its time, because
 - the current is taken on the refined pieces, where and when the vehicle is;
 - the sea floor is bounded along a piece by its grid's largest slope;
 - the yaw rate of a corner is its turn over the time between the middles of
-  the straight runs on either side (collinear points do not split a run),
+  the straight runs on either side (collinear points do not split a run, nor
+  do points collinear to within the rounding of their pieces' headings, as a
+  flown track cut micrometres past a sample: :func:`planners.path.verdict.corner_tolerance`;
+  a repeated point carries the heading on, so a corner with its point twice
+  is the same corner: :func:`planners.path.verdict.incoming_pieces`),
   judged at the ground speed plus the problem's corner margin
   (:attr:`planners.problems.PathProblem.corner_margin_m_s`: k_sigma times the
   believed current's error, so that a corner at the limit in the belief is
@@ -87,12 +91,12 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     DEFAULT_PENALTY_S_PER_M,
     VIOLATION_TERMS,
     PathEvaluation,
+    incoming_pieces,
     max_piece_length,
     objective_cost,
     path_piece_lengths,
     piece_speeds,
     refined_speeds,
-    incoming_pieces,
     start_turn,
     track_corners,
 )
