@@ -26,7 +26,11 @@ neither its validity nor (beyond 0.1 %) its time, because
 - the current is taken on the refined pieces, where and when the vehicle is;
 - the sea floor is bounded along a piece by its grid's largest slope;
 - the yaw rate of a corner is its turn over the time between the middles of
-  the straight runs on either side (collinear points do not split a run),
+  the straight runs on either side (collinear points do not split a run, nor
+  do points collinear to within the rounding of their pieces' headings, as a
+  flown track cut micrometres past a sample: :func:`planners.path.verdict.corner_tolerance`;
+  a repeated point carries the heading on, so a corner with its point twice
+  is the same corner: :func:`planners.path.verdict.incoming_pieces`),
   judged at the ground speed plus the problem's corner margin
   (:attr:`planners.problems.PathProblem.corner_margin_m_s`: k_sigma times the
   believed current's error, so that a corner at the limit in the belief is
@@ -87,6 +91,7 @@ from planners.path.verdict import (  # noqa: F401 (part of this module's interfa
     DEFAULT_PENALTY_S_PER_M,
     VIOLATION_TERMS,
     PathEvaluation,
+    incoming_pieces,
     max_piece_length,
     objective_cost,
     path_piece_lengths,
@@ -167,7 +172,11 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None, margin_m_
     length ``t = min(run_before, run_after) / 2``, radius ``t / tan(theta/2)``,
     and the yaw rate is the ground speed at the vertex over that radius. For
     finely sampled smooth paths (equal pieces l) this is the discrete turn
-    rate ``theta g / l``. Pieces without horizontal length have no heading.
+    rate ``theta g / l``. Pieces without horizontal length have no heading
+    (a repeated point: the track comes in on the piece before it, its turn
+    and ground speed those of that piece, :func:`planners.path.verdict.incoming_pieces`);
+    a vertex that is not a corner (its turn within its pieces' heading
+    rounding, :func:`planners.path.verdict.corner_tolerance`) turns by nothing.
     ``lead_m`` (...,) m: a straight run flown before the path's start that
     continues into it (:func:`planners.path.verdict.start_turn`), added to
     the run before the first corner. ``margin_m_s`` (m/s >= 0): added to
@@ -190,8 +199,11 @@ def corner_yaw_rate(P: np.ndarray, arrival_s: np.ndarray, lead_m=None, margin_m_
         s_prev = s_prev - np.where(prev == 0, np.asarray(lead_m, float)[..., None], 0.0)
     run = np.minimum(sk - s_prev, np.take_along_axis(s, nxt, -1) - sk)
     dt = np.diff(arrival_s, axis=-1)
-    g = (horiz[..., 1:] + horiz[..., :-1]) / np.maximum(dt[..., 1:] + dt[..., :-1], _MIN_DT_S)  # m/s at the vertex
+    j = np.maximum(incoming_pieces(horiz), 0)  # the piece the track comes in on (past repeated points)
+    h_in, dt_in = np.take_along_axis(horiz, j, -1), np.take_along_axis(dt, j, -1)
+    g = (horiz[..., 1:] + h_in) / np.maximum(dt[..., 1:] + dt_in, _MIN_DT_S)  # m/s at the vertex
     g = g + float(margin_m_s)
+    dpsi = np.where(corner, dpsi, 0.0)  # a vertex that is not a corner turns by nothing (its rounding)
     half = 0.5 * np.minimum(np.abs(dpsi), _MAX_TURN_RAD)
     from models import det_numpy  # (numpy's tan rounds by the CPU's SIMD kernels)
 
