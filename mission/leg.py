@@ -51,7 +51,7 @@ from mission.records import (
 from mission.world import Flight, merge_judgements, timed_clearances
 from models import linalg
 from models.polyline import approach, remainder, rest_along
-from models.survey_turns import arc_points, turn_radius
+from models.survey_turns import ARC_STEP_RAD, arc_points, turn_radius
 from planners.base import PathProblem
 from planners.path.evaluation import path_result
 from planners.path.verdict import _NO_HEADING_M, track_corners
@@ -102,17 +102,24 @@ def escape_track(position, heading, direction: float, length_m: float, radius_m:
     direction (sampled as :func:`models.survey_turns.arc_points`), then
     straight in pieces of at most ``piece_m`` m, ``length_m`` m in all, the
     straight part shortened to stay within the area ``bounds``. Points (k, 3)
-    m at the position's depth."""
+    m at the position's depth. A turn begins after one arc step
+    (``radius_m * ARC_STEP_RAD``) flown on along the heading: the vehicle may
+    be just past a corner of the path it was on (the truth judges the turn
+    onto the step as a corner after the run flown, :func:`planners.path.verdict.start_turn`),
+    and that corner's arc ends within half the run after it."""
     p = np.asarray(position, float)
     xy = p[None, :2]
     if heading is not None and radius_m > 0:
         h = math.atan2(heading[1], heading[0])
         turn = (direction - h + math.pi) % (2.0 * math.pi) - math.pi
         side = 1.0 if turn >= 0 else -1.0  # +1: a left turn, the centre on the left
-        centre = p[:2] + side * radius_m * np.array([-math.sin(h), math.cos(h)])
+        ahead = min(radius_m * ARC_STEP_RAD, length_m) if abs(turn) > 0 else 0.0  # straight on, then the arc
+        start = p[:2] + ahead * np.array([math.cos(h), math.sin(h)])
+        centre = start + side * radius_m * np.array([-math.sin(h), math.cos(h)])
         a0 = h - side * 0.5 * math.pi
-        turn = math.copysign(min(abs(turn), length_m / radius_m), turn)  # a step too short for the whole turn
-        xy = arc_points(centre, radius_m, a0, a0 + turn)
+        turn = math.copysign(min(abs(turn), max(length_m - ahead, 0.0) / radius_m), turn)  # a step too short
+        xy = np.vstack([p[None, :2], arc_points(centre, radius_m, a0, a0 + turn)]) if ahead > 0 else \
+            arc_points(centre, radius_m, a0, a0 + turn)
     (x0, x1), (y0, y1), _ = bounds
     xy = np.column_stack([np.clip(xy[:, 0], x0, x1), np.clip(xy[:, 1], y0, y1)])
     u = np.array([math.cos(direction), math.sin(direction)])
@@ -417,7 +424,8 @@ class LegFlight:
         heading, radius = None, 0.0
         if m.moving is not None and np.hypot(*m.moving[0][:2]) > 0:
             drift = float(np.hypot(*np.asarray(m.belief.current.velocity(m.pos[None], m.now), float).ravel()[:2]))
-            heading, radius = m.moving[0][:2], turn_radius(m.vehicle.speed, m.vehicle.max_yaw_rate, drift)
+            margin = self._problem().corner_margin_m_s  # judged at the ground speed plus it, as any corner
+            heading, radius = m.moving[0][:2], turn_radius(m.vehicle.speed + margin, m.vehicle.max_yaw_rate, drift)
         action, step = choose_fallback(m.belief, m.pos, m.now, H, m.vehicle.speed, m.bounds, m.lopp.k_sigma,
                                        m.lopp.clearance_m, m.cfg.escape_directions, heading, radius)
         if step is None:  # held: at rest, it turns where it is
