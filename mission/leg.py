@@ -462,7 +462,7 @@ class LegFlight:
         if self.stay or self.path.valid:
             return
         path = self.path
-        if self._fits(LegInProgress(self.m.endurance.amount(path), path=path.samples, position=self.m.pos)):
+        if self._fits_renewed(LegInProgress(self.m.endurance.amount(path), path=path.samples, position=self.m.pos)):
             return
         if not self._valid_path_fits():
             self.outcome = "diverted"
@@ -511,6 +511,21 @@ class LegFlight:
         m = self.m
         return m.guard.check_any(leg, m.ways_home(self.goal_node, self.onward), m.now).fits
 
+    def _fits_renewed(self, leg: LegInProgress) -> bool:
+        """:meth:`_fits`; where it does not and TOM-P's estimates are of an
+        earlier map, again with them renewed in this one
+        (:meth:`mission.synchron._Mission.renew_estimates`), before the
+        vehicle is turned on them. A way home estimated in the old map is
+        carried into the new one by the ratio of its polyline's times, which
+        a polyline through water the new map slows to a crawl blows up while
+        TOM-P's estimate in the new map goes round it (stress-76010: a way
+        home of 3122 s in the old map, whose 4.9-km polyline takes 7360 s in
+        the new one, gave P_home 0.85 with 9590 s left; LOP-P planned the
+        way home in 2206 s)."""
+        if self._fits(leg):
+            return True
+        return not self.stay and self.m.renew_estimates() and self._fits(leg)
+
     def _look(self, run, target, leg: LegInProgress, update: bool) -> str | None:
         """Between two stretches: the battery (spent: ``battery_out``; the
         guard, as the vehicle sees its progress ``leg``: divert), then a world
@@ -523,7 +538,7 @@ class LegFlight:
         if m.endurance.spent(m.now):
             self.outcome = "battery_out"
             return None
-        short = not self._fits(leg)
+        short = not self._fits_renewed(leg)
         faster = False  # a faster path that fits was found just now (fly it)
         if short and not self.stay:
             faster = self._faster_path_fits()

@@ -150,6 +150,7 @@ class _Mission:
         #: TOM-P's edge estimates of the last route plan (with the guard's prices); None before it
         self.estimates = None
         self.estimated_in = None  # the current they were estimated in
+        self.plan_in = None  # the current the route plan flown was estimated in (its T_eps)
         #: edge -> (LOP-P's planned time s, its amount in the budget's unit (s or Wh), when s, the current it was
         #: planned in)
         self.priced: dict[tuple[int, int], tuple[float, float, float, object]] = {}
@@ -350,16 +351,30 @@ class _Mission:
         guard's prices replace those it priced), planned for what remains less
         the share the guard keeps back."""
         self.estimates, self.estimated_in = self._edge_estimates(), self.belief.current
+        self.plan_in = self.estimated_in
         plan = self._tomp_plan(self.node, self.remaining)
         self.rec.route_plans.append(plan.to_record())
         self.rec.reserves.append(self.guard.reserve())
         self.rec.cpu_route_s += plan.cpu_s
         return plan
 
-    def _edge_estimates(self):
+    def renew_estimates(self) -> bool:
+        """TOM-P's edge estimates (the guard's fastest ways home) renewed in
+        the current map when they are of an earlier one; True when they were.
+        The route plan flown keeps its T_eps, carried into the new map as any
+        estimate of an earlier one (:attr:`plan_in`)."""
+        if self.estimated_in is self.belief.current:
+            return False
+        self.estimates, self.estimated_in = self._edge_estimates(this_map=True), self.belief.current
+        return True
+
+    def _edge_estimates(self, this_map: bool = False):
         """TOM-P's edge estimates in the current belief from now: each survey
         edge its pattern's, and the guard's LOP-P prices in place of the
-        estimates of the edges it priced."""
+        estimates of the edges it priced (with ``this_map``, a price made in
+        an earlier map only where it is the longer: it may know of an
+        obstacle, or a leg LOP-P found no valid path for, but its time in
+        the old current says nothing of a slower one now)."""
         est = self.tomp.estimates(self.net, self.vehicle, self.belief.current, self.world.terrain, self.now,
                                   self.bounds)
         if self.survey is not None:  # each survey edge: its pattern flown from now in the belief
@@ -367,10 +382,11 @@ class _Mission:
         if self.priced:  # the guard's LOP-P prices replace TOM-P's estimates of those edges
             times = est.times.copy()
             energy = None if est.energy_wh is None else est.energy_wh.copy()
-            for (i, j), (t, amount, *_) in self.priced.items():
-                times[i, j] = t
+            for (i, j), (t, amount, _, priced_in) in self.priced.items():
+                stale = this_map and priced_in is not self.belief.current
+                times[i, j] = max(t, times[i, j]) if stale else t
                 if energy is not None and self.unit == "Wh":
-                    energy[i, j] = amount
+                    energy[i, j] = max(amount, energy[i, j]) if stale else amount
             est = replace(est, times=times, energy_wh=energy)
         return est
 
@@ -449,8 +465,7 @@ class _Mission:
         leg's first path. All of it in the belief (TOM-P's estimates renewed
         first when they are of an earlier map); the CPU counts in the
         mission's."""
-        if self.estimated_in is not self.belief.current:
-            self.estimates, self.estimated_in = self._edge_estimates(), self.belief.current
+        self.renew_estimates()
         ends = {self.net.end, *self.cfg.recovery}
         d = np.linalg.norm(self.net.positions[:, :2] - self.pos[:2], axis=1)
         near = [int(k) for k in np.argsort(d, kind="stable")
@@ -607,7 +622,7 @@ class _Mission:
         for i, e in zip(range(k + 1, len(plan.sequence) - 1), legs):
             price = self.priced.get(e)
             times.append(plan.expected(i) if price is None else price[1])
-            made_in.append(self.estimated_in if price is None else price[3])
+            made_in.append(self.plan_in if price is None else price[3])
         return RestOfRoute(None, tuple(legs), tuple(times), tuple(made_in))
 
     def priced_first_plan(self, goal_node: int):

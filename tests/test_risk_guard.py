@@ -147,6 +147,48 @@ def test_an_invalid_paths_time_does_not_divert_the_vehicle_before_lopp_is_asked_
     assert leg.outcome == "diverted" and leg.replans == 1
 
 
+def vortex_from(t_on: float, centre, strength: float, radius: float) -> GriddedCurrent:
+    """Still water until t_on (s), then a Lamb vortex (``strength`` m^2/s, core ``radius`` m) at ``centre``
+    (m), on a 50-m grid."""
+    from models.ocean import LambVortexField
+
+    xs, ys = np.arange(-1000.0, 7001.0, 50.0), np.arange(-2000.0, 4001.0, 50.0)
+    X, Y = np.meshgrid(xs, ys)
+    c = LambVortexField(np.array([centre]), np.array([strength]), np.array([radius])).velocity(
+        np.stack([X, Y, np.full_like(X, 10.0)], axis=-1))
+    U = np.zeros((4, 1) + X.shape)
+    V = np.zeros_like(U)
+    U[2:, 0], V[2:, 0] = c[..., 0], c[..., 1]
+    return GriddedCurrent(np.array([0.0, t_on - 1.0, t_on, 1e6]), np.array([0.0]), ys, xs, U, V)
+
+
+def test_a_way_home_a_new_map_slows_is_estimated_afresh_before_the_vehicle_is_turned(monkeypatch):
+    """Out 6 km east to the task, home 6.7 km to waypoint 3 (3 km north of the start); at 1000 s a vortex
+    (peak 2.37 m/s against the vehicle's 2.5) appears across the middle of the way home. Carried into the
+    new map by the ratio of its polyline's times, the way home (2683 s in still water) no longer fits and
+    the vehicle would be turned home with no task done (weight 0, as before). Estimated afresh in the new
+    map, TOM-P's estimate goes round the vortex and fits: the vehicle flies on, does the task and arrives."""
+    import mission.synchron as ms
+
+    text = WORLD.format(**(SCRIPTED | {"y": [-2000, 4000], "budget": 5900}), guard="risk", recovery="",
+                        positions=[[0, 0, 10], [6000, 0, 10], [0, 3000, 10]])
+    scen = load_scenario(text=text)
+
+    def fly():
+        world = World(scen, 1)
+        world.truth_current = vortex_from(1000.0, (3000.0, 1500.0), 7000.0, 300.0)
+        return _Mission(scen, "milp", "straight", 1, False, world=world).run().to_dict()
+
+    rec = fly()
+    assert rec["route_plans"][0]["sequence"] == [1, 2, 3]
+    assert rec["legs"][0]["outcome"] == "arrived" and rec["flown_sequence"] == [1, 2, 3]
+    assert rec["n_tasks_done"] == 1 and rec["weight_collected"] >= 10.0
+    assert rec["arrived"] and not rec["battery_out"] and rec["success"] and rec["remaining_time_s"] > 0.0
+    monkeypatch.setattr(ms._Mission, "renew_estimates", lambda self: False)  # the carried estimates alone
+    old = fly()
+    assert old["legs"][0]["outcome"] == "diverted" and old["weight_collected"] == 0.0
+
+
 def test_with_a_recovery_waypoint_the_vehicle_collects_the_task_and_is_recovered_there():
     """Waypoint 4 (3 km out, 500 m south) is a recovery point: from waypoint 2 it is about 2030 s away in the
     new current, so the guard lets the vehicle fly on to the task; at waypoint 2 no route reaches the
