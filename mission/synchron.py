@@ -151,6 +151,8 @@ class _Mission:
         self.estimates = None
         self.estimated_in = None  # the current they were estimated in
         self.plan_in = None  # the current the route plan flown was estimated in (its T_eps)
+        #: the edges whose estimate is a guard's price made in an earlier map than the estimates': that map
+        self._priced_in: dict = {}
         #: edge -> (LOP-P's planned time s, its amount in the budget's unit (s or Wh), when s, the current it was
         #: planned in)
         self.priced: dict[tuple[int, int], tuple[float, float, float, object]] = {}
@@ -301,7 +303,8 @@ class _Mission:
             return [RestOfRoute()]
         costs = self.tomp.costs(self.estimates)[node]
         end = min(ends, key=lambda c: costs[c])
-        ways = [RestOfRoute(None, ((node, end),), (float(costs[end]),), (self.estimated_in,))]
+        made_in = self._priced_in.get((node, end), self.estimated_in)  # a price of an earlier map: carried from it
+        ways = [RestOfRoute(None, ((node, end),), (float(costs[end]),), (made_in,))]
         if onward is not None and onward.edges and onward.edges != ways[0].edges:
             ways.append(onward)
         return ways
@@ -350,7 +353,8 @@ class _Mission:
         """TOM-P's route from this waypoint: edge estimates in the belief (the
         guard's prices replace those it priced), planned for what remains less
         the share the guard keeps back."""
-        self.estimates, self.estimated_in = self._edge_estimates(), self.belief.current
+        est, self._priced_in = self._edge_estimates()
+        self.estimates, self.estimated_in = est, self.belief.current
         self.plan_in = self.estimated_in
         plan = self._tomp_plan(self.node, self.remaining)
         self.rec.route_plans.append(plan.to_record())
@@ -365,7 +369,7 @@ class _Mission:
         estimate of an earlier one (:attr:`plan_in`)."""
         if self.estimated_in is self.belief.current:
             return False
-        self.estimates, self.estimated_in = self._edge_estimates(this_map=True), self.belief.current
+        (self.estimates, self._priced_in), self.estimated_in = self._edge_estimates(this_map=True), self.belief.current
         return True
 
     def _edge_estimates(self, this_map: bool = False):
@@ -374,11 +378,14 @@ class _Mission:
         estimates of the edges it priced (with ``this_map``, a price made in
         an earlier map only where it is the longer: it may know of an
         obstacle, or a leg LOP-P found no valid path for, but its time in
-        the old current says nothing of a slower one now)."""
+        the old current says nothing of a slower one now). Returns (the
+        estimates, {edge: the earlier map} of the edges whose estimate is a
+        price made in an earlier map)."""
         est = self.tomp.estimates(self.net, self.vehicle, self.belief.current, self.world.terrain, self.now,
                                   self.bounds)
         if self.survey is not None:  # each survey edge: its pattern flown from now in the belief
             est = self.survey.estimates(est, self.survey.price(self.pattern_problem, self.now))
+        made_in = {}
         if self.priced:  # the guard's LOP-P prices replace TOM-P's estimates of those edges
             times = est.times.copy()
             energy = None if est.energy_wh is None else est.energy_wh.copy()
@@ -387,8 +394,10 @@ class _Mission:
                 times[i, j] = max(t, times[i, j]) if stale else t
                 if energy is not None and self.unit == "Wh":
                     energy[i, j] = max(amount, energy[i, j]) if stale else amount
+                if not this_map and priced_in is not self.belief.current:
+                    made_in[(i, j)] = priced_in
             est = replace(est, times=times, energy_wh=energy)
-        return est
+        return est, made_in
 
     def _tomp_plan(self, node: int, remaining: float) -> RoutePlan:
         """TOM-P's plan from waypoint ``node`` with ``remaining`` left (s, or
@@ -541,7 +550,7 @@ class _Mission:
         for c in ends:
             if from_waypoint:
                 rest = RestOfRoute(None, ((self.node, c),), (float(self.tomp.costs(self.estimates)[self.node, c]),),
-                                   (self.estimated_in,))
+                                   (self._priced_in.get((self.node, c), self.estimated_in),))
             else:
                 res = self.lopp.plan_turning(self.path_problem(self.net.positions[c]), self.next_seed(), alone=True)
                 self.rec.cpu_path_s += res.cpu_s

@@ -14,7 +14,7 @@ from mission.risk import HomeEstimate
 from mission.risk_policy import RiskPolicy, evidence_factor
 from mission.synchron import _Mission
 from mission.world import World
-from models.ocean import GriddedCurrent
+from models.ocean import GriddedCurrent, UniformCurrent
 from models.scenario import load_scenario
 
 #: a scenario of a few waypoints in open water, its current scripted by the test (the world's truth)
@@ -187,6 +187,28 @@ def test_a_way_home_a_new_map_slows_is_estimated_afresh_before_the_vehicle_is_tu
     monkeypatch.setattr(ms._Mission, "renew_estimates", lambda self: False)  # the carried estimates alone
     old = fly()
     assert old["legs"][0]["outcome"] == "diverted" and old["weight_collected"] == 0.0
+
+
+def test_a_guards_price_of_an_earlier_map_is_never_taken_for_this_maps_time():
+    """A LOP-P price of the edge home made in an earlier map (2433 s, in still water): planned with, the
+    guard's fastest way home carries it from that map (not as a time of this one); estimated afresh in a map
+    whose current slows the edge (1 m/s against), the way home takes the fresh estimate (about 4055 s),
+    not the old price (the scripted test above flew on to an empty battery on it)."""
+    text = WORLD.format(**SCRIPTED, positions=[[0, 0, 10], [6000, 0, 10], [0, 1000, 10]], guard="risk",
+                        recovery="")
+    scen = load_scenario(text=text)
+    m = _Mission(scen, "milp", "straight", 1, False, world=World(scen, 1))
+    old_map = m.belief.current
+    m.plan_route()
+    m.belief = replace(m.belief, current=UniformCurrent(0.0))  # a world update: a new map (still water)
+    m.priced[(1, 2)] = (2433.0, 2433.0, 0.0, old_map)
+    m.plan_route()
+    (direct,) = m.ways_home(1)
+    assert direct.times_s == (2433.0,) and direct.estimated_in == (old_map,)  # carried from its own map
+    m.belief = replace(m.belief, current=UniformCurrent(1.0))  # the next map, 1 m/s east: estimated afresh
+    assert m.renew_estimates() and not m.renew_estimates()
+    (direct,) = m.ways_home(1)
+    assert direct.times_s[0] == pytest.approx(6083.0 / 1.5, rel=0.02) and direct.estimated_in == (m.belief.current,)
 
 
 def test_with_a_recovery_waypoint_the_vehicle_collects_the_task_and_is_recovered_there():
