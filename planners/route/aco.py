@@ -97,7 +97,7 @@ VARIANTS = ("mmas", "paper")
 #: the small graphs' values (see DEFAULTS)
 _SMALL = {"beta": 0.9, "decay": 0.99, "candidates": 0, "restart_after": 25, "or_opt": "off", "granular": False,
           "stop_after": 50, "exchange": False, "ruin": 0.0, "ruin_strength": 0.03, "ls_ants": 3, "kicks": 2,
-          "accept_worse": 0.02}
+          "accept_worse": 0.02, "stall_accept": 0.0, "stall_after": 0}
 #: values of the parameters left at None, per (variant, size class): "large" is
 #: ``mmas`` on more than ``large_graph`` nodes (candidate lists in the colony, the
 #: granular local search, a greedier heuristic without decay, longer restarts);
@@ -114,7 +114,8 @@ DEFAULTS = {
     ("mmas", "small-nodes"): {**_SMALL, "kicks": 10, "ruin": 0.5, "ruin_strength": 0.1},
     ("mmas", "large"): {"beta": 2.5, "decay": 1.0, "candidates": 15, "restart_after": 50, "or_opt": "granular",
                         "granular": True, "stop_after": 0, "exchange": True, "ruin": 0.5,
-                        "ruin_strength": 0.03, "ls_ants": 1, "kicks": 20, "accept_worse": 0.0},
+                        "ruin_strength": 0.03, "ls_ants": 1, "kicks": 20, "accept_worse": 0.0,
+                        "stall_accept": 0.02, "stall_after": 5},
 }
 
 
@@ -446,7 +447,8 @@ class ACOPlanner(RoutePlannerBase):
                  restart_after: int | None = None, stop_after: int | None = None, or_opt: str | None = None,
                  granular: bool | None = None, large_graph: int = 150, gap_pairs: int = 0,
                  scale_nodes: int = 0, exchange: bool | None = None, ruin: float | None = None,
-                 ruin_strength: float | None = None, large_iterations: int | None = None):
+                 ruin_strength: float | None = None, large_iterations: int | None = None,
+                 stall_accept: float | None = None, stall_after: int | None = None):
         self.variant = variant
         self.iterations = iterations
         self.ants = ants
@@ -473,6 +475,8 @@ class ACOPlanner(RoutePlannerBase):
         self.ruin = ruin
         self.ruin_strength = ruin_strength
         self.large_iterations = large_iterations
+        self.stall_accept = stall_accept
+        self.stall_after = stall_after
 
     work_unit = "iterations"
     work_param = "iterations"
@@ -518,6 +522,12 @@ class ACOPlanner(RoutePlannerBase):
                                    "(none: by graph size and problem)"),
         "large_iterations": Param("int", 1, 10_000_000, none_ok=True,
                                   doc="the work budget on large graphs (none: iterations, scaled by scale_nodes)"),
+        "stall_accept": Param("float", 0.0, 1.0, none_ok=True,
+                              doc="how much worse (fraction) the walk may move once the search has stalled "
+                                  "(none: by graph size)"),
+        "stall_after": Param("int", 0, 10_000_000, none_ok=True,
+                             doc="iterations without a better route after which stall_accept applies "
+                                 "(0: never; none: by graph size)"),
     }
 
     @classmethod
@@ -739,7 +749,10 @@ class ACOPlanner(RoutePlannerBase):
         walk over equal scores would otherwise drift to ever longer routes)."""
         if tuple(r) == tuple(colony.walk):
             return False
-        tol = colony.cfg["accept_worse"] * abs(colony.best_s)
+        frac = colony.cfg["accept_worse"]
+        if 0 < colony.cfg["stall_after"] <= colony.since_best:
+            frac = max(frac, colony.cfg["stall_accept"])
+        tol = frac * abs(colony.best_s)
         if tol > 0:
             return rs >= colony.walk_s - tol - EPS
         return rs > colony.walk_s + EPS or (
