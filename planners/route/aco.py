@@ -51,7 +51,9 @@ Two variants:
   nodes; what decides the score is which nodes they visit. So the large-graph
   colony is mostly an iterated local search: one ant improved per iteration, 20
   kicks of the walk in an iteration that did not improve (the walk moves to
-  equal or better routes only), half of them ruin-and-recreate kicks on a
+  equal or better routes only, until the search has stalled for ``stall_after``
+  iterations: then also to routes up to ``stall_accept`` worse), half of them
+  ruin-and-recreate kicks on a
   spatial cluster (:mod:`planners.route.ruin`: trade part of the route for a
   cluster of unvisited nodes, or remove a cluster of visited nodes and refill
   the freed time with others); the colony's ants and its pheromone restarts
@@ -384,6 +386,14 @@ class ACOPlanner(RoutePlannerBase):
     accept_worse : the kicks' walk continues from a route up to this fraction of
         the best score worse than its current one ("mmas"; default 0.02, on
         large graphs 0: equal or better).
+    stall_accept, stall_after : once the best route has not improved for
+        ``stall_after`` iterations, the walk accepts routes up to ``stall_accept``
+        of the best score worse than its current one (the larger of this and
+        ``accept_worse``), until a better route is found ("mmas"; default 0 and 0:
+        off, on large graphs 0.02 after 5 iterations). A walk that only takes
+        routes at least as good stays on a plateau of equal routes (ts225's
+        regular grid), while one that always takes worse routes wastes the work
+        of graphs that still improve.
     ruin : share of the kicks that are ruin-and-recreate cluster kicks
         (:func:`planners.route.ruin.ruin_kick`: trade part of the route for a
         cluster of unvisited nodes, or remove a cluster of visited nodes and
@@ -436,7 +446,8 @@ class ACOPlanner(RoutePlannerBase):
              "parameters at None follow the graph's size (up to / above large_graph nodes): beta 0.9 / 2.5, "
              "decay 0.99 / 1, candidates 0 / 15, restart_after 25 / 50, stop_after 50 / 0, or_opt off / granular, "
              "granular false / true, exchange false / true, ls_ants 3 / 1, kicks 2 / 20, accept_worse 0.02 / 0, "
-             "ruin 0 / 0.5, ruin_strength 0.03 (the paper variant: the first values); on graphs up to "
+             "ruin 0 / 0.5, ruin_strength 0.03, stall_accept 0 / 0.02, stall_after 0 / 5 (the paper variant: "
+             "the first values); on graphs up to "
              "large_graph nodes whose prizes are all on nodes (no edge weights) kicks 10, ruin 0.5, "
              "ruin_strength 0.1")
 
