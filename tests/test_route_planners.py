@@ -188,6 +188,32 @@ def test_aco_finds_the_proven_optimum_of_a_node_prize_graph_by_its_ruin_kicks():
         assert r.feasible and r.score == 46.0 and r.info["settings"]["size_class"] == "small-nodes"
 
 
+def grid_problem(seed: int, k: int = 10) -> RouteProblem:
+    """A closed tour on a k x k grid of 10-s spacing (many equal-length tours, as in ts225), random
+    prizes 1-99 (the start 0), a budget of half the grid's k^2 edges."""
+    rng = np.random.default_rng(seed)
+    xy = np.array([(i, j) for i in range(k) for j in range(k)], float) * 10.0
+    prize = rng.integers(1, 100, k * k).astype(float)
+    prize[0] = 0.0
+    return RouteProblem(travel_time=np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1)), time_budget_s=5.0 * k * k,
+                        start=0, end=0, node_prize=prize, name=f"grid-{seed}")
+
+
+def test_aco_walk_leaves_a_grid_plateau_once_the_search_stalls():
+    # the large-graph settings (large_graph=30) on 100-node grids, 30 iterations: a walk that moves only to
+    # routes at least as good stays on a plateau of equal routes (3318 and 3413 at seed 0); once the search has
+    # stalled for stall_after iterations the walk also takes routes up to stall_accept worse and gets off it
+    spec = "aco:iterations=30,large_graph=30"
+    for grid_seed, strict, reached in ((0, 3318.0, 3354.0), (1, 3413.0, 3431.0)):
+        p = grid_problem(grid_seed)
+        r = make("route", spec).plan(p, Termination(wall_s=120), seed=0)
+        assert r.feasible and r.info["settings"]["size_class"] == "large" and r.score >= reached
+        assert r.info["settings"]["stall_accept"] > 0
+        if grid_seed == 0:
+            stuck = make("route", spec + ",stall_accept=0").plan(p, Termination(wall_s=120), seed=0)
+            assert stuck.feasible and stuck.score == strict < reached
+
+
 def test_unreachable_end_is_a_clear_status_for_heuristics():
     p = RouteProblem(travel_time=np.full((5, 5), 10.0), time_budget_s=5.0, start=0, end=4)
     for spec in ("aco", "aco:variant=paper", "greedy"):
