@@ -534,7 +534,7 @@ class ACOPlanner(RoutePlannerBase):
         "large_iterations": Param("int", 1, 10_000_000, none_ok=True,
                                   doc="the work budget on large graphs (none: iterations, scaled by scale_nodes)"),
         "stall_accept": Param("float", 0.0, 1.0, none_ok=True,
-                              doc="how much worse (fraction) the walk may move once the search has stalled "
+                              doc="how much worse (fraction of the best score) the walk may move once the search has stalled "
                                   "(none: by graph size)"),
         "stall_after": Param("int", 0, 10_000_000, none_ok=True,
                              doc="iterations without a better route after which stall_accept applies "
