@@ -70,6 +70,10 @@ class ChanceConstraint:
 
     #: a failed check raises the share to at least (needed or the share tried) x (1 + TIGHTEN) + TIGHTEN
     TIGHTEN = 0.1
+    #: when no search passes, further ones leave out the legs of the last route that some member flies in more
+    #: than CRAWL_RATIO times their point time, at most CRAWL_SEARCHES of them (:meth:`plan`)
+    CRAWL_RATIO = 3.0
+    CRAWL_SEARCHES = 2
 
     def __init__(self, risk: float = 0.001, rounds: int = 3, share: float = 1.0, max_share: float = 4.0):
         if not 0.0 < risk < 1.0:
@@ -143,6 +147,29 @@ class ChanceConstraint:
                 break  # as tight as the search goes: nothing passes
             else:  # tighten, by at least a step: a route that just failed needs a share a little above its own
                 share = min(max(needed, share) * (1.0 + self.TIGHTEN) + self.TIGHTEN, self.max_share)
+        # no route passed: searches without the legs some plausible truth crawls along (one member in K
+        # flying a leg CRAWL_RATIO times its point time caps P_home near 1 - 1/K whatever the budget, while the
+        # equivalent's spread, shared over K, lets every search take it: stress-78008, weight 0 with 9414 s left)
+        banned = np.zeros(mean.shape, bool)
+        for _ in range(self.CRAWL_SEARCHES):
+            if best is None and res is not None and getattr(res, "success", False):
+                seq = [int(v) for v in res.sequence]
+                a, b = np.asarray(seq[:-1], int), np.asarray(seq[1:], int)
+                crawl = (leg_times.route_times(seq) > self.CRAWL_RATIO * leg_times.point[a, b]).any(axis=0)
+                if not crawl.any():
+                    break
+                banned[a[crawl], b[crawl]] = True
+                times = self.equivalent(mean, spread, share)
+                times[banned] = np.inf
+                rounds += 1
+                res = solve(times, float(remaining_s))
+                if getattr(res, "success", False):
+                    seq = [int(v) for v in res.sequence]
+                    h = check(seq)
+                    last_home = h
+                    tried.append((float(res.score), float(h.p_home), float(share)))
+                    if h.ok:
+                        best, best_home, best_share = res, h, share
         self.share = best_share if best is not None else share
         return ChancePlan(best, best_home if best is not None else last_home, best_share if best is not None
                           else share, rounds, tried, res)

@@ -227,6 +227,22 @@ def test_chance_constraint_loosens_when_the_legs_errors_cancel():
     assert stats.norm.cdf((1000.0 - 900.0) / math.sqrt(3 * 144.0)) >= 1 - EPS
 
 
+def test_a_leg_one_plausible_truth_crawls_along_is_left_out_when_no_route_passes():
+    """Route A's first leg (weight 10) takes 4050 s instead of about 450 s in one of 32 members (a current
+    that nearly stops the vehicle in that truth). With 4000 s left and one search, the search takes A and
+    the exact check fails it; before, no route passed and the mission went home with nothing done
+    (stress-78008: weight 0 with 9414 s left, after its searches ran out). A last search leaves out the legs
+    some member crawls along, and B (weight 8) passes."""
+    rng = np.random.default_rng(3)
+    members = _members(32, _MEANS, _SIGMAS, rng)
+    members[5, 0, 1] = 9.0 * _MEANS[(0, 1)]
+    lt = TabulatedLegTimes(members)
+    chosen = ChanceConstraint(EPS, rounds=1).plan(_solver("milp", _W, end=3), lt, 4000.0)
+    assert chosen.tried[0][0] == 10.0 and chosen.tried[0][1] < 1 - EPS  # A first, failed
+    assert chosen.ok and chosen.result.sequence == [0, 2, 3] and chosen.home.p_home >= 1 - EPS
+    assert chosen.rounds == 2
+
+
 def test_no_route_passes_when_nothing_can_get_home():
     rng = np.random.default_rng(5)
     lt = TabulatedLegTimes(_members(64, _MEANS, _SIGMAS, rng), dof=None)
