@@ -126,14 +126,21 @@ class ChanceConstraint:
         best, best_home, best_share, last_home, res = None, None, share, None, None
         tried = []
         rounds = 0
+        def attempt(times):
+            """One search on ``times`` and the exact check of its route: (result, its estimate or None)."""
+            r = solve(times, float(remaining_s))
+            if not getattr(r, "success", False):
+                return r, None
+            est = check([int(v) for v in r.sequence])
+            tried.append((float(r.score), float(est.p_home), float(share)))
+            return r, est
+
         for rounds in range(1, self.rounds + 1):
-            res = solve(self.equivalent(mean, spread, share), float(remaining_s))
-            if not getattr(res, "success", False):
+            res, h = attempt(self.equivalent(mean, spread, share))
+            if h is None:
                 break
             seq = [int(v) for v in res.sequence]
-            h = check(seq)
             last_home = h
-            tried.append((float(res.score), float(h.p_home), float(share)))
             passed_before = best is not None
             if h.ok and (best is None or res.score > best.score + 1e-9):
                 best, best_home, best_share = res, h, share
@@ -152,24 +159,22 @@ class ChanceConstraint:
         # equivalent's spread, shared over K, lets every search take it: stress-78008, weight 0 with 9414 s left)
         banned = np.zeros(mean.shape, bool)
         for _ in range(self.CRAWL_SEARCHES):
-            if best is None and res is not None and getattr(res, "success", False):
-                seq = [int(v) for v in res.sequence]
-                a, b = np.asarray(seq[:-1], int), np.asarray(seq[1:], int)
-                crawl = (leg_times.route_times(seq) > self.CRAWL_RATIO * leg_times.point[a, b]).any(axis=0)
-                if not crawl.any():
-                    break
-                banned[a[crawl], b[crawl]] = True
-                times = self.equivalent(mean, spread, share)
-                times[banned] = np.inf
-                rounds += 1
-                res = solve(times, float(remaining_s))
-                if getattr(res, "success", False):
-                    seq = [int(v) for v in res.sequence]
-                    h = check(seq)
-                    last_home = h
-                    tried.append((float(res.score), float(h.p_home), float(share)))
-                    if h.ok:
-                        best, best_home, best_share = res, h, share
+            if best is not None or not getattr(res, "success", False):
+                break
+            seq = [int(v) for v in res.sequence]
+            a, b = np.asarray(seq[:-1], int), np.asarray(seq[1:], int)
+            crawl = (leg_times.route_times(seq) > self.CRAWL_RATIO * leg_times.point[a, b]).any(axis=0)
+            if not crawl.any():
+                break
+            banned[a[crawl], b[crawl]] = True
+            times = self.equivalent(mean, spread, share)
+            times[banned] = np.inf
+            rounds += 1
+            res, h = attempt(times)
+            if h is not None:
+                last_home = h
+                if h.ok:
+                    best, best_home, best_share = res, h, share
         self.share = best_share if best is not None else share
         return ChancePlan(best, best_home if best is not None else last_home, best_share if best is not None
                           else share, rounds, tried, res)

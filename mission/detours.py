@@ -232,10 +232,7 @@ def detour_blocked(paths: np.ndarray, current, speed: float, t0: float, terrain=
     their times (B,) s, inf where none was found; whether each is a detour
     (B,) bool). Searched ``BATCH`` edges at a time (each edge's detour is
     its own: the batches bound the candidates' memory, not the answer)."""
-    P = np.asarray(paths, float)
-    parts = [_detour_batch(P[k:k + BATCH], current, speed, t0, terrain, clearance_m, area, coarse)
-             for k in range(0, len(P), BATCH)] or [(P.copy(), np.zeros(0), np.zeros(0, bool))]
-    return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+    return _in_batches(paths, current, speed, t0, terrain, clearance_m, area, coarse, None)
 
 
 def detour_slow(paths: np.ndarray, current, speed: float, t0: float, own_s, terrain=None,
@@ -247,9 +244,15 @@ def detour_slow(paths: np.ndarray, current, speed: float, t0: float, own_s, terr
     water the first left) and kept only where faster than the polylines' own
     times ``own_s`` (B,) s. Returns (polylines (B, n, 3); their times (B,)
     s, ``own_s`` where no detour is faster; whether each is a detour (B,) bool)."""
+    return _in_batches(paths, current, speed, t0, terrain, clearance_m, area, coarse, np.asarray(own_s, float))
+
+
+def _in_batches(paths, current, speed, t0, terrain, clearance_m, area, coarse, own_s):
+    """:func:`_detour_batch` over ``BATCH`` polylines at a time (each edge's
+    detour is its own: the batches bound the candidates' memory)."""
     P = np.asarray(paths, float)
-    own = np.asarray(own_s, float)
-    parts = [_detour_batch(P[k:k + BATCH], current, speed, t0, terrain, clearance_m, area, coarse, own[k:k + BATCH])
+    parts = [_detour_batch(P[k:k + BATCH], current, speed, t0, terrain, clearance_m, area, coarse,
+                           None if own_s is None else own_s[k:k + BATCH])
              for k in range(0, len(P), BATCH)] or [(P.copy(), np.zeros(0), np.zeros(0, bool))]
     return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
 
@@ -266,7 +269,8 @@ def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, 
     B, n, _ = P.shape
     start = np.full(B, np.inf) if own_s is None else np.asarray(own_s, float).copy()
     times = start.copy()
-    avoid = _avoided(travel_time(P, current, speed, t0=t0), speed, slow)
+    avoided = slow_pieces if slow else blocked_pieces  # (slow pieces include the blocked ones)
+    avoid = avoided(travel_time(P, current, speed, t0=t0), speed)
     todo = np.arange(B)
     for _ in range(ROUNDS):
         todo = todo[avoid[todo].any(axis=1)]
@@ -286,7 +290,7 @@ def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, 
         moved = rows[won] if slow else rows  # a blocked edge's least blocked candidate is pushed again
         P[todo[moved]] = cands[moved, pick[moved]]
         times[todo[rows[won]]] = t_pick[won]
-        again = _avoided(tt, speed, slow).reshape(len(todo), C, n - 1)
+        again = avoided(tt, speed).reshape(len(todo), C, n - 1)
         avoid[todo] = False  # pushed again only where the pick still crosses water to avoid
         if slow:
             avoid[todo[rows[won]]] = again[rows[won], pick[rows[won]]]
@@ -295,13 +299,6 @@ def _detour_batch(paths: np.ndarray, current, speed: float, t0: float, terrain, 
     found = times < start
     P[~found] = given[~found]
     return P, times, found
-
-
-def _avoided(tt, speed, slow: bool) -> np.ndarray:
-    """(B, n - 1) the pieces a detour pushes away: the blocked ones
-    (:func:`blocked_pieces`), or with ``slow`` those of slow water
-    (:func:`slow_pieces`, which include them)."""
-    return slow_pieces(tt, speed) if slow else blocked_pieces(tt, speed)
 
 
 def _first_allowed(key: np.ndarray, cands: np.ndarray, terrain, area, clearance_m: float) -> np.ndarray:
