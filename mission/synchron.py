@@ -441,8 +441,7 @@ class _Mission:
         waypoint to plan the route again at (:meth:`rejoin`; True: TOM-P plans
         from there), or, where none is worth it, the route is cut and the
         vehicle goes home (False: the mission is over)."""
-        why = (f"battery guard on leg {leg.edge[0]}-{leg.edge[1]}: the waypoint and then home no longer fit the "
-               f"remaining {self.remaining:.0f} {self.unit} with {self.guard.terms()}")
+        where = f"leg {leg.edge[0]}-{leg.edge[1]}"
         w = None if leg.rejoin else self.rejoin(leg.edge[1] - 1)
         if w is not None:
             row = self.fly_leg(w, None, None, len(self.rec.route_plans) - 1, rejoin=True)
@@ -450,10 +449,9 @@ class _Mission:
                 return True
             if row.outcome == "battery_out":
                 return False
-            why = (f"battery guard on the way from leg {leg.edge[0]}-{leg.edge[1]} to waypoint {w + 1}: the "
-                   f"waypoint and then home no longer fit the remaining {self.remaining:.0f} {self.unit} with "
-                   f"{self.guard.terms()}")
-        self.cut_route(why, from_waypoint=False)
+            where = f"the way from {where} to waypoint {w + 1}"
+        self.cut_route(f"battery guard on {where}: the waypoint and then home no longer fit the remaining "
+                       f"{self.remaining:.0f} {self.unit} with {self.guard.terms()}", from_waypoint=False)
         return False
 
     def rejoin(self, goal: int) -> int | None:
