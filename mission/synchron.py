@@ -93,6 +93,7 @@ from mission.survey_tasks import COMPLETE_SHARE, build_survey_tasks, pattern_pro
 from mission.tomp import TOMP, RoutePlan
 from mission.world import World
 from planners.base import PathProblem
+from planners.route.data import dijkstra
 
 #: diverted mid-leg, the waypoints nearest the vehicle tried as places to plan the route again at, besides the
 #: waypoint the leg left (:meth:`_Mission.rejoin`; each costs a LOP-P plan and a TOM-P plan)
@@ -301,13 +302,31 @@ class _Mission:
         ends = (self.net.end,) + tuple(self.cfg.recovery)
         if node in ends:
             return [RestOfRoute()]
-        costs = self.tomp.costs(self.estimates)[node]
-        end = min(ends, key=lambda c: costs[c])
-        made_in = self._priced_in.get((node, end), self.estimated_in)  # a price of an earlier map: carried from it
-        ways = [RestOfRoute(None, ((node, end),), (float(costs[end]),), (made_in,))]
+        ways = [min((self.way_home(node, c) for c in ends), key=lambda w: w.need_s)]
         if onward is not None and onward.edges and onward.edges != ways[0].edges:
             ways.append(onward)
         return ways
+
+    def way_home(self, node: int, end: int) -> RestOfRoute:
+        """The fastest way from waypoint ``node`` to ``end`` over TOM-P's edge
+        estimates (the direct edge when it is the fastest; on an energy
+        battery the least energy), as a :class:`RestOfRoute` at a
+        waypoint: its edges, their expected amounts and the currents they
+        were estimated in (a price of an earlier map is carried from it).
+        Where no edge leads there, the direct edge at its (infinite) estimate.
+        A cut route flies it edge by edge (stress-78027: the direct edge was
+        blocked, 2759 s remained, the way by another waypoint took 2784 s;
+        flown direct, the vehicle ran out 1193 m short)."""
+        costs = np.array(self.tomp.costs(self.estimates), float)
+        np.fill_diagonal(costs, math.inf)
+        dist, pred = dijkstra(costs, node)
+        seq = [end]
+        while math.isfinite(dist[end]) and seq[-1] != node:
+            seq.append(int(pred[seq[-1]]))
+        seq.reverse()
+        edges = tuple(zip(seq, seq[1:])) if len(seq) > 1 else ((node, end),)
+        return RestOfRoute(None, edges, tuple(float(costs[e]) for e in edges),
+                           tuple(self._priced_in.get(e, self.estimated_in) for e in edges))
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> MissionRecord:
@@ -528,10 +547,34 @@ class _Mission:
         if self.node in ends and from_waypoint:
             return
         end = self.recovery_target(from_waypoint)
-        t_eps = float(self.estimates.times[self.node, end]) if from_waypoint else None
-        e_eps = float(self.estimates.energy_wh[self.node, end]) if from_waypoint and self.unit == "Wh" else None
-        route = self.estimates.routes.get((self.node, end)) if from_waypoint else None
-        self.fly_leg(end, t_eps, route, len(r.route_plans) - 1, home=True, e_eps=e_eps)
+        if not from_waypoint:
+            self.fly_leg(end, None, None, len(r.route_plans) - 1, home=True)
+            return
+        way = self._way_to_fly_home(end)
+        for k, (i, j) in enumerate(way.edges):  # edge by edge (one edge: the direct leg)
+            t_eps, e_eps = (way.times_s[k], None) if self.unit == "s" else (float(self.estimates.times[i, j]),
+                                                                           way.times_s[k])
+            onward = RestOfRoute(None, way.edges[k + 1:], way.times_s[k + 1:], way.estimated_in[k + 1:])
+            leg = self.fly_leg(j, t_eps, self.estimates.routes.get((i, j)), len(r.route_plans) - 1, home=True,
+                               e_eps=e_eps, onward=onward)
+            if leg.outcome != "arrived":
+                return
+
+    def _way_to_fly_home(self, end: int) -> RestOfRoute:
+        """The way a cut route flies home from this waypoint to ``end``: the
+        fastest way over TOM-P's estimates (:meth:`way_home`); where that is
+        by other waypoints, the direct leg instead when LOP-P plans it valid
+        and no slower (that plan is then the leg's first)."""
+        way = self.way_home(self.node, end)
+        if len(way.edges) == 1:
+            return way
+        res = self.lopp.plan_turning(self.path_problem(self.net.positions[end]), self.next_seed())
+        self.rec.cpu_path_s += res.cpu_s
+        amount = self.endurance.amount(res) if res.valid else math.inf
+        if amount > way.need_s:
+            return way
+        self._priced_plan = (self.node, end, self.now, self.belief.current, self.belief.obstacles, res)
+        return RestOfRoute(None, ((self.node, end),), (amount,), (self.belief.current,))
 
     def recovery_target(self, from_waypoint: bool) -> int:
         """Where a cut route goes: the destination, or (where the scenario
@@ -547,8 +590,7 @@ class _Mission:
         best = None
         for c in ends:
             if from_waypoint:
-                rest = RestOfRoute(None, ((self.node, c),), (float(self.tomp.costs(self.estimates)[self.node, c]),),
-                                   (self._priced_in.get((self.node, c), self.estimated_in),))
+                rest = self.way_home(self.node, c)
             else:
                 res = self.lopp.plan_turning(self.path_problem(self.net.positions[c]), self.next_seed(), alone=True)
                 self.rec.cpu_path_s += res.cpu_s

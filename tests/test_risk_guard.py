@@ -348,8 +348,10 @@ def test_mid_leg_the_guard_flies_on_while_the_rest_of_the_route_gets_home(monkey
     assert rec["weight_collected"] == 21.0 and rec["arrived"] and rec["success"]
     # the fastest way home from waypoint 2 alone, as the old guard weighed it after the first sweep
     first = LegInProgress(1590.0, 10.0, 10.0, path=np.array([[25.0, 0.0, 10.0], [4000.0, 0.0, 10.0]]))
-    direct, onward = mission.ways_home(1, RestOfRoute(None, ((1, 2), (2, 3)), (1200.0, 1600.0)))
-    assert direct.edges == ((1, 3),) and onward.edges == ((1, 2), (2, 3))
+    direct = RestOfRoute(None, ((1, 3),), (float(mission.estimates.times[1, 3]),))
+    # today's fastest way home from waypoint 2 is by waypoint 3 (the route's rest), not the diagonal
+    (fastest,) = mission.ways_home(1, RestOfRoute(None, ((1, 2), (2, 3)), (1200.0, 1600.0)))
+    assert fastest.edges == ((1, 2), (2, 3)) and fastest.need_s < direct.need_s
     home = mission.risk.home(replace(direct, leg=first), 5990.0, 10.0, mission.belief.current,
                              mission.estimates.times)
     assert home.p_home < 0.999
@@ -372,3 +374,39 @@ def test_check_any_turns_the_vehicle_only_when_no_way_home_fits():
     other = object()  # a world update: both ways estimated afresh, neither fits
     guard.policy._belief = lambda: other
     assert not guard.check_any(leg, ways, 0.0).fits and model.calls == 4
+
+
+def cut_at_the_start(rescue: bool) -> dict:
+    """Waypoints 1 (4000, 0), 2 (4000, 3000) and the destination 3 (0, 3000); the direct edge 1-3 crosses
+    2.5 m/s of water against it (faster than the vehicle), so TOM-P's straight-line estimate of it is
+    infinite and the fastest way home is by waypoint 2 (2800 s). The route is cut at the start."""
+    text = WORLD.format(seed=2, x=[-1000, 5000], y=[-1000, 4000], tasks=[[2, 3, 10]], end=3, budget=9000,
+                        positions=[[4000, 0, 10], [4000, 3000, 10], [0, 3000, 10]], noise=0.0, guard="risk",
+                        recovery="")
+    scen = load_scenario(text=text)
+    world = World(scen, 2)
+    world.truth_current = band_against_the_diagonal(2.5)
+    mission = _Mission(scen, "milp", "straight", 2, False, world=world)
+    mission.tomp.estimator = "straight-forecast"  # no detour round the band in the estimates
+    if not rescue:
+        mission.lopp.rescue_planner = None  # LOP-P finds no valid direct path (stress-78027's firefly)
+    mission.plan_route()
+    assert mission.way_home(0, 2).edges == ((0, 1), (1, 2))
+    mission.cut_route("test")
+    return mission.rec.to_dict()
+
+
+def test_a_cut_route_flies_home_by_the_fastest_way_when_lopp_finds_no_direct_path():
+    """Without a valid direct path the vehicle flies the estimates' fastest way, edge by edge, and arrives
+    with 6200 s left; flown direct (the old code), the battery ran out 3241 m short."""
+    rec = cut_at_the_start(rescue=False)
+    assert rec["flown_sequence"] == [1, 2, 3] and not rec["battery_out"]
+    assert [leg["abort"] for leg in rec["legs"]] == [True, True]
+    assert rec["remaining_time_s"] == pytest.approx(9000.0 - 2800.0, abs=5.0)
+
+
+def test_a_cut_route_flies_the_direct_leg_when_lopp_plans_it_valid_and_faster():
+    """The rescue plans the direct leg round the band in less than the 2800 s by waypoint 2: flown."""
+    rec = cut_at_the_start(rescue=True)
+    assert rec["flown_sequence"] == [1, 3] and not rec["battery_out"]
+    assert rec["legs"][0]["status"] == "valid" and rec["legs"][0]["t_path_s"] < 2800.0
