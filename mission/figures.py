@@ -416,7 +416,7 @@ def _time_marks(a1, a2, rec: dict, n, left, over, x, width: float, many: bool, s
                label="home leg after the route cut")
     cut, why = route_cut(rec)
     if cut:
-        at = len(legs) - (1 if ab.size else 0) + 0.5
+        at = (int(ab[0]) if ab.size else len(legs)) + 0.5  # before the first leg home (a cut route may fly several)
         for a in (a1, a2):
             a.axvline(at, color="#6a1b9a", ls="--", lw=1.2,
                       label="route cut" + (f": {why[:70]}" if why and not many else ""))

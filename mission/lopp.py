@@ -60,6 +60,15 @@ class Replan:
     planned: PathResult
 
 
+#: the work budget of the rescue's SLSQP polish (:func:`planners.path.reference.polish_polyline`'s unit:
+#: iterations x variables^2; 100 iterations on a 100-vertex polyline, about 6 s CPU here): without one it ran
+#: to the 30-s cap on long legs (stress-78008: four rescues of 19 s CPU each, 29-30 s wall at a load of 5),
+#: and what it returned depended on how busy the machine was
+RESCUE_POLISH_WORK = 1_000_000
+#: the rescue planner (the lattice reference without the check lattice and the casadi refinement)
+RESCUE = f"reference:refine=false,check=false,polish_work={RESCUE_POLISH_WORK}"
+
+
 class LOPP:
     """The local path planner module.
 
@@ -83,12 +92,14 @@ class LOPP:
     follow an invalid path (the planner found none, and at a re-plan the old
     path is invalid too): the lattice reference, which finds a clear corridor
     whenever its lattice has one; "" for none. It runs on its own work budget
-    within what is left of the call's wall-clock budget.
+    (lattice nodes, and the polish's :data:`RESCUE_POLISH_WORK`: the same
+    rescue however busy the machine) within what is
+    left of the call's wall-clock budget.
     """
 
     def __init__(self, planner: str = "firefly", budget: Termination | None = None, k_sigma: float = 3.0,
                  clearance_m: float = 10.0, margin_m: float = 800.0, n_samples: int = 200,
-                 rescue: str = "reference:refine=false,check=false", turn_margin: float = 0.1, objective=None):
+                 rescue: str = RESCUE, turn_margin: float = 0.1, objective=None):
         if not 0.0 <= turn_margin < 0.5:
             raise ValueError(f"LOPP turn_margin must be in [0, 0.5) (got {turn_margin!r})")
         self.spec = planner
@@ -177,6 +188,7 @@ class LOPP:
         alt = self.rescue_planner.plan(problem, self.budget | clock, seed=seed,
                                        warm_start=res if res.samples is not None else None)
         if alt.samples is None or (res.samples is not None and not better(alt, res)):
+            res.cpu_s += alt.cpu_s  # the rescue's work is the call's, taken or not
             return res
         alt.cpu_s += res.cpu_s
         alt.info = {**(alt.info or {}), "rescued": res.message}

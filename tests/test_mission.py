@@ -1,5 +1,6 @@
 """The Synchron architecture end to end in the simulated ocean (small, fast scenarios)."""
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -238,3 +239,27 @@ def test_lopp_rescues_a_leg_whose_planner_finds_no_valid_path():
     # a valid old path is kept as it is: no rescue when nothing is unsafe
     kept = lopp.replan(prob, rescued, seed=0)
     assert kept.path.valid and not kept.kept_new
+
+
+def test_a_rescue_that_finds_nothing_better_still_counts_its_cpu():
+    """The goal inside a ring of obstacles: the rescue's lattice finds no way in and its straight line is
+    no better than the planner's. The planner's path is returned, with the rescue's CPU time in it (it was
+    dropped: stress-78008's four rescues, 78 s of CPU, were missing from the record's 16 s of path CPU)."""
+    from comparisons.cases import vortex_problem
+    from mission.lopp import LOPP
+    from tests.test_path_reference import _ring
+
+    base = vortex_problem(1)
+    prob = replace(base, obstacles=_ring(base.goal))
+    lopp, spent = LOPP("straight"), []
+    plan = lopp.rescue_planner.plan
+
+    def rescue(*args, **kw):
+        spent.append(plan(*args, **kw))
+        return spent[-1]
+
+    lopp.rescue_planner.plan = rescue
+    res = lopp.plan(prob, seed=0)
+    assert not res.valid and "rescued" not in (res.info or {}) and len(spent) == 1
+    alone = LOPP("straight", rescue="").plan(prob, seed=0)
+    assert res.cpu_s >= spent[0].cpu_s > 0.0 and res.cpu_s > alone.cpu_s

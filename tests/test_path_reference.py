@@ -357,3 +357,18 @@ def test_moving_segment_check_culls_only_obstacles_that_cannot_block():
         assert (sampled[got] >= free.required_m - 1e-9).all()
         blocked += int((~want).sum())
     assert blocked > 50  # the case blocks segments, by static and by moving obstacles
+
+
+def test_the_polish_stops_on_its_work_budget_not_on_the_clock():
+    """With ``polish_work`` the polish stops after the SLSQP iteration that reaches it (iterations x
+    variables^2), the same path twice; without it, the polish runs on and ends no slower."""
+    prob = vortex_problem(7)
+    spec = FAST + ",polish_work=20000"
+    a, b = (make("path", spec).plan(prob, Termination(wall_s=60), seed=0) for _ in range(2))
+    pol = a.info["run0"]["polish"]
+    assert pol["stopped"] == "work budget" or pol["levels"][-1]["slsqp"] == "stopped by the work budget"
+    assert sum(lv["work"] for lv in pol["levels"]) >= 20000
+    assert np.array_equal(a.samples, b.samples)
+    full = make("path", FAST).plan(prob, Termination(wall_s=60), seed=0)
+    assert sum(lv["work"] for lv in full.info["run0"]["polish"]["levels"]) > 20000
+    assert full.info["run0"]["polished_time_s"] <= a.info["run0"]["polished_time_s"] + 1e-9

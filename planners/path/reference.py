@@ -130,7 +130,8 @@ def _normals(xy: np.ndarray) -> np.ndarray:
 
 
 def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: float = 100.0,
-                    max_iter: int = 150, deadline=None, fd_step_m: float = 1e-2, ftol_s: float = 1e-6):
+                    max_iter: int = 150, deadline=None, fd_step_m: float = 1e-2, ftol_s: float = 1e-6,
+                    max_work: int | None = None):
     """Move the interior vertices of the polyline ``xy0`` (K, 2) (m) sideways
     (along the normal of the initial polyline, at most ``trust_m``) to
     minimise its travel time in ``problem.current`` subject to the clearance
@@ -142,6 +143,11 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
     differences for the time gradient (per segment in a steady field, whole
     perturbed polylines in an evolving one) and exact constraint Jacobians;
     variables scaled by the curvature of the time for a sideways move.
+
+    ``max_work``: a work budget in SLSQP iterations times the variables
+    squared (its dense QP's cost grows about so; info ``work``): SLSQP stops
+    after the iteration that reaches it (None: ``max_iter`` and ``ftol_s``
+    alone, or the ``deadline``).
 
     Returns ``(xy, time_s, info)``; ``xy`` is the best constraint-satisfying
     iterate found (``xy0`` itself if none is better; time inf if even
@@ -162,6 +168,7 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
     if task.feasible(w0):
         best.update(w=w0.copy(), t=T0)
     hist = []
+    work = [0]
 
     # SLSQP starts from an identity Hessian: scale the variables so that the
     # curvature of the time for a vertex's sideways move, about
@@ -175,6 +182,9 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
         if t < best["t"] and task.feasible(w):
             best.update(w=w.copy(), t=t)
         if deadline is not None and (deadline.expired() or (deadline.realtime and deadline.remaining() < 0.5)):
+            raise StopIteration
+        work[0] += task.nv ** 2
+        if max_work is not None and work[0] >= max_work:
             raise StopIteration
 
     lo, hi = task.box(trust_m)
@@ -192,8 +202,10 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
     except StopIteration:
         pass
     info = {"iterations": int(getattr(res, "nit", 0)) if res is not None else -1,
-            "slsqp": str(res.message) if res is not None else "stopped by the time budget",
-            "evaluations": task.n_eval, "vertices": K, "history": hist, "constraints": int(task.cons(w0).size)}
+            "slsqp": str(res.message) if res is not None else
+            "stopped by the work budget" if max_work is not None and work[0] >= max_work
+            else "stopped by the time budget",
+            "evaluations": task.n_eval, "work": work[0], "vertices": K, "history": hist, "constraints": int(task.cons(w0).size)}
     if best["w"] is None:
         return xy0, math.inf, info
     info["hit_trust_box"] = bool(np.any(np.abs(best["w"]) >= trust_m - 1e-3))  # the box edge does not count
@@ -366,15 +378,19 @@ class _SidewaysPolish:
 
 
 def polish_multilevel(problem, xy, free: FreeSpace, spacing_m: float, levels: int = 3, sample_m: float = 10.0,
-                      deadline=None, ftol_s: float = 1e-6, coarse_ftol_s: float = 1e-4):
+                      deadline=None, ftol_s: float = 1e-6, coarse_ftol_s: float = 1e-4,
+                      max_work: int | None = None):
     """Coarse-to-fine polish: vertex spacings ``spacing_m * 2**k`` for k =
     levels-1 .. 0 (a coarse polyline fixes the large-scale shape quickly,
     the fine levels converge from there); at each level the pieces between
     constraint samples are at most ``sample_m`` m; a level whose result
     touches its trust box is repeated (at most twice). SLSQP stops when the
     time changes by less than ``ftol_s`` (s) at the finest level,
-    ``coarse_ftol_s`` at the others. Returns (xy, info)."""
+    ``coarse_ftol_s`` at the others; ``max_work`` (None: no limit) bounds
+    the work of all levels together (:func:`polish_polyline`'s unit: the same
+    polish on any machine, however busy). Returns (xy, info)."""
     info = {"levels": []}
+    used = 0
     L = polyline_length(xy)
     cur = np.asarray(xy, float)
     for k in range(levels - 1, -1, -1):
@@ -384,11 +400,18 @@ def polish_multilevel(problem, xy, free: FreeSpace, spacing_m: float, levels: in
         if deadline is not None and (deadline.expired() or (deadline.realtime and deadline.remaining() < 1.0)):
             info["stopped"] = "time budget"
             break
+        if max_work is not None and used >= max_work:
+            info["stopped"] = "work budget"
+            break
         n_sub = max(2, int(math.ceil(sp / sample_m)))
         for rep in range(3):
+            left = None if max_work is None else max_work - used
+            if left is not None and left <= 0:
+                break
             xy0 = resample_polyline(cur, sp)
             new, T, pi = polish_polyline(problem, xy0, free, n_sub=n_sub, deadline=deadline, trust_m=max(100.0, sp),
-                                         ftol_s=ftol_s if k == 0 else coarse_ftol_s)
+                                         ftol_s=ftol_s if k == 0 else coarse_ftol_s, max_work=left)
+            used += pi.get("work", 0)
             pi = {kk: v for kk, v in pi.items() if kk != "history"}
             info["levels"].append(dict(pi, spacing_m=sp, time_s=T))
             if math.isfinite(T):
@@ -430,6 +453,11 @@ class ReferencePlanner(PathPlannerBase):
         Polish the lattice path with SLSQP (False: the pure lattice path).
     polish_spacing_m : float
         Vertex spacing of the polished polyline, m.
+    polish_work : int
+        The polish's work budget per lattice: SLSQP iterations times the
+        polyline's variables squared, over all its levels (0: none; the polish
+        then converges, or the cap stops it, so a busy machine gets another
+        path). LOP-P's rescue sets one.
     check : bool
         Solve again on a second lattice (``check_h_m``, ``check_radius``) and
         report the difference as the discretisation bound.
@@ -467,7 +495,8 @@ class ReferencePlanner(PathPlannerBase):
              "only the casadi refinement (refine=true, default) uses depth to pass spherical obstacles")
 
     def __init__(self, h_m: float = 25.0, radius: int = 4, sub_m: float = 25.0, margin_m: float = 2.0,
-                 polish: bool = True, polish_spacing_m: float = 20.0, check: bool = True,
+                 polish: bool = True, polish_spacing_m: float = 20.0, polish_work: int = 0,
+                 check: bool = True,
                  check_h_m: float = 35.0, check_radius: int = 5, check_spacing_m: float = 30.0,
                  refine: bool = True,
                  refine_spec: str = REFINE_SPEC, time_dependent: str = "auto", step_m: float = 5.0,
@@ -478,6 +507,7 @@ class ReferencePlanner(PathPlannerBase):
         self.margin_m = margin_m
         self.polish = polish
         self.polish_spacing_m = polish_spacing_m
+        self.polish_work = polish_work
         self.check = check
         self.check_h_m = check_h_m
         self.check_radius = check_radius
@@ -498,6 +528,8 @@ class ReferencePlanner(PathPlannerBase):
         "margin_m": Param("float", 0.0, 1e4, doc="clearance kept beyond the problem's, m"),
         "polish": Param("bool", doc="polish the lattice path with SLSQP"),
         "polish_spacing_m": Param("float", 0.5, 1e5, doc="vertex spacing of the polished polyline, m"),
+        "polish_work": Param("int", 0, 10**12, doc="the polish's work budget per lattice: SLSQP iterations "
+                                                   "x variables^2 (0: none)"),
         "check": Param("bool", doc="solve again on a second lattice (the discretisation bound)"),
         "check_h_m": Param("float", 0.5, 1e5, doc="spacing of the check lattice, m"),
         "check_radius": Param("int", 1, 8, doc="stencil radius of the check lattice"),
@@ -560,7 +592,8 @@ class ReferencePlanner(PathPlannerBase):
         out["best"] = (S, T, viol, "lattice")
         if self.polish and self._fits(deadline, 1.0):
             t1 = time.perf_counter()
-            xy, pinfo = polish_multilevel(search, lp.points, free, spacing, deadline=deadline)
+            xy, pinfo = polish_multilevel(search, lp.points, free, spacing, deadline=deadline,
+                                          max_work=self.polish_work or None)
             Sp, Tq, vp = self._judge(problem, with_lead(xy), turn_r)
             out.update(polish_seconds=time.perf_counter() - t1, polish=pinfo,
                        polished_time_s=Tq, polished_violation=vp)
