@@ -21,7 +21,8 @@ route is found with a **deterministic equivalent** and an **exact check**:
   least a step of ``TIGHTEN``: a route that failed by a hair needs a share a
   little above its own) and loosens it when the legs' errors partly cancel,
   and the search is run again, at most ``rounds`` times (a route that passed
-  is loosened once); the best route that passed the check is kept.
+  is loosened once); the best route that passed the check is kept. A search
+  that finds no route at all at a share above 1 is run again once at 1.
 """
 from __future__ import annotations
 
@@ -135,9 +136,17 @@ class ChanceConstraint:
             tried.append((float(r.score), float(est.p_home), float(share)))
             return r, est
 
+        loosened = False
         for rounds in range(1, self.rounds + 1):
             res, h = attempt(self.equivalent(mean, spread, share))
             if h is None:
+                if share > 1.0 and not loosened:
+                    # no route at all at a share above 1 (passed on from the last plan): the exact check may
+                    # still pass one the equivalent makes too slow (stress-80005: at a share of about 2.6 the
+                    # fastest way home took 5124 s of the 5008 s left, its exact quantile was 4033 s, and the
+                    # route was cut with 2450 s left at the destination); search once more at 1
+                    loosened, share = True, 1.0
+                    continue
                 break
             seq = [int(v) for v in res.sequence]
             last_home = h

@@ -243,6 +243,18 @@ def test_a_leg_one_plausible_truth_crawls_along_is_left_out_when_no_route_passes
     assert chosen.rounds == 2
 
 
+def test_a_search_that_finds_no_route_at_a_share_above_one_is_run_again_at_one():
+    """A share of 3 passed on from the last plan times the direct way home (700 +- 5 s) at 746 s, over the
+    740 s left: the search finds no route, and the mission was cut (stress-80005: 2450 s left at the
+    destination). Its exact quantile is 715 s: searched again at a share of 1, it passes."""
+    rng = np.random.default_rng(5)
+    lt = TabulatedLegTimes(_members(4000, _MEANS, _SIGMAS, rng), dof=None)
+    cc = ChanceConstraint(EPS, share=3.0)
+    chosen = cc.plan(_solver("milp", _W, end=3), lt, 740.0)
+    assert chosen.ok and chosen.result.sequence == [0, 3] and chosen.share == 1.0
+    assert chosen.home.quantile_s == pytest.approx(700.0 + Z * 5.0, rel=0.005)
+
+
 def test_no_route_passes_when_nothing_can_get_home():
     rng = np.random.default_rng(5)
     lt = TabulatedLegTimes(_members(64, _MEANS, _SIGMAS, rng), dof=None)
