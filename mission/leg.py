@@ -244,6 +244,10 @@ def arrival(track: np.ndarray, times: np.ndarray):
     return v, float(horiz[k0:j + 1].sum())
 
 
+#: a leg's waypoint found within an obstacle's clearance this long (s of mission time, since first found so on
+#: the leg) is given up (:meth:`LegFlight._gives_up_a_blocked_goal`): ten of the fallbacks' 60-s holds
+GOAL_BLOCKED_S = 600.0
+
 class LegFlight:
     """One leg being flown to waypoint ``goal_node`` by the running mission
     ``mission`` (:class:`mission.synchron._Mission`: the vehicle's position,
@@ -299,6 +303,10 @@ class LegFlight:
         #: (mission time s, LOP-P's planned time of the rest then s, the current map) when the leg's path was
         #: first planned in the map it is flown in: the stretch the guard's model is judged on (:meth:`stretch`)
         self._in_map: tuple | None = None
+        #: when the vehicle first found the goal within an obstacle's clearance on this leg (s), and whether it
+        #: then gave the goal up (:meth:`_gives_up_a_blocked_goal`)
+        self._blocked_since: float | None = None
+        self.blocked_goal = False
 
     # ------------------------------------------------------------------ the steps
     def plan(self, route=None) -> None:
@@ -459,6 +467,8 @@ class LegFlight:
         4342-m invalid path of 1439 s cut the route with 3622 s left): before
         the vehicle is turned, LOP-P is asked once more for a path from where
         it is (:meth:`_valid_path_fits`)."""
+        if self._gives_up_a_blocked_goal():
+            return
         if self.stay or self.path.valid:
             return
         path = self.path
@@ -466,6 +476,30 @@ class LegFlight:
             return
         if not self._valid_path_fits():
             self.outcome = "diverted"
+
+    def _gives_up_a_blocked_goal(self) -> bool:
+        """The leg's waypoint has lain within the clearance of an obstacle (as
+        the belief has it: radius + k_sigma sigma + the clearance) for
+        :data:`GOAL_BLOCKED_S` since the vehicle first found it so on this
+        leg: no path can end there, and the vehicle gives it up (diverted,
+        ``blocked_goal``: the route is planned again without it,
+        :meth:`mission.synchron._Mission.after_divert`). Never on a leg the
+        guard does not divert (home, the destination). stress-80002: a
+        static obstacle's believed clearance covered waypoint 12 by 1-31 m
+        (the truth's surface 16 m from it) and the vehicle held, circled and
+        re-planned 52-130 m from it for 4800 s; weight 21 against 70."""
+        m = self.m
+        if self.stay or not len(m.belief.obstacles):
+            return False
+        clear = m.belief.obstacles.clearance(self.goal, m.now, m.lopp.k_sigma) - m.lopp.clearance_m
+        if not (clear < 0.0).any():
+            return False
+        if self._blocked_since is None:
+            self._blocked_since = m.now
+        if m.now - self._blocked_since < GOAL_BLOCKED_S:
+            return False
+        self.outcome, self.blocked_goal = "diverted", True
+        return True
 
     def _valid_path_fits(self) -> bool:
         """LOP-P asked at once for a path from where the vehicle is (the guard's

@@ -85,7 +85,7 @@ from mission.guard import (
     Verdict,
     learned_reserve,
 )
-from mission.leg import LegFlight
+from mission.leg import GOAL_BLOCKED_S, LegFlight
 from mission.lopp import LOPP, Belief
 from mission.records import LegRecord, MissionRecord
 from mission.risk_policy import MissionRisk, RiskPolicy
@@ -159,6 +159,7 @@ class _Mission:
         self.priced: dict[tuple[int, int], tuple[float, float, float, object]] = {}
         self._priced_plan = None  # the price of the next leg, kept as its first plan (see priced_first_plan)
         self._declines = (None, 0)  # ((waypoint, time), legs declined there then: see _declined)
+        self._gave_up: int | None = None  # the waypoint the last leg gave up, blocked by an obstacle (after_divert)
         self.belief = self.observe()
         self.bar = None
         if progress:
@@ -461,7 +462,12 @@ class _Mission:
         from there), or, where none is worth it, the route is cut and the
         vehicle goes home (False: the mission is over)."""
         where = f"leg {leg.edge[0]}-{leg.edge[1]}"
+        blocked, self._gave_up = self._gave_up, None
+        if blocked is not None:  # the waypoint is given up: no route goes there again
+            self._ban_waypoint(blocked)
         w = None if leg.rejoin else self.rejoin(leg.edge[1] - 1)
+        if blocked is not None and self.rec.rejoins:
+            self.rec.rejoins[-1]["reason"] = f"waypoint {blocked + 1} within an obstacle's clearance"
         if w is not None:
             row = self.fly_leg(w, None, None, len(self.rec.route_plans) - 1, rejoin=True)
             if row.outcome == "arrived":
@@ -469,9 +475,18 @@ class _Mission:
             if row.outcome == "battery_out":
                 return False
             where = f"the way from {where} to waypoint {w + 1}"
-        self.cut_route(f"battery guard on {where}: the waypoint and then home no longer fit the remaining "
-                       f"{self.remaining:.0f} {self.unit} with {self.guard.terms()}", from_waypoint=False)
+        why = f"its waypoint lay within an obstacle's clearance for {GOAL_BLOCKED_S:.0f} s" if blocked is not None \
+            else f"the waypoint and then home no longer fit the remaining {self.remaining:.0f} {self.unit} with " \
+                 f"{self.guard.terms()}"
+        self.cut_route(f"battery guard on {where}: {why}", from_waypoint=False)
         return False
+
+    def _ban_waypoint(self, g: int) -> None:
+        """Waypoint ``g`` given up (its clearance blocked): every edge into it
+        priced as blocked (infinite), so TOM-P's routes no longer go there."""
+        for k in range(self.net.n):
+            if k != g:
+                self.priced[(k, g)] = (math.inf, math.inf, self.now, self.belief.current)
 
     def rejoin(self, goal: int) -> int | None:
         """Diverted mid-leg to waypoint ``goal`` (it, then home, no longer fits):
@@ -616,6 +631,7 @@ class _Mission:
         waypoint the route is planned again at (:meth:`rejoin`). None: the
         guard declined the leg as first planned (:meth:`_declined`)."""
         leg = LegFlight(self, goal_node, t_eps, plan_idx, home, e_eps, onward, rejoin)
+        self._gave_up = None
         moving = self.moving
         leg.plan(route)
         if self._declined(leg, moving):
@@ -631,6 +647,7 @@ class _Mission:
             if leg.outcome == "arrived":
                 leg.guard_the_way_on()
         self.flying = leg.path if leg.under_way else None  # what the vehicle was flying when the leg ended
+        self._gave_up = goal_node if leg.blocked_goal else None
         return self._account(leg)
 
     def _finish(self, t0: float) -> MissionRecord:

@@ -410,3 +410,27 @@ def test_a_cut_route_flies_the_direct_leg_when_lopp_plans_it_valid_and_faster():
     rec = cut_at_the_start(rescue=True)
     assert rec["flown_sequence"] == [1, 3] and not rec["battery_out"]
     assert rec["legs"][0]["status"] == "valid" and rec["legs"][0]["t_path_s"] < 2800.0
+
+
+def test_a_waypoint_an_obstacles_clearance_covers_is_given_up_and_the_route_planned_again():
+    """A static obstacle 50 m from waypoint 2 (radius 45 m, sigma 1 m): its clearance (radius + 3 sigma +
+    10 m) covers the waypoint, so no path can end there. The guard's prices are off (they would price the
+    leg as blocked at the start). After GOAL_BLOCKED_S near it the vehicle gives the waypoint up, plans
+    again from waypoint 1 and does task 1-3's 6, with 3563 s left; before, it held 103 times (7337 s) until
+    no time was left and went home with nothing done (stress-80002: weight 21 against the reserve's 70)."""
+    from mission.leg import GOAL_BLOCKED_S
+
+    text = WORLD.format(seed=3, x=[-1000, 4000], y=[-1000, 3000], tasks=[[1, 2, 10], [3, 4, 5]], end=4,
+                        positions=[[0, 0, 10], [3000, 0, 10], [3000, 2000, 10], [0, 2000, 10]], budget=9000,
+                        noise=0.0, guard="risk", recovery="")
+    text += "[[obstacles]]\nx = 3000\ny = 50\nz = 10\nradius = 45\nsigma = 1\n"
+    mission = _Mission(load_scenario(text=text), "milp", "straight", 3, False)
+    mission.cfg = replace(mission.cfg, price_legs=0)
+    rec = mission.run().to_dict()
+    first = rec["legs"][0]
+    assert first["edge"] == [1, 2] and first["outcome"] == "diverted"
+    assert first["t_path_s"] < 1100.0 + GOAL_BLOCKED_S + 60.0  # the way there, the wait, one hold
+    (row,) = rec["rejoins"]
+    assert row["reason"] == "waypoint 2 within an obstacle's clearance" and row["to"] == 1
+    assert rec["arrived"] and rec["weight_collected"] == 6.0 and rec["remaining_time_s"] > 3000.0
+    assert rec["collisions"] == 0 and 2 not in rec["flown_sequence"]
