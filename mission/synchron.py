@@ -318,6 +318,8 @@ class _Mission:
         A cut route flies it edge by edge (stress-78027: the direct edge was
         blocked, 2759 s remained, the way by another waypoint took 2784 s;
         flown direct, the vehicle ran out 1193 m short)."""
+        if node == end:
+            return RestOfRoute()
         costs = np.array(self.tomp.costs(self.estimates), float)
         np.fill_diagonal(costs, math.inf)
         dist, pred = dijkstra(costs, node)
