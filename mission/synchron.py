@@ -811,7 +811,7 @@ class _Mission:
         if row.outcome == "battery_out":
             r.battery_out = True
             r.failure = (f"the battery ran out {np.linalg.norm(self.net.positions[goal_node] - self.pos):.0f} m "
-                         f"before waypoint {goal_node + 1}")
+                         f"before waypoint {goal_node + 1}" + self._blocked_note(goal_node))
         if leg.survey is not None:  # the lines flown were surveyed, whatever ended the leg
             self._credit_survey(leg, row)
         elif row.outcome == "arrived" and not leg.rejoin:
@@ -830,6 +830,17 @@ class _Mission:
             self.bar.update(1)
             self.bar.set_postfix(node=self.node + 1, left=f"{self.remaining:.0f}{self.unit}")
         return row
+
+    def _blocked_note(self, node: int) -> str:
+        """What a battery-out failure adds when waypoint ``node`` lies within the
+        clearance of an obstacle as the belief has it now (no path could end
+        there: stress-78004, a drifting obstacle on the destination), else
+        nothing."""
+        obstacles = self.belief.obstacles
+        if not len(obstacles):
+            return ""
+        clear = obstacles.clearance(self.net.positions[node], self.now, self.lopp.k_sigma) - self.lopp.clearance_m
+        return " (the waypoint lay within an obstacle's clearance)" if (clear < 0.0).any() else ""
 
     def _note_remaining(self) -> None:
         """What remains, in the record: the time left, or on an energy battery
