@@ -434,3 +434,6 @@ def test_a_waypoint_an_obstacles_clearance_covers_is_given_up_and_the_route_plan
     assert row["reason"] == "waypoint 2 within an obstacle's clearance" and row["to"] == 1
     assert rec["arrived"] and rec["weight_collected"] == 6.0 and rec["remaining_time_s"] > 3000.0
     assert rec["collisions"] == 0 and 2 not in rec["flown_sequence"]
+    # a battery-out failure at waypoint 2 would say why no path reached it; at waypoint 3 nothing
+    assert mission._blocked_note(1) == " (the waypoint lay within an obstacle's clearance)"
+    assert mission._blocked_note(2) == ""
