@@ -73,9 +73,10 @@ TABLE2_COLUMNS = (
                   "the rest of the route no longer fitted the battery (the risk guard: P_home below 1 - risk; the "
                   "reserve guard: short of its reserve); 0: no re-plan; done: the destination; turn: the battery "
                   "guard diverted the vehicle during the leg; rejoin: the leg from there to a waypoint near it, "
-                  "where TOM-P plans the route again; home: the planned leg to the destination after the route "
+                  "where TOM-P plans the route again; home: a planned leg to the destination after the route "
                   "was cut (from a waypoint, or from where the vehicle was diverted when no waypoint near it led "
-                  "to a task that fits); empty: the battery ran out on the leg"),
+                  "to a task that fits; from a waypoint, the fastest way may take several legs); empty: the "
+                  "battery ran out on the leg"),
     ("E_path", "Wh", "on a battery in Wh only: energy the leg drew in the truth (every stretch at its "
                      "through-water speed, holds at the station-keeping speed)"),
     ("E_eps", "Wh", "on a battery in Wh only: TOM-P's expected energy for the leg (at the speeds LOP-P's "
