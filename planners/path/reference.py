@@ -144,10 +144,9 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
     perturbed polylines in an evolving one) and exact constraint Jacobians;
     variables scaled by the curvature of the time for a sideways move.
 
-    ``max_work``: a work budget in SLSQP iterations times the variables
-    squared (its dense QP's cost grows about so; info ``work``): SLSQP stops
-    after the iteration that reaches it (None: ``max_iter`` and ``ftol_s``
-    alone, or the ``deadline``).
+    ``max_work``: a work budget in SLSQP iterations times the variables squared
+    (about how its dense QP's cost grows; info ``work``), SLSQP stopping after
+    the iteration that reaches it (None: ``max_iter``, ``ftol_s``, ``deadline``).
 
     Returns ``(xy, time_s, info)``; ``xy`` is the best constraint-satisfying
     iterate found (``xy0`` itself if none is better; time inf if even
