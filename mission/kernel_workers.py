@@ -47,7 +47,7 @@ SHARES = {
     "route+firefly": {
         "planners.route.data": ("route_score", "route_time"),
         "planners.route.moves": ("_two_opt", "_insert_nodes", "_replace_nodes", "_insert_pairs",
-                                 "_drop_until_feasible"),
+                                 "_drop_until_feasible", "_best_ratio_edges"),
         "planners.route.aco": ("_walk_ants",),
         "planners.path._compiled_firefly": ("firefly_iteration", "spline_samples"),
         "models._lamb_kernel": ("lamb_field", "lamb_steady"),

@@ -396,3 +396,28 @@ def test_cluster_kicks_keep_routes_feasible_and_elementary(kick):
             assert len(set(g[1:-1])) == len(g) - 2 and d.start not in g[1:-1] and d.end not in g[1:-1]
             if kick == "ruin":
                 assert not set(g) >= set(r) or g == r  # a cluster left (unless nothing could be removed)
+
+
+def test_add_drop_screening_kernel_is_the_numpy_expression_bit_for_bit():
+    # the kicks' add-and-drop screens every (unvisited node, route edge) pair: compiled, the same
+    # ratios and the same first-best edge as the numpy expression it replaced (so the same routes)
+    rng = np.random.default_rng(1)
+    for trial in range(60):
+        n = int(rng.integers(5, 40))
+        T = rng.uniform(0, 10, (n, n))
+        if trial % 3 == 0:
+            T = (T + T.T) / 2
+        T[rng.random((n, n)) < 0.1] = math.inf
+        np.fill_diagonal(T, 0)
+        W = np.zeros((n, n)) if trial % 2 else rng.uniform(0, 3, (n, n))
+        P = rng.integers(0, 5, n).astype(float)
+        r = rng.permutation(n)[:int(rng.integers(2, n))].astype(np.int64)
+        U = np.setdiff1d(np.arange(n), r).astype(np.int64)
+        a, b = r[:-1], r[1:]
+        with np.errstate(invalid="ignore", over="ignore"):
+            dt = T[a[None, :], U[:, None]] + T[U[:, None], b[None, :]] - T[a, b][None, :]
+            ds = P[U][:, None] + W[a[None, :], U[:, None]] + W[U[:, None], b[None, :]] - W[a, b][None, :]
+            ratio = np.where(np.isfinite(dt), (ds + 1e-9) / np.maximum(dt, 1e-10), -math.inf)
+        q = np.argmax(ratio, axis=1)
+        got_q, got_r = moves._best_ratio_edges(r, U, T, np.ascontiguousarray(T.T), W, P, 1e-10)
+        assert np.array_equal(got_q, q) and np.array_equal(got_r, ratio[np.arange(U.size), q])

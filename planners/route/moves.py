@@ -1021,6 +1021,35 @@ def drop_until_feasible(data: RouteData, route) -> list[int]:
                                 _floor(data)).tolist()
 
 
+@njit(cache=True)
+def _best_ratio_edges(r, U, T, T_in, W, P, floor):
+    """Each node U[x]'s best route edge by (gain + 1e-9) / max(added time, floor), the budget
+    ignored: (edge index q (nU,), ratio (nU,), -inf where no edge is allowed). The first edge
+    of the largest ratio, each term summed in the order of the numpy expression
+    ``T[a, u] + T[u, b] - T[a, b]`` and ``P[u] + W[a, u] + W[u, b] - W[a, b]``: the same bits
+    as that expression and ``argmax`` over the edges. Read edge by edge from the rows of T
+    and of its transpose ``T_in`` (a large graph's T does not fit in the cache)."""
+    nU = U.size
+    best_q = np.zeros(nU, np.int64)
+    best_r = np.full(nU, -_INF)
+    for q in range(r.size - 1):
+        a, b = r[q], r[q + 1]
+        tab, wab = T[a, b], W[a, b]
+        for x in range(nU):
+            u = U[x]
+            dt = T[a, u] + T_in[b, u] - tab
+            if not math.isfinite(dt):
+                continue
+            ds = P[u] + W[a, u] + W[u, b] - wab
+            k = (ds + 1e-9) / max(dt, floor)
+            if math.isnan(k):  # argmax's rule: the first NaN wins (and is not finite: no pool)
+                if not math.isnan(best_r[x]):
+                    best_q[x], best_r[x] = q, k
+            elif k > best_r[x]:
+                best_q[x], best_r[x] = q, k
+    return best_q, best_r
+
+
 def add_drop(data: RouteData, route, rng: np.random.Generator, n_add: int, deadline=None,
              granular: bool = False) -> list[int]:
     """Insert about ``n_add`` unvisited nodes ignoring the budget - drawn among
@@ -1050,11 +1079,7 @@ def add_drop(data: RouteData, route, rng: np.random.Generator, n_add: int, deadl
         U = np.flatnonzero(data.free & ~taken)
         n_single = n_add - n_pairs
         if U.size and n_single > 0:
-            dt = T[a[None, :], U[:, None]] + T[U[:, None], b[None, :]] - T[a, b][None, :]
-            ds = P[U][:, None] + W[a[None, :], U[:, None]] + W[U[:, None], b[None, :]] - W[a, b][None, :]
-            ratio = np.where(np.isfinite(dt), (ds + 1e-9) / np.maximum(dt, _floor(data)), -math.inf)
-            best_q = np.argmax(ratio, axis=1)
-            best_r = ratio[np.arange(U.size), best_q]
+            best_q, best_r = _best_ratio_edges(ra, U, T, data.T_in, W, P, _floor(data))
             fin = np.flatnonzero(np.isfinite(best_r))
             pool = fin[np.argsort(-best_r[fin], kind="stable")[:max(3, 2 * n_single)]]  # (ties by index on any CPU)
             for k in rng.permutation(pool)[:n_single]:
