@@ -248,6 +248,7 @@ def arrival(track: np.ndarray, times: np.ndarray):
 #: the leg) is given up (:meth:`LegFlight._gives_up_a_blocked_goal`): ten of the fallbacks' 60-s holds
 GOAL_BLOCKED_S = 600.0
 
+
 class LegFlight:
     """One leg being flown to waypoint ``goal_node`` by the running mission
     ``mission`` (:class:`mission.synchron._Mission`: the vehicle's position,
@@ -489,10 +490,7 @@ class LegFlight:
         (the truth's surface 16 m from it) and the vehicle held, circled and
         re-planned 52-130 m from it for 4800 s; weight 21 against 70."""
         m = self.m
-        if self.stay or not len(m.belief.obstacles):
-            return False
-        clear = m.belief.obstacles.clearance(self.goal, m.now, m.lopp.k_sigma) - m.lopp.clearance_m
-        if not (clear < 0.0).any():
+        if self.stay or not m.within_obstacle_clearance(self.goal):
             return False
         if self._blocked_since is None:
             self._blocked_since = m.now

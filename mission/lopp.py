@@ -93,8 +93,8 @@ class LOPP:
     path is invalid too): the lattice reference, which finds a clear corridor
     whenever its lattice has one; "" for none. It runs on its own work budget
     (lattice nodes, and the polish's :data:`RESCUE_POLISH_WORK`: the same
-    rescue however busy the machine) within what is
-    left of the call's wall-clock budget.
+    rescue however busy the machine) within what is left of the call's
+    wall-clock budget.
     """
 
     def __init__(self, planner: str = "firefly", budget: Termination | None = None, k_sigma: float = 3.0,

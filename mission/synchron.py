@@ -93,6 +93,7 @@ from mission.survey_tasks import COMPLETE_SHARE, build_survey_tasks, pattern_pro
 from mission.tomp import TOMP, RoutePlan
 from mission.world import World
 from planners.base import PathProblem
+from planners.path.infeasibility import nearest_obstacle
 from planners.route.data import dijkstra
 
 #: diverted mid-leg, the waypoints nearest the vehicle tried as places to plan the route again at, besides the
@@ -467,9 +468,8 @@ class _Mission:
         blocked, self._gave_up = self._gave_up, None
         if blocked is not None:  # the waypoint is given up: no route goes there again
             self._ban_waypoint(blocked)
-        w = None if leg.rejoin else self.rejoin(leg.edge[1] - 1)
-        if blocked is not None and self.rec.rejoins:
-            self.rec.rejoins[-1]["reason"] = f"waypoint {blocked + 1} within an obstacle's clearance"
+        reason = None if blocked is None else f"waypoint {blocked + 1} within an obstacle's clearance"
+        w = None if leg.rejoin else self.rejoin(leg.edge[1] - 1, reason)
         if w is not None:
             row = self.fly_leg(w, None, None, len(self.rec.route_plans) - 1, rejoin=True)
             if row.outcome == "arrived":
@@ -477,9 +477,11 @@ class _Mission:
             if row.outcome == "battery_out":
                 return False
             where = f"the way from {where} to waypoint {w + 1}"
-        why = f"its waypoint lay within an obstacle's clearance for {GOAL_BLOCKED_S:.0f} s" if blocked is not None \
-            else f"the waypoint and then home no longer fit the remaining {self.remaining:.0f} {self.unit} with " \
-                 f"{self.guard.terms()}"
+        if blocked is not None:
+            why = f"its waypoint lay within an obstacle's clearance for {GOAL_BLOCKED_S:.0f} s"
+        else:
+            why = (f"the waypoint and then home no longer fit the remaining {self.remaining:.0f} {self.unit} with "
+                   f"{self.guard.terms()}")
         self.cut_route(f"battery guard on {where}: {why}", from_waypoint=False)
         return False
 
@@ -490,10 +492,11 @@ class _Mission:
             if k != g:
                 self.priced[(k, g)] = (math.inf, math.inf, self.now, self.belief.current)
 
-    def rejoin(self, goal: int) -> int | None:
-        """Diverted mid-leg to waypoint ``goal`` (it, then home, no longer fits):
-        the waypoint to fly to and plan the route again at, instead of ending
-        the mission there, or None (home).
+    def rejoin(self, goal: int, reason: str | None = None) -> int | None:
+        """Diverted mid-leg to waypoint ``goal`` (it, then home, no longer fits;
+        or ``reason``, recorded with the diversion): the waypoint to fly to and
+        plan the route again at, instead of ending the mission there, or None
+        (home).
 
         The candidates are the waypoint the leg left and the
         ``REJOIN_NEAREST`` waypoints nearest the vehicle (not the leg's goal,
@@ -532,11 +535,13 @@ class _Mission:
                 best = (w, res, need, plan)
         row = {"t_s": self.now, "leg": [self.node + 1, goal + 1], "to": None, "need": None, "planned_weight": None,
                "planned_tasks": None, "candidates": tried}
+        if reason is not None:
+            row["reason"] = reason
         self.rec.rejoins.append(row)
         if best is None:
             return None
         w, res, need, plan = best
-        self._priced_plan = (self.node, w, self.now, self.belief.current, self.belief.obstacles, res)
+        self._keep_first_plan(w, res)
         row.update(to=w + 1, need=need, planned_weight=float(plan.weight), planned_tasks=int(plan.n_tasks))
         return w
 
@@ -569,8 +574,8 @@ class _Mission:
             return
         way = self._way_to_fly_home(end)
         for k, (i, j) in enumerate(way.edges):  # edge by edge (one edge: the direct leg)
-            t_eps, e_eps = (way.times_s[k], None) if self.unit == "s" else (float(self.estimates.times[i, j]),
-                                                                           way.times_s[k])
+            t_eps = way.times_s[k] if self.unit == "s" else float(self.estimates.times[i, j])
+            e_eps = way.times_s[k] if self.unit == "Wh" else None
             onward = RestOfRoute(None, way.edges[k + 1:], way.times_s[k + 1:], way.estimated_in[k + 1:])
             leg = self.fly_leg(j, t_eps, self.estimates.routes.get((i, j)), len(r.route_plans) - 1, home=True,
                                e_eps=e_eps, onward=onward)
@@ -590,7 +595,7 @@ class _Mission:
         amount = self.endurance.amount(res) if res.valid else math.inf
         if amount > way.need_s:
             return way
-        self._priced_plan = (self.node, end, self.now, self.belief.current, self.belief.obstacles, res)
+        self._keep_first_plan(end, res)
         return RestOfRoute(None, ((self.node, end),), (amount,), (self.belief.current,))
 
     def recovery_target(self, from_waypoint: bool) -> int:
@@ -693,6 +698,11 @@ class _Mission:
             made_in.append(self.plan_in if price is None else price[3])
         return RestOfRoute(None, tuple(legs), tuple(times), tuple(made_in))
 
+    def _keep_first_plan(self, goal_node: int, res) -> None:
+        """LOP-P's plan ``res`` from here to ``goal_node`` kept as that leg's
+        first plan if it is flown next in the same belief (:meth:`priced_first_plan`)."""
+        self._priced_plan = (self.node, goal_node, self.now, self.belief.current, self.belief.obstacles, res)
+
     def priced_first_plan(self, goal_node: int):
         """The guard's price of the leg from here to ``goal_node`` as the leg's
         first plan: a valid LOP-P plan of the same problem (same place, time,
@@ -784,7 +794,7 @@ class _Mission:
                                     moving=self.moving if here else None)
         res = self.lopp.plan_turning(problem, self.next_seed(), route, alone=True)
         if here:  # the leg about to be flown: its first plan, if the belief stays the same
-            self._priced_plan = (i, j, self.now, self.belief.current, self.belief.obstacles, res)
+            self._keep_first_plan(j, res)
         return res
 
     # ------------------------------------------------------------------ the record
@@ -831,16 +841,19 @@ class _Mission:
             self.bar.set_postfix(node=self.node + 1, left=f"{self.remaining:.0f}{self.unit}")
         return row
 
+    def within_obstacle_clearance(self, point) -> bool:
+        """Whether ``point`` (3,) m lies within an obstacle's clearance as the
+        belief has it now (radius + k_sigma sigma + LOP-P's clearance): no
+        path can end there (:func:`planners.path.infeasibility.nearest_obstacle`)."""
+        near = nearest_obstacle(self.belief.obstacles, point, self.now, self.lopp.k_sigma)
+        return near is not None and near[1] < self.lopp.clearance_m
+
     def _blocked_note(self, node: int) -> str:
-        """What a battery-out failure adds when waypoint ``node`` lies within the
-        clearance of an obstacle as the belief has it now (no path could end
-        there: stress-78004, a drifting obstacle on the destination), else
-        nothing."""
-        obstacles = self.belief.obstacles
-        if not len(obstacles):
-            return ""
-        clear = obstacles.clearance(self.net.positions[node], self.now, self.lopp.k_sigma) - self.lopp.clearance_m
-        return " (the waypoint lay within an obstacle's clearance)" if (clear < 0.0).any() else ""
+        """What a battery-out failure adds when waypoint ``node`` lies within an
+        obstacle's clearance now (stress-78004, a drifting obstacle on the
+        destination), else nothing."""
+        return " (the waypoint lay within an obstacle's clearance)" \
+            if self.within_obstacle_clearance(self.net.positions[node]) else ""
 
     def _note_remaining(self) -> None:
         """What remains, in the record: the time left, or on an energy battery

@@ -8,7 +8,18 @@ import numpy as np
 
 from planners.base import PathProblem, PathResult, Status
 
-__all__ = ["evident_infeasibility", "infeasible_result", "labelled_if_evidently_infeasible"]
+__all__ = ["evident_infeasibility", "infeasible_result", "labelled_if_evidently_infeasible", "nearest_obstacle"]
+
+
+def nearest_obstacle(obstacles, point, t_s: float, k_sigma: float) -> tuple[int, float] | None:
+    """(index, clearance m) of the obstacle whose inflated sphere (radius +
+    ``k_sigma`` sigma, at mission time ``t_s``) is nearest to ``point`` (3,)
+    m, negative inside it; None without obstacles."""
+    if obstacles is None or not len(obstacles):
+        return None
+    clr = obstacles.clearance(np.asarray(point, float)[None], np.array([float(t_s)]), k_sigma)[0]
+    j = int(np.argmin(clr))
+    return j, float(clr[j])
 
 
 def evident_infeasibility(problem: PathProblem) -> str | None:
@@ -16,13 +27,10 @@ def evident_infeasibility(problem: PathProblem) -> str | None:
     or the goal lies inside an obstacle's inflated sphere (radius + k_sigma *
     sigma + clearance_m, at the start time), or closer to land than
     ``clearance_m``."""
-    obs = problem.obstacles
     for name, p in (("start", problem.start), ("goal", problem.goal)):
-        if obs is not None and len(obs):
-            clr = obs.clearance(p[None], np.array([problem.start_time_s]), problem.k_sigma)[0]
-            if (clr < problem.clearance_m).any():
-                j = int(np.argmin(clr))
-                return f"the {name} lies within obstacle {j}'s clearance ({clr[j]:.1f} m < {problem.clearance_m:g} m)"
+        near = nearest_obstacle(problem.obstacles, p, problem.start_time_s, problem.k_sigma)
+        if near is not None and near[1] < problem.clearance_m:
+            return f"the {name} lies within obstacle {near[0]}'s clearance ({near[1]:.1f} m < {problem.clearance_m:g} m)"
         ter = problem.terrain
         if ter is not None and getattr(ter, "has_land", True):
             sd = float(np.asarray(ter.signed_distance(p[None, :2])).reshape(-1)[0])

@@ -167,7 +167,6 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
     if task.feasible(w0):
         best.update(w=w0.copy(), t=T0)
     hist = []
-    work = [0]
 
     # SLSQP starts from an identity Hessian: scale the variables so that the
     # curvature of the time for a vertex's sideways move, about
@@ -182,8 +181,7 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
             best.update(w=w.copy(), t=t)
         if deadline is not None and (deadline.expired() or (deadline.realtime and deadline.remaining() < 0.5)):
             raise StopIteration
-        work[0] += task.nv ** 2
-        if max_work is not None and work[0] >= max_work:
+        if max_work is not None and len(hist) * task.nv ** 2 >= max_work:  # the work: iterations x variables^2
             raise StopIteration
 
     lo, hi = task.box(trust_m)
@@ -200,11 +198,12 @@ def polish_polyline(problem, xy0, free: FreeSpace, n_sub: int = 4, trust_m: floa
             best.update(w=wr, t=tr)
     except StopIteration:
         pass
+    work = len(hist) * task.nv ** 2
+    stopped = "the work budget" if max_work is not None and work >= max_work else "the time budget"
     info = {"iterations": int(getattr(res, "nit", 0)) if res is not None else -1,
-            "slsqp": str(res.message) if res is not None else
-            "stopped by the work budget" if max_work is not None and work[0] >= max_work
-            else "stopped by the time budget",
-            "evaluations": task.n_eval, "work": work[0], "vertices": K, "history": hist, "constraints": int(task.cons(w0).size)}
+            "slsqp": str(res.message) if res is not None else f"stopped by {stopped}",
+            "evaluations": task.n_eval, "work": work, "vertices": K, "history": hist,
+            "constraints": int(task.cons(w0).size)}
     if best["w"] is None:
         return xy0, math.inf, info
     info["hit_trust_box"] = bool(np.any(np.abs(best["w"]) >= trust_m - 1e-3))  # the box edge does not count
