@@ -53,6 +53,10 @@ class MissionConfig:
     price_legs: int = 4
     #: a leg's price is kept this long (s of mission time) before it is planned again
     price_fresh_s: float = 600.0
+    #: mid-leg, the guard has LOP-P price the way home from the leg's goal (in the belief now) when what
+    #: remains after the leg could not fly it at this many times its estimate (0: never; it is then priced
+    #: only as one of the route's last ``price_legs`` legs)
+    price_home_factor: float = 2.0
     #: TOM-P re-plans at most this often at one waypoint while the priced rest of its route does not fit
     price_rounds: int = 6
     #: at a world update this close to the leg's goal (m) the vehicle finishes the path it flies when that

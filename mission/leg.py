@@ -541,7 +541,18 @@ class LegFlight:
         way home from its goal (the fastest, or the rest of the route as
         planned: :meth:`mission.guard.BatteryGuard.check_any`), fits what remains."""
         m = self.m
-        return m.guard.check_any(leg, m.ways_home(self.goal_node, self.onward), m.now).fits
+        ways = m.ways_home(self.goal_node, self.onward, leg, m.now + self._rest_time_s(leg))
+        return m.guard.check_any(leg, ways, m.now).fits
+
+    def _rest_time_s(self, leg: LegInProgress) -> float:
+        """The planned time (s) of the rest of the leg in progress ``leg``
+        (on an energy battery, its share of the path's planned energy times
+        the path's planned time)."""
+        if self.m.unit == "s":
+            return float(leg.rest_s)
+        planned = self.m.endurance.amount(self.path)
+        t = float(self.path.travel_time_s)
+        return t * float(leg.rest_s) / planned if planned > 0 and math.isfinite(t) else 0.0
 
     def _fits_renewed(self, leg: LegInProgress) -> bool:
         """:meth:`_fits`; where it does not and TOM-P's estimates are of an

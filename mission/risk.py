@@ -295,6 +295,21 @@ class EnsembleLegTimes:
         self._index = {(int(i), int(j)): e for e, (i, j) in enumerate(zip(geometry.ii, geometry.jj))}
         #: what is computed once and shared by the copies of :meth:`at`: the ratio table, the gain curve's fields
         self._shared: dict = {}
+        #: {(i, j): the current} of the edges whose point estimate was made in an earlier map (:meth:`carrying`)
+        self.made_in: dict = {}
+
+    def carrying(self, made_in: dict) -> "EnsembleLegTimes":
+        """The same, with the edges of ``made_in`` ({(i, j): the current map
+        their point estimate was made in}) carried from that map into the
+        belief whenever a route is timed without its own ``estimated_in``
+        (:meth:`route_distribution`): TOM-P's check of a route then times an
+        earlier map's price as the battery guard does (the default mission,
+        waypoint 4: TOM-P passed 4-14-50 at P_home 0.99901 with 14-50's
+        price of the last map as it was, the guard refused it at 0.99896
+        carried, six times, and the route was cut)."""
+        other = copy.copy(self)
+        other.made_in = dict(made_in)
+        return other
 
     def at(self, point, t0: float) -> "EnsembleLegTimes":
         """The same ensemble with other point estimates ``point`` (n, n) s at
@@ -479,6 +494,8 @@ class EnsembleLegTimes:
         the two."""
         t0 = self.t0 if t0 is None else float(t0)
         parts = self._parts(seq, lead, times)
+        if estimated_in is None and self.made_in:
+            estimated_in = [self.made_in.get((int(a), int(b))) for a, b in zip(seq[:-1], seq[1:])]
         bases = None if not estimated_in else [None] * (len(parts) - len(estimated_in)) + list(estimated_in)
         sums = self._timed(parts, self.ensemble.fields, t0, bases).sum(axis=1)
         point = np.array([t for _, t in parts])

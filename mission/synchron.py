@@ -158,6 +158,10 @@ class _Mission:
         #: edge -> (LOP-P's planned time s, its amount in the budget's unit (s or Wh), when s, the current it was
         #: planned in)
         self.priced: dict[tuple[int, int], tuple[float, float, float, object]] = {}
+        #: edge -> (LOP-P's planned time s, its amount, (when s, the current map, how many obstacles the belief
+        #: knew of)): the guard's prices (those in ``priced`` and the ways home mid-leg: see _price_way)
+        self._guard_prices: dict = {}
+        self._tried: dict = {}  # edge -> the same stamp: a way home's leg LOP-P found no valid path for
         self._priced_plan = None  # the price of the next leg, kept as its first plan (see priced_first_plan)
         self._declines = (None, 0)  # ((waypoint, time), legs declined there then: see _declined)
         self._gave_up: int | None = None  # the waypoint the last leg gave up, blocked by an obstacle (after_divert)
@@ -293,21 +297,93 @@ class _Mission:
         time ``t0`` in the current belief (:func:`mission.survey_tasks.pattern_problem`)."""
         return pattern_problem(self.lopp, self.belief, self.vehicle, self.bounds, points, t0)
 
-    def ways_home(self, node: int, onward: RestOfRoute | None = None) -> list[RestOfRoute]:
+    def ways_home(self, node: int, onward: RestOfRoute | None = None, leg: LegInProgress | None = None,
+                  arrive_s: float | None = None) -> list[RestOfRoute]:
         """The ways home from waypoint ``node`` the guard weighs mid-leg: the
-        cheapest estimated one (to the destination or a recovery waypoint,
-        one edge), then ``onward`` (the rest of the route as planned from
-        ``node``, when it is another way). Each a :class:`RestOfRoute`
-        without a leg in progress: its legs ((i, j), 0-based), their expected
-        amounts (s, or Wh on an energy battery) and the currents they were
-        estimated in."""
+        cheapest estimated one (to the destination or a recovery waypoint),
+        then ``onward`` (the rest of the route as planned from ``node``, when
+        it is another way). Each a :class:`RestOfRoute` without a leg in
+        progress: its legs ((i, j), 0-based), their expected amounts (s, or
+        Wh on an energy battery) and the currents they were estimated in.
+
+        With the leg in progress ``leg`` (arriving at ``node`` at mission
+        time ``arrive_s``), a way home that what remains after the leg could
+        not fly at ``price_home_factor`` times its estimate is first priced
+        by LOP-P in the belief now (:meth:`_price_way_home`): TOM-P's
+        estimate knows no obstacle (mc-79137: a moving obstacle seen on the
+        leg to waypoint 31 made the way home from it 1474 s where it was
+        estimated 552 s; the guard saw it only at 31, with 877 s left, and
+        the battery ran out 295 m short)."""
         ends = (self.net.end,) + tuple(self.cfg.recovery)
         if node in ends:
             return [RestOfRoute()]
-        ways = [min((self.way_home(node, c) for c in ends), key=lambda w: w.need_s)]
+        way = self._fastest_way_home(node, ends)
+        if leg is not None and arrive_s is not None:
+            way = self._price_way_home(node, ends, way, self.remaining - float(leg.rest_s), arrive_s)
+        ways = [way]
         if onward is not None and onward.edges and onward.edges != ways[0].edges:
-            ways.append(onward)
+            ways.append(self._with_prices_now(onward))
         return ways
+
+    def _with_prices_now(self, rest: RestOfRoute) -> RestOfRoute:
+        """``rest`` with LOP-P's prices made in the belief now in place of its
+        legs' expected amounts (mc-79137: the rest of the route, 31-33 at
+        545 s as planned, passed while LOP-P had just priced it 1477 s)."""
+        now = [self._priced_now(e) for e in rest.edges]
+        if not any(now):
+            return rest
+        made_in = rest.estimated_in or (self.plan_in,) * len(rest.edges)
+        return RestOfRoute(rest.leg, rest.edges,
+                           tuple(self._guard_prices[e][1] if p else t for e, t, p in zip(rest.edges, rest.times_s, now)),
+                           tuple(self.belief.current if p else b for b, p in zip(made_in, now)))
+
+    def _fastest_way_home(self, node: int, ends) -> RestOfRoute:
+        """The fastest of the ways home from waypoint ``node`` to any of ``ends`` (:meth:`way_home`)."""
+        return min((self.way_home(node, c) for c in ends), key=lambda w: w.need_s)
+
+    def _price_way_home(self, node: int, ends, way: RestOfRoute, afford: float, arrive_s: float) -> RestOfRoute:
+        """``way`` (the fastest way home from waypoint ``node``), its legs
+        first priced by LOP-P from ``arrive_s`` (s) in the belief now when
+        ``afford`` (what remains after the leg in progress, s or Wh) is less
+        than ``price_home_factor`` times its expected amount and a leg of it
+        has no price in this belief (:meth:`_priced_now`); then the fastest
+        way again, with those prices (twice at most: a way found slower
+        gives way to another)."""
+        factor = self.cfg.price_home_factor
+        for _ in range(2):
+            need = float(sum(way.times_s))
+            if not (factor > 0 and math.isfinite(need) and afford < factor * need):
+                break
+            if all(self._priced_now(e) or self._tried_now(e) for e in way.edges):
+                break
+            self._price_way(way.edges, arrive_s)
+            way = self._fastest_way_home(node, ends)
+        return way
+
+    def _obstacles_known(self) -> int:
+        """How many obstacles the belief knows of now."""
+        return 0 if self.belief.obstacles is None else len(self.belief.obstacles.radius)
+
+    def _priced_now(self, e) -> bool:
+        """Edge ``e`` has a LOP-P price for the guard made in the belief now (:meth:`_of_belief_now`)."""
+        return e in self._guard_prices and self._of_belief_now(self._guard_prices[e][2])
+
+    def _tried_now(self, e) -> bool:
+        """LOP-P found no valid path for edge ``e`` in the belief now (:meth:`_price_way`)."""
+        return self._of_belief_now(self._tried.get(e))
+
+    def _of_belief_now(self, stamp) -> bool:
+        """A plan made at ``stamp`` (mission time s, the current map, how
+        many obstacles the belief knew of) is of the belief now: in this
+        current map, within ``price_fresh_s``, and with no obstacle seen
+        since (or made within ``guard_replan_s``: obstacles newly seen on
+        every sweep do not have it planned again on every sweep)."""
+        if stamp is None:
+            return False
+        t, current, known = stamp
+        if current is not self.belief.current or self.now - t >= self.cfg.price_fresh_s:
+            return False
+        return self._obstacles_known() <= known or self.now - t < self.cfg.guard_replan_s
 
     def way_home(self, node: int, end: int) -> RestOfRoute:
         """The fastest way from waypoint ``node`` to ``end`` over TOM-P's edge
@@ -322,6 +398,9 @@ class _Mission:
         if node == end:
             return RestOfRoute()
         costs = np.array(self.tomp.costs(self.estimates), float)
+        now = [e for e in self._guard_prices if self._priced_now(e)]  # LOP-P's prices made in the belief now
+        for e in now:
+            costs[e] = self._guard_prices[e][1]
         np.fill_diagonal(costs, math.inf)
         dist, pred = dijkstra(costs, node)
         seq = [end]
@@ -330,7 +409,8 @@ class _Mission:
         seq.reverse()
         edges = tuple(zip(seq, seq[1:])) if len(seq) > 1 else ((node, end),)
         return RestOfRoute(None, edges, tuple(float(costs[e]) for e in edges),
-                           tuple(self._priced_in.get(e, self.estimated_in) for e in edges))
+                           tuple(self.belief.current if e in now else self._priced_in.get(e, self.estimated_in)
+                                 for e in edges))
 
     # ------------------------------------------------------------------ the loop
     def run(self) -> MissionRecord:
@@ -428,7 +508,8 @@ class _Mission:
         share (not recorded: :meth:`plan_route` records the plans flown)."""
         est = self.estimates
         leg_times = None if self.unit != "s" else \
-            self.risk.leg_times(self.belief.current, est.times * self.guard.time_factor(), self.now)
+            self.risk.leg_times(self.belief.current, est.times * self.guard.time_factor(), self.now).carrying(
+                self._priced_in)
         return self.tomp.plan(self.net, node, remaining, self.used, est, self.next_seed(),
                               reserve_fraction=self.guard.route_share(), leg_times=leg_times, chance=self.chance,
                               risk=self.cfg.risk)
@@ -465,6 +546,7 @@ class _Mission:
         from there), or, where none is worth it, the route is cut and the
         vehicle goes home (False: the mission is over)."""
         where = f"leg {leg.edge[0]}-{leg.edge[1]}"
+        self._adopt_home_prices()
         blocked, self._gave_up = self._gave_up, None
         if blocked is not None:  # the waypoint is given up: no route goes there again
             self._ban_waypoint(blocked)
@@ -740,17 +822,50 @@ class _Mission:
             self.rec.cpu_path_s += res.cpu_s
             t += self._keep_price(i, j, res)
 
-    def _keep_price(self, i: int, j: int, res) -> float:
+    def _price_way(self, legs, t0: float) -> None:
+        """LOP-P's prices of the legs (i, j) of a way home weighed mid-leg,
+        each planned from waypoint i at its expected start (``t0``, s, plus
+        the times of the legs before it); a leg priced or tried in the
+        belief now (:meth:`_priced_now`) is not planned again. The prices
+        are the guard's alone: a leg ahead priced from a waypoint the vehicle
+        has not reached is often slower than when it gets there (stress-80103:
+        3-5 priced 743 s, flown in 223 s), and TOM-P's routes keep its
+        estimates. A path that is not valid is recorded but not kept as a
+        price: firefly alone finds none on many a leg ahead that the vehicle,
+        once there, flies round (stress-80110: priced as blocked, ten such
+        legs made every way home look blocked and the vehicle went home with
+        1298 s left and 15 less weight), so the estimate stands for it."""
+        t = t0
+        for e in legs:
+            est = float(self.estimates.times[e])
+            if self._priced_now(e) or self._tried_now(e):
+                t_priced = self._guard_prices[e][0] if self._priced_now(e) else est
+                t += t_priced if math.isfinite(t_priced) else est
+                continue
+            res = self._price_leg(*e, t, here=False)
+            self.rec.cpu_path_s += res.cpu_s
+            t += self._keep_price(*e, res, use="home")
+
+    def _keep_price(self, i: int, j: int, res, use: str = "route") -> float:
         """LOP-P's plan ``res`` of leg (i, j) kept as its price (infinite when
-        it is not valid) and recorded; returns its time (s; TOM-P's estimate
-        when it has none)."""
+        it is not valid) and recorded with what it priced, ``use`` ("route":
+        the rest of the route at a waypoint, "leg": a leg at its start: both
+        also TOM-P's from then on; "home": a way home mid-leg, the guard's
+        alone, and only when valid, else noted as tried: :meth:`_price_way`);
+        returns its time (s; TOM-P's estimate when it has none)."""
         est = float(self.estimates.times[i, j])
         time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
         amount = time_s if self.unit == "s" else self.endurance.amount(res)
-        self.priced[(i, j)] = (time_s if res.valid else math.inf, amount if res.valid else math.inf, self.now,
-                               self.belief.current)
+        kept = (time_s if res.valid else math.inf, amount if res.valid else math.inf)
+        stamp = (self.now, self.belief.current, self._obstacles_known())
+        if use != "home":
+            self.priced[(i, j)] = kept + (self.now, self.belief.current)
+        if res.valid or use != "home":
+            self._guard_prices[(i, j)] = kept + (stamp,)
+        else:
+            self._tried[(i, j)] = stamp
         price = {"t_s": self.now, "edge": [i + 1, j + 1], "estimate_s": est, "priced_s": time_s,
-                 "valid": bool(res.valid), "stopped_by": res.stopped_by}
+                 "valid": bool(res.valid), "stopped_by": res.stopped_by, "for": use}
         if self.unit == "Wh":
             price.update(estimate_wh=float(self.estimates.energy_wh[i, j]), priced_wh=amount)
         self.rec.prices.append(price)
@@ -774,12 +889,22 @@ class _Mission:
         if n > self.cfg.price_rounds:
             return False
         self._declines = ((self.node, self.now), n)
-        self._keep_price(self.node, leg.goal_node, leg.path)
+        self._keep_price(self.node, leg.goal_node, leg.path, use="leg")
+        self._adopt_home_prices()
         self.rec.cpu_path_s += leg.cpu
         self.moving = moving
         return True
 
-    def _price_leg(self, i: int, j: int, t: float):
+    def _adopt_home_prices(self) -> None:
+        """The guard's prices of ways home made in the belief now become
+        TOM-P's too, once the guard acts on them (a leg declined, the vehicle
+        diverted): TOM-P's next route then knows why (without them it planned
+        the declined leg again, six times, then flew it and was diverted)."""
+        for e, (t, amount, stamp) in self._guard_prices.items():
+            if self._of_belief_now(stamp) and (e not in self.priced or self.priced[e][2] < stamp[0]):
+                self.priced[e] = (t, amount, stamp[0], stamp[1])
+
+    def _price_leg(self, i: int, j: int, t: float, here: bool = True):
         """One leg's price from waypoint i at mission time t: LOP-P's plan
         (kept as the leg's first plan when it is the next one: from the
         heading the vehicle arrived with; a leg ahead from any heading, its
@@ -787,7 +912,7 @@ class _Mission:
         verdict."""
         if self.survey is not None and self.survey.task(i, j) is not None:
             return self.survey.price(self.pattern_problem, t, [(i, j)])[(i, j)]
-        here = i == self.node  # from where the vehicle is, as it is under way; a leg ahead: any heading
+        here = here and i == self.node  # from where the vehicle is, as it is under way; a leg ahead: any heading
         start = self.pos if here else self.net.positions[i]
         route = self.estimates.routes.get((i, j))
         problem = self.lopp.problem(start, self.net.positions[j], t, self.belief, self.vehicle, self.bounds, route,

@@ -55,16 +55,19 @@ def east_from(t_on: float, u: float = 1.0) -> GriddedCurrent:
     return GriddedCurrent(t, np.array([0.0]), np.array([-1e5, 1e5]), np.array([-1e5, 1e5]), U, np.zeros_like(U))
 
 
-def scripted_mission(guard: str, recovery: bool = False, u: float = 1.0, mission: list | None = None) -> dict:
+def scripted_mission(guard: str, recovery: bool = False, u: float = 1.0, mission: list | None = None,
+                     price_home_factor: float | None = None) -> dict:
     """The world update at 1000 s measures a 1 m/s current to the east (``u`` m/s): the rest of the leg out
     now takes 1000 s, the way home from waypoint 2 about 4055 s instead of 2433 s. ``mission``: the
-    mission object is appended to it."""
+    mission object is appended to it; ``price_home_factor``: the loop's (default: its own)."""
     positions = [[0, 0, 10], [6000, 0, 10], [0, 1000, 10]] + ([[3000, -500, 10]] if recovery else [])
     text = WORLD.format(**SCRIPTED, positions=positions, guard=guard, recovery="recovery = [4]" if recovery else "")
     scen = load_scenario(text=text)
     world = World(scen, 1)
     world.truth_current = east_from(1000.0, u)
     m = _Mission(scen, "milp", "straight", 1, False, world=world)
+    if price_home_factor is not None:
+        m.cfg = replace(m.cfg, price_home_factor=price_home_factor)
     if mission is not None:
         mission.append(m)
     return m.run().to_dict()
@@ -74,8 +77,10 @@ def test_a_world_update_that_slows_the_home_leg_turns_the_vehicle_home():
     """At 1000 s the vehicle is 2.5 km out; the rest of the leg (1000 s) and then home from waypoint 2
     (4055 s in the new map) no longer fit the 4590 s left, though home from waypoint 2 as estimated when the
     route was planned (2433 s, in still water) would. The risk guard re-checks P_home with the new map at
-    the next sweep and turns home, arriving with time left; the fixed-reserve guard, pricing the way home
-    with the estimate of the plan, flies on to waypoint 2 and runs out of battery 650 m short of home."""
+    the next sweep and turns home, arriving with time left. So does the fixed-reserve guard, as LOP-P
+    prices the way home in the new map; with the way home priced by the plan's estimate alone (no LOP-P
+    price mid-leg: ``price_home_factor`` 0, the old code) it flew on to waypoint 2 and ran out of battery
+    650 m short of home."""
     rec = scripted_mission("risk")
     plan = rec["route_plans"][0]
     assert plan["sequence"] == [1, 2, 3] and plan["p_home"] >= 0.999 and plan["members"] == 32
@@ -84,7 +89,9 @@ def test_a_world_update_that_slows_the_home_leg_turns_the_vehicle_home():
     assert home["abort"] and home["edge"] == [1, 3]
     assert rec["route_cut"] and "P_home >= 0.999" in rec["route_cut_reason"]
     assert rec["arrived"] and not rec["battery_out"] and rec["success"] and rec["remaining_time_s"] > 2000.0
-    old = scripted_mission("reserve")
+    reserve = scripted_mission("reserve")
+    assert reserve["flown_sequence"] == [1, 3] and reserve["arrived"] and reserve["remaining_time_s"] > 2000.0
+    old = scripted_mission("reserve", price_home_factor=0.0)
     assert old["flown_sequence"] == [1, 2] and old["battery_out"] and not old["arrived"]
 
 
@@ -167,7 +174,9 @@ def test_a_way_home_a_new_map_slows_is_estimated_afresh_before_the_vehicle_is_tu
     (peak 2.37 m/s against the vehicle's 2.5) appears across the middle of the way home. Carried into the
     new map by the ratio of its polyline's times, the way home (2683 s in still water) no longer fits and
     the vehicle would be turned home with no task done (weight 0, as before). Estimated afresh in the new
-    map, TOM-P's estimate goes round the vortex and fits: the vehicle flies on, does the task and arrives."""
+    map, TOM-P's estimate goes round the vortex and fits: the vehicle flies on, does the task and arrives.
+    (The estimates alone: LOP-P's price of the way home mid-leg is off, ``price_home_factor`` 0, as this
+    test's straight-line planner, unlike TOM-P's estimate, cannot go round the vortex.)"""
     import mission.synchron as ms
 
     text = WORLD.format(**(SCRIPTED | {"y": [-2000, 4000], "budget": 5900}), guard="risk", recovery="",
@@ -177,7 +186,9 @@ def test_a_way_home_a_new_map_slows_is_estimated_afresh_before_the_vehicle_is_tu
     def fly():
         world = World(scen, 1)
         world.truth_current = vortex_from(1000.0, (3000.0, 1500.0), 7000.0, 300.0)
-        return _Mission(scen, "milp", "straight", 1, False, world=world).run().to_dict()
+        mission = _Mission(scen, "milp", "straight", 1, False, world=world)
+        mission.cfg = replace(mission.cfg, price_home_factor=0.0)
+        return mission.run().to_dict()
 
     rec = fly()
     assert rec["route_plans"][0]["sequence"] == [1, 2, 3]
@@ -209,6 +220,28 @@ def test_a_guards_price_of_an_earlier_map_is_never_taken_for_this_maps_time():
     assert m.renew_estimates() and not m.renew_estimates()
     (direct,) = m.ways_home(1)
     assert direct.times_s[0] == pytest.approx(6083.0 / 1.5, rel=0.02) and direct.estimated_in == (m.belief.current,)
+
+
+def test_tomps_check_of_a_route_carries_an_earlier_maps_price_as_the_guard_does():
+    """The edge home was priced by LOP-P in a map with 0.5 m/s of current; in this map (still water) TOM-P's
+    P_home of its route and the guard's check of the same route at the waypoint are the same number: both
+    carry the price from its own map. (TOM-P took the price as a time of this map, the guard carried it:
+    at the default mission's waypoint 4 TOM-P passed a route at 0.99901 that the guard refused at 0.99896,
+    six times, and the route was cut.)"""
+    text = WORLD.format(**(SCRIPTED | {"budget": 6400}), positions=[[0, 0, 10], [6000, 0, 10], [0, 1000, 10]],
+                        guard="risk", recovery="")
+    scen = load_scenario(text=text)
+    m = _Mission(scen, "milp", "straight", 1, False, world=World(scen, 1))
+    old_map = UniformCurrent(0.5)
+    m.priced[(1, 2)] = (3000.0, 3000.0, 0.0, old_map)
+    m.plan_route()
+    plan = m.rec.route_plans[-1]
+    assert plan["sequence"] == [1, 2, 3] and m._priced_in == {(1, 2): old_map}
+    tomp_plan = m._tomp_plan(m.node, m.remaining)
+    guard = m._route_check(tomp_plan, -1)
+    assert tomp_plan.home.p_home == pytest.approx(guard.home.p_home, rel=1e-9)
+    assert tomp_plan.home.quantile_s == pytest.approx(guard.home.quantile_s, rel=1e-9)
+    assert guard.home.mean_s == pytest.approx(2400.0 + 2433.0, rel=0.02)  # 3000 s against 0.5 m/s: 2433 s in still water
 
 
 def test_with_a_recovery_waypoint_the_vehicle_collects_the_task_and_is_recovered_there():
@@ -437,3 +470,86 @@ def test_a_waypoint_an_obstacles_clearance_covers_is_given_up_and_the_route_plan
     # a battery-out failure at waypoint 2 would say why no path reached it; at waypoint 3 nothing
     assert mission._blocked_note(1) == " (the waypoint lay within an obstacle's clearance)"
     assert mission._blocked_note(2) == ""
+
+
+def _polyline(points, step_m: float = 10.0) -> np.ndarray:
+    """The polyline through ``points`` (k, 3) m, sampled every ``step_m`` m or less."""
+    P = np.asarray(points, float)
+    pieces = [np.linspace(a, b, max(int(np.ceil(np.linalg.norm(b - a) / step_m)), 1), endpoint=False)
+              for a, b in zip(P[:-1], P[1:])]
+    return np.vstack(pieces + [P[-1:]])
+
+
+def detoured_way_home(factor: float, detour: bool = True) -> _Mission:
+    """Out 6 km east to the task (waypoint 2), home to waypoint 3 at (0, 3000): 1-2-3 is estimated at
+    5083 s of the 5700 s. A known static obstacle sits on the edge 2-3, which TOM-P's estimate does not
+    see. LOP-P (straight lines) goes round it by (6000, 4000) and (0, 4000): 11 km, 4400 s; so the fastest
+    way home from waypoint 2 is by the start (3600 s). The route's last legs are not priced at the
+    waypoints (``price_legs`` 0, as on a route of more than four legs): only the guard's way home mid-leg
+    can see the detour (``price_home_factor``). ``detour`` False: LOP-P flies the straight line (invalid)."""
+    from planners.path.evaluation import path_result
+
+    text = WORLD.format(**(SCRIPTED | {"budget": 5700, "y": [-2000, 5000]}), guard="risk", recovery="",
+                        positions=[[0, 0, 10], [6000, 0, 10], [0, 3000, 10]])
+    text += "[[obstacles]]\nx = 3000\ny = 1500\nz = 10\nradius = 100\nsigma = 1\n"
+    mission = _Mission(load_scenario(text=text), "milp", "straight", 1, False)
+    mission.cfg = replace(mission.cfg, price_legs=0, price_home_factor=factor)
+    plan = mission.lopp.plan_turning
+    path = _polyline([[6000, 0, 10], [6000, 4000, 10], [0, 4000, 10], [0, 3000, 10]])
+
+    def round_the_obstacle(problem, *args, **kwargs):
+        if np.allclose(problem.start, path[0]) and np.allclose(problem.goal, path[-1]):
+            return path_result(problem, path)
+        return plan(problem, *args, **kwargs)
+
+    if detour:
+        mission.lopp.plan_turning = round_the_obstacle
+    return mission
+
+
+def test_the_way_home_from_a_legs_goal_is_priced_by_lopp_when_the_battery_could_not_fly_it_twice():
+    """Mid-leg, a way home that what remains after the leg could fly at twice its estimate is not priced;
+    one it could not is priced by LOP-P first (the direct edge's detour is slower than the way by the
+    start, which is then the fastest), and the rest of the route as planned takes LOP-P's price too
+    (mc-79137: it passed at its planned 545 s while LOP-P had just priced it 1477 s)."""
+    mission = detoured_way_home(2.0)
+    mission.plan_route()
+    onward = RestOfRoute(None, ((1, 2),), (2683.3,), ())
+    (way,) = mission.ways_home(1, onward, LegInProgress(100.0), 100.0)  # 5600 s after the leg
+    assert way.edges == ((1, 2),) and way.times_s == pytest.approx((2683.3,), abs=0.1)
+    assert not mission.rec.prices
+    (way, rest) = mission.ways_home(1, onward, LegInProgress(2400.0), 2400.0)  # 3300 s after the leg
+    assert way.edges == ((1, 0), (0, 2)) and way.times_s == pytest.approx((2400.0, 1200.0), abs=0.1)
+    assert [p["edge"] for p in mission.rec.prices] == [[2, 3], [2, 1], [1, 3]]
+    assert all(p["valid"] for p in mission.rec.prices)
+    assert rest.edges == ((1, 2),) and rest.times_s == pytest.approx((4400.0,), abs=0.5)
+    assert mission.ways_home(1, onward, LegInProgress(2400.0), 2400.0)[0].edges == way.edges
+    assert len(mission.rec.prices) == 3  # priced in this belief: not planned again
+    assert all(p["for"] == "home" for p in mission.rec.prices) and not mission.priced  # the guard's alone ...
+    mission._adopt_home_prices()  # ... until it acts on them
+    assert set(mission.priced) == {(1, 2), (1, 0), (0, 2)} and mission.priced[(1, 2)][0] == pytest.approx(4400.0)
+
+
+def test_a_leg_whose_goal_lopp_finds_no_fast_way_home_from_is_not_flown():
+    """The vehicle does not fly out to waypoint 2: the way home from it, as LOP-P priced it (3600 s by the
+    start), does not fit the 3300 s that would remain, and it goes home with 4500 s left. Without the
+    pricing (the old code) it flew to waypoint 2 and, on the detour, ran out of battery short of home."""
+    rec = detoured_way_home(2.0).run().to_dict()
+    assert rec["route_plans"][0]["sequence"] == [1, 2, 3]
+    assert rec["flown_sequence"] == [1, 3] and rec["arrived"] and rec["remaining_time_s"] > 4000.0
+    old = detoured_way_home(0.0).run().to_dict()
+    assert old["flown_sequence"] == [1, 2] and old["battery_out"] and not old["arrived"]
+
+
+def test_a_way_home_lopp_finds_no_valid_path_for_mid_leg_keeps_its_estimate():
+    """Firefly alone finds no valid path on many a leg ahead that the vehicle, once there, flies round
+    (stress-80110): mid-leg such a leg is not priced as blocked. Here the straight line through the
+    obstacle is not valid: the way home stays the direct edge at its estimate, and the try is recorded
+    and not repeated in the same belief."""
+    mission = detoured_way_home(2.0, detour=False)
+    mission.plan_route()
+    (way,) = mission.ways_home(1, None, LegInProgress(2400.0), 2400.0)
+    assert way.edges == ((1, 2),) and way.times_s == pytest.approx((2683.3,), abs=0.1)
+    assert [(p["edge"], p["valid"]) for p in mission.rec.prices] == [([2, 3], False)]
+    mission.ways_home(1, None, LegInProgress(2400.0), 2400.0)
+    assert len(mission.rec.prices) == 1 and (1, 2) not in mission.priced
