@@ -102,6 +102,9 @@ REJOIN_NEAREST = 3
 
 __all__ = ["run_mission", "MissionRecord", "LegRecord", "MissionConfig", "check_update_count", "learned_reserve"]
 
+#: a way home within this share of one LOP-P priced from the same waypoint in the same belief is not priced too
+HOME_PRICE_TOLERANCE = 0.1
+
 
 class _Mission:
     """The state of one running mission (internal; use :func:`run_mission`):
@@ -162,6 +165,7 @@ class _Mission:
         #: knew of)): the guard's prices (those in ``priced`` and the ways home mid-leg: see _price_way)
         self._guard_prices: dict = {}
         self._tried: dict = {}  # edge -> the same stamp: a way home's leg LOP-P found no valid path for
+        self._home_priced: dict = {}  # waypoint -> (the amount of its fastest way home LOP-P priced, the stamp)
         self._priced_plan = None  # the price of the next leg, kept as its first plan (see priced_first_plan)
         self._declines = (None, 0)  # ((waypoint, time), legs declined there then: see _declined)
         self._gave_up: int | None = None  # the waypoint the last leg gave up, blocked by an obstacle (after_divert)
@@ -348,7 +352,11 @@ class _Mission:
         than ``price_home_factor`` times its expected amount and a leg of it
         has no price in this belief (:meth:`_priced_now`); then the fastest
         way again, with those prices (twice at most: a way found slower
-        gives way to another)."""
+        gives way to another). A way within ``HOME_PRICE_TOLERANCE`` of one
+        priced from ``node`` in this belief is not priced too: LOP-P's paths
+        come out a few per cent above TOM-P's estimates, so every way not yet
+        priced looked faster and was priced in turn, ten at one waypoint of
+        the default mission within 30 s."""
         factor = self.cfg.price_home_factor
         for _ in range(2):
             need = float(sum(way.times_s))
@@ -356,7 +364,14 @@ class _Mission:
                 break
             if all(self._priced_now(e) or self._tried_now(e) for e in way.edges):
                 break
+            known = self._home_priced.get(node)
+            if known is not None and self._of_belief_now(known[1]) and known[0] <= need * (1 + HOME_PRICE_TOLERANCE):
+                break
             self._price_way(way.edges, arrive_s)
+            if all(self._priced_now(e) for e in way.edges):
+                priced = float(sum(self._guard_prices[e][1] for e in way.edges))
+                if known is None or not self._of_belief_now(known[1]) or priced < known[0]:
+                    self._home_priced[node] = (priced, (self.now, self.belief.current, self._obstacles_known()))
             way = self._fastest_way_home(node, ends)
         return way
 

@@ -528,6 +528,9 @@ def test_the_way_home_from_a_legs_goal_is_priced_by_lopp_when_the_battery_could_
     assert all(p["for"] == "home" for p in mission.rec.prices) and not mission.priced  # the guard's alone ...
     mission._adopt_home_prices()  # ... until it acts on them
     assert set(mission.priced) == {(1, 2), (1, 0), (0, 2)} and mission.priced[(1, 2)][0] == pytest.approx(4400.0)
+    del mission._guard_prices[(1, 0)]  # a way as fast as the one priced from waypoint 2 (3600 s): not priced
+    assert mission.ways_home(1, onward, LegInProgress(2400.0), 2400.0)[0].edges == way.edges
+    assert len(mission.rec.prices) == 3
 
 
 def test_a_leg_whose_goal_lopp_finds_no_fast_way_home_from_is_not_flown():
