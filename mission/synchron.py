@@ -845,7 +845,7 @@ class _Mission:
         are the guard's alone: a leg ahead priced from a waypoint the vehicle
         has not reached is often slower than when it gets there (stress-80103:
         3-5 priced 743 s, flown in 223 s), and TOM-P's routes keep its
-        estimates. A path that is not valid is recorded but not kept as a
+        estimates until the guard acts on them (:meth:`_adopt_home_prices`). A path that is not valid is recorded but not kept as a
         price: firefly alone finds none on many a leg ahead that the vehicle,
         once there, flies round (stress-80110: priced as blocked, ten such
         legs made every way home look blocked and the vehicle went home with
