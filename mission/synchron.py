@@ -333,13 +333,12 @@ class _Mission:
         """``rest`` with LOP-P's prices made in the belief now in place of its
         legs' expected amounts (mc-79137: the rest of the route, 31-33 at
         545 s as planned, passed while LOP-P had just priced it 1477 s)."""
-        now = [self._priced_now(e) for e in rest.edges]
+        now = [self._price_now(e) for e in rest.edges]
         if not any(now):
             return rest
         made_in = rest.estimated_in or (self.plan_in,) * len(rest.edges)
-        return RestOfRoute(rest.leg, rest.edges,
-                           tuple(self._guard_prices[e][1] if p else t for e, t, p in zip(rest.edges, rest.times_s, now)),
-                           tuple(self.belief.current if p else b for b, p in zip(made_in, now)))
+        return RestOfRoute(rest.leg, rest.edges, tuple(t if p is None else p[1] for t, p in zip(rest.times_s, now)),
+                           tuple(b if p is None else self.belief.current for b, p in zip(made_in, now)))
 
     def _fastest_way_home(self, node: int, ends) -> RestOfRoute:
         """The fastest of the ways home from waypoint ``node`` to any of ``ends`` (:meth:`way_home`)."""
@@ -368,10 +367,11 @@ class _Mission:
             if known is not None and self._of_belief_now(known[1]) and known[0] <= need * (1 + HOME_PRICE_TOLERANCE):
                 break
             self._price_way(way.edges, arrive_s)
-            if all(self._priced_now(e) for e in way.edges):
-                priced = float(sum(self._guard_prices[e][1] for e in way.edges))
+            prices = [self._price_now(e) for e in way.edges]
+            if all(p is not None for p in prices):
+                priced = float(sum(p[1] for p in prices))
                 if known is None or not self._of_belief_now(known[1]) or priced < known[0]:
-                    self._home_priced[node] = (priced, (self.now, self.belief.current, self._obstacles_known()))
+                    self._home_priced[node] = (priced, self._stamp())
             way = self._fastest_way_home(node, ends)
         return way
 
@@ -379,9 +379,20 @@ class _Mission:
         """How many obstacles the belief knows of now."""
         return 0 if self.belief.obstacles is None else len(self.belief.obstacles.radius)
 
+    def _stamp(self) -> tuple:
+        """What a plan made now is of (:meth:`_of_belief_now`): (mission time s, the current map, how many
+        obstacles the belief knows of)."""
+        return self.now, self.belief.current, self._obstacles_known()
+
+    def _price_now(self, e) -> tuple | None:
+        """The guard's LOP-P price of edge ``e`` made in the belief now, (time s, amount in the budget's
+        unit), or None (:meth:`_of_belief_now`)."""
+        p = self._guard_prices.get(e)
+        return p[:2] if p is not None and self._of_belief_now(p[2]) else None
+
     def _priced_now(self, e) -> bool:
-        """Edge ``e`` has a LOP-P price for the guard made in the belief now (:meth:`_of_belief_now`)."""
-        return e in self._guard_prices and self._of_belief_now(self._guard_prices[e][2])
+        """Edge ``e`` has a LOP-P price for the guard made in the belief now (:meth:`_price_now`)."""
+        return self._price_now(e) is not None
 
     def _tried_now(self, e) -> bool:
         """LOP-P found no valid path for edge ``e`` in the belief now (:meth:`_price_way`)."""
@@ -413,9 +424,9 @@ class _Mission:
         if node == end:
             return RestOfRoute()
         costs = np.array(self.tomp.costs(self.estimates), float)
-        now = [e for e in self._guard_prices if self._priced_now(e)]  # LOP-P's prices made in the belief now
-        for e in now:
-            costs[e] = self._guard_prices[e][1]
+        now = {e: p for e in self._guard_prices if (p := self._price_now(e)) is not None}  # LOP-P's, made now
+        for e, (_, amount) in now.items():
+            costs[e] = amount
         np.fill_diagonal(costs, math.inf)
         dist, pred = dijkstra(costs, node)
         seq = [end]
@@ -853,9 +864,9 @@ class _Mission:
         t = t0
         for e in legs:
             est = float(self.estimates.times[e])
-            if self._priced_now(e) or self._tried_now(e):
-                t_priced = self._guard_prices[e][0] if self._priced_now(e) else est
-                t += t_priced if math.isfinite(t_priced) else est
+            price = self._price_now(e)
+            if price is not None or self._tried_now(e):
+                t += price[0] if price is not None and math.isfinite(price[0]) else est
                 continue
             res = self._price_leg(*e, t, here=False)
             self.rec.cpu_path_s += res.cpu_s
@@ -872,7 +883,7 @@ class _Mission:
         time_s = float(res.travel_time_s) if math.isfinite(res.travel_time_s) else est
         amount = time_s if self.unit == "s" else self.endurance.amount(res)
         kept = (time_s if res.valid else math.inf, amount if res.valid else math.inf)
-        stamp = (self.now, self.belief.current, self._obstacles_known())
+        stamp = self._stamp()
         if use != "home":
             self.priced[(i, j)] = kept + (self.now, self.belief.current)
         if res.valid or use != "home":
